@@ -1,0 +1,1 @@
+"""tyre subpackage."""
