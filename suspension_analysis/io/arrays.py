@@ -1,0 +1,204 @@
+"""Per-topic numpy containers: the offline path's view of a bag.
+
+Every container holds ``N`` messages of one topic as columns. Stamps are ``int64`` nanoseconds
+(``header.stamp``, or the bag's log time where the stamp is zero, as the contract says);
+``log_time_ns`` is when the bag recorded the message. Units and frames follow
+``../shared/docs/interfaces.md``: SI, body frame ``base_link`` (x forward, y left, z up), ENU.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+import numpy.typing as npt
+
+from suspension_analysis import CORNERS
+
+F64 = npt.NDArray[np.float64]
+I64 = npt.NDArray[np.int64]
+
+
+def _check_rows(obj: object, n: int) -> None:
+    """Raise ValueError unless every array field of ``obj`` has ``n`` rows."""
+    for f in fields(obj):  # type: ignore[arg-type]
+        value = getattr(obj, f.name)
+        if isinstance(value, np.ndarray) and value.shape[:1] != (n,):
+            raise ValueError(f"{type(obj).__name__}.{f.name} has shape {value.shape}, expected {n} rows")
+
+
+def nan_rows(n: int, width: int) -> F64:
+    """An ``(n, width)`` float array of NaN (unknown values)."""
+    return np.full((n, width), np.nan)
+
+
+@dataclass
+class ImuArrays:
+    """``sensor_msgs/msg/Imu`` messages.
+
+    Attributes:
+        stamp_ns: (N,) measurement time, ns.
+        angular_velocity: (N, 3) body rates about x, y, z, rad/s, body frame.
+        linear_acceleration: (N, 3) specific force, m/s^2, body frame (about +9.81 on z when level).
+        orientation: (N, 4) quaternion x, y, z, w (meaningless where ``orientation_covariance[:, 0] == -1``).
+        *_covariance: (N, 9) row-major 3x3 covariances as in the message.
+        log_time_ns: (N,) time the bag recorded each message, ns.
+        frame_id: frame of the first message.
+    """
+
+    stamp_ns: I64
+    angular_velocity: F64
+    linear_acceleration: F64
+    orientation: F64 = field(default_factory=lambda: np.zeros((0, 4)))
+    orientation_covariance: F64 = field(default_factory=lambda: np.zeros((0, 9)))
+    angular_velocity_covariance: F64 = field(default_factory=lambda: np.zeros((0, 9)))
+    linear_acceleration_covariance: F64 = field(default_factory=lambda: np.zeros((0, 9)))
+    log_time_ns: I64 = field(default_factory=lambda: np.zeros(0, np.int64))
+    frame_id: str = "base_link"
+
+    def __post_init__(self) -> None:
+        n = len(self.stamp_ns)
+        if len(self.orientation) == 0 and n:
+            self.orientation = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+            self.orientation_covariance = np.zeros((n, 9))
+            self.orientation_covariance[:, 0] = -1.0
+        for name in ("orientation_covariance", "angular_velocity_covariance",
+                     "linear_acceleration_covariance"):
+            if len(getattr(self, name)) == 0 and n:
+                setattr(self, name, np.zeros((n, 9)))
+        if len(self.log_time_ns) == 0 and n:
+            self.log_time_ns = np.asarray(self.stamp_ns, np.int64).copy()
+        _check_rows(self, n)
+
+    def __len__(self) -> int:
+        return len(self.stamp_ns)
+
+
+# sensor_msgs/NavSatStatus and NavSatFix constants, copied from the message definitions.
+NAVSAT_STATUS_NO_FIX = -1
+NAVSAT_STATUS_FIX = 0
+NAVSAT_SERVICE_GPS = 1
+COVARIANCE_TYPE_UNKNOWN = 0
+COVARIANCE_TYPE_DIAGONAL_KNOWN = 2
+COVARIANCE_TYPE_KNOWN = 3
+
+
+@dataclass
+class NavSatFixArrays:
+    """``sensor_msgs/msg/NavSatFix`` messages.
+
+    Attributes:
+        stamp_ns: (N,) measurement time, ns.
+        latitude_deg, longitude_deg: (N,) WGS84, degrees.
+        altitude_m: (N,) height above the WGS84 ellipsoid, m.
+        status: (N,) ``status.status`` (< 0 means no fix).
+        service: (N,) ``status.service`` bit mask.
+        position_covariance: (N, 9) ENU position covariance, m^2, row-major.
+        position_covariance_type: (N,) one of the ``COVARIANCE_TYPE_*`` constants.
+    """
+
+    stamp_ns: I64
+    latitude_deg: F64
+    longitude_deg: F64
+    altitude_m: F64
+    status: npt.NDArray[np.int8] = field(default_factory=lambda: np.zeros(0, np.int8))
+    service: npt.NDArray[np.uint16] = field(default_factory=lambda: np.zeros(0, np.uint16))
+    position_covariance: F64 = field(default_factory=lambda: np.zeros((0, 9)))
+    position_covariance_type: npt.NDArray[np.uint8] = field(default_factory=lambda: np.zeros(0, np.uint8))
+    log_time_ns: I64 = field(default_factory=lambda: np.zeros(0, np.int64))
+    frame_id: str = "gps"
+
+    def __post_init__(self) -> None:
+        n = len(self.stamp_ns)
+        if n:
+            if len(self.status) == 0:
+                self.status = np.full(n, NAVSAT_STATUS_FIX, np.int8)
+            if len(self.service) == 0:
+                self.service = np.full(n, NAVSAT_SERVICE_GPS, np.uint16)
+            if len(self.position_covariance) == 0:
+                self.position_covariance = np.zeros((n, 9))
+            if len(self.position_covariance_type) == 0:
+                self.position_covariance_type = np.full(n, COVARIANCE_TYPE_UNKNOWN, np.uint8)
+            if len(self.log_time_ns) == 0:
+                self.log_time_ns = np.asarray(self.stamp_ns, np.int64).copy()
+        _check_rows(self, n)
+
+    def __len__(self) -> int:
+        return len(self.stamp_ns)
+
+
+@dataclass
+class TwistArrays:
+    """``geometry_msgs/msg/TwistWithCovarianceStamped`` messages (GPS velocity).
+
+    Attributes:
+        stamp_ns: (N,) measurement time, ns.
+        linear: (N, 3) velocity, m/s, ENU for ``/gps/vel``.
+        angular: (N, 3) rad/s.
+        covariance: (N, 36) row-major 6x6 covariance of (linear, angular).
+    """
+
+    stamp_ns: I64
+    linear: F64
+    angular: F64 = field(default_factory=lambda: np.zeros((0, 3)))
+    covariance: F64 = field(default_factory=lambda: np.zeros((0, 36)))
+    log_time_ns: I64 = field(default_factory=lambda: np.zeros(0, np.int64))
+    frame_id: str = "map"
+
+    def __post_init__(self) -> None:
+        n = len(self.stamp_ns)
+        if n:
+            if len(self.angular) == 0:
+                self.angular = np.zeros((n, 3))
+            if len(self.covariance) == 0:
+                self.covariance = np.zeros((n, 36))
+            if len(self.log_time_ns) == 0:
+                self.log_time_ns = np.asarray(self.stamp_ns, np.int64).copy()
+        _check_rows(self, n)
+
+    def __len__(self) -> int:
+        return len(self.stamp_ns)
+
+
+@dataclass
+class TravelArrays:
+    """``sensor_msgs/msg/JointState`` messages of ``/suspension/travel``, reordered by name.
+
+    Attributes:
+        stamp_ns: (N,) measurement time, ns.
+        position_m: (N, 4) damper (potentiometer) displacement, m, positive in bump, columns in the
+            fixed corner order front_left, front_right, rear_left, rear_right (NaN where a message
+            lacked that corner).
+        velocity_mps: (N, 4) damper velocity, m/s, NaN where the message carried none.
+    """
+
+    stamp_ns: I64
+    position_m: F64
+    velocity_mps: F64 = field(default_factory=lambda: np.zeros((0, 4)))
+    log_time_ns: I64 = field(default_factory=lambda: np.zeros(0, np.int64))
+    frame_id: str = "base_link"
+    names: tuple[str, ...] = CORNERS
+
+    def __post_init__(self) -> None:
+        n = len(self.stamp_ns)
+        if n:
+            if len(self.velocity_mps) == 0:
+                self.velocity_mps = nan_rows(n, 4)
+            if len(self.log_time_ns) == 0:
+                self.log_time_ns = np.asarray(self.stamp_ns, np.int64).copy()
+        _check_rows(self, n)
+
+    def __len__(self) -> int:
+        return len(self.stamp_ns)
+
+
+@dataclass
+class SessionArrays:
+    """Every contract input topic of one bag (``None`` where the topic is absent)."""
+
+    imu: ImuArrays
+    fix: NavSatFixArrays
+    vel: TwistArrays | None = None
+    travel: TravelArrays | None = None
+    warnings: list[str] = field(default_factory=list)
+    """Problems met while reading (for example a truncated file), for the report."""
