@@ -1,0 +1,243 @@
+"""Rigid-body chain of the study, vectorised over a whole session.
+
+Frames: body frame ``base_link`` (ISO 8855 / REP-103: x forward, y left, z up, origin at the CoG), world
+frame ENU. ``R`` is always the body-to-world rotation (``v_world = R @ v_body``). Every function takes
+whole arrays (N samples) and loops over nothing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+from scipy.signal import butter, savgol_filter, sosfilt, sosfilt_zi, sosfiltfilt
+
+from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
+from suspension_analysis.chassis.model_errors import ChassisModelError
+
+
+def rotate_inertia(rotation: npt.ArrayLike, inertia_body: npt.ArrayLike) -> F64:
+    """Inertia tensor rotated with the chassis, ``I_world = R I_body R^T``.
+
+    Args:
+        rotation: (N, 3, 3) body-to-world rotation matrices.
+        inertia_body: (3, 3) inertia tensor at the CoG in the body frame, kg m^2.
+
+    Returns:
+        (N, 3, 3) inertia tensor at the CoG in world axes, kg m^2.
+    """
+    r = as_array("rotation", rotation, (None, 3, 3))
+    i_b = as_array("inertia_body", inertia_body, (3, 3))
+    return np.einsum("nij,jk,nlk->nil", r, i_b, r)
+
+
+def _uniform_dt(t_s: F64, what: str) -> float:
+    """Median sample interval; raise when the sampling is too irregular for a fixed-window filter."""
+    check_time(t_s)
+    if t_s.size < 2:
+        raise ChassisModelError(f"{what} needs at least two samples")
+    dt = np.diff(t_s)
+    med = float(np.median(dt))
+    # Savitzky-Golay and Butterworth assume a fixed step; 20 % jitter keeps the derivative within a
+    # few per cent, beyond that the caller must resample first.
+    if np.max(np.abs(dt - med)) > 0.2 * med:
+        raise ChassisModelError(f"{what}: sampling interval varies by more than 20 % (median {med:g} s)")
+    return med
+
+
+def angular_acceleration(
+    t_s: npt.ArrayLike,
+    omega: npt.ArrayLike,
+    method: str = "savgol",
+    window_s: float = 0.05,
+    polyorder: int = 2,
+    cutoff_hz: float = 15.0,
+) -> F64:
+    """Angular acceleration from the gyro by zero-phase filtered differentiation (offline path).
+
+    ``savgol`` fits a local polynomial of ``polyorder`` over ``window_s`` and returns its slope
+    (scipy.signal.savgol_filter, deriv=1): a differentiator and low-pass in one, no phase lag.
+    ``butter`` low-passes with a 4th-order Butterworth run forwards and backwards (sosfiltfilt, zero
+    phase) and then takes the central difference (np.gradient).
+
+    Args:
+        t_s: (N,) sample times, s, strictly increasing and nearly uniform.
+        omega: (N, 3) body rates, rad/s.
+        method: ``"savgol"`` or ``"butter"``.
+        window_s: Savitzky-Golay window, s (rounded to an odd number of samples).
+        polyorder: Savitzky-Golay polynomial order.
+        cutoff_hz: Butterworth cut-off, Hz.
+
+    Returns:
+        (N, 3) angular acceleration, rad/s^2, same frame as ``omega``.
+    """
+    t = as_array("t_s", t_s, (None,))
+    w = as_array("omega", omega, (None, 3))
+    same_length(t_s=t, omega=w)
+    dt = _uniform_dt(t, "angular_acceleration")
+    if not np.all(np.isfinite(w)):
+        raise ChassisModelError("omega has non-finite values")
+    n = t.size
+    if method == "savgol":
+        win = max(round(window_s / dt) | 1, (polyorder + 2) | 1)
+        if win > n:
+            win = n if n % 2 else n - 1
+        if win <= polyorder:
+            return np.gradient(w, t, axis=0)
+        return np.asarray(savgol_filter(w, win, polyorder, deriv=1, delta=dt, axis=0, mode="interp"))
+    if method == "butter":
+        fs = 1.0 / dt
+        if not 0.0 < cutoff_hz < 0.5 * fs:
+            raise ChassisModelError(f"cutoff_hz {cutoff_hz} must lie in (0, {0.5 * fs})")
+        sos = butter(4, cutoff_hz, fs=fs, output="sos")
+        if n <= 27:  # sosfiltfilt's default padding needs 3 * (2 * sections + 1) samples
+            return np.gradient(w, t, axis=0)
+        smooth = sosfiltfilt(sos, w, axis=0)
+        return np.gradient(smooth, t, axis=0)
+    raise ChassisModelError(f"unknown method {method!r}; use 'savgol' or 'butter'")
+
+
+class CausalDifferentiator:
+    """Causal filtered derivative for the live node: 2nd-order Butterworth low-pass, then backward difference.
+
+    The filter state is kept between calls so that a stream fed in chunks (one sample at a time in a
+    node) gives the same result as the whole array at once. The lag is that of the Butterworth
+    (about ``0.2 / cutoff_hz`` s), the price of causality.
+    """
+
+    def __init__(self, fs_hz: float, cutoff_hz: float = 15.0, width: int = 3) -> None:
+        if not 0.0 < cutoff_hz < 0.5 * fs_hz:
+            raise ChassisModelError(f"cutoff_hz {cutoff_hz} must lie in (0, {0.5 * fs_hz})")
+        self._sos = butter(2, cutoff_hz, fs=fs_hz, output="sos")
+        self._zi_unit = sosfilt_zi(self._sos)  # (sections, 2) for a unit step
+        self._zi: F64 | None = None
+        self._last_y: F64 | None = None
+        self._last_t: float | None = None
+        self._width = width
+
+    def reset(self) -> None:
+        """Forget the state (e.g. after a gap in the data)."""
+        self._zi = None
+        self._last_y = None
+        self._last_t = None
+
+    def update(self, t_s: npt.ArrayLike, x: npt.ArrayLike) -> F64:
+        """Feed (M,) times and (M, width) values; return the (M, width) filtered derivative."""
+        t = np.atleast_1d(np.asarray(t_s, np.float64))
+        v = np.asarray(x, np.float64).reshape(t.size, self._width)
+        if self._zi is None:
+            # Start the filter at rest on the first value so that there is no start-up transient.
+            self._zi = self._zi_unit[:, :, None] * v[0][None, None, :]
+        y, self._zi = sosfilt(self._sos, v, axis=0, zi=self._zi)
+        prev_y = y[:1] if self._last_y is None else self._last_y[None, :]
+        prev_t = t[:1] - 1.0 if self._last_t is None else np.array([self._last_t])
+        ys = np.concatenate([prev_y, y], axis=0)
+        ts = np.concatenate([prev_t, t])
+        dts = np.diff(ts)
+        if np.any(dts <= 0):
+            raise ChassisModelError("CausalDifferentiator: time must increase")
+        out = np.diff(ys, axis=0) / dts[:, None]
+        self._last_y = y[-1].copy()
+        self._last_t = float(t[-1])
+        return np.asarray(out)
+
+
+def newton_euler(
+    mass_kg: float,
+    accel: npt.ArrayLike,
+    inertia: npt.ArrayLike,
+    omega: npt.ArrayLike,
+    alpha: npt.ArrayLike,
+) -> tuple[F64, F64]:
+    """Newton-Euler resultant force and moment about the CoG.
+
+    ``F = m a`` and ``M = I alpha + omega x (I omega)`` (Euler's equation); all vectors and ``I``
+    must be in the same axes: body axes with the constant body tensor, or world axes with the
+    rotated tensor of :func:`rotate_inertia`.
+
+    Args:
+        mass_kg: mass, kg.
+        accel: (N, 3) acceleration of the CoG, m/s^2 (use the specific force for the resultant of the
+            non-gravitational forces: tyres and aero).
+        inertia: (3, 3) or (N, 3, 3) inertia tensor at the CoG, kg m^2.
+        omega: (N, 3) angular velocity, rad/s.
+        alpha: (N, 3) angular acceleration, rad/s^2.
+
+    Returns:
+        (F, M): (N, 3) force, N, and (N, 3) moment about the CoG, N m.
+    """
+    a = as_array("accel", accel, (None, 3))
+    w = as_array("omega", omega, (None, 3))
+    al = as_array("alpha", alpha, (None, 3))
+    same_length(accel=a, omega=w, alpha=al)
+    i_arr = np.asarray(inertia, np.float64)
+    if i_arr.shape == (3, 3):
+        i_w = np.einsum("ij,nj->ni", i_arr, w)
+        i_al = np.einsum("ij,nj->ni", i_arr, al)
+    elif i_arr.shape == (a.shape[0], 3, 3):
+        i_w = np.einsum("nij,nj->ni", i_arr, w)
+        i_al = np.einsum("nij,nj->ni", i_arr, al)
+    else:
+        raise ChassisModelError(f"inertia has shape {i_arr.shape}, expected (3, 3) or ({a.shape[0]}, 3, 3)")
+    force = float(mass_kg) * a
+    moment = i_al + np.cross(w, i_w)
+    return force, moment
+
+
+def parallel_axis(inertia_cog: npt.ArrayLike, mass_kg: float, offsets: npt.ArrayLike) -> F64:
+    """Inertia tensors about points offset from the CoG (Huygens-Steiner).
+
+    ``I_P = I_G + m (|r|^2 E - r r^T)`` for each offset ``r`` from the CoG to the point.
+
+    Args:
+        inertia_cog: (3, 3) tensor at the CoG, kg m^2.
+        mass_kg: mass, kg.
+        offsets: (K, 3) CoG-to-point vectors (e.g. the four corners), m, same axes as the tensor.
+
+    Returns:
+        (K, 3, 3) tensors about the points, kg m^2.
+    """
+    i_g = as_array("inertia_cog", inertia_cog, (3, 3))
+    r = as_array("offsets", offsets, (None, 3))
+    rr = np.einsum("ki,kj->kij", r, r)
+    r2 = np.einsum("ki,ki->k", r, r)
+    return i_g[None] + float(mass_kg) * (r2[:, None, None] * np.eye(3)[None] - rr)
+
+
+def point_acceleration(accel: npt.ArrayLike, omega: npt.ArrayLike, alpha: npt.ArrayLike,
+                       offsets: npt.ArrayLike) -> F64:
+    """Acceleration of body-fixed points: ``a_P = a_G + alpha x r + omega x (omega x r)``.
+
+    Args:
+        accel: (N, 3) acceleration (or specific force) of the CoG, m/s^2.
+        omega, alpha: (N, 3) angular velocity and acceleration, same axes.
+        offsets: (K, 3) CoG-to-point vectors, m, same axes.
+
+    Returns:
+        (N, K, 3) acceleration of each point, m/s^2.
+    """
+    a = as_array("accel", accel, (None, 3))
+    w = as_array("omega", omega, (None, 3))
+    al = as_array("alpha", alpha, (None, 3))
+    r = as_array("offsets", offsets, (None, 3))
+    same_length(accel=a, omega=w, alpha=al)
+    w_b = np.broadcast_to(w[:, None, :], (w.shape[0], r.shape[0], 3))
+    al_b = np.broadcast_to(al[:, None, :], w_b.shape)
+    r_b = np.broadcast_to(r[None], w_b.shape)
+    return np.asarray(a[:, None, :] + np.cross(al_b, r_b) + np.cross(w_b, np.cross(w_b, r_b)))
+
+
+def point_velocity(velocity: npt.ArrayLike, omega: npt.ArrayLike, offsets: npt.ArrayLike) -> F64:
+    """Velocity of body-fixed points: ``v_P = v_G + omega x r``.
+
+    Args:
+        velocity: (N, 3) CoG velocity, m/s; omega: (N, 3) rad/s; offsets: (K, 3) m; all in the same axes.
+
+    Returns:
+        (N, K, 3) m/s.
+    """
+    v = as_array("velocity", velocity, (None, 3))
+    w = as_array("omega", omega, (None, 3))
+    r = as_array("offsets", offsets, (None, 3))
+    same_length(velocity=v, omega=w)
+    w_b = np.broadcast_to(w[:, None, :], (w.shape[0], r.shape[0], 3))
+    return np.asarray(v[:, None, :] + np.cross(w_b, np.broadcast_to(r[None], w_b.shape)))
