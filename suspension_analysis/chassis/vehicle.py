@@ -1,0 +1,744 @@
+"""Vehicle file: schema, validation and loader.
+
+The vehicle file is YAML (read with ``yaml.safe_load``) and is the one description of the car that
+both the simulator and the estimators use. Every key and its unit is documented in the bundled
+``config/vehicle_lmp1.yaml``; the schema in short (SI units, body frame ISO 8855: x forward,
+y left, z up, origin at the CoG; corner order front_left, front_right, rear_left, rear_right)::
+
+    schema_version: 1
+    name: str
+    mass: {total_kg, front_axle_kg, rear_axle_kg, sprung_front_kg, sprung_rear_kg,
+           unsprung_front_kg, unsprung_rear_kg, inertia_kgm2: 3x3}
+    geometry: {corners_m: {corner: [x, y, z]}, ride_height_points_m: {corner: [x, y, z]},
+               imu_lever_arm_m: [x, y, z], gps_lever_arm_m: [x, y, z]}
+    suspension: {wheel_rate_n_per_m, motion_ratio, damping_n_s_per_m, static_camber_rad,
+                 static_toe_rad: per corner; roll_stiffness_n_m_per_rad: per axle}
+    tyres: {vertical_stiffness_n_per_m, pressure_pa: per corner; loaded_radius_m, tir_file: per axle}
+    aero: {cza_front_m2 + cza_rear_m2 | cza_m2 + balance_front, cda_m2, air_density_kg_per_m3,
+           ride_height_map (optional)}
+    drivetrain: {driven_axle: front|rear|all, drive_front_fraction (for all), brake_balance_front,
+                 max_power_w}
+    sensors: {gps_latency_s}
+
+"Per corner" values are given either as a mapping of the four corner names or as a mapping
+``{front: v, rear: v}`` applied to both sides of an axle. "Per axle" values are ``{front, rear}``.
+
+Every problem raises :class:`~suspension_analysis.chassis.errors.VehicleFileError` naming the
+file, the dotted key and what is wrong.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import yaml
+from scipy.interpolate import RegularGridInterpolator
+
+from suspension_analysis import CORNERS
+from suspension_analysis.chassis.errors import VehicleFileError
+from suspension_analysis.config_paths import config_dir
+
+F64 = npt.NDArray[np.float64]
+
+DEFAULT_VEHICLE_FILE = "vehicle_lmp1.yaml"
+"""File name of the bundled vehicle in :func:`suspension_analysis.config_paths.config_dir`."""
+
+SCHEMA_VERSION = 1
+AXLES: tuple[str, str] = ("front", "rear")
+DRIVEN_AXLES: tuple[str, ...] = ("front", "rear", "all")
+STANDARD_GRAVITY = 9.80665
+"""m/s^2, used for static loads unless a caller passes its own ``g``."""
+
+# Relative tolerance for the mass bookkeeping (axle sum vs total, sprung + unsprung vs axle). The
+# study's own table is consistent to 0.01 kg; 0.5 % still catches a typo without rejecting rounding.
+_MASS_RTOL = 5e-3
+
+
+# --------------------------------------------------------------------------------------------------
+# dataclasses
+
+
+@dataclass(frozen=True)
+class Mass:
+    """Masses and inertia.
+
+    Attributes:
+        total_kg: whole car incl. driver and fuel as run, kg.
+        axle_kg: (2,) front, rear axle mass (sprung + unsprung), kg.
+        sprung_kg: (2,) front, rear sprung mass, kg.
+        unsprung_kg: (2,) front, rear unsprung mass (both corners of the axle), kg.
+        inertia_kgm2: (3, 3) whole-car inertia tensor at the CoG, body axes, kg*m^2.
+    """
+
+    total_kg: float
+    axle_kg: F64
+    sprung_kg: F64
+    unsprung_kg: F64
+    inertia_kgm2: F64
+
+    @property
+    def sprung_total_kg(self) -> float:
+        """Total sprung mass, kg."""
+        return float(self.sprung_kg.sum())
+
+    @property
+    def front_fraction(self) -> float:
+        """Front axle mass / total mass (the table's weight distribution)."""
+        return float(self.axle_kg[0] / self.axle_kg.sum())
+
+    def sprung_corner_kg(self) -> F64:
+        """(4,) sprung mass per corner (half the axle's), kg."""
+        return np.repeat(self.sprung_kg / 2.0, 2)
+
+    def unsprung_corner_kg(self) -> F64:
+        """(4,) unsprung mass per corner (half the axle's), kg."""
+        return np.repeat(self.unsprung_kg / 2.0, 2)
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Body-frame geometry (x forward, y left, z up, origin at the CoG), metres.
+
+    Attributes:
+        corners_m: (4, 3) CoG to the tyre contact-patch centre at static ride height.
+        ride_height_points_m: (4, 3) CoG to the four ride-height measuring points on the floor.
+        imu_lever_arm_m: (3,) CoG to the IMU.
+        gps_lever_arm_m: (3,) CoG to the GPS antenna phase centre.
+    """
+
+    corners_m: F64
+    ride_height_points_m: F64
+    imu_lever_arm_m: F64
+    gps_lever_arm_m: F64
+
+    @property
+    def wheelbase_m(self) -> float:
+        """Mean front x minus mean rear x, m."""
+        return float(self.corners_m[:2, 0].mean() - self.corners_m[2:, 0].mean())
+
+    @property
+    def a_m(self) -> float:
+        """CoG to front axle (mean of the front corners' x), m."""
+        return float(self.corners_m[:2, 0].mean())
+
+    @property
+    def b_m(self) -> float:
+        """CoG to rear axle (minus the mean of the rear corners' x), m, positive."""
+        return float(-self.corners_m[2:, 0].mean())
+
+    @property
+    def track_m(self) -> F64:
+        """(2,) front, rear track (left y minus right y), m."""
+        c = self.corners_m
+        return np.array([c[0, 1] - c[1, 1], c[2, 1] - c[3, 1]])
+
+    @property
+    def cog_height_m(self) -> float:
+        """CoG height above the contact-patch plane at static, m (mean of -z of the four corners)."""
+        return float(-self.corners_m[:, 2].mean())
+
+    @property
+    def static_pitch_rad(self) -> float:
+        """Static pitch of the body axes relative to the road (rake), rad, ISO sign (nose down > 0).
+
+        The contact patches lie on the road plane; their body-frame z differs front to rear when
+        the body x axis is not parallel to the road: front z higher than rear means nose down.
+        """
+        dz = self.corners_m[:2, 2].mean() - self.corners_m[2:, 2].mean()
+        return float(math.atan2(dz, self.wheelbase_m))
+
+
+@dataclass(frozen=True)
+class Suspension:
+    """Springs, dampers, anti-roll bars and alignment.
+
+    Attributes:
+        wheel_rate_n_per_m: (4,) spring rate referred to the wheel (vertical wheel force per wheel
+            travel), N/m, excluding anti-roll bars and tyres.
+        motion_ratio: (4,) wheel travel / damper travel (dimensionless): damper travel = wheel
+            travel / motion_ratio.
+        damping_n_s_per_m: (4,) linear damping referred to the wheel, N*s/m (a damper with
+            coefficient c_d at the damper gives c_d / motion_ratio^2 at the wheel).
+        roll_stiffness_n_m_per_rad: (2,) front, rear suspension roll stiffness (springs + anti-roll
+            bar, tyres excluded), N*m/rad.
+        static_camber_rad: (4,) static camber, rad, negative = top of the wheel leaning inboard.
+        static_toe_rad: (4,) static toe, rad, positive = toe-in.
+    """
+
+    wheel_rate_n_per_m: F64
+    motion_ratio: F64
+    damping_n_s_per_m: F64
+    roll_stiffness_n_m_per_rad: F64
+    static_camber_rad: F64
+    static_toe_rad: F64
+
+
+@dataclass(frozen=True)
+class Tyres:
+    """Tyres.
+
+    Attributes:
+        vertical_stiffness_n_per_m: (4,) radial stiffness, N/m.
+        pressure_pa: (4,) running inflation pressure, Pa (gauge).
+        loaded_radius_m: (2,) front, rear loaded radius (wheel-centre height), m.
+        tir_files: (front, rear) absolute paths of the MF 6.1 ``.tir`` files (resolved relative to
+            the vehicle file's folder; existence is checked only when ``load_vehicle(...,
+            require_tir=True)``).
+    """
+
+    vertical_stiffness_n_per_m: F64
+    pressure_pa: F64
+    loaded_radius_m: F64
+    tir_files: tuple[Path, Path]
+
+    def tir_file(self, corner: int) -> Path:
+        """The ``.tir`` path of corner index 0..3 (fixed corner order)."""
+        return self.tir_files[0 if corner < 2 else 1]
+
+
+@dataclass(frozen=True)
+class AeroMap:
+    """Optional ride-height aero map: CzA front/rear over a grid of front/rear ride-height changes.
+
+    Attributes:
+        front_ride_height_m: (Nf,) increasing; change from static of the mean front ride height, m.
+        rear_ride_height_m: (Nr,) increasing; change from static of the mean rear ride height, m.
+        cza_front_m2, cza_rear_m2: (Nf, Nr) CzA of each axle at those ride heights, m^2.
+    """
+
+    front_ride_height_m: F64
+    rear_ride_height_m: F64
+    cza_front_m2: F64
+    cza_rear_m2: F64
+
+    def cza(self, rh_front_m: npt.ArrayLike, rh_rear_m: npt.ArrayLike) -> F64:
+        """(N, 2) front, rear CzA at ride-height changes (N,), m^2, linear, clamped to the grid."""
+        f = np.clip(np.asarray(rh_front_m, float), self.front_ride_height_m[0], self.front_ride_height_m[-1])
+        r = np.clip(np.asarray(rh_rear_m, float), self.rear_ride_height_m[0], self.rear_ride_height_m[-1])
+        pts = np.column_stack(np.broadcast_arrays(f.ravel(), r.ravel()))
+        grid = (self.front_ride_height_m, self.rear_ride_height_m)
+        out = [RegularGridInterpolator(grid, z)(pts) for z in (self.cza_front_m2, self.cza_rear_m2)]
+        return np.column_stack(out)
+
+
+@dataclass(frozen=True)
+class Aero:
+    """Aerodynamics (downforce positive, i.e. pressing the car on the road).
+
+    Attributes:
+        cza_m2: (2,) front, rear downforce coefficient x area at static ride height, m^2.
+        cda_m2: drag coefficient x area, m^2 (drag assumed to act at the CoG height).
+        air_density_kg_per_m3: kg/m^3.
+        ride_height_map: optional :class:`AeroMap` replacing ``cza_m2`` when ride heights are known.
+    """
+
+    cza_m2: F64
+    cda_m2: float
+    air_density_kg_per_m3: float
+    ride_height_map: AeroMap | None = None
+
+    @property
+    def balance_front(self) -> float:
+        """Front share of the downforce at static ride height."""
+        return float(self.cza_m2[0] / self.cza_m2.sum())
+
+    def downforce_n(self, speed_mps: npt.ArrayLike, rh_front_m: npt.ArrayLike | None = None,
+                    rh_rear_m: npt.ArrayLike | None = None) -> F64:
+        """(N, 2) front, rear axle downforce, N: 0.5 * rho * CzA * v^2 (v = airspeed, no wind).
+
+        With both ride-height changes (N,) given and a map present, CzA comes from the map.
+        """
+        v = np.atleast_1d(np.asarray(speed_mps, float))
+        q = 0.5 * self.air_density_kg_per_m3 * v**2
+        if self.ride_height_map is not None and rh_front_m is not None and rh_rear_m is not None:
+            cza = self.ride_height_map.cza(rh_front_m, rh_rear_m)
+        else:
+            cza = np.broadcast_to(self.cza_m2, (v.size, 2))
+        return q.reshape(-1, 1) * cza
+
+    def drag_n(self, speed_mps: npt.ArrayLike) -> F64:
+        """(N,) drag force, N: 0.5 * rho * CdA * v^2."""
+        v = np.atleast_1d(np.asarray(speed_mps, float))
+        return 0.5 * self.air_density_kg_per_m3 * self.cda_m2 * v**2
+
+
+@dataclass(frozen=True)
+class Drivetrain:
+    """Drive and brakes.
+
+    Attributes:
+        driven_axle: ``"front"``, ``"rear"`` or ``"all"``.
+        drive_front_fraction: front share of the drive force (0 for rear, 1 for front drive).
+        brake_balance_front: front share of the brake force (0..1).
+        max_power_w: peak power at the wheels, W (used by the lap simulator).
+    """
+
+    driven_axle: str
+    drive_front_fraction: float
+    brake_balance_front: float
+    max_power_w: float
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """Sensor facts the estimators need.
+
+    Attributes:
+        gps_latency_s: fix stamp minus true measurement time, s (0 when the logger uses the
+            receiver's epoch time).
+    """
+
+    gps_latency_s: float
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """One car, as read from a vehicle file. All arrays in the fixed corner order or (front, rear)."""
+
+    name: str
+    mass: Mass
+    geometry: Geometry
+    suspension: Suspension
+    tyres: Tyres
+    aero: Aero
+    drivetrain: Drivetrain
+    sensors: Sensors
+    source: Path | None = None
+
+    # ---------------------------------------------------------------- derived figures
+
+    def static_corner_loads_n(self, g: float = STANDARD_GRAVITY) -> F64:
+        """(4,) static vertical tyre loads on level ground, N.
+
+        Axle loads from the moment balance about the CoG (F_f * a = F_r * b, F_f + F_r = m g), i.e.
+        from the corner geometry, not from the table's axle masses: a load set that does not
+        balance the CoG would not be static. Left/right split by the lateral moment balance
+        (y_l * F_l + y_r * F_r = 0) so an off-centre CoG is handled.
+        """
+        c = self.geometry.corners_m
+        a, b = self.geometry.a_m, self.geometry.b_m
+        w = self.mass.total_kg * g
+        axle = np.array([w * b / (a + b), w * a / (a + b)])
+        out = np.empty(4)
+        for i, (left, right) in enumerate(((0, 1), (2, 3))):
+            yl, yr = c[left, 1], c[right, 1]
+            out[left] = axle[i] * (-yr) / (yl - yr)
+            out[right] = axle[i] * yl / (yl - yr)
+        return out
+
+    def ride_rate_n_per_m(self) -> F64:
+        """(4,) wheel rate and tyre in series, N/m: 1 / (1/k_wheel + 1/k_tyre)."""
+        kw = self.suspension.wheel_rate_n_per_m
+        kt = self.tyres.vertical_stiffness_n_per_m
+        return kw * kt / (kw + kt)
+
+    def ride_frequency_hz(self) -> F64:
+        """(4,) sprung-mass natural frequency per corner, Hz: sqrt(k_ride / m_sprung_corner) / 2 pi."""
+        return np.sqrt(self.ride_rate_n_per_m() / self.mass.sprung_corner_kg()) / (2.0 * np.pi)
+
+    def tyre_roll_stiffness_n_m_per_rad(self) -> F64:
+        """(2,) front, rear roll stiffness of the tyres alone, N*m/rad: k_tyre * t^2 / 2."""
+        kt = self.tyres.vertical_stiffness_n_per_m
+        t = self.geometry.track_m
+        return np.array([kt[:2].mean(), kt[2:].mean()]) * t**2 / 2.0
+
+    def effective_roll_stiffness_n_m_per_rad(self) -> F64:
+        """(2,) front, rear roll stiffness of suspension and tyres in series, N*m/rad."""
+        ks = self.suspension.roll_stiffness_n_m_per_rad
+        kt = self.tyre_roll_stiffness_n_m_per_rad()
+        return ks * kt / (ks + kt)
+
+    def roll_stiffness_share_front(self, include_tyres: bool = True) -> float:
+        """Front share of the elastic lateral load transfer.
+
+        With ``include_tyres`` each axle's suspension roll stiffness is put in series with its
+        tyres' (what a rigid body on springs and tyres does in steady state, and what the
+        simulator's truth obeys); without, the suspension figures alone are used.
+        """
+        k = self.effective_roll_stiffness_n_m_per_rad() if include_tyres \
+            else self.suspension.roll_stiffness_n_m_per_rad
+        return float(k[0] / k.sum())
+
+    def anti_roll_bar_rate_n_per_m(self) -> F64:
+        """(2,) front, rear anti-roll-bar rate referred to the wheels, N/m of left-minus-right travel.
+
+        Roll stiffness = k_wheel * t^2 / 2 (springs) + k_bar * t^2 (bar), so
+        k_bar = (K_roll - k_wheel * t^2 / 2) / t^2.
+        """
+        kw = self.suspension.wheel_rate_n_per_m
+        kw_axle = np.array([kw[:2].mean(), kw[2:].mean()])
+        t = self.geometry.track_m
+        return (self.suspension.roll_stiffness_n_m_per_rad - kw_axle * t**2 / 2.0) / t**2
+
+
+# --------------------------------------------------------------------------------------------------
+# validation helpers
+
+
+class _Reader:
+    """Typed access to the parsed YAML with errors that name the file and the dotted key."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, key: str, problem: str) -> VehicleFileError:
+        return VehicleFileError(f"{self.source}: {key}: {problem}")
+
+    def section(self, data: Mapping[str, Any], key: str, prefix: str = "") -> Mapping[str, Any]:
+        full = prefix + key
+        if key not in data:
+            raise self.fail(full, "missing section")
+        value = data[key]
+        if not isinstance(value, Mapping):
+            raise self.fail(full, f"must be a mapping, got {type(value).__name__}")
+        return value
+
+    def number(self, data: Mapping[str, Any], key: str, prefix: str, *, lo: float | None = None,
+               hi: float | None = None, lo_open: bool = False, default: float | None = None) -> float:
+        full = prefix + key
+        if key not in data:
+            if default is not None:
+                return default
+            raise self.fail(full, "missing key")
+        return self.check_number(data[key], full, lo=lo, hi=hi, lo_open=lo_open)
+
+    def check_number(self, value: Any, full: str, *, lo: float | None = None, hi: float | None = None,
+                     lo_open: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(full, f"must be a number, got {type(value).__name__} {value!r}")
+        x = float(value)
+        if not math.isfinite(x):
+            raise self.fail(full, f"must be finite, got {x}")
+        if lo is not None and (x <= lo if lo_open else x < lo):
+            raise self.fail(full, f"must be {'>' if lo_open else '>='} {lo}, got {x}")
+        if hi is not None and x > hi:
+            raise self.fail(full, f"must be <= {hi}, got {x}")
+        return x
+
+    def vector(self, value: Any, full: str, n: int) -> F64:
+        if not isinstance(value, (list, tuple)) or len(value) != n:
+            raise self.fail(full, f"must be a list of {n} numbers, got {value!r}")
+        return np.array([self.check_number(v, f"{full}[{i}]") for i, v in enumerate(value)])
+
+    def vec_key(self, data: Mapping[str, Any], key: str, prefix: str, n: int = 3,
+                default: F64 | None = None) -> F64:
+        if key not in data:
+            if default is not None:
+                return default
+            raise self.fail(prefix + key, "missing key")
+        return self.vector(data[key], prefix + key, n)
+
+    def per_corner_vectors(self, data: Mapping[str, Any], key: str, prefix: str) -> F64:
+        m = self.section(data, key, prefix)
+        full = prefix + key
+        self._no_extra(m, CORNERS, full)
+        out = np.empty((4, 3))
+        for i, c in enumerate(CORNERS):
+            if c not in m:
+                raise self.fail(f"{full}.{c}", "missing key")
+            out[i] = self.vector(m[c], f"{full}.{c}", 3)
+        return out
+
+    def per_corner(self, data: Mapping[str, Any], key: str, prefix: str, *, lo: float | None = None,
+                   hi: float | None = None, lo_open: bool = False) -> F64:
+        """A scalar per corner: mapping of the four corner names, or ``{front, rear}``."""
+        m = self.section(data, key, prefix)
+        full = prefix + key
+        if any(k in AXLES for k in m):
+            self._no_extra(m, AXLES, full)
+            self._require(m, AXLES, full)
+            f = self.check_number(m["front"], f"{full}.front", lo=lo, hi=hi, lo_open=lo_open)
+            r = self.check_number(m["rear"], f"{full}.rear", lo=lo, hi=hi, lo_open=lo_open)
+            return np.array([f, f, r, r])
+        self._no_extra(m, CORNERS, full, also="(or front, rear)")
+        self._require(m, CORNERS, full)
+        return np.array([self.check_number(m[c], f"{full}.{c}", lo=lo, hi=hi, lo_open=lo_open)
+                         for c in CORNERS])
+
+    def per_axle(self, data: Mapping[str, Any], key: str, prefix: str, *, lo: float | None = None,
+                 hi: float | None = None, lo_open: bool = False) -> F64:
+        m = self.section(data, key, prefix)
+        full = prefix + key
+        self._no_extra(m, AXLES, full)
+        self._require(m, AXLES, full)
+        return np.array([self.check_number(m[a], f"{full}.{a}", lo=lo, hi=hi, lo_open=lo_open)
+                         for a in AXLES])
+
+    def string(self, data: Mapping[str, Any], key: str, prefix: str, choices: tuple[str, ...] | None = None,
+               default: str | None = None) -> str:
+        full = prefix + key
+        if key not in data:
+            if default is not None:
+                return default
+            raise self.fail(full, "missing key")
+        v = data[key]
+        if not isinstance(v, str) or not v:
+            raise self.fail(full, f"must be a non-empty string, got {v!r}")
+        if choices is not None and v not in choices:
+            raise self.fail(full, f"must be one of {', '.join(choices)}, got {v!r}")
+        return v
+
+    def _require(self, m: Mapping[str, Any], keys: tuple[str, ...], full: str) -> None:
+        for k in keys:
+            if k not in m:
+                raise self.fail(f"{full}.{k}", "missing key")
+
+    def _no_extra(self, m: Mapping[str, Any], keys: tuple[str, ...], full: str, also: str = "") -> None:
+        extra = [str(k) for k in m if k not in keys]
+        if extra:
+            raise self.fail(full, f"unknown key(s) {', '.join(extra)}; expected {', '.join(keys)} {also}".rstrip())
+
+    def known(self, m: Mapping[str, Any], keys: tuple[str, ...], full: str) -> None:
+        """Reject misspelt keys in a section (a typo must not silently fall back to a default)."""
+        self._no_extra(m, keys, full)
+
+
+# --------------------------------------------------------------------------------------------------
+# parsing per section
+
+
+def _parse_mass(r: _Reader, root: Mapping[str, Any]) -> Mass:
+    p = "mass."
+    m = r.section(root, "mass")
+    r.known(m, ("total_kg", "front_axle_kg", "rear_axle_kg", "sprung_front_kg", "sprung_rear_kg",
+                "unsprung_front_kg", "unsprung_rear_kg", "inertia_kgm2"), "mass")
+    total = r.number(m, "total_kg", p, lo=0.0, lo_open=True)
+    axle = np.array([r.number(m, k, p, lo=0.0, lo_open=True) for k in ("front_axle_kg", "rear_axle_kg")])
+    sprung = np.array([r.number(m, k, p, lo=0.0, lo_open=True) for k in ("sprung_front_kg", "sprung_rear_kg")])
+    unsprung = np.array([r.number(m, k, p, lo=0.0, lo_open=True)
+                         for k in ("unsprung_front_kg", "unsprung_rear_kg")])
+    if abs(axle.sum() - total) > _MASS_RTOL * total:
+        raise r.fail("mass.front_axle_kg", f"front + rear axle mass {axle.sum():.2f} kg differs from "
+                     f"total_kg {total:.2f} kg by more than {_MASS_RTOL:.1%}")
+    for i, ax in enumerate(AXLES):
+        if abs(sprung[i] + unsprung[i] - axle[i]) > _MASS_RTOL * axle[i]:
+            raise r.fail(f"mass.sprung_{ax}_kg", f"sprung + unsprung {sprung[i] + unsprung[i]:.2f} kg "
+                         f"differs from {ax}_axle_kg {axle[i]:.2f} kg by more than {_MASS_RTOL:.1%}")
+    if "inertia_kgm2" not in m:
+        raise r.fail("mass.inertia_kgm2", "missing key")
+    raw = m["inertia_kgm2"]
+    if not isinstance(raw, (list, tuple)) or len(raw) != 3:
+        raise r.fail("mass.inertia_kgm2", f"must be a 3x3 list of lists, got {raw!r}")
+    inertia = np.vstack([r.vector(row, f"mass.inertia_kgm2[{i}]", 3) for i, row in enumerate(raw)])
+    if not np.allclose(inertia, inertia.T, rtol=0.0, atol=1e-9 * np.abs(inertia).max()):
+        raise r.fail("mass.inertia_kgm2", "must be symmetric")
+    eig = np.linalg.eigvalsh(inertia)
+    if eig.min() <= 0.0:
+        raise r.fail("mass.inertia_kgm2", f"must be positive definite (eigenvalues {eig})")
+    # Triangle inequality of principal moments: any real body has I1 <= I2 + I3.
+    if eig.max() > eig.sum() - eig.max() + 1e-9 * eig.max():
+        raise r.fail("mass.inertia_kgm2", f"principal moments {eig} violate I1 <= I2 + I3")
+    return Mass(total, axle, sprung, unsprung, inertia)
+
+
+def _parse_geometry(r: _Reader, root: Mapping[str, Any]) -> Geometry:
+    p = "geometry."
+    g = r.section(root, "geometry")
+    r.known(g, ("corners_m", "ride_height_points_m", "imu_lever_arm_m", "gps_lever_arm_m"), "geometry")
+    corners = r.per_corner_vectors(g, "corners_m", p)
+    rh = r.per_corner_vectors(g, "ride_height_points_m", p)
+    for name, arr in (("corners_m", corners), ("ride_height_points_m", rh)):
+        fl, fr, rl, rr = arr
+        if not (fl[0] > 0 and fr[0] > 0 and rl[0] < 0 and rr[0] < 0):
+            raise r.fail(p + name, "front points need x > 0 and rear points x < 0 (CoG between axles)")
+        if not (fl[1] > fr[1] and rl[1] > rr[1]):
+            raise r.fail(p + name, "left points need larger y than right points (y points left)")
+        if np.any(arr[:, 2] >= 0):
+            raise r.fail(p + name, "points must lie below the CoG (z < 0)")
+    imu = r.vec_key(g, "imu_lever_arm_m", p, default=np.zeros(3))
+    gps = r.vec_key(g, "gps_lever_arm_m", p)
+    return Geometry(corners, rh, imu, gps)
+
+
+def _parse_suspension(r: _Reader, root: Mapping[str, Any]) -> Suspension:
+    p = "suspension."
+    s = r.section(root, "suspension")
+    r.known(s, ("wheel_rate_n_per_m", "motion_ratio", "damping_n_s_per_m", "roll_stiffness_n_m_per_rad",
+                "static_camber_rad", "static_toe_rad"), "suspension")
+    rad10 = math.radians(10.0)
+    return Suspension(
+        wheel_rate_n_per_m=r.per_corner(s, "wheel_rate_n_per_m", p, lo=0.0, lo_open=True),
+        motion_ratio=r.per_corner(s, "motion_ratio", p, lo=0.0, lo_open=True, hi=10.0),
+        damping_n_s_per_m=r.per_corner(s, "damping_n_s_per_m", p, lo=0.0),
+        roll_stiffness_n_m_per_rad=r.per_axle(s, "roll_stiffness_n_m_per_rad", p, lo=0.0, lo_open=True),
+        static_camber_rad=r.per_corner(s, "static_camber_rad", p, lo=-rad10, hi=rad10),
+        static_toe_rad=r.per_corner(s, "static_toe_rad", p, lo=-rad10, hi=rad10),
+    )
+
+
+def _parse_tyres(r: _Reader, root: Mapping[str, Any], folder: Path, require_tir: bool) -> Tyres:
+    p = "tyres."
+    t = r.section(root, "tyres")
+    r.known(t, ("vertical_stiffness_n_per_m", "pressure_pa", "loaded_radius_m", "tir_file"), "tyres")
+    files = r.section(t, "tir_file", p)
+    r.known(files, AXLES, "tyres.tir_file")
+    paths: list[Path] = []
+    for ax in AXLES:
+        name = r.string(files, ax, "tyres.tir_file.")
+        path = Path(name).expanduser()
+        path = path if path.is_absolute() else (folder / path)
+        path = path.resolve()
+        if require_tir and not path.is_file():
+            raise r.fail(f"tyres.tir_file.{ax}", f"file not found: {path}")
+        paths.append(path)
+    return Tyres(
+        vertical_stiffness_n_per_m=r.per_corner(t, "vertical_stiffness_n_per_m", p, lo=0.0, lo_open=True),
+        pressure_pa=r.per_corner(t, "pressure_pa", p, lo=0.0, lo_open=True, hi=1e6),
+        loaded_radius_m=r.per_axle(t, "loaded_radius_m", p, lo=0.0, lo_open=True, hi=2.0),
+        tir_files=(paths[0], paths[1]),
+    )
+
+
+def _parse_aero_map(r: _Reader, m: Mapping[str, Any]) -> AeroMap:
+    p = "aero.ride_height_map."
+    r.known(m, ("front_ride_height_m", "rear_ride_height_m", "cza_front_m2", "cza_rear_m2"),
+            "aero.ride_height_map")
+    axes = []
+    for k in ("front_ride_height_m", "rear_ride_height_m"):
+        if k not in m or not isinstance(m[k], (list, tuple)) or len(m[k]) < 2:
+            raise r.fail(p + k, "must be a list of at least 2 numbers")
+        ax = r.vector(m[k], p + k, len(m[k]))
+        if np.any(np.diff(ax) <= 0):
+            raise r.fail(p + k, "must be strictly increasing")
+        axes.append(ax)
+    tables = []
+    for k in ("cza_front_m2", "cza_rear_m2"):
+        raw = m.get(k)
+        if not isinstance(raw, (list, tuple)) or len(raw) != len(axes[0]):
+            raise r.fail(p + k, f"must be a list of {len(axes[0])} rows (one per front ride height)")
+        tab = np.vstack([r.vector(row, f"{p}{k}[{i}]", len(axes[1])) for i, row in enumerate(raw)])
+        if np.any(tab < 0):
+            raise r.fail(p + k, "CzA must be >= 0 (downforce positive)")
+        tables.append(tab)
+    return AeroMap(axes[0], axes[1], tables[0], tables[1])
+
+
+def _parse_aero(r: _Reader, root: Mapping[str, Any]) -> Aero:
+    p = "aero."
+    a = r.section(root, "aero")
+    r.known(a, ("cza_front_m2", "cza_rear_m2", "cza_m2", "balance_front", "cda_m2",
+                "air_density_kg_per_m3", "ride_height_map"), "aero")
+    split = "cza_front_m2" in a or "cza_rear_m2" in a
+    total = "cza_m2" in a or "balance_front" in a
+    if split and total:
+        raise r.fail("aero", "give either cza_front_m2 + cza_rear_m2 or cza_m2 + balance_front, not both")
+    if total:
+        cz = r.number(a, "cza_m2", p, lo=0.0)
+        bal = r.number(a, "balance_front", p, lo=0.0, hi=1.0)
+        cza = np.array([cz * bal, cz * (1.0 - bal)])
+    else:
+        if not split:
+            raise r.fail("aero.cza_front_m2", "missing key (or give cza_m2 + balance_front)")
+        cza = np.array([r.number(a, "cza_front_m2", p, lo=0.0), r.number(a, "cza_rear_m2", p, lo=0.0)])
+    rh_map = None
+    if a.get("ride_height_map") is not None:
+        rh_map = _parse_aero_map(r, r.section(a, "ride_height_map", p))
+    return Aero(
+        cza_m2=cza,
+        cda_m2=r.number(a, "cda_m2", p, lo=0.0),
+        air_density_kg_per_m3=r.number(a, "air_density_kg_per_m3", p, lo=0.0, lo_open=True, hi=5.0),
+        ride_height_map=rh_map,
+    )
+
+
+def _parse_drivetrain(r: _Reader, root: Mapping[str, Any]) -> Drivetrain:
+    p = "drivetrain."
+    d = r.section(root, "drivetrain")
+    r.known(d, ("driven_axle", "drive_front_fraction", "brake_balance_front", "max_power_w"), "drivetrain")
+    axle = r.string(d, "driven_axle", p, DRIVEN_AXLES)
+    if axle == "all":
+        front = r.number(d, "drive_front_fraction", p, lo=0.0, hi=1.0)
+    else:
+        if "drive_front_fraction" in d:
+            raise r.fail("drivetrain.drive_front_fraction", "only allowed with driven_axle: all")
+        front = 1.0 if axle == "front" else 0.0
+    return Drivetrain(
+        driven_axle=axle,
+        drive_front_fraction=front,
+        brake_balance_front=r.number(d, "brake_balance_front", p, lo=0.0, hi=1.0),
+        max_power_w=r.number(d, "max_power_w", p, lo=0.0, lo_open=True),
+    )
+
+
+def _parse_sensors(r: _Reader, root: Mapping[str, Any]) -> Sensors:
+    s = r.section(root, "sensors")
+    r.known(s, ("gps_latency_s",), "sensors")
+    return Sensors(gps_latency_s=r.number(s, "gps_latency_s", "sensors.", lo=0.0, hi=2.0))
+
+
+_TOP_KEYS = ("schema_version", "name", "mass", "geometry", "suspension", "tyres", "aero", "drivetrain",
+             "sensors")
+
+
+def vehicle_from_dict(data: Any, source: str = "<dict>", folder: Path | None = None,
+                      require_tir: bool = False) -> Vehicle:
+    """Validate a parsed vehicle file (the mapping ``yaml.safe_load`` returned) into a :class:`Vehicle`.
+
+    Args:
+        data: the parsed document.
+        source: name used in error messages (the file path).
+        folder: folder relative ``.tir`` paths are resolved against (default: current directory).
+        require_tir: also check that the ``.tir`` files exist.
+
+    Raises:
+        VehicleFileError: on the first problem, naming the dotted key.
+    """
+    r = _Reader(source)
+    if not isinstance(data, Mapping):
+        raise r.fail("<top>", f"the document must be a mapping, got {type(data).__name__}")
+    r.known(data, _TOP_KEYS, "<top>")
+    version = data.get("schema_version")
+    if version != SCHEMA_VERSION:
+        raise r.fail("schema_version", f"must be {SCHEMA_VERSION}, got {version!r}")
+    name = r.string(data, "name", "")
+    mass = _parse_mass(r, data)
+    geometry = _parse_geometry(r, data)
+    suspension = _parse_suspension(r, data)
+    tyres = _parse_tyres(r, data, folder if folder is not None else Path.cwd(), require_tir)
+    vehicle = Vehicle(
+        name=name, mass=mass, geometry=geometry, suspension=suspension, tyres=tyres,
+        aero=_parse_aero(r, data), drivetrain=_parse_drivetrain(r, data), sensors=_parse_sensors(r, data),
+        source=Path(source) if folder is not None else None,
+    )
+    bar = vehicle.anti_roll_bar_rate_n_per_m()
+    for i, ax in enumerate(AXLES):
+        if bar[i] < -1e-9 * suspension.roll_stiffness_n_m_per_rad[i]:
+            springs = suspension.roll_stiffness_n_m_per_rad[i] - bar[i] * geometry.track_m[i] ** 2
+            raise r.fail(f"suspension.roll_stiffness_n_m_per_rad.{ax}",
+                         f"{suspension.roll_stiffness_n_m_per_rad[i]:.0f} N*m/rad is below the springs' own "
+                         f"k_wheel*t^2/2 = {springs:.0f} N*m/rad (an anti-roll bar cannot be negative)")
+    return vehicle
+
+
+def default_vehicle_path() -> Path:
+    """Path of the bundled LMP1 vehicle file."""
+    return config_dir() / DEFAULT_VEHICLE_FILE
+
+
+def load_vehicle(path: str | Path | None = None, require_tir: bool = False) -> Vehicle:
+    """Read and validate a vehicle file.
+
+    Args:
+        path: YAML file; ``None`` = the bundled ``vehicle_lmp1.yaml`` (see
+            :func:`suspension_analysis.config_paths.config_dir`).
+        require_tir: also check that the ``.tir`` files named in ``tyres.tir_file`` exist.
+
+    Raises:
+        VehicleFileError: missing or unreadable file, YAML syntax error, or any schema problem.
+    """
+    p = Path(path).expanduser() if path is not None else default_vehicle_path()
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise VehicleFileError(f"{p}: cannot read vehicle file: {exc.strerror or exc}") from exc
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise VehicleFileError(f"{p}: not valid YAML: {str(exc).splitlines()[0]}") from exc
+    return vehicle_from_dict(data, source=str(p), folder=p.resolve().parent, require_tir=require_tir)
