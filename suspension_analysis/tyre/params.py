@@ -9,10 +9,10 @@ the values recommended in Pacejka (2012) §4.3.3 / the MF-Tyre manual (e.g. ``PD
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Mapping
 
 from suspension_analysis.tyre.errors import TirError
 from suspension_analysis.tyre.tir import TirFile, read_tir
@@ -95,7 +95,7 @@ class TyreParameters:
     def fittyp(self) -> int:
         return int(self.values["FITTYP"])
 
-    def replace(self, **changes: float) -> "TyreParameters":
+    def replace(self, **changes: float) -> TyreParameters:
         """A copy with some coefficients changed, e.g. ``p.replace(LMUX=0.7, LMUY=0.7)`` for a wet track."""
         unknown = [k for k in changes if k not in self.values]
         if unknown:

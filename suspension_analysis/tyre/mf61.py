@@ -1,0 +1,473 @@
+"""Magic Formula 6.1 steady-state tyre model, numerically matching MFeval 4.3.1 (``Solver.m``).
+
+Everything is vectorised over arrays that broadcast against each other (a scalar load with an array of
+slips costs only the slip-dependent work). Axes and signs are ISO-W / TYDEX-W as in MF-Tyre and MFeval:
+origin at the contact point, x forward along the wheel plane, z up, y left; ``Fz > 0`` is the wheel
+load; ``kappa = Re*omega/Vx - 1``; ``alpha`` is positive when the wheel points left of its velocity.
+Units: N, N·m, m, rad, m/s, Pa, 1/m for turn slip ``phit``.
+
+Equation numbers ``(4.Exx)`` are Pacejka, *Tire and Vehicle Dynamics*, 3rd ed. (2012), ch. 4; ``(Axx)``
+is Besselink, Schmeitz & Pacejka (2010), *An improved Magic Formula/Swift tyre model that can handle
+inflation pressure changes*. Where MFeval deliberately departs from the book to match TNO MF-Tyre, this
+code follows MFeval (and says so): Dt and Bt from (A60)/(A58) with signed camber, alpha_eq from
+(A54)/(A55), My from (A48), Mx from the TNO equation manual, ``t`` multiplied by LFZO, LMUY*/LMUX'
+with Amu = 1, the limit checks and low-speed reductions of ``Solver.parseInputs``.
+
+Two deliberate departures from MFeval (documented, outside the reference's own test grid):
+- the effective rolling radius iteration converges each point on its own (MFeval stops the whole batch
+  when any one row converges, which makes results depend on the batch); this equals MFeval row by row;
+- in turn-slip mode at ``phit = 0`` MFeval's ``zeta7 = acos(Mzp90/|Drp|)`` is 0/0 = NaN; here the
+  ratio's limit for ``phit -> 0`` is used, so Mz is finite and continuous.
+
+Speed: numpy's float64 ``sin``/``cos`` are not SIMD-vectorised (about 12 ns per element here) while
+``tan`` and ``arctan`` are (about 2 ns), so sines and cosines are computed from the half-angle tangent,
+``sin x = 2t/(1+t^2)``, ``cos x = (1-t^2)/(1+t^2)``, ``t = tan(x/2)`` (absolute error ~1e-16), and
+``cos(atan y) = 1/sqrt(1+y^2)`` exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from suspension_analysis.tyre.errors import TyreInputError
+
+FloatArray = npt.NDArray[np.float64]
+ArrayLike = npt.ArrayLike
+
+_EPS = 1e-6  # epsilon of (4.E6a) ... used by MFeval for every singularity guard
+_HALF_PI = 0.5 * math.pi
+
+
+@dataclass(frozen=True)
+class Mode:
+    """The reference's three-digit ``useMode``: hundreds 1/2 = limit checks on/off, tens 1/2 = alpha*
+    definition off/on, units 1/2 = turn slip off/on (combined slip is always evaluated)."""
+
+    limits: bool = True
+    alpha_star: bool = False
+    turn_slip: bool = False
+
+    @classmethod
+    def parse(cls, use_mode: int | Mode) -> Mode:
+        """``Mode`` from a number such as 111, 121, 112, 211; raises :class:`TyreInputError` otherwise."""
+        if isinstance(use_mode, Mode):
+            return use_mode
+        try:
+            n = int(use_mode)
+        except (TypeError, ValueError):
+            raise TyreInputError(f"use_mode must be a three-digit number, got {use_mode!r}") from None
+        if n != use_mode or not 100 <= n <= 999:
+            raise TyreInputError(f"use_mode must be a three-digit integer, got {use_mode!r}")
+        h, t, u = n // 100, (n // 10) % 10, n % 10
+        if h not in (1, 2) or t not in (1, 2) or u not in (1, 2):
+            raise TyreInputError(f"use_mode {n}: each digit must be 1 or 2 (hundreds: limit checks, "
+                                 "tens: alpha*, units: turn slip)")
+        return cls(limits=h == 1, alpha_star=t == 2, turn_slip=u == 2)
+
+    @property
+    def number(self) -> int:
+        return (100 if self.limits else 200) + (20 if self.alpha_star else 10) + (2 if self.turn_slip else 1)
+
+
+def _sin(x: Any) -> Any:
+    t = np.tan(0.5 * x)
+    return 2.0 * t / (1.0 + t * t)
+
+
+def _cos(x: Any) -> Any:
+    t = np.tan(0.5 * x)
+    t2 = t * t
+    return (1.0 - t2) / (1.0 + t2)
+
+
+def _cos_atan(y: Any) -> Any:
+    """cos(atan(y)) = 1/sqrt(1 + y^2)."""
+    return 1.0 / np.sqrt(1.0 + y * y)
+
+
+def _sgn1(x: Any) -> Any:
+    """sign(x) with sign(0) = +1, MFeval's guard against 0 denominators."""
+    return np.where(x < 0, -1.0, 1.0)
+
+
+def _mf(b: Any, c: float, e: Any, x: Any) -> Any:
+    """The Magic Formula kernel C*atan(Bx - E(Bx - atan(Bx))) (argument of the outer sin/cos)."""
+    bx = b * x
+    return c * np.arctan(bx - e * (bx - np.arctan(bx)))
+
+
+def _f(a: ArrayLike) -> FloatArray:
+    arr = np.asarray(a, dtype=np.float64)
+    return arr
+
+
+def evaluate(k: Mapping[str, float], fz: ArrayLike, kappa: ArrayLike, alpha: ArrayLike, gamma: ArrayLike,
+             phit: ArrayLike, vx: ArrayLike, p: ArrayLike, *, mode: Mode,
+             forces_only: bool = False) -> dict[str, Any]:
+    """Evaluate the MF 6.1 steady state (the engine behind every public call).
+
+    Parameters broadcast against each other: ``fz`` N, ``kappa`` -, ``alpha`` rad, ``gamma`` rad,
+    ``phit`` 1/m, ``vx`` m/s, ``p`` Pa (already resolved: no 0 placeholder here). ``k`` is the coefficient
+    mapping of :class:`~suspension_analysis.tyre.params.TyreParameters`.
+
+    Returns a dict of arrays (possibly 0-d or not yet broadcast): always ``fx, fy``; unless
+    ``forces_only`` also every output of :class:`~suspension_analysis.tyre.model.TyreOutputs` under the
+    MFeval names (``Fz, Mx, My, Mz, kappa, alpha, ...``).
+    """
+    fz = np.maximum(_f(fz), 0.0)  # Fz < 0 -> 0 in every mode
+    kappa, alpha, gamma, phit, vx, p = _f(kappa), _f(alpha), _f(gamma), _f(phit), _f(vx), _f(p)
+    u_fz, u_kappa, u_alpha, u_gamma, u_vx = fz, kappa, alpha, gamma, vx
+    kappa_low = kappa
+    vxlow = k["VXLOW"]
+    red_smooth: Any = None  # low-speed reduction factors; None means 1 everywhere (fast path)
+    if mode.limits:
+        phit = phit * np.cos(alpha)  # MFeval: "empirically discovered"
+        low = np.abs(vx) <= vxlow
+        if np.any(low):
+            ratio = vx / vxlow
+            red_lin = np.where(low, np.abs(ratio), 1.0)
+            red_smooth = np.where(low, 1.0 - 0.5 * (1.0 + np.cos(math.pi * ratio)), 1.0)
+            kappa_low = kappa * red_lin
+            phit = phit * red_lin
+            kappa = kappa * red_lin
+        phit = np.where(vx < 0, -phit, phit)
+        speed_sum = np.abs(vx) + np.abs(np.tan(alpha) * vx)
+        low_a = speed_sum < vxlow
+        if np.any(low_a):
+            alpha = np.where(low_a, alpha * speed_sum / vxlow, alpha)
+        alpha = np.clip(alpha, k["ALPMIN"], k["ALPMAX"])
+        gamma = np.clip(gamma, k["CAMMIN"], k["CAMMAX"])
+        fz = np.minimum(fz, k["FZMAX"])
+        fz_low = np.maximum(fz, k["FZMIN"])
+        p = np.clip(p, k["PRESMIN"], k["PRESMAX"])
+        kappa = np.clip(kappa, k["KPUMIN"], k["KPUMAX"])
+    else:
+        fz_low = fz
+
+    fnomin, r0, lfzo = k["FNOMIN"], k["UNLOADED_RADIUS"], k["LFZO"]
+    fz0p = lfzo * fnomin  # (4.E1)
+    dfz = (fz - fz0p) / fz0p  # (4.E2a)
+    dpi = (p - k["NOMPRES"]) / k["NOMPRES"]  # (4.E2b)
+
+    need_omega = mode.turn_slip or not forces_only
+    if need_omega:
+        re, romega, omega = _rolling_radius(k, u_vx, u_fz, u_kappa, dpi)
+
+    phi: Any = 0.0
+    eps_g: Any = 0.0
+    if mode.turn_slip:
+        # Spin phi (4.76) with MFeval's sign convention (z up) and Vc' = |V| kept >= VXLOW
+        eps_g = k["PECP1"] * (1.0 + k["PECP2"] * dfz)  # (4.90)
+        v = np.sqrt(vx * vx + (np.tan(alpha) * vx) ** 2)
+        vcp = np.where(np.abs(vx) < vxlow, vxlow * _sgn1(vx), v)
+        phi = (-phit * vcp - (1.0 - eps_g) * omega * np.sin(gamma)) / vcp
+
+    # calculateBasic
+    if mode.alpha_star:
+        alpha_s = np.tan(alpha) * np.sign(vx)  # (4.E3)
+        gamma_s = np.sin(gamma)  # (4.E4)
+    else:
+        alpha_s, gamma_s = alpha, gamma
+    lmux, lmuy = k["LMUX"], k["LMUY"]  # LMU*' = LMU* = LMU (LMUV = 0, Amu = 1 as MFeval)
+
+    # ---------------- pure longitudinal Fx0 (4.E9-4.E18)
+    zeta1: Any = 1.0
+    if mode.turn_slip:
+        bxp = k["PDXP1"] * (1.0 + k["PDXP2"] * dfz) * _cos_atan(k["PDXP3"] * kappa)  # (4.106)
+        zeta1 = _cos_atan(bxp * r0 * phi)  # (4.105)
+    cx = k["PCX1"] * k["LCX"]
+    mux = ((k["PDX1"] + k["PDX2"] * dfz) * (1.0 + k["PPX3"] * dpi + k["PPX4"] * dpi * dpi)
+           * (1.0 - k["PDX3"] * gamma * gamma) * lmux)  # (4.E13) with the real camber, as MFeval
+    mux = np.where(fz == 0, 0.0, mux)
+    dx = mux * fz * zeta1
+    kxk = (fz * (k["PKX1"] + k["PKX2"] * dfz) * np.exp(k["PKX3"] * dfz)
+           * (1.0 + k["PPX1"] * dpi + k["PPX2"] * dpi * dpi) * k["LKX"])  # (4.E15)
+    bx = kxk / (cx * dx + _EPS * _sgn1(dx))  # (4.E16)
+    shx = (k["PHX1"] + k["PHX2"] * dfz) * k["LHX"]
+    svx = fz * (k["PVX1"] + k["PVX2"] * dfz) * k["LVX"] * lmux * zeta1
+    if red_smooth is not None:
+        shx = shx * red_smooth
+        svx = svx * red_smooth
+    kx = kappa + shx
+    ex = (k["PEX1"] + k["PEX2"] * dfz + k["PEX3"] * dfz * dfz) * (1.0 - k["PEX4"] * np.sign(kx)) * k["LEX"]
+    if mode.limits:
+        ex = np.minimum(ex, 1.0)
+    fx0 = dx * _sin(_mf(bx, cx, ex, kx)) + svx
+    fx0 = np.where(vx < 0, -fx0, fx0)
+
+    # ---------------- pure lateral Fy0 (4.E19-4.E30), turn slip (4.77-4.90)
+    zeta2: Any = 1.0
+    zeta3: Any = 1.0
+    if mode.turn_slip:
+        zeta3 = _cos_atan(k["PKYP1"] * r0 * r0 * phi * phi)  # (4.79)
+        byp = k["PDYP1"] * (1.0 + k["PDYP2"] * dfz) * _cos_atan(k["PDYP3"] * np.tan(alpha))  # (4.78)
+        rphi = r0 * np.abs(phi)
+        zeta2 = _cos_atan(byp * (rphi + k["PDYP4"] * np.sqrt(rphi)))  # (4.77)
+    kyg0 = fz * (k["PKY6"] + k["PKY7"] * dfz) * (1.0 + k["PPY5"] * dpi) * k["LKYC"]  # (4.E30)
+    cy = k["PCY1"] * k["LCY"]
+
+    def kya_of(gs: Any) -> Any:
+        # (4.E25) cornering stiffness
+        return (k["PKY1"] * fz0p * (1.0 + k["PPY1"] * dpi) * (1.0 - k["PKY3"] * np.abs(gs))
+                * _sin(k["PKY4"] * np.arctan((fz / fz0p) / ((k["PKY2"] + k["PKY5"] * gs * gs)
+                                                             * (1.0 + k["PPY2"] * dpi))))
+                * zeta3 * k["LKY"])
+
+    kya0_p: Any = None
+    if mode.turn_slip:
+        kya0 = kya_of(0.0)
+        kya0_p = kya0 + _EPS * _sgn1(kya0)
+
+    def fy0_of(gs: Any) -> tuple[Any, Any, Any, Any, Any, Any]:
+        """Fy0 for camber* ``gs``: returns Fy0, muy (zeroed at Fz = 0), Kya, SHy, SVy, By."""
+        kya = kya_of(gs)
+        svyg = fz * (k["PVY3"] + k["PVY4"] * dfz) * gs * k["LKYC"] * lmuy * zeta2  # (4.E28)
+        kya_p = kya + _EPS * _sgn1(kya)
+        if mode.turn_slip:
+            dhyp = (k["PHYP2"] + k["PHYP3"] * dfz) * np.sign(vx)  # (4.86)
+            ehyp = min(k["PHYP4"], 1.0) if mode.limits else k["PHYP4"]  # (4.87)
+            chyp = k["PHYP1"]
+            bhyp = kyg0 / (1.0 - eps_g) / (chyp * dhyp * kya0_p)  # (4.88), (4.89)
+            shyp = dhyp * _sin(_mf(bhyp, chyp, ehyp, r0 * phi)) * np.sign(vx)  # (4.80)
+            # zeta0 = 0, zeta4 = 1 + SHyp - SVyg/Kya' (4.83-4.84)
+            shy = (k["PHY1"] + k["PHY2"] * dfz) * k["LHY"] + shyp - svyg / kya_p
+        else:
+            shy = (k["PHY1"] + k["PHY2"] * dfz) * k["LHY"] + (kyg0 * gs - svyg) / kya_p  # (4.E27)
+        svy = fz * (k["PVY1"] + k["PVY2"] * dfz) * k["LVY"] * lmuy * zeta2 + svyg  # (4.E29)
+        if red_smooth is not None:
+            svy = svy * red_smooth
+            shy = shy * red_smooth
+        alphay = alpha_s + shy  # (4.E20)
+        muy = ((k["PDY1"] + k["PDY2"] * dfz) * (1.0 + k["PPY3"] * dpi + k["PPY4"] * dpi * dpi)
+               * (1.0 - k["PDY3"] * gs * gs) * lmuy)  # (4.E23)
+        dy = muy * fz * zeta2
+        ey = ((k["PEY1"] + k["PEY2"] * dfz) * (1.0 + k["PEY5"] * gs * gs - (k["PEY3"] + k["PEY4"] * gs)
+                                                * _sgn1(alphay)) * k["LEY"])  # (4.E24)
+        if mode.limits:
+            ey = np.minimum(ey, 1.0)
+        by = kya / (cy * dy + _EPS * _sgn1(dy))  # (4.E26)
+        fy0 = dy * _sin(_mf(by, cy, ey, alphay)) + svy
+        if mode.alpha_star:
+            fy0 = np.where(vx < 0, -fy0, fy0)
+        muy = np.where(fz == 0, 0.0, muy)
+        return fy0, muy, kya, shy, svy, by
+
+    fy0, muy, kya, shy, svy, by = fy0_of(gamma_s)
+
+    # ---------------- combined Fx (4.E50-4.E57)
+    exa = k["REX1"] + k["REX2"] * dfz
+    if mode.limits:
+        exa = np.minimum(exa, 1.0)
+    shxa, cxa = k["RHX1"], k["RCX1"]
+    bxa = (k["RBX1"] + k["RBX3"] * gamma_s * gamma_s) * _cos_atan(k["RBX2"] * kappa) * k["LXAL"]
+    gxa = _cos(_mf(bxa, cxa, exa, alpha_s + shxa))
+    if shxa != 0.0:
+        gxa = gxa / _cos(_mf(bxa, cxa, exa, shxa))
+    fx = gxa * fx0
+
+    # ---------------- combined Fy (4.E58-4.E67)
+    dvyk = (muy * fz * (k["RVY1"] + k["RVY2"] * dfz + k["RVY3"] * gamma_s) * _cos_atan(k["RVY4"] * alpha_s)
+            * zeta2)
+    svyk = dvyk * _sin(k["RVY5"] * np.arctan(k["RVY6"] * kappa)) * k["LVYKA"]
+    if red_smooth is not None:
+        svyk = svyk * red_smooth
+    shyk = k["RHY1"] + k["RHY2"] * dfz
+    eyk = k["REY1"] + k["REY2"] * dfz
+    if mode.limits:
+        eyk = np.minimum(eyk, 1.0)
+    cyk = k["RCY1"]
+    byk = (k["RBY1"] + k["RBY4"] * gamma_s * gamma_s) * _cos_atan(k["RBY2"] * (alpha_s - k["RBY3"])) * k["LYKA"]
+    gyk = _cos(_mf(byk, cyk, eyk, kappa + shyk)) / _cos(_mf(byk, cyk, eyk, shyk))
+    fy = gyk * fy0 + svyk
+
+    if forces_only:
+        return {"fx": fx, "fy": fy}
+
+    # ---------------- aligning moment (4.E31-4.E47, 4.E71-4.E78 with the MFeval/TNO choices)
+    if mode.limits:
+        fz_m = np.where(fz <= 0, 0.0, fz_low)
+    else:
+        fz_m = fz
+    sht = k["QHZ1"] + k["QHZ2"] * dfz + (k["QHZ3"] + k["QHZ4"] * dfz) * gamma_s  # (4.E35)
+    kya_p = kya + _EPS * _sgn1(kya)  # (4.E39)
+    alphar = alpha_s + shy + svy / kya_p  # (4.E37-4.E38)
+    alphat = alpha_s + sht  # (4.E34)
+    zeta5: Any = 1.0
+    if mode.turn_slip:
+        zeta5 = _cos_atan(k["QDTP1"] * r0 * phi)  # (4.91)
+    dt = ((k["QDZ1"] + k["QDZ2"] * dfz) * (1.0 - k["PPZ1"] * dpi)
+          * (1.0 + k["QDZ3"] * gamma + k["QDZ4"] * gamma * gamma) * fz_m * (r0 / fz0p) * k["LTR"] * zeta5)  # (A60)
+    bt = ((k["QBZ1"] + k["QBZ2"] * dfz + k["QBZ3"] * dfz * dfz) * (1.0 + k["QBZ4"] * gamma + k["QBZ5"] * np.abs(gamma))
+          * k["LKY"] / lmuy)  # (A58)
+    ct = k["QCZ1"]
+    et = ((k["QEZ1"] + k["QEZ2"] * dfz + k["QEZ3"] * dfz * dfz)
+          * (1.0 + (k["QEZ4"] + k["QEZ5"] * gamma_s) * (2.0 / math.pi) * np.arctan(bt * ct * alphat)))  # (4.E44)
+    if mode.limits:
+        et = np.minimum(et, 1.0)
+    zeta6: Any = 1.0
+    zeta8: Any = 1.0
+    zeta0 = 1.0
+    cr_real: Any = 1.0
+    cr_imag: Any = None
+    if mode.turn_slip:
+        zeta0 = 0.0
+        zeta6 = _cos_atan(k["QBRP1"] * r0 * phi)  # (4.102)
+        mzp_inf = k["QCRP1"] * np.abs(muy) * r0 * fz_m * np.sqrt(fz_m / fz0p) * k["LMP"]  # (4.95)
+        mzp_inf = np.where(mzp_inf < 0, 1e-6, mzp_inf)
+        cdrp = k["QDRP1"]  # (4.96)
+        ddrp = mzp_inf / math.sin(0.5 * math.pi * cdrp)  # (4.94)
+        # MFeval's Kzgr0 (its reading of 4.99, with the product QDZ8*QDZ9)
+        kzgr0 = fz_m * r0 * (k["QDZ8"] * k["QDZ9"] * dfz + (k["QDZ10"] + k["QDZ11"] * dfz * np.abs(gamma))) * k["LKZC"]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bdrp = kzgr0 / (cdrp * ddrp * (1.0 - eps_g))
+            drp = ddrp * np.sin(cdrp * np.arctan(bdrp * r0 * phit))
+            mzp90 = mzp_inf * (2.0 / math.pi) * np.arctan(k["QCRP2"] * r0 * np.abs(phit)) * gyk  # (4.103)
+            ratio = mzp90 / np.abs(drp)
+            # phit = 0: MFeval gives 0/0; use the limit of the ratio for phit -> 0 instead
+            ratio0 = mzp_inf * (2.0 / math.pi) * k["QCRP2"] * gyk * np.abs(1.0 - eps_g) / np.abs(kzgr0)
+        ratio = np.where(phit == 0, ratio0, ratio)
+        # zeta7 = (2/pi) acos(ratio) is complex for ratio > 1 in MATLAB; only the real part of
+        # cos(zeta7 * x) reaches the outputs: cos(a x) cosh(b x) with zeta7 = a + i b.
+        cr_real = (2.0 / math.pi) * np.arccos(np.clip(ratio, -1.0, 1.0))
+        cr_imag = np.where(np.abs(ratio) > 1, (2.0 / math.pi) * np.arccosh(np.maximum(np.abs(ratio), 1.0)), 0.0)
+        zeta8 = 1.0 + drp
+    dr = (fz_m * r0 * ((k["QDZ6"] + k["QDZ7"] * dfz) * k["LRES"] * zeta2
+                       + ((k["QDZ8"] + k["QDZ9"] * dfz) * (1.0 + k["PPZ2"] * dpi)
+                          + (k["QDZ10"] + k["QDZ11"] * dfz) * np.abs(gamma_s)) * gamma_s * k["LKZC"] * zeta0)
+          * lmuy * np.sign(vx) * np.cos(alpha_s) + zeta8 - 1.0)  # (4.E47)
+    br = (k["QBZ9"] * k["LKY"] / lmuy + k["QBZ10"] * by * cy) * zeta6  # (4.E45)
+
+    ratio_k = (kxk / kya_p) ** 2 * kappa * kappa
+    alphar_eq = np.arctan(np.sqrt(np.tan(alphar) ** 2 + ratio_k)) * np.sign(alphar)  # (A54)
+    alphat_eq = np.arctan(np.sqrt(np.tan(alphat) ** 2 + ratio_k)) * np.sign(alphat)  # (A55)
+    s = r0 * (k["SSZ1"] + k["SSZ2"] * (fy / fnomin) + (k["SSZ3"] + k["SSZ4"] * dfz) * gamma) * k["LS"]  # (A56)
+    xr = np.arctan(br * alphar_eq)
+    if cr_imag is None:
+        mzr = dr * np.cos(cr_real * xr)  # (4.E75)
+    else:
+        mzr = dr * np.cos(cr_real * xr) * np.cosh(cr_imag * xr)
+    fy0_sub0 = fy0_of(0.0)[0] if np.any(gamma_s != 0) else fy0
+    fy_prime = gyk * fy0_sub0  # (4.E74): Fy0 at zero camber, Gyk with camber (as MFeval/TNO)
+    cos_alpha_prime = vx / (np.sqrt(vx * vx + (np.tan(alpha) * np.abs(vx)) ** 2) + _EPS)  # cos(4.E6)
+    t = dt * np.cos(_mf(bt, ct, et, alphat_eq)) * cos_alpha_prime * lfzo  # (4.E73) x LFZO as TNO
+    if red_smooth is not None:
+        t = t * red_smooth
+        mzr = mzr * red_smooth
+    mz = -t * fy_prime + mzr + s * fx  # (4.E71-4.E72)
+
+    # ---------------- overturning moment (TNO equation manual form; equals Besselink's (49))
+    fz_x = fz
+    fzmin = k["FZMIN"]
+    if fzmin > 0:
+        fz_x = np.where(fz < fzmin, fz * (fz / fzmin) ** 2, fz)
+    fyn, fzn = fy / fnomin, fz_x / fnomin
+    mx = (r0 * fz_x * k["LMX"] * (k["QSX1"] * k["LVMX"] - k["QSX2"] * gamma * (1.0 + k["PPMX1"] * dpi)
+                                  + k["QSX3"] * fyn
+                                  + k["QSX4"] * np.cos(k["QSX5"] * np.arctan((k["QSX6"] * fzn) ** 2))
+                                  * np.sin(k["QSX7"] * gamma + k["QSX8"] * np.arctan(k["QSX9"] * fyn))
+                                  + k["QSX10"] * np.arctan(k["QSX11"] * fzn) * gamma)
+          + r0 * k["LMX"] * (fy * (k["QSX13"] + k["QSX14"] * np.abs(gamma)) - fz_x * k["QSX12"] * gamma * np.abs(gamma)))
+
+    # ---------------- rolling resistance moment (A48) with MFeval's low-speed handling
+    fz_y = u_fz
+    if fzmin > 0:
+        fz_y = np.where(u_fz < fzmin, u_fz * (u_fz / fzmin), u_fz)
+    v0 = k["LONGVL"]
+    vr = u_vx / v0
+    my = (-r0 * fnomin * k["LMY"] * (k["QSY1"] + k["QSY2"] * (fx / fnomin) + k["QSY3"] * np.abs(vr) + k["QSY4"] * vr ** 4
+                                     + (k["QSY5"] + k["QSY6"] * (fz_y / fnomin)) * gamma * gamma)
+          * ((fz_y / fnomin) ** k["QSY7"] * (p / k["NOMPRES"]) ** k["QSY8"]))
+    my = np.where(u_vx < 0, -my, my)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        hi = vxlow / np.abs(u_vx) - 1.0
+        lo = -1.0 - vxlow - hi
+        in_band = (u_kappa >= lo) & (u_kappa <= hi)
+        red = _HALF_PI * (u_kappa + 1.0) / (hi + 1.0)
+        my = np.where(in_band, my * np.sin(red), my)
+    my = np.where(u_kappa < lo, -my, my)
+    my = np.where(u_vx == 0, 0.0, my)
+
+    # ---------------- loaded radius, deflection, vertical stiffness (MF 6.1, Besselink (A3.3))
+    cz0 = k["VERTICAL_STIFFNESS"]
+    q_fz2 = k["Q_FZ2"]
+    q_fz1 = math.sqrt((cz0 * r0 / fnomin) ** 2 - 4.0 * q_fz2)
+    ext = ((1.0 + k["Q_V2"] * (r0 / v0) * np.abs(omega) - (k["Q_FCX"] * fx / fnomin) ** 2
+            - (k["Q_FCY"] * fy / fnomin) ** 2) * (1.0 + k["PFZ1"] * dpi) * fnomin)
+    cq = -fz_low / ext
+    disc = q_fz1 * q_fz1 - 4.0 * q_fz2 * cq
+    if q_fz2 != 0.0:
+        # MATLAB takes real() of a complex root when disc < 0: that is -B/(2A)
+        xq = (-q_fz1 + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * q_fz2)
+    else:
+        xq = -cq / q_fz1  # linear law (MFeval would divide 0/0 here)
+    rho_fr = np.maximum(xq * r0, 0.0)
+    rl = np.maximum(romega - rho_fr, 0.0)
+    rho = np.where(fz_low == 0, 1e-6, rho_fr)
+    cz = fz_low / rho
+
+    # ---------------- contact patch (Besselink (9), (10)) with MFeval's bottoming clamp
+    ncz = cz0 * (1.0 + k["PFZ1"] * dpi)
+    bottom = (r0 - u_fz / ncz) - (k["RIM_RADIUS"] + k["BOTTOM_OFFST"]) < 0
+    fz_c = np.where(bottom, (r0 - k["RIM_RADIUS"] - k["BOTTOM_OFFST"]) * ncz, u_fz)
+    q = fz_c / (ncz * r0)
+    a = r0 * (k["Q_RA2"] * q + k["Q_RA1"] * np.sqrt(q))
+    b = k["WIDTH"] * (k["Q_RB2"] * q + k["Q_RB1"] * np.cbrt(q))
+
+    # ---------------- overall stiffness and relaxation lengths (Besselink (17)-(19))
+    cx_st = (k["LONGITUDINAL_STIFFNESS"] * (1.0 + k["PCFX1"] * dfz + k["PCFX2"] * dfz * dfz)
+             * (1.0 + k["PCFX3"] * dpi))
+    cy_st = k["LATERAL_STIFFNESS"] * (1.0 + k["PCFY1"] * dfz + k["PCFY2"] * dfz * dfz) * (1.0 + k["PCFY3"] * dpi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sigmax = np.abs(kxk / cx_st)
+        sigmay = np.abs(kya / cy_st)
+
+    if mode.limits:
+        muy = np.abs(muy)
+    out_alpha = np.where(u_vx == 0, 0.0, u_alpha)
+    return {
+        "fx": fx, "fy": fy, "Fz": u_fz, "Mx": mx, "My": my, "Mz": mz, "kappa": kappa_low, "alpha": out_alpha,
+        "gamma": u_gamma, "phit": phit, "Vx": u_vx, "P": p, "Re": re, "rho": rho, "2a": 2.0 * a, "t": t,
+        "mux": mux, "muy": muy, "omega": omega, "Rl": rl, "2b": 2.0 * b, "Mzr": mzr, "Cx": cx_st, "Cy": cy_st,
+        "Cz": cz, "Kya": kya, "sigmax": sigmax, "sigmay": sigmay, "Kxk": kxk,
+    }
+
+
+def _rolling_radius(k: Mapping[str, float], vx: FloatArray, fz: FloatArray, kappa: FloatArray,
+                    dpi: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Effective rolling radius Re, free radius R_omega and spin omega (Besselink (1), (7)).
+
+    omega is not an input, so Re and omega = (1 + kappa) Vx / Re are found by the fixed-point iteration
+    of MFeval's ``calculateRe`` (start Re = 0.965 R0, stop when Re changes by <= 1e-9 m), but each point
+    stops on its own (MFeval stops the whole batch at the first converged row).
+    """
+    r0, v0, fnomin = k["UNLOADED_RADIUS"], k["LONGVL"], k["FNOMIN"]
+    cz = k["VERTICAL_STIFFNESS"] * (1.0 + k["PFZ1"] * dpi)
+    fzn = fz / fnomin
+    load_term = (fnomin / cz) * (k["DREFF"] * np.arctan(k["BREFF"] * fzn) + k["FREFF"] * fzn)
+    shape = np.broadcast_shapes(np.shape(vx), np.shape(fz), np.shape(kappa), np.shape(load_term))
+    spin_num = np.broadcast_to((kappa + 1.0) * vx, shape).reshape(-1)
+    load_term = np.broadcast_to(load_term, shape).reshape(-1)
+    re = np.full(spin_num.shape, 0.965 * r0)
+    omega = spin_num / re
+    romega = r0 * (k["Q_RE0"] + k["Q_V1"] * (omega * r0 / v0) ** 2)
+    new = romega - load_term
+    active = np.abs(re - new) > 1e-9
+    re = new
+    q_v1 = k["Q_V1"]
+    for _ in range(200):
+        if not np.any(active):
+            break
+        idx = np.nonzero(active)
+        om = spin_num[idx] / re[idx]
+        rom = r0 * (k["Q_RE0"] + q_v1 * (om * r0 / v0) ** 2)
+        nre = rom - load_term[idx]
+        still = np.abs(re[idx] - nre) > 1e-9
+        omega[idx], romega[idx], re[idx] = om, rom, nre
+        active[idx] = still
+    return re.reshape(shape), romega.reshape(shape), omega.reshape(shape)
