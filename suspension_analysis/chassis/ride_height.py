@@ -1,0 +1,151 @@
+"""Ride heights at the four ride-height points, two ways, plus heave and rake.
+
+Ride height here is the change from static of the floor's height above the road at a ride-height
+point, m, positive up (chassis higher than at rest). Corner order fl, fr, rl, rr.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy.integrate import cumulative_trapezoid
+from scipy.signal import butter, detrend, sosfiltfilt
+
+from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
+from suspension_analysis.chassis.model_errors import ChassisModelError
+
+
+@dataclass
+class RideHeights:
+    """Ride heights and what follows from them, (N,) or (N, 4), m / rad.
+
+    Attributes:
+        ride_height_m: (N, 4) change from static at the ride-height points, m.
+        heave_m: (N,) mean of the four, m. rake_m: (N,) rear mean minus front mean, m.
+        corner_height_m: (N, 4) chassis height change above the road at the four tyre contacts, m.
+        roll_rad, pitch_rad: (N,) chassis attitude relative to the road from the fitted plane (roll
+            positive right side down, pitch positive nose down), rad.
+    """
+
+    ride_height_m: F64
+    heave_m: F64
+    rake_m: F64
+    corner_height_m: F64
+    roll_rad: F64
+    pitch_rad: F64
+
+
+def heave_and_rake(ride_height_m: F64) -> tuple[F64, F64]:
+    """(heave, rake), each (N,) m, from (N, 4) ride heights: mean of four; rear mean minus front mean."""
+    rh = np.asarray(ride_height_m, np.float64)
+    return rh.mean(axis=1), rh[:, 2:].mean(axis=1) - rh[:, :2].mean(axis=1)
+
+
+def plane_operator(corner_xy_m: npt.ArrayLike, points_xy_m: npt.ArrayLike) -> F64:
+    """(K, 4) matrix taking four corner heights to the least-squares plane's heights at K points.
+
+    The plane ``z = c0 + c1 x + c2 y`` through four corners is over-determined by one (warp); the
+    least-squares fit (pseudo-inverse) spreads the warp evenly, which is what a rigid floor does
+    between four springs. Precomputed once, then one matrix product per session.
+    """
+    c = as_array("corner_xy_m", corner_xy_m, (4, 2))
+    p = np.asarray(points_xy_m, np.float64).reshape(-1, 2)
+    a = np.column_stack([np.ones(4), c])
+    b = np.column_stack([np.ones(len(p)), p])
+    return np.asarray(b @ np.linalg.pinv(a))
+
+
+def ride_heights_from_potentiometers(
+    wheel_travel_m: npt.ArrayLike,
+    fz_n: npt.ArrayLike,
+    static_fz_n: npt.ArrayLike,
+    tyre_vertical_stiffness_n_per_m: npt.ArrayLike,
+    corner_xyz_m: npt.ArrayLike,
+    ride_height_points_m: npt.ArrayLike,
+) -> RideHeights:
+    """Ride heights from the wheel travel and the tyre deflection.
+
+    Chassis height change above the road at a corner: ``dz_i = -x_w,i - (Fz_i - Fz0_i) / k_t,i`` (bump
+    brings the chassis down to the wheel; extra load squashes the tyre). The plane through the four
+    corner heights (:func:`plane_operator`) is then evaluated at the ride-height points; roll and pitch
+    relative to the road are its slopes.
+
+    Args:
+        wheel_travel_m: (N, 4) wheel travel from static, bump positive, m.
+        fz_n: (N, 4) tyre loads, N. static_fz_n: (4,) static loads, N.
+        tyre_vertical_stiffness_n_per_m: (4,) N/m.
+        corner_xyz_m, ride_height_points_m: (4, 3) body-frame vectors from the CoG, m.
+    """
+    xw = as_array("wheel_travel_m", wheel_travel_m, (None, 4))
+    fz = as_array("fz_n", fz_n, (None, 4))
+    same_length(wheel_travel_m=xw, fz_n=fz)
+    fz0 = as_array("static_fz_n", static_fz_n, (4,))
+    kt = as_array("tyre_vertical_stiffness_n_per_m", tyre_vertical_stiffness_n_per_m, (4,))
+    c = as_array("corner_xyz_m", corner_xyz_m, (4, 3))
+    p = as_array("ride_height_points_m", ride_height_points_m, (4, 3))
+    dz = -xw - (fz - fz0[None, :]) / kt[None, :]
+    rh = dz @ plane_operator(c[:, :2], p[:, :2]).T
+    coef = dz @ np.linalg.pinv(np.column_stack([np.ones(4), c[:, :2]])).T
+    heave, rake = heave_and_rake(rh)
+    # Plane slopes: dz/dx > 0 means nose up (pitch negative); dz/dy > 0 means left up = right down (roll +).
+    return RideHeights(rh, heave, rake, dz, np.arctan(coef[:, 2]), np.arctan(-coef[:, 1]))
+
+
+def ride_heights_kinematic(
+    t_s: npt.ArrayLike,
+    velocity_world_mps: npt.ArrayLike,
+    omega_body_rps: npt.ArrayLike,
+    rotation: npt.ArrayLike,
+    ride_height_points_m: npt.ArrayLike,
+    highpass_hz: float = 0.5,
+) -> RideHeights:
+    """Ride heights by the study's kinematic method, a cross-check: ``v_P = v_CoG + omega x r``, integrated.
+
+    The vertical (ENU z) velocity of each ride-height point, ``v_z,CoG + (R (omega x r))_z``, is integrated
+    over time (cumulative trapezoid). That gives the point's height in the world, which holds the road's
+    elevation as well as the ride height and drifts with any velocity bias; neither is observable from
+    inertial data alone, so both are removed by a zero-phase high-pass at ``highpass_hz``. The result is
+    the ride-height change above that frequency only (quasi-static aero squat is lost): a cross-check of
+    the potentiometer method in its dynamic band, not a replacement.
+
+    Args:
+        t_s: (N,) time, s. velocity_world_mps: (N, 3) ENU CoG velocity, m/s.
+        omega_body_rps: (N, 3) body rates, rad/s. rotation: (N, 3, 3) body-to-world.
+        ride_height_points_m: (4, 3) CoG-to-point vectors, body frame, m.
+        highpass_hz: high-pass cut-off, Hz.
+    """
+    t = as_array("t_s", t_s, (None,))
+    check_time(t)
+    v = as_array("velocity_world_mps", velocity_world_mps, (None, 3))
+    w = as_array("omega_body_rps", omega_body_rps, (None, 3))
+    rot = as_array("rotation", rotation, (None, 3, 3))
+    same_length(t_s=t, velocity_world_mps=v, omega_body_rps=w, rotation=rot)
+    p = as_array("ride_height_points_m", ride_height_points_m, (4, 3))
+    n = t.size
+    if n < 30:
+        raise ChassisModelError("ride_heights_kinematic needs at least 30 samples")
+    rel_body = np.cross(np.broadcast_to(w[:, None, :], (n, 4, 3)), np.broadcast_to(p[None], (n, 4, 3)))
+    vz = v[:, None, 2] + np.einsum("nj,nkj->nk", rot[:, 2, :], rel_body)
+    z = cumulative_trapezoid(vz, t, axis=0, initial=0.0)
+    rh = highpass(t, z, highpass_hz)
+    heave, rake = heave_and_rake(rh)
+    c = np.column_stack([np.ones(4), p[:, :2]])
+    coef = rh @ np.linalg.pinv(c).T
+    return RideHeights(rh, heave, rake, np.full((n, 4), np.nan), np.arctan(coef[:, 2]), np.arctan(-coef[:, 1]))
+
+
+def highpass(t_s: npt.ArrayLike, x: npt.ArrayLike, cutoff_hz: float = 0.5) -> F64:
+    """Zero-phase 2nd-order Butterworth high-pass of (N, ...) ``x`` along axis 0 (to compare the two methods).
+
+    The linear trend is removed first and the signal padded by three time constants of the cut-off:
+    the default padding of ``sosfiltfilt`` is far shorter than a 0.5 Hz filter's memory and leaves
+    slow transients at both ends.
+    """
+    t = np.asarray(t_s, np.float64)
+    fs = 1.0 / float(np.median(np.diff(t)))
+    sos = butter(2, cutoff_hz, btype="highpass", fs=fs, output="sos")
+    xd = detrend(np.asarray(x, np.float64), axis=0, type="linear")
+    pad = int(min(xd.shape[0] - 1, round(3.0 * fs / cutoff_hz)))
+    return np.asarray(sosfiltfilt(sos, xd, axis=0, padlen=pad))

@@ -1,0 +1,139 @@
+"""Suspension transmissibility per corner and damper velocity histograms.
+
+Transmissibility is the ratio of chassis-corner motion to wheel (road) motion against frequency. The
+wheel's vertical displacement is the chassis corner's plus the wheel travel (travel is bump positive:
+the wheel moves up towards the chassis), ``z_w = z_c + x_w``. Displacement and acceleration give the
+same ratio (both are the displacement spectra times ``-(2 pi f)^2``), so callers may pass accelerations
+and avoid the drift of double integration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy.optimize import least_squares
+from scipy.signal import coherence, csd, welch
+
+from suspension_analysis.chassis._checks import F64, as_array, same_length
+from suspension_analysis.chassis.model_errors import ChassisModelError
+
+
+@dataclass
+class Transmissibility:
+    """H1 estimate and what is read off it.
+
+    Attributes:
+        frequency_hz: (F,) frequencies, Hz.
+        magnitude: (F,) ``|S_xy / S_xx|``, dimensionless. coherence: (F,) 0..1.
+        natural_frequency_hz: fitted undamped natural frequency, Hz (NaN when no coherent peak).
+        damping_ratio: fitted damping ratio (NaN likewise).
+    """
+
+    frequency_hz: F64
+    magnitude: F64
+    coherence: F64
+    natural_frequency_hz: float
+    damping_ratio: float
+
+
+def base_excitation_magnitude(f_hz: F64, fn_hz: float, zeta: float) -> F64:
+    """|T| of a single-degree-of-freedom system excited at its base: sqrt((1+(2 z r)^2)/((1-r^2)^2+(2 z r)^2))."""
+    r = np.asarray(f_hz, np.float64) / fn_hz
+    num = 1.0 + np.square(2.0 * zeta * r)
+    return np.asarray(np.sqrt(num / (np.square(1.0 - r * r) + np.square(2.0 * zeta * r))))
+
+
+def transmissibility(
+    fs_hz: float,
+    wheel_motion: npt.ArrayLike,
+    chassis_motion: npt.ArrayLike,
+    segment_s: float = 4.0,
+    band_hz: tuple[float, float] = (0.5, 15.0),
+    coherence_min: float = 0.6,
+) -> Transmissibility:
+    """H1 transmissibility from wheel to chassis motion, with coherence and a fitted SDOF model.
+
+    ``H1 = S_xy / S_xx`` (Welch averages, Hann windows of ``segment_s``) is unbiased by noise on the
+    output. ``fn`` and ``zeta`` come from a least-squares fit of :func:`base_excitation_magnitude` to
+    ``|H1|`` over the band where the coherence is at least ``coherence_min``, weighted by coherence: a
+    fit uses the whole peak, more robust than the half-power bandwidth of a noisy spectrum.
+
+    Args:
+        fs_hz: sample rate, Hz.
+        wheel_motion: (N,) wheel vertical displacement or acceleration (input).
+        chassis_motion: (N,) chassis corner vertical displacement or acceleration (output), same kind.
+        segment_s: Welch segment length, s. band_hz: band to fit in, Hz. coherence_min: 0..1.
+    """
+    x = as_array("wheel_motion", wheel_motion, (None,))
+    y = as_array("chassis_motion", chassis_motion, (None,))
+    same_length(wheel_motion=x, chassis_motion=y)
+    ok = np.isfinite(x) & np.isfinite(y)
+    if ok.sum() < 64:
+        raise ChassisModelError("transmissibility needs at least 64 finite samples")
+    x, y = x[ok] - x[ok].mean(), y[ok] - y[ok].mean()
+    nper = int(min(max(64, round(segment_s * fs_hz)), x.size))
+    f, sxy = csd(x, y, fs=fs_hz, nperseg=nper)
+    _, sxx = welch(x, fs=fs_hz, nperseg=nper)
+    _, coh = coherence(x, y, fs=fs_hz, nperseg=nper)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mag = np.abs(sxy) / sxx
+    use = (f >= band_hz[0]) & (f <= band_hz[1]) & (coh >= coherence_min) & np.isfinite(mag)
+    fn, zeta = np.nan, np.nan
+    if use.sum() >= 4:
+        fu, mu, wu = f[use], mag[use], coh[use]
+        f0 = float(fu[np.argmax(mu)])
+        peak = float(mu.max())
+        z0 = 0.5 / np.sqrt(max(peak * peak - 1.0, 1e-3))  # from |T|max^2 = (1 + 4 z^2) / (4 z^2)
+
+        def resid(p: F64) -> F64:
+            return np.asarray(wu * (base_excitation_magnitude(fu, p[0], p[1]) - mu))
+
+        sol = least_squares(resid, [f0, min(max(z0, 0.02), 1.5)], bounds=([band_hz[0], 0.005], [band_hz[1], 3.0]))
+        fn, zeta = float(sol.x[0]), float(sol.x[1])
+    return Transmissibility(np.asarray(f), np.asarray(mag), np.asarray(coh), fn, zeta)
+
+
+@dataclass
+class DamperHistogram:
+    """Damper velocity histogram of one corner.
+
+    Attributes:
+        bin_edges_mps: (B+1,) bin edges, m/s (bump positive).
+        percent: (B,) share of time in each bin, %.
+        bump_low, bump_high, rebound_low, rebound_high: share of time, %, in each quadrant (low/high
+            speed split at ``knee_mps``); the four sum to 100 less the share at exactly zero.
+    """
+
+    bin_edges_mps: F64
+    percent: F64
+    bump_low: float
+    bump_high: float
+    rebound_low: float
+    rebound_high: float
+
+
+def damper_histograms(damper_velocity_mps: npt.ArrayLike, knee_mps: float = 0.025, limit_mps: float = 0.3,
+                      bins: int = 60) -> list[DamperHistogram]:
+    """One :class:`DamperHistogram` per corner from (N, 4) damper velocities (bump positive), NaN ignored.
+
+    The low/high-speed knee (default 25 mm/s) is where race dampers change from their bleed to their
+    shim-stack regime: low speed is body motion (roll, pitch, heave), high speed is the road (kerbs, bumps).
+    Values beyond ``limit_mps`` are counted in the outer bins.
+    """
+    v = as_array("damper_velocity_mps", damper_velocity_mps, (None, 4))
+    edges = np.linspace(-limit_mps, limit_mps, bins + 1)
+    out: list[DamperHistogram] = []
+    for c in range(4):  # four corners
+        vc = v[:, c][np.isfinite(v[:, c])]
+        n = max(vc.size, 1)
+        counts, _ = np.histogram(np.clip(vc, -limit_mps, limit_mps), bins=edges)
+        out.append(DamperHistogram(
+            edges, 100.0 * counts / n,
+            100.0 * float(np.sum((vc > 0) & (vc <= knee_mps))) / n,
+            100.0 * float(np.sum(vc > knee_mps)) / n,
+            100.0 * float(np.sum((vc < 0) & (vc >= -knee_mps))) / n,
+            100.0 * float(np.sum(vc < -knee_mps)) / n,
+        ))
+    return out
