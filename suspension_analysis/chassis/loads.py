@@ -53,7 +53,7 @@ class LoadTransferParams:
 
     mass_kg: float
     static_fz_n: tuple[float, float, float, float]
-    corner_xyz_m: tuple[tuple[float, float, float], ...]
+    corner_xyz_m: tuple[tuple[float, ...], ...]
     cog_height_m: float
     roll_stiffness_front_nm_per_rad: float
     roll_stiffness_rear_nm_per_rad: float

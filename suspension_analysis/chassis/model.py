@@ -1,0 +1,325 @@
+"""The whole chassis model over a session: rigid body, loads, forces, balance, ride heights, dynamics.
+
+One entry point, :func:`analyse_chassis`, takes whole arrays (the offline door; the live node calls
+the same building blocks sample by sample) and a :class:`~suspension_analysis.chassis.vehicle.Vehicle`.
+Body frame ISO 8855, world ENU, corner order fl, fr, rl, rr.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
+from suspension_analysis.chassis.balance import (
+    PhaseBalance,
+    balance_flag,
+    corner_phases,
+    phase_balance,
+)
+from suspension_analysis.chassis.forces import TyreForces, tyre_forces, yaw_moment
+from suspension_analysis.chassis.loads import (
+    LoadTransferParams,
+    ModelLoads,
+    PotentiometerLoads,
+    fuse_loads,
+    model_corner_loads,
+    potentiometer_corner_loads,
+    standstill_mask,
+)
+from suspension_analysis.chassis.model_errors import ChassisModelError
+from suspension_analysis.chassis.ride_height import (
+    RideHeights,
+    highpass,
+    ride_heights_from_potentiometers,
+    ride_heights_kinematic,
+)
+from suspension_analysis.chassis.rigid_body import angular_acceleration, newton_euler, point_acceleration
+from suspension_analysis.chassis.transmissibility import (
+    DamperHistogram,
+    Transmissibility,
+    damper_histograms,
+    transmissibility,
+)
+from suspension_analysis.chassis.vehicle import Vehicle
+
+ISO_CAMBER_SIGN = np.array([-1.0, 1.0, -1.0, 1.0])
+"""Automotive camber (negative = top inboard) to ISO-W inclination (positive = top towards -y) per corner."""
+
+
+@dataclass(frozen=True)
+class ChassisOptions:
+    """Tuning of the chassis analysis (defaults suit a 100-500 Hz IMU on a prototype).
+
+    Attributes:
+        alpha_method, alpha_window_s, alpha_cutoff_hz: filtered differentiation of the gyro
+            (see :func:`rigid_body.angular_acceleration`).
+        include_tyre_roll_stiffness: split the lateral transfer by suspension and tyre roll stiffness in
+            series (what the car does in steady state) rather than by the suspension alone.
+        model_rel_std_static, model_rel_std_transfer, model_rel_std_aero, model_std_dynamic_n: 1-sigma
+            of the load-transfer model (see :func:`loads.model_corner_loads`).
+        pot_noise_std_m, pot_rel_std_rate, pot_std_damper_n: 1-sigma of the potentiometer loads.
+        standstill_speed_mps: speed below which a sample can calibrate the potentiometer offsets.
+        calibration_window_s: optional (start, end) in session seconds to take the offsets from instead.
+        balance_threshold_nm: yaw moment beyond which the car is flagged under/oversteering, N m.
+        yaw_rate_min_rps: yaw rate below which the car is on a straight (neutral), rad/s.
+        corner_ay_min_mps2, corner_min_duration_s, apex_fraction: corner phase detection.
+        camber_roll_factor: change of ISO camber per radian of body roll relative to the road (1 = the
+            wheels lean with the body; double wishbones recover part of it). Not in the vehicle file
+            (its schema has no camber gain), hence here.
+        kinematic_highpass_hz: high-pass of the kinematic ride-height cross-check, Hz.
+        transmissibility_segment_s: Welch segment for the transmissibility, s.
+        damper_knee_mps: low/high-speed damper split, m/s.
+    """
+
+    alpha_method: str = "savgol"
+    alpha_window_s: float = 0.05
+    alpha_cutoff_hz: float = 15.0
+    include_tyre_roll_stiffness: bool = True
+    model_rel_std_static: float = 0.01
+    model_rel_std_transfer: float = 0.05
+    model_rel_std_aero: float = 0.08
+    model_std_dynamic_n: float = 150.0
+    pot_noise_std_m: float = 1e-4
+    pot_rel_std_rate: float = 0.02
+    pot_std_damper_n: float = 60.0
+    standstill_speed_mps: float = 0.3
+    calibration_window_s: tuple[float, float] | None = None
+    balance_threshold_nm: float = 250.0
+    yaw_rate_min_rps: float = 0.05
+    corner_ay_min_mps2: float = 5.0
+    corner_min_duration_s: float = 0.5
+    apex_fraction: float = 0.2
+    camber_roll_factor: float = 1.0
+    kinematic_highpass_hz: float = 0.5
+    transmissibility_segment_s: float = 4.0
+    damper_knee_mps: float = 0.025
+
+
+def load_transfer_params(vehicle: Vehicle, include_tyre_roll_stiffness: bool = True) -> LoadTransferParams:
+    """The numbers :func:`loads.model_corner_loads` needs, from a vehicle file."""
+    k = (vehicle.effective_roll_stiffness_n_m_per_rad() if include_tyre_roll_stiffness
+         else vehicle.suspension.roll_stiffness_n_m_per_rad)
+    c = vehicle.geometry.corners_m
+    fz0 = vehicle.static_corner_loads_n()
+    return LoadTransferParams(
+        mass_kg=vehicle.mass.total_kg,
+        static_fz_n=(float(fz0[0]), float(fz0[1]), float(fz0[2]), float(fz0[3])),
+        corner_xyz_m=tuple(tuple(float(v) for v in row) for row in c),
+        cog_height_m=vehicle.geometry.cog_height_m,
+        roll_stiffness_front_nm_per_rad=float(k[0]),
+        roll_stiffness_rear_nm_per_rad=float(k[1]),
+        cl_a_front_m2=float(vehicle.aero.cza_m2[0]),
+        cl_a_rear_m2=float(vehicle.aero.cza_m2[1]),
+        air_density_kg_m3=vehicle.aero.air_density_kg_per_m3,
+    )
+
+
+def arb_roll_stiffness(vehicle: Vehicle) -> tuple[float, float]:
+    """(front, rear) anti-roll-bar roll stiffness ``k_bar t^2``, N m/rad, from the vehicle file."""
+    k = vehicle.anti_roll_bar_rate_n_per_m() * vehicle.geometry.track_m ** 2
+    return float(k[0]), float(k[1])
+
+
+@dataclass
+class ChassisResult:
+    """Everything the chassis model computes over a session (N samples). See the field docs of each part.
+
+    Attributes:
+        t_s: (N,) s. specific_force_mps2: (N, 3) at the CoG, body. omega_rps, alpha_rps2: (N, 3) body.
+        force_n, moment_nm: (N, 3) Newton-Euler resultant about the CoG, body axes.
+        model, potentiometer: the two load estimates (``potentiometer`` None without travel data).
+        fz_n, fz_std_n: (N, 4) fused vertical loads and their 1-sigma, N.
+        forces: per-wheel Fx, Fy. yaw_moment_nm: (N,). balance: (N,) uint8 flag. phase: (N,) int8.
+        phase_balance: balance share per corner phase.
+        ride: ride heights (potentiometer method, or the kinematic one without travel data).
+        ride_kinematic: the kinematic cross-check (high-passed).
+        ride_check_rms_m: (4,) RMS difference of the two methods in the kinematic band, m (NaN without travel).
+        camber_rad: (N, 4) ISO-W inclination (static plus roll-induced), rad.
+        wheel_velocity_mps: (N, 4, 3) velocity of each contact point, body axes, m/s.
+        transmissibility: per corner (None without travel). damper: per corner (None without travel).
+        notes: what was assumed or left out, for the report.
+    """
+
+    t_s: F64
+    specific_force_mps2: F64
+    omega_rps: F64
+    alpha_rps2: F64
+    force_n: F64
+    moment_nm: F64
+    model: ModelLoads
+    potentiometer: PotentiometerLoads | None
+    fz_n: F64
+    fz_std_n: F64
+    forces: TyreForces
+    yaw_moment_nm: F64
+    balance: npt.NDArray[np.uint8]
+    phase: npt.NDArray[np.int8]
+    phase_balance: PhaseBalance
+    ride: RideHeights
+    ride_kinematic: RideHeights
+    ride_check_rms_m: F64
+    camber_rad: F64
+    wheel_velocity_mps: F64
+    transmissibility: list[Transmissibility] | None
+    damper: list[DamperHistogram] | None
+    notes: list[str] = field(default_factory=list)
+
+
+def analyse_chassis(
+    vehicle: Vehicle,
+    t_s: npt.ArrayLike,
+    omega_body_rps: npt.ArrayLike,
+    specific_force_imu_mps2: npt.ArrayLike,
+    rotation: npt.ArrayLike,
+    velocity_enu_mps: npt.ArrayLike,
+    damper_travel_m: npt.ArrayLike | None = None,
+    options: ChassisOptions | None = None,
+) -> ChassisResult:
+    """Run the chassis model over a whole session.
+
+    Args:
+        vehicle: the car.
+        t_s: (N,) time, s, strictly increasing, nearly uniform (the IMU stamps).
+        omega_body_rps: (N, 3) bias-corrected body rates, rad/s.
+        specific_force_imu_mps2: (N, 3) bias-corrected specific force at the IMU, body frame, m/s^2; it is
+            moved to the CoG with the IMU lever arm of the vehicle file.
+        rotation: (N, 3, 3) body-to-ENU rotation (fused attitude).
+        velocity_enu_mps: (N, 3) fused CoG velocity, ENU, m/s.
+        damper_travel_m: optional (N, 4) potentiometer readings at the same stamps, m, bump positive.
+        options: :class:`ChassisOptions`.
+
+    Raises:
+        ChassisModelError: bad shapes, non-finite or non-increasing time.
+    """
+    opt = options or ChassisOptions()
+    notes: list[str] = []
+    t = as_array("t_s", t_s, (None,))
+    check_time(t)
+    w = as_array("omega_body_rps", omega_body_rps, (None, 3))
+    f_imu = as_array("specific_force_imu_mps2", specific_force_imu_mps2, (None, 3))
+    rot = as_array("rotation", rotation, (None, 3, 3))
+    v_enu = as_array("velocity_enu_mps", velocity_enu_mps, (None, 3))
+    n = same_length(t_s=t, omega_body_rps=w, specific_force_imu_mps2=f_imu, rotation=rot, velocity_enu_mps=v_enu)
+    travel = None
+    if damper_travel_m is not None:
+        travel = as_array("damper_travel_m", damper_travel_m, (n, 4))
+        if not np.any(np.isfinite(travel)):
+            travel = None
+    for name, arr in (("omega_body_rps", w), ("specific_force_imu_mps2", f_imu), ("rotation", rot),
+                      ("velocity_enu_mps", v_enu)):
+        if not np.all(np.isfinite(arr)):
+            raise ChassisModelError(f"{name} has non-finite values")
+
+    geo = vehicle.geometry
+    corners = geo.corners_m
+    alpha = angular_acceleration(t, w, method=opt.alpha_method, window_s=opt.alpha_window_s,
+                                 cutoff_hz=opt.alpha_cutoff_hz)
+    # Move the specific force from the IMU to the CoG: f_G = f_P - (alpha x r + omega x (omega x r)).
+    lever = geo.imu_lever_arm_m
+    f = f_imu - (point_acceleration(np.zeros_like(f_imu), w, alpha, lever[None])[:, 0, :])
+    force, moment = newton_euler(vehicle.mass.total_kg, f, vehicle.mass.inertia_kgm2, w, alpha)
+    v_body = np.einsum("nji,nj->ni", rot, v_enu)
+    speed = np.linalg.norm(v_enu, axis=1)
+
+    params = load_transfer_params(vehicle, opt.include_tyre_roll_stiffness)
+    model_kw: dict[str, float] = {
+        "rel_std_static": opt.model_rel_std_static, "rel_std_transfer": opt.model_rel_std_transfer,
+        "rel_std_aero": opt.model_rel_std_aero, "std_dynamic_n": opt.model_std_dynamic_n}
+    model = model_corner_loads(f, speed, params, **model_kw)
+    fz0 = vehicle.static_corner_loads_n()
+    kt = vehicle.tyres.vertical_stiffness_n_per_m
+
+    pot: PotentiometerLoads | None = None
+    if travel is not None:
+        f_corner_z = point_acceleration(f, w, alpha, corners)[:, :, 2]
+        if opt.calibration_window_s is not None:
+            t_rel = t - t[0]
+            cal = (t_rel >= opt.calibration_window_s[0]) & (t_rel <= opt.calibration_window_s[1])
+        else:
+            cal = standstill_mask(speed, f, opt.standstill_speed_mps)
+
+        def pot_loads(model_fz: F64) -> PotentiometerLoads:
+            return potentiometer_corner_loads(
+                t, travel, vehicle.suspension.motion_ratio, vehicle.suspension.wheel_rate_n_per_m, fz0,
+                vehicle.mass.unsprung_corner_kg(), f_corner_z, (float(geo.track_m[0]), float(geo.track_m[1])),
+                arb_roll_stiffness_nm_per_rad=arb_roll_stiffness(vehicle),
+                wheel_damping_n_s_per_m=vehicle.suspension.damping_n_s_per_m, calibration=cal,
+                model_fz_n=model_fz, travel_noise_std_m=opt.pot_noise_std_m, rel_std_rate=opt.pot_rel_std_rate,
+                std_damper_n=opt.pot_std_damper_n)
+
+        pot = pot_loads(model.total_n)
+        if vehicle.aero.ride_height_map is not None:
+            # Downforce depends on ride height: evaluate the map at the potentiometer ride heights and redo.
+            rh0 = ride_heights_from_potentiometers(np.nan_to_num(pot.wheel_travel_m), np.nan_to_num(pot.total_n, nan=0.0)
+                                                   + np.isnan(pot.total_n) * fz0, fz0, kt, corners,
+                                                   geo.ride_height_points_m)
+            cza = vehicle.aero.ride_height_map.cza(rh0.ride_height_m[:, :2].mean(axis=1),
+                                                    rh0.ride_height_m[:, 2:].mean(axis=1))
+            model = model_corner_loads(f, speed, params, cl_a_front_m2=cza[:, 0], cl_a_rear_m2=cza[:, 1],
+                                       **model_kw)
+            if pot.offset_source == "model_mean":
+                pot = pot_loads(model.total_n)
+        if pot.offset_source == "model_mean":
+            notes.append("no standstill found: potentiometer offsets matched to the model's session mean")
+        fz, fz_std = fuse_loads(model.total_n, model.std_n, pot.total_n, pot.std_n)
+    else:
+        notes.append("no suspension travel: loads from the rigid-body model alone, ride heights kinematic, "
+                     "no transmissibility")
+        fz, fz_std = model.total_n.copy(), model.std_n.copy()
+
+    forces = tyre_forces(f, moment[:, 2], speed, fz, vehicle.mass.total_kg, corners, vehicle.aero.cda_m2,
+                         vehicle.aero.air_density_kg_per_m3, vehicle.drivetrain.drive_front_fraction,
+                         vehicle.drivetrain.brake_balance_front)
+    mz = yaw_moment(forces.fx_n, forces.fy_n, corners)
+    flag = balance_flag(mz, w[:, 2], opt.balance_threshold_nm, opt.yaw_rate_min_rps)
+    phase = corner_phases(t, speed, f[:, 1], opt.corner_ay_min_mps2, opt.corner_min_duration_s, opt.apex_fraction)
+    pb = phase_balance(t, phase, flag)
+
+    ride_kin = ride_heights_kinematic(t, v_enu, w, rot, geo.ride_height_points_m, opt.kinematic_highpass_hz) \
+        if n >= 30 else None
+    trans: list[Transmissibility] | None = None
+    damp: list[DamperHistogram] | None = None
+    check = np.full(4, np.nan)
+    if pot is not None:
+        xw = np.where(np.isfinite(pot.wheel_travel_m), pot.wheel_travel_m, 0.0)
+        ride = ride_heights_from_potentiometers(xw, fz, fz0, kt, corners, geo.ride_height_points_m)
+        if ride_kin is not None:
+            diff = highpass(t, ride.ride_height_m, opt.kinematic_highpass_hz) - ride_kin.ride_height_m
+            check = np.sqrt(np.mean(np.square(diff), axis=0))
+        damp = damper_histograms(pot.damper_velocity_mps, opt.damper_knee_mps)
+        if n >= 64:
+            fs = 1.0 / float(np.median(np.diff(t)))
+            # Accelerations instead of displacements (same ratio, no double-integration drift): chassis
+            # corner vertical acceleration a_c (specific force minus its mean, the mean being gravity) and
+            # wheel acceleration a_c + x_w''.
+            a_c = point_acceleration(f, w, alpha, corners)[:, :, 2]
+            a_c = a_c - a_c.mean(axis=0)
+            trans = []
+            for c in range(4):  # four corners
+                xw_c = xw[:, c]
+                acc_w = np.gradient(np.gradient(xw_c, t), t)
+                try:
+                    trans.append(transmissibility(fs, a_c[:, c] + acc_w, a_c[:, c],
+                                                  segment_s=opt.transmissibility_segment_s))
+                except ChassisModelError as exc:
+                    notes.append(f"transmissibility corner {c}: {exc}")
+                    trans = None
+                    break
+    else:
+        if ride_kin is None:
+            raise ChassisModelError("ride heights without travel data need at least 30 samples")
+        ride = ride_kin
+
+    # Camber: static (automotive sign, per corner) turned into ISO-W inclination, plus body roll
+    # relative to the road (wheels lean with the body by camber_roll_factor).
+    camber = (ISO_CAMBER_SIGN * vehicle.suspension.static_camber_rad)[None, :] \
+        + opt.camber_roll_factor * ride.roll_rad[:, None]
+    wheel_vel = v_body[:, None, :] + np.cross(np.broadcast_to(w[:, None, :], (n, 4, 3)),
+                                              np.broadcast_to(corners[None], (n, 4, 3)))
+    if ride_kin is None:
+        ride_kin = ride
+    return ChassisResult(t, f, w, alpha, force, moment, model, pot, fz, fz_std, forces, mz, flag, phase, pb,
+                         ride, ride_kin, check, camber, wheel_vel, trans, damp, notes)

@@ -1,0 +1,65 @@
+"""Slip per corner from the inverse tyre model (round trip) and the kinematic slip angle."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from suspension_analysis.chassis.slip import invert_slip, kinematic_slip_angle, rear_slip_check
+from suspension_analysis.tyre.model import TyreModel, load_tir
+
+SHARED = Path(os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data"))
+TIR = SHARED / "tyre" / "MagicFormula61_Parameters.tir"
+
+
+@pytest.fixture(scope="module")
+def tyre() -> TyreModel:
+    if not TIR.is_file():
+        pytest.skip(f"shared tyre data not found at {TIR}")
+    return load_tir(TIR)
+
+
+def test_round_trip_forward_inverse(tyre: TyreModel) -> None:
+    rng = np.random.default_rng(11)
+    n = 50
+    fz = rng.uniform(2000, 6000, (n, 4))
+    kappa = rng.uniform(-0.04, 0.04, (n, 4))
+    alpha = rng.uniform(-0.06, 0.06, (n, 4))
+    gamma = rng.uniform(-0.03, 0.03, (n, 4))
+    vx = rng.uniform(20, 60, (n, 4))
+    p = np.full(4, 2.2e5)
+    fx, fy = tyre.fx_fy(fz, kappa, alpha, gamma, vx=vx, p=p)
+    out = invert_slip(tyre, tyre, fx, fy, fz, gamma, vx, p, np.full((n, 4), 50.0), np.full((n, 4), 50.0))
+    np.testing.assert_allclose(out.slip_angle_rad, alpha, atol=1e-6)
+    np.testing.assert_allclose(out.slip_ratio, kappa, atol=1e-6)
+    assert not out.saturated.any()
+    assert np.all((out.grip_utilisation > 0) & (out.grip_utilisation < 1))
+    # std = sigma_F / stiffness: 50 N over a cornering stiffness of order 1e5 N/rad.
+    assert np.all((out.slip_angle_std_rad > 1e-5) & (out.slip_angle_std_rad < 1e-2))
+
+
+def test_saturation_and_undefined(tyre: TyreModel) -> None:
+    fz = np.full((2, 4), 3000.0)
+    fy = np.full((2, 4), 1e5)  # far beyond any tyre
+    vx = np.full((2, 4), 40.0)
+    vx[1, 0] = 0.5  # too slow: undefined
+    out = invert_slip(tyre, tyre, np.zeros((2, 4)), fy, fz, np.zeros((2, 4)), vx, np.full(4, 2.2e5))
+    assert out.saturated[0].all()
+    assert np.isnan(out.slip_angle_rad[1, 0]) and np.isfinite(out.slip_angle_rad[1, 1])
+    assert np.all(out.grip_utilisation[0] > 1)
+
+
+def test_kinematic_slip_angle_and_check() -> None:
+    v = np.zeros((1, 4, 3))
+    v[0, :, 0] = 40.0
+    v[0, :, 1] = 40.0 * np.tan(0.02)  # sliding left at 0.02 rad
+    toe = np.array([0.0, 0.0, 0.003, 0.003])
+    a = kinematic_slip_angle(v, toe)[0]
+    # Toe-in turns the rear-left wheel right (velocity further left of it) and the rear-right wheel left.
+    np.testing.assert_allclose(a, [0.02, 0.02, 0.023, 0.017], atol=1e-12)
+    chk = rear_slip_check(a[None] + 0.001, a[None])
+    np.testing.assert_allclose(chk.rms_rad, 0.001)
+    np.testing.assert_allclose(chk.mean_rad, 0.001)
