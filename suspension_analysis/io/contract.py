@@ -1,0 +1,205 @@
+"""The contract topics (``../shared/docs/interfaces.md``) as typed arrays, in and out of bags."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from suspension_analysis import CORNERS
+from suspension_analysis.io.arrays import ImuArrays, NavSatFixArrays, SessionArrays, TravelArrays, TwistArrays
+from suspension_analysis.io.errors import MissingTopicError, TopicTypeError
+from suspension_analysis.io.reader import Bag, TopicData, read_bag
+from suspension_analysis.io.writer import TopicStream, stamp_columns, write_bag
+
+IMU_TOPIC = "/imu/data"
+FIX_TOPIC = "/gps/fix"
+VEL_TOPIC = "/gps/vel"
+TRAVEL_TOPIC = "/suspension/travel"
+
+IMU_TYPE = "sensor_msgs/msg/Imu"
+FIX_TYPE = "sensor_msgs/msg/NavSatFix"
+VEL_TYPE = "geometry_msgs/msg/TwistWithCovarianceStamped"
+TRAVEL_TYPE = "sensor_msgs/msg/JointState"
+
+INPUT_TYPES = {IMU_TOPIC: IMU_TYPE, FIX_TOPIC: FIX_TYPE, VEL_TOPIC: VEL_TYPE, TRAVEL_TOPIC: TRAVEL_TYPE}
+REQUIRED_TOPICS = (IMU_TOPIC, FIX_TOPIC)
+
+OUTPUT_TYPES = {
+    "/fusion/odometry": "nav_msgs/msg/Odometry",
+    "/fusion/racing_line": "nav_msgs/msg/Path",
+    "/chassis/corner_loads": "suspension_analysis_msgs/msg/CornerLoads",
+    "/chassis/state": "suspension_analysis_msgs/msg/ChassisState",
+    "/tyres/slip": "suspension_analysis_msgs/msg/TyreSlip",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+}
+
+
+def _frame(data: TopicData) -> str:
+    col = data.columns.get("header.frame_id")
+    return str(col[0]) if col is not None and len(col) else ""
+
+
+def _imu(data: TopicData) -> ImuArrays:
+    c = data.columns
+    return ImuArrays(
+        stamp_ns=data.stamp_ns(),
+        angular_velocity=data.vector("angular_velocity"),
+        linear_acceleration=data.vector("linear_acceleration"),
+        orientation=data.vector("orientation", "xyzw"),
+        orientation_covariance=np.asarray(c["orientation_covariance"], float),
+        angular_velocity_covariance=np.asarray(c["angular_velocity_covariance"], float),
+        linear_acceleration_covariance=np.asarray(c["linear_acceleration_covariance"], float),
+        log_time_ns=data.log_time_ns,
+        frame_id=_frame(data),
+    )
+
+
+def _fix(data: TopicData) -> NavSatFixArrays:
+    c = data.columns
+    return NavSatFixArrays(
+        stamp_ns=data.stamp_ns(),
+        latitude_deg=np.asarray(c["latitude"], float),
+        longitude_deg=np.asarray(c["longitude"], float),
+        altitude_m=np.asarray(c["altitude"], float),
+        status=np.asarray(c["status.status"], np.int8),
+        service=np.asarray(c["status.service"], np.uint16),
+        position_covariance=np.asarray(c["position_covariance"], float),
+        position_covariance_type=np.asarray(c["position_covariance_type"], np.uint8),
+        log_time_ns=data.log_time_ns,
+        frame_id=_frame(data),
+    )
+
+
+def _vel(data: TopicData) -> TwistArrays:
+    return TwistArrays(
+        stamp_ns=data.stamp_ns(),
+        linear=data.vector("twist.twist.linear"),
+        angular=data.vector("twist.twist.angular"),
+        covariance=np.asarray(data.columns["twist.covariance"], float),
+        log_time_ns=data.log_time_ns,
+        frame_id=_frame(data),
+    )
+
+
+def _travel(data: TopicData, path: Path) -> TravelArrays:
+    """Reorder JointState columns by name into the fixed corner order (NaN where absent)."""
+    n = len(data)
+    c = data.columns
+    position = np.full((n, 4), np.nan)
+    velocity = np.full((n, 4), np.nan)
+    pos_col = np.asarray(c.get("position", np.zeros((n, 0))), float).reshape(n, -1)
+    vel_col = np.asarray(c.get("velocity", np.zeros((n, 0))), float).reshape(n, -1)
+    k = 0
+    found = False
+    while f"name[{k}]" in c:
+        names = c[f"name[{k}]"]
+        for corner_index, corner in enumerate(CORNERS):
+            rows = np.flatnonzero(names == corner)
+            if len(rows) and k < pos_col.shape[1]:
+                found = True
+                position[rows, corner_index] = pos_col[rows, k]
+                if k < vel_col.shape[1]:
+                    velocity[rows, corner_index] = vel_col[rows, k]
+        k += 1
+    if n and not found:
+        raise TopicTypeError(path, f"{TRAVEL_TOPIC}: JointState names hold none of {', '.join(CORNERS)}")
+    return TravelArrays(stamp_ns=data.stamp_ns(), position_m=position, velocity_mps=velocity,
+                        log_time_ns=data.log_time_ns, frame_id=_frame(data))
+
+
+def check_types(bag: Bag, expected: dict[str, str]) -> None:
+    """Raise :class:`TopicTypeError` for any present topic whose type differs from ``expected``."""
+    for topic, want in expected.items():
+        if topic in bag.topics and bag.topics[topic].msgtype != want:
+            raise TopicTypeError(bag.path, f"topic {topic} has type {bag.topics[topic].msgtype}, expected {want}")
+
+
+def session_from_bag(bag: Bag) -> SessionArrays:
+    """Contract input arrays from a decoded bag (types checked, required topics present)."""
+    check_types(bag, INPUT_TYPES)
+    for topic in REQUIRED_TOPICS:
+        if topic not in bag.topics or not len(bag.topics[topic]):
+            raise MissingTopicError(bag.path, f"required topic {topic} is missing or empty")
+    t = bag.topics
+    return SessionArrays(
+        imu=_imu(t[IMU_TOPIC]),
+        fix=_fix(t[FIX_TOPIC]),
+        vel=_vel(t[VEL_TOPIC]) if VEL_TOPIC in t and len(t[VEL_TOPIC]) else None,
+        travel=_travel(t[TRAVEL_TOPIC], bag.path) if TRAVEL_TOPIC in t and len(t[TRAVEL_TOPIC]) else None,
+        warnings=list(bag.warnings),
+    )
+
+
+def read_session(path: str | Path, strict: bool = False) -> SessionArrays:
+    """Read the contract input topics of a bag into :class:`SessionArrays`.
+
+    Raises the errors of :func:`read_bag`, :class:`TopicTypeError` for a topic of the wrong type
+    and :class:`MissingTopicError` when ``/imu/data`` or ``/gps/fix`` is absent.
+    """
+    return session_from_bag(read_bag(path, topics=INPUT_TYPES, strict=strict))
+
+
+# ---------------------------------------------------------------------------------------------
+# Writing
+# ---------------------------------------------------------------------------------------------
+def imu_stream(imu: ImuArrays, topic: str = IMU_TOPIC) -> TopicStream:
+    values: dict[str, Any] = stamp_columns(imu.stamp_ns, imu.frame_id)
+    for prefix, arr, axes in (("orientation", imu.orientation, "xyzw"),
+                              ("angular_velocity", imu.angular_velocity, "xyz"),
+                              ("linear_acceleration", imu.linear_acceleration, "xyz")):
+        for i, axis in enumerate(axes):
+            values[f"{prefix}.{axis}"] = arr[:, i]
+    values["orientation_covariance"] = imu.orientation_covariance
+    values["angular_velocity_covariance"] = imu.angular_velocity_covariance
+    values["linear_acceleration_covariance"] = imu.linear_acceleration_covariance
+    return TopicStream(topic, IMU_TYPE, imu.log_time_ns, values)
+
+
+def fix_stream(fix: NavSatFixArrays, topic: str = FIX_TOPIC) -> TopicStream:
+    values: dict[str, Any] = stamp_columns(fix.stamp_ns, fix.frame_id)
+    values.update({
+        "status.status": fix.status, "status.service": fix.service, "latitude": fix.latitude_deg,
+        "longitude": fix.longitude_deg, "altitude": fix.altitude_m,
+        "position_covariance": fix.position_covariance, "position_covariance_type": fix.position_covariance_type,
+    })
+    return TopicStream(topic, FIX_TYPE, fix.log_time_ns, values)
+
+
+def vel_stream(vel: TwistArrays, topic: str = VEL_TOPIC) -> TopicStream:
+    values: dict[str, Any] = stamp_columns(vel.stamp_ns, vel.frame_id)
+    for i, axis in enumerate("xyz"):
+        values[f"twist.twist.linear.{axis}"] = vel.linear[:, i]
+        values[f"twist.twist.angular.{axis}"] = vel.angular[:, i]
+    values["twist.covariance"] = vel.covariance
+    return TopicStream(topic, VEL_TYPE, vel.log_time_ns, values)
+
+
+def travel_stream(travel: TravelArrays, topic: str = TRAVEL_TOPIC) -> TopicStream:
+    values: dict[str, Any] = stamp_columns(travel.stamp_ns, travel.frame_id)
+    values["name"] = list(CORNERS)
+    values["position"] = travel.position_m
+    velocity = travel.velocity_mps
+    if not np.all(np.isnan(velocity)):
+        values["velocity"] = velocity
+    values["effort"] = np.zeros((len(travel), 0))
+    return TopicStream(topic, TRAVEL_TYPE, travel.log_time_ns, values)
+
+
+def input_streams(session: SessionArrays) -> list[TopicStream]:
+    """The contract input topics of ``session`` as streams for :func:`write_bag`."""
+    streams = [imu_stream(session.imu), fix_stream(session.fix)]
+    if session.vel is not None:
+        streams.append(vel_stream(session.vel))
+    if session.travel is not None:
+        streams.append(travel_stream(session.travel))
+    return streams
+
+
+def write_input_bag(path: str | Path, session: SessionArrays, storage: str = "mcap",
+                    overwrite: bool = False, extra: Iterable[TopicStream] = ()) -> Path:
+    """Write ``session`` as a contract bag (``/imu/data``, ``/gps/fix``, ``/gps/vel``,
+    ``/suspension/travel``) into a new rosbag2 folder; returns its path."""
+    return write_bag(path, [*input_streams(session), *extra], storage=storage, overwrite=overwrite)
