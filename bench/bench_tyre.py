@@ -14,6 +14,7 @@ for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUME
 
 import sys  # noqa: E402
 import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -26,11 +27,11 @@ from suspension_analysis.tyre.inverse import inverse_combined, inverse_lateral  
 REFERENCE_RATE = 320_000.0
 
 
-def _best(fn: object, repeats: int) -> float:
+def _best(repeats: int, fn: Callable[..., object], *args: object, **kwargs: object) -> float:
     best = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
-        fn()  # type: ignore[operator]
+        fn(*args, **kwargs)
         best = min(best, time.perf_counter() - t0)
     return best
 
@@ -48,13 +49,13 @@ def main() -> None:
         alpha = rng.uniform(-0.15, 0.15, n)
         gamma = rng.uniform(-0.05, 0.05, n)
         vx = rng.uniform(10, 80, n)
-        t_fast = _best(lambda: model.fx_fy(fz, kappa, alpha, gamma, vx=vx), 3)
-        t_full = _best(lambda: model.steady_state(fz, kappa, alpha, gamma, vx=vx), 1)
+        t_fast = _best(3, model.fx_fy, fz, kappa, alpha, gamma, vx=vx)
+        t_full = _best(1, model.steady_state, fz, kappa, alpha, gamma, vx=vx)
         fy = model.fx_fy(fz, 0.0, rng.uniform(-0.08, 0.08, n), gamma, vx=vx)[1]
-        t_inv = _best(lambda: inverse_lateral(model, fy, fz, gamma, vx), 1)
+        t_inv = _best(1, inverse_lateral, model, fy, fz, gamma, vx)
         m = min(n, 100_000)
         fx2, fy2 = model.fx_fy(fz[:m], kappa[:m] * 0.2, alpha[:m] * 0.4, gamma[:m], vx=vx[:m])
-        t_comb = _best(lambda: inverse_combined(model, fx2, fy2, fz[:m], gamma[:m], vx[:m]), 1)
+        t_comb = _best(1, inverse_combined, model, fx2, fy2, fz[:m], gamma[:m], vx[:m])
         print(f"N = {n:>9,d}: combined Fx,Fy (fx_fy)      {n / t_fast:>12,.0f} /s  "
               f"({n / t_fast / REFERENCE_RATE:5.1f} x reference)")
         print(f"              full steady state (30 outputs) {n / t_full:>12,.0f} /s")
