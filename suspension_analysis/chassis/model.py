@@ -63,6 +63,8 @@ class ChassisOptions:
         pot_noise_std_m, pot_rel_std_rate, pot_std_damper_n: 1-sigma of the potentiometer loads.
         standstill_speed_mps: speed below which a sample can calibrate the potentiometer offsets.
         calibration_window_s: optional (start, end) in session seconds to take the offsets from instead.
+        static_damper_travel_m: optional damper readings at static load (e.g. zeroed on the set-up pad),
+            m, used when no standstill or window is found.
         balance_threshold_nm: yaw moment beyond which the car is flagged under/oversteering, N m.
         yaw_rate_min_rps: yaw rate below which the car is on a straight (neutral), rad/s.
         corner_ay_min_mps2, corner_min_duration_s, apex_fraction: corner phase detection.
@@ -87,6 +89,7 @@ class ChassisOptions:
     pot_std_damper_n: float = 60.0
     standstill_speed_mps: float = 0.3
     calibration_window_s: tuple[float, float] | None = None
+    static_damper_travel_m: tuple[float, float, float, float] | None = None
     balance_threshold_nm: float = 250.0
     yaw_rate_min_rps: float = 0.05
     corner_ay_min_mps2: float = 5.0
@@ -247,6 +250,7 @@ def analyse_chassis(
                 vehicle.mass.unsprung_corner_kg(), f_corner_z, (float(geo.track_m[0]), float(geo.track_m[1])),
                 arb_roll_stiffness_nm_per_rad=arb_roll_stiffness(vehicle),
                 wheel_damping_n_s_per_m=vehicle.suspension.damping_n_s_per_m, calibration=cal,
+                static_damper_travel_m=opt.static_damper_travel_m,
                 model_fz_n=model_fz, travel_noise_std_m=opt.pot_noise_std_m, rel_std_rate=opt.pot_rel_std_rate,
                 std_damper_n=opt.pot_std_damper_n)
 

@@ -1,0 +1,270 @@
+"""Arrays in, results table out: fusion -> chassis -> tyre, the offline door of the whole model.
+
+:func:`run_pipeline` takes a :class:`~suspension_analysis.io.arrays.SessionArrays` (every contract
+input topic of one bag as numpy columns), the vehicle and the two tyre models, and returns one table at
+the IMU rate holding at least every ``results.csv`` column of the data contract, in its order, plus
+extra columns and per-session / per-lap numbers. No rclpy, no bag reading here: the caller decodes the
+bag (``io``) and writes the files (``report``).
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+from scipy.spatial.transform import Rotation
+
+from suspension_analysis import CORNER_SUFFIXES
+from suspension_analysis.chassis.balance import BALANCE_NAMES, PHASE_NAMES, phase_balance
+from suspension_analysis.chassis.model import ChassisOptions, ChassisResult, analyse_chassis
+from suspension_analysis.chassis.model_errors import ChassisModelError
+from suspension_analysis.chassis.slip import (
+    SlipCheck,
+    TyreSlip,
+    invert_slip,
+    kinematic_slip_angle,
+    rear_slip_check,
+)
+from suspension_analysis.chassis.vehicle import Vehicle
+from suspension_analysis.fusion.session import FusionConfig, FusionResult, fuse_session
+from suspension_analysis.tyre.model import TyreModel
+
+if TYPE_CHECKING:
+    # Annotation only: importing suspension_analysis.io at run time would pull in the bag reader
+    # (its package __init__ imports it), and the pipeline must not depend on it.
+    from suspension_analysis.io.arrays import SessionArrays
+
+F64 = npt.NDArray[np.float64]
+
+RESULTS_COLUMNS: tuple[str, ...] = (
+    "t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "speed_mps", "roll_rad", "pitch_rad", "yaw_rad",
+    "ax_mps2", "ay_mps2",
+    *(f"fz_{c}_n" for c in CORNER_SUFFIXES), *(f"fx_{c}_n" for c in CORNER_SUFFIXES),
+    *(f"fy_{c}_n" for c in CORNER_SUFFIXES), "yaw_moment_nm",
+    *(f"ride_height_{c}_m" for c in CORNER_SUFFIXES), *(f"slip_angle_{c}_rad" for c in CORNER_SUFFIXES),
+    *(f"slip_ratio_{c}" for c in CORNER_SUFFIXES),
+)
+"""The contract's ``results.csv`` columns, in order (``interfaces.md``)."""
+
+COVARIANCE_TYPE_UNKNOWN = 0
+"""``sensor_msgs/NavSatFix`` COVARIANCE_TYPE_UNKNOWN (same value as ``io.arrays``; not imported, see above)."""
+
+TRAVEL_MAX_GAP_S = 0.05
+"""Potentiometer samples further apart than this are not interpolated across (NaN in between)."""
+
+
+@dataclass
+class PipelineResult:
+    """Everything the offline model computes for a session.
+
+    Attributes:
+        columns: ordered column name -> (N,) array at the kept IMU stamps: first :data:`RESULTS_COLUMNS`,
+            then extras (``fz_std_*``, ``fz_model_*``, ``fz_pot_*``, ``fx_std_*``, ``fy_std_*``, ``balance``,
+            ``phase``, ``heave_m``, ``rake_m``, slip std, ``saturated_*``, ``grip_utilisation_*``,
+            ``slip_angle_kin_rl_rad``/``_rr_rad``).
+        fusion, chassis, slip, slip_check: the stages' own results (curves, figures, diagnostics).
+        summary: per-session numbers (balance shares per corner phase, transmissibility fn/zeta, damper
+            quadrants, ride-height and slip cross-checks).
+        laps: per-lap numbers, one dict per lap given in ``lap_times_s``.
+        notes: what was missing or assumed, for the report.
+    """
+
+    columns: OrderedDict[str, F64]
+    fusion: FusionResult
+    chassis: ChassisResult
+    slip: TyreSlip
+    slip_check: SlipCheck
+    summary: dict[str, object] = field(default_factory=dict)
+    laps: list[dict[str, object]] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+
+def _cov3(flat: F64, unknown: npt.NDArray[np.bool_] | None = None) -> F64:
+    """(M, 9) row-major covariances to (M, 3, 3); NaN where ``unknown`` (the filter then uses its defaults)."""
+    cov = np.asarray(flat, np.float64).reshape(-1, 3, 3).copy()
+    if unknown is not None:
+        cov[unknown] = np.nan
+    return cov
+
+
+def travel_at(t_s: F64, travel_t_s: F64, travel_m: F64, max_gap_s: float = TRAVEL_MAX_GAP_S) -> F64:
+    """(N, 4) potentiometer travel interpolated to ``t_s`` (linear), NaN outside the data and across gaps."""
+    out = np.full((t_s.size, 4), np.nan)
+    if travel_t_s.size < 2:
+        return out
+    for c in range(4):  # four columns
+        ok = np.isfinite(travel_m[:, c])
+        tc, xc = travel_t_s[ok], travel_m[ok, c]
+        if tc.size < 2:
+            continue
+        out[:, c] = np.interp(t_s, tc, xc, left=np.nan, right=np.nan)
+        j = np.clip(np.searchsorted(tc, t_s), 1, tc.size - 1)
+        out[(tc[j] - tc[j - 1]) > max_gap_s, c] = np.nan
+    return out
+
+
+def _add(cols: OrderedDict[str, F64], pattern: str, values: F64) -> None:
+    for i, c in enumerate(CORNER_SUFFIXES):
+        cols[pattern.format(c)] = np.asarray(values[:, i], np.float64)
+
+
+def run_pipeline(
+    session: SessionArrays,
+    vehicle: Vehicle,
+    tyre_front: TyreModel,
+    tyre_rear: TyreModel,
+    fusion_config: FusionConfig | None = None,
+    chassis_options: ChassisOptions | None = None,
+    smooth: bool = True,
+    lap_times_s: list[tuple[float, float]] | None = None,
+) -> PipelineResult:
+    """Run fusion, chassis and tyre models over a session.
+
+    Args:
+        session: the bag's input topics as arrays (``/imu/data`` and ``/gps/fix`` required).
+        vehicle: the car. tyre_front, tyre_rear: MF 6.1 models of each axle.
+        fusion_config: fusion settings; its GPS lever arm and latency are taken from the vehicle file
+            when left at their defaults (zero).
+        chassis_options: chassis settings.
+        smooth: run the RTS smoother (offline best estimate); ``False`` gives the causal estimate.
+        lap_times_s: optional (start, end) of each lap, seconds since the first IMU stamp, for per-lap numbers.
+
+    Raises:
+        suspension_analysis.fusion.errors.FusionError, ChassisModelError: bad or insufficient input.
+    """
+    cfg = fusion_config or FusionConfig()
+    if cfg.gps_lever_arm_m == (0.0, 0.0, 0.0):
+        cfg = replace(cfg, gps_lever_arm_m=tuple(float(v) for v in vehicle.geometry.gps_lever_arm_m))  # type: ignore[arg-type]
+    if cfg.gps_latency_s == 0.0 and vehicle.sensors.gps_latency_s:
+        cfg = replace(cfg, gps_latency_s=vehicle.sensors.gps_latency_s)
+    imu, fix = session.imu, session.fix
+    if len(imu) < 2:
+        raise ChassisModelError("the session has fewer than 2 IMU messages")
+    t0 = int(imu.stamp_ns[0])
+
+    def rel(ns: npt.ArrayLike) -> F64:
+        return (np.asarray(ns, np.int64) - t0).astype(np.float64) * 1e-9
+
+    vel = session.vel
+    fused = fuse_session(
+        rel(imu.stamp_ns), imu.angular_velocity, imu.linear_acceleration, rel(fix.stamp_ns), fix.latitude_deg,
+        fix.longitude_deg, fix.altitude_m,
+        gps_cov_m2=_cov3(fix.position_covariance, fix.position_covariance_type == COVARIANCE_TYPE_UNKNOWN),
+        gps_status=fix.status,
+        gps_vel_t_s=None if vel is None or len(vel) == 0 else rel(vel.stamp_ns),
+        gps_vel_enu_mps=None if vel is None or len(vel) == 0 else vel.linear,
+        gps_vel_cov_m2ps2=None if vel is None or len(vel) == 0 else
+        np.asarray(vel.covariance).reshape(-1, 6, 6)[:, :3, :3].copy(),
+        config=cfg, smooth=smooth)
+    t = fused.t_s
+    notes: list[str] = []
+    rot = Rotation.from_quat(fused.quaternion_xyzw).as_matrix()
+    # Bias-corrected specific force and rates at the kept IMU samples.
+    f_body = fused.accel_body_mps2 + fused.gravity_mps2 * rot[:, 2, :]
+    t_imu = rel(imu.stamp_ns)
+    idx = np.clip(np.searchsorted(t_imu, t), 0, len(t_imu) - 1)
+    omega = np.asarray(imu.angular_velocity, np.float64)[idx] - fused.gyro_bias_radps
+    travel = None
+    if session.travel is not None and len(session.travel) >= 2:
+        order = np.argsort(session.travel.stamp_ns, kind="stable")
+        travel = travel_at(t, rel(session.travel.stamp_ns)[order], np.asarray(session.travel.position_m)[order])
+    chassis = analyse_chassis(vehicle, t, omega, f_body, rot, fused.velocity_enu_mps, travel, chassis_options)
+    notes.extend(chassis.notes)
+
+    vx_wheel = chassis.wheel_velocity_mps[:, :, 0]
+    slip = invert_slip(tyre_front, tyre_rear, chassis.forces.fx_n, chassis.forces.fy_n, chassis.fz_n,
+                       chassis.camber_rad, vx_wheel, vehicle.tyres.pressure_pa, chassis.forces.fx_std_n,
+                       chassis.forces.fy_std_n)
+    kin = kinematic_slip_angle(chassis.wheel_velocity_mps, vehicle.suspension.static_toe_rad)
+    check = rear_slip_check(slip.slip_angle_rad, kin)
+
+    cols: OrderedDict[str, F64] = OrderedDict()
+    cols["t_s"] = t - 0.0  # already relative to the first IMU stamp
+    for i, k in enumerate(("x_m", "y_m", "z_m")):
+        cols[k] = fused.position_enu_m[:, i]
+    for i, k in enumerate(("vx_mps", "vy_mps", "vz_mps")):
+        cols[k] = fused.velocity_enu_mps[:, i]
+    cols["speed_mps"] = fused.speed_mps
+    cols["roll_rad"], cols["pitch_rad"], cols["yaw_rad"] = fused.roll_rad, fused.pitch_rad, fused.yaw_rad
+    cols["ax_mps2"], cols["ay_mps2"] = fused.accel_body_mps2[:, 0], fused.accel_body_mps2[:, 1]
+    _add(cols, "fz_{}_n", chassis.fz_n)
+    _add(cols, "fx_{}_n", chassis.forces.fx_n)
+    _add(cols, "fy_{}_n", chassis.forces.fy_n)
+    cols["yaw_moment_nm"] = chassis.yaw_moment_nm
+    _add(cols, "ride_height_{}_m", chassis.ride.ride_height_m)
+    _add(cols, "slip_angle_{}_rad", slip.slip_angle_rad)
+    _add(cols, "slip_ratio_{}", slip.slip_ratio)
+    # extras
+    _add(cols, "fz_std_{}_n", chassis.fz_std_n)
+    _add(cols, "fz_model_{}_n", chassis.model.total_n)
+    pot = chassis.potentiometer
+    _add(cols, "fz_pot_{}_n", pot.total_n if pot is not None else np.full((t.size, 4), np.nan))
+    _add(cols, "fz_pot_std_{}_n", pot.std_n if pot is not None else np.full((t.size, 4), np.nan))
+    _add(cols, "fz_model_std_{}_n", chassis.model.std_n)
+    _add(cols, "fx_std_{}_n", chassis.forces.fx_std_n)
+    _add(cols, "fy_std_{}_n", chassis.forces.fy_std_n)
+    cols["balance"] = chassis.balance.astype(np.float64)
+    cols["phase"] = chassis.phase.astype(np.float64)
+    cols["heave_m"], cols["rake_m"] = chassis.ride.heave_m, chassis.ride.rake_m
+    cols["chassis_roll_road_rad"], cols["chassis_pitch_road_rad"] = chassis.ride.roll_rad, chassis.ride.pitch_rad
+    _add(cols, "ride_height_kin_{}_m", chassis.ride_kinematic.ride_height_m)
+    _add(cols, "slip_angle_std_{}_rad", slip.slip_angle_std_rad)
+    _add(cols, "slip_ratio_std_{}", slip.slip_ratio_std)
+    _add(cols, "saturated_{}", slip.saturated.astype(np.float64))
+    _add(cols, "grip_utilisation_{}", slip.grip_utilisation)
+    _add(cols, "camber_{}_rad", chassis.camber_rad)
+    cols["slip_angle_kin_rl_rad"], cols["slip_angle_kin_rr_rad"] = kin[:, 2], kin[:, 3]
+    for j, axis in enumerate(("x", "y", "z")):
+        cols[f"alpha_{axis}_rps2"] = chassis.alpha_rps2[:, j]
+
+    summary = _summary(chassis, check)
+    laps = [] if not lap_times_s else _laps(t, chassis, slip, lap_times_s)
+    return PipelineResult(cols, fused, chassis, slip, check, summary, laps, notes)
+
+
+def _phase_table(fractions: F64) -> dict[str, dict[str, float]]:
+    return {PHASE_NAMES[p]: {BALANCE_NAMES[s]: float(fractions[p, s]) for s in range(3)} for p in range(3)}
+
+
+def _summary(ch: ChassisResult, check: SlipCheck) -> dict[str, object]:
+    out: dict[str, object] = {
+        "balance_by_phase": _phase_table(ch.phase_balance.fractions),
+        "phase_seconds": {PHASE_NAMES[p]: float(ch.phase_balance.seconds[p]) for p in range(3)},
+        "yaw_moment_rms_nm": float(np.sqrt(np.mean(np.square(ch.yaw_moment_nm)))),
+        "rear_slip_check_rms_rad": [float(x) for x in check.rms_rad],
+        "rear_slip_check_mean_rad": [float(x) for x in check.mean_rad],
+        "ride_height_check_rms_m": [float(x) for x in ch.ride_check_rms_m],
+        "potentiometer_offset_source": None if ch.potentiometer is None else ch.potentiometer.offset_source,
+    }
+    if ch.transmissibility is not None:
+        out["transmissibility"] = {c: {"natural_frequency_hz": tr.natural_frequency_hz,
+                                       "damping_ratio": tr.damping_ratio}
+                                   for c, tr in zip(CORNER_SUFFIXES, ch.transmissibility)}
+    if ch.damper is not None:
+        out["damper_quadrants_percent"] = {c: {"bump_low": h.bump_low, "bump_high": h.bump_high,
+                                               "rebound_low": h.rebound_low, "rebound_high": h.rebound_high}
+                                           for c, h in zip(CORNER_SUFFIXES, ch.damper)}
+    return out
+
+
+def _laps(t: F64, ch: ChassisResult, slip: TyreSlip, laps: list[tuple[float, float]]) -> list[dict[str, object]]:
+    out: list[dict[str, object]] = []
+    for start, end in laps:  # one iteration per lap
+        m = (t >= start) & (t < end)
+        if m.sum() < 2:
+            continue
+        pb = phase_balance(t[m], ch.phase[m], ch.balance[m])
+        out.append({
+            "start_s": float(start), "end_s": float(end), "time_s": float(end - start),
+            "balance_by_phase": _phase_table(pb.fractions),
+            "fz_max_n": [float(x) for x in np.nanmax(ch.fz_n[m], axis=0)],
+            "fz_min_n": [float(x) for x in np.nanmin(ch.fz_n[m], axis=0)],
+            "yaw_moment_rms_nm": float(np.sqrt(np.mean(np.square(ch.yaw_moment_nm[m])))),
+            "saturated_fraction": [float(x) for x in slip.saturated[m].mean(axis=0)],
+            "grip_utilisation_mean": [float(x) for x in np.nanmean(slip.grip_utilisation[m], axis=0)]
+            if np.isfinite(slip.grip_utilisation[m]).any() else [float("nan")] * 4,
+        })
+    return out
