@@ -40,17 +40,31 @@ if TYPE_CHECKING:
 F64 = npt.NDArray[np.float64]
 
 RESULTS_COLUMNS: tuple[str, ...] = (
-    "t_s", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "speed_mps", "roll_rad", "pitch_rad", "yaw_rad",
-    "ax_mps2", "ay_mps2",
-    *(f"fz_{c}_n" for c in CORNER_SUFFIXES), *(f"fx_{c}_n" for c in CORNER_SUFFIXES),
-    *(f"fy_{c}_n" for c in CORNER_SUFFIXES), "yaw_moment_nm",
-    *(f"ride_height_{c}_m" for c in CORNER_SUFFIXES), *(f"slip_angle_{c}_rad" for c in CORNER_SUFFIXES),
+    "t_s",
+    "x_m",
+    "y_m",
+    "z_m",
+    "vx_mps",
+    "vy_mps",
+    "vz_mps",
+    "speed_mps",
+    "roll_rad",
+    "pitch_rad",
+    "yaw_rad",
+    "ax_mps2",
+    "ay_mps2",
+    *(f"fz_{c}_n" for c in CORNER_SUFFIXES),
+    *(f"fx_{c}_n" for c in CORNER_SUFFIXES),
+    *(f"fy_{c}_n" for c in CORNER_SUFFIXES),
+    "yaw_moment_nm",
+    *(f"ride_height_{c}_m" for c in CORNER_SUFFIXES),
+    *(f"slip_angle_{c}_rad" for c in CORNER_SUFFIXES),
     *(f"slip_ratio_{c}" for c in CORNER_SUFFIXES),
 )
 """The contract's ``results.csv`` columns, in order (``interfaces.md``)."""
 
 COVARIANCE_TYPE_UNKNOWN = 0
-"""``sensor_msgs/NavSatFix`` COVARIANCE_TYPE_UNKNOWN (same value as ``io.arrays``; not imported, see above)."""
+"""``sensor_msgs/NavSatFix`` COVARIANCE_TYPE_UNKNOWN (as in ``io.arrays``; not imported, see above)."""
 
 TRAVEL_MAX_GAP_S = 0.05
 """Potentiometer samples further apart than this are not interpolated across (NaN in between)."""
@@ -83,7 +97,7 @@ class PipelineResult:
 
 
 def _cov3(flat: F64, unknown: npt.NDArray[np.bool_] | None = None) -> F64:
-    """(M, 9) row-major covariances to (M, 3, 3); NaN where ``unknown`` (the filter then uses its defaults)."""
+    """(M, 9) row-major covariances to (M, 3, 3); NaN where ``unknown`` (the filter uses its defaults)."""
     cov = np.asarray(flat, np.float64).reshape(-1, 3, 3).copy()
     if unknown is not None:
         cov[unknown] = np.nan
@@ -130,7 +144,7 @@ def run_pipeline(
             when left at their defaults (zero).
         chassis_options: chassis settings.
         smooth: run the RTS smoother (offline best estimate); ``False`` gives the causal estimate.
-        lap_times_s: optional (start, end) of each lap, seconds since the first IMU stamp, for per-lap numbers.
+        lap_times_s: optional (start, end) of each lap, s since the first IMU stamp, for per-lap numbers.
 
     Raises:
         suspension_analysis.fusion.errors.FusionError, ChassisModelError: bad or insufficient input.
@@ -150,15 +164,23 @@ def run_pipeline(
 
     vel = session.vel
     fused = fuse_session(
-        rel(imu.stamp_ns), imu.angular_velocity, imu.linear_acceleration, rel(fix.stamp_ns), fix.latitude_deg,
-        fix.longitude_deg, fix.altitude_m,
+        rel(imu.stamp_ns),
+        imu.angular_velocity,
+        imu.linear_acceleration,
+        rel(fix.stamp_ns),
+        fix.latitude_deg,
+        fix.longitude_deg,
+        fix.altitude_m,
         gps_cov_m2=_cov3(fix.position_covariance, fix.position_covariance_type == COVARIANCE_TYPE_UNKNOWN),
         gps_status=fix.status,
         gps_vel_t_s=None if vel is None or len(vel) == 0 else rel(vel.stamp_ns),
         gps_vel_enu_mps=None if vel is None or len(vel) == 0 else vel.linear,
-        gps_vel_cov_m2ps2=None if vel is None or len(vel) == 0 else
-        np.asarray(vel.covariance).reshape(-1, 6, 6)[:, :3, :3].copy(),
-        config=cfg, smooth=smooth)
+        gps_vel_cov_m2ps2=None
+        if vel is None or len(vel) == 0
+        else np.asarray(vel.covariance).reshape(-1, 6, 6)[:, :3, :3].copy(),
+        config=cfg,
+        smooth=smooth,
+    )
     t = fused.t_s
     notes: list[str] = []
     rot = Rotation.from_quat(fused.quaternion_xyzw).as_matrix()
@@ -170,14 +192,25 @@ def run_pipeline(
     travel = None
     if session.travel is not None and len(session.travel) >= 2:
         order = np.argsort(session.travel.stamp_ns, kind="stable")
-        travel = travel_at(t, rel(session.travel.stamp_ns)[order], np.asarray(session.travel.position_m)[order])
+        travel = travel_at(
+            t, rel(session.travel.stamp_ns)[order], np.asarray(session.travel.position_m)[order]
+        )
     chassis = analyse_chassis(vehicle, t, omega, f_body, rot, fused.velocity_enu_mps, travel, chassis_options)
     notes.extend(chassis.notes)
 
     vx_wheel = chassis.wheel_velocity_mps[:, :, 0]
-    slip = invert_slip(tyre_front, tyre_rear, chassis.forces.fx_n, chassis.forces.fy_n, chassis.fz_n,
-                       chassis.camber_rad, vx_wheel, vehicle.tyres.pressure_pa, chassis.forces.fx_std_n,
-                       chassis.forces.fy_std_n)
+    slip = invert_slip(
+        tyre_front,
+        tyre_rear,
+        chassis.forces.fx_n,
+        chassis.forces.fy_n,
+        chassis.fz_n,
+        chassis.camber_rad,
+        vx_wheel,
+        vehicle.tyres.pressure_pa,
+        chassis.forces.fx_std_n,
+        chassis.forces.fy_std_n,
+    )
     kin = kinematic_slip_angle(chassis.wheel_velocity_mps, vehicle.suspension.static_toe_rad)
     check = rear_slip_check(slip.slip_angle_rad, kin)
 
@@ -209,7 +242,10 @@ def run_pipeline(
     cols["balance"] = chassis.balance.astype(np.float64)
     cols["phase"] = chassis.phase.astype(np.float64)
     cols["heave_m"], cols["rake_m"] = chassis.ride.heave_m, chassis.ride.rake_m
-    cols["chassis_roll_road_rad"], cols["chassis_pitch_road_rad"] = chassis.ride.roll_rad, chassis.ride.pitch_rad
+    cols["chassis_roll_road_rad"], cols["chassis_pitch_road_rad"] = (
+        chassis.ride.roll_rad,
+        chassis.ride.pitch_rad,
+    )
     _add(cols, "ride_height_kin_{}_m", chassis.ride_kinematic.ride_height_m)
     _add(cols, "slip_angle_std_{}_rad", slip.slip_angle_std_rad)
     _add(cols, "slip_ratio_std_{}", slip.slip_ratio_std)
@@ -240,31 +276,45 @@ def _summary(ch: ChassisResult, check: SlipCheck) -> dict[str, object]:
         "potentiometer_offset_source": None if ch.potentiometer is None else ch.potentiometer.offset_source,
     }
     if ch.transmissibility is not None:
-        out["transmissibility"] = {c: {"natural_frequency_hz": tr.natural_frequency_hz,
-                                       "damping_ratio": tr.damping_ratio}
-                                   for c, tr in zip(CORNER_SUFFIXES, ch.transmissibility)}
+        out["transmissibility"] = {
+            c: {"natural_frequency_hz": tr.natural_frequency_hz, "damping_ratio": tr.damping_ratio}
+            for c, tr in zip(CORNER_SUFFIXES, ch.transmissibility, strict=True)
+        }
     if ch.damper is not None:
-        out["damper_quadrants_percent"] = {c: {"bump_low": h.bump_low, "bump_high": h.bump_high,
-                                               "rebound_low": h.rebound_low, "rebound_high": h.rebound_high}
-                                           for c, h in zip(CORNER_SUFFIXES, ch.damper)}
+        out["damper_quadrants_percent"] = {
+            c: {
+                "bump_low": h.bump_low,
+                "bump_high": h.bump_high,
+                "rebound_low": h.rebound_low,
+                "rebound_high": h.rebound_high,
+            }
+            for c, h in zip(CORNER_SUFFIXES, ch.damper, strict=True)
+        }
     return out
 
 
-def _laps(t: F64, ch: ChassisResult, slip: TyreSlip, laps: list[tuple[float, float]]) -> list[dict[str, object]]:
+def _laps(
+    t: F64, ch: ChassisResult, slip: TyreSlip, laps: list[tuple[float, float]]
+) -> list[dict[str, object]]:
     out: list[dict[str, object]] = []
     for start, end in laps:  # one iteration per lap
         m = (t >= start) & (t < end)
         if m.sum() < 2:
             continue
         pb = phase_balance(t[m], ch.phase[m], ch.balance[m])
-        out.append({
-            "start_s": float(start), "end_s": float(end), "time_s": float(end - start),
-            "balance_by_phase": _phase_table(pb.fractions),
-            "fz_max_n": [float(x) for x in np.nanmax(ch.fz_n[m], axis=0)],
-            "fz_min_n": [float(x) for x in np.nanmin(ch.fz_n[m], axis=0)],
-            "yaw_moment_rms_nm": float(np.sqrt(np.mean(np.square(ch.yaw_moment_nm[m])))),
-            "saturated_fraction": [float(x) for x in slip.saturated[m].mean(axis=0)],
-            "grip_utilisation_mean": [float(x) for x in np.nanmean(slip.grip_utilisation[m], axis=0)]
-            if np.isfinite(slip.grip_utilisation[m]).any() else [float("nan")] * 4,
-        })
+        out.append(
+            {
+                "start_s": float(start),
+                "end_s": float(end),
+                "time_s": float(end - start),
+                "balance_by_phase": _phase_table(pb.fractions),
+                "fz_max_n": [float(x) for x in np.nanmax(ch.fz_n[m], axis=0)],
+                "fz_min_n": [float(x) for x in np.nanmin(ch.fz_n[m], axis=0)],
+                "yaw_moment_rms_nm": float(np.sqrt(np.mean(np.square(ch.yaw_moment_nm[m])))),
+                "saturated_fraction": [float(x) for x in slip.saturated[m].mean(axis=0)],
+                "grip_utilisation_mean": [float(x) for x in np.nanmean(slip.grip_utilisation[m], axis=0)]
+                if np.isfinite(slip.grip_utilisation[m]).any()
+                else [float("nan")] * 4,
+            }
+        )
     return out

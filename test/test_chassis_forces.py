@@ -20,7 +20,9 @@ from suspension_analysis.chassis.balance import (
 from suspension_analysis.chassis.forces import TyreForces, load_share, tyre_forces, yaw_moment
 from suspension_analysis.chassis.model_errors import ChassisModelError
 
-R = np.array([(1.411, 0.5172, -0.3249), (1.411, -0.5172, -0.3249), (-1.614, 0.494, -0.3449), (-1.614, -0.494, -0.3449)])
+R = np.array(
+    [(1.411, 0.5172, -0.3249), (1.411, -0.5172, -0.3249), (-1.614, 0.494, -0.3449), (-1.614, -0.494, -0.3449)]
+)
 M = 955.5
 A, B = 1.411, 1.614
 
@@ -74,8 +76,14 @@ def test_forces_validate() -> None:
 def test_balance_flag() -> None:
     mz = np.array([300.0, -300.0, 300.0, -300.0, 100.0, 500.0])
     r = np.array([0.5, 0.5, -0.5, -0.5, 0.5, 0.0])
-    assert balance_flag(mz, r).tolist() == [BALANCE_OVERSTEER, BALANCE_UNDERSTEER, BALANCE_UNDERSTEER,
-                                            BALANCE_OVERSTEER, BALANCE_NEUTRAL, BALANCE_NEUTRAL]
+    assert balance_flag(mz, r).tolist() == [
+        BALANCE_OVERSTEER,
+        BALANCE_UNDERSTEER,
+        BALANCE_UNDERSTEER,
+        BALANCE_OVERSTEER,
+        BALANCE_NEUTRAL,
+        BALANCE_NEUTRAL,
+    ]
     assert balance_flag(mz, r, threshold_nm=400.0).tolist()[:4] == [0, 0, 0, 0]
 
 

@@ -18,7 +18,12 @@ from suspension_analysis.chassis.loads import (
 )
 from suspension_analysis.chassis.model_errors import ChassisModelError
 
-CORNERS_XYZ = ((1.411, 0.5172, -0.3249), (1.411, -0.5172, -0.3249), (-1.614, 0.494, -0.3449), (-1.614, -0.494, -0.3449))
+CORNERS_XYZ = (
+    (1.411, 0.5172, -0.3249),
+    (1.411, -0.5172, -0.3249),
+    (-1.614, 0.494, -0.3449),
+    (-1.614, -0.494, -0.3449),
+)
 MASS = 955.5
 H = 0.3349
 A, B = 1.411, 1.614
@@ -53,8 +58,16 @@ def test_steady_cornering_closed_form() -> None:
 
 
 def test_roll_centres_keep_roll_balance_and_move_transfer() -> None:
-    p = LoadTransferParams(MASS, STATIC, CORNERS_XYZ, H, 123000.0, 96000.0,
-                           roll_centre_height_front_m=0.03, roll_centre_height_rear_m=0.06)
+    p = LoadTransferParams(
+        MASS,
+        STATIC,
+        CORNERS_XYZ,
+        H,
+        123000.0,
+        96000.0,
+        roll_centre_height_front_m=0.03,
+        roll_centre_height_rear_m=0.06,
+    )
     fz = model_corner_loads([[0.0, 20.0, G]], [0.0], p).total_n[0]
     assert fz @ R[:, 1] == pytest.approx(-H * MASS * 20.0, rel=1e-9)
 
@@ -133,8 +146,9 @@ def test_potentiometer_unsprung_inertia_and_damping() -> None:
     xd = np.tile(xw[:, None] / MR[None, :], (1, 1))
     fc = np.full((400, 4), G + 3.0)
     c = np.array([4300.0, 4300.0, 3450.0, 3450.0])
-    out = potentiometer_corner_loads(t, xd, MR, KW, STATIC, MU, fc, TRACK, static_damper_travel_m=np.zeros(4),
-                                     wheel_damping_n_s_per_m=c)
+    out = potentiometer_corner_loads(
+        t, xd, MR, KW, STATIC, MU, fc, TRACK, static_damper_travel_m=np.zeros(4), wheel_damping_n_s_per_m=c
+    )
     vw = 0.002 * 2 * np.pi * f * np.cos(2 * np.pi * f * t)
     aw = -0.002 * (2 * np.pi * f) ** 2 * np.sin(2 * np.pi * f * t)
     want = np.array(STATIC)[None] + KW * xw[:, None] + c * vw[:, None] + MU * (3.0 + aw[:, None])

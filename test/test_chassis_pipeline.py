@@ -1,4 +1,4 @@
-"""Whole pipeline (fusion -> chassis -> tyre) on a constant-radius steady-state session built here in closed form.
+"""Whole pipeline (fusion -> chassis -> tyre) on a constant-radius steady-state session, in closed form.
 
 The car drives a circle at constant speed: lateral acceleration v^2/R, yaw rate v/R, no roll or pitch. Its
 steady-state corner loads follow the textbook load transfer (static + lateral transfer split by the
@@ -22,7 +22,9 @@ from suspension_analysis.io.arrays import ImuArrays, NavSatFixArrays, SessionArr
 from suspension_analysis.pipeline import RESULTS_COLUMNS, PipelineResult, run_pipeline
 from suspension_analysis.tyre.model import TyreModel, load_tir
 
-SHARED = Path(os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data"))
+SHARED = Path(
+    os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
+)
 TIR = SHARED / "tyre" / "MagicFormula61_Parameters.tir"
 DATUM = Datum(47.0, 8.0, 400.0)
 RADIUS, SPEED = 120.0, 40.0
@@ -38,14 +40,14 @@ def closed_form_loads(veh: Vehicle, ay: float, v: float, g: float) -> np.ndarray
     h = -c[:, 2].mean()
     t = np.array([c[0, 1] - c[1, 1], c[2, 1] - c[3, 1]])
     ks = veh.suspension.roll_stiffness_n_m_per_rad
-    kt = veh.tyres.vertical_stiffness_n_per_m[[0, 2]] * t ** 2 / 2
+    kt = veh.tyres.vertical_stiffness_n_per_m[[0, 2]] * t**2 / 2
     k = 1 / (1 / ks + 1 / kt)
     axle_static = m * g * np.array([b, a]) / (a + b)
     transfer = m * ay * h * k / k.sum() / t
     down = 0.5 * veh.aero.air_density_kg_per_m3 * veh.aero.cza_m2 * v * v
     out = np.empty(4)
     for i in range(2):
-        out[2 * i] = axle_static[i] / 2 + down[i] / 2 - transfer[i]      # left (inside of a left turn)
+        out[2 * i] = axle_static[i] / 2 + down[i] / 2 - transfer[i]  # left (inside of a left turn)
         out[2 * i + 1] = axle_static[i] / 2 + down[i] / 2 + transfer[i]  # right
     return out
 
@@ -66,8 +68,12 @@ def speed_profile(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Standstill for T0 s, a cosine ramp to SPEED over T_RAMP s, then constant: (distance, speed, accel)."""
     tau = np.clip(t - T0, 0.0, T_RAMP)
     v = 0.5 * SPEED * (1 - np.cos(np.pi * tau / T_RAMP))
-    a = np.where((t > T0) & (t < T0 + T_RAMP), 0.5 * SPEED * np.pi / T_RAMP * np.sin(np.pi * tau / T_RAMP), 0.0)
-    s = 0.5 * SPEED * (tau - T_RAMP / np.pi * np.sin(np.pi * tau / T_RAMP)) + SPEED * np.clip(t - T0 - T_RAMP, 0, None)
+    a = np.where(
+        (t > T0) & (t < T0 + T_RAMP), 0.5 * SPEED * np.pi / T_RAMP * np.sin(np.pi * tau / T_RAMP), 0.0
+    )
+    s = 0.5 * SPEED * (tau - T_RAMP / np.pi * np.sin(np.pi * tau / T_RAMP)) + SPEED * np.clip(
+        t - T0 - T_RAMP, 0, None
+    )
     return s, v, a
 
 
@@ -86,16 +92,31 @@ def steady_session(veh: Vehicle, duration_s: float = 50.0) -> tuple[SessionArray
     enu = np.stack([RADIUS * np.cos(th), RADIUS * np.sin(th) + RADIUS, np.zeros_like(tg)], axis=1)
     yaw_g = th + np.pi / 2
     lever = veh.geometry.gps_lever_arm_m
-    ant = enu + np.stack([np.cos(yaw_g) * lever[0] - np.sin(yaw_g) * lever[1],
-                          np.sin(yaw_g) * lever[0] + np.cos(yaw_g) * lever[1], np.full_like(tg, lever[2])], axis=1)
+    ant = enu + np.stack(
+        [
+            np.cos(yaw_g) * lever[0] - np.sin(yaw_g) * lever[1],
+            np.sin(yaw_g) * lever[0] + np.cos(yaw_g) * lever[1],
+            np.full_like(tg, lever[2]),
+        ],
+        axis=1,
+    )
     lat, lon, alt = enu_to_geodetic(ant, DATUM)
     cov = np.tile(np.diag([0.01, 0.01, 0.04]).ravel(), (tg.size, 1))
-    fix = NavSatFixArrays((tg * 1e9).astype(np.int64) + 1_000_000_000, lat, lon, alt, position_covariance=cov,
-                          position_covariance_type=np.full(tg.size, 2, np.uint8))
+    fix = NavSatFixArrays(
+        (tg * 1e9).astype(np.int64) + 1_000_000_000,
+        lat,
+        lon,
+        alt,
+        position_covariance=cov,
+        position_covariance_type=np.full(tg.size, 2, np.uint8),
+    )
     vel_enu = vg[:, None] * np.stack([np.cos(yaw_g), np.sin(yaw_g), np.zeros_like(tg)], axis=1)
-    vel = TwistArrays(fix.stamp_ns.copy(), vel_enu,
-                      covariance=np.tile(np.diag([0.01, 0.01, 0.01, 0, 0, 0]).ravel(), (tg.size, 1)))
-    fz_ss = closed_form_loads(veh, SPEED ** 2 / RADIUS, SPEED, g)
+    vel = TwistArrays(
+        fix.stamp_ns.copy(),
+        vel_enu,
+        covariance=np.tile(np.diag([0.01, 0.01, 0.01, 0, 0, 0]).ravel(), (tg.size, 1)),
+    )
+    fz_ss = closed_form_loads(veh, SPEED**2 / RADIUS, SPEED, g)
     # Potentiometers: the travel that carries the closed-form loads at every sample (longitudinal
     # transfer m a h / L during the ramp included).
     c = veh.geometry.corners_m
@@ -106,8 +127,10 @@ def steady_session(veh: Vehicle, duration_s: float = 50.0) -> tuple[SessionArray
         fz_k = closed_form_loads(veh, v[k] ** 2 / RADIUS, v[k], g)
         for j in np.flatnonzero(sel):
             fz_j = fz_k + 0.5 * d_long[j] * np.array([-1.0, -1.0, 1.0, 1.0])
-            travel_m[j] = STATIC_TRAVEL + wheel_travel_for(veh, fz_j - veh.static_corner_loads_n(g)) \
-                / veh.suspension.motion_ratio
+            travel_m[j] = (
+                STATIC_TRAVEL
+                + wheel_travel_for(veh, fz_j - veh.static_corner_loads_n(g)) / veh.suspension.motion_ratio
+            )
     travel = TravelArrays(ns.copy(), travel_m)
     return SessionArrays(imu, fix, vel, travel), fz_ss
 
@@ -128,7 +151,7 @@ def result(tyre: TyreModel) -> tuple[PipelineResult, np.ndarray, Vehicle]:
 
 def test_columns_are_the_contract(result: tuple[PipelineResult, np.ndarray, Vehicle]) -> None:
     res = result[0]
-    assert tuple(res.columns)[:len(RESULTS_COLUMNS)] == RESULTS_COLUMNS
+    assert tuple(res.columns)[: len(RESULTS_COLUMNS)] == RESULTS_COLUMNS
     n = res.columns["t_s"].size
     assert n > 7000 and all(v.shape == (n,) for v in res.columns.values())
     assert res.columns["t_s"][0] == pytest.approx(0.0)
@@ -147,12 +170,13 @@ def test_steady_state_loads_match_closed_form(result: tuple[PipelineResult, np.n
         assert np.median(res.columns[f"fz_model_{c}_n"][mid]) == pytest.approx(fz[i], abs=0.005 * static[i])
 
 
-def test_steady_state_forces_slip_and_balance(result: tuple[PipelineResult, np.ndarray, Vehicle],
-                                              tyre: TyreModel) -> None:
+def test_steady_state_forces_slip_and_balance(
+    result: tuple[PipelineResult, np.ndarray, Vehicle], tyre: TyreModel
+) -> None:
     res, fz, veh = result
     mid = (res.columns["t_s"] > 20) & (res.columns["t_s"] < 45)
     fy = np.array([np.median(res.columns[f"fy_{c}_n"][mid]) for c in CORNER_SUFFIXES])
-    assert fy.sum() == pytest.approx(veh.mass.total_kg * SPEED ** 2 / RADIUS, rel=0.01)
+    assert fy.sum() == pytest.approx(veh.mass.total_kg * SPEED**2 / RADIUS, rel=0.01)
     assert np.median(np.abs(res.columns["yaw_moment_nm"][mid])) < 250.0
     assert np.all(res.columns["balance"][mid] == 0)
     # Forward model at the inverted slips gives back the forces.

@@ -19,8 +19,12 @@ from suspension_analysis.chassis.transmissibility import (
     transmissibility,
 )
 
-C = np.array([(1.411, 0.5172, -0.3249), (1.411, -0.5172, -0.3249), (-1.614, 0.494, -0.3449), (-1.614, -0.494, -0.3449)])
-P = np.array([(1.211, 0.15, -0.3145), (1.211, -0.15, -0.3145), (-1.314, 0.07, -0.2895), (-1.314, -0.07, -0.2895)])
+C = np.array(
+    [(1.411, 0.5172, -0.3249), (1.411, -0.5172, -0.3249), (-1.614, 0.494, -0.3449), (-1.614, -0.494, -0.3449)]
+)
+P = np.array(
+    [(1.211, 0.15, -0.3145), (1.211, -0.15, -0.3145), (-1.314, 0.07, -0.2895), (-1.314, -0.07, -0.2895)]
+)
 FZ0 = np.array([2500.0, 2500.0, 2185.0, 2185.0])
 KT = np.full(4, 340e3)
 
@@ -31,7 +35,9 @@ def test_pure_heave_potentiometers() -> None:
     out = ride_heights_from_potentiometers(xw, fz[None], FZ0, KT, C, P)
     np.testing.assert_allclose(out.ride_height_m, -0.004, atol=1e-12)
     assert out.heave_m[0] == pytest.approx(-0.004) and out.rake_m[0] == pytest.approx(0.0, abs=1e-12)
-    assert out.roll_rad[0] == pytest.approx(0.0, abs=1e-12) and out.pitch_rad[0] == pytest.approx(0.0, abs=1e-12)
+    assert out.roll_rad[0] == pytest.approx(0.0, abs=1e-12) and out.pitch_rad[0] == pytest.approx(
+        0.0, abs=1e-12
+    )
 
 
 def test_pure_roll_and_pitch_plane() -> None:
@@ -39,7 +45,9 @@ def test_pure_roll_and_pitch_plane() -> None:
     dz = C[:, 1] * roll - C[:, 0] * pitch
     out = ride_heights_from_potentiometers(-dz[None], FZ0[None], FZ0, KT, C, P)
     np.testing.assert_allclose(out.ride_height_m[0], P[:, 1] * roll - P[:, 0] * pitch, atol=1e-12)
-    assert out.roll_rad[0] == pytest.approx(np.arctan(roll)) and out.pitch_rad[0] == pytest.approx(np.arctan(pitch))
+    assert out.roll_rad[0] == pytest.approx(np.arctan(roll)) and out.pitch_rad[0] == pytest.approx(
+        np.arctan(pitch)
+    )
     _heave, rake = heave_and_rake(out.ride_height_m)
     assert rake[0] == pytest.approx(-(P[2, 0] - P[0, 0]) * pitch)
     op = plane_operator(C[:, :2], C[:, :2])
@@ -59,7 +67,9 @@ def test_kinematic_method_heave_and_roll_oscillation() -> None:
     omega[:, 0] = 0.01 * w * np.cos(w * t + 0.5)
     rot = Rotation.from_euler("x", roll[:, None]).as_matrix()
     out = ride_heights_kinematic(t, v, omega, rot, P, highpass_hz=0.3)
-    want = heave[:, None] + np.sin(roll)[:, None] * P[None, :, 1] + (np.cos(roll)[:, None] - 1) * P[None, :, 2]
+    want = (
+        heave[:, None] + np.sin(roll)[:, None] * P[None, :, 1] + (np.cos(roll)[:, None] - 1) * P[None, :, 2]
+    )
     inner = slice(400, -400)
     np.testing.assert_allclose(out.ride_height_m[inner], want[inner] - want[inner].mean(axis=0), atol=2e-4)
 
@@ -77,19 +87,22 @@ def test_transmissibility_recovers_sdof() -> None:
     assert out.natural_frequency_hz == pytest.approx(fn, rel=0.05)
     assert out.damping_ratio == pytest.approx(zeta, rel=0.15)
     band = (out.frequency_hz > 1) & (out.frequency_hz < 10)
-    np.testing.assert_allclose(out.magnitude[band], base_excitation_magnitude(out.frequency_hz[band], fn, zeta),
-                               rtol=0.15)
+    np.testing.assert_allclose(
+        out.magnitude[band], base_excitation_magnitude(out.frequency_hz[band], fn, zeta), rtol=0.15
+    )
     assert np.all(out.coherence[band] > 0.9)
 
 
 def test_damper_histograms() -> None:
     v = np.zeros((1000, 4))
-    v[:100, 0] = 0.01    # bump low
+    v[:100, 0] = 0.01  # bump low
     v[100:300, 0] = 0.1  # bump high
     v[300:700, 0] = -0.01
-    v[700:, 0] = -0.5    # beyond the limit: outer bin
+    v[700:, 0] = -0.5  # beyond the limit: outer bin
     v[:, 1] = np.nan
     h = damper_histograms(v)
-    assert (h[0].bump_low, h[0].bump_high, h[0].rebound_low, h[0].rebound_high) == pytest.approx((10, 20, 40, 30))
+    assert (h[0].bump_low, h[0].bump_high, h[0].rebound_low, h[0].rebound_high) == pytest.approx(
+        (10, 20, 40, 30)
+    )
     assert h[0].percent.sum() == pytest.approx(100.0) and h[0].percent[0] == pytest.approx(30.0)
     assert h[1].percent.sum() == 0.0

@@ -38,8 +38,14 @@ def test_angular_acceleration_of_a_sine(method: str) -> None:
     fs, f = 200.0, 1.5
     t = np.arange(0, 4, 1 / fs)
     w = np.stack([np.sin(2 * np.pi * f * t), 0.3 * np.cos(2 * np.pi * f * t), 0.5 * t], axis=1)
-    want = np.stack([2 * np.pi * f * np.cos(2 * np.pi * f * t),
-                     -0.3 * 2 * np.pi * f * np.sin(2 * np.pi * f * t), np.full_like(t, 0.5)], axis=1)
+    want = np.stack(
+        [
+            2 * np.pi * f * np.cos(2 * np.pi * f * t),
+            -0.3 * 2 * np.pi * f * np.sin(2 * np.pi * f * t),
+            np.full_like(t, 0.5),
+        ],
+        axis=1,
+    )
     got = angular_acceleration(t, w, method=method)
     inner = slice(40, -40)
     np.testing.assert_allclose(got[inner], want[inner], atol=0.02 * 2 * np.pi * f)
@@ -61,7 +67,7 @@ def test_causal_differentiator_chunked_equals_whole_and_tracks_ramp() -> None:
     x = np.stack([2.0 * t, -t, 3 * np.ones_like(t)], axis=1)
     whole = CausalDifferentiator(fs, 10.0).update(t, x)
     d = CausalDifferentiator(fs, 10.0)
-    parts = np.concatenate([d.update(t[i:i + 7], x[i:i + 7]) for i in range(0, t.size, 7)])
+    parts = np.concatenate([d.update(t[i : i + 7], x[i : i + 7]) for i in range(0, t.size, 7)])
     np.testing.assert_allclose(parts, whole, atol=1e-12)
     np.testing.assert_allclose(whole[-50:], np.tile([2.0, -1.0, 0.0], (50, 1)), atol=1e-6)
 
@@ -81,8 +87,9 @@ def test_newton_euler_torque_free_and_gyroscopic() -> None:
     np.testing.assert_allclose(m0, 0.0, atol=1e-12)
     # World axes with the rotated tensor give the rotated body moment.
     rot = Rotation.random(20, random_state=4).as_matrix()
-    _, m_w = newton_euler(1.0, a, rotate_inertia(rot, i), np.einsum("nij,nj->ni", rot, w),
-                          np.einsum("nij,nj->ni", rot, al))
+    _, m_w = newton_euler(
+        1.0, a, rotate_inertia(rot, i), np.einsum("nij,nj->ni", rot, w), np.einsum("nij,nj->ni", rot, al)
+    )
     np.testing.assert_allclose(m_w, np.einsum("nij,nj->ni", rot, m), rtol=1e-9, atol=1e-9)
 
 
@@ -90,9 +97,17 @@ def test_parallel_axis_point_mass_and_symmetry() -> None:
     r = np.array([[1.411, 0.5172, -0.3249], [0.0, 0.0, 0.0]])
     out = parallel_axis(np.zeros((3, 3)), 2.0, r)
     x, y, z = r[0]
-    np.testing.assert_allclose(out[0], 2.0 * np.array([[y * y + z * z, -x * y, -x * z],
-                                                      [-x * y, x * x + z * z, -y * z],
-                                                      [-x * z, -y * z, x * x + y * y]]))
+    np.testing.assert_allclose(
+        out[0],
+        2.0
+        * np.array(
+            [
+                [y * y + z * z, -x * y, -x * z],
+                [-x * y, x * x + z * z, -y * z],
+                [-x * z, -y * z, x * x + y * y],
+            ]
+        ),
+    )
     np.testing.assert_allclose(out[1], 0.0)
     full = parallel_axis(I_LMP1, 955.5, r)
     np.testing.assert_allclose(full, np.transpose(full, (0, 2, 1)))

@@ -11,7 +11,9 @@ import pytest
 from suspension_analysis.chassis.slip import invert_slip, kinematic_slip_angle, rear_slip_check
 from suspension_analysis.tyre.model import TyreModel, load_tir
 
-SHARED = Path(os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data"))
+SHARED = Path(
+    os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
+)
 TIR = SHARED / "tyre" / "MagicFormula61_Parameters.tir"
 
 

@@ -13,7 +13,7 @@ F64 = npt.NDArray[np.float64]
 def as_array(name: str, value: npt.ArrayLike, shape: tuple[int | None, ...]) -> F64:
     """Return ``value`` as a float64 array of ``shape`` (``None`` = any length) or raise ChassisModelError."""
     arr = np.asarray(value, dtype=np.float64)
-    if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
+    if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)):
         want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
         raise ChassisModelError(f"{name} has shape {arr.shape}, expected {want}")
     return arr

@@ -26,8 +26,12 @@ PHASE_EXIT = 2
 PHASE_NAMES: tuple[str, str, str] = ("entry", "apex", "exit")
 
 
-def balance_flag(yaw_moment_nm: npt.ArrayLike, yaw_rate_rps: npt.ArrayLike, threshold_nm: float = 250.0,
-                 yaw_rate_min_rps: float = 0.05) -> npt.NDArray[np.uint8]:
+def balance_flag(
+    yaw_moment_nm: npt.ArrayLike,
+    yaw_rate_rps: npt.ArrayLike,
+    threshold_nm: float = 250.0,
+    yaw_rate_min_rps: float = 0.05,
+) -> npt.NDArray[np.uint8]:
     """(N,) balance flag (0 neutral, 1 understeer, 2 oversteer) from (N,) yaw moment and yaw rate."""
     mz = as_array("yaw_moment_nm", yaw_moment_nm, (None,))
     r = as_array("yaw_rate_rps", yaw_rate_rps, (None,))
@@ -46,9 +50,14 @@ def _runs(mask: npt.NDArray[np.bool_]) -> tuple[npt.NDArray[np.intp], npt.NDArra
     return np.flatnonzero(d == 1), np.flatnonzero(d == -1)
 
 
-def corner_phases(t_s: npt.ArrayLike, speed_mps: npt.ArrayLike, lateral_accel_mps2: npt.ArrayLike,
-                  lateral_accel_min_mps2: float = 5.0, min_duration_s: float = 0.5,
-                  apex_fraction: float = 0.2) -> npt.NDArray[np.int8]:
+def corner_phases(
+    t_s: npt.ArrayLike,
+    speed_mps: npt.ArrayLike,
+    lateral_accel_mps2: npt.ArrayLike,
+    lateral_accel_min_mps2: float = 5.0,
+    min_duration_s: float = 0.5,
+    apex_fraction: float = 0.2,
+) -> npt.NDArray[np.int8]:
     """(N,) corner phase: -1 not in a corner, 0 entry, 1 apex, 2 exit.
 
     A corner is a run of at least ``min_duration_s`` with ``|a_y| >= lateral_accel_min_mps2``. Its apex
@@ -61,7 +70,7 @@ def corner_phases(t_s: npt.ArrayLike, speed_mps: npt.ArrayLike, lateral_accel_mp
     same_length(t_s=t, speed_mps=v, lateral_accel_mps2=ay)
     phase = np.full(t.shape, PHASE_NONE, np.int8)
     starts, ends = _runs(np.abs(ay) >= lateral_accel_min_mps2)
-    for s, e in zip(starts, ends):  # one iteration per corner, not per sample
+    for s, e in zip(starts, ends, strict=True):  # one iteration per corner, not per sample
         if t[e - 1] - t[s] < min_duration_s:
             continue
         k = s + int(np.argmin(v[s:e]))

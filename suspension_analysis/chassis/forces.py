@@ -36,7 +36,7 @@ class TyreForces:
 
 
 def load_share(fz_n: F64) -> F64:
-    """(N, 4) share of each corner's load within its axle (left + right = 1); 0.5 where the axle is unloaded."""
+    """(N, 4) share of each corner's load within its axle (left + right = 1); 0.5 on an unloaded axle."""
     fz = np.clip(fz_n, 0.0, None)
     axle = np.repeat(fz[:, 0::2] + fz[:, 1::2], 2, axis=1)
     return np.where(axle > 0, fz / np.where(axle > 0, axle, 1.0), 0.5)
@@ -85,7 +85,10 @@ def tyre_forces(
     fz = as_array("fz_n", fz_n, (None, 4))
     same_length(specific_force=f, yaw_moment_required_nm=mz, speed_mps=v, fz_n=fz)
     r = as_array("corner_xyz_m", corner_xyz_m, (4, 3))
-    for name, val in (("drive_front_fraction", drive_front_fraction), ("brake_balance_front", brake_balance_front)):
+    for name, val in (
+        ("drive_front_fraction", drive_front_fraction),
+        ("brake_balance_front", brake_balance_front),
+    ):
         if not 0.0 <= val <= 1.0:
             raise ChassisModelError(f"{name} must lie in [0, 1], got {val}")
     share = load_share(fz)
@@ -102,13 +105,13 @@ def tyre_forces(
     fy_front = (b * fy_total + mz + yfx) / (a + b)
     fy_axle = np.stack([fy_front, fy_total - fy_front], axis=1)
     fy = np.repeat(fy_axle, 2, axis=1) * share
-    fx_std = np.sqrt(np.square(rel_std * fx) + std_floor_n ** 2)
-    fy_std = np.sqrt(np.square(rel_std * fy) + std_floor_n ** 2)
+    fx_std = np.sqrt(np.square(rel_std * fx) + std_floor_n**2)
+    fy_std = np.sqrt(np.square(rel_std * fy) + std_floor_n**2)
     return TyreForces(fx, fy, fx_std, fy_std, fx_axle, fy_axle)
 
 
 def yaw_moment(fx_n: npt.ArrayLike, fy_n: npt.ArrayLike, corner_xyz_m: npt.ArrayLike) -> F64:
-    """(N,) yaw moment of the tyre forces about the CoG, N m: ``sum_i (x_i Fy_i - y_i Fx_i)``, CCW positive."""
+    """(N,) yaw moment of the tyre forces about the CoG, N m: ``sum_i (x_i Fy_i - y_i Fx_i)``, CCW > 0."""
     fx = as_array("fx_n", fx_n, (None, 4))
     fy = as_array("fy_n", fy_n, (None, 4))
     same_length(fx_n=fx, fy_n=fy)

@@ -71,7 +71,11 @@ class LoadTransferParams:
         if len(self.static_fz_n) != 4 or min(self.static_fz_n) <= 0:
             raise ChassisModelError("static_fz_n must hold four positive loads")
         k_sum = self.roll_stiffness_front_nm_per_rad + self.roll_stiffness_rear_nm_per_rad
-        if not (k_sum > 0 and self.roll_stiffness_front_nm_per_rad >= 0 and self.roll_stiffness_rear_nm_per_rad >= 0):
+        if not (
+            k_sum > 0
+            and self.roll_stiffness_front_nm_per_rad >= 0
+            and self.roll_stiffness_rear_nm_per_rad >= 0
+        ):
             raise ChassisModelError("roll stiffnesses must be >= 0 with a positive sum")
 
     @property
@@ -99,8 +103,12 @@ class ModelLoads:
     std_n: F64
 
 
-def axle_downforce(speed_mps: npt.ArrayLike, cl_a_front_m2: npt.ArrayLike, cl_a_rear_m2: npt.ArrayLike,
-                   air_density_kg_m3: float = 1.225) -> tuple[F64, F64]:
+def axle_downforce(
+    speed_mps: npt.ArrayLike,
+    cl_a_front_m2: npt.ArrayLike,
+    cl_a_rear_m2: npt.ArrayLike,
+    air_density_kg_m3: float = 1.225,
+) -> tuple[F64, F64]:
     """Downforce per axle ``0.5 rho v^2 ClA``, N, for (N,) speeds; ClA scalar or (N,) (aero map)."""
     q = 0.5 * air_density_kg_m3 * np.square(np.asarray(speed_mps, np.float64))
     return q * np.asarray(cl_a_front_m2, np.float64), q * np.asarray(cl_a_rear_m2, np.float64)
@@ -178,9 +186,12 @@ def model_corner_loads(
 
     total = static + vertical + longitudinal + lateral + aero
     # Independent relative errors added in quadrature; the dynamic floor covers the road inputs.
-    std = np.sqrt(np.square(rel_std_static * (static + vertical))
-                  + np.square(rel_std_transfer * (longitudinal + lateral))
-                  + np.square(rel_std_aero * aero) + std_dynamic_n ** 2)
+    std = np.sqrt(
+        np.square(rel_std_static * (static + vertical))
+        + np.square(rel_std_transfer * (longitudinal + lateral))
+        + np.square(rel_std_aero * aero)
+        + std_dynamic_n**2
+    )
     return ModelLoads(total, static, vertical, longitudinal, lateral, aero, std)
 
 
@@ -207,8 +218,12 @@ class PotentiometerLoads:
     offset_source: str
 
 
-def standstill_mask(speed_mps: npt.ArrayLike, specific_force: npt.ArrayLike, speed_max_mps: float = 0.3,
-                    accel_tol_mps2: float = 0.3) -> npt.NDArray[np.bool_]:
+def standstill_mask(
+    speed_mps: npt.ArrayLike,
+    specific_force: npt.ArrayLike,
+    speed_max_mps: float = 0.3,
+    accel_tol_mps2: float = 0.3,
+) -> npt.NDArray[np.bool_]:
     """(N,) True where the car stands still and level enough to read the static potentiometer offsets."""
     v = np.asarray(speed_mps, np.float64)
     f = np.asarray(specific_force, np.float64)
@@ -269,7 +284,8 @@ def potentiometer_corner_loads(
     with the anti-roll bar pair ``F_arb,left = -F_arb,right = K_arb (x_w,left - x_w,right) / t^2``
     (roll angle ``(x_L - x_R)/t`` times ``K_arb`` is the moment, carried by a force pair ``t`` apart)
     and the damper force at the wheel, linear ``c_w x_w'`` or a curve of the wheel velocity (a damper
-    curve is brought to the wheel by virtual work, ``F_wheel = F_damper / MR``, before it is passed). The static offset (the damper reading at static load)
+    curve is brought to the wheel by virtual work, ``F_wheel = F_damper / MR``, before it is passed).
+    The static offset (the damper reading at static load)
     comes, in order of preference, from a ``calibration`` window (a mask of standstill samples, see
     :func:`standstill_mask`), from ``static_damper_travel_m``, or, failing both, from matching the
     session mean to the model loads ``model_fz_n`` (weaker: it inherits the model's mean bias, and the
@@ -334,7 +350,9 @@ def potentiometer_corner_loads(
 
     if not source:
         if model_fz_n is None:
-            raise ChassisModelError("potentiometer loads need a calibration window, static travel or model loads")
+            raise ChassisModelError(
+                "potentiometer loads need a calibration window, static travel or model loads"
+            )
         fm = as_array("model_fz_n", model_fz_n, (n, 4))
         # Choose the offset so that the session mean equals the model's: with the ARB coupling the
         # four offsets solve a 4x4 linear system (the load is affine in the offsets).
@@ -349,14 +367,22 @@ def potentiometer_corner_loads(
         source = "model_mean"
         xw_raw = (xd - x0[None, :]) * mr[None, :]
     total = loads(xw_raw)
-    std = np.sqrt(np.square(kw * mr * travel_noise_std_m)[None, :] + np.square(rel_std_rate * kw * xw_raw)
-                  + std_damper_n ** 2 + (np.square(0.02 * fz0)[None, :] if source == "model_mean" else 0.0))
+    std = np.sqrt(
+        np.square(kw * mr * travel_noise_std_m)[None, :]
+        + np.square(rel_std_rate * kw * xw_raw)
+        + std_damper_n**2
+        + (np.square(0.02 * fz0)[None, :] if source == "model_mean" else 0.0)
+    )
     std = np.where(np.isfinite(total), std, np.nan)
     return PotentiometerLoads(total, std, xw_raw, vw, xd_vel, np.asarray(x0, np.float64), source)
 
 
-def fuse_loads(model_n: npt.ArrayLike, model_std_n: npt.ArrayLike, pot_n: npt.ArrayLike | None,
-               pot_std_n: npt.ArrayLike | None) -> tuple[F64, F64]:
+def fuse_loads(
+    model_n: npt.ArrayLike,
+    model_std_n: npt.ArrayLike,
+    pot_n: npt.ArrayLike | None,
+    pot_std_n: npt.ArrayLike | None,
+) -> tuple[F64, F64]:
     """Inverse-variance weighted fusion of two independent (N, 4) estimates.
 
     ``F = (F_m / s_m^2 + F_p / s_p^2) / (1/s_m^2 + 1/s_p^2)``, ``s = (1/s_m^2 + 1/s_p^2)^-1/2``: the

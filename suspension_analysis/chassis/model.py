@@ -103,8 +103,11 @@ class ChassisOptions:
 
 def load_transfer_params(vehicle: Vehicle, include_tyre_roll_stiffness: bool = True) -> LoadTransferParams:
     """The numbers :func:`loads.model_corner_loads` needs, from a vehicle file."""
-    k = (vehicle.effective_roll_stiffness_n_m_per_rad() if include_tyre_roll_stiffness
-         else vehicle.suspension.roll_stiffness_n_m_per_rad)
+    k = (
+        vehicle.effective_roll_stiffness_n_m_per_rad()
+        if include_tyre_roll_stiffness
+        else vehicle.suspension.roll_stiffness_n_m_per_rad
+    )
     c = vehicle.geometry.corners_m
     fz0 = vehicle.static_corner_loads_n()
     return LoadTransferParams(
@@ -122,7 +125,7 @@ def load_transfer_params(vehicle: Vehicle, include_tyre_roll_stiffness: bool = T
 
 def arb_roll_stiffness(vehicle: Vehicle) -> tuple[float, float]:
     """(front, rear) anti-roll-bar roll stiffness ``k_bar t^2``, N m/rad, from the vehicle file."""
-    k = vehicle.anti_roll_bar_rate_n_per_m() * vehicle.geometry.track_m ** 2
+    k = vehicle.anti_roll_bar_rate_n_per_m() * vehicle.geometry.track_m**2
     return float(k[0]), float(k[1])
 
 
@@ -139,7 +142,8 @@ class ChassisResult:
         phase_balance: balance share per corner phase.
         ride: ride heights (potentiometer method, or the kinematic one without travel data).
         ride_kinematic: the kinematic cross-check (high-passed).
-        ride_check_rms_m: (4,) RMS difference of the two methods in the kinematic band, m (NaN without travel).
+        ride_check_rms_m: (4,) RMS difference of the two methods in the kinematic band, m
+            (NaN without travel).
         camber_rad: (N, 4) ISO-W inclination (static plus roll-induced), rad.
         wheel_velocity_mps: (N, 4, 3) velocity of each contact point, body axes, m/s.
         transmissibility: per corner (None without travel). damper: per corner (None without travel).
@@ -205,21 +209,28 @@ def analyse_chassis(
     f_imu = as_array("specific_force_imu_mps2", specific_force_imu_mps2, (None, 3))
     rot = as_array("rotation", rotation, (None, 3, 3))
     v_enu = as_array("velocity_enu_mps", velocity_enu_mps, (None, 3))
-    n = same_length(t_s=t, omega_body_rps=w, specific_force_imu_mps2=f_imu, rotation=rot, velocity_enu_mps=v_enu)
+    n = same_length(
+        t_s=t, omega_body_rps=w, specific_force_imu_mps2=f_imu, rotation=rot, velocity_enu_mps=v_enu
+    )
     travel = None
     if damper_travel_m is not None:
         travel = as_array("damper_travel_m", damper_travel_m, (n, 4))
         if not np.any(np.isfinite(travel)):
             travel = None
-    for name, arr in (("omega_body_rps", w), ("specific_force_imu_mps2", f_imu), ("rotation", rot),
-                      ("velocity_enu_mps", v_enu)):
+    for name, arr in (
+        ("omega_body_rps", w),
+        ("specific_force_imu_mps2", f_imu),
+        ("rotation", rot),
+        ("velocity_enu_mps", v_enu),
+    ):
         if not np.all(np.isfinite(arr)):
             raise ChassisModelError(f"{name} has non-finite values")
 
     geo = vehicle.geometry
     corners = geo.corners_m
-    alpha = angular_acceleration(t, w, method=opt.alpha_method, window_s=opt.alpha_window_s,
-                                 cutoff_hz=opt.alpha_cutoff_hz)
+    alpha = angular_acceleration(
+        t, w, method=opt.alpha_method, window_s=opt.alpha_window_s, cutoff_hz=opt.alpha_cutoff_hz
+    )
     # Move the specific force from the IMU to the CoG: f_G = f_P - (alpha x r + omega x (omega x r)).
     lever = geo.imu_lever_arm_m
     f = f_imu - (point_acceleration(np.zeros_like(f_imu), w, alpha, lever[None])[:, 0, :])
@@ -229,8 +240,11 @@ def analyse_chassis(
 
     params = load_transfer_params(vehicle, opt.include_tyre_roll_stiffness)
     model_kw: dict[str, float] = {
-        "rel_std_static": opt.model_rel_std_static, "rel_std_transfer": opt.model_rel_std_transfer,
-        "rel_std_aero": opt.model_rel_std_aero, "std_dynamic_n": opt.model_std_dynamic_n}
+        "rel_std_static": opt.model_rel_std_static,
+        "rel_std_transfer": opt.model_rel_std_transfer,
+        "rel_std_aero": opt.model_rel_std_aero,
+        "std_dynamic_n": opt.model_std_dynamic_n,
+    }
     model = model_corner_loads(f, speed, params, **model_kw)
     fz0 = vehicle.static_corner_loads_n()
     kt = vehicle.tyres.vertical_stiffness_n_per_m
@@ -246,44 +260,77 @@ def analyse_chassis(
 
         def pot_loads(model_fz: F64) -> PotentiometerLoads:
             return potentiometer_corner_loads(
-                t, travel, vehicle.suspension.motion_ratio, vehicle.suspension.wheel_rate_n_per_m, fz0,
-                vehicle.mass.unsprung_corner_kg(), f_corner_z, (float(geo.track_m[0]), float(geo.track_m[1])),
+                t,
+                travel,
+                vehicle.suspension.motion_ratio,
+                vehicle.suspension.wheel_rate_n_per_m,
+                fz0,
+                vehicle.mass.unsprung_corner_kg(),
+                f_corner_z,
+                (float(geo.track_m[0]), float(geo.track_m[1])),
                 arb_roll_stiffness_nm_per_rad=arb_roll_stiffness(vehicle),
-                wheel_damping_n_s_per_m=vehicle.suspension.damping_n_s_per_m, calibration=cal,
+                wheel_damping_n_s_per_m=vehicle.suspension.damping_n_s_per_m,
+                calibration=cal,
                 static_damper_travel_m=opt.static_damper_travel_m,
-                model_fz_n=model_fz, travel_noise_std_m=opt.pot_noise_std_m, rel_std_rate=opt.pot_rel_std_rate,
-                std_damper_n=opt.pot_std_damper_n)
+                model_fz_n=model_fz,
+                travel_noise_std_m=opt.pot_noise_std_m,
+                rel_std_rate=opt.pot_rel_std_rate,
+                std_damper_n=opt.pot_std_damper_n,
+            )
 
         pot = pot_loads(model.total_n)
         if vehicle.aero.ride_height_map is not None:
             # Downforce depends on ride height: evaluate the map at the potentiometer ride heights and redo.
-            rh0 = ride_heights_from_potentiometers(np.nan_to_num(pot.wheel_travel_m), np.nan_to_num(pot.total_n, nan=0.0)
-                                                   + np.isnan(pot.total_n) * fz0, fz0, kt, corners,
-                                                   geo.ride_height_points_m)
-            cza = vehicle.aero.ride_height_map.cza(rh0.ride_height_m[:, :2].mean(axis=1),
-                                                    rh0.ride_height_m[:, 2:].mean(axis=1))
-            model = model_corner_loads(f, speed, params, cl_a_front_m2=cza[:, 0], cl_a_rear_m2=cza[:, 1],
-                                       **model_kw)
+            rh0 = ride_heights_from_potentiometers(
+                np.nan_to_num(pot.wheel_travel_m),
+                np.nan_to_num(pot.total_n, nan=0.0) + np.isnan(pot.total_n) * fz0,
+                fz0,
+                kt,
+                corners,
+                geo.ride_height_points_m,
+            )
+            cza = vehicle.aero.ride_height_map.cza(
+                rh0.ride_height_m[:, :2].mean(axis=1), rh0.ride_height_m[:, 2:].mean(axis=1)
+            )
+            model = model_corner_loads(
+                f, speed, params, cl_a_front_m2=cza[:, 0], cl_a_rear_m2=cza[:, 1], **model_kw
+            )
             if pot.offset_source == "model_mean":
                 pot = pot_loads(model.total_n)
         if pot.offset_source == "model_mean":
             notes.append("no standstill found: potentiometer offsets matched to the model's session mean")
         fz, fz_std = fuse_loads(model.total_n, model.std_n, pot.total_n, pot.std_n)
     else:
-        notes.append("no suspension travel: loads from the rigid-body model alone, ride heights kinematic, "
-                     "no transmissibility")
+        notes.append(
+            "no suspension travel: loads from the rigid-body model alone, ride heights kinematic, "
+            "no transmissibility"
+        )
         fz, fz_std = model.total_n.copy(), model.std_n.copy()
 
-    forces = tyre_forces(f, moment[:, 2], speed, fz, vehicle.mass.total_kg, corners, vehicle.aero.cda_m2,
-                         vehicle.aero.air_density_kg_per_m3, vehicle.drivetrain.drive_front_fraction,
-                         vehicle.drivetrain.brake_balance_front)
+    forces = tyre_forces(
+        f,
+        moment[:, 2],
+        speed,
+        fz,
+        vehicle.mass.total_kg,
+        corners,
+        vehicle.aero.cda_m2,
+        vehicle.aero.air_density_kg_per_m3,
+        vehicle.drivetrain.drive_front_fraction,
+        vehicle.drivetrain.brake_balance_front,
+    )
     mz = yaw_moment(forces.fx_n, forces.fy_n, corners)
     flag = balance_flag(mz, w[:, 2], opt.balance_threshold_nm, opt.yaw_rate_min_rps)
-    phase = corner_phases(t, speed, f[:, 1], opt.corner_ay_min_mps2, opt.corner_min_duration_s, opt.apex_fraction)
+    phase = corner_phases(
+        t, speed, f[:, 1], opt.corner_ay_min_mps2, opt.corner_min_duration_s, opt.apex_fraction
+    )
     pb = phase_balance(t, phase, flag)
 
-    ride_kin = ride_heights_kinematic(t, v_enu, w, rot, geo.ride_height_points_m, opt.kinematic_highpass_hz) \
-        if n >= 30 else None
+    ride_kin = (
+        ride_heights_kinematic(t, v_enu, w, rot, geo.ride_height_points_m, opt.kinematic_highpass_hz)
+        if n >= 30
+        else None
+    )
     trans: list[Transmissibility] | None = None
     damp: list[DamperHistogram] | None = None
     check = np.full(4, np.nan)
@@ -306,8 +353,11 @@ def analyse_chassis(
                 xw_c = xw[:, c]
                 acc_w = np.gradient(np.gradient(xw_c, t), t)
                 try:
-                    trans.append(transmissibility(fs, a_c[:, c] + acc_w, a_c[:, c],
-                                                  segment_s=opt.transmissibility_segment_s))
+                    trans.append(
+                        transmissibility(
+                            fs, a_c[:, c] + acc_w, a_c[:, c], segment_s=opt.transmissibility_segment_s
+                        )
+                    )
                 except ChassisModelError as exc:
                     notes.append(f"transmissibility corner {c}: {exc}")
                     trans = None
@@ -319,11 +369,36 @@ def analyse_chassis(
 
     # Camber: static (automotive sign, per corner) turned into ISO-W inclination, plus body roll
     # relative to the road (wheels lean with the body by camber_roll_factor).
-    camber = (ISO_CAMBER_SIGN * vehicle.suspension.static_camber_rad)[None, :] \
-        + opt.camber_roll_factor * ride.roll_rad[:, None]
-    wheel_vel = v_body[:, None, :] + np.cross(np.broadcast_to(w[:, None, :], (n, 4, 3)),
-                                              np.broadcast_to(corners[None], (n, 4, 3)))
+    camber = (ISO_CAMBER_SIGN * vehicle.suspension.static_camber_rad)[
+        None, :
+    ] + opt.camber_roll_factor * ride.roll_rad[:, None]
+    wheel_vel = v_body[:, None, :] + np.cross(
+        np.broadcast_to(w[:, None, :], (n, 4, 3)), np.broadcast_to(corners[None], (n, 4, 3))
+    )
     if ride_kin is None:
         ride_kin = ride
-    return ChassisResult(t, f, w, alpha, force, moment, model, pot, fz, fz_std, forces, mz, flag, phase, pb,
-                         ride, ride_kin, check, camber, wheel_vel, trans, damp, notes)
+    return ChassisResult(
+        t,
+        f,
+        w,
+        alpha,
+        force,
+        moment,
+        model,
+        pot,
+        fz,
+        fz_std,
+        forces,
+        mz,
+        flag,
+        phase,
+        pb,
+        ride,
+        ride_kin,
+        check,
+        camber,
+        wheel_vel,
+        trans,
+        damp,
+        notes,
+    )

@@ -133,7 +133,9 @@ def ride_heights_kinematic(
     heave, rake = heave_and_rake(rh)
     c = np.column_stack([np.ones(4), p[:, :2]])
     coef = rh @ np.linalg.pinv(c).T
-    return RideHeights(rh, heave, rake, np.full((n, 4), np.nan), np.arctan(coef[:, 2]), np.arctan(-coef[:, 1]))
+    return RideHeights(
+        rh, heave, rake, np.full((n, 4), np.nan), np.arctan(coef[:, 2]), np.arctan(-coef[:, 1])
+    )
 
 
 def highpass(t_s: npt.ArrayLike, x: npt.ArrayLike, cutoff_hz: float = 0.5) -> F64:

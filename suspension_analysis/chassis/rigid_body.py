@@ -203,8 +203,9 @@ def parallel_axis(inertia_cog: npt.ArrayLike, mass_kg: float, offsets: npt.Array
     return i_g[None] + float(mass_kg) * (r2[:, None, None] * np.eye(3)[None] - rr)
 
 
-def point_acceleration(accel: npt.ArrayLike, omega: npt.ArrayLike, alpha: npt.ArrayLike,
-                       offsets: npt.ArrayLike) -> F64:
+def point_acceleration(
+    accel: npt.ArrayLike, omega: npt.ArrayLike, alpha: npt.ArrayLike, offsets: npt.ArrayLike
+) -> F64:
     """Acceleration of body-fixed points: ``a_P = a_G + alpha x r + omega x (omega x r)``.
 
     Args:

@@ -56,7 +56,7 @@ def invert_slip(
     min_speed_mps: float = 2.0,
     min_load_n: float = 100.0,
 ) -> TyreSlip:
-    """Slip angle and ratio of each tyre that produce its estimated (Fx, Fy) at its Fz, camber, speed, pressure.
+    """Slip angle and ratio giving each tyre its estimated (Fx, Fy) at its Fz, camber, speed, pressure.
 
     One vectorised :func:`suspension_analysis.tyre.inverse.inverse_combined` call per axle (stable branch,
     saturated targets put at the envelope and flagged). The standard deviations follow the force ones
@@ -101,8 +101,14 @@ def invert_slip(
         fx0m, _ = model.fx_fy(args[2], -h_k, 0.0, args[3], vx=args[4], p=pp)
         k_a = np.maximum(np.abs(fy_p - fy_m), 0.05 * np.abs(fy0p - fy0m)) / (2 * h_a)
         k_k = np.maximum(np.abs(fx_p - fx_m), 0.05 * np.abs(fx0p - fx0m)) / (2 * h_k)
-        for key, val in (("alpha", r.alpha_rad), ("kappa", r.kappa), ("util", r.utilisation),
-                         ("res", r.residual_n), ("sa", sy[:, sl][m] / k_a), ("sk", sx[:, sl][m] / k_k)):
+        for key, val in (
+            ("alpha", r.alpha_rad),
+            ("kappa", r.kappa),
+            ("util", r.utilisation),
+            ("res", r.residual_n),
+            ("sa", sy[:, sl][m] / k_a),
+            ("sk", sx[:, sl][m] / k_k),
+        ):
             block = out[key][:, sl]
             block[m] = val
             out[key][:, sl] = block
@@ -112,9 +118,10 @@ def invert_slip(
     return TyreSlip(out["alpha"], out["kappa"], out["sa"], out["sk"], sat, out["util"], out["res"])
 
 
-def kinematic_slip_angle(wheel_velocity_body_mps: npt.ArrayLike, toe_rad: npt.ArrayLike,
-                         steer_rad: npt.ArrayLike | None = None) -> F64:
-    """(N, 4) slip angle from the contact points' velocities, rad (ISO-W: ``atan(V_cy / |V_cx|)`` in wheel axes).
+def kinematic_slip_angle(
+    wheel_velocity_body_mps: npt.ArrayLike, toe_rad: npt.ArrayLike, steer_rad: npt.ArrayLike | None = None
+) -> F64:
+    """(N, 4) slip angle from the contact points' velocities, rad (ISO-W ``atan(V_cy / |V_cx|)``, wheel axes).
 
     The wheel plane of corner ``i`` is turned from the body x axis by ``TOE_SIGN_i * toe_i`` (+ steer);
     without a steering channel only the rear (unsteered) values are meaningful.

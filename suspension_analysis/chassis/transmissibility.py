@@ -39,7 +39,7 @@ class Transmissibility:
 
 
 def base_excitation_magnitude(f_hz: F64, fn_hz: float, zeta: float) -> F64:
-    """|T| of a single-degree-of-freedom system excited at its base: sqrt((1+(2 z r)^2)/((1-r^2)^2+(2 z r)^2))."""
+    """|T| of a base-excited single-degree-of-freedom system: sqrt((1+(2zr)^2)/((1-r^2)^2+(2zr)^2))."""
     r = np.asarray(f_hz, np.float64) / fn_hz
     num = 1.0 + np.square(2.0 * zeta * r)
     return np.asarray(np.sqrt(num / (np.square(1.0 - r * r) + np.square(2.0 * zeta * r))))
@@ -90,7 +90,9 @@ def transmissibility(
         def resid(p: F64) -> F64:
             return np.asarray(wu * (base_excitation_magnitude(fu, p[0], p[1]) - mu))
 
-        sol = least_squares(resid, [f0, min(max(z0, 0.02), 1.5)], bounds=([band_hz[0], 0.005], [band_hz[1], 3.0]))
+        sol = least_squares(
+            resid, [f0, min(max(z0, 0.02), 1.5)], bounds=([band_hz[0], 0.005], [band_hz[1], 3.0])
+        )
         fn, zeta = float(sol.x[0]), float(sol.x[1])
     return Transmissibility(np.asarray(f), np.asarray(mag), np.asarray(coh), fn, zeta)
 
@@ -114,8 +116,9 @@ class DamperHistogram:
     rebound_high: float
 
 
-def damper_histograms(damper_velocity_mps: npt.ArrayLike, knee_mps: float = 0.025, limit_mps: float = 0.3,
-                      bins: int = 60) -> list[DamperHistogram]:
+def damper_histograms(
+    damper_velocity_mps: npt.ArrayLike, knee_mps: float = 0.025, limit_mps: float = 0.3, bins: int = 60
+) -> list[DamperHistogram]:
     """One :class:`DamperHistogram` per corner from (N, 4) damper velocities (bump positive), NaN ignored.
 
     The low/high-speed knee (default 25 mm/s) is where race dampers change from their bleed to their
@@ -129,11 +132,14 @@ def damper_histograms(damper_velocity_mps: npt.ArrayLike, knee_mps: float = 0.02
         vc = v[:, c][np.isfinite(v[:, c])]
         n = max(vc.size, 1)
         counts, _ = np.histogram(np.clip(vc, -limit_mps, limit_mps), bins=edges)
-        out.append(DamperHistogram(
-            edges, 100.0 * counts / n,
-            100.0 * float(np.sum((vc > 0) & (vc <= knee_mps))) / n,
-            100.0 * float(np.sum(vc > knee_mps)) / n,
-            100.0 * float(np.sum((vc < 0) & (vc >= -knee_mps))) / n,
-            100.0 * float(np.sum(vc < -knee_mps)) / n,
-        ))
+        out.append(
+            DamperHistogram(
+                edges,
+                100.0 * counts / n,
+                100.0 * float(np.sum((vc > 0) & (vc <= knee_mps))) / n,
+                100.0 * float(np.sum(vc > knee_mps)) / n,
+                100.0 * float(np.sum((vc < 0) & (vc >= -knee_mps))) / n,
+                100.0 * float(np.sum(vc < -knee_mps)) / n,
+            )
+        )
     return out
