@@ -37,7 +37,9 @@ def _best(repeats: int, fn: Callable[..., object], *args: object, **kwargs: obje
 
 
 def main() -> None:
-    shared = Path(os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data"))
+    shared = Path(
+        os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
+    )
     tir = Path(sys.argv[1]) if len(sys.argv) > 1 else shared / "tyre" / "MagicFormula61_Parameters.tir"
     model = load_tir(tir)
     rng = np.random.default_rng(0)
@@ -56,8 +58,10 @@ def main() -> None:
         m = min(n, 100_000)
         fx2, fy2 = model.fx_fy(fz[:m], kappa[:m] * 0.2, alpha[:m] * 0.4, gamma[:m], vx=vx[:m])
         t_comb = _best(1, inverse_combined, model, fx2, fy2, fz[:m], gamma[:m], vx[:m])
-        print(f"N = {n:>9,d}: combined Fx,Fy (fx_fy)      {n / t_fast:>12,.0f} /s  "
-              f"({n / t_fast / REFERENCE_RATE:5.1f} x reference)")
+        print(
+            f"N = {n:>9,d}: combined Fx,Fy (fx_fy)      {n / t_fast:>12,.0f} /s  "
+            f"({n / t_fast / REFERENCE_RATE:5.1f} x reference)"
+        )
         print(f"              full steady state (30 outputs) {n / t_full:>12,.0f} /s")
         print(f"              lateral inversions             {n / t_inv:>12,.0f} /s")
         print(f"              combined inversions (N={m:,})  {m / t_comb:>12,.0f} /s")

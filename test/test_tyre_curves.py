@@ -10,7 +10,9 @@ import pytest
 
 from suspension_analysis.tyre import TyreModel, curves
 
-SHARED = Path(os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data"))
+SHARED = Path(
+    os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
+)
 TIR = SHARED / "tyre" / "MagicFormula61_Parameters.tir"
 pytestmark = pytest.mark.skipif(not TIR.exists(), reason=f"shared tyre data not found at {TIR}")
 

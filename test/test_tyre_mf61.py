@@ -12,7 +12,9 @@ from suspension_analysis.tyre import TyreModel, mfeval
 from suspension_analysis.tyre.compat import MFEVAL_COLUMNS
 from suspension_analysis.tyre.errors import TyreInputError
 
-SHARED = Path(os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data"))
+SHARED = Path(
+    os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
+)
 DATA = SHARED / "tyre"
 TIR = DATA / "MagicFormula61_Parameters.tir"
 pytestmark = pytest.mark.skipif(not TIR.exists(), reason=f"shared tyre data not found at {DATA}")
@@ -41,8 +43,10 @@ def test_parity_with_mfeval_tables(model: TyreModel, use_mode: int) -> None:
             bad = err > 1e-3  # N or N·m
         else:
             bad = err / np.maximum(1.0, np.abs(ref[finite, j])) > 1e-6
-        assert not bad.any(), f"mode {use_mode} column {name}: max error {err.max():.3g} at rows " \
-                              f"{np.flatnonzero(finite)[bad][:5]}"
+        assert not bad.any(), (
+            f"mode {use_mode} column {name}: max error {err.max():.3g} at rows "
+            f"{np.flatnonzero(finite)[bad][:5]}"
+        )
         checked += int(finite.sum())
     assert checked > 25 * inputs.shape[0] - 10
     # Turn-slip rows with phit = 0 are NaN in the reference (0/0); ours are finite
@@ -58,8 +62,17 @@ def test_steady_state_matches_mfeval_and_broadcasts(model: TyreModel) -> None:
     alpha = np.linspace(-0.2, 0.2, 9)
     out = model.steady_state(5000.0, 0.03, alpha[:, None], gamma=np.array([-0.02, 0.0, 0.02]), vx=25.0)
     assert out.fy_n.shape == (9, 3) and out.re_m.shape == (9, 3)
-    rows = np.column_stack([np.full(9, 5000.0), np.full(9, 0.03), alpha, np.full(9, 0.02), np.zeros(9),
-                            np.full(9, 25.0), np.zeros(9)])
+    rows = np.column_stack(
+        [
+            np.full(9, 5000.0),
+            np.full(9, 0.03),
+            alpha,
+            np.full(9, 0.02),
+            np.zeros(9),
+            np.full(9, 25.0),
+            np.zeros(9),
+        ]
+    )
     ref = mfeval(model, rows, 111)
     np.testing.assert_allclose(out.fy_n[:, 2], ref[:, 1], rtol=1e-13, atol=1e-9)
     np.testing.assert_allclose(out.mz_nm[:, 2], ref[:, 5], rtol=1e-13, atol=1e-9)

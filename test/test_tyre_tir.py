@@ -13,7 +13,9 @@ from suspension_analysis.tyre.errors import TirError
 from suspension_analysis.tyre.params import load_parameters, parameters_from_tir
 from suspension_analysis.tyre.tir import format_tir, parse_tir, read_tir, write_tir
 
-SHARED = Path(os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data"))
+SHARED = Path(
+    os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
+)
 TIR = SHARED / "tyre" / "MagicFormula61_Parameters.tir"
 needs_data = pytest.mark.skipif(not TIR.exists(), reason=f"shared tyre data not found at {TIR}")
 

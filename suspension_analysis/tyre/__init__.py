@@ -23,6 +23,19 @@ from suspension_analysis.tyre.params import TyreParameters, load_parameters
 from suspension_analysis.tyre.tir import TirFile, read_tir, write_tir
 
 __all__ = [
-    "DEFAULT_MODE", "MFEVAL_COLUMNS", "Mode", "TirError", "TirFile", "TyreError", "TyreInputError", "TyreModel",
-    "TyreOutputs", "TyreParameters", "load_parameters", "load_tir", "mfeval", "read_tir", "write_tir",
+    "DEFAULT_MODE",
+    "MFEVAL_COLUMNS",
+    "Mode",
+    "TirError",
+    "TirFile",
+    "TyreError",
+    "TyreInputError",
+    "TyreModel",
+    "TyreOutputs",
+    "TyreParameters",
+    "load_parameters",
+    "load_tir",
+    "mfeval",
+    "read_tir",
+    "write_tir",
 ]

@@ -1,6 +1,7 @@
 """MFeval-compatible entry point: ``mfeval(tir, inputs, use_mode)`` with MFeval's (N, 30) column order.
 
-For engineers migrating from MATLAB; the rest of the project uses :class:`~suspension_analysis.tyre.TyreModel`.
+For engineers migrating from MATLAB; the rest of the project uses
+:class:`~suspension_analysis.tyre.TyreModel`.
 """
 
 from __future__ import annotations
@@ -15,8 +16,36 @@ from suspension_analysis.tyre.model import TyreModel
 from suspension_analysis.tyre.tir import TirFile
 
 MFEVAL_COLUMNS: tuple[str, ...] = (
-    "Fx", "Fy", "Fz", "Mx", "My", "Mz", "kappa", "alpha", "gamma", "phit", "Vx", "P", "Re", "rho", "2a", "t",
-    "mux", "muy", "omega", "Rl", "2b", "Mzr", "Cx", "Cy", "Cz", "Kya", "sigmax", "sigmay", "instKya", "Kxk",
+    "Fx",
+    "Fy",
+    "Fz",
+    "Mx",
+    "My",
+    "Mz",
+    "kappa",
+    "alpha",
+    "gamma",
+    "phit",
+    "Vx",
+    "P",
+    "Re",
+    "rho",
+    "2a",
+    "t",
+    "mux",
+    "muy",
+    "omega",
+    "Rl",
+    "2b",
+    "Mzr",
+    "Cx",
+    "Cy",
+    "Cz",
+    "Kya",
+    "sigmax",
+    "sigmay",
+    "instKya",
+    "Kxk",
 )
 """Output columns of :func:`mfeval`, in MFeval's order (SI units, ISO-W)."""
 
@@ -47,7 +76,9 @@ def mfeval(tir: str | Path | TirFile | TyreModel, inputs: ArrayLike, use_mode: i
         for j, name in enumerate(MFEVAL_COLUMNS):
             if name == "instKya":
                 continue
-            out[:, j] = np.broadcast_to(r["fx" if name == "Fx" else "fy" if name == "Fy" else name], arr.shape[0])
+            out[:, j] = np.broadcast_to(
+                r["fx" if name == "Fx" else "fy" if name == "Fy" else name], arr.shape[0]
+            )
         if arr.shape[0] > 1:
             d = np.diff(out[:, 1]) / np.diff(out[:, 7])
             out[:, 28] = np.append(d, d[-1])

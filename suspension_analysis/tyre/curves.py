@@ -82,15 +82,30 @@ class FrictionEllipse:
     alpha_rad: FloatArray
 
 
-def _sweep(model: TyreModel, fz: ArrayLike, kappa: ArrayLike, alpha: ArrayLike, gamma: ArrayLike,
-           vx: ArrayLike | None, p: ArrayLike | None, mode: int | Mode) -> tuple[FloatArray, FloatArray, FloatArray]:
+def _sweep(
+    model: TyreModel,
+    fz: ArrayLike,
+    kappa: ArrayLike,
+    alpha: ArrayLike,
+    gamma: ArrayLike,
+    vx: ArrayLike | None,
+    p: ArrayLike | None,
+    mode: int | Mode,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     out = model.steady_state(fz, kappa, alpha, gamma, 0.0, vx, p, mode)
     return out.fx_n, out.fy_n, out.mz_nm
 
 
-def fx_kappa(model: TyreModel, fz_n: float, kappa: ArrayLike | None = None,
-             alphas_rad: ArrayLike = (0.0, 0.035, 0.07), gamma_rad: float = 0.0, vx_mps: float | None = None,
-             p_pa: float | None = None, mode: int | Mode = DEFAULT_MODE) -> SlipSweep:
+def fx_kappa(
+    model: TyreModel,
+    fz_n: float,
+    kappa: ArrayLike | None = None,
+    alphas_rad: ArrayLike = (0.0, 0.035, 0.07),
+    gamma_rad: float = 0.0,
+    vx_mps: float | None = None,
+    p_pa: float | None = None,
+    mode: int | Mode = DEFAULT_MODE,
+) -> SlipSweep:
     """Fx–kappa curves: pure (alpha = 0) and combined (each further alpha of ``alphas_rad``)."""
     k = np.linspace(*model.kappa_range, 201) if kappa is None else np.asarray(kappa, float)
     k = np.clip(k, -1.0, 1.0) if kappa is None else k
@@ -99,31 +114,52 @@ def fx_kappa(model: TyreModel, fz_n: float, kappa: ArrayLike | None = None,
     return SlipSweep("kappa", k, "alpha_rad", fam, fx, fy, mz)
 
 
-def fy_alpha(model: TyreModel, fz_n: float, alpha_rad: ArrayLike | None = None,
-             kappas: ArrayLike = (0.0, 0.05, -0.05), gamma_rad: float = 0.0, vx_mps: float | None = None,
-             p_pa: float | None = None, mode: int | Mode = DEFAULT_MODE) -> SlipSweep:
+def fy_alpha(
+    model: TyreModel,
+    fz_n: float,
+    alpha_rad: ArrayLike | None = None,
+    kappas: ArrayLike = (0.0, 0.05, -0.05),
+    gamma_rad: float = 0.0,
+    vx_mps: float | None = None,
+    p_pa: float | None = None,
+    mode: int | Mode = DEFAULT_MODE,
+) -> SlipSweep:
     """Fy–alpha (and Mz–alpha) curves: pure (kappa = 0) and combined (each further kappa)."""
     lo, hi = model.alpha_range_rad
-    a = (np.linspace(max(lo, -0.35), min(hi, 0.35), 201) if alpha_rad is None else np.asarray(alpha_rad, float))
+    a = np.linspace(max(lo, -0.35), min(hi, 0.35), 201) if alpha_rad is None else np.asarray(alpha_rad, float)
     fam = np.asarray(kappas, float)
     fx, fy, mz = _sweep(model, fz_n, fam[:, None], a[None, :], gamma_rad, vx_mps, p_pa, mode)
     return SlipSweep("alpha_rad", a, "kappa", fam, fx, fy, mz)
 
 
-def mz_alpha(model: TyreModel, fz_n: float, alpha_rad: ArrayLike | None = None,
-             kappas: ArrayLike = (0.0, 0.05, -0.05), gamma_rad: float = 0.0, vx_mps: float | None = None,
-             p_pa: float | None = None, mode: int | Mode = DEFAULT_MODE) -> SlipSweep:
+def mz_alpha(
+    model: TyreModel,
+    fz_n: float,
+    alpha_rad: ArrayLike | None = None,
+    kappas: ArrayLike = (0.0, 0.05, -0.05),
+    gamma_rad: float = 0.0,
+    vx_mps: float | None = None,
+    p_pa: float | None = None,
+    mode: int | Mode = DEFAULT_MODE,
+) -> SlipSweep:
     """Mz–alpha curves (same sweep as :func:`fy_alpha`, read ``mz_nm``)."""
     return fy_alpha(model, fz_n, alpha_rad, kappas, gamma_rad, vx_mps, p_pa, mode)
 
 
-def load_sweep(model: TyreModel, fz_n: ArrayLike | None = None, alpha_rad: ArrayLike | None = None,
-               kappa: float = 0.0, gamma_rad: float = 0.0, vx_mps: float | None = None,
-               p_pa: float | None = None, mode: int | Mode = DEFAULT_MODE) -> SlipSweep:
+def load_sweep(
+    model: TyreModel,
+    fz_n: ArrayLike | None = None,
+    alpha_rad: ArrayLike | None = None,
+    kappa: float = 0.0,
+    gamma_rad: float = 0.0,
+    vx_mps: float | None = None,
+    p_pa: float | None = None,
+    mode: int | Mode = DEFAULT_MODE,
+) -> SlipSweep:
     """Fy–alpha curves for a family of loads (default 0.25..2 x FNOMIN, capped at FZMAX)."""
     fz = _loads(model, fz_n, 8)
     lo, hi = model.alpha_range_rad
-    a = (np.linspace(max(lo, -0.35), min(hi, 0.35), 201) if alpha_rad is None else np.asarray(alpha_rad, float))
+    a = np.linspace(max(lo, -0.35), min(hi, 0.35), 201) if alpha_rad is None else np.asarray(alpha_rad, float)
     fx, fy, mz = _sweep(model, fz[:, None], kappa, a[None, :], gamma_rad, vx_mps, p_pa, mode)
     return SlipSweep("alpha_rad", a, "fz_n", fz, fx, fy, mz)
 
@@ -131,13 +167,21 @@ def load_sweep(model: TyreModel, fz_n: ArrayLike | None = None, alpha_rad: Array
 def _loads(model: TyreModel, fz_n: ArrayLike | None, n: int) -> FloatArray:
     if fz_n is not None:
         return np.atleast_1d(np.asarray(fz_n, float))
-    return np.linspace(0.25, 2.0, n) * model.fz_nominal_n if not np.isfinite(model.fz_range_n[1]) else \
-        np.linspace(0.25 * model.fz_nominal_n, min(2.0 * model.fz_nominal_n, model.fz_range_n[1]), n)
+    return (
+        np.linspace(0.25, 2.0, n) * model.fz_nominal_n
+        if not np.isfinite(model.fz_range_n[1])
+        else np.linspace(0.25 * model.fz_nominal_n, min(2.0 * model.fz_nominal_n, model.fz_range_n[1]), n)
+    )
 
 
-def peaks_vs_load(model: TyreModel, fz_n: ArrayLike | None = None, gamma_rad: float = 0.0,
-                  vx_mps: float | None = None, p_pa: float | None = None,
-                  mode: int | Mode = DEFAULT_MODE) -> PeakTable:
+def peaks_vs_load(
+    model: TyreModel,
+    fz_n: ArrayLike | None = None,
+    gamma_rad: float = 0.0,
+    vx_mps: float | None = None,
+    p_pa: float | None = None,
+    mode: int | Mode = DEFAULT_MODE,
+) -> PeakTable:
     """Pure-slip peak forces and the slip at the peak for each load (inverse model, saturated targets)."""
     fz = _loads(model, fz_n, 15)
     big = 1e3 * np.maximum(fz, 1.0)
@@ -148,13 +192,29 @@ def peaks_vs_load(model: TyreModel, fz_n: ArrayLike | None = None, gamma_rad: fl
     with np.errstate(divide="ignore", invalid="ignore"):
         mux = np.maximum(np.abs(xp.peak_force_n), np.abs(xn.peak_force_n)) / fz
         muy = np.maximum(np.abs(yp.peak_force_n), np.abs(yn.peak_force_n)) / fz
-    return PeakTable(fz, xp.peak_force_n, xp.peak_slip, xn.peak_force_n, xn.peak_slip, yp.peak_force_n,
-                     yp.peak_slip, yn.peak_force_n, yn.peak_slip, mux, muy)
+    return PeakTable(
+        fz,
+        xp.peak_force_n,
+        xp.peak_slip,
+        xn.peak_force_n,
+        xn.peak_slip,
+        yp.peak_force_n,
+        yp.peak_slip,
+        yn.peak_force_n,
+        yn.peak_slip,
+        mux,
+        muy,
+    )
 
 
-def stiffness_vs_load(model: TyreModel, fz_n: ArrayLike | None = None, gamma_rad: float = 0.0,
-                      vx_mps: float | None = None, p_pa: float | None = None,
-                      mode: int | Mode = DEFAULT_MODE) -> StiffnessCurve:
+def stiffness_vs_load(
+    model: TyreModel,
+    fz_n: ArrayLike | None = None,
+    gamma_rad: float = 0.0,
+    vx_mps: float | None = None,
+    p_pa: float | None = None,
+    mode: int | Mode = DEFAULT_MODE,
+) -> StiffnessCurve:
     """Cornering, longitudinal and camber stiffness at zero slip against load (central differences)."""
     fz = _loads(model, fz_n, 30)
     h = 1e-6
@@ -162,13 +222,20 @@ def stiffness_vs_load(model: TyreModel, fz_n: ArrayLike | None = None, gamma_rad
     _, fy_a = model.fx_fy(fz[None, :], 0.0, d, gamma_rad, vx_mps, p_pa, mode=mode)
     fx_k, _ = model.fx_fy(fz[None, :], d, 0.0, gamma_rad, vx_mps, p_pa, mode=mode)
     _, fy_g = model.fx_fy(fz[None, :], 0.0, 0.0, gamma_rad + d, vx_mps, p_pa, mode=mode)
-    return StiffnessCurve(fz, (fy_a[1] - fy_a[0]) / (2 * h), (fx_k[1] - fx_k[0]) / (2 * h),
-                          (fy_g[1] - fy_g[0]) / (2 * h))
+    return StiffnessCurve(
+        fz, (fy_a[1] - fy_a[0]) / (2 * h), (fx_k[1] - fx_k[0]) / (2 * h), (fy_g[1] - fy_g[0]) / (2 * h)
+    )
 
 
-def friction_ellipse(model: TyreModel, fz_n: float, n_directions: int = 72, gamma_rad: float = 0.0,
-                     vx_mps: float | None = None, p_pa: float | None = None,
-                     mode: int | Mode = DEFAULT_MODE) -> FrictionEllipse:
+def friction_ellipse(
+    model: TyreModel,
+    fz_n: float,
+    n_directions: int = 72,
+    gamma_rad: float = 0.0,
+    vx_mps: float | None = None,
+    p_pa: float | None = None,
+    mode: int | Mode = DEFAULT_MODE,
+) -> FrictionEllipse:
     """Combined-slip envelope: for each direction, the force reached when a target far beyond the
     tyre's capability in that direction saturates the combined inverse."""
     ang = np.linspace(-np.pi, np.pi, n_directions, endpoint=False)

@@ -16,8 +16,9 @@ class TirError(TyreError):
     also written into the message.
     """
 
-    def __init__(self, message: str, *, key: str | None = None, line: int | None = None,
-                 path: str | None = None) -> None:
+    def __init__(
+        self, message: str, *, key: str | None = None, line: int | None = None, path: str | None = None
+    ) -> None:
         where = []
         if path is not None:
             where.append(str(path))

@@ -74,8 +74,9 @@ def _range(model: TyreModel, which: str) -> tuple[float, float]:
     return (lo if np.isfinite(lo) else dlo), (hi if np.isfinite(hi) else dhi)
 
 
-def _solve_1d(force: Callable[[FloatArray, np.ndarray], FloatArray], target: FloatArray, lo: float,
-              hi: float) -> InverseResult:
+def _solve_1d(
+    force: Callable[[FloatArray, np.ndarray], FloatArray], target: FloatArray, lo: float, hi: float
+) -> InverseResult:
     """Vectorised 1-D inverse of ``force(slip, index)`` (``index`` selects the points evaluated)."""
     n = target.size
     all_idx = np.arange(n)
@@ -97,7 +98,7 @@ def _solve_1d(force: Callable[[FloatArray, np.ndarray], FloatArray], target: Flo
     grid = s0[:, None] + (bound - s0)[:, None] * frac[None, :]
     gq = np.empty_like(grid)
     gq[:, 0] = q * fs0
-    gq[:, 1:] = (q[:, None] * force(grid[:, 1:].reshape(-1), np.repeat(all_idx, _SCAN)).reshape(n, _SCAN))
+    gq[:, 1:] = q[:, None] * force(grid[:, 1:].reshape(-1), np.repeat(all_idx, _SCAN)).reshape(n, _SCAN)
     falls = gq[:, 1:] < gq[:, :-1]
     first = np.where(falls.any(axis=1), np.argmax(falls, axis=1), _SCAN)
     a = grid[all_idx, np.maximum(first - 1, 0)]
@@ -140,8 +141,11 @@ def _solve_1d(force: Callable[[FloatArray, np.ndarray], FloatArray], target: Flo
                 break
             act = np.flatnonzero(active)
             den = fb[act] - fa[act]
-            xn = np.where(den != 0, (xa[act] * fb[act] - xb[act] * fa[act]) / np.where(den != 0, den, 1.0),
-                          0.5 * (xa[act] + xb[act]))
+            xn = np.where(
+                den != 0,
+                (xa[act] * fb[act] - xb[act] * fa[act]) / np.where(den != 0, den, 1.0),
+                0.5 * (xa[act] + xb[act]),
+            )
             fn = force(xn, idx[act]) - target[idx[act]]
             xr[act] = xn
             same_b = fn * fb[act] > 0  # root between xa and xn: xn replaces xb
@@ -153,7 +157,9 @@ def _solve_1d(force: Callable[[FloatArray, np.ndarray], FloatArray], target: Flo
             xb[act] = np.where(same_b, xn, xb[act])
             fb[act] = np.where(same_b, fn, fb_new)
             side[act] = np.where(same_b, -1.0, 1.0)
-            conv = (np.abs(xb[act] - xa[act]) < _ROOT_TOL) | (np.abs(fn) <= 1e-13 * (1.0 + np.abs(target[idx[act]])))
+            conv = (np.abs(xb[act] - xa[act]) < _ROOT_TOL) | (
+                np.abs(fn) <= 1e-13 * (1.0 + np.abs(target[idx[act]]))
+            )
             active[act] = ~conv
         slip[idx] = xr
     return InverseResult(slip, saturated, f_pk, s_pk, util)
@@ -174,19 +180,32 @@ def _broadcast(names: tuple[str, ...], *values: ArrayLike) -> tuple[tuple[int, .
 
 
 def _reshape(r: InverseResult, shape: tuple[int, ...]) -> InverseResult:
-    return InverseResult(r.slip.reshape(shape), r.saturated.reshape(shape), r.peak_force_n.reshape(shape),
-                         r.peak_slip.reshape(shape), np.asarray(r.utilisation).reshape(shape))
+    return InverseResult(
+        r.slip.reshape(shape),
+        r.saturated.reshape(shape),
+        r.peak_force_n.reshape(shape),
+        r.peak_slip.reshape(shape),
+        np.asarray(r.utilisation).reshape(shape),
+    )
 
 
-def inverse_lateral(model: TyreModel, fy: ArrayLike, fz: ArrayLike, gamma: ArrayLike = 0.0,
-                    vx: ArrayLike | None = None, p: ArrayLike | None = None, kappa: ArrayLike = 0.0,
-                    mode: int | Mode = DEFAULT_MODE) -> InverseResult:
+def inverse_lateral(
+    model: TyreModel,
+    fy: ArrayLike,
+    fz: ArrayLike,
+    gamma: ArrayLike = 0.0,
+    vx: ArrayLike | None = None,
+    p: ArrayLike | None = None,
+    kappa: ArrayLike = 0.0,
+    mode: int | Mode = DEFAULT_MODE,
+) -> InverseResult:
     """Slip angle (rad) giving lateral force ``fy`` (N) at load ``fz`` (N), camber ``gamma`` (rad),
     speed ``vx`` (m/s), pressure ``p`` (Pa) and slip ratio ``kappa``; stable branch only."""
     vx_ = model.params["LONGVL"] if vx is None else vx
     p_ = model.params["INFLPRES"] if p is None else p
-    shape, (t, fz_, g_, v_, p2, k_) = _broadcast(("fy", "fz", "gamma", "vx", "p", "kappa"), fy, fz, gamma, vx_,
-                                                  p_, kappa)
+    shape, (t, fz_, g_, v_, p2, k_) = _broadcast(
+        ("fy", "fz", "gamma", "vx", "p", "kappa"), fy, fz, gamma, vx_, p_, kappa
+    )
 
     def force(s: FloatArray, i: np.ndarray) -> FloatArray:
         return model.fx_fy(fz_[i], k_[i], s, g_[i], vx=v_[i], p=p2[i], mode=mode)[1]
@@ -195,14 +214,22 @@ def inverse_lateral(model: TyreModel, fy: ArrayLike, fz: ArrayLike, gamma: Array
     return _reshape(_solve_1d(force, t, lo, hi), shape)
 
 
-def inverse_longitudinal(model: TyreModel, fx: ArrayLike, fz: ArrayLike, gamma: ArrayLike = 0.0,
-                         vx: ArrayLike | None = None, p: ArrayLike | None = None, alpha: ArrayLike = 0.0,
-                         mode: int | Mode = DEFAULT_MODE) -> InverseResult:
+def inverse_longitudinal(
+    model: TyreModel,
+    fx: ArrayLike,
+    fz: ArrayLike,
+    gamma: ArrayLike = 0.0,
+    vx: ArrayLike | None = None,
+    p: ArrayLike | None = None,
+    alpha: ArrayLike = 0.0,
+    mode: int | Mode = DEFAULT_MODE,
+) -> InverseResult:
     """Slip ratio giving longitudinal force ``fx`` (N) at slip angle ``alpha`` (rad); stable branch only."""
     vx_ = model.params["LONGVL"] if vx is None else vx
     p_ = model.params["INFLPRES"] if p is None else p
-    shape, (t, fz_, g_, v_, p2, a_) = _broadcast(("fx", "fz", "gamma", "vx", "p", "alpha"), fx, fz, gamma, vx_,
-                                                  p_, alpha)
+    shape, (t, fz_, g_, v_, p2, a_) = _broadcast(
+        ("fx", "fz", "gamma", "vx", "p", "alpha"), fx, fz, gamma, vx_, p_, alpha
+    )
 
     def force(s: FloatArray, i: np.ndarray) -> FloatArray:
         return model.fx_fy(fz_[i], s, a_[i], g_[i], vx=v_[i], p=p2[i], mode=mode)[0]
@@ -211,9 +238,17 @@ def inverse_longitudinal(model: TyreModel, fx: ArrayLike, fz: ArrayLike, gamma: 
     return _reshape(_solve_1d(force, t, lo, hi), shape)
 
 
-def inverse_combined(model: TyreModel, fx: ArrayLike, fy: ArrayLike, fz: ArrayLike, gamma: ArrayLike = 0.0,
-                     vx: ArrayLike | None = None, p: ArrayLike | None = None,
-                     mode: int | Mode = DEFAULT_MODE, tol_n: float = 1e-6) -> CombinedInverseResult:
+def inverse_combined(
+    model: TyreModel,
+    fx: ArrayLike,
+    fy: ArrayLike,
+    fz: ArrayLike,
+    gamma: ArrayLike = 0.0,
+    vx: ArrayLike | None = None,
+    p: ArrayLike | None = None,
+    mode: int | Mode = DEFAULT_MODE,
+    tol_n: float = 1e-6,
+) -> CombinedInverseResult:
     """(kappa, alpha) giving both ``fx`` and ``fy`` (N) under combined slip.
 
     Start from the pure-slip inverses, then a vectorised 2-D Newton iteration with a finite-difference
@@ -223,7 +258,9 @@ def inverse_combined(model: TyreModel, fx: ArrayLike, fy: ArrayLike, fz: ArrayLi
     """
     vx_ = model.params["LONGVL"] if vx is None else vx
     p_ = model.params["INFLPRES"] if p is None else p
-    shape, (tx, ty, fz_, g_, v_, p2) = _broadcast(("fx", "fy", "fz", "gamma", "vx", "p"), fx, fy, fz, gamma, vx_, p_)
+    shape, (tx, ty, fz_, g_, v_, p2) = _broadcast(
+        ("fx", "fy", "fz", "gamma", "vx", "p"), fx, fy, fz, gamma, vx_, p_
+    )
     n = tx.size
     rx = inverse_longitudinal(model, tx, fz_, g_, v_, p2, 0.0, mode)
     ry = inverse_lateral(model, ty, fz_, g_, v_, p2, 0.0, mode)
@@ -234,8 +271,9 @@ def inverse_combined(model: TyreModel, fx: ArrayLike, fy: ArrayLike, fz: ArrayLi
     with np.errstate(divide="ignore", invalid="ignore"):
         util = np.hypot(tx / rx.peak_force_n, ty / ry.peak_force_n)
 
-    def newton(k: FloatArray, a: FloatArray, gx: FloatArray, gy: FloatArray, i: np.ndarray,
-               iters: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def newton(
+        k: FloatArray, a: FloatArray, gx: FloatArray, gy: FloatArray, i: np.ndarray, iters: int
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         hk, ha = 1e-7, 1e-7
         res = np.full(i.size, np.inf)
         for _ in range(iters):
@@ -277,5 +315,10 @@ def inverse_combined(model: TyreModel, fx: ArrayLike, fy: ArrayLike, fz: ArrayLi
         kappa[bad], alpha[bad] = best_k, best_a
         fxv, fyv = model.fx_fy(fz_[bad], best_k, best_a, g_[bad], vx=v_[bad], p=p2[bad], mode=mode)
         residual[bad] = np.hypot(fxv - tx[bad], fyv - ty[bad])
-    return CombinedInverseResult(kappa.reshape(shape), alpha.reshape(shape), sat.reshape(shape),
-                                 np.asarray(util).reshape(shape), residual.reshape(shape))
+    return CombinedInverseResult(
+        kappa.reshape(shape),
+        alpha.reshape(shape),
+        sat.reshape(shape),
+        np.asarray(util).reshape(shape),
+        residual.reshape(shape),
+    )

@@ -66,8 +66,10 @@ class Mode:
             raise TyreInputError(f"use_mode must be a three-digit integer, got {use_mode!r}")
         h, t, u = n // 100, (n // 10) % 10, n % 10
         if h not in (1, 2) or t not in (1, 2) or u not in (1, 2):
-            raise TyreInputError(f"use_mode {n}: each digit must be 1 or 2 (hundreds: limit checks, "
-                                 "tens: alpha*, units: turn slip)")
+            raise TyreInputError(
+                f"use_mode {n}: each digit must be 1 or 2 (hundreds: limit checks, "
+                "tens: alpha*, units: turn slip)"
+            )
         return cls(limits=h == 1, alpha_star=t == 2, turn_slip=u == 2)
 
     @property
@@ -107,9 +109,19 @@ def _f(a: ArrayLike) -> FloatArray:
     return arr
 
 
-def evaluate(k: Mapping[str, float], fz: ArrayLike, kappa: ArrayLike, alpha: ArrayLike, gamma: ArrayLike,
-             phit: ArrayLike, vx: ArrayLike, p: ArrayLike, *, mode: Mode,
-             forces_only: bool = False) -> dict[str, Any]:
+def evaluate(
+    k: Mapping[str, float],
+    fz: ArrayLike,
+    kappa: ArrayLike,
+    alpha: ArrayLike,
+    gamma: ArrayLike,
+    phit: ArrayLike,
+    vx: ArrayLike,
+    p: ArrayLike,
+    *,
+    mode: Mode,
+    forces_only: bool = False,
+) -> dict[str, Any]:
     """Evaluate the MF 6.1 steady state (the engine behind every public call).
 
     Parameters broadcast against each other: ``fz`` N, ``kappa`` -, ``alpha`` rad, ``gamma`` rad,
@@ -182,12 +194,21 @@ def evaluate(k: Mapping[str, float], fz: ArrayLike, kappa: ArrayLike, alpha: Arr
         bxp = k["PDXP1"] * (1.0 + k["PDXP2"] * dfz) * _cos_atan(k["PDXP3"] * kappa)  # (4.106)
         zeta1 = _cos_atan(bxp * r0 * phi)  # (4.105)
     cx = k["PCX1"] * k["LCX"]
-    mux = ((k["PDX1"] + k["PDX2"] * dfz) * (1.0 + k["PPX3"] * dpi + k["PPX4"] * dpi * dpi)
-           * (1.0 - k["PDX3"] * gamma * gamma) * lmux)  # (4.E13) with the real camber, as MFeval
+    mux = (
+        (k["PDX1"] + k["PDX2"] * dfz)
+        * (1.0 + k["PPX3"] * dpi + k["PPX4"] * dpi * dpi)
+        * (1.0 - k["PDX3"] * gamma * gamma)
+        * lmux
+    )  # (4.E13) with the real camber, as MFeval
     mux = np.where(fz == 0, 0.0, mux)
     dx = mux * fz * zeta1
-    kxk = (fz * (k["PKX1"] + k["PKX2"] * dfz) * np.exp(k["PKX3"] * dfz)
-           * (1.0 + k["PPX1"] * dpi + k["PPX2"] * dpi * dpi) * k["LKX"])  # (4.E15)
+    kxk = (
+        fz
+        * (k["PKX1"] + k["PKX2"] * dfz)
+        * np.exp(k["PKX3"] * dfz)
+        * (1.0 + k["PPX1"] * dpi + k["PPX2"] * dpi * dpi)
+        * k["LKX"]
+    )  # (4.E15)
     bx = kxk / (cx * dx + _EPS * _sgn1(dx))  # (4.E16)
     shx = (k["PHX1"] + k["PHX2"] * dfz) * k["LHX"]
     svx = fz * (k["PVX1"] + k["PVX2"] * dfz) * k["LVX"] * lmux * zeta1
@@ -214,10 +235,18 @@ def evaluate(k: Mapping[str, float], fz: ArrayLike, kappa: ArrayLike, alpha: Arr
 
     def kya_of(gs: Any) -> Any:
         # (4.E25) cornering stiffness
-        return (k["PKY1"] * fz0p * (1.0 + k["PPY1"] * dpi) * (1.0 - k["PKY3"] * np.abs(gs))
-                * _sin(k["PKY4"] * np.arctan((fz / fz0p) / ((k["PKY2"] + k["PKY5"] * gs * gs)
-                                                             * (1.0 + k["PPY2"] * dpi))))
-                * zeta3 * k["LKY"])
+        return (
+            k["PKY1"]
+            * fz0p
+            * (1.0 + k["PPY1"] * dpi)
+            * (1.0 - k["PKY3"] * np.abs(gs))
+            * _sin(
+                k["PKY4"]
+                * np.arctan((fz / fz0p) / ((k["PKY2"] + k["PKY5"] * gs * gs) * (1.0 + k["PPY2"] * dpi)))
+            )
+            * zeta3
+            * k["LKY"]
+        )
 
     kya0_p: Any = None
     if mode.turn_slip:
@@ -244,11 +273,18 @@ def evaluate(k: Mapping[str, float], fz: ArrayLike, kappa: ArrayLike, alpha: Arr
             svy = svy * red_smooth
             shy = shy * red_smooth
         alphay = alpha_s + shy  # (4.E20)
-        muy = ((k["PDY1"] + k["PDY2"] * dfz) * (1.0 + k["PPY3"] * dpi + k["PPY4"] * dpi * dpi)
-               * (1.0 - k["PDY3"] * gs * gs) * lmuy)  # (4.E23)
+        muy = (
+            (k["PDY1"] + k["PDY2"] * dfz)
+            * (1.0 + k["PPY3"] * dpi + k["PPY4"] * dpi * dpi)
+            * (1.0 - k["PDY3"] * gs * gs)
+            * lmuy
+        )  # (4.E23)
         dy = muy * fz * zeta2
-        ey = ((k["PEY1"] + k["PEY2"] * dfz) * (1.0 + k["PEY5"] * gs * gs - (k["PEY3"] + k["PEY4"] * gs)
-                                                * _sgn1(alphay)) * k["LEY"])  # (4.E24)
+        ey = (
+            (k["PEY1"] + k["PEY2"] * dfz)
+            * (1.0 + k["PEY5"] * gs * gs - (k["PEY3"] + k["PEY4"] * gs) * _sgn1(alphay))
+            * k["LEY"]
+        )  # (4.E24)
         if mode.limits:
             ey = np.minimum(ey, 1.0)
         by = kya / (cy * dy + _EPS * _sgn1(dy))  # (4.E26)
@@ -272,8 +308,13 @@ def evaluate(k: Mapping[str, float], fz: ArrayLike, kappa: ArrayLike, alpha: Arr
     fx = gxa * fx0
 
     # ---------------- combined Fy (4.E58-4.E67)
-    dvyk = (muy * fz * (k["RVY1"] + k["RVY2"] * dfz + k["RVY3"] * gamma_s) * _cos_atan(k["RVY4"] * alpha_s)
-            * zeta2)
+    dvyk = (
+        muy
+        * fz
+        * (k["RVY1"] + k["RVY2"] * dfz + k["RVY3"] * gamma_s)
+        * _cos_atan(k["RVY4"] * alpha_s)
+        * zeta2
+    )
     svyk = dvyk * _sin(k["RVY5"] * np.arctan(k["RVY6"] * kappa)) * k["LVYKA"]
     if red_smooth is not None:
         svyk = svyk * red_smooth
@@ -282,7 +323,9 @@ def evaluate(k: Mapping[str, float], fz: ArrayLike, kappa: ArrayLike, alpha: Arr
     if mode.limits:
         eyk = np.minimum(eyk, 1.0)
     cyk = k["RCY1"]
-    byk = (k["RBY1"] + k["RBY4"] * gamma_s * gamma_s) * _cos_atan(k["RBY2"] * (alpha_s - k["RBY3"])) * k["LYKA"]
+    byk = (
+        (k["RBY1"] + k["RBY4"] * gamma_s * gamma_s) * _cos_atan(k["RBY2"] * (alpha_s - k["RBY3"])) * k["LYKA"]
+    )
     gyk = _cos(_mf(byk, cyk, eyk, kappa + shyk)) / _cos(_mf(byk, cyk, eyk, shyk))
     fy = gyk * fy0 + svyk
 
@@ -301,13 +344,25 @@ def evaluate(k: Mapping[str, float], fz: ArrayLike, kappa: ArrayLike, alpha: Arr
     zeta5: Any = 1.0
     if mode.turn_slip:
         zeta5 = _cos_atan(k["QDTP1"] * r0 * phi)  # (4.91)
-    dt = ((k["QDZ1"] + k["QDZ2"] * dfz) * (1.0 - k["PPZ1"] * dpi)
-          * (1.0 + k["QDZ3"] * gamma + k["QDZ4"] * gamma * gamma) * fz_m * (r0 / fz0p) * k["LTR"] * zeta5)  # (A60)
-    bt = ((k["QBZ1"] + k["QBZ2"] * dfz + k["QBZ3"] * dfz * dfz) * (1.0 + k["QBZ4"] * gamma + k["QBZ5"] * np.abs(gamma))
-          * k["LKY"] / lmuy)  # (A58)
+    dt = (
+        (k["QDZ1"] + k["QDZ2"] * dfz)
+        * (1.0 - k["PPZ1"] * dpi)
+        * (1.0 + k["QDZ3"] * gamma + k["QDZ4"] * gamma * gamma)
+        * fz_m
+        * (r0 / fz0p)
+        * k["LTR"]
+        * zeta5
+    )  # (A60)
+    bt = (
+        (k["QBZ1"] + k["QBZ2"] * dfz + k["QBZ3"] * dfz * dfz)
+        * (1.0 + k["QBZ4"] * gamma + k["QBZ5"] * np.abs(gamma))
+        * k["LKY"]
+        / lmuy
+    )  # (A58)
     ct = k["QCZ1"]
-    et = ((k["QEZ1"] + k["QEZ2"] * dfz + k["QEZ3"] * dfz * dfz)
-          * (1.0 + (k["QEZ4"] + k["QEZ5"] * gamma_s) * (2.0 / math.pi) * np.arctan(bt * ct * alphat)))  # (4.E44)
+    et = (k["QEZ1"] + k["QEZ2"] * dfz + k["QEZ3"] * dfz * dfz) * (
+        1.0 + (k["QEZ4"] + k["QEZ5"] * gamma_s) * (2.0 / math.pi) * np.arctan(bt * ct * alphat)
+    )  # (4.E44)
     if mode.limits:
         et = np.minimum(et, 1.0)
     zeta6: Any = 1.0
@@ -323,7 +378,12 @@ def evaluate(k: Mapping[str, float], fz: ArrayLike, kappa: ArrayLike, alpha: Arr
         cdrp = k["QDRP1"]  # (4.96)
         ddrp = mzp_inf / math.sin(0.5 * math.pi * cdrp)  # (4.94)
         # MFeval's Kzgr0 (its reading of 4.99, with the product QDZ8*QDZ9)
-        kzgr0 = fz_m * r0 * (k["QDZ8"] * k["QDZ9"] * dfz + (k["QDZ10"] + k["QDZ11"] * dfz * np.abs(gamma))) * k["LKZC"]
+        kzgr0 = (
+            fz_m
+            * r0
+            * (k["QDZ8"] * k["QDZ9"] * dfz + (k["QDZ10"] + k["QDZ11"] * dfz * np.abs(gamma)))
+            * k["LKZC"]
+        )
         with np.errstate(divide="ignore", invalid="ignore"):
             bdrp = kzgr0 / (cdrp * ddrp * (1.0 - eps_g))
             drp = ddrp * np.sin(cdrp * np.arctan(bdrp * r0 * phit))
@@ -335,18 +395,37 @@ def evaluate(k: Mapping[str, float], fz: ArrayLike, kappa: ArrayLike, alpha: Arr
         # zeta7 = (2/pi) acos(ratio) is complex for ratio > 1 in MATLAB; only the real part of
         # cos(zeta7 * x) reaches the outputs: cos(a x) cosh(b x) with zeta7 = a + i b.
         cr_real = (2.0 / math.pi) * np.arccos(np.clip(ratio, -1.0, 1.0))
-        cr_imag = np.where(np.abs(ratio) > 1, (2.0 / math.pi) * np.arccosh(np.maximum(np.abs(ratio), 1.0)), 0.0)
+        cr_imag = np.where(
+            np.abs(ratio) > 1, (2.0 / math.pi) * np.arccosh(np.maximum(np.abs(ratio), 1.0)), 0.0
+        )
         zeta8 = 1.0 + drp
-    dr = (fz_m * r0 * ((k["QDZ6"] + k["QDZ7"] * dfz) * k["LRES"] * zeta2
-                       + ((k["QDZ8"] + k["QDZ9"] * dfz) * (1.0 + k["PPZ2"] * dpi)
-                          + (k["QDZ10"] + k["QDZ11"] * dfz) * np.abs(gamma_s)) * gamma_s * k["LKZC"] * zeta0)
-          * lmuy * np.sign(vx) * np.cos(alpha_s) + zeta8 - 1.0)  # (4.E47)
+    dr = (
+        fz_m
+        * r0
+        * (
+            (k["QDZ6"] + k["QDZ7"] * dfz) * k["LRES"] * zeta2
+            + (
+                (k["QDZ8"] + k["QDZ9"] * dfz) * (1.0 + k["PPZ2"] * dpi)
+                + (k["QDZ10"] + k["QDZ11"] * dfz) * np.abs(gamma_s)
+            )
+            * gamma_s
+            * k["LKZC"]
+            * zeta0
+        )
+        * lmuy
+        * np.sign(vx)
+        * np.cos(alpha_s)
+        + zeta8
+        - 1.0
+    )  # (4.E47)
     br = (k["QBZ9"] * k["LKY"] / lmuy + k["QBZ10"] * by * cy) * zeta6  # (4.E45)
 
     ratio_k = (kxk / kya_p) ** 2 * kappa * kappa
     alphar_eq = np.arctan(np.sqrt(np.tan(alphar) ** 2 + ratio_k)) * np.sign(alphar)  # (A54)
     alphat_eq = np.arctan(np.sqrt(np.tan(alphat) ** 2 + ratio_k)) * np.sign(alphat)  # (A55)
-    s = r0 * (k["SSZ1"] + k["SSZ2"] * (fy / fnomin) + (k["SSZ3"] + k["SSZ4"] * dfz) * gamma) * k["LS"]  # (A56)
+    s = (
+        r0 * (k["SSZ1"] + k["SSZ2"] * (fy / fnomin) + (k["SSZ3"] + k["SSZ4"] * dfz) * gamma) * k["LS"]
+    )  # (A56)
     xr = np.arctan(br * alphar_eq)
     if cr_imag is None:
         mzr = dr * np.cos(cr_real * xr)  # (4.E75)
@@ -367,12 +446,17 @@ def evaluate(k: Mapping[str, float], fz: ArrayLike, kappa: ArrayLike, alpha: Arr
     if fzmin > 0:
         fz_x = np.where(fz < fzmin, fz * (fz / fzmin) ** 2, fz)
     fyn, fzn = fy / fnomin, fz_x / fnomin
-    mx = (r0 * fz_x * k["LMX"] * (k["QSX1"] * k["LVMX"] - k["QSX2"] * gamma * (1.0 + k["PPMX1"] * dpi)
-                                  + k["QSX3"] * fyn
-                                  + k["QSX4"] * np.cos(k["QSX5"] * np.arctan((k["QSX6"] * fzn) ** 2))
-                                  * np.sin(k["QSX7"] * gamma + k["QSX8"] * np.arctan(k["QSX9"] * fyn))
-                                  + k["QSX10"] * np.arctan(k["QSX11"] * fzn) * gamma)
-          + r0 * k["LMX"] * (fy * (k["QSX13"] + k["QSX14"] * np.abs(gamma)) - fz_x * k["QSX12"] * gamma * np.abs(gamma)))
+    mx = r0 * fz_x * k["LMX"] * (
+        k["QSX1"] * k["LVMX"]
+        - k["QSX2"] * gamma * (1.0 + k["PPMX1"] * dpi)
+        + k["QSX3"] * fyn
+        + k["QSX4"]
+        * np.cos(k["QSX5"] * np.arctan((k["QSX6"] * fzn) ** 2))
+        * np.sin(k["QSX7"] * gamma + k["QSX8"] * np.arctan(k["QSX9"] * fyn))
+        + k["QSX10"] * np.arctan(k["QSX11"] * fzn) * gamma
+    ) + r0 * k["LMX"] * (
+        fy * (k["QSX13"] + k["QSX14"] * np.abs(gamma)) - fz_x * k["QSX12"] * gamma * np.abs(gamma)
+    )
 
     # ---------------- rolling resistance moment (A48) with MFeval's low-speed handling
     fz_y = u_fz
@@ -380,9 +464,19 @@ def evaluate(k: Mapping[str, float], fz: ArrayLike, kappa: ArrayLike, alpha: Arr
         fz_y = np.where(u_fz < fzmin, u_fz * (u_fz / fzmin), u_fz)
     v0 = k["LONGVL"]
     vr = u_vx / v0
-    my = (-r0 * fnomin * k["LMY"] * (k["QSY1"] + k["QSY2"] * (fx / fnomin) + k["QSY3"] * np.abs(vr) + k["QSY4"] * vr ** 4
-                                     + (k["QSY5"] + k["QSY6"] * (fz_y / fnomin)) * gamma * gamma)
-          * ((fz_y / fnomin) ** k["QSY7"] * (p / k["NOMPRES"]) ** k["QSY8"]))
+    my = (
+        -r0
+        * fnomin
+        * k["LMY"]
+        * (
+            k["QSY1"]
+            + k["QSY2"] * (fx / fnomin)
+            + k["QSY3"] * np.abs(vr)
+            + k["QSY4"] * vr**4
+            + (k["QSY5"] + k["QSY6"] * (fz_y / fnomin)) * gamma * gamma
+        )
+        * ((fz_y / fnomin) ** k["QSY7"] * (p / k["NOMPRES"]) ** k["QSY8"])
+    )
     my = np.where(u_vx < 0, -my, my)
     with np.errstate(divide="ignore", invalid="ignore"):
         hi = vxlow / np.abs(u_vx) - 1.0
@@ -397,8 +491,16 @@ def evaluate(k: Mapping[str, float], fz: ArrayLike, kappa: ArrayLike, alpha: Arr
     cz0 = k["VERTICAL_STIFFNESS"]
     q_fz2 = k["Q_FZ2"]
     q_fz1 = math.sqrt((cz0 * r0 / fnomin) ** 2 - 4.0 * q_fz2)
-    ext = ((1.0 + k["Q_V2"] * (r0 / v0) * np.abs(omega) - (k["Q_FCX"] * fx / fnomin) ** 2
-            - (k["Q_FCY"] * fy / fnomin) ** 2) * (1.0 + k["PFZ1"] * dpi) * fnomin)
+    ext = (
+        (
+            1.0
+            + k["Q_V2"] * (r0 / v0) * np.abs(omega)
+            - (k["Q_FCX"] * fx / fnomin) ** 2
+            - (k["Q_FCY"] * fy / fnomin) ** 2
+        )
+        * (1.0 + k["PFZ1"] * dpi)
+        * fnomin
+    )
     cq = -fz_low / ext
     disc = q_fz1 * q_fz1 - 4.0 * q_fz2 * cq
     if q_fz2 != 0.0:
@@ -420,9 +522,14 @@ def evaluate(k: Mapping[str, float], fz: ArrayLike, kappa: ArrayLike, alpha: Arr
     b = k["WIDTH"] * (k["Q_RB2"] * q + k["Q_RB1"] * np.cbrt(q))
 
     # ---------------- overall stiffness and relaxation lengths (Besselink (17)-(19))
-    cx_st = (k["LONGITUDINAL_STIFFNESS"] * (1.0 + k["PCFX1"] * dfz + k["PCFX2"] * dfz * dfz)
-             * (1.0 + k["PCFX3"] * dpi))
-    cy_st = k["LATERAL_STIFFNESS"] * (1.0 + k["PCFY1"] * dfz + k["PCFY2"] * dfz * dfz) * (1.0 + k["PCFY3"] * dpi)
+    cx_st = (
+        k["LONGITUDINAL_STIFFNESS"]
+        * (1.0 + k["PCFX1"] * dfz + k["PCFX2"] * dfz * dfz)
+        * (1.0 + k["PCFX3"] * dpi)
+    )
+    cy_st = (
+        k["LATERAL_STIFFNESS"] * (1.0 + k["PCFY1"] * dfz + k["PCFY2"] * dfz * dfz) * (1.0 + k["PCFY3"] * dpi)
+    )
     with np.errstate(divide="ignore", invalid="ignore"):
         sigmax = np.abs(kxk / cx_st)
         sigmay = np.abs(kya / cy_st)
@@ -431,15 +538,41 @@ def evaluate(k: Mapping[str, float], fz: ArrayLike, kappa: ArrayLike, alpha: Arr
         muy = np.abs(muy)
     out_alpha = np.where(u_vx == 0, 0.0, u_alpha)
     return {
-        "fx": fx, "fy": fy, "Fz": u_fz, "Mx": mx, "My": my, "Mz": mz, "kappa": kappa_low, "alpha": out_alpha,
-        "gamma": u_gamma, "phit": phit, "Vx": u_vx, "P": p, "Re": re, "rho": rho, "2a": 2.0 * a, "t": t,
-        "mux": mux, "muy": muy, "omega": omega, "Rl": rl, "2b": 2.0 * b, "Mzr": mzr, "Cx": cx_st, "Cy": cy_st,
-        "Cz": cz, "Kya": kya, "sigmax": sigmax, "sigmay": sigmay, "Kxk": kxk,
+        "fx": fx,
+        "fy": fy,
+        "Fz": u_fz,
+        "Mx": mx,
+        "My": my,
+        "Mz": mz,
+        "kappa": kappa_low,
+        "alpha": out_alpha,
+        "gamma": u_gamma,
+        "phit": phit,
+        "Vx": u_vx,
+        "P": p,
+        "Re": re,
+        "rho": rho,
+        "2a": 2.0 * a,
+        "t": t,
+        "mux": mux,
+        "muy": muy,
+        "omega": omega,
+        "Rl": rl,
+        "2b": 2.0 * b,
+        "Mzr": mzr,
+        "Cx": cx_st,
+        "Cy": cy_st,
+        "Cz": cz,
+        "Kya": kya,
+        "sigmax": sigmax,
+        "sigmay": sigmay,
+        "Kxk": kxk,
     }
 
 
-def _rolling_radius(k: Mapping[str, float], vx: FloatArray, fz: FloatArray, kappa: FloatArray,
-                    dpi: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+def _rolling_radius(
+    k: Mapping[str, float], vx: FloatArray, fz: FloatArray, kappa: FloatArray, dpi: Any
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Effective rolling radius Re, free radius R_omega and spin omega (Besselink (1), (7)).
 
     omega is not an input, so Re and omega = (1 + kappa) Vx / Re are found by the fixed-point iteration

@@ -92,11 +92,35 @@ class TyreOutputs:
 
 
 _MFEVAL_NAME = {
-    "fx_n": "fx", "fy_n": "fy", "fz_n": "Fz", "mx_nm": "Mx", "my_nm": "My", "mz_nm": "Mz", "kappa": "kappa",
-    "alpha_rad": "alpha", "gamma_rad": "gamma", "phit_per_m": "phit", "vx_mps": "Vx", "p_pa": "P", "re_m": "Re",
-    "rho_m": "rho", "contact_length_m": "2a", "trail_m": "t", "mux": "mux", "muy": "muy", "omega_radps": "omega",
-    "rl_m": "Rl", "contact_width_m": "2b", "mzr_nm": "Mzr", "cx_npm": "Cx", "cy_npm": "Cy", "cz_npm": "Cz",
-    "kya_nprad": "Kya", "sigmax_m": "sigmax", "sigmay_m": "sigmay", "kxk_n": "Kxk",
+    "fx_n": "fx",
+    "fy_n": "fy",
+    "fz_n": "Fz",
+    "mx_nm": "Mx",
+    "my_nm": "My",
+    "mz_nm": "Mz",
+    "kappa": "kappa",
+    "alpha_rad": "alpha",
+    "gamma_rad": "gamma",
+    "phit_per_m": "phit",
+    "vx_mps": "Vx",
+    "p_pa": "P",
+    "re_m": "Re",
+    "rho_m": "rho",
+    "contact_length_m": "2a",
+    "trail_m": "t",
+    "mux": "mux",
+    "muy": "muy",
+    "omega_radps": "omega",
+    "rl_m": "Rl",
+    "contact_width_m": "2b",
+    "mzr_nm": "Mzr",
+    "cx_npm": "Cx",
+    "cy_npm": "Cy",
+    "cz_npm": "Cz",
+    "kya_nprad": "Kya",
+    "sigmax_m": "sigmax",
+    "sigmay_m": "sigmay",
+    "kxk_n": "Kxk",
 }
 
 
@@ -163,39 +187,74 @@ class TyreModel:
             p_ = np.where(p_arr == 0, self._k["INFLPRES"], p_arr)  # 0 = file's INFLPRES, as MFeval
         return vx_, p_
 
-    def steady_state(self, fz: ArrayLike, kappa: ArrayLike, alpha: ArrayLike, gamma: ArrayLike = 0.0,
-                     phit: ArrayLike = 0.0, vx: ArrayLike | None = None, p: ArrayLike | None = None,
-                     mode: int | Mode = DEFAULT_MODE) -> TyreOutputs:
+    def steady_state(
+        self,
+        fz: ArrayLike,
+        kappa: ArrayLike,
+        alpha: ArrayLike,
+        gamma: ArrayLike = 0.0,
+        phit: ArrayLike = 0.0,
+        vx: ArrayLike | None = None,
+        p: ArrayLike | None = None,
+        mode: int | Mode = DEFAULT_MODE,
+    ) -> TyreOutputs:
         """Full steady state. ``fz`` N, ``kappa`` -, ``alpha`` rad, ``gamma`` rad, ``phit`` 1/m,
         ``vx`` m/s (default the file's LONGVL), ``p`` Pa (default or 0: the file's INFLPRES);
         ``mode`` as MFeval's useMode (default 111). All inputs broadcast."""
         m = Mode.parse(mode)
         vx_, p_ = self._defaults(vx, p)
-        args = [_as_float(n, v) for n, v in
-                (("fz", fz), ("kappa", kappa), ("alpha", alpha), ("gamma", gamma), ("phit", phit), ("vx", vx_),
-                 ("p", p_))]
+        args = [
+            _as_float(n, v)
+            for n, v in (
+                ("fz", fz),
+                ("kappa", kappa),
+                ("alpha", alpha),
+                ("gamma", gamma),
+                ("phit", phit),
+                ("vx", vx_),
+                ("p", p_),
+            )
+        ]
         try:
             shape = np.broadcast_shapes(*(a.shape for a in args))
         except ValueError as exc:
             raise TyreInputError(f"inputs do not broadcast: {exc}") from None
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             raw = evaluate(self._k, *args, mode=m)
-        values: dict[str, Any] = {f.name: np.array(np.broadcast_to(raw[_MFEVAL_NAME[f.name]], shape))
-                                  for f in fields(TyreOutputs)}
+        values: dict[str, Any] = {
+            f.name: np.array(np.broadcast_to(raw[_MFEVAL_NAME[f.name]], shape)) for f in fields(TyreOutputs)
+        }
         return TyreOutputs(**values)
 
-    def fx_fy(self, fz: ArrayLike, kappa: ArrayLike, alpha: ArrayLike, gamma: ArrayLike = 0.0,
-              vx: ArrayLike | None = None, p: ArrayLike | None = None, phit: ArrayLike = 0.0,
-              mode: int | Mode = DEFAULT_MODE) -> tuple[FloatArray, FloatArray]:
+    def fx_fy(
+        self,
+        fz: ArrayLike,
+        kappa: ArrayLike,
+        alpha: ArrayLike,
+        gamma: ArrayLike = 0.0,
+        vx: ArrayLike | None = None,
+        p: ArrayLike | None = None,
+        phit: ArrayLike = 0.0,
+        mode: int | Mode = DEFAULT_MODE,
+    ) -> tuple[FloatArray, FloatArray]:
         """Combined-slip (Fx, Fy) in N only: the hot path (same equations, nothing else computed).
 
         Large inputs are processed in blocks of ``_CHUNK`` elements so that temporaries stay in cache.
         """
         m = Mode.parse(mode)
         vx_, p_ = self._defaults(vx, p)
-        args = [_as_float(n, v) for n, v in
-                (("fz", fz), ("kappa", kappa), ("alpha", alpha), ("gamma", gamma), ("phit", phit), ("vx", vx_),
-                 ("p", p_))]
+        args = [
+            _as_float(n, v)
+            for n, v in (
+                ("fz", fz),
+                ("kappa", kappa),
+                ("alpha", alpha),
+                ("gamma", gamma),
+                ("phit", phit),
+                ("vx", vx_),
+                ("p", p_),
+            )
+        ]
         try:
             shape = np.broadcast_shapes(*(a.shape for a in args))
         except ValueError as exc:
@@ -209,8 +268,12 @@ class TyreModel:
                 fx_out[...] = r["fx"]
                 fy_out[...] = r["fy"]
                 return fx_out, fy_out
-            flat = [a.reshape(-1) if a.size == n else (a.reshape(()) if a.size == 1 else
-                                                       np.broadcast_to(a, shape).reshape(-1)) for a in args]
+            flat = [
+                a.reshape(-1)
+                if a.size == n
+                else (a.reshape(()) if a.size == 1 else np.broadcast_to(a, shape).reshape(-1))
+                for a in args
+            ]
             fxf, fyf = fx_out.reshape(-1), fy_out.reshape(-1)
             for start in range(0, n, _CHUNK):
                 sl = slice(start, min(start + _CHUNK, n))

@@ -21,41 +21,214 @@ SECTIONS: dict[str, tuple[str, ...]] = {
     "MODEL": ("FITTYP", "LONGVL", "VXLOW"),
     "DIMENSION": ("UNLOADED_RADIUS", "WIDTH", "ASPECT_RATIO", "RIM_RADIUS", "RIM_WIDTH"),
     "OPERATING_CONDITIONS": ("INFLPRES", "NOMPRES"),
-    "VERTICAL": ("FNOMIN", "VERTICAL_STIFFNESS", "VERTICAL_DAMPING", "BREFF", "DREFF", "FREFF", "Q_RE0",
-                 "Q_V1", "Q_V2", "Q_FZ2", "Q_FCX", "Q_FCY", "Q_CAM", "PFZ1", "BOTTOM_OFFST", "BOTTOM_STIFF"),
-    "STRUCTURAL": ("LONGITUDINAL_STIFFNESS", "LATERAL_STIFFNESS", "PCFX1", "PCFX2", "PCFX3", "PCFY1",
-                   "PCFY2", "PCFY3"),
+    "VERTICAL": (
+        "FNOMIN",
+        "VERTICAL_STIFFNESS",
+        "VERTICAL_DAMPING",
+        "BREFF",
+        "DREFF",
+        "FREFF",
+        "Q_RE0",
+        "Q_V1",
+        "Q_V2",
+        "Q_FZ2",
+        "Q_FCX",
+        "Q_FCY",
+        "Q_CAM",
+        "PFZ1",
+        "BOTTOM_OFFST",
+        "BOTTOM_STIFF",
+    ),
+    "STRUCTURAL": (
+        "LONGITUDINAL_STIFFNESS",
+        "LATERAL_STIFFNESS",
+        "PCFX1",
+        "PCFX2",
+        "PCFX3",
+        "PCFY1",
+        "PCFY2",
+        "PCFY3",
+    ),
     "CONTACT_PATCH": ("Q_RA1", "Q_RA2", "Q_RB1", "Q_RB2"),
     "INFLATION_PRESSURE_RANGE": ("PRESMIN", "PRESMAX"),
     "VERTICAL_FORCE_RANGE": ("FZMIN", "FZMAX"),
     "LONG_SLIP_RANGE": ("KPUMIN", "KPUMAX"),
     "SLIP_ANGLE_RANGE": ("ALPMIN", "ALPMAX"),
     "INCLINATION_ANGLE_RANGE": ("CAMMIN", "CAMMAX"),
-    "SCALING_COEFFICIENTS": ("LFZO", "LCX", "LMUX", "LEX", "LKX", "LHX", "LVX", "LCY", "LMUY", "LEY", "LKY",
-                             "LHY", "LVY", "LTR", "LRES", "LXAL", "LYKA", "LVYKA", "LS", "LKYC", "LKZC",
-                             "LVMX", "LMX", "LMY", "LMP"),
-    "LONGITUDINAL_COEFFICIENTS": ("PCX1", "PDX1", "PDX2", "PDX3", "PEX1", "PEX2", "PEX3", "PEX4", "PKX1",
-                                  "PKX2", "PKX3", "PHX1", "PHX2", "PVX1", "PVX2", "PPX1", "PPX2", "PPX3",
-                                  "PPX4", "RBX1", "RBX2", "RBX3", "RCX1", "REX1", "REX2", "RHX1"),
+    "SCALING_COEFFICIENTS": (
+        "LFZO",
+        "LCX",
+        "LMUX",
+        "LEX",
+        "LKX",
+        "LHX",
+        "LVX",
+        "LCY",
+        "LMUY",
+        "LEY",
+        "LKY",
+        "LHY",
+        "LVY",
+        "LTR",
+        "LRES",
+        "LXAL",
+        "LYKA",
+        "LVYKA",
+        "LS",
+        "LKYC",
+        "LKZC",
+        "LVMX",
+        "LMX",
+        "LMY",
+        "LMP",
+    ),
+    "LONGITUDINAL_COEFFICIENTS": (
+        "PCX1",
+        "PDX1",
+        "PDX2",
+        "PDX3",
+        "PEX1",
+        "PEX2",
+        "PEX3",
+        "PEX4",
+        "PKX1",
+        "PKX2",
+        "PKX3",
+        "PHX1",
+        "PHX2",
+        "PVX1",
+        "PVX2",
+        "PPX1",
+        "PPX2",
+        "PPX3",
+        "PPX4",
+        "RBX1",
+        "RBX2",
+        "RBX3",
+        "RCX1",
+        "REX1",
+        "REX2",
+        "RHX1",
+    ),
     "OVERTURNING_COEFFICIENTS": tuple(f"QSX{i}" for i in range(1, 15)) + ("PPMX1",),
-    "LATERAL_COEFFICIENTS": ("PCY1", "PDY1", "PDY2", "PDY3", "PEY1", "PEY2", "PEY3", "PEY4", "PEY5", "PKY1",
-                             "PKY2", "PKY3", "PKY4", "PKY5", "PKY6", "PKY7", "PHY1", "PHY2", "PVY1", "PVY2",
-                             "PVY3", "PVY4", "PPY1", "PPY2", "PPY3", "PPY4", "PPY5", "RBY1", "RBY2", "RBY3",
-                             "RBY4", "RCY1", "REY1", "REY2", "RHY1", "RHY2", "RVY1", "RVY2", "RVY3", "RVY4",
-                             "RVY5", "RVY6"),
+    "LATERAL_COEFFICIENTS": (
+        "PCY1",
+        "PDY1",
+        "PDY2",
+        "PDY3",
+        "PEY1",
+        "PEY2",
+        "PEY3",
+        "PEY4",
+        "PEY5",
+        "PKY1",
+        "PKY2",
+        "PKY3",
+        "PKY4",
+        "PKY5",
+        "PKY6",
+        "PKY7",
+        "PHY1",
+        "PHY2",
+        "PVY1",
+        "PVY2",
+        "PVY3",
+        "PVY4",
+        "PPY1",
+        "PPY2",
+        "PPY3",
+        "PPY4",
+        "PPY5",
+        "RBY1",
+        "RBY2",
+        "RBY3",
+        "RBY4",
+        "RCY1",
+        "REY1",
+        "REY2",
+        "RHY1",
+        "RHY2",
+        "RVY1",
+        "RVY2",
+        "RVY3",
+        "RVY4",
+        "RVY5",
+        "RVY6",
+    ),
     "ROLLING_COEFFICIENTS": tuple(f"QSY{i}" for i in range(1, 9)),
-    "ALIGNING_COEFFICIENTS": ("QBZ1", "QBZ2", "QBZ3", "QBZ4", "QBZ5", "QBZ9", "QBZ10", "QCZ1", "QDZ1", "QDZ2",
-                              "QDZ3", "QDZ4", "QDZ6", "QDZ7", "QDZ8", "QDZ9", "QDZ10", "QDZ11", "QEZ1", "QEZ2",
-                              "QEZ3", "QEZ4", "QEZ5", "QHZ1", "QHZ2", "QHZ3", "QHZ4", "PPZ1", "PPZ2", "SSZ1",
-                              "SSZ2", "SSZ3", "SSZ4"),
-    "TURNSLIP_COEFFICIENTS": ("PDXP1", "PDXP2", "PDXP3", "PKYP1", "PDYP1", "PDYP2", "PDYP3", "PDYP4",
-                              "PHYP1", "PHYP2", "PHYP3", "PHYP4", "PECP1", "PECP2", "QDTP1", "QCRP1", "QCRP2",
-                              "QBRP1", "QDRP1"),
+    "ALIGNING_COEFFICIENTS": (
+        "QBZ1",
+        "QBZ2",
+        "QBZ3",
+        "QBZ4",
+        "QBZ5",
+        "QBZ9",
+        "QBZ10",
+        "QCZ1",
+        "QDZ1",
+        "QDZ2",
+        "QDZ3",
+        "QDZ4",
+        "QDZ6",
+        "QDZ7",
+        "QDZ8",
+        "QDZ9",
+        "QDZ10",
+        "QDZ11",
+        "QEZ1",
+        "QEZ2",
+        "QEZ3",
+        "QEZ4",
+        "QEZ5",
+        "QHZ1",
+        "QHZ2",
+        "QHZ3",
+        "QHZ4",
+        "PPZ1",
+        "PPZ2",
+        "SSZ1",
+        "SSZ2",
+        "SSZ3",
+        "SSZ4",
+    ),
+    "TURNSLIP_COEFFICIENTS": (
+        "PDXP1",
+        "PDXP2",
+        "PDXP3",
+        "PKYP1",
+        "PDYP1",
+        "PDYP2",
+        "PDYP3",
+        "PDYP4",
+        "PHYP1",
+        "PHYP2",
+        "PHYP3",
+        "PHYP4",
+        "PECP1",
+        "PECP2",
+        "QDTP1",
+        "QCRP1",
+        "QCRP2",
+        "QBRP1",
+        "QDRP1",
+    ),
 }
 """Every coefficient the MF 6.1 model reads, by the section it normally lives in."""
 
-MANDATORY: tuple[str, ...] = ("FITTYP", "UNLOADED_RADIUS", "FNOMIN", "NOMPRES", "LONGVL", "VERTICAL_STIFFNESS",
-                              "PCX1", "PDX1", "PKX1", "PCY1", "PDY1", "PKY1")
+MANDATORY: tuple[str, ...] = (
+    "FITTYP",
+    "UNLOADED_RADIUS",
+    "FNOMIN",
+    "NOMPRES",
+    "LONGVL",
+    "VERTICAL_STIFFNESS",
+    "PCX1",
+    "PDX1",
+    "PKX1",
+    "PCY1",
+    "PDY1",
+    "PKY1",
+)
 """Keys without which a file cannot describe an MF 6.1 tyre (there is no sensible default)."""
 
 SUPPORTED_FITTYP: tuple[int, ...] = (61,)
@@ -63,11 +236,30 @@ SUPPORTED_FITTYP: tuple[int, ...] = (61,)
 
 _INF = math.inf
 _DEFAULTS: dict[str, float] = {
-    "VXLOW": 1.0, "Q_RE0": 1.0,
-    "PRESMIN": -_INF, "PRESMAX": _INF, "FZMIN": 0.0, "FZMAX": _INF, "KPUMIN": -_INF, "KPUMAX": _INF,
-    "ALPMIN": -_INF, "ALPMAX": _INF, "CAMMIN": -_INF, "CAMMAX": _INF,
-    "PDXP1": 0.4, "PKYP1": 1.0, "PDYP1": 0.4, "PHYP1": 1.0, "PHYP2": 0.15, "PHYP4": -4.0, "PECP1": 0.5,
-    "QDTP1": 10.0, "QCRP1": 0.2, "QCRP2": 0.1, "QBRP1": 0.1, "QDRP1": 1.0,
+    "VXLOW": 1.0,
+    "Q_RE0": 1.0,
+    "PRESMIN": -_INF,
+    "PRESMAX": _INF,
+    "FZMIN": 0.0,
+    "FZMAX": _INF,
+    "KPUMIN": -_INF,
+    "KPUMAX": _INF,
+    "ALPMIN": -_INF,
+    "ALPMAX": _INF,
+    "CAMMIN": -_INF,
+    "CAMMAX": _INF,
+    "PDXP1": 0.4,
+    "PKYP1": 1.0,
+    "PDYP1": 0.4,
+    "PHYP1": 1.0,
+    "PHYP2": 0.15,
+    "PHYP4": -4.0,
+    "PECP1": 0.5,
+    "QDTP1": 10.0,
+    "QCRP1": 0.2,
+    "QCRP2": 0.1,
+    "QBRP1": 0.1,
+    "QDRP1": 1.0,
 }
 for _k in SECTIONS["SCALING_COEFFICIENTS"]:
     _DEFAULTS[_k] = 1.0
@@ -126,14 +318,19 @@ def parameters_from_tir(tir: TirFile) -> TyreParameters:
     for key in MANDATORY:
         e = entries.get(key)
         if e is None or e.value is None:
-            raise TirError("mandatory MF 6.1 coefficient missing or blank", key=key,
-                           line=None if e is None else e.line, path=tir.path)
+            raise TirError(
+                "mandatory MF 6.1 coefficient missing or blank",
+                key=key,
+                line=None if e is None else e.line,
+                path=tir.path,
+            )
     values: dict[str, float] = {}
     for key, e in entries.items():
         if isinstance(e.value, str):
             if key in KEY_SECTION:
-                raise TirError(f"expected a number, found string {e.value!r}", key=key, line=e.line,
-                               path=tir.path)
+                raise TirError(
+                    f"expected a number, found string {e.value!r}", key=key, line=e.line, path=tir.path
+                )
             continue
         if e.value is None:
             continue
@@ -146,27 +343,48 @@ def parameters_from_tir(tir: TirFile) -> TyreParameters:
     fit = values["FITTYP"]
     e_fit = entries["FITTYP"]
     if fit in (6.0, 21.0, 52.0):
-        raise TirError(f"FITTYP = {fit:g} is Magic Formula 5.2, which this model does not evaluate "
-                       "(its Fy camber, My and relaxation equations differ); convert the file to MF 6.1",
-                       key="FITTYP", line=e_fit.line, path=tir.path)
+        raise TirError(
+            f"FITTYP = {fit:g} is Magic Formula 5.2, which this model does not evaluate "
+            "(its Fy camber, My and relaxation equations differ); convert the file to MF 6.1",
+            key="FITTYP",
+            line=e_fit.line,
+            path=tir.path,
+        )
     if fit == 62.0:
-        raise TirError("FITTYP = 62 (MF 6.2) is not supported: its loaded-radius model needs "
-                       "Q_CAM1..3/Q_FYS1..3; use an MF 6.1 file (FITTYP = 61)", key="FITTYP",
-                       line=e_fit.line, path=tir.path)
+        raise TirError(
+            "FITTYP = 62 (MF 6.2) is not supported: its loaded-radius model needs "
+            "Q_CAM1..3/Q_FYS1..3; use an MF 6.1 file (FITTYP = 61)",
+            key="FITTYP",
+            line=e_fit.line,
+            path=tir.path,
+        )
     if fit not in SUPPORTED_FITTYP:
-        raise TirError(f"unknown Magic Formula version FITTYP = {fit:g} (supported: 61)", key="FITTYP",
-                       line=e_fit.line, path=tir.path)
+        raise TirError(
+            f"unknown Magic Formula version FITTYP = {fit:g} (supported: 61)",
+            key="FITTYP",
+            line=e_fit.line,
+            path=tir.path,
+        )
     for key in ("UNLOADED_RADIUS", "FNOMIN", "NOMPRES", "LONGVL", "VERTICAL_STIFFNESS"):
         if not values[key] > 0:
             e = entries[key]
             raise TirError(f"must be > 0, got {values[key]:g}", key=key, line=e.line, path=tir.path)
     if values["LFZO"] <= 0:
         raise TirError("scaling factor LFZO must be > 0", key="LFZO", path=tir.path)
-    for lo, hi in (("PRESMIN", "PRESMAX"), ("FZMIN", "FZMAX"), ("KPUMIN", "KPUMAX"), ("ALPMIN", "ALPMAX"),
-                   ("CAMMIN", "CAMMAX")):
+    for lo, hi in (
+        ("PRESMIN", "PRESMAX"),
+        ("FZMIN", "FZMAX"),
+        ("KPUMIN", "KPUMAX"),
+        ("ALPMIN", "ALPMAX"),
+        ("CAMMIN", "CAMMAX"),
+    ):
         if values[lo] > values[hi]:
-            raise TirError(f"range {lo} = {values[lo]:g} > {hi} = {values[hi]:g}", key=lo,
-                           line=entries[lo].line if lo in entries else None, path=tir.path)
+            raise TirError(
+                f"range {lo} = {values[lo]:g} > {hi} = {values[hi]:g}",
+                key=lo,
+                line=entries[lo].line if lo in entries else None,
+                path=tir.path,
+            )
     _check_units(tir)
     side = tir.get("TYRESIDE", "LEFT")
     return TyreParameters(MappingProxyType(values), str(side).upper(), tir.path, tir)
@@ -177,8 +395,13 @@ def load_parameters(path: str | Path) -> TyreParameters:
     return parameters_from_tir(read_tir(path))
 
 
-_SI_UNITS = {"LENGTH": ("meter", "metre", "m"), "FORCE": ("newton", "n"), "ANGLE": ("radians", "radian", "rad"),
-             "MASS": ("kg", "kilogram"), "TIME": ("second", "sec", "s")}
+_SI_UNITS = {
+    "LENGTH": ("meter", "metre", "m"),
+    "FORCE": ("newton", "n"),
+    "ANGLE": ("radians", "radian", "rad"),
+    "MASS": ("kg", "kilogram"),
+    "TIME": ("second", "sec", "s"),
+}
 
 
 def _check_units(tir: TirFile) -> None:
@@ -189,5 +412,9 @@ def _check_units(tir: TirFile) -> None:
     for e in units.entries:
         allowed = _SI_UNITS.get(e.key)
         if allowed is not None and isinstance(e.value, str) and e.value.strip().lower() not in allowed:
-            raise TirError(f"unit {e.value!r} is not SI ({allowed[0]} expected); convert the file first",
-                           key=e.key, line=e.line, path=tir.path)
+            raise TirError(
+                f"unit {e.value!r} is not SI ({allowed[0]} expected); convert the file first",
+                key=e.key,
+                line=e.line,
+                path=tir.path,
+            )

@@ -128,7 +128,7 @@ def _parse_value(text: str, key: str, line: int, path: str | None) -> tuple[TirV
         if end < 0:
             raise TirError(f"unterminated string {text!r}", key=key, line=line, path=path)
         value: TirValue = text[1:end]
-        rest = text[end + 1:].strip()
+        rest = text[end + 1 :].strip()
         comment = rest[1:].strip() if rest[:1] in ("$", "!") else rest
         return value, comment
     cut = len(text)
@@ -137,14 +137,15 @@ def _parse_value(text: str, key: str, line: int, path: str | None) -> tuple[TirV
         if 0 <= i < cut:
             cut = i
     token = text[:cut].strip()
-    comment = text[cut + 1:].strip() if cut < len(text) else ""
+    comment = text[cut + 1 :].strip() if cut < len(text) else ""
     if token == "":
         return None, comment
     try:
         number = float(token.replace("D", "E").replace("d", "e"))
     except ValueError:
-        raise TirError(f"value {token!r} is not a number (strings must be quoted)", key=key, line=line,
-                       path=path) from None
+        raise TirError(
+            f"value {token!r} is not a number (strings must be quoted)", key=key, line=line, path=path
+        ) from None
     return number, comment
 
 
@@ -158,7 +159,7 @@ def parse_tir(text: str, path: str | None = None) -> TirFile:
             continue
         m = _SECTION_RE.match(line)
         if m:
-            rest = line[m.end():].strip()
+            rest = line[m.end() :].strip()
             current = TirSection(m.group(1).strip().upper(), header_comment=rest)
             tir.sections.append(current)
             continue
