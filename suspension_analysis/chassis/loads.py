@@ -253,6 +253,62 @@ def _derivatives(t_s: F64, x: F64, window_s: float) -> tuple[F64, F64]:
     return np.asarray(d1), np.asarray(d2)
 
 
+def suspension_loads(
+    wheel_travel_m: F64,
+    wheel_velocity_mps: F64,
+    wheel_accel_mps2: F64,
+    static_fz_n: F64,
+    wheel_rate_n_per_m: F64,
+    unsprung_mass_kg: F64,
+    corner_vertical_specific_force: F64,
+    track_m: tuple[float, float],
+    arb_roll_stiffness_nm_per_rad: tuple[float, float] = (0.0, 0.0),
+    wheel_damping_n_s_per_m: F64 | None = None,
+    wheel_damper_force: Callable[[F64], F64] | None = None,
+) -> F64:
+    """Tyre loads (N, 4) from wheel travel, rate and acceleration (each (N, 4), from static, bump positive).
+
+    The unsprung-mass balance of :func:`potentiometer_corner_loads` (see there), for callers that have
+    their own derivatives (the live estimator differentiates causally).
+    """
+    xw, vw = wheel_travel_m, wheel_velocity_mps
+    arb_f = arb_roll_stiffness_nm_per_rad[0] * (xw[:, 0] - xw[:, 1]) / track_m[0] ** 2
+    arb_r = arb_roll_stiffness_nm_per_rad[1] * (xw[:, 2] - xw[:, 3]) / track_m[1] ** 2
+    arb = np.stack([arb_f, -arb_f, arb_r, -arb_r], axis=1)
+    if wheel_damper_force is not None:
+        damp = np.asarray(wheel_damper_force(vw), np.float64)
+    elif wheel_damping_n_s_per_m is not None:
+        damp = np.asarray(wheel_damping_n_s_per_m)[None, :] * vw
+    else:
+        damp = np.zeros_like(xw)
+    return np.asarray(
+        static_fz_n[None, :]
+        + wheel_rate_n_per_m[None, :] * xw
+        + arb
+        + damp
+        + unsprung_mass_kg[None, :] * (corner_vertical_specific_force + wheel_accel_mps2 - G)
+    )
+
+
+def potentiometer_std(
+    wheel_travel_m: F64,
+    motion_ratio: F64,
+    wheel_rate_n_per_m: F64,
+    travel_noise_std_m: float,
+    rel_std_rate: float,
+    std_damper_n: float,
+) -> F64:
+    """(N, 4) 1-sigma of potentiometer loads: noise through the wheel rate, rate error, damper friction."""
+    kw = wheel_rate_n_per_m
+    return np.asarray(
+        np.sqrt(
+            np.square(kw * motion_ratio * travel_noise_std_m)[None, :]
+            + np.square(rel_std_rate * kw * wheel_travel_m)
+            + std_damper_n**2
+        )
+    )
+
+
 def potentiometer_corner_loads(
     t_s: npt.ArrayLike,
     damper_travel_m: npt.ArrayLike,
@@ -334,19 +390,16 @@ def potentiometer_corner_loads(
     vw, aw = _derivatives(t, xw_raw, derivative_window_s)
     xd_vel = vw / mr[None, :]
 
+    damping = (
+        None
+        if wheel_damping_n_s_per_m is None
+        else as_array("wheel_damping_n_s_per_m", wheel_damping_n_s_per_m, (4,))
+    )
+
     def loads(xw: F64) -> F64:
-        d_lr_f = xw[:, 0] - xw[:, 1]
-        d_lr_r = xw[:, 2] - xw[:, 3]
-        arb_f = arb_roll_stiffness_nm_per_rad[0] * d_lr_f / track_m[0] ** 2
-        arb_r = arb_roll_stiffness_nm_per_rad[1] * d_lr_r / track_m[1] ** 2
-        arb = np.stack([arb_f, -arb_f, arb_r, -arb_r], axis=1)
-        if wheel_damper_force is not None:
-            damp = np.asarray(wheel_damper_force(vw), np.float64)
-        elif wheel_damping_n_s_per_m is not None:
-            damp = as_array("wheel_damping_n_s_per_m", wheel_damping_n_s_per_m, (4,))[None, :] * vw
-        else:
-            damp = np.zeros_like(xw)
-        return np.asarray(fz0[None, :] + kw[None, :] * xw + arb + damp + mu[None, :] * (fc + aw - G))
+        return suspension_loads(
+            xw, vw, aw, fz0, kw, mu, fc, track_m, arb_roll_stiffness_nm_per_rad, damping, wheel_damper_force
+        )
 
     if not source:
         if model_fz_n is None:
@@ -367,12 +420,9 @@ def potentiometer_corner_loads(
         source = "model_mean"
         xw_raw = (xd - x0[None, :]) * mr[None, :]
     total = loads(xw_raw)
-    std = np.sqrt(
-        np.square(kw * mr * travel_noise_std_m)[None, :]
-        + np.square(rel_std_rate * kw * xw_raw)
-        + std_damper_n**2
-        + (np.square(0.02 * fz0)[None, :] if source == "model_mean" else 0.0)
-    )
+    std = potentiometer_std(xw_raw, mr, kw, travel_noise_std_m, rel_std_rate, std_damper_n)
+    if source == "model_mean":
+        std = np.sqrt(np.square(std) + np.square(0.02 * fz0)[None, :])
     std = np.where(np.isfinite(total), std, np.nan)
     return PotentiometerLoads(total, std, xw_raw, vw, xd_vel, np.asarray(x0, np.float64), source)
 
