@@ -1,0 +1,425 @@
+"""Offline door of the fusion: a whole session of IMU and GPS arrays in, the fused state out.
+
+:func:`fuse_session` runs, on arrays:
+
+1. input cleaning: NaN, duplicate and out-of-order stamps dropped and counted, GPS without fix ignored;
+2. the datum (configured or first valid fix) and WGS84 -> ENU (:mod:`geodesy`);
+3. the attitude (:func:`attitude.estimate_attitude`, forward-backward complementary filter) with the
+   GPS velocity (or the differentiated GPS track) as speed and course reference;
+4. ENU acceleration with gravity removed, the forward Kalman filter (:class:`kalman.NavigationFilter`)
+   and the RTS smoother;
+5. optionally (``refine_passes``) the attitude again with the smoothed velocity as reference (more
+   precise course and speed rate), and the filter/smoother again.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.signal import savgol_filter
+
+from suspension_analysis.fusion.attitude import (
+    AttitudeConfig,
+    estimate_attitude,
+    quaternion_to_euler,
+    rotation_matrices,
+)
+from suspension_analysis.fusion.errors import FusionError
+from suspension_analysis.fusion.geodesy import Datum, geodetic_to_enu, normal_gravity
+from suspension_analysis.fusion.kalman import (
+    FilterConfig,
+    Measurement,
+    NavigationFilter,
+    process_noise,
+    rts_smooth,
+    transition,
+)
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class FusionConfig:
+    """Everything the fusion needs besides the data.
+
+    Attributes:
+        attitude: complementary attitude filter gains and gates (its ``gravity_mps2`` is replaced by
+            :attr:`gravity_mps2` when that is given or by the normal gravity at the datum).
+        filter: Kalman filter noise model and gates.
+        datum: ENU origin; ``None`` = the first valid GPS fix.
+        gravity_mps2: gravity magnitude, m/s^2; ``None`` = WGS84 normal gravity at the datum.
+        gps_latency_s: the GPS measurement was taken this long before its stamp, s (vehicle file).
+        gps_lever_arm_m: GPS antenna position in the body frame relative to the CoG (3,), m.
+        refine_passes: extra attitude + filter passes using the smoothed velocity as reference.
+        reference_window_s: length of the Savitzky-Golay window differentiating the GPS track, s.
+        max_reference_gap_s: GPS gap above which no reference velocity is interpolated, s.
+    """
+
+    attitude: AttitudeConfig = field(default_factory=AttitudeConfig)
+    filter: FilterConfig = field(default_factory=FilterConfig)
+    datum: Datum | None = None
+    gravity_mps2: float | None = None
+    gps_latency_s: float = 0.0
+    gps_lever_arm_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    refine_passes: int = 1
+    reference_window_s: float = 1.0
+    max_reference_gap_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.gps_latency_s) and self.gps_latency_s >= 0.0):
+            raise FusionError(f"gps_latency_s must be finite and >= 0, got {self.gps_latency_s}")
+        if len(self.gps_lever_arm_m) != 3 or not np.all(np.isfinite(self.gps_lever_arm_m)):
+            raise FusionError(f"gps_lever_arm_m must be 3 finite numbers, got {self.gps_lever_arm_m}")
+        if self.refine_passes < 0:
+            raise FusionError("refine_passes must be >= 0")
+        if self.gravity_mps2 is not None and not 9.0 < self.gravity_mps2 < 10.5:
+            raise FusionError(f"gravity_mps2 must be near 9.8 m/s^2, got {self.gravity_mps2}")
+
+
+@dataclass
+class InputCounts:
+    """What the input cleaning dropped (per stream)."""
+
+    imu_received: int = 0
+    imu_nonfinite: int = 0
+    imu_out_of_order: int = 0
+    gps_received: int = 0
+    gps_no_fix: int = 0
+    gps_nonfinite: int = 0
+    gps_out_of_order: int = 0
+    gps_outside_imu_span: int = 0
+    vel_received: int = 0
+    vel_nonfinite: int = 0
+    vel_out_of_order: int = 0
+
+
+@dataclass(frozen=True)
+class FusionResult:
+    """Fused state of a session at the (cleaned) IMU stamps. N = number of kept IMU samples.
+
+    Attributes:
+        t_s: IMU stamps (N,), s (same clock as the input; subtract ``t_s[0]`` for the report's t_s).
+        position_enu_m: position of the body origin (CoG), ENU relative to ``datum`` (N, 3), m.
+        velocity_enu_mps: velocity, ENU (N, 3), m/s.
+        quaternion_xyzw: attitude body -> ENU (N, 4), scalar last.
+        roll_rad, pitch_rad, yaw_rad: intrinsic Z-Y'-X'' angles (N,), rad; yaw 0 = east, CCW.
+        accel_body_mps2: acceleration with gravity removed (and accelerometer bias), body (N, 3), m/s^2.
+        accel_enu_mps2: the same in ENU (N, 3), m/s^2.
+        position_cov_m2, velocity_cov_m2ps2: covariances (N, 3, 3) of position and velocity.
+        accel_bias_mps2: estimated accelerometer bias, body (N, 3), m/s^2.
+        gyro_bias_radps: estimated gyro bias, body (N, 3), rad/s.
+        datum: ENU origin used.
+        gravity_mps2: gravity magnitude used.
+        gps_t_s: measurement times of the kept GPS fixes (M,), s (stamp minus latency).
+        gps_enu_m: the kept raw GPS fixes in ENU (M, 3), m (antenna position).
+        gps_accepted: whether the filter accepted each kept fix (M,) (innovation gate).
+        counts: what the input cleaning dropped.
+        smoothed: True when the RTS smoother was applied.
+    """
+
+    t_s: FloatArray
+    position_enu_m: FloatArray
+    velocity_enu_mps: FloatArray
+    quaternion_xyzw: FloatArray
+    roll_rad: FloatArray
+    pitch_rad: FloatArray
+    yaw_rad: FloatArray
+    accel_body_mps2: FloatArray
+    accel_enu_mps2: FloatArray
+    position_cov_m2: FloatArray
+    velocity_cov_m2ps2: FloatArray
+    accel_bias_mps2: FloatArray
+    gyro_bias_radps: FloatArray
+    datum: Datum
+    gravity_mps2: float
+    gps_t_s: FloatArray
+    gps_enu_m: FloatArray
+    gps_accepted: BoolArray
+    counts: InputCounts
+    smoothed: bool
+
+    @property
+    def speed_mps(self) -> FloatArray:
+        """Norm of the fused velocity (N,), m/s."""
+        return np.asarray(np.linalg.norm(self.velocity_enu_mps, axis=1))
+
+
+def monotonic_mask(t_s: FloatArray, finite: BoolArray) -> tuple[BoolArray, int, int]:
+    """Keep-mask (N,) for a stream: finite and strictly later than every earlier finite stamp.
+
+    Returns the mask, the number of non-finite samples and the number of duplicate/out-of-order ones.
+    A duplicate or a stamp that goes back in time is dropped (the earlier message wins), whatever its
+    position; vectorised with a running maximum.
+    """
+    idx = np.flatnonzero(finite)
+    tf = t_s[idx]
+    prev_max = np.empty_like(tf)
+    if tf.size:
+        prev_max[0] = -np.inf
+        prev_max[1:] = np.maximum.accumulate(tf)[:-1]
+    ok = tf > prev_max
+    keep = np.zeros(t_s.shape, dtype=bool)
+    keep[idx[ok]] = True
+    return keep, int(t_s.size - idx.size), int(idx.size - np.count_nonzero(ok))
+
+
+def _vec(name: str, a: ArrayLike | None, n: int, width: int | None) -> FloatArray:
+    if a is None:
+        raise FusionError(f"{name} is required")
+    arr = np.asarray(a, dtype=np.float64)
+    expect = (n,) if width is None else (n, width)
+    if arr.shape != expect:
+        raise FusionError(f"{name} must have shape {expect}, got {arr.shape}")
+    return arr
+
+
+def _segments(t: FloatArray, max_gap: float) -> list[slice]:
+    """Contiguous runs of ``t`` without gaps longer than ``max_gap``."""
+    breaks = np.flatnonzero(np.diff(t) > max_gap) + 1
+    edges = np.concatenate([[0], breaks, [t.size]])
+    return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
+
+
+def _savgol_derivative(t: FloatArray, y: FloatArray, window_s: float, max_gap: float) -> FloatArray:
+    """d y / d t (M, ...) of a near-uniformly sampled series, Savitzky-Golay (quadratic) per segment;
+    NaN on segments too short for the window."""
+    out = np.full(y.shape, np.nan)
+    for seg in _segments(t, max_gap):
+        ts = t[seg]
+        if ts.size < 5:
+            continue
+        dt = float(np.median(np.diff(ts)))
+        win = int(round(window_s / dt)) | 1
+        win = max(5, min(win, ts.size if ts.size % 2 else ts.size - 1))
+        out[seg] = savgol_filter(y[seg], win, 2, deriv=1, delta=dt, axis=0, mode="interp")
+    return out
+
+
+def _interp_with_gaps(t_new: FloatArray, t: FloatArray, y: FloatArray, max_gap: float) -> FloatArray:
+    """Linear interpolation of y (M,) or (M, k) at t_new (N,); NaN where the bracketing samples are
+    further apart than ``max_gap`` or outside [t[0], t[-1]] or a bracketing value is NaN."""
+    y2 = y.reshape(y.shape[0], -1)
+    out = np.full((t_new.size, y2.shape[1]), np.nan)
+    if t.size < 2:
+        return out.reshape((t_new.size,) + y.shape[1:])
+    j = np.clip(np.searchsorted(t, t_new, side="right"), 1, t.size - 1)
+    t0, t1 = t[j - 1], t[j]
+    ok = (t_new >= t[0]) & (t_new <= t[-1]) & (t1 - t0 <= max_gap)
+    w = np.where(ok, (t_new - t0) / np.where(t1 > t0, t1 - t0, 1.0), 0.0)[:, None]
+    val = (1.0 - w) * y2[j - 1] + w * y2[j]
+    out[ok] = val[ok]
+    return out.reshape((t_new.size,) + y.shape[1:])
+
+
+MeasurementRow = tuple[float, str, FloatArray, FloatArray | None]
+
+
+def _run_filter(t: FloatArray, accel_enu: FloatArray, rot: FloatArray, meas: list[MeasurementRow],
+                v0: FloatArray | None, p_first: tuple[float, FloatArray],
+                config: FilterConfig, smooth: bool) -> tuple[FloatArray, FloatArray, list[bool]]:
+    """Forward filter (and RTS) over the session; measurements sorted by time. Returns states (N, 9),
+    covariances (N, 9, 9) and per position-measurement acceptance in input order."""
+    n = t.size
+    nav = NavigationFilter(config, record=True)
+    t_fix, p_fix = p_first
+    vel0 = np.zeros(3) if v0 is None else v0
+    p0 = p_fix - vel0 * (t_fix - t[0])
+    c = config
+    pos_cov = (c.gps_sigma_h_m**2 + (c.initial_velocity_sigma_mps * abs(t_fix - t[0]))**2) * np.eye(3)
+    vel_cov = (c.gps_vel_sigma_mps * 5.0)**2 * np.eye(3) if v0 is not None else None
+    nav.initialise(float(t[0]), p0, vel0, pos_cov, vel_cov)
+    dt = np.diff(t)
+    f_all = transition(dt, rot[1:])
+    # Q only depends on dt; cache by dt rounded to 1 ns (constant-rate IMU: a single entry).
+    q_cache: dict[int, FloatArray] = {}
+    a_mid = 0.5 * (accel_enu[1:] + accel_enu[:-1])
+    m_times = np.array([m[0] for m in meas]) if meas else np.zeros(0)
+    # Index of the first IMU step at or after each measurement time.
+    step_of = np.searchsorted(t, m_times, side="left")
+    order = np.argsort(step_of, kind="stable")
+    handles: list[Measurement | None] = [None] * len(meas)
+    cursor = 0
+    m_sorted = [meas[i] for i in order]
+    s_sorted = step_of[order]
+    for k in range(1, n):
+        while cursor < len(m_sorted) and s_sorted[cursor] <= k:
+            tm, kind, z, cov = m_sorted[cursor]
+            if kind == "pos":
+                handles[int(order[cursor])] = nav.update_position(tm, z, cov)
+            else:
+                handles[int(order[cursor])] = nav.update_velocity(tm, z, cov)
+            cursor += 1
+        key = int(round(dt[k - 1] * 1e9))
+        qk = q_cache.get(key)
+        if qk is None:
+            qk = q_cache.setdefault(key, process_noise(float(dt[k - 1]), config))
+        nav.predict(float(t[k]), a_mid[k - 1], rot[k], f=f_all[k - 1], q=qk)
+    accepted = [h is not None and h.accepted for h in handles]
+    x = np.asarray(nav.rec_x)
+    p = np.asarray(nav.rec_p)
+    if smooth:
+        f_full = np.concatenate([np.eye(9)[None], f_all], axis=0)
+        x, p = rts_smooth(x, p, np.asarray(nav.rec_x_prior), np.asarray(nav.rec_p_prior), f_full)
+    return x, p, accepted
+
+
+def fuse_session(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2: ArrayLike,
+                 gps_t_s: ArrayLike, lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike, *,
+                 gps_cov_m2: ArrayLike | None = None, gps_status: ArrayLike | None = None,
+                 gps_vel_t_s: ArrayLike | None = None, gps_vel_enu_mps: ArrayLike | None = None,
+                 gps_vel_cov_m2ps2: ArrayLike | None = None, config: FusionConfig | None = None,
+                 smooth: bool = True) -> FusionResult:
+    """Fuse a whole session (offline door).
+
+    Args:
+        imu_t_s: IMU stamps (N,), s.
+        gyro_radps: body rates (N, 3), rad/s, body frame (x fwd, y left, z up).
+        specific_force_mps2: accelerometer specific force (N, 3), m/s^2, body frame (+9.81 on z level).
+        gps_t_s: GPS fix stamps (M,), s, same clock as the IMU.
+        lat_deg, lon_deg, alt_m: WGS84 fixes (M,), deg, deg, m (ellipsoidal).
+        gps_cov_m2: ENU position covariance per fix (M, 3, 3), m^2; NaN entries or ``None`` use the
+            configured default sigmas (NavSatFix covariance type UNKNOWN).
+        gps_status: NavSatFix ``status.status`` per fix (M,); fixes with status < 0 are ignored.
+        gps_vel_t_s, gps_vel_enu_mps, gps_vel_cov_m2ps2: optional GPS velocity stamps (K,), ENU
+            velocity (K, 3) m/s and covariance (K, 3, 3) (m/s)^2.
+        config: :class:`FusionConfig`.
+        smooth: apply the RTS smoother and the forward-backward attitude (default); ``False`` gives
+            the causal estimate the live node computes.
+
+    Returns:
+        :class:`FusionResult` at the kept IMU stamps.
+
+    Raises:
+        FusionError: wrong shapes, fewer than 2 valid IMU samples or no valid GPS fix.
+    """
+    cfg = config or FusionConfig()
+    counts = InputCounts()
+    t_raw = np.asarray(imu_t_s, dtype=np.float64)
+    if t_raw.ndim != 1:
+        raise FusionError(f"imu_t_s must be 1-D, got shape {t_raw.shape}")
+    n_raw = t_raw.size
+    gyro_raw = _vec("gyro_radps", gyro_radps, n_raw, 3)
+    f_raw = _vec("specific_force_mps2", specific_force_mps2, n_raw, 3)
+    finite = np.isfinite(t_raw) & np.all(np.isfinite(gyro_raw), axis=1) & np.all(np.isfinite(f_raw), axis=1)
+    keep, counts.imu_nonfinite, counts.imu_out_of_order = monotonic_mask(t_raw, finite)
+    counts.imu_received = n_raw
+    t = t_raw[keep]
+    gyro = gyro_raw[keep]
+    fb = f_raw[keep]
+    if t.size < 2:
+        raise FusionError(f"need at least 2 valid IMU samples, got {t.size}")
+
+    tg_raw = np.asarray(gps_t_s, dtype=np.float64)
+    if tg_raw.ndim != 1:
+        raise FusionError(f"gps_t_s must be 1-D, got shape {tg_raw.shape}")
+    m_raw = tg_raw.size
+    lat = _vec("lat_deg", lat_deg, m_raw, None)
+    lon = _vec("lon_deg", lon_deg, m_raw, None)
+    alt = _vec("alt_m", alt_m, m_raw, None)
+    cov_raw = (np.full((m_raw, 3, 3), np.nan) if gps_cov_m2 is None
+               else np.asarray(gps_cov_m2, dtype=np.float64).reshape(m_raw, 3, 3))
+    status = np.zeros(m_raw) if gps_status is None else _vec("gps_status", gps_status, m_raw, None)
+    counts.gps_received = m_raw
+    fix = status >= 0
+    counts.gps_no_fix = int(np.count_nonzero(~fix))
+    in_range = (np.abs(lat) <= 90.0) & (np.abs(lon) <= 360.0)
+    gfinite = np.isfinite(tg_raw) & np.isfinite(lat) & np.isfinite(lon) & np.isfinite(alt) & in_range
+    gkeep, nonfinite, counts.gps_out_of_order = monotonic_mask(tg_raw, gfinite & fix)
+    counts.gps_nonfinite = nonfinite - counts.gps_no_fix + int(np.count_nonzero(~fix & ~gfinite))
+    if not np.any(gkeep):
+        raise FusionError("no valid GPS fix (all NaN, without fix or out of order)")
+    datum = cfg.datum or Datum(float(lat[gkeep][0]), float(lon[gkeep][0]), float(alt[gkeep][0]))
+    g = cfg.gravity_mps2 if cfg.gravity_mps2 is not None else normal_gravity(datum.lat_deg, datum.alt_m)
+    att_cfg = dataclasses.replace(cfg.attitude, gravity_mps2=g)
+    tm_gps = tg_raw[gkeep] - cfg.gps_latency_s
+    p_gps = geodetic_to_enu(lat[gkeep], lon[gkeep], alt[gkeep], datum)
+    cov_gps = cov_raw[gkeep]
+
+    tv: FloatArray = np.zeros(0)
+    v_gps: FloatArray = np.zeros((0, 3))
+    cov_v: FloatArray = np.zeros((0, 3, 3))
+    if gps_vel_t_s is not None and gps_vel_enu_mps is not None:
+        tv_raw = np.asarray(gps_vel_t_s, dtype=np.float64)
+        if tv_raw.ndim != 1:
+            raise FusionError(f"gps_vel_t_s must be 1-D, got shape {tv_raw.shape}")
+        vv = _vec("gps_vel_enu_mps", gps_vel_enu_mps, tv_raw.size, 3)
+        cv = (np.full((tv_raw.size, 3, 3), np.nan) if gps_vel_cov_m2ps2 is None
+              else np.asarray(gps_vel_cov_m2ps2, dtype=np.float64).reshape(tv_raw.size, 3, 3))
+        vkeep, counts.vel_nonfinite, counts.vel_out_of_order = monotonic_mask(
+            tv_raw, np.isfinite(tv_raw) & np.all(np.isfinite(vv), axis=1))
+        counts.vel_received = tv_raw.size
+        tv, v_gps, cov_v = tv_raw[vkeep] - cfg.gps_latency_s, vv[vkeep], cv[vkeep]
+
+    # Reference velocity for the attitude: the receiver's velocity if given, else the GPS track
+    # differentiated by a Savitzky-Golay filter (about 1 s window: noise ~sigma_p / 1 s).
+    gap = cfg.max_reference_gap_s
+    if tv.size >= 2:
+        v_ref_src_t, v_ref_src = tv, v_gps
+    else:
+        v_ref_src_t, v_ref_src = tm_gps, _savgol_derivative(tm_gps, p_gps, cfg.reference_window_s, gap)
+    speed_src = np.linalg.norm(v_ref_src, axis=1)
+    speed_rate_src = _savgol_derivative(v_ref_src_t, speed_src, cfg.reference_window_s, gap)
+    v_ref = _interp_with_gaps(t, v_ref_src_t, v_ref_src, gap)
+    speed_ref = np.linalg.norm(v_ref, axis=1)
+    speed_rate_ref = _interp_with_gaps(t, v_ref_src_t, speed_rate_src, gap)
+
+    lever = np.asarray(cfg.gps_lever_arm_m, dtype=np.float64)
+    inside = (tm_gps > t[0]) & (tm_gps <= t[-1])
+    counts.gps_outside_imu_span = int(np.count_nonzero(~inside))
+    if not np.any(inside):
+        raise FusionError("no valid GPS fix inside the span of the IMU stamps")
+    vin = (tv > t[0]) & (tv <= t[-1])
+
+    cov_in = cov_gps[inside]
+    x = p = np.zeros(0)
+    att = None
+    accepted_in: list[bool] = []
+    for pass_index in range(cfg.refine_passes + 1):
+        att = estimate_attitude(t, gyro, fb, speed_mps=speed_ref, speed_rate_mps2=speed_rate_ref,
+                                velocity_enu_mps=v_ref, config=att_cfg, smooth=smooth)
+        rot = rotation_matrices(att.quaternion_xyzw)
+        accel_enu = np.einsum("nij,nj->ni", rot, fb)
+        accel_enu[:, 2] -= g
+        # Antenna -> body origin: p = p_ant - R l, v = v_ant - R (omega x l); R at the nearest sample.
+        ig = np.clip(np.searchsorted(t, tm_gps[inside]), 0, t.size - 1)
+        z_pos = p_gps[inside] - rot[ig] @ lever
+        iv = np.clip(np.searchsorted(t, tv[vin]), 0, t.size - 1)
+        z_vel = v_gps[vin] - np.einsum("nij,nj->ni", rot[iv], np.cross(gyro[iv], lever))
+        meas: list[MeasurementRow] = list(zip(
+            tm_gps[inside].tolist(), ["pos"] * z_pos.shape[0], z_pos, cov_in, strict=True))
+        meas += list(zip(tv[vin].tolist(), ["vel"] * z_vel.shape[0], z_vel, cov_v[vin], strict=True))
+        if pass_index == 0:
+            v0 = v_ref[0] if np.all(np.isfinite(v_ref[0])) else None
+        else:
+            v0 = x[0, 3:6]
+        first = int(np.argmax(inside))
+        x, p, acc = _run_filter(t, accel_enu, rot, meas, v0, (float(tm_gps[first]), z_pos[0]),
+                                cfg.filter, smooth)
+        accepted_in = acc[: int(np.count_nonzero(inside))]
+        if pass_index < cfg.refine_passes:
+            # Next pass: reference from the smoothed state (course, speed and its rate).
+            v_ref = x[:, 3:6].copy()
+            speed_ref = np.linalg.norm(v_ref, axis=1)
+            a_true = np.einsum("nij,nj->ni", rot, fb - x[:, 6:9])
+            a_true[:, 2] -= g
+            speed_rate_ref = np.sum(v_ref * a_true, axis=1) / np.maximum(speed_ref, 1e-3)
+    assert att is not None
+    rot = rotation_matrices(att.quaternion_xyzw)
+    roll, pitch, yaw = quaternion_to_euler(att.quaternion_xyzw)
+    # Body acceleration with gravity removed: a_b = f - b_acc - R^T g e_up.
+    accel_body = fb - x[:, 6:9] - g * rot[:, 2, :]
+    accel_enu_out = np.einsum("nij,nj->ni", rot, accel_body)
+    gps_accepted = np.zeros(tm_gps.size, dtype=bool)
+    gps_accepted[np.flatnonzero(inside)] = np.asarray(accepted_in, dtype=bool)
+    return FusionResult(
+        t_s=t, position_enu_m=x[:, 0:3].copy(), velocity_enu_mps=x[:, 3:6].copy(),
+        quaternion_xyzw=att.quaternion_xyzw, roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw,
+        accel_body_mps2=accel_body, accel_enu_mps2=accel_enu_out,
+        position_cov_m2=p[:, 0:3, 0:3].copy(), velocity_cov_m2ps2=p[:, 3:6, 3:6].copy(),
+        accel_bias_mps2=x[:, 6:9].copy(), gyro_bias_radps=att.gyro_bias_radps, datum=datum,
+        gravity_mps2=g, gps_t_s=tm_gps, gps_enu_m=p_gps, gps_accepted=gps_accepted, counts=counts,
+        smoothed=smooth)
