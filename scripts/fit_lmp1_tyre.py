@@ -84,7 +84,8 @@ def make_tir(values: dict[str, float | str]) -> TirFile:
     header = {"FILE_TYPE", "FILE_VERSION", "FILE_FORMAT"}
     units = {"LENGTH", "FORCE", "ANGLE", "MASS", "TIME"}
     for key, value in values.items():
-        section = "MDI_HEADER" if key in header else "UNITS" if key in units else KEY_SECTION.get(key, "MODEL")
+        section = KEY_SECTION.get(key, "MODEL")
+        section = "MDI_HEADER" if key in header else "UNITS" if key in units else section
         tir.set(key, value, section)
     return tir
 
