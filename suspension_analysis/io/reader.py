@@ -99,9 +99,14 @@ class _Raw:
 class _Collector:
     """Accumulates message payloads per channel and decodes them in batches."""
 
-    def __init__(self, path: Path, topics: set[str] | None) -> None:
+    def __init__(self, path: Path, topics: set[str] | None, raw_payloads: bool = False) -> None:
         self.path = path
         self.wanted = topics
+        # raw_payloads: keep each message's serialised bytes instead of decoding (bag replay).
+        self.raw_payloads = raw_payloads
+        # (topic, type) from metadata.yaml, to name channels a truncated file never described.
+        self.listed: list[tuple[str, str]] = []
+        self.payloads: dict[str, list[tuple[npt.NDArray[np.int64], list[bytes]]]] = {}
         self.store = project_typestore()
         self.schemas: dict[int, tuple[str, str]] = {}
         self.channels: dict[int, tuple[str, int]] = {}
@@ -162,6 +167,8 @@ class _Collector:
         self.raw_direct.clear()
 
     def _decode(self, buffer: npt.NDArray[np.uint8], pending: dict[int, _Raw]) -> None:
+        if self.listed and any(cid not in self.channels for cid in pending):
+            self.adopt_metadata(self.listed)
         for cid, raw in pending.items():
             if cid not in self.channels:
                 continue
@@ -180,6 +187,10 @@ class _Collector:
             times = np.concatenate(raw.times)
             if len(starts) and (starts.min() < 0 or (starts + sizes).max() > len(buffer)):
                 raise BagFormatError(self.path, f"topic {topic}: message index points outside its chunk")
+            if self.raw_payloads:
+                data = [buffer[a: a + n].tobytes() for a, n in zip(starts.tolist(), sizes.tolist(), strict=True)]
+                self.payloads.setdefault(topic, []).append((times, data))
+                continue
             try:
                 groups, n_slow = group_and_decode(self.store, msgtype, buffer, starts, sizes,
                                                   fallback=self._slow(msgtype, topic))
@@ -271,13 +282,13 @@ def _read_mcap(path: Path, col: _Collector, warnings: list[str], strict: bool) -
     one Python object per message, which caps decoding at a few hundred thousand messages per
     second; here each index becomes one numpy array.
     """
-    with path.open("rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mapped:
-        try:
-            _scan_mcap(path, mapped, col, warnings, strict)
-        finally:
-            # Decoding copies every value out of the mapping before it closes.
-            col.flush_direct(np.frombuffer(mapped, np.uint8))
-            col.flush()
+    with path.open("rb") as fh:
+        # Not closed explicitly: numpy views may still point into it while an error propagates;
+        # the mapping is released when the last view goes (decoding copies values out of it).
+        mapped = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+    _scan_mcap(path, mapped, col, warnings, strict)
+    col.flush_direct(np.frombuffer(mapped, np.uint8))
+    col.flush()
 
 
 def _scan_mcap(path: Path, data: Any, col: _Collector, warnings: list[str], strict: bool) -> None:
@@ -309,6 +320,9 @@ def _scan_mcap(path: Path, data: Any, col: _Collector, warnings: list[str], stri
         body = pos + 9
         if body + length > end:
             damage = f"record (opcode 0x{op:02x}) runs past the end of the file"
+            if op == _OP_CHUNK:
+                finish_chunk()
+                _salvage_chunk(data, body, end, col)
             break
         try:
             if op == _OP_CHUNK:
@@ -418,6 +432,30 @@ def _parse_channel(body: Any, col: _Collector) -> None:
     body = bytes(body)
     cid, sid, n = struct.unpack_from("<HHI", body, 0)
     col.channel(cid, body[8: 8 + n].decode(), sid)
+
+
+def _salvage_chunk(data: Any, body: int, end: int, col: _Collector) -> None:
+    """Keep the complete messages at the start of a chunk cut off by the end of the file."""
+    try:
+        n, = struct.unpack_from("<I", data, body + 28)
+        compression = bytes(data[body + 32: body + 32 + n]).decode()
+        rstart = body + 40 + n
+        if rstart >= end:
+            return
+        part = bytes(data[rstart:end])
+        if compression == "zstd":
+            import zstandard
+
+            part = zstandard.ZstdDecompressor().decompressobj().decompress(part)
+        elif compression == "lz4":
+            import lz4.frame
+
+            part = lz4.frame.LZ4FrameDecompressor().decompress(part)
+        elif compression != "":
+            return
+    except Exception:  # noqa: BLE001 - a damaged header or stream: nothing to salvage
+        return
+    _scan_records(part, col.add_buffer(part), col)
 
 
 def _read_summary(data: Any, col: _Collector) -> bool:
@@ -535,6 +573,71 @@ def storage_files(path: str | Path) -> list[Path]:
     return files
 
 
+@dataclass
+class RawMessages:
+    """Serialised messages of a bag in log-time order (what a replay publishes).
+
+    Attributes:
+        log_time_ns: (N,) recording times, ns, non-decreasing.
+        topic_index: (N,) index into ``topics`` of each message.
+        topics: (topic, msgtype) pairs.
+        payloads: N CDR payloads as ``bytes``.
+    """
+
+    log_time_ns: npt.NDArray[np.int64]
+    topic_index: npt.NDArray[np.int64]
+    topics: list[tuple[str, str]]
+    payloads: list[bytes]
+    warnings: list[str] = field(default_factory=list)
+
+
+def _read_files(path: Path, col: _Collector, strict: bool = False) -> list[str]:
+    """Feed every storage file of the bag at ``path`` to ``col``; returns the warnings."""
+    files = storage_files(path)
+    col.listed = _metadata_topics(path) if path.is_dir() else []
+    warnings: list[str] = []
+    for file in files:
+        try:
+            with file.open("rb") as fh:
+                head = fh.read(16)
+        except OSError as exc:
+            raise BagFormatError(file, f"cannot read ({exc.strerror})") from None
+        if head.startswith(MCAP_MAGIC):
+            _read_mcap(file, col, warnings, strict)
+        elif head.startswith(SQLITE_MAGIC):
+            _read_sqlite(file, col, warnings, strict)
+        elif not head:
+            raise BagFormatError(file, "file is empty (0 bytes)")
+        else:
+            raise BagFormatError(file, "neither an MCAP nor a rosbag2 sqlite3 file (unrecognised bytes)")
+    return warnings
+
+
+def read_raw(path: str | Path, topics: Iterable[str] | None = None) -> RawMessages:
+    """Every message of a bag (or of ``topics``) as serialised bytes, in log-time order.
+
+    Raises the same errors as :func:`read_bag`.
+    """
+    path = Path(path)
+    wanted = set(topics) if topics is not None else None
+    col = _Collector(path, wanted, raw_payloads=True)
+    warnings = _read_files(path, col)
+    col.flush()
+    names = sorted(col.payloads)
+    times_parts, index_parts, payloads = [], [], []
+    for i, topic in enumerate(names):
+        for times, data in col.payloads[topic]:
+            times_parts.append(times)
+            index_parts.append(np.full(len(times), i, np.int64))
+            payloads.extend(data)
+    if not payloads:
+        raise EmptyBagError(path, "bag holds no messages" + (f" on {', '.join(sorted(wanted))}" if wanted else ""))
+    times = np.concatenate(times_parts)
+    order = np.argsort(times, kind="stable")
+    return RawMessages(times[order], np.concatenate(index_parts)[order],
+                       [(t, col.types[t]) for t in names], [payloads[k] for k in order.tolist()], warnings)
+
+
 def _metadata_topics(path: Path) -> list[tuple[str, str]]:
     """(topic, type) in the order metadata.yaml lists them (already validated readable)."""
     info = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
@@ -559,27 +662,9 @@ def read_bag(path: str | Path, topics: Iterable[str] | None = None, strict: bool
         MessageDecodeError (and BagTruncatedError when ``strict``).
     """
     path = Path(path)
-    files = storage_files(path)
     wanted = set(topics) if topics is not None else None
     col = _Collector(path, wanted)
-    listed = _metadata_topics(path) if path.is_dir() else []
-    warnings: list[str] = []
-    for file in files:
-        try:
-            with file.open("rb") as fh:
-                head = fh.read(16)
-        except OSError as exc:
-            raise BagFormatError(file, f"cannot read ({exc.strerror})") from None
-        if head.startswith(MCAP_MAGIC):
-            _read_mcap(file, col, warnings, strict)
-        elif head.startswith(SQLITE_MAGIC):
-            _read_sqlite(file, col, warnings, strict)
-        elif not head:
-            raise BagFormatError(file, "file is empty (0 bytes)")
-        else:
-            raise BagFormatError(file, "neither an MCAP nor a rosbag2 sqlite3 file (unrecognised bytes)")
-    if warnings and listed:
-        col.adopt_metadata(listed)
+    warnings = _read_files(path, col, strict)
     result = col.result()
     if not any(len(t) for t in result.values()):
         raise EmptyBagError(path, "bag holds no messages" + (f" on {', '.join(sorted(wanted))}" if wanted else ""))

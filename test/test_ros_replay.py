@@ -1,0 +1,122 @@
+"""Messages build and import; bag_replay and bag_record in real rclpy processes over loopback."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from suspension_analysis.io import read_bag, read_session, write_input_bag
+from test.conftest import requires_ros, spin_until, start_node, stop_node
+from test.test_io_bags import make_session
+
+pytestmark = [requires_ros, pytest.mark.ros]
+
+
+def test_messages_import_and_match_msg_files() -> None:
+    from suspension_analysis_msgs.msg import ChassisState, CornerLoads, TyreSlip
+
+    from suspension_analysis.io.typestore import project_typestore
+
+    store = project_typestore()
+    for cls in (CornerLoads, ChassisState, TyreSlip):
+        msgtype = f"suspension_analysis_msgs/msg/{cls.__name__}"
+        fields = [name for name, _ in store.fielddefs[msgtype][1]]
+        assert fields == list(cls.get_fields_and_field_types()), msgtype
+    assert ChassisState.BALANCE_OVERSTEER == 2
+    loads = CornerLoads()
+    assert len(loads.fz_n) == 4 and len(TyreSlip().saturated) == 4
+
+
+def test_replay_to_subscriber_over_loopback(tmp_path: Path, ros_node: Any) -> None:
+    from sensor_msgs.msg import Imu, JointState, NavSatFix
+
+    from suspension_analysis.nodes.common import sensor_qos, stamp_to_ns
+
+    session = make_session(n=400)
+    bag = write_input_bag(tmp_path / "bag", session)
+    got: dict[str, list[Any]] = {"imu": [], "fix": [], "travel": []}
+    ros_node.create_subscription(Imu, "/imu/data", got["imu"].append, sensor_qos())
+    ros_node.create_subscription(NavSatFix, "/car/fix", got["fix"].append, sensor_qos())
+    ros_node.create_subscription(JointState, "/suspension/travel", got["travel"].append, sensor_qos())
+    # remapped through the parameter, and the replay waits for our subscriptions before it starts
+    proc = start_node("suspension_analysis.nodes.bag_replay", params={
+        "bag": str(bag), "rate": 4.0, "wait_for_subscribers": 1, "topics": ["/imu/data", "/gps/fix",
+                                                                            "/suspension/travel"],
+        "topic_remap": ["/gps/fix:=/car/fix"]})
+    try:
+        complete = spin_until(ros_node, lambda: len(got["imu"]) == len(session.imu)
+                              and len(got["fix"]) == len(session.fix)
+                              and len(got["travel"]) == len(session.travel or []), timeout_s=30)
+    finally:
+        code, out, err = stop_node(proc)
+    assert complete, (len(got["imu"]), len(got["fix"]), len(got["travel"]), err[-2000:])
+    stamps = np.array([stamp_to_ns(m.header.stamp) for m in got["imu"]])
+    np.testing.assert_array_equal(stamps, session.imu.stamp_ns)
+    gyro = np.array([[m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z] for m in got["imu"]])
+    np.testing.assert_array_equal(gyro, session.imu.angular_velocity)
+    assert [m.name for m in got["travel"][:1]] == [["front_left", "front_right", "rear_left", "rear_right"]]
+    assert code == 0, err[-2000:]
+
+
+def test_replay_timing_follows_rate(tmp_path: Path, ros_node: Any) -> None:
+    """At rate 2 a 2 s bag takes about 1 s between its first and last message."""
+    import time
+
+    from sensor_msgs.msg import Imu
+
+    from suspension_analysis.nodes.common import sensor_qos
+
+    session = make_session(n=400)  # 200 Hz for 2 s
+    bag = write_input_bag(tmp_path / "bag", session)
+    arrivals: list[float] = []
+    ros_node.create_subscription(Imu, "/imu/data", lambda _m: arrivals.append(time.monotonic()), sensor_qos())
+    proc = start_node("suspension_analysis.nodes.bag_replay", params={
+        "bag": str(bag), "rate": 2.0, "wait_for_subscribers": 1, "topics": ["/imu/data"]})
+    try:
+        assert spin_until(ros_node, lambda: len(arrivals) == len(session.imu), timeout_s=30)
+    finally:
+        stop_node(proc)
+    span = arrivals[-1] - arrivals[0]
+    assert 0.85 < span < 1.5, span
+
+
+def test_record_what_replay_publishes(tmp_path: Path, ros_node: Any) -> None:
+    """bag_record writes an mcap bag that reads back equal to the replayed one."""
+    session = make_session(n=300)
+    bag = write_input_bag(tmp_path / "bag", session)
+    out = tmp_path / "recorded"
+    n_expected = 2 * len(session.imu) + 2 * len(session.fix)
+    recorder = start_node("suspension_analysis.nodes.bag_record", params={
+        "output": str(out), "topics": ["/imu/data", "/gps/fix", "/gps/vel", "/suspension/travel"],
+        "max_messages": n_expected})
+    # wait until the recorder's subscriptions exist before replaying
+    assert spin_until(ros_node, lambda: ros_node.count_subscribers("/suspension/travel") >= 1
+                      and ros_node.count_subscribers("/imu/data") >= 1
+                      and ros_node.count_subscribers("/gps/fix") >= 1
+                      and ros_node.count_subscribers("/gps/vel") >= 1, timeout_s=20)
+    replay = start_node("suspension_analysis.nodes.bag_replay", params={
+        "bag": str(bag), "rate": 5.0, "wait_for_subscribers": 1})
+    try:
+        code, _, err = stop_node(recorder, timeout_s=30) if recorder.wait(timeout=30) is not None else (None, "", "")
+    finally:
+        stop_node(replay)
+    assert code == 0, err[-2000:]
+    back = read_session(out)
+    np.testing.assert_array_equal(back.imu.stamp_ns, session.imu.stamp_ns)
+    np.testing.assert_array_equal(back.imu.linear_acceleration, session.imu.linear_acceleration)
+    assert back.travel is not None
+    np.testing.assert_array_equal(back.travel.position_m, session.travel.position_m)  # type: ignore[union-attr]
+    assert len(read_bag(out)["/gps/vel"]) == len(session.fix)
+
+
+def test_replay_bad_bag_is_one_line(tmp_path: Path) -> None:
+    proc = start_node("suspension_analysis.nodes.bag_replay", params={"bag": str(tmp_path / "missing")})
+    proc.wait(timeout=30)
+    code, _, err = stop_node(proc)
+    assert code == 2
+    lines = [line for line in err.strip().splitlines() if line]
+    assert lines[-1].startswith("error: ") and "no such file" in lines[-1]
+    assert "Traceback" not in err
