@@ -118,6 +118,7 @@ def model_corner_loads(
     specific_force: npt.ArrayLike,
     speed_mps: npt.ArrayLike,
     params: LoadTransferParams,
+    *,
     cl_a_front_m2: npt.ArrayLike | None = None,
     cl_a_rear_m2: npt.ArrayLike | None = None,
     rel_std_static: float = 0.01,

@@ -1,0 +1,18 @@
+# Parameters of the load_estimator node (ros2 run ... --ros-args --params-file config/load_estimator.yaml).
+# Defaults here equal the node's built-in defaults.
+load_estimator:
+  ros__parameters:
+    vehicle_file: ""              # vehicle YAML; "" = the bundled config/vehicle_lmp1.yaml
+    frame_id: base_link           # frame_id of the published messages
+    imu_rate_hz: 200.0            # Hz, nominal IMU rate (sets the causal filters)
+    process_period_s: 0.05        # s, batch period: buffered samples are estimated and published every 50 ms
+    sync_tolerance_s: 0.02        # s, largest stamp difference between an IMU sample and its odometry
+    travel_max_age_s: 0.05        # s, largest stamp difference to a /suspension/travel message
+    max_wait_s: 0.3               # s, an IMU sample waits at most this long for its odometry
+    buffer_length: 2000           # messages kept per input topic (bounded buffers)
+    balance_threshold_nm: 250.0   # N*m, yaw moment beyond which the balance is under/oversteer (study)
+    yaw_rate_min_rps: 0.05        # rad/s, below this yaw rate the car is on a straight: neutral
+    alpha_cutoff_hz: 15.0         # Hz, low-pass of the causal angular-acceleration differentiator
+    standstill_speed_mps: 0.3     # m/s, below this speed samples may calibrate the potentiometer offsets
+    calibration_samples: 100      # standstill samples whose median reading is taken as static travel
+    static_damper_travel_m: [0.0] # m, four damper readings at static load; any other length = calibrate

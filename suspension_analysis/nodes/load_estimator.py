@@ -1,0 +1,227 @@
+"""``load_estimator``: corner loads, tyre forces, yaw balance and ride heights, live.
+
+Subscribes ``/imu/data`` (master clock), ``/suspension/travel`` and ``/fusion/odometry``; publishes
+``/chassis/corner_loads``, ``/chassis/state`` and ``/diagnostics``. Messages are buffered in bounded
+deques and matched by stamp; a timer hands each batch of IMU samples whose odometry has arrived (or
+that waited longer than ``max_wait_s``) to :class:`~suspension_analysis.chassis.live.LiveChassisEstimator`.
+No physics here: conversion, parameters, one call into the model, publish.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from scipy.spatial.transform import Rotation
+from sensor_msgs.msg import Imu, JointState
+from suspension_analysis_msgs.msg import ChassisState, CornerLoads
+
+from suspension_analysis import CORNERS
+from suspension_analysis.chassis.live import LiveChassisEstimator
+from suspension_analysis.chassis.model import ChassisOptions
+from suspension_analysis.chassis.vehicle import load_vehicle
+from suspension_analysis.errors import SuspensionAnalysisError
+from suspension_analysis.nodes.common import ns_to_stamp, run_node, sensor_qos, stamp_to_ns
+
+
+class StampBuffer:
+    """Bounded buffer of (stamp_ns, value) in stamp order; out-of-order and duplicate stamps are refused."""
+
+    def __init__(self, maxlen: int) -> None:
+        self.stamps: deque[int] = deque(maxlen=maxlen)
+        self.values: deque[Any] = deque(maxlen=maxlen)
+        self.rejected = 0
+
+    def push(self, stamp_ns: int, value: Any) -> bool:
+        if stamp_ns <= 0 or (self.stamps and stamp_ns <= self.stamps[-1]):
+            self.rejected += 1
+            return False
+        self.stamps.append(stamp_ns)
+        self.values.append(value)
+        return True
+
+    def lookup(self, stamps_ns: np.ndarray, tolerance_ns: int) -> list[Any]:
+        """For each stamp, the nearest value within ``tolerance_ns`` (the latest such), else None."""
+        if not self.stamps:
+            return [None] * len(stamps_ns)
+        s = np.fromiter(self.stamps, np.int64, len(self.stamps))
+        j = np.clip(np.searchsorted(s, stamps_ns + tolerance_ns, side="right") - 1, 0, len(s) - 1)
+        vals = list(self.values)
+        return [
+            vals[k] if abs(int(s[k]) - int(t)) <= tolerance_ns else None
+            for k, t in zip(j, stamps_ns, strict=True)
+        ]
+
+
+def finite(*arrays: Any) -> bool:
+    return all(np.all(np.isfinite(np.asarray(a, np.float64))) for a in arrays)
+
+
+class LoadEstimator(Node):
+    """The live chassis model node."""
+
+    def __init__(self) -> None:
+        super().__init__("load_estimator")
+        p = self.declare_parameter
+        vehicle_file = str(p("vehicle_file", "").value)
+        self.frame_id = str(p("frame_id", "base_link").value)
+        imu_rate = float(p("imu_rate_hz", 200.0).value)
+        period = float(p("process_period_s", 0.05).value)
+        self.tol_ns = int(float(p("sync_tolerance_s", 0.02).value) * 1e9)
+        self.travel_tol_ns = int(float(p("travel_max_age_s", 0.05).value) * 1e9)
+        self.max_wait_ns = int(float(p("max_wait_s", 0.3).value) * 1e9)
+        depth = int(p("buffer_length", 2000).value)
+        static = [float(x) for x in (p("static_damper_travel_m", [0.0]).value or [])]
+        options = ChassisOptions(
+            balance_threshold_nm=float(p("balance_threshold_nm", 250.0).value),
+            yaw_rate_min_rps=float(p("yaw_rate_min_rps", 0.05).value),
+            alpha_cutoff_hz=float(p("alpha_cutoff_hz", 15.0).value),
+            standstill_speed_mps=float(p("standstill_speed_mps", 0.3).value),
+            static_damper_travel_m=(static[0], static[1], static[2], static[3]) if len(static) == 4 else None,
+        )
+        if period <= 0 or imu_rate <= 0:
+            raise SuspensionAnalysisError("load_estimator: process_period_s and imu_rate_hz must be > 0")
+        self.vehicle = load_vehicle(vehicle_file or None)
+        self.model = LiveChassisEstimator(
+            self.vehicle, options, imu_rate, int(p("calibration_samples", 100).value)
+        )
+        self.imu = StampBuffer(depth)
+        self.travel = StampBuffer(depth)
+        self.odom = StampBuffer(depth)
+        self.counts = {
+            "imu_bad": 0,
+            "travel_bad": 0,
+            "odom_bad": 0,
+            "published": 0,
+            "no_odometry": 0,
+            "model_errors": 0,
+        }
+        qos = sensor_qos()
+        self.create_subscription(Imu, "/imu/data", self.on_imu, qos)
+        self.create_subscription(JointState, "/suspension/travel", self.on_travel, qos)
+        self.create_subscription(Odometry, "/fusion/odometry", self.on_odom, qos)
+        self.pub_loads = self.create_publisher(CornerLoads, "/chassis/corner_loads", qos)
+        self.pub_state = self.create_publisher(ChassisState, "/chassis/state", qos)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_timer(period, self.process)
+        self.create_timer(1.0, self.diagnostics)
+        self._last_odom: tuple[np.ndarray, np.ndarray] | None = None
+
+    def on_imu(self, msg: Imu) -> None:
+        w = (msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z)
+        f = (msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z)
+        if not finite(w, f) or not self.imu.push(stamp_to_ns(msg.header.stamp), (w, f)):
+            self.counts["imu_bad"] += 1
+
+    def on_travel(self, msg: JointState) -> None:
+        pos = dict(zip(msg.name, msg.position, strict=False))
+        x = [float(pos.get(c, math.nan)) for c in CORNERS]
+        if not self.travel.push(stamp_to_ns(msg.header.stamp), x):
+            self.counts["travel_bad"] += 1
+
+    def on_odom(self, msg: Odometry) -> None:
+        q = msg.pose.pose.orientation
+        v = msg.twist.twist.linear
+        quat, vel = (q.x, q.y, q.z, q.w), (v.x, v.y, v.z)
+        if (
+            not finite(quat, vel)
+            or abs(np.linalg.norm(quat) - 1.0) > 1e-3
+            or not self.odom.push(stamp_to_ns(msg.header.stamp), (quat, vel))
+        ):
+            self.counts["odom_bad"] += 1
+
+    def process(self) -> None:
+        if not self.imu.stamps:
+            return
+        stamps = np.fromiter(self.imu.stamps, np.int64, len(self.imu.stamps))
+        newest_odom = self.odom.stamps[-1] if self.odom.stamps else -1
+        ready = (stamps <= newest_odom + self.tol_ns) | (stamps < stamps[-1] - self.max_wait_ns)
+        k = int(np.argmin(ready)) if not ready.all() else ready.size  # ready samples form a prefix
+        if k == 0:
+            return
+        batch = [self.imu.values.popleft() for _ in range(k)]
+        ts = np.array([self.imu.stamps.popleft() for _ in range(k)], np.int64)
+        odom = self.odom.lookup(ts, self.tol_ns)
+        quat, vel = [], []
+        for o in odom:
+            if o is None:
+                self.counts["no_odometry"] += 1
+                o = self._last_odom or ((0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+            self._last_odom = o
+            quat.append(o[0])
+            vel.append(o[1])
+        trav = self.travel.lookup(ts, self.travel_tol_ns)
+        travel = np.array([t if t is not None else [math.nan] * 4 for t in trav], np.float64)
+        try:
+            st = self.model.update(
+                ts * 1e-9,
+                [b[0] for b in batch],
+                [b[1] for b in batch],
+                Rotation.from_quat(quat).as_matrix(),
+                vel,
+                travel,
+            )
+        except SuspensionAnalysisError as exc:
+            self.counts["model_errors"] += 1
+            self.get_logger().warning(f"chunk dropped: {exc}")
+            self.model.reset()
+            return
+        roll, pitch, _ = Rotation.from_quat(quat).as_euler("ZYX")[:, ::-1].T
+        for i, t in enumerate(ts.tolist()):
+            loads = CornerLoads()
+            loads.header.stamp, loads.header.frame_id = ns_to_stamp(t), self.frame_id
+            loads.fz_n, loads.fx_n, loads.fy_n = st.fz_n[i], st.fx_n[i], st.fy_n[i]
+            loads.fz_std_n, loads.fx_std_n, loads.fy_std_n = st.fz_std_n[i], st.fx_std_n[i], st.fy_std_n[i]
+            loads.fz_model_n, loads.fz_potentiometer_n = st.fz_model_n[i], st.fz_potentiometer_n[i]
+            state = ChassisState()
+            state.header = loads.header
+            state.yaw_moment_nm, state.balance = float(st.yaw_moment_nm[i]), int(st.balance[i])
+            state.ride_height_m = st.ride_height_m[i]
+            state.heave_m, state.rake_m = float(st.heave_m[i]), float(st.rake_m[i])
+            state.roll_rad, state.pitch_rad = float(roll[i]), float(pitch[i])
+            state.ax_mps2, state.ay_mps2 = float(st.ax_mps2[i]), float(st.ay_mps2[i])
+            state.speed_mps = float(st.speed_mps[i])
+            self.pub_loads.publish(loads)
+            self.pub_state.publish(state)
+        self.counts["published"] += k
+
+    def diagnostics(self) -> None:
+        status = DiagnosticStatus(name="load_estimator", hardware_id=self.vehicle.name)
+        calibrated = self.model.static_travel is not None
+        bad = self.counts["imu_bad"] + self.counts["model_errors"]
+        status.level = DiagnosticStatus.OK if calibrated and not bad else DiagnosticStatus.WARN
+        status.message = (
+            "ok"
+            if status.level == DiagnosticStatus.OK
+            else (
+                "potentiometers not calibrated yet (no standstill seen)"
+                if not calibrated
+                else "bad input dropped"
+            )
+        )
+        values = {
+            **self.counts,
+            "imu_buffered": len(self.imu.stamps),
+            "travel_buffered": len(self.travel.stamps),
+            "odom_buffered": len(self.odom.stamps),
+            "potentiometers_calibrated": calibrated,
+        }
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(arr)
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point of ``ros2 run suspension_analysis load_estimator``."""
+    return run_node(LoadEstimator, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

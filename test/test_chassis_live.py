@@ -1,0 +1,68 @@
+"""The causal, chunked live estimator: chunking does not change results; steady state matches closed form."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from suspension_analysis.chassis.live import LiveChassisEstimator
+from suspension_analysis.chassis.model_errors import ChassisModelError
+from suspension_analysis.chassis.vehicle import load_vehicle
+from test.test_chassis_pipeline import STATIC_TRAVEL, closed_form_loads, wheel_travel_for
+
+G = 9.80665
+
+
+def steady(n_still: int = 200, n_turn: int = 600, radius: float = 120.0, speed: float = 40.0) -> tuple:
+    veh = load_vehicle()
+    n = n_still + n_turn
+    t = np.arange(n) * 0.005
+    v = np.where(np.arange(n) < n_still, 0.0, speed)
+    w = np.zeros((n, 3))
+    w[:, 2] = v / radius
+    f = np.stack([np.zeros(n), v * v / radius, np.full(n, G)], axis=1)
+    yaw = np.cumsum(w[:, 2]) * 0.005
+    rot = Rotation.from_euler("z", yaw[:, None]).as_matrix()
+    vb = np.stack([v, np.zeros(n), np.zeros(n)], axis=1)
+    fz = closed_form_loads(veh, speed**2 / radius, speed, G)
+    xw = wheel_travel_for(veh, fz - veh.static_corner_loads_n(G))
+    travel = np.tile(STATIC_TRAVEL, (n, 1))
+    travel[n_still:] += xw / veh.suspension.motion_ratio
+    return veh, t, w, f, rot, vb, travel, fz
+
+
+def test_live_chunks_equal_whole_and_steady_state() -> None:
+    veh, t, w, f, rot, vb, travel, fz = steady()
+    whole = LiveChassisEstimator(veh, calibration_samples=100).update(t, w, f, rot, vb, travel)
+    est = LiveChassisEstimator(veh, calibration_samples=100)
+    parts = [
+        est.update(
+            t[i : i + 10], w[i : i + 10], f[i : i + 10], rot[i : i + 10], vb[i : i + 10], travel[i : i + 10]
+        )
+        for i in range(0, t.size, 10)
+    ]
+    fz_chunked = np.concatenate([p.fz_n for p in parts])
+    late = slice(-200, None)
+    np.testing.assert_allclose(fz_chunked[late], whole.fz_n[late], rtol=1e-9)
+    # Steady state: model, potentiometers and fusion all at the closed-form loads.
+    np.testing.assert_allclose(whole.fz_potentiometer_n[-1], fz, rtol=0.005)
+    np.testing.assert_allclose(whole.fz_model_n[-1], fz, rtol=0.005)
+    np.testing.assert_allclose(whole.fz_n[-1], fz, rtol=0.005)
+    assert np.all(np.isfinite(whole.fz_std_n[-1])) and np.all(whole.fz_std_n[-1] < whole.fz_std_n[0] * 10)
+    assert whole.fy_n[-1].sum() == pytest.approx(veh.mass.total_kg * 40.0**2 / 120.0, rel=1e-3)
+    assert whole.ride_height_m[-1, 0] > whole.ride_height_m[-1, 1]  # left turn: rolls onto the right side
+    assert whole.ay_mps2[-1] == pytest.approx(40.0**2 / 120.0, rel=1e-6)
+
+
+def test_live_without_calibration_publishes_model_only() -> None:
+    veh, t, w, f, rot, vb, travel, _ = steady(n_still=0, n_turn=100)
+    out = LiveChassisEstimator(veh).update(t, w, f, rot, vb, travel)
+    assert np.all(np.isnan(out.fz_potentiometer_n))
+    np.testing.assert_allclose(out.fz_n, out.fz_model_n)
+
+
+def test_live_rejects_bad_time() -> None:
+    veh, t, w, f, rot, vb, travel, _ = steady(n_still=10, n_turn=10)
+    with pytest.raises(ChassisModelError):
+        LiveChassisEstimator(veh).update(t[::-1], w, f, rot, vb, travel)
