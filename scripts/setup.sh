@@ -11,6 +11,13 @@ root="$SUSPENSION_ANALYSIS_ROOT"
 venv="$SUSPENSION_VENV"
 stamps="$venv/.stamps"
 py="${PYTHON:-python3}"
+with_browser=0
+for arg in "$@"; do
+  case "$arg" in
+    --with-browser) with_browser=1 ;;
+    *) echo "usage: scripts/setup.sh [--with-browser]" >&2; exit 2 ;;
+  esac
+done
 
 log() { printf '[setup] %s\n' "$*" >&2; }
 digest() { (cd "$root" && cat "$@" | sha256sum | cut -d' ' -f1); }
@@ -69,5 +76,13 @@ for ep in md.distribution("suspension_analysis").entry_points:
 PY
   rm -rf "$root/build/lib" "$root/build/bdist."* "$root"/*.egg-info
   mark package "$pkg_hash"
+fi
+# 4. Debian's chromium for the browser tests (only with --with-browser).
+if [ "$with_browser" = 1 ] && ! command -v chromium > /dev/null 2>&1; then
+  log "installing Debian chromium (browser tests)"
+  sudo_cmd=""
+  [ "$(id -u)" = 0 ] || sudo_cmd="sudo"
+  $sudo_cmd apt-get install -y -q chromium > /dev/null 2>&1 || {
+    $sudo_cmd apt-get update -q > /dev/null && $sudo_cmd apt-get install -y -q chromium > /dev/null; }
 fi
 log "environment ready: $venv"

@@ -8,6 +8,7 @@ shutdown, after ``duration_s`` or after ``max_messages``.
 
 from __future__ import annotations
 
+import functools
 import threading
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,7 +21,6 @@ from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.io.contract import INPUT_TYPES, OUTPUT_TYPES
 from suspension_analysis.io.typestore import project_typestore
 from suspension_analysis.nodes.common import message_class, run_node, sensor_qos
-
 
 CONTRACT_TYPES = {**INPUT_TYPES, **OUTPUT_TYPES}
 
@@ -83,8 +83,7 @@ class BagRecord(Node):
         with self.lock:
             self.connections[name] = self.writer.add_connection(name, msgtype, typestore=self.store)
         self.subs.append(self.create_subscription(
-            message_class(msgtype), name, lambda data, topic=name: self._on_message(topic, data),
-            sensor_qos(self.depth), raw=True))
+            message_class(msgtype), name, functools.partial(self._on_message, name), sensor_qos(self.depth), raw=True))
         self.get_logger().info(f"recording {name} ({msgtype})")
 
     def _on_message(self, topic: str, data: bytes) -> None:
