@@ -3,12 +3,14 @@
 Subscribes ``/chassis/corner_loads`` and ``/fusion/odometry``; publishes ``/tyres/slip`` and
 ``/diagnostics``. Corner loads are buffered (bounded), matched to the odometry by stamp, and inverted in
 batches by :func:`~suspension_analysis.chassis.slip.invert_slip` (one vectorised call per axle per
-batch). Camber is the vehicle file's static camber plus the body roll from the odometry times
-``camber_roll_factor``. No physics here.
+batch) on a worker thread, so that a slow inversion never holds up the reception of messages
+(the executor takes one message per topic per wait). Camber is the vehicle file's static camber plus
+the body roll from the odometry times ``camber_roll_factor``. No physics here.
 """
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 
 import numpy as np
@@ -50,18 +52,45 @@ class SlipInversion(Node):
         self.tyre_rear = load_tir(tir_rear or files[1])
         self.loads = StampBuffer(depth)
         self.odom = StampBuffer(depth)
-        self.counts = {"loads_bad": 0, "odom_bad": 0, "published": 0, "no_odometry": 0, "saturated": 0}
+        self.counts = {
+            "loads_bad": 0,
+            "odom_bad": 0,
+            "published": 0,
+            "no_odometry": 0,
+            "saturated": 0,
+            "worker_errors": 0,
+        }
         qos = sensor_qos()
         self.create_subscription(CornerLoads, "/chassis/corner_loads", self.on_loads, qos)
         self.create_subscription(Odometry, "/fusion/odometry", self.on_odom, qos)
         self.pub = self.create_publisher(TyreSlip, "/tyres/slip", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_timer(period, self.process)
         self.create_timer(1.0, self.diagnostics)
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._period = period
+        self._worker = threading.Thread(target=self._work, name="slip_inversion", daemon=True)
+        self._worker.start()
+
+    def _work(self) -> None:
+        while not self._stop.wait(self._period):
+            try:
+                self.process()
+            except Exception as exc:  # a bad batch must not kill the worker
+                self.counts["worker_errors"] += 1
+                self.get_logger().error(f"slip batch dropped: {exc!r}")
+
+    def destroy_node(self) -> None:
+        self._stop.set()
+        if self._worker.is_alive() and threading.current_thread() is not self._worker:
+            self._worker.join(timeout=2.0)
+        super().destroy_node()
 
     def on_loads(self, msg: CornerLoads) -> None:
         rows = [np.asarray(a, np.float64) for a in (msg.fx_n, msg.fy_n, msg.fz_n, msg.fx_std_n, msg.fy_std_n)]
-        if not self.loads.push(stamp_to_ns(msg.header.stamp), (np.stack(rows), msg.header)):
+        with self._lock:
+            ok = self.loads.push(stamp_to_ns(msg.header.stamp), (np.stack(rows), msg.header))
+        if not ok:
             self.counts["loads_bad"] += 1
 
     def on_odom(self, msg: Odometry) -> None:
@@ -75,17 +104,19 @@ class SlipInversion(Node):
             self.counts["odom_bad"] += 1
 
     def process(self) -> None:
-        if not self.loads.stamps:
-            return
-        stamps = np.fromiter(self.loads.stamps, np.int64, len(self.loads.stamps))
-        newest = self.odom.stamps[-1] if self.odom.stamps else -1
-        ready = (stamps <= newest + self.tol_ns) | (stamps < stamps[-1] - self.max_wait_ns)
-        k = int(np.argmin(ready)) if not ready.all() else ready.size
-        if k == 0:
-            return
-        items = [self.loads.values.popleft() for _ in range(k)]
-        ts = np.array([self.loads.stamps.popleft() for _ in range(k)], np.int64)
-        odom = self.odom.lookup(ts, self.tol_ns)
+        """Invert and publish every buffered corner-loads message whose odometry has arrived."""
+        with self._lock:  # take the batch out under the lock; the inversion runs without it
+            if not self.loads.stamps:
+                return
+            stamps = np.fromiter(self.loads.stamps, np.int64, len(self.loads.stamps))
+            newest = self.odom.stamps[-1] if self.odom.stamps else -1
+            ready = (stamps <= newest + self.tol_ns) | (stamps < stamps[-1] - self.max_wait_ns)
+            k = int(np.argmin(ready)) if not ready.all() else ready.size
+            if k == 0:
+                return
+            items = [self.loads.values.popleft() for _ in range(k)]
+            ts = np.array([self.loads.stamps.popleft() for _ in range(k)], np.int64)
+            odom = self.odom.lookup(ts, self.tol_ns)
         have = np.array([o is not None for o in odom])
         self.counts["no_odometry"] += int((~have).sum())
         forces = np.stack([it[0] for it in items])  # (k, 5, 4): fx, fy, fz, fx_std, fy_std
@@ -127,7 +158,7 @@ class SlipInversion(Node):
 
     def diagnostics(self) -> None:
         status = DiagnosticStatus(name="slip_inversion", hardware_id=self.vehicle.name)
-        bad = self.counts["loads_bad"] + self.counts["odom_bad"] + self.counts["no_odometry"]
+        bad = sum(self.counts[k] for k in ("loads_bad", "odom_bad", "no_odometry", "worker_errors"))
         status.level = DiagnosticStatus.OK if not bad else DiagnosticStatus.WARN
         status.message = "ok" if not bad else "bad or unmatched input dropped"
         values = {

@@ -1,0 +1,160 @@
+"""load_estimator and slip_inversion in real rclpy processes over loopback.
+
+A test node publishes a standstill (potentiometer calibration) followed by a constant-radius steady
+state on ``/imu/data``, ``/suspension/travel`` and ``/fusion/odometry``, plus a few bad messages; the
+nodes must publish every corner-load, chassis-state and slip message with the closed-form loads, count
+the bad input in ``/diagnostics`` and keep running.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+from suspension_analysis import CORNERS
+from test.conftest import ROOT, requires_ros, shared_data_dir, spin_until, start_node, stop_node
+from test.test_chassis_live import steady
+
+pytestmark = [requires_ros, pytest.mark.ros]
+TIR = shared_data_dir() / "tyre" / "MagicFormula61_Parameters.tir"
+
+
+def _publish_session(node: Any, pubs: dict[str, Any]) -> tuple[np.ndarray, int, Any]:
+    from nav_msgs.msg import Odometry
+    from scipy.spatial.transform import Rotation
+    from sensor_msgs.msg import Imu, JointState
+
+    from suspension_analysis.nodes.common import ns_to_stamp
+
+    veh, t, w, f, rot, vb, travel, fz = steady(n_still=200, n_turn=400)
+    quat = Rotation.from_matrix(rot).as_quat()
+    t0 = 1_000_000_000
+    for i in range(t.size):
+        ns = t0 + int(round(t[i] * 1e9))
+        imu = Imu()
+        imu.header.stamp, imu.header.frame_id = ns_to_stamp(ns), "base_link"
+        imu.angular_velocity.x, imu.angular_velocity.y, imu.angular_velocity.z = (float(x) for x in w[i])
+        a = imu.linear_acceleration
+        a.x, a.y, a.z = (float(x) for x in f[i])
+        if i == 300:  # a bad sample: NaN, must be dropped and counted
+            a.x = math.nan
+        js = JointState(name=list(CORNERS)[::-1], position=[float(x) for x in travel[i][::-1]])
+        js.header.stamp = imu.header.stamp
+        od = Odometry()
+        od.header.stamp, od.header.frame_id, od.child_frame_id = imu.header.stamp, "map", "base_link"
+        o = od.pose.pose.orientation
+        o.x, o.y, o.z, o.w = (float(x) for x in quat[i])
+        od.twist.twist.linear.x = float(vb[i, 0])
+        od.twist.twist.angular.z = float(w[i, 2])
+        pubs["imu"].publish(imu)
+        pubs["travel"].publish(js)
+        pubs["odom"].publish(od)
+        if i == 350:  # out of order: an old stamp again
+            pubs["imu"].publish(imu)
+        if i % 50 == 0:
+            spin_until(node, lambda: True, timeout_s=0.01)
+    return fz, t.size, veh
+
+
+def test_nodes_over_loopback(ros_node: Any) -> None:
+    if not TIR.is_file():
+        pytest.skip(f"shared tyre data not found at {TIR}")
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import Imu, JointState
+    from suspension_analysis_msgs.msg import ChassisState, CornerLoads, TyreSlip
+
+    from suspension_analysis.nodes.common import sensor_qos
+
+    got: dict[str, list[Any]] = {"loads": [], "state": [], "slip": [], "diag": []}
+    ros_node.create_subscription(CornerLoads, "/chassis/corner_loads", got["loads"].append, sensor_qos())
+    ros_node.create_subscription(ChassisState, "/chassis/state", got["state"].append, sensor_qos())
+    ros_node.create_subscription(TyreSlip, "/tyres/slip", got["slip"].append, sensor_qos())
+    ros_node.create_subscription(DiagnosticArray, "/diagnostics", got["diag"].append, 10)
+    pubs = {
+        "imu": ros_node.create_publisher(Imu, "/imu/data", sensor_qos()),
+        "travel": ros_node.create_publisher(JointState, "/suspension/travel", sensor_qos()),
+        "odom": ros_node.create_publisher(Odometry, "/fusion/odometry", sensor_qos()),
+    }
+    load_proc = start_node(
+        "suspension_analysis.nodes.load_estimator",
+        "--params-file",
+        str(ROOT / "config" / "load_estimator.yaml"),
+    )
+    slip_proc = start_node(
+        "suspension_analysis.nodes.slip_inversion",
+        "--params-file",
+        str(ROOT / "config" / "slip_inversion.yaml"),
+        params={"tir_front": str(TIR), "tir_rear": str(TIR)},
+    )
+    try:
+        ok = spin_until(
+            ros_node,
+            lambda: (
+                all(p.get_subscription_count() >= 1 for p in pubs.values())
+                and ros_node.count_subscribers("/chassis/corner_loads") >= 2
+            ),
+            timeout_s=30,
+        )
+        assert ok, "nodes did not come up"
+        fz, n, veh = _publish_session(ros_node, pubs)
+        expected = n - 1  # the NaN sample is dropped (the duplicate is refused)
+
+        def names(diag: list[Any]) -> set[str]:
+            return {s.name for d in diag for s in d.status}
+
+        done = spin_until(
+            ros_node,
+            lambda: (
+                len(got["loads"]) >= expected
+                and len(got["slip"]) >= expected
+                and {"load_estimator", "slip_inversion"} <= names(got["diag"])
+            ),
+            timeout_s=40,
+        )
+        assert load_proc.poll() is None and slip_proc.poll() is None
+    finally:
+        c1, _, err1 = stop_node(load_proc)
+        c2, _, err2 = stop_node(slip_proc)
+    diag_values = [
+        (s.name, [(kv.key, kv.value) for kv in s.values]) for d in got["diag"][-4:] for s in d.status
+    ]
+
+    assert done, (
+        len(got["loads"]),
+        len(got["state"]),
+        len(got["slip"]),
+        diag_values,
+        err1[-1500:],
+        err2[-1500:],
+    )
+    assert len(got["loads"]) == expected and len(got["state"]) == expected
+    last = got["loads"][-1]
+    np.testing.assert_allclose(last.fz_n, fz, rtol=0.01)
+    np.testing.assert_allclose(last.fz_potentiometer_n, fz, rtol=0.01)
+    for field in (
+        "fz_n",
+        "fx_n",
+        "fy_n",
+        "fz_std_n",
+        "fx_std_n",
+        "fy_std_n",
+        "fz_model_n",
+        "fz_potentiometer_n",
+    ):
+        assert np.all(np.isfinite(getattr(last, field))), field
+    assert sum(last.fy_n) == pytest.approx(veh.mass.total_kg * 40.0**2 / 120.0, rel=0.01)
+    st = got["state"][-1]
+    assert st.speed_mps == pytest.approx(40.0) and st.ay_mps2 == pytest.approx(40.0**2 / 120.0, rel=1e-3)
+    assert np.all(np.isfinite(st.ride_height_m)) and st.ride_height_m[0] > st.ride_height_m[1]
+    slip = got["slip"][-1]
+    assert np.all(np.isfinite(slip.slip_angle_rad)) and np.all(np.asarray(slip.slip_angle_rad) < 0)
+    assert np.all(np.isfinite(slip.grip_utilisation)) and not any(slip.saturated)
+    assert np.all(np.isfinite(slip.slip_angle_std_rad)) and np.all(np.isfinite(slip.slip_ratio_std))
+    status = {s.name: {kv.key: kv.value for kv in s.values} for d in got["diag"] for s in d.status}
+    assert int(status["load_estimator"]["imu_bad"]) == 2
+    assert status["load_estimator"]["potentiometers_calibrated"] == "True"
+    assert c1 == 0 and c2 == 0, (err1[-1500:], err2[-1500:])
