@@ -38,6 +38,9 @@ _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE = 0x03, 0x04, 0x05
 # opcode u8, record length u64, channel u16, sequence u32, log_time u64, publish_time u64
 _MSG_HEADER = 1 + 8 + 2 + 4 + 8 + 8
 _BATCH_BYTES = 64 << 20
+# No writer makes chunks anywhere near this (rosbag2 uses about 1-4 MB); a larger claim is damage,
+# refused before anything is allocated for it.
+_MAX_CHUNK_BYTES = 1 << 30
 
 
 @dataclass
@@ -334,6 +337,8 @@ def _scan_mcap(path: Path, data: Any, col: _Collector, warnings: list[str], stri
                 rstart = body + 40 + n
                 if rstart + rlen > body + length:
                     raise ValueError("chunk records longer than the chunk")
+                if usize > _MAX_CHUNK_BYTES:
+                    raise ValueError(f"chunk claims {usize} bytes uncompressed (limit {_MAX_CHUNK_BYTES})")
                 if compression == "":
                     raw: Any = memoryview(data)[rstart: rstart + rlen]
                     chunk = (raw, rstart, True)
