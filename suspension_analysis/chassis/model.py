@@ -175,6 +175,17 @@ class ChassisResult:
     notes: list[str] = field(default_factory=list)
 
 
+def _fill_gaps(x: F64) -> F64:
+    """(N, 4) copy with NaN runs linearly interpolated per column (all-NaN columns become 0)."""
+    out = x.copy()
+    idx = np.arange(x.shape[0])
+    for c in range(x.shape[1]):  # four columns
+        good = np.isfinite(x[:, c])
+        if not good.all():
+            out[:, c] = np.interp(idx, idx[good], x[good, c]) if good.any() else 0.0
+    return out
+
+
 def analyse_chassis(
     vehicle: Vehicle,
     t_s: npt.ArrayLike,
@@ -335,10 +346,15 @@ def analyse_chassis(
     damp: list[DamperHistogram] | None = None
     check = np.full(4, np.nan)
     if pot is not None:
-        xw = np.where(np.isfinite(pot.wheel_travel_m), pot.wheel_travel_m, 0.0)
-        ride = ride_heights_from_potentiometers(xw, fz, fz0, kt, corners, geo.ride_height_points_m)
+        # Ride heights are NaN where a corner's travel is missing (never a guess); the spectral and
+        # filtered cross-checks need gap-free signals and use the travel interpolated over the gaps.
+        ride = ride_heights_from_potentiometers(
+            pot.wheel_travel_m, fz, fz0, kt, corners, geo.ride_height_points_m
+        )
+        xw = _fill_gaps(pot.wheel_travel_m)
         if ride_kin is not None:
-            diff = highpass(t, ride.ride_height_m, opt.kinematic_highpass_hz) - ride_kin.ride_height_m
+            ride_filled = ride_heights_from_potentiometers(xw, fz, fz0, kt, corners, geo.ride_height_points_m)
+            diff = highpass(t, ride_filled.ride_height_m, opt.kinematic_highpass_hz) - ride_kin.ride_height_m
             check = np.sqrt(np.mean(np.square(diff), axis=0))
         damp = damper_histograms(pot.damper_velocity_mps, opt.damper_knee_mps)
         if n >= 64:
@@ -371,7 +387,7 @@ def analyse_chassis(
     # relative to the road (wheels lean with the body by camber_roll_factor).
     camber = (ISO_CAMBER_SIGN * vehicle.suspension.static_camber_rad)[
         None, :
-    ] + opt.camber_roll_factor * ride.roll_rad[:, None]
+    ] + opt.camber_roll_factor * np.nan_to_num(ride.roll_rad)[:, None]
     wheel_vel = v_body[:, None, :] + np.cross(
         np.broadcast_to(w[:, None, :], (n, 4, 3)), np.broadcast_to(corners[None], (n, 4, 3))
     )

@@ -79,7 +79,13 @@ def invert_slip(
     p = as_array("pressure_pa", pressure_pa, (4,))
     sx = np.zeros((n, 4)) if fx_std_n is None else as_array("fx_std_n", fx_std_n, (n, 4))
     sy = np.zeros((n, 4)) if fy_std_n is None else as_array("fy_std_n", fy_std_n, (n, 4))
-    ok = (np.abs(vx) >= min_speed_mps) & (fz >= min_load_n) & np.isfinite(fx) & np.isfinite(fy)
+    ok = (
+        (np.abs(vx) >= min_speed_mps)
+        & (fz >= min_load_n)
+        & np.isfinite(fx)
+        & np.isfinite(fy)
+        & np.isfinite(gam)
+    )
     out = {k: np.full((n, 4), np.nan) for k in ("alpha", "kappa", "sa", "sk", "util", "res")}
     sat = np.zeros((n, 4), bool)
     for cols, model in (((0, 1), tyre_front), ((2, 3), tyre_rear)):  # two axles
