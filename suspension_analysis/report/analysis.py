@@ -1,0 +1,248 @@
+"""One bag in, everything the report shows out: read, run the pipeline, find laps, per-lap numbers.
+
+:func:`analyse_bag` is the offline door used by ``bag_to_report`` (and by the consistency test and the
+bench). It calls :func:`suspension_analysis.pipeline.run_pipeline` and adds what the pipeline leaves to
+the report: laps from the fused track (:mod:`.laps`), distance, and the engineer's key numbers per lap.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from suspension_analysis import CORNER_SUFFIXES
+from suspension_analysis.chassis.balance import BALANCE_OVERSTEER, BALANCE_UNDERSTEER
+from suspension_analysis.chassis.vehicle import Vehicle, load_vehicle
+from suspension_analysis.errors import SuspensionAnalysisError
+from suspension_analysis.fusion.geodesy import Datum
+from suspension_analysis.fusion.session import FusionConfig
+from suspension_analysis.io.arrays import SessionArrays
+from suspension_analysis.io.contract import read_session
+from suspension_analysis.pipeline import PipelineResult, run_pipeline
+from suspension_analysis.report.errors import ReportError
+from suspension_analysis.report.laps import Lap, cumulative_distance, detect_laps, lap_distance
+from suspension_analysis.tyre.model import TyreModel, load_tir
+
+F64 = npt.NDArray[np.float64]
+
+WALL_CLOCK_MIN_NS = 946_684_800_000_000_000
+"""2000-01-01 in ns since 1970: earlier stamps are taken as not wall-clock time (no date shown)."""
+
+Step = Callable[[str], None]
+"""Progress callback: called with a short label when a stage starts."""
+
+
+@dataclass
+class SessionAnalysis:
+    """Everything the report of one bag draws and writes.
+
+    Attributes:
+        bag: path of the bag. session: its input arrays. vehicle, tyre_front, tyre_rear: the models used.
+        tyre_paths: the ``.tir`` files of (front, rear). result: the pipeline's output (columns at the
+        IMU rate, the stages' results, summary, notes). t0_ns: first IMU stamp, ns.
+        laps: complete laps. distance_m: (N,) distance since the start, m. lap_distance_m: (N,) distance
+        since the start of the sample's lap, m (NaN outside laps). lap_numbers: key numbers per lap.
+        warnings: problems reading the bag (truncation), shown as a banner. timings_s: seconds per stage.
+    """
+
+    bag: Path
+    session: SessionArrays
+    vehicle: Vehicle
+    tyre_front: TyreModel
+    tyre_rear: TyreModel
+    tyre_paths: tuple[Path, Path]
+    result: PipelineResult
+    t0_ns: int
+    laps: list[Lap]
+    distance_m: F64
+    lap_distance_m: F64
+    lap_numbers: list[dict[str, object]]
+    warnings: list[str] = field(default_factory=list)
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def columns(self) -> dict[str, F64]:
+        """The results table (ordered: the contract's ``results.csv`` columns first)."""
+        return self.result.columns
+
+    @property
+    def has_travel(self) -> bool:
+        """True when the bag had ``/suspension/travel`` (potentiometer loads, transmissibility)."""
+        return self.result.chassis.potentiometer is not None
+
+    @property
+    def duration_s(self) -> float:
+        t = self.columns["t_s"]
+        return float(t[-1] - t[0]) if t.size else 0.0
+
+    @property
+    def date_utc(self) -> str | None:
+        """ISO date and time of the first IMU stamp (UTC), or None when stamps are not wall-clock."""
+        if self.t0_ns < WALL_CLOCK_MIN_NS:
+            return None
+        return _dt.datetime.fromtimestamp(self.t0_ns / 1e9, _dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
+
+    def best_lap(self) -> Lap | None:
+        return min(self.laps, key=lambda lap: lap.time_s) if self.laps else None
+
+
+def parse_datum(text: str) -> Datum:
+    """``"LAT,LON,ALT"`` (degrees, degrees, metres) to a :class:`Datum`; raises :class:`ReportError`."""
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        lat, lon, alt = (float(p) for p in parts)
+        return Datum(lat, lon, alt)
+    except (ValueError, TypeError):
+        raise ReportError(f"--datum {text!r}: expected LAT,LON,ALT in degrees, degrees, metres") from None
+    except SuspensionAnalysisError as exc:  # Datum validates its ranges with the fusion's own error
+        raise ReportError(f"--datum {text!r}: {exc}") from None
+
+
+def load_models(
+    vehicle_path: str | Path | None, tyre_path: str | Path | None
+) -> tuple[Vehicle, TyreModel, TyreModel, tuple[Path, Path]]:
+    """The vehicle file (bundled LMP1 by default) and its tyres (or ``tyre_path`` on both axles)."""
+    vehicle = load_vehicle(vehicle_path)
+    if tyre_path is not None:
+        p = Path(tyre_path).expanduser()
+        model = load_tir(p)
+        return vehicle, model, model, (p, p)
+    front, rear = vehicle.tyres.tir_files
+    tf = load_tir(front)
+    tr = tf if rear == front else load_tir(rear)
+    return vehicle, tf, tr, (front, rear)
+
+
+def lap_key_numbers(
+    columns: dict[str, F64], laps: list[Lap], summary: dict[str, object]
+) -> list[dict[str, object]]:
+    """Key numbers of each lap (per corner in the fixed order): min/max ride height (m), peak load (N),
+    time in understeer / oversteer (s), peak |slip angle| (rad) and |slip ratio|, time saturated (s),
+    plus the session's natural frequency per corner (Hz; the transmissibility needs the whole session)."""
+    t = columns["t_s"]
+    dt = np.diff(t, append=t[-1] + (float(np.median(np.diff(t))) if t.size > 1 else 0.0))
+    trans = summary.get("transmissibility")
+    fn = (
+        [float(trans[c]["natural_frequency_hz"]) for c in CORNER_SUFFIXES]  # type: ignore[index]
+        if isinstance(trans, dict)
+        else [float("nan")] * 4
+    )
+
+    def per_corner(pattern: str, s: slice, how: Callable[[F64], float]) -> list[float]:
+        out = []
+        for c in CORNER_SUFFIXES:  # four corners
+            x = columns[pattern.format(c)][s]
+            x = x[np.isfinite(x)]
+            out.append(how(x) if x.size else float("nan"))
+        return out
+
+    rows: list[dict[str, object]] = []
+    for lap in laps:  # one dict per lap
+        s = slice(lap.start_index, lap.end_index)
+        bal = columns["balance"][s]
+        sat = np.stack([columns[f"saturated_{c}"][s] for c in CORNER_SUFFIXES], axis=1) > 0.5
+        rows.append(
+            {
+                "lap": lap.number,
+                "start_s": lap.start_s,
+                "end_s": lap.end_s,
+                "time_s": lap.time_s,
+                "speed_max_mps": float(np.max(columns["speed_mps"][s])),
+                "ride_height_min_m": per_corner("ride_height_{}_m", s, lambda x: float(x.min())),
+                "ride_height_max_m": per_corner("ride_height_{}_m", s, lambda x: float(x.max())),
+                "fz_max_n": per_corner("fz_{}_n", s, lambda x: float(x.max())),
+                "understeer_s": float(np.sum(dt[s][bal == BALANCE_UNDERSTEER])),
+                "oversteer_s": float(np.sum(dt[s][bal == BALANCE_OVERSTEER])),
+                "slip_angle_peak_rad": per_corner("slip_angle_{}_rad", s, lambda x: float(np.abs(x).max())),
+                "slip_ratio_peak": per_corner("slip_ratio_{}", s, lambda x: float(np.abs(x).max())),
+                "saturated_s": [float(np.sum(dt[s][sat[:, i]])) for i in range(4)],
+                "natural_frequency_hz": fn,
+            }
+        )
+    return rows
+
+
+def analyse_session(
+    session: SessionArrays,
+    bag: Path,
+    vehicle: Vehicle,
+    tyre_front: TyreModel,
+    tyre_rear: TyreModel,
+    tyre_paths: tuple[Path, Path],
+    datum: Datum | None = None,
+    smooth: bool = True,
+    step: Step | None = None,
+) -> SessionAnalysis:
+    """Run the pipeline on decoded arrays and add laps, distances and per-lap numbers."""
+    timings: dict[str, float] = {}
+    tick = time.perf_counter()
+    if step:
+        step("pipeline")
+    result = run_pipeline(
+        session,
+        vehicle,
+        tyre_front,
+        tyre_rear,
+        fusion_config=FusionConfig(datum=datum) if datum else None,
+        smooth=smooth,
+    )
+    timings["pipeline"] = time.perf_counter() - tick
+    tick = time.perf_counter()
+    if step:
+        step("laps")
+    cols = result.columns
+    fused = result.fusion
+    laps = detect_laps(cols["t_s"], fused.position_enu_m, fused.velocity_enu_mps)
+    distance = cumulative_distance(cols["t_s"], cols["speed_mps"])
+    numbers = lap_key_numbers(cols, laps, result.summary)
+    timings["laps"] = time.perf_counter() - tick
+    return SessionAnalysis(
+        bag,
+        session,
+        vehicle,
+        tyre_front,
+        tyre_rear,
+        tyre_paths,
+        result,
+        int(session.imu.stamp_ns[0]),  # the pipeline's t_s = 0
+        laps,
+        distance,
+        lap_distance(distance, laps),
+        numbers,
+        list(session.warnings),
+        timings,
+    )
+
+
+def analyse_bag(
+    bag: str | Path,
+    vehicle_path: str | Path | None = None,
+    tyre_path: str | Path | None = None,
+    datum: Datum | None = None,
+    smooth: bool = True,
+    step: Step | None = None,
+) -> SessionAnalysis:
+    """Read ``bag`` and analyse it (see :func:`analyse_session`).
+
+    Raises:
+        suspension_analysis.errors.SuspensionAnalysisError: any bad input (bag, vehicle file, .tir,
+            too little data), each with a one-line message naming the file.
+    """
+    path = Path(bag)
+    tick = time.perf_counter()
+    if step:
+        step("read")
+    vehicle, tf, tr, tyre_paths = load_models(vehicle_path, tyre_path)
+    session = read_session(path)
+    read_s = time.perf_counter() - tick
+    out = analyse_session(session, path, vehicle, tf, tr, tyre_paths, datum, smooth, step)
+    out.timings_s = {"read": read_s, **out.timings_s}
+    return out

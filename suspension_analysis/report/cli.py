@@ -1,0 +1,318 @@
+"""``bag_to_report``: the offline report of one bag, or of many bags in parallel (Dask).
+
+    bag_to_report BAG [BAG ...] --out DIR [--vehicle FILE] [--tyre FILE.tir] [--datum LAT,LON,ALT]
+                  [--scheduler ADDRESS] [--workers N] [--no-progress] [--debug]
+
+One bag writes ``DIR/report.html``, ``DIR/results.csv``, ``DIR/summary.json`` and ``DIR/results_bag/``.
+Several bags, or a folder holding bags (rosbag2 folders or ``.mcap`` files), write one such folder per
+bag under ``DIR`` plus ``DIR/index.html`` comparing the sessions. The bags are processed as Dask tasks:
+on the local process pool by default, on a ``dask.distributed`` cluster with ``--scheduler``.
+
+Any bad input ends with status 1 and one line on stderr (no traceback); a truncated bag is reported
+with what was readable, a warning line on stderr and a banner in the report (status 0).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+from suspension_analysis.errors import SuspensionAnalysisError
+from suspension_analysis.report.errors import ReportError
+
+PROG = "bag_to_report"
+EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a usage error on one line (not usage + error)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog=PROG,
+        description="Analyse a rosbag2 bag of IMU, GPS and suspension potentiometers and "
+        "write a self-contained HTML report, results.csv, summary.json and a results bag.",
+    )
+    p.add_argument(
+        "bags",
+        nargs="+",
+        metavar="BAG",
+        type=Path,
+        help="rosbag2 folder (mcap or sqlite3), .mcap file, or a folder of bags",
+    )
+    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder (created)")
+    p.add_argument("--vehicle", type=Path, metavar="FILE", help="vehicle YAML (default: bundled LMP1)")
+    p.add_argument(
+        "--tyre",
+        type=Path,
+        metavar="FILE.tir",
+        help="MF 6.1 .tir for all four corners (default: the vehicle file's)",
+    )
+    p.add_argument("--datum", metavar="LAT,LON,ALT", help="ENU origin (default: the first valid GPS fix)")
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="dask.distributed scheduler (e.g. tcp://host:8786) for many bags; default: local processes",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="local worker processes for many bags (default: one per CPU)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--debug", action="store_true", help="show Python warnings and tracebacks")
+    return p
+
+
+# ----------------------------------------------------------------------------------- one bag
+def is_bag(path: Path) -> bool:
+    """A rosbag2 folder (has ``metadata.yaml``) or a single file."""
+    return path.is_file() or (path / "metadata.yaml").is_file()
+
+
+def expand_bags(args: Sequence[Path]) -> tuple[list[Path], bool]:
+    """The bags to process and whether this is a batch (several bags or a folder of bags).
+
+    A folder without ``metadata.yaml`` is a folder of bags when it holds rosbag2 folders or ``.mcap``
+    files; otherwise it is passed on as one bag so that the reader names the problem.
+    """
+    out: list[Path] = []
+    batch = len(args) > 1
+    for p in args:
+        if p.is_dir() and not (p / "metadata.yaml").is_file():
+            inner = sorted(
+                c
+                for c in p.iterdir()
+                if (c.is_dir() and (c / "metadata.yaml").is_file()) or (c.is_file() and c.suffix == ".mcap")
+            )
+            if inner:
+                out.extend(inner)
+                batch = True
+                continue
+        out.append(p)
+    return out, batch
+
+
+def make_report(
+    bag: Path,
+    out: Path,
+    vehicle: Path | None = None,
+    tyre: Path | None = None,
+    datum: str | None = None,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """Analyse ``bag`` and write the four outputs into ``out``; returns the summary plus timings.
+
+    Raises:
+        SuspensionAnalysisError: bad input (bag, vehicle, tyre, datum); OSError: output not writable.
+    """
+    from tqdm import tqdm
+
+    from suspension_analysis.report.analysis import analyse_bag, parse_datum
+    from suspension_analysis.report.figures import FIGURES
+    from suspension_analysis.report.html import report_html
+    from suspension_analysis.report.outputs import summary_dict, write_csv, write_results_bag, write_summary
+
+    d = parse_datum(datum) if datum else None
+    bar = tqdm(
+        total=3 + len(FIGURES) + 3,
+        desc=bag.name,
+        unit="step",
+        file=sys.stderr,
+        disable=not progress,
+        leave=False,
+    )
+
+    def step(label: str) -> None:
+        bar.set_postfix_str(label, refresh=False)
+        bar.update(1)
+
+    try:
+        a = analyse_bag(bag, vehicle, tyre, d, step=step)
+        out.mkdir(parents=True, exist_ok=True)
+        tick = time.perf_counter()
+        page = report_html(a, on_figure=lambda key: step(f"figure {key}"))
+        render_s = time.perf_counter() - tick
+        step("report.html")
+        (out / "report.html").write_text(page, encoding="utf-8")
+        step("results.csv")
+        write_csv(out / "results.csv", a.columns)
+        step("summary.json, results_bag")
+        write_summary(out / "summary.json", a)
+        write_results_bag(out / "results_bag", a)
+    finally:
+        bar.close()
+    summary = summary_dict(a)
+    summary["timings_s"] = {**a.timings_s, "figures_and_page": render_s}
+    return summary
+
+
+def _safe_report(
+    bag: Path, out: Path, vehicle: Path | None, tyre: Path | None, datum: str | None
+) -> dict[str, Any]:
+    """:func:`make_report` for a Dask task: errors become ``{"error": one line}`` (a batch goes on)."""
+    warnings.simplefilter("ignore")
+    try:
+        return make_report(bag, out, vehicle, tyre, datum)
+    except (SuspensionAnalysisError, OSError) as exc:
+        return {"bag": str(bag), "error": str(exc)}
+    except Exception as exc:  # noqa: BLE001 - one bad bag must not lose the batch; reported in the index
+        return {"bag": str(bag), "error": f"internal error: {type(exc).__name__}: {exc}"}
+
+
+# ----------------------------------------------------------------------------------- many bags
+def _out_names(bags: Sequence[Path]) -> list[str]:
+    """One output folder name per bag (the bag's name without .mcap, made unique)."""
+    names: list[str] = []
+    for b in bags:
+        base = b.name[:-5] if b.name.endswith(".mcap") else b.name
+        name, k = base, 2
+        while name in names:
+            name, k = f"{base}_{k}", k + 1
+        names.append(name)
+    return names
+
+
+def run_batch(
+    bags: Sequence[Path],
+    out: Path,
+    vehicle: Path | None,
+    tyre: Path | None,
+    datum: str | None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    progress: bool = False,
+) -> list[dict[str, Any]]:
+    """Process ``bags`` as Dask tasks (local processes, or the cluster at ``scheduler``)."""
+    import dask
+    from tqdm import tqdm
+
+    names = _out_names(bags)
+    tasks = [
+        dask.delayed(_safe_report, pure=False)(b, out / n, vehicle, tyre, datum)
+        for b, n in zip(bags, names, strict=True)
+    ]
+    bar = tqdm(total=len(tasks), desc="sessions", unit="bag", file=sys.stderr, disable=not progress)
+    try:
+        if scheduler:
+            try:
+                from dask.distributed import Client, as_completed
+            except ImportError:
+                raise ReportError(
+                    f"--scheduler {scheduler}: dask.distributed is not installed "
+                    f"(pip install 'distributed=={dask.__version__}'); "
+                    "without --scheduler the bags run on local processes"
+                ) from None
+            try:
+                client = Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError) as exc:
+                raise ReportError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+            with client:
+                futures = client.compute(tasks)
+                for _ in as_completed(futures):
+                    bar.update(1)
+                results = list(client.gather(futures))
+        else:
+            from dask.callbacks import Callback
+
+            class _Tick(Callback):  # type: ignore[misc]
+                def _posttask(self, key: Any, result: Any, dsk: Any, state: Any, worker_id: Any) -> None:
+                    bar.update(1)
+
+            with _Tick():
+                results = list(dask.compute(*tasks, scheduler="processes", num_workers=workers))
+    finally:
+        bar.close()
+    for r, n in zip(results, names, strict=True):
+        r.setdefault("name", n)
+        if "error" not in r:
+            r["report"] = f"{n}/report.html"
+    return results
+
+
+def comparison_png(rows: list[dict[str, Any]]) -> str | None:
+    """Lap times per session (dots) with the best lap ringed, as a base64 PNG; None without laps."""
+    from suspension_analysis.report.figures import plt, render_png
+
+    ok = [r for r in rows if "error" not in r and r.get("laps")]
+    if not ok:
+        return None
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(ok)), 4.0), constrained_layout=True)
+    for i, r in enumerate(ok):
+        times = [lap["time_s"] for lap in r["laps"] if lap.get("time_s") is not None]
+        ax.plot([i] * len(times), times, "o", color="C0", ms=4)
+        if times:
+            ax.plot(i, min(times), "o", mfc="none", mec="C3", ms=10)
+    ax.set_xticks(range(len(ok)), [r["name"] for r in ok], rotation=30, ha="right")
+    ax.set(ylabel="lap time [s]", title="Lap times by session")
+    ax.grid(alpha=0.3)
+    return render_png(fig)
+
+
+def write_index(out: Path, rows: list[dict[str, Any]]) -> Path:
+    from suspension_analysis.report.html import index_html
+
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "index.html"
+    path.write_text(index_html(rows, comparison_png(rows)), encoding="utf-8")
+    return path
+
+
+# ----------------------------------------------------------------------------------- entry point
+def _fail(message: str, code: int = EXIT_INPUT) -> int:
+    print(f"{PROG}: error: {message}", file=sys.stderr)
+    return code
+
+
+def _run(ns: argparse.Namespace, progress: bool) -> int:
+    bags, batch = expand_bags(ns.bags)
+    if not batch:
+        summary = make_report(bags[0], ns.out, ns.vehicle, ns.tyre, ns.datum, progress)
+        for w in summary.get("warnings") or []:
+            print(f"{PROG}: warning: {w} (report shows what was readable)", file=sys.stderr)
+        return EXIT_OK
+    rows = run_batch(bags, ns.out, ns.vehicle, ns.tyre, ns.datum, ns.scheduler, ns.workers, progress)
+    write_index(ns.out, rows)
+    failed = [r for r in rows if "error" in r]
+    for r in rows:
+        if "error" in r:
+            print(f"{PROG}: error: {r['error']}", file=sys.stderr)
+        for w in r.get("warnings") or []:
+            print(f"{PROG}: warning: {w}", file=sys.stderr)
+    return EXIT_INPUT if failed else EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``bag_to_report`` console script; returns the exit status."""
+    ns = build_parser().parse_args(argv)
+    progress = not ns.no_progress and sys.stderr.isatty()
+    if ns.debug:
+        return _run(ns, progress)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # numpy/matplotlib warnings would break the one-line contract
+        try:
+            return _run(ns, progress)
+        except (SuspensionAnalysisError, OSError) as exc:
+            return _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+        except KeyboardInterrupt:
+            return _fail("interrupted", 130)
+        except Exception as exc:  # noqa: BLE001 - the CLI boundary: never a traceback for the user
+            return _fail(
+                f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)",
+                EXIT_INTERNAL,
+            )
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,625 @@
+"""The report's figures, drawn with matplotlib (Agg, no display) from a :class:`SessionAnalysis`.
+
+Curves and numbers come from the models (``tyre.curves``, the pipeline's results); this module only
+draws. Every figure function takes the analysis and returns a :class:`matplotlib.figure.Figure`, or
+raises :class:`Unavailable` with the reason when the bag lacks what it needs (the page then says so).
+Colours are fixed across the page: one per corner (:data:`CORNER_COLOURS`, colour-blind safe
+Okabe-Ito), one per balance state (:data:`BALANCE_COLOURS`), laps in viridis order.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import matplotlib
+
+matplotlib.use("Agg")  # before pyplot: no display on a trackside laptop's batch run or in CI
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import numpy.typing as npt  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
+from scipy.spatial.transform import Rotation  # noqa: E402
+
+from suspension_analysis import CORNER_SUFFIXES, CORNERS  # noqa: E402
+from suspension_analysis.chassis.balance import BALANCE_OVERSTEER, BALANCE_UNDERSTEER  # noqa: E402
+from suspension_analysis.report.analysis import SessionAnalysis  # noqa: E402
+from suspension_analysis.tyre import curves  # noqa: E402
+from suspension_analysis.tyre.model import TyreModel  # noqa: E402
+
+F64 = npt.NDArray[np.float64]
+
+CORNER_COLOURS: dict[str, str] = {"fl": "#0072B2", "fr": "#D55E00", "rl": "#009E73", "rr": "#E69F00"}
+"""Colour of each corner on every figure (front left blue, front right vermilion, rear left green,
+rear right amber)."""
+CORNER_LABELS: dict[str, str] = {
+    s: n.replace("_", " ") for s, n in zip(CORNER_SUFFIXES, CORNERS, strict=True)
+}
+BALANCE_COLOURS: dict[str, str] = {"neutral": "#BBBBBB", "understeer": "#56B4E9", "oversteer": "#CC79A7"}
+G = 9.80665
+MAX_SCATTER = 20_000
+"""Scatter plots draw at most this many points (evenly strided) to keep rendering fast."""
+DPI = 90
+
+
+class Unavailable(Exception):
+    """A figure cannot be drawn from this bag; the message says why (shown in its place)."""
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    """One figure of the page: anchor id, title, caption and the function drawing it."""
+
+    key: str
+    title: str
+    caption: str
+    draw: Callable[[SessionAnalysis], Figure]
+
+
+def _stride(n: int, limit: int = MAX_SCATTER) -> slice:
+    return slice(None, None, max(1, int(np.ceil(n / limit))))
+
+
+def _corner_lines(ax: plt.Axes, t: F64, cols: dict[str, F64], pattern: str, scale: float = 1.0) -> None:
+    for s in CORNER_SUFFIXES:
+        ax.plot(t, cols[pattern.format(s)] * scale, color=CORNER_COLOURS[s], lw=0.8, label=CORNER_LABELS[s])
+
+
+def _lap_marks(ax: plt.Axes, a: SessionAnalysis) -> None:
+    """Thin vertical lines at the lap boundaries of a time axis."""
+    for lap in a.laps:
+        ax.axvline(lap.end_s, color="0.6", lw=0.6, ls=":")
+
+
+def _new(
+    rows: int, cols: int, w: float = 11.0, h: float = 3.0, sharex: bool = False
+) -> tuple[Figure, np.ndarray]:
+    """A figure of ``rows`` x ``cols`` axes (always a 2-D array), ``w`` wide and ``h`` per row, inches."""
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(w, h * rows), squeeze=False, constrained_layout=True, sharex=sharex
+    )
+    return fig, axes
+
+
+# ------------------------------------------------------------------------------------------ tyre
+def _tyre_figure(model: TyreModel, fz_n: float, name: str) -> Figure:
+    fig, ax = _new(2, 3, 13.0, 3.6)
+    fx = curves.fx_kappa(model, fz_n)
+    for j, alpha in enumerate(fx.family):
+        ax[0, 0].plot(
+            fx.slip,
+            fx.fx_n[j] / 1e3,
+            lw=1.2 if j == 0 else 0.9,
+            ls="-" if j == 0 else "--",
+            label="pure" if j == 0 else f"α = {np.degrees(alpha):.0f}°",
+        )
+    ax[0, 0].set(xlabel="slip ratio κ [-]", ylabel="Fx [kN]", title=f"Fx–κ at Fz = {fz_n / 1e3:.1f} kN")
+    fy = curves.fy_alpha(model, fz_n)
+    for j, kappa in enumerate(fy.family):
+        style = {
+            "lw": 1.2 if j == 0 else 0.9,
+            "ls": "-" if j == 0 else "--",
+            "label": "pure" if j == 0 else f"κ = {kappa:+.2f}",
+        }
+        ax[0, 1].plot(np.degrees(fy.slip), fy.fy_n[j] / 1e3, **style)  # type: ignore[arg-type]
+        ax[0, 2].plot(np.degrees(fy.slip), fy.mz_nm[j], **style)  # type: ignore[arg-type]
+    ax[0, 1].set(xlabel="slip angle α [deg]", ylabel="Fy [kN]", title="Fy–α")
+    ax[0, 2].set(xlabel="slip angle α [deg]", ylabel="Mz [N·m]", title="Mz–α (aligning moment)")
+    st = curves.stiffness_vs_load(model)
+    ax[1, 0].plot(
+        st.fz_n / 1e3,
+        np.abs(st.cornering_stiffness_n_per_rad) / 1e3 * np.pi / 180,
+        color="C0",
+        label="cornering |dFy/dα| [kN/deg]",
+    )
+    ax[1, 0].plot(
+        st.fz_n / 1e3, st.longitudinal_stiffness_n / 1e3 / 100, color="C1", label="longitudinal dFx/dκ [kN/%]"
+    )
+    ax[1, 0].set(xlabel="Fz [kN]", ylabel="stiffness", title="Slip stiffness vs load")
+    ls = curves.load_sweep(model)
+    cmap = plt.get_cmap("viridis")
+    for j, fz in enumerate(ls.family):
+        ax[1, 1].plot(
+            np.degrees(ls.slip),
+            ls.fy_n[j] / 1e3,
+            color=cmap(j / max(1, len(ls.family) - 1)),
+            lw=0.9,
+            label=f"{fz / 1e3:.1f} kN",
+        )
+    ax[1, 1].set(xlabel="slip angle α [deg]", ylabel="Fy [kN]", title="Load sweep (pure Fy–α)")
+    for k, scale in enumerate((0.5, 1.0, 1.5)):
+        el = curves.friction_ellipse(model, fz_n * scale)
+        ax[1, 2].plot(
+            np.append(el.fy_n, el.fy_n[0]) / 1e3,
+            np.append(el.fx_n, el.fx_n[0]) / 1e3,
+            color=cmap(k / 2),
+            label=f"Fz = {fz_n * scale / 1e3:.1f} kN",
+        )
+    ax[1, 2].set(xlabel="Fy [kN]", ylabel="Fx [kN]", title="Friction ellipse (combined slip)")
+    ax[1, 2].set_aspect("equal", adjustable="datalim")
+    for a_ in ax.flat:
+        a_.grid(alpha=0.3)
+        a_.legend(fontsize=7, loc="best")
+    fig.suptitle(f"Tyre model: {name}", fontsize=11)
+    return fig
+
+
+def fig_tyre_front(a: SessionAnalysis) -> Figure:
+    fz = float(np.mean(a.vehicle.static_corner_loads_n()[:2]))
+    return _tyre_figure(a.tyre_front, fz, f"front, {a.tyre_paths[0].name}")
+
+
+def fig_tyre_rear(a: SessionAnalysis) -> Figure:
+    if a.tyre_rear is a.tyre_front:
+        raise Unavailable("the rear axle uses the same tyre file as the front (curves above)")
+    fz = float(np.mean(a.vehicle.static_corner_loads_n()[2:]))
+    return _tyre_figure(a.tyre_rear, fz, f"rear, {a.tyre_paths[1].name}")
+
+
+# ------------------------------------------------------------------------------ attitude, state
+def fig_rotation(a: SessionAnalysis) -> Figure:
+    t = a.columns["t_s"]
+    r = Rotation.from_quat(a.result.fusion.quaternion_xyzw).as_matrix()
+    fig, ax = _new(3, 3, 11.0, 1.9, sharex=True)
+    for i in range(3):
+        for j in range(3):
+            ax[i, j].plot(t, r[:, i, j], lw=0.7, color="0.2")
+            ax[i, j].set_title(f"R{i + 1}{j + 1} ({'ENU'[i]} ← body {'xyz'[j]})", fontsize=8)
+            ax[i, j].grid(alpha=0.3)
+    for j in range(3):
+        ax[2, j].set_xlabel("t [s]")
+    fig.suptitle("Rotation matrix body → ENU, terms against time [-]", fontsize=10)
+    return fig
+
+
+def fig_attitude(a: SessionAnalysis) -> Figure:
+    c = a.columns
+    t = c["t_s"]
+    fig, ax = _new(3, 1, 11.0, 1.9, sharex=True)
+    for k, (name, col) in enumerate((("roll", "roll_rad"), ("pitch", "pitch_rad"), ("yaw", "yaw_rad"))):
+        ax[k, 0].plot(t, np.degrees(c[col]), lw=0.8, color="C0", label=f"{name} (ENU)")
+        if name in ("roll", "pitch"):
+            ax[k, 0].plot(
+                t,
+                np.degrees(c[f"chassis_{name}_road_rad"]),
+                lw=0.8,
+                color="C3",
+                label=f"{name} relative to road (suspension)",
+            )
+        ax[k, 0].set_ylabel(f"{name} [deg]")
+        ax[k, 0].grid(alpha=0.3)
+        ax[k, 0].legend(fontsize=7, loc="upper right")
+        _lap_marks(ax[k, 0], a)
+    ax[2, 0].set_xlabel("t [s]")
+    fig.suptitle("Chassis attitude (Z-Y'-X'' angles; yaw 0 = east, CCW positive)", fontsize=10)
+    return fig
+
+
+def fig_kinematics(a: SessionAnalysis) -> Figure:
+    f = a.result.fusion
+    t = a.columns["t_s"]
+    fig, ax = _new(3, 3, 11.0, 2.0, sharex=True)
+    rows = (
+        ("position", f.position_enu_m, "m"),
+        ("velocity", f.velocity_enu_mps, "m/s"),
+        ("acceleration", f.accel_enu_mps2, "m/s²"),
+    )
+    for i, (name, arr, unit) in enumerate(rows):
+        for j, axis in enumerate(("east", "north", "up")):
+            ax[i, j].plot(t, arr[:, j], lw=0.7, color=f"C{j}")
+            ax[i, j].set_title(f"{name} {axis} [{unit}]", fontsize=8)
+            ax[i, j].grid(alpha=0.3)
+    if f.gps_enu_m.size:
+        g = f.gps_t_s - f.t_s[0]
+        for j in range(3):
+            ax[0, j].plot(g, f.gps_enu_m[:, j], ".", ms=1.5, color="0.5", label="GPS fix (antenna)")
+        ax[0, 0].legend(fontsize=7)
+    for j in range(3):
+        ax[2, j].set_xlabel("t [s]")
+    fig.suptitle("Fused position, velocity and acceleration (gravity removed), ENU axes", fontsize=10)
+    return fig
+
+
+# ------------------------------------------------------------------------------------ track map
+def _track_line(
+    ax: plt.Axes,
+    x: F64,
+    y: F64,
+    values: F64,
+    cmap: str,
+    label: str,
+    fig: Figure,
+    vmin: float | None = None,
+    vmax: float | None = None,
+) -> None:
+    pts = np.column_stack([x, y])
+    seg = np.stack([pts[:-1], pts[1:]], axis=1)
+    lc = LineCollection(list(seg), cmap=cmap, linewidths=2.5)
+    lc.set_array(values[:-1])
+    if vmin is not None and vmax is not None:
+        lc.set_clim(vmin, vmax)
+    ax.add_collection(lc)
+    ax.set_xlim(x.min() - 20, x.max() + 20)
+    ax.set_ylim(y.min() - 20, y.max() + 20)
+    ax.set_aspect("equal")
+    fig.colorbar(lc, ax=ax, label=label, shrink=0.8)
+
+
+def _gate(ax: plt.Axes, a: SessionAnalysis) -> None:
+    if a.laps:
+        k = a.laps[0].start_index
+        p = a.result.fusion.position_enu_m[k]
+        ax.plot(p[0], p[1], marker="s", color="k", ms=7, label="start/finish gate")
+        ax.legend(fontsize=7, loc="lower right")
+
+
+def fig_track_speed(a: SessionAnalysis) -> Figure:
+    c = a.columns
+    fig, ax = _new(1, 1, 9.0, 6.5)
+    _track_line(ax[0, 0], c["x_m"], c["y_m"], c["speed_mps"], "plasma", "speed [m/s]", fig)
+    _gate(ax[0, 0], a)
+    ax[0, 0].set(xlabel="east [m]", ylabel="north [m]", title="Track map coloured by speed")
+    ax[0, 0].grid(alpha=0.3)
+    return fig
+
+
+def _box_polys(centres: F64, rot: F64, half_l: float, half_w: float, exaggerate: float) -> list[F64]:
+    """Car footprints (rectangles in the body x-y plane) with roll and pitch exaggerated."""
+    e = Rotation.from_matrix(rot).as_euler("ZYX")
+    e[:, 1:] *= exaggerate
+    r = Rotation.from_euler("ZYX", e).as_matrix()
+    corners = np.array(
+        [[half_l, half_w, 0.0], [half_l, -half_w, 0.0], [-half_l, -half_w, 0.0], [-half_l, half_w, 0.0]]
+    )
+    world = centres[:, None, :] + np.einsum("nij,kj->nki", r, corners)
+    return list(world)
+
+
+def fig_attitude_3d(a: SessionAnalysis) -> Figure:
+    lap = a.best_lap()
+    i0, i1 = (lap.start_index, lap.end_index) if lap else (0, a.columns["t_s"].size)
+    f = a.result.fusion
+    p = f.position_enu_m[i0:i1]
+    d = a.distance_m[i0:i1]
+    idx = np.unique(np.searchsorted(d, np.arange(d[0], d[-1], max(10.0, (d[-1] - d[0]) / 60.0))))
+    rot = Rotation.from_quat(f.quaternion_xyzw[i0:i1][idx]).as_matrix()
+    span = float(np.ptp(p[:, :2], axis=0).max())
+    scale = max(span / 50.0, 4.0)
+    exaggerate = 5.0
+    fig = plt.figure(figsize=(10.0, 7.0), constrained_layout=True)
+    ax = fig.add_subplot(projection="3d")
+    ax.plot(p[:, 0], p[:, 1], p[:, 2], color="0.5", lw=0.8)
+    roll = np.degrees(a.columns["roll_rad"][i0:i1][idx])
+    polys = _box_polys(p[idx], rot, 2.4 * scale / 2.5, 1.0 * scale / 2.5, exaggerate)
+    lim = max(float(np.max(np.abs(roll))), 0.1)
+    cmap = plt.get_cmap("coolwarm")
+    coll = Poly3DCollection(
+        polys, facecolors=[cmap(0.5 + 0.5 * r / lim) for r in roll], edgecolors="k", linewidths=0.3
+    )
+    ax.add_collection3d(coll)
+    z_mid = float(p[:, 2].mean())
+    ax.set_zlim(z_mid - span / 8, z_mid + span / 8)
+    ext = np.ptp(p[:, :2], axis=0)
+    ax.set_box_aspect((float(ext[0]), float(ext[1]), span / 4))
+    ax.set(xlabel="east [m]", ylabel="north [m]", zlabel="up [m]")
+    sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(-lim, lim))
+    fig.colorbar(sm, ax=ax, label="roll [deg]", shrink=0.6)
+    name = f"lap {lap.number}" if lap else "whole session"
+    ax.set_title(f"3-D chassis attitude along {name} (roll and pitch × {exaggerate:.0f}, car enlarged)")
+    return fig
+
+
+def _balance_spans(ax: plt.Axes, x: F64, flag: F64) -> None:
+    """Shade the x-ranges where the car under- or oversteers."""
+    for value, name in ((BALANCE_UNDERSTEER, "understeer"), (BALANCE_OVERSTEER, "oversteer")):
+        m = (flag == value).astype(np.int8)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], m, [0]])))
+        starts, ends = edges[::2], edges[1::2] - 1
+        for s, e in zip(starts.tolist(), ends.tolist(), strict=True):  # one span per run
+            ax.axvspan(x[s], x[e], color=BALANCE_COLOURS[name], alpha=0.35, lw=0)
+        ax.plot([], [], color=BALANCE_COLOURS[name], lw=6, alpha=0.6, label=name)
+
+
+def fig_balance(a: SessionAnalysis) -> Figure:
+    c = a.columns
+    lap = a.best_lap()
+    fig = plt.figure(figsize=(13.0, 5.5), constrained_layout=True)
+    gs = fig.add_gridspec(1, 2, width_ratios=(1.4, 1.0))
+    ax0 = fig.add_subplot(gs[0])
+    ax1 = fig.add_subplot(gs[1])
+    if lap:
+        s = slice(lap.start_index, lap.end_index)
+        x, xlabel = a.lap_distance_m[s], f"distance in lap {lap.number} [m]"
+    else:
+        s = slice(None)
+        x, xlabel = a.distance_m, "distance [m]"
+    ax0.plot(x, c["yaw_moment_nm"][s], color="k", lw=0.8, label="yaw moment")
+    _balance_spans(ax0, x, c["balance"][s])
+    ax0.axhline(0, color="0.5", lw=0.5)
+    ax0.set(xlabel=xlabel, ylabel="yaw moment about CoG [N·m]", title="Yaw moment around the lap")
+    ax0.grid(alpha=0.3)
+    ax0.legend(fontsize=7)
+    flag = c["balance"]
+    colours = np.array(
+        [BALANCE_COLOURS["neutral"], BALANCE_COLOURS["understeer"], BALANCE_COLOURS["oversteer"]]
+    )
+    k = _stride(flag.size)
+    ax1.scatter(c["x_m"][k], c["y_m"][k], c=colours[np.clip(flag[k].astype(int), 0, 2)], s=3, lw=0)
+    for name in ("neutral", "understeer", "oversteer"):
+        ax1.plot([], [], "o", color=BALANCE_COLOURS[name], label=name)
+    ax1.set_aspect("equal")
+    ax1.set(xlabel="east [m]", ylabel="north [m]", title="Under/oversteer zones (whole session)")
+    ax1.legend(fontsize=7, loc="lower right")
+    ax1.grid(alpha=0.3)
+    return fig
+
+
+# ------------------------------------------------------------------------------- chassis, tyres
+def fig_ride_heights(a: SessionAnalysis) -> Figure:
+    c = a.columns
+    t = c["t_s"]
+    fig, ax = _new(2, 1, 11.0, 2.6, sharex=True)
+    _corner_lines(ax[0, 0], t, c, "ride_height_{}_m", 1e3)
+    ax[0, 0].set(
+        ylabel="ride height change [mm]",
+        title="Ride height change from static at the four ride-height points"
+        + ("" if a.has_travel else " (kinematic method: no potentiometers in the bag)"),
+    )
+    ax[1, 0].plot(t, c["heave_m"] * 1e3, color="k", lw=0.8, label="heave (mean)")
+    ax[1, 0].plot(t, c["rake_m"] * 1e3, color="C4", lw=0.8, label="rake (rear − front)")
+    ax[1, 0].set(xlabel="t [s]", ylabel="[mm]")
+    for a_ in ax[:, 0]:
+        a_.grid(alpha=0.3)
+        a_.legend(fontsize=7, ncol=4, loc="upper right")
+        _lap_marks(a_, a)
+    return fig
+
+
+def fig_loads(a: SessionAnalysis) -> Figure:
+    c = a.columns
+    t = c["t_s"]
+    fig, ax = _new(3, 1, 11.0, 2.4, sharex=True)
+    for k, (name, pattern) in enumerate(
+        (
+            ("vertical load Fz", "fz_{}_n"),
+            ("longitudinal force Fx", "fx_{}_n"),
+            ("lateral force Fy", "fy_{}_n"),
+        )
+    ):
+        _corner_lines(ax[k, 0], t, c, pattern, 1e-3)
+        ax[k, 0].set_ylabel(f"{name} [kN]")
+        ax[k, 0].grid(alpha=0.3)
+        _lap_marks(ax[k, 0], a)
+    ax[0, 0].legend(fontsize=7, ncol=4, loc="upper right")
+    ax[0, 0].set_title("Corner loads and tyre forces (ISO-W axes of each wheel)")
+    ax[2, 0].set_xlabel("t [s]")
+    return fig
+
+
+def fig_slip(a: SessionAnalysis) -> Figure:
+    c = a.columns
+    t = c["t_s"]
+    fig, ax = _new(2, 1, 11.0, 2.8, sharex=True)
+    _corner_lines(ax[0, 0], t, c, "slip_angle_{}_rad", 180.0 / np.pi)
+    _corner_lines(ax[1, 0], t, c, "slip_ratio_{}", 100.0)
+    for s in CORNER_SUFFIXES:
+        sat = c[f"saturated_{s}"] > 0.5
+        if np.any(sat):
+            k = np.flatnonzero(sat)[_stride(int(sat.sum()), 3000)]
+            ax[0, 0].plot(t[k], np.degrees(c[f"slip_angle_{s}_rad"][k]), "x", ms=3, color=CORNER_COLOURS[s])
+            ax[1, 0].plot(t[k], 100 * c[f"slip_ratio_{s}"][k], "x", ms=3, color=CORNER_COLOURS[s])
+    ax[0, 0].plot([], [], "x", color="k", label="saturated (at the tyre's peak)")
+    ax[0, 0].set(
+        ylabel="slip angle α [deg]", title="Slip angle and slip ratio per corner (inverse tyre model)"
+    )
+    ax[1, 0].set(xlabel="t [s]", ylabel="slip ratio κ [%]")
+    for a_ in ax[:, 0]:
+        a_.grid(alpha=0.3)
+        _lap_marks(a_, a)
+    ax[0, 0].legend(fontsize=7, ncol=5, loc="upper right")
+    return fig
+
+
+def fig_transmissibility(a: SessionAnalysis) -> Figure:
+    trans = a.result.chassis.transmissibility
+    if trans is None:
+        raise Unavailable(
+            "needs /suspension/travel (potentiometers); the bag has none"
+            if not a.has_travel
+            else "the session is too short for a transmissibility estimate"
+        )
+    fig, ax = _new(1, 2, 12.0, 4.2)
+    for s, tr in zip(CORNER_SUFFIXES, trans, strict=True):
+        fn = tr.natural_frequency_hz
+        label = (
+            f"{CORNER_LABELS[s]} (fn {fn:.1f} Hz, ζ {tr.damping_ratio:.2f})"
+            if np.isfinite(fn)
+            else f"{CORNER_LABELS[s]} (no coherent peak)"
+        )
+        ax[0, 0].loglog(tr.frequency_hz, tr.magnitude, color=CORNER_COLOURS[s], lw=1.0, label=label)
+        ax[0, 1].semilogx(tr.frequency_hz, tr.coherence, color=CORNER_COLOURS[s], lw=1.0)
+        if np.isfinite(fn):
+            ax[0, 0].axvline(fn, color=CORNER_COLOURS[s], lw=0.6, ls="--")
+    ax[0, 0].set(xlabel="frequency [Hz]", ylabel="|chassis / wheel| [-]", title="Transmissibility per corner")
+    ax[0, 1].set(xlabel="frequency [Hz]", ylabel="coherence [-]", title="Coherence", ylim=(0, 1.05))
+    for a_ in ax.flat:
+        a_.grid(alpha=0.3, which="both")
+    ax[0, 0].legend(fontsize=7)
+    return fig
+
+
+def fig_lap_comparison(a: SessionAnalysis) -> Figure:
+    if not a.laps:
+        raise Unavailable("no complete lap was found (the car never crossed the start/finish gate again)")
+    c = a.columns
+    fig, ax = _new(3, 1, 11.0, 2.4, sharex=True)
+    cmap = plt.get_cmap("viridis")
+    best = a.best_lap()
+    for i, lap in enumerate(a.laps):
+        s = slice(lap.start_index, lap.end_index)
+        x = a.lap_distance_m[s]
+        colour = cmap(i / max(1, len(a.laps) - 1))
+        lw = 1.6 if best is not None and lap.number == best.number else 0.8
+        label = f"lap {lap.number} ({lap.time_s:.2f} s)"
+        ax[0, 0].plot(x, c["speed_mps"][s], color=colour, lw=lw, label=label)
+        ax[1, 0].plot(x, c["ay_mps2"][s] / G, color=colour, lw=lw)
+        ax[2, 0].plot(x, c["heave_m"][s] * 1e3, color=colour, lw=lw)
+    ax[0, 0].set(ylabel="speed [m/s]", title="Lap-by-lap comparison by distance (best lap thick)")
+    ax[1, 0].set(ylabel="lateral acc. ay [g]")
+    ax[2, 0].set(xlabel="distance in lap [m]", ylabel="heave [mm]")
+    for a_ in ax[:, 0]:
+        a_.grid(alpha=0.3)
+    ax[0, 0].legend(fontsize=7, ncol=min(6, len(a.laps)))
+    return fig
+
+
+def fig_damper_histograms(a: SessionAnalysis) -> Figure:
+    hist = a.result.chassis.damper
+    if hist is None:
+        raise Unavailable("needs /suspension/travel (potentiometers); the bag has none")
+    fig, ax = _new(2, 2, 11.0, 3.0, sharex=True)
+    for k, (s, h) in enumerate(zip(CORNER_SUFFIXES, hist, strict=True)):
+        axk = ax[k // 2, k % 2]
+        centres = 0.5 * (h.bin_edges_mps[1:] + h.bin_edges_mps[:-1]) * 1e3
+        width = float(np.diff(h.bin_edges_mps).mean()) * 1e3
+        axk.bar(centres, h.percent, width=width, color=CORNER_COLOURS[s], alpha=0.8)
+        axk.axvline(0, color="k", lw=0.6)
+        axk.set_title(
+            f"{CORNER_LABELS[s]}: bump {h.bump_low + h.bump_high:.0f} % "
+            f"(low {h.bump_low:.0f} / high {h.bump_high:.0f}), rebound "
+            f"{h.rebound_low + h.rebound_high:.0f} %",
+            fontsize=8,
+        )
+        axk.set_ylabel("time [%]")
+        axk.grid(alpha=0.3)
+    for j in range(2):
+        ax[1, j].set_xlabel("damper velocity [mm/s] (bump +)")
+    fig.suptitle("Damper velocity histograms", fontsize=10)
+    return fig
+
+
+def fig_gg(a: SessionAnalysis) -> Figure:
+    c = a.columns
+    k = _stride(c["t_s"].size)
+    fig, ax = _new(1, 1, 7.0, 6.5)
+    sc = ax[0, 0].scatter(
+        c["ay_mps2"][k] / G, c["ax_mps2"][k] / G, c=c["speed_mps"][k], cmap="plasma", s=2, lw=0
+    )
+    fig.colorbar(sc, ax=ax[0, 0], label="speed [m/s]")
+    for r in (1.0, 2.0, 3.0):
+        th = np.linspace(0, 2 * np.pi, 200)
+        ax[0, 0].plot(r * np.cos(th), r * np.sin(th), color="0.7", lw=0.6)
+    ax[0, 0].set_aspect("equal")
+    ax[0, 0].set(
+        xlabel="lateral ay [g] (left +)", ylabel="longitudinal ax [g] (accel +)", title="g-g diagram"
+    )
+    ax[0, 0].grid(alpha=0.3)
+    return fig
+
+
+FIGURES: tuple[FigureSpec, ...] = (
+    FigureSpec(
+        "track",
+        "Track map",
+        "Fused CoG track coloured by speed; square = start/finish gate.",
+        fig_track_speed,
+    ),
+    FigureSpec(
+        "laps",
+        "Lap comparison",
+        "Speed, lateral acceleration and heave of every lap against the distance from the start/finish gate.",
+        fig_lap_comparison,
+    ),
+    FigureSpec(
+        "gg",
+        "g-g diagram",
+        "Body-frame acceleration with gravity removed, coloured by speed; circles at 1, 2 and 3 g.",
+        fig_gg,
+    ),
+    FigureSpec(
+        "balance",
+        "Balance: yaw moment and under/oversteer",
+        "Yaw moment about the CoG from the tyre forces around the best lap (shaded where flagged), "
+        "and where on track the car under- and oversteers.",
+        fig_balance,
+    ),
+    FigureSpec(
+        "ride",
+        "Ride heights",
+        "Ride-height change from static at the four ride-height points, heave and rake.",
+        fig_ride_heights,
+    ),
+    FigureSpec(
+        "loads",
+        "Corner loads and tyre forces",
+        "Fused vertical loads (model and potentiometers) and the "
+        "tyre forces the rigid-body model asks of each corner.",
+        fig_loads,
+    ),
+    FigureSpec(
+        "slip",
+        "Slip per corner",
+        "Slip angle and slip ratio from the inverse MF 6.1 model; crosses mark "
+        "samples where the asked force exceeds the tyre's peak (saturated).",
+        fig_slip,
+    ),
+    FigureSpec(
+        "transmissibility",
+        "Transmissibility",
+        "Chassis over wheel vertical acceleration per corner "
+        "(H1 estimate), fitted natural frequency and damping ratio.",
+        fig_transmissibility,
+    ),
+    FigureSpec(
+        "dampers",
+        "Damper velocity histograms",
+        "Share of time per damper velocity; low/high speed split at the knee of the damper curve.",
+        fig_damper_histograms,
+    ),
+    FigureSpec(
+        "attitude",
+        "Attitude",
+        "Roll, pitch and yaw of the fused attitude, and roll/pitch relative to the "
+        "road from the ride heights.",
+        fig_attitude,
+    ),
+    FigureSpec(
+        "attitude3d",
+        "3-D chassis attitude",
+        "The car's footprint along the best lap, roll and pitch exaggerated, coloured by roll.",
+        fig_attitude_3d,
+    ),
+    FigureSpec(
+        "rotation", "Rotation matrix", "The nine terms of the body-to-ENU rotation matrix.", fig_rotation
+    ),
+    FigureSpec(
+        "kinematics",
+        "Position, velocity, acceleration",
+        "Fused state per ENU axis; grey dots are the raw GPS fixes.",
+        fig_kinematics,
+    ),
+    FigureSpec(
+        "tyre_front",
+        "Tyre curves (front)",
+        "MF 6.1 characteristic curves at the static front load: pure "
+        "and combined slip, aligning moment, stiffness against load, load sweep, friction ellipse.",
+        fig_tyre_front,
+    ),
+    FigureSpec("tyre_rear", "Tyre curves (rear)", "As above for the rear tyre.", fig_tyre_rear),
+)
+"""Every figure of the page, in page order."""
+
+
+def render_png(fig: Figure, dpi: int = DPI) -> str:
+    """The figure as a base64 PNG (for a ``data:`` URI); the figure is closed."""
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format="png", dpi=dpi)
+    finally:
+        plt.close(fig)
+    return base64.b64encode(buf.getvalue()).decode("ascii")

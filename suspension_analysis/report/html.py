@@ -1,0 +1,317 @@
+"""The report page: one self-contained HTML file (figures as base64 PNG, inline CSS, no script, no CDN).
+
+Laid out for an engineer with ten minutes between sessions: header (car, tyre, track, date, laps and
+lap times), warnings, the per-lap key numbers, then the figures (:data:`figures.FIGURES` order).
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from suspension_analysis import CORNER_SUFFIXES
+from suspension_analysis.report.analysis import SessionAnalysis
+from suspension_analysis.report.figures import CORNER_COLOURS, CORNER_LABELS, FIGURES, Unavailable, render_png
+
+CSS = """
+body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:0 auto;max-width:1400px;
+padding:0 16px 40px;color:#222;background:#fff}
+h1{font-size:1.5em;margin:16px 0 4px}h2{font-size:1.15em;margin:28px 0 6px;border-bottom:1px solid #ddd}
+table{border-collapse:collapse;font-size:0.85em;margin:6px 0}
+th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}th{background:#f3f3f3}
+td.l,th.l{text-align:left}
+.banner{padding:10px 14px;margin:10px 0;border-radius:4px;font-weight:600}
+.warning{background:#fff3cd;border:2px solid #e0a800;color:#6a4a00}
+.note{background:#eef5fb;border:1px solid #9cc3e6;font-weight:400}
+.unavailable{color:#777;font-style:italic}
+.head{display:grid;grid-template-columns:max-content auto;gap:2px 14px;font-size:0.95em}
+.head dt{font-weight:600}.head dd{margin:0}
+.sw{display:inline-block;width:12px;height:12px;margin:0 4px 0 10px;vertical-align:-1px;border-radius:2px}
+nav a{margin-right:10px;font-size:0.85em}
+figure{margin:8px 0}figure img{max-width:100%;height:auto;border:1px solid #eee}
+figcaption{font-size:0.85em;color:#444}
+.best{background:#e8f6e8;font-weight:600}
+"""
+
+
+def esc(value: object) -> str:
+    return html.escape(str(value), quote=True)
+
+
+def fmt(x: object, digits: int = 2, scale: float = 1.0) -> str:
+    """A number for a table cell (``–`` for NaN/None)."""
+    if x is None:
+        return "–"
+    try:
+        f = float(x)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return esc(x)
+    return "–" if not math.isfinite(f) else f"{f * scale:.{digits}f}"
+
+
+def _table(
+    head: Sequence[str], rows: Sequence[Sequence[str]], row_class: Sequence[str] | None = None, left: int = 1
+) -> str:
+    h = "".join(f'<th class="l">{c}</th>' if i < left else f"<th>{c}</th>" for i, c in enumerate(head))
+    body = []
+    for k, row in enumerate(rows):
+        cls = f' class="{row_class[k]}"' if row_class and row_class[k] else ""
+        cells = "".join(f'<td class="l">{c}</td>' if i < left else f"<td>{c}</td>" for i, c in enumerate(row))
+        body.append(f"<tr{cls}>{cells}</tr>")
+    return f"<table><thead><tr>{h}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+
+
+def _corner_swatches() -> str:
+    return "".join(
+        f'<span class="sw" style="background:{CORNER_COLOURS[s]}"></span>{esc(CORNER_LABELS[s])}'
+        for s in CORNER_SUFFIXES
+    )
+
+
+def header_html(a: SessionAnalysis) -> str:
+    best = a.best_lap()
+    d = a.result.fusion.datum
+    lap_len = float(np.nanmax(a.lap_distance_m[best.start_index : best.end_index])) if best else float("nan")
+    tyre = (
+        a.tyre_paths[0].name
+        if a.tyre_paths[0] == a.tyre_paths[1]
+        else f"front {a.tyre_paths[0].name}, rear {a.tyre_paths[1].name}"
+    )
+    items = [
+        ("Session", esc(a.bag.name)),
+        ("Car", esc(a.vehicle.name)),
+        ("Tyre", esc(tyre)),
+        (
+            "Track",
+            f"datum {d.lat_deg:.5f}°, {d.lon_deg:.5f}°, {d.alt_m:.0f} m"
+            + (f"; lap length {lap_len:.0f} m" if math.isfinite(lap_len) else ""),
+        ),
+        ("Date", esc(a.date_utc or "unknown (stamps are not wall-clock time)")),
+        ("Duration / distance", f"{a.duration_s:.1f} s / {a.distance_m[-1] / 1e3:.2f} km"),
+        (
+            "Laps",
+            f"{len(a.laps)} complete"
+            + (
+                f"; best lap {best.number}: <b>{best.time_s:.3f} s</b>"
+                if best
+                else " (no start/finish crossing found)"
+            ),
+        ),
+        ("Lap times", esc(", ".join(f"{lap.time_s:.3f}" for lap in a.laps) + " s") if a.laps else "–"),
+        (
+            "Potentiometers",
+            "yes"
+            if a.has_travel
+            else "no /suspension/travel: loads from the IMU model only, "
+            "kinematic ride heights, no transmissibility",
+        ),
+        ("Corner colours", _corner_swatches()),
+    ]
+    return '<dl class="head">' + "".join(f"<dt>{k}</dt><dd>{v}</dd>" for k, v in items) + "</dl>"
+
+
+def lap_table_html(a: SessionAnalysis) -> str:
+    if not a.laps:
+        return (
+            '<p class="unavailable">No complete lap: the car did not cross the start/finish gate twice.</p>'
+        )
+    best = a.best_lap()
+    assert best is not None
+    rows, cls = [], []
+    for n in a.lap_numbers:
+        t = float(n["time_s"])  # type: ignore[arg-type]
+        rows.append(
+            [
+                str(n["lap"]),
+                fmt(n["start_s"], 2),
+                f"{t:.3f}",
+                f"{t - best.time_s:+.3f}",
+                fmt(n["speed_max_mps"], 1),
+                fmt(n["understeer_s"], 1),
+                fmt(n["oversteer_s"], 1),
+            ]
+        )
+        cls.append("best" if n["lap"] == best.number else "")
+    return _table(
+        ["lap", "start [s]", "time [s]", "Δ best [s]", "max speed [m/s]", "understeer [s]", "oversteer [s]"],
+        rows,
+        cls,
+    )
+
+
+def key_numbers_html(a: SessionAnalysis) -> str:
+    """Per lap and corner: min/max ride height, peak load, peak slip, time saturated, natural frequency."""
+    if not a.lap_numbers:
+        return ""
+    head = [
+        "lap",
+        "corner",
+        "ride height min [mm]",
+        "ride height max [mm]",
+        "peak Fz [kN]",
+        "peak |α| [deg]",
+        "peak |κ| [%]",
+        "saturated [s]",
+        "natural freq. [Hz] (session)",
+    ]
+    rows = []
+    for n in a.lap_numbers:
+        for i, s in enumerate(CORNER_SUFFIXES):
+
+            def v(key: str, i: int = i, n: dict[str, Any] = n) -> Any:
+                return n[key][i]
+
+            rows.append(
+                [
+                    str(n["lap"]) if i == 0 else "",
+                    f'<span class="sw" style="background:{CORNER_COLOURS[s]}"></span>{esc(s)}',
+                    fmt(v("ride_height_min_m"), 1, 1e3),
+                    fmt(v("ride_height_max_m"), 1, 1e3),
+                    fmt(v("fz_max_n"), 2, 1e-3),
+                    fmt(v("slip_angle_peak_rad"), 2, 180 / math.pi),
+                    fmt(v("slip_ratio_peak"), 1, 100.0),
+                    fmt(v("saturated_s"), 2),
+                    fmt(v("natural_frequency_hz"), 2),
+                ]
+            )
+    return _table(head, rows, left=2)
+
+
+def session_numbers_html(a: SessionAnalysis) -> str:
+    s = a.result.summary
+    parts = []
+    bal = s.get("balance_by_phase")
+    if isinstance(bal, dict):
+        rows = [
+            [esc(phase), *(fmt(100 * float(v), 0) for v in shares.values())] for phase, shares in bal.items()
+        ]
+        names = list(next(iter(bal.values())).keys()) if bal else []
+        parts.append(
+            "<h3>Balance by corner phase [% of phase time]</h3>" + _table(["phase", *map(esc, names)], rows)
+        )
+    tr = s.get("transmissibility")
+    if isinstance(tr, dict):
+        rows = [
+            [esc(CORNER_LABELS[c]), fmt(v["natural_frequency_hz"], 2), fmt(v["damping_ratio"], 2)]
+            for c, v in tr.items()
+        ]
+        parts.append(
+            "<h3>Ride natural frequency and damping</h3>"
+            + _table(["corner", "natural frequency [Hz]", "damping ratio [-]"], rows)
+        )
+    dq = s.get("damper_quadrants_percent")
+    if isinstance(dq, dict):
+        rows = [[esc(CORNER_LABELS[c]), *(fmt(x, 1) for x in v.values())] for c, v in dq.items()]
+        parts.append(
+            "<h3>Damper velocity quadrants [% of time]</h3>"
+            + _table(["corner", "bump low", "bump high", "rebound low", "rebound high"], rows)
+        )
+    return "".join(parts)
+
+
+def figures_html(a: SessionAnalysis, on_figure: Callable[[str], None] | None = None) -> tuple[str, str]:
+    """(navigation links, figure sections) with every figure rendered to an embedded PNG."""
+    nav, sections = [], []
+    for spec in FIGURES:
+        if on_figure:
+            on_figure(spec.key)
+        try:
+            img = render_png(spec.draw(a))
+        except Unavailable as why:
+            if spec.key == "tyre_rear":  # same tyre front and rear: nothing to say twice
+                continue
+            sections.append(
+                f'<section id="{spec.key}"><h2>{esc(spec.title)}</h2>'
+                f'<p class="unavailable">Not available: {esc(why)}</p></section>'
+            )
+            nav.append(f'<a href="#{spec.key}">{esc(spec.title)}</a>')
+            continue
+        nav.append(f'<a href="#{spec.key}">{esc(spec.title)}</a>')
+        sections.append(
+            f'<section id="{spec.key}"><h2>{esc(spec.title)}</h2><figure>'
+            f'<img class="figure" alt="{esc(spec.title)}" src="data:image/png;base64,{img}">'
+            f"<figcaption>{esc(spec.caption)}</figcaption></figure></section>"
+        )
+    return "<nav>" + "".join(nav) + "</nav>", "".join(sections)
+
+
+def report_html(a: SessionAnalysis, on_figure: Callable[[str], None] | None = None) -> str:
+    """The whole page of one session."""
+    banners = "".join(
+        f'<div class="banner warning" id="warning">Warning: {esc(w)} — this report shows only '
+        f"what was readable.</div>"
+        for w in a.warnings
+    )
+    notes = "".join(f'<div class="banner note">Note: {esc(n)}</div>' for n in a.result.notes)
+    nav, figs = figures_html(a, on_figure)
+    return (
+        '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
+        f"<title>Suspension report: {esc(a.bag.name)}</title><style>{CSS}</style></head><body>"
+        f"<h1>Suspension report — {esc(a.bag.name)}</h1>{banners}{header_html(a)}{notes}"
+        f"<h2>Laps</h2>{lap_table_html(a)}<h2>Key numbers per lap</h2>{key_numbers_html(a)}"
+        f"<h2>Session numbers</h2>{session_numbers_html(a)}<h2>Figures</h2>{nav}{figs}"
+        '<p style="font-size:0.8em;color:#777">Generated by suspension_analysis bag_to_report. SI units '
+        "(angles in degrees on figures only). Body frame ISO 8855 (x forward, y left, z up); world ENU.</p>"
+        "</body></html>"
+    )
+
+
+def index_html(rows: list[dict[str, Any]], comparison_png: str | None) -> str:
+    """The page comparing sessions: one row per bag (``summary.json`` content plus ``report`` link or
+    ``error``)."""
+    head = [
+        "session",
+        "date",
+        "duration [s]",
+        "distance [km]",
+        "laps",
+        "best lap [s]",
+        "max speed [m/s]",
+        "max |ay| [g]",
+        *(f"peak Fz {s} [kN]" for s in CORNER_SUFFIXES),
+        "status",
+    ]
+    body = []
+    for r in rows:
+        if "error" in r:
+            body.append(
+                [
+                    esc(r["bag"]),
+                    *["–"] * (len(head) - 2),
+                    f'<span style="color:#b00">{esc(r["error"])}</span>',
+                ]
+            )
+            continue
+        best = r.get("best_lap") or {}
+        link = f'<a href="{esc(r["report"])}">{esc(r["name"])}</a>'
+        status = "truncated: " + esc("; ".join(r["warnings"])) if r.get("warnings") else "ok"
+        body.append(
+            [
+                link,
+                esc(r.get("date_utc") or "–"),
+                fmt(r["duration_s"], 1),
+                fmt(r["distance_m"], 2, 1e-3),
+                str(len(r["laps"])),
+                fmt(best.get("time_s"), 3),
+                fmt(r["speed_max_mps"], 1),
+                fmt(r["ay_max_mps2"], 2, 1 / 9.80665),
+                *(fmt(x, 2, 1e-3) for x in r["fz_max_n"]),
+                status,
+            ]
+        )
+    fig = (
+        ""
+        if comparison_png is None
+        else '<figure><img class="figure" alt="session comparison" '
+        f'src="data:image/png;base64,{comparison_png}">'
+        "<figcaption>Lap times of every session (each dot a lap, ring = best).</figcaption></figure>"
+    )
+    return (
+        '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>Sessions</title>'
+        f"<style>{CSS}</style></head><body><h1>Sessions ({len(rows)})</h1>{_table(head, body)}{fig}"
+        "</body></html>"
+    )

@@ -1,0 +1,304 @@
+"""The report's data files: ``results.csv``, ``summary.json`` and ``results_bag/`` (rosbag2, mcap).
+
+The results bag holds the node graph's output topics (``io.contract.OUTPUT_TYPES``) computed offline,
+so the same tools open the offline and the live results. Fixed-layout messages are encoded for a whole
+topic at once from columns (:func:`suspension_analysis.io.write_bag` ``values``); ``nav_msgs/Path``
+and ``DiagnosticArray`` have variable parts and are built as rosbags message objects (few of them).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from scipy.spatial.transform import Rotation
+
+from suspension_analysis import CORNER_SUFFIXES
+from suspension_analysis.io.contract import OUTPUT_TYPES
+from suspension_analysis.io.typestore import project_typestore
+from suspension_analysis.io.writer import TopicStream, stamp_columns, write_bag
+from suspension_analysis.pipeline import RESULTS_COLUMNS
+from suspension_analysis.report.analysis import SessionAnalysis
+from suspension_analysis.report.errors import ReportError
+
+F64 = npt.NDArray[np.float64]
+
+PATH_SPACING_M = 2.0
+"""Spacing of the poses of a ``/fusion/racing_line`` message, m (one message per lap)."""
+
+DIAGNOSTICS_PERIOD_S = 1.0
+"""Period of the ``/diagnostics`` messages in the results bag, s."""
+
+
+def write_csv(path: Path, columns: dict[str, F64]) -> Path:
+    """``results.csv``: one row per IMU sample; the contract columns first (in order), then the extras.
+
+    Numbers are written with 9 significant digits (``%.9g``: 1 ns at 1 s, 1 um at 1 km), NaN as ``nan``.
+    """
+    missing = [c for c in RESULTS_COLUMNS if c not in columns]
+    if missing:
+        raise ReportError(f"results table lacks contract columns: {', '.join(missing)}")
+    names = [*RESULTS_COLUMNS, *(c for c in columns if c not in RESULTS_COLUMNS)]
+    table = np.column_stack([np.asarray(columns[c], np.float64) for c in names])
+    try:
+        # np.savetxt formats row by row inside numpy; no hand-written loop over samples here.
+        np.savetxt(path, table, fmt="%.9g", delimiter=",", header=",".join(names), comments="")
+    except OSError as exc:
+        raise ReportError(f"{path}: cannot write ({exc.strerror or exc})") from None
+    return path
+
+
+def json_safe(value: Any) -> Any:
+    """Plain JSON types: numpy scalars/arrays to Python, NaN/inf to ``None`` (JSON has no NaN)."""
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        f = float(value)
+        return f if math.isfinite(f) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.bool_,)):
+        return bool(value)
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def summary_dict(a: SessionAnalysis) -> dict[str, Any]:
+    """``summary.json`` content: the contract's ``duration_s``, ``distance_m``, ``laps`` and key numbers."""
+    c = a.columns
+    best = a.best_lap()
+    fused = a.result.fusion
+    ay = c["ay_mps2"]
+    ax = c["ax_mps2"]
+    out: dict[str, Any] = {
+        "bag": str(a.bag),
+        "vehicle": a.vehicle.name,
+        "tyre_files": [str(p) for p in a.tyre_paths],
+        "date_utc": a.date_utc,
+        "datum": {"lat_deg": fused.datum.lat_deg, "lon_deg": fused.datum.lon_deg, "alt_m": fused.datum.alt_m},
+        "duration_s": a.duration_s,
+        "distance_m": float(a.distance_m[-1]) if a.distance_m.size else 0.0,
+        "samples": int(c["t_s"].size),
+        "laps": a.lap_numbers,
+        "best_lap": None if best is None else {"lap": best.number, "time_s": best.time_s},
+        "speed_max_mps": float(np.max(c["speed_mps"])),
+        "ay_max_mps2": float(np.max(np.abs(ay))),
+        "ax_min_mps2": float(np.min(ax)),
+        "ax_max_mps2": float(np.max(ax)),
+        "fz_max_n": [float(np.nanmax(c[f"fz_{s}_n"])) for s in CORNER_SUFFIXES],
+        "ride_height_min_m": [float(np.nanmin(c[f"ride_height_{s}_m"])) for s in CORNER_SUFFIXES],
+        "has_suspension_travel": a.has_travel,
+        "session": a.result.summary,
+        "notes": a.result.notes,
+        "warnings": a.warnings,
+        "corners": list(CORNER_SUFFIXES),
+    }
+    return json_safe(out)  # type: ignore[no-any-return]
+
+
+def write_summary(path: Path, a: SessionAnalysis) -> Path:
+    """``summary.json`` (see :func:`summary_dict`)."""
+    try:
+        path.write_text(json.dumps(summary_dict(a), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    except OSError as exc:
+        raise ReportError(f"{path}: cannot write ({exc.strerror or exc})") from None
+    return path
+
+
+def _corner(values: dict[str, Any], field: str, c: dict[str, F64], pattern: str) -> None:
+    values[field] = np.stack([c[pattern.format(s)] for s in CORNER_SUFFIXES], axis=1)
+
+
+def _odometry(a: SessionAnalysis, stamp: npt.NDArray[np.int64]) -> TopicStream:
+    """``/fusion/odometry``: pose in ``map`` (ENU), twist in ``base_link`` (REP-105 / nav_msgs)."""
+    f = a.result.fusion
+    omega = np.asarray(a.result.chassis.omega_rps)  # bias-corrected body rates
+    values: dict[str, Any] = stamp_columns(stamp, "map")
+    values["child_frame_id"] = "base_link"
+    for i, axis in enumerate("xyz"):
+        values[f"pose.pose.position.{axis}"] = f.position_enu_m[:, i]
+    for i, axis in enumerate("xyzw"):
+        values[f"pose.pose.orientation.{axis}"] = f.quaternion_xyzw[:, i]
+    r = Rotation.from_quat(f.quaternion_xyzw).as_matrix()
+    v_body = np.einsum("nji,nj->ni", r, f.velocity_enu_mps)
+    # Velocity covariance to body axes: P_b = R^T P R.
+    p_vb = np.einsum("nji,njk,nkl->nil", r, f.velocity_cov_m2ps2, r)
+    for i, axis in enumerate("xyz"):
+        values[f"twist.twist.linear.{axis}"] = v_body[:, i]
+        values[f"twist.twist.angular.{axis}"] = omega[:, i]
+    n = stamp.size
+    pose_cov = np.zeros((n, 6, 6))
+    pose_cov[:, :3, :3] = f.position_cov_m2
+    pose_cov[:, 3:, 3:] = np.eye(3) * -1.0  # orientation covariance not estimated (ROS: -1 = unknown)
+    twist_cov = np.zeros((n, 6, 6))
+    twist_cov[:, :3, :3] = p_vb
+    values["pose.covariance"] = pose_cov.reshape(n, 36)
+    values["twist.covariance"] = twist_cov.reshape(n, 36)
+    return TopicStream("/fusion/odometry", OUTPUT_TYPES["/fusion/odometry"], stamp, values)
+
+
+def _corner_loads(c: dict[str, F64], stamp: npt.NDArray[np.int64]) -> TopicStream:
+    values: dict[str, Any] = stamp_columns(stamp, "base_link")
+    for field, pattern in (
+        ("fz_n", "fz_{}_n"),
+        ("fx_n", "fx_{}_n"),
+        ("fy_n", "fy_{}_n"),
+        ("fz_std_n", "fz_std_{}_n"),
+        ("fx_std_n", "fx_std_{}_n"),
+        ("fy_std_n", "fy_std_{}_n"),
+        ("fz_model_n", "fz_model_{}_n"),
+        ("fz_potentiometer_n", "fz_pot_{}_n"),
+    ):
+        _corner(values, field, c, pattern)
+    return TopicStream("/chassis/corner_loads", OUTPUT_TYPES["/chassis/corner_loads"], stamp, values)
+
+
+def _chassis_state(c: dict[str, F64], stamp: npt.NDArray[np.int64]) -> TopicStream:
+    values: dict[str, Any] = stamp_columns(stamp, "base_link")
+    values["yaw_moment_nm"] = c["yaw_moment_nm"]
+    values["balance"] = c["balance"].astype(np.uint8)
+    _corner(values, "ride_height_m", c, "ride_height_{}_m")
+    values["heave_m"], values["rake_m"] = c["heave_m"], c["rake_m"]
+    values["roll_rad"], values["pitch_rad"] = c["chassis_roll_road_rad"], c["chassis_pitch_road_rad"]
+    values["ax_mps2"], values["ay_mps2"], values["speed_mps"] = c["ax_mps2"], c["ay_mps2"], c["speed_mps"]
+    return TopicStream("/chassis/state", OUTPUT_TYPES["/chassis/state"], stamp, values)
+
+
+def _tyre_slip(c: dict[str, F64], stamp: npt.NDArray[np.int64]) -> TopicStream:
+    values: dict[str, Any] = stamp_columns(stamp, "base_link")
+    for field, pattern in (
+        ("slip_angle_rad", "slip_angle_{}_rad"),
+        ("slip_ratio", "slip_ratio_{}"),
+        ("slip_angle_std_rad", "slip_angle_std_{}_rad"),
+        ("slip_ratio_std", "slip_ratio_std_{}"),
+        ("grip_utilisation", "grip_utilisation_{}"),
+    ):
+        _corner(values, field, c, pattern)
+    values["saturated"] = np.stack([c[f"saturated_{s}"] > 0.5 for s in CORNER_SUFFIXES], axis=1)
+    return TopicStream("/tyres/slip", OUTPUT_TYPES["/tyres/slip"], stamp, values)
+
+
+def _time_msg(store: Any, ns: int) -> Any:
+    return store.types["builtin_interfaces/msg/Time"](
+        sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000)
+    )
+
+
+def _racing_line(a: SessionAnalysis, stamp: npt.NDArray[np.int64]) -> TopicStream:
+    """One ``nav_msgs/Path`` per lap (or one of the whole session without laps), poses every 2 m."""
+    store = project_typestore()
+    ty = store.types
+    f = a.result.fusion
+    spans = [(lap.start_index, lap.end_index) for lap in a.laps] or [(0, stamp.size)]
+    msgs, times = [], []
+    for i0, i1 in spans:  # one message per lap
+        d = a.distance_m[i0:i1]
+        # Sample indices where the distance passes each multiple of the spacing (vectorised).
+        idx = i0 + np.unique(np.searchsorted(d, np.arange(d[0], d[-1], PATH_SPACING_M)))
+        p = f.position_enu_m[idx].tolist()
+        q = f.quaternion_xyzw[idx].tolist()
+        poses = [
+            ty["geometry_msgs/msg/PoseStamped"](
+                header=ty["std_msgs/msg/Header"](stamp=_time_msg(store, int(stamp[k])), frame_id="map"),
+                pose=ty["geometry_msgs/msg/Pose"](
+                    position=ty["geometry_msgs/msg/Point"](x=pk[0], y=pk[1], z=pk[2]),
+                    orientation=ty["geometry_msgs/msg/Quaternion"](x=qk[0], y=qk[1], z=qk[2], w=qk[3]),
+                ),
+            )
+            for k, pk, qk in zip(idx.tolist(), p, q, strict=True)
+        ]
+        end = int(stamp[i1 - 1])
+        msgs.append(
+            ty["nav_msgs/msg/Path"](
+                header=ty["std_msgs/msg/Header"](stamp=_time_msg(store, end), frame_id="map"), poses=poses
+            )
+        )
+        times.append(end)
+    return TopicStream(
+        "/fusion/racing_line", OUTPUT_TYPES["/fusion/racing_line"], np.asarray(times, np.int64), messages=msgs
+    )
+
+
+def _diagnostics(a: SessionAnalysis, stamp: npt.NDArray[np.int64]) -> TopicStream:
+    """``/diagnostics`` once a second: GPS acceptance, tyre saturation, and the session's notes."""
+    store = project_typestore()
+    header_t = store.types["std_msgs/msg/Header"]
+    status_t = store.types["diagnostic_msgs/msg/DiagnosticStatus"]
+    kv_t = store.types["diagnostic_msgs/msg/KeyValue"]
+    c = a.columns
+    t = c["t_s"]
+    f = a.result.fusion
+    gps_t = f.gps_t_s - f.t_s[0]
+    edges = np.arange(t[0], t[-1] + DIAGNOSTICS_PERIOD_S, DIAGNOSTICS_PERIOD_S)
+    # Per-second counts with one histogram call per quantity (no loop over samples).
+    accepted, _ = np.histogram(gps_t[f.gps_accepted], edges)
+    received, _ = np.histogram(gps_t, edges)
+    sat = np.stack([c[f"saturated_{s}"] for s in CORNER_SUFFIXES], axis=1)
+    sat_count = np.stack([np.histogram(t, edges, weights=sat[:, i])[0] for i in range(4)], axis=1)
+    samples, _ = np.histogram(t, edges)
+    ends = np.clip(np.searchsorted(t, edges[1:]) - 1, 0, t.size - 1)
+    note = "; ".join(a.result.notes + a.warnings)
+    msgs = []
+    for k in range(edges.size - 1):  # one message per second of session
+        gps_ok = received[k] == 0 or accepted[k] >= 0.5 * received[k]
+        sat_frac = sat_count[k] / max(int(samples[k]), 1)
+        fusion = status_t(
+            level=0 if gps_ok else 1,
+            name="bag_to_report: fusion",
+            message="ok" if gps_ok else "GPS fixes rejected by the filter",
+            hardware_id="",
+            values=[
+                kv_t(key="gps_fixes", value=str(int(received[k]))),
+                kv_t(key="gps_accepted", value=str(int(accepted[k]))),
+            ],
+        )
+        tyres = status_t(
+            level=1 if sat_frac.max() > 0.5 else 0,
+            name="bag_to_report: tyres",
+            message="saturated" if sat_frac.max() > 0.5 else "ok",
+            hardware_id="",
+            values=[
+                kv_t(key=f"saturated_fraction_{s}", value=f"{sat_frac[i]:.2f}")
+                for i, s in enumerate(CORNER_SUFFIXES)
+            ],
+        )
+        chassis = status_t(
+            level=1 if note else 0,
+            name="bag_to_report: chassis",
+            message=note or "ok",
+            hardware_id="",
+            values=[],
+        )
+        msgs.append(
+            store.types["diagnostic_msgs/msg/DiagnosticArray"](
+                header=header_t(stamp=_time_msg(store, int(stamp[ends[k]])), frame_id=""),
+                status=[fusion, tyres, chassis],
+            )
+        )
+    return TopicStream(
+        "/diagnostics", OUTPUT_TYPES["/diagnostics"], stamp[ends].astype(np.int64), messages=msgs
+    )
+
+
+def write_results_bag(path: Path, a: SessionAnalysis, overwrite: bool = True) -> Path:
+    """``results_bag/``: every output topic of the node graph, stamped with the IMU stamps of the bag."""
+    c = a.columns
+    stamp = (a.t0_ns + np.round(c["t_s"] * 1e9)).astype(np.int64)
+    streams = [
+        _odometry(a, stamp),
+        _racing_line(a, stamp),
+        _corner_loads(c, stamp),
+        _chassis_state(c, stamp),
+        _tyre_slip(c, stamp),
+        _diagnostics(a, stamp),
+    ]
+    return write_bag(path, streams, storage="mcap", overwrite=overwrite)
