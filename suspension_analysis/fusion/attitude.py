@@ -169,6 +169,9 @@ class AttitudeConfig:
         course_min_speed_mps: speed below which the course over ground is not used, m/s.
         course_max_yaw_rate_radps: yaw rate above which the course is not used (sideslip), rad/s.
         max_gyro_bias_radps: clamp of each estimated gyro-bias component, rad/s.
+        quiet_gate_mps2, quiet_rate_radps: with the speed unknown, gravity is used only when the
+            specific-force magnitude is within this of gravity (m/s^2) and the summed absolute body
+            rate is below this (rad/s): a car at rest or cruising steadily.
     """
 
     gravity_gain_radps: float = 0.3
@@ -181,6 +184,8 @@ class AttitudeConfig:
     course_min_speed_mps: float = 5.0
     course_max_yaw_rate_radps: float = 0.15
     max_gyro_bias_radps: float = 0.05
+    quiet_gate_mps2: float = 0.2
+    quiet_rate_radps: float = 0.05
 
 
 def course_reference(velocity_enu_mps: FloatArray, gyro_radps: FloatArray,
@@ -286,14 +291,24 @@ def _complementary_steps(c: AttitudeConfig, q: Quat, b: Vec3, dts: list[float], 
     sin, cos, sqrt, atan2 = math.sin, math.cos, math.sqrt, math.atan2
     q_out: list[Quat] = []
     b_out: list[Vec3] = []
+    inv_quiet, quiet_rate = 1.0 / c.quiet_gate_mps2, c.quiet_rate_radps
     for dt, (wx, wy, wz), (fx, fy, fz), v, vd, course, w_c in zip(dts, rates, forces, speeds, speed_rates,
                                                                   courses, w_cs, strict=True):
-        lat = (wz - bz) * v
-        mx, my, mz = fx - vd, fy - lat, fz + (wy - by) * v
-        mn = sqrt(mx * mx + my * my + mz * mz)
-        w_mag = 1.0 - abs(mn - g0) * inv_gate
-        w_lat = 1.0 - abs(lat) * inv_lat
-        w_g = w_mag * w_lat if (w_mag > 0.0 and w_lat > 0.0) else 0.0
+        if v == v and vd == vd:  # speed and its rate known (not NaN): compensate
+            lat = (wz - bz) * v
+            mx, my, mz = fx - vd, fy - lat, fz + (wy - by) * v
+            mn = sqrt(mx * mx + my * my + mz * mz)
+            w_mag = 1.0 - abs(mn - g0) * inv_gate
+            w_lat = 1.0 - abs(lat) * inv_lat
+            w_g = w_mag * w_lat if (w_mag > 0.0 and w_lat > 0.0) else 0.0
+        else:
+            # Speed unknown (no GPS): a moving car's acceleration cannot be removed and |f| grows only
+            # with its square, so trust gravity only when quiet (tight magnitude gate, hardly rotating).
+            mx, my, mz = fx, fy, fz
+            mn = sqrt(mx * mx + my * my + mz * mz)
+            w_g = 1.0 - abs(mn - g0) * inv_quiet
+            if w_g < 0.0 or abs(wx) + abs(wy) + abs(wz) > quiet_rate:
+                w_g = 0.0
         # Predicted up in body = third row of R(q).
         ux = 2.0 * (x * z - y * w)
         uy = 2.0 * (y * z + x * w)
@@ -368,7 +383,8 @@ def estimate_attitude(t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2
         gyro_radps: body rates (N, 3), rad/s.
         specific_force_mps2: accelerometer specific force (N, 3), m/s^2, body frame.
         speed_mps, speed_rate_mps2: ground speed and its derivative at the IMU stamps (N,), NaN where
-            unknown; used to remove the kinematic acceleration from the gravity reference.
+            unknown (GPS outage); used to remove the kinematic acceleration from the gravity
+            reference. Where unknown, gravity is used only when the car is quiet.
         velocity_enu_mps: ENU velocity (N, 3) at the IMU stamps, NaN where unknown; its course
             corrects the yaw.
         q0_xyzw: initial attitude; default levelled from the first 0.5 s of specific force with the
@@ -390,14 +406,21 @@ def estimate_attitude(t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2
     if v.shape != (n,) or vd.shape != (n,) or vel.shape != (n, 3):
         raise FusionError("estimate_attitude: speed (N,), speed rate (N,) and velocity (N, 3) must match t")
     known = np.isfinite(v) & np.isfinite(vd)
-    v = np.where(known, v, 0.0)
-    vd = np.where(known, vd, 0.0)
+    v = np.where(known, v, np.nan)
+    vd = np.where(known, vd, np.nan)
     course, w_c = course_reference(vel, gyro, cfg)
     if q0_xyzw is None:
+        # Level from the first 0.5 s of specific force minus the kinematic acceleration (a car already
+        # cornering at the start would otherwise start tilted by atan(a_lat / g)).
         first = t <= t[0] + 0.5
-        usable = np.flatnonzero(w_c > 0.0)
-        yaw0 = float(course[usable[0]]) if usable.size else 0.0
-        q0 = initial_attitude(f[first].mean(axis=0), yaw0)
+        v0, vd0 = np.nan_to_num(v), np.nan_to_num(vd)
+        a_kin = np.stack([vd0, gyro[:, 2] * v0, -gyro[:, 1] * v0], axis=1)
+        # Initial yaw: the first course at speed, even in a turn (off by the sideslip only); waiting
+        # for a straight would leave a large yaw error whose transient winds up the z gyro bias,
+        # which in turn corrupts the centripetal compensation above.
+        moving = np.flatnonzero(np.hypot(vel[:, 0], vel[:, 1]) > cfg.course_min_speed_mps)
+        yaw0 = float(np.arctan2(vel[moving[0], 1], vel[moving[0], 0])) if moving.size else 0.0
+        q0 = initial_attitude((f - a_kin)[first].mean(axis=0), yaw0)
     else:
         q0 = np.asarray(q0_xyzw, dtype=np.float64)
     if n == 1:

@@ -72,7 +72,7 @@ class FilterConfig:
     gate_chi2: float = 21.11
     max_consecutive_rejections: int = 20
     initial_position_sigma_m: float = 10.0
-    initial_velocity_sigma_mps: float = 5.0
+    initial_velocity_sigma_mps: float = 30.0
     initial_bias_sigma_mps2: float = 0.3
     history_s: float = 1.0
 

@@ -401,8 +401,11 @@ def fuse_session(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2:
                                 cfg.filter, smooth)
         accepted_in = acc[: int(np.count_nonzero(inside))]
         if pass_index < cfg.refine_passes:
-            # Next pass: reference from the smoothed state (course, speed and its rate).
-            v_ref = x[:, 3:6].copy()
+            # Next pass: reference from the filtered/smoothed state (course, speed and its rate). The
+            # smoothed state is GPS-anchored from both sides through an outage; the forward one only
+            # coasts on the IMU there (circular for the attitude), so it is not used inside outages.
+            valid = np.isfinite(speed_ref) if not smooth else np.ones(t.size, dtype=bool)
+            v_ref = np.where(valid[:, None], x[:, 3:6], np.nan)
             speed_ref = np.linalg.norm(v_ref, axis=1)
             a_true = np.einsum("nij,nj->ni", rot, fb - x[:, 6:9])
             a_true[:, 2] -= g
