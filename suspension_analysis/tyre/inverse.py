@@ -1,26 +1,42 @@
 """Inverse MF 6.1: the slip angle / slip ratio that produces a target force, on the stable branch.
 
-All solvers are vectorised over N points (fixed iteration counts with masks; no per-point Python loop).
-scipy's ``brentq``/``minimize_scalar`` are scalar-only, so the bracketed solvers here (golden-section
-peak search, Illinois regula falsi root) are written on numpy arrays.
+All solvers are vectorised over N points (array iterations with masks; no per-point Python loop) and
+work in blocks of ``_BLOCK`` points so that temporaries stay in cache. scipy's ``brentq``/``newton``
+are scalar or unbracketed, so the safeguarded solvers here are written on numpy arrays.
 
-Method for one slip (``inverse_lateral``/``inverse_longitudinal``), per point:
-1. zero-force slip ``s0`` from a linearisation at 0 (F(0) and a central-difference slope);
-2. the side of ``s0`` on which F moves towards the target; a coarse scan from ``s0`` to the file's range
-   limit finds the first local peak (max or min) of F, refined by golden-section search:
-   ``peak_force_n``, ``peak_slip`` (a range limit is the peak when F still grows there);
-3. targets beyond the peak are *saturated*: the peak slip is returned and flagged; otherwise the root
-   of F(s) = target is bracketed in [s0, peak_slip] where F is monotonic (the stable branch) and found
-   by the Illinois method to |ds| < 1e-13.
+Default method (``method="newton"``), for the operating points it covers (no turn slip, no alpha*,
+Vx > VXLOW, curvatures E < 1, non-zero peak factors D, which is every point of the default mode 111 at
+speed):
 
-Signs are handled generally (e.g. PKY1 < 0 makes Fy decrease with alpha): the search follows the
-slope's sign found in step 1.
+1. the slip-independent coefficients of every point are computed once (:func:`_prepare`, the equations
+   of :func:`suspension_analysis.tyre.mf61.evaluate` in the same order, so forces agree to rounding);
+2. pure slip (the other slip is 0, so Gyk = 1, SVyk = 0, resp. Gxa = 1): F = D sin(C atan(u)) + Sv with
+   u = z - E (z - atan z), z = B (s + Sh) is inverted in closed form. The peak is at
+   C atan(u) = +-pi/2 (if C > 1, else or if beyond it the file's range limit), the root at
+   C atan(u) = asin((F - Sv)/D); only u(z) = u needs an iteration, a Newton iteration that is
+   monotone because u(z) is convex (E < 0) or concave (0 < E < 1) on each side of 0, started at z = u;
+3. combined slip in a 1-D inverse (kappa != 0 for Fy, alpha != 0 for Fx): the peak by a safeguarded
+   Newton iteration on dF/ds = 0 (analytic dF/ds, d2F/ds2 by a difference of it) started at the pure
+   curve's peak, then the root of F = target on [zero-force slip, peak] by a safeguarded Newton
+   iteration with analytic dF/ds (bisection where a step would leave the bracket);
+4. :func:`inverse_combined`: 2-D Newton on (kappa, alpha) with the analytic Jacobian from the pure-slip
+   inverses; points that do not converge are outside the envelope and go to the ray bisection.
+
+Points outside what the fast path covers are solved by the original method (``method="scan"``, kept
+for them and for comparison): a coarse scan from the zero-force slip for the first local peak, refined
+by golden-section search, then the Illinois root on [zero-force slip, peak]. Both methods give the
+same slips (to < 1e-9) and the same saturation flags.
+
+Signs are handled generally (e.g. PKY1 < 0 makes Fy decrease with alpha). Targets beyond the peak on
+their side are *saturated*: the peak slip is returned and flagged.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -30,12 +46,19 @@ from suspension_analysis.tyre.mf61 import ArrayLike, FloatArray, Mode
 from suspension_analysis.tyre.model import DEFAULT_MODE, TyreModel
 
 BoolArray = npt.NDArray[np.bool_]
+IntArray = npt.NDArray[np.intp]
 _GOLDEN = 0.5 * (np.sqrt(5.0) - 1.0)
 _SCAN = 24  # coarse points between the zero-force slip and the range limit
 _GOLDEN_ITERS = 36  # a scan cell pair (< 0.2 rad wide) shrinks by 0.618^36 = 3e-8: peak slip to < 1e-8
 _ROOT_ITERS = 60
 _ROOT_TOL = 1e-13
 _DEFAULT_RANGE = {"alpha": (-1.2, 1.2), "kappa": (-1.0, 1.0)}  # used where the file gives no range
+_EPS = 1e-6  # MFeval's singularity guard, as in mf61
+_BLOCK = 16384  # points per block of the fast path: temporaries stay in L2 cache
+_ZINV_ITERS = 40  # bound only: the monotone Newton iteration of _zinv needs <= 9 steps for E in [-30, 0.999]
+_NEWTON_ITERS = 60  # bound only of the safeguarded 1-D iterations (bisection fallback halves the bracket)
+_FD_STEP = 1e-6  # slip step of the difference quotient d2F/ds2 = (F'(s) - F'(s - h))/h in the peak search
+METHODS = ("newton", "scan")
 
 
 @dataclass(frozen=True)
@@ -74,7 +97,7 @@ def _range(model: TyreModel, which: str) -> tuple[float, float]:
     return (lo if np.isfinite(lo) else dlo), (hi if np.isfinite(hi) else dhi)
 
 
-def _solve_1d(
+def _solve_1d_scan(
     force: Callable[[FloatArray, np.ndarray], FloatArray], target: FloatArray, lo: float, hi: float
 ) -> InverseResult:
     """Vectorised 1-D inverse of ``force(slip, index)`` (``index`` selects the points evaluated)."""
@@ -165,6 +188,542 @@ def _solve_1d(
     return InverseResult(slip, saturated, f_pk, s_pk, util)
 
 
+# ------------------------------------------------------------------------------------------------------
+# Fast path: per-point coefficients, forces with analytic slip derivatives, closed-form pure inverse
+# ------------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Consts:
+    """Slip-independent scalars of the fast path (file coefficients and the slip clip limits)."""
+
+    cx: float
+    cy: float
+    cxa: float
+    shxa: float
+    cyk: float
+    rbx2: float
+    lxal: float
+    rby2: float
+    rby3: float
+    lyka: float
+    rvy4: float
+    rvy5: float
+    rvy6: float
+    lvyka: float
+    k_lo: float
+    k_hi: float
+    a_lo: float
+    a_hi: float
+
+
+_COEF_FIELDS = "dx bx ex_p ex_n shx svx dy by ey_p ey_n shy svy bxa0 exa byk0 eyk shyk dvyk0".split()
+
+
+class _Coef:
+    """Slip-independent MF 6.1 coefficients of N points (arrays of shape (N,)); see :func:`_prepare`.
+
+    Longitudinal kernel ``dx, bx, ex_p/ex_n (E for kx >= 0 / < 0), shx, svx``; lateral kernel
+    ``dy, by, ey_p/ey_n, shy, svy``; combined weights: ``bxa0`` = RBX1 + RBX3 gamma^2, ``exa``;
+    ``byk0`` = RBY1 + RBY4 gamma^2, ``eyk``, ``shyk``; ``dvyk0`` = muy Fz (RVY1 + RVY2 dfz + RVY3 gamma).
+    """
+
+    __slots__ = _COEF_FIELDS
+
+    dx: FloatArray
+    bx: FloatArray
+    ex_p: FloatArray
+    ex_n: FloatArray
+    shx: FloatArray
+    svx: FloatArray
+    dy: FloatArray
+    by: FloatArray
+    ey_p: FloatArray
+    ey_n: FloatArray
+    shy: FloatArray
+    svy: FloatArray
+    bxa0: FloatArray
+    exa: FloatArray
+    byk0: FloatArray
+    eyk: FloatArray
+    shyk: FloatArray
+    dvyk0: FloatArray
+
+    def __init__(self, **values: FloatArray) -> None:
+        for name in _COEF_FIELDS:
+            setattr(self, name, values[name])
+
+    def take(self, idx: IntArray) -> _Coef:
+        return _Coef(**{name: getattr(self, name)[idx] for name in _COEF_FIELDS})
+
+
+def _sgn1(x: FloatArray) -> FloatArray:
+    return np.where(x < 0, -1.0, 1.0)
+
+
+def _prepare(
+    k: dict[str, float], fz: FloatArray, gamma: FloatArray, vx: FloatArray, p: FloatArray, mode: Mode
+) -> tuple[_Consts, _Coef, BoolArray]:
+    """Coefficients of the fast path and the mask of points it covers.
+
+    ``fz`` N, ``gamma`` rad, ``vx`` m/s, ``p`` Pa (0 already replaced by INFLPRES), shape (N,). The
+    expressions are those of :func:`suspension_analysis.tyre.mf61.evaluate` (turn slip and alpha* off,
+    no low-speed reduction), written in the same order so that the forces agree to the last bits; the
+    test ``test_tyre_inverse_fast`` checks them against :meth:`TyreModel.fx_fy`. Points with
+    Vx <= VXLOW, Fz = 0, E >= 1 or |Sv| >= |D| are left to the scan method (mask False).
+    """
+    fz = np.maximum(fz, 0.0)
+    inf = math.inf
+    if mode.limits:
+        gamma = np.clip(gamma, k["CAMMIN"], k["CAMMAX"])
+        fz = np.minimum(fz, k["FZMAX"])
+        p = np.clip(p, k["PRESMIN"], k["PRESMAX"])
+        k_lo, k_hi, a_lo, a_hi = k["KPUMIN"], k["KPUMAX"], k["ALPMIN"], k["ALPMAX"]
+    else:
+        k_lo, k_hi, a_lo, a_hi = -inf, inf, -inf, inf
+    g = gamma
+    fz0p = k["LFZO"] * k["FNOMIN"]  # (4.E1)
+    dfz = (fz - fz0p) / fz0p  # (4.E2a)
+    dpi = (p - k["NOMPRES"]) / k["NOMPRES"]  # (4.E2b)
+    lmux, lmuy = k["LMUX"], k["LMUY"]
+    # pure longitudinal (4.E9-4.E18)
+    cx = k["PCX1"] * k["LCX"]
+    mux = (
+        (k["PDX1"] + k["PDX2"] * dfz)
+        * (1.0 + k["PPX3"] * dpi + k["PPX4"] * dpi * dpi)
+        * (1.0 - k["PDX3"] * g * g)
+        * lmux
+    )
+    mux = np.where(fz == 0, 0.0, mux)
+    dx = mux * fz * 1.0
+    kxk = (
+        fz
+        * (k["PKX1"] + k["PKX2"] * dfz)
+        * np.exp(k["PKX3"] * dfz)
+        * (1.0 + k["PPX1"] * dpi + k["PPX2"] * dpi * dpi)
+        * k["LKX"]
+    )
+    bx = kxk / (cx * dx + _EPS * _sgn1(dx))
+    shx = (k["PHX1"] + k["PHX2"] * dfz) * k["LHX"]
+    svx = fz * (k["PVX1"] + k["PVX2"] * dfz) * k["LVX"] * lmux * 1.0
+    ex0 = k["PEX1"] + k["PEX2"] * dfz + k["PEX3"] * dfz * dfz
+    ex_p = ex0 * (1.0 - k["PEX4"] * 1.0) * k["LEX"]
+    ex_n = ex0 * (1.0 - k["PEX4"] * -1.0) * k["LEX"]
+    # pure lateral (4.E19-4.E30)
+    kya = (
+        k["PKY1"]
+        * fz0p
+        * (1.0 + k["PPY1"] * dpi)
+        * (1.0 - k["PKY3"] * np.abs(g))
+        * _sin(
+            k["PKY4"] * np.arctan((fz / fz0p) / ((k["PKY2"] + k["PKY5"] * g * g) * (1.0 + k["PPY2"] * dpi)))
+        )
+        * 1.0
+        * k["LKY"]
+    )  # (4.E25)
+    kyg0 = fz * (k["PKY6"] + k["PKY7"] * dfz) * (1.0 + k["PPY5"] * dpi) * k["LKYC"]  # (4.E30)
+    cy = k["PCY1"] * k["LCY"]
+    svyg = fz * (k["PVY3"] + k["PVY4"] * dfz) * g * k["LKYC"] * lmuy * 1.0  # (4.E28)
+    kya_p = kya + _EPS * _sgn1(kya)
+    shy = (k["PHY1"] + k["PHY2"] * dfz) * k["LHY"] + (kyg0 * g - svyg) / kya_p  # (4.E27)
+    svy = fz * (k["PVY1"] + k["PVY2"] * dfz) * k["LVY"] * lmuy * 1.0 + svyg  # (4.E29)
+    muy = (
+        (k["PDY1"] + k["PDY2"] * dfz)
+        * (1.0 + k["PPY3"] * dpi + k["PPY4"] * dpi * dpi)
+        * (1.0 - k["PDY3"] * g * g)
+        * lmuy
+    )  # (4.E23)
+    dy = muy * fz * 1.0
+    ey0 = k["PEY1"] + k["PEY2"] * dfz
+    ey_p = ey0 * (1.0 + k["PEY5"] * g * g - (k["PEY3"] + k["PEY4"] * g) * 1.0) * k["LEY"]  # (4.E24)
+    ey_n = ey0 * (1.0 + k["PEY5"] * g * g - (k["PEY3"] + k["PEY4"] * g) * -1.0) * k["LEY"]
+    by = kya / (cy * dy + _EPS * _sgn1(dy))  # (4.E26)
+    muy = np.where(fz == 0, 0.0, muy)
+    # combined-slip weights (4.E50-4.E67)
+    exa = k["REX1"] + k["REX2"] * dfz
+    eyk = k["REY1"] + k["REY2"] * dfz
+    if mode.limits:
+        ex_p, ex_n, ey_p, ey_n = (np.minimum(e, 1.0) for e in (ex_p, ex_n, ey_p, ey_n))
+        exa, eyk = np.minimum(exa, 1.0), np.minimum(eyk, 1.0)
+    n = fz.shape
+
+    def full(v: Any) -> FloatArray:
+        return np.broadcast_to(np.asarray(v, dtype=np.float64), n)
+
+    coef = _Coef(
+        dx=full(dx),
+        bx=full(bx),
+        ex_p=full(ex_p),
+        ex_n=full(ex_n),
+        shx=full(shx),
+        svx=full(svx),
+        dy=full(dy),
+        by=full(by),
+        ey_p=full(ey_p),
+        ey_n=full(ey_n),
+        shy=full(shy),
+        svy=full(svy),
+        bxa0=full(k["RBX1"] + k["RBX3"] * g * g),
+        exa=full(exa),
+        byk0=full(k["RBY1"] + k["RBY4"] * g * g),
+        eyk=full(eyk),
+        shyk=full(k["RHY1"] + k["RHY2"] * dfz),
+        dvyk0=full(muy * fz * (k["RVY1"] + k["RVY2"] * dfz + k["RVY3"] * g)),
+    )
+    consts = _Consts(
+        cx=cx,
+        cy=cy,
+        cxa=k["RCX1"],
+        shxa=k["RHX1"],
+        cyk=k["RCY1"],
+        rbx2=k["RBX2"],
+        lxal=k["LXAL"],
+        rby2=k["RBY2"],
+        rby3=k["RBY3"],
+        lyka=k["LYKA"],
+        rvy4=k["RVY4"],
+        rvy5=k["RVY5"],
+        rvy6=k["RVY6"],
+        lvyka=k["LVYKA"],
+        k_lo=k_lo,
+        k_hi=k_hi,
+        a_lo=a_lo,
+        a_hi=a_hi,
+    )
+    with np.errstate(invalid="ignore"):
+        ok = (vx > k["VXLOW"]) & (fz > 0) & (cx > 0) & (cy > 0)
+        ok &= (np.abs(coef.svx) < np.abs(coef.dx)) & (np.abs(coef.svy) < np.abs(coef.dy))
+        ok &= (coef.bx != 0) & (coef.by != 0)
+        for e in (coef.ex_p, coef.ex_n, coef.ey_p, coef.ey_n):
+            ok &= e < 1.0
+        for name in _COEF_FIELDS:
+            ok &= np.isfinite(getattr(coef, name))
+    return consts, coef, ok
+
+
+def _sin(x: Any) -> Any:
+    # sin from the half-angle tangent, exactly as mf61 (numpy's tan is SIMD-vectorised, sin is not)
+    t = np.tan(0.5 * x)
+    return 2.0 * t / (1.0 + t * t)
+
+
+def _sincos(x: Any) -> tuple[Any, Any]:
+    t = np.tan(0.5 * x)
+    t2 = t * t
+    den = 1.0 + t2
+    return 2.0 * t / den, (1.0 - t2) / den
+
+
+def _cos_atan(y: Any) -> Any:
+    return 1.0 / np.sqrt(1.0 + y * y)
+
+
+def _angle(b: Any, c: float, e: Any, x: Any) -> tuple[Any, Any]:
+    """MF angle theta = C atan(u), u = Bx - E (Bx - atan Bx), and d theta / d(Bx)."""
+    z = b * x
+    u = z - e * (z - np.arctan(z))
+    z2 = z * z
+    return c * np.arctan(u), c / (1.0 + u * u) * (1.0 - e * z2 / (1.0 + z2))
+
+
+def _kernel(d: Any, b: Any, c: float, e_p: Any, e_n: Any, sh: Any, sv: Any, s: Any) -> Any:
+    """Pure-slip force D sin(theta) + Sv at slip ``s`` (E by the sign of x = s + Sh)."""
+    x = s + sh
+    return d * _sin(_angle(b, c, np.where(x < 0, e_n, e_p), x)[0]) + sv
+
+
+def _fx(cs: _Consts, c: _Coef, kappa: FloatArray, alpha: Any, deriv: bool) -> tuple[Any, Any]:
+    """Combined Fx (N) at (kappa, alpha) and, if ``deriv``, dFx/dkappa (alpha held)."""
+    kc = np.clip(kappa, cs.k_lo, cs.k_hi)
+    ac = np.clip(alpha, cs.a_lo, cs.a_hi)
+    kx = kc + c.shx
+    th, dth = _angle(c.bx, cs.cx, np.where(kx < 0, c.ex_n, c.ex_p), kx)
+    s, co = _sincos(th)
+    fx0 = c.dx * s + c.svx
+    cak = _cos_atan(cs.rbx2 * kc)
+    bxa = c.bxa0 * cak * cs.lxal
+    xa = ac + cs.shxa
+    tha, dtha = _angle(bxa, cs.cxa, c.exa, xa)
+    sa, ca = _sincos(tha)
+    if cs.shxa != 0.0:
+        tha0, dtha0 = _angle(bxa, cs.cxa, c.exa, cs.shxa)
+        sa0, ca0 = _sincos(tha0)
+        gxa = ca / ca0
+    else:
+        gxa = ca
+    fx = gxa * fx0
+    if not deriv:
+        return fx, None
+    dbxa = c.bxa0 * cs.lxal * (-(cak**3) * cs.rbx2 * cs.rbx2 * kc)  # d/dk (1 + (RBX2 k)^2)^-1/2
+    dgxa = -sa * dtha * xa * dbxa
+    if cs.shxa != 0.0:
+        dgxa = (dgxa * ca0 + ca * sa0 * dtha0 * cs.shxa * dbxa) / (ca0 * ca0)
+    inside = (kappa > cs.k_lo) & (kappa < cs.k_hi)  # clipped: F is flat outside the range
+    return fx, np.where(inside, dgxa * fx0 + gxa * c.dx * co * dth * c.bx, 0.0)
+
+
+def _fy_parts(cs: _Consts, c: _Coef, kappa: Any, alpha: FloatArray) -> dict[str, Any]:
+    kc = np.clip(kappa, cs.k_lo, cs.k_hi)
+    ac = np.clip(alpha, cs.a_lo, cs.a_hi)
+    xy = ac + c.shy
+    th, dth = _angle(c.by, cs.cy, np.where(xy < 0, c.ey_n, c.ey_p), xy)
+    s, co = _sincos(th)
+    fy0 = c.dy * s + c.svy
+    w = cs.rby2 * (ac - cs.rby3)
+    caw = _cos_atan(w)
+    byk = c.byk0 * caw * cs.lyka
+    xk = kc + c.shyk
+    thk, dthk = _angle(byk, cs.cyk, c.eyk, xk)
+    thk0, dthk0 = _angle(byk, cs.cyk, c.eyk, c.shyk)
+    sk, ck = _sincos(thk)
+    sk0, ck0 = _sincos(thk0)
+    gyk = ck / ck0
+    cav = _cos_atan(cs.rvy4 * ac)
+    rk = cs.rvy5 * np.arctan(cs.rvy6 * kc)
+    srk, crk = _sincos(rk)
+    dvyk = c.dvyk0 * cav * 1.0
+    fy = gyk * fy0 + dvyk * srk * cs.lvyka
+    return locals()
+
+
+def _fy(cs: _Consts, c: _Coef, kappa: Any, alpha: FloatArray, deriv: bool) -> tuple[Any, Any]:
+    """Combined Fy (N) at (kappa, alpha) and, if ``deriv``, dFy/dalpha (kappa held)."""
+    v = _fy_parts(cs, c, kappa, alpha)
+    if not deriv:
+        return v["fy"], None
+    dbyk = c.byk0 * cs.lyka * (-(v["caw"] ** 3) * v["w"] * cs.rby2)
+    ck0 = v["ck0"]
+    dgyk = (
+        (-v["sk"] * v["dthk"] * v["xk"] * ck0 + v["ck"] * v["sk0"] * v["dthk0"] * c.shyk) * dbyk / (ck0 * ck0)
+    )
+    dsv = c.dvyk0 * (-(v["cav"] ** 3) * cs.rvy4 * cs.rvy4 * v["ac"]) * v["srk"] * cs.lvyka
+    dfy0 = c.dy * v["co"] * v["dth"] * c.by
+    inside = (alpha > cs.a_lo) & (alpha < cs.a_hi)
+    return v["fy"], np.where(inside, dgyk * v["fy0"] + v["gyk"] * dfy0 + dsv, 0.0)
+
+
+def _forces_jac(
+    cs: _Consts, c: _Coef, kappa: FloatArray, alpha: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Fx, Fy and the Jacobian dFx/dkappa, dFx/dalpha, dFy/dkappa, dFy/dalpha (analytic)."""
+    kc = np.clip(kappa, cs.k_lo, cs.k_hi)
+    ac = np.clip(alpha, cs.a_lo, cs.a_hi)
+    mk = (kappa > cs.k_lo) & (kappa < cs.k_hi)
+    ma = (alpha > cs.a_lo) & (alpha < cs.a_hi)
+    # Fx and dFx/dkappa; dFx/dalpha from Gxa
+    fx, fxk = _fx(cs, c, kappa, alpha, True)
+    kx = kc + c.shx
+    th, _ = _angle(c.bx, cs.cx, np.where(kx < 0, c.ex_n, c.ex_p), kx)
+    fx0 = c.dx * _sin(th) + c.svx
+    bxa = c.bxa0 * _cos_atan(cs.rbx2 * kc) * cs.lxal
+    tha, dtha = _angle(bxa, cs.cxa, c.exa, ac + cs.shxa)
+    dgxa_a = -_sin(tha) * dtha * bxa
+    if cs.shxa != 0.0:
+        dgxa_a = dgxa_a / _sincos(_angle(bxa, cs.cxa, c.exa, cs.shxa)[0])[1]
+    fxa = np.where(ma, dgxa_a * fx0, 0.0)
+    # Fy and dFy/dalpha; dFy/dkappa from Gyk and SVyk
+    fy, fya = _fy(cs, c, kappa, alpha, True)
+    v = _fy_parts(cs, c, kappa, alpha)
+    dgyk_k = -v["sk"] * v["dthk"] * v["byk"] / v["ck0"]
+    rk6 = cs.rvy6 * kc
+    dsv_k = v["dvyk"] * v["crk"] * cs.rvy5 * cs.rvy6 / (1.0 + rk6 * rk6) * cs.lvyka
+    fyk = np.where(mk, dgyk_k * v["fy0"] + dsv_k, 0.0)
+    return fx, fy, fxk, fxa, fyk, fya
+
+
+def _zinv(u: FloatArray, e: FloatArray) -> FloatArray:
+    """z with z - e (z - atan z) = u, for e < 1 (the MF curvature map is then strictly increasing).
+
+    Newton from z = u: on z > 0 the map is convex for e < 0 (u lies right of the root) and concave
+    for 0 < e < 1 (u lies left of it), odd in z, so the iteration is monotone and quadratic.
+    """
+    z = u.copy()
+    for _ in range(_ZINV_ITERS):
+        z2 = z * z
+        step = (z - e * (z - np.arctan(z)) - u) / (1.0 - e * z2 / (1.0 + z2))
+        z -= step
+        if not np.any(np.abs(step) > 1e-11 * np.abs(z)):
+            break
+    return z
+
+
+@dataclass(frozen=True)
+class _Kern:
+    """One pure-slip curve F(s) = D sin(C atan(u(B (s + Sh)))) + Sv of N points."""
+
+    d: FloatArray
+    b: FloatArray
+    c: float
+    e_p: FloatArray
+    e_n: FloatArray
+    sh: FloatArray
+    sv: FloatArray
+
+    def take(self, i: IntArray) -> _Kern:
+        return _Kern(self.d[i], self.b[i], self.c, self.e_p[i], self.e_n[i], self.sh[i], self.sv[i])
+
+    def force(self, s: Any) -> Any:
+        return _kernel(self.d, self.b, self.c, self.e_p, self.e_n, self.sh, self.sv, s)
+
+    def peak(self, q: FloatArray, lo: float, hi: float) -> tuple[FloatArray, FloatArray]:
+        """Slip and force of the maximum (q = 1) or minimum (q = -1) of F, within [lo, hi].
+
+        Interior extremum at C atan(u) = q sign(D) pi/2 (exists for C > 1): F = Sv + q |D|;
+        otherwise (or beyond the range) the range limit on that side, where F is the extremum.
+        """
+        qd = q * np.where(self.d > 0, 1.0, -1.0)
+        dirn = qd * np.where(self.b > 0, 1.0, -1.0)  # slip direction towards the peak
+        bound = np.where(dirn > 0, hi, lo)
+        if self.c > 1.0:
+            u_pk = qd * math.tan(0.5 * math.pi / self.c)
+            z_pk = _zinv(u_pk, np.where(dirn > 0, self.e_p, self.e_n))
+            s_pk = z_pk / self.b - self.sh
+            f_pk = self.sv + q * np.abs(self.d)
+            beyond = dirn * (s_pk - bound) >= 0
+        else:
+            s_pk, f_pk = bound.copy(), np.empty_like(bound)
+            beyond = np.ones(bound.shape, bool)
+        i = np.flatnonzero(beyond)
+        if i.size:
+            s_pk[i] = bound[i]
+            f_pk[i] = self.take(i).force(bound[i])
+        return s_pk, f_pk
+
+    def root(self, target: FloatArray) -> FloatArray:
+        """Slip of F = target on the branch between the two extrema (target within their forces)."""
+        th = np.arcsin(np.clip((target - self.sv) / self.d, -1.0, 1.0))
+        u = np.tan(th / self.c)
+        z = _zinv(u, np.where(u * self.b < 0, self.e_n, self.e_p))
+        return z / self.b - self.sh
+
+
+def _kern(cs: _Consts, c: _Coef, which: str) -> _Kern:
+    if which == "y":
+        return _Kern(c.dy, c.by, cs.cy, c.ey_p, c.ey_n, c.shy, c.svy)
+    return _Kern(c.dx, c.bx, cs.cx, c.ex_p, c.ex_n, c.shx, c.svx)
+
+
+def _fast_1d(
+    cs: _Consts, c: _Coef, which: str, other: FloatArray, target: FloatArray, lo: float, hi: float
+) -> tuple[FloatArray, BoolArray, FloatArray, FloatArray]:
+    """Fast 1-D inverse of one block: (slip, saturated, peak force, peak slip) for ``which`` = "x"
+    (slip ratio, ``other`` = alpha) or "y" (slip angle, ``other`` = kappa)."""
+    kern = _kern(cs, c, which)
+    n = target.size
+    slip = np.empty(n)
+    sat = np.empty(n, bool)
+    f_pk = np.empty(n)
+    s_pk = np.empty(n)
+    lim = (cs.a_lo, cs.a_hi) if which == "x" else (cs.k_lo, cs.k_hi)
+    pure = np.clip(other, *lim) == 0  # Gyk = 1 and SVyk = 0 (resp. Gxa = 1) exactly: closed form
+    ip = np.flatnonzero(pure)
+    if ip.size:
+        kp, tp = (kern, target) if ip.size == n else (kern.take(ip), target[ip])
+        q = np.where(tp >= 0, 1.0, -1.0)  # F = 0 at the zero-force slip: the target's side
+        sp, fp = kp.peak(q, lo, hi)
+        st = q * (tp - fp) > 0
+        slip[ip] = np.where(st, sp, kp.root(tp))
+        sat[ip], f_pk[ip], s_pk[ip] = st, fp, sp
+    ig = np.flatnonzero(~pure)
+    if ig.size:
+        r = _general_1d(cs, c.take(ig), kern.take(ig), which, other[ig], target[ig], lo, hi)
+        slip[ig], sat[ig], f_pk[ig], s_pk[ig] = r
+    return slip, sat, f_pk, s_pk
+
+
+def _general_1d(
+    cs: _Consts,
+    c: _Coef,
+    kern: _Kern,
+    which: str,
+    other: FloatArray,
+    target: FloatArray,
+    lo: float,
+    hi: float,
+) -> tuple[FloatArray, BoolArray, FloatArray, FloatArray]:
+    """1-D inverse under combined slip (Gyk, SVyk resp. Gxa vary with the slip): safeguarded Newton."""
+
+    def f(cc: _Coef, o: FloatArray, s: FloatArray, deriv: bool) -> tuple[Any, Any]:
+        return _fy(cs, cc, o, s, deriv) if which == "y" else _fx(cs, cc, s, o, deriv)
+
+    # zero-force slip of the pure curve: a point of the stable branch (F ~ 0, F' of the branch's sign)
+    s0 = np.clip(kern.root(np.zeros(target.size)), 0.5 * lo, 0.5 * hi)
+    f0, g0 = f(c, other, s0, True)
+    q = np.where(target >= f0, 1.0, -1.0)  # maximise q F
+    dirn = q * np.where(g0 >= 0, 1.0, -1.0)  # slip direction in which q F grows
+    bound = np.where(dirn > 0, hi, lo)
+    # peak: phi(t) = q F(s0 + dirn t) on [0, t_b]; start at the pure curve's peak
+    t_b = dirn * (bound - s0)
+    guess = kern.peak(q, lo, hi)[0]
+    t = np.clip(dirn * (guess - s0), 0.0, t_b)
+    t_lo, t_hi = np.zeros_like(t), t_b.copy()
+    # the pure peak beyond the range: the limit is the peak if F still grows there
+    active = np.ones(t.size, bool)
+    ib = np.flatnonzero(t >= t_b)
+    if ib.size:
+        # slope just inside the limit (F is flat beyond it): still rising means the limit is the peak
+        gb = f(c.take(ib), other[ib], bound[ib] - dirn[ib] * _FD_STEP, True)[1]
+        rising = q[ib] * dirn[ib] * gb > 0
+        active[ib[rising]] = False
+        t[ib[~rising]] = 0.5 * t_b[ib[~rising]]
+    for _ in range(_NEWTON_ITERS):
+        act = np.flatnonzero(active)
+        if not act.size:
+            break
+        ca, oa, qd = c.take(act), other[act], q[act] * dirn[act]
+        ta = t[act]
+        s = s0[act] + dirn[act] * ta
+        g = f(ca, oa, s, True)[1]
+        gm = f(ca, oa, s - dirn[act] * _FD_STEP, True)[1]
+        d1 = qd * g  # phi'(t)
+        d2 = qd * (g - gm) / _FD_STEP  # phi''(t)
+        up = d1 > 0
+        tl = np.where(up, ta, t_lo[act])
+        th = np.where(up, t_hi[act], ta)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tn = ta - d1 / d2
+        ok = (d2 < 0) & (tn > tl) & (tn < th)
+        tn = np.where(ok, tn, 0.5 * (tl + th))
+        t[act], t_lo[act], t_hi[act] = tn, tl, th
+        conv = (np.abs(tn - ta) < 1e-12) | (th - tl < 1e-12) | (d1 == 0)
+        active[act] = ~conv
+    s_pk = s0 + dirn * t
+    f_pk = f(c, other, s_pk, False)[0]
+    sat = q * (target - f_pk) > 0
+    slip = s_pk.copy()
+    iu = np.flatnonzero(~sat)
+    if iu.size:
+        # root of psi(t) = q (F(s0 + dirn t) - target) on [0, t_pk], psi increasing
+        cu, ou, tu, qd = c.take(iu), other[iu], target[iu], q[iu] * dirn[iu]
+        t_pk = t[iu]
+        ku = kern.take(iu)
+        y_pk = ku.sv + q[iu] * np.abs(ku.d)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scaled = np.nan_to_num(tu * (y_pk / f_pk[iu]))
+        r = np.clip(dirn[iu] * (ku.root(scaled) - s0[iu]), 0.0, t_pk)
+        rl, rh = np.zeros(iu.size), t_pk.copy()
+        act_u = np.ones(iu.size, bool)
+        for _ in range(_NEWTON_ITERS):
+            a = np.flatnonzero(act_u)
+            if not a.size:
+                break
+            ra = r[a]
+            fv, gv = f(cu.take(a), ou[a], s0[iu[a]] + dirn[iu[a]] * ra, True)
+            psi = q[iu[a]] * (fv - tu[a])
+            dpsi = qd[a] * gv
+            pos = psi > 0
+            lo_a = np.where(pos, rl[a], ra)
+            hi_a = np.where(pos, ra, rh[a])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rn = ra - psi / dpsi
+            good = (dpsi > 0) & (rn >= lo_a) & (rn <= hi_a)
+            rn = np.where(good, rn, 0.5 * (lo_a + hi_a))
+            r[a], rl[a], rh[a] = rn, lo_a, hi_a
+            act_u[a] = ~((np.abs(rn - ra) < 1e-13) | (psi == 0) | (hi_a - lo_a < 1e-13))
+        slip[iu] = s0[iu] + dirn[iu] * r
+    return slip, sat, f_pk, s_pk
+
+
 def _broadcast(names: tuple[str, ...], *values: ArrayLike) -> tuple[tuple[int, ...], list[FloatArray]]:
     arrs = []
     for name, v in zip(names, values, strict=True):
@@ -177,6 +736,75 @@ def _broadcast(names: tuple[str, ...], *values: ArrayLike) -> tuple[tuple[int, .
     except ValueError as exc:
         raise TyreInputError(f"inputs do not broadcast: {exc}") from None
     return shape, [np.broadcast_to(a, shape).reshape(-1) for a in arrs]
+
+
+def _check_method(method: str) -> None:
+    if method not in METHODS:
+        raise TyreInputError(f"method must be one of {METHODS}, got {method!r}")
+
+
+def _fast_mode(m: Mode) -> bool:
+    return not (m.turn_slip or m.alpha_star)
+
+
+def _resolved_p(model: TyreModel, p: FloatArray) -> FloatArray:
+    return np.where(p == 0, model.params["INFLPRES"], p)  # 0 = the file's INFLPRES, as fx_fy does
+
+
+def _inverse_1d(
+    model: TyreModel,
+    which: str,
+    t: FloatArray,
+    fz: FloatArray,
+    g: FloatArray,
+    v: FloatArray,
+    p: FloatArray,
+    other: FloatArray,
+    mode: int | Mode,
+    method: str,
+) -> InverseResult:
+    """Flat-array 1-D inverse (``which`` "y": slip angle at slip ratio ``other``; "x": the converse)."""
+    _check_method(method)
+    m = Mode.parse(mode)
+    lo, hi = _range(model, "alpha" if which == "y" else "kappa")
+    n = t.size
+    slip, sat, f_pk, s_pk = np.empty(n), np.empty(n, bool), np.empty(n), np.empty(n)
+    rest: list[IntArray] = [np.arange(n)]
+    if method == "newton" and _fast_mode(m):
+        k = dict(model.params.values)
+        pr = _resolved_p(model, p)
+        rest = []
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            for start in range(0, n, _BLOCK):
+                sl = slice(start, min(start + _BLOCK, n))
+                cs, c, ok = _prepare(k, fz[sl], g[sl], v[sl], pr[sl], m)
+                i = np.flatnonzero(ok)
+                if i.size == ok.size:
+                    r = _fast_1d(cs, c, which, other[sl], t[sl], lo, hi)
+                else:
+                    r = _fast_1d(cs, c.take(i), which, other[sl][i], t[sl][i], lo, hi)
+                    rest.append(start + np.flatnonzero(~ok))
+                gi = start + i
+                slip[gi], sat[gi], f_pk[gi], s_pk[gi] = r
+    idx = np.concatenate(rest) if rest else np.zeros(0, np.intp)
+    if idx.size:
+        fz_, g_, v_, p_, o_ = fz[idx], g[idx], v[idx], p[idx], other[idx]
+
+        def force(s: FloatArray, i: np.ndarray) -> FloatArray:
+            if which == "y":
+                return model.fx_fy(fz_[i], o_[i], s, g_[i], vx=v_[i], p=p_[i], mode=m)[1]
+            return model.fx_fy(fz_[i], s, o_[i], g_[i], vx=v_[i], p=p_[i], mode=m)[0]
+
+        r_old = _solve_1d_scan(force, t[idx], lo, hi)
+        slip[idx], sat[idx], f_pk[idx], s_pk[idx] = (
+            r_old.slip,
+            r_old.saturated,
+            r_old.peak_force_n,
+            r_old.peak_slip,
+        )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        util = np.where(f_pk != 0, t / f_pk, np.inf)
+    return InverseResult(slip, sat, f_pk, s_pk, util)
 
 
 def _reshape(r: InverseResult, shape: tuple[int, ...]) -> InverseResult:
@@ -198,20 +826,20 @@ def inverse_lateral(
     p: ArrayLike | None = None,
     kappa: ArrayLike = 0.0,
     mode: int | Mode = DEFAULT_MODE,
+    *,
+    method: str = "newton",
 ) -> InverseResult:
     """Slip angle (rad) giving lateral force ``fy`` (N) at load ``fz`` (N), camber ``gamma`` (rad),
-    speed ``vx`` (m/s), pressure ``p`` (Pa) and slip ratio ``kappa``; stable branch only."""
+    speed ``vx`` (m/s), pressure ``p`` (Pa) and slip ratio ``kappa``; stable branch only.
+
+    ``method``: "newton" (default, closed form / safeguarded Newton, see the module docstring) or
+    "scan" (the original scan + golden-section + Illinois solver, ~50x slower, same results)."""
     vx_ = model.params["LONGVL"] if vx is None else vx
     p_ = model.params["INFLPRES"] if p is None else p
     shape, (t, fz_, g_, v_, p2, k_) = _broadcast(
         ("fy", "fz", "gamma", "vx", "p", "kappa"), fy, fz, gamma, vx_, p_, kappa
     )
-
-    def force(s: FloatArray, i: np.ndarray) -> FloatArray:
-        return model.fx_fy(fz_[i], k_[i], s, g_[i], vx=v_[i], p=p2[i], mode=mode)[1]
-
-    lo, hi = _range(model, "alpha")
-    return _reshape(_solve_1d(force, t, lo, hi), shape)
+    return _reshape(_inverse_1d(model, "y", t, fz_, g_, v_, p2, k_, mode, method), shape)
 
 
 def inverse_longitudinal(
@@ -223,19 +851,88 @@ def inverse_longitudinal(
     p: ArrayLike | None = None,
     alpha: ArrayLike = 0.0,
     mode: int | Mode = DEFAULT_MODE,
+    *,
+    method: str = "newton",
 ) -> InverseResult:
-    """Slip ratio giving longitudinal force ``fx`` (N) at slip angle ``alpha`` (rad); stable branch only."""
+    """Slip ratio giving longitudinal force ``fx`` (N) at slip angle ``alpha`` (rad); stable branch only.
+    ``method`` as :func:`inverse_lateral`."""
     vx_ = model.params["LONGVL"] if vx is None else vx
     p_ = model.params["INFLPRES"] if p is None else p
     shape, (t, fz_, g_, v_, p2, a_) = _broadcast(
         ("fx", "fz", "gamma", "vx", "p", "alpha"), fx, fz, gamma, vx_, p_, alpha
     )
+    return _reshape(_inverse_1d(model, "x", t, fz_, g_, v_, p2, a_, mode, method), shape)
 
-    def force(s: FloatArray, i: np.ndarray) -> FloatArray:
-        return model.fx_fy(fz_[i], s, a_[i], g_[i], vx=v_[i], p=p2[i], mode=mode)[0]
 
-    lo, hi = _range(model, "kappa")
-    return _reshape(_solve_1d(force, t, lo, hi), shape)
+def _newton_2d(
+    cs: _Consts,
+    c: _Coef,
+    k: FloatArray,
+    a: FloatArray,
+    gx: FloatArray,
+    gy: FloatArray,
+    k_lim: FloatArray,
+    a_lim: FloatArray,
+    iters: int,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Newton on F(kappa, alpha) = (gx, gy) with the analytic Jacobian, steps limited to 0.05 and slips
+    to +-(k_lim, a_lim) as the scan method; a point stops once its step is below 1e-14."""
+    k, a = k.copy(), a.copy()
+    active = np.ones(k.size, bool)
+    for _ in range(iters):
+        act = np.flatnonzero(active)
+        if not act.size:
+            break
+        full = act.size == k.size
+        ca = c if full else c.take(act)
+        ka, aa = k[act], a[act]
+        fx, fy, j11, j12, j21, j22 = _forces_jac(cs, ca, ka, aa)
+        ex, ey = fx - gx[act], fy - gy[act]
+        det = j11 * j22 - j12 * j21
+        det = np.where(np.abs(det) > 1e-30, det, 1e-30)
+        dk = np.clip(-(j22 * ex - j12 * ey) / det, -0.05, 0.05)
+        da = np.clip(-(-j21 * ex + j11 * ey) / det, -0.05, 0.05)
+        kn = np.clip(ka + dk, -k_lim[act], k_lim[act])
+        an = np.clip(aa + da, -a_lim[act], a_lim[act])
+        k[act], a[act] = kn, an
+        active[act] = (np.abs(kn - ka) >= 1e-14) | (np.abs(an - aa) >= 1e-14)
+    fx = _fx(cs, c, k, a, False)[0]
+    fy = _fy(cs, c, k, a, False)[0]
+    return k, a, np.hypot(fx - gx, fy - gy)
+
+
+def _combined_block(
+    cs: _Consts,
+    c: _Coef,
+    tx: FloatArray,
+    ty: FloatArray,
+    kappa: FloatArray,
+    alpha: FloatArray,
+    k_lim: FloatArray,
+    a_lim: FloatArray,
+    tol_n: float,
+) -> tuple[FloatArray, FloatArray, BoolArray, FloatArray]:
+    kappa, alpha, residual = _newton_2d(cs, c, kappa, alpha, tx, ty, k_lim, a_lim, 12)
+    sat = ~(residual <= tol_n)
+    bad = np.flatnonzero(sat)
+    if bad.size:
+        # outside the envelope: bisection on the scale of the target along its ray (as the scan method)
+        cb, txb, tyb, klb, alb = c.take(bad), tx[bad], ty[bad], k_lim[bad], a_lim[bad]
+        s_lo, s_hi = np.zeros(bad.size), np.ones(bad.size)
+        best_k, best_a = kappa[bad] * 0.5, alpha[bad] * 0.5
+        for _ in range(16):
+            s = 0.5 * (s_lo + s_hi)
+            kn, an, rn = _newton_2d(cs, cb, best_k, best_a, s * txb, s * tyb, klb, alb, 6)
+            ok = rn <= max(tol_n, 1e-3)
+            s_lo = np.where(ok, s, s_lo)
+            s_hi = np.where(ok, s_hi, s)
+            best_k = np.where(ok, kn, best_k)
+            best_a = np.where(ok, an, best_a)
+        kappa[bad], alpha[bad] = best_k, best_a
+        fxv = _fx(cs, cb, best_k, best_a, False)[0]
+        fyv = _fy(cs, cb, best_k, best_a, False)[0]
+        residual[bad] = np.hypot(fxv - txb, fyv - tyb)
+    return kappa, alpha, sat, residual
 
 
 def inverse_combined(
@@ -248,22 +945,88 @@ def inverse_combined(
     p: ArrayLike | None = None,
     mode: int | Mode = DEFAULT_MODE,
     tol_n: float = 1e-6,
+    *,
+    method: str = "newton",
 ) -> CombinedInverseResult:
     """(kappa, alpha) giving both ``fx`` and ``fy`` (N) under combined slip.
 
-    Start from the pure-slip inverses, then a vectorised 2-D Newton iteration with a finite-difference
-    Jacobian, steps limited to 0.05 and slips kept inside the pure-slip stable ranges (x1.5). Points that
-    do not converge to ``tol_n`` lie outside the envelope: the target is scaled along its ray by a
-    bisection on the scale (Newton warm-started at each step) to the envelope, and flagged saturated.
+    Start from the pure-slip inverses, then a vectorised 2-D Newton iteration (analytic Jacobian with
+    ``method="newton"``, finite differences with ``"scan"``), steps limited to 0.05 and slips kept
+    inside the pure-slip stable ranges (x1.5). Points that do not converge to ``tol_n`` lie outside
+    the envelope: the target is scaled along its ray by a bisection on the scale (Newton warm-started
+    at each step) to the envelope, and flagged saturated.
     """
+    _check_method(method)
+    m = Mode.parse(mode)
     vx_ = model.params["LONGVL"] if vx is None else vx
     p_ = model.params["INFLPRES"] if p is None else p
     shape, (tx, ty, fz_, g_, v_, p2) = _broadcast(
         ("fx", "fy", "fz", "gamma", "vx", "p"), fx, fy, fz, gamma, vx_, p_
     )
+    if method == "scan" or not _fast_mode(m):
+        return _reshape_combined(_combined_scan(model, tx, ty, fz_, g_, v_, p2, m, tol_n, "scan"), shape)
     n = tx.size
-    rx = inverse_longitudinal(model, tx, fz_, g_, v_, p2, 0.0, mode)
-    ry = inverse_lateral(model, ty, fz_, g_, v_, p2, 0.0, mode)
+    zeros = np.zeros(n)
+    rx = _inverse_1d(model, "x", tx, fz_, g_, v_, p2, zeros, m, method)
+    ry = _inverse_1d(model, "y", ty, fz_, g_, v_, p2, zeros, m, method)
+    k_lim = 1.5 * np.abs(rx.peak_slip)
+    a_lim = 1.5 * np.abs(ry.peak_slip)
+    kappa = np.clip(rx.slip, -k_lim, k_lim)
+    alpha = np.clip(ry.slip, -a_lim, a_lim)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        util = np.hypot(tx / rx.peak_force_n, ty / ry.peak_force_n)
+    sat = np.empty(n, bool)
+    residual = np.empty(n)
+    k = dict(model.params.values)
+    pr = _resolved_p(model, p2)
+    rest: list[IntArray] = []
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for start in range(0, n, _BLOCK):
+            sl = slice(start, min(start + _BLOCK, n))
+            cs, c, ok = _prepare(k, fz_[sl], g_[sl], v_[sl], pr[sl], m)
+            i = np.flatnonzero(ok)
+            if i.size < ok.size:
+                rest.append(start + np.flatnonzero(~ok))
+                c = c.take(i)
+            gi = start + i
+            kb, ab, sb, rb = _combined_block(
+                cs, c, tx[gi], ty[gi], kappa[gi], alpha[gi], k_lim[gi], a_lim[gi], tol_n
+            )
+            kappa[gi], alpha[gi], sat[gi], residual[gi] = kb, ab, sb, rb
+    if rest:
+        idx = np.concatenate(rest)
+        r = _combined_scan(model, tx[idx], ty[idx], fz_[idx], g_[idx], v_[idx], p2[idx], m, tol_n, "scan")
+        kappa[idx], alpha[idx], sat[idx], residual[idx] = r.kappa, r.alpha_rad, r.saturated, r.residual_n
+        util[idx] = r.utilisation
+    return _reshape_combined(CombinedInverseResult(kappa, alpha, sat, util, residual), shape)
+
+
+def _reshape_combined(r: CombinedInverseResult, shape: tuple[int, ...]) -> CombinedInverseResult:
+    return CombinedInverseResult(
+        r.kappa.reshape(shape),
+        r.alpha_rad.reshape(shape),
+        r.saturated.reshape(shape),
+        np.asarray(r.utilisation).reshape(shape),
+        r.residual_n.reshape(shape),
+    )
+
+
+def _combined_scan(
+    model: TyreModel,
+    tx: FloatArray,
+    ty: FloatArray,
+    fz_: FloatArray,
+    g_: FloatArray,
+    v_: FloatArray,
+    p2: FloatArray,
+    mode: Mode,
+    tol_n: float,
+    method: str,
+) -> CombinedInverseResult:
+    """The original combined inverse (finite-difference Jacobian, scan pure-slip start), flat arrays."""
+    n = tx.size
+    rx = _inverse_1d(model, "x", tx, fz_, g_, v_, p2, np.zeros(n), mode, method)
+    ry = _inverse_1d(model, "y", ty, fz_, g_, v_, p2, np.zeros(n), mode, method)
     k_lim = 1.5 * np.abs(rx.peak_slip)
     a_lim = 1.5 * np.abs(ry.peak_slip)
     kappa = np.clip(rx.slip, -k_lim, k_lim)
@@ -315,10 +1078,4 @@ def inverse_combined(
         kappa[bad], alpha[bad] = best_k, best_a
         fxv, fyv = model.fx_fy(fz_[bad], best_k, best_a, g_[bad], vx=v_[bad], p=p2[bad], mode=mode)
         residual[bad] = np.hypot(fxv - tx[bad], fyv - ty[bad])
-    return CombinedInverseResult(
-        kappa.reshape(shape),
-        alpha.reshape(shape),
-        sat.reshape(shape),
-        np.asarray(util).reshape(shape),
-        residual.reshape(shape),
-    )
+    return CombinedInverseResult(kappa, alpha, sat, np.asarray(util), residual)
