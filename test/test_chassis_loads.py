@@ -72,6 +72,37 @@ def test_roll_centres_keep_roll_balance_and_move_transfer() -> None:
     assert fz @ R[:, 1] == pytest.approx(-H * MASS * 20.0, rel=1e-9)
 
 
+def test_unsprung_split_and_drag_keep_the_balances() -> None:
+    p = LoadTransferParams(
+        MASS,
+        STATIC,
+        CORNERS_XYZ,
+        H,
+        123000.0,
+        96000.0,
+        2.726,
+        3.074,
+        1.2,
+        drag_area_m2=1.3,
+        unsprung_axle_kg=(72.0, 76.0),
+        unsprung_height_m=(0.34, 0.345),
+    )
+    v, ax, ay = 60.0, -20.0, 15.0
+    fz = model_corner_loads([[ax, ay, G]], [v], p).total_n[0]
+    drag = 0.5 * 1.2 * 1.3 * v * v
+    assert fz @ R[:, 1] == pytest.approx(-H * MASS * ay, rel=1e-9)
+    # Pitch balance: the tyres push with m ax + D at the road; the downforce acts at its axles.
+    down_f, down_r = 0.5 * 1.2 * v * v * 2.726, 0.5 * 1.2 * v * v * 3.074
+    assert fz @ R[:, 0] == pytest.approx(-H * (MASS * ax + drag) + A * down_f - B * down_r, rel=1e-9)
+    # The unsprung masses' share goes to their own axle: less front transfer than the plain split.
+    plain = model_corner_loads([[ax, ay, G]], [v], PARAMS).total_n[0]
+    share_f = 123000.0 / (123000.0 + 96000.0)
+    ms, hs = MASS - 148.0, (MASS * H - 72.0 * 0.34 - 76.0 * 0.345) / (MASS - 148.0)
+    want_f = (72.0 * 0.34 + ms * hs * share_f) * ay / (2 * 0.5172)
+    assert (fz[1] - fz[0]) / 2 == pytest.approx(want_f, rel=1e-12)
+    assert abs((fz[1] - fz[0]) - (plain[1] - plain[0])) < 0.05 * (plain[1] - plain[0])
+
+
 def test_straight_braking_closed_form() -> None:
     ax = -30.0
     fz = model_corner_loads([[ax, 0.0, G]], [0.0], PARAMS).total_n[0]

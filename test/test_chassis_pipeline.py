@@ -33,7 +33,14 @@ T0, T_RAMP = 5.0, 10.0
 
 
 def closed_form_loads(veh: Vehicle, ay: float, v: float, g: float) -> np.ndarray:
-    """Steady-state corner loads, textbook form, from the vehicle file's figures."""
+    """Steady-state corner loads, textbook form (e.g. Milliken, RCVD ch. 18), from the vehicle file.
+
+    Unsprung masses transfer their own lateral inertia straight to their tyres (at wheel-centre
+    height); the sprung mass's roll moment about the ground (roll centres at ground level) divides
+    between the axles by the roll stiffness of suspension and tyres in series. At constant speed the
+    driven tyres push against the drag at the road, ``h`` below the CoG where the drag acts: ``D h / L``
+    moves from the front to the rear axle.
+    """
     c = veh.geometry.corners_m
     a, b = c[0, 0], -c[2, 0]
     m = veh.mass.total_kg
@@ -42,13 +49,18 @@ def closed_form_loads(veh: Vehicle, ay: float, v: float, g: float) -> np.ndarray
     ks = veh.suspension.roll_stiffness_n_m_per_rad
     kt = veh.tyres.vertical_stiffness_n_per_m[[0, 2]] * t**2 / 2
     k = 1 / (1 / ks + 1 / kt)
+    mu, hu = veh.mass.unsprung_kg, veh.tyres.loaded_radius_m
+    ms = m - mu.sum()
+    hs = (m * h - mu @ hu) / ms
     axle_static = m * g * np.array([b, a]) / (a + b)
-    transfer = m * ay * h * k / k.sum() / t
+    transfer = (ms * ay * hs * k / k.sum() + mu * ay * hu) / t
     down = 0.5 * veh.aero.air_density_kg_per_m3 * veh.aero.cza_m2 * v * v
+    drag = 0.5 * veh.aero.air_density_kg_per_m3 * veh.aero.cda_m2 * v * v
+    axle = axle_static + down + drag * h / (a + b) * np.array([-1.0, 1.0])
     out = np.empty(4)
     for i in range(2):
-        out[2 * i] = axle_static[i] / 2 + down[i] / 2 - transfer[i]  # left (inside of a left turn)
-        out[2 * i + 1] = axle_static[i] / 2 + down[i] / 2 + transfer[i]  # right
+        out[2 * i] = axle[i] / 2 - transfer[i]  # left (inside of a left turn)
+        out[2 * i + 1] = axle[i] / 2 + transfer[i]  # right
     return out
 
 
@@ -179,9 +191,8 @@ def test_steady_state_forces_slip_and_balance(
     assert fy.sum() == pytest.approx(veh.mass.total_kg * SPEED**2 / RADIUS, rel=0.01)
     assert np.median(np.abs(res.columns["yaw_moment_nm"][mid])) < 250.0
     assert np.all(res.columns["balance"][mid] == 0)
-    # Forward model at the inverted slips gives back the forces.
     sa = np.array([np.median(res.columns[f"slip_angle_{c}_rad"][mid]) for c in CORNER_SUFFIXES])
-    assert np.all(sa < 0)  # MF 6.1: positive Fy needs a negative slip angle (ISO-W)
+    assert np.all(sa > 0)  # pushed left (Fy > 0): the wheels point left of their velocity
     ride = np.array([np.median(res.columns[f"ride_height_{c}_m"][mid]) for c in CORNER_SUFFIXES])
     assert ride[0] > ride[1] and ride[2] > ride[3]  # left turn: the car rolls onto its right side
     assert res.summary["potentiometer_offset_source"] == "window"

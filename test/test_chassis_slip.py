@@ -35,7 +35,7 @@ def test_round_trip_forward_inverse(tyre: TyreModel) -> None:
     p = np.full(4, 2.2e5)
     fx, fy = tyre.fx_fy(fz, kappa, alpha, gamma, vx=vx, p=p)
     out = invert_slip(tyre, tyre, fx, fy, fz, gamma, vx, p, np.full((n, 4), 50.0), np.full((n, 4), 50.0))
-    np.testing.assert_allclose(out.slip_angle_rad, alpha, atol=1e-6)
+    np.testing.assert_allclose(out.slip_angle_rad, -alpha, atol=1e-6)  # contract sign = -MF sign
     np.testing.assert_allclose(out.slip_ratio, kappa, atol=1e-6)
     assert not out.saturated.any()
     assert np.all((out.grip_utilisation > 0) & (out.grip_utilisation < 1))
@@ -60,8 +60,9 @@ def test_kinematic_slip_angle_and_check() -> None:
     v[0, :, 1] = 40.0 * np.tan(0.02)  # sliding left at 0.02 rad
     toe = np.array([0.0, 0.0, 0.003, 0.003])
     a = kinematic_slip_angle(v, toe)[0]
-    # Toe-in turns the rear-left wheel right (velocity further left of it) and the rear-right wheel left.
-    np.testing.assert_allclose(a, [0.02, 0.02, 0.023, 0.017], atol=1e-12)
+    # Velocity 0.02 rad left of the wheels: the wheels point right of it, slip angle -0.02 (contract sign).
+    # Toe-in turns the rear-left wheel right (further from the velocity), the rear-right wheel left.
+    np.testing.assert_allclose(a, [-0.02, -0.02, -0.023, -0.017], atol=1e-12)
     chk = rear_slip_check(a[None] + 0.001, a[None])
     np.testing.assert_allclose(chk.rms_rad, 0.001)
     np.testing.assert_allclose(chk.mean_rad, 0.001)

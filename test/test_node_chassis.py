@@ -151,7 +151,7 @@ def test_nodes_over_loopback(ros_node: Any) -> None:
     assert st.speed_mps == pytest.approx(40.0) and st.ay_mps2 == pytest.approx(40.0**2 / 120.0, rel=1e-3)
     assert np.all(np.isfinite(st.ride_height_m)) and st.ride_height_m[0] > st.ride_height_m[1]
     slip = got["slip"][-1]
-    assert np.all(np.isfinite(slip.slip_angle_rad)) and np.all(np.asarray(slip.slip_angle_rad) < 0)
+    assert np.all(np.isfinite(slip.slip_angle_rad)) and np.all(np.asarray(slip.slip_angle_rad) > 0)
     assert np.all(np.isfinite(slip.grip_utilisation)) and not any(slip.saturated)
     assert np.all(np.isfinite(slip.slip_angle_std_rad)) and np.all(np.isfinite(slip.slip_ratio_std))
     status = {s.name: {kv.key: kv.value for kv in s.values} for d in got["diag"] for s in d.status}

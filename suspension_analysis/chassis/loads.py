@@ -44,11 +44,15 @@ class LoadTransferParams:
         roll_stiffness_front_nm_per_rad, roll_stiffness_rear_nm_per_rad: axle roll stiffness (springs
             plus anti-roll bar, at the wheels), N m/rad.
         cl_a_front_m2, cl_a_rear_m2: downforce coefficient times area per axle, m^2 (downforce
-            ``0.5 rho v^2 ClA``; as measured at the wheels, so the drag's pitch moment is already in the
-            split).
+            ``0.5 rho v^2 ClA`` at each axle).
+        drag_area_m2: drag coefficient times area, m^2; the drag acts at the CoG height (vehicle file),
+            so the tyres carry ``m f_x + D`` at the road and the drag adds to the longitudinal transfer.
         air_density_kg_m3: air density, kg/m^3.
         roll_centre_height_front_m, roll_centre_height_rear_m: roll-centre heights, m. With both 0 the
-            whole lateral transfer goes through the springs and divides by roll stiffness alone.
+            whole sprung lateral transfer goes through the springs and divides by roll stiffness alone.
+        unsprung_axle_kg: (front, rear) unsprung mass of each axle, kg, and unsprung_height_m their
+            centre height (the loaded radius), m: their lateral inertia goes straight to their own tyres.
+            Zero = the whole car treated as sprung.
     """
 
     mass_kg: float
@@ -62,6 +66,9 @@ class LoadTransferParams:
     air_density_kg_m3: float = 1.225
     roll_centre_height_front_m: float = 0.0
     roll_centre_height_rear_m: float = 0.0
+    drag_area_m2: float = 0.0
+    unsprung_axle_kg: tuple[float, float] = (0.0, 0.0)
+    unsprung_height_m: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         if not self.mass_kg > 0:
@@ -134,12 +141,16 @@ def model_corner_loads(
 
     - static + vertical: ``Fz_static_i * f_z / g`` (the weight share of a corner scales with the
       vertical specific force: bumps, crests and compressions).
-    - longitudinal: ``dF_axle = -/+ m f_x h / L`` (front loses, rear gains under acceleration), half
-      per corner.
-    - lateral, axle k: ``dF_k = m f_y / t_k * [ (m_k/m) h_rc_k + (h - h_ra) K_k / (K_f + K_r) ]``
-      with the roll-axis height under the CoG ``h_ra = (b h_rc_f + a h_rc_r)/L``: geometric part through
-      the roll centre plus elastic part shared by the roll stiffnesses. ``f_y > 0`` (left turn) moves
-      load to the right corners.
+    - longitudinal: ``dF_axle = -/+ (m f_x + D) h / L`` (front loses, rear gains under acceleration):
+      the tyres push with ``m f_x + D`` at the road, ``h`` below the CoG where the drag acts; half per
+      corner.
+    - lateral, axle k:
+      ``dF_k = f_y / t_k * [m_u,k h_u,k + m_s,k h_rc,k + m_s (h_s - h_ra) K_k / (K_f + K_r)]``:
+      the unsprung masses' own inertia straight to their tyres, the sprung mass ``m_s`` (CoG height
+      ``h_s = (m h - sum m_u h_u) / m_s``, axle shares ``m_s,k``) through the roll centres (geometric part)
+      and through the springs above the roll axis ``h_ra = sum_k (m_s,k / m_s) h_rc,k`` (elastic part,
+      shared by the roll stiffnesses). ``f_y > 0`` (left turn) moves load to the right corners. The roll
+      moment balance ``sum y_i dFz_i = -m h f_y`` holds exactly.
     - aero, axle k: ``0.5 rho v^2 ClA_k``, half per corner.
 
     Args:
@@ -167,17 +178,22 @@ def model_corner_loads(
 
     static = np.broadcast_to(fz_static, (n, 4)).copy()
     vertical = fz_static[None, :] * (f[:, 2:3] / G - 1.0)
-    d_long = m * f[:, 0] * h / wheelbase
+    drag = 0.5 * p.air_density_kg_m3 * p.drag_area_m2 * np.square(v)
+    d_long = (m * f[:, 0] + drag) * h / wheelbase
     longitudinal = 0.5 * d_long[:, None] * (REAR - FRONT)[None, :]
 
     k_f, k_r = p.roll_stiffness_front_nm_per_rad, p.roll_stiffness_rear_nm_per_rad
-    m_front_share = (fz_static[0] + fz_static[1]) / fz_static.sum()
-    h_ra = (b * p.roll_centre_height_front_m + a * p.roll_centre_height_rear_m) / wheelbase
-    elastic = h - h_ra
-    share_f = m_front_share * p.roll_centre_height_front_m + elastic * k_f / (k_f + k_r)
-    share_r = (1.0 - m_front_share) * p.roll_centre_height_rear_m + elastic * k_r / (k_f + k_r)
-    d_lat_f = m * f[:, 1] * share_f / t_f
-    d_lat_r = m * f[:, 1] * share_r / t_r
+    m_u = np.asarray(p.unsprung_axle_kg, np.float64)
+    h_u = np.asarray(p.unsprung_height_m, np.float64)
+    m_s = m - m_u.sum()
+    h_s = (m * h - float(m_u @ h_u)) / m_s
+    axle_mass = np.array([fz_static[0] + fz_static[1], fz_static[2] + fz_static[3]]) / fz_static.sum() * m
+    s_f, s_r = (axle_mass - m_u) / m_s  # sprung mass shares of the axles
+    h_ra = s_f * p.roll_centre_height_front_m + s_r * p.roll_centre_height_rear_m
+    arm_f = m_u[0] * h_u[0] + m_s * (s_f * p.roll_centre_height_front_m + (h_s - h_ra) * k_f / (k_f + k_r))
+    arm_r = m_u[1] * h_u[1] + m_s * (s_r * p.roll_centre_height_rear_m + (h_s - h_ra) * k_r / (k_f + k_r))
+    d_lat_f = f[:, 1] * arm_f / t_f
+    d_lat_r = f[:, 1] * arm_r / t_r
     lateral = -LEFT_SIGN[None, :] * (d_lat_f[:, None] * FRONT[None, :] + d_lat_r[:, None] * REAR[None, :])
 
     cla_f = p.cl_a_front_m2 if cl_a_front_m2 is None else cl_a_front_m2

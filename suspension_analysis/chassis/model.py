@@ -120,6 +120,9 @@ def load_transfer_params(vehicle: Vehicle, include_tyre_roll_stiffness: bool = T
         cl_a_front_m2=float(vehicle.aero.cza_m2[0]),
         cl_a_rear_m2=float(vehicle.aero.cza_m2[1]),
         air_density_kg_m3=vehicle.aero.air_density_kg_per_m3,
+        drag_area_m2=vehicle.aero.cda_m2,
+        unsprung_axle_kg=(float(vehicle.mass.unsprung_kg[0]), float(vehicle.mass.unsprung_kg[1])),
+        unsprung_height_m=(float(vehicle.tyres.loaded_radius_m[0]), float(vehicle.tyres.loaded_radius_m[1])),
     )
 
 

@@ -1,9 +1,11 @@
 """Tyre slip per corner from the inverse Magic Formula, and the kinematic rear slip cross-check.
 
-Slip conventions are ISO-W as in MF-Tyre / MFeval: the slip angle is ``atan(V_cy / |V_cx|)`` of the
-contact point's velocity in the wheel axes (positive when the velocity points left of the wheel plane,
-which makes Fy negative in the MF 6.1 equations); the slip ratio is positive in traction. Corner order
-fl, fr, rl, rr.
+Sign of the slip angle reported here (results columns, ``TyreSlip``): the data contract's "positive when
+the wheel points left of its velocity", ``alpha = -atan(V_cy / |V_cx|)`` with the contact point's velocity
+in the wheel axes; the simulator's truth uses the same. The MF 6.1 equations (and MFeval) use the opposite
+sign, ``alpha_MF = atan(V_cy / |V_cx|)`` (a positive ``alpha_MF`` gives a negative Fy), so the inverse
+model's angle is negated once, here, at the boundary. Forces and camber are ISO-W as MF-Tyre; the slip
+ratio is positive in traction in both. Corner order fl, fr, rl, rr.
 """
 
 from __future__ import annotations
@@ -108,7 +110,7 @@ def invert_slip(
         k_a = np.maximum(np.abs(fy_p - fy_m), 0.05 * np.abs(fy0p - fy0m)) / (2 * h_a)
         k_k = np.maximum(np.abs(fx_p - fx_m), 0.05 * np.abs(fx0p - fx0m)) / (2 * h_k)
         for key, val in (
-            ("alpha", r.alpha_rad),
+            ("alpha", -r.alpha_rad),  # MF sign to the contract's (see the module docstring)
             ("kappa", r.kappa),
             ("util", r.utilisation),
             ("res", r.residual_n),
@@ -127,7 +129,7 @@ def invert_slip(
 def kinematic_slip_angle(
     wheel_velocity_body_mps: npt.ArrayLike, toe_rad: npt.ArrayLike, steer_rad: npt.ArrayLike | None = None
 ) -> F64:
-    """(N, 4) slip angle from the contact points' velocities, rad (ISO-W ``atan(V_cy / |V_cx|)``, wheel axes).
+    """(N, 4) slip angle from the contact points' velocities, rad (``-atan(V_cy / |V_cx|)``, wheel axes).
 
     The wheel plane of corner ``i`` is turned from the body x axis by ``TOE_SIGN_i * toe_i`` (+ steer);
     without a steering channel only the rear (unsteered) values are meaningful.
@@ -144,7 +146,7 @@ def kinematic_slip_angle(
     c, s = np.cos(delta), np.sin(delta)
     vx_w = c * v[:, :, 0] + s * v[:, :, 1]
     vy_w = -s * v[:, :, 0] + c * v[:, :, 1]
-    return np.asarray(np.arctan2(vy_w, np.abs(vx_w)))
+    return np.asarray(-np.arctan2(vy_w, np.abs(vx_w)))
 
 
 @dataclass
