@@ -34,6 +34,9 @@ class LapSimParams:
         load_sensitivity: relative fall of mu per unit of normal load / weight above 1 (``sens``).
             0.12 with mu 1.9 gives about 2 g in slow corners and 4.5 g at top speed with 3 x weight of
             downforce (prototype figures); 0 gives a load-independent mu.
+        lift_margin: share of its static-plus-aero load each inner wheel keeps at the lateral limit.
+            The lateral acceleration is capped so that no wheel lifts (the study's narrow tracks put
+            the rollover threshold near 1.5 g without downforce, so this binds in slow corners).
         rolling_resistance: rolling resistance coefficient (force / normal load).
         v_max_mps: absolute speed cap, m/s (only binds if power and drag do not).
         g: gravity, m/s^2.
@@ -42,6 +45,7 @@ class LapSimParams:
     mu_x: float = 1.8
     mu_y: float = 1.9
     load_sensitivity: float = 0.12
+    lift_margin: float = 0.3
     rolling_resistance: float = 0.012
     v_max_mps: float = 120.0
     g: float = STANDARD_GRAVITY
@@ -53,7 +57,8 @@ class LapSimParams:
         if not 0 <= self.load_sensitivity < 0.5:
             raise SimError(f"LapSimParams.load_sensitivity must be in [0, 0.5), got {self.load_sensitivity}")
         if not 0 <= self.rolling_resistance < 0.2:
-            raise SimError(f"LapSimParams.rolling_resistance must be in [0, 0.2), got {self.rolling_resistance}")
+            raise SimError("LapSimParams.rolling_resistance must be in [0, 0.2), "
+                           f"got {self.rolling_resistance}")
 
 
 @dataclass(frozen=True)
@@ -82,6 +87,30 @@ def friction_force(normal_n: npt.ArrayLike, mu0: float, weight_n: float, sensiti
     return np.asarray(mu * n, float)
 
 
+def lift_limited_lateral_force(speed_mps: npt.ArrayLike, vehicle: Vehicle, params: LapSimParams,
+                               normal_scale: npt.ArrayLike = 1.0) -> F64:
+    """Largest lateral force (N) before an inner wheel drops below ``lift_margin`` of its load.
+
+    Per axle, inner load = N_axle / 2 - share_axle m a_y h / t_axle >= margin N_axle / 2, with
+    N_axle = static axle load (times ``normal_scale`` = N / W for grade and vertical curvature) plus
+    the axle's downforce and the share of elastic lateral transfer from
+    :meth:`Vehicle.roll_stiffness_share_front`: m a_y <= (1 - margin) N_axle t_axle / (2 share h).
+    """
+    v = np.asarray(speed_mps, float)
+    veh = vehicle
+    share_f = veh.roll_stiffness_share_front()
+    shares = np.array([share_f, 1.0 - share_f])
+    static_axle = veh.static_corner_loads_n(params.g).reshape(2, 2).sum(axis=1)
+    q = 0.5 * veh.aero.air_density_kg_per_m3 * v**2
+    out = np.full(np.shape(v), np.inf)
+    for i in range(2):
+        n_axle = static_axle[i] * np.asarray(normal_scale, float) + q * veh.aero.cza_m2[i]
+        cap = (1.0 - params.lift_margin) * n_axle * veh.geometry.track_m[i] / (
+            2.0 * shares[i] * veh.geometry.cog_height_m)
+        out = np.minimum(out, cap)
+    return np.asarray(out, float)
+
+
 def corner_speed_limit(kappa: npt.ArrayLike, vehicle: Vehicle, params: LapSimParams,
                        grade: npt.ArrayLike = 0.0, kappa_v: npt.ArrayLike = 0.0) -> F64:
     """Steady-state speed at which pure cornering uses all lateral grip, m/s.
@@ -90,7 +119,8 @@ def corner_speed_limit(kappa: npt.ArrayLike, vehicle: Vehicle, params: LapSimPar
     mu(N) N = mu0 ((1 + s) N - s N^2 / W), the balance m |kappa| u = mu(N) N is the quadratic
     A u^2 + B u + C = 0 with A = mu0 s c^2 / W, B = m |kappa| - mu0 (1 + s) c + 2 mu0 s N0 c / W,
     C = -mu0 ((1 + s) N0 - s N0^2 / W); its positive root is taken (u = -C / B when s = 0).
-    Capped at ``params.v_max_mps``. (The mu floor of :func:`friction_force` is not modelled here;
+    Then capped by the wheel-lift limit of :func:`lift_limited_lateral_force` (linear in u) and
+    at ``params.v_max_mps``. (The mu floor of :func:`friction_force` is not modelled here;
     it only acts beyond 7 x weight.)
 
     Args:
@@ -112,11 +142,24 @@ def corner_speed_limit(kappa: npt.ArrayLike, vehicle: Vehicle, params: LapSimPar
         # numerically stable positive root: 2C / (-B - sqrt(disc)) equals (-B + sqrt(disc)) / 2A
         u = np.where(qa > 0, -2.0 * qc / (qb + disc), np.where(qb > 0, -qc / qb, np.inf))
     u = np.where(np.isfinite(u) & (u > 0), u, np.inf)
+    # wheel-lift cap, linear in u: m k u <= (1 - margin) t (N0_axle + c_axle u) / (2 share h)
+    veh = vehicle
+    share_f = veh.roll_stiffness_share_front()
+    static_axle = veh.static_corner_loads_n(params.g).reshape(2, 2).sum(axis=1)
+    for i, share in enumerate((share_f, 1.0 - share_f)):
+        kk = (1.0 - params.lift_margin) * veh.geometry.track_m[i] / (2.0 * share * veh.geometry.cog_height_m)
+        c_ax = 0.5 * veh.aero.air_density_kg_per_m3 * veh.aero.cza_m2[i] + static_axle[i] * kv / params.g
+        n0_ax = static_axle[i] * cos_t
+        den_l = m * k - kk * c_ax
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u_lift = np.where(den_l > 0, kk * n0_ax / np.where(den_l > 0, den_l, 1.0), np.inf)
+        u = np.minimum(u, u_lift)
     return np.minimum(np.sqrt(u), params.v_max_mps)
 
 
 def _limits(v: float, kappa: float, grade: float, kappa_v: float, vehicle: Vehicle, p: LapSimParams,
-            consts: tuple[float, float, float, float, float, float]) -> tuple[float, float]:
+            consts: tuple[float, float, float, float, float, float],
+            lift_consts: list[tuple[float, float, float]]) -> tuple[float, float]:
     """(max acceleration, max deceleration) in m/s^2 at speed v (both >= 0 except when grip runs out)."""
     m, q_cz, q_cd, h_over_l, rear_static, drive_front = consts
     q = v * v
@@ -124,14 +167,17 @@ def _limits(v: float, kappa: float, grade: float, kappa_v: float, vehicle: Vehic
     sin_t = grade * cos_t
     normal = m * (p.g * cos_t + q * kappa_v) + q_cz * q
     w = m * p.g
-    grip_y = float(friction_force(normal, p.mu_y, w, p.load_sensitivity))
+    mu_y = p.mu_y * max(1.0 - p.load_sensitivity * (normal / w - 1.0), 0.25)
+    # wheel-lift cap as lift_limited_lateral_force, inlined with precomputed scalars (hot loop)
+    lift = min(kk * (st * normal / w + cz * q) for kk, st, cz in lift_consts)
+    grip_y = min(mu_y * normal, lift)
     ellipse2 = 1.0 - (m * q * abs(kappa) / grip_y) ** 2 if normal > 0 else -1.0
     ellipse = np.sqrt(ellipse2) if ellipse2 > 0 else 0.0
     resist = q_cd * q + p.rolling_resistance * normal + m * p.g * sin_t
     # driven-axle grip with longitudinal load transfer: F = mu_x (N_drv + F h / L) solved for F
     n_drv = (drive_front * (1.0 - rear_static) + (1.0 - drive_front) * rear_static) * normal
     transfer = (1.0 - 2.0 * drive_front) * h_over_l  # rear drive gains load when accelerating
-    mu_x = float(friction_force(normal, p.mu_x, w, p.load_sensitivity)) / normal if normal > 0 else 0.0
+    mu_x = p.mu_x * max(1.0 - p.load_sensitivity * (normal / w - 1.0), 0.25)
     f_grip = mu_x * n_drv / max(1.0 - mu_x * transfer, 0.2) * ellipse
     f_power = vehicle.drivetrain.max_power_w / max(v, 1.0)
     acc = (min(f_grip, f_power) - resist) / m
@@ -166,17 +212,23 @@ def speed_profile(path: Path3D, vehicle: Vehicle, params: LapSimParams, n_laps: 
     consts = (m, 0.5 * rho * vehicle.aero.cza_m2.sum(), 0.5 * rho * vehicle.aero.cda_m2,
               vehicle.geometry.cog_height_m / vehicle.geometry.wheelbase_m,
               vehicle.geometry.a_m / vehicle.geometry.wheelbase_m, vehicle.drivetrain.drive_front_fraction)
+    share_f = vehicle.roll_stiffness_share_front()
+    static_axle = vehicle.static_corner_loads_n(params.g).reshape(2, 2).sum(axis=1)
+    lift_consts = [((1.0 - params.lift_margin) * vehicle.geometry.track_m[i]
+                    / (2.0 * sh * vehicle.geometry.cog_height_m), float(static_axle[i]),
+                    0.5 * rho * float(vehicle.aero.cza_m2[i]))
+                   for i, sh in enumerate((share_f, 1.0 - share_f))]
     n = len(s)
     fwd = vlim.copy()
     if v_start_mps is not None:
         fwd[0] = min(v_start_mps, vlim[0])
     for i in range(n - 1):
-        acc, _ = _limits(fwd[i], kappa[i], grade[i], kappa_v[i], vehicle, params, consts)
+        acc, _ = _limits(fwd[i], kappa[i], grade[i], kappa_v[i], vehicle, params, consts, lift_consts)
         # v_{i+1}^2 = v_i^2 + 2 a h (constant acceleration over the step)
         fwd[i + 1] = min(vlim[i + 1], np.sqrt(max(fwd[i] ** 2 + 2.0 * acc * h, 0.0)))
     bwd = fwd.copy()
     for i in range(n - 1, 0, -1):
-        _, dec = _limits(bwd[i], kappa[i], grade[i], kappa_v[i], vehicle, params, consts)
+        _, dec = _limits(bwd[i], kappa[i], grade[i], kappa_v[i], vehicle, params, consts, lift_consts)
         bwd[i - 1] = min(bwd[i - 1], np.sqrt(bwd[i] ** 2 + 2.0 * dec * h))
     keep = slice(pad * n_per, (pad + n_laps) * n_per + 1)
     s, v, vlim = s[keep], bwd[keep], vlim[keep]

@@ -168,7 +168,7 @@ def elevation_m(s: F64, length_m: float, amplitude_m: float) -> F64:
     return amplitude_m * (0.7 * np.sin(w) + 0.25 * np.sin(3.0 * w + 1.0) + 0.05 * np.sin(5.0 * w + 2.0))
 
 
-def default_track(ds_m: float = 2.0, width_m: float = 13.0, elevation_amplitude_m: float = 14.0,
+def default_track(ds_m: float = 2.0, width_m: float = 13.0, elevation_amplitude_m: float = 10.0,
                   transition_m: float = 12.0) -> Track:
     """The project's circuit (about 5.2 km).
 
