@@ -432,8 +432,8 @@ def _kernel(d: Any, b: Any, c: float, e_p: Any, e_n: Any, sh: Any, sv: Any, s: A
     return d * _sin(_angle(b, c, np.where(x < 0, e_n, e_p), x)[0]) + sv
 
 
-def _fx(cs: _Consts, c: _Coef, kappa: FloatArray, alpha: Any, deriv: bool) -> tuple[Any, Any]:
-    """Combined Fx (N) at (kappa, alpha) and, if ``deriv``, dFx/dkappa (alpha held)."""
+def _fx_parts(cs: _Consts, c: _Coef, kappa: FloatArray, alpha: Any) -> dict[str, Any]:
+    """Combined Fx (4.E50-4.E57) at (kappa, alpha) with the intermediates its derivatives need."""
     kc = np.clip(kappa, cs.k_lo, cs.k_hi)
     ac = np.clip(alpha, cs.a_lo, cs.a_hi)
     kx = kc + c.shx
@@ -445,24 +445,36 @@ def _fx(cs: _Consts, c: _Coef, kappa: FloatArray, alpha: Any, deriv: bool) -> tu
     xa = ac + cs.shxa
     tha, dtha = _angle(bxa, cs.cxa, c.exa, xa)
     sa, ca = _sincos(tha)
+    sa0: Any = 0.0
+    ca0: Any = 1.0
+    dtha0: Any = 0.0
+    gxa = ca
     if cs.shxa != 0.0:
         tha0, dtha0 = _angle(bxa, cs.cxa, c.exa, cs.shxa)
         sa0, ca0 = _sincos(tha0)
         gxa = ca / ca0
-    else:
-        gxa = ca
     fx = gxa * fx0
-    if not deriv:
-        return fx, None
-    dbxa = c.bxa0 * cs.lxal * (-(cak**3) * cs.rbx2 * cs.rbx2 * kc)  # d/dk (1 + (RBX2 k)^2)^-1/2
-    dgxa = -sa * dtha * xa * dbxa
-    if cs.shxa != 0.0:
-        dgxa = (dgxa * ca0 + ca * sa0 * dtha0 * cs.shxa * dbxa) / (ca0 * ca0)
-    inside = (kappa > cs.k_lo) & (kappa < cs.k_hi)  # clipped: F is flat outside the range
-    return fx, np.where(inside, dgxa * fx0 + gxa * c.dx * co * dth * c.bx, 0.0)
+    return locals()
+
+
+def _dfx_dk(cs: _Consts, c: _Coef, v: dict[str, Any]) -> Any:
+    # Fx = Gxa(k, a) Fx0(k): Gxa through Bxa(k) = (RBX1 + RBX3 g^2) cos(atan(RBX2 k)) LXAL
+    dbxa = c.bxa0 * cs.lxal * (-(v["cak"] ** 3) * cs.rbx2 * cs.rbx2 * v["kc"])
+    ca0 = v["ca0"]
+    dgxa = (
+        (-v["sa"] * v["dtha"] * v["xa"] * ca0 + v["ca"] * v["sa0"] * v["dtha0"] * cs.shxa)
+        * dbxa
+        / (ca0 * ca0)
+    )
+    return dgxa * v["fx0"] + v["gxa"] * c.dx * v["co"] * v["dth"] * c.bx
+
+
+def _dfx_da(cs: _Consts, c: _Coef, v: dict[str, Any]) -> Any:
+    return -v["sa"] * v["dtha"] * v["bxa"] / v["ca0"] * v["fx0"]
 
 
 def _fy_parts(cs: _Consts, c: _Coef, kappa: Any, alpha: FloatArray) -> dict[str, Any]:
+    """Combined Fy (4.E58-4.E67) at (kappa, alpha) with the intermediates its derivatives need."""
     kc = np.clip(kappa, cs.k_lo, cs.k_hi)
     ac = np.clip(alpha, cs.a_lo, cs.a_hi)
     xy = ac + c.shy
@@ -486,49 +498,57 @@ def _fy_parts(cs: _Consts, c: _Coef, kappa: Any, alpha: FloatArray) -> dict[str,
     return locals()
 
 
-def _fy(cs: _Consts, c: _Coef, kappa: Any, alpha: FloatArray, deriv: bool) -> tuple[Any, Any]:
-    """Combined Fy (N) at (kappa, alpha) and, if ``deriv``, dFy/dalpha (kappa held)."""
-    v = _fy_parts(cs, c, kappa, alpha)
-    if not deriv:
-        return v["fy"], None
+def _dfy_da(cs: _Consts, c: _Coef, v: dict[str, Any]) -> Any:
+    # Fy = Gyk(k, a) Fy0(a) + SVyk(k, a): Gyk through Byk(a), SVyk through cos(atan(RVY4 a))
     dbyk = c.byk0 * cs.lyka * (-(v["caw"] ** 3) * v["w"] * cs.rby2)
     ck0 = v["ck0"]
     dgyk = (
         (-v["sk"] * v["dthk"] * v["xk"] * ck0 + v["ck"] * v["sk0"] * v["dthk0"] * c.shyk) * dbyk / (ck0 * ck0)
     )
     dsv = c.dvyk0 * (-(v["cav"] ** 3) * cs.rvy4 * cs.rvy4 * v["ac"]) * v["srk"] * cs.lvyka
-    dfy0 = c.dy * v["co"] * v["dth"] * c.by
+    return dgyk * v["fy0"] + v["gyk"] * c.dy * v["co"] * v["dth"] * c.by + dsv
+
+
+def _dfy_dk(cs: _Consts, c: _Coef, v: dict[str, Any]) -> Any:
+    rk6 = cs.rvy6 * v["kc"]
+    dsv = v["dvyk"] * v["crk"] * cs.rvy5 * cs.rvy6 / (1.0 + rk6 * rk6) * cs.lvyka
+    return -v["sk"] * v["dthk"] * v["byk"] / v["ck0"] * v["fy0"] + dsv
+
+
+def _fx(cs: _Consts, c: _Coef, kappa: FloatArray, alpha: Any, deriv: bool) -> tuple[Any, Any]:
+    """Combined Fx (N) at (kappa, alpha) and, if ``deriv``, dFx/dkappa (alpha held)."""
+    v = _fx_parts(cs, c, kappa, alpha)
+    if not deriv:
+        return v["fx"], None
+    inside = (kappa > cs.k_lo) & (kappa < cs.k_hi)  # clipped: F is flat outside the range
+    return v["fx"], np.where(inside, _dfx_dk(cs, c, v), 0.0)
+
+
+def _fy(cs: _Consts, c: _Coef, kappa: Any, alpha: FloatArray, deriv: bool) -> tuple[Any, Any]:
+    """Combined Fy (N) at (kappa, alpha) and, if ``deriv``, dFy/dalpha (kappa held)."""
+    v = _fy_parts(cs, c, kappa, alpha)
+    if not deriv:
+        return v["fy"], None
     inside = (alpha > cs.a_lo) & (alpha < cs.a_hi)
-    return v["fy"], np.where(inside, dgyk * v["fy0"] + v["gyk"] * dfy0 + dsv, 0.0)
+    return v["fy"], np.where(inside, _dfy_da(cs, c, v), 0.0)
 
 
 def _forces_jac(
     cs: _Consts, c: _Coef, kappa: FloatArray, alpha: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Fx, Fy and the Jacobian dFx/dkappa, dFx/dalpha, dFy/dkappa, dFy/dalpha (analytic)."""
-    kc = np.clip(kappa, cs.k_lo, cs.k_hi)
-    ac = np.clip(alpha, cs.a_lo, cs.a_hi)
+    """Fx, Fy and the analytic Jacobian dFx/dkappa, dFx/dalpha, dFy/dkappa, dFy/dalpha."""
     mk = (kappa > cs.k_lo) & (kappa < cs.k_hi)
     ma = (alpha > cs.a_lo) & (alpha < cs.a_hi)
-    # Fx and dFx/dkappa; dFx/dalpha from Gxa
-    fx, fxk = _fx(cs, c, kappa, alpha, True)
-    kx = kc + c.shx
-    th, _ = _angle(c.bx, cs.cx, np.where(kx < 0, c.ex_n, c.ex_p), kx)
-    fx0 = c.dx * _sin(th) + c.svx
-    bxa = c.bxa0 * _cos_atan(cs.rbx2 * kc) * cs.lxal
-    tha, dtha = _angle(bxa, cs.cxa, c.exa, ac + cs.shxa)
-    dgxa_a = -_sin(tha) * dtha * bxa
-    if cs.shxa != 0.0:
-        dgxa_a = dgxa_a / _sincos(_angle(bxa, cs.cxa, c.exa, cs.shxa)[0])[1]
-    fxa = np.where(ma, dgxa_a * fx0, 0.0)
-    # Fy and dFy/dalpha; dFy/dkappa from Gyk and SVyk
-    fy, fya = _fy(cs, c, kappa, alpha, True)
-    v = _fy_parts(cs, c, kappa, alpha)
-    dgyk_k = -v["sk"] * v["dthk"] * v["byk"] / v["ck0"]
-    rk6 = cs.rvy6 * kc
-    dsv_k = v["dvyk"] * v["crk"] * cs.rvy5 * cs.rvy6 / (1.0 + rk6 * rk6) * cs.lvyka
-    fyk = np.where(mk, dgyk_k * v["fy0"] + dsv_k, 0.0)
-    return fx, fy, fxk, fxa, fyk, fya
+    vx = _fx_parts(cs, c, kappa, alpha)
+    vy = _fy_parts(cs, c, kappa, alpha)
+    return (
+        vx["fx"],
+        vy["fy"],
+        np.where(mk, _dfx_dk(cs, c, vx), 0.0),
+        np.where(ma, _dfx_da(cs, c, vx), 0.0),
+        np.where(mk, _dfy_dk(cs, c, vy), 0.0),
+        np.where(ma, _dfy_da(cs, c, vy), 0.0),
+    )
 
 
 def _zinv(u: FloatArray, e: FloatArray) -> FloatArray:
@@ -646,8 +666,10 @@ def _general_1d(
     def f(cc: _Coef, o: FloatArray, s: FloatArray, deriv: bool) -> tuple[Any, Any]:
         return _fy(cs, cc, o, s, deriv) if which == "y" else _fx(cs, cc, s, o, deriv)
 
-    # zero-force slip of the pure curve: a point of the stable branch (F ~ 0, F' of the branch's sign)
-    s0 = np.clip(kern.root(np.zeros(target.size)), 0.5 * lo, 0.5 * hi)
+    # zero-force slip from the linearisation at 0 (as the scan method): a point of the stable branch
+    fa, ga = f(c, other, np.zeros(target.size), True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s0 = np.clip(np.nan_to_num(np.where(ga != 0, -fa / ga, 0.0)), 0.5 * lo, 0.5 * hi)
     f0, g0 = f(c, other, s0, True)
     q = np.where(target >= f0, 1.0, -1.0)  # maximise q F
     dirn = q * np.where(g0 >= 0, 1.0, -1.0)  # slip direction in which q F grows
@@ -876,7 +898,7 @@ def _newton_2d(
     iters: int,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Newton on F(kappa, alpha) = (gx, gy) with the analytic Jacobian, steps limited to 0.05 and slips
-    to +-(k_lim, a_lim) as the scan method; a point stops once its step is below 1e-14."""
+    to +-(k_lim, a_lim) as the scan method; a point stops after a step below 1e-9."""
     k, a = k.copy(), a.copy()
     active = np.ones(k.size, bool)
     for _ in range(iters):
@@ -895,7 +917,8 @@ def _newton_2d(
         kn = np.clip(ka + dk, -k_lim[act], k_lim[act])
         an = np.clip(aa + da, -a_lim[act], a_lim[act])
         k[act], a[act] = kn, an
-        active[act] = (np.abs(kn - ka) >= 1e-14) | (np.abs(an - aa) >= 1e-14)
+        # quadratic convergence (exact Jacobian): after a step < 1e-9 the error is ~1e-18, stop there
+        active[act] = (np.abs(kn - ka) >= 1e-9) | (np.abs(an - aa) >= 1e-9)
     fx = _fx(cs, c, k, a, False)[0]
     fy = _fy(cs, c, k, a, False)[0]
     return k, a, np.hypot(fx - gx, fy - gy)
@@ -966,19 +989,12 @@ def inverse_combined(
     if method == "scan" or not _fast_mode(m):
         return _reshape_combined(_combined_scan(model, tx, ty, fz_, g_, v_, p2, m, tol_n, "scan"), shape)
     n = tx.size
-    zeros = np.zeros(n)
-    rx = _inverse_1d(model, "x", tx, fz_, g_, v_, p2, zeros, m, method)
-    ry = _inverse_1d(model, "y", ty, fz_, g_, v_, p2, zeros, m, method)
-    k_lim = 1.5 * np.abs(rx.peak_slip)
-    a_lim = 1.5 * np.abs(ry.peak_slip)
-    kappa = np.clip(rx.slip, -k_lim, k_lim)
-    alpha = np.clip(ry.slip, -a_lim, a_lim)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        util = np.hypot(tx / rx.peak_force_n, ty / ry.peak_force_n)
+    kappa, alpha, util = np.empty(n), np.empty(n), np.empty(n)
     sat = np.empty(n, bool)
     residual = np.empty(n)
     k = dict(model.params.values)
     pr = _resolved_p(model, p2)
+    k_rng, a_rng = _range(model, "kappa"), _range(model, "alpha")
     rest: list[IntArray] = []
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for start in range(0, n, _BLOCK):
@@ -989,8 +1005,15 @@ def inverse_combined(
                 rest.append(start + np.flatnonzero(~ok))
                 c = c.take(i)
             gi = start + i
+            gx, gy = tx[gi], ty[gi]
+            # pure-slip inverses (closed form) give the start and the slip bounds
+            zeros = np.zeros(i.size)
+            sx, _, fpx, spx = _fast_1d(cs, c, "x", zeros, gx, *k_rng)
+            sy, _, fpy, spy = _fast_1d(cs, c, "y", zeros, gy, *a_rng)
+            k_lim, a_lim = 1.5 * np.abs(spx), 1.5 * np.abs(spy)
+            util[gi] = np.hypot(gx / fpx, gy / fpy)
             kb, ab, sb, rb = _combined_block(
-                cs, c, tx[gi], ty[gi], kappa[gi], alpha[gi], k_lim[gi], a_lim[gi], tol_n
+                cs, c, gx, gy, np.clip(sx, -k_lim, k_lim), np.clip(sy, -a_lim, a_lim), k_lim, a_lim, tol_n
             )
             kappa[gi], alpha[gi], sat[gi], residual[gi] = kb, ab, sb, rb
     if rest:

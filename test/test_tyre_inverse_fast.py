@@ -1,0 +1,168 @@
+"""The fast inverse (closed form / Newton, the default) against the forward model and the scan method.
+
+The scan method (coarse scan + golden section + Illinois, ``method="scan"``) is an independent solver:
+agreement of slips, peaks and saturation flags between the two is a real check of both.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from suspension_analysis.tyre import TyreInputError, TyreModel
+from suspension_analysis.tyre import inverse as inv
+from suspension_analysis.tyre.mf61 import Mode
+
+SHARED = Path(
+    os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
+)
+TIR = SHARED / "tyre" / "MagicFormula61_Parameters.tir"
+pytestmark = pytest.mark.skipif(not TIR.exists(), reason=f"shared tyre data not found at {TIR}")
+
+
+@pytest.fixture(scope="module")
+def model() -> TyreModel:
+    return TyreModel.from_tir(TIR)
+
+
+def _points(model: TyreModel, n: int, seed: int) -> tuple[np.ndarray, ...]:
+    """Operating points over the file's whole range, its corners first (load, camber, pressure)."""
+    rng = np.random.default_rng(seed)
+    fz_lo, fz_hi = 0.02 * model.fz_nominal_n, model.fz_range_n[1]
+    (g_lo, g_hi), (p_lo, p_hi) = model.gamma_range_rad, model.pressure_range_pa
+    fz, g, p = rng.uniform(fz_lo, fz_hi, n), rng.uniform(g_lo, g_hi, n), rng.uniform(p_lo, p_hi, n)
+    fz[:8], g[:8], p[:8] = np.array(np.meshgrid([fz_lo, fz_hi], [g_lo, g_hi], [p_lo, p_hi])).reshape(3, -1)
+    return fz, g, p, rng.uniform(1.5, 90.0, n), rng
+
+
+@pytest.mark.parametrize("use_mode", [111, 211])
+def test_prepared_forces_equal_forward_model(model: TyreModel, use_mode: int) -> None:
+    fz, g, p, vx, rng = _points(model, 4000, 1)
+    kappa, alpha = rng.uniform(-1.2, 1.2, fz.size), rng.uniform(-1.1, 1.1, fz.size)
+    cs, c, ok = inv._prepare(dict(model.params.values), fz, g, vx, p, Mode.parse(use_mode))
+    assert ok.all()
+    fx, fy = model.fx_fy(fz, kappa, alpha, g, vx=vx, p=p, mode=use_mode)
+    np.testing.assert_allclose(inv._fx(cs, c, kappa, alpha, False)[0], fx, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(inv._fy(cs, c, kappa, alpha, False)[0], fy, rtol=1e-12, atol=1e-9)
+
+
+def test_analytic_jacobian_matches_central_differences(model: TyreModel) -> None:
+    fz, g, p, vx, rng = _points(model, 3000, 2)
+    kappa, alpha = rng.uniform(-0.9, 0.9, fz.size), rng.uniform(-0.9, 0.9, fz.size)
+    cs, c, _ = inv._prepare(dict(model.params.values), fz, g, vx, p, Mode.parse(111))
+    _, _, fxk, fxa, fyk, fya = inv._forces_jac(cs, c, kappa, alpha)
+    h = 1e-6
+
+    def f(dk: float, da: float) -> tuple[np.ndarray, np.ndarray]:
+        return model.fx_fy(fz, kappa + dk, alpha + da, g, vx=vx, p=p)
+
+    (xk1, yk1), (xk0, yk0) = f(h, 0.0), f(-h, 0.0)
+    (xa1, ya1), (xa0, ya0) = f(0.0, h), f(0.0, -h)
+    for ana, num in (
+        (fxk, (xk1 - xk0) / (2 * h)),
+        (fxa, (xa1 - xa0) / (2 * h)),
+        (fyk, (yk1 - yk0) / (2 * h)),
+        (fya, (ya1 - ya0) / (2 * h)),
+    ):
+        np.testing.assert_allclose(ana, num, rtol=1e-5, atol=1e-3 * fz.max())
+
+
+@pytest.mark.parametrize(("which", "other"), [("y", 0.0), ("y", 0.06), ("x", 0.0), ("x", -0.07)])
+def test_fast_and_scan_agree_on_peaks_and_flags(model: TyreModel, which: str, other: float) -> None:
+    fz, g, p, vx, rng = _points(model, 1500, 3)
+    vx[8:40] = rng.uniform(0.2, 1.0, 32)  # at or below VXLOW: these points take the scan method
+    target = rng.uniform(-1.6, 1.6, fz.size) * fz  # inside and beyond the peaks
+    fn = inv.inverse_lateral if which == "y" else inv.inverse_longitudinal
+    new = fn(model, target, fz, g, vx, p, other)
+    old = fn(model, target, fz, g, vx, p, other, method="scan")
+    assert 0 < new.saturated.sum() < fz.size
+    np.testing.assert_array_equal(new.saturated, old.saturated)
+    np.testing.assert_allclose(new.peak_force_n, old.peak_force_n, rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(new.peak_slip, old.peak_slip, rtol=0, atol=2e-7)  # scan: golden section
+    free = ~new.saturated
+    np.testing.assert_allclose(new.slip[free], old.slip[free], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("kappa", [0.0, 0.05])
+def test_lateral_round_trip_to_the_peaks_at_range_limits(model: TyreModel, kappa: float) -> None:
+    fz, g, p, vx, rng = _points(model, 3000, 4)
+    pos = inv.inverse_lateral(model, 1e9, fz, g, vx, p, kappa)
+    neg = inv.inverse_lateral(model, -1e9, fz, g, vx, p, kappa)
+    # up to 1e-4 rad from each peak, where the curve is flat and the slip worst conditioned
+    u = np.concatenate([[0.0, 1.0] * 4, rng.uniform(0, 1, fz.size - 8)])
+    lo, hi = np.minimum(pos.peak_slip, neg.peak_slip), np.maximum(pos.peak_slip, neg.peak_slip)
+    alpha = lo + 1e-4 + u * (hi - lo - 2e-4)
+    _, fy = model.fx_fy(fz, kappa, alpha, g, vx=vx, p=p)
+    res = inv.inverse_lateral(model, fy, fz, g, vx, p, kappa)
+    assert not res.saturated.any()
+    np.testing.assert_allclose(res.slip, alpha, rtol=0, atol=1e-8)
+
+
+def test_peak_at_the_range_limit(model: TyreModel) -> None:
+    """A low cornering stiffness puts the lateral peak beyond ALPMAX: the limit is then the peak."""
+    soft = model.with_scaling(LKY=0.1)
+    a_lo, a_hi = soft.alpha_range_rad
+    fz = np.array([2000.0, 6752.0, 15000.0])
+    big = inv.inverse_lateral(soft, np.array([1e6, -1e6, 1e6]), fz)
+    assert big.saturated.all()
+    np.testing.assert_array_equal(big.peak_slip, [a_lo, a_hi, a_lo])  # PKY1 < 0: Fy > 0 at alpha < 0
+    np.testing.assert_allclose(big.peak_force_n, soft.fx_fy(fz, 0.0, big.peak_slip)[1], rtol=1e-12)
+    scan = inv.inverse_lateral(soft, np.array([1e6, -1e6, 1e6]), fz, method="scan")
+    np.testing.assert_allclose(big.peak_slip, scan.peak_slip, rtol=0, atol=1e-7)
+    alpha = np.array([a_lo + 1e-6, a_hi - 1e-6, 0.7 * a_lo])
+    fy = soft.fx_fy(fz, 0.0, alpha)[1]
+    back = inv.inverse_lateral(soft, fy, fz)
+    assert not back.saturated.any()
+    np.testing.assert_allclose(back.slip, alpha, rtol=0, atol=1e-8)
+
+
+def test_targets_just_inside_and_beyond_the_peak(model: TyreModel) -> None:
+    fz, g, p, vx, _ = _points(model, 500, 5)
+    for sign in (1.0, -1.0):
+        pk = inv.inverse_longitudinal(model, sign * 1e9, fz, g, vx, p)
+        inside = inv.inverse_longitudinal(model, pk.peak_force_n * (1 - 1e-9), fz, g, vx, p)
+        beyond = inv.inverse_longitudinal(model, pk.peak_force_n * (1 + 1e-9), fz, g, vx, p)
+        assert not inside.saturated.any() and beyond.saturated.all()
+        np.testing.assert_array_equal(beyond.slip, pk.peak_slip)
+        np.testing.assert_allclose(inside.slip, pk.peak_slip, rtol=0, atol=1e-3)
+
+
+def test_combined_agrees_with_scan_and_round_trips(model: TyreModel) -> None:
+    fz, g, p, vx, rng = _points(model, 900, 6)
+    # slips up to about half the pure-slip peak slips (the combined stable region) ...
+    kappa, alpha = rng.uniform(-0.03, 0.03, fz.size), rng.uniform(-0.05, 0.05, fz.size)
+    # ... and a third of the points at up to 0.1 rad, 0.06, where a second (kappa, alpha) can give the
+    # same forces: both methods must then find the same one
+    wide = np.arange(fz.size) % 3 == 1
+    kappa[wide], alpha[wide] = 2 * kappa[wide], 2 * alpha[wide]
+    fx, fy = model.fx_fy(fz, kappa, alpha, g, vx=vx, p=p)
+    scale = np.where(np.arange(fz.size) % 3 == 0, 2.5, 1.0)  # every third target beyond the envelope
+    tx, ty = fx * scale, fy * scale
+    new = inv.inverse_combined(model, tx, ty, fz, g, vx, p)
+    old = inv.inverse_combined(model, tx, ty, fz, g, vx, p, method="scan")
+    np.testing.assert_array_equal(new.saturated, old.saturated)
+    out = scale > 1.0
+    assert not new.saturated[~out].any() and new.saturated[out].sum() > 250
+    np.testing.assert_allclose(new.utilisation, old.utilisation, rtol=1e-8)
+    assert np.all(new.residual_n[~out] <= 1e-6)
+    np.testing.assert_allclose(new.kappa[wide], old.kappa[wide], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(new.alpha_rad[wide], old.alpha_rad[wide], rtol=0, atol=1e-9)
+    narrow = ~out & ~wide
+    np.testing.assert_allclose(new.kappa[narrow], kappa[narrow], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(new.alpha_rad[narrow], alpha[narrow], rtol=0, atol=1e-8)
+    # saturated: both end on the same envelope point (the ray bisection, to its 2^-16 and tolerance)
+    fxe, fye = model.fx_fy(fz[out], new.kappa[out], new.alpha_rad[out], g[out], vx=vx[out], p=p[out])
+    fxo, fyo = model.fx_fy(fz[out], old.kappa[out], old.alpha_rad[out], g[out], vx=vx[out], p=p[out])
+    np.testing.assert_allclose(np.hypot(fxe, fye), np.hypot(fxo, fyo), rtol=1e-3)
+
+
+def test_turn_slip_mode_uses_the_scan_method(model: TyreModel) -> None:
+    fz = np.array([3000.0, 9000.0])
+    a = inv.inverse_lateral(model, [2000.0, -5000.0], fz, mode=112)
+    b = inv.inverse_lateral(model, [2000.0, -5000.0], fz, mode=112, method="scan")
+    np.testing.assert_array_equal(a.slip, b.slip)
+    with pytest.raises(TyreInputError, match="method"):
+        inv.inverse_lateral(model, 0.0, 3000.0, method="brent")
