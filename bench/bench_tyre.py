@@ -3,6 +3,9 @@
 Run: ``python bench/bench_tyre.py [path/to.tir]`` (default: the shared MF 6.1 sample file). Prints figures
 next to the reference implementation's rate (MFeval 4.3.1 under Octave: about 320,000 combined
 evaluations/s on this machine). Thread pools are pinned to one thread before numpy is imported.
+Inversions are timed with the default method ("newton": closed form for pure slip, safeguarded Newton
+under combined slip) next to the original scan method (``method="scan"``, timed on at most 100,000
+points because it is slow); "x" is the speed-up. The machine is shared: compare rates within one run.
 """
 
 from __future__ import annotations
@@ -22,7 +25,11 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing
 
 from suspension_analysis.tyre import load_tir  # noqa: E402
-from suspension_analysis.tyre.inverse import inverse_combined, inverse_lateral  # noqa: E402
+from suspension_analysis.tyre.inverse import (  # noqa: E402
+    inverse_combined,
+    inverse_lateral,
+    inverse_longitudinal,
+)
 
 REFERENCE_RATE = 320_000.0
 
@@ -54,17 +61,33 @@ def main() -> None:
         t_fast = _best(3, model.fx_fy, fz, kappa, alpha, gamma, vx=vx)
         t_full = _best(1, model.steady_state, fz, kappa, alpha, gamma, vx=vx)
         fy = model.fx_fy(fz, 0.0, rng.uniform(-0.08, 0.08, n), gamma, vx=vx)[1]
-        t_inv = _best(1, inverse_lateral, model, fy, fz, gamma, vx)
+        t_inv = _best(3, inverse_lateral, model, fy, fz, gamma, vx)
+        fx = model.fx_fy(fz, rng.uniform(-0.08, 0.08, n), 0.0, gamma, vx=vx)[0]
+        t_lon = _best(3, inverse_longitudinal, model, fx, fz, gamma, vx)
+        t_ck = _best(1, inverse_lateral, model, fy, fz, gamma, vx, None, 0.2 * kappa)
+        fx2, fy2 = model.fx_fy(fz, kappa * 0.2, alpha * 0.4, gamma, vx=vx)
+        t_comb = _best(3, inverse_combined, model, fx2, fy2, fz, gamma, vx)
         m = min(n, 100_000)
-        fx2, fy2 = model.fx_fy(fz[:m], kappa[:m] * 0.2, alpha[:m] * 0.4, gamma[:m], vx=vx[:m])
-        t_comb = _best(1, inverse_combined, model, fx2, fy2, fz[:m], gamma[:m], vx[:m])
+        t_inv_old = _best(1, inverse_lateral, model, fy[:m], fz[:m], gamma[:m], vx[:m], method="scan")
+        t_comb_old = _best(
+            1, inverse_combined, model, fx2[:m], fy2[:m], fz[:m], gamma[:m], vx[:m], method="scan"
+        )
+        old_lat, old_comb = m / t_inv_old, m / t_comb_old
         print(
             f"N = {n:>9,d}: combined Fx,Fy (fx_fy)      {n / t_fast:>12,.0f} /s  "
             f"({n / t_fast / REFERENCE_RATE:5.1f} x reference)"
         )
         print(f"              full steady state (30 outputs) {n / t_full:>12,.0f} /s")
-        print(f"              lateral inversions             {n / t_inv:>12,.0f} /s")
-        print(f"              combined inversions (N={m:,})  {m / t_comb:>12,.0f} /s")
+        print(
+            f"              lateral inversions             {n / t_inv:>12,.0f} /s  "
+            f"(scan method {old_lat:>9,.0f} /s, {n / t_inv / old_lat:5.1f} x)"
+        )
+        print(f"              longitudinal inversions        {n / t_lon:>12,.0f} /s")
+        print(f"              lateral inversions, kappa != 0 {n / t_ck:>12,.0f} /s")
+        print(
+            f"              combined inversions            {n / t_comb:>12,.0f} /s  "
+            f"(scan method {old_comb:>9,.0f} /s, {n / t_comb / old_comb:5.1f} x)"
+        )
 
 
 if __name__ == "__main__":

@@ -28,7 +28,9 @@ def model() -> TyreModel:
     return TyreModel.from_tir(TIR)
 
 
-def _points(model: TyreModel, n: int, seed: int) -> tuple[np.ndarray, ...]:
+def _points(
+    model: TyreModel, n: int, seed: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.random.Generator]:
     """Operating points over the file's whole range, its corners first (load, camber, pressure)."""
     rng = np.random.default_rng(seed)
     fz_lo, fz_hi = 0.02 * model.fz_nominal_n, model.fz_range_n[1]
