@@ -182,7 +182,6 @@ def simulate_truth(vehicle: Vehicle, line: Path3D, profile: SpeedProfile, road: 
     h = v.geometry.cog_height_m
     r_wheel = np.repeat(v.tyres.loaded_radius_m, 2)
     h_s = (m * h - float(np.sum(mu_c * r_wheel))) / ms
-    fz0 = v.static_corner_loads_n(g)
     izz = v.mass.inertia_kgm2[2, 2]
 
     n = int(np.floor(t_end_s * fs_hz)) + 1
@@ -215,15 +214,24 @@ def simulate_truth(vehicle: Vehicle, line: Path3D, profile: SpeedProfile, road: 
     speed = np.linalg.norm(vel_path, axis=1)
     df = v.aero.downforce_n(speed)
     drag = v.aero.drag_n(speed)
+    # static loads of the parked car: the weight's road-normal part (the grade's tangential part
+    # is neglected, under 0.01 % of the load on this circuit's start line)
+    fz0 = v.static_corner_loads_n(float(r_road[:1].apply(-gvec, inverse=True)[0, 2]))
 
-    # --- ride model forcing (deviations from static) -------------------------------------------
-    c_fx = ms * f_road[:, 0] + drag
-    forcing = np.column_stack([
-        -ms * (f_road[:, 2] - g) - df.sum(axis=1),              # heave force
-        h_s * ms * f_road[:, 1],                                 # roll moment (inertia at h_s)
-        -h_s * c_fx + a_f * df[:, 0] - b_r * df[:, 1],           # pitch moment (ISO, nose down > 0)
-        -(f_road[:, 2] - g)[:, None] * mu_c[None, :],            # unsprung inertia, each corner
-    ])
+    # --- ride model forcing ----------------------------------------------------------------
+    def ride_forcing(f: F64, df_n: F64, drag_n: F64) -> F64:
+        """(N, 7) generalised forces on [z, phi, theta, zu x4] from specific force f (N, 3) in the
+        road frame, downforce (N, 2) and drag (N,)."""
+        return np.column_stack([
+            -ms * (f[:, 2] - g) - df_n.sum(axis=1),                     # heave force
+            h_s * ms * f[:, 1],                                         # roll moment (inertia at h_s)
+            -h_s * (ms * f[:, 0] + drag_n) + a_f * df_n[:, 0] - b_r * df_n[:, 1],  # pitch, nose down > 0
+            -(f[:, 2] - g)[:, None] * mu_c[None, :],                    # unsprung inertia, each corner
+        ])
+
+    # deviations from the car parked on the start line (in equilibrium there by definition)
+    f_rest = r_road[:1].apply(-gvec, inverse=True)
+    forcing = ride_forcing(f_road, df, drag) - ride_forcing(f_rest, np.zeros((1, 2)), np.zeros(1))
     s_corner = s[:, None] + corners[None, :, 0] - a_f  # front wheels at s, rear a wheelbase behind
     s_corner = np.where(moving[:, None], s_corner, corners[None, :, 0] - a_f)
     z_road = np.column_stack([road.height(s_corner[:, i], 0 if i % 2 == 0 else 1) for i in range(4)])
@@ -267,7 +275,8 @@ def simulate_truth(vehicle: Vehicle, line: Path3D, profile: SpeedProfile, road: 
     kt = v.tyres.vertical_stiffness_n_per_m
     tyre_dev = kt * (z_road - q[:, 3:])
     # unsprung masses' own lateral and longitudinal inertia goes straight to the tyres
-    lat = (mu_c * r_wheel)[None, :] * f_body[:, 1:2] / np.repeat(track, 2)[None, :]
+    # each wheel of an axle changes by m_u,axle f_y r / t (m_u,axle = 2 x the corner's)
+    lat = (2.0 * mu_c * r_wheel)[None, :] * f_body[:, 1:2] / np.repeat(track, 2)[None, :]
     side = np.array([-1.0, 1.0, -1.0, 1.0])  # a left turn (f_y > 0) loads the right wheels
     lon_tot = float(np.sum(mu_c * r_wheel)) * f_body[:, 0] / wb
     lon = np.column_stack([-lon_tot / 2, -lon_tot / 2, lon_tot / 2, lon_tot / 2])
@@ -315,5 +324,5 @@ def simulate_truth(vehicle: Vehicle, line: Path3D, profile: SpeedProfile, road: 
         wheel_m=q[:, 3:], road_m=z_road, body_corner_m=body_corner, heave_m=heave, ride_roll_rad=roll_s,
         ride_pitch_rad=pitch_s, yaw_moment_nm=izz * rdot, lap_index=lap_index,
         extra={"beta_rad": beta, "unsprung_accel_mps2": qdd[:, 3:], "yaw_unwrapped_rad": yaw_c,
-               "heave_accel_mps2": qdd[:, 0]},
+               "heave_accel_mps2": qdd[:, 0], "specific_force_road_mps2": f_road},
     )
