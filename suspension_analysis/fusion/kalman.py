@@ -1,16 +1,23 @@
 """Linear Kalman filter fusing ENU acceleration with GPS position/velocity, and its RTS smoother.
 
-State (9,): ``x = [p_enu (3) m, v_enu (3) m/s, b_acc (3) m/s^2]``, the accelerometer bias in the
-body frame (the sensor's own frame: it rotates with the car, which is what makes the horizontal
-components observable on a circuit). Driven at the IMU rate by the measured ENU acceleration
-``a = R f - g e_up`` (R: attitude body -> ENU from :mod:`attitude`)::
+State (12,): ``x = [p_enu (3) m, v_enu (3) m/s, b_acc (3) m/s^2, eps (3) rad]``: the accelerometer
+bias in the body frame (the sensor's own frame: it rotates with the car, which is what makes it
+separable from a tilt error on a circuit) and ``eps``, the small world-frame rotation error of the
+attitude from :mod:`attitude` (true ``R = exp([eps]x) R_est``). Driven at the IMU rate by the
+measured ENU acceleration ``a = R_est f - g e_up``; the true one is
+``a - R b + eps x f_enu = a - R b - [f_enu]x eps`` (``f_enu = R_est f``), so::
 
-    p_k = p + v dt + dt^2/2 (a - R b)        F = [[I, dt I, -dt^2/2 R],
-    v_k = v + dt (a - R b)                        [0,    I,    -dt R ],
-    b_k = b            (random walk)              [0,    0,      I   ]]
+    p_k = p + v dt + dt^2/2 (a - R b - [f]x eps)     F = [[I, dt I, -dt^2/2 R, -dt^2/2 [f]x],
+    v_k = v + dt (a - R b - [f]x eps)                     [0,    I,    -dt R ,    -dt [f]x  ],
+    b_k = b,  eps_k = eps   (random walks)                [0,    0,      I   ,       0      ],
+                                                          [0,    0,      0   ,       I      ]]
 
-with the continuous white-noise-acceleration process noise (PSD ``S_a``) on p/v and a random walk
-(PSD ``S_b``) on the bias. The filter itself is filterpy's ``KalmanFilter`` (Joseph-form update).
+This is the loosely coupled INS error model: a tilt error shows as a world-fixed horizontal
+acceleration error (g times it), a heading error as one proportional to the horizontal acceleration;
+both are observed through the GPS in the turns and braking zones, so the filter both removes their
+effect on the velocity and estimates the attitude's residual error. Process noise: continuous white
+acceleration (PSD ``S_a``) on p/v, random walks (PSDs ``S_b``, ``S_eps``) on bias and attitude error.
+The filter itself is filterpy's ``KalmanFilter`` (Joseph-form update).
 
 GPS measurements carry their measurement time (stamp minus the configured latency). Each is
 attached to the first IMU step ``k`` at or after that time and mapped to it by the velocity:
@@ -37,7 +44,7 @@ from suspension_analysis.fusion.errors import FusionError
 
 FloatArray = NDArray[np.float64]
 
-DIM_X = 9
+DIM_X = 12
 _I3 = np.eye(3)
 _ONE = np.ones((1, 1))  # the control input enters as B u with B = the per-step input vector
 
@@ -50,6 +57,9 @@ class FilterConfig:
         accel_noise_mps2_rthz: white acceleration noise density on p/v (sensor noise plus the
             attitude error projected onto the acceleration), m/s^2/sqrt(Hz).
         accel_bias_walk_mps3_rthz: random-walk density of the accelerometer bias, m/s^3/sqrt(Hz).
+        attitude_walk_rad_rts: random-walk density of the attitude error ``eps``, rad/sqrt(s) (how
+            fast the complementary filter's error wanders).
+        initial_tilt_sigma_rad, initial_heading_sigma_rad: 1-sigma of the initial attitude error.
         gps_sigma_h_m, gps_sigma_v_m: 1-sigma horizontal/vertical GPS position noise used when a
             fix carries no covariance, m.
         gps_vel_sigma_mps: 1-sigma GPS velocity noise per axis when none is given, m/s.
@@ -64,6 +74,9 @@ class FilterConfig:
 
     accel_noise_mps2_rthz: float = 0.08
     accel_bias_walk_mps3_rthz: float = 0.002
+    attitude_walk_rad_rts: float = 0.0005
+    initial_tilt_sigma_rad: float = 0.02
+    initial_heading_sigma_rad: float = 0.03
     gps_sigma_h_m: float = 1.0
     gps_sigma_v_m: float = 2.0
     gps_vel_sigma_mps: float = 0.1
@@ -89,16 +102,24 @@ class FilterConfig:
             raise FusionError("FilterConfig.max_consecutive_rejections must be >= 1")
 
 
-def transition(dt: float | FloatArray, rot: FloatArray) -> FloatArray:
-    """State transition F (9, 9) for one step, or (N, 9, 9) for arrays of dt (N,) and R (N, 3, 3)."""
+def transition(dt: float | FloatArray, rot: FloatArray, f_enu: FloatArray) -> FloatArray:
+    """State transition F (12, 12) for one step, or (N, 12, 12) for arrays of dt (N,), R (N, 3, 3)
+    body -> ENU and specific force in ENU ``f_enu = R f`` (N, 3), m/s^2."""
     dt_a = np.asarray(dt, dtype=np.float64)
     r = np.asarray(rot, dtype=np.float64)
+    fe = np.asarray(f_enu, dtype=np.float64)
     shape = dt_a.shape
     f = np.broadcast_to(np.eye(DIM_X), shape + (DIM_X, DIM_X)).copy()
     d = dt_a[..., None, None]
+    # Skew matrix [f]x so that [f]x eps = f x eps.
+    sk = np.zeros(shape + (3, 3))
+    sk[..., 0, 1], sk[..., 0, 2], sk[..., 1, 2] = -fe[..., 2], fe[..., 1], -fe[..., 0]
+    sk[..., 1, 0], sk[..., 2, 0], sk[..., 2, 1] = fe[..., 2], -fe[..., 1], fe[..., 0]
     f[..., 0:3, 3:6] = d * _I3
     f[..., 0:3, 6:9] = -0.5 * d * d * r
     f[..., 3:6, 6:9] = -d * r
+    f[..., 0:3, 9:12] = -0.5 * d * d * sk
+    f[..., 3:6, 9:12] = -d * sk
     return f
 
 
@@ -113,6 +134,7 @@ def process_noise(dt: float, config: FilterConfig) -> FloatArray:
     q[0:3, 3:6] = q[3:6, 0:3] = s_a * dt**2 / 2.0 * _I3
     q[3:6, 3:6] = s_a * dt * _I3
     q[6:9, 6:9] = s_b * dt * _I3
+    q[9:12, 9:12] = config.attitude_walk_rad_rts**2 * dt * _I3
     return q
 
 
@@ -191,6 +213,8 @@ class NavigationFilter:
         p[0:3, 0:3] = position_cov if position_cov is not None else c.initial_position_sigma_m**2 * _I3
         p[3:6, 3:6] = velocity_cov if velocity_cov is not None else c.initial_velocity_sigma_mps**2 * _I3
         p[6:9, 6:9] = c.initial_bias_sigma_mps2**2 * _I3
+        p[9:12, 9:12] = np.diag([c.initial_tilt_sigma_rad**2, c.initial_tilt_sigma_rad**2,
+                                 c.initial_heading_sigma_rad**2])
         self.kf.x = x
         self.kf.P = p
         self.t = float(t)
@@ -203,12 +227,12 @@ class NavigationFilter:
 
     @property
     def x(self) -> FloatArray:
-        """Current state (9,): p (m), v (m/s) ENU, accelerometer bias (m/s^2) body."""
+        """Current state (12,): p (m), v (m/s) ENU, accelerometer bias (m/s^2) body, attitude error (rad)."""
         return np.asarray(self.kf.x[:, 0], dtype=np.float64).copy()
 
     @property
     def P(self) -> FloatArray:  # noqa: N802 - the usual name of the covariance
-        """Current state covariance (9, 9)."""
+        """Current state covariance (12, 12)."""
         return np.asarray(self.kf.P, dtype=np.float64).copy()
 
     def _record(self, t: float, xp: FloatArray, pp: FloatArray, x: FloatArray, p: FloatArray) -> None:
@@ -222,23 +246,26 @@ class NavigationFilter:
 
     # --------------------------------------------------------------- predict
     def predict(self, t: float, accel_enu_mps2: FloatArray, rot_body_to_enu: FloatArray,
-                f: FloatArray | None = None, q: FloatArray | None = None) -> None:
+                f: FloatArray | None = None, q: FloatArray | None = None, gravity_mps2: float = 9.80665) -> None:
         """Propagate to IMU stamp ``t`` s with the mean ENU acceleration (3,) m/s^2 over the step and
         the attitude (3, 3) body -> ENU (multiplies the body-frame bias). Applies pending measurements
-        whose time falls at or before ``t``. ``f``/``q`` may be passed precomputed (offline, batched)."""
+        whose time falls at or before ``t``. ``f``/``q`` may be passed precomputed (offline, batched);
+        ``gravity_mps2`` turns the acceleration back into the specific force for the attitude-error
+        coupling."""
         if not self.initialised:
             raise FusionError("NavigationFilter.predict called before initialise")
         dt = float(t) - self.t
         if not dt > 0.0:
             raise FusionError(f"NavigationFilter.predict: non-increasing time {t} after {self.t}")
         if f is None:
-            f = transition(dt, rot_body_to_enu)
+            f_enu = np.asarray(accel_enu_mps2, dtype=np.float64) + np.array([0.0, 0.0, gravity_mps2])
+            f = transition(dt, rot_body_to_enu, f_enu)
         if q is None:
             q = process_noise(dt, self.config)
         bu = np.empty((DIM_X, 1))
         bu[0:3, 0] = 0.5 * dt * dt * accel_enu_mps2
         bu[3:6, 0] = dt * accel_enu_mps2
-        bu[6:9, 0] = 0.0
+        bu[6:12, 0] = 0.0
         self.t = float(t)
         if self.record:
             # Offline: measurements come in time order, no rewinding, so no history is kept.

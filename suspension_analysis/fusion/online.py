@@ -26,7 +26,7 @@ from scipy.spatial.transform import Rotation
 from suspension_analysis.fusion.attitude import AttitudeConfig, AttitudeFilter, initial_attitude
 from suspension_analysis.fusion.geodesy import Datum, geodetic_to_enu, normal_gravity
 from suspension_analysis.fusion.kalman import Measurement, NavigationFilter, process_noise
-from suspension_analysis.fusion.session import FusionConfig
+from suspension_analysis.fusion.session import FusionConfig, tilt_only
 
 FloatArray = NDArray[np.float64]
 
@@ -199,7 +199,7 @@ class FusionFilter:
             q = None
             if self._startup_until is not None or not self._levelled:
                 q = process_noise(dt, self._startup_filter_cfg)
-            self.nav.predict(float(t_s), 0.5 * (a_enu + last.accel_enu), rot, q=q)
+            self.nav.predict(float(t_s), 0.5 * (a_enu + last.accel_enu), rot, q=q, gravity_mps2=self.gravity_mps2)
             self._update_speed(float(t_s), dt)
             if self._fix_handles:
                 self._resolve_fixes()
@@ -279,9 +279,11 @@ class FusionFilter:
         x = self.nav.x
         p = self.nav.P
         assert self.attitude is not None
-        q = self.attitude.quaternion
-        yaw, pitch, roll = Rotation.from_quat(q).as_euler("ZYX")
-        accel_body = f - x[6:9] - self.gravity_mps2 * rot[2, :]
+        # Attitude corrected by the navigation filter's tilt-error estimate (as session.fuse_session).
+        r_c = Rotation.from_rotvec(tilt_only(x[9:12])) * Rotation.from_quat(self.attitude.quaternion)
+        q = r_c.as_quat()
+        yaw, pitch, roll = r_c.as_euler("ZYX")
+        accel_body = f - x[6:9] - self.gravity_mps2 * r_c.as_matrix()[2, :]
         return FusionState(t, x[0:3], x[3:6], q, float(roll), float(pitch), float(yaw), accel_body,
                            w - self.attitude.gyro_bias, p[0:3, 0:3], p[3:6, 3:6])
 

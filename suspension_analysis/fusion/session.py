@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import savgol_filter
+from scipy.spatial.transform import Rotation
 
 from suspension_analysis.fusion.attitude import (
     AttitudeConfig,
@@ -148,6 +149,13 @@ class FusionResult:
         return np.asarray(np.linalg.norm(self.velocity_enu_mps, axis=1))
 
 
+def tilt_only(eps: FloatArray) -> FloatArray:
+    """The tilt part (east, north) of attitude errors (..., 3), heading component zeroed."""
+    out = np.array(eps, dtype=np.float64, copy=True)
+    out[..., 2] = 0.0
+    return out
+
+
 def monotonic_mask(t_s: FloatArray, finite: BoolArray) -> tuple[BoolArray, int, int]:
     """Keep-mask (N,) for a stream: finite and strictly later than every earlier finite stamp.
 
@@ -220,7 +228,7 @@ MeasurementRow = tuple[float, str, FloatArray, FloatArray | None]
 
 def _run_filter(t: FloatArray, accel_enu: FloatArray, rot: FloatArray, meas: list[MeasurementRow],
                 v0: FloatArray | None, p_first: tuple[float, FloatArray],
-                config: FilterConfig, smooth: bool) -> tuple[FloatArray, FloatArray, list[bool]]:
+                config: FilterConfig, smooth: bool, gravity: float) -> tuple[FloatArray, FloatArray, list[bool]]:
     """Forward filter (and RTS) over the session; measurements sorted by time. Returns states (N, 9),
     covariances (N, 9, 9) and per position-measurement acceptance in input order."""
     n = t.size
@@ -233,7 +241,7 @@ def _run_filter(t: FloatArray, accel_enu: FloatArray, rot: FloatArray, meas: lis
     vel_cov = (c.gps_vel_sigma_mps * 5.0)**2 * np.eye(3) if v0 is not None else None
     nav.initialise(float(t[0]), p0, vel0, pos_cov, vel_cov)
     dt = np.diff(t)
-    f_all = transition(dt, rot[1:])
+    f_all = transition(dt, rot[1:], 0.5 * (accel_enu[1:] + accel_enu[:-1]) + np.array([0.0, 0.0, gravity]))
     # Q only depends on dt; cache by dt rounded to 1 ns (constant-rate IMU: a single entry).
     q_cache: dict[int, FloatArray] = {}
     a_mid = 0.5 * (accel_enu[1:] + accel_enu[:-1])
@@ -262,7 +270,7 @@ def _run_filter(t: FloatArray, accel_enu: FloatArray, rot: FloatArray, meas: lis
     x = np.asarray(nav.rec_x)
     p = np.asarray(nav.rec_p)
     if smooth:
-        f_full = np.concatenate([np.eye(9)[None], f_all], axis=0)
+        f_full = np.concatenate([np.eye(f_all.shape[1])[None], f_all], axis=0)
         x, p = rts_smooth(x, p, np.asarray(nav.rec_x_prior), np.asarray(nav.rec_p_prior), f_full)
     return x, p, accepted
 
@@ -398,7 +406,7 @@ def fuse_session(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2:
             v0 = x[0, 3:6]
         first = int(np.argmax(inside))
         x, p, acc = _run_filter(t, accel_enu, rot, meas, v0, (float(tm_gps[first]), z_pos[0]),
-                                cfg.filter, smooth)
+                                cfg.filter, smooth, g)
         accepted_in = acc[: int(np.count_nonzero(inside))]
         if pass_index < cfg.refine_passes:
             # Next pass: reference from the filtered/smoothed state (course, speed and its rate). The
@@ -407,12 +415,19 @@ def fuse_session(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2:
             valid = np.isfinite(speed_ref) if not smooth else np.ones(t.size, dtype=bool)
             v_ref = np.where(valid[:, None], x[:, 3:6], np.nan)
             speed_ref = np.linalg.norm(v_ref, axis=1)
-            a_true = np.einsum("nij,nj->ni", rot, fb - x[:, 6:9])
+            rot_c = rotation_matrices((Rotation.from_rotvec(tilt_only(x[:, 9:12]))
+                                       * Rotation.from_matrix(rot)).as_quat())
+            a_true = np.einsum("nij,nj->ni", rot_c, fb - x[:, 6:9])
             a_true[:, 2] -= g
             speed_rate_ref = np.sum(v_ref * a_true, axis=1) / np.maximum(speed_ref, 1e-3)
     assert att is not None
-    rot = rotation_matrices(att.quaternion_xyzw)
-    roll, pitch, yaw = quaternion_to_euler(att.quaternion_xyzw)
+    # Attitude corrected by the filter's estimate of its tilt error: R = exp([eps_E, eps_N, 0]x) R_est.
+    # The heading part of eps absorbs a little of the accelerometer bias and GPS bias walk (a
+    # constant 0.03-0.1 deg offset on the synthetic laps), so the heading stays the attitude
+    # filter's, which the course keeps unbiased.
+    quat = (Rotation.from_rotvec(tilt_only(x[:, 9:12])) * Rotation.from_quat(att.quaternion_xyzw)).as_quat()
+    rot = rotation_matrices(quat)
+    roll, pitch, yaw = quaternion_to_euler(quat)
     # Body acceleration with gravity removed: a_b = f - b_acc - R^T g e_up.
     accel_body = fb - x[:, 6:9] - g * rot[:, 2, :]
     accel_enu_out = np.einsum("nij,nj->ni", rot, accel_body)
@@ -420,7 +435,7 @@ def fuse_session(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2:
     gps_accepted[np.flatnonzero(inside)] = np.asarray(accepted_in, dtype=bool)
     return FusionResult(
         t_s=t, position_enu_m=x[:, 0:3].copy(), velocity_enu_mps=x[:, 3:6].copy(),
-        quaternion_xyzw=att.quaternion_xyzw, roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw,
+        quaternion_xyzw=quat, roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw,
         accel_body_mps2=accel_body, accel_enu_mps2=accel_enu_out,
         position_cov_m2=p[:, 0:3, 0:3].copy(), velocity_cov_m2ps2=p[:, 3:6, 3:6].copy(),
         accel_bias_mps2=x[:, 6:9].copy(), gyro_bias_radps=att.gyro_bias_radps, datum=datum,
