@@ -18,16 +18,15 @@ import numpy.typing as npt
 
 from suspension_analysis import CORNER_SUFFIXES
 from suspension_analysis.chassis.balance import BALANCE_OVERSTEER, BALANCE_UNDERSTEER
-from suspension_analysis.chassis.vehicle import Vehicle, load_vehicle
-from suspension_analysis.errors import SuspensionAnalysisError
+from suspension_analysis.chassis.vehicle import Vehicle
 from suspension_analysis.fusion.geodesy import Datum
 from suspension_analysis.fusion.session import FusionConfig
 from suspension_analysis.io.arrays import SessionArrays
 from suspension_analysis.io.contract import read_session
 from suspension_analysis.pipeline import PipelineResult, run_pipeline
-from suspension_analysis.report.errors import ReportError
 from suspension_analysis.report.laps import Lap, cumulative_distance, detect_laps, lap_distance
-from suspension_analysis.tyre.model import TyreModel, load_tir
+from suspension_analysis.report.models import load_models
+from suspension_analysis.tyre.model import TyreModel
 
 F64 = npt.NDArray[np.float64]
 
@@ -90,35 +89,6 @@ class SessionAnalysis:
 
     def best_lap(self) -> Lap | None:
         return min(self.laps, key=lambda lap: lap.time_s) if self.laps else None
-
-
-def parse_datum(text: str) -> Datum:
-    """``"LAT,LON,ALT"`` (degrees, degrees, metres) to a :class:`Datum`; raises :class:`ReportError`."""
-    parts = [p.strip() for p in text.split(",")]
-    try:
-        if len(parts) != 3:
-            raise ValueError
-        lat, lon, alt = (float(p) for p in parts)
-        return Datum(lat, lon, alt)
-    except (ValueError, TypeError):
-        raise ReportError(f"--datum {text!r}: expected LAT,LON,ALT in degrees, degrees, metres") from None
-    except SuspensionAnalysisError as exc:  # Datum validates its ranges with the fusion's own error
-        raise ReportError(f"--datum {text!r}: {exc}") from None
-
-
-def load_models(
-    vehicle_path: str | Path | None, tyre_path: str | Path | None
-) -> tuple[Vehicle, TyreModel, TyreModel, tuple[Path, Path]]:
-    """The vehicle file (bundled LMP1 by default) and its tyres (or ``tyre_path`` on both axles)."""
-    vehicle = load_vehicle(vehicle_path)
-    if tyre_path is not None:
-        p = Path(tyre_path).expanduser()
-        model = load_tir(p)
-        return vehicle, model, model, (p, p)
-    front, rear = vehicle.tyres.tir_files
-    tf = load_tir(front)
-    tr = tf if rear == front else load_tir(rear)
-    return vehicle, tf, tr, (front, rear)
 
 
 def lap_key_numbers(

@@ -20,10 +20,13 @@ import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.report.errors import ReportError
+
+if TYPE_CHECKING:
+    from suspension_analysis.fusion.geodesy import Datum
 
 PROG = "bag_to_report"
 EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
@@ -76,6 +79,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # ----------------------------------------------------------------------------------- one bag
+def parse_datum(text: str) -> Datum:
+    """``"LAT,LON,ALT"`` (degrees, degrees, metres) to a :class:`Datum`; raises :class:`ReportError`."""
+    from suspension_analysis.fusion.geodesy import Datum
+
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        lat, lon, alt = (float(p) for p in parts)
+    except ValueError:
+        raise ReportError(f"--datum {text!r}: expected LAT,LON,ALT in degrees, degrees, metres") from None
+    try:
+        return Datum(lat, lon, alt)
+    except SuspensionAnalysisError as exc:  # Datum checks its ranges with the fusion's error type
+        raise ReportError(f"--datum {text!r}: {exc}") from None
+
+
 def is_bag(path: Path) -> bool:
     """A rosbag2 folder (has ``metadata.yaml``) or a single file."""
     return path.is_file() or (path / "metadata.yaml").is_file()
@@ -117,16 +135,25 @@ def make_report(
     Raises:
         SuspensionAnalysisError: bad input (bag, vehicle, tyre, datum); OSError: output not writable.
     """
+    # Read the bag before importing the models and matplotlib (seconds): a bad bag fails at once.
+    from suspension_analysis.io.contract import read_session
+    from suspension_analysis.report.models import load_models
+
+    d = parse_datum(datum) if datum else None
+    tick = time.perf_counter()
+    session = read_session(bag)
+    read_s = time.perf_counter() - tick
+    models = load_models(vehicle, tyre)
+
     from tqdm import tqdm
 
-    from suspension_analysis.report.analysis import analyse_bag, parse_datum
+    from suspension_analysis.report.analysis import analyse_session
     from suspension_analysis.report.figures import FIGURES
     from suspension_analysis.report.html import report_html
     from suspension_analysis.report.outputs import summary_dict, write_csv, write_results_bag, write_summary
 
-    d = parse_datum(datum) if datum else None
     bar = tqdm(
-        total=3 + len(FIGURES) + 3,
+        total=2 + len(FIGURES) + 3,
         desc=bag.name,
         unit="step",
         file=sys.stderr,
@@ -139,7 +166,8 @@ def make_report(
         bar.update(1)
 
     try:
-        a = analyse_bag(bag, vehicle, tyre, d, step=step)
+        a = analyse_session(session, bag, *models, datum=d, step=step)
+        a.timings_s = {"read": read_s, **a.timings_s}
         out.mkdir(parents=True, exist_ok=True)
         tick = time.perf_counter()
         page = report_html(a, on_figure=lambda key: step(f"figure {key}"))

@@ -485,9 +485,7 @@ def fig_damper_histograms(a: SessionAnalysis) -> Figure:
     fig, ax = _new(2, 2, 11.0, 3.0, sharex=True)
     for k, (s, h) in enumerate(zip(CORNER_SUFFIXES, hist, strict=True)):
         axk = ax[k // 2, k % 2]
-        centres = 0.5 * (h.bin_edges_mps[1:] + h.bin_edges_mps[:-1]) * 1e3
-        width = float(np.diff(h.bin_edges_mps).mean()) * 1e3
-        axk.bar(centres, h.percent, width=width, color=CORNER_COLOURS[s], alpha=0.8)
+        axk.stairs(h.percent, h.bin_edges_mps * 1e3, fill=True, color=CORNER_COLOURS[s], alpha=0.8)
         axk.axvline(0, color="k", lw=0.6)
         axk.set_title(
             f"{CORNER_LABELS[s]}: bump {h.bump_low + h.bump_high:.0f} % "

@@ -85,14 +85,16 @@ def detect_laps(
         min_lap_s: crossings closer than this after the previous one are ignored (GPS noise at the line).
 
     Returns:
-        Laps in order. The first starts at the gate (the first fast sample when the gate is found here);
-        the part after the last crossing is not a lap.
+        Laps in order. With the gate found here the first lap starts at the first fast sample (the car
+        is at the gate then); with a given gate it starts at the first crossing. The part after the
+        last crossing is not a lap.
     """
     t = np.asarray(t_s, np.float64)
     p = np.asarray(position_enu_m, np.float64)[:, :2]
     if t.size < 3:
         return []
     start_index = 0
+    found_here = gate is None
     if gate is None:
         found = find_gate(position_enu_m, velocity_enu_mps, gate_speed_mps)
         if found is None:
@@ -109,10 +111,12 @@ def detect_laps(
     side_cross = side[k - 1] + frac * (side[k] - side[k - 1])
     ok = (np.abs(side_cross) <= gate_half_width_m) & (k > start_index)
     k, t_cross = k[ok], t_cross[ok]
-    bounds: list[tuple[float, int]] = [(float(t[start_index]), start_index)]
+    # A gate found here is where the car is at start_index: the first lap starts there. A given gate
+    # is somewhere on track: the first lap starts at its first crossing.
+    bounds: list[tuple[float, int]] = [(float(t[start_index]), start_index)] if found_here else []
     # Debounce: one Python step per crossing (a handful per session), not per sample.
     for tc, kc in zip(t_cross.tolist(), k.tolist(), strict=True):
-        if tc - bounds[-1][0] >= min_lap_s:
+        if not bounds or tc - bounds[-1][0] >= min_lap_s:
             bounds.append((tc, int(kc)))
     return [
         Lap(i + 1, bounds[i][0], bounds[i + 1][0], bounds[i][1], bounds[i + 1][1])

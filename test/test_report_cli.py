@@ -1,0 +1,232 @@
+"""``bag_to_report`` end to end, run as a subprocess like a user would: outputs, contract, errors, browser.
+
+The bag is the demo session (analytic trajectory of ``fusion.synthetic`` with seeded sensor noise and
+potentiometers), so lap times and distance have an exact reference: the trajectory's own phase.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from suspension_analysis.io import TopicStream, read_bag, read_session, write_bag, write_input_bag
+from suspension_analysis.io.contract import fix_stream, imu_stream
+from suspension_analysis.report.browser import check_page, find_chromium
+from suspension_analysis.report.demo import demo_session, demo_track, write_demo_bag
+from test.conftest import ROOT, node_env
+
+DURATION_S = 50.0
+
+# The data contract (../shared/docs/interfaces.md), written out here rather than imported from the code.
+CORNERS = ("fl", "fr", "rl", "rr")
+CONTRACT_COLUMNS = [
+    "t_s",
+    "x_m",
+    "y_m",
+    "z_m",
+    "vx_mps",
+    "vy_mps",
+    "vz_mps",
+    "speed_mps",
+    "roll_rad",
+    "pitch_rad",
+    "yaw_rad",
+    "ax_mps2",
+    "ay_mps2",
+    *(f"fz_{c}_n" for c in CORNERS),
+    *(f"fx_{c}_n" for c in CORNERS),
+    *(f"fy_{c}_n" for c in CORNERS),
+    "yaw_moment_nm",
+    *(f"ride_height_{c}_m" for c in CORNERS),
+    *(f"slip_angle_{c}_rad" for c in CORNERS),
+    *(f"slip_ratio_{c}" for c in CORNERS),
+]
+CONTRACT_OUTPUTS = {
+    "/fusion/odometry": "nav_msgs/msg/Odometry",
+    "/fusion/racing_line": "nav_msgs/msg/Path",
+    "/chassis/corner_loads": "suspension_analysis_msgs/msg/CornerLoads",
+    "/chassis/state": "suspension_analysis_msgs/msg/ChassisState",
+    "/tyres/slip": "suspension_analysis_msgs/msg/TyreSlip",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+}
+
+
+def run_cli(*args: str | Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "suspension_analysis.report.cli", *map(str, args)],
+        cwd=ROOT,
+        env=node_env(),
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return write_demo_bag(tmp_path_factory.mktemp("bag") / "demo_session", DURATION_S)
+
+
+@pytest.fixture(scope="module")
+def report(bag: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("report") / "out"
+    proc = run_cli(bag, "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.strip() == ""  # no progress bar when stderr is not a terminal, no warnings
+    return out
+
+
+def read_csv(path: Path) -> tuple[list[str], np.ndarray]:
+    with path.open(newline="") as fh:
+        header = next(csv.reader(fh))
+    return header, np.loadtxt(path, delimiter=",", skiprows=1)
+
+
+def test_all_four_outputs_with_every_contract_column(bag: Path, report: Path) -> None:
+    for name in ("report.html", "results.csv", "summary.json"):
+        assert (report / name).is_file() and (report / name).stat().st_size > 0
+    assert (report / "results_bag" / "metadata.yaml").is_file()
+    header, table = read_csv(report / "results.csv")
+    assert header[: len(CONTRACT_COLUMNS)] == CONTRACT_COLUMNS
+    n_imu = len(read_session(bag).imu)
+    assert table.shape == (n_imu, len(header))  # one row per IMU sample
+    contract = table[:, : len(CONTRACT_COLUMNS)]
+    assert np.all(np.isfinite(contract[:, :13]))  # state columns always defined
+    t = table[:, 0]
+    assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+
+
+def test_summary_duration_distance_and_laps_against_the_trajectory(bag: Path, report: Path) -> None:
+    s = json.loads((report / "summary.json").read_text())
+    imu = read_session(bag).imu
+    t_end = (imu.stamp_ns[-1] - imu.stamp_ns[0]) * 1e-9
+    assert s["duration_s"] == pytest.approx(t_end, abs=1e-6)
+    # Reference: the exact trajectory on a 1 ms grid. Distance = its polyline (chord error ~1e-7
+    # relative); one lap takes the time until its phase u reaches 2 pi (the speed profile is periodic in u).
+    t = np.linspace(0.0, t_end, int(t_end * 1000) + 1)
+    truth = demo_track().truth(t, DURATION_S)
+    distance = float(np.sum(np.linalg.norm(np.diff(truth.position_enu_m, axis=0), axis=1)))
+    period = float(np.interp(1.0, truth.laps, t))
+    assert s["distance_m"] == pytest.approx(distance, rel=2e-3)
+    assert len(s["laps"]) == int(t_end // period)
+    for lap in s["laps"]:
+        assert set(lap) >= {"start_s", "end_s", "time_s"}
+        assert lap["time_s"] == pytest.approx(lap["end_s"] - lap["start_s"])
+        assert lap["time_s"] == pytest.approx(period, abs=0.05)  # gate from a 0.5 m GPS-noise fix
+    assert s["date_utc"].startswith("2026-01-01")
+
+
+def test_results_bag_holds_every_output_topic_matching_the_csv(report: Path) -> None:
+    b = read_bag(report / "results_bag")
+    assert {k: v.msgtype for k, v in b.topics.items()} == CONTRACT_OUTPUTS
+    header, table = read_csv(report / "results.csv")
+    n = table.shape[0]
+    for topic in ("/fusion/odometry", "/chassis/corner_loads", "/chassis/state", "/tyres/slip"):
+        assert len(b.topics[topic]) == n
+    fz = b.topics["/chassis/corner_loads"].columns["fz_n"]
+    cols = [header.index(f"fz_{c}_n") for c in CORNERS]
+    np.testing.assert_allclose(fz, table[:, cols], rtol=1e-8)
+    odo = b.topics["/fusion/odometry"].columns
+    np.testing.assert_allclose(
+        odo["pose.pose.position.x"], table[:, header.index("x_m")], rtol=1e-8, atol=1e-6
+    )
+    assert str(odo["header.frame_id"][0]) == "map" and str(odo["child_frame_id"][0]) == "base_link"
+    # Body-frame twist has the speed as its norm.
+    v = np.stack([odo[f"twist.twist.linear.{a}"] for a in "xyz"], axis=1)
+    np.testing.assert_allclose(np.linalg.norm(v, axis=1), table[:, header.index("speed_mps")], rtol=1e-6)
+    assert len(b.topics["/fusion/racing_line"]) >= 1 and len(b.topics["/diagnostics"]) >= 40
+
+
+def test_report_is_self_contained_with_the_header(report: Path) -> None:
+    page = (report / "report.html").read_text()
+    for text in ("LMP1 prototype", "lmp1_tyre.tir", "2026-01-01", "Lap times", "Key numbers per lap"):
+        assert text in page
+    assert "http://" not in page and "https://" not in page and "<script" not in page
+    assert page.count('<img class="figure"') >= 13  # every figure with data (the rear tyre = the front)
+    assert page.count("data:image/png;base64,") == page.count("<img")
+
+
+@pytest.mark.skipif(find_chromium() is None, reason="chromium not installed (needed for the browser test)")
+def test_report_renders_every_figure_in_headless_chromium(report: Path, tmp_path: Path) -> None:
+    result = check_page(report / "report.html", tmp_path)
+    assert result["errors"] == []
+    assert result["images"] >= 13
+    assert result["rendered"] == result["images"], result["broken"]
+    # The check itself can fail: a page with an undecodable image is caught.
+    bad = tmp_path / "bad.html"
+    bad.write_text(
+        '<!DOCTYPE html><html><head></head><body><img alt="x" src="data:image/png;base64,AAAA"></body></html>'
+    )
+    flagged = check_page(bad, tmp_path)
+    assert flagged["rendered"] == 0 and flagged["broken"] == ["x"]
+
+
+@pytest.fixture(scope="module")
+def bad_bags(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("bad")
+    s = demo_session(5.0, with_travel=False)
+    (root / "no_metadata").mkdir()
+    (root / "no_metadata" / "notes.txt").write_text("not a bag")
+    (root / "random.mcap").write_bytes(np.random.default_rng(0).integers(0, 256, 4096, np.uint8).tobytes())
+    return {
+        "missing": root / "does_not_exist",
+        "no_metadata": root / "no_metadata",
+        "random": root / "random.mcap",
+        "empty": write_bag(
+            root / "empty",
+            [TopicStream("/imu/data", "sensor_msgs/msg/Imu", np.zeros(0, np.int64), values={})],
+        ),
+        "wrong_type": write_bag(
+            root / "wrong_type", [fix_stream(s.fix, topic="/imu/data"), fix_stream(s.fix)]
+        ),
+        "no_gps": write_bag(root / "no_gps", [imu_stream(s.imu)]),
+        "good": write_input_bag(root / "good", s),
+    }
+
+
+@pytest.mark.parametrize(
+    ("case", "needle"),
+    [
+        ("missing", "no such file"),
+        ("no_metadata", "metadata.yaml"),
+        ("random", "neither an MCAP"),
+        ("empty", "no messages"),
+        ("wrong_type", "/imu/data has type sensor_msgs/msg/NavSatFix"),
+        ("no_gps", "/gps/fix"),
+    ],
+)
+def test_each_bad_bag_gives_one_clear_line_and_nonzero_status(
+    bad_bags: dict[str, Path], case: str, needle: str, tmp_path: Path
+) -> None:
+    proc = run_cli(bad_bags[case], "--out", tmp_path / "out")
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("bag_to_report: error:") and needle in lines[0]
+    assert str(bad_bags[case].name) in lines[0]
+    assert not (tmp_path / "out" / "report.html").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--datum", "47.2,abc"], "--datum"),
+        (["--vehicle", "/nonexistent/car.yaml"], "car.yaml"),
+        (["--tyre", "/nonexistent/tyre.tir"], "tyre.tir"),
+        (["--bogus"], "unrecognized arguments"),
+    ],
+)
+def test_bad_options_give_one_line(
+    bad_bags: dict[str, Path], args: list[str], needle: str, tmp_path: Path
+) -> None:
+    proc = run_cli(bad_bags["good"], "--out", tmp_path, *args)
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], proc.stderr
