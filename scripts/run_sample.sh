@@ -8,7 +8,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 # shellcheck source=env.sh
 source "$here/env.sh"
 cd "$SUSPENSION_ANALYSIS_ROOT"
-bag="${1:-bags/sample}"
+bag="${1:-bags/sample_lmp1/bag}"
 out="${2:-out/sample_received}"
 rm -rf "$out"
 mkdir -p "$(dirname "$out")"

@@ -199,7 +199,8 @@ def input_streams(session: SessionArrays) -> list[TopicStream]:
 
 
 def write_input_bag(path: str | Path, session: SessionArrays, storage: str = "mcap",
-                    overwrite: bool = False, extra: Iterable[TopicStream] = ()) -> Path:
+                    overwrite: bool = False, extra: Iterable[TopicStream] = (), compress: bool = True) -> Path:
     """Write ``session`` as a contract bag (``/imu/data``, ``/gps/fix``, ``/gps/vel``,
     ``/suspension/travel``) into a new rosbag2 folder; returns its path."""
-    return write_bag(path, [*input_streams(session), *extra], storage=storage, overwrite=overwrite)
+    return write_bag(path, [*input_streams(session), *extra], storage=storage, overwrite=overwrite,
+                     compress=compress)

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer, WriterError
 
 from suspension_analysis.io.cdr import encode_rows
 from suspension_analysis.io.errors import BagError
@@ -50,10 +50,12 @@ def stamp_columns(stamp_ns: npt.NDArray[np.int64], frame_id: str) -> dict[str, A
 
 
 def write_bag(path: str | Path, streams: Sequence[TopicStream], storage: str = "mcap",
-              overwrite: bool = False) -> Path:
+              overwrite: bool = False, compress: bool = True) -> Path:
     """Write ``streams`` into a new rosbag2 folder at ``path``; returns the path.
 
     Messages of all topics are interleaved in log-time order (stable), as a recorder would.
+    With ``compress`` (mcap only) every chunk is zstd-compressed, which MCAP readers, rosbag2
+    and this project's reader decode transparently; sensor bags shrink about threefold.
 
     Raises:
         BagError: the target exists (and ``overwrite`` is False) or cannot be written.
@@ -84,7 +86,10 @@ def write_bag(path: str | Path, streams: Sequence[TopicStream], storage: str = "
     order = np.argsort(times, kind="stable")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        with Writer(path, version=9, storage_plugin=plugin) as writer:
+        writer = Writer(path, version=9, storage_plugin=plugin)
+        if compress and plugin == StoragePlugin.MCAP:
+            writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        with writer:
             conns = [writer.add_connection(s.topic, s.msgtype, typestore=store,
                                            offered_qos_profiles=list(s.qos)) for s in streams]
             for k in order.tolist():

@@ -303,10 +303,11 @@ def write_truth(result: SimResult, out_dir: Path, compress: bool = False) -> Pat
     names = list(result.table)
     data = np.column_stack([result.table[k] for k in names])
     path = out_dir / ("truth.csv.gz" if compress else "truth.csv")
-    # 9 significant digits: 10 um on a 1 km coordinate, far below every estimator's error
+    # 7 significant digits: 0.1 mm on a 1 km coordinate, 0.001 N on a 5 kN load, far below every
+    # estimator's error, and it keeps the bundled truth small
     with (gzip.open(path, "wt", newline="") if compress else open(path, "w", newline="")) as fh:
         csv.writer(fh).writerow(names)
-        np.savetxt(fh, data, delimiter=",", fmt="%.9g")
+        np.savetxt(fh, data, delimiter=",", fmt="%.7g")
     duration = float(result.table["t_s"][-1])
     distance = float(result.table["distance_m"][-1])
     (out_dir / "truth_laps.json").write_text(json.dumps(
