@@ -9,6 +9,7 @@ shutdown, after ``duration_s`` or after ``max_messages``.
 from __future__ import annotations
 
 import functools
+import sys
 import threading
 from collections.abc import Sequence
 from pathlib import Path
@@ -105,7 +106,11 @@ class BagRecord(Node):
             if not self.closed:
                 self.closed = True
                 self.writer.close()
-                self.get_logger().info(f"wrote {self.count} messages to {self.output}")
+                line = f"wrote {self.count} messages to {self.output}"
+                if self.context.ok():
+                    self.get_logger().info(line)
+                else:  # after shutdown /rosout is gone: plain stderr
+                    print(f"[bag_record] {line}", file=sys.stderr)
 
     def destroy_node(self) -> None:
         self.close()
