@@ -266,6 +266,9 @@ for _k in SECTIONS["SCALING_COEFFICIENTS"]:
 
 KEY_SECTION: dict[str, str] = {k: s for s, keys in SECTIONS.items() for k in keys}
 
+_OPEN_RANGES = frozenset(k for k, v in _DEFAULTS.items() if math.isinf(v))
+"""Validity-range limits: the only coefficients that may be infinite (an open range)."""
+
 
 @dataclass(frozen=True)
 class TyreParameters:
@@ -334,7 +337,12 @@ def parameters_from_tir(tir: TirFile) -> TyreParameters:
             continue
         if e.value is None:
             continue
-        values[key] = float(e.value)
+        number = float(e.value)
+        # A NaN (or an infinite coefficient) would pass the sign checks below and make every force
+        # NaN; only the validity-range limits, whose defaults are open (+-inf), may be infinite.
+        if key in KEY_SECTION and (math.isnan(number) or (math.isinf(number) and key not in _OPEN_RANGES)):
+            raise TirError(f"must be a finite number, got {number:g}", key=key, line=e.line, path=tir.path)
+        values[key] = number
     for key in KEY_SECTION:
         if key not in values:
             values[key] = _DEFAULTS.get(key, 0.0)
