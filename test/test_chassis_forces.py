@@ -62,9 +62,16 @@ def test_straight_braking_and_traction_split() -> None:
     assert trac[:2] == pytest.approx([0.0, 0.0]) and trac.sum() == pytest.approx(5.0 * M)
 
 
-def test_asymmetric_traction_yaw_moment_is_balanced_by_lateral_forces() -> None:
-    out = _forces([5.0, 0.0, 9.81], 0.0, [2500.0, 2500.0, 1000.0, 3000.0])
-    assert yaw_moment(out.fx_n, out.fy_n, R)[0] == pytest.approx(0.0, abs=1e-6)
+def test_asymmetric_traction_yaw_moment() -> None:
+    fz = [2500.0, 2500.0, 1000.0, 3000.0]
+    # With the coupling, the lateral forces balance the yaw moment of the uneven Fx split.
+    out = tyre_forces([[5.0, 0.0, 9.81]], [0.0], [0.0], [fz], M, R, 0.0, 1.2, 0.0, 0.56, fx_yaw_coupling=True)
+    assert yaw_moment(out.fx_n, out.fy_n, R, fx_yaw_coupling=True)[0] == pytest.approx(0.0, abs=1e-6)
+    assert abs(out.fy_n[0].sum()) < 1e-9 and abs(out.fy_n[0, 0]) > 10.0
+    # Without (default), the Fx split makes no yaw moment and needs no lateral force.
+    plain = _forces([5.0, 0.0, 9.81], 0.0, fz)
+    np.testing.assert_allclose(plain.fy_n[0], 0.0, atol=1e-9)
+    assert yaw_moment(plain.fx_n, plain.fy_n, R)[0] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_forces_validate() -> None:

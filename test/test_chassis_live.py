@@ -26,7 +26,7 @@ def steady(n_still: int = 200, n_turn: int = 600, radius: float = 120.0, speed: 
     rot = Rotation.from_euler("z", yaw[:, None]).as_matrix()
     vb = np.stack([v, np.zeros(n), np.zeros(n)], axis=1)
     fz = closed_form_loads(veh, speed**2 / radius, speed, G)
-    xw = wheel_travel_for(veh, fz - veh.static_corner_loads_n(G))
+    xw = wheel_travel_for(veh, fz - veh.static_corner_loads_n(G), speed**2 / radius)
     travel = np.tile(STATIC_TRAVEL, (n, 1))
     travel[n_still:] += xw / veh.suspension.motion_ratio
     return veh, t, w, f, rot, vb, travel, fz

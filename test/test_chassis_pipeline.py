@@ -64,8 +64,17 @@ def closed_form_loads(veh: Vehicle, ay: float, v: float, g: float) -> np.ndarray
     return out
 
 
-def wheel_travel_for(veh: Vehicle, dfz: np.ndarray) -> np.ndarray:
-    """Wheel travels whose spring and anti-roll-bar forces carry the load changes ``dfz`` (4,)."""
+def wheel_travel_for(veh: Vehicle, dfz: np.ndarray, ay: float = 0.0, ax: float = 0.0) -> np.ndarray:
+    """Wheel travels whose spring and anti-roll-bar forces carry the load changes ``dfz`` (4,).
+
+    The unsprung masses' own inertia (lateral ``ay``, longitudinal ``ax``) reaches the tyres without
+    passing through the springs, so that part of ``dfz`` is taken out first.
+    """
+    mu, hu = veh.mass.unsprung_kg, veh.tyres.loaded_radius_m
+    t = veh.geometry.track_m
+    lat = np.repeat(mu * hu * ay / t, 2) * np.array([-1.0, 1.0, -1.0, 1.0])
+    lon = float(mu @ hu) * ax / veh.geometry.wheelbase_m / 2 * np.array([-1.0, -1.0, 1.0, 1.0])
+    dfz = dfz - lat - lon
     kw = veh.suspension.wheel_rate_n_per_m
     kb = veh.anti_roll_bar_rate_n_per_m()
     xw = np.empty(4)
@@ -139,10 +148,8 @@ def steady_session(veh: Vehicle, duration_s: float = 50.0) -> tuple[SessionArray
         fz_k = closed_form_loads(veh, v[k] ** 2 / RADIUS, v[k], g)
         for j in np.flatnonzero(sel):
             fz_j = fz_k + 0.5 * d_long[j] * np.array([-1.0, -1.0, 1.0, 1.0])
-            travel_m[j] = (
-                STATIC_TRAVEL
-                + wheel_travel_for(veh, fz_j - veh.static_corner_loads_n(g)) / veh.suspension.motion_ratio
-            )
+            xw_j = wheel_travel_for(veh, fz_j - veh.static_corner_loads_n(g), v[k] ** 2 / RADIUS, a[j])
+            travel_m[j] = STATIC_TRAVEL + xw_j / veh.suspension.motion_ratio
     travel = TravelArrays(ns.copy(), travel_m)
     return SessionArrays(imu, fix, vel, travel), fz_ss
 

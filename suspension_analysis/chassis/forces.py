@@ -10,6 +10,14 @@ cornering and braking stiffness scale with Fz, and at the limit it gives mu Fz).
 force in proportion to Fz therefore follows what the tyres can and do give; equal halves put the same
 force on an unloaded inside tyre as on the loaded outside one, which overstates the inside tyre's
 slip and hides its saturation.
+
+The left/right Fx difference that the load-share split implies would make a yaw moment
+``-sum y_i Fx_i``. By default it is left out of the yaw balance and of the yaw moment
+(``fx_yaw_coupling=False``, the issue's ``Fy`` from ``m a_y`` and ``Izz r'`` alone, as the simulator does):
+brakes (one line pressure per axle) and an open differential put equal torque on both wheels of an axle,
+so below the grip limit the real Fx difference is far smaller than the split suggests, and a yaw moment
+made of it would be an artefact of the estimate. ``fx_yaw_coupling=True`` keeps it, for a spool or a
+torque-vectoring axle.
 """
 
 from __future__ import annotations
@@ -55,16 +63,18 @@ def tyre_forces(
     brake_balance_front: float,
     rel_std: float = 0.05,
     std_floor_n: float = 50.0,
+    fx_yaw_coupling: bool = False,
 ) -> TyreForces:
     """Longitudinal and lateral tyre forces at the four corners.
 
     - ``sum Fx = m f_x + D`` (specific force times mass is tyres plus aero; drag ``D = 0.5 rho CdA v^2``
       acts backwards). In traction (sum > 0) the driven axles take it by ``drive_front_fraction``; under
       braking the brakes share it by ``brake_balance_front``. Within each axle, by load share.
-    - ``sum Fy = m f_y`` and the yaw balance ``sum (x_i Fy_i - y_i Fx_i) = M_z`` (the Newton-Euler yaw
-      moment ``Izz r' + ...``): with the front/rear axle lateral forces at lever arms ``a`` and ``-b``,
-      ``Fy_f = (b m f_y + M_z + sum y_i Fx_i) / L`` and ``Fy_r = m f_y - Fy_f``. Within each axle, by load
-      share.
+    - ``sum Fy = m f_y`` and the yaw balance ``sum x_i Fy_i = M_z`` (the Newton-Euler yaw moment
+      ``Izz r' + ...``): with the front/rear axle lateral forces at lever arms ``a`` and ``-b``,
+      ``Fy_f = (b m f_y + M_z) / L`` and ``Fy_r = m f_y - Fy_f``; with ``fx_yaw_coupling`` the balance is
+      ``sum (x_i Fy_i - y_i Fx_i) = M_z`` and ``sum y_i Fx_i`` joins the numerator (see the module
+      docstring). Within each axle, by load share.
 
     Args:
         specific_force: (N, 3) body-frame specific force at the CoG, m/s^2.
@@ -75,6 +85,7 @@ def tyre_forces(
         drag_area_m2, air_density_kg_m3: CdA, m^2, and air density, kg/m^3.
         drive_front_fraction, brake_balance_front: front shares (0..1) of drive and brake force.
         rel_std, std_floor_n: 1-sigma model uncertainty, relative and absolute (N).
+        fx_yaw_coupling: include the yaw moment of the left/right Fx difference in the yaw balance.
 
     Returns:
         :class:`TyreForces`.
@@ -101,7 +112,7 @@ def tyre_forces(
     a = float(r[:2, 0].mean())
     b = float(-r[2:, 0].mean())
     fy_total = mass_kg * f[:, 1]
-    yfx = fx @ r[:, 1]
+    yfx = fx @ r[:, 1] if fx_yaw_coupling else 0.0
     fy_front = (b * fy_total + mz + yfx) / (a + b)
     fy_axle = np.stack([fy_front, fy_total - fy_front], axis=1)
     fy = np.repeat(fy_axle, 2, axis=1) * share
@@ -110,10 +121,15 @@ def tyre_forces(
     return TyreForces(fx, fy, fx_std, fy_std, fx_axle, fy_axle)
 
 
-def yaw_moment(fx_n: npt.ArrayLike, fy_n: npt.ArrayLike, corner_xyz_m: npt.ArrayLike) -> F64:
-    """(N,) yaw moment of the tyre forces about the CoG, N m: ``sum_i (x_i Fy_i - y_i Fx_i)``, CCW > 0."""
+def yaw_moment(
+    fx_n: npt.ArrayLike, fy_n: npt.ArrayLike, corner_xyz_m: npt.ArrayLike, fx_yaw_coupling: bool = False
+) -> F64:
+    """(N,) yaw moment of the tyre forces about the CoG, N m, CCW > 0.
+
+    ``sum_i x_i Fy_i``, or ``sum_i (x_i Fy_i - y_i Fx_i)`` with ``fx_yaw_coupling`` (module docstring).
+    """
     fx = as_array("fx_n", fx_n, (None, 4))
     fy = as_array("fy_n", fy_n, (None, 4))
     same_length(fx_n=fx, fy_n=fy)
     r = as_array("corner_xyz_m", corner_xyz_m, (4, 3))
-    return np.asarray(fy @ r[:, 0] - fx @ r[:, 1])
+    return np.asarray(fy @ r[:, 0] - (fx @ r[:, 1] if fx_yaw_coupling else 0.0))

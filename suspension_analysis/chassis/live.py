@@ -171,6 +171,9 @@ class LiveChassisEstimator:
                     (float(veh.geometry.track_m[0]), float(veh.geometry.track_m[1])),
                     arb_roll_stiffness(veh),
                     veh.suspension.damping_n_s_per_m,
+                    unsprung_height_m=np.repeat(veh.tyres.loaded_radius_m, 2),
+                    specific_force_xy=f[:, :2],
+                    wheelbase_m=veh.geometry.wheelbase_m,
                 )
                 pot_std = potentiometer_std(
                     xw_all,
@@ -194,8 +197,9 @@ class LiveChassisEstimator:
             veh.aero.air_density_kg_per_m3,
             veh.drivetrain.drive_front_fraction,
             veh.drivetrain.brake_balance_front,
+            fx_yaw_coupling=opt.fx_yaw_coupling,
         )
-        mz = yaw_moment(forces.fx_n, forces.fy_n, veh.geometry.corners_m)
+        mz = yaw_moment(forces.fx_n, forces.fy_n, veh.geometry.corners_m, opt.fx_yaw_coupling)
         flag = balance_flag(mz, w[:, 2], opt.balance_threshold_nm, opt.yaw_rate_min_rps)
         ride = ride_heights_from_potentiometers(
             xw,

@@ -131,7 +131,7 @@ def model_corner_loads(
     rel_std_static: float = 0.01,
     rel_std_transfer: float = 0.05,
     rel_std_aero: float = 0.08,
-    std_dynamic_n: float = 150.0,
+    std_dynamic_n: float = 250.0,
 ) -> ModelLoads:
     """Corner loads from static load, load transfer, aero and vertical acceleration.
 
@@ -248,13 +248,18 @@ def standstill_mask(
 
 
 def _derivatives(t_s: F64, x: F64, window_s: float) -> tuple[F64, F64]:
-    """First and second time derivatives of (N, 4) ``x`` by Savitzky-Golay (zero phase), NaN-tolerant."""
+    """First and second time derivatives of (N, 4) ``x`` by Savitzky-Golay (zero phase), NaN-tolerant.
+
+    Quartic fits over ``window_s`` (7 samples at 200 Hz): against the simulator's truth this keeps the
+    most of the wheel-hop band (the unsprung inertia term needs the second derivative up to ~30 Hz)
+    for the least noise; cubic or wider windows cost 10-50 % more load error (bench_chassis_accuracy).
+    """
     n = t_s.size
-    if n < 5:
+    if n < 7:
         d1 = np.gradient(x, t_s, axis=0) if n > 1 else np.zeros_like(x)
         return d1, np.zeros_like(x)
     dt = float(np.median(np.diff(t_s)))
-    win = min(max(round(window_s / dt) | 1, 5), n if n % 2 else n - 1)
+    win = min(max(round(window_s / dt) | 1, 7), n if n % 2 else n - 1)
     filled = x.copy()
     bad = ~np.isfinite(filled)
     if bad.any():
@@ -263,8 +268,8 @@ def _derivatives(t_s: F64, x: F64, window_s: float) -> tuple[F64, F64]:
         for c in range(x.shape[1]):  # four columns, not a per-sample loop
             good = ~bad[:, c]
             filled[:, c] = np.interp(idx, idx[good], x[good, c]) if good.any() else 0.0
-    d1 = savgol_filter(filled, win, 3, deriv=1, delta=dt, axis=0, mode="interp")
-    d2 = savgol_filter(filled, win, 3, deriv=2, delta=dt, axis=0, mode="interp")
+    d1 = savgol_filter(filled, win, 4, deriv=1, delta=dt, axis=0, mode="interp")
+    d2 = savgol_filter(filled, win, 4, deriv=2, delta=dt, axis=0, mode="interp")
     d1[bad] = np.nan
     d2[bad] = np.nan
     return np.asarray(d1), np.asarray(d2)
@@ -282,6 +287,9 @@ def suspension_loads(
     arb_roll_stiffness_nm_per_rad: tuple[float, float] = (0.0, 0.0),
     wheel_damping_n_s_per_m: F64 | None = None,
     wheel_damper_force: Callable[[F64], F64] | None = None,
+    unsprung_height_m: F64 | None = None,
+    specific_force_xy: F64 | None = None,
+    wheelbase_m: float = 0.0,
 ) -> F64:
     """Tyre loads (N, 4) from wheel travel, rate and acceleration (each (N, 4), from static, bump positive).
 
@@ -298,11 +306,26 @@ def suspension_loads(
         damp = np.asarray(wheel_damping_n_s_per_m)[None, :] * vw
     else:
         damp = np.zeros_like(xw)
+    direct = np.zeros_like(xw)
+    if unsprung_height_m is not None and specific_force_xy is not None:
+        # The unsprung masses' own horizontal inertia, m_u f at wheel-centre height h_u, reaches the
+        # tyres without passing through the springs (the potentiometers cannot see it). Lateral: the
+        # axle's overturning moment m_u,axle h_u f_y is a load pair t apart, so each wheel of the axle
+        # changes by m_u,axle h_u f_y / t (a left turn loads the right). Longitudinal: sum(m_u h_u) f_x
+        # is a pair a wheelbase apart, shared by the two wheels of each axle.
+        mh = unsprung_mass_kg * unsprung_height_m
+        mh_axle = np.repeat(mh[0::2] + mh[1::2], 2)
+        tr = np.repeat(np.asarray(track_m, np.float64), 2)
+        direct = -LEFT_SIGN[None, :] * (mh_axle / tr)[None, :] * specific_force_xy[:, 1:2]
+        if wheelbase_m > 0:
+            lon = float(mh.sum()) * specific_force_xy[:, 0] / wheelbase_m
+            direct = direct + 0.5 * lon[:, None] * (REAR - FRONT)[None, :]
     return np.asarray(
         static_fz_n[None, :]
         + wheel_rate_n_per_m[None, :] * xw
         + arb
         + damp
+        + direct
         + unsprung_mass_kg[None, :] * (corner_vertical_specific_force + wheel_accel_mps2 - G)
     )
 
@@ -342,9 +365,12 @@ def potentiometer_corner_loads(
     static_damper_travel_m: npt.ArrayLike | None = None,
     model_fz_n: npt.ArrayLike | None = None,
     derivative_window_s: float = 0.03,
-    travel_noise_std_m: float = 1e-4,
+    unsprung_height_m: npt.ArrayLike | None = None,
+    specific_force_xy: npt.ArrayLike | None = None,
+    wheelbase_m: float = 0.0,
+    travel_noise_std_m: float = 3e-5,
     rel_std_rate: float = 0.02,
-    std_damper_n: float = 60.0,
+    std_damper_n: float = 40.0,
 ) -> PotentiometerLoads:
     """Corner loads from the suspension potentiometers (independent of the load-transfer model).
 
@@ -352,12 +378,15 @@ def potentiometer_corner_loads(
     ``x_w = MR x_d`` from static (bump positive) and the chassis corner's vertical specific force
     ``f_c`` (so that ``f_c + x_w''`` is the wheel's vertical specific force):
 
-        Fz = Fz_static + k_w x_w + F_arb + F_damper + m_u (f_c + x_w'' - g)
+        Fz = Fz_static + k_w x_w + F_arb + F_damper + F_u,direct + m_u (f_c + x_w'' - g)
 
     with the anti-roll bar pair ``F_arb,left = -F_arb,right = K_arb (x_w,left - x_w,right) / t^2``
     (roll angle ``(x_L - x_R)/t`` times ``K_arb`` is the moment, carried by a force pair ``t`` apart)
     and the damper force at the wheel, linear ``c_w x_w'`` or a curve of the wheel velocity (a damper
     curve is brought to the wheel by virtual work, ``F_wheel = F_damper / MR``, before it is passed).
+    ``F_u,direct`` is the unsprung masses' own horizontal inertia, which reaches the tyres without
+    compressing the springs (see :func:`suspension_loads`); it needs ``unsprung_height_m`` (4,),
+    ``specific_force_xy`` (N, 2, body x, y at the CoG) and ``wheelbase_m``, and is left out without them.
     The static offset (the damper reading at static load)
     comes, in order of preference, from a ``calibration`` window (a mask of standstill samples, see
     :func:`standstill_mask`), from ``static_damper_travel_m``, or, failing both, from matching the
@@ -413,9 +442,25 @@ def potentiometer_corner_loads(
         else as_array("wheel_damping_n_s_per_m", wheel_damping_n_s_per_m, (4,))
     )
 
+    h_u = None if unsprung_height_m is None else as_array("unsprung_height_m", unsprung_height_m, (4,))
+    f_xy = None if specific_force_xy is None else as_array("specific_force_xy", specific_force_xy, (n, 2))
+
     def loads(xw: F64) -> F64:
         return suspension_loads(
-            xw, vw, aw, fz0, kw, mu, fc, track_m, arb_roll_stiffness_nm_per_rad, damping, wheel_damper_force
+            xw,
+            vw,
+            aw,
+            fz0,
+            kw,
+            mu,
+            fc,
+            track_m,
+            arb_roll_stiffness_nm_per_rad,
+            damping,
+            wheel_damper_force,
+            unsprung_height_m=h_u,
+            specific_force_xy=f_xy,
+            wheelbase_m=wheelbase_m,
         )
 
     if not source:

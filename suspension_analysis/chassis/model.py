@@ -74,6 +74,7 @@ class ChassisOptions:
         kinematic_highpass_hz: high-pass of the kinematic ride-height cross-check, Hz.
         transmissibility_segment_s: Welch segment for the transmissibility, s.
         damper_knee_mps: low/high-speed damper split, m/s.
+        fx_yaw_coupling: count the yaw moment of the left/right Fx split (see :mod:`forces`).
     """
 
     alpha_method: str = "savgol"
@@ -83,10 +84,10 @@ class ChassisOptions:
     model_rel_std_static: float = 0.01
     model_rel_std_transfer: float = 0.05
     model_rel_std_aero: float = 0.08
-    model_std_dynamic_n: float = 150.0
-    pot_noise_std_m: float = 1e-4
+    model_std_dynamic_n: float = 250.0
+    pot_noise_std_m: float = 3e-5
     pot_rel_std_rate: float = 0.02
-    pot_std_damper_n: float = 60.0
+    pot_std_damper_n: float = 40.0
     standstill_speed_mps: float = 0.3
     calibration_window_s: tuple[float, float] | None = None
     static_damper_travel_m: tuple[float, float, float, float] | None = None
@@ -99,6 +100,7 @@ class ChassisOptions:
     kinematic_highpass_hz: float = 0.5
     transmissibility_segment_s: float = 4.0
     damper_knee_mps: float = 0.025
+    fx_yaw_coupling: bool = False
 
 
 def load_transfer_params(vehicle: Vehicle, include_tyre_roll_stiffness: bool = True) -> LoadTransferParams:
@@ -286,6 +288,9 @@ def analyse_chassis(
                 wheel_damping_n_s_per_m=vehicle.suspension.damping_n_s_per_m,
                 calibration=cal,
                 static_damper_travel_m=opt.static_damper_travel_m,
+                unsprung_height_m=np.repeat(vehicle.tyres.loaded_radius_m, 2),
+                specific_force_xy=f[:, :2],
+                wheelbase_m=geo.wheelbase_m,
                 model_fz_n=model_fz,
                 travel_noise_std_m=opt.pot_noise_std_m,
                 rel_std_rate=opt.pot_rel_std_rate,
@@ -332,8 +337,9 @@ def analyse_chassis(
         vehicle.aero.air_density_kg_per_m3,
         vehicle.drivetrain.drive_front_fraction,
         vehicle.drivetrain.brake_balance_front,
+        fx_yaw_coupling=opt.fx_yaw_coupling,
     )
-    mz = yaw_moment(forces.fx_n, forces.fy_n, corners)
+    mz = yaw_moment(forces.fx_n, forces.fy_n, corners, opt.fx_yaw_coupling)
     flag = balance_flag(mz, w[:, 2], opt.balance_threshold_nm, opt.yaw_rate_min_rps)
     phase = corner_phases(
         t, speed, f[:, 1], opt.corner_ay_min_mps2, opt.corner_min_duration_s, opt.apex_fraction
