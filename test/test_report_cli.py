@@ -21,7 +21,7 @@ from suspension_analysis.report.browser import check_page, find_chromium
 from suspension_analysis.report.demo import demo_session, demo_track, write_demo_bag
 from test.conftest import ROOT, node_env
 
-DURATION_S = 50.0
+DURATION_S = 40.0
 
 # The data contract (../shared/docs/interfaces.md), written out here rather than imported from the code.
 CORNERS = ("fl", "fr", "rl", "rr")

@@ -31,11 +31,11 @@ EPOCH_NS = 1_767_261_600_000_000_000
 """Stamp of the first sample, ns since 1970 (2026-01-01 10:00 UTC), so the report shows a date."""
 
 _SCALE = 0.22
-"""Size of the demo track relative to the synthetic default (about 950 m a lap, some 35 s)."""
+"""Size of the demo track relative to the synthetic default (about 760 m a lap, some 31 s)."""
 
 
 def demo_track() -> SyntheticTrack:
-    """A short closed track (about 0.95 km) with speeds of 18..42 m/s."""
+    """A short closed track (about 0.76 km) with speeds of 12..32 m/s (1.6 g peak lateral)."""
 
     def scaled(c: tuple[tuple[int, float, float], ...]) -> tuple[tuple[int, float, float], ...]:
         return tuple((k, a * _SCALE, b * _SCALE) for k, a, b in c)
@@ -43,7 +43,7 @@ def demo_track() -> SyntheticTrack:
     x = ((1, 650.0, 0.0), (2, 0.0, 90.0), (3, 30.0, 0.0))
     y = ((1, 0.0, 380.0), (2, 120.0, 0.0), (3, 0.0, -20.0))
     z = ((1, 1.0, 0.0), (2, 0.0, 0.5))
-    spec = TrackSpec(speed_min_mps=18.0, speed_max_mps=42.0, lateral_accel_mps2=12.0, sideslip_amp_rad=0.01)
+    spec = TrackSpec(speed_min_mps=12.0, speed_max_mps=32.0, lateral_accel_mps2=10.0, sideslip_amp_rad=0.01)
     return SyntheticTrack(spec, scaled(x), scaled(y), z)
 
 

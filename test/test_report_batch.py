@@ -1,0 +1,79 @@
+"""``bag_to_report`` on a folder of bags (Dask, local processes): one report per bag, an index page,
+and a truncated bag reported with what was readable and a visible warning."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from suspension_analysis.io import read_session
+from suspension_analysis.report.demo import write_demo_bag
+from test.conftest import ROOT, node_env
+
+
+def run_cli(*args: str | Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "suspension_analysis.report.cli", *map(str, args)],
+        cwd=ROOT,
+        env=node_env(),
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+
+
+@pytest.fixture(scope="module")
+def season(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("season") / "bags"
+    root.mkdir()
+    write_demo_bag(root / "fp1", 35.0, seed=1)
+    cut = write_demo_bag(root / "fp2", 35.0, seed=2)
+    mcap = next(cut.glob("*.mcap"))
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: len(data) // 2])  # cut mid-file: the summary and the later chunks are lost
+    return root
+
+
+def test_folder_of_bags_gives_one_report_each_and_an_index(season: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    proc = run_cli(season, "--out", out, "--workers", "2")
+    assert proc.returncode == 0, proc.stderr
+    # The truncated bag: one warning line naming it, no error.
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("bag_to_report: warning:") and "fp2" in lines[0]
+    for name in ("fp1", "fp2"):
+        for f in ("report.html", "results.csv", "summary.json", "results_bag/metadata.yaml"):
+            assert (out / name / f).is_file(), f"{name}/{f}"
+    index = (out / "index.html").read_text()
+    assert 'href="fp1/report.html"' in index and 'href="fp2/report.html"' in index
+    assert "truncated" in index
+
+    full = json.loads((out / "fp1" / "summary.json").read_text())
+    cut = json.loads((out / "fp2" / "summary.json").read_text())
+    assert full["warnings"] == [] and full["duration_s"] == pytest.approx(34.99, abs=0.02)
+    assert len(cut["warnings"]) == 1 and "fp2" in cut["warnings"][0]
+    # What was readable: fewer seconds than recorded, as many as the reader recovered.
+    readable = read_session(season / "fp2").imu
+    assert cut["duration_s"] == pytest.approx((readable.stamp_ns[-1] - readable.stamp_ns[0]) * 1e-9, abs=1e-6)
+    assert 5.0 < cut["duration_s"] < 30.0
+    page = (out / "fp2" / "report.html").read_text()
+    assert 'class="banner warning"' in page and "only what was readable" in page
+    assert 'class="banner warning"' not in (out / "fp1" / "report.html").read_text()
+
+
+def test_scheduler_without_dask_distributed_says_so(season: Path, tmp_path: Path) -> None:
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError:
+        pass
+    else:
+        pytest.skip("dask.distributed is installed: the missing-package message cannot be shown")
+    proc = run_cli(season, "--out", tmp_path / "out", "--scheduler", "tcp://127.0.0.1:1")
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "dask.distributed is not installed" in lines[0]
