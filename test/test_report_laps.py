@@ -64,6 +64,29 @@ def test_crossings_far_from_the_gate_and_jitter_are_not_laps() -> None:
     assert 5.0 <= laps[0].start_s < 5.32 and abs(laps[0].end_s - 28.0) < 0.02
 
 
+def test_standing_start_lap_starts_when_the_car_moves() -> None:
+    # Parked 5 s on the line at angle 0 of a circle, then constant acceleration to 30 m/s, then constant.
+    radius, acc, vmax, rate = 80.0, 8.0, 30.0, 100.0
+    t = np.arange(0.0, 60.0, 1.0 / rate)
+    tau = np.clip(t - 5.0, 0.0, None)
+    t_acc = vmax / acc
+    s = np.where(tau < t_acc, 0.5 * acc * tau**2, 0.5 * acc * t_acc**2 + vmax * (tau - t_acc))
+    v = np.where(tau < t_acc, acc * tau, vmax)
+    th = s / radius
+    p = np.column_stack([radius * np.cos(th), radius * np.sin(th), np.zeros_like(t)])
+    vel = np.column_stack([-v * np.sin(th), v * np.cos(th), np.zeros_like(t)])
+    laps = detect_laps(t, p, vel)
+    circumference = 2 * np.pi * radius
+    # Exact: the gate is where the car first moves (s0 along, a few cm); lap 1 ends back there,
+    # at s = C + s0 (after the ramp: C > 0.5 a t_acc^2); lap 2 one C / vmax later.
+    s0 = s[np.argmax(v >= 0.5)]
+    end1 = 5.0 + t_acc + (circumference + s0 - 0.5 * acc * t_acc**2) / vmax
+    assert len(laps) == 3  # 60 s: ramp + 502.7 m laps of 16.8 s
+    assert 5.0 <= laps[0].start_s <= 5.0 + 0.5 / acc + 1.0 / rate  # first sample at >= 0.5 m/s
+    assert abs(laps[0].end_s - end1) < 1e-3
+    assert abs(laps[1].time_s - circumference / vmax) < 1e-3
+
+
 def test_no_laps_when_the_car_never_moves() -> None:
     t = np.arange(0.0, 10.0, 0.01)
     p = np.zeros((t.size, 3))

@@ -52,10 +52,15 @@ def cumulative_distance(t_s: npt.ArrayLike, speed_mps: npt.ArrayLike) -> F64:
     return out
 
 
-def find_gate(
-    position_enu_m: npt.ArrayLike, velocity_enu_mps: npt.ArrayLike, gate_speed_mps: float = 10.0
-) -> tuple[int, Gate] | None:
-    """Index and gate of the first sample faster than ``gate_speed_mps`` (None if never)."""
+def find_gate(position_enu_m: npt.ArrayLike, velocity_enu_mps: npt.ArrayLike, gate_speed_mps: float = 10.0,
+              moving_speed_mps: float = 0.5) -> tuple[int, Gate] | None:
+    """The start/finish gate: where the car first moves (speed >= ``moving_speed_mps``: the grid slot of
+    a standing start, or the first sample of a flying one), facing the direction of travel at the first
+    sample faster than ``gate_speed_mps`` (a reliable heading a few metres down the road).
+
+    Returns the index of the first moving sample and the gate, or None when the car never reaches
+    ``gate_speed_mps``.
+    """
     p = np.asarray(position_enu_m, np.float64)[:, :2]
     v = np.asarray(velocity_enu_mps, np.float64)[:, :2]
     speed = np.hypot(v[:, 0], v[:, 1])
@@ -63,7 +68,9 @@ def find_gate(
     if fast.size == 0:
         return None
     g = int(fast[0])
-    return g, Gate(p[g].copy(), v[g] / speed[g])
+    moving = np.flatnonzero(speed[: g + 1] >= moving_speed_mps)
+    g0 = int(moving[0])
+    return g0, Gate(p[g0].copy(), v[g] / speed[g])
 
 
 def detect_laps(
