@@ -55,7 +55,10 @@ class ChassisOptions:
 
     Attributes:
         alpha_method, alpha_window_s, alpha_cutoff_hz: filtered differentiation of the gyro
-            (see :func:`rigid_body.angular_acceleration`).
+            (see :func:`rigid_body.angular_acceleration`). 80 ms quadratic fits gave the lowest yaw
+            moment error against the simulator's truth (gyro noise against lag; 50 ms: +15 %, 150 ms: +40 %).
+        alpha_fast_window_s: the window for point accelerations (corners, IMU lever arm), which must keep
+            the ride modes.
         include_tyre_roll_stiffness: split the lateral transfer by suspension and tyre roll stiffness in
             series (what the car does in steady state) rather than by the suspension alone.
         model_rel_std_static, model_rel_std_transfer, model_rel_std_aero, model_std_dynamic_n: 1-sigma
@@ -78,7 +81,8 @@ class ChassisOptions:
     """
 
     alpha_method: str = "savgol"
-    alpha_window_s: float = 0.05
+    alpha_window_s: float = 0.08
+    alpha_fast_window_s: float = 0.05
     alpha_cutoff_hz: float = 15.0
     include_tyre_roll_stiffness: bool = True
     model_rel_std_static: float = 0.01
@@ -244,12 +248,18 @@ def analyse_chassis(
 
     geo = vehicle.geometry
     corners = geo.corners_m
+    # Two bandwidths: the body moments (yaw balance, Fy split, yaw moment) follow the path and are
+    # slow, so they take the smoother derivative; point accelerations at the corners and the IMU must
+    # keep the ride modes (roll/pitch at 4-8 Hz), so they take the short window.
     alpha = angular_acceleration(
         t, w, method=opt.alpha_method, window_s=opt.alpha_window_s, cutoff_hz=opt.alpha_cutoff_hz
     )
+    alpha_fast = angular_acceleration(
+        t, w, method=opt.alpha_method, window_s=opt.alpha_fast_window_s, cutoff_hz=opt.alpha_cutoff_hz
+    )
     # Move the specific force from the IMU to the CoG: f_G = f_P - (alpha x r + omega x (omega x r)).
     lever = geo.imu_lever_arm_m
-    f = f_imu - (point_acceleration(np.zeros_like(f_imu), w, alpha, lever[None])[:, 0, :])
+    f = f_imu - (point_acceleration(np.zeros_like(f_imu), w, alpha_fast, lever[None])[:, 0, :])
     force, moment = newton_euler(vehicle.mass.total_kg, f, vehicle.mass.inertia_kgm2, w, alpha)
     v_body = np.einsum("nji,nj->ni", rot, v_enu)
     speed = np.linalg.norm(v_enu, axis=1)
@@ -267,7 +277,7 @@ def analyse_chassis(
 
     pot: PotentiometerLoads | None = None
     if travel is not None:
-        f_corner_z = point_acceleration(f, w, alpha, corners)[:, :, 2]
+        f_corner_z = point_acceleration(f, w, alpha_fast, corners)[:, :, 2]
         if opt.calibration_window_s is not None:
             t_rel = t - t[0]
             cal = (t_rel >= opt.calibration_window_s[0]) & (t_rel <= opt.calibration_window_s[1])
@@ -371,7 +381,7 @@ def analyse_chassis(
             # Accelerations instead of displacements (same ratio, no double-integration drift): chassis
             # corner vertical acceleration a_c (specific force minus its mean, the mean being gravity) and
             # wheel acceleration a_c + x_w''.
-            a_c = point_acceleration(f, w, alpha, corners)[:, :, 2]
+            a_c = point_acceleration(f, w, alpha_fast, corners)[:, :, 2]
             a_c = a_c - a_c.mean(axis=0)
             trans = []
             for c in range(4):  # four corners

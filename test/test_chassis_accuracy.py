@@ -1,0 +1,92 @@
+"""Accuracy of the whole offline chain against the simulator's truth (issue 6, item 10), with margin.
+
+One simulated lap with the default sensor noise (seeded), the pipeline on its sensor arrays, and the
+truth table compared column by column while the car moves. Targets: fused corner loads <= 3 % of the
+static corner load, ride heights < 1 mm, slip angle < 0.2 deg; asserted here at 80 % of each target.
+The slip angle is compared with the inverse MF 6.1 of the truth's own forces (the simulator's slip
+truth comes from its own simplified tyre, see bench/bench_chassis_accuracy.py), and the kinematic rear
+slip with the simulator's.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from suspension_analysis import CORNER_SUFFIXES
+from suspension_analysis.chassis.slip import invert_slip
+from suspension_analysis.chassis.vehicle import load_vehicle
+from suspension_analysis.pipeline import PipelineResult, run_pipeline
+from suspension_analysis.sim.session import SessionConfig, SimResult, simulate_session
+from suspension_analysis.tyre.model import load_tir
+
+MARGIN = 0.8
+
+
+@pytest.fixture(scope="module")
+def run() -> tuple[SimResult, PipelineResult, dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray]:
+    veh = load_vehicle()
+    sim = simulate_session(veh, SessionConfig(laps=1, seed=3))
+    tyre_f, tyre_r = load_tir(veh.tyres.tir_files[0]), load_tir(veh.tyres.tir_files[1])
+    res = run_pipeline(sim.session, veh, tyre_f, tyre_r)
+    n = min(len(res.columns["t_s"]), len(sim.table["t_s"]))
+    est = {k: v[:n] for k, v in res.columns.items()}
+    tru = {k: v[:n] for k, v in sim.table.items()}
+    np.testing.assert_allclose(est["t_s"], tru["t_s"], atol=1e-6)
+    return sim, res, est, tru, tru["speed_mps"] > 5.0
+
+
+def rmse(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(a - b))))
+
+
+def test_corner_loads_within_3_percent_of_static(run: tuple) -> None:
+    _, res, est, tru, mv = run
+    static = load_vehicle().static_corner_loads_n()
+    for i, c in enumerate(CORNER_SUFFIXES):
+        err = rmse(est[f"fz_{c}_n"][mv], tru[f"fz_{c}_n"][mv]) / static[i]
+        assert err < MARGIN * 0.03, (c, err)
+        # The fused estimate carries a standard deviation of the right order (not a guess).
+        ratio = np.median(est[f"fz_std_{c}_n"][mv]) / (err * static[i])
+        assert 0.3 < ratio < 3.0, (c, ratio)
+    assert res.summary["potentiometer_offset_source"] == "window"
+
+
+def test_ride_heights_within_1_mm(run: tuple) -> None:
+    _, _, est, tru, mv = run
+    for c in CORNER_SUFFIXES:
+        assert rmse(est[f"ride_height_{c}_m"][mv], tru[f"ride_height_{c}_m"][mv]) < MARGIN * 1e-3, c
+    heave = np.mean([tru[f"ride_height_{c}_m"] for c in CORNER_SUFFIXES], axis=0)
+    assert rmse(est["heave_m"][mv], heave[mv]) < MARGIN * 1e-3
+
+
+def test_slip_angles_within_0_2_deg(run: tuple) -> None:
+    _, _, est, tru, mv = run
+    veh = load_vehicle()
+    tyre_f, tyre_r = load_tir(veh.tyres.tir_files[0]), load_tir(veh.tyres.tir_files[1])
+
+    def cols(name: str) -> np.ndarray:
+        return np.column_stack([tru[f"{name}_{c}_n"] for c in CORNER_SUFFIXES])
+
+    camber = np.column_stack([est[f"camber_{c}_rad"] for c in CORNER_SUFFIXES])
+    vx = np.column_stack([tru["speed_mps"]] * 4)
+    truth_mf = invert_slip(
+        tyre_f, tyre_r, cols("fx"), cols("fy"), cols("fz"), camber, vx, veh.tyres.pressure_pa
+    )
+    for i, c in enumerate(CORNER_SUFFIXES):
+        ok = mv & np.isfinite(truth_mf.slip_angle_rad[:, i]) & np.isfinite(est[f"slip_angle_{c}_rad"])
+        assert ok.mean() > 0.9 * mv.mean()
+        err = np.degrees(rmse(est[f"slip_angle_{c}_rad"][ok], truth_mf.slip_angle_rad[ok, i]))
+        assert err < MARGIN * 0.2, (c, err)
+    for c in ("rl", "rr"):
+        err = np.degrees(rmse(est[f"slip_angle_kin_{c}_rad"][mv], tru[f"slip_angle_{c}_rad"][mv]))
+        assert err < MARGIN * 0.2, (c, err)
+
+
+def test_forces_and_yaw_moment_follow_the_truth(run: tuple) -> None:
+    _, _, est, tru, mv = run
+    for c in CORNER_SUFFIXES:
+        assert rmse(est[f"fy_{c}_n"][mv], tru[f"fy_{c}_n"][mv]) < 0.05 * np.std(tru[f"fy_{c}_n"][mv])
+        assert rmse(est[f"fx_{c}_n"][mv], tru[f"fx_{c}_n"][mv]) < 0.05 * np.std(tru[f"fx_{c}_n"][mv])
+    # Izz r' from the differentiated gyro: its noise floor is about a quarter of the signal's spread.
+    assert rmse(est["yaw_moment_nm"][mv], tru["yaw_moment_nm"][mv]) < 0.4 * np.std(tru["yaw_moment_nm"][mv])
