@@ -150,6 +150,7 @@ def test_nodes_over_loopback(ros_node: Any) -> None:
     st = got["state"][-1]
     assert st.speed_mps == pytest.approx(40.0) and st.ay_mps2 == pytest.approx(40.0**2 / 120.0, rel=1e-3)
     assert np.all(np.isfinite(st.ride_height_m)) and st.ride_height_m[0] > st.ride_height_m[1]
+    assert st.roll_rad > 0  # left turn: the body rolls onto its right side (roll positive, REP-103)
     slip = got["slip"][-1]
     assert np.all(np.isfinite(slip.slip_angle_rad)) and np.all(np.asarray(slip.slip_angle_rad) > 0)
     assert np.all(np.isfinite(slip.grip_utilisation)) and not any(slip.saturated)

@@ -172,7 +172,11 @@ class LoadEstimator(Node):
             self.get_logger().warning(f"chunk dropped: {exc}")
             self.model.reset()
             return
-        roll, pitch, _ = Rotation.from_quat(quat).as_euler("ZYX")[:, ::-1].T
+        # ChassisState wants the attitude relative to the road: from the ride heights (potentiometers);
+        # before they are calibrated, the odometry's ENU attitude (the road taken as level).
+        roll_enu, pitch_enu, _ = Rotation.from_quat(quat).as_euler("ZYX")[:, ::-1].T
+        roll = np.where(np.isfinite(st.roll_road_rad), st.roll_road_rad, roll_enu)
+        pitch = np.where(np.isfinite(st.pitch_road_rad), st.pitch_road_rad, pitch_enu)
         for i, t in enumerate(ts.tolist()):
             loads = CornerLoads()
             loads.header.stamp, loads.header.frame_id = ns_to_stamp(t), self.frame_id
