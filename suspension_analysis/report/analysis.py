@@ -24,7 +24,7 @@ from suspension_analysis.fusion.session import FusionConfig
 from suspension_analysis.io.arrays import SessionArrays
 from suspension_analysis.io.contract import read_session
 from suspension_analysis.pipeline import PipelineResult, run_pipeline
-from suspension_analysis.report.laps import Lap, cumulative_distance, detect_laps, lap_distance
+from suspension_analysis.report.laps import Lap, detect_laps
 from suspension_analysis.report.models import load_models
 from suspension_analysis.tyre.model import TyreModel
 
@@ -45,8 +45,9 @@ class SessionAnalysis:
         bag: path of the bag. session: its input arrays. vehicle, tyre_front, tyre_rear: the models used.
         tyre_paths: the ``.tir`` files of (front, rear). result: the pipeline's output (columns at the
         IMU rate, the stages' results, summary, notes). t0_ns: first IMU stamp, ns.
-        laps: complete laps. distance_m: (N,) distance since the start, m. lap_distance_m: (N,) distance
-        since the start of the sample's lap, m (NaN outside laps). lap_numbers: key numbers per lap.
+        laps: complete laps. distance_m: (N,) horizontal path length since the start, m.
+        lap_distance_m: (N,) distance since the start of the sample's lap, m (NaN outside laps).
+        lap_numbers: key numbers per lap.
         warnings: problems reading the bag (truncation), shown as a banner. timings_s: seconds per stage.
     """
 
@@ -170,9 +171,8 @@ def analyse_session(
         step("laps")
     cols = result.columns
     fused = result.fusion
-    laps = detect_laps(cols["t_s"], fused.position_enu_m, fused.velocity_enu_mps)
-    distance = cumulative_distance(cols["t_s"], cols["speed_mps"])
-    numbers = lap_key_numbers(cols, laps, result.summary)
+    found = detect_laps(cols["t_s"], fused.position_enu_m, fused.velocity_enu_mps)
+    numbers = lap_key_numbers(cols, found.laps, result.summary)
     timings["laps"] = time.perf_counter() - tick
     return SessionAnalysis(
         bag,
@@ -183,9 +183,9 @@ def analyse_session(
         tyre_paths,
         result,
         int(session.imu.stamp_ns[0]),  # the pipeline's t_s = 0
-        laps,
-        distance,
-        lap_distance(distance, laps),
+        found.laps,
+        found.distance_m,
+        found.lap_distance_m,
         numbers,
         list(session.warnings),
         timings,

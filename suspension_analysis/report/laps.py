@@ -1,10 +1,10 @@
-"""Laps and distance from the fused track (numpy only).
+"""Laps for the report: :func:`suspension_analysis.fusion.laps.detect_laps` with the report's defaults,
+turned into sample ranges of the results table.
 
-No lap beacon is in the contract, so laps come from the fused ENU track: a start/finish *gate* is put
-where the car first drives faster than ``gate_speed_mps`` (the grid or the first flying pass), as a
-line through that point perpendicular to the direction of travel, ``gate_half_width_m`` to each side.
-A lap ends each time the car crosses the gate line again in the same direction within the half width.
-The crossing time is interpolated linearly between the two samples either side of the line.
+No lap beacon is in the contract, so laps come from the fused ENU track. The start/finish line is put
+where the car first moves (``moving_speed_mps``, 0.5 m/s: the grid slot of a standing start, so the
+first lap is timed from the start of motion, or the first sample of a flying start), perpendicular to
+the direction of travel there; a lap ends each time the car crosses that line again going forwards.
 """
 
 from __future__ import annotations
@@ -14,19 +14,27 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from suspension_analysis.fusion.errors import FusionError
+from suspension_analysis.fusion.laps import StartFinishLine
+from suspension_analysis.fusion.laps import detect_laps as fusion_detect_laps
+
 F64 = npt.NDArray[np.float64]
+
+MOVING_SPEED_MPS = 0.5
+"""Speed at which the car counts as moving (the fused speed at standstill stays below 0.1 m/s)."""
 
 
 @dataclass(frozen=True)
 class Lap:
-    """One lap: ``start_s``/``end_s`` in s since the first IMU stamp, ``time_s`` their difference,
-    ``start_index``/``end_index`` the samples [start, end) of the results table inside it."""
+    """One complete lap: ``start_s``/``end_s`` in s since the first IMU stamp, ``start_index``/
+    ``end_index`` the samples [start, end) of the results table inside it, ``length_m`` its path length."""
 
     number: int
     start_s: float
     end_s: float
     start_index: int
     end_index: int
+    length_m: float = float("nan")
 
     @property
     def time_s(self) -> float:
@@ -35,42 +43,14 @@ class Lap:
 
 
 @dataclass(frozen=True)
-class Gate:
-    """The start/finish line: a point (2,) ENU m and the unit direction of travel through it (2,)."""
+class SessionLaps:
+    """Laps of a session and the distances of each sample (N,): ``distance_m`` from the first sample,
+    ``lap_distance_m`` from the start of the sample's complete lap (NaN outside complete laps)."""
 
-    point_m: F64
-    direction: F64
-
-
-def cumulative_distance(t_s: npt.ArrayLike, speed_mps: npt.ArrayLike) -> F64:
-    """Distance travelled (N,), m, from 0: trapezoidal integral of the speed over time."""
-    t = np.asarray(t_s, np.float64)
-    v = np.asarray(speed_mps, np.float64)
-    out = np.zeros(t.size)
-    if t.size > 1:
-        out[1:] = np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))
-    return out
-
-
-def find_gate(position_enu_m: npt.ArrayLike, velocity_enu_mps: npt.ArrayLike, gate_speed_mps: float = 10.0,
-              moving_speed_mps: float = 0.5) -> tuple[int, Gate] | None:
-    """The start/finish gate: where the car first moves (speed >= ``moving_speed_mps``: the grid slot of
-    a standing start, or the first sample of a flying one), facing the direction of travel at the first
-    sample faster than ``gate_speed_mps`` (a reliable heading a few metres down the road).
-
-    Returns the index of the first moving sample and the gate, or None when the car never reaches
-    ``gate_speed_mps``.
-    """
-    p = np.asarray(position_enu_m, np.float64)[:, :2]
-    v = np.asarray(velocity_enu_mps, np.float64)[:, :2]
-    speed = np.hypot(v[:, 0], v[:, 1])
-    fast = np.flatnonzero(speed >= gate_speed_mps)
-    if fast.size == 0:
-        return None
-    g = int(fast[0])
-    moving = np.flatnonzero(speed[: g + 1] >= moving_speed_mps)
-    g0 = int(moving[0])
-    return g0, Gate(p[g0].copy(), v[g] / speed[g])
+    laps: list[Lap]
+    distance_m: F64
+    lap_distance_m: F64
+    line: StartFinishLine | None
 
 
 def detect_laps(
@@ -78,63 +58,59 @@ def detect_laps(
     position_enu_m: npt.ArrayLike,
     velocity_enu_mps: npt.ArrayLike,
     *,
-    gate: Gate | None = None,
-    gate_speed_mps: float = 10.0,
-    gate_half_width_m: float = 30.0,
+    line: StartFinishLine | None = None,
+    half_width_m: float = 25.0,
     min_lap_s: float = 15.0,
-) -> list[Lap]:
+    moving_speed_mps: float = MOVING_SPEED_MPS,
+) -> SessionLaps:
     """Complete laps of a session (see the module docstring).
 
     Args:
         t_s: (N,) s, increasing. position_enu_m: (N, 3) ENU m. velocity_enu_mps: (N, 3) ENU m/s.
-        gate: the start/finish line; None = found by :func:`find_gate`.
-        gate_half_width_m: a crossing further than this from the gate point (sideways) is not counted.
-        min_lap_s: crossings closer than this after the previous one are ignored (GPS noise at the line).
-
-    Returns:
-        Laps in order. With the gate found here the first lap starts at the first fast sample (the car
-        is at the gate then); with a given gate it starts at the first crossing. The part after the
-        last crossing is not a lap.
+        line: the start/finish line; None = through the first moving sample.
+        half_width_m: half width of that line, m. min_lap_s: crossings closer than this after the
+            previous one are ignored (GPS noise at the line), s.
     """
     t = np.asarray(t_s, np.float64)
-    p = np.asarray(position_enu_m, np.float64)[:, :2]
-    if t.size < 3:
-        return []
-    start_index = 0
-    found_here = gate is None
-    if gate is None:
-        found = find_gate(position_enu_m, velocity_enu_mps, gate_speed_mps)
-        if found is None:
-            return []
-        start_index, gate = found
-    normal = np.array([-gate.direction[1], gate.direction[0]])
-    rel = p - gate.point_m
-    along = rel @ gate.direction
-    side = rel @ normal
-    # Crossing forwards between samples k-1 and k: along goes from < 0 to >= 0.
-    k = np.flatnonzero((along[:-1] < 0.0) & (along[1:] >= 0.0)) + 1
-    frac = along[k - 1] / (along[k - 1] - along[k])
-    t_cross = t[k - 1] + frac * (t[k] - t[k - 1])
-    side_cross = side[k - 1] + frac * (side[k] - side[k - 1])
-    ok = (np.abs(side_cross) <= gate_half_width_m) & (k > start_index)
-    k, t_cross = k[ok], t_cross[ok]
-    # A gate found here is where the car is at start_index: the first lap starts there. A given gate
-    # is somewhere on track: the first lap starts at its first crossing.
-    bounds: list[tuple[float, int]] = [(float(t[start_index]), start_index)] if found_here else []
-    # Debounce: one Python step per crossing (a handful per session), not per sample.
-    for tc, kc in zip(t_cross.tolist(), k.tolist(), strict=True):
-        if not bounds or tc - bounds[-1][0] >= min_lap_s:
-            bounds.append((tc, int(kc)))
-    return [
-        Lap(i + 1, bounds[i][0], bounds[i + 1][0], bounds[i][1], bounds[i + 1][1])
-        for i in range(len(bounds) - 1)
+    p = np.asarray(position_enu_m, np.float64)
+    n = t.size
+    try:
+        found = fusion_detect_laps(
+            t,
+            p,
+            line,
+            velocity_enu_mps=velocity_enu_mps,
+            min_lap_time_s=min_lap_s,
+            half_width_m=half_width_m,
+            min_speed_mps=moving_speed_mps,
+        )
+    except FusionError:  # the car never moves (or too few samples): no laps, distance still defined
+        dist = np.zeros(n)
+        if n > 1:
+            dist[1:] = np.cumsum(np.hypot(np.diff(p[:, 0]), np.diff(p[:, 1])))
+        return SessionLaps([], dist, np.full(n, np.nan), line)
+    start_s, end_s, length = found.lap_start_s, found.lap_end_s, found.lap_length_m
+    lap_distance = np.where(
+        (found.lap_of_sample >= 0) & (found.lap_of_sample < found.count), found.distance_m, np.nan
+    )
+    cum = found.cumulative_distance_m
+    if line is None and found.crossing_t_s.size:
+        # The default line passes through the first moving sample k0: the car is on it there. A crossing
+        # found within a moment of k0 is that one; otherwise (rounding put the car just past the line)
+        # the lap from k0 to the first crossing is added here.
+        speed = np.hypot(*np.asarray(velocity_enu_mps, np.float64)[:, :2].T)
+        k0 = int(np.argmax(speed > moving_speed_mps))
+        first = float(found.crossing_t_s[0])
+        if first - t[k0] >= min_lap_s:
+            k1 = int(np.searchsorted(t, first))
+            start_s = np.concatenate([[t[k0]], start_s])
+            end_s = np.concatenate([[first], end_s])
+            length = np.concatenate([[float(found.crossing_distance_m[0] - cum[k0])], length])
+            lap_distance[k0:k1] = cum[k0:k1] - cum[k0]
+    starts = np.searchsorted(t, start_s, side="left")
+    ends = np.searchsorted(t, end_s, side="left")
+    laps = [
+        Lap(i + 1, float(a), float(b), int(i0), int(i1), float(m))
+        for i, (a, b, i0, i1, m) in enumerate(zip(start_s, end_s, starts, ends, length, strict=True))
     ]
-
-
-def lap_distance(distance_m: F64, laps: list[Lap]) -> F64:
-    """Distance since the start of the sample's lap (N,), m; NaN outside every lap."""
-    out = np.full(distance_m.size, np.nan)
-    for lap in laps:  # one slice per lap
-        s = slice(lap.start_index, lap.end_index)
-        out[s] = distance_m[s] - distance_m[lap.start_index]
-    return out
+    return SessionLaps(laps, cum, lap_distance, found.line)
