@@ -90,3 +90,19 @@ def test_forces_and_yaw_moment_follow_the_truth(run: tuple) -> None:
         assert rmse(est[f"fx_{c}_n"][mv], tru[f"fx_{c}_n"][mv]) < 0.05 * np.std(tru[f"fx_{c}_n"][mv])
     # Izz r' from the differentiated gyro: its noise floor is about a quarter of the signal's spread.
     assert rmse(est["yaw_moment_nm"][mv], tru["yaw_moment_nm"][mv]) < 0.4 * np.std(tru["yaw_moment_nm"][mv])
+
+
+def test_transmissibility_matches_the_truth_signals(run: tuple) -> None:
+    """Wheel-to-body transmissibility from the estimates against the same H1 of the truth's motions."""
+    from suspension_analysis.chassis.transmissibility import transmissibility
+
+    sim, res, _, tru, _ = run
+    assert res.chassis.transmissibility is not None
+    for i, c in enumerate(CORNER_SUFFIXES):
+        want = transmissibility(200.0, tru[f"wheel_{c}_m"], tru[f"body_corner_{c}_m"])
+        got = res.chassis.transmissibility[i]
+        band = (want.frequency_hz > 1.0) & (want.frequency_hz < 10.0)
+        np.testing.assert_allclose(got.magnitude[band], want.magnitude[band], rtol=0.2, err_msg=c)
+        # The fitted resonance exists and lies in the ride band (the curve has more than one mode, so
+        # its peak and fit are not compared one to one with the truth's).
+        assert 1.0 < got.natural_frequency_hz < 15.0 and 0.05 < got.damping_ratio < 1.5, c

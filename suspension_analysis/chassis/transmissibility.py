@@ -29,6 +29,8 @@ class Transmissibility:
         magnitude: (F,) ``|S_xy / S_xx|``, dimensionless. coherence: (F,) 0..1.
         natural_frequency_hz: fitted undamped natural frequency, Hz (NaN when no coherent peak).
         damping_ratio: fitted damping ratio (NaN likewise).
+        peak_frequency_hz: frequency of the highest coherent ``|H1|``, Hz (the resonance read off the
+            curve, without a model); peak_magnitude: that ``|H1|``.
     """
 
     frequency_hz: F64
@@ -36,6 +38,8 @@ class Transmissibility:
     coherence: F64
     natural_frequency_hz: float
     damping_ratio: float
+    peak_frequency_hz: float = float("nan")
+    peak_magnitude: float = float("nan")
 
 
 def base_excitation_magnitude(f_hz: F64, fn_hz: float, zeta: float) -> F64:
@@ -50,15 +54,16 @@ def transmissibility(
     wheel_motion: npt.ArrayLike,
     chassis_motion: npt.ArrayLike,
     segment_s: float = 4.0,
-    band_hz: tuple[float, float] = (0.5, 15.0),
+    band_hz: tuple[float, float] = (1.0, 15.0),
     coherence_min: float = 0.6,
 ) -> Transmissibility:
     """H1 transmissibility from wheel to chassis motion, with coherence and a fitted SDOF model.
 
     ``H1 = S_xy / S_xx`` (Welch averages, Hann windows of ``segment_s``) is unbiased by noise on the
     output. ``fn`` and ``zeta`` come from a least-squares fit of :func:`base_excitation_magnitude` to
-    ``|H1|`` over the band where the coherence is at least ``coherence_min``, weighted by coherence: a
-    fit uses the whole peak, more robust than the half-power bandwidth of a noisy spectrum.
+    ``|H1|`` around its highest peak (0.5 to 1.6 times the peak frequency) where the coherence is at least
+    ``coherence_min``, weighted by coherence: a fit uses the whole peak, more robust than the half-power
+    bandwidth of a noisy spectrum.
 
     Args:
         fs_hz: sample rate, Hz.
@@ -80,10 +85,15 @@ def transmissibility(
     with np.errstate(invalid="ignore", divide="ignore"):
         mag = np.abs(sxy) / sxx
     use = (f >= band_hz[0]) & (f <= band_hz[1]) & (coh >= coherence_min) & np.isfinite(mag)
-    fn, zeta = np.nan, np.nan
+    fn, zeta, f0, peak = np.nan, np.nan, np.nan, np.nan
     if use.sum() >= 4:
-        fu, mu, wu = f[use], mag[use], coh[use]
-        f0 = float(fu[np.argmax(mu)])
+        f0 = float(f[use][np.argmax(mag[use])])
+        # A car's corner is not a single-degree-of-freedom system (heave, roll, pitch and the other
+        # corners couple in): fit the dominant resonance only, over half to 1.6 times its frequency.
+        near = use & (f >= 0.5 * f0) & (f <= 1.6 * f0)
+        if near.sum() < 4:
+            near = use
+        fu, mu, wu = f[near], mag[near], coh[near]
         peak = float(mu.max())
         z0 = 0.5 / np.sqrt(max(peak * peak - 1.0, 1e-3))  # from |T|max^2 = (1 + 4 z^2) / (4 z^2)
 
@@ -94,7 +104,7 @@ def transmissibility(
             resid, [f0, min(max(z0, 0.02), 1.5)], bounds=([band_hz[0], 0.005], [band_hz[1], 3.0])
         )
         fn, zeta = float(sol.x[0]), float(sol.x[1])
-    return Transmissibility(np.asarray(f), np.asarray(mag), np.asarray(coh), fn, zeta)
+    return Transmissibility(np.asarray(f), np.asarray(mag), np.asarray(coh), fn, zeta, f0, peak)
 
 
 @dataclass
