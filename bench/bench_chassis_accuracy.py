@@ -133,6 +133,12 @@ def main() -> int:
         f"yaw moment RMSE {c['yaw_moment'][0]:.1f} N m; rear slip check (inverse - kinematic) RMS "
         f"{np.degrees(res.slip_check.rms_rad).round(3).tolist()} deg"
     )
+    check = res.summary.get("ride_height_check_rms_m", [])
+    if isinstance(check, list):
+        print(
+            "ride-height cross-check (potentiometers vs kinematic, high-passed) RMS mm: "
+            + ", ".join(f"{1e3 * x:.3f}" for x in check)
+        )
     print(f"potentiometer offsets from: {res.summary['potentiometer_offset_source']}; notes: {res.notes}")
     tr_ = res.summary.get("transmissibility", {})
     if isinstance(tr_, dict) and tr_:
