@@ -1,0 +1,338 @@
+#!/usr/bin/env python3
+"""Live speed (issue 8, target 2): bag_replay -> imu_gps_fusion -> load_estimator -> slip_inversion.
+
+A bag is simulated (IMU 1 kHz, potentiometers 1 kHz, GPS fix and velocity 20 Hz; cached) and replayed
+by ``bag_replay`` through the three nodes, each its own process, over loopback DDS. This process
+subscribes (raw CDR, the stamp read from the bytes) to ``/imu/data`` and ``/tyres/slip`` and records
+the wall time each stamp arrives. Figures:
+  * messages lost: IMU stamps replayed with no ``/tyres/slip`` for them (and IMU lost to this process);
+  * end-to-end latency: arrival of ``/tyres/slip`` with stamp s minus arrival of ``/imu/data`` with
+    stamp s, both in this process (monotonic clock): the delay the graph adds after the IMU sample is
+    on the wire; p50, p99, max, and its drift (median of the last fifth minus the first fifth);
+  * CPU of each node: utime + stime from ``/proc/<pid>/stat`` over the replay, % of one core;
+  * fall-behind: the replay is stepped up (``--rates``), each step from fresh nodes; the graph falls
+    behind at the first rate where messages are lost or the latency drifts by more than 100 ms.
+Targets: no loss, p50 < 2 ms, p99 < 5 ms, each node < 30 % of one core.
+
+Usage: bench/bench_live.py [--duration 60] [--rates 2,4,8] [--period 0.05]
+Run with the loopback DDS environment (``source scripts/env.sh``; it is forced here too).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+# NETWORK RULE: loopback only, as scripts/env.sh and test/conftest.py.
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(ROOT / "config" / "fastdds_localhost.xml")
+os.environ["FASTDDS_DEFAULT_PROFILES_FILE"] = str(ROOT / "config" / "fastdds_localhost.xml")
+os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+
+import numpy as np  # noqa: E402
+
+DEFAULT_CACHE = Path(tempfile.gettempdir()) / "suspension_bench_cache"
+NODES = ("imu_gps_fusion", "load_estimator", "slip_inversion")
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+
+
+def live_bag(cache: Path, duration_s: float, imu_hz: float = 1000.0, gps_hz: float = 20.0) -> Path:
+    """A simulated contract bag: 5 s standstill then driving, IMU and potentiometers at ``imu_hz``."""
+    folder = cache / f"live_{int(duration_s)}s_{int(imu_hz)}hz" / "bag"
+    if (folder / "metadata.yaml").is_file():
+        return folder
+    from dataclasses import replace
+
+    from suspension_analysis.chassis.vehicle import load_vehicle
+    from suspension_analysis.io import write_input_bag
+    from suspension_analysis.sim.sensors import GpsParams, ImuParams, PotParams
+    from suspension_analysis.sim.session import SessionConfig, simulate_session
+
+    cfg = SessionConfig(laps=1, duration_s=duration_s, seed=0)
+    cfg = replace(cfg, imu=ImuParams(rate_hz=imu_hz), pot=PotParams(rate_hz=imu_hz), gps=GpsParams(rate_hz=gps_hz))
+    tick = time.perf_counter()
+    result = simulate_session(load_vehicle(None), cfg)
+    write_input_bag(folder, result.session, overwrite=True)
+    print(f"  (simulated {duration_s:.0f} s at {imu_hz:.0f} Hz in {time.perf_counter() - tick:.1f} s)", flush=True)
+    return folder
+
+
+def cpu_s(pid: int) -> float:
+    """utime + stime of a process, s (fields 14 and 15 of /proc/<pid>/stat)."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return float("nan")
+    fields = text[text.rindex(")") + 2 :].split()
+    return (int(fields[11]) + int(fields[12])) / CLK_TCK
+
+
+def rss_mb(pid: int) -> float:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return float(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return float("nan")
+
+
+def start(module: str, params: dict[str, Any]) -> subprocess.Popen[bytes]:
+    cmd = [sys.executable, "-m", f"suspension_analysis.nodes.{module}", "--ros-args"]
+    for key, value in params.items():
+        text = ("true" if value else "false") if isinstance(value, bool) else str(value)
+        cmd += ["-p", f"{key}:={text}"]
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    log = open(Path(tempfile.gettempdir()) / f"bench_live_{module}_{os.getpid()}.log", "wb")  # noqa: SIM115
+    return subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
+
+
+def stop(proc: subprocess.Popen[bytes], timeout_s: float = 10.0) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def _stamp_ns(raw: bytes) -> int:
+    """header.stamp of a serialised message (CDR: 4-byte encapsulation, then int32 sec, uint32 nanosec)."""
+    sec, nsec = struct.unpack_from("<iI", raw, 4) if raw[1] == 1 else struct.unpack_from(">iI", raw, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+@dataclass
+class Probe:
+    """Arrival wall times (monotonic ns) per stamp on /imu/data and /tyres/slip, and node diagnostics."""
+
+    imu: dict[int, int] = field(default_factory=dict)
+    slip: dict[int, int] = field(default_factory=dict)
+    diag: dict[str, dict[str, str]] = field(default_factory=dict)
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+
+class Listener:
+    """A node in this process that timestamps arrivals; spins on its own thread."""
+
+    def __init__(self, probe: Probe) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+        from sensor_msgs.msg import Imu
+        from suspension_analysis_msgs.msg import TyreSlip
+
+        from suspension_analysis.nodes.common import sensor_qos
+
+        self.rclpy = rclpy
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(f"bench_live_{os.getpid()}", context=self.context)
+        self.probe = probe
+        qos = sensor_qos(5000)
+        now = time.monotonic_ns
+
+        def on_imu(raw: bytes) -> None:
+            probe.imu.setdefault(_stamp_ns(raw), now())
+
+        def on_slip(raw: bytes) -> None:
+            probe.slip.setdefault(_stamp_ns(raw), now())
+
+        def on_diag(msg: Any) -> None:
+            for st in msg.status:
+                probe.diag[st.name] = {kv.key: kv.value for kv in st.values} | {"_message": st.message}
+
+        self.node.create_subscription(Imu, "/imu/data", on_imu, qos, raw=True)
+        self.node.create_subscription(TyreSlip, "/tyres/slip", on_slip, qos, raw=True)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 50)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._stop = threading.Event()
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set() and self.context.ok():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def graph_ready(self) -> bool:
+        """Every link of the graph is matched (seen from the DDS graph)."""
+        n = self.node
+        return (n.count_subscribers("/imu/data") >= 3 and n.count_subscribers("/fusion/odometry") >= 2
+                and n.count_subscribers("/chassis/corner_loads") >= 1 and n.count_publishers("/tyres/slip") >= 1
+                and n.count_subscribers("/gps/fix") >= 1 and n.count_subscribers("/suspension/travel") >= 1)
+
+    def close(self) -> None:
+        self._stop.set()
+        self.thread.join(timeout=2.0)
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+@dataclass
+class RunResult:
+    rate: float
+    imu_in_bag: int
+    imu_seen: int
+    slip_seen: int
+    latency_ms: np.ndarray
+    cpu_pct: dict[str, float]
+    rss_mb: dict[str, list[float]]
+    wall_s: float
+    diag: dict[str, dict[str, str]]
+    drift_per_min_ms: list[float]
+
+    @property
+    def lost(self) -> int:
+        return self.imu_in_bag - self.slip_seen
+
+    def drift_ms(self) -> float:
+        lat = self.latency_ms
+        if lat.size < 10:
+            return float("nan")
+        k = max(1, lat.size // 5)
+        return float(np.median(lat[-k:]) - np.median(lat[:k]))
+
+
+def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sample_every_s: float = 0.0,
+              label: str = "") -> RunResult:
+    """Start the three nodes, replay ``bag`` at ``rate``, and measure; every process is stopped after."""
+    from suspension_analysis.io.reader import read_raw
+
+    raw = read_raw(bag, ["/imu/data"])
+    imu_in_bag = len(raw.payloads)
+    probe = Probe()
+    listener = Listener(probe)
+    procs = {name: start(name, node_params.get(name, {})) for name in NODES}
+    replay: subprocess.Popen[bytes] | None = None
+    rss: dict[str, list[float]] = {name: [] for name in NODES}
+    try:
+        deadline = time.monotonic() + 60.0
+        while not listener.graph_ready():
+            if time.monotonic() > deadline or any(p.poll() is not None for p in procs.values()):
+                raise RuntimeError(f"graph did not come up: { {k: p.poll() for k, p in procs.items()} }")
+            time.sleep(0.1)
+        time.sleep(1.0)  # let every reader/writer pair finish matching
+        cpu0 = {name: cpu_s(p.pid) for name, p in procs.items()}
+        t0 = time.monotonic()
+        replay = start("bag_replay", {"bag": str(bag), "rate": rate, "wait_for_subscribers": 1})
+        next_sample = t0
+        while replay.poll() is None:
+            if sample_every_s > 0 and time.monotonic() >= next_sample:
+                for name, p in procs.items():
+                    rss[name].append(rss_mb(p.pid))
+                if label and rss["load_estimator"]:
+                    print(f"    {label} t={time.monotonic() - t0:6.0f} s  RSS MB "
+                          + ", ".join(f"{n} {v[-1]:.0f}" for n, v in rss.items())
+                          + f"  slip received {len(probe.slip):,}", flush=True)
+                next_sample += sample_every_s
+            time.sleep(0.05)
+        # the tail: wait until /tyres/slip stops growing (max_wait of the nodes is 0.3 s)
+        last, quiet_since = -1, time.monotonic()
+        while time.monotonic() - quiet_since < 1.5:
+            n = len(probe.slip)
+            if n != last:
+                last, quiet_since = n, time.monotonic()
+            time.sleep(0.1)
+        wall = time.monotonic() - t0
+        cpu1 = {name: cpu_s(p.pid) for name, p in procs.items()}
+        time.sleep(1.2)  # one more diagnostics period
+    finally:
+        if replay is not None:
+            stop(replay)
+        for p in procs.values():
+            stop(p)
+        listener.close()
+    replay_wall = wall - 1.5
+    cpu = {name: 100.0 * (cpu1[name] - cpu0[name]) / replay_wall for name in NODES}
+    stamps = np.array(sorted(s for s in probe.slip if s in probe.imu), np.int64)
+    lat = np.array([(probe.slip[s] - probe.imu[s]) * 1e-6 for s in stamps.tolist()])
+    drift: list[float] = []
+    if stamps.size:
+        minute = ((stamps - stamps[0]) / (60e9 / 1.0)).astype(int)  # sim-time minutes
+        drift = [float(np.median(lat[minute == m])) for m in range(int(minute.max()) + 1) if np.any(minute == m)]
+    return RunResult(rate, imu_in_bag, len(probe.imu), len(probe.slip), lat, cpu, rss, replay_wall,
+                     dict(probe.diag), drift)
+
+
+def pct(x: np.ndarray, q: float) -> float:
+    return float(np.percentile(x, q)) if x.size else float("nan")
+
+
+def report(r: RunResult, head: str) -> None:
+    lat = r.latency_ms
+    print(f"\n## {head}")
+    print(f"  replayed {r.imu_in_bag:,} IMU messages in {r.wall_s:.1f} s wall ({r.rate:g}x real time)")
+    print(f"  received here: /imu/data {r.imu_seen:,}, /tyres/slip {r.slip_seen:,}  ->  lost {r.lost:,} "
+          f"({100.0 * r.lost / max(r.imu_in_bag, 1):.2f} %; target 0: {'PASS' if r.lost == 0 else 'MISS'})")
+    print(f"  latency /imu/data -> /tyres/slip, ms: p50 {pct(lat, 50):.1f} (target < 2: "
+          f"{'PASS' if pct(lat, 50) < 2 else 'MISS'}), p99 {pct(lat, 99):.1f} (target < 5: "
+          f"{'PASS' if pct(lat, 99) < 5 else 'MISS'}), max {lat.max() if lat.size else float('nan'):.1f}, "
+          f"min {lat.min() if lat.size else float('nan'):.1f}; drift last-fifth minus first-fifth "
+          f"{r.drift_ms():+.1f} ms")
+    print("  CPU, % of one core: " + ", ".join(f"{n} {v:.0f} ({'PASS' if v < 30 else 'MISS'})"
+                                             for n, v in r.cpu_pct.items()))
+    for name, values in r.diag.items():
+        keys = [k for k in values if any(w in k for w in ("published", "bad", "dropped", "no_odometry",
+                                                          "errors", "rejected", "late", "buffered"))]
+        print(f"  diagnostics {name}: {values.get('_message', '')}; " + ", ".join(f"{k}={values[k]}" for k in keys))
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--duration", type=float, default=60.0, help="seconds of driving replayed at 1x")
+    parser.add_argument("--rates", default="2,4", help="replay rates for the fall-behind steps ('' = none)")
+    parser.add_argument("--step-duration", type=float, default=20.0, help="sim seconds per fall-behind step")
+    parser.add_argument("--period", type=float, default=None, help="process_period_s of the two batch nodes")
+    parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
+    args = parser.parse_args()
+    load = os.getloadavg()[0]
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+          f"RMW {os.environ['RMW_IMPLEMENTATION']}, load average {load:.1f} at start")
+    params: dict[str, dict[str, Any]] = {"load_estimator": {"imu_rate_hz": 1000.0, "buffer_length": 5000},
+                                         "slip_inversion": {"buffer_length": 5000}}
+    if args.period is not None:
+        params["load_estimator"]["process_period_s"] = args.period
+        params["slip_inversion"]["process_period_s"] = args.period
+    bag = live_bag(args.cache, 5.0 + args.duration)
+    r = run_graph(bag, 1.0, params)
+    report(r, f"{args.duration:.0f} s at 1 kHz IMU + 1 kHz potentiometers + 20 Hz GPS, real time")
+    rates = [float(x) for x in args.rates.split(",") if x]
+    if rates:
+        step_bag = live_bag(args.cache, 5.0 + args.step_duration)
+        print(f"\n## Fall-behind: {args.step_duration:.0f} s of sim per step, fresh nodes each step")
+        print(f"{'rate':>6}{'IMU/s':>8}{'lost':>8}{'p50 ms':>9}{'p99 ms':>9}{'drift ms':>10}  CPU % "
+              + " / ".join(NODES))
+        behind = None
+        for rate in [1.0, *rates]:
+            s = run_graph(step_bag, rate, params)
+            ok = s.lost == 0 and not s.drift_ms() > 100.0
+            print(f"{rate:>6g}{1000 * rate:>8.0f}{s.lost:>8,}{pct(s.latency_ms, 50):>9.1f}"
+                  f"{pct(s.latency_ms, 99):>9.1f}{s.drift_ms():>+10.1f}  "
+                  + " / ".join(f"{s.cpu_pct[n]:.0f}" for n in NODES) + ("" if ok else "  <- behind"), flush=True)
+            if not ok and behind is None:
+                behind = rate
+        print(f"  the graph falls behind at {behind:g}x ({1000 * behind:.0f} IMU msg/s)" if behind else
+              f"  no fall-behind up to {max(rates):g}x")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

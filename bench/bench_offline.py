@@ -1,0 +1,294 @@
+#!/usr/bin/env python3
+"""Offline speed (issue 8, target 1): analysis vs plain rosbags decoding, figures, growth to one hour.
+
+Part 1, on the simulator's two-lap bag (IMU and potentiometers 200 Hz, GPS 10 Hz; or ``--bag``):
+  * plain rosbags: ``Reader.messages()`` + ``deserialize_cdr`` of every message (best of N);
+  * analysis: ``read_session`` + models + ``analyse_session`` (pipeline and laps: everything
+    ``bag_to_report`` does but the figures and output files; best of N);
+  * outputs (results.csv, summary.json, results bag) and figure rendering (``report_html``);
+  targets: analysis <= 0.5 x plain, figures <= 3 s. ``--profile`` prints the hot spots (cProfile).
+Part 2, growth: 1 lap, 10, 30 and 60 minutes simulated at 200 Hz, each analysed end to end by
+``make_report`` (bag_to_report without the CLI) in its own subprocess; wall time per stage and
+peak RSS (``ru_maxrss``) of that process; target 60 min < 30 s and < 2 GB, linear growth.
+
+Bags are simulated once into ``--cache`` (default /tmp/suspension_bench_cache) and reused.
+Usage: bench/bench_offline.py [--sizes lap,600,1800,3600] [--repeats 3] [--profile] [--bag PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import io
+import json
+import math
+import os
+import platform
+import pstats
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import numpy as np  # noqa: E402
+
+DEFAULT_CACHE = Path(tempfile.gettempdir()) / "suspension_bench_cache"
+
+
+def machine() -> str:
+    model = ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
+    return (f"{model or platform.processor()} ({platform.machine()}), {os.cpu_count()} cores, "
+            f"Python {platform.python_version()}, numpy {np.__version__}, load average {load:.1f} at start")
+
+
+def simulated_bag(cache: Path, name: str, laps: int, duration_s: float | None, fine_rate_hz: float) -> Path:
+    """A simulated contract bag (IMU/pots 200 Hz, GPS 10 Hz), made once and cached."""
+    folder = cache / name / "bag"
+    if (folder / "metadata.yaml").is_file():
+        return folder
+    from dataclasses import replace
+
+    from suspension_analysis.chassis.vehicle import load_vehicle
+    from suspension_analysis.io import write_input_bag
+    from suspension_analysis.sim.session import SessionConfig, simulate_session
+
+    tick = time.perf_counter()
+    cfg = replace(SessionConfig(laps=laps, duration_s=duration_s, seed=0), fine_rate_hz=fine_rate_hz)
+    result = simulate_session(load_vehicle(None), cfg)
+    write_input_bag(folder, result.session, overwrite=True)
+    print(f"  (simulated {name}: {result.table['t_s'][-1]:.0f} s in {time.perf_counter() - tick:.1f} s)")
+    return folder
+
+
+def best_of(fn: Any, repeats: int) -> tuple[float, Any]:
+    best, out = math.inf, None
+    for _ in range(repeats):
+        tick = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - tick)
+    return best, out
+
+
+def plain_rosbags(bag: Path) -> int:
+    from rosbags.rosbag2 import Reader
+
+    from suspension_analysis.io.typestore import project_typestore
+
+    store, count = project_typestore(), 0
+    with Reader(bag) as reader:
+        for conn, _, raw in reader.messages():
+            store.deserialize_cdr(raw, conn.msgtype)
+            count += 1
+    return count
+
+
+def analysis(bag: Path) -> Any:
+    from suspension_analysis.io.contract import read_session
+    from suspension_analysis.report.analysis import analyse_session
+    from suspension_analysis.report.models import load_models
+
+    session = read_session(bag)
+    return analyse_session(session, bag, *load_models(None, None))
+
+
+def hot_spots(fn: Any, top: int = 15) -> str:
+    prof = cProfile.Profile()
+    prof.enable()
+    fn()
+    prof.disable()
+    buf = io.StringIO()
+    pstats.Stats(prof, stream=buf).strip_dirs().sort_stats("tottime").print_stats(top)
+    lines = buf.getvalue().splitlines()
+    start = next(i for i, line in enumerate(lines) if "ncalls" in line)
+    return "\n".join(lines[start - 2 : start + top + 1])
+
+
+def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
+    from suspension_analysis.report.figures import FIGURES, Unavailable, render_png
+    from suspension_analysis.report.html import report_html
+    from suspension_analysis.report.outputs import write_csv, write_results_bag, write_summary
+
+    size_mb = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
+    t_plain, n_msgs = best_of(lambda: plain_rosbags(bag), repeats)
+    t_analysis, a = best_of(lambda: analysis(bag), repeats)
+    n_imu = len(a.columns["t_s"])
+    with tempfile.TemporaryDirectory() as tmp:
+        tick = time.perf_counter()
+        write_csv(Path(tmp) / "results.csv", a.columns)
+        write_summary(Path(tmp) / "summary.json", a)
+        write_results_bag(Path(tmp) / "results_bag", a)
+        t_outputs = time.perf_counter() - tick
+    t_figures, _ = best_of(lambda: report_html(a), 1)
+    per_fig = []
+    for spec in FIGURES:
+        tick = time.perf_counter()
+        try:
+            fig = spec.draw(a)
+        except Unavailable:
+            continue
+        t_draw = time.perf_counter() - tick
+        render_png(fig)
+        per_fig.append((time.perf_counter() - tick, t_draw, spec.key))
+    per_fig.sort(reverse=True)
+
+    print(f"\n## 1. Two-lap bag: {bag}\n   {n_msgs:,} messages ({n_imu:,} IMU samples, "
+          f"{n_imu / 200.0:.0f} s at 200 Hz), {size_mb:.1f} MB")
+    ratio = t_analysis / t_plain
+    print(f"{'stage':<44}{'time [s]':>10}  target")
+    print(f"{'plain rosbags deserialisation (no arrays)':<44}{t_plain:>10.3f}")
+    print(f"{'analysis: read + pipeline + laps':<44}{t_analysis:>10.3f}  <= 0.5 x plain = {0.5 * t_plain:.3f}: "
+          f"{'PASS' if ratio <= 0.5 else 'MISS'} (ratio {ratio:.2f})")
+    for key, value in a.timings_s.items():
+        print(f"{'   of which ' + key:<44}{value:>10.3f}")
+    print(f"{'outputs: results.csv, summary, results bag':<44}{t_outputs:>10.3f}")
+    print(f"{'figures and page (report_html)':<44}{t_figures:>10.3f}  <= 3 s: "
+          f"{'PASS' if t_figures <= 3.0 else 'MISS'}")
+    print("   slowest figures (total = draw + PNG render): "
+          + ", ".join(f"{k} {t:.2f} ({d:.2f} + {t - d:.2f})" for t, d, k in per_fig[:5]))
+    if profile:
+        print("\n   hot spots of the analysis (cProfile, by own time):")
+        print(hot_spots(lambda: analysis(bag)))
+        print("\n   hot spots of the figures (cProfile, by own time):")
+        print(hot_spots(lambda: report_html(a), 10))
+
+
+def _hwm_mb() -> float:
+    """Peak RSS of this process so far (VmHWM), MB."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return float(line.split()[1]) / 1024.0
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # kB on Linux
+
+
+def child(bag: Path) -> None:
+    """Run in a subprocess: what make_report (bag_to_report) does, stage by stage, timing each and
+    reading the peak RSS after each; prints one JSON line."""
+    import warnings
+
+    warnings.simplefilter("ignore")
+    from suspension_analysis.io.contract import read_session
+    from suspension_analysis.report.analysis import analyse_session
+    from suspension_analysis.report.html import report_html
+    from suspension_analysis.report.models import load_models
+    from suspension_analysis.report.outputs import write_csv, write_results_bag, write_summary
+
+    t: dict[str, float] = {}
+    peak: dict[str, float] = {"imports": _hwm_mb()}
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        start = tick = time.perf_counter()
+        session = read_session(bag)
+        t["read"], tick = time.perf_counter() - tick, time.perf_counter()
+        peak["read"] = _hwm_mb()
+        a = analyse_session(session, bag, *load_models(None, None))
+        t["pipeline"], tick = time.perf_counter() - tick, time.perf_counter()
+        peak["pipeline"] = _hwm_mb()
+        (out / "report.html").write_text(report_html(a), encoding="utf-8")
+        t["figures_and_page"], tick = time.perf_counter() - tick, time.perf_counter()
+        peak["figures_and_page"] = _hwm_mb()
+        write_csv(out / "results.csv", a.columns)
+        write_summary(out / "summary.json", a)
+        write_results_bag(out / "results_bag", a)
+        t["outputs"] = time.perf_counter() - tick
+        peak["outputs"] = _hwm_mb()
+        total = time.perf_counter() - start
+    print(json.dumps({"total_s": total, "timings_s": t, "peak_mb": max(peak.values()), "peak_after_mb": peak,
+                      "rows": len(a.columns["t_s"])}))
+
+
+def part_growth(cache: Path, sizes: list[str]) -> None:
+    print("\n## 2. Growth, 1 lap to 1 hour (IMU and potentiometers 200 Hz, GPS 10 Hz), "
+          "one subprocess per size running make_report")
+    rows = []
+    for size in sizes:
+        if size == "lap":
+            bag = simulated_bag(cache, "lap1", 1, None, 1000.0)
+        else:
+            # a coarser internal truth grid (200 Hz) keeps the simulator itself within memory for an hour
+            bag = simulated_bag(cache, f"dur{int(float(size))}", 2, float(size), 200.0)
+        proc = subprocess.run([sys.executable, __file__, "--child", str(bag)], capture_output=True, text=True,
+                              check=False)
+        if proc.returncode != 0:
+            print(f"  {size}: child failed: {proc.stderr.strip().splitlines()[-1:]}")
+            continue
+        r = json.loads(proc.stdout.strip().splitlines()[-1])
+        r["size"] = size
+        rows.append(r)
+        t = r["timings_s"]
+        print(f"  {size:>5}: {r['rows']:,} rows, total {r['total_s']:.1f} s, peak {r['peak_mb']:.0f} MB "
+              f"(read {t.get('read', 0):.2f}, pipeline {t.get('pipeline', 0):.2f}, "
+              f"figures {t.get('figures_and_page', 0):.2f}, outputs {t.get('outputs', 0):.2f}); peak RSS after "
+              + ", ".join(f"{k} {v:.0f}" for k, v in r["peak_after_mb"].items()) + " MB", flush=True)
+    if not rows:
+        return
+    print(f"\n{'session':>9}{'rows':>10}{'read s':>8}{'pipeline s':>11}{'figures s':>10}{'outputs s':>10}"
+          f"{'total s':>9}{'peak MB':>9}{'us/row':>8}{'kB/row':>8}")
+    for r in rows:
+        t = r["timings_s"]
+        label = "1 lap" if r["size"] == "lap" else f"{float(r['size']) / 60:.0f} min"
+        print(f"{label:>9}{r['rows']:>10,}{t.get('read', 0):>8.2f}{t.get('pipeline', 0):>11.2f}"
+              f"{t.get('figures_and_page', 0):>10.2f}{t.get('outputs', 0):>10.2f}{r['total_s']:>9.1f}"
+              f"{r['peak_mb']:>9.0f}"
+              f"{1e6 * r['total_s'] / r['rows']:>8.1f}{1024 * r['peak_mb'] / r['rows']:>8.2f}")
+    if len(rows) >= 2:
+        n = np.array([r["rows"] for r in rows], float)
+        for label, y in (("total time", np.array([r["total_s"] for r in rows])),
+                         ("pipeline time", np.array([r["timings_s"].get("pipeline", 0) for r in rows])),
+                         ("peak memory", np.array([r["peak_mb"] for r in rows]))):
+            slope = np.polyfit(np.log(n[-2:]), np.log(np.maximum(y[-2:], 1e-9)), 1)[0]
+            fit = np.polyfit(n, y, 1)
+            resid = y - np.polyval(fit, n)
+            r2 = 1 - (resid @ resid) / max(((y - y.mean()) @ (y - y.mean())), 1e-30)
+            verdict = "linear" if 0.8 <= slope <= 1.2 else ("sub-linear" if slope < 0.8 else "SUPER-LINEAR")
+            print(f"  {label:<14}: log-log slope between the two largest = {slope:.2f} ({verdict}); "
+                  f"linear fit R^2 = {r2:.3f}, {fit[0] * 1e6:.1f} per 1e6 rows + {fit[1]:.1f}")
+    big = rows[-1]
+    if big["size"] == "3600":
+        print(f"  one hour: {big['total_s']:.1f} s (target < 30 s: {'PASS' if big['total_s'] < 30 else 'MISS'}), "
+              f"peak {big['peak_mb']:.0f} MB (target < 2048 MB: {'PASS' if big['peak_mb'] < 2048 else 'MISS'})")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--bag", type=Path, default=None, help="two-lap bag to use instead of simulating one")
+    parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
+    parser.add_argument("--sizes", default="lap,600,1800,3600",
+                        help="comma list: 'lap' and/or durations in s ('' skips part 2)")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--profile", action="store_true", help="print cProfile hot spots of part 1")
+    parser.add_argument("--skip-two-lap", action="store_true")
+    parser.add_argument("--child", type=Path, default=None, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child is not None:
+        child(args.child)
+        return 0
+    import warnings
+
+    warnings.simplefilter("ignore")
+    print(f"machine: {machine()}")
+    args.cache.mkdir(parents=True, exist_ok=True)
+    if not args.skip_two_lap:
+        bag = args.bag or simulated_bag(args.cache, "laps2", 2, None, 1000.0)
+        part_two_lap(bag, args.repeats, args.profile)
+    sizes = [s for s in args.sizes.split(",") if s]
+    if sizes:
+        part_growth(args.cache, sizes)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
