@@ -41,7 +41,7 @@ def main() -> int:
     r = run_graph(bag, 1.0, params, sample_every_s=args.sample, label="soak")
     report(r, f"soak: {args.duration:.0f} s at 1 kHz IMU + 1 kHz potentiometers + 20 Hz GPS")
     k0 = max(1, int(round(60.0 / args.sample)))  # samples in the first minute: start-up
-    print("\n  memory (RSS, MB), sampled every %.0f s:" % args.sample)
+    print(f"\n  memory (RSS, MB), sampled every {args.sample:.0f} s:")
     for name in NODES:
         rss = np.array(r.rss_mb[name])
         if rss.size <= k0:
