@@ -15,6 +15,8 @@ EXECUTABLES = {
     "load_estimator": "suspension_analysis.nodes.load_estimator:main",
     "slip_inversion": "suspension_analysis.nodes.slip_inversion:main",
     "simulate_lap": "suspension_analysis.sim.cli:main",
+    "bag_to_report": "suspension_analysis.report.cli:main",
+    "trackside": "suspension_analysis.trackside:main",
 }
 
 setup(
