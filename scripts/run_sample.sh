@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Set up the project environment (idempotent) and run the main job on the bundled sample bag:
-# replay bags/sample through ROS 2 (loopback only) into a recorder, then print what was
-# received next to what the bag holds.
+# bag_to_report writes out/sample_report/{report.html,results.csv,summary.json,results_bag/}.
+# Usage: scripts/run_sample.sh [BAG [OUT_DIR]]
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 "$here/setup.sh"
@@ -9,19 +9,17 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 source "$here/env.sh"
 cd "$SUSPENSION_ANALYSIS_ROOT"
 bag="${1:-bags/sample_lmp1/bag}"
-out="${2:-out/sample_received}"
-rm -rf "$out"
-mkdir -p "$(dirname "$out")"
-echo "== the bag" >&2
+out="${2:-out/sample_report}"
 bag_info "$bag"
-echo "== replaying it over ROS 2 (loopback) into bag_record" >&2
-bag_record --ros-args -p output:="$out" \
-  -p topics:="['/imu/data','/gps/fix','/gps/vel','/suspension/travel']" -p duration_s:=600.0 &
-recorder=$!
-trap 'kill -INT $recorder 2>/dev/null || true' EXIT
-bag_replay --ros-args -p bag:="$bag" -p rate:=4.0 -p wait_for_subscribers:=1
-kill -INT $recorder
-wait $recorder || true
-trap - EXIT
-echo "== received" >&2
-bag_info "$out"
+# The sample's datum (its start line) makes positions comparable with bags/sample_lmp1/truth.csv.gz.
+datum=()
+[ "$bag" = "bags/sample_lmp1/bag" ] && datum=(--datum 41.95,-4.85,760)
+bag_to_report "$bag" --out "$out" "${datum[@]}"
+python - "$out/summary.json" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+print(f"session: {s['duration_s']:.1f} s, {s['distance_m'] / 1000:.2f} km, {len(s['laps'])} laps")
+for lap in s["laps"]:
+    print(f"  lap {lap['lap']}: {lap['time_s']:.3f} s")
+PY
+echo "report: $out/report.html"
