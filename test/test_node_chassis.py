@@ -9,6 +9,8 @@ the bad input in ``/diagnostics`` and keep running.
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -59,7 +61,30 @@ def _publish_session(node: Any, pubs: dict[str, Any]) -> tuple[np.ndarray, int, 
     return fz, t.size, veh
 
 
-def test_nodes_over_loopback(ros_node: Any) -> None:
+@pytest.fixture
+def iso_node(monkeypatch: pytest.MonkeyPatch) -> Iterator[Any]:
+    """A test node on a DDS domain of its own, shared with the node processes started in the test.
+
+    The nodes' topics are the contract's fixed names; a concurrent run of the same nodes elsewhere on the
+    machine in the session's domain would otherwise mix its messages into ours.
+    """
+    import rclpy
+    from rclpy.context import Context
+
+    domain = 150 + os.getpid() % 80  # Fast DDS accepts 0..232
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))  # start_node copies the environment
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node(f"test_node_chassis_{os.getpid()}", context=context)
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+        context.try_shutdown()
+
+
+def test_nodes_over_loopback(iso_node: Any) -> None:
+    ros_node = iso_node
     if not TIR.is_file():
         pytest.skip(f"shared tyre data not found at {TIR}")
     from diagnostic_msgs.msg import DiagnosticArray
@@ -103,15 +128,24 @@ def test_nodes_over_loopback(ros_node: Any) -> None:
         fz, n, veh = _publish_session(ros_node, pubs)
         expected = n - 1  # the NaN sample is dropped (the duplicate is refused)
 
-        def names(diag: list[Any]) -> set[str]:
-            return {s.name for d in diag for s in d.status}
+        def ours(name: str) -> dict[str, str] | None:
+            """Latest diagnostics of our node ``name``: the one that has published all our samples (a
+            concurrent test run elsewhere on the machine may share the DDS domain)."""
+            found = None
+            for d in got["diag"]:
+                for st_ in d.status:
+                    kv = {k.key: k.value for k in st_.values}
+                    if st_.name == name and int(kv.get("published", -1)) == expected:
+                        found = kv
+            return found
 
         done = spin_until(
             ros_node,
             lambda: (
                 len(got["loads"]) >= expected
                 and len(got["slip"]) >= expected
-                and {"load_estimator", "slip_inversion"} <= names(got["diag"])
+                and ours("load_estimator") is not None
+                and ours("slip_inversion") is not None
             ),
             timeout_s=40,
         )
@@ -131,7 +165,7 @@ def test_nodes_over_loopback(ros_node: Any) -> None:
         err1[-1500:],
         err2[-1500:],
     )
-    assert len(got["loads"]) == expected and len(got["state"]) == expected
+    assert len(got["loads"]) >= expected and len(got["state"]) >= expected
     last = got["loads"][-1]
     np.testing.assert_allclose(last.fz_n, fz, rtol=0.01)
     np.testing.assert_allclose(last.fz_potentiometer_n, fz, rtol=0.01)
@@ -155,7 +189,7 @@ def test_nodes_over_loopback(ros_node: Any) -> None:
     assert np.all(np.isfinite(slip.slip_angle_rad)) and np.all(np.asarray(slip.slip_angle_rad) > 0)
     assert np.all(np.isfinite(slip.grip_utilisation)) and not any(slip.saturated)
     assert np.all(np.isfinite(slip.slip_angle_std_rad)) and np.all(np.isfinite(slip.slip_ratio_std))
-    status = {s.name: {kv.key: kv.value for kv in s.values} for d in got["diag"] for s in d.status}
-    assert int(status["load_estimator"]["imu_bad"]) == 2
-    assert status["load_estimator"]["potentiometers_calibrated"] == "True"
+    status = ours("load_estimator")
+    assert status is not None and int(status["imu_bad"]) == 2
+    assert status["potentiometers_calibrated"] == "True"
     assert c1 == 0 and c2 == 0, (err1[-1500:], err2[-1500:])
