@@ -36,7 +36,13 @@ from suspension_analysis.chassis.ride_height import (
     ride_heights_from_potentiometers,
     ride_heights_kinematic,
 )
-from suspension_analysis.chassis.rigid_body import angular_acceleration, newton_euler, point_acceleration
+from suspension_analysis.chassis.rigid_body import (
+    angular_acceleration,
+    newton_euler,
+    parallel_axis,
+    point_acceleration,
+    rotate_inertia,
+)
 from suspension_analysis.chassis.transmissibility import (
     DamperHistogram,
     Transmissibility,
@@ -156,6 +162,9 @@ class ChassisResult:
         camber_rad: (N, 4) ISO-W inclination (static plus roll-induced), rad.
         wheel_velocity_mps: (N, 4, 3) velocity of each contact point, body axes, m/s.
         transmissibility: per corner (None without travel). damper: per corner (None without travel).
+        inertia_world_kgm2: (N, 3, 3) the CoG inertia tensor rotated with the chassis, ``R I R^T`` (ENU axes).
+        corner_inertia_kgm2: (4, 3, 3) the whole car's inertia about each tyre contact (parallel axis),
+            body axes, as the study tabulates them.
         notes: what was assumed or left out, for the report.
     """
 
@@ -181,6 +190,8 @@ class ChassisResult:
     wheel_velocity_mps: F64
     transmissibility: list[Transmissibility] | None
     damper: list[DamperHistogram] | None
+    inertia_world_kgm2: F64 = field(default_factory=lambda: np.zeros((0, 3, 3)))
+    corner_inertia_kgm2: F64 = field(default_factory=lambda: np.zeros((4, 3, 3)))
     notes: list[str] = field(default_factory=list)
 
 
@@ -435,5 +446,7 @@ def analyse_chassis(
         wheel_vel,
         trans,
         damp,
+        rotate_inertia(rot, vehicle.mass.inertia_kgm2),
+        parallel_axis(vehicle.mass.inertia_kgm2, vehicle.mass.total_kg, corners),
         notes,
     )
