@@ -10,6 +10,7 @@ No physics here: conversion, parameters, one call into the model, publish.
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 from collections.abc import Sequence
 from typing import Any
@@ -31,14 +32,25 @@ from suspension_analysis.nodes.common import ns_to_stamp, run_node, sensor_qos, 
 
 
 class StampBuffer:
-    """Bounded buffer of (stamp_ns, value) in stamp order; out-of-order and duplicate stamps are refused."""
+    """Bounded buffer of (stamp_ns, value) in stamp order; out-of-order and duplicate stamps are refused.
 
-    def __init__(self, maxlen: int) -> None:
+    A stamp more than ``jump_back_ns`` older than the newest is a jump of the clock backwards (a looped
+    replay, a restarted source): the buffer is emptied and restarts from it (counted in ``jumps_back``),
+    instead of refusing every later message.
+    """
+
+    def __init__(self, maxlen: int, jump_back_ns: int = 1_000_000_000) -> None:
         self.stamps: deque[int] = deque(maxlen=maxlen)
         self.values: deque[Any] = deque(maxlen=maxlen)
         self.rejected = 0
+        self.jumps_back = 0
+        self.jump_back_ns = jump_back_ns
 
     def push(self, stamp_ns: int, value: Any) -> bool:
+        if stamp_ns > 0 and self.stamps and stamp_ns < self.stamps[-1] - self.jump_back_ns:
+            self.jumps_back += 1
+            self.stamps.clear()
+            self.values.clear()
         if stamp_ns <= 0 or (self.stamps and stamp_ns <= self.stamps[-1]):
             self.rejected += 1
             return False
@@ -77,6 +89,7 @@ class LoadEstimator(Node):
         self.travel_tol_ns = int(float(p("travel_max_age_s", 0.05).value) * 1e9)
         self.max_wait_ns = int(float(p("max_wait_s", 0.3).value) * 1e9)
         depth = int(p("buffer_length", 2000).value)
+        self.imu_stall_s = float(p("imu_stall_s", 0.5).value)
         static = [float(x) for x in (p("static_damper_travel_m", [0.0]).value or [])]
         options = ChassisOptions(
             balance_threshold_nm=float(p("balance_threshold_nm", 250.0).value),
@@ -112,10 +125,12 @@ class LoadEstimator(Node):
         self.create_timer(period, self.process)
         self.create_timer(1.0, self.diagnostics)
         self._last_odom: tuple[np.ndarray, np.ndarray] | None = None
+        self._last_imu_wall: float | None = None  # monotonic time of the last /imu/data received
 
     def on_imu(self, msg: Imu) -> None:
         w = (msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z)
         f = (msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z)
+        self._last_imu_wall = time.monotonic()
         if not finite(w, f) or not self.imu.push(stamp_to_ns(msg.header.stamp), (w, f)):
             self.counts["imu_bad"] += 1
 
@@ -199,6 +214,8 @@ class LoadEstimator(Node):
         status = DiagnosticStatus(name="load_estimator", hardware_id=self.vehicle.name)
         calibrated = self.model.static_travel is not None
         bad = self.counts["imu_bad"] + self.counts["model_errors"]
+        imu_age = math.inf if self._last_imu_wall is None else time.monotonic() - self._last_imu_wall
+        jumps = self.imu.jumps_back + self.travel.jumps_back + self.odom.jumps_back
         status.level = DiagnosticStatus.OK if calibrated and not bad else DiagnosticStatus.WARN
         status.message = (
             "ok"
@@ -209,8 +226,17 @@ class LoadEstimator(Node):
                 else "bad input dropped"
             )
         )
+        if imu_age > self.imu_stall_s:  # a stalled (or never started) IMU outranks the other messages
+            status.level = DiagnosticStatus.WARN
+            status.message = (
+                "no /imu/data received yet"
+                if self._last_imu_wall is None
+                else f"IMU stalled: no /imu/data for {imu_age:.1f} s"
+            )
         values = {
             **self.counts,
+            "imu_age_s": f"{imu_age:.2f}",
+            "clock_jumps_back": jumps,
             "imu_buffered": len(self.imu.stamps),
             "travel_buffered": len(self.travel.stamps),
             "odom_buffered": len(self.odom.stamps),

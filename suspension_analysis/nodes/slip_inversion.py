@@ -163,6 +163,7 @@ class SlipInversion(Node):
         status.message = "ok" if not bad else "bad or unmatched input dropped"
         values = {
             **self.counts,
+            "clock_jumps_back": self.loads.jumps_back + self.odom.jumps_back,
             "loads_buffered": len(self.loads.stamps),
             "odom_buffered": len(self.odom.stamps),
         }
