@@ -152,8 +152,16 @@ def test_filter_step_is_the_causal_offline_filter() -> None:
     f = np.tile([0.3, -0.2, 9.8], (n, 1)) + rng.normal(0.0, 0.1, (n, 3))
     vel = np.tile([10.0, 5.0, 0.0], (n, 1))
     speed = float(np.hypot(10.0, 5.0))
-    est = estimate_attitude(t, gyro, f, speed_mps=np.full(n, speed), speed_rate_mps2=np.zeros(n),
-                            velocity_enu_mps=vel, q0_xyzw=[0, 0, 0, 1], smooth=False)
+    est = estimate_attitude(
+        t,
+        gyro,
+        f,
+        speed_mps=np.full(n, speed),
+        speed_rate_mps2=np.zeros(n),
+        velocity_enu_mps=vel,
+        q0_xyzw=[0, 0, 0, 1],
+        smooth=False,
+    )
     cfg = AttitudeConfig()
     flt = AttitudeFilter(cfg, [0, 0, 0, 1])
     course = np.arctan2(5.0, 10.0)
@@ -183,8 +191,15 @@ def test_drift_correction_beats_gyro_alone(moving_truth: Truth) -> None:
     q_gyro = integrate_gyro(tr.t_s, gyro, tr.quaternion_xyzw[0])
     # Start 20 deg off in yaw and 3 deg in roll: the smoothed estimate must not show the transient.
     q0 = euler_to_quaternion(tr.roll_rad[0] + 0.05, tr.pitch_rad[0], tr.yaw_rad[0] + 0.35)[0]
-    est = estimate_attitude(tr.t_s, gyro, f, speed_mps=speed, speed_rate_mps2=speed_rate,
-                            velocity_enu_mps=tr.velocity_enu_mps, q0_xyzw=q0)
+    est = estimate_attitude(
+        tr.t_s,
+        gyro,
+        f,
+        speed_mps=speed,
+        speed_rate_mps2=speed_rate,
+        velocity_enu_mps=tr.velocity_enu_mps,
+        q0_xyzw=q0,
+    )
     r_g, p_g, y_g = quaternion_to_euler(q_gyro)
     r_e, p_e, y_e = quaternion_to_euler(est.quaternion_xyzw)
 

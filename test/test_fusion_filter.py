@@ -12,7 +12,12 @@ from suspension_analysis.fusion.attitude import wrap_angle
 from suspension_analysis.fusion.errors import FusionError
 from suspension_analysis.fusion.kalman import FilterConfig, NavigationFilter, rts_smooth
 from suspension_analysis.fusion.session import FusionConfig, FusionResult, fuse_session
-from suspension_analysis.fusion.synthetic import SensorSpec, SyntheticSession, SyntheticTrack, simulate_session
+from suspension_analysis.fusion.synthetic import (
+    SensorSpec,
+    SyntheticSession,
+    SyntheticTrack,
+    simulate_session,
+)
 
 TWO_LAPS_S = 125.0  # the default synthetic lap takes about 61 s
 
@@ -26,15 +31,33 @@ class Errors:
     horizontal_error_m: np.ndarray
 
 
-def _fuse(ses: SyntheticSession, *, with_velocity: bool = True, smooth: bool = True,
-          config: FusionConfig | None = None) -> FusionResult:
+def _fuse(
+    ses: SyntheticSession,
+    *,
+    with_velocity: bool = True,
+    smooth: bool = True,
+    config: FusionConfig | None = None,
+) -> FusionResult:
     kw = {}
     if with_velocity:
-        kw = dict(gps_vel_t_s=ses.gps_t_s, gps_vel_enu_mps=ses.gps_vel_enu_mps,
-                  gps_vel_cov_m2ps2=ses.gps_vel_cov_m2ps2)
-    return fuse_session(ses.imu_t_s, ses.gyro_radps, ses.specific_force_mps2, ses.gps_t_s, ses.lat_deg,
-                        ses.lon_deg, ses.alt_m, gps_cov_m2=ses.gps_cov_m2,
-                        config=config or FusionConfig(datum=ses.sensors.datum), smooth=smooth, **kw)
+        kw = dict(
+            gps_vel_t_s=ses.gps_t_s,
+            gps_vel_enu_mps=ses.gps_vel_enu_mps,
+            gps_vel_cov_m2ps2=ses.gps_vel_cov_m2ps2,
+        )
+    return fuse_session(
+        ses.imu_t_s,
+        ses.gyro_radps,
+        ses.specific_force_mps2,
+        ses.gps_t_s,
+        ses.lat_deg,
+        ses.lon_deg,
+        ses.alt_m,
+        gps_cov_m2=ses.gps_cov_m2,
+        config=config or FusionConfig(datum=ses.sensors.datum),
+        smooth=smooth,
+        **kw,
+    )
 
 
 def _errors(res: FusionResult, ses: SyntheticSession) -> Errors:
@@ -43,9 +66,13 @@ def _errors(res: FusionResult, ses: SyntheticSession) -> Errors:
     e = np.linalg.norm(res.position_enu_m[:, :2] - tr.position_enu_m[:, :2], axis=1)
     eg = np.linalg.norm(ses.gps_enu_m[:, :2] - ses.truth_gps.position_enu_m[:, :2], axis=1)
     speed = np.linalg.norm(tr.velocity_enu_mps, axis=1)
-    return Errors(float(np.sqrt(np.mean(e**2))), float(np.sqrt(np.mean(eg**2))),
-                  float(np.sqrt(np.mean((res.speed_mps - speed) ** 2))),
-                  float(np.degrees(np.sqrt(np.mean(wrap_angle(res.yaw_rad - tr.yaw_rad) ** 2)))), e)
+    return Errors(
+        float(np.sqrt(np.mean(e**2))),
+        float(np.sqrt(np.mean(eg**2))),
+        float(np.sqrt(np.mean((res.speed_mps - speed) ** 2))),
+        float(np.degrees(np.sqrt(np.mean(wrap_angle(res.yaw_rad - tr.yaw_rad) ** 2)))),
+        e,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -113,8 +140,9 @@ def _fastest_window(duration_s: float) -> float:
 
 def test_outage_at_racing_speed() -> None:
     start = _fastest_window(10.0)
-    ses = simulate_session(start + 25.0, seed=13,
-                           sensors=SensorSpec(imu_rate_hz=100.0, outages=((start, start + 10.0),)))
+    ses = simulate_session(
+        start + 25.0, seed=13, sensors=SensorSpec(imu_rate_hz=100.0, outages=((start, start + 10.0),))
+    )
     tr = ses.truth_imu
     inside = (tr.t_s >= start) & (tr.t_s < start + 10.0)
     mean_speed = np.mean(np.linalg.norm(tr.velocity_enu_mps[inside], axis=1))
@@ -196,7 +224,9 @@ def test_rts_matches_filterpy_without_control_input() -> None:
     assert np.allclose(ours_p, ref_p, atol=1e-10)
 
 
-def _feed(nav: NavigationFilter, t: np.ndarray, a: np.ndarray, meas: list[tuple[float, float, np.ndarray]]) -> None:
+def _feed(
+    nav: NavigationFilter, t: np.ndarray, a: np.ndarray, meas: list[tuple[float, float, np.ndarray]]
+) -> None:
     """IMU steps at t with acceleration a; measurements (arrival time, measurement time, z)."""
     k_meas = 0
     for k in range(1, t.size):
@@ -257,8 +287,16 @@ def test_bad_inputs_are_dropped_and_counted() -> None:
     gt, la, lo, al, st = (np.array(c) for c in zip(*g_rows, strict=True))
     cfg = FusionConfig(datum=ses.sensors.datum)
     dirty = fuse_session(t_d, g_d, f_d, gt, la, lo, al, gps_status=st, config=cfg)
-    ref = fuse_session(ses.imu_t_s, ses.gyro_radps, ses.specific_force_mps2, ses.gps_t_s, ses.lat_deg,
-                       ses.lon_deg, ses.alt_m, config=cfg)
+    ref = fuse_session(
+        ses.imu_t_s,
+        ses.gyro_radps,
+        ses.specific_force_mps2,
+        ses.gps_t_s,
+        ses.lat_deg,
+        ses.lon_deg,
+        ses.alt_m,
+        config=cfg,
+    )
     c = dirty.counts
     assert c.imu_received == n + 12
     assert c.imu_nonfinite == 5 and c.imu_out_of_order == 7

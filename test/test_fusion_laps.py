@@ -77,8 +77,13 @@ def test_compare_laps_by_distance(truth: Truth) -> None:
     # Lap b: the same path driven 5 % slower everywhere.
     t = np.concatenate([t1, lap_time + 1.05 * t1[1:], [lap_time * 2.05 + 0.02]])
     p = np.concatenate([p1, p1[1:], p1[1:2]])
-    speed = np.concatenate([np.linalg.norm(truth.velocity_enu_mps[one], axis=1),
-                            np.linalg.norm(truth.velocity_enu_mps[one], axis=1)[1:] / 1.05, [0.0]])
+    speed = np.concatenate(
+        [
+            np.linalg.norm(truth.velocity_enu_mps[one], axis=1),
+            np.linalg.norm(truth.velocity_enu_mps[one], axis=1)[1:] / 1.05,
+            [0.0],
+        ]
+    )
     line = StartFinishLine.through(p1[0], truth.velocity_enu_mps[0])
     laps = detect_laps(t, p, line)
     assert laps.count == 2
@@ -100,8 +105,9 @@ def test_track_map_and_attitude_view(truth: Truth) -> None:
     assert np.allclose(tm.segments_m[1:, 0], tm.segments_m[:-1, 1])
     assert tm.speed_range_mps[0] >= 19.9 and tm.speed_range_mps[1] <= 80.1
     assert tm.line_m is not None and tm.line_m.shape == (2, 2)
-    view = attitude_view(laps, 0, truth.position_enu_m, truth.quaternion_xyzw, spacing_m=200.0, exaggeration=1.0,
-                         scale=1.0)
+    view = attitude_view(
+        laps, 0, truth.position_enu_m, truth.quaternion_xyzw, spacing_m=200.0, exaggeration=1.0, scale=1.0
+    )
     m = view.position_m.shape[0]
     assert m == int(np.ceil(laps.lap_length_m[0] / 200.0))
     assert view.box_vertices_m.shape == (m, 8, 3) and view.box_edges.shape == (12, 2)

@@ -61,10 +61,15 @@ def quaternion_multiply(p: FloatArray, q: FloatArray) -> FloatArray:
     """
     px, py, pz, pw = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
     qx, qy, qz, qw = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack([pw * qx + px * qw + py * qz - pz * qy,
-                     pw * qy - px * qz + py * qw + pz * qx,
-                     pw * qz + px * qy - py * qx + pz * qw,
-                     pw * qw - px * qx - py * qy - pz * qz], axis=-1)
+    return np.stack(
+        [
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+            pw * qw - px * qx - py * qy - pz * qz,
+        ],
+        axis=-1,
+    )
 
 
 def _prefix_product(q: FloatArray) -> FloatArray:
@@ -135,9 +140,14 @@ def quaternion_to_euler(q_xyzw: ArrayLike) -> tuple[FloatArray, FloatArray, Floa
 
 def euler_to_quaternion(roll_rad: ArrayLike, pitch_rad: ArrayLike, yaw_rad: ArrayLike) -> FloatArray:
     """Quaternions (N, 4) xyzw from roll, pitch, yaw (N,) in rad, intrinsic Z-Y'-X''."""
-    ypr = np.stack(np.broadcast_arrays(np.asarray(yaw_rad, dtype=np.float64),
-                                       np.asarray(pitch_rad, dtype=np.float64),
-                                       np.asarray(roll_rad, dtype=np.float64)), axis=-1)
+    ypr = np.stack(
+        np.broadcast_arrays(
+            np.asarray(yaw_rad, dtype=np.float64),
+            np.asarray(pitch_rad, dtype=np.float64),
+            np.asarray(roll_rad, dtype=np.float64),
+        ),
+        axis=-1,
+    )
     return np.asarray(Rotation.from_euler("ZYX", np.atleast_2d(ypr)).as_quat())
 
 
@@ -188,8 +198,9 @@ class AttitudeConfig:
     quiet_rate_radps: float = 0.05
 
 
-def course_reference(velocity_enu_mps: FloatArray, gyro_radps: FloatArray,
-                     config: AttitudeConfig) -> tuple[FloatArray, FloatArray]:
+def course_reference(
+    velocity_enu_mps: FloatArray, gyro_radps: FloatArray, config: AttitudeConfig
+) -> tuple[FloatArray, FloatArray]:
     """Course over ground (N,) rad (ENU, 0 = east, CCW) and its weight (N,) in [0, 1].
 
     The course equals the yaw only without sideslip, so the weight ramps from 1 at zero yaw rate to 0
@@ -229,8 +240,12 @@ class AttitudeFilter:
     cost more than the arithmetic.
     """
 
-    def __init__(self, config: AttitudeConfig | None = None, q0_xyzw: ArrayLike | None = None,
-                 gyro_bias_radps: ArrayLike | None = None) -> None:
+    def __init__(
+        self,
+        config: AttitudeConfig | None = None,
+        q0_xyzw: ArrayLike | None = None,
+        gyro_bias_radps: ArrayLike | None = None,
+    ) -> None:
         self.config = config or AttitudeConfig()
         q = np.array([0.0, 0.0, 0.0, 1.0]) if q0_xyzw is None else np.asarray(q0_xyzw, dtype=np.float64)
         q = q / np.linalg.norm(q)
@@ -248,16 +263,38 @@ class AttitudeFilter:
         """Current gyro bias estimate (3,), rad/s, body frame."""
         return np.array(self.b)
 
-    def step(self, dt: float, wx: float, wy: float, wz: float, fx: float, fy: float, fz: float,
-             speed: float = 0.0, speed_rate: float = 0.0, course: float = 0.0, w_c: float = 0.0) -> None:
+    def step(
+        self,
+        dt: float,
+        wx: float,
+        wy: float,
+        wz: float,
+        fx: float,
+        fy: float,
+        fz: float,
+        speed: float = 0.0,
+        speed_rate: float = 0.0,
+        course: float = 0.0,
+        w_c: float = 0.0,
+    ) -> None:
         """Advance by ``dt`` s with body rate (wx, wy, wz) rad/s (effective rate over the step).
 
         (fx, fy, fz) is the specific force (m/s^2, body) at the end of the step, ``speed`` (m/s) and
         ``speed_rate`` (m/s^2) the ground speed and its derivative (0 when unknown: no kinematic
         compensation); ``course`` (rad, ENU) is the course over ground with weight ``w_c`` in [0, 1].
         """
-        qs, bs = _complementary_steps(self.config, self.q, self.b, [dt], [[wx, wy, wz]], [[fx, fy, fz]],
-                                      [speed], [speed_rate], [course], [w_c])
+        qs, bs = _complementary_steps(
+            self.config,
+            self.q,
+            self.b,
+            [dt],
+            [[wx, wy, wz]],
+            [[fx, fy, fz]],
+            [speed],
+            [speed_rate],
+            [course],
+            [w_c],
+        )
         self.q, self.b = qs[-1], bs[-1]
 
 
@@ -265,9 +302,18 @@ Quat = tuple[float, float, float, float]
 Vec3 = tuple[float, float, float]
 
 
-def _complementary_steps(c: AttitudeConfig, q: Quat, b: Vec3, dts: list[float], rates: list[list[float]],
-                         forces: list[list[float]], speeds: list[float], speed_rates: list[float],
-                         courses: list[float], w_cs: list[float]) -> tuple[list[Quat], list[Vec3]]:
+def _complementary_steps(
+    c: AttitudeConfig,
+    q: Quat,
+    b: Vec3,
+    dts: list[float],
+    rates: list[list[float]],
+    forces: list[list[float]],
+    speeds: list[float],
+    speed_rates: list[float],
+    courses: list[float],
+    w_cs: list[float],
+) -> tuple[list[Quat], list[Vec3]]:
     """The filter equations of :class:`AttitudeFilter` over a run of steps (the one implementation,
     shared by the live and offline doors). Returns the states after each step.
 
@@ -292,8 +338,9 @@ def _complementary_steps(c: AttitudeConfig, q: Quat, b: Vec3, dts: list[float], 
     q_out: list[Quat] = []
     b_out: list[Vec3] = []
     inv_quiet, quiet_rate = 1.0 / c.quiet_gate_mps2, c.quiet_rate_radps
-    for dt, (wx, wy, wz), (fx, fy, fz), v, vd, course, w_c in zip(dts, rates, forces, speeds, speed_rates,
-                                                                  courses, w_cs, strict=True):
+    for dt, (wx, wy, wz), (fx, fy, fz), v, vd, course, w_c in zip(
+        dts, rates, forces, speeds, speed_rates, courses, w_cs, strict=True
+    ):
         if v == v and vd == vd:  # speed and its rate known (not NaN): compensate
             lat = (wz - bz) * v
             mx, my, mz = fx - vd, fy - lat, fz + (wy - by) * v
@@ -348,15 +395,33 @@ def _complementary_steps(c: AttitudeConfig, q: Quat, b: Vec3, dts: list[float], 
     return q_out, b_out
 
 
-def _run_pass(flt: AttitudeFilter, dt: FloatArray, w_mid: FloatArray, f: FloatArray, v: FloatArray,
-              vd: FloatArray, course: FloatArray, w_c: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _run_pass(
+    flt: AttitudeFilter,
+    dt: FloatArray,
+    w_mid: FloatArray,
+    f: FloatArray,
+    v: FloatArray,
+    vd: FloatArray,
+    course: FloatArray,
+    w_c: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
     """Run ``flt`` over N-1 steps; returns quaternions (N, 4) and biases (N, 3) including the start."""
     q_out = np.empty((dt.size + 1, 4))
     b_out = np.empty((dt.size + 1, 3))
     q_out[0] = flt.q
     b_out[0] = flt.b
-    qs, bs = _complementary_steps(flt.config, flt.q, flt.b, dt.tolist(), w_mid.tolist(), f.tolist(),
-                                  v.tolist(), vd.tolist(), course.tolist(), w_c.tolist())
+    qs, bs = _complementary_steps(
+        flt.config,
+        flt.q,
+        flt.b,
+        dt.tolist(),
+        w_mid.tolist(),
+        f.tolist(),
+        v.tolist(),
+        vd.tolist(),
+        course.tolist(),
+        w_c.tolist(),
+    )
     if qs:
         q_out[1:] = qs
         b_out[1:] = bs
@@ -372,10 +437,18 @@ class AttitudeEstimate:
     gyro_bias_radps: FloatArray
 
 
-def estimate_attitude(t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2: ArrayLike, *,
-                      speed_mps: ArrayLike | None = None, speed_rate_mps2: ArrayLike | None = None,
-                      velocity_enu_mps: ArrayLike | None = None, config: AttitudeConfig | None = None,
-                      q0_xyzw: ArrayLike | None = None, smooth: bool = True) -> AttitudeEstimate:
+def estimate_attitude(
+    t_s: ArrayLike,
+    gyro_radps: ArrayLike,
+    specific_force_mps2: ArrayLike,
+    *,
+    speed_mps: ArrayLike | None = None,
+    speed_rate_mps2: ArrayLike | None = None,
+    velocity_enu_mps: ArrayLike | None = None,
+    config: AttitudeConfig | None = None,
+    q0_xyzw: ArrayLike | None = None,
+    smooth: bool = True,
+) -> AttitudeEstimate:
     """Drift-corrected attitude of a whole session (offline door).
 
     Args:
@@ -437,8 +510,9 @@ def estimate_attitude(t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2
     back = AttitudeFilter(cfg, q_f[-1], -b_f[-1])
     # Reversed time: the velocity reverses too (V -> -V) and so does dV/dt' (= dV/dt), keeping the
     # kinematic acceleration [dV/dt, w_z V, -w_y V] unchanged with the reversed rates.
-    q_b, b_b = _run_pass(back, dt[::-1], -w_mid[::-1], f[-2::-1], -v[-2::-1], vd[-2::-1], course[-2::-1],
-                         w_c[-2::-1])
+    q_b, b_b = _run_pass(
+        back, dt[::-1], -w_mid[::-1], f[-2::-1], -v[-2::-1], vd[-2::-1], course[-2::-1], w_c[-2::-1]
+    )
     q_b, b_b = q_b[::-1], -b_b[::-1]
     # Second forward pass from the converged backward state at the start.
     flt2 = AttitudeFilter(cfg, q_b[0], b_b[0])

@@ -44,8 +44,10 @@ def geodetic_to_enu(lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike, da
     lon = np.asarray(lon_deg, dtype=np.float64)
     alt = np.asarray(alt_m, dtype=np.float64)
     e, n, u = pymap3d.geodetic2enu(lat, lon, alt, datum.lat_deg, datum.lon_deg, datum.alt_m)
-    return np.stack([np.asarray(e, dtype=np.float64), np.asarray(n, dtype=np.float64),
-                     np.asarray(u, dtype=np.float64)], axis=-1)
+    return np.stack(
+        [np.asarray(e, dtype=np.float64), np.asarray(n, dtype=np.float64), np.asarray(u, dtype=np.float64)],
+        axis=-1,
+    )
 
 
 def enu_to_geodetic(enu_m: ArrayLike, datum: Datum) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -53,18 +55,24 @@ def enu_to_geodetic(enu_m: ArrayLike, datum: Datum) -> tuple[FloatArray, FloatAr
     p = np.asarray(enu_m, dtype=np.float64)
     if p.shape[-1] != 3:
         raise FusionError(f"ENU positions must have shape (..., 3), got {p.shape}")
-    lat, lon, alt = pymap3d.enu2geodetic(p[..., 0], p[..., 1], p[..., 2],
-                                         datum.lat_deg, datum.lon_deg, datum.alt_m)
-    return (np.asarray(lat, dtype=np.float64), np.asarray(lon, dtype=np.float64),
-            np.asarray(alt, dtype=np.float64))
+    lat, lon, alt = pymap3d.enu2geodetic(
+        p[..., 0], p[..., 1], p[..., 2], datum.lat_deg, datum.lon_deg, datum.alt_m
+    )
+    return (
+        np.asarray(lat, dtype=np.float64),
+        np.asarray(lon, dtype=np.float64),
+        np.asarray(alt, dtype=np.float64),
+    )
 
 
 def ecef_to_enu(ecef_m: ArrayLike, datum: Datum) -> FloatArray:
     """ECEF positions (N, 3) in m to ENU (N, 3) in m relative to ``datum``."""
     p = np.asarray(ecef_m, dtype=np.float64)
     e, n, u = pymap3d.ecef2enu(p[..., 0], p[..., 1], p[..., 2], datum.lat_deg, datum.lon_deg, datum.alt_m)
-    return np.stack([np.asarray(e, dtype=np.float64), np.asarray(n, dtype=np.float64),
-                     np.asarray(u, dtype=np.float64)], axis=-1)
+    return np.stack(
+        [np.asarray(e, dtype=np.float64), np.asarray(n, dtype=np.float64), np.asarray(u, dtype=np.float64)],
+        axis=-1,
+    )
 
 
 def ecef_to_enu_rotation(datum: Datum) -> FloatArray:
@@ -74,9 +82,7 @@ def ecef_to_enu_rotation(datum: Datum) -> FloatArray:
     sl, cl = np.sin(lat), np.cos(lat)
     so, co = np.sin(lon), np.cos(lon)
     # Standard local-level rotation: rows are the east, north and up unit vectors in ECEF.
-    return np.array([[-so, co, 0.0],
-                     [-sl * co, -sl * so, cl],
-                     [cl * co, cl * so, sl]])
+    return np.array([[-so, co, 0.0], [-sl * co, -sl * so, cl], [cl * co, cl * so, sl]])
 
 
 def normal_gravity(lat_deg: float, alt_m: float = 0.0) -> float:

@@ -90,9 +90,16 @@ class FilterConfig:
     history_s: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("accel_noise_mps2_rthz", "gps_sigma_h_m", "gps_sigma_v_m", "gps_vel_sigma_mps",
-                     "gate_chi2", "initial_position_sigma_m", "initial_velocity_sigma_mps",
-                     "initial_bias_sigma_mps2"):
+        for name in (
+            "accel_noise_mps2_rthz",
+            "gps_sigma_h_m",
+            "gps_sigma_v_m",
+            "gps_vel_sigma_mps",
+            "gate_chi2",
+            "initial_position_sigma_m",
+            "initial_velocity_sigma_mps",
+            "initial_bias_sigma_mps2",
+        ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):
                 raise FusionError(f"FilterConfig.{name} must be finite and > 0, got {value}")
@@ -140,8 +147,8 @@ def process_noise(dt: float, config: FilterConfig) -> FloatArray:
 
 @dataclass
 class Measurement:
-    """A GPS measurement handed to the filter; ``accepted`` tells, once applied, whether it passed the gate."""
-
+    """A GPS measurement handed to the filter; ``accepted`` tells, once applied, whether it passed
+    the gate."""
 
     kind: str  # "pos" or "vel"
     t_m: float
@@ -198,9 +205,15 @@ class NavigationFilter:
         self.rec_p: list[FloatArray] = []
 
     # ------------------------------------------------------------------ state
-    def initialise(self, t: float, position_m: FloatArray, velocity_mps: FloatArray | None = None,
-                   position_cov: FloatArray | None = None, velocity_cov: FloatArray | None = None,
-                   accel_bias_mps2: FloatArray | None = None) -> None:
+    def initialise(
+        self,
+        t: float,
+        position_m: FloatArray,
+        velocity_mps: FloatArray | None = None,
+        position_cov: FloatArray | None = None,
+        velocity_cov: FloatArray | None = None,
+        accel_bias_mps2: FloatArray | None = None,
+    ) -> None:
         """Start the filter at time ``t`` s from a position (3,) m ENU and optionally a velocity (3,) m/s."""
         c = self.config
         x = np.zeros((DIM_X, 1))
@@ -213,15 +226,17 @@ class NavigationFilter:
         p[0:3, 0:3] = position_cov if position_cov is not None else c.initial_position_sigma_m**2 * _I3
         p[3:6, 3:6] = velocity_cov if velocity_cov is not None else c.initial_velocity_sigma_mps**2 * _I3
         p[6:9, 6:9] = c.initial_bias_sigma_mps2**2 * _I3
-        p[9:12, 9:12] = np.diag([c.initial_tilt_sigma_rad**2, c.initial_tilt_sigma_rad**2,
-                                 c.initial_heading_sigma_rad**2])
+        p[9:12, 9:12] = np.diag(
+            [c.initial_tilt_sigma_rad**2, c.initial_tilt_sigma_rad**2, c.initial_heading_sigma_rad**2]
+        )
         self.kf.x = x
         self.kf.P = p
         self.t = float(t)
         self.initialised = True
         self._history.clear()
-        self._history.append(_Step(self.t, np.eye(DIM_X), np.zeros((DIM_X, DIM_X)), np.zeros((DIM_X, 1)),
-                                   x.copy(), p.copy()))
+        self._history.append(
+            _Step(self.t, np.eye(DIM_X), np.zeros((DIM_X, DIM_X)), np.zeros((DIM_X, 1)), x.copy(), p.copy())
+        )
         if self.record:
             self._record(self.t, x, p, x, p)
 
@@ -245,8 +260,15 @@ class NavigationFilter:
         self.rec_p.append(p)
 
     # --------------------------------------------------------------- predict
-    def predict(self, t: float, accel_enu_mps2: FloatArray, rot_body_to_enu: FloatArray,
-                f: FloatArray | None = None, q: FloatArray | None = None, gravity_mps2: float = 9.80665) -> None:
+    def predict(
+        self,
+        t: float,
+        accel_enu_mps2: FloatArray,
+        rot_body_to_enu: FloatArray,
+        f: FloatArray | None = None,
+        q: FloatArray | None = None,
+        gravity_mps2: float = 9.80665,
+    ) -> None:
         """Propagate to IMU stamp ``t`` s with the mean ENU acceleration (3,) m/s^2 over the step and
         the attitude (3, 3) body -> ENU (multiplies the body-frame bias). Applies pending measurements
         whose time falls at or before ``t``. ``f``/``q`` may be passed precomputed (offline, batched);
@@ -367,8 +389,9 @@ class NavigationFilter:
                 self._apply(s, m)
             s.x, s.p = self.kf.x.copy(), self.kf.P.copy()
 
-    def update_position(self, t_meas: float, position_m: FloatArray,
-                        cov_m2: FloatArray | None = None) -> Measurement:
+    def update_position(
+        self, t_meas: float, position_m: FloatArray, cov_m2: FloatArray | None = None
+    ) -> Measurement:
         """GPS position (3,) m ENU of the body origin at measurement time ``t_meas`` s.
 
         ``cov_m2`` (3, 3) ENU covariance; ``None`` or non-finite uses the configured defaults.
@@ -380,8 +403,9 @@ class NavigationFilter:
         self._submit(m)
         return m
 
-    def update_velocity(self, t_meas: float, velocity_mps: FloatArray,
-                        cov_m2ps2: FloatArray | None = None) -> Measurement:
+    def update_velocity(
+        self, t_meas: float, velocity_mps: FloatArray, cov_m2ps2: FloatArray | None = None
+    ) -> Measurement:
         """GPS velocity (3,) m/s ENU of the body origin at ``t_meas`` s; ``cov`` (3, 3) or ``None``."""
         c = self.config
         cov = _clean_cov(cov_m2ps2, c.gps_vel_sigma_mps**2 * _I3, c.min_vel_sigma_mps)
@@ -403,8 +427,9 @@ def _clean_cov(cov: FloatArray | None, default: FloatArray, floor_sigma: float) 
     return c + floor_sigma**2 * _I3
 
 
-def rts_smooth(x: FloatArray, p: FloatArray, x_prior: FloatArray, p_prior: FloatArray,
-               f: FloatArray) -> tuple[FloatArray, FloatArray]:
+def rts_smooth(
+    x: FloatArray, p: FloatArray, x_prior: FloatArray, p_prior: FloatArray, f: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """Rauch-Tung-Striebel smoother over a recorded forward pass.
 
     Args:

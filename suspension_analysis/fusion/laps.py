@@ -102,9 +102,16 @@ def path_distance(position_enu_m: ArrayLike) -> FloatArray:
     return np.concatenate([[0.0], np.cumsum(step)])
 
 
-def detect_laps(t_s: ArrayLike, position_enu_m: ArrayLike, line: StartFinishLine | None = None, *,
-                velocity_enu_mps: ArrayLike | None = None, min_lap_time_s: float = 20.0,
-                half_width_m: float = 25.0, min_speed_mps: float = 3.0) -> Laps:
+def detect_laps(
+    t_s: ArrayLike,
+    position_enu_m: ArrayLike,
+    line: StartFinishLine | None = None,
+    *,
+    velocity_enu_mps: ArrayLike | None = None,
+    min_lap_time_s: float = 20.0,
+    half_width_m: float = 25.0,
+    min_speed_mps: float = 3.0,
+) -> Laps:
     """Find the start/finish crossings and cut the session into laps.
 
     Args:
@@ -124,7 +131,9 @@ def detect_laps(t_s: ArrayLike, position_enu_m: ArrayLike, line: StartFinishLine
     t = np.asarray(t_s, dtype=np.float64)
     p = np.asarray(position_enu_m, dtype=np.float64)
     if t.ndim != 1 or p.ndim != 2 or p.shape[0] != t.size or p.shape[1] < 2 or t.size < 2:
-        raise FusionError(f"detect_laps: need t (N,) and positions (N, 2|3) with N >= 2; got {t.shape}, {p.shape}")
+        raise FusionError(
+            f"detect_laps: need t (N,) and positions (N, 2|3) with N >= 2; got {t.shape}, {p.shape}"
+        )
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p[:, :2]))):
         raise FusionError("detect_laps: stamps and positions must be finite")
     if line is None:
@@ -165,12 +174,18 @@ def detect_laps(t_s: ArrayLike, position_enu_m: ArrayLike, line: StartFinishLine
     distance = np.full(t.size, np.nan)
     inside = lap_of >= 0
     distance[inside] = cum[inside] - dc[lap_of[inside]]
-    return Laps(line=line, crossing_t_s=tc, crossing_distance_m=dc,
-                lap_start_s=tc[:-1] if n_cross > 1 else np.zeros(0),
-                lap_end_s=tc[1:] if n_cross > 1 else np.zeros(0),
-                lap_time_s=np.diff(tc) if n_cross > 1 else np.zeros(0),
-                lap_length_m=np.diff(dc) if n_cross > 1 else np.zeros(0),
-                lap_of_sample=lap_of, distance_m=distance, cumulative_distance_m=cum)
+    return Laps(
+        line=line,
+        crossing_t_s=tc,
+        crossing_distance_m=dc,
+        lap_start_s=tc[:-1] if n_cross > 1 else np.zeros(0),
+        lap_end_s=tc[1:] if n_cross > 1 else np.zeros(0),
+        lap_time_s=np.diff(tc) if n_cross > 1 else np.zeros(0),
+        lap_length_m=np.diff(dc) if n_cross > 1 else np.zeros(0),
+        lap_of_sample=lap_of,
+        distance_m=distance,
+        cumulative_distance_m=cum,
+    )
 
 
 @dataclass(frozen=True)
@@ -193,8 +208,9 @@ class LapComparison:
     values: dict[str, tuple[FloatArray, FloatArray]]
 
 
-def _lap_by_distance(laps: Laps, t: FloatArray, lap: int, grid: FloatArray,
-                     channels: dict[str, FloatArray]) -> tuple[FloatArray, dict[str, FloatArray]]:
+def _lap_by_distance(
+    laps: Laps, t: FloatArray, lap: int, grid: FloatArray, channels: dict[str, FloatArray]
+) -> tuple[FloatArray, dict[str, FloatArray]]:
     sel = laps.lap_of_sample == lap
     d = laps.distance_m[sel]
     # Distance is non-decreasing along a lap; np.interp needs increasing abscissae: drop repeats
@@ -202,15 +218,26 @@ def _lap_by_distance(laps: Laps, t: FloatArray, lap: int, grid: FloatArray,
     keep = np.concatenate([[True], np.diff(d) > 0.0])
     d = d[keep]
     # Add the exact start crossing (distance 0, time of the crossing).
-    time = np.interp(grid, np.concatenate([[0.0], d]),
-                     np.concatenate([[laps.lap_start_s[lap]], t[sel][keep]])) - laps.lap_start_s[lap]
-    out = {name: np.interp(grid, d, np.asarray(val, dtype=np.float64)[sel][keep])
-           for name, val in channels.items()}
+    time = (
+        np.interp(grid, np.concatenate([[0.0], d]), np.concatenate([[laps.lap_start_s[lap]], t[sel][keep]]))
+        - laps.lap_start_s[lap]
+    )
+    out = {
+        name: np.interp(grid, d, np.asarray(val, dtype=np.float64)[sel][keep])
+        for name, val in channels.items()
+    }
     return time, out
 
 
-def compare_laps(laps: Laps, t_s: ArrayLike, lap_a: int, lap_b: int, *, step_m: float = 1.0,
-                 channels: dict[str, ArrayLike] | None = None) -> LapComparison:
+def compare_laps(
+    laps: Laps,
+    t_s: ArrayLike,
+    lap_a: int,
+    lap_b: int,
+    *,
+    step_m: float = 1.0,
+    channels: dict[str, ArrayLike] | None = None,
+) -> LapComparison:
     """Compare complete laps ``lap_a`` and ``lap_b`` by distance along the lap.
 
     ``channels`` maps names to per-sample arrays (N,) (speed, lateral acceleration, ...), returned for
@@ -251,8 +278,14 @@ class TrackMap:
     line_m: FloatArray | None
 
 
-def track_map(position_enu_m: ArrayLike, speed_mps: ArrayLike, laps: Laps | None = None,
-              lap: int | None = None, *, max_points: int = 5000) -> TrackMap:
+def track_map(
+    position_enu_m: ArrayLike,
+    speed_mps: ArrayLike,
+    laps: Laps | None = None,
+    lap: int | None = None,
+    *,
+    max_points: int = 5000,
+) -> TrackMap:
     """Track map data of the whole session, or of one complete ``lap`` (needs ``laps``), decimated to
     at most ``max_points`` points."""
     p = np.asarray(position_enu_m, dtype=np.float64)
@@ -301,13 +334,23 @@ class AttitudeView:
     path_m: FloatArray
 
 
-_BOX_EDGES = np.array([[0, 1], [1, 3], [3, 2], [2, 0], [4, 5], [5, 7], [7, 6], [6, 4],
-                       [0, 4], [1, 5], [2, 6], [3, 7]], dtype=np.int64)
+_BOX_EDGES = np.array(
+    [[0, 1], [1, 3], [3, 2], [2, 0], [4, 5], [5, 7], [7, 6], [6, 4], [0, 4], [1, 5], [2, 6], [3, 7]],
+    dtype=np.int64,
+)
 
 
-def attitude_view(laps: Laps, lap: int, position_enu_m: ArrayLike, quaternion_xyzw: ArrayLike, *,
-                  spacing_m: float = 100.0, box_m: tuple[float, float, float] = (4.65, 1.9, 1.05),
-                  scale: float = 8.0, exaggeration: float = 5.0) -> AttitudeView:
+def attitude_view(
+    laps: Laps,
+    lap: int,
+    position_enu_m: ArrayLike,
+    quaternion_xyzw: ArrayLike,
+    *,
+    spacing_m: float = 100.0,
+    box_m: tuple[float, float, float] = (4.65, 1.9, 1.05),
+    scale: float = 8.0,
+    exaggeration: float = 5.0,
+) -> AttitudeView:
     """Poses every ``spacing_m`` along complete lap ``lap``: positions, body axes, angles and a
     chassis box (length, width, height ``box_m`` m, drawn ``scale`` times larger so it shows on a
     track-sized plot) with roll and pitch exaggerated by ``exaggeration``."""
@@ -328,9 +371,17 @@ def attitude_view(laps: Laps, lap: int, position_enu_m: ArrayLike, quaternion_xy
     # corners order: index = 4*ix + 2*iy + iz over (-,+); edges above follow that order.
     mats = shown.as_matrix()
     verts = p[k][:, None, :] + np.einsum("mij,vj->mvi", mats, corners)
-    return AttitudeView(distance_m=d[np.clip(np.searchsorted(d, targets), 0, sel.size - 1)], position_m=p[k],
-                        axes=rot.as_matrix(), roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw,
-                        box_vertices_m=verts, box_edges=_BOX_EDGES.copy(), path_m=p[sel])
+    return AttitudeView(
+        distance_m=d[np.clip(np.searchsorted(d, targets), 0, sel.size - 1)],
+        position_m=p[k],
+        axes=rot.as_matrix(),
+        roll_rad=roll,
+        pitch_rad=pitch,
+        yaw_rad=yaw,
+        box_vertices_m=verts,
+        box_edges=_BOX_EDGES.copy(),
+        path_m=p[sel],
+    )
 
 
 class PathDecimator:

@@ -46,7 +46,8 @@ class StreamCounts:
 class FusionState:
     """Fused state at IMU stamp ``t_s`` (s): ENU position (3,) m, velocity (3,) m/s, attitude (4,)
     xyzw body -> ENU, roll/pitch/yaw rad, body acceleration without gravity (3,) m/s^2, body rate (3,)
-    rad/s (bias removed), position/velocity covariances (3, 3)."""
+    rad/s (bias removed), position/velocity covariances (3, 3) and the attitude-error covariance
+    (3, 3) rad^2 (world-frame rotation about east, north, up)."""
 
     t_s: float
     position_enu_m: FloatArray
@@ -59,6 +60,7 @@ class FusionState:
     angular_velocity_radps: FloatArray
     position_cov_m2: FloatArray
     velocity_cov_m2ps2: FloatArray
+    attitude_cov_rad2: FloatArray
 
 
 @dataclass(frozen=True)
@@ -118,12 +120,23 @@ class FusionFilter:
             its proportional gains multiplied by the factor for this long, s.
     """
 
-    def __init__(self, config: FusionConfig | None = None, *, max_outage_s: float = 5.0,
-                 speed_rate_tau_s: float = 0.3, startup_s: float = 5.0, startup_gain_factor: float = 4.0) -> None:
+    def __init__(
+        self,
+        config: FusionConfig | None = None,
+        *,
+        max_outage_s: float = 5.0,
+        speed_rate_tau_s: float = 0.3,
+        startup_s: float = 5.0,
+        startup_gain_factor: float = 4.0,
+    ) -> None:
         self.config = config or FusionConfig()
         self.startup_s = startup_s
         self.startup_gain_factor = startup_gain_factor
         self._levelled = False
+        self.relevel_s = 0.5
+        self._level_sum = np.zeros(3)
+        self._level_n = 0
+        self._level_t0: float | None = None
         self._startup_until: float | None = None
         self._t_nav_start = math.inf
         self._gps_speed_rate = 0.0
@@ -131,7 +144,8 @@ class FusionFilter:
         # Until the attitude has converged the acceleration input is off by g times the tilt error:
         # a 10x larger acceleration noise keeps the gate from rejecting good fixes meanwhile.
         self._startup_filter_cfg = dataclasses.replace(
-            self.config.filter, accel_noise_mps2_rthz=10.0 * self.config.filter.accel_noise_mps2_rthz)
+            self.config.filter, accel_noise_mps2_rthz=10.0 * self.config.filter.accel_noise_mps2_rthz
+        )
         self.max_outage_s = max_outage_s
         self.speed_rate_tau_s = speed_rate_tau_s
         self.datum: Datum | None = self.config.datum
@@ -156,7 +170,9 @@ class FusionFilter:
         return self.config.attitude.gravity_mps2
 
     # ------------------------------------------------------------------ IMU
-    def add_imu(self, t_s: float, gyro_radps: ArrayLike, specific_force_mps2: ArrayLike) -> FusionState | None:
+    def add_imu(
+        self, t_s: float, gyro_radps: ArrayLike, specific_force_mps2: ArrayLike
+    ) -> FusionState | None:
         """One IMU sample: stamp s, body rate (3,) rad/s, specific force (3,) m/s^2 (body frame).
 
         Returns the new fused state once the filter is initialised (first valid fix), else ``None``;
@@ -166,8 +182,11 @@ class FusionFilter:
         c.received += 1
         w = np.asarray(gyro_radps, dtype=np.float64).reshape(-1)
         f = np.asarray(specific_force_mps2, dtype=np.float64).reshape(-1)
-        if w.size != 3 or f.size != 3 or not (math.isfinite(t_s) and np.all(np.isfinite(w))
-                                               and np.all(np.isfinite(f))):
+        if (
+            w.size != 3
+            or f.size != 3
+            or not (math.isfinite(t_s) and np.all(np.isfinite(w)) and np.all(np.isfinite(f)))
+        ):
             c.nonfinite += 1
             return None
         last = self._last
@@ -187,11 +206,28 @@ class FusionFilter:
         wr = 0.5 * (w + last.gyro) + dt / 12.0 * np.cross(last.gyro, w)
         speed, speed_rate, rate_known, course, w_c = self._references(w, float(t_s))
         if not self._levelled and rate_known:
-            self._relevel(f, w, speed, speed_rate, float(t_s))
+            # Average the compensated specific force over relevel_s (road vibration) before levelling.
+            self._level_sum += f - np.array([speed_rate, w[2] * speed, -w[1] * speed])
+            self._level_n += 1
+            if self._level_t0 is None:
+                self._level_t0 = float(t_s)
+            if float(t_s) - self._level_t0 >= self.relevel_s:
+                self._relevel(self._level_sum / self._level_n, float(t_s))
         if self._startup_until is not None and t_s > self._startup_until:
             att.config, self._startup_until = self._att_cfg, None
-        att.step(dt, float(wr[0]), float(wr[1]), float(wr[2]), float(f[0]), float(f[1]), float(f[2]),
-                 speed, speed_rate, course, w_c)
+        att.step(
+            dt,
+            float(wr[0]),
+            float(wr[1]),
+            float(wr[2]),
+            float(f[0]),
+            float(f[1]),
+            float(f[2]),
+            speed,
+            speed_rate,
+            course,
+            w_c,
+        )
         rot = Rotation.from_quat(att.quaternion).as_matrix()
         a_enu = rot @ f
         a_enu[2] -= self.gravity_mps2
@@ -199,7 +235,9 @@ class FusionFilter:
             q = None
             if self._startup_until is not None or not self._levelled:
                 q = process_noise(dt, self._startup_filter_cfg)
-            self.nav.predict(float(t_s), 0.5 * (a_enu + last.accel_enu), rot, q=q, gravity_mps2=self.gravity_mps2)
+            self.nav.predict(
+                float(t_s), 0.5 * (a_enu + last.accel_enu), rot, q=q, gravity_mps2=self.gravity_mps2
+            )
             self._update_speed(float(t_s), dt)
             if self._fix_handles:
                 self._resolve_fixes()
@@ -240,20 +278,21 @@ class FusionFilter:
         w_c = max(0.0, 1.0 - abs(float(w[2])) / cfg.course_max_yaw_rate_radps)
         return speed, speed_rate, rate_known, course, w_c
 
-    def _relevel(self, f: FloatArray, w: FloatArray, speed: float, speed_rate: float, t: float) -> None:
-        """First known speed and speed rate: tilt from the specific force minus the kinematic
-        acceleration ``[dV/dt, w_z V, -w_y V]`` (the levelling from the raw specific force at the
-        first sample is wrong by the whole acceleration), then boosted gains and a looser navigation
-        filter for ``startup_s`` while the attitude converges."""
+    def _relevel(self, g_b: FloatArray, t: float) -> None:
+        """Once speed and speed rate are known: tilt from the mean specific force minus the kinematic
+        acceleration ``[dV/dt, w_z V, -w_y V]`` (``g_b``; the levelling from the raw specific force at
+        the first sample is wrong by the whole acceleration), then boosted gains and a looser
+        navigation filter for ``startup_s`` while the attitude converges."""
         assert self.attitude is not None
-        g_b = f - np.array([speed_rate, w[2] * speed, -w[1] * speed])
         yaw = float(Rotation.from_quat(self.attitude.quaternion).as_euler("ZYX")[0])
         q = initial_attitude(g_b, yaw)
         self.attitude.q = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
         k = self.startup_gain_factor
         self.attitude.config = dataclasses.replace(
-            self._att_cfg, gravity_gain_radps=k * self._att_cfg.gravity_gain_radps,
-            yaw_gain_radps=k * self._att_cfg.yaw_gain_radps)
+            self._att_cfg,
+            gravity_gain_radps=k * self._att_cfg.gravity_gain_radps,
+            yaw_gain_radps=k * self._att_cfg.yaw_gain_radps,
+        )
         self._startup_until = t + self.startup_s
         self._levelled = True
 
@@ -284,12 +323,31 @@ class FusionFilter:
         q = r_c.as_quat()
         yaw, pitch, roll = r_c.as_euler("ZYX")
         accel_body = f - x[6:9] - self.gravity_mps2 * r_c.as_matrix()[2, :]
-        return FusionState(t, x[0:3], x[3:6], q, float(roll), float(pitch), float(yaw), accel_body,
-                           w - self.attitude.gyro_bias, p[0:3, 0:3], p[3:6, 3:6])
+        return FusionState(
+            t,
+            x[0:3],
+            x[3:6],
+            q,
+            float(roll),
+            float(pitch),
+            float(yaw),
+            accel_body,
+            w - self.attitude.gyro_bias,
+            p[0:3, 0:3],
+            p[3:6, 3:6],
+            p[9:12, 9:12],
+        )
 
     # ------------------------------------------------------------------ GPS
-    def add_gps_fix(self, t_s: float, lat_deg: float, lon_deg: float, alt_m: float,
-                    cov_m2: ArrayLike | None = None, status: int = 0) -> bool:
+    def add_gps_fix(
+        self,
+        t_s: float,
+        lat_deg: float,
+        lon_deg: float,
+        alt_m: float,
+        cov_m2: ArrayLike | None = None,
+        status: int = 0,
+    ) -> bool:
         """One NavSatFix: stamp s, WGS84 deg/deg/m, ENU covariance (3, 3) m^2 or ``None`` (unknown),
         ``status.status``. Returns True when the fix was handed to the filter (it may still be gated)."""
         c = self.fix_counts
@@ -299,8 +357,14 @@ class FusionFilter:
         if status < 0:
             c.no_fix += 1
             return False
-        if not (math.isfinite(t_s) and math.isfinite(lat_deg) and math.isfinite(lon_deg)
-                and math.isfinite(alt_m) and abs(lat_deg) <= 90.0 and abs(lon_deg) <= 360.0):
+        if not (
+            math.isfinite(t_s)
+            and math.isfinite(lat_deg)
+            and math.isfinite(lon_deg)
+            and math.isfinite(alt_m)
+            and abs(lat_deg) <= 90.0
+            and abs(lon_deg) <= 360.0
+        ):
             c.nonfinite += 1
             return False
         if not t_s > last.t_fix:
@@ -343,7 +407,9 @@ class FusionFilter:
                 self._last.t_accepted_fix = max(self._last.t_accepted_fix, m.t_m)
         self._fix_handles = keep
 
-    def add_gps_velocity(self, t_s: float, velocity_enu_mps: ArrayLike, cov_m2ps2: ArrayLike | None = None) -> bool:
+    def add_gps_velocity(
+        self, t_s: float, velocity_enu_mps: ArrayLike, cov_m2ps2: ArrayLike | None = None
+    ) -> bool:
         """One receiver velocity: stamp s, ENU (3,) m/s, covariance (3, 3) (m/s)^2 or ``None``."""
         c = self.vel_counts
         c.received += 1
@@ -397,13 +463,20 @@ class FusionFilter:
         outage = last.t_imu - last.t_accepted_fix if math.isfinite(last.t_accepted_fix) else math.inf
         fc = nav.counters
         return FusionDiagnostics(
-            initialised=nav.initialised, gps_status=last.gps_status, gps_outage_s=float(outage),
-            position_sigma_m=pos_sigma, velocity_sigma_mps=vel_sigma,
-            fixes_accepted=fc.position_accepted, fixes_rejected=fc.position_rejected,
-            velocities_rejected=fc.velocity_rejected, late_dropped=fc.too_late,
-            imu=dataclasses.replace(self.imu_counts), fix=dataclasses.replace(self.fix_counts),
+            initialised=nav.initialised,
+            gps_status=last.gps_status,
+            gps_outage_s=float(outage),
+            position_sigma_m=pos_sigma,
+            velocity_sigma_mps=vel_sigma,
+            fixes_accepted=fc.position_accepted,
+            fixes_rejected=fc.position_rejected,
+            velocities_rejected=fc.velocity_rejected,
+            late_dropped=fc.too_late,
+            imu=dataclasses.replace(self.imu_counts),
+            fix=dataclasses.replace(self.fix_counts),
             vel=dataclasses.replace(self.vel_counts),
-            healthy=nav.initialised and finite and outage <= self.max_outage_s)
+            healthy=nav.initialised and finite and outage <= self.max_outage_s,
+        )
 
 
 @dataclass(frozen=True)
@@ -422,12 +495,23 @@ class CausalTrack:
     datum: Datum | None
 
 
-def replay_causal(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2: ArrayLike,
-                  gps_t_s: ArrayLike, lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike, *,
-                  gps_cov_m2: ArrayLike | None = None, gps_status: ArrayLike | None = None,
-                  gps_vel_t_s: ArrayLike | None = None, gps_vel_enu_mps: ArrayLike | None = None,
-                  gps_vel_cov_m2ps2: ArrayLike | None = None, config: FusionConfig | None = None,
-                  arrival_delay_s: float = 0.0) -> CausalTrack:
+def replay_causal(
+    imu_t_s: ArrayLike,
+    gyro_radps: ArrayLike,
+    specific_force_mps2: ArrayLike,
+    gps_t_s: ArrayLike,
+    lat_deg: ArrayLike,
+    lon_deg: ArrayLike,
+    alt_m: ArrayLike,
+    *,
+    gps_cov_m2: ArrayLike | None = None,
+    gps_status: ArrayLike | None = None,
+    gps_vel_t_s: ArrayLike | None = None,
+    gps_vel_enu_mps: ArrayLike | None = None,
+    gps_vel_cov_m2ps2: ArrayLike | None = None,
+    config: FusionConfig | None = None,
+    arrival_delay_s: float = 0.0,
+) -> CausalTrack:
     """Feed whole arrays through :class:`FusionFilter` in arrival order (the live node's estimate).
 
     GPS messages arrive ``arrival_delay_s`` after their stamp (latency seen by the node); IMU
@@ -458,23 +542,51 @@ def replay_causal(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2
             if s is not None:
                 rows.append(s)
         elif kind == 1:
-            flt.add_gps_fix(float(tg[i]), float(la[i]), float(lo[i]), float(al[i]),
-                            None if cov is None else cov[i], int(st[i]))
+            flt.add_gps_fix(
+                float(tg[i]),
+                float(la[i]),
+                float(lo[i]),
+                float(al[i]),
+                None if cov is None else cov[i],
+                int(st[i]),
+            )
         else:
             assert tv is not None and vv is not None
             flt.add_gps_velocity(float(tv[i]), vv[i], None if cv is None else cv[i])
     if not rows:
         empty = np.zeros((0, 3))
-        return CausalTrack(np.zeros(0), empty, empty, np.zeros((0, 4)), np.zeros(0), np.zeros(0), np.zeros(0),
-                           np.zeros((0, 3, 3)), flt.diagnostics(), flt.datum)
+        return CausalTrack(
+            np.zeros(0),
+            empty,
+            empty,
+            np.zeros((0, 4)),
+            np.zeros(0),
+            np.zeros(0),
+            np.zeros(0),
+            np.zeros((0, 3, 3)),
+            flt.diagnostics(),
+            flt.datum,
+        )
     return CausalTrack(
-        t_s=np.array([r.t_s for r in rows]), position_enu_m=np.array([r.position_enu_m for r in rows]),
+        t_s=np.array([r.t_s for r in rows]),
+        position_enu_m=np.array([r.position_enu_m for r in rows]),
         velocity_enu_mps=np.array([r.velocity_enu_mps for r in rows]),
         quaternion_xyzw=np.array([r.quaternion_xyzw for r in rows]),
-        roll_rad=np.array([r.roll_rad for r in rows]), pitch_rad=np.array([r.pitch_rad for r in rows]),
-        yaw_rad=np.array([r.yaw_rad for r in rows]), position_cov_m2=np.array([r.position_cov_m2 for r in rows]),
-        diagnostics=flt.diagnostics(), datum=flt.datum)
+        roll_rad=np.array([r.roll_rad for r in rows]),
+        pitch_rad=np.array([r.pitch_rad for r in rows]),
+        yaw_rad=np.array([r.yaw_rad for r in rows]),
+        position_cov_m2=np.array([r.position_cov_m2 for r in rows]),
+        diagnostics=flt.diagnostics(),
+        datum=flt.datum,
+    )
 
 
-__all__ = ["AttitudeConfig", "CausalTrack", "FusionDiagnostics", "FusionFilter", "FusionState", "StreamCounts",
-           "replay_causal"]
+__all__ = [
+    "AttitudeConfig",
+    "CausalTrack",
+    "FusionDiagnostics",
+    "FusionFilter",
+    "FusionState",
+    "StreamCounts",
+    "replay_causal",
+]

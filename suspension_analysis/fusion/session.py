@@ -226,9 +226,17 @@ def _interp_with_gaps(t_new: FloatArray, t: FloatArray, y: FloatArray, max_gap: 
 MeasurementRow = tuple[float, str, FloatArray, FloatArray | None]
 
 
-def _run_filter(t: FloatArray, accel_enu: FloatArray, rot: FloatArray, meas: list[MeasurementRow],
-                v0: FloatArray | None, p_first: tuple[float, FloatArray],
-                config: FilterConfig, smooth: bool, gravity: float) -> tuple[FloatArray, FloatArray, list[bool]]:
+def _run_filter(
+    t: FloatArray,
+    accel_enu: FloatArray,
+    rot: FloatArray,
+    meas: list[MeasurementRow],
+    v0: FloatArray | None,
+    p_first: tuple[float, FloatArray],
+    config: FilterConfig,
+    smooth: bool,
+    gravity: float,
+) -> tuple[FloatArray, FloatArray, list[bool]]:
     """Forward filter (and RTS) over the session; measurements sorted by time. Returns states (N, 9),
     covariances (N, 9, 9) and per position-measurement acceptance in input order."""
     n = t.size
@@ -237,8 +245,8 @@ def _run_filter(t: FloatArray, accel_enu: FloatArray, rot: FloatArray, meas: lis
     vel0 = np.zeros(3) if v0 is None else v0
     p0 = p_fix - vel0 * (t_fix - t[0])
     c = config
-    pos_cov = (c.gps_sigma_h_m**2 + (c.initial_velocity_sigma_mps * abs(t_fix - t[0]))**2) * np.eye(3)
-    vel_cov = (c.gps_vel_sigma_mps * 5.0)**2 * np.eye(3) if v0 is not None else None
+    pos_cov = (c.gps_sigma_h_m**2 + (c.initial_velocity_sigma_mps * abs(t_fix - t[0])) ** 2) * np.eye(3)
+    vel_cov = (c.gps_vel_sigma_mps * 5.0) ** 2 * np.eye(3) if v0 is not None else None
     nav.initialise(float(t[0]), p0, vel0, pos_cov, vel_cov)
     dt = np.diff(t)
     f_all = transition(dt, rot[1:], 0.5 * (accel_enu[1:] + accel_enu[:-1]) + np.array([0.0, 0.0, gravity]))
@@ -275,12 +283,23 @@ def _run_filter(t: FloatArray, accel_enu: FloatArray, rot: FloatArray, meas: lis
     return x, p, accepted
 
 
-def fuse_session(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2: ArrayLike,
-                 gps_t_s: ArrayLike, lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike, *,
-                 gps_cov_m2: ArrayLike | None = None, gps_status: ArrayLike | None = None,
-                 gps_vel_t_s: ArrayLike | None = None, gps_vel_enu_mps: ArrayLike | None = None,
-                 gps_vel_cov_m2ps2: ArrayLike | None = None, config: FusionConfig | None = None,
-                 smooth: bool = True) -> FusionResult:
+def fuse_session(
+    imu_t_s: ArrayLike,
+    gyro_radps: ArrayLike,
+    specific_force_mps2: ArrayLike,
+    gps_t_s: ArrayLike,
+    lat_deg: ArrayLike,
+    lon_deg: ArrayLike,
+    alt_m: ArrayLike,
+    *,
+    gps_cov_m2: ArrayLike | None = None,
+    gps_status: ArrayLike | None = None,
+    gps_vel_t_s: ArrayLike | None = None,
+    gps_vel_enu_mps: ArrayLike | None = None,
+    gps_vel_cov_m2ps2: ArrayLike | None = None,
+    config: FusionConfig | None = None,
+    smooth: bool = True,
+) -> FusionResult:
     """Fuse a whole session (offline door).
 
     Args:
@@ -328,8 +347,11 @@ def fuse_session(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2:
     lat = _vec("lat_deg", lat_deg, m_raw, None)
     lon = _vec("lon_deg", lon_deg, m_raw, None)
     alt = _vec("alt_m", alt_m, m_raw, None)
-    cov_raw = (np.full((m_raw, 3, 3), np.nan) if gps_cov_m2 is None
-               else np.asarray(gps_cov_m2, dtype=np.float64).reshape(m_raw, 3, 3))
+    cov_raw = (
+        np.full((m_raw, 3, 3), np.nan)
+        if gps_cov_m2 is None
+        else np.asarray(gps_cov_m2, dtype=np.float64).reshape(m_raw, 3, 3)
+    )
     status = np.zeros(m_raw) if gps_status is None else _vec("gps_status", gps_status, m_raw, None)
     counts.gps_received = m_raw
     fix = status >= 0
@@ -355,10 +377,14 @@ def fuse_session(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2:
         if tv_raw.ndim != 1:
             raise FusionError(f"gps_vel_t_s must be 1-D, got shape {tv_raw.shape}")
         vv = _vec("gps_vel_enu_mps", gps_vel_enu_mps, tv_raw.size, 3)
-        cv = (np.full((tv_raw.size, 3, 3), np.nan) if gps_vel_cov_m2ps2 is None
-              else np.asarray(gps_vel_cov_m2ps2, dtype=np.float64).reshape(tv_raw.size, 3, 3))
+        cv = (
+            np.full((tv_raw.size, 3, 3), np.nan)
+            if gps_vel_cov_m2ps2 is None
+            else np.asarray(gps_vel_cov_m2ps2, dtype=np.float64).reshape(tv_raw.size, 3, 3)
+        )
         vkeep, counts.vel_nonfinite, counts.vel_out_of_order = monotonic_mask(
-            tv_raw, np.isfinite(tv_raw) & np.all(np.isfinite(vv), axis=1))
+            tv_raw, np.isfinite(tv_raw) & np.all(np.isfinite(vv), axis=1)
+        )
         counts.vel_received = tv_raw.size
         tv, v_gps, cov_v = tv_raw[vkeep] - cfg.gps_latency_s, vv[vkeep], cv[vkeep]
 
@@ -387,8 +413,16 @@ def fuse_session(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2:
     att = None
     accepted_in: list[bool] = []
     for pass_index in range(cfg.refine_passes + 1):
-        att = estimate_attitude(t, gyro, fb, speed_mps=speed_ref, speed_rate_mps2=speed_rate_ref,
-                                velocity_enu_mps=v_ref, config=att_cfg, smooth=smooth)
+        att = estimate_attitude(
+            t,
+            gyro,
+            fb,
+            speed_mps=speed_ref,
+            speed_rate_mps2=speed_rate_ref,
+            velocity_enu_mps=v_ref,
+            config=att_cfg,
+            smooth=smooth,
+        )
         rot = rotation_matrices(att.quaternion_xyzw)
         accel_enu = np.einsum("nij,nj->ni", rot, fb)
         accel_enu[:, 2] -= g
@@ -397,16 +431,20 @@ def fuse_session(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2:
         z_pos = p_gps[inside] - rot[ig] @ lever
         iv = np.clip(np.searchsorted(t, tv[vin]), 0, t.size - 1)
         z_vel = v_gps[vin] - np.einsum("nij,nj->ni", rot[iv], np.cross(gyro[iv], lever))
-        meas: list[MeasurementRow] = list(zip(
-            tm_gps[inside].tolist(), ["pos"] * z_pos.shape[0], z_pos, cov_in, strict=True))
+        meas: list[MeasurementRow] = list(
+            zip(tm_gps[inside].tolist(), ["pos"] * z_pos.shape[0], z_pos, cov_in, strict=True)
+        )
         meas += list(zip(tv[vin].tolist(), ["vel"] * z_vel.shape[0], z_vel, cov_v[vin], strict=True))
         if pass_index == 0:
-            v0 = v_ref[0] if np.all(np.isfinite(v_ref[0])) else None
+            # First known reference velocity (the IMU may start before the GPS), taken as the initial one.
+            known_v = np.flatnonzero(np.all(np.isfinite(v_ref), axis=1) & (t <= t[0] + 2.0))
+            v0 = v_ref[known_v[0]] if known_v.size else None
         else:
             v0 = x[0, 3:6]
         first = int(np.argmax(inside))
-        x, p, acc = _run_filter(t, accel_enu, rot, meas, v0, (float(tm_gps[first]), z_pos[0]),
-                                cfg.filter, smooth, g)
+        x, p, acc = _run_filter(
+            t, accel_enu, rot, meas, v0, (float(tm_gps[first]), z_pos[0]), cfg.filter, smooth, g
+        )
         accepted_in = acc[: int(np.count_nonzero(inside))]
         if pass_index < cfg.refine_passes:
             # Next pass: reference from the filtered/smoothed state (course, speed and its rate). The
@@ -415,8 +453,9 @@ def fuse_session(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2:
             valid = np.isfinite(speed_ref) if not smooth else np.ones(t.size, dtype=bool)
             v_ref = np.where(valid[:, None], x[:, 3:6], np.nan)
             speed_ref = np.linalg.norm(v_ref, axis=1)
-            rot_c = rotation_matrices((Rotation.from_rotvec(tilt_only(x[:, 9:12]))
-                                       * Rotation.from_matrix(rot)).as_quat())
+            rot_c = rotation_matrices(
+                (Rotation.from_rotvec(tilt_only(x[:, 9:12])) * Rotation.from_matrix(rot)).as_quat()
+            )
             a_true = np.einsum("nij,nj->ni", rot_c, fb - x[:, 6:9])
             a_true[:, 2] -= g
             speed_rate_ref = np.sum(v_ref * a_true, axis=1) / np.maximum(speed_ref, 1e-3)
@@ -434,10 +473,24 @@ def fuse_session(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2:
     gps_accepted = np.zeros(tm_gps.size, dtype=bool)
     gps_accepted[np.flatnonzero(inside)] = np.asarray(accepted_in, dtype=bool)
     return FusionResult(
-        t_s=t, position_enu_m=x[:, 0:3].copy(), velocity_enu_mps=x[:, 3:6].copy(),
-        quaternion_xyzw=quat, roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw,
-        accel_body_mps2=accel_body, accel_enu_mps2=accel_enu_out,
-        position_cov_m2=p[:, 0:3, 0:3].copy(), velocity_cov_m2ps2=p[:, 3:6, 3:6].copy(),
-        accel_bias_mps2=x[:, 6:9].copy(), gyro_bias_radps=att.gyro_bias_radps, datum=datum,
-        gravity_mps2=g, gps_t_s=tm_gps, gps_enu_m=p_gps, gps_accepted=gps_accepted, counts=counts,
-        smoothed=smooth)
+        t_s=t,
+        position_enu_m=x[:, 0:3].copy(),
+        velocity_enu_mps=x[:, 3:6].copy(),
+        quaternion_xyzw=quat,
+        roll_rad=roll,
+        pitch_rad=pitch,
+        yaw_rad=yaw,
+        accel_body_mps2=accel_body,
+        accel_enu_mps2=accel_enu_out,
+        position_cov_m2=p[:, 0:3, 0:3].copy(),
+        velocity_cov_m2ps2=p[:, 3:6, 3:6].copy(),
+        accel_bias_mps2=x[:, 6:9].copy(),
+        gyro_bias_radps=att.gyro_bias_radps,
+        datum=datum,
+        gravity_mps2=g,
+        gps_t_s=tm_gps,
+        gps_enu_m=p_gps,
+        gps_accepted=gps_accepted,
+        counts=counts,
+        smoothed=smooth,
+    )

@@ -92,10 +92,13 @@ def _curve(u: FloatArray, coefs: tuple[tuple[int, float, float], ...]) -> tuple[
 class SyntheticTrack:
     """Evaluates the analytic trajectory; :meth:`truth` samples it at any stamps."""
 
-    def __init__(self, spec: TrackSpec | None = None,
-                 x_coefs: tuple[tuple[int, float, float], ...] = _DEFAULT_X,
-                 y_coefs: tuple[tuple[int, float, float], ...] = _DEFAULT_Y,
-                 z_coefs: tuple[tuple[int, float, float], ...] = _DEFAULT_Z) -> None:
+    def __init__(
+        self,
+        spec: TrackSpec | None = None,
+        x_coefs: tuple[tuple[int, float, float], ...] = _DEFAULT_X,
+        y_coefs: tuple[tuple[int, float, float], ...] = _DEFAULT_Y,
+        z_coefs: tuple[tuple[int, float, float], ...] = _DEFAULT_Z,
+    ) -> None:
         self.spec = spec or TrackSpec()
         self.coefs = (x_coefs, y_coefs, z_coefs)
         self.speed_coefs = self._speed_profile()
@@ -107,8 +110,9 @@ class SyntheticTrack:
         u = np.asarray(np.arange(m) * (2.0 * np.pi / m), dtype=np.float64)
         _, d1, d2 = self._geometry(u)
         kappa = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.hypot(d1[:, 0], d1[:, 1]) ** 3
-        target = np.clip(np.sqrt(s.lateral_accel_mps2 / np.maximum(kappa, 1e-9)), s.speed_min_mps,
-                         s.speed_max_mps)
+        target = np.clip(
+            np.sqrt(s.lateral_accel_mps2 / np.maximum(kappa, 1e-9)), s.speed_min_mps, s.speed_max_mps
+        )
         spec = np.fft.rfft(target) / m
         coefs = [(k, 2.0 * spec[k].real, -2.0 * spec[k].imag) for k in range(1, s.speed_harmonics + 1)]
         v, _, _ = _curve(u, tuple(coefs))
@@ -146,11 +150,13 @@ class SyntheticTrack:
 
     def phase(self, t_s: FloatArray, t_end_s: float) -> FloatArray:
         """u(t) (N,) for stamps in [0, t_end_s] from the phase ODE."""
+
         def rhs(_t: float, y: FloatArray) -> FloatArray:
             return self._phase_rate(np.asarray(y))[0]
 
-        sol = solve_ivp(rhs, (0.0, t_end_s), np.array([0.0]), method="DOP853", rtol=1e-12, atol=1e-12,
-                        dense_output=True)
+        sol = solve_ivp(
+            rhs, (0.0, t_end_s), np.array([0.0]), method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True
+        )
         if not sol.success:
             raise FusionError(f"synthetic phase integration failed: {sol.message}")
         return np.asarray(sol.sol(t_s)[0])
@@ -178,14 +184,20 @@ class SyntheticTrack:
         # Z-Y'-X'' Euler kinematics: body rates from the Euler angle rates.
         sr, cr = np.sin(roll), np.cos(roll)
         sp, cp = np.sin(pitch), np.cos(pitch)
-        omega = np.stack([roll_rate - yaw_rate * sp,
-                          pitch_rate * cr + yaw_rate * sr * cp,
-                          -pitch_rate * sr + yaw_rate * cr * cp], axis=-1)
+        omega = np.stack(
+            [
+                roll_rate - yaw_rate * sp,
+                pitch_rate * cr + yaw_rate * sr * cp,
+                -pitch_rate * sr + yaw_rate * cr * cp,
+            ],
+            axis=-1,
+        )
         q = euler_to_quaternion(roll, pitch, yaw)
         rot = rotation_matrices(q)
         f = np.einsum("nji,nj->ni", rot, acc + np.array([0.0, 0.0, s.gravity_mps2]))
-        return Truth(t, p, vel, acc, q, roll, pitch, (yaw + np.pi) % (2 * np.pi) - np.pi, omega, f,
-                     u / (2.0 * np.pi))
+        return Truth(
+            t, p, vel, acc, q, roll, pitch, (yaw + np.pi) % (2 * np.pi) - np.pi, omega, f, u / (2.0 * np.pi)
+        )
 
 
 @dataclass(frozen=True)
@@ -243,8 +255,13 @@ class SyntheticSession:
     sensors: SensorSpec
 
 
-def simulate_session(duration_s: float, *, track: SyntheticTrack | None = None,
-                     sensors: SensorSpec | None = None, seed: int = 0) -> SyntheticSession:
+def simulate_session(
+    duration_s: float,
+    *,
+    track: SyntheticTrack | None = None,
+    sensors: SensorSpec | None = None,
+    seed: int = 0,
+) -> SyntheticSession:
     """Sample the synthetic trajectory with seeded IMU and GPS errors over ``duration_s`` s."""
     trk = track or SyntheticTrack()
     sen = sensors or SensorSpec()
@@ -258,12 +275,20 @@ def simulate_session(duration_s: float, *, track: SyntheticTrack | None = None,
     tr_i = trk.truth(t_imu, duration_s)
     tr_g = trk.truth(t_gps_true, duration_s)
     n, m = t_imu.size, t_gps_true.size
-    walk = np.cumsum(rng.normal(0.0, sen.gyro_bias_walk_radps_rts * np.sqrt(1.0 / sen.imu_rate_hz), (n, 3)),
-                     axis=0)
-    gyro = (tr_i.gyro_radps + rng.normal(0.0, sen.gyro_bias_radps, 3) + walk
-            + rng.normal(0.0, sen.gyro_noise_radps, (n, 3)))
-    acc = (tr_i.specific_force_mps2 + rng.normal(0.0, sen.accel_bias_mps2, 3)
-           + rng.normal(0.0, sen.accel_noise_mps2, (n, 3)))
+    walk = np.cumsum(
+        rng.normal(0.0, sen.gyro_bias_walk_radps_rts * np.sqrt(1.0 / sen.imu_rate_hz), (n, 3)), axis=0
+    )
+    gyro = (
+        tr_i.gyro_radps
+        + rng.normal(0.0, sen.gyro_bias_radps, 3)
+        + walk
+        + rng.normal(0.0, sen.gyro_noise_radps, (n, 3))
+    )
+    acc = (
+        tr_i.specific_force_mps2
+        + rng.normal(0.0, sen.accel_bias_mps2, 3)
+        + rng.normal(0.0, sen.accel_noise_mps2, (n, 3))
+    )
     # Gauss-Markov bias: b_{k+1} = phi b_k + sqrt(1 - phi^2) sigma w_k, at the (uniform) GPS rate.
     phi = np.exp(-1.0 / (sen.gps_rate_hz * sen.gps_bias_tau_s))
     sig_b = np.array([sen.gps_bias_h_m, sen.gps_bias_h_m, sen.gps_bias_v_m])
@@ -280,5 +305,19 @@ def simulate_session(duration_s: float, *, track: SyntheticTrack | None = None,
     cov = np.broadcast_to(np.diag(sig_w**2 + sig_b**2), (m, 3, 3)).copy()
     vel = tr_g.velocity_enu_mps + rng.normal(0.0, sen.gps_vel_noise_mps, (m, 3))
     vcov = np.broadcast_to(np.eye(3) * sen.gps_vel_noise_mps**2, (m, 3, 3)).copy()
-    return SyntheticSession(t_imu, gyro, acc, t_gps_true + sen.gps_latency_s, lat, lon, alt, cov, vel, vcov,
-                            p_gps, tr_i, tr_g, sen)
+    return SyntheticSession(
+        t_imu,
+        gyro,
+        acc,
+        t_gps_true + sen.gps_latency_s,
+        lat,
+        lon,
+        alt,
+        cov,
+        vel,
+        vcov,
+        p_gps,
+        tr_i,
+        tr_g,
+        sen,
+    )

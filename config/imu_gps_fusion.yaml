@@ -1,0 +1,29 @@
+# Parameters of the imu_gps_fusion node
+# (ros2 run suspension_analysis imu_gps_fusion --ros-args --params-file config/imu_gps_fusion.yaml).
+# Defaults here equal the node's built-in defaults.
+imu_gps_fusion:
+  ros__parameters:
+    frame_id: map                     # frame of the published pose: local ENU around the datum
+    child_frame_id: base_link         # body frame (ISO 8855 / REP-103, x fwd, y left, z up, at the CoG)
+    datum: [0.0]                      # [lat deg, lon deg, ellipsoidal alt m] of the ENU origin; any other length = first valid fix
+    vehicle_file: ""                  # vehicle YAML giving gps_latency_s and gps_lever_arm_m when those are not set below ("" = none)
+    gps_latency_s: -1.0               # s, fix stamp minus its true measurement time; < 0 = from vehicle_file, else 0
+    gps_lever_arm_m: [0.0]            # m, [x, y, z] CoG to GPS antenna in the body frame; any other length = from vehicle_file, else 0
+    gravity_mps2: 0.0                 # m/s^2, gravity magnitude; <= 0 = WGS84 normal gravity at the datum
+    accel_noise_mps2_rthz: 0.08       # m/s^2/sqrt(Hz), white acceleration noise of the Kalman filter (sensor + attitude error)
+    accel_bias_walk_mps3_rthz: 0.002  # m/s^3/sqrt(Hz), random walk of the accelerometer bias
+    gps_sigma_h_m: 1.0                # m, 1-sigma horizontal fix noise used when the fix has no covariance
+    gps_sigma_v_m: 2.0                # m, 1-sigma vertical fix noise used when the fix has no covariance
+    gps_vel_sigma_mps: 0.1            # m/s, 1-sigma GPS velocity noise per axis used when /gps/vel has no covariance
+    gate_chi2: 21.11                  # -, squared Mahalanobis distance above which a fix is rejected (3 dof, 99.99 %)
+    max_consecutive_rejections: 20    # -, after this many rejected fixes in a row the next one is accepted (re-convergence)
+    history_s: 1.0                    # s, how far back a late (latency) GPS message may rewind the filter
+    gravity_gain_radps: 0.3           # 1/s, complementary-filter gain pulling roll/pitch to gravity
+    yaw_gain_radps: 0.3               # 1/s, complementary-filter gain pulling yaw to the course over ground
+    gyro_sigma_radps: 0.002           # rad/s, 1-sigma body-rate noise written into the odometry twist covariance
+    max_outage_s: 5.0                 # s, GPS outage after which /diagnostics reports WARN (coasting on the IMU)
+    racing_line_period_s: 1.0         # s, period of /fusion/racing_line
+    racing_line_spacing_m: 2.0        # m, minimum spacing of the racing-line points
+    racing_line_max_points: 5000      # -, racing-line points kept (oldest dropped): 10 km at 2 m
+    diagnostics_period_s: 1.0         # s, period of /diagnostics
+    qos_depth: 1000                   # -, queue depth of the reliable data topics

@@ -1,0 +1,252 @@
+"""``imu_gps_fusion``: live IMU/GPS fusion node.
+
+Subscribes ``/imu/data`` (sensor_msgs/Imu), ``/gps/fix`` (sensor_msgs/NavSatFix) and ``/gps/vel``
+(geometry_msgs/TwistWithCovarianceStamped); publishes ``/fusion/odometry`` (nav_msgs/Odometry, frame
+``map`` = ENU around the datum, child ``base_link``, pose covariance and twist in ``base_link``) at
+the IMU rate, ``/fusion/racing_line`` (nav_msgs/Path) at a low rate and ``/diagnostics``.
+
+No physics here: message <-> array conversion, parameters, and calls into
+:class:`suspension_analysis.fusion.online.FusionFilter`, which drops and counts bad messages (NaN,
+duplicate or out-of-order stamps, no fix) without touching its state.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, TwistWithCovarianceStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.node import Node
+from scipy.spatial.transform import Rotation
+from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
+
+from suspension_analysis.errors import SuspensionAnalysisError
+from suspension_analysis.fusion.attitude import AttitudeConfig
+from suspension_analysis.fusion.geodesy import Datum
+from suspension_analysis.fusion.kalman import FilterConfig
+from suspension_analysis.fusion.laps import PathDecimator
+from suspension_analysis.fusion.online import FusionFilter, FusionState
+from suspension_analysis.fusion.session import FusionConfig
+from suspension_analysis.nodes.common import ns_to_stamp, run_node, sensor_qos, stamp_to_ns
+
+
+class ImuGpsFusion(Node):
+    """The live fusion node (parameters: ``config/imu_gps_fusion.yaml``)."""
+
+    def __init__(self) -> None:
+        super().__init__("imu_gps_fusion")
+        p = self.declare_parameter
+        self.frame_id = str(p("frame_id", "map").value)
+        self.child_frame_id = str(p("child_frame_id", "base_link").value)
+        datum = [float(x) for x in (p("datum", [0.0]).value or [])]
+        vehicle_file = str(p("vehicle_file", "").value)
+        latency = float(p("gps_latency_s", -1.0).value)
+        lever = [float(x) for x in (p("gps_lever_arm_m", [0.0]).value or [])]
+        gravity = float(p("gravity_mps2", 0.0).value)
+        d = FilterConfig()
+        a = AttitudeConfig()
+        try:
+            fcfg = replace(
+                d,
+                accel_noise_mps2_rthz=float(p("accel_noise_mps2_rthz", d.accel_noise_mps2_rthz).value),
+                accel_bias_walk_mps3_rthz=float(
+                    p("accel_bias_walk_mps3_rthz", d.accel_bias_walk_mps3_rthz).value
+                ),
+                gps_sigma_h_m=float(p("gps_sigma_h_m", d.gps_sigma_h_m).value),
+                gps_sigma_v_m=float(p("gps_sigma_v_m", d.gps_sigma_v_m).value),
+                gps_vel_sigma_mps=float(p("gps_vel_sigma_mps", d.gps_vel_sigma_mps).value),
+                gate_chi2=float(p("gate_chi2", d.gate_chi2).value),
+                max_consecutive_rejections=int(
+                    p("max_consecutive_rejections", d.max_consecutive_rejections).value
+                ),
+                history_s=float(p("history_s", d.history_s).value),
+            )
+            acfg = replace(
+                a,
+                gravity_gain_radps=float(p("gravity_gain_radps", a.gravity_gain_radps).value),
+                yaw_gain_radps=float(p("yaw_gain_radps", a.yaw_gain_radps).value),
+            )
+            if vehicle_file and (latency < 0.0 or len(lever) != 3):
+                from suspension_analysis.chassis.vehicle import load_vehicle
+
+                vehicle = load_vehicle(vehicle_file)
+                if latency < 0.0:
+                    latency = float(vehicle.sensors.gps_latency_s)
+                if len(lever) != 3:
+                    lever = [float(x) for x in vehicle.geometry.gps_lever_arm_m]
+            cfg = FusionConfig(
+                attitude=acfg,
+                filter=fcfg,
+                datum=Datum(datum[0], datum[1], datum[2]) if len(datum) == 3 else None,
+                gravity_mps2=gravity if gravity > 0.0 else None,
+                gps_latency_s=max(latency, 0.0),
+                gps_lever_arm_m=(lever[0], lever[1], lever[2]) if len(lever) == 3 else (0.0, 0.0, 0.0),
+            )
+        except (ValueError, TypeError) as exc:
+            raise SuspensionAnalysisError(f"imu_gps_fusion: bad parameter: {exc}") from exc
+        self.fusion = FusionFilter(cfg, max_outage_s=float(p("max_outage_s", 5.0).value))
+        self.path = PathDecimator(
+            float(p("racing_line_spacing_m", 2.0).value), int(p("racing_line_max_points", 5000).value)
+        )
+        line_period = float(p("racing_line_period_s", 1.0).value)
+        diag_period = float(p("diagnostics_period_s", 1.0).value)
+        depth = int(p("qos_depth", 1000).value)
+        if not (line_period > 0.0 and diag_period > 0.0):
+            raise SuspensionAnalysisError(
+                "imu_gps_fusion: racing_line_period_s and diagnostics_period_s must be > 0"
+            )
+        self._t0_ns: int | None = None
+        self._zero_stamps = 0
+        qos = sensor_qos(depth)
+        self.create_subscription(Imu, "/imu/data", self.on_imu, qos)
+        self.create_subscription(NavSatFix, "/gps/fix", self.on_fix, qos)
+        self.create_subscription(TwistWithCovarianceStamped, "/gps/vel", self.on_vel, qos)
+        self.pub_odom = self.create_publisher(Odometry, "/fusion/odometry", qos)
+        self.pub_path = self.create_publisher(Path, "/fusion/racing_line", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_timer(line_period, self.publish_path)
+        self.create_timer(diag_period, self.publish_diagnostics)
+        self.published = 0
+        self.gyro_variance = float(p("gyro_sigma_radps", 0.002).value) ** 2
+
+    # --------------------------------------------------------------- stamps
+    def _time(self, stamp: object) -> float:
+        """Seconds since the first stamp seen (keeps full float precision); a zero stamp takes the
+        receive time, as the contract says for bags."""
+        ns = stamp_to_ns(stamp)  # type: ignore[arg-type]
+        if ns == 0:
+            self._zero_stamps += 1
+            ns = self.get_clock().now().nanoseconds
+        if self._t0_ns is None:
+            self._t0_ns = ns
+        return (ns - self._t0_ns) * 1e-9
+
+    def _stamp(self, t_s: float) -> object:
+        assert self._t0_ns is not None
+        return ns_to_stamp(self._t0_ns + int(round(t_s * 1e9)))
+
+    # ------------------------------------------------------------ callbacks
+    def on_imu(self, msg: Imu) -> None:
+        w, f = msg.angular_velocity, msg.linear_acceleration
+        state = self.fusion.add_imu(self._time(msg.header.stamp), (w.x, w.y, w.z), (f.x, f.y, f.z))
+        if state is not None:
+            self.pub_odom.publish(self._odometry(state))
+            self.path.add(state.t_s, state.position_enu_m)
+            self.published += 1
+
+    def on_fix(self, msg: NavSatFix) -> None:
+        cov = None
+        if msg.position_covariance_type != NavSatFix.COVARIANCE_TYPE_UNKNOWN:
+            cov = np.asarray(msg.position_covariance, dtype=np.float64).reshape(3, 3)
+        status = int(msg.status.status)
+        if status < NavSatStatus.STATUS_FIX:
+            status = -1
+        self.fusion.add_gps_fix(
+            self._time(msg.header.stamp),
+            float(msg.latitude),
+            float(msg.longitude),
+            float(msg.altitude),
+            cov,
+            status,
+        )
+
+    def on_vel(self, msg: TwistWithCovarianceStamped) -> None:
+        v = msg.twist.twist.linear
+        c = np.asarray(msg.twist.covariance, dtype=np.float64).reshape(6, 6)[:3, :3]
+        cov = c if np.all(np.isfinite(c)) and np.all(np.diag(c) > 0.0) else None
+        self.fusion.add_gps_velocity(self._time(msg.header.stamp), (v.x, v.y, v.z), cov)
+
+    # -------------------------------------------------------------- outputs
+    def _odometry(self, s: FusionState) -> Odometry:
+        od = Odometry()
+        od.header.stamp = self._stamp(s.t_s)
+        od.header.frame_id, od.child_frame_id = self.frame_id, self.child_frame_id
+        pos, q = od.pose.pose.position, od.pose.pose.orientation
+        pos.x, pos.y, pos.z = (float(x) for x in s.position_enu_m)
+        q.x, q.y, q.z, q.w = (float(x) for x in s.quaternion_xyzw)
+        pose_cov = np.zeros((6, 6))
+        pose_cov[:3, :3] = s.position_cov_m2
+        pose_cov[3:, 3:] = s.attitude_cov_rad2
+        od.pose.covariance = pose_cov.reshape(-1).tolist()
+        # REP-105: the twist is expressed in the child frame (base_link).
+        rot = Rotation.from_quat(s.quaternion_xyzw).as_matrix()
+        vb = rot.T @ s.velocity_enu_mps
+        lin, ang = od.twist.twist.linear, od.twist.twist.angular
+        lin.x, lin.y, lin.z = (float(x) for x in vb)
+        ang.x, ang.y, ang.z = (float(x) for x in s.angular_velocity_radps)
+        twist_cov = np.zeros((6, 6))
+        twist_cov[:3, :3] = rot.T @ s.velocity_cov_m2ps2 @ rot
+        twist_cov[3:, 3:] = np.eye(3) * self.gyro_variance
+        od.twist.covariance = twist_cov.reshape(-1).tolist()
+        return od
+
+    def publish_path(self) -> None:
+        t, p = self.path.points()
+        if t.size == 0 or self._t0_ns is None:
+            return
+        msg = Path()
+        msg.header.frame_id = self.frame_id
+        msg.header.stamp = self._stamp(float(t[-1]))
+        poses = []
+        for ti, pi in zip(t.tolist(), p.tolist(), strict=True):
+            ps = PoseStamped()
+            ps.header.frame_id, ps.header.stamp = self.frame_id, self._stamp(ti)
+            ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = pi
+            ps.pose.orientation.w = 1.0
+            poses.append(ps)
+        msg.poses = poses
+        self.pub_path.publish(msg)
+
+    def publish_diagnostics(self) -> None:
+        d = self.fusion.diagnostics()
+        st = DiagnosticStatus(name="imu_gps_fusion", hardware_id="imu_gps")
+        if d.healthy:
+            st.level, st.message = DiagnosticStatus.OK, "ok"
+        elif not d.initialised:
+            st.level, st.message = DiagnosticStatus.WARN, "waiting for IMU and a valid GPS fix"
+        elif math.isfinite(d.gps_outage_s) and d.gps_outage_s > self.fusion.max_outage_s:
+            st.level, st.message = (
+                DiagnosticStatus.WARN,
+                f"GPS outage {d.gps_outage_s:.1f} s: coasting on the IMU",
+            )
+        else:
+            st.level, st.message = DiagnosticStatus.ERROR, "filter state not finite"
+        values = {
+            "gps_status": d.gps_status,
+            "gps_outage_s": f"{d.gps_outage_s:.2f}",
+            "position_sigma_m": f"{d.position_sigma_m:.3f}",
+            "velocity_sigma_mps": f"{d.velocity_sigma_mps:.3f}",
+            "fixes_accepted": d.fixes_accepted,
+            "fixes_rejected": d.fixes_rejected,
+            "velocities_rejected": d.velocities_rejected,
+            "late_dropped": d.late_dropped,
+            "imu_received": d.imu.received,
+            "imu_dropped_nonfinite": d.imu.nonfinite,
+            "imu_dropped_out_of_order": d.imu.out_of_order,
+            "fix_received": d.fix.received,
+            "fix_no_fix": d.fix.no_fix,
+            "fix_dropped_nonfinite": d.fix.nonfinite,
+            "fix_dropped_out_of_order": d.fix.out_of_order,
+            "vel_received": d.vel.received,
+            "vel_dropped_nonfinite": d.vel.nonfinite,
+            "vel_dropped_out_of_order": d.vel.out_of_order,
+            "zero_stamps": self._zero_stamps,
+            "odometry_published": self.published,
+        }
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(arr)
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point of ``ros2 run suspension_analysis imu_gps_fusion``."""
+    return run_node(ImuGpsFusion, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
