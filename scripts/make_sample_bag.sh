@@ -3,6 +3,8 @@
 # Usage: scripts/make_sample_bag.sh [PYTHON]   (default: the project venv, else python3)
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+# shellcheck source=env.sh
+source "$here/scripts/env.sh"   # loopback-only DDS, like every script (the simulator uses no ROS)
 py="${1:-}"
 if [[ -z "$py" ]]; then
   if [[ -x "$here/.venv/bin/python" ]]; then py="$here/.venv/bin/python"; else py="python3"; fi
