@@ -271,6 +271,7 @@ def test_killed_node_restarts_and_resumes_publishing(ros_node: Any) -> None:
         assert spin_until(ros_node, lambda: len(got) > 20, 20.0), "no corner loads from the first start"
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(5.0)
+        spin_until(ros_node, lambda: False, 1.0)  # drain what the killed process had already sent
         got.clear()
         started = time.monotonic()
         proc = start_node("suspension_analysis.nodes.load_estimator")
