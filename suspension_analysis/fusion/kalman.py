@@ -250,6 +250,19 @@ class NavigationFilter:
         """Current state covariance (12, 12)."""
         return np.asarray(self.kf.P, dtype=np.float64).copy()
 
+    def shift_state(self, start: int, delta: FloatArray) -> None:
+        """Add ``delta`` to the state components ``start:start+len(delta)`` now and in the rewind
+        history (an error-state reset after the caller moved the nominal by ``-delta``)."""
+        d = np.asarray(delta, dtype=np.float64).reshape(-1, 1)
+        sl = slice(start, start + d.shape[0])
+        x = self.kf.x.copy()
+        x[sl] += d
+        self.kf.x = x
+        for step in self._history:
+            sx = step.x.copy()
+            sx[sl] += d
+            step.x = sx
+
     def _record(self, t: float, xp: FloatArray, pp: FloatArray, x: FloatArray, p: FloatArray) -> None:
         # filterpy's predict/update assign new arrays to kf.x and kf.P (never modify them in place),
         # so keeping references is safe and saves two 9x9 copies per step.

@@ -76,6 +76,7 @@ class FusionDiagnostics:
         fixes_accepted, fixes_rejected, velocities_rejected, late_dropped: filter counters.
         imu, fix, vel: per-stream message counters.
         healthy: initialised, finite state and no outage longer than ``max_outage_s``.
+        clock_resets: restarts after the IMU clock jumped back.
     """
 
     initialised: bool
@@ -91,6 +92,7 @@ class FusionDiagnostics:
     fix: StreamCounts
     vel: StreamCounts
     healthy: bool
+    clock_resets: int = 0
 
 
 @dataclass
@@ -118,6 +120,12 @@ class FusionFilter:
         speed_rate_tau_s: time constant of the low-pass on the speed derivative, s.
         startup_s, startup_gain_factor: after the first known speed the attitude is re-levelled and
             its proportional gains multiplied by the factor for this long, s.
+        clock_jump_s: an IMU stamp this much older than the newest one means the clock jumped back
+            (a looped replay, a logger restart): the estimate restarts (counted in ``clock_resets``),
+            instead of refusing every later message as out of order, s.
+        feedback_attitude: feed the navigation filter's attitude-error estimate back into the
+            attitude filter after every step (error-state reset); this removes the start-up heading
+            transient (the gyro bias is not known yet) through the turns.
     """
 
     def __init__(
@@ -128,10 +136,30 @@ class FusionFilter:
         speed_rate_tau_s: float = 0.3,
         startup_s: float = 5.0,
         startup_gain_factor: float = 4.0,
+        clock_jump_s: float = 1.0,
+        feedback_attitude: bool = True,
     ) -> None:
         self.config = config or FusionConfig()
         self.startup_s = startup_s
         self.startup_gain_factor = startup_gain_factor
+        self.max_outage_s = max_outage_s
+        self.speed_rate_tau_s = speed_rate_tau_s
+        self.clock_jump_s = clock_jump_s
+        self.feedback_attitude = feedback_attitude
+        self.clock_resets = 0
+        self.imu_counts = StreamCounts()
+        self.fix_counts = StreamCounts()
+        self.vel_counts = StreamCounts()
+        self._lever = np.asarray(self.config.gps_lever_arm_m, dtype=np.float64)
+        # Until the attitude has converged the acceleration input is off by g times the tilt error:
+        # a 10x larger acceleration noise keeps the gate from rejecting good fixes meanwhile.
+        self._startup_filter_cfg = dataclasses.replace(
+            self.config.filter, accel_noise_mps2_rthz=10.0 * self.config.filter.accel_noise_mps2_rthz
+        )
+        self._reset_state()
+
+    def _reset_state(self) -> None:
+        """Forget the estimate (start-up, or the clock jumped back); the counters are kept."""
         self._levelled = False
         self.relevel_s = 0.5
         self._level_sum = np.zeros(3)
@@ -141,13 +169,6 @@ class FusionFilter:
         self._t_nav_start = math.inf
         self._gps_speed_rate = 0.0
         self._gps_rate_valid = False
-        # Until the attitude has converged the acceleration input is off by g times the tilt error:
-        # a 10x larger acceleration noise keeps the gate from rejecting good fixes meanwhile.
-        self._startup_filter_cfg = dataclasses.replace(
-            self.config.filter, accel_noise_mps2_rthz=10.0 * self.config.filter.accel_noise_mps2_rthz
-        )
-        self.max_outage_s = max_outage_s
-        self.speed_rate_tau_s = speed_rate_tau_s
         self.datum: Datum | None = self.config.datum
         self.gravity_mps2 = self._gravity()
         self._att_cfg = dataclasses.replace(self.config.attitude, gravity_mps2=self.gravity_mps2)
@@ -155,10 +176,6 @@ class FusionFilter:
         self.nav = NavigationFilter(self.config.filter)
         self._yaw_set = False
         self._last = _Last()
-        self.imu_counts = StreamCounts()
-        self.fix_counts = StreamCounts()
-        self.vel_counts = StreamCounts()
-        self._lever = np.asarray(self.config.gps_lever_arm_m, dtype=np.float64)
         self._state: FusionState | None = None
         self._fix_handles: list[Measurement] = []
 
@@ -190,6 +207,10 @@ class FusionFilter:
             c.nonfinite += 1
             return None
         last = self._last
+        if t_s < last.t_imu - self.clock_jump_s:
+            self.clock_resets += 1
+            self._reset_state()
+            last = self._last
         if not t_s > last.t_imu:
             c.out_of_order += 1
             return None
@@ -241,6 +262,8 @@ class FusionFilter:
             self._update_speed(float(t_s), dt)
             if self._fix_handles:
                 self._resolve_fixes()
+            if self.feedback_attitude:
+                self._inject_attitude_error()
         last.t_imu, last.gyro, last.accel_enu = float(t_s), w, a_enu
         if not self.nav.initialised:
             return None
@@ -304,6 +327,20 @@ class FusionFilter:
         q = Rotation.from_euler("ZYX", [yaw, ypr[1], ypr[2]]).as_quat()
         self.attitude.q = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
         self._yaw_set = True
+
+    def _inject_attitude_error(self) -> None:
+        """Closed loop (error-state reset): the filter's attitude-error estimate ``eps`` corrects the
+        attitude filter, ``q <- exp([eps]x) q``, and is zeroed in the filter (and in its rewind
+        history, whose states are then errors about the corrected attitude). Live only: offline the
+        correction is applied after smoothing instead. The corrected rotation is small (the filter
+        sees the error a few mrad at a time), so the error-state covariance is kept as it is."""
+        assert self.attitude is not None
+        eps = self.nav.x[9:12]
+        if not np.all(np.isfinite(eps)) or not np.any(eps):
+            return
+        q = (Rotation.from_rotvec(eps) * Rotation.from_quat(self.attitude.quaternion)).as_quat()
+        self.attitude.q = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+        self.nav.shift_state(9, -eps)
 
     def _update_speed(self, t: float, dt: float) -> None:
         last = self._last
@@ -476,6 +513,7 @@ class FusionFilter:
             fix=dataclasses.replace(self.fix_counts),
             vel=dataclasses.replace(self.vel_counts),
             healthy=nav.initialised and finite and outage <= self.max_outage_s,
+            clock_resets=self.clock_resets,
         )
 
 

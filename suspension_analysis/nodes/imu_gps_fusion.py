@@ -234,6 +234,7 @@ class ImuGpsFusion(Node):
             "vel_received": d.vel.received,
             "vel_dropped_nonfinite": d.vel.nonfinite,
             "vel_dropped_out_of_order": d.vel.out_of_order,
+            "clock_resets": d.clock_resets,
             "zero_stamps": self._zero_stamps,
             "odometry_published": self.published,
         }

@@ -1,0 +1,126 @@
+"""The live door: FusionFilter fed message by message (what imu_gps_fusion runs)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from suspension_analysis.fusion.attitude import wrap_angle
+from suspension_analysis.fusion.geodesy import geodetic_to_enu
+from suspension_analysis.fusion.online import FusionFilter, replay_causal
+from suspension_analysis.fusion.session import FusionConfig
+from suspension_analysis.fusion.synthetic import SensorSpec, SyntheticSession, simulate_session
+
+
+@pytest.fixture(scope="module")
+def session() -> SyntheticSession:
+    return simulate_session(40.0, seed=31, sensors=SensorSpec(imu_rate_hz=100.0, gps_latency_s=0.1))
+
+
+def _replay(
+    ses: SyntheticSession, cfg: FusionConfig, delay: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    c = replay_causal(
+        ses.imu_t_s,
+        ses.gyro_radps,
+        ses.specific_force_mps2,
+        ses.gps_t_s,
+        ses.lat_deg,
+        ses.lon_deg,
+        ses.alt_m,
+        gps_cov_m2=ses.gps_cov_m2,
+        gps_vel_t_s=ses.gps_t_s,
+        gps_vel_enu_mps=ses.gps_vel_enu_mps,
+        gps_vel_cov_m2ps2=ses.gps_vel_cov_m2ps2,
+        config=cfg,
+        arrival_delay_s=delay,
+    )
+    assert c.datum is not None
+    off = geodetic_to_enu([c.datum.lat_deg], [c.datum.lon_deg], [c.datum.alt_m], ses.sensors.datum)[0]
+    k = np.searchsorted(ses.truth_imu.t_s, c.t_s - 1e-9)
+    e = np.linalg.norm(c.position_enu_m[:, :2] + off[:2] - ses.truth_imu.position_enu_m[k, :2], axis=1)
+    ey = np.degrees(wrap_angle(c.yaw_rad - ses.truth_imu.yaw_rad[k]))
+    return c.t_s, e, ey
+
+
+def test_causal_accuracy_with_latency(session: SyntheticSession) -> None:
+    cfg = FusionConfig(gps_latency_s=0.1)
+    t, e, ey = _replay(session, cfg, delay=0.1)  # stamps 0.1 s late, arriving 0.1 s after the stamp
+    gps = np.linalg.norm(session.gps_enu_m[:, :2] - session.truth_gps.position_enu_m[:, :2], axis=1)
+    late = t > 10.0
+    assert np.sqrt(np.mean(e[late] ** 2)) < 0.9 * np.sqrt(np.mean(gps**2))
+    assert np.sqrt(np.mean(ey[late] ** 2)) < 0.5
+    # Latency ignored: the fixes are taken 0.1 s late, 2-8 m along the track at these speeds.
+    _, e_bad, _ = _replay(session, FusionConfig(), delay=0.1)
+    assert np.sqrt(np.mean(e_bad[late] ** 2)) > 2.0 * np.sqrt(np.mean(e[late] ** 2))
+
+
+def test_bad_messages_leave_the_state_untouched(session: SyntheticSession) -> None:
+    ses = session
+    clean, dirty = FusionFilter(), FusionFilter()
+    j = 0
+    n = 1500
+    for k in range(n):
+        t = float(ses.imu_t_s[k])
+        while j < ses.gps_t_s.size and ses.gps_t_s[j] <= t:
+            args = (float(ses.gps_t_s[j]), float(ses.lat_deg[j]), float(ses.lon_deg[j]), float(ses.alt_m[j]))
+            for flt in (clean, dirty):
+                flt.add_gps_fix(*args, ses.gps_cov_m2[j])
+                flt.add_gps_velocity(args[0], ses.gps_vel_enu_mps[j], ses.gps_vel_cov_m2ps2[j])
+            if j % 7 == 0:
+                assert not dirty.add_gps_fix(args[0], math.nan, args[2], args[3])  # NaN
+                assert not dirty.add_gps_fix(*args, ses.gps_cov_m2[j])  # duplicate stamp
+                assert not dirty.add_gps_fix(args[0] + 0.01, *args[1:], status=-1)  # no fix
+                assert not dirty.add_gps_velocity(args[0], [math.inf, 0.0, 0.0])
+            j += 1
+        s1 = clean.add_imu(t, ses.gyro_radps[k], ses.specific_force_mps2[k])
+        s2 = dirty.add_imu(t, ses.gyro_radps[k], ses.specific_force_mps2[k])
+        if k % 13 == 0:
+            assert dirty.add_imu(t, ses.gyro_radps[k], ses.specific_force_mps2[k]) is None  # duplicate
+            assert (
+                dirty.add_imu(t - 0.5, ses.gyro_radps[k], ses.specific_force_mps2[k]) is None
+            )  # back in time
+            assert dirty.add_imu(t + 0.001, [math.nan, 0, 0], ses.specific_force_mps2[k]) is None
+            assert dirty.add_imu(t + 0.001, [0.0, 0.0], [0.0, 0.0, 9.8]) is None  # wrong size
+        assert (s1 is None) == (s2 is None)
+        if s1 is not None and s2 is not None:
+            assert np.array_equal(s1.position_enu_m, s2.position_enu_m)
+            assert np.array_equal(s1.quaternion_xyzw, s2.quaternion_xyzw)
+    d = dirty.diagnostics()
+    n_bad = len(range(0, n, 13))
+    assert d.imu.out_of_order == 2 * n_bad and d.imu.nonfinite == 2 * n_bad
+    assert d.fix.no_fix > 0 and d.fix.nonfinite > 0 and d.fix.out_of_order > 0 and d.vel.nonfinite > 0
+    assert d.clock_resets == 0 and d.healthy
+
+
+def test_clock_jump_back_restarts_the_estimate(session: SyntheticSession) -> None:
+    ses = session
+    flt = FusionFilter()
+
+    def feed(t_end: float) -> None:
+        j = 0
+        for k in range(ses.imu_t_s.size):
+            t = float(ses.imu_t_s[k])
+            if t > t_end:
+                break
+            while j < ses.gps_t_s.size and ses.gps_t_s[j] <= t:
+                flt.add_gps_fix(
+                    float(ses.gps_t_s[j]),
+                    float(ses.lat_deg[j]),
+                    float(ses.lon_deg[j]),
+                    float(ses.alt_m[j]),
+                    ses.gps_cov_m2[j],
+                )
+                j += 1
+            flt.add_imu(t, ses.gyro_radps[k], ses.specific_force_mps2[k])
+
+    feed(15.0)
+    first = flt.state
+    feed(15.0)  # looped replay: the same stamps from the start
+    d = flt.diagnostics()
+    assert d.clock_resets == 1 and d.imu.out_of_order == 0 and d.healthy
+    assert first is not None and flt.state is not None
+    # Same messages after the restart: the same estimate as the first time round.
+    assert np.allclose(flt.state.position_enu_m, first.position_enu_m, atol=1e-9)
