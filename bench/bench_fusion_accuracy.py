@@ -8,8 +8,9 @@ Cases:
   from forward-right-down to forward-left-up, u-blox fixes; its own INS/GNSS/vision pose is the
   reference (not an independent truth).
 
-For each: horizontal position RMSE, speed RMSE, heading RMSE of the smoothed (offline) and of the
-forward (causal) estimate, each next to the raw GPS error on the same data (GPS fix vs truth
+For each: horizontal position RMSE, speed RMSE, heading RMSE of the smoothed (offline), of the
+offline forward (causal) and of the live estimate (the node's FusionFilter, message by message),
+each next to the raw GPS error on the same data (GPS fix vs truth
 antenna position; GPS speed; GPS course vs truth heading above 5 m/s).
 
 Run: ``python bench/bench_fusion_accuracy.py [--no-sim] [--no-bag] [--no-comma]``.
@@ -24,6 +25,8 @@ import sys
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,7 +37,8 @@ sys.path.insert(0, str(ROOT))
 
 from suspension_analysis.fusion.attitude import wrap_angle  # noqa: E402
 from suspension_analysis.fusion.geodesy import Datum, ecef_to_enu, ecef_to_enu_rotation, geodetic_to_enu  # noqa: E402
-from suspension_analysis.fusion.session import FusionConfig, FusionResult, fuse_session  # noqa: E402
+from suspension_analysis.fusion.online import replay_causal  # noqa: E402
+from suspension_analysis.fusion.session import FusionConfig, fuse_session  # noqa: E402
 
 F64 = NDArray[np.float64]
 
@@ -63,7 +67,8 @@ def _rms(x: F64) -> float:
     return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
 
 
-def _evaluate(case: Case, res: FusionResult) -> dict[str, float]:
+def _evaluate(case: Case, res: Any) -> dict[str, float]:
+    """Errors of an estimate with ``t_s``, ``position_enu_m``, ``speed_mps``, ``yaw_rad`` against the case."""
     k = np.clip(np.searchsorted(res.t_s, case.t_ref), 1, res.t_s.size - 1)
     k = np.where(np.abs(res.t_s[k - 1] - case.t_ref) < np.abs(res.t_s[k] - case.t_ref), k - 1, k)
     inside = (case.t_ref >= res.t_s[0]) & (case.t_ref <= res.t_s[-1])
@@ -350,16 +355,27 @@ def main() -> int:
     print("-" * len(head))
     for case in cases:
         raw = _raw(case)
-        for smooth in (True, False):
+        for kind in ("smoothed", "forward", "live"):
             t0 = time.perf_counter()
-            res = fuse_session(**case.inputs, config=case.config, smooth=smooth)  # type: ignore[arg-type]
+            if kind == "live":
+                # The node's estimate: FusionFilter fed message by message (replay_causal), GPS messages
+                # arriving at their stamp.
+                track = replay_causal(**case.inputs, config=case.config)  # type: ignore[arg-type]
+                res: Any = SimpleNamespace(
+                    t_s=track.t_s,
+                    position_enu_m=track.position_enu_m,
+                    yaw_rad=track.yaw_rad,
+                    speed_mps=np.linalg.norm(track.velocity_enu_mps, axis=1),
+                )
+            else:
+                res = fuse_session(**case.inputs, config=case.config, smooth=kind == "smoothed")  # type: ignore[arg-type]
             run = time.perf_counter() - t0
             ev = _evaluate(case, res)
             extra = ""
             if "outage_end" in ev:
                 extra = f"{ev['outage_end']:.2f} / {ev['outage_max']:.2f}"
             print(
-                f"{case.name:38s} {'smoothed' if smooth else 'forward':9s} "
+                f"{case.name:38s} {kind:9s} "
                 f"{ev['pos']:10.3f} {raw['pos']:7.3f} "
                 f"{ev['speed']:10.4f} {raw['speed']:7.4f} {ev['heading']:9.3f} {raw['heading']:7.3f} | "
                 f"{ev['pos_sd']:6.3f} {raw['pos_sd']:6.3f} {ev['heading_sd']:7.3f} {run:6.1f}  {extra}"
