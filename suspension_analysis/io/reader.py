@@ -529,11 +529,20 @@ def _read_sqlite(path: Path, col: _Collector, warnings: list[str], strict: bool)
         blobs: list[bytes] = []
         ids: list[int] = []
         times: list[int] = []
+        bad_rows = 0
         try:
             for tid, stamp, data in con.execute("SELECT topic_id, timestamp, data FROM messages ORDER BY id"):
+                # a damaged page can surface as NULLs or values of the wrong type: skip the row
+                if not (isinstance(tid, int) and isinstance(stamp, int) and isinstance(data, bytes)):
+                    bad_rows += 1
+                    continue
                 ids.append(tid)
                 times.append(stamp)
                 blobs.append(data)
+            if bad_rows:
+                if strict:
+                    raise BagTruncatedError(path, f"{bad_rows} damaged message rows")
+                warnings.append(f"{path.name}: skipped {bad_rows} damaged message rows")
         except sqlite3.DatabaseError as exc:
             if strict:
                 raise BagTruncatedError(path, f"damaged after {len(blobs)} messages: {exc}") from None
