@@ -29,18 +29,15 @@ from scipy.spatial.transform import Rotation  # noqa: E402
 from suspension_analysis import CORNER_SUFFIXES, CORNERS  # noqa: E402
 from suspension_analysis.chassis.balance import BALANCE_OVERSTEER, BALANCE_UNDERSTEER  # noqa: E402
 from suspension_analysis.report.analysis import SessionAnalysis  # noqa: E402
+from suspension_analysis.report.style import BALANCE_COLOURS, CORNER_COLOURS  # noqa: E402
 from suspension_analysis.tyre import curves  # noqa: E402
 from suspension_analysis.tyre.model import TyreModel  # noqa: E402
 
 F64 = npt.NDArray[np.float64]
 
-CORNER_COLOURS: dict[str, str] = {"fl": "#0072B2", "fr": "#D55E00", "rl": "#009E73", "rr": "#E69F00"}
-"""Colour of each corner on every figure (front left blue, front right vermilion, rear left green,
-rear right amber)."""
 CORNER_LABELS: dict[str, str] = {
     s: n.replace("_", " ") for s, n in zip(CORNER_SUFFIXES, CORNERS, strict=True)
 }
-BALANCE_COLOURS: dict[str, str] = {"neutral": "#BBBBBB", "understeer": "#56B4E9", "oversteer": "#CC79A7"}
 G = 9.80665
 MAX_SCATTER = 20_000
 """Scatter plots draw at most this many points (evenly strided) to keep rendering fast."""

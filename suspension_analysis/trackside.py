@@ -1,0 +1,302 @@
+"""``trackside``: the live node graph without ``ros2 launch`` (the runner equivalent to
+``launch/trackside.launch.py``).
+
+    trackside [--bag BAG [--rate R] [--loop]] [--record DIR] [--live-view [--port P]]
+              [--vehicle FILE] [--config DIR] [--set NODE.PARAM=VALUE ...] [--duration S]
+
+Starts ``imu_gps_fusion``, ``load_estimator`` and ``slip_inversion`` as subprocesses with their
+parameter files from ``config/`` (``<node>.yaml``), and optionally ``bag_replay`` (``--bag``: the
+graph then runs on the bag's topics; without it, it subscribes to the car's live topics),
+``bag_record`` (``--record``: the output topics into a new mcap bag) and the live view
+(``--live-view``: http://127.0.0.1:PORT/). DDS stays on loopback (the project's Fast DDS profile).
+Ctrl-C (SIGINT) or SIGTERM stops every child with SIGINT, then waits, then terminates stragglers; a
+finished (non-looping) replay stops the graph after ``--drain`` seconds so the recorder closes its bag.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NoReturn
+
+from suspension_analysis.config_paths import config_dir
+
+PROG = "trackside"
+GRAPH_NODES = ("imu_gps_fusion", "load_estimator", "slip_inversion")
+"""The analysis nodes, in start order (each has ``config/<name>.yaml``)."""
+OUTPUT_TOPICS = (
+    "/fusion/odometry",
+    "/fusion/racing_line",
+    "/chassis/corner_loads",
+    "/chassis/state",
+    "/tyres/slip",
+    "/diagnostics",
+)
+VEHICLE_NODES = GRAPH_NODES
+"""Nodes that take the ``vehicle_file`` parameter."""
+
+
+@dataclass
+class NodeSpec:
+    """One child process: ``python -m module --ros-args --params-file ... -p k:=v ...``."""
+
+    name: str
+    module: str
+    params_file: Path | None = None
+    params: dict[str, str] = field(default_factory=dict)
+    extra: list[str] = field(default_factory=list)
+
+    def command(self, python: str = sys.executable) -> list[str]:
+        if self.module.startswith("suspension_analysis.nodes."):
+            cmd = [python, "-m", self.module, "--ros-args"]
+            if self.params_file is not None:
+                cmd += ["--params-file", str(self.params_file)]
+            for k, v in self.params.items():
+                cmd += ["-p", f"{k}:={v}"]
+            return cmd + self.extra
+        return [python, "-m", self.module, *self.extra]
+
+
+def ros_value(value: object) -> str:
+    """A parameter value in ``-p name:=value`` syntax (YAML), lists as ``[a,b]``, strings quoted if needed."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(f"'{v}'" if isinstance(v, str) else str(v) for v in value) + "]"
+    return str(value)
+
+
+def loopback_env(base: dict[str, str] | None = None) -> dict[str, str]:
+    """Environment for the children: DDS discovery on this host, the loopback Fast DDS profile, the
+    source tree importable (NETWORK RULE: nothing leaves 127.0.0.1)."""
+    env = dict(os.environ if base is None else base)
+    profile = config_dir() / "fastdds_localhost.xml"
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    if profile.is_file():
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
+        env["FASTDDS_DEFAULT_PROFILES_FILE"] = str(profile)
+    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    env.setdefault("MPLBACKEND", "Agg")
+    root = str(Path(__file__).resolve().parents[1])
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH", "")) if p)
+    return env
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog=PROG,
+        description="Run the live trackside node graph (fusion, loads, slip) with "
+        "optional bag replay, recording and the localhost live view.",
+    )
+    p.add_argument("--bag", type=Path, help="replay this bag into the graph (default: live topics)")
+    p.add_argument("--rate", type=float, default=1.0, help="replay speed factor (default 1.0)")
+    p.add_argument("--loop", action="store_true", help="replay in a loop")
+    p.add_argument("--record", type=Path, metavar="DIR", help="record the output topics to this new bag")
+    p.add_argument("--live-view", action="store_true", help="serve the live view on 127.0.0.1")
+    p.add_argument("--port", type=int, default=None, help="live view port (default: config/live_view.yaml)")
+    p.add_argument("--vehicle", type=Path, help="vehicle YAML for every node (default: bundled LMP1)")
+    p.add_argument("--config", type=Path, help="folder of the <node>.yaml parameter files (default: config/)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NODE.PARAM=VALUE",
+        help="override one node parameter, e.g. load_estimator.imu_rate_hz=50 (repeatable)",
+    )
+    p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0 = run on)")
+    p.add_argument("--drain", type=float, default=2.0, help="seconds to let the graph finish after a replay")
+    p.add_argument("--dry-run", action="store_true", help="print the commands and exit")
+    return p
+
+
+def plan(ns: argparse.Namespace) -> list[NodeSpec]:
+    """The children to start, in order (recorder first so it misses nothing, replay last)."""
+    cfg = ns.config or config_dir()
+    overrides: dict[str, dict[str, str]] = {}
+    for item in ns.set:
+        key, sep, value = item.partition("=")
+        node, dot, param = key.partition(".")
+        if not sep or not dot or not node or not param:
+            raise ValueError(f"--set {item!r}: expected NODE.PARAM=VALUE")
+        overrides.setdefault(node, {})[param] = value
+    known = {*GRAPH_NODES, "bag_replay", "bag_record", "live_view"}
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise ValueError(f"--set: unknown node(s) {', '.join(unknown)} (known: {', '.join(sorted(known))})")
+    specs: list[NodeSpec] = []
+    if ns.record is not None:
+        specs.append(
+            NodeSpec(
+                "bag_record",
+                "suspension_analysis.nodes.bag_record",
+                None,
+                {
+                    "output": str(ns.record),
+                    "topics": ros_value(list(OUTPUT_TOPICS)),
+                    **overrides.get("bag_record", {}),
+                },
+            )
+        )
+    for name in GRAPH_NODES:
+        params_file = cfg / f"{name}.yaml"
+        params = {}
+        if ns.vehicle is not None and name in VEHICLE_NODES:
+            params["vehicle_file"] = str(ns.vehicle)
+        elif name == "imu_gps_fusion":
+            # The fusion takes the GPS lever arm and latency from the vehicle file (as the offline door).
+            params["vehicle_file"] = str(cfg / "vehicle_lmp1.yaml")
+        params.update(overrides.get(name, {}))
+        specs.append(
+            NodeSpec(
+                name,
+                f"suspension_analysis.nodes.{name}",
+                params_file if params_file.is_file() else None,
+                params,
+            )
+        )
+    if ns.live_view:
+        extra = ["--config", str(cfg / "live_view.yaml")] if (cfg / "live_view.yaml").is_file() else []
+        if ns.port is not None:
+            extra += ["--port", str(ns.port)]
+        for k, v in overrides.get("live_view", {}).items():
+            extra += [f"--{k.replace('_', '-')}", v]
+        specs.append(NodeSpec("live_view", "suspension_analysis.live.server", extra=extra))
+    if ns.bag is not None:
+        specs.append(
+            NodeSpec(
+                "bag_replay",
+                "suspension_analysis.nodes.bag_replay",
+                None,
+                {
+                    "bag": str(ns.bag),
+                    "rate": ros_value(ns.rate),
+                    "loop": ros_value(ns.loop),
+                    "wait_for_subscribers": "1",
+                    "wait_timeout_s": "15.0",
+                    **overrides.get("bag_replay", {}),
+                },
+            )
+        )
+    return specs
+
+
+class Graph:
+    """The running children; :meth:`stop` is idempotent and always reaps every child."""
+
+    def __init__(self, env: dict[str, str]) -> None:
+        self.env = env
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+
+    def start(self, spec: NodeSpec) -> None:
+        # Own process group: a Ctrl-C in the terminal reaches only this runner, which then stops the
+        # children in order (the recorder last of the graph, so it sees the final messages).
+        self.procs[spec.name] = subprocess.Popen(spec.command(), env=self.env, start_new_session=True)
+
+    def poll(self) -> dict[str, int | None]:
+        return {name: p.poll() for name, p in self.procs.items()}
+
+    def stop(self, timeout_s: float = 10.0) -> dict[str, int]:
+        """SIGINT to each live child (replay first, recorder last), wait, then terminate/kill stragglers."""
+        order = sorted(self.procs, key=lambda n: (n != "bag_replay", n == "bag_record"))
+        for name in order:
+            p = self.procs[name]
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+                if name == "bag_replay":
+                    try:
+                        p.wait(timeout=timeout_s / 2)
+                    except subprocess.TimeoutExpired:
+                        pass
+        deadline = time.monotonic() + timeout_s
+        codes: dict[str, int] = {}
+        for name in order:
+            p = self.procs[name]
+            try:
+                codes[name] = p.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.terminate()
+                try:
+                    codes[name] = p.wait(timeout=3.0)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    codes[name] = p.wait()
+        return codes
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``trackside`` console script; returns the exit status."""
+    ns = build_parser().parse_args(argv)
+    try:
+        specs = plan(ns)
+    except ValueError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    if ns.bag is not None and not ns.bag.exists():
+        print(f"{PROG}: error: {ns.bag}: no such file or folder", file=sys.stderr)
+        return 1
+    if ns.record is not None and ns.record.exists():
+        print(f"{PROG}: error: {ns.record} exists already (refusing to overwrite)", file=sys.stderr)
+        return 1
+    if ns.dry_run:
+        for spec in specs:
+            print(" ".join(spec.command()))
+        return 0
+    graph = Graph(loopback_env())
+    stopping = False
+
+    def on_signal(signum: int, _frame: object) -> None:
+        nonlocal stopping
+        stopping = True
+
+    old_int = signal.signal(signal.SIGINT, on_signal)
+    old_term = signal.signal(signal.SIGTERM, on_signal)
+    status = 0
+    try:
+        for spec in specs:
+            graph.start(spec)
+        started = time.monotonic()
+        replay_done_at: float | None = None
+        while not stopping:
+            time.sleep(0.1)
+            codes = graph.poll()
+            now = time.monotonic()
+            if ns.duration > 0 and now - started >= ns.duration:
+                break
+            if "bag_replay" in codes and codes["bag_replay"] is not None and replay_done_at is None:
+                replay_done_at = now
+            if replay_done_at is not None and now - replay_done_at >= ns.drain:
+                break
+            died = [n for n, c in codes.items() if c is not None and n != "bag_replay"]
+            if died:
+                print(
+                    f"{PROG}: error: {', '.join(died)} exited (status "
+                    f"{', '.join(str(codes[n]) for n in died)}); stopping the graph",
+                    file=sys.stderr,
+                )
+                status = 1
+                break
+    finally:
+        final = graph.stop()
+        signal.signal(signal.SIGINT, old_int)
+        signal.signal(signal.SIGTERM, old_term)
+    bad = {n: c for n, c in final.items() if c not in (0, -signal.SIGINT, 130)}
+    if bad and status == 0:
+        print(f"{PROG}: warning: exit status {bad}", file=sys.stderr)
+    return status
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
