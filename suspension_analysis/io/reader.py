@@ -464,7 +464,15 @@ def _salvage_chunk(data: Any, body: int, end: int, col: _Collector) -> None:
 
 
 def _read_summary(data: Any, col: _Collector) -> bool:
-    """Read schemas and channels from the summary section; False when there is no footer."""
+    """Read schemas and channels from the summary section; False when it is absent or damaged
+    (the data section is then the only source)."""
+    try:
+        return _parse_summary(data, col)
+    except (struct.error, UnicodeDecodeError, ValueError):
+        return False
+
+
+def _parse_summary(data: Any, col: _Collector) -> bool:
     footer_at = len(data) - len(MCAP_MAGIC) - 29
     if footer_at < len(MCAP_MAGIC) or data[-len(MCAP_MAGIC):] != MCAP_MAGIC or data[footer_at] != _OP_FOOTER:
         return False

@@ -16,10 +16,11 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer, WriterError
+from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 
 from suspension_analysis.io.cdr import encode_rows
 from suspension_analysis.io.errors import BagError
+from suspension_analysis.io.mcap_writer import Channel, write_mcap, write_rosbag2_metadata
 from suspension_analysis.io.typestore import project_typestore
 
 
@@ -53,8 +54,8 @@ def write_bag(path: str | Path, streams: Sequence[TopicStream], storage: str = "
               overwrite: bool = False, compress: bool = True) -> Path:
     """Write ``streams`` into a new rosbag2 folder at ``path``; returns the path.
 
-    Messages of all topics are interleaved in log-time order (stable), as a recorder would.
-    With ``compress`` (mcap only) every chunk is zstd-compressed, which MCAP readers, rosbag2
+    The file is in log-time order as a recorder writes it (mcap: consecutive time windows, one
+    chunk per topic each; sqlite3: rows in time order). With ``compress`` (mcap only) every chunk is zstd-compressed, which MCAP readers, rosbag2
     and this project's reader decode transparently; sensor bags shrink about threefold.
 
     Raises:
@@ -80,16 +81,22 @@ def write_bag(path: str | Path, streams: Sequence[TopicStream], storage: str = "
             payloads.append(encode_rows(store, stream.msgtype, n, stream.values))
         else:
             raise ValueError(f"{stream.topic}: give values or messages")
-    times = np.concatenate([np.asarray(s.log_time_ns, np.int64) for s in streams]) if streams else np.zeros(0, np.int64)
-    which = np.concatenate([np.full(len(s.log_time_ns), i) for i, s in enumerate(streams)]) if streams else times
-    index = np.concatenate([np.arange(len(s.log_time_ns)) for s in streams]) if streams else times
-    order = np.argsort(times, kind="stable")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        writer = Writer(path, version=9, storage_plugin=plugin)
-        if compress and plugin == StoragePlugin.MCAP:
-            writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        with writer:
+        if plugin == StoragePlugin.MCAP:
+            # The project's vectorised writer (rosbags' costs ~10 us a message in Python).
+            channels = [Channel(st.topic, st.msgtype, store.generate_msgdef(st.msgtype, ros_version=2)[0],
+                                store.hash_rihs01(st.msgtype), np.asarray(st.log_time_ns, np.int64), data)
+                        for st, data in zip(streams, payloads, strict=True)]
+            path.mkdir()
+            write_mcap(path / f"{path.name}.mcap", channels, compress=compress)
+            write_rosbag2_metadata(path, f"{path.name}.mcap", channels)
+            return path
+        times = np.concatenate([np.asarray(s.log_time_ns, np.int64) for s in streams]) if streams else np.zeros(0, np.int64)
+        which = np.concatenate([np.full(len(s.log_time_ns), i) for i, s in enumerate(streams)]) if streams else times
+        index = np.concatenate([np.arange(len(s.log_time_ns)) for s in streams]) if streams else times
+        order = np.argsort(times, kind="stable")
+        with Writer(path, version=9, storage_plugin=plugin) as writer:
             conns = [writer.add_connection(s.topic, s.msgtype, typestore=store,
                                            offered_qos_profiles=list(s.qos)) for s in streams]
             for k in order.tolist():

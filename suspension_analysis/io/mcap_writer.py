@@ -1,0 +1,228 @@
+"""A vectorised MCAP writer for rosbag2 folders.
+
+rosbags' writer builds every message record in Python (about 10 µs a message here), which made
+writing a one-hour session or its results bag take minutes. Here the records of a topic are laid
+out as one numpy structured array per chunk (opcode, length, channel, sequence, log and publish
+time, payload) and the message indexes are numpy arrays too, so writing costs a few memory copies
+and zstd. The file is cut into consecutive time windows, with one chunk per topic per window (chunks
+of one window overlap in time, which MCAP allows: readers order messages through the indexes).
+
+The file follows the MCAP specification (https://mcap.dev/spec): header, schemas and channels at
+the start of the data section (so a truncated file still says what it holds), chunks each
+followed by their message indexes, data end, then a summary (schemas, channels, statistics,
+chunk indexes) with summary offsets and the footer. CRC fields are 0 ("not computed"), which the
+specification allows.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
+from dataclasses import dataclass
+from importlib.metadata import version
+from pathlib import Path
+from typing import BinaryIO
+
+import numpy as np
+import numpy.typing as npt
+import yaml
+
+MAGIC = b"\x89MCAP0\r\n"
+OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
+OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS = 0x06, 0x07, 0x08, 0x0B
+OP_SUMMARY_OFFSET, OP_DATA_END = 0x0E, 0x0F
+CHUNK_BYTES = 1 << 20
+
+
+@dataclass
+class Channel:
+    """One topic to write: its payloads (``(N, size)`` CDR rows or N ``bytes``) and log times."""
+
+    topic: str
+    msgtype: str
+    msgdef: str
+    rihs01: str
+    log_time_ns: npt.NDArray[np.int64]
+    payloads: npt.NDArray[np.uint8] | Sequence[bytes]
+
+
+def _string(text: str) -> bytes:
+    data = text.encode("utf-8")
+    return struct.pack("<I", len(data)) + data
+
+
+def _record(op: int, body: bytes) -> bytes:
+    return struct.pack("<BQ", op, len(body)) + body
+
+
+def _message_records(channel_id: int, times: npt.NDArray[np.int64], rows: npt.NDArray[np.uint8],
+                     first_sequence: int) -> bytes:
+    """Message records for fixed-size ``rows`` in one buffer (packed structured array)."""
+    n, size = rows.shape
+    dtype = np.dtype([("op", "u1"), ("len", "<u8"), ("channel", "<u2"), ("seq", "<u4"), ("log", "<u8"),
+                      ("pub", "<u8"), ("data", "u1", (size,))])  # packed: no padding, as MCAP lays it out
+    rec = np.empty(n, dtype)
+    rec["op"] = OP_MESSAGE
+    rec["len"] = 22 + size
+    rec["channel"] = channel_id
+    rec["seq"] = np.arange(first_sequence, first_sequence + n, dtype=np.uint32)
+    rec["log"] = times
+    rec["pub"] = times
+    rec["data"] = rows
+    return rec.tobytes()
+
+
+def _variable_records(channel_id: int, times: npt.NDArray[np.int64], payloads: Sequence[bytes],
+                      first_sequence: int) -> tuple[bytes, npt.NDArray[np.int64]]:
+    """Message records for payloads of different sizes; returns the bytes and record offsets."""
+    parts = []
+    offsets = np.zeros(len(payloads), np.int64)
+    pos = 0
+    for k, (stamp, data) in enumerate(zip(times.tolist(), payloads, strict=True)):
+        head = struct.pack("<BQHIQQ", OP_MESSAGE, 22 + len(data), channel_id, first_sequence + k, stamp, stamp)
+        parts.append(head)
+        parts.append(data)
+        offsets[k] = pos
+        pos += len(head) + len(data)
+    return b"".join(parts), offsets
+
+
+class _ChunkedFile:
+    """Writes records and keeps what the summary needs."""
+
+    def __init__(self, fh: BinaryIO, compress: bool) -> None:
+        self.fh = fh
+        self.compress = compress
+        self.chunk_indexes: list[bytes] = []
+        self.pos = 0
+        if compress:
+            import zstandard
+
+            self.compressor = zstandard.ZstdCompressor(level=3)
+
+    def write(self, data: bytes) -> None:
+        self.fh.write(data)
+        self.pos += len(data)
+
+    def chunk(self, channel_id: int, records: bytes, offsets: npt.NDArray[np.int64],
+              times: npt.NDArray[np.int64]) -> None:
+        start_t, end_t = int(times.min()), int(times.max())
+        data = self.compressor.compress(records) if self.compress else records
+        compression = "zstd" if self.compress else ""
+        body = (struct.pack("<QQQI", start_t, end_t, len(records), 0) + _string(compression)
+                + struct.pack("<Q", len(data)) + data)
+        chunk_start = self.pos
+        self.write(_record(OP_CHUNK, body))
+        chunk_length = self.pos - chunk_start
+        pairs = np.empty((len(times), 2), "<u8")
+        pairs[:, 0] = times
+        pairs[:, 1] = offsets
+        index_start = self.pos
+        self.write(_record(OP_MESSAGE_INDEX, struct.pack("<HI", channel_id, pairs.nbytes) + pairs.tobytes()))
+        offsets_map = struct.pack("<HQ", channel_id, index_start)
+        self.chunk_indexes.append(_record(OP_CHUNK_INDEX, struct.pack(
+            "<QQQQ", start_t, end_t, chunk_start, chunk_length) + struct.pack("<I", len(offsets_map)) + offsets_map
+            + struct.pack("<Q", self.pos - index_start) + _string(compression)
+            + struct.pack("<QQ", len(data), len(records))))
+
+
+def write_mcap(path: Path, channels: Sequence[Channel], compress: bool = True) -> None:
+    """Write ``channels`` to a new MCAP file at ``path`` (profile ``ros2``, ``cdr`` encoding)."""
+    with path.open("xb") as fh:
+        out = _ChunkedFile(fh, compress)
+        out.write(MAGIC)
+        out.write(_record(OP_HEADER, _string("ros2") + _string(f"suspension_analysis (mcap {version('mcap')})")))
+        schemas = b"".join(_record(OP_SCHEMA, struct.pack("<H", cid) + _string(ch.msgtype) + _string("ros2msg")
+                                   + _string(ch.msgdef)) for cid, ch in enumerate(channels, start=1))
+        topics = b"".join(_record(OP_CHANNEL, struct.pack("<HH", cid, cid) + _string(ch.topic) + _string("cdr")
+                                  + struct.pack("<I", 0)) for cid, ch in enumerate(channels, start=1))
+        out.write(schemas + topics)
+        prepared = []
+        total_bytes = 0
+        for ch in channels:
+            times = np.asarray(ch.log_time_ns, np.int64)
+            order = np.argsort(times, kind="stable")
+            if isinstance(ch.payloads, np.ndarray):
+                payloads: npt.NDArray[np.uint8] | list[bytes] = ch.payloads[order]
+                total_bytes += len(times) * (31 + ch.payloads.shape[1])
+            else:
+                payloads = [ch.payloads[k] for k in order.tolist()]
+                total_bytes += sum(31 + len(p) for p in payloads)
+            prepared.append((times[order], payloads))
+        counts = [len(t) for t, _ in prepared]
+        # Chunks cover consecutive time windows (one chunk per topic per window, about CHUNK_BYTES
+        # per window in all), so the file is in time order as a recorder writes it, and a
+        # truncated file keeps a time prefix of every topic.
+        stamps = [t for t, _ in prepared if len(t)]
+        t_lo = min(int(t[0]) for t in stamps) if stamps else 0
+        t_hi = max(int(t[-1]) for t in stamps) if stamps else 0
+        windows = max(1, -(-total_bytes // CHUNK_BYTES))
+        # integer edges: float64 cannot hold nanosecond epoch stamps exactly
+        edges = t_lo + (np.arange(windows + 1, dtype=np.int64) * (t_hi + 1 - t_lo)) // windows
+        bounds = [np.searchsorted(t, edges) for t, _ in prepared]
+        for w in range(windows):
+            for cid, ((times, payloads), cuts) in enumerate(zip(prepared, bounds, strict=True), start=1):
+                a, b = int(cuts[w]), int(cuts[w + 1])
+                if b <= a:
+                    continue
+                if isinstance(payloads, np.ndarray):
+                    record_size = 31 + payloads.shape[1]
+                    records = _message_records(cid, times[a:b], payloads[a:b], a)
+                    out.chunk(cid, records, np.arange(b - a, dtype=np.int64) * record_size, times[a:b])
+                else:
+                    records, offsets = _variable_records(cid, times[a:b], payloads[a:b], a)
+                    out.chunk(cid, records, offsets, times[a:b])
+        out.write(_record(OP_DATA_END, struct.pack("<I", 0)))
+        # Summary section: schemas and channels again, statistics, chunk indexes, then offsets.
+        summary_start = out.pos
+        out.write(schemas)
+        channels_start = out.pos
+        out.write(topics)
+        all_times = [np.asarray(ch.log_time_ns, np.int64) for ch in channels if len(ch.log_time_ns)]
+        t_min = int(min(t.min() for t in all_times)) if all_times else 0
+        t_max = int(max(t.max() for t in all_times)) if all_times else 0
+        per_channel = b"".join(struct.pack("<HQ", cid, n) for cid, n in enumerate(counts, start=1))
+        stats_start = out.pos
+        out.write(_record(OP_STATISTICS, struct.pack("<QHIIII", sum(counts), len(channels), len(channels), 0, 0,
+                                                     len(out.chunk_indexes))
+                          + struct.pack("<QQ", t_min, t_max) + struct.pack("<I", len(per_channel)) + per_channel))
+        index_start = out.pos
+        for record in out.chunk_indexes:
+            out.write(record)
+        offsets_start = out.pos
+        groups = [(OP_SCHEMA, summary_start, channels_start - summary_start),
+                  (OP_CHANNEL, channels_start, stats_start - channels_start),
+                  (OP_STATISTICS, stats_start, index_start - stats_start),
+                  (OP_CHUNK_INDEX, index_start, offsets_start - index_start)]
+        for op, where, length in groups:
+            if length:
+                out.write(_record(OP_SUMMARY_OFFSET, struct.pack("<BQQ", op, where, length)))
+        out.write(_record(OP_FOOTER, struct.pack("<QQI", summary_start, offsets_start, 0)))
+        out.write(MAGIC)
+
+
+def write_rosbag2_metadata(folder: Path, file_name: str, channels: Sequence[Channel]) -> None:
+    """``metadata.yaml`` of a rosbag2 (version 9) folder holding one mcap file."""
+    stamps = [np.asarray(ch.log_time_ns, np.int64) for ch in channels if len(ch.log_time_ns)]
+    start = int(min(t.min() for t in stamps)) if stamps else 0
+    end = int(max(t.max() for t in stamps)) if stamps else 0
+    total = int(sum(len(ch.log_time_ns) for ch in channels))
+    info = {
+        "version": 9,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": end - start},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": total,
+        "topics_with_message_count": [
+            {"topic_metadata": {"name": ch.topic, "type": ch.msgtype, "serialization_format": "cdr",
+                                "offered_qos_profiles": [], "type_description_hash": ch.rihs01},
+             "message_count": len(ch.log_time_ns)} for ch in channels],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [file_name],
+        "files": [{"path": file_name, "starting_time": {"nanoseconds_since_epoch": start},
+                   "duration": {"nanoseconds": end - start}, "message_count": total}],
+        "custom_data": None,
+        "ros_distro": "jazzy",
+    }
+    (folder / "metadata.yaml").write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))
