@@ -55,8 +55,9 @@ def write_bag(path: str | Path, streams: Sequence[TopicStream], storage: str = "
     """Write ``streams`` into a new rosbag2 folder at ``path``; returns the path.
 
     The file is in log-time order as a recorder writes it (mcap: consecutive time windows, one
-    chunk per topic each; sqlite3: rows in time order). With ``compress`` (mcap only) every chunk is zstd-compressed, which MCAP readers, rosbag2
-    and this project's reader decode transparently; sensor bags shrink about threefold.
+    chunk per topic each; sqlite3: rows in time order). With ``compress`` (mcap only) every chunk
+    is zstd-compressed, which MCAP readers, rosbag2 and this project's reader decode
+    transparently; sensor bags shrink about threefold.
 
     Raises:
         BagError: the target exists (and ``overwrite`` is False) or cannot be written.
@@ -92,9 +93,10 @@ def write_bag(path: str | Path, streams: Sequence[TopicStream], storage: str = "
             write_mcap(path / f"{path.name}.mcap", channels, compress=compress)
             write_rosbag2_metadata(path, f"{path.name}.mcap", channels)
             return path
-        times = np.concatenate([np.asarray(s.log_time_ns, np.int64) for s in streams]) if streams else np.zeros(0, np.int64)
-        which = np.concatenate([np.full(len(s.log_time_ns), i) for i, s in enumerate(streams)]) if streams else times
-        index = np.concatenate([np.arange(len(s.log_time_ns)) for s in streams]) if streams else times
+        empty = np.zeros(0, np.int64)
+        times = np.concatenate([np.asarray(s.log_time_ns, np.int64) for s in streams]) if streams else empty
+        which = np.concatenate([np.full(len(s.log_time_ns), i) for i, s in enumerate(streams)]) if streams else empty
+        index = np.concatenate([np.arange(len(s.log_time_ns)) for s in streams]) if streams else empty
         order = np.argsort(times, kind="stable")
         with Writer(path, version=9, storage_plugin=plugin) as writer:
             conns = [writer.add_connection(s.topic, s.msgtype, typestore=store,
