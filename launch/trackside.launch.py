@@ -16,16 +16,23 @@ from __future__ import annotations
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
 
+from launch import LaunchDescription
+
 PACKAGE = "suspension_analysis"
 GRAPH_NODES = ("imu_gps_fusion", "load_estimator", "slip_inversion")
-OUTPUT_TOPICS = ["/fusion/odometry", "/fusion/racing_line", "/chassis/corner_loads", "/chassis/state",
-                 "/tyres/slip", "/diagnostics"]
+OUTPUT_TOPICS = [
+    "/fusion/odometry",
+    "/fusion/racing_line",
+    "/chassis/corner_loads",
+    "/chassis/state",
+    "/tyres/slip",
+    "/diagnostics",
+]
 
 
 def _is_set(name: str) -> IfCondition:
@@ -42,24 +49,63 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("record", default_value="", description="record the outputs to this new bag"),
         DeclareLaunchArgument("live_view", default_value="false", description="serve the live view"),
         DeclareLaunchArgument("port", default_value="8765", description="live view port on 127.0.0.1"),
-        DeclareLaunchArgument("vehicle_file", default_value=os.path.join(config, "vehicle_lmp1.yaml"),
-                              description="vehicle YAML for every node"),
+        DeclareLaunchArgument(
+            "vehicle_file",
+            default_value=os.path.join(config, "vehicle_lmp1.yaml"),
+            description="vehicle YAML for every node",
+        ),
     ]
     vehicle = {"vehicle_file": LaunchConfiguration("vehicle_file")}
     nodes = [
-        Node(package=PACKAGE, executable=name, name=name, output="screen",
-             parameters=[os.path.join(config, f"{name}.yaml"), vehicle])
+        Node(
+            package=PACKAGE,
+            executable=name,
+            name=name,
+            output="screen",
+            parameters=[os.path.join(config, f"{name}.yaml"), vehicle],
+        )
         for name in GRAPH_NODES
     ]
-    nodes.append(Node(package=PACKAGE, executable="bag_record", name="bag_record", output="screen",
-                      condition=_is_set("record"),
-                      parameters=[{"output": LaunchConfiguration("record"), "topics": OUTPUT_TOPICS}]))
-    nodes.append(Node(package=PACKAGE, executable="live_view", name="live_view", output="screen",
-                      condition=IfCondition(LaunchConfiguration("live_view")),
-                      arguments=["--config", os.path.join(config, "live_view.yaml"),
-                                 "--port", LaunchConfiguration("port")]))
-    nodes.append(Node(package=PACKAGE, executable="bag_replay", name="bag_replay", output="screen",
-                      condition=_is_set("bag"),
-                      parameters=[{"bag": LaunchConfiguration("bag"), "rate": LaunchConfiguration("rate"),
-                                   "loop": LaunchConfiguration("loop"), "wait_for_subscribers": 1}]))
+    nodes.append(
+        Node(
+            package=PACKAGE,
+            executable="bag_record",
+            name="bag_record",
+            output="screen",
+            condition=_is_set("record"),
+            parameters=[{"output": LaunchConfiguration("record"), "topics": OUTPUT_TOPICS}],
+        )
+    )
+    nodes.append(
+        Node(
+            package=PACKAGE,
+            executable="live_view",
+            name="live_view",
+            output="screen",
+            condition=IfCondition(LaunchConfiguration("live_view")),
+            arguments=[
+                "--config",
+                os.path.join(config, "live_view.yaml"),
+                "--port",
+                LaunchConfiguration("port"),
+            ],
+        )
+    )
+    nodes.append(
+        Node(
+            package=PACKAGE,
+            executable="bag_replay",
+            name="bag_replay",
+            output="screen",
+            condition=_is_set("bag"),
+            parameters=[
+                {
+                    "bag": LaunchConfiguration("bag"),
+                    "rate": LaunchConfiguration("rate"),
+                    "loop": LaunchConfiguration("loop"),
+                    "wait_for_subscribers": 1,
+                }
+            ],
+        )
+    )
     return LaunchDescription([*args, *nodes])

@@ -122,6 +122,23 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def imu_rate_from_metadata(bag: Path) -> float | None:
+    """Mean ``/imu/data`` rate of a rosbag2 folder from its ``metadata.yaml`` (None when unknown)."""
+    import yaml
+
+    try:
+        info = yaml.safe_load((bag / "metadata.yaml").read_text(encoding="utf-8"))[
+            "rosbag2_bagfile_information"
+        ]
+        duration_s = float(info["duration"]["nanoseconds"]) * 1e-9
+        for item in info.get("topics_with_message_count") or []:
+            if item["topic_metadata"]["name"] == "/imu/data" and duration_s > 0:
+                return (int(item["message_count"]) - 1) / duration_s
+    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError):
+        return None
+    return None
+
+
 def plan(ns: argparse.Namespace) -> list[NodeSpec]:
     """The children to start, in order (recorder first so it misses nothing, replay last)."""
     cfg = ns.config or config_dir()
@@ -136,6 +153,11 @@ def plan(ns: argparse.Namespace) -> list[NodeSpec]:
     unknown = sorted(set(overrides) - known)
     if unknown:
         raise ValueError(f"--set: unknown node(s) {', '.join(unknown)} (known: {', '.join(sorted(known))})")
+    if ns.bag is not None and "imu_rate_hz" not in overrides.get("load_estimator", {}):
+        # The load estimator's causal filters are tuned to the IMU rate: take the bag's.
+        rate = imu_rate_from_metadata(ns.bag)
+        if rate is not None:
+            overrides.setdefault("load_estimator", {})["imu_rate_hz"] = f"{rate:.1f}"
     specs: list[NodeSpec] = []
     if ns.record is not None:
         specs.append(

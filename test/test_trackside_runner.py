@@ -1,0 +1,152 @@
+"""The ``trackside`` runner and ``launch/trackside.launch.py``: the same graph, parameters from config/,
+clean Ctrl-C shutdown, one-line errors. The launch file is read with stand-ins for ``launch``/``launch_ros``
+(not installed here) that record what it asks for."""
+
+from __future__ import annotations
+
+import importlib.util
+import signal
+import subprocess
+import sys
+import time
+import types
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from suspension_analysis.trackside import GRAPH_NODES, OUTPUT_TOPICS, build_parser, plan
+from test.conftest import ROOT, node_env, requires_ros
+
+CONTRACT_OUTPUTS = {
+    "/fusion/odometry",
+    "/fusion/racing_line",
+    "/chassis/corner_loads",
+    "/chassis/state",
+    "/tyres/slip",
+    "/diagnostics",
+}
+
+
+def run(*args: str, timeout: float = 60) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "suspension_analysis.trackside", *args],
+        cwd=ROOT,
+        env=node_env(),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+
+
+def test_plan_starts_the_graph_with_config_parameters(tmp_path: Path) -> None:
+    ns = build_parser().parse_args(
+        [
+            "--bag",
+            str(tmp_path / "b"),
+            "--record",
+            str(tmp_path / "r"),
+            "--live-view",
+            "--set",
+            "slip_inversion.min_speed_mps=3.0",
+        ]
+    )
+    specs = {s.name: s for s in plan(ns)}
+    assert set(specs) == {*GRAPH_NODES, "bag_replay", "bag_record", "live_view"}
+    for name in GRAPH_NODES:
+        params_file = specs[name].params_file
+        assert params_file == ROOT / "config" / f"{name}.yaml" and params_file.is_file()
+        cmd = specs[name].command()
+        assert cmd[1:3] == ["-m", f"suspension_analysis.nodes.{name}"] and "--params-file" in cmd
+    assert specs["slip_inversion"].params["min_speed_mps"] == "3.0"
+    assert set(OUTPUT_TOPICS) == CONTRACT_OUTPUTS
+    assert "/fusion/odometry" in specs["bag_record"].params["topics"]
+    order = [s.name for s in plan(ns)]
+    assert order[0] == "bag_record" and order[-1] == "bag_replay"  # recorder first, replay last
+    # Without a bag the graph listens to the live topics: no replay.
+    assert "bag_replay" not in {s.name for s in plan(build_parser().parse_args([]))}
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--set", "nonsense"], "NODE.PARAM=VALUE"),
+        (["--set", "no_such_node.x=1"], "unknown node"),
+        (["--bag", "/nonexistent/bag"], "no such file"),
+    ],
+)
+def test_bad_arguments_give_one_line(args: list[str], needle: str) -> None:
+    proc = run(*args)
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], proc.stderr
+
+
+@requires_ros
+def test_ctrl_c_stops_every_node_cleanly(tmp_path: Path) -> None:
+    record = tmp_path / "rec"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "suspension_analysis.trackside", "--record", str(record)],
+        cwd=ROOT,
+        env=node_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(6.0)  # live mode: the nodes wait for the car's topics
+    assert proc.poll() is None, proc.communicate()[1][-2000:]
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=40)
+    assert proc.returncode == 0, err[-2000:]
+    assert "Traceback" not in err, err[-3000:]
+    assert (record / "metadata.yaml").is_file()  # the recorder was stopped, not killed
+
+
+class _Recorder:
+    """Stand-in for a launch action: keeps its keyword arguments."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        self.args, self.kwargs = args, kwargs
+
+
+def test_launch_file_describes_the_same_graph(monkeypatch: pytest.MonkeyPatch) -> None:
+    mods = {
+        name: types.ModuleType(name)
+        for name in (
+            "launch",
+            "launch.actions",
+            "launch.conditions",
+            "launch.substitutions",
+            "launch_ros",
+            "launch_ros.actions",
+            "ament_index_python",
+            "ament_index_python.packages",
+        )
+    }
+    mods["launch"].LaunchDescription = lambda items: list(items)  # type: ignore[attr-defined]
+    mods["launch.actions"].DeclareLaunchArgument = _Recorder  # type: ignore[attr-defined]
+    mods["launch.conditions"].IfCondition = _Recorder  # type: ignore[attr-defined]
+    mods["launch.substitutions"].LaunchConfiguration = lambda name: f"$({name})"  # type: ignore[attr-defined]
+    mods["launch.substitutions"].PythonExpression = _Recorder  # type: ignore[attr-defined]
+    mods["launch_ros.actions"].Node = _Recorder  # type: ignore[attr-defined]
+    mods["ament_index_python.packages"].get_package_share_directory = lambda pkg: str(ROOT)  # type: ignore[attr-defined]
+    for name, mod in mods.items():
+        monkeypatch.setitem(sys.modules, name, mod)
+    spec = importlib.util.spec_from_file_location("trackside_launch", ROOT / "launch" / "trackside.launch.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    items = module.generate_launch_description()
+    nodes = {i.kwargs["executable"]: i.kwargs for i in items if "executable" in i.kwargs}
+    args = {i.args[0] for i in items if "executable" not in i.kwargs}
+    assert set(nodes) == {*GRAPH_NODES, "bag_replay", "bag_record", "live_view"}
+    assert {"bag", "rate", "loop", "record", "live_view", "port", "vehicle_file"} <= args
+    for name in GRAPH_NODES:
+        params_file = Path(nodes[name]["parameters"][0])
+        assert params_file == ROOT / "config" / f"{name}.yaml" and params_file.is_file()
+        assert nodes[name]["parameters"][1] == {"vehicle_file": "$(vehicle_file)"}
+    assert set(nodes["bag_record"]["parameters"][0]["topics"]) == CONTRACT_OUTPUTS
+    for optional in ("bag_replay", "bag_record", "live_view"):
+        assert "condition" in nodes[optional]
+    assert nodes["bag_replay"]["parameters"][0]["bag"] == "$(bag)"
