@@ -1,7 +1,8 @@
 """``bag_to_report`` end to end, run as a subprocess like a user would: outputs, contract, errors, browser.
 
-The bag is the demo session (analytic trajectory of ``fusion.synthetic`` with seeded sensor noise and
-potentiometers), so lap times and distance have an exact reference: the trajectory's own phase.
+The bag is the bundled sample (``bags/sample_lmp1``: the simulator's standing-start lap and flying lap of
+the LMP1), so lap times, distance and duration have the simulator's truth as reference
+(``truth_laps.json``). Bad bags are built here from the demo session.
 """
 
 from __future__ import annotations
@@ -18,10 +19,8 @@ import pytest
 from suspension_analysis.io import TopicStream, read_bag, read_session, write_bag, write_input_bag
 from suspension_analysis.io.contract import fix_stream, imu_stream
 from suspension_analysis.report.browser import check_page, find_chromium
-from suspension_analysis.report.demo import demo_session, demo_track, write_demo_bag
+from suspension_analysis.report.demo import demo_session
 from test.conftest import ROOT, node_env
-
-DURATION_S = 40.0
 
 # The data contract (../shared/docs/interfaces.md), written out here rather than imported from the code.
 CORNERS = ("fl", "fr", "rl", "rr")
@@ -69,9 +68,14 @@ def run_cli(*args: str | Path) -> subprocess.CompletedProcess[str]:
     )
 
 
+SAMPLE = ROOT / "bags" / "sample_lmp1"
+
+
 @pytest.fixture(scope="module")
-def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return write_demo_bag(tmp_path_factory.mktemp("bag") / "demo_session", DURATION_S)
+def bag() -> Path:
+    if not (SAMPLE / "bag" / "metadata.yaml").is_file():
+        pytest.skip(f"sample bag not found at {SAMPLE}")
+    return SAMPLE / "bag"
 
 
 @pytest.fixture(scope="module")
@@ -103,24 +107,21 @@ def test_all_four_outputs_with_every_contract_column(bag: Path, report: Path) ->
     assert t[0] == 0.0 and np.all(np.diff(t) > 0)
 
 
-def test_summary_duration_distance_and_laps_against_the_trajectory(bag: Path, report: Path) -> None:
+def test_summary_duration_distance_and_laps_against_the_simulator_truth(bag: Path, report: Path) -> None:
     s = json.loads((report / "summary.json").read_text())
+    truth = json.loads((SAMPLE / "truth_laps.json").read_text())
     imu = read_session(bag).imu
-    t_end = (imu.stamp_ns[-1] - imu.stamp_ns[0]) * 1e-9
-    assert s["duration_s"] == pytest.approx(t_end, abs=1e-6)
-    # Reference: the exact trajectory on a 1 ms grid. Distance = its polyline (chord error ~1e-7
-    # relative); one lap takes the time until its phase u reaches 2 pi (the speed profile is periodic in u).
-    t = np.linspace(0.0, t_end, int(t_end * 1000) + 1)
-    truth = demo_track().truth(t, DURATION_S)
-    distance = float(np.sum(np.linalg.norm(np.diff(truth.position_enu_m, axis=0), axis=1)))
-    period = float(np.interp(1.0, truth.laps, t))
-    assert s["distance_m"] == pytest.approx(distance, rel=2e-3)
-    assert len(s["laps"]) == int(t_end // period)
-    for lap in s["laps"]:
+    assert s["duration_s"] == pytest.approx((imu.stamp_ns[-1] - imu.stamp_ns[0]) * 1e-9, abs=1e-6)
+    assert s["duration_s"] == pytest.approx(truth["duration_s"], abs=0.03)
+    assert s["distance_m"] == pytest.approx(truth["distance_m"], rel=1e-3)
+    assert len(s["laps"]) == len(truth["laps"])
+    for lap, ref in zip(s["laps"], truth["laps"], strict=True):
         assert set(lap) >= {"start_s", "end_s", "time_s"}
         assert lap["time_s"] == pytest.approx(lap["end_s"] - lap["start_s"])
-        assert lap["time_s"] == pytest.approx(period, abs=0.05)  # gate from a 0.5 m GPS-noise fix
-    assert s["date_utc"].startswith("2026-01-01")
+        # 50 Hz IMU: the standing start is seen one or a few samples after the car moves (0.5 m/s).
+        assert lap["start_s"] == pytest.approx(ref["start_s"], abs=0.1)
+        assert lap["end_s"] == pytest.approx(ref["end_s"], abs=0.03)
+    assert s["date_utc"].startswith("2026-05-28")
 
 
 def test_results_bag_holds_every_output_topic_matching_the_csv(report: Path) -> None:
@@ -141,12 +142,13 @@ def test_results_bag_holds_every_output_topic_matching_the_csv(report: Path) -> 
     # Body-frame twist has the speed as its norm.
     v = np.stack([odo[f"twist.twist.linear.{a}"] for a in "xyz"], axis=1)
     np.testing.assert_allclose(np.linalg.norm(v, axis=1), table[:, header.index("speed_mps")], rtol=1e-6)
-    assert len(b.topics["/fusion/racing_line"]) >= 1 and len(b.topics["/diagnostics"]) >= 40
+    assert len(b.topics["/fusion/racing_line"]) == 2  # one per lap
+    assert len(b.topics["/diagnostics"]) >= 180  # one a second
 
 
 def test_report_is_self_contained_with_the_header(report: Path) -> None:
     page = (report / "report.html").read_text()
-    for text in ("LMP1 prototype", "lmp1_tyre.tir", "2026-01-01", "Lap times", "Key numbers per lap"):
+    for text in ("LMP1 prototype", "lmp1_tyre.tir", "2026-05-28", "Lap times", "Key numbers per lap"):
         assert text in page
     assert "http://" not in page and "https://" not in page and "<script" not in page
     assert page.count('<img class="figure"') >= 13  # every figure with data (the rear tyre = the front)
