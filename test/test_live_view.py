@@ -31,18 +31,29 @@ def drive(state: LiveState, duration_s: float, late_s: float = 0.0) -> None:
         t = k / RATE
         th = SPEED / RADIUS * t
         ns = T0_NS + round(t * 1e9)
-        state.on_odometry(ns, RADIUS * math.cos(th), RADIUS * math.sin(th), SPEED,
-                          -SPEED * math.sin(th), SPEED * math.cos(th))
+        state.on_odometry(
+            ns,
+            RADIUS * math.cos(th),
+            RADIUS * math.sin(th),
+            SPEED,
+            -SPEED * math.sin(th),
+            SPEED * math.cos(th),
+        )
         pending.append((t, ns, int(t // PERIOD) + 1))
         while pending and pending[0][0] <= t - late_s:
             tp, nsp, lap = pending.pop(0)
-            bump = 500.0 * lap * math.exp(-(((tp % PERIOD) - 10.0) / 0.2) ** 2)
+            bump = 500.0 * lap * math.exp(-((((tp % PERIOD) - 10.0) / 0.2) ** 2))
             state.on_corner_loads(nsp, [3000.0 + bump, 3100.0, 2900.0, 3000.0])
             balance = 1 if (tp % PERIOD) < 5.0 else 0  # understeer for the first 5 s of each lap
-            state.on_chassis_state(nsp, 100.0, balance, [-0.010, -0.011, -0.020, -0.021 - 0.001 * lap], 0.0,
-                                   SPEED**2 / RADIUS)
-            state.on_tyre_slip(nsp, [0.02, -0.03, 0.015, 0.016], [0.01, 0.0, -0.05, 0.0],
-                               [False, False, False, (tp % PERIOD) < 2.0])
+            state.on_chassis_state(
+                nsp, 100.0, balance, [-0.010, -0.011, -0.020, -0.021 - 0.001 * lap], 0.0, SPEED**2 / RADIUS
+            )
+            state.on_tyre_slip(
+                nsp,
+                [0.02, -0.03, 0.015, 0.016],
+                [0.01, 0.0, -0.05, 0.0],
+                [False, False, False, (tp % PERIOD) < 2.0],
+            )
 
 
 def test_laps_and_key_numbers_per_lap_with_late_messages() -> None:
@@ -117,5 +128,9 @@ def test_page_polls_and_plots_in_headless_chromium(served: LiveServer) -> None:
         points[name.group(1)] = int(n.group(1))
     assert set(points) == {"c_speed", "c_track", "c_fz", "c_rh", "c_slip", "c_yaw"}
     assert all(p > 10 for p in points.values()), points
-    assert f"last {PERIOD:.3f} s" in dom or f"last {PERIOD - 0.001:.3f} s" in dom or f"last {PERIOD + 0.001:.3f} s" in dom
+    assert (
+        f"last {PERIOD:.3f} s" in dom
+        or f"last {PERIOD - 0.001:.3f} s" in dom
+        or f"last {PERIOD + 0.001:.3f} s" in dom
+    )
     assert "lap 2 (" in dom  # key numbers of the latest complete lap

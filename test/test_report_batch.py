@@ -31,8 +31,8 @@ def run_cli(*args: str | Path) -> subprocess.CompletedProcess[str]:
 def season(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("season") / "bags"
     root.mkdir()
-    write_demo_bag(root / "fp1", 35.0, seed=1)
-    cut = write_demo_bag(root / "fp2", 35.0, seed=2)
+    write_demo_bag(root / "fp1", 20.0, seed=1)
+    cut = write_demo_bag(root / "fp2", 20.0, seed=2)
     mcap = next(cut.glob("*.mcap"))
     data = mcap.read_bytes()
     mcap.write_bytes(data[: len(data) // 2])  # cut mid-file: the summary and the later chunks are lost
@@ -55,12 +55,12 @@ def test_folder_of_bags_gives_one_report_each_and_an_index(season: Path, tmp_pat
 
     full = json.loads((out / "fp1" / "summary.json").read_text())
     cut = json.loads((out / "fp2" / "summary.json").read_text())
-    assert full["warnings"] == [] and full["duration_s"] == pytest.approx(34.99, abs=0.02)
+    assert full["warnings"] == [] and full["duration_s"] == pytest.approx(19.99, abs=0.02)
     assert len(cut["warnings"]) == 1 and "fp2" in cut["warnings"][0]
     # What was readable: fewer seconds than recorded, as many as the reader recovered.
     readable = read_session(season / "fp2").imu
     assert cut["duration_s"] == pytest.approx((readable.stamp_ns[-1] - readable.stamp_ns[0]) * 1e-9, abs=1e-6)
-    assert 5.0 < cut["duration_s"] < 30.0
+    assert 3.0 < cut["duration_s"] < 18.0
     page = (out / "fp2" / "report.html").read_text()
     assert 'class="banner warning"' in page and "only what was readable" in page
     assert 'class="banner warning"' not in (out / "fp1" / "report.html").read_text()
