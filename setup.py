@@ -17,6 +17,7 @@ EXECUTABLES = {
     "simulate_lap": "suspension_analysis.sim.cli:main",
     "bag_to_report": "suspension_analysis.report.cli:main",
     "trackside": "suspension_analysis.trackside:main",
+    "live_view": "suspension_analysis.live.server:main",
 }
 
 setup(

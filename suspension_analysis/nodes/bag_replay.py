@@ -72,6 +72,16 @@ class BagReplay(Node):
         return False
 
     def _play(self) -> None:
+        try:
+            self._play_all()
+        except Exception as exc:  # noqa: BLE001 - e.g. the context shut down under our feet
+            if self.context.ok():
+                self.get_logger().error(f"replay stopped: {exc}")
+                self.exit_code = 1
+        finally:
+            self.context.try_shutdown()
+
+    def _play_all(self) -> None:
         if not self._wait_for_subscribers():
             self.get_logger().error(f"no {self.wait_for_subscribers} subscriber(s) on every topic after "
                                     f"{self.wait_timeout_s:.1f} s; replaying anyway")
@@ -96,7 +106,6 @@ class BagReplay(Node):
             publisher.wait_for_all_acked(Duration(seconds=2.0))
         self.get_logger().info(f"replayed {self.published} messages on {len(self.publishers_)} topics in "
                                f"{time.monotonic() - started:.2f} s")
-        self.context.try_shutdown()
 
     def destroy_node(self) -> None:
         self._stop.set()
