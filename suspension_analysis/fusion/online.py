@@ -24,9 +24,10 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from suspension_analysis.fusion.attitude import AttitudeConfig, AttitudeFilter, initial_attitude
+from suspension_analysis.fusion.errors import FusionError
 from suspension_analysis.fusion.geodesy import Datum, geodetic_to_enu, normal_gravity
-from suspension_analysis.fusion.kalman import Measurement, NavigationFilter, process_noise
-from suspension_analysis.fusion.session import FusionConfig, tilt_only
+from suspension_analysis.fusion.kalman import FilterConfig, FilterCounters, Measurement, process_noise
+from suspension_analysis.fusion.session import FusionConfig
 
 FloatArray = NDArray[np.float64]
 
@@ -101,6 +102,7 @@ class _Last:
     t_fix: float = -math.inf
     t_vel: float = -math.inf
     gyro: FloatArray = field(default_factory=lambda: np.zeros(3))
+    gyro_f: tuple[float, float, float] = (0.0, 0.0, 0.0)
     accel_enu: FloatArray = field(default_factory=lambda: np.zeros(3))
     vel_enu: FloatArray | None = None
     t_vel_meas: float = -math.inf
@@ -108,6 +110,334 @@ class _Last:
     speed_rate: float = 0.0
     t_accepted_fix: float = -math.inf
     gps_status: int = -2
+
+
+# --------------------------------------------------------------------------- live navigation filter
+_EYE12 = np.eye(12)
+
+
+class LiveNavigationFilter:
+    """The navigation Kalman filter of :mod:`kalman` (same state, model, gate and rewind rules), written
+    for one call per IMU sample at 1 kHz: state, covariance and a ring of the last ``history_s`` of
+    steps in preallocated arrays, F built in place, Q cached per step length, no filterpy objects.
+
+    Why not :class:`kalman.NavigationFilter` itself: it keeps a Python object per step (x, P, F, Q
+    copies) and its error-state reset walks the whole history per call; at 1 kHz that alone costs
+    more than the target budget. The equations are the same (``test_fusion_online`` checks both agree):
+    ``x <- F x + b``, ``P <- F P F^T + Q``; measurement ``z = H x`` with ``H = [I, (t_m - t_k) I, 0, 0]``
+    (position) or ``[0, I, 0, 0]`` (velocity), gate ``y^T S^-1 y <= gate_chi2``, Joseph-form update
+    ``P <- (I - K H) P (I - K H)^T + K R K^T``. A measurement older than the newest step rewinds to
+    its step and re-runs the later ones with their earlier measurements (accepted ones re-applied).
+
+    Attributes as the kalman class: ``initialised``, ``t``, ``counters``, ``x`` (12,), ``P`` (12, 12).
+    """
+
+    def __init__(self, config: FilterConfig | None = None, capacity: int = 2048) -> None:
+        self.config = config or FilterConfig()
+        self.initialised = False
+        self.t = math.nan
+        self.counters = FilterCounters()
+        self._x = np.zeros(12)
+        self._p = np.zeros((12, 12))
+        self._pending: list[Measurement] = []
+        self._alloc(capacity)
+        self._q_key: tuple[float, int] | None = None
+        self._q = np.zeros((12, 12))
+        self._h_pos = np.zeros((3, 12))
+        self._h_pos[:, 0:3] = np.eye(3)
+        self._h_vel = np.zeros((3, 12))
+        self._h_vel[:, 3:6] = np.eye(3)
+
+    def _alloc(self, n: int) -> None:
+        self._cap = n
+        self._ht = np.zeros(n)
+        self._hf = np.zeros((n, 12, 12))
+        self._hq = np.zeros((n, 12, 12))
+        self._hb = np.zeros((n, 12))
+        self._hx = np.zeros((n, 12))
+        self._hp = np.zeros((n, 12, 12))
+        self._hm: list[list[Measurement]] = [[] for _ in range(n)]
+        self._head = 0  # ring index of the oldest step
+        self._len = 0
+
+    def _grow(self) -> None:
+        """Double the ring (a higher IMU rate than planned for): copy the steps in order."""
+        idx = (self._head + np.arange(self._len)) % self._cap
+        old = (self._ht[idx], self._hf[idx], self._hq[idx], self._hb[idx], self._hx[idx], self._hp[idx])
+        meas = [self._hm[i] for i in idx.tolist()]
+        n = self._len
+        self._alloc(2 * self._cap)
+        self._ht[:n], self._hf[:n], self._hq[:n], self._hb[:n], self._hx[:n], self._hp[:n] = old
+        self._hm[:n] = meas
+        self._len = n
+
+    def _slot(self, k: int) -> int:
+        """Ring index of history step ``k`` (0 = oldest, -1 = newest)."""
+        return (self._head + (k % self._len)) % self._cap
+
+    def _push(self, t: float) -> int:
+        if self._len == self._cap:
+            self._grow()
+        i = (self._head + self._len) % self._cap
+        self._len += 1
+        self._ht[i] = t
+        self._hm[i] = []
+        return i
+
+    @property
+    def x(self) -> FloatArray:
+        """Current state (12,) (a copy)."""
+        return self._x.copy()
+
+    @property
+    def P(self) -> FloatArray:  # noqa: N802 - the usual name of the covariance
+        """Current covariance (12, 12) (a copy)."""
+        return self._p.copy()
+
+    def initialise(self, t: float, position_m: FloatArray, velocity_mps: FloatArray | None = None) -> None:
+        """Start at ``t`` s from a position (3,) m ENU and optionally a velocity (3,) m/s."""
+        c = self.config
+        self._x[:] = 0.0
+        self._x[0:3] = position_m
+        if velocity_mps is not None:
+            self._x[3:6] = velocity_mps
+        p = self._p
+        p[:] = 0.0
+        i3 = np.arange(3)
+        p[i3, i3] = c.initial_position_sigma_m**2
+        p[i3 + 3, i3 + 3] = c.initial_velocity_sigma_mps**2
+        p[i3 + 6, i3 + 6] = c.initial_bias_sigma_mps2**2
+        p[9, 9] = p[10, 10] = c.initial_tilt_sigma_rad**2
+        p[11, 11] = c.initial_heading_sigma_rad**2
+        self.t = float(t)
+        self.initialised = True
+        self._pending = []
+        self._head = self._len = 0
+        i = self._push(self.t)
+        self._hf[i] = _EYE12
+        self._hq[i] = 0.0
+        self._hb[i] = 0.0
+        self._hx[i] = self._x
+        self._hp[i] = self._p
+
+    def shift_state(self, start: int, delta: FloatArray) -> None:
+        """Add ``delta`` to components ``start:`` of the state now and in the whole rewind history."""
+        d = np.asarray(delta, dtype=np.float64).reshape(-1)
+        sl = slice(start, start + d.size)
+        self._x[sl] += d
+        if self._len == self._cap:
+            self._hx[:, sl] += d
+        else:
+            idx = (self._head + np.arange(self._len)) % self._cap
+            self._hx[idx, sl] += d
+
+    def _process_noise(self, dt: float, config: FilterConfig) -> FloatArray:
+        key = (dt, id(config))
+        if key != self._q_key:
+            self._q = process_noise(dt, config)
+            self._q_key = key
+        return self._q
+
+    def predict(
+        self,
+        t: float,
+        accel_enu_mps2: FloatArray,
+        rot_body_to_enu: FloatArray,
+        config: FilterConfig | None = None,
+        gravity_mps2: float = 9.80665,
+    ) -> None:
+        """Propagate to IMU stamp ``t`` s with the mean ENU acceleration (3,) m/s^2 over the step and the
+        attitude (3, 3) body -> ENU; ``config`` selects the process noise (default: the filter's).
+        Applies the pending measurements that fall at or before ``t``."""
+        dt = float(t) - self.t
+        if not dt > 0.0:
+            raise FusionError(f"LiveNavigationFilter.predict: non-increasing time {t} after {self.t}")
+        i = self._push(float(t))
+        f = self._hf[i]
+        # F as kalman.transition, written block by block into its history slot.
+        f[:] = _EYE12
+        f[0, 3] = f[1, 4] = f[2, 5] = dt
+        a = accel_enu_mps2
+        ex, ey, ez = float(a[0]), float(a[1]), float(a[2]) + gravity_mps2
+        h = -0.5 * dt * dt
+        f[0:3, 6:9] = h * rot_body_to_enu
+        f[3:6, 6:9] = -dt * rot_body_to_enu
+        # [f_enu]x eps = f_enu x eps
+        sk = f[3:6, 9:12]
+        sk[0, 0], sk[0, 1], sk[0, 2] = 0.0, dt * ez, -dt * ey
+        sk[1, 0], sk[1, 1], sk[1, 2] = -dt * ez, 0.0, dt * ex
+        sk[2, 0], sk[2, 1], sk[2, 2] = dt * ey, -dt * ex, 0.0
+        f[0:3, 9:12] = (0.5 * dt) * sk
+        q = self._process_noise(dt, config or self.config)
+        self._hq[i] = q
+        b = self._hb[i]
+        b[0:3] = (0.5 * dt * dt) * a
+        b[3:6] = dt * a
+        b[6:12] = 0.0
+        self.t = float(t)
+        self._propagate(i)
+        if self._pending:
+            due = [m for m in self._pending if m.t_m <= self.t]
+            self._pending = [m for m in self._pending if m.t_m > self.t]
+            for m in due:
+                self._apply(i, m)
+        self._hx[i] = self._x
+        self._hp[i] = self._p
+        lim = self.t - self.config.history_s
+        while self._len > 2 and self._ht[self._slot(1)] < lim:
+            self._head = (self._head + 1) % self._cap
+            self._len -= 1
+
+    def _propagate(self, i: int) -> None:
+        f = self._hf[i]
+        self._x = f @ self._x + self._hb[i]
+        self._p = f @ self._p @ f.T + self._hq[i]
+
+    def _apply(self, i: int, m: Measurement, replay: bool = False) -> bool:
+        """Gate (unless a replay) and apply ``m`` to the state at history slot ``i``."""
+        if m.kind == "pos":
+            h = self._h_pos.copy()
+            dtm = m.t_m - self._ht[i]
+            h[0, 3] = h[1, 4] = h[2, 5] = dtm
+        else:
+            h = self._h_vel
+        if replay:
+            if m.accepted:
+                self._update(h, m.z, m.cov)
+            return m.accepted
+        y = m.z - h @ self._x
+        s = h @ self._p @ h.T + m.cov
+        try:
+            d2 = float(y @ np.linalg.solve(s, y))
+        except np.linalg.LinAlgError:
+            d2 = math.inf
+        c, cnt = self.config, self.counters
+        accept = d2 <= c.gate_chi2
+        if not accept and cnt.consecutive_rejections >= c.max_consecutive_rejections and math.isfinite(d2):
+            accept = True
+            cnt.forced_accepts += 1
+        if accept:
+            self._update(h, m.z, m.cov)
+            cnt.consecutive_rejections = 0
+        else:
+            cnt.consecutive_rejections += 1
+        if m.kind == "pos":
+            cnt.position_accepted += int(accept)
+            cnt.position_rejected += int(not accept)
+        else:
+            cnt.velocity_accepted += int(accept)
+            cnt.velocity_rejected += int(not accept)
+        m.accepted = accept
+        self._hm[i].append(m)
+        return accept
+
+    def _update(self, h: FloatArray, z: FloatArray, r: FloatArray) -> None:
+        p = self._p
+        ph = p @ h.T
+        s = h @ ph + r
+        k = np.linalg.solve(s, ph.T).T  # K = P H^T S^-1 (S symmetric)
+        self._x = self._x + k @ (z - h @ self._x)
+        ikh = _EYE12 - k @ h
+        self._p = ikh @ p @ ikh.T + k @ r @ k.T
+
+    def _submit(self, m: Measurement) -> None:
+        if not self.initialised:
+            raise FusionError("LiveNavigationFilter: measurement before initialise")
+        if m.t_m > self.t:
+            self._pending.append(m)
+            return
+        if self._len < 2 or m.t_m <= self._ht[self._slot(0)]:
+            self.counters.too_late += 1
+            return
+        last = self._slot(-1)
+        if m.t_m > self._ht[self._slot(-2)]:
+            self._apply(last, m)
+            self._hx[last], self._hp[last] = self._x, self._p
+            return
+        # Late: rewind to the first step at or after t_m and re-run the later ones.
+        k = self._len - 2
+        while k > 0 and self._ht[self._slot(k - 1)] >= m.t_m:
+            k -= 1
+        prev = self._slot(k - 1)
+        self._x, self._p = self._hx[prev].copy(), self._hp[prev].copy()
+        for j in range(k, self._len):
+            i = self._slot(j)
+            self._propagate(i)
+            for old in self._hm[i]:
+                self._apply(i, old, replay=True)
+            if j == k:
+                self._apply(i, m)
+            self._hx[i], self._hp[i] = self._x, self._p
+
+    def update_position(self, t_meas: float, position_m: FloatArray, cov_m2: FloatArray | None = None) -> Measurement:
+        """GPS position (3,) m ENU of the body origin at ``t_meas`` s; ``cov_m2`` (3, 3) or ``None``."""
+        c = self.config
+        default = np.diag([c.gps_sigma_h_m**2, c.gps_sigma_h_m**2, c.gps_sigma_v_m**2])
+        m = Measurement(
+            "pos",
+            float(t_meas),
+            np.asarray(position_m, np.float64).reshape(3),
+            _clean_covariance(cov_m2, default, c.min_sigma_m),
+        )
+        self._submit(m)
+        return m
+
+    def update_velocity(self, t_meas: float, velocity_mps: FloatArray, cov: FloatArray | None = None) -> Measurement:
+        """GPS velocity (3,) m/s ENU of the body origin at ``t_meas`` s; ``cov`` (3, 3) or ``None``."""
+        c = self.config
+        m = Measurement(
+            "vel",
+            float(t_meas),
+            np.asarray(velocity_mps, np.float64).reshape(3),
+            _clean_covariance(cov, c.gps_vel_sigma_mps**2 * np.eye(3), c.min_vel_sigma_mps),
+        )
+        self._submit(m)
+        return m
+
+
+def _clean_covariance(cov: ArrayLike | None, default: FloatArray, floor_sigma: float) -> FloatArray:
+    """Symmetrised (3, 3) covariance plus ``floor_sigma^2``; ``default`` if missing, non-finite or not PSD."""
+    if cov is None:
+        return default
+    c = np.asarray(cov, dtype=np.float64).reshape(3, 3)
+    if not np.all(np.isfinite(c)) or np.any(np.diag(c) <= 0.0):
+        return default
+    c = 0.5 * (c + c.T)
+    if np.min(np.linalg.eigvalsh(c)) < 0.0:
+        return default
+    return c + floor_sigma**2 * np.eye(3)
+
+
+def _quat_matrix(x: float, y: float, z: float, w: float) -> FloatArray:
+    """Rotation matrix (3, 3) of the unit quaternion xyzw (body -> ENU), plain floats: scipy's Rotation
+    costs tens of microseconds per call, which at 1 kHz is most of the budget."""
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
+    return np.array(
+        [
+            [1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy)],
+            [2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx)],
+            [2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy)],
+        ]
+    )
+
+
+def _rotvec_times(ex: float, ey: float, ez: float, q: tuple[float, float, float, float]) -> Quat:
+    """``exp([e]x) * q`` (the small rotation ``e`` rad applied after ``q``) as a unit quaternion xyzw."""
+    angle = math.sqrt(ex * ex + ey * ey + ez * ez)
+    k = math.sin(0.5 * angle) / angle if angle > 1e-8 else 0.5 - angle * angle / 48.0
+    ax, ay, az, aw = ex * k, ey * k, ez * k, math.cos(0.5 * angle)
+    x, y, z, w = q
+    # Hamilton product a (x) q, scalar last.
+    nx = aw * x + ax * w + ay * z - az * y
+    ny = aw * y - ax * z + ay * w + az * x
+    nz = aw * z + ax * y - ay * x + az * w
+    nw = aw * w - ax * x - ay * y - az * z
+    inv = 1.0 / math.sqrt(nx * nx + ny * ny + nz * nz + nw * nw)
+    return (nx * inv, ny * inv, nz * inv, nw * inv)
+
+
+Quat = tuple[float, float, float, float]
 
 
 class FusionFilter:
@@ -173,7 +503,7 @@ class FusionFilter:
         self.gravity_mps2 = self._gravity()
         self._att_cfg = dataclasses.replace(self.config.attitude, gravity_mps2=self.gravity_mps2)
         self.attitude: AttitudeFilter | None = None
-        self.nav = NavigationFilter(self.config.filter)
+        self.nav = LiveNavigationFilter(self.config.filter)
         self._yaw_set = False
         self._last = _Last()
         self._state: FusionState | None = None
@@ -187,9 +517,7 @@ class FusionFilter:
         return self.config.attitude.gravity_mps2
 
     # ------------------------------------------------------------------ IMU
-    def add_imu(
-        self, t_s: float, gyro_radps: ArrayLike, specific_force_mps2: ArrayLike
-    ) -> FusionState | None:
+    def add_imu(self, t_s: float, gyro_radps: ArrayLike, specific_force_mps2: ArrayLike) -> FusionState | None:
         """One IMU sample: stamp s, body rate (3,) rad/s, specific force (3,) m/s^2 (body frame).
 
         Returns the new fused state once the filter is initialised (first valid fix), else ``None``;
@@ -197,83 +525,92 @@ class FusionFilter:
         """
         c = self.imu_counts
         c.received += 1
-        w = np.asarray(gyro_radps, dtype=np.float64).reshape(-1)
-        f = np.asarray(specific_force_mps2, dtype=np.float64).reshape(-1)
-        if (
-            w.size != 3
-            or f.size != 3
-            or not (math.isfinite(t_s) and np.all(np.isfinite(w)) and np.all(np.isfinite(f)))
+        # Plain floats throughout: one call per sample, numpy/scipy call overheads on 3-vectors would
+        # cost more than the arithmetic (1 kHz live).
+        try:
+            wx, wy, wz = (float(v) for v in gyro_radps)  # type: ignore[union-attr,arg-type]
+            fx, fy, fz = (float(v) for v in specific_force_mps2)  # type: ignore[union-attr,arg-type]
+        except (TypeError, ValueError):
+            c.nonfinite += 1
+            return None
+        t = float(t_s)
+        isfinite = math.isfinite
+        if not (
+            isfinite(t)
+            and isfinite(wx)
+            and isfinite(wy)
+            and isfinite(wz)
+            and isfinite(fx)
+            and isfinite(fy)
+            and isfinite(fz)
         ):
             c.nonfinite += 1
             return None
         last = self._last
-        if t_s < last.t_imu - self.clock_jump_s:
+        if t < last.t_imu - self.clock_jump_s:
             self.clock_resets += 1
             self._reset_state()
             last = self._last
-        if not t_s > last.t_imu:
+        if not t > last.t_imu:
             c.out_of_order += 1
             return None
         c.used += 1
+        g0 = self.gravity_mps2
         if self.attitude is None:
+            f = np.array([fx, fy, fz])
             self.attitude = AttitudeFilter(self._att_cfg, initial_attitude(f))
-            last.t_imu, last.gyro = float(t_s), w
-            rot = Rotation.from_quat(self.attitude.quaternion).as_matrix()
-            last.accel_enu = rot @ f - np.array([0.0, 0.0, self.gravity_mps2])
+            last.t_imu, last.gyro = t, np.array([wx, wy, wz])
+            rot = _quat_matrix(*self.attitude.q)
+            last.accel_enu = rot @ f - np.array([0.0, 0.0, g0])
             return None
         att = self.attitude
-        dt = float(t_s) - last.t_imu
-        # Effective step rate with the coning term (as attitude.step_rates).
-        wr = 0.5 * (w + last.gyro) + dt / 12.0 * np.cross(last.gyro, w)
-        speed, speed_rate, rate_known, course, w_c = self._references(w, float(t_s))
+        dt = t - last.t_imu
+        px, py, pz = last.gyro_f
+        # Effective step rate with the coning term (as attitude.step_rates): mean + dt/12 (w_prev x w).
+        k12 = dt / 12.0
+        rx = 0.5 * (wx + px) + k12 * (py * wz - pz * wy)
+        ry = 0.5 * (wy + py) + k12 * (pz * wx - px * wz)
+        rz = 0.5 * (wz + pz) + k12 * (px * wy - py * wx)
+        speed, speed_rate, rate_known, course, w_c = self._references(wz, t)
         if not self._levelled and rate_known:
             # Average the compensated specific force over relevel_s (road vibration) before levelling.
-            self._level_sum += f - np.array([speed_rate, w[2] * speed, -w[1] * speed])
+            ls = self._level_sum
+            ls[0] += fx - speed_rate
+            ls[1] += fy - wz * speed
+            ls[2] += fz + wy * speed
             self._level_n += 1
             if self._level_t0 is None:
-                self._level_t0 = float(t_s)
-            if float(t_s) - self._level_t0 >= self.relevel_s:
-                self._relevel(self._level_sum / self._level_n, float(t_s))
-        if self._startup_until is not None and t_s > self._startup_until:
+                self._level_t0 = t
+            if t - self._level_t0 >= self.relevel_s:
+                self._relevel(self._level_sum / self._level_n, t)
+        if self._startup_until is not None and t > self._startup_until:
             att.config, self._startup_until = self._att_cfg, None
-        att.step(
-            dt,
-            float(wr[0]),
-            float(wr[1]),
-            float(wr[2]),
-            float(f[0]),
-            float(f[1]),
-            float(f[2]),
-            speed,
-            speed_rate,
-            course,
-            w_c,
-        )
-        rot = Rotation.from_quat(att.quaternion).as_matrix()
-        a_enu = rot @ f
-        a_enu[2] -= self.gravity_mps2
+        att.step(dt, rx, ry, rz, fx, fy, fz, speed, speed_rate, course, w_c)
+        rot = _quat_matrix(*att.q)
+        a_enu = rot @ np.array([fx, fy, fz])
+        a_enu[2] -= g0
         if self.nav.initialised:
-            q = None
+            cfg = None
             if self._startup_until is not None or not self._levelled:
-                q = process_noise(dt, self._startup_filter_cfg)
-            self.nav.predict(
-                float(t_s), 0.5 * (a_enu + last.accel_enu), rot, q=q, gravity_mps2=self.gravity_mps2
-            )
-            self._update_speed(float(t_s), dt)
+                cfg = self._startup_filter_cfg
+            self.nav.predict(t, 0.5 * (a_enu + last.accel_enu), rot, cfg, gravity_mps2=g0)
+            self._update_speed(t, dt)
             if self._fix_handles:
                 self._resolve_fixes()
             if self.feedback_attitude:
                 self._inject_attitude_error()
-        last.t_imu, last.gyro, last.accel_enu = float(t_s), w, a_enu
+        last.t_imu, last.accel_enu = t, a_enu
+        last.gyro_f = (wx, wy, wz)
+        last.gyro = np.array(last.gyro_f)
         if not self.nav.initialised:
             return None
-        self._state = self._make_state(float(t_s), rot, f, w)
+        self._state = self._make_state(t, fx, fy, fz, wx, wy, wz)
         return self._state
 
-    def _references(self, w: FloatArray, t: float) -> tuple[float, float, bool, float, float]:
+    def _references(self, wz: float, t: float) -> tuple[float, float, bool, float, float]:
         """Speed (m/s), speed rate (m/s^2), whether the rate is known, course (rad) and course weight
-        for the attitude step. The receiver velocity is preferred while fresh (it does not depend on
-        the attitude), else the fused velocity."""
+        for the attitude step (``wz`` the measured yaw rate, rad/s). The receiver velocity is preferred
+        while fresh (it does not depend on the attitude), else the fused velocity."""
         last = self._last
         cfg = self._att_cfg
         v: FloatArray | None = None
@@ -281,24 +618,27 @@ class FusionFilter:
         speed_rate = 0.0
         if self.nav.initialised and t - self._t_nav_start > 1.0:
             # Fused velocity: current (IMU-propagated) where the receiver's is a latency old.
-            v = self.nav.x[3:6]
+            v = self.nav._x
             speed_rate, rate_known = last.speed_rate, True
+            vx, vy, vz = float(v[3]), float(v[4]), float(v[5])
         elif last.vel_enu is not None and t - last.t_vel_meas < 0.5:
             v = last.vel_enu
             if self._gps_rate_valid:
                 speed_rate, rate_known = self._gps_speed_rate, True
+            vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
         elif self.nav.initialised:
-            v = self.nav.x[3:6]
+            v = self.nav._x
+            vx, vy, vz = float(v[3]), float(v[4]), float(v[5])
         if v is None:
             return 0.0, 0.0, False, 0.0, 0.0
-        speed = float(np.linalg.norm(v))
-        vh = math.hypot(float(v[0]), float(v[1]))
+        vh = math.hypot(vx, vy)
+        speed = math.sqrt(vh * vh + vz * vz)
         if vh <= cfg.course_min_speed_mps:
             return speed, speed_rate, rate_known, 0.0, 0.0
-        course = math.atan2(float(v[1]), float(v[0]))
+        course = math.atan2(vy, vx)
         if not self._yaw_set and self.attitude is not None:
             self._set_yaw(course)
-        w_c = max(0.0, 1.0 - abs(float(w[2])) / cfg.course_max_yaw_rate_radps)
+        w_c = max(0.0, 1.0 - abs(wz) / cfg.course_max_yaw_rate_radps)
         return speed, speed_rate, rate_known, course, w_c
 
     def _relevel(self, g_b: FloatArray, t: float) -> None:
@@ -335,44 +675,51 @@ class FusionFilter:
         correction is applied after smoothing instead. The corrected rotation is small (the filter
         sees the error a few mrad at a time), so the error-state covariance is kept as it is."""
         assert self.attitude is not None
-        eps = self.nav.x[9:12]
-        if not np.all(np.isfinite(eps)) or not np.any(eps):
+        x = self.nav._x
+        ex, ey, ez = float(x[9]), float(x[10]), float(x[11])
+        if not (math.isfinite(ex) and math.isfinite(ey) and math.isfinite(ez)) or not (ex or ey or ez):
             return
-        q = (Rotation.from_rotvec(eps) * Rotation.from_quat(self.attitude.quaternion)).as_quat()
-        self.attitude.q = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
-        self.nav.shift_state(9, -eps)
+        self.attitude.q = _rotvec_times(ex, ey, ez, self.attitude.q)
+        self.nav.shift_state(9, np.array([-ex, -ey, -ez]))
 
     def _update_speed(self, t: float, dt: float) -> None:
         last = self._last
-        speed = float(np.linalg.norm(self.nav.x[3:6]))
+        x = self.nav._x
+        speed = math.sqrt(float(x[3]) ** 2 + float(x[4]) ** 2 + float(x[5]) ** 2)
         if math.isfinite(last.speed):
             # First-order low-pass of the finite-difference derivative (tau = speed_rate_tau_s).
             alpha = dt / (self.speed_rate_tau_s + dt)
             last.speed_rate += alpha * ((speed - last.speed) / dt - last.speed_rate)
         last.speed = speed
 
-    def _make_state(self, t: float, rot: FloatArray, f: FloatArray, w: FloatArray) -> FusionState:
-        x = self.nav.x
-        p = self.nav.P
+    def _make_state(self, t: float, fx: float, fy: float, fz: float, wx: float, wy: float, wz: float) -> FusionState:
+        x = self.nav._x
+        p = self.nav._p
         assert self.attitude is not None
-        # Attitude corrected by the navigation filter's tilt-error estimate (as session.fuse_session).
-        r_c = Rotation.from_rotvec(tilt_only(x[9:12])) * Rotation.from_quat(self.attitude.quaternion)
-        q = r_c.as_quat()
-        yaw, pitch, roll = r_c.as_euler("ZYX")
-        accel_body = f - x[6:9] - self.gravity_mps2 * r_c.as_matrix()[2, :]
+        # Attitude corrected by the navigation filter's tilt-error estimate (heading part zeroed, as
+        # session.fuse_session): q_c = exp([eps_e, eps_n, 0]x) q.
+        qx, qy, qz, qw = _rotvec_times(float(x[9]), float(x[10]), 0.0, self.attitude.q)
+        # ZYX Euler angles of q_c (yaw, pitch, roll), plain floats.
+        yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        pitch = math.asin(max(-1.0, min(1.0, 2.0 * (qw * qy - qz * qx))))
+        roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+        g0 = self.gravity_mps2
+        # Third row of R(q_c): world up in the body frame.
+        ux, uy, uz = 2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy)
+        bx, by, bz = self.attitude.b
         return FusionState(
             t,
-            x[0:3],
-            x[3:6],
-            q,
-            float(roll),
-            float(pitch),
-            float(yaw),
-            accel_body,
-            w - self.attitude.gyro_bias,
-            p[0:3, 0:3],
-            p[3:6, 3:6],
-            p[9:12, 9:12],
+            x[0:3].copy(),
+            x[3:6].copy(),
+            np.array([qx, qy, qz, qw]),
+            roll,
+            pitch,
+            yaw,
+            np.array([fx - x[6] - g0 * ux, fy - x[7] - g0 * uy, fz - x[8] - g0 * uz]),
+            np.array([wx - bx, wy - by, wz - bz]),
+            p[0:3, 0:3].copy(),
+            p[3:6, 3:6].copy(),
+            p[9:12, 9:12].copy(),
         )
 
     # ------------------------------------------------------------------ GPS
@@ -418,7 +765,7 @@ class FusionFilter:
         c.used += 1
         t_m = float(t_s) - self.config.gps_latency_s
         p_ant = geodetic_to_enu(np.array([lat_deg]), np.array([lon_deg]), np.array([alt_m]), self.datum)[0]
-        rot = Rotation.from_quat(self.attitude.quaternion).as_matrix()
+        rot = _quat_matrix(*self.attitude.q)
         z = p_ant - rot @ self._lever
         cov = None if cov_m2 is None else np.asarray(cov_m2, dtype=np.float64).reshape(3, 3)
         if not self.nav.initialised:
@@ -444,9 +791,7 @@ class FusionFilter:
                 self._last.t_accepted_fix = max(self._last.t_accepted_fix, m.t_m)
         self._fix_handles = keep
 
-    def add_gps_velocity(
-        self, t_s: float, velocity_enu_mps: ArrayLike, cov_m2ps2: ArrayLike | None = None
-    ) -> bool:
+    def add_gps_velocity(self, t_s: float, velocity_enu_mps: ArrayLike, cov_m2ps2: ArrayLike | None = None) -> bool:
         """One receiver velocity: stamp s, ENU (3,) m/s, covariance (3, 3) (m/s)^2 or ``None``."""
         c = self.vel_counts
         c.received += 1
@@ -462,7 +807,7 @@ class FusionFilter:
         c.used += 1
         t_m = float(t_s) - self.config.gps_latency_s
         if self.attitude is not None:
-            rot = Rotation.from_quat(self.attitude.quaternion).as_matrix()
+            rot = _quat_matrix(*self.attitude.q)
             v = v - rot @ np.cross(last.gyro - self.attitude.gyro_bias, self._lever)
         if last.vel_enu is not None and 0.0 < t_m - last.t_vel_meas <= 0.5:
             # Speed derivative from successive receiver velocities, low-passed (tau = speed_rate_tau_s).
