@@ -7,7 +7,8 @@ with the truth table at the IMU rate:
 - corner-load RMSE (fused, model-only, potentiometer-only), % of each corner's static load
   (target: fused <= 3 %);
 - ride-height RMSE, mm (target < 1 mm);
-- slip-angle RMSE, deg (target < 0.2 deg), inverse model and kinematic (rear);
+- slip-angle RMSE, deg (target < 0.2 deg) against the simulator's MF 6.1 slip truth, and the
+  kinematic rear slip against the simulator's kinematic slip;
 - Fx, Fy and yaw-moment RMSE for information;
 - a constant-radius steady state against the closed-form load transfer (target 0.5 %).
 
@@ -57,7 +58,9 @@ def compare(
         for c in CORNER_SUFFIXES
     ]
     out["slip_kin_deg"] = [
-        float(np.degrees(rmse(est[f"slip_angle_kin_{c}_rad"][moving], truth[f"slip_angle_{c}_rad"][moving])))
+        float(
+            np.degrees(rmse(est[f"slip_angle_kin_{c}_rad"][moving], truth[f"slip_angle_kin_{c}_rad"][moving]))
+        )
         for c in ("rl", "rr")
     ]
     for name in ("fx", "fy"):
@@ -91,9 +94,9 @@ def main() -> int:
     moving = tru["speed_mps"] > 5.0
     static = veh.static_corner_loads_n()
     c = compare(est, tru, moving, static)
-    # The simulator's slip truth comes from its own simplified tyre, not from the MF 6.1 file the
-    # estimate inverts; the MF-consistent truth is the inverse MF of the truth's own forces, loads and
-    # camber, so its difference to the estimate is what the force and load estimation errors cost.
+    # Reference: the inverse MF of the truth's forces with the estimator's own camber and speed
+    # (what the estimate would be with perfect forces and loads; differs from the truth columns by
+    # the estimator's body-axis forces and speeds at the steered front wheels)
     cols = ("fl", "fr", "rl", "rr")
     stack = lambda name: np.column_stack([tru[f"{name}_{k}_n"] for k in cols])  # noqa: E731
     cam = np.column_stack([est[f"camber_{k}_rad"] for k in cols])
@@ -102,6 +105,10 @@ def main() -> int:
     c["slip_mf_deg"] = [
         float(np.degrees(rmse(est[f"slip_angle_{k}_rad"][moving], mf_truth.slip_angle_rad[moving, i])))
         for i, k in enumerate(cols)
+    ]
+    c["sat_pct"] = [100 * float(np.mean(tru[f"saturated_{k}"][moving])) for k in cols]
+    c["camber_deg"] = [
+        float(np.degrees(rmse(est[f"camber_{k}_rad"][moving], tru[f"camber_{k}_rad"][moving]))) for k in cols
     ]
     fmt = "  ".join
     print(
@@ -113,12 +120,20 @@ def main() -> int:
     print("Fz model  %   " + fmt(f"{x:7.2f}" for x in c["fz_model"]))
     print("Fz pots   %   " + fmt(f"{x:7.2f}" for x in c["fz_pot"]))
     print("ride h.  mm   " + fmt(f"{x:7.3f}" for x in c["ride_mm"]) + "   (target < 1 mm)")
-    print("slip a. deg   " + fmt(f"{x:7.3f}" for x in c["slip_deg"]) + "   (vs the simulator's slip truth)")
+    print(
+        "slip a. deg   "
+        + fmt(f"{x:7.3f}" for x in c["slip_deg"])
+        + "   (vs the simulator's MF 6.1 slip truth;"
+        " target < 0.2 deg)"
+    )
     print(
         "slip a. deg   "
         + fmt(f"{x:7.3f}" for x in c["slip_mf_deg"])
-        + "   (vs inverse MF of the truth forces;"
-        " target < 0.2 deg)"
+        + "   (vs inverse MF of the truth forces, body axes)"
+    )
+    print("camber   deg  " + fmt(f"{x:7.3f}" for x in c["camber_deg"]) + "   (estimate vs truth)")
+    print(
+        "truth sat. %  " + fmt(f"{x:7.2f}" for x in c["sat_pct"]) + "   (truth forces beyond the MF envelope)"
     )
     print(
         "slip kin deg  "

@@ -12,14 +12,17 @@ every step. The classic three-step QSS: corner speed limit, forward (acceleratio
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
 
+from suspension_analysis.chassis.model import ISO_CAMBER_SIGN
 from suspension_analysis.chassis.vehicle import STANDARD_GRAVITY, Vehicle
 from suspension_analysis.sim.errors import SimError
 from suspension_analysis.sim.track import Path3D
+from suspension_analysis.tyre.inverse import inverse_lateral, inverse_longitudinal
+from suspension_analysis.tyre.model import TyreModel
 
 F64 = npt.NDArray[np.float64]
 
@@ -30,7 +33,10 @@ class LapSimParams:
 
     Attributes:
         mu_x: longitudinal friction coefficient of the tyres at the car's static weight (peak).
-        mu_y: lateral friction coefficient at the static weight (peak). Racing slicks: about 1.8-2.0.
+        mu_y: lateral friction coefficient at the static weight (peak) for a positive (leftward, left
+            turn) lateral force. Racing slicks: about 1.8-2.0.
+        mu_y_negative: the same for a negative (rightward, right turn) lateral force, for tyres whose
+            lateral curve is not symmetric (the LMP1 file's is not); ``None``: equal to ``mu_y``.
         load_sensitivity: relative fall of mu per unit of normal load / weight above 1 (``sens``).
             0.12 with mu 1.9 gives about 2 g in slow corners and 4.5 g at top speed with 3 x weight of
             downforce (prototype figures); 0 gives a load-independent mu.
@@ -45,6 +51,7 @@ class LapSimParams:
     mu_x: float = 1.8
     mu_y: float = 1.9
     load_sensitivity: float = 0.12
+    mu_y_negative: float | None = None
     lift_margin: float = 0.3
     rolling_resistance: float = 0.012
     v_max_mps: float = 120.0
@@ -54,11 +61,20 @@ class LapSimParams:
         for name in ("mu_x", "mu_y", "v_max_mps", "g"):
             if not getattr(self, name) > 0:
                 raise SimError(f"LapSimParams.{name} must be > 0, got {getattr(self, name)}")
+        if self.mu_y_negative is not None and not self.mu_y_negative > 0:
+            raise SimError(f"LapSimParams.mu_y_negative must be > 0 or None, got {self.mu_y_negative}")
         if not 0 <= self.load_sensitivity < 0.5:
             raise SimError(f"LapSimParams.load_sensitivity must be in [0, 0.5), got {self.load_sensitivity}")
         if not 0 <= self.rolling_resistance < 0.2:
             raise SimError("LapSimParams.rolling_resistance must be in [0, 0.2), "
                            f"got {self.rolling_resistance}")
+
+
+    def mu_y_lateral(self, sign: float) -> float:
+        """Lateral peak friction coefficient for a lateral force of the sign of ``sign`` (0: positive)."""
+        if sign < 0 and self.mu_y_negative is not None:
+            return self.mu_y_negative
+        return self.mu_y
 
 
 @dataclass(frozen=True)
@@ -126,12 +142,14 @@ def corner_speed_limit(kappa: npt.ArrayLike, vehicle: Vehicle, params: LapSimPar
     Args:
         kappa: (N,) horizontal path curvature, 1/m. grade: (N,) dz/ds. kappa_v: (N,) d2z/ds2, 1/m.
     """
-    k = np.abs(np.asarray(kappa, float))
-    k, grade_a, kv = np.broadcast_arrays(k, np.asarray(grade, float), np.asarray(kappa_v, float))
+    k_signed = np.asarray(kappa, float)
+    k, grade_a, kv = np.broadcast_arrays(np.abs(k_signed), np.asarray(grade, float), np.asarray(kappa_v, float))
     cos_t = 1.0 / np.sqrt(1.0 + grade_a**2)
     m = vehicle.mass.total_kg
     w = m * params.g
-    mu0, sens = params.mu_y, params.load_sensitivity
+    # a left turn (kappa > 0) needs a positive lateral force, a right turn a negative one
+    mu0 = np.where(k_signed >= 0, params.mu_y, params.mu_y_lateral(-1.0))
+    sens = params.load_sensitivity
     n0 = m * params.g * cos_t
     c = m * kv + 0.5 * vehicle.aero.air_density_kg_per_m3 * vehicle.aero.cza_m2.sum()
     qa = mu0 * sens * c**2 / w
@@ -158,30 +176,39 @@ def corner_speed_limit(kappa: npt.ArrayLike, vehicle: Vehicle, params: LapSimPar
 
 
 def _limits(v: float, kappa: float, grade: float, kappa_v: float, vehicle: Vehicle, p: LapSimParams,
-            consts: tuple[float, float, float, float, float, float],
+            consts: tuple[float, float, float, float, float, float, float, float],
             lift_consts: list[tuple[float, float, float]]) -> tuple[float, float]:
     """(max acceleration, max deceleration) in m/s^2 at speed v (both >= 0 except when grip runs out)."""
-    m, q_cz, q_cd, h_over_l, rear_static, drive_front = consts
+    m, q_cz, q_cd, h_over_l, rear_static, drive_front, aero_front, brake_front = consts
     q = v * v
     cos_t = 1.0 / np.sqrt(1.0 + grade * grade)
     sin_t = grade * cos_t
     normal = m * (p.g * cos_t + q * kappa_v) + q_cz * q
     w = m * p.g
-    mu_y = p.mu_y * max(1.0 - p.load_sensitivity * (normal / w - 1.0), 0.25)
+    mu_y = p.mu_y_lateral(kappa) * max(1.0 - p.load_sensitivity * (normal / w - 1.0), 0.25)
     # wheel-lift cap as lift_limited_lateral_force, inlined with precomputed scalars (hot loop)
     lift = min(kk * (st * normal / w + cz * q) for kk, st, cz in lift_consts)
     grip_y = min(mu_y * normal, lift)
     ellipse2 = 1.0 - (m * q * abs(kappa) / grip_y) ** 2 if normal > 0 else -1.0
     ellipse = np.sqrt(ellipse2) if ellipse2 > 0 else 0.0
     resist = q_cd * q + p.rolling_resistance * normal + m * p.g * sin_t
+    # axle loads before longitudinal transfer: weight (and vertical-curvature load) by the static
+    # distribution, downforce by the aero balance
+    n_front = (1.0 - rear_static) * (normal - q_cz * q) + aero_front * q_cz * q
+    n_rear = normal - n_front
     # driven-axle grip with longitudinal load transfer: F = mu_x (N_drv + F h / L) solved for F
-    n_drv = (drive_front * (1.0 - rear_static) + (1.0 - drive_front) * rear_static) * normal
+    n_drv = drive_front * n_front + (1.0 - drive_front) * n_rear
     transfer = (1.0 - 2.0 * drive_front) * h_over_l  # rear drive gains load when accelerating
     mu_x = p.mu_x * max(1.0 - p.load_sensitivity * (normal / w - 1.0), 0.25)
     f_grip = mu_x * n_drv / max(1.0 - mu_x * transfer, 0.2) * ellipse
     f_power = vehicle.drivetrain.max_power_w / max(v, 1.0)
     acc = (min(f_grip, f_power) - resist) / m
-    dec = (mu_x * normal * ellipse + resist) / m
+    # braking: each axle takes its brake-balance share of F and must hold it with its load after the
+    # transfer F h / L: front beta F <= mu (N_f + F h / L), rear (1 - beta) F <= mu (N_r - F h / L)
+    den_f = brake_front - mu_x * h_over_l
+    f_front = mu_x * n_front / den_f if den_f > 0 else np.inf
+    f_rear = mu_x * n_rear / (1.0 - brake_front + mu_x * h_over_l)
+    dec = (min(f_front, f_rear, mu_x * normal) * ellipse + resist) / m
     return acc, dec
 
 
@@ -211,7 +238,9 @@ def speed_profile(path: Path3D, vehicle: Vehicle, params: LapSimParams, n_laps: 
     rho = vehicle.aero.air_density_kg_per_m3
     consts = (m, 0.5 * rho * vehicle.aero.cza_m2.sum(), 0.5 * rho * vehicle.aero.cda_m2,
               vehicle.geometry.cog_height_m / vehicle.geometry.wheelbase_m,
-              vehicle.geometry.a_m / vehicle.geometry.wheelbase_m, vehicle.drivetrain.drive_front_fraction)
+              vehicle.geometry.a_m / vehicle.geometry.wheelbase_m, vehicle.drivetrain.drive_front_fraction,
+              float(vehicle.aero.cza_m2[0] / max(vehicle.aero.cza_m2.sum(), 1e-12)),
+              vehicle.drivetrain.brake_balance_front)
     share_f = vehicle.roll_stiffness_share_front()
     static_axle = vehicle.static_corner_loads_n(params.g).reshape(2, 2).sum(axis=1)
     lift_consts = [((1.0 - params.lift_margin) * vehicle.geometry.track_m[i]
@@ -259,3 +288,54 @@ def constant_radius_speed(radius_m: float, vehicle: Vehicle, mu_y: float, load_s
     b = m / radius_m - mu_y * c + mu_y * load_sensitivity * c
     k = -mu_y * w
     return float(np.sqrt((-b + np.sqrt(b * b - 4.0 * a * k)) / (2.0 * a)))
+
+
+def tyre_grip_params(vehicle: Vehicle, tyre_front: TyreModel, tyre_rear: TyreModel,
+                     base: LapSimParams | None = None, grip_margin: float = 0.9,
+                     load_factors: npt.ArrayLike = (1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)) -> LapSimParams:
+    """Lap-simulation grip from the MF 6.1 tyres, so that the QSS car asks its tyres for what they have.
+
+    For each load factor k (N / W of the lap simulation), every corner at k x its static load, at its
+    static camber (ISO-W) and the vehicle file's pressure, gives the pure-slip peaks (from the inverse
+    model with an unreachable target): |Fy| peak for positive and negative lateral force, |Fx| the
+    smaller of traction and braking. The car's mu(k) = sum of the four peaks / (k W) is fitted by least
+    squares with the lap simulation's law mu(k) = mu0 (1 - sens (k - 1)) (linear in k). The lateral
+    ``load_sensitivity`` is used for both directions (the law has one). ``grip_margin`` (< 1) leaves
+    the headroom that the per-wheel load transfer needs (the outer wheel works at a higher load, so a
+    lower mu, than the car's average), as a driver does.
+
+    Args:
+        vehicle: the car (static loads, camber, pressure). tyre_front, tyre_rear: MF 6.1 models.
+        base: other lap-simulation settings (default :class:`LapSimParams`). grip_margin: in (0, 1].
+        load_factors: (K,) load factors k of the fit, >= 2 distinct values.
+    """
+    if not 0 < grip_margin <= 1:
+        raise SimError(f"tyre_grip_params: grip_margin must be in (0, 1], got {grip_margin}")
+    k = np.asarray(load_factors, float)
+    if k.ndim != 1 or np.unique(k).size < 2 or np.any(k <= 0):
+        raise SimError("tyre_grip_params: load_factors need >= 2 distinct positive values")
+    base = base or LapSimParams()
+    fz0 = vehicle.static_corner_loads_n(base.g)
+    gamma = ISO_CAMBER_SIGN * vehicle.suspension.static_camber_rad
+    p = vehicle.tyres.pressure_pa
+    peaks = {"y+": np.zeros(k.size), "y-": np.zeros(k.size), "x": np.zeros(k.size)}
+    for i, model in enumerate((tyre_front, tyre_front, tyre_rear, tyre_rear)):
+        fz = k * fz0[i]
+        big = 1e3 * fz  # beyond any tyre: the inverse returns the peak (saturated)
+        vx = model.params["LONGVL"]
+        peaks["y+"] += np.abs(inverse_lateral(model, big, fz, gamma[i], vx, p[i]).peak_force_n)
+        peaks["y-"] += np.abs(inverse_lateral(model, -big, fz, gamma[i], vx, p[i]).peak_force_n)
+        peaks["x"] += np.minimum(np.abs(inverse_longitudinal(model, big, fz, gamma[i], vx, p[i]).peak_force_n),
+                                 np.abs(inverse_longitudinal(model, -big, fz, gamma[i], vx, p[i]).peak_force_n))
+    w = float(fz0.sum())
+
+    def fit(peak: F64) -> tuple[float, float]:
+        # mu(k) = a + b k  ->  mu0 = a + b (at k = 1), sens = -b / mu0
+        b, a = np.polyfit(k, peak / (k * w), 1)
+        return float(a + b), float(-b / (a + b))
+
+    mu_yp, sens = fit(peaks["y+"])
+    mu_yn, _ = fit(peaks["y-"])
+    mu_x, _ = fit(peaks["x"])
+    return replace(base, mu_y=grip_margin * mu_yp, mu_y_negative=grip_margin * mu_yn,
+                   mu_x=grip_margin * mu_x, load_sensitivity=min(max(sens, 0.0), 0.49))

@@ -39,7 +39,7 @@ from suspension_analysis.io.arrays import (
     TwistArrays,
 )
 from suspension_analysis.sim.errors import SimError
-from suspension_analysis.sim.lapsim import LapSimParams, speed_profile
+from suspension_analysis.sim.lapsim import LapSimParams, speed_profile, tyre_grip_params
 from suspension_analysis.sim.road import RoadParams, iso8608_profile
 from suspension_analysis.sim.sensors import (
     GpsParams,
@@ -49,8 +49,9 @@ from suspension_analysis.sim.sensors import (
     imu_measure,
     pot_measure,
 )
-from suspension_analysis.sim.states import SimpleTyre, Truth, simulate_truth
+from suspension_analysis.sim.states import Truth, simulate_truth
 from suspension_analysis.sim.track import Path3D, default_track, racing_line
+from suspension_analysis.tyre.model import load_tir
 
 F64 = npt.NDArray[np.float64]
 
@@ -86,6 +87,11 @@ class SessionConfig:
         datum: (lat deg, lon deg, height m) of the ENU origin.
         start_stamp_ns: header stamp of the first IMU sample, ns since the Unix epoch.
         fine_rate_hz: minimum rate of the internal truth grid (rounded up to a multiple of the IMU rate).
+        lapsim: grip and limits of the lap simulation; ``None`` (default): the grip of the vehicle
+            file's MF 6.1 tyres (:func:`~.lapsim.tyre_grip_params`, 90 % of their peaks), so that the
+            truth forces stay inside the tyres' envelope.
+        camber_roll_factor: the simulated car's ISO camber change per radian of body roll relative to
+            the road (1 = the wheels lean with the body, the chassis model's default).
     """
 
     laps: int = 2
@@ -94,9 +100,9 @@ class SessionConfig:
     imu: ImuParams = field(default_factory=ImuParams)
     gps: GpsParams = field(default_factory=GpsParams)
     pot: PotParams = field(default_factory=PotParams)
-    lapsim: LapSimParams = field(default_factory=LapSimParams)
+    lapsim: LapSimParams | None = None
     road: RoadParams = field(default_factory=RoadParams)
-    tyre: SimpleTyre = field(default_factory=SimpleTyre)
+    camber_roll_factor: float = 1.0
     pre_roll_s: float = 5.0
     post_roll_s: float = 1.0
     datum: tuple[float, float, float] = DEFAULT_DATUM
@@ -183,6 +189,13 @@ def truth_table(truth: Truth, idx: npt.NDArray[np.int64]) -> dict[str, F64]:
     cols["downforce_front_n"] = tr.downforce_n[idx, 0]
     cols["downforce_rear_n"] = tr.downforce_n[idx, 1]
     cols["drag_n"] = tr.drag_n[idx]
+    # tyre truth beside the slips, named as the pipeline's extra columns: ISO-W camber, kinematic slip
+    # angle (wheel heading minus contact-point velocity direction), MF saturation flag (0/1); the grip
+    # utilisation stays in Truth.extra (it would add 0.5 MB to the bundled truth)
+    for key, pattern in (("camber_rad", "camber_{}_rad"), ("slip_angle_kin_rad", "slip_angle_kin_{}_rad"),
+                         ("saturated", "saturated_{}")):
+        for i, c in enumerate(CORNER_SUFFIXES):
+            cols[pattern.format(c)] = tr.extra[key][idx, i]
     cols["sideslip_rad"] = tr.extra["beta_rad"][idx]
     cols["steer_rad"] = tr.steer_rad[idx]
     cols["distance_m"] = tr.s_m[idx]
@@ -215,16 +228,19 @@ def simulate_session(vehicle: Vehicle, config: SessionConfig | None = None,
     step = max(int(math.ceil(cfg.fine_rate_hz / imu_rate - 1e-9)), 1)
     fine = imu_rate * step
 
+    tyres = (load_tir(vehicle.tyres.tir_files[0]), load_tir(vehicle.tyres.tir_files[1]))
+    lapsim = cfg.lapsim or tyre_grip_params(vehicle, *tyres)
     # how many laps to drive: enough for the timed laps or for the duration
-    one = speed_profile(line, vehicle, cfg.lapsim, n_laps=1)
+    one = speed_profile(line, vehicle, lapsim, n_laps=1)
     n_laps = cfg.laps
     if cfg.duration_s is not None:
         n_laps = max(n_laps, int(math.ceil((cfg.duration_s - cfg.pre_roll_s) / one.t_s[-1])) + 1)
-    profile = speed_profile(line, vehicle, cfg.lapsim, n_laps=n_laps + 1, v_start_mps=0.0)
+    profile = speed_profile(line, vehicle, lapsim, n_laps=n_laps + 1, v_start_mps=0.0)
     t_laps = float(np.interp(n_laps * line.length_m, profile.s_m, profile.t_s))
     t_end = cfg.duration_s if cfg.duration_s is not None else cfg.pre_roll_s + t_laps + cfg.post_roll_s
     road = iso8608_profile(line.length_m, cfg.road, rng)
-    truth = simulate_truth(vehicle, line, profile, road, fine, cfg.pre_roll_s, t_end, cfg.tyre, g)
+    truth = simulate_truth(vehicle, line, profile, road, fine, cfg.pre_roll_s, t_end, tyres, g,
+                           cfg.camber_roll_factor)
 
     t = truth.t_s
     imu_idx = np.arange(0, len(t), step)
@@ -291,7 +307,19 @@ def simulate_session(vehicle: Vehicle, config: SessionConfig | None = None,
         "pot_offset_m": dict(zip(CORNERS, cfg.pot.offset_m, strict=True)),
         "gps_outages_s": [list(o) for o in cfg.gps.outages],
         "gps_latency_s": vehicle.sensors.gps_latency_s,
-        "slip_truth_tyre": "simplified Magic Formula (suspension_analysis.sim.states.SimpleTyre)",
+        "slip_truth_tyre": {
+            "model": "inverse MF 6.1 (suspension_analysis.tyre.inverse.inverse_combined) of the truth "
+                     "forces in the wheel axes; slip angle sign of the contract (-alpha_MF)",
+            "tir_files": [str(p) for p in vehicle.tyres.tir_files],
+            "camber": "ISO-W static + camber_roll_factor x body roll relative to the road",
+            "camber_roll_factor": cfg.camber_roll_factor,
+            "saturated_fraction": float(np.mean(truth.extra["saturated"][truth.speed_mps > 5.0]))
+            if np.any(truth.speed_mps > 5.0) else 0.0,
+            "sideslip_iteration_last_change_rad": float(truth.extra["beta_last_change_rad"][0]),
+        },
+        "lapsim": {"mu_x": lapsim.mu_x, "mu_y": lapsim.mu_y, "mu_y_negative": lapsim.mu_y_negative,
+                   "load_sensitivity": lapsim.load_sensitivity,
+                   "source": "given" if cfg.lapsim else "MF 6.1 peaks x 0.9 (tyre_grip_params)"},
     }
     return SimResult(session, table, laps, truth, meta)
 

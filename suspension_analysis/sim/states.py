@@ -11,10 +11,13 @@ Chain (all vectorised over a fine time grid):
 4. Final truth: position = path + heave, attitude = road attitude + rake + ride roll/pitch, all
    differentiated analytically (splines, state-space), body rates from the Euler-angle rates,
    specific force = R^T (a - g). Corner loads from the tyre deflections plus the unsprung masses'
-   direct load transfer; tyre forces from the rigid-body balance; slip from the kinematics.
-
-The sideslip beta (and so the slip angles) comes from a simplified Magic Formula tyre
-(:class:`SimpleTyre`), not from the project's MF 6.1 model.
+   direct load transfer; tyre forces from the rigid-body balance, split by load within each axle.
+5. Tyre slip truth: the slips the vehicle file's MF 6.1 tyres (per axle) need to produce exactly those
+   forces (wheel axes) at those loads, camber (static + roll relative to the road), contact-point
+   speed and pressure (inverse MF, :func:`mf_slips`). The sideslip beta and the front steer are set
+   by a fixed-point iteration so that the mean kinematic slip of each axle equals its mean MF slip
+   (the two wheels of an axle share one kinematic slip to within r t / v, while their MF slips differ
+   by load and camber: the forces are split by load, not by equal slip).
 """
 
 from __future__ import annotations
@@ -27,48 +30,69 @@ from scipy.interpolate import CubicSpline
 from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
+from suspension_analysis.chassis.model import ISO_CAMBER_SIGN
 from suspension_analysis.chassis.vehicle import STANDARD_GRAVITY, Vehicle
 from suspension_analysis.sim.errors import SimError
 from suspension_analysis.sim.lapsim import SpeedProfile
 from suspension_analysis.sim.ride import build_ride_model
 from suspension_analysis.sim.road import RoadProfile
 from suspension_analysis.sim.track import Path3D
+from suspension_analysis.tyre.inverse import inverse_combined
+from suspension_analysis.tyre.model import TyreModel, load_tir
 
 F64 = npt.NDArray[np.float64]
 
+BETA_SMOOTH_S = 0.1
+"""Gaussian sigma of the sideslip, s: a car's sideslip builds over tenths of a second, and its second
+derivative moves load between the axles through Izz r' (20 ms let the iteration run away in hairpins)."""
 
-@dataclass(frozen=True)
-class SimpleTyre:
-    """Simplified Magic Formula F = D Fz sin(C atan(B x)) for the slip truth (no load sensitivity,
-    so wheels of one axle at one slip share force in proportion to load).
+
+@dataclass
+class MfSlips:
+    """Slips that MF 6.1 needs for given tyre forces, each (N, 4), corner order fl, fr, rl, rr.
 
     Attributes:
-        b_y, c_y: lateral stiffness and shape factors (peak at alpha = tan(pi / 2 C) / B, 4 deg).
-        b_x, c_x: longitudinal factors (peak at slip ratio 0.10).
-        mu_y, mu_x: peak friction at the static corner load (the lap simulation's mu).
-        load_sensitivity: as :class:`~.lapsim.LapSimParams`, per corner load / static corner load.
+        alpha_rad: slip angle in the data contract's sign (positive when the wheel points left of its
+            velocity: ``-alpha_MF``, see :func:`mf_slips`), 0 where not driving.
+        kappa: slip ratio (positive in traction, as MF), 0 where not driving.
+        saturated: the force is outside the tyre's combined envelope (slips put at the envelope).
+        utilisation: friction-ellipse measure of the force against the pure-slip peaks (0 where not driving).
     """
 
-    b_y: float = 24.8
-    c_y: float = 1.5
-    b_x: float = 17.3
-    c_x: float = 1.5
-    mu_y: float = 1.9
-    mu_x: float = 1.8
-    load_sensitivity: float = 0.12
+    alpha_rad: F64
+    kappa: F64
+    saturated: npt.NDArray[np.bool_]
+    utilisation: F64
 
-    def _mu(self, mu0: float, fz: F64, fz0: F64) -> F64:
-        return np.asarray(mu0 * np.maximum(1.0 - self.load_sensitivity * (fz / fz0 - 1.0), 0.25), float)
 
-    def slip_angle(self, fy: F64, fz: F64, fz0: F64) -> F64:
-        """Slip angle (rad) giving lateral force fy at load fz (pre-peak branch, clipped at the peak)."""
-        r = np.clip(fy / (self._mu(self.mu_y, fz, fz0) * np.maximum(fz, 1.0)), -0.999, 0.999)
-        return np.asarray(np.tan(np.arcsin(r) / self.c_y) / self.b_y, float)
+def mf_slips(tyres: tuple[TyreModel, TyreModel], fx_n: F64, fy_n: F64, fz_n: F64, gamma_rad: F64,
+             vx_mps: F64, pressure_pa: F64, valid: npt.NDArray[np.bool_]) -> MfSlips:
+    """Inverse MF 6.1 (combined slip, stable branch) per axle: the (kappa, alpha) giving each tyre its force.
 
-    def slip_ratio(self, fx: F64, fz: F64, fz0: F64) -> F64:
-        """Slip ratio giving longitudinal force fx at load fz (pre-peak branch, clipped at the peak)."""
-        r = np.clip(fx / (self._mu(self.mu_x, fz, fz0) * np.maximum(fz, 1.0)), -0.999, 0.999)
-        return np.asarray(np.tan(np.arcsin(r) / self.c_x) / self.b_x, float)
+    Sign: this tyre file (as MF 6.1 / MFeval in ISO-W) gives Fy < 0 for alpha_MF > 0, while the data
+    contract's slip angle is positive when the wheel points left of its velocity, i.e.
+    ``alpha = -alpha_MF`` — the same single negation as ``chassis.slip.invert_slip``, so that truth and
+    estimate compare column by column.
+
+    Args:
+        tyres: (front, rear) models. fx_n, fy_n: (N, 4) forces in the wheel axes (ISO-W), N.
+        fz_n: (N, 4) loads, N (clipped at the file's FZMIN: below it the tyre is all but unloaded).
+        gamma_rad: (N, 4) ISO-W inclination. vx_mps: (N, 4) contact-point speed along the wheel, m/s
+            (clipped at 1 m/s). pressure_pa: (4,). valid: (N,) samples to solve (the others get 0).
+    """
+    n = fx_n.shape[0]
+    alpha, kappa, util = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
+    sat = np.zeros((n, 4), bool)
+    for j, model in enumerate(tyres):  # one vectorised call per axle
+        sl = slice(2 * j, 2 * j + 2)
+        fz = np.maximum(fz_n[valid, sl], model.fz_range_n[0])
+        r = inverse_combined(model, fx_n[valid, sl], fy_n[valid, sl], fz, gamma_rad[valid, sl],
+                             vx=np.maximum(vx_mps[valid, sl], 1.0), p=np.broadcast_to(pressure_pa[sl], fz.shape))
+        alpha[valid, sl] = -r.alpha_rad  # MF sign to the contract's
+        kappa[valid, sl] = r.kappa
+        sat[valid, sl] = r.saturated
+        util[valid, sl] = r.utilisation
+    return MfSlips(alpha, kappa, sat, util)
 
 
 @dataclass
@@ -155,8 +179,8 @@ def distance_spline(profile: SpeedProfile, t_start_s: float) -> CubicSpline:
 
 
 def simulate_truth(vehicle: Vehicle, line: Path3D, profile: SpeedProfile, road: RoadProfile, fs_hz: float,
-                   t_pre_s: float, t_end_s: float, tyre: SimpleTyre | None = None,
-                   g: float = STANDARD_GRAVITY) -> Truth:
+                   t_pre_s: float, t_end_s: float, tyres: tuple[TyreModel, TyreModel] | None = None,
+                   g: float = STANDARD_GRAVITY, camber_roll_factor: float = 1.0, n_passes: int = 4) -> Truth:
     """Truth at ``fs_hz`` from t = 0 to ``t_end_s`` (car at rest on the start line until ``t_pre_s``).
 
     Args:
@@ -165,14 +189,21 @@ def simulate_truth(vehicle: Vehicle, line: Path3D, profile: SpeedProfile, road: 
         road: roughness of the left/right tracks (periodic per lap).
         fs_hz: sample rate of the fine grid, Hz (>= 500 recommended for the wheel-hop mode).
         t_pre_s: standstill before the start, s. t_end_s: end of the session, s.
-        tyre: slip-truth tyre (default :class:`SimpleTyre`). g: gravity, m/s^2.
+        tyres: (front, rear) MF 6.1 models (default: the vehicle file's ``.tir`` per axle). g: gravity, m/s^2.
+        camber_roll_factor: ISO camber change per radian of body roll relative to the road (the sim
+            car's camber gain; the vehicle file has none; 1 = wheels lean with the body, as the
+            chassis model's default).
+        n_passes: passes of the sideslip/steer iteration (>= 1; the last one's change is in
+            ``extra["beta_last_change_rad"]``).
     """
     if fs_hz <= 0 or t_pre_s < 0 or t_end_s <= t_pre_s:
         raise SimError("simulate_truth: need fs_hz > 0 and t_end_s > t_pre_s >= 0")
     if t_end_s - t_pre_s > profile.t_s[-1] + 1e-9:
         raise SimError(f"simulate_truth: the speed profile lasts {profile.t_s[-1]:.1f} s, "
                        f"shorter than the {t_end_s - t_pre_s:.1f} s asked for")
-    tyre = tyre or SimpleTyre()
+    if n_passes < 1:
+        raise SimError(f"simulate_truth: n_passes must be >= 1, got {n_passes}")
+    tyres = tyres or (load_tir(vehicle.tyres.tir_files[0]), load_tir(vehicle.tyres.tir_files[1]))
     v = vehicle
     m, ms = v.mass.total_kg, v.mass.sprung_total_kg
     mu_c = v.mass.unsprung_corner_kg()
@@ -242,73 +273,99 @@ def simulate_truth(vehicle: Vehicle, line: Path3D, profile: SpeedProfile, road: 
     comp = q @ model.d_matrix.T
     comp_d = qd @ model.d_matrix.T
 
-    # --- sideslip from the rear axle's lateral force (simple tyre) ----------------------------
+    # --- road plane under the car, camber, pressure (independent of the sideslip) ---------------
+    design = np.column_stack([np.ones(4), corners[:, 1], corners[:, 0]])
+    plane = np.linalg.lstsq(design, z_road.T, rcond=None)[0].T  # road plane under the car: c0 + c1 y + c2 x
+    # ISO-W inclination: static camber (automotive sign turned to ISO-W per corner) plus the body's
+    # roll relative to the road plane times the camber gain (1: the wheels lean with the body). The
+    # chassis model estimates camber the same way (chassis.model, camber_roll_factor).
+    roll_road = roll_s - plane[:, 1]
+    gamma = (ISO_CAMBER_SIGN * v.suspension.static_camber_rad)[None, :] + camber_roll_factor * roll_road[:, None]
+    pressure = v.tyres.pressure_pa
+    kt = v.tyres.vertical_stiffness_n_per_m
+    tyre_dev = kt * (z_road - q[:, 3:])
+    side = np.array([-1.0, 1.0, -1.0, 1.0])  # a left turn (f_y > 0) loads the right wheels
+    toe = v.suspension.static_toe_rad * side  # toe-in (positive) turns a left wheel clockwise
+    driving = speed_h > 1.0
     r_path = dchi
-    rdot_path = np.gradient(r_path, t)
-    fy_tot0 = m * f_road[:, 1]
-    fy_r0 = (a_f * fy_tot0 - izz * rdot_path) / wb
-    alpha_r = tyre.slip_angle(fy_r0, fz0[2:].sum() + df[:, 1], fz0[2:].sum())
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # rear-axle lateral velocity v_y - b r = -v_x tan(alpha_r)  ->  beta = atan(b r / v - tan(alpha_r))
-        beta_raw = np.arctan(b_r * r_path / np.maximum(speed_h, 1.0) - np.tan(alpha_r))
-        beta = np.where(speed_h > 1.0, beta_raw, 0.0)
-    beta = gaussian_filter1d(beta, 0.02 * fs_hz)
-    beta_dot = np.gradient(beta, t)
-
-    # --- final attitude, rates, position and accelerations ------------------------------------
-    roll = roll_s
-    pitch = theta_road + v.geometry.static_pitch_rad + pitch_s
-    yaw_c = chi - beta
-    euler = np.column_stack([roll, pitch, yaw_c])
-    euler_rate = np.column_stack([qd[:, 1], dtheta_road + qd[:, 2], dchi - beta_dot])
-    omega = euler_rates_to_body(euler, euler_rate)
     up = np.array([0.0, 0.0, 1.0])
     pos = p0 + (h + heave)[:, None] * up
     vel = vel_path + qd[:, 0:1] * up
     acc = acc_path + qdd[:, 0:1] * up
-    rot = Rotation.from_euler("ZYX", euler[:, ::-1])
-    f_body = rot.apply(acc - gvec, inverse=True)
-    a_body = rot.apply(acc, inverse=True)
-    v_body = rot.apply(vel, inverse=True)
 
-    # --- corner loads -----------------------------------------------------------------------
-    kt = v.tyres.vertical_stiffness_n_per_m
-    tyre_dev = kt * (z_road - q[:, 3:])
-    # unsprung masses' own lateral and longitudinal inertia goes straight to the tyres
-    # each wheel of an axle changes by m_u,axle f_y r / t (m_u,axle = 2 x the corner's)
-    lat = (2.0 * mu_c * r_wheel)[None, :] * f_body[:, 1:2] / np.repeat(track, 2)[None, :]
-    side = np.array([-1.0, 1.0, -1.0, 1.0])  # a left turn (f_y > 0) loads the right wheels
-    lon_tot = float(np.sum(mu_c * r_wheel)) * f_body[:, 0] / wb
-    lon = np.column_stack([-lon_tot / 2, -lon_tot / 2, lon_tot / 2, lon_tot / 2])
-    fz = fz0 + tyre_dev + side * lat + lon
+    # --- sideslip and steer from the MF 6.1 slips: a fixed-point iteration ----------------------
+    # The forces depend on the attitude (yaw = course - beta) and the slips the tyres need for them
+    # set beta (rear axle) and the steer (front axle). Start at zero rear slip (beta = b r / v); each
+    # pass moves beta by the gap between the rear wheels' mean kinematic and MF slip (d alpha_kin /
+    # d beta = -1), and sets the steer so that the front wheels' mean kinematic slip is the MF one.
+    # On the default lap the largest change falls 0.08, 0.01, 0.005, 0.003 rad over four passes (RMS
+    # 2e-4 rad after the fourth): the beta feedback through the forces (f_x dbeta, Izz beta'') is weak
+    # once beta is smoothed (BETA_SMOOTH_S).
+    with np.errstate(divide="ignore", invalid="ignore"):
+        beta = np.where(driving, np.arctan(b_r * r_path / np.maximum(speed_h, 1.0)), 0.0)
+    beta = gaussian_filter1d(beta, BETA_SMOOTH_S * fs_hz)
+    alpha_mf = np.zeros((n, 4))
+    beta_change = np.inf
+    fade = np.clip((speed_h - 3.0) / 5.0, 0.0, 1.0)
+    for _ in range(n_passes):
+        beta_used = beta
+        beta_dot = np.gradient(beta, t)
+        roll = roll_s
+        pitch = theta_road + v.geometry.static_pitch_rad + pitch_s
+        yaw_c = chi - beta
+        euler = np.column_stack([roll, pitch, yaw_c])
+        euler_rate = np.column_stack([qd[:, 1], dtheta_road + qd[:, 2], dchi - beta_dot])
+        omega = euler_rates_to_body(euler, euler_rate)
+        rot = Rotation.from_euler("ZYX", euler[:, ::-1])
+        f_body = rot.apply(acc - gvec, inverse=True)
+        a_body = rot.apply(acc, inverse=True)
+        v_body = rot.apply(vel, inverse=True)
 
-    # --- tyre forces: axle totals from the rigid-body balance, split by load within the axle --
-    rdot = np.gradient(omega[:, 2], t)
-    fy_tot = m * f_body[:, 1]
-    fy_f = (b_r * fy_tot + izz * rdot) / wb
-    fy_r = fy_tot - fy_f
-    fx_tot = m * f_body[:, 0] + drag
-    front_share = np.where(fx_tot >= 0, v.drivetrain.drive_front_fraction, v.drivetrain.brake_balance_front)
-    fz_axle = np.column_stack([fz[:, 0] + fz[:, 1], fz[:, 2] + fz[:, 3]])
-    share = fz / np.repeat(np.maximum(fz_axle, 1.0), 2, axis=1)
-    fy = share * np.column_stack([fy_f, fy_f, fy_r, fy_r])
-    fx_axle = np.column_stack([front_share * fx_tot, (1.0 - front_share) * fx_tot])
-    fx = share * np.repeat(fx_axle, 2, axis=1)
+        # corner loads: tyre deflections, plus the unsprung masses' own lateral and longitudinal
+        # inertia, which goes straight to the tyres (each wheel of an axle by m_u,axle f_y r / t)
+        lat = (2.0 * mu_c * r_wheel)[None, :] * f_body[:, 1:2] / np.repeat(track, 2)[None, :]
+        lon_tot = float(np.sum(mu_c * r_wheel)) * f_body[:, 0] / wb
+        lon = np.column_stack([-lon_tot / 2, -lon_tot / 2, lon_tot / 2, lon_tot / 2])
+        fz = fz0 + tyre_dev + side * lat + lon
 
-    # --- slip: kinematic at every wheel; front steer set so the front slip matches the tyre ----
-    v_wheel = v_body[:, None, :] + np.cross(omega[:, None, :], corners[None, :, :])
-    toe = v.suspension.static_toe_rad * np.array([-1.0, 1.0, -1.0, 1.0])  # toe-in points inboard
-    vel_angle = np.arctan2(v_wheel[:, :, 1], np.maximum(v_wheel[:, :, 0], 0.5))
-    alpha_f_need = tyre.slip_angle(fy_f, fz_axle[:, 0], fz0[:2].sum())
-    steer = np.where(speed_h > 1.0, alpha_f_need + vel_angle[:, :2].mean(axis=1), 0.0)
-    wheel_dir = toe + np.column_stack([steer, steer, np.zeros(n), np.zeros(n)])
-    alpha = np.where(speed_h[:, None] > 1.0, wheel_dir - vel_angle, 0.0)
-    slip_ratio = np.where(speed_h[:, None] > 1.0, tyre.slip_ratio(fx, fz, fz0), 0.0)
+        # tyre forces (body axes): axle totals from the rigid-body balance, split by load in the axle
+        rdot = np.gradient(omega[:, 2], t)
+        fy_tot = m * f_body[:, 1]
+        fy_f = (b_r * fy_tot + izz * rdot) / wb
+        fy_r = fy_tot - fy_f
+        fx_tot = m * f_body[:, 0] + drag
+        front_share = np.where(fx_tot >= 0, v.drivetrain.drive_front_fraction, v.drivetrain.brake_balance_front)
+        fz_axle = np.column_stack([fz[:, 0] + fz[:, 1], fz[:, 2] + fz[:, 3]])
+        share = fz / np.repeat(np.maximum(fz_axle, 1.0), 2, axis=1)
+        fy = share * np.column_stack([fy_f, fy_f, fy_r, fy_r])
+        fx_axle = np.column_stack([front_share * fx_tot, (1.0 - front_share) * fx_tot])
+        fx = share * np.repeat(fx_axle, 2, axis=1)
 
+        # contact-point velocities; steer so that the front's mean kinematic slip is its MF slip
+        v_wheel = v_body[:, None, :] + np.cross(omega[:, None, :], corners[None, :, :])
+        vel_angle = np.arctan2(v_wheel[:, :, 1], np.maximum(v_wheel[:, :, 0], 0.5))
+        steer = np.where(driving, np.mean(alpha_mf[:, :2] - toe[:2] + vel_angle[:, :2], axis=1), 0.0)
+        wheel_dir = toe + np.column_stack([steer, steer, np.zeros(n), np.zeros(n)])
+        alpha_kin = np.where(driving[:, None], wheel_dir - vel_angle, 0.0)  # contract sign
+
+        # forces and speed in the wheel axes (ISO-W: x along the wheel's heading), then MF 6.1
+        cw, sw = np.cos(wheel_dir), np.sin(wheel_dir)
+        fx_w = cw * fx + sw * fy
+        fy_w = -sw * fx + cw * fy
+        vx_w = cw * v_wheel[:, :, 0] + sw * v_wheel[:, :, 1]
+        slips = mf_slips(tyres, fx_w, fy_w, fz, gamma, vx_w, pressure, driving)
+        alpha_mf = slips.alpha_rad
+
+        # next beta: rear mean kinematic slip onto the rear mean MF slip
+        gap = np.mean(alpha_kin[:, 2:] - alpha_mf[:, 2:], axis=1)
+        # faded in from 3 to 8 m/s: at walking pace the kinematic slip is ill-conditioned (a mm/s of
+        # lateral velocity is a degree) and the forces, so the MF slips, are near zero anyway
+        beta_new = gaussian_filter1d(np.where(driving, beta + fade * gap, 0.0), BETA_SMOOTH_S * fs_hz)
+        beta_change = float(np.max(np.abs(beta_new - beta)))
+        beta = beta_new
+    beta = beta_used  # the truth is the last pass's state (its forces and its MF slips)
     # --- ride heights, damper travel ------------------------------------------------------
     body_corner = q[:, :3] @ np.column_stack([np.ones(4), corners[:, 1], -corners[:, 0]]).T
-    design = np.column_stack([np.ones(4), corners[:, 1], corners[:, 0]])
-    plane = np.linalg.lstsq(design, z_road.T, rcond=None)[0].T  # road plane under the car: c0 + c1 y + c2 x
     rp = v.geometry.ride_height_points_m
     body_rp = heave[:, None] + roll_s[:, None] * rp[None, :, 1] - pitch_s[:, None] * rp[None, :, 0]
     road_rp = plane[:, 0:1] + plane[:, 1:2] * rp[None, :, 1] + plane[:, 2:3] * rp[None, :, 0]
@@ -319,10 +376,14 @@ def simulate_truth(vehicle: Vehicle, line: Path3D, profile: SpeedProfile, road: 
         t_s=t, position_m=pos, velocity_mps=vel, acceleration_mps2=acc, euler_rad=np.column_stack(
             [roll, pitch, np.angle(np.exp(1j * yaw_c))]), euler_rate_rps=euler_rate, omega_body_rps=omega,
         specific_force_body_mps2=f_body, accel_body_mps2=a_body, s_m=s, speed_mps=np.linalg.norm(vel, axis=1),
-        fz_n=fz, fx_n=fx, fy_n=fy, downforce_n=df, drag_n=drag, slip_angle_rad=alpha, slip_ratio=slip_ratio,
+        fz_n=fz, fx_n=fx, fy_n=fy, downforce_n=df, drag_n=drag, slip_angle_rad=slips.alpha_rad,
+        slip_ratio=slips.kappa,
         steer_rad=steer, ride_height_m=body_rp - road_rp, damper_m=comp / mr, damper_velocity_mps=comp_d / mr,
         wheel_m=q[:, 3:], road_m=z_road, body_corner_m=body_corner, heave_m=heave, ride_roll_rad=roll_s,
         ride_pitch_rad=pitch_s, yaw_moment_nm=izz * rdot, lap_index=lap_index,
         extra={"beta_rad": beta, "unsprung_accel_mps2": qdd[:, 3:], "yaw_unwrapped_rad": yaw_c,
-               "heave_accel_mps2": qdd[:, 0], "specific_force_road_mps2": f_road},
+               "heave_accel_mps2": qdd[:, 0], "specific_force_road_mps2": f_road,
+               "camber_rad": gamma, "slip_angle_kin_rad": alpha_kin, "saturated": slips.saturated.astype(float),
+               "grip_utilisation": slips.utilisation, "fx_wheel_n": fx_w, "fy_wheel_n": fy_w,
+               "vx_wheel_mps": vx_w, "beta_last_change_rad": np.array([beta_change])},
     )

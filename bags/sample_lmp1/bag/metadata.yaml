@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 185620000000
+    nanoseconds: 187520000000
   starting_time:
     nanoseconds_since_epoch: 1780000000000000000
-  message_count: 22278
+  message_count: 22506
   topics_with_message_count:
   - topic_metadata:
       name: /imu/data
@@ -13,28 +13,28 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b
-    message_count: 9282
+    message_count: 9377
   - topic_metadata:
       name: /gps/fix
       type: sensor_msgs/msg/NavSatFix
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: RIHS01_62223ab3fe210a15976021da7afddc9e200dc9ec75231c1b6a557fc598a65404
-    message_count: 1857
+    message_count: 1876
   - topic_metadata:
       name: /gps/vel
       type: geometry_msgs/msg/TwistWithCovarianceStamped
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: RIHS01_77b67434531e6529b7a0091357b186b6ebdb17fd9ffd3e0c7ce9d3fb11a44563
-    message_count: 1857
+    message_count: 1876
   - topic_metadata:
       name: /suspension/travel
       type: sensor_msgs/msg/JointState
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 9282
+    message_count: 9377
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -44,7 +44,7 @@ rosbag2_bagfile_information:
     starting_time:
       nanoseconds_since_epoch: 1780000000000000000
     duration:
-      nanoseconds: 185620000000
-    message_count: 22278
+      nanoseconds: 187520000000
+    message_count: 22506
   custom_data: null
   ros_distro: jazzy
