@@ -161,6 +161,7 @@ def test_filter_step_is_the_causal_offline_filter() -> None:
         velocity_enu_mps=vel,
         q0_xyzw=[0, 0, 0, 1],
         smooth=False,
+        method="steps",
     )
     cfg = AttitudeConfig()
     flt = AttitudeFilter(cfg, [0, 0, 0, 1])
@@ -216,3 +217,46 @@ def test_drift_correction_beats_gyro_alone(moving_truth: Truth) -> None:
     assert float(np.degrees(np.max(np.abs(wrap_angle(y_e[:200] - tr.yaw_rad[:200]))))) < 0.5
     # The gyro bias is recovered (z: only observable through the course, on the straights).
     assert np.allclose(est.gyro_bias_radps[n // 2], [0.004, -0.003, 0.005], atol=1e-3)
+
+
+@pytest.mark.parametrize("smooth", [False, True])
+def test_block_filter_matches_the_per_sample_filter(moving_truth: Truth, smooth: bool) -> None:
+    # The vectorised offline door (corrections per 50 ms block in error-state form) against the
+    # per-sample filter on the same data: the same estimate to well within the filter's own error.
+    tr = moving_truth
+    rng = np.random.default_rng(7)
+    n = tr.t_s.size
+    gyro = tr.gyro_radps + np.array([0.004, -0.003, 0.005]) + rng.normal(0.0, 0.002, (n, 3))
+    f = tr.specific_force_mps2 + rng.normal(0.0, 0.05, (n, 3))
+    speed = np.linalg.norm(tr.velocity_enu_mps, axis=1)
+    speed_rate = np.sum(tr.velocity_enu_mps * tr.accel_enu_mps2, axis=1) / speed
+    q0 = euler_to_quaternion(tr.roll_rad[0] + 0.05, tr.pitch_rad[0], tr.yaw_rad[0] + 0.35)[0]
+    kw = dict(
+        speed_mps=speed,
+        speed_rate_mps2=speed_rate,
+        velocity_enu_mps=tr.velocity_enu_mps,
+        q0_xyzw=q0,
+        smooth=smooth,
+    )
+    steps = estimate_attitude(tr.t_s, gyro, f, method="steps", **kw)  # type: ignore[arg-type]
+    blocks = estimate_attitude(tr.t_s, gyro, f, method="blocks", **kw)  # type: ignore[arg-type]
+    diff = np.degrees(_angle_between(steps.quaternion_xyzw, blocks.quaternion_xyzw))
+    settled = tr.t_s > 60.0
+    if smooth:
+        # Both within 0.03 deg of the truth in roll/pitch/yaw (test above): they agree to 0.05 deg.
+        assert np.sqrt(np.mean(diff**2)) < 0.05
+        assert np.allclose(blocks.gyro_bias_radps[n // 2], steps.gyro_bias_radps[n // 2], atol=2e-4)
+    else:
+        # The causal filters converge from the same 20 deg / 3 deg start along the same path.
+        assert np.sqrt(np.mean(diff[settled] ** 2)) < 0.5
+    r_s, p_s, _ = quaternion_to_euler(steps.quaternion_xyzw)
+    r_b, p_b, _ = quaternion_to_euler(blocks.quaternion_xyzw)
+    tilt_s = np.sqrt(np.mean((r_s - tr.roll_rad)[settled] ** 2 + (p_s - tr.pitch_rad)[settled] ** 2))
+    tilt_b = np.sqrt(np.mean((r_b - tr.roll_rad)[settled] ** 2 + (p_b - tr.pitch_rad)[settled] ** 2))
+    assert tilt_b < 1.2 * tilt_s
+
+
+def test_unknown_method_raises() -> None:
+    t = np.arange(5) * 0.01
+    with pytest.raises(FusionError):
+        estimate_attitude(t, np.zeros((5, 3)), np.tile([0.0, 0.0, 9.8], (5, 1)), method="fast")

@@ -182,6 +182,9 @@ class AttitudeConfig:
         quiet_gate_mps2, quiet_rate_radps: with the speed unknown, gravity is used only when the
             specific-force magnitude is within this of gravity (m/s^2) and the summed absolute body
             rate is below this (rad/s): a car at rest or cruising steadily.
+        offline_block_s: length of the correction blocks of the vectorised offline filter
+            (:func:`estimate_attitude` with ``method="blocks"``), s; the gains above times this must
+            stay << 1 (0.3 1/s x 0.05 s = 0.015).
     """
 
     gravity_gain_radps: float = 0.3
@@ -196,6 +199,7 @@ class AttitudeConfig:
     max_gyro_bias_radps: float = 0.05
     quiet_gate_mps2: float = 0.2
     quiet_rate_radps: float = 0.05
+    offline_block_s: float = 0.05
 
 
 def course_reference(
@@ -437,6 +441,267 @@ class AttitudeEstimate:
     gyro_bias_radps: FloatArray
 
 
+# ----------------------------------------------------------------------------- offline block filter
+#
+# The per-sample loop above costs ~40 us per IMU sample in Python, three passes per estimate. The
+# offline door instead runs the same complementary filter in error-state form on blocks of
+# ``offline_block_s`` (default 50 ms, 20 Hz):
+#
+#   q_k = E_k (x) Q_k,   Q_k = exact gyro-only attitude from the raw rates (prefix scan, vectorised),
+#
+# E the slowly varying drift of the gyro-only solution, expressed as a rotation of the gyro frame G
+# (the frame Q maps the body into). Per step, q (x) exp((w - b + c) dt) = E Q_{k+1} exp((c - b) dt)
+# up to the commutator 1/2 (w dt) x ((c - b) dt), i.e. E_{k+1} = E_k (x) exp(R(Q_{k+1}) (c - b) dt):
+# the correction and the bias act on E after a rotation into G by the (known) gyro attitude. The
+# correction c is linear in the few G-frame vectors the references give (measured up m_G = R(Q) m,
+# course weights), so over a block with E and b held their sums are block aggregates computed once,
+# vectorised, and the Python loop runs per block (~2 us of float arithmetic each) instead of per
+# sample. The commutator term amounts to a rate error of w x (c - b) dt / 2 (1e-5 rad/s at 1.5 rad/s
+# of yaw rate and 0.01 rad/s of correction), which the bias integrator absorbs; the block
+# discretisation (gain x block = 0.015) differs from the per-sample one by well under the filter's
+# own error (see test_fusion_attitude). Between block edges E is interpolated (normalised linear
+# interpolation of two rotations ~1e-3 rad apart, exact to ~1e-10 rad).
+#
+# The gravity reference depends on the bias through the centripetal compensation (lat = (w_z - b_z) V,
+# m_z = f_z + (w_y - b_y) V): linear in b, so that part is exact (MGb below); only the gating weights
+# and the reference in the slow bias integrator use the bias of the previous pass (``b_prev``).
+
+_J_BIAS = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # m(b) = m(0) + V J b
+
+
+def _skew(v: FloatArray) -> FloatArray:
+    """Skew matrices (N, 3, 3) with skew(v) @ x = v x x."""
+    s = np.zeros(v.shape[:-1] + (3, 3))
+    s[..., 0, 1], s[..., 0, 2], s[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    s[..., 1, 0], s[..., 2, 0], s[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return s
+
+
+_G_COLS = np.r_[0:21, 46:64]  # aggregate columns weighted by the gravity weight (the rest are fixed)
+
+
+@dataclass(frozen=True)
+class _BlockReferences:
+    """Per-step references of the block filter that do not depend on the bias (computed once)."""
+
+    dt: FloatArray  # (N-1,) step lengths, s
+    w_mid: FloatArray  # (N-1, 3) effective step rates, rad/s
+    m0: FloatArray  # (N-1, 3) gravity reference with b = 0 (body), m/s^2
+    v0: FloatArray  # (N-1,) speed, 0 where unknown, m/s
+    known: NDArray[np.bool_]  # (N-1,) speed and its rate known
+    feat_g: FloatArray  # (N-1, 39) per-step terms of the gravity-weighted aggregate columns
+    fixed: FloatArray  # (B, 25) block sums of the columns 21:46 (bias rotation, course terms)
+    starts: NDArray[np.intp]  # (B,) first step of each block
+
+
+def _block_references(
+    c: AttitudeConfig,
+    dt: FloatArray,
+    w_mid: FloatArray,
+    f: FloatArray,
+    v: FloatArray,
+    vd: FloatArray,
+    course: FloatArray,
+    w_c: FloatArray,
+    rq: FloatArray,
+    starts: NDArray[np.intp],
+) -> _BlockReferences:
+    """References of the steps k -> k+1 (arrays of length N-1, each step's reference at its end
+    sample, as in the per-sample filter); ``rq`` (N-1, 3, 3) is R(Q) at the end samples.
+
+    Aggregate columns (block sums, see :func:`_block_pass`): MG0 = sum dt w/|m| R m0 (0:3),
+    MGb = sum dt w/|m| V R J (3:12), B_g0 = sum dt w/|m| [m0]x R^T (12:21), S_R = sum dt R (21:30),
+    V = sum dt w_c exp(-i course) R e_x (30:36, real then imaginary), W_c = sum dt w_c (36),
+    B_c = sum dt w_c R^T (37:46), K_y, K_z = sum dt w/|m| V [e_y]x R^T, [e_z]x R^T (46:55, 55:64).
+    """
+    known = np.isfinite(v) & np.isfinite(vd)
+    v0 = np.where(known, v, 0.0)
+    vd0 = np.where(known, vd, 0.0)
+    m0 = np.where(
+        known[:, None],
+        np.stack([f[:, 0] - vd0, f[:, 1] - w_mid[:, 2] * v0, f[:, 2] + w_mid[:, 1] * v0], 1),
+        f,
+    )
+    n = dt.size
+    rqt = np.swapaxes(rq, 1, 2)
+    feat = np.empty((n, 39))
+    feat[:, 0:3] = np.einsum("nij,nj->ni", rq, m0)
+    feat[:, 3:12] = (v0[:, None, None] * (rq @ _J_BIAS)).reshape(n, 9)
+    feat[:, 12:21] = (_skew(m0) @ rqt).reshape(n, 9)
+    # Bias dependence of the bias integrator's reference: [m(b)]x = [m0]x + b_z [e_y]x - b_y [e_z]x.
+    feat[:, 21:30] = (v0[:, None, None] * (_skew(np.array([0.0, 1.0, 0.0])) @ rqt)).reshape(n, 9)
+    feat[:, 30:39] = (v0[:, None, None] * (_skew(np.array([0.0, 0.0, 1.0])) @ rqt)).reshape(n, 9)
+    fixed = np.empty((n, 25))
+    fixed[:, 0:9] = (dt[:, None, None] * rq).reshape(n, 9)
+    wc = dt * w_c
+    fixed[:, 9:12] = (wc * np.cos(course))[:, None] * rq[:, :, 0]
+    fixed[:, 12:15] = (-wc * np.sin(course))[:, None] * rq[:, :, 0]  # dt w_c exp(-i course)
+    fixed[:, 15] = wc
+    fixed[:, 16:25] = (wc[:, None, None] * rqt).reshape(n, 9)
+    return _BlockReferences(dt, w_mid, m0, v0, known, feat, np.add.reduceat(fixed, starts, axis=0), starts)
+
+
+def _block_aggregates(c: AttitudeConfig, ref: _BlockReferences, b_prev: FloatArray) -> FloatArray:
+    """Block sums (B, 64) for a pass, the gravity weights gated with the previous pass's bias
+    ``b_prev`` (N-1, 3) (the weights are coarse ramps; the reference itself is exact in b)."""
+    m_b = ref.m0 + ref.v0[:, None] * (b_prev @ _J_BIAS.T)
+    mn = np.linalg.norm(m_b, axis=1)
+    lat = (ref.w_mid[:, 2] - b_prev[:, 2]) * ref.v0
+    w_mag = 1.0 - np.abs(mn - c.gravity_mps2) / c.gravity_gate_mps2
+    w_lat = 1.0 - np.abs(lat) / c.lateral_gate_mps2
+    w_known = np.where((w_mag > 0.0) & (w_lat > 0.0), w_mag * w_lat, 0.0)
+    # Speed unknown: trust gravity only when quiet (as the per-sample filter).
+    w_quiet = 1.0 - np.abs(mn - c.gravity_mps2) / c.quiet_gate_mps2
+    w_quiet = np.where(
+        (w_quiet < 0.0) | (np.sum(np.abs(ref.w_mid), axis=1) > c.quiet_rate_radps), 0.0, w_quiet
+    )
+    w_g = np.where(ref.known, w_known, w_quiet)
+    wn = ref.dt * np.where((w_g > 0.0) & (mn > 0.0), w_g / np.where(mn > 0.0, mn, 1.0), 0.0)  # dt w / |m|
+    agg = np.empty((ref.starts.size, 64))
+    agg[:, _G_COLS] = np.add.reduceat(wn[:, None] * ref.feat_g, ref.starts, axis=0)
+    agg[:, 21:46] = ref.fixed
+    return agg
+
+
+def _block_pass(
+    c: AttitudeConfig, e0: FloatArray, b0: FloatArray, agg: FloatArray, forward: bool
+) -> tuple[FloatArray, FloatArray]:
+    """Run the error-state filter over the blocks (forward, or backward from the last block).
+
+    Returns E (B+1, 4) xyzw and b (B+1, 3) at the block edges (edge 0 = first sample). Backward in
+    time the body turns by -omega and the bias enters with the opposite sign (``sigma``), the
+    corrections keep theirs (they pull towards the references either way).
+    Plain Python floats in one loop, as :func:`_complementary_steps`, for the same reason.
+    """
+    kg, ky, ig, iy = c.gravity_gain_radps, c.yaw_gain_radps, c.gravity_bias_gain, c.yaw_bias_gain
+    lim = c.max_gyro_bias_radps
+    sigma = 1.0 if forward else -1.0
+    sin, cos, sqrt, atan2 = math.sin, math.cos, math.sqrt, math.atan2
+    rows = agg.tolist() if forward else agg[::-1].tolist()
+    x, y, z, w = (float(a) for a in e0)
+    bx, by, bz = (float(a) for a in b0)
+    e_out = [(x, y, z, w)]
+    b_out = [(bx, by, bz)]
+    for a in rows:
+        # Predicted up in G = third row of R(E).
+        ux = 2.0 * (x * z - y * w)
+        uy = 2.0 * (y * z + x * w)
+        uz = 1.0 - 2.0 * (x * x + y * y)
+        wc_sum = a[36]
+        if wc_sum > 0.0:
+            r0x, r0y, r0z = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)
+            r1x, r1y, r1z = 2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)
+            ar = r0x * a[30] + r0y * a[31] + r0z * a[32]
+            ai = r0x * a[33] + r0y * a[34] + r0z * a[35]
+            cr = r1x * a[30] + r1y * a[31] + r1z * a[32]
+            ci = r1x * a[33] + r1y * a[34] + r1z * a[35]
+            eps = -atan2(ai + cr, ar - ci)  # weighted circular mean of course - yaw
+            s = eps  # yaw error; e_y = w_c eps u summed: eps B_c u (body), wc_sum eps u (G)
+        else:
+            s = 0.0
+        # Bias integrator (body): sum dt e_g = (B_g0 + b_z K_y - b_y K_z) u, sum dt e_y = s B_c u.
+        egx = (a[12] + bz * a[46] - by * a[55]) * ux + (a[13] + bz * a[47] - by * a[56]) * uy
+        egx += (a[14] + bz * a[48] - by * a[57]) * uz
+        egy = (a[15] + bz * a[49] - by * a[58]) * ux + (a[16] + bz * a[50] - by * a[59]) * uy
+        egy += (a[17] + bz * a[51] - by * a[60]) * uz
+        egz = (a[18] + bz * a[52] - by * a[61]) * ux + (a[19] + bz * a[53] - by * a[62]) * uy
+        egz += (a[20] + bz * a[54] - by * a[63]) * uz
+        eyx = s * (a[37] * ux + a[38] * uy + a[39] * uz)
+        eyy = s * (a[40] * ux + a[41] * uy + a[42] * uz)
+        eyz = s * (a[43] * ux + a[44] * uy + a[45] * uz)
+        bx = min(lim, max(-lim, bx - sigma * (ig * egx + iy * eyx)))
+        by = min(lim, max(-lim, by - sigma * (ig * egy + iy * eyy)))
+        bz = min(lim, max(-lim, bz - sigma * (ig * egz + iy * eyz)))
+        # Measured up (G, time-integrated) with the compensation for the current bias: MG0 + MGb b.
+        mx = a[0] + a[3] * bx + a[4] * by + a[5] * bz
+        my = a[1] + a[6] * bx + a[7] * by + a[8] * bz
+        mz = a[2] + a[9] * bx + a[10] * by + a[11] * bz
+        ys = ky * wc_sum * s
+        rx = kg * (my * uz - mz * uy) + ys * ux - sigma * (a[21] * bx + a[22] * by + a[23] * bz)
+        ry = kg * (mz * ux - mx * uz) + ys * uy - sigma * (a[24] * bx + a[25] * by + a[26] * bz)
+        rz = kg * (mx * uy - my * ux) + ys * uz - sigma * (a[27] * bx + a[28] * by + a[29] * bz)
+        angle = sqrt(rx * rx + ry * ry + rz * rz)
+        sk = sin(0.5 * angle) / angle if angle > 1e-8 else 0.5 - angle * angle / 48.0
+        dx, dy, dz, dw = rx * sk, ry * sk, rz * sk, cos(0.5 * angle)
+        nx = w * dx + x * dw + y * dz - z * dy
+        ny = w * dy - x * dz + y * dw + z * dx
+        nz = w * dz + x * dy - y * dx + z * dw
+        nw = w * dw - x * dx - y * dy - z * dz
+        inv = 1.0 / sqrt(nx * nx + ny * ny + nz * nz + nw * nw)
+        x, y, z, w = nx * inv, ny * inv, nz * inv, nw * inv
+        e_out.append((x, y, z, w))
+        b_out.append((bx, by, bz))
+    e_arr, b_arr = np.array(e_out), np.array(b_out)
+    if not forward:
+        e_arr, b_arr = e_arr[::-1].copy(), b_arr[::-1].copy()
+    return e_arr, b_arr
+
+
+def _interp_edges(
+    edges: NDArray[np.intp], t: FloatArray, e: FloatArray, b: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """E (N, 4) and b (N, 3) at every sample from their values at the block edges (sample indices):
+    normalised linear interpolation in time."""
+    j = np.clip(np.searchsorted(edges, np.arange(t.size), side="right") - 1, 0, edges.size - 2)
+    t0, t1 = t[edges[j]], t[edges[j + 1]]
+    a = ((t - t0) / (t1 - t0))[:, None]
+    e1 = e[j + 1] * np.where(np.sum(e[j] * e[j + 1], axis=1) < 0.0, -1.0, 1.0)[:, None]
+    eq = (1.0 - a) * e[j] + a * e1
+    eq /= np.linalg.norm(eq, axis=1)[:, None]
+    return eq, (1.0 - a) * b[j] + a * b[j + 1]
+
+
+def _estimate_blocks(
+    cfg: AttitudeConfig,
+    t: FloatArray,
+    gyro: FloatArray,
+    f: FloatArray,
+    v: FloatArray,
+    vd: FloatArray,
+    course: FloatArray,
+    w_c: FloatArray,
+    q0: FloatArray,
+    smooth: bool,
+) -> AttitudeEstimate:
+    """The block filter (see the comment above): forward, or forward-backward-forward and averaged."""
+    if not (math.isfinite(cfg.offline_block_s) and cfg.offline_block_s > 0.0):
+        raise FusionError(f"AttitudeConfig.offline_block_s must be finite and > 0, got {cfg.offline_block_s}")
+    n = t.size
+    q_gyro = integrate_gyro(t, gyro, q0)
+    w_mid = step_rates(t, gyro)
+    dt = np.diff(t)
+    rq = rotation_matrices(q_gyro[1:])
+    # Block edges (sample indices): every offline_block_s, at least one step per block.
+    marks = t[0] + cfg.offline_block_s * np.arange(1, int((t[-1] - t[0]) / cfg.offline_block_s) + 1)
+    edges = np.unique(np.concatenate([[0], np.searchsorted(t, marks), [n - 1]]))
+    edges = edges[(edges >= 0) & (edges <= n - 1)]
+    starts = edges[:-1].astype(np.intp)  # first step (index into the step arrays) of each block
+    ref = _block_references(cfg, dt, w_mid, f[1:], v[1:], vd[1:], course[1:], w_c[1:], rq, starts)
+
+    def run(
+        b_prev: FloatArray, e0: FloatArray, b0: FloatArray, forward: bool
+    ) -> tuple[FloatArray, FloatArray]:
+        return _block_pass(cfg, e0, b0, _block_aggregates(cfg, ref, b_prev[1:]), forward)
+
+    ident = np.array([0.0, 0.0, 0.0, 1.0])
+    e_f, b_f = run(np.zeros((n, 3)), ident, np.zeros(3), True)
+    if not smooth:
+        e_s, b_s = _interp_edges(edges, t, e_f, b_f)
+        return AttitudeEstimate(quaternion_multiply(e_s, q_gyro), b_s)
+    _, b_fs = _interp_edges(edges, t, e_f, b_f)
+    e_b, b_b = run(b_fs, e_f[-1], b_f[-1], False)
+    _, b_bs = _interp_edges(edges, t, e_b, b_b)
+    e_f2, b_f2 = run(b_bs, e_b[0], b_b[0], True)
+    # Midpoint of the two converged passes (as the per-sample door): q_f2 + q_b = (E_f2 + E_b) Q.
+    sign = np.where(np.sum(e_f2 * e_b, axis=1) < 0.0, -1.0, 1.0)
+    e_m = e_f2 + sign[:, None] * e_b
+    e_m /= np.linalg.norm(e_m, axis=1)[:, None]
+    e_s, b_s = _interp_edges(edges, t, e_m, 0.5 * (b_f2 + b_b))
+    q = quaternion_multiply(e_s, q_gyro)
+    q /= np.linalg.norm(q, axis=1)[:, None]
+    return AttitudeEstimate(q, b_s)
+
+
 def estimate_attitude(
     t_s: ArrayLike,
     gyro_radps: ArrayLike,
@@ -448,6 +713,7 @@ def estimate_attitude(
     config: AttitudeConfig | None = None,
     q0_xyzw: ArrayLike | None = None,
     smooth: bool = True,
+    method: str = "blocks",
 ) -> AttitudeEstimate:
     """Drift-corrected attitude of a whole session (offline door).
 
@@ -463,7 +729,11 @@ def estimate_attitude(
         q0_xyzw: initial attitude; default levelled from the first 0.5 s of specific force with the
             first usable course as yaw.
         smooth: run forward, backward, forward and average the two converged passes (zero phase,
-            no start-up transient); ``False`` gives the causal forward filter the node runs.
+            no start-up transient); ``False`` gives the causal forward filter.
+        method: ``"blocks"`` (default) the vectorised error-state filter with the corrections per
+            ``config.offline_block_s`` block (fast, see the comment above :func:`_block_aggregates`);
+            ``"steps"`` the per-sample filter, exactly what the live node's :class:`AttitudeFilter`
+            computes (about 40 us per sample and pass).
 
     Returns:
         :class:`AttitudeEstimate` at the IMU stamps.
@@ -498,6 +768,10 @@ def estimate_attitude(
         q0 = np.asarray(q0_xyzw, dtype=np.float64)
     if n == 1:
         return AttitudeEstimate(q0[None, :].copy(), np.zeros((1, 3)))
+    if method == "blocks":
+        return _estimate_blocks(cfg, t, gyro, f, v, vd, course, w_c, q0, smooth)
+    if method != "steps":
+        raise FusionError(f"estimate_attitude: method must be 'blocks' or 'steps', got {method!r}")
     dt = np.diff(t)
     # Reference of step k -> k+1 taken at its end sample (the newest measurement the live node has).
     w_mid = step_rates(t, gyro)
