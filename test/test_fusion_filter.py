@@ -317,3 +317,112 @@ def test_wrong_shapes_raise() -> None:
         fuse_session(t[:1], np.zeros((1, 3)), np.zeros((1, 3)), t, t, t, t)
     with pytest.raises(FusionError):
         FusionConfig(gps_latency_s=-1.0)
+
+
+def _per_step_reference(
+    t: np.ndarray,
+    accel: np.ndarray,
+    rot: np.ndarray,
+    meas: list[tuple[float, str, np.ndarray, np.ndarray]],
+    x0: np.ndarray,
+    p0: np.ndarray,
+    cfg: FilterConfig,
+    gravity: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[bool]]:
+    """The navigation filter stepped at every IMU sample (NavigationFilter.predict per step, the
+    live node's filter) and the RTS smoother over all steps: what the GPS-rate offline filter must
+    reproduce."""
+    from suspension_analysis.fusion.kalman import process_noise, transition
+
+    nav = NavigationFilter(cfg, record=True)
+    nav.initialise(float(t[0]), x0[0:3], x0[3:6], p0[0:3, 0:3], p0[3:6, 3:6])
+    nav.kf.P = p0.copy()
+    nav.rec_p[0] = nav.kf.P
+    nav.rec_p_prior[0] = nav.kf.P
+    a_mid = 0.5 * (accel[1:] + accel[:-1])
+    f_all = transition(np.diff(t), rot[1:], a_mid + np.array([0.0, 0.0, gravity]))
+    step_of = np.searchsorted(t, [m[0] for m in meas], side="left")
+    handles = []
+    cursor = 0
+    for k in range(1, t.size):
+        while cursor < len(meas) and step_of[cursor] <= k:
+            tm, kind, z, cov = meas[cursor]
+            upd = nav.update_position if kind == "pos" else nav.update_velocity
+            handles.append(upd(tm, z, cov))
+            cursor += 1
+        nav.predict(float(t[k]), a_mid[k - 1], rot[k], f=f_all[k - 1], q=process_noise(t[k] - t[k - 1], cfg))
+    x, p = np.asarray(nav.rec_x), np.asarray(nav.rec_p)
+    f_full = np.concatenate([np.eye(12)[None], f_all], axis=0)
+    xs, ps = rts_smooth(x, p, np.asarray(nav.rec_x_prior), np.asarray(nav.rec_p_prior), f_full)
+    return x, p, xs, ps, [h.accepted for h in handles]
+
+
+def test_gps_rate_filter_equals_the_per_step_filter() -> None:
+    # The offline filter runs at the GPS rate with closed-form interval transitions and rebuilds the
+    # IMU-rate trajectory; forward and smoothed it must be the per-IMU-step filter to rounding, here
+    # with irregular IMU steps, a rotating attitude, latency-shifted fixes, velocity messages, a
+    # 1.5 s outage (knots through the gap) and an outlier.
+    from scipy.spatial.transform import Rotation
+
+    from suspension_analysis.fusion.session import _Measurements, _run_filter
+
+    rng = np.random.default_rng(21)
+    t = np.cumsum(rng.uniform(0.004, 0.006, 1200))
+    n = t.size
+    rot = Rotation.from_euler(
+        "ZYX", np.column_stack([0.7 * t, 0.05 * np.sin(t), 0.03 * np.cos(2 * t)])
+    ).as_matrix()
+    # Truth p = (sin t, 0.5 t, 0.1 t) m; the ENU acceleration with noise.
+    accel = np.column_stack([-np.sin(t), np.zeros(n), np.zeros(n)]) + rng.normal(0.0, 0.05, (n, 3))
+    gravity = 9.8
+    tm = np.arange(t[0] + 0.0317, t[-1], 0.1)
+    tm = tm[(tm < 2.0) | (tm > 3.5)]
+    truth_p = np.column_stack([np.sin(tm), 0.5 * tm, 0.1 * tm])
+    z_pos = truth_p + rng.normal(0.0, 0.5, truth_p.shape)
+    z_pos[7] += [40.0, 0.0, 0.0]
+    z_vel = np.column_stack([np.cos(tm), np.full(tm.size, 0.5), np.full(tm.size, 0.1)]) + rng.normal(
+        0, 0.1, (tm.size, 3)
+    )
+    cfg = FilterConfig()
+    cov_p = np.broadcast_to(np.diag([0.25, 0.25, 1.0]), (tm.size, 3, 3)) + cfg.min_sigma_m**2 * np.eye(3)
+    cov_v = np.broadcast_to(0.01 * np.eye(3), (tm.size, 3, 3)) + cfg.min_vel_sigma_mps**2 * np.eye(3)
+    meas = _Measurements(
+        np.concatenate([tm, tm]),
+        np.concatenate([np.ones(tm.size, bool), np.zeros(tm.size, bool)]),
+        np.concatenate([z_pos, z_vel]),
+        np.concatenate([cov_p, cov_v]),
+    )
+    # The per-step filter cleans the covariances itself (adds the floors): give it the raw ones.
+    raw_p, raw_v = cov_p - cfg.min_sigma_m**2 * np.eye(3), cov_v - cfg.min_vel_sigma_mps**2 * np.eye(3)
+    rows = [(float(a), "pos", z, c) for a, z, c in zip(tm, z_pos, raw_p, strict=True)]
+    rows += [(float(a), "vel", z, c) for a, z, c in zip(tm, z_vel, raw_v, strict=True)]
+    order = np.argsort(np.searchsorted(t, [r[0] for r in rows], side="left"), kind="stable")
+    v0 = np.array([1.0, 0.5, 0.1])
+    p_first = (float(tm[0]), z_pos[0])
+    fwd = _run_filter(t, accel, rot, meas, v0, p_first, cfg, False, gravity)
+    smo = _run_filter(t, accel, rot, meas, v0, p_first, cfg, True, gravity)
+    # The reference starts from the same initial state as _run_filter builds.
+    x0 = np.concatenate([z_pos[0] - v0 * (tm[0] - t[0]), v0, np.zeros(6)])
+    p0 = np.zeros((12, 12))
+    p0[0:3, 0:3] = (cfg.gps_sigma_h_m**2 + (cfg.initial_velocity_sigma_mps * (tm[0] - t[0])) ** 2) * np.eye(3)
+    p0[3:6, 3:6] = (cfg.gps_vel_sigma_mps * 5.0) ** 2 * np.eye(3)
+    p0[6:9, 6:9] = cfg.initial_bias_sigma_mps2**2 * np.eye(3)
+    p0[9:12, 9:12] = np.diag([cfg.initial_tilt_sigma_rad**2] * 2 + [cfg.initial_heading_sigma_rad**2])
+    x_f, p_f, x_s, p_s, acc = _per_step_reference(
+        t, accel, rot, [rows[i] for i in order], x0, p0, cfg, gravity
+    )
+    acc_in = np.zeros(len(rows), dtype=bool)
+    acc_in[order] = acc
+    assert not acc_in[7] and np.mean(acc_in) > 0.95
+    assert np.array_equal(fwd[3], acc_in) and np.array_equal(smo[3], acc_in)
+    scale = np.maximum(np.abs(x_f).max(axis=0), 1e-3)
+    assert np.max(np.abs(fwd[0] - x_f) / scale) < 1e-8
+    assert np.max(np.abs(smo[0] - x_s) / np.maximum(np.abs(x_s).max(axis=0), 1e-3)) < 1e-8
+    # Covariances: exact at the filter epochs (the fix steps and every 0.1 s in the outage), linear in
+    # time between them (within the range of the two neighbouring epochs).
+    knots = np.unique(np.concatenate([[0, n - 1], np.searchsorted(t, tm, side="left")]))
+    assert np.allclose(fwd[1][knots], p_f[knots, 0:3, 0:3], rtol=1e-7, atol=1e-12)
+    assert np.allclose(smo[2][knots], p_s[knots, 3:6, 3:6], rtol=1e-7, atol=1e-12)
+    gap = (t > 2.1) & (t < 3.4)
+    rel = np.abs(np.trace(smo[1][gap], axis1=1, axis2=2) / np.trace(p_s[gap, 0:3, 0:3], axis1=1, axis2=2) - 1)
+    assert np.max(rel) < 0.05

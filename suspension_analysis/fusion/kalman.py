@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
+from filterpy.kalman import predict as kf_predict
 from numpy.typing import NDArray
 
 from suspension_analysis.fusion.errors import FusionError
@@ -70,6 +71,8 @@ class FilterConfig:
         initial_position_sigma_m, initial_velocity_sigma_mps, initial_bias_sigma_mps2: 1-sigma of
             the initial state.
         history_s: how far back (s) a late measurement may rewind the filter (live use).
+        offline_max_knot_s: longest interval between two epochs of the offline filter, which runs at
+            the GPS rate (:func:`filter_knots`); outages get an epoch this often, s.
     """
 
     accel_noise_mps2_rthz: float = 0.08
@@ -88,6 +91,7 @@ class FilterConfig:
     initial_velocity_sigma_mps: float = 30.0
     initial_bias_sigma_mps2: float = 0.3
     history_s: float = 1.0
+    offline_max_knot_s: float = 0.1
 
     def __post_init__(self) -> None:
         for name in (
@@ -103,6 +107,8 @@ class FilterConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):
                 raise FusionError(f"FilterConfig.{name} must be finite and > 0, got {value}")
+        if not (np.isfinite(self.offline_max_knot_s) and self.offline_max_knot_s > 0.0):
+            raise FusionError(f"FilterConfig.offline_max_knot_s must be > 0, got {self.offline_max_knot_s}")
         if not (self.accel_bias_walk_mps3_rthz >= 0.0 and self.history_s >= 0.0):
             raise FusionError("FilterConfig: bias walk and history must be >= 0")
         if self.max_consecutive_rejections < 1:
@@ -475,3 +481,294 @@ def rts_smooth(
         ps[k] = p[k] + ck @ (ps[k + 1] - p_prior[k + 1]) @ ct[k]
     ps = 0.5 * (ps + np.swapaxes(ps, 1, 2))
     return xs, ps
+
+
+# ------------------------------------------------------------------ offline: filter at the GPS rate
+#
+# Between two GPS measurements the prediction is linear with known inputs, and the state model has
+# a structure that makes the product of the per-IMU-step transitions closed-form: with
+# theta = [b, eps] (constant but for its random walk) and G_l = [R_l, [f_l]x] (3, 6) the coupling of
+# step l,
+#
+#   v_l = v_{l-1} + dt_l (a_l - G_l theta),   p_l = p_{l-1} + dt_l v_{l-1} + dt_l^2/2 (a_l - G_l theta),
+#
+# so over the steps l = s+1..e of an interval (T = t_e - t_s, c_l = dt_l^2/2 + dt_l (t_e - t_l)):
+#
+#   Phi = [[I, T I, -A_p], [0, I, -A_v], [0, 0, I]],  A_v = sum dt_l G_l,  A_p = sum c_l G_l,
+#   u   = [sum c_l a_l, sum dt_l a_l, 0],
+#   Q   = sum_l Phi_{e<-l} Q_l Phi_{e<-l}^T
+#       = Q_pv(T)  (the white-acceleration model discretises exactly, so its pieces compose)
+#         + sum_l dt_l M_l D M_l^T,  M_l = [-A_p(l); -A_v(l); I6], D = diag(S_b I3, S_eps I3),
+#
+# A(l) the same sums over the steps after l. All are segment sums over the IMU steps (vectorised),
+# and the Kalman loop runs once per GPS epoch ("knot") instead of once per IMU sample: the same
+# filter, to rounding (test_fusion_filter compares it with the per-step filter). The knots are the
+# IMU steps carrying measurements, plus one every ``offline_max_knot_s`` through outages.
+#
+# The IMU-rate trajectory is reconstructed exactly: the forward (filtered) state between knots is the
+# prediction from the last knot; the smoothed one integrates the same dynamics from the smoothed knot
+# state with the smoothed process noise w_l = Q_l Phi_{e<-l}^T lambda_e, lambda_e =
+# P_{e|s}^{-1} (x^s_e - x_{e|s}) (the RTS recursion over steps without a measurement, unrolled: it
+# reproduces x^s_e at the next knot). The covariances at the IMU stamps are interpolated linearly
+# in time between knots (at most ~0.1 s apart): the exact per-sample covariance would cost a 12x12
+# product chain per sample, and these covariances only feed the odometry messages and the report's
+# uncertainty, for which a 0.1 s interpolation of a smooth quantity is far inside its own accuracy.
+
+
+@dataclass(frozen=True)
+class StepModel:
+    """Per-IMU-step inputs of the navigation model. Step l goes from sample l to l+1.
+
+    Attributes:
+        t: sample stamps (N,), s.
+        dt: step lengths (N-1,), s.
+        a: mean ENU acceleration over each step, gravity removed (N-1, 3), m/s^2.
+        g: coupling G = [R, [f_enu]x] of the bias and attitude error (N-1, 3, 6) (R at the end sample).
+    """
+
+    t: FloatArray
+    dt: FloatArray
+    a: FloatArray
+    g: FloatArray
+
+
+def step_model(t: FloatArray, accel_enu: FloatArray, rot: FloatArray, gravity_mps2: float) -> StepModel:
+    """:class:`StepModel` from stamps (N,), ENU acceleration (N, 3) m/s^2 and attitude (N, 3, 3),
+    the same discretisation as :func:`transition` and :meth:`NavigationFilter.predict`."""
+    a = 0.5 * (accel_enu[1:] + accel_enu[:-1])
+    fe = a + np.array([0.0, 0.0, gravity_mps2])
+    n = a.shape[0]
+    g = np.empty((n, 3, 6))
+    g[:, :, 0:3] = rot[1:]
+    g[:, 0, 3], g[:, 0, 4], g[:, 0, 5] = 0.0, -fe[:, 2], fe[:, 1]
+    g[:, 1, 3], g[:, 1, 4], g[:, 1, 5] = fe[:, 2], 0.0, -fe[:, 0]
+    g[:, 2, 3], g[:, 2, 4], g[:, 2, 5] = -fe[:, 1], fe[:, 0], 0.0
+    return StepModel(t, np.diff(t), a, g)
+
+
+def _segments_of(knots: NDArray[np.intp], n_steps: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Interval index of every step (N-1,) and the first step of each interval (K-1,)."""
+    seg = np.repeat(np.arange(knots.size - 1), np.diff(knots))
+    return seg, knots[:-1]
+
+
+def _seg_cumsum(x: FloatArray, starts: NDArray[np.intp], seg: NDArray[np.intp]) -> FloatArray:
+    """Inclusive cumulative sum of x (M, ...) restarting at every segment start."""
+    c = np.cumsum(x, axis=0)
+    off = np.zeros((starts.size,) + x.shape[1:])
+    off[1:] = c[starts[1:] - 1]
+    return np.asarray(c - off[seg])
+
+
+def interval_models(
+    model: StepModel, knots: NDArray[np.intp], config: FilterConfig, chunk_steps: int = 65536
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Transition (K-1, 12, 12), input (K-1, 12) and process noise (K-1, 12, 12) from each knot
+    (sample index, increasing, first 0) to the next; see the comment above. Computed in chunks of
+    about ``chunk_steps`` IMU steps (bounded memory on long sessions)."""
+    k = knots.size - 1
+    phi = np.broadcast_to(np.eye(DIM_X), (k, DIM_X, DIM_X)).copy()
+    bu = np.zeros((k, DIM_X))
+    q = np.zeros((k, DIM_X, DIM_X))
+    s_a = config.accel_noise_mps2_rthz**2
+    d = np.array([config.accel_bias_walk_mps3_rthz**2] * 3 + [config.attitude_walk_rad_rts**2] * 3)
+    i0 = 0
+    while i0 < k:
+        i1 = int(np.searchsorted(knots, knots[i0] + chunk_steps, side="right")) - 1
+        i1 = min(max(i1, i0 + 1), k)
+        kn = knots[i0 : i1 + 1] - knots[i0]
+        sl = slice(int(knots[i0]), int(knots[i1]))
+        dt, a, g, t_end = model.dt[sl], model.a[sl], model.g[sl], model.t[sl.start + 1 : sl.stop + 1]
+        seg, starts = _segments_of(kn, dt.size)
+        te = model.t[knots[i0 + 1 : i1 + 1]]
+        c = 0.5 * dt * dt + dt * (te[seg] - t_end)
+        dg = dt[:, None, None] * g
+        cg = c[:, None, None] * g
+        a_v = np.add.reduceat(dg, starts, axis=0)
+        a_p = np.add.reduceat(cg, starts, axis=0)
+        big_t = model.t[knots[i0 + 1 : i1 + 1]] - model.t[knots[i0:i1]]
+        ph = phi[i0:i1]
+        ph[:, 0:3, 3:6] = big_t[:, None, None] * _I3
+        ph[:, 0:3, 6:12] = -a_p
+        ph[:, 3:6, 6:12] = -a_v
+        bu[i0:i1, 0:3] = np.add.reduceat(c[:, None] * a, starts, axis=0)
+        bu[i0:i1, 3:6] = np.add.reduceat(dt[:, None] * a, starts, axis=0)
+        # Sums over the steps after each step, within its interval: total - inclusive prefix.
+        m = np.empty((dt.size, 6, 6))
+        m[:, 0:3] = a_p[seg] - _seg_cumsum(cg, starts, seg)
+        m[:, 3:6] = a_v[seg] - _seg_cumsum(dg, starts, seg)
+        md = m * (dt[:, None, None] * d[None, None, :])
+        qq = q[i0:i1]
+        qq[:, 0:6, 0:6] = np.add.reduceat(md @ np.swapaxes(m, 1, 2), starts, axis=0)
+        qq[:, 0:6, 6:12] = -np.add.reduceat(md, starts, axis=0)
+        qq[:, 6:12, 0:6] = np.swapaxes(qq[:, 0:6, 6:12], 1, 2)
+        tt = big_t[:, None, None]
+        qq[:, 0:3, 0:3] += s_a * tt**3 / 3.0 * _I3
+        qq[:, 0:3, 3:6] += s_a * tt**2 / 2.0 * _I3
+        qq[:, 3:6, 0:3] += s_a * tt**2 / 2.0 * _I3
+        qq[:, 3:6, 3:6] += s_a * tt * _I3
+        qq[:, 6:12, 6:12] += tt * np.diag(d)
+        i0 = i1
+    return phi, bu, q
+
+
+def propagate_steps(
+    model: StepModel,
+    knots: NDArray[np.intp],
+    x_start: FloatArray,
+    noise: FloatArray | None = None,
+) -> FloatArray:
+    """States (N, 12) at every sample: from ``x_start`` (K-1, 12) at each knot, the model integrated
+    over the steps to the next knot, with the process noise ``noise`` (N-1, 12) (the smoothed
+    estimate of w_l, entering at the end of step l) or none (prediction). Sample 0 is x_start[0];
+    a knot sample gets the value propagated from the previous knot."""
+    seg, starts = _segments_of(knots, model.dt.size)
+    w = np.zeros((model.dt.size, DIM_X)) if noise is None else noise
+    dt = model.dt[:, None]
+    x0 = x_start[seg]
+    theta_after = x0[:, 6:12] + _seg_cumsum(w[:, 6:12], starts, seg)
+    theta_prev = theta_after - w[:, 6:12]
+    acc = model.a - np.einsum("nij,nj->ni", model.g, theta_prev)
+    dv = dt * acc + w[:, 3:6]
+    v_after = x0[:, 3:6] + _seg_cumsum(dv, starts, seg)
+    v_prev = v_after - dv
+    dp = dt * v_prev + 0.5 * dt * dt * acc + w[:, 0:3]
+    p_after = x0[:, 0:3] + _seg_cumsum(dp, starts, seg)
+    out = np.empty((model.dt.size + 1, DIM_X))
+    out[0] = x_start[0]
+    out[1:, 0:3], out[1:, 3:6], out[1:, 6:12] = p_after, v_after, theta_after
+    return out
+
+
+def smoothed_noise(
+    model: StepModel, knots: NDArray[np.intp], lam: FloatArray, config: FilterConfig
+) -> FloatArray:
+    """Smoothed process noise w_l = Q_l Phi_{e<-l}^T lambda_e (N-1, 12) of every step, lambda_e
+    (K-1, 12) the RTS adjoint at the end knot of each interval (see the comment above)."""
+    seg, starts = _segments_of(knots, model.dt.size)
+    dt = model.dt
+    t_end = model.t[1:]
+    te = model.t[knots[1:]][seg]
+    lp, lv, lth = lam[seg, 0:3], lam[seg, 3:6], lam[seg, 6:12]
+    c = 0.5 * dt * dt + dt * (te - t_end)
+    gt = np.swapaxes(model.g, 1, 2)
+    h = np.einsum("nij,nj->ni", gt, c[:, None] * lp + dt[:, None] * lv)
+    total = np.add.reduceat(h, starts, axis=0)
+    # Phi_{e<-l}^T lambda: (l_p, (t_e - t_l) l_p + l_v, l_th - A_p(l)^T l_p - A_v(l)^T l_v).
+    lth_l = lth - (total[seg] - _seg_cumsum(h, starts, seg))
+    lv_l = (te - t_end)[:, None] * lp + lv
+    s_a = config.accel_noise_mps2_rthz**2
+    d = np.array([config.accel_bias_walk_mps3_rthz**2] * 3 + [config.attitude_walk_rad_rts**2] * 3)
+    w = np.empty((dt.size, DIM_X))
+    d1 = dt[:, None]
+    w[:, 0:3] = s_a * (d1**3 / 3.0 * lp + d1**2 / 2.0 * lv_l)
+    w[:, 3:6] = s_a * (d1**2 / 2.0 * lp + d1 * lv_l)
+    w[:, 6:12] = d1 * d[None, :] * lth_l
+    return w
+
+
+def clean_covariances(cov: FloatArray, default: FloatArray, floor_sigma: float) -> FloatArray:
+    """:func:`_clean_cov` for a stack (M, 3, 3) at once (one batched eigenvalue call)."""
+    c = np.asarray(cov, dtype=np.float64).reshape(-1, 3, 3)
+    out = np.broadcast_to(default, c.shape).copy()
+    diag_ok = np.all(np.isfinite(c), axis=(1, 2)) & np.all(np.diagonal(c, axis1=1, axis2=2) > 0.0, axis=1)
+    if np.any(diag_ok):
+        cs = 0.5 * (c[diag_ok] + np.swapaxes(c[diag_ok], 1, 2))
+        psd = np.min(np.linalg.eigvalsh(cs), axis=1) >= 0.0
+        idx = np.flatnonzero(diag_ok)[psd]
+        out[idx] = cs[psd] + floor_sigma**2 * _I3
+    return out
+
+
+@dataclass
+class KnotRun:
+    """Record of :func:`filter_knots`: priors and posteriors (K, 12) / (K, 12, 12) at the knots
+    (entry 0 = the initial state), and for each measurement whether the gate accepted it."""
+
+    x_prior: FloatArray
+    p_prior: FloatArray
+    x_post: FloatArray
+    p_post: FloatArray
+    accepted: NDArray[np.bool_]
+    counters: FilterCounters
+
+
+def filter_knots(
+    x0: FloatArray,
+    p0: FloatArray,
+    phi: FloatArray,
+    bu: FloatArray,
+    q: FloatArray,
+    knot_t: FloatArray,
+    meas_knot: NDArray[np.intp],
+    meas_kind_pos: NDArray[np.bool_],
+    meas_t: FloatArray,
+    meas_z: FloatArray,
+    meas_cov: FloatArray,
+    config: FilterConfig,
+) -> KnotRun:
+    """The forward filter over the knots: predict with the interval models, then the measurements
+    of that knot in their order (``meas_knot`` (M,) knot index of each, nondecreasing), each gated
+    as :meth:`NavigationFilter._apply` (Mahalanobis test, forced accept after a run of rejections).
+    The prediction is filterpy's (module-level ``predict``); the gate is written here because
+    filterpy has none, and the Joseph-form update with it (see the comment there)."""
+    k = knot_t.size
+    xs_p = np.empty((k, DIM_X))
+    ps_p = np.empty((k, DIM_X, DIM_X))
+    xs = np.empty((k, DIM_X))
+    ps = np.empty((k, DIM_X, DIM_X))
+    x, p = np.asarray(x0, dtype=np.float64).copy(), np.asarray(p0, dtype=np.float64).copy()
+    xs_p[0], ps_p[0], xs[0], ps[0] = x, p, x, p
+    accepted = np.zeros(meas_t.size, dtype=bool)
+    cnt = FilterCounters()
+    bounds = np.searchsorted(meas_knot, np.arange(k + 1), side="left").tolist()
+    h_pos = np.zeros((3, DIM_X))
+    h_pos[:, 0:3] = _I3
+    h_vel = np.zeros((3, DIM_X))
+    h_vel[:, 3:6] = _I3
+    gate, max_rej = config.gate_chi2, config.max_consecutive_rejections
+    eye = np.eye(DIM_X)
+    kinds = meas_kind_pos.tolist()
+    tms = meas_t.tolist()
+    tk = knot_t.tolist()
+    for i in range(1, k):
+        x, p = kf_predict(x, p, phi[i - 1], q[i - 1], bu[i - 1])
+        xs_p[i], ps_p[i] = x, p
+        for j in range(bounds[i], bounds[i + 1]):
+            if kinds[j]:
+                h = h_pos.copy()
+                h[:, 3:6] = (tms[j] - tk[i]) * _I3
+            else:
+                h = h_vel
+            r = meas_cov[j]
+            y = meas_z[j] - h @ x
+            pht = p @ h.T
+            try:
+                s_inv = np.linalg.inv(h @ pht + r)
+                d2 = float(y @ s_inv @ y)
+            except np.linalg.LinAlgError:
+                d2 = float("inf")
+            accept = d2 <= gate
+            if not accept and cnt.consecutive_rejections >= max_rej and np.isfinite(d2):
+                accept = True
+                cnt.forced_accepts += 1
+            if accept:
+                # Joseph-form update as filterpy's ``update``, written out to reuse the innovation
+                # covariance inverse of the gate (filterpy would compute and invert S again: this
+                # loop is the hot path of the offline fusion, ~3x faster so).
+                gain = pht @ s_inv
+                x = x + gain @ y
+                ikh = eye - gain @ h
+                p = ikh @ p @ ikh.T + gain @ r @ gain.T
+                cnt.consecutive_rejections = 0
+            else:
+                cnt.consecutive_rejections += 1
+            if kinds[j]:
+                cnt.position_accepted += int(accept)
+                cnt.position_rejected += int(not accept)
+            else:
+                cnt.velocity_accepted += int(accept)
+                cnt.velocity_rejected += int(not accept)
+            accepted[j] = accept
+        xs[i], ps[i] = x, p
+    return KnotRun(xs_p, ps_p, xs, ps, accepted, cnt)

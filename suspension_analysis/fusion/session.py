@@ -31,12 +31,15 @@ from suspension_analysis.fusion.attitude import (
 from suspension_analysis.fusion.errors import FusionError
 from suspension_analysis.fusion.geodesy import Datum, geodetic_to_enu, normal_gravity
 from suspension_analysis.fusion.kalman import (
+    DIM_X,
     FilterConfig,
-    Measurement,
-    NavigationFilter,
-    process_noise,
+    clean_covariances,
+    filter_knots,
+    interval_models,
+    propagate_steps,
     rts_smooth,
-    transition,
+    smoothed_noise,
+    step_model,
 )
 
 FloatArray = NDArray[np.float64]
@@ -223,64 +226,112 @@ def _interp_with_gaps(t_new: FloatArray, t: FloatArray, y: FloatArray, max_gap: 
     return out.reshape((t_new.size,) + y.shape[1:])
 
 
-MeasurementRow = tuple[float, str, FloatArray, FloatArray | None]
+@dataclass(frozen=True)
+class _Measurements:
+    """GPS measurements for the offline filter, positions first then velocities (input order)."""
+
+    t: FloatArray  # (M,) measurement times, s
+    is_pos: NDArray[np.bool_]  # (M,) position (True) or velocity
+    z: FloatArray  # (M, 3) ENU, body origin
+    cov: FloatArray  # (M, 3, 3) cleaned covariances
+
+
+def _knots(t: FloatArray, meas_step: NDArray[np.intp], max_knot_s: float) -> NDArray[np.intp]:
+    """Epochs of the offline filter (sample indices): 0, the last sample, every sample carrying a
+    measurement, and through gaps longer than ``max_knot_s`` one every ``max_knot_s``."""
+    base = np.unique(np.concatenate([[0, t.size - 1], meas_step])).astype(np.intp)
+    tb = t[base]
+    marks = t[0] + max_knot_s * np.arange(1, int((t[-1] - t[0]) / max_knot_s) + 1)
+    j = np.clip(np.searchsorted(tb, marks), 1, tb.size - 1)
+    marks = marks[tb[j] - tb[j - 1] > max_knot_s]
+    extra = np.clip(np.searchsorted(t, marks), 0, t.size - 1)
+    return np.unique(np.concatenate([base, extra])).astype(np.intp)
+
+
+def _interp_cov(
+    t: FloatArray, knots: NDArray[np.intp], left: FloatArray, right: FloatArray, at_knot: FloatArray
+) -> FloatArray:
+    """Covariances (N, ...) at the samples, linear in time from ``left`` (K-1, ...) at the start of
+    each interval to ``right`` at its end; ``at_knot`` (K, ...) at the knot samples themselves."""
+    seg = np.repeat(np.arange(knots.size - 1), np.diff(knots))
+    ts, te = t[knots[:-1]][seg], t[knots[1:]][seg]
+    a = ((t[1:] - ts) / (te - ts)).reshape((-1,) + (1,) * (left.ndim - 1))
+    out = np.empty((t.size,) + left.shape[1:])
+    out[1:] = (1.0 - a) * left[seg] + a * right[seg]
+    out[knots] = at_knot
+    return out
 
 
 def _run_filter(
     t: FloatArray,
     accel_enu: FloatArray,
     rot: FloatArray,
-    meas: list[MeasurementRow],
+    meas: _Measurements,
     v0: FloatArray | None,
     p_first: tuple[float, FloatArray],
     config: FilterConfig,
     smooth: bool,
     gravity: float,
-) -> tuple[FloatArray, FloatArray, list[bool]]:
-    """Forward filter (and RTS) over the session; measurements sorted by time. Returns states (N, 9),
-    covariances (N, 9, 9) and per position-measurement acceptance in input order."""
-    n = t.size
-    nav = NavigationFilter(config, record=True)
+) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+    """Kalman filter (and RTS smoother) over the session at the GPS rate, the trajectory at the IMU
+    rate (see :mod:`kalman`, offline section). Returns states (N, 12), position and velocity
+    covariances (N, 3, 3) each, and per measurement whether it was accepted (input order)."""
+    c = config
     t_fix, p_fix = p_first
     vel0 = np.zeros(3) if v0 is None else v0
-    p0 = p_fix - vel0 * (t_fix - t[0])
-    c = config
-    pos_cov = (c.gps_sigma_h_m**2 + (c.initial_velocity_sigma_mps * abs(t_fix - t[0])) ** 2) * np.eye(3)
-    vel_cov = (c.gps_vel_sigma_mps * 5.0) ** 2 * np.eye(3) if v0 is not None else None
-    nav.initialise(float(t[0]), p0, vel0, pos_cov, vel_cov)
-    dt = np.diff(t)
-    f_all = transition(dt, rot[1:], 0.5 * (accel_enu[1:] + accel_enu[:-1]) + np.array([0.0, 0.0, gravity]))
-    # Q only depends on dt; cache by dt rounded to 1 ns (constant-rate IMU: a single entry).
-    q_cache: dict[int, FloatArray] = {}
-    a_mid = 0.5 * (accel_enu[1:] + accel_enu[:-1])
-    m_times = np.array([m[0] for m in meas]) if meas else np.zeros(0)
-    # Index of the first IMU step at or after each measurement time.
-    step_of = np.searchsorted(t, m_times, side="left")
-    order = np.argsort(step_of, kind="stable")
-    handles: list[Measurement | None] = [None] * len(meas)
-    cursor = 0
-    m_sorted = [meas[i] for i in order]
-    s_sorted = step_of[order]
-    for k in range(1, n):
-        while cursor < len(m_sorted) and s_sorted[cursor] <= k:
-            tm, kind, z, cov = m_sorted[cursor]
-            if kind == "pos":
-                handles[int(order[cursor])] = nav.update_position(tm, z, cov)
-            else:
-                handles[int(order[cursor])] = nav.update_velocity(tm, z, cov)
-            cursor += 1
-        key = int(round(dt[k - 1] * 1e9))
-        qk = q_cache.get(key)
-        if qk is None:
-            qk = q_cache.setdefault(key, process_noise(float(dt[k - 1]), config))
-        nav.predict(float(t[k]), a_mid[k - 1], rot[k], f=f_all[k - 1], q=qk)
-    accepted = [h is not None and h.accepted for h in handles]
-    x = np.asarray(nav.rec_x)
-    p = np.asarray(nav.rec_p)
+    x0 = np.zeros(DIM_X)
+    x0[0:3] = p_fix - vel0 * (t_fix - t[0])
+    x0[3:6] = vel0
+    p0 = np.zeros((DIM_X, DIM_X))
+    p0[0:3, 0:3] = (c.gps_sigma_h_m**2 + (c.initial_velocity_sigma_mps * abs(t_fix - t[0])) ** 2) * np.eye(3)
+    p0[3:6, 3:6] = (
+        (c.gps_vel_sigma_mps * 5.0) ** 2 if v0 is not None else c.initial_velocity_sigma_mps**2
+    ) * np.eye(3)
+    p0[6:9, 6:9] = c.initial_bias_sigma_mps2**2 * np.eye(3)
+    p0[9:12, 9:12] = np.diag(
+        [c.initial_tilt_sigma_rad**2, c.initial_tilt_sigma_rad**2, c.initial_heading_sigma_rad**2]
+    )
+    # Each measurement belongs to the first IMU step at or after its time (as the per-step filter).
+    step_of = np.searchsorted(t, meas.t, side="left").astype(np.intp)
+    knots = _knots(t, step_of, c.offline_max_knot_s)
+    meas_knot = np.searchsorted(knots, step_of).astype(np.intp)
+    order = np.argsort(meas_knot, kind="stable")
+    model = step_model(t, accel_enu, rot, gravity)
+    phi, bu, q = interval_models(model, knots, c)
+    run = filter_knots(
+        x0,
+        p0,
+        phi,
+        bu,
+        q,
+        t[knots],
+        meas_knot[order],
+        meas.is_pos[order],
+        meas.t[order],
+        meas.z[order],
+        meas.cov[order],
+        c,
+    )
+    accepted = np.zeros(meas.t.size, dtype=bool)
+    accepted[order] = run.accepted
     if smooth:
-        f_full = np.concatenate([np.eye(f_all.shape[1])[None], f_all], axis=0)
-        x, p = rts_smooth(x, p, np.asarray(nav.rec_x_prior), np.asarray(nav.rec_p_prior), f_full)
-    return x, p, accepted
+        phi_full = np.concatenate([np.eye(DIM_X)[None], phi], axis=0)
+        xs_k, ps_k = rts_smooth(run.x_post, run.p_post, run.x_prior, run.p_prior, phi_full)
+        # RTS adjoint at each knot: lambda_e = P_{e|s}^-1 (x^s_e - x_{e|s}).
+        lam = np.asarray(
+            np.linalg.solve(run.p_prior[1:], (xs_k[1:] - run.x_prior[1:])[:, :, None])[:, :, 0],
+            dtype=np.float64,
+        )
+        x = propagate_steps(model, knots, xs_k[:-1], smoothed_noise(model, knots, lam, c))
+        x[knots] = xs_k
+        p_left, p_right, p_knot = ps_k[:-1], ps_k[1:], ps_k
+    else:
+        x = propagate_steps(model, knots, run.x_post[:-1])
+        x[knots] = run.x_post
+        p_left, p_right, p_knot = run.p_post[:-1], run.p_prior[1:], run.p_post
+    pos_cov = _interp_cov(t, knots, p_left[:, 0:3, 0:3], p_right[:, 0:3, 0:3], p_knot[:, 0:3, 0:3])
+    vel_cov = _interp_cov(t, knots, p_left[:, 3:6, 3:6], p_right[:, 3:6, 3:6], p_knot[:, 3:6, 3:6])
+    return x, pos_cov, vel_cov, accepted
 
 
 def fuse_session(
@@ -408,10 +459,16 @@ def fuse_session(
         raise FusionError("no valid GPS fix inside the span of the IMU stamps")
     vin = (tv > t[0]) & (tv <= t[-1])
 
-    cov_in = cov_gps[inside]
-    x = p = np.zeros(0)
+    fc = cfg.filter
+    cov_pos_clean = clean_covariances(
+        cov_gps[inside],
+        np.diag([fc.gps_sigma_h_m**2, fc.gps_sigma_h_m**2, fc.gps_sigma_v_m**2]),
+        fc.min_sigma_m,
+    )
+    cov_vel_clean = clean_covariances(cov_v[vin], fc.gps_vel_sigma_mps**2 * np.eye(3), fc.min_vel_sigma_mps)
+    x = pos_cov = vel_cov = np.zeros(0)
     att = None
-    accepted_in: list[bool] = []
+    accepted_in = np.zeros(0, dtype=bool)
     for pass_index in range(cfg.refine_passes + 1):
         att = estimate_attitude(
             t,
@@ -431,10 +488,12 @@ def fuse_session(
         z_pos = p_gps[inside] - rot[ig] @ lever
         iv = np.clip(np.searchsorted(t, tv[vin]), 0, t.size - 1)
         z_vel = v_gps[vin] - np.einsum("nij,nj->ni", rot[iv], np.cross(gyro[iv], lever))
-        meas: list[MeasurementRow] = list(
-            zip(tm_gps[inside].tolist(), ["pos"] * z_pos.shape[0], z_pos, cov_in, strict=True)
+        meas = _Measurements(
+            np.concatenate([tm_gps[inside], tv[vin]]),
+            np.concatenate([np.ones(z_pos.shape[0], dtype=bool), np.zeros(z_vel.shape[0], dtype=bool)]),
+            np.concatenate([z_pos, z_vel]),
+            np.concatenate([cov_pos_clean, cov_vel_clean]),
         )
-        meas += list(zip(tv[vin].tolist(), ["vel"] * z_vel.shape[0], z_vel, cov_v[vin], strict=True))
         if pass_index == 0:
             # First known reference velocity (the IMU may start before the GPS), taken as the initial one.
             known_v = np.flatnonzero(np.all(np.isfinite(v_ref), axis=1) & (t <= t[0] + 2.0))
@@ -442,7 +501,7 @@ def fuse_session(
         else:
             v0 = x[0, 3:6]
         first = int(np.argmax(inside))
-        x, p, acc = _run_filter(
+        x, pos_cov, vel_cov, acc = _run_filter(
             t, accel_enu, rot, meas, v0, (float(tm_gps[first]), z_pos[0]), cfg.filter, smooth, g
         )
         accepted_in = acc[: int(np.count_nonzero(inside))]
@@ -482,8 +541,8 @@ def fuse_session(
         yaw_rad=yaw,
         accel_body_mps2=accel_body,
         accel_enu_mps2=accel_enu_out,
-        position_cov_m2=p[:, 0:3, 0:3].copy(),
-        velocity_cov_m2ps2=p[:, 3:6, 3:6].copy(),
+        position_cov_m2=pos_cov,
+        velocity_cov_m2ps2=vel_cov,
         accel_bias_mps2=x[:, 6:9].copy(),
         gyro_bias_radps=att.gyro_bias_radps,
         datum=datum,
