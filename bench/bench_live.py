@@ -125,6 +125,7 @@ class Probe:
 
     imu: dict[int, int] = field(default_factory=dict)
     slip: dict[int, int] = field(default_factory=dict)
+    odom: dict[int, int] = field(default_factory=dict)
     diag: dict[str, dict[str, str]] = field(default_factory=dict)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
@@ -152,6 +153,9 @@ class Listener:
         def on_imu(raw: bytes) -> None:
             probe.imu.setdefault(_stamp_ns(raw), now())
 
+        def on_odom(raw: bytes) -> None:
+            probe.odom.setdefault(_stamp_ns(raw), now())
+
         def on_slip(raw: bytes) -> None:
             probe.slip.setdefault(_stamp_ns(raw), now())
 
@@ -161,6 +165,9 @@ class Listener:
 
         self.node.create_subscription(Imu, "/imu/data", on_imu, qos, raw=True)
         self.node.create_subscription(TyreSlip, "/tyres/slip", on_slip, qos, raw=True)
+        from nav_msgs.msg import Odometry
+
+        self.node.create_subscription(Odometry, "/fusion/odometry", on_odom, qos, raw=True)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 50)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -198,10 +205,15 @@ class RunResult:
     wall_s: float
     diag: dict[str, dict[str, str]]
     drift_per_min_ms: list[float]
+    lost_after_start: int = 0
+    odom_seen: int = 0
+    odom_latency_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def lost(self) -> int:
-        return self.imu_in_bag - self.slip_seen
+        """IMU stamps from the first odometry on (the fusion waits for its first fix before it
+        publishes anything: those first few samples have no output by design) with no /tyres/slip."""
+        return self.lost_after_start
 
     def drift_ms(self) -> float:
         lat = self.latency_ms
@@ -268,8 +280,13 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
     if stamps.size:
         minute = ((stamps - stamps[0]) / (60e9 / 1.0)).astype(int)  # sim-time minutes
         drift = [float(np.median(lat[minute == m])) for m in range(int(minute.max()) + 1) if np.any(minute == m)]
+    first = min(probe.odom) if probe.odom else min(raw.log_time_ns)
+    bag_stamps = [_stamp_ns(b) for b in raw.payloads]
+    lost = sum(1 for s in bag_stamps if s >= first and s not in probe.slip)
+    od = np.array(sorted(s for s in probe.odom if s in probe.imu), np.int64)
+    od_lat = np.array([(probe.odom[s] - probe.imu[s]) * 1e-6 for s in od.tolist()])
     return RunResult(rate, imu_in_bag, len(probe.imu), len(probe.slip), lat, cpu, rss, replay_wall,
-                     dict(probe.diag), drift)
+                     dict(probe.diag), drift, lost, len(probe.odom), od_lat)
 
 
 def pct(x: np.ndarray, q: float) -> float:
@@ -280,8 +297,11 @@ def report(r: RunResult, head: str) -> None:
     lat = r.latency_ms
     print(f"\n## {head}")
     print(f"  replayed {r.imu_in_bag:,} IMU messages in {r.wall_s:.1f} s wall ({r.rate:g}x real time)")
-    print(f"  received here: /imu/data {r.imu_seen:,}, /tyres/slip {r.slip_seen:,}  ->  lost {r.lost:,} "
+    print(f"  received here: /imu/data {r.imu_seen:,}, /fusion/odometry {r.odom_seen:,}, /tyres/slip "
+          f"{r.slip_seen:,}  ->  lost after the first odometry {r.lost:,} "
           f"({100.0 * r.lost / max(r.imu_in_bag, 1):.2f} %; target 0: {'PASS' if r.lost == 0 else 'MISS'})")
+    ol = r.odom_latency_ms
+    print(f"  hop latency /imu/data -> /fusion/odometry, ms: p50 {pct(ol, 50):.2f}, p99 {pct(ol, 99):.2f}")
     print(f"  latency /imu/data -> /tyres/slip, ms: p50 {pct(lat, 50):.1f} (target < 2: "
           f"{'PASS' if pct(lat, 50) < 2 else 'MISS'}), p99 {pct(lat, 99):.1f} (target < 5: "
           f"{'PASS' if pct(lat, 99) < 5 else 'MISS'}), max {lat.max() if lat.size else float('nan'):.1f}, "
@@ -300,7 +320,8 @@ def main() -> int:
     parser.add_argument("--duration", type=float, default=60.0, help="seconds of driving replayed at 1x")
     parser.add_argument("--rates", default="2,4", help="replay rates for the fall-behind steps ('' = none)")
     parser.add_argument("--step-duration", type=float, default=20.0, help="sim seconds per fall-behind step")
-    parser.add_argument("--period", type=float, default=None, help="process_period_s of the two batch nodes")
+    parser.add_argument("--period", type=float, default=None,
+                        help="min_batch_interval_s of load_estimator and slip_inversion (default: theirs)")
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
     args = parser.parse_args()
     load = os.getloadavg()[0]
@@ -309,8 +330,8 @@ def main() -> int:
     params: dict[str, dict[str, Any]] = {"load_estimator": {"imu_rate_hz": 1000.0, "buffer_length": 5000},
                                          "slip_inversion": {"buffer_length": 5000}}
     if args.period is not None:
-        params["load_estimator"]["process_period_s"] = args.period
-        params["slip_inversion"]["process_period_s"] = args.period
+        params["load_estimator"]["min_batch_interval_s"] = args.period
+        params["slip_inversion"]["min_batch_interval_s"] = args.period
     bag = live_bag(args.cache, 5.0 + args.duration)
     r = run_graph(bag, 1.0, params)
     report(r, f"{args.duration:.0f} s at 1 kHz IMU + 1 kHz potentiometers + 20 Hz GPS, real time")

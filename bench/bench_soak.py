@@ -27,7 +27,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration", type=float, default=600.0, help="seconds of driving replayed at 1x")
     parser.add_argument("--sample", type=float, default=10.0, help="RSS sampling period, s")
-    parser.add_argument("--period", type=float, default=None, help="process_period_s of the two batch nodes")
+    parser.add_argument("--period", type=float, default=None, help="min_batch_interval_s of the two batch nodes")
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
     args = parser.parse_args()
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
@@ -35,8 +35,8 @@ def main() -> int:
     params: dict[str, dict[str, object]] = {"load_estimator": {"imu_rate_hz": 1000.0, "buffer_length": 5000},
                                             "slip_inversion": {"buffer_length": 5000}}
     if args.period is not None:
-        params["load_estimator"]["process_period_s"] = args.period
-        params["slip_inversion"]["process_period_s"] = args.period
+        params["load_estimator"]["min_batch_interval_s"] = args.period
+        params["slip_inversion"]["min_batch_interval_s"] = args.period
     bag = live_bag(args.cache, 5.0 + args.duration)
     r = run_graph(bag, 1.0, params, sample_every_s=args.sample, label="soak")
     report(r, f"soak: {args.duration:.0f} s at 1 kHz IMU + 1 kHz potentiometers + 20 Hz GPS")

@@ -5,10 +5,11 @@ load_estimator:
     vehicle_file: ""              # vehicle YAML; "" = the bundled config/vehicle_lmp1.yaml
     frame_id: base_link           # frame_id of the published messages
     imu_rate_hz: 200.0            # Hz, nominal IMU rate (sets the causal filters)
-    process_period_s: 0.05        # s, batch period: buffered samples are estimated and published every 50 ms
+    min_batch_interval_s: 0.0     # s, least time between two model calls (0 = each set as soon as it is complete)
     sync_tolerance_s: 0.02        # s, largest stamp difference between an IMU sample and its odometry
     travel_max_age_s: 0.05        # s, largest stamp difference to a /suspension/travel message
-    max_wait_s: 0.3               # s, an IMU sample waits at most this long for its odometry
+    max_wait_s: 0.3               # s (stamp time), an IMU sample waits at most this long for its odometry
+    qos_depth: 1000               # -, queue depth of the reliable data topics
     buffer_length: 2000           # messages kept per input topic (bounded buffers)
     balance_threshold_nm: 250.0   # N*m, yaw moment beyond which the balance is under/oversteer (study)
     yaw_rate_min_rps: 0.05        # rad/s, below this yaw rate the car is on a straight: neutral

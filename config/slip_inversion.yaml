@@ -5,9 +5,10 @@ slip_inversion:
     vehicle_file: ""          # vehicle YAML; "" = the bundled config/vehicle_lmp1.yaml
     tir_front: ""             # MF 6.1 .tir of the front axle; "" = the vehicle file's tyres.tir_file.front
     tir_rear: ""              # MF 6.1 .tir of the rear axle; "" = the vehicle file's tyres.tir_file.rear
-    process_period_s: 0.05    # s, batch period of the inversion
+    min_batch_interval_s: 0.05 # s, least time between two inversion calls (each costs ~13 ms whatever its size)
     sync_tolerance_s: 0.02    # s, largest stamp difference between corner loads and odometry
     max_wait_s: 0.3           # s, corner loads wait at most this long for their odometry
     buffer_length: 2000       # messages kept per input topic (bounded buffers)
+    qos_depth: 1000           # -, queue depth of the reliable data topics
     camber_roll_factor: 1.0   # change of ISO camber per rad of body roll (1 = wheels lean with the body)
     min_speed_mps: 2.0        # m/s, below this wheel speed the slip is undefined (NaN)

@@ -5,6 +5,11 @@ Subscribes ``/imu/data`` (sensor_msgs/Imu), ``/gps/fix`` (sensor_msgs/NavSatFix)
 ``map`` = ENU around the datum, child ``base_link``, pose covariance and twist in ``base_link``) at
 the IMU rate, ``/fusion/racing_line`` (nav_msgs/Path) at a low rate and ``/diagnostics``.
 
+Event-driven: each IMU message is filtered and its odometry (stamped with the IMU's own stamp, byte
+for byte) published in its callback. The 1 kHz path reads the IMU from the raw bytes and fills a
+preallocated serialised Odometry (:mod:`suspension_analysis.nodes.cdr`): rclpy's message conversion
+alone would cost more than the filter.
+
 No physics here: message <-> array conversion, parameters, and calls into
 :class:`suspension_analysis.fusion.online.FusionFilter`, which drops and counts bad messages (NaN,
 duplicate or out-of-order stamps, no fix) without touching its state.
@@ -21,7 +26,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
-from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
 
 from suspension_analysis.errors import SuspensionAnalysisError
@@ -31,6 +35,7 @@ from suspension_analysis.fusion.kalman import FilterConfig
 from suspension_analysis.fusion.laps import PathDecimator
 from suspension_analysis.fusion.online import FusionFilter, FusionState
 from suspension_analysis.fusion.session import FusionConfig
+from suspension_analysis.nodes import cdr
 from suspension_analysis.nodes.common import ns_to_stamp, run_node, sensor_qos, stamp_to_ns
 
 
@@ -102,7 +107,7 @@ class ImuGpsFusion(Node):
         self._t0_ns: int | None = None
         self._zero_stamps = 0
         qos = sensor_qos(depth)
-        self.create_subscription(Imu, "/imu/data", self.on_imu, qos)
+        self.create_subscription(Imu, "/imu/data", self.on_imu_raw, qos, raw=True)
         self.create_subscription(NavSatFix, "/gps/fix", self.on_fix, qos)
         self.create_subscription(TwistWithCovarianceStamped, "/gps/vel", self.on_vel, qos)
         self.pub_odom = self.create_publisher(Odometry, "/fusion/odometry", qos)
@@ -111,7 +116,18 @@ class ImuGpsFusion(Node):
         self.create_timer(line_period, self.publish_path)
         self.create_timer(diag_period, self.publish_diagnostics)
         self.published = 0
+        self.unparsed = 0
         self.gyro_variance = float(p("gyro_sigma_radps", 0.002).value) ** 2
+        sample = Odometry()
+        sample.header.frame_id, sample.child_frame_id = self.frame_id, self.child_frame_id
+        self._odom = cdr.Template(sample, skip_strings=1)
+        body = self._odom.body
+        # Views into the serialised odometry: position, quaternion, pose covariance, twist, its covariance.
+        self._o_pos, self._o_quat = body[0:3], body[3:7]
+        self._o_pcov = body[7:43].reshape(6, 6)
+        self._o_twist = body[43:49]
+        self._o_tcov = body[49:85].reshape(6, 6)
+        self._o_tcov[3:, 3:] = np.eye(3) * self.gyro_variance
 
     # --------------------------------------------------------------- stamps
     def _time(self, stamp: object) -> float:
@@ -130,13 +146,50 @@ class ImuGpsFusion(Node):
         return ns_to_stamp(self._t0_ns + int(round(t_s * 1e9)))
 
     # ------------------------------------------------------------ callbacks
-    def on_imu(self, msg: Imu) -> None:
-        w, f = msg.angular_velocity, msg.linear_acceleration
-        state = self.fusion.add_imu(self._time(msg.header.stamp), (w.x, w.y, w.z), (f.x, f.y, f.z))
+    def on_imu_raw(self, raw: bytes) -> None:
+        """The 1 kHz path: parse, filter, publish the odometry for this stamp."""
+        try:
+            ns, w, f = cdr.imu(raw)
+        except cdr.CdrError:
+            self.unparsed += 1
+            return
+        if ns == 0:
+            self._zero_stamps += 1
+            ns = self.get_clock().now().nanoseconds
+        if self._t0_ns is None:
+            self._t0_ns = ns
+        state = self.fusion.add_imu((ns - self._t0_ns) * 1e-9, w, f)
         if state is not None:
-            self.pub_odom.publish(self._odometry(state))
+            self.pub_odom.publish(self._odometry_raw(state, ns))
             self.path.add(state.t_s, state.position_enu_m)
             self.published += 1
+
+    def on_imu(self, msg: Imu) -> None:
+        """The same from a deserialised message (tests, tools)."""
+        w, f = msg.angular_velocity, msg.linear_acceleration
+        ns = stamp_to_ns(msg.header.stamp)
+        state = self.fusion.add_imu(self._time(msg.header.stamp), (w.x, w.y, w.z), (f.x, f.y, f.z))
+        if state is not None:
+            assert self._t0_ns is not None
+            self.pub_odom.publish(self._odometry_raw(state, ns or self._t0_ns + round(state.t_s * 1e9)))
+            self.path.add(state.t_s, state.position_enu_m)
+            self.published += 1
+
+    def _odometry_raw(self, s: FusionState, stamp_ns: int) -> bytes:
+        """Serialised Odometry of state ``s`` stamped ``stamp_ns`` (the IMU's stamp)."""
+        t = self._odom
+        t.stamp(stamp_ns)
+        self._o_pos[:] = s.position_enu_m
+        self._o_quat[:] = s.quaternion_xyzw
+        self._o_pcov[:3, :3] = s.position_cov_m2
+        self._o_pcov[3:, 3:] = s.attitude_cov_rad2
+        # REP-105: the twist is expressed in the child frame (base_link): v_b = R^T v, cov R^T P R.
+        x, y, z, w = (float(v) for v in s.quaternion_xyzw)
+        rot = _rotation(x, y, z, w)
+        self._o_twist[0:3] = s.velocity_enu_mps @ rot
+        self._o_twist[3:6] = s.angular_velocity_radps
+        self._o_tcov[:3, :3] = rot.T @ s.velocity_cov_m2ps2 @ rot
+        return t.bytes()
 
     def on_fix(self, msg: NavSatFix) -> None:
         cov = None
@@ -161,29 +214,6 @@ class ImuGpsFusion(Node):
         self.fusion.add_gps_velocity(self._time(msg.header.stamp), (v.x, v.y, v.z), cov)
 
     # -------------------------------------------------------------- outputs
-    def _odometry(self, s: FusionState) -> Odometry:
-        od = Odometry()
-        od.header.stamp = self._stamp(s.t_s)
-        od.header.frame_id, od.child_frame_id = self.frame_id, self.child_frame_id
-        pos, q = od.pose.pose.position, od.pose.pose.orientation
-        pos.x, pos.y, pos.z = (float(x) for x in s.position_enu_m)
-        q.x, q.y, q.z, q.w = (float(x) for x in s.quaternion_xyzw)
-        pose_cov = np.zeros((6, 6))
-        pose_cov[:3, :3] = s.position_cov_m2
-        pose_cov[3:, 3:] = s.attitude_cov_rad2
-        od.pose.covariance = pose_cov.reshape(-1).tolist()
-        # REP-105: the twist is expressed in the child frame (base_link).
-        rot = Rotation.from_quat(s.quaternion_xyzw).as_matrix()
-        vb = rot.T @ s.velocity_enu_mps
-        lin, ang = od.twist.twist.linear, od.twist.twist.angular
-        lin.x, lin.y, lin.z = (float(x) for x in vb)
-        ang.x, ang.y, ang.z = (float(x) for x in s.angular_velocity_radps)
-        twist_cov = np.zeros((6, 6))
-        twist_cov[:3, :3] = rot.T @ s.velocity_cov_m2ps2 @ rot
-        twist_cov[3:, 3:] = np.eye(3) * self.gyro_variance
-        od.twist.covariance = twist_cov.reshape(-1).tolist()
-        return od
-
     def publish_path(self) -> None:
         t, p = self.path.points()
         if t.size == 0 or self._t0_ns is None:
@@ -237,11 +267,23 @@ class ImuGpsFusion(Node):
             "clock_resets": d.clock_resets,
             "zero_stamps": self._zero_stamps,
             "odometry_published": self.published,
+            "imu_unparsed": self.unparsed,
         }
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(arr)
+
+
+def _rotation(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """Rotation matrix (3, 3) of a unit quaternion xyzw, plain floats (scipy's Rotation costs ~20 us)."""
+    return np.array(
+        [
+            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+            [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+        ]
+    )
 
 
 def main(args: Sequence[str] | None = None) -> int:

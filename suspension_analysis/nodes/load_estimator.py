@@ -2,14 +2,21 @@
 
 Subscribes ``/imu/data`` (master clock), ``/suspension/travel`` and ``/fusion/odometry``; publishes
 ``/chassis/corner_loads``, ``/chassis/state`` and ``/diagnostics``. Messages are buffered in bounded
-deques and matched by stamp; a timer hands each batch of IMU samples whose odometry has arrived (or
-that waited longer than ``max_wait_s``) to :class:`~suspension_analysis.chassis.live.LiveChassisEstimator`.
-No physics here: conversion, parameters, one call into the model, publish.
+deques and matched by stamp. Event-driven: the message that completes a set (normally the odometry the
+fusion publishes for an IMU stamp, the IMU and travel of that stamp being buffered already) wakes a
+worker thread, which at once hands every complete set (and every IMU sample that waited longer than
+``max_wait_s``) in one vectorised call to
+:class:`~suspension_analysis.chassis.live.LiveChassisEstimator` and publishes. The worker lets sets
+that complete while a call runs go into the next call together (the model's cost is mostly per call),
+so the node never falls behind its input. The 1 kHz topics are read from the raw bytes
+(:mod:`suspension_analysis.nodes.cdr`). No physics here: conversion, parameters, the model, publish.
 """
 
 from __future__ import annotations
 
 import math
+import sys
+import threading
 import time
 from collections import deque
 from collections.abc import Sequence
@@ -28,6 +35,7 @@ from suspension_analysis.chassis.live import LiveChassisEstimator
 from suspension_analysis.chassis.model import ChassisOptions
 from suspension_analysis.chassis.vehicle import load_vehicle
 from suspension_analysis.errors import SuspensionAnalysisError
+from suspension_analysis.nodes import cdr
 from suspension_analysis.nodes.common import ns_to_stamp, run_node, sensor_qos, stamp_to_ns
 
 
@@ -58,6 +66,26 @@ class StampBuffer:
         self.values.append(value)
         return True
 
+    def newest(self) -> int:
+        """Newest stamp, ns (-1 when empty)."""
+        return self.stamps[-1] if self.stamps else -1
+
+    def find(self, stamp_ns: int, tolerance_ns: int) -> Any:
+        """The value nearest to ``stamp_ns`` within ``tolerance_ns`` (the latest on a tie), else None.
+
+        Scans back from the newest entry: the wanted stamp is nearly always among the last few."""
+        stamps = self.stamps
+        best, best_d = None, tolerance_ns + 1
+        for k in range(len(stamps) - 1, -1, -1):
+            d = stamps[k] - stamp_ns
+            if d < 0:
+                if -d < best_d:
+                    best, best_d = k, -d
+                break
+            if d < best_d:
+                best, best_d = k, d
+        return None if best is None or best_d > tolerance_ns else self.values[best]
+
     def lookup(self, stamps_ns: np.ndarray, tolerance_ns: int) -> list[Any]:
         """For each stamp, the nearest value within ``tolerance_ns`` (the latest such), else None."""
         if not self.stamps:
@@ -84,7 +112,7 @@ class LoadEstimator(Node):
         vehicle_file = str(p("vehicle_file", "").value)
         self.frame_id = str(p("frame_id", "base_link").value)
         imu_rate = float(p("imu_rate_hz", 200.0).value)
-        period = float(p("process_period_s", 0.05).value)
+        period = float(p("min_batch_interval_s", 0.0).value)
         self.tol_ns = int(float(p("sync_tolerance_s", 0.02).value) * 1e9)
         self.travel_tol_ns = int(float(p("travel_max_age_s", 0.05).value) * 1e9)
         self.max_wait_ns = int(float(p("max_wait_s", 0.3).value) * 1e9)
@@ -98,8 +126,8 @@ class LoadEstimator(Node):
             standstill_speed_mps=float(p("standstill_speed_mps", 0.3).value),
             static_damper_travel_m=(static[0], static[1], static[2], static[3]) if len(static) == 4 else None,
         )
-        if period <= 0 or imu_rate <= 0:
-            raise SuspensionAnalysisError("load_estimator: process_period_s and imu_rate_hz must be > 0")
+        if period < 0 or imu_rate <= 0:
+            raise SuspensionAnalysisError("load_estimator: min_batch_interval_s must be >= 0, imu_rate_hz > 0")
         self.vehicle = load_vehicle(vehicle_file or None)
         self.model = LiveChassisEstimator(
             self.vehicle, options, imu_rate, int(p("calibration_samples", 100).value)
@@ -115,54 +143,159 @@ class LoadEstimator(Node):
             "no_odometry": 0,
             "model_errors": 0,
         }
-        qos = sensor_qos()
-        self.create_subscription(Imu, "/imu/data", self.on_imu, qos)
-        self.create_subscription(JointState, "/suspension/travel", self.on_travel, qos)
-        self.create_subscription(Odometry, "/fusion/odometry", self.on_odom, qos)
+        qos = sensor_qos(int(p("qos_depth", 1000).value))
+        self.create_subscription(Imu, "/imu/data", self.on_imu_raw, qos, raw=True)
+        self.create_subscription(JointState, "/suspension/travel", self.on_travel_raw, qos, raw=True)
+        self.create_subscription(Odometry, "/fusion/odometry", self.on_odom_raw, qos, raw=True)
+        self._read_travel = cdr.JointStateReader(tuple(CORNERS))
         self.pub_loads = self.create_publisher(CornerLoads, "/chassis/corner_loads", qos)
         self.pub_state = self.create_publisher(ChassisState, "/chassis/state", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_timer(period, self.process)
         self.create_timer(1.0, self.diagnostics)
-        self._last_odom: tuple[np.ndarray, np.ndarray] | None = None
+        self._last_odom: tuple[Any, Any] | None = None
         self._last_imu_wall: float | None = None  # monotonic time of the last /imu/data received
+        # Preallocated messages, refilled per publish (frame ids fixed).
+        self._loads_msg = CornerLoads()
+        self._loads_msg.header.frame_id = self.frame_id
+        self._state_msg = ChassisState()
+        self._state_msg.header.frame_id = self.frame_id
+        # Buffers are shared between the executor (callbacks) and the worker: one lock; a second one
+        # makes a whole take-compute-publish round atomic (process() may also be called directly).
+        self._lock = threading.Lock()
+        self._round = threading.Lock()
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._min_interval = period
+        sys.setswitchinterval(0.0005)  # the callbacks must get the GIL quickly while the worker computes
+        self._worker = threading.Thread(target=self._work, name="load_estimator", daemon=True)
+        self._worker.start()
+
+    def _work(self) -> None:
+        while not self._stop.is_set():
+            if not self._wake.wait(0.1):
+                continue
+            self._wake.clear()
+            started = time.monotonic()
+            try:
+                self.process()
+            except Exception as exc:  # a bad batch must not kill the worker
+                self.counts["model_errors"] += 1
+                self.get_logger().error(f"chassis batch dropped: {exc!r}")
+            rest = self._min_interval - (time.monotonic() - started)
+            if rest > 0:
+                self._stop.wait(rest)
+
+    def destroy_node(self) -> None:
+        self._stop.set()
+        if self._worker.is_alive() and threading.current_thread() is not self._worker:
+            self._worker.join(timeout=2.0)
+        super().destroy_node()
+
+    # -------------------------------------------------------------- inputs
+    def _push_imu(self, ns: int, w: Any, f: Any) -> None:
+        self._last_imu_wall = time.monotonic()
+        with self._lock:
+            ok = finite(w, f) and self.imu.push(ns, (w, f))
+        if not ok:
+            self.counts["imu_bad"] += 1
+
+    def _push_travel(self, ns: int, x: list[float]) -> None:
+        with self._lock:
+            ok = self.travel.push(ns, x)
+        if not ok:
+            self.counts["travel_bad"] += 1
+        else:
+            self._wake.set()
+
+    def _push_odom(self, ns: int, quat: Any, vel: Any) -> None:
+        qn = math.sqrt(sum(q * q for q in quat)) if finite(quat) else math.nan
+        with self._lock:
+            ok = finite(quat, vel) and abs(qn - 1.0) <= 1e-3 and self.odom.push(ns, (quat, vel))
+        if not ok:
+            self.counts["odom_bad"] += 1
+        else:
+            self._wake.set()
+
+    def on_imu_raw(self, raw: bytes) -> None:
+        try:
+            ns, w, f = cdr.imu(raw)
+        except cdr.CdrError:
+            self.counts["imu_bad"] += 1
+            return
+        self._push_imu(ns, w, f)
+
+    def on_travel_raw(self, raw: bytes) -> None:
+        try:
+            ns, x = self._read_travel(raw)
+        except cdr.CdrError:
+            self.counts["travel_bad"] += 1
+            return
+        self._push_travel(ns, x)
+
+    def on_odom_raw(self, raw: bytes) -> None:
+        try:
+            ns, quat, twist = cdr.odometry(raw)
+        except cdr.CdrError:
+            self.counts["odom_bad"] += 1
+            return
+        self._push_odom(ns, quat, twist[0:3])
 
     def on_imu(self, msg: Imu) -> None:
+        """Deserialised variants of the callbacks (tests, tools); the node subscribes the raw ones."""
         w = (msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z)
         f = (msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z)
-        self._last_imu_wall = time.monotonic()
-        if not finite(w, f) or not self.imu.push(stamp_to_ns(msg.header.stamp), (w, f)):
-            self.counts["imu_bad"] += 1
+        self._push_imu(stamp_to_ns(msg.header.stamp), w, f)
 
     def on_travel(self, msg: JointState) -> None:
         pos = dict(zip(msg.name, msg.position, strict=False))
-        x = [float(pos.get(c, math.nan)) for c in CORNERS]
-        if not self.travel.push(stamp_to_ns(msg.header.stamp), x):
-            self.counts["travel_bad"] += 1
+        self._push_travel(stamp_to_ns(msg.header.stamp), [float(pos.get(c, math.nan)) for c in CORNERS])
 
     def on_odom(self, msg: Odometry) -> None:
         q = msg.pose.pose.orientation
         v = msg.twist.twist.linear
-        quat, vel = (q.x, q.y, q.z, q.w), (v.x, v.y, v.z)
-        if (
-            not finite(quat, vel)
-            or abs(np.linalg.norm(quat) - 1.0) > 1e-3
-            or not self.odom.push(stamp_to_ns(msg.header.stamp), (quat, vel))
-        ):
-            self.counts["odom_bad"] += 1
+        self._push_odom(stamp_to_ns(msg.header.stamp), (q.x, q.y, q.z, q.w), (v.x, v.y, v.z))
+
+    # ------------------------------------------------------------ matching
+    def _take_ready(self) -> tuple[list[Any], list[int], list[Any], list[Any]]:
+        """Pop the IMU samples, in stamp order, whose set is complete: odometry of the stamp (within
+        ``sync_tolerance_s``) has arrived, and so has the travel (a travel message at or after the stamp
+        has arrived, or the travel stream is more than ``travel_max_age_s`` behind: none); or the sample
+        waited longer than ``max_wait_s`` (of stamp time). Call with the lock held."""
+        imu, odom, travel = self.imu, self.odom, self.travel
+        batch: list[Any] = []
+        ts: list[int] = []
+        od: list[Any] = []
+        tr: list[Any] = []
+        if not imu.stamps:
+            return batch, ts, od, tr
+        newest_imu = imu.stamps[-1]
+        newest_odom, newest_travel = odom.newest(), travel.newest()
+        while imu.stamps:
+            s = imu.stamps[0]
+            expired = s < newest_imu - self.max_wait_ns
+            o = odom.find(s, self.tol_ns) if newest_odom >= s or expired else None
+            # Stamps only increase: once a later message is in, no better match can come.
+            odom_known = o is not None or newest_odom >= s + self.tol_ns
+            travel_known = newest_travel >= s or newest_travel < s - self.travel_tol_ns
+            if not expired and not (odom_known and travel_known):
+                break
+            batch.append(imu.values.popleft())
+            ts.append(imu.stamps.popleft())
+            od.append(o)
+            tr.append(travel.find(s, self.travel_tol_ns))
+        return batch, ts, od, tr
 
     def process(self) -> None:
-        if not self.imu.stamps:
-            return
-        stamps = np.fromiter(self.imu.stamps, np.int64, len(self.imu.stamps))
-        newest_odom = self.odom.stamps[-1] if self.odom.stamps else -1
-        ready = (stamps <= newest_odom + self.tol_ns) | (stamps < stamps[-1] - self.max_wait_ns)
-        k = int(np.argmin(ready)) if not ready.all() else ready.size  # ready samples form a prefix
-        if k == 0:
-            return
-        batch = [self.imu.values.popleft() for _ in range(k)]
-        ts = np.array([self.imu.stamps.popleft() for _ in range(k)], np.int64)
-        odom = self.odom.lookup(ts, self.tol_ns)
+        """Estimate and publish every complete set (one vectorised model call)."""
+        with self._round:
+            with self._lock:
+                batch, stamps, odom, trav = self._take_ready()
+            if batch:
+                self._estimate(batch, stamps, odom, trav)
+
+    def _estimate(self, batch: list[Any], stamps: list[int], odom: list[Any], trav: list[Any]) -> None:
+        k = len(batch)
+        ts = np.array(stamps, np.int64)
         quat, vel = [], []
         for o in odom:
             if o is None:
@@ -171,7 +304,6 @@ class LoadEstimator(Node):
             self._last_odom = o
             quat.append(o[0])
             vel.append(o[1])
-        trav = self.travel.lookup(ts, self.travel_tol_ns)
         travel = np.array([t if t is not None else [math.nan] * 4 for t in trav], np.float64)
         try:
             st = self.model.update(
@@ -192,14 +324,14 @@ class LoadEstimator(Node):
         roll_enu, pitch_enu, _ = Rotation.from_quat(quat).as_euler("ZYX")[:, ::-1].T
         roll = np.where(np.isfinite(st.roll_road_rad), st.roll_road_rad, roll_enu)
         pitch = np.where(np.isfinite(st.pitch_road_rad), st.pitch_road_rad, pitch_enu)
-        for i, t in enumerate(ts.tolist()):
-            loads = CornerLoads()
-            loads.header.stamp, loads.header.frame_id = ns_to_stamp(t), self.frame_id
+        loads, state = self._loads_msg, self._state_msg
+        for i, t in enumerate(stamps):
+            # The same two message objects refilled: fixed-size arrays assigned whole.
+            loads.header.stamp = ns_to_stamp(t)
             loads.fz_n, loads.fx_n, loads.fy_n = st.fz_n[i], st.fx_n[i], st.fy_n[i]
             loads.fz_std_n, loads.fx_std_n, loads.fy_std_n = st.fz_std_n[i], st.fx_std_n[i], st.fy_std_n[i]
             loads.fz_model_n, loads.fz_potentiometer_n = st.fz_model_n[i], st.fz_potentiometer_n[i]
-            state = ChassisState()
-            state.header = loads.header
+            state.header.stamp = loads.header.stamp
             state.yaw_moment_nm, state.balance = float(st.yaw_moment_nm[i]), int(st.balance[i])
             state.ride_height_m = st.ride_height_m[i]
             state.heave_m, state.rake_m = float(st.heave_m[i]), float(st.rake_m[i])

@@ -1,17 +1,25 @@
 """``slip_inversion``: tyre slip per corner from the estimated forces, live.
 
 Subscribes ``/chassis/corner_loads`` and ``/fusion/odometry``; publishes ``/tyres/slip`` and
-``/diagnostics``. Corner loads are buffered (bounded), matched to the odometry by stamp, and inverted in
-batches by :func:`~suspension_analysis.chassis.slip.invert_slip` (one vectorised call per axle per
-batch) on a worker thread, so that a slow inversion never holds up the reception of messages
-(the executor takes one message per topic per wait). Camber is the vehicle file's static camber plus
+``/diagnostics``. Corner loads are buffered (bounded) and matched to the odometry by stamp. Event-driven:
+the message that completes a pair (normally the CornerLoads, whose odometry came straight from the fusion
+earlier) wakes a worker thread that inverts every complete pair at once with
+:func:`~suspension_analysis.chassis.slip.invert_slip` (one vectorised call per axle) and publishes. The
+inversion's cost is almost all per call (about 13 ms for 1 or 64 samples), so pairs that complete
+while it runs go into the next call together; ``min_batch_interval_s`` bounds the calls per second
+(CPU). Inputs are read from the raw bytes, the output written into a preallocated serialised message
+(:mod:`suspension_analysis.nodes.cdr`). Camber is the vehicle file's static camber plus
 the body roll from the odometry times ``camber_roll_factor``. No physics here.
 """
 
 from __future__ import annotations
 
+import math
+import sys
 import threading
+import time
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -24,6 +32,7 @@ from suspension_analysis.chassis.model import ISO_CAMBER_SIGN
 from suspension_analysis.chassis.slip import invert_slip
 from suspension_analysis.chassis.vehicle import load_vehicle
 from suspension_analysis.errors import SuspensionAnalysisError
+from suspension_analysis.nodes import cdr
 from suspension_analysis.nodes.common import run_node, sensor_qos, stamp_to_ns
 from suspension_analysis.nodes.load_estimator import StampBuffer, finite
 from suspension_analysis.tyre.model import load_tir
@@ -38,14 +47,14 @@ class SlipInversion(Node):
         vehicle_file = str(p("vehicle_file", "").value)
         tir_front = str(p("tir_front", "").value)
         tir_rear = str(p("tir_rear", "").value)
-        period = float(p("process_period_s", 0.05).value)
+        period = float(p("min_batch_interval_s", 0.05).value)
         self.tol_ns = int(float(p("sync_tolerance_s", 0.02).value) * 1e9)
         self.max_wait_ns = int(float(p("max_wait_s", 0.3).value) * 1e9)
         self.camber_roll_factor = float(p("camber_roll_factor", 1.0).value)
         self.min_speed = float(p("min_speed_mps", 2.0).value)
         depth = int(p("buffer_length", 2000).value)
-        if period <= 0:
-            raise SuspensionAnalysisError("slip_inversion: process_period_s must be > 0")
+        if period < 0:
+            raise SuspensionAnalysisError("slip_inversion: min_batch_interval_s must be >= 0")
         self.vehicle = load_vehicle(vehicle_file or None)
         files = self.vehicle.tyres.tir_files
         self.tyre_front = load_tir(tir_front or files[0])
@@ -60,25 +69,39 @@ class SlipInversion(Node):
             "saturated": 0,
             "worker_errors": 0,
         }
-        qos = sensor_qos()
-        self.create_subscription(CornerLoads, "/chassis/corner_loads", self.on_loads, qos)
-        self.create_subscription(Odometry, "/fusion/odometry", self.on_odom, qos)
+        qos = sensor_qos(int(p("qos_depth", 1000).value))
+        self.create_subscription(CornerLoads, "/chassis/corner_loads", self.on_loads_raw, qos, raw=True)
+        self.create_subscription(Odometry, "/fusion/odometry", self.on_odom_raw, qos, raw=True)
+        sample = TyreSlip()
+        sample.header.frame_id = "base_link"
+        self._out = cdr.Template(sample)
+        self._frame_id = "base_link"
         self.pub = self.create_publisher(TyreSlip, "/tyres/slip", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_timer(1.0, self.diagnostics)
         self._lock = threading.Lock()
+        self._round = threading.Lock()
+        self._wake = threading.Event()
         self._stop = threading.Event()
         self._period = period
+        sys.setswitchinterval(0.0005)  # the callbacks must get the GIL quickly while the worker computes
         self._worker = threading.Thread(target=self._work, name="slip_inversion", daemon=True)
         self._worker.start()
 
     def _work(self) -> None:
-        while not self._stop.wait(self._period):
+        while not self._stop.is_set():
+            if not self._wake.wait(0.1):
+                continue
+            self._wake.clear()
+            started = time.monotonic()
             try:
                 self.process()
             except Exception as exc:  # a bad batch must not kill the worker
                 self.counts["worker_errors"] += 1
                 self.get_logger().error(f"slip batch dropped: {exc!r}")
+            rest = self._period - (time.monotonic() - started)
+            if rest > 0:
+                self._stop.wait(rest)
 
     def destroy_node(self) -> None:
         self._stop.set()
@@ -86,40 +109,90 @@ class SlipInversion(Node):
             self._worker.join(timeout=2.0)
         super().destroy_node()
 
-    def on_loads(self, msg: CornerLoads) -> None:
-        rows = [np.asarray(a, np.float64) for a in (msg.fx_n, msg.fy_n, msg.fz_n, msg.fx_std_n, msg.fy_std_n)]
+    def _push_loads(self, ns: int, rows: np.ndarray) -> None:
         with self._lock:
-            ok = self.loads.push(stamp_to_ns(msg.header.stamp), (np.stack(rows), msg.header))
+            ok = self.loads.push(ns, rows)
         if not ok:
             self.counts["loads_bad"] += 1
+        else:
+            self._wake.set()
+
+    def _push_odom(self, ns: int, value: tuple[Any, Any, Any]) -> None:
+        q = value[0]
+        ok = finite(*value) and abs(math.sqrt(sum(c * c for c in q)) - 1.0) <= 1e-3
+        if ok:
+            with self._lock:
+                ok = self.odom.push(ns, value)
+        if not ok:
+            self.counts["odom_bad"] += 1
+        else:
+            self._wake.set()
+
+    def on_loads_raw(self, raw: bytes) -> None:
+        try:
+            ns, pos = cdr.header(raw)
+            base = 4 + ((pos - 4 + 7) & -8)
+            if base + 256 > len(raw):
+                raise cdr.CdrError("truncated CornerLoads")
+            # fz, fx, fy, fz_std, fx_std, fy_std, fz_model, fz_pot (each 4): keep fx, fy, fz, fx_std, fy_std
+            a = np.frombuffer(raw, "<f8", 32, base).reshape(8, 4)
+        except cdr.CdrError:
+            self.counts["loads_bad"] += 1
+            return
+        self._push_loads(ns, a[[1, 2, 0, 4, 5]])
+
+    def on_odom_raw(self, raw: bytes) -> None:
+        try:
+            ns, quat, twist = cdr.odometry(raw)
+        except cdr.CdrError:
+            self.counts["odom_bad"] += 1
+            return
+        self._push_odom(ns, (quat, twist[0:3], twist[3:6]))
+
+    def on_loads(self, msg: CornerLoads) -> None:
+        """Deserialised variants of the callbacks (tests, tools); the node subscribes the raw ones."""
+        rows = [np.asarray(a, np.float64) for a in (msg.fx_n, msg.fy_n, msg.fz_n, msg.fx_std_n, msg.fy_std_n)]
+        self._push_loads(stamp_to_ns(msg.header.stamp), np.stack(rows))
 
     def on_odom(self, msg: Odometry) -> None:
         q, v, w = msg.pose.pose.orientation, msg.twist.twist.linear, msg.twist.twist.angular
-        value = ((q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z))
-        if (
-            not finite(*value)
-            or abs(np.linalg.norm(value[0]) - 1.0) > 1e-3
-            or not self.odom.push(stamp_to_ns(msg.header.stamp), value)
-        ):
-            self.counts["odom_bad"] += 1
+        self._push_odom(stamp_to_ns(msg.header.stamp), ((q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z)))
+
+    def _take_ready(self) -> tuple[list[np.ndarray], list[int], list[Any]]:
+        """Pop the corner loads, in stamp order, whose odometry is known: the odometry of the stamp
+        (within ``sync_tolerance_s``) has arrived, or a later one beyond the tolerance (none will come),
+        or the loads waited longer than ``max_wait_s`` (stamp time). Call with the lock held."""
+        loads, odom = self.loads, self.odom
+        items: list[np.ndarray] = []
+        ts: list[int] = []
+        od: list[Any] = []
+        if not loads.stamps:
+            return items, ts, od
+        newest_loads, newest_odom = loads.stamps[-1], odom.newest()
+        while loads.stamps:
+            s = loads.stamps[0]
+            expired = s < newest_loads - self.max_wait_ns
+            o = odom.find(s, self.tol_ns) if newest_odom >= s or expired else None
+            if not expired and o is None and newest_odom < s + self.tol_ns:
+                break
+            items.append(loads.values.popleft())
+            ts.append(loads.stamps.popleft())
+            od.append(o)
+        return items, ts, od
 
     def process(self) -> None:
         """Invert and publish every buffered corner-loads message whose odometry has arrived."""
-        with self._lock:  # take the batch out under the lock; the inversion runs without it
-            if not self.loads.stamps:
-                return
-            stamps = np.fromiter(self.loads.stamps, np.int64, len(self.loads.stamps))
-            newest = self.odom.stamps[-1] if self.odom.stamps else -1
-            ready = (stamps <= newest + self.tol_ns) | (stamps < stamps[-1] - self.max_wait_ns)
-            k = int(np.argmin(ready)) if not ready.all() else ready.size
-            if k == 0:
-                return
-            items = [self.loads.values.popleft() for _ in range(k)]
-            ts = np.array([self.loads.stamps.popleft() for _ in range(k)], np.int64)
-            odom = self.odom.lookup(ts, self.tol_ns)
+        with self._round:
+            with self._lock:  # take the batch out under the lock; the inversion runs without it
+                items, stamps, odom = self._take_ready()
+            if items:
+                self._invert(items, stamps, odom)
+
+    def _invert(self, items: list[np.ndarray], stamps: list[int], odom: list[Any]) -> None:
+        k = len(items)
         have = np.array([o is not None for o in odom])
         self.counts["no_odometry"] += int((~have).sum())
-        forces = np.stack([it[0] for it in items])  # (k, 5, 4): fx, fy, fz, fx_std, fy_std
+        forces = np.stack(items)  # (k, 5, 4): fx, fy, fz, fx_std, fy_std
         nan4 = np.full((k, 4), np.nan)
         vx, gamma = nan4.copy(), nan4.copy()
         if have.any():
@@ -146,14 +219,17 @@ class SlipInversion(Node):
             min_speed_mps=self.min_speed,
         )
         self.counts["saturated"] += int(slip.saturated.any(axis=1).sum())
+        out = self._out
+        body, base = out.body, out.base
+        # TyreSlip body: 4 float64[4] arrays, bool[4] (bytes 128-131), padding, float64[4] grip.
+        block = np.stack([slip.slip_angle_rad, slip.slip_ratio, slip.slip_angle_std_rad, slip.slip_ratio_std], 1)
+        sat = slip.saturated.astype(np.uint8)
         for i in range(k):
-            msg = TyreSlip()
-            msg.header = items[i][1]
-            msg.slip_angle_rad, msg.slip_ratio = slip.slip_angle_rad[i], slip.slip_ratio[i]
-            msg.slip_angle_std_rad, msg.slip_ratio_std = slip.slip_angle_std_rad[i], slip.slip_ratio_std[i]
-            msg.saturated = [bool(x) for x in slip.saturated[i]]
-            msg.grip_utilisation = slip.grip_utilisation[i]
-            self.pub.publish(msg)
+            out.stamp(stamps[i])
+            body[0:16] = block[i].reshape(-1)
+            out.buf[base + 128 : base + 132] = sat[i].tobytes()
+            body[17:21] = slip.grip_utilisation[i]
+            self.pub.publish(out.bytes())
         self.counts["published"] += k
 
     def diagnostics(self) -> None:
