@@ -479,6 +479,9 @@ def fuse_session(
             velocity_enu_mps=v_ref,
             config=att_cfg,
             smooth=smooth,
+            # Smoothed: the vectorised block filter. Causal: the per-sample filter, exactly the
+            # attitude the live node runs (its coasting through outages is what this door shows).
+            method="blocks" if smooth else "steps",
         )
         rot = rotation_matrices(att.quaternion_xyzw)
         accel_enu = np.einsum("nij,nj->ni", rot, fb)
