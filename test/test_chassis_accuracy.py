@@ -73,12 +73,6 @@ def test_slip_angles_within_0_2_deg(run: tuple) -> None:
         )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="fusion pulls yaw to the GPS course on straights (zero sideslip "
-    "assumed), but with config/lmp1_tyre.tir (zero-slip Fy about 0.7 Fz) the car crabs about "
-    "1.3 deg on straights: fused yaw, hence the kinematic slip, is biased by that much",
-)
 def test_kinematic_rear_slip_within_0_2_deg(run: tuple) -> None:
     _, _, est, tru, mv = run
     for c in ("rl", "rr"):

@@ -74,10 +74,21 @@ def detect_laps(
     t = np.asarray(t_s, np.float64)
     p = np.asarray(position_enu_m, np.float64)
     n = t.size
+    search = p
+    if line is None and n > 0:
+        # The default line passes through the car's grid slot, where it stands still before the start;
+        # the fused position jitters there by mm to cm, so it "crosses" the line while standing, which
+        # started lap 1 seconds before the car moved (and debounced the real start). Before the first
+        # moving sample the car is on the line: hold its position there for the crossing search.
+        speed0 = np.hypot(*np.asarray(velocity_enu_mps, np.float64)[:, :2].T)
+        if np.any(speed0 > moving_speed_mps):
+            k_move = int(np.argmax(speed0 > moving_speed_mps))
+            search = p.copy()
+            search[:k_move] = p[k_move]
     try:
         found = fusion_detect_laps(
             t,
-            p,
+            search,
             line,
             velocity_enu_mps=velocity_enu_mps,
             min_lap_time_s=min_lap_s,

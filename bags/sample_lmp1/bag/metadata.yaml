@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 187520000000
+    nanoseconds: 187500000000
   starting_time:
     nanoseconds_since_epoch: 1780000000000000000
-  message_count: 22506
+  message_count: 22504
   topics_with_message_count:
   - topic_metadata:
       name: /imu/data
@@ -13,7 +13,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b
-    message_count: 9377
+    message_count: 9376
   - topic_metadata:
       name: /gps/fix
       type: sensor_msgs/msg/NavSatFix
@@ -34,7 +34,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 9377
+    message_count: 9376
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -44,7 +44,7 @@ rosbag2_bagfile_information:
     starting_time:
       nanoseconds_since_epoch: 1780000000000000000
     duration:
-      nanoseconds: 187520000000
-    message_count: 22506
+      nanoseconds: 187500000000
+    message_count: 22504
   custom_data: null
   ros_distro: jazzy
