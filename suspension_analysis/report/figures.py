@@ -13,6 +13,7 @@ import base64
 import io
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import matplotlib
 
@@ -58,13 +59,50 @@ class FigureSpec:
     draw: Callable[[SessionAnalysis], Figure]
 
 
+MAX_LINE_POINTS = 2_000
+"""Time-series lines are reduced to at most about this many points per line before drawing."""
+
+
+def _envelope(x: F64, y: F64, limit: int = MAX_LINE_POINTS) -> tuple[F64, F64]:
+    """``(x, y)`` reduced for drawing: the minimum and maximum of each of ``limit // 2`` buckets.
+
+    A figure a few hundred pixels wide cannot show more; keeping each bucket's extremes (in time
+    order) keeps every peak a race engineer looks for, where plain striding would lose them.
+    Drawing 40k-point lines is what made the page take many seconds to render.
+    """
+    x = np.asarray(x)
+    y = np.asarray(y)
+    n = len(y)
+    if n <= limit:
+        return x, y
+    buckets = limit // 2
+    edges = np.linspace(0, n, buckets + 1).astype(np.int64)
+    width = int(np.max(np.diff(edges)))
+    idx = np.minimum(edges[:-1, None] + np.arange(width)[None, :], edges[1:, None] - 1)
+    block = y[idx]
+    finite = np.isfinite(block)
+    lo = np.where(finite, block, np.inf).argmin(axis=1)
+    hi = np.where(finite, block, -np.inf).argmax(axis=1)
+    rows = np.arange(buckets)
+    first = np.minimum(lo, hi)
+    second = np.maximum(lo, hi)
+    pick = np.stack([idx[rows, first], idx[rows, second]], axis=1).ravel()
+    return x[pick], y[pick]
+
+
+def _plot(ax: plt.Axes, x: F64, y: F64, *args: Any, **kwargs: Any) -> None:
+    """``ax.plot`` of a time series through :func:`_envelope`."""
+    xs, ys = _envelope(x, y)
+    ax.plot(xs, ys, *args, **kwargs)
+
+
 def _stride(n: int, limit: int = MAX_SCATTER) -> slice:
     return slice(None, None, max(1, int(np.ceil(n / limit))))
 
 
 def _corner_lines(ax: plt.Axes, t: F64, cols: dict[str, F64], pattern: str, scale: float = 1.0) -> None:
     for s in CORNER_SUFFIXES:
-        ax.plot(t, cols[pattern.format(s)] * scale, color=CORNER_COLOURS[s], lw=0.8, label=CORNER_LABELS[s])
+        _plot(ax, t, cols[pattern.format(s)] * scale, color=CORNER_COLOURS[s], lw=0.8, label=CORNER_LABELS[s])
 
 
 def _lap_marks(ax: plt.Axes, a: SessionAnalysis) -> None:
@@ -165,7 +203,7 @@ def fig_rotation(a: SessionAnalysis) -> Figure:
     fig, ax = _new(3, 3, 11.0, 1.9, sharex=True)
     for i in range(3):
         for j in range(3):
-            ax[i, j].plot(t, r[:, i, j], lw=0.7, color="0.2")
+            _plot(ax[i, j], t, r[:, i, j], lw=0.7, color="0.2")
             ax[i, j].set_title(f"R{i + 1}{j + 1} ({'ENU'[i]} ← body {'xyz'[j]})", fontsize=8)
             ax[i, j].grid(alpha=0.3)
     for j in range(3):
@@ -179,9 +217,10 @@ def fig_attitude(a: SessionAnalysis) -> Figure:
     t = c["t_s"]
     fig, ax = _new(3, 1, 11.0, 1.9, sharex=True)
     for k, (name, col) in enumerate((("roll", "roll_rad"), ("pitch", "pitch_rad"), ("yaw", "yaw_rad"))):
-        ax[k, 0].plot(t, np.degrees(c[col]), lw=0.8, color="C0", label=f"{name} (ENU)")
+        _plot(ax[k, 0], t, np.degrees(c[col]), lw=0.8, color="C0", label=f"{name} (ENU)")
         if name in ("roll", "pitch"):
-            ax[k, 0].plot(
+            _plot(
+                ax[k, 0],
                 t,
                 np.degrees(c[f"chassis_{name}_road_rad"]),
                 lw=0.8,
@@ -208,7 +247,7 @@ def fig_kinematics(a: SessionAnalysis) -> Figure:
     )
     for i, (name, arr, unit) in enumerate(rows):
         for j, axis in enumerate(("east", "north", "up")):
-            ax[i, j].plot(t, arr[:, j], lw=0.7, color=f"C{j}")
+            _plot(ax[i, j], t, arr[:, j], lw=0.7, color=f"C{j}")
             ax[i, j].set_title(f"{name} {axis} [{unit}]", fontsize=8)
             ax[i, j].grid(alpha=0.3)
     if f.gps_enu_m.size:
@@ -335,7 +374,7 @@ def fig_balance(a: SessionAnalysis) -> Figure:
     else:
         s = slice(None)
         x, xlabel = a.distance_m, "distance [m]"
-    ax0.plot(x, c["yaw_moment_nm"][s], color="k", lw=0.8, label="yaw moment")
+    _plot(ax0, x, c["yaw_moment_nm"][s], color="k", lw=0.8, label="yaw moment")
     _balance_spans(ax0, x, c["balance"][s])
     ax0.axhline(0, color="0.5", lw=0.5)
     ax0.set(xlabel=xlabel, ylabel="yaw moment about CoG [N·m]", title="Yaw moment around the lap")
@@ -367,8 +406,8 @@ def fig_ride_heights(a: SessionAnalysis) -> Figure:
         title="Ride height change from static at the four ride-height points"
         + ("" if a.has_travel else " (kinematic method: no potentiometers in the bag)"),
     )
-    ax[1, 0].plot(t, c["heave_m"] * 1e3, color="k", lw=0.8, label="heave (mean)")
-    ax[1, 0].plot(t, c["rake_m"] * 1e3, color="C4", lw=0.8, label="rake (rear − front)")
+    _plot(ax[1, 0], t, c["heave_m"] * 1e3, color="k", lw=0.8, label="heave (mean)")
+    _plot(ax[1, 0], t, c["rake_m"] * 1e3, color="C4", lw=0.8, label="rake (rear − front)")
     ax[1, 0].set(xlabel="t [s]", ylabel="[mm]")
     for a_ in ax[:, 0]:
         a_.grid(alpha=0.3)
@@ -463,9 +502,9 @@ def fig_lap_comparison(a: SessionAnalysis) -> Figure:
         colour = cmap(i / max(1, len(a.laps) - 1))
         lw = 1.6 if best is not None and lap.number == best.number else 0.8
         label = f"lap {lap.number} ({lap.time_s:.2f} s)"
-        ax[0, 0].plot(x, c["speed_mps"][s], color=colour, lw=lw, label=label)
-        ax[1, 0].plot(x, c["ay_mps2"][s] / G, color=colour, lw=lw)
-        ax[2, 0].plot(x, c["heave_m"][s] * 1e3, color=colour, lw=lw)
+        _plot(ax[0, 0], x, c["speed_mps"][s], color=colour, lw=lw, label=label)
+        _plot(ax[1, 0], x, c["ay_mps2"][s] / G, color=colour, lw=lw)
+        _plot(ax[2, 0], x, c["heave_m"][s] * 1e3, color=colour, lw=lw)
     ax[0, 0].set(ylabel="speed [m/s]", title="Lap-by-lap comparison by distance (best lap thick)")
     ax[1, 0].set(ylabel="lateral acc. ay [g]")
     ax[2, 0].set(xlabel="distance in lap [m]", ylabel="heave [mm]")
