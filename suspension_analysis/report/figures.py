@@ -321,8 +321,11 @@ def fig_attitude_3d(a: SessionAnalysis) -> Figure:
     i0, i1 = (lap.start_index, lap.end_index) if lap else (0, a.columns["t_s"].size)
     f = a.result.fusion
     p = f.position_enu_m[i0:i1]
-    d = a.distance_m[i0:i1]
+    # distance made non-decreasing (NaN-free) for the search: a lap's distance may restart or hold NaN
+    # where the fusion had no estimate, and searchsorted needs a sorted array
+    d = np.maximum.accumulate(np.nan_to_num(a.distance_m[i0:i1], nan=0.0))
     idx = np.unique(np.searchsorted(d, np.arange(d[0], d[-1], max(10.0, (d[-1] - d[0]) / 60.0))))
+    idx = idx[idx < len(d)]
     rot = Rotation.from_quat(f.quaternion_xyzw[i0:i1][idx]).as_matrix()
     span = float(np.ptp(p[:, :2], axis=0).max())
     scale = max(span / 50.0, 4.0)
