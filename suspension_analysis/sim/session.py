@@ -190,10 +190,11 @@ def truth_table(truth: Truth, idx: npt.NDArray[np.int64]) -> dict[str, F64]:
     cols["downforce_rear_n"] = tr.downforce_n[idx, 1]
     cols["drag_n"] = tr.drag_n[idx]
     # tyre truth beside the slips, named as the pipeline's extra columns: ISO-W camber, kinematic slip
-    # angle (wheel heading minus contact-point velocity direction), MF saturation flag (0/1); the grip
-    # utilisation stays in Truth.extra (it would add 0.5 MB to the bundled truth)
+    # angle (wheel heading minus contact-point velocity direction), MF saturation flag (0/1), wheel-lift
+    # flag (0/1: load 0, forces 0, slips NaN there); the grip utilisation stays in Truth.extra (it would
+    # add 0.5 MB to the bundled truth)
     for key, pattern in (("camber_rad", "camber_{}_rad"), ("slip_angle_kin_rad", "slip_angle_kin_{}_rad"),
-                         ("saturated", "saturated_{}")):
+                         ("saturated", "saturated_{}"), ("wheel_lift", "wheel_lift_{}")):
         for i, c in enumerate(CORNER_SUFFIXES):
             cols[pattern.format(c)] = tr.extra[key][idx, i]
     cols["sideslip_rad"] = tr.extra["beta_rad"][idx]

@@ -11,13 +11,15 @@ Chain (all vectorised over a fine time grid):
 4. Final truth: position = path + heave, attitude = road attitude + rake + ride roll/pitch, all
    differentiated analytically (splines, state-space), body rates from the Euler-angle rates,
    specific force = R^T (a - g). Corner loads from the tyre deflections plus the unsprung masses'
-   direct load transfer; tyre forces from the rigid-body balance, split by load within each axle.
+   direct load transfer, never below 0 (a wheel whose deflection goes negative is off the ground);
+   tyre forces from the rigid-body balance, split by load within each axle (so 0 on a lifted wheel).
 5. Tyre slip truth: the slips the vehicle file's MF 6.1 tyres (per axle) need to produce exactly those
    forces (wheel axes) at those loads, camber (static + roll relative to the road), contact-point
    speed and pressure (inverse MF, :func:`mf_slips`). The sideslip beta and the front steer are set
    by a fixed-point iteration so that the mean kinematic slip of each axle equals its mean MF slip
    (the two wheels of an axle share one kinematic slip to within r t / v, while their MF slips differ
-   by load and camber: the forces are split by load, not by equal slip).
+   by load and camber: the forces are split by load, not by equal slip). A lifted wheel has no MF
+   slip (NaN, ``saturated`` set, ``extra["wheel_lift"]`` = 1); the axle's other wheel alone sets it.
 """
 
 from __future__ import annotations
@@ -53,16 +55,21 @@ class MfSlips:
 
     Attributes:
         alpha_rad: slip angle in the data contract's sign (positive when the wheel points left of its
-            velocity: ``-alpha_MF``, see :func:`mf_slips`), 0 where not driving.
-        kappa: slip ratio (positive in traction, as MF), 0 where not driving.
-        saturated: the force is outside the tyre's combined envelope (slips put at the envelope).
-        utilisation: friction-ellipse measure of the force against the pure-slip peaks (0 where not driving).
+            velocity: ``-alpha_MF``, see :func:`mf_slips`), 0 where not driving, NaN where the wheel is
+            off the ground (load <= 0: no force, so no slip that MF would give it).
+        kappa: slip ratio (positive in traction, as MF), 0 where not driving, NaN where lifted.
+        saturated: the force is outside the tyre's combined envelope (slips put at the envelope); set
+            where lifted too (the unloaded tyre's envelope is the single point 0: it has no grip left).
+        utilisation: friction-ellipse measure of the force against the pure-slip peaks (0 where not
+            driving, NaN where lifted).
+        lifted: the wheel is off the ground (load <= 0) while driving.
     """
 
     alpha_rad: F64
     kappa: F64
     saturated: npt.NDArray[np.bool_]
     utilisation: F64
+    lifted: npt.NDArray[np.bool_]
 
 
 def mf_slips(tyres: tuple[TyreModel, TyreModel], fx_n: F64, fy_n: F64, fz_n: F64, gamma_rad: F64,
@@ -76,23 +83,30 @@ def mf_slips(tyres: tuple[TyreModel, TyreModel], fx_n: F64, fy_n: F64, fz_n: F64
 
     Args:
         tyres: (front, rear) models. fx_n, fy_n: (N, 4) forces in the wheel axes (ISO-W), N.
-        fz_n: (N, 4) loads, N (clipped at the file's FZMIN: below it the tyre is all but unloaded).
+        fz_n: (N, 4) loads, N, as they are (the forward MF's forces use the load unclipped below the
+            file's FZMIN, so the inverse must too for the slips to give back the forces there). A load
+            <= 0 is a lifted wheel: slips and utilisation NaN, saturated set (its force must be 0).
         gamma_rad: (N, 4) ISO-W inclination. vx_mps: (N, 4) contact-point speed along the wheel, m/s
             (clipped at 1 m/s). pressure_pa: (4,). valid: (N,) samples to solve (the others get 0).
     """
     n = fx_n.shape[0]
     alpha, kappa, util = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
     sat = np.zeros((n, 4), bool)
+    lifted = valid[:, None] & (fz_n <= 0.0)
     for j, model in enumerate(tyres):  # one vectorised call per axle
         sl = slice(2 * j, 2 * j + 2)
-        fz = np.maximum(fz_n[valid, sl], model.fz_range_n[0])
-        r = inverse_combined(model, fx_n[valid, sl], fy_n[valid, sl], fz, gamma_rad[valid, sl],
-                             vx=np.maximum(vx_mps[valid, sl], 1.0), p=np.broadcast_to(pressure_pa[sl], fz.shape))
-        alpha[valid, sl] = -r.alpha_rad  # MF sign to the contract's
-        kappa[valid, sl] = r.kappa
-        sat[valid, sl] = r.saturated
-        util[valid, sl] = r.utilisation
-    return MfSlips(alpha, kappa, sat, util)
+        on = valid[:, None] & (fz_n[:, sl] > 0.0)  # (N, 2) wheels on the ground, solved element-wise
+        r = inverse_combined(model, fx_n[:, sl][on], fy_n[:, sl][on], fz_n[:, sl][on], gamma_rad[:, sl][on],
+                             vx=np.maximum(vx_mps[:, sl][on], 1.0),
+                             p=np.broadcast_to(pressure_pa[sl], on.shape)[on])
+        for out, val in ((alpha, -r.alpha_rad), (kappa, r.kappa), (sat, r.saturated), (util, r.utilisation)):
+            view = out[:, sl]  # a view: the assignment writes into ``out``
+            view[on] = val  # (alpha: MF sign to the contract's)
+    alpha[lifted] = np.nan
+    kappa[lifted] = np.nan
+    util[lifted] = np.nan
+    sat[lifted] = True
+    return MfSlips(alpha, kappa, sat, util, lifted)
 
 
 @dataclass
@@ -107,9 +121,9 @@ class Truth:
         omega_body_rps: (N, 3) body angular velocity. specific_force_body_mps2: (N, 3) at the CoG.
         accel_body_mps2: (N, 3) R^T a (gravity removed).
         s_m: (N,) distance along the line since the start. speed_mps: (N,).
-        fz_n, fx_n, fy_n: (N, 4) tyre forces (body axes, fz = vertical load).
+        fz_n, fx_n, fy_n: (N, 4) tyre forces (body axes, fz = vertical load >= 0; all 0 on a lifted wheel).
         downforce_n: (N, 2) front, rear. drag_n: (N,).
-        slip_angle_rad, slip_ratio: (N, 4). steer_rad: (N,) front road-wheel steer angle.
+        slip_angle_rad, slip_ratio: (N, 4), NaN on a lifted wheel. steer_rad: (N,) front road-wheel steer.
         ride_height_m: (N, 4) change from static at the ride-height points.
         damper_m, damper_velocity_mps: (N, 4) damper travel from static (bump > 0) and its rate.
         wheel_m: (N, 4) wheel (unsprung) vertical displacement. road_m: (N, 4) road input.
@@ -154,6 +168,13 @@ class Truth:
     def rotation(self) -> Rotation:
         """Body-to-ENU rotations (N)."""
         return Rotation.from_euler("ZYX", self.euler_rad[:, ::-1])
+
+
+def nan_mean(x: F64) -> F64:
+    """(N,) mean over the columns of (N, k) ``x`` ignoring NaN (lifted wheels); 0 where a row is all NaN."""
+    ok = np.isfinite(x)
+    cnt = ok.sum(axis=1)
+    return np.where(cnt > 0, np.where(ok, x, 0.0).sum(axis=1) / np.maximum(cnt, 1), 0.0)
 
 
 def euler_rates_to_body(euler: F64, rates: F64) -> F64:
@@ -326,7 +347,12 @@ def simulate_truth(vehicle: Vehicle, line: Path3D, profile: SpeedProfile, road: 
         lat = (2.0 * mu_c * r_wheel)[None, :] * f_body[:, 1:2] / np.repeat(track, 2)[None, :]
         lon_tot = float(np.sum(mu_c * r_wheel)) * f_body[:, 0] / wb
         lon = np.column_stack([-lon_tot / 2, -lon_tot / 2, lon_tot / 2, lon_tot / 2])
-        fz = fz0 + tyre_dev + side * lat + lon
+        # A tyre pushes on the road, never pulls: where the linear ride model's deflection goes
+        # negative (inner front wheel in tight right-handers, by a few tens of N) the wheel is off the
+        # ground, its load is 0, and with the load split below it carries no force (the other wheel
+        # of the axle takes the axle's whole force). The ride model itself stays linear (the body's
+        # extra roll while a wheel is in the air, under 20 N of missing load, is neglected).
+        fz = np.maximum(fz0 + tyre_dev + side * lat + lon, 0.0)
 
         # tyre forces (body axes): axle totals from the rigid-body balance, split by load in the axle
         rdot = np.gradient(omega[:, 2], t)
@@ -344,7 +370,9 @@ def simulate_truth(vehicle: Vehicle, line: Path3D, profile: SpeedProfile, road: 
         # contact-point velocities; steer so that the front's mean kinematic slip is its MF slip
         v_wheel = v_body[:, None, :] + np.cross(omega[:, None, :], corners[None, :, :])
         vel_angle = np.arctan2(v_wheel[:, :, 1], np.maximum(v_wheel[:, :, 0], 0.5))
-        steer = np.where(driving, np.mean(alpha_mf[:, :2] - toe[:2] + vel_angle[:, :2], axis=1), 0.0)
+        # (a lifted wheel has no MF slip: the wheel on the ground sets the steer alone; nan_mean, not
+        # np.nanmean, so an axle with both wheels lifted gives 0 without a warning)
+        steer = np.where(driving, nan_mean(alpha_mf[:, :2] - toe[:2] + vel_angle[:, :2]), 0.0)
         wheel_dir = toe + np.column_stack([steer, steer, np.zeros(n), np.zeros(n)])
         alpha_kin = np.where(driving[:, None], wheel_dir - vel_angle, 0.0)  # contract sign
 
@@ -357,7 +385,7 @@ def simulate_truth(vehicle: Vehicle, line: Path3D, profile: SpeedProfile, road: 
         alpha_mf = slips.alpha_rad
 
         # next beta: rear mean kinematic slip onto the rear mean MF slip
-        gap = np.mean(alpha_kin[:, 2:] - alpha_mf[:, 2:], axis=1)
+        gap = nan_mean(alpha_kin[:, 2:] - alpha_mf[:, 2:])
         # faded in from 3 to 8 m/s: at walking pace the kinematic slip is ill-conditioned (a mm/s of
         # lateral velocity is a degree) and the forces, so the MF slips, are near zero anyway
         beta_new = gaussian_filter1d(np.where(driving, beta + fade * gap, 0.0), BETA_SMOOTH_S * fs_hz)
@@ -384,6 +412,7 @@ def simulate_truth(vehicle: Vehicle, line: Path3D, profile: SpeedProfile, road: 
         extra={"beta_rad": beta, "unsprung_accel_mps2": qdd[:, 3:], "yaw_unwrapped_rad": yaw_c,
                "heave_accel_mps2": qdd[:, 0], "specific_force_road_mps2": f_road,
                "camber_rad": gamma, "slip_angle_kin_rad": alpha_kin, "saturated": slips.saturated.astype(float),
+               "wheel_lift": slips.lifted.astype(float),
                "grip_utilisation": slips.utilisation, "fx_wheel_n": fx_w, "fy_wheel_n": fy_w,
                "vx_wheel_mps": vx_w, "beta_last_change_rad": np.array([beta_change])},
     )
