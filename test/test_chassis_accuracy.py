@@ -61,7 +61,7 @@ def test_ride_heights_within_1_mm(run: tuple) -> None:
 def test_slip_angles_within_0_2_deg(run: tuple) -> None:
     _, _, est, tru, mv = run
     for c in CORNER_SUFFIXES:
-        ok = mv & np.isfinite(est[f"slip_angle_{c}_rad"])
+        ok = mv & np.isfinite(est[f"slip_angle_{c}_rad"]) & np.isfinite(tru[f"slip_angle_{c}_rad"])
         assert ok.mean() > 0.9 * mv.mean()
         err = np.degrees(rmse(est[f"slip_angle_{c}_rad"][ok], tru[f"slip_angle_{c}_rad"][ok]))
         assert err < MARGIN * 0.2, (c, err)
