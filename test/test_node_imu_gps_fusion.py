@@ -2,7 +2,8 @@
 
 1. bag_replay plays the bundled sample bag (from 100 s in, 5x real time); the node's odometry must
    match the offline causal estimate of the same messages (``fusion.online.replay_causal``, the same
-   filter fed the same messages in stamp order) and lie on the bag's truth.
+   filter fed the same messages in stamp order) tightly, and be at least as close to the bag's truth
+   as the raw GPS on the same span (its error is mostly the GPS's slowly wandering bias).
 2. A test node publishes a short synthetic session with bad messages (NaN, duplicate and
    out-of-order stamps, no-fix); the node drops and counts them in /diagnostics, keeps publishing
    finite odometry, and its racing line grows.
@@ -24,6 +25,7 @@ pytestmark = [requires_ros, pytest.mark.ros]
 BAG = ROOT / "bags" / "sample_lmp1"
 NODE = "suspension_analysis.nodes.imu_gps_fusion"
 START_OFFSET_S = 100.0
+SETTLE_S = 10.0  # start-up transient of the fusion left out of the comparisons, s
 
 
 def _odometry_sink(node: Any) -> list[tuple[int, np.ndarray, np.ndarray]]:
@@ -45,9 +47,19 @@ def _wait_for_subscriber(node: Any, topic: str, timeout_s: float = 20.0) -> bool
     return spin_until(node, lambda: node.count_publishers(topic) > 0, timeout_s)
 
 
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+def _wrap_deg(rad: np.ndarray) -> np.ndarray:
+    return np.degrees(np.angle(np.exp(1j * rad)))
+
+
 def test_replayed_bag_matches_offline_causal(ros_node: Any) -> None:
     if not (BAG / "bag").exists():
         pytest.skip(f"sample bag not found at {BAG}")
+    import json
+
     from scipy.spatial.transform import Rotation
 
     from suspension_analysis.chassis.vehicle import load_vehicle
@@ -64,11 +76,13 @@ def test_replayed_bag_matches_offline_causal(ros_node: Any) -> None:
     got = _odometry_sink(ros_node)
     vehicle_file = ROOT / "config" / "vehicle_lmp1.yaml"
     vehicle = load_vehicle(vehicle_file)
-    lever = tuple(float(v) for v in vehicle.geometry.gps_lever_arm_m)
+    lever = np.asarray(vehicle.geometry.gps_lever_arm_m, dtype=np.float64)
+    latency = float(vehicle.sensors.gps_latency_s)
+    last_imu_ns = int(s.imu.stamp_ns[-1])
     fusion = start_node(NODE, params={"datum": datum, "vehicle_file": str(vehicle_file)})
     replay = None
     try:
-        assert spin_until(ros_node, lambda: ros_node.count_publishers("/fusion/odometry") > 0, 30.0), (
+        assert spin_until(ros_node, lambda: ros_node.count_publishers("/fusion/odometry") > 0, 60.0), (
             "imu_gps_fusion did not come up"
         )
         replay = start_node(
@@ -81,12 +95,11 @@ def test_replayed_bag_matches_offline_causal(ros_node: Any) -> None:
                 "topics": ["/imu/data", "/gps/fix", "/gps/vel"],
             },
         )
-        # The replay ends by itself; collect until it has and the odometry stops coming.
-        spin_until(ros_node, lambda: replay.poll() is not None, 120.0)
-        n_prev = -1
-        while len(got) != n_prev:
-            n_prev = len(got)
-            spin_until(ros_node, lambda: False, 1.0)
+        # Collect until the odometry of the bag's last IMU message has come (the node publishes one per
+        # IMU message, so this is an event, not a guess at how long a loaded CI machine needs); the
+        # timeout only bounds a broken run.
+        spin_until(ros_node, lambda: bool(got) and got[-1][0] >= last_imu_ns, 180.0)
+        spin_until(ros_node, lambda: False, 0.2)  # anything published after it would be a fault
     finally:
         code, _, err = stop_node(fusion)
         if replay is not None:
@@ -121,10 +134,11 @@ def test_replayed_bag_matches_offline_causal(ros_node: Any) -> None:
         gps_vel_cov_m2ps2=np.asarray(s.vel.covariance).reshape(-1, 6, 6)[mv, :3, :3].copy(),
         config=FusionConfig(
             datum=Datum(*datum),
-            gps_lever_arm_m=lever,  # type: ignore[arg-type]
-            gps_latency_s=float(vehicle.sensors.gps_latency_s),
+            gps_lever_arm_m=tuple(float(v) for v in lever),  # type: ignore[arg-type]
+            gps_latency_s=latency,
         ),
     )
+    # ---- 1. The node reproduces the offline causal filter.
     stamps = np.array([g[0] for g in got])
     # Every IMU message after initialisation gave one odometry message, in order, nothing lost or
     # doubled. The node may start a few IMU samples later (its first fix can arrive after them).
@@ -139,37 +153,82 @@ def test_replayed_bag_matches_offline_causal(ros_node: Any) -> None:
     p_node = np.array([g[1] for g in got])
     q_node = np.array([g[2] for g in got])
     ref_p, ref_q, ref_t = ref.position_enu_m[j], ref.quaternion_xyzw[j], ref.t_s[j]
+    # The start-up transient: re-levelling ~1.5 s after the first fix, then startup_s = 5 s of boosted
+    # attitude gains and a looser navigation filter (FusionFilter defaults). The bench scores the whole
+    # bag, whose start-up falls in the 5 s standstill before the car moves; this replay starts at racing
+    # speed, so the first SETTLE_S are left out instead.
+    late = ref_t > SETTLE_S
     # Same filter, same messages: only the interleaving of the topics over DDS can differ (late GPS
     # messages rewind the Kalman filter exactly; the attitude filter sees its references a few
     # samples apart), hence a small tolerance rather than equality.
-    late = ref_t > 5.0
     dp = np.linalg.norm(p_node - ref_p, axis=1)
-    assert np.max(dp[late]) < 0.1
+    assert np.max(dp[late]) < 0.1 and _rms(dp[late]) < 0.03, (np.max(dp[late]), _rms(dp[late]))
     # The attitude filters may start from different samples (the node's first fix can come a few IMU
-    # messages later); that start-up difference decays slowly, within the live attitude's own error
-    # (about 0.6 deg roll, 0.9 deg pitch, 0.2 deg heading RMSE on this bag).
+    # messages later); that start-up difference decays slowly, within the live attitude's own error.
     dq = np.degrees((Rotation.from_quat(q_node).inv() * Rotation.from_quat(ref_q)).magnitude())
-    assert np.max(dq[ref_t > 30.0]) < 0.6 and np.median(dq[ref_t > 30.0]) < 0.25
-    # And the result lies on the bag's truth (CoG, ENU at the simulator's datum -> the node's datum).
-    import json
+    assert np.max(dq[ref_t > 30.0]) < 0.6 and np.median(dq[ref_t > 30.0]) < 0.25, (
+        np.max(dq[ref_t > 30.0]),
+        np.median(dq[ref_t > 30.0]),
+    )
 
-    meta = json.loads((BAG / "truth_meta.json").read_text())["datum"]
-    sim_datum = Datum(meta["latitude_deg"], meta["longitude_deg"], meta["height_m"])
+    # ---- 2. Its accuracy against the simulator's truth, judged against the raw GPS on the same span.
+    # Truth: CoG in ENU at the simulator's datum (truth_meta.json), t_s from the bag's first stamp ->
+    # geodetic -> ENU at the node's datum (the first replayed fix), so both are in the node's frame.
+    meta = json.loads((BAG / "truth_meta.json").read_text())
+    md = meta["datum"]
+    sim_datum = Datum(md["latitude_deg"], md["longitude_deg"], md["height_m"])
+    assert int(meta["start_stamp_ns"]) == int(s.imu.stamp_ns[0])
     with gzip.open(BAG / "truth.csv.gz", "rt") as fh:
         header = fh.readline().strip().split(",")
         truth = np.loadtxt(fh, delimiter=",")
     col = {h: i for i, h in enumerate(header)}
     t_truth = truth[:, col["t_s"]] - (t0 - int(s.imu.stamp_ns[0])) * 1e-9
-    p_sim = np.stack([np.interp(t_node, t_truth, truth[:, col[c]]) for c in ("x_m", "y_m", "z_m")], axis=1)
-    lat, lon, alt = enu_to_geodetic(p_sim, sim_datum)
-    p_truth = geodetic_to_enu(lat, lon, alt, Datum(*datum))
-    err = np.linalg.norm(p_node[:, :2] - p_truth[:, :2], axis=1)
-    # Raw GPS here is about 0.8 m RMSE, mostly its slowly wandering bias (see bench_fusion_accuracy).
-    assert np.sqrt(np.mean(err[late] ** 2)) < 1.2
-    yaw_truth = np.interp(t_node, t_truth, np.unwrap(truth[:, col["yaw_rad"]]))
+    yaw_u = np.unwrap(truth[:, col["yaw_rad"]])
+    ypr = np.stack([yaw_u, truth[:, col["pitch_rad"]], truth[:, col["roll_rad"]]], axis=1)
+    cog = truth[:, [col["x_m"], col["y_m"], col["z_m"]]]
+    antenna = cog + Rotation.from_euler("ZYX", ypr).apply(lever)
+
+    def truth_at(t: np.ndarray, table: np.ndarray) -> np.ndarray:
+        p_sim = np.stack([np.interp(t, t_truth, table[:, i]) for i in range(3)], axis=1)
+        return geodetic_to_enu(*enu_to_geodetic(p_sim, sim_datum), Datum(*datum))
+
+    def speed_at(t: np.ndarray) -> np.ndarray:
+        return np.interp(t, t_truth, truth[:, col["speed_mps"]])
+
+    # Raw receiver on the same span, as bench_fusion_accuracy: fix vs the truth antenna position at
+    # its measurement time, receiver course vs truth heading above 5 m/s.
+    ok = s.fix.status[mf] >= 0
+    t_fix = rel(s.fix.stamp_ns[mf])[ok] - latency
+    fix_enu = geodetic_to_enu(
+        s.fix.latitude_deg[mf][ok], s.fix.longitude_deg[mf][ok], s.fix.altitude_m[mf][ok], Datum(*datum)
+    )
+    d_gps = (fix_enu - truth_at(t_fix, antenna))[:, :2][t_fix > SETTLE_S]
+    t_vel = rel(s.vel.stamp_ns[mv]) - latency
+    v_gps = np.asarray(s.vel.linear)[mv]
+    course_err = _wrap_deg(np.arctan2(v_gps[:, 1], v_gps[:, 0]) - np.interp(t_vel, t_truth, yaw_u))
+    gps_course_rmse = _rms(course_err[(t_vel > SETTLE_S) & (speed_at(t_vel) > 5.0)])
+    d_node = (p_node - truth_at(t_node, cog))[:, :2][late]
+    pos_rmse, gps_rmse = _rms(np.linalg.norm(d_node, axis=1)), _rms(np.linalg.norm(d_gps, axis=1))
+    # Mean removed: the part of the error that is not one offset over the span.
+    pos_sd = _rms(np.linalg.norm(d_node - d_node.mean(axis=0), axis=1))
+    gps_sd = _rms(np.linalg.norm(d_gps - d_gps.mean(axis=0), axis=1))
+    moving = late & (speed_at(t_node) > 5.0)
     yaw_node = Rotation.from_quat(q_node).as_euler("ZYX")[:, 0]
-    e_yaw = np.degrees(np.angle(np.exp(1j * (yaw_node - yaw_truth))))
-    assert np.sqrt(np.mean(e_yaw[late] ** 2)) < 0.5
+    heading_rmse = _rms(_wrap_deg(yaw_node - np.interp(t_node, t_truth, yaw_u))[moving])
+    figures = (
+        f"position RMSE {pos_rmse:.3f} m vs raw GPS {gps_rmse:.3f} m; without the mean {pos_sd:.3f} vs "
+        f"{gps_sd:.3f} m; heading RMSE {heading_rmse:.3f} deg vs GPS course {gps_course_rmse:.3f} deg"
+    )
+    # The GPS error here is mostly a slowly wandering bias, which no IMU/GPS fusion can observe: the
+    # fused position may come close to the raw error but not worse (bench_fusion_accuracy, sample bag:
+    # live 1.02 vs GPS 1.11 m; this span of the causal filter 0.96 x). Its fast part must go: without
+    # the mean the live error is 0.46 x the GPS's on the whole bag, 0.39 x on this span (a lever arm of
+    # the wrong sign gives 0.94 x, a 50 ms latency error 5.8 x).
+    assert pos_rmse <= 1.1 * gps_rmse, figures
+    assert pos_sd <= 0.5 * gps_sd, figures
+    # Heading: bench live 0.12 deg vs GPS course 0.89 deg on the whole bag (0.14 x), the causal filter
+    # 0.23 x on this span.
+    assert heading_rmse <= 0.5 * gps_course_rmse, figures
 
 
 def test_bad_messages_are_dropped_and_counted(ros_node: Any) -> None:
