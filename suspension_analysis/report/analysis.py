@@ -37,6 +37,14 @@ Step = Callable[[str], None]
 """Progress callback: called with a short label when a stage starts."""
 
 
+def session_name(bag: Path) -> str:
+    """A readable name for the session of ``bag``: the folder (or file stem), with the parent folder
+    prepended when the bag itself has a generic name (``bag``, ``rosbag2_...``, ``results_bag``)."""
+    stem = bag.stem if bag.is_file() else bag.name
+    generic = stem in ("bag", "results_bag", "") or stem.startswith("rosbag2_")
+    return f"{bag.resolve().parent.name}/{stem}" if generic and bag.resolve().parent.name else stem
+
+
 @dataclass
 class SessionAnalysis:
     """Everything the report of one bag draws and writes.
