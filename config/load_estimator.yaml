@@ -8,7 +8,8 @@ load_estimator:
     min_batch_interval_s: 0.0     # s, least time between two model calls (0 = each set as soon as it is complete)
     sync_tolerance_s: 0.02        # s, largest stamp difference between an IMU sample and its odometry
     travel_max_age_s: 0.05        # s, largest stamp difference to a /suspension/travel message
-    max_wait_s: 0.3               # s (stamp time), an IMU sample waits at most this long for its odometry
+    max_wait_s: 1.0               # s (wall time), an IMU sample waits at most this long for its odometry/travel
+    stream_timeout_s: 0.5         # s (wall time), odometry/travel silent this long: samples stop waiting for it
     qos_depth: 1000               # -, queue depth of the reliable data topics
     buffer_length: 2000           # messages kept per input topic (bounded buffers)
     balance_threshold_nm: 250.0   # N*m, yaw moment beyond which the balance is under/oversteer (study)

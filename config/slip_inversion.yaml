@@ -7,7 +7,8 @@ slip_inversion:
     tir_rear: ""              # MF 6.1 .tir of the rear axle; "" = the vehicle file's tyres.tir_file.rear
     min_batch_interval_s: 0.05 # s, least time between two inversion calls (each costs ~13 ms whatever its size)
     sync_tolerance_s: 0.02    # s, largest stamp difference between corner loads and odometry
-    max_wait_s: 0.3           # s, corner loads wait at most this long for their odometry
+    max_wait_s: 1.0           # s (wall time), corner loads wait at most this long for their odometry
+    stream_timeout_s: 0.5     # s (wall time), odometry silent this long: loads stop waiting for it
     buffer_length: 2000       # messages kept per input topic (bounded buffers)
     qos_depth: 1000           # -, queue depth of the reliable data topics
     camber_roll_factor: 1.0   # change of ISO camber per rad of body roll (1 = wheels lean with the body)

@@ -95,9 +95,11 @@ def test_nodes_over_loopback(iso_node: Any) -> None:
     from suspension_analysis.nodes.common import sensor_qos
 
     got: dict[str, list[Any]] = {"loads": [], "state": [], "slip": [], "diag": []}
-    ros_node.create_subscription(CornerLoads, "/chassis/corner_loads", got["loads"].append, sensor_qos())
-    ros_node.create_subscription(ChassisState, "/chassis/state", got["state"].append, sensor_qos())
-    ros_node.create_subscription(TyreSlip, "/tyres/slip", got["slip"].append, sensor_qos())
+    subs = [
+        ros_node.create_subscription(CornerLoads, "/chassis/corner_loads", got["loads"].append, sensor_qos()),
+        ros_node.create_subscription(ChassisState, "/chassis/state", got["state"].append, sensor_qos()),
+        ros_node.create_subscription(TyreSlip, "/tyres/slip", got["slip"].append, sensor_qos()),
+    ]
     ros_node.create_subscription(DiagnosticArray, "/diagnostics", got["diag"].append, 10)
     pubs = {
         "imu": ros_node.create_publisher(Imu, "/imu/data", sensor_qos()),
@@ -115,16 +117,32 @@ def test_nodes_over_loopback(iso_node: Any) -> None:
         str(ROOT / "config" / "slip_inversion.yaml"),
         params={"tir_front": str(TIR), "tir_rear": str(TIR)},
     )
-    try:
-        ok = spin_until(
-            ros_node,
-            lambda: (
-                all(p.get_subscription_count() >= 1 for p in pubs.values())
-                and ros_node.count_subscribers("/chassis/corner_loads") >= 2
-            ),
-            timeout_s=30,
+    def matched(name: str, wanted: dict[str, int]) -> bool:
+        """The latest diagnostics of node ``name`` report at least ``wanted`` DDS matches."""
+        for d in reversed(got["diag"]):
+            for st_ in d.status:
+                if st_.name == name:
+                    kv = {k.key: k.value for k in st_.values}
+                    return all(int(kv.get(k, -1)) >= v for k, v in wanted.items())
+        return False
+
+    def all_matched() -> bool:
+        # Messages written before a reader is matched are lost (volatile durability): wait until every
+        # writer of the chain has matched its readers, the nodes' writers to each other included (the
+        # graph lists a subscription before its writers have matched it, so count_subscribers is not
+        # enough). /fusion/odometry feeds both nodes.
+        return (
+            pubs["imu"].get_subscription_count() >= 1
+            and pubs["travel"].get_subscription_count() >= 1
+            and pubs["odom"].get_subscription_count() >= 2
+            and all(s.get_publisher_count() >= 1 for s in subs)
+            and matched("load_estimator", {"corner_loads_subscribers": 2, "state_subscribers": 1})
+            and matched("slip_inversion", {"loads_publishers": 1, "odom_publishers": 1, "slip_subscribers": 1})
         )
-        assert ok, "nodes did not come up"
+
+    try:
+        ok = spin_until(ros_node, all_matched, timeout_s=30)
+        assert ok, ("nodes did not come up or match", got["diag"][-2:])
         fz, n, veh = _publish_session(ros_node, pubs)
         expected = n - 1  # the NaN sample is dropped (the duplicate is refused)
 

@@ -4,12 +4,17 @@ Subscribes ``/imu/data`` (master clock), ``/suspension/travel`` and ``/fusion/od
 ``/chassis/corner_loads``, ``/chassis/state`` and ``/diagnostics``. Messages are buffered in bounded
 deques and matched by stamp. Event-driven: the message that completes a set (normally the odometry the
 fusion publishes for an IMU stamp, the IMU and travel of that stamp being buffered already) wakes a
-worker thread, which at once hands every complete set (and every IMU sample that waited longer than
-``max_wait_s``) in one vectorised call to
+worker thread, which at once hands every complete set in one vectorised call to
 :class:`~suspension_analysis.chassis.live.LiveChassisEstimator` and publishes. The worker lets sets
 that complete while a call runs go into the next call together (the model's cost is mostly per call),
-so the node never falls behind its input. The 1 kHz topics are read from the raw bytes
-(:mod:`suspension_analysis.nodes.cdr`). No physics here: conversion, parameters, the model, publish.
+so the node never falls behind its input. An IMU sample waits for the odometry and travel of its stamp
+only while that stream flows (a message within ``stream_timeout_s`` of wall time) and at most
+``max_wait_s`` of wall time since the sample arrived; the worker also looks every 0.1 s, so the last
+samples of a session go out even when no further message comes. Waiting on wall time, not stamp time:
+a replay faster than real time, or a reliable topic held back while DDS repeats a lost datagram, must
+not cost the potentiometer loads (stamp time then runs ahead of the late stream). The 1 kHz topics
+are read from the raw bytes (:mod:`suspension_analysis.nodes.cdr`). No physics here: conversion,
+parameters, the model, publish.
 """
 
 from __future__ import annotations
@@ -115,7 +120,8 @@ class LoadEstimator(Node):
         period = float(p("min_batch_interval_s", 0.0).value)
         self.tol_ns = int(float(p("sync_tolerance_s", 0.02).value) * 1e9)
         self.travel_tol_ns = int(float(p("travel_max_age_s", 0.05).value) * 1e9)
-        self.max_wait_ns = int(float(p("max_wait_s", 0.3).value) * 1e9)
+        self.max_wait_ns = int(float(p("max_wait_s", 1.0).value) * 1e9)  # wall time
+        self.stream_timeout_ns = int(float(p("stream_timeout_s", 0.5).value) * 1e9)  # wall time
         depth = int(p("buffer_length", 2000).value)
         self.imu_stall_s = float(p("imu_stall_s", 0.5).value)
         static = [float(x) for x in (p("static_damper_travel_m", [0.0]).value or [])]
@@ -141,12 +147,17 @@ class LoadEstimator(Node):
             "odom_bad": 0,
             "published": 0,
             "no_odometry": 0,
+            "no_travel": 0,
             "model_errors": 0,
         }
         qos = sensor_qos(int(p("qos_depth", 1000).value))
-        self.create_subscription(Imu, "/imu/data", self.on_imu_raw, qos, raw=True)
-        self.create_subscription(JointState, "/suspension/travel", self.on_travel_raw, qos, raw=True)
-        self.create_subscription(Odometry, "/fusion/odometry", self.on_odom_raw, qos, raw=True)
+        self.sub_imu = self.create_subscription(Imu, "/imu/data", self.on_imu_raw, qos, raw=True)
+        self.sub_travel = self.create_subscription(
+            JointState, "/suspension/travel", self.on_travel_raw, qos, raw=True
+        )
+        self.sub_odom = self.create_subscription(
+            Odometry, "/fusion/odometry", self.on_odom_raw, qos, raw=True
+        )
         self._read_travel = cdr.JointStateReader(tuple(CORNERS))
         self.pub_loads = self.create_publisher(CornerLoads, "/chassis/corner_loads", qos)
         self.pub_state = self.create_publisher(ChassisState, "/chassis/state", qos)
@@ -154,6 +165,9 @@ class LoadEstimator(Node):
         self.create_timer(1.0, self.diagnostics)
         self._last_odom: tuple[Any, Any] | None = None
         self._last_imu_wall: float | None = None  # monotonic time of the last /imu/data received
+        # monotonic_ns of the last accepted travel / odometry message: is that stream flowing?
+        self._travel_seen_ns: int | None = None
+        self._odom_seen_ns: int | None = None
         # Preallocated messages, refilled per publish (frame ids fixed).
         self._loads_msg = CornerLoads()
         self._loads_msg.header.frame_id = self.frame_id
@@ -172,9 +186,10 @@ class LoadEstimator(Node):
 
     def _work(self) -> None:
         while not self._stop.is_set():
-            if not self._wake.wait(0.1):
-                continue
+            woken = self._wake.wait(0.1)
             self._wake.clear()
+            if not woken and not self.imu.stamps:
+                continue  # idle; with samples buffered, look anyway: their wait may have run out
             started = time.monotonic()
             try:
                 self.process()
@@ -192,16 +207,32 @@ class LoadEstimator(Node):
         super().destroy_node()
 
     # -------------------------------------------------------------- inputs
+    def _flowing(self, now_ns: int) -> tuple[bool, bool]:
+        """(odometry, travel): does an IMU sample wait for that stream? While it flows (a message
+        within ``stream_timeout_s``). Odometry not seen yet counts as flowing (the fusion starts late, and
+        without odometry no set is useful); travel not seen yet does not (a car may run without
+        potentiometers)."""
+        o, t = self._odom_seen_ns, self._travel_seen_ns
+        return (
+            o is None or now_ns - o < self.stream_timeout_ns,
+            t is not None and now_ns - t < self.stream_timeout_ns,
+        )
+
     def _push_imu(self, ns: int, w: Any, f: Any) -> None:
         self._last_imu_wall = time.monotonic()
+        now = time.monotonic_ns()
         with self._lock:
-            ok = finite(w, f) and self.imu.push(ns, (w, f))
+            ok = finite(w, f) and self.imu.push(ns, (w, f, now))
         if not ok:
             self.counts["imu_bad"] += 1
+        elif not all(self._flowing(now)):
+            self._wake.set()  # a stream it would wait for is silent: the sample may be complete already
 
     def _push_travel(self, ns: int, x: list[float]) -> None:
         with self._lock:
             ok = self.travel.push(ns, x)
+            if ok:
+                self._travel_seen_ns = time.monotonic_ns()
         if not ok:
             self.counts["travel_bad"] += 1
         else:
@@ -211,6 +242,8 @@ class LoadEstimator(Node):
         qn = math.sqrt(sum(q * q for q in quat)) if finite(quat) else math.nan
         with self._lock:
             ok = finite(quat, vel) and abs(qn - 1.0) <= 1e-3 and self.odom.push(ns, (quat, vel))
+            if ok:
+                self._odom_seen_ns = time.monotonic_ns()
         if not ok:
             self.counts["odom_bad"] += 1
         else:
@@ -257,10 +290,11 @@ class LoadEstimator(Node):
 
     # ------------------------------------------------------------ matching
     def _take_ready(self) -> tuple[list[Any], list[int], list[Any], list[Any]]:
-        """Pop the IMU samples, in stamp order, whose set is complete: odometry of the stamp (within
-        ``sync_tolerance_s``) has arrived, and so has the travel (a travel message at or after the stamp
-        has arrived, or the travel stream is more than ``travel_max_age_s`` behind: none); or the sample
-        waited longer than ``max_wait_s`` (of stamp time). Call with the lock held."""
+        """Pop the IMU samples, in stamp order, whose set is complete. For the odometry and the travel
+        each: a message at or after the stamp has arrived (stamps only increase, so no nearer one can
+        come; the nearest within ``sync_tolerance_s`` / ``travel_max_age_s`` is taken, else none), or
+        the stream is not flowing (:meth:`_flowing`), or the sample has waited ``max_wait_s`` of wall
+        time: then the nearest buffered one, if within tolerance. Call with the lock held."""
         imu, odom, travel = self.imu, self.odom, self.travel
         batch: list[Any] = []
         ts: list[int] = []
@@ -268,20 +302,19 @@ class LoadEstimator(Node):
         tr: list[Any] = []
         if not imu.stamps:
             return batch, ts, od, tr
-        newest_imu = imu.stamps[-1]
+        now = time.monotonic_ns()
         newest_odom, newest_travel = odom.newest(), travel.newest()
+        odom_flowing, travel_flowing = self._flowing(now)
         while imu.stamps:
             s = imu.stamps[0]
-            expired = s < newest_imu - self.max_wait_ns
-            o = odom.find(s, self.tol_ns) if newest_odom >= s or expired else None
-            # Stamps only increase: once a later message is in, no better match can come.
-            odom_known = o is not None or newest_odom >= s + self.tol_ns
-            travel_known = newest_travel >= s or newest_travel < s - self.travel_tol_ns
-            if not expired and not (odom_known and travel_known):
+            expired = now - imu.values[0][2] > self.max_wait_ns
+            odom_done = newest_odom >= s or not odom_flowing or expired
+            travel_done = newest_travel >= s or not travel_flowing or expired
+            if not (odom_done and travel_done):
                 break
             batch.append(imu.values.popleft())
             ts.append(imu.stamps.popleft())
-            od.append(o)
+            od.append(odom.find(s, self.tol_ns))
             tr.append(travel.find(s, self.travel_tol_ns))
         return batch, ts, od, tr
 
@@ -304,6 +337,7 @@ class LoadEstimator(Node):
             self._last_odom = o
             quat.append(o[0])
             vel.append(o[1])
+        self.counts["no_travel"] += sum(t is None for t in trav)
         travel = np.array([t if t is not None else [math.nan] * 4 for t in trav], np.float64)
         try:
             st = self.model.update(
@@ -373,6 +407,13 @@ class LoadEstimator(Node):
             "travel_buffered": len(self.travel.stamps),
             "odom_buffered": len(self.odom.stamps),
             "potentiometers_calibrated": calibrated,
+            # DDS matches (a message published before its reader is matched is lost): inputs' writers,
+            # outputs' readers
+            "imu_publishers": self.sub_imu.get_publisher_count(),
+            "travel_publishers": self.sub_travel.get_publisher_count(),
+            "odom_publishers": self.sub_odom.get_publisher_count(),
+            "corner_loads_subscribers": self.pub_loads.get_subscription_count(),
+            "state_subscribers": self.pub_state.get_subscription_count(),
         }
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])

@@ -7,7 +7,10 @@ earlier) wakes a worker thread that inverts every complete pair at once with
 :func:`~suspension_analysis.chassis.slip.invert_slip` (one vectorised call per axle) and publishes. The
 inversion's cost is almost all per call (about 13 ms for 1 or 64 samples), so pairs that complete
 while it runs go into the next call together; ``min_batch_interval_s`` bounds the calls per second
-(CPU). Inputs are read from the raw bytes, the output written into a preallocated serialised message
+(CPU). Corner loads wait for their odometry while it flows (a message within ``stream_timeout_s``
+of wall time; also before the first one) and at most ``max_wait_s`` of wall time since they arrived;
+the worker looks every 0.1 s, so the last loads of a session go out even when nothing else comes.
+Inputs are read from the raw bytes, the output written into a preallocated serialised message
 (:mod:`suspension_analysis.nodes.cdr`). Camber is the vehicle file's static camber plus
 the body roll from the odometry times ``camber_roll_factor``. No physics here.
 """
@@ -49,7 +52,8 @@ class SlipInversion(Node):
         tir_rear = str(p("tir_rear", "").value)
         period = float(p("min_batch_interval_s", 0.05).value)
         self.tol_ns = int(float(p("sync_tolerance_s", 0.02).value) * 1e9)
-        self.max_wait_ns = int(float(p("max_wait_s", 0.3).value) * 1e9)
+        self.max_wait_ns = int(float(p("max_wait_s", 1.0).value) * 1e9)  # wall time
+        self.stream_timeout_ns = int(float(p("stream_timeout_s", 0.5).value) * 1e9)  # wall time
         self.camber_roll_factor = float(p("camber_roll_factor", 1.0).value)
         self.min_speed = float(p("min_speed_mps", 2.0).value)
         depth = int(p("buffer_length", 2000).value)
@@ -70,8 +74,13 @@ class SlipInversion(Node):
             "worker_errors": 0,
         }
         qos = sensor_qos(int(p("qos_depth", 1000).value))
-        self.create_subscription(CornerLoads, "/chassis/corner_loads", self.on_loads_raw, qos, raw=True)
-        self.create_subscription(Odometry, "/fusion/odometry", self.on_odom_raw, qos, raw=True)
+        self.sub_loads = self.create_subscription(
+            CornerLoads, "/chassis/corner_loads", self.on_loads_raw, qos, raw=True
+        )
+        self.sub_odom = self.create_subscription(
+            Odometry, "/fusion/odometry", self.on_odom_raw, qos, raw=True
+        )
+        self._odom_seen_ns: int | None = None  # monotonic_ns of the last accepted odometry
         sample = TyreSlip()
         sample.header.frame_id = "base_link"
         self._out = cdr.Template(sample)
@@ -90,9 +99,10 @@ class SlipInversion(Node):
 
     def _work(self) -> None:
         while not self._stop.is_set():
-            if not self._wake.wait(0.1):
-                continue
+            woken = self._wake.wait(0.1)
             self._wake.clear()
+            if not woken and not self.loads.stamps:
+                continue  # idle; with loads buffered, look anyway: their wait may have run out
             started = time.monotonic()
             try:
                 self.process()
@@ -109,9 +119,13 @@ class SlipInversion(Node):
             self._worker.join(timeout=2.0)
         super().destroy_node()
 
+    def _odom_flowing(self, now_ns: int) -> bool:
+        """Do corner loads wait for their odometry? While it flows; before the first one too."""
+        return self._odom_seen_ns is None or now_ns - self._odom_seen_ns < self.stream_timeout_ns
+
     def _push_loads(self, ns: int, rows: np.ndarray) -> None:
         with self._lock:
-            ok = self.loads.push(ns, rows)
+            ok = self.loads.push(ns, (rows, time.monotonic_ns()))
         if not ok:
             self.counts["loads_bad"] += 1
         else:
@@ -123,6 +137,8 @@ class SlipInversion(Node):
         if ok:
             with self._lock:
                 ok = self.odom.push(ns, value)
+                if ok:
+                    self._odom_seen_ns = time.monotonic_ns()
         if not ok:
             self.counts["odom_bad"] += 1
         else:
@@ -159,25 +175,27 @@ class SlipInversion(Node):
         self._push_odom(stamp_to_ns(msg.header.stamp), ((q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z)))
 
     def _take_ready(self) -> tuple[list[np.ndarray], list[int], list[Any]]:
-        """Pop the corner loads, in stamp order, whose odometry is known: the odometry of the stamp
-        (within ``sync_tolerance_s``) has arrived, or a later one beyond the tolerance (none will come),
-        or the loads waited longer than ``max_wait_s`` (stamp time). Call with the lock held."""
+        """Pop the corner loads, in stamp order, whose odometry is known: an odometry at or after the
+        stamp has arrived (stamps only increase: the nearest within ``sync_tolerance_s`` is final, or
+        none), or the odometry is not flowing (:meth:`_odom_flowing`), or the loads waited ``max_wait_s``
+        of wall time (then the nearest buffered odometry, if within tolerance). Call with the lock held."""
         loads, odom = self.loads, self.odom
         items: list[np.ndarray] = []
         ts: list[int] = []
         od: list[Any] = []
         if not loads.stamps:
             return items, ts, od
-        newest_loads, newest_odom = loads.stamps[-1], odom.newest()
+        now = time.monotonic_ns()
+        newest_odom, flowing = odom.newest(), self._odom_flowing(now)
         while loads.stamps:
             s = loads.stamps[0]
-            expired = s < newest_loads - self.max_wait_ns
-            o = odom.find(s, self.tol_ns) if newest_odom >= s or expired else None
-            if not expired and o is None and newest_odom < s + self.tol_ns:
+            rows, arrived = loads.values[0]
+            if newest_odom < s and flowing and now - arrived <= self.max_wait_ns:
                 break
-            items.append(loads.values.popleft())
+            loads.values.popleft()
+            items.append(rows)
             ts.append(loads.stamps.popleft())
-            od.append(o)
+            od.append(odom.find(s, self.tol_ns))
         return items, ts, od
 
     def process(self) -> None:
@@ -242,6 +260,10 @@ class SlipInversion(Node):
             "clock_jumps_back": self.loads.jumps_back + self.odom.jumps_back,
             "loads_buffered": len(self.loads.stamps),
             "odom_buffered": len(self.odom.stamps),
+            # DDS matches (a message published before its reader is matched is lost)
+            "loads_publishers": self.sub_loads.get_publisher_count(),
+            "odom_publishers": self.sub_odom.get_publisher_count(),
+            "slip_subscribers": self.pub.get_subscription_count(),
         }
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])
