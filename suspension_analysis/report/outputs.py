@@ -33,6 +33,9 @@ PATH_SPACING_M = 2.0
 DIAGNOSTICS_PERIOD_S = 1.0
 """Period of the ``/diagnostics`` messages in the results bag, s."""
 
+CSV_CHUNK_ROWS = 20_000
+"""Rows of ``results.csv`` formatted per ``np.savetxt`` call (bounds the memory of the table)."""
+
 
 def write_csv(path: Path, columns: dict[str, F64]) -> Path:
     """``results.csv``: one row per IMU sample; the contract columns first (in order), then the extras.
@@ -43,10 +46,17 @@ def write_csv(path: Path, columns: dict[str, F64]) -> Path:
     if missing:
         raise ReportError(f"results table lacks contract columns: {', '.join(missing)}")
     names = [*RESULTS_COLUMNS, *(c for c in columns if c not in RESULTS_COLUMNS)]
-    table = np.column_stack([np.asarray(columns[c], np.float64) for c in names])
+    cols = [np.asarray(columns[c], np.float64) for c in names]
+    n = cols[0].size if cols else 0
     try:
-        # np.savetxt formats row by row inside numpy; no hand-written loop over samples here.
-        np.savetxt(path, table, fmt="%.9g", delimiter=",", header=",".join(names), comments="")
+        # np.savetxt formats row by row inside numpy (the fastest formatter measured here); it is fed
+        # CSV_CHUNK_ROWS rows at a time so the (N, columns) float64 table is never built whole (an
+        # hour at 200 Hz with ~120 columns would be ~0.7 GB). The text is the same as one call.
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(",".join(names) + "\n")
+            for start in range(0, n, CSV_CHUNK_ROWS):  # one iteration per chunk, not per sample
+                block = np.column_stack([c[start : start + CSV_CHUNK_ROWS] for c in cols])
+                np.savetxt(fh, block, fmt="%.9g", delimiter=",")
     except OSError as exc:
         raise ReportError(f"{path}: cannot write ({exc.strerror or exc})") from None
     return path
