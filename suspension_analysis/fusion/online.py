@@ -106,6 +106,7 @@ class _Last:
     accel_enu: FloatArray = field(default_factory=lambda: np.zeros(3))
     vel_enu: FloatArray | None = None
     t_vel_meas: float = -math.inf
+    t_vel_arrival: float = -math.inf  # IMU clock (newest IMU stamp) when the velocity arrived
     speed: float = math.nan
     speed_rate: float = 0.0
     t_accepted_fix: float = -math.inf
@@ -508,6 +509,7 @@ class FusionFilter:
         self._last = _Last()
         self._state: FusionState | None = None
         self._fix_handles: list[Measurement] = []
+        self._init_fix: tuple[float, FloatArray] | None = None
 
     def _gravity(self) -> float:
         if self.config.gravity_mps2 is not None:
@@ -621,7 +623,14 @@ class FusionFilter:
             v = self.nav._x
             speed_rate, rate_known = last.speed_rate, True
             vx, vy, vz = float(v[3]), float(v[4]), float(v[5])
-        elif last.vel_enu is not None and t - last.t_vel_meas < 0.5:
+        elif (
+            last.vel_enu is not None
+            and t - last.t_vel_arrival < 0.5
+            and t - last.t_vel_meas <= self.config.filter.history_s
+        ):
+            # Fresh = arrived within the last 0.5 s of IMU time (not: stamped within 0.5 s): a GPS
+            # message delayed by more than 0.5 s would otherwise never count, and the attitude would
+            # take its speed and course from the zero-velocity start of the navigation filter.
             v = last.vel_enu
             if self._gps_rate_valid:
                 speed_rate, rate_known = self._gps_speed_rate, True
@@ -775,6 +784,9 @@ class FusionFilter:
             p0 = z + (v0 if v0 is not None else np.zeros(3)) * (last.t_imu - t_m)
             self.nav.initialise(last.t_imu, p0, v0)
             self._t_nav_start = last.t_imu
+            # Started without a velocity: the receiver velocity of this epoch (it usually arrives
+            # right after the fix) restarts the filter at the fix moved by velocity x lag.
+            self._init_fix = None if v0 is not None else (t_m, z)
             last.t_accepted_fix = t_m
             return True
         self._fix_handles.append(self.nav.update_position(t_m, z, cov))
@@ -818,7 +830,13 @@ class FusionFilter:
             self._gps_rate_valid = True
         else:
             self._gps_rate_valid = False
-        last.vel_enu, last.t_vel_meas = v, t_m
+        last.vel_enu, last.t_vel_meas, last.t_vel_arrival = v, t_m, last.t_imu
+        init = self._init_fix
+        if init is not None and self.nav.initialised and abs(t_m - init[0]) < 0.5:
+            # p(t_imu) = z(t_fix) + v (t_imu - t_fix): the car is speed x lag further on, not at z.
+            self._init_fix = None
+            self.nav.initialise(last.t_imu, init[1] + v * (last.t_imu - init[0]), v)
+            return True
         if self.nav.initialised:
             cov = None if cov_m2ps2 is None else np.asarray(cov_m2ps2, dtype=np.float64).reshape(3, 3)
             self.nav.update_velocity(t_m, v, cov)
