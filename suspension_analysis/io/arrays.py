@@ -8,7 +8,9 @@ Every container holds ``N`` messages of one topic as columns. Stamps are ``int64
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -32,8 +34,41 @@ def nan_rows(n: int, width: int) -> F64:
     return np.full((n, width), np.nan)
 
 
+def _no_orientation(n: int) -> F64:
+    """Orientation covariances saying "no orientation given" (``[0] == -1``, REP-145)."""
+    cov = np.zeros((n, 9))
+    cov[:, 0] = -1.0
+    return cov
+
+
+class _TopicArrays:
+    """Shared behaviour of the per-topic containers.
+
+    Optional fields left empty are filled for the ``N`` messages by ``_FILL`` (field -> maker of
+    ``n`` rows); an empty ``log_time_ns`` becomes a copy of ``stamp_ns``; then every array field
+    must have ``N`` rows.
+    """
+
+    _FILL: ClassVar[dict[str, Callable[[int], npt.NDArray[Any]]]] = {}
+    stamp_ns: I64
+    log_time_ns: I64
+
+    def __post_init__(self) -> None:
+        n = len(self.stamp_ns)
+        if n:
+            for name, make in self._FILL.items():
+                if len(getattr(self, name)) == 0:
+                    setattr(self, name, make(n))
+            if len(self.log_time_ns) == 0:
+                self.log_time_ns = np.asarray(self.stamp_ns, np.int64).copy()
+        _check_rows(self, n)
+
+    def __len__(self) -> int:
+        return len(self.stamp_ns)
+
+
 @dataclass
-class ImuArrays:
+class ImuArrays(_TopicArrays):
     """``sensor_msgs/msg/Imu`` messages.
 
     Attributes:
@@ -56,22 +91,12 @@ class ImuArrays:
     log_time_ns: I64 = field(default_factory=lambda: np.zeros(0, np.int64))
     frame_id: str = "base_link"
 
-    def __post_init__(self) -> None:
-        n = len(self.stamp_ns)
-        if len(self.orientation) == 0 and n:
-            self.orientation = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
-            self.orientation_covariance = np.zeros((n, 9))
-            self.orientation_covariance[:, 0] = -1.0
-        for name in ("orientation_covariance", "angular_velocity_covariance",
-                     "linear_acceleration_covariance"):
-            if len(getattr(self, name)) == 0 and n:
-                setattr(self, name, np.zeros((n, 9)))
-        if len(self.log_time_ns) == 0 and n:
-            self.log_time_ns = np.asarray(self.stamp_ns, np.int64).copy()
-        _check_rows(self, n)
-
-    def __len__(self) -> int:
-        return len(self.stamp_ns)
+    _FILL: ClassVar[dict[str, Callable[[int], npt.NDArray[Any]]]] = {
+        "orientation": lambda n: np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)),
+        "orientation_covariance": _no_orientation,
+        "angular_velocity_covariance": lambda n: np.zeros((n, 9)),
+        "linear_acceleration_covariance": lambda n: np.zeros((n, 9)),
+    }
 
 
 # sensor_msgs/NavSatStatus and NavSatFix constants, copied from the message definitions.
@@ -84,7 +109,7 @@ COVARIANCE_TYPE_KNOWN = 3
 
 
 @dataclass
-class NavSatFixArrays:
+class NavSatFixArrays(_TopicArrays):
     """``sensor_msgs/msg/NavSatFix`` messages.
 
     Attributes:
@@ -108,27 +133,16 @@ class NavSatFixArrays:
     log_time_ns: I64 = field(default_factory=lambda: np.zeros(0, np.int64))
     frame_id: str = "gps"
 
-    def __post_init__(self) -> None:
-        n = len(self.stamp_ns)
-        if n:
-            if len(self.status) == 0:
-                self.status = np.full(n, NAVSAT_STATUS_FIX, np.int8)
-            if len(self.service) == 0:
-                self.service = np.full(n, NAVSAT_SERVICE_GPS, np.uint16)
-            if len(self.position_covariance) == 0:
-                self.position_covariance = np.zeros((n, 9))
-            if len(self.position_covariance_type) == 0:
-                self.position_covariance_type = np.full(n, COVARIANCE_TYPE_UNKNOWN, np.uint8)
-            if len(self.log_time_ns) == 0:
-                self.log_time_ns = np.asarray(self.stamp_ns, np.int64).copy()
-        _check_rows(self, n)
-
-    def __len__(self) -> int:
-        return len(self.stamp_ns)
+    _FILL: ClassVar[dict[str, Callable[[int], npt.NDArray[Any]]]] = {
+        "status": lambda n: np.full(n, NAVSAT_STATUS_FIX, np.int8),
+        "service": lambda n: np.full(n, NAVSAT_SERVICE_GPS, np.uint16),
+        "position_covariance": lambda n: np.zeros((n, 9)),
+        "position_covariance_type": lambda n: np.full(n, COVARIANCE_TYPE_UNKNOWN, np.uint8),
+    }
 
 
 @dataclass
-class TwistArrays:
+class TwistArrays(_TopicArrays):
     """``geometry_msgs/msg/TwistWithCovarianceStamped`` messages (GPS velocity).
 
     Attributes:
@@ -145,23 +159,14 @@ class TwistArrays:
     log_time_ns: I64 = field(default_factory=lambda: np.zeros(0, np.int64))
     frame_id: str = "map"
 
-    def __post_init__(self) -> None:
-        n = len(self.stamp_ns)
-        if n:
-            if len(self.angular) == 0:
-                self.angular = np.zeros((n, 3))
-            if len(self.covariance) == 0:
-                self.covariance = np.zeros((n, 36))
-            if len(self.log_time_ns) == 0:
-                self.log_time_ns = np.asarray(self.stamp_ns, np.int64).copy()
-        _check_rows(self, n)
-
-    def __len__(self) -> int:
-        return len(self.stamp_ns)
+    _FILL: ClassVar[dict[str, Callable[[int], npt.NDArray[Any]]]] = {
+        "angular": lambda n: np.zeros((n, 3)),
+        "covariance": lambda n: np.zeros((n, 36)),
+    }
 
 
 @dataclass
-class TravelArrays:
+class TravelArrays(_TopicArrays):
     """``sensor_msgs/msg/JointState`` messages of ``/suspension/travel``, reordered by name.
 
     Attributes:
@@ -179,17 +184,7 @@ class TravelArrays:
     frame_id: str = "base_link"
     names: tuple[str, ...] = CORNERS
 
-    def __post_init__(self) -> None:
-        n = len(self.stamp_ns)
-        if n:
-            if len(self.velocity_mps) == 0:
-                self.velocity_mps = nan_rows(n, 4)
-            if len(self.log_time_ns) == 0:
-                self.log_time_ns = np.asarray(self.stamp_ns, np.int64).copy()
-        _check_rows(self, n)
-
-    def __len__(self) -> int:
-        return len(self.stamp_ns)
+    _FILL: ClassVar[dict[str, Callable[[int], npt.NDArray[Any]]]] = {"velocity_mps": lambda n: nan_rows(n, 4)}
 
 
 @dataclass
