@@ -141,14 +141,17 @@ def write_mcap(path: Path, channels: Sequence[Channel], compress: bool = True) -
         total_bytes = 0
         for ch in channels:
             times = np.asarray(ch.log_time_ns, np.int64)
-            order = np.argsort(times, kind="stable")
+            in_order = len(times) < 2 or bool(np.all(times[1:] >= times[:-1]))
+            # reorder (a copy of every payload) only when the stamps are not already in order
+            order = np.arange(len(times)) if in_order else np.argsort(times, kind="stable")
+            payloads: npt.NDArray[np.uint8] | Sequence[bytes]
             if isinstance(ch.payloads, np.ndarray):
-                payloads: npt.NDArray[np.uint8] | list[bytes] = ch.payloads[order]
+                payloads = ch.payloads if in_order else ch.payloads[order]
                 total_bytes += len(times) * (31 + ch.payloads.shape[1])
             else:
-                payloads = [ch.payloads[k] for k in order.tolist()]
+                payloads = ch.payloads if in_order else [ch.payloads[k] for k in order.tolist()]
                 total_bytes += sum(31 + len(p) for p in payloads)
-            prepared.append((times[order], payloads))
+            prepared.append((times if in_order else times[order], payloads))
         counts = [len(t) for t, _ in prepared]
         # Chunks cover consecutive time windows (one chunk per topic per window, about CHUNK_BYTES
         # per window in all), so the file is in time order as a recorder writes it, and a
