@@ -6,7 +6,7 @@ times, on the same file:
   * ``read_bag`` (suspension_analysis.io): every Imu field into numpy arrays;
   * rosbags ``Reader.messages()`` + ``Typestore.deserialize_cdr`` per message (what a plain
     rosbags script does), stopping there (no copy into arrays, which would cost more).
-Prints messages per second for both. Usage: bench/bench_bag_read.py [N] [--sqlite3]
+Prints messages per second for both. Usage: bench/bench_bag_read.py [N] [--storage sqlite3] [--uncompressed]
 """
 
 from __future__ import annotations
@@ -44,6 +44,7 @@ def main() -> int:
     parser.add_argument("n", nargs="?", type=int, default=500_000, help="number of Imu messages")
     parser.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--uncompressed", action="store_true", help="mcap chunks without zstd")
     args = parser.parse_args()
     rng = np.random.default_rng(0)
     n = args.n
@@ -52,7 +53,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "imu_bag"
         t0 = time.perf_counter()
-        write_bag(path, [imu_stream(imu)], storage=args.storage)
+        write_bag(path, [imu_stream(imu)], storage=args.storage, compress=not args.uncompressed)
         t_write = time.perf_counter() - t0
         size_mb = sum(f.stat().st_size for f in path.iterdir()) / 1e6
 
@@ -77,7 +78,9 @@ def main() -> int:
 
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"numpy {np.__version__}")
-    print(f"bag: {n:,} sensor_msgs/Imu messages, {args.storage} storage, {size_mb:.1f} MB (written in {t_write:.2f} s)")
+    kind = "uncompressed" if args.uncompressed or args.storage != "mcap" else "zstd chunks"
+    print(f"bag: {n:,} sensor_msgs/Imu messages, {args.storage} storage ({kind}), {size_mb:.1f} MB "
+          f"(written in {t_write:.2f} s)")
     print(f"{'reader':<44}{'time [s]':>10}{'messages/s':>14}")
     print(f"{'suspension_analysis.io.read_bag (vectorised)':<44}{t_fast:>10.3f}{n / t_fast:>14,.0f}")
     print(f"{'rosbags Reader + deserialize_cdr loop':<44}{t_plain:>10.3f}{n / t_plain:>14,.0f}")
