@@ -20,10 +20,8 @@ parameters, the model, publish.
 from __future__ import annotations
 
 import math
-import sys
 import threading
 import time
-from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
@@ -42,70 +40,16 @@ from suspension_analysis.chassis.vehicle import load_vehicle
 from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.nodes import cdr
 from suspension_analysis.nodes.common import ns_to_stamp, run_node, sensor_qos, stamp_to_ns
-
-
-class StampBuffer:
-    """Bounded buffer of (stamp_ns, value) in stamp order; out-of-order and duplicate stamps are refused.
-
-    A stamp more than ``jump_back_ns`` older than the newest is a jump of the clock backwards (a looped
-    replay, a restarted source): the buffer is emptied and restarts from it (counted in ``jumps_back``),
-    instead of refusing every later message.
-    """
-
-    def __init__(self, maxlen: int, jump_back_ns: int = 1_000_000_000) -> None:
-        self.stamps: deque[int] = deque(maxlen=maxlen)
-        self.values: deque[Any] = deque(maxlen=maxlen)
-        self.rejected = 0
-        self.jumps_back = 0
-        self.jump_back_ns = jump_back_ns
-
-    def push(self, stamp_ns: int, value: Any) -> bool:
-        if stamp_ns > 0 and self.stamps and stamp_ns < self.stamps[-1] - self.jump_back_ns:
-            self.jumps_back += 1
-            self.stamps.clear()
-            self.values.clear()
-        if stamp_ns <= 0 or (self.stamps and stamp_ns <= self.stamps[-1]):
-            self.rejected += 1
-            return False
-        self.stamps.append(stamp_ns)
-        self.values.append(value)
-        return True
-
-    def newest(self) -> int:
-        """Newest stamp, ns (-1 when empty)."""
-        return self.stamps[-1] if self.stamps else -1
-
-    def find(self, stamp_ns: int, tolerance_ns: int) -> Any:
-        """The value nearest to ``stamp_ns`` within ``tolerance_ns`` (the latest on a tie), else None.
-
-        Scans back from the newest entry: the wanted stamp is nearly always among the last few."""
-        stamps = self.stamps
-        best, best_d = None, tolerance_ns + 1
-        for k in range(len(stamps) - 1, -1, -1):
-            d = stamps[k] - stamp_ns
-            if d < 0:
-                if -d < best_d:
-                    best, best_d = k, -d
-                break
-            if d < best_d:
-                best, best_d = k, d
-        return None if best is None or best_d > tolerance_ns else self.values[best]
-
-    def lookup(self, stamps_ns: np.ndarray, tolerance_ns: int) -> list[Any]:
-        """For each stamp, the nearest value within ``tolerance_ns`` (the latest such), else None."""
-        if not self.stamps:
-            return [None] * len(stamps_ns)
-        s = np.fromiter(self.stamps, np.int64, len(self.stamps))
-        j = np.clip(np.searchsorted(s, stamps_ns + tolerance_ns, side="right") - 1, 0, len(s) - 1)
-        vals = list(self.values)
-        return [
-            vals[k] if abs(int(s[k]) - int(t)) <= tolerance_ns else None
-            for k, t in zip(j, stamps_ns, strict=True)
-        ]
-
-
-def finite(*arrays: Any) -> bool:
-    return all(np.all(np.isfinite(np.asarray(a, np.float64))) for a in arrays)
+from suspension_analysis.nodes.sync import (
+    BatchWorker,
+    StampBuffer,
+    buffer_values,
+    dds_matches,
+    finite,
+    flowing,
+    pop_ready,
+    unit_quaternion,
+)
 
 
 class LoadEstimator(Node):
@@ -177,33 +121,18 @@ class LoadEstimator(Node):
         # makes a whole take-compute-publish round atomic (process() may also be called directly).
         self._lock = threading.Lock()
         self._round = threading.Lock()
-        self._wake = threading.Event()
-        self._stop = threading.Event()
-        self._min_interval = period
-        sys.setswitchinterval(0.0005)  # the callbacks must get the GIL quickly while the worker computes
-        self._worker = threading.Thread(target=self._work, name="load_estimator", daemon=True)
+        self._worker = BatchWorker(
+            "load_estimator", self.process, lambda: bool(self.imu.stamps), self._batch_failed, period
+        )
+        self._wake, self._stop = self._worker.wake_event, self._worker.stop_event
         self._worker.start()
 
-    def _work(self) -> None:
-        while not self._stop.is_set():
-            woken = self._wake.wait(0.1)
-            self._wake.clear()
-            if not woken and not self.imu.stamps:
-                continue  # idle; with samples buffered, look anyway: their wait may have run out
-            started = time.monotonic()
-            try:
-                self.process()
-            except Exception as exc:  # a bad batch must not kill the worker
-                self.counts["model_errors"] += 1
-                self.get_logger().error(f"chassis batch dropped: {exc!r}")
-            rest = self._min_interval - (time.monotonic() - started)
-            if rest > 0:
-                self._stop.wait(rest)
+    def _batch_failed(self, exc: Exception) -> None:
+        self.counts["model_errors"] += 1
+        self.get_logger().error(f"chassis batch dropped: {exc!r}")
 
     def destroy_node(self) -> None:
-        self._stop.set()
-        if self._worker.is_alive() and threading.current_thread() is not self._worker:
-            self._worker.join(timeout=2.0)
+        self._worker.shutdown()
         super().destroy_node()
 
     # -------------------------------------------------------------- inputs
@@ -212,10 +141,9 @@ class LoadEstimator(Node):
         within ``stream_timeout_s``). Odometry not seen yet counts as flowing (the fusion starts late, and
         without odometry no set is useful); travel not seen yet does not (a car may run without
         potentiometers)."""
-        o, t = self._odom_seen_ns, self._travel_seen_ns
         return (
-            o is None or now_ns - o < self.stream_timeout_ns,
-            t is not None and now_ns - t < self.stream_timeout_ns,
+            flowing(self._odom_seen_ns, now_ns, self.stream_timeout_ns, before_first=True),
+            flowing(self._travel_seen_ns, now_ns, self.stream_timeout_ns, before_first=False),
         )
 
     def _push_imu(self, ns: int, w: Any, f: Any) -> None:
@@ -239,9 +167,8 @@ class LoadEstimator(Node):
             self._wake.set()
 
     def _push_odom(self, ns: int, quat: Any, vel: Any) -> None:
-        qn = math.sqrt(sum(q * q for q in quat)) if finite(quat) else math.nan
         with self._lock:
-            ok = finite(quat, vel) and abs(qn - 1.0) <= 1e-3 and self.odom.push(ns, (quat, vel))
+            ok = finite(quat, vel) and unit_quaternion(quat) and self.odom.push(ns, (quat, vel))
             if ok:
                 self._odom_seen_ns = time.monotonic_ns()
         if not ok:
@@ -296,26 +223,14 @@ class LoadEstimator(Node):
         the stream is not flowing (:meth:`_flowing`), or the sample has waited ``max_wait_s`` of wall
         time: then the nearest buffered one, if within tolerance. Call with the lock held."""
         imu, odom, travel = self.imu, self.odom, self.travel
-        batch: list[Any] = []
-        ts: list[int] = []
-        od: list[Any] = []
-        tr: list[Any] = []
         if not imu.stamps:
-            return batch, ts, od, tr
+            return [], [], [], []
         now = time.monotonic_ns()
-        newest_odom, newest_travel = odom.newest(), travel.newest()
         odom_flowing, travel_flowing = self._flowing(now)
-        while imu.stamps:
-            s = imu.stamps[0]
-            expired = now - imu.values[0][2] > self.max_wait_ns
-            odom_done = newest_odom >= s or not odom_flowing or expired
-            travel_done = newest_travel >= s or not travel_flowing or expired
-            if not (odom_done and travel_done):
-                break
-            batch.append(imu.values.popleft())
-            ts.append(imu.stamps.popleft())
-            od.append(odom.find(s, self.tol_ns))
-            tr.append(travel.find(s, self.travel_tol_ns))
+        streams = [(odom.newest(), odom_flowing), (travel.newest(), travel_flowing)]
+        batch, ts = pop_ready(imu, lambda v: v[2], streams, now, self.max_wait_ns)
+        od = [odom.find(s, self.tol_ns) for s in ts]
+        tr = [travel.find(s, self.travel_tol_ns) for s in ts]
         return batch, ts, od, tr
 
     def process(self) -> None:
@@ -381,7 +296,6 @@ class LoadEstimator(Node):
         calibrated = self.model.static_travel is not None
         bad = self.counts["imu_bad"] + self.counts["model_errors"]
         imu_age = math.inf if self._last_imu_wall is None else time.monotonic() - self._last_imu_wall
-        jumps = self.imu.jumps_back + self.travel.jumps_back + self.odom.jumps_back
         status.level = DiagnosticStatus.OK if calibrated and not bad else DiagnosticStatus.WARN
         status.message = (
             "ok"
@@ -402,18 +316,12 @@ class LoadEstimator(Node):
         values = {
             **self.counts,
             "imu_age_s": f"{imu_age:.2f}",
-            "clock_jumps_back": jumps,
-            "imu_buffered": len(self.imu.stamps),
-            "travel_buffered": len(self.travel.stamps),
-            "odom_buffered": len(self.odom.stamps),
+            **buffer_values({"imu": self.imu, "travel": self.travel, "odom": self.odom}),
             "potentiometers_calibrated": calibrated,
-            # DDS matches (a message published before its reader is matched is lost): inputs' writers,
-            # outputs' readers
-            "imu_publishers": self.sub_imu.get_publisher_count(),
-            "travel_publishers": self.sub_travel.get_publisher_count(),
-            "odom_publishers": self.sub_odom.get_publisher_count(),
-            "corner_loads_subscribers": self.pub_loads.get_subscription_count(),
-            "state_subscribers": self.pub_state.get_subscription_count(),
+            **dds_matches(
+                {"imu": self.sub_imu, "travel": self.sub_travel, "odom": self.sub_odom},
+                {"corner_loads": self.pub_loads, "state": self.pub_state},
+            ),
         }
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])

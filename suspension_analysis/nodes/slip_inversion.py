@@ -17,8 +17,6 @@ the body roll from the odometry times ``camber_roll_factor``. No physics here.
 
 from __future__ import annotations
 
-import math
-import sys
 import threading
 import time
 from collections.abc import Sequence
@@ -37,7 +35,16 @@ from suspension_analysis.chassis.vehicle import load_vehicle
 from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.nodes import cdr
 from suspension_analysis.nodes.common import run_node, sensor_qos, stamp_to_ns
-from suspension_analysis.nodes.load_estimator import StampBuffer, finite
+from suspension_analysis.nodes.sync import (
+    BatchWorker,
+    StampBuffer,
+    buffer_values,
+    dds_matches,
+    finite,
+    flowing,
+    pop_ready,
+    unit_quaternion,
+)
 from suspension_analysis.tyre.model import load_tir
 
 
@@ -90,38 +97,23 @@ class SlipInversion(Node):
         self.create_timer(1.0, self.diagnostics)
         self._lock = threading.Lock()
         self._round = threading.Lock()
-        self._wake = threading.Event()
-        self._stop = threading.Event()
-        self._period = period
-        sys.setswitchinterval(0.0005)  # the callbacks must get the GIL quickly while the worker computes
-        self._worker = threading.Thread(target=self._work, name="slip_inversion", daemon=True)
+        self._worker = BatchWorker(
+            "slip_inversion", self.process, lambda: bool(self.loads.stamps), self._batch_failed, period
+        )
+        self._wake, self._stop = self._worker.wake_event, self._worker.stop_event
         self._worker.start()
 
-    def _work(self) -> None:
-        while not self._stop.is_set():
-            woken = self._wake.wait(0.1)
-            self._wake.clear()
-            if not woken and not self.loads.stamps:
-                continue  # idle; with loads buffered, look anyway: their wait may have run out
-            started = time.monotonic()
-            try:
-                self.process()
-            except Exception as exc:  # a bad batch must not kill the worker
-                self.counts["worker_errors"] += 1
-                self.get_logger().error(f"slip batch dropped: {exc!r}")
-            rest = self._period - (time.monotonic() - started)
-            if rest > 0:
-                self._stop.wait(rest)
+    def _batch_failed(self, exc: Exception) -> None:
+        self.counts["worker_errors"] += 1
+        self.get_logger().error(f"slip batch dropped: {exc!r}")
 
     def destroy_node(self) -> None:
-        self._stop.set()
-        if self._worker.is_alive() and threading.current_thread() is not self._worker:
-            self._worker.join(timeout=2.0)
+        self._worker.shutdown()
         super().destroy_node()
 
     def _odom_flowing(self, now_ns: int) -> bool:
         """Do corner loads wait for their odometry? While it flows; before the first one too."""
-        return self._odom_seen_ns is None or now_ns - self._odom_seen_ns < self.stream_timeout_ns
+        return flowing(self._odom_seen_ns, now_ns, self.stream_timeout_ns, before_first=True)
 
     def _push_loads(self, ns: int, rows: np.ndarray) -> None:
         with self._lock:
@@ -132,8 +124,7 @@ class SlipInversion(Node):
             self._wake.set()
 
     def _push_odom(self, ns: int, value: tuple[Any, Any, Any]) -> None:
-        q = value[0]
-        ok = finite(*value) and abs(math.sqrt(sum(c * c for c in q)) - 1.0) <= 1e-3
+        ok = finite(*value) and unit_quaternion(value[0])
         if ok:
             with self._lock:
                 ok = self.odom.push(ns, value)
@@ -180,22 +171,13 @@ class SlipInversion(Node):
         none), or the odometry is not flowing (:meth:`_odom_flowing`), or the loads waited ``max_wait_s``
         of wall time (then the nearest buffered odometry, if within tolerance). Call with the lock held."""
         loads, odom = self.loads, self.odom
-        items: list[np.ndarray] = []
-        ts: list[int] = []
-        od: list[Any] = []
         if not loads.stamps:
-            return items, ts, od
+            return [], [], []
         now = time.monotonic_ns()
-        newest_odom, flowing = odom.newest(), self._odom_flowing(now)
-        while loads.stamps:
-            s = loads.stamps[0]
-            rows, arrived = loads.values[0]
-            if newest_odom < s and flowing and now - arrived <= self.max_wait_ns:
-                break
-            loads.values.popleft()
-            items.append(rows)
-            ts.append(loads.stamps.popleft())
-            od.append(odom.find(s, self.tol_ns))
+        streams = [(odom.newest(), self._odom_flowing(now))]
+        values, ts = pop_ready(loads, lambda v: v[1], streams, now, self.max_wait_ns)
+        items = [rows for rows, _ in values]
+        od = [odom.find(s, self.tol_ns) for s in ts]
         return items, ts, od
 
     def process(self) -> None:
@@ -257,13 +239,8 @@ class SlipInversion(Node):
         status.message = "ok" if not bad else "bad or unmatched input dropped"
         values = {
             **self.counts,
-            "clock_jumps_back": self.loads.jumps_back + self.odom.jumps_back,
-            "loads_buffered": len(self.loads.stamps),
-            "odom_buffered": len(self.odom.stamps),
-            # DDS matches (a message published before its reader is matched is lost)
-            "loads_publishers": self.sub_loads.get_publisher_count(),
-            "odom_publishers": self.sub_odom.get_publisher_count(),
-            "slip_subscribers": self.pub.get_subscription_count(),
+            **buffer_values({"loads": self.loads, "odom": self.odom}),
+            **dds_matches({"loads": self.sub_loads, "odom": self.sub_odom}, {"slip": self.pub}),
         }
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])
