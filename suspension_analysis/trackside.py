@@ -207,6 +207,10 @@ def plan(ns: argparse.Namespace) -> list[NodeSpec]:
                     "rate": ros_value(ns.rate),
                     "loop": ros_value(ns.loop),
                     "wait_for_subscribers": "1",
+                    # every node of the graph reading an input topic must be matched before the
+                    # first message, or it misses the start of the session
+                    "topic_subscribers": ros_value(["/imu/data:2", "/gps/fix:1", "/gps/vel:1",
+                                                    "/suspension/travel:1"]),
                     "wait_timeout_s": "15.0",
                     **overrides.get("bag_replay", {}),
                 },

@@ -120,3 +120,37 @@ def test_replay_bad_bag_is_one_line(tmp_path: Path) -> None:
     lines = [line for line in err.strip().splitlines() if line]
     assert lines[-1].startswith("error: ") and "no such file" in lines[-1]
     assert "Traceback" not in err
+
+
+def test_replay_waits_for_per_topic_subscriber_counts(tmp_path: Path, ros_node: Any) -> None:
+    """With topic_subscribers, playback starts only when each topic has its own number of readers."""
+    from sensor_msgs.msg import Imu
+
+    from suspension_analysis.nodes.common import sensor_qos
+
+    session = make_session(n=200)
+    bag = write_input_bag(tmp_path / "bag", session)
+    first: list[Any] = []
+    second: list[Any] = []
+    ros_node.create_subscription(Imu, "/imu/data", first.append, sensor_qos())
+    proc = start_node("suspension_analysis.nodes.bag_replay", params={
+        "bag": str(bag), "rate": 4.0, "topics": ["/imu/data"], "topic_subscribers": ["/imu/data:2"],
+        "wait_timeout_s": 30.0})
+    try:
+        # one reader only: nothing may be published yet
+        spin_until(ros_node, lambda: False, timeout_s=1.5)
+        assert first == []
+        ros_node.create_subscription(Imu, "/imu/data", second.append, sensor_qos())
+        assert spin_until(ros_node, lambda: len(second) == len(session.imu), timeout_s=30)
+    finally:
+        stop_node(proc)
+    assert len(first) == len(session.imu)
+
+
+def test_replay_bad_topic_subscribers_entry(tmp_path: Path) -> None:
+    bag = write_input_bag(tmp_path / "bag", make_session(n=50))
+    proc = start_node("suspension_analysis.nodes.bag_replay", params={
+        "bag": str(bag), "topic_subscribers": ["/imu/data=2"]})
+    proc.wait(timeout=30)
+    code, _, err = stop_node(proc)
+    assert code == 2 and "topic_subscribers" in err.strip().splitlines()[-1]

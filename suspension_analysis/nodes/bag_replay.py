@@ -4,7 +4,9 @@ The serialised messages are published as they are (rclpy publishes raw CDR bytes
 nodes receive is byte for byte what was recorded. Timing follows the bag's log times, scaled by
 ``rate``; ``loop`` starts again from the beginning (the stamps then jump back, as a real looped
 replay does). ROS remapping (``--ros-args -r /imu/data:=/car/imu``) works as for any node, and
-the ``topic_remap`` parameter does the same from a parameter file.
+the ``topic_remap`` parameter does the same from a parameter file. Playback starts once every
+topic has ``wait_for_subscribers`` readers, or the per-topic counts of ``topic_subscribers``
+(``["/imu/data:2", ...]``), or after ``wait_timeout_s``.
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ class BagReplay(Node):
         topics = list(self.declare_parameter("topics", [""]).value or [])
         remaps = list(self.declare_parameter("topic_remap", [""]).value or [])
         self.wait_for_subscribers = int(self.declare_parameter("wait_for_subscribers", 0).value)
+        # per-topic counts ("topic:count"), for a graph where topics have different numbers of readers
+        per_topic = list(self.declare_parameter("topic_subscribers", [""]).value or [])
         self.wait_timeout_s = float(self.declare_parameter("wait_timeout_s", 10.0).value)
         depth = int(self.declare_parameter("qos_depth", 1000).value)
         if not self.bag:
@@ -55,6 +59,15 @@ class BagReplay(Node):
             self.create_publisher(message_class(msgtype), remap.get(topic, topic), sensor_qos(depth))
             for topic, msgtype in self.messages.topics
         ]
+        self.required: list[int] = [self.wait_for_subscribers] * len(self.publishers_)
+        names = [remap.get(topic, topic) for topic, _ in self.messages.topics]
+        for item in (t for t in per_topic if t):
+            topic, sep, count = item.rpartition(":")
+            if not sep or not topic or not count.isdigit():
+                raise SuspensionAnalysisError(f"bag_replay: topic_subscribers entry {item!r} is not 'topic:count'")
+            for k, name in enumerate(names):
+                if name == topic:
+                    self.required[k] = int(count)
         self.published = 0
         self.exit_code = 0
         self._stop = threading.Event()
@@ -62,11 +75,11 @@ class BagReplay(Node):
         self._thread.start()
 
     def _wait_for_subscribers(self) -> bool:
-        if self.wait_for_subscribers <= 0:
+        if max(self.required, default=0) <= 0:
             return True
         deadline = time.monotonic() + self.wait_timeout_s
         while time.monotonic() < deadline and not self._stop.is_set():
-            if all(p.get_subscription_count() >= self.wait_for_subscribers for p in self.publishers_):
+            if all(p.get_subscription_count() >= n for p, n in zip(self.publishers_, self.required, strict=True)):
                 return True
             time.sleep(0.01)
         return False
@@ -83,7 +96,7 @@ class BagReplay(Node):
 
     def _play_all(self) -> None:
         if not self._wait_for_subscribers():
-            self.get_logger().error(f"no {self.wait_for_subscribers} subscriber(s) on every topic after "
+            self.get_logger().error(f"not every topic has its {self.required} subscriber(s) after "
                                     f"{self.wait_timeout_s:.1f} s; replaying anyway")
         times = self.messages.log_time_ns
         first = int(times[0]) + int(self.start_offset_s * 1e9)
