@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from filterpy.kalman import KalmanFilter
 from filterpy.kalman import predict as kf_predict
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from suspension_analysis.fusion.errors import FusionError
 
@@ -417,7 +417,7 @@ class NavigationFilter:
         """
         c = self.config
         default = np.diag([c.gps_sigma_h_m**2, c.gps_sigma_h_m**2, c.gps_sigma_v_m**2])
-        cov = _clean_cov(cov_m2, default, c.min_sigma_m)
+        cov = clean_measurement_cov(cov_m2, default, c.min_sigma_m)
         m = Measurement("pos", float(t_meas), np.asarray(position_m, dtype=np.float64), cov)
         self._submit(m)
         return m
@@ -427,13 +427,13 @@ class NavigationFilter:
     ) -> Measurement:
         """GPS velocity (3,) m/s ENU of the body origin at ``t_meas`` s; ``cov`` (3, 3) or ``None``."""
         c = self.config
-        cov = _clean_cov(cov_m2ps2, c.gps_vel_sigma_mps**2 * _I3, c.min_vel_sigma_mps)
+        cov = clean_measurement_cov(cov_m2ps2, c.gps_vel_sigma_mps**2 * _I3, c.min_vel_sigma_mps)
         m = Measurement("vel", float(t_meas), np.asarray(velocity_mps, dtype=np.float64), cov)
         self._submit(m)
         return m
 
 
-def _clean_cov(cov: FloatArray | None, default: FloatArray, floor_sigma: float) -> FloatArray:
+def clean_measurement_cov(cov: ArrayLike | None, default: FloatArray, floor_sigma: float) -> FloatArray:
     """Symmetrised covariance with ``floor_sigma^2`` added; ``default`` if missing, non-finite or not PSD."""
     if cov is None:
         return default
@@ -668,7 +668,7 @@ def smoothed_noise(
 
 
 def clean_covariances(cov: FloatArray, default: FloatArray, floor_sigma: float) -> FloatArray:
-    """:func:`_clean_cov` for a stack (M, 3, 3) at once (one batched eigenvalue call)."""
+    """:func:`clean_measurement_cov` for a stack (M, 3, 3) at once (one batched eigenvalue call)."""
     c = np.asarray(cov, dtype=np.float64).reshape(-1, 3, 3)
     out = np.broadcast_to(default, c.shape).copy()
     diag_ok = np.all(np.isfinite(c), axis=(1, 2)) & np.all(np.diagonal(c, axis1=1, axis2=2) > 0.0, axis=1)

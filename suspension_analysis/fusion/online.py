@@ -26,7 +26,13 @@ from scipy.spatial.transform import Rotation
 from suspension_analysis.fusion.attitude import AttitudeConfig, AttitudeFilter, initial_attitude
 from suspension_analysis.fusion.errors import FusionError
 from suspension_analysis.fusion.geodesy import Datum, geodetic_to_enu, normal_gravity
-from suspension_analysis.fusion.kalman import FilterConfig, FilterCounters, Measurement, process_noise
+from suspension_analysis.fusion.kalman import (
+    FilterConfig,
+    FilterCounters,
+    Measurement,
+    clean_measurement_cov,
+    process_noise,
+)
 from suspension_analysis.fusion.session import FusionConfig
 
 FloatArray = NDArray[np.float64]
@@ -378,7 +384,7 @@ class LiveNavigationFilter:
             "pos",
             float(t_meas),
             np.asarray(position_m, np.float64).reshape(3),
-            _clean_covariance(cov_m2, default, c.min_sigma_m),
+            clean_measurement_cov(cov_m2, default, c.min_sigma_m),
         )
         self._submit(m)
         return m
@@ -390,23 +396,10 @@ class LiveNavigationFilter:
             "vel",
             float(t_meas),
             np.asarray(velocity_mps, np.float64).reshape(3),
-            _clean_covariance(cov, c.gps_vel_sigma_mps**2 * np.eye(3), c.min_vel_sigma_mps),
+            clean_measurement_cov(cov, c.gps_vel_sigma_mps**2 * np.eye(3), c.min_vel_sigma_mps),
         )
         self._submit(m)
         return m
-
-
-def _clean_covariance(cov: ArrayLike | None, default: FloatArray, floor_sigma: float) -> FloatArray:
-    """Symmetrised (3, 3) covariance plus ``floor_sigma^2``; ``default`` if missing, non-finite or not PSD."""
-    if cov is None:
-        return default
-    c = np.asarray(cov, dtype=np.float64).reshape(3, 3)
-    if not np.all(np.isfinite(c)) or np.any(np.diag(c) <= 0.0):
-        return default
-    c = 0.5 * (c + c.T)
-    if np.min(np.linalg.eigvalsh(c)) < 0.0:
-        return default
-    return c + floor_sigma**2 * np.eye(3)
 
 
 def _quat_matrix(x: float, y: float, z: float, w: float) -> FloatArray:
