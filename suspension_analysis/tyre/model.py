@@ -202,6 +202,26 @@ class TyreModel:
         ``vx`` m/s (default the file's LONGVL), ``p`` Pa (default or 0: the file's INFLPRES);
         ``mode`` as MFeval's useMode (default 111). All inputs broadcast."""
         m = Mode.parse(mode)
+        args, shape = self._inputs(fz, kappa, alpha, gamma, phit, vx, p)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            raw = evaluate(self._k, *args, mode=m)
+        values: dict[str, Any] = {
+            f.name: np.array(np.broadcast_to(raw[_MFEVAL_NAME[f.name]], shape)) for f in fields(TyreOutputs)
+        }
+        return TyreOutputs(**values)
+
+    def _inputs(
+        self,
+        fz: ArrayLike,
+        kappa: ArrayLike,
+        alpha: ArrayLike,
+        gamma: ArrayLike,
+        phit: ArrayLike,
+        vx: ArrayLike | None,
+        p: ArrayLike | None,
+    ) -> tuple[list[FloatArray], tuple[int, ...]]:
+        """The seven model inputs as float arrays (defaults applied, each validated) and their
+        broadcast shape; :class:`TyreInputError` when they do not broadcast."""
         vx_, p_ = self._defaults(vx, p)
         args = [
             _as_float(n, v)
@@ -219,12 +239,7 @@ class TyreModel:
             shape = np.broadcast_shapes(*(a.shape for a in args))
         except ValueError as exc:
             raise TyreInputError(f"inputs do not broadcast: {exc}") from None
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            raw = evaluate(self._k, *args, mode=m)
-        values: dict[str, Any] = {
-            f.name: np.array(np.broadcast_to(raw[_MFEVAL_NAME[f.name]], shape)) for f in fields(TyreOutputs)
-        }
-        return TyreOutputs(**values)
+        return args, shape
 
     def fx_fy(
         self,
@@ -242,23 +257,7 @@ class TyreModel:
         Large inputs are processed in blocks of ``_CHUNK`` elements so that temporaries stay in cache.
         """
         m = Mode.parse(mode)
-        vx_, p_ = self._defaults(vx, p)
-        args = [
-            _as_float(n, v)
-            for n, v in (
-                ("fz", fz),
-                ("kappa", kappa),
-                ("alpha", alpha),
-                ("gamma", gamma),
-                ("phit", phit),
-                ("vx", vx_),
-                ("p", p_),
-            )
-        ]
-        try:
-            shape = np.broadcast_shapes(*(a.shape for a in args))
-        except ValueError as exc:
-            raise TyreInputError(f"inputs do not broadcast: {exc}") from None
+        args, shape = self._inputs(fz, kappa, alpha, gamma, phit, vx, p)
         n = int(np.prod(shape))
         fx_out = np.empty(shape)
         fy_out = np.empty(shape)
