@@ -62,8 +62,9 @@ def invert_slip(
 
     One vectorised :func:`suspension_analysis.tyre.inverse.inverse_combined` call per axle (stable branch,
     saturated targets put at the envelope and flagged). The standard deviations follow the force ones
-    through the local stiffnesses ``dFy/dalpha``, ``dFx/dkappa`` at the solution (central differences),
-    floored at 5 % of the zero-slip stiffness so that a saturated tyre gets a large but finite value.
+    through the local stiffnesses ``dFy/dalpha``, ``dFx/dkappa`` at the solution (analytic, from the
+    inverse), floored at 5 % of the zero-slip stiffness so that a saturated tyre gets a large but finite
+    value.
 
     Args:
         tyre_front, tyre_rear: MF 6.1 models per axle.
@@ -98,17 +99,11 @@ def invert_slip(
         args = [a[:, sl][m] for a in (fx, fy, fz, gam, vx)]
         pp = np.broadcast_to(p[sl], (n, 2))[m]
         r = inverse_combined(model, args[0], args[1], args[2], args[3], vx=args[4], p=pp)
-        h_a, h_k = 1e-5, 1e-5
-        _, fy_p = model.fx_fy(args[2], r.kappa, r.alpha_rad + h_a, args[3], vx=args[4], p=pp)
-        _, fy_m = model.fx_fy(args[2], r.kappa, r.alpha_rad - h_a, args[3], vx=args[4], p=pp)
-        fx_p, _ = model.fx_fy(args[2], r.kappa + h_k, r.alpha_rad, args[3], vx=args[4], p=pp)
-        fx_m, _ = model.fx_fy(args[2], r.kappa - h_k, r.alpha_rad, args[3], vx=args[4], p=pp)
-        _, fy0p = model.fx_fy(args[2], 0.0, h_a, args[3], vx=args[4], p=pp)
-        _, fy0m = model.fx_fy(args[2], 0.0, -h_a, args[3], vx=args[4], p=pp)
-        fx0p, _ = model.fx_fy(args[2], h_k, 0.0, args[3], vx=args[4], p=pp)
-        fx0m, _ = model.fx_fy(args[2], -h_k, 0.0, args[3], vx=args[4], p=pp)
-        k_a = np.maximum(np.abs(fy_p - fy_m), 0.05 * np.abs(fy0p - fy0m)) / (2 * h_a)
-        k_k = np.maximum(np.abs(fx_p - fx_m), 0.05 * np.abs(fx0p - fx0m)) / (2 * h_k)
+        assert r.dfx_dkappa is not None and r.dfy_dalpha is not None
+        assert r.dfx_dkappa_0 is not None and r.dfy_dalpha_0 is not None
+        # local stiffnesses at the solution (the inverse returns them), floored at 5 % of the zero-slip ones
+        k_a = np.maximum(np.abs(r.dfy_dalpha), 0.05 * np.abs(r.dfy_dalpha_0))
+        k_k = np.maximum(np.abs(r.dfx_dkappa), 0.05 * np.abs(r.dfx_dkappa_0))
         for key, val in (
             ("alpha", -r.alpha_rad),  # MF sign to the contract's (see the module docstring)
             ("kappa", r.kappa),

@@ -82,13 +82,21 @@ class CombinedInverseResult:
     """Result of :func:`inverse_combined`: ``kappa`` (-), ``alpha_rad``; ``saturated`` where the target
     (Fx, Fy) lies outside the combined-slip envelope (slips then give the envelope point on the ray to
     the target); ``utilisation`` = friction-ellipse measure sqrt((Fx/Fx_peak)^2 + (Fy/Fy_peak)^2) with
-    the pure-slip peaks on the target's sides; ``residual_n`` = |F(kappa, alpha) - target|."""
+    the pure-slip peaks on the target's sides; ``residual_n`` = |F(kappa, alpha) - target|.
+
+    Local stiffnesses (analytic on the fast path, central differences of step 1e-5 on the scan path):
+    ``dfx_dkappa`` (N) and ``dfy_dalpha`` (N/rad) at the returned slips, ``dfx_dkappa_0`` and
+    ``dfy_dalpha_0`` at zero slip; signed, MF sign convention."""
 
     kappa: FloatArray
     alpha_rad: FloatArray
     saturated: BoolArray
     utilisation: FloatArray
     residual_n: FloatArray
+    dfx_dkappa: FloatArray | None = None
+    dfy_dalpha: FloatArray | None = None
+    dfx_dkappa_0: FloatArray | None = None
+    dfy_dalpha_0: FloatArray | None = None
 
 
 def _range(model: TyreModel, which: str) -> tuple[float, float]:
@@ -228,7 +236,7 @@ class _Coef:
     ``byk0`` = RBY1 + RBY4 gamma^2, ``eyk``, ``shyk``; ``dvyk0`` = muy Fz (RVY1 + RVY2 dfz + RVY3 gamma).
     """
 
-    __slots__ = _COEF_FIELDS
+    __slots__ = (*_COEF_FIELDS, "flags")
 
     dx: FloatArray
     bx: FloatArray
@@ -249,12 +257,18 @@ class _Coef:
     shyk: FloatArray
     dvyk0: FloatArray
 
-    def __init__(self, **values: FloatArray) -> None:
+    flags: frozenset[str]
+    """Names of the fields that are exactly 0 at every point, and "ex_same" / "ey_same" where
+    E(x >= 0) equals E(x < 0) everywhere: :func:`_fj` then skips those terms (exact, not approximate)."""
+
+    def __init__(self, flags: frozenset[str] = frozenset(), **values: FloatArray) -> None:
         for name in _COEF_FIELDS:
             setattr(self, name, values[name])
+        self.flags = flags
 
     def take(self, idx: IntArray) -> _Coef:
-        return _Coef(**{name: getattr(self, name)[idx] for name in _COEF_FIELDS})
+        # a subset keeps every flag (zeros stay zeros)
+        return _Coef(self.flags, **{name: getattr(self, name)[idx] for name in _COEF_FIELDS})
 
 
 def _sgn1(x: FloatArray) -> FloatArray:
@@ -398,6 +412,14 @@ def _prepare(
             ok &= e < 1.0
         for name in _COEF_FIELDS:
             ok &= np.isfinite(getattr(coef, name))
+    # Terms that vanish at every point of this block (many files leave the combined-slip shifts,
+    # RVY* and curvatures at 0): _fj skips them; the subset passed on is never less zero.
+    flags = {name for name in _COEF_FIELDS if not np.any(getattr(coef, name))}
+    if np.array_equal(coef.ex_p, coef.ex_n):
+        flags.add("ex_same")
+    if np.array_equal(coef.ey_p, coef.ey_n):
+        flags.add("ey_same")
+    coef.flags = frozenset(flags)
     return consts, coef, ok
 
 
@@ -537,18 +559,114 @@ def _forces_jac(
     cs: _Consts, c: _Coef, kappa: FloatArray, alpha: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """Fx, Fy and the analytic Jacobian dFx/dkappa, dFx/dalpha, dFy/dkappa, dFy/dalpha."""
-    mk = (kappa > cs.k_lo) & (kappa < cs.k_hi)
-    ma = (alpha > cs.a_lo) & (alpha < cs.a_hi)
-    vx = _fx_parts(cs, c, kappa, alpha)
-    vy = _fy_parts(cs, c, kappa, alpha)
-    return (
-        vx["fx"],
-        vy["fy"],
-        np.where(mk, _dfx_dk(cs, c, vx), 0.0),
-        np.where(ma, _dfx_da(cs, c, vx), 0.0),
-        np.where(mk, _dfy_dk(cs, c, vy), 0.0),
-        np.where(ma, _dfy_da(cs, c, vy), 0.0),
-    )
+    return _fj(cs, c, kappa, alpha, False)
+
+
+def _sincos_atan(z: Any) -> tuple[Any, Any, Any]:
+    """sin, cos of theta = atan(z) and d theta / dz (the MF angle with C = 1, E = 0), without atan:
+    cos(atan z) = 1 / sqrt(1 + z^2), sin = z cos, d atan(z) / dz = cos^2."""
+    r = 1.0 / np.sqrt(1.0 + z * z)
+    return z * r, r, r * r
+
+
+def _fj(
+    cs: _Consts, c: _Coef, kappa: FloatArray, alpha: FloatArray, inside: bool
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Combined Fx, Fy (4.E50-4.E67) and their analytic Jacobian in one pass (the Newton kernel).
+
+    The same equations as :func:`_fx_parts` / :func:`_fy_parts` with :func:`_dfx_dk`, :func:`_dfx_da`,
+    :func:`_dfy_da`, :func:`_dfy_dk`, sharing the intermediates, and skipping terms that are exactly
+    0 for the whole block (``c.flags``, zero file coefficients): e.g. RHX1 = 0 makes Gxa(alpha = 0) = 1,
+    RVY* = 0 removes SVyk, and RCX1 = 1 with REX* = 0 makes Gxa = cos(atan(Bxa alpha)), which is
+    1 / sqrt(1 + (Bxa alpha)^2) without a transcendental. ``inside``: the caller guarantees every slip
+    strictly inside the file's range (no clipping, no flat parts), e.g. the Newton box of
+    :func:`inverse_combined`.
+    """
+    fl = c.flags
+    if inside:
+        kc, ac = kappa, alpha
+    else:
+        kc = np.minimum(np.maximum(kappa, cs.k_lo), cs.k_hi)
+        ac = np.minimum(np.maximum(alpha, cs.a_lo), cs.a_hi)
+    # --- Fx = Gxa(kappa, alpha) Fx0(kappa)
+    kx = kc if "shx" in fl else kc + c.shx
+    th, dz = _angle(c.bx, cs.cx, c.ex_p if "ex_same" in fl else np.where(kx < 0, c.ex_n, c.ex_p), kx)
+    s, co = _sincos(th)
+    fx0 = c.dx * s if "svx" in fl else c.dx * s + c.svx
+    dfx0 = c.dx * co * dz * c.bx  # dFx0/dkappa
+    cak: Any = 1.0 if cs.rbx2 == 0.0 else _cos_atan(cs.rbx2 * kc)
+    bxa = c.bxa0 * cak * cs.lxal
+    xa = ac + cs.shxa
+    if cs.cxa == 1.0 and "exa" in fl:
+        sa, ca, dtha = _sincos_atan(bxa * xa)
+    else:
+        tha, dtha = _angle(bxa, cs.cxa, c.exa, xa)
+        sa, ca = _sincos(tha)
+    if cs.shxa == 0.0:
+        gxa = ca  # Gxa(alpha = 0) = cos(0) = 1
+        j12 = -sa * dtha * bxa * fx0
+    else:
+        tha0, dtha0 = _angle(bxa, cs.cxa, c.exa, cs.shxa)
+        sa0, ca0 = _sincos(tha0)
+        gxa = ca / ca0
+        j12 = -sa * dtha * bxa / ca0 * fx0
+    fx = gxa * fx0
+    j11 = gxa * dfx0
+    if cs.rbx2 != 0.0 and "bxa0" not in fl:
+        # Gxa through Bxa(kappa) = (RBX1 + RBX3 g^2) cos(atan(RBX2 kappa)) LXAL
+        dbxa = c.bxa0 * cs.lxal * (-(cak * cak * cak) * cs.rbx2 * cs.rbx2 * kc)
+        if cs.shxa == 0.0:
+            j11 = j11 - sa * dtha * xa * dbxa * fx0
+        else:
+            j11 = j11 + (-sa * dtha * xa * ca0 + ca * sa0 * dtha0 * cs.shxa) * dbxa / (ca0 * ca0) * fx0
+    # --- Fy = Gyk(kappa, alpha) Fy0(alpha) + SVyk(kappa, alpha)
+    xy = ac if "shy" in fl else ac + c.shy
+    th, dz = _angle(c.by, cs.cy, c.ey_p if "ey_same" in fl else np.where(xy < 0, c.ey_n, c.ey_p), xy)
+    s, co = _sincos(th)
+    fy0 = c.dy * s if "svy" in fl else c.dy * s + c.svy
+    dfy0 = c.dy * co * dz * c.by  # dFy0/dalpha
+    w = cs.rby2 * (ac - cs.rby3)
+    caw: Any = 1.0 if cs.rby2 == 0.0 else _cos_atan(w)
+    byk = c.byk0 * caw * cs.lyka
+    shyk0 = "shyk" in fl
+    xk = kc if shyk0 else kc + c.shyk
+    if cs.cyk == 1.0 and "eyk" in fl:
+        sk, ck, dthk = _sincos_atan(byk * xk)
+    else:
+        thk, dthk = _angle(byk, cs.cyk, c.eyk, xk)
+        sk, ck = _sincos(thk)
+    if shyk0:
+        gyk = ck  # Gyk(kappa = 0) = 1
+        j21 = -sk * dthk * byk * fy0
+    else:
+        thk0, dthk0 = _angle(byk, cs.cyk, c.eyk, c.shyk)
+        sk0, ck0 = _sincos(thk0)
+        gyk = ck / ck0
+        j21 = -sk * dthk * byk / ck0 * fy0
+    fy = gyk * fy0
+    j22 = gyk * dfy0
+    if cs.rby2 != 0.0 and "byk0" not in fl:
+        # Gyk through Byk(alpha) = (RBY1 + RBY4 g^2) cos(atan(RBY2 (alpha - RBY3))) LYKA
+        dbyk = c.byk0 * cs.lyka * (-(caw * caw * caw) * w * cs.rby2)
+        if shyk0:
+            j22 = j22 - sk * dthk * xk * dbyk * fy0
+        else:
+            j22 = j22 + (-sk * dthk * xk * ck0 + ck * sk0 * dthk0 * c.shyk) * dbyk / (ck0 * ck0) * fy0
+    if "dvyk0" not in fl and cs.rvy5 != 0.0 and cs.rvy6 != 0.0 and cs.lvyka != 0.0:
+        # SVyk = DVyk sin(RVY5 atan(RVY6 kappa)) LVYKA, DVyk = muy Fz (RVY1 + ...) cos(atan(RVY4 alpha))
+        cav = _cos_atan(cs.rvy4 * ac)
+        rk6 = cs.rvy6 * kc
+        srk, crk = _sincos(cs.rvy5 * np.arctan(rk6))
+        dvyk = c.dvyk0 * cav
+        fy = fy + dvyk * srk * cs.lvyka
+        j22 = j22 + c.dvyk0 * (-(cav * cav * cav) * cs.rvy4 * cs.rvy4 * ac) * srk * cs.lvyka
+        j21 = j21 + dvyk * crk * cs.rvy5 * cs.rvy6 / (1.0 + rk6 * rk6) * cs.lvyka
+    if not inside:  # clipped: F is flat outside the range
+        mk = (kappa > cs.k_lo) & (kappa < cs.k_hi)
+        ma = (alpha > cs.a_lo) & (alpha < cs.a_hi)
+        j11, j21 = np.where(mk, j11, 0.0), np.where(mk, j21, 0.0)
+        j12, j22 = np.where(ma, j12, 0.0), np.where(ma, j22, 0.0)
+    return fx, fy, j11, j12, j21, j22
 
 
 def _zinv(u: FloatArray, e: FloatArray) -> FloatArray:
@@ -896,35 +1014,49 @@ def _newton_2d(
     k_lim: FloatArray,
     a_lim: FloatArray,
     iters: int,
-) -> tuple[FloatArray, FloatArray, FloatArray]:
+    inside: bool = False,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
     """Newton on F(kappa, alpha) = (gx, gy) with the analytic Jacobian, steps limited to 0.05 and slips
-    to +-(k_lim, a_lim) as the scan method; a point stops after a step below 1e-9."""
-    k, a = k.copy(), a.copy()
-    active = np.ones(k.size, bool)
-    for _ in range(iters):
-        act = np.flatnonzero(active)
-        if not act.size:
-            break
-        full = act.size == k.size
-        ca = c if full else c.take(act)
-        ka, aa = k[act], a[act]
-        fx, fy, j11, j12, j21, j22 = _forces_jac(cs, ca, ka, aa)
-        ex, ey = fx - gx[act], fy - gy[act]
+    to +-(k_lim, a_lim) as the scan method; a point stops after a step below 1e-9 (or ``iters`` steps).
+
+    Returns kappa, alpha, the residual |F - g| (N) and dFx/dkappa, dFy/dalpha at the returned point:
+    the evaluation that finds a point done is the one at its final slips, so no extra pass is needed.
+    The rows still iterating are compacted (coefficients gathered) as the others finish.
+    """
+    n = k.size
+    k_out, a_out, res = np.empty(n), np.empty(n), np.empty(n)
+    d11, d22 = np.empty(n), np.empty(n)
+    rows = np.arange(n)  # positions of the working rows in the inputs
+    cw, kw, aw, gxw, gyw, klw, alw = c, k, a, gx, gy, k_lim, a_lim
+    small = np.zeros(n, bool)  # the step that led to the working row's slips was below 1e-9
+    for it in range(iters + 1):
+        fx, fy, j11, j12, j21, j22 = _fj(cs, cw, kw, aw, inside)
+        ex, ey = fx - gxw, fy - gyw
+        stop = small if it < iters else np.ones(rows.size, bool)
+        si = np.flatnonzero(stop)
+        if si.size:
+            r = rows[si]
+            k_out[r], a_out[r], res[r] = kw[si], aw[si], np.hypot(ex[si], ey[si])
+            d11[r], d22[r] = j11[si], j22[si]
+            if si.size == rows.size:
+                break
+            keep = np.flatnonzero(~stop)
+            rows, cw = rows[keep], cw.take(keep)
+            kw, aw, gxw, gyw, klw, alw = kw[keep], aw[keep], gxw[keep], gyw[keep], klw[keep], alw[keep]
+            ex, ey, j11, j12, j21, j22 = ex[keep], ey[keep], j11[keep], j12[keep], j21[keep], j22[keep]
         det = j11 * j22 - j12 * j21
         det = np.where(np.abs(det) > 1e-30, det, 1e-30)
-        dk = np.clip(-(j22 * ex - j12 * ey) / det, -0.05, 0.05)
-        da = np.clip(-(-j21 * ex + j11 * ey) / det, -0.05, 0.05)
-        kn = np.clip(ka + dk, -k_lim[act], k_lim[act])
-        an = np.clip(aa + da, -a_lim[act], a_lim[act])
-        k[act], a[act] = kn, an
+        dk = np.minimum(np.maximum(-(j22 * ex - j12 * ey) / det, -0.05), 0.05)
+        da = np.minimum(np.maximum(-(-j21 * ex + j11 * ey) / det, -0.05), 0.05)
+        kn = np.minimum(np.maximum(kw + dk, -klw), klw)
+        an = np.minimum(np.maximum(aw + da, -alw), alw)
         # quadratic convergence (exact Jacobian): after a step < 1e-9 the error is ~1e-18, stop there
-        active[act] = (np.abs(kn - ka) >= 1e-9) | (np.abs(an - aa) >= 1e-9)
-    fx = _fx(cs, c, k, a, False)[0]
-    fy = _fy(cs, c, k, a, False)[0]
-    return k, a, np.hypot(fx - gx, fy - gy)
+        small = (np.abs(kn - kw) < 1e-9) & (np.abs(an - aw) < 1e-9)
+        kw, aw = kn, an
+    return k_out, a_out, res, d11, d22
 
 
-def _combined_block(
+def _bisect_envelope(
     cs: _Consts,
     c: _Coef,
     tx: FloatArray,
@@ -934,28 +1066,35 @@ def _combined_block(
     k_lim: FloatArray,
     a_lim: FloatArray,
     tol_n: float,
-) -> tuple[FloatArray, FloatArray, BoolArray, FloatArray]:
-    kappa, alpha, residual = _newton_2d(cs, c, kappa, alpha, tx, ty, k_lim, a_lim, 12)
-    sat = ~(residual <= tol_n)
-    bad = np.flatnonzero(sat)
-    if bad.size:
-        # outside the envelope: bisection on the scale of the target along its ray (as the scan method)
-        cb, txb, tyb, klb, alb = c.take(bad), tx[bad], ty[bad], k_lim[bad], a_lim[bad]
-        s_lo, s_hi = np.zeros(bad.size), np.ones(bad.size)
-        best_k, best_a = kappa[bad] * 0.5, alpha[bad] * 0.5
-        for _ in range(16):
-            s = 0.5 * (s_lo + s_hi)
-            kn, an, rn = _newton_2d(cs, cb, best_k, best_a, s * txb, s * tyb, klb, alb, 6)
-            ok = rn <= max(tol_n, 1e-3)
-            s_lo = np.where(ok, s, s_lo)
-            s_hi = np.where(ok, s_hi, s)
-            best_k = np.where(ok, kn, best_k)
-            best_a = np.where(ok, an, best_a)
-        kappa[bad], alpha[bad] = best_k, best_a
-        fxv = _fx(cs, cb, best_k, best_a, False)[0]
-        fyv = _fy(cs, cb, best_k, best_a, False)[0]
-        residual[bad] = np.hypot(fxv - txb, fyv - tyb)
-    return kappa, alpha, sat, residual
+    inside: bool,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Targets outside the envelope: bisection on the scale of the target along its ray (as the scan
+    method), Newton warm-started at each step from the last scale that converged; ``kappa``, ``alpha``
+    are where the first Newton iteration ended. Returns the envelope slips, residual, dFx/dkappa,
+    dFy/dalpha there."""
+    s_lo, s_hi = np.zeros(tx.size), np.ones(tx.size)
+    best_k, best_a = kappa * 0.5, alpha * 0.5
+    for _ in range(16):
+        sc = 0.5 * (s_lo + s_hi)
+        kn, an, rn, _, _ = _newton_2d(cs, c, best_k, best_a, sc * tx, sc * ty, k_lim, a_lim, 6, inside)
+        ok = rn <= max(tol_n, 1e-3)
+        s_lo = np.where(ok, sc, s_lo)
+        s_hi = np.where(ok, s_hi, sc)
+        best_k = np.where(ok, kn, best_k)
+        best_a = np.where(ok, an, best_a)
+    fxv, fyv, j11, _, _, j22 = _fj(cs, c, best_k, best_a, inside)
+    return best_k, best_a, np.hypot(fxv - tx, fyv - ty), j11, j22
+
+
+def _slopes_at_zero(cs: _Consts, c: _Coef) -> tuple[FloatArray, FloatArray]:
+    """dFx/dkappa and dFy/dalpha at kappa = alpha = 0 (N/-, N/rad): there Gxa = Gyk = 1 with zero
+    slip derivatives and SVyk = 0, so they are the pure-slip slopes D cos(theta) d theta/dx B."""
+    out = []
+    for kern in (_kern(cs, c, "x"), _kern(cs, c, "y")):
+        x = 0.0 + kern.sh
+        th, dz = _angle(kern.b, kern.c, np.where(x < 0, kern.e_n, kern.e_p), x)
+        out.append(kern.d * _sincos(th)[1] * dz * kern.b)
+    return out[0], out[1]
 
 
 def inverse_combined(
@@ -991,11 +1130,18 @@ def inverse_combined(
     n = tx.size
     kappa, alpha, util = np.empty(n), np.empty(n), np.empty(n)
     sat = np.empty(n, bool)
-    residual = np.empty(n)
+    residual, dfx_dk, dfy_da, dfx_dk0, dfy_da0 = (np.empty(n) for _ in range(5))
     k = dict(model.params.values)
     pr = _resolved_p(model, p2)
     k_rng, a_rng = _range(model, "kappa"), _range(model, "alpha")
     rest: list[IntArray] = []
+    # targets outside the envelope, gathered over the blocks so that their (long) bisection runs on
+    # large arrays: per block there are too few of them and numpy's per-call cost would dominate
+    out_i: list[IntArray] = []
+    out_c: list[_Coef] = []
+    out_ka: list[tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = []
+    out_inside = True
+    cs: _Consts | None = None
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for start in range(0, n, _BLOCK):
             sl = slice(start, min(start + _BLOCK, n))
@@ -1004,6 +1150,8 @@ def inverse_combined(
             if i.size < ok.size:
                 rest.append(start + np.flatnonzero(~ok))
                 c = c.take(i)
+            if not i.size:
+                continue
             gi = start + i
             gx, gy = tx[gi], ty[gi]
             # pure-slip inverses (closed form) give the start and the slip bounds
@@ -1012,25 +1160,66 @@ def inverse_combined(
             sy, _, fpy, spy = _fast_1d(cs, c, "y", zeros, gy, *a_rng)
             k_lim, a_lim = 1.5 * np.abs(spx), 1.5 * np.abs(spy)
             util[gi] = np.hypot(gx / fpx, gy / fpy)
-            kb, ab, sb, rb = _combined_block(
-                cs, c, gx, gy, np.clip(sx, -k_lim, k_lim), np.clip(sy, -a_lim, a_lim), k_lim, a_lim, tol_n
+            dfx_dk0[gi], dfy_da0[gi] = _slopes_at_zero(cs, c)
+            # the Newton box strictly inside the file's slip range: no clipping needed in _fj
+            inside = bool(
+                np.all(k_lim < min(cs.k_hi, -cs.k_lo)) and np.all(a_lim < min(cs.a_hi, -cs.a_lo))
             )
-            kappa[gi], alpha[gi], sat[gi], residual[gi] = kb, ab, sb, rb
+            kb, ab, rb, jk, ja = _newton_2d(
+                cs, c, np.clip(sx, -k_lim, k_lim), np.clip(sy, -a_lim, a_lim), gx, gy, k_lim, a_lim, 12, inside
+            )
+            sb = ~(rb <= tol_n)
+            kappa[gi], alpha[gi], sat[gi], residual[gi], dfx_dk[gi], dfy_da[gi] = kb, ab, sb, rb, jk, ja
+            bad = np.flatnonzero(sb)
+            if bad.size:
+                out_i.append(gi[bad])
+                out_c.append(c.take(bad))
+                out_ka.append((kb[bad], ab[bad], k_lim[bad], a_lim[bad]))
+                out_inside &= inside
+        if out_i and cs is not None:
+            gb = np.concatenate(out_i)
+            cb = _Coef(
+                frozenset.intersection(*(x.flags for x in out_c)),
+                **{f: np.concatenate([getattr(x, f) for x in out_c]) for f in _COEF_FIELDS},
+            )
+            kb, ab, klb, alb = (np.concatenate([x[j] for x in out_ka]) for j in range(4))
+            for s0 in range(0, gb.size, _BLOCK):
+                sl = slice(s0, s0 + _BLOCK)
+                gs = gb[sl]
+                r5 = _bisect_envelope(
+                    cs, cb.take(np.arange(sl.start, min(sl.stop, gb.size))), tx[gs], ty[gs],
+                    kb[sl], ab[sl], klb[sl], alb[sl], tol_n, out_inside,
+                )
+                kappa[gs], alpha[gs], residual[gs], dfx_dk[gs], dfy_da[gs] = r5
     if rest:
         idx = np.concatenate(rest)
         r = _combined_scan(model, tx[idx], ty[idx], fz_[idx], g_[idx], v_[idx], p2[idx], m, tol_n, "scan")
         kappa[idx], alpha[idx], sat[idx], residual[idx] = r.kappa, r.alpha_rad, r.saturated, r.residual_n
         util[idx] = r.utilisation
-    return _reshape_combined(CombinedInverseResult(kappa, alpha, sat, util, residual), shape)
+        assert r.dfx_dkappa is not None and r.dfy_dalpha is not None
+        assert r.dfx_dkappa_0 is not None and r.dfy_dalpha_0 is not None
+        dfx_dk[idx], dfy_da[idx], dfx_dk0[idx], dfy_da0[idx] = (
+            r.dfx_dkappa, r.dfy_dalpha, r.dfx_dkappa_0, r.dfy_dalpha_0
+        )
+    return _reshape_combined(
+        CombinedInverseResult(kappa, alpha, sat, util, residual, dfx_dk, dfy_da, dfx_dk0, dfy_da0), shape
+    )
 
 
 def _reshape_combined(r: CombinedInverseResult, shape: tuple[int, ...]) -> CombinedInverseResult:
+    def rs(x: FloatArray | None) -> FloatArray | None:
+        return None if x is None else np.asarray(x).reshape(shape)
+
     return CombinedInverseResult(
         r.kappa.reshape(shape),
         r.alpha_rad.reshape(shape),
         r.saturated.reshape(shape),
         np.asarray(r.utilisation).reshape(shape),
         r.residual_n.reshape(shape),
+        rs(r.dfx_dkappa),
+        rs(r.dfy_dalpha),
+        rs(r.dfx_dkappa_0),
+        rs(r.dfy_dalpha_0),
     )
 
 
@@ -1101,4 +1290,22 @@ def _combined_scan(
         kappa[bad], alpha[bad] = best_k, best_a
         fxv, fyv = model.fx_fy(fz_[bad], best_k, best_a, g_[bad], vx=v_[bad], p=p2[bad], mode=mode)
         residual[bad] = np.hypot(fxv - tx[bad], fyv - ty[bad])
-    return CombinedInverseResult(kappa, alpha, sat, np.asarray(util), residual)
+
+    def slope(k: ArrayLike, a: ArrayLike, dk: float, da: float, j: int) -> FloatArray:
+        # central difference of Fx (j = 0) along kappa or of Fy (j = 1) along alpha
+        hi = model.fx_fy(fz_, np.add(k, dk), np.add(a, da), g_, vx=v_, p=p2, mode=mode)[j]
+        lo = model.fx_fy(fz_, np.subtract(k, dk), np.subtract(a, da), g_, vx=v_, p=p2, mode=mode)[j]
+        return np.asarray((hi - lo) / (2.0 * (dk + da)))
+
+    h = 1e-5
+    return CombinedInverseResult(
+        kappa,
+        alpha,
+        sat,
+        np.asarray(util),
+        residual,
+        slope(kappa, alpha, h, 0.0, 0),
+        slope(kappa, alpha, 0.0, h, 1),
+        slope(0.0, 0.0, h, 0.0, 0),
+        slope(0.0, 0.0, 0.0, h, 1),
+    )
