@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import json
 import math
+from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +25,7 @@ from suspension_analysis.io.typestore import project_typestore
 from suspension_analysis.io.writer import TopicStream, stamp_columns, write_bag
 from suspension_analysis.pipeline import RESULTS_COLUMNS
 from suspension_analysis.report.analysis import SessionAnalysis
+from suspension_analysis.report.csvtext import format_rows
 from suspension_analysis.report.errors import ReportError
 
 F64 = npt.NDArray[np.float64]
@@ -33,14 +36,18 @@ PATH_SPACING_M = 2.0
 DIAGNOSTICS_PERIOD_S = 1.0
 """Period of the ``/diagnostics`` messages in the results bag, s."""
 
-CSV_CHUNK_ROWS = 20_000
-"""Rows of ``results.csv`` formatted per ``np.savetxt`` call (bounds the memory of the table)."""
+CSV_CHUNK_ROWS = 1_000
+"""Rows of ``results.csv`` formatted per block (about 6 MB of working memory per block and thread)."""
+
+CSV_THREADS = 2
+"""Threads formatting ``results.csv`` blocks (numpy releases the GIL inside its array operations)."""
 
 
 def write_csv(path: Path, columns: dict[str, F64]) -> Path:
     """``results.csv``: one row per IMU sample; the contract columns first (in order), then the extras.
 
-    Numbers are written with 9 significant digits (``%.9g``: 1 ns at 1 s, 1 um at 1 km), NaN as ``nan``.
+    Numbers are written with 9 significant digits (``%.9g``: 1 ns at 1 s, 1 um at 1 km), NaN as ``nan``
+    (:func:`suspension_analysis.report.csvtext.format_rows`, the same text as ``np.savetxt`` gave).
     """
     missing = [c for c in RESULTS_COLUMNS if c not in columns]
     if missing:
@@ -48,15 +55,26 @@ def write_csv(path: Path, columns: dict[str, F64]) -> Path:
     names = [*RESULTS_COLUMNS, *(c for c in columns if c not in RESULTS_COLUMNS)]
     cols = [np.asarray(columns[c], np.float64) for c in names]
     n = cols[0].size if cols else 0
+    if any(c.shape != (n,) for c in cols):
+        raise ReportError("results table columns differ in length")
+
+    def block(start: int) -> bytes:
+        # The (rows, columns) table is built one block at a time, never whole (an hour at 200 Hz with
+        # ~100 columns would be ~0.6 GB of float64 and its text ~0.8 GB).
+        return format_rows(np.column_stack([c[start : start + CSV_CHUNK_ROWS] for c in cols]))
+
+    starts = range(0, n, CSV_CHUNK_ROWS)
     try:
-        # np.savetxt formats row by row inside numpy (the fastest formatter measured here); it is fed
-        # CSV_CHUNK_ROWS rows at a time so the (N, columns) float64 table is never built whole (an
-        # hour at 200 Hz with ~120 columns would be ~0.7 GB). The text is the same as one call.
-        with open(path, "w", encoding="utf-8") as fh:
-            fh.write(",".join(names) + "\n")
-            for start in range(0, n, CSV_CHUNK_ROWS):  # one iteration per chunk, not per sample
-                block = np.column_stack([c[start : start + CSV_CHUNK_ROWS] for c in cols])
-                np.savetxt(fh, block, fmt="%.9g", delimiter=",")
+        with open(path, "wb") as fh, ThreadPoolExecutor(CSV_THREADS) as pool:
+            fh.write((",".join(names) + "\n").encode("utf-8"))
+            # A bounded window of blocks in flight, written in order as they complete.
+            window: deque[Future[bytes]] = deque()
+            for start in starts:  # one iteration per block of rows, not per sample
+                window.append(pool.submit(block, start))
+                if len(window) > 2 * CSV_THREADS:
+                    fh.write(window.popleft().result())
+            while window:
+                fh.write(window.popleft().result())
     except OSError as exc:
         raise ReportError(f"{path}: cannot write ({exc.strerror or exc})") from None
     return path
