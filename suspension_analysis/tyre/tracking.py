@@ -1,0 +1,641 @@
+"""Per-sample combined-slip tracking for the live path: the offline inverse, warm-started, four corners.
+
+At 1 kHz the slips of a tyre move little from one sample to the next, so the combined-slip inverse of
+:func:`suspension_analysis.tyre.inverse.inverse_combined` (2-D Newton on (kappa, alpha) from the pure-slip
+inverses, bisection along the force ray for saturated targets) is replaced, sample by sample, by a
+Newton iteration on the same MF 6.1 equations started from a linear extrapolation of the previous
+solutions: one or two steps reach the root to ~1e-12. :class:`SlipTracker` falls back to the full
+vectorised inverse for a corner whose warm start is absent or stale (first sample, after a gap, after
+wheel lift), or whose iteration does not settle within ``max_evals`` evaluations, steps more than the
+offline method's step limit or leaves its slip limits (a saturated target: the offline ray bisection).
+
+Why a scalar copy of the MF 6.1 force equations (:class:`ScalarMF61`): numpy costs ~0.5-1 us per
+operation whatever the array size, and one evaluation of :func:`suspension_analysis.tyre.mf61.evaluate`
+on 4 or 12 rows costs 0.4-0.7 ms here (measured, bench/bench_slip_tracking.py) against a budget of
+~150 us for the whole sample. Plain Python floats with :mod:`math` evaluate the four corners' forces and
+analytic Jacobians in a few microseconds each. The copy covers exactly the equations of the inverse's
+fast path (combined slip, no turn slip, no alpha*, Vx > VXLOW, limit checks as ``Mode.limits``); a
+point outside it has no scalar coefficients and goes to the full inverse. ``test_tyre_tracking`` checks
+the scalar forces against :meth:`TyreModel.fx_fy` to 1e-9 (relative) over random inputs in the
+``.tir``'s ranges, the Jacobian against differences of it, and the tracker's slips against the offline
+:func:`suspension_analysis.chassis.slip.invert_slip` over a simulated sequence to 1e-6.
+
+Signs and axes are ISO-W as MF-Tyre (forces, camber); :class:`SlipTracker` reports the slip angle in the
+data contract's sign (``-alpha_MF``, as ``invert_slip``), the slip ratio positive in traction. Corner
+order fl, fr, rl, rr; front corners use the front model. Plain floats in, plain floats out (tuples of 4).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from suspension_analysis.tyre.errors import TyreInputError
+from suspension_analysis.tyre.inverse import inverse_combined
+from suspension_analysis.tyre.model import TyreModel
+
+_EPS = 1e-6  # MFeval's singularity guard (4.E6a), as mf61
+_HALF_PI = 0.5 * math.pi
+_ZINV_ITERS = 40  # bound only (the monotone Newton iteration needs <= 9 steps for E in [-30, 0.999])
+_DEFAULT_RANGE = {"alpha": (-1.2, 1.2), "kappa": (-1.0, 1.0)}  # as tyre/inverse.py where the file has none
+_STD_FLOOR = 0.05  # stiffness floor: 5 % of the zero-slip stiffness, as invert_slip
+_MAX_STEP = 0.05  # the offline Newton's step limit; a larger step is not a small warm-start correction
+_C_START = 100.0  # Newton's error constant C (e_(n+1) = C e_n^2) assumed until the steps have measured it
+
+_KEYS = (
+    "CAMMAX CAMMIN FNOMIN FZMAX LEX LEY LFZO LHX LHY LKX LKY LKYC LMUX LMUY LVX LVY NOMPRES PDX1 PDX2 PDX3 PDY1 "
+    "PDY2 PDY3 PEX1 PEX2 PEX3 PEX4 PEY1 PEY2 PEY3 PEY4 PEY5 PHX1 PHX2 PHY1 PHY2 PKX1 PKX2 PKX3 PKY1 PKY2 PKY3 "
+    "PKY4 PKY5 PKY6 PKY7 PPX1 PPX2 PPX3 PPX4 PPY1 PPY2 PPY3 PPY4 PPY5 PRESMAX PRESMIN PVX1 PVX2 PVY1 PVY2 PVY3 "
+    "PVY4 RBX1 RBX3 RBY1 RBY4 REX1 REX2 REY1 REY2 RHY1 RHY2 RVY1 RVY2 RVY3"
+).split()
+"""The file coefficients :meth:`ScalarMF61.coefficients` reads, in the order it unpacks them."""
+
+Coef = tuple[float, ...]
+"""Slip-independent coefficients of one point (see :meth:`ScalarMF61.coefficients`)."""
+
+
+def _sgn1(x: float) -> float:
+    return -1.0 if x < 0 else 1.0
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else (hi if x > hi else x)
+
+
+def _zinv(u: float, e: float, z0: float = 0.0) -> float:
+    """z with z - e (z - atan z) = u, e < 1: Newton from z = u (monotone, as tyre/inverse.py ``_zinv``),
+    or from ``z0`` (the previous sample's root) if it has the sign of u: one or two steps then."""
+    z = z0 if z0 * u > 0 else u
+    for _ in range(_ZINV_ITERS):
+        z2 = z * z
+        step = (z - e * (z - math.atan(z)) - u) / (1.0 - e * z2 / (1.0 + z2))
+        z -= step
+        if not abs(step) > 1e-11 * abs(z):
+            break
+    return z
+
+
+class ScalarMF61:
+    """MF 6.1 combined-slip Fx, Fy of one tyre model on plain floats, with the analytic Jacobian.
+
+    The equations are those of :func:`suspension_analysis.tyre.mf61.evaluate` with ``forces_only``
+    (Pacejka 2012 (4.E1)-(4.E67), MFeval's choices), restricted to the inverse's fast path: mode with
+    limit checks (or without: ``limits=False``), no turn slip, no alpha*, Vx > VXLOW (no low-speed
+    reduction). Inputs: ``fz`` N, ``gamma`` rad (ISO-W), ``vx`` m/s, ``p`` Pa (0 = the file's INFLPRES),
+    ``kappa`` -, ``alpha`` rad (MF sign).
+    """
+
+    def __init__(self, model: TyreModel, limits: bool = True) -> None:
+        k: Mapping[str, float] = dict(model.params.values)
+        self.k = k
+        self.limits = limits
+        inf = math.inf
+        if limits:
+            self.k_lo, self.k_hi, self.a_lo, self.a_hi = k["KPUMIN"], k["KPUMAX"], k["ALPMIN"], k["ALPMAX"]
+        else:
+            self.k_lo, self.k_hi, self.a_lo, self.a_hi = -inf, inf, -inf, inf
+        self.cx = k["PCX1"] * k["LCX"]
+        self.cy = k["PCY1"] * k["LCY"]
+        self.vxlow = k["VXLOW"]
+        self.inflpres = k["INFLPRES"]
+        self._kv = tuple(k[name] for name in _KEYS)
+        # ranges of the pure-slip peak search, as tyre/inverse.py ``_range``
+        lo, hi = model.kappa_range
+        dlo, dhi = _DEFAULT_RANGE["kappa"]
+        self.k_rng = (lo if math.isfinite(lo) else dlo, hi if math.isfinite(hi) else dhi)
+        lo, hi = model.alpha_range_rad
+        dlo, dhi = _DEFAULT_RANGE["alpha"]
+        self.a_rng = (lo if math.isfinite(lo) else dlo, hi if math.isfinite(hi) else dhi)
+        # combined-slip constants (4.E50-4.E67)
+        self._consts = (
+            self.cx,
+            self.cy,
+            k["RCX1"],
+            k["RHX1"],
+            k["RCY1"],
+            k["RBX2"],
+            k["LXAL"],
+            k["RBY2"],
+            k["RBY3"],
+            k["LYKA"],
+            k["RVY4"],
+            k["RVY5"],
+            k["RVY6"],
+            k["LVYKA"],
+            self.k_lo,
+            self.k_hi,
+            self.a_lo,
+            self.a_hi,
+        )
+
+    def coefficients(self, fz: float, gamma: float, vx: float, p: float) -> Coef | None:
+        """The slip-independent coefficients of one point, or None where the fast equations do not
+        apply (Vx <= VXLOW, Fz <= 0, C <= 0, E >= 1, |Sv| >= |D|, B = 0, anything not finite).
+
+        Returns ``(dx, bx, ex_p, ex_n, shx, svx, dy, by, ey_p, ey_n, shy, svy, bxa0, exa, byk0, eyk, shyk,
+        dvyk0)``: the pure kernels (E for x >= 0 / x < 0), RBX1 + RBX3 g^2, Exa, RBY1 + RBY4 g^2, Eyk,
+        SHyk and muy Fz (RVY1 + RVY2 dfz + RVY3 g), as tyre/inverse.py ``_prepare``.
+        """
+        # the file's coefficients as locals (one unpack: ~20x cheaper than a dict lookup per use)
+        (
+            CAMMAX, CAMMIN, FNOMIN, FZMAX, LEX, LEY, LFZO, LHX, LHY, LKX, LKY, LKYC, LMUX, LMUY, LVX, LVY,
+            NOMPRES, PDX1, PDX2, PDX3, PDY1, PDY2, PDY3, PEX1, PEX2, PEX3, PEX4, PEY1, PEY2, PEY3, PEY4, PEY5,
+            PHX1, PHX2, PHY1, PHY2, PKX1, PKX2, PKX3, PKY1, PKY2, PKY3, PKY4, PKY5, PKY6, PKY7, PPX1, PPX2,
+            PPX3, PPX4, PPY1, PPY2, PPY3, PPY4, PPY5, PRESMAX, PRESMIN, PVX1, PVX2, PVY1, PVY2, PVY3, PVY4,
+            RBX1, RBX3, RBY1, RBY4, REX1, REX2, REY1, REY2, RHY1, RHY2, RVY1, RVY2, RVY3,
+        ) = self._kv
+        if p == 0:
+            p = self.inflpres  # 0 = the file's INFLPRES, as TyreModel.fx_fy
+        fz = max(fz, 0.0)
+        if self.limits:
+            gamma = _clip(gamma, CAMMIN, CAMMAX)
+            fz = min(fz, FZMAX)
+            p = _clip(p, PRESMIN, PRESMAX)
+        cx, cy = self.cx, self.cy
+        if not (vx > self.vxlow and fz > 0 and cx > 0 and cy > 0):
+            return None
+        g = gamma
+        g2 = g * g
+        fz0p = LFZO * FNOMIN  # (4.E1)
+        dfz = (fz - fz0p) / fz0p  # (4.E2a)
+        dpi = (p - NOMPRES) / NOMPRES  # (4.E2b)
+        # pure longitudinal (4.E9-4.E18)
+        mux = (PDX1 + PDX2 * dfz) * (1.0 + PPX3 * dpi + PPX4 * dpi * dpi) * (1.0 - PDX3 * g2) * LMUX  # (4.E13)
+        dx = mux * fz
+        kxk = fz * (PKX1 + PKX2 * dfz) * math.exp(PKX3 * dfz) * (1.0 + PPX1 * dpi + PPX2 * dpi * dpi) * LKX  # (4.E15)
+        bx = kxk / (cx * dx + _EPS * _sgn1(dx))  # (4.E16)
+        shx = (PHX1 + PHX2 * dfz) * LHX  # (4.E17)
+        svx = fz * (PVX1 + PVX2 * dfz) * LVX * LMUX  # (4.E18)
+        ex0 = PEX1 + PEX2 * dfz + PEX3 * dfz * dfz  # (4.E14), the sgn(kx) factor per side:
+        ex_p, ex_n = ex0 * (1.0 - PEX4) * LEX, ex0 * (1.0 + PEX4) * LEX
+        # pure lateral (4.E19-4.E30)
+        kya = (
+            PKY1
+            * fz0p
+            * (1.0 + PPY1 * dpi)
+            * (1.0 - PKY3 * abs(g))
+            * math.sin(PKY4 * math.atan((fz / fz0p) / ((PKY2 + PKY5 * g2) * (1.0 + PPY2 * dpi))))
+            * LKY
+        )  # (4.E25)
+        kyg0 = fz * (PKY6 + PKY7 * dfz) * (1.0 + PPY5 * dpi) * LKYC  # (4.E30)
+        svyg = fz * (PVY3 + PVY4 * dfz) * g * LKYC * LMUY  # (4.E28)
+        shy = (PHY1 + PHY2 * dfz) * LHY + (kyg0 * g - svyg) / (kya + _EPS * _sgn1(kya))  # (4.E27)
+        svy = fz * (PVY1 + PVY2 * dfz) * LVY * LMUY + svyg  # (4.E29)
+        muy = (PDY1 + PDY2 * dfz) * (1.0 + PPY3 * dpi + PPY4 * dpi * dpi) * (1.0 - PDY3 * g2) * LMUY  # (4.E23)
+        dy = muy * fz
+        ey0 = PEY1 + PEY2 * dfz  # (4.E24), the sgn(alpha_y) factor per side:
+        ey_p = ey0 * (1.0 + PEY5 * g2 - (PEY3 + PEY4 * g)) * LEY
+        ey_n = ey0 * (1.0 + PEY5 * g2 + (PEY3 + PEY4 * g)) * LEY
+        by = kya / (cy * dy + _EPS * _sgn1(dy))  # (4.E26)
+        exa = REX1 + REX2 * dfz  # (4.E56)
+        eyk = REY1 + REY2 * dfz  # (4.E64)
+        if self.limits:
+            ex_p, ex_n, ey_p, ey_n = min(ex_p, 1.0), min(ex_n, 1.0), min(ey_p, 1.0), min(ey_n, 1.0)
+            exa, eyk = min(exa, 1.0), min(eyk, 1.0)
+        co = (
+            dx,
+            bx,
+            ex_p,
+            ex_n,
+            shx,
+            svx,
+            dy,
+            by,
+            ey_p,
+            ey_n,
+            shy,
+            svy,
+            RBX1 + RBX3 * g2,  # (4.E54) without its cos(atan(RBX2 kappa))
+            exa,
+            RBY1 + RBY4 * g2,  # (4.E62) without its cos(atan(RBY2 (alpha - RBY3)))
+            eyk,
+            RHY1 + RHY2 * dfz,  # (4.E65)
+            muy * fz * (RVY1 + RVY2 * dfz + RVY3 * g),  # (4.E67) without its cos(atan(RVY4 alpha))
+        )
+        if not (
+            abs(svx) < abs(dx)
+            and abs(svy) < abs(dy)
+            and bx != 0
+            and by != 0
+            and ex_p < 1.0
+            and ex_n < 1.0
+            and ey_p < 1.0
+            and ey_n < 1.0
+            and math.isfinite(sum(co))  # a NaN or inf anywhere (inf - inf = NaN)
+        ):
+            return None
+        return co
+
+    def forces(self, co: Coef, kappa: float, alpha: float) -> tuple[float, float]:
+        """Combined (Fx, Fy), N, at (kappa, alpha) for coefficients ``co``."""
+        return self.forces_jac(co, kappa, alpha)[:2]
+
+    def forces_jac(self, co: Coef, kappa: float, alpha: float) -> tuple[float, float, float, float, float, float]:
+        """Fx, Fy (N) and dFx/dkappa, dFx/dalpha, dFy/dkappa, dFy/dalpha at (kappa, alpha).
+
+        Slips are clipped to the file's ranges as MF 6.1's limit checks (the force is flat outside:
+        derivative 0 at and beyond a limit, as tyre/inverse.py)."""
+        dx, bx, ex_p, ex_n, shx, svx, dy, by, ey_p, ey_n, shy, svy, bxa0, exa, byk0, eyk, shyk, dvyk0 = co
+        cx, cy, cxa, shxa, cyk, rbx2, lxal, rby2, rby3, lyka, rvy4, rvy5, rvy6, lvyka, k_lo, k_hi, a_lo, a_hi = (
+            self._consts
+        )
+        atan, sin, cos, sqrt = math.atan, math.sin, math.cos, math.sqrt
+        kc = k_lo if kappa < k_lo else (k_hi if kappa > k_hi else kappa)
+        ac = a_lo if alpha < a_lo else (a_hi if alpha > a_hi else alpha)
+        # MF angle theta = C atan(u), u = z - E (z - atan z), z = B x; d theta/dz = C (1 - E z^2/(1+z^2))/(1+u^2)
+        # --- pure Fx0 (4.E9-4.E18)
+        x = kc + shx
+        e = ex_n if x < 0 else ex_p
+        z = bx * x
+        u = z - e * (z - atan(z))
+        zz = z * z
+        th = cx * atan(u)
+        dth = cx / (1.0 + u * u) * (1.0 - e * zz / (1.0 + zz))
+        fx0 = dx * sin(th) + svx
+        dfx0 = dx * cos(th) * dth * bx
+        # --- Gxa (4.E51-4.E57): Bxa = (RBX1 + RBX3 g^2) cos(atan(RBX2 kappa)) LXAL
+        r = rbx2 * kc
+        cak = 1.0 / sqrt(1.0 + r * r)
+        bxa = bxa0 * cak * lxal
+        xa = ac + shxa
+        z = bxa * xa
+        u = z - exa * (z - atan(z))
+        zz = z * z
+        tha = cxa * atan(u)
+        dtha = cxa / (1.0 + u * u) * (1.0 - exa * zz / (1.0 + zz))
+        sa, ca = sin(tha), cos(tha)
+        if shxa != 0.0:
+            z = bxa * shxa
+            u = z - exa * (z - atan(z))
+            zz = z * z
+            tha0 = cxa * atan(u)
+            dtha0 = cxa / (1.0 + u * u) * (1.0 - exa * zz / (1.0 + zz))
+            sa0, ca0 = sin(tha0), cos(tha0)
+        else:
+            sa0, ca0, dtha0 = 0.0, 1.0, 0.0
+        gxa = ca / ca0
+        fx = gxa * fx0
+        # --- pure Fy0 (4.E19-4.E30)
+        x = ac + shy
+        e = ey_n if x < 0 else ey_p
+        z = by * x
+        u = z - e * (z - atan(z))
+        zz = z * z
+        th = cy * atan(u)
+        dth = cy / (1.0 + u * u) * (1.0 - e * zz / (1.0 + zz))
+        fy0 = dy * sin(th) + svy
+        dfy0 = dy * cos(th) * dth * by
+        # --- Gyk (4.E58-4.E66): Byk = (RBY1 + RBY4 g^2) cos(atan(RBY2 (alpha - RBY3))) LYKA
+        w = rby2 * (ac - rby3)
+        caw = 1.0 / sqrt(1.0 + w * w)
+        byk = byk0 * caw * lyka
+        xk = kc + shyk
+        z = byk * xk
+        u = z - eyk * (z - atan(z))
+        zz = z * z
+        thk = cyk * atan(u)
+        dthk = cyk / (1.0 + u * u) * (1.0 - eyk * zz / (1.0 + zz))
+        z = byk * shyk
+        u = z - eyk * (z - atan(z))
+        zz = z * z
+        thk0 = cyk * atan(u)
+        dthk0 = cyk / (1.0 + u * u) * (1.0 - eyk * zz / (1.0 + zz))
+        sk, ck = sin(thk), cos(thk)
+        sk0, ck0 = sin(thk0), cos(thk0)
+        gyk = ck / ck0
+        # --- SVyk (4.E66-4.E67): DVyk cos(atan(RVY4 alpha)) sin(RVY5 atan(RVY6 kappa)) LVYKA
+        r = rvy4 * ac
+        cav = 1.0 / sqrt(1.0 + r * r)
+        dvyk = dvyk0 * cav
+        r6 = rvy6 * kc
+        rk = rvy5 * atan(r6)
+        srk, crk = sin(rk), cos(rk)
+        fy = gyk * fy0 + dvyk * srk * lvyka
+        # --- Jacobian (chain rule through the slip-dependent B of the weights)
+        inside_k = k_lo < kappa < k_hi
+        inside_a = a_lo < alpha < a_hi
+        if inside_k:
+            dbxa = -bxa0 * lxal * cak * cak * cak * rbx2 * rbx2 * kc
+            dgxa = (-sa * dtha * xa * ca0 + ca * sa0 * dtha0 * shxa) * dbxa / (ca0 * ca0)
+            j11 = dgxa * fx0 + gxa * dfx0
+            j21 = -sk * dthk * byk / ck0 * fy0 + dvyk * crk * rvy5 * rvy6 / (1.0 + r6 * r6) * lvyka
+        else:
+            j11 = j21 = 0.0
+        if inside_a:
+            j12 = -sa * dtha * bxa / ca0 * fx0
+            dbyk = -byk0 * lyka * caw * caw * caw * w * rby2
+            dgyk = (-sk * dthk * xk * ck0 + ck * sk0 * dthk0 * shyk) * dbyk / (ck0 * ck0)
+            dsv = -dvyk0 * cav * cav * cav * rvy4 * rvy4 * ac * srk * lvyka
+            j22 = dgyk * fy0 + gyk * dfy0 + dsv
+        else:
+            j12 = j22 = 0.0
+        return fx, fy, j11, j12, j21, j22
+
+    def zero_slip_stiffness(self, co: Coef) -> tuple[float, float]:
+        """(dFx/dkappa, dFy/dalpha) at kappa = alpha = 0: the pure curves' slopes (the combined weights
+        are 1 there with zero slope, the SVyk term 0), N and N/rad."""
+        dx, bx, ex_p, ex_n, shx, _, dy, by, ey_p, ey_n, shy = co[:11]
+        out = []
+        for d, b, c, e_p, e_n, sh in ((dx, bx, self.cx, ex_p, ex_n, shx), (dy, by, self.cy, ey_p, ey_n, shy)):
+            e = e_n if sh < 0 else e_p
+            z = b * sh
+            u = z - e * (z - math.atan(z))
+            zz = z * z
+            out.append(d * math.cos(c * math.atan(u)) * c / (1.0 + u * u) * (1.0 - e * zz / (1.0 + zz)) * b)
+        return out[0], out[1]
+
+    def pure_peak(self, co: Coef, which: str, target: float, z0: float = 0.0) -> tuple[float, float, float]:
+        """(peak slip, peak force, z of the peak) of the pure-slip curve on the target's side, as
+        tyre/inverse.py ``_Kern.peak`` with q = sign(target): interior peak at C atan(u) = +-pi/2 (C > 1),
+        F = Sv + q |D|, else (or beyond the range) the range limit, where F is evaluated (z 0 then).
+        ``which`` "x" or "y"; ``z0`` a start for the root z (the previous sample's, 0: none)."""
+        if which == "x":
+            d, b, c, e_p, e_n, sh, sv = co[0], co[1], self.cx, co[2], co[3], co[4], co[5]
+            lo, hi = self.k_rng
+        else:
+            d, b, c, e_p, e_n, sh, sv = co[6], co[7], self.cy, co[8], co[9], co[10], co[11]
+            lo, hi = self.a_rng
+        q = 1.0 if target >= 0 else -1.0
+        qd = q * (1.0 if d > 0 else -1.0)
+        dirn = qd * (1.0 if b > 0 else -1.0)
+        bound = hi if dirn > 0 else lo
+        if c > 1.0:
+            z_pk = _zinv(qd * math.tan(_HALF_PI / c), e_p if dirn > 0 else e_n, z0)
+            s_pk = z_pk / b - sh
+            if dirn * (s_pk - bound) < 0:
+                return s_pk, sv + q * abs(d), z_pk
+        x = bound + sh
+        e = e_n if x < 0 else e_p
+        z = b * x
+        return bound, d * math.sin(c * math.atan(z - e * (z - math.atan(z)))) + sv, 0.0
+
+
+@dataclass(frozen=True)
+class TrackedSlip:
+    """Slips of one sample, four corners (tuples of 4 floats; NaN where undefined, as ``invert_slip``).
+
+    Attributes:
+        slip_angle_rad: contract sign (positive when the wheel points left of its velocity).
+        slip_ratio: positive in traction. slip_angle_std_rad, slip_ratio_std: 1-sigma from the forces'.
+        saturated: target beyond the envelope (slips at the envelope). grip_utilisation: friction ellipse.
+        residual_n: |F(kappa, alpha) - target| at the last evaluated iterate, N.
+        solved_by: per corner "track" (warm-started Newton), "full" (the vectorised inverse) or "" (NaN).
+    """
+
+    slip_angle_rad: tuple[float, ...]
+    slip_ratio: tuple[float, ...]
+    slip_angle_std_rad: tuple[float, ...]
+    slip_ratio_std: tuple[float, ...]
+    saturated: tuple[bool, ...]
+    grip_utilisation: tuple[float, ...]
+    residual_n: tuple[float, ...]
+    solved_by: tuple[str, ...]
+
+
+class _CornerState:
+    """Warm start of one corner: the last two tracked solutions (MF sign) and their stamps."""
+
+    __slots__ = ("k1", "a1", "t1", "k2", "a2", "t2", "c", "zx", "zy", "trend")
+
+    def __init__(self) -> None:
+        self.clear()
+
+    def clear(self) -> None:
+        self.t1: int | None = None
+        self.t2: int | None = None
+        self.k1 = self.a1 = self.k2 = self.a2 = 0.0
+        self.c = _C_START
+        self.zx = self.zy = 0.0  # the pure peaks' roots z of the last sample (0: none)
+        self.trend = 0.0  # running mean of |persistence error| - |extrapolation error|: > 0 extrapolates
+
+    def push(self, t: int, k: float, a: float) -> None:
+        self.t2, self.k2, self.a2 = self.t1, self.k1, self.a1
+        self.t1, self.k1, self.a1 = t, k, a
+
+
+class SlipTracker:
+    """Slip angle and ratio of the four tyres per sample, equal to the offline ``invert_slip``.
+
+    Per corner and sample: inputs outside the validity of ``invert_slip`` (|vx| < ``min_speed_mps``,
+    Fz < ``min_load_n``, non-finite force or camber) give NaN and drop the warm start. Otherwise, with a
+    warm start (the previous sample of that corner solved and not saturated, at most ``max_gap_s`` ago,
+    stamps increasing), Newton on (kappa, alpha) with the analytic Jacobian and the offline limits (slips
+    within 1.5x the pure-slip peak slips and inside the file's ranges, steps <= 0.05), started from the
+    last solution or, where that has been the better guess lately (smooth, not noisy, input), from the
+    linear extrapolation of the last two. It ends when the residual is below ``tol_n`` or the error left
+    after a step, ``C s^2`` with Newton's constant C measured from successive steps (quadratic
+    convergence), is below ``tol_rad``. Otherwise, or if it does not end within ``max_evals`` evaluations,
+    the corner is solved by :func:`~suspension_analysis.tyre.inverse.inverse_combined` (all such corners
+    of an axle in one call), exactly the offline solution.
+
+    The standard deviations and utilisation follow ``invert_slip``: std = force std / max(|local
+    stiffness|, 5 % of the zero-slip stiffness); utilisation from the pure-slip peaks on the target's
+    sides. On tracked corners the local stiffness is the analytic one at the last evaluated iterate
+    (within ~sqrt(tol_rad / C) of the root): the std agree with the offline ones to ~1e-4 relative.
+
+    Args:
+        tyre_front, tyre_rear: MF 6.1 models of the axles. pressure_pa: (4,) inflation pressure, Pa.
+        min_speed_mps, min_load_n: as ``invert_slip``. tol_n: convergence residual, N (the offline one).
+        tol_rad: error (rad, -) accepted on the slips of a tracked corner. max_evals: force+Jacobian
+        evaluations per corner before the full inverse. max_gap_s: longest stamp gap a warm start survives.
+        extrapolate: allow the extrapolated start (False: always the last solution).
+
+    ``counts``: corners solved by "tracked" Newton, by the "full" inverse, and "undefined" (NaN).
+    """
+
+    def __init__(
+        self,
+        tyre_front: TyreModel,
+        tyre_rear: TyreModel,
+        pressure_pa: Sequence[float],
+        *,
+        min_speed_mps: float = 2.0,
+        min_load_n: float = 100.0,
+        tol_n: float = 1e-6,
+        tol_rad: float = 1e-10,
+        max_evals: int = 5,
+        max_gap_s: float = 0.05,
+        extrapolate: bool = True,
+    ) -> None:
+        p = [float(v) for v in np.asarray(pressure_pa, np.float64).reshape(-1)]
+        if len(p) != 4:
+            raise TyreInputError(f"pressure_pa must have 4 values (one per corner), got {len(p)}")
+        if max_evals < 1 or tol_rad <= 0 or tol_n <= 0 or max_gap_s <= 0:
+            raise TyreInputError("max_evals must be >= 1 and tol_rad, tol_n, max_gap_s > 0")
+        self.models = (tyre_front, tyre_front, tyre_rear, tyre_rear)
+        front, rear = ScalarMF61(tyre_front), ScalarMF61(tyre_rear)
+        self.scalar = (front, front, rear, rear)
+        self.pressure = tuple(p)
+        self.min_speed, self.min_load = float(min_speed_mps), float(min_load_n)
+        self.tol_n, self.tol_rad, self.max_evals = float(tol_n), float(tol_rad), int(max_evals)
+        self.extrapolate = bool(extrapolate)
+        self.max_gap_ns = int(max_gap_s * 1e9)
+        self.state = tuple(_CornerState() for _ in range(4))
+        self.counts = {"tracked": 0, "full": 0, "undefined": 0}
+
+    def reset(self) -> None:
+        """Forget the warm starts (the next sample is solved by the full inverse)."""
+        for s in self.state:
+            s.clear()
+
+    def seed(self, stamp_ns: int, slip_ratio: Sequence[float], slip_angle_rad: Sequence[float]) -> None:
+        """Warm starts from a solution found elsewhere (e.g. the last row of a vectorised batch): slip
+        ratio and contract-sign slip angle per corner; NaN clears that corner's warm start."""
+        for s, k, a in zip(self.state, slip_ratio, slip_angle_rad, strict=True):
+            if math.isfinite(k) and math.isfinite(a):
+                s.clear()
+                s.push(int(stamp_ns), float(k), -float(a))
+            else:
+                s.clear()
+
+    def _newton(
+        self, i: int, mf: ScalarMF61, co: Coef, tx: float, ty: float, k_lim: float, a_lim: float, t: int
+    ) -> tuple[float, float, float, float, float] | None:
+        """Warm-started Newton of corner ``i``: (kappa, alpha, residual, dFx/dk, dFy/da), or None."""
+        st = self.state[i]
+        if st.t1 is None or not 0 < t - st.t1 <= self.max_gap_ns:
+            return None
+        k, a = st.k1, st.a1
+        if self.extrapolate and st.t2 is not None and st.trend > 0:
+            dt1, dt0 = st.t1 - st.t2, t - st.t1
+            if 0 < dt0 <= 2 * dt1:  # regular spacing: extrapolate the last two solutions linearly
+                f = dt0 / dt1
+                k += (st.k1 - st.k2) * f
+                a += (st.a1 - st.a2) * f
+        k_lo, k_hi, a_lo, a_hi = mf.k_lo, mf.k_hi, mf.a_lo, mf.a_hi
+        c = st.c
+        s_prev = 0.0
+        for _ in range(self.max_evals):
+            if not (abs(k) <= k_lim and abs(a) <= a_lim and k_lo < k < k_hi and a_lo < a < a_hi):
+                return None  # at a limit: the offline method clips (and may saturate) there
+            fx, fy, j11, j12, j21, j22 = mf.forces_jac(co, k, a)
+            ex, ey = fx - tx, fy - ty
+            res = math.hypot(ex, ey)
+            if res <= self.tol_n:
+                return k, a, res, j11, j22
+            det = j11 * j22 - j12 * j21
+            if not abs(det) > 1e-30:
+                return None
+            dk = -(j22 * ex - j12 * ey) / det
+            da = -(-j21 * ex + j11 * ey) / det
+            s = max(abs(dk), abs(da))
+            if not s <= _MAX_STEP:
+                return None
+            k += dk
+            a += da
+            if s_prev > 1e-8 and s > 1e-14:  # Newton: e_(n+1) = C e_n^2, the steps measure C
+                c = st.c = min(max(s / (s_prev * s_prev), 1.0), 1e8)
+            # error after this step ~ C s^2 (quadratic convergence, factor 2 for safety)
+            if 2.0 * c * s * s <= self.tol_rad:
+                if not (abs(k) <= k_lim and abs(a) <= a_lim and k_lo < k < k_hi and a_lo < a < a_hi):
+                    return None
+                return k, a, res, j11, j22
+            s_prev = s
+        return None
+
+    def step(
+        self,
+        stamp_ns: int,
+        fx_n: Sequence[float],
+        fy_n: Sequence[float],
+        fz_n: Sequence[float],
+        gamma_rad: Sequence[float],
+        vx_mps: Sequence[float],
+        fx_std_n: Sequence[float],
+        fy_std_n: Sequence[float],
+    ) -> TrackedSlip:
+        """Slips of one sample from 4-sequences (corner order) of the ``invert_slip`` inputs: forces in
+        the wheel axes N, ISO-W camber rad, contact-point forward speed m/s, forces' 1-sigma N."""
+        nan = math.nan
+        alpha, kappa, sa, sk, util, res = ([nan] * 4 for _ in range(6))
+        sat = [False] * 4
+        how = [""] * 4
+        todo: list[tuple[int, Coef | None]] = []
+        t = int(stamp_ns)
+        for i in range(4):
+            tx, ty, fz, g, vx = float(fx_n[i]), float(fy_n[i]), float(fz_n[i]), float(gamma_rad[i]), float(vx_mps[i])
+            if not (abs(vx) >= self.min_speed and fz >= self.min_load and math.isfinite(tx + ty + g)):
+                self.state[i].clear()
+                self.counts["undefined"] += 1
+                continue
+            mf = self.scalar[i]
+            co = mf.coefficients(fz, g, vx, self.pressure[i])
+            if co is None:
+                todo.append((i, None))
+                continue
+            st = self.state[i]
+            spx, fpx, st.zx = mf.pure_peak(co, "x", tx, st.zx)
+            spy, fpy, st.zy = mf.pure_peak(co, "y", ty, st.zy)
+            if fpx == 0 or fpy == 0:
+                todo.append((i, co))
+                continue
+            util[i] = math.hypot(tx / fpx, ty / fpy)
+            r = self._newton(i, mf, co, tx, ty, 1.5 * abs(spx), 1.5 * abs(spy), t)
+            if r is None:
+                todo.append((i, co))
+                continue
+            k, a, res[i], kk, ka = r
+            kk0, ka0 = mf.zero_slip_stiffness(co)
+            kappa[i], alpha[i] = k, -a  # MF sign to the contract's
+            sk[i] = float(fx_std_n[i]) / (max(abs(kk), _STD_FLOOR * abs(kk0)))
+            sa[i] = float(fy_std_n[i]) / (max(abs(ka), _STD_FLOOR * abs(ka0)))
+            how[i] = "track"
+            if st.t2 is not None:  # which start would have been nearer: persistence or extrapolation?
+                f = (t - st.t1) / (st.t1 - st.t2) if st.t1 is not None and st.t1 > st.t2 else 1.0
+                e_ex = abs(k - st.k1 - (st.k1 - st.k2) * f) + abs(a - st.a1 - (st.a1 - st.a2) * f)
+                e_p = abs(k - st.k1) + abs(a - st.a1)
+                st.trend += 0.1 * (e_p - e_ex - st.trend)
+            st.push(t, k, a)
+            self.counts["tracked"] += 1
+        if todo:
+            inputs = (fx_n, fy_n, fz_n, gamma_rad, vx_mps, fx_std_n, fy_std_n)
+            self._full(t, todo, inputs, (alpha, kappa, sa, sk, util, res), sat)
+            for i, _ in todo:
+                how[i] = "full"
+        return TrackedSlip(
+            tuple(alpha), tuple(kappa), tuple(sa), tuple(sk), tuple(sat), tuple(util), tuple(res), tuple(how)
+        )
+
+    def _full(
+        self,
+        t: int,
+        todo: list[tuple[int, Coef | None]],
+        inputs: tuple[Sequence[float], ...],
+        out: tuple[list[float], ...],
+        sat: list[bool],
+    ) -> None:
+        """The offline solution of the corners in ``todo`` (vectorised, one call per axle), written in place:
+        ``inputs`` are :meth:`step`'s fx, fy, fz, gamma, vx, fx_std, fy_std, ``out`` its alpha, kappa, alpha
+        std, kappa std, utilisation, residual lists."""
+        fx_n, fy_n, fz_n, gamma_rad, vx_mps, fx_std_n, fy_std_n = inputs
+        alpha, kappa, sa, sk, util, res = out
+        for axle in ((0, 1), (2, 3)):
+            idx = [i for i, _ in todo if i in axle]
+            if not idx:
+                continue
+            model = self.models[idx[0]]
+            fx = np.array([float(fx_n[i]) for i in idx])
+            fy = np.array([float(fy_n[i]) for i in idx])
+            fz = np.array([float(fz_n[i]) for i in idx])
+            g = np.array([float(gamma_rad[i]) for i in idx])
+            vx = np.array([float(vx_mps[i]) for i in idx])
+            p = np.array([self.pressure[i] for i in idx])
+            r = inverse_combined(model, fx, fy, fz, g, vx=vx, p=p)
+            # the inverse's own stiffnesses, floored as invert_slip
+            assert r.dfx_dkappa is not None and r.dfy_dalpha is not None
+            assert r.dfx_dkappa_0 is not None and r.dfy_dalpha_0 is not None
+            k_a = np.maximum(np.abs(r.dfy_dalpha), _STD_FLOOR * np.abs(r.dfy_dalpha_0))
+            k_k = np.maximum(np.abs(r.dfx_dkappa), _STD_FLOOR * np.abs(r.dfx_dkappa_0))
+            for j, i in enumerate(idx):
+                kappa[i], alpha[i] = float(r.kappa[j]), -float(r.alpha_rad[j])
+                sat[i], util[i], res[i] = bool(r.saturated[j]), float(r.utilisation[j]), float(r.residual_n[j])
+                sa[i] = float(fy_std_n[i]) / float(k_a[j])
+                sk[i] = float(fx_std_n[i]) / float(k_k[j])
+                st = self.state[i]
+                st.clear()
+                if not sat[i]:  # a saturated solution is on the envelope: no warm start from it
+                    st.push(t, kappa[i], -alpha[i])
+                self.counts["full"] += 1
