@@ -41,13 +41,14 @@ from suspension_analysis.chassis.rigid_body import (
     newton_euler,
     parallel_axis,
     point_acceleration,
+    point_velocity,
     rotate_inertia,
 )
 from suspension_analysis.chassis.transmissibility import (
     DamperHistogram,
     Transmissibility,
     damper_histograms,
-    transmissibility,
+    transmissibilities,
 )
 from suspension_analysis.chassis.vehicle import Vehicle
 
@@ -271,6 +272,8 @@ def analyse_chassis(
     # Move the specific force from the IMU to the CoG: f_G = f_P - (alpha x r + omega x (omega x r)).
     lever = geo.imu_lever_arm_m
     f = f_imu - (point_acceleration(np.zeros_like(f_imu), w, alpha_fast, lever[None])[:, 0, :])
+    # vertical specific force at the four corners (potentiometer loads, transmissibility)
+    f_corner_z = point_acceleration(f, w, alpha_fast, corners)[:, :, 2]
     force, moment = newton_euler(vehicle.mass.total_kg, f, vehicle.mass.inertia_kgm2, w, alpha)
     v_body = np.einsum("nji,nj->ni", rot, v_enu)
     speed = np.linalg.norm(v_enu, axis=1)
@@ -288,7 +291,6 @@ def analyse_chassis(
 
     pot: PotentiometerLoads | None = None
     if travel is not None:
-        f_corner_z = point_acceleration(f, w, alpha_fast, corners)[:, :, 2]
         if opt.calibration_window_s is not None:
             t_rel = t - t[0]
             cal = (t_rel >= opt.calibration_window_s[0]) & (t_rel <= opt.calibration_window_s[1])
@@ -392,22 +394,13 @@ def analyse_chassis(
             # Accelerations instead of displacements (same ratio, no double-integration drift): chassis
             # corner vertical acceleration a_c (specific force minus its mean, the mean being gravity) and
             # wheel acceleration a_c + x_w''.
-            a_c = point_acceleration(f, w, alpha_fast, corners)[:, :, 2]
-            a_c = a_c - a_c.mean(axis=0)
-            trans = []
-            for c in range(4):  # four corners
-                xw_c = xw[:, c]
-                acc_w = np.gradient(np.gradient(xw_c, t), t)
-                try:
-                    trans.append(
-                        transmissibility(
-                            fs, a_c[:, c] + acc_w, a_c[:, c], segment_s=opt.transmissibility_segment_s
-                        )
-                    )
-                except ChassisModelError as exc:
-                    notes.append(f"transmissibility corner {c}: {exc}")
-                    trans = None
-                    break
+            a_c = f_corner_z - f_corner_z.mean(axis=0)
+            acc_w = np.gradient(np.gradient(xw, t, axis=0), t, axis=0)
+            try:
+                trans = transmissibilities(fs, a_c + acc_w, a_c, segment_s=opt.transmissibility_segment_s)
+            except ChassisModelError as exc:
+                notes.append(f"transmissibility: {exc}")
+                trans = None
     else:
         if ride_kin is None:
             raise ChassisModelError("ride heights without travel data need at least 30 samples")
@@ -418,9 +411,7 @@ def analyse_chassis(
     camber = (ISO_CAMBER_SIGN * vehicle.suspension.static_camber_rad)[
         None, :
     ] + opt.camber_roll_factor * np.nan_to_num(ride.roll_rad)[:, None]
-    wheel_vel = v_body[:, None, :] + np.cross(
-        np.broadcast_to(w[:, None, :], (n, 4, 3)), np.broadcast_to(corners[None], (n, 4, 3))
-    )
+    wheel_vel = point_velocity(v_body, w, corners)
     if ride_kin is None:
         ride_kin = ride
     return ChassisResult(

@@ -86,8 +86,9 @@ def ride_heights_from_potentiometers(
     c = as_array("corner_xyz_m", corner_xyz_m, (4, 3))
     p = as_array("ride_height_points_m", ride_height_points_m, (4, 3))
     dz = -xw - (fz - fz0[None, :]) / kt[None, :]
-    rh = dz @ plane_operator(c[:, :2], p[:, :2]).T
-    coef = dz @ np.linalg.pinv(np.column_stack([np.ones(4), c[:, :2]])).T
+    # contiguous right operands: numpy's matmul with a transposed (4, k) view skips BLAS (~300x slower)
+    rh = dz @ np.ascontiguousarray(plane_operator(c[:, :2], p[:, :2]).T)
+    coef = dz @ np.ascontiguousarray(np.linalg.pinv(np.column_stack([np.ones(4), c[:, :2]])).T)
     heave, rake = heave_and_rake(rh)
     # Plane slopes: dz/dx > 0 means nose up (pitch negative); dz/dy > 0 means left up = right down (roll +).
     return RideHeights(rh, heave, rake, dz, np.arctan(coef[:, 2]), np.arctan(-coef[:, 1]))
@@ -126,13 +127,13 @@ def ride_heights_kinematic(
     n = t.size
     if n < 30:
         raise ChassisModelError("ride_heights_kinematic needs at least 30 samples")
-    rel_body = np.cross(np.broadcast_to(w[:, None, :], (n, 4, 3)), np.broadcast_to(p[None], (n, 4, 3)))
-    vz = v[:, None, 2] + np.einsum("nj,nkj->nk", rot[:, 2, :], rel_body)
+    # (R (omega x r))_z = R_z . (omega x r) = (R_z x omega) . r (scalar triple product): one (N, 3) cross
+    vz = v[:, None, 2] + np.cross(np.ascontiguousarray(rot[:, 2, :]), w) @ np.ascontiguousarray(p.T)
     z = cumulative_trapezoid(vz, t, axis=0, initial=0.0)
     rh = highpass(t, z, highpass_hz)
     heave, rake = heave_and_rake(rh)
     c = np.column_stack([np.ones(4), p[:, :2]])
-    coef = rh @ np.linalg.pinv(c).T
+    coef = rh @ np.ascontiguousarray(np.linalg.pinv(c).T)
     return RideHeights(
         rh, heave, rake, np.full((n, 4), np.nan), np.arctan(coef[:, 2]), np.arctan(-coef[:, 1])
     )

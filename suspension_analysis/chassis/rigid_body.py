@@ -27,7 +27,24 @@ def rotate_inertia(rotation: npt.ArrayLike, inertia_body: npt.ArrayLike) -> F64:
     """
     r = as_array("rotation", rotation, (None, 3, 3))
     i_b = as_array("inertia_body", inertia_body, (3, 3))
-    return np.einsum("nij,jk,nlk->nil", r, i_b, r)
+    # (R I) then (R I) R^T as three multiply-adds each: numpy's einsum/matmul on stacks of 3x3 matrices
+    # is several times slower than whole-array arithmetic on the nine components.
+    ri = r[:, :, 0, None] * i_b[0] + r[:, :, 1, None] * i_b[1] + r[:, :, 2, None] * i_b[2]
+    out = ri[:, :, None, 0] * r[:, None, :, 0]
+    out += ri[:, :, None, 1] * r[:, None, :, 1]
+    out += ri[:, :, None, 2] * r[:, None, :, 2]
+    return out
+
+
+def _cross_points(w: F64, r: F64) -> F64:
+    """(N, K, 3) ``w_n x r_k`` for (N, 3) ``w`` and (K, 3) ``r``, by components: ``np.cross`` on the
+    broadcast (N, K, 3) operands is an order of magnitude slower."""
+    out = np.empty((w.shape[0], r.shape[0], 3))
+    w0, w1, w2 = w[:, 0, None], w[:, 1, None], w[:, 2, None]
+    out[:, :, 0] = w1 * r[:, 2] - w2 * r[:, 1]
+    out[:, :, 1] = w2 * r[:, 0] - w0 * r[:, 2]
+    out[:, :, 2] = w0 * r[:, 1] - w1 * r[:, 0]
+    return out
 
 
 def _uniform_dt(t_s: F64, what: str) -> float:
@@ -221,10 +238,12 @@ def point_acceleration(
     al = as_array("alpha", alpha, (None, 3))
     r = as_array("offsets", offsets, (None, 3))
     same_length(accel=a, omega=w, alpha=al)
-    w_b = np.broadcast_to(w[:, None, :], (w.shape[0], r.shape[0], 3))
-    al_b = np.broadcast_to(al[:, None, :], w_b.shape)
-    r_b = np.broadcast_to(r[None], w_b.shape)
-    return np.asarray(a[:, None, :] + np.cross(al_b, r_b) + np.cross(w_b, np.cross(w_b, r_b)))
+    # omega x (omega x r) = omega (omega . r) - r |omega|^2 (no nested cross products)
+    out = _cross_points(al, r)
+    out += a[:, None, :]
+    out += w[:, None, :] * (w @ np.ascontiguousarray(r.T))[:, :, None]
+    out -= np.einsum("ni,ni->n", w, w)[:, None, None] * r[None]
+    return out
 
 
 def point_velocity(velocity: npt.ArrayLike, omega: npt.ArrayLike, offsets: npt.ArrayLike) -> F64:
@@ -240,5 +259,6 @@ def point_velocity(velocity: npt.ArrayLike, omega: npt.ArrayLike, offsets: npt.A
     w = as_array("omega", omega, (None, 3))
     r = as_array("offsets", offsets, (None, 3))
     same_length(velocity=v, omega=w)
-    w_b = np.broadcast_to(w[:, None, :], (w.shape[0], r.shape[0], 3))
-    return np.asarray(v[:, None, :] + np.cross(w_b, np.broadcast_to(r[None], w_b.shape)))
+    out = _cross_points(w, r)
+    out += v[:, None, :]
+    return out

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import least_squares
-from scipy.signal import coherence, csd, welch
+from scipy.signal import get_window
 
 from suspension_analysis.chassis._checks import F64, as_array, same_length
 from suspension_analysis.chassis.model_errors import ChassisModelError
@@ -74,16 +74,85 @@ def transmissibility(
     x = as_array("wheel_motion", wheel_motion, (None,))
     y = as_array("chassis_motion", chassis_motion, (None,))
     same_length(wheel_motion=x, chassis_motion=y)
+    return transmissibilities(fs_hz, x[:, None], y[:, None], segment_s, band_hz, coherence_min)[0]
+
+
+def transmissibilities(
+    fs_hz: float,
+    wheel_motion: npt.ArrayLike,
+    chassis_motion: npt.ArrayLike,
+    segment_s: float = 4.0,
+    band_hz: tuple[float, float] = (1.0, 15.0),
+    coherence_min: float = 0.6,
+) -> list[Transmissibility]:
+    """:func:`transmissibility` of K channels at once: (N, K) wheel and chassis motions, one result per
+    column. The spectra of all channels come from one :func:`scipy.signal.csd` call (``S_xx``, ``S_yy``
+    and ``S_xy`` stacked; ``welch`` and ``coherence`` are that same estimate, ``coherence`` =
+    ``|S_xy|^2 / (S_xx S_yy)``), instead of five calls per channel.
+
+    Raises:
+        ChassisModelError: a channel with fewer than 64 samples finite in both signals.
+    """
+    x = as_array("wheel_motion", wheel_motion, (None, None))
+    y = as_array("chassis_motion", chassis_motion, (None, x.shape[1]))
+    same_length(wheel_motion=x, chassis_motion=y)
     ok = np.isfinite(x) & np.isfinite(y)
-    if ok.sum() < 64:
-        raise ChassisModelError("transmissibility needs at least 64 finite samples")
-    x, y = x[ok] - x[ok].mean(), y[ok] - y[ok].mean()
-    nper = int(min(max(64, round(segment_s * fs_hz)), x.size))
-    f, sxy = csd(x, y, fs=fs_hz, nperseg=nper)
-    _, sxx = welch(x, fs=fs_hz, nperseg=nper)
-    _, coh = coherence(x, y, fs=fs_hz, nperseg=nper)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mag = np.abs(sxy) / sxx
+    short = np.flatnonzero(ok.sum(axis=0) < 64)
+    if short.size:
+        which = "" if x.shape[1] == 1 else f" (channel {', '.join(str(k) for k in short)})"
+        raise ChassisModelError(f"transmissibility needs at least 64 finite samples{which}")
+    if ok.all():
+        groups = [list(range(x.shape[1]))]
+    else:  # channels with different gaps have different lengths: one csd call each
+        groups = [[k] for k in range(x.shape[1])]
+    out: list[Transmissibility] = []
+    for g in groups:
+        xs = [x[ok[:, k], k] for k in g]
+        ys = [y[ok[:, k], k] for k in g]
+        xg = np.stack([v - v.mean() for v in xs])
+        yg = np.stack([v - v.mean() for v in ys])
+        nper = int(min(max(64, round(segment_s * fs_hz)), xg.shape[1]))
+        f, sxx, syy, sxy = welch_spectra(xg, yg, fs_hz, nper)
+        m = len(g)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            coh = np.abs(sxy) ** 2 / sxx / syy
+            mag = np.abs(sxy) / sxx
+        out.extend(_fit(f, mag[j], coh[j], band_hz, coherence_min) for j in range(m))
+    return out
+
+
+def welch_spectra(x: F64, y: F64, fs_hz: float, nperseg: int) -> tuple[F64, F64, F64, npt.NDArray[np.complex128]]:
+    """Welch auto and cross spectral densities of (M, N) ``x`` and ``y`` along the last axis.
+
+    What :func:`scipy.signal.welch` / :func:`scipy.signal.csd` return with their defaults (periodic Hann
+    window, half overlap, constant detrend of each segment, one-sided density, mean over segments;
+    ``test_chassis_transmissibility`` checks it to 1e-12): frequencies (F,), ``S_xx`` and ``S_yy`` (M, F)
+    real, ``S_xy`` = mean of ``conj(X) Y`` (M, F). Written here because scipy's ``csd`` (1.17, on
+    ``ShortTimeFFT``) detrends each segment in a separate Python call and costs ~20x this on a session;
+    the three spectra also share one windowing and one FFT of each signal.
+    """
+    step = nperseg - nperseg // 2
+    win = get_window("hann", nperseg)
+    scale = 1.0 / (fs_hz * float(np.sum(win * win)))
+
+    def segments_fft(v: F64) -> npt.NDArray[np.complex128]:
+        seg = np.lib.stride_tricks.sliding_window_view(v, nperseg, axis=-1)[..., ::step, :]
+        seg = seg - seg.mean(axis=-1, keepdims=True)
+        return np.fft.rfft(seg * win, axis=-1)
+
+    fx, fy = segments_fft(x), segments_fft(y)
+    sxy = np.mean(np.conj(fx) * fy, axis=-2) * scale
+    sxx = np.mean(fx.real * fx.real + fx.imag * fx.imag, axis=-2) * scale
+    syy = np.mean(fy.real * fy.real + fy.imag * fy.imag, axis=-2) * scale
+    # one-sided: double every bin but DC and (even length) Nyquist
+    last = None if nperseg % 2 else -1
+    for a in (sxy, sxx, syy):
+        a[..., 1:last] *= 2.0
+    return np.asarray(np.fft.rfftfreq(nperseg, 1.0 / fs_hz), np.float64), sxx, syy, sxy
+
+
+def _fit(f: F64, mag: F64, coh: F64, band_hz: tuple[float, float], coherence_min: float) -> Transmissibility:
+    """The SDOF fit of :func:`transmissibility` on one channel's ``|H1|`` and coherence."""
     use = (f >= band_hz[0]) & (f <= band_hz[1]) & (coh >= coherence_min) & np.isfinite(mag)
     fn, zeta, f0, peak = np.nan, np.nan, np.nan, np.nan
     if use.sum() >= 4:
@@ -136,12 +205,13 @@ def damper_histograms(
     Values beyond ``limit_mps`` are counted in the outer bins.
     """
     v = as_array("damper_velocity_mps", damper_velocity_mps, (None, 4))
-    edges = np.linspace(-limit_mps, limit_mps, bins + 1)
+    edges = np.linspace(-limit_mps, limit_mps, bins + 1)  # what np.histogram uses for bins=, range=
     out: list[DamperHistogram] = []
     for c in range(4):  # four corners
         vc = v[:, c][np.isfinite(v[:, c])]
         n = max(vc.size, 1)
-        counts, _ = np.histogram(np.clip(vc, -limit_mps, limit_mps), bins=edges)
+        # bins + range (not the edges) takes numpy's uniform-bin path: same counts, no sort
+        counts, _ = np.histogram(np.clip(vc, -limit_mps, limit_mps), bins=bins, range=(-limit_mps, limit_mps))
         out.append(
             DamperHistogram(
                 edges,
