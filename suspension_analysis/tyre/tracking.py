@@ -553,7 +553,7 @@ class SlipTracker:
         alpha, kappa, sa, sk, util, res = ([nan] * 4 for _ in range(6))
         sat = [False] * 4
         how = [""] * 4
-        todo: list[tuple[int, Coef | None]] = []
+        todo: list[int] = []
         t = int(stamp_ns)
         for i in range(4):
             tx, ty, fz, g, vx = float(fx_n[i]), float(fy_n[i]), float(fz_n[i]), float(gamma_rad[i]), float(vx_mps[i])
@@ -561,48 +561,58 @@ class SlipTracker:
                 self.state[i].clear()
                 self.counts["undefined"] += 1
                 continue
-            mf = self.scalar[i]
-            co = mf.coefficients(fz, g, vx, self.pressure[i])
-            if co is None:
-                todo.append((i, None))
-                continue
-            st = self.state[i]
-            spx, fpx, st.zx = mf.pure_peak(co, "x", tx, st.zx)
-            spy, fpy, st.zy = mf.pure_peak(co, "y", ty, st.zy)
-            if fpx == 0 or fpy == 0:
-                todo.append((i, co))
-                continue
-            util[i] = math.hypot(tx / fpx, ty / fpy)
-            r = self._newton(i, mf, co, tx, ty, 1.5 * abs(spx), 1.5 * abs(spy), t)
+            try:
+                r = self._track(i, t, tx, ty, fz, g, vx, float(fx_std_n[i]), float(fy_std_n[i]))
+            except (ArithmeticError, ValueError):  # a degenerate point (0 stiffness, ...): the full inverse
+                r = None
             if r is None:
-                todo.append((i, co))
+                todo.append(i)
                 continue
-            k, a, res[i], kk, ka = r
-            kk0, ka0 = mf.zero_slip_stiffness(co)
-            kappa[i], alpha[i] = k, -a  # MF sign to the contract's
-            sk[i] = float(fx_std_n[i]) / (max(abs(kk), _STD_FLOOR * abs(kk0)))
-            sa[i] = float(fy_std_n[i]) / (max(abs(ka), _STD_FLOOR * abs(ka0)))
+            kappa[i], alpha[i], sk[i], sa[i], util[i], res[i] = r
             how[i] = "track"
-            if st.t2 is not None:  # which start would have been nearer: persistence or extrapolation?
-                f = (t - st.t1) / (st.t1 - st.t2) if st.t1 is not None and st.t1 > st.t2 else 1.0
-                e_ex = abs(k - st.k1 - (st.k1 - st.k2) * f) + abs(a - st.a1 - (st.a1 - st.a2) * f)
-                e_p = abs(k - st.k1) + abs(a - st.a1)
-                st.trend += 0.1 * (e_p - e_ex - st.trend)
-            st.push(t, k, a)
             self.counts["tracked"] += 1
         if todo:
             inputs = (fx_n, fy_n, fz_n, gamma_rad, vx_mps, fx_std_n, fy_std_n)
             self._full(t, todo, inputs, (alpha, kappa, sa, sk, util, res), sat)
-            for i, _ in todo:
+            for i in todo:
                 how[i] = "full"
         return TrackedSlip(
             tuple(alpha), tuple(kappa), tuple(sa), tuple(sk), tuple(sat), tuple(util), tuple(res), tuple(how)
         )
 
+    def _track(
+        self, i: int, t: int, tx: float, ty: float, fz: float, g: float, vx: float, sx: float, sy: float
+    ) -> tuple[float, float, float, float, float, float] | None:
+        """Corner ``i`` by the warm-started Newton: (kappa, contract alpha, kappa std, alpha std,
+        utilisation, residual), or None (no warm start, no convergence, outside the fast equations)."""
+        mf = self.scalar[i]
+        co = mf.coefficients(fz, g, vx, self.pressure[i])
+        if co is None:
+            return None
+        st = self.state[i]
+        spx, fpx, st.zx = mf.pure_peak(co, "x", tx, st.zx)
+        spy, fpy, st.zy = mf.pure_peak(co, "y", ty, st.zy)
+        util = math.hypot(tx / fpx, ty / fpy)
+        r = self._newton(i, mf, co, tx, ty, 1.5 * abs(spx), 1.5 * abs(spy), t)
+        if r is None:
+            return None
+        k, a, res, kk, ka = r
+        kk0, ka0 = mf.zero_slip_stiffness(co)
+        sk = sx / max(abs(kk), _STD_FLOOR * abs(kk0))
+        sa = sy / max(abs(ka), _STD_FLOOR * abs(ka0))
+        if st.t1 is not None and st.t2 is not None and st.t1 > st.t2:
+            # which start would have been nearer, persistence or extrapolation? (running mean)
+            f = (t - st.t1) / (st.t1 - st.t2)
+            e_ex = abs(k - st.k1 - (st.k1 - st.k2) * f) + abs(a - st.a1 - (st.a1 - st.a2) * f)
+            e_p = abs(k - st.k1) + abs(a - st.a1)
+            st.trend += 0.1 * (e_p - e_ex - st.trend)
+        st.push(t, k, a)
+        return k, -a, sk, sa, util, res  # MF sign of alpha to the contract's
+
     def _full(
         self,
         t: int,
-        todo: list[tuple[int, Coef | None]],
+        todo: list[int],
         inputs: tuple[Sequence[float], ...],
         out: tuple[list[float], ...],
         sat: list[bool],
@@ -613,7 +623,7 @@ class SlipTracker:
         fx_n, fy_n, fz_n, gamma_rad, vx_mps, fx_std_n, fy_std_n = inputs
         alpha, kappa, sa, sk, util, res = out
         for axle in ((0, 1), (2, 3)):
-            idx = [i for i, _ in todo if i in axle]
+            idx = [i for i in todo if i in axle]
             if not idx:
                 continue
             model = self.models[idx[0]]
@@ -629,11 +639,13 @@ class SlipTracker:
             assert r.dfx_dkappa_0 is not None and r.dfy_dalpha_0 is not None
             k_a = np.maximum(np.abs(r.dfy_dalpha), _STD_FLOOR * np.abs(r.dfy_dalpha_0))
             k_k = np.maximum(np.abs(r.dfx_dkappa), _STD_FLOOR * np.abs(r.dfx_dkappa_0))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                std_a = np.array([float(fy_std_n[i]) for i in idx]) / k_a
+                std_k = np.array([float(fx_std_n[i]) for i in idx]) / k_k
             for j, i in enumerate(idx):
                 kappa[i], alpha[i] = float(r.kappa[j]), -float(r.alpha_rad[j])
                 sat[i], util[i], res[i] = bool(r.saturated[j]), float(r.utilisation[j]), float(r.residual_n[j])
-                sa[i] = float(fy_std_n[i]) / float(k_a[j])
-                sk[i] = float(fx_std_n[i]) / float(k_k[j])
+                sa[i], sk[i] = float(std_a[j]), float(std_k[j])
                 st = self.state[i]
                 st.clear()
                 if not sat[i]:  # a saturated solution is on the envelope: no warm start from it
