@@ -168,3 +168,62 @@ def test_turn_slip_mode_uses_the_scan_method(model: TyreModel) -> None:
     np.testing.assert_array_equal(a.slip, b.slip)
     with pytest.raises(TyreInputError, match="method"):
         inv.inverse_lateral(model, 0.0, 3000.0, method="brent")
+
+
+LMP1 = Path(__file__).resolve().parents[1] / "config" / "lmp1_tyre.tir"
+
+
+@pytest.mark.parametrize("tir", [TIR, LMP1], ids=["mf61_sample", "lmp1"])
+@pytest.mark.parametrize("inside", [True, False])
+def test_one_pass_kernel_equals_the_separate_parts(tir: Path, inside: bool) -> None:
+    """_fj (the Newton kernel, which skips terms that are 0 for the block) against _fx_parts/_fy_parts and
+    their derivative functions. The LMP1 file has RHX1 = RHY* = RVY* = REX* = REY* = 0 and RCX1 = RCY1 = 1
+    (the skipped branches), the sample file has them non-zero (the general branches)."""
+    mdl = TyreModel.from_tir(tir)
+    fz, g, p, vx, rng = _points(mdl, 3000, 7)
+    span = 0.3 if inside else 1.5  # beyond the file's slip range: clipped, flat parts
+    kappa, alpha = rng.uniform(-span, span, fz.size), rng.uniform(-span, span, fz.size)
+    cs, c, ok = inv._prepare(dict(mdl.params.values), fz, g, vx, p, Mode.parse(111))
+    if inside:
+        assert np.all(np.abs(kappa) < min(cs.k_hi, -cs.k_lo)) and np.all(np.abs(alpha) < min(cs.a_hi, -cs.a_lo))
+    got = inv._fj(cs, c, kappa, alpha, inside)
+    vx_ = inv._fx_parts(cs, c, kappa, alpha)
+    vy_ = inv._fy_parts(cs, c, kappa, alpha)
+    mk = (kappa > cs.k_lo) & (kappa < cs.k_hi)
+    ma = (alpha > cs.a_lo) & (alpha < cs.a_hi)
+    ref = (
+        vx_["fx"],
+        vy_["fy"],
+        np.where(mk, inv._dfx_dk(cs, c, vx_), 0.0),
+        np.where(ma, inv._dfx_da(cs, c, vx_), 0.0),
+        np.where(mk, inv._dfy_dk(cs, c, vy_), 0.0),
+        np.where(ma, inv._dfy_da(cs, c, vy_), 0.0),
+    )
+    for a, b in zip(got, ref, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-9)
+    if tir == LMP1:
+        assert {"shyk", "dvyk0", "exa", "eyk"} <= c.flags  # the skipped branches were taken
+
+
+def test_combined_returns_the_local_and_zero_slip_stiffnesses(model: TyreModel) -> None:
+    fz, g, p, vx, rng = _points(model, 600, 8)
+    kappa, alpha = rng.uniform(-0.03, 0.03, fz.size), rng.uniform(-0.05, 0.05, fz.size)
+    fx, fy = model.fx_fy(fz, kappa, alpha, g, vx=vx, p=p)
+    scale = np.where(np.arange(fz.size) % 4 == 0, 2.5, 1.0)  # some beyond the envelope
+    r = inv.inverse_combined(model, fx * scale, fy * scale, fz, g, vx, p)
+    s = inv.inverse_combined(model, fx * scale, fy * scale, fz, g, vx, p, method="scan")
+    assert r.saturated.any() and not r.saturated.all()
+    h = 1e-6
+
+    def d(k: np.ndarray | float, a: np.ndarray | float, dk: float, da: float, j: int) -> np.ndarray:
+        hi = model.fx_fy(fz, np.add(k, dk), np.add(a, da), g, vx=vx, p=p)[j]
+        lo = model.fx_fy(fz, np.subtract(k, dk), np.subtract(a, da), g, vx=vx, p=p)[j]
+        return (hi - lo) / (2 * (dk + da))
+
+    for res in (r, s):
+        assert res.dfx_dkappa is not None and res.dfy_dalpha is not None
+        assert res.dfx_dkappa_0 is not None and res.dfy_dalpha_0 is not None
+        np.testing.assert_allclose(res.dfx_dkappa, d(res.kappa, res.alpha_rad, h, 0.0, 0), rtol=1e-5, atol=1.0)
+        np.testing.assert_allclose(res.dfy_dalpha, d(res.kappa, res.alpha_rad, 0.0, h, 1), rtol=1e-5, atol=1.0)
+        np.testing.assert_allclose(res.dfx_dkappa_0, d(0.0, 0.0, h, 0.0, 0), rtol=1e-6)
+        np.testing.assert_allclose(res.dfy_dalpha_0, d(0.0, 0.0, 0.0, h, 1), rtol=1e-6)

@@ -1019,9 +1019,11 @@ def _newton_2d(
     """Newton on F(kappa, alpha) = (gx, gy) with the analytic Jacobian, steps limited to 0.05 and slips
     to +-(k_lim, a_lim) as the scan method; a point stops after a step below 1e-9 (or ``iters`` steps).
 
-    Returns kappa, alpha, the residual |F - g| (N) and dFx/dkappa, dFy/dalpha at the returned point:
-    the evaluation that finds a point done is the one at its final slips, so no extra pass is needed.
-    The rows still iterating are compacted (coefficients gathered) as the others finish.
+    Returns kappa, alpha, the residual |F - g| (N) and dFx/dkappa, dFy/dalpha at the returned point.
+    A step below 1e-9 that no limit cut is taken without evaluating F again: the residual after it is
+    the Newton model's, ``F + J d - g`` (rounding level; the quadratic remainder |F''| |d|^2 / 2 is
+    < 1e-12 N), and the Jacobian is the one at the step's start (1e-9 rad away). Otherwise the last
+    evaluation is at the returned slips. The rows still iterating are compacted as the others finish.
     """
     n = k.size
     k_out, a_out, res = np.empty(n), np.empty(n), np.empty(n)
@@ -1032,13 +1034,14 @@ def _newton_2d(
     for it in range(iters + 1):
         fx, fy, j11, j12, j21, j22 = _fj(cs, cw, kw, aw, inside)
         ex, ey = fx - gxw, fy - gyw
-        stop = small if it < iters else np.ones(rows.size, bool)
-        si = np.flatnonzero(stop)
-        if si.size:
+        last = it == iters
+        if last or small.any():
+            stop = small if not last else np.ones(rows.size, bool)
+            si = np.flatnonzero(stop)
             r = rows[si]
             k_out[r], a_out[r], res[r] = kw[si], aw[si], np.hypot(ex[si], ey[si])
             d11[r], d22[r] = j11[si], j22[si]
-            if si.size == rows.size:
+            if last or si.size == rows.size:
                 break
             keep = np.flatnonzero(~stop)
             rows, cw = rows[keep], cw.take(keep)
@@ -1048,10 +1051,27 @@ def _newton_2d(
         det = np.where(np.abs(det) > 1e-30, det, 1e-30)
         dk = np.minimum(np.maximum(-(j22 * ex - j12 * ey) / det, -0.05), 0.05)
         da = np.minimum(np.maximum(-(-j21 * ex + j11 * ey) / det, -0.05), 0.05)
-        kn = np.minimum(np.maximum(kw + dk, -klw), klw)
-        an = np.minimum(np.maximum(aw + da, -alw), alw)
+        kr, ar = kw + dk, aw + da
+        kn = np.minimum(np.maximum(kr, -klw), klw)
+        an = np.minimum(np.maximum(ar, -alw), alw)
         # quadratic convergence (exact Jacobian): after a step < 1e-9 the error is ~1e-18, stop there
         small = (np.abs(kn - kw) < 1e-9) & (np.abs(an - aw) < 1e-9)
+        fin = small & (kn == kr) & (an == ar)
+        done = np.flatnonzero(fin)
+        if done.size:
+            r = rows[done]
+            k_out[r], a_out[r] = kn[done], an[done]
+            dkd, dad = dk[done], da[done]
+            res[r] = np.hypot(
+                ex[done] + j11[done] * dkd + j12[done] * dad, ey[done] + j21[done] * dkd + j22[done] * dad
+            )
+            d11[r], d22[r] = j11[done], j22[done]
+            if done.size == rows.size:
+                break
+            keep = np.flatnonzero(~fin)
+            rows, cw = rows[keep], cw.take(keep)
+            kn, an, gxw, gyw, klw, alw = kn[keep], an[keep], gxw[keep], gyw[keep], klw[keep], alw[keep]
+            small = small[keep]
         kw, aw = kn, an
     return k_out, a_out, res, d11, d22
 
