@@ -455,7 +455,7 @@ class SlipTracker:
         min_speed_mps: float = 2.0,
         min_load_n: float = 100.0,
         tol_n: float = 1e-6,
-        tol_rad: float = 1e-10,
+        tol_rad: float = 1e-9,
         max_evals: int = 5,
         max_gap_s: float = 0.05,
         extrapolate: bool = True,

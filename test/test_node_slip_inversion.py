@@ -1,0 +1,231 @@
+"""slip_inversion in this process (callbacks called directly, nothing spun): the per-sample tracker path
+against the vectorised batch path, the backlog path, the published bytes, and the plain-float helpers
+against the numpy/scipy functions they replace."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+
+from test.conftest import requires_ros
+
+pytestmark = requires_ros
+
+N = 300
+
+
+@pytest.fixture(scope="module")
+def ros() -> Iterator[None]:
+    import rclpy
+
+    owner = not rclpy.ok()
+    if owner:
+        rclpy.init()
+    try:
+        yield
+    finally:
+        if owner:
+            rclpy.try_shutdown()
+
+
+def _messages(n: int, seed: int = 3) -> tuple[list[bytes], list[bytes]]:
+    """Serialised odometry and corner loads of a 1 kHz sequence: smooth forces with noise, body roll,
+    yaw rate; a wheel lift and a saturated target on the way."""
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+    from scipy.spatial.transform import Rotation
+    from suspension_analysis_msgs.msg import CornerLoads
+
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * 1e-3
+    ph = rng.uniform(0, 2 * np.pi, (1, 4))
+    fz = 5000 + 1500 * np.sin(2 * np.pi * 2 * t[:, None] + ph)
+    fx = 1200 * np.sin(2 * np.pi * 1.5 * t[:, None] + ph) + rng.normal(0, 30, (n, 4))
+    fy = 4000 * np.sin(2 * np.pi * 1.0 * t[:, None] + 2 * ph) + rng.normal(0, 30, (n, 4))
+    fz[100:105, 3] = 20.0  # wheel lift
+    fx[200:203, 0] = 5e4  # beyond the envelope
+    roll = 0.02 * np.sin(2 * np.pi * t)
+    quat = Rotation.from_euler("ZYX", np.stack([0.3 * t, 0.01 * t, roll], 1)).as_quat()
+    odom, loads = [], []
+    for i in range(n):
+        ns = 2_000_000_000 + i * 1_000_000
+        od = Odometry()
+        od.header.stamp.sec, od.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+        od.header.frame_id, od.child_frame_id = "map", "base_link"
+        o = od.pose.pose.orientation
+        o.x, o.y, o.z, o.w = (float(c) for c in quat[i])
+        od.twist.twist.linear.x = 35.0 + 2 * math.sin(t[i])
+        od.twist.twist.angular.z = 0.4 * math.sin(3 * t[i])
+        cl = CornerLoads()
+        cl.header.stamp, cl.header.frame_id = od.header.stamp, "base_link"
+        cl.fz_n, cl.fx_n, cl.fy_n = fz[i].tolist(), fx[i].tolist(), fy[i].tolist()
+        cl.fz_std_n, cl.fx_std_n, cl.fy_std_n = [300.0] * 4, [40.0] * 4, [60.0] * 4
+        cl.fz_model_n, cl.fz_potentiometer_n = fz[i].tolist(), fz[i].tolist()
+        if i == 150:
+            cl.fx_std_n = [math.nan, 40.0, 40.0, 40.0]  # NaN std: 1e3 N as the batch path
+        odom.append(serialize_message(od))
+        loads.append(serialize_message(cl))
+    return odom, loads
+
+
+def _node(batch_min: int) -> tuple[Any, list[bytes]]:
+    from suspension_analysis.nodes.slip_inversion import SlipInversion
+
+    node = SlipInversion()
+    node._stop.set()  # no worker thread: everything below runs in the callbacks
+    node._worker.join(timeout=2.0)
+    node.batch_min = batch_min
+    sent: list[bytes] = []
+    node.pub.publish = sent.append  # type: ignore[method-assign, assignment]
+    return node, sent
+
+
+def _decode(raw: list[bytes]) -> dict[str, np.ndarray]:
+    from rclpy.serialization import deserialize_message
+    from suspension_analysis_msgs.msg import TyreSlip
+
+    msgs = [deserialize_message(b, TyreSlip) for b in raw]
+    out = {
+        name: np.array([np.asarray(getattr(m, name), float) for m in msgs])
+        for name in ("slip_angle_rad", "slip_ratio", "slip_angle_std_rad", "slip_ratio_std", "grip_utilisation")
+    }
+    out["saturated"] = np.array([list(m.saturated) for m in msgs], bool)
+    out["stamp"] = np.array([m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in msgs])
+    assert all(m.header.frame_id == "base_link" for m in msgs)
+    return out
+
+
+def _same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:
+    np.testing.assert_array_equal(a["stamp"], b["stamp"])
+    np.testing.assert_array_equal(a["saturated"], b["saturated"])
+    for name in ("slip_angle_rad", "slip_ratio"):
+        np.testing.assert_array_equal(np.isnan(a[name]), np.isnan(b[name]))
+        np.testing.assert_allclose(a[name], b[name], rtol=0, atol=1e-6, equal_nan=True)
+    np.testing.assert_allclose(a["grip_utilisation"], b["grip_utilisation"], rtol=1e-9, equal_nan=True)
+    for name in ("slip_angle_std_rad", "slip_ratio_std"):
+        np.testing.assert_allclose(a[name], b[name], rtol=1e-3, equal_nan=True)
+
+
+@pytest.fixture(scope="module")
+def batch_reference(ros: None) -> tuple[list[bytes], list[bytes], dict[str, np.ndarray]]:
+    """The messages and what the vectorised path (the node before the tracker) publishes for them."""
+    odom, loads = _messages(N)
+    node, sent = _node(batch_min=1)
+    try:
+        for o, c in zip(odom, loads, strict=True):
+            node.on_odom_raw(o)
+            node.on_loads_raw(c)
+        assert node.tracker.counts["tracked"] == 0
+    finally:
+        node.destroy_node()
+    return odom, loads, _decode(sent)
+
+
+def test_per_sample_path_equals_the_batch_path(batch_reference: Any) -> None:
+    odom, loads, ref = batch_reference
+    node, sent = _node(batch_min=32)
+    try:
+        for o, c in zip(odom, loads, strict=True):
+            node.on_odom_raw(o)
+            node.on_loads_raw(c)
+            assert len(sent) == node.counts["published"]  # published in the callback that completed the pair
+        assert node.counts["published"] == N and node.counts["worker_errors"] == 0
+        c = node.tracker.counts
+        assert c["tracked"] > 0.9 * 4 * N and c["undefined"] == 5  # the wheel lift
+        assert node.counts["saturated"] == ref["saturated"].any(axis=1).sum() > 0
+    finally:
+        node.destroy_node()
+    got = _decode(sent)
+    _same(got, ref)
+    assert np.isnan(got["slip_angle_rad"][100:105, 3]).all()
+
+
+def test_backlog_goes_through_the_batch_path(batch_reference: Any) -> None:
+    """Loads whose odometry is late wait; the odometry that completes many of them at once sends them
+    through one vectorised call, and the tracker carries on from its last row."""
+    odom, loads, ref = batch_reference
+    node, sent = _node(batch_min=32)
+    try:
+        for i in range(50):
+            node.on_odom_raw(odom[i])
+            node.on_loads_raw(loads[i])
+        for i in range(50, 90):
+            node.on_loads_raw(loads[i])  # the fusion is late: these wait for their odometry
+        assert len(sent) == 50 and len(node.loads.stamps) == 40
+        tracked = node.tracker.counts["tracked"]
+        node.on_odom_raw(odom[89])  # completes all 40 (an odometry at or after each stamp)
+        assert len(sent) == 90 and node.tracker.counts["tracked"] == tracked  # the batch path
+        for i in range(90, 99):
+            node.on_odom_raw(odom[i])
+            node.on_loads_raw(loads[i])
+        assert node.tracker.counts["tracked"] == tracked + 4 * 9  # warm-started from the batch's last row
+    finally:
+        node.destroy_node()
+    got = _decode(sent)
+    # the waiting loads were matched to the nearest odometry within the tolerance: the one at 89 ms for
+    # all of them, so compare only the samples whose odometry is their own
+    own = np.r_[0:50, 89:99]
+    _same({k: v[own] for k, v in got.items()}, {k: v[own] for k, v in ref.items()})
+
+
+def test_bad_loads_message_is_counted(ros: None) -> None:
+    from suspension_analysis_msgs.msg import CornerLoads
+
+    node, sent = _node(batch_min=32)
+    try:
+        node.on_loads_raw(b"\x00\x01\x00\x00" + b"\x00" * 20)
+        msg = CornerLoads()
+        msg.header.stamp.sec = 5
+        node.on_loads(msg)  # the deserialised variant: a valid, all-zero message is buffered
+        assert node.counts["loads_bad"] == 1 and len(node.loads.stamps) == 1 and not sent
+    finally:
+        node.destroy_node()
+
+
+def test_roll_equals_scipy() -> None:
+    from scipy.spatial.transform import Rotation
+
+    from suspension_analysis.nodes.slip_inversion import _roll
+
+    rng = np.random.default_rng(7)
+    euler = np.stack([rng.uniform(-np.pi, np.pi, 500), rng.uniform(-1.2, 1.2, 500), rng.uniform(-1, 1, 500)], 1)
+    q = Rotation.from_euler("ZYX", euler).as_quat()
+    q *= rng.uniform(0.999, 1.001, (500, 1))  # the node accepts norms within 1e-3 of 1
+    ref = Rotation.from_quat(q).as_euler("ZYX")[:, 2]
+    got = np.array([_roll(tuple(x)) for x in q])
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "q, v, w",
+    [
+        ((0.0, 0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, 0.0, 0.1)),
+        ((0.0, 0.0, 0.0, 1.0005), (1.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+        ((0.0, 0.0, 0.0, 1.002), (1.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+        ((0.0, 0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+        ((math.nan, 0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+        ((0.0, 0.0, 0.0, 1.0), (math.inf, 0.0, 0.0), (0.0, 0.0, 0.0)),
+        ((0.0, 0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, -math.inf, 0.0)),
+        ((0.0, 0.0, 1e308, 1e308), (1.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+    ],
+)
+def test_odometry_check_equals_the_sync_helpers(
+    q: tuple[float, ...], v: tuple[float, ...], w: tuple[float, ...]
+) -> None:
+    from suspension_analysis.nodes.slip_inversion import _odometry_ok
+    from suspension_analysis.nodes.sync import finite, unit_quaternion
+
+    with np.errstate(over="ignore"):
+        expected = finite(q, v, w) and unit_quaternion(q)
+    assert _odometry_ok(q, v, w) == expected
+
+
+def test_clean_equals_nan_to_num() -> None:
+    from suspension_analysis.nodes.slip_inversion import _clean
+
+    for x in (math.nan, math.inf, -math.inf, 0.0, -3.5, 1e308):
+        assert _clean(x, 1e3) == float(np.nan_to_num(x, nan=1e3))
