@@ -229,3 +229,27 @@ def test_clean_equals_nan_to_num() -> None:
 
     for x in (math.nan, math.inf, -math.inf, 0.0, -3.5, 1e308):
         assert _clean(x, 1e3) == float(np.nan_to_num(x, nan=1e3))
+
+
+def test_a_failing_sample_is_counted_and_the_rest_published(batch_reference: Any) -> None:
+    odom, loads, _ = batch_reference
+    node, sent = _node(batch_min=32)
+    step = node.tracker.step
+    bad = 2_000_000_000 + 5 * 1_000_000
+
+    def flaky(stamp: int, *args: Any) -> Any:
+        if stamp == bad:
+            raise RuntimeError("boom")
+        return step(stamp, *args)
+
+    node.tracker.step = flaky
+    try:
+        for i in range(3):
+            node.on_odom_raw(odom[i])
+        for i in range(10):  # loads 3..9 wait for their odometry, then complete together (7 < 32)
+            node.on_loads_raw(loads[i])
+        node.on_odom_raw(odom[9])
+        assert node.counts["worker_errors"] == 1 and node.counts["published"] == 9 == len(sent)
+        assert bad not in _decode(sent)["stamp"]
+    finally:
+        node.destroy_node()

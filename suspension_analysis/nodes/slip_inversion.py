@@ -49,7 +49,7 @@ from suspension_analysis.nodes.sync import (
     pop_ready,
 )
 from suspension_analysis.tyre.model import load_tir
-from suspension_analysis.tyre.tracking import SlipTracker
+from suspension_analysis.tyre.tracking import SlipTracker, TrackedSlip
 
 _LOADS = struct.Struct("<24d")  # CornerLoads body: fz, fx, fy, fz_std, fx_std, fy_std (4 each), then 2 more
 _SLIPS = struct.Struct("<16d")  # TyreSlip body: slip angle, ratio, their std (4 each) ...
@@ -266,31 +266,14 @@ class SlipInversion(Node):
         if len(items) >= self.batch_min:
             self._invert_batch(items, stamps, odom)
             return
-        tracker, out, pub = self.tracker, self._out, self.pub
+        out, pub = self._out, self.pub
         buf, base = out.buf, out.base
-        cy, cam0, factor = self._corner_y, self._camber0, self.camber_roll_factor
         for rows, stamp, od in zip(items, stamps, odom, strict=True):
-            fx, fy, fz, sx, sy = rows
-            if od is None:
-                self.counts["no_odometry"] += 1
-                vx: Sequence[float] = (0.0, 0.0, 0.0, 0.0)  # as the batch path: NaN speed -> 0 -> undefined
-                gamma: Sequence[float] = (0.0, 0.0, 0.0, 0.0)
-            else:
-                q, v, w = od
-                vx = [v[0] - w[2] * y for y in cy]  # (v + omega x r)_x at each contact point
-                vx = [x if math.isfinite(x) else 0.0 for x in vx]
-                roll = _roll(q)
-                gamma = [_clean(c + factor * roll, 0.0) for c in cam0]
-            r = tracker.step(
-                stamp,
-                fx,
-                fy,
-                fz,
-                gamma,
-                vx,
-                [_clean(x, 1e3) for x in sx],
-                [_clean(x, 1e3) for x in sy],
-            )
+            try:
+                r = self._track(rows, stamp, od)
+            except Exception as exc:  # one bad sample must not take the rest of the round with it
+                self._batch_failed(exc)
+                continue
             if any(r.saturated):
                 self.counts["saturated"] += 1
             out.stamp(stamp)
@@ -299,6 +282,24 @@ class SlipInversion(Node):
             _GRIP.pack_into(buf, base + 136, *r.grip_utilisation)
             pub.publish(bytes(buf))
             self.counts["published"] += 1
+
+    def _track(self, rows: Sequence[Sequence[float]], stamp: int, od: Any) -> TrackedSlip:
+        """One sample through the tracker: contact-point speeds and camber from the odometry (the batch
+        path's rules: no odometry -> speed 0 -> undefined; NaN camber -> 0; NaN force std -> 1e3 N)."""
+        fx, fy, fz, sx, sy = rows
+        if od is None:
+            self.counts["no_odometry"] += 1
+            vx: Sequence[float] = (0.0, 0.0, 0.0, 0.0)
+            gamma: Sequence[float] = (0.0, 0.0, 0.0, 0.0)
+        else:
+            q, v, w = od
+            vx = [v[0] - w[2] * y for y in self._corner_y]  # (v + omega x r)_x at each contact point
+            vx = [x if math.isfinite(x) else 0.0 for x in vx]
+            roll = _roll(q)
+            gamma = [_clean(c + self.camber_roll_factor * roll, 0.0) for c in self._camber0]
+        return self.tracker.step(
+            stamp, fx, fy, fz, gamma, vx, [_clean(x, 1e3) for x in sx], [_clean(x, 1e3) for x in sy]
+        )
 
     def _invert_batch(self, items: list[Any], stamps: list[int], odom: list[Any]) -> None:
         k = len(items)
