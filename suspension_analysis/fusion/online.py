@@ -139,8 +139,13 @@ class LiveNavigationFilter:
     Attributes as the kalman class: ``initialised``, ``t``, ``counters``, ``x`` (12,), ``P`` (12, 12).
     """
 
-    def __init__(self, config: FilterConfig | None = None, capacity: int = 2048) -> None:
+    def __init__(
+        self, config: FilterConfig | None = None, capacity: int = 2048, tilt_walk_rad_rts: float | None = None
+    ) -> None:
         self.config = config or FilterConfig()
+        # Random-walk density of the tilt part (east, north) of eps, rad/sqrt(s); None = the config's
+        # attitude_walk_rad_rts for all three axes (as kalman.process_noise).
+        self.tilt_walk_rad_rts = tilt_walk_rad_rts
         self.initialised = False
         self.t = math.nan
         self.counters = FilterCounters()
@@ -242,6 +247,8 @@ class LiveNavigationFilter:
         key = (dt, id(config))
         if key != self._q_key:
             self._q = process_noise(dt, config)
+            if self.tilt_walk_rad_rts is not None:
+                self._q[9, 9] = self._q[10, 10] = self.tilt_walk_rad_rts**2 * dt
             self._q_key = key
         return self._q
 
@@ -450,6 +457,20 @@ class FusionFilter:
         feedback_attitude: feed the navigation filter's attitude-error estimate back into the
             attitude filter after every step (error-state reset); this removes the start-up heading
             transient (the gyro bias is not known yet) through the turns.
+        gyro_bias_feedback_s: time constant (s) of the integral part of that feedback: the fed-back
+            error, rotated into the body frame, also corrects the attitude filter's gyro bias
+            (``b <- b - R^T eps / tau``); 0 = off. Without it a gyro x/y bias residual is corrected
+            step by step while GPS lasts and then integrates into tilt in an outage.
+        tilt_walk_rad_rts: random-walk density of the tilt part of the navigation filter's attitude
+            error, rad/sqrt(s) (``None``: the config's ``attitude_walk_rad_rts``). The complementary
+            filter's tilt error moves by ~1 deg in 10-20 s with the driving (sideslip, vibration
+            gating), which the 0.0005 default cannot follow; the heading part keeps the config's value.
+        navigating_attitude: attitude gains once the start-up is over and the feedback runs; ``None``:
+            the configured ones with the gravity gain / 3, its bias gain / 9 (same damping) and the
+            lateral gate at most 4 m/s^2. The navigation filter then observes the tilt through the GPS
+            velocity; the gravity reference is biased in corners (no-sideslip model: the pitch reference
+            is off by a_y beta / g, 4 deg at 15 m/s^2 and 3 deg of sideslip), so it only holds the
+            tilt weakly. Ignored when ``feedback_attitude`` is False.
     """
 
     def __init__(
@@ -462,6 +483,9 @@ class FusionFilter:
         startup_gain_factor: float = 4.0,
         clock_jump_s: float = 1.0,
         feedback_attitude: bool = True,
+        gyro_bias_feedback_s: float = 10.0,
+        tilt_walk_rad_rts: float | None = 0.005,
+        navigating_attitude: AttitudeConfig | None = None,
     ) -> None:
         self.config = config or FusionConfig()
         self.startup_s = startup_s
@@ -470,6 +494,18 @@ class FusionFilter:
         self.speed_rate_tau_s = speed_rate_tau_s
         self.clock_jump_s = clock_jump_s
         self.feedback_attitude = feedback_attitude
+        self.gyro_bias_feedback_s = gyro_bias_feedback_s
+        self.tilt_walk_rad_rts = tilt_walk_rad_rts
+        self._bias_gain = 1.0 / gyro_bias_feedback_s if feedback_attitude and gyro_bias_feedback_s > 0.0 else 0.0
+        if navigating_attitude is None:
+            a = self.config.attitude
+            navigating_attitude = dataclasses.replace(
+                a,
+                gravity_gain_radps=a.gravity_gain_radps / 3.0,
+                gravity_bias_gain=a.gravity_bias_gain / 9.0,
+                lateral_gate_mps2=min(a.lateral_gate_mps2, 4.0),
+            )
+        self.navigating_attitude = navigating_attitude
         self.clock_resets = 0
         self.imu_counts = StreamCounts()
         self.fix_counts = StreamCounts()
@@ -496,13 +532,20 @@ class FusionFilter:
         self.datum: Datum | None = self.config.datum
         self.gravity_mps2 = self._gravity()
         self._att_cfg = dataclasses.replace(self.config.attitude, gravity_mps2=self.gravity_mps2)
+        self._nav_att_cfg = self._navigating_cfg()
         self.attitude: AttitudeFilter | None = None
-        self.nav = LiveNavigationFilter(self.config.filter)
+        self.nav = LiveNavigationFilter(self.config.filter, tilt_walk_rad_rts=self.tilt_walk_rad_rts)
         self._yaw_set = False
         self._last = _Last()
         self._state: FusionState | None = None
         self._fix_handles: list[Measurement] = []
         self._init_fix: tuple[float, FloatArray] | None = None
+
+    def _navigating_cfg(self) -> AttitudeConfig:
+        """Attitude gains after the start-up (see ``navigating_attitude``), with the session's gravity."""
+        if not self.feedback_attitude:
+            return self._att_cfg
+        return dataclasses.replace(self.navigating_attitude, gravity_mps2=self.gravity_mps2)
 
     def _gravity(self) -> float:
         if self.config.gravity_mps2 is not None:
@@ -579,7 +622,7 @@ class FusionFilter:
             if t - self._level_t0 >= self.relevel_s:
                 self._relevel(self._level_sum / self._level_n, t)
         if self._startup_until is not None and t > self._startup_until:
-            att.config, self._startup_until = self._att_cfg, None
+            att.config, self._startup_until = self._nav_att_cfg, None
         att.step(dt, rx, ry, rz, fx, fy, fz, speed, speed_rate, course, w_c)
         rot = _quat_matrix(*att.q)
         a_enu = rot @ np.array([fx, fy, fz])
@@ -681,7 +724,26 @@ class FusionFilter:
         ex, ey, ez = float(x[9]), float(x[10]), float(x[11])
         if not (math.isfinite(ex) and math.isfinite(ey) and math.isfinite(ez)) or not (ex or ey or ez):
             return
-        self.attitude.q = _rotvec_times(ex, ey, ez, self.attitude.q)
+        att = self.attitude
+        kb = self._bias_gain
+        if kb > 0.0:
+            # Integral part of the correction: a gyro-bias residual db (body) makes the attitude drift by
+            # R db dt per step, which the filter removes as eps ~ -R db dt; so db ~ -R^T eps / dt, and a
+            # first-order estimator of time constant tau updates b <- b + (dt / tau) db = b - R^T eps / tau.
+            # Without it the filter keeps correcting the drift step by step and, in a GPS outage, the
+            # residual integrates unchecked into tilt (gravity leaking into the horizontal acceleration).
+            qx, qy, qz, qw = att.q
+            # R^T e = e + 2 w (v x e) + 2 v x (v x e) with v = -(qx, qy, qz) (the conjugate rotation).
+            vx, vy, vz = -qx, -qy, -qz
+            cx, cy, cz = vy * ez - vz * ey, vz * ex - vx * ez, vx * ey - vy * ex
+            dx, dy, dz = vy * cz - vz * cy, vz * cx - vx * cz, vx * cy - vy * cx
+            lim = att.config.max_gyro_bias_radps
+            bx, by, bz = att.b
+            bx -= kb * (ex + 2.0 * (qw * cx + dx))
+            by -= kb * (ey + 2.0 * (qw * cy + dy))
+            bz -= kb * (ez + 2.0 * (qw * cz + dz))
+            att.b = (min(lim, max(-lim, bx)), min(lim, max(-lim, by)), min(lim, max(-lim, bz)))
+        att.q = _rotvec_times(ex, ey, ez, att.q)
         self.nav.shift_state(9, np.array([-ex, -ey, -ez]))
 
     def _update_speed(self, t: float, dt: float) -> None:
@@ -763,6 +825,7 @@ class FusionFilter:
             self.datum = Datum(float(lat_deg), float(lon_deg), float(alt_m))
             self.gravity_mps2 = self._gravity()
             self._att_cfg = dataclasses.replace(self._att_cfg, gravity_mps2=self.gravity_mps2)
+            self._nav_att_cfg = self._navigating_cfg()
             self.attitude.config = self._att_cfg
         c.used += 1
         t_m = float(t_s) - self.config.gps_latency_s
