@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import base64
 import io
+import multiprocessing
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -96,6 +98,12 @@ def _plot(ax: plt.Axes, x: F64, y: F64, *args: Any, **kwargs: Any) -> None:
     ax.plot(xs, ys, *args, **kwargs)
 
 
+MAX_TRACK_SEGMENTS = 20_000
+"""The coloured track map draws at most this many segments."""
+MAX_GPS_DOTS = 5_000
+"""Raw GPS fixes drawn per axes of the kinematics figure (evenly strided)."""
+
+
 def _stride(n: int, limit: int = MAX_SCATTER) -> slice:
     return slice(None, None, max(1, int(np.ceil(n / limit))))
 
@@ -111,19 +119,61 @@ def _lap_marks(ax: plt.Axes, a: SessionAnalysis) -> None:
         ax.axvline(lap.end_s, color="0.6", lw=0.6, ls=":")
 
 
+@dataclass(frozen=True)
+class Margins:
+    """Fixed figure margins and gaps between axes, inches (a layout without a layout engine).
+
+    matplotlib's constrained layout measures every tick label and title twice before the real draw
+    (about a third of a figure's rendering time); the grid figures below have known text around
+    their axes, so their margins are fixed instead. ``hspace``/``wspace``: gap between rows/columns.
+    """
+
+    left: float = 0.8
+    right: float = 0.15
+    bottom: float = 0.5
+    top: float = 0.3
+    hspace: float = 0.15
+    wspace: float = 0.7
+
+
 def _new(
-    rows: int, cols: int, w: float = 11.0, h: float = 3.0, sharex: bool = False
+    rows: int,
+    cols: int,
+    w: float = 11.0,
+    h: float = 3.0,
+    sharex: bool = False,
+    margins: Margins | None = None,
 ) -> tuple[Figure, np.ndarray]:
-    """A figure of ``rows`` x ``cols`` axes (always a 2-D array), ``w`` wide and ``h`` per row, inches."""
-    fig, axes = plt.subplots(
-        rows, cols, figsize=(w, h * rows), squeeze=False, constrained_layout=True, sharex=sharex
+    """A figure of ``rows`` x ``cols`` axes (always a 2-D array), ``w`` wide and ``h`` per row, inches;
+    laid out by constrained layout, or with fixed ``margins``."""
+    height = h * rows
+    if margins is None:
+        return plt.subplots(  # type: ignore[no-any-return]
+            rows, cols, figsize=(w, height), squeeze=False, constrained_layout=True, sharex=sharex
+        )
+    m = margins
+    axes_h = (height - m.top - m.bottom - (rows - 1) * m.hspace) / rows
+    axes_w = (w - m.left - m.right - (cols - 1) * m.wspace) / cols
+    fig, axes = plt.subplots(rows, cols, figsize=(w, height), squeeze=False, sharex=sharex)
+    fig.subplots_adjust(
+        left=m.left / w,
+        right=1.0 - m.right / w,
+        bottom=m.bottom / height,
+        top=1.0 - m.top / height,
+        hspace=m.hspace / axes_h,
+        wspace=m.wspace / axes_w,
     )
     return fig, axes
 
 
+def _suptitle(fig: Figure, text: str, fontsize: float = 10.0) -> None:
+    """A figure title in the top margin of a fixed layout (0.1 inch from the top edge)."""
+    fig.suptitle(text, fontsize=fontsize, y=1.0 - 0.1 / fig.get_figheight(), va="top")
+
+
 # ------------------------------------------------------------------------------------------ tyre
 def _tyre_figure(model: TyreModel, fz_n: float, name: str) -> Figure:
-    fig, ax = _new(2, 3, 13.0, 3.6)
+    fig, ax = _new(2, 3, 13.0, 3.6, margins=Margins(top=0.6, hspace=0.75, wspace=0.8))
     fx = curves.fx_kappa(model, fz_n)
     for j, alpha in enumerate(fx.family):
         ax[0, 0].plot(
@@ -180,7 +230,7 @@ def _tyre_figure(model: TyreModel, fz_n: float, name: str) -> Figure:
     for a_ in ax.flat:
         a_.grid(alpha=0.3)
         a_.legend(fontsize=7, loc="best")
-    fig.suptitle(f"Tyre model: {name}", fontsize=11)
+    _suptitle(fig, f"Tyre model: {name}", 11)
     return fig
 
 
@@ -200,7 +250,7 @@ def fig_tyre_rear(a: SessionAnalysis) -> Figure:
 def fig_rotation(a: SessionAnalysis) -> Figure:
     t = a.columns["t_s"]
     r = Rotation.from_quat(a.result.fusion.quaternion_xyzw).as_matrix()
-    fig, ax = _new(3, 3, 11.0, 1.9, sharex=True)
+    fig, ax = _new(3, 3, 11.0, 1.9, sharex=True, margins=Margins(left=0.75, top=0.55, hspace=0.3, wspace=0.8))
     for i in range(3):
         for j in range(3):
             _plot(ax[i, j], t, r[:, i, j], lw=0.7, color="0.2")
@@ -208,14 +258,14 @@ def fig_rotation(a: SessionAnalysis) -> Figure:
             ax[i, j].grid(alpha=0.3)
     for j in range(3):
         ax[2, j].set_xlabel("t [s]")
-    fig.suptitle("Rotation matrix body → ENU, terms against time [-]", fontsize=10)
+    _suptitle(fig, "Rotation matrix body → ENU, terms against time [-]")
     return fig
 
 
 def fig_attitude(a: SessionAnalysis) -> Figure:
     c = a.columns
     t = c["t_s"]
-    fig, ax = _new(3, 1, 11.0, 1.9, sharex=True)
+    fig, ax = _new(3, 1, 11.0, 1.9, sharex=True, margins=Margins(top=0.35))
     for k, (name, col) in enumerate((("roll", "roll_rad"), ("pitch", "pitch_rad"), ("yaw", "yaw_rad"))):
         _plot(ax[k, 0], t, np.degrees(c[col]), lw=0.8, color="C0", label=f"{name} (ENU)")
         if name in ("roll", "pitch"):
@@ -232,14 +282,14 @@ def fig_attitude(a: SessionAnalysis) -> Figure:
         ax[k, 0].legend(fontsize=7, loc="upper right")
         _lap_marks(ax[k, 0], a)
     ax[2, 0].set_xlabel("t [s]")
-    fig.suptitle("Chassis attitude (Z-Y'-X'' angles; yaw 0 = east, CCW positive)", fontsize=10)
+    _suptitle(fig, "Chassis attitude (Z-Y'-X'' angles; yaw 0 = east, CCW positive)")
     return fig
 
 
 def fig_kinematics(a: SessionAnalysis) -> Figure:
     f = a.result.fusion
     t = a.columns["t_s"]
-    fig, ax = _new(3, 3, 11.0, 2.0, sharex=True)
+    fig, ax = _new(3, 3, 11.0, 2.0, sharex=True, margins=Margins(left=0.65, top=0.55, hspace=0.3, wspace=0.6))
     rows = (
         ("position", f.position_enu_m, "m"),
         ("velocity", f.velocity_enu_mps, "m/s"),
@@ -251,13 +301,14 @@ def fig_kinematics(a: SessionAnalysis) -> Figure:
             ax[i, j].set_title(f"{name} {axis} [{unit}]", fontsize=8)
             ax[i, j].grid(alpha=0.3)
     if f.gps_enu_m.size:
-        g = f.gps_t_s - f.t_s[0]
+        k = _stride(f.gps_t_s.size, MAX_GPS_DOTS)
+        g = f.gps_t_s[k] - f.t_s[0]
         for j in range(3):
-            ax[0, j].plot(g, f.gps_enu_m[:, j], ".", ms=1.5, color="0.5", label="GPS fix (antenna)")
+            ax[0, j].plot(g, f.gps_enu_m[k, j], ".", ms=1.5, color="0.5", label="GPS fix (antenna)")
         ax[0, 0].legend(fontsize=7)
     for j in range(3):
         ax[2, j].set_xlabel("t [s]")
-    fig.suptitle("Fused position, velocity and acceleration (gravity removed), ENU axes", fontsize=10)
+    _suptitle(fig, "Fused position, velocity and acceleration (gravity removed), ENU axes")
     return fig
 
 
@@ -273,10 +324,16 @@ def _track_line(
     vmin: float | None = None,
     vmax: float | None = None,
 ) -> None:
-    pts = np.column_stack([x, y])
-    seg = np.stack([pts[:-1], pts[1:]], axis=1)
-    lc = LineCollection(list(seg), cmap=cmap, linewidths=2.5)
-    lc.set_array(values[:-1])
+    # At most MAX_TRACK_SEGMENTS segments (evenly strided): an hour at 200 Hz is 720k samples, a few
+    # metres apart; a map a few hundred pixels wide shows no more, and every segment costs a path.
+    k = _stride(x.size, MAX_TRACK_SEGMENTS)
+    xs, ys, vs = x[k], y[k], values[k]
+    if xs[-1] != x[-1]:  # keep the end of the track
+        xs, ys, vs = np.append(xs, x[-1]), np.append(ys, y[-1]), np.append(vs, values[-1])
+    pts = np.column_stack([xs, ys])
+    seg = np.stack([pts[:-1], pts[1:]], axis=1)  # (segments, 2 ends, x/y)
+    lc = LineCollection(seg, cmap=cmap, linewidths=2.5)  # type: ignore[arg-type]  # (N, 2, 2) array is accepted
+    lc.set_array(vs[:-1])
     if vmin is not None and vmax is not None:
         lc.set_clim(vmin, vmax)
     ax.add_collection(lc)
@@ -402,7 +459,7 @@ def fig_balance(a: SessionAnalysis) -> Figure:
 def fig_ride_heights(a: SessionAnalysis) -> Figure:
     c = a.columns
     t = c["t_s"]
-    fig, ax = _new(2, 1, 11.0, 2.6, sharex=True)
+    fig, ax = _new(2, 1, 11.0, 2.6, sharex=True, margins=Margins())
     _corner_lines(ax[0, 0], t, c, "ride_height_{}_m", 1e3)
     ax[0, 0].set(
         ylabel="ride height change [mm]",
@@ -422,7 +479,7 @@ def fig_ride_heights(a: SessionAnalysis) -> Figure:
 def fig_loads(a: SessionAnalysis) -> Figure:
     c = a.columns
     t = c["t_s"]
-    fig, ax = _new(3, 1, 11.0, 2.4, sharex=True)
+    fig, ax = _new(3, 1, 11.0, 2.4, sharex=True, margins=Margins())
     for k, (name, pattern) in enumerate(
         (
             ("vertical load Fz", "fz_{}_n"),
@@ -443,7 +500,7 @@ def fig_loads(a: SessionAnalysis) -> Figure:
 def fig_slip(a: SessionAnalysis) -> Figure:
     c = a.columns
     t = c["t_s"]
-    fig, ax = _new(2, 1, 11.0, 2.8, sharex=True)
+    fig, ax = _new(2, 1, 11.0, 2.8, sharex=True, margins=Margins())
     _corner_lines(ax[0, 0], t, c, "slip_angle_{}_rad", 180.0 / np.pi)
     _corner_lines(ax[1, 0], t, c, "slip_ratio_{}", 100.0)
     for s in CORNER_SUFFIXES:
@@ -472,7 +529,7 @@ def fig_transmissibility(a: SessionAnalysis) -> Figure:
             if not a.has_travel
             else "the session is too short for a transmissibility estimate"
         )
-    fig, ax = _new(1, 2, 12.0, 4.2)
+    fig, ax = _new(1, 2, 12.0, 4.2, margins=Margins(left=0.85, wspace=0.85))
     for s, tr in zip(CORNER_SUFFIXES, trans, strict=True):
         fn = tr.natural_frequency_hz
         label = (
@@ -496,7 +553,7 @@ def fig_lap_comparison(a: SessionAnalysis) -> Figure:
     if not a.laps:
         raise Unavailable("no complete lap was found (the car never crossed the start/finish gate again)")
     c = a.columns
-    fig, ax = _new(3, 1, 11.0, 2.4, sharex=True)
+    fig, ax = _new(3, 1, 11.0, 2.4, sharex=True, margins=Margins())
     cmap = plt.get_cmap("viridis")
     best = a.best_lap()
     for i, lap in enumerate(a.laps):
@@ -521,7 +578,7 @@ def fig_damper_histograms(a: SessionAnalysis) -> Figure:
     hist = a.result.chassis.damper
     if hist is None:
         raise Unavailable("needs /suspension/travel (potentiometers); the bag has none")
-    fig, ax = _new(2, 2, 11.0, 3.0, sharex=True)
+    fig, ax = _new(2, 2, 11.0, 3.0, sharex=True, margins=Margins(top=0.55, hspace=0.3, wspace=0.8))
     for k, (s, h) in enumerate(zip(CORNER_SUFFIXES, hist, strict=True)):
         axk = ax[k // 2, k % 2]
         axk.stairs(h.percent, h.bin_edges_mps * 1e3, fill=True, color=CORNER_COLOURS[s], alpha=0.8)
@@ -536,7 +593,7 @@ def fig_damper_histograms(a: SessionAnalysis) -> Figure:
         axk.grid(alpha=0.3)
     for j in range(2):
         ax[1, j].set_xlabel("damper velocity [mm/s] (bump +)")
-    fig.suptitle("Damper velocity histograms", fontsize=10)
+    _suptitle(fig, "Damper velocity histograms")
     return fig
 
 
@@ -652,11 +709,80 @@ FIGURES: tuple[FigureSpec, ...] = (
 """Every figure of the page, in page order."""
 
 
+PNG_COMPRESS_LEVEL = 3
+"""zlib level of the embedded PNGs (Pillow's default 6 costs ~25 % more time for ~5 % smaller files)."""
+
+
 def render_png(fig: Figure, dpi: int = DPI) -> str:
     """The figure as a base64 PNG (for a ``data:`` URI); the figure is closed."""
     buf = io.BytesIO()
     try:
-        fig.savefig(buf, format="png", dpi=dpi)
+        fig.savefig(buf, format="png", dpi=dpi, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     finally:
         plt.close(fig)
     return base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+# ------------------------------------------------------------------------------ rendering them all
+Rendered = tuple[str, str | None, str | None]
+"""``(key, base64 PNG or None, reason it is unavailable or None)`` of one figure."""
+
+_COST_ORDER = ("tyre_front", "tyre_rear", "kinematics", "rotation", "balance", "track", "laps",
+               "transmissibility", "ride", "loads", "attitude", "dampers", "attitude3d", "slip", "gg")
+"""Figures from the slowest to draw to the fastest (two laps), so that the workers finish together."""
+
+_SHARED: SessionAnalysis | None = None
+"""The analysis the forked workers draw from (inherited at fork: never pickled, never copied)."""
+
+
+def render_one(a: SessionAnalysis, spec: FigureSpec) -> Rendered:
+    """Draw and encode one figure (the reason instead when it is :class:`Unavailable`)."""
+    try:
+        return spec.key, render_png(spec.draw(a)), None
+    except Unavailable as why:
+        return spec.key, None, str(why)
+
+
+def _render_shared(index: int) -> Rendered:
+    assert _SHARED is not None
+    return render_one(_SHARED, FIGURES[index])
+
+
+def default_workers() -> int:
+    """Processes to render the figures with: 2 where the CPUs allow, 1 inside a daemon process
+    (a ``multiprocessing`` pool worker may not have children) or where ``fork`` is unavailable."""
+    if multiprocessing.current_process().daemon or "fork" not in multiprocessing.get_all_start_methods():
+        return 1
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+def render_figures(
+    a: SessionAnalysis, workers: int | None = None, on_figure: Callable[[str], None] | None = None
+) -> list[Rendered]:
+    """Every figure of :data:`FIGURES`, in page order, drawn by ``workers`` processes.
+
+    matplotlib draws in Python, one figure per core at most, so the figures are shared among forked
+    worker processes: a fork inherits the analysis without pickling it (an hour's analysis is ~2 GB) and
+    only the PNGs travel back. ``on_figure(key)`` is called as each figure is done.
+    """
+    workers = default_workers() if workers is None else workers
+    done: dict[str, Rendered] = {}
+    if workers <= 1:
+        for spec in FIGURES:  # one iteration per figure
+            done[spec.key] = render_one(a, spec)
+            if on_figure:
+                on_figure(spec.key)
+        return [done[spec.key] for spec in FIGURES]
+    global _SHARED
+    keys = [spec.key for spec in FIGURES]
+    order = sorted(range(len(FIGURES)), key=lambda i: _COST_ORDER.index(keys[i]) if keys[i] in _COST_ORDER else -1)
+    _SHARED = a
+    try:
+        with multiprocessing.get_context("fork").Pool(workers) as pool:
+            for item in pool.imap_unordered(_render_shared, order):  # one iteration per figure
+                done[item[0]] = item
+                if on_figure:
+                    on_figure(item[0])
+    finally:
+        _SHARED = None
+    return [done[k] for k in keys]

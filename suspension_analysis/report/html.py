@@ -15,7 +15,7 @@ import numpy as np
 
 from suspension_analysis import CORNER_SUFFIXES
 from suspension_analysis.report.analysis import SessionAnalysis, session_name
-from suspension_analysis.report.figures import CORNER_COLOURS, CORNER_LABELS, FIGURES, Unavailable, render_png
+from suspension_analysis.report.figures import CORNER_COLOURS, CORNER_LABELS, FIGURES, render_figures
 
 CSS = """
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:0 auto;max-width:1400px;
@@ -213,15 +213,14 @@ def session_numbers_html(a: SessionAnalysis) -> str:
     return "".join(parts)
 
 
-def figures_html(a: SessionAnalysis, on_figure: Callable[[str], None] | None = None) -> tuple[str, str]:
-    """(navigation links, figure sections) with every figure rendered to an embedded PNG."""
+def figures_html(
+    a: SessionAnalysis, on_figure: Callable[[str], None] | None = None, workers: int | None = None
+) -> tuple[str, str]:
+    """(navigation links, figure sections) with every figure rendered to an embedded PNG
+    (:func:`figures.render_figures`: ``workers`` processes, default two where the machine has them)."""
     nav, sections = [], []
-    for spec in FIGURES:
-        if on_figure:
-            on_figure(spec.key)
-        try:
-            img = render_png(spec.draw(a))
-        except Unavailable as why:
+    for spec, (_, img, why) in zip(FIGURES, render_figures(a, workers, on_figure), strict=True):
+        if img is None:
             if spec.key == "tyre_rear":  # same tyre front and rear: nothing to say twice
                 continue
             sections.append(
@@ -239,15 +238,18 @@ def figures_html(a: SessionAnalysis, on_figure: Callable[[str], None] | None = N
     return "<nav>" + "".join(nav) + "</nav>", "".join(sections)
 
 
-def report_html(a: SessionAnalysis, on_figure: Callable[[str], None] | None = None) -> str:
-    """The whole page of one session."""
+def report_html(
+    a: SessionAnalysis, on_figure: Callable[[str], None] | None = None, workers: int | None = None
+) -> str:
+    """The whole page of one session (``workers``: processes rendering the figures, see
+    :func:`figures.render_figures`)."""
     banners = "".join(
         f'<div class="banner warning" id="warning">Warning: {esc(w)} — this report shows only '
         f"what was readable.</div>"
         for w in a.warnings
     )
     notes = "".join(f'<div class="banner note">Note: {esc(n)}</div>' for n in a.result.notes)
-    nav, figs = figures_html(a, on_figure)
+    nav, figs = figures_html(a, on_figure, workers)
     return (
         '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
         f"<title>Suspension report: {esc(session_name(a.bag))}</title><style>{CSS}</style></head><body>"
