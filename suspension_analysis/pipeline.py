@@ -196,6 +196,7 @@ def run_pipeline(
             t, rel(session.travel.stamp_ns)[order], np.asarray(session.travel.position_m)[order]
         )
     chassis = analyse_chassis(vehicle, t, omega, f_body, rot, fused.velocity_enu_mps, travel, chassis_options)
+    del rot, omega, f_body, travel, idx  # (N, 3, 3) and (N, 3) inputs of the chassis model only
     notes.extend(chassis.notes)
 
     vx_wheel = chassis.wheel_velocity_mps[:, :, 0]

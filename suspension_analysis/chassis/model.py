@@ -388,6 +388,7 @@ def analyse_chassis(
             ride_filled = ride_heights_from_potentiometers(xw, fz, fz0, kt, corners, geo.ride_height_points_m)
             diff = highpass(t, ride_filled.ride_height_m, opt.kinematic_highpass_hz) - ride_kin.ride_height_m
             check = np.sqrt(np.mean(np.square(diff), axis=0))
+            del ride_filled, diff  # (N, 4) intermediates: free them before the next stage
         damp = damper_histograms(pot.damper_velocity_mps, opt.damper_knee_mps)
         if n >= 64:
             fs = 1.0 / float(np.median(np.diff(t)))
@@ -401,6 +402,8 @@ def analyse_chassis(
             except ChassisModelError as exc:
                 notes.append(f"transmissibility: {exc}")
                 trans = None
+            del a_c, acc_w
+        del xw
     else:
         if ride_kin is None:
             raise ChassisModelError("ride heights without travel data need at least 30 samples")

@@ -27,13 +27,7 @@ def rotate_inertia(rotation: npt.ArrayLike, inertia_body: npt.ArrayLike) -> F64:
     """
     r = as_array("rotation", rotation, (None, 3, 3))
     i_b = as_array("inertia_body", inertia_body, (3, 3))
-    # (R I) then (R I) R^T as three multiply-adds each: numpy's einsum/matmul on stacks of 3x3 matrices
-    # is several times slower than whole-array arithmetic on the nine components.
-    ri = r[:, :, 0, None] * i_b[0] + r[:, :, 1, None] * i_b[1] + r[:, :, 2, None] * i_b[2]
-    out = ri[:, :, None, 0] * r[:, None, :, 0]
-    out += ri[:, :, None, 1] * r[:, None, :, 1]
-    out += ri[:, :, None, 2] * r[:, None, :, 2]
-    return out
+    return np.asarray(np.matmul(r @ i_b, r.transpose(0, 2, 1)))
 
 
 def _cross_points(w: F64, r: F64) -> F64:

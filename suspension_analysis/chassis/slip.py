@@ -19,6 +19,9 @@ from suspension_analysis.chassis._checks import F64, as_array, same_length
 from suspension_analysis.tyre.inverse import inverse_combined
 from suspension_analysis.tyre.model import TyreModel
 
+SLIP_CHUNK_ROWS = 32768
+"""Rows inverted at a time by :func:`invert_slip` (bounds its working memory, not its results)."""
+
 TOE_SIGN = np.array([-1.0, 1.0, -1.0, 1.0])
 """Toe-in (positive) turns a left wheel clockwise (negative yaw) and a right wheel counter-clockwise."""
 
@@ -82,6 +85,37 @@ def invert_slip(
     p = as_array("pressure_pa", pressure_pa, (4,))
     sx = np.zeros((n, 4)) if fx_std_n is None else as_array("fx_std_n", fx_std_n, (n, 4))
     sy = np.zeros((n, 4)) if fy_std_n is None else as_array("fy_std_n", fy_std_n, (n, 4))
+    out = {k: np.full((n, 4), np.nan) for k in ("alpha", "kappa", "sa", "sk", "util", "res")}
+    sat = np.zeros((n, 4), bool)
+    # Rows in chunks: every row is solved on its own, so this changes no result, and the solver's
+    # per-point arrays (~0.6 kB a row) stay bounded on a long session.
+    for r0 in range(0, n, SLIP_CHUNK_ROWS):
+        rows = slice(r0, min(r0 + SLIP_CHUNK_ROWS, n))
+        _invert_rows(
+            tyre_front, tyre_rear, fx[rows], fy[rows], fz[rows], gam[rows], vx[rows], p, sx[rows], sy[rows],
+            min_speed_mps, min_load_n, {k: v[rows] for k, v in out.items()}, sat[rows],
+        )
+    return TyreSlip(out["alpha"], out["kappa"], out["sa"], out["sk"], sat, out["util"], out["res"])
+
+
+def _invert_rows(
+    tyre_front: TyreModel,
+    tyre_rear: TyreModel,
+    fx: F64,
+    fy: F64,
+    fz: F64,
+    gam: F64,
+    vx: F64,
+    p: F64,
+    sx: F64,
+    sy: F64,
+    min_speed_mps: float,
+    min_load_n: float,
+    out: dict[str, F64],
+    sat: npt.NDArray[np.bool_],
+) -> None:
+    """:func:`invert_slip` on a chunk of rows, written into the views ``out`` and ``sat``."""
+    n = fx.shape[0]
     ok = (
         (np.abs(vx) >= min_speed_mps)
         & (fz >= min_load_n)
@@ -89,8 +123,6 @@ def invert_slip(
         & np.isfinite(fy)
         & np.isfinite(gam)
     )
-    out = {k: np.full((n, 4), np.nan) for k in ("alpha", "kappa", "sa", "sk", "util", "res")}
-    sat = np.zeros((n, 4), bool)
     for cols, model in (((0, 1), tyre_front), ((2, 3), tyre_rear)):  # two axles
         sl = slice(cols[0], cols[1] + 1)
         m = ok[:, sl]
@@ -104,6 +136,8 @@ def invert_slip(
         # local stiffnesses at the solution (the inverse returns them), floored at 5 % of the zero-slip ones
         k_a = np.maximum(np.abs(r.dfy_dalpha), 0.05 * np.abs(r.dfy_dalpha_0))
         k_k = np.maximum(np.abs(r.dfx_dkappa), 0.05 * np.abs(r.dfx_dkappa_0))
+        # scatter into the axle's two columns through flat row indices of the (N, 2) block
+        flat = np.flatnonzero(m.reshape(-1))
         for key, val in (
             ("alpha", -r.alpha_rad),  # MF sign to the contract's (see the module docstring)
             ("kappa", r.kappa),
@@ -112,13 +146,13 @@ def invert_slip(
             ("sa", sy[:, sl][m] / k_a),
             ("sk", sx[:, sl][m] / k_k),
         ):
-            block = out[key][:, sl]
-            block[m] = val
-            out[key][:, sl] = block
-        sblock = sat[:, sl]
-        sblock[m] = r.saturated
-        sat[:, sl] = sblock
-    return TyreSlip(out["alpha"], out["kappa"], out["sa"], out["sk"], sat, out["util"], out["res"])
+            block = np.full(2 * n, np.nan)
+            block[flat] = val
+            out[key][:, sl] = block.reshape(n, 2)
+        sblock = np.zeros(2 * n, bool)
+        sblock[flat] = r.saturated
+        sat[:, sl] = sblock.reshape(n, 2)
+        del r, args, k_a, k_k  # free this axle's arrays before the next one is solved
 
 
 def kinematic_slip_angle(

@@ -136,14 +136,18 @@ def welch_spectra(x: F64, y: F64, fs_hz: float, nperseg: int) -> tuple[F64, F64,
     scale = 1.0 / (fs_hz * float(np.sum(win * win)))
 
     def segments_fft(v: F64) -> npt.NDArray[np.complex128]:
-        seg = np.lib.stride_tricks.sliding_window_view(v, nperseg, axis=-1)[..., ::step, :]
+        seg = np.lib.stride_tricks.sliding_window_view(v, nperseg)[::step]  # (segments, nperseg) view
         seg = seg - seg.mean(axis=-1, keepdims=True)
-        return np.fft.rfft(seg * win, axis=-1)
+        seg *= win
+        return np.fft.rfft(seg, axis=-1)
 
-    fx, fy = segments_fft(x), segments_fft(y)
-    sxy = np.mean(np.conj(fx) * fy, axis=-2) * scale
-    sxx = np.mean(fx.real * fx.real + fx.imag * fx.imag, axis=-2) * scale
-    syy = np.mean(fy.real * fy.real + fy.imag * fy.imag, axis=-2) * scale
+    nf = nperseg // 2 + 1
+    sxx, syy, sxy = np.empty((x.shape[0], nf)), np.empty((x.shape[0], nf)), np.empty((x.shape[0], nf), complex)
+    for m in range(x.shape[0]):  # one channel at a time: the segment arrays are 2x the signal each
+        fx, fy = segments_fft(x[m]), segments_fft(y[m])
+        sxy[m] = np.mean(np.conj(fx) * fy, axis=0) * scale
+        sxx[m] = np.mean(fx.real * fx.real + fx.imag * fx.imag, axis=0) * scale
+        syy[m] = np.mean(fy.real * fy.real + fy.imag * fy.imag, axis=0) * scale
     # one-sided: double every bin but DC and (even length) Nyquist
     last = None if nperseg % 2 else -1
     for a in (sxy, sxx, syy):

@@ -870,7 +870,7 @@ def _broadcast(names: tuple[str, ...], *values: ArrayLike) -> tuple[tuple[int, .
         a = np.asarray(v)
         if a.dtype.kind not in "biuf":
             raise TyreInputError(f"{name} must be real numbers, got dtype {a.dtype}")
-        arrs.append(a.astype(np.float64))
+        arrs.append(np.asarray(a, np.float64))  # no copy of float64 input: the solvers only read it
     try:
         shape = np.broadcast_shapes(*(a.shape for a in arrs))
     except ValueError as exc:
@@ -1165,7 +1165,10 @@ def inverse_combined(
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         for start in range(0, n, _BLOCK):
             sl = slice(start, min(start + _BLOCK, n))
-            cs, c, ok = _prepare(k, fz_[sl], g_[sl], v_[sl], pr[sl], m)
+            pb = pr[sl]
+            if pb.size and pb.min() == pb.max():
+                pb = pb[:1]  # one pressure (a tyre's): its terms are computed once, as scalars
+            cs, c, ok = _prepare(k, fz_[sl], g_[sl], v_[sl], pb, m)
             i = np.flatnonzero(ok)
             if i.size < ok.size:
                 rest.append(start + np.flatnonzero(~ok))
