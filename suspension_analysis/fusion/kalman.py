@@ -38,7 +38,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
-from filterpy.kalman import predict as kf_predict
 from numpy.typing import ArrayLike, NDArray
 
 from suspension_analysis.fusion.errors import FusionError
@@ -693,6 +692,21 @@ class KnotRun:
     counters: FilterCounters
 
 
+def _inv3_sym(s: list[list[float]]) -> tuple[float, float, float, float, float, float]:
+    """Inverse of a symmetric positive definite 3x3 matrix (nested lists, as ``ndarray.tolist``):
+    its six distinct entries (00, 01, 02, 11, 12, 22), by the adjugate. Plain floats: called twice
+    per GPS epoch, where ``np.linalg.inv`` costs ~10 us of call overhead for nine multiplications.
+    Raises ZeroDivisionError when the determinant is 0 (not positive definite)."""
+    a, b, c = s[0][0], 0.5 * (s[0][1] + s[1][0]), 0.5 * (s[0][2] + s[2][0])
+    d, e, f = s[1][1], 0.5 * (s[1][2] + s[2][1]), s[2][2]
+    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
+    det = a * c00 + b * c01 + c * c02
+    if not det > 0.0:
+        raise ZeroDivisionError("innovation covariance not positive definite")
+    r = 1.0 / det
+    return c00 * r, c01 * r, c02 * r, (a * f - c * c) * r, (b * c - a * e) * r, (a * d - b * b) * r
+
+
 def filter_knots(
     x0: FloatArray,
     p0: FloatArray,
@@ -710,56 +724,75 @@ def filter_knots(
     """The forward filter over the knots: predict with the interval models, then the measurements
     of that knot in their order (``meas_knot`` (M,) knot index of each, nondecreasing), each gated
     as :meth:`NavigationFilter._apply` (Mahalanobis test, forced accept after a run of rejections).
-    The prediction is filterpy's (module-level ``predict``); the gate is written here because
-    filterpy has none, and the Joseph-form update with it (see the comment there)."""
+
+    This is the same filter as :class:`NavigationFilter` (filterpy's ``KalmanFilter``, which the live
+    node runs), written out as a tight numpy loop because it is the hot path of the offline fusion
+    (one iteration per GPS epoch: 36 000 on a one-hour session). filterpy's ``predict``/``update``
+    validate and reshape their arguments and ``update`` computes and inverts S again after the gate
+    did; here, per epoch, ``x = Phi x + u``, ``P = Phi P Phi^T + Q``, and per measurement (H selects
+    p + (t_m - t_k) v or v; all H are built beforehand, vectorised)::
+
+        S = H P H^T + R,  d2 = y^T S^-1 y (gate),  K = P H^T S^-1,  x += K y,  P -= K (P H^T)^T
+
+    the last the symmetric form ``P - K S K^T`` of the update (equal to filterpy's Joseph form in
+    exact arithmetic; P is re-symmetrised after each epoch, and the GPS noise keeps S well
+    conditioned: the result equals the per-step filterpy filter to ~1e-12, test_fusion_filter). The
+    3x3 inverse of S is written out in floats (:func:`_inv3_sym`)."""
     k = knot_t.size
-    xs_p = np.empty((k, DIM_X))
-    ps_p = np.empty((k, DIM_X, DIM_X))
-    xs = np.empty((k, DIM_X))
-    ps = np.empty((k, DIM_X, DIM_X))
     x, p = np.asarray(x0, dtype=np.float64).copy(), np.asarray(p0, dtype=np.float64).copy()
-    xs_p[0], ps_p[0], xs[0], ps[0] = x, p, x, p
+    xs_p: list[FloatArray] = [x]
+    ps_p: list[FloatArray] = [p]
+    xs: list[FloatArray] = [x]
+    ps: list[FloatArray] = [p]
     accepted = np.zeros(meas_t.size, dtype=bool)
     cnt = FilterCounters()
     bounds = np.searchsorted(meas_knot, np.arange(k + 1), side="left").tolist()
-    h_pos = np.zeros((3, DIM_X))
-    h_pos[:, 0:3] = _I3
-    h_vel = np.zeros((3, DIM_X))
-    h_vel[:, 3:6] = _I3
     gate, max_rej = config.gate_chi2, config.max_consecutive_rejections
-    eye = np.eye(DIM_X)
     kinds = meas_kind_pos.tolist()
-    tms = meas_t.tolist()
-    tk = knot_t.tolist()
+    # Measurement matrices of all measurements at once: H = [I, (t_m - t_k) I, 0] (position at its
+    # own time from the epoch's state) or [0, I, 0] (velocity).
+    lag = np.where(meas_kind_pos, np.asarray(meas_t, dtype=np.float64) - knot_t[np.minimum(meas_knot, k - 1)], 0.0)
+    hs = np.zeros((meas_t.size, 3, DIM_X))
+    hs[:, :, 3:6] = _I3
+    hs[meas_kind_pos, :, 0:3] = _I3
+    hs[meas_kind_pos, :, 3:6] *= lag[meas_kind_pos, None, None]
+    h_list = list(hs)
+    ht_list = list(np.swapaxes(hs, 1, 2))
+    zs = list(np.asarray(meas_z, dtype=np.float64))
+    rs = list(np.asarray(meas_cov, dtype=np.float64))
+    inf = float("inf")
     for i in range(1, k):
-        x, p = kf_predict(x, p, phi[i - 1], q[i - 1], bu[i - 1])
-        xs_p[i], ps_p[i] = x, p
-        for j in range(bounds[i], bounds[i + 1]):
-            if kinds[j]:
-                h = h_pos.copy()
-                h[:, 3:6] = (tms[j] - tk[i]) * _I3
-            else:
-                h = h_vel
-            r = meas_cov[j]
-            y = meas_z[j] - h @ x
-            pht = p @ h.T
+        ph = phi[i - 1]
+        x = ph @ x + bu[i - 1]
+        p = ph @ p @ ph.T + q[i - 1]
+        xs_p.append(x)
+        ps_p.append(p)
+        j0, j1 = bounds[i], bounds[i + 1]
+        for j in range(j0, j1):
+            h = h_list[j]
+            pht = p @ ht_list[j]
+            y = zs[j] - h @ x
             try:
-                s_inv = np.linalg.inv(h @ pht + r)
-                d2 = float(y @ s_inv @ y)
-            except np.linalg.LinAlgError:
-                d2 = float("inf")
+                i00, i01, i02, i11, i12, i22 = _inv3_sym((h @ pht + rs[j]).tolist())
+                y0, y1, y2 = y.tolist()
+                d2 = (
+                    i00 * y0 * y0
+                    + i11 * y1 * y1
+                    + i22 * y2 * y2
+                    + 2.0 * (i01 * y0 * y1 + i02 * y0 * y2 + i12 * y1 * y2)
+                )
+                if d2 != d2:
+                    d2 = inf
+            except ZeroDivisionError:
+                d2 = inf
             accept = d2 <= gate
-            if not accept and cnt.consecutive_rejections >= max_rej and np.isfinite(d2):
+            if not accept and cnt.consecutive_rejections >= max_rej and d2 < inf:
                 accept = True
                 cnt.forced_accepts += 1
             if accept:
-                # Joseph-form update as filterpy's ``update``, written out to reuse the innovation
-                # covariance inverse of the gate (filterpy would compute and invert S again: this
-                # loop is the hot path of the offline fusion, ~3x faster so).
-                gain = pht @ s_inv
+                gain = pht @ np.array([[i00, i01, i02], [i01, i11, i12], [i02, i12, i22]])
                 x = x + gain @ y
-                ikh = eye - gain @ h
-                p = ikh @ p @ ikh.T + gain @ r @ gain.T
+                p = p - gain @ pht.T
                 cnt.consecutive_rejections = 0
             else:
                 cnt.consecutive_rejections += 1
@@ -770,5 +803,8 @@ def filter_knots(
                 cnt.velocity_accepted += int(accept)
                 cnt.velocity_rejected += int(not accept)
             accepted[j] = accept
-        xs[i], ps[i] = x, p
-    return KnotRun(xs_p, ps_p, xs, ps, accepted, cnt)
+        if j1 > j0:
+            p = 0.5 * (p + p.T)
+        xs.append(x)
+        ps.append(p)
+    return KnotRun(np.array(xs_p), np.array(ps_p), np.array(xs), np.array(ps), accepted, cnt)
