@@ -260,6 +260,10 @@ def test_bad_messages_are_dropped_and_counted(ros_node: Any) -> None:
             ),
             30.0,
         )
+        # The writers see the node's readers; its first diagnostics here mean the node has discovered this
+        # process too (matching is not symmetric in time: a fix sent before the node's reader knows the
+        # writer is lost, and the datum would then be a later fix than the one compared with below).
+        assert spin_until(ros_node, lambda: len(diags) > 0, 30.0)
         t0 = 1_000_000_000_000_000_000
         gps_every = 10
         for k in range(ses.imu_t_s.size):
@@ -320,7 +324,7 @@ def test_bad_messages_are_dropped_and_counted(ros_node: Any) -> None:
             if diags
             else "no diagnostics"
         )
-        spin_until(ros_node, lambda: len(paths) > 0 and len(got) >= 0.9 * ses.imu_t_s.size, 5.0)
+        spin_until(ros_node, lambda: len(paths) > 0 and len(got) > 0.9 * ses.imu_t_s.size, 5.0)
         assert proc.poll() is None, "the node died"
     finally:
         code, _, err = stop_node(proc)

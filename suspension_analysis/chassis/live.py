@@ -3,19 +3,35 @@
 The offline :func:`~suspension_analysis.chassis.model.analyse_chassis` sees the whole session and uses
 zero-phase filters; live, samples arrive in order and the estimate may only use the past. This class
 keeps the causal filter states and the potentiometer calibration between calls; each call takes a
-chunk of M samples (a node buffers a few and calls at 10-50 Hz) and runs the same vectorised
-functions on it. No Python loop per sample.
+chunk of M samples and runs the same vectorised functions on it. No Python loop per sample.
+
+:meth:`LiveChassisEstimator.step` is the per-sample path of the 1 kHz node (~0.1 ms instead of ~1 ms
+for a one-row :meth:`~LiveChassisEstimator.update`: at M = 1 the vectorised functions cost their numpy
+call overhead, not their arithmetic). It does not re-type the load equations: every part of the model
+that is affine in its inputs (the load-transfer model, the potentiometer loads, the ride-height plane)
+is applied as the matrix obtained by evaluating the offline function itself on basis inputs once, at
+construction (exact for an affine function, to rounding). Only the short non-affine pieces (rigid-body
+kinematics, standard deviations, the load-share split of the tyre forces, the causal filters) are
+written again for plain floats, each marked so; ``test_chassis_live`` checks that the two paths agree to
+1e-9 on random inputs.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
 from suspension_analysis.chassis._checks import F64
-from suspension_analysis.chassis.balance import balance_flag
+from suspension_analysis.chassis.balance import (
+    BALANCE_NEUTRAL,
+    BALANCE_OVERSTEER,
+    BALANCE_UNDERSTEER,
+    balance_flag,
+)
 from suspension_analysis.chassis.forces import tyre_forces, yaw_moment
 from suspension_analysis.chassis.loads import (
     G,
@@ -27,7 +43,7 @@ from suspension_analysis.chassis.loads import (
 )
 from suspension_analysis.chassis.model import ChassisOptions, arb_roll_stiffness, load_transfer_params
 from suspension_analysis.chassis.model_errors import ChassisModelError
-from suspension_analysis.chassis.ride_height import ride_heights_from_potentiometers
+from suspension_analysis.chassis.ride_height import RideHeights, ride_heights_from_potentiometers
 from suspension_analysis.chassis.rigid_body import CausalDifferentiator, newton_euler, point_acceleration
 from suspension_analysis.chassis.vehicle import Vehicle
 
@@ -55,6 +71,84 @@ class LiveChassisState:
     ax_mps2: F64
     ay_mps2: F64
     speed_mps: F64
+
+
+Quad = tuple[float, float, float, float]
+
+
+@dataclass
+class LiveChassisSample:
+    """Estimates for one sample (:meth:`LiveChassisEstimator.step`): the fields of
+    :class:`LiveChassisState` for one row, as plain floats and 4-tuples (corner order fl, fr, rl, rr)."""
+
+    t_s: float
+    fz_n: Quad
+    fz_std_n: Quad
+    fz_model_n: Quad
+    fz_potentiometer_n: Quad
+    fx_n: Quad
+    fy_n: Quad
+    fx_std_n: Quad
+    fy_std_n: Quad
+    yaw_moment_nm: float
+    balance: int
+    ride_height_m: Quad
+    heave_m: float
+    rake_m: float
+    roll_road_rad: float
+    pitch_road_rad: float
+    ax_mps2: float
+    ay_mps2: float
+    speed_mps: float
+
+
+class _ScalarDifferentiator:
+    """Per-sample twin of :class:`CausalDifferentiator` (its filter, taken from an instance): the same
+    2nd-order section in direct form II transposed, as ``scipy.signal.sosfilt`` evaluates it
+    (``y = b0 x + z0; z0 = b1 x - a1 y + z1; z1 = b2 x - a2 y``), started at rest on the first value,
+    then the backward difference. Written for plain floats: sosfilt on one row costs ~20 us."""
+
+    def __init__(self, like: CausalDifferentiator) -> None:
+        sos = np.asarray(like._sos)  # noqa: SLF001 - the very filter the vectorised path runs
+        if sos.shape[0] != 1:
+            raise ChassisModelError("the scalar differentiator implements one second-order section")
+        b0, b1, b2, _, a1, a2 = (float(c) for c in sos[0])
+        self._b = (b0, b1, b2, a1, a2)
+        zi = np.asarray(like._zi_unit)[0]  # noqa: SLF001
+        self._zi_unit = (float(zi[0]), float(zi[1]))
+        self._z: list[list[float]] | None = None  # per channel [z0, z1]
+        self._last_y: list[float] = []
+        self._last_t = 0.0
+
+    def reset(self) -> None:
+        self._z = None
+
+    def step(self, t: float, x: Sequence[float]) -> list[float]:
+        b0, b1, b2, a1, a2 = self._b
+        if self._z is None:
+            u0, u1 = self._zi_unit
+            self._z = [[u0 * v, u1 * v] for v in x]
+            first = True
+        else:
+            first = False
+            if not t > self._last_t:
+                raise ChassisModelError("CausalDifferentiator: time must increase")
+        out = []
+        ys = []
+        for k, v in enumerate(x):
+            z = self._z[k]
+            y = b0 * v + z[0]
+            z[0] = b1 * v - a1 * y + z[1]
+            z[1] = b2 * v - a2 * y
+            ys.append(y)
+        if first:
+            out = [0.0] * len(ys)
+        else:
+            dt = t - self._last_t
+            out = [(y - y0) / dt for y, y0 in zip(ys, self._last_y, strict=True)]
+        self._last_y = ys
+        self._last_t = t
+        return out
 
 
 class LiveChassisEstimator:
@@ -88,6 +182,8 @@ class LiveChassisEstimator:
         )
         self.fz0 = vehicle.static_corner_loads_n()
         self._last_t: float | None = None
+        self._s_last_t: float | None = None
+        self._prepare_step()
 
     def reset(self) -> None:
         """Forget the filter states (after a gap or a time jump); the calibration is kept."""
@@ -95,6 +191,235 @@ class LiveChassisEstimator:
         self._wheel_v.reset()
         self._wheel_a.reset()
         self._last_t = None
+        self._s_alpha.reset()
+        self._s_wheel_v.reset()
+        self._s_wheel_a.reset()
+        self._s_last_t = None
+
+    # ------------------------------------------------------------------ per-sample path
+    def _prepare_step(self) -> None:
+        """Constants of :meth:`step`: the affine parts of the offline functions as matrices, found by
+        evaluating those functions on basis inputs (row 0 all zero, then one unit input per row)."""
+        veh, opt = self.vehicle, self.options
+        self._s_alpha = _ScalarDifferentiator(self._alpha)
+        self._s_wheel_v = _ScalarDifferentiator(self._wheel_v)
+        self._s_wheel_a = _ScalarDifferentiator(self._wheel_a)
+        self._s_last_t = None
+        # Load-transfer model: affine in (f_x, f_y, f_z, v^2) for each of its three error groups.
+        f = np.zeros((5, 3))
+        f[1:4] = np.eye(3)
+        v = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
+        ml = model_corner_loads(f, v, self.params)
+        groups = (ml.static_n + ml.vertical_n, ml.longitudinal_n + ml.lateral_n, ml.aero_n)
+        self._m_model = np.concatenate([np.column_stack([g[0], (g[1:] - g[0]).T]) for g in groups])  # (12, 5)
+        # Potentiometer loads: affine in xw (4), vw (4), aw (4), f_cz (4), f_xy (2).
+        basis = np.zeros((19, 18))
+        basis[1:] = np.eye(18)
+        xb, vb, ab, cb, fb = basis[:, 0:4], basis[:, 4:8], basis[:, 8:12], basis[:, 12:16], basis[:, 16:18]
+        pb = self._suspension_loads(xb, vb, ab, cb, fb)
+        self._m_pot = np.column_stack([pb[0], (pb[1:] - pb[0]).T])  # (4, 19)
+        # Ride heights: affine in (xw (4), fz (4)); the roll and pitch through their tangents.
+        basis = np.zeros((9, 8))
+        basis[1:] = np.eye(8)
+        rb = self._ride(basis[:, :4], basis[:, 4:])
+        lin = np.column_stack([rb.ride_height_m, rb.heave_m, rb.rake_m, np.tan(rb.roll_rad), np.tan(rb.pitch_rad)])
+        self._m_ride = np.column_stack([lin[0], (lin[1:] - lin[0]).T])  # (8, 9)
+        g, m = veh.geometry, veh.mass
+        self._lever = tuple(float(c) for c in g.imu_lever_arm_m)
+        self._inertia = tuple(tuple(float(c) for c in row) for row in np.asarray(m.inertia_kgm2))
+        self._corners = tuple(tuple(float(c) for c in row) for row in np.asarray(g.corners_m))
+        self._mr = np.asarray(veh.suspension.motion_ratio, np.float64)
+        self._kw = np.asarray(veh.suspension.wheel_rate_n_per_m, np.float64)
+        self._pot_noise_sq = np.square(self._kw * self._mr * opt.pot_noise_std_m)
+        self._m_kg = float(m.total_kg)
+        self._q_drag = 0.5 * float(veh.aero.air_density_kg_per_m3) * float(veh.aero.cda_m2)
+        r = np.asarray(g.corners_m)
+        self._a, self._b = float(r[:2, 0].mean()), float(-r[2:, 0].mean())
+
+    def _suspension_loads(self, xw: F64, vw: F64, aw: F64, f_cz: F64, f_xy: F64) -> F64:
+        veh = self.vehicle
+        return suspension_loads(
+            xw,
+            vw,
+            aw,
+            self.fz0,
+            veh.suspension.wheel_rate_n_per_m,
+            veh.mass.unsprung_corner_kg(),
+            f_cz,
+            (float(veh.geometry.track_m[0]), float(veh.geometry.track_m[1])),
+            arb_roll_stiffness(veh),
+            veh.suspension.damping_n_s_per_m,
+            unsprung_height_m=np.repeat(veh.tyres.loaded_radius_m, 2),
+            specific_force_xy=f_xy,
+            wheelbase_m=veh.geometry.wheelbase_m,
+        )
+
+    def _ride(self, xw: F64, fz: F64) -> RideHeights:
+        veh = self.vehicle
+        return ride_heights_from_potentiometers(
+            xw,
+            fz,
+            self.fz0,
+            veh.tyres.vertical_stiffness_n_per_m,
+            veh.geometry.corners_m,
+            veh.geometry.ride_height_points_m,
+        )
+
+    def step(
+        self,
+        t_s: float,
+        omega_body_rps: Sequence[float],
+        specific_force_mps2: Sequence[float],
+        up_body: Sequence[float],
+        velocity_body_mps: Sequence[float],
+        damper_travel_m: Sequence[float] | None = None,
+    ) -> LiveChassisSample:
+        """Estimate one sample: what :meth:`update` gives for a one-row chunk, ~10x faster.
+
+        Args:
+            t_s: time, s (later than the previous sample; a jump back resets the filters).
+            omega_body_rps: (3,) body rates. specific_force_mps2: (3,) specific force at the IMU.
+            up_body: (3,) the world up axis in body axes (the third row of the body-to-ENU rotation).
+            velocity_body_mps: (3,) CoG velocity in body axes.
+            damper_travel_m: optional (4,) damper readings (NaN = missing).
+
+        Keep one estimator on one path: :meth:`step` and :meth:`update` keep their own filter states
+        (the calibration is shared).
+        """
+        t = float(t_s)
+        if not math.isfinite(t):
+            raise ChassisModelError("live sample: time must be finite")
+        if self._s_last_t is not None and t <= self._s_last_t:
+            self.reset()
+        self._s_last_t = t
+        opt = self.options
+        wx, wy, wz = (float(c) for c in omega_body_rps)
+        al = self._s_alpha.step(t, (wx, wy, wz))
+        ax_, ay_, az_ = al
+        # Scalar copy of rigid_body.point_acceleration (a = alpha x r + w (w.r) - r |w|^2) and of the z
+        # row of newton_euler (M = I alpha + w x I w): numpy on 3-vectors costs ~5 us per operation.
+        rx, ry, rz = self._lever
+        w2 = wx * wx + wy * wy + wz * wz
+        wr = wx * rx + wy * ry + wz * rz
+        fi = [float(c) for c in specific_force_mps2]
+        fx = fi[0] - (ay_ * rz - az_ * ry + wx * wr - rx * w2)
+        fy = fi[1] - (az_ * rx - ax_ * rz + wy * wr - ry * w2)
+        fz = fi[2] - (ax_ * ry - ay_ * rx + wz * wr - rz * w2)
+        (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = self._inertia
+        iw0, iw1 = i00 * wx + i01 * wy + i02 * wz, i10 * wx + i11 * wy + i12 * wz
+        mz_req = i20 * ax_ + i21 * ay_ + i22 * az_ + wx * iw1 - wy * iw0
+        vx, vy, vz = (float(c) for c in velocity_body_mps)
+        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        groups = (self._m_model @ np.array([1.0, fx, fy, fz, speed * speed])).reshape(3, 4)
+        model = groups.sum(axis=0)
+        # Scalar copy of the std of loads.model_corner_loads (independent groups in quadrature).
+        model_std = np.sqrt(
+            np.square(opt.model_rel_std_static * groups[0])
+            + np.square(opt.model_rel_std_transfer * groups[1])
+            + np.square(opt.model_rel_std_aero * groups[2])
+            + opt.model_std_dynamic_n**2
+        )
+        nan4 = np.full(4, np.nan)
+        pot, pot_std, xw = nan4, nan4, nan4
+        if damper_travel_m is not None:
+            xd = np.asarray(damper_travel_m, np.float64).reshape(4)
+            if self.static_travel is None:
+                # standstill_mask for one sample
+                if abs(speed) < opt.standstill_speed_mps and abs(math.sqrt(fx * fx + fy * fy + fz * fz) - G) < 0.3:
+                    if np.all(np.isfinite(xd)):
+                        self._cal.append(xd)
+                if len(self._cal) >= self.calibration_samples:
+                    self.static_travel = np.median(np.asarray(self._cal), axis=0)
+                    self._cal = []
+            xw_all = (xd - (self.static_travel if self.static_travel is not None else 0.0)) * self._mr
+            good = np.isfinite(xw_all)
+            filled = np.where(good, xw_all, 0.0).tolist()
+            vw = self._s_wheel_v.step(t, filled)
+            aw = self._s_wheel_a.step(t, vw)
+            if self.static_travel is not None:
+                c_z = [
+                    fz + ax_ * cy - ay_ * cx + wz * (wx * cx + wy * cy + wz * cz) - cz * w2
+                    for cx, cy, cz in self._corners
+                ]
+                feats = np.concatenate([[1.0], filled, vw, aw, c_z, [fx, fy]])
+                pot = self._m_pot @ feats
+                # suspension_loads: a missing travel spoils its own corner and, through the anti-roll
+                # bar term, the other corner of its axle.
+                axle_ok = np.repeat(good[0::2] & good[1::2], 2)
+                pot = np.where(axle_ok, pot, np.nan)
+                # Scalar copy of loads.potentiometer_std.
+                pot_std = np.sqrt(
+                    self._pot_noise_sq + np.square(opt.pot_rel_std_rate * self._kw * xw_all) + opt.pot_std_damper_n**2
+                )
+                pot_std = np.where(np.isfinite(pot), pot_std, np.nan)
+                xw = xw_all
+        fused, fused_std = fuse_loads(model, model_std, pot, pot_std)
+        fx_t, fy_t, fx_std, fy_std = self._tyre_forces(fx, fy, mz_req, speed, fused.tolist())
+        r = self._corners
+        mz = sum(fyi * ri[0] for fyi, ri in zip(fy_t, r, strict=True))
+        if opt.fx_yaw_coupling:
+            mz -= sum(fxi * ri[1] for fxi, ri in zip(fx_t, r, strict=True))
+        # balance.balance_flag for one sample
+        turn = (1.0 if wz > 0 else -1.0 if wz < 0 else 0.0) if abs(wz) >= opt.yaw_rate_min_rps else 0.0
+        signed = mz * turn
+        flag = (
+            BALANCE_OVERSTEER
+            if signed > opt.balance_threshold_nm
+            else BALANCE_UNDERSTEER
+            if signed < -opt.balance_threshold_nm
+            else BALANCE_NEUTRAL
+        )
+        ride = self._m_ride @ np.concatenate([[1.0], xw, fused])
+        if not np.all(np.isfinite(xw)):
+            ride[:] = np.nan  # the plane fit mixes every corner: one missing travel spoils all of it
+        rh = ride[:4].tolist()
+        ux, uy, _ = (float(c) for c in up_body)
+        return LiveChassisSample(
+            t,
+            _quad(fused),
+            _quad(fused_std),
+            _quad(model),
+            _quad(pot),
+            fx_t,
+            fy_t,
+            fx_std,
+            fy_std,
+            float(mz),
+            int(flag),
+            (rh[0], rh[1], rh[2], rh[3]),
+            float(ride[4]),
+            float(ride[5]),
+            math.atan(ride[6]),
+            math.atan(ride[7]),
+            fx - G * ux,
+            fy - G * uy,
+            speed,
+        )
+
+    def _tyre_forces(
+        self, fx: float, fy: float, mz_req: float, speed: float, fz: list[float]
+    ) -> tuple[Quad, Quad, Quad, Quad]:
+        """Scalar copy of forces.tyre_forces for one sample (load-share split: a branch per axle that
+        numpy would spend ~60 us on at one row)."""
+        opt, veh = self.options, self.vehicle
+        c = [max(v, 0.0) for v in fz]
+        share = []
+        for k in (0, 2):
+            axle = c[k] + c[k + 1]
+            share += [c[k] / axle, c[k + 1] / axle] if axle > 0 else [0.5, 0.5]
+        fx_total = self._m_kg * fx + self._q_drag * speed * speed
+        front = float(veh.drivetrain.drive_front_fraction if fx_total >= 0.0 else veh.drivetrain.brake_balance_front)
+        fxa = (front * fx_total, (1.0 - front) * fx_total)
+        fxw = (fxa[0] * share[0], fxa[0] * share[1], fxa[1] * share[2], fxa[1] * share[3])
+        fy_total = self._m_kg * fy
+        yfx = sum(f * r[1] for f, r in zip(fxw, self._corners, strict=True)) if opt.fx_yaw_coupling else 0.0
+        fy_front = (self._b * fy_total + mz_req + yfx) / (self._a + self._b)
+        fya = (fy_front, fy_total - fy_front)
+        fyw = (fya[0] * share[0], fya[0] * share[1], fya[1] * share[2], fya[1] * share[3])
+        rel, floor = 0.05, 50.0  # tyre_forces' defaults, as update() calls it
+        fxs = tuple(math.sqrt((rel * f) ** 2 + floor**2) for f in fxw)
+        fys = tuple(math.sqrt((rel * f) ** 2 + floor**2) for f in fyw)
+        return fxw, fyw, fxs, fys  # type: ignore[return-value]
 
     def update(
         self,
@@ -231,3 +556,8 @@ class LiveChassisEstimator:
             accel[:, 1],
             speed,
         )
+
+
+def _quad(x: F64) -> Quad:
+    a, b, c, d = x.tolist()
+    return (a, b, c, d)

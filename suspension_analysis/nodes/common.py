@@ -6,13 +6,14 @@ Nodes hold no physics: they convert messages, declare parameters, call the model
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
 from builtin_interfaces.msg import Time
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -52,17 +53,58 @@ def message_class(msgtype: str) -> Any:
         raise SuspensionAnalysisError(f"message type {msgtype!r} is not available in this ROS environment") from None
 
 
+def make_executor(context: Any = None) -> Executor:
+    """The executor the nodes spin: rclpy's C++ ``EventsExecutor`` where it exists, else the Python
+    ``SingleThreadedExecutor``.
+
+    Measured on the 1 kHz raw-CDR IMU subscription (2-core EPYC, CPU per message including Fast DDS's
+    own receive threads, ~30 us of it): SingleThreadedExecutor 130-195 us, EventsExecutor 50-65 us.
+    ``SUSPENSION_EXECUTOR=single`` forces the Python one (to compare, or if the experimental one
+    misbehaves).
+    """
+    if os.environ.get("SUSPENSION_EXECUTOR", "events") != "single":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:  # older rclpy
+            pass
+        else:
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def spin(node: Node, executor: Executor | None = None, wake_s: float = 0.25) -> None:
+    """Spin ``node`` until its context shuts down (Ctrl-C, SIGTERM, or the node's own ``try_shutdown``).
+
+    ``EventsExecutor.spin()`` blocks inside C++ and neither runs the callbacks reliably in this rclpy
+    (7.1.6) nor returns on SIGINT; ``spin_once`` with a timeout does both: each call handles the
+    ready events, and control comes back to Python at least every ``wake_s`` so a signal (rclpy's
+    handlers shut the context down) ends the loop.
+    """
+    ex = executor if executor is not None else make_executor(node.context)
+    ex.add_node(node)
+    try:
+        while node.context.ok():
+            ex.spin_once(timeout_sec=wake_s)
+    finally:
+        try:
+            ex.remove_node(node)
+        except Exception:  # noqa: BLE001 - the context may be gone already; nothing left to do
+            pass
+        ex.shutdown()
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Init rclpy, spin the node made by ``factory`` until shutdown, and return an exit code.
 
     Bad configuration (a :class:`SuspensionAnalysisError` while building the node) ends with one
-    line on stderr and status 2, never a traceback. Ctrl-C ends cleanly with status 0.
+    line on stderr and status 2, never a traceback. Ctrl-C (SIGINT) and SIGTERM end cleanly with
+    status 0. The executor is :func:`make_executor`'s.
     """
     rclpy.init(args=list(args) if args is not None else None)
     node: Node | None = None
     try:
         node = factory()
-        rclpy.spin(node)
+        spin(node)
     except SuspensionAnalysisError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

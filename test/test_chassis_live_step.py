@@ -1,0 +1,71 @@
+"""The per-sample path LiveChassisEstimator.step equals the vectorised update on one-row chunks (1e-9)."""
+
+from __future__ import annotations
+
+from dataclasses import fields
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from suspension_analysis.chassis.live import LiveChassisEstimator
+from suspension_analysis.chassis.model import ChassisOptions
+from suspension_analysis.chassis.vehicle import load_vehicle
+
+G = 9.80665
+
+
+def random_drive(n: int, seed: int, nan_every: int = 0) -> tuple:
+    """150 samples at standstill (calibration), then random rates, forces, speeds and travels, 1 kHz."""
+    rng = np.random.default_rng(seed)
+    t = 10.0 + np.arange(n) * 1e-3 + rng.uniform(0.0, 2e-4, n)
+    still = np.arange(n) < 150
+    w = np.where(still[:, None], 0.0, rng.normal(0.0, 0.5, (n, 3)))
+    f = np.where(still[:, None], [0.0, 0.0, G], rng.normal([0.0, 0.0, G], [8.0, 12.0, 3.0], (n, 3)))
+    rot = Rotation.from_euler("xyz", rng.normal(0.0, 0.05, (n, 3))).as_matrix()
+    v = np.where(still[:, None], 0.0, rng.normal([40.0, 0.0, 0.0], [20.0, 1.0, 0.2], (n, 3)))
+    x = 0.03 + np.where(still[:, None], 0.0, rng.normal(0.0, 0.01, (n, 4)))
+    if nan_every:
+        x[150 + rng.integers(0, n - 150, n // nan_every), rng.integers(0, 4, n // nan_every)] = np.nan
+    return t, w, f, rot, v, x
+
+
+def compare(est_step: LiveChassisEstimator, est_vec: LiveChassisEstimator, drive: tuple, travel: bool) -> int:
+    t, w, f, rot, v, x = drive
+    compared = 0
+    for i in range(t.size):
+        xs = x[i] if travel else None
+        a = est_step.step(float(t[i]), w[i].tolist(), f[i].tolist(), rot[i, 2].tolist(), v[i].tolist(),
+                          None if xs is None else xs.tolist())
+        b = est_vec.update(t[i : i + 1], w[i : i + 1], f[i : i + 1], rot[i : i + 1], v[i : i + 1],
+                           None if xs is None else xs[None])
+        for fld in fields(b):
+            got = np.asarray(getattr(a, fld.name), np.float64)
+            want = np.asarray(getattr(b, fld.name), np.float64)[0]
+            np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9, err_msg=f"{fld.name} at sample {i}")
+        compared += int(np.isfinite(np.asarray(a.fz_potentiometer_n)).any())
+    return compared
+
+
+@pytest.mark.parametrize("coupling", [False, True])
+def test_step_equals_update_with_calibration_and_missing_travel(coupling: bool) -> None:
+    veh = load_vehicle()
+    opt = ChassisOptions(fx_yaw_coupling=coupling)
+    drive = random_drive(400, seed=3 + coupling, nan_every=20)
+    est_step = LiveChassisEstimator(veh, opt, 1000.0, calibration_samples=100)
+    est_vec = LiveChassisEstimator(veh, opt, 1000.0, calibration_samples=100)
+    with_pot = compare(est_step, est_vec, drive, travel=True)
+    assert est_step.static_travel is not None
+    np.testing.assert_allclose(est_step.static_travel, est_vec.static_travel, rtol=0, atol=0)
+    assert with_pot > 200  # the potentiometer branch was exercised, not only the model
+
+
+def test_step_equals_update_without_travel_and_after_a_jump_back() -> None:
+    veh = load_vehicle()
+    opt = ChassisOptions(static_damper_travel_m=(0.03, 0.03, 0.031, 0.031))
+    t, w, f, rot, v, x = random_drive(400, seed=11)
+    t = np.concatenate([t[:200], t[200:] - 5.0])  # the clock jumps back: both paths restart their filters
+    est_step = LiveChassisEstimator(veh, opt, 1000.0)
+    est_vec = LiveChassisEstimator(veh, opt, 1000.0)
+    compare(est_step, est_vec, (t, w, f, rot, v, x), travel=False)
+    compare(est_step, est_vec, (t[:100] + 100.0, w[:100], f[:100], rot[:100], v[:100], x[:100]), travel=True)
