@@ -3,22 +3,25 @@
 At 1 kHz the slips of a tyre move little from one sample to the next, so the combined-slip inverse of
 :func:`suspension_analysis.tyre.inverse.inverse_combined` (2-D Newton on (kappa, alpha) from the pure-slip
 inverses, bisection along the force ray for saturated targets) is replaced, sample by sample, by a
-Newton iteration on the same MF 6.1 equations started from a linear extrapolation of the previous
-solutions: one or two steps reach the root to ~1e-12. :class:`SlipTracker` falls back to the full
-vectorised inverse for a corner whose warm start is absent or stale (first sample, after a gap, after
-wheel lift), or whose iteration does not settle within ``max_evals`` evaluations, steps more than the
-offline method's step limit or leaves its slip limits (a saturated target: the offline ray bisection).
+Newton iteration on the same MF 6.1 equations started from the previous solution (or its linear
+extrapolation where that has been the better guess): about one force + Jacobian evaluation per corner on
+smooth input, 2-3 with force noise of 30-50 N, to an error below ~1e-9. :class:`SlipTracker` falls back to
+the full vectorised inverse for a corner whose warm start is absent or stale (first sample, after a gap,
+after wheel lift or a saturated sample), or whose iteration does not settle within ``max_evals``
+evaluations, steps more than the offline method's step limit or reaches its slip limits (a saturated
+target, which the offline method puts on the envelope by a ray bisection: not tracked, ~2 ms per axle).
 
 Why a scalar copy of the MF 6.1 force equations (:class:`ScalarMF61`): numpy costs ~0.5-1 us per
 operation whatever the array size, and one evaluation of :func:`suspension_analysis.tyre.mf61.evaluate`
-on 4 or 12 rows costs 0.4-0.7 ms here (measured, bench/bench_slip_tracking.py) against a budget of
-~150 us for the whole sample. Plain Python floats with :mod:`math` evaluate the four corners' forces and
-analytic Jacobians in a few microseconds each. The copy covers exactly the equations of the inverse's
-fast path (combined slip, no turn slip, no alpha*, Vx > VXLOW, limit checks as ``Mode.limits``); a
-point outside it has no scalar coefficients and goes to the full inverse. ``test_tyre_tracking`` checks
-the scalar forces against :meth:`TyreModel.fx_fy` to 1e-9 (relative) over random inputs in the
-``.tir``'s ranges, the Jacobian against differences of it, and the tracker's slips against the offline
-:func:`suspension_analysis.chassis.slip.invert_slip` over a simulated sequence to 1e-6.
+on 4 or 12 rows costs 0.25-0.7 ms here (bench/bench_slip_tracking.py) against a budget of ~150 us for the
+whole sample. Plain Python floats with :mod:`math` give one corner's coefficients in ~5 us and its forces
+with the analytic Jacobian in ~4 us. The copy covers exactly the equations of the inverse's fast path
+(combined slip, no turn slip, no alpha*, Vx > VXLOW, limit checks as ``Mode.limits``); a point outside
+it has no scalar coefficients and goes to the full inverse. ``test_tyre_tracking`` checks the scalar
+forces against :meth:`TyreModel.fx_fy` to 1e-9 (relative) over random inputs in and beyond the
+``.tir``'s ranges, the Jacobian against differences of it, the peaks against the public pure-slip
+inverses, and the tracker against :func:`suspension_analysis.chassis.slip.invert_slip` over simulated
+1 kHz sequences to 1e-6 (the slips agree to ~1e-9).
 
 Signs and axes are ISO-W as MF-Tyre (forces, camber); :class:`SlipTracker` reports the slip angle in the
 data contract's sign (``-alpha_MF``, as ``invert_slip``), the slip ratio positive in traction. Corner
@@ -427,7 +430,8 @@ class SlipTracker:
     last solution or, where that has been the better guess lately (smooth, not noisy, input), from the
     linear extrapolation of the last two. It ends when the residual is below ``tol_n`` or the error left
     after a step, ``C s^2`` with Newton's constant C measured from successive steps (quadratic
-    convergence), is below ``tol_rad``. Otherwise, or if it does not end within ``max_evals`` evaluations,
+    convergence), is below ``tol_rad``; the root must lie on the stable side of both peaks (local
+    stiffnesses of the zero-slip ones' signs). Otherwise, or if it does not end within ``max_evals`` evaluations,
     the corner is solved by :func:`~suspension_analysis.tyre.inverse.inverse_combined` (all such corners
     of an axle in one call), exactly the offline solution.
 
@@ -598,6 +602,8 @@ class SlipTracker:
             return None
         k, a, res, kk, ka = r
         kk0, ka0 = mf.zero_slip_stiffness(co)
+        if not (kk * kk0 > 0 and ka * ka0 > 0):
+            return None  # past a peak (the unstable branch) or a flat spot: left to the offline method
         sk = sx / max(abs(kk), _STD_FLOOR * abs(kk0))
         sa = sy / max(abs(ka), _STD_FLOOR * abs(ka0))
         if st.t1 is not None and st.t2 is not None and st.t1 > st.t2:
