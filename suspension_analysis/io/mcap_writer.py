@@ -17,7 +17,7 @@ specification allows.
 from __future__ import annotations
 
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
@@ -34,16 +34,48 @@ OP_SUMMARY_OFFSET, OP_DATA_END = 0x0E, 0x0F
 CHUNK_BYTES = 1 << 20
 
 
+LAZY_BLOCK_BYTES = 32 << 20
+"""CDR bytes a :class:`LazyRows` encodes at a time (its memory, per topic)."""
+
+
+class LazyRows:
+    """``n`` fixed-size CDR rows encoded on demand, block by block, for consecutive row ranges.
+
+    ``encode(i0, i1)`` returns the ``(i1 - i0, size)`` rows ``i0:i1``. :func:`write_mcap` asks for the
+    rows of each time window in order, so only one block (about :data:`LAZY_BLOCK_BYTES`) of a topic is
+    held at a time instead of the whole topic (an hour of odometry is ~0.5 GB of CDR).
+    """
+
+    def __init__(self, n: int, encode: Callable[[int, int], npt.NDArray[np.uint8]]) -> None:
+        self.n = n
+        self.encode = encode
+        first = encode(0, min(n, 1))
+        self.row_bytes = int(first.shape[1])
+        self.block_rows = max(1, LAZY_BLOCK_BYTES // max(self.row_bytes, 1))
+        self.lo, self.block = 0, first
+
+    def __len__(self) -> int:
+        return self.n
+
+    def rows(self, i0: int, i1: int) -> npt.NDArray[np.uint8]:
+        """Rows ``i0:i1``; ``i0`` must not go back before the previous call's start."""
+        if i0 < self.lo or i1 > self.lo + len(self.block):
+            hi = min(self.n, max(i1, i0 + self.block_rows))
+            self.lo, self.block = i0, self.encode(i0, hi)
+        return self.block[i0 - self.lo : i1 - self.lo]
+
+
 @dataclass
 class Channel:
-    """One topic to write: its payloads (``(N, size)`` CDR rows or N ``bytes``) and log times."""
+    """One topic to write: its payloads (``(N, size)`` CDR rows, :class:`LazyRows` or N ``bytes``) and
+    log times."""
 
     topic: str
     msgtype: str
     msgdef: str
     rihs01: str
     log_time_ns: npt.NDArray[np.int64]
-    payloads: npt.NDArray[np.uint8] | Sequence[bytes]
+    payloads: npt.NDArray[np.uint8] | LazyRows | Sequence[bytes]
 
 
 def _string(text: str) -> bytes:
@@ -144,8 +176,12 @@ def write_mcap(path: Path, channels: Sequence[Channel], compress: bool = True) -
             in_order = len(times) < 2 or bool(np.all(times[1:] >= times[:-1]))
             # reorder (a copy of every payload) only when the stamps are not already in order
             order = np.arange(len(times)) if in_order else np.argsort(times, kind="stable")
-            payloads: npt.NDArray[np.uint8] | Sequence[bytes]
-            if isinstance(ch.payloads, np.ndarray):
+            payloads: npt.NDArray[np.uint8] | LazyRows | Sequence[bytes]
+            if isinstance(ch.payloads, LazyRows):
+                # encoded window by window below; out-of-order stamps need the whole topic to reorder
+                payloads = ch.payloads if in_order else ch.payloads.rows(0, len(times))[order]
+                total_bytes += len(times) * (31 + ch.payloads.row_bytes)
+            elif isinstance(ch.payloads, np.ndarray):
                 payloads = ch.payloads if in_order else ch.payloads[order]
                 total_bytes += len(times) * (31 + ch.payloads.shape[1])
             else:
@@ -168,9 +204,10 @@ def write_mcap(path: Path, channels: Sequence[Channel], compress: bool = True) -
                 a, b = int(cuts[w]), int(cuts[w + 1])
                 if b <= a:
                     continue
-                if isinstance(payloads, np.ndarray):
-                    record_size = 31 + payloads.shape[1]
-                    records = _message_records(cid, times[a:b], payloads[a:b], a)
+                if isinstance(payloads, (np.ndarray, LazyRows)):
+                    rows = payloads.rows(a, b) if isinstance(payloads, LazyRows) else payloads[a:b]
+                    record_size = 31 + rows.shape[1]
+                    records = _message_records(cid, times[a:b], rows, a)
                     out.chunk(cid, records, np.arange(b - a, dtype=np.int64) * record_size, times[a:b])
                 else:
                     records, offsets = _variable_records(cid, times[a:b], payloads[a:b], a)

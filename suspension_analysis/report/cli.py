@@ -129,8 +129,12 @@ def make_report(
     tyre: Path | None = None,
     datum: str | None = None,
     progress: bool = False,
+    figure_workers: int | None = None,
 ) -> dict[str, Any]:
     """Analyse ``bag`` and write the four outputs into ``out``; returns the summary plus timings.
+
+    ``figure_workers``: processes rendering the figures (default: two where the machine has them;
+    a batch, whose bags already run in parallel, renders each bag's figures in its own process).
 
     Raises:
         SuspensionAnalysisError: bad input (bag, vehicle, tyre, datum); OSError: output not writable.
@@ -170,7 +174,7 @@ def make_report(
         a.timings_s = {"read": read_s, **a.timings_s}
         out.mkdir(parents=True, exist_ok=True)
         tick = time.perf_counter()
-        page = report_html(a, on_figure=lambda key: step(f"figure {key}"))
+        page = report_html(a, on_figure=lambda key: step(f"figure {key}"), workers=figure_workers)
         render_s = time.perf_counter() - tick
         step("report.html")
         (out / "report.html").write_text(page, encoding="utf-8")
@@ -192,7 +196,7 @@ def _safe_report(
     """:func:`make_report` for a Dask task: errors become ``{"error": one line}`` (a batch goes on)."""
     warnings.simplefilter("ignore")
     try:
-        return make_report(bag, out, vehicle, tyre, datum)
+        return make_report(bag, out, vehicle, tyre, datum, figure_workers=1)
     except (SuspensionAnalysisError, OSError) as exc:
         return {"bag": str(bag), "error": str(exc)}
     except Exception as exc:  # noqa: BLE001 - one bad bag must not lose the batch; reported in the index

@@ -1,9 +1,10 @@
 """The report's data files: ``results.csv``, ``summary.json`` and ``results_bag/`` (rosbag2, mcap).
 
 The results bag holds the node graph's output topics (``io.contract.OUTPUT_TYPES``) computed offline,
-so the same tools open the offline and the live results. Fixed-layout messages are encoded for a whole
-topic at once from columns (:func:`suspension_analysis.io.write_bag` ``values``); ``nav_msgs/Path``
-and ``DiagnosticArray`` have variable parts and are built as rosbags message objects (few of them).
+so the same tools open the offline and the live results. Fixed-layout messages are encoded from columns
+block by block while the file is written (:class:`suspension_analysis.io.TopicStream` ``values_for``:
+the bag's memory stays bounded for a session of any length); ``nav_msgs/Path`` and ``DiagnosticArray``
+have variable parts and are encoded straight to CDR (``io.writer.path_cdr``, ``diagnostic_array_cdr``).
 """
 
 from __future__ import annotations
@@ -21,8 +22,13 @@ from scipy.spatial.transform import Rotation
 
 from suspension_analysis import CORNER_SUFFIXES
 from suspension_analysis.io.contract import OUTPUT_TYPES
-from suspension_analysis.io.typestore import project_typestore
-from suspension_analysis.io.writer import TopicStream, stamp_columns, write_bag
+from suspension_analysis.io.writer import (
+    TopicStream,
+    diagnostic_array_cdr,
+    path_cdr,
+    stamp_columns,
+    write_bag,
+)
 from suspension_analysis.pipeline import RESULTS_COLUMNS
 from suspension_analysis.report.analysis import SessionAnalysis
 from suspension_analysis.report.csvtext import format_rows
@@ -142,126 +148,118 @@ def write_summary(path: Path, a: SessionAnalysis) -> Path:
     return path
 
 
-def _corner(values: dict[str, Any], field: str, c: dict[str, F64], pattern: str) -> None:
-    values[field] = np.stack([c[pattern.format(s)] for s in CORNER_SUFFIXES], axis=1)
+def _corner(values: dict[str, Any], field: str, c: dict[str, F64], pattern: str, s: slice) -> None:
+    values[field] = np.stack([c[pattern.format(k)][s] for k in CORNER_SUFFIXES], axis=1)
 
 
 def _odometry(a: SessionAnalysis, stamp: npt.NDArray[np.int64]) -> TopicStream:
     """``/fusion/odometry``: pose in ``map`` (ENU), twist in ``base_link`` (REP-105 / nav_msgs)."""
     f = a.result.fusion
     omega = np.asarray(a.result.chassis.omega_rps)  # bias-corrected body rates
-    values: dict[str, Any] = stamp_columns(stamp, "map")
-    values["child_frame_id"] = "base_link"
-    for i, axis in enumerate("xyz"):
-        values[f"pose.pose.position.{axis}"] = f.position_enu_m[:, i]
-    for i, axis in enumerate("xyzw"):
-        values[f"pose.pose.orientation.{axis}"] = f.quaternion_xyzw[:, i]
-    r = Rotation.from_quat(f.quaternion_xyzw).as_matrix()
-    v_body = np.einsum("nji,nj->ni", r, f.velocity_enu_mps)
-    # Velocity covariance to body axes: P_b = R^T P R.
-    p_vb = np.einsum("nji,njk,nkl->nil", r, f.velocity_cov_m2ps2, r)
-    for i, axis in enumerate("xyz"):
-        values[f"twist.twist.linear.{axis}"] = v_body[:, i]
-        values[f"twist.twist.angular.{axis}"] = omega[:, i]
-    n = stamp.size
-    pose_cov = np.zeros((n, 6, 6))
-    pose_cov[:, :3, :3] = f.position_cov_m2
-    pose_cov[:, 3:, 3:] = np.eye(3) * -1.0  # orientation covariance not estimated (ROS: -1 = unknown)
-    twist_cov = np.zeros((n, 6, 6))
-    twist_cov[:, :3, :3] = p_vb
-    values["pose.covariance"] = pose_cov.reshape(n, 36)
-    values["twist.covariance"] = twist_cov.reshape(n, 36)
-    return TopicStream("/fusion/odometry", OUTPUT_TYPES["/fusion/odometry"], stamp, values)
+
+    def values_for(i0: int, i1: int) -> dict[str, Any]:
+        s = slice(i0, i1)
+        values: dict[str, Any] = stamp_columns(stamp[s], "map")
+        values["child_frame_id"] = "base_link"
+        for i, axis in enumerate("xyz"):
+            values[f"pose.pose.position.{axis}"] = f.position_enu_m[s, i]
+        for i, axis in enumerate("xyzw"):
+            values[f"pose.pose.orientation.{axis}"] = f.quaternion_xyzw[s, i]
+        r = Rotation.from_quat(f.quaternion_xyzw[s]).as_matrix()
+        v_body = np.einsum("nji,nj->ni", r, f.velocity_enu_mps[s])
+        # Velocity covariance to body axes: P_b = R^T P R.
+        p_vb = np.matmul(np.matmul(r.transpose(0, 2, 1), f.velocity_cov_m2ps2[s]), r)
+        for i, axis in enumerate("xyz"):
+            values[f"twist.twist.linear.{axis}"] = v_body[:, i]
+            values[f"twist.twist.angular.{axis}"] = omega[s, i]
+        n = i1 - i0
+        pose_cov = np.zeros((n, 6, 6))
+        pose_cov[:, :3, :3] = f.position_cov_m2[s]
+        pose_cov[:, 3:, 3:] = np.eye(3) * -1.0  # orientation covariance not estimated (ROS: -1 = unknown)
+        twist_cov = np.zeros((n, 6, 6))
+        twist_cov[:, :3, :3] = p_vb
+        values["pose.covariance"] = pose_cov.reshape(n, 36)
+        values["twist.covariance"] = twist_cov.reshape(n, 36)
+        return values
+
+    return TopicStream("/fusion/odometry", OUTPUT_TYPES["/fusion/odometry"], stamp, values_for=values_for)
 
 
 def _corner_loads(c: dict[str, F64], stamp: npt.NDArray[np.int64]) -> TopicStream:
-    values: dict[str, Any] = stamp_columns(stamp, "base_link")
-    for field, pattern in (
-        ("fz_n", "fz_{}_n"),
-        ("fx_n", "fx_{}_n"),
-        ("fy_n", "fy_{}_n"),
-        ("fz_std_n", "fz_std_{}_n"),
-        ("fx_std_n", "fx_std_{}_n"),
-        ("fy_std_n", "fy_std_{}_n"),
-        ("fz_model_n", "fz_model_{}_n"),
-        ("fz_potentiometer_n", "fz_pot_{}_n"),
-    ):
-        _corner(values, field, c, pattern)
-    return TopicStream("/chassis/corner_loads", OUTPUT_TYPES["/chassis/corner_loads"], stamp, values)
+    def values_for(i0: int, i1: int) -> dict[str, Any]:
+        s = slice(i0, i1)
+        values: dict[str, Any] = stamp_columns(stamp[s], "base_link")
+        for field, pattern in (
+            ("fz_n", "fz_{}_n"),
+            ("fx_n", "fx_{}_n"),
+            ("fy_n", "fy_{}_n"),
+            ("fz_std_n", "fz_std_{}_n"),
+            ("fx_std_n", "fx_std_{}_n"),
+            ("fy_std_n", "fy_std_{}_n"),
+            ("fz_model_n", "fz_model_{}_n"),
+            ("fz_potentiometer_n", "fz_pot_{}_n"),
+        ):
+            _corner(values, field, c, pattern, s)
+        return values
+
+    return TopicStream(
+        "/chassis/corner_loads", OUTPUT_TYPES["/chassis/corner_loads"], stamp, values_for=values_for
+    )
 
 
 def _chassis_state(c: dict[str, F64], stamp: npt.NDArray[np.int64]) -> TopicStream:
-    values: dict[str, Any] = stamp_columns(stamp, "base_link")
-    values["yaw_moment_nm"] = c["yaw_moment_nm"]
-    values["balance"] = c["balance"].astype(np.uint8)
-    _corner(values, "ride_height_m", c, "ride_height_{}_m")
-    values["heave_m"], values["rake_m"] = c["heave_m"], c["rake_m"]
-    values["roll_rad"], values["pitch_rad"] = c["chassis_roll_road_rad"], c["chassis_pitch_road_rad"]
-    values["ax_mps2"], values["ay_mps2"], values["speed_mps"] = c["ax_mps2"], c["ay_mps2"], c["speed_mps"]
-    return TopicStream("/chassis/state", OUTPUT_TYPES["/chassis/state"], stamp, values)
+    def values_for(i0: int, i1: int) -> dict[str, Any]:
+        s = slice(i0, i1)
+        values: dict[str, Any] = stamp_columns(stamp[s], "base_link")
+        values["yaw_moment_nm"] = c["yaw_moment_nm"][s]
+        values["balance"] = c["balance"][s].astype(np.uint8)
+        _corner(values, "ride_height_m", c, "ride_height_{}_m", s)
+        values["heave_m"], values["rake_m"] = c["heave_m"][s], c["rake_m"][s]
+        values["roll_rad"], values["pitch_rad"] = c["chassis_roll_road_rad"][s], c["chassis_pitch_road_rad"][s]
+        values["ax_mps2"], values["ay_mps2"] = c["ax_mps2"][s], c["ay_mps2"][s]
+        values["speed_mps"] = c["speed_mps"][s]
+        return values
+
+    return TopicStream("/chassis/state", OUTPUT_TYPES["/chassis/state"], stamp, values_for=values_for)
 
 
 def _tyre_slip(c: dict[str, F64], stamp: npt.NDArray[np.int64]) -> TopicStream:
-    values: dict[str, Any] = stamp_columns(stamp, "base_link")
-    for field, pattern in (
-        ("slip_angle_rad", "slip_angle_{}_rad"),
-        ("slip_ratio", "slip_ratio_{}"),
-        ("slip_angle_std_rad", "slip_angle_std_{}_rad"),
-        ("slip_ratio_std", "slip_ratio_std_{}"),
-        ("grip_utilisation", "grip_utilisation_{}"),
-    ):
-        _corner(values, field, c, pattern)
-    values["saturated"] = np.stack([c[f"saturated_{s}"] > 0.5 for s in CORNER_SUFFIXES], axis=1)
-    return TopicStream("/tyres/slip", OUTPUT_TYPES["/tyres/slip"], stamp, values)
+    def values_for(i0: int, i1: int) -> dict[str, Any]:
+        s = slice(i0, i1)
+        values: dict[str, Any] = stamp_columns(stamp[s], "base_link")
+        for field, pattern in (
+            ("slip_angle_rad", "slip_angle_{}_rad"),
+            ("slip_ratio", "slip_ratio_{}"),
+            ("slip_angle_std_rad", "slip_angle_std_{}_rad"),
+            ("slip_ratio_std", "slip_ratio_std_{}"),
+            ("grip_utilisation", "grip_utilisation_{}"),
+        ):
+            _corner(values, field, c, pattern, s)
+        values["saturated"] = np.stack([c[f"saturated_{k}"][s] > 0.5 for k in CORNER_SUFFIXES], axis=1)
+        return values
 
-
-def _time_msg(store: Any, ns: int) -> Any:
-    return store.types["builtin_interfaces/msg/Time"](
-        sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000)
-    )
+    return TopicStream("/tyres/slip", OUTPUT_TYPES["/tyres/slip"], stamp, values_for=values_for)
 
 
 def _racing_line(a: SessionAnalysis, stamp: npt.NDArray[np.int64]) -> TopicStream:
     """One ``nav_msgs/Path`` per lap (or one of the whole session without laps), poses every 2 m."""
-    store = project_typestore()
-    ty = store.types
     f = a.result.fusion
     spans = [(lap.start_index, lap.end_index) for lap in a.laps] or [(0, stamp.size)]
-    msgs, times = [], []
+    payloads, times = [], []
     for i0, i1 in spans:  # one message per lap
         d = a.distance_m[i0:i1]
         # Sample indices where the distance passes each multiple of the spacing (vectorised).
         idx = i0 + np.unique(np.searchsorted(d, np.arange(d[0], d[-1], PATH_SPACING_M)))
-        p = f.position_enu_m[idx].tolist()
-        q = f.quaternion_xyzw[idx].tolist()
-        poses = [
-            ty["geometry_msgs/msg/PoseStamped"](
-                header=ty["std_msgs/msg/Header"](stamp=_time_msg(store, int(stamp[k])), frame_id="map"),
-                pose=ty["geometry_msgs/msg/Pose"](
-                    position=ty["geometry_msgs/msg/Point"](x=pk[0], y=pk[1], z=pk[2]),
-                    orientation=ty["geometry_msgs/msg/Quaternion"](x=qk[0], y=qk[1], z=qk[2], w=qk[3]),
-                ),
-            )
-            for k, pk, qk in zip(idx.tolist(), p, q, strict=True)
-        ]
         end = int(stamp[i1 - 1])
-        msgs.append(
-            ty["nav_msgs/msg/Path"](
-                header=ty["std_msgs/msg/Header"](stamp=_time_msg(store, end), frame_id="map"), poses=poses
-            )
-        )
+        payloads.append(path_cdr(end, "map", stamp[idx], f.position_enu_m[idx], f.quaternion_xyzw[idx], "map"))
         times.append(end)
     return TopicStream(
-        "/fusion/racing_line", OUTPUT_TYPES["/fusion/racing_line"], np.asarray(times, np.int64), messages=msgs
+        "/fusion/racing_line", OUTPUT_TYPES["/fusion/racing_line"], np.asarray(times, np.int64), payloads=payloads
     )
 
 
 def _diagnostics(a: SessionAnalysis, stamp: npt.NDArray[np.int64]) -> TopicStream:
     """``/diagnostics`` once a second: GPS acceptance, tyre saturation, and the session's notes."""
-    store = project_typestore()
-    header_t = store.types["std_msgs/msg/Header"]
-    status_t = store.types["diagnostic_msgs/msg/DiagnosticStatus"]
-    kv_t = store.types["diagnostic_msgs/msg/KeyValue"]
     c = a.columns
     t = c["t_s"]
     f = a.result.fusion
@@ -275,45 +273,31 @@ def _diagnostics(a: SessionAnalysis, stamp: npt.NDArray[np.int64]) -> TopicStrea
     samples, _ = np.histogram(t, edges)
     ends = np.clip(np.searchsorted(t, edges[1:]) - 1, 0, t.size - 1)
     note = "; ".join(a.result.notes + a.warnings)
-    msgs = []
-    for k in range(edges.size - 1):  # one message per second of session
-        gps_ok = received[k] == 0 or accepted[k] >= 0.5 * received[k]
-        sat_frac = sat_count[k] / max(int(samples[k]), 1)
-        fusion = status_t(
-            level=0 if gps_ok else 1,
-            name="bag_to_report: fusion",
-            message="ok" if gps_ok else "GPS fixes rejected by the filter",
-            hardware_id="",
-            values=[
-                kv_t(key="gps_fixes", value=str(int(received[k]))),
-                kv_t(key="gps_accepted", value=str(int(accepted[k]))),
-            ],
+    sat_frac = sat_count / np.maximum(samples, 1)[:, None]
+    chassis = (1 if note else 0, "bag_to_report: chassis", note or "ok", "", ())
+    payloads = []
+    for rec, acc, frac, end in zip(  # one message per second of session
+        received.tolist(), accepted.tolist(), sat_frac.tolist(), ends.tolist(), strict=True
+    ):
+        gps_ok = rec == 0 or acc >= 0.5 * rec
+        saturated = max(frac) > 0.5
+        fusion = (
+            0 if gps_ok else 1,
+            "bag_to_report: fusion",
+            "ok" if gps_ok else "GPS fixes rejected by the filter",
+            "",
+            (("gps_fixes", str(int(rec))), ("gps_accepted", str(int(acc)))),
         )
-        tyres = status_t(
-            level=1 if sat_frac.max() > 0.5 else 0,
-            name="bag_to_report: tyres",
-            message="saturated" if sat_frac.max() > 0.5 else "ok",
-            hardware_id="",
-            values=[
-                kv_t(key=f"saturated_fraction_{s}", value=f"{sat_frac[i]:.2f}")
-                for i, s in enumerate(CORNER_SUFFIXES)
-            ],
+        tyres = (
+            1 if saturated else 0,
+            "bag_to_report: tyres",
+            "saturated" if saturated else "ok",
+            "",
+            tuple((f"saturated_fraction_{s}", f"{frac[i]:.2f}") for i, s in enumerate(CORNER_SUFFIXES)),
         )
-        chassis = status_t(
-            level=1 if note else 0,
-            name="bag_to_report: chassis",
-            message=note or "ok",
-            hardware_id="",
-            values=[],
-        )
-        msgs.append(
-            store.types["diagnostic_msgs/msg/DiagnosticArray"](
-                header=header_t(stamp=_time_msg(store, int(stamp[ends[k]])), frame_id=""),
-                status=[fusion, tyres, chassis],
-            )
-        )
+        payloads.append(diagnostic_array_cdr(int(stamp[end]), "", [fusion, tyres, chassis]))
     return TopicStream(
-        "/diagnostics", OUTPUT_TYPES["/diagnostics"], stamp[ends].astype(np.int64), messages=msgs
+        "/diagnostics", OUTPUT_TYPES["/diagnostics"], stamp[ends].astype(np.int64), payloads=payloads
     )
 
 
