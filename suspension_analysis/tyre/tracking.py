@@ -3,9 +3,10 @@
 At 1 kHz the slips of a tyre move little from one sample to the next, so the combined-slip inverse of
 :func:`suspension_analysis.tyre.inverse.inverse_combined` (2-D Newton on (kappa, alpha) from the pure-slip
 inverses, bisection along the force ray for saturated targets) is replaced, sample by sample, by a
-Newton iteration on the same MF 6.1 equations started from the previous solution (or its linear
-extrapolation where that has been the better guess): about one force + Jacobian evaluation per corner on
-smooth input, 2-3 with force noise of 30-50 N, to an error below ~1e-9. :class:`SlipTracker` falls back to
+Newton iteration on the same MF 6.1 equations started from a prediction (a Newton step from the last
+solution for the change of the targets, or the linear extrapolation of the last two solutions, whichever
+has been nearer lately): about one force + Jacobian evaluation per corner on smooth input, ~2 with force
+noise of 30-100 N, to an error below ~1e-9. :class:`SlipTracker` falls back to
 the full vectorised inverse for a corner whose warm start is absent or stale (first sample, after a gap,
 after wheel lift or a saturated sample), or whose iteration does not settle within ``max_evals``
 evaluations, steps more than the offline method's step limit or reaches its slip limits (a saturated
@@ -399,9 +400,10 @@ class TrackedSlip:
 
 
 class _CornerState:
-    """Warm start of one corner: the last two tracked solutions (MF sign) and their stamps."""
+    """Warm start of one corner: the last two tracked solutions (MF sign) and their stamps, the inverse
+    Jacobian, targets and load of the last one, the starts last predicted by both predictors."""
 
-    __slots__ = ("k1", "a1", "t1", "k2", "a2", "t2", "c", "zx", "zy", "trend")
+    __slots__ = ("k1", "a1", "t1", "k2", "a2", "t2", "c", "zx", "zy", "trend", "inv", "tx", "ty", "fz", "pred")
 
     def __init__(self) -> None:
         self.clear()
@@ -412,7 +414,10 @@ class _CornerState:
         self.k1 = self.a1 = self.k2 = self.a2 = 0.0
         self.c = _C_START
         self.zx = self.zy = 0.0  # the pure peaks' roots z of the last sample (0: none)
-        self.trend = 0.0  # running mean of |persistence error| - |extrapolation error|: > 0 extrapolates
+        self.trend = 0.0  # running mean of |Newton-predictor error| - |extrapolation error|: > 0 extrapolates
+        self.inv: tuple[float, float, float, float] | None = None  # J^-1 at the last solution
+        self.tx = self.ty = self.fz = 0.0  # its targets and load
+        self.pred: tuple[float, float, float, float] | None = None  # (k, a) starts of both predictors
 
     def push(self, t: int, k: float, a: float) -> None:
         self.t2, self.k2, self.a2 = self.t1, self.k1, self.a1
@@ -427,8 +432,9 @@ class SlipTracker:
     warm start (the previous sample of that corner solved and not saturated, at most ``max_gap_s`` ago,
     stamps increasing), Newton on (kappa, alpha) with the analytic Jacobian and the offline limits (slips
     within 1.5x the pure-slip peak slips and inside the file's ranges, steps <= 0.05), started from the
-    last solution or, where that has been the better guess lately (smooth, not noisy, input), from the
-    linear extrapolation of the last two. It ends when the residual is below ``tol_n`` or the error left
+    last solution moved by its inverse Jacobian times the change of the targets (the last targets scaled
+    with the load), or, where that has been the better guess lately (smooth input), from the linear
+    extrapolation of the last two solutions. It ends when the residual is below ``tol_n`` or the error left
     after a step, ``C s^2`` with Newton's constant C measured from successive steps (quadratic
     convergence), is below ``tol_rad``; the root must lie on the stable side of both peaks (local
     stiffnesses of the zero-slip ones' signs). Otherwise, or if it does not end within ``max_evals`` evaluations,
@@ -438,7 +444,7 @@ class SlipTracker:
     The standard deviations and utilisation follow ``invert_slip``: std = force std / max(|local
     stiffness|, 5 % of the zero-slip stiffness); utilisation from the pure-slip peaks on the target's
     sides. On tracked corners the local stiffness is the analytic one at the last evaluated iterate
-    (within ~sqrt(tol_rad / C) of the root): the std agree with the offline ones to ~1e-4 relative.
+    (within ~sqrt(tol_rad / C) of the root): the std agree with the offline ones to a few 1e-4 relative.
 
     Args:
         tyre_front, tyre_rear: MF 6.1 models of the axles. pressure_pa: (4,) inflation pressure, Pa.
@@ -496,19 +502,34 @@ class SlipTracker:
                 s.clear()
 
     def _newton(
-        self, i: int, mf: ScalarMF61, co: Coef, tx: float, ty: float, k_lim: float, a_lim: float, t: int
+        self, i: int, mf: ScalarMF61, co: Coef, tx: float, ty: float, fz: float, lims: tuple[float, float], t: int
     ) -> tuple[float, float, float, float, float] | None:
-        """Warm-started Newton of corner ``i``: (kappa, alpha, residual, dFx/dk, dFy/da), or None."""
+        """Warm-started Newton of corner ``i`` at load ``fz``, slips within ``lims`` (|kappa|, |alpha|):
+        (kappa, alpha, residual, dFx/dk, dFy/da), or None."""
+        k_lim, a_lim = lims
         st = self.state[i]
         if st.t1 is None or not 0 < t - st.t1 <= self.max_gap_ns:
             return None
+        # Two guesses of the root. (1) A Newton step from the last solution with its Jacobian for the change
+        # of the targets, the last targets scaled with the load first (at fixed slip F ~ Fz to first
+        # order): takes out most of the force noise. (2) The linear extrapolation of the last two
+        # solutions: better on smooth input. The one that has been nearer lately is used.
         k, a = st.k1, st.a1
-        if self.extrapolate and st.t2 is not None and st.trend > 0:
+        if st.inv is not None and st.fz > 0:
+            i11, i12, i21, i22 = st.inv
+            r = (fz - st.fz) / st.fz
+            dx, dy = tx - st.tx * (1.0 + r), ty - st.ty * (1.0 + r)
+            kn, an = k + i11 * dx + i12 * dy, a + i21 * dx + i22 * dy
+        else:
+            kn, an = k, a
+        ke, ae = kn, an
+        if self.extrapolate and st.t2 is not None:
             dt1, dt0 = st.t1 - st.t2, t - st.t1
-            if 0 < dt0 <= 2 * dt1:  # regular spacing: extrapolate the last two solutions linearly
+            if 0 < dt0 <= 2 * dt1:  # regular spacing
                 f = dt0 / dt1
-                k += (st.k1 - st.k2) * f
-                a += (st.a1 - st.a2) * f
+                ke, ae = k + (st.k1 - st.k2) * f, a + (st.a1 - st.a2) * f
+        st.pred = (kn, an, ke, ae)
+        k, a = (ke, ae) if st.trend > 0 else (kn, an)
         k_lo, k_hi, a_lo, a_hi = mf.k_lo, mf.k_hi, mf.a_lo, mf.a_hi
         c = st.c
         s_prev = 0.0
@@ -519,10 +540,13 @@ class SlipTracker:
             ex, ey = fx - tx, fy - ty
             res = math.hypot(ex, ey)
             if res <= self.tol_n:
+                det = j11 * j22 - j12 * j21
+                st.inv = (j22 / det, -j12 / det, -j21 / det, j11 / det) if abs(det) > 1e-30 else None
                 return k, a, res, j11, j22
             det = j11 * j22 - j12 * j21
             if not abs(det) > 1e-30:
                 return None
+            st.inv = (j22 / det, -j12 / det, -j21 / det, j11 / det)
             dk = -(j22 * ex - j12 * ey) / det
             da = -(-j21 * ex + j11 * ey) / det
             s = max(abs(dk), abs(da))
@@ -597,7 +621,7 @@ class SlipTracker:
         spx, fpx, st.zx = mf.pure_peak(co, "x", tx, st.zx)
         spy, fpy, st.zy = mf.pure_peak(co, "y", ty, st.zy)
         util = math.hypot(tx / fpx, ty / fpy)
-        r = self._newton(i, mf, co, tx, ty, 1.5 * abs(spx), 1.5 * abs(spy), t)
+        r = self._newton(i, mf, co, tx, ty, fz, (1.5 * abs(spx), 1.5 * abs(spy)), t)
         if r is None:
             return None
         k, a, res, kk, ka = r
@@ -606,12 +630,10 @@ class SlipTracker:
             return None  # past a peak (the unstable branch) or a flat spot: left to the offline method
         sk = sx / max(abs(kk), _STD_FLOOR * abs(kk0))
         sa = sy / max(abs(ka), _STD_FLOOR * abs(ka0))
-        if st.t1 is not None and st.t2 is not None and st.t1 > st.t2:
-            # which start would have been nearer, persistence or extrapolation? (running mean)
-            f = (t - st.t1) / (st.t1 - st.t2)
-            e_ex = abs(k - st.k1 - (st.k1 - st.k2) * f) + abs(a - st.a1 - (st.a1 - st.a2) * f)
-            e_p = abs(k - st.k1) + abs(a - st.a1)
-            st.trend += 0.1 * (e_p - e_ex - st.trend)
+        if st.pred is not None:  # which guess was nearer: running mean of the difference
+            kn, an, ke, ae = st.pred
+            st.trend += 0.1 * (abs(k - kn) + abs(a - an) - abs(k - ke) - abs(a - ae) - st.trend)
+        st.tx, st.ty, st.fz = tx, ty, fz
         st.push(t, k, a)
         return k, -a, sk, sa, util, res  # MF sign of alpha to the contract's
 
