@@ -86,9 +86,10 @@ def ride_heights_from_potentiometers(
     c = as_array("corner_xyz_m", corner_xyz_m, (4, 3))
     p = as_array("ride_height_points_m", ride_height_points_m, (4, 3))
     dz = -xw - (fz - fz0[None, :]) / kt[None, :]
-    # contiguous right operands: numpy's matmul with a transposed (4, k) view skips BLAS (~300x slower)
-    rh = dz @ np.ascontiguousarray(plane_operator(c[:, :2], p[:, :2]).T)
-    coef = dz @ np.ascontiguousarray(np.linalg.pinv(np.column_stack([np.ones(4), c[:, :2]])).T)
+    # (N, 4) x (4, k) by einsum, not matmul: with a transposed operand numpy's matmul skips BLAS (~300x
+    # slower), and BLAS itself runs these thin products multi-threaded, spinning on a busy machine
+    rh = np.einsum("nk,jk->nj", dz, plane_operator(c[:, :2], p[:, :2]))
+    coef = np.einsum("nk,jk->nj", dz, np.linalg.pinv(np.column_stack([np.ones(4), c[:, :2]])))
     heave, rake = heave_and_rake(rh)
     # Plane slopes: dz/dx > 0 means nose up (pitch negative); dz/dy > 0 means left up = right down (roll +).
     return RideHeights(rh, heave, rake, dz, np.arctan(coef[:, 2]), np.arctan(-coef[:, 1]))
@@ -128,12 +129,12 @@ def ride_heights_kinematic(
     if n < 30:
         raise ChassisModelError("ride_heights_kinematic needs at least 30 samples")
     # (R (omega x r))_z = R_z . (omega x r) = (R_z x omega) . r (scalar triple product): one (N, 3) cross
-    vz = v[:, None, 2] + np.cross(np.ascontiguousarray(rot[:, 2, :]), w) @ np.ascontiguousarray(p.T)
+    vz = v[:, None, 2] + np.einsum("ni,ki->nk", np.cross(rot[:, 2, :], w), p)
     z = cumulative_trapezoid(vz, t, axis=0, initial=0.0)
     rh = highpass(t, z, highpass_hz)
     heave, rake = heave_and_rake(rh)
     c = np.column_stack([np.ones(4), p[:, :2]])
-    coef = rh @ np.ascontiguousarray(np.linalg.pinv(c).T)
+    coef = np.einsum("nk,jk->nj", rh, np.linalg.pinv(c))
     return RideHeights(
         rh, heave, rake, np.full((n, 4), np.nan), np.arctan(coef[:, 2]), np.arctan(-coef[:, 1])
     )

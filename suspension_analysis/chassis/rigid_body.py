@@ -27,7 +27,9 @@ def rotate_inertia(rotation: npt.ArrayLike, inertia_body: npt.ArrayLike) -> F64:
     """
     r = as_array("rotation", rotation, (None, 3, 3))
     i_b = as_array("inertia_body", inertia_body, (3, 3))
-    return np.asarray(np.matmul(r @ i_b, r.transpose(0, 2, 1)))
+    # two einsum contractions: the three-operand einsum is an unoptimised triple loop, and matmul on
+    # stacks of 3x3 matrices is slower still
+    return np.einsum("nik,nlk->nil", np.einsum("nij,jk->nik", r, i_b), r)
 
 
 def _cross_points(w: F64, r: F64) -> F64:
@@ -235,7 +237,7 @@ def point_acceleration(
     # omega x (omega x r) = omega (omega . r) - r |omega|^2 (no nested cross products)
     out = _cross_points(al, r)
     out += a[:, None, :]
-    out += w[:, None, :] * (w @ np.ascontiguousarray(r.T))[:, :, None]
+    out += w[:, None, :] * np.einsum("ni,ki->nk", w, r)[:, :, None]
     out -= np.einsum("ni,ni->n", w, w)[:, None, None] * r[None]
     return out
 
