@@ -15,7 +15,7 @@ import pytest
 
 from suspension_analysis.chassis.slip import invert_slip
 from suspension_analysis.tyre import TyreInputError, TyreModel, load_tir
-from suspension_analysis.tyre.inverse import inverse_lateral, inverse_longitudinal
+from suspension_analysis.tyre.inverse import inverse_combined, inverse_lateral, inverse_longitudinal
 from suspension_analysis.tyre.tracking import ScalarMF61, SlipTracker
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -199,9 +199,56 @@ def test_tracker_equals_offline_invert_slip(noise_n: float) -> None:
     assert np.array_equal(how == "", np.isnan(off.slip_angle_rad))
     # the point of the tracker: nearly every defined corner is solved by the warm-started Newton
     assert (how == "track").sum() > 0.97 * (how != "").sum()
-    assert how[int(0.8 * 2500), 0] == "full"  # after the gap
-    assert how[2500 // 2, 1] == "full" and how[2500 // 2 + 20, 1] == "full"  # saturated, and the first after
-    assert tracker.counts["tracked"] == (how == "track").sum()
+    assert how[int(0.8 * 2500), 0] == "solve"  # after the gap: the offline method, on plain floats
+    assert how[2500 // 2, 1] == "solve" and how[2500 // 2 + 20, 1] == "solve"  # saturated, and the first after
+    assert tracker.counts["tracked"] == (how == "track").sum() and tracker.counts["full"] == 0
+
+
+def test_scalar_inverse_equals_inverse_combined(model: TyreModel) -> None:
+    """The offline method on plain floats (used where the warm start fails) against the vectorised one,
+    over targets inside and outside the envelope."""
+    s = ScalarMF61(model)
+    rng = np.random.default_rng(6)
+    n = 400
+    fz = rng.uniform(0.1, 1.0, n) * model.params["FZMAX"]
+    gamma = rng.uniform(model.params["CAMMIN"], model.params["CAMMAX"], n)
+    vx = rng.uniform(5.0, 80.0, n)
+    p = rng.uniform(model.params["PRESMIN"], model.params["PRESMAX"], n)
+    tx = rng.uniform(-1.6, 1.6, n) * fz
+    ty = rng.uniform(-1.8, 1.8, n) * fz
+    ref = inverse_combined(model, tx, ty, fz, gamma, vx=vx, p=p)
+    assert 0.1 < ref.saturated.mean() < 0.9
+    for i in range(n):
+        co = s.coefficients(float(fz[i]), float(gamma[i]), float(vx[i]), float(p[i]))
+        assert co is not None
+        spx, fpx, _ = s.pure_peak(co, "x", float(tx[i]))
+        spy, fpy, _ = s.pure_peak(co, "y", float(ty[i]))
+        k, a, sat, res, jk, ja = s.inverse(co, float(tx[i]), float(ty[i]), (spx, fpx, spy, fpy))
+        assert sat == ref.saturated[i]
+        assert (k, a) == pytest.approx((ref.kappa[i], ref.alpha_rad[i]), rel=0, abs=1e-9)
+        assert ref.dfx_dkappa is not None and ref.dfy_dalpha is not None
+        assert (jk, ja) == pytest.approx((ref.dfx_dkappa[i], ref.dfy_dalpha[i]), rel=1e-6)
+        assert math.hypot(tx[i] / fpx, ty[i] / fpy) == pytest.approx(ref.utilisation[i], rel=1e-12)
+        if not sat:
+            assert res <= 1e-6
+
+
+def test_outside_the_fast_equations_the_vectorised_inverse() -> None:
+    """Below VXLOW MF 6.1 reduces the slips (not in the scalar copy): the vectorised inverse answers."""
+    m = load_tir(LMP1)
+    p = [1.85e5] * 4
+    tracker = SlipTracker(m, m, p, min_speed_mps=0.5)
+    fz = np.array([4000.0, 4200.0, 5000.0, 5200.0])
+    vx = np.array([0.8, 0.8, 30.0, 30.0])  # VXLOW = 1 m/s
+    fx, fy = m.fx_fy(fz, 0.01, 0.02, 0.0, vx=vx, p=1.85e5)
+    args = [a.tolist() for a in (fx, fy, fz, np.zeros(4), vx, np.full(4, 50.0), np.full(4, 50.0))]
+    r = tracker.step(10**9, *args)
+    assert r.solved_by == ("full", "full", "solve", "solve")
+    fx_, fy_, fz_, g_, vx_, sx_, sy_ = (np.asarray(a)[None] for a in args)
+    off = invert_slip(m, m, fx_, fy_, fz_, g_, vx_, p, sx_, sy_, min_speed_mps=0.5)
+    np.testing.assert_allclose(r.slip_angle_rad, off.slip_angle_rad[0], atol=1e-9)
+    np.testing.assert_allclose(r.slip_ratio, off.slip_ratio[0], atol=1e-9)
+    np.testing.assert_allclose(r.slip_angle_std_rad, off.slip_angle_std_rad[0], rtol=1e-9)
 
 
 def test_reset_and_seed() -> None:
@@ -213,10 +260,10 @@ def test_reset_and_seed() -> None:
     fx, fy = (a.tolist() for a in m.fx_fy(np.array(fz), kappa, alpha, 0.0, vx=30.0, p=1.85e5))
     args = (fx, fy, fz, [0.0] * 4, [30.0] * 4, [50.0] * 4, [50.0] * 4)
     first = tracker.step(10**9, *args)
-    assert first.solved_by == ("full",) * 4
+    assert first.solved_by == ("solve",) * 4
     assert tracker.step(10**9 + 10**6, *args).solved_by == ("track",) * 4
     tracker.reset()
-    assert tracker.step(10**9 + 2 * 10**6, *args).solved_by == ("full",) * 4
+    assert tracker.step(10**9 + 2 * 10**6, *args).solved_by == ("solve",) * 4
     tracker.reset()
     tracker.seed(10**9 + 3 * 10**6, first.slip_ratio, first.slip_angle_rad)
     again = tracker.step(10**9 + 4 * 10**6, *args)
@@ -224,7 +271,7 @@ def test_reset_and_seed() -> None:
     np.testing.assert_allclose(again.slip_ratio, kappa, atol=1e-9)
     np.testing.assert_allclose(again.slip_angle_rad, -alpha, atol=1e-9)  # the contract's sign
     # an older stamp (clock jump back) is not a warm start either
-    assert tracker.step(10**9, *args).solved_by == ("full",) * 4
+    assert tracker.step(10**9, *args).solved_by == ("solve",) * 4
 
 
 def test_bad_configuration_raises() -> None:

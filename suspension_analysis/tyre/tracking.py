@@ -377,6 +377,79 @@ class ScalarMF61:
         return bound, d * math.sin(c * math.atan(z - e * (z - math.atan(z)))) + sv, 0.0
 
 
+    def pure_root(self, co: Coef, which: str, target: float, s_pk: float, f_pk: float) -> float:
+        """Pure-slip slip giving ``target`` on the stable branch (the peak slip ``s_pk`` if the target is
+        beyond the peak force ``f_pk`` of :meth:`pure_peak`), as tyre/inverse.py ``_fast_1d`` (pure):
+        C atan(u) = asin((F - Sv) / D), then z(u)."""
+        q = 1.0 if target >= 0 else -1.0
+        if q * (target - f_pk) > 0:
+            return s_pk
+        if which == "x":
+            d, b, c, e_p, e_n, sh, sv = co[0], co[1], self.cx, co[2], co[3], co[4], co[5]
+        else:
+            d, b, c, e_p, e_n, sh, sv = co[6], co[7], self.cy, co[8], co[9], co[10], co[11]
+        u = math.tan(math.asin(_clip((target - sv) / d, -1.0, 1.0)) / c)
+        return _zinv(u, e_n if u * b < 0 else e_p) / b - sh
+
+    def newton_2d(
+        self, co: Coef, k: float, a: float, gx: float, gy: float, k_lim: float, a_lim: float, iters: int
+    ) -> tuple[float, float, float, float, float]:
+        """tyre/inverse.py ``_newton_2d`` for one point: Newton on F(kappa, alpha) = (gx, gy), steps
+        limited to 0.05, slips to +-(k_lim, a_lim); stops after a step below 1e-9 or ``iters`` steps.
+        Returns kappa, alpha, residual |F - g| (N; after a last step below 1e-9 that no limit cut, the
+        Newton model's), dFx/dkappa and dFy/dalpha (at the last evaluated point)."""
+        small = False
+        for it in range(iters + 1):
+            fx, fy, j11, j12, j21, j22 = self.forces_jac(co, k, a)
+            ex, ey = fx - gx, fy - gy
+            if small or it == iters:
+                return k, a, math.hypot(ex, ey), j11, j22
+            det = j11 * j22 - j12 * j21
+            if not abs(det) > 1e-30:
+                det = 1e-30
+            dk = min(max(-(j22 * ex - j12 * ey) / det, -_MAX_STEP), _MAX_STEP)
+            da = min(max(-(-j21 * ex + j11 * ey) / det, -_MAX_STEP), _MAX_STEP)
+            kr, ar = k + dk, a + da
+            kn, an = min(max(kr, -k_lim), k_lim), min(max(ar, -a_lim), a_lim)
+            small = abs(kn - k) < 1e-9 and abs(an - a) < 1e-9
+            if small and kn == kr and an == ar:
+                return kn, an, math.hypot(ex + j11 * dk + j12 * da, ey + j21 * dk + j22 * da), j11, j22
+            if not (math.isfinite(kn) and math.isfinite(an)):
+                raise ArithmeticError("Newton iterate not finite")
+            k, a = kn, an
+        raise AssertionError("unreachable")  # the loop returns at it == iters
+
+    def inverse(
+        self, co: Coef, tx: float, ty: float, peaks: tuple[float, float, float, float], tol_n: float = 1e-6
+    ) -> tuple[float, float, bool, float, float, float]:
+        """The offline combined-slip inverse of one point, as tyre/inverse.py ``inverse_combined`` on its
+        fast path: Newton (12 steps) from the pure-slip inverses within 1.5x the pure peak slips; a target
+        it does not reach to ``tol_n`` is outside the envelope: 16 bisections of its scale along the ray
+        (Newton of 6 steps from the last converged scale, converged = residual <= max(tol_n, 1e-3) N).
+
+        ``peaks``: (spx, fpx, spy, fpy) of :meth:`pure_peak` for the targets. Returns kappa, alpha (MF
+        sign), saturated, residual N, dFx/dkappa, dFy/dalpha."""
+        spx, fpx, spy, fpy = peaks
+        k_lim, a_lim = 1.5 * abs(spx), 1.5 * abs(spy)
+        k0 = _clip(self.pure_root(co, "x", tx, spx, fpx), -k_lim, k_lim)
+        a0 = _clip(self.pure_root(co, "y", ty, spy, fpy), -a_lim, a_lim)
+        k, a, res, j11, j22 = self.newton_2d(co, k0, a0, tx, ty, k_lim, a_lim, 12)
+        if res <= tol_n:
+            return k, a, False, res, j11, j22
+        s_lo, s_hi = 0.0, 1.0
+        bk, ba = k * 0.5, a * 0.5
+        tol = max(tol_n, 1e-3)
+        for _ in range(16):
+            sc = 0.5 * (s_lo + s_hi)
+            kn, an, rn, _, _ = self.newton_2d(co, bk, ba, sc * tx, sc * ty, k_lim, a_lim, 6)
+            if rn <= tol:
+                s_lo, bk, ba = sc, kn, an
+            else:
+                s_hi = sc
+        fx, fy, j11, _, _, j22 = self.forces_jac(co, bk, ba)
+        return bk, ba, True, math.hypot(fx - tx, fy - ty), j11, j22
+
+
 @dataclass(frozen=True)
 class TrackedSlip:
     """Slips of one sample, four corners (tuples of 4 floats; NaN where undefined, as ``invert_slip``).
@@ -451,7 +524,7 @@ class SlipTracker:
         min_speed_mps, min_load_n: as ``invert_slip``. tol_n: convergence residual, N (the offline one).
         tol_rad: error (rad, -) accepted on the slips of a tracked corner. max_evals: force+Jacobian
         evaluations per corner before the full inverse. max_gap_s: longest stamp gap a warm start survives.
-        extrapolate: allow the extrapolated start (False: always the last solution).
+        extrapolate: allow the extrapolated start (False: always the Newton predictor).
 
     ``counts``: corners solved by "tracked" Newton, by the "full" inverse, and "undefined" (NaN).
     """
@@ -484,7 +557,7 @@ class SlipTracker:
         self.extrapolate = bool(extrapolate)
         self.max_gap_ns = int(max_gap_s * 1e9)
         self.state = tuple(_CornerState() for _ in range(4))
-        self.counts = {"tracked": 0, "full": 0, "undefined": 0}
+        self.counts = {"tracked": 0, "solved": 0, "full": 0, "undefined": 0}
 
     def reset(self) -> None:
         """Forget the warm starts (the next sample is solved by the full inverse)."""
@@ -585,7 +658,13 @@ class SlipTracker:
         t = int(stamp_ns)
         for i in range(4):
             tx, ty, fz, g, vx = float(fx_n[i]), float(fy_n[i]), float(fz_n[i]), float(gamma_rad[i]), float(vx_mps[i])
-            if not (abs(vx) >= self.min_speed and fz >= self.min_load and math.isfinite(tx + ty + g)):
+            if not (
+                abs(vx) >= self.min_speed
+                and fz >= self.min_load
+                and math.isfinite(tx)
+                and math.isfinite(ty)
+                and math.isfinite(g)
+            ):
                 self.state[i].clear()
                 self.counts["undefined"] += 1
                 continue
@@ -596,9 +675,8 @@ class SlipTracker:
             if r is None:
                 todo.append(i)
                 continue
-            kappa[i], alpha[i], sk[i], sa[i], util[i], res[i] = r
-            how[i] = "track"
-            self.counts["tracked"] += 1
+            kappa[i], alpha[i], sk[i], sa[i], util[i], res[i], sat[i], how[i] = r
+            self.counts["tracked" if how[i] == "track" else "solved"] += 1
         if todo:
             inputs = (fx_n, fy_n, fz_n, gamma_rad, vx_mps, fx_std_n, fy_std_n)
             self._full(t, todo, inputs, (alpha, kappa, sa, sk, util, res), sat)
@@ -610,9 +688,10 @@ class SlipTracker:
 
     def _track(
         self, i: int, t: int, tx: float, ty: float, fz: float, g: float, vx: float, sx: float, sy: float
-    ) -> tuple[float, float, float, float, float, float] | None:
-        """Corner ``i`` by the warm-started Newton: (kappa, contract alpha, kappa std, alpha std,
-        utilisation, residual), or None (no warm start, no convergence, outside the fast equations)."""
+    ) -> tuple[float, float, float, float, float, float, bool, str] | None:
+        """Corner ``i`` by the warm-started Newton or, failing that, the offline method on plain floats:
+        (kappa, contract alpha, kappa std, alpha std, utilisation, residual, saturated, "track" or
+        "solve"), or None outside the fast equations."""
         mf = self.scalar[i]
         co = mf.coefficients(fz, g, vx, self.pressure[i])
         if co is None:
@@ -621,21 +700,30 @@ class SlipTracker:
         spx, fpx, st.zx = mf.pure_peak(co, "x", tx, st.zx)
         spy, fpy, st.zy = mf.pure_peak(co, "y", ty, st.zy)
         util = math.hypot(tx / fpx, ty / fpy)
-        r = self._newton(i, mf, co, tx, ty, fz, (1.5 * abs(spx), 1.5 * abs(spy)), t)
-        if r is None:
-            return None
-        k, a, res, kk, ka = r
         kk0, ka0 = mf.zero_slip_stiffness(co)
-        if not (kk * kk0 > 0 and ka * ka0 > 0):
-            return None  # past a peak (the unstable branch) or a flat spot: left to the offline method
+        r = self._newton(i, mf, co, tx, ty, fz, (1.5 * abs(spx), 1.5 * abs(spy)), t)
+        if r is not None and not (r[3] * kk0 > 0 and r[4] * ka0 > 0):
+            r = None  # past a peak (the unstable branch) or a flat spot: left to the offline method
+        if r is not None:
+            k, a, res, kk, ka = r
+            sat, how = False, "track"
+            if st.pred is not None:  # which guess was nearer: running mean of the difference
+                kn, an, ke, ae = st.pred
+                st.trend += 0.1 * (abs(k - kn) + abs(a - an) - abs(k - ke) - abs(a - ae) - st.trend)
+        else:  # the offline method itself, on plain floats
+            k, a, sat, res, kk, ka = mf.inverse(co, tx, ty, (spx, fpx, spy, fpy), self.tol_n)
+            how = "solve"
+            zx, zy = st.zx, st.zy
+            st.clear()  # the predictors restart from this solution
+            st.zx, st.zy = zx, zy
         sk = sx / max(abs(kk), _STD_FLOOR * abs(kk0))
         sa = sy / max(abs(ka), _STD_FLOOR * abs(ka0))
-        if st.pred is not None:  # which guess was nearer: running mean of the difference
-            kn, an, ke, ae = st.pred
-            st.trend += 0.1 * (abs(k - kn) + abs(a - an) - abs(k - ke) - abs(a - ae) - st.trend)
-        st.tx, st.ty, st.fz = tx, ty, fz
-        st.push(t, k, a)
-        return k, -a, sk, sa, util, res  # MF sign of alpha to the contract's
+        if sat:
+            st.clear()  # a saturated solution is on the envelope: no warm start from it
+        else:
+            st.tx, st.ty, st.fz = tx, ty, fz
+            st.push(t, k, a)
+        return k, -a, sk, sa, util, res, sat, how  # MF sign of alpha to the contract's
 
     def _full(
         self,
