@@ -25,6 +25,7 @@ import argparse
 import os
 import time
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -175,6 +176,7 @@ def main() -> int:
 
     from suspension_analysis.chassis.slip import invert_slip
     from suspension_analysis.tyre import mf61
+    from suspension_analysis.tyre.inverse import inverse_combined
     from suspension_analysis.tyre.tracking import ScalarMF61
 
     rclpy.init()
@@ -189,10 +191,13 @@ def main() -> int:
         for k in after:
             print(f"  {k:<22}{before[k]:>10.1f}{after[k]:>10.1f}")
         c = node.tracker.counts
-        done = max(c["tracked"] + c["full"], 1)
+        done = max(c["tracked"] + c["solved"] + c["full"], 1)
         print(
-            f"  corners tracked {c['tracked']} ({100 * c['tracked'] / done:.1f} %), full inverse {c['full']}, "
-            f"undefined {c['undefined']}; math target <= {TARGET_US:.0f} us/sample: "
+            f"  corners tracked {c['tracked']} ({100 * c['tracked'] / done:.1f} %), solved by the scalar offline "
+            f"method {c['solved']}, vectorised {c['full']}, undefined {c['undefined']}"
+        )
+        print(
+            f"  math target <= {TARGET_US:.0f} us/sample: "
             f"{'met' if after['math'] <= TARGET_US else 'MISSED'} ({after['math']:.0f} us)"
         )
         speedup = (before["math"] / after["math"], before["total"] / after["total"])
@@ -208,8 +213,7 @@ def main() -> int:
             fx, fy = rng.uniform(-1500, 1500, (nk, 4)), rng.uniform(-3000, 3000, (nk, 4))
             g, vx = np.full((nk, 4), 0.01), np.full((nk, 4), 40.0)
             s = np.full((nk, 4), 50.0)
-            batch = (tf, tr, fx, fy, fz, g, vx, p, s, s)
-            t_b = _cpu(lambda b=batch: invert_slip(*b), 5, args.repeats)  # type: ignore[misc]
+            t_b = _cpu(partial(invert_slip, tf, tr, fx, fy, fz, g, vx, p, s, s), 5, args.repeats)
             print(f"  k={nk:<4} batch {t_b:9.0f}   tracked {nk * per_track:9.0f}")
 
         # why a scalar copy of MF 6.1: numpy's per-call cost on 4 and 12 rows
@@ -229,6 +233,15 @@ def main() -> int:
         smf = ScalarMF61(tf)
         co = smf.coefficients(5000.0, 0.01, 40.0, 1.85e5)
         assert co is not None
+        # one corner without a warm start: the offline method on floats vs the vectorised call
+        print("\none corner without a warm start (us): scalar offline method vs vectorised inverse_combined")
+        for label, tx, ty in (("inside the envelope", 1500.0, 4000.0), ("saturated", 6000.0, 9000.0)):
+            pk = (*smf.pure_peak(co, "x", tx)[:2], *smf.pure_peak(co, "y", ty)[:2])
+            e_solve = _cpu(partial(smf.inverse, co, tx, ty, pk), 50, args.repeats)
+            sat = smf.inverse(co, tx, ty, pk)[2]
+            one = partial(inverse_combined, tf, np.array([tx]), np.array([ty]), np.array([5000.0]), 0.01, 40.0, 1.85e5)
+            e_full = _cpu(one, 10, args.repeats)
+            print(f"  {label:<20} (saturated {sat}): {e_solve:7.0f} vs {e_full:7.0f}")
         e_s = _cpu(lambda: smf.forces_jac(co, 0.02, 0.03), 2000, args.repeats)
         e_c = _cpu(lambda: smf.coefficients(5000.0, 0.01, 40.0, 1.85e5), 2000, args.repeats)
         print("\nMF 6.1 evaluation cost (us):")

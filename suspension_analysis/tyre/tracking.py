@@ -6,11 +6,13 @@ inverses, bisection along the force ray for saturated targets) is replaced, samp
 Newton iteration on the same MF 6.1 equations started from a prediction (a Newton step from the last
 solution for the change of the targets, or the linear extrapolation of the last two solutions, whichever
 has been nearer lately): about one force + Jacobian evaluation per corner on smooth input, ~2 with force
-noise of 30-100 N, to an error below ~1e-9. :class:`SlipTracker` falls back to
-the full vectorised inverse for a corner whose warm start is absent or stale (first sample, after a gap,
-after wheel lift or a saturated sample), or whose iteration does not settle within ``max_evals``
-evaluations, steps more than the offline method's step limit or reaches its slip limits (a saturated
-target, which the offline method puts on the envelope by a ray bisection: not tracked, ~2 ms per axle).
+noise of 30-100 N, to an error below ~1e-9. Where that cannot be used (no warm start: first sample, a
+gap, after wheel lift or a saturated sample; no convergence within ``max_evals`` evaluations; a step
+beyond the offline method's step limit, its slip limits reached, a root past a peak) the offline method
+itself runs on the corner, on plain floats (:meth:`ScalarMF61.inverse`: pure-slip roots, 12-step Newton,
+for a target outside the envelope the 16-step ray bisection; ~0.1-0.4 ms); the vectorised
+:func:`~suspension_analysis.tyre.inverse.inverse_combined` (~2 ms per call) only where the scalar
+equations do not apply.
 
 Why a scalar copy of the MF 6.1 force equations (:class:`ScalarMF61`): numpy costs ~0.5-1 us per
 operation whatever the array size, and one evaluation of :func:`suspension_analysis.tyre.mf61.evaluate`
@@ -459,7 +461,8 @@ class TrackedSlip:
         slip_ratio: positive in traction. slip_angle_std_rad, slip_ratio_std: 1-sigma from the forces'.
         saturated: target beyond the envelope (slips at the envelope). grip_utilisation: friction ellipse.
         residual_n: |F(kappa, alpha) - target| at the last evaluated iterate, N.
-        solved_by: per corner "track" (warm-started Newton), "full" (the vectorised inverse) or "" (NaN).
+        solved_by: per corner "track" (warm-started Newton), "solve" (the offline method on floats),
+            "full" (the vectorised inverse) or "" (NaN).
     """
 
     slip_angle_rad: tuple[float, ...]
@@ -510,9 +513,11 @@ class SlipTracker:
     extrapolation of the last two solutions. It ends when the residual is below ``tol_n`` or the error left
     after a step, ``C s^2`` with Newton's constant C measured from successive steps (quadratic
     convergence), is below ``tol_rad``; the root must lie on the stable side of both peaks (local
-    stiffnesses of the zero-slip ones' signs). Otherwise, or if it does not end within ``max_evals`` evaluations,
-    the corner is solved by :func:`~suspension_analysis.tyre.inverse.inverse_combined` (all such corners
-    of an axle in one call), exactly the offline solution.
+    stiffnesses of the zero-slip ones' signs). Otherwise, or if it does not end within ``max_evals``
+    evaluations, the corner is solved by the offline method on plain floats (:meth:`ScalarMF61.inverse`,
+    "solve"), and where the scalar equations do not apply (Vx <= VXLOW, E >= 1, ...) by
+    :func:`~suspension_analysis.tyre.inverse.inverse_combined` ("full": all such corners of an axle in
+    one call): exactly the offline solution.
 
     The standard deviations and utilisation follow ``invert_slip``: std = force std / max(|local
     stiffness|, 5 % of the zero-slip stiffness); utilisation from the pure-slip peaks on the target's
@@ -526,7 +531,8 @@ class SlipTracker:
         evaluations per corner before the full inverse. max_gap_s: longest stamp gap a warm start survives.
         extrapolate: allow the extrapolated start (False: always the Newton predictor).
 
-    ``counts``: corners solved by "tracked" Newton, by the "full" inverse, and "undefined" (NaN).
+    ``counts``: corners "tracked" (warm-started Newton), "solved" (scalar offline method), "full"
+    (vectorised inverse), "undefined" (NaN).
     """
 
     def __init__(
