@@ -573,11 +573,23 @@ def _block_pass(
     corrections keep theirs (they pull towards the references either way).
     Plain Python floats in one loop, as :func:`_complementary_steps`, for the same reason.
     """
-    kg, ky, ig, iy = c.gravity_gain_radps, c.yaw_gain_radps, c.gravity_bias_gain, c.yaw_bias_gain
-    lim = c.max_gyro_bias_radps
     sigma = 1.0 if forward else -1.0
+    # The gains and the direction sign folded into the aggregate columns once (vectorised), so that
+    # the loop multiplies each column by the state only: kp_g into MG0/MGb (0:12), -sigma into S_R
+    # (21:30), kp_y into W_c (36), sigma ki_g into B_g0/K_y/K_z (12:21, 46:64), sigma ki_y into B_c.
+    scale = np.ones(64)
+    scale[0:12] = c.gravity_gain_radps
+    scale[12:21] = scale[46:64] = sigma * c.gravity_bias_gain
+    scale[21:30] = -sigma
+    scale[36] = c.yaw_gain_radps
+    scale[37:46] = sigma * c.yaw_bias_gain
+    # W_c also says whether the block has a course reference at all (> 0): fold kp_y in only if > 0.
+    ky_rest = 1.0
+    if not c.yaw_gain_radps > 0.0:
+        scale[36], ky_rest = 1.0, c.yaw_gain_radps
+    lim = c.max_gyro_bias_radps
     sin, cos, sqrt, atan2 = math.sin, math.cos, math.sqrt, math.atan2
-    rows = agg.tolist() if forward else agg[::-1].tolist()
+    rows = (agg * scale).tolist() if forward else (agg[::-1] * scale).tolist()
     x, y, z, w = (float(a) for a in e0)
     bx, by, bz = (float(a) for a in b0)
     e_out = [(x, y, z, w)]
@@ -587,7 +599,7 @@ def _block_pass(
         ux = 2.0 * (x * z - y * w)
         uy = 2.0 * (y * z + x * w)
         uz = 1.0 - 2.0 * (x * x + y * y)
-        wc_sum = a[36]
+        wc_sum = a[36]  # kp_y W_c
         if wc_sum > 0.0:
             r0x, r0y, r0z = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)
             r1x, r1y, r1z = 2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)
@@ -595,34 +607,41 @@ def _block_pass(
             ai = r0x * a[33] + r0y * a[34] + r0z * a[35]
             cr = r1x * a[30] + r1y * a[31] + r1z * a[32]
             ci = r1x * a[33] + r1y * a[34] + r1z * a[35]
-            eps = -atan2(ai + cr, ar - ci)  # weighted circular mean of course - yaw
-            s = eps  # yaw error; e_y = w_c eps u summed: eps B_c u (body), wc_sum eps u (G)
+            s = -atan2(ai + cr, ar - ci)  # yaw error: weighted circular mean of course - yaw
         else:
             s = 0.0
-        # Bias integrator (body): sum dt e_g = (B_g0 + b_z K_y - b_y K_z) u, sum dt e_y = s B_c u.
-        egx = (a[12] + bz * a[46] - by * a[55]) * ux + (a[13] + bz * a[47] - by * a[56]) * uy
-        egx += (a[14] + bz * a[48] - by * a[57]) * uz
-        egy = (a[15] + bz * a[49] - by * a[58]) * ux + (a[16] + bz * a[50] - by * a[59]) * uy
-        egy += (a[17] + bz * a[51] - by * a[60]) * uz
-        egz = (a[18] + bz * a[52] - by * a[61]) * ux + (a[19] + bz * a[53] - by * a[62]) * uy
-        egz += (a[20] + bz * a[54] - by * a[63]) * uz
-        eyx = s * (a[37] * ux + a[38] * uy + a[39] * uz)
-        eyy = s * (a[40] * ux + a[41] * uy + a[42] * uz)
-        eyz = s * (a[43] * ux + a[44] * uy + a[45] * uz)
-        bx = min(lim, max(-lim, bx - sigma * (ig * egx + iy * eyx)))
-        by = min(lim, max(-lim, by - sigma * (ig * egy + iy * eyy)))
-        bz = min(lim, max(-lim, bz - sigma * (ig * egz + iy * eyz)))
-        # Measured up (G, time-integrated) with the compensation for the current bias: MG0 + MGb b.
+        # Bias integrator (body): sum dt e_g = (B_g0 + b_z K_y - b_y K_z) u, sum dt e_y = s B_c u
+        # (both already times sigma ki).
+        dbx = (a[12] + bz * a[46] - by * a[55]) * ux + (a[13] + bz * a[47] - by * a[56]) * uy
+        dbx += (a[14] + bz * a[48] - by * a[57]) * uz + s * (a[37] * ux + a[38] * uy + a[39] * uz)
+        dby = (a[15] + bz * a[49] - by * a[58]) * ux + (a[16] + bz * a[50] - by * a[59]) * uy
+        dby += (a[17] + bz * a[51] - by * a[60]) * uz + s * (a[40] * ux + a[41] * uy + a[42] * uz)
+        dbz = (a[18] + bz * a[52] - by * a[61]) * ux + (a[19] + bz * a[53] - by * a[62]) * uy
+        dbz += (a[20] + bz * a[54] - by * a[63]) * uz + s * (a[43] * ux + a[44] * uy + a[45] * uz)
+        bx -= dbx
+        by -= dby
+        bz -= dbz
+        bx = lim if bx > lim else (-lim if bx < -lim else bx)
+        by = lim if by > lim else (-lim if by < -lim else by)
+        bz = lim if bz > lim else (-lim if bz < -lim else bz)
+        # Measured up (G, time-integrated, times kp_g) with the compensation for the current bias.
         mx = a[0] + a[3] * bx + a[4] * by + a[5] * bz
         my = a[1] + a[6] * bx + a[7] * by + a[8] * bz
         mz = a[2] + a[9] * bx + a[10] * by + a[11] * bz
-        ys = ky * wc_sum * s
-        rx = kg * (my * uz - mz * uy) + ys * ux - sigma * (a[21] * bx + a[22] * by + a[23] * bz)
-        ry = kg * (mz * ux - mx * uz) + ys * uy - sigma * (a[24] * bx + a[25] * by + a[26] * bz)
-        rz = kg * (mx * uy - my * ux) + ys * uz - sigma * (a[27] * bx + a[28] * by + a[29] * bz)
-        angle = sqrt(rx * rx + ry * ry + rz * rz)
-        sk = sin(0.5 * angle) / angle if angle > 1e-8 else 0.5 - angle * angle / 48.0
-        dx, dy, dz, dw = rx * sk, ry * sk, rz * sk, cos(0.5 * angle)
+        ys = ky_rest * wc_sum * s
+        rx = (my * uz - mz * uy) + ys * ux + (a[21] * bx + a[22] * by + a[23] * bz)
+        ry = (mz * ux - mx * uz) + ys * uy + (a[24] * bx + a[25] * by + a[26] * bz)
+        rz = (mx * uy - my * ux) + ys * uz + (a[27] * bx + a[28] * by + a[29] * bz)
+        a2 = rx * rx + ry * ry + rz * rz
+        if a2 < 1e-6:
+            # exp(r) by its series: the next terms (|r|^4/3840, |r|^6/46080) are below 3e-16.
+            sk = 0.5 - a2 / 48.0
+            dw = 1.0 - a2 / 8.0 + a2 * a2 / 384.0
+        else:
+            angle = sqrt(a2)
+            sk = sin(0.5 * angle) / angle
+            dw = cos(0.5 * angle)
+        dx, dy, dz = rx * sk, ry * sk, rz * sk
         nx = w * dx + x * dw + y * dz - z * dy
         ny = w * dy - x * dz + y * dw + z * dx
         nz = w * dz + x * dy - y * dx + z * dw

@@ -467,17 +467,24 @@ def rts_smooth(
     recursion itself is a loop.
     """
     n = x.shape[0]
-    xs = x.copy()
-    ps = p.copy()
     if n < 2:
-        return xs, ps
+        return x.copy(), p.copy()
     # C_k^T = P_{k+1|k}^{-1} F_{k+1} P_k  (P symmetric), batched.
     ct = np.linalg.solve(p_prior[1:], f[1:] @ p[:-1])
     c = np.swapaxes(ct, 1, 2)
+    # The recursion on lists of row views (indexing a 3-D array per step costs more than the 12x12
+    # products themselves); results collected in reverse and stacked once.
+    xl, pl, xpl, ppl, cl, ctl = list(x), list(p), list(x_prior), list(p_prior), list(c), list(ct)
+    x_next, p_next = xl[-1], pl[-1]
+    xs_rev, ps_rev = [x_next], [p_next]
     for k in range(n - 2, -1, -1):
-        ck = c[k]
-        xs[k] = x[k] + ck @ (xs[k + 1] - x_prior[k + 1])
-        ps[k] = p[k] + ck @ (ps[k + 1] - p_prior[k + 1]) @ ct[k]
+        ck = cl[k]
+        x_next = xl[k] + ck @ (x_next - xpl[k + 1])
+        p_next = pl[k] + ck @ (p_next - ppl[k + 1]) @ ctl[k]
+        xs_rev.append(x_next)
+        ps_rev.append(p_next)
+    xs = np.array(xs_rev[::-1])
+    ps = np.array(ps_rev[::-1])
     ps = 0.5 * (ps + np.swapaxes(ps, 1, 2))
     return xs, ps
 
@@ -581,21 +588,26 @@ def interval_models(
         seg, starts = _segments_of(kn, dt.size)
         te = model.t[knots[i0 + 1 : i1 + 1]]
         c = 0.5 * dt * dt + dt * (te[seg] - t_end)
-        dg = dt[:, None, None] * g
-        cg = c[:, None, None] * g
-        a_v = np.add.reduceat(dg, starts, axis=0)
-        a_p = np.add.reduceat(cg, starts, axis=0)
+        # Rows 0:3 the position coupling c_l G_l, rows 3:6 the velocity coupling dt_l G_l, in one
+        # (n, 6, 6) array so that the interval sums and prefixes are one call each.
+        cdg = np.empty((dt.size, 6, 6))
+        np.multiply(c[:, None, None], g, out=cdg[:, 0:3])
+        np.multiply(dt[:, None, None], g, out=cdg[:, 3:6])
+        tot = np.add.reduceat(cdg, starts, axis=0)  # [A_p; A_v] per interval
         big_t = model.t[knots[i0 + 1 : i1 + 1]] - model.t[knots[i0:i1]]
         ph = phi[i0:i1]
         ph[:, 0:3, 3:6] = big_t[:, None, None] * _I3
-        ph[:, 0:3, 6:12] = -a_p
-        ph[:, 3:6, 6:12] = -a_v
+        ph[:, 0:6, 6:12] = -tot
         bu[i0:i1, 0:3] = np.add.reduceat(c[:, None] * a, starts, axis=0)
         bu[i0:i1, 3:6] = np.add.reduceat(dt[:, None] * a, starts, axis=0)
-        # Sums over the steps after each step, within its interval: total - inclusive prefix.
-        m = np.empty((dt.size, 6, 6))
-        m[:, 0:3] = a_p[seg] - _seg_cumsum(cg, starts, seg)
-        m[:, 3:6] = a_v[seg] - _seg_cumsum(dg, starts, seg)
+        # Sums over the steps after each step, within its interval: interval total - inclusive
+        # prefix, the prefix a running sum restarted per interval (global cumsum minus its value
+        # before the interval's first step, folded into the total).
+        csum = np.cumsum(cdg, axis=0)
+        base = tot.copy()
+        base[1:] += csum[starts[1:] - 1]
+        m = base[seg]
+        m -= csum
         md = m * (dt[:, None, None] * d[None, None, :])
         qq = q[i0:i1]
         qq[:, 0:6, 0:6] = np.add.reduceat(md @ np.swapaxes(m, 1, 2), starts, axis=0)

@@ -25,6 +25,7 @@ from scipy.spatial.transform import Rotation
 from suspension_analysis.fusion.attitude import (
     AttitudeConfig,
     estimate_attitude,
+    quaternion_multiply,
     quaternion_to_euler,
     rotation_matrices,
 )
@@ -164,6 +165,17 @@ def tilt_only(eps: FloatArray) -> FloatArray:
     """The tilt part (east, north) of attitude errors (..., 3), heading component zeroed."""
     out = np.array(eps, dtype=np.float64, copy=True)
     out[..., 2] = 0.0
+    return out
+
+
+def _tilt_corrected(eps: FloatArray, q_xyzw: FloatArray) -> FloatArray:
+    """Attitudes (N, 4) xyzw ``exp([eps_E, eps_N, 0]x) R(q)``: the estimate ``q`` (N, 4) corrected by
+    the tilt part of the filter's attitude errors ``eps`` (N, 3), rad. The rotation-vector
+    exponential is scipy's; the composition is :func:`attitude.quaternion_multiply` (scipy's
+    ``Rotation.__mul__`` validates and re-normalises, ~10x slower on long arrays)."""
+    dq = Rotation.from_rotvec(tilt_only(eps)).as_quat()
+    out = quaternion_multiply(dq, np.asarray(q_xyzw, dtype=np.float64))
+    out /= np.linalg.norm(out, axis=1)[:, None]
     return out
 
 
@@ -524,9 +536,7 @@ def fuse_session(
             valid = np.isfinite(speed_ref) if not smooth else np.ones(t.size, dtype=bool)
             v_ref = np.where(valid[:, None], x[:, 3:6], np.nan)
             speed_ref = np.linalg.norm(v_ref, axis=1)
-            rot_c = rotation_matrices(
-                (Rotation.from_rotvec(tilt_only(x[:, 9:12])) * Rotation.from_matrix(rot)).as_quat()
-            )
+            rot_c = rotation_matrices(_tilt_corrected(x[:, 9:12], att.quaternion_xyzw))
             a_true = np.einsum("nij,nj->ni", rot_c, fb - x[:, 6:9])
             a_true[:, 2] -= g
             speed_rate_ref = np.sum(v_ref * a_true, axis=1) / np.maximum(speed_ref, 1e-3)
@@ -535,7 +545,7 @@ def fuse_session(
     # The heading part of eps absorbs a little of the accelerometer bias and GPS bias walk (a
     # constant 0.03-0.1 deg offset on the synthetic laps), so the heading stays the attitude
     # filter's, which the course keeps unbiased.
-    quat = (Rotation.from_rotvec(tilt_only(x[:, 9:12])) * Rotation.from_quat(att.quaternion_xyzw)).as_quat()
+    quat = _tilt_corrected(x[:, 9:12], att.quaternion_xyzw)
     rot = rotation_matrices(quat)
     roll, pitch, yaw = quaternion_to_euler(quat)
     # Body acceleration with gravity removed: a_b = f - b_acc - R^T g e_up.
