@@ -28,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from suspension_analysis.chassis._checks import F64, as_array, same_length
+from suspension_analysis.chassis._linalg import rows_matmul
 from suspension_analysis.chassis.model_errors import ChassisModelError
 
 
@@ -112,7 +113,7 @@ def tyre_forces(
     a = float(r[:2, 0].mean())
     b = float(-r[2:, 0].mean())
     fy_total = mass_kg * f[:, 1]
-    yfx = np.einsum("nk,k->n", fx, r[:, 1]) if fx_yaw_coupling else 0.0  # not BLAS gemv: see ride_height
+    yfx = rows_matmul(fx, r[:, 1]) if fx_yaw_coupling else 0.0
     fy_front = (b * fy_total + mz + yfx) / (a + b)
     fy_axle = np.stack([fy_front, fy_total - fy_front], axis=1)
     fy = np.repeat(fy_axle, 2, axis=1) * share
@@ -132,6 +133,5 @@ def yaw_moment(
     fy = as_array("fy_n", fy_n, (None, 4))
     same_length(fx_n=fx, fy_n=fy)
     r = as_array("corner_xyz_m", corner_xyz_m, (4, 3))
-    # einsum, not BLAS gemv (multi-threaded for long sessions, spinning on a busy machine)
-    mz = np.einsum("nk,k->n", fy, r[:, 0])
-    return np.asarray(mz - np.einsum("nk,k->n", fx, r[:, 1]) if fx_yaw_coupling else mz)
+    mz = rows_matmul(fy, r[:, 0])
+    return np.asarray(mz - rows_matmul(fx, r[:, 1]) if fx_yaw_coupling else mz)

@@ -14,6 +14,7 @@ from scipy.integrate import cumulative_trapezoid
 from scipy.signal import butter, detrend, sosfiltfilt
 
 from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
+from suspension_analysis.chassis._linalg import rows_matmul
 from suspension_analysis.chassis.model_errors import ChassisModelError
 
 
@@ -86,10 +87,8 @@ def ride_heights_from_potentiometers(
     c = as_array("corner_xyz_m", corner_xyz_m, (4, 3))
     p = as_array("ride_height_points_m", ride_height_points_m, (4, 3))
     dz = -xw - (fz - fz0[None, :]) / kt[None, :]
-    # (N, 4) x (4, k) by einsum, not matmul: with a transposed operand numpy's matmul skips BLAS (~300x
-    # slower), and BLAS itself runs these thin products multi-threaded, spinning on a busy machine
-    rh = np.einsum("nk,jk->nj", dz, plane_operator(c[:, :2], p[:, :2]))
-    coef = np.einsum("nk,jk->nj", dz, np.linalg.pinv(np.column_stack([np.ones(4), c[:, :2]])))
+    rh = rows_matmul(dz, plane_operator(c[:, :2], p[:, :2]).T)
+    coef = rows_matmul(dz, np.linalg.pinv(np.column_stack([np.ones(4), c[:, :2]])).T)
     heave, rake = heave_and_rake(rh)
     # Plane slopes: dz/dx > 0 means nose up (pitch negative); dz/dy > 0 means left up = right down (roll +).
     return RideHeights(rh, heave, rake, dz, np.arctan(coef[:, 2]), np.arctan(-coef[:, 1]))
@@ -129,12 +128,12 @@ def ride_heights_kinematic(
     if n < 30:
         raise ChassisModelError("ride_heights_kinematic needs at least 30 samples")
     # (R (omega x r))_z = R_z . (omega x r) = (R_z x omega) . r (scalar triple product): one (N, 3) cross
-    vz = v[:, None, 2] + np.einsum("ni,ki->nk", np.cross(rot[:, 2, :], w), p)
+    vz = v[:, None, 2] + rows_matmul(np.cross(rot[:, 2, :], w), p.T)
     z = cumulative_trapezoid(vz, t, axis=0, initial=0.0)
     rh = highpass(t, z, highpass_hz)
     heave, rake = heave_and_rake(rh)
     c = np.column_stack([np.ones(4), p[:, :2]])
-    coef = np.einsum("nk,jk->nj", rh, np.linalg.pinv(c))
+    coef = rows_matmul(rh, np.linalg.pinv(c).T)
     return RideHeights(
         rh, heave, rake, np.full((n, 4), np.nan), np.arctan(coef[:, 2]), np.arctan(-coef[:, 1])
     )

@@ -12,6 +12,7 @@ import numpy.typing as npt
 from scipy.signal import butter, savgol_filter, sosfilt, sosfilt_zi, sosfiltfilt
 
 from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
+from suspension_analysis.chassis._linalg import rows_matmul
 from suspension_analysis.chassis.model_errors import ChassisModelError
 
 
@@ -237,7 +238,7 @@ def point_acceleration(
     # omega x (omega x r) = omega (omega . r) - r |omega|^2 (no nested cross products)
     out = _cross_points(al, r)
     out += a[:, None, :]
-    out += w[:, None, :] * np.einsum("ni,ki->nk", w, r)[:, :, None]
+    out += w[:, None, :] * rows_matmul(w, r.T)[:, :, None]
     out -= np.einsum("ni,ni->n", w, w)[:, None, None] * r[None]
     return out
 

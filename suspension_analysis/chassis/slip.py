@@ -19,7 +19,7 @@ from suspension_analysis.chassis._checks import F64, as_array, same_length
 from suspension_analysis.tyre.inverse import inverse_combined
 from suspension_analysis.tyre.model import TyreModel
 
-SLIP_CHUNK_ROWS = 32768
+SLIP_CHUNK_ROWS = 65536
 """Rows inverted at a time by :func:`invert_slip` (bounds its working memory, not its results)."""
 
 TOE_SIGN = np.array([-1.0, 1.0, -1.0, 1.0])

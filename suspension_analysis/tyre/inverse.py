@@ -236,7 +236,7 @@ class _Coef:
     ``byk0`` = RBY1 + RBY4 gamma^2, ``eyk``, ``shyk``; ``dvyk0`` = muy Fz (RVY1 + RVY2 dfz + RVY3 gamma).
     """
 
-    __slots__ = (*_COEF_FIELDS, "flags")
+    __slots__ = (*_COEF_FIELDS, "flags", "data")
 
     dx: FloatArray
     bx: FloatArray
@@ -261,14 +261,25 @@ class _Coef:
     """Names of the fields that are exactly 0 at every point, and "ex_same" / "ey_same" where
     E(x >= 0) equals E(x < 0) everywhere: :func:`_fj` then skips those terms (exact, not approximate)."""
 
-    def __init__(self, flags: frozenset[str] = frozenset(), **values: FloatArray) -> None:
-        for name in _COEF_FIELDS:
-            setattr(self, name, values[name])
+    data: FloatArray
+    """(18, N): the fields are its rows (views), so that a subset is one gather, not eighteen."""
+
+    def __init__(
+        self, flags: frozenset[str] = frozenset(), data: FloatArray | None = None, **values: FloatArray
+    ) -> None:
+        if data is None:
+            n = max(np.shape(values[name])[0] for name in _COEF_FIELDS)
+            data = np.empty((len(_COEF_FIELDS), n))
+            for i, name in enumerate(_COEF_FIELDS):
+                data[i] = values[name]
+        self.data = data
+        for i, name in enumerate(_COEF_FIELDS):
+            setattr(self, name, data[i])
         self.flags = flags
 
     def take(self, idx: IntArray) -> _Coef:
         # a subset keeps every flag (zeros stay zeros)
-        return _Coef(self.flags, **{name: getattr(self, name)[idx] for name in _COEF_FIELDS})
+        return _Coef(self.flags, self.data[:, idx])
 
 
 def _sgn1(x: FloatArray) -> FloatArray:
@@ -410,8 +421,7 @@ def _prepare(
         ok &= (coef.bx != 0) & (coef.by != 0)
         for e in (coef.ex_p, coef.ex_n, coef.ey_p, coef.ey_n):
             ok &= e < 1.0
-        for name in _COEF_FIELDS:
-            ok &= np.isfinite(getattr(coef, name))
+        ok &= np.isfinite(coef.data).all(axis=0)
     # Terms that vanish at every point of this block (many files leave the combined-slip shifts,
     # RVY* and curvatures at 0): _fj skips them; the subset passed on is never less zero.
     flags = {name for name in _COEF_FIELDS if not np.any(getattr(coef, name))}
@@ -1056,8 +1066,8 @@ def _newton_2d(
         an = np.minimum(np.maximum(ar, -alw), alw)
         # quadratic convergence (exact Jacobian): after a step < 1e-9 the error is ~1e-18, stop there
         small = (np.abs(kn - kw) < 1e-9) & (np.abs(an - aw) < 1e-9)
-        fin = small & (kn == kr) & (an == ar)
-        done = np.flatnonzero(fin)
+        done = np.flatnonzero(small)
+        done = done[(kn[done] == kr[done]) & (an[done] == ar[done])]  # and no limit cut the step
         if done.size:
             r = rows[done]
             k_out[r], a_out[r] = kn[done], an[done]
@@ -1068,6 +1078,8 @@ def _newton_2d(
             d11[r], d22[r] = j11[done], j22[done]
             if done.size == rows.size:
                 break
+            fin = np.zeros(rows.size, bool)
+            fin[done] = True
             keep = np.flatnonzero(~fin)
             rows, cw = rows[keep], cw.take(keep)
             kn, an, gxw, gyw, klw, alw = kn[keep], an[keep], gxw[keep], gyw[keep], klw[keep], alw[keep]
@@ -1202,8 +1214,7 @@ def inverse_combined(
         if out_i and cs is not None:
             gb = np.concatenate(out_i)
             cb = _Coef(
-                frozenset.intersection(*(x.flags for x in out_c)),
-                **{f: np.concatenate([getattr(x, f) for x in out_c]) for f in _COEF_FIELDS},
+                frozenset.intersection(*(x.flags for x in out_c)), np.concatenate([x.data for x in out_c], axis=1)
             )
             kb, ab, klb, alb = (np.concatenate([x[j] for x in out_ka]) for j in range(4))
             for s0 in range(0, gb.size, _BLOCK):
