@@ -2,7 +2,8 @@
 
 Cases:
 * the vehicle simulator (``suspension_analysis.sim``), two laps with its default sensor noise, full
-  IMU rate; the same with a 10 s GPS outage at racing speed;
+  IMU rate; the same with a 10 s GPS outage at racing speed (the fastest 10 s of the flying lap), and
+  with one in the corner sequence with the highest mean yaw rate;
 * the bundled sample bag ``bags/sample_lmp1`` (50 Hz IMU) against its truth.csv.gz;
 * the real comma2k19 segment in ``../shared/data/comma2k19_seg40`` (60 s of highway), IMU converted
   from forward-right-down to forward-left-up, u-blox fixes; its own INS/GNSS/vision pose is the
@@ -203,20 +204,21 @@ def sim_cases() -> list[Case]:
     mean = np.convolve(sp, np.ones(w) / w, "valid")
     half = len(mean) // 2
     k = half + int(np.argmax(mean[half:]))
-    start = float(tt[k])
-    cfg = replace(base, gps=GpsParams(outages=((start, 10.0),)))
-    res_o = simulate_session(vehicle, cfg)
-    cases.append(
-        _truth_case(
-            f"sim outage 10 s @ {mean[k]:.0f} m/s",
-            res_o.session,
-            res_o.table,
-            datum,
-            lever,
-            latency,
-            outage=(start, start + 10.0),
+    # The same in a corner sequence: the 10 s of the flying lap with the highest mean |yaw rate| (the
+    # attitude is hardest there: sideslip biases the gravity reference, tilt and heading errors rotate
+    # the large horizontal acceleration).
+    yr = np.convolve(np.abs(res.table["wz_rps"]), np.ones(w) / w, "valid")
+    kc = half + int(np.argmax(yr[half:]))
+    for k0, name in (
+        (k, f"sim outage 10 s @ {mean[k]:.0f} m/s"),
+        (kc, f"sim outage 10 s corners @ {np.mean(sp[kc:kc + w]):.0f} m/s"),
+    ):
+        start = float(tt[k0])
+        cfg = replace(base, gps=GpsParams(outages=((start, 10.0),)))
+        res_o = simulate_session(vehicle, cfg)
+        cases.append(
+            _truth_case(name, res_o.session, res_o.table, datum, lever, latency, outage=(start, start + 10.0))
         )
-    )
     return cases
 
 

@@ -126,7 +126,9 @@ def test_clock_jump_back_restarts_the_estimate(session: SyntheticSession) -> Non
     assert np.allclose(flt.state.position_enu_m, first.position_enu_m, atol=1e-9)
 
 
-def _late_runs(ses: SyntheticSession, delay: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _late_runs(
+    ses: SyntheticSession, delay: float, revised: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     out = []
     for d in (0.0, delay):
         c = replay_causal(
@@ -143,6 +145,7 @@ def _late_runs(ses: SyntheticSession, delay: float) -> tuple[np.ndarray, np.ndar
             gps_vel_cov_m2ps2=ses.gps_vel_cov_m2ps2,
             config=FusionConfig(gps_latency_s=0.1),
             arrival_delay_s=d,
+            revised=revised,
         )
         out.append(c)
     a, b = out
@@ -152,15 +155,17 @@ def _late_runs(ses: SyntheticSession, delay: float) -> tuple[np.ndarray, np.ndar
     )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open fault: the attitude filter is not rewound with the navigation filter (its speed/course "
-    "references between the fix time and its arrival lacked the fix), 2.4 m / 2.4 deg at 0.5 s",
-)
 def test_late_gps_arrival_settles_to_prompt_arrival(session: SyntheticSession) -> None:
-    t, e, er = _late_runs(session, 0.5)
+    """A GPS message 0.5 s late rewinds the attitude filter with the navigation filter and re-runs the
+    IMU steps since (speed/course references, fed-back attitude error, gyro bias), and the first fix
+    starts the estimate at its own time: once the messages are in, every step's estimate is the one of
+    prompt arrival. (The states published when each IMU sample arrived differ by the 0.5 s longer
+    prediction, which no rewind can undo: that is test_late_gps_arrival_matches_prompt_arrival.)
+    Before the attitude was rewound too: 2.4 m / 2.4 deg of roll."""
+    t, e, er = _late_runs(session, 0.5, revised=True)
     settled = t > 10.0
-    assert e[settled].max() < 0.15 and er[settled].max() < 0.3
+    assert settled.sum() > 2000
+    assert e[settled].max() < 0.01 and er[settled].max() < 0.01
 
 
 def test_late_gps_arrival_matches_prompt_arrival(session: SyntheticSession) -> None:

@@ -17,7 +17,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -152,6 +155,9 @@ class LiveNavigationFilter:
         self._x = np.zeros(12)
         self._p = np.zeros((12, 12))
         self._pending: list[Measurement] = []
+        # Called with a measurement older than the last step instead of the rewind below; returns True
+        # when it handled it (FusionFilter re-runs its attitude filter too), False to rewind here.
+        self.on_late: Callable[[Measurement], bool] | None = None
         self._alloc(capacity)
         self._q_key: tuple[float, int] | None = None
         self._q = np.zeros((12, 12))
@@ -368,10 +374,10 @@ class LiveNavigationFilter:
             self._apply(last, m)
             self._hx[last], self._hp[last] = self._x, self._p
             return
+        if self.on_late is not None and self.on_late(m):
+            return
         # Late: rewind to the first step at or after t_m and re-run the later ones.
-        k = self._len - 2
-        while k > 0 and self._ht[self._slot(k - 1)] >= m.t_m:
-            k -= 1
+        k = self._first_step_at(m.t_m)
         prev = self._slot(k - 1)
         self._x, self._p = self._hx[prev].copy(), self._hp[prev].copy()
         for j in range(k, self._len):
@@ -382,6 +388,54 @@ class LiveNavigationFilter:
             if j == k:
                 self._apply(i, m)
             self._hx[i], self._hp[i] = self._x, self._p
+
+    def _first_step_at(self, t_m: float) -> int:
+        """History index of the first step at or after ``t_m`` (>= 1; ``t_m`` is inside the history)."""
+        k = self._len - 2
+        while k > 0 and self._ht[self._slot(k - 1)] >= t_m:
+            k -= 1
+        return k
+
+    def steps_after(self, t_m: float) -> int:
+        """Number of steps a measurement at ``t_m`` s would re-run (0: it applies to the last step, or it
+        is pending or too old)."""
+        if not self.initialised or t_m > self.t or self._len < 2 or t_m <= self._ht[self._slot(0)]:
+            return 0
+        if t_m > self._ht[self._slot(-2)]:
+            return 0
+        return self._len - self._first_step_at(t_m)
+
+    def truncate(self, n: int) -> list[list[Measurement]]:
+        """Drop the last ``n`` steps (0 < n < history length): state, covariance and time back to the
+        step before them. Returns their measurements, oldest step first, to be re-attached with
+        :meth:`reattach` when the caller re-runs those steps with :meth:`predict`."""
+        if not 0 < n < self._len:
+            raise FusionError(f"LiveNavigationFilter.truncate: {n} steps of {self._len}")
+        k = self._len - n
+        dropped = [self._hm[self._slot(j)] for j in range(k, self._len)]
+        prev = self._slot(k - 1)
+        self._x, self._p = self._hx[prev].copy(), self._hp[prev].copy()
+        self.t = float(self._ht[prev])
+        self._len = k
+        return dropped
+
+    def reattach(self, measurements: list[Measurement], new: Measurement | None = None) -> None:
+        """Re-apply, at the last step, measurements of a re-run step (the accepted ones, no gating:
+        as the rewind above), then gate and apply ``new``."""
+        i = self._slot(-1)
+        for m in measurements:
+            self._apply(i, m, replay=True)
+            self._hm[i].append(m)
+        if new is not None:
+            self._apply(i, new)
+        self._hx[i], self._hp[i] = self._x, self._p
+
+    def zero_attitude_error(self) -> None:
+        """Zero ``eps`` in the state and in the last step of the history (the attitude it describes has
+        been corrected by it), leaving the older steps as they were: the caller rewinds its attitude
+        with them."""
+        self._x[9:12] = 0.0
+        self._hx[self._slot(-1), 9:12] = 0.0
 
     def update_position(self, t_meas: float, position_m: FloatArray, cov_m2: FloatArray | None = None) -> Measurement:
         """GPS position (3,) m ENU of the body origin at ``t_meas`` s; ``cov_m2`` (3, 3) or ``None``."""
@@ -511,6 +565,9 @@ class FusionFilter:
         self.fix_counts = StreamCounts()
         self.vel_counts = StreamCounts()
         self._lever = np.asarray(self.config.gps_lever_arm_m, dtype=np.float64)
+        # When a dict: every step's state by IMU stamp, replaced when a rewind re-runs the step (the
+        # estimate once the late GPS messages are in; see replay_causal(revised=True)).
+        self.revised_states: dict[float, FusionState] | None = None
         # Until the attitude has converged the acceleration input is off by g times the tilt error:
         # a 10x larger acceleration noise keeps the gate from rejecting good fixes meanwhile.
         self._startup_filter_cfg = dataclasses.replace(
@@ -535,6 +592,8 @@ class FusionFilter:
         self._nav_att_cfg = self._navigating_cfg()
         self.attitude: AttitudeFilter | None = None
         self.nav = LiveNavigationFilter(self.config.filter, tilt_walk_rad_rts=self.tilt_walk_rad_rts)
+        self.nav.on_late = self._rewind
+        self._ring: deque[tuple[Any, ...]] = deque()
         self._yaw_set = False
         self._last = _Last()
         self._state: FusionState | None = None
@@ -593,6 +652,23 @@ class FusionFilter:
             c.out_of_order += 1
             return None
         c.used += 1
+        return self._step(t, wx, wy, wz, fx, fy, fz)
+
+    def _step(
+        self,
+        t: float,
+        wx: float,
+        wy: float,
+        wz: float,
+        fx: float,
+        fy: float,
+        fz: float,
+        replay: tuple[list[Measurement], Measurement | None] | None = None,
+        want_state: bool = True,
+    ) -> FusionState | None:
+        """One IMU step (validated input). ``replay``: re-running a step after a rewind, the measurements
+        it had and the late one it gets, applied right after the prediction."""
+        last = self._last
         g0 = self.gravity_mps2
         if self.attitude is None:
             f = np.array([fx, fy, fz])
@@ -602,6 +678,34 @@ class FusionFilter:
             last.accel_enu = rot @ f - np.array([0.0, 0.0, g0])
             return None
         att = self.attitude
+        # Inputs and everything the step changes outside the navigation filter, as before it: a late GPS
+        # message rewinds both filters to its time and re-runs the steps since (_rewind), the first fix
+        # starts the navigation filter at its time (_start_nav).
+        self._ring.append(
+            (
+                t,
+                wx,
+                wy,
+                wz,
+                fx,
+                fy,
+                fz,
+                att.q,
+                att.b,
+                att.config,
+                self._startup_until,
+                self._levelled,
+                self._level_n,
+                self._level_t0,
+                None if self._levelled else self._level_sum.copy(),
+                self._yaw_set,
+                last.speed,
+                last.speed_rate,
+                last.t_imu,
+                last.accel_enu,
+                last.gyro_f,
+            )
+        )
         dt = t - last.t_imu
         px, py, pz = last.gyro_f
         # Effective step rate with the coning term (as attitude.step_rates): mean + dt/12 (w_prev x w).
@@ -632,18 +736,109 @@ class FusionFilter:
             if self._startup_until is not None or not self._levelled:
                 cfg = self._startup_filter_cfg
             self.nav.predict(t, 0.5 * (a_enu + last.accel_enu), rot, cfg, gravity_mps2=g0)
+            if replay is not None:
+                self.nav.reattach(*replay)
+            ring = self._ring
+            while len(ring) >= self.nav._len:  # as many entries as steps after the oldest kept one
+                ring.popleft()
             self._update_speed(t, dt)
             if self._fix_handles:
                 self._resolve_fixes()
             if self.feedback_attitude:
                 self._inject_attitude_error()
+        else:
+            ring = self._ring
+            lim = t - self.config.filter.history_s
+            while ring and ring[0][0] < lim:
+                ring.popleft()
         last.t_imu, last.accel_enu = t, a_enu
         last.gyro_f = (wx, wy, wz)
         last.gyro = np.array(last.gyro_f)
         if not self.nav.initialised:
             return None
+        if self.revised_states is not None:
+            state = self._make_state(t, fx, fy, fz, wx, wy, wz)
+            self.revised_states[t] = state
+            if want_state:
+                self._state = state
+            return state
+        if not want_state:
+            return None
         self._state = self._make_state(t, fx, fy, fz, wx, wy, wz)
         return self._state
+
+    def _rewind(self, m: Measurement) -> bool:
+        """A GPS measurement older than the last IMU step (latency, late arrival): rewind the attitude
+        filter with the navigation filter to its time and re-run the IMU steps since, so that the
+        attitude's speed/course references and the fed-back attitude error of those steps see it, as if
+        it had arrived on time. (Rewinding the navigation filter alone leaves the attitude integrated
+        with references that lacked the fix: 1.6 deg of roll and 0.3 m after 0.5 s of delay.)
+        Returns False when the steps are not all buffered: the navigation filter rewinds alone."""
+        n = self.nav.steps_after(m.t_m)
+        ring = self._ring
+        if n == 0 or n > len(ring):
+            return False
+        entries = [ring[i] for i in range(len(ring) - n, len(ring))]
+        for _ in range(n):
+            ring.pop()
+        dropped = self.nav.truncate(n)
+        self._restore(entries[0])
+        for j, e in enumerate(entries):
+            self._step(e[0], e[1], e[2], e[3], e[4], e[5], e[6], (dropped[j], m if j == 0 else None), j == n - 1)
+        self._last.gyro = np.array(self._last.gyro_f)
+        return True
+
+    def _start_nav(self, t_m: float, z: FloatArray, v0: FloatArray | None) -> None:
+        """Start the navigation filter from a fix at measurement time ``t_m`` (position ``z`` (3,) m ENU,
+        velocity ``v0`` (3,) m/s or ``None``): at the IMU step just before ``t_m`` when it is buffered
+        (the attitude rewound with it, the steps since re-run), else at the newest step, the fix moved
+        on by ``v0`` x the time in between. So a fix arriving late starts the estimate as one on time."""
+        ring = self._ring
+        j = next((i for i, e in enumerate(ring) if e[0] >= t_m), None)
+        entries = [ring[i] for i in range(j, len(ring))] if j is not None else []
+        ring.clear()
+        if entries:
+            self._restore(entries[0])
+        last = self._last
+        t0 = last.t_imu
+        p0 = z + (v0 if v0 is not None else np.zeros(3)) * (t0 - t_m)
+        self.nav.initialise(t0, p0, v0)
+        self._t_nav_start = t0
+        n = len(entries)
+        for k, e in enumerate(entries):
+            self._step(e[0], e[1], e[2], e[3], e[4], e[5], e[6], None, k == n - 1)
+        last.gyro = np.array(last.gyro_f)
+
+    def _restore(self, entry: tuple[Any, ...]) -> None:
+        """Put back the state buffered before a step (see :meth:`_step`)."""
+        att = self.attitude
+        assert att is not None
+        last = self._last
+        (
+            _t,
+            _wx,
+            _wy,
+            _wz,
+            _fx,
+            _fy,
+            _fz,
+            att.q,
+            att.b,
+            att.config,
+            self._startup_until,
+            self._levelled,
+            self._level_n,
+            self._level_t0,
+            level_sum,
+            self._yaw_set,
+            last.speed,
+            last.speed_rate,
+            last.t_imu,
+            last.accel_enu,
+            last.gyro_f,
+        ) = entry
+        if level_sum is not None:
+            self._level_sum = level_sum.copy()
 
     def _references(self, wz: float, t: float) -> tuple[float, float, bool, float, float]:
         """Speed (m/s), speed rate (m/s^2), whether the rate is known, course (rad) and course weight
@@ -715,8 +910,9 @@ class FusionFilter:
 
     def _inject_attitude_error(self) -> None:
         """Closed loop (error-state reset): the filter's attitude-error estimate ``eps`` corrects the
-        attitude filter, ``q <- exp([eps]x) q``, and is zeroed in the filter (and in its rewind
-        history, whose states are then errors about the corrected attitude). Live only: offline the
+        attitude filter, ``q <- exp([eps]x) q`` (and its gyro bias, see ``gyro_bias_feedback_s``), and is
+        zeroed in the filter's newest state; older states of the rewind history keep theirs, as the
+        attitude buffered with them for :meth:`_rewind` is the uncorrected one. Live only: offline the
         correction is applied after smoothing instead. The corrected rotation is small (the filter
         sees the error a few mrad at a time), so the error-state covariance is kept as it is."""
         assert self.attitude is not None
@@ -744,7 +940,8 @@ class FusionFilter:
             bz -= kb * (ez + 2.0 * (qw * cz + dz))
             att.b = (min(lim, max(-lim, bx)), min(lim, max(-lim, by)), min(lim, max(-lim, bz)))
         att.q = _rotvec_times(ex, ey, ez, att.q)
-        self.nav.shift_state(9, np.array([-ex, -ey, -ez]))
+        # Only the newest step: a rewind restores the attitude of its step along with the older states.
+        self.nav.zero_attitude_error()
 
     def _update_speed(self, t: float, dt: float) -> None:
         last = self._last
@@ -837,9 +1034,7 @@ class FusionFilter:
             v0 = None
             if last.vel_enu is not None and abs(last.t_vel_meas - t_m) < 0.5:
                 v0 = last.vel_enu
-            p0 = z + (v0 if v0 is not None else np.zeros(3)) * (last.t_imu - t_m)
-            self.nav.initialise(last.t_imu, p0, v0)
-            self._t_nav_start = last.t_imu
+            self._start_nav(t_m, z, v0)
             # Started without a velocity: the receiver velocity of this epoch (it usually arrives
             # right after the fix) restarts the filter at the fix moved by velocity x lag.
             self._init_fix = None if v0 is not None else (t_m, z)
@@ -891,7 +1086,7 @@ class FusionFilter:
         if init is not None and self.nav.initialised and abs(t_m - init[0]) < 0.5:
             # p(t_imu) = z(t_fix) + v (t_imu - t_fix): the car is speed x lag further on, not at z.
             self._init_fix = None
-            self.nav.initialise(last.t_imu, init[1] + v * (last.t_imu - init[0]), v)
+            self._start_nav(init[0], init[1], v)
             return True
         if self.nav.initialised:
             cov = None if cov_m2ps2 is None else np.asarray(cov_m2ps2, dtype=np.float64).reshape(3, 3)
@@ -968,13 +1163,19 @@ def replay_causal(
     gps_vel_cov_m2ps2: ArrayLike | None = None,
     config: FusionConfig | None = None,
     arrival_delay_s: float = 0.0,
+    revised: bool = False,
 ) -> CausalTrack:
     """Feed whole arrays through :class:`FusionFilter` in arrival order (the live node's estimate).
 
     GPS messages arrive ``arrival_delay_s`` after their stamp (latency seen by the node); IMU
     messages arrive at their stamp. Ties go IMU first. Arrays as :func:`session.fuse_session`.
+    ``revised``: each row is the state of its IMU step as last re-run by a rewind (with the GPS
+    messages that arrived late but within the filter's history), instead of the state published when
+    the sample arrived (which predicts over the latency and the arrival delay).
     """
     flt = FusionFilter(config)
+    if revised:
+        flt.revised_states = {}
     ti = np.asarray(imu_t_s, dtype=np.float64)
     gy = np.asarray(gyro_radps, dtype=np.float64)
     fb = np.asarray(specific_force_mps2, dtype=np.float64)
@@ -1010,6 +1211,8 @@ def replay_causal(
         else:
             assert tv is not None and vv is not None
             flt.add_gps_velocity(float(tv[i]), vv[i], None if cv is None else cv[i])
+    if flt.revised_states is not None:
+        rows = [flt.revised_states[t] for t in sorted(flt.revised_states)]
     if not rows:
         empty = np.zeros((0, 3))
         return CausalTrack(
