@@ -3,7 +3,8 @@
 ``np.savetxt`` formats every value through C ``printf`` one at a time (~4 M values/s here: 17 s for an
 hour at 200 Hz with ~100 columns). :func:`format_rows` writes the same bytes with whole-array
 operations: 9 significant digits by integer arithmetic, the characters of every value laid out in a
-fixed-width ``uint8`` cell, then the padding dropped with one ``np.compress``. No library formats
+fixed-width 24-byte cell (six uint32 words, each looked up in a table of every case of its digits,
+exponent and trailing zeros), then the padding dropped with one ``np.compress``. No library formats
 numbers in bulk this way (numpy's ``astype(str)`` gives shortest round-trip digits and is slower than
 ``savetxt``), hence this module.
 
@@ -27,7 +28,7 @@ CELL = 24
 """Bytes per value in the fixed-width layout: sign, ``0.000`` prefix, 9 digits each followed by a
 possible decimal point (17), delimiter. Longest ``%.9g`` text is 16 characters (``-1.23456789e-100``)."""
 
-_SIGN, _PREFIX, _DIGITS, _DELIM = 0, 1, 6, CELL - 1
+_DELIM = CELL - 1
 _ASCII_0, _ASCII_POINT, _ASCII_MINUS, _ASCII_COMMA, _ASCII_NEWLINE = 48, 46, 45, 44, 10
 
 # Scale to a 9-digit integer: m = |x| * 10^(8 - e) for the decimal exponent e in -5..9 (exact powers of
@@ -35,8 +36,56 @@ _ASCII_0, _ASCII_POINT, _ASCII_MINUS, _ASCII_COMMA, _ASCII_NEWLINE = 48, 46, 45,
 _E_MIN, _E_MAX = -5, 9
 _E = np.arange(_E_MIN, _E_MAX + 1)
 _MUL = np.where(_E <= 8, 10.0 ** np.clip(8 - _E, 0, 22), 1.0)
-_DIV = np.where(_E <= 8, 1.0, 10.0)
 
+
+def _word(chars: tuple[int, int, int, int]) -> int:
+    return chars[0] | chars[1] << 8 | chars[2] << 16 | chars[3] << 24
+
+
+def _tables() -> tuple[npt.NDArray[np.uint32], npt.NDArray[np.uint32], npt.NDArray[np.uint32]]:
+    """Lookup tables of the cell's words (0 = no character), for every case of their inputs.
+
+    ``W0[sign + 2 * c]``, c = min(-e, 2) clipped at 0: sign, and "0." and one zero for e < 0, e <= -2.
+    ``W1[d0 + 10 * (tail + 2 * c)]``, c = clip(e + 4, 0, 4): the zeros of e <= -3, e <= -4, digit d0,
+    the point after d0 when e = 0 and a non-zero digit follows (``tail``).
+    ``PAIR[p + 100 * (tail + 2 * c)]`` for the two digits of pair p (first index a = 2g + 1), with c: 0
+    for e < a, 1 for e = a, 2 for e = a + 1, 3 above: a digit is kept when it or a later digit is
+    non-zero or it is in the integer part (e >= its index); the point follows the units digit when
+    a non-zero digit comes after it.
+    """
+    zero, point, minus = _ASCII_0, _ASCII_POINT, _ASCII_MINUS
+    w0 = np.zeros(6, np.uint32)
+    for sign in (0, 1):
+        for c in range(3):  # e >= 0, e == -1, e <= -2
+            w0[sign + 2 * c] = _word((minus if sign else 0, zero if c else 0, point if c else 0, zero if c == 2 else 0))
+    w1 = np.zeros(10 * 2 * (_W1_ECLS + 1), np.uint32)
+    for d in range(10):
+        for tail in (0, 1):
+            for c in range(_W1_ECLS + 1):  # e <= -4, -3, -2..-1 (c = 2, 3), 0, > 0
+                e = c - 4
+                dot = point if e == 0 and tail else 0
+                w1[d + 10 * (tail + 2 * c)] = _word((zero if e <= -3 else 0, zero if e <= -4 else 0, zero + d, dot))
+    pair = np.zeros(100 * 2 * 4, np.uint32)
+    for p in range(100):
+        first, second = divmod(p, 10)
+        for tail in (0, 1):
+            for c in range(4):
+                keep_first = c >= 1 or p != 0 or bool(tail)
+                keep_second = c >= 2 or second != 0 or bool(tail)
+                dot_first = c == 1 and (second != 0 or bool(tail))
+                dot_second = c == 2 and bool(tail)
+                pair[p + 100 * (tail + 2 * c)] = _word((zero + first if keep_first else 0, point if dot_first else 0,
+                                                        zero + second if keep_second else 0,
+                                                        point if dot_second else 0))
+    return w0, w1, pair
+
+
+_W1_ECLS = 5
+_W0, _W1, _PAIR = _tables()
+_EXP = np.arange(-4, 9)  # e + 4 indexes these: the table offset of each word for exponent e
+_W0_OFF = 2 * np.clip(-_EXP, 0, 2)
+_W1_OFF = 20 * np.clip(_EXP + 4, 0, _W1_ECLS)
+_PAIR_OFF = [200 * np.clip(_EXP - 2 * g, 0, 3) for g in range(4)]
 
 _NAN_CELL = np.zeros(CELL - 1, U8)
 _NAN_CELL[:3] = np.frombuffer(b"nan", U8)
@@ -44,8 +93,11 @@ _NAN_CELL[:3] = np.frombuffer(b"nan", U8)
 
 def _scaled(a: F64, e: npt.NDArray[np.intp]) -> F64:
     """``|x| * 10^(8 - e)`` before rounding (see ``_MUL``)."""
-    k = e - _E_MIN
-    return a * _MUL[k] / _DIV[k]  # type: ignore[no-any-return]
+    out: F64 = a * _MUL[e - _E_MIN]
+    top = e == _E_MAX
+    if top.any():  # rare: |x| >= 1e9 only ends here on its way to exponential notation
+        out[top] = a[top] / 10.0
+    return out
 
 
 def _slow_cells(values: F64) -> npt.NDArray[np.uint8]:
@@ -87,44 +139,42 @@ def format_rows(table: F64) -> bytes:
         slow = ~(fast | zero)
         np.copyto(m, 0.0, where=~fast)  # zeros, and dummy digits for the slow cells (overwritten below)
         q = m.astype(np.uint32)
-    ex = e.astype(np.int8)
+    ex = e.astype(np.int32)
     np.copyto(ex, 0, where=~fast)
 
-    # Digits d0..d8 of the 9-digit integer (uint32 floor division by a constant is cheap in numpy).
-    digits = np.empty((9, n), U8)
-    for j in range(8, 0, -1):  # one pass per digit, not per value
-        q10 = q // 10
-        digits[j] = q - q10 * 10
-        q = q10
-    digits[0] = q
-    # Significant digits after dropping trailing zeros: 1 + index of the last non-zero digit.
-    sig = np.ones(n, U8)
-    for j in range(1, 9):
-        np.maximum(sig, (digits[j] != 0) * U8(j + 1), out=sig)
+    # Digits: d0, then the pairs d1d2, d3d4, d5d6, d7d8 (uint32 division by a constant is cheap).
+    d0 = q // 100_000_000
+    rest = q - d0 * 100_000_000
+    pairs = []
+    for scale in (1_000_000, 10_000, 100):
+        pair = rest // scale
+        rest = rest - pair * scale
+        pairs.append(pair)
+    pairs.append(rest)
+    # tail[g]: any non-zero digit after pair g (decides trailing-zero dropping and the point).
+    tail = [np.zeros(n, bool)]
+    for pair in reversed(pairs[1:]):
+        tail.insert(0, tail[0] | (pair != 0))
 
-    cell = np.empty((n, CELL), U8)
-    cell[:, _SIGN] = np.signbit(v) * U8(_ASCII_MINUS)
-    below_one = ex < 0  # "0." then -e - 1 zeros, then the digits
-    cell[:, _PREFIX] = below_one * U8(_ASCII_0)
-    cell[:, _PREFIX + 1] = below_one * U8(_ASCII_POINT)
-    for i in range(3):
-        cell[:, _PREFIX + 2 + i] = (ex <= -2 - i) * U8(_ASCII_0)
-    for j in range(9):
-        keep = (sig > j) | (ex >= j)  # integer-part digits stay even when zero (1200, not 12)
-        digits[j] += _ASCII_0
-        digits[j] *= keep
-        cell[:, _DIGITS + 2 * j] = digits[j]
-        if j < 8:  # the decimal point after the units digit, when a fraction follows
-            cell[:, _DIGITS + 2 * j + 1] = ((ex == j) & (sig > j + 1)) * U8(_ASCII_POINT)
-    cell[:, _DELIM] = _ASCII_COMMA
-    cell.reshape(rows, cols, CELL)[:, -1, _DELIM] = _ASCII_NEWLINE
+    # The cell as six little-endian uint32 words, each from a lookup table of every case (_tables):
+    # [sign 0 . 0] [0 0 d0 .] [d1 . d2 .] [d3 . d4 .] [d5 . d6 .] [d7 . d8 delimiter].
+    # Table offsets by exponent come from small tables indexed by e + 4 (np.clip is slow on integers).
+    cell = np.empty((n, CELL // 4), np.uint32)
+    ei = ex + 4
+    cell[:, 0] = _W0[np.signbit(v) + _W0_OFF[ei]]
+    cell[:, 1] = _W1[d0 + 10 * (tail[0] | (pairs[0] != 0)) + _W1_OFF[ei]]
+    for g, pair in enumerate(pairs):  # digits 2g+1, 2g+2
+        cell[:, 2 + g] = _PAIR[pair + 100 * tail[g] + _PAIR_OFF[g][ei]]
+    text = cell.view(U8)
+    text[:, _DELIM] = _ASCII_COMMA
+    text.reshape(rows, cols, CELL)[:, -1, _DELIM] = _ASCII_NEWLINE
 
     other = np.flatnonzero(slow)
     if other.size:
         values = v[other]
         nan = np.isnan(values)  # the commonest of the rare cells: a template instead of Python
-        cell[other[nan], :_DELIM] = _NAN_CELL
-        cell[other[~nan], :_DELIM] = _slow_cells(values[~nan])
-    flat = cell.ravel()
+        text[other[nan], :_DELIM] = _NAN_CELL
+        text[other[~nan], :_DELIM] = _slow_cells(values[~nan])
+    flat = text.ravel()
     # np.compress is ~5x faster than boolean indexing on this irregular mask.
     return np.compress(flat != 0, flat).tobytes()
