@@ -5,7 +5,9 @@ slip_inversion:
     vehicle_file: ""          # vehicle YAML; "" = the bundled config/vehicle_lmp1.yaml
     tir_front: ""             # MF 6.1 .tir of the front axle; "" = the vehicle file's tyres.tir_file.front
     tir_rear: ""              # MF 6.1 .tir of the rear axle; "" = the vehicle file's tyres.tir_file.rear
-    min_batch_interval_s: 0.05 # s, least time between two inversion calls (each costs ~13 ms whatever its size)
+    min_batch_interval_s: 0.05 # s, least time between two backlog inversion calls of the worker (tail of a session)
+    batch_min_samples: 32     # -, a backlog of at least this many pairs is inverted in one vectorised call
+                              #    instead of per sample by the tracker (measured break-even)
     sync_tolerance_s: 0.02    # s, largest stamp difference between corner loads and odometry
     max_wait_s: 1.0           # s (wall time), corner loads wait at most this long for their odometry
     stream_timeout_s: 0.5     # s (wall time), odometry silent this long: loads stop waiting for it
