@@ -289,6 +289,73 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
                      dict(probe.diag), drift, lost, len(probe.odom), od_lat)
 
 
+def restart_times(repeats: int, early: bool) -> list[tuple[float, float]]:
+    """load_estimator started ``repeats`` times (each killed with SIGKILL after its first output) while
+    this process feeds /imu/data and /fusion/odometry at 200 Hz, as test_robust_faults does; returns per
+    start (seconds from the spawn to the first /chassis/corner_loads, of which Python imports: the
+    wall time of importing the node module alone, measured just before in its own process)."""
+    import rclpy
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import Imu
+    from suspension_analysis_msgs.msg import CornerLoads
+
+    from suspension_analysis.nodes.common import ns_to_stamp, sensor_qos
+
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    env["SUSPENSION_EARLY_INIT"] = "1" if early else "0"
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node(f"bench_restart_{os.getpid()}", context=context)
+    qos = sensor_qos()
+    pub_imu = node.create_publisher(Imu, "/imu/data", qos)
+    pub_odom = node.create_publisher(Odometry, "/fusion/odometry", qos)
+    got: list[float] = []
+    node.create_subscription(CornerLoads, "/chassis/corner_loads", lambda m: got.append(time.monotonic()), qos)
+    state = {"ns": 10**9}
+
+    def tick() -> None:
+        for _ in range(2):
+            state["ns"] += 5_000_000
+            imu, od = Imu(), Odometry()
+            imu.header.stamp = od.header.stamp = ns_to_stamp(state["ns"])
+            imu.linear_acceleration.z = 9.81
+            od.pose.pose.orientation.w = 1.0
+            od.twist.twist.linear.x = 20.0
+            pub_imu.publish(imu)
+            pub_odom.publish(od)
+
+    node.create_timer(0.01, tick)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    out: list[tuple[float, float]] = []
+    module = "suspension_analysis.nodes.load_estimator"
+    try:
+        for _ in range(repeats):
+            tick_ = time.monotonic()
+            subprocess.run([sys.executable, "-c", f"import {module}"], env=env, cwd=ROOT, check=True)
+            imports = time.monotonic() - tick_
+            got.clear()
+            started = time.monotonic()
+            proc = subprocess.Popen([sys.executable, "-m", module], env=env, cwd=ROOT,
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            while not got and time.monotonic() - started < 30.0:
+                executor.spin_once(timeout_sec=0.01)
+            first = got[0] - started if got else float("nan")
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait()
+            out.append((first, imports))
+            end = time.monotonic() + 1.0
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.01)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
+    return out
+
+
 def pct(x: np.ndarray, q: float) -> float:
     return float(np.percentile(x, q)) if x.size else float("nan")
 
@@ -323,10 +390,20 @@ def main() -> int:
     parser.add_argument("--period", type=float, default=None,
                         help="min_batch_interval_s of load_estimator and slip_inversion (default: theirs)")
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
+    parser.add_argument("--restart", type=int, default=0,
+                        help="only measure restart-to-first-output of load_estimator, this many starts per variant")
     args = parser.parse_args()
     load = os.getloadavg()[0]
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"RMW {os.environ['RMW_IMPLEMENTATION']}, load average {load:.1f} at start")
+    if args.restart:
+        print("\n## Restart: spawn -> first /chassis/corner_loads (target 1 s), s; in brackets the module's import")
+        for early in (False, True, False, True):
+            times = restart_times(args.restart, early)
+            print(f"  DDS start {'before' if early else 'after '} the imports: "
+                  + ", ".join(f"{a:.2f} ({b:.2f})" for a, b in times)
+                  + f"  [load average {os.getloadavg()[0]:.1f}]", flush=True)
+        return 0
     params: dict[str, dict[str, Any]] = {"load_estimator": {"imu_rate_hz": 1000.0, "buffer_length": 5000},
                                          "slip_inversion": {"buffer_length": 5000}}
     if args.period is not None:

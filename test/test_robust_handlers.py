@@ -216,6 +216,7 @@ def test_bad_imu_values_are_counted(nodes: tuple[Any, Any]) -> None:
     le, _ = nodes
     _fresh(le, ("imu", "travel", "odom"))
     before = le.counts["imu_bad"]
+    published = le.counts["published"] + le.counts["model_errors"]
     events = [
         (
             "imu",
@@ -232,7 +233,9 @@ def test_bad_imu_values_are_counted(nodes: tuple[Any, Any]) -> None:
     events.append(("imu", {"t": 0, "overflow": False, "w": [0.0] * 3, "f": [0.0] * 3}))
     _feed(le, le, events)
     assert le.counts["imu_bad"] - before == 4  # NaN, inf, negative stamp, zero stamp
-    assert len(le.imu.stamps) == 2
+    # the two good samples are buffered, or already estimated (the node processes a sample in the
+    # callback that completes it; here no odometry flows, so an accepted sample is complete at once)
+    assert len(le.imu.stamps) + le.counts["published"] + le.counts["model_errors"] - published == 2
 
 
 def test_bad_odometry_is_counted(nodes: tuple[Any, Any]) -> None:

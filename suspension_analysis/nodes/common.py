@@ -53,6 +53,24 @@ def message_class(msgtype: str) -> Any:
         raise SuspensionAnalysisError(f"message type {msgtype!r} is not available in this ROS environment") from None
 
 
+_early_node: Node | None = None
+
+
+def early_init(name: str, args: Sequence[str] | None = None) -> None:
+    """Start rclpy and the DDS participant before a node's heavy imports (numpy, scipy, the models).
+
+    Called at the top of a node module run as ``__main__``: participant discovery then runs on the DDS
+    threads while Python imports (a restarted node's first output waited for both, one after the other).
+    rmw creates the participant with the first node of a context, so a placeholder node ``<name>_starting``
+    exists until :func:`run_node` has built the real one. ``SUSPENSION_EARLY_INIT=0`` turns it off.
+    """
+    global _early_node
+    if os.environ.get("SUSPENSION_EARLY_INIT", "1") == "0" or rclpy.ok():
+        return
+    rclpy.init(args=list(args) if args is not None else sys.argv)
+    _early_node = rclpy.create_node(f"{name}_starting")
+
+
 def make_executor(context: Any = None) -> Executor:
     """The executor the nodes spin: rclpy's C++ ``EventsExecutor`` where it exists, else the Python
     ``SingleThreadedExecutor``.
@@ -100,10 +118,15 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     line on stderr and status 2, never a traceback. Ctrl-C (SIGINT) and SIGTERM end cleanly with
     status 0. The executor is :func:`make_executor`'s.
     """
-    rclpy.init(args=list(args) if args is not None else None)
+    global _early_node
+    if _early_node is None or not rclpy.ok():
+        rclpy.init(args=list(args) if args is not None else None)
     node: Node | None = None
     try:
         node = factory()
+        if _early_node is not None:
+            _early_node.destroy_node()  # the participant stays: the real node holds it now
+            _early_node = None
         spin(node)
     except SuspensionAnalysisError as exc:
         print(f"error: {exc}", file=sys.stderr)

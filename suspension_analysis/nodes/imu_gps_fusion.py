@@ -17,6 +17,11 @@ duplicate or out-of-order stamps, no fix) without touching its state.
 
 from __future__ import annotations
 
+if __name__ == "__main__":  # run as a node: DDS discovery starts while the modules below import
+    from suspension_analysis.nodes.common import early_init
+
+    early_init("imu_gps_fusion")
+
 import math
 from collections.abc import Sequence
 from dataclasses import replace

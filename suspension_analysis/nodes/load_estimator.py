@@ -2,22 +2,27 @@
 
 Subscribes ``/imu/data`` (master clock), ``/suspension/travel`` and ``/fusion/odometry``; publishes
 ``/chassis/corner_loads``, ``/chassis/state`` and ``/diagnostics``. Messages are buffered in bounded
-deques and matched by stamp. Event-driven: the message that completes a set (normally the odometry the
-fusion publishes for an IMU stamp, the IMU and travel of that stamp being buffered already) wakes a
-worker thread, which at once hands every complete set in one vectorised call to
-:class:`~suspension_analysis.chassis.live.LiveChassisEstimator` and publishes. The worker lets sets
-that complete while a call runs go into the next call together (the model's cost is mostly per call),
-so the node never falls behind its input. An IMU sample waits for the odometry and travel of its stamp
-only while that stream flows (a message within ``stream_timeout_s`` of wall time) and at most
-``max_wait_s`` of wall time since the sample arrived; the worker also looks every 0.1 s, so the last
-samples of a session go out even when no further message comes. Waiting on wall time, not stamp time:
-a replay faster than real time, or a reliable topic held back while DDS repeats a lost datagram, must
-not cost the potentiometer loads (stamp time then runs ahead of the late stream). The 1 kHz topics
-are read from the raw bytes (:mod:`suspension_analysis.nodes.cdr`). No physics here: conversion,
-parameters, the model, publish.
+deques and matched by stamp. Event-driven and inline: the message that completes a set (normally the
+odometry the fusion publishes for an IMU stamp, the IMU and travel of that stamp being buffered
+already) is followed, in its own callback, by the per-sample model
+(:meth:`~suspension_analysis.chassis.live.LiveChassisEstimator.step`, ~0.07 ms) and the publish of
+that sample, so the output leaves as soon as its input is complete (a thread hop would add its wake-up
+latency). An IMU sample waits for the odometry and travel of its stamp only while that stream flows (a
+message within ``stream_timeout_s`` of wall time) and at most ``max_wait_s`` of wall time since the
+sample arrived; a worker thread looks every 0.1 s, so the last samples of a session go out even when
+no further message comes (``min_batch_interval_s`` spaces its rounds). Waiting on wall time, not stamp
+time: a replay faster than real time, or a reliable topic held back while DDS repeats a lost datagram,
+must not cost the potentiometer loads (stamp time then runs ahead of the late stream). The 1 kHz topics
+are read from the raw bytes and the outputs written into preallocated serialised messages
+(:mod:`suspension_analysis.nodes.cdr`). No physics here: conversion, parameters, the model, publish.
 """
 
 from __future__ import annotations
+
+if __name__ == "__main__":  # run as a node: DDS discovery starts while the modules below import
+    from suspension_analysis.nodes.common import early_init
+
+    early_init("load_estimator")
 
 import math
 import threading
@@ -25,11 +30,9 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import Imu, JointState
 from suspension_analysis_msgs.msg import ChassisState, CornerLoads
 
@@ -39,7 +42,7 @@ from suspension_analysis.chassis.model import ChassisOptions
 from suspension_analysis.chassis.vehicle import load_vehicle
 from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.nodes import cdr
-from suspension_analysis.nodes.common import ns_to_stamp, run_node, sensor_qos, stamp_to_ns
+from suspension_analysis.nodes.common import run_node, sensor_qos, stamp_to_ns
 from suspension_analysis.nodes.sync import (
     BatchWorker,
     StampBuffer,
@@ -112,11 +115,16 @@ class LoadEstimator(Node):
         # monotonic_ns of the last accepted travel / odometry message: is that stream flowing?
         self._travel_seen_ns: int | None = None
         self._odom_seen_ns: int | None = None
-        # Preallocated messages, refilled per publish (frame ids fixed).
-        self._loads_msg = CornerLoads()
-        self._loads_msg.header.frame_id = self.frame_id
-        self._state_msg = ChassisState()
-        self._state_msg.header.frame_id = self.frame_id
+        # Preallocated serialised messages, refilled per publish (frame ids fixed): CornerLoads is the
+        # header then 8 x float64[4]; ChassisState the header, yaw moment, the uint8 balance (7 bytes of
+        # padding), then 11 float64.
+        loads, state = CornerLoads(), ChassisState()
+        loads.header.frame_id = state.header.frame_id = self.frame_id
+        self._loads_t, self._state_t = cdr.Template(loads), cdr.Template(state)
+        if self._loads_t.body.size != 32 or self._state_t.body.size != 13:
+            raise SuspensionAnalysisError("load_estimator: CornerLoads/ChassisState layout is not the expected one")
+        self._balance_at = self._state_t.base + 8
+        self._t0_ns: int | None = None  # model time is relative to the first stamp (full float precision)
         # Buffers are shared between the executor (callbacks) and the worker: one lock; a second one
         # makes a whole take-compute-publish round atomic (process() may also be called directly).
         self._lock = threading.Lock()
@@ -154,7 +162,7 @@ class LoadEstimator(Node):
         if not ok:
             self.counts["imu_bad"] += 1
         elif not all(self._flowing(now)):
-            self._wake.set()  # a stream it would wait for is silent: the sample may be complete already
+            self._process_inline()  # a stream it would wait for is silent: the sample may be complete already
 
     def _push_travel(self, ns: int, x: list[float]) -> None:
         with self._lock:
@@ -164,7 +172,7 @@ class LoadEstimator(Node):
         if not ok:
             self.counts["travel_bad"] += 1
         else:
-            self._wake.set()
+            self._process_inline()
 
     def _push_odom(self, ns: int, quat: Any, vel: Any) -> None:
         with self._lock:
@@ -174,7 +182,15 @@ class LoadEstimator(Node):
         if not ok:
             self.counts["odom_bad"] += 1
         else:
-            self._wake.set()
+            self._process_inline()
+
+    def _process_inline(self) -> None:
+        """:meth:`process` in the callback that may have completed a set; an unexpected error is counted
+        (as the worker does), never raised into the executor."""
+        try:
+            self.process()
+        except Exception as exc:  # noqa: BLE001 - a bad sample must not stop the node
+            self._batch_failed(exc)
 
     def on_imu_raw(self, raw: bytes) -> None:
         try:
@@ -234,7 +250,7 @@ class LoadEstimator(Node):
         return batch, ts, od, tr
 
     def process(self) -> None:
-        """Estimate and publish every complete set (one vectorised model call)."""
+        """Estimate and publish every complete set, sample by sample."""
         with self._round:
             with self._lock:
                 batch, stamps, odom, trav = self._take_ready()
@@ -242,54 +258,49 @@ class LoadEstimator(Node):
                 self._estimate(batch, stamps, odom, trav)
 
     def _estimate(self, batch: list[Any], stamps: list[int], odom: list[Any], trav: list[Any]) -> None:
-        k = len(batch)
-        ts = np.array(stamps, np.int64)
-        quat, vel = [], []
-        for o in odom:
+        nan4 = [math.nan] * 4
+        for (w, f, _), ns, o, x in zip(batch, stamps, odom, trav, strict=True):
             if o is None:
                 self.counts["no_odometry"] += 1
                 o = self._last_odom or ((0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
             self._last_odom = o
-            quat.append(o[0])
-            vel.append(o[1])
-        self.counts["no_travel"] += sum(t is None for t in trav)
-        travel = np.array([t if t is not None else [math.nan] * 4 for t in trav], np.float64)
-        try:
-            st = self.model.update(
-                ts * 1e-9,
-                [b[0] for b in batch],
-                [b[1] for b in batch],
-                Rotation.from_quat(quat).as_matrix(),
-                vel,
-                travel,
-            )
-        except SuspensionAnalysisError as exc:
-            self.counts["model_errors"] += 1
-            self.get_logger().warning(f"chunk dropped: {exc}")
-            self.model.reset()
-            return
-        # ChassisState wants the attitude relative to the road: from the ride heights (potentiometers);
-        # before they are calibrated, the odometry's ENU attitude (the road taken as level).
-        roll_enu, pitch_enu, _ = Rotation.from_quat(quat).as_euler("ZYX")[:, ::-1].T
-        roll = np.where(np.isfinite(st.roll_road_rad), st.roll_road_rad, roll_enu)
-        pitch = np.where(np.isfinite(st.pitch_road_rad), st.pitch_road_rad, pitch_enu)
-        loads, state = self._loads_msg, self._state_msg
-        for i, t in enumerate(stamps):
-            # The same two message objects refilled: fixed-size arrays assigned whole.
-            loads.header.stamp = ns_to_stamp(t)
-            loads.fz_n, loads.fx_n, loads.fy_n = st.fz_n[i], st.fx_n[i], st.fy_n[i]
-            loads.fz_std_n, loads.fx_std_n, loads.fy_std_n = st.fz_std_n[i], st.fx_std_n[i], st.fy_std_n[i]
-            loads.fz_model_n, loads.fz_potentiometer_n = st.fz_model_n[i], st.fz_potentiometer_n[i]
-            state.header.stamp = loads.header.stamp
-            state.yaw_moment_nm, state.balance = float(st.yaw_moment_nm[i]), int(st.balance[i])
-            state.ride_height_m = st.ride_height_m[i]
-            state.heave_m, state.rake_m = float(st.heave_m[i]), float(st.rake_m[i])
-            state.roll_rad, state.pitch_rad = float(roll[i]), float(pitch[i])
-            state.ax_mps2, state.ay_mps2 = float(st.ax_mps2[i]), float(st.ay_mps2[i])
-            state.speed_mps = float(st.speed_mps[i])
-            self.pub_loads.publish(loads)
-            self.pub_state.publish(state)
-        self.counts["published"] += k
+            if x is None:
+                self.counts["no_travel"] += 1
+                x = nan4
+            if self._t0_ns is None or ns < self._t0_ns:
+                self._t0_ns = ns
+            quat, vel = o
+            qx, qy, qz, qw = quat
+            # The third row of the body-to-ENU rotation (world up in body axes), and the ENU roll and
+            # pitch (ZYX Euler) for when the road attitude is not known yet: quaternion formulas on
+            # floats (scipy's Rotation costs ~20 us per call).
+            up = (2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy))
+            try:
+                st = self.model.step((ns - self._t0_ns) * 1e-9, w, f, up, vel, x)
+            except SuspensionAnalysisError as exc:
+                self.counts["model_errors"] += 1
+                self.get_logger().warning(f"sample dropped: {exc}")
+                self.model.reset()
+                continue
+            roll, pitch = st.roll_road_rad, st.pitch_road_rad
+            if not math.isfinite(roll):
+                roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+            if not math.isfinite(pitch):
+                pitch = math.asin(max(-1.0, min(1.0, 2.0 * (qw * qy - qz * qx))))
+            lt, sb = self._loads_t, self._state_t
+            lt.stamp(ns)
+            lt.body[:] = (
+                *st.fz_n, *st.fx_n, *st.fy_n, *st.fz_std_n, *st.fx_std_n, *st.fy_std_n,
+                *st.fz_model_n, *st.fz_potentiometer_n,
+            )  # fmt: skip
+            sb.stamp(ns)
+            body = sb.body
+            body[0] = st.yaw_moment_nm
+            body[2:] = (*st.ride_height_m, st.heave_m, st.rake_m, roll, pitch, st.ax_mps2, st.ay_mps2, st.speed_mps)
+            sb.buf[self._balance_at] = st.balance
+            self.pub_loads.publish(lt.bytes())
+            self.pub_state.publish(sb.bytes())
+            self.counts["published"] += 1
 
     def diagnostics(self) -> None:
         status = DiagnosticStatus(name="load_estimator", hardware_id=self.vehicle.name)

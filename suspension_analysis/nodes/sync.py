@@ -38,17 +38,23 @@ class StampBuffer:
         self.rejected = 0
         self.jumps_back = 0
         self.jump_back_ns = jump_back_ns
+        # Newest stamp accepted, also once popped: a node that processes each sample as it completes
+        # empties the buffer, and a duplicate arriving then must still be refused.
+        self.last_ns = -1
 
     def push(self, stamp_ns: int, value: Any) -> bool:
-        if stamp_ns > 0 and self.stamps and stamp_ns < self.stamps[-1] - self.jump_back_ns:
+        last = self.stamps[-1] if self.stamps else self.last_ns
+        if stamp_ns > 0 and last > 0 and stamp_ns < last - self.jump_back_ns:
             self.jumps_back += 1
             self.stamps.clear()
             self.values.clear()
-        if stamp_ns <= 0 or (self.stamps and stamp_ns <= self.stamps[-1]):
+            last = -1
+        if stamp_ns <= 0 or stamp_ns <= last:
             self.rejected += 1
             return False
         self.stamps.append(stamp_ns)
         self.values.append(value)
+        self.last_ns = stamp_ns
         return True
 
     def newest(self) -> int:
@@ -85,8 +91,21 @@ class StampBuffer:
 
 
 def finite(*arrays: Any) -> bool:
-    """Every element of every argument is finite."""
-    return all(np.all(np.isfinite(np.asarray(a, np.float64))) for a in arrays)
+    """Every element of every argument is finite.
+
+    Tuples and lists of numbers (what the raw-CDR readers return) are checked with ``math.isfinite``
+    (~0.3 us for three values, against ~4 us for numpy on a small array); anything else with numpy."""
+    for a in arrays:
+        if isinstance(a, tuple | list):
+            try:
+                if not all(math.isfinite(x) for x in a):
+                    return False
+                continue
+            except TypeError:  # nested, or not numbers: numpy decides
+                pass
+        if not np.all(np.isfinite(np.asarray(a, np.float64))):
+            return False
+    return True
 
 
 def unit_quaternion(q: Sequence[float], tolerance: float = 1e-3) -> bool:
