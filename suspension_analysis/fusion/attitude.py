@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.sparse import csr_array
 from scipy.spatial.transform import Rotation
 
 from suspension_analysis.fusion.errors import FusionError
@@ -50,6 +51,25 @@ def _as_stamps_and_rates(t_s: ArrayLike, rates: ArrayLike, name: str) -> tuple[F
     if t.size > 1 and np.any(np.diff(t) <= 0.0):
         raise FusionError(f"{name}: stamps must be strictly increasing")
     return t, w
+
+
+def segment_sums(x: FloatArray, starts: NDArray[np.intp], weights: FloatArray | None = None) -> FloatArray:
+    """Sums of the rows of ``x`` (M, ...) over consecutive segments, each row times ``weights`` (M,)
+    if given: (S, ...), segment i = rows ``starts[i]`` to ``starts[i+1] - 1`` (the last to M - 1).
+
+    ``starts`` must be strictly increasing and start at 0. The result is
+    ``np.add.reduceat(weights[:, None] * x, starts, axis=0)``, computed as the product of the sparse
+    (S, M) segment matrix (the weights as its entries) with ``x`` flattened to (M, k): scipy's
+    compiled CSR product reads ``x`` once, row after row, where ``reduceat`` along axis 0 of a 2-D
+    array costs ~10x more (strided reduction, plus the weighted copy); the offline fusion sums every
+    per-IMU-sample quantity over its blocks and GPS intervals this way.
+    """
+    m = x.shape[0]
+    indptr = np.append(np.asarray(starts, dtype=np.int64), m)
+    data = np.ones(m) if weights is None else np.asarray(weights, dtype=np.float64)
+    mat = csr_array((data, np.arange(m, dtype=np.int64), indptr), shape=(indptr.size - 1, m))
+    out = mat @ np.asarray(x, dtype=np.float64).reshape(m, -1)
+    return np.asarray(out).reshape((indptr.size - 1,) + x.shape[1:])
 
 
 def quaternion_multiply(p: FloatArray, q: FloatArray) -> FloatArray:
@@ -538,7 +558,7 @@ def _block_references(
     fixed[:, 12:15] = (-wc * np.sin(course))[:, None] * rq[:, :, 0]  # dt w_c exp(-i course)
     fixed[:, 15] = wc
     fixed[:, 16:25] = (wc[:, None, None] * rqt).reshape(n, 9)
-    return _BlockReferences(dt, w_mid, m0, v0, known, feat, np.add.reduceat(fixed, starts, axis=0), starts)
+    return _BlockReferences(dt, w_mid, m0, v0, known, feat, segment_sums(fixed, starts), starts)
 
 
 def _block_aggregates(c: AttitudeConfig, ref: _BlockReferences, b_prev: FloatArray) -> FloatArray:
@@ -558,7 +578,7 @@ def _block_aggregates(c: AttitudeConfig, ref: _BlockReferences, b_prev: FloatArr
     w_g = np.where(ref.known, w_known, w_quiet)
     wn = ref.dt * np.where((w_g > 0.0) & (mn > 0.0), w_g / np.where(mn > 0.0, mn, 1.0), 0.0)  # dt w / |m|
     agg = np.empty((ref.starts.size, 64))
-    agg[:, _G_COLS] = np.add.reduceat(wn[:, None] * ref.feat_g, ref.starts, axis=0)
+    agg[:, _G_COLS] = segment_sums(ref.feat_g, ref.starts, wn)
     agg[:, 21:46] = ref.fixed
     return agg
 

@@ -40,6 +40,7 @@ import numpy as np
 from filterpy.kalman import KalmanFilter
 from numpy.typing import ArrayLike, NDArray
 
+from suspension_analysis.fusion.attitude import segment_sums
 from suspension_analysis.fusion.errors import FusionError
 
 FloatArray = NDArray[np.float64]
@@ -593,13 +594,13 @@ def interval_models(
         cdg = np.empty((dt.size, 6, 6))
         np.multiply(c[:, None, None], g, out=cdg[:, 0:3])
         np.multiply(dt[:, None, None], g, out=cdg[:, 3:6])
-        tot = np.add.reduceat(cdg, starts, axis=0)  # [A_p; A_v] per interval
+        tot = segment_sums(cdg, starts)  # [A_p; A_v] per interval
         big_t = model.t[knots[i0 + 1 : i1 + 1]] - model.t[knots[i0:i1]]
         ph = phi[i0:i1]
         ph[:, 0:3, 3:6] = big_t[:, None, None] * _I3
         ph[:, 0:6, 6:12] = -tot
-        bu[i0:i1, 0:3] = np.add.reduceat(c[:, None] * a, starts, axis=0)
-        bu[i0:i1, 3:6] = np.add.reduceat(dt[:, None] * a, starts, axis=0)
+        bu[i0:i1, 0:3] = segment_sums(a, starts, c)
+        bu[i0:i1, 3:6] = segment_sums(a, starts, dt)
         # Sums over the steps after each step, within its interval: interval total - inclusive
         # prefix, the prefix a running sum restarted per interval (global cumsum minus its value
         # before the interval's first step, folded into the total).
@@ -610,8 +611,8 @@ def interval_models(
         m -= csum
         md = m * (dt[:, None, None] * d[None, None, :])
         qq = q[i0:i1]
-        qq[:, 0:6, 0:6] = np.add.reduceat(md @ np.swapaxes(m, 1, 2), starts, axis=0)
-        qq[:, 0:6, 6:12] = -np.add.reduceat(md, starts, axis=0)
+        qq[:, 0:6, 0:6] = segment_sums(md @ np.swapaxes(m, 1, 2), starts)
+        qq[:, 0:6, 6:12] = -segment_sums(md, starts)
         qq[:, 6:12, 0:6] = np.swapaxes(qq[:, 0:6, 6:12], 1, 2)
         tt = big_t[:, None, None]
         qq[:, 0:3, 0:3] += s_a * tt**3 / 3.0 * _I3
@@ -664,7 +665,7 @@ def smoothed_noise(
     c = 0.5 * dt * dt + dt * (te - t_end)
     gt = np.swapaxes(model.g, 1, 2)
     h = np.einsum("nij,nj->ni", gt, c[:, None] * lp + dt[:, None] * lv)
-    total = np.add.reduceat(h, starts, axis=0)
+    total = segment_sums(h, starts)
     # Phi_{e<-l}^T lambda: (l_p, (t_e - t_l) l_p + l_v, l_th - A_p(l)^T l_p - A_v(l)^T l_v).
     lth_l = lth - (total[seg] - _seg_cumsum(h, starts, seg))
     lv_l = (te - t_end)[:, None] * lp + lv

@@ -292,10 +292,12 @@ def _run_filter(
     config: FilterConfig,
     smooth: bool,
     gravity: float,
+    covariances: bool = True,
 ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
     """Kalman filter (and RTS smoother) over the session at the GPS rate, the trajectory at the IMU
     rate (see :mod:`kalman`, offline section). Returns states (N, 12), position and velocity
-    covariances (N, 3, 3) each, and per measurement whether it was accepted (input order)."""
+    covariances (N, 3, 3) each (empty (0, 3, 3) when not ``covariances``: a pass that only feeds the
+    next pass's reference), and per measurement whether it was accepted (input order)."""
     c = config
     t_fix, p_fix = p_first
     vel0 = np.zeros(3) if v0 is None else v0
@@ -349,6 +351,8 @@ def _run_filter(
         x = propagate_steps(model, knots, run.x_post[:-1])
         x[knots] = run.x_post
         p_left, p_right, p_knot = run.p_post[:-1], run.p_prior[1:], run.p_post
+    if not covariances:
+        return x, np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), accepted
     pos_cov = _interp_cov(t, knots, p_left[:, 0:3, 0:3], p_right[:, 0:3, 0:3], p_knot[:, 0:3, 0:3])
     vel_cov = _interp_cov(t, knots, p_left[:, 3:6, 3:6], p_right[:, 3:6, 3:6], p_knot[:, 3:6, 3:6])
     return x, pos_cov, vel_cov, accepted
@@ -526,7 +530,16 @@ def fuse_session(
             v0 = x[0, 3:6]
         first = int(np.argmax(inside))
         x, pos_cov, vel_cov, acc = _run_filter(
-            t, accel_enu, rot, meas, v0, (float(tm_gps[first]), z_pos[0]), cfg.filter, smooth, g
+            t,
+            accel_enu,
+            rot,
+            meas,
+            v0,
+            (float(tm_gps[first]), z_pos[0]),
+            cfg.filter,
+            smooth,
+            g,
+            covariances=pass_index == cfg.refine_passes,
         )
         accepted_in = acc[: int(np.count_nonzero(inside))]
         if pass_index < cfg.refine_passes:
