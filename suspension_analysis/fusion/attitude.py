@@ -544,21 +544,34 @@ def _block_references(
     )
     n = dt.size
     rqt = np.swapaxes(rq, 1, 2)
+    vv = v0[:, None]
     feat = np.empty((n, 39))
     feat[:, 0:3] = np.einsum("nij,nj->ni", rq, m0)
-    feat[:, 3:12] = (v0[:, None, None] * (rq @ _J_BIAS)).reshape(n, 9)
+    # V R J: J's columns are (0, -e_z, e_y), so R J = [0, -R[:, 2], R[:, 1]] (no product needed).
+    rj = np.zeros((n, 3, 3))
+    rj[:, :, 1] = -rq[:, :, 2]
+    rj[:, :, 2] = rq[:, :, 1]
+    feat[:, 3:12] = (vv[:, :, None] * rj).reshape(n, 9)
     feat[:, 12:21] = (_skew(m0) @ rqt).reshape(n, 9)
-    # Bias dependence of the bias integrator's reference: [m(b)]x = [m0]x + b_z [e_y]x - b_y [e_z]x.
-    feat[:, 21:30] = (v0[:, None, None] * (_skew(np.array([0.0, 1.0, 0.0])) @ rqt)).reshape(n, 9)
-    feat[:, 30:39] = (v0[:, None, None] * (_skew(np.array([0.0, 0.0, 1.0])) @ rqt)).reshape(n, 9)
-    fixed = np.empty((n, 25))
-    fixed[:, 0:9] = (dt[:, None, None] * rq).reshape(n, 9)
+    # Bias dependence of the bias integrator's reference: [m(b)]x = [m0]x + b_z [e_y]x - b_y [e_z]x;
+    # [e_y]x M = rows (M_2, 0, -M_0), [e_z]x M = rows (-M_1, M_0, 0) of M = R^T.
+    ky = np.zeros((n, 3, 3))
+    ky[:, 0] = rqt[:, 2]
+    ky[:, 2] = -rqt[:, 0]
+    feat[:, 21:30] = (vv[:, :, None] * ky).reshape(n, 9)
+    kz = np.zeros((n, 3, 3))
+    kz[:, 0] = -rqt[:, 1]
+    kz[:, 1] = rqt[:, 0]
+    feat[:, 30:39] = (vv[:, :, None] * kz).reshape(n, 9)
+    # Block sums of the bias- and gain-independent columns, weighted by dt or dt w_c.
     wc = dt * w_c
-    fixed[:, 9:12] = (wc * np.cos(course))[:, None] * rq[:, :, 0]
-    fixed[:, 12:15] = (-wc * np.sin(course))[:, None] * rq[:, :, 0]  # dt w_c exp(-i course)
-    fixed[:, 15] = wc
-    fixed[:, 16:25] = (wc[:, None, None] * rqt).reshape(n, 9)
-    return _BlockReferences(dt, w_mid, m0, v0, known, feat, segment_sums(fixed, starts), starts)
+    fixed = np.empty((starts.size, 25))
+    fixed[:, 0:9] = segment_sums(rq, starts, dt).reshape(-1, 9)
+    fixed[:, 9:12] = segment_sums(rq[:, :, 0], starts, wc * np.cos(course))
+    fixed[:, 12:15] = segment_sums(rq[:, :, 0], starts, -wc * np.sin(course))  # dt w_c exp(-i course)
+    fixed[:, 15] = segment_sums(wc, starts)
+    fixed[:, 16:25] = np.swapaxes(segment_sums(rq, starts, wc), 1, 2).reshape(-1, 9)
+    return _BlockReferences(dt, w_mid, m0, v0, known, feat, fixed, starts)
 
 
 def _block_aggregates(c: AttitudeConfig, ref: _BlockReferences, b_prev: FloatArray) -> FloatArray:
@@ -676,18 +689,29 @@ def _block_pass(
     return e_arr, b_arr
 
 
-def _interp_edges(
-    edges: NDArray[np.intp], t: FloatArray, e: FloatArray, b: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """E (N, 4) and b (N, 3) at every sample from their values at the block edges (sample indices):
-    normalised linear interpolation in time."""
+def _edge_weights(edges: NDArray[np.intp], t: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
+    """Block of every sample (N,) (index of its left edge) and its time fraction (N, 1) in the block."""
     j = np.clip(np.searchsorted(edges, np.arange(t.size), side="right") - 1, 0, edges.size - 2)
     t0, t1 = t[edges[j]], t[edges[j + 1]]
-    a = ((t - t0) / (t1 - t0))[:, None]
+    return j, ((t - t0) / (t1 - t0))[:, None]
+
+
+def _interp_bias(w: tuple[NDArray[np.intp], FloatArray], b: FloatArray) -> FloatArray:
+    """b (N, 3) at every sample from its values at the block edges (B+1, 3), linear in time."""
+    j, a = w
+    return (1.0 - a) * b[j] + a * b[j + 1]
+
+
+def _interp_edges(
+    w: tuple[NDArray[np.intp], FloatArray], e: FloatArray, b: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """E (N, 4) and b (N, 3) at every sample from their values at the block edges (B+1, ...):
+    normalised linear interpolation in time (``w`` from :func:`_edge_weights`)."""
+    j, a = w
     e1 = e[j + 1] * np.where(np.sum(e[j] * e[j + 1], axis=1) < 0.0, -1.0, 1.0)[:, None]
     eq = (1.0 - a) * e[j] + a * e1
     eq /= np.linalg.norm(eq, axis=1)[:, None]
-    return eq, (1.0 - a) * b[j] + a * b[j + 1]
+    return eq, _interp_bias(w, b)
 
 
 def _estimate_blocks(
@@ -723,19 +747,20 @@ def _estimate_blocks(
         return _block_pass(cfg, e0, b0, _block_aggregates(cfg, ref, b_prev[1:]), forward)
 
     ident = np.array([0.0, 0.0, 0.0, 1.0])
+    wts = _edge_weights(edges, t)
     e_f, b_f = run(np.zeros((n, 3)), ident, np.zeros(3), True)
     if not smooth:
-        e_s, b_s = _interp_edges(edges, t, e_f, b_f)
+        e_s, b_s = _interp_edges(wts, e_f, b_f)
         return AttitudeEstimate(quaternion_multiply(e_s, q_gyro), b_s)
-    _, b_fs = _interp_edges(edges, t, e_f, b_f)
+    b_fs = _interp_bias(wts, b_f)
     e_b, b_b = run(b_fs, e_f[-1], b_f[-1], False)
-    _, b_bs = _interp_edges(edges, t, e_b, b_b)
+    b_bs = _interp_bias(wts, b_b)
     e_f2, b_f2 = run(b_bs, e_b[0], b_b[0], True)
     # Midpoint of the two converged passes (as the per-sample door): q_f2 + q_b = (E_f2 + E_b) Q.
     sign = np.where(np.sum(e_f2 * e_b, axis=1) < 0.0, -1.0, 1.0)
     e_m = e_f2 + sign[:, None] * e_b
     e_m /= np.linalg.norm(e_m, axis=1)[:, None]
-    e_s, b_s = _interp_edges(edges, t, e_m, 0.5 * (b_f2 + b_b))
+    e_s, b_s = _interp_edges(wts, e_m, 0.5 * (b_f2 + b_b))
     q = quaternion_multiply(e_s, q_gyro)
     q /= np.linalg.norm(q, axis=1)[:, None]
     return AttitudeEstimate(q, b_s)
