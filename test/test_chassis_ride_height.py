@@ -106,3 +106,16 @@ def test_damper_histograms() -> None:
     )
     assert h[0].percent.sum() == pytest.approx(100.0) and h[0].percent[0] == pytest.approx(30.0)
     assert h[1].percent.sum() == 0.0
+
+
+def test_linear_detrend_equals_scipy() -> None:
+    from scipy.signal import detrend
+
+    from suspension_analysis.chassis.ride_height import _detrend_linear
+
+    rng = np.random.default_rng(11)
+    for shape in [(5001, 4), (64,), (300, 2, 3)]:
+        ramp = 0.01 * np.arange(shape[0]).reshape((-1,) + (1,) * (len(shape) - 1))
+        x = np.cumsum(rng.normal(size=shape), axis=0) + 3.0 + ramp
+        ref = detrend(x, axis=0, type="linear")
+        np.testing.assert_allclose(_detrend_linear(x), ref, rtol=0, atol=1e-10 * np.abs(x).max())

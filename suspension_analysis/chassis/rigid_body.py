@@ -28,9 +28,8 @@ def rotate_inertia(rotation: npt.ArrayLike, inertia_body: npt.ArrayLike) -> F64:
     """
     r = as_array("rotation", rotation, (None, 3, 3))
     i_b = as_array("inertia_body", inertia_body, (3, 3))
-    # two einsum contractions: the three-operand einsum is an unoptimised triple loop, and matmul on
-    # stacks of 3x3 matrices is slower still
-    return np.einsum("nik,nlk->nil", np.einsum("nij,jk->nik", r, i_b), r)
+    # two matmuls: the three-operand einsum is an unoptimised loop, 2x slower on a session
+    return np.asarray(np.matmul(r @ i_b, r.transpose(0, 2, 1)))
 
 
 def _cross_points(w: F64, r: F64) -> F64:

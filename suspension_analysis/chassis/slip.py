@@ -169,7 +169,7 @@ def kinematic_slip_angle(
     """
     v = as_array("wheel_velocity_body_mps", wheel_velocity_body_mps, (None, 4, 3))
     toe = as_array("toe_rad", toe_rad, (4,))
-    delta = np.broadcast_to(TOE_SIGN * toe, (v.shape[0], 4)).copy()
+    delta: F64 = TOE_SIGN * toe  # (4,): without steer the wheel planes are fixed, cos/sin once per corner
     if steer_rad is not None:
         delta = delta + as_array("steer_rad", steer_rad, (v.shape[0], 4))
     c, s = np.cos(delta), np.sin(delta)
