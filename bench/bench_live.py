@@ -82,6 +82,21 @@ def cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
 
+def cpu_main_s(pid: int) -> float:
+    """utime + stime of the main thread (Python: executor, callbacks, models), s; the rest of a node's CPU is
+    its other threads (Fast DDS receive/send/event threads, the worker)."""
+    return cpu_s(pid) if not Path(f"/proc/{pid}/task/{pid}/stat").exists() else _stat_s(f"/proc/{pid}/task/{pid}/stat")
+
+
+def _stat_s(path: str) -> float:
+    try:
+        text = Path(path).read_text()
+    except OSError:
+        return float("nan")
+    fields = text[text.rindex(")") + 2 :].split()
+    return (int(fields[11]) + int(fields[12])) / CLK_TCK
+
+
 def rss_mb(pid: int) -> float:
     try:
         for line in Path(f"/proc/{pid}/status").read_text().splitlines():
@@ -136,11 +151,10 @@ class Listener:
     def __init__(self, probe: Probe) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
         from sensor_msgs.msg import Imu
         from suspension_analysis_msgs.msg import TyreSlip
 
-        from suspension_analysis.nodes.common import sensor_qos
+        from suspension_analysis.nodes.common import make_executor, sensor_qos
 
         self.rclpy = rclpy
         self.context = rclpy.context.Context()
@@ -169,7 +183,9 @@ class Listener:
 
         self.node.create_subscription(Odometry, "/fusion/odometry", on_odom, qos, raw=True)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 50)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        # the nodes' executor (EventsExecutor): the Python one cost ~150 us a message here, and at 3 kHz the
+        # probe itself fell behind (arrival times late, latencies even negative)
+        self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
         self._stop = threading.Event()
         self.thread = threading.Thread(target=self._spin, daemon=True)
@@ -208,6 +224,8 @@ class RunResult:
     lost_after_start: int = 0
     odom_seen: int = 0
     odom_latency_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    steady_latency_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    main_cpu_pct: dict[str, float] = field(default_factory=dict)
 
     @property
     def lost(self) -> int:
@@ -243,6 +261,7 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
             time.sleep(0.1)
         time.sleep(1.0)  # let every reader/writer pair finish matching
         cpu0 = {name: cpu_s(p.pid) for name, p in procs.items()}
+        main0 = {name: cpu_main_s(p.pid) for name, p in procs.items()}
         t0 = time.monotonic()
         replay = start("bag_replay", {"bag": str(bag), "rate": rate, "wait_for_subscribers": 1})
         next_sample = t0
@@ -265,6 +284,7 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
             time.sleep(0.1)
         wall = time.monotonic() - t0
         cpu1 = {name: cpu_s(p.pid) for name, p in procs.items()}
+        main1 = {name: cpu_main_s(p.pid) for name, p in procs.items()}
         time.sleep(1.2)  # one more diagnostics period
     finally:
         if replay is not None:
@@ -274,6 +294,7 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
         listener.close()
     replay_wall = wall - 1.5
     cpu = {name: 100.0 * (cpu1[name] - cpu0[name]) / replay_wall for name in NODES}
+    main = {name: 100.0 * (main1[name] - main0[name]) / replay_wall for name in NODES}
     stamps = np.array(sorted(s for s in probe.slip if s in probe.imu), np.int64)
     lat = np.array([(probe.slip[s] - probe.imu[s]) * 1e-6 for s in stamps.tolist()])
     drift: list[float] = []
@@ -285,8 +306,10 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
     lost = sum(1 for s in bag_stamps if s >= first and s not in probe.slip)
     od = np.array(sorted(s for s in probe.odom if s in probe.imu), np.int64)
     od_lat = np.array([(probe.odom[s] - probe.imu[s]) * 1e-6 for s in od.tolist()])
+    # from the first odometry on: the samples before it wait (max_wait_s) for a fusion that has no fix yet
+    steady = lat[stamps >= first] if stamps.size else lat
     return RunResult(rate, imu_in_bag, len(probe.imu), len(probe.slip), lat, cpu, rss, replay_wall,
-                     dict(probe.diag), drift, lost, len(probe.odom), od_lat)
+                     dict(probe.diag), drift, lost, len(probe.odom), od_lat, steady, main)
 
 
 def restart_times(repeats: int, early: bool) -> list[tuple[float, float]]:
@@ -374,8 +397,17 @@ def report(r: RunResult, head: str) -> None:
           f"{'PASS' if pct(lat, 99) < 5 else 'MISS'}), max {lat.max() if lat.size else float('nan'):.1f}, "
           f"min {lat.min() if lat.size else float('nan'):.1f}; drift last-fifth minus first-fifth "
           f"{r.drift_ms():+.1f} ms")
+    sl = r.steady_latency_ms
+    print(f"  the same from the first odometry on (before it, samples wait for the fusion's first fix), ms: "
+          f"p50 {pct(sl, 50):.2f}, p99 {pct(sl, 99):.2f}, p99.9 {pct(sl, 99.9):.1f}, max "
+          f"{sl.max() if sl.size else float('nan'):.1f} over {sl.size:,} samples")
     print("  CPU, % of one core: " + ", ".join(f"{n} {v:.0f} ({'PASS' if v < 30 else 'MISS'})"
                                              for n, v in r.cpu_pct.items()))
+    per = {n: 1e4 * v * r.wall_s / max(r.imu_in_bag, 1) for n, v in r.cpu_pct.items()}
+    main = {n: 1e4 * v * r.wall_s / max(r.imu_in_bag, 1) for n, v in r.main_cpu_pct.items()}
+    print("  CPU per IMU sample (all of a node's input topics), us, whole process (main thread: Python executor,"
+          " callbacks, models; the rest: DDS threads): "
+          + ", ".join(f"{n} {v:.0f} ({main.get(n, float('nan')):.0f})" for n, v in per.items()))
     for name, values in r.diag.items():
         keys = [k for k in values if any(w in k for w in ("published", "bad", "dropped", "no_odometry",
                                                           "errors", "rejected", "late", "buffered"))]
