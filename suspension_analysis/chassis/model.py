@@ -275,7 +275,8 @@ def analyse_chassis(
     # vertical specific force at the four corners (potentiometer loads, transmissibility)
     f_corner_z = point_acceleration(f, w, alpha_fast, corners)[:, :, 2]
     force, moment = newton_euler(vehicle.mass.total_kg, f, vehicle.mass.inertia_kgm2, w, alpha)
-    v_body = np.einsum("nji,nj->ni", rot, v_enu)
+    # R^T v as three row-scaled adds (einsum over the (N, 3, 3) stack is several times slower)
+    v_body = v_enu[:, 0, None] * rot[:, 0, :] + v_enu[:, 1, None] * rot[:, 1, :] + v_enu[:, 2, None] * rot[:, 2, :]
     speed = np.linalg.norm(v_enu, axis=1)
 
     params = load_transfer_params(vehicle, opt.include_tyre_roll_stiffness)

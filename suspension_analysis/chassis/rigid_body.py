@@ -184,8 +184,8 @@ def newton_euler(
     same_length(accel=a, omega=w, alpha=al)
     i_arr = np.asarray(inertia, np.float64)
     if i_arr.shape == (3, 3):
-        i_w = np.einsum("ij,nj->ni", i_arr, w)
-        i_al = np.einsum("ij,nj->ni", i_arr, al)
+        i_w = rows_matmul(w, i_arr.T)
+        i_al = rows_matmul(al, i_arr.T)
     elif i_arr.shape == (a.shape[0], 3, 3):
         i_w = np.einsum("nij,nj->ni", i_arr, w)
         i_al = np.einsum("nij,nj->ni", i_arr, al)
