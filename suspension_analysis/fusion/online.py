@@ -600,6 +600,8 @@ class FusionFilter:
         self._fix_handles: list[Measurement] = []
         self._init_fix: tuple[float, FloatArray] | None = None
 
+    BIAS_FEEDBACK_MIN_S = 2.0  # shortest time constant of the gyro-bias feedback (start of navigation), s
+
     def _navigating_cfg(self) -> AttitudeConfig:
         """Attitude gains after the start-up (see ``navigating_attitude``), with the session's gravity."""
         if not self.feedback_attitude:
@@ -923,6 +925,11 @@ class FusionFilter:
         att = self.attitude
         kb = self._bias_gain
         if kb > 0.0:
+            # Time constant growing with the time navigated, up to tau: a running mean at first (fast
+            # convergence from the unknown turn-on bias), then a moving one (less noise from eps).
+            elapsed = self._last.t_imu - self._t_nav_start
+            if elapsed * kb < 1.0:
+                kb = 1.0 / max(elapsed, self.BIAS_FEEDBACK_MIN_S)
             # Integral part of the correction: a gyro-bias residual db (body) makes the attitude drift by
             # R db dt per step, which the filter removes as eps ~ -R db dt; so db ~ -R^T eps / dt, and a
             # first-order estimator of time constant tau updates b <- b + (dt / tau) db = b - R^T eps / tau.
