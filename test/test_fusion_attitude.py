@@ -260,3 +260,22 @@ def test_unknown_method_raises() -> None:
     t = np.arange(5) * 0.01
     with pytest.raises(FusionError):
         estimate_attitude(t, np.zeros((5, 3)), np.tile([0.0, 0.0, 9.8], (5, 1)), method="fast")
+
+
+def test_segment_sums_equal_explicit_segment_loops() -> None:
+    # Block sums of the offline filters: every segment's (weighted) row sum, checked against a plain
+    # loop over irregular segments, with 1-D, 2-D and 3-D rows and a one-row segment at the end.
+    from suspension_analysis.fusion.attitude import segment_sums
+
+    rng = np.random.default_rng(5)
+    starts = np.array([0, 3, 4, 11, 29, 30, 49])
+    for shape in [(50,), (50, 4), (50, 3, 6)]:
+        x = rng.normal(size=shape)
+        w = rng.uniform(0.5, 2.0, 50)
+        bounds = np.append(starts, 50)
+        for weights in (None, w):
+            got = segment_sums(x, starts, weights)
+            assert got.shape == (starts.size,) + shape[1:]
+            wx = x if weights is None else x * weights.reshape((-1,) + (1,) * (x.ndim - 1))
+            for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:], strict=True)):
+                assert np.allclose(got[i], wx[a:b].sum(axis=0), rtol=1e-13, atol=1e-13)

@@ -426,3 +426,45 @@ def test_gps_rate_filter_equals_the_per_step_filter() -> None:
     gap = (t > 2.1) & (t < 3.4)
     rel = np.abs(np.trace(smo[1][gap], axis1=1, axis2=2) / np.trace(p_s[gap, 0:3, 0:3], axis1=1, axis2=2) - 1)
     assert np.max(rel) < 0.05
+
+
+def test_antenna_velocity_to_cog_in_a_turn() -> None:
+    # Rigid body turning at r about up with the antenna l ahead of the CoG: v_ant = v + R (omega x l).
+    # The correction must give back the CoG velocity (its course is the heading without sideslip).
+    from suspension_analysis.fusion.session import _antenna_to_cog
+
+    psi = np.linspace(-3.0, 3.0, 13)
+    speed, r, lever = 30.0, 0.5, (1.2, 0.3, 0.8)
+    v = speed * np.column_stack([np.cos(psi), np.sin(psi), np.zeros(psi.size)])
+    gyro = np.tile([0.0, 0.0, r], (psi.size, 1))
+    wl = np.cross(gyro, np.asarray(lever))
+    rz = np.stack(
+        [
+            np.column_stack([np.cos(psi), -np.sin(psi), np.zeros(psi.size)]),
+            np.column_stack([np.sin(psi), np.cos(psi), np.zeros(psi.size)]),
+            np.tile([0.0, 0.0, 1.0], (psi.size, 1)),
+        ],
+        axis=1,
+    )
+    v_ant = v + np.einsum("nij,nj->ni", rz, wl)
+    assert np.max(np.abs(np.arctan2(v_ant[:, 1], v_ant[:, 0]) - psi)) > 0.005  # the uncorrected course
+    got = _antenna_to_cog(v_ant, gyro, lever)
+    assert np.allclose(got, v, atol=1e-5)
+    # At rest (course undefined) and without a lever arm nothing changes.
+    still = np.zeros((3, 3))
+    assert np.array_equal(_antenna_to_cog(still, np.ones((3, 3)), lever), still)
+    assert np.array_equal(_antenna_to_cog(v_ant, gyro, (0.0, 0.0, 0.0)), v_ant)
+
+
+def test_inverse_of_the_innovation_covariance() -> None:
+    from suspension_analysis.fusion.kalman import _inv3_sym
+
+    rng = np.random.default_rng(8)
+    for _ in range(20):
+        a = rng.normal(size=(3, 3))
+        s = a @ a.T + 0.1 * np.eye(3)
+        i00, i01, i02, i11, i12, i22 = _inv3_sym(s.tolist())
+        inv = np.array([[i00, i01, i02], [i01, i11, i12], [i02, i12, i22]])
+        assert np.allclose(inv @ s, np.eye(3), atol=1e-9)
+    with pytest.raises(ZeroDivisionError):
+        _inv3_sym([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]])

@@ -230,6 +230,32 @@ def _savgol_derivative(t: FloatArray, y: FloatArray, window_s: float, max_gap: f
     return out
 
 
+def _antenna_to_cog(v_ant: FloatArray, gyro: FloatArray, lever_m: tuple[float, float, float]) -> FloatArray:
+    """Reference velocity of the body origin (N, 3) from the GPS antenna's (N, 3) ENU, m/s, before any
+    attitude is known: ``v = v_ant - R (omega x l)`` with R the rotation by the course of ``v_ant``
+    about up (roll and pitch neglected: the term is |omega| |l|, ~0.1 m/s, so their few degrees
+    change it by < 1 mm/s). Without it the course reference of the attitude is the antenna's, off by
+    ``omega_z l_x / V`` in every turn. Below 0.5 m/s (course undefined) the velocity is kept."""
+    lever = np.asarray(lever_m, dtype=np.float64)
+    if not np.any(lever):
+        return v_ant
+    wl = np.cross(gyro, lever)
+    out = v_ant
+    # The course of the antenna is itself off by ~|omega x l| / V: evaluated again with the corrected
+    # course (a fixed point, each round multiplies the error by |omega x l| / V ~ 0.02); three rounds
+    # leave < 1e-6 rad at 0.5 rad/s, 1.5 m, 30 m/s.
+    for _ in range(3):
+        hs = np.hypot(out[:, 0], out[:, 1])
+        moving = hs > 0.5
+        cs = np.where(moving, out[:, 0] / np.where(moving, hs, 1.0), 1.0)
+        sn = np.where(moving, out[:, 1] / np.where(moving, hs, 1.0), 0.0)
+        out = v_ant.copy()
+        out[:, 0] -= np.where(moving, cs * wl[:, 0] - sn * wl[:, 1], 0.0)
+        out[:, 1] -= np.where(moving, sn * wl[:, 0] + cs * wl[:, 1], 0.0)
+        out[:, 2] -= np.where(moving, wl[:, 2], 0.0)
+    return out
+
+
 def _interp_with_gaps(t_new: FloatArray, t: FloatArray, y: FloatArray, max_gap: float) -> FloatArray:
     """Linear interpolation of y (M,) or (M, k) at t_new (N,); NaN where the bracketing samples are
     further apart than ``max_gap`` or outside [t[0], t[-1]] or a bracketing value is NaN."""
@@ -472,7 +498,7 @@ def fuse_session(
         v_ref_src_t, v_ref_src = tm_gps, _savgol_derivative(tm_gps, p_gps, cfg.reference_window_s, gap)
     speed_src = np.linalg.norm(v_ref_src, axis=1)
     speed_rate_src = _savgol_derivative(v_ref_src_t, speed_src, cfg.reference_window_s, gap)
-    v_ref = _interp_with_gaps(t, v_ref_src_t, v_ref_src, gap)
+    v_ref = _antenna_to_cog(_interp_with_gaps(t, v_ref_src_t, v_ref_src, gap), gyro, cfg.gps_lever_arm_m)
     speed_ref = np.linalg.norm(v_ref, axis=1)
     speed_rate_ref = _interp_with_gaps(t, v_ref_src_t, speed_rate_src, gap)
 
