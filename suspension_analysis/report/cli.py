@@ -154,10 +154,10 @@ def make_report(
     from suspension_analysis.report.analysis import analyse_session
     from suspension_analysis.report.figures import FIGURES
     from suspension_analysis.report.html import report_html
-    from suspension_analysis.report.outputs import summary_dict, write_csv, write_results_bag, write_summary
+    from suspension_analysis.report.outputs import summary_dict, write_outputs
 
     bar = tqdm(
-        total=2 + len(FIGURES) + 3,
+        total=2 + len(FIGURES) + 2,
         desc=bag.name,
         unit="step",
         file=sys.stderr,
@@ -178,11 +178,8 @@ def make_report(
         render_s = time.perf_counter() - tick
         step("report.html")
         (out / "report.html").write_text(page, encoding="utf-8")
-        step("results.csv")
-        write_csv(out / "results.csv", a.columns)
-        step("summary.json, results_bag")
-        write_summary(out / "summary.json", a)
-        write_results_bag(out / "results_bag", a)
+        step("results.csv, summary.json, results_bag")
+        write_outputs(out, a)
     finally:
         bar.close()
     summary = summary_dict(a)

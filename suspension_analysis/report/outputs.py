@@ -314,3 +314,14 @@ def write_results_bag(path: Path, a: SessionAnalysis, overwrite: bool = True) ->
         _diagnostics(a, stamp),
     ]
     return write_bag(path, streams, storage="mcap", overwrite=overwrite)
+
+
+def write_outputs(out: Path, a: SessionAnalysis) -> tuple[Path, Path, Path]:
+    """``results.csv``, ``summary.json`` and ``results_bag/`` in ``out``, the CSV formatted on a thread
+    while the bag is encoded (both are numpy and zstd work that releases the GIL, so they share the
+    cores instead of running one after the other). Returns the three paths."""
+    with ThreadPoolExecutor(1) as pool:
+        csv_done = pool.submit(write_csv, out / "results.csv", a.columns)
+        summary = write_summary(out / "summary.json", a)
+        bag = write_results_bag(out / "results_bag", a)
+        return csv_done.result(), summary, bag
