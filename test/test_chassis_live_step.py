@@ -55,8 +55,8 @@ def test_step_equals_update_with_calibration_and_missing_travel(coupling: bool) 
     est_step = LiveChassisEstimator(veh, opt, 1000.0, calibration_samples=100)
     est_vec = LiveChassisEstimator(veh, opt, 1000.0, calibration_samples=100)
     with_pot = compare(est_step, est_vec, drive, travel=True)
-    assert est_step.static_travel is not None
-    np.testing.assert_allclose(est_step.static_travel, est_vec.static_travel, rtol=0, atol=0)
+    assert est_step.static_travel is not None and est_vec.static_travel is not None
+    assert est_step.static_travel.tolist() == est_vec.static_travel.tolist()
     assert with_pot > 200  # the potentiometer branch was exercised, not only the model
 
 
