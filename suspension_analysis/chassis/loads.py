@@ -176,7 +176,7 @@ def model_corner_loads(
     fz_static = np.asarray(p.static_fz_n, np.float64)
     n = f.shape[0]
 
-    static = np.broadcast_to(fz_static, (n, 4)).copy()
+    static = np.broadcast_to(fz_static, (n, 4))  # read-only view: the same four numbers on every row
     vertical = fz_static[None, :] * (f[:, 2:3] / G - 1.0)
     drag = 0.5 * p.air_density_kg_m3 * p.drag_area_m2 * np.square(v)
     d_long = (m * f[:, 0] + drag) * h / wheelbase

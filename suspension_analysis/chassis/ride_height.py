@@ -134,8 +134,9 @@ def ride_heights_kinematic(
     heave, rake = heave_and_rake(rh)
     c = np.column_stack([np.ones(4), p[:, :2]])
     coef = rows_matmul(rh, np.linalg.pinv(c).T)
+    # no corner heights from this method: a read-only NaN view, not an (N, 4) array of NaN
     return RideHeights(
-        rh, heave, rake, np.full((n, 4), np.nan), np.arctan(coef[:, 2]), np.arctan(-coef[:, 1])
+        rh, heave, rake, np.broadcast_to(np.nan, (n, 4)), np.arctan(coef[:, 2]), np.arctan(-coef[:, 1])
     )
 
 
