@@ -14,7 +14,11 @@ the wall time each stamp arrives. Figures:
     behind at the first rate where messages are lost or the latency drifts by more than 100 ms.
 Targets: no loss, p50 < 2 ms, p99 < 5 ms, each node < 30 % of one core.
 
-Usage: bench/bench_live.py [--duration 60] [--rates 2,4,8] [--period 0.05]
+Restart (issue 8, target 4; ``--restart N``): load_estimator spawned N times per variant while this process
+feeds it, seconds from the spawn to its first /chassis/corner_loads, with the DDS participant started
+before the heavy imports (``early_init``, the default) and after them (``SUSPENSION_EARLY_INIT=0``).
+
+Usage: bench/bench_live.py [--duration 60] [--rates 2,4,8] [--period 0.05] [--restart 3]
 Run with the loopback DDS environment (``source scripts/env.sh``; it is forced here too).
 """
 
@@ -444,6 +448,7 @@ def main() -> int:
     bag = live_bag(args.cache, 5.0 + args.duration)
     r = run_graph(bag, 1.0, params)
     report(r, f"{args.duration:.0f} s at 1 kHz IMU + 1 kHz potentiometers + 20 Hz GPS, real time")
+    print(f"  (load average {os.getloadavg()[0]:.1f} at the end of the run: other processes share the cores)")
     rates = [float(x) for x in args.rates.split(",") if x]
     if rates:
         step_bag = live_bag(args.cache, 5.0 + args.step_duration)
