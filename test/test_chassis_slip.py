@@ -66,3 +66,39 @@ def test_kinematic_slip_angle_and_check() -> None:
     chk = rear_slip_check(a[None] + 0.001, a[None])
     np.testing.assert_allclose(chk.rms_rad, 0.001)
     np.testing.assert_allclose(chk.mean_rad, 0.001)
+
+
+def test_two_tyres_one_per_axle_and_chunks(tyre: TyreModel, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Different tyres per axle are inverted per axle (same tyre: one call for the four corners), and the
+    row chunks of the solver change nothing."""
+    import suspension_analysis.chassis.slip as slip_mod
+
+    rear = tyre.with_scaling(LMUY=0.85, LKY=1.1)
+    rng = np.random.default_rng(12)
+    n = 300
+    fz = rng.uniform(2000, 6000, (n, 4))
+    kappa, alpha = rng.uniform(-0.04, 0.04, (n, 4)), rng.uniform(-0.06, 0.06, (n, 4))
+    gamma, vx = rng.uniform(-0.03, 0.03, (n, 4)), rng.uniform(20, 60, (n, 4))
+    vx[:5, 1] = 0.5  # too slow: NaN
+    p = np.array([2.2e5, 2.3e5, 2.0e5, 2.1e5])
+    fx, fy = tyre.fx_fy(fz, kappa, alpha, gamma, vx=vx, p=p)
+    fxr, fyr = rear.fx_fy(fz, kappa, alpha, gamma, vx=vx, p=p)
+    fx[:, 2:], fy[:, 2:] = fxr[:, 2:], fyr[:, 2:]
+    fx[::7] *= 3.0  # some beyond the envelope
+    std = np.full((n, 4), 50.0)
+    both = invert_slip(tyre, rear, fx, fy, fz, gamma, vx, p, std, std)
+    front_only = invert_slip(tyre, tyre, fx, fy, fz, gamma, vx, p, std, std)
+    rear_only = invert_slip(rear, rear, fx, fy, fz, gamma, vx, p, std, std)
+    monkeypatch.setattr(slip_mod, "SLIP_CHUNK_ROWS", 64)
+    chunked = invert_slip(tyre, rear, fx, fy, fz, gamma, vx, p, std, std)
+    assert both.saturated.any() and np.isnan(both.slip_angle_rad[:5, 1]).all()
+    for a, b in ((both.slip_angle_rad, chunked.slip_angle_rad), (both.saturated, chunked.saturated)):
+        np.testing.assert_array_equal(a, b)
+    for got, ref, cols in ((both, front_only, slice(0, 2)), (both, rear_only, slice(2, 4))):
+        np.testing.assert_array_equal(got.saturated[:, cols], ref.saturated[:, cols])
+        np.testing.assert_allclose(got.slip_angle_rad[:, cols], ref.slip_angle_rad[:, cols], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(got.slip_ratio[:, cols], ref.slip_ratio[:, cols], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(got.slip_angle_std_rad[:, cols], ref.slip_angle_std_rad[:, cols], rtol=1e-12)
+    free = ~both.saturated & np.isfinite(both.slip_angle_rad)
+    free[::7] = False  # the scaled targets: other slips
+    np.testing.assert_allclose(both.slip_angle_rad[free], -alpha[free], atol=1e-6)

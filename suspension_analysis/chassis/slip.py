@@ -63,7 +63,8 @@ def invert_slip(
 ) -> TyreSlip:
     """Slip angle and ratio giving each tyre its estimated (Fx, Fy) at its Fz, camber, speed, pressure.
 
-    One vectorised :func:`suspension_analysis.tyre.inverse.inverse_combined` call per axle (stable branch,
+    One vectorised :func:`suspension_analysis.tyre.inverse.inverse_combined` call per axle, or one for all
+    four corners when both axles have the same tyre coefficients (stable branch,
     saturated targets put at the envelope and flagged). The standard deviations follow the force ones
     through the local stiffnesses ``dFy/dalpha``, ``dFx/dkappa`` at the solution (analytic, from the
     inverse), floored at 5 % of the zero-slip stiffness so that a saturated tyre gets a large but finite
@@ -123,20 +124,25 @@ def _invert_rows(
         & np.isfinite(fy)
         & np.isfinite(gam)
     )
-    for cols, model in (((0, 1), tyre_front), ((2, 3), tyre_rear)):  # two axles
-        sl = slice(cols[0], cols[1] + 1)
+    groups: tuple[tuple[tuple[int, int], TyreModel], ...]
+    if tyre_front is tyre_rear or tyre_front.params.values == tyre_rear.params.values:
+        groups = (((0, 4), tyre_front),)  # one tyre on both axles: one call (its fixed costs once)
+    else:
+        groups = (((0, 2), tyre_front), ((2, 4), tyre_rear))  # per axle
+    for (c0, c1), model in groups:  # one or two groups of columns
+        sl, width = slice(c0, c1), c1 - c0
         m = ok[:, sl]
         if not m.any():
             continue
         args = [a[:, sl][m] for a in (fx, fy, fz, gam, vx)]
-        pp = np.broadcast_to(p[sl], (n, 2))[m]
+        pp = np.broadcast_to(p[sl], (n, width))[m]
         r = inverse_combined(model, args[0], args[1], args[2], args[3], vx=args[4], p=pp)
         assert r.dfx_dkappa is not None and r.dfy_dalpha is not None
         assert r.dfx_dkappa_0 is not None and r.dfy_dalpha_0 is not None
         # local stiffnesses at the solution (the inverse returns them), floored at 5 % of the zero-slip ones
         k_a = np.maximum(np.abs(r.dfy_dalpha), 0.05 * np.abs(r.dfy_dalpha_0))
         k_k = np.maximum(np.abs(r.dfx_dkappa), 0.05 * np.abs(r.dfx_dkappa_0))
-        # scatter into the axle's two columns through flat row indices of the (N, 2) block
+        # scatter into the group's columns through flat row indices of the (N, width) block
         flat = np.flatnonzero(m.reshape(-1))
         for key, val in (
             ("alpha", -r.alpha_rad),  # MF sign to the contract's (see the module docstring)
@@ -146,13 +152,13 @@ def _invert_rows(
             ("sa", sy[:, sl][m] / k_a),
             ("sk", sx[:, sl][m] / k_k),
         ):
-            block = np.full(2 * n, np.nan)
+            block = np.full(width * n, np.nan)
             block[flat] = val
-            out[key][:, sl] = block.reshape(n, 2)
-        sblock = np.zeros(2 * n, bool)
+            out[key][:, sl] = block.reshape(n, width)
+        sblock = np.zeros(width * n, bool)
         sblock[flat] = r.saturated
-        sat[:, sl] = sblock.reshape(n, 2)
-        del r, args, k_a, k_k  # free this axle's arrays before the next one is solved
+        sat[:, sl] = sblock.reshape(n, width)
+        del r, args, k_a, k_k  # free this group's arrays before the next one is solved
 
 
 def kinematic_slip_angle(
