@@ -749,11 +749,15 @@ def _render_shared(index: int) -> Rendered:
 
 
 def default_workers() -> int:
-    """Processes to render the figures with: 2 where the CPUs allow, 1 inside a daemon process
-    (a ``multiprocessing`` pool worker may not have children) or where ``fork`` is unavailable."""
+    """Processes to render the figures with: 2 where the CPUs allow; 1 inside a daemon process (a
+    ``multiprocessing`` pool worker may not have children), where ``fork`` is unavailable, or when the
+    CPUs are already busy (1-minute load average >= CPU count: measured on a shared 2-core machine at
+    load 6, two workers took 1.3-1.8x the wall time of one, each redoing matplotlib's text caches)."""
     if multiprocessing.current_process().daemon or "fork" not in multiprocessing.get_all_start_methods():
         return 1
-    return max(1, min(2, os.cpu_count() or 1))
+    cpus = os.cpu_count() or 1
+    busy = hasattr(os, "getloadavg") and os.getloadavg()[0] >= cpus
+    return 1 if busy else max(1, min(2, cpus))
 
 
 def render_figures(
