@@ -382,6 +382,22 @@ def main() -> int:
                 f"{ev['speed']:10.4f} {raw['speed']:7.4f} {ev['heading']:9.3f} {raw['heading']:7.3f} | "
                 f"{ev['pos_sd']:6.3f} {raw['pos_sd']:6.3f} {ev['heading_sd']:7.3f} {run:6.1f}  {extra}"
             )
+    if cases:
+        # CPU per IMU sample of the live filter (process time, best of 2) on the first case: GPS arriving
+        # at its stamp, and 0.1 s late (every GPS message then rewinds both filters by 0.1 s and re-runs
+        # the IMU steps since).
+        case = cases[0]
+        n = len(case.inputs["imu_t_s"])  # type: ignore[arg-type]
+        for delay in (0.0, 0.1):
+            best = np.inf
+            for _ in range(2):
+                c0 = time.process_time()
+                replay_causal(**case.inputs, config=case.config, arrival_delay_s=delay)  # type: ignore[arg-type]
+                best = min(best, time.process_time() - c0)
+            print(
+                f"live filter, {case.name}, GPS arriving {delay:.1f} s after its stamp: "
+                f"{best / n * 1e6:.1f} us per IMU sample"
+            )
     print(
         "\nGPS columns: the raw receiver on the same data (fix vs reference antenna position, receiver speed,"
         " receiver course vs heading above 5 m/s).\n'sd' columns: the same errors with their mean over"

@@ -419,15 +419,15 @@ class LiveNavigationFilter:
         self._len = k
         return dropped
 
-    def reattach(self, measurements: list[Measurement], new: Measurement | None = None) -> None:
+    def reattach(self, measurements: list[Measurement], new: list[Measurement]) -> None:
         """Re-apply, at the last step, measurements of a re-run step (the accepted ones, no gating:
-        as the rewind above), then gate and apply ``new``."""
+        as the rewind above), then gate and apply the ``new`` ones."""
         i = self._slot(-1)
         for m in measurements:
             self._apply(i, m, replay=True)
             self._hm[i].append(m)
-        if new is not None:
-            self._apply(i, new)
+        for m in new:
+            self._apply(i, m)
         self._hx[i], self._hp[i] = self._x, self._p
 
     def zero_attitude_error(self) -> None:
@@ -592,7 +592,8 @@ class FusionFilter:
         self._nav_att_cfg = self._navigating_cfg()
         self.attitude: AttitudeFilter | None = None
         self.nav = LiveNavigationFilter(self.config.filter, tilt_walk_rad_rts=self.tilt_walk_rad_rts)
-        self.nav.on_late = self._rewind
+        self.nav.on_late = self._queue_late
+        self._late: list[Measurement] = []  # late GPS measurements waiting for _rewind
         self._ring: deque[tuple[Any, ...]] = deque()
         self._yaw_set = False
         self._last = _Last()
@@ -654,6 +655,7 @@ class FusionFilter:
             c.out_of_order += 1
             return None
         c.used += 1
+        self.flush()
         return self._step(t, wx, wy, wz, fx, fy, fz)
 
     def _step(
@@ -665,7 +667,7 @@ class FusionFilter:
         fx: float,
         fy: float,
         fz: float,
-        replay: tuple[list[Measurement], Measurement | None] | None = None,
+        replay: tuple[list[Measurement], list[Measurement]] | None = None,
         want_state: bool = True,
     ) -> FusionState | None:
         """One IMU step (validated input). ``replay``: re-running a step after a rewind, the measurements
@@ -769,26 +771,45 @@ class FusionFilter:
         self._state = self._make_state(t, fx, fy, fz, wx, wy, wz)
         return self._state
 
-    def _rewind(self, m: Measurement) -> bool:
-        """A GPS measurement older than the last IMU step (latency, late arrival): rewind the attitude
-        filter with the navigation filter to its time and re-run the IMU steps since, so that the
-        attitude's speed/course references and the fed-back attitude error of those steps see it, as if
-        it had arrived on time. (Rewinding the navigation filter alone leaves the attitude integrated
-        with references that lacked the fix: 1.6 deg of roll and 0.3 m after 0.5 s of delay.)
-        Returns False when the steps are not all buffered: the navigation filter rewinds alone."""
+    def _queue_late(self, m: Measurement) -> bool:
+        """A GPS measurement older than the last IMU step (latency, late arrival): queued for
+        :meth:`_rewind` at the next IMU sample (a fix and the velocity of its epoch, arriving together,
+        then cost one rewind). Returns False when its steps are not all buffered: the navigation
+        filter rewinds alone, now."""
         n = self.nav.steps_after(m.t_m)
-        ring = self._ring
-        if n == 0 or n > len(ring):
+        if n == 0 or n > len(self._ring):
             return False
+        self._late.append(m)
+        return True
+
+    def _rewind(self) -> None:
+        """Rewind the attitude filter with the navigation filter to the oldest queued late measurement
+        and re-run the IMU steps since, each late measurement applied at its step, so that the
+        attitude's speed/course references and the fed-back attitude error of those steps see them, as
+        if they had arrived on time. (Rewinding the navigation filter alone left the attitude
+        integrated with references that lacked the fix: 1.6 deg of roll and 0.3 m after 0.5 s of delay.)"""
+        late = sorted(self._late, key=lambda m: m.t_m)
+        self._late = []
+        ring = self._ring
+        n = self.nav.steps_after(late[0].t_m)
+        if n == 0 or n > len(ring):  # cannot happen: no step since they were queued; kept as a guard
+            self.nav.counters.too_late += len(late)
+            return
         entries = [ring[i] for i in range(len(ring) - n, len(ring))]
         for _ in range(n):
             ring.pop()
         dropped = self.nav.truncate(n)
         self._restore(entries[0])
+        k = 0
         for j, e in enumerate(entries):
-            self._step(e[0], e[1], e[2], e[3], e[4], e[5], e[6], (dropped[j], m if j == 0 else None), j == n - 1)
+            new: list[Measurement] = []
+            while k < len(late) and late[k].t_m <= e[0]:
+                new.append(late[k])
+                k += 1
+            self._step(e[0], e[1], e[2], e[3], e[4], e[5], e[6], (dropped[j], new), j == n - 1)
         self._last.gyro = np.array(self._last.gyro_f)
-        return True
+        if self._fix_handles:
+            self._resolve_fixes()
 
     def _start_nav(self, t_m: float, z: FloatArray, v0: FloatArray | None) -> None:
         """Start the navigation filter from a fix at measurement time ``t_m`` (position ``z`` (3,) m ENU,
@@ -796,6 +817,7 @@ class FusionFilter:
         (the attitude rewound with it, the steps since re-run), else at the newest step, the fix moved
         on by ``v0`` x the time in between. So a fix arriving late starts the estimate as one on time."""
         ring = self._ring
+        self._late = []  # (none can be queued before the filter runs)
         j = next((i for i, e in enumerate(ring) if e[0] >= t_m), None)
         entries = [ring[i] for i in range(j, len(ring))] if j is not None else []
         ring.clear()
@@ -1055,7 +1077,7 @@ class FusionFilter:
         """Track the newest accepted fix among those the filter has applied (pending ones wait)."""
         keep: list[Measurement] = []
         for m in self._fix_handles:
-            if m.t_m > self.nav.t:
+            if m.t_m > self.nav.t or any(m is q for q in self._late):
                 keep.append(m)
             elif m.accepted:
                 self._last.t_accepted_fix = max(self._last.t_accepted_fix, m.t_m)
@@ -1099,6 +1121,11 @@ class FusionFilter:
             cov = None if cov_m2ps2 is None else np.asarray(cov_m2ps2, dtype=np.float64).reshape(3, 3)
             self.nav.update_velocity(t_m, v, cov)
         return True
+
+    def flush(self) -> None:
+        """Apply the queued late GPS messages now (rewind and re-run), instead of at the next IMU sample."""
+        if self._late:
+            self._rewind()
 
     # ---------------------------------------------------------------- output
     @property
@@ -1219,6 +1246,7 @@ def replay_causal(
             assert tv is not None and vv is not None
             flt.add_gps_velocity(float(tv[i]), vv[i], None if cv is None else cv[i])
     if flt.revised_states is not None:
+        flt.flush()
         rows = [flt.revised_states[t] for t in sorted(flt.revised_states)]
     if not rows:
         empty = np.zeros((0, 3))
