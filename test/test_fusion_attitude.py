@@ -279,3 +279,19 @@ def test_segment_sums_equal_explicit_segment_loops() -> None:
             wx = x if weights is None else x * weights.reshape((-1,) + (1,) * (x.ndim - 1))
             for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:], strict=True)):
                 assert np.allclose(got[i], wx[a:b].sum(axis=0), rtol=1e-13, atol=1e-13)
+
+
+def test_chunked_prefix_scan_equals_sequential_product() -> None:
+    # The scan runs per chunk and carries the product of the earlier chunks: with chunks of 7 (and a
+    # short last chunk) it must still be the sequential product.
+    from suspension_analysis.fusion.attitude import _prefix_product
+
+    rng = np.random.default_rng(12)
+    steps = Rotation.from_rotvec(rng.normal(0.0, 0.3, (52, 3))).as_quat()
+    seq = [Rotation.from_quat(steps[0])]
+    for q in steps[1:]:
+        seq.append(seq[-1] * Rotation.from_quat(q))
+    for chunk in (7, 52, 8192):
+        got = Rotation.from_quat(_prefix_product(steps, chunk=chunk))
+        ref = Rotation.from_quat(np.array([r.as_quat() for r in seq]))
+        assert np.max((got.inv() * ref).magnitude()) < 1e-12

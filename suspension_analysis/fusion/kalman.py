@@ -17,7 +17,9 @@ acceleration error (g times it), a heading error as one proportional to the hori
 both are observed through the GPS in the turns and braking zones, so the filter both removes their
 effect on the velocity and estimates the attitude's residual error. Process noise: continuous white
 acceleration (PSD ``S_a``) on p/v, random walks (PSDs ``S_b``, ``S_eps``) on bias and attitude error.
-The filter itself is filterpy's ``KalmanFilter`` (Joseph-form update).
+The filter itself is filterpy's ``KalmanFilter`` (Joseph-form update) in :class:`NavigationFilter` (the live
+node); the offline door runs the same filter at the GPS rate as a tight numpy loop (:func:`filter_knots`,
+where filterpy's per-call overhead would dominate).
 
 GPS measurements carry their measurement time (stamp minus the configured latency). Each is
 attached to the first IMU step ``k`` at or after that time and mapped to it by the velocity:
@@ -33,11 +35,11 @@ in a row, when the next one is accepted so that a filter that has lost the track
 
 from __future__ import annotations
 
+import gc
 from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 from numpy.typing import ArrayLike, NDArray
 
 from suspension_analysis.fusion.attitude import segment_sums
@@ -197,6 +199,7 @@ class NavigationFilter:
 
     def __init__(self, config: FilterConfig | None = None, *, record: bool = False) -> None:
         self.config = config or FilterConfig()
+        from filterpy.kalman import KalmanFilter  # imported here: node start-up time, issue 8
         self.kf = KalmanFilter(dim_x=DIM_X, dim_z=3)
         self.initialised = False
         self.t = float("nan")
@@ -774,50 +777,58 @@ def filter_knots(
     zs = list(np.asarray(meas_z, dtype=np.float64))
     rs = list(np.asarray(meas_cov, dtype=np.float64))
     inf = float("inf")
-    for i in range(1, k):
-        ph = phi[i - 1]
-        x = ph @ x + bu[i - 1]
-        p = ph @ p @ ph.T + q[i - 1]
-        xs_p.append(x)
-        ps_p.append(p)
-        j0, j1 = bounds[i], bounds[i + 1]
-        for j in range(j0, j1):
-            h = h_list[j]
-            pht = p @ ht_list[j]
-            y = zs[j] - h @ x
-            try:
-                i00, i01, i02, i11, i12, i22 = _inv3_sym((h @ pht + rs[j]).tolist())
-                y0, y1, y2 = y.tolist()
-                d2 = (
-                    i00 * y0 * y0
-                    + i11 * y1 * y1
-                    + i22 * y2 * y2
-                    + 2.0 * (i01 * y0 * y1 + i02 * y0 * y2 + i12 * y1 * y2)
-                )
-                if d2 != d2:
+    # Short-lived lists per measurement (tolist) would trigger the cyclic garbage collector, which
+    # then re-scans everything alive; nothing here forms cycles, so it is paused for the loop.
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for i in range(1, k):
+            ph = phi[i - 1]
+            x = ph @ x + bu[i - 1]
+            p = ph @ p @ ph.T + q[i - 1]
+            xs_p.append(x)
+            ps_p.append(p)
+            j0, j1 = bounds[i], bounds[i + 1]
+            for j in range(j0, j1):
+                h = h_list[j]
+                pht = p @ ht_list[j]
+                y = zs[j] - h @ x
+                try:
+                    i00, i01, i02, i11, i12, i22 = _inv3_sym((h @ pht + rs[j]).tolist())
+                    y0, y1, y2 = y.tolist()
+                    d2 = (
+                        i00 * y0 * y0
+                        + i11 * y1 * y1
+                        + i22 * y2 * y2
+                        + 2.0 * (i01 * y0 * y1 + i02 * y0 * y2 + i12 * y1 * y2)
+                    )
+                    if d2 != d2:
+                        d2 = inf
+                except ZeroDivisionError:
                     d2 = inf
-            except ZeroDivisionError:
-                d2 = inf
-            accept = d2 <= gate
-            if not accept and cnt.consecutive_rejections >= max_rej and d2 < inf:
-                accept = True
-                cnt.forced_accepts += 1
-            if accept:
-                gain = pht @ np.array([[i00, i01, i02], [i01, i11, i12], [i02, i12, i22]])
-                x = x + gain @ y
-                p = p - gain @ pht.T
-                cnt.consecutive_rejections = 0
-            else:
-                cnt.consecutive_rejections += 1
-            if kinds[j]:
-                cnt.position_accepted += int(accept)
-                cnt.position_rejected += int(not accept)
-            else:
-                cnt.velocity_accepted += int(accept)
-                cnt.velocity_rejected += int(not accept)
-            accepted[j] = accept
-        if j1 > j0:
-            p = 0.5 * (p + p.T)
-        xs.append(x)
-        ps.append(p)
+                accept = d2 <= gate
+                if not accept and cnt.consecutive_rejections >= max_rej and d2 < inf:
+                    accept = True
+                    cnt.forced_accepts += 1
+                if accept:
+                    gain = pht @ np.array([[i00, i01, i02], [i01, i11, i12], [i02, i12, i22]])
+                    x = x + gain @ y
+                    p = p - gain @ pht.T
+                    cnt.consecutive_rejections = 0
+                else:
+                    cnt.consecutive_rejections += 1
+                if kinds[j]:
+                    cnt.position_accepted += int(accept)
+                    cnt.position_rejected += int(not accept)
+                else:
+                    cnt.velocity_accepted += int(accept)
+                    cnt.velocity_rejected += int(not accept)
+                accepted[j] = accept
+            if j1 > j0:
+                p = 0.5 * (p + p.T)
+            xs.append(x)
+            ps.append(p)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
     return KnotRun(np.array(xs_p), np.array(ps_p), np.array(xs), np.array(ps), accepted, cnt)

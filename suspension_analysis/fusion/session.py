@@ -9,7 +9,9 @@
 4. ENU acceleration with gravity removed, the forward Kalman filter (:class:`kalman.NavigationFilter`)
    and the RTS smoother;
 5. optionally (``refine_passes``) the attitude again with the smoothed velocity as reference (more
-   precise course and speed rate), and the filter/smoother again.
+   precise course and speed rate), and the filter/smoother again. The passes before the last only
+   feed the next one's reference: their attitude runs on coarse blocks (``first_pass_block_s``) and
+   their filter skips the IMU-rate covariances.
 """
 
 from __future__ import annotations
@@ -19,8 +21,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.signal import savgol_filter
-from scipy.spatial.transform import Rotation
 
 from suspension_analysis.fusion.attitude import (
     AttitudeConfig,
@@ -173,6 +173,7 @@ def _tilt_corrected(eps: FloatArray, q_xyzw: FloatArray) -> FloatArray:
     the tilt part of the filter's attitude errors ``eps`` (N, 3), rad. The rotation-vector
     exponential is scipy's; the composition is :func:`attitude.quaternion_multiply` (scipy's
     ``Rotation.__mul__`` validates and re-normalises, ~10x slower on long arrays)."""
+    from scipy.spatial.transform import Rotation  # imported here: node start-up time, issue 8
     dq = Rotation.from_rotvec(tilt_only(eps)).as_quat()
     out = quaternion_multiply(dq, np.asarray(q_xyzw, dtype=np.float64))
     out /= np.linalg.norm(out, axis=1)[:, None]
@@ -226,6 +227,7 @@ def _savgol_derivative(t: FloatArray, y: FloatArray, window_s: float, max_gap: f
         dt = float(np.median(np.diff(ts)))
         win = int(round(window_s / dt)) | 1
         win = max(5, min(win, ts.size if ts.size % 2 else ts.size - 1))
+        from scipy.signal import savgol_filter  # imported here: node start-up time, issue 8
         out[seg] = savgol_filter(y[seg], win, 2, deriv=1, delta=dt, axis=0, mode="interp")
     return out
 
