@@ -500,14 +500,6 @@ class AttitudeEstimate:
 _J_BIAS = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # m(b) = m(0) + V J b
 
 
-def _skew(v: FloatArray) -> FloatArray:
-    """Skew matrices (N, 3, 3) with skew(v) @ x = v x x."""
-    s = np.zeros(v.shape[:-1] + (3, 3))
-    s[..., 0, 1], s[..., 0, 2], s[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
-    s[..., 1, 0], s[..., 2, 0], s[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
-    return s
-
-
 _G_COLS = np.r_[0:21, 46:64]  # aggregate columns weighted by the gravity weight (the rest are fixed)
 
 
@@ -563,7 +555,14 @@ def _block_references(
     rj[:, :, 1] = -rq[:, :, 2]
     rj[:, :, 2] = rq[:, :, 1]
     feat[:, 3:12] = (vv[:, :, None] * rj).reshape(n, 9)
-    feat[:, 12:21] = (_skew(m0) @ rqt).reshape(n, 9)
+    # [m0]x R^T: its column j is m0 x (row j of R), written out per component (a batched 3x3 matmul
+    # costs ~250 ns per sample, ten times these vector operations).
+    mx, my, mz = m0[:, 0], m0[:, 1], m0[:, 2]
+    for j in range(3):
+        rx, ry, rz = rq[:, j, 0], rq[:, j, 1], rq[:, j, 2]
+        feat[:, 12 + j] = my * rz - mz * ry
+        feat[:, 15 + j] = mz * rx - mx * rz
+        feat[:, 18 + j] = mx * ry - my * rx
     # Bias dependence of the bias integrator's reference: [m(b)]x = [m0]x + b_z [e_y]x - b_y [e_z]x;
     # [e_y]x M = rows (M_2, 0, -M_0), [e_z]x M = rows (-M_1, M_0, 0) of M = R^T.
     ky = np.zeros((n, 3, 3))
@@ -588,8 +587,10 @@ def _block_references(
 def _block_aggregates(c: AttitudeConfig, ref: _BlockReferences, b_prev: FloatArray) -> FloatArray:
     """Block sums (B, 64) for a pass, the gravity weights gated with the previous pass's bias
     ``b_prev`` (N-1, 3) (the weights are coarse ramps; the reference itself is exact in b)."""
-    m_b = ref.m0 + ref.v0[:, None] * (b_prev @ _J_BIAS.T)
-    mn = np.linalg.norm(m_b, axis=1)
+    # |m(b)| with m(b) = m0 + V J b = m0 + V (0, b_z, -b_y), per component.
+    m_y = ref.m0[:, 1] + ref.v0 * b_prev[:, 2]
+    m_z = ref.m0[:, 2] - ref.v0 * b_prev[:, 1]
+    mn = np.sqrt(ref.m0[:, 0] ** 2 + m_y * m_y + m_z * m_z)
     lat = (ref.w_mid[:, 2] - b_prev[:, 2]) * ref.v0
     w_mag = 1.0 - np.abs(mn - c.gravity_mps2) / c.gravity_gate_mps2
     w_lat = 1.0 - np.abs(lat) / c.lateral_gate_mps2
