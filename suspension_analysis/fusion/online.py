@@ -24,7 +24,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 from suspension_analysis.fusion.attitude import AttitudeConfig, AttitudeFilter, initial_attitude
 from suspension_analysis.fusion.errors import FusionError
@@ -513,7 +512,8 @@ class FusionFilter:
             transient (the gyro bias is not known yet) through the turns.
         gyro_bias_feedback_s: time constant (s) of the integral part of that feedback: the fed-back
             error, rotated into the body frame, also corrects the attitude filter's gyro bias
-            (``b <- b - R^T eps / tau``); 0 = off. Without it a gyro x/y bias residual is corrected
+            (``b <- b - R^T eps / tau``, tau ramping up from 2 s over the first tau s of navigation);
+            0 = off. Without it a gyro x/y bias residual is corrected
             step by step while GPS lasts and then integrates into tilt in an outage.
         tilt_walk_rad_rts: random-walk density of the tilt part of the navigation filter's attitude
             error, rad/sqrt(s) (``None``: the config's ``attitude_walk_rad_rts``). The complementary
@@ -911,6 +911,7 @@ class FusionFilter:
         the first sample is wrong by the whole acceleration), then boosted gains and a looser
         navigation filter for ``startup_s`` while the attitude converges."""
         assert self.attitude is not None
+        from scipy.spatial.transform import Rotation  # imported here: node start-up time, issue 8
         yaw = float(Rotation.from_quat(self.attitude.quaternion).as_euler("ZYX")[0])
         q = initial_attitude(g_b, yaw)
         self.attitude.q = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
@@ -926,6 +927,7 @@ class FusionFilter:
     def _set_yaw(self, yaw: float) -> None:
         """First usable course: turn the levelled initial attitude to it (about world up)."""
         assert self.attitude is not None
+        from scipy.spatial.transform import Rotation  # imported here: node start-up time, issue 8
         r = Rotation.from_quat(self.attitude.quaternion)
         ypr = r.as_euler("ZYX")
         q = Rotation.from_euler("ZYX", [yaw, ypr[1], ypr[2]]).as_quat()
