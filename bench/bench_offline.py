@@ -5,7 +5,8 @@ Part 1, on the simulator's two-lap bag (IMU and potentiometers 200 Hz, GPS 10 Hz
   * plain rosbags: ``Reader.messages()`` + ``deserialize_cdr`` of every message (best of N);
   * analysis: ``read_session`` + models + ``analyse_session`` (pipeline and laps: everything
     ``bag_to_report`` does but the figures and output files; best of N);
-  * outputs (results.csv, summary.json, results bag) and figure rendering (``report_html``);
+  * the pipeline's stages (read, fusion, chassis, slip, the rest) timed apart in one extra run;
+  * outputs (results.csv, summary.json, results bag: ``write_outputs``) and figure rendering (``report_html``);
   targets: analysis <= 0.5 x plain, figures <= 3 s. ``--profile`` prints the hot spots (cProfile).
 Part 2, growth: 1 lap, 10, 30 and 60 minutes simulated at 200 Hz, each analysed end to end by
 ``make_report`` (bag_to_report without the CLI) in its own subprocess; wall time per stage and
@@ -105,6 +106,41 @@ def analysis(bag: Path) -> Any:
     return analyse_session(session, bag, *load_models(None, None))
 
 
+def pipeline_stages(bag: Path) -> dict[str, float]:
+    """Wall time of the pipeline's stages (read, fusion, chassis, slip, the rest) in one extra run."""
+    import suspension_analysis.pipeline as pipeline
+    from suspension_analysis.io.contract import read_session
+    from suspension_analysis.report.models import load_models
+
+    spent: dict[str, float] = {}
+    originals = {name: getattr(pipeline, name) for name in ("fuse_session", "analyse_chassis", "invert_slip")}
+
+    def timed(name: str, fn: Any) -> Any:
+        def run(*args: Any, **kwargs: Any) -> Any:
+            tick = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent[name] = spent.get(name, 0.0) + time.perf_counter() - tick
+        return run
+
+    tick = time.perf_counter()
+    session = read_session(bag)
+    spent["read"] = time.perf_counter() - tick
+    models = load_models(None, None)
+    try:
+        for name, fn in originals.items():
+            setattr(pipeline, name, timed(name, fn))
+        tick = time.perf_counter()
+        pipeline.run_pipeline(session, *models[:3])
+        total = time.perf_counter() - tick
+    finally:
+        for name, fn in originals.items():
+            setattr(pipeline, name, fn)
+    spent["rest of run_pipeline"] = total - sum(spent.get(n, 0.0) for n in originals)
+    return spent
+
+
 def hot_spots(fn: Any, top: int = 15) -> str:
     prof = cProfile.Profile()
     prof.enable()
@@ -120,17 +156,16 @@ def hot_spots(fn: Any, top: int = 15) -> str:
 def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
     from suspension_analysis.report.figures import FIGURES, Unavailable, render_png
     from suspension_analysis.report.html import report_html
-    from suspension_analysis.report.outputs import write_csv, write_results_bag, write_summary
+    from suspension_analysis.report.outputs import write_outputs
 
     size_mb = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
     t_plain, n_msgs = best_of(lambda: plain_rosbags(bag), repeats)
     t_analysis, a = best_of(lambda: analysis(bag), repeats)
     n_imu = len(a.columns["t_s"])
+    stages = pipeline_stages(bag)
     with tempfile.TemporaryDirectory() as tmp:
         tick = time.perf_counter()
-        write_csv(Path(tmp) / "results.csv", a.columns)
-        write_summary(Path(tmp) / "summary.json", a)
-        write_results_bag(Path(tmp) / "results_bag", a)
+        write_outputs(Path(tmp), a)
         t_outputs = time.perf_counter() - tick
     t_figures, _ = best_of(lambda: report_html(a), 1)
     per_fig = []
@@ -154,7 +189,12 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
           f"{'PASS' if ratio <= 0.5 else 'MISS'} (ratio {ratio:.2f})")
     for key, value in a.timings_s.items():
         print(f"{'   of which ' + key:<44}{value:>10.3f}")
+    for key, value in stages.items():
+        print(f"{'      pipeline stage ' + key:<44}{value:>10.3f}")
     print(f"{'outputs: results.csv, summary, results bag':<44}{t_outputs:>10.3f}")
+    both = (t_analysis + t_outputs) / t_plain
+    print(f"{'everything but figures (analysis + outputs)':<44}{t_analysis + t_outputs:>10.3f}  "
+          f"ratio to plain {both:.2f} (the stricter reading of the target)")
     print(f"{'figures and page (report_html)':<44}{t_figures:>10.3f}  <= 3 s: "
           f"{'PASS' if t_figures <= 3.0 else 'MISS'}")
     print("   slowest figures (total = draw + PNG render): "
@@ -174,6 +214,12 @@ def _hwm_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # kB on Linux
 
 
+def _cpu_s() -> float:
+    """CPU seconds (user + system) of this process and its finished children (figure workers)."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def child(bag: Path) -> None:
     """Run in a subprocess: what make_report (bag_to_report) does, stage by stage, timing each and
     reading the peak RSS after each; prints one JSON line."""
@@ -184,30 +230,33 @@ def child(bag: Path) -> None:
     from suspension_analysis.report.analysis import analyse_session
     from suspension_analysis.report.html import report_html
     from suspension_analysis.report.models import load_models
-    from suspension_analysis.report.outputs import write_csv, write_results_bag, write_summary
+    from suspension_analysis.report.outputs import write_outputs
 
     t: dict[str, float] = {}
+    cpu: dict[str, float] = {}
     peak: dict[str, float] = {"imports": _hwm_mb()}
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
-        start = tick = time.perf_counter()
+        start = time.perf_counter()
+        tick, ctick = start, _cpu_s()
+
+        def done(stage: str) -> None:
+            nonlocal tick, ctick
+            now, cnow = time.perf_counter(), _cpu_s()
+            t[stage], cpu[stage], tick, ctick = now - tick, cnow - ctick, now, cnow
+            peak[stage] = _hwm_mb()
+
         session = read_session(bag)
-        t["read"], tick = time.perf_counter() - tick, time.perf_counter()
-        peak["read"] = _hwm_mb()
+        done("read")
         a = analyse_session(session, bag, *load_models(None, None))
-        t["pipeline"], tick = time.perf_counter() - tick, time.perf_counter()
-        peak["pipeline"] = _hwm_mb()
+        done("pipeline")
         (out / "report.html").write_text(report_html(a), encoding="utf-8")
-        t["figures_and_page"], tick = time.perf_counter() - tick, time.perf_counter()
-        peak["figures_and_page"] = _hwm_mb()
-        write_csv(out / "results.csv", a.columns)
-        write_summary(out / "summary.json", a)
-        write_results_bag(out / "results_bag", a)
-        t["outputs"] = time.perf_counter() - tick
-        peak["outputs"] = _hwm_mb()
+        done("figures_and_page")
+        write_outputs(out, a)
+        done("outputs")
         total = time.perf_counter() - start
-    print(json.dumps({"total_s": total, "timings_s": t, "peak_mb": max(peak.values()), "peak_after_mb": peak,
-                      "rows": len(a.columns["t_s"])}))
+    print(json.dumps({"total_s": total, "timings_s": t, "cpu_s": cpu, "peak_mb": max(peak.values()),
+                      "peak_after_mb": peak, "rows": len(a.columns["t_s"])}))
 
 
 def part_growth(cache: Path, sizes: list[str]) -> None:
@@ -231,7 +280,8 @@ def part_growth(cache: Path, sizes: list[str]) -> None:
         t = r["timings_s"]
         print(f"  {size:>5}: {r['rows']:,} rows, total {r['total_s']:.1f} s, peak {r['peak_mb']:.0f} MB "
               f"(read {t.get('read', 0):.2f}, pipeline {t.get('pipeline', 0):.2f}, "
-              f"figures {t.get('figures_and_page', 0):.2f}, outputs {t.get('outputs', 0):.2f}); peak RSS after "
+              f"figures {t.get('figures_and_page', 0):.2f}, outputs {t.get('outputs', 0):.2f}; CPU s "
+              + ", ".join(f"{k} {v:.2f}" for k, v in r.get("cpu_s", {}).items()) + "); peak RSS after "
               + ", ".join(f"{k} {v:.0f}" for k, v in r["peak_after_mb"].items()) + " MB", flush=True)
     if not rows:
         return
