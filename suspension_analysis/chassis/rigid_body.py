@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 import numpy.typing as npt
-from scipy.signal import butter, savgol_filter, sosfilt, sosfilt_zi, sosfiltfilt
 
+from suspension_analysis.chassis._butter import butter2_lowpass_sos, sos_step_state
 from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
 from suspension_analysis.chassis._linalg import rows_matmul
 from suspension_analysis.chassis.model_errors import ChassisModelError
@@ -96,11 +96,13 @@ def angular_acceleration(
             win = n if n % 2 else n - 1
         if win <= polyorder:
             return np.gradient(w, t, axis=0)
+        from scipy.signal import savgol_filter  # imported here: node start-up time, issue 8
         return np.asarray(savgol_filter(w, win, polyorder, deriv=1, delta=dt, axis=0, mode="interp"))
     if method == "butter":
         fs = 1.0 / dt
         if not 0.0 < cutoff_hz < 0.5 * fs:
             raise ChassisModelError(f"cutoff_hz {cutoff_hz} must lie in (0, {0.5 * fs})")
+        from scipy.signal import butter, sosfiltfilt  # imported here: node start-up time, issue 8
         sos = butter(4, cutoff_hz, fs=fs, output="sos")
         if n <= 27:  # sosfiltfilt's default padding needs 3 * (2 * sections + 1) samples
             return np.gradient(w, t, axis=0)
@@ -120,8 +122,10 @@ class CausalDifferentiator:
     def __init__(self, fs_hz: float, cutoff_hz: float = 15.0, width: int = 3) -> None:
         if not 0.0 < cutoff_hz < 0.5 * fs_hz:
             raise ChassisModelError(f"cutoff_hz {cutoff_hz} must lie in (0, {0.5 * fs_hz})")
-        self._sos = butter(2, cutoff_hz, fs=fs_hz, output="sos")
-        self._zi_unit = sosfilt_zi(self._sos)  # (sections, 2) for a unit step
+        # scipy's butter(2, cutoff_hz, fs=fs_hz, output="sos") and sosfilt_zi, written out (equal to 1e-12,
+        # test_startup_butter): scipy.signal costs ~0.8 s CPU to import at the live node's start (issue 8)
+        self._sos = butter2_lowpass_sos(cutoff_hz, fs_hz)
+        self._zi_unit = sos_step_state(self._sos)  # (sections, 2) for a unit step
         self._zi: F64 | None = None
         self._last_y: F64 | None = None
         self._last_t: float | None = None
@@ -140,6 +144,7 @@ class CausalDifferentiator:
         if self._zi is None:
             # Start the filter at rest on the first value so that there is no start-up transient.
             self._zi = self._zi_unit[:, :, None] * v[0][None, None, :]
+        from scipy.signal import sosfilt  # imported here: node start-up time, issue 8
         y, self._zi = sosfilt(self._sos, v, axis=0, zi=self._zi)
         prev_y = y[:1] if self._last_y is None else self._last_y[None, :]
         prev_t = t[:1] - 1.0 if self._last_t is None else np.array([self._last_t])

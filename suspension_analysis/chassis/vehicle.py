@@ -38,7 +38,6 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import yaml
-from scipy.interpolate import RegularGridInterpolator
 
 from suspension_analysis import CORNERS
 from suspension_analysis.chassis.errors import VehicleFileError
@@ -223,6 +222,7 @@ class AeroMap:
         r = np.clip(np.asarray(rh_rear_m, float), self.rear_ride_height_m[0], self.rear_ride_height_m[-1])
         pts = np.column_stack(np.broadcast_arrays(f.ravel(), r.ravel()))
         grid = (self.front_ride_height_m, self.rear_ride_height_m)
+        from scipy.interpolate import RegularGridInterpolator  # imported here: node start-up time, issue 8
         out = [RegularGridInterpolator(grid, z)(pts) for z in (self.cza_front_m2, self.cza_rear_m2)]
         return np.column_stack(out)
 

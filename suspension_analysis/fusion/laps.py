@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 from suspension_analysis.fusion.errors import FusionError
 
@@ -362,6 +361,7 @@ def attitude_view(
     d = laps.distance_m[sel]
     targets = np.arange(0.0, float(laps.lap_length_m[lap]), spacing_m)
     k = sel[np.clip(np.searchsorted(d, targets), 0, sel.size - 1)]
+    from scipy.spatial.transform import Rotation  # imported here: node start-up time, issue 8
     rot = Rotation.from_quat(q[k])
     ypr = rot.as_euler("ZYX")
     yaw, pitch, roll = ypr[:, 0], ypr[:, 1], ypr[:, 2]

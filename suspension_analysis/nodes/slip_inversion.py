@@ -31,7 +31,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from scipy.spatial.transform import Rotation
 from suspension_analysis_msgs.msg import CornerLoads, TyreSlip
 
 from suspension_analysis.chassis.model import ISO_CAMBER_SIGN
@@ -314,6 +313,7 @@ class SlipInversion(Node):
             w = np.array([o[2] for o in odom if o is not None])
             corners = self.vehicle.geometry.corners_m
             vx[have] = v[:, None, 0] - w[:, None, 2] * corners[None, :, 1]  # (v + omega x r)_x
+            from scipy.spatial.transform import Rotation  # imported here: node start-up time, issue 8
             roll = Rotation.from_quat(quat).as_euler("ZYX")[:, 2]
             gamma[have] = (ISO_CAMBER_SIGN * self.vehicle.suspension.static_camber_rad)[
                 None, :

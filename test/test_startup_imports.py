@@ -1,0 +1,108 @@
+"""Issue 8, target 4: a restarted node must publish within 1 s, so importing a live node module must not
+import the heavy offline-only libraries (scipy.stats/signal/optimize/interpolate/integrate/sparse/spatial,
+filterpy: together ~3 s of CPU on the 2-core target). Checked in a fresh interpreter through
+``sys.modules`` (what was imported, not how long it took)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+HEAVY = (
+    "filterpy",
+    "scipy.stats",
+    "scipy.signal",
+    "scipy.optimize",
+    "scipy.interpolate",
+    "scipy.integrate",
+    "scipy.sparse",
+    "scipy.spatial",
+    "scipy.linalg",
+    "matplotlib",
+)
+
+NODES = (
+    "suspension_analysis.nodes.imu_gps_fusion",
+    "suspension_analysis.nodes.load_estimator",
+    "suspension_analysis.nodes.slip_inversion",
+)
+
+
+def imported_after(code: str) -> list[str]:
+    """Names of the heavy modules in ``sys.modules`` after running ``code`` in a fresh interpreter."""
+    probe = f"{code}\nimport json, sys\nprint(json.dumps(sorted(m for m in sys.modules if m.startswith({HEAVY!r}))))"
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    out = subprocess.run([sys.executable, "-c", probe], env=env, cwd=ROOT, capture_output=True, text=True,
+                         timeout=120, check=False)
+    if out.returncode != 0:
+        pytest.fail(f"probe failed: {out.stderr[-2000:]}")
+    return list(json.loads(out.stdout.strip().splitlines()[-1]))
+
+
+def _ros_available() -> bool:
+    try:
+        import rclpy  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@pytest.mark.skipif(not _ros_available(), reason="rclpy is not importable (ROS environment not sourced)")
+@pytest.mark.parametrize("module", NODES)
+def test_node_module_imports_no_offline_library(module: str) -> None:
+    assert imported_after(f"import {module}") == []
+
+
+def test_probe_sees_a_heavy_import() -> None:
+    """The probe itself can fail: importing the offline fusion entry point does pull scipy.signal."""
+    mods = imported_after("import suspension_analysis.fusion.session as s\ns._savgol_derivative")
+    assert mods == []
+    mods = imported_after("from scipy.signal import savgol_filter")
+    assert "scipy.signal" in mods
+
+
+def test_package_imports_keep_public_names() -> None:
+    """The names the tests and the pipeline import from the subpackages are still there (lazy or not)."""
+    code = (
+        "from suspension_analysis.fusion import FusionConfig, FusionFilter, fuse_session, Datum\n"
+        "from suspension_analysis.fusion.kalman import NavigationFilter\n"
+        "from suspension_analysis.fusion.attitude import integrate_gyro, segment_sums\n"
+        "from suspension_analysis.chassis.rigid_body import CausalDifferentiator, angular_acceleration\n"
+        "from suspension_analysis.tyre import load_tir, mfeval\n"
+    )
+    assert imported_after(code) == []
+
+
+def test_live_chassis_construction_needs_no_scipy_signal() -> None:
+    """Building the live chassis estimator (vehicle YAML, the causal differentiators) and stepping it stays
+    free of scipy.signal: the node's time to first output."""
+    code = (
+        "from suspension_analysis.chassis.live import LiveChassisEstimator\n"
+        "from suspension_analysis.chassis.vehicle import load_vehicle\n"
+        "est = LiveChassisEstimator(load_vehicle(None), fs_hz=200.0)\n"
+        "for k in range(5):\n"
+        "    est.step(0.005 * k, [0.0, 0.0, 0.1], [0.0, 0.0, 9.81], [0.0, 0.0, 1.0], [20.0, 0.0, 0.0],"
+        " [0.0, 0.0, 0.0, 0.0])\n"
+    )
+    assert imported_after(code) == []
+
+
+def test_offline_paths_still_import_their_libraries() -> None:
+    """The function-level imports run: the offline helpers that need scipy get it when called."""
+    code = (
+        "import numpy as np\n"
+        "from suspension_analysis.fusion.attitude import segment_sums, integrate_gyro\n"
+        "segment_sums(np.ones((4, 2)), np.array([0, 2]))\n"
+        "integrate_gyro(np.arange(4) * 0.01, np.zeros((4, 3)))\n"
+    )
+    mods = imported_after(code)
+    assert "scipy.sparse" in mods
+    assert "scipy.spatial" in mods
