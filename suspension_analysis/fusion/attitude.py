@@ -634,7 +634,7 @@ def _block_pass(
         scale[36], ky_rest = 1.0, c.yaw_gain_radps
     lim = c.max_gyro_bias_radps
     sin, cos, sqrt, atan2 = math.sin, math.cos, math.sqrt, math.atan2
-    rows = (agg * scale).tolist() if forward else (agg[::-1] * scale).tolist()
+    rows_all = agg * scale if forward else agg[::-1] * scale
     x, y, z, w = (float(a) for a in e0)
     bx, by, bz = (float(a) for a in b0)
     e_out = [(x, y, z, w)]
@@ -645,62 +645,64 @@ def _block_pass(
     gc_was_enabled = gc.isenabled()
     gc.disable()
     try:
-        for a in rows:
-            # Predicted up in G = third row of R(E).
-            ux = 2.0 * (x * z - y * w)
-            uy = 2.0 * (y * z + x * w)
-            uz = 1.0 - 2.0 * (x * x + y * y)
-            wc_sum = a[36]  # kp_y W_c
-            if wc_sum > 0.0:
-                r0x, r0y, r0z = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)
-                r1x, r1y, r1z = 2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)
-                ar = r0x * a[30] + r0y * a[31] + r0z * a[32]
-                ai = r0x * a[33] + r0y * a[34] + r0z * a[35]
-                cr = r1x * a[30] + r1y * a[31] + r1z * a[32]
-                ci = r1x * a[33] + r1y * a[34] + r1z * a[35]
-                s = -atan2(ai + cr, ar - ci)  # yaw error: weighted circular mean of course - yaw
-            else:
-                s = 0.0
-            # Bias integrator (body): sum dt e_g = (B_g0 + b_z K_y - b_y K_z) u, sum dt e_y = s B_c u
-            # (both already times sigma ki).
-            dbx = (a[12] + bz * a[46] - by * a[55]) * ux + (a[13] + bz * a[47] - by * a[56]) * uy
-            dbx += (a[14] + bz * a[48] - by * a[57]) * uz + s * (a[37] * ux + a[38] * uy + a[39] * uz)
-            dby = (a[15] + bz * a[49] - by * a[58]) * ux + (a[16] + bz * a[50] - by * a[59]) * uy
-            dby += (a[17] + bz * a[51] - by * a[60]) * uz + s * (a[40] * ux + a[41] * uy + a[42] * uz)
-            dbz = (a[18] + bz * a[52] - by * a[61]) * ux + (a[19] + bz * a[53] - by * a[62]) * uy
-            dbz += (a[20] + bz * a[54] - by * a[63]) * uz + s * (a[43] * ux + a[44] * uy + a[45] * uz)
-            bx -= dbx
-            by -= dby
-            bz -= dbz
-            bx = lim if bx > lim else (-lim if bx < -lim else bx)
-            by = lim if by > lim else (-lim if by < -lim else by)
-            bz = lim if bz > lim else (-lim if bz < -lim else bz)
-            # Measured up (G, time-integrated, times kp_g) with the compensation for the current bias.
-            mx = a[0] + a[3] * bx + a[4] * by + a[5] * bz
-            my = a[1] + a[6] * bx + a[7] * by + a[8] * bz
-            mz = a[2] + a[9] * bx + a[10] * by + a[11] * bz
-            ys = ky_rest * wc_sum * s
-            rx = (my * uz - mz * uy) + ys * ux + (a[21] * bx + a[22] * by + a[23] * bz)
-            ry = (mz * ux - mx * uz) + ys * uy + (a[24] * bx + a[25] * by + a[26] * bz)
-            rz = (mx * uy - my * ux) + ys * uz + (a[27] * bx + a[28] * by + a[29] * bz)
-            a2 = rx * rx + ry * ry + rz * rz
-            if a2 < 1e-6:
-                # exp(r) by its series: the next terms (|r|^4/3840, |r|^6/46080) are below 3e-16.
-                sk = 0.5 - a2 / 48.0
-                dw = 1.0 - a2 / 8.0 + a2 * a2 / 384.0
-            else:
-                angle = sqrt(a2)
-                sk = sin(0.5 * angle) / angle
-                dw = cos(0.5 * angle)
-            dx, dy, dz = rx * sk, ry * sk, rz * sk
-            nx = w * dx + x * dw + y * dz - z * dy
-            ny = w * dy - x * dz + y * dw + z * dx
-            nz = w * dz + x * dy - y * dx + z * dw
-            nw = w * dw - x * dx - y * dy - z * dz
-            inv = 1.0 / sqrt(nx * nx + ny * ny + nz * nz + nw * nw)
-            x, y, z, w = nx * inv, ny * inv, nz * inv, nw * inv
-            e_out.append((x, y, z, w))
-            b_out.append((bx, by, bz))
+        # Rows as Python floats a chunk at a time (a one-hour session has 72 000 blocks: 4.6 M floats).
+        for r0 in range(0, rows_all.shape[0], 4096):
+            for a in rows_all[r0 : r0 + 4096].tolist():
+                # Predicted up in G = third row of R(E).
+                ux = 2.0 * (x * z - y * w)
+                uy = 2.0 * (y * z + x * w)
+                uz = 1.0 - 2.0 * (x * x + y * y)
+                wc_sum = a[36]  # kp_y W_c
+                if wc_sum > 0.0:
+                    r0x, r0y, r0z = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)
+                    r1x, r1y, r1z = 2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)
+                    ar = r0x * a[30] + r0y * a[31] + r0z * a[32]
+                    ai = r0x * a[33] + r0y * a[34] + r0z * a[35]
+                    cr = r1x * a[30] + r1y * a[31] + r1z * a[32]
+                    ci = r1x * a[33] + r1y * a[34] + r1z * a[35]
+                    s = -atan2(ai + cr, ar - ci)  # yaw error: weighted circular mean of course - yaw
+                else:
+                    s = 0.0
+                # Bias integrator (body): sum dt e_g = (B_g0 + b_z K_y - b_y K_z) u, sum dt e_y = s B_c u
+                # (both already times sigma ki).
+                dbx = (a[12] + bz * a[46] - by * a[55]) * ux + (a[13] + bz * a[47] - by * a[56]) * uy
+                dbx += (a[14] + bz * a[48] - by * a[57]) * uz + s * (a[37] * ux + a[38] * uy + a[39] * uz)
+                dby = (a[15] + bz * a[49] - by * a[58]) * ux + (a[16] + bz * a[50] - by * a[59]) * uy
+                dby += (a[17] + bz * a[51] - by * a[60]) * uz + s * (a[40] * ux + a[41] * uy + a[42] * uz)
+                dbz = (a[18] + bz * a[52] - by * a[61]) * ux + (a[19] + bz * a[53] - by * a[62]) * uy
+                dbz += (a[20] + bz * a[54] - by * a[63]) * uz + s * (a[43] * ux + a[44] * uy + a[45] * uz)
+                bx -= dbx
+                by -= dby
+                bz -= dbz
+                bx = lim if bx > lim else (-lim if bx < -lim else bx)
+                by = lim if by > lim else (-lim if by < -lim else by)
+                bz = lim if bz > lim else (-lim if bz < -lim else bz)
+                # Measured up (G, time-integrated, times kp_g) with the compensation for the current bias.
+                mx = a[0] + a[3] * bx + a[4] * by + a[5] * bz
+                my = a[1] + a[6] * bx + a[7] * by + a[8] * bz
+                mz = a[2] + a[9] * bx + a[10] * by + a[11] * bz
+                ys = ky_rest * wc_sum * s
+                rx = (my * uz - mz * uy) + ys * ux + (a[21] * bx + a[22] * by + a[23] * bz)
+                ry = (mz * ux - mx * uz) + ys * uy + (a[24] * bx + a[25] * by + a[26] * bz)
+                rz = (mx * uy - my * ux) + ys * uz + (a[27] * bx + a[28] * by + a[29] * bz)
+                a2 = rx * rx + ry * ry + rz * rz
+                if a2 < 1e-6:
+                    # exp(r) by its series: the next terms (|r|^4/3840, |r|^6/46080) are below 3e-16.
+                    sk = 0.5 - a2 / 48.0
+                    dw = 1.0 - a2 / 8.0 + a2 * a2 / 384.0
+                else:
+                    angle = sqrt(a2)
+                    sk = sin(0.5 * angle) / angle
+                    dw = cos(0.5 * angle)
+                dx, dy, dz = rx * sk, ry * sk, rz * sk
+                nx = w * dx + x * dw + y * dz - z * dy
+                ny = w * dy - x * dz + y * dw + z * dx
+                nz = w * dz + x * dy - y * dx + z * dw
+                nw = w * dw - x * dx - y * dy - z * dz
+                inv = 1.0 / sqrt(nx * nx + ny * ny + nz * nz + nw * nw)
+                x, y, z, w = nx * inv, ny * inv, nz * inv, nw * inv
+                e_out.append((x, y, z, w))
+                b_out.append((bx, by, bz))
     finally:
         if gc_was_enabled:
             gc.enable()
