@@ -56,35 +56,23 @@ def _ros_available() -> bool:
 
 
 @pytest.mark.skipif(not _ros_available(), reason="rclpy is not importable (ROS environment not sourced)")
-@pytest.mark.parametrize("module", NODES)
-def test_node_module_imports_no_offline_library(module: str) -> None:
-    assert imported_after(f"import {module}") == []
+def test_node_modules_import_no_offline_library() -> None:
+    """The three live node modules, imported one after the other in one interpreter (each import could only
+    add heavy modules, so an empty set at the end holds for each)."""
+    assert imported_after("\n".join(f"import {m}" for m in NODES)) == []
 
 
-def test_probe_sees_a_heavy_import() -> None:
-    """The probe itself can fail: importing the offline fusion entry point does pull scipy.signal."""
-    mods = imported_after("import suspension_analysis.fusion.session as s\ns._savgol_derivative")
-    assert mods == []
-    mods = imported_after("from scipy.signal import savgol_filter")
-    assert "scipy.signal" in mods
-
-
-def test_package_imports_keep_public_names() -> None:
-    """The names the tests and the pipeline import from the subpackages are still there (lazy or not)."""
+def test_live_construction_needs_no_offline_library() -> None:
+    """What the nodes build before their first output stays free of the offline libraries: the public names
+    of the subpackages (lazy or not), the live chassis estimator from the vehicle YAML (its causal
+    differentiators) stepped a few times, and the fusion's offline module imported but not run."""
     code = (
         "from suspension_analysis.fusion import FusionConfig, FusionFilter, fuse_session, Datum\n"
         "from suspension_analysis.fusion.kalman import NavigationFilter\n"
         "from suspension_analysis.fusion.attitude import integrate_gyro, segment_sums\n"
         "from suspension_analysis.chassis.rigid_body import CausalDifferentiator, angular_acceleration\n"
         "from suspension_analysis.tyre import load_tir, mfeval\n"
-    )
-    assert imported_after(code) == []
-
-
-def test_live_chassis_construction_needs_no_scipy_signal() -> None:
-    """Building the live chassis estimator (vehicle YAML, the causal differentiators) and stepping it stays
-    free of scipy.signal: the node's time to first output."""
-    code = (
+        "from suspension_analysis.tyre.tracking import SlipTracker\n"
         "from suspension_analysis.chassis.live import LiveChassisEstimator\n"
         "from suspension_analysis.chassis.vehicle import load_vehicle\n"
         "est = LiveChassisEstimator(load_vehicle(None), fs_hz=200.0)\n"
@@ -106,3 +94,20 @@ def test_offline_paths_still_import_their_libraries() -> None:
     mods = imported_after(code)
     assert "scipy.sparse" in mods
     assert "scipy.spatial" in mods
+
+
+@pytest.mark.skipif(not _ros_available(), reason="rclpy is not importable (ROS environment not sourced)")
+def test_prefetch_imports_on_a_thread() -> None:
+    """run_node's prefetch: the named module is imported by the thread (and only then); a name already
+    imported starts no thread; a missing module does not raise on the thread."""
+    code = (
+        "import sys\n"
+        "from suspension_analysis.nodes.common import prefetch_modules\n"
+        "assert 'scipy.spatial.transform' not in sys.modules\n"
+        "th = prefetch_modules(['scipy.spatial.transform', 'suspension_analysis_no_such_module'])\n"
+        "assert th is not None\n"
+        "th.join(60.0)\n"
+        "assert 'scipy.spatial.transform' in sys.modules\n"
+        "assert prefetch_modules(['scipy.spatial.transform']) is None\n"
+    )
+    assert "scipy.spatial" in imported_after(code)

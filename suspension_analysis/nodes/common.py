@@ -8,6 +8,7 @@ from __future__ import annotations
 import importlib
 import os
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -111,12 +112,38 @@ def spin(node: Node, executor: Executor | None = None, wake_s: float = 0.25) -> 
         ex.shutdown()
 
 
-def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+def prefetch_modules(names: Sequence[str]) -> threading.Thread | None:
+    """Import ``names`` on a daemon thread; returns it (``None`` when there is nothing to import).
+
+    For modules a node needs only at its first data (e.g. scipy.spatial.transform for the fusion's
+    first attitude, ~0.3 s of CPU): started once the node is built, the import runs while DDS
+    discovery matches the node's endpoints, when the main thread is idle anyway. A callback that needs
+    the module first waits on Python's import lock for the rest of it, never longer than importing it
+    inline (issue 8: a restarted node's first output).
+    """
+    todo = [n for n in names if n not in sys.modules]
+    if not todo:
+        return None
+
+    def work() -> None:
+        for name in todo:
+            try:
+                importlib.import_module(name)
+            except ImportError:  # the callback that needs it will raise in context
+                pass
+
+    thread = threading.Thread(target=work, name="prefetch_modules", daemon=True)
+    thread.start()
+    return thread
+
+
+def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, prefetch: Sequence[str] = ()) -> int:
     """Init rclpy, spin the node made by ``factory`` until shutdown, and return an exit code.
 
     Bad configuration (a :class:`SuspensionAnalysisError` while building the node) ends with one
     line on stderr and status 2, never a traceback. Ctrl-C (SIGINT) and SIGTERM end cleanly with
-    status 0. The executor is :func:`make_executor`'s.
+    status 0. The executor is :func:`make_executor`'s. ``prefetch``: modules imported on a thread once
+    the node is built (:func:`prefetch_modules`).
     """
     global _early_node
     if _early_node is None or not rclpy.ok():
@@ -127,6 +154,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
         if _early_node is not None:
             _early_node.destroy_node()  # the participant stays: the real node holds it now
             _early_node = None
+        prefetch_modules(prefetch)
         spin(node)
     except SuspensionAnalysisError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -293,7 +293,9 @@ def _rotation(x: float, y: float, z: float, w: float) -> np.ndarray:
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``ros2 run suspension_analysis imu_gps_fusion``."""
-    return run_node(ImuGpsFusion, args)
+    # the fusion's first attitude (initial_attitude, the first course) needs scipy's Rotation
+    # (prefetched while DDS discovery runs, not in the first callback; issue 8)
+    return run_node(ImuGpsFusion, args, prefetch=("scipy.spatial.transform",))
 
 
 if __name__ == "__main__":

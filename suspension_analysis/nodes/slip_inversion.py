@@ -366,7 +366,9 @@ class SlipInversion(Node):
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``ros2 run suspension_analysis slip_inversion``."""
-    return run_node(SlipInversion, args)
+    # the batch path (a backlog) needs scipy's Rotation for the odometry roll
+    # (prefetched while DDS discovery runs, not in the first callback; issue 8)
+    return run_node(SlipInversion, args, prefetch=("scipy.spatial.transform",))
 
 
 if __name__ == "__main__":
