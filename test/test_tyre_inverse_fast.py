@@ -155,10 +155,15 @@ def test_combined_agrees_with_scan_and_round_trips(model: TyreModel) -> None:
     narrow = ~out & ~wide
     np.testing.assert_allclose(new.kappa[narrow], kappa[narrow], rtol=0, atol=1e-8)
     np.testing.assert_allclose(new.alpha_rad[narrow], alpha[narrow], rtol=0, atol=1e-8)
-    # saturated: both end on the same envelope point (the ray bisection, to its 2^-16 and tolerance)
+    # saturated: the fast path's envelope point (the fold on the ray, test_tyre_inverse_envelope) is the
+    # scan's ray bisection's to its resolution (2^-16 of the scale, Newton to 1e-3 N) or beyond it where
+    # the bisection stops short (its 6 Newton steps from a far start fail: e.g. a scale of 0.5 - 2^-16)
     fxe, fye = model.fx_fy(fz[out], new.kappa[out], new.alpha_rad[out], g[out], vx=vx[out], p=p[out])
     fxo, fyo = model.fx_fy(fz[out], old.kappa[out], old.alpha_rad[out], g[out], vx=vx[out], p=p[out])
-    np.testing.assert_allclose(np.hypot(fxe, fye), np.hypot(fxo, fyo), rtol=1e-3)
+    t2 = tx[out] ** 2 + ty[out] ** 2
+    s_new, s_old = (fxe * tx[out] + fye * ty[out]) / t2, (fxo * tx[out] + fyo * ty[out]) / t2
+    assert np.all(s_new >= s_old - 1e-6)
+    assert np.mean(np.abs(s_new - s_old) <= 1e-4) > 0.97
 
 
 def test_turn_slip_mode_uses_the_scan_method(model: TyreModel) -> None:

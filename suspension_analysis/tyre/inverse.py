@@ -1118,6 +1118,81 @@ def _bisect_envelope(
     return best_k, best_a, np.hypot(fxv - tx, fyv - ty), j11, j22
 
 
+_ENV_ITERS = 10  # bound of the envelope Newton iteration (it converges in 3-6 steps on the envelope)
+_ENV_FD = 1e-6  # slip step of the forward differences of det J in the envelope Newton iteration
+_ENV_TOL = 1e-10  # the envelope iteration stops after a step below this (both slips)
+
+
+def _envelope_newton(
+    cs: _Consts,
+    c: _Coef,
+    tx: FloatArray,
+    ty: FloatArray,
+    k0: FloatArray,
+    a0: FloatArray,
+    k_lim: FloatArray,
+    a_lim: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, BoolArray]:
+    """Targets outside the envelope: the envelope point on the ray to the target, directly.
+
+    The envelope point on the ray through t = (tx, ty) is the largest scale s with F(kappa, alpha) = s t
+    solvable in the Newton box; inside the box it is the fold of the map F, where dF/d(kappa, alpha) is
+    singular (Lagrange: the gradient of the along-ray force t.F is then parallel to that of the
+    across-ray force n.F, n = (-ty, tx)). So (kappa, alpha) solve
+        g1 = n . F(kappa, alpha) = 0   (F on the ray),
+        g2 = det J(kappa, alpha) = 0  (the fold),
+    by Newton with dg1 = n^T J analytic and dg2 by forward differences of det J (step ``_ENV_FD``:
+    the MF Hessian is not written out); steps limited to 0.05 as the 2-D Newton, started at (k0, a0).
+    A point stops after a step below ``_ENV_TOL``; it is then evaluated once more (exact F and J).
+
+    Returns kappa, alpha, |F - t| (N), dFx/dkappa, dFy/dalpha at the returned point and ``ok``: converged
+    to a fold inside the box (|kappa| <= k_lim, |alpha| <= a_lim) with the force on the target's side of
+    the ray, 0 < s < 1; the caller solves the other points by the ray bisection (a fold beyond the box,
+    where the bisection's envelope is the box edge, or no convergence).
+    """
+    n = tx.size
+    nt = np.hypot(tx, ty)
+    nx, ny = -ty / nt, tx / nt
+    k_out, a_out, res, d11, d22 = (np.full(n, np.nan) for _ in range(5))
+    ok = np.zeros(n, bool)
+    rows = np.arange(n)
+    cw, kw, aw, nxw, nyw = c, k0, a0, nx, ny
+    small = np.zeros(n, bool)
+    h = _ENV_FD
+    for it in range(_ENV_ITERS + 1):
+        fx, fy, j11, j12, j21, j22 = _fj(cs, cw, kw, aw, False)
+        if small.any() or it == _ENV_ITERS:
+            si = np.flatnonzero(small)
+            r = rows[si]
+            k_out[r], a_out[r], d11[r], d22[r] = kw[si], aw[si], j11[si], j22[si]
+            # on the ray, on the target's side, not beyond it (the target is outside the envelope)
+            sc = (fx[si] * tx[r] + fy[si] * ty[r]) / (nt[r] * nt[r])
+            res[r] = np.hypot(fx[si] - tx[r], fy[si] - ty[r])
+            ok[r] = (np.abs(kw[si]) <= k_lim[r]) & (np.abs(aw[si]) <= a_lim[r]) & (sc > 0) & (sc < 1)
+            if it == _ENV_ITERS or si.size == rows.size:
+                break
+            keep = np.flatnonzero(~small)
+            rows, cw = rows[keep], cw.take(keep)
+            kw, aw, nxw, nyw = kw[keep], aw[keep], nxw[keep], nyw[keep]
+            fx, fy, j11, j12, j21, j22 = fx[keep], fy[keep], j11[keep], j12[keep], j21[keep], j22[keep]
+        det = j11 * j22 - j12 * j21
+        _, _, p11, p12, p21, p22 = _fj(cs, cw, kw + h, aw, False)
+        _, _, q11, q12, q21, q22 = _fj(cs, cw, kw, aw + h, False)
+        b11 = nxw * j11 + nyw * j21  # d(n.F)/dkappa
+        b12 = nxw * j12 + nyw * j22  # d(n.F)/dalpha
+        b21 = (p11 * p22 - p12 * p21 - det) / h  # d det/dkappa
+        b22 = (q11 * q22 - q12 * q21 - det) / h  # d det/dalpha
+        g1 = nxw * fx + nyw * fy
+        dd = b11 * b22 - b12 * b21
+        dd = np.where(np.abs(dd) > 1e-300, dd, 1e-300)
+        dk = np.minimum(np.maximum(-(b22 * g1 - b12 * det) / dd, -0.05), 0.05)
+        da = np.minimum(np.maximum(-(-b21 * g1 + b11 * det) / dd, -0.05), 0.05)
+        small = (np.abs(dk) < _ENV_TOL) & (np.abs(da) < _ENV_TOL)
+        kw, aw = kw + dk, aw + da
+    ok &= np.isfinite(k_out) & np.isfinite(a_out)
+    return k_out, a_out, res, d11, d22, ok
+
+
 def _slopes_at_zero(cs: _Consts, c: _Coef) -> tuple[FloatArray, FloatArray]:
     """dFx/dkappa and dFy/dalpha at kappa = alpha = 0 (N/-, N/rad): there Gxa = Gyk = 1 with zero
     slip derivatives and SVyk = 0, so they are the pure-slip slopes D cos(theta) d theta/dx B."""
@@ -1171,7 +1246,7 @@ def inverse_combined(
     # large arrays: per block there are too few of them and numpy's per-call cost would dominate
     out_i: list[IntArray] = []
     out_c: list[_Coef] = []
-    out_ka: list[tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = []
+    out_ka: list[tuple[FloatArray, ...]] = []
     out_inside = True
     cs: _Consts | None = None
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -1209,22 +1284,41 @@ def inverse_combined(
             if bad.size:
                 out_i.append(gi[bad])
                 out_c.append(c.take(bad))
-                out_ka.append((kb[bad], ab[bad], k_lim[bad], a_lim[bad]))
+                # envelope start: the target's direction on the pure-slip friction ellipse, each slip
+                # that share of its pure peak slip (exact for a pure-slip target)
+                ue = util[gi[bad]]
+                out_ka.append((
+                    kb[bad], ab[bad], k_lim[bad], a_lim[bad],
+                    np.abs(gx[bad] / fpx[bad]) / ue * spx[bad], np.abs(gy[bad] / fpy[bad]) / ue * spy[bad],
+                ))
                 out_inside &= inside
         if out_i and cs is not None:
             gb = np.concatenate(out_i)
             cb = _Coef(
                 frozenset.intersection(*(x.flags for x in out_c)), np.concatenate([x.data for x in out_c], axis=1)
             )
-            kb, ab, klb, alb = (np.concatenate([x[j] for x in out_ka]) for j in range(4))
+            kb, ab, klb, alb, ke, ae = (np.concatenate([x[j] for x in out_ka]) for j in range(6))
             for s0 in range(0, gb.size, _BLOCK):
                 sl = slice(s0, s0 + _BLOCK)
                 gs = gb[sl]
-                r5 = _bisect_envelope(
-                    cs, cb.take(np.arange(sl.start, min(sl.stop, gb.size))), tx[gs], ty[gs],
-                    kb[sl], ab[sl], klb[sl], alb[sl], tol_n, out_inside,
-                )
+                cbs = cb.take(np.arange(sl.start, min(sl.stop, gb.size)))
+                *r5, env_ok = _envelope_newton(cs, cbs, tx[gs], ty[gs], ke[sl], ae[sl], klb[sl], alb[sl])
                 kappa[gs], alpha[gs], residual[gs], dfx_dk[gs], dfy_da[gs] = r5
+                fb = np.flatnonzero(~env_ok & np.isnan(r5[0]))
+                if fb.size:  # no convergence from the ellipse start: again from the 2-D Newton's end
+                    gf = gs[fb]
+                    *r6, ok6 = _envelope_newton(
+                        cs, cbs.take(fb), tx[gf], ty[gf], kb[sl][fb], ab[sl][fb], klb[sl][fb], alb[sl][fb]
+                    )
+                    kappa[gf], alpha[gf], residual[gf], dfx_dk[gf], dfy_da[gf] = r6
+                    env_ok[fb] = ok6
+                fb = np.flatnonzero(~env_ok)
+                if fb.size:  # no fold in the box (or no convergence): the ray bisection
+                    gf = gs[fb]
+                    kappa[gf], alpha[gf], residual[gf], dfx_dk[gf], dfy_da[gf] = _bisect_envelope(
+                        cs, cbs.take(fb), tx[gf], ty[gf], kb[sl][fb], ab[sl][fb], klb[sl][fb], alb[sl][fb],
+                        tol_n, out_inside,
+                    )
     if rest:
         idx = np.concatenate(rest)
         r = _combined_scan(model, tx[idx], ty[idx], fz_[idx], g_[idx], v_[idx], p2[idx], m, tol_n, "scan")

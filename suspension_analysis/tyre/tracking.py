@@ -2,7 +2,7 @@
 
 At 1 kHz the slips of a tyre move little from one sample to the next, so the combined-slip inverse of
 :func:`suspension_analysis.tyre.inverse.inverse_combined` (2-D Newton on (kappa, alpha) from the pure-slip
-inverses, bisection along the force ray for saturated targets) is replaced, sample by sample, by a
+inverses, the envelope point on the force ray for saturated targets) is replaced, sample by sample, by a
 Newton iteration on the same MF 6.1 equations started from a prediction (a Newton step from the last
 solution for the change of the targets, or the linear extrapolation of the last two solutions, whichever
 has been nearer lately): about one force + Jacobian evaluation per corner on smooth input, ~2 with force
@@ -10,7 +10,7 @@ noise of 30-100 N, to an error below ~1e-9. Where that cannot be used (no warm s
 gap, after wheel lift or a saturated sample; no convergence within ``max_evals`` evaluations; a step
 beyond the offline method's step limit, its slip limits reached, a root past a peak) the offline method
 itself runs on the corner, on plain floats (:meth:`ScalarMF61.inverse`: pure-slip roots, 12-step Newton,
-for a target outside the envelope the 16-step ray bisection; ~0.1-0.4 ms); the vectorised
+for a target outside the envelope the fold on its ray, else the 16-step ray bisection; ~0.1-0.4 ms); the vectorised
 :func:`~suspension_analysis.tyre.inverse.inverse_combined` (~2 ms per call) only where the scalar
 equations do not apply.
 
@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from suspension_analysis.tyre.errors import TyreInputError
-from suspension_analysis.tyre.inverse import inverse_combined
+from suspension_analysis.tyre.inverse import _ENV_FD, _ENV_ITERS, _ENV_TOL, inverse_combined
 from suspension_analysis.tyre.model import TyreModel
 
 _EPS = 1e-6  # MFeval's singularity guard (4.E6a), as mf61
@@ -421,13 +421,55 @@ class ScalarMF61:
             k, a = kn, an
         raise AssertionError("unreachable")  # the loop returns at it == iters
 
+    def envelope(
+        self, co: Coef, tx: float, ty: float, k: float, a: float, k_lim: float, a_lim: float
+    ) -> tuple[float, float, float, float, float, bool] | None:
+        """tyre/inverse.py ``_envelope_newton`` for one point: Newton on (n . F, det J) = 0 (n across
+        the ray to the target; dF analytic, d det J by forward differences of step 1e-6), steps limited
+        to 0.05, from (k, a); stops after a step below 1e-10 and evaluates once more there. Returns
+        kappa, alpha, |F - t| (N), dFx/dkappa, dFy/dalpha and whether the point is a usable envelope point
+        (inside the box +-(k_lim, a_lim), at a scale 0 < s < 1 of the target), or None if it does not
+        converge in 10 steps."""
+        nt = math.hypot(tx, ty)
+        nx, ny = -ty / nt, tx / nt
+        h = _ENV_FD
+        small = False
+        for it in range(_ENV_ITERS + 1):
+            fx, fy, j11, j12, j21, j22 = self.forces_jac(co, k, a)
+            if small:
+                sc = (fx * tx + fy * ty) / (nt * nt)
+                good = abs(k) <= k_lim and abs(a) <= a_lim and 0 < sc < 1
+                return k, a, math.hypot(fx - tx, fy - ty), j11, j22, good
+            if it == _ENV_ITERS:
+                return None
+            det = j11 * j22 - j12 * j21
+            _, _, p11, p12, p21, p22 = self.forces_jac(co, k + h, a)
+            _, _, q11, q12, q21, q22 = self.forces_jac(co, k, a + h)
+            b11 = nx * j11 + ny * j21
+            b12 = nx * j12 + ny * j22
+            b21 = (p11 * p22 - p12 * p21 - det) / h
+            b22 = (q11 * q22 - q12 * q21 - det) / h
+            g1 = nx * fx + ny * fy
+            dd = b11 * b22 - b12 * b21
+            if not abs(dd) > 1e-300:
+                dd = 1e-300
+            dk = min(max(-(b22 * g1 - b12 * det) / dd, -_MAX_STEP), _MAX_STEP)
+            da = min(max(-(-b21 * g1 + b11 * det) / dd, -_MAX_STEP), _MAX_STEP)
+            small = abs(dk) < _ENV_TOL and abs(da) < _ENV_TOL
+            k, a = k + dk, a + da
+            if not (math.isfinite(k) and math.isfinite(a)):
+                return None
+        return None
+
     def inverse(
         self, co: Coef, tx: float, ty: float, peaks: tuple[float, float, float, float], tol_n: float = 1e-6
     ) -> tuple[float, float, bool, float, float, float]:
         """The offline combined-slip inverse of one point, as tyre/inverse.py ``inverse_combined`` on its
         fast path: Newton (12 steps) from the pure-slip inverses within 1.5x the pure peak slips; a target
-        it does not reach to ``tol_n`` is outside the envelope: 16 bisections of its scale along the ray
-        (Newton of 6 steps from the last converged scale, converged = residual <= max(tol_n, 1e-3) N).
+        it does not reach to ``tol_n`` is outside the envelope: its envelope point on the ray by
+        :meth:`envelope` (the fold of F, from the friction-ellipse start), or where that finds no fold in
+        the box, 16 bisections of its scale along the ray (Newton of 6 steps from the last converged
+        scale, converged = residual <= max(tol_n, 1e-3) N).
 
         ``peaks``: (spx, fpx, spy, fpy) of :meth:`pure_peak` for the targets. Returns kappa, alpha (MF
         sign), saturated, residual N, dFx/dkappa, dFy/dalpha."""
@@ -438,6 +480,13 @@ class ScalarMF61:
         k, a, res, j11, j22 = self.newton_2d(co, k0, a0, tx, ty, k_lim, a_lim, 12)
         if res <= tol_n:
             return k, a, False, res, j11, j22
+        ue = math.hypot(tx / fpx, ty / fpy)
+        env = self.envelope(co, tx, ty, abs(tx / fpx) / ue * spx, abs(ty / fpy) / ue * spy, k_lim, a_lim)
+        if env is None:  # no convergence from the ellipse start: again from the 2-D Newton's end
+            env = self.envelope(co, tx, ty, k, a, k_lim, a_lim)
+        if env is not None and env[5]:
+            ke, ae, res, j11, j22, _ = env
+            return ke, ae, True, res, j11, j22
         s_lo, s_hi = 0.0, 1.0
         bk, ba = k * 0.5, a * 0.5
         tol = max(tol_n, 1e-3)
