@@ -142,8 +142,8 @@ def _invert_rows(
         # local stiffnesses at the solution (the inverse returns them), floored at 5 % of the zero-slip ones
         k_a = np.maximum(np.abs(r.dfy_dalpha), 0.05 * np.abs(r.dfy_dalpha_0))
         k_k = np.maximum(np.abs(r.dfx_dkappa), 0.05 * np.abs(r.dfx_dkappa_0))
-        # scatter into the group's columns through flat row indices of the (N, width) block
-        flat = np.flatnonzero(m.reshape(-1))
+        # scatter into the group's columns (views of the NaN / False prefilled outputs) through the mask:
+        # a boolean index takes and puts in the same row-major order
         for key, val in (
             ("alpha", -r.alpha_rad),  # MF sign to the contract's (see the module docstring)
             ("kappa", r.kappa),
@@ -152,12 +152,8 @@ def _invert_rows(
             ("sa", sy[:, sl][m] / k_a),
             ("sk", sx[:, sl][m] / k_k),
         ):
-            block = np.full(width * n, np.nan)
-            block[flat] = val
-            out[key][:, sl] = block.reshape(n, width)
-        sblock = np.zeros(width * n, bool)
-        sblock[flat] = r.saturated
-        sat[:, sl] = sblock.reshape(n, width)
+            out[key][:, sl][m] = val
+        sat[:, sl][m] = r.saturated
         del r, args, k_a, k_k  # free this group's arrays before the next one is solved
 
 
