@@ -570,6 +570,26 @@ def _seg_cumsum(x: FloatArray, starts: NDArray[np.intp], seg: NDArray[np.intp]) 
     return np.asarray(c - off[seg])
 
 
+def _knot_chunks(knots: NDArray[np.intp], chunk_steps: int) -> list[tuple[int, int]]:
+    """Ranges (i0, i1) of intervals (knot i0 to knot i1) of about ``chunk_steps`` IMU steps each, at
+    least one interval each, covering all intervals: the per-step arrays of one range stay small
+    (cache, and no page-faulted temporaries of a whole session: time linear in the session length)."""
+    k = knots.size - 1
+    out: list[tuple[int, int]] = []
+    i0 = 0
+    while i0 < k:
+        i1 = int(np.searchsorted(knots, knots[i0] + chunk_steps, side="right")) - 1
+        i1 = min(max(i1, i0 + 1), k)
+        out.append((i0, i1))
+        i0 = i1
+    return out
+
+
+def _sub_model(model: StepModel, s0: int, s1: int) -> StepModel:
+    """The steps s0..s1-1 (samples s0..s1) of ``model``."""
+    return StepModel(model.t[s0 : s1 + 1], model.dt[s0:s1], model.a[s0:s1], model.g[s0:s1])
+
+
 def interval_models(
     model: StepModel, knots: NDArray[np.intp], config: FilterConfig, chunk_steps: int = 65536
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -582,10 +602,7 @@ def interval_models(
     q = np.zeros((k, DIM_X, DIM_X))
     s_a = config.accel_noise_mps2_rthz**2
     d = np.array([config.accel_bias_walk_mps3_rthz**2] * 3 + [config.attitude_walk_rad_rts**2] * 3)
-    i0 = 0
-    while i0 < k:
-        i1 = int(np.searchsorted(knots, knots[i0] + chunk_steps, side="right")) - 1
-        i1 = min(max(i1, i0 + 1), k)
+    for i0, i1 in _knot_chunks(knots, chunk_steps):
         kn = knots[i0 : i1 + 1] - knots[i0]
         sl = slice(int(knots[i0]), int(knots[i1]))
         dt, a, g, t_end = model.dt[sl], model.a[sl], model.g[sl], model.t[sl.start + 1 : sl.stop + 1]
@@ -623,7 +640,6 @@ def interval_models(
         qq[:, 3:6, 0:3] += s_a * tt**2 / 2.0 * _I3
         qq[:, 3:6, 3:6] += s_a * tt * _I3
         qq[:, 6:12, 6:12] += tt * np.diag(d)
-        i0 = i1
     return phi, bu, q
 
 
@@ -632,11 +648,28 @@ def propagate_steps(
     knots: NDArray[np.intp],
     x_start: FloatArray,
     noise: FloatArray | None = None,
+    chunk_steps: int = 65536,
 ) -> FloatArray:
     """States (N, 12) at every sample: from ``x_start`` (K-1, 12) at each knot, the model integrated
     over the steps to the next knot, with the process noise ``noise`` (N-1, 12) (the smoothed
     estimate of w_l, entering at the end of step l) or none (prediction). Sample 0 is x_start[0];
-    a knot sample gets the value propagated from the previous knot."""
+    a knot sample gets the value propagated from the previous knot. The intervals are independent:
+    computed in ranges of about ``chunk_steps`` IMU steps (:func:`_knot_chunks`)."""
+    out = np.empty((model.dt.size + 1, DIM_X))
+    out[0] = x_start[0]
+    for i0, i1 in _knot_chunks(knots, chunk_steps):
+        s0, s1 = int(knots[i0]), int(knots[i1])
+        sub = _sub_model(model, s0, s1)
+        w = None if noise is None else noise[s0:s1]
+        out[s0 + 1 : s1 + 1] = _propagate_range(sub, knots[i0 : i1 + 1] - s0, x_start[i0:i1], w)
+    return out
+
+
+def _propagate_range(
+    model: StepModel, knots: NDArray[np.intp], x_start: FloatArray, noise: FloatArray | None
+) -> FloatArray:
+    """:func:`propagate_steps` over one range (knots rebased to its first sample): the states after
+    each of its steps (n, 12)."""
     seg, starts = _segments_of(knots, model.dt.size)
     w = np.zeros((model.dt.size, DIM_X)) if noise is None else noise
     dt = model.dt[:, None]
@@ -649,17 +682,26 @@ def propagate_steps(
     v_prev = v_after - dv
     dp = dt * v_prev + 0.5 * dt * dt * acc + w[:, 0:3]
     p_after = x0[:, 0:3] + _seg_cumsum(dp, starts, seg)
-    out = np.empty((model.dt.size + 1, DIM_X))
-    out[0] = x_start[0]
-    out[1:, 0:3], out[1:, 3:6], out[1:, 6:12] = p_after, v_after, theta_after
+    out = np.empty((model.dt.size, DIM_X))
+    out[:, 0:3], out[:, 3:6], out[:, 6:12] = p_after, v_after, theta_after
     return out
 
 
 def smoothed_noise(
-    model: StepModel, knots: NDArray[np.intp], lam: FloatArray, config: FilterConfig
+    model: StepModel, knots: NDArray[np.intp], lam: FloatArray, config: FilterConfig, chunk_steps: int = 65536
 ) -> FloatArray:
     """Smoothed process noise w_l = Q_l Phi_{e<-l}^T lambda_e (N-1, 12) of every step, lambda_e
-    (K-1, 12) the RTS adjoint at the end knot of each interval (see the comment above)."""
+    (K-1, 12) the RTS adjoint at the end knot of each interval (see the comment above); in ranges
+    of about ``chunk_steps`` IMU steps as :func:`propagate_steps`."""
+    w = np.empty((model.dt.size, DIM_X))
+    for i0, i1 in _knot_chunks(knots, chunk_steps):
+        s0, s1 = int(knots[i0]), int(knots[i1])
+        w[s0:s1] = _noise_range(_sub_model(model, s0, s1), knots[i0 : i1 + 1] - s0, lam[i0:i1], config)
+    return w
+
+
+def _noise_range(model: StepModel, knots: NDArray[np.intp], lam: FloatArray, config: FilterConfig) -> FloatArray:
+    """:func:`smoothed_noise` over one range (knots rebased to its first sample)."""
     seg, starts = _segments_of(knots, model.dt.size)
     dt = model.dt
     t_end = model.t[1:]
