@@ -59,7 +59,10 @@ class FusionConfig:
         gravity_mps2: gravity magnitude, m/s^2; ``None`` = WGS84 normal gravity at the datum.
         gps_latency_s: the GPS measurement was taken this long before its stamp, s (vehicle file).
         gps_lever_arm_m: GPS antenna position in the body frame relative to the CoG (3,), m.
-        refine_passes: extra attitude + filter passes using the smoothed velocity as reference.
+        refine_passes: extra attitude + filter passes using the smoothed velocity as reference. Off
+            by default: on the accuracy bench one pass bought 0.003 deg of heading RMSE (0.069 ->
+            0.066 deg on two simulated laps, 0.056 -> 0.054 on the sample bag, 0.917 -> 0.914 on
+            comma2k19) and under 1 mm of position, for ~40 % of the fusion's time (issue 8).
         first_pass_block_s: block length of the offline attitude filter in the passes before the last
             one (smoothed, ``refine_passes > 0``), s. Those passes only produce the reference velocity
             of the next: the Kalman filter estimates their tilt and heading error and the last pass
@@ -75,7 +78,7 @@ class FusionConfig:
     gravity_mps2: float | None = None
     gps_latency_s: float = 0.0
     gps_lever_arm_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    refine_passes: int = 1
+    refine_passes: int = 0
     first_pass_block_s: float = 0.5
     reference_window_s: float = 1.0
     max_reference_gap_s: float = 0.5
