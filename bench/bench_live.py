@@ -16,7 +16,9 @@ Targets: no loss, p50 < 2 ms, p99 < 5 ms, each node < 30 % of one core.
 
 Restart (issue 8, target 4; ``--restart N``): load_estimator spawned N times per variant while this process
 feeds it, seconds from the spawn to its first /chassis/corner_loads, with the DDS participant started
-before the heavy imports (``early_init``, the default) and after them (``SUSPENSION_EARLY_INIT=0``).
+before the heavy imports (``early_init``, the default) and after them (``SUSPENSION_EARLY_INIT=0``); per
+start also when the node was built (its ``SUSPENSION_STARTUP_TRACE`` line: wall and CPU seconds) and the
+node module's import alone (wall and CPU seconds; CPU is the figure to compare on a loaded machine).
 
 Usage: bench/bench_live.py [--duration 60] [--rates 2,4,8] [--period 0.05] [--restart 3]
 Run with the loopback DDS environment (``source scripts/env.sh``; it is forced here too).
@@ -27,6 +29,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import re
 import signal
 import struct
 import subprocess
@@ -316,11 +319,23 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
                      dict(probe.diag), drift, lost, len(probe.odom), od_lat, steady, main)
 
 
-def restart_times(repeats: int, early: bool) -> list[tuple[float, float]]:
+@dataclass
+class RestartTimes:
+    """One start of load_estimator, s: ``first`` spawn -> first /chassis/corner_loads received here;
+    ``built`` spawn -> node built (rclpy, DDS participant, imports, construction; the node's
+    SUSPENSION_STARTUP_TRACE line) and ``built_cpu`` its CPU seconds to then; ``import_wall`` and
+    ``import_cpu``: importing the node module alone, in its own process just before."""
+
+    first: float
+    built: float
+    built_cpu: float
+    import_wall: float
+    import_cpu: float
+
+
+def restart_times(repeats: int, early: bool) -> list[RestartTimes]:
     """load_estimator started ``repeats`` times (each killed with SIGKILL after its first output) while
-    this process feeds /imu/data and /fusion/odometry at 200 Hz, as test_robust_faults does; returns per
-    start (seconds from the spawn to the first /chassis/corner_loads, of which Python imports: the
-    wall time of importing the node module alone, measured just before in its own process)."""
+    this process feeds /imu/data and /fusion/odometry at 200 Hz, as test_robust_faults does."""
     import rclpy
     from nav_msgs.msg import Odometry
     from rclpy.executors import SingleThreadedExecutor
@@ -356,23 +371,31 @@ def restart_times(repeats: int, early: bool) -> list[tuple[float, float]]:
     node.create_timer(0.01, tick)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    out: list[tuple[float, float]] = []
+    out: list[RestartTimes] = []
     module = "suspension_analysis.nodes.load_estimator"
     try:
         for _ in range(repeats):
             tick_ = time.monotonic()
-            subprocess.run([sys.executable, "-c", f"import {module}"], env=env, cwd=ROOT, check=True)
+            probe = f"import time; c = time.process_time(); import {module}; print(time.process_time() - c)"
+            res = subprocess.run([sys.executable, "-c", probe], env=env, cwd=ROOT, check=True,
+                                 capture_output=True, text=True)
             imports = time.monotonic() - tick_
+            import_cpu = float(res.stdout.strip().splitlines()[-1])
             got.clear()
             started = time.monotonic()
-            proc = subprocess.Popen([sys.executable, "-m", module], env=env, cwd=ROOT,
-                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            while not got and time.monotonic() - started < 30.0:
-                executor.spin_once(timeout_sec=0.01)
-            first = got[0] - started if got else float("nan")
-            os.kill(proc.pid, signal.SIGKILL)
-            proc.wait()
-            out.append((first, imports))
+            env["SUSPENSION_STARTUP_TRACE"] = repr(time.time())
+            with tempfile.TemporaryFile("w+") as err:
+                proc = subprocess.Popen([sys.executable, "-m", module], env=env, cwd=ROOT,
+                                        stdout=subprocess.DEVNULL, stderr=err)
+                while not got and time.monotonic() - started < 30.0:
+                    executor.spin_once(timeout_sec=0.01)
+                first = got[0] - started if got else float("nan")
+                os.kill(proc.pid, signal.SIGKILL)
+                proc.wait()
+                err.seek(0)
+                trace = re.search(r"built ([0-9.]+) s after the spawn, CPU ([0-9.]+) s", err.read())
+            built, built_cpu = (float(trace[1]), float(trace[2])) if trace else (float("nan"), float("nan"))
+            out.append(RestartTimes(first, built, built_cpu, imports, import_cpu))
             end = time.monotonic() + 1.0
             while time.monotonic() < end:
                 executor.spin_once(timeout_sec=0.01)
@@ -433,11 +456,14 @@ def main() -> int:
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"RMW {os.environ['RMW_IMPLEMENTATION']}, load average {load:.1f} at start")
     if args.restart:
-        print("\n## Restart: spawn -> first /chassis/corner_loads (target 1 s), s; in brackets the module's import")
+        print("\n## Restart: spawn -> first /chassis/corner_loads (target 1 s), s; in brackets: spawn -> node built"
+              " / its CPU s, then the module's import alone wall / CPU s (target < 0.5 s CPU); first minus built is"
+              " DDS discovery + matching + the first callback")
         for early in (False, True, False, True):
             times = restart_times(args.restart, early)
             print(f"  DDS start {'before' if early else 'after '} the imports: "
-                  + ", ".join(f"{a:.2f} ({b:.2f})" for a, b in times)
+                  + ", ".join(f"{r.first:.2f} ({r.built:.2f}/{r.built_cpu:.2f}; {r.import_wall:.2f}/{r.import_cpu:.2f})"
+                              for r in times)
                   + f"  [load average {os.getloadavg()[0]:.1f}]", flush=True)
         return 0
     params: dict[str, dict[str, Any]] = {"load_estimator": {"imu_rate_hz": 1000.0, "buffer_length": 5000},

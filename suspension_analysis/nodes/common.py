@@ -9,6 +9,7 @@ import importlib
 import os
 import sys
 import threading
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -137,6 +138,20 @@ def prefetch_modules(names: Sequence[str]) -> threading.Thread | None:
     return thread
 
 
+def _trace_startup(node: Node) -> None:
+    """``SUSPENSION_STARTUP_TRACE=<time.time() of the spawn>`` (bench_live --restart): one stderr line when
+    the node is built, wall seconds since the spawn and CPU seconds of the process so far."""
+    t0 = os.environ.get("SUSPENSION_STARTUP_TRACE")
+    if not t0:
+        return
+    try:
+        wall = time.time() - float(t0)
+    except ValueError:
+        wall = float("nan")
+    print(f"startup {node.get_name()}: built {wall:.3f} s after the spawn, CPU {time.process_time():.3f} s",
+          file=sys.stderr, flush=True)
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, prefetch: Sequence[str] = ()) -> int:
     """Init rclpy, spin the node made by ``factory`` until shutdown, and return an exit code.
 
@@ -154,6 +169,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, pre
         if _early_node is not None:
             _early_node.destroy_node()  # the participant stays: the real node holds it now
             _early_node = None
+        _trace_startup(node)
         prefetch_modules(prefetch)
         spin(node)
     except SuspensionAnalysisError as exc:
