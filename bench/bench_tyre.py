@@ -19,6 +19,7 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
 from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -41,6 +42,26 @@ def _best(repeats: int, fn: Callable[..., object], *args: object, **kwargs: obje
         fn(*args, **kwargs)
         best = min(best, time.perf_counter() - t0)
     return best
+
+
+def _evaluations(fn: Callable[..., object], *args: object) -> int:
+    """Points passed through the fast path's force + Jacobian kernel (tyre/inverse.py ``_fj``) by one call."""
+    from suspension_analysis.tyre import inverse as inv
+
+    kernel = inv._fj
+    count = 0
+
+    def counted(*a: Any) -> Any:
+        nonlocal count
+        count += int(np.size(a[2]))
+        return kernel(*a)
+
+    setattr(inv, "_fj", counted)  # noqa: B010  (a counting wrapper for this call only)
+    try:
+        fn(*args)
+    finally:
+        setattr(inv, "_fj", kernel)  # noqa: B010
+    return count
 
 
 def main() -> None:
@@ -87,6 +108,16 @@ def main() -> None:
         print(
             f"              combined inversions            {n / t_comb:>12,.0f} /s  "
             f"(scan method {old_comb:>9,.0f} /s, {n / t_comb / old_comb:5.1f} x)"
+        )
+        # targets beyond the envelope (2x the force of a combined slip pair): the envelope solver
+        fx3, fy3 = model.fx_fy(fz, kappa * 0.5, alpha * 0.5, gamma, vx=vx)
+        fx3, fy3 = 2.0 * fx3, 2.0 * fy3
+        t_sat = _best(3, inverse_combined, model, fx3, fy3, fz, gamma, vx)
+        evals = _evaluations(inverse_combined, model, fx3, fy3, fz, gamma, vx)
+        n_sat = int(np.count_nonzero(inverse_combined(model, fx3, fy3, fz, gamma, vx).saturated))
+        print(
+            f"              combined, beyond the envelope  {n / t_sat:>12,.0f} /s  "
+            f"({n_sat / n:.0%} saturated; {evals / n:.1f} force+Jacobian evaluations per point)"
         )
 
 

@@ -20,7 +20,9 @@ speed):
    curve's peak, then the root of F = target on [zero-force slip, peak] by a safeguarded Newton
    iteration with analytic dF/ds (bisection where a step would leave the bracket);
 4. :func:`inverse_combined`: 2-D Newton on (kappa, alpha) with the analytic Jacobian from the pure-slip
-   inverses; points that do not converge are outside the envelope and go to the ray bisection.
+   inverses; points that do not converge are outside the envelope: their envelope point on the ray to
+   the target is the fold of F there (:func:`_envelope_newton`: Newton on n.F = 0, det J = 0), or,
+   where that finds no fold inside the Newton box, the ray bisection of the scan method.
 
 Points outside what the fast path covers are solved by the original method (``method="scan"``, kept
 for them and for comparison): a coarse scan from the zero-force slip for the first local peak, refined
@@ -1222,8 +1224,10 @@ def inverse_combined(
     Start from the pure-slip inverses, then a vectorised 2-D Newton iteration (analytic Jacobian with
     ``method="newton"``, finite differences with ``"scan"``), steps limited to 0.05 and slips kept
     inside the pure-slip stable ranges (x1.5). Points that do not converge to ``tol_n`` lie outside
-    the envelope: the target is scaled along its ray by a bisection on the scale (Newton warm-started
-    at each step) to the envelope, and flagged saturated.
+    the envelope and are flagged saturated; their slips give the envelope point on the target's ray:
+    with ``method="newton"`` the fold of F on the ray (:func:`_envelope_newton`, to ~1e-10 in the slips;
+    the ray bisection where the fold lies beyond the Newton box or is not found), with ``"scan"`` a
+    bisection on the scale (2^-16, Newton warm-started at each step, which can stop short of the fold).
     """
     _check_method(method)
     m = Mode.parse(mode)
