@@ -156,6 +156,9 @@ def make_report(
     from suspension_analysis.report.html import report_html
     from suspension_analysis.report.outputs import summary_dict, write_outputs
 
+    # No tqdm monitor thread: the figures are rendered by forked workers, which only happens from a
+    # single-threaded process (figures.fork_is_safe); the monitor only tunes miniters of slow bars.
+    tqdm.monitor_interval = 0
     bar = tqdm(
         total=2 + len(FIGURES) + 2,
         desc=bag.name,

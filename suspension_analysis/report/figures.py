@@ -13,6 +13,8 @@ import base64
 import io
 import multiprocessing
 import os
+import sys
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -748,6 +750,16 @@ def _render_shared(index: int) -> Rendered:
     return render_one(_SHARED, FIGURES[index])
 
 
+def fork_is_safe() -> bool:
+    """Whether this process may fork render workers. ``fork`` copies only the calling thread: a lock
+    that any other thread holds at that moment (a module import, a stream or logging lock, a DDS
+    library's mutex) stays locked for ever in the child, which then hangs — seen in a test session
+    that had run ROS nodes and a live-view server. So: only from a single-threaded Python process
+    without the ROS 2 client library loaded (``bag_to_report`` is one; a node or a test runner may
+    not be)."""
+    return threading.active_count() == 1 and "rclpy" not in sys.modules
+
+
 def default_workers() -> int:
     """Processes to render the figures with: 2 where the CPUs allow; 1 inside a daemon process (a
     ``multiprocessing`` pool worker may not have children), where ``fork`` is unavailable, or when the
@@ -771,7 +783,7 @@ def render_figures(
     """
     workers = default_workers() if workers is None else workers
     done: dict[str, Rendered] = {}
-    if workers <= 1:
+    if workers <= 1 or not fork_is_safe():  # serial, also when forking could hang (fork_is_safe)
         for spec in FIGURES:  # one iteration per figure
             done[spec.key] = render_one(a, spec)
             if on_figure:
