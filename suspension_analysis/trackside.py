@@ -39,6 +39,9 @@ OUTPUT_TOPICS = (
     "/tyres/slip",
     "/diagnostics",
 )
+OUTPUT_GRAPH_READERS = {"/fusion/odometry": 2, "/chassis/corner_loads": 1}
+"""How many of the analysis nodes subscribe to an output topic (load_estimator and slip_inversion read
+the odometry, slip_inversion the corner loads)."""
 VEHICLE_NODES = GRAPH_NODES
 """Nodes that take the ``vehicle_file`` parameter."""
 
@@ -196,6 +199,10 @@ def plan(ns: argparse.Namespace) -> list[NodeSpec]:
         for k, v in overrides.get("live_view", {}).items():
             extra += [f"--{k.replace('_', '-')}", v]
         specs.append(NodeSpec("live_view", "suspension_analysis.live.server", extra=extra))
+    # With a recorder, the replay also waits until the recorder's subscriptions to the outputs are in
+    # the graph (the graph nodes reading an output, plus the recorder): else it can miss the first
+    # seconds of a topic on a busy machine (seen: 953 of 1200 odometry messages).
+    recorder_waits = [f"{t}:{OUTPUT_GRAPH_READERS.get(t, 0) + 1}" for t in OUTPUT_TOPICS] if ns.record else []
     if ns.bag is not None:
         specs.append(
             NodeSpec(
@@ -210,7 +217,7 @@ def plan(ns: argparse.Namespace) -> list[NodeSpec]:
                     # every node of the graph reading an input topic must be matched before the
                     # first message, or it misses the start of the session
                     "topic_subscribers": ros_value(["/imu/data:2", "/gps/fix:1", "/gps/vel:1",
-                                                    "/suspension/travel:1"]),
+                                                    "/suspension/travel:1", *recorder_waits]),
                     "wait_timeout_s": "15.0",
                     **overrides.get("bag_replay", {}),
                 },

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -145,6 +146,31 @@ def test_replay_waits_for_per_topic_subscriber_counts(tmp_path: Path, ros_node: 
     finally:
         stop_node(proc)
     assert len(first) == len(session.imu)
+
+
+def test_replay_waits_for_a_reader_of_a_topic_it_does_not_publish(tmp_path: Path, ros_node: Any) -> None:
+    """A topic_subscribers entry for a topic outside the bag (an output a recorder reads) is waited for
+    through the ROS graph: nothing is replayed until that reader exists."""
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import Imu
+
+    from suspension_analysis.nodes.common import sensor_qos
+
+    session = make_session(n=200)
+    bag = write_input_bag(tmp_path / "bag", session)
+    got: list[Any] = []
+    ros_node.create_subscription(Imu, "/imu/data", got.append, sensor_qos())
+    topic = f"/replay_test_output_{os.getpid()}"
+    proc = start_node("suspension_analysis.nodes.bag_replay", params={
+        "bag": str(bag), "rate": 4.0, "topics": ["/imu/data"], "topic_subscribers": ["/imu/data:1", f"{topic}:1"],
+        "wait_timeout_s": 30.0})
+    try:
+        spin_until(ros_node, lambda: False, timeout_s=1.5)
+        assert got == []  # its own reader is there, the other topic's is not
+        ros_node.create_subscription(Odometry, topic, lambda _m: None, sensor_qos())
+        assert spin_until(ros_node, lambda: len(got) == len(session.imu), timeout_s=30)
+    finally:
+        stop_node(proc)
 
 
 def test_replay_bad_topic_subscribers_entry(tmp_path: Path) -> None:

@@ -6,7 +6,8 @@ nodes receive is byte for byte what was recorded. Timing follows the bag's log t
 replay does). ROS remapping (``--ros-args -r /imu/data:=/car/imu``) works as for any node, and
 the ``topic_remap`` parameter does the same from a parameter file. Playback starts once every
 topic has ``wait_for_subscribers`` readers, or the per-topic counts of ``topic_subscribers``
-(``["/imu/data:2", ...]``), or after ``wait_timeout_s``.
+(``["/imu/data:2", ...]``; a topic it does not publish is counted in the ROS graph), or after
+``wait_timeout_s``.
 """
 
 from __future__ import annotations
@@ -61,10 +62,15 @@ class BagReplay(Node):
         ]
         self.required: list[int] = [self.wait_for_subscribers] * len(self.publishers_)
         names = [remap.get(topic, topic) for topic, _ in self.messages.topics]
+        # Entries for topics this replay does not publish (e.g. the graph's outputs, read by a recorder)
+        # are waited for through the ROS graph, so a recorder misses nothing of the session's start.
+        self.other_required: list[tuple[str, int]] = []
         for item in (t for t in per_topic if t):
             topic, sep, count = item.rpartition(":")
             if not sep or not topic or not count.isdigit():
                 raise SuspensionAnalysisError(f"bag_replay: topic_subscribers entry {item!r} is not 'topic:count'")
+            if topic not in names:
+                self.other_required.append((topic, int(count)))
             for k, name in enumerate(names):
                 if name == topic:
                     self.required[k] = int(count)
@@ -75,11 +81,12 @@ class BagReplay(Node):
         self._thread.start()
 
     def _wait_for_subscribers(self) -> bool:
-        if max(self.required, default=0) <= 0:
+        if max(self.required, default=0) <= 0 and not self.other_required:
             return True
         deadline = time.monotonic() + self.wait_timeout_s
         while time.monotonic() < deadline and not self._stop.is_set():
-            if all(p.get_subscription_count() >= n for p, n in zip(self.publishers_, self.required, strict=True)):
+            own = all(p.get_subscription_count() >= n for p, n in zip(self.publishers_, self.required, strict=True))
+            if own and all(self.count_subscribers(topic) >= n for topic, n in self.other_required):
                 return True
             time.sleep(0.01)
         return False
