@@ -104,7 +104,14 @@ def spin(node: Node, executor: Executor | None = None, wake_s: float = 0.25) -> 
     ex.add_node(node)
     try:
         while node.context.ok():
-            ex.spin_once(timeout_sec=wake_s)
+            try:
+                ex.spin_once(timeout_sec=wake_s)
+            except Exception:
+                if node.context.ok():
+                    raise
+                # A callback (e.g. a timer's publish) that ran while a signal shut the context down:
+                # there is nothing left to publish to, so this is the normal end, not an error.
+                break
     finally:
         try:
             ex.remove_node(node)
