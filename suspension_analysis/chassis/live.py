@@ -485,21 +485,7 @@ class LiveChassisEstimator:
             aw = self._wheel_a.update(t, vw)
             if self.static_travel is not None:
                 f_cz = point_acceleration(f, w, alpha, veh.geometry.corners_m)[:, :, 2]
-                pot = suspension_loads(
-                    xw_all,
-                    vw,
-                    aw,
-                    self.fz0,
-                    veh.suspension.wheel_rate_n_per_m,
-                    veh.mass.unsprung_corner_kg(),
-                    f_cz,
-                    (float(veh.geometry.track_m[0]), float(veh.geometry.track_m[1])),
-                    arb_roll_stiffness(veh),
-                    veh.suspension.damping_n_s_per_m,
-                    unsprung_height_m=np.repeat(veh.tyres.loaded_radius_m, 2),
-                    specific_force_xy=f[:, :2],
-                    wheelbase_m=veh.geometry.wheelbase_m,
-                )
+                pot = self._suspension_loads(xw_all, vw, aw, f_cz, f[:, :2])
                 pot_std = potentiometer_std(
                     xw_all,
                     mr,
@@ -526,14 +512,7 @@ class LiveChassisEstimator:
         )
         mz = yaw_moment(forces.fx_n, forces.fy_n, veh.geometry.corners_m, opt.fx_yaw_coupling)
         flag = balance_flag(mz, w[:, 2], opt.balance_threshold_nm, opt.yaw_rate_min_rps)
-        ride = ride_heights_from_potentiometers(
-            xw,
-            fz,
-            self.fz0,
-            veh.tyres.vertical_stiffness_n_per_m,
-            veh.geometry.corners_m,
-            veh.geometry.ride_height_points_m,
-        )
+        ride = self._ride(xw, fz)
         accel = f - G * rot[:, 2, :]  # gravity removed, body axes (R^T e_up is the third row of R)
         return LiveChassisState(
             t,

@@ -185,22 +185,39 @@ def _odometry(a: SessionAnalysis, stamp: npt.NDArray[np.int64]) -> TopicStream:
     return TopicStream("/fusion/odometry", OUTPUT_TYPES["/fusion/odometry"], stamp, values_for=values_for)
 
 
+def _corner_values(
+    c: dict[str, F64], stamp: npt.NDArray[np.int64], s: slice, fields: tuple[tuple[str, str], ...]
+) -> dict[str, Any]:
+    """Header columns (frame ``base_link``) of rows ``s`` plus one (n, 4) per-corner array for each
+    ``(message field, results column pattern)`` of ``fields``."""
+    values: dict[str, Any] = stamp_columns(stamp[s], "base_link")
+    for field, pattern in fields:
+        _corner(values, field, c, pattern, s)
+    return values
+
+
+_CORNER_LOAD_FIELDS = (
+    ("fz_n", "fz_{}_n"),
+    ("fx_n", "fx_{}_n"),
+    ("fy_n", "fy_{}_n"),
+    ("fz_std_n", "fz_std_{}_n"),
+    ("fx_std_n", "fx_std_{}_n"),
+    ("fy_std_n", "fy_std_{}_n"),
+    ("fz_model_n", "fz_model_{}_n"),
+    ("fz_potentiometer_n", "fz_pot_{}_n"),
+)
+_TYRE_SLIP_FIELDS = (
+    ("slip_angle_rad", "slip_angle_{}_rad"),
+    ("slip_ratio", "slip_ratio_{}"),
+    ("slip_angle_std_rad", "slip_angle_std_{}_rad"),
+    ("slip_ratio_std", "slip_ratio_std_{}"),
+    ("grip_utilisation", "grip_utilisation_{}"),
+)
+
+
 def _corner_loads(c: dict[str, F64], stamp: npt.NDArray[np.int64]) -> TopicStream:
     def values_for(i0: int, i1: int) -> dict[str, Any]:
-        s = slice(i0, i1)
-        values: dict[str, Any] = stamp_columns(stamp[s], "base_link")
-        for field, pattern in (
-            ("fz_n", "fz_{}_n"),
-            ("fx_n", "fx_{}_n"),
-            ("fy_n", "fy_{}_n"),
-            ("fz_std_n", "fz_std_{}_n"),
-            ("fx_std_n", "fx_std_{}_n"),
-            ("fy_std_n", "fy_std_{}_n"),
-            ("fz_model_n", "fz_model_{}_n"),
-            ("fz_potentiometer_n", "fz_pot_{}_n"),
-        ):
-            _corner(values, field, c, pattern, s)
-        return values
+        return _corner_values(c, stamp, slice(i0, i1), _CORNER_LOAD_FIELDS)
 
     return TopicStream(
         "/chassis/corner_loads", OUTPUT_TYPES["/chassis/corner_loads"], stamp, values_for=values_for
@@ -226,15 +243,7 @@ def _chassis_state(c: dict[str, F64], stamp: npt.NDArray[np.int64]) -> TopicStre
 def _tyre_slip(c: dict[str, F64], stamp: npt.NDArray[np.int64]) -> TopicStream:
     def values_for(i0: int, i1: int) -> dict[str, Any]:
         s = slice(i0, i1)
-        values: dict[str, Any] = stamp_columns(stamp[s], "base_link")
-        for field, pattern in (
-            ("slip_angle_rad", "slip_angle_{}_rad"),
-            ("slip_ratio", "slip_ratio_{}"),
-            ("slip_angle_std_rad", "slip_angle_std_{}_rad"),
-            ("slip_ratio_std", "slip_ratio_std_{}"),
-            ("grip_utilisation", "grip_utilisation_{}"),
-        ):
-            _corner(values, field, c, pattern, s)
+        values = _corner_values(c, stamp, s, _TYRE_SLIP_FIELDS)
         values["saturated"] = np.stack([c[f"saturated_{k}"][s] > 0.5 for k in CORNER_SUFFIXES], axis=1)
         return values
 
