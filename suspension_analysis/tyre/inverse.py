@@ -581,6 +581,51 @@ def _sincos_atan(z: Any) -> tuple[Any, Any, Any]:
     return z * r, r, r * r
 
 
+def _weighted(
+    b: Any,
+    c_shape: float,
+    e: Any,
+    x: Any,
+    sh: Any,
+    sh_zero: bool,
+    atan_only: bool,
+    f0: Any,
+    df0: Any,
+    db: Any | None,
+) -> tuple[Any, Any, Any]:
+    """Pure-slip force ``f0`` times its combined-slip weighting function, and the two Jacobian terms
+    (shared by Fx = Gxa Fx0 and Fy = Gyk Fy0 of :func:`_fj`, which differ only in coefficients).
+
+    G = cos(C atan(B x - E (B x - atan(B x)))) / cos(C atan(B sh - E (B sh - atan(B sh)))) with
+    ``x`` = other slip + ``sh`` (the denominator is 1 when ``sh_zero``; ``atan_only``: C = 1, E = 0, so
+    G = cos(atan(B x)) without a transcendental). ``df0``: d f0 / d own slip; ``db``: dB / d own slip,
+    None where B does not depend on it.
+
+    Returns:
+        (G f0, d(G f0)/d own slip, d(G f0)/d other slip), the shape of the inputs.
+    """
+    if atan_only:
+        s, co, dth = _sincos_atan(b * x)
+    else:
+        th, dth = _angle(b, c_shape, e, x)
+        s, co = _sincos(th)
+    if sh_zero:
+        g = co  # G(other slip = 0) = cos(0) = 1
+        j_other = -s * dth * b * f0
+    else:
+        th0, dth0 = _angle(b, c_shape, e, sh)
+        s0, co0 = _sincos(th0)
+        g = co / co0
+        j_other = -s * dth * b / co0 * f0
+    j_own = g * df0
+    if db is not None:
+        if sh_zero:
+            j_own = j_own - s * dth * x * db * f0
+        else:
+            j_own = j_own + (-s * dth * x * co0 + co * s0 * dth0 * sh) * db / (co0 * co0) * f0
+    return g * f0, j_own, j_other
+
+
 def _fj(
     cs: _Consts, c: _Coef, kappa: FloatArray, alpha: FloatArray, inside: bool
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -608,29 +653,11 @@ def _fj(
     dfx0 = c.dx * co * dz * c.bx  # dFx0/dkappa
     cak: Any = 1.0 if cs.rbx2 == 0.0 else _cos_atan(cs.rbx2 * kc)
     bxa = c.bxa0 * cak * cs.lxal
-    xa = ac + cs.shxa
-    if cs.cxa == 1.0 and "exa" in fl:
-        sa, ca, dtha = _sincos_atan(bxa * xa)
-    else:
-        tha, dtha = _angle(bxa, cs.cxa, c.exa, xa)
-        sa, ca = _sincos(tha)
-    if cs.shxa == 0.0:
-        gxa = ca  # Gxa(alpha = 0) = cos(0) = 1
-        j12 = -sa * dtha * bxa * fx0
-    else:
-        tha0, dtha0 = _angle(bxa, cs.cxa, c.exa, cs.shxa)
-        sa0, ca0 = _sincos(tha0)
-        gxa = ca / ca0
-        j12 = -sa * dtha * bxa / ca0 * fx0
-    fx = gxa * fx0
-    j11 = gxa * dfx0
-    if cs.rbx2 != 0.0 and "bxa0" not in fl:
-        # Gxa through Bxa(kappa) = (RBX1 + RBX3 g^2) cos(atan(RBX2 kappa)) LXAL
-        dbxa = c.bxa0 * cs.lxal * (-(cak * cak * cak) * cs.rbx2 * cs.rbx2 * kc)
-        if cs.shxa == 0.0:
-            j11 = j11 - sa * dtha * xa * dbxa * fx0
-        else:
-            j11 = j11 + (-sa * dtha * xa * ca0 + ca * sa0 * dtha0 * cs.shxa) * dbxa / (ca0 * ca0) * fx0
+    # Gxa through Bxa(kappa) = (RBX1 + RBX3 g^2) cos(atan(RBX2 kappa)) LXAL
+    dbxa = None if cs.rbx2 == 0.0 or "bxa0" in fl else c.bxa0 * cs.lxal * (-(cak * cak * cak) * cs.rbx2 * cs.rbx2 * kc)
+    fx, j11, j12 = _weighted(
+        bxa, cs.cxa, c.exa, ac + cs.shxa, cs.shxa, cs.shxa == 0.0, cs.cxa == 1.0 and "exa" in fl, fx0, dfx0, dbxa
+    )
     # --- Fy = Gyk(kappa, alpha) Fy0(alpha) + SVyk(kappa, alpha)
     xy = ac if "shy" in fl else ac + c.shy
     th, dz = _angle(c.by, cs.cy, c.ey_p if "ey_same" in fl else np.where(xy < 0, c.ey_n, c.ey_p), xy)
@@ -641,29 +668,11 @@ def _fj(
     caw: Any = 1.0 if cs.rby2 == 0.0 else _cos_atan(w)
     byk = c.byk0 * caw * cs.lyka
     shyk0 = "shyk" in fl
-    xk = kc if shyk0 else kc + c.shyk
-    if cs.cyk == 1.0 and "eyk" in fl:
-        sk, ck, dthk = _sincos_atan(byk * xk)
-    else:
-        thk, dthk = _angle(byk, cs.cyk, c.eyk, xk)
-        sk, ck = _sincos(thk)
-    if shyk0:
-        gyk = ck  # Gyk(kappa = 0) = 1
-        j21 = -sk * dthk * byk * fy0
-    else:
-        thk0, dthk0 = _angle(byk, cs.cyk, c.eyk, c.shyk)
-        sk0, ck0 = _sincos(thk0)
-        gyk = ck / ck0
-        j21 = -sk * dthk * byk / ck0 * fy0
-    fy = gyk * fy0
-    j22 = gyk * dfy0
-    if cs.rby2 != 0.0 and "byk0" not in fl:
-        # Gyk through Byk(alpha) = (RBY1 + RBY4 g^2) cos(atan(RBY2 (alpha - RBY3))) LYKA
-        dbyk = c.byk0 * cs.lyka * (-(caw * caw * caw) * w * cs.rby2)
-        if shyk0:
-            j22 = j22 - sk * dthk * xk * dbyk * fy0
-        else:
-            j22 = j22 + (-sk * dthk * xk * ck0 + ck * sk0 * dthk0 * c.shyk) * dbyk / (ck0 * ck0) * fy0
+    # Gyk through Byk(alpha) = (RBY1 + RBY4 g^2) cos(atan(RBY2 (alpha - RBY3))) LYKA
+    dbyk = None if cs.rby2 == 0.0 or "byk0" in fl else c.byk0 * cs.lyka * (-(caw * caw * caw) * w * cs.rby2)
+    fy, j22, j21 = _weighted(
+        byk, cs.cyk, c.eyk, kc if shyk0 else kc + c.shyk, c.shyk, shyk0, cs.cyk == 1.0 and "eyk" in fl, fy0, dfy0, dbyk
+    )
     if "dvyk0" not in fl and cs.rvy5 != 0.0 and cs.rvy6 != 0.0 and cs.lvyka != 0.0:
         # SVyk = DVyk sin(RVY5 atan(RVY6 kappa)) LVYKA, DVyk = muy Fz (RVY1 + ...) cos(atan(RVY4 alpha))
         cav = _cos_atan(cs.rvy4 * ac)
