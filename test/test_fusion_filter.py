@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pytest
@@ -31,6 +32,25 @@ class Errors:
     horizontal_error_m: np.ndarray
 
 
+def session_messages(ses: SyntheticSession, with_velocity: bool = True) -> dict[str, Any]:
+    """The session's sensor messages as the keyword arguments that both :func:`fuse_session` and
+    ``replay_causal`` take: IMU, GPS fixes with their covariance and (with ``with_velocity``) the
+    receiver velocity at the fix times."""
+    kw: dict[str, Any] = dict(
+        imu_t_s=ses.imu_t_s,
+        gyro_radps=ses.gyro_radps,
+        specific_force_mps2=ses.specific_force_mps2,
+        gps_t_s=ses.gps_t_s,
+        lat_deg=ses.lat_deg,
+        lon_deg=ses.lon_deg,
+        alt_m=ses.alt_m,
+        gps_cov_m2=ses.gps_cov_m2,
+    )
+    if with_velocity:
+        kw.update(gps_vel_t_s=ses.gps_t_s, gps_vel_enu_mps=ses.gps_vel_enu_mps, gps_vel_cov_m2ps2=ses.gps_vel_cov_m2ps2)
+    return kw
+
+
 def _fuse(
     ses: SyntheticSession,
     *,
@@ -38,26 +58,8 @@ def _fuse(
     smooth: bool = True,
     config: FusionConfig | None = None,
 ) -> FusionResult:
-    kw = {}
-    if with_velocity:
-        kw = dict(
-            gps_vel_t_s=ses.gps_t_s,
-            gps_vel_enu_mps=ses.gps_vel_enu_mps,
-            gps_vel_cov_m2ps2=ses.gps_vel_cov_m2ps2,
-        )
-    return fuse_session(
-        ses.imu_t_s,
-        ses.gyro_radps,
-        ses.specific_force_mps2,
-        ses.gps_t_s,
-        ses.lat_deg,
-        ses.lon_deg,
-        ses.alt_m,
-        gps_cov_m2=ses.gps_cov_m2,
-        config=config or FusionConfig(datum=ses.sensors.datum),
-        smooth=smooth,
-        **kw,
-    )
+    kw = session_messages(ses, with_velocity)
+    return fuse_session(**kw, config=config or FusionConfig(datum=ses.sensors.datum), smooth=smooth)
 
 
 def _errors(res: FusionResult, ses: SyntheticSession) -> Errors:

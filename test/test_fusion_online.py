@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
 
 from suspension_analysis.fusion.attitude import wrap_angle
 from suspension_analysis.fusion.geodesy import geodetic_to_enu
-from suspension_analysis.fusion.online import FusionFilter, replay_causal
+from suspension_analysis.fusion.online import CausalTrack, FusionFilter, replay_causal
 from suspension_analysis.fusion.session import FusionConfig
 from suspension_analysis.fusion.synthetic import SensorSpec, SyntheticSession, simulate_session
+from test.test_fusion_filter import session_messages
 
 
 @pytest.fixture(scope="module")
@@ -19,28 +21,23 @@ def session() -> SyntheticSession:
     return simulate_session(40.0, seed=31, sensors=SensorSpec(imu_rate_hz=100.0, gps_latency_s=0.1))
 
 
-def _replay(
-    ses: SyntheticSession, cfg: FusionConfig, delay: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    c = replay_causal(
-        ses.imu_t_s,
-        ses.gyro_radps,
-        ses.specific_force_mps2,
-        ses.gps_t_s,
-        ses.lat_deg,
-        ses.lon_deg,
-        ses.alt_m,
-        gps_cov_m2=ses.gps_cov_m2,
-        gps_vel_t_s=ses.gps_t_s,
-        gps_vel_enu_mps=ses.gps_vel_enu_mps,
-        gps_vel_cov_m2ps2=ses.gps_vel_cov_m2ps2,
-        config=cfg,
-        arrival_delay_s=delay,
-    )
+def replay_errors(ses: SyntheticSession, **kw: Any) -> tuple[CausalTrack, np.ndarray, np.ndarray]:
+    """replay_causal on all the session's messages (receiver velocity included; ``kw`` its options),
+    the horizontal position error (m) against the truth at each output and that truth's index in
+    ``ses.truth_imu``. The filter's datum is its first fix, the truth's the session's."""
+    messages = session_messages(ses)
+    c = replay_causal(**messages, **kw)
     assert c.datum is not None
     off = geodetic_to_enu([c.datum.lat_deg], [c.datum.lon_deg], [c.datum.alt_m], ses.sensors.datum)[0]
     k = np.searchsorted(ses.truth_imu.t_s, c.t_s - 1e-9)
     e = np.linalg.norm(c.position_enu_m[:, :2] + off[:2] - ses.truth_imu.position_enu_m[k, :2], axis=1)
+    return c, e, k
+
+
+def _replay(
+    ses: SyntheticSession, cfg: FusionConfig, delay: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    c, e, k = replay_errors(ses, config=cfg, arrival_delay_s=delay)
     ey = np.degrees(wrap_angle(c.yaw_rad - ses.truth_imu.yaw_rad[k]))
     return c.t_s, e, ey
 
@@ -130,19 +127,10 @@ def _late_runs(
     ses: SyntheticSession, delay: float, revised: bool = False
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     out = []
+    messages = session_messages(ses)
     for d in (0.0, delay):
         c = replay_causal(
-            ses.imu_t_s,
-            ses.gyro_radps,
-            ses.specific_force_mps2,
-            ses.gps_t_s,
-            ses.lat_deg,
-            ses.lon_deg,
-            ses.alt_m,
-            gps_cov_m2=ses.gps_cov_m2,
-            gps_vel_t_s=ses.gps_t_s,
-            gps_vel_enu_mps=ses.gps_vel_enu_mps,
-            gps_vel_cov_m2ps2=ses.gps_vel_cov_m2ps2,
+            **messages,
             config=FusionConfig(gps_latency_s=0.1),
             arrival_delay_s=d,
             revised=revised,
@@ -176,20 +164,11 @@ def test_late_gps_arrival_matches_prompt_arrival(session: SyntheticSession) -> N
     dropped and counted."""
     ses = session
     cfg = FusionConfig(gps_latency_s=0.1)
+    messages = session_messages(ses)
 
     def run(delay: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
         c = replay_causal(
-            ses.imu_t_s,
-            ses.gyro_radps,
-            ses.specific_force_mps2,
-            ses.gps_t_s,
-            ses.lat_deg,
-            ses.lon_deg,
-            ses.alt_m,
-            gps_cov_m2=ses.gps_cov_m2,
-            gps_vel_t_s=ses.gps_t_s,
-            gps_vel_enu_mps=ses.gps_vel_enu_mps,
-            gps_vel_cov_m2ps2=ses.gps_vel_cov_m2ps2,
+            **messages,
             config=cfg,
             arrival_delay_s=delay,
         )

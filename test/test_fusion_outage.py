@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from suspension_analysis.fusion.geodesy import geodetic_to_enu
-from suspension_analysis.fusion.online import CausalTrack, replay_causal
+from suspension_analysis.fusion.online import CausalTrack
 from suspension_analysis.fusion.synthetic import SensorSpec, SyntheticSession, SyntheticTrack, simulate_session
+from test.test_fusion_online import replay_errors
 
 OUTAGE_S = 10.0
 
@@ -33,24 +33,7 @@ def _run(start: float, seed: int) -> tuple[SyntheticSession, CausalTrack, np.nda
     ses = simulate_session(
         start + 20.0, seed=seed, sensors=SensorSpec(imu_rate_hz=100.0, outages=((start, start + OUTAGE_S),))
     )
-    c = replay_causal(
-        ses.imu_t_s,
-        ses.gyro_radps,
-        ses.specific_force_mps2,
-        ses.gps_t_s,
-        ses.lat_deg,
-        ses.lon_deg,
-        ses.alt_m,
-        gps_cov_m2=ses.gps_cov_m2,
-        gps_vel_t_s=ses.gps_t_s,
-        gps_vel_enu_mps=ses.gps_vel_enu_mps,
-        gps_vel_cov_m2ps2=ses.gps_vel_cov_m2ps2,
-    )
-    assert c.datum is not None
-    # The filter's datum is the first fix; the truth's is the session's.
-    off = geodetic_to_enu([c.datum.lat_deg], [c.datum.lon_deg], [c.datum.alt_m], ses.sensors.datum)[0]
-    k = np.searchsorted(ses.truth_imu.t_s, c.t_s - 1e-9)
-    e = np.linalg.norm(c.position_enu_m[:, :2] + off[:2] - ses.truth_imu.position_enu_m[k, :2], axis=1)
+    c, e, _ = replay_errors(ses)
     return ses, c, e
 
 
