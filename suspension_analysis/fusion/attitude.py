@@ -337,6 +337,17 @@ Quat = tuple[float, float, float, float]
 Vec3 = tuple[float, float, float]
 
 
+def _turn(x: float, y: float, z: float, w: float, dx: float, dy: float, dz: float, dw: float) -> Quat:
+    """q (x) dq (Hamilton product, scalar last), renormalised: the attitude update of the scalar loops
+    of :func:`_complementary_steps` and :func:`_run_pass` (plain floats, as those loops)."""
+    nx = w * dx + x * dw + y * dz - z * dy
+    ny = w * dy - x * dz + y * dw + z * dx
+    nz = w * dz + x * dy - y * dx + z * dw
+    nw = w * dw - x * dx - y * dy - z * dz
+    inv = 1.0 / math.sqrt(nx * nx + ny * ny + nz * nz + nw * nw)
+    return nx * inv, ny * inv, nz * inv, nw * inv
+
+
 def _complementary_steps(
     c: AttitudeConfig,
     q: Quat,
@@ -369,7 +380,7 @@ def _complementary_steps(
     lim = c.max_gyro_bias_radps
     g0, inv_gate, inv_lat = c.gravity_mps2, 1.0 / c.gravity_gate_mps2, 1.0 / c.lateral_gate_mps2
     two_pi, pi = 2.0 * math.pi, math.pi
-    sin, cos, sqrt, atan2 = math.sin, math.cos, math.sqrt, math.atan2
+    sin, cos, sqrt, atan2, turn = math.sin, math.cos, math.sqrt, math.atan2, _turn
     q_out: list[Quat] = []
     b_out: list[Vec3] = []
     inv_quiet, quiet_rate = 1.0 / c.quiet_gate_mps2, c.quiet_rate_radps
@@ -419,12 +430,7 @@ def _complementary_steps(
         sk = sin(0.5 * angle) / angle if angle > 1e-8 else 0.5 - angle * angle / 48.0
         dx, dy, dz, dw = rx * sk, ry * sk, rz * sk, cos(0.5 * angle)
         # Hamilton product q (x) dq, scalar last, then renormalise.
-        nx = w * dx + x * dw + y * dz - z * dy
-        ny = w * dy - x * dz + y * dw + z * dx
-        nz = w * dz + x * dy - y * dx + z * dw
-        nw = w * dw - x * dx - y * dy - z * dz
-        inv = 1.0 / sqrt(nx * nx + ny * ny + nz * nz + nw * nw)
-        x, y, z, w = nx * inv, ny * inv, nz * inv, nw * inv
+        x, y, z, w = turn(x, y, z, w, dx, dy, dz, dw)
         q_out.append((x, y, z, w))
         b_out.append((bx, by, bz))
     return q_out, b_out
@@ -633,7 +639,7 @@ def _block_pass(
     if not c.yaw_gain_radps > 0.0:
         scale[36], ky_rest = 1.0, c.yaw_gain_radps
     lim = c.max_gyro_bias_radps
-    sin, cos, sqrt, atan2 = math.sin, math.cos, math.sqrt, math.atan2
+    sin, cos, sqrt, atan2, turn = math.sin, math.cos, math.sqrt, math.atan2, _turn
     rows_all = agg * scale if forward else agg[::-1] * scale
     x, y, z, w = (float(a) for a in e0)
     bx, by, bz = (float(a) for a in b0)
@@ -695,12 +701,7 @@ def _block_pass(
                     sk = sin(0.5 * angle) / angle
                     dw = cos(0.5 * angle)
                 dx, dy, dz = rx * sk, ry * sk, rz * sk
-                nx = w * dx + x * dw + y * dz - z * dy
-                ny = w * dy - x * dz + y * dw + z * dx
-                nz = w * dz + x * dy - y * dx + z * dw
-                nw = w * dw - x * dx - y * dy - z * dz
-                inv = 1.0 / sqrt(nx * nx + ny * ny + nz * nz + nw * nw)
-                x, y, z, w = nx * inv, ny * inv, nz * inv, nw * inv
+                x, y, z, w = turn(x, y, z, w, dx, dy, dz, dw)
                 e_out.append((x, y, z, w))
                 b_out.append((bx, by, bz))
     finally:
