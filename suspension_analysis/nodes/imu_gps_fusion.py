@@ -28,7 +28,7 @@ from dataclasses import replace
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, TwistWithCovarianceStamped
+from geometry_msgs.msg import TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
@@ -220,21 +220,21 @@ class ImuGpsFusion(Node):
 
     # -------------------------------------------------------------- outputs
     def publish_path(self) -> None:
+        # imported here: node start-up time, issue 8 (prefetched by main() while discovery runs)
+        from suspension_analysis.io.writer import path_cdr
+
         t, p = self.path.points()
         if t.size == 0 or self._t0_ns is None:
             return
-        msg = Path()
-        msg.header.frame_id = self.frame_id
-        msg.header.stamp = self._stamp(float(t[-1]))
-        poses = []
-        for ti, pi in zip(t.tolist(), p.tolist(), strict=True):
-            ps = PoseStamped()
-            ps.header.frame_id, ps.header.stamp = self.frame_id, self._stamp(ti)
-            ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = pi
-            ps.pose.orientation.w = 1.0
-            poses.append(ps)
-        msg.poses = poses
-        self.pub_path.publish(msg)
+        # Laid out as CDR by numpy: building up to racing_line_max_points PoseStamped objects in Python
+        # each period blocked the 1 kHz IMU callback for tens of ms once the line was long (the soak's
+        # latency grew from 2 ms in its first minute to ~1 s).
+        stamps = self._t0_ns + np.round(np.asarray(t, np.float64) * 1e9).astype(np.int64)
+        orientation = np.zeros((t.size, 4))
+        orientation[:, 3] = 1.0
+        self.pub_path.publish(
+            path_cdr(int(stamps[-1]), self.frame_id, stamps, np.asarray(p, np.float64), orientation, self.frame_id)
+        )
 
     def publish_diagnostics(self) -> None:
         d = self.fusion.diagnostics()
@@ -295,7 +295,7 @@ def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``ros2 run suspension_analysis imu_gps_fusion``."""
     # the fusion's first attitude (initial_attitude, the first course) needs scipy's Rotation
     # (prefetched while DDS discovery runs, not in the first callback; issue 8)
-    return run_node(ImuGpsFusion, args, prefetch=("scipy.spatial.transform",))
+    return run_node(ImuGpsFusion, args, prefetch=("scipy.spatial.transform", "suspension_analysis.io.writer"))
 
 
 if __name__ == "__main__":
