@@ -10,11 +10,12 @@ import os
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import rclpy
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, KeyValue
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -56,6 +57,15 @@ def message_class(msgtype: str) -> Any:
 
 
 _early_node: Node | None = None
+
+
+def publish_status(node: Node, publisher: Any, status: Any, values: Mapping[str, object]) -> None:
+    """Publish ``status`` (a ``DiagnosticStatus`` with level and message set) with ``values`` as its
+    key/value pairs (``str()`` of each) in a ``DiagnosticArray`` stamped with the node's clock."""
+    status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+    arr = DiagnosticArray(status=[status])
+    arr.header.stamp = node.get_clock().now().to_msg()
+    publisher.publish(arr)
 
 
 def early_init(name: str, args: Sequence[str] | None = None) -> None:

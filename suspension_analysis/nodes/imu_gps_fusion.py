@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
@@ -41,7 +41,7 @@ from suspension_analysis.fusion.laps import PathDecimator
 from suspension_analysis.fusion.online import FusionFilter, FusionState
 from suspension_analysis.fusion.session import FusionConfig
 from suspension_analysis.nodes import cdr
-from suspension_analysis.nodes.common import ns_to_stamp, run_node, sensor_qos, stamp_to_ns
+from suspension_analysis.nodes.common import ns_to_stamp, publish_status, run_node, sensor_qos, stamp_to_ns
 
 
 class ImuGpsFusion(Node):
@@ -274,10 +274,7 @@ class ImuGpsFusion(Node):
             "odometry_published": self.published,
             "imu_unparsed": self.unparsed,
         }
-        st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        arr = DiagnosticArray(status=[st])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diag.publish(arr)
+        publish_status(self, self.pub_diag, st, values)
 
 
 def _rotation(x: float, y: float, z: float, w: float) -> np.ndarray:

@@ -30,7 +30,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
@@ -42,7 +42,7 @@ from suspension_analysis.chassis.model import ChassisOptions
 from suspension_analysis.chassis.vehicle import load_vehicle
 from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.nodes import cdr
-from suspension_analysis.nodes.common import run_node, sensor_qos, stamp_to_ns
+from suspension_analysis.nodes.common import publish_status, run_node, sensor_qos, stamp_to_ns
 from suspension_analysis.nodes.sync import (
     BatchWorker,
     StampBuffer,
@@ -334,10 +334,7 @@ class LoadEstimator(Node):
                 {"corner_loads": self.pub_loads, "state": self.pub_state},
             ),
         }
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        arr = DiagnosticArray(status=[status])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diag.publish(arr)
+        publish_status(self, self.pub_diag, status, values)
 
 
 def main(args: Sequence[str] | None = None) -> int:

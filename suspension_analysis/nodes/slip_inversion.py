@@ -28,7 +28,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from suspension_analysis_msgs.msg import CornerLoads, TyreSlip
@@ -38,7 +38,7 @@ from suspension_analysis.chassis.slip import invert_slip
 from suspension_analysis.chassis.vehicle import load_vehicle
 from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.nodes import cdr
-from suspension_analysis.nodes.common import run_node, sensor_qos, stamp_to_ns
+from suspension_analysis.nodes.common import publish_status, run_node, sensor_qos, stamp_to_ns
 from suspension_analysis.nodes.sync import (
     BatchWorker,
     StampBuffer,
@@ -358,10 +358,7 @@ class SlipInversion(Node):
             **buffer_values({"loads": self.loads, "odom": self.odom}),
             **dds_matches({"loads": self.sub_loads, "odom": self.sub_odom}, {"slip": self.pub}),
         }
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        arr = DiagnosticArray(status=[status])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diag.publish(arr)
+        publish_status(self, self.pub_diag, status, values)
 
 
 def main(args: Sequence[str] | None = None) -> int:
