@@ -17,11 +17,13 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NoReturn
@@ -42,6 +44,8 @@ OUTPUT_TOPICS = (
 OUTPUT_GRAPH_READERS = {"/fusion/odometry": 2, "/chassis/corner_loads": 1}
 """How many of the analysis nodes subscribe to an output topic (load_estimator and slip_inversion read
 the odometry, slip_inversion the corner loads)."""
+READY_TIMEOUT_S = 20.0
+"""How long the replay waits for the recorder and the live view to match every output (s)."""
 VEHICLE_NODES = GRAPH_NODES
 """Nodes that take the ``vehicle_file`` parameter."""
 
@@ -142,8 +146,12 @@ def imu_rate_from_metadata(bag: Path) -> float | None:
     return None
 
 
-def plan(ns: argparse.Namespace) -> list[NodeSpec]:
-    """The children to start, in order (recorder first so it misses nothing, replay last)."""
+def plan(ns: argparse.Namespace, ready_dir: Path | None = None) -> list[NodeSpec]:
+    """The children to start, in order (recorder first so it misses nothing, replay last).
+
+    With ``ready_dir``, the recorder and the live view each write a marker file there once all their
+    subscriptions are matched (:func:`ready_files` lists them); :func:`main` starts the replay after.
+    """
     cfg = ns.config or config_dir()
     overrides: dict[str, dict[str, str]] = {}
     for item in ns.set:
@@ -171,6 +179,7 @@ def plan(ns: argparse.Namespace) -> list[NodeSpec]:
                 {
                     "output": str(ns.record),
                     "topics": ros_value(list(OUTPUT_TOPICS)),
+                    **({"ready_file": str(ready_dir / "bag_record.ready")} if ready_dir else {}),
                     **overrides.get("bag_record", {}),
                 },
             )
@@ -196,13 +205,19 @@ def plan(ns: argparse.Namespace) -> list[NodeSpec]:
         extra = ["--config", str(cfg / "live_view.yaml")] if (cfg / "live_view.yaml").is_file() else []
         if ns.port is not None:
             extra += ["--port", str(ns.port)]
+        if ready_dir is not None:
+            extra += ["--ready-file", str(ready_dir / "live_view.ready")]
         for k, v in overrides.get("live_view", {}).items():
             extra += [f"--{k.replace('_', '-')}", v]
         specs.append(NodeSpec("live_view", "suspension_analysis.live.server", extra=extra))
-    # With a recorder, the replay also waits until the recorder's subscriptions to the outputs are in
-    # the graph (the graph nodes reading an output, plus the recorder): else it can miss the first
-    # seconds of a topic on a busy machine (seen: 953 of 1200 odometry messages).
-    recorder_waits = [f"{t}:{OUTPUT_GRAPH_READERS.get(t, 0) + 1}" for t in OUTPUT_TOPICS] if ns.record else []
+    # With a recorder or the live view, the replay also waits until their subscriptions to the outputs
+    # are in the graph (the graph nodes reading an output, plus the recorder, plus the live view): else
+    # the recording can miss the first seconds of a topic on a busy machine (seen: 953 of 1200 odometry
+    # messages; and 944 of 1200 /tyres/slip when the live view's reader was counted as the recorder's).
+    output_readers = int(bool(ns.record)) + int(bool(ns.live_view))
+    output_waits = (
+        [f"{t}:{OUTPUT_GRAPH_READERS.get(t, 0) + output_readers}" for t in OUTPUT_TOPICS] if output_readers else []
+    )
     if ns.bag is not None:
         specs.append(
             NodeSpec(
@@ -217,13 +232,34 @@ def plan(ns: argparse.Namespace) -> list[NodeSpec]:
                     # every node of the graph reading an input topic must be matched before the
                     # first message, or it misses the start of the session
                     "topic_subscribers": ros_value(["/imu/data:2", "/gps/fix:1", "/gps/vel:1",
-                                                    "/suspension/travel:1", *recorder_waits]),
+                                                    "/suspension/travel:1", *output_waits]),
                     "wait_timeout_s": "15.0",
+                    "settle_s": "0.5" if output_waits else "0.0",
                     **overrides.get("bag_replay", {}),
                 },
             )
         )
     return specs
+
+
+def ready_files(specs: Sequence[NodeSpec]) -> list[Path]:
+    """The marker files the children of ``specs`` will write once their subscriptions are matched."""
+    files = [Path(s.params["ready_file"]) for s in specs if "ready_file" in s.params]
+    files += [Path(s.extra[s.extra.index("--ready-file") + 1]) for s in specs if "--ready-file" in s.extra]
+    return files
+
+
+def wait_for_files(
+    files: Sequence[Path], timeout_s: float, graph: Graph, stop: Callable[[], bool]
+) -> list[Path]:
+    """Wait until every file of ``files`` exists, a child exits, ``stop()`` is true or ``timeout_s``
+    passed; returns the files still missing."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        missing = [f for f in files if not f.exists()]
+        if not missing or stop() or time.monotonic() > deadline or any(c is not None for c in graph.poll().values()):
+            return missing
+        time.sleep(0.02)
 
 
 class Graph:
@@ -297,8 +333,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     old_int = signal.signal(signal.SIGINT, on_signal)
     old_term = signal.signal(signal.SIGTERM, on_signal)
     status = 0
+    ready_dir = Path(tempfile.mkdtemp(prefix="trackside-"))
     try:
+        specs = plan(ns, ready_dir)
+        markers = ready_files(specs)
         for spec in specs:
+            if spec.name == "bag_replay" and markers:
+                # The replay starts once the recorder and the live view have matched every output's
+                # publisher; else they can miss the start (the replay only sees readers, not matches).
+                missing = wait_for_files(markers, READY_TIMEOUT_S, graph, lambda: stopping)
+                if missing:
+                    names = ", ".join(m.stem for m in missing)
+                    print(f"{PROG}: warning: {names} not matched to every output after "
+                          f"{READY_TIMEOUT_S:.0f} s; replaying anyway", file=sys.stderr)
             graph.start(spec)
         started = time.monotonic()
         replay_done_at: float | None = None
@@ -323,6 +370,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 break
     finally:
         final = graph.stop()
+        shutil.rmtree(ready_dir, ignore_errors=True)
         signal.signal(signal.SIGINT, old_int)
         signal.signal(signal.SIGTERM, old_term)
     bad = {n: c for n, c in final.items() if c not in (0, -signal.SIGINT, 130)}

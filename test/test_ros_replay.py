@@ -113,6 +113,31 @@ def test_record_what_replay_publishes(tmp_path: Path, ros_node: Any) -> None:
     assert len(read_bag(out)["/gps/vel"]) == len(session.fix)
 
 
+def test_record_ready_file_only_once_every_topic_has_a_matched_publisher(tmp_path: Path, ros_node: Any) -> None:
+    """The recorder's marker (trackside starts the replay on it) waits for a publisher on each topic."""
+    from nav_msgs.msg import Odometry
+
+    from suspension_analysis.nodes.common import sensor_qos
+
+    tag = os.getpid()
+    topics = [f"/ready_test_a_{tag}", f"/ready_test_b_{tag}"]
+    ready = tmp_path / "bag_record.ready"
+    recorder = start_node("suspension_analysis.nodes.bag_record", params={
+        "output": str(tmp_path / "rec"), "topics": [f"{t}:nav_msgs/msg/Odometry" for t in topics],
+        "ready_file": str(ready)})
+    try:
+        pub_a = ros_node.create_publisher(Odometry, topics[0], sensor_qos())
+        assert spin_until(ros_node, lambda: pub_a.get_subscription_count() >= 1, timeout_s=20)
+        spin_until(ros_node, lambda: ready.exists(), timeout_s=1.0)
+        assert not ready.exists()  # one of two topics matched
+        pub_b = ros_node.create_publisher(Odometry, topics[1], sensor_qos())
+        assert spin_until(ros_node, lambda: pub_b.get_subscription_count() >= 1, timeout_s=20)
+        assert spin_until(ros_node, lambda: ready.exists(), timeout_s=10)
+        assert "matched 2 subscription(s)" in ready.read_text()
+    finally:
+        stop_node(recorder)
+
+
 def test_replay_bad_bag_is_one_line(tmp_path: Path) -> None:
     proc = start_node("suspension_analysis.nodes.bag_replay", params={"bag": str(tmp_path / "missing")})
     proc.wait(timeout=30)

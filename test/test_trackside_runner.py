@@ -14,8 +14,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import yaml
 
-from suspension_analysis.trackside import GRAPH_NODES, OUTPUT_TOPICS, build_parser, plan
+from suspension_analysis.trackside import GRAPH_NODES, OUTPUT_TOPICS, build_parser, plan, ready_files
 from test.conftest import ROOT, node_env, requires_ros
 
 CONTRACT_OUTPUTS = {
@@ -64,6 +65,16 @@ def test_plan_starts_the_graph_with_config_parameters(tmp_path: Path) -> None:
     assert "/fusion/odometry" in specs["bag_record"].params["topics"]
     order = [s.name for s in plan(ns)]
     assert order[0] == "bag_record" and order[-1] == "bag_replay"  # recorder first, replay last
+    # The replay waits for every reader of each output: the graph nodes, the recorder and the live view
+    # (counting the live view's reader as the recorder's lost the first 2.5 s of /tyres/slip in CI).
+    waits = dict(e.split(":") for e in yaml.safe_load(specs["bag_replay"].params["topic_subscribers"]))
+    assert waits["/tyres/slip"] == "2" and waits["/fusion/odometry"] == "4" and waits["/imu/data"] == "2"
+    only_view = {s.name: s for s in plan(build_parser().parse_args(["--bag", str(tmp_path / "b"), "--live-view"]))}
+    assert "/chassis/corner_loads:2" in yaml.safe_load(only_view["bag_replay"].params["topic_subscribers"])
+    # With a folder for them, the recorder and the live view write marker files the replay is started on.
+    markers = ready_files(plan(ns, tmp_path / "ready"))
+    assert sorted(m.name for m in markers) == ["bag_record.ready", "live_view.ready"]
+    assert ready_files(plan(ns)) == []
     # Without a bag the graph listens to the live topics: no replay.
     assert "bag_replay" not in {s.name for s in plan(build_parser().parse_args([]))}
 

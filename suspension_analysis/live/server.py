@@ -121,26 +121,30 @@ def live_config(section: dict[str, Any]) -> LiveConfig:
         raise LiveViewError(f"live view config: {exc}") from None
 
 
-def make_node(state: LiveState, args: Sequence[str] | None = None) -> Any:
-    """The ROS 2 node feeding ``state`` (imports rclpy; its context must be initialised)."""
+def make_node(state: LiveState, ready_file: str = "") -> Any:
+    """The ROS 2 node feeding ``state`` (imports rclpy; its context must be initialised); it writes
+    ``ready_file`` once every output topic has a matched publisher."""
     from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.msg import Odometry
     from nav_msgs.msg import Path as PathMsg
     from rclpy.node import Node
     from suspension_analysis_msgs.msg import ChassisState, CornerLoads, TyreSlip
 
-    from suspension_analysis.nodes.common import sensor_qos, stamp_to_ns
+    from suspension_analysis.nodes.common import mark_ready_when_matched, sensor_qos, stamp_to_ns
 
     class LiveViewNode(Node):  # type: ignore[misc]
         def __init__(self) -> None:
             super().__init__("live_view")
             qos = sensor_qos()
-            self.create_subscription(Odometry, "/fusion/odometry", self.on_odom, qos)
-            self.create_subscription(PathMsg, "/fusion/racing_line", lambda _m: state.on_racing_line(), 10)
-            self.create_subscription(CornerLoads, "/chassis/corner_loads", self.on_loads, qos)
-            self.create_subscription(ChassisState, "/chassis/state", self.on_state, qos)
-            self.create_subscription(TyreSlip, "/tyres/slip", self.on_slip, qos)
-            self.create_subscription(DiagnosticArray, "/diagnostics", self.on_diag, 50)
+            subs = [
+                self.create_subscription(Odometry, "/fusion/odometry", self.on_odom, qos),
+                self.create_subscription(PathMsg, "/fusion/racing_line", lambda _m: state.on_racing_line(), 10),
+                self.create_subscription(CornerLoads, "/chassis/corner_loads", self.on_loads, qos),
+                self.create_subscription(ChassisState, "/chassis/state", self.on_state, qos),
+                self.create_subscription(TyreSlip, "/tyres/slip", self.on_slip, qos),
+                self.create_subscription(DiagnosticArray, "/diagnostics", self.on_diag, 50),
+            ]
+            mark_ready_when_matched(self, subs, ready_file)
 
         def on_odom(self, m: Odometry) -> None:
             p, v = m.pose.pose.position, m.twist.twist.linear  # twist in base_link: its norm is the speed
@@ -199,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", type=Path, help="live view YAML (default: config/live_view.yaml)")
     p.add_argument("--port", type=int, help="TCP port (default: from the config, else 8765)")
     p.add_argument("--host", help="loopback address to bind (default 127.0.0.1; nothing else is allowed)")
+    p.add_argument("--ready-file", default="", help="file to write once every output topic is matched")
     return p
 
 
@@ -224,7 +229,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
     rclpy.init(args=["live_view", *ros_args])
-    node = make_node(state)
+    node = make_node(state, ns.ready_file)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     spinner = threading.Thread(target=_spin, args=(executor, ExternalShutdownException), daemon=True)
@@ -237,6 +242,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         server.server_close()
         executor.shutdown(timeout_sec=1.0)
+        # the spinner must be gone before the node and the interpreter are (else, at exit, a thread
+        # still inside rclpy's wait set aborted the process: "terminate called without an active exception")
+        spinner.join(timeout=2.0)
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

@@ -21,7 +21,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.io.contract import INPUT_TYPES, OUTPUT_TYPES
 from suspension_analysis.io.typestore import project_typestore
-from suspension_analysis.nodes.common import message_class, run_node, sensor_qos
+from suspension_analysis.nodes.common import mark_ready_when_matched, message_class, run_node, sensor_qos
 
 CONTRACT_TYPES = {**INPUT_TYPES, **OUTPUT_TYPES}
 
@@ -36,6 +36,8 @@ class BagRecord(Node):
         self.duration_s = float(self.declare_parameter("duration_s", 0.0).value)
         self.max_messages = int(self.declare_parameter("max_messages", 0).value)
         self.depth = int(self.declare_parameter("qos_depth", 1000).value)
+        # written once every topic given with a known type has a matched publisher (see trackside)
+        ready_file = str(self.declare_parameter("ready_file", "").value)
         if not output:
             raise SuspensionAnalysisError("bag_record: parameter 'output' (folder of the new bag) is required")
         self.output = Path(output)
@@ -63,6 +65,7 @@ class BagRecord(Node):
             if msgtype:
                 self._subscribe(name, msgtype)
         self.topics = wanted
+        mark_ready_when_matched(self, list(self.subs), ready_file)
         self.create_timer(0.2, self._discover)
         if self.duration_s > 0:
             self.create_timer(self.duration_s, self._finish)

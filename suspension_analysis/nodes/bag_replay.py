@@ -6,8 +6,8 @@ nodes receive is byte for byte what was recorded. Timing follows the bag's log t
 replay does). ROS remapping (``--ros-args -r /imu/data:=/car/imu``) works as for any node, and
 the ``topic_remap`` parameter does the same from a parameter file. Playback starts once every
 topic has ``wait_for_subscribers`` readers, or the per-topic counts of ``topic_subscribers``
-(``["/imu/data:2", ...]``; a topic it does not publish is counted in the ROS graph), or after
-``wait_timeout_s``.
+(``["/imu/data:2", ...]``; a topic it does not publish is counted in the ROS graph, and then playback
+waits ``settle_s`` more for the other nodes' writers to match those readers), or after ``wait_timeout_s``.
 """
 
 from __future__ import annotations
@@ -40,11 +40,17 @@ class BagReplay(Node):
         # per-topic counts ("topic:count"), for a graph where topics have different numbers of readers
         per_topic = list(self.declare_parameter("topic_subscribers", [""]).value or [])
         self.wait_timeout_s = float(self.declare_parameter("wait_timeout_s", 10.0).value)
+        # Seen from here, a reader of a topic published by another node is in the graph as soon as this
+        # participant has discovered it; that node's writer matches it on its own discovery, a moment
+        # later on a busy machine. settle_s gives those matches time before the first message.
+        self.settle_s = float(self.declare_parameter("settle_s", 0.0).value)
         depth = int(self.declare_parameter("qos_depth", 1000).value)
         if not self.bag:
             raise SuspensionAnalysisError("bag_replay: parameter 'bag' (path of the bag to replay) is required")
         if not self.rate > 0.0:
             raise SuspensionAnalysisError(f"bag_replay: rate must be > 0, got {self.rate}")
+        if not 0.0 <= self.settle_s <= 60.0:
+            raise SuspensionAnalysisError(f"bag_replay: settle_s must be in [0, 60] s, got {self.settle_s}")
         wanted = [t for t in topics if t] or None
         remap = {}
         for item in (r for r in remaps if r):
@@ -87,6 +93,7 @@ class BagReplay(Node):
         while time.monotonic() < deadline and not self._stop.is_set():
             own = all(p.get_subscription_count() >= n for p, n in zip(self.publishers_, self.required, strict=True))
             if own and all(self.count_subscribers(topic) >= n for topic, n in self.other_required):
+                self._stop.wait(self.settle_s if self.other_required else 0.0)
                 return True
             time.sleep(0.01)
         return False

@@ -59,6 +59,30 @@ def message_class(msgtype: str) -> Any:
 _early_node: Node | None = None
 
 
+def mark_ready_when_matched(node: Node, subscriptions: Sequence[Any], path: str, period_s: float = 0.02) -> None:
+    """Write the file ``path`` once every one of ``subscriptions`` has matched at least one publisher.
+
+    A launcher (``trackside``) starts the replay only then: a reader in the ROS graph is seen by
+    another participant before that participant's writer has matched it, so counting readers from
+    the replay alone lost the first seconds of a recording on a busy machine. Only the subscriber
+    itself knows its matches (``get_publisher_count``), hence the marker file written by it. The file
+    is written atomically (temporary name, then rename); nothing happens when ``path`` is empty.
+    """
+    if not path:
+        return
+    target = os.fspath(path)
+
+    def check() -> None:
+        if all(sub.get_publisher_count() > 0 for sub in subscriptions):
+            timer.cancel()
+            tmp = f"{target}.tmp"
+            with open(tmp, "w", encoding="utf-8") as f:
+                f.write(f"{node.get_name()} matched {len(subscriptions)} subscription(s)\n")
+            os.replace(tmp, target)
+
+    timer = node.create_timer(period_s, check)
+
+
 def publish_status(node: Node, publisher: Any, status: Any, values: Mapping[str, object]) -> None:
     """Publish ``status`` (a ``DiagnosticStatus`` with level and message set) with ``values`` as its
     key/value pairs (``str()`` of each) in a ``DiagnosticArray`` stamped with the node's clock."""
