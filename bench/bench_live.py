@@ -15,8 +15,9 @@ the wall time each stamp arrives. Figures:
 Targets: no loss, p50 < 2 ms, p99 < 5 ms, each node < 30 % of one core.
 
 Restart (issue 8, target 4; ``--restart N``): load_estimator spawned N times per variant while this process
-feeds it, seconds from the spawn to its first /chassis/corner_loads, with the DDS participant started
-before the heavy imports (``early_init``, the default) and after them (``SUSPENSION_EARLY_INIT=0``); per
+feeds it, seconds from the spawn to its first /chassis/corner_loads, the previous instance stopped by SIGKILL
+(a crash: its DDS participant is never announced gone) or SIGTERM (a clean stop), with the DDS participant
+started before the heavy imports (``early_init``, the default) or after them (``SUSPENSION_EARLY_INIT=0``); per
 start also when the node was built (its ``SUSPENSION_STARTUP_TRACE`` line: wall and CPU seconds) and the
 node module's import alone (wall and CPU seconds; CPU is the figure to compare on a loaded machine).
 
@@ -333,9 +334,10 @@ class RestartTimes:
     import_cpu: float
 
 
-def restart_times(repeats: int, early: bool) -> list[RestartTimes]:
-    """load_estimator started ``repeats`` times (each killed with SIGKILL after its first output) while
-    this process feeds /imu/data and /fusion/odometry at 200 Hz, as test_robust_faults does."""
+def restart_times(repeats: int, early: bool, stop_signal: int = signal.SIGKILL) -> list[RestartTimes]:
+    """load_estimator started ``repeats`` times (each stopped with ``stop_signal`` after its first output,
+    then started again 1 s later) while this process feeds /imu/data and /fusion/odometry at 200 Hz, as
+    test_robust_faults does."""
     import rclpy
     from nav_msgs.msg import Odometry
     from rclpy.executors import SingleThreadedExecutor
@@ -390,7 +392,7 @@ def restart_times(repeats: int, early: bool) -> list[RestartTimes]:
                 while not got and time.monotonic() - started < 30.0:
                     executor.spin_once(timeout_sec=0.01)
                 first = got[0] - started if got else float("nan")
-                os.kill(proc.pid, signal.SIGKILL)
+                os.kill(proc.pid, stop_signal)
                 proc.wait()
                 err.seek(0)
                 trace = re.search(r"built ([0-9.]+) s after the spawn, CPU ([0-9.]+) s", err.read())
@@ -459,9 +461,11 @@ def main() -> int:
         print("\n## Restart: spawn -> first /chassis/corner_loads (target 1 s), s; in brackets: spawn -> node built"
               " / its CPU s, then the module's import alone wall / CPU s (target < 0.5 s CPU); first minus built is"
               " DDS discovery + matching + the first callback")
-        for early in (False, True, False, True):
-            times = restart_times(args.restart, early)
-            print(f"  DDS start {'before' if early else 'after '} the imports: "
+        variants = [(True, signal.SIGKILL), (True, signal.SIGTERM), (False, signal.SIGKILL), (True, signal.SIGKILL),
+                    (True, signal.SIGTERM)]
+        for early, sig in variants:
+            times = restart_times(args.restart, early, sig)
+            print(f"  stopped by {signal.Signals(sig).name}, DDS start {'before' if early else 'after '} the imports: "
                   + ", ".join(f"{r.first:.2f} ({r.built:.2f}/{r.built_cpu:.2f}; {r.import_wall:.2f}/{r.import_cpu:.2f})"
                               for r in times)
                   + f"  [load average {os.getloadavg()[0]:.1f}]", flush=True)

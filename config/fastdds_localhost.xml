@@ -15,6 +15,18 @@
   <participant profile_name="suspension_analysis_loopback" is_default_profile="true">
     <rtps>
       <useBuiltinTransports>false</useBuiltinTransports>
+      <builtin>
+        <discovery_config>
+          <!-- Participant announcements every 0.2 s instead of Fast DDS's 3 s: a node restarted after a
+               clean stop (SIGINT/SIGTERM) was sometimes discovered only at the next periodic announcement,
+               1.3-2.5 s after it was built (bench/bench_live.py, restart mode); with 0.2 s it resumes in
+               ~0.5 s. Cost: a few hundred bytes per participant and 0.2 s, on loopback only. -->
+          <leaseAnnouncement>
+            <sec>0</sec>
+            <nanosec>200000000</nanosec>
+          </leaseAnnouncement>
+        </discovery_config>
+      </builtin>
       <userTransports>
         <transport_id>loopback_udp</transport_id>
       </userTransports>
