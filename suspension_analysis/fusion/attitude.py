@@ -215,7 +215,9 @@ class AttitudeConfig:
             rate is below this (rad/s): a car at rest or cruising steadily.
         offline_block_s: length of the correction blocks of the vectorised offline filter
             (:func:`estimate_attitude` with ``method="blocks"``), s; the gains above times this must
-            stay << 1 (0.3 1/s x 0.05 s = 0.015).
+            stay << 1 (0.3 1/s x 0.1 s = 0.03). 0.1 s rather than 0.05 s: on the accuracy bench
+            (bench_fusion_accuracy) position and speed unchanged, heading 0.067 -> 0.068 deg on two
+            simulated laps, sample bag unchanged; the block loop costs half (issue 8, ~0.04 s of 0.5 s).
     """
 
     gravity_gain_radps: float = 0.3
@@ -230,7 +232,7 @@ class AttitudeConfig:
     max_gyro_bias_radps: float = 0.05
     quiet_gate_mps2: float = 0.2
     quiet_rate_radps: float = 0.05
-    offline_block_s: float = 0.05
+    offline_block_s: float = 0.1
 
 
 def course_reference(
@@ -482,7 +484,7 @@ class AttitudeEstimate:
 #
 # The per-sample loop above costs ~40 us per IMU sample in Python, three passes per estimate. The
 # offline door instead runs the same complementary filter in error-state form on blocks of
-# ``offline_block_s`` (default 50 ms, 20 Hz):
+# ``offline_block_s`` (default 100 ms, 10 Hz):
 #
 #   q_k = E_k (x) Q_k,   Q_k = exact gyro-only attitude from the raw rates (prefix scan, vectorised),
 #
@@ -495,7 +497,7 @@ class AttitudeEstimate:
 # vectorised, and the Python loop runs per block (~2 us of float arithmetic each) instead of per
 # sample. The commutator term amounts to a rate error of w x (c - b) dt / 2 (1e-5 rad/s at 1.5 rad/s
 # of yaw rate and 0.01 rad/s of correction), which the bias integrator absorbs; the block
-# discretisation (gain x block = 0.015) differs from the per-sample one by well under the filter's
+# discretisation (gain x block = 0.03) differs from the per-sample one by well under the filter's
 # own error (see test_fusion_attitude). Between block edges E is interpolated (normalised linear
 # interpolation of two rotations ~1e-3 rad apart, exact to ~1e-10 rad).
 #
