@@ -107,8 +107,8 @@ def _run_node(odom: list[bytes], loads: list[bytes], batch_path: bool) -> tuple[
     from suspension_analysis.nodes import slip_inversion as mod
 
     node = mod.SlipInversion()
-    node._stop.set()  # the worker thread would only poll; keep the process single-threaded
-    node._worker.join(timeout=2.0)
+    node.batch_worker.stop_event.set()  # the worker thread would only poll; keep the process single-threaded
+    node.batch_worker.join(timeout=2.0)
     tm = _Timer()
     if batch_path:
         node.batch_min = 1  # every pair through the vectorised path (the node before the tracker)

@@ -76,7 +76,7 @@ def test_each_set_is_published_in_its_callback_and_equals_the_vectorised_model(n
     states: list[bytes] = []
     node.pub_loads.publish = loads.append
     node.pub_state.publish = states.append
-    node._worker.shutdown()  # only the callbacks publish here
+    node.batch_worker.shutdown()  # only the callbacks publish here
     n = 300
     msgs, d = _messages(n)
     for k, (imu, js, od) in enumerate(msgs):

@@ -76,8 +76,8 @@ def _node(batch_min: int) -> tuple[Any, list[bytes]]:
     from suspension_analysis.nodes.slip_inversion import SlipInversion
 
     node = SlipInversion()
-    node._stop.set()  # no worker thread: everything below runs in the callbacks
-    node._worker.join(timeout=2.0)
+    node.batch_worker.stop_event.set()  # no worker thread: everything below runs in the callbacks
+    node.batch_worker.join(timeout=2.0)
     node.batch_min = batch_min
     sent: list[bytes] = []
     node.pub.publish = sent.append  # type: ignore[method-assign, assignment]

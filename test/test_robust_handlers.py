@@ -129,8 +129,8 @@ def nodes() -> Iterator[tuple[Any, Any]]:
         rclpy.init()
     le = LoadEstimator()
     si = SlipInversion()
-    si._stop.set()  # no worker thread: an exception in process() must surface in the test
-    si._worker.join(timeout=2.0)
+    si.batch_worker.stop_event.set()  # no worker thread: an exception in process() must surface in the test
+    si.batch_worker.join(timeout=2.0)
     try:
         yield le, si
     finally:

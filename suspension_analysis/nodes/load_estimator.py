@@ -44,7 +44,7 @@ from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.nodes import cdr
 from suspension_analysis.nodes.common import publish_status, run_node, sensor_qos, stamp_to_ns
 from suspension_analysis.nodes.sync import (
-    BatchWorker,
+    BatchNode,
     StampBuffer,
     buffer_values,
     dds_matches,
@@ -55,7 +55,7 @@ from suspension_analysis.nodes.sync import (
 )
 
 
-class LoadEstimator(Node):
+class LoadEstimator(BatchNode, Node):
     """The live chassis model node."""
 
     def __init__(self) -> None:
@@ -129,18 +129,10 @@ class LoadEstimator(Node):
         # makes a whole take-compute-publish round atomic (process() may also be called directly).
         self._lock = threading.Lock()
         self._round = threading.Lock()
-        self._worker = BatchWorker(
-            "load_estimator", self.process, lambda: bool(self.imu.stamps), self._batch_failed, period
-        )
-        self._wake, self._stop = self._worker.wake_event, self._worker.stop_event
-        self._worker.start()
-
-    def _batch_failed(self, exc: Exception) -> None:
-        self.counts["model_errors"] += 1
-        self.get_logger().error(f"chassis batch dropped: {exc!r}")
+        self.start_batch_worker(lambda: bool(self.imu.stamps), period, "model_errors", "chassis batch")
 
     def destroy_node(self) -> None:
-        self._worker.shutdown()
+        self.batch_worker.shutdown()
         super().destroy_node()
 
     # -------------------------------------------------------------- inputs

@@ -40,7 +40,7 @@ from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.nodes import cdr
 from suspension_analysis.nodes.common import publish_status, run_node, sensor_qos, stamp_to_ns
 from suspension_analysis.nodes.sync import (
-    BatchWorker,
+    BatchNode,
     StampBuffer,
     buffer_values,
     dds_matches,
@@ -87,7 +87,7 @@ def _roll(q: Sequence[float]) -> float:
     return math.atan2(2.0 * (w * x + y * z), w * w - x * x - y * y + z * z)
 
 
-class SlipInversion(Node):
+class SlipInversion(BatchNode, Node):
     """The live slip-inversion node."""
 
     def __init__(self) -> None:
@@ -147,18 +147,10 @@ class SlipInversion(Node):
         self.create_timer(1.0, self.diagnostics)
         self._lock = threading.Lock()
         self._round = threading.Lock()
-        self._worker = BatchWorker(
-            "slip_inversion", self.process, lambda: bool(self.loads.stamps), self._batch_failed, period
-        )
-        self._wake, self._stop = self._worker.wake_event, self._worker.stop_event
-        self._worker.start()
-
-    def _batch_failed(self, exc: Exception) -> None:
-        self.counts["worker_errors"] += 1
-        self.get_logger().error(f"slip batch dropped: {exc!r}")
+        self.start_batch_worker(lambda: bool(self.loads.stamps), period, "worker_errors", "slip batch")
 
     def destroy_node(self) -> None:
-        self._worker.shutdown()
+        self.batch_worker.shutdown()
         super().destroy_node()
 
     def _odom_flowing(self, now_ns: int) -> bool:
@@ -190,7 +182,7 @@ class SlipInversion(Node):
         """Invert and publish, in this callback, whatever is complete; if the worker is inverting a
         batch right now, leave it to the worker (woken: its next round takes it)."""
         if not self._round.acquire(blocking=False):
-            self._wake.set()
+            self.batch_worker.wake()
             return
         try:
             with self._lock:

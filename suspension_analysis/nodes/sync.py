@@ -8,6 +8,7 @@ without a graph:
   while they flow, and at most ``max_wait_ns`` of wall time;
 * :class:`BatchWorker`: the thread woken by the message that completes a set, which also looks every
   ``poll_s`` while samples are buffered (so the tail of a session goes out);
+* :class:`BatchNode`: the node side of it (start, error count and log), mixed into both nodes;
 * :func:`buffer_values` and :func:`dds_matches`: the diagnostic values both nodes report.
 """
 
@@ -19,9 +20,12 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from rclpy.impl.rcutils_logger import RcutilsLogger
 
 
 class StampBuffer:
@@ -201,6 +205,33 @@ class BatchWorker(threading.Thread):
         self.stop_event.set()
         if self.is_alive() and threading.current_thread() is not self:
             self.join(timeout=timeout_s)
+
+
+class BatchNode:
+    """Mixin (before ``rclpy.node.Node`` in the bases) for a node whose batches run on a
+    :class:`BatchWorker`: :meth:`start_batch_worker` starts it on the node's ``process()``, a failed
+    batch adds one to ``counts[error_key]`` and logs one error line. The node's ``destroy_node`` stops
+    it (``self.batch_worker.shutdown()``)."""
+
+    counts: dict[str, int]
+    batch_worker: BatchWorker
+    _batch_error: tuple[str, str] = ("worker_errors", "batch")
+
+    if TYPE_CHECKING:
+
+        def get_logger(self) -> RcutilsLogger: ...  # Node's (type checking only: no ROS import here)
+        def get_name(self) -> str: ...
+        def process(self) -> None: ...
+
+    def start_batch_worker(self, pending: Callable[[], bool], min_interval_s: float, error_key: str, what: str) -> None:
+        self._batch_error = (error_key, what)
+        self.batch_worker = BatchWorker(self.get_name(), self.process, pending, self._batch_failed, min_interval_s)
+        self.batch_worker.start()
+
+    def _batch_failed(self, exc: Exception) -> None:
+        key, what = self._batch_error
+        self.counts[key] += 1
+        self.get_logger().error(f"{what} dropped: {exc!r}")
 
 
 class _Subscription(Protocol):
