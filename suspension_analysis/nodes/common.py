@@ -5,6 +5,7 @@ Nodes hold no physics: they convert messages, declare parameters, call the model
 
 from __future__ import annotations
 
+import gc
 import importlib
 import os
 import sys
@@ -193,6 +194,20 @@ def _trace_startup(node: Node) -> None:
           file=sys.stderr, flush=True)
 
 
+def settle_heap() -> None:
+    """Collect once, then move every object alive (modules, rclpy, numpy, the node) out of the cyclic
+    garbage collector's sight (``gc.freeze``).
+
+    A full collection scans every tracked object: ~38,000 after a node's start-up (11 ms); measured in the
+    graph at 1 kHz (gc callbacks, 35 s), each node had a full collection of 25-40 ms in the middle of the
+    stream without this and none with it (issue 8, live latency). Frozen objects are never scanned again;
+    what the node allocates afterwards is collected as usual. The frozen ones are not garbage: that is
+    collected first.
+    """
+    gc.collect()
+    gc.freeze()
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, prefetch: Sequence[str] = ()) -> int:
     """Init rclpy, spin the node made by ``factory`` until shutdown, and return an exit code.
 
@@ -212,6 +227,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, pre
             _early_node = None
         _trace_startup(node)
         prefetch_modules(prefetch)
+        settle_heap()
         spin(node)
     except SuspensionAnalysisError as exc:
         print(f"error: {exc}", file=sys.stderr)
