@@ -17,4 +17,5 @@ load_estimator:
     alpha_cutoff_hz: 15.0         # Hz, low-pass of the causal angular-acceleration differentiator
     standstill_speed_mps: 0.3     # m/s, below this speed samples may calibrate the potentiometer offsets
     calibration_samples: 100      # standstill samples whose median reading is taken as static travel
+    model_mean_after_s: 2.0       # s, no standstill after this much complete travel: offsets from the model loads' mean
     static_damper_travel_m: [0.0] # m, four damper readings at static load; any other length = calibrate

@@ -69,3 +69,19 @@ def test_step_equals_update_without_travel_and_after_a_jump_back() -> None:
     est_vec = LiveChassisEstimator(veh, opt, 1000.0)
     compare(est_step, est_vec, (t, w, f, rot, v, x), travel=False)
     compare(est_step, est_vec, (t[:100] + 100.0, w[:100], f[:100], rot[:100], v[:100], x[:100]), travel=True)
+
+
+def test_step_equals_update_with_model_mean_offsets() -> None:
+    """No standstill at all (a node started on a running car): both paths take the model-mean offsets
+    after model_mean_after_s of complete readings, and agree sample by sample through missing ones."""
+    veh = load_vehicle()
+    t, w, f, rot, v, x = random_drive(600, seed=5, nan_every=25)
+    moving = slice(150, None)  # drop random_drive's standstill
+    drive = (t[moving], w[moving], f[moving], rot[moving], v[moving], x[moving])
+    est_step = LiveChassisEstimator(veh, ChassisOptions(), 1000.0, model_mean_after_s=0.1)
+    est_vec = LiveChassisEstimator(veh, ChassisOptions(), 1000.0, model_mean_after_s=0.1)
+    assert est_step.calibration_source == "none"
+    with_pot = compare(est_step, est_vec, drive, travel=True)
+    assert est_step.static_travel is None and est_vec.static_travel is None
+    assert est_step.calibration_source == est_vec.calibration_source == "model_mean"
+    assert with_pot > 250

@@ -126,8 +126,12 @@ def rms(x: np.ndarray) -> float:
 @pytest.mark.xfail(
     strict=True,
     reason="the live nodes differ from the offline door by far more than causal vs "
-    "smoother: this demo bag Fz ~1000-1200 N RMS, speed 0.35 m/s, y 1.4 m; the sample bag (with a "
-    "standstill) Fz 400-500 N against 1 N causal-vs-smoothed; remove this marker once consistent",
+    "smoother: this demo bag Fz ~1250-1400 N RMS, speed 0.1 m/s, y 1.4 m; the sample bag (with a "
+    "standstill) Fz 400-500 N against 1 N causal-vs-smoothed. Fz: the potentiometer loads' rate terms "
+    "(damping, unsprung inertia) come from a causal 15 Hz differentiator live and a 7-sample "
+    "Savitzky-Golay fit offline (they correlate only 0.4-0.66 here), and without a standstill the live "
+    "offsets are the model-mean ones of the samples so far (the offline's of the whole session: "
+    "+-450 N early on); remove this marker once consistent",
 )
 def test_live_results_agree_with_bag_to_report_within_causal_vs_smoother(graph_run: dict[str, Any]) -> None:
     """Tolerance per quantity: 3 x RMS(offline causal - offline smoothed) on the same bag, with a floor at the

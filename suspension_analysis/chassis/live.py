@@ -34,6 +34,7 @@ from suspension_analysis.chassis.balance import (
 )
 from suspension_analysis.chassis.forces import tyre_forces, yaw_moment
 from suspension_analysis.chassis.loads import (
+    MODEL_MEAN_OFFSET_REL_STD,
     G,
     fuse_loads,
     model_corner_loads,
@@ -154,9 +155,13 @@ class _ScalarDifferentiator:
 class LiveChassisEstimator:
     """Chunk-by-chunk chassis estimate.
 
-    Potentiometer offsets: ``options.static_damper_travel_m`` if given, else the median reading over the
-    first ``calibration_samples`` standstill samples seen; until then the potentiometer loads are NaN and
-    the model alone is published.
+    Potentiometer offsets, as the offline model prefers them: ``options.static_damper_travel_m`` if given,
+    else the median reading over the first ``calibration_samples`` standstill samples seen, else (a car
+    already running when the node starts, or a node restarted mid-session) the offsets that make the mean
+    potentiometer loads so far equal the mean model loads, once ``model_mean_after_s`` of samples with
+    every reading present have been seen — the offline fallback over the session, here over the samples
+    up to now, with the same extra uncertainty (:data:`loads.MODEL_MEAN_OFFSET_REL_STD`). Until then the
+    potentiometer loads are NaN and the model alone is published. :attr:`calibration_source` says which.
     """
 
     def __init__(
@@ -165,6 +170,7 @@ class LiveChassisEstimator:
         options: ChassisOptions | None = None,
         fs_hz: float = 200.0,
         calibration_samples: int = 100,
+        model_mean_after_s: float = 2.0,
     ) -> None:
         self.vehicle = vehicle
         self.options = options or ChassisOptions()
@@ -181,9 +187,44 @@ class LiveChassisEstimator:
             else np.asarray(self.options.static_damper_travel_m, np.float64)
         )
         self.fz0 = vehicle.static_corner_loads_n()
+        # Model-mean offsets: running sums of (zero-offset potentiometer loads - model loads).
+        self._mm_min = max(1, int(round(model_mean_after_s * fs_hz)))
+        self._mm_sum = np.zeros(4)
+        self._mm_n = 0
+        self._mm_var = np.square(MODEL_MEAN_OFFSET_REL_STD * self.fz0)
+        self._xd_hold = np.zeros(4)  # last reading of each damper (derivative input through a gap)
         self._last_t: float | None = None
         self._s_last_t: float | None = None
         self._prepare_step()
+
+    @property
+    def calibration_source(self) -> str:
+        """Where the potentiometer offsets come from: ``"static"`` (given or a standstill), ``"model_mean"``
+        (matched to the model loads' mean so far) or ``"none"`` yet (potentiometer loads NaN)."""
+        if self.static_travel is not None:
+            return "static"
+        return "model_mean" if self._mm_n >= self._mm_min else "none"
+
+    @property
+    def potentiometer_offsets_m(self) -> F64:
+        """(4,) damper readings taken as static now, m (NaN while :attr:`calibration_source` is ``"none"``)."""
+        if self.static_travel is not None:
+            return np.asarray(self.static_travel, np.float64).copy()
+        if self._mm_n < self._mm_min:
+            return np.full(4, np.nan)
+        return np.asarray(self._j_off_inv @ (self._mm_sum / self._mm_n), np.float64)
+
+    def _model_mean_offsets(self, base: F64, model: F64, usable: npt.NDArray[np.bool_]) -> F64:
+        """Offsets (M, 4) per row (NaN before enough samples) from the running sums, the rows' own
+        ``base - model`` (zero-offset potentiometer loads minus model loads, (M, 4)) added where ``usable``
+        (M,) first: offset = J^-1 mean(base - model), the live form of the offline model-mean offsets."""
+        d = np.where(usable[:, None], base - model, 0.0)
+        sums = self._mm_sum + np.cumsum(d, axis=0)
+        counts = self._mm_n + np.cumsum(usable)
+        self._mm_sum, self._mm_n = sums[-1].copy(), int(counts[-1])
+        out = (sums / np.maximum(counts, 1)[:, None]) @ self._j_off_inv.T
+        out[counts < self._mm_min] = np.nan
+        return np.asarray(out, np.float64)
 
     def reset(self) -> None:
         """Forget the filter states (after a gap or a time jump); the calibration is kept."""
@@ -218,6 +259,9 @@ class LiveChassisEstimator:
         xb, vb, ab, cb, fb = basis[:, 0:4], basis[:, 4:8], basis[:, 8:12], basis[:, 12:16], basis[:, 16:18]
         pb = self._suspension_loads(xb, vb, ab, cb, fb)
         self._m_pot = np.column_stack([pb[0], (pb[1:] - pb[0]).T])  # (4, 19)
+        # d(load)/d(damper offset) = -J: pot(offset) = pot(0) - J offset (wheel travel = (x - offset) MR).
+        self._j_off = self._m_pot[:, 1:5] * np.asarray(self.vehicle.suspension.motion_ratio, np.float64)[None, :]
+        self._j_off_inv = np.linalg.inv(self._j_off)
         # Ride heights: affine in (xw (4), fz (4)); the roll and pitch through their tangents.
         basis = np.zeros((9, 8))
         basis[1:] = np.eye(8)
@@ -323,33 +367,44 @@ class LiveChassisEstimator:
         pot, pot_std, xw = nan4, nan4, nan4
         if damper_travel_m is not None:
             xd = np.asarray(damper_travel_m, np.float64).reshape(4)
+            good = np.isfinite(xd)
             if self.static_travel is None:
                 # standstill_mask for one sample
                 if abs(speed) < opt.standstill_speed_mps and abs(math.sqrt(fx * fx + fy * fy + fz * fz) - G) < 0.3:
-                    if np.all(np.isfinite(xd)):
+                    if np.all(good):
                         self._cal.append(xd)
                 if len(self._cal) >= self.calibration_samples:
                     self.static_travel = np.median(np.asarray(self._cal), axis=0)
                     self._cal = []
-            xw_all = (xd - (self.static_travel if self.static_travel is not None else 0.0)) * self._mr
-            good = np.isfinite(xw_all)
-            filled = np.where(good, xw_all, 0.0).tolist()
-            vw = self._s_wheel_v.step(t, filled)
+            # Rates from the raw readings (an offset has no rate, and offsets that change as the
+            # calibration arrives or is refined then cause no jump); a missing reading holds the last.
+            self._xd_hold = np.where(good, xd, self._xd_hold)
+            vw = self._s_wheel_v.step(t, (self._xd_hold * self._mr).tolist())
             aw = self._s_wheel_a.step(t, vw)
+            c_z = [
+                fz + ax_ * cy - ay_ * cx + wz * (wx * cx + wy * cy + wz * cz) - cz * w2
+                for cx, cy, cz in self._corners
+            ]
+            x_raw = np.where(good, xd, 0.0) * self._mr
+            base = self._m_pot @ np.concatenate([[1.0], x_raw, vw, aw, c_z, [fx, fy]])  # zero offsets
+            # suspension_loads: a missing travel spoils its own corner and, through the anti-roll
+            # bar term, the other corner of its axle.
+            axle_ok = np.repeat(good[0::2] & good[1::2], 2)
+            extra: float | F64 = 0.0
             if self.static_travel is not None:
-                c_z = [
-                    fz + ax_ * cy - ay_ * cx + wz * (wx * cx + wy * cy + wz * cz) - cz * w2
-                    for cx, cy, cz in self._corners
-                ]
-                feats = np.concatenate([[1.0], filled, vw, aw, c_z, [fx, fy]])
-                pot = self._m_pot @ feats
-                # suspension_loads: a missing travel spoils its own corner and, through the anti-roll
-                # bar term, the other corner of its axle.
-                axle_ok = np.repeat(good[0::2] & good[1::2], 2)
-                pot = np.where(axle_ok, pot, np.nan)
+                offset = self.static_travel
+            else:
+                offset = self._model_mean_offsets(base[None], model[None], np.array([bool(np.all(good))]))[0]
+                extra = self._mm_var
+            if np.all(np.isfinite(offset)):
+                pot = np.where(axle_ok, base - self._j_off @ offset, np.nan)
+                xw_all = (xd - offset) * self._mr
                 # Scalar copy of loads.potentiometer_std.
                 pot_std = np.sqrt(
-                    self._pot_noise_sq + np.square(opt.pot_rel_std_rate * self._kw * xw_all) + opt.pot_std_damper_n**2
+                    self._pot_noise_sq
+                    + np.square(opt.pot_rel_std_rate * self._kw * xw_all)
+                    + opt.pot_std_damper_n**2
+                    + extra
                 )
                 pot_std = np.where(np.isfinite(pot), pot_std, np.nan)
                 xw = xw_all
@@ -471,31 +526,49 @@ class LiveChassisEstimator:
         xw = np.full((m, 4), np.nan)
         if damper_travel_m is not None:
             xd = np.asarray(damper_travel_m, np.float64).reshape(m, 4)
+            good = np.isfinite(xd)
             if self.static_travel is None:
-                still = standstill_mask(speed, f, opt.standstill_speed_mps) & np.all(np.isfinite(xd), axis=1)
+                still = standstill_mask(speed, f, opt.standstill_speed_mps) & np.all(good, axis=1)
                 self._cal.extend(xd[still])
                 if len(self._cal) >= self.calibration_samples:
                     self.static_travel = np.median(np.asarray(self._cal), axis=0)
                     self._cal = []
-            mr = veh.suspension.motion_ratio
-            xw_all = (xd - (self.static_travel if self.static_travel is not None else 0.0)) * mr
-            # Hold the last value through a missing reading so the filters stay sane; the output stays NaN.
-            filled = np.where(np.isfinite(xw_all), xw_all, 0.0)
-            vw = self._wheel_v.update(t, filled)
+            mr = np.asarray(veh.suspension.motion_ratio, np.float64)
+            # Rates from the raw readings, a missing one holding the last (see step()).
+            held = np.empty_like(xd)
+            last = self._xd_hold
+            for k in range(4):  # forward fill per corner, vectorised over the rows
+                idx = np.where(good[:, k], np.arange(m), -1)
+                np.maximum.accumulate(idx, out=idx)
+                held[:, k] = np.where(idx >= 0, xd[np.maximum(idx, 0), k], last[k])
+            self._xd_hold = held[-1].copy()
+            vw = self._wheel_v.update(t, held * mr)
             aw = self._wheel_a.update(t, vw)
+            f_cz = point_acceleration(f, w, alpha, veh.geometry.corners_m)[:, :, 2]
+            base = self._suspension_loads(xd * mr, vw, aw, f_cz, f[:, :2])  # zero offsets; NaN spoils its axle
             if self.static_travel is not None:
-                f_cz = point_acceleration(f, w, alpha, veh.geometry.corners_m)[:, :, 2]
-                pot = self._suspension_loads(xw_all, vw, aw, f_cz, f[:, :2])
-                pot_std = potentiometer_std(
-                    xw_all,
-                    mr,
-                    veh.suspension.wheel_rate_n_per_m,
-                    opt.pot_noise_std_m,
-                    opt.pot_rel_std_rate,
-                    opt.pot_std_damper_n,
+                offset = np.broadcast_to(self.static_travel, (m, 4))
+                extra = np.zeros(4)
+            else:
+                offset = self._model_mean_offsets(base, model.total_n, np.all(good, axis=1))
+                extra = self._mm_var
+            pot = base - offset @ self._j_off.T
+            xw_all = (xd - offset) * mr
+            pot_std = np.sqrt(
+                np.square(
+                    potentiometer_std(
+                        xw_all,
+                        mr,
+                        veh.suspension.wheel_rate_n_per_m,
+                        opt.pot_noise_std_m,
+                        opt.pot_rel_std_rate,
+                        opt.pot_std_damper_n,
+                    )
                 )
-                pot_std = np.where(np.isfinite(pot), pot_std, np.nan)
-                xw = xw_all
+                + extra
+            )
+            pot_std = np.where(np.isfinite(pot), pot_std, np.nan)
+            xw = xw_all
         fz, fz_std = fuse_loads(model.total_n, model.std_n, pot, pot_std)
         forces = tyre_forces(
             f,

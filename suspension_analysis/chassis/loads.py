@@ -23,6 +23,9 @@ from suspension_analysis.chassis._checks import F64, as_array, same_length
 from suspension_analysis.chassis.model_errors import ChassisModelError
 
 G = 9.80665
+MODEL_MEAN_OFFSET_REL_STD = 0.02
+"""1-sigma, relative to the static corner load, added to potentiometer loads whose offsets come from
+matching their mean to the model loads (no standstill seen): they inherit the model's mean error."""
 """Standard gravity, m/s^2."""
 
 FRONT = np.array([1.0, 1.0, 0.0, 0.0])
@@ -484,7 +487,7 @@ def potentiometer_corner_loads(
     total = loads(xw_raw)
     std = potentiometer_std(xw_raw, mr, kw, travel_noise_std_m, rel_std_rate, std_damper_n)
     if source == "model_mean":
-        std = np.sqrt(np.square(std) + np.square(0.02 * fz0)[None, :])
+        std = np.sqrt(np.square(std) + np.square(MODEL_MEAN_OFFSET_REL_STD * fz0)[None, :])
     std = np.where(np.isfinite(total), std, np.nan)
     return PotentiometerLoads(total, std, xw_raw, vw, xd_vel, np.asarray(x0, np.float64), source)
 

@@ -82,8 +82,11 @@ class LoadEstimator(BatchNode, Node):
         if period < 0 or imu_rate <= 0:
             raise SuspensionAnalysisError("load_estimator: min_batch_interval_s must be >= 0, imu_rate_hz > 0")
         self.vehicle = load_vehicle(vehicle_file or None)
+        model_mean_after_s = float(p("model_mean_after_s", 2.0).value)
+        if not model_mean_after_s > 0.0:
+            raise SuspensionAnalysisError("load_estimator: model_mean_after_s must be > 0")
         self.model = LiveChassisEstimator(
-            self.vehicle, options, imu_rate, int(p("calibration_samples", 100).value)
+            self.vehicle, options, imu_rate, int(p("calibration_samples", 100).value), model_mean_after_s
         )
         self.imu = StampBuffer(depth)
         self.travel = StampBuffer(depth)
@@ -296,7 +299,8 @@ class LoadEstimator(BatchNode, Node):
 
     def diagnostics(self) -> None:
         status = DiagnosticStatus(name="load_estimator", hardware_id=self.vehicle.name)
-        calibrated = self.model.static_travel is not None
+        source = self.model.calibration_source  # static, model_mean (no standstill seen) or none yet
+        calibrated = source == "static"
         bad = self.counts["imu_bad"] + self.counts["model_errors"]
         imu_age = math.inf if self._last_imu_wall is None else time.monotonic() - self._last_imu_wall
         status.level = DiagnosticStatus.OK if calibrated and not bad else DiagnosticStatus.WARN
@@ -304,7 +308,11 @@ class LoadEstimator(BatchNode, Node):
             "ok"
             if status.level == DiagnosticStatus.OK
             else (
-                "potentiometers not calibrated yet (no standstill seen)"
+                (
+                    "potentiometer offsets from the model loads' mean (no standstill seen)"
+                    if source == "model_mean"
+                    else "potentiometers not calibrated yet (no standstill seen)"
+                )
                 if not calibrated
                 else "bad input dropped"
             )
@@ -321,6 +329,7 @@ class LoadEstimator(BatchNode, Node):
             "imu_age_s": f"{imu_age:.2f}",
             **buffer_values({"imu": self.imu, "travel": self.travel, "odom": self.odom}),
             "potentiometers_calibrated": calibrated,
+            "potentiometer_offsets": source,
             **dds_matches(
                 {"imu": self.sub_imu, "travel": self.sub_travel, "odom": self.sub_odom},
                 {"corner_loads": self.pub_loads, "state": self.pub_state},
