@@ -32,7 +32,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 os.environ.setdefault("MPLBACKEND", "Agg")
@@ -159,8 +159,22 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
     from suspension_analysis.report.outputs import write_outputs
 
     size_mb = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
-    t_plain, n_msgs = best_of(lambda: plain_rosbags(bag), repeats)
-    t_analysis, a = best_of(lambda: analysis(bag), repeats)
+    # Interleaved (plain, analysis) pairs: the machine's speed drifts between runs (plain alone ranged
+    # 0.76-1.18 s in one afternoon), so each pair's ratio is taken at one moment and the median of the
+    # pairs reported next to the ratio of the two bests.
+    plain_times: list[float] = []
+    analysis_times: list[float] = []
+    n_msgs, a = 0, cast(Any, None)
+    for _ in range(repeats):
+        tick = time.perf_counter()
+        n_msgs = plain_rosbags(bag)
+        plain_times.append(time.perf_counter() - tick)
+        tick = time.perf_counter()
+        a = analysis(bag)
+        analysis_times.append(time.perf_counter() - tick)
+    t_plain, t_analysis = min(plain_times), min(analysis_times)
+    pair_ratios = sorted(x / y for x, y in zip(analysis_times, plain_times, strict=True))
+    pair_median = float(np.median(pair_ratios))
     n_imu = len(a.columns["t_s"])
     stages = pipeline_stages(bag)
     with tempfile.TemporaryDirectory() as tmp:
@@ -186,7 +200,8 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
     print(f"{'stage':<44}{'time [s]':>10}  target")
     print(f"{'plain rosbags deserialisation (no arrays)':<44}{t_plain:>10.3f}")
     print(f"{'analysis: read + pipeline + laps':<44}{t_analysis:>10.3f}  <= 0.5 x plain = {0.5 * t_plain:.3f}: "
-          f"{'PASS' if ratio <= 0.5 else 'MISS'} (ratio {ratio:.2f})")
+          f"{'PASS' if ratio <= 0.5 else 'MISS'} (ratio {ratio:.2f}; per interleaved pair: median "
+          f"{pair_median:.2f}, range {pair_ratios[0]:.2f}-{pair_ratios[-1]:.2f} over {len(pair_ratios)})")
     for key, value in a.timings_s.items():
         print(f"{'   of which ' + key:<44}{value:>10.3f}")
     for key, value in stages.items():

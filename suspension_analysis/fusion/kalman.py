@@ -467,14 +467,27 @@ def rts_smooth(
     ``x^s_k = x_k + C_k (x^s_{k+1} - x_{k+1|k})``, ``P^s_k = P_k + C_k (P^s_{k+1} - P_{k+1|k}) C_k^T``.
     Written here rather than calling filterpy's ``rts_smoother`` because that one re-predicts
     ``F x_k`` without the control input (the acceleration that drives this filter) and would be wrong;
-    using the recorded priors is exact. All gains are computed in one batched solve; only the
+    using the recorded priors is exact. All gains are computed in one batched inverse; only the
     recursion itself is a loop.
     """
+    xs, ps, _ = rts_smooth_adjoint(x, p, x_prior, p_prior, f)
+    return xs, ps
+
+
+def rts_smooth_adjoint(
+    x: FloatArray, p: FloatArray, x_prior: FloatArray, p_prior: FloatArray, f: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`rts_smooth`, plus the RTS adjoint ``lambda_k = P_{k|k-1}^-1 (x^s_k - x_{k|k-1})`` (N-1, n) for
+    k = 1..N-1 (the smoothed process noise of the interval ending at k is ``Q Phi^T lambda_k``). The
+    batched inverse of the priors serves both the gains and the adjoint (one LU per prior instead of two
+    solves; the priors are covariances of a well-conditioned filter, test_fusion_filter compares the
+    gains with filterpy's)."""
     n = x.shape[0]
     if n < 2:
-        return x.copy(), p.copy()
+        return x.copy(), p.copy(), np.zeros((0, x.shape[1]))
+    p_inv = np.linalg.inv(p_prior[1:])
     # C_k^T = P_{k+1|k}^{-1} F_{k+1} P_k  (P symmetric), batched.
-    ct = np.linalg.solve(p_prior[1:], f[1:] @ p[:-1])
+    ct = p_inv @ (f[1:] @ p[:-1])
     c = np.swapaxes(ct, 1, 2)
     # The recursion on lists of row views (indexing a 3-D array per step costs more than the 12x12
     # products themselves); results collected in reverse and stacked once.
@@ -490,7 +503,8 @@ def rts_smooth(
     xs = np.array(xs_rev[::-1])
     ps = np.array(ps_rev[::-1])
     ps = 0.5 * (ps + np.swapaxes(ps, 1, 2))
-    return xs, ps
+    lam = np.einsum("kij,kj->ki", p_inv, xs[1:] - x_prior[1:])
+    return xs, ps, np.asarray(lam, np.float64)
 
 
 # ------------------------------------------------------------------ offline: filter at the GPS rate

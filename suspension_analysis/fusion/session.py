@@ -38,7 +38,7 @@ from suspension_analysis.fusion.kalman import (
     filter_knots,
     interval_models,
     propagate_steps,
-    rts_smooth,
+    rts_smooth_adjoint,
     smoothed_noise,
     step_model,
 )
@@ -308,7 +308,10 @@ def _interp_cov(
     ts, te = t[knots[:-1]][seg], t[knots[1:]][seg]
     a = ((t[1:] - ts) / (te - ts)).reshape((-1,) + (1,) * (left.ndim - 1))
     out = np.empty((t.size,) + left.shape[1:])
-    out[1:] = (1.0 - a) * left[seg] + a * right[seg]
+    # left + a (right - left): the difference per interval first (K-1 rows), then two gathers, one
+    # product and an in-place sum over the N samples (half the temporaries of (1 - a) L + a R).
+    np.take(left, seg, axis=0, out=out[1:])
+    out[1:] += a * (right - left)[seg]
     out[knots] = at_knot
     return out
 
@@ -369,12 +372,8 @@ def _run_filter(
     accepted[order] = run.accepted
     if smooth:
         phi_full = np.concatenate([np.eye(DIM_X)[None], phi], axis=0)
-        xs_k, ps_k = rts_smooth(run.x_post, run.p_post, run.x_prior, run.p_prior, phi_full)
-        # RTS adjoint at each knot: lambda_e = P_{e|s}^-1 (x^s_e - x_{e|s}).
-        lam = np.asarray(
-            np.linalg.solve(run.p_prior[1:], (xs_k[1:] - run.x_prior[1:])[:, :, None])[:, :, 0],
-            dtype=np.float64,
-        )
+        # with the RTS adjoint at each knot: lambda_e = P_{e|s}^-1 (x^s_e - x_{e|s})
+        xs_k, ps_k, lam = rts_smooth_adjoint(run.x_post, run.p_post, run.x_prior, run.p_prior, phi_full)
         x = propagate_steps(model, knots, xs_k[:-1], smoothed_noise(model, knots, lam, c))
         x[knots] = xs_k
         p_left, p_right, p_knot = ps_k[:-1], ps_k[1:], ps_k
