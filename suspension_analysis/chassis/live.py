@@ -391,16 +391,13 @@ class LiveChassisEstimator:
             # bar term, the other corner of its axle.
             axle_ok = np.repeat(good[0::2] & good[1::2], 2)
             extra: float | F64 = 0.0
-            if self.static_travel is not None:
-                offset = self.static_travel
-            else:  # _model_mean_offsets for one row, without its (M, 4) machinery (~10 us a sample)
+            if self.static_travel is None:
+                # _model_mean_offsets for one row, without its (M, 4) machinery (~10 us a sample)
                 if np.all(good):
                     self._mm_sum = self._mm_sum + (base - model)
                     self._mm_n += 1
-                offset = (
-                    self._j_off_inv @ (self._mm_sum / self._mm_n) if self._mm_n >= self._mm_min else np.full(4, np.nan)
-                )
                 extra = self._mm_var
+            offset = self.potentiometer_offsets_m
             if np.all(np.isfinite(offset)):
                 pot = np.where(axle_ok, base - self._j_off @ offset, np.nan)
                 xw_all = (xd - offset) * self._mr
