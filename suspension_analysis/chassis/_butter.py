@@ -1,7 +1,7 @@
 """Second-order Butterworth low-pass as one ``sos`` section, without importing scipy.signal.
 
 Why not ``scipy.signal.butter``: importing scipy.signal costs ~0.8 s of CPU (it pulls scipy.stats), and the
-live chassis node needs only this one 2nd-order design when it starts (issue 8: a restarted node must publish
+live chassis node needs only this one 2nd-order design when it starts (a restarted node must publish
 within 1 s). test_startup_butter checks both functions against scipy's ``butter(2, fc, fs=fs, output="sos")``
 and ``sosfilt_zi`` to 1e-12; the vectorised offline paths keep using scipy.signal itself.
 """

@@ -270,7 +270,7 @@ def _derivatives(t_s: F64, x: F64, window_s: float) -> tuple[F64, F64]:
         for c in range(x.shape[1]):  # four columns, not a per-sample loop
             good = ~bad[:, c]
             filled[:, c] = np.interp(idx, idx[good], x[good, c]) if good.any() else 0.0
-    from scipy.signal import savgol_filter  # imported here: node start-up time, issue 8
+    from scipy.signal import savgol_filter  # imported here: keeps the live nodes' start-up short
     d1 = savgol_filter(filled, win, 4, deriv=1, delta=dt, axis=0, mode="interp")
     d2 = savgol_filter(filled, win, 4, deriv=2, delta=dt, axis=0, mode="interp")
     d1[bad] = np.nan

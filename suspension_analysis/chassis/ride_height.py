@@ -127,7 +127,7 @@ def ride_heights_kinematic(
         raise ChassisModelError("ride_heights_kinematic needs at least 30 samples")
     # (R (omega x r))_z = R_z . (omega x r) = (R_z x omega) . r (scalar triple product): one (N, 3) cross
     vz = v[:, None, 2] + rows_matmul(np.cross(rot[:, 2, :], w), p.T)
-    from scipy.integrate import cumulative_trapezoid  # imported here: node start-up time, issue 8
+    from scipy.integrate import cumulative_trapezoid  # imported here: keeps the live nodes' start-up short
     z = cumulative_trapezoid(vz, t, axis=0, initial=0.0)
     rh = highpass(t, z, highpass_hz)
     heave, rake = heave_and_rake(rh)
@@ -148,7 +148,7 @@ def highpass(t_s: npt.ArrayLike, x: npt.ArrayLike, cutoff_hz: float = 0.5) -> F6
     """
     t = np.asarray(t_s, np.float64)
     fs = 1.0 / float(np.median(np.diff(t)))
-    from scipy.signal import butter, sosfiltfilt  # imported here: node start-up time, issue 8
+    from scipy.signal import butter, sosfiltfilt  # imported here: keeps the live nodes' start-up short
     sos = butter(2, cutoff_hz, btype="highpass", fs=fs, output="sos")
     xd = _detrend_linear(np.asarray(x, np.float64))
     pad = int(min(xd.shape[0] - 1, round(3.0 * fs / cutoff_hz)))

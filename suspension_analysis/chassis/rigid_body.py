@@ -96,13 +96,13 @@ def angular_acceleration(
             win = n if n % 2 else n - 1
         if win <= polyorder:
             return np.gradient(w, t, axis=0)
-        from scipy.signal import savgol_filter  # imported here: node start-up time, issue 8
+        from scipy.signal import savgol_filter  # imported here: keeps the live nodes' start-up short
         return np.asarray(savgol_filter(w, win, polyorder, deriv=1, delta=dt, axis=0, mode="interp"))
     if method == "butter":
         fs = 1.0 / dt
         if not 0.0 < cutoff_hz < 0.5 * fs:
             raise ChassisModelError(f"cutoff_hz {cutoff_hz} must lie in (0, {0.5 * fs})")
-        from scipy.signal import butter, sosfiltfilt  # imported here: node start-up time, issue 8
+        from scipy.signal import butter, sosfiltfilt  # imported here: keeps the live nodes' start-up short
         sos = butter(4, cutoff_hz, fs=fs, output="sos")
         if n <= 27:  # sosfiltfilt's default padding needs 3 * (2 * sections + 1) samples
             return np.gradient(w, t, axis=0)
@@ -123,7 +123,7 @@ class CausalDifferentiator:
         if not 0.0 < cutoff_hz < 0.5 * fs_hz:
             raise ChassisModelError(f"cutoff_hz {cutoff_hz} must lie in (0, {0.5 * fs_hz})")
         # scipy's butter(2, cutoff_hz, fs=fs_hz, output="sos") and sosfilt_zi, written out (equal to 1e-12,
-        # test_startup_butter): scipy.signal costs ~0.8 s CPU to import at the live node's start (issue 8)
+        # test_startup_butter): scipy.signal costs ~0.8 s CPU to import at the live node's start
         self._sos = butter2_lowpass_sos(cutoff_hz, fs_hz)
         self._zi_unit = sos_step_state(self._sos)  # (sections, 2) for a unit step
         self._zi: F64 | None = None
@@ -144,7 +144,7 @@ class CausalDifferentiator:
         if self._zi is None:
             # Start the filter at rest on the first value so that there is no start-up transient.
             self._zi = self._zi_unit[:, :, None] * v[0][None, None, :]
-        from scipy.signal import sosfilt  # imported here: node start-up time, issue 8
+        from scipy.signal import sosfilt  # imported here: keeps the live nodes' start-up short
         y, self._zi = sosfilt(self._sos, v, axis=0, zi=self._zi)
         prev_y = y[:1] if self._last_y is None else self._last_y[None, :]
         prev_t = t[:1] - 1.0 if self._last_t is None else np.array([self._last_t])

@@ -130,7 +130,7 @@ def welch_spectra(x: F64, y: F64, fs_hz: float, nperseg: int) -> tuple[F64, F64,
     the three spectra also share one windowing and one FFT of each signal.
     """
     step = nperseg - nperseg // 2
-    from scipy.signal import get_window  # imported here: node start-up time, issue 8
+    from scipy.signal import get_window  # imported here: keeps the live nodes' start-up short
     win = get_window("hann", nperseg)
     scale = 1.0 / (fs_hz * float(np.sum(win * win)))
 
@@ -172,7 +172,7 @@ def _fit(f: F64, mag: F64, coh: F64, band_hz: tuple[float, float], coherence_min
         def resid(p: F64) -> F64:
             return np.asarray(wu * (base_excitation_magnitude(fu, p[0], p[1]) - mu))
 
-        from scipy.optimize import least_squares  # imported here: node start-up time, issue 8
+        from scipy.optimize import least_squares  # imported here: keeps the live nodes' start-up short
         sol = least_squares(
             resid, [f0, min(max(z0, 0.02), 1.5)], bounds=([band_hz[0], 0.005], [band_hz[1], 3.0])
         )

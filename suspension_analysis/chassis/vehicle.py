@@ -222,7 +222,7 @@ class AeroMap:
         r = np.clip(np.asarray(rh_rear_m, float), self.rear_ride_height_m[0], self.rear_ride_height_m[-1])
         pts = np.column_stack(np.broadcast_arrays(f.ravel(), r.ravel()))
         grid = (self.front_ride_height_m, self.rear_ride_height_m)
-        from scipy.interpolate import RegularGridInterpolator  # imported here: node start-up time, issue 8
+        from scipy.interpolate import RegularGridInterpolator  # imported here: keeps the live nodes' start-up short
         out = [RegularGridInterpolator(grid, z)(pts) for z in (self.cza_front_m2, self.cza_rear_m2)]
         return np.column_stack(out)
 
