@@ -4,32 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from suspension_analysis.chassis.live import LiveChassisEstimator
 from suspension_analysis.chassis.model_errors import ChassisModelError
-from suspension_analysis.chassis.vehicle import load_vehicle
-from test.test_chassis_pipeline import STATIC_TRAVEL, closed_form_loads, wheel_travel_for
-
-G = 9.80665
-
-
-def steady(n_still: int = 200, n_turn: int = 600, radius: float = 120.0, speed: float = 40.0) -> tuple:
-    veh = load_vehicle()
-    n = n_still + n_turn
-    t = np.arange(n) * 0.005
-    v = np.where(np.arange(n) < n_still, 0.0, speed)
-    w = np.zeros((n, 3))
-    w[:, 2] = v / radius
-    f = np.stack([np.zeros(n), v * v / radius, np.full(n, G)], axis=1)
-    yaw = np.cumsum(w[:, 2]) * 0.005
-    rot = Rotation.from_euler("z", yaw[:, None]).as_matrix()
-    vb = np.stack([v, np.zeros(n), np.zeros(n)], axis=1)
-    fz = closed_form_loads(veh, speed**2 / radius, speed, G)
-    xw = wheel_travel_for(veh, fz - veh.static_corner_loads_n(G), speed**2 / radius)
-    travel = np.tile(STATIC_TRAVEL, (n, 1))
-    travel[n_still:] += xw / veh.suspension.motion_ratio
-    return veh, t, w, f, rot, vb, travel, fz
+from test.helpers.chassis import steady
 
 
 def test_live_chunks_equal_whole_and_steady_state() -> None:

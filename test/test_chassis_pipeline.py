@@ -9,7 +9,7 @@ anti-roll bars. The fused loads must match to 0.5 % (issue 6, item 10).
 
 from __future__ import annotations
 
-import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -21,68 +21,11 @@ from suspension_analysis.fusion.geodesy import Datum, enu_to_geodetic, normal_gr
 from suspension_analysis.io.arrays import ImuArrays, NavSatFixArrays, SessionArrays, TravelArrays, TwistArrays
 from suspension_analysis.pipeline import RESULTS_COLUMNS, PipelineResult, run_pipeline
 from suspension_analysis.tyre.model import TyreModel, load_tir
+from test.helpers.chassis import STATIC_TRAVEL, closed_form_loads, wheel_travel_for
 
-SHARED = Path(
-    os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
-)
-TIR = SHARED / "tyre" / "MagicFormula61_Parameters.tir"
 DATUM = Datum(47.0, 8.0, 400.0)
 RADIUS, SPEED = 120.0, 40.0
-STATIC_TRAVEL = np.array([0.020, 0.021, 0.025, 0.024])
 T0, T_RAMP = 5.0, 10.0
-
-
-def closed_form_loads(veh: Vehicle, ay: float, v: float, g: float) -> np.ndarray:
-    """Steady-state corner loads, textbook form (e.g. Milliken, RCVD ch. 18), from the vehicle file.
-
-    Unsprung masses transfer their own lateral inertia straight to their tyres (at wheel-centre
-    height); the sprung mass's roll moment about the ground (roll centres at ground level) divides
-    between the axles by the roll stiffness of suspension and tyres in series. At constant speed the
-    driven tyres push against the drag at the road, ``h`` below the CoG where the drag acts: ``D h / L``
-    moves from the front to the rear axle.
-    """
-    c = veh.geometry.corners_m
-    a, b = c[0, 0], -c[2, 0]
-    m = veh.mass.total_kg
-    h = -c[:, 2].mean()
-    t = np.array([c[0, 1] - c[1, 1], c[2, 1] - c[3, 1]])
-    ks = veh.suspension.roll_stiffness_n_m_per_rad
-    kt = veh.tyres.vertical_stiffness_n_per_m[[0, 2]] * t**2 / 2
-    k = 1 / (1 / ks + 1 / kt)
-    mu, hu = veh.mass.unsprung_kg, veh.tyres.loaded_radius_m
-    ms = m - mu.sum()
-    hs = (m * h - mu @ hu) / ms
-    axle_static = m * g * np.array([b, a]) / (a + b)
-    transfer = (ms * ay * hs * k / k.sum() + mu * ay * hu) / t
-    down = 0.5 * veh.aero.air_density_kg_per_m3 * veh.aero.cza_m2 * v * v
-    drag = 0.5 * veh.aero.air_density_kg_per_m3 * veh.aero.cda_m2 * v * v
-    axle = axle_static + down + drag * h / (a + b) * np.array([-1.0, 1.0])
-    out = np.empty(4)
-    for i in range(2):
-        out[2 * i] = axle[i] / 2 - transfer[i]  # left (inside of a left turn)
-        out[2 * i + 1] = axle[i] / 2 + transfer[i]  # right
-    return out
-
-
-def wheel_travel_for(veh: Vehicle, dfz: np.ndarray, ay: float = 0.0, ax: float = 0.0) -> np.ndarray:
-    """Wheel travels whose spring and anti-roll-bar forces carry the load changes ``dfz`` (4,).
-
-    The unsprung masses' own inertia (lateral ``ay``, longitudinal ``ax``) reaches the tyres without
-    passing through the springs, so that part of ``dfz`` is taken out first.
-    """
-    mu, hu = veh.mass.unsprung_kg, veh.tyres.loaded_radius_m
-    t = veh.geometry.track_m
-    lat = np.repeat(mu * hu * ay / t, 2) * np.array([-1.0, 1.0, -1.0, 1.0])
-    lon = float(mu @ hu) * ax / veh.geometry.wheelbase_m / 2 * np.array([-1.0, -1.0, 1.0, 1.0])
-    dfz = dfz - lat - lon
-    kw = veh.suspension.wheel_rate_n_per_m
-    kb = veh.anti_roll_bar_rate_n_per_m()
-    xw = np.empty(4)
-    for i, (lft, rgt) in enumerate(((0, 1), (2, 3))):
-        heave = (dfz[lft] + dfz[rgt]) / (2 * kw[lft])
-        roll = (dfz[lft] - dfz[rgt]) / (2 * (kw[lft] + 2 * kb[i]))
-        xw[lft], xw[rgt] = heave + roll, heave - roll
-    return xw
 
 
 def speed_profile(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -155,10 +98,8 @@ def steady_session(veh: Vehicle, duration_s: float = 50.0) -> tuple[SessionArray
 
 
 @pytest.fixture(scope="module")
-def tyre() -> TyreModel:
-    if not TIR.is_file():
-        pytest.skip(f"shared tyre data not found at {TIR}")
-    return load_tir(TIR)
+def tyre(shared_data: Callable[..., Path]) -> TyreModel:
+    return load_tir(shared_data("tyre", "MagicFormula61_Parameters.tir"))
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -11,17 +11,10 @@ import pytest
 from suspension_analysis.chassis.slip import invert_slip, kinematic_slip_angle, rear_slip_check
 from suspension_analysis.tyre.model import TyreModel, load_tir
 
-SHARED = Path(
-    os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
-)
-TIR = SHARED / "tyre" / "MagicFormula61_Parameters.tir"
-
 
 @pytest.fixture(scope="module")
-def tyre() -> TyreModel:
-    if not TIR.is_file():
-        pytest.skip(f"shared tyre data not found at {TIR}")
-    return load_tir(TIR)
+def tyre(shared_data: Callable[..., Path]) -> TyreModel:
+    return load_tir(shared_data("tyre", "MagicFormula61_Parameters.tir"))
 
 
 def test_round_trip_forward_inverse(tyre: TyreModel) -> None:

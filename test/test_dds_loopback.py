@@ -11,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from test.conftest import FASTDDS_PROFILE, ROOT, node_env, requires_ros
+from test.helpers.paths import FASTDDS_PROFILE, ROOT
+from test.helpers.ros import node_env, requires_ros
 
 NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 

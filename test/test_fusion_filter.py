@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pytest
@@ -19,6 +18,7 @@ from suspension_analysis.fusion.synthetic import (
     SyntheticTrack,
     simulate_session,
 )
+from test.helpers.fusion import session_messages
 
 TWO_LAPS_S = 125.0  # the default synthetic lap takes about 61 s
 
@@ -30,25 +30,6 @@ class Errors:
     speed_rmse_mps: float
     heading_rmse_deg: float
     horizontal_error_m: np.ndarray
-
-
-def session_messages(ses: SyntheticSession, with_velocity: bool = True) -> dict[str, Any]:
-    """The session's sensor messages as the keyword arguments that both :func:`fuse_session` and
-    ``replay_causal`` take: IMU, GPS fixes with their covariance and (with ``with_velocity``) the
-    receiver velocity at the fix times."""
-    kw: dict[str, Any] = dict(
-        imu_t_s=ses.imu_t_s,
-        gyro_radps=ses.gyro_radps,
-        specific_force_mps2=ses.specific_force_mps2,
-        gps_t_s=ses.gps_t_s,
-        lat_deg=ses.lat_deg,
-        lon_deg=ses.lon_deg,
-        alt_m=ses.alt_m,
-        gps_cov_m2=ses.gps_cov_m2,
-    )
-    if with_velocity:
-        kw.update(gps_vel_t_s=ses.gps_t_s, gps_vel_enu_mps=ses.gps_vel_enu_mps, gps_vel_cov_m2ps2=ses.gps_vel_cov_m2ps2)
-    return kw
 
 
 def _fuse(

@@ -3,35 +3,20 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 import pytest
 
 from suspension_analysis.fusion.attitude import wrap_angle
-from suspension_analysis.fusion.geodesy import geodetic_to_enu
-from suspension_analysis.fusion.online import CausalTrack, FusionFilter, replay_causal
+from suspension_analysis.fusion.online import FusionFilter, replay_causal
 from suspension_analysis.fusion.session import FusionConfig
 from suspension_analysis.fusion.synthetic import SensorSpec, SyntheticSession, simulate_session
-from test.test_fusion_filter import session_messages
+from test.helpers.fusion import replay_errors, session_messages
 
 
 @pytest.fixture(scope="module")
 def session() -> SyntheticSession:
     return simulate_session(40.0, seed=31, sensors=SensorSpec(imu_rate_hz=100.0, gps_latency_s=0.1))
-
-
-def replay_errors(ses: SyntheticSession, **kw: Any) -> tuple[CausalTrack, np.ndarray, np.ndarray]:
-    """replay_causal on all the session's messages (receiver velocity included; ``kw`` its options),
-    the horizontal position error (m) against the truth at each output and that truth's index in
-    ``ses.truth_imu``. The filter's datum is its first fix, the truth's the session's."""
-    messages = session_messages(ses)
-    c = replay_causal(**messages, **kw)
-    assert c.datum is not None
-    off = geodetic_to_enu([c.datum.lat_deg], [c.datum.lon_deg], [c.datum.alt_m], ses.sensors.datum)[0]
-    k = np.searchsorted(ses.truth_imu.t_s, c.t_s - 1e-9)
-    e = np.linalg.norm(c.position_enu_m[:, :2] + off[:2] - ses.truth_imu.position_enu_m[k, :2], axis=1)
-    return c, e, k
 
 
 def _replay(

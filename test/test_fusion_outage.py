@@ -13,7 +13,7 @@ import pytest
 
 from suspension_analysis.fusion.online import CausalTrack
 from suspension_analysis.fusion.synthetic import SensorSpec, SyntheticSession, SyntheticTrack, simulate_session
-from test.test_fusion_online import replay_errors
+from test.helpers.fusion import replay_errors
 
 OUTAGE_S = 10.0
 

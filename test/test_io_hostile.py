@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from suspension_analysis.io import BagError, read_bag, read_session, write_input_bag
-from test.test_io_bags import make_session
+from test.helpers.bags import make_session
 
 _SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from test.conftest import requires_ros
+from test.helpers.ros import requires_ros
 
 pytestmark = requires_ros
 

@@ -10,18 +10,19 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
 from suspension_analysis import CORNERS
-from test.conftest import ROOT, requires_ros, shared_data_dir, spin_until, start_node, stop_node
-from test.test_chassis_live import steady
+from test.helpers.chassis import steady
+from test.helpers.paths import ROOT
+from test.helpers.ros import requires_ros, spin_until, start_node, stop_node
 
 pytestmark = [requires_ros, pytest.mark.ros]
-TIR = shared_data_dir() / "tyre" / "MagicFormula61_Parameters.tir"
 
 
 def _publish_session(node: Any, pubs: dict[str, Any]) -> tuple[np.ndarray, int, Any]:
@@ -83,10 +84,9 @@ def iso_node(monkeypatch: pytest.MonkeyPatch) -> Iterator[Any]:
         context.try_shutdown()
 
 
-def test_nodes_over_loopback(iso_node: Any) -> None:
+def test_nodes_over_loopback(iso_node: Any, shared_data: Callable[..., Path]) -> None:
     ros_node = iso_node
-    if not TIR.is_file():
-        pytest.skip(f"shared tyre data not found at {TIR}")
+    tir = shared_data("tyre", "MagicFormula61_Parameters.tir")
     from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import Imu, JointState
@@ -115,7 +115,7 @@ def test_nodes_over_loopback(iso_node: Any) -> None:
         "suspension_analysis.nodes.slip_inversion",
         "--params-file",
         str(ROOT / "config" / "slip_inversion.yaml"),
-        params={"tir_front": str(TIR), "tir_rear": str(TIR)},
+        params={"tir_front": str(tir), "tir_rear": str(tir)},
     )
     def matched(name: str, wanted: dict[str, int]) -> bool:
         """The latest diagnostics of node ``name`` report at least ``wanted`` DDS matches."""

@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from test.conftest import ROOT, requires_ros, spin_until, start_node, stop_node
+from test.helpers.paths import ROOT, missing_data
+from test.helpers.ros import requires_ros, spin_until, start_node, stop_node
 
 pytestmark = [requires_ros, pytest.mark.ros]
 BAG = ROOT / "bags" / "sample_lmp1"
@@ -57,7 +58,7 @@ def _wrap_deg(rad: np.ndarray) -> np.ndarray:
 
 def test_replayed_bag_matches_offline_causal(ros_node: Any) -> None:
     if not (BAG / "bag").exists():
-        pytest.skip(f"sample bag not found at {BAG}")
+        missing_data(f"sample bag not found at {BAG}")
     import json
 
     from scipy.spatial.transform import Rotation

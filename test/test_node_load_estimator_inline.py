@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from test.conftest import requires_ros
+from test.helpers.ros import requires_ros
 
 pytestmark = [requires_ros]
 

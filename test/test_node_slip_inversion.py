@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from test.conftest import requires_ros
+from test.helpers.ros import requires_ros
 
 pytestmark = requires_ros
 

@@ -12,7 +12,8 @@ import pytest
 
 from suspension_analysis.io import read_session
 from suspension_analysis.report.demo import write_demo_bag
-from test.conftest import ROOT, node_env
+from test.helpers.paths import ROOT
+from test.helpers.ros import node_env
 
 
 def run_cli(*args: str | Path) -> subprocess.CompletedProcess[str]:

@@ -20,7 +20,8 @@ from suspension_analysis.io import TopicStream, read_bag, read_session, write_ba
 from suspension_analysis.io.contract import fix_stream, imu_stream
 from suspension_analysis.report.browser import check_page, find_chromium
 from suspension_analysis.report.demo import demo_session
-from test.conftest import ROOT, node_env
+from test.helpers.paths import ROOT, missing_data
+from test.helpers.ros import node_env
 
 # The data contract (../shared/docs/interfaces.md), written out here rather than imported from the code.
 CORNERS = ("fl", "fr", "rl", "rr")
@@ -74,7 +75,7 @@ SAMPLE = ROOT / "bags" / "sample_lmp1"
 @pytest.fixture(scope="module")
 def bag() -> Path:
     if not (SAMPLE / "bag" / "metadata.yaml").is_file():
-        pytest.skip(f"sample bag not found at {SAMPLE}")
+        missing_data(f"sample bag not found at {SAMPLE}")
     return SAMPLE / "bag"
 
 

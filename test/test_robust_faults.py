@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from test.conftest import requires_ros, spin_until, start_node, stop_node
+from test.helpers.ros import requires_ros, spin_until, start_node, stop_node
 
 OUTAGE = (15.0, 30.0)  # start s, duration s: the 30 s GPS outage
 IMU_HZ = 100.0

@@ -17,7 +17,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from test.conftest import requires_ros
+from test.helpers.ros import requires_ros
 
 pytestmark = [requires_ros, pytest.mark.filterwarnings("ignore::RuntimeWarning")]
 

@@ -13,7 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from test.conftest import ROOT, node_env
+from test.helpers.paths import ROOT
+from test.helpers.ros import node_env
 
 SOURCES = sorted(
     p for folder in ("suspension_analysis", "scripts", "bench", "test") for p in (ROOT / folder).rglob("*.py")

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from suspension_analysis.io import read_bag, read_session, write_input_bag
-from test.conftest import requires_ros, spin_until, start_node, stop_node
-from test.test_io_bags import make_session
+from test.helpers.bags import make_session
+from test.helpers.ros import requires_ros, spin_until, start_node, stop_node
 
 pytestmark = [requires_ros, pytest.mark.ros]
 

@@ -19,7 +19,8 @@ from suspension_analysis.io import read_bag, read_session
 from suspension_analysis.report.analysis import analyse_session
 from suspension_analysis.report.demo import write_demo_bag
 from suspension_analysis.report.models import load_models
-from test.conftest import ROOT, node_env, requires_ros
+from test.helpers.paths import ROOT
+from test.helpers.ros import node_env, requires_ros
 
 DURATION_S, IMU_HZ = 12.0, 100.0
 PER_SAMPLE = ("/fusion/odometry", "/chassis/corner_loads", "/chassis/state", "/tyres/slip")

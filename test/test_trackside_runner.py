@@ -17,7 +17,8 @@ import pytest
 import yaml
 
 from suspension_analysis.trackside import GRAPH_NODES, OUTPUT_TOPICS, build_parser, plan, ready_files
-from test.conftest import ROOT, node_env, requires_ros
+from test.helpers.paths import ROOT
+from test.helpers.ros import node_env, requires_ros
 
 CONTRACT_OUTPUTS = {
     "/fusion/odometry",

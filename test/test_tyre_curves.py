@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -10,16 +10,10 @@ import pytest
 
 from suspension_analysis.tyre import TyreModel, curves
 
-SHARED = Path(
-    os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
-)
-TIR = SHARED / "tyre" / "MagicFormula61_Parameters.tir"
-pytestmark = pytest.mark.skipif(not TIR.exists(), reason=f"shared tyre data not found at {TIR}")
-
 
 @pytest.fixture(scope="module")
-def model() -> TyreModel:
-    return TyreModel.from_tir(TIR)
+def model(shared_data: Callable[..., Path]) -> TyreModel:
+    return TyreModel.from_tir(shared_data("tyre", "MagicFormula61_Parameters.tir"))
 
 
 def test_sweeps_shapes_and_pure_curve(model: TyreModel) -> None:

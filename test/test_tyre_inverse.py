@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -14,12 +11,9 @@ from suspension_analysis.tyre.inverse import (
     inverse_lateral,
     inverse_longitudinal,
 )
+from test.helpers.paths import shared_path
 
-SHARED = Path(
-    os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
-)
-TIR = SHARED / "tyre" / "MagicFormula61_Parameters.tir"
-pytestmark = pytest.mark.skipif(not TIR.exists(), reason=f"shared tyre data not found at {TIR}")
+TIR = shared_path("tyre", "MagicFormula61_Parameters.tir")
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,6 @@ each of 64 scales) up to the first scale it cannot reach, then 40 bisections of 
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -17,13 +16,10 @@ import pytest
 from suspension_analysis.tyre import TyreModel
 from suspension_analysis.tyre import inverse as inv
 from suspension_analysis.tyre.mf61 import Mode
+from test.helpers.paths import shared_path
 
-SHARED = Path(
-    os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
-)
-TIR = SHARED / "tyre" / "MagicFormula61_Parameters.tir"
+TIR = shared_path("tyre", "MagicFormula61_Parameters.tir")
 LMP1 = Path(__file__).resolve().parents[1] / "config" / "lmp1_tyre.tir"
-pytestmark = pytest.mark.skipif(not TIR.exists(), reason=f"shared tyre data not found at {TIR}")
 
 
 def _targets(model: TyreModel, n: int, seed: int) -> tuple[np.ndarray, ...]:

@@ -6,7 +6,6 @@ agreement of slips, peaks and saturation flags between the two is a real check o
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -15,12 +14,9 @@ import pytest
 from suspension_analysis.tyre import TyreInputError, TyreModel
 from suspension_analysis.tyre import inverse as inv
 from suspension_analysis.tyre.mf61 import Mode
+from test.helpers.paths import shared_path
 
-SHARED = Path(
-    os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
-)
-TIR = SHARED / "tyre" / "MagicFormula61_Parameters.tir"
-pytestmark = pytest.mark.skipif(not TIR.exists(), reason=f"shared tyre data not found at {TIR}")
+TIR = shared_path("tyre", "MagicFormula61_Parameters.tir")
 
 
 @pytest.fixture(scope="module")

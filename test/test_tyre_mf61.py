@@ -2,22 +2,16 @@
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from suspension_analysis.tyre import TyreModel, mfeval
 from suspension_analysis.tyre.compat import MFEVAL_COLUMNS
 from suspension_analysis.tyre.errors import TyreInputError
+from test.helpers.paths import shared_path
 
-SHARED = Path(
-    os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
-)
-DATA = SHARED / "tyre"
-TIR = DATA / "MagicFormula61_Parameters.tir"
-pytestmark = pytest.mark.skipif(not TIR.exists(), reason=f"shared tyre data not found at {DATA}")
+TIR = shared_path("tyre", "MagicFormula61_Parameters.tir")
+DATA = TIR.parent
 
 FORCE_COLUMNS = {"Fx", "Fy", "Fz", "Mx", "My", "Mz", "Mzr"}
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-import os
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -12,12 +12,6 @@ from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.tyre.errors import TirError
 from suspension_analysis.tyre.params import load_parameters, parameters_from_tir
 from suspension_analysis.tyre.tir import format_tir, parse_tir, read_tir, write_tir
-
-SHARED = Path(
-    os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
-)
-TIR = SHARED / "tyre" / "MagicFormula61_Parameters.tir"
-needs_data = pytest.mark.skipif(not TIR.exists(), reason=f"shared tyre data not found at {TIR}")
 
 MINIMAL = """[MDI_HEADER]
 FILE_TYPE = 'tir'
@@ -49,25 +43,25 @@ PKY2 =
 """
 
 
-@needs_data
-def test_reads_reference_file_and_values() -> None:
-    tir = read_tir(TIR)
+def test_reads_reference_file_and_values(shared_data: Callable[..., Path]) -> None:
+    path = shared_data("tyre", "MagicFormula61_Parameters.tir")
+    tir = read_tir(path)
     assert tir.get("FITTYP") == 61.0
     assert tir.get("TYRESIDE") == "RIGHT"
     assert tir.get("PKY1") == -28.3155
     assert tir.find("PKY1") is not None and tir.find("PKY1").line > 0  # type: ignore[union-attr]
-    p = load_parameters(TIR)
+    p = load_parameters(path)
     assert p["FNOMIN"] == 6752.0 and p["LMUY"] == 1.0 and p["ALPMAX"] == 0.96
 
 
-@needs_data
-def test_round_trip_reference(tmp_path: Path) -> None:
-    tir = read_tir(TIR)
+def test_round_trip_reference(tmp_path: Path, shared_data: Callable[..., Path]) -> None:
+    path = shared_data("tyre", "MagicFormula61_Parameters.tir")
+    tir = read_tir(path)
     out = tmp_path / "copy.tir"
     write_tir(tir, out)
     again = read_tir(out)
     assert again == tir
-    assert load_parameters(out).values == load_parameters(TIR).values
+    assert load_parameters(out).values == load_parameters(path).values
 
 
 def test_minimal_file_defaults_blank_and_table() -> None:

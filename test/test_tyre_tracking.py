@@ -17,19 +17,14 @@ from suspension_analysis.chassis.slip import invert_slip
 from suspension_analysis.tyre import TyreInputError, TyreModel, load_tir
 from suspension_analysis.tyre.inverse import inverse_combined, inverse_lateral, inverse_longitudinal
 from suspension_analysis.tyre.tracking import ScalarMF61, SlipTracker
+from test.helpers.paths import shared_path
 
 ROOT = Path(__file__).resolve().parents[1]
 LMP1 = ROOT / "config" / "lmp1_tyre.tir"
 
 
 def _shared_tir() -> Path:
-    import os
-
-    base = Path(os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data"))
-    path = base / "tyre" / "MagicFormula61_Parameters.tir"
-    if not path.is_file():
-        pytest.skip(f"shared tyre data not found at {path}")
-    return path
+    return shared_path("tyre", "MagicFormula61_Parameters.tir")
 
 
 @pytest.fixture(scope="module", params=["lmp1", "mf61_reference"])
