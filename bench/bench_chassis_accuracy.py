@@ -1,4 +1,4 @@
-"""Accuracy of the chassis model against the simulator's truth (issue 6, item 10). Prints figures.
+"""Accuracy of the chassis model against the simulator's truth. Prints figures.
 
 Runs the simulator (``suspension_analysis.sim.session.simulate_session``, default two-lap session with
 default sensor noise), the whole offline pipeline on its sensor arrays, and compares column by column

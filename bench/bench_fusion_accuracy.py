@@ -1,4 +1,4 @@
-"""Accuracy of the IMU/GPS fusion, printed as a table (issue 5, item 7).
+"""Accuracy of the IMU/GPS fusion, printed as a table.
 
 Cases:
 * the vehicle simulator (``suspension_analysis.sim``), two laps with its default sensor noise, full

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Live speed (issue 8, target 2): bag_replay -> imu_gps_fusion -> load_estimator -> slip_inversion.
+"""Live speed: bag_replay -> imu_gps_fusion -> load_estimator -> slip_inversion.
 
 A bag is simulated (IMU 1 kHz, potentiometers 1 kHz, GPS fix and velocity 20 Hz; cached) and replayed
 by ``bag_replay`` through the three nodes, each its own process, over loopback DDS. This process
@@ -14,8 +14,9 @@ the wall time each stamp arrives. Figures:
     behind at the first rate where messages are lost or the latency drifts by more than 100 ms.
 Targets: no loss, p50 < 2 ms, p99 < 5 ms, each node < 30 % of one core.
 
-Restart (issue 8, target 4; ``--restart N``): load_estimator spawned N times per variant while this process
-feeds it, seconds from the spawn to its first /chassis/corner_loads, the previous instance stopped by SIGKILL
+Restart (``--restart N``; target: a restarted node publishes within 1 s): load_estimator spawned N times
+per variant while this process feeds it, seconds from the spawn to its first /chassis/corner_loads, the
+previous instance stopped by SIGKILL
 (a crash: its DDS participant is never announced gone) or SIGTERM (a clean stop), with the DDS participant
 started before the heavy imports (``early_init``, the default) or after them (``SUSPENSION_EARLY_INIT=0``); per
 start also when the node was built (its ``SUSPENSION_STARTUP_TRACE`` line: wall and CPU seconds) and the

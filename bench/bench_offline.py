@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Offline speed (issue 8, target 1): analysis vs plain rosbags decoding, figures, growth to one hour.
+"""Offline speed: analysis vs plain rosbags decoding, figures, growth to one hour.
 
 Part 1, on the simulator's two-lap bag (IMU and potentiometers 200 Hz, GPS 10 Hz; or ``--bag``):
   * plain rosbags: ``Reader.messages()`` + ``deserialize_cdr`` of every message (best of N);

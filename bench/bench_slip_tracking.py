@@ -1,4 +1,4 @@
-"""Benchmark of the live slip_inversion node per sample, in-process (no DDS traffic): before/after the tracker.
+"""Benchmark of the live slip_inversion node per sample, in-process (no DDS traffic): tracker vs batch path.
 
 Run (ROS environment needed: ``source scripts/env.sh``)::
 
@@ -13,10 +13,11 @@ time (``time.process_time``, best of ``--repeats``) per sample, split into
 * odometry callback (decode, check, buffer), loads decode + buffer, pairing (``_take_ready``),
 * math (``SlipTracker.step``, resp. ``invert_slip``), encode + input preparation, publish;
 
-for "after" (the per-sample tracker, the node as shipped) and "before" (every pair through the
-vectorised ``invert_slip`` path, the node's behaviour before the tracker). Then the vectorised batch cost
-against k tracked samples (the ``batch_min_samples`` break-even) and the numpy/scalar evaluation costs that
-made the scalar MF 6.1 copy necessary. The machine is shared: compare figures within one run.
+for "after" (the per-sample tracker, the node's default) and "before" (every pair through the
+vectorised ``invert_slip`` batch path, ``batch_min = 1``: the reference the tracker is timed against).
+Then the vectorised batch cost against k tracked samples (the ``batch_min_samples`` break-even) and the
+numpy/scalar evaluation costs that made the scalar MF 6.1 copy necessary. The machine is shared: compare
+figures within one run.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-TARGET_US = 150.0  # math budget per sample (issue 8 target 2, 30 % of a core at 1 kHz for the whole node)
+TARGET_US = 150.0  # math budget per sample: the whole node within 30 % of a core at 1 kHz
 
 
 def _session(n: int, noise_n: float, seed: int = 0) -> tuple[list[bytes], list[bytes], dict[str, np.ndarray]]:
@@ -111,7 +112,7 @@ def _run_node(odom: list[bytes], loads: list[bytes], batch_path: bool) -> tuple[
     node.batch_worker.join(timeout=2.0)
     tm = _Timer()
     if batch_path:
-        node.batch_min = 1  # every pair through the vectorised path (the node before the tracker)
+        node.batch_min = 1  # every pair through the vectorised batch path (the reference the tracker is timed against)
     saved = mod.invert_slip
     mod.invert_slip = tm.wrap("math", saved)
     node.tracker.step = tm.wrap("math", node.tracker.step)  # type: ignore[method-assign]

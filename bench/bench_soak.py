@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Soak (issue 8, target 3): the live graph of ``bench_live.py`` for 10 minutes at 1 kHz IMU + 1 kHz
+"""Soak: the live graph of ``bench_live.py`` for 10 minutes at 1 kHz IMU + 1 kHz
 potentiometers + 20 Hz GPS: RSS of each node sampled every 10 s (``/proc/<pid>/status``), latency
 (/imu/data -> /tyres/slip, as in bench_live) per minute of the session, messages lost, CPU.
 

@@ -1,5 +1,5 @@
-"""The scipy-free 2nd-order Butterworth design of the live chassis differentiator (chassis/_butter.py, issue 8:
-node start-up time) equals scipy.signal's ``butter(2, fc, fs=fs, output="sos")`` and ``sosfilt_zi`` to 1e-12."""
+"""The scipy-free 2nd-order Butterworth design of the live chassis differentiator (chassis/_butter.py: no scipy
+import at node start-up) equals scipy.signal's ``butter(2, fc, fs=fs, output="sos")`` and ``sosfilt_zi`` to 1e-12."""
 
 from __future__ import annotations
 

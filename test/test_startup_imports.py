@@ -1,4 +1,4 @@
-"""Issue 8, target 4: a restarted node must publish within 1 s, so importing a live node module must not
+"""A restarted node must publish within 1 s, so importing a live node module must not
 import the heavy offline-only libraries (scipy.stats/signal/optimize/interpolate/integrate/sparse/spatial,
 filterpy: together ~3 s of CPU on the 2-core target). Checked in a fresh interpreter through
 ``sys.modules`` (what was imported, not how long it took)."""

@@ -47,10 +47,6 @@ class LiveConfig:
     rate_window_s: float = 5.0
 
 
-def _nan4() -> list[float]:
-    return [math.nan] * 4
-
-
 @dataclass
 class LapStats:
     """Key numbers of one lap, accumulated message by message (per corner in the fixed order)."""

@@ -94,11 +94,6 @@ def parse_datum(text: str) -> Datum:
         raise ReportError(f"--datum {text!r}: {exc}") from None
 
 
-def is_bag(path: Path) -> bool:
-    """A rosbag2 folder (has ``metadata.yaml``) or a single file."""
-    return path.is_file() or (path / "metadata.yaml").is_file()
-
-
 def expand_bags(args: Sequence[Path]) -> tuple[list[Path], bool]:
     """The bags to process and whether this is a batch (several bags or a folder of bags).
 
