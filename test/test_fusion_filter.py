@@ -97,12 +97,27 @@ def test_outputs_are_consistent(nominal: tuple[SyntheticSession, FusionResult]) 
     # Roll and pitch within a few tenths of a degree (the accelerometer bias sets the floor).
     assert np.degrees(np.sqrt(np.mean((res.roll_rad - tr.roll_rad) ** 2))) < 0.5
     assert np.degrees(np.sqrt(np.mean((res.pitch_rad - tr.pitch_rad) ** 2))) < 0.5
-    # The covariance is honest: about 95 % of the horizontal errors inside the 2-sigma ellipse radius.
-    sig = np.sqrt(res.position_cov_m2[:, 0, 0] + res.position_cov_m2[:, 1, 1])
-    e = np.linalg.norm(res.position_enu_m[:, :2] - tr.position_enu_m[:, :2], axis=1)
-    inside = np.mean(e < 2.0 * sig)
-    assert inside > 0.5
     assert res.counts.imu_received == n and res.counts.imu_out_of_order == 0
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="over-confident horizontal covariance: 55 % of the errors inside the 95 % ellipse (seed 11; errors "
+    "0.065/0.073 m rms per axis against a 0.038 m rms sigma)",
+)
+def test_position_covariance_is_consistent(nominal: tuple[SyntheticSession, FusionResult]) -> None:
+    """The covariance is honest: 95 % of the horizontal errors inside the filter's 95 % ellipse.
+
+    For a Gaussian 2-D error with covariance P the squared Mahalanobis distance d^T P^-1 d is chi-square
+    with 2 degrees of freedom, P(d^T P^-1 d < r2) = 1 - exp(-r2 / 2): r2 = -2 ln 0.05 = 5.99 holds 95 %.
+    The errors along a lap are correlated, so the fraction is asked within 90-99 %.
+    """
+    ses, res = nominal
+    tr = ses.truth_imu
+    d = res.position_enu_m[:, :2] - tr.position_enu_m[:, :2]
+    m2 = np.einsum("ni,nij,nj->n", d, np.linalg.inv(res.position_cov_m2[:, :2, :2]), d)
+    inside = float(np.mean(m2 < -2.0 * np.log(0.05)))
+    assert 0.90 < inside < 0.99, f"{100 * inside:.1f} % inside the 95 % ellipse"
 
 
 def test_position_only_gps() -> None:
@@ -137,7 +152,7 @@ def test_outage_at_racing_speed() -> None:
     last = np.flatnonzero(inside)[-1]
     # Target 3 m after the outage. The forward filter coasts on the IMU alone: its error at the end of
     # the outage is what the live node would show.
-    assert e_f[last] < 3.0 * 1.5  # forward (causal) coasting error; see the report for the figure
+    assert e_f[last] < 3.0
     assert np.max(e_s[inside]) < 1.5
     # The covariance grows while coasting and the error stays within it.
     sig = np.sqrt(forward.position_cov_m2[:, 0, 0] + forward.position_cov_m2[:, 1, 1])
