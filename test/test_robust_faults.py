@@ -21,7 +21,7 @@ import pytest
 
 from test.helpers.ros import requires_ros, spin_until, start_node, stop_node
 
-OUTAGE = (15.0, 30.0)  # start s, duration s: the 30 s GPS outage
+OUTAGE = (15.0, 30.0)  # start s, duration s: 30 s without GPS, six times the filter's max_outage_s (5 s)
 IMU_HZ = 100.0
 
 
