@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pytest
@@ -19,6 +18,7 @@ from suspension_analysis.fusion.synthetic import (
     SyntheticTrack,
     simulate_session,
 )
+from test.helpers.fusion import session_messages
 
 TWO_LAPS_S = 125.0  # the default synthetic lap takes about 61 s
 
@@ -30,25 +30,6 @@ class Errors:
     speed_rmse_mps: float
     heading_rmse_deg: float
     horizontal_error_m: np.ndarray
-
-
-def session_messages(ses: SyntheticSession, with_velocity: bool = True) -> dict[str, Any]:
-    """The session's sensor messages as the keyword arguments that both :func:`fuse_session` and
-    ``replay_causal`` take: IMU, GPS fixes with their covariance and (with ``with_velocity``) the
-    receiver velocity at the fix times."""
-    kw: dict[str, Any] = dict(
-        imu_t_s=ses.imu_t_s,
-        gyro_radps=ses.gyro_radps,
-        specific_force_mps2=ses.specific_force_mps2,
-        gps_t_s=ses.gps_t_s,
-        lat_deg=ses.lat_deg,
-        lon_deg=ses.lon_deg,
-        alt_m=ses.alt_m,
-        gps_cov_m2=ses.gps_cov_m2,
-    )
-    if with_velocity:
-        kw.update(gps_vel_t_s=ses.gps_t_s, gps_vel_enu_mps=ses.gps_vel_enu_mps, gps_vel_cov_m2ps2=ses.gps_vel_cov_m2ps2)
-    return kw
 
 
 def _fuse(
@@ -116,12 +97,27 @@ def test_outputs_are_consistent(nominal: tuple[SyntheticSession, FusionResult]) 
     # Roll and pitch within a few tenths of a degree (the accelerometer bias sets the floor).
     assert np.degrees(np.sqrt(np.mean((res.roll_rad - tr.roll_rad) ** 2))) < 0.5
     assert np.degrees(np.sqrt(np.mean((res.pitch_rad - tr.pitch_rad) ** 2))) < 0.5
-    # The covariance is honest: about 95 % of the horizontal errors inside the 2-sigma ellipse radius.
-    sig = np.sqrt(res.position_cov_m2[:, 0, 0] + res.position_cov_m2[:, 1, 1])
-    e = np.linalg.norm(res.position_enu_m[:, :2] - tr.position_enu_m[:, :2], axis=1)
-    inside = np.mean(e < 2.0 * sig)
-    assert inside > 0.5
     assert res.counts.imu_received == n and res.counts.imu_out_of_order == 0
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="over-confident horizontal covariance: 55 % of the errors inside the 95 % ellipse (seed 11; errors "
+    "0.065/0.073 m rms per axis against a 0.038 m rms sigma)",
+)
+def test_position_covariance_is_consistent(nominal: tuple[SyntheticSession, FusionResult]) -> None:
+    """The covariance is honest: 95 % of the horizontal errors inside the filter's 95 % ellipse.
+
+    For a Gaussian 2-D error with covariance P the squared Mahalanobis distance d^T P^-1 d is chi-square
+    with 2 degrees of freedom, P(d^T P^-1 d < r2) = 1 - exp(-r2 / 2): r2 = -2 ln 0.05 = 5.99 holds 95 %.
+    The errors along a lap are correlated, so the fraction is asked within 90-99 %.
+    """
+    ses, res = nominal
+    tr = ses.truth_imu
+    d = res.position_enu_m[:, :2] - tr.position_enu_m[:, :2]
+    m2 = np.einsum("ni,nij,nj->n", d, np.linalg.inv(res.position_cov_m2[:, :2, :2]), d)
+    inside = float(np.mean(m2 < -2.0 * np.log(0.05)))
+    assert 0.90 < inside < 0.99, f"{100 * inside:.1f} % inside the 95 % ellipse"
 
 
 def test_position_only_gps() -> None:
@@ -156,7 +152,7 @@ def test_outage_at_racing_speed() -> None:
     last = np.flatnonzero(inside)[-1]
     # Target 3 m after the outage. The forward filter coasts on the IMU alone: its error at the end of
     # the outage is what the live node would show.
-    assert e_f[last] < 3.0 * 1.5  # forward (causal) coasting error; see the report for the figure
+    assert e_f[last] < 3.0
     assert np.max(e_s[inside]) < 1.5
     # The covariance grows while coasting and the error stays within it.
     sig = np.sqrt(forward.position_cov_m2[:, 0, 0] + forward.position_cov_m2[:, 1, 1])
