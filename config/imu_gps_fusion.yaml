@@ -1,15 +1,19 @@
 # Parameters of the imu_gps_fusion node
 # (ros2 run suspension_analysis imu_gps_fusion --ros-args --params-file config/imu_gps_fusion.yaml).
 # Defaults here equal the node's built-in defaults.
+# Optional parameters (the "# name: value" lines, one rule for every node): left unset (the line
+# commented out, as here, and not given with -p) or set to "", each takes the default named at its end;
+# vehicle_file unset is the bundled config/vehicle_lmp1.yaml, and a value the vehicle file holds comes
+# from it unless given here. Values shown on those lines are examples (the bundled vehicle's where it has one).
 imu_gps_fusion:
   ros__parameters:
     frame_id: map                     # frame of the published pose: local ENU around the datum
     child_frame_id: base_link         # body frame (ISO 8855 / REP-103, x fwd, y left, z up, at the CoG)
-    datum: [0.0]                      # [lat deg, lon deg, ellipsoidal alt m] of the ENU origin; any other length = first valid fix
-    vehicle_file: ""                  # vehicle YAML giving gps_latency_s and gps_lever_arm_m when those are not set below ("" = none)
-    gps_latency_s: -1.0               # s, fix stamp minus its true measurement time; < 0 = from vehicle_file, else 0
-    gps_lever_arm_m: [0.0]            # m, [x, y, z] CoG to GPS antenna in the body frame; any other length = from vehicle_file, else 0
-    gravity_mps2: 0.0                 # m/s^2, gravity magnitude; <= 0 = WGS84 normal gravity at the datum
+    # datum: [47.0, 8.0, 400.0]       # [lat deg, lon deg, ellipsoidal alt m] of the ENU origin; unset = the first valid fix
+    # vehicle_file: /path/car.yaml    # vehicle YAML (GPS lever arm and latency); unset = the bundled config/vehicle_lmp1.yaml
+    # gps_latency_s: 0.0              # s, fix stamp minus its true measurement time; unset = the vehicle file's sensors.gps_latency_s
+    # gps_lever_arm_m: [-0.25, 0.0, 0.68]  # m, [x, y, z] CoG to GPS antenna, body frame; unset = the vehicle file's geometry.gps_lever_arm_m
+    # gravity_mps2: 9.806             # m/s^2, gravity magnitude (> 0); unset = WGS84 normal gravity at the datum
     accel_noise_mps2_rthz: 0.08       # m/s^2/sqrt(Hz), white acceleration noise of the Kalman filter (sensor + attitude error)
     accel_bias_walk_mps3_rthz: 0.002  # m/s^3/sqrt(Hz), random walk of the accelerometer bias
     gps_sigma_h_m: 1.0                # m, 1-sigma horizontal fix noise used when the fix has no covariance

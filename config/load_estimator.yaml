@@ -1,8 +1,12 @@
 # Parameters of the load_estimator node (ros2 run ... --ros-args --params-file config/load_estimator.yaml).
 # Defaults here equal the node's built-in defaults.
+# Optional parameters (the "# name: value" lines, one rule for every node): left unset (the line
+# commented out, as here, and not given with -p) or set to "", each takes the default named at its end;
+# vehicle_file unset is the bundled config/vehicle_lmp1.yaml, and a value the vehicle file holds comes
+# from it unless given here. Values shown on those lines are examples (the bundled vehicle's where it has one).
 load_estimator:
   ros__parameters:
-    vehicle_file: ""              # vehicle YAML; "" = the bundled config/vehicle_lmp1.yaml
+    # vehicle_file: /path/car.yaml # vehicle YAML; unset = the bundled config/vehicle_lmp1.yaml
     frame_id: base_link           # frame_id of the published messages
     imu_rate_hz: 200.0            # Hz, nominal IMU rate (sets the causal filters)
     min_batch_interval_s: 0.0     # s, least time between two model calls (0 = each set as soon as it is complete)
@@ -18,4 +22,4 @@ load_estimator:
     standstill_speed_mps: 0.3     # m/s, below this speed samples may calibrate the potentiometer offsets
     calibration_samples: 100      # standstill samples whose median reading is taken as static travel
     model_mean_after_s: 2.0       # s, no standstill after this much complete travel: offsets from the model loads' mean
-    static_damper_travel_m: [0.0] # m, four damper readings at static load; any other length = calibrate
+    # static_damper_travel_m: [0.020, 0.021, 0.025, 0.024]  # m, four damper readings at static load (fl, fr, rl, rr); unset = calibrate at a standstill

@@ -28,7 +28,8 @@ from suspension_analysis.chassis.slip import (
     kinematic_slip_angle,
     rear_slip_check,
 )
-from suspension_analysis.chassis.vehicle import Vehicle
+from suspension_analysis.chassis.vehicle import Vehicle, vehicle_setup
+from suspension_analysis.chassis.wheel import WheelKinematics
 from suspension_analysis.fusion.session import FusionConfig, FusionResult, fuse_session
 from suspension_analysis.tyre.model import TyreModel
 
@@ -134,26 +135,32 @@ def run_pipeline(
     chassis_options: ChassisOptions | None = None,
     smooth: bool = True,
     lap_times_s: list[tuple[float, float]] | None = None,
+    *,
+    gps_lever_arm_m: tuple[float, float, float] | None = None,
+    gps_latency_s: float | None = None,
 ) -> PipelineResult:
     """Run fusion, chassis and tyre models over a session.
 
     Args:
         session: the bag's input topics as arrays (``/imu/data`` and ``/gps/fix`` required).
         vehicle: the car. tyre_front, tyre_rear: MF 6.1 models of each axle.
-        fusion_config: fusion settings; its GPS lever arm and latency are taken from the vehicle file
-            when left at their defaults (zero).
+        fusion_config: fusion settings. Its ``gps_lever_arm_m`` and ``gps_latency_s`` are replaced by the
+            vehicle file's (the one rule of :func:`suspension_analysis.chassis.vehicle.resolve_vehicle`,
+            as in the live nodes); set them with the two overrides below.
         chassis_options: chassis settings.
         smooth: run the RTS smoother (offline best estimate); ``False`` gives the causal estimate.
         lap_times_s: optional (start, end) of each lap, s since the first IMU stamp, for per-lap numbers.
+        gps_lever_arm_m: CoG to GPS antenna, body frame, m; ``None``: the vehicle file's.
+        gps_latency_s: fix stamp minus measurement time, s; ``None``: the vehicle file's.
 
     Raises:
         suspension_analysis.fusion.errors.FusionError, ChassisModelError: bad or insufficient input.
+        suspension_analysis.chassis.errors.VehicleFileError: a bad override.
     """
-    cfg = fusion_config or FusionConfig()
-    if cfg.gps_lever_arm_m == (0.0, 0.0, 0.0):
-        cfg = replace(cfg, gps_lever_arm_m=tuple(float(v) for v in vehicle.geometry.gps_lever_arm_m))  # type: ignore[arg-type]
-    if cfg.gps_latency_s == 0.0 and vehicle.sensors.gps_latency_s:
-        cfg = replace(cfg, gps_latency_s=vehicle.sensors.gps_latency_s)
+    setup = vehicle_setup(vehicle, gps_lever_arm_m=gps_lever_arm_m, gps_latency_s=gps_latency_s)
+    cfg = replace(
+        fusion_config or FusionConfig(), gps_lever_arm_m=setup.gps_lever_arm_m, gps_latency_s=setup.gps_latency_s
+    )
     imu, fix = session.imu, session.fix
     if len(imu) < 2:
         raise ChassisModelError("the session has fewer than 2 IMU messages")
@@ -196,10 +203,14 @@ def run_pipeline(
             t, rel(session.travel.stamp_ns)[order], np.asarray(session.travel.position_m)[order]
         )
     chassis = analyse_chassis(vehicle, t, omega, f_body, rot, fused.velocity_enu_mps, travel, chassis_options)
-    del rot, omega, f_body, travel, idx  # (N, 3, 3) and (N, 3) inputs of the chassis model only
+    # Contact-point speeds from the body velocity R^T v and rates: the live node's equations (its
+    # odometry twist is R^T v too); the camber came from the same WheelKinematics in analyse_chassis.
+    v_body = np.einsum("nji,nj->ni", rot, fused.velocity_enu_mps)
+    wheels = WheelKinematics.of(vehicle, (chassis_options or ChassisOptions()).camber_roll_factor)
+    vx_wheel = wheels.contact_speed(v_body, omega)
+    del rot, omega, f_body, travel, idx, v_body  # (N, 3, 3) and (N, 3) inputs of the chassis model only
     notes.extend(chassis.notes)
 
-    vx_wheel = chassis.wheel_velocity_mps[:, :, 0]
     slip = invert_slip(
         tyre_front,
         tyre_rear,

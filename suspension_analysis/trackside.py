@@ -41,13 +41,13 @@ OUTPUT_TOPICS = (
     "/tyres/slip",
     "/diagnostics",
 )
-OUTPUT_GRAPH_READERS = {"/fusion/odometry": 2, "/chassis/corner_loads": 1}
+OUTPUT_GRAPH_READERS = {"/fusion/odometry": 2, "/chassis/corner_loads": 1, "/chassis/state": 1}
 """How many of the analysis nodes subscribe to an output topic (load_estimator and slip_inversion read
-the odometry, slip_inversion the corner loads)."""
+the odometry, slip_inversion the corner loads and the chassis state)."""
 READY_TIMEOUT_S = 20.0
 """How long the replay waits for the recorder and the live view to match every output (s)."""
 VEHICLE_NODES = GRAPH_NODES
-"""Nodes that take the ``vehicle_file`` parameter."""
+"""Nodes that take the ``vehicle_file`` parameter (unset: the bundled vehicle, in every one of them)."""
 
 
 @dataclass
@@ -114,7 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--record", type=Path, metavar="DIR", help="record the output topics to this new bag")
     p.add_argument("--live-view", action="store_true", help="serve the live view on 127.0.0.1")
     p.add_argument("--port", type=int, default=None, help="live view port (default: config/live_view.yaml)")
-    p.add_argument("--vehicle", type=Path, help="vehicle YAML for every node (default: bundled LMP1)")
+    p.add_argument("--vehicle", type=Path, help="vehicle YAML for every node (default: the bundled LMP1)")
     p.add_argument("--config", type=Path, help="folder of the <node>.yaml parameter files (default: config/)")
     p.add_argument(
         "--set",
@@ -188,10 +188,9 @@ def plan(ns: argparse.Namespace, ready_dir: Path | None = None) -> list[NodeSpec
         params_file = cfg / f"{name}.yaml"
         params = {}
         if ns.vehicle is not None and name in VEHICLE_NODES:
+            # one vehicle for the whole graph; without --vehicle each node resolves the bundled one
+            # (nodes.common: the optional-parameter rule), lever arms included
             params["vehicle_file"] = str(ns.vehicle)
-        elif name == "imu_gps_fusion":
-            # The fusion takes the GPS lever arm and latency from the vehicle file (as the offline door).
-            params["vehicle_file"] = str(cfg / "vehicle_lmp1.yaml")
         params.update(overrides.get(name, {}))
         specs.append(
             NodeSpec(

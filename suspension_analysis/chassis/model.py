@@ -51,9 +51,8 @@ from suspension_analysis.chassis.transmissibility import (
     transmissibilities,
 )
 from suspension_analysis.chassis.vehicle import Vehicle
-
-ISO_CAMBER_SIGN = np.array([-1.0, 1.0, -1.0, 1.0])
-"""Automotive camber (negative = top inboard) to ISO-W inclination (positive = top towards -y) per corner."""
+from suspension_analysis.chassis.wheel import ISO_CAMBER_SIGN as ISO_CAMBER_SIGN  # re-exported
+from suspension_analysis.chassis.wheel import WheelKinematics
 
 
 @dataclass(frozen=True)
@@ -411,10 +410,8 @@ def analyse_chassis(
         ride = ride_kin
 
     # Camber: static (automotive sign, per corner) turned into ISO-W inclination, plus body roll
-    # relative to the road (wheels lean with the body by camber_roll_factor).
-    camber = (ISO_CAMBER_SIGN * vehicle.suspension.static_camber_rad)[
-        None, :
-    ] + opt.camber_roll_factor * np.nan_to_num(ride.roll_rad)[:, None]
+    # relative to the road (wheels lean with the body by camber_roll_factor); the live node's equations.
+    camber = WheelKinematics.of(vehicle, opt.camber_roll_factor).camber(ride.roll_rad)
     wheel_vel = point_velocity(v_body, w, corners)
     if ride_kin is None:
         ride_kin = ride

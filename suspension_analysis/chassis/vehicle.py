@@ -742,3 +742,113 @@ def load_vehicle(path: str | Path | None = None, require_tir: bool = False) -> V
     except yaml.YAMLError as exc:
         raise VehicleFileError(f"{p}: not valid YAML: {str(exc).splitlines()[0]}") from exc
     return vehicle_from_dict(data, source=str(p), folder=p.resolve().parent, require_tir=require_tir)
+
+
+# --------------------------------------------------------------------------- resolution
+# One rule for every entry point (the three nodes, the trackside launcher and launch file, bag_to_report,
+# run_pipeline): a setting that the vehicle file provides is an *optional override*. Left unset (None;
+# for a ROS parameter: not given, or the empty string "") it is the vehicle file's value, and the
+# vehicle file itself is the bundled one. A value that is given is used as given, and checked.
+
+
+def is_unset(value: object) -> bool:
+    """Is an optional override left unset? ``None``, the empty string and an empty sequence are."""
+    if value is None:
+        return True
+    if isinstance(value, str):
+        return value == ""
+    if isinstance(value, (list, tuple)):
+        return len(value) == 0
+    return False
+
+
+@dataclass(frozen=True)
+class VehicleSetup:
+    """The vehicle an entry point runs with, and what it takes from it after the explicit overrides.
+
+    Attributes:
+        vehicle: the parsed vehicle file (``vehicle.source``: the file read).
+        gps_lever_arm_m: (3,) CoG to the GPS antenna, body frame, m.
+        gps_latency_s: fix stamp minus true measurement time, s.
+        tir_front, tir_rear: MF 6.1 ``.tir`` file of each axle.
+    """
+
+    vehicle: Vehicle
+    gps_lever_arm_m: tuple[float, float, float]
+    gps_latency_s: float
+    tir_front: Path
+    tir_rear: Path
+
+    @property
+    def imu_lever_arm_m(self) -> tuple[float, float, float]:
+        """(3,) CoG to the IMU, body frame, m (always the vehicle file's: no override)."""
+        x, y, z = (float(v) for v in self.vehicle.geometry.imu_lever_arm_m)
+        return x, y, z
+
+
+def vehicle_setup(
+    vehicle: Vehicle,
+    *,
+    gps_lever_arm_m: object = None,
+    gps_latency_s: object = None,
+    tir_front: object = None,
+    tir_rear: object = None,
+) -> VehicleSetup:
+    """Apply the explicit overrides to a loaded vehicle (each unset one: the vehicle file's value).
+
+    Args:
+        vehicle: the car.
+        gps_lever_arm_m: 3 finite numbers, m, or unset (:func:`is_unset`).
+        gps_latency_s: a number in [0, 2] s, or unset.
+        tir_front, tir_rear: a ``.tir`` path, or unset.
+
+    Raises:
+        VehicleFileError: an override of the wrong type, length or range (named in the message).
+    """
+    lever = tuple(float(v) for v in vehicle.geometry.gps_lever_arm_m)
+    if not is_unset(gps_lever_arm_m):
+        try:
+            lever = tuple(float(v) for v in gps_lever_arm_m)  # type: ignore[attr-defined]
+        except (TypeError, ValueError):
+            lever = ()
+        if len(lever) != 3 or not all(math.isfinite(v) for v in lever):
+            raise VehicleFileError(f"gps_lever_arm_m: expected [x, y, z] in m, got {gps_lever_arm_m!r}")
+    latency = float(vehicle.sensors.gps_latency_s)
+    if not is_unset(gps_latency_s):
+        try:
+            latency = float(gps_latency_s)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            latency = math.nan
+        if not 0.0 <= latency <= 2.0:
+            raise VehicleFileError(f"gps_latency_s: expected a number of seconds in [0, 2], got {gps_latency_s!r}")
+    tirs = list(vehicle.tyres.tir_files)
+    for i, (name, value) in enumerate((("tir_front", tir_front), ("tir_rear", tir_rear))):
+        if not is_unset(value):
+            if not isinstance(value, (str, Path)):
+                raise VehicleFileError(f"{name}: expected a .tir path, got {value!r}")
+            tirs[i] = Path(value).expanduser()
+    return VehicleSetup(vehicle, (lever[0], lever[1], lever[2]), latency, tirs[0], tirs[1])
+
+
+def resolve_vehicle(
+    vehicle_file: object = None,
+    *,
+    gps_lever_arm_m: object = None,
+    gps_latency_s: object = None,
+    tir_front: object = None,
+    tir_rear: object = None,
+) -> VehicleSetup:
+    """The one place the vehicle is chosen: ``vehicle_file`` (unset: the bundled vehicle) and the overrides.
+
+    Every entry point calls this (through :func:`vehicle_setup` where the vehicle is loaded already), so
+    that the same settings give every node and the offline report the same vehicle and lever arms.
+
+    Raises:
+        VehicleFileError: the vehicle file (missing, invalid) or an override (see :func:`vehicle_setup`).
+    """
+    if not is_unset(vehicle_file) and not isinstance(vehicle_file, (str, Path)):
+        raise VehicleFileError(f"vehicle_file: expected a path, got {vehicle_file!r}")
+    vehicle = load_vehicle(None if is_unset(vehicle_file) else vehicle_file)  # type: ignore[arg-type]
+    return vehicle_setup(
+        vehicle, gps_lever_arm_m=gps_lever_arm_m, gps_latency_s=gps_latency_s, tir_front=tir_front, tir_rear=tir_rear
+    )

@@ -1,6 +1,12 @@
-"""Small pieces every node shares: QoS, stamps, message classes, the ``main()`` wrapper.
+"""Small pieces every node shares: QoS, stamps, message classes, parameters, the ``main()`` wrapper.
 
-Nodes hold no physics: they convert messages, declare parameters, call the models and publish.
+Optional parameters, one rule for every node: a parameter whose default comes from somewhere else (the
+vehicle file, the first GPS fix, the standstill calibration, ...) is declared without a value
+(:func:`optional_parameter`). Left unset (not in the parameter file, its line commented out in
+``config/<node>.yaml``, not given with ``-p``) or set to the empty string, it takes that default; a value
+given is used as given and checked. ``vehicle_file`` unset is the bundled vehicle, and every value the
+vehicle file provides is resolved in one place, :func:`suspension_analysis.chassis.vehicle.resolve_vehicle`
+(:func:`declare_vehicle`).
 """
 
 from __future__ import annotations
@@ -12,16 +18,21 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from suspension_analysis.errors import SuspensionAnalysisError
+
+if TYPE_CHECKING:  # the vehicle module (numpy, yaml) is imported when a node declares its parameters,
+    # not before early_init() has started DDS discovery
+    from suspension_analysis.chassis.vehicle import VehicleSetup
 
 
 def sensor_qos(depth: int = 1000, reliable: bool = True) -> QoSProfile:
@@ -55,6 +66,42 @@ def message_class(msgtype: str) -> Any:
         return getattr(importlib.import_module(f"{package}.{kind}"), name)
     except (ValueError, ImportError, AttributeError):
         raise SuspensionAnalysisError(f"message type {msgtype!r} is not available in this ROS environment") from None
+
+
+def optional_parameter(node: Node, name: str, description: str = "") -> Any:
+    """Declare the optional parameter ``name`` (no value, any type) and return its value, or ``None`` when
+    it is left unset or empty (see the module docstring: the one rule for every node)."""
+    from suspension_analysis.chassis.vehicle import is_unset
+
+    value = node.declare_parameter(
+        name, None, ParameterDescriptor(description=description, dynamic_typing=True)
+    ).value
+    return None if is_unset(value) else value
+
+
+VEHICLE_OVERRIDES = ("gps_lever_arm_m", "gps_latency_s", "tir_front", "tir_rear")
+"""Parameters that override a vehicle-file value (the keywords of ``resolve_vehicle``)."""
+
+
+def declare_vehicle(node: Node, overrides: Sequence[str] = ()) -> VehicleSetup:
+    """Declare ``vehicle_file`` and the ``overrides`` (some of :data:`VEHICLE_OVERRIDES`), all optional,
+    and resolve the vehicle: unset ``vehicle_file`` is the bundled one, each unset override the vehicle
+    file's value.
+
+    Raises:
+        SuspensionAnalysisError: the vehicle file or an override is bad (the node then exits with one line).
+    """
+    from suspension_analysis.chassis.vehicle import resolve_vehicle
+
+    unknown = sorted(set(overrides) - set(VEHICLE_OVERRIDES))
+    if unknown:
+        raise ValueError(f"not vehicle overrides: {unknown}")
+    path = optional_parameter(node, "vehicle_file", "vehicle YAML; unset: the bundled config/vehicle_lmp1.yaml")
+    values = {k: optional_parameter(node, k, "unset: the vehicle file's value") for k in overrides}
+    try:
+        return resolve_vehicle(path, **values)
+    except SuspensionAnalysisError as exc:
+        raise SuspensionAnalysisError(f"{node.get_name()}: {exc}") from exc
 
 
 _early_node: Node | None = None

@@ -10,9 +10,12 @@ for byte) published in its callback. The 1 kHz path reads the IMU from the raw b
 preallocated serialised Odometry (:mod:`suspension_analysis.nodes.cdr`): rclpy's message conversion
 alone would cost more than the filter.
 
-No physics here: message <-> array conversion, parameters, and calls into
-:class:`suspension_analysis.fusion.online.FusionFilter`, which drops and counts bad messages (NaN,
-duplicate or out-of-order stamps, no fix) without touching its state.
+The node converts messages to arrays and back (including the REP-105 frame change of the published
+twist into ``base_link``), declares the parameters and calls
+:class:`suspension_analysis.fusion.online.FusionFilter`, which holds the estimator and drops and counts
+bad messages (NaN, duplicate or out-of-order stamps, no fix) without touching its state. The GPS lever
+arm and latency are the vehicle file's (``vehicle_file`` unset: the bundled vehicle) unless given
+(:mod:`suspension_analysis.nodes.common`: the optional-parameter rule).
 """
 
 from __future__ import annotations
@@ -41,7 +44,15 @@ from suspension_analysis.fusion.laps import PathDecimator
 from suspension_analysis.fusion.online import FusionFilter, FusionState
 from suspension_analysis.fusion.session import FusionConfig
 from suspension_analysis.nodes import cdr
-from suspension_analysis.nodes.common import ns_to_stamp, publish_status, run_node, sensor_qos, stamp_to_ns
+from suspension_analysis.nodes.common import (
+    declare_vehicle,
+    ns_to_stamp,
+    optional_parameter,
+    publish_status,
+    run_node,
+    sensor_qos,
+    stamp_to_ns,
+)
 
 
 class ImuGpsFusion(Node):
@@ -52,11 +63,10 @@ class ImuGpsFusion(Node):
         p = self.declare_parameter
         self.frame_id = str(p("frame_id", "map").value)
         self.child_frame_id = str(p("child_frame_id", "base_link").value)
-        datum = [float(x) for x in (p("datum", [0.0]).value or [])]
-        vehicle_file = str(p("vehicle_file", "").value)
-        latency = float(p("gps_latency_s", -1.0).value)
-        lever = [float(x) for x in (p("gps_lever_arm_m", [0.0]).value or [])]
-        gravity = float(p("gravity_mps2", 0.0).value)
+        datum = optional_parameter(self, "datum", "[lat deg, lon deg, alt m] of the ENU origin; unset: first fix")
+        gravity = optional_parameter(self, "gravity_mps2", "m/s^2; unset: WGS84 normal gravity at the datum")
+        # vehicle_file, the GPS lever arm and latency: from the vehicle file unless given (nodes.common)
+        self.vehicle_setup = declare_vehicle(self, ("gps_lever_arm_m", "gps_latency_s"))
         d = FilterConfig()
         a = AttitudeConfig()
         try:
@@ -80,21 +90,18 @@ class ImuGpsFusion(Node):
                 gravity_gain_radps=float(p("gravity_gain_radps", a.gravity_gain_radps).value),
                 yaw_gain_radps=float(p("yaw_gain_radps", a.yaw_gain_radps).value),
             )
-            if vehicle_file and (latency < 0.0 or len(lever) != 3):
-                from suspension_analysis.chassis.vehicle import load_vehicle
-
-                vehicle = load_vehicle(vehicle_file)
-                if latency < 0.0:
-                    latency = float(vehicle.sensors.gps_latency_s)
-                if len(lever) != 3:
-                    lever = [float(x) for x in vehicle.geometry.gps_lever_arm_m]
+            if datum is not None and len(datum) != 3:
+                raise ValueError(f"datum must be [lat deg, lon deg, alt m], got {datum!r}")
+            if gravity is not None and not float(gravity) > 0.0:
+                raise ValueError(f"gravity_mps2 must be > 0, got {gravity!r}")
+            setup = self.vehicle_setup
             cfg = FusionConfig(
                 attitude=acfg,
                 filter=fcfg,
-                datum=Datum(datum[0], datum[1], datum[2]) if len(datum) == 3 else None,
-                gravity_mps2=gravity if gravity > 0.0 else None,
-                gps_latency_s=max(latency, 0.0),
-                gps_lever_arm_m=(lever[0], lever[1], lever[2]) if len(lever) == 3 else (0.0, 0.0, 0.0),
+                datum=None if datum is None else Datum(float(datum[0]), float(datum[1]), float(datum[2])),
+                gravity_mps2=None if gravity is None else float(gravity),
+                gps_latency_s=setup.gps_latency_s,
+                gps_lever_arm_m=setup.gps_lever_arm_m,
             )
         except (ValueError, TypeError) as exc:
             raise SuspensionAnalysisError(f"imu_gps_fusion: bad parameter: {exc}") from exc

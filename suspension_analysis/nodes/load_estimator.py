@@ -14,7 +14,10 @@ no further message comes (``min_batch_interval_s`` spaces its rounds). Waiting o
 time: a replay faster than real time, or a reliable topic held back while DDS repeats a lost datagram,
 must not cost the potentiometer loads (stamp time then runs ahead of the late stream). The 1 kHz topics
 are read from the raw bytes and the outputs written into preallocated serialised messages
-(:mod:`suspension_analysis.nodes.cdr`). No physics here: conversion, parameters, the model, publish.
+(:mod:`suspension_analysis.nodes.cdr`). The node converts messages, declares parameters, calls the
+model and publishes; the equations (the model, the quaternion's up direction and the world roll/pitch
+fallback of ``/chassis/state`` where the road attitude is unknown) are in :mod:`suspension_analysis.chassis`.
+``vehicle_file`` unset is the bundled vehicle (:mod:`suspension_analysis.nodes.common`).
 """
 
 from __future__ import annotations
@@ -37,12 +40,19 @@ from sensor_msgs.msg import Imu, JointState
 from suspension_analysis_msgs.msg import ChassisState, CornerLoads
 
 from suspension_analysis import CORNERS
+from suspension_analysis.chassis.frames import roll_pitch, up_in_body
 from suspension_analysis.chassis.live import LiveChassisEstimator
 from suspension_analysis.chassis.model import ChassisOptions
-from suspension_analysis.chassis.vehicle import load_vehicle
 from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.nodes import cdr
-from suspension_analysis.nodes.common import publish_status, run_node, sensor_qos, stamp_to_ns
+from suspension_analysis.nodes.common import (
+    declare_vehicle,
+    optional_parameter,
+    publish_status,
+    run_node,
+    sensor_qos,
+    stamp_to_ns,
+)
 from suspension_analysis.nodes.sync import (
     BatchNode,
     StampBuffer,
@@ -61,7 +71,9 @@ class LoadEstimator(BatchNode, Node):
     def __init__(self) -> None:
         super().__init__("load_estimator")
         p = self.declare_parameter
-        vehicle_file = str(p("vehicle_file", "").value)
+        # vehicle_file unset: the bundled vehicle (nodes.common: the optional-parameter rule)
+        self.vehicle_setup = declare_vehicle(self)
+        self.vehicle = self.vehicle_setup.vehicle
         self.frame_id = str(p("frame_id", "base_link").value)
         imu_rate = float(p("imu_rate_hz", 200.0).value)
         period = float(p("min_batch_interval_s", 0.0).value)
@@ -71,17 +83,26 @@ class LoadEstimator(BatchNode, Node):
         self.stream_timeout_ns = int(float(p("stream_timeout_s", 0.5).value) * 1e9)  # wall time
         depth = int(p("buffer_length", 2000).value)
         self.imu_stall_s = float(p("imu_stall_s", 0.5).value)
-        static = [float(x) for x in (p("static_damper_travel_m", [0.0]).value or [])]
+        static_travel = optional_parameter(
+            self, "static_damper_travel_m", "m, four damper readings at static load; unset: calibrate"
+        )
+        try:
+            static = None if static_travel is None else [float(x) for x in static_travel]
+        except (TypeError, ValueError):
+            static = []
+        if static is not None and len(static) != 4:
+            raise SuspensionAnalysisError(
+                f"load_estimator: static_damper_travel_m must be four readings in m, got {static_travel!r}"
+            )
         options = ChassisOptions(
             balance_threshold_nm=float(p("balance_threshold_nm", 250.0).value),
             yaw_rate_min_rps=float(p("yaw_rate_min_rps", 0.05).value),
             alpha_cutoff_hz=float(p("alpha_cutoff_hz", 15.0).value),
             standstill_speed_mps=float(p("standstill_speed_mps", 0.3).value),
-            static_damper_travel_m=(static[0], static[1], static[2], static[3]) if len(static) == 4 else None,
+            static_damper_travel_m=None if static is None else (static[0], static[1], static[2], static[3]),
         )
         if period < 0 or imu_rate <= 0:
             raise SuspensionAnalysisError("load_estimator: min_batch_interval_s must be >= 0, imu_rate_hz > 0")
-        self.vehicle = load_vehicle(vehicle_file or None)
         model_mean_after_s = float(p("model_mean_after_s", 2.0).value)
         if not model_mean_after_s > 0.0:
             raise SuspensionAnalysisError("load_estimator: model_mean_after_s must be > 0")
@@ -265,11 +286,7 @@ class LoadEstimator(BatchNode, Node):
             if self._t0_ns is None or ns < self._t0_ns:
                 self._t0_ns = ns
             quat, vel = o
-            qx, qy, qz, qw = quat
-            # The third row of the body-to-ENU rotation (world up in body axes), and the ENU roll and
-            # pitch (ZYX Euler) for when the road attitude is not known yet: quaternion formulas on
-            # floats (scipy's Rotation costs ~20 us per call).
-            up = (2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy))
+            up = up_in_body(quat)  # world up in body axes
             try:
                 st = self.model.step((ns - self._t0_ns) * 1e-9, w, f, up, vel, x)
             except SuspensionAnalysisError as exc:
@@ -278,10 +295,10 @@ class LoadEstimator(BatchNode, Node):
                 self.model.reset()
                 continue
             roll, pitch = st.roll_road_rad, st.pitch_road_rad
-            if not math.isfinite(roll):
-                roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-            if not math.isfinite(pitch):
-                pitch = math.asin(max(-1.0, min(1.0, 2.0 * (qw * qy - qz * qx))))
+            if not (math.isfinite(roll) and math.isfinite(pitch)):  # road attitude unknown: the world's
+                roll_w, pitch_w = roll_pitch(quat)
+                roll = roll if math.isfinite(roll) else roll_w
+                pitch = pitch if math.isfinite(pitch) else pitch_w
             lt, sb = self._loads_t, self._state_t
             lt.stamp(ns)
             lt.body[:] = (

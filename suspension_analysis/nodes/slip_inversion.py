@@ -1,21 +1,29 @@
 """``slip_inversion``: tyre slip per corner from the estimated forces, live.
 
-Subscribes ``/chassis/corner_loads`` and ``/fusion/odometry``; publishes ``/tyres/slip`` and
-``/diagnostics``. Corner loads are buffered (bounded) and matched to the odometry by stamp. Event-driven
-and per sample: the message that completes a pair (normally the CornerLoads, whose odometry came straight
-from the fusion earlier) is inverted in its callback by :class:`~suspension_analysis.tyre.tracking.SlipTracker`
-(warm-started Newton on the offline MF 6.1 equations, ~10-30 us per corner; the full vectorised inverse
-for a corner without a warm start or with a saturated target) and published at once. When several pairs
-complete together (a backlog: odometry late, a stalled callback) and they number at least
-``batch_min_samples``, they are inverted in one vectorised
-:func:`~suspension_analysis.chassis.slip.invert_slip` call (the tracker is seeded from its last row).
-Corner loads wait for their odometry while it flows (a message within ``stream_timeout_s`` of wall time;
-also before the first one) and at most ``max_wait_s`` of wall time since they arrived; a worker thread
-looks every 0.1 s (and when a callback found the inversion busy), so the last loads of a session go out
-even when nothing else comes; ``min_batch_interval_s`` bounds its rounds per second.
+Subscribes ``/chassis/corner_loads``, ``/chassis/state`` and ``/fusion/odometry``; publishes
+``/tyres/slip`` and ``/diagnostics``. Corner loads are buffered (bounded) and matched by stamp to the
+odometry (body velocity and rates) and to the chassis state of the same stamp (its roll relative to the
+road). Event-driven and per sample: the message that completes a set (normally the ChassisState, which
+the load estimator publishes right after the CornerLoads of its stamp) is inverted in its callback by
+:class:`~suspension_analysis.tyre.tracking.SlipTracker` (warm-started Newton on the offline MF 6.1
+equations, ~10-30 us per corner; the full vectorised inverse for a corner without a warm start or with
+a saturated target) and published at once. When several sets complete together (a backlog: odometry
+late, a stalled callback) and they number at least ``batch_min_samples``, they are inverted in one
+vectorised :func:`~suspension_analysis.chassis.slip.invert_slip` call (the tracker is seeded from its
+last row). Corner loads wait for their odometry while it flows (a message within ``stream_timeout_s``
+of wall time; also before the first one), for their chassis state while it flows (not before the
+first one) and at most ``max_wait_s`` of wall time since they arrived; a worker thread looks every
+0.1 s (and when a callback found the inversion busy), so the last loads of a session go out even when
+nothing else comes; ``min_batch_interval_s`` bounds its rounds per second.
+
 Inputs are read from the raw bytes, the output written into a preallocated serialised message
-(:mod:`suspension_analysis.nodes.cdr`). Camber is the vehicle file's static camber plus the body roll
-from the odometry times ``camber_roll_factor``. No physics here.
+(:mod:`suspension_analysis.nodes.cdr`). The contact-point speeds and the camber are the offline
+pipeline's equations (:class:`~suspension_analysis.chassis.wheel.WheelKinematics`): static camber plus
+``camber_roll_factor`` times the chassis state's roll relative to the road (the ride-height plane of
+the potentiometers; where ``load_estimator`` has no road attitude it publishes the world roll there); a
+sample without a chassis state has the static camber. The node converts, parameterises and publishes;
+``vehicle_file``, ``tir_front`` and ``tir_rear`` unset are the bundled vehicle and its tyres
+(:mod:`suspension_analysis.nodes.common`).
 """
 
 from __future__ import annotations
@@ -31,14 +39,13 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from suspension_analysis_msgs.msg import CornerLoads, TyreSlip
+from suspension_analysis_msgs.msg import ChassisState, CornerLoads, TyreSlip
 
-from suspension_analysis.chassis.model import ISO_CAMBER_SIGN
 from suspension_analysis.chassis.slip import invert_slip
-from suspension_analysis.chassis.vehicle import load_vehicle
+from suspension_analysis.chassis.wheel import WheelKinematics
 from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.nodes import cdr
-from suspension_analysis.nodes.common import publish_status, run_node, sensor_qos, stamp_to_ns
+from suspension_analysis.nodes.common import declare_vehicle, publish_status, run_node, sensor_qos, stamp_to_ns
 from suspension_analysis.nodes.sync import (
     BatchNode,
     StampBuffer,
@@ -51,6 +58,8 @@ from suspension_analysis.tyre.model import load_tir
 from suspension_analysis.tyre.tracking import SlipTracker, TrackedSlip
 
 _LOADS = struct.Struct("<24d")  # CornerLoads body: fz, fx, fy, fz_std, fx_std, fy_std (4 each), then 2 more
+_D = struct.Struct("<d")
+_STATE_ROLL = 64  # ChassisState body: yaw moment, balance (+7 padding), ride heights (4), heave, rake, roll
 _SLIPS = struct.Struct("<16d")  # TyreSlip body: slip angle, ratio, their std (4 each) ...
 _SAT = struct.Struct("<4?")  # ... saturated (bool[4], bytes 128-131), padding ...
 _GRIP = struct.Struct("<4d")  # ... grip utilisation (float64[4], bytes 136-167)
@@ -79,28 +88,20 @@ def _odometry_ok(q: Sequence[float], v: Sequence[float], w: Sequence[float]) -> 
         return False
 
 
-def _roll(q: Sequence[float]) -> float:
-    """Roll (rad) of the body from its quaternion (x, y, z, w): the third angle of the intrinsic ZYX
-    sequence, as ``Rotation.from_quat(q).as_euler("ZYX")[2]``; written out because scipy costs ~20 us per
-    call. atan2(2 (w x + y z), w^2 - x^2 - y^2 + z^2) is scale invariant, like scipy's normalisation."""
-    x, y, z, w = q
-    return math.atan2(2.0 * (w * x + y * z), w * w - x * x - y * y + z * z)
-
-
 class SlipInversion(BatchNode, Node):
     """The live slip-inversion node."""
 
     def __init__(self) -> None:
         super().__init__("slip_inversion")
         p = self.declare_parameter
-        vehicle_file = str(p("vehicle_file", "").value)
-        tir_front = str(p("tir_front", "").value)
-        tir_rear = str(p("tir_rear", "").value)
+        # vehicle_file, tir_front, tir_rear: the bundled vehicle and its tyres unless given (nodes.common)
+        self.vehicle_setup = declare_vehicle(self, ("tir_front", "tir_rear"))
+        self.vehicle = self.vehicle_setup.vehicle
         period = float(p("min_batch_interval_s", 0.05).value)
         self.tol_ns = int(float(p("sync_tolerance_s", 0.02).value) * 1e9)
         self.max_wait_ns = int(float(p("max_wait_s", 1.0).value) * 1e9)  # wall time
         self.stream_timeout_ns = int(float(p("stream_timeout_s", 0.5).value) * 1e9)  # wall time
-        self.camber_roll_factor = float(p("camber_roll_factor", 1.0).value)
+        camber_roll_factor = float(p("camber_roll_factor", 1.0).value)
         self.min_speed = float(p("min_speed_mps", 2.0).value)
         depth = int(p("buffer_length", 2000).value)
         self.batch_min = int(p("batch_min_samples", 32).value)
@@ -108,25 +109,26 @@ class SlipInversion(BatchNode, Node):
             raise SuspensionAnalysisError("slip_inversion: min_batch_interval_s must be >= 0")
         if self.batch_min < 2:
             raise SuspensionAnalysisError("slip_inversion: batch_min_samples must be >= 2")
-        self.vehicle = load_vehicle(vehicle_file or None)
-        files = self.vehicle.tyres.tir_files
-        self.tyre_front = load_tir(tir_front or files[0])
-        self.tyre_rear = load_tir(tir_rear or files[1])
+        self.tyre_front = load_tir(self.vehicle_setup.tir_front)
+        self.tyre_rear = load_tir(self.vehicle_setup.tir_rear)
         self.tracker = SlipTracker(
             self.tyre_front,
             self.tyre_rear,
             [float(x) for x in self.vehicle.tyres.pressure_pa],
             min_speed_mps=self.min_speed,
         )
-        self._corner_y = tuple(float(c) for c in self.vehicle.geometry.corners_m[:, 1])
-        self._camber0 = tuple(float(c) for c in ISO_CAMBER_SIGN * self.vehicle.suspension.static_camber_rad)
+        # contact-point speeds and camber: the offline pipeline's equations
+        self.wheels = WheelKinematics.of(self.vehicle, camber_roll_factor)
         self.loads = StampBuffer(depth)
         self.odom = StampBuffer(depth)
+        self.state = StampBuffer(depth)  # roll relative to the road of /chassis/state, rad
         self.counts = {
             "loads_bad": 0,
             "odom_bad": 0,
+            "state_bad": 0,
             "published": 0,
             "no_odometry": 0,
+            "no_chassis_state": 0,
             "saturated": 0,
             "worker_errors": 0,
         }
@@ -137,7 +139,11 @@ class SlipInversion(BatchNode, Node):
         self.sub_odom = self.create_subscription(
             Odometry, "/fusion/odometry", self.on_odom_raw, qos, raw=True
         )
+        self.sub_state = self.create_subscription(
+            ChassisState, "/chassis/state", self.on_state_raw, qos, raw=True
+        )
         self._odom_seen_ns: int | None = None  # monotonic_ns of the last accepted odometry
+        self._state_seen_ns: int | None = None  # ... and chassis state
         sample = TyreSlip()
         sample.header.frame_id = "base_link"
         self._out = cdr.Template(sample)
@@ -156,6 +162,11 @@ class SlipInversion(BatchNode, Node):
     def _odom_flowing(self, now_ns: int) -> bool:
         """Do corner loads wait for their odometry? While it flows; before the first one too."""
         return flowing(self._odom_seen_ns, now_ns, self.stream_timeout_ns, before_first=True)
+
+    def _state_flowing(self, now_ns: int) -> bool:
+        """Do corner loads wait for their chassis state? While it flows; not before the first one (the
+        camber is then the static one)."""
+        return flowing(self._state_seen_ns, now_ns, self.stream_timeout_ns, before_first=False)
 
     def _push_loads(self, ns: int, rows: tuple[Sequence[float], ...]) -> None:
         """Buffer (fx, fy, fz, fx_std, fy_std), each 4 floats, and invert what is complete."""
@@ -178,6 +189,16 @@ class SlipInversion(BatchNode, Node):
         elif self.loads.stamps:  # loads waiting for this odometry
             self._inline()
 
+    def _push_state(self, ns: int, roll: float) -> None:
+        with self._lock:
+            ok = self.state.push(ns, roll)
+            if ok:
+                self._state_seen_ns = time.monotonic_ns()
+        if not ok:
+            self.counts["state_bad"] += 1
+        elif self.loads.stamps:  # loads waiting for this state
+            self._inline()
+
     def _inline(self) -> None:
         """Invert and publish, in this callback, whatever is complete; if the worker is inverting a
         batch right now, leave it to the worker (woken: its next round takes it)."""
@@ -186,9 +207,9 @@ class SlipInversion(BatchNode, Node):
             return
         try:
             with self._lock:
-                items, stamps, odom = self._take_ready()
+                items, stamps, odom, roll = self._take_ready()
             if items:
-                self._invert(items, stamps, odom)
+                self._invert(items, stamps, odom, roll)
         except Exception as exc:  # as the worker: a bad sample must not kill the callback
             self._batch_failed(exc)
         finally:
@@ -215,6 +236,21 @@ class SlipInversion(BatchNode, Node):
             return
         self._push_odom(ns, (quat, twist[0:3], twist[3:6]))
 
+    def on_state_raw(self, raw: bytes) -> None:
+        try:
+            ns, pos = cdr.header(raw)
+            base = 4 + ((pos - 4 + 7) & -8)
+            if base + _STATE_ROLL + 8 > len(raw):
+                raise cdr.CdrError("truncated ChassisState")
+            (roll,) = _D.unpack_from(raw, base + _STATE_ROLL)
+        except cdr.CdrError:
+            self.counts["state_bad"] += 1
+            return
+        self._push_state(ns, roll)
+
+    def on_state(self, msg: ChassisState) -> None:
+        self._push_state(stamp_to_ns(msg.header.stamp), float(msg.roll_rad))
+
     def on_loads(self, msg: CornerLoads) -> None:
         """Deserialised variants of the callbacks (tests, tools); the node subscribes the raw ones."""
         rows = tuple(
@@ -229,39 +265,42 @@ class SlipInversion(BatchNode, Node):
         q, v, w = msg.pose.pose.orientation, msg.twist.twist.linear, msg.twist.twist.angular
         self._push_odom(stamp_to_ns(msg.header.stamp), ((q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z)))
 
-    def _take_ready(self) -> tuple[list[Any], list[int], list[Any]]:
-        """Pop the corner loads, in stamp order, whose odometry is known: an odometry at or after the
-        stamp has arrived (stamps only increase: the nearest within ``sync_tolerance_s`` is final, or
-        none), or the odometry is not flowing (:meth:`_odom_flowing`), or the loads waited ``max_wait_s``
-        of wall time (then the nearest buffered odometry, if within tolerance). Call with the lock held."""
-        loads, odom = self.loads, self.odom
+    def _take_ready(self) -> tuple[list[Any], list[int], list[Any], list[float | None]]:
+        """Pop the corner loads, in stamp order, whose odometry and chassis state are known: for each,
+        a message at or after the stamp has arrived (stamps only increase: the nearest within
+        ``sync_tolerance_s`` is final, or none), or the stream is not flowing (:meth:`_odom_flowing`,
+        :meth:`_state_flowing`), or the loads waited ``max_wait_s`` of wall time (then the nearest
+        buffered one, if within tolerance). Returns (loads, stamps, odometry, road roll); call with
+        the lock held."""
+        loads, odom, state = self.loads, self.odom, self.state
         if not loads.stamps:
-            return [], [], []
+            return [], [], [], []
         now = time.monotonic_ns()
-        streams = [(odom.newest(), self._odom_flowing(now))]
+        streams = [(odom.newest(), self._odom_flowing(now)), (state.newest(), self._state_flowing(now))]
         values, ts = pop_ready(loads, lambda v: v[1], streams, now, self.max_wait_ns)
         items = [rows for rows, _ in values]
         od = [odom.find(s, self.tol_ns) for s in ts]
-        return items, ts, od
+        roll = [state.find(s, self.tol_ns) for s in ts]
+        return items, ts, od, roll
 
     def process(self) -> None:
         """Invert and publish every buffered corner-loads message whose odometry has arrived."""
         with self._round:
             with self._lock:  # take the batch out under the lock; the inversion runs without it
-                items, stamps, odom = self._take_ready()
+                items, stamps, odom, roll = self._take_ready()
             if items:
-                self._invert(items, stamps, odom)
+                self._invert(items, stamps, odom, roll)
 
-    def _invert(self, items: list[Any], stamps: list[int], odom: list[Any]) -> None:
+    def _invert(self, items: list[Any], stamps: list[int], odom: list[Any], roll: list[float | None]) -> None:
         """Per sample with the tracker, or (``batch_min_samples`` or more at once) one vectorised call."""
         if len(items) >= self.batch_min:
-            self._invert_batch(items, stamps, odom)
+            self._invert_batch(items, stamps, odom, roll)
             return
         out, pub = self._out, self.pub
         buf, base = out.buf, out.base
-        for rows, stamp, od in zip(items, stamps, odom, strict=True):
+        for rows, stamp, od, phi in zip(items, stamps, odom, roll, strict=True):
             try:
-                r = self._track(rows, stamp, od)
+                r = self._track(rows, stamp, od, phi)
             except Exception as exc:  # one bad sample must not take the rest of the round with it
                 self._batch_failed(exc)
                 continue
@@ -274,42 +313,38 @@ class SlipInversion(BatchNode, Node):
             pub.publish(bytes(buf))
             self.counts["published"] += 1
 
-    def _track(self, rows: Sequence[Sequence[float]], stamp: int, od: Any) -> TrackedSlip:
-        """One sample through the tracker: contact-point speeds and camber from the odometry (the batch
-        path's rules: no odometry -> speed 0 -> undefined; NaN camber -> 0; NaN force std -> 1e3 N)."""
+    def _track(self, rows: Sequence[Sequence[float]], stamp: int, od: Any, roll: float | None) -> TrackedSlip:
+        """One sample through the tracker: contact-point speeds from the odometry and camber from the
+        road roll (:class:`WheelKinematics`; the batch path's rules: no odometry -> speed 0 -> undefined;
+        no chassis state or NaN roll -> static camber; NaN force std -> 1e3 N)."""
         fx, fy, fz, sx, sy = rows
+        wheels = self.wheels
         if od is None:
             self.counts["no_odometry"] += 1
             vx: Sequence[float] = (0.0, 0.0, 0.0, 0.0)
-            gamma: Sequence[float] = (0.0, 0.0, 0.0, 0.0)
         else:
-            q, v, w = od
-            vx = [v[0] - w[2] * y for y in self._corner_y]  # (v + omega x r)_x at each contact point
-            vx = [x if math.isfinite(x) else 0.0 for x in vx]
-            roll = _roll(q)
-            gamma = [_clean(c + self.camber_roll_factor * roll, 0.0) for c in self._camber0]
+            _, v, w = od
+            vx = [x if math.isfinite(x) else 0.0 for x in wheels.contact_speed_sample(v, w)]
+        if roll is None:
+            self.counts["no_chassis_state"] += 1
+            roll = math.nan
+        gamma = [_clean(g, 0.0) for g in wheels.camber_sample(roll)]
         return self.tracker.step(
             stamp, fx, fy, fz, gamma, vx, [_clean(x, 1e3) for x in sx], [_clean(x, 1e3) for x in sy]
         )
 
-    def _invert_batch(self, items: list[Any], stamps: list[int], odom: list[Any]) -> None:
+    def _invert_batch(self, items: list[Any], stamps: list[int], odom: list[Any], roll: list[float | None]) -> None:
         k = len(items)
         have = np.array([o is not None for o in odom])
         self.counts["no_odometry"] += int((~have).sum())
+        self.counts["no_chassis_state"] += sum(r is None for r in roll)
         forces = np.array(items, np.float64).reshape(k, 5, 4)  # fx, fy, fz, fx_std, fy_std
-        nan4 = np.full((k, 4), np.nan)
-        vx, gamma = nan4.copy(), nan4.copy()
+        vx = np.full((k, 4), np.nan)
         if have.any():
-            quat = np.array([o[0] for o in odom if o is not None])
             v = np.array([o[1] for o in odom if o is not None])
             w = np.array([o[2] for o in odom if o is not None])
-            corners = self.vehicle.geometry.corners_m
-            vx[have] = v[:, None, 0] - w[:, None, 2] * corners[None, :, 1]  # (v + omega x r)_x
-            from scipy.spatial.transform import Rotation  # imported here: node start-up time, issue 8
-            roll = Rotation.from_quat(quat).as_euler("ZYX")[:, 2]
-            gamma[have] = (ISO_CAMBER_SIGN * self.vehicle.suspension.static_camber_rad)[
-                None, :
-            ] + self.camber_roll_factor * roll[:, None]
+            vx[have] = self.wheels.contact_speed(v, w)
+        gamma = self.wheels.camber(np.array([math.nan if r is None else r for r in roll]))
         slip = invert_slip(
             self.tyre_front,
             self.tyre_rear,
@@ -342,22 +377,24 @@ class SlipInversion(BatchNode, Node):
 
     def diagnostics(self) -> None:
         status = DiagnosticStatus(name="slip_inversion", hardware_id=self.vehicle.name)
-        bad = sum(self.counts[k] for k in ("loads_bad", "odom_bad", "no_odometry", "worker_errors"))
+        bad = sum(
+            self.counts[k] for k in ("loads_bad", "odom_bad", "state_bad", "no_odometry", "worker_errors")
+        )
         status.level = DiagnosticStatus.OK if not bad else DiagnosticStatus.WARN
         status.message = "ok" if not bad else "bad or unmatched input dropped"
         values = {
             **self.counts,
-            **buffer_values({"loads": self.loads, "odom": self.odom}),
-            **dds_matches({"loads": self.sub_loads, "odom": self.sub_odom}, {"slip": self.pub}),
+            **buffer_values({"loads": self.loads, "odom": self.odom, "state": self.state}),
+            **dds_matches(
+                {"loads": self.sub_loads, "odom": self.sub_odom, "state": self.sub_state}, {"slip": self.pub}
+            ),
         }
         publish_status(self, self.pub_diag, status, values)
 
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``ros2 run suspension_analysis slip_inversion``."""
-    # the batch path (a backlog) needs scipy's Rotation for the odometry roll
-    # (prefetched while DDS discovery runs, not in the first callback; issue 8)
-    return run_node(SlipInversion, args, prefetch=("scipy.spatial.transform",))
+    return run_node(SlipInversion, args)
 
 
 if __name__ == "__main__":
