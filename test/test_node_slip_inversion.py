@@ -1,6 +1,7 @@
 """slip_inversion in this process (callbacks called directly, nothing spun): the per-sample tracker path
-against the vectorised batch path, the backlog path, the published bytes, and the plain-float helpers
-against the numpy/scipy functions they replace."""
+against the vectorised batch path, the backlog path, the published bytes, the camber from the chassis
+state's road-relative roll (not the odometry's world roll), and the plain-float helpers against the
+numpy functions they replace."""
 
 from __future__ import annotations
 
@@ -32,13 +33,21 @@ def ros() -> Iterator[None]:
             rclpy.try_shutdown()
 
 
-def _messages(n: int, seed: int = 3) -> tuple[list[bytes], list[bytes]]:
-    """Serialised odometry and corner loads of a 1 kHz sequence: smooth forces with noise, body roll,
-    yaw rate; a wheel lift and a saturated target on the way."""
+BANK = 0.1
+"""rad, the road's crossfall under the car: in the odometry's world roll, not in the chassis state's."""
+
+
+def _roll_road(n: int) -> np.ndarray:
+    return 0.02 * np.sin(2 * np.pi * np.arange(n) * 1e-3)
+
+
+def _messages(n: int, seed: int = 3) -> tuple[list[bytes], list[bytes], list[bytes]]:
+    """Serialised odometry, corner loads and chassis states of a 1 kHz sequence: smooth forces with noise,
+    body roll on a banked road, pitch and yaw rate; a wheel lift and a saturated target on the way."""
     from nav_msgs.msg import Odometry
     from rclpy.serialization import serialize_message
     from scipy.spatial.transform import Rotation
-    from suspension_analysis_msgs.msg import CornerLoads
+    from suspension_analysis_msgs.msg import ChassisState, CornerLoads
 
     rng = np.random.default_rng(seed)
     t = np.arange(n) * 1e-3
@@ -48,9 +57,9 @@ def _messages(n: int, seed: int = 3) -> tuple[list[bytes], list[bytes]]:
     fy = 4000 * np.sin(2 * np.pi * 1.0 * t[:, None] + 2 * ph) + rng.normal(0, 30, (n, 4))
     fz[100:105, 3] = 20.0  # wheel lift
     fx[200:203, 0] = 5e4  # beyond the envelope
-    roll = 0.02 * np.sin(2 * np.pi * t)
-    quat = Rotation.from_euler("ZYX", np.stack([0.3 * t, 0.01 * t, roll], 1)).as_quat()
-    odom, loads = [], []
+    roll = _roll_road(n)
+    quat = Rotation.from_euler("ZYX", np.stack([0.3 * t, 0.01 * t, BANK + roll], 1)).as_quat()
+    odom, loads, states = [], [], []
     for i in range(n):
         ns = 2_000_000_000 + i * 1_000_000
         od = Odometry()
@@ -60,6 +69,7 @@ def _messages(n: int, seed: int = 3) -> tuple[list[bytes], list[bytes]]:
         o.x, o.y, o.z, o.w = (float(c) for c in quat[i])
         od.twist.twist.linear.x = 35.0 + 2 * math.sin(t[i])
         od.twist.twist.angular.z = 0.4 * math.sin(3 * t[i])
+        od.twist.twist.angular.y = 0.05 * math.cos(5 * t[i])
         cl = CornerLoads()
         cl.header.stamp, cl.header.frame_id = od.header.stamp, "base_link"
         cl.fz_n, cl.fx_n, cl.fy_n = fz[i].tolist(), fx[i].tolist(), fy[i].tolist()
@@ -67,9 +77,13 @@ def _messages(n: int, seed: int = 3) -> tuple[list[bytes], list[bytes]]:
         cl.fz_model_n, cl.fz_potentiometer_n = fz[i].tolist(), fz[i].tolist()
         if i == 150:
             cl.fx_std_n = [math.nan, 40.0, 40.0, 40.0]  # NaN std: 1e3 N as the batch path
+        st = ChassisState()
+        st.header.stamp, st.header.frame_id = od.header.stamp, "base_link"
+        st.roll_rad, st.pitch_rad, st.heave_m = float(roll[i]), 0.003, -0.01
         odom.append(serialize_message(od))
         loads.append(serialize_message(cl))
-    return odom, loads
+        states.append(serialize_message(st))
+    return odom, loads, states
 
 
 def _node(batch_min: int) -> tuple[Any, list[bytes]]:
@@ -111,28 +125,31 @@ def _same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:
 
 
 @pytest.fixture(scope="module")
-def batch_reference(ros: None) -> tuple[list[bytes], list[bytes], dict[str, np.ndarray]]:
+def batch_reference(ros: None) -> tuple[list[bytes], list[bytes], list[bytes], dict[str, np.ndarray]]:
     """The messages and what the vectorised path (the node before the tracker) publishes for them."""
-    odom, loads = _messages(N)
+    odom, loads, states = _messages(N)
     node, sent = _node(batch_min=1)
     try:
-        for o, c in zip(odom, loads, strict=True):
+        for o, c, st in zip(odom, loads, states, strict=True):
             node.on_odom_raw(o)
             node.on_loads_raw(c)
+            node.on_state_raw(st)
         assert node.tracker.counts["tracked"] == 0
+        assert node.counts["no_chassis_state"] == 1  # the first loads: no chassis state seen yet
     finally:
         node.destroy_node()
-    return odom, loads, _decode(sent)
+    return odom, loads, states, _decode(sent)
 
 
 def test_per_sample_path_equals_the_batch_path(batch_reference: Any) -> None:
-    odom, loads, ref = batch_reference
+    odom, loads, states, ref = batch_reference
     node, sent = _node(batch_min=32)
     try:
-        for o, c in zip(odom, loads, strict=True):
+        for o, c, st in zip(odom, loads, states, strict=True):
             node.on_odom_raw(o)
             node.on_loads_raw(c)
-            assert len(sent) == node.counts["published"]  # published in the callback that completed the pair
+            node.on_state_raw(st)
+            assert len(sent) == node.counts["published"]  # published in the callback that completed the set
         assert node.counts["published"] == N and node.counts["worker_errors"] == 0
         c = node.tracker.counts
         assert c["tracked"] > 0.9 * 4 * N and c["undefined"] == 5  # the wheel lift
@@ -147,14 +164,16 @@ def test_per_sample_path_equals_the_batch_path(batch_reference: Any) -> None:
 def test_backlog_goes_through_the_batch_path(batch_reference: Any) -> None:
     """Loads whose odometry is late wait; the odometry that completes many of them at once sends them
     through one vectorised call, and the tracker carries on from its last row."""
-    odom, loads, ref = batch_reference
+    odom, loads, states, ref = batch_reference
     node, sent = _node(batch_min=32)
     try:
         for i in range(50):
             node.on_odom_raw(odom[i])
             node.on_loads_raw(loads[i])
+            node.on_state_raw(states[i])
         for i in range(50, 90):
             node.on_loads_raw(loads[i])  # the fusion is late: these wait for their odometry
+            node.on_state_raw(states[i])
         assert len(sent) == 50 and len(node.loads.stamps) == 40
         tracked = node.tracker.counts["tracked"]
         node.on_odom_raw(odom[89])  # completes all 40 (an odometry at or after each stamp)
@@ -162,6 +181,7 @@ def test_backlog_goes_through_the_batch_path(batch_reference: Any) -> None:
         for i in range(90, 99):
             node.on_odom_raw(odom[i])
             node.on_loads_raw(loads[i])
+            node.on_state_raw(states[i])
         assert node.tracker.counts["tracked"] == tracked + 4 * 9  # warm-started from the batch's last row
     finally:
         node.destroy_node()
@@ -186,18 +206,41 @@ def test_bad_loads_message_is_counted(ros: None) -> None:
         node.destroy_node()
 
 
-def test_roll_equals_scipy() -> None:
-    from scipy.spatial.transform import Rotation
+def test_camber_is_the_road_roll_of_the_chassis_state(batch_reference: Any) -> None:
+    """What the node publishes is the offline inversion at the offline camber and contact speed: static
+    camber plus the chassis state's roll relative to the road (not the odometry's roll, which holds the
+    road's bank too) and ``(v + omega x r)_x``, both from the vehicle file, computed here independently."""
+    from rclpy.serialization import deserialize_message
+    from suspension_analysis_msgs.msg import CornerLoads
 
-    from suspension_analysis.nodes.slip_inversion import _roll
+    from suspension_analysis.chassis.slip import invert_slip
+    from suspension_analysis.chassis.vehicle import load_vehicle
+    from suspension_analysis.nodes import cdr
+    from suspension_analysis.tyre.model import load_tir
 
-    rng = np.random.default_rng(7)
-    euler = np.stack([rng.uniform(-np.pi, np.pi, 500), rng.uniform(-1.2, 1.2, 500), rng.uniform(-1, 1, 500)], 1)
-    q = Rotation.from_euler("ZYX", euler).as_quat()
-    q *= rng.uniform(0.999, 1.001, (500, 1))  # the node accepts norms within 1e-3 of 1
-    ref = Rotation.from_quat(q).as_euler("ZYX")[:, 2]
-    got = np.array([_roll(tuple(x)) for x in q])
-    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+    odom, loads, _, ref = batch_reference
+    veh = load_vehicle()
+    tyre = load_tir(veh.tyres.tir_files[0])
+    assert veh.tyres.tir_files[1] == veh.tyres.tir_files[0]
+    cl = [deserialize_message(b, CornerLoads) for b in loads]
+    f = {k: np.array([getattr(m, k) for m in cl], float) for k in ("fx_n", "fy_n", "fz_n", "fx_std_n", "fy_std_n")}
+    tw = np.array([cdr.odometry(b)[2] for b in odom])
+    c = veh.geometry.corners_m
+    vx = tw[:, [0]] + tw[:, [4]] * c[:, 2] - tw[:, [5]] * c[:, 1]  # v_x + w_y r_z - w_z r_y
+    static = np.array([-1.0, 1.0, -1.0, 1.0]) * veh.suspension.static_camber_rad
+    roll = _roll_road(N)
+    roll[0] = 0.0  # the first loads went out before the first chassis state: static camber
+
+    def expected(gamma: np.ndarray) -> np.ndarray:
+        return invert_slip(
+            tyre, tyre, f["fx_n"], f["fy_n"], f["fz_n"], gamma, vx, veh.tyres.pressure_pa,
+            np.nan_to_num(f["fx_std_n"], nan=1e3), f["fy_std_n"],
+        ).slip_angle_rad
+
+    road = expected(static + roll[:, None])
+    np.testing.assert_allclose(ref["slip_angle_rad"], road, rtol=0, atol=1e-9, equal_nan=True)
+    world = expected(static + (BANK + roll)[:, None])  # what the odometry's roll would give
+    assert np.nanmax(np.abs(world - road)) > 1e-3
 
 
 @pytest.mark.parametrize(
@@ -232,7 +275,7 @@ def test_clean_equals_nan_to_num() -> None:
 
 
 def test_a_failing_sample_is_counted_and_the_rest_published(batch_reference: Any) -> None:
-    odom, loads, _ = batch_reference
+    odom, loads, _, _ = batch_reference
     node, sent = _node(batch_min=32)
     step = node.tracker.step
     bad = 2_000_000_000 + 5 * 1_000_000

@@ -1,0 +1,129 @@
+"""Contact-point speed and camber (chassis.wheel), the attitude helpers of the live node (chassis.frames),
+and the live and offline paths on a banked road: one set of equations, camber from the roll relative
+to the road."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from suspension_analysis.chassis.frames import roll_pitch, up_in_body
+from suspension_analysis.chassis.live import LiveChassisEstimator
+from suspension_analysis.chassis.model import ChassisOptions, analyse_chassis
+from suspension_analysis.chassis.rigid_body import point_velocity
+from suspension_analysis.chassis.vehicle import load_vehicle
+from suspension_analysis.chassis.wheel import ISO_CAMBER_SIGN, WheelKinematics
+
+G = 9.80665
+FS = 200.0
+BANK = 0.08  # rad, the road's crossfall (about 4.6 deg, falling to the right)
+SPRING_ROLL = 0.012  # rad, chassis roll on the springs (right side down); the tyres' deflection adds to it
+SPEED, RADIUS = 11.0, 150.0  # m/s, m: V^2 / (g R) = 0.082, about tan(BANK): little lateral transfer
+STATIC = np.array([0.020, 0.021, 0.025, 0.024])  # m, damper readings at static load
+
+
+def test_frames_equal_scipy() -> None:
+    rng = np.random.default_rng(7)
+    euler = np.stack([rng.uniform(-np.pi, np.pi, 500), rng.uniform(-1.2, 1.2, 500), rng.uniform(-1, 1, 500)], 1)
+    rot = Rotation.from_euler("ZYX", euler)
+    q = rot.as_quat()
+    got_up = np.array([up_in_body(tuple(x)) for x in q])
+    np.testing.assert_allclose(got_up, rot.as_matrix()[:, 2, :], rtol=0, atol=1e-12)
+    got_rp = np.array([roll_pitch(tuple(x)) for x in q])
+    ref = rot.as_euler("ZYX")
+    np.testing.assert_allclose(got_rp, ref[:, [2, 1]], rtol=0, atol=1e-9)
+
+
+def test_contact_speed_is_the_contact_point_velocity_both_ways() -> None:
+    veh = load_vehicle()
+    wheels = WheelKinematics.of(veh)
+    rng = np.random.default_rng(11)
+    v, w = rng.normal(0, 20, (50, 3)), rng.normal(0, 1, (50, 3))
+    vec = wheels.contact_speed(v, w)
+    np.testing.assert_allclose(vec, point_velocity(v, w, veh.geometry.corners_m)[:, :, 0], rtol=1e-13, atol=1e-12)
+    per_sample = np.array([wheels.contact_speed_sample(tuple(a), tuple(b)) for a, b in zip(v, w, strict=True)])
+    np.testing.assert_array_equal(per_sample, vec)  # the same expression: bit for bit
+    roll = np.r_[rng.normal(0, 0.02, 49), np.nan]
+    cam = wheels.camber(roll)
+    np.testing.assert_array_equal(np.array([wheels.camber_sample(r) for r in roll]), cam)
+    np.testing.assert_allclose(cam[-1], ISO_CAMBER_SIGN * veh.suspension.static_camber_rad)  # NaN: static
+
+
+def _banked_circle(n: int, roll_road: float) -> dict[str, np.ndarray]:
+    """A car on a steady left-hand circle on a road with crossfall BANK, its body rolled ``roll_road``
+    relative to the road: attitude, body rates, specific force, velocity, and damper readings whose wheel
+    travels tilt the chassis by SPRING_ROLL on its springs (the tyres' deflection comes on top)."""
+    veh = load_vehicle()
+    t = np.arange(n) / FS
+    yaw_rate = SPEED / RADIUS
+    yaw = yaw_rate * t
+    rot = Rotation.from_euler("ZYX", np.stack([yaw, np.zeros(n), np.full(n, BANK + roll_road)], 1))
+    mat = rot.as_matrix()
+    v_enu = SPEED * np.stack([np.cos(yaw), np.sin(yaw), np.zeros(n)], 1)
+    a_enu = SPEED * yaw_rate * np.stack([-np.sin(yaw), np.cos(yaw), np.zeros(n)], 1)
+    f_body = rot.inv().apply(a_enu + np.array([0.0, 0.0, G]))
+    w_body = rot.inv().apply(np.tile([0.0, 0.0, yaw_rate], (n, 1)))
+    # bump positive: the right wheels (y < 0) in bump, the left in droop, x_w = -y tan(roll)
+    xw = -veh.geometry.corners_m[:, 1] * np.tan(SPRING_ROLL)
+    travel = np.tile(STATIC + xw / veh.suspension.motion_ratio, (n, 1))
+    return {"t": t, "rot": mat, "quat": rot.as_quat(), "v": v_enu, "f": f_body, "w": w_body, "travel": travel}
+
+
+def test_live_and_offline_camber_and_contact_speed_agree_on_a_banked_road() -> None:
+    veh = load_vehicle()
+    n = 1200
+    opt = ChassisOptions(static_damper_travel_m=tuple(STATIC))  # type: ignore[arg-type]
+    c = veh.geometry.corners_m
+
+    def road_roll(s: dict[str, np.ndarray], fz: np.ndarray) -> np.ndarray:
+        """Roll of the plane through the corner heights above the road, dz = -x_w - (Fz - Fz0) / k_t
+        (least squares, fitted here with lstsq): the chassis' roll relative to the road."""
+        xw = (s["travel"] - STATIC) * veh.suspension.motion_ratio
+        dz = -xw - (fz - veh.static_corner_loads_n()) / veh.tyres.vertical_stiffness_n_per_m
+        return np.asarray(np.arctan(np.linalg.lstsq(np.column_stack([np.ones(4), c[:, :2]]), dz.T, rcond=None)[0][2]))
+
+    # The attitude that goes with the travels: world roll = bank + the roll above the road, which holds
+    # the tyres' deflection under the loads the model finds (a fixed point, two passes to 1e-5 rad).
+    roll = SPRING_ROLL
+    for _ in range(3):
+        s = _banked_circle(n, roll)
+        off = analyse_chassis(veh, s["t"], s["w"], s["f"], s["rot"], s["v"], s["travel"], opt)
+        roll = float(road_roll(s, off.fz_n).mean())
+    wheels = WheelKinematics.of(veh, opt.camber_roll_factor)
+    static = ISO_CAMBER_SIGN * veh.suspension.static_camber_rad
+    world_roll = Rotation.from_matrix(s["rot"]).as_euler("ZYX")[:, 2]
+    assert SPRING_ROLL < roll < SPRING_ROLL + 0.03
+    # Camber: static plus the roll relative to the road, i.e. the world roll less the road's bank
+    np.testing.assert_allclose(off.camber_rad, static + road_roll(s, off.fz_n)[:, None], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(off.camber_rad - static, (world_roll - BANK)[:, None] * np.ones(4), atol=1e-4)
+    assert np.all(np.abs(off.camber_rad - static - world_roll[:, None]) > 0.9 * BANK)  # not the world's roll
+
+    # The live path: the load estimator's per-sample model gives the roll relative to the road that
+    # /chassis/state carries; the slip node turns it and the odometry twist (body axes) into camber and
+    # contact speeds with WheelKinematics' per-sample methods.
+    live = LiveChassisEstimator(veh, opt, FS)
+    v_body = np.einsum("nji,nj->ni", s["rot"], s["v"])
+    cam_live, vx_live = np.empty((n, 4)), np.empty((n, 4))
+    for i in range(n):
+        st = live.step(s["t"][i], s["w"][i], s["f"][i], up_in_body(tuple(s["quat"][i])), v_body[i], s["travel"][i])
+        cam_live[i] = wheels.camber_sample(st.roll_road_rad)
+        vx_live[i] = wheels.contact_speed_sample(v_body[i], s["w"][i])
+    settled = slice(int(FS), None)  # after the causal filters' start (1 s)
+    np.testing.assert_allclose(cam_live[settled], off.camber_rad[settled], rtol=0, atol=1e-9)
+    vx_off = wheels.contact_speed(v_body, s["w"])  # what run_pipeline inverts the tyres at
+    np.testing.assert_array_equal(vx_live, vx_off)
+    np.testing.assert_allclose(vx_off, off.wheel_velocity_mps[:, :, 0], rtol=1e-12)
+    # on a left-hand circle the outside (right) contact points run faster, by yaw rate x track
+    track = c[0, 1] - c[1, 1]
+    np.testing.assert_allclose(vx_off[:, 1] - vx_off[:, 0], np.cos(world_roll) * SPEED / RADIUS * track,
+                               rtol=1e-9)
+
+
+@pytest.mark.parametrize("factor", [0.0, 0.6])
+def test_camber_roll_factor_scales_the_road_roll(factor: float) -> None:
+    veh = load_vehicle()
+    wheels = WheelKinematics.of(veh, factor)
+    np.testing.assert_allclose(
+        wheels.camber(np.array([0.01])), (ISO_CAMBER_SIGN * veh.suspension.static_camber_rad + factor * 0.01)[None]
+    )
