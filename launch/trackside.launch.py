@@ -4,7 +4,8 @@
         [record:=DIR] [live_view:=true [port:=8765]] [vehicle_file:=FILE]
 
 Starts ``imu_gps_fusion``, ``load_estimator`` and ``slip_inversion`` with their parameter files from the
-package's ``config/`` (``<node>.yaml``), and optionally ``bag_replay`` (``bag:=``; without it the graph
+package's ``config/`` (``<node>.yaml``) and one ``vehicle_file`` for all three (unset, the default: the
+bundled vehicle; the nodes' optional-parameter rule, ``suspension_analysis.nodes.common``), and optionally ``bag_replay`` (``bag:=``; without it the graph
 subscribes to the car's live topics), ``bag_record`` (``record:=``: the output topics into a new mcap bag)
 and the live view on http://127.0.0.1:PORT/. Without ``ros2 launch`` the same graph is started by the
 ``trackside`` runner (``suspension_analysis/trackside.py``). Keep DDS on loopback: source
@@ -51,8 +52,8 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("port", default_value="8765", description="live view port on 127.0.0.1"),
         DeclareLaunchArgument(
             "vehicle_file",
-            default_value=os.path.join(config, "vehicle_lmp1.yaml"),
-            description="vehicle YAML for every node",
+            default_value="",
+            description="vehicle YAML for every node ('' = unset: each node resolves the bundled vehicle)",
         ),
     ]
     vehicle = {"vehicle_file": LaunchConfiguration("vehicle_file")}

@@ -69,6 +69,12 @@ def test_plan_starts_the_graph_with_config_parameters(tmp_path: Path) -> None:
     # (counting the live view's reader as the recorder's lost the first 2.5 s of /tyres/slip in CI).
     waits = dict(e.split(":") for e in yaml.safe_load(specs["bag_replay"].params["topic_subscribers"]))
     assert waits["/tyres/slip"] == "2" and waits["/fusion/odometry"] == "4" and waits["/imu/data"] == "2"
+    assert waits["/chassis/state"] == "3"  # slip_inversion reads the road roll from it
+    # One vehicle for the graph: unset in every node (each resolves the bundled one) or --vehicle in all.
+    assert all("vehicle_file" not in specs[n].params for n in GRAPH_NODES)
+    car = tmp_path / "car.yaml"
+    with_car = {s.name: s for s in plan(build_parser().parse_args(["--vehicle", str(car)]))}
+    assert {with_car[n].params["vehicle_file"] for n in GRAPH_NODES} == {str(car)}
     only_view = {s.name: s for s in plan(build_parser().parse_args(["--bag", str(tmp_path / "b"), "--live-view"]))}
     assert "/chassis/corner_loads:2" in yaml.safe_load(only_view["bag_replay"].params["topic_subscribers"])
     # With a folder for them, the recorder and the live view write marker files the replay is started on.
@@ -157,6 +163,8 @@ def test_launch_file_describes_the_same_graph(monkeypatch: pytest.MonkeyPatch) -
         params_file = Path(nodes[name]["parameters"][0])
         assert params_file == ROOT / "config" / f"{name}.yaml" and params_file.is_file()
         assert nodes[name]["parameters"][1] == {"vehicle_file": "$(vehicle_file)"}
+    vehicle_arg = next(i for i in items if "executable" not in i.kwargs and i.args[0] == "vehicle_file")
+    assert vehicle_arg.kwargs["default_value"] == ""  # unset: every node resolves the bundled vehicle
     assert set(nodes["bag_record"]["parameters"][0]["topics"]) == CONTRACT_OUTPUTS
     for optional in ("bag_replay", "bag_record", "live_view"):
         assert "condition" in nodes[optional]

@@ -14,8 +14,11 @@ from suspension_analysis.chassis.errors import VehicleFileError
 from suspension_analysis.chassis.vehicle import (
     STANDARD_GRAVITY,
     default_vehicle_path,
+    is_unset,
     load_vehicle,
+    resolve_vehicle,
     vehicle_from_dict,
+    vehicle_setup,
 )
 from suspension_analysis.config_paths import CONFIG_ENV_VAR, config_dir
 from suspension_analysis.errors import SuspensionAnalysisError
@@ -192,3 +195,50 @@ def test_config_dir_env_override(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
     assert config_dir() == tmp_path
     monkeypatch.delenv(CONFIG_ENV_VAR)
     assert (config_dir() / "vehicle_lmp1.yaml").is_file()
+
+
+def test_resolution_unset_means_the_vehicle_file(tmp_path: Path, raw: dict[str, Any]) -> None:
+    """One rule: unset (None, "", []) is the vehicle file's value, the vehicle file the bundled one;
+    a value given is used as given, and checked."""
+    assert all(is_unset(v) for v in (None, "", [], ()))
+    assert not any(is_unset(v) for v in (0.0, [0.0], "x", False))
+    bundled = load_vehicle()
+    for unset in (None, ""):
+        setup = resolve_vehicle(unset, gps_lever_arm_m=unset, gps_latency_s=unset, tir_front=unset, tir_rear=unset)
+        assert setup.vehicle.source == default_vehicle_path().resolve()
+        assert setup.gps_lever_arm_m == tuple(bundled.geometry.gps_lever_arm_m)
+        assert setup.gps_latency_s == bundled.sensors.gps_latency_s
+        assert (setup.tir_front, setup.tir_rear) == bundled.tyres.tir_files
+        assert setup.imu_lever_arm_m == tuple(bundled.geometry.imu_lever_arm_m)
+    # another vehicle file: its own values
+    data = copy.deepcopy(raw)
+    data["geometry"]["gps_lever_arm_m"] = [0.1, -0.2, 0.9]
+    data["sensors"]["gps_latency_s"] = 0.05
+    data["tyres"]["tir_file"] = {"front": str(default_vehicle_path().parent / "lmp1_tyre.tir"), "rear": "other.tir"}
+    other = tmp_path / "car.yaml"
+    other.write_text(yaml.safe_dump(data))
+    setup = resolve_vehicle(str(other))
+    assert setup.gps_lever_arm_m == (0.1, -0.2, 0.9) and setup.gps_latency_s == 0.05
+    assert setup.tir_rear == tmp_path / "other.tir"  # relative to the vehicle file's folder
+    # explicit overrides, zeros included (a zero is a value, not "take it from the file")
+    setup = vehicle_setup(bundled, gps_lever_arm_m=[0, 0, 0], gps_latency_s=0.0, tir_rear="/x/rear.tir")
+    assert setup.gps_lever_arm_m == (0.0, 0.0, 0.0) and setup.gps_latency_s == 0.0
+    assert setup.tir_rear == Path("/x/rear.tir") and setup.tir_front == bundled.tyres.tir_files[0]
+
+
+@pytest.mark.parametrize(
+    ("overrides", "needle"),
+    [
+        ({"gps_lever_arm_m": [0.0]}, "gps_lever_arm_m"),
+        ({"gps_lever_arm_m": [0.0, 1.0, float("nan")]}, "gps_lever_arm_m"),
+        ({"gps_lever_arm_m": "up"}, "gps_lever_arm_m"),
+        ({"gps_latency_s": -1.0}, "gps_latency_s"),
+        ({"gps_latency_s": "soon"}, "gps_latency_s"),
+        ({"tir_front": 3}, "tir_front"),
+    ],
+)
+def test_resolution_refuses_bad_overrides(overrides: dict[str, Any], needle: str) -> None:
+    with pytest.raises(VehicleFileError, match=needle):
+        resolve_vehicle(None, **overrides)
+    with pytest.raises(VehicleFileError, match="vehicle_file"):
+        resolve_vehicle(12)

@@ -54,6 +54,9 @@ from suspension_analysis.nodes.common import (
     stamp_to_ns,
 )
 
+VEHICLE_OVERRIDES: tuple[str, ...] = ("gps_lever_arm_m", "gps_latency_s")
+"""The vehicle-file values this node takes as optional parameters (besides ``vehicle_file``)."""
+
 
 class ImuGpsFusion(Node):
     """The live fusion node (parameters: ``config/imu_gps_fusion.yaml``)."""
@@ -66,7 +69,7 @@ class ImuGpsFusion(Node):
         datum = optional_parameter(self, "datum", "[lat deg, lon deg, alt m] of the ENU origin; unset: first fix")
         gravity = optional_parameter(self, "gravity_mps2", "m/s^2; unset: WGS84 normal gravity at the datum")
         # vehicle_file, the GPS lever arm and latency: from the vehicle file unless given (nodes.common)
-        self.vehicle_setup = declare_vehicle(self, ("gps_lever_arm_m", "gps_latency_s"))
+        self.vehicle_setup = declare_vehicle(self, VEHICLE_OVERRIDES)
         d = FilterConfig()
         a = AttitudeConfig()
         try:

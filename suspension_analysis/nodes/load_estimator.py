@@ -64,6 +64,9 @@ from suspension_analysis.nodes.sync import (
     unit_quaternion,
 )
 
+VEHICLE_OVERRIDES: tuple[str, ...] = ()
+"""The vehicle-file values this node takes as optional parameters (besides ``vehicle_file``)."""
+
 
 class LoadEstimator(BatchNode, Node):
     """The live chassis model node."""
@@ -72,7 +75,7 @@ class LoadEstimator(BatchNode, Node):
         super().__init__("load_estimator")
         p = self.declare_parameter
         # vehicle_file unset: the bundled vehicle (nodes.common: the optional-parameter rule)
-        self.vehicle_setup = declare_vehicle(self)
+        self.vehicle_setup = declare_vehicle(self, VEHICLE_OVERRIDES)
         self.vehicle = self.vehicle_setup.vehicle
         self.frame_id = str(p("frame_id", "base_link").value)
         imu_rate = float(p("imu_rate_hz", 200.0).value)

@@ -88,6 +88,10 @@ def _odometry_ok(q: Sequence[float], v: Sequence[float], w: Sequence[float]) -> 
         return False
 
 
+VEHICLE_OVERRIDES: tuple[str, ...] = ("tir_front", "tir_rear")
+"""The vehicle-file values this node takes as optional parameters (besides ``vehicle_file``)."""
+
+
 class SlipInversion(BatchNode, Node):
     """The live slip-inversion node."""
 
@@ -95,7 +99,7 @@ class SlipInversion(BatchNode, Node):
         super().__init__("slip_inversion")
         p = self.declare_parameter
         # vehicle_file, tir_front, tir_rear: the bundled vehicle and its tyres unless given (nodes.common)
-        self.vehicle_setup = declare_vehicle(self, ("tir_front", "tir_rear"))
+        self.vehicle_setup = declare_vehicle(self, VEHICLE_OVERRIDES)
         self.vehicle = self.vehicle_setup.vehicle
         period = float(p("min_batch_interval_s", 0.05).value)
         self.tol_ns = int(float(p("sync_tolerance_s", 0.02).value) * 1e9)
