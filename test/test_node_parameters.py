@@ -133,7 +133,8 @@ def test_nodes_started_as_the_readme_shows_use_one_vehicle(tmp_path: Path) -> No
     # another car for every node, and an explicit lever arm for the fusion
     data = yaml.safe_load(default_vehicle_path().read_text(encoding="utf-8"))
     data["geometry"]["gps_lever_arm_m"] = [0.3, 0.1, 0.8]
-    data["tyres"]["tir_file"] = {k: str(default_vehicle_path().parent / v) for k, v in data["tyres"]["tir_file"].items()}
+    folder = default_vehicle_path().parent
+    data["tyres"]["tir_file"] = {k: str(folder / v) for k, v in data["tyres"]["tir_file"].items()}
     car = tmp_path / "car.yaml"
     car.write_text(yaml.safe_dump(data), encoding="utf-8")
     got = _probe("--ros-args", *args, "-p", f"vehicle_file:={car}")
@@ -146,7 +147,8 @@ def test_nodes_started_as_the_readme_shows_use_one_vehicle(tmp_path: Path) -> No
 @requires_ros
 def test_a_bad_override_stops_the_node_with_one_line() -> None:
     proc = subprocess.run(
-        [sys.executable, "-m", "suspension_analysis.nodes.imu_gps_fusion", "--ros-args", "-p", "gps_lever_arm_m:=[0.0]"],
+        [sys.executable, "-m", "suspension_analysis.nodes.imu_gps_fusion",
+         "--ros-args", "-p", "gps_lever_arm_m:=[0.0]"],
         cwd=ROOT, env=node_env(), capture_output=True, text=True, timeout=120, check=False,
     )
     assert proc.returncode == 2

@@ -200,8 +200,10 @@ def test_config_dir_env_override(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 def test_resolution_unset_means_the_vehicle_file(tmp_path: Path, raw: dict[str, Any]) -> None:
     """One rule: unset (None, "", []) is the vehicle file's value, the vehicle file the bundled one;
     a value given is used as given, and checked."""
-    assert all(is_unset(v) for v in (None, "", [], ()))
-    assert not any(is_unset(v) for v in (0.0, [0.0], "x", False))
+    unset_values: tuple[object, ...] = (None, "", [], ())
+    given_values: tuple[object, ...] = (0.0, [0.0], "x", False)
+    assert all(is_unset(v) for v in unset_values)
+    assert not any(is_unset(v) for v in given_values)
     bundled = load_vehicle()
     for unset in (None, ""):
         setup = resolve_vehicle(unset, gps_lever_arm_m=unset, gps_latency_s=unset, tir_front=unset, tir_rear=unset)
