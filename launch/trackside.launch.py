@@ -7,9 +7,10 @@ Starts ``imu_gps_fusion``, ``load_estimator`` and ``slip_inversion`` with their 
 package's ``config/`` (``<node>.yaml``) and one ``vehicle_file`` for all three (unset, the default: the
 bundled vehicle; the nodes' optional-parameter rule, ``suspension_analysis.nodes.common``), and
 optionally ``bag_replay`` (``bag:=``; without it the graph subscribes to the car's live topics),
-``bag_record`` (``record:=``: the output topics into a new mcap bag) and the live view on http://127.0.0.1:PORT/. Without ``ros2 launch`` the same graph is started by the
-``trackside`` runner (``suspension_analysis/trackside.py``). Keep DDS on loopback: source
-``scripts/env.sh`` (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and the Fast DDS profile) first.
+``bag_record`` (``record:=``: the output topics into a new mcap bag) and the live view on
+http://127.0.0.1:PORT/. Without ``ros2 launch`` the same graph is started by the ``trackside`` runner
+(``suspension_analysis/trackside.py``). Keep DDS on loopback: source ``scripts/env.sh``
+(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and the Fast DDS profile) first.
 """
 
 from __future__ import annotations
