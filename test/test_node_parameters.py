@@ -4,6 +4,7 @@ key of the parameter files commented with its unit."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import re
 import subprocess
@@ -15,8 +16,13 @@ import pytest
 import yaml
 
 from suspension_analysis.chassis.vehicle import default_vehicle_path, load_vehicle, resolve_vehicle
-from suspension_analysis.trackside import GRAPH_NODES
-from test.conftest import ROOT, node_env, requires_ros
+from suspension_analysis.trackside import GRAPH_NODES, loopback_env
+
+ROOT = Path(__file__).resolve().parents[1]
+requires_ros = pytest.mark.skipif(
+    not all(importlib.util.find_spec(m) for m in ("rclpy", "suspension_analysis_msgs")),
+    reason="rclpy / suspension_analysis_msgs not installed (run scripts/setup.sh)",
+)
 
 OVERRIDES = {
     "imu_gps_fusion": ("gps_lever_arm_m", "gps_latency_s"),
@@ -106,7 +112,7 @@ print(json.dumps(out))
 
 def _probe(*ros_args: str) -> dict[str, Any]:
     proc = subprocess.run(
-        [sys.executable, "-c", _PROBE, *ros_args], cwd=ROOT, env=node_env(), capture_output=True, text=True,
+        [sys.executable, "-c", _PROBE, *ros_args], cwd=ROOT, env=loopback_env(), capture_output=True, text=True,
         timeout=120, check=False,
     )
     assert proc.returncode == 0, proc.stderr
@@ -149,7 +155,7 @@ def test_a_bad_override_stops_the_node_with_one_line() -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "suspension_analysis.nodes.imu_gps_fusion",
          "--ros-args", "-p", "gps_lever_arm_m:=[0.0]"],
-        cwd=ROOT, env=node_env(), capture_output=True, text=True, timeout=120, check=False,
+        cwd=ROOT, env=loopback_env(), capture_output=True, text=True, timeout=120, check=False,
     )
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
