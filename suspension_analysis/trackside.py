@@ -29,18 +29,11 @@ from pathlib import Path
 from typing import NoReturn
 
 from suspension_analysis.config_paths import config_dir
+from suspension_analysis.topics import OUTPUT_TOPICS
 
 PROG = "trackside"
 GRAPH_NODES = ("imu_gps_fusion", "load_estimator", "slip_inversion")
 """The analysis nodes, in start order (each has ``config/<name>.yaml``)."""
-OUTPUT_TOPICS = (
-    "/fusion/odometry",
-    "/fusion/racing_line",
-    "/chassis/corner_loads",
-    "/chassis/state",
-    "/tyres/slip",
-    "/diagnostics",
-)
 OUTPUT_GRAPH_READERS = {"/fusion/odometry": 2, "/chassis/corner_loads": 1, "/chassis/state": 1}
 """How many of the analysis nodes subscribe to an output topic (load_estimator and slip_inversion read
 the odometry, slip_inversion the corner loads and the chassis state)."""

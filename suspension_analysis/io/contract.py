@@ -13,28 +13,19 @@ from suspension_analysis.io.arrays import ImuArrays, NavSatFixArrays, SessionArr
 from suspension_analysis.io.errors import MissingTopicError, TopicTypeError
 from suspension_analysis.io.reader import Bag, TopicData, read_bag
 from suspension_analysis.io.writer import TopicStream, stamp_columns, write_bag
-
-IMU_TOPIC = "/imu/data"
-FIX_TOPIC = "/gps/fix"
-VEL_TOPIC = "/gps/vel"
-TRAVEL_TOPIC = "/suspension/travel"
-
-IMU_TYPE = "sensor_msgs/msg/Imu"
-FIX_TYPE = "sensor_msgs/msg/NavSatFix"
-VEL_TYPE = "geometry_msgs/msg/TwistWithCovarianceStamped"
-TRAVEL_TYPE = "sensor_msgs/msg/JointState"
-
-INPUT_TYPES = {IMU_TOPIC: IMU_TYPE, FIX_TOPIC: FIX_TYPE, VEL_TOPIC: VEL_TYPE, TRAVEL_TOPIC: TRAVEL_TYPE}
-REQUIRED_TOPICS = (IMU_TOPIC, FIX_TOPIC)
-
-OUTPUT_TYPES = {
-    "/fusion/odometry": "nav_msgs/msg/Odometry",
-    "/fusion/racing_line": "nav_msgs/msg/Path",
-    "/chassis/corner_loads": "suspension_analysis_msgs/msg/CornerLoads",
-    "/chassis/state": "suspension_analysis_msgs/msg/ChassisState",
-    "/tyres/slip": "suspension_analysis_msgs/msg/TyreSlip",
-    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
-}
+from suspension_analysis.topics import (  # noqa: F401  (re-exported: the contract's names)
+    FIX_TOPIC,
+    FIX_TYPE,
+    IMU_TOPIC,
+    IMU_TYPE,
+    INPUT_TYPES,
+    OUTPUT_TYPES,
+    REQUIRED_TOPICS,
+    TRAVEL_TOPIC,
+    TRAVEL_TYPE,
+    VEL_TOPIC,
+    VEL_TYPE,
+)
 
 
 def _frame(data: TopicData) -> str:

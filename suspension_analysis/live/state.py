@@ -19,16 +19,10 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
+from suspension_analysis.topics import OUTPUT_TOPICS as TOPICS
+
 BALANCE_UNDERSTEER = 1
 BALANCE_OVERSTEER = 2
-TOPICS = (
-    "/fusion/odometry",
-    "/fusion/racing_line",
-    "/chassis/corner_loads",
-    "/chassis/state",
-    "/tyres/slip",
-    "/diagnostics",
-)
 MAX_SAMPLE_GAP_S = 0.1
 """A time step longer than this (a gap in the data) counts as this long in the time-in-state sums."""
 
