@@ -18,6 +18,7 @@ imu_gps_fusion:
     accel_bias_walk_mps3_rthz: 0.002  # m/s^3/sqrt(Hz), random walk of the accelerometer bias
     gps_sigma_h_m: 1.0                # m, 1-sigma horizontal fix noise used when the fix has no covariance
     gps_sigma_v_m: 2.0                # m, 1-sigma vertical fix noise used when the fix has no covariance
+    vel_type: TwistWithCovarianceStamped  # message type of /gps/vel: TwistWithCovarianceStamped or TwistStamped (geometry_msgs, ENU)
     gps_vel_sigma_mps: 0.1            # m/s, 1-sigma GPS velocity noise per axis used when /gps/vel has no covariance
     gate_chi2: 21.11                  # -, squared Mahalanobis distance above which a fix is rejected (3 dof, 99.99 %)
     max_consecutive_rejections: 20    # -, after this many rejected fixes in a row the next one is accepted (re-convergence)

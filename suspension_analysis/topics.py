@@ -14,10 +14,40 @@ TRAVEL_TOPIC = "/suspension/travel"
 IMU_TYPE = "sensor_msgs/msg/Imu"
 FIX_TYPE = "sensor_msgs/msg/NavSatFix"
 VEL_TYPE = "geometry_msgs/msg/TwistWithCovarianceStamped"
+VEL_TWIST_TYPE = "geometry_msgs/msg/TwistStamped"
+"""The other type accepted for the GPS velocity (ENU, no covariance: the fusion's default sigma)."""
 TRAVEL_TYPE = "sensor_msgs/msg/JointState"
 
 INPUT_TYPES = {IMU_TOPIC: IMU_TYPE, FIX_TOPIC: FIX_TYPE, VEL_TOPIC: VEL_TYPE, TRAVEL_TOPIC: TRAVEL_TYPE}
 REQUIRED_TOPICS = (IMU_TOPIC, FIX_TOPIC)
+
+ROLE_TOPICS = {"imu": IMU_TOPIC, "fix": FIX_TOPIC, "vel": VEL_TOPIC, "travel": TRAVEL_TOPIC}
+"""The input roles (``--topic ROLE=NAME``) and their contract topic names."""
+ROLE_TYPES = {"imu": (IMU_TYPE,), "fix": (FIX_TYPE,), "vel": (VEL_TYPE, VEL_TWIST_TYPE), "travel": (TRAVEL_TYPE,)}
+"""The message types each role accepts, the contract's first."""
+REQUIRED_ROLES = ("imu", "fix")
+
+
+def parse_topic_map(items: list[str] | tuple[str, ...] | None) -> dict[str, str]:
+    """``["imu=/vectornav/imu", ...]`` (the ``--topic ROLE=NAME`` options) to ``{role: topic}``.
+
+    Every role is in the result: the contract's topic where not given. A name without a leading ``/``
+    gets one (ROS names are absolute here). Raises ValueError naming the bad item.
+    """
+    out = dict(ROLE_TOPICS)
+    for item in items or ():
+        role, sep, name = item.partition("=")
+        role, name = role.strip(), name.strip()
+        if not sep or not name:
+            raise ValueError(f"--topic {item!r}: expected ROLE=NAME, e.g. imu=/vectornav/imu")
+        if role not in ROLE_TOPICS:
+            raise ValueError(f"--topic {item!r}: unknown role {role!r} (roles: {', '.join(ROLE_TOPICS)})")
+        out[role] = name if name.startswith("/") else "/" + name
+    names = list(out.values())
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"--topic: {', '.join(twice)} given for more than one role")
+    return out
 
 OUTPUT_TYPES = {
     "/fusion/odometry": "nav_msgs/msg/Odometry",

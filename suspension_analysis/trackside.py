@@ -2,13 +2,18 @@
 ``launch/trackside.launch.py``).
 
     trackside [--bag BAG [--rate R] [--loop]] [--record DIR] [--live-view [--port P]]
-              [--vehicle FILE] [--config DIR] [--set NODE.PARAM=VALUE ...] [--duration S]
+              [--vehicle FILE] [--config DIR] [--set NODE.PARAM=VALUE ...] [--topic ROLE=NAME ...]
+              [--duration S]
 
 Starts ``imu_gps_fusion``, ``load_estimator`` and ``slip_inversion`` as subprocesses with their
 parameter files from ``config/`` (``<node>.yaml``), and optionally ``bag_replay`` (``--bag``: the
 graph then runs on the bag's topics; without it, it subscribes to the car's live topics),
 ``bag_record`` (``--record``: the output topics into a new mcap bag) and the live view
 (``--live-view``: http://127.0.0.1:PORT/). DDS stays on loopback (the project's Fast DDS profile).
+``--topic ROLE=NAME`` (roles ``imu``, ``fix``, ``vel``, ``travel``) names an input's topic: with ``--bag``
+the replay publishes the bag's ``NAME`` on the contract topic (its ``topic_remap``), without it the
+analysis nodes get the ROS remap ``-r CONTRACT:=NAME``. A GPS velocity of type TwistStamped in the bag
+sets the fusion's ``vel_type``.
 Ctrl-C (SIGINT) or SIGTERM stops every child with SIGINT, then waits, then terminates stragglers; a
 finished (non-looping) replay stops the graph after ``--drain`` seconds so the recorder closes its bag.
 """
@@ -29,7 +34,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from suspension_analysis.config_paths import config_dir
-from suspension_analysis.topics import OUTPUT_TOPICS
+from suspension_analysis.topics import OUTPUT_TOPICS, ROLE_TOPICS, VEL_TWIST_TYPE, parse_topic_map
 
 PROG = "trackside"
 GRAPH_NODES = ("imu_gps_fusion", "load_estimator", "slip_inversion")
@@ -116,14 +121,21 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NODE.PARAM=VALUE",
         help="override one node parameter, e.g. load_estimator.imu_rate_hz=50 (repeatable)",
     )
+    p.add_argument(
+        "--topic",
+        action="append",
+        default=[],
+        metavar="ROLE=NAME",
+        help="input ROLE (imu, fix, vel, travel) is on topic NAME, e.g. imu=/vectornav/imu (repeatable)",
+    )
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0 = run on)")
     p.add_argument("--drain", type=float, default=2.0, help="seconds to let the graph finish after a replay")
     p.add_argument("--dry-run", action="store_true", help="print the commands and exit")
     return p
 
 
-def imu_rate_from_metadata(bag: Path) -> float | None:
-    """Mean ``/imu/data`` rate of a rosbag2 folder from its ``metadata.yaml`` (None when unknown)."""
+def imu_rate_from_metadata(bag: Path, topic: str = "/imu/data") -> float | None:
+    """Mean rate of the IMU ``topic`` of a rosbag2 folder from its ``metadata.yaml`` (None when unknown)."""
     import yaml
 
     try:
@@ -132,7 +144,7 @@ def imu_rate_from_metadata(bag: Path) -> float | None:
         ]
         duration_s = float(info["duration"]["nanoseconds"]) * 1e-9
         for item in info.get("topics_with_message_count") or []:
-            if item["topic_metadata"]["name"] == "/imu/data" and duration_s > 0:
+            if item["topic_metadata"]["name"] == topic and duration_s > 0:
                 return (int(item["message_count"]) - 1) / duration_s
     except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError):
         return None
@@ -157,9 +169,17 @@ def plan(ns: argparse.Namespace, ready_dir: Path | None = None) -> list[NodeSpec
     unknown = sorted(set(overrides) - known)
     if unknown:
         raise ValueError(f"--set: unknown node(s) {', '.join(unknown)} (known: {', '.join(sorted(known))})")
+    topics = parse_topic_map(ns.topic)
+    # role -> (contract topic, the topic it is on), for the roles given another name
+    moved = {role: (ROLE_TOPICS[role], name) for role, name in topics.items() if name != ROLE_TOPICS[role]}
+    if ns.bag is not None and "vel_type" not in overrides.get("imu_gps_fusion", {}):
+        from suspension_analysis.io.reader import topic_types
+
+        if topic_types(ns.bag).get(topics["vel"]) == VEL_TWIST_TYPE:
+            overrides.setdefault("imu_gps_fusion", {})["vel_type"] = "TwistStamped"
     if ns.bag is not None and "imu_rate_hz" not in overrides.get("load_estimator", {}):
         # The load estimator's causal filters are tuned to the IMU rate: take the bag's.
-        rate = imu_rate_from_metadata(ns.bag)
+        rate = imu_rate_from_metadata(ns.bag, topics["imu"])
         if rate is not None:
             overrides.setdefault("load_estimator", {})["imu_rate_hz"] = f"{rate:.1f}"
     specs: list[NodeSpec] = []
@@ -185,12 +205,15 @@ def plan(ns: argparse.Namespace, ready_dir: Path | None = None) -> list[NodeSpec
             # (nodes.common: the optional-parameter rule), lever arms included
             params["vehicle_file"] = str(ns.vehicle)
         params.update(overrides.get(name, {}))
+        # Live inputs on other names: ROS remaps (a replay instead publishes them on the contract's names).
+        remaps = [] if ns.bag is not None else [a for c, n in moved.values() for a in ("-r", f"{c}:={n}")]
         specs.append(
             NodeSpec(
                 name,
                 f"suspension_analysis.nodes.{name}",
                 params_file if params_file.is_file() else None,
                 params,
+                remaps,
             )
         )
     if ns.live_view:
@@ -227,6 +250,7 @@ def plan(ns: argparse.Namespace, ready_dir: Path | None = None) -> list[NodeSpec
                                                     "/suspension/travel:1", *output_waits]),
                     "wait_timeout_s": "15.0",
                     "settle_s": "0.5" if output_waits else "0.0",
+                    **({"topic_remap": ros_value([f"{n}:={c}" for c, n in moved.values()])} if moved else {}),
                     **overrides.get("bag_replay", {}),
                 },
             )

@@ -197,3 +197,5 @@ class SessionArrays:
     travel: TravelArrays | None = None
     warnings: list[str] = field(default_factory=list)
     """Problems met while reading (for example a truncated file), for the report."""
+    topics: dict[str, str] = field(default_factory=dict)
+    """The bag topic each input role (``imu``, ``fix``, ``vel``, ``travel``) was read from."""

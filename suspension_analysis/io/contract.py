@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -10,7 +10,7 @@ import numpy as np
 
 from suspension_analysis import CORNERS
 from suspension_analysis.io.arrays import ImuArrays, NavSatFixArrays, SessionArrays, TravelArrays, TwistArrays
-from suspension_analysis.io.errors import MissingTopicError, TopicTypeError
+from suspension_analysis.io.errors import EmptyBagError, MissingTopicError, TopicTypeError
 from suspension_analysis.io.reader import Bag, TopicData, read_bag
 from suspension_analysis.io.writer import TopicStream, stamp_columns, write_bag
 from suspension_analysis.topics import (  # noqa: F401  (re-exported: the contract's names)
@@ -20,10 +20,14 @@ from suspension_analysis.topics import (  # noqa: F401  (re-exported: the contra
     IMU_TYPE,
     INPUT_TYPES,
     OUTPUT_TYPES,
+    REQUIRED_ROLES,
     REQUIRED_TOPICS,
+    ROLE_TOPICS,
+    ROLE_TYPES,
     TRAVEL_TOPIC,
     TRAVEL_TYPE,
     VEL_TOPIC,
+    VEL_TWIST_TYPE,
     VEL_TYPE,
 )
 
@@ -65,6 +69,11 @@ def _fix(data: TopicData) -> NavSatFixArrays:
 
 
 def _vel(data: TopicData) -> TwistArrays:
+    """GPS velocity from TwistWithCovarianceStamped, or TwistStamped (covariance all zero: unknown)."""
+    if data.msgtype == VEL_TWIST_TYPE:
+        return TwistArrays(stamp_ns=data.stamp_ns(), linear=data.vector("twist.linear"),
+                           angular=data.vector("twist.angular"), log_time_ns=data.log_time_ns,
+                           frame_id=_frame(data))
     return TwistArrays(
         stamp_ns=data.stamp_ns(),
         linear=data.vector("twist.twist.linear"),
@@ -96,7 +105,7 @@ def _travel(data: TopicData, path: Path) -> TravelArrays:
                     velocity[rows, corner_index] = vel_col[rows, k]
         k += 1
     if n and not found:
-        raise TopicTypeError(path, f"{TRAVEL_TOPIC}: JointState names hold none of {', '.join(CORNERS)}")
+        raise TopicTypeError(path, f"{data.topic}: JointState names hold none of {', '.join(CORNERS)}")
     return TravelArrays(stamp_ns=data.stamp_ns(), position_m=position, velocity_mps=velocity,
                         log_time_ns=data.log_time_ns, frame_id=_frame(data))
 
@@ -108,29 +117,84 @@ def check_types(bag: Bag, expected: dict[str, str]) -> None:
             raise TopicTypeError(bag.path, f"topic {topic} has type {bag.topics[topic].msgtype}, expected {want}")
 
 
-def session_from_bag(bag: Bag) -> SessionArrays:
-    """Contract input arrays from a decoded bag (types checked, required topics present)."""
-    check_types(bag, INPUT_TYPES)
-    for topic in REQUIRED_TOPICS:
-        if topic not in bag.topics or not len(bag.topics[topic]):
-            raise MissingTopicError(bag.path, f"required topic {topic} is missing or empty")
+def topic_map(topics: Mapping[str, str] | None) -> dict[str, str]:
+    """``{role: topic}`` for every role: the contract's names, replaced by those of ``topics``.
+
+    Raises ValueError for an unknown role.
+    """
+    unknown = sorted(set(topics or {}) - set(ROLE_TOPICS))
+    if unknown:
+        raise ValueError(f"unknown input role(s) {', '.join(unknown)} (roles: {', '.join(ROLE_TOPICS)})")
+    return {**ROLE_TOPICS, **(topics or {})}
+
+
+def bag_topics_line(available: Mapping[str, str]) -> str:
+    """``"/a (pkg/msg/A), /b (pkg/msg/B)"``: the topics a bag has, sorted, for one-line messages."""
+    return ", ".join(f"{t} ({m or 'type unknown'})" for t, m in sorted(available.items())) or "no topics"
+
+
+def _missing(path: Path, role: str, topic: str, available: Mapping[str, str], empty: bool) -> MissingTopicError:
+    what = "has no messages" if empty else "is not in the bag"
+    hint = "" if topic != ROLE_TOPICS[role] else f" (map it with --topic {role}=NAME)"
+    return MissingTopicError(
+        path, f"required {role} topic {topic} ({' or '.join(ROLE_TYPES[role])}) {what}{hint}; "
+              f"the bag has: {bag_topics_line(available)}")
+
+
+def session_from_bag(bag: Bag, topics: Mapping[str, str] | None = None) -> SessionArrays:
+    """Contract input arrays from a decoded bag (types checked, required topics present).
+
+    ``topics``: ``{role: topic}`` for inputs on other names than the contract's (roles ``imu``, ``fix``,
+    ``vel``, ``travel``; :func:`topic_map`).
+    """
+    names = topic_map(topics)
     t = bag.topics
+    for role, topic in names.items():
+        if topic in t and t[topic].msgtype and t[topic].msgtype not in ROLE_TYPES[role]:
+            raise TopicTypeError(bag.path, f"{role} topic {topic} has type {t[topic].msgtype}, "
+                                           f"expected {' or '.join(ROLE_TYPES[role])}")
+    for role in REQUIRED_ROLES:
+        topic = names[role]
+        if topic not in t or not len(t[topic]):
+            raise _missing(bag.path, role, topic, bag.available or {k: v.msgtype for k, v in t.items()},
+                           empty=topic in t or topic in bag.available)
+
+    def present(role: str) -> TopicData | None:
+        data = t.get(names[role])
+        return data if data is not None and len(data) else None
+
+    vel, travel = present("vel"), present("travel")
     return SessionArrays(
-        imu=_imu(t[IMU_TOPIC]),
-        fix=_fix(t[FIX_TOPIC]),
-        vel=_vel(t[VEL_TOPIC]) if VEL_TOPIC in t and len(t[VEL_TOPIC]) else None,
-        travel=_travel(t[TRAVEL_TOPIC], bag.path) if TRAVEL_TOPIC in t and len(t[TRAVEL_TOPIC]) else None,
+        imu=_imu(t[names["imu"]]),
+        fix=_fix(t[names["fix"]]),
+        vel=_vel(vel) if vel is not None else None,
+        travel=_travel(travel, bag.path) if travel is not None else None,
         warnings=list(bag.warnings),
+        topics=names,
     )
 
 
-def read_session(path: str | Path, strict: bool = False) -> SessionArrays:
-    """Read the contract input topics of a bag into :class:`SessionArrays`.
+def read_session(path: str | Path, strict: bool = False, topics: Mapping[str, str] | None = None) -> SessionArrays:
+    """Read the input topics of a bag into :class:`SessionArrays`.
+
+    ``topics``: ``{role: topic}`` where the bag's inputs have other names than the contract's (roles
+    ``imu``, ``fix``, ``vel``, ``travel``). The GPS velocity may be TwistWithCovarianceStamped or
+    TwistStamped (ENU).
 
     Raises the errors of :func:`read_bag`, :class:`TopicTypeError` for a topic of the wrong type
-    and :class:`MissingTopicError` when ``/imu/data`` or ``/gps/fix`` is absent.
+    and :class:`MissingTopicError` when the IMU or fix topic is absent (naming the role, the topic looked
+    for and every topic of the bag with its type).
     """
-    return session_from_bag(read_bag(path, topics=INPUT_TYPES, strict=strict))
+    names = topic_map(topics)
+    try:
+        bag = read_bag(path, topics=set(names.values()), strict=strict)
+    except EmptyBagError as exc:
+        if not exc.available:
+            raise
+        role = next((r for r in REQUIRED_ROLES if names[r] not in exc.available), REQUIRED_ROLES[0])
+        raise _missing(Path(path), role, names[role], exc.available,
+                       empty=names[role] in exc.available) from None
+    return session_from_bag(bag, names)
 
 
 # ---------------------------------------------------------------------------------------------

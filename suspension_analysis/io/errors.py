@@ -36,7 +36,15 @@ class BagTruncatedError(BagError):
 
 
 class EmptyBagError(BagError):
-    """The bag holds no messages (or none on the topics asked for)."""
+    """The bag holds no messages (or none on the topics asked for).
+
+    ``available``: every topic the bag's files name, to its message type (for a message that says what
+    the bag has instead of the topics asked for).
+    """
+
+    def __init__(self, path: str | Path, problem: str, available: dict[str, str] | None = None) -> None:
+        self.available = dict(available or {})
+        super().__init__(path, problem)
 
 
 class TopicTypeError(BagError):

@@ -85,6 +85,8 @@ class Bag:
     warnings: list[str] = field(default_factory=list)
     n_fallback: int = 0
     """Messages that needed rosbags' per-message decoder (no shared layout)."""
+    available: dict[str, str] = field(default_factory=dict)
+    """Every topic the bag's files name (also those not decoded), to its message type."""
 
     def __getitem__(self, topic: str) -> TopicData:
         return self.topics[topic]
@@ -212,6 +214,10 @@ class _Collector:
                 raise MessageDecodeError(self.path, f"topic {topic}: cannot decode a {msgtype} "
                                                     f"message ({exc})") from None
         return decode
+
+    def available(self) -> dict[str, str]:
+        """Every topic named by a channel (decoded or not), to its message type."""
+        return {topic: self.schemas.get(sid, ("", ""))[0] for topic, sid in self.channels.values()}
 
     def result(self) -> dict[str, TopicData]:
         self.flush()
@@ -670,6 +676,29 @@ def _metadata_topics(path: Path) -> list[tuple[str, str]]:
     return out
 
 
+def topic_types(path: str | Path) -> dict[str, str]:
+    """Topic name to message type of a bag, without reading its messages.
+
+    From ``metadata.yaml`` for a rosbag2 folder, from the summary section for a single ``.mcap`` file
+    (empty when the file has none or cannot be read: nothing is raised).
+    """
+    path = Path(path)
+    try:
+        if path.is_dir():
+            return {t: m for t, m in _metadata_topics(path) if t}
+        col = _Collector(path, None)
+        with path.open("rb") as fh:
+            mapped = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+        try:
+            if mapped[:len(MCAP_MAGIC)] == MCAP_MAGIC:
+                _read_summary(mapped, col)
+        finally:
+            mapped.close()
+        return col.available()
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, yaml.YAMLError):
+        return {}
+
+
 def read_bag(path: str | Path, topics: Iterable[str] | None = None, strict: bool = False) -> Bag:
     """Read every message (or those of ``topics``) of a bag into :class:`TopicData` columns.
 
@@ -689,5 +718,6 @@ def read_bag(path: str | Path, topics: Iterable[str] | None = None, strict: bool
     warnings = _read_files(path, col, strict)
     result = col.result()
     if not any(len(t) for t in result.values()):
-        raise EmptyBagError(path, "bag holds no messages" + (f" on {', '.join(sorted(wanted))}" if wanted else ""))
-    return Bag(path, result, warnings, col.n_fallback)
+        raise EmptyBagError(path, "bag holds no messages" + (f" on {', '.join(sorted(wanted))}" if wanted else ""),
+                            col.available())
+    return Bag(path, result, warnings, col.n_fallback, col.available())

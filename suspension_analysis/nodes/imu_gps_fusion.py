@@ -1,7 +1,9 @@
 """``imu_gps_fusion``: live IMU/GPS fusion node.
 
 Subscribes ``/imu/data`` (sensor_msgs/Imu), ``/gps/fix`` (sensor_msgs/NavSatFix) and ``/gps/vel``
-(geometry_msgs/TwistWithCovarianceStamped); publishes ``/fusion/odometry`` (nav_msgs/Odometry, frame
+(geometry_msgs/TwistWithCovarianceStamped, or geometry_msgs/TwistStamped with ``vel_type:=TwistStamped``:
+a ROS subscription has one type, and drivers publish either; ENU in both); publishes
+``/fusion/odometry`` (nav_msgs/Odometry, frame
 ``map`` = ENU around the datum, child ``base_link``, pose covariance and twist in ``base_link``) at
 the IMU rate, ``/fusion/racing_line`` (nav_msgs/Path) at a low rate and ``/diagnostics``.
 
@@ -31,7 +33,7 @@ from dataclasses import replace
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import TwistWithCovarianceStamped
+from geometry_msgs.msg import TwistStamped, TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
@@ -56,6 +58,8 @@ from suspension_analysis.nodes.common import (
 
 VEHICLE_OVERRIDES: tuple[str, ...] = ("gps_lever_arm_m", "gps_latency_s")
 """The vehicle-file values this node takes as optional parameters (besides ``vehicle_file``)."""
+VEL_TYPES = ("TwistWithCovarianceStamped", "TwistStamped")
+"""Values of the ``vel_type`` parameter: the message type of ``/gps/vel`` (geometry_msgs)."""
 
 
 class ImuGpsFusion(Node):
@@ -119,12 +123,20 @@ class ImuGpsFusion(Node):
             raise SuspensionAnalysisError(
                 "imu_gps_fusion: racing_line_period_s and diagnostics_period_s must be > 0"
             )
+        vel_type = str(p("vel_type", VEL_TYPES[0]).value)
+        if vel_type not in VEL_TYPES:
+            raise SuspensionAnalysisError(
+                f"imu_gps_fusion: vel_type must be one of {', '.join(VEL_TYPES)}, got {vel_type!r}"
+            )
         self._t0_ns: int | None = None
         self._zero_stamps = 0
         qos = sensor_qos(depth)
         self.create_subscription(Imu, "/imu/data", self.on_imu_raw, qos, raw=True)
         self.create_subscription(NavSatFix, "/gps/fix", self.on_fix, qos)
-        self.create_subscription(TwistWithCovarianceStamped, "/gps/vel", self.on_vel, qos)
+        if vel_type == "TwistStamped":
+            self.create_subscription(TwistStamped, "/gps/vel", self.on_vel_twist, qos)
+        else:
+            self.create_subscription(TwistWithCovarianceStamped, "/gps/vel", self.on_vel, qos)
         self.pub_odom = self.create_publisher(Odometry, "/fusion/odometry", qos)
         self.pub_path = self.create_publisher(Path, "/fusion/racing_line", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -227,6 +239,11 @@ class ImuGpsFusion(Node):
         c = np.asarray(msg.twist.covariance, dtype=np.float64).reshape(6, 6)[:3, :3]
         cov = c if np.all(np.isfinite(c)) and np.all(np.diag(c) > 0.0) else None
         self.fusion.add_gps_velocity(self._time(msg.header.stamp), (v.x, v.y, v.z), cov)
+
+    def on_vel_twist(self, msg: TwistStamped) -> None:
+        """GPS velocity without covariance (TwistStamped, ENU): the filter's ``gps_vel_sigma_mps``."""
+        v = msg.twist.linear
+        self.fusion.add_gps_velocity(self._time(msg.header.stamp), (v.x, v.y, v.z), None)
 
     # -------------------------------------------------------------- outputs
     def publish_path(self) -> None:

@@ -1,7 +1,7 @@
 """``bag_to_report``: the offline report of one bag, or of many bags in parallel (Dask).
 
     bag_to_report BAG [BAG ...] --out DIR [--vehicle FILE] [--tyre FILE.tir] [--datum LAT,LON,ALT]
-                  [--scheduler ADDRESS] [--workers N] [--no-progress] [--debug]
+                  [--topic ROLE=NAME ...] [--scheduler ADDRESS] [--workers N] [--no-progress] [--debug]
 
 One bag writes ``DIR/report.html``, ``DIR/results.csv``, ``DIR/summary.json`` and ``DIR/results_bag/``.
 Several bags, or a folder holding bags (rosbag2 folders or ``.mcap`` files), write one such folder per
@@ -61,6 +61,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="MF 6.1 .tir for all four corners (default: the vehicle file's)",
     )
     p.add_argument("--datum", metavar="LAT,LON,ALT", help="ENU origin (default: the first valid GPS fix)")
+    p.add_argument(
+        "--topic",
+        action="append",
+        default=[],
+        metavar="ROLE=NAME",
+        help="read input ROLE (imu, fix, vel, travel) from topic NAME, e.g. imu=/vectornav/imu (repeatable)",
+    )
     p.add_argument(
         "--scheduler",
         metavar="ADDRESS",
@@ -125,8 +132,11 @@ def make_report(
     datum: str | None = None,
     progress: bool = False,
     figure_workers: int | None = None,
+    topics: dict[str, str] | None = None,
 ) -> dict[str, Any]:
     """Analyse ``bag`` and write the four outputs into ``out``; returns the summary plus timings.
+
+    ``topics``: ``{role: topic}`` of inputs on other names than the contract's (``--topic``).
 
     ``figure_workers``: processes rendering the figures (default: two where the machine has them;
     a batch, whose bags already run in parallel, renders each bag's figures in its own process).
@@ -140,7 +150,7 @@ def make_report(
 
     d = parse_datum(datum) if datum else None
     tick = time.perf_counter()
-    session = read_session(bag)
+    session = read_session(bag, topics=topics)
     read_s = time.perf_counter() - tick
     models = load_models(vehicle, tyre)
 
@@ -186,12 +196,17 @@ def make_report(
 
 
 def _safe_report(
-    bag: Path, out: Path, vehicle: Path | None, tyre: Path | None, datum: str | None
+    bag: Path,
+    out: Path,
+    vehicle: Path | None,
+    tyre: Path | None,
+    datum: str | None,
+    topics: dict[str, str] | None = None,
 ) -> dict[str, Any]:
     """:func:`make_report` for a Dask task: errors become ``{"error": one line}`` (a batch goes on)."""
     warnings.simplefilter("ignore")
     try:
-        return make_report(bag, out, vehicle, tyre, datum, figure_workers=1)
+        return make_report(bag, out, vehicle, tyre, datum, figure_workers=1, topics=topics)
     except (SuspensionAnalysisError, OSError) as exc:
         return {"bag": str(bag), "error": str(exc)}
     except Exception as exc:  # noqa: BLE001 - one bad bag must not lose the batch; reported in the index
@@ -220,6 +235,7 @@ def run_batch(
     scheduler: str | None = None,
     workers: int | None = None,
     progress: bool = False,
+    topics: dict[str, str] | None = None,
 ) -> list[dict[str, Any]]:
     """Process ``bags`` as Dask tasks (local processes, or the cluster at ``scheduler``)."""
     import dask
@@ -227,7 +243,7 @@ def run_batch(
 
     names = _out_names(bags)
     tasks = [
-        dask.delayed(_safe_report, pure=False)(b, out / n, vehicle, tyre, datum)
+        dask.delayed(_safe_report, pure=False)(b, out / n, vehicle, tyre, datum, topics)
         for b, n in zip(bags, names, strict=True)
     ]
     bar = tqdm(total=len(tasks), desc="sessions", unit="bag", file=sys.stderr, disable=not progress)
@@ -304,12 +320,13 @@ def _fail(message: str, code: int = EXIT_INPUT) -> int:
 
 def _run(ns: argparse.Namespace, progress: bool) -> int:
     bags, batch = expand_bags(ns.bags)
+    topics = ns.topic_map
     if not batch:
-        summary = make_report(bags[0], ns.out, ns.vehicle, ns.tyre, ns.datum, progress)
+        summary = make_report(bags[0], ns.out, ns.vehicle, ns.tyre, ns.datum, progress, topics=topics)
         for w in summary.get("warnings") or []:
             print(f"{PROG}: warning: {w} (report shows what was readable)", file=sys.stderr)
         return EXIT_OK
-    rows = run_batch(bags, ns.out, ns.vehicle, ns.tyre, ns.datum, ns.scheduler, ns.workers, progress)
+    rows = run_batch(bags, ns.out, ns.vehicle, ns.tyre, ns.datum, ns.scheduler, ns.workers, progress, topics)
     write_index(ns.out, rows)
     failed = [r for r in rows if "error" in r]
     for r in rows:
@@ -322,7 +339,14 @@ def _run(ns: argparse.Namespace, progress: bool) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``bag_to_report`` console script; returns the exit status."""
-    ns = build_parser().parse_args(argv)
+    parser = build_parser()
+    ns = parser.parse_args(argv)
+    from suspension_analysis.topics import parse_topic_map
+
+    try:
+        ns.topic_map = parse_topic_map(ns.topic)
+    except ValueError as exc:
+        parser.error(str(exc))
     progress = not ns.no_progress and sys.stderr.isatty()
     if ns.debug:
         return _run(ns, progress)
