@@ -189,7 +189,7 @@ def read_session(path: str | Path, strict: bool = False, topics: Mapping[str, st
     try:
         bag = read_bag(path, topics=set(names.values()), strict=strict)
     except EmptyBagError as exc:
-        if not exc.available:
+        if set(exc.available) <= set(names.values()):  # nothing else in the bag: it is empty
             raise
         role = next((r for r in REQUIRED_ROLES if names[r] not in exc.available), REQUIRED_ROLES[0])
         raise _missing(Path(path), role, names[role], exc.available,
