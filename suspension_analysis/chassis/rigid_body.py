@@ -43,18 +43,45 @@ def _cross_points(w: F64, r: F64) -> F64:
     return out
 
 
-def _uniform_dt(t_s: F64, what: str) -> float:
-    """Median sample interval; raise when the sampling is too irregular for a fixed-window filter."""
+JITTER_MAX = 0.2
+"""Steps within this fraction of the median are filtered as they are (Savitzky-Golay and Butterworth
+assume a fixed step; 20 % jitter keeps the derivative within a few per cent)."""
+GAP_STEPS = 5.0
+"""A step longer than this many median steps splits the data into segments, each filtered on its own."""
+
+
+def _median_dt(t_s: F64, what: str) -> float:
+    """Median sample interval (strictly increasing ``t_s`` of at least two samples)."""
     check_time(t_s)
     if t_s.size < 2:
         raise ChassisModelError(f"{what} needs at least two samples")
-    dt = np.diff(t_s)
-    med = float(np.median(dt))
-    # Savitzky-Golay and Butterworth assume a fixed step; 20 % jitter keeps the derivative within a
-    # few per cent, beyond that the caller must resample first.
-    if np.max(np.abs(dt - med)) > 0.2 * med:
-        raise ChassisModelError(f"{what}: sampling interval varies by more than 20 % (median {med:g} s)")
-    return med
+    return float(np.median(np.diff(t_s)))
+
+
+def _alpha_uniform(t: F64, w: F64, dt: float, method: str, window_s: float, polyorder: int,
+                   cutoff_hz: float) -> F64:
+    """The filtered derivative of (N, 3) ``w`` sampled every ``dt`` s (``t``: its times, for the
+    short-input fallback ``np.gradient``)."""
+    n = t.size
+    if n < 2:
+        return np.zeros_like(w)
+    if method == "savgol":
+        win = max(round(window_s / dt) | 1, (polyorder + 2) | 1)
+        if win > n:
+            win = n if n % 2 else n - 1
+        if win <= polyorder:
+            return np.gradient(w, t, axis=0)
+        from scipy.signal import savgol_filter  # imported here: keeps the live nodes' start-up short
+        return np.asarray(savgol_filter(w, win, polyorder, deriv=1, delta=dt, axis=0, mode="interp"))
+    fs = 1.0 / dt
+    if not 0.0 < cutoff_hz < 0.5 * fs:
+        raise ChassisModelError(f"cutoff_hz {cutoff_hz} must lie in (0, {0.5 * fs})")
+    from scipy.signal import butter, sosfiltfilt  # imported here: keeps the live nodes' start-up short
+    sos = butter(4, cutoff_hz, fs=fs, output="sos")
+    if n <= 27:  # sosfiltfilt's default padding needs 3 * (2 * sections + 1) samples
+        return np.gradient(w, t, axis=0)
+    smooth = sosfiltfilt(sos, w, axis=0)
+    return np.gradient(smooth, t, axis=0)
 
 
 def angular_acceleration(
@@ -72,8 +99,14 @@ def angular_acceleration(
     ``butter`` low-passes with a 4th-order Butterworth run forwards and backwards (sosfiltfilt, zero
     phase) and then takes the central difference (np.gradient).
 
+    Both filters assume a fixed step. Where every step is within :data:`JITTER_MAX` of the median they
+    run on the samples as they are. Otherwise (a logger's jitter, dropped samples) the data are split at
+    steps longer than :data:`GAP_STEPS` median steps (no derivative across a gap), each segment is
+    resampled linearly onto a uniform grid at the median step, filtered there, and the derivative is
+    interpolated back to the sample times: the real time steps decide where each sample lies.
+
     Args:
-        t_s: (N,) sample times, s, strictly increasing and nearly uniform.
+        t_s: (N,) sample times, s, strictly increasing.
         omega: (N, 3) body rates, rad/s.
         method: ``"savgol"`` or ``"butter"``.
         window_s: Savitzky-Golay window, s (rounded to an odd number of samples).
@@ -81,34 +114,29 @@ def angular_acceleration(
         cutoff_hz: Butterworth cut-off, Hz.
 
     Returns:
-        (N, 3) angular acceleration, rad/s^2, same frame as ``omega``.
+        (N, 3) angular acceleration, rad/s^2, same frame as ``omega`` (0 on a segment of one sample).
     """
     t = as_array("t_s", t_s, (None,))
     w = as_array("omega", omega, (None, 3))
     same_length(t_s=t, omega=w)
-    dt = _uniform_dt(t, "angular_acceleration")
+    dt = _median_dt(t, "angular_acceleration")
     if not np.all(np.isfinite(w)):
         raise ChassisModelError("omega has non-finite values")
-    n = t.size
-    if method == "savgol":
-        win = max(round(window_s / dt) | 1, (polyorder + 2) | 1)
-        if win > n:
-            win = n if n % 2 else n - 1
-        if win <= polyorder:
-            return np.gradient(w, t, axis=0)
-        from scipy.signal import savgol_filter  # imported here: keeps the live nodes' start-up short
-        return np.asarray(savgol_filter(w, win, polyorder, deriv=1, delta=dt, axis=0, mode="interp"))
-    if method == "butter":
-        fs = 1.0 / dt
-        if not 0.0 < cutoff_hz < 0.5 * fs:
-            raise ChassisModelError(f"cutoff_hz {cutoff_hz} must lie in (0, {0.5 * fs})")
-        from scipy.signal import butter, sosfiltfilt  # imported here: keeps the live nodes' start-up short
-        sos = butter(4, cutoff_hz, fs=fs, output="sos")
-        if n <= 27:  # sosfiltfilt's default padding needs 3 * (2 * sections + 1) samples
-            return np.gradient(w, t, axis=0)
-        smooth = sosfiltfilt(sos, w, axis=0)
-        return np.gradient(smooth, t, axis=0)
-    raise ChassisModelError(f"unknown method {method!r}; use 'savgol' or 'butter'")
+    if method not in ("savgol", "butter"):
+        raise ChassisModelError(f"unknown method {method!r}; use 'savgol' or 'butter'")
+    steps = np.diff(t)
+    if np.max(np.abs(steps - dt)) <= JITTER_MAX * dt:
+        return _alpha_uniform(t, w, dt, method, window_s, polyorder, cutoff_hz)
+    out = np.empty_like(w)
+    bounds = np.concatenate([[0], np.flatnonzero(steps > GAP_STEPS * dt) + 1, [t.size]])
+    for a, b in zip(bounds[:-1], bounds[1:], strict=True):  # one pass per segment between gaps
+        ts, ws = t[a:b], w[a:b]
+        m = int(round((ts[-1] - ts[0]) / dt)) + 1
+        grid = ts[0] + np.arange(m) * dt
+        wu = np.stack([np.interp(grid, ts, ws[:, k]) for k in range(3)], axis=1)
+        au = _alpha_uniform(grid, wu, dt, method, window_s, polyorder, cutoff_hz)
+        out[a:b] = np.stack([np.interp(ts, grid, au[:, k]) for k in range(3)], axis=1) if m > 1 else 0.0
+    return out
 
 
 class CausalDifferentiator:

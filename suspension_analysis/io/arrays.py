@@ -199,3 +199,6 @@ class SessionArrays:
     """Problems met while reading (for example a truncated file), for the report."""
     topics: dict[str, str] = field(default_factory=dict)
     """The bag topic each input role (``imu``, ``fix``, ``vel``, ``travel``) was read from."""
+    repairs: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """What the intake stage (``io.intake``) repaired: topic -> counts per kind (``summary.json``'s
+    ``input_repairs``); empty for arrays that did not come through it."""

@@ -11,6 +11,7 @@ import numpy as np
 from suspension_analysis import CORNERS
 from suspension_analysis.io.arrays import ImuArrays, NavSatFixArrays, SessionArrays, TravelArrays, TwistArrays
 from suspension_analysis.io.errors import EmptyBagError, MissingTopicError, TopicTypeError
+from suspension_analysis.io.intake import clean_session
 from suspension_analysis.io.reader import Bag, TopicData, read_bag
 from suspension_analysis.io.writer import TopicStream, stamp_columns, write_bag
 from suspension_analysis.topics import (  # noqa: F401  (re-exported: the contract's names)
@@ -141,11 +142,13 @@ def _missing(path: Path, role: str, topic: str, available: Mapping[str, str], em
               f"the bag has: {bag_topics_line(available)}")
 
 
-def session_from_bag(bag: Bag, topics: Mapping[str, str] | None = None) -> SessionArrays:
+def session_from_bag(bag: Bag, topics: Mapping[str, str] | None = None, intake: bool = True) -> SessionArrays:
     """Contract input arrays from a decoded bag (types checked, required topics present).
 
     ``topics``: ``{role: topic}`` for inputs on other names than the contract's (roles ``imu``, ``fix``,
-    ``vel``, ``travel``; :func:`topic_map`).
+    ``vel``, ``travel``; :func:`topic_map`). ``intake``: pass every stream through
+    :func:`suspension_analysis.io.intake.clean_session` (stamp order, duplicates, non-finite values,
+    clock jumps, gaps; counted in ``repairs``); ``False`` gives the messages as logged.
     """
     names = topic_map(topics)
     t = bag.topics
@@ -164,7 +167,7 @@ def session_from_bag(bag: Bag, topics: Mapping[str, str] | None = None) -> Sessi
         return data if data is not None and len(data) else None
 
     vel, travel = present("vel"), present("travel")
-    return SessionArrays(
+    session = SessionArrays(
         imu=_imu(t[names["imu"]]),
         fix=_fix(t[names["fix"]]),
         vel=_vel(vel) if vel is not None else None,
@@ -172,10 +175,13 @@ def session_from_bag(bag: Bag, topics: Mapping[str, str] | None = None) -> Sessi
         warnings=list(bag.warnings),
         topics=names,
     )
+    return clean_session(session) if intake else session
 
 
-def read_session(path: str | Path, strict: bool = False, topics: Mapping[str, str] | None = None) -> SessionArrays:
-    """Read the input topics of a bag into :class:`SessionArrays`.
+def read_session(path: str | Path, strict: bool = False, topics: Mapping[str, str] | None = None,
+                 intake: bool = True) -> SessionArrays:
+    """Read the input topics of a bag into :class:`SessionArrays`, through the intake stage unless
+    ``intake`` is False (:func:`session_from_bag`).
 
     ``topics``: ``{role: topic}`` where the bag's inputs have other names than the contract's (roles
     ``imu``, ``fix``, ``vel``, ``travel``). The GPS velocity may be TwistWithCovarianceStamped or
@@ -194,7 +200,7 @@ def read_session(path: str | Path, strict: bool = False, topics: Mapping[str, st
         role = next((r for r in REQUIRED_ROLES if names[r] not in exc.available), REQUIRED_ROLES[0])
         raise _missing(Path(path), role, names[role], exc.available,
                        empty=names[role] in exc.available) from None
-    return session_from_bag(bag, names)
+    return session_from_bag(bag, names, intake)
 
 
 # ---------------------------------------------------------------------------------------------

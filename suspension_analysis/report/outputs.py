@@ -134,6 +134,7 @@ def summary_dict(a: SessionAnalysis) -> dict[str, Any]:
         "session": a.result.summary,
         "notes": a.result.notes,
         "warnings": a.warnings,
+        "input_repairs": a.session.repairs,
         "corners": list(CORNER_SUFFIXES),
     }
     return json_safe(out)  # type: ignore[no-any-return]
