@@ -10,20 +10,16 @@ import pytest
 
 from suspension_analysis.io import SessionArrays, read_session, write_input_bag
 from suspension_analysis.io.intake import (
-    ACCEPT,
     GAP_PERIODS,
-    JUMP,
-    JUMP_BACK_NS,
-    LATE,
-    REPEATED,
     clean_fix,
     clean_imu,
     clean_travel,
     clean_vel,
     order_stream,
-    stamp_verdict,
     take_rows,
 )
+from suspension_analysis.nodes.sync import StampBuffer
+from suspension_analysis.stamps import ACCEPT, JUMP, JUMP_BACK_NS, LATE, REPEATED, stamp_verdict
 from test.helpers.bags import T0, make_session
 
 MS = 1_000_000
@@ -178,6 +174,15 @@ def test_stamp_verdict_is_the_per_message_rule() -> None:
     assert stamp_verdict(100, 0) == LATE
     assert stamp_verdict(2 * JUMP_BACK_NS, JUMP_BACK_NS - 1) == JUMP
     assert stamp_verdict(2 * JUMP_BACK_NS, JUMP_BACK_NS) == LATE
+    # the live stamp buffer follows it, and the offline stage keeps the same messages of an ordered stream
+    # with repeats and a jump back (where the buffer restarts, the offline stage keeps the first clock)
+    s, p = stream([0, 5, 5, 10, 8, 15, 20])
+    buf = StampBuffer(100)
+    accepted = [k for k in range(s.size) if buf.push(int(s[k]), k)]
+    assert accepted == [0, 1, 3, 5, 6] and buf.repeated == 1 and buf.late == 1
+    rows, rep = order_stream(s, p, np.ones(s.size, bool))
+    assert rep.counts["duplicate"] == 1 and rep.counts["out_of_order"] == 1
+    assert sorted(set(rows.tolist()) - {4}) == accepted  # offline, the late sample is sorted in
 
 
 def test_report_shows_the_repairs_and_matches_the_clean_run(tmp_path: Path) -> None:

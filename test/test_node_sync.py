@@ -140,10 +140,16 @@ def test_diagnostic_values_keys_and_order() -> None:
     b.push(11, 0)
     b.push(3, 0)  # a jump back
     b.push(4, 0)
+    b.push(4, 0)  # the same stamp again
+    b.push(3, 0)  # older, within jump_back_ns
     assert list(buffer_values({"imu": a, "odom": b}).items()) == [
         ("clock_jumps_back", 2),
         ("imu_buffered", 1),
         ("odom_buffered", 2),
+        ("imu_stamps_repeated", 0),
+        ("imu_stamps_late", 0),
+        ("odom_stamps_repeated", 1),
+        ("odom_stamps_late", 1),
     ]
     assert list(dds_matches({"loads": _Sub(1), "odom": _Sub(0)}, {"slip": _Pub(3)}).items()) == [
         ("loads_publishers", 1),

@@ -23,8 +23,9 @@ sees a stream, :func:`clean_session` applies to each topic, in this order (pure 
    median step are flagged (``gaps``, ``longest_gap_s``); no rows are invented inside them.
 
 Every count is per topic and per kind (:class:`StreamRepairs`), for ``summary.json`` (``input_repairs``)
-and the report. :func:`stamp_verdict` is the per-message rule of steps 3-5 for a stream that arrives one
-message at a time (the live nodes' stamp buffers).
+and the report. :func:`suspension_analysis.stamps.stamp_verdict` is the per-message rule of steps 3-5
+for a stream that arrives one message at a time (the live nodes' stamp buffers, ``nodes.sync``), with
+the same :data:`JUMP_BACK_NS`.
 """
 
 from __future__ import annotations
@@ -43,15 +44,16 @@ from suspension_analysis.io.arrays import (
     TravelArrays,
     TwistArrays,
 )
+from suspension_analysis.stamps import ACCEPT, JUMP, JUMP_BACK_NS, LATE, REPEATED, stamp_verdict
 from suspension_analysis.topics import ROLE_TOPICS
+
+__all__ = ["ACCEPT", "JUMP", "JUMP_BACK_NS", "LATE", "REPEATED", "StreamRepairs", "clean_session",
+           "order_stream", "stamp_verdict", "take_rows"]
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
 B = npt.NDArray[np.bool_]
 
-JUMP_BACK_NS = 1_000_000_000
-"""A stamp this much (1 s) older than the previous arrival is a jump of the clock, not a late message
-(the live stamp buffers use the same default)."""
 ABSURD_GAP_NS = 3600 * 1_000_000_000
 """Stamps further than this (1 h) from every other stamp of the session are a clock off, not data."""
 GAP_PERIODS = 5.0
@@ -60,29 +62,6 @@ GAP_PERIODS = 5.0
 KINDS = ("nonfinite_dropped", "nonfinite_fields", "absurd_stamp", "clock_jump", "out_of_order",
          "duplicate", "stamp_repeated", "gaps")
 """The repair kinds, in the order of the stage."""
-
-ACCEPT, REPEATED, LATE, JUMP = "accept", "repeated", "late", "jump"
-"""Verdicts of :func:`stamp_verdict`."""
-
-
-def stamp_verdict(last_ns: int, stamp_ns: int, jump_back_ns: int = JUMP_BACK_NS) -> str:
-    """The per-message stamp rule for a stream arriving one message at a time.
-
-    ``last_ns``: newest stamp accepted so far (<= 0: none). Returns :data:`JUMP` for a stamp more than
-    ``jump_back_ns`` older (the clock restarted: begin again from it), :data:`REPEATED` for the same
-    stamp, :data:`LATE` for an older stamp within ``jump_back_ns`` or a stamp <= 0 (both refused), else
-    :data:`ACCEPT`. Offline, :func:`order_stream` sorts late samples in instead of refusing them.
-    """
-    if stamp_ns <= 0:
-        return LATE
-    if last_ns > 0 and stamp_ns < last_ns - jump_back_ns:
-        return JUMP
-    if stamp_ns == last_ns:
-        return REPEATED
-    if stamp_ns < last_ns:
-        return LATE
-    return ACCEPT
-
 
 @dataclass
 class StreamRepairs:

@@ -24,6 +24,8 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from suspension_analysis.stamps import ACCEPT, JUMP, JUMP_BACK_NS, LATE, stamp_verdict
+
 if TYPE_CHECKING:
     from rclpy.impl.rcutils_logger import RcutilsLogger
 
@@ -31,15 +33,19 @@ if TYPE_CHECKING:
 class StampBuffer:
     """Bounded buffer of (stamp_ns, value) in stamp order; out-of-order and duplicate stamps are refused.
 
-    A stamp more than ``jump_back_ns`` older than the newest is a jump of the clock backwards (a looped
+    The rule is :func:`suspension_analysis.stamps.stamp_verdict` (the offline intake's thresholds): a
+    stamp more than ``jump_back_ns`` older than the newest is a jump of the clock backwards (a looped
     replay, a restarted source): the buffer is emptied and restarts from it (counted in ``jumps_back``),
-    instead of refusing every later message.
+    instead of refusing every later message. Refused messages are counted in ``rejected``, split into
+    ``repeated`` (the newest stamp again) and ``late`` (older, or a stamp <= 0).
     """
 
-    def __init__(self, maxlen: int, jump_back_ns: int = 1_000_000_000) -> None:
+    def __init__(self, maxlen: int, jump_back_ns: int = JUMP_BACK_NS) -> None:
         self.stamps: deque[int] = deque(maxlen=maxlen)
         self.values: deque[Any] = deque(maxlen=maxlen)
         self.rejected = 0
+        self.repeated = 0
+        self.late = 0
         self.jumps_back = 0
         self.jump_back_ns = jump_back_ns
         # Newest stamp accepted, also once popped: a node that processes each sample as it completes
@@ -48,13 +54,18 @@ class StampBuffer:
 
     def push(self, stamp_ns: int, value: Any) -> bool:
         last = self.stamps[-1] if self.stamps else self.last_ns
-        if stamp_ns > 0 and last > 0 and stamp_ns < last - self.jump_back_ns:
+        verdict = stamp_verdict(last, stamp_ns, self.jump_back_ns)
+        if verdict == JUMP:
             self.jumps_back += 1
             self.stamps.clear()
             self.values.clear()
-            last = -1
-        if stamp_ns <= 0 or stamp_ns <= last:
+            verdict = stamp_verdict(-1, stamp_ns, self.jump_back_ns)
+        if verdict != ACCEPT:
             self.rejected += 1
+            if verdict == LATE:
+                self.late += 1
+            else:
+                self.repeated += 1
             return False
         self.stamps.append(stamp_ns)
         self.values.append(value)
@@ -243,9 +254,13 @@ class _Publisher(Protocol):
 
 
 def buffer_values(buffers: Mapping[str, StampBuffer]) -> dict[str, Any]:
-    """``clock_jumps_back`` (summed over the buffers) and ``<name>_buffered`` for each, in order."""
+    """``clock_jumps_back`` (summed over the buffers), ``<name>_buffered`` for each, then
+    ``<name>_stamps_repeated`` and ``<name>_stamps_late`` for each, in order."""
     values: dict[str, Any] = {"clock_jumps_back": sum(b.jumps_back for b in buffers.values())}
     values.update({f"{name}_buffered": len(b.stamps) for name, b in buffers.items()})
+    for name, b in buffers.items():
+        values[f"{name}_stamps_repeated"] = b.repeated
+        values[f"{name}_stamps_late"] = b.late
     return values
 
 
