@@ -101,8 +101,10 @@ def test_per_topic_field_rules(session: SessionArrays) -> None:
     fix = session.fix
     fix.latitude_deg[3] = np.nan
     fix.position_covariance[5, 0] = np.nan
+    fix.status[8], fix.longitude_deg[8] = -1, np.nan  # a no-fix message: kept for the fusion's count
     cleaned_fix, rep = clean_fix(fix)
     assert rep.counts["nonfinite_dropped"] == 1 and rep.counts["nonfinite_fields"] == 1
+    assert len(cleaned_fix) == len(fix) - 1 and cleaned_fix.status[7] == -1
     assert cleaned_fix.position_covariance_type[4] == 0 and np.all(cleaned_fix.position_covariance[4] == 0.0)
     assert session.vel is not None and session.travel is not None
     vel = session.vel

@@ -4,7 +4,8 @@ Real loggers stamp on arrival, drop samples, repeat them and deliver them out of
 sees a stream, :func:`clean_session` applies to each topic, in this order (pure numpy, vectorised):
 
 1. **non-finite**: a sample whose used fields (IMU rate and specific force; fix latitude, longitude,
-   altitude; GPS velocity; every potentiometer) are NaN or Inf is dropped (``nonfinite_dropped``).
+   altitude unless the fix says "no fix"; GPS velocity; every potentiometer) are NaN or Inf is dropped
+   (``nonfinite_dropped``).
    Where the rest of the sample is usable only the bad field goes (``nonfinite_fields``): a fix or
    velocity covariance becomes "unknown" (the fusion then uses its configured sigma), one corner's
    potentiometer becomes NaN (that corner's interpolation skips it).
@@ -209,11 +210,13 @@ def clean_imu(imu: ImuArrays) -> tuple[ImuArrays, StreamRepairs]:
 
 
 def clean_fix(fix: NavSatFixArrays) -> tuple[NavSatFixArrays, StreamRepairs]:
-    """Fix: dropped where latitude, longitude or altitude is non-finite; a non-finite covariance alone
-    becomes ``COVARIANCE_TYPE_UNKNOWN`` (the fusion's configured sigma)."""
+    """Fix: dropped where latitude, longitude or altitude is non-finite in a message that claims a fix; a
+    no-fix message (``status < 0``, NaN position as drivers send it) is kept as such (the fusion counts
+    it and uses it for nothing else); a non-finite covariance alone becomes ``COVARIANCE_TYPE_UNKNOWN``
+    (the fusion's configured sigma)."""
     payload = np.stack([fix.latitude_deg, fix.longitude_deg, fix.altitude_m, fix.status.astype(float)], axis=1)
     payload = np.concatenate([payload, fix.position_covariance], axis=1)
-    usable = _finite_rows(payload[:, :3])
+    usable = _finite_rows(payload[:, :3]) | (fix.status < 0)
     rows, rep = order_stream(fix.stamp_ns, payload, usable)
     out = fix if _unchanged(rows, len(fix)) else take_rows(fix, rows)
     bad_cov = ~_finite_rows(out.position_covariance) & (out.position_covariance_type != COVARIANCE_TYPE_UNKNOWN)
