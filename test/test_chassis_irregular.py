@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from suspension_analysis.chassis.rigid_body import GAP_STEPS, angular_acceleration
+from suspension_analysis.chassis._uniform import GAP_STEPS
+from suspension_analysis.chassis.rigid_body import angular_acceleration
 
 
 def sine(t: np.ndarray, f: float = 1.5) -> tuple[np.ndarray, np.ndarray]:
@@ -45,3 +46,22 @@ def test_a_gap_splits_the_derivative() -> None:
     np.testing.assert_allclose(got[near], want[near], atol=0.02 * 2 * np.pi * 1.5)
     assert np.all(np.isfinite(got)) and np.abs(got[:, 2]).max() < 5.0
     assert GAP_STEPS * 0.01 < 0.5
+
+
+def test_highpass_on_jittered_stamps_matches_the_regular_grid() -> None:
+    from suspension_analysis.chassis.ride_height import highpass
+
+    rng = np.random.default_rng(8)
+    fs = 100.0
+    tu = np.arange(0, 60, 1 / fs)
+    t = np.sort(tu + rng.uniform(-0.5, 0.5, tu.size) / fs)
+
+    def signal(x: np.ndarray) -> np.ndarray:  # a 0.05 Hz drift (removed) and a 2 Hz motion (kept)
+        return np.stack([0.05 * np.sin(2 * np.pi * 0.05 * x) + 0.01 * np.sin(2 * np.pi * 2.0 * x)] * 2, axis=1)
+
+    def error(x: np.ndarray) -> float:
+        inner = (x > 5) & (x < 55)
+        return float(np.abs(highpass(x, signal(x), 0.5)[inner, 0] - 0.01 * np.sin(2 * np.pi * 2.0 * x[inner])).max())
+
+    err, ref = error(t), error(tu)
+    assert err < 1.5 * ref + 5e-5, (err, ref)

@@ -13,6 +13,7 @@ import numpy.typing as npt
 
 from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
 from suspension_analysis.chassis._linalg import rows_matmul
+from suspension_analysis.chassis._uniform import on_uniform_grid
 from suspension_analysis.chassis.model_errors import ChassisModelError
 
 
@@ -147,12 +148,18 @@ def highpass(t_s: npt.ArrayLike, x: npt.ArrayLike, cutoff_hz: float = 0.5) -> F6
     slow transients at both ends.
     """
     t = np.asarray(t_s, np.float64)
-    fs = 1.0 / float(np.median(np.diff(t)))
+    dt = float(np.median(np.diff(t)))
     from scipy.signal import butter, sosfiltfilt  # imported here: keeps the live nodes' start-up short
-    sos = butter(2, cutoff_hz, btype="highpass", fs=fs, output="sos")
-    xd = _detrend_linear(np.asarray(x, np.float64))
-    pad = int(min(xd.shape[0] - 1, round(3.0 * fs / cutoff_hz)))
-    return np.asarray(sosfiltfilt(sos, xd, axis=0, padlen=pad))
+    sos = butter(2, cutoff_hz, btype="highpass", fs=1.0 / dt, output="sos")
+
+    def apply(_tu: F64, xu: F64, step: float) -> F64:
+        xd = _detrend_linear(xu)
+        pad = int(min(xd.shape[0] - 1, round(3.0 / (step * cutoff_hz))))
+        return np.asarray(sosfiltfilt(sos, xd, axis=0, padlen=pad)) if xd.shape[0] > 1 else xd
+
+    # irregular stamps (a logger's jitter, dropped samples): filtered on a uniform grid at the median
+    # step, segment by segment between gaps (chassis._uniform)
+    return on_uniform_grid(t, np.asarray(x, np.float64), dt, apply)
 
 
 def _detrend_linear(x: F64) -> F64:

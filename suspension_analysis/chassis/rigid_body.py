@@ -13,6 +13,7 @@ import numpy.typing as npt
 from suspension_analysis.chassis._butter import butter2_lowpass_sos, sos_step_state
 from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
 from suspension_analysis.chassis._linalg import rows_matmul
+from suspension_analysis.chassis._uniform import on_uniform_grid
 from suspension_analysis.chassis.model_errors import ChassisModelError
 
 
@@ -41,13 +42,6 @@ def _cross_points(w: F64, r: F64) -> F64:
     out[:, :, 1] = w2 * r[:, 0] - w0 * r[:, 2]
     out[:, :, 2] = w0 * r[:, 1] - w1 * r[:, 0]
     return out
-
-
-JITTER_MAX = 0.2
-"""Steps within this fraction of the median are filtered as they are (Savitzky-Golay and Butterworth
-assume a fixed step; 20 % jitter keeps the derivative within a few per cent)."""
-GAP_STEPS = 5.0
-"""A step longer than this many median steps splits the data into segments, each filtered on its own."""
 
 
 def _median_dt(t_s: F64, what: str) -> float:
@@ -99,11 +93,12 @@ def angular_acceleration(
     ``butter`` low-passes with a 4th-order Butterworth run forwards and backwards (sosfiltfilt, zero
     phase) and then takes the central difference (np.gradient).
 
-    Both filters assume a fixed step. Where every step is within :data:`JITTER_MAX` of the median they
+    Both filters assume a fixed step. Where every step is within ``JITTER_MAX`` (20 %) of the median they
     run on the samples as they are. Otherwise (a logger's jitter, dropped samples) the data are split at
-    steps longer than :data:`GAP_STEPS` median steps (no derivative across a gap), each segment is
+    steps longer than ``GAP_STEPS`` (5) median steps (no derivative across a gap), each segment is
     resampled linearly onto a uniform grid at the median step, filtered there, and the derivative is
-    interpolated back to the sample times: the real time steps decide where each sample lies.
+    interpolated back to the sample times (:func:`~suspension_analysis.chassis._uniform.on_uniform_grid`):
+    the real time steps decide where each sample lies.
 
     Args:
         t_s: (N,) sample times, s, strictly increasing.
@@ -124,19 +119,11 @@ def angular_acceleration(
         raise ChassisModelError("omega has non-finite values")
     if method not in ("savgol", "butter"):
         raise ChassisModelError(f"unknown method {method!r}; use 'savgol' or 'butter'")
-    steps = np.diff(t)
-    if np.max(np.abs(steps - dt)) <= JITTER_MAX * dt:
-        return _alpha_uniform(t, w, dt, method, window_s, polyorder, cutoff_hz)
-    out = np.empty_like(w)
-    bounds = np.concatenate([[0], np.flatnonzero(steps > GAP_STEPS * dt) + 1, [t.size]])
-    for a, b in zip(bounds[:-1], bounds[1:], strict=True):  # one pass per segment between gaps
-        ts, ws = t[a:b], w[a:b]
-        m = int(round((ts[-1] - ts[0]) / dt)) + 1
-        grid = ts[0] + np.arange(m) * dt
-        wu = np.stack([np.interp(grid, ts, ws[:, k]) for k in range(3)], axis=1)
-        au = _alpha_uniform(grid, wu, dt, method, window_s, polyorder, cutoff_hz)
-        out[a:b] = np.stack([np.interp(ts, grid, au[:, k]) for k in range(3)], axis=1) if m > 1 else 0.0
-    return out
+
+    def apply(tu: F64, wu: F64, step: float) -> F64:
+        return _alpha_uniform(tu, wu, step, method, window_s, polyorder, cutoff_hz)
+
+    return on_uniform_grid(t, w, dt, apply)
 
 
 class CausalDifferentiator:
