@@ -11,7 +11,9 @@ from filterpy.kalman import rts_smoother
 
 from suspension_analysis.fusion.attitude import wrap_angle
 from suspension_analysis.fusion.errors import FusionError
-from suspension_analysis.fusion.kalman import FilterConfig, NavigationFilter, rts_smooth
+from suspension_analysis.fusion.kalman import Measurements, filter_session, rts_smooth_adjoint
+from suspension_analysis.fusion.live_nav import LiveNavigationFilter
+from suspension_analysis.fusion.nav_model import FilterConfig
 from suspension_analysis.fusion.session import FusionConfig, FusionResult, fuse_session
 from suspension_analysis.fusion.synthetic import (
     SensorSpec,
@@ -19,6 +21,7 @@ from suspension_analysis.fusion.synthetic import (
     SyntheticTrack,
     simulate_session,
 )
+from test.test_fusion_nav_equivalence import GRAVITY, FilterpyNavigation, Meas, make_scenario
 
 TWO_LAPS_S = 125.0  # the default synthetic lap takes about 61 s
 
@@ -220,14 +223,14 @@ def test_rts_matches_filterpy_without_control_input() -> None:
         xs.append(x.copy())
         ps.append(p.copy())
     fs = np.broadcast_to(f, (n, 2, 2)).copy()
-    ours_x, ours_p = rts_smooth(np.array(xs), np.array(ps), np.array(xps), np.array(pps), fs)
+    ours_x, ours_p, _ = rts_smooth_adjoint(np.array(xs), np.array(ps), np.array(xps), np.array(pps), fs)
     ref_x, ref_p, _, _ = rts_smoother(np.array(xs), np.array(ps), fs, np.broadcast_to(q, (n, 2, 2)))
     assert np.allclose(ours_x, ref_x, atol=1e-10)
     assert np.allclose(ours_p, ref_p, atol=1e-10)
 
 
 def _feed(
-    nav: NavigationFilter, t: np.ndarray, a: np.ndarray, meas: list[tuple[float, float, np.ndarray]]
+    nav: LiveNavigationFilter, t: np.ndarray, a: np.ndarray, meas: list[tuple[float, float, np.ndarray]]
 ) -> None:
     """IMU steps at t with acceleration a; measurements (arrival time, measurement time, z)."""
     k_meas = 0
@@ -245,10 +248,10 @@ def test_late_measurements_rewind_exactly() -> None:
     tm = np.arange(0.05, 19.5, 0.1) + 0.003
     z = [np.array([np.sin(x), x, 0.0]) + rng.normal(0, 0.3, 3) for x in tm]
     cfg = FilterConfig(history_s=1.0)
-    on_time = NavigationFilter(cfg)
+    on_time = LiveNavigationFilter(cfg)
     on_time.initialise(0.0, np.zeros(3), np.zeros(3))
     _feed(on_time, t, a, [(m, m, zi) for m, zi in zip(tm, z, strict=True)])
-    late = NavigationFilter(cfg)
+    late = LiveNavigationFilter(cfg)
     late.initialise(0.0, np.zeros(3), np.zeros(3))
     _feed(late, t, a, [(m + 0.25, m, zi) for m, zi in zip(tm, z, strict=True)])  # arrive 0.25 s late
     assert late.counters.too_late == 0
@@ -325,38 +328,30 @@ def _per_step_reference(
     t: np.ndarray,
     accel: np.ndarray,
     rot: np.ndarray,
-    meas: list[tuple[float, str, np.ndarray, np.ndarray]],
+    meas: list[Meas],
     x0: np.ndarray,
     p0: np.ndarray,
     cfg: FilterConfig,
-    gravity: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[bool]]:
-    """The navigation filter stepped at every IMU sample (NavigationFilter.predict per step, the
-    live node's filter) and the RTS smoother over all steps: what the GPS-rate offline filter must
-    reproduce."""
-    from suspension_analysis.fusion.kalman import process_noise, transition
-
-    nav = NavigationFilter(cfg, record=True)
-    nav.initialise(float(t[0]), x0[0:3], x0[3:6], p0[0:3, 0:3], p0[3:6, 3:6])
-    nav.kf.P = p0.copy()
-    nav.rec_p[0] = nav.kf.P
-    nav.rec_p_prior[0] = nav.kf.P
-    a_mid = 0.5 * (accel[1:] + accel[:-1])
-    f_all = transition(np.diff(t), rot[1:], a_mid + np.array([0.0, 0.0, gravity]))
-    step_of = np.searchsorted(t, [m[0] for m in meas], side="left")
-    handles = []
-    cursor = 0
+    """The navigation filter stepped at every IMU sample (filterpy, test_fusion_nav_equivalence's
+    reference) and the RTS smoother over all steps: what the GPS-rate offline filter must reproduce."""
+    ref = FilterpyNavigation(cfg, float(t[0]), x0, p0)
+    xs, ps, xps, pps, fs, acc = [ref.x], [ref.P], [ref.x], [ref.P], [np.eye(12)], []
+    j = 0
     for k in range(1, t.size):
-        while cursor < len(meas) and step_of[cursor] <= k:
-            tm, kind, z, cov = meas[cursor]
-            upd = nav.update_position if kind == "pos" else nav.update_velocity
-            handles.append(upd(tm, z, cov))
-            cursor += 1
-        nav.predict(float(t[k]), a_mid[k - 1], rot[k], f=f_all[k - 1], q=process_noise(t[k] - t[k - 1], cfg))
-    x, p = np.asarray(nav.rec_x), np.asarray(nav.rec_p)
-    f_full = np.concatenate([np.eye(12)[None], f_all], axis=0)
-    xs, ps = rts_smooth(x, p, np.asarray(nav.rec_x_prior), np.asarray(nav.rec_p_prior), f_full)
-    return x, p, xs, ps, [h.accepted for h in handles]
+        here = []
+        while j < len(meas) and meas[j].t_m <= t[k]:
+            here.append(meas[j])
+            j += 1
+        acc += ref.step(float(t[k]), 0.5 * (accel[k - 1] + accel[k]), rot[k], here)
+        xps.append(np.asarray(ref.kf.x_prior[:, 0]).copy())
+        pps.append(np.asarray(ref.kf.P_prior).copy())
+        fs.append(ref.last_f)
+        xs.append(ref.x)
+        ps.append(ref.P)
+    x, p = np.array(xs), np.array(ps)
+    x_s, p_s, _ = rts_smooth_adjoint(x, p, np.array(xps), np.array(pps), np.array(fs))
+    return x, p, x_s, p_s, acc
 
 
 def test_gps_rate_filter_equals_the_per_step_filter() -> None:
@@ -364,69 +359,32 @@ def test_gps_rate_filter_equals_the_per_step_filter() -> None:
     # IMU-rate trajectory; forward and smoothed it must be the per-IMU-step filter to rounding, here
     # with irregular IMU steps, a rotating attitude, latency-shifted fixes, velocity messages, a
     # 1.5 s outage (knots through the gap) and an outlier.
-    from scipy.spatial.transform import Rotation
-
-    from suspension_analysis.fusion.session import _Measurements, _run_filter
-
-    rng = np.random.default_rng(21)
-    t = np.cumsum(rng.uniform(0.004, 0.006, 1200))
-    n = t.size
-    rot = Rotation.from_euler(
-        "ZYX", np.column_stack([0.7 * t, 0.05 * np.sin(t), 0.03 * np.cos(2 * t)])
-    ).as_matrix()
-    # Truth p = (sin t, 0.5 t, 0.1 t) m; the ENU acceleration with noise.
-    accel = np.column_stack([-np.sin(t), np.zeros(n), np.zeros(n)]) + rng.normal(0.0, 0.05, (n, 3))
-    gravity = 9.8
-    tm = np.arange(t[0] + 0.0317, t[-1], 0.1)
-    tm = tm[(tm < 2.0) | (tm > 3.5)]
-    truth_p = np.column_stack([np.sin(tm), 0.5 * tm, 0.1 * tm])
-    z_pos = truth_p + rng.normal(0.0, 0.5, truth_p.shape)
-    z_pos[7] += [40.0, 0.0, 0.0]
-    z_vel = np.column_stack([np.cos(tm), np.full(tm.size, 0.5), np.full(tm.size, 0.1)]) + rng.normal(
-        0, 0.1, (tm.size, 3)
+    sc = make_scenario(seed=22)
+    cfg = sc.cfg
+    meas = Measurements(
+        np.array([m.t_m for m in sc.meas]),
+        np.array([m.is_pos for m in sc.meas]),
+        np.array([m.z for m in sc.meas]),
+        np.array([m.cov + (cfg.min_sigma_m if m.is_pos else cfg.min_vel_sigma_mps) ** 2 * np.eye(3) for m in sc.meas]),
     )
-    cfg = FilterConfig()
-    cov_p = np.broadcast_to(np.diag([0.25, 0.25, 1.0]), (tm.size, 3, 3)) + cfg.min_sigma_m**2 * np.eye(3)
-    cov_v = np.broadcast_to(0.01 * np.eye(3), (tm.size, 3, 3)) + cfg.min_vel_sigma_mps**2 * np.eye(3)
-    meas = _Measurements(
-        np.concatenate([tm, tm]),
-        np.concatenate([np.ones(tm.size, bool), np.zeros(tm.size, bool)]),
-        np.concatenate([z_pos, z_vel]),
-        np.concatenate([cov_p, cov_v]),
-    )
-    # The per-step filter cleans the covariances itself (adds the floors): give it the raw ones.
-    raw_p, raw_v = cov_p - cfg.min_sigma_m**2 * np.eye(3), cov_v - cfg.min_vel_sigma_mps**2 * np.eye(3)
-    rows = [(float(a), "pos", z, c) for a, z, c in zip(tm, z_pos, raw_p, strict=True)]
-    rows += [(float(a), "vel", z, c) for a, z, c in zip(tm, z_vel, raw_v, strict=True)]
-    order = np.argsort(np.searchsorted(t, [r[0] for r in rows], side="left"), kind="stable")
-    v0 = np.array([1.0, 0.5, 0.1])
-    p_first = (float(tm[0]), z_pos[0])
-    fwd = _run_filter(t, accel, rot, meas, v0, p_first, cfg, False, gravity)
-    smo = _run_filter(t, accel, rot, meas, v0, p_first, cfg, True, gravity)
-    # The reference starts from the same initial state as _run_filter builds.
-    x0 = np.concatenate([z_pos[0] - v0 * (tm[0] - t[0]), v0, np.zeros(6)])
-    p0 = np.zeros((12, 12))
-    p0[0:3, 0:3] = (cfg.gps_sigma_h_m**2 + (cfg.initial_velocity_sigma_mps * (tm[0] - t[0])) ** 2) * np.eye(3)
-    p0[3:6, 3:6] = (cfg.gps_vel_sigma_mps * 5.0) ** 2 * np.eye(3)
-    p0[6:9, 6:9] = cfg.initial_bias_sigma_mps2**2 * np.eye(3)
-    p0[9:12, 9:12] = np.diag([cfg.initial_tilt_sigma_rad**2] * 2 + [cfg.initial_heading_sigma_rad**2])
-    x_f, p_f, x_s, p_s, acc = _per_step_reference(
-        t, accel, rot, [rows[i] for i in order], x0, p0, cfg, gravity
-    )
-    acc_in = np.zeros(len(rows), dtype=bool)
-    acc_in[order] = acc
-    assert not acc_in[7] and np.mean(acc_in) > 0.95
-    assert np.array_equal(fwd[3], acc_in) and np.array_equal(smo[3], acc_in)
+    fwd = filter_session(sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, cfg, GRAVITY, smooth=False)
+    smo = filter_session(sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, cfg, GRAVITY, smooth=True)
+    x_f, p_f, x_s, p_s, acc = _per_step_reference(sc.t, sc.accel, sc.rot, sc.meas, sc.x0, sc.p0, cfg)
+    assert not acc[14] and np.mean(acc) > 0.85
+    assert fwd.accepted.tolist() == acc and smo.accepted.tolist() == acc
     scale = np.maximum(np.abs(x_f).max(axis=0), 1e-3)
-    assert np.max(np.abs(fwd[0] - x_f) / scale) < 1e-8
-    assert np.max(np.abs(smo[0] - x_s) / np.maximum(np.abs(x_s).max(axis=0), 1e-3)) < 1e-8
+    assert np.max(np.abs(fwd.x - x_f) / scale) < 1e-8
+    assert np.max(np.abs(smo.x - x_s) / np.maximum(np.abs(x_s).max(axis=0), 1e-3)) < 1e-8
     # Covariances: exact at the filter epochs (the fix steps and every 0.1 s in the outage), linear in
     # time between them (within the range of the two neighbouring epochs).
-    knots = np.unique(np.concatenate([[0, n - 1], np.searchsorted(t, tm, side="left")]))
-    assert np.allclose(fwd[1][knots], p_f[knots, 0:3, 0:3], rtol=1e-7, atol=1e-12)
-    assert np.allclose(smo[2][knots], p_s[knots, 3:6, 3:6], rtol=1e-7, atol=1e-12)
+    t = sc.t
+    knots = np.unique(np.concatenate([[0, t.size - 1], np.searchsorted(t, meas.t, side="left")]))
+    assert np.allclose(fwd.position_cov_m2[knots], p_f[knots, 0:3, 0:3], rtol=1e-7, atol=1e-12)
+    assert np.allclose(smo.velocity_cov_m2ps2[knots], p_s[knots, 3:6, 3:6], rtol=1e-7, atol=1e-12)
     gap = (t > 2.1) & (t < 3.4)
-    rel = np.abs(np.trace(smo[1][gap], axis1=1, axis2=2) / np.trace(p_s[gap, 0:3, 0:3], axis1=1, axis2=2) - 1)
+    rel = np.abs(
+        np.trace(smo.position_cov_m2[gap], axis1=1, axis2=2) / np.trace(p_s[gap, 0:3, 0:3], axis1=1, axis2=2) - 1
+    )
     assert np.max(rel) < 0.05
 
 
@@ -459,7 +417,7 @@ def test_antenna_velocity_to_cog_in_a_turn() -> None:
 
 
 def test_inverse_of_the_innovation_covariance() -> None:
-    from suspension_analysis.fusion.kalman import _inv3_sym
+    from suspension_analysis.fusion.nav_model import inv3_sym as _inv3_sym
 
     rng = np.random.default_rng(8)
     for _ in range(20):

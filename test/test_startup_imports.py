@@ -68,7 +68,7 @@ def test_live_construction_needs_no_offline_library() -> None:
     differentiators) stepped a few times, and the fusion's offline module imported but not run."""
     code = (
         "from suspension_analysis.fusion import FusionConfig, FusionFilter, fuse_session, Datum\n"
-        "from suspension_analysis.fusion.kalman import NavigationFilter\n"
+        "from suspension_analysis.fusion.live_nav import LiveNavigationFilter\n"
         "from suspension_analysis.fusion.attitude import integrate_gyro, segment_sums\n"
         "from suspension_analysis.chassis.rigid_body import CausalDifferentiator, angular_acceleration\n"
         "from suspension_analysis.tyre import load_tir, mfeval\n"

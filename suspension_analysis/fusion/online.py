@@ -18,26 +18,20 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import deque
-from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from suspension_analysis.fusion.attitude import AttitudeConfig, AttitudeFilter, initial_attitude
-from suspension_analysis.fusion.errors import FusionError
 from suspension_analysis.fusion.geodesy import Datum, geodetic_to_enu, normal_gravity
-from suspension_analysis.fusion.kalman import (
-    FilterConfig,
-    FilterCounters,
-    Measurement,
-    clean_measurement_cov,
-    process_noise,
-)
+from suspension_analysis.fusion.live_nav import LiveNavigationFilter
+from suspension_analysis.fusion.nav_model import Measurement
 from suspension_analysis.fusion.session import FusionConfig
 
 FloatArray = NDArray[np.float64]
+Quat = tuple[float, float, float, float]
+Vec3 = tuple[float, float, float]
 
 
 @dataclass
@@ -121,345 +115,44 @@ class _Last:
     gps_status: int = -2
 
 
-# --------------------------------------------------------------------------- live navigation filter
-_EYE12 = np.eye(12)
+@dataclass(frozen=True, slots=True)
+class StepSnapshot:
+    """One IMU step of :class:`FusionFilter`'s rewind buffer: the validated sample and everything the
+    step changes outside the navigation filter, as it was before the step. A late GPS message rewinds
+    both filters to its time and re-runs the buffered steps since (:meth:`FusionFilter._rewind`); the
+    first fix starts the navigation filter at its own time (:meth:`FusionFilter._start_nav`).
 
-
-class LiveNavigationFilter:
-    """The navigation Kalman filter of :mod:`kalman` (same state, model, gate and rewind rules), written
-    for one call per IMU sample at 1 kHz: state, covariance and a ring of the last ``history_s`` of
-    steps in preallocated arrays, F built in place, Q cached per step length, no filterpy objects.
-
-    Why not :class:`kalman.NavigationFilter` itself: it keeps a Python object per step (x, P, F, Q
-    copies) and its error-state reset walks the whole history per call; at 1 kHz that alone costs
-    more than the target budget. The equations are the same (``test_fusion_online`` checks both agree):
-    ``x <- F x + b``, ``P <- F P F^T + Q``; measurement ``z = H x`` with ``H = [I, (t_m - t_k) I, 0, 0]``
-    (position) or ``[0, I, 0, 0]`` (velocity), gate ``y^T S^-1 y <= gate_chi2``, Joseph-form update
-    ``P <- (I - K H) P (I - K H)^T + K R K^T``. A measurement older than the newest step rewinds to
-    its step and re-runs the later ones with their earlier measurements (accepted ones re-applied).
-
-    Attributes as the kalman class: ``initialised``, ``t``, ``counters``, ``x`` (12,), ``P`` (12, 12).
+    Attributes:
+        t: IMU stamp, s.
+        gyro: body rate (3,) rad/s; force: specific force (3,) m/s^2 (body frame).
+        attitude_q, attitude_b, attitude_config: the attitude filter's quaternion (xyzw), gyro bias
+            (rad/s) and gains.
+        startup_until, levelled, level_n, level_t0, level_sum: the start-up state (end of the boosted
+            gains, s; whether re-levelled; the sum of compensated specific forces (3,) m/s^2 over
+            ``level_n`` samples since ``level_t0``, ``None`` once levelled).
+        yaw_set: whether the first course turned the attitude.
+        speed, speed_rate: the fused speed (m/s) and its low-passed rate (m/s^2).
+        t_imu, accel_enu, gyro_prev: the previous sample's stamp (s), ENU acceleration (3,) m/s^2 and
+            body rate.
     """
 
-    def __init__(
-        self, config: FilterConfig | None = None, capacity: int = 2048, tilt_walk_rad_rts: float | None = None
-    ) -> None:
-        self.config = config or FilterConfig()
-        # Random-walk density of the tilt part (east, north) of eps, rad/sqrt(s); None = the config's
-        # attitude_walk_rad_rts for all three axes (as kalman.process_noise).
-        self.tilt_walk_rad_rts = tilt_walk_rad_rts
-        self.initialised = False
-        self.t = math.nan
-        self.counters = FilterCounters()
-        self._x = np.zeros(12)
-        self._p = np.zeros((12, 12))
-        self._pending: list[Measurement] = []
-        # Called with a measurement older than the last step instead of the rewind below; returns True
-        # when it handled it (FusionFilter re-runs its attitude filter too), False to rewind here.
-        self.on_late: Callable[[Measurement], bool] | None = None
-        self._alloc(capacity)
-        self._q_key: tuple[float, int] | None = None
-        self._q = np.zeros((12, 12))
-        self._h_pos = np.zeros((3, 12))
-        self._h_pos[:, 0:3] = np.eye(3)
-        self._h_vel = np.zeros((3, 12))
-        self._h_vel[:, 3:6] = np.eye(3)
-
-    def _alloc(self, n: int) -> None:
-        self._cap = n
-        self._ht = np.zeros(n)
-        self._hf = np.zeros((n, 12, 12))
-        self._hq = np.zeros((n, 12, 12))
-        self._hb = np.zeros((n, 12))
-        self._hx = np.zeros((n, 12))
-        self._hp = np.zeros((n, 12, 12))
-        self._hm: list[list[Measurement]] = [[] for _ in range(n)]
-        self._head = 0  # ring index of the oldest step
-        self._len = 0
-
-    def _grow(self) -> None:
-        """Double the ring (a higher IMU rate than planned for): copy the steps in order."""
-        idx = (self._head + np.arange(self._len)) % self._cap
-        old = (self._ht[idx], self._hf[idx], self._hq[idx], self._hb[idx], self._hx[idx], self._hp[idx])
-        meas = [self._hm[i] for i in idx.tolist()]
-        n = self._len
-        self._alloc(2 * self._cap)
-        self._ht[:n], self._hf[:n], self._hq[:n], self._hb[:n], self._hx[:n], self._hp[:n] = old
-        self._hm[:n] = meas
-        self._len = n
-
-    def _slot(self, k: int) -> int:
-        """Ring index of history step ``k`` (0 = oldest, -1 = newest)."""
-        return (self._head + (k % self._len)) % self._cap
-
-    def _push(self, t: float) -> int:
-        if self._len == self._cap:
-            self._grow()
-        i = (self._head + self._len) % self._cap
-        self._len += 1
-        self._ht[i] = t
-        self._hm[i] = []
-        return i
-
-    @property
-    def x(self) -> FloatArray:
-        """Current state (12,) (a copy)."""
-        return self._x.copy()
-
-    @property
-    def P(self) -> FloatArray:  # noqa: N802 - the usual name of the covariance
-        """Current covariance (12, 12) (a copy)."""
-        return self._p.copy()
-
-    def initialise(self, t: float, position_m: FloatArray, velocity_mps: FloatArray | None = None) -> None:
-        """Start at ``t`` s from a position (3,) m ENU and optionally a velocity (3,) m/s."""
-        c = self.config
-        self._x[:] = 0.0
-        self._x[0:3] = position_m
-        if velocity_mps is not None:
-            self._x[3:6] = velocity_mps
-        p = self._p
-        p[:] = 0.0
-        i3 = np.arange(3)
-        p[i3, i3] = c.initial_position_sigma_m**2
-        p[i3 + 3, i3 + 3] = c.initial_velocity_sigma_mps**2
-        p[i3 + 6, i3 + 6] = c.initial_bias_sigma_mps2**2
-        p[9, 9] = p[10, 10] = c.initial_tilt_sigma_rad**2
-        p[11, 11] = c.initial_heading_sigma_rad**2
-        self.t = float(t)
-        self.initialised = True
-        self._pending = []
-        self._head = self._len = 0
-        i = self._push(self.t)
-        self._hf[i] = _EYE12
-        self._hq[i] = 0.0
-        self._hb[i] = 0.0
-        self._hx[i] = self._x
-        self._hp[i] = self._p
-
-    def shift_state(self, start: int, delta: FloatArray) -> None:
-        """Add ``delta`` to components ``start:`` of the state now and in the whole rewind history."""
-        d = np.asarray(delta, dtype=np.float64).reshape(-1)
-        sl = slice(start, start + d.size)
-        self._x[sl] += d
-        if self._len == self._cap:
-            self._hx[:, sl] += d
-        else:
-            idx = (self._head + np.arange(self._len)) % self._cap
-            self._hx[idx, sl] += d
-
-    def _process_noise(self, dt: float, config: FilterConfig) -> FloatArray:
-        key = (dt, id(config))
-        if key != self._q_key:
-            self._q = process_noise(dt, config)
-            if self.tilt_walk_rad_rts is not None:
-                self._q[9, 9] = self._q[10, 10] = self.tilt_walk_rad_rts**2 * dt
-            self._q_key = key
-        return self._q
-
-    def predict(
-        self,
-        t: float,
-        accel_enu_mps2: FloatArray,
-        rot_body_to_enu: FloatArray,
-        config: FilterConfig | None = None,
-        gravity_mps2: float = 9.80665,
-    ) -> None:
-        """Propagate to IMU stamp ``t`` s with the mean ENU acceleration (3,) m/s^2 over the step and the
-        attitude (3, 3) body -> ENU; ``config`` selects the process noise (default: the filter's).
-        Applies the pending measurements that fall at or before ``t``."""
-        dt = float(t) - self.t
-        if not dt > 0.0:
-            raise FusionError(f"LiveNavigationFilter.predict: non-increasing time {t} after {self.t}")
-        i = self._push(float(t))
-        f = self._hf[i]
-        # F as kalman.transition, written block by block into its history slot.
-        f[:] = _EYE12
-        f[0, 3] = f[1, 4] = f[2, 5] = dt
-        a = accel_enu_mps2
-        ex, ey, ez = float(a[0]), float(a[1]), float(a[2]) + gravity_mps2
-        h = -0.5 * dt * dt
-        f[0:3, 6:9] = h * rot_body_to_enu
-        f[3:6, 6:9] = -dt * rot_body_to_enu
-        # [f_enu]x eps = f_enu x eps
-        sk = f[3:6, 9:12]
-        sk[0, 0], sk[0, 1], sk[0, 2] = 0.0, dt * ez, -dt * ey
-        sk[1, 0], sk[1, 1], sk[1, 2] = -dt * ez, 0.0, dt * ex
-        sk[2, 0], sk[2, 1], sk[2, 2] = dt * ey, -dt * ex, 0.0
-        f[0:3, 9:12] = (0.5 * dt) * sk
-        q = self._process_noise(dt, config or self.config)
-        self._hq[i] = q
-        b = self._hb[i]
-        b[0:3] = (0.5 * dt * dt) * a
-        b[3:6] = dt * a
-        b[6:12] = 0.0
-        self.t = float(t)
-        self._propagate(i)
-        if self._pending:
-            due = [m for m in self._pending if m.t_m <= self.t]
-            self._pending = [m for m in self._pending if m.t_m > self.t]
-            for m in due:
-                self._apply(i, m)
-        self._hx[i] = self._x
-        self._hp[i] = self._p
-        lim = self.t - self.config.history_s
-        while self._len > 2 and self._ht[self._slot(1)] < lim:
-            self._head = (self._head + 1) % self._cap
-            self._len -= 1
-
-    def _propagate(self, i: int) -> None:
-        f = self._hf[i]
-        self._x = f @ self._x + self._hb[i]
-        self._p = f @ self._p @ f.T + self._hq[i]
-
-    def _apply(self, i: int, m: Measurement, replay: bool = False) -> bool:
-        """Gate (unless a replay) and apply ``m`` to the state at history slot ``i``."""
-        if m.kind == "pos":
-            h = self._h_pos.copy()
-            dtm = m.t_m - self._ht[i]
-            h[0, 3] = h[1, 4] = h[2, 5] = dtm
-        else:
-            h = self._h_vel
-        if replay:
-            if m.accepted:
-                self._update(h, m.z, m.cov)
-            return m.accepted
-        y = m.z - h @ self._x
-        s = h @ self._p @ h.T + m.cov
-        try:
-            d2 = float(y @ np.linalg.solve(s, y))
-        except np.linalg.LinAlgError:
-            d2 = math.inf
-        c, cnt = self.config, self.counters
-        accept = d2 <= c.gate_chi2
-        if not accept and cnt.consecutive_rejections >= c.max_consecutive_rejections and math.isfinite(d2):
-            accept = True
-            cnt.forced_accepts += 1
-        if accept:
-            self._update(h, m.z, m.cov)
-            cnt.consecutive_rejections = 0
-        else:
-            cnt.consecutive_rejections += 1
-        if m.kind == "pos":
-            cnt.position_accepted += int(accept)
-            cnt.position_rejected += int(not accept)
-        else:
-            cnt.velocity_accepted += int(accept)
-            cnt.velocity_rejected += int(not accept)
-        m.accepted = accept
-        self._hm[i].append(m)
-        return accept
-
-    def _update(self, h: FloatArray, z: FloatArray, r: FloatArray) -> None:
-        p = self._p
-        ph = p @ h.T
-        s = h @ ph + r
-        k = np.linalg.solve(s, ph.T).T  # K = P H^T S^-1 (S symmetric)
-        self._x = self._x + k @ (z - h @ self._x)
-        ikh = _EYE12 - k @ h
-        self._p = ikh @ p @ ikh.T + k @ r @ k.T
-
-    def _submit(self, m: Measurement) -> None:
-        if not self.initialised:
-            raise FusionError("LiveNavigationFilter: measurement before initialise")
-        if m.t_m > self.t:
-            self._pending.append(m)
-            return
-        if self._len < 2 or m.t_m <= self._ht[self._slot(0)]:
-            self.counters.too_late += 1
-            return
-        last = self._slot(-1)
-        if m.t_m > self._ht[self._slot(-2)]:
-            self._apply(last, m)
-            self._hx[last], self._hp[last] = self._x, self._p
-            return
-        if self.on_late is not None and self.on_late(m):
-            return
-        # Late: rewind to the first step at or after t_m and re-run the later ones.
-        k = self._first_step_at(m.t_m)
-        prev = self._slot(k - 1)
-        self._x, self._p = self._hx[prev].copy(), self._hp[prev].copy()
-        for j in range(k, self._len):
-            i = self._slot(j)
-            self._propagate(i)
-            for old in self._hm[i]:
-                self._apply(i, old, replay=True)
-            if j == k:
-                self._apply(i, m)
-            self._hx[i], self._hp[i] = self._x, self._p
-
-    def _first_step_at(self, t_m: float) -> int:
-        """History index of the first step at or after ``t_m`` (>= 1; ``t_m`` is inside the history)."""
-        k = self._len - 2
-        while k > 0 and self._ht[self._slot(k - 1)] >= t_m:
-            k -= 1
-        return k
-
-    def steps_after(self, t_m: float) -> int:
-        """Number of steps a measurement at ``t_m`` s would re-run (0: it applies to the last step, or it
-        is pending or too old)."""
-        if not self.initialised or t_m > self.t or self._len < 2 or t_m <= self._ht[self._slot(0)]:
-            return 0
-        if t_m > self._ht[self._slot(-2)]:
-            return 0
-        return self._len - self._first_step_at(t_m)
-
-    def truncate(self, n: int) -> list[list[Measurement]]:
-        """Drop the last ``n`` steps (0 < n < history length): state, covariance and time back to the
-        step before them. Returns their measurements, oldest step first, to be re-attached with
-        :meth:`reattach` when the caller re-runs those steps with :meth:`predict`."""
-        if not 0 < n < self._len:
-            raise FusionError(f"LiveNavigationFilter.truncate: {n} steps of {self._len}")
-        k = self._len - n
-        dropped = [self._hm[self._slot(j)] for j in range(k, self._len)]
-        prev = self._slot(k - 1)
-        self._x, self._p = self._hx[prev].copy(), self._hp[prev].copy()
-        self.t = float(self._ht[prev])
-        self._len = k
-        return dropped
-
-    def reattach(self, measurements: list[Measurement], new: list[Measurement]) -> None:
-        """Re-apply, at the last step, measurements of a re-run step (the accepted ones, no gating:
-        as the rewind above), then gate and apply the ``new`` ones."""
-        i = self._slot(-1)
-        for m in measurements:
-            self._apply(i, m, replay=True)
-            self._hm[i].append(m)
-        for m in new:
-            self._apply(i, m)
-        self._hx[i], self._hp[i] = self._x, self._p
-
-    def zero_attitude_error(self) -> None:
-        """Zero ``eps`` in the state and in the last step of the history (the attitude it describes has
-        been corrected by it), leaving the older steps as they were: the caller rewinds its attitude
-        with them."""
-        self._x[9:12] = 0.0
-        self._hx[self._slot(-1), 9:12] = 0.0
-
-    def update_position(self, t_meas: float, position_m: FloatArray, cov_m2: FloatArray | None = None) -> Measurement:
-        """GPS position (3,) m ENU of the body origin at ``t_meas`` s; ``cov_m2`` (3, 3) or ``None``."""
-        c = self.config
-        default = np.diag([c.gps_sigma_h_m**2, c.gps_sigma_h_m**2, c.gps_sigma_v_m**2])
-        m = Measurement(
-            "pos",
-            float(t_meas),
-            np.asarray(position_m, np.float64).reshape(3),
-            clean_measurement_cov(cov_m2, default, c.min_sigma_m),
-        )
-        self._submit(m)
-        return m
-
-    def update_velocity(self, t_meas: float, velocity_mps: FloatArray, cov: FloatArray | None = None) -> Measurement:
-        """GPS velocity (3,) m/s ENU of the body origin at ``t_meas`` s; ``cov`` (3, 3) or ``None``."""
-        c = self.config
-        m = Measurement(
-            "vel",
-            float(t_meas),
-            np.asarray(velocity_mps, np.float64).reshape(3),
-            clean_measurement_cov(cov, c.gps_vel_sigma_mps**2 * np.eye(3), c.min_vel_sigma_mps),
-        )
-        self._submit(m)
-        return m
+    t: float
+    gyro: Vec3
+    force: Vec3
+    attitude_q: Quat
+    attitude_b: Vec3
+    attitude_config: AttitudeConfig
+    startup_until: float | None
+    levelled: bool
+    level_n: int
+    level_t0: float | None
+    level_sum: FloatArray | None
+    yaw_set: bool
+    speed: float
+    speed_rate: float
+    t_imu: float
+    accel_enu: FloatArray
+    gyro_prev: Vec3
 
 
 def _quat_matrix(x: float, y: float, z: float, w: float) -> FloatArray:
@@ -489,9 +182,6 @@ def _rotvec_times(ex: float, ey: float, ez: float, q: tuple[float, float, float,
     nw = aw * w - ax * x - ay * y - az * z
     inv = 1.0 / math.sqrt(nx * nx + ny * ny + nz * nz + nw * nw)
     return (nx * inv, ny * inv, nz * inv, nw * inv)
-
-
-Quat = tuple[float, float, float, float]
 
 
 class FusionFilter:
@@ -570,9 +260,11 @@ class FusionFilter:
         self.revised_states: dict[float, FusionState] | None = None
         # Until the attitude has converged the acceleration input is off by g times the tilt error:
         # a 10x larger acceleration noise keeps the gate from rejecting good fixes meanwhile.
-        self._startup_filter_cfg = dataclasses.replace(
-            self.config.filter, accel_noise_mps2_rthz=10.0 * self.config.filter.accel_noise_mps2_rthz
-        )
+        fc = self.config.filter
+        if tilt_walk_rad_rts is not None:
+            fc = dataclasses.replace(fc, tilt_walk_rad_rts=tilt_walk_rad_rts)
+        self._filter_cfg = fc
+        self._startup_filter_cfg = dataclasses.replace(fc, accel_noise_mps2_rthz=10.0 * fc.accel_noise_mps2_rthz)
         self._reset_state()
 
     def _reset_state(self) -> None:
@@ -591,10 +283,10 @@ class FusionFilter:
         self._att_cfg = dataclasses.replace(self.config.attitude, gravity_mps2=self.gravity_mps2)
         self._nav_att_cfg = self._navigating_cfg()
         self.attitude: AttitudeFilter | None = None
-        self.nav = LiveNavigationFilter(self.config.filter, tilt_walk_rad_rts=self.tilt_walk_rad_rts)
+        self.nav = LiveNavigationFilter(self._filter_cfg)
         self.nav.on_late = self._queue_late
         self._late: list[Measurement] = []  # late GPS measurements waiting for _rewind
-        self._ring: deque[tuple[Any, ...]] = deque()
+        self._ring: deque[StepSnapshot] = deque()
         self._yaw_set = False
         self._last = _Last()
         self._state: FusionState | None = None
@@ -686,14 +378,10 @@ class FusionFilter:
         # message rewinds both filters to its time and re-runs the steps since (_rewind), the first fix
         # starts the navigation filter at its time (_start_nav).
         self._ring.append(
-            (
+            StepSnapshot(
                 t,
-                wx,
-                wy,
-                wz,
-                fx,
-                fy,
-                fz,
+                (wx, wy, wz),
+                (fx, fy, fz),
                 att.q,
                 att.b,
                 att.config,
@@ -743,7 +431,7 @@ class FusionFilter:
             if replay is not None:
                 self.nav.reattach(*replay)
             ring = self._ring
-            while len(ring) >= self.nav._len:  # as many entries as steps after the oldest kept one
+            while len(ring) >= self.nav.history_length:  # as many entries as steps after the oldest kept one
                 ring.popleft()
             self._update_speed(t, dt)
             if self._fix_handles:
@@ -753,7 +441,7 @@ class FusionFilter:
         else:
             ring = self._ring
             lim = t - self.config.filter.history_s
-            while ring and ring[0][0] < lim:
+            while ring and ring[0].t < lim:
                 ring.popleft()
         last.t_imu, last.accel_enu = t, a_enu
         last.gyro_f = (wx, wy, wz)
@@ -803,10 +491,10 @@ class FusionFilter:
         k = 0
         for j, e in enumerate(entries):
             new: list[Measurement] = []
-            while k < len(late) and late[k].t_m <= e[0]:
+            while k < len(late) and late[k].t_m <= e.t:
                 new.append(late[k])
                 k += 1
-            self._step(e[0], e[1], e[2], e[3], e[4], e[5], e[6], (dropped[j], new), j == n - 1)
+            self._step(e.t, *e.gyro, *e.force, (dropped[j], new), j == n - 1)
         self._last.gyro = np.array(self._last.gyro_f)
         if self._fix_handles:
             self._resolve_fixes()
@@ -818,7 +506,7 @@ class FusionFilter:
         on by ``v0`` x the time in between. So a fix arriving late starts the estimate as one on time."""
         ring = self._ring
         self._late = []  # (none can be queued before the filter runs)
-        j = next((i for i, e in enumerate(ring) if e[0] >= t_m), None)
+        j = next((i for i, e in enumerate(ring) if e.t >= t_m), None)
         entries = [ring[i] for i in range(j, len(ring))] if j is not None else []
         ring.clear()
         if entries:
@@ -830,39 +518,22 @@ class FusionFilter:
         self._t_nav_start = t0
         n = len(entries)
         for k, e in enumerate(entries):
-            self._step(e[0], e[1], e[2], e[3], e[4], e[5], e[6], None, k == n - 1)
+            self._step(e.t, *e.gyro, *e.force, None, k == n - 1)
         last.gyro = np.array(last.gyro_f)
 
-    def _restore(self, entry: tuple[Any, ...]) -> None:
+    def _restore(self, s: StepSnapshot) -> None:
         """Put back the state buffered before a step (see :meth:`_step`)."""
         att = self.attitude
         assert att is not None
         last = self._last
-        (
-            _t,
-            _wx,
-            _wy,
-            _wz,
-            _fx,
-            _fy,
-            _fz,
-            att.q,
-            att.b,
-            att.config,
-            self._startup_until,
-            self._levelled,
-            self._level_n,
-            self._level_t0,
-            level_sum,
-            self._yaw_set,
-            last.speed,
-            last.speed_rate,
-            last.t_imu,
-            last.accel_enu,
-            last.gyro_f,
-        ) = entry
-        if level_sum is not None:
-            self._level_sum = level_sum.copy()
+        att.q, att.b, att.config = s.attitude_q, s.attitude_b, s.attitude_config
+        self._startup_until, self._levelled = s.startup_until, s.levelled
+        self._level_n, self._level_t0 = s.level_n, s.level_t0
+        if s.level_sum is not None:
+            self._level_sum = s.level_sum.copy()
+        self._yaw_set = s.yaw_set
+        last.speed, last.speed_rate = s.speed, s.speed_rate
+        last.t_imu, last.accel_enu, last.gyro_f = s.t_imu, s.accel_enu, s.gyro_prev
 
     def _references(self, wz: float, t: float) -> tuple[float, float, bool, float, float]:
         """Speed (m/s), speed rate (m/s^2), whether the rate is known, course (rad) and course weight
@@ -875,7 +546,7 @@ class FusionFilter:
         speed_rate = 0.0
         if self.nav.initialised and t - self._t_nav_start > 1.0:
             # Fused velocity: current (IMU-propagated) where the receiver's is a latency old.
-            v = self.nav._x
+            v = self.nav.x
             speed_rate, rate_known = last.speed_rate, True
             vx, vy, vz = float(v[3]), float(v[4]), float(v[5])
         elif (
@@ -891,7 +562,7 @@ class FusionFilter:
                 speed_rate, rate_known = self._gps_speed_rate, True
             vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
         elif self.nav.initialised:
-            v = self.nav._x
+            v = self.nav.x
             vx, vy, vz = float(v[3]), float(v[4]), float(v[5])
         if v is None:
             return 0.0, 0.0, False, 0.0, 0.0
@@ -942,7 +613,7 @@ class FusionFilter:
         correction is applied after smoothing instead. The corrected rotation is small (the filter
         sees the error a few mrad at a time), so the error-state covariance is kept as it is."""
         assert self.attitude is not None
-        x = self.nav._x
+        x = self.nav.x
         ex, ey, ez = float(x[9]), float(x[10]), float(x[11])
         if not (math.isfinite(ex) and math.isfinite(ey) and math.isfinite(ez)) or not (ex or ey or ez):
             return
@@ -976,7 +647,7 @@ class FusionFilter:
 
     def _update_speed(self, t: float, dt: float) -> None:
         last = self._last
-        x = self.nav._x
+        x = self.nav.x
         speed = math.sqrt(float(x[3]) ** 2 + float(x[4]) ** 2 + float(x[5]) ** 2)
         if math.isfinite(last.speed):
             # First-order low-pass of the finite-difference derivative (tau = speed_rate_tau_s).
@@ -985,8 +656,8 @@ class FusionFilter:
         last.speed = speed
 
     def _make_state(self, t: float, fx: float, fy: float, fz: float, wx: float, wy: float, wz: float) -> FusionState:
-        x = self.nav._x
-        p = self.nav._p
+        x = self.nav.x
+        p = self.nav.P
         assert self.attitude is not None
         # Attitude corrected by the navigation filter's tilt-error estimate (heading part zeroed, as
         # session.fuse_session): q_c = exp([eps_e, eps_n, 0]x) q.

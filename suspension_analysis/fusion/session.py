@@ -6,12 +6,15 @@
 2. the datum (configured or first valid fix) and WGS84 -> ENU (:mod:`geodesy`);
 3. the attitude (:func:`attitude.estimate_attitude`, forward-backward complementary filter) with the
    GPS velocity (or the differentiated GPS track) as speed and course reference;
-4. ENU acceleration with gravity removed, the forward Kalman filter (:class:`kalman.NavigationFilter`)
-   and the RTS smoother;
+4. ENU acceleration with gravity removed, the navigation Kalman filter at the GPS rate and the RTS
+   smoother (:func:`kalman.filter_session`, the model of :mod:`nav_model`);
 5. optionally (``refine_passes``) the attitude again with the smoothed velocity as reference (more
    precise course and speed rate), and the filter/smoother again. The passes before the last only
    feed the next one's reference: their attitude runs on coarse blocks (``first_pass_block_s``) and
    their filter skips the IMU-rate covariances.
+
+``smooth=False`` gives the forward pass of the same chain (see :func:`fuse_session`): the offline
+forward estimate, which is not the live node's (:func:`online.replay_causal` gives that one).
 """
 
 from __future__ import annotations
@@ -31,16 +34,14 @@ from suspension_analysis.fusion.attitude import (
 )
 from suspension_analysis.fusion.errors import FusionError
 from suspension_analysis.fusion.geodesy import Datum, geodetic_to_enu, normal_gravity
-from suspension_analysis.fusion.kalman import (
+from suspension_analysis.fusion.kalman import Measurements, SessionTrack, filter_session
+from suspension_analysis.fusion.nav_model import (
     DIM_X,
     FilterConfig,
     clean_covariances,
-    filter_knots,
-    interval_models,
-    propagate_steps,
-    rts_smooth_adjoint,
-    smoothed_noise,
-    step_model,
+    initial_covariance,
+    position_default_cov,
+    velocity_default_cov,
 )
 
 FloatArray = NDArray[np.float64]
@@ -278,114 +279,166 @@ def _interp_with_gaps(t_new: FloatArray, t: FloatArray, y: FloatArray, max_gap: 
 
 
 @dataclass(frozen=True)
-class _Measurements:
-    """GPS measurements for the offline filter, positions first then velocities (input order)."""
+class _Imu:
+    """The kept IMU samples: stamps (N,) s, body rates (N, 3) rad/s, specific force (N, 3) m/s^2."""
 
-    t: FloatArray  # (M,) measurement times, s
-    is_pos: NDArray[np.bool_]  # (M,) position (True) or velocity
-    z: FloatArray  # (M, 3) ENU, body origin
-    cov: FloatArray  # (M, 3, 3) cleaned covariances
-
-
-def _knots(t: FloatArray, meas_step: NDArray[np.intp], max_knot_s: float) -> NDArray[np.intp]:
-    """Epochs of the offline filter (sample indices): 0, the last sample, every sample carrying a
-    measurement, and through gaps longer than ``max_knot_s`` one every ``max_knot_s``."""
-    base = np.unique(np.concatenate([[0, t.size - 1], meas_step])).astype(np.intp)
-    tb = t[base]
-    marks = t[0] + max_knot_s * np.arange(1, int((t[-1] - t[0]) / max_knot_s) + 1)
-    j = np.clip(np.searchsorted(tb, marks), 1, tb.size - 1)
-    marks = marks[tb[j] - tb[j - 1] > max_knot_s]
-    extra = np.clip(np.searchsorted(t, marks), 0, t.size - 1)
-    return np.unique(np.concatenate([base, extra])).astype(np.intp)
+    t: FloatArray
+    gyro: FloatArray
+    f: FloatArray
 
 
-def _interp_cov(
-    t: FloatArray, knots: NDArray[np.intp], left: FloatArray, right: FloatArray, at_knot: FloatArray
-) -> FloatArray:
-    """Covariances (N, ...) at the samples, linear in time from ``left`` (K-1, ...) at the start of
-    each interval to ``right`` at its end; ``at_knot`` (K, ...) at the knot samples themselves."""
-    seg = np.repeat(np.arange(knots.size - 1), np.diff(knots))
-    ts, te = t[knots[:-1]][seg], t[knots[1:]][seg]
-    a = ((t[1:] - ts) / (te - ts)).reshape((-1,) + (1,) * (left.ndim - 1))
-    out = np.empty((t.size,) + left.shape[1:])
-    # left + a (right - left): the difference per interval first (K-1 rows), then two gathers, one
-    # product and an in-place sum over the N samples (half the temporaries of (1 - a) L + a R).
-    np.take(left, seg, axis=0, out=out[1:])
-    out[1:] += a * (right - left)[seg]
-    out[knots] = at_knot
-    return out
+@dataclass(frozen=True)
+class _Gps:
+    """The kept GPS messages in ENU: fixes (measurement times (M,) s, antenna positions (M, 3) m, raw
+    covariances (M, 3, 3)) and receiver velocities (times (K,) s, (K, 3) m/s, covariances (K, 3, 3))."""
+
+    datum: Datum
+    t_pos: FloatArray
+    pos: FloatArray
+    cov_pos: FloatArray
+    t_vel: FloatArray
+    vel: FloatArray
+    cov_vel: FloatArray
 
 
-def _run_filter(
-    t: FloatArray,
-    accel_enu: FloatArray,
-    rot: FloatArray,
-    meas: _Measurements,
-    v0: FloatArray | None,
-    p_first: tuple[float, FloatArray],
-    config: FilterConfig,
-    smooth: bool,
-    gravity: float,
-    covariances: bool = True,
-) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
-    """Kalman filter (and RTS smoother) over the session at the GPS rate, the trajectory at the IMU
-    rate (see :mod:`kalman`, offline section). Returns states (N, 12), position and velocity
-    covariances (N, 3, 3) each (empty (0, 3, 3) when not ``covariances``: a pass that only feeds the
-    next pass's reference), and per measurement whether it was accepted (input order)."""
+def _clean_imu(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2: ArrayLike, counts: InputCounts) -> _Imu:
+    """The IMU stream without non-finite, duplicate and out-of-order samples (counted in ``counts``)."""
+    t_raw = np.asarray(imu_t_s, dtype=np.float64)
+    if t_raw.ndim != 1:
+        raise FusionError(f"imu_t_s must be 1-D, got shape {t_raw.shape}")
+    n_raw = t_raw.size
+    gyro_raw = _vec("gyro_radps", gyro_radps, n_raw, 3)
+    f_raw = _vec("specific_force_mps2", specific_force_mps2, n_raw, 3)
+    finite = np.isfinite(t_raw) & np.all(np.isfinite(gyro_raw), axis=1) & np.all(np.isfinite(f_raw), axis=1)
+    keep, counts.imu_nonfinite, counts.imu_out_of_order = monotonic_mask(t_raw, finite)
+    counts.imu_received = n_raw
+    if np.count_nonzero(keep) < 2:
+        raise FusionError(f"need at least 2 valid IMU samples, got {np.count_nonzero(keep)}")
+    return _Imu(t_raw[keep], gyro_raw[keep], f_raw[keep])
+
+
+def _clean_gps(
+    gps_t_s: ArrayLike,
+    lat_deg: ArrayLike,
+    lon_deg: ArrayLike,
+    alt_m: ArrayLike,
+    gps_cov_m2: ArrayLike | None,
+    gps_status: ArrayLike | None,
+    gps_vel_t_s: ArrayLike | None,
+    gps_vel_enu_mps: ArrayLike | None,
+    gps_vel_cov_m2ps2: ArrayLike | None,
+    cfg: FusionConfig,
+    counts: InputCounts,
+) -> _Gps:
+    """The GPS streams without fixes lacking a solution, non-finite, duplicate and out-of-order
+    messages (counted in ``counts``), at their measurement times (stamp minus latency), in ENU of the
+    datum (configured, or the first kept fix)."""
+    tg_raw = np.asarray(gps_t_s, dtype=np.float64)
+    if tg_raw.ndim != 1:
+        raise FusionError(f"gps_t_s must be 1-D, got shape {tg_raw.shape}")
+    m_raw = tg_raw.size
+    lat = _vec("lat_deg", lat_deg, m_raw, None)
+    lon = _vec("lon_deg", lon_deg, m_raw, None)
+    alt = _vec("alt_m", alt_m, m_raw, None)
+    cov_raw = (
+        np.full((m_raw, 3, 3), np.nan)
+        if gps_cov_m2 is None
+        else np.asarray(gps_cov_m2, dtype=np.float64).reshape(m_raw, 3, 3)
+    )
+    status = np.zeros(m_raw) if gps_status is None else _vec("gps_status", gps_status, m_raw, None)
+    counts.gps_received = m_raw
+    fix = status >= 0
+    counts.gps_no_fix = int(np.count_nonzero(~fix))
+    in_range = (np.abs(lat) <= 90.0) & (np.abs(lon) <= 360.0)
+    gfinite = np.isfinite(tg_raw) & np.isfinite(lat) & np.isfinite(lon) & np.isfinite(alt) & in_range
+    gkeep, nonfinite, counts.gps_out_of_order = monotonic_mask(tg_raw, gfinite & fix)
+    counts.gps_nonfinite = nonfinite - counts.gps_no_fix + int(np.count_nonzero(~fix & ~gfinite))
+    if not np.any(gkeep):
+        raise FusionError("no valid GPS fix (all NaN, without fix or out of order)")
+    datum = cfg.datum or Datum(float(lat[gkeep][0]), float(lon[gkeep][0]), float(alt[gkeep][0]))
+    tv: FloatArray = np.zeros(0)
+    v_gps: FloatArray = np.zeros((0, 3))
+    cov_v: FloatArray = np.zeros((0, 3, 3))
+    if gps_vel_t_s is not None and gps_vel_enu_mps is not None:
+        tv_raw = np.asarray(gps_vel_t_s, dtype=np.float64)
+        if tv_raw.ndim != 1:
+            raise FusionError(f"gps_vel_t_s must be 1-D, got shape {tv_raw.shape}")
+        vv = _vec("gps_vel_enu_mps", gps_vel_enu_mps, tv_raw.size, 3)
+        cv = (
+            np.full((tv_raw.size, 3, 3), np.nan)
+            if gps_vel_cov_m2ps2 is None
+            else np.asarray(gps_vel_cov_m2ps2, dtype=np.float64).reshape(tv_raw.size, 3, 3)
+        )
+        vkeep, counts.vel_nonfinite, counts.vel_out_of_order = monotonic_mask(
+            tv_raw, np.isfinite(tv_raw) & np.all(np.isfinite(vv), axis=1)
+        )
+        counts.vel_received = tv_raw.size
+        tv, v_gps, cov_v = tv_raw[vkeep] - cfg.gps_latency_s, vv[vkeep], cv[vkeep]
+    return _Gps(
+        datum,
+        tg_raw[gkeep] - cfg.gps_latency_s,
+        geodetic_to_enu(lat[gkeep], lon[gkeep], alt[gkeep], datum),
+        cov_raw[gkeep],
+        tv,
+        v_gps,
+        cov_v,
+    )
+
+
+def _gps_reference(imu: _Imu, gps: _Gps, cfg: FusionConfig) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Reference velocity (N, 3) m/s of the body origin at the IMU stamps, its speed (N,) m/s and speed
+    rate (N,) m/s^2 for the attitude: the receiver's velocity if given, else the GPS track
+    differentiated by a Savitzky-Golay filter (about 1 s window: noise ~sigma_p / 1 s); NaN across
+    gaps longer than ``max_reference_gap_s``."""
+    gap = cfg.max_reference_gap_s
+    if gps.t_vel.size >= 2:
+        src_t, src = gps.t_vel, gps.vel
+    else:
+        src_t, src = gps.t_pos, _savgol_derivative(gps.t_pos, gps.pos, cfg.reference_window_s, gap)
+    speed_rate_src = _savgol_derivative(src_t, np.linalg.norm(src, axis=1), cfg.reference_window_s, gap)
+    v_ref = _antenna_to_cog(_interp_with_gaps(imu.t, src_t, src, gap), imu.gyro, cfg.gps_lever_arm_m)
+    return v_ref, np.linalg.norm(v_ref, axis=1), _interp_with_gaps(imu.t, src_t, speed_rate_src, gap)
+
+
+def _initial_state(
+    t0: float, t_fix: float, p_fix: FloatArray, v0: FloatArray | None, config: FilterConfig
+) -> tuple[FloatArray, FloatArray]:
+    """State (12,) and covariance (12, 12) at the first IMU stamp ``t0`` s: the first fix (time
+    ``t_fix`` s, body-origin position (3,) m) moved back by the initial velocity ``v0`` (3,) m/s (zero
+    when unknown), its uncertainty grown by the velocity's over the time in between."""
     c = config
-    t_fix, p_fix = p_first
     vel0 = np.zeros(3) if v0 is None else v0
     x0 = np.zeros(DIM_X)
-    x0[0:3] = p_fix - vel0 * (t_fix - t[0])
+    x0[0:3] = p_fix - vel0 * (t_fix - t0)
     x0[3:6] = vel0
-    p0 = np.zeros((DIM_X, DIM_X))
-    p0[0:3, 0:3] = (c.gps_sigma_h_m**2 + (c.initial_velocity_sigma_mps * abs(t_fix - t[0])) ** 2) * np.eye(3)
-    p0[3:6, 3:6] = (
-        (c.gps_vel_sigma_mps * 5.0) ** 2 if v0 is not None else c.initial_velocity_sigma_mps**2
-    ) * np.eye(3)
-    p0[6:9, 6:9] = c.initial_bias_sigma_mps2**2 * np.eye(3)
-    p0[9:12, 9:12] = np.diag(
-        [c.initial_tilt_sigma_rad**2, c.initial_tilt_sigma_rad**2, c.initial_heading_sigma_rad**2]
+    sigma_v = c.gps_vel_sigma_mps * 5.0 if v0 is not None else c.initial_velocity_sigma_mps
+    pos_var = c.gps_sigma_h_m**2 + (c.initial_velocity_sigma_mps * abs(t_fix - t0)) ** 2
+    return x0, initial_covariance(c, pos_var * np.eye(3), sigma_v**2 * np.eye(3))
+
+
+def _measurements(
+    imu: _Imu,
+    gps: _Gps,
+    rot: FloatArray,
+    lever: FloatArray,
+    pos_in: BoolArray,
+    vel_in: BoolArray,
+    cov_pos: FloatArray,
+    cov_vel: FloatArray,
+) -> Measurements:
+    """The filter's measurements (positions, then velocities) of the body origin, from the antenna's:
+    ``p = p_ant - R l``, ``v = v_ant - R (omega x l)`` with R and omega at the nearest IMU sample."""
+    t = imu.t
+    ig = np.clip(np.searchsorted(t, gps.t_pos[pos_in]), 0, t.size - 1)
+    z_pos = gps.pos[pos_in] - rot[ig] @ lever
+    iv = np.clip(np.searchsorted(t, gps.t_vel[vel_in]), 0, t.size - 1)
+    z_vel = gps.vel[vel_in] - np.einsum("nij,nj->ni", rot[iv], np.cross(imu.gyro[iv], lever))
+    return Measurements(
+        np.concatenate([gps.t_pos[pos_in], gps.t_vel[vel_in]]),
+        np.concatenate([np.ones(z_pos.shape[0], dtype=bool), np.zeros(z_vel.shape[0], dtype=bool)]),
+        np.concatenate([z_pos, z_vel]),
+        np.concatenate([cov_pos, cov_vel]),
     )
-    # Each measurement belongs to the first IMU step at or after its time (as the per-step filter).
-    step_of = np.searchsorted(t, meas.t, side="left").astype(np.intp)
-    knots = _knots(t, step_of, c.offline_max_knot_s)
-    meas_knot = np.searchsorted(knots, step_of).astype(np.intp)
-    order = np.argsort(meas_knot, kind="stable")
-    model = step_model(t, accel_enu, rot, gravity)
-    phi, bu, q = interval_models(model, knots, c)
-    run = filter_knots(
-        x0,
-        p0,
-        phi,
-        bu,
-        q,
-        t[knots],
-        meas_knot[order],
-        meas.is_pos[order],
-        meas.t[order],
-        meas.z[order],
-        meas.cov[order],
-        c,
-    )
-    accepted = np.zeros(meas.t.size, dtype=bool)
-    accepted[order] = run.accepted
-    if smooth:
-        phi_full = np.concatenate([np.eye(DIM_X)[None], phi], axis=0)
-        # with the RTS adjoint at each knot: lambda_e = P_{e|s}^-1 (x^s_e - x_{e|s})
-        xs_k, ps_k, lam = rts_smooth_adjoint(run.x_post, run.p_post, run.x_prior, run.p_prior, phi_full)
-        x = propagate_steps(model, knots, xs_k[:-1], smoothed_noise(model, knots, lam, c))
-        x[knots] = xs_k
-        p_left, p_right, p_knot = ps_k[:-1], ps_k[1:], ps_k
-    else:
-        x = propagate_steps(model, knots, run.x_post[:-1])
-        x[knots] = run.x_post
-        p_left, p_right, p_knot = run.p_post[:-1], run.p_prior[1:], run.p_post
-    if not covariances:
-        return x, np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), accepted
-    pos_cov = _interp_cov(t, knots, p_left[:, 0:3, 0:3], p_right[:, 0:3, 0:3], p_knot[:, 0:3, 0:3])
-    vel_cov = _interp_cov(t, knots, p_left[:, 3:6, 3:6], p_right[:, 3:6, 3:6], p_knot[:, 3:6, 3:6])
-    return x, pos_cov, vel_cov, accepted
 
 
 def fuse_session(
@@ -419,8 +472,15 @@ def fuse_session(
         gps_vel_t_s, gps_vel_enu_mps, gps_vel_cov_m2ps2: optional GPS velocity stamps (K,), ENU
             velocity (K, 3) m/s and covariance (K, 3, 3) (m/s)^2.
         config: :class:`FusionConfig`.
-        smooth: apply the RTS smoother and the forward-backward attitude (default); ``False`` gives
-            the causal estimate the live node computes.
+        smooth: apply the RTS smoother and the forward-backward attitude (default). ``False``: the
+            forward pass of the same chain: the per-sample attitude filter
+            (:func:`attitude.estimate_attitude` ``method="steps"``) run open loop on the GPS reference
+            velocity interpolated between messages, then the navigation filter's forward (filtered)
+            state. The navigation filter is causal there, the attitude's reference is not quite (the
+            interpolation reads the next GPS message, the Savitzky-Golay speed rate half a window
+            ahead), and it is not the live node's estimate: the node feeds the filter's attitude
+            error back into its attitude filter, re-levels and boosts its gains at the start, and
+            takes its references from the fused state (:func:`online.replay_causal` is that one).
 
     Returns:
         :class:`FusionResult` at the kept IMU stamps.
@@ -430,99 +490,40 @@ def fuse_session(
     """
     cfg = config or FusionConfig()
     counts = InputCounts()
-    t_raw = np.asarray(imu_t_s, dtype=np.float64)
-    if t_raw.ndim != 1:
-        raise FusionError(f"imu_t_s must be 1-D, got shape {t_raw.shape}")
-    n_raw = t_raw.size
-    gyro_raw = _vec("gyro_radps", gyro_radps, n_raw, 3)
-    f_raw = _vec("specific_force_mps2", specific_force_mps2, n_raw, 3)
-    finite = np.isfinite(t_raw) & np.all(np.isfinite(gyro_raw), axis=1) & np.all(np.isfinite(f_raw), axis=1)
-    keep, counts.imu_nonfinite, counts.imu_out_of_order = monotonic_mask(t_raw, finite)
-    counts.imu_received = n_raw
-    t = t_raw[keep]
-    gyro = gyro_raw[keep]
-    fb = f_raw[keep]
-    if t.size < 2:
-        raise FusionError(f"need at least 2 valid IMU samples, got {t.size}")
-
-    tg_raw = np.asarray(gps_t_s, dtype=np.float64)
-    if tg_raw.ndim != 1:
-        raise FusionError(f"gps_t_s must be 1-D, got shape {tg_raw.shape}")
-    m_raw = tg_raw.size
-    lat = _vec("lat_deg", lat_deg, m_raw, None)
-    lon = _vec("lon_deg", lon_deg, m_raw, None)
-    alt = _vec("alt_m", alt_m, m_raw, None)
-    cov_raw = (
-        np.full((m_raw, 3, 3), np.nan)
-        if gps_cov_m2 is None
-        else np.asarray(gps_cov_m2, dtype=np.float64).reshape(m_raw, 3, 3)
+    imu = _clean_imu(imu_t_s, gyro_radps, specific_force_mps2, counts)
+    gps = _clean_gps(
+        gps_t_s,
+        lat_deg,
+        lon_deg,
+        alt_m,
+        gps_cov_m2,
+        gps_status,
+        gps_vel_t_s,
+        gps_vel_enu_mps,
+        gps_vel_cov_m2ps2,
+        cfg,
+        counts,
     )
-    status = np.zeros(m_raw) if gps_status is None else _vec("gps_status", gps_status, m_raw, None)
-    counts.gps_received = m_raw
-    fix = status >= 0
-    counts.gps_no_fix = int(np.count_nonzero(~fix))
-    in_range = (np.abs(lat) <= 90.0) & (np.abs(lon) <= 360.0)
-    gfinite = np.isfinite(tg_raw) & np.isfinite(lat) & np.isfinite(lon) & np.isfinite(alt) & in_range
-    gkeep, nonfinite, counts.gps_out_of_order = monotonic_mask(tg_raw, gfinite & fix)
-    counts.gps_nonfinite = nonfinite - counts.gps_no_fix + int(np.count_nonzero(~fix & ~gfinite))
-    if not np.any(gkeep):
-        raise FusionError("no valid GPS fix (all NaN, without fix or out of order)")
-    datum = cfg.datum or Datum(float(lat[gkeep][0]), float(lon[gkeep][0]), float(alt[gkeep][0]))
+    t, gyro, fb = imu.t, imu.gyro, imu.f
+    datum = gps.datum
     g = cfg.gravity_mps2 if cfg.gravity_mps2 is not None else normal_gravity(datum.lat_deg, datum.alt_m)
     att_cfg = dataclasses.replace(cfg.attitude, gravity_mps2=g)
-    tm_gps = tg_raw[gkeep] - cfg.gps_latency_s
-    p_gps = geodetic_to_enu(lat[gkeep], lon[gkeep], alt[gkeep], datum)
-    cov_gps = cov_raw[gkeep]
-
-    tv: FloatArray = np.zeros(0)
-    v_gps: FloatArray = np.zeros((0, 3))
-    cov_v: FloatArray = np.zeros((0, 3, 3))
-    if gps_vel_t_s is not None and gps_vel_enu_mps is not None:
-        tv_raw = np.asarray(gps_vel_t_s, dtype=np.float64)
-        if tv_raw.ndim != 1:
-            raise FusionError(f"gps_vel_t_s must be 1-D, got shape {tv_raw.shape}")
-        vv = _vec("gps_vel_enu_mps", gps_vel_enu_mps, tv_raw.size, 3)
-        cv = (
-            np.full((tv_raw.size, 3, 3), np.nan)
-            if gps_vel_cov_m2ps2 is None
-            else np.asarray(gps_vel_cov_m2ps2, dtype=np.float64).reshape(tv_raw.size, 3, 3)
-        )
-        vkeep, counts.vel_nonfinite, counts.vel_out_of_order = monotonic_mask(
-            tv_raw, np.isfinite(tv_raw) & np.all(np.isfinite(vv), axis=1)
-        )
-        counts.vel_received = tv_raw.size
-        tv, v_gps, cov_v = tv_raw[vkeep] - cfg.gps_latency_s, vv[vkeep], cv[vkeep]
-
-    # Reference velocity for the attitude: the receiver's velocity if given, else the GPS track
-    # differentiated by a Savitzky-Golay filter (about 1 s window: noise ~sigma_p / 1 s).
-    gap = cfg.max_reference_gap_s
-    if tv.size >= 2:
-        v_ref_src_t, v_ref_src = tv, v_gps
-    else:
-        v_ref_src_t, v_ref_src = tm_gps, _savgol_derivative(tm_gps, p_gps, cfg.reference_window_s, gap)
-    speed_src = np.linalg.norm(v_ref_src, axis=1)
-    speed_rate_src = _savgol_derivative(v_ref_src_t, speed_src, cfg.reference_window_s, gap)
-    v_ref = _antenna_to_cog(_interp_with_gaps(t, v_ref_src_t, v_ref_src, gap), gyro, cfg.gps_lever_arm_m)
-    speed_ref = np.linalg.norm(v_ref, axis=1)
-    speed_rate_ref = _interp_with_gaps(t, v_ref_src_t, speed_rate_src, gap)
+    v_ref, speed_ref, speed_rate_ref = _gps_reference(imu, gps, cfg)
 
     lever = np.asarray(cfg.gps_lever_arm_m, dtype=np.float64)
-    inside = (tm_gps > t[0]) & (tm_gps <= t[-1])
+    inside = (gps.t_pos > t[0]) & (gps.t_pos <= t[-1])
     counts.gps_outside_imu_span = int(np.count_nonzero(~inside))
     if not np.any(inside):
         raise FusionError("no valid GPS fix inside the span of the IMU stamps")
-    vin = (tv > t[0]) & (tv <= t[-1])
-
+    vin = (gps.t_vel > t[0]) & (gps.t_vel <= t[-1])
     fc = cfg.filter
-    cov_pos_clean = clean_covariances(
-        cov_gps[inside],
-        np.diag([fc.gps_sigma_h_m**2, fc.gps_sigma_h_m**2, fc.gps_sigma_v_m**2]),
-        fc.min_sigma_m,
-    )
-    cov_vel_clean = clean_covariances(cov_v[vin], fc.gps_vel_sigma_mps**2 * np.eye(3), fc.min_vel_sigma_mps)
-    x = pos_cov = vel_cov = np.zeros(0)
+    cov_pos = clean_covariances(gps.cov_pos[inside], position_default_cov(fc), fc.min_sigma_m)
+    cov_vel = clean_covariances(gps.cov_vel[vin], velocity_default_cov(fc), fc.min_vel_sigma_mps)
+    n_pos = int(np.count_nonzero(inside))
+    first = int(np.argmax(inside))
+    x = np.zeros(0)
+    track = None
     att = None
-    accepted_in = np.zeros(0, dtype=bool)
     att_first = dataclasses.replace(att_cfg, offline_block_s=max(cfg.first_pass_block_s, att_cfg.offline_block_s))
     for pass_index in range(cfg.refine_passes + 1):
         att = estimate_attitude(
@@ -534,44 +535,24 @@ def fuse_session(
             velocity_enu_mps=v_ref,
             config=att_cfg if pass_index == cfg.refine_passes else att_first,
             smooth=smooth,
-            # Smoothed: the vectorised block filter. Causal: the per-sample filter, exactly the
-            # attitude the live node runs (its coasting through outages is what this door shows).
+            # Smoothed: the vectorised block filter. Forward: the per-sample filter.
             method="blocks" if smooth else "steps",
         )
         rot = rotation_matrices(att.quaternion_xyzw)
         accel_enu = np.einsum("nij,nj->ni", rot, fb)
         accel_enu[:, 2] -= g
-        # Antenna -> body origin: p = p_ant - R l, v = v_ant - R (omega x l); R at the nearest sample.
-        ig = np.clip(np.searchsorted(t, tm_gps[inside]), 0, t.size - 1)
-        z_pos = p_gps[inside] - rot[ig] @ lever
-        iv = np.clip(np.searchsorted(t, tv[vin]), 0, t.size - 1)
-        z_vel = v_gps[vin] - np.einsum("nij,nj->ni", rot[iv], np.cross(gyro[iv], lever))
-        meas = _Measurements(
-            np.concatenate([tm_gps[inside], tv[vin]]),
-            np.concatenate([np.ones(z_pos.shape[0], dtype=bool), np.zeros(z_vel.shape[0], dtype=bool)]),
-            np.concatenate([z_pos, z_vel]),
-            np.concatenate([cov_pos_clean, cov_vel_clean]),
-        )
+        meas = _measurements(imu, gps, rot, lever, inside, vin, cov_pos, cov_vel)
         if pass_index == 0:
             # First known reference velocity (the IMU may start before the GPS), taken as the initial one.
             known_v = np.flatnonzero(np.all(np.isfinite(v_ref), axis=1) & (t <= t[0] + 2.0))
             v0 = v_ref[known_v[0]] if known_v.size else None
         else:
             v0 = x[0, 3:6]
-        first = int(np.argmax(inside))
-        x, pos_cov, vel_cov, acc = _run_filter(
-            t,
-            accel_enu,
-            rot,
-            meas,
-            v0,
-            (float(tm_gps[first]), z_pos[0]),
-            cfg.filter,
-            smooth,
-            g,
-            covariances=pass_index == cfg.refine_passes,
+        x0, p0 = _initial_state(float(t[0]), float(gps.t_pos[first]), meas.z[0], v0, fc)
+        track = filter_session(
+            t, accel_enu, rot, meas, x0, p0, fc, g, smooth=smooth, covariances=pass_index == cfg.refine_passes
         )
-        accepted_in = acc[: int(np.count_nonzero(inside))]
+        x = track.x
         if pass_index < cfg.refine_passes:
             # Next pass: reference from the filtered/smoothed state (course, speed and its rate). The
             # smoothed state is GPS-anchored from both sides through an outage; the forward one only
@@ -583,21 +564,36 @@ def fuse_session(
             a_true = np.einsum("nij,nj->ni", rot_c, fb - x[:, 6:9])
             a_true[:, 2] -= g
             speed_rate_ref = np.sum(v_ref * a_true, axis=1) / np.maximum(speed_ref, 1e-3)
-    assert att is not None
-    # Attitude corrected by the filter's estimate of its tilt error: R = exp([eps_E, eps_N, 0]x) R_est.
-    # The heading part of eps absorbs a little of the accelerometer bias and GPS bias walk (a
-    # constant 0.03-0.1 deg offset on the synthetic laps), so the heading stays the attitude
-    # filter's, which the course keeps unbiased.
-    quat = _tilt_corrected(x[:, 9:12], att.quaternion_xyzw)
+    assert att is not None and track is not None
+    gps_accepted = np.zeros(gps.t_pos.size, dtype=bool)
+    gps_accepted[np.flatnonzero(inside)] = track.accepted[:n_pos]
+    return _result(imu, gps, att.quaternion_xyzw, att.gyro_bias_radps, track, g, gps_accepted, counts, smooth)
+
+
+def _result(
+    imu: _Imu,
+    gps: _Gps,
+    q_est: FloatArray,
+    gyro_bias: FloatArray,
+    track: SessionTrack,
+    g: float,
+    gps_accepted: BoolArray,
+    counts: InputCounts,
+    smooth: bool,
+) -> FusionResult:
+    """The :class:`FusionResult` of the last pass: attitude ``q_est`` (N, 4) corrected by the filter's
+    tilt-error estimate, body and ENU acceleration with gravity and accelerometer bias removed."""
+    x = track.x
+    # R = exp([eps_E, eps_N, 0]x) R_est. The heading part of eps absorbs a little of the accelerometer
+    # bias and GPS bias walk (a constant 0.03-0.1 deg offset on the synthetic laps), so the heading
+    # stays the attitude filter's, which the course keeps unbiased.
+    quat = _tilt_corrected(x[:, 9:12], q_est)
     rot = rotation_matrices(quat)
     roll, pitch, yaw = quaternion_to_euler(quat)
     # Body acceleration with gravity removed: a_b = f - b_acc - R^T g e_up.
-    accel_body = fb - x[:, 6:9] - g * rot[:, 2, :]
-    accel_enu_out = np.einsum("nij,nj->ni", rot, accel_body)
-    gps_accepted = np.zeros(tm_gps.size, dtype=bool)
-    gps_accepted[np.flatnonzero(inside)] = np.asarray(accepted_in, dtype=bool)
+    accel_body = imu.f - x[:, 6:9] - g * rot[:, 2, :]
     return FusionResult(
-        t_s=t,
+        t_s=imu.t,
         position_enu_m=x[:, 0:3].copy(),
         velocity_enu_mps=x[:, 3:6].copy(),
         quaternion_xyzw=quat,
@@ -605,15 +601,15 @@ def fuse_session(
         pitch_rad=pitch,
         yaw_rad=yaw,
         accel_body_mps2=accel_body,
-        accel_enu_mps2=accel_enu_out,
-        position_cov_m2=pos_cov,
-        velocity_cov_m2ps2=vel_cov,
+        accel_enu_mps2=np.einsum("nij,nj->ni", rot, accel_body),
+        position_cov_m2=track.position_cov_m2,
+        velocity_cov_m2ps2=track.velocity_cov_m2ps2,
         accel_bias_mps2=x[:, 6:9].copy(),
-        gyro_bias_radps=att.gyro_bias_radps,
-        datum=datum,
+        gyro_bias_radps=gyro_bias,
+        datum=gps.datum,
         gravity_mps2=g,
-        gps_t_s=tm_gps,
-        gps_enu_m=p_gps,
+        gps_t_s=gps.t_pos,
+        gps_enu_m=gps.pos,
         gps_accepted=gps_accepted,
         counts=counts,
         smoothed=smooth,
