@@ -96,7 +96,7 @@ def test_synthetic_laps_are_racing_laps() -> None:
 def test_accuracy_targets_two_laps_default_noise(nominal: tuple[SyntheticSession, FusionResult]) -> None:
     ses, res = nominal
     err = _errors(res, ses)
-    # Issue targets with margin: <= 60 % of raw GPS (asserted 45 %), speed < 0.05 m/s (0.035),
+    # Targets with margin: <= 60 % of raw GPS (asserted 45 %), speed < 0.05 m/s (0.035),
     # heading < 0.3 deg (0.15).
     assert err.position_rmse_m <= 0.45 * err.gps_rmse_m
     assert err.speed_rmse_mps < 0.035

@@ -149,7 +149,7 @@ def test_late_gps_arrival_settles_to_prompt_arrival(session: SyntheticSession) -
     starts the estimate at its own time: once the messages are in, every step's estimate is the one of
     prompt arrival. (The states published when each IMU sample arrived differ by the 0.5 s longer
     prediction, which no rewind can undo: that is test_late_gps_arrival_matches_prompt_arrival.)
-    Before the attitude was rewound too: 2.4 m / 2.4 deg of roll."""
+    Rewinding the navigation filter alone would leave 2.4 m / 2.4 deg of roll."""
     t, e, er = _late_runs(session, 0.5, revised=True)
     settled = t > 10.0
     assert settled.sum() > 2000

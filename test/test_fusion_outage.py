@@ -1,4 +1,4 @@
-"""The live (causal) fusion through a 10 s GPS outage at racing speed (issue 5: under 3 m at its end).
+"""The live (causal) fusion through a 10 s GPS outage at racing speed (target: under 3 m at its end).
 
 FusionFilter is fed message by message (replay_causal, as the node) on the analytic synthetic session
 with its default sensor errors (gyro turn-on bias 0.17 deg/s per axis, accelerometer bias 0.05 m/s^2),

@@ -1,11 +1,13 @@
-"""IMU/GPS fusion: attitude, drift-free ENU velocity and position, laps (pure numpy/scipy/filterpy/pymap3d).
+"""IMU/GPS fusion: attitude, drift-free ENU velocity and position, laps (pure numpy/scipy/pymap3d).
 
 Offline door: :func:`~suspension_analysis.fusion.session.fuse_session` (whole arrays in,
 :class:`~suspension_analysis.fusion.session.FusionResult` at the IMU rate out, RTS-smoothed).
 Live door: :class:`~suspension_analysis.fusion.online.FusionFilter` (one message at a time; what the
 ``imu_gps_fusion`` node calls) and :func:`~suspension_analysis.fusion.online.replay_causal`.
 Laps and curve data: :mod:`~suspension_analysis.fusion.laps`. Building blocks: :mod:`.attitude`
-(exact gyro integration, complementary filter), :mod:`.kalman` (navigation filter, RTS smoother),
+(exact gyro integration, complementary filter), :mod:`.nav_model` (the navigation filter's model,
+gate and update), :mod:`.live_nav` (its live ring-buffer filter), :mod:`.kalman` (its offline run at
+the GPS rate, RTS smoother),
 :mod:`.geodesy` (WGS84 <-> ENU), :mod:`.synthetic` (analytic test trajectories).
 """
 

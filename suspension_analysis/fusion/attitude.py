@@ -24,7 +24,6 @@ Two layers:
 
 from __future__ import annotations
 
-import gc
 import math
 from dataclasses import dataclass
 
@@ -66,7 +65,7 @@ def segment_sums(x: FloatArray, starts: NDArray[np.intp], weights: FloatArray | 
     m = x.shape[0]
     indptr = np.append(np.asarray(starts, dtype=np.int64), m)
     data = np.ones(m) if weights is None else np.asarray(weights, dtype=np.float64)
-    from scipy.sparse import csr_array  # imported here: node start-up time, issue 8
+    from scipy.sparse import csr_array  # imported here: keeps the live node's start-up light
     mat = csr_array((data, np.arange(m, dtype=np.int64), indptr), shape=(indptr.size - 1, m))
     out = mat @ np.asarray(x, dtype=np.float64).reshape(m, -1)
     return np.asarray(out).reshape((indptr.size - 1,) + x.shape[1:])
@@ -98,8 +97,8 @@ def _prefix_product(q: FloatArray, chunk: int = 8192) -> FloatArray:
     Hillis-Steele scan: after the pass with shift ``s`` every entry holds the product of the last
     ``2 s`` factors ending at it; each pass is one vectorised composition, so the scan costs
     ``ceil(log2 M)`` array operations. It runs on chunks of ``chunk`` samples (each chunk's scan
-    stays in the CPU cache; a one-hour session at 200 Hz is 23 MB per array, and the whole-array scan
-    was memory-bound, ~3x slower per sample than on two laps), each chunk then prefixed with the
+    stays in the CPU cache; a one-hour session at 200 Hz is 23 MB per array, and a whole-array scan
+    is memory-bound, ~3x slower per sample than on two laps), each chunk then prefixed with the
     product of everything before it (one composition per chunk). Rounding differs from the
     sequential product only by re-association (a few ulp per pass); the result is renormalised.
     """
@@ -148,7 +147,7 @@ def integrate_gyro(t_s: ArrayLike, gyro_radps: ArrayLike, q0_xyzw: ArrayLike | N
     rate is integrated without error whatever the step.
     """
     t, w = _as_stamps_and_rates(t_s, gyro_radps, "integrate_gyro")
-    from scipy.spatial.transform import Rotation  # imported here: node start-up time, issue 8
+    from scipy.spatial.transform import Rotation  # imported here: keeps the live node's start-up light
     r0 = Rotation.identity() if q0_xyzw is None else Rotation.from_quat(np.asarray(q0_xyzw, dtype=np.float64))
     out = np.empty((t.size, 4))
     out[0] = r0.as_quat()
@@ -161,7 +160,7 @@ def integrate_gyro(t_s: ArrayLike, gyro_radps: ArrayLike, q0_xyzw: ArrayLike | N
 
 def quaternion_to_euler(q_xyzw: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Roll, pitch, yaw (each (N,), rad) from quaternions (N, 4) xyzw, intrinsic Z-Y'-X'' (yaw first)."""
-    from scipy.spatial.transform import Rotation  # imported here: node start-up time, issue 8
+    from scipy.spatial.transform import Rotation  # imported here: keeps the live node's start-up light
     ypr = Rotation.from_quat(np.asarray(q_xyzw, dtype=np.float64)).as_euler("ZYX")
     ypr = np.atleast_2d(ypr)
     return ypr[:, 2], ypr[:, 1], ypr[:, 0]
@@ -177,13 +176,13 @@ def euler_to_quaternion(roll_rad: ArrayLike, pitch_rad: ArrayLike, yaw_rad: Arra
         ),
         axis=-1,
     )
-    from scipy.spatial.transform import Rotation  # imported here: node start-up time, issue 8
+    from scipy.spatial.transform import Rotation  # imported here: keeps the live node's start-up light
     return np.asarray(Rotation.from_euler("ZYX", np.atleast_2d(ypr)).as_quat())
 
 
 def rotation_matrices(q_xyzw: ArrayLike) -> FloatArray:
     """Rotation matrices (N, 3, 3) body -> ENU from quaternions (N, 4) xyzw."""
-    from scipy.spatial.transform import Rotation  # imported here: node start-up time, issue 8
+    from scipy.spatial.transform import Rotation  # imported here: keeps the live node's start-up light
     return np.asarray(Rotation.from_quat(np.atleast_2d(np.asarray(q_xyzw, dtype=np.float64))).as_matrix())
 
 
@@ -217,7 +216,7 @@ class AttitudeConfig:
             (:func:`estimate_attitude` with ``method="blocks"``), s; the gains above times this must
             stay << 1 (0.3 1/s x 0.1 s = 0.03). 0.1 s rather than 0.05 s: on the accuracy bench
             (bench_fusion_accuracy) position and speed unchanged, heading 0.067 -> 0.068 deg on two
-            simulated laps, sample bag unchanged; the block loop costs half (issue 8, ~0.04 s of 0.5 s).
+            simulated laps, sample bag unchanged; the block loop costs half (~0.04 s of 0.5 s).
     """
 
     gravity_gain_radps: float = 0.3
@@ -645,71 +644,66 @@ def _block_pass(
     rows_all = agg * scale if forward else agg[::-1] * scale
     x, y, z, w = (float(a) for a in e0)
     bx, by, bz = (float(a) for a in b0)
-    e_out = [(x, y, z, w)]
-    b_out = [(bx, by, bz)]
-    # The loop allocates two tuples per block next to the B row lists: the cyclic garbage collector,
-    # triggered by those allocations, would re-scan the growing lists (2x the loop's cost on a
-    # one-hour session). Nothing here forms reference cycles, so it is paused for the loop.
-    gc_was_enabled = gc.isenabled()
-    gc.disable()
-    try:
-        # Rows as Python floats a chunk at a time (a one-hour session has 72 000 blocks: 4.6 M floats).
-        for r0 in range(0, rows_all.shape[0], 4096):
-            for a in rows_all[r0 : r0 + 4096].tolist():
-                # Predicted up in G = third row of R(E).
-                ux = 2.0 * (x * z - y * w)
-                uy = 2.0 * (y * z + x * w)
-                uz = 1.0 - 2.0 * (x * x + y * y)
-                wc_sum = a[36]  # kp_y W_c
-                if wc_sum > 0.0:
-                    r0x, r0y, r0z = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)
-                    r1x, r1y, r1z = 2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)
-                    ar = r0x * a[30] + r0y * a[31] + r0z * a[32]
-                    ai = r0x * a[33] + r0y * a[34] + r0z * a[35]
-                    cr = r1x * a[30] + r1y * a[31] + r1z * a[32]
-                    ci = r1x * a[33] + r1y * a[34] + r1z * a[35]
-                    s = -atan2(ai + cr, ar - ci)  # yaw error: weighted circular mean of course - yaw
-                else:
-                    s = 0.0
-                # Bias integrator (body): sum dt e_g = (B_g0 + b_z K_y - b_y K_z) u, sum dt e_y = s B_c u
-                # (both already times sigma ki).
-                dbx = (a[12] + bz * a[46] - by * a[55]) * ux + (a[13] + bz * a[47] - by * a[56]) * uy
-                dbx += (a[14] + bz * a[48] - by * a[57]) * uz + s * (a[37] * ux + a[38] * uy + a[39] * uz)
-                dby = (a[15] + bz * a[49] - by * a[58]) * ux + (a[16] + bz * a[50] - by * a[59]) * uy
-                dby += (a[17] + bz * a[51] - by * a[60]) * uz + s * (a[40] * ux + a[41] * uy + a[42] * uz)
-                dbz = (a[18] + bz * a[52] - by * a[61]) * ux + (a[19] + bz * a[53] - by * a[62]) * uy
-                dbz += (a[20] + bz * a[54] - by * a[63]) * uz + s * (a[43] * ux + a[44] * uy + a[45] * uz)
-                bx -= dbx
-                by -= dby
-                bz -= dbz
-                bx = lim if bx > lim else (-lim if bx < -lim else bx)
-                by = lim if by > lim else (-lim if by < -lim else by)
-                bz = lim if bz > lim else (-lim if bz < -lim else bz)
-                # Measured up (G, time-integrated, times kp_g) with the compensation for the current bias.
-                mx = a[0] + a[3] * bx + a[4] * by + a[5] * bz
-                my = a[1] + a[6] * bx + a[7] * by + a[8] * bz
-                mz = a[2] + a[9] * bx + a[10] * by + a[11] * bz
-                ys = ky_rest * wc_sum * s
-                rx = (my * uz - mz * uy) + ys * ux + (a[21] * bx + a[22] * by + a[23] * bz)
-                ry = (mz * ux - mx * uz) + ys * uy + (a[24] * bx + a[25] * by + a[26] * bz)
-                rz = (mx * uy - my * ux) + ys * uz + (a[27] * bx + a[28] * by + a[29] * bz)
-                a2 = rx * rx + ry * ry + rz * rz
-                if a2 < 1e-6:
-                    # exp(r) by its series: the next terms (|r|^4/3840, |r|^6/46080) are below 3e-16.
-                    sk = 0.5 - a2 / 48.0
-                    dw = 1.0 - a2 / 8.0 + a2 * a2 / 384.0
-                else:
-                    angle = sqrt(a2)
-                    sk = sin(0.5 * angle) / angle
-                    dw = cos(0.5 * angle)
-                dx, dy, dz = rx * sk, ry * sk, rz * sk
-                x, y, z, w = turn(x, y, z, w, dx, dy, dz, dw)
-                e_out.append((x, y, z, w))
-                b_out.append((bx, by, bz))
-    finally:
-        if gc_was_enabled:
-            gc.enable()
-    e_arr, b_arr = np.array(e_out), np.array(b_out)
+    # No container objects outlive their chunk: the results are flat lists of floats (untracked by the
+    # garbage collector; a tuple per block kept alive would make it re-scan the growing result many
+    # times over a long session) and the rows are read 512 at a time, fewer than the collector's
+    # first threshold (700 net new containers), so the loop triggers no collection.
+    e_out = [x, y, z, w]
+    b_out = [bx, by, bz]
+    # Rows as Python floats a chunk at a time (a one-hour session has 72 000 blocks: 4.6 M floats).
+    for r0 in range(0, rows_all.shape[0], 512):
+        for a in rows_all[r0 : r0 + 512].tolist():
+            # Predicted up in G = third row of R(E).
+            ux = 2.0 * (x * z - y * w)
+            uy = 2.0 * (y * z + x * w)
+            uz = 1.0 - 2.0 * (x * x + y * y)
+            wc_sum = a[36]  # kp_y W_c
+            if wc_sum > 0.0:
+                r0x, r0y, r0z = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)
+                r1x, r1y, r1z = 2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)
+                ar = r0x * a[30] + r0y * a[31] + r0z * a[32]
+                ai = r0x * a[33] + r0y * a[34] + r0z * a[35]
+                cr = r1x * a[30] + r1y * a[31] + r1z * a[32]
+                ci = r1x * a[33] + r1y * a[34] + r1z * a[35]
+                s = -atan2(ai + cr, ar - ci)  # yaw error: weighted circular mean of course - yaw
+            else:
+                s = 0.0
+            # Bias integrator (body): sum dt e_g = (B_g0 + b_z K_y - b_y K_z) u, sum dt e_y = s B_c u
+            # (both already times sigma ki).
+            dbx = (a[12] + bz * a[46] - by * a[55]) * ux + (a[13] + bz * a[47] - by * a[56]) * uy
+            dbx += (a[14] + bz * a[48] - by * a[57]) * uz + s * (a[37] * ux + a[38] * uy + a[39] * uz)
+            dby = (a[15] + bz * a[49] - by * a[58]) * ux + (a[16] + bz * a[50] - by * a[59]) * uy
+            dby += (a[17] + bz * a[51] - by * a[60]) * uz + s * (a[40] * ux + a[41] * uy + a[42] * uz)
+            dbz = (a[18] + bz * a[52] - by * a[61]) * ux + (a[19] + bz * a[53] - by * a[62]) * uy
+            dbz += (a[20] + bz * a[54] - by * a[63]) * uz + s * (a[43] * ux + a[44] * uy + a[45] * uz)
+            bx -= dbx
+            by -= dby
+            bz -= dbz
+            bx = lim if bx > lim else (-lim if bx < -lim else bx)
+            by = lim if by > lim else (-lim if by < -lim else by)
+            bz = lim if bz > lim else (-lim if bz < -lim else bz)
+            # Measured up (G, time-integrated, times kp_g) with the compensation for the current bias.
+            mx = a[0] + a[3] * bx + a[4] * by + a[5] * bz
+            my = a[1] + a[6] * bx + a[7] * by + a[8] * bz
+            mz = a[2] + a[9] * bx + a[10] * by + a[11] * bz
+            ys = ky_rest * wc_sum * s
+            rx = (my * uz - mz * uy) + ys * ux + (a[21] * bx + a[22] * by + a[23] * bz)
+            ry = (mz * ux - mx * uz) + ys * uy + (a[24] * bx + a[25] * by + a[26] * bz)
+            rz = (mx * uy - my * ux) + ys * uz + (a[27] * bx + a[28] * by + a[29] * bz)
+            a2 = rx * rx + ry * ry + rz * rz
+            if a2 < 1e-6:
+                # exp(r) by its series: the next terms (|r|^4/3840, |r|^6/46080) are below 3e-16.
+                sk = 0.5 - a2 / 48.0
+                dw = 1.0 - a2 / 8.0 + a2 * a2 / 384.0
+            else:
+                angle = sqrt(a2)
+                sk = sin(0.5 * angle) / angle
+                dw = cos(0.5 * angle)
+            dx, dy, dz = rx * sk, ry * sk, rz * sk
+            x, y, z, w = turn(x, y, z, w, dx, dy, dz, dw)
+            e_out += (x, y, z, w)
+            b_out += (bx, by, bz)
+    e_arr, b_arr = np.array(e_out).reshape(-1, 4), np.array(b_out).reshape(-1, 3)
     if not forward:
         e_arr, b_arr = e_arr[::-1].copy(), b_arr[::-1].copy()
     return e_arr, b_arr

@@ -361,7 +361,7 @@ def attitude_view(
     d = laps.distance_m[sel]
     targets = np.arange(0.0, float(laps.lap_length_m[lap]), spacing_m)
     k = sel[np.clip(np.searchsorted(d, targets), 0, sel.size - 1)]
-    from scipy.spatial.transform import Rotation  # imported here: node start-up time, issue 8
+    from scipy.spatial.transform import Rotation  # imported here: keeps the live node's start-up light
     rot = Rotation.from_quat(q[k])
     ypr = rot.as_euler("ZYX")
     yaw, pitch, roll = ypr[:, 0], ypr[:, 1], ypr[:, 2]

@@ -1,7 +1,8 @@
 """Live door of the fusion: a stateful filter fed one message at a time (what the node calls).
 
 :class:`FusionFilter` combines the complementary attitude filter (:class:`attitude.AttitudeFilter`)
-and the navigation Kalman filter (:class:`kalman.NavigationFilter`). Every ``add_*`` call validates
+and the navigation Kalman filter (:class:`live_nav.LiveNavigationFilter`, the model of :mod:`nav_model`).
+The rewind buffer holds one :class:`StepSnapshot` per IMU step. Every ``add_*`` call validates
 its message: NaN/inf values, a stamp equal to or older than the previous one of the same stream,
 or a fix without a solution are dropped and counted, never raised, so a bad message can neither
 crash the node nor corrupt the state.
@@ -9,8 +10,9 @@ crash the node nor corrupt the state.
 The attitude references come from the filter itself: speed from the fused velocity, speed rate from
 its low-passed derivative, course from the receiver velocity when fresh, else the fused velocity.
 
-:func:`replay_causal` feeds whole arrays through the same class in stamp order: the offline causal
-estimate, identical to what the node computes for the same messages.
+:func:`replay_causal` feeds whole arrays through the same class in arrival order: the live node's
+estimate for the same messages, offline (``session.fuse_session(smooth=False)`` is another one: the
+offline chain's forward pass, see there).
 """
 
 from __future__ import annotations
@@ -206,7 +208,8 @@ class FusionFilter:
             0 = off. Without it a gyro x/y bias residual is corrected
             step by step while GPS lasts and then integrates into tilt in an outage.
         tilt_walk_rad_rts: random-walk density of the tilt part of the navigation filter's attitude
-            error, rad/sqrt(s) (``None``: the config's ``attitude_walk_rad_rts``). The complementary
+            error, rad/sqrt(s), set as ``FilterConfig.tilt_walk_rad_rts`` of the live filter (``None``:
+            the configured filter's own). The complementary
             filter's tilt error moves by ~1 deg in 10-20 s with the driving (sideslip, vibration
             gating), which the 0.0005 default cannot follow; the heading part keeps the config's value.
         navigating_attitude: attitude gains once the start-up is over and the feedback runs; ``None``:
@@ -474,7 +477,7 @@ class FusionFilter:
         """Rewind the attitude filter with the navigation filter to the oldest queued late measurement
         and re-run the IMU steps since, each late measurement applied at its step, so that the
         attitude's speed/course references and the fed-back attitude error of those steps see them, as
-        if they had arrived on time. (Rewinding the navigation filter alone left the attitude
+        if they had arrived on time. (Rewinding the navigation filter alone leaves the attitude
         integrated with references that lacked the fix: 1.6 deg of roll and 0.3 m after 0.5 s of delay.)"""
         late = sorted(self._late, key=lambda m: m.t_m)
         self._late = []
@@ -582,7 +585,7 @@ class FusionFilter:
         the first sample is wrong by the whole acceleration), then boosted gains and a looser
         navigation filter for ``startup_s`` while the attitude converges."""
         assert self.attitude is not None
-        from scipy.spatial.transform import Rotation  # imported here: node start-up time, issue 8
+        from scipy.spatial.transform import Rotation  # imported here: keeps the live node's start-up light
         yaw = float(Rotation.from_quat(self.attitude.quaternion).as_euler("ZYX")[0])
         q = initial_attitude(g_b, yaw)
         self.attitude.q = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
@@ -598,7 +601,7 @@ class FusionFilter:
     def _set_yaw(self, yaw: float) -> None:
         """First usable course: turn the levelled initial attitude to it (about world up)."""
         assert self.attitude is not None
-        from scipy.spatial.transform import Rotation  # imported here: node start-up time, issue 8
+        from scipy.spatial.transform import Rotation  # imported here: keeps the live node's start-up light
         r = Rotation.from_quat(self.attitude.quaternion)
         ypr = r.as_euler("ZYX")
         q = Rotation.from_euler("ZYX", [yaw, ypr[1], ypr[2]]).as_quat()

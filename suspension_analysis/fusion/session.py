@@ -63,7 +63,7 @@ class FusionConfig:
         refine_passes: extra attitude + filter passes using the smoothed velocity as reference. Off
             by default: on the accuracy bench one pass bought 0.003 deg of heading RMSE (0.069 ->
             0.066 deg on two simulated laps, 0.056 -> 0.054 on the sample bag, 0.917 -> 0.914 on
-            comma2k19) and under 1 mm of position, for ~40 % of the fusion's time (issue 8).
+            comma2k19) and under 1 mm of position, for ~40 % of the fusion's time.
         first_pass_block_s: block length of the offline attitude filter in the passes before the last
             one (smoothed, ``refine_passes > 0``), s. Those passes only produce the reference velocity
             of the next: the Kalman filter estimates their tilt and heading error and the last pass
@@ -177,7 +177,7 @@ def _tilt_corrected(eps: FloatArray, q_xyzw: FloatArray) -> FloatArray:
     the tilt part of the filter's attitude errors ``eps`` (N, 3), rad. The rotation-vector
     exponential is scipy's; the composition is :func:`attitude.quaternion_multiply` (scipy's
     ``Rotation.__mul__`` validates and re-normalises, ~10x slower on long arrays)."""
-    from scipy.spatial.transform import Rotation  # imported here: node start-up time, issue 8
+    from scipy.spatial.transform import Rotation  # imported here: keeps the live node's start-up light
     dq = Rotation.from_rotvec(tilt_only(eps)).as_quat()
     out = quaternion_multiply(dq, np.asarray(q_xyzw, dtype=np.float64))
     out /= np.linalg.norm(out, axis=1)[:, None]
@@ -231,7 +231,7 @@ def _savgol_derivative(t: FloatArray, y: FloatArray, window_s: float, max_gap: f
         dt = float(np.median(np.diff(ts)))
         win = int(round(window_s / dt)) | 1
         win = max(5, min(win, ts.size if ts.size % 2 else ts.size - 1))
-        from scipy.signal import savgol_filter  # imported here: node start-up time, issue 8
+        from scipy.signal import savgol_filter  # imported here: keeps the live node's start-up light
         out[seg] = savgol_filter(y[seg], win, 2, deriv=1, delta=dt, axis=0, mode="interp")
     return out
 
