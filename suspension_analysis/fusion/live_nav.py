@@ -197,7 +197,8 @@ class LiveNavigationFilter:
             raise FusionError(f"LiveNavigationFilter.predict: non-increasing time {t} after {self.t}")
         i = self._push(float(t))
         a = np.asarray(accel_enu_mps2, dtype=np.float64)
-        f_enu = a + np.array([0.0, 0.0, gravity_mps2])
+        f_enu = a.copy()
+        f_enu[2] += gravity_mps2
         transition(dt, coupling(rot_body_to_enu, f_enu), out=self._hf[i])
         self._hq[i] = self._process_noise(dt, config or self.config)
         control_input(dt, a, out=self._hb[i])

@@ -141,33 +141,33 @@ def initial_covariance(
 
 
 # ------------------------------------------------------------------------------------ prediction
+# Generators of the cross product: [f]x = sum_i f_i E_i, as a (3, 9) map from f to the flattened [f]x.
+_CROSS = np.array(
+    [
+        [0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0],
+        [0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    ]
+)
+
+
 def coupling(rot: FloatArray, f_enu: FloatArray) -> FloatArray:
     """Coupling ``G = [R, [f_enu]x]`` (..., 3, 6) of the bias and attitude error into the acceleration
     error, from the attitude R (..., 3, 3) body -> ENU and the specific force in ENU (..., 3), m/s^2
     (``[f]x eps = f x eps``)."""
-    r = np.asarray(rot, dtype=np.float64)
     fe = np.asarray(f_enu, dtype=np.float64)
-    g = np.empty(fe.shape[:-1] + (3, 6))
-    g[..., 0:3] = r
-    fx, fy, fz = fe[..., 0], fe[..., 1], fe[..., 2]
-    g[..., 0, 3], g[..., 0, 4], g[..., 0, 5] = 0.0, -fz, fy
-    g[..., 1, 3], g[..., 1, 4], g[..., 1, 5] = fz, 0.0, -fx
-    g[..., 2, 3], g[..., 2, 4], g[..., 2, 5] = -fy, fx, 0.0
-    return g
+    skew = (fe @ _CROSS).reshape(fe.shape[:-1] + (3, 3))
+    return np.concatenate((np.asarray(rot, dtype=np.float64), skew), axis=-1)
 
 
-def transition(dt: float | FloatArray, g: FloatArray, out: FloatArray | None = None) -> FloatArray:
-    """Transition F (..., 12, 12) of one IMU step of ``dt`` s (scalar or (...,)) with the coupling
-    ``g`` (..., 3, 6) of :func:`coupling`; written into ``out`` when given (the live ring slot)."""
-    d = np.asarray(dt, dtype=np.float64)
-    gg = np.asarray(g, dtype=np.float64)
-    shape = gg.shape[:-2]
-    f = np.empty(shape + (DIM_X, DIM_X)) if out is None else out
+def transition(dt: float, g: FloatArray, out: FloatArray | None = None) -> FloatArray:
+    """Transition F (12, 12) of one IMU step of ``dt`` s with the coupling ``g`` (3, 6) of
+    :func:`coupling`; written into ``out`` when given (the live ring slot)."""
+    f = np.empty((DIM_X, DIM_X)) if out is None else out
     f[...] = _I12
-    dd = d[..., None, None]
-    f[..., 0:3, 3:6] = dd * _I3
-    f[..., 0:3, 6:12] = (-0.5 * dd * dd) * gg
-    f[..., 3:6, 6:12] = -dd * gg
+    f[0, 3] = f[1, 4] = f[2, 5] = dt
+    np.multiply(g, -0.5 * dt * dt, out=f[0:3, 6:12])
+    np.multiply(g, -dt, out=f[3:6, 6:12])
     return f
 
 
@@ -175,9 +175,8 @@ def control_input(dt: float, accel_enu_mps2: FloatArray, out: FloatArray | None 
     """Input ``b = [dt^2/2 a, dt a, 0]`` (12,) of one step (``x <- F x + b``) for the mean ENU
     acceleration ``a`` (3,) m/s^2 over the step; written into ``out`` when given."""
     b = np.empty(DIM_X) if out is None else out
-    a = np.asarray(accel_enu_mps2, dtype=np.float64)
-    b[0:3] = (0.5 * dt * dt) * a
-    b[3:6] = dt * a
+    np.multiply(accel_enu_mps2, 0.5 * dt * dt, out=b[0:3])
+    np.multiply(accel_enu_mps2, dt, out=b[3:6])
     b[6:12] = 0.0
     return b
 
@@ -192,22 +191,29 @@ def walk_densities(config: FilterConfig) -> FloatArray:
 
 
 def white_acceleration_noise(big_t: FloatArray | float, s_a: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Per-axis blocks of the white-acceleration model over ``T`` s: ``S_a T^3/3`` (pp), ``S_a T^2/2``
-    (pv), ``S_a T`` (vv). It discretises exactly, so the blocks of consecutive steps compose."""
-    t = np.asarray(big_t, dtype=np.float64)
-    return s_a * t**3 / 3.0, s_a * t**2 / 2.0, s_a * t
+    """Per-axis blocks of the white-acceleration model over ``T`` s (a float or an array): ``S_a T^3/3``
+    (pp), ``S_a T^2/2`` (pv), ``S_a T`` (vv). It discretises exactly, so the blocks of consecutive
+    steps compose."""
+    return s_a * big_t**3 / 3.0, s_a * big_t**2 / 2.0, s_a * big_t  # type: ignore[return-value]
+
+
+# Flat indices into a (12, 12) Q: the diagonal (p, v, theta) and the p-v cross terms.
+_Q_DIAG = np.arange(DIM_X) * (DIM_X + 1)
+_Q_PV = np.concatenate([_Q_DIAG[0:3] + 3, _Q_DIAG[3:6] - 3])
 
 
 def process_noise(dt: float, config: FilterConfig) -> FloatArray:
     """Process noise Q (12, 12) of one IMU step of ``dt`` s: white-noise acceleration on p/v, random
     walks on the bias and the attitude error."""
-    q = np.zeros((DIM_X, DIM_X))
     pp, pv, vv = white_acceleration_noise(dt, config.accel_noise_mps2_rthz**2)
-    q[0:3, 0:3] = pp * _I3
-    q[0:3, 3:6] = q[3:6, 0:3] = pv * _I3
-    q[3:6, 3:6] = vv * _I3
-    q[6:12, 6:12] = np.diag(dt * walk_densities(config))
-    return q
+    diag = np.empty(DIM_X)
+    diag[0:3] = pp
+    diag[3:6] = vv
+    np.multiply(walk_densities(config), dt, out=diag[6:12])
+    q = np.zeros(DIM_X * DIM_X)
+    q[_Q_DIAG] = diag
+    q[_Q_PV] = pv
+    return q.reshape(DIM_X, DIM_X)
 
 
 def predict(x: FloatArray, p: FloatArray, f: FloatArray, b: FloatArray, q: FloatArray) -> tuple[FloatArray, FloatArray]:
