@@ -195,7 +195,9 @@ def run_pipeline(
         travel = travel_at(
             t, rel(session.travel.stamp_ns)[order], np.asarray(session.travel.position_m)[order]
         )
-    chassis = analyse_chassis(vehicle, t, omega, f_body, rot, fused.velocity_enu_mps, travel, chassis_options)
+    chassis = analyse_chassis(
+        vehicle, t, omega, f_body, rot, fused.velocity_enu_mps, travel, chassis_options, causal=not smooth
+    )
     del rot, omega, f_body, travel, idx  # (N, 3, 3) and (N, 3) inputs of the chassis model only
     notes.extend(chassis.notes)
 

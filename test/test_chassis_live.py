@@ -7,6 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from suspension_analysis.chassis.live import LiveChassisEstimator
+from suspension_analysis.chassis.model import ChassisOptions
 from suspension_analysis.chassis.model_errors import ChassisModelError
 from suspension_analysis.chassis.vehicle import load_vehicle
 from test.test_chassis_pipeline import STATIC_TRAVEL, closed_form_loads, wheel_travel_for
@@ -34,8 +35,8 @@ def steady(n_still: int = 200, n_turn: int = 600, radius: float = 120.0, speed: 
 
 def test_live_chunks_equal_whole_and_steady_state() -> None:
     veh, t, w, f, rot, vb, travel, fz = steady()
-    whole = LiveChassisEstimator(veh, calibration_samples=100).update(t, w, f, rot, vb, travel)
-    est = LiveChassisEstimator(veh, calibration_samples=100)
+    whole = LiveChassisEstimator(veh, ChassisOptions(calibration_samples=100)).update(t, w, f, rot, vb, travel)
+    est = LiveChassisEstimator(veh, ChassisOptions(calibration_samples=100))
     parts = [
         est.update(
             t[i : i + 10], w[i : i + 10], f[i : i + 10], rot[i : i + 10], vb[i : i + 10], travel[i : i + 10]
@@ -75,7 +76,7 @@ def test_live_model_mean_offsets_without_standstill() -> None:
     from suspension_analysis.chassis.model import analyse_chassis
 
     veh, t, w, f, rot, vb, travel, fz = steady(n_still=0, n_turn=800)
-    est = LiveChassisEstimator(veh, fs_hz=200.0, model_mean_after_s=1.0)
+    est = LiveChassisEstimator(veh, ChassisOptions(model_mean_after_s=1.0), fs_hz=200.0)
     out = est.update(t, w, f, rot, vb, travel)
     assert est.calibration_source == "model_mean"
     before = t < 1.0 - 0.005

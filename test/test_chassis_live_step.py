@@ -50,10 +50,10 @@ def compare(est_step: LiveChassisEstimator, est_vec: LiveChassisEstimator, drive
 @pytest.mark.parametrize("coupling", [False, True])
 def test_step_equals_update_with_calibration_and_missing_travel(coupling: bool) -> None:
     veh = load_vehicle()
-    opt = ChassisOptions(fx_yaw_coupling=coupling)
+    opt = ChassisOptions(fx_yaw_coupling=coupling, calibration_samples=100)
     drive = random_drive(400, seed=3 + coupling, nan_every=20)
-    est_step = LiveChassisEstimator(veh, opt, 1000.0, calibration_samples=100)
-    est_vec = LiveChassisEstimator(veh, opt, 1000.0, calibration_samples=100)
+    est_step = LiveChassisEstimator(veh, opt, 1000.0)
+    est_vec = LiveChassisEstimator(veh, opt, 1000.0)
     with_pot = compare(est_step, est_vec, drive, travel=True)
     assert est_step.static_travel is not None and est_vec.static_travel is not None
     assert est_step.static_travel.tolist() == est_vec.static_travel.tolist()
@@ -78,8 +78,8 @@ def test_step_equals_update_with_model_mean_offsets() -> None:
     t, w, f, rot, v, x = random_drive(600, seed=5, nan_every=25)
     moving = slice(150, None)  # drop random_drive's standstill
     drive = (t[moving], w[moving], f[moving], rot[moving], v[moving], x[moving])
-    est_step = LiveChassisEstimator(veh, ChassisOptions(), 1000.0, model_mean_after_s=0.1)
-    est_vec = LiveChassisEstimator(veh, ChassisOptions(), 1000.0, model_mean_after_s=0.1)
+    est_step = LiveChassisEstimator(veh, ChassisOptions(model_mean_after_s=0.1), 1000.0)
+    est_vec = LiveChassisEstimator(veh, ChassisOptions(model_mean_after_s=0.1), 1000.0)
     assert est_step.calibration_source == "none"
     with_pot = compare(est_step, est_vec, drive, travel=True)
     assert est_step.static_travel is None and est_vec.static_travel is None

@@ -147,7 +147,7 @@ def test_potentiometer_pure_heave_and_calibration_window() -> None:
     xd[100:] += 0.004  # 4 mm of damper bump on all four
     cal = np.zeros(n, bool)
     cal[:50] = True
-    out = _pot(xd, calibration=cal, arb_roll_stiffness_nm_per_rad=(60e3, 40e3))
+    out = _pot(xd, calibration=cal, arb_roll_stiffness_nm_per_rad=(60e3, 40e3), calibration_samples=50)
     assert out.offset_source == "window"
     np.testing.assert_allclose(out.static_damper_travel_m, offset)
     np.testing.assert_allclose(out.total_n[10], STATIC, atol=1e-6)

@@ -86,8 +86,8 @@ def test_each_set_is_published_in_its_callback_and_equals_the_vectorised_model(n
         node.on_odom_raw(od)
         assert len(loads) == len(states) == k + 1, "the completed set was not published at once"
     fs = float(node.get_parameter("imu_rate_hz").value)
-    cal = int(node.get_parameter("calibration_samples").value)
-    ref = LiveChassisEstimator(node.vehicle, node.model.options, fs, cal)
+    assert node.model.options.calibration_samples == int(node.get_parameter("calibration_samples").value)
+    ref = LiveChassisEstimator(node.vehicle, node.model.options, fs)
     rot = Rotation.from_quat(d["q"])
     mat, euler = rot.as_matrix(), rot.as_euler("ZYX")
     pot_seen = 0

@@ -35,10 +35,15 @@ from suspension_analysis.chassis.balance import (
 from suspension_analysis.chassis.forces import tyre_forces, yaw_moment
 from suspension_analysis.chassis.loads import (
     MODEL_MEAN_OFFSET_REL_STD,
+    CausalRates,
     G,
+    OffsetCalibration,
     fuse_loads,
+    hold_missing,
     model_corner_loads,
+    offset_jacobian,
     potentiometer_std,
+    rate_cutoff_hz,
     standstill_mask,
     suspension_loads,
 )
@@ -155,86 +160,70 @@ class _ScalarDifferentiator:
 class LiveChassisEstimator:
     """Chunk-by-chunk chassis estimate.
 
-    Potentiometer offsets, as the offline model prefers them: ``options.static_damper_travel_m`` if given,
-    else the median reading over the first ``calibration_samples`` standstill samples seen, else (a car
-    already running when the node starts, or a node restarted mid-session) the offsets that make the mean
-    potentiometer loads so far equal the mean model loads, once ``model_mean_after_s`` of samples with
-    every reading present have been seen — the offline fallback over the session, here over the samples
-    up to now, with the same extra uncertainty (:data:`loads.MODEL_MEAN_OFFSET_REL_STD`). Until then the
-    potentiometer loads are NaN and the model alone is published. :attr:`calibration_source` says which.
+    The travel rates are :class:`~suspension_analysis.chassis.loads.CausalRates` (the causal form of the
+    offline zero-phase rates) and the potentiometer offsets follow
+    :class:`~suspension_analysis.chassis.loads.OffsetCalibration`: ``options.static_damper_travel_m`` if
+    given, else the median reading over the first ``options.calibration_samples`` complete standstill
+    samples, else (a car already running when the node starts, or a node restarted mid-session) the
+    offsets that make the mean potentiometer loads so far equal the mean model loads, once
+    ``options.model_mean_after_s`` of complete readings have been seen, with the extra uncertainty of
+    :data:`loads.MODEL_MEAN_OFFSET_REL_STD`. Until then the potentiometer loads are NaN and the model
+    alone is published. :attr:`calibration_source` says which. ``analyse_chassis(..., causal=True)``
+    runs the same filters and rule over a whole session and gives the same loads.
     """
 
-    def __init__(
-        self,
-        vehicle: Vehicle,
-        options: ChassisOptions | None = None,
-        fs_hz: float = 200.0,
-        calibration_samples: int = 100,
-        model_mean_after_s: float = 2.0,
-    ) -> None:
+    def __init__(self, vehicle: Vehicle, options: ChassisOptions | None = None, fs_hz: float = 200.0) -> None:
         self.vehicle = vehicle
         self.options = options or ChassisOptions()
+        if self.options.calibration_window_s is not None:
+            raise ChassisModelError("a calibration window needs the whole session: offline only")
         self.params = load_transfer_params(vehicle, self.options.include_tyre_roll_stiffness)
-        cutoff = min(self.options.alpha_cutoff_hz, 0.4 * fs_hz)
-        self._alpha = CausalDifferentiator(fs_hz, cutoff, 3)
-        self._wheel_v = CausalDifferentiator(fs_hz, cutoff, 4)
-        self._wheel_a = CausalDifferentiator(fs_hz, cutoff, 4)
-        self.calibration_samples = calibration_samples
-        self._cal: list[F64] = []
-        self.static_travel: F64 | None = (
-            None
-            if self.options.static_damper_travel_m is None
-            else np.asarray(self.options.static_damper_travel_m, np.float64)
-        )
+        self._alpha = CausalDifferentiator(fs_hz, min(self.options.alpha_cutoff_hz, 0.4 * fs_hz), 3)
+        self._rates = CausalRates(fs_hz, rate_cutoff_hz(fs_hz, self.options.travel_cutoff_hz), 4)
         self.fz0 = vehicle.static_corner_loads_n()
-        # Model-mean offsets: running sums of (zero-offset potentiometer loads - model loads).
-        self._mm_min = max(1, int(round(model_mean_after_s * fs_hz)))
-        self._mm_sum = np.zeros(4)
-        self._mm_n = 0
+        sus = vehicle.suspension
+        self._j_off = offset_jacobian(
+            sus.motion_ratio,
+            sus.wheel_rate_n_per_m,
+            (float(vehicle.geometry.track_m[0]), float(vehicle.geometry.track_m[1])),
+            arb_roll_stiffness(vehicle),
+        )
+        given = self.options.static_damper_travel_m
+        self.calibration = OffsetCalibration(
+            self._j_off,
+            self.options.calibration_samples,
+            max(1, int(round(self.options.model_mean_after_s * fs_hz))),
+            None if given is None else np.asarray(given, np.float64),
+        )
         self._mm_var = np.square(MODEL_MEAN_OFFSET_REL_STD * self.fz0)
-        self._xd_hold = np.zeros(4)  # last reading of each damper (derivative input through a gap)
+        self._xd_hold = np.zeros(4)  # last reading of each damper (rate input through a gap)
         self._last_t: float | None = None
         self._s_last_t: float | None = None
         self._prepare_step()
 
     @property
+    def static_travel(self) -> F64 | None:
+        """(4,) damper readings at static load (given or from a standstill), m, or None yet."""
+        return self.calibration.static
+
+    @property
     def calibration_source(self) -> str:
         """Where the potentiometer offsets come from: ``"static"`` (given or a standstill), ``"model_mean"``
         (matched to the model loads' mean so far) or ``"none"`` yet (potentiometer loads NaN)."""
-        if self.static_travel is not None:
-            return "static"
-        return "model_mean" if self._mm_n >= self._mm_min else "none"
+        return self.calibration.source
 
     @property
     def potentiometer_offsets_m(self) -> F64:
         """(4,) damper readings taken as static now, m (NaN while :attr:`calibration_source` is ``"none"``)."""
-        if self.static_travel is not None:
-            return np.asarray(self.static_travel, np.float64).copy()
-        if self._mm_n < self._mm_min:
-            return np.full(4, np.nan)
-        return np.asarray(self._j_off_inv @ (self._mm_sum / self._mm_n), np.float64)
-
-    def _model_mean_offsets(self, base: F64, model: F64, usable: npt.NDArray[np.bool_]) -> F64:
-        """Offsets (M, 4) per row (NaN before enough samples) from the running sums, the rows' own
-        ``base - model`` (zero-offset potentiometer loads minus model loads, (M, 4)) added where ``usable``
-        (M,) first: offset = J^-1 mean(base - model), the live form of the offline model-mean offsets."""
-        d = np.where(usable[:, None], base - model, 0.0)
-        sums = self._mm_sum + np.cumsum(d, axis=0)
-        counts = self._mm_n + np.cumsum(usable)
-        self._mm_sum, self._mm_n = sums[-1].copy(), int(counts[-1])
-        out = (sums / np.maximum(counts, 1)[:, None]) @ self._j_off_inv.T
-        out[counts < self._mm_min] = np.nan
-        return np.asarray(out, np.float64)
+        return self.calibration.offsets_m
 
     def reset(self) -> None:
         """Forget the filter states (after a gap or a time jump); the calibration is kept."""
         self._alpha.reset()
-        self._wheel_v.reset()
-        self._wheel_a.reset()
+        self._rates.reset()
         self._last_t = None
         self._s_alpha.reset()
-        self._s_wheel_v.reset()
-        self._s_wheel_a.reset()
+        self._s_rates.reset()
         self._s_last_t = None
 
     # ------------------------------------------------------------------ per-sample path
@@ -243,8 +232,7 @@ class LiveChassisEstimator:
         evaluating those functions on basis inputs (row 0 all zero, then one unit input per row)."""
         veh, opt = self.vehicle, self.options
         self._s_alpha = _ScalarDifferentiator(self._alpha)
-        self._s_wheel_v = _ScalarDifferentiator(self._wheel_v)
-        self._s_wheel_a = _ScalarDifferentiator(self._wheel_a)
+        self._s_rates = CausalRates(self._rates.fs_hz, self._rates.cutoff_hz, 4)
         self._s_last_t = None
         # Load-transfer model: affine in (f_x, f_y, f_z, v^2) for each of its three error groups.
         f = np.zeros((5, 3))
@@ -259,9 +247,6 @@ class LiveChassisEstimator:
         xb, vb, ab, cb, fb = basis[:, 0:4], basis[:, 4:8], basis[:, 8:12], basis[:, 12:16], basis[:, 16:18]
         pb = self._suspension_loads(xb, vb, ab, cb, fb)
         self._m_pot = np.column_stack([pb[0], (pb[1:] - pb[0]).T])  # (4, 19)
-        # d(load)/d(damper offset) = -J: pot(offset) = pot(0) - J offset (wheel travel = (x - offset) MR).
-        self._j_off = self._m_pot[:, 1:5] * np.asarray(self.vehicle.suspension.motion_ratio, np.float64)[None, :]
-        self._j_off_inv = np.linalg.inv(self._j_off)
         # Ride heights: affine in (xw (4), fz (4)); the roll and pitch through their tangents.
         basis = np.zeros((9, 8))
         basis[1:] = np.eye(8)
@@ -368,19 +353,12 @@ class LiveChassisEstimator:
         if damper_travel_m is not None:
             xd = np.asarray(damper_travel_m, np.float64).reshape(4)
             good = np.isfinite(xd)
-            if self.static_travel is None:
-                # standstill_mask for one sample
-                if abs(speed) < opt.standstill_speed_mps and abs(math.sqrt(fx * fx + fy * fy + fz * fz) - G) < 0.3:
-                    if np.all(good):
-                        self._cal.append(xd)
-                if len(self._cal) >= self.calibration_samples:
-                    self.static_travel = np.median(np.asarray(self._cal), axis=0)
-                    self._cal = []
+            # standstill_mask for one sample
+            still = abs(speed) < opt.standstill_speed_mps and abs(math.sqrt(fx * fx + fy * fy + fz * fz) - G) < 0.3
             # Rates from the raw readings (an offset has no rate, and offsets that change as the
-            # calibration arrives or is refined then cause no jump); a missing reading holds the last.
+            # calibration arrives then cause no jump); a missing reading holds the last.
             self._xd_hold = np.where(good, xd, self._xd_hold)
-            vw = self._s_wheel_v.step(t, (self._xd_hold * self._mr).tolist())
-            aw = self._s_wheel_a.step(t, vw)
+            vw, aw = self._s_rates.step(t, (self._xd_hold * self._mr).tolist())
             c_z = [
                 fz + ax_ * cy - ay_ * cx + wz * (wx * cx + wy * cy + wz * cz) - cz * w2
                 for cx, cy, cz in self._corners
@@ -390,14 +368,7 @@ class LiveChassisEstimator:
             # suspension_loads: a missing travel spoils its own corner and, through the anti-roll
             # bar term, the other corner of its axle.
             axle_ok = np.repeat(good[0::2] & good[1::2], 2)
-            extra: float | F64 = 0.0
-            if self.static_travel is None:
-                # _model_mean_offsets for one row, without its (M, 4) machinery (~10 us a sample)
-                if np.all(good):
-                    self._mm_sum = self._mm_sum + (base - model)
-                    self._mm_n += 1
-                extra = self._mm_var
-            offset = self.potentiometer_offsets_m
+            offset, model_mean = self.calibration.step(still, xd, base - model)
             if np.all(np.isfinite(offset)):
                 pot = np.where(axle_ok, base - self._j_off @ offset, np.nan)
                 xw_all = (xd - offset) * self._mr
@@ -406,7 +377,7 @@ class LiveChassisEstimator:
                     self._pot_noise_sq
                     + np.square(opt.pot_rel_std_rate * self._kw * xw_all)
                     + opt.pot_std_damper_n**2
-                    + extra
+                    + (self._mm_var if model_mean else 0.0)
                 )
                 pot_std = np.where(np.isfinite(pot), pot_std, np.nan)
                 xw = xw_all
@@ -528,32 +499,16 @@ class LiveChassisEstimator:
         xw = np.full((m, 4), np.nan)
         if damper_travel_m is not None:
             xd = np.asarray(damper_travel_m, np.float64).reshape(m, 4)
-            good = np.isfinite(xd)
-            if self.static_travel is None:
-                still = standstill_mask(speed, f, opt.standstill_speed_mps) & np.all(good, axis=1)
-                self._cal.extend(xd[still])
-                if len(self._cal) >= self.calibration_samples:
-                    self.static_travel = np.median(np.asarray(self._cal), axis=0)
-                    self._cal = []
+            still = standstill_mask(speed, f, opt.standstill_speed_mps)
             mr = np.asarray(veh.suspension.motion_ratio, np.float64)
             # Rates from the raw readings, a missing one holding the last (see step()).
-            held = np.empty_like(xd)
-            last = self._xd_hold
-            for k in range(4):  # forward fill per corner, vectorised over the rows
-                idx = np.where(good[:, k], np.arange(m), -1)
-                np.maximum.accumulate(idx, out=idx)
-                held[:, k] = np.where(idx >= 0, xd[np.maximum(idx, 0), k], last[k])
+            held = hold_missing(xd, self._xd_hold)
             self._xd_hold = held[-1].copy()
-            vw = self._wheel_v.update(t, held * mr)
-            aw = self._wheel_a.update(t, vw)
+            vw, aw = self._rates.update(t, held * mr)
             f_cz = point_acceleration(f, w, alpha, veh.geometry.corners_m)[:, :, 2]
             base = self._suspension_loads(xd * mr, vw, aw, f_cz, f[:, :2])  # zero offsets; NaN spoils its axle
-            if self.static_travel is not None:
-                offset = np.broadcast_to(self.static_travel, (m, 4))
-                extra = np.zeros(4)
-            else:
-                offset = self._model_mean_offsets(base, model.total_n, np.all(good, axis=1))
-                extra = self._mm_var
+            offset, model_mean = self.calibration.update(still, xd, base - model.total_n)
+            extra = np.where(model_mean[:, None], self._mm_var[None, :], 0.0)
             pot = base - offset @ self._j_off.T
             xw_all = (xd - offset) * mr
             pot_std = np.sqrt(

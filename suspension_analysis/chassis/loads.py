@@ -19,14 +19,15 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from suspension_analysis.chassis._butter import butter2_lowpass_sos, sos_step_state
 from suspension_analysis.chassis._checks import F64, as_array, same_length
 from suspension_analysis.chassis.model_errors import ChassisModelError
 
 G = 9.80665
+"""Standard gravity, m/s^2."""
 MODEL_MEAN_OFFSET_REL_STD = 0.02
 """1-sigma, relative to the static corner load, added to potentiometer loads whose offsets come from
 matching their mean to the model loads (no standstill seen): they inherit the model's mean error."""
-"""Standard gravity, m/s^2."""
 
 FRONT = np.array([1.0, 1.0, 0.0, 0.0])
 REAR = np.array([0.0, 0.0, 1.0, 1.0])
@@ -249,33 +250,304 @@ def standstill_mask(
     return np.asarray((np.abs(v) < speed_max_mps) & (np.abs(np.linalg.norm(f, axis=1) - G) < accel_tol_mps2))
 
 
-def _derivatives(t_s: F64, x: F64, window_s: float) -> tuple[F64, F64]:
-    """First and second time derivatives of (N, 4) ``x`` by Savitzky-Golay (zero phase), NaN-tolerant.
+def rate_cutoff_hz(fs_hz: float, cutoff_hz: float) -> float:
+    """Low-pass cut-off of the travel rates at sample rate ``fs_hz``: ``cutoff_hz``, at most 0.4 fs (the
+    bilinear design stays well-conditioned and the filter still removes the band next to Nyquist)."""
+    return min(float(cutoff_hz), 0.4 * float(fs_hz))
 
-    Quartic fits over ``window_s`` (7 samples at 200 Hz): against the simulator's truth this keeps the
-    most of the wheel-hop band (the unsprung inertia term needs the second derivative up to ~30 Hz)
-    for the least noise; cubic or wider windows cost 10-50 % more load error (bench_chassis_accuracy).
+
+class CausalRates:
+    """Causal wheel-travel rate and acceleration: the low-pass of :func:`zero_phase_rates` run forwards
+    only, then backward differences.
+
+    ``y = LP(x)`` (2nd-order Butterworth at ``cutoff_hz``, one section in direct form II transposed,
+    started at rest on the first value), ``v_n = (y_n - y_{n-1}) / (t_n - t_{n-1})``,
+    ``a_n = (v_n - v_{n-1}) / (t_n - t_{n-1})``; ``v`` is 0 on the first sample and ``a`` on the first two
+    (after construction or :meth:`reset`), where no difference exists yet. :meth:`update` takes chunks of
+    any length (a stream cut into chunks gives the whole stream's result); :meth:`step` is the same
+    recursion for one sample of plain floats (the live node's 1 kHz path, where numpy's per-call cost
+    would dominate); one instance runs one of the two.
+    """
+
+    def __init__(self, fs_hz: float, cutoff_hz: float, width: int = 4) -> None:
+        if not 0.0 < cutoff_hz < 0.5 * fs_hz:
+            raise ChassisModelError(f"cutoff_hz {cutoff_hz} must lie in (0, {0.5 * fs_hz})")
+        self.fs_hz, self.cutoff_hz = float(fs_hz), float(cutoff_hz)
+        self.sos = butter2_lowpass_sos(cutoff_hz, fs_hz)
+        self._zi_unit = sos_step_state(self.sos)  # (1, 2)
+        b0, b1, b2, _, a1, a2 = (float(c) for c in self.sos[0])
+        self._coef = (b0, b1, b2, a1, a2)
+        self.width = width
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the state (a gap or a time jump): the next sample starts the filter again."""
+        self._z: list[list[float]] = []  # per channel [z0, z1]
+        self._y: list[float] = []
+        self._v: list[float] = []
+        self._t = 0.0
+        self._n = 0
+
+    def update(self, t_s: npt.ArrayLike, x: npt.ArrayLike) -> tuple[F64, F64]:
+        """Feed (M,) increasing times, s, and (M, width) values; return (rate, acceleration), (M, width)."""
+        t = np.atleast_1d(np.asarray(t_s, np.float64))
+        v_in = np.asarray(x, np.float64).reshape(t.size, self.width)
+        m = t.size
+        if m == 0:
+            return np.zeros((0, self.width)), np.zeros((0, self.width))
+        if self._n == 0:
+            zi = self._zi_unit[:, :, None] * v_in[0][None, None, :]
+        else:
+            zi = np.asarray(self._z, np.float64).T[None]  # (1, 2, width)
+        from scipy.signal import sosfilt  # imported here: node start-up time (scipy.signal is slow to import)
+
+        y, zf = sosfilt(self.sos, v_in, axis=0, zi=zi)
+        first = self._n == 0
+        prev_t = np.concatenate([[t[0] - 1.0 if first else self._t], t[:-1]])
+        dt = t - prev_t
+        if np.any(dt <= 0):
+            raise ChassisModelError("CausalRates: time must increase")
+        prev_y = np.concatenate([y[:1] if first else np.asarray(self._y)[None], y[:-1]])
+        v = (y - prev_y) / dt[:, None]
+        if first:
+            v[0] = 0.0
+        prev_v = np.concatenate([np.zeros((1, self.width)) if first else np.asarray(self._v)[None], v[:-1]])
+        a = (v - prev_v) / dt[:, None]
+        a[: max(0, 2 - self._n)] = 0.0
+        self._z = zf[0].T.tolist()
+        self._y, self._v, self._t = y[-1].tolist(), v[-1].tolist(), float(t[-1])
+        self._n += m
+        return np.asarray(v), np.asarray(a)
+
+    def step(self, t: float, x: list[float]) -> tuple[list[float], list[float]]:
+        """One sample of :meth:`update` in plain floats: ``x`` (width,) values at time ``t``, s."""
+        b0, b1, b2, a1, a2 = self._coef
+        n = self._n
+        if n == 0:
+            u0, u1 = (float(c) for c in self._zi_unit[0])
+            self._z = [[u0 * c, u1 * c] for c in x]
+        elif not t > self._t:
+            raise ChassisModelError("CausalRates: time must increase")
+        ys = []
+        for z, c in zip(self._z, x, strict=True):  # DF-II-T, as scipy.signal.sosfilt evaluates it
+            y = b0 * c + z[0]
+            z[0] = b1 * c - a1 * y + z[1]
+            z[1] = b2 * c - a2 * y
+            ys.append(y)
+        if n == 0:
+            v = [0.0] * len(ys)
+        else:
+            dt = t - self._t
+            v = [(y - y0) / dt for y, y0 in zip(ys, self._y, strict=True)]
+        if n < 2:
+            a = [0.0] * len(ys)
+        else:
+            a = [(c - c0) / dt for c, c0 in zip(v, self._v, strict=True)]
+        self._y, self._v, self._t, self._n = ys, v, t, n + 1
+        return v, a
+
+
+def zero_phase_rates(t_s: F64, x: F64, cutoff_hz: float) -> tuple[F64, F64]:
+    """Zero-phase twin of :class:`CausalRates`: the same low-pass section run forwards and backwards
+    (``sosfiltfilt``), then central differences (``np.gradient``, the backward difference moved by half a
+    sample), for a whole session. NaN-tolerant: gaps are bridged linearly for the filter and stay NaN.
+
+    Args:
+        t_s: (N,) times, s, nearly uniform. x: (N, K) values. cutoff_hz: low-pass cut-off, Hz, below
+            half the sample rate (see :func:`rate_cutoff_hz`).
+
+    Returns:
+        (rate, acceleration), each (N, K).
     """
     n = t_s.size
-    if n < 7:
-        d1 = np.gradient(x, t_s, axis=0) if n > 1 else np.zeros_like(x)
-        return d1, np.zeros_like(x)
-    dt = float(np.median(np.diff(t_s)))
-    win = min(max(round(window_s / dt) | 1, 7), n if n % 2 else n - 1)
+    if n < 2:
+        return np.zeros_like(x), np.zeros_like(x)
     filled = x.copy()
     bad = ~np.isfinite(filled)
     if bad.any():
-        # Fill gaps by linear interpolation so the filter can run; the gaps stay NaN in the result.
         idx = np.arange(n)
-        for c in range(x.shape[1]):  # four columns, not a per-sample loop
+        for c in range(x.shape[1]):  # per column, not per sample
             good = ~bad[:, c]
             filled[:, c] = np.interp(idx, idx[good], x[good, c]) if good.any() else 0.0
-    from scipy.signal import savgol_filter  # imported here: node start-up time, issue 8
-    d1 = savgol_filter(filled, win, 4, deriv=1, delta=dt, axis=0, mode="interp")
-    d2 = savgol_filter(filled, win, 4, deriv=2, delta=dt, axis=0, mode="interp")
-    d1[bad] = np.nan
-    d2[bad] = np.nan
-    return np.asarray(d1), np.asarray(d2)
+    fs = 1.0 / float(np.median(np.diff(t_s)))
+    if n > 9:  # sosfiltfilt's padding needs 3 (2 sections + 1) samples
+        from scipy.signal import sosfiltfilt  # imported here: node start-up time
+
+        filled = sosfiltfilt(butter2_lowpass_sos(cutoff_hz, fs), filled, axis=0)
+    v = np.gradient(filled, t_s, axis=0)
+    a = np.gradient(v, t_s, axis=0)
+    v[bad] = np.nan
+    a[bad] = np.nan
+    return np.asarray(v), np.asarray(a)
+
+
+def hold_missing(x: F64, last: F64) -> F64:
+    """(M, K) copy of ``x`` with each NaN replaced by the last finite value of its column before it
+    (``last`` (K,) before the first row): the rate filters' input through a gap, where an offset-free
+    reading is still the best guess of the travel."""
+    good = np.isfinite(x)
+    m = x.shape[0]
+    out = np.empty_like(x)
+    for k in range(x.shape[1]):  # per column, vectorised over the rows
+        idx = np.where(good[:, k], np.arange(m), -1)
+        np.maximum.accumulate(idx, out=idx)
+        out[:, k] = np.where(idx >= 0, x[np.maximum(idx, 0), k], last[k])
+    return out
+
+
+def offset_jacobian(
+    motion_ratio: F64,
+    wheel_rate_n_per_m: F64,
+    track_m: tuple[float, float],
+    arb_roll_stiffness_nm_per_rad: tuple[float, float] = (0.0, 0.0),
+) -> F64:
+    """(4, 4) ``J`` with ``Fz(offsets) = Fz(0) - J offsets`` for :func:`suspension_loads`: the loads are
+    affine in the damper offsets (wheel travel ``(x_d - x_0) MR``), through the wheel rate and the
+    anti-roll-bar pair of each axle."""
+    mr = np.asarray(motion_ratio, np.float64)
+    jac = np.diag(np.asarray(wheel_rate_n_per_m, np.float64) * mr)
+    for k, (i, j) in enumerate(((0, 1), (2, 3))):
+        c = arb_roll_stiffness_nm_per_rad[k] / track_m[k] ** 2
+        jac[i, i] += c * mr[i]
+        jac[i, j] -= c * mr[j]
+        jac[j, i] -= c * mr[i]
+        jac[j, j] += c * mr[j]
+    return jac
+
+
+def session_offsets(
+    calibrate: npt.NDArray[np.bool_],
+    damper_travel_m: F64,
+    base_minus_model_n: F64,
+    jacobian: F64,
+    calibration_samples: int,
+    static_damper_travel_m: F64 | None = None,
+) -> tuple[F64, str]:
+    """Potentiometer offsets from a whole session (the smoothed estimate of :class:`OffsetCalibration`'s rule).
+
+    The rule: ``static_damper_travel_m`` if given (``"given"``); else, with at least
+    ``calibration_samples`` complete calibration samples (``calibrate``, e.g. standstill rows), the
+    median reading over all of them (``"window"``); else the offsets that make the mean potentiometer
+    loads over the complete rows equal the model's, ``J^-1 mean(Fz_pot(0) - Fz_model)`` (``"model_mean"``).
+
+    Args:
+        calibrate: (N,) rows that may calibrate (only complete rows count).
+        damper_travel_m: (N, 4) readings (NaN = missing). base_minus_model_n: (N, 4) potentiometer loads
+            with zero offsets minus the model loads, N. jacobian: (4, 4) of :func:`offset_jacobian`.
+
+    Returns:
+        ((4,) offsets, m (NaN when nothing is known), source).
+    """
+    if static_damper_travel_m is not None:
+        return np.asarray(static_damper_travel_m, np.float64).copy(), "given"
+    complete = np.all(np.isfinite(damper_travel_m), axis=1)
+    cal = calibrate & complete
+    if int(cal.sum()) >= calibration_samples:
+        return np.asarray(np.median(damper_travel_m[cal], axis=0), np.float64), "window"
+    if not complete.any():
+        return np.full(4, np.nan), "model_mean"
+    resid = base_minus_model_n[complete].mean(axis=0)
+    return np.asarray(np.linalg.solve(jacobian, resid), np.float64), "model_mean"
+
+
+class OffsetCalibration:
+    """The potentiometer-offset rule, causal: what is known of the offsets at each sample.
+
+    ``static_damper_travel_m`` if given; else the median reading over the first ``calibration_samples``
+    complete calibration samples (standstill), from that sample on; before it, once
+    ``model_mean_samples`` complete rows have been seen, the offsets that make the mean potentiometer
+    loads so far equal the mean model loads, ``J^-1 mean(Fz_pot(0) - Fz_model)`` (the causal form of
+    :func:`session_offsets`, which applies the same rule to the whole session); before that, NaN (the
+    model alone). The live estimator and the offline causal path both run this, :meth:`update` on
+    arrays and :meth:`step` on one sample of floats.
+    """
+
+    def __init__(
+        self,
+        jacobian: F64,
+        calibration_samples: int,
+        model_mean_samples: int,
+        static_damper_travel_m: F64 | None = None,
+    ) -> None:
+        if calibration_samples < 1 or model_mean_samples < 1:
+            raise ChassisModelError("calibration_samples and model_mean_samples must be >= 1")
+        self.jacobian = np.asarray(jacobian, np.float64)
+        self._j_inv = np.linalg.inv(self.jacobian)
+        self.calibration_samples = int(calibration_samples)
+        self.model_mean_samples = int(model_mean_samples)
+        self.static: F64 | None = None if static_damper_travel_m is None else np.asarray(
+            static_damper_travel_m, np.float64
+        ).copy()
+        self._cal: list[F64] = []
+        self._mm_sum = np.zeros(4)
+        self._mm_n = 0
+
+    @property
+    def source(self) -> str:
+        """``"static"`` (given or a standstill), ``"model_mean"`` or ``"none"`` yet."""
+        if self.static is not None:
+            return "static"
+        return "model_mean" if self._mm_n >= self.model_mean_samples else "none"
+
+    @property
+    def offsets_m(self) -> F64:
+        """(4,) offsets now, m (NaN while :attr:`source` is ``"none"``)."""
+        if self.static is not None:
+            return self.static.copy()
+        if self._mm_n < self.model_mean_samples:
+            return np.full(4, np.nan)
+        return np.asarray(self._j_inv @ (self._mm_sum / self._mm_n), np.float64)
+
+    def update(
+        self, calibrate: npt.NDArray[np.bool_], damper_travel_m: F64, base_minus_model_n: F64
+    ) -> tuple[F64, npt.NDArray[np.bool_]]:
+        """Offsets of M rows: ``calibrate`` (M,), readings (M, 4), zero-offset potentiometer minus model
+        loads (M, 4). Returns ((M, 4) offsets, m, NaN where unknown; (M,) rows on model-mean offsets)."""
+        xd = np.asarray(damper_travel_m, np.float64)
+        m = xd.shape[0]
+        complete = np.all(np.isfinite(xd), axis=1)
+        if self.static is not None:
+            return np.broadcast_to(self.static, (m, 4)).copy(), np.zeros(m, bool)
+        rows = np.flatnonzero(np.asarray(calibrate, bool) & complete)
+        need = self.calibration_samples - len(self._cal)
+        done = m  # first row on the standstill offsets
+        if rows.size >= need:
+            done = int(rows[need - 1])
+            self._cal.extend(xd[rows[:need]])
+        else:
+            self._cal.extend(xd[rows])
+        usable = complete[:done]
+        d = np.where(usable[:, None], base_minus_model_n[:done], 0.0)
+        sums = self._mm_sum + np.cumsum(d, axis=0)
+        counts = self._mm_n + np.cumsum(usable)
+        if done:
+            self._mm_sum, self._mm_n = sums[-1].copy(), int(counts[-1])
+        out = np.empty((m, 4))
+        out[:done] = (sums / np.maximum(counts, 1)[:, None]) @ self._j_inv.T
+        out[:done][counts < self.model_mean_samples] = np.nan
+        model_mean = np.zeros(m, bool)
+        model_mean[:done] = True
+        if done < m:
+            self.static = np.asarray(np.median(np.asarray(self._cal), axis=0), np.float64)
+            self._cal = []
+            out[done:] = self.static
+        return out, model_mean
+
+    def step(self, calibrate: bool, damper_travel_m: F64, base_minus_model_n: F64) -> tuple[F64, bool]:
+        """One row of :meth:`update`: ((4,) offsets, on model-mean offsets)."""
+        if self.static is not None:
+            return self.static, False
+        complete = bool(np.all(np.isfinite(damper_travel_m)))
+        if calibrate and complete:
+            self._cal.append(np.asarray(damper_travel_m, np.float64))
+            if len(self._cal) >= self.calibration_samples:
+                self.static = np.asarray(np.median(np.asarray(self._cal), axis=0), np.float64)
+                self._cal = []
+                return self.static, False
+        if complete:
+            self._mm_sum = self._mm_sum + base_minus_model_n
+            self._mm_n += 1
+        return self.offsets_m, True
 
 
 def suspension_loads(
@@ -367,13 +639,17 @@ def potentiometer_corner_loads(
     calibration: npt.ArrayLike | None = None,
     static_damper_travel_m: npt.ArrayLike | None = None,
     model_fz_n: npt.ArrayLike | None = None,
-    derivative_window_s: float = 0.03,
+    rate_cutoff: float = 80.0,
     unsprung_height_m: npt.ArrayLike | None = None,
     specific_force_xy: npt.ArrayLike | None = None,
     wheelbase_m: float = 0.0,
     travel_noise_std_m: float = 3e-5,
     rel_std_rate: float = 0.02,
     std_damper_n: float = 40.0,
+    *,
+    causal: bool = False,
+    calibration_samples: int = 100,
+    model_mean_after_s: float = 2.0,
 ) -> PotentiometerLoads:
     """Corner loads from the suspension potentiometers (independent of the load-transfer model).
 
@@ -390,11 +666,15 @@ def potentiometer_corner_loads(
     ``F_u,direct`` is the unsprung masses' own horizontal inertia, which reaches the tyres without
     compressing the springs (see :func:`suspension_loads`); it needs ``unsprung_height_m`` (4,),
     ``specific_force_xy`` (N, 2, body x, y at the CoG) and ``wheelbase_m``, and is left out without them.
-    The static offset (the damper reading at static load)
-    comes, in order of preference, from a ``calibration`` window (a mask of standstill samples, see
-    :func:`standstill_mask`), from ``static_damper_travel_m``, or, failing both, from matching the
-    session mean to the model loads ``model_fz_n`` (weaker: it inherits the model's mean bias, and the
-    standard deviation says so).
+
+    The rates ``x_w'``, ``x_w''`` are those of the raw readings (an offset has no rate): zero-phase
+    (:func:`zero_phase_rates`) or, with ``causal``, the live estimator's :class:`CausalRates` (a missing
+    reading holding the last). The static offsets (the damper readings at static load) follow one rule
+    (:func:`session_offsets`; with ``causal`` :class:`OffsetCalibration`, sample by sample as the live
+    estimator finds them): ``static_damper_travel_m`` if given, else the median over the ``calibration``
+    samples (standstill, see :func:`standstill_mask`) when there are ``calibration_samples`` of them, else
+    matching the mean to the model loads ``model_fz_n`` (weaker: it inherits the model's mean bias, and
+    the standard deviation says so; causal: the mean so far, after ``model_mean_after_s``).
 
     Args:
         t_s: (N,) time, s. damper_travel_m: (N, 4) potentiometer reading, m, bump positive (NaN = missing).
@@ -408,9 +688,12 @@ def potentiometer_corner_loads(
         calibration: optional (N,) bool mask of samples at static load.
         static_damper_travel_m: optional (4,) static damper readings, m.
         model_fz_n: (N, 4) model loads for the fallback offset.
-        derivative_window_s: Savitzky-Golay window for the travel derivatives, s.
+        rate_cutoff: low-pass cut-off of the travel rates, Hz (at most 0.4 fs, :func:`rate_cutoff_hz`).
         travel_noise_std_m, rel_std_rate, std_damper_n: 1-sigma of the potentiometer noise (damper), of
             the wheel rate (relative), and of damper friction / unmodelled damping, N.
+        causal: the live estimator's causal rates and offsets instead of the zero-phase, whole-session ones.
+        calibration_samples: complete calibration samples needed for standstill offsets.
+        model_mean_after_s: causal only: complete samples, in s, before the model-mean offsets are used.
 
     Returns:
         :class:`PotentiometerLoads`.
@@ -423,20 +706,22 @@ def potentiometer_corner_loads(
     kw = as_array("wheel_rate_n_per_m", wheel_rate_n_per_m, (4,))
     fz0 = as_array("static_fz_n", static_fz_n, (4,))
     mu = as_array("unsprung_mass_kg", unsprung_mass_kg, (4,))
-
-    source = ""
+    mask = np.zeros(n, bool)
     if calibration is not None:
         mask = np.asarray(calibration, bool)
         if mask.shape != (n,):
             raise ChassisModelError(f"calibration mask has shape {mask.shape}, expected ({n},)")
-        if mask.sum() >= 3:
-            x0 = np.nanmedian(xd[mask], axis=0)
-            source = "window"
-    if not source and static_damper_travel_m is not None:
-        x0 = as_array("static_damper_travel_m", static_damper_travel_m, (4,))
-        source = "given"
-    xw_raw = (xd - (x0 if source else 0.0)) * mr[None, :]
-    vw, aw = _derivatives(t, xw_raw, derivative_window_s)
+    x_given = (
+        None
+        if static_damper_travel_m is None
+        else as_array("static_damper_travel_m", static_damper_travel_m, (4,))
+    )
+    fs = 1.0 / float(np.median(np.diff(t))) if n > 1 else 1.0
+    cutoff = rate_cutoff_hz(fs, rate_cutoff)
+    if causal:
+        vw, aw = CausalRates(fs, cutoff, 4).update(t, hold_missing(xd, np.zeros(4)) * mr[None, :])
+    else:
+        vw, aw = zero_phase_rates(t, xd * mr[None, :], cutoff)
     xd_vel = vw / mr[None, :]
 
     damping = (
@@ -444,52 +729,49 @@ def potentiometer_corner_loads(
         if wheel_damping_n_s_per_m is None
         else as_array("wheel_damping_n_s_per_m", wheel_damping_n_s_per_m, (4,))
     )
-
     h_u = None if unsprung_height_m is None else as_array("unsprung_height_m", unsprung_height_m, (4,))
     f_xy = None if specific_force_xy is None else as_array("specific_force_xy", specific_force_xy, (n, 2))
-
-    def loads(xw: F64) -> F64:
-        return suspension_loads(
-            xw,
-            vw,
-            aw,
-            fz0,
-            kw,
-            mu,
-            fc,
-            track_m,
-            arb_roll_stiffness_nm_per_rad,
-            damping,
-            wheel_damper_force,
-            unsprung_height_m=h_u,
-            specific_force_xy=f_xy,
-            wheelbase_m=wheelbase_m,
-        )
-
-    if not source:
-        if model_fz_n is None:
-            raise ChassisModelError(
-                "potentiometer loads need a calibration window, static travel or model loads"
-            )
-        fm = as_array("model_fz_n", model_fz_n, (n, 4))
-        # Choose the offset so that the session mean equals the model's: with the ARB coupling the
-        # four offsets solve a 4x4 linear system (the load is affine in the offsets).
-        base = loads(xw_raw)
-        jac = np.diag(kw * mr)
-        jac[0, :2] += arb_roll_stiffness_nm_per_rad[0] / track_m[0] ** 2 * mr[:2] * np.array([1.0, -1.0])
-        jac[1, :2] -= arb_roll_stiffness_nm_per_rad[0] / track_m[0] ** 2 * mr[:2] * np.array([1.0, -1.0])
-        jac[2, 2:] += arb_roll_stiffness_nm_per_rad[1] / track_m[1] ** 2 * mr[2:] * np.array([1.0, -1.0])
-        jac[3, 2:] -= arb_roll_stiffness_nm_per_rad[1] / track_m[1] ** 2 * mr[2:] * np.array([1.0, -1.0])
-        resid = np.nanmean(base - fm, axis=0)
-        x0 = np.linalg.solve(jac, resid)
-        source = "model_mean"
-        xw_raw = (xd - x0[None, :]) * mr[None, :]
-    total = loads(xw_raw)
-    std = potentiometer_std(xw_raw, mr, kw, travel_noise_std_m, rel_std_rate, std_damper_n)
-    if source == "model_mean":
-        std = np.sqrt(np.square(std) + np.square(MODEL_MEAN_OFFSET_REL_STD * fz0)[None, :])
+    # Zero-offset loads; NaN where a reading is missing, and through the anti-roll bar on its axle.
+    base = suspension_loads(
+        xd * mr[None, :],
+        vw,
+        aw,
+        fz0,
+        kw,
+        mu,
+        fc,
+        track_m,
+        arb_roll_stiffness_nm_per_rad,
+        damping,
+        wheel_damper_force,
+        unsprung_height_m=h_u,
+        specific_force_xy=f_xy,
+        wheelbase_m=wheelbase_m,
+    )
+    jac = offset_jacobian(mr, kw, track_m, arb_roll_stiffness_nm_per_rad)
+    if model_fz_n is not None:
+        resid = base - as_array("model_fz_n", model_fz_n, (n, 4))
+    else:
+        calibrated = int((mask & np.all(np.isfinite(xd), axis=1)).sum()) >= calibration_samples
+        if x_given is None and (causal or not calibrated):
+            raise ChassisModelError("potentiometer loads need a calibration window, static travel or model loads")
+        resid = np.full((n, 4), np.nan)
+    if causal:
+        rule = OffsetCalibration(jac, calibration_samples, max(1, int(round(model_mean_after_s * fs))), x_given)
+        x0, model_mean = rule.update(mask, xd, resid)
+        source = "given" if x_given is not None else "window" if rule.source == "static" else "model_mean"
+        x0_last = rule.offsets_m
+    else:
+        x0_last, source = session_offsets(mask, xd, resid, jac, calibration_samples, x_given)
+        x0 = np.broadcast_to(x0_last, (n, 4))
+        model_mean = np.full(n, source == "model_mean")
+    total = base - x0 @ jac.T
+    xw = (xd - x0) * mr[None, :]
+    std = potentiometer_std(xw, mr, kw, travel_noise_std_m, rel_std_rate, std_damper_n)
+    extra = np.where(model_mean[:, None], np.square(MODEL_MEAN_OFFSET_REL_STD * fz0)[None, :], 0.0)
+    std = np.sqrt(np.square(std) + extra)
     std = np.where(np.isfinite(total), std, np.nan)
-    return PotentiometerLoads(total, std, xw_raw, vw, xd_vel, np.asarray(x0, np.float64), source)
+    return PotentiometerLoads(total, std, xw, vw, xd_vel, np.asarray(x0_last, np.float64), source)
 
 
 def fuse_loads(

@@ -37,6 +37,7 @@ from suspension_analysis.chassis.ride_height import (
     ride_heights_kinematic,
 )
 from suspension_analysis.chassis.rigid_body import (
+    CausalDifferentiator,
     angular_acceleration,
     newton_euler,
     parallel_axis,
@@ -72,9 +73,19 @@ class ChassisOptions:
             of the load-transfer model (see :func:`loads.model_corner_loads`).
         pot_noise_std_m, pot_rel_std_rate, pot_std_damper_n: 1-sigma of the potentiometer loads.
         standstill_speed_mps: speed below which a sample can calibrate the potentiometer offsets.
-        calibration_window_s: optional (start, end) in session seconds to take the offsets from instead.
+        calibration_samples: complete standstill samples whose median reading gives the offsets (the
+            first that many live and causal, all of them offline, when there are that many).
+        model_mean_after_s: without a standstill, the offsets match the mean potentiometer loads to the
+            model's: over the whole session offline, over the samples so far live and causal, once this
+            many seconds of complete readings have been seen.
+        calibration_window_s: optional (start, end) in session seconds whose samples calibrate instead of
+            the standstill ones (offline only; all of the window's samples count, at most
+            ``calibration_samples`` of them causally). It outranks ``static_damper_travel_m``.
         static_damper_travel_m: optional damper readings at static load (e.g. zeroed on the set-up pad),
-            m, used when no standstill or window is found.
+            m: the offsets, when given (no standstill or model-mean offsets then).
+        travel_cutoff_hz: low-pass cut-off of the travel rates (damping and unsprung-inertia terms of
+            the potentiometer loads), Hz, at most 0.4 fs: zero-phase offline, causal live (the same
+            2nd-order Butterworth, see :class:`loads.CausalRates`).
         balance_threshold_nm: yaw moment beyond which the car is flagged under/oversteering, N m.
         yaw_rate_min_rps: yaw rate below which the car is on a straight (neutral), rad/s.
         corner_ay_min_mps2, corner_min_duration_s, apex_fraction: corner phase detection.
@@ -100,8 +111,11 @@ class ChassisOptions:
     pot_rel_std_rate: float = 0.02
     pot_std_damper_n: float = 40.0
     standstill_speed_mps: float = 0.3
+    calibration_samples: int = 100
+    model_mean_after_s: float = 2.0
     calibration_window_s: tuple[float, float] | None = None
     static_damper_travel_m: tuple[float, float, float, float] | None = None
+    travel_cutoff_hz: float = 80.0
     balance_threshold_nm: float = 250.0
     yaw_rate_min_rps: float = 0.05
     corner_ay_min_mps2: float = 5.0
@@ -216,8 +230,14 @@ def analyse_chassis(
     velocity_enu_mps: npt.ArrayLike,
     damper_travel_m: npt.ArrayLike | None = None,
     options: ChassisOptions | None = None,
+    causal: bool = False,
 ) -> ChassisResult:
     """Run the chassis model over a whole session.
+
+    Offline best estimate by default: zero-phase derivatives, offsets from the whole session. With
+    ``causal`` the loads are what the live estimator (:class:`~suspension_analysis.chassis.live.LiveChassisEstimator`)
+    publishes sample by sample: its causal angular-acceleration and travel-rate filters and its offset
+    rule as the samples arrive (``test_chassis_causal`` pins the two equal).
 
     Args:
         vehicle: the car.
@@ -229,6 +249,7 @@ def analyse_chassis(
         velocity_enu_mps: (N, 3) fused CoG velocity, ENU, m/s.
         damper_travel_m: optional (N, 4) potentiometer readings at the same stamps, m, bump positive.
         options: :class:`ChassisOptions`.
+        causal: the live estimator's causal filters and offsets (see above).
 
     Raises:
         ChassisModelError: bad shapes, non-finite or non-increasing time.
@@ -263,12 +284,18 @@ def analyse_chassis(
     # Two bandwidths: the body moments (yaw balance, Fy split, yaw moment) follow the path and are
     # slow, so they take the smoother derivative; point accelerations at the corners and the IMU must
     # keep the ride modes (roll/pitch at 4-8 Hz), so they take the short window.
-    alpha = angular_acceleration(
-        t, w, method=opt.alpha_method, window_s=opt.alpha_window_s, cutoff_hz=opt.alpha_cutoff_hz
-    )
-    alpha_fast = angular_acceleration(
-        t, w, method=opt.alpha_method, window_s=opt.alpha_fast_window_s, cutoff_hz=opt.alpha_cutoff_hz
-    )
+    # Causal: the live estimator's one differentiator for both (it cannot wait for a smoother one).
+    if causal:
+        fs = 1.0 / float(np.median(np.diff(t))) if n > 1 else 1.0
+        alpha = CausalDifferentiator(fs, min(opt.alpha_cutoff_hz, 0.4 * fs), 3).update(t, w)
+        alpha_fast = alpha
+    else:
+        alpha = angular_acceleration(
+            t, w, method=opt.alpha_method, window_s=opt.alpha_window_s, cutoff_hz=opt.alpha_cutoff_hz
+        )
+        alpha_fast = angular_acceleration(
+            t, w, method=opt.alpha_method, window_s=opt.alpha_fast_window_s, cutoff_hz=opt.alpha_cutoff_hz
+        )
     # Move the specific force from the IMU to the CoG: f_G = f_P - (alpha x r + omega x (omega x r)).
     lever = geo.imu_lever_arm_m
     f = f_imu - (point_acceleration(np.zeros_like(f_imu), w, alpha_fast, lever[None])[:, 0, :])
@@ -292,9 +319,15 @@ def analyse_chassis(
 
     pot: PotentiometerLoads | None = None
     if travel is not None:
+        # One offset rule (loads.session_offsets, causal loads.OffsetCalibration): a calibration window
+        # if given, else the static travel if given, else the standstill samples, else the model mean.
+        static_travel = opt.static_damper_travel_m
+        n_cal = opt.calibration_samples
         if opt.calibration_window_s is not None:
             t_rel = t - t[0]
             cal = (t_rel >= opt.calibration_window_s[0]) & (t_rel <= opt.calibration_window_s[1])
+            n_cal = max(1, min(n_cal, int((cal & np.all(np.isfinite(travel), axis=1)).sum())))
+            static_travel = None
         else:
             cal = standstill_mask(speed, f, opt.standstill_speed_mps)
 
@@ -311,14 +344,18 @@ def analyse_chassis(
                 arb_roll_stiffness_nm_per_rad=arb_roll_stiffness(vehicle),
                 wheel_damping_n_s_per_m=vehicle.suspension.damping_n_s_per_m,
                 calibration=cal,
-                static_damper_travel_m=opt.static_damper_travel_m,
+                static_damper_travel_m=static_travel,
                 unsprung_height_m=np.repeat(vehicle.tyres.loaded_radius_m, 2),
                 specific_force_xy=f[:, :2],
                 wheelbase_m=geo.wheelbase_m,
                 model_fz_n=model_fz,
+                rate_cutoff=opt.travel_cutoff_hz,
                 travel_noise_std_m=opt.pot_noise_std_m,
                 rel_std_rate=opt.pot_rel_std_rate,
                 std_damper_n=opt.pot_std_damper_n,
+                causal=causal,
+                calibration_samples=n_cal,
+                model_mean_after_s=opt.model_mean_after_s,
             )
 
         pot = pot_loads(model.total_n)

@@ -72,22 +72,24 @@ class LoadEstimator(BatchNode, Node):
         depth = int(p("buffer_length", 2000).value)
         self.imu_stall_s = float(p("imu_stall_s", 0.5).value)
         static = [float(x) for x in (p("static_damper_travel_m", [0.0]).value or [])]
+        model_mean_after_s = float(p("model_mean_after_s", 2.0).value)
+        calibration_samples = int(p("calibration_samples", 100).value)
         options = ChassisOptions(
             balance_threshold_nm=float(p("balance_threshold_nm", 250.0).value),
             yaw_rate_min_rps=float(p("yaw_rate_min_rps", 0.05).value),
             alpha_cutoff_hz=float(p("alpha_cutoff_hz", 15.0).value),
+            travel_cutoff_hz=float(p("travel_cutoff_hz", 80.0).value),
             standstill_speed_mps=float(p("standstill_speed_mps", 0.3).value),
+            calibration_samples=calibration_samples,
+            model_mean_after_s=model_mean_after_s,
             static_damper_travel_m=(static[0], static[1], static[2], static[3]) if len(static) == 4 else None,
         )
         if period < 0 or imu_rate <= 0:
             raise SuspensionAnalysisError("load_estimator: min_batch_interval_s must be >= 0, imu_rate_hz > 0")
         self.vehicle = load_vehicle(vehicle_file or None)
-        model_mean_after_s = float(p("model_mean_after_s", 2.0).value)
-        if not model_mean_after_s > 0.0:
-            raise SuspensionAnalysisError("load_estimator: model_mean_after_s must be > 0")
-        self.model = LiveChassisEstimator(
-            self.vehicle, options, imu_rate, int(p("calibration_samples", 100).value), model_mean_after_s
-        )
+        if not model_mean_after_s > 0.0 or calibration_samples < 1:
+            raise SuspensionAnalysisError("load_estimator: model_mean_after_s must be > 0, calibration_samples >= 1")
+        self.model = LiveChassisEstimator(self.vehicle, options, imu_rate)
         self.imu = StampBuffer(depth)
         self.travel = StampBuffer(depth)
         self.odom = StampBuffer(depth)
