@@ -15,7 +15,7 @@ load_estimator:
     balance_threshold_nm: 250.0   # N*m, yaw moment beyond which the balance is under/oversteer (study)
     yaw_rate_min_rps: 0.05        # rad/s, below this yaw rate the car is on a straight: neutral
     alpha_cutoff_hz: 15.0         # Hz, low-pass of the causal angular-acceleration differentiator
-    travel_cutoff_hz: 80.0        # Hz, low-pass of the causal travel rates (damping, unsprung inertia), at most 0.4 x imu_rate_hz
+    travel_cutoff_hz: 60.0        # Hz, low-pass of the causal travel rates (damping, unsprung inertia), at most 0.4 x imu_rate_hz
     standstill_speed_mps: 0.3     # m/s, below this speed samples may calibrate the potentiometer offsets
     calibration_samples: 100      # standstill samples whose median reading is taken as static travel
     model_mean_after_s: 2.0       # s, no standstill after this much complete travel: offsets from the model loads' mean

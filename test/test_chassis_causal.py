@@ -52,7 +52,7 @@ def assert_same(a: np.ndarray, b: np.ndarray, what: str) -> None:
     np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-7, err_msg=what)
 
 
-@pytest.mark.parametrize("cutoff", [80.0, 30.0])
+@pytest.mark.parametrize("cutoff", [60.0, 30.0])
 def test_offline_causal_equals_live_with_a_standstill_and_missing_travel(cutoff: float) -> None:
     drive = random_drive(700, seed=21, nan_every=15)
     fz_l, fz_o, pot_l, pot_o, rh_l, rh_o = live_vs_causal(ChassisOptions(travel_cutoff_hz=cutoff), drive)
@@ -114,15 +114,15 @@ def test_causal_rates_are_scipys_filter_and_backward_differences_in_any_chunks()
 
 
 def test_zero_phase_and_causal_rates_of_a_sine() -> None:
-    """A 5 Hz wheel motion at 200 Hz, 80 Hz cut-off: the zero-phase rates are the analytic ones to the
+    """A 5 Hz wheel motion at 200 Hz, 60 Hz cut-off: the zero-phase rates are the analytic ones to the
     central differences' error; the causal ones lag by the filter's group delay plus half a sample per
     difference, and their amplitude is right (the same filter)."""
     fs, f0, amp = 200.0, 5.0, 0.002
     t = np.arange(2000) / fs
     x = amp * np.sin(2 * np.pi * f0 * t)[:, None]
     om = 2 * np.pi * f0
-    fc = rate_cutoff_hz(fs, 80.0)
-    assert fc == 80.0 and rate_cutoff_hz(50.0, 80.0) == 20.0
+    fc = rate_cutoff_hz(fs, 60.0)
+    assert fc == 60.0 and rate_cutoff_hz(50.0, 60.0) == 20.0
     v, a = zero_phase_rates(t, x, fc)
     inner = slice(50, -50)
     np.testing.assert_allclose(v[inner, 0], amp * om * np.cos(om * t[inner]), atol=0.01 * amp * om)
@@ -136,8 +136,13 @@ def test_zero_phase_and_causal_rates_of_a_sine() -> None:
     assert lag_v == pytest.approx(group + 0.5 / fs, rel=0.02)
     assert lag_a == pytest.approx(group + 1.0 / fs, rel=0.02)
     assert np.std(vc[500:, 0]) == pytest.approx(np.std(v[500:, 0]), rel=0.01)
-    # the zero-phase filter is the forward-backward run of the same section
-    np.testing.assert_allclose(v, np.gradient(sosfiltfilt(sos, x, axis=0), t, axis=0), rtol=1e-9, atol=1e-12)
+    # the zero-phase filter is the forward-backward run of the same section, and its acceleration the
+    # causal stencil one sample earlier (uniform grid)
+    y = sosfiltfilt(sos, x, axis=0)
+    np.testing.assert_allclose(v, np.gradient(y, t, axis=0), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(a[1:-1, 0], (y[2:, 0] - 2 * y[1:-1, 0] + y[:-2, 0]) * fs**2, rtol=1e-6, atol=1e-9)
+    yc = sosfilt(sos, x - x[0], axis=0) + x[0]
+    np.testing.assert_allclose(ac[2:, 0], (yc[2:, 0] - 2 * yc[1:-1, 0] + yc[:-2, 0]) * fs**2, rtol=1e-6, atol=1e-9)
 
 
 def test_zero_phase_rates_bridge_gaps() -> None:

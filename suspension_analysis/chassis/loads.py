@@ -348,16 +348,22 @@ class CausalRates:
 
 
 def zero_phase_rates(t_s: F64, x: F64, cutoff_hz: float) -> tuple[F64, F64]:
-    """Zero-phase twin of :class:`CausalRates`: the same low-pass section run forwards and backwards
-    (``sosfiltfilt``), then central differences (``np.gradient``, the backward difference moved by half a
-    sample), for a whole session. NaN-tolerant: gaps are bridged linearly for the filter and stay NaN.
+    """Zero-phase twin of :class:`CausalRates`, for a whole session: the same low-pass section run
+    forwards and backwards (``sosfiltfilt``), then the central differences that the causal backward
+    ones are delayed copies of: ``v`` by ``np.gradient`` (``(y_{n+1} - y_{n-1}) / 2 dt``), ``a`` by the
+    compact second difference ``(y_{n+1} - 2 y_n + y_{n-1}) / dt^2`` (on a non-uniform grid
+    ``2 [(y_{n+1} - y_n) / h_1 - (y_n - y_{n-1}) / h_0] / (h_0 + h_1)``), which is the causal ``a`` one
+    sample earlier. The compact stencil keeps the wheel-hop band (gain 0.93 at 30 Hz and 200 Hz, where
+    the gradient of the gradient has 0.74): at 60 Hz cut-off it gave the lowest potentiometer-load error
+    against the simulator's truth (bench_chassis_accuracy; 50 Hz or 70 Hz: 3 % more). NaN-tolerant: gaps
+    are bridged linearly for the filter and stay NaN.
 
     Args:
         t_s: (N,) times, s, nearly uniform. x: (N, K) values. cutoff_hz: low-pass cut-off, Hz, below
             half the sample rate (see :func:`rate_cutoff_hz`).
 
     Returns:
-        (rate, acceleration), each (N, K).
+        (rate, acceleration), each (N, K); the acceleration's first and last rows repeat their neighbours.
     """
     n = t_s.size
     if n < 2:
@@ -375,7 +381,12 @@ def zero_phase_rates(t_s: F64, x: F64, cutoff_hz: float) -> tuple[F64, F64]:
 
         filled = sosfiltfilt(butter2_lowpass_sos(cutoff_hz, fs), filled, axis=0)
     v = np.gradient(filled, t_s, axis=0)
-    a = np.gradient(v, t_s, axis=0)
+    a = np.zeros_like(filled)
+    if n >= 3:
+        h = np.diff(t_s)[:, None]
+        slope = np.diff(filled, axis=0) / h
+        a[1:-1] = 2.0 * (slope[1:] - slope[:-1]) / (h[1:] + h[:-1])
+        a[0], a[-1] = a[1], a[-2]
     v[bad] = np.nan
     a[bad] = np.nan
     return np.asarray(v), np.asarray(a)
@@ -639,7 +650,7 @@ def potentiometer_corner_loads(
     calibration: npt.ArrayLike | None = None,
     static_damper_travel_m: npt.ArrayLike | None = None,
     model_fz_n: npt.ArrayLike | None = None,
-    rate_cutoff: float = 80.0,
+    rate_cutoff: float = 60.0,
     unsprung_height_m: npt.ArrayLike | None = None,
     specific_force_xy: npt.ArrayLike | None = None,
     wheelbase_m: float = 0.0,

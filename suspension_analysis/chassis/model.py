@@ -115,7 +115,7 @@ class ChassisOptions:
     model_mean_after_s: float = 2.0
     calibration_window_s: tuple[float, float] | None = None
     static_damper_travel_m: tuple[float, float, float, float] | None = None
-    travel_cutoff_hz: float = 80.0
+    travel_cutoff_hz: float = 60.0
     balance_threshold_nm: float = 250.0
     yaw_rate_min_rps: float = 0.05
     corner_ay_min_mps2: float = 5.0

@@ -78,7 +78,7 @@ class LoadEstimator(BatchNode, Node):
             balance_threshold_nm=float(p("balance_threshold_nm", 250.0).value),
             yaw_rate_min_rps=float(p("yaw_rate_min_rps", 0.05).value),
             alpha_cutoff_hz=float(p("alpha_cutoff_hz", 15.0).value),
-            travel_cutoff_hz=float(p("travel_cutoff_hz", 80.0).value),
+            travel_cutoff_hz=float(p("travel_cutoff_hz", 60.0).value),
             standstill_speed_mps=float(p("standstill_speed_mps", 0.3).value),
             calibration_samples=calibration_samples,
             model_mean_after_s=model_mean_after_s,
