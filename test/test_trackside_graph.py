@@ -1,6 +1,7 @@
 """The live graph through the ``trackside`` runner, fed by ``bag_replay`` over loopback: every output topic
 at its expected rate (recorded by ``bag_record``), the live view serving them, and the recorded results
-against ``bag_to_report`` on the same bag (causal live filter vs offline smoother)."""
+against ``bag_to_report`` on the same bag (causal live filter vs offline smoother), on a demo bag that
+never stands still (model-mean potentiometer offsets) and on the bundled sample bag (standstill offsets)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,8 @@ import subprocess
 import sys
 import time
 import urllib.request
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -39,41 +42,32 @@ def get_json(url: str) -> Any:
         return json.loads(r.read())
 
 
-@pytest.fixture(scope="module")
-def graph_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    root = tmp_path_factory.mktemp("graph")
-    bag = write_demo_bag(root / "demo", DURATION_S, seed=5, imu_rate_hz=IMU_HZ)
+SAMPLE_BAG = ROOT / "bags" / "sample_lmp1" / "bag"
+SAMPLE_RATE = 4.0
+"""Replay speed of the sample bag (187 s at 50 Hz): the nodes match by stamp, so the results do not
+depend on it while they keep up."""
+
+
+def run_graph(bag: Path, root: Path, rate: float = 1.0, live_view: bool = False) -> dict[str, Any]:
+    """Replay ``bag`` through the trackside graph, recording the outputs (and polling the live view)."""
     record = root / "recorded"
     port = free_port()
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "suspension_analysis.trackside",
-            "--bag",
-            str(bag),
-            "--record",
-            str(record),
-            "--live-view",
-            "--port",
-            str(port),
-            "--drain",
-            "3",
-        ],
-        cwd=ROOT,
-        env=node_env(),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    cmd = [sys.executable, "-m", "suspension_analysis.trackside", "--bag", str(bag), "--record", str(record)]
+    cmd += ["--rate", str(rate), "--drain", "3"]
+    if live_view:
+        cmd += ["--live-view", "--port", str(port)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=node_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     live: dict[str, Any] = {}
-    deadline = time.monotonic() + 90.0
+    stamps = read_session(bag).imu.stamp_ns
+    deadline = time.monotonic() + 90.0 + 1.5e-9 * float(stamps[-1] - stamps[0]) / rate
     try:
         while proc.poll() is None and time.monotonic() < deadline:
-            try:
-                snap = get_json(f"http://127.0.0.1:{port}/data.json")
-            except OSError:
-                snap = None
+            snap = None
+            if live_view:
+                try:
+                    snap = get_json(f"http://127.0.0.1:{port}/data.json")
+                except OSError:
+                    snap = None
             if snap is not None:
                 live = snap
             time.sleep(0.5)
@@ -83,6 +77,18 @@ def graph_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
             proc.kill()
             out, err = proc.communicate()
     return {"bag": bag, "record": record, "code": proc.returncode, "stderr": err, "live": live}
+
+
+@pytest.fixture(scope="module")
+def graph_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    root = tmp_path_factory.mktemp("graph")
+    bag = write_demo_bag(root / "demo", DURATION_S, seed=5, imu_rate_hz=IMU_HZ)
+    return run_graph(bag, root, live_view=True)
+
+
+@pytest.fixture(scope="module")
+def sample_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    return run_graph(SAMPLE_BAG, tmp_path_factory.mktemp("sample"), rate=SAMPLE_RATE)
 
 
 def test_runner_stops_cleanly_after_the_replay(graph_run: dict[str, Any]) -> None:
@@ -123,25 +129,41 @@ def rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.nanmean(np.square(x))))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the live nodes differ from the offline door by far more than causal vs "
-    "smoother: this demo bag Fz ~1250-1400 N RMS, speed 0.1 m/s, y 1.4 m; the sample bag (with a "
-    "standstill) Fz 400-500 N against 1 N causal-vs-smoothed. Fz: the potentiometer loads' rate terms "
-    "(damping, unsprung inertia) come from a causal 15 Hz differentiator live and a 7-sample "
-    "Savitzky-Golay fit offline (they correlate only 0.4-0.66 here), and without a standstill the live "
-    "offsets are the model-mean ones of the samples so far (the offline's of the whole session: "
-    "+-450 N early on); remove this marker once consistent",
-)
-def test_live_results_agree_with_bag_to_report_within_causal_vs_smoother(graph_run: dict[str, Any]) -> None:
-    """Tolerance per quantity: 3 x RMS(offline causal - offline smoothed) on the same bag, with a floor at the
-    resolution that matters to the engineer (GPS-limited position, load cell class, slip gauge)."""
-    bag = graph_run["bag"]
+@dataclass
+class Agreement:
+    """Per quantity: RMS(live - offline smoothed), RMS(live - offline causal) and the tolerance."""
+
+    err: dict[str, float]
+    err_causal: dict[str, float]
+    spread: dict[str, float]
+    tol: dict[str, float]
+    offset_source: str
+
+    def failures(self, prefix: tuple[str, ...]) -> list[str]:
+        return [
+            f"{k}: live-offline {self.err[k]:.4g} > {self.tol[k]:.4g} (live-causal {self.err_causal[k]:.4g})"
+            for k in self.err
+            if k.startswith(prefix) and not self.err[k] <= self.tol[k]
+        ]
+
+
+_AGREEMENT: dict[Path, Agreement] = {}
+
+
+def agreement(run: dict[str, Any]) -> Agreement:
+    """The recorded live results against ``bag_to_report``'s (smoothed and causal) on the same bag.
+
+    Tolerance per quantity: 3 x RMS(offline causal - offline smoothed) on the same bag, with a floor at
+    the resolution that matters to the engineer (GPS-limited position, load cell class, slip gauge)."""
+    bag = run["bag"]
+    if bag in _AGREEMENT:
+        return _AGREEMENT[bag]
+    assert run["code"] == 0, run["stderr"][-3000:]
     session = read_session(bag)
     models = load_models(None, None)
     smooth = analyse_session(session, bag, *models, smooth=True)
     causal = analyse_session(session, bag, *models, smooth=False)
-    rec = read_bag(graph_run["record"])
+    rec = read_bag(run["record"])
     t_off = smooth.columns["t_s"]
 
     def offline(a: Any, name: str, stamps_ns: np.ndarray) -> np.ndarray:
@@ -170,11 +192,57 @@ def test_live_results_agree_with_bag_to_report_within_causal_vs_smoother(graph_r
                 0.002,
             )
         )
-    failures = []
+    out = Agreement({}, {}, {}, {}, str(causal.result.summary["potentiometer_offset_source"]))
     for label, live, name, stamps, floor in checks:
-        ref = offline(smooth, name, stamps)
-        tol = max(3.0 * rms(offline(causal, name, stamps) - ref), floor)
-        err = rms(live - ref)
-        if not err <= tol:
-            failures.append(f"{label}: live-offline {err:.4g} > {tol:.4g}")
+        ref, ref_causal = offline(smooth, name, stamps), offline(causal, name, stamps)
+        out.spread[label] = rms(ref_causal - ref)
+        out.tol[label] = max(3.0 * out.spread[label], floor)
+        out.err[label] = rms(live - ref)
+        out.err_causal[label] = rms(live - ref_causal)
+    assert out.offset_source == smooth.result.summary["potentiometer_offset_source"]
+    _AGREEMENT[bag] = out
+    return out
+
+
+@pytest.mark.parametrize(
+    ("run", "offsets"), [("graph_run", "model_mean"), ("sample_run", "window")], ids=["no_standstill", "sample"]
+)
+def test_live_results_agree_with_bag_to_report_within_causal_vs_smoother(
+    run: str, offsets: str, request: pytest.FixtureRequest
+) -> None:
+    """Corner loads and slip angles: the live nodes against the offline door, on a bag that never stands
+    still (offsets matched to the model loads) and on one that starts parked (standstill offsets)."""
+    a = agreement(request.getfixturevalue(run))
+    assert a.offset_source == offsets
+    failures = a.failures(("fz_", "slip_"))
+    assert not failures, "; ".join(failures)
+    # Closer still to the offline causal path, which runs the live estimator's filters and offset rule:
+    # what is left comes from the inputs (the live odometry; the raw IMU where the offline pipeline takes
+    # the fusion's bias-corrected one).
+    for c in ("fl", "fr", "rl", "rr"):
+        k = f"fz_{c}_n"
+        assert a.err_causal[k] <= max(0.1 * a.spread[k], 50.0), (k, a.err_causal[k], a.spread[k])
+
+
+@pytest.mark.parametrize(
+    "run",
+    [
+        pytest.param(
+            "graph_run",
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="the live navigation filter differs from the offline causal one on this demo bag "
+                "(live - offline causal RMS x 0.6 m, y 1.4 m, speed 0.09 m/s against causal - smoothed "
+                "0.17 m, 0.07 m, 0.026 m/s); remove this marker once the live and offline fusion agree",
+            ),
+        ),
+        "sample_run",
+    ],
+    ids=["no_standstill", "sample"],
+)
+def test_live_fusion_agrees_with_bag_to_report_within_causal_vs_smoother(
+    run: str, request: pytest.FixtureRequest
+) -> None:
+    """Position and speed of the live fusion against the offline door on the same bag."""
+    failures = agreement(request.getfixturevalue(run)).failures(("x_", "y_", "speed_"))
     assert not failures, "; ".join(failures)
