@@ -143,7 +143,8 @@ def run_pipeline(
         fusion_config: fusion settings; its GPS lever arm and latency are taken from the vehicle file
             when left at their defaults (zero).
         chassis_options: chassis settings.
-        smooth: run the RTS smoother (offline best estimate); ``False`` gives the causal estimate.
+        smooth: run the RTS smoother and the zero-phase chassis filters (offline best estimate);
+            ``False`` gives the causal estimate (the chassis as the live estimator computes it).
         lap_times_s: optional (start, end) of each lap, s since the first IMU stamp, for per-lap numbers.
 
     Raises:

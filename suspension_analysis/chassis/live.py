@@ -3,7 +3,10 @@
 The offline :func:`~suspension_analysis.chassis.model.analyse_chassis` sees the whole session and uses
 zero-phase filters; live, samples arrive in order and the estimate may only use the past. This class
 keeps the causal filter states and the potentiometer calibration between calls; each call takes a
-chunk of M samples and runs the same vectorised functions on it. No Python loop per sample.
+chunk of M samples and runs the same vectorised functions on it. No Python loop per sample. The
+travel rates (:class:`~suspension_analysis.chassis.loads.CausalRates`) and the offset rule
+(:class:`~suspension_analysis.chassis.loads.OffsetCalibration`) are the ones ``analyse_chassis(...,
+causal=True)`` runs over a whole session, and ``test_chassis_causal`` pins the two equal sample by sample.
 
 :meth:`LiveChassisEstimator.step` is the per-sample path of the 1 kHz node (~0.1 ms instead of ~1 ms
 for a one-row :meth:`~LiveChassisEstimator.update`: at M = 1 the vectorised functions cost their numpy
@@ -12,8 +15,8 @@ that is affine in its inputs (the load-transfer model, the potentiometer loads, 
 is applied as the matrix obtained by evaluating the offline function itself on basis inputs once, at
 construction (exact for an affine function, to rounding). Only the short non-affine pieces (rigid-body
 kinematics, standard deviations, the load-share split of the tyre forces, the causal filters) are
-written again for plain floats, each marked so; ``test_chassis_live`` checks that the two paths agree to
-1e-9 on random inputs.
+written again for plain floats, each marked so; ``test_chassis_live_step`` checks that the two paths
+agree to 1e-9 on random inputs.
 """
 
 from __future__ import annotations
