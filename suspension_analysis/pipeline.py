@@ -148,7 +148,8 @@ def run_pipeline(
             vehicle file's (the one rule of :func:`suspension_analysis.chassis.vehicle.resolve_vehicle`,
             as in the live nodes); set them with the two overrides below.
         chassis_options: chassis settings.
-        smooth: run the RTS smoother (offline best estimate); ``False`` gives the causal estimate.
+        smooth: run the RTS smoother and the zero-phase chassis filters (offline best estimate);
+            ``False`` gives the causal estimate (the chassis as the live estimator computes it).
         lap_times_s: optional (start, end) of each lap, s since the first IMU stamp, for per-lap numbers.
         gps_lever_arm_m: CoG to GPS antenna, body frame, m; ``None``: the vehicle file's.
         gps_latency_s: fix stamp minus measurement time, s; ``None``: the vehicle file's.
@@ -202,7 +203,9 @@ def run_pipeline(
         travel = travel_at(
             t, rel(session.travel.stamp_ns)[order], np.asarray(session.travel.position_m)[order]
         )
-    chassis = analyse_chassis(vehicle, t, omega, f_body, rot, fused.velocity_enu_mps, travel, chassis_options)
+    chassis = analyse_chassis(
+        vehicle, t, omega, f_body, rot, fused.velocity_enu_mps, travel, chassis_options, causal=not smooth
+    )
     # Contact-point speeds from the body velocity R^T v and rates: the live node's equations (its
     # odometry twist is R^T v too); the camber came from the same WheelKinematics in analyse_chassis.
     v_body = np.einsum("nji,nj->ni", rot, fused.velocity_enu_mps)
