@@ -1,4 +1,4 @@
-"""Accuracy of the whole offline chain against the simulator's truth (issue 6, item 10), with margin.
+"""Accuracy of the whole offline chain against the simulator's truth, with margin.
 
 One simulated lap with the default sensor noise (seeded), the pipeline on its sensor arrays, and the
 truth table compared column by column while the car moves. Targets: fused corner loads <= 3 % of the

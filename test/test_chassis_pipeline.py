@@ -4,7 +4,7 @@ The car drives a circle at constant speed: lateral acceleration v^2/R, yaw rate 
 steady-state corner loads follow the textbook load transfer (static + lateral transfer split by the
 roll stiffness of suspension and tyres in series + aero per axle) computed here independently of the
 chassis code; the potentiometers read the wheel travels that carry those loads through springs and
-anti-roll bars. The fused loads must match to 0.5 % (issue 6, item 10).
+anti-roll bars. The fused loads must match to 0.5 %.
 """
 
 from __future__ import annotations

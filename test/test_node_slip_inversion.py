@@ -126,7 +126,7 @@ def _same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:
 
 @pytest.fixture(scope="module")
 def batch_reference(ros: None) -> tuple[list[bytes], list[bytes], list[bytes], dict[str, np.ndarray]]:
-    """The messages and what the vectorised path (the node before the tracker) publishes for them."""
+    """The messages and what the vectorised inversion (the per-sample tracker's reference) publishes for them."""
     odom, loads, states = _messages(N)
     node, sent = _node(batch_min=1)
     try:
