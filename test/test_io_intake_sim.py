@@ -19,12 +19,13 @@ import numpy as np
 import pytest
 
 from suspension_analysis.chassis.vehicle import load_vehicle
+from suspension_analysis.fusion.geodesy import Datum
 from suspension_analysis.io import ImuArrays, SessionArrays, read_session, write_input_bag
 from suspension_analysis.io.intake import take_rows
 from suspension_analysis.report.analysis import SessionAnalysis, analyse_session
 from suspension_analysis.report.models import load_models
 from suspension_analysis.sim.sensors import ImuParams, imu_measure
-from suspension_analysis.sim.session import SessionConfig, SimResult, simulate_session
+from suspension_analysis.sim.session import DEFAULT_DATUM, SessionConfig, SimResult, simulate_session
 
 IMU_HZ = 100.0
 FINE_HZ = 1000.0
@@ -83,8 +84,9 @@ def faulty(sim: SimResult, seed: int = 11) -> tuple[SessionArrays, dict[str, int
 
 
 def analyse(session: SessionArrays, path: Path) -> tuple[SessionAnalysis, SessionArrays]:
+    """Through a bag and ``read_session``, in the simulator's ENU frame (its datum, as ``--datum`` gives)."""
     back = read_session(write_input_bag(path, session, storage="sqlite3"))
-    return analyse_session(back, path, *load_models(None, None)), back
+    return analyse_session(back, path, *load_models(None, None), datum=Datum(*DEFAULT_DATUM)), back
 
 
 def errors(a: SessionAnalysis, sim: SimResult) -> dict[str, Any]:

@@ -21,6 +21,7 @@ import numpy.typing as npt
 
 from suspension_analysis.chassis._butter import butter2_lowpass_sos, sos_step_state
 from suspension_analysis.chassis._checks import F64, as_array, same_length
+from suspension_analysis.chassis._uniform import is_uniform, on_uniform_grid
 from suspension_analysis.chassis.model_errors import ChassisModelError
 
 G = 9.80665
@@ -356,7 +357,9 @@ def zero_phase_rates(t_s: F64, x: F64, cutoff_hz: float) -> tuple[F64, F64]:
     sample earlier. The compact stencil keeps the wheel-hop band (gain 0.93 at 30 Hz and 200 Hz, where
     the gradient of the gradient has 0.74): at 60 Hz cut-off it gave the lowest potentiometer-load error
     against the simulator's truth (bench_chassis_accuracy; 50 Hz or 70 Hz: 3 % more). NaN-tolerant: gaps
-    are bridged linearly for the filter and stay NaN.
+    are bridged linearly for the filter and stay NaN. Irregular stamps (steps more than 20 % off the
+    median) are filtered on a uniform grid at the median step, segment by segment between gaps
+    (:func:`~suspension_analysis.chassis._uniform.on_uniform_grid`).
 
     Args:
         t_s: (N,) times, s, nearly uniform. x: (N, K) values. cutoff_hz: low-pass cut-off, Hz, below
@@ -375,11 +378,26 @@ def zero_phase_rates(t_s: F64, x: F64, cutoff_hz: float) -> tuple[F64, F64]:
         for c in range(x.shape[1]):  # per column, not per sample
             good = ~bad[:, c]
             filled[:, c] = np.interp(idx, idx[good], x[good, c]) if good.any() else 0.0
-    fs = 1.0 / float(np.median(np.diff(t_s)))
+    dt = float(np.median(np.diff(t_s)))
+    if is_uniform(t_s, dt):
+        v, a = _uniform_rates(t_s, filled, cutoff_hz, dt)
+    else:  # a logger's jitter or dropped samples: the same filter on a uniform grid (chassis._uniform)
+        v = on_uniform_grid(t_s, filled, dt, lambda tu, xu, step: _uniform_rates(tu, xu, cutoff_hz, step)[0])
+        a = on_uniform_grid(t_s, filled, dt, lambda tu, xu, step: _uniform_rates(tu, xu, cutoff_hz, step)[1])
+    v[bad] = np.nan
+    a[bad] = np.nan
+    return np.asarray(v), np.asarray(a)
+
+
+def _uniform_rates(t_s: F64, filled: F64, cutoff_hz: float, dt: float) -> tuple[F64, F64]:
+    """:func:`zero_phase_rates` of finite (N, K) ``filled`` sampled every ``dt`` s."""
+    n = t_s.size
+    if n < 2:
+        return np.zeros_like(filled), np.zeros_like(filled)
     if n > 9:  # sosfiltfilt's padding needs 3 (2 sections + 1) samples
         from scipy.signal import sosfiltfilt  # imported here: keeps the live nodes' start-up short
 
-        filled = sosfiltfilt(butter2_lowpass_sos(cutoff_hz, fs), filled, axis=0)
+        filled = sosfiltfilt(butter2_lowpass_sos(cutoff_hz, 1.0 / dt), filled, axis=0)
     v = np.gradient(filled, t_s, axis=0)
     a = np.zeros_like(filled)
     if n >= 3:
@@ -387,9 +405,7 @@ def zero_phase_rates(t_s: F64, x: F64, cutoff_hz: float) -> tuple[F64, F64]:
         slope = np.diff(filled, axis=0) / h
         a[1:-1] = 2.0 * (slope[1:] - slope[:-1]) / (h[1:] + h[:-1])
         a[0], a[-1] = a[1], a[-2]
-    v[bad] = np.nan
-    a[bad] = np.nan
-    return np.asarray(v), np.asarray(a)
+    return v, a
 
 
 def hold_missing(x: F64, last: F64) -> F64:
