@@ -210,3 +210,27 @@ def test_report_shows_the_repairs_and_matches_the_clean_run(tmp_path: Path) -> N
     assert [lap["time_s"] for lap in got["laps"]] == pytest.approx([lap["time_s"] for lap in ref["laps"]], abs=0.02)
     assert got["distance_m"] == pytest.approx(ref["distance_m"], rel=1e-3)
     assert got["fz_max_n"] == pytest.approx(ref["fz_max_n"], rel=0.01)
+
+
+def test_absurd_stamps_and_a_clock_jump_never_crash_the_report(tmp_path: Path) -> None:
+    import json
+
+    from suspension_analysis.io import ImuArrays
+    from suspension_analysis.report.cli import main
+    from suspension_analysis.report.demo import demo_session
+
+    s = demo_session(40.0)
+    imu = s.imu
+    stamps = imu.stamp_ns.copy()
+    stamps[500] += 50 * 365 * 86400 * 1_000_000_000  # 50 years off
+    stamps[800] = 1  # a clock near zero
+    # the IMU clock jumps back 2 s at 30 s and runs on: its first 2 s after the jump overlap and go
+    jump = int(np.searchsorted(imu.stamp_ns, imu.stamp_ns[0] + 30_000_000_000))
+    stamps[jump:] -= 2_000_000_000
+    bad = ImuArrays(stamps, imu.angular_velocity, imu.linear_acceleration, log_time_ns=imu.stamp_ns.copy())
+    bag = write_input_bag(tmp_path / "bag", SessionArrays(bad, s.fix, s.vel, s.travel))
+    assert main([str(bag), "--out", str(tmp_path / "out"), "--no-progress"]) == 0
+    rep = json.loads((tmp_path / "out" / "summary.json").read_text())["input_repairs"]["/imu/data"]
+    assert rep["absurd_stamp"] == 2
+    assert rep["clock_jump"] == pytest.approx(200, abs=1)  # 2 s at 100 Hz
+    assert rep["kept"] == len(imu) - 2 - rep["clock_jump"]
