@@ -15,7 +15,8 @@ sees a stream, :func:`clean_session` applies to each topic, in this order (pure 
 3. **clock jumps back**: in arrival (log) order, a stamp more than :data:`JUMP_BACK_NS` older than the
    previous one starts a new clock epoch (a restarted source, a looped replay, a GPS-time correction).
    Samples of a later epoch whose stamps do not lie after everything before it are dropped
-   (``clock_jump``): sorting them in would interleave two clocks.
+   (``clock_jump``): sorting them in would interleave two clocks. A single message arriving more than
+   1 s late is such an epoch of its own, and is counted here too.
 4. **order**: a sample older than one that arrived before it is counted (``out_of_order``), then the
    stream is sorted by ``header.stamp`` (stable: arrival order among equal stamps).
 5. **repeated stamps**: a sample with the stamp of the one before it is dropped, as ``duplicate`` when its
