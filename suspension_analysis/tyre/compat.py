@@ -71,7 +71,7 @@ def mfeval(tir: str | Path | TirFile | TyreModel, inputs: ArrayLike, use_mode: i
     p = np.where(p == 0, k["INFLPRES"], p)
     cols = [arr[:, i] for i in range(6)]
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        r = evaluate(k, cols[0], cols[1], cols[2], cols[3], cols[4], cols[5], p, mode=mode)
+        r = evaluate(model.coefficients(mode), cols[0], cols[1], cols[2], cols[3], cols[4], cols[5], p, mode=mode)
         out = np.empty((arr.shape[0], 30))
         for j, name in enumerate(MFEVAL_COLUMNS):
             if name == "instKya":

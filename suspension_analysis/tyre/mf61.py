@@ -19,10 +19,10 @@ Two deliberate departures from MFeval (documented, outside the reference's own t
 - in turn-slip mode at ``phit = 0`` MFeval's ``zeta7 = acos(Mzp90/|Drp|)`` is 0/0 = NaN; here the
   ratio's limit for ``phit -> 0`` is used, so Mz is finite and continuous.
 
-Speed: numpy's float64 ``sin``/``cos`` are not SIMD-vectorised (about 12 ns per element here) while
-``tan`` and ``arctan`` are (about 2 ns), so sines and cosines are computed from the half-angle tangent,
-``sin x = 2t/(1+t^2)``, ``cos x = (1-t^2)/(1+t^2)``, ``t = tan(x/2)`` (absolute error ~1e-16), and
-``cos(atan y) = 1/sqrt(1+y^2)`` exactly.
+The slip-independent terms of the force equations come from
+:meth:`suspension_analysis.tyre.coefficients.MF61Coefficients.point` (shared with the inverse and the
+per-sample tracker); sines and cosines of arrays from the half-angle tangent
+(:mod:`suspension_analysis.tyre.fastmath`).
 """
 
 from __future__ import annotations
@@ -35,13 +35,13 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from suspension_analysis.tyre.coefficients import EPS, MF61Coefficients, PointCoefficients
 from suspension_analysis.tyre.errors import TyreInputError
+from suspension_analysis.tyre.fastmath import cos, cos_atan, mf_argument, sgn1, sin
 
 FloatArray = npt.NDArray[np.float64]
 ArrayLike = npt.ArrayLike
 
-_EPS = 1e-6  # epsilon of (4.E6a) ... used by MFeval for every singularity guard
-_HALF_PI = 0.5 * math.pi
 
 
 @dataclass(frozen=True)
@@ -77,40 +77,13 @@ class Mode:
         return (100 if self.limits else 200) + (20 if self.alpha_star else 10) + (2 if self.turn_slip else 1)
 
 
-def _sin(x: Any) -> Any:
-    t = np.tan(0.5 * x)
-    return 2.0 * t / (1.0 + t * t)
-
-
-def _cos(x: Any) -> Any:
-    t = np.tan(0.5 * x)
-    t2 = t * t
-    return (1.0 - t2) / (1.0 + t2)
-
-
-def _cos_atan(y: Any) -> Any:
-    """cos(atan(y)) = 1/sqrt(1 + y^2)."""
-    return 1.0 / np.sqrt(1.0 + y * y)
-
-
-def _sgn1(x: Any) -> Any:
-    """sign(x) with sign(0) = +1, MFeval's guard against 0 denominators."""
-    return np.where(x < 0, -1.0, 1.0)
-
-
-def _mf(b: Any, c: float, e: Any, x: Any) -> Any:
-    """The Magic Formula kernel C*atan(Bx - E(Bx - atan(Bx))) (argument of the outer sin/cos)."""
-    bx = b * x
-    return c * np.arctan(bx - e * (bx - np.arctan(bx)))
-
-
 def _f(a: ArrayLike) -> FloatArray:
     arr = np.asarray(a, dtype=np.float64)
     return arr
 
 
 def evaluate(
-    k: Mapping[str, float],
+    c: MF61Coefficients,
     fz: ArrayLike,
     kappa: ArrayLike,
     alpha: ArrayLike,
@@ -125,13 +98,16 @@ def evaluate(
     """Evaluate the MF 6.1 steady state (the engine behind every public call).
 
     Parameters broadcast against each other: ``fz`` N, ``kappa`` -, ``alpha`` rad, ``gamma`` rad,
-    ``phit`` 1/m, ``vx`` m/s, ``p`` Pa (already resolved: no 0 placeholder here). ``k`` is the coefficient
-    mapping of :class:`~suspension_analysis.tyre.params.TyreParameters`.
+    ``phit`` 1/m, ``vx`` m/s, ``p`` Pa (already resolved: no 0 placeholder here). ``c``: the tyre's prepared
+    coefficients for ``mode.limits`` (:meth:`~suspension_analysis.tyre.model.TyreModel.coefficients`).
 
     Returns a dict of arrays (possibly 0-d or not yet broadcast): always ``fx, fy``; unless
     ``forces_only`` also every output of :class:`~suspension_analysis.tyre.model.TyreOutputs` under the
     MFeval names (``Fz, Mx, My, Mz, kappa, alpha, ...``).
     """
+    if c.limits != mode.limits:
+        raise TyreInputError(f"coefficients prepared for limits={c.limits}, mode {mode.number} has {mode.limits}")
+    k = c.values
     fz = np.maximum(_f(fz), 0.0)  # Fz < 0 -> 0 in every mode
     kappa, alpha, gamma, phit, vx, p = _f(kappa), _f(alpha), _f(gamma), _f(phit), _f(vx), _f(p)
     u_fz, u_kappa, u_alpha, u_gamma, u_vx = fz, kappa, alpha, gamma, vx
@@ -154,18 +130,13 @@ def evaluate(
         if np.any(low_a):
             alpha = np.where(low_a, alpha * speed_sum / vxlow, alpha)
         alpha = np.clip(alpha, k["ALPMIN"], k["ALPMAX"])
-        gamma = np.clip(gamma, k["CAMMIN"], k["CAMMAX"])
-        fz = np.minimum(fz, k["FZMAX"])
-        fz_low = np.maximum(fz, k["FZMIN"])
-        p = np.clip(p, k["PRESMIN"], k["PRESMAX"])
         kappa = np.clip(kappa, k["KPUMIN"], k["KPUMAX"])
-    else:
-        fz_low = fz
+    fz, gamma, p = c.clip_inputs(fz, gamma, p)
+    fz_low = np.maximum(fz, k["FZMIN"]) if mode.limits else fz
 
     fnomin, r0, lfzo = k["FNOMIN"], k["UNLOADED_RADIUS"], k["LFZO"]
-    fz0p = lfzo * fnomin  # (4.E1)
-    dfz = (fz - fz0p) / fz0p  # (4.E2a)
-    dpi = (p - k["NOMPRES"]) / k["NOMPRES"]  # (4.E2b)
+    fz0p = c.fz0p  # (4.E1)
+    dfz, dpi = c.increments(fz, p)  # (4.E2a), (4.E2b)
 
     need_omega = mode.turn_slip or not forces_only
     if need_omega:
@@ -177,7 +148,7 @@ def evaluate(
         # Spin phi (4.76) with MFeval's sign convention (z up) and Vc' = |V| kept >= VXLOW
         eps_g = k["PECP1"] * (1.0 + k["PECP2"] * dfz)  # (4.90)
         v = np.sqrt(vx * vx + (np.tan(alpha) * vx) ** 2)
-        vcp = np.where(np.abs(vx) < vxlow, vxlow * _sgn1(vx), v)
+        vcp = np.where(np.abs(vx) < vxlow, vxlow * sgn1(vx), v)
         phi = (-phit * vcp - (1.0 - eps_g) * omega * np.sin(gamma)) / vcp
 
     # calculateBasic
@@ -186,147 +157,63 @@ def evaluate(
         gamma_s = np.sin(gamma)  # (4.E4)
     else:
         alpha_s, gamma_s = alpha, gamma
-    lmux, lmuy = k["LMUX"], k["LMUY"]  # LMU*' = LMU* = LMU (LMUV = 0, Amu = 1 as MFeval)
 
-    # ---------------- pure longitudinal Fx0 (4.E9-4.E18)
+    # ---------------- turn slip factors (4.77-4.90, 4.105, 4.106)
     zeta1: Any = 1.0
-    if mode.turn_slip:
-        bxp = k["PDXP1"] * (1.0 + k["PDXP2"] * dfz) * _cos_atan(k["PDXP3"] * kappa)  # (4.106)
-        zeta1 = _cos_atan(bxp * r0 * phi)  # (4.105)
-    cx = k["PCX1"] * k["LCX"]
-    mux = (
-        (k["PDX1"] + k["PDX2"] * dfz)
-        * (1.0 + k["PPX3"] * dpi + k["PPX4"] * dpi * dpi)
-        * (1.0 - k["PDX3"] * gamma * gamma)
-        * lmux
-    )  # (4.E13) with the real camber, as MFeval
-    mux = np.where(fz == 0, 0.0, mux)
-    dx = mux * fz * zeta1
-    kxk = (
-        fz
-        * (k["PKX1"] + k["PKX2"] * dfz)
-        * np.exp(k["PKX3"] * dfz)
-        * (1.0 + k["PPX1"] * dpi + k["PPX2"] * dpi * dpi)
-        * k["LKX"]
-    )  # (4.E15)
-    bx = kxk / (cx * dx + _EPS * _sgn1(dx))  # (4.E16)
-    shx = (k["PHX1"] + k["PHX2"] * dfz) * k["LHX"]
-    svx = fz * (k["PVX1"] + k["PVX2"] * dfz) * k["LVX"] * lmux * zeta1
-    if red_smooth is not None:
-        shx = shx * red_smooth
-        svx = svx * red_smooth
-    kx = kappa + shx
-    ex = (k["PEX1"] + k["PEX2"] * dfz + k["PEX3"] * dfz * dfz) * (1.0 - k["PEX4"] * np.sign(kx)) * k["LEX"]
-    if mode.limits:
-        ex = np.minimum(ex, 1.0)
-    fx0 = dx * _sin(_mf(bx, cx, ex, kx)) + svx
-    fx0 = np.where(vx < 0, -fx0, fx0)
-
-    # ---------------- pure lateral Fy0 (4.E19-4.E30), turn slip (4.77-4.90)
     zeta2: Any = 1.0
     zeta3: Any = 1.0
+    shyp: Any = None
     if mode.turn_slip:
-        zeta3 = _cos_atan(k["PKYP1"] * r0 * r0 * phi * phi)  # (4.79)
-        byp = k["PDYP1"] * (1.0 + k["PDYP2"] * dfz) * _cos_atan(k["PDYP3"] * np.tan(alpha))  # (4.78)
+        bxp = k["PDXP1"] * (1.0 + k["PDXP2"] * dfz) * cos_atan(k["PDXP3"] * kappa)  # (4.106)
+        zeta1 = cos_atan(bxp * r0 * phi)  # (4.105)
+        zeta3 = cos_atan(k["PKYP1"] * r0 * r0 * phi * phi)  # (4.79)
+        byp = k["PDYP1"] * (1.0 + k["PDYP2"] * dfz) * cos_atan(k["PDYP3"] * np.tan(alpha))  # (4.78)
         rphi = r0 * np.abs(phi)
-        zeta2 = _cos_atan(byp * (rphi + k["PDYP4"] * np.sqrt(rphi)))  # (4.77)
-    kyg0 = fz * (k["PKY6"] + k["PKY7"] * dfz) * (1.0 + k["PPY5"] * dpi) * k["LKYC"]  # (4.E30)
-    cy = k["PCY1"] * k["LCY"]
+        zeta2 = cos_atan(byp * (rphi + k["PDYP4"] * np.sqrt(rphi)))  # (4.77)
+        at0 = c.point(fz, gamma, p, gamma_s=0.0, zeta3=zeta3)  # Kya at zero camber, Kyg0
+        kya0_p = at0.kya + EPS * sgn1(at0.kya)
+        dhyp = (k["PHYP2"] + k["PHYP3"] * dfz) * np.sign(vx)  # (4.86)
+        ehyp = min(k["PHYP4"], 1.0) if mode.limits else k["PHYP4"]  # (4.87)
+        chyp = k["PHYP1"]
+        bhyp = at0.kyg0 / (1.0 - eps_g) / (chyp * dhyp * kya0_p)  # (4.88), (4.89)
+        shyp = dhyp * sin(mf_argument(bhyp, chyp, ehyp, r0 * phi)) * np.sign(vx)  # (4.80)
+    co = c.point(
+        fz, gamma, p, gamma_s=gamma_s, zeta1=zeta1, zeta2=zeta2, zeta3=zeta3, shyp=shyp, red=red_smooth
+    )
 
-    def kya_of(gs: Any) -> Any:
-        # (4.E25) cornering stiffness
-        return (
-            k["PKY1"]
-            * fz0p
-            * (1.0 + k["PPY1"] * dpi)
-            * (1.0 - k["PKY3"] * np.abs(gs))
-            * _sin(
-                k["PKY4"]
-                * np.arctan((fz / fz0p) / ((k["PKY2"] + k["PKY5"] * gs * gs) * (1.0 + k["PPY2"] * dpi)))
-            )
-            * zeta3
-            * k["LKY"]
-        )
+    # ---------------- pure longitudinal Fx0 (4.E9-4.E18)
+    cx = c.cx
+    kx = kappa + co.shx
+    fx0 = co.dx * sin(mf_argument(co.bx, cx, np.where(kx < 0, co.ex_n, co.ex_p), kx)) + co.svx
+    fx0 = np.where(vx < 0, -fx0, fx0)
 
-    kya0_p: Any = None
-    if mode.turn_slip:
-        kya0 = kya_of(0.0)
-        kya0_p = kya0 + _EPS * _sgn1(kya0)
+    # ---------------- pure lateral Fy0 (4.E19-4.E30)
+    cy = c.cy
 
-    def fy0_of(gs: Any) -> tuple[Any, Any, Any, Any, Any, Any]:
-        """Fy0 for camber* ``gs``: returns Fy0, muy (zeroed at Fz = 0), Kya, SHy, SVy, By."""
-        kya = kya_of(gs)
-        svyg = fz * (k["PVY3"] + k["PVY4"] * dfz) * gs * k["LKYC"] * lmuy * zeta2  # (4.E28)
-        kya_p = kya + _EPS * _sgn1(kya)
-        if mode.turn_slip:
-            dhyp = (k["PHYP2"] + k["PHYP3"] * dfz) * np.sign(vx)  # (4.86)
-            ehyp = min(k["PHYP4"], 1.0) if mode.limits else k["PHYP4"]  # (4.87)
-            chyp = k["PHYP1"]
-            bhyp = kyg0 / (1.0 - eps_g) / (chyp * dhyp * kya0_p)  # (4.88), (4.89)
-            shyp = dhyp * _sin(_mf(bhyp, chyp, ehyp, r0 * phi)) * np.sign(vx)  # (4.80)
-            # zeta0 = 0, zeta4 = 1 + SHyp - SVyg/Kya' (4.83-4.84)
-            shy = (k["PHY1"] + k["PHY2"] * dfz) * k["LHY"] + shyp - svyg / kya_p
-        else:
-            shy = (k["PHY1"] + k["PHY2"] * dfz) * k["LHY"] + (kyg0 * gs - svyg) / kya_p  # (4.E27)
-        svy = fz * (k["PVY1"] + k["PVY2"] * dfz) * k["LVY"] * lmuy * zeta2 + svyg  # (4.E29)
-        if red_smooth is not None:
-            svy = svy * red_smooth
-            shy = shy * red_smooth
-        alphay = alpha_s + shy  # (4.E20)
-        muy = (
-            (k["PDY1"] + k["PDY2"] * dfz)
-            * (1.0 + k["PPY3"] * dpi + k["PPY4"] * dpi * dpi)
-            * (1.0 - k["PDY3"] * gs * gs)
-            * lmuy
-        )  # (4.E23)
-        dy = muy * fz * zeta2
-        ey = (
-            (k["PEY1"] + k["PEY2"] * dfz)
-            * (1.0 + k["PEY5"] * gs * gs - (k["PEY3"] + k["PEY4"] * gs) * _sgn1(alphay))
-            * k["LEY"]
-        )  # (4.E24)
-        if mode.limits:
-            ey = np.minimum(ey, 1.0)
-        by = kya / (cy * dy + _EPS * _sgn1(dy))  # (4.E26)
-        fy0 = dy * _sin(_mf(by, cy, ey, alphay)) + svy
+    def fy0_of(cc: PointCoefficients) -> Any:
+        alphay = alpha_s + cc.shy  # (4.E20)
+        fy0 = cc.dy * sin(mf_argument(cc.by, cy, np.where(alphay < 0, cc.ey_n, cc.ey_p), alphay)) + cc.svy
         if mode.alpha_star:
             fy0 = np.where(vx < 0, -fy0, fy0)
-        muy = np.where(fz == 0, 0.0, muy)
-        return fy0, muy, kya, shy, svy, by
+        return fy0
 
-    fy0, muy, kya, shy, svy, by = fy0_of(gamma_s)
+    fy0 = fy0_of(co)
 
     # ---------------- combined Fx (4.E50-4.E57)
-    exa = k["REX1"] + k["REX2"] * dfz
-    if mode.limits:
-        exa = np.minimum(exa, 1.0)
-    shxa, cxa = k["RHX1"], k["RCX1"]
-    bxa = (k["RBX1"] + k["RBX3"] * gamma_s * gamma_s) * _cos_atan(k["RBX2"] * kappa) * k["LXAL"]
-    gxa = _cos(_mf(bxa, cxa, exa, alpha_s + shxa))
+    shxa, cxa, exa = c.shxa, c.cxa, co.exa
+    bxa = co.bxa0 * cos_atan(c.rbx2 * kappa) * c.lxal
+    gxa = cos(mf_argument(bxa, cxa, exa, alpha_s + shxa))
     if shxa != 0.0:
-        gxa = gxa / _cos(_mf(bxa, cxa, exa, shxa))
+        gxa = gxa / cos(mf_argument(bxa, cxa, exa, shxa))
     fx = gxa * fx0
 
     # ---------------- combined Fy (4.E58-4.E67)
-    dvyk = (
-        muy
-        * fz
-        * (k["RVY1"] + k["RVY2"] * dfz + k["RVY3"] * gamma_s)
-        * _cos_atan(k["RVY4"] * alpha_s)
-        * zeta2
-    )
-    svyk = dvyk * _sin(k["RVY5"] * np.arctan(k["RVY6"] * kappa)) * k["LVYKA"]
+    svyk = co.dvyk0 * cos_atan(c.rvy4 * alpha_s) * sin(c.rvy5 * np.arctan(c.rvy6 * kappa)) * c.lvyka
     if red_smooth is not None:
         svyk = svyk * red_smooth
-    shyk = k["RHY1"] + k["RHY2"] * dfz
-    eyk = k["REY1"] + k["REY2"] * dfz
-    if mode.limits:
-        eyk = np.minimum(eyk, 1.0)
-    cyk = k["RCY1"]
-    byk = (
-        (k["RBY1"] + k["RBY4"] * gamma_s * gamma_s) * _cos_atan(k["RBY2"] * (alpha_s - k["RBY3"])) * k["LYKA"]
-    )
-    gyk = _cos(_mf(byk, cyk, eyk, kappa + shyk)) / _cos(_mf(byk, cyk, eyk, shyk))
+    shyk, eyk, cyk = co.shyk, co.eyk, c.cyk
+    byk = co.byk0 * cos_atan(c.rby2 * (alpha_s - c.rby3)) * c.lyka
+    gyk = cos(mf_argument(byk, cyk, eyk, kappa + shyk)) / cos(mf_argument(byk, cyk, eyk, shyk))
     fy = gyk * fy0 + svyk
 
     if forces_only:
@@ -337,13 +224,14 @@ def evaluate(
         fz_m = np.where(fz <= 0, 0.0, fz_low)
     else:
         fz_m = fz
+    kya, kxk, muy, mux, by, lmuy = co.kya, co.kxk, co.muy, co.mux, co.by, k["LMUY"]
     sht = k["QHZ1"] + k["QHZ2"] * dfz + (k["QHZ3"] + k["QHZ4"] * dfz) * gamma_s  # (4.E35)
-    kya_p = kya + _EPS * _sgn1(kya)  # (4.E39)
-    alphar = alpha_s + shy + svy / kya_p  # (4.E37-4.E38)
+    kya_p = kya + EPS * sgn1(kya)  # (4.E39)
+    alphar = alpha_s + co.shy + co.svy / kya_p  # (4.E37-4.E38)
     alphat = alpha_s + sht  # (4.E34)
     zeta5: Any = 1.0
     if mode.turn_slip:
-        zeta5 = _cos_atan(k["QDTP1"] * r0 * phi)  # (4.91)
+        zeta5 = cos_atan(k["QDTP1"] * r0 * phi)  # (4.91)
     dt = (
         (k["QDZ1"] + k["QDZ2"] * dfz)
         * (1.0 - k["PPZ1"] * dpi)
@@ -372,7 +260,7 @@ def evaluate(
     cr_imag: Any = None
     if mode.turn_slip:
         zeta0 = 0.0
-        zeta6 = _cos_atan(k["QBRP1"] * r0 * phi)  # (4.102)
+        zeta6 = cos_atan(k["QBRP1"] * r0 * phi)  # (4.102)
         mzp_inf = k["QCRP1"] * np.abs(muy) * r0 * fz_m * np.sqrt(fz_m / fz0p) * k["LMP"]  # (4.95)
         mzp_inf = np.where(mzp_inf < 0, 1e-6, mzp_inf)
         cdrp = k["QDRP1"]  # (4.96)
@@ -431,10 +319,14 @@ def evaluate(
         mzr = dr * np.cos(cr_real * xr)  # (4.E75)
     else:
         mzr = dr * np.cos(cr_real * xr) * np.cosh(cr_imag * xr)
-    fy0_sub0 = fy0_of(0.0)[0] if np.any(gamma_s != 0) else fy0
+    if np.any(gamma_s != 0):
+        co0 = c.point(fz, gamma, p, gamma_s=0.0, zeta1=zeta1, zeta2=zeta2, zeta3=zeta3, shyp=shyp, red=red_smooth)
+        fy0_sub0 = fy0_of(co0)
+    else:
+        fy0_sub0 = fy0
     fy_prime = gyk * fy0_sub0  # (4.E74): Fy0 at zero camber, Gyk with camber (as MFeval/TNO)
-    cos_alpha_prime = vx / (np.sqrt(vx * vx + (np.tan(alpha) * np.abs(vx)) ** 2) + _EPS)  # cos(4.E6)
-    t = dt * np.cos(_mf(bt, ct, et, alphat_eq)) * cos_alpha_prime * lfzo  # (4.E73) x LFZO as TNO
+    cos_alpha_prime = vx / (np.sqrt(vx * vx + (np.tan(alpha) * np.abs(vx)) ** 2) + EPS)  # cos(4.E6)
+    t = dt * np.cos(mf_argument(bt, ct, et, alphat_eq)) * cos_alpha_prime * lfzo  # (4.E73) x LFZO as TNO
     if red_smooth is not None:
         t = t * red_smooth
         mzr = mzr * red_smooth
@@ -482,7 +374,7 @@ def evaluate(
         hi = vxlow / np.abs(u_vx) - 1.0
         lo = -1.0 - vxlow - hi
         in_band = (u_kappa >= lo) & (u_kappa <= hi)
-        red = _HALF_PI * (u_kappa + 1.0) / (hi + 1.0)
+        red = 0.5 * math.pi * (u_kappa + 1.0) / (hi + 1.0)
         my = np.where(in_band, my * np.sin(red), my)
     my = np.where(u_kappa < lo, -my, my)
     my = np.where(u_vx == 0, 0.0, my)

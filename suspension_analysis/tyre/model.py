@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from suspension_analysis.tyre.coefficients import MF61Coefficients
 from suspension_analysis.tyre.errors import TyreInputError
 from suspension_analysis.tyre.mf61 import ArrayLike, FloatArray, Mode, evaluate
 from suspension_analysis.tyre.params import (
@@ -141,6 +142,7 @@ class TyreModel:
     def __init__(self, params: TyreParameters) -> None:
         self.params = params
         self._k = dict(params.values)  # plain dict: fastest key lookups in the hot path
+        self._prepared = {limits: MF61Coefficients.from_values(self._k, limits) for limits in (True, False)}
 
     @classmethod
     def from_tir(cls, path: str | Path | TirFile) -> TyreModel:
@@ -152,6 +154,10 @@ class TyreModel:
     def with_scaling(self, **factors: float) -> TyreModel:
         """Same tyre with changed coefficients, e.g. ``with_scaling(LMUX=0.75, LMUY=0.75)`` (wet)."""
         return TyreModel(self.params.replace(**factors))
+
+    def coefficients(self, mode: int | Mode = DEFAULT_MODE) -> MF61Coefficients:
+        """The prepared coefficients every evaluation of this tyre uses, for ``mode``'s limit checks."""
+        return self._prepared[Mode.parse(mode).limits]
 
     # ---- ranges of validity of the file (open where the file gives none)
     @property
@@ -204,7 +210,7 @@ class TyreModel:
         m = Mode.parse(mode)
         args, shape = self._inputs(fz, kappa, alpha, gamma, phit, vx, p)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            raw = evaluate(self._k, *args, mode=m)
+            raw = evaluate(self._prepared[m.limits], *args, mode=m)
         values: dict[str, Any] = {
             f.name: np.array(np.broadcast_to(raw[_MFEVAL_NAME[f.name]], shape)) for f in fields(TyreOutputs)
         }
@@ -263,7 +269,7 @@ class TyreModel:
         fy_out = np.empty(shape)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             if n <= _CHUNK:
-                r = evaluate(self._k, *args, mode=m, forces_only=True)
+                r = evaluate(self._prepared[m.limits], *args, mode=m, forces_only=True)
                 fx_out[...] = r["fx"]
                 fy_out[...] = r["fy"]
                 return fx_out, fy_out
@@ -277,7 +283,7 @@ class TyreModel:
             for start in range(0, n, _CHUNK):
                 sl = slice(start, min(start + _CHUNK, n))
                 part = [a if a.ndim == 0 else a[sl] for a in flat]
-                r = evaluate(self._k, *part, mode=m, forces_only=True)
+                r = evaluate(self._prepared[m.limits], *part, mode=m, forces_only=True)
                 fxf[sl] = r["fx"]
                 fyf[sl] = r["fy"]
         return fx_out, fy_out
