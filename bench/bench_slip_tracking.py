@@ -1,4 +1,4 @@
-"""Benchmark of the live slip_inversion node per sample, in-process (no DDS traffic): before/after the tracker.
+"""Benchmark of the live slip_inversion node per sample, in-process (no DDS traffic): tracker vs batch path.
 
 Run (ROS environment needed: ``source scripts/env.sh``)::
 
@@ -13,10 +13,10 @@ time (``time.process_time``, best of ``--repeats``) per sample, split into
 * odometry callback (decode, check, buffer), loads decode + buffer, pairing (``_take_ready``),
 * math (``SlipTracker.step``, resp. ``invert_slip``), encode + input preparation, publish;
 
-for "after" (the per-sample tracker, the node as shipped) and "before" (every pair through the
-vectorised ``invert_slip`` path, the node's behaviour before the tracker). Then the vectorised batch cost
-against k tracked samples (the ``batch_min_samples`` break-even) and the numpy/scalar evaluation costs that
-made the scalar MF 6.1 copy necessary. The machine is shared: compare figures within one run.
+for "tracker" (the per-sample tracker, the node as shipped) and "batch" (every pair through the
+vectorised ``invert_slip`` path). Then the vectorised batch cost against k tracked samples (the
+``batch_min_samples`` break-even) and the numpy/float evaluation costs that make the tracker evaluate MF 6.1
+on plain floats. The machine is shared: compare figures within one run.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-TARGET_US = 150.0  # math budget per sample (issue 8 target 2, 30 % of a core at 1 kHz for the whole node)
+TARGET_US = 150.0  # math budget per sample (30 % of a core at 1 kHz for the whole node)
 
 
 def _session(n: int, noise_n: float, seed: int = 0) -> tuple[list[bytes], list[bytes], dict[str, np.ndarray]]:
@@ -111,7 +111,7 @@ def _run_node(odom: list[bytes], loads: list[bytes], batch_path: bool) -> tuple[
     node.batch_worker.join(timeout=2.0)
     tm = _Timer()
     if batch_path:
-        node.batch_min = 1  # every pair through the vectorised path (the node before the tracker)
+        node.batch_min = 1  # every pair through the vectorised path
     saved = mod.invert_slip
     mod.invert_slip = tm.wrap("math", saved)
     node.tracker.step = tm.wrap("math", node.tracker.step)  # type: ignore[method-assign]
@@ -186,8 +186,8 @@ def main() -> int:
         after, node = _best_of(args.repeats, lambda: _run_node(odom, loads, batch_path=False))
         nb = min(args.before_samples, args.samples)
         before, node_b = _best_of(args.repeats, lambda: _run_node(odom[:nb], loads[:nb], batch_path=True))
-        print(f"\nper sample, us (after: {args.samples} samples, noise {args.noise:g} N; before: {nb} samples)")
-        print(f"  {'phase':<22}{'before':>10}{'after':>10}")
+        print(f"\nper sample, us (tracker: {args.samples} samples, noise {args.noise:g} N; batch: {nb} samples)")
+        print(f"  {'phase':<22}{'batch':>10}{'tracker':>10}")
         for k in after:
             print(f"  {k:<22}{before[k]:>10.1f}{after[k]:>10.1f}")
         c = node.tracker.counts
@@ -217,8 +217,8 @@ def main() -> int:
             print(f"  k={nk:<4} batch {t_b:9.0f}   tracked {nk * per_track:9.0f}")
 
         # why a scalar copy of MF 6.1: numpy's per-call cost on 4 and 12 rows
-        coeffs = dict(tf.params.values)
         mode = mf61.Mode()
+        coeffs = tf.coefficients(mode)
         r4, r12, k12 = np.full(4, 5000.0), np.full(12, 5000.0), np.full(12, 0.02)
         e4 = _cpu(
             lambda: mf61.evaluate(coeffs, r4, 0.02, 0.03, 0.01, 0.0, 40.0, 1.85e5, mode=mode, forces_only=True),

@@ -4,8 +4,8 @@ Run: ``python bench/bench_tyre.py [path/to.tir]`` (default: the shared MF 6.1 sa
 next to the reference implementation's rate (MFeval 4.3.1 under Octave: about 320,000 combined
 evaluations/s on this machine). Thread pools are pinned to one thread before numpy is imported.
 Inversions are timed with the default method ("newton": closed form for pure slip, safeguarded Newton
-under combined slip) next to the original scan method (``method="scan"``, timed on at most 100,000
-points because it is slow); "x" is the speed-up. The machine is shared: compare rates within one run.
+under combined slip) next to the scan method (``method="scan"``, timed on at most 100,000 points
+because it is slow); "x" is the speed-up. The machine is shared: compare rates within one run.
 """
 
 from __future__ import annotations
@@ -45,10 +45,12 @@ def _best(repeats: int, fn: Callable[..., object], *args: object, **kwargs: obje
 
 
 def _evaluations(fn: Callable[..., object], *args: object) -> int:
-    """Points passed through the fast path's force + Jacobian kernel (tyre/inverse.py ``_fj``) by one call."""
-    from suspension_analysis.tyre import inverse as inv
+    """Points passed through the combined-slip solver's force + Jacobian kernel
+    (:func:`suspension_analysis.tyre.kernel.forces_jacobian`, as :mod:`suspension_analysis.tyre.combined` calls it)
+    by one call."""
+    from suspension_analysis.tyre import combined
 
-    kernel = inv._fj
+    kernel = combined.forces_jacobian
     count = 0
 
     def counted(*a: Any) -> Any:
@@ -56,11 +58,11 @@ def _evaluations(fn: Callable[..., object], *args: object) -> int:
         count += int(np.size(a[2]))
         return kernel(*a)
 
-    setattr(inv, "_fj", counted)  # noqa: B010  (a counting wrapper for this call only)
+    combined.forces_jacobian = counted  # a counting wrapper for this call only
     try:
         fn(*args)
     finally:
-        setattr(inv, "_fj", kernel)  # noqa: B010
+        combined.forces_jacobian = kernel
     return count
 
 

@@ -1,7 +1,7 @@
 """Saturated targets of the fast combined inverse: the envelope point on the target's ray.
 
 The fast path puts a target outside the combined-slip envelope on the fold of F(kappa, alpha) along its
-ray (``inv._envelope_newton``). The reference here is an independent construction of the same point: a
+ray (``combined.envelope_newton``). The reference here is an independent construction of the same point: a
 continuation along the ray from zero force (the stable branch, 2-D Newton from the last solution at
 each of 64 scales) up to the first scale it cannot reach, then 40 bisections of that last interval.
 """
@@ -14,9 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from suspension_analysis.tyre import TyreModel
+from suspension_analysis.tyre import TyreModel, combined, kernel
 from suspension_analysis.tyre import inverse as inv
-from suspension_analysis.tyre.mf61 import Mode
 
 SHARED = Path(
     os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
@@ -44,7 +43,8 @@ def _reference(model: TyreModel, fz: np.ndarray, g: np.ndarray, p: np.ndarray, v
     """(kappa, alpha, scale, interior) of the envelope point on each ray by continuation + bisection (see
     above), in the fast inverse's Newton box (1.5x the pure-slip peak slips); ``interior``: not on the
     box's edge (there the fast path falls back to the ray bisection)."""
-    cs, c, ok = inv._prepare(dict(model.params.values), fz, g, vx, p, Mode.parse(111))
+    cs = model.coefficients(111)
+    c, ok = kernel.prepare_block(cs, fz, g, vx, p)
     assert ok.all()
     spx = inv.inverse_longitudinal(model, tx, fz, g, vx, p).peak_slip
     spy = inv.inverse_lateral(model, ty, fz, g, vx, p).peak_slip
@@ -55,7 +55,7 @@ def _reference(model: TyreModel, fz: np.ndarray, g: np.ndarray, p: np.ndarray, v
     going = np.ones(n, bool)
 
     def solve(s: np.ndarray, k0: np.ndarray, a0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        kn, an, rn, _, _ = inv._newton_2d(cs, c, k0, a0, s * tx, s * ty, k_lim, a_lim, 40, False)
+        kn, an, rn, _, _ = combined.newton_2d(cs, c, k0, a0, s * tx, s * ty, k_lim, a_lim, 40, False)
         return kn, an, rn <= 1e-7
 
     for s in np.arange(1, 65) / 64.0:

@@ -12,9 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from suspension_analysis.tyre import TyreInputError, TyreModel
+from suspension_analysis.tyre import TyreInputError, TyreModel, kernel
 from suspension_analysis.tyre import inverse as inv
-from suspension_analysis.tyre.mf61 import Mode
 
 SHARED = Path(
     os.environ.get("SUSPENSION_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
@@ -44,18 +43,20 @@ def _points(
 def test_prepared_forces_equal_forward_model(model: TyreModel, use_mode: int) -> None:
     fz, g, p, vx, rng = _points(model, 4000, 1)
     kappa, alpha = rng.uniform(-1.2, 1.2, fz.size), rng.uniform(-1.1, 1.1, fz.size)
-    cs, c, ok = inv._prepare(dict(model.params.values), fz, g, vx, p, Mode.parse(use_mode))
+    cs = model.coefficients(use_mode)
+    c, ok = kernel.prepare_block(cs, fz, g, vx, p)
     assert ok.all()
     fx, fy = model.fx_fy(fz, kappa, alpha, g, vx=vx, p=p, mode=use_mode)
-    np.testing.assert_allclose(inv._fx(cs, c, kappa, alpha, False)[0], fx, rtol=1e-12, atol=1e-9)
-    np.testing.assert_allclose(inv._fy(cs, c, kappa, alpha, False)[0], fy, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(kernel.fx_jacobian(cs, c, kappa, alpha)[0], fx, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(kernel.fy_jacobian(cs, c, kappa, alpha)[0], fy, rtol=1e-12, atol=1e-9)
 
 
 def test_analytic_jacobian_matches_central_differences(model: TyreModel) -> None:
     fz, g, p, vx, rng = _points(model, 3000, 2)
     kappa, alpha = rng.uniform(-0.9, 0.9, fz.size), rng.uniform(-0.9, 0.9, fz.size)
-    cs, c, _ = inv._prepare(dict(model.params.values), fz, g, vx, p, Mode.parse(111))
-    _, _, fxk, fxa, fyk, fya = inv._forces_jac(cs, c, kappa, alpha)
+    cs = model.coefficients(111)
+    c, _ = kernel.prepare_block(cs, fz, g, vx, p)
+    _, _, fxk, fxa, fyk, fya = kernel.forces_jacobian(cs, c, kappa, alpha)
     h = 1e-6
 
     def f(dk: float, da: float) -> tuple[np.ndarray, np.ndarray]:
@@ -180,32 +181,35 @@ LMP1 = Path(__file__).resolve().parents[1] / "config" / "lmp1_tyre.tir"
 
 @pytest.mark.parametrize("tir", [TIR, LMP1], ids=["mf61_sample", "lmp1"])
 @pytest.mark.parametrize("inside", [True, False])
-def test_one_pass_kernel_equals_the_separate_parts(tir: Path, inside: bool) -> None:
-    """_fj (the Newton kernel, which skips terms that are 0 for the block) against _fx_parts/_fy_parts and
-    their derivative functions. The LMP1 file has RHX1 = RHY* = RVY* = REX* = REY* = 0 and RCX1 = RCY1 = 1
-    (the skipped branches), the sample file has them non-zero (the general branches)."""
+def test_one_pass_kernel_equals_the_forward_model(tir: Path, inside: bool) -> None:
+    """forces_jacobian (the Newton kernel, which skips terms that are 0 for the block) against the forward
+    model's forces and their central differences, and against the one-force kernels. The LMP1 file has
+    RHX1 = RHY* = RVY* = REX* = REY* = 0 and RCX1 = RCY1 = 1 (the skipped branches), the sample file has
+    them non-zero (the general branches)."""
     mdl = TyreModel.from_tir(tir)
     fz, g, p, vx, rng = _points(mdl, 3000, 7)
     span = 0.3 if inside else 1.5  # beyond the file's slip range: clipped, flat parts
     kappa, alpha = rng.uniform(-span, span, fz.size), rng.uniform(-span, span, fz.size)
-    cs, c, ok = inv._prepare(dict(mdl.params.values), fz, g, vx, p, Mode.parse(111))
+    cs = mdl.coefficients(111)
+    c, ok = kernel.prepare_block(cs, fz, g, vx, p)
+    assert ok.all()
     if inside:
         assert np.all(np.abs(kappa) < min(cs.k_hi, -cs.k_lo)) and np.all(np.abs(alpha) < min(cs.a_hi, -cs.a_lo))
-    got = inv._fj(cs, c, kappa, alpha, inside)
-    vx_ = inv._fx_parts(cs, c, kappa, alpha)
-    vy_ = inv._fy_parts(cs, c, kappa, alpha)
-    mk = (kappa > cs.k_lo) & (kappa < cs.k_hi)
-    ma = (alpha > cs.a_lo) & (alpha < cs.a_hi)
-    ref = (
-        vx_["fx"],
-        vy_["fy"],
-        np.where(mk, inv._dfx_dk(cs, c, vx_), 0.0),
-        np.where(ma, inv._dfx_da(cs, c, vx_), 0.0),
-        np.where(mk, inv._dfy_dk(cs, c, vy_), 0.0),
-        np.where(ma, inv._dfy_da(cs, c, vy_), 0.0),
+    got = kernel.forces_jacobian(cs, c, kappa, alpha, inside)
+    fx, fy = mdl.fx_fy(fz, kappa, alpha, g, vx=vx, p=p)
+    np.testing.assert_allclose(got[0], fx, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(got[1], fy, rtol=1e-12, atol=1e-9)
+    (fxh, j11, j12), (fyh, j21, j22) = (
+        kernel.fx_jacobian(cs, c, kappa, alpha, inside),
+        kernel.fy_jacobian(cs, c, kappa, alpha, inside),
     )
-    for a, b in zip(got, ref, strict=True):
-        np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-9)
+    for a, b in zip(got, (fxh, fyh, j11, j12, j21, j22), strict=True):
+        np.testing.assert_array_equal(a, b)
+    h = 1e-6
+    (xk1, yk1), (xk0, yk0) = (mdl.fx_fy(fz, kappa + d, alpha, g, vx=vx, p=p) for d in (h, -h))
+    (xa1, ya1), (xa0, ya0) = (mdl.fx_fy(fz, kappa, alpha + d, g, vx=vx, p=p) for d in (h, -h))
+    for ana, num in zip(got[2:], ((xk1 - xk0), (xa1 - xa0), (yk1 - yk0), (ya1 - ya0)), strict=True):
+        np.testing.assert_allclose(ana, num / (2 * h), rtol=1e-5, atol=1e-3 * fz.max())
     if tir == LMP1:
         assert {"shyk", "dvyk0", "exa", "eyk"} <= c.flags  # the skipped branches were taken
 

@@ -140,6 +140,8 @@ class MF61Coefficients:
     alpha_range: tuple[float, float]
     vxlow: float
     inflpres: float
+    nompres: float
+    input_limits: tuple[float, float, float, float, float]
     point_constants: tuple[float, ...]
 
     @classmethod
@@ -179,24 +181,23 @@ class MF61Coefficients:
             alpha_range=search(k["ALPMIN"], k["ALPMAX"], "alpha"),
             vxlow=k["VXLOW"],
             inflpres=k["INFLPRES"],
+            nompres=k["NOMPRES"],
+            input_limits=(k["FZMAX"], k["CAMMIN"], k["CAMMAX"], k["PRESMIN"], k["PRESMAX"]),
             point_constants=tuple(k[name] for name in _POINT_KEYS),
         )
 
     def clip_inputs(self, fz: Any, gamma: Any, p: Any, ops: Ops = ARRAY) -> tuple[Any, Any, Any]:
         """Load, camber and pressure as the equations use them: Fz < 0 -> 0 always; with the limit checks
         Fz <= FZMAX, camber and pressure clipped to the file's ranges (MFeval ``parseInputs``)."""
-        fz = ops.maximum(fz, 0.0)
-        if self.limits:
-            k = self.values
-            gamma = ops.minimum(ops.maximum(gamma, k["CAMMIN"]), k["CAMMAX"])
-            fz = ops.minimum(fz, k["FZMAX"])
-            p = ops.minimum(ops.maximum(p, k["PRESMIN"]), k["PRESMAX"])
-        return fz, gamma, p
+        if not self.limits:
+            return ops.maximum(fz, 0.0), gamma, p
+        fz_max, cam_min, cam_max, p_min, p_max = self.input_limits
+        return ops.clip(fz, 0.0, fz_max), ops.clip(gamma, cam_min, cam_max), ops.clip(p, p_min, p_max)
 
     def increments(self, fz: Any, p: Any) -> tuple[Any, Any]:
         """Normalised load and pressure changes dfz (4.E2a), dpi (4.E2b) (inputs as :meth:`clip_inputs`)."""
-        nompres = self.values["NOMPRES"]
-        return (fz - self.fz0p) / self.fz0p, (p - nompres) / nompres
+        fz0p, nompres = self.fz0p, self.nompres
+        return (fz - fz0p) / fz0p, (p - nompres) / nompres
 
     def point(
         self,
@@ -243,9 +244,9 @@ class MF61Coefficients:
         bx = kxk / (self.cx * dx + EPS * sgn1(dx))  # (4.E16)
         shx = (PHX1 + PHX2 * dfz) * LHX  # (4.E17)
         svx = fz * (PVX1 + PVX2 * dfz) * LVX * LMUX * zeta1  # (4.E18)
-        ex0 = PEX1 + PEX2 * dfz + PEX3 * dfz * dfz  # (4.E14), its factor (1 - PEX4 sgn(kx)) per side:
-        ex_p = ex0 * (1.0 - PEX4) * LEX
-        ex_n = ex0 * (1.0 + PEX4) * LEX
+        ex0 = PEX1 + PEX2 * dfz + PEX3 * dfz * dfz  # (4.E14), its factor (1 - PEX4 sgn(kx)) LEX per side:
+        ex_p = ex0 * ((1.0 - PEX4) * LEX)
+        ex_n = ex0 * ((1.0 + PEX4) * LEX)
 
         # ---------------- pure lateral Fy0 (4.E19-4.E30)
         kya = (
@@ -269,9 +270,11 @@ class MF61Coefficients:
             shx, svx, shy, svy = shx * red, svx * red, shy * red, svy * red
         muy = (PDY1 + PDY2 * dfz) * (1.0 + PPY3 * dpi + PPY4 * dpi * dpi) * (1.0 - PDY3 * gs2) * LMUY  # (4.E23)
         dy = muy * fz * zeta2
-        ey0 = PEY1 + PEY2 * dfz  # (4.E24), its factor with sgn(alpha_y) per side:
-        ey_p = ey0 * (1.0 + PEY5 * gs2 - (PEY3 + PEY4 * gs)) * LEY
-        ey_n = ey0 * (1.0 + PEY5 * gs2 + (PEY3 + PEY4 * gs)) * LEY
+        # (4.E24) Ey = (PEY1 + PEY2 dfz) (1 + PEY5 g*^2 - (PEY3 + PEY4 g*) sgn(alpha_y)) LEY, per side:
+        ey0 = (PEY1 + PEY2 * dfz) * LEY
+        ey_even, ey_odd = 1.0 + PEY5 * gs2, PEY3 + PEY4 * gs
+        ey_p = ey0 * (ey_even - ey_odd)
+        ey_n = ey0 * (ey_even + ey_odd)
         by = kya / (self.cy * dy + EPS * sgn1(dy))  # (4.E26)
         muy = where(fz == 0, 0.0, muy)
 
@@ -314,7 +317,8 @@ class MF61Coefficients:
         """Where the inverse's Newton kernels apply (bool, or bool array): Vx > VXLOW, Fz > 0, C > 0, every
         E < 1 (the curvature map z - E (z - atan z) is then strictly increasing), |Sv| < |D|, B != 0 and
         every term finite. ``fz`` as :meth:`clip_inputs` returns it."""
+        dx, bx, ex_p, ex_n, _, svx, dy, by, ey_p, ey_n, _, svy = co[:12]
         ok = (vx > self.vxlow) & (fz > 0) & (self.cx > 0) & (self.cy > 0)
-        ok = ok & (abs(co.svx) < abs(co.dx)) & (abs(co.svy) < abs(co.dy)) & (co.bx != 0) & (co.by != 0)
-        ok = ok & (co.ex_p < 1.0) & (co.ex_n < 1.0) & (co.ey_p < 1.0) & (co.ey_n < 1.0)
+        ok = ok & (abs(svx) < abs(dx)) & (abs(svy) < abs(dy)) & (bx != 0) & (by != 0)
+        ok = ok & (ex_p < 1.0) & (ex_n < 1.0) & (ey_p < 1.0) & (ey_n < 1.0)
         return ok & ops.isfinite(sum(co[:18]))  # a NaN or inf anywhere (inf - inf = NaN)

@@ -73,6 +73,10 @@ def _where_float(cond: bool, a: float, b: float) -> float:
     return a if cond else b
 
 
+def _clip_float(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else (hi if x > hi else x)
+
+
 @dataclass(frozen=True, slots=True)
 class Ops:
     """The functions of the MF 6.1 coefficient equations that differ between arrays and floats."""
@@ -84,11 +88,12 @@ class Ops:
     maximum: Callable[[Any, Any], Any]
     sgn1: Callable[[Any], Any]
     where: Callable[[Any, Any, Any], Any]
+    clip: Callable[[Any, Any, Any], Any]
     isfinite: Callable[[Any], Any]
 
 
-ARRAY = Ops(np.exp, sin, np.arctan, np.minimum, np.maximum, sgn1, np.where, np.isfinite)
+ARRAY = Ops(np.exp, sin, np.arctan, np.minimum, np.maximum, sgn1, np.where, np.clip, np.isfinite)
 """numpy arrays (any shapes that broadcast), sines from the half-angle tangent."""
 
-FLOAT = Ops(math.exp, math.sin, math.atan, min, max, _sgn1_float, _where_float, math.isfinite)
+FLOAT = Ops(math.exp, math.sin, math.atan, min, max, _sgn1_float, _where_float, _clip_float, math.isfinite)
 """Plain Python floats (the per-sample path)."""

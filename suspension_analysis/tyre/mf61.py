@@ -108,9 +108,8 @@ def evaluate(
     if c.limits != mode.limits:
         raise TyreInputError(f"coefficients prepared for limits={c.limits}, mode {mode.number} has {mode.limits}")
     k = c.values
-    fz = np.maximum(_f(fz), 0.0)  # Fz < 0 -> 0 in every mode
-    kappa, alpha, gamma, phit, vx, p = _f(kappa), _f(alpha), _f(gamma), _f(phit), _f(vx), _f(p)
-    u_fz, u_kappa, u_alpha, u_gamma, u_vx = fz, kappa, alpha, gamma, vx
+    fz_in, kappa, alpha, gamma, phit, vx, p = _f(fz), _f(kappa), _f(alpha), _f(gamma), _f(phit), _f(vx), _f(p)
+    u_kappa, u_alpha, u_gamma, u_vx = kappa, alpha, gamma, vx
     kappa_low = kappa
     vxlow = k["VXLOW"]
     red_smooth: Any = None  # low-speed reduction factors; None means 1 everywhere (fast path)
@@ -131,14 +130,16 @@ def evaluate(
             alpha = np.where(low_a, alpha * speed_sum / vxlow, alpha)
         alpha = np.clip(alpha, k["ALPMIN"], k["ALPMAX"])
         kappa = np.clip(kappa, k["KPUMIN"], k["KPUMAX"])
-    fz, gamma, p = c.clip_inputs(fz, gamma, p)
+    fz, gamma, p = (_f(x) for x in c.clip_inputs(fz_in, gamma, p))  # Fz < 0 -> 0 in every mode
+    need_omega = mode.turn_slip or not forces_only
+    # the load without the FZMAX limit (the forces alone do not use it)
+    u_fz = np.maximum(fz_in, 0.0) if mode.limits and need_omega else fz
     fz_low = np.maximum(fz, k["FZMIN"]) if mode.limits else fz
 
     fnomin, r0, lfzo = k["FNOMIN"], k["UNLOADED_RADIUS"], k["LFZO"]
     fz0p = c.fz0p  # (4.E1)
     dfz, dpi = c.increments(fz, p)  # (4.E2a), (4.E2b)
 
-    need_omega = mode.turn_slip or not forces_only
     if need_omega:
         re, romega, omega = _rolling_radius(k, u_vx, u_fz, u_kappa, dpi)
 

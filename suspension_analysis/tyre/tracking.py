@@ -10,17 +10,19 @@ noise of 30-100 N, to an error below ~1e-9. Where that cannot be used (no warm s
 gap, after wheel lift or a saturated sample; no convergence within ``max_evals`` evaluations; a step
 beyond the offline method's step limit, its slip limits reached, a root past a peak) the offline method
 itself runs on the corner, on plain floats (:meth:`ScalarMF61.inverse`: pure-slip roots, 12-step Newton,
-for a target outside the envelope the fold on its ray, else the 16-step ray bisection; ~0.1-0.4 ms); the vectorised
-:func:`~suspension_analysis.tyre.inverse.inverse_combined` (~2 ms per call) only where the scalar
-equations do not apply.
+for a target outside the envelope the fold on its ray, else the 16-step ray bisection; ~0.01-0.1 ms); the
+vectorised :func:`~suspension_analysis.tyre.inverse.inverse_combined` (~0.5-2 ms per call) only where the
+scalar equations do not apply.
 
-Why a scalar copy of the MF 6.1 force equations (:class:`ScalarMF61`): numpy costs ~0.5-1 us per
-operation whatever the array size, and one evaluation of :func:`suspension_analysis.tyre.mf61.evaluate`
-on 4 or 12 rows costs 0.25-0.7 ms here (bench/bench_slip_tracking.py) against a budget of ~150 us for the
-whole sample. Plain Python floats with :mod:`math` give one corner's coefficients in ~5 us and its forces
-with the analytic Jacobian in ~4 us. The copy covers exactly the equations of the inverse's fast path
-(combined slip, no turn slip, no alpha*, Vx > VXLOW, limit checks as ``Mode.limits``); a point outside
-it has no scalar coefficients and goes to the full inverse. ``test_tyre_tracking`` checks the scalar
+Why plain floats (:class:`ScalarMF61`): numpy costs ~0.5-1 us per operation whatever the array size, and
+one evaluation of :func:`suspension_analysis.tyre.mf61.evaluate` on 4 or 12 rows costs ~0.1 ms here
+(bench/bench_slip_tracking.py) against a budget of ~150 us for the whole sample. The slip-independent terms
+of a corner are the vectorised model's own (:meth:`~suspension_analysis.tyre.coefficients.MF61Coefficients.point`
+run on floats, ~3 us); the slip-dependent combined-slip forces with their analytic Jacobian
+(:meth:`ScalarMF61.forces_jac`, ~2 us) are the float form of
+:func:`suspension_analysis.tyre.kernel.forces_jacobian`. They cover exactly the inverse's fast path (combined
+slip, no turn slip, no alpha*, Vx > VXLOW, limit checks as ``Mode.limits``); a point outside it has no
+scalar coefficients and goes to the full inverse. ``test_tyre_tracking`` checks the scalar
 forces against :meth:`TyreModel.fx_fy` to 1e-9 (relative) over random inputs in and beyond the
 ``.tir``'s ranges, the Jacobian against differences of it, the peaks against the public pure-slip
 inverses, and the tracker against :func:`suspension_analysis.chassis.slip.invert_slip` over simulated
@@ -34,37 +36,24 @@ order fl, fr, rl, rr; front corners use the front model. Plain floats in, plain 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from suspension_analysis.tyre.coefficients import MF61Coefficients, PointCoefficients
+from suspension_analysis.tyre.combined import ENV_FD, ENV_ITERS, ENV_TOL, STEP_LIMIT
 from suspension_analysis.tyre.errors import TyreInputError
-from suspension_analysis.tyre.inverse import _ENV_FD, _ENV_ITERS, _ENV_TOL, inverse_combined
+from suspension_analysis.tyre.fastmath import FLOAT
+from suspension_analysis.tyre.inverse import inverse_combined
 from suspension_analysis.tyre.model import TyreModel
+from suspension_analysis.tyre.pure_slip import ZINV_ITERS
 
-_EPS = 1e-6  # MFeval's singularity guard (4.E6a), as mf61
-_HALF_PI = 0.5 * math.pi
-_ZINV_ITERS = 40  # bound only (the monotone Newton iteration needs <= 9 steps for E in [-30, 0.999])
-_DEFAULT_RANGE = {"alpha": (-1.2, 1.2), "kappa": (-1.0, 1.0)}  # as tyre/inverse.py where the file has none
 _STD_FLOOR = 0.05  # stiffness floor: 5 % of the zero-slip stiffness, as invert_slip
-_MAX_STEP = 0.05  # the offline Newton's step limit; a larger step is not a small warm-start correction
 _C_START = 100.0  # Newton's error constant C (e_(n+1) = C e_n^2) assumed until the steps have measured it
 
-_KEYS = (
-    "CAMMAX CAMMIN FNOMIN FZMAX LEX LEY LFZO LHX LHY LKX LKY LKYC LMUX LMUY LVX LVY NOMPRES PDX1 PDX2 PDX3 PDY1 "
-    "PDY2 PDY3 PEX1 PEX2 PEX3 PEX4 PEY1 PEY2 PEY3 PEY4 PEY5 PHX1 PHX2 PHY1 PHY2 PKX1 PKX2 PKX3 PKY1 PKY2 PKY3 "
-    "PKY4 PKY5 PKY6 PKY7 PPX1 PPX2 PPX3 PPX4 PPY1 PPY2 PPY3 PPY4 PPY5 PRESMAX PRESMIN PVX1 PVX2 PVY1 PVY2 PVY3 "
-    "PVY4 RBX1 RBX3 RBY1 RBY4 REX1 REX2 REY1 REY2 RHY1 RHY2 RVY1 RVY2 RVY3"
-).split()
-"""The file coefficients :meth:`ScalarMF61.coefficients` reads, in the order it unpacks them."""
-
-Coef = tuple[float, ...]
-"""Slip-independent coefficients of one point (see :meth:`ScalarMF61.coefficients`)."""
-
-
-def _sgn1(x: float) -> float:
-    return -1.0 if x < 0 else 1.0
+Coef = PointCoefficients
+"""Slip-independent terms of one point, plain floats (see :meth:`ScalarMF61.coefficients`)."""
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -72,10 +61,11 @@ def _clip(x: float, lo: float, hi: float) -> float:
 
 
 def _zinv(u: float, e: float, z0: float = 0.0) -> float:
-    """z with z - e (z - atan z) = u, e < 1: Newton from z = u (monotone, as tyre/inverse.py ``_zinv``),
-    or from ``z0`` (the previous sample's root) if it has the sign of u: one or two steps then."""
+    """z with z - e (z - atan z) = u, e < 1: Newton from z = u (monotone, as
+    :func:`suspension_analysis.tyre.pure_slip.zinv`), or from ``z0`` (the previous sample's root) if it has
+    the sign of u: one or two steps then."""
     z = z0 if z0 * u > 0 else u
-    for _ in range(_ZINV_ITERS):
+    for _ in range(ZINV_ITERS):
         z2 = z * z
         step = (z - e * (z - math.atan(z)) - u) / (1.0 - e * z2 / (1.0 + z2))
         z -= step
@@ -88,152 +78,38 @@ class ScalarMF61:
     """MF 6.1 combined-slip Fx, Fy of one tyre model on plain floats, with the analytic Jacobian.
 
     The equations are those of :func:`suspension_analysis.tyre.mf61.evaluate` with ``forces_only``
-    (Pacejka 2012 (4.E1)-(4.E67), MFeval's choices), restricted to the inverse's fast path: mode with
+    (Pacejka 2012 (4.E1)-(4.E67), MFeval's choices; the slip-independent terms from the tyre's
+    :class:`~suspension_analysis.tyre.coefficients.MF61Coefficients`), restricted to the inverse's fast path: mode with
     limit checks (or without: ``limits=False``), no turn slip, no alpha*, Vx > VXLOW (no low-speed
     reduction). Inputs: ``fz`` N, ``gamma`` rad (ISO-W), ``vx`` m/s, ``p`` Pa (0 = the file's INFLPRES),
     ``kappa`` -, ``alpha`` rad (MF sign).
     """
 
     def __init__(self, model: TyreModel, limits: bool = True) -> None:
-        k: Mapping[str, float] = dict(model.params.values)
-        self.k = k
+        cs: MF61Coefficients = model.coefficients(111 if limits else 211)
+        self.prepared = cs
         self.limits = limits
-        inf = math.inf
-        if limits:
-            self.k_lo, self.k_hi, self.a_lo, self.a_hi = k["KPUMIN"], k["KPUMAX"], k["ALPMIN"], k["ALPMAX"]
-        else:
-            self.k_lo, self.k_hi, self.a_lo, self.a_hi = -inf, inf, -inf, inf
-        self.cx = k["PCX1"] * k["LCX"]
-        self.cy = k["PCY1"] * k["LCY"]
-        self.vxlow = k["VXLOW"]
-        self.inflpres = k["INFLPRES"]
-        self._kv = tuple(k[name] for name in _KEYS)
-        # ranges of the pure-slip peak search, as tyre/inverse.py ``_range``
-        lo, hi = model.kappa_range
-        dlo, dhi = _DEFAULT_RANGE["kappa"]
-        self.k_rng = (lo if math.isfinite(lo) else dlo, hi if math.isfinite(hi) else dhi)
-        lo, hi = model.alpha_range_rad
-        dlo, dhi = _DEFAULT_RANGE["alpha"]
-        self.a_rng = (lo if math.isfinite(lo) else dlo, hi if math.isfinite(hi) else dhi)
-        # combined-slip constants (4.E50-4.E67)
+        self.k_lo, self.k_hi, self.a_lo, self.a_hi = cs.k_lo, cs.k_hi, cs.a_lo, cs.a_hi
+        self.cx, self.cy = cs.cx, cs.cy
+        self.k_rng, self.a_rng = cs.kappa_range, cs.alpha_range  # ranges of the pure-slip peak search
+        # combined-slip constants (4.E50-4.E67) as one tuple: unpacked into locals per evaluation
         self._consts = (
-            self.cx,
-            self.cy,
-            k["RCX1"],
-            k["RHX1"],
-            k["RCY1"],
-            k["RBX2"],
-            k["LXAL"],
-            k["RBY2"],
-            k["RBY3"],
-            k["LYKA"],
-            k["RVY4"],
-            k["RVY5"],
-            k["RVY6"],
-            k["LVYKA"],
-            self.k_lo,
-            self.k_hi,
-            self.a_lo,
-            self.a_hi,
-        )
+            cs.cx, cs.cy, cs.cxa, cs.shxa, cs.cyk, cs.rbx2, cs.lxal, cs.rby2, cs.rby3, cs.lyka,
+            cs.rvy4, cs.rvy5, cs.rvy6, cs.lvyka, cs.k_lo, cs.k_hi, cs.a_lo, cs.a_hi,
+        )  # fmt: skip
 
     def coefficients(self, fz: float, gamma: float, vx: float, p: float) -> Coef | None:
-        """The slip-independent coefficients of one point, or None where the fast equations do not
-        apply (Vx <= VXLOW, Fz <= 0, C <= 0, E >= 1, |Sv| >= |D|, B = 0, anything not finite).
-
-        Returns ``(dx, bx, ex_p, ex_n, shx, svx, dy, by, ey_p, ey_n, shy, svy, bxa0, exa, byk0, eyk, shyk,
-        dvyk0)``: the pure kernels (E for x >= 0 / x < 0), RBX1 + RBX3 g^2, Exa, RBY1 + RBY4 g^2, Eyk,
-        SHyk and muy Fz (RVY1 + RVY2 dfz + RVY3 g), as tyre/inverse.py ``_prepare``.
-        """
-        # the file's coefficients as locals (one unpack: ~20x cheaper than a dict lookup per use)
-        (
-            CAMMAX, CAMMIN, FNOMIN, FZMAX, LEX, LEY, LFZO, LHX, LHY, LKX, LKY, LKYC, LMUX, LMUY, LVX, LVY,
-            NOMPRES, PDX1, PDX2, PDX3, PDY1, PDY2, PDY3, PEX1, PEX2, PEX3, PEX4, PEY1, PEY2, PEY3, PEY4, PEY5,
-            PHX1, PHX2, PHY1, PHY2, PKX1, PKX2, PKX3, PKY1, PKY2, PKY3, PKY4, PKY5, PKY6, PKY7, PPX1, PPX2,
-            PPX3, PPX4, PPY1, PPY2, PPY3, PPY4, PPY5, PRESMAX, PRESMIN, PVX1, PVX2, PVY1, PVY2, PVY3, PVY4,
-            RBX1, RBX3, RBY1, RBY4, REX1, REX2, REY1, REY2, RHY1, RHY2, RVY1, RVY2, RVY3,
-        ) = self._kv
+        """The slip-independent terms of one point (:meth:`MF61Coefficients.point` on floats, the vectorised
+        model's equations), or None where the fast equations do not apply (Vx <= VXLOW, Fz <= 0, C <= 0,
+        E >= 1, |Sv| >= |D|, B = 0, anything not finite: :meth:`MF61Coefficients.fast_path`)."""
+        cs = self.prepared
         if p == 0:
-            p = self.inflpres  # 0 = the file's INFLPRES, as TyreModel.fx_fy
-        fz = max(fz, 0.0)
-        if self.limits:
-            gamma = _clip(gamma, CAMMIN, CAMMAX)
-            fz = min(fz, FZMAX)
-            p = _clip(p, PRESMIN, PRESMAX)
-        cx, cy = self.cx, self.cy
-        if not (vx > self.vxlow and fz > 0 and cx > 0 and cy > 0):
+            p = cs.inflpres  # 0 = the file's INFLPRES, as TyreModel.fx_fy
+        fz, gamma, p = cs.clip_inputs(fz, gamma, p, FLOAT)
+        if not (vx > cs.vxlow and fz > 0):
             return None
-        g = gamma
-        g2 = g * g
-        fz0p = LFZO * FNOMIN  # (4.E1)
-        dfz = (fz - fz0p) / fz0p  # (4.E2a)
-        dpi = (p - NOMPRES) / NOMPRES  # (4.E2b)
-        # pure longitudinal (4.E9-4.E18)
-        mux = (PDX1 + PDX2 * dfz) * (1.0 + PPX3 * dpi + PPX4 * dpi * dpi) * (1.0 - PDX3 * g2) * LMUX  # (4.E13)
-        dx = mux * fz
-        kxk = fz * (PKX1 + PKX2 * dfz) * math.exp(PKX3 * dfz) * (1.0 + PPX1 * dpi + PPX2 * dpi * dpi) * LKX  # (4.E15)
-        bx = kxk / (cx * dx + _EPS * _sgn1(dx))  # (4.E16)
-        shx = (PHX1 + PHX2 * dfz) * LHX  # (4.E17)
-        svx = fz * (PVX1 + PVX2 * dfz) * LVX * LMUX  # (4.E18)
-        ex0 = PEX1 + PEX2 * dfz + PEX3 * dfz * dfz  # (4.E14), the sgn(kx) factor per side:
-        ex_p, ex_n = ex0 * (1.0 - PEX4) * LEX, ex0 * (1.0 + PEX4) * LEX
-        # pure lateral (4.E19-4.E30)
-        kya = (
-            PKY1
-            * fz0p
-            * (1.0 + PPY1 * dpi)
-            * (1.0 - PKY3 * abs(g))
-            * math.sin(PKY4 * math.atan((fz / fz0p) / ((PKY2 + PKY5 * g2) * (1.0 + PPY2 * dpi))))
-            * LKY
-        )  # (4.E25)
-        kyg0 = fz * (PKY6 + PKY7 * dfz) * (1.0 + PPY5 * dpi) * LKYC  # (4.E30)
-        svyg = fz * (PVY3 + PVY4 * dfz) * g * LKYC * LMUY  # (4.E28)
-        shy = (PHY1 + PHY2 * dfz) * LHY + (kyg0 * g - svyg) / (kya + _EPS * _sgn1(kya))  # (4.E27)
-        svy = fz * (PVY1 + PVY2 * dfz) * LVY * LMUY + svyg  # (4.E29)
-        muy = (PDY1 + PDY2 * dfz) * (1.0 + PPY3 * dpi + PPY4 * dpi * dpi) * (1.0 - PDY3 * g2) * LMUY  # (4.E23)
-        dy = muy * fz
-        ey0 = PEY1 + PEY2 * dfz  # (4.E24), the sgn(alpha_y) factor per side:
-        ey_p = ey0 * (1.0 + PEY5 * g2 - (PEY3 + PEY4 * g)) * LEY
-        ey_n = ey0 * (1.0 + PEY5 * g2 + (PEY3 + PEY4 * g)) * LEY
-        by = kya / (cy * dy + _EPS * _sgn1(dy))  # (4.E26)
-        exa = REX1 + REX2 * dfz  # (4.E56)
-        eyk = REY1 + REY2 * dfz  # (4.E64)
-        if self.limits:
-            ex_p, ex_n, ey_p, ey_n = min(ex_p, 1.0), min(ex_n, 1.0), min(ey_p, 1.0), min(ey_n, 1.0)
-            exa, eyk = min(exa, 1.0), min(eyk, 1.0)
-        co = (
-            dx,
-            bx,
-            ex_p,
-            ex_n,
-            shx,
-            svx,
-            dy,
-            by,
-            ey_p,
-            ey_n,
-            shy,
-            svy,
-            RBX1 + RBX3 * g2,  # (4.E54) without its cos(atan(RBX2 kappa))
-            exa,
-            RBY1 + RBY4 * g2,  # (4.E62) without its cos(atan(RBY2 (alpha - RBY3)))
-            eyk,
-            RHY1 + RHY2 * dfz,  # (4.E65)
-            muy * fz * (RVY1 + RVY2 * dfz + RVY3 * g),  # (4.E67) without its cos(atan(RVY4 alpha))
-        )
-        if not (
-            abs(svx) < abs(dx)
-            and abs(svy) < abs(dy)
-            and bx != 0
-            and by != 0
-            and ex_p < 1.0
-            and ex_n < 1.0
-            and ey_p < 1.0
-            and ey_n < 1.0
-            and math.isfinite(sum(co))  # a NaN or inf anywhere (inf - inf = NaN)
-        ):
-            return None
-        return co
+        co = cs.point(fz, gamma, p, FLOAT)
+        return co if cs.fast_path(co, vx, fz, FLOAT) else None
 
     def forces(self, co: Coef, kappa: float, alpha: float) -> tuple[float, float]:
         """Combined (Fx, Fy), N, at (kappa, alpha) for coefficients ``co``."""
@@ -243,8 +119,8 @@ class ScalarMF61:
         """Fx, Fy (N) and dFx/dkappa, dFx/dalpha, dFy/dkappa, dFy/dalpha at (kappa, alpha).
 
         Slips are clipped to the file's ranges as MF 6.1's limit checks (the force is flat outside:
-        derivative 0 at and beyond a limit, as tyre/inverse.py)."""
-        dx, bx, ex_p, ex_n, shx, svx, dy, by, ey_p, ey_n, shy, svy, bxa0, exa, byk0, eyk, shyk, dvyk0 = co
+        derivative 0 at and beyond a limit, as :func:`suspension_analysis.tyre.kernel.forces_jacobian`)."""
+        dx, bx, ex_p, ex_n, shx, svx, dy, by, ey_p, ey_n, shy, svy, bxa0, exa, byk0, eyk, shyk, dvyk0 = co[:18]
         cx, cy, cxa, shxa, cyk, rbx2, lxal, rby2, rby3, lyka, rvy4, rvy5, rvy6, lvyka, k_lo, k_hi, a_lo, a_hi = (
             self._consts
         )
@@ -355,9 +231,9 @@ class ScalarMF61:
 
     def pure_peak(self, co: Coef, which: str, target: float, z0: float = 0.0) -> tuple[float, float, float]:
         """(peak slip, peak force, z of the peak) of the pure-slip curve on the target's side, as
-        tyre/inverse.py ``_Kern.peak`` with q = sign(target): interior peak at C atan(u) = +-pi/2 (C > 1),
-        F = Sv + q |D|, else (or beyond the range) the range limit, where F is evaluated (z 0 then).
-        ``which`` "x" or "y"; ``z0`` a start for the root z (the previous sample's, 0: none)."""
+        :meth:`suspension_analysis.tyre.pure_slip.PureCurve.peak` with q = sign(target): interior peak at
+        C atan(u) = +-pi/2 (C > 1), F = Sv + q |D|, else (or beyond the range) the range limit, where F is evaluated (z
+        0 then). ``which`` "x" or "y"; ``z0`` a start for the root z (the previous sample's, 0: none)."""
         if which == "x":
             d, b, c, e_p, e_n, sh, sv = co[0], co[1], self.cx, co[2], co[3], co[4], co[5]
             lo, hi = self.k_rng
@@ -369,7 +245,7 @@ class ScalarMF61:
         dirn = qd * (1.0 if b > 0 else -1.0)
         bound = hi if dirn > 0 else lo
         if c > 1.0:
-            z_pk = _zinv(qd * math.tan(_HALF_PI / c), e_p if dirn > 0 else e_n, z0)
+            z_pk = _zinv(qd * math.tan(0.5 * math.pi / c), e_p if dirn > 0 else e_n, z0)
             s_pk = z_pk / b - sh
             if dirn * (s_pk - bound) < 0:
                 return s_pk, sv + q * abs(d), z_pk
@@ -381,8 +257,8 @@ class ScalarMF61:
 
     def pure_root(self, co: Coef, which: str, target: float, s_pk: float, f_pk: float) -> float:
         """Pure-slip slip giving ``target`` on the stable branch (the peak slip ``s_pk`` if the target is
-        beyond the peak force ``f_pk`` of :meth:`pure_peak`), as tyre/inverse.py ``_fast_1d`` (pure):
-        C atan(u) = asin((F - Sv) / D), then z(u)."""
+        beyond the peak force ``f_pk`` of :meth:`pure_peak`), as
+        :func:`suspension_analysis.tyre.pure_slip.solve_1d` (pure slip): C atan(u) = asin((F - Sv) / D), then z(u)."""
         q = 1.0 if target >= 0 else -1.0
         if q * (target - f_pk) > 0:
             return s_pk
@@ -396,8 +272,9 @@ class ScalarMF61:
     def newton_2d(
         self, co: Coef, k: float, a: float, gx: float, gy: float, k_lim: float, a_lim: float, iters: int
     ) -> tuple[float, float, float, float, float]:
-        """tyre/inverse.py ``_newton_2d`` for one point: Newton on F(kappa, alpha) = (gx, gy), steps
-        limited to 0.05, slips to +-(k_lim, a_lim); stops after a step below 1e-9 or ``iters`` steps.
+        """:func:`suspension_analysis.tyre.combined.newton_2d` for one point: Newton on
+        F(kappa, alpha) = (gx, gy), steps limited to 0.05, slips to +-(k_lim, a_lim); stops after a step below 1e-9 or
+        ``iters`` steps.
         Returns kappa, alpha, residual |F - g| (N; after a last step below 1e-9 that no limit cut, the
         Newton model's), dFx/dkappa and dFy/dalpha (at the last evaluated point)."""
         small = False
@@ -409,8 +286,8 @@ class ScalarMF61:
             det = j11 * j22 - j12 * j21
             if not abs(det) > 1e-30:
                 det = 1e-30
-            dk = min(max(-(j22 * ex - j12 * ey) / det, -_MAX_STEP), _MAX_STEP)
-            da = min(max(-(-j21 * ex + j11 * ey) / det, -_MAX_STEP), _MAX_STEP)
+            dk = min(max(-(j22 * ex - j12 * ey) / det, -STEP_LIMIT), STEP_LIMIT)
+            da = min(max(-(-j21 * ex + j11 * ey) / det, -STEP_LIMIT), STEP_LIMIT)
             kr, ar = k + dk, a + da
             kn, an = min(max(kr, -k_lim), k_lim), min(max(ar, -a_lim), a_lim)
             small = abs(kn - k) < 1e-9 and abs(an - a) < 1e-9
@@ -424,23 +301,23 @@ class ScalarMF61:
     def envelope(
         self, co: Coef, tx: float, ty: float, k: float, a: float, k_lim: float, a_lim: float
     ) -> tuple[float, float, float, float, float, bool] | None:
-        """tyre/inverse.py ``_envelope_newton`` for one point: Newton on (n . F, det J) = 0 (n across
-        the ray to the target; dF analytic, d det J by forward differences of step 1e-6), steps limited
-        to 0.05, from (k, a); stops after a step below 1e-10 and evaluates once more there. Returns
+        """:func:`suspension_analysis.tyre.combined.envelope_newton` for one point: Newton on
+        (n . F, det J) = 0 (n across the ray to the target; dF analytic, d det J by forward differences of step 1e-6),
+        steps limited to 0.05, from (k, a); stops after a step below 1e-10 and evaluates once more there. Returns
         kappa, alpha, |F - t| (N), dFx/dkappa, dFy/dalpha and whether the point is a usable envelope point
         (inside the box +-(k_lim, a_lim), at a scale 0 < s < 1 of the target), or None if it does not
         converge in 10 steps."""
         nt = math.hypot(tx, ty)
         nx, ny = -ty / nt, tx / nt
-        h = _ENV_FD
+        h = ENV_FD
         small = False
-        for it in range(_ENV_ITERS + 1):
+        for it in range(ENV_ITERS + 1):
             fx, fy, j11, j12, j21, j22 = self.forces_jac(co, k, a)
             if small:
                 sc = (fx * tx + fy * ty) / (nt * nt)
                 good = abs(k) <= k_lim and abs(a) <= a_lim and 0 < sc < 1
                 return k, a, math.hypot(fx - tx, fy - ty), j11, j22, good
-            if it == _ENV_ITERS:
+            if it == ENV_ITERS:
                 return None
             det = j11 * j22 - j12 * j21
             _, _, p11, p12, p21, p22 = self.forces_jac(co, k + h, a)
@@ -453,9 +330,9 @@ class ScalarMF61:
             dd = b11 * b22 - b12 * b21
             if not abs(dd) > 1e-300:
                 dd = 1e-300
-            dk = min(max(-(b22 * g1 - b12 * det) / dd, -_MAX_STEP), _MAX_STEP)
-            da = min(max(-(-b21 * g1 + b11 * det) / dd, -_MAX_STEP), _MAX_STEP)
-            small = abs(dk) < _ENV_TOL and abs(da) < _ENV_TOL
+            dk = min(max(-(b22 * g1 - b12 * det) / dd, -STEP_LIMIT), STEP_LIMIT)
+            da = min(max(-(-b21 * g1 + b11 * det) / dd, -STEP_LIMIT), STEP_LIMIT)
+            small = abs(dk) < ENV_TOL and abs(da) < ENV_TOL
             k, a = k + dk, a + da
             if not (math.isfinite(k) and math.isfinite(a)):
                 return None
@@ -464,12 +341,12 @@ class ScalarMF61:
     def inverse(
         self, co: Coef, tx: float, ty: float, peaks: tuple[float, float, float, float], tol_n: float = 1e-6
     ) -> tuple[float, float, bool, float, float, float]:
-        """The offline combined-slip inverse of one point, as tyre/inverse.py ``inverse_combined`` on its
-        fast path: Newton (12 steps) from the pure-slip inverses within 1.5x the pure peak slips; a target
-        it does not reach to ``tol_n`` is outside the envelope: its envelope point on the ray by
-        :meth:`envelope` (the fold of F, from the friction-ellipse start), or where that finds no fold in
-        the box, 16 bisections of its scale along the ray (Newton of 6 steps from the last converged
-        scale, converged = residual <= max(tol_n, 1e-3) N).
+        """The offline combined-slip inverse of one point, as
+        :func:`suspension_analysis.tyre.inverse.inverse_combined` on its fast path: Newton (12 steps) from the
+        pure-slip inverses within 1.5x the pure peak slips; a target it does not reach to ``tol_n`` is outside the
+        envelope: its envelope point on the ray by :meth:`envelope` (the fold of F, from the friction-ellipse start),
+        or where that finds no fold in the box, 16 bisections of its scale along the ray (Newton of 6 steps from the
+        last converged scale, converged = residual <= max(tol_n, 1e-3) N).
 
         ``peaks``: (spx, fpx, spy, fpy) of :meth:`pure_peak` for the targets. Returns kappa, alpha (MF
         sign), saturated, residual N, dFx/dkappa, dFy/dalpha."""
@@ -678,7 +555,7 @@ class SlipTracker:
             dk = -(j22 * ex - j12 * ey) / det
             da = -(-j21 * ex + j11 * ey) / det
             s = max(abs(dk), abs(da))
-            if not s <= _MAX_STEP:
+            if not s <= STEP_LIMIT:
                 return None
             k += dk
             a += da
