@@ -83,9 +83,9 @@ class PointCoefficients(NamedTuple):
     dvyk0: Any
     """muy Fz (RVY1 + RVY2 dfz + RVY3 gamma*) zeta2: DVyk (4.E67) without cos(atan(RVY4 alpha*)), N."""
     mux: Any
-    """Longitudinal friction coefficient (0 where Fz = 0)."""
+    """Longitudinal friction coefficient (4.E13); every term it scales is 0 where Fz = 0."""
     muy: Any
-    """Lateral friction coefficient (0 where Fz = 0)."""
+    """Lateral friction coefficient (4.E23); every term it scales is 0 where Fz = 0."""
     kxk: Any
     """Longitudinal slip stiffness at zero slip, N (4.E15)."""
     kya: Any
@@ -229,7 +229,7 @@ class MF61Coefficients:
             PVY1, PVY2, PVY3, PVY4, LVY, LMUY, PDY1, PDY2, PDY3, PEY1, PEY2, PEY3, PEY4, PEY5, LEY,
             REX1, REX2, REY1, REY2, RBX1, RBX3, RBY1, RBY4, RHY1, RHY2, RVY1, RVY2, RVY3,
         ) = self.point_constants  # fmt: skip
-        sgn1, where = ops.sgn1, ops.where
+        guard = ops.guard
         g = gamma
         gs = gamma if gamma_s is None else gamma_s
         gs2 = gs * gs
@@ -238,10 +238,9 @@ class MF61Coefficients:
 
         # ---------------- pure longitudinal Fx0 (4.E9-4.E18)
         mux = (PDX1 + PDX2 * dfz) * (1.0 + PPX3 * dpi + PPX4 * dpi * dpi) * (1.0 - PDX3 * g * g) * LMUX  # (4.E13)
-        mux = where(fz == 0, 0.0, mux)
         dx = mux * fz * zeta1
         kxk = fz * (PKX1 + PKX2 * dfz) * ops.exp(PKX3 * dfz) * (1.0 + PPX1 * dpi + PPX2 * dpi * dpi) * LKX  # (4.E15)
-        bx = kxk / (self.cx * dx + EPS * sgn1(dx))  # (4.E16)
+        bx = kxk / guard(self.cx * dx, dx, EPS)  # (4.E16)
         shx = (PHX1 + PHX2 * dfz) * LHX  # (4.E17)
         svx = fz * (PVX1 + PVX2 * dfz) * LVX * LMUX * zeta1  # (4.E18)
         ex0 = PEX1 + PEX2 * dfz + PEX3 * dfz * dfz  # (4.E14), its factor (1 - PEX4 sgn(kx)) LEX per side:
@@ -260,7 +259,7 @@ class MF61Coefficients:
         )  # (4.E25)
         kyg0 = fz * (PKY6 + PKY7 * dfz) * (1.0 + PPY5 * dpi) * LKYC  # (4.E30)
         svyg = fz * (PVY3 + PVY4 * dfz) * gs * LKYC * LMUY * zeta2  # (4.E28)
-        kya_p = kya + EPS * sgn1(kya)  # (4.E39)
+        kya_p = guard(kya, kya, EPS)  # (4.E39)
         if shyp is None:
             shy = (PHY1 + PHY2 * dfz) * LHY + (kyg0 * gs - svyg) / kya_p  # (4.E27)
         else:
@@ -275,8 +274,7 @@ class MF61Coefficients:
         ey_even, ey_odd = 1.0 + PEY5 * gs2, PEY3 + PEY4 * gs
         ey_p = ey0 * (ey_even - ey_odd)
         ey_n = ey0 * (ey_even + ey_odd)
-        by = kya / (self.cy * dy + EPS * sgn1(dy))  # (4.E26)
-        muy = where(fz == 0, 0.0, muy)
+        by = kya / guard(self.cy * dy, dy, EPS)  # (4.E26)
 
         # ---------------- combined-slip weights (4.E50-4.E67)
         exa = REX1 + REX2 * dfz  # (4.E56)
@@ -317,8 +315,10 @@ class MF61Coefficients:
         """Where the inverse's Newton kernels apply (bool, or bool array): Vx > VXLOW, Fz > 0, C > 0, every
         E < 1 (the curvature map z - E (z - atan z) is then strictly increasing), |Sv| < |D|, B != 0 and
         every term finite. ``fz`` as :meth:`clip_inputs` returns it."""
-        dx, bx, ex_p, ex_n, _, svx, dy, by, ey_p, ey_n, _, svy = co[:12]
+        dx, bx, ex_p, ex_n, shx, svx, dy, by, ey_p, ey_n, shy, svy, bxa0, exa, byk0, eyk, shyk, dvyk0 = co[:18]
         ok = (vx > self.vxlow) & (fz > 0) & (self.cx > 0) & (self.cy > 0)
         ok = ok & (abs(svx) < abs(dx)) & (abs(svy) < abs(dy)) & (bx != 0) & (by != 0)
         ok = ok & (ex_p < 1.0) & (ex_n < 1.0) & (ey_p < 1.0) & (ey_n < 1.0)
-        return ok & ops.isfinite(sum(co[:18]))  # a NaN or inf anywhere (inf - inf = NaN)
+        # a NaN or inf anywhere (inf - inf = NaN)
+        total = dx + bx + ex_p + ex_n + shx + svx + dy + by + ey_p + ey_n + shy + svy
+        return ok & ops.isfinite(total + bxa0 + exa + byk0 + eyk + shyk + dvyk0)

@@ -51,6 +51,11 @@ def sgn1(x: Any) -> Any:
     return np.where(x < 0, -1.0, 1.0)
 
 
+def guard(x: Any, ref: Any, eps: float) -> Any:
+    """x + eps sgn1(ref): a denominator kept away from 0 (MFeval's guard, ``ref`` gives the side), arrays."""
+    return x + np.where(ref < 0, -eps, eps)
+
+
 def mf_argument(b: Any, c: float, e: Any, x: Any) -> Any:
     """The Magic Formula angle C atan(Bx - E(Bx - atan(Bx))) (argument of the outer sin/cos)."""
     bx = b * x
@@ -67,6 +72,10 @@ def mf_angle(b: Any, c: float, e: Any, x: Any) -> tuple[Any, Any]:
 
 def _sgn1_float(x: float) -> float:
     return -1.0 if x < 0 else 1.0
+
+
+def _guard_float(x: float, ref: float, eps: float) -> float:
+    return x - eps if ref < 0 else x + eps
 
 
 def _where_float(cond: bool, a: float, b: float) -> float:
@@ -87,13 +96,16 @@ class Ops:
     minimum: Callable[[Any, Any], Any]
     maximum: Callable[[Any, Any], Any]
     sgn1: Callable[[Any], Any]
+    guard: Callable[[Any, Any, float], Any]
     where: Callable[[Any, Any, Any], Any]
     clip: Callable[[Any, Any, Any], Any]
     isfinite: Callable[[Any], Any]
 
 
-ARRAY = Ops(np.exp, sin, np.arctan, np.minimum, np.maximum, sgn1, np.where, np.clip, np.isfinite)
+ARRAY = Ops(np.exp, sin, np.arctan, np.minimum, np.maximum, sgn1, guard, np.where, np.clip, np.isfinite)
 """numpy arrays (any shapes that broadcast), sines from the half-angle tangent."""
 
-FLOAT = Ops(math.exp, math.sin, math.atan, min, max, _sgn1_float, _where_float, _clip_float, math.isfinite)
+FLOAT = Ops(
+    math.exp, math.sin, math.atan, min, max, _sgn1_float, _guard_float, _where_float, _clip_float, math.isfinite
+)
 """Plain Python floats (the per-sample path)."""

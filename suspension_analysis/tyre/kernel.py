@@ -203,15 +203,22 @@ def _fy(cs: MF61Coefficients, c: CoefficientBlock, kc: Any, ac: Any) -> tuple[An
     return fy, j21, j22
 
 
+def _flat_outside(cs: MF61Coefficients, kappa: Any, alpha: Any, dk: Any, da: Any) -> tuple[Any, Any]:
+    """Derivatives along kappa (``dk``) and alpha (``da``) set to 0 at and beyond the clip limits (F is
+    flat there)."""
+    return (
+        np.where((kappa > cs.k_lo) & (kappa < cs.k_hi), dk, 0.0),
+        np.where((alpha > cs.a_lo) & (alpha < cs.a_hi), da, 0.0),
+    )
+
+
 def fx_jacobian(
     cs: MF61Coefficients, c: CoefficientBlock, kappa: Any, alpha: Any, inside: bool = False
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Combined Fx (N) and dFx/dkappa, dFx/dalpha at (kappa, alpha); see :func:`forces_jacobian`."""
-    kc, ac = _clip(cs, kappa, alpha, inside)
-    fx, j11, j12 = _fx(cs, c, kc, ac)
-    if not inside:  # clipped: F is flat outside the range
-        j11 = np.where((kappa > cs.k_lo) & (kappa < cs.k_hi), j11, 0.0)
-        j12 = np.where((alpha > cs.a_lo) & (alpha < cs.a_hi), j12, 0.0)
+    fx, j11, j12 = _fx(cs, c, *_clip(cs, kappa, alpha, inside))
+    if not inside:
+        j11, j12 = _flat_outside(cs, kappa, alpha, j11, j12)
     return fx, j11, j12
 
 
@@ -219,11 +226,9 @@ def fy_jacobian(
     cs: MF61Coefficients, c: CoefficientBlock, kappa: Any, alpha: Any, inside: bool = False
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Combined Fy (N) and dFy/dkappa, dFy/dalpha at (kappa, alpha); see :func:`forces_jacobian`."""
-    kc, ac = _clip(cs, kappa, alpha, inside)
-    fy, j21, j22 = _fy(cs, c, kc, ac)
+    fy, j21, j22 = _fy(cs, c, *_clip(cs, kappa, alpha, inside))
     if not inside:
-        j21 = np.where((kappa > cs.k_lo) & (kappa < cs.k_hi), j21, 0.0)
-        j22 = np.where((alpha > cs.a_lo) & (alpha < cs.a_hi), j22, 0.0)
+        j21, j22 = _flat_outside(cs, kappa, alpha, j21, j22)
     return fy, j21, j22
 
 

@@ -225,7 +225,9 @@ def evaluate(
         fz_m = np.where(fz <= 0, 0.0, fz_low)
     else:
         fz_m = fz
-    kya, kxk, muy, mux, by, lmuy = co.kya, co.kxk, co.muy, co.mux, co.by, k["LMUY"]
+    kya, kxk, by, lmuy = co.kya, co.kxk, co.by, k["LMUY"]
+    unloaded = fz == 0  # MFeval reports mux = muy = 0 there
+    mux, muy = np.where(unloaded, 0.0, co.mux), np.where(unloaded, 0.0, co.muy)
     sht = k["QHZ1"] + k["QHZ2"] * dfz + (k["QHZ3"] + k["QHZ4"] * dfz) * gamma_s  # (4.E35)
     kya_p = kya + EPS * sgn1(kya)  # (4.E39)
     alphar = alpha_s + co.shy + co.svy / kya_p  # (4.E37-4.E38)
