@@ -91,11 +91,11 @@ def main() -> None:
         fx2, fy2 = model.fx_fy(fz, kappa * 0.2, alpha * 0.4, gamma, vx=vx)
         t_comb = _best(3, inverse_combined, model, fx2, fy2, fz, gamma, vx)
         m = min(n, 100_000)
-        t_inv_old = _best(1, inverse_lateral, model, fy[:m], fz[:m], gamma[:m], vx[:m], method="scan")
-        t_comb_old = _best(
+        t_inv_scan = _best(1, inverse_lateral, model, fy[:m], fz[:m], gamma[:m], vx[:m], method="scan")
+        t_comb_scan = _best(
             1, inverse_combined, model, fx2[:m], fy2[:m], fz[:m], gamma[:m], vx[:m], method="scan"
         )
-        old_lat, old_comb = m / t_inv_old, m / t_comb_old
+        scan_lat, scan_comb = m / t_inv_scan, m / t_comb_scan
         print(
             f"N = {n:>9,d}: combined Fx,Fy (fx_fy)      {n / t_fast:>12,.0f} /s  "
             f"({n / t_fast / REFERENCE_RATE:5.1f} x reference)"
@@ -103,13 +103,13 @@ def main() -> None:
         print(f"              full steady state (30 outputs) {n / t_full:>12,.0f} /s")
         print(
             f"              lateral inversions             {n / t_inv:>12,.0f} /s  "
-            f"(scan method {old_lat:>9,.0f} /s, {n / t_inv / old_lat:5.1f} x)"
+            f"(scan method {scan_lat:>9,.0f} /s, {n / t_inv / scan_lat:5.1f} x)"
         )
         print(f"              longitudinal inversions        {n / t_lon:>12,.0f} /s")
         print(f"              lateral inversions, kappa != 0 {n / t_ck:>12,.0f} /s")
         print(
             f"              combined inversions            {n / t_comb:>12,.0f} /s  "
-            f"(scan method {old_comb:>9,.0f} /s, {n / t_comb / old_comb:5.1f} x)"
+            f"(scan method {scan_comb:>9,.0f} /s, {n / t_comb / scan_comb:5.1f} x)"
         )
         # targets beyond the envelope (2x the force of a combined slip pair): the envelope solver
         fx3, fy3 = model.fx_fy(fz, kappa * 0.5, alpha * 0.5, gamma, vx=vx)

@@ -76,19 +76,19 @@ def _reference(model: TyreModel, fz: np.ndarray, g: np.ndarray, p: np.ndarray, v
 def test_saturated_targets_end_on_the_envelope(tir: Path) -> None:
     model = TyreModel.from_tir(tir)
     fz, g, p, vx, tx, ty = _targets(model, 300, 11)
-    new = inv.inverse_combined(model, tx, ty, fz, g, vx, p)
-    old = inv.inverse_combined(model, tx, ty, fz, g, vx, p, method="scan")  # the ray bisection
-    np.testing.assert_array_equal(new.saturated, old.saturated)
-    sat = new.saturated
+    fast = inv.inverse_combined(model, tx, ty, fz, g, vx, p)
+    scan = inv.inverse_combined(model, tx, ty, fz, g, vx, p, method="scan")  # the ray bisection
+    np.testing.assert_array_equal(fast.saturated, scan.saturated)
+    sat = fast.saturated
     assert sat.sum() > 150
     i = np.flatnonzero(sat)
     kr, ar, sr, interior = _reference(model, fz[i], g[i], p[i], vx[i], tx[i], ty[i])
     assert interior.mean() > 0.9
-    fx, fy = model.fx_fy(fz[i], new.kappa[i], new.alpha_rad[i], g[i], vx=vx[i], p=p[i])
+    fx, fy = model.fx_fy(fz[i], fast.kappa[i], fast.alpha_rad[i], g[i], vx=vx[i], p=p[i])
     nt = np.hypot(tx[i], ty[i])
     along = (fx * tx[i] + fy * ty[i]) / nt**2
     across = (fy * tx[i] - fx * ty[i]) / nt
-    np.testing.assert_allclose(new.residual_n[i], np.hypot(fx - tx[i], fy - ty[i]), rtol=1e-9)
+    np.testing.assert_allclose(fast.residual_n[i], np.hypot(fx - tx[i], fy - ty[i]), rtol=1e-9)
     # never beyond the envelope (no solution exists there)
     assert np.all(along <= sr + 1e-9)
     # an interior envelope point: the force on the ray (to rounding) at the reference's scale, and the
@@ -100,8 +100,8 @@ def test_saturated_targets_end_on_the_envelope(tir: Path) -> None:
     exact = np.abs(along[j] - sr[j]) <= 1e-9
     assert exact.mean() > 0.98
     assert np.all(along[j] >= sr[j] - 1e-4)
-    np.testing.assert_allclose(new.kappa[i][j][exact], kr[j][exact], rtol=0, atol=1e-5)
-    np.testing.assert_allclose(new.alpha_rad[i][j][exact], ar[j][exact], rtol=0, atol=1e-5)
+    np.testing.assert_allclose(fast.kappa[i][j][exact], kr[j][exact], rtol=0, atol=1e-5)
+    np.testing.assert_allclose(fast.alpha_rad[i][j][exact], ar[j][exact], rtol=0, atol=1e-5)
     # the ray bisection (scan method) ends short of the same point or on it (to its tolerance, 1e-3 N)
-    fxo, fyo = model.fx_fy(fz[i], old.kappa[i], old.alpha_rad[i], g[i], vx=vx[i], p=p[i])
+    fxo, fyo = model.fx_fy(fz[i], scan.kappa[i], scan.alpha_rad[i], g[i], vx=vx[i], p=p[i])
     assert np.all((fxo * tx[i] + fyo * ty[i]) / nt**2 <= along + 1e-3 / nt)

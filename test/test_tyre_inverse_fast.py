@@ -79,14 +79,14 @@ def test_fast_and_scan_agree_on_peaks_and_flags(model: TyreModel, which: str, ot
     vx[8:40] = rng.uniform(0.2, 1.0, 32)  # at or below VXLOW: these points take the scan method
     target = rng.uniform(-1.6, 1.6, fz.size) * fz  # inside and beyond the peaks
     fn = inv.inverse_lateral if which == "y" else inv.inverse_longitudinal
-    new = fn(model, target, fz, g, vx, p, other)
-    old = fn(model, target, fz, g, vx, p, other, method="scan")
-    assert 0 < new.saturated.sum() < fz.size
-    np.testing.assert_array_equal(new.saturated, old.saturated)
-    np.testing.assert_allclose(new.peak_force_n, old.peak_force_n, rtol=1e-9, atol=1e-6)
-    np.testing.assert_allclose(new.peak_slip, old.peak_slip, rtol=0, atol=2e-7)  # scan: golden section
-    free = ~new.saturated
-    np.testing.assert_allclose(new.slip[free], old.slip[free], rtol=0, atol=1e-9)
+    fast = fn(model, target, fz, g, vx, p, other)
+    scan = fn(model, target, fz, g, vx, p, other, method="scan")
+    assert 0 < fast.saturated.sum() < fz.size
+    np.testing.assert_array_equal(fast.saturated, scan.saturated)
+    np.testing.assert_allclose(fast.peak_force_n, scan.peak_force_n, rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(fast.peak_slip, scan.peak_slip, rtol=0, atol=2e-7)  # scan: golden section
+    free = ~fast.saturated
+    np.testing.assert_allclose(fast.slip[free], scan.slip[free], rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize("kappa", [0.0, 0.05])
@@ -144,27 +144,27 @@ def test_combined_agrees_with_scan_and_round_trips(model: TyreModel) -> None:
     fx, fy = model.fx_fy(fz, kappa, alpha, g, vx=vx, p=p)
     scale = np.where(np.arange(fz.size) % 3 == 0, 2.5, 1.0)  # every third target beyond the envelope
     tx, ty = fx * scale, fy * scale
-    new = inv.inverse_combined(model, tx, ty, fz, g, vx, p)
-    old = inv.inverse_combined(model, tx, ty, fz, g, vx, p, method="scan")
-    np.testing.assert_array_equal(new.saturated, old.saturated)
+    fast = inv.inverse_combined(model, tx, ty, fz, g, vx, p)
+    scan = inv.inverse_combined(model, tx, ty, fz, g, vx, p, method="scan")
+    np.testing.assert_array_equal(fast.saturated, scan.saturated)
     out = scale > 1.0
-    assert not new.saturated[~out].any() and new.saturated[out].sum() > 250
-    np.testing.assert_allclose(new.utilisation, old.utilisation, rtol=1e-8)
-    assert np.all(new.residual_n[~out] <= 1e-6)
-    np.testing.assert_allclose(new.kappa[wide], old.kappa[wide], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(new.alpha_rad[wide], old.alpha_rad[wide], rtol=0, atol=1e-9)
+    assert not fast.saturated[~out].any() and fast.saturated[out].sum() > 250
+    np.testing.assert_allclose(fast.utilisation, scan.utilisation, rtol=1e-8)
+    assert np.all(fast.residual_n[~out] <= 1e-6)
+    np.testing.assert_allclose(fast.kappa[wide], scan.kappa[wide], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.alpha_rad[wide], scan.alpha_rad[wide], rtol=0, atol=1e-9)
     narrow = ~out & ~wide
-    np.testing.assert_allclose(new.kappa[narrow], kappa[narrow], rtol=0, atol=1e-8)
-    np.testing.assert_allclose(new.alpha_rad[narrow], alpha[narrow], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(fast.kappa[narrow], kappa[narrow], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(fast.alpha_rad[narrow], alpha[narrow], rtol=0, atol=1e-8)
     # saturated: the fast path's envelope point (the fold on the ray, test_tyre_inverse_envelope) is the
     # scan's ray bisection's to its resolution (2^-16 of the scale, Newton to 1e-3 N) or beyond it where
     # the bisection stops short (its 6 Newton steps from a far start fail: e.g. a scale of 0.5 - 2^-16)
-    fxe, fye = model.fx_fy(fz[out], new.kappa[out], new.alpha_rad[out], g[out], vx=vx[out], p=p[out])
-    fxo, fyo = model.fx_fy(fz[out], old.kappa[out], old.alpha_rad[out], g[out], vx=vx[out], p=p[out])
+    fxe, fye = model.fx_fy(fz[out], fast.kappa[out], fast.alpha_rad[out], g[out], vx=vx[out], p=p[out])
+    fxo, fyo = model.fx_fy(fz[out], scan.kappa[out], scan.alpha_rad[out], g[out], vx=vx[out], p=p[out])
     t2 = tx[out] ** 2 + ty[out] ** 2
-    s_new, s_old = (fxe * tx[out] + fye * ty[out]) / t2, (fxo * tx[out] + fyo * ty[out]) / t2
-    assert np.all(s_new >= s_old - 1e-6)
-    assert np.mean(np.abs(s_new - s_old) <= 1e-4) > 0.97
+    s_fast, s_scan = (fxe * tx[out] + fye * ty[out]) / t2, (fxo * tx[out] + fyo * ty[out]) / t2
+    assert np.all(s_fast >= s_scan - 1e-6)
+    assert np.mean(np.abs(s_fast - s_scan) <= 1e-4) > 0.97
 
 
 def test_turn_slip_mode_uses_the_scan_method(model: TyreModel) -> None:

@@ -59,7 +59,7 @@ def test_fit_camber_is_the_right_front_static_camber() -> None:
     assert GAMMA == pytest.approx(-3.0 * DEG, abs=1e-4)  # top inboard on the right = top towards +y
 
 
-# Study figures (issue 4, item 7), slip signs flipped to ISO-W (see scripts/fit_lmp1_tyre.py)
+# Study figures, slip signs flipped to ISO-W (see scripts/fit_lmp1_tyre.py)
 @pytest.mark.parametrize(
     ("name", "value", "slip", "slip_is_angle"),
     [

@@ -7,9 +7,11 @@ Pure numpy/scipy. Typical use::
     fx, fy = tyre.fx_fy(fz, kappa, alpha, gamma)
     out = tyre.steady_state(fz, kappa, alpha)          # TyreOutputs (named arrays)
 
-``mfeval(tir, inputs, use_mode)`` mirrors MFeval for users migrating from MATLAB.
+``mfeval(tir, inputs, use_mode)`` mirrors MFeval for users migrating from MATLAB. ``tyre.coefficients(mode)``
+is the prepared :class:`MF61Coefficients` that the forward model, the inverse and the live tracker share.
 """
 
+from suspension_analysis.tyre.coefficients import MF61Coefficients
 from suspension_analysis.tyre.compat import MFEVAL_COLUMNS, mfeval
 from suspension_analysis.tyre.errors import TirError, TyreError, TyreInputError
 from suspension_analysis.tyre.mf61 import Mode
@@ -24,6 +26,7 @@ from suspension_analysis.tyre.tir import TirFile, read_tir, write_tir
 
 __all__ = [
     "DEFAULT_MODE",
+    "MF61Coefficients",
     "MFEVAL_COLUMNS",
     "Mode",
     "TirError",

@@ -204,7 +204,6 @@ class MF61Coefficients:
         fz: Any,
         gamma: Any,
         p: Any,
-        ops: Ops = ARRAY,
         *,
         gamma_s: Any = None,
         zeta1: Any = 1.0,
@@ -212,15 +211,39 @@ class MF61Coefficients:
         zeta3: Any = 1.0,
         shyp: Any = None,
         red: Any = None,
+        lateral_only: bool = False,
     ) -> PointCoefficients:
-        """The slip-independent terms at load ``fz`` N, camber ``gamma`` rad, pressure ``p`` Pa (as
-        :meth:`clip_inputs` returns them; inputs broadcast).
+        """The slip-independent terms at load ``fz`` N, camber ``gamma`` rad, pressure ``p`` Pa (arrays, as
+        :meth:`clip_inputs` returns them; inputs broadcast), by name.
 
         ``gamma_s``: the camber of the lateral and combined equations (sin(gamma) with alpha*; default
         ``gamma``, mux always takes the real camber, as MFeval). Turn slip: ``zeta1``-``zeta3`` (4.105),
         (4.77), (4.79) and ``shyp`` = SHyp (4.80), which replaces the camber term of SHy ((4.E27) with
         zeta0 = 0, zeta4 = 1 + SHyp - SVyg/Kya'); ``red``: the low-speed reduction of SHx, SVx, SHy, SVy
-        (MFeval ``parseInputs``), None for none.
+        (MFeval ``parseInputs``), None for none. ``lateral_only``: only the pure lateral terms (Dy, By,
+        Ey, SHy, SVy, muy, Kya, Kyg0, dfz, dpi), the others None (the forward model's Fy0 at zero camber).
+        """
+        return PointCoefficients._make(
+            self.terms(fz, gamma, p, ARRAY, gamma_s, zeta1, zeta2, zeta3, shyp, red, lateral_only)
+        )
+
+    def terms(
+        self,
+        fz: Any,
+        gamma: Any,
+        p: Any,
+        ops: Ops = ARRAY,
+        gamma_s: Any = None,
+        zeta1: Any = 1.0,
+        zeta2: Any = 1.0,
+        zeta3: Any = 1.0,
+        shyp: Any = None,
+        red: Any = None,
+        lateral_only: bool = False,
+    ) -> tuple[Any, ...]:
+        """:meth:`point` as a plain tuple in :class:`PointCoefficients`' order, on arrays (``ops`` = ``ARRAY``)
+        or on floats (``ops`` = ``FLOAT``, the per-sample path, where building and indexing a named tuple would
+        add a tenth to the call); :mod:`suspension_analysis.tyre.fastmath`.
         """
         (
             PDX1, PDX2, PDX3, PPX1, PPX2, PPX3, PPX4, LMUX, PKX1, PKX2, PKX3, LKX, PHX1, PHX2, LHX, PVX1, PVX2,
@@ -229,23 +252,11 @@ class MF61Coefficients:
             PVY1, PVY2, PVY3, PVY4, LVY, LMUY, PDY1, PDY2, PDY3, PEY1, PEY2, PEY3, PEY4, PEY5, LEY,
             REX1, REX2, REY1, REY2, RBX1, RBX3, RBY1, RBY4, RHY1, RHY2, RVY1, RVY2, RVY3,
         ) = self.point_constants  # fmt: skip
-        guard = ops.guard
-        g = gamma
+        guard, minimum, limits = ops.guard, ops.minimum, self.limits
         gs = gamma if gamma_s is None else gamma_s
         gs2 = gs * gs
-        fz0p = self.fz0p
-        dfz, dpi = self.increments(fz, p)
-
-        # ---------------- pure longitudinal Fx0 (4.E9-4.E18)
-        mux = (PDX1 + PDX2 * dfz) * (1.0 + PPX3 * dpi + PPX4 * dpi * dpi) * (1.0 - PDX3 * g * g) * LMUX  # (4.E13)
-        dx = mux * fz * zeta1
-        kxk = fz * (PKX1 + PKX2 * dfz) * ops.exp(PKX3 * dfz) * (1.0 + PPX1 * dpi + PPX2 * dpi * dpi) * LKX  # (4.E15)
-        bx = kxk / guard(self.cx * dx, dx, EPS)  # (4.E16)
-        shx = (PHX1 + PHX2 * dfz) * LHX  # (4.E17)
-        svx = fz * (PVX1 + PVX2 * dfz) * LVX * LMUX * zeta1  # (4.E18)
-        ex0 = PEX1 + PEX2 * dfz + PEX3 * dfz * dfz  # (4.E14), its factor (1 - PEX4 sgn(kx)) LEX per side:
-        ex_p = ex0 * ((1.0 - PEX4) * LEX)
-        ex_n = ex0 * ((1.0 + PEX4) * LEX)
+        fz0p, nompres = self.fz0p, self.nompres
+        dfz, dpi = (fz - fz0p) / fz0p, (p - nompres) / nompres  # (4.E2a), (4.E2b)
 
         # ---------------- pure lateral Fy0 (4.E19-4.E30)
         kya = (
@@ -266,7 +277,7 @@ class MF61Coefficients:
             shy = (PHY1 + PHY2 * dfz) * LHY + shyp - svyg / kya_p  # (4.E27), zeta0 = 0, (4.83-4.84)
         svy = fz * (PVY1 + PVY2 * dfz) * LVY * LMUY * zeta2 + svyg  # (4.E29)
         if red is not None:
-            shx, svx, shy, svy = shx * red, svx * red, shy * red, svy * red
+            shy, svy = shy * red, svy * red
         muy = (PDY1 + PDY2 * dfz) * (1.0 + PPY3 * dpi + PPY4 * dpi * dpi) * (1.0 - PDY3 * gs2) * LMUY  # (4.E23)
         dy = muy * fz * zeta2
         # (4.E24) Ey = (PEY1 + PEY2 dfz) (1 + PEY5 g*^2 - (PEY3 + PEY4 g*) sgn(alpha_y)) LEY, per side:
@@ -274,16 +285,34 @@ class MF61Coefficients:
         ey_even, ey_odd = 1.0 + PEY5 * gs2, PEY3 + PEY4 * gs
         ey_p = ey0 * (ey_even - ey_odd)
         ey_n = ey0 * (ey_even + ey_odd)
+        if limits:
+            ey_p, ey_n = minimum(ey_p, 1.0), minimum(ey_n, 1.0)
         by = kya / guard(self.cy * dy, dy, EPS)  # (4.E26)
+        if lateral_only:
+            return (
+                None, None, None, None, None, None, dy, by, ey_p, ey_n, shy, svy, None, None, None, None, None,
+                None, None, muy, None, kya, kyg0, dfz, dpi,
+            )  # fmt: skip
+
+        # ---------------- pure longitudinal Fx0 (4.E9-4.E18)
+        mux = (PDX1 + PDX2 * dfz) * (1.0 + PPX3 * dpi + PPX4 * dpi * dpi) * (1.0 - PDX3 * gamma * gamma) * LMUX
+        dx = mux * fz * zeta1  # (4.E13) with the real camber
+        kxk = fz * (PKX1 + PKX2 * dfz) * ops.exp(PKX3 * dfz) * (1.0 + PPX1 * dpi + PPX2 * dpi * dpi) * LKX  # (4.E15)
+        bx = kxk / guard(self.cx * dx, dx, EPS)  # (4.E16)
+        shx = (PHX1 + PHX2 * dfz) * LHX  # (4.E17)
+        svx = fz * (PVX1 + PVX2 * dfz) * LVX * LMUX * zeta1  # (4.E18)
+        if red is not None:
+            shx, svx = shx * red, svx * red
+        ex0 = PEX1 + PEX2 * dfz + PEX3 * dfz * dfz  # (4.E14), its factor (1 - PEX4 sgn(kx)) LEX per side:
+        ex_p = ex0 * ((1.0 - PEX4) * LEX)
+        ex_n = ex0 * ((1.0 + PEX4) * LEX)
 
         # ---------------- combined-slip weights (4.E50-4.E67)
         exa = REX1 + REX2 * dfz  # (4.E56)
         eyk = REY1 + REY2 * dfz  # (4.E64)
-        if self.limits:
-            minimum = ops.minimum
-            ex_p, ex_n, ey_p, ey_n = minimum(ex_p, 1.0), minimum(ex_n, 1.0), minimum(ey_p, 1.0), minimum(ey_n, 1.0)
-            exa, eyk = minimum(exa, 1.0), minimum(eyk, 1.0)
-        return PointCoefficients(
+        if limits:
+            ex_p, ex_n, exa, eyk = minimum(ex_p, 1.0), minimum(ex_n, 1.0), minimum(exa, 1.0), minimum(eyk, 1.0)
+        return (
             dx,
             bx,
             ex_p,
@@ -311,10 +340,11 @@ class MF61Coefficients:
             dpi,
         )
 
-    def fast_path(self, co: PointCoefficients, vx: Any, fz: Any, ops: Ops = ARRAY) -> Any:
+    def fast_path(self, co: tuple[Any, ...], vx: Any, fz: Any, ops: Ops = ARRAY) -> Any:
         """Where the inverse's Newton kernels apply (bool, or bool array): Vx > VXLOW, Fz > 0, C > 0, every
         E < 1 (the curvature map z - E (z - atan z) is then strictly increasing), |Sv| < |D|, B != 0 and
-        every term finite. ``fz`` as :meth:`clip_inputs` returns it."""
+        every term finite. ``co``: :meth:`point` or :meth:`terms` (at least the 18 kernel terms); ``fz`` as
+        :meth:`clip_inputs` returns it."""
         dx, bx, ex_p, ex_n, shx, svx, dy, by, ey_p, ey_n, shy, svy, bxa0, exa, byk0, eyk, shyk, dvyk0 = co[:18]
         ok = (vx > self.vxlow) & (fz > 0) & (self.cx > 0) & (self.cy > 0)
         ok = ok & (abs(svx) < abs(dx)) & (abs(svy) < abs(dy)) & (bx != 0) & (by != 0)

@@ -247,12 +247,12 @@ def _inverse_1d(
                 return model.fx_fy(fz_[i], o_[i], s, g_[i], vx=v_[i], p=p_[i], mode=m)[1]
             return model.fx_fy(fz_[i], s, o_[i], g_[i], vx=v_[i], p=p_[i], mode=m)[0]
 
-        r_old = _solve_1d_scan(force, t[idx], lo, hi)
+        r_scan = _solve_1d_scan(force, t[idx], lo, hi)
         slip[idx], sat[idx], f_pk[idx], s_pk[idx] = (
-            r_old.slip,
-            r_old.saturated,
-            r_old.peak_force_n,
-            r_old.peak_slip,
+            r_scan.slip,
+            r_scan.saturated,
+            r_scan.peak_force_n,
+            r_scan.peak_slip,
         )
     with np.errstate(divide="ignore", invalid="ignore"):
         util = np.where(f_pk != 0, t / f_pk, np.inf)

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from suspension_analysis.tyre.coefficients import EPS, MF61Coefficients, PointCoefficients
+from suspension_analysis.tyre.coefficients import EPS, MF61Coefficients
 from suspension_analysis.tyre.errors import TyreInputError
 from suspension_analysis.tyre.fastmath import cos, cos_atan, mf_argument, sgn1, sin
 
@@ -171,12 +171,12 @@ def evaluate(
         byp = k["PDYP1"] * (1.0 + k["PDYP2"] * dfz) * cos_atan(k["PDYP3"] * np.tan(alpha))  # (4.78)
         rphi = r0 * np.abs(phi)
         zeta2 = cos_atan(byp * (rphi + k["PDYP4"] * np.sqrt(rphi)))  # (4.77)
-        at0 = c.point(fz, gamma, p, gamma_s=0.0, zeta3=zeta3)  # Kya at zero camber, Kyg0
-        kya0_p = at0.kya + EPS * sgn1(at0.kya)
+        c0 = c.point(fz, gamma, p, gamma_s=0.0, zeta3=zeta3, lateral_only=True)  # Kya at zero camber, Kyg0
+        kya0_p, kyg0 = c0.kya + EPS * sgn1(c0.kya), c0.kyg0
         dhyp = (k["PHYP2"] + k["PHYP3"] * dfz) * np.sign(vx)  # (4.86)
         ehyp = min(k["PHYP4"], 1.0) if mode.limits else k["PHYP4"]  # (4.87)
         chyp = k["PHYP1"]
-        bhyp = at0.kyg0 / (1.0 - eps_g) / (chyp * dhyp * kya0_p)  # (4.88), (4.89)
+        bhyp = kyg0 / (1.0 - eps_g) / (chyp * dhyp * kya0_p)  # (4.88), (4.89)
         shyp = dhyp * sin(mf_argument(bhyp, chyp, ehyp, r0 * phi)) * np.sign(vx)  # (4.80)
     co = c.point(
         fz, gamma, p, gamma_s=gamma_s, zeta1=zeta1, zeta2=zeta2, zeta3=zeta3, shyp=shyp, red=red_smooth
@@ -191,14 +191,14 @@ def evaluate(
     # ---------------- pure lateral Fy0 (4.E19-4.E30)
     cy = c.cy
 
-    def fy0_of(cc: PointCoefficients) -> Any:
-        alphay = alpha_s + cc.shy  # (4.E20)
-        fy0 = cc.dy * sin(mf_argument(cc.by, cy, np.where(alphay < 0, cc.ey_n, cc.ey_p), alphay)) + cc.svy
+    def fy0_of(dy: Any, by: Any, ey_p: Any, ey_n: Any, shy: Any, svy: Any) -> Any:
+        alphay = alpha_s + shy  # (4.E20)
+        fy0 = dy * sin(mf_argument(by, cy, np.where(alphay < 0, ey_n, ey_p), alphay)) + svy
         if mode.alpha_star:
             fy0 = np.where(vx < 0, -fy0, fy0)
         return fy0
 
-    fy0 = fy0_of(co)
+    fy0 = fy0_of(co.dy, co.by, co.ey_p, co.ey_n, co.shy, co.svy)
 
     # ---------------- combined Fx (4.E50-4.E57)
     shxa, cxa, exa = c.shxa, c.cxa, co.exa
@@ -323,8 +323,8 @@ def evaluate(
     else:
         mzr = dr * np.cos(cr_real * xr) * np.cosh(cr_imag * xr)
     if np.any(gamma_s != 0):
-        co0 = c.point(fz, gamma, p, gamma_s=0.0, zeta1=zeta1, zeta2=zeta2, zeta3=zeta3, shyp=shyp, red=red_smooth)
-        fy0_sub0 = fy0_of(co0)
+        c0 = c.point(fz, gamma, p, gamma_s=0.0, zeta2=zeta2, zeta3=zeta3, shyp=shyp, red=red_smooth, lateral_only=True)
+        fy0_sub0 = fy0_of(c0.dy, c0.by, c0.ey_p, c0.ey_n, c0.shy, c0.svy)
     else:
         fy0_sub0 = fy0
     fy_prime = gyk * fy0_sub0  # (4.E74): Fy0 at zero camber, Gyk with camber (as MFeval/TNO)

@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from suspension_analysis.tyre.coefficients import MF61Coefficients, PointCoefficients
+from suspension_analysis.tyre.coefficients import MF61Coefficients
 from suspension_analysis.tyre.combined import ENV_FD, ENV_ITERS, ENV_TOL, STEP_LIMIT
 from suspension_analysis.tyre.errors import TyreInputError
 from suspension_analysis.tyre.fastmath import FLOAT
@@ -52,8 +52,9 @@ from suspension_analysis.tyre.pure_slip import ZINV_ITERS
 _STD_FLOOR = 0.05  # stiffness floor: 5 % of the zero-slip stiffness, as invert_slip
 _C_START = 100.0  # Newton's error constant C (e_(n+1) = C e_n^2) assumed until the steps have measured it
 
-Coef = PointCoefficients
-"""Slip-independent terms of one point, plain floats (see :meth:`ScalarMF61.coefficients`)."""
+Coef = tuple[float, ...]
+"""The 18 kernel terms of :class:`~suspension_analysis.tyre.coefficients.PointCoefficients` of one point, plain
+floats (a plain tuple: indexing and unpacking it is cheaper than a named tuple's)."""
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -99,7 +100,7 @@ class ScalarMF61:
         )  # fmt: skip
 
     def coefficients(self, fz: float, gamma: float, vx: float, p: float) -> Coef | None:
-        """The slip-independent terms of one point (:meth:`MF61Coefficients.point` on floats, the vectorised
+        """The slip-independent terms of one point (:meth:`MF61Coefficients.terms` on floats, the vectorised
         model's equations), or None where the fast equations do not apply (Vx <= VXLOW, Fz <= 0, C <= 0,
         E >= 1, |Sv| >= |D|, B = 0, anything not finite: :meth:`MF61Coefficients.fast_path`)."""
         cs = self.prepared
@@ -108,7 +109,7 @@ class ScalarMF61:
         fz, gamma, p = cs.clip_inputs(fz, gamma, p, FLOAT)
         if not (vx > cs.vxlow and fz > 0):
             return None
-        co = cs.point(fz, gamma, p, FLOAT)
+        co = cs.terms(fz, gamma, p, FLOAT)[:18]
         return co if cs.fast_path(co, vx, fz, FLOAT) else None
 
     def forces(self, co: Coef, kappa: float, alpha: float) -> tuple[float, float]:
@@ -120,7 +121,7 @@ class ScalarMF61:
 
         Slips are clipped to the file's ranges as MF 6.1's limit checks (the force is flat outside:
         derivative 0 at and beyond a limit, as :func:`suspension_analysis.tyre.kernel.forces_jacobian`)."""
-        dx, bx, ex_p, ex_n, shx, svx, dy, by, ey_p, ey_n, shy, svy, bxa0, exa, byk0, eyk, shyk, dvyk0 = co[:18]
+        dx, bx, ex_p, ex_n, shx, svx, dy, by, ey_p, ey_n, shy, svy, bxa0, exa, byk0, eyk, shyk, dvyk0 = co
         cx, cy, cxa, shxa, cyk, rbx2, lxal, rby2, rby3, lyka, rvy4, rvy5, rvy6, lvyka, k_lo, k_hi, a_lo, a_hi = (
             self._consts
         )
