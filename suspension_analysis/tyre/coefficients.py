@@ -206,9 +206,7 @@ class MF61Coefficients:
         p: Any,
         *,
         gamma_s: Any = None,
-        zeta1: Any = 1.0,
-        zeta2: Any = 1.0,
-        zeta3: Any = 1.0,
+        zeta: tuple[Any, Any, Any] | None = None,
         shyp: Any = None,
         red: Any = None,
         lateral_only: bool = False,
@@ -217,14 +215,15 @@ class MF61Coefficients:
         :meth:`clip_inputs` returns them; inputs broadcast), by name.
 
         ``gamma_s``: the camber of the lateral and combined equations (sin(gamma) with alpha*; default
-        ``gamma``, mux always takes the real camber, as MFeval). Turn slip: ``zeta1``-``zeta3`` (4.105),
-        (4.77), (4.79) and ``shyp`` = SHyp (4.80), which replaces the camber term of SHy ((4.E27) with
-        zeta0 = 0, zeta4 = 1 + SHyp - SVyg/Kya'); ``red``: the low-speed reduction of SHx, SVx, SHy, SVy
-        (MFeval ``parseInputs``), None for none. ``lateral_only``: only the pure lateral terms (Dy, By,
-        Ey, SHy, SVy, muy, Kya, Kyg0, dfz, dpi), the others None (the forward model's Fy0 at zero camber).
+        ``gamma``, mux always takes the real camber, as MFeval). Turn slip: ``zeta`` = (zeta1, zeta2,
+        zeta3) of (4.105), (4.77), (4.79) (None: all 1) and ``shyp`` = SHyp (4.80), which replaces the camber
+        term of SHy ((4.E27) with zeta0 = 0, zeta4 = 1 + SHyp - SVyg/Kya'); ``red``: the low-speed reduction
+        of SHx, SVx, SHy, SVy (MFeval ``parseInputs``), None for none. ``lateral_only``: only the pure
+        lateral terms (Dy, By, Ey, SHy, SVy, muy, Kya, Kyg0, dfz, dpi), the others None (the forward model's
+        Fy0 at zero camber).
         """
         return PointCoefficients._make(
-            self.terms(fz, gamma, p, ARRAY, gamma_s, zeta1, zeta2, zeta3, shyp, red, lateral_only)
+            self.terms(fz, gamma, p, ARRAY, gamma_s, zeta, shyp, red, lateral_only)
         )
 
     def terms(
@@ -234,9 +233,7 @@ class MF61Coefficients:
         p: Any,
         ops: Ops = ARRAY,
         gamma_s: Any = None,
-        zeta1: Any = 1.0,
-        zeta2: Any = 1.0,
-        zeta3: Any = 1.0,
+        zeta: tuple[Any, Any, Any] | None = None,
         shyp: Any = None,
         red: Any = None,
         lateral_only: bool = False,
@@ -257,6 +254,8 @@ class MF61Coefficients:
         gs2 = gs * gs
         fz0p, nompres = self.fz0p, self.nompres
         dfz, dpi = (fz - fz0p) / fz0p, (p - nompres) / nompres  # (4.E2a), (4.E2b)
+        # the turn-slip factors scale the loads of the peak and shift terms: zeta1 Fz in Fx0, zeta2 Fz in Fy0
+        fz1, fz2 = (fz, fz) if zeta is None else (fz * zeta[0], fz * zeta[1])
 
         # ---------------- pure lateral Fy0 (4.E19-4.E30)
         kya = (
@@ -265,21 +264,22 @@ class MF61Coefficients:
             * (1.0 + PPY1 * dpi)
             * (1.0 - PKY3 * abs(gs))
             * ops.sin(PKY4 * ops.atan((fz / fz0p) / ((PKY2 + PKY5 * gs2) * (1.0 + PPY2 * dpi))))
-            * zeta3
             * LKY
         )  # (4.E25)
+        if zeta is not None:
+            kya = kya * zeta[2]
         kyg0 = fz * (PKY6 + PKY7 * dfz) * (1.0 + PPY5 * dpi) * LKYC  # (4.E30)
-        svyg = fz * (PVY3 + PVY4 * dfz) * gs * LKYC * LMUY * zeta2  # (4.E28)
+        svyg = fz2 * (PVY3 + PVY4 * dfz) * gs * LKYC * LMUY  # (4.E28)
         kya_p = guard(kya, kya, EPS)  # (4.E39)
         if shyp is None:
             shy = (PHY1 + PHY2 * dfz) * LHY + (kyg0 * gs - svyg) / kya_p  # (4.E27)
         else:
             shy = (PHY1 + PHY2 * dfz) * LHY + shyp - svyg / kya_p  # (4.E27), zeta0 = 0, (4.83-4.84)
-        svy = fz * (PVY1 + PVY2 * dfz) * LVY * LMUY * zeta2 + svyg  # (4.E29)
+        svy = fz2 * (PVY1 + PVY2 * dfz) * LVY * LMUY + svyg  # (4.E29)
         if red is not None:
             shy, svy = shy * red, svy * red
         muy = (PDY1 + PDY2 * dfz) * (1.0 + PPY3 * dpi + PPY4 * dpi * dpi) * (1.0 - PDY3 * gs2) * LMUY  # (4.E23)
-        dy = muy * fz * zeta2
+        dy = muy * fz2
         # (4.E24) Ey = (PEY1 + PEY2 dfz) (1 + PEY5 g*^2 - (PEY3 + PEY4 g*) sgn(alpha_y)) LEY, per side:
         ey0 = (PEY1 + PEY2 * dfz) * LEY
         ey_even, ey_odd = 1.0 + PEY5 * gs2, PEY3 + PEY4 * gs
@@ -296,11 +296,11 @@ class MF61Coefficients:
 
         # ---------------- pure longitudinal Fx0 (4.E9-4.E18)
         mux = (PDX1 + PDX2 * dfz) * (1.0 + PPX3 * dpi + PPX4 * dpi * dpi) * (1.0 - PDX3 * gamma * gamma) * LMUX
-        dx = mux * fz * zeta1  # (4.E13) with the real camber
+        dx = mux * fz1  # (4.E13) with the real camber
         kxk = fz * (PKX1 + PKX2 * dfz) * ops.exp(PKX3 * dfz) * (1.0 + PPX1 * dpi + PPX2 * dpi * dpi) * LKX  # (4.E15)
         bx = kxk / guard(self.cx * dx, dx, EPS)  # (4.E16)
         shx = (PHX1 + PHX2 * dfz) * LHX  # (4.E17)
-        svx = fz * (PVX1 + PVX2 * dfz) * LVX * LMUX * zeta1  # (4.E18)
+        svx = fz1 * (PVX1 + PVX2 * dfz) * LVX * LMUX  # (4.E18)
         if red is not None:
             shx, svx = shx * red, svx * red
         ex0 = PEX1 + PEX2 * dfz + PEX3 * dfz * dfz  # (4.E14), its factor (1 - PEX4 sgn(kx)) LEX per side:
@@ -330,7 +330,7 @@ class MF61Coefficients:
             RBY1 + RBY4 * gs2,
             eyk,
             RHY1 + RHY2 * dfz,  # (4.E65)
-            muy * fz * (RVY1 + RVY2 * dfz + RVY3 * gs) * zeta2,
+            muy * fz2 * (RVY1 + RVY2 * dfz + RVY3 * gs),
             mux,
             muy,
             kxk,

@@ -164,6 +164,7 @@ def evaluate(
     zeta2: Any = 1.0
     zeta3: Any = 1.0
     shyp: Any = None
+    zeta: tuple[Any, Any, Any] | None = None
     if mode.turn_slip:
         bxp = k["PDXP1"] * (1.0 + k["PDXP2"] * dfz) * cos_atan(k["PDXP3"] * kappa)  # (4.106)
         zeta1 = cos_atan(bxp * r0 * phi)  # (4.105)
@@ -171,7 +172,8 @@ def evaluate(
         byp = k["PDYP1"] * (1.0 + k["PDYP2"] * dfz) * cos_atan(k["PDYP3"] * np.tan(alpha))  # (4.78)
         rphi = r0 * np.abs(phi)
         zeta2 = cos_atan(byp * (rphi + k["PDYP4"] * np.sqrt(rphi)))  # (4.77)
-        c0 = c.point(fz, gamma, p, gamma_s=0.0, zeta3=zeta3, lateral_only=True)  # Kya at zero camber, Kyg0
+        zeta = (zeta1, zeta2, zeta3)
+        c0 = c.point(fz, gamma, p, gamma_s=0.0, zeta=zeta, lateral_only=True)  # Kya at zero camber, Kyg0
         kya0_p, kyg0 = c0.kya + EPS * sgn1(c0.kya), c0.kyg0
         dhyp = (k["PHYP2"] + k["PHYP3"] * dfz) * np.sign(vx)  # (4.86)
         ehyp = min(k["PHYP4"], 1.0) if mode.limits else k["PHYP4"]  # (4.87)
@@ -179,7 +181,7 @@ def evaluate(
         bhyp = kyg0 / (1.0 - eps_g) / (chyp * dhyp * kya0_p)  # (4.88), (4.89)
         shyp = dhyp * sin(mf_argument(bhyp, chyp, ehyp, r0 * phi)) * np.sign(vx)  # (4.80)
     co = c.point(
-        fz, gamma, p, gamma_s=gamma_s, zeta1=zeta1, zeta2=zeta2, zeta3=zeta3, shyp=shyp, red=red_smooth
+        fz, gamma, p, gamma_s=gamma_s, zeta=zeta, shyp=shyp, red=red_smooth
     )
 
     # ---------------- pure longitudinal Fx0 (4.E9-4.E18)
@@ -323,7 +325,7 @@ def evaluate(
     else:
         mzr = dr * np.cos(cr_real * xr) * np.cosh(cr_imag * xr)
     if np.any(gamma_s != 0):
-        c0 = c.point(fz, gamma, p, gamma_s=0.0, zeta2=zeta2, zeta3=zeta3, shyp=shyp, red=red_smooth, lateral_only=True)
+        c0 = c.point(fz, gamma, p, gamma_s=0.0, zeta=zeta, shyp=shyp, red=red_smooth, lateral_only=True)
         fy0_sub0 = fy0_of(c0.dy, c0.by, c0.ey_p, c0.ey_n, c0.shy, c0.svy)
     else:
         fy0_sub0 = fy0
