@@ -24,7 +24,9 @@ from typing import Any, NamedTuple
 from suspension_analysis.tyre.fastmath import ARRAY, Ops
 
 EPS = 1e-6
-"""The epsilon of (4.E6a), MFeval's guard of every singular denominator."""
+"""The epsilon of (4.E6a), MFeval's guard of every singular denominator (x + eps sgn(x)). The prepared terms
+take its sign from copysign, which differs from sgn(0) = +1 only at x = -0.0, a zero load, where the terms
+it guards multiply a zero force."""
 
 DEFAULT_SLIP_RANGE = {"alpha": (-1.2, 1.2), "kappa": (-1.0, 1.0)}
 """Slip range (rad, -) searched for the pure-slip peaks where the file gives none."""
@@ -142,7 +144,8 @@ class MF61Coefficients:
     inflpres: float
     nompres: float
     input_limits: tuple[float, float, float, float, float]
-    point_constants: tuple[float, ...]
+    point_constants: tuple[Any, ...]
+    """The file coefficients :meth:`terms` reads, then fz0p, NOMPRES, cx, cy and ``limits`` (one unpack)."""
 
     @classmethod
     def from_values(cls, values: Mapping[str, float], limits: bool = True) -> MF61Coefficients:
@@ -183,7 +186,14 @@ class MF61Coefficients:
             inflpres=k["INFLPRES"],
             nompres=k["NOMPRES"],
             input_limits=(k["FZMAX"], k["CAMMIN"], k["CAMMAX"], k["PRESMIN"], k["PRESMAX"]),
-            point_constants=tuple(k[name] for name in _POINT_KEYS),
+            point_constants=(
+                *(k[name] for name in _POINT_KEYS),
+                k["LFZO"] * k["FNOMIN"],
+                k["NOMPRES"],
+                k["PCX1"] * k["LCX"],
+                k["PCY1"] * k["LCY"],
+                bool(limits),
+            ),
         )
 
     def clip_inputs(self, fz: Any, gamma: Any, p: Any, ops: Ops = ARRAY) -> tuple[Any, Any, Any]:
@@ -248,14 +258,16 @@ class MF61Coefficients:
             PKY1, PKY2, PKY3, PKY4, PKY5, PKY6, PKY7, PPY1, PPY2, PPY3, PPY4, PPY5, LKY, LKYC, PHY1, PHY2, LHY,
             PVY1, PVY2, PVY3, PVY4, LVY, LMUY, PDY1, PDY2, PDY3, PEY1, PEY2, PEY3, PEY4, PEY5, LEY,
             REX1, REX2, REY1, REY2, RBX1, RBX3, RBY1, RBY4, RHY1, RHY2, RVY1, RVY2, RVY3,
+            fz0p, nompres, cx, cy, limits,
         ) = self.point_constants  # fmt: skip
-        guard, minimum, limits = ops.guard, ops.minimum, self.limits
+        copysign, minimum = ops.copysign, ops.minimum
         gs = gamma if gamma_s is None else gamma_s
         gs2 = gs * gs
-        fz0p, nompres = self.fz0p, self.nompres
         dfz, dpi = (fz - fz0p) / fz0p, (p - nompres) / nompres  # (4.E2a), (4.E2b)
         # the turn-slip factors scale the loads of the peak and shift terms: zeta1 Fz in Fx0, zeta2 Fz in Fy0
-        fz1, fz2 = (fz, fz) if zeta is None else (fz * zeta[0], fz * zeta[1])
+        fz1 = fz2 = fz
+        if zeta is not None:
+            fz1, fz2 = fz * zeta[0], fz * zeta[1]
 
         # ---------------- pure lateral Fy0 (4.E19-4.E30)
         kya = (
@@ -270,7 +282,7 @@ class MF61Coefficients:
             kya = kya * zeta[2]
         kyg0 = fz * (PKY6 + PKY7 * dfz) * (1.0 + PPY5 * dpi) * LKYC  # (4.E30)
         svyg = fz2 * (PVY3 + PVY4 * dfz) * gs * LKYC * LMUY  # (4.E28)
-        kya_p = guard(kya, kya, EPS)  # (4.E39)
+        kya_p = kya + copysign(EPS, kya)  # (4.E39)
         if shyp is None:
             shy = (PHY1 + PHY2 * dfz) * LHY + (kyg0 * gs - svyg) / kya_p  # (4.E27)
         else:
@@ -287,7 +299,7 @@ class MF61Coefficients:
         ey_n = ey0 * (ey_even + ey_odd)
         if limits:
             ey_p, ey_n = minimum(ey_p, 1.0), minimum(ey_n, 1.0)
-        by = kya / guard(self.cy * dy, dy, EPS)  # (4.E26)
+        by = kya / (cy * dy + copysign(EPS, dy))  # (4.E26)
         if lateral_only:
             return (
                 None, None, None, None, None, None, dy, by, ey_p, ey_n, shy, svy, None, None, None, None, None,
@@ -298,7 +310,7 @@ class MF61Coefficients:
         mux = (PDX1 + PDX2 * dfz) * (1.0 + PPX3 * dpi + PPX4 * dpi * dpi) * (1.0 - PDX3 * gamma * gamma) * LMUX
         dx = mux * fz1  # (4.E13) with the real camber
         kxk = fz * (PKX1 + PKX2 * dfz) * ops.exp(PKX3 * dfz) * (1.0 + PPX1 * dpi + PPX2 * dpi * dpi) * LKX  # (4.E15)
-        bx = kxk / guard(self.cx * dx, dx, EPS)  # (4.E16)
+        bx = kxk / (cx * dx + copysign(EPS, dx))  # (4.E16)
         shx = (PHX1 + PHX2 * dfz) * LHX  # (4.E17)
         svx = fz1 * (PVX1 + PVX2 * dfz) * LVX * LMUX  # (4.E18)
         if red is not None:
@@ -340,15 +352,24 @@ class MF61Coefficients:
             dpi,
         )
 
-    def fast_path(self, co: tuple[Any, ...], vx: Any, fz: Any, ops: Ops = ARRAY) -> Any:
+    def fast_path(self, kernel: tuple[Any, ...], vx: Any, fz: Any, ops: Ops = ARRAY) -> Any:
         """Where the inverse's Newton kernels apply (bool, or bool array): Vx > VXLOW, Fz > 0, C > 0, every
         E < 1 (the curvature map z - E (z - atan z) is then strictly increasing), |Sv| < |D|, B != 0 and
-        every term finite. ``co``: :meth:`point` or :meth:`terms` (at least the 18 kernel terms); ``fz`` as
+        every term finite. ``kernel``: the first 18 of :meth:`point` or :meth:`terms`; ``fz`` as
         :meth:`clip_inputs` returns it."""
-        dx, bx, ex_p, ex_n, shx, svx, dy, by, ey_p, ey_n, shy, svy, bxa0, exa, byk0, eyk, shyk, dvyk0 = co[:18]
-        ok = (vx > self.vxlow) & (fz > 0) & (self.cx > 0) & (self.cy > 0)
-        ok = ok & (abs(svx) < abs(dx)) & (abs(svy) < abs(dy)) & (bx != 0) & (by != 0)
-        ok = ok & (ex_p < 1.0) & (ex_n < 1.0) & (ey_p < 1.0) & (ey_n < 1.0)
-        # a NaN or inf anywhere (inf - inf = NaN)
-        total = dx + bx + ex_p + ex_n + shx + svx + dy + by + ey_p + ey_n + shy + svy
-        return ok & ops.isfinite(total + bxa0 + exa + byk0 + eyk + shyk + dvyk0)
+        dx, bx, ex_p, ex_n, _, svx, dy, by, ey_p, ey_n, _, svy, _, _, _, _, _, _ = kernel
+        return ops.all_of((
+            abs(svx) < abs(dx),
+            abs(svy) < abs(dy),
+            bx != 0,
+            by != 0,
+            ex_p < 1.0,
+            ex_n < 1.0,
+            ey_p < 1.0,
+            ey_n < 1.0,
+            ops.isfinite(sum(kernel)),  # a NaN or inf anywhere (inf - inf = NaN)
+            vx > self.vxlow,
+            fz > 0,
+            self.cx > 0,
+            self.cy > 0,
+        ))

@@ -12,6 +12,7 @@ equations (:meth:`~suspension_analysis.tyre.coefficients.MF61Coefficients.point`
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -51,11 +52,6 @@ def sgn1(x: Any) -> Any:
     return np.where(x < 0, -1.0, 1.0)
 
 
-def guard(x: Any, ref: Any, eps: float) -> Any:
-    """x + eps sgn1(ref): a denominator kept away from 0 (MFeval's guard, ``ref`` gives the side), arrays."""
-    return x + np.where(ref < 0, -eps, eps)
-
-
 def mf_argument(b: Any, c: float, e: Any, x: Any) -> Any:
     """The Magic Formula angle C atan(Bx - E(Bx - atan(Bx))) (argument of the outer sin/cos)."""
     bx = b * x
@@ -70,12 +66,13 @@ def mf_angle(b: Any, c: float, e: Any, x: Any) -> tuple[Any, Any]:
     return c * np.arctan(u), c / (1.0 + u * u) * (1.0 - e * z2 / (1.0 + z2))
 
 
+def all_of(conditions: tuple[Any, ...]) -> Any:
+    """Elementwise logical and of boolean arrays (or scalars) that broadcast."""
+    return functools.reduce(np.logical_and, conditions)
+
+
 def _sgn1_float(x: float) -> float:
     return -1.0 if x < 0 else 1.0
-
-
-def _guard_float(x: float, ref: float, eps: float) -> float:
-    return x - eps if ref < 0 else x + eps
 
 
 def _where_float(cond: bool, a: float, b: float) -> float:
@@ -96,16 +93,17 @@ class Ops:
     minimum: Callable[[Any, Any], Any]
     maximum: Callable[[Any, Any], Any]
     sgn1: Callable[[Any], Any]
-    guard: Callable[[Any, Any, float], Any]
+    copysign: Callable[[Any, Any], Any]
     where: Callable[[Any, Any, Any], Any]
     clip: Callable[[Any, Any, Any], Any]
     isfinite: Callable[[Any], Any]
+    all_of: Callable[[tuple[Any, ...]], Any]
 
 
-ARRAY = Ops(np.exp, sin, np.arctan, np.minimum, np.maximum, sgn1, guard, np.where, np.clip, np.isfinite)
+ARRAY = Ops(np.exp, sin, np.arctan, np.minimum, np.maximum, sgn1, np.copysign, np.where, np.clip, np.isfinite, all_of)
 """numpy arrays (any shapes that broadcast), sines from the half-angle tangent."""
 
 FLOAT = Ops(
-    math.exp, math.sin, math.atan, min, max, _sgn1_float, _guard_float, _where_float, _clip_float, math.isfinite
+    math.exp, math.sin, math.atan, min, max, _sgn1_float, math.copysign, _where_float, _clip_float, math.isfinite, all
 )
 """Plain Python floats (the per-sample path)."""

@@ -88,7 +88,7 @@ def prepare_block(
         data[i] = v
     coef = CoefficientBlock(frozenset(), data)
     with np.errstate(invalid="ignore"):
-        ok = np.asarray(cs.fast_path(co, vx, fz), bool)
+        ok = np.asarray(cs.fast_path(co[: len(KERNEL_FIELDS)], vx, fz), bool)
     # Terms that vanish at every point of this block (many files leave the combined-slip shifts,
     # RVY* and curvatures at 0): the kernels skip them; a subset taken later is never less zero.
     flags = {name for name in KERNEL_FIELDS if not np.any(getattr(coef, name))}

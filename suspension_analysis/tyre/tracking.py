@@ -75,6 +75,15 @@ def _zinv(u: float, e: float, z0: float = 0.0) -> float:
     return z
 
 
+def _slope_at_zero(d: float, b: float, c: float, e_p: float, e_n: float, sh: float) -> float:
+    """dF/ds of the pure curve D sin(C atan(u(B (s + Sh)))) + Sv at s = 0."""
+    e = e_n if sh < 0 else e_p
+    z = b * sh
+    u = z - e * (z - math.atan(z))
+    zz = z * z
+    return d * math.cos(c * math.atan(u)) * c / (1.0 + u * u) * (1.0 - e * zz / (1.0 + zz)) * b
+
+
 class ScalarMF61:
     """MF 6.1 combined-slip Fx, Fy of one tyre model on plain floats, with the analytic Jacobian.
 
@@ -93,6 +102,8 @@ class ScalarMF61:
         self.k_lo, self.k_hi, self.a_lo, self.a_hi = cs.k_lo, cs.k_hi, cs.a_lo, cs.a_hi
         self.cx, self.cy = cs.cx, cs.cy
         self.k_rng, self.a_rng = cs.kappa_range, cs.alpha_range  # ranges of the pure-slip peak search
+        # u at the interior peaks, C atan(u) = pi/2 (used for C > 1)
+        self._u_peak = tuple(math.tan(0.5 * math.pi / c) if c > 1.0 else math.inf for c in (cs.cx, cs.cy))
         # combined-slip constants (4.E50-4.E67) as one tuple: unpacked into locals per evaluation
         self._consts = (
             cs.cx, cs.cy, cs.cxa, cs.shxa, cs.cyk, cs.rbx2, cs.lxal, cs.rby2, cs.rby3, cs.lyka,
@@ -221,32 +232,25 @@ class ScalarMF61:
         """(dFx/dkappa, dFy/dalpha) at kappa = alpha = 0: the pure curves' slopes (the combined weights
         are 1 there with zero slope, the SVyk term 0), N and N/rad."""
         dx, bx, ex_p, ex_n, shx, _, dy, by, ey_p, ey_n, shy = co[:11]
-        out = []
-        for d, b, c, e_p, e_n, sh in ((dx, bx, self.cx, ex_p, ex_n, shx), (dy, by, self.cy, ey_p, ey_n, shy)):
-            e = e_n if sh < 0 else e_p
-            z = b * sh
-            u = z - e * (z - math.atan(z))
-            zz = z * z
-            out.append(d * math.cos(c * math.atan(u)) * c / (1.0 + u * u) * (1.0 - e * zz / (1.0 + zz)) * b)
-        return out[0], out[1]
+        return _slope_at_zero(dx, bx, self.cx, ex_p, ex_n, shx), _slope_at_zero(dy, by, self.cy, ey_p, ey_n, shy)
 
     def pure_peak(self, co: Coef, which: str, target: float, z0: float = 0.0) -> tuple[float, float, float]:
         """(peak slip, peak force, z of the peak) of the pure-slip curve on the target's side, as
         :meth:`suspension_analysis.tyre.pure_slip.PureCurve.peak` with q = sign(target): interior peak at
-        C atan(u) = +-pi/2 (C > 1), F = Sv + q |D|, else (or beyond the range) the range limit, where F is evaluated (z
-        0 then). ``which`` "x" or "y"; ``z0`` a start for the root z (the previous sample's, 0: none)."""
+        C atan(u) = +-pi/2 (C > 1), F = Sv + q |D|, else (or beyond the range) the range limit, where F is
+        evaluated (z 0 then). ``which`` "x" or "y"; ``z0`` a start for the root z (the previous sample's, 0: none)."""
         if which == "x":
             d, b, c, e_p, e_n, sh, sv = co[0], co[1], self.cx, co[2], co[3], co[4], co[5]
-            lo, hi = self.k_rng
+            (lo, hi), u_pk = self.k_rng, self._u_peak[0]
         else:
             d, b, c, e_p, e_n, sh, sv = co[6], co[7], self.cy, co[8], co[9], co[10], co[11]
-            lo, hi = self.a_rng
+            (lo, hi), u_pk = self.a_rng, self._u_peak[1]
         q = 1.0 if target >= 0 else -1.0
         qd = q * (1.0 if d > 0 else -1.0)
         dirn = qd * (1.0 if b > 0 else -1.0)
         bound = hi if dirn > 0 else lo
         if c > 1.0:
-            z_pk = _zinv(qd * math.tan(0.5 * math.pi / c), e_p if dirn > 0 else e_n, z0)
+            z_pk = _zinv(qd * u_pk, e_p if dirn > 0 else e_n, z0)
             s_pk = z_pk / b - sh
             if dirn * (s_pk - bound) < 0:
                 return s_pk, sv + q * abs(d), z_pk
@@ -255,11 +259,11 @@ class ScalarMF61:
         z = b * x
         return bound, d * math.sin(c * math.atan(z - e * (z - math.atan(z)))) + sv, 0.0
 
-
     def pure_root(self, co: Coef, which: str, target: float, s_pk: float, f_pk: float) -> float:
         """Pure-slip slip giving ``target`` on the stable branch (the peak slip ``s_pk`` if the target is
         beyond the peak force ``f_pk`` of :meth:`pure_peak`), as
-        :func:`suspension_analysis.tyre.pure_slip.solve_1d` (pure slip): C atan(u) = asin((F - Sv) / D), then z(u)."""
+        :func:`suspension_analysis.tyre.pure_slip.solve_1d` (pure slip): C atan(u) = asin((F - Sv) / D), then
+        z(u)."""
         q = 1.0 if target >= 0 else -1.0
         if q * (target - f_pk) > 0:
             return s_pk
