@@ -145,7 +145,7 @@ class MF61Coefficients:
     nompres: float
     input_limits: tuple[float, float, float, float, float]
     point_constants: tuple[Any, ...]
-    """The file coefficients :meth:`terms` reads, then fz0p, NOMPRES, cx, cy and ``limits`` (one unpack)."""
+    """The file coefficients :meth:`terms` reads, then fz0p, cx, cy and ``limits`` (one unpack)."""
 
     @classmethod
     def from_values(cls, values: Mapping[str, float], limits: bool = True) -> MF61Coefficients:
@@ -189,7 +189,6 @@ class MF61Coefficients:
             point_constants=(
                 *(k[name] for name in _POINT_KEYS),
                 k["LFZO"] * k["FNOMIN"],
-                k["NOMPRES"],
                 k["PCX1"] * k["LCX"],
                 k["PCY1"] * k["LCY"],
                 bool(limits),
@@ -220,6 +219,7 @@ class MF61Coefficients:
         shyp: Any = None,
         red: Any = None,
         lateral_only: bool = False,
+        increments: tuple[Any, Any] | None = None,
     ) -> PointCoefficients:
         """The slip-independent terms at load ``fz`` N, camber ``gamma`` rad, pressure ``p`` Pa (arrays, as
         :meth:`clip_inputs` returns them; inputs broadcast), by name.
@@ -230,10 +230,10 @@ class MF61Coefficients:
         term of SHy ((4.E27) with zeta0 = 0, zeta4 = 1 + SHyp - SVyg/Kya'); ``red``: the low-speed reduction
         of SHx, SVx, SHy, SVy (MFeval ``parseInputs``), None for none. ``lateral_only``: only the pure
         lateral terms (Dy, By, Ey, SHy, SVy, muy, Kya, Kyg0, dfz, dpi), the others None (the forward model's
-        Fy0 at zero camber).
+        Fy0 at zero camber). ``increments``: (dfz, dpi) of :meth:`increments` where the caller has them.
         """
         return PointCoefficients._make(
-            self.terms(fz, gamma, p, ARRAY, gamma_s, zeta, shyp, red, lateral_only)
+            self.terms(fz, gamma, p, ARRAY, gamma_s, zeta, shyp, red, lateral_only, increments)
         )
 
     def terms(
@@ -247,6 +247,7 @@ class MF61Coefficients:
         shyp: Any = None,
         red: Any = None,
         lateral_only: bool = False,
+        increments: tuple[Any, Any] | None = None,
     ) -> tuple[Any, ...]:
         """:meth:`point` as a plain tuple in :class:`PointCoefficients`' order, on arrays (``ops`` = ``ARRAY``)
         or on floats (``ops`` = ``FLOAT``, the per-sample path, where building and indexing a named tuple would
@@ -258,12 +259,12 @@ class MF61Coefficients:
             PKY1, PKY2, PKY3, PKY4, PKY5, PKY6, PKY7, PPY1, PPY2, PPY3, PPY4, PPY5, LKY, LKYC, PHY1, PHY2, LHY,
             PVY1, PVY2, PVY3, PVY4, LVY, LMUY, PDY1, PDY2, PDY3, PEY1, PEY2, PEY3, PEY4, PEY5, LEY,
             REX1, REX2, REY1, REY2, RBX1, RBX3, RBY1, RBY4, RHY1, RHY2, RVY1, RVY2, RVY3,
-            fz0p, nompres, cx, cy, limits,
+            fz0p, cx, cy, limits,
         ) = self.point_constants  # fmt: skip
         copysign, minimum = ops.copysign, ops.minimum
         gs = gamma if gamma_s is None else gamma_s
         gs2 = gs * gs
-        dfz, dpi = (fz - fz0p) / fz0p, (p - nompres) / nompres  # (4.E2a), (4.E2b)
+        dfz, dpi = self.increments(fz, p) if increments is None else increments
         # the turn-slip factors scale the loads of the peak and shift terms: zeta1 Fz in Fx0, zeta2 Fz in Fy0
         fz1 = fz2 = fz
         if zeta is not None:

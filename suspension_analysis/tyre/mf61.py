@@ -173,7 +173,7 @@ def evaluate(
         rphi = r0 * np.abs(phi)
         zeta2 = cos_atan(byp * (rphi + k["PDYP4"] * np.sqrt(rphi)))  # (4.77)
         zeta = (zeta1, zeta2, zeta3)
-        c0 = c.point(fz, gamma, p, gamma_s=0.0, zeta=zeta, lateral_only=True)  # Kya at zero camber, Kyg0
+        c0 = c.point(fz, gamma, p, gamma_s=0.0, zeta=zeta, lateral_only=True, increments=(dfz, dpi))  # Kya, Kyg0
         kya0_p, kyg0 = c0.kya + EPS * sgn1(c0.kya), c0.kyg0
         dhyp = (k["PHYP2"] + k["PHYP3"] * dfz) * np.sign(vx)  # (4.86)
         ehyp = min(k["PHYP4"], 1.0) if mode.limits else k["PHYP4"]  # (4.87)
@@ -181,7 +181,7 @@ def evaluate(
         bhyp = kyg0 / (1.0 - eps_g) / (chyp * dhyp * kya0_p)  # (4.88), (4.89)
         shyp = dhyp * sin(mf_argument(bhyp, chyp, ehyp, r0 * phi)) * np.sign(vx)  # (4.80)
     co = c.point(
-        fz, gamma, p, gamma_s=gamma_s, zeta=zeta, shyp=shyp, red=red_smooth
+        fz, gamma, p, gamma_s=gamma_s, zeta=zeta, shyp=shyp, red=red_smooth, increments=(dfz, dpi)
     )
 
     # ---------------- pure longitudinal Fx0 (4.E9-4.E18)
@@ -325,7 +325,9 @@ def evaluate(
     else:
         mzr = dr * np.cos(cr_real * xr) * np.cosh(cr_imag * xr)
     if np.any(gamma_s != 0):
-        c0 = c.point(fz, gamma, p, gamma_s=0.0, zeta=zeta, shyp=shyp, red=red_smooth, lateral_only=True)
+        c0 = c.point(
+            fz, gamma, p, gamma_s=0.0, zeta=zeta, shyp=shyp, red=red_smooth, lateral_only=True, increments=(dfz, dpi)
+        )
         fy0_sub0 = fy0_of(c0.dy, c0.by, c0.ey_p, c0.ey_n, c0.shy, c0.svy)
     else:
         fy0_sub0 = fy0

@@ -209,11 +209,8 @@ class TyreModel:
         ``mode`` as MFeval's useMode (default 111). All inputs broadcast."""
         m = Mode.parse(mode)
         args, shape = self._inputs(fz, kappa, alpha, gamma, phit, vx, p)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            raw = evaluate(self._prepared[m.limits], *args, mode=m)
-        values: dict[str, Any] = {
-            f.name: np.array(np.broadcast_to(raw[_MFEVAL_NAME[f.name]], shape)) for f in fields(TyreOutputs)
-        }
+        out = self._evaluate(m, args, shape, tuple(_MFEVAL_NAME[f.name] for f in fields(TyreOutputs)), False)
+        values: dict[str, Any] = {f.name: out[_MFEVAL_NAME[f.name]] for f in fields(TyreOutputs)}
         return TyreOutputs(**values)
 
     def _inputs(
@@ -260,33 +257,41 @@ class TyreModel:
     ) -> tuple[FloatArray, FloatArray]:
         """Combined-slip (Fx, Fy) in N only: the hot path (same equations, nothing else computed).
 
-        Large inputs are processed in blocks of ``_CHUNK`` elements so that temporaries stay in cache.
+        Large inputs are processed in blocks of ``_CHUNK`` elements (as :meth:`steady_state`).
         """
         m = Mode.parse(mode)
         args, shape = self._inputs(fz, kappa, alpha, gamma, phit, vx, p)
+        out = self._evaluate(m, args, shape, ("fx", "fy"), True)
+        return out["fx"], out["fy"]
+
+    def _evaluate(
+        self, m: Mode, args: list[FloatArray], shape: tuple[int, ...], names: tuple[str, ...], forces_only: bool
+    ) -> dict[str, FloatArray]:
+        """The outputs ``names`` (MFeval names) of :func:`evaluate` as arrays of ``shape``, in blocks of
+        ``_CHUNK`` elements so that every temporary stays in cache (each point's result is independent of
+        the others, so blocking changes nothing)."""
+        c = self._prepared[m.limits]
         n = int(np.prod(shape))
-        fx_out = np.empty(shape)
-        fy_out = np.empty(shape)
+        out = {name: np.empty(shape) for name in names}
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             if n <= _CHUNK:
-                r = evaluate(self._prepared[m.limits], *args, mode=m, forces_only=True)
-                fx_out[...] = r["fx"]
-                fy_out[...] = r["fy"]
-                return fx_out, fy_out
+                r = evaluate(c, *args, mode=m, forces_only=forces_only)
+                for name in names:
+                    out[name][...] = r[name]
+                return out
             flat = [
                 a.reshape(-1)
                 if a.size == n
                 else (a.reshape(()) if a.size == 1 else np.broadcast_to(a, shape).reshape(-1))
                 for a in args
             ]
-            fxf, fyf = fx_out.reshape(-1), fy_out.reshape(-1)
+            views = [out[name].reshape(-1) for name in names]
             for start in range(0, n, _CHUNK):
                 sl = slice(start, min(start + _CHUNK, n))
-                part = [a if a.ndim == 0 else a[sl] for a in flat]
-                r = evaluate(self._prepared[m.limits], *part, mode=m, forces_only=True)
-                fxf[sl] = r["fx"]
-                fyf[sl] = r["fy"]
-        return fx_out, fy_out
+                r = evaluate(c, *[a if a.ndim == 0 else a[sl] for a in flat], mode=m, forces_only=forces_only)
+                for name, view in zip(names, views, strict=True):
+                    view[sl] = r[name]
+        return out
 
 
 def load_tir(path: str | Path) -> TyreModel:
