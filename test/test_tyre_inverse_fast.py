@@ -47,8 +47,8 @@ def test_prepared_forces_equal_forward_model(model: TyreModel, use_mode: int) ->
     c, ok = kernel.prepare_block(cs, fz, g, vx, p)
     assert ok.all()
     fx, fy = model.fx_fy(fz, kappa, alpha, g, vx=vx, p=p, mode=use_mode)
-    np.testing.assert_allclose(kernel.fx_jacobian(cs, c, kappa, alpha)[0], fx, rtol=1e-12, atol=1e-9)
-    np.testing.assert_allclose(kernel.fy_jacobian(cs, c, kappa, alpha)[0], fy, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(kernel.force_jacobian(cs, c, kappa, alpha, "x")[0], fx, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(kernel.force_jacobian(cs, c, kappa, alpha, "y")[0], fy, rtol=1e-12, atol=1e-9)
 
 
 def test_analytic_jacobian_matches_central_differences(model: TyreModel) -> None:
@@ -200,8 +200,8 @@ def test_one_pass_kernel_equals_the_forward_model(tir: Path, inside: bool) -> No
     np.testing.assert_allclose(got[0], fx, rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(got[1], fy, rtol=1e-12, atol=1e-9)
     (fxh, j11, j12), (fyh, j21, j22) = (
-        kernel.fx_jacobian(cs, c, kappa, alpha, inside),
-        kernel.fy_jacobian(cs, c, kappa, alpha, inside),
+        kernel.force_jacobian(cs, c, kappa, alpha, "x", inside),
+        kernel.force_jacobian(cs, c, kappa, alpha, "y", inside),
     )
     for a, b in zip(got, (fxh, fyh, j11, j12, j21, j22), strict=True):
         np.testing.assert_array_equal(a, b)

@@ -40,6 +40,13 @@ _POINT_KEYS = (
 """The file coefficients :meth:`MF61Coefficients.point` reads, in the order it unpacks them."""
 
 
+_COMBINED_KEYS = {
+    "cxa": "RCX1", "shxa": "RHX1", "cyk": "RCY1", "rbx2": "RBX2", "lxal": "LXAL", "rby2": "RBY2", "rby3": "RBY3",
+    "lyka": "LYKA", "rvy4": "RVY4", "rvy5": "RVY5", "rvy6": "RVY6", "lvyka": "LVYKA",
+}  # fmt: skip
+"""The combined-slip file coefficients that :class:`MF61Coefficients` holds as fields (field: key)."""
+
+
 class PointCoefficients(NamedTuple):
     """Slip-independent terms of one or more operating points (arrays of the broadcast shape, or floats).
 
@@ -150,7 +157,7 @@ class MF61Coefficients:
     @classmethod
     def from_values(cls, values: Mapping[str, float], limits: bool = True) -> MF61Coefficients:
         """Prepared constants of the coefficient set ``values`` (every MF 6.1 key, defaults applied)."""
-        k = dict(values)
+        k: dict[str, Any] = dict(values)
         inf = math.inf
         slip = (k["KPUMIN"], k["KPUMAX"], k["ALPMIN"], k["ALPMAX"]) if limits else (-inf, inf, -inf, inf)
 
@@ -158,24 +165,14 @@ class MF61Coefficients:
             dlo, dhi = DEFAULT_SLIP_RANGE[which]
             return (lo if math.isfinite(lo) else dlo), (hi if math.isfinite(hi) else dhi)
 
+        fz0p, cx, cy = k["LFZO"] * k["FNOMIN"], k["PCX1"] * k["LCX"], k["PCY1"] * k["LCY"]
         return cls(
             values=MappingProxyType(k),
             limits=bool(limits),
-            fz0p=k["LFZO"] * k["FNOMIN"],
-            cx=k["PCX1"] * k["LCX"],
-            cy=k["PCY1"] * k["LCY"],
-            cxa=k["RCX1"],
-            shxa=k["RHX1"],
-            cyk=k["RCY1"],
-            rbx2=k["RBX2"],
-            lxal=k["LXAL"],
-            rby2=k["RBY2"],
-            rby3=k["RBY3"],
-            lyka=k["LYKA"],
-            rvy4=k["RVY4"],
-            rvy5=k["RVY5"],
-            rvy6=k["RVY6"],
-            lvyka=k["LVYKA"],
+            fz0p=fz0p,
+            cx=cx,
+            cy=cy,
+            **{field: k[key] for field, key in _COMBINED_KEYS.items()},
             k_lo=slip[0],
             k_hi=slip[1],
             a_lo=slip[2],
@@ -186,13 +183,7 @@ class MF61Coefficients:
             inflpres=k["INFLPRES"],
             nompres=k["NOMPRES"],
             input_limits=(k["FZMAX"], k["CAMMIN"], k["CAMMAX"], k["PRESMIN"], k["PRESMAX"]),
-            point_constants=(
-                *(k[name] for name in _POINT_KEYS),
-                k["LFZO"] * k["FNOMIN"],
-                k["PCX1"] * k["LCX"],
-                k["PCY1"] * k["LCY"],
-                bool(limits),
-            ),
+            point_constants=(*(k[name] for name in _POINT_KEYS), fz0p, cx, cy, bool(limits)),
         )
 
     def clip_inputs(self, fz: Any, gamma: Any, p: Any, ops: Ops = ARRAY) -> tuple[Any, Any, Any]:

@@ -4,7 +4,7 @@ The Newton kernel of the inverse (:mod:`suspension_analysis.tyre.pure_slip`,
 :mod:`suspension_analysis.tyre.combined`): :func:`prepare_block` packs the slip-independent terms of N
 operating points (:meth:`~suspension_analysis.tyre.coefficients.MF61Coefficients.point`, the forward model's
 own) into a :class:`CoefficientBlock`; :func:`forces_jacobian` evaluates (4.E50)-(4.E67) and dF/d(kappa, alpha)
-on it in one pass, :func:`fx_jacobian` / :func:`fy_jacobian` one force each. They cover the fast path of the
+on it in one pass, :func:`force_jacobian` one force. They cover the fast path of the
 inverse: no turn slip, no alpha*, Vx > VXLOW (no low-speed reduction); ``test_tyre_inverse_fast`` pins the forces
 to :meth:`~suspension_analysis.tyre.model.TyreModel.fx_fy` and the Jacobian to its central differences.
 """
@@ -157,14 +157,22 @@ def _clip(cs: MF61Coefficients, kappa: Any, alpha: Any, inside: bool) -> tuple[A
     return np.minimum(np.maximum(kappa, cs.k_lo), cs.k_hi), np.minimum(np.maximum(alpha, cs.a_lo), cs.a_hi)
 
 
+def _pure(
+    d: Any, b: Any, c: float, e_p: Any, e_n: Any, sh: Any, sv: Any, s: Any, fl: frozenset[str], names: tuple[str, ...]
+) -> tuple[Any, Any]:
+    """Pure-slip force D sin(theta) + Sv at slip ``s`` (x = s + Sh, E by the sign of x) and dF/ds; ``names``:
+    the flags meaning Sh = 0, Sv = 0 and E(x >= 0) = E(x < 0) for this curve."""
+    sh_zero, sv_zero, e_same = (name in fl for name in names)
+    x = s if sh_zero else s + sh
+    th, dz = mf_angle(b, c, e_p if e_same else np.where(x < 0, e_n, e_p), x)
+    sn, co = sincos(th)
+    return (d * sn if sv_zero else d * sn + sv), d * co * dz * b
+
+
 def _fx(cs: MF61Coefficients, c: CoefficientBlock, kc: Any, ac: Any) -> tuple[Any, Any, Any]:
     """Fx = Gxa(kappa, alpha) Fx0(kappa) and dFx/dkappa, dFx/dalpha at clipped slips."""
     fl = c.flags
-    kx = kc if "shx" in fl else kc + c.shx
-    th, dz = mf_angle(c.bx, cs.cx, c.ex_p if "ex_same" in fl else np.where(kx < 0, c.ex_n, c.ex_p), kx)
-    s, co = sincos(th)
-    fx0 = c.dx * s if "svx" in fl else c.dx * s + c.svx
-    dfx0 = c.dx * co * dz * c.bx  # dFx0/dkappa
+    fx0, dfx0 = _pure(c.dx, c.bx, cs.cx, c.ex_p, c.ex_n, c.shx, c.svx, kc, fl, ("shx", "svx", "ex_same"))
     cak: Any = 1.0 if cs.rbx2 == 0.0 else cos_atan(cs.rbx2 * kc)
     bxa = c.bxa0 * cak * cs.lxal
     # Gxa through Bxa(kappa) = (RBX1 + RBX3 g^2) cos(atan(RBX2 kappa)) LXAL
@@ -177,11 +185,7 @@ def _fx(cs: MF61Coefficients, c: CoefficientBlock, kc: Any, ac: Any) -> tuple[An
 def _fy(cs: MF61Coefficients, c: CoefficientBlock, kc: Any, ac: Any) -> tuple[Any, Any, Any]:
     """Fy = Gyk(kappa, alpha) Fy0(alpha) + SVyk(kappa, alpha) and dFy/dkappa, dFy/dalpha at clipped slips."""
     fl = c.flags
-    xy = ac if "shy" in fl else ac + c.shy
-    th, dz = mf_angle(c.by, cs.cy, c.ey_p if "ey_same" in fl else np.where(xy < 0, c.ey_n, c.ey_p), xy)
-    s, co = sincos(th)
-    fy0 = c.dy * s if "svy" in fl else c.dy * s + c.svy
-    dfy0 = c.dy * co * dz * c.by  # dFy0/dalpha
+    fy0, dfy0 = _pure(c.dy, c.by, cs.cy, c.ey_p, c.ey_n, c.shy, c.svy, ac, fl, ("shy", "svy", "ey_same"))
     w = cs.rby2 * (ac - cs.rby3)
     caw: Any = 1.0 if cs.rby2 == 0.0 else cos_atan(w)
     byk = c.byk0 * caw * cs.lyka
@@ -212,24 +216,16 @@ def _flat_outside(cs: MF61Coefficients, kappa: Any, alpha: Any, dk: Any, da: Any
     )
 
 
-def fx_jacobian(
-    cs: MF61Coefficients, c: CoefficientBlock, kappa: Any, alpha: Any, inside: bool = False
+def force_jacobian(
+    cs: MF61Coefficients, c: CoefficientBlock, kappa: Any, alpha: Any, which: str, inside: bool = False
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Combined Fx (N) and dFx/dkappa, dFx/dalpha at (kappa, alpha); see :func:`forces_jacobian`."""
-    fx, j11, j12 = _fx(cs, c, *_clip(cs, kappa, alpha, inside))
+    """Combined Fx (``which`` "x") or Fy ("y"), N, and its derivatives along kappa and alpha at
+    (kappa, alpha); the equations of :func:`forces_jacobian` for one force."""
+    kc, ac = _clip(cs, kappa, alpha, inside)
+    f, dk, da = (_fx if which == "x" else _fy)(cs, c, kc, ac)
     if not inside:
-        j11, j12 = _flat_outside(cs, kappa, alpha, j11, j12)
-    return fx, j11, j12
-
-
-def fy_jacobian(
-    cs: MF61Coefficients, c: CoefficientBlock, kappa: Any, alpha: Any, inside: bool = False
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Combined Fy (N) and dFy/dkappa, dFy/dalpha at (kappa, alpha); see :func:`forces_jacobian`."""
-    fy, j21, j22 = _fy(cs, c, *_clip(cs, kappa, alpha, inside))
-    if not inside:
-        j21, j22 = _flat_outside(cs, kappa, alpha, j21, j22)
-    return fy, j21, j22
+        dk, da = _flat_outside(cs, kappa, alpha, dk, da)
+    return f, dk, da
 
 
 def forces_jacobian(

@@ -26,7 +26,7 @@ import numpy as np
 
 from suspension_analysis.tyre.coefficients import MF61Coefficients
 from suspension_analysis.tyre.fastmath import mf_angle, sin, sincos
-from suspension_analysis.tyre.kernel import BoolArray, CoefficientBlock, FloatArray, IntArray, fx_jacobian, fy_jacobian
+from suspension_analysis.tyre.kernel import BoolArray, CoefficientBlock, FloatArray, IntArray, force_jacobian
 
 ZINV_ITERS = 40
 """Bound only: the monotone Newton iteration of :func:`zinv` needs <= 9 steps for E in [-30, 0.999]."""
@@ -151,9 +151,9 @@ def _solve_combined(
     def f(cc: CoefficientBlock, o: FloatArray, s: FloatArray, deriv: bool) -> tuple[Any, Any]:
         # the force and its derivative along its own slip (the other slip held)
         if which == "y":
-            fy, _, dfy_da = fy_jacobian(cs, cc, o, s)
+            fy, _, dfy_da = force_jacobian(cs, cc, o, s, "y")
             return fy, dfy_da
-        fx, dfx_dk, _ = fx_jacobian(cs, cc, s, o)
+        fx, dfx_dk, _ = force_jacobian(cs, cc, s, o, "x")
         return fx, dfx_dk
 
     # zero-force slip from the linearisation at 0 (as the scan method): a point of the stable branch
