@@ -134,7 +134,7 @@ def evaluate(
     need_omega = mode.turn_slip or not forces_only
     # the load without the FZMAX limit (the forces alone do not use it)
     u_fz = np.maximum(fz_in, 0.0) if mode.limits and need_omega else fz
-    fz_low = np.maximum(fz, k["FZMIN"]) if mode.limits else fz
+    fz_low = np.maximum(fz, k["FZMIN"]) if mode.limits and not forces_only else fz  # moments, radii
 
     fnomin, r0, lfzo = k["FNOMIN"], k["UNLOADED_RADIUS"], k["LFZO"]
     fz0p = c.fz0p  # (4.E1)
