@@ -4,8 +4,8 @@ Run: ``python bench/bench_tyre.py [path/to.tir]`` (default: the shared MF 6.1 sa
 next to the reference implementation's rate (MFeval 4.3.1 under Octave: about 320,000 combined
 evaluations/s on this machine). Thread pools are pinned to one thread before numpy is imported.
 Inversions are timed with the default method ("newton": closed form for pure slip, safeguarded Newton
-under combined slip) next to the original scan method (``method="scan"``, timed on at most 100,000
-points because it is slow); "x" is the speed-up. The machine is shared: compare rates within one run.
+under combined slip) next to the scan method (``method="scan"``, timed on at most 100,000 points
+because it is slow); "x" is the speed-up. The machine is shared: compare rates within one run.
 """
 
 from __future__ import annotations
@@ -45,10 +45,12 @@ def _best(repeats: int, fn: Callable[..., object], *args: object, **kwargs: obje
 
 
 def _evaluations(fn: Callable[..., object], *args: object) -> int:
-    """Points passed through the fast path's force + Jacobian kernel (tyre/inverse.py ``_fj``) by one call."""
-    from suspension_analysis.tyre import inverse as inv
+    """Points passed through the combined-slip solver's force + Jacobian kernel
+    (:func:`suspension_analysis.tyre.kernel.forces_jacobian`, as :mod:`suspension_analysis.tyre.combined` calls it)
+    by one call."""
+    from suspension_analysis.tyre import combined
 
-    kernel = inv._fj
+    kernel = combined.forces_jacobian
     count = 0
 
     def counted(*a: Any) -> Any:
@@ -56,11 +58,11 @@ def _evaluations(fn: Callable[..., object], *args: object) -> int:
         count += int(np.size(a[2]))
         return kernel(*a)
 
-    setattr(inv, "_fj", counted)  # noqa: B010  (a counting wrapper for this call only)
+    combined.forces_jacobian = counted  # a counting wrapper for this call only
     try:
         fn(*args)
     finally:
-        setattr(inv, "_fj", kernel)  # noqa: B010
+        combined.forces_jacobian = kernel
     return count
 
 
@@ -89,11 +91,11 @@ def main() -> None:
         fx2, fy2 = model.fx_fy(fz, kappa * 0.2, alpha * 0.4, gamma, vx=vx)
         t_comb = _best(3, inverse_combined, model, fx2, fy2, fz, gamma, vx)
         m = min(n, 100_000)
-        t_inv_old = _best(1, inverse_lateral, model, fy[:m], fz[:m], gamma[:m], vx[:m], method="scan")
-        t_comb_old = _best(
+        t_inv_scan = _best(1, inverse_lateral, model, fy[:m], fz[:m], gamma[:m], vx[:m], method="scan")
+        t_comb_scan = _best(
             1, inverse_combined, model, fx2[:m], fy2[:m], fz[:m], gamma[:m], vx[:m], method="scan"
         )
-        old_lat, old_comb = m / t_inv_old, m / t_comb_old
+        scan_lat, scan_comb = m / t_inv_scan, m / t_comb_scan
         print(
             f"N = {n:>9,d}: combined Fx,Fy (fx_fy)      {n / t_fast:>12,.0f} /s  "
             f"({n / t_fast / REFERENCE_RATE:5.1f} x reference)"
@@ -101,13 +103,13 @@ def main() -> None:
         print(f"              full steady state (30 outputs) {n / t_full:>12,.0f} /s")
         print(
             f"              lateral inversions             {n / t_inv:>12,.0f} /s  "
-            f"(scan method {old_lat:>9,.0f} /s, {n / t_inv / old_lat:5.1f} x)"
+            f"(scan method {scan_lat:>9,.0f} /s, {n / t_inv / scan_lat:5.1f} x)"
         )
         print(f"              longitudinal inversions        {n / t_lon:>12,.0f} /s")
         print(f"              lateral inversions, kappa != 0 {n / t_ck:>12,.0f} /s")
         print(
             f"              combined inversions            {n / t_comb:>12,.0f} /s  "
-            f"(scan method {old_comb:>9,.0f} /s, {n / t_comb / old_comb:5.1f} x)"
+            f"(scan method {scan_comb:>9,.0f} /s, {n / t_comb / scan_comb:5.1f} x)"
         )
         # targets beyond the envelope (2x the force of a combined slip pair): the envelope solver
         fx3, fy3 = model.fx_fy(fz, kappa * 0.5, alpha * 0.5, gamma, vx=vx)

@@ -1,7 +1,7 @@
 """Saturated targets of the fast combined inverse: the envelope point on the target's ray.
 
 The fast path puts a target outside the combined-slip envelope on the fold of F(kappa, alpha) along its
-ray (``inv._envelope_newton``). The reference here is an independent construction of the same point: a
+ray (``combined.envelope_newton``). The reference here is an independent construction of the same point: a
 continuation along the ray from zero force (the stable branch, 2-D Newton from the last solution at
 each of 64 scales) up to the first scale it cannot reach, then 40 bisections of that last interval.
 """
@@ -13,9 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from suspension_analysis.tyre import TyreModel
+from suspension_analysis.tyre import TyreModel, combined, kernel
 from suspension_analysis.tyre import inverse as inv
-from suspension_analysis.tyre.mf61 import Mode
 from test.helpers.paths import shared_path
 
 TIR = shared_path("tyre", "MagicFormula61_Parameters.tir")
@@ -40,7 +39,8 @@ def _reference(model: TyreModel, fz: np.ndarray, g: np.ndarray, p: np.ndarray, v
     """(kappa, alpha, scale, interior) of the envelope point on each ray by continuation + bisection (see
     above), in the fast inverse's Newton box (1.5x the pure-slip peak slips); ``interior``: not on the
     box's edge (there the fast path falls back to the ray bisection)."""
-    cs, c, ok = inv._prepare(dict(model.params.values), fz, g, vx, p, Mode.parse(111))
+    cs = model.coefficients(111)
+    c, ok = kernel.prepare_block(cs, fz, g, vx, p)
     assert ok.all()
     spx = inv.inverse_longitudinal(model, tx, fz, g, vx, p).peak_slip
     spy = inv.inverse_lateral(model, ty, fz, g, vx, p).peak_slip
@@ -51,7 +51,7 @@ def _reference(model: TyreModel, fz: np.ndarray, g: np.ndarray, p: np.ndarray, v
     going = np.ones(n, bool)
 
     def solve(s: np.ndarray, k0: np.ndarray, a0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        kn, an, rn, _, _ = inv._newton_2d(cs, c, k0, a0, s * tx, s * ty, k_lim, a_lim, 40, False)
+        kn, an, rn, _, _ = combined.newton_2d(cs, c, k0, a0, s * tx, s * ty, k_lim, a_lim, 40, False)
         return kn, an, rn <= 1e-7
 
     for s in np.arange(1, 65) / 64.0:
@@ -72,19 +72,19 @@ def _reference(model: TyreModel, fz: np.ndarray, g: np.ndarray, p: np.ndarray, v
 def test_saturated_targets_end_on_the_envelope(tir: Path) -> None:
     model = TyreModel.from_tir(tir)
     fz, g, p, vx, tx, ty = _targets(model, 300, 11)
-    new = inv.inverse_combined(model, tx, ty, fz, g, vx, p)
-    old = inv.inverse_combined(model, tx, ty, fz, g, vx, p, method="scan")  # the ray bisection
-    np.testing.assert_array_equal(new.saturated, old.saturated)
-    sat = new.saturated
+    fast = inv.inverse_combined(model, tx, ty, fz, g, vx, p)
+    scan = inv.inverse_combined(model, tx, ty, fz, g, vx, p, method="scan")  # the ray bisection
+    np.testing.assert_array_equal(fast.saturated, scan.saturated)
+    sat = fast.saturated
     assert sat.sum() > 150
     i = np.flatnonzero(sat)
     kr, ar, sr, interior = _reference(model, fz[i], g[i], p[i], vx[i], tx[i], ty[i])
     assert interior.mean() > 0.9
-    fx, fy = model.fx_fy(fz[i], new.kappa[i], new.alpha_rad[i], g[i], vx=vx[i], p=p[i])
+    fx, fy = model.fx_fy(fz[i], fast.kappa[i], fast.alpha_rad[i], g[i], vx=vx[i], p=p[i])
     nt = np.hypot(tx[i], ty[i])
     along = (fx * tx[i] + fy * ty[i]) / nt**2
     across = (fy * tx[i] - fx * ty[i]) / nt
-    np.testing.assert_allclose(new.residual_n[i], np.hypot(fx - tx[i], fy - ty[i]), rtol=1e-9)
+    np.testing.assert_allclose(fast.residual_n[i], np.hypot(fx - tx[i], fy - ty[i]), rtol=1e-9)
     # never beyond the envelope (no solution exists there)
     assert np.all(along <= sr + 1e-9)
     # an interior envelope point: the force on the ray (to rounding) at the reference's scale, and the
@@ -96,8 +96,8 @@ def test_saturated_targets_end_on_the_envelope(tir: Path) -> None:
     exact = np.abs(along[j] - sr[j]) <= 1e-9
     assert exact.mean() > 0.98
     assert np.all(along[j] >= sr[j] - 1e-4)
-    np.testing.assert_allclose(new.kappa[i][j][exact], kr[j][exact], rtol=0, atol=1e-5)
-    np.testing.assert_allclose(new.alpha_rad[i][j][exact], ar[j][exact], rtol=0, atol=1e-5)
+    np.testing.assert_allclose(fast.kappa[i][j][exact], kr[j][exact], rtol=0, atol=1e-5)
+    np.testing.assert_allclose(fast.alpha_rad[i][j][exact], ar[j][exact], rtol=0, atol=1e-5)
     # the ray bisection (scan method) ends short of the same point or on it (to its tolerance, 1e-3 N)
-    fxo, fyo = model.fx_fy(fz[i], old.kappa[i], old.alpha_rad[i], g[i], vx=vx[i], p=p[i])
+    fxo, fyo = model.fx_fy(fz[i], scan.kappa[i], scan.alpha_rad[i], g[i], vx=vx[i], p=p[i])
     assert np.all((fxo * tx[i] + fyo * ty[i]) / nt**2 <= along + 1e-3 / nt)

@@ -11,9 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from suspension_analysis.tyre import TyreInputError, TyreModel
+from suspension_analysis.tyre import TyreInputError, TyreModel, kernel
 from suspension_analysis.tyre import inverse as inv
-from suspension_analysis.tyre.mf61 import Mode
 from test.helpers.paths import shared_path
 
 TIR = shared_path("tyre", "MagicFormula61_Parameters.tir")
@@ -40,18 +39,20 @@ def _points(
 def test_prepared_forces_equal_forward_model(model: TyreModel, use_mode: int) -> None:
     fz, g, p, vx, rng = _points(model, 4000, 1)
     kappa, alpha = rng.uniform(-1.2, 1.2, fz.size), rng.uniform(-1.1, 1.1, fz.size)
-    cs, c, ok = inv._prepare(dict(model.params.values), fz, g, vx, p, Mode.parse(use_mode))
+    cs = model.coefficients(use_mode)
+    c, ok = kernel.prepare_block(cs, fz, g, vx, p)
     assert ok.all()
     fx, fy = model.fx_fy(fz, kappa, alpha, g, vx=vx, p=p, mode=use_mode)
-    np.testing.assert_allclose(inv._fx(cs, c, kappa, alpha, False)[0], fx, rtol=1e-12, atol=1e-9)
-    np.testing.assert_allclose(inv._fy(cs, c, kappa, alpha, False)[0], fy, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(kernel.force_jacobian(cs, c, kappa, alpha, "x")[0], fx, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(kernel.force_jacobian(cs, c, kappa, alpha, "y")[0], fy, rtol=1e-12, atol=1e-9)
 
 
 def test_analytic_jacobian_matches_central_differences(model: TyreModel) -> None:
     fz, g, p, vx, rng = _points(model, 3000, 2)
     kappa, alpha = rng.uniform(-0.9, 0.9, fz.size), rng.uniform(-0.9, 0.9, fz.size)
-    cs, c, _ = inv._prepare(dict(model.params.values), fz, g, vx, p, Mode.parse(111))
-    _, _, fxk, fxa, fyk, fya = inv._forces_jac(cs, c, kappa, alpha)
+    cs = model.coefficients(111)
+    c, _ = kernel.prepare_block(cs, fz, g, vx, p)
+    _, _, fxk, fxa, fyk, fya = kernel.forces_jacobian(cs, c, kappa, alpha)
     h = 1e-6
 
     def f(dk: float, da: float) -> tuple[np.ndarray, np.ndarray]:
@@ -74,14 +75,14 @@ def test_fast_and_scan_agree_on_peaks_and_flags(model: TyreModel, which: str, ot
     vx[8:40] = rng.uniform(0.2, 1.0, 32)  # at or below VXLOW: these points take the scan method
     target = rng.uniform(-1.6, 1.6, fz.size) * fz  # inside and beyond the peaks
     fn = inv.inverse_lateral if which == "y" else inv.inverse_longitudinal
-    new = fn(model, target, fz, g, vx, p, other)
-    old = fn(model, target, fz, g, vx, p, other, method="scan")
-    assert 0 < new.saturated.sum() < fz.size
-    np.testing.assert_array_equal(new.saturated, old.saturated)
-    np.testing.assert_allclose(new.peak_force_n, old.peak_force_n, rtol=1e-9, atol=1e-6)
-    np.testing.assert_allclose(new.peak_slip, old.peak_slip, rtol=0, atol=2e-7)  # scan: golden section
-    free = ~new.saturated
-    np.testing.assert_allclose(new.slip[free], old.slip[free], rtol=0, atol=1e-9)
+    fast = fn(model, target, fz, g, vx, p, other)
+    scan = fn(model, target, fz, g, vx, p, other, method="scan")
+    assert 0 < fast.saturated.sum() < fz.size
+    np.testing.assert_array_equal(fast.saturated, scan.saturated)
+    np.testing.assert_allclose(fast.peak_force_n, scan.peak_force_n, rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(fast.peak_slip, scan.peak_slip, rtol=0, atol=2e-7)  # scan: golden section
+    free = ~fast.saturated
+    np.testing.assert_allclose(fast.slip[free], scan.slip[free], rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize("kappa", [0.0, 0.05])
@@ -139,27 +140,27 @@ def test_combined_agrees_with_scan_and_round_trips(model: TyreModel) -> None:
     fx, fy = model.fx_fy(fz, kappa, alpha, g, vx=vx, p=p)
     scale = np.where(np.arange(fz.size) % 3 == 0, 2.5, 1.0)  # every third target beyond the envelope
     tx, ty = fx * scale, fy * scale
-    new = inv.inverse_combined(model, tx, ty, fz, g, vx, p)
-    old = inv.inverse_combined(model, tx, ty, fz, g, vx, p, method="scan")
-    np.testing.assert_array_equal(new.saturated, old.saturated)
+    fast = inv.inverse_combined(model, tx, ty, fz, g, vx, p)
+    scan = inv.inverse_combined(model, tx, ty, fz, g, vx, p, method="scan")
+    np.testing.assert_array_equal(fast.saturated, scan.saturated)
     out = scale > 1.0
-    assert not new.saturated[~out].any() and new.saturated[out].sum() > 250
-    np.testing.assert_allclose(new.utilisation, old.utilisation, rtol=1e-8)
-    assert np.all(new.residual_n[~out] <= 1e-6)
-    np.testing.assert_allclose(new.kappa[wide], old.kappa[wide], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(new.alpha_rad[wide], old.alpha_rad[wide], rtol=0, atol=1e-9)
+    assert not fast.saturated[~out].any() and fast.saturated[out].sum() > 250
+    np.testing.assert_allclose(fast.utilisation, scan.utilisation, rtol=1e-8)
+    assert np.all(fast.residual_n[~out] <= 1e-6)
+    np.testing.assert_allclose(fast.kappa[wide], scan.kappa[wide], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.alpha_rad[wide], scan.alpha_rad[wide], rtol=0, atol=1e-9)
     narrow = ~out & ~wide
-    np.testing.assert_allclose(new.kappa[narrow], kappa[narrow], rtol=0, atol=1e-8)
-    np.testing.assert_allclose(new.alpha_rad[narrow], alpha[narrow], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(fast.kappa[narrow], kappa[narrow], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(fast.alpha_rad[narrow], alpha[narrow], rtol=0, atol=1e-8)
     # saturated: the fast path's envelope point (the fold on the ray, test_tyre_inverse_envelope) is the
     # scan's ray bisection's to its resolution (2^-16 of the scale, Newton to 1e-3 N) or beyond it where
     # the bisection stops short (its 6 Newton steps from a far start fail: e.g. a scale of 0.5 - 2^-16)
-    fxe, fye = model.fx_fy(fz[out], new.kappa[out], new.alpha_rad[out], g[out], vx=vx[out], p=p[out])
-    fxo, fyo = model.fx_fy(fz[out], old.kappa[out], old.alpha_rad[out], g[out], vx=vx[out], p=p[out])
+    fxe, fye = model.fx_fy(fz[out], fast.kappa[out], fast.alpha_rad[out], g[out], vx=vx[out], p=p[out])
+    fxo, fyo = model.fx_fy(fz[out], scan.kappa[out], scan.alpha_rad[out], g[out], vx=vx[out], p=p[out])
     t2 = tx[out] ** 2 + ty[out] ** 2
-    s_new, s_old = (fxe * tx[out] + fye * ty[out]) / t2, (fxo * tx[out] + fyo * ty[out]) / t2
-    assert np.all(s_new >= s_old - 1e-6)
-    assert np.mean(np.abs(s_new - s_old) <= 1e-4) > 0.97
+    s_fast, s_scan = (fxe * tx[out] + fye * ty[out]) / t2, (fxo * tx[out] + fyo * ty[out]) / t2
+    assert np.all(s_fast >= s_scan - 1e-6)
+    assert np.mean(np.abs(s_fast - s_scan) <= 1e-4) > 0.97
 
 
 def test_turn_slip_mode_uses_the_scan_method(model: TyreModel) -> None:
@@ -176,32 +177,35 @@ LMP1 = Path(__file__).resolve().parents[1] / "config" / "lmp1_tyre.tir"
 
 @pytest.mark.parametrize("tir", [TIR, LMP1], ids=["mf61_sample", "lmp1"])
 @pytest.mark.parametrize("inside", [True, False])
-def test_one_pass_kernel_equals_the_separate_parts(tir: Path, inside: bool) -> None:
-    """_fj (the Newton kernel, which skips terms that are 0 for the block) against _fx_parts/_fy_parts and
-    their derivative functions. The LMP1 file has RHX1 = RHY* = RVY* = REX* = REY* = 0 and RCX1 = RCY1 = 1
-    (the skipped branches), the sample file has them non-zero (the general branches)."""
+def test_one_pass_kernel_equals_the_forward_model(tir: Path, inside: bool) -> None:
+    """forces_jacobian (the Newton kernel, which skips terms that are 0 for the block) against the forward
+    model's forces and their central differences, and against the one-force kernels. The LMP1 file has
+    RHX1 = RHY* = RVY* = REX* = REY* = 0 and RCX1 = RCY1 = 1 (the skipped branches), the sample file has
+    them non-zero (the general branches)."""
     mdl = TyreModel.from_tir(tir)
     fz, g, p, vx, rng = _points(mdl, 3000, 7)
     span = 0.3 if inside else 1.5  # beyond the file's slip range: clipped, flat parts
     kappa, alpha = rng.uniform(-span, span, fz.size), rng.uniform(-span, span, fz.size)
-    cs, c, ok = inv._prepare(dict(mdl.params.values), fz, g, vx, p, Mode.parse(111))
+    cs = mdl.coefficients(111)
+    c, ok = kernel.prepare_block(cs, fz, g, vx, p)
+    assert ok.all()
     if inside:
         assert np.all(np.abs(kappa) < min(cs.k_hi, -cs.k_lo)) and np.all(np.abs(alpha) < min(cs.a_hi, -cs.a_lo))
-    got = inv._fj(cs, c, kappa, alpha, inside)
-    vx_ = inv._fx_parts(cs, c, kappa, alpha)
-    vy_ = inv._fy_parts(cs, c, kappa, alpha)
-    mk = (kappa > cs.k_lo) & (kappa < cs.k_hi)
-    ma = (alpha > cs.a_lo) & (alpha < cs.a_hi)
-    ref = (
-        vx_["fx"],
-        vy_["fy"],
-        np.where(mk, inv._dfx_dk(cs, c, vx_), 0.0),
-        np.where(ma, inv._dfx_da(cs, c, vx_), 0.0),
-        np.where(mk, inv._dfy_dk(cs, c, vy_), 0.0),
-        np.where(ma, inv._dfy_da(cs, c, vy_), 0.0),
+    got = kernel.forces_jacobian(cs, c, kappa, alpha, inside)
+    fx, fy = mdl.fx_fy(fz, kappa, alpha, g, vx=vx, p=p)
+    np.testing.assert_allclose(got[0], fx, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(got[1], fy, rtol=1e-12, atol=1e-9)
+    (fxh, j11, j12), (fyh, j21, j22) = (
+        kernel.force_jacobian(cs, c, kappa, alpha, "x", inside),
+        kernel.force_jacobian(cs, c, kappa, alpha, "y", inside),
     )
-    for a, b in zip(got, ref, strict=True):
-        np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-9)
+    for a, b in zip(got, (fxh, fyh, j11, j12, j21, j22), strict=True):
+        np.testing.assert_array_equal(a, b)
+    h = 1e-6
+    (xk1, yk1), (xk0, yk0) = (mdl.fx_fy(fz, kappa + d, alpha, g, vx=vx, p=p) for d in (h, -h))
+    (xa1, ya1), (xa0, ya0) = (mdl.fx_fy(fz, kappa, alpha + d, g, vx=vx, p=p) for d in (h, -h))
+    for ana, num in zip(got[2:], ((xk1 - xk0), (xa1 - xa0), (yk1 - yk0), (ya1 - ya0)), strict=True):
+        np.testing.assert_allclose(ana, num / (2 * h), rtol=1e-5, atol=1e-3 * fz.max())
     if tir == LMP1:
         assert {"shyk", "dvyk0", "exa", "eyk"} <= c.flags  # the skipped branches were taken
 

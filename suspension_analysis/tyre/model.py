@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from suspension_analysis.tyre.coefficients import MF61Coefficients
 from suspension_analysis.tyre.errors import TyreInputError
 from suspension_analysis.tyre.mf61 import ArrayLike, FloatArray, Mode, evaluate
 from suspension_analysis.tyre.params import (
@@ -141,6 +142,7 @@ class TyreModel:
     def __init__(self, params: TyreParameters) -> None:
         self.params = params
         self._k = dict(params.values)  # plain dict: fastest key lookups in the hot path
+        self._prepared = {limits: MF61Coefficients.from_values(self._k, limits) for limits in (True, False)}
 
     @classmethod
     def from_tir(cls, path: str | Path | TirFile) -> TyreModel:
@@ -152,6 +154,10 @@ class TyreModel:
     def with_scaling(self, **factors: float) -> TyreModel:
         """Same tyre with changed coefficients, e.g. ``with_scaling(LMUX=0.75, LMUY=0.75)`` (wet)."""
         return TyreModel(self.params.replace(**factors))
+
+    def coefficients(self, mode: int | Mode = DEFAULT_MODE) -> MF61Coefficients:
+        """The prepared coefficients every evaluation of this tyre uses, for ``mode``'s limit checks."""
+        return self._prepared[Mode.parse(mode).limits]
 
     # ---- ranges of validity of the file (open where the file gives none)
     @property
@@ -203,11 +209,8 @@ class TyreModel:
         ``mode`` as MFeval's useMode (default 111). All inputs broadcast."""
         m = Mode.parse(mode)
         args, shape = self._inputs(fz, kappa, alpha, gamma, phit, vx, p)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            raw = evaluate(self._k, *args, mode=m)
-        values: dict[str, Any] = {
-            f.name: np.array(np.broadcast_to(raw[_MFEVAL_NAME[f.name]], shape)) for f in fields(TyreOutputs)
-        }
+        out = self._evaluate(m, args, shape, tuple(_MFEVAL_NAME[f.name] for f in fields(TyreOutputs)), False)
+        values: dict[str, Any] = {f.name: out[_MFEVAL_NAME[f.name]] for f in fields(TyreOutputs)}
         return TyreOutputs(**values)
 
     def _inputs(
@@ -254,33 +257,41 @@ class TyreModel:
     ) -> tuple[FloatArray, FloatArray]:
         """Combined-slip (Fx, Fy) in N only: the hot path (same equations, nothing else computed).
 
-        Large inputs are processed in blocks of ``_CHUNK`` elements so that temporaries stay in cache.
+        Large inputs are processed in blocks of ``_CHUNK`` elements (as :meth:`steady_state`).
         """
         m = Mode.parse(mode)
         args, shape = self._inputs(fz, kappa, alpha, gamma, phit, vx, p)
+        out = self._evaluate(m, args, shape, ("fx", "fy"), True)
+        return out["fx"], out["fy"]
+
+    def _evaluate(
+        self, m: Mode, args: list[FloatArray], shape: tuple[int, ...], names: tuple[str, ...], forces_only: bool
+    ) -> dict[str, FloatArray]:
+        """The outputs ``names`` (MFeval names) of :func:`evaluate` as arrays of ``shape``, in blocks of
+        ``_CHUNK`` elements so that every temporary stays in cache (each point's result is independent of
+        the others, so blocking changes nothing)."""
+        c = self._prepared[m.limits]
         n = int(np.prod(shape))
-        fx_out = np.empty(shape)
-        fy_out = np.empty(shape)
+        out = {name: np.empty(shape) for name in names}
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             if n <= _CHUNK:
-                r = evaluate(self._k, *args, mode=m, forces_only=True)
-                fx_out[...] = r["fx"]
-                fy_out[...] = r["fy"]
-                return fx_out, fy_out
+                r = evaluate(c, *args, mode=m, forces_only=forces_only)
+                for name in names:
+                    out[name][...] = r[name]
+                return out
             flat = [
                 a.reshape(-1)
                 if a.size == n
                 else (a.reshape(()) if a.size == 1 else np.broadcast_to(a, shape).reshape(-1))
                 for a in args
             ]
-            fxf, fyf = fx_out.reshape(-1), fy_out.reshape(-1)
+            views = [out[name].reshape(-1) for name in names]
             for start in range(0, n, _CHUNK):
                 sl = slice(start, min(start + _CHUNK, n))
-                part = [a if a.ndim == 0 else a[sl] for a in flat]
-                r = evaluate(self._k, *part, mode=m, forces_only=True)
-                fxf[sl] = r["fx"]
-                fyf[sl] = r["fy"]
-        return fx_out, fy_out
+                r = evaluate(c, *[a if a.ndim == 0 else a[sl] for a in flat], mode=m, forces_only=forces_only)
+                for name, view in zip(names, views, strict=True):
+                    view[sl] = r[name]
+        return out
 
 
 def load_tir(path: str | Path) -> TyreModel:
