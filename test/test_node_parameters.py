@@ -33,11 +33,13 @@ OVERRIDES = {
 
 
 def readme_commands() -> dict[str, list[str]]:
-    """node -> the ``--ros-args ...`` of its ``ros2 run suspension_analysis <node>`` line in the README."""
+    """node -> the ``--ros-args ...`` of the README's ``ros2 run suspension_analysis <node>`` line that starts it
+    with a parameters file (the graph's commands; other lines show remaps on top of the same defaults)."""
     out = {}
     for line in (ROOT / "README.md").read_text(encoding="utf-8").splitlines():
-        m = re.match(r"\s*ros2 run suspension_analysis (\w+) (--ros-args .*)$", line)
+        m = re.match(r"\s*ros2 run suspension_analysis (\w+) (--ros-args .*--params-file .*)$", line)
         if m and m.group(1) in GRAPH_NODES:
+            assert m.group(1) not in out, f"two README commands start {m.group(1)} with a parameters file"
             out[m.group(1)] = m.group(2).split()
     return out
 
