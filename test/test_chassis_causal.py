@@ -24,13 +24,15 @@ from suspension_analysis.chassis.loads import (
 )
 from suspension_analysis.chassis.model import ChassisOptions, analyse_chassis
 from suspension_analysis.chassis.model_errors import ChassisModelError
-from suspension_analysis.chassis.vehicle import load_vehicle
-from test.test_chassis_live_step import random_drive
+from suspension_analysis.chassis.vehicle import Vehicle, load_vehicle
+from test.test_chassis_live_step import map_vehicle, random_drive
 
 
-def live_vs_causal(opt: ChassisOptions, drive: tuple, travel: bool = True) -> tuple[np.ndarray, ...]:
+def live_vs_causal(
+    opt: ChassisOptions, drive: tuple, travel: bool = True, vehicle: Vehicle | None = None
+) -> tuple[np.ndarray, ...]:
     """(live fz, causal fz, live pot, causal pot, live ride, causal ride), each (N, 4)."""
-    veh = load_vehicle()
+    veh = vehicle or load_vehicle()
     t, w, f, rot, v_body, x = drive
     fs = 1.0 / float(np.median(np.diff(t)))
     est = LiveChassisEstimator(veh, opt, fs)
@@ -84,6 +86,32 @@ def test_offline_causal_equals_live_with_given_offsets_and_without_travel() -> N
     assert np.isfinite(pot_o).all()
     fz_l, fz_o, *_ = live_vs_causal(ChassisOptions(), drive, travel=False)
     assert_same(fz_l, fz_o, "fz without travel")
+
+
+@pytest.mark.parametrize("standstill", [True, False])
+def test_offline_causal_equals_live_with_an_aero_map(standstill: bool) -> None:
+    """A vehicle with a ride-height aero map: the live path evaluates the same map at the same ride
+    heights as analyse_chassis (with a standstill, and on model-mean offsets matched twice without one);
+    the map moves the loads well beyond the tolerance, so a path ignoring it would fail."""
+    t, w, f, rot, v, x = random_drive(900, seed=24, nan_every=20)
+    keep = slice(0 if standstill else 150, None)
+    drive = (t[keep], w[keep], f[keep], rot[keep], v[keep], x[keep])
+    opt = ChassisOptions(model_mean_after_s=0.1)
+    veh = map_vehicle()
+    fz_l, fz_o, pot_l, pot_o, rh_l, rh_o = live_vs_causal(opt, drive, vehicle=veh)
+    assert_same(fz_l, fz_o, "fz")
+    assert_same(pot_l, pot_o, "potentiometer fz")
+    assert_same(rh_l, rh_o, "ride height")
+    assert np.isfinite(pot_o).mean() > 0.7
+    fz_const, *_ = live_vs_causal(opt, drive, vehicle=load_vehicle())
+    assert np.nanmax(np.abs(fz_const - fz_o)) > 100.0
+    # the map's CzA at the potentiometer ride heights, not the constant one
+    v_enu = np.einsum("nij,nj->ni", drive[3], drive[4])
+    off = analyse_chassis(veh, drive[0], drive[1], drive[2], drive[3], v_enu, drive[5], opt, causal=True)
+    speed2 = np.sum(np.square(drive[4]), axis=1)
+    cza_front = 4.0 * off.model.aero_n[:, 0] / (veh.aero.air_density_kg_per_m3 * np.maximum(speed2, 1e-9))
+    moving = speed2 > 100.0
+    assert np.ptp(cza_front[moving]) > 0.05 * veh.aero.cza_m2[0]
 
 
 def test_live_rejects_a_calibration_window() -> None:

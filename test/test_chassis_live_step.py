@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import fields
+from dataclasses import fields, replace
 
 import numpy as np
 import pytest
@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from suspension_analysis.chassis.live import LiveChassisEstimator
 from suspension_analysis.chassis.model import ChassisOptions
-from suspension_analysis.chassis.vehicle import load_vehicle
+from suspension_analysis.chassis.vehicle import AeroMap, Vehicle, load_vehicle
 
 G = 9.80665
 
@@ -30,6 +30,18 @@ def random_drive(n: int, seed: int, nan_every: int = 0) -> tuple:
     return t, w, f, rot, v, x
 
 
+def map_vehicle() -> Vehicle:
+    """The bundled car with a ride-height aero map: CzA of each axle rising as its own end comes down
+    and falling as the other end does (-20 % to +25 % over +-25 mm), on an uneven grid."""
+    veh = load_vehicle()
+    front = np.array([-0.025, -0.01, 0.0, 0.004, 0.025])
+    rear = np.array([-0.025, -0.005, 0.0, 0.025])
+    ff, rr = np.meshgrid(front, rear, indexing="ij")
+    cza_f = veh.aero.cza_m2[0] * (1.0 - 8.0 * ff + 3.0 * rr + 60.0 * ff * rr)
+    cza_r = veh.aero.cza_m2[1] * (1.0 + 2.0 * ff - 7.0 * rr - 40.0 * rr * rr)
+    return replace(veh, aero=replace(veh.aero, ride_height_map=AeroMap(front, rear, cza_f, cza_r)))
+
+
 def compare(est_step: LiveChassisEstimator, est_vec: LiveChassisEstimator, drive: tuple, travel: bool) -> int:
     t, w, f, rot, v, x = drive
     compared = 0
@@ -47,9 +59,9 @@ def compare(est_step: LiveChassisEstimator, est_vec: LiveChassisEstimator, drive
     return compared
 
 
-@pytest.mark.parametrize("coupling", [False, True])
-def test_step_equals_update_with_calibration_and_missing_travel(coupling: bool) -> None:
-    veh = load_vehicle()
+@pytest.mark.parametrize(("coupling", "aero_map"), [(False, False), (True, False), (False, True)])
+def test_step_equals_update_with_calibration_and_missing_travel(coupling: bool, aero_map: bool) -> None:
+    veh = map_vehicle() if aero_map else load_vehicle()
     opt = ChassisOptions(fx_yaw_coupling=coupling, calibration_samples=100)
     drive = random_drive(400, seed=3 + coupling, nan_every=20)
     est_step = LiveChassisEstimator(veh, opt, 1000.0)
@@ -71,10 +83,11 @@ def test_step_equals_update_without_travel_and_after_a_jump_back() -> None:
     compare(est_step, est_vec, (t[:100] + 100.0, w[:100], f[:100], rot[:100], v[:100], x[:100]), travel=True)
 
 
-def test_step_equals_update_with_model_mean_offsets() -> None:
+@pytest.mark.parametrize("aero_map", [False, True])
+def test_step_equals_update_with_model_mean_offsets(aero_map: bool) -> None:
     """No standstill at all (a node started on a running car): both paths take the model-mean offsets
     after model_mean_after_s of complete readings, and agree sample by sample through missing ones."""
-    veh = load_vehicle()
+    veh = map_vehicle() if aero_map else load_vehicle()
     t, w, f, rot, v, x = random_drive(600, seed=5, nan_every=25)
     moving = slice(150, None)  # drop random_drive's standstill
     drive = (t[moving], w[moving], f[moving], rot[moving], v[moving], x[moving])

@@ -44,15 +44,25 @@ from suspension_analysis.chassis.loads import (
     fuse_loads,
     hold_missing,
     model_corner_loads,
+    model_load_std,
     offset_jacobian,
     potentiometer_std,
     rate_cutoff_hz,
     standstill_mask,
     suspension_loads,
 )
-from suspension_analysis.chassis.model import ChassisOptions, arb_roll_stiffness, load_transfer_params
+from suspension_analysis.chassis.model import (
+    ChassisOptions,
+    aero_map_inputs,
+    arb_roll_stiffness,
+    load_transfer_params,
+)
 from suspension_analysis.chassis.model_errors import ChassisModelError
-from suspension_analysis.chassis.ride_height import RideHeights, ride_heights_from_potentiometers
+from suspension_analysis.chassis.ride_height import (
+    RideHeights,
+    axle_ride_heights,
+    ride_heights_from_potentiometers,
+)
 from suspension_analysis.chassis.rigid_body import CausalDifferentiator, newton_euler, point_acceleration
 from suspension_analysis.chassis.vehicle import Vehicle
 
@@ -192,12 +202,21 @@ class LiveChassisEstimator:
             arb_roll_stiffness(vehicle),
         )
         given = self.options.static_damper_travel_m
-        self.calibration = OffsetCalibration(
-            self._j_off,
-            self.options.calibration_samples,
-            max(1, int(round(self.options.model_mean_after_s * fs_hz))),
-            None if given is None else np.asarray(given, np.float64),
-        )
+
+        def rule() -> OffsetCalibration:
+            return OffsetCalibration(
+                self._j_off,
+                self.options.calibration_samples,
+                max(1, int(round(self.options.model_mean_after_s * fs_hz))),
+                None if given is None else np.asarray(given, np.float64),
+            )
+
+        self.calibration = rule()
+        # With an aero map, analyse_chassis first calibrates against the model at the constant CzA, takes
+        # the ride heights of those potentiometer loads to the map, and calibrates again against the
+        # model with the map's CzA: two running rules (equal once the offsets are static).
+        self._aero_map = vehicle.aero.ride_height_map
+        self._calibration_const_aero = rule() if self._aero_map is not None else None
         self._mm_var = np.square(MODEL_MEAN_OFFSET_REL_STD * self.fz0)
         self._xd_hold = np.zeros(4)  # last reading of each damper (rate input through a gap)
         self._last_t: float | None = None
@@ -233,17 +252,21 @@ class LiveChassisEstimator:
     def _prepare_step(self) -> None:
         """Constants of :meth:`step`: the affine parts of the offline functions as matrices, found by
         evaluating those functions on basis inputs (row 0 all zero, then one unit input per row)."""
-        veh, opt = self.vehicle, self.options
+        veh = self.vehicle
         self._s_alpha = _ScalarDifferentiator(self._alpha)
         self._s_rates = CausalRates(self._rates.fs_hz, self._rates.cutoff_hz, 4)
         self._s_last_t = None
-        # Load-transfer model: affine in (f_x, f_y, f_z, v^2) for each of its three error groups.
-        f = np.zeros((5, 3))
+        # Load-transfer model: affine in (f_x, f_y, f_z, v^2, v^2 ClA_front, v^2 ClA_rear) for each of its
+        # three error groups (rows 4-6 at v = 1: drag alone, then with a unit ClA on one axle).
+        f = np.zeros((7, 3))
         f[1:4] = np.eye(3)
-        v = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
-        ml = model_corner_loads(f, v, self.params)
+        v = np.array([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
+        ml = model_corner_loads(f, v, self.params, cl_a_front_m2=np.eye(7)[5], cl_a_rear_m2=np.eye(7)[6])
         groups = (ml.static_n + ml.vertical_n, ml.longitudinal_n + ml.lateral_n, ml.aero_n)
-        self._m_model = np.concatenate([np.column_stack([g[0], (g[1:] - g[0]).T]) for g in groups])  # (12, 5)
+        self._m_model = np.concatenate(
+            [np.column_stack([g[0], (g[1:5] - g[0]).T, (g[5:] - g[4]).T]) for g in groups]
+        )  # (12, 7)
+        self._cla = (self.params.cl_a_front_m2, self.params.cl_a_rear_m2)
         # Potentiometer loads: affine in xw (4), vw (4), aw (4), f_cz (4), f_xy (2).
         basis = np.zeros((19, 18))
         basis[1:] = np.eye(18)
@@ -254,15 +277,17 @@ class LiveChassisEstimator:
         basis = np.zeros((9, 8))
         basis[1:] = np.eye(8)
         rb = self._ride(basis[:, :4], basis[:, 4:])
-        lin = np.column_stack([rb.ride_height_m, rb.heave_m, rb.rake_m, np.tan(rb.roll_rad), np.tan(rb.pitch_rad)])
-        self._m_ride = np.column_stack([lin[0], (lin[1:] - lin[0]).T])  # (8, 9)
+        lin = np.column_stack(
+            [rb.ride_height_m, rb.heave_m, rb.rake_m, np.tan(rb.roll_rad), np.tan(rb.pitch_rad)]
+            + list(axle_ride_heights(rb.ride_height_m))
+        )
+        m_ride = np.column_stack([lin[0], (lin[1:] - lin[0]).T])  # (10, 9)
+        self._m_ride, self._m_axle_rh = m_ride[:8], m_ride[8:]
         g, m = veh.geometry, veh.mass
         self._lever = tuple(float(c) for c in g.imu_lever_arm_m)
         self._inertia = tuple(tuple(float(c) for c in row) for row in np.asarray(m.inertia_kgm2))
         self._corners = tuple(tuple(float(c) for c in row) for row in np.asarray(g.corners_m))
         self._mr = np.asarray(veh.suspension.motion_ratio, np.float64)
-        self._kw = np.asarray(veh.suspension.wheel_rate_n_per_m, np.float64)
-        self._pot_noise_sq = np.square(self._kw * self._mr * opt.pot_noise_std_m)
         self._m_kg = float(m.total_kg)
         self._q_drag = 0.5 * float(veh.aero.air_density_kg_per_m3) * float(veh.aero.cda_m2)
         r = np.asarray(g.corners_m)
@@ -342,15 +367,8 @@ class LiveChassisEstimator:
         mz_req = i20 * ax_ + i21 * ay_ + i22 * az_ + wx * iw1 - wy * iw0
         vx, vy, vz = (float(c) for c in velocity_body_mps)
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-        groups = (self._m_model @ np.array([1.0, fx, fy, fz, speed * speed])).reshape(3, 4)
-        model = groups.sum(axis=0)
-        # Scalar copy of the std of loads.model_corner_loads (independent groups in quadrature).
-        model_std = np.sqrt(
-            np.square(opt.model_rel_std_static * groups[0])
-            + np.square(opt.model_rel_std_transfer * groups[1])
-            + np.square(opt.model_rel_std_aero * groups[2])
-            + opt.model_std_dynamic_n**2
-        )
+        v2 = speed * speed
+        model, model_std = self._model_step(fx, fy, fz, v2, *self._cla)
         nan4 = np.full(4, np.nan)
         pot, pot_std, xw = nan4, nan4, nan4
         if damper_travel_m is not None:
@@ -371,19 +389,17 @@ class LiveChassisEstimator:
             # suspension_loads: a missing travel spoils its own corner and, through the anti-roll
             # bar term, the other corner of its axle.
             axle_ok = np.repeat(good[0::2] & good[1::2], 2)
+            if self._calibration_const_aero is not None and self._aero_map is not None:
+                # The aero map at the ride heights of the potentiometer loads calibrated against the
+                # constant-CzA model (analyse_chassis), then the model at the map's CzA.
+                off0, mm0 = self._calibration_const_aero.step(still, xd, base - model)
+                pot0, _, xw0 = self._pot_step(off0, mm0, base, xd, axle_ok, std=False)
+                xin, fin = aero_map_inputs(xw0, pot0, self.fz0)
+                rh_f, rh_r = (self._m_axle_rh @ np.concatenate([[1.0], xin, fin])).tolist()
+                cza_f, cza_r = self._aero_map.cza_axles(rh_f, rh_r)
+                model, model_std = self._model_step(fx, fy, fz, v2, float(cza_f), float(cza_r))
             offset, model_mean = self.calibration.step(still, xd, base - model)
-            if np.all(np.isfinite(offset)):
-                pot = np.where(axle_ok, base - self._j_off @ offset, np.nan)
-                xw_all = (xd - offset) * self._mr
-                # Scalar copy of loads.potentiometer_std.
-                pot_std = np.sqrt(
-                    self._pot_noise_sq
-                    + np.square(opt.pot_rel_std_rate * self._kw * xw_all)
-                    + opt.pot_std_damper_n**2
-                    + (self._mm_var if model_mean else 0.0)
-                )
-                pot_std = np.where(np.isfinite(pot), pot_std, np.nan)
-                xw = xw_all
+            pot, pot_std, xw = self._pot_step(offset, model_mean, base, xd, axle_ok)
         fused, fused_std = fuse_loads(model, model_std, pot, pot_std)
         fx_t, fy_t, fx_std, fy_std = self._tyre_forces(fx, fy, mz_req, speed, fused.tolist())
         r = self._corners
@@ -427,6 +443,46 @@ class LiveChassisEstimator:
             speed,
         )
 
+    def _model_step(self, fx: float, fy: float, fz: float, v2: float, cla_f: float, cla_r: float) -> tuple[F64, F64]:
+        """(4,) model loads and their 1-sigma for one sample (:func:`loads.model_corner_loads` as its
+        affine matrix, :func:`loads.model_load_std` on its three groups)."""
+        opt = self.options
+        groups = (self._m_model @ np.array([1.0, fx, fy, fz, v2, v2 * cla_f, v2 * cla_r])).reshape(3, 4)
+        std = model_load_std(
+            groups[0],
+            groups[1],
+            groups[2],
+            opt.model_rel_std_static,
+            opt.model_rel_std_transfer,
+            opt.model_rel_std_aero,
+            opt.model_std_dynamic_n,
+        )
+        return groups.sum(axis=0), std
+
+    def _pot_step(
+        self, offset: F64, model_mean: bool, base: F64, xd: F64, axle_ok: npt.NDArray[np.bool_], std: bool = True
+    ) -> tuple[F64, F64, F64]:
+        """(4,) potentiometer loads, their 1-sigma (NaN unless ``std``) and wheel travel for one sample
+        from the zero-offset loads ``base`` and the offsets (all NaN while the offsets are unknown)."""
+        nan4 = np.full(4, np.nan)
+        if not np.all(np.isfinite(offset)):
+            return nan4, nan4, nan4
+        opt, veh = self.options, self.vehicle
+        pot = np.where(axle_ok, base - self._j_off @ offset, np.nan)
+        xw = (xd - offset) * self._mr
+        if not std:
+            return pot, nan4, xw
+        pot_std = potentiometer_std(
+            xw,
+            self._mr,
+            veh.suspension.wheel_rate_n_per_m,
+            opt.pot_noise_std_m,
+            opt.pot_rel_std_rate,
+            opt.pot_std_damper_n,
+            self._mm_var if model_mean else 0.0,
+        )
+        return pot, np.where(np.isfinite(pot), pot_std, np.nan), xw
+
     def _tyre_forces(
         self, fx: float, fy: float, mz_req: float, speed: float, fz: list[float]
     ) -> tuple[Quad, Quad, Quad, Quad]:
@@ -451,6 +507,28 @@ class LiveChassisEstimator:
         fxs = tuple(math.sqrt((rel * f) ** 2 + floor**2) for f in fxw)
         fys = tuple(math.sqrt((rel * f) ** 2 + floor**2) for f in fyw)
         return fxw, fyw, fxs, fys  # type: ignore[return-value]
+
+    def _pot_chunk(
+        self, offset: F64, model_mean: npt.NDArray[np.bool_], base: F64, xd: F64, std: bool = True
+    ) -> tuple[F64, F64, F64]:
+        """(M, 4) potentiometer loads, their 1-sigma (NaN unless ``std``) and wheel travel of a chunk from
+        the zero-offset loads ``base`` and the (M, 4) offsets (rows NaN while the offsets are unknown)."""
+        opt, veh = self.options, self.vehicle
+        mr = np.asarray(veh.suspension.motion_ratio, np.float64)
+        pot = base - offset @ self._j_off.T
+        xw = (xd - offset) * mr
+        if not std:
+            return pot, np.full_like(pot, np.nan), xw
+        pot_std = potentiometer_std(
+            xw,
+            mr,
+            veh.suspension.wheel_rate_n_per_m,
+            opt.pot_noise_std_m,
+            opt.pot_rel_std_rate,
+            opt.pot_std_damper_n,
+            np.where(model_mean[:, None], self._mm_var[None, :], 0.0),
+        )
+        return pot, np.where(np.isfinite(pot), pot_std, np.nan), xw
 
     def update(
         self,
@@ -488,15 +566,13 @@ class LiveChassisEstimator:
         )
         _, moment = newton_euler(veh.mass.total_kg, f, veh.mass.inertia_kgm2, w, alpha)
         speed = np.linalg.norm(v_body, axis=1)
-        model = model_corner_loads(
-            f,
-            speed,
-            self.params,
-            rel_std_static=opt.model_rel_std_static,
-            rel_std_transfer=opt.model_rel_std_transfer,
-            rel_std_aero=opt.model_rel_std_aero,
-            std_dynamic_n=opt.model_std_dynamic_n,
-        )
+        model_kw = {
+            "rel_std_static": opt.model_rel_std_static,
+            "rel_std_transfer": opt.model_rel_std_transfer,
+            "rel_std_aero": opt.model_rel_std_aero,
+            "std_dynamic_n": opt.model_std_dynamic_n,
+        }
+        model = model_corner_loads(f, speed, self.params, **model_kw)
         pot = np.full((m, 4), np.nan)
         pot_std = np.full((m, 4), np.nan)
         xw = np.full((m, 4), np.nan)
@@ -510,25 +586,15 @@ class LiveChassisEstimator:
             vw, aw = self._rates.update(t, held * mr)
             f_cz = point_acceleration(f, w, alpha, veh.geometry.corners_m)[:, :, 2]
             base = self._suspension_loads(xd * mr, vw, aw, f_cz, f[:, :2])  # zero offsets; NaN spoils its axle
+            if self._calibration_const_aero is not None and self._aero_map is not None:
+                # The aero map's CzA at the ride heights of the constant-CzA calibration (see step()).
+                off0, mm0 = self._calibration_const_aero.update(still, xd, base - model.total_n)
+                pot0, _, xw0 = self._pot_chunk(off0, mm0, base, xd, std=False)
+                rh0 = self._ride(*aero_map_inputs(xw0, pot0, self.fz0))
+                cza_f, cza_r = self._aero_map.cza_axles(*axle_ride_heights(rh0.ride_height_m))
+                model = model_corner_loads(f, speed, self.params, cl_a_front_m2=cza_f, cl_a_rear_m2=cza_r, **model_kw)
             offset, model_mean = self.calibration.update(still, xd, base - model.total_n)
-            extra = np.where(model_mean[:, None], self._mm_var[None, :], 0.0)
-            pot = base - offset @ self._j_off.T
-            xw_all = (xd - offset) * mr
-            pot_std = np.sqrt(
-                np.square(
-                    potentiometer_std(
-                        xw_all,
-                        mr,
-                        veh.suspension.wheel_rate_n_per_m,
-                        opt.pot_noise_std_m,
-                        opt.pot_rel_std_rate,
-                        opt.pot_std_damper_n,
-                    )
-                )
-                + extra
-            )
-            pot_std = np.where(np.isfinite(pot), pot_std, np.nan)
-            xw = xw_all
+            pot, pot_std, xw = self._pot_chunk(offset, model_mean, base, xd)
         fz, fz_std = fuse_loads(model.total_n, model.std_n, pot, pot_std)
         forces = tyre_forces(
             f,

@@ -205,14 +205,34 @@ def model_corner_loads(
     aero = 0.5 * (np.broadcast_to(d_f, (n,))[:, None] * FRONT + np.broadcast_to(d_r, (n,))[:, None] * REAR)
 
     total = static + vertical + longitudinal + lateral + aero
-    # Independent relative errors added in quadrature; the dynamic floor covers the road inputs.
-    std = np.sqrt(
-        np.square(rel_std_static * (static + vertical))
-        + np.square(rel_std_transfer * (longitudinal + lateral))
-        + np.square(rel_std_aero * aero)
-        + std_dynamic_n**2
+    std = model_load_std(
+        static + vertical, longitudinal + lateral, aero, rel_std_static, rel_std_transfer, rel_std_aero, std_dynamic_n
     )
     return ModelLoads(total, static, vertical, longitudinal, lateral, aero, std)
+
+
+def model_load_std(
+    static_vertical_n: F64,
+    transfer_n: F64,
+    aero_n: F64,
+    rel_std_static: float,
+    rel_std_transfer: float,
+    rel_std_aero: float,
+    std_dynamic_n: float,
+) -> F64:
+    """1-sigma of :func:`model_corner_loads` from its three error groups (static plus vertical, the
+    longitudinal plus lateral transfers, aero), any equal shapes ((N, 4) or one (4,) row), N.
+
+    Independent relative errors added in quadrature; the dynamic floor covers the road inputs.
+    """
+    return np.asarray(
+        np.sqrt(
+            np.square(rel_std_static * static_vertical_n)
+            + np.square(rel_std_transfer * transfer_n)
+            + np.square(rel_std_aero * aero_n)
+            + std_dynamic_n**2
+        )
+    )
 
 
 @dataclass
@@ -623,14 +643,18 @@ def potentiometer_std(
     travel_noise_std_m: float,
     rel_std_rate: float,
     std_damper_n: float,
+    offset_var_n2: F64 | float = 0.0,
 ) -> F64:
-    """(N, 4) 1-sigma of potentiometer loads: noise through the wheel rate, rate error, damper friction."""
+    """1-sigma of potentiometer loads, shaped like ``wheel_travel_m`` ((N, 4) or one (4,) row), N: noise
+    through the wheel rate, rate error, damper friction, and ``offset_var_n2`` (broadcast to it, N^2),
+    the variance the offsets add (see :data:`MODEL_MEAN_OFFSET_REL_STD`), all in quadrature."""
     kw = wheel_rate_n_per_m
     return np.asarray(
         np.sqrt(
-            np.square(kw * motion_ratio * travel_noise_std_m)[None, :]
+            np.square(kw * motion_ratio * travel_noise_std_m)
             + np.square(rel_std_rate * kw * wheel_travel_m)
             + std_damper_n**2
+            + offset_var_n2
         )
     )
 
@@ -778,9 +802,8 @@ def potentiometer_corner_loads(
         model_mean = np.full(n, source == "model_mean")
     total = base - x0 @ jac.T
     xw = (xd - x0) * mr[None, :]
-    std = potentiometer_std(xw, mr, kw, travel_noise_std_m, rel_std_rate, std_damper_n)
     extra = np.where(model_mean[:, None], np.square(MODEL_MEAN_OFFSET_REL_STD * fz0)[None, :], 0.0)
-    std = np.sqrt(np.square(std) + extra)
+    std = potentiometer_std(xw, mr, kw, travel_noise_std_m, rel_std_rate, std_damper_n, extra)
     std = np.where(np.isfinite(total), std, np.nan)
     return PotentiometerLoads(total, std, xw, vw, xd_vel, np.asarray(x0_last, np.float64), source)
 

@@ -32,6 +32,7 @@ from suspension_analysis.chassis.loads import (
 from suspension_analysis.chassis.model_errors import ChassisModelError
 from suspension_analysis.chassis.ride_height import (
     RideHeights,
+    axle_ride_heights,
     highpass,
     ride_heights_from_potentiometers,
     ride_heights_kinematic,
@@ -150,6 +151,14 @@ def load_transfer_params(vehicle: Vehicle, include_tyre_roll_stiffness: bool = T
         unsprung_axle_kg=(float(vehicle.mass.unsprung_kg[0]), float(vehicle.mass.unsprung_kg[1])),
         unsprung_height_m=(float(vehicle.tyres.loaded_radius_m[0]), float(vehicle.tyres.loaded_radius_m[1])),
     )
+
+
+def aero_map_inputs(wheel_travel_m: F64, pot_fz_n: F64, static_fz_n: F64) -> tuple[F64, F64]:
+    """Wheel travel and tyre loads, shaped like the inputs ((N, 4) or one (4,) row), at which the ride
+    heights for the aero map are taken (before the map's downforce is known): the potentiometer
+    estimate, with a missing travel at static and a missing potentiometer load at the static load."""
+    xw = np.where(np.isfinite(wheel_travel_m), wheel_travel_m, 0.0)
+    return xw, np.where(np.isfinite(pot_fz_n), pot_fz_n, static_fz_n)
 
 
 def arb_roll_stiffness(vehicle: Vehicle) -> tuple[float, float]:
@@ -358,23 +367,16 @@ def analyse_chassis(
             )
 
         pot = pot_loads(model.total_n)
-        if vehicle.aero.ride_height_map is not None:
-            # Downforce depends on ride height: evaluate the map at the potentiometer ride heights and redo.
-            rh0 = ride_heights_from_potentiometers(
-                np.nan_to_num(pot.wheel_travel_m),
-                np.nan_to_num(pot.total_n, nan=0.0) + np.isnan(pot.total_n) * fz0,
-                fz0,
-                kt,
-                corners,
-                geo.ride_height_points_m,
-            )
-            cza = vehicle.aero.ride_height_map.cza(
-                rh0.ride_height_m[:, :2].mean(axis=1), rh0.ride_height_m[:, 2:].mean(axis=1)
-            )
-            model = model_corner_loads(
-                f, speed, params, cl_a_front_m2=cza[:, 0], cl_a_rear_m2=cza[:, 1], **model_kw
-            )
-            if pot.offset_source == "model_mean":
+        aero_map = vehicle.aero.ride_height_map
+        if aero_map is not None:
+            # Downforce depends on ride height: evaluate the map at the potentiometer ride heights and
+            # redo the model; offsets matched to the model's mean are then matched again to the new
+            # model (causal: any sample may have been on them before a standstill).
+            xw0, fz_pot0 = aero_map_inputs(pot.wheel_travel_m, pot.total_n, fz0)
+            rh0 = ride_heights_from_potentiometers(xw0, fz_pot0, fz0, kt, corners, geo.ride_height_points_m)
+            cza_f, cza_r = aero_map.cza_axles(*axle_ride_heights(rh0.ride_height_m))
+            model = model_corner_loads(f, speed, params, cl_a_front_m2=cza_f, cl_a_rear_m2=cza_r, **model_kw)
+            if static_travel is None and (causal or pot.offset_source == "model_mean"):
                 pot = pot_loads(model.total_n)
         if pot.offset_source == "model_mean":
             notes.append("no standstill found: potentiometer offsets matched to the model's session mean")

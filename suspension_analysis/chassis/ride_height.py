@@ -42,6 +42,13 @@ def heave_and_rake(ride_height_m: F64) -> tuple[F64, F64]:
     return rh.mean(axis=1), rh[:, 2:].mean(axis=1) - rh[:, :2].mean(axis=1)
 
 
+def axle_ride_heights(ride_height_m: npt.ArrayLike) -> tuple[F64, F64]:
+    """(front, rear) mean ride-height changes, each (N,) m, from (N, 4) ride heights: the axes of the
+    aero map (:meth:`~suspension_analysis.chassis.vehicle.AeroMap.cza_axles`)."""
+    rh = np.asarray(ride_height_m, np.float64)
+    return 0.5 * (rh[..., 0] + rh[..., 1]), 0.5 * (rh[..., 2] + rh[..., 3])
+
+
 def plane_operator(corner_xy_m: npt.ArrayLike, points_xy_m: npt.ArrayLike) -> F64:
     """(K, 4) matrix taking four corner heights to the least-squares plane's heights at K points.
 
