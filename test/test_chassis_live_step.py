@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from suspension_analysis.chassis.forces import tyre_forces
 from suspension_analysis.chassis.live import LiveChassisEstimator
 from suspension_analysis.chassis.model import ChassisOptions
 from suspension_analysis.chassis.vehicle import AeroMap, Vehicle, load_vehicle
@@ -98,3 +99,26 @@ def test_step_equals_update_with_model_mean_offsets(aero_map: bool) -> None:
     assert est_step.static_travel is None and est_vec.static_travel is None
     assert est_step.calibration_source == est_vec.calibration_source == "model_mean"
     assert with_pot > 250
+
+
+@pytest.mark.parametrize("coupling", [False, True])
+def test_per_sample_tyre_forces_equal_tyre_forces_at_the_edges(coupling: bool) -> None:
+    """The per-sample split against forces.tyre_forces where its branches turn: a corner off the ground
+    (negative load), an axle carrying nothing (equal halves), traction and braking, zero net force."""
+    veh = load_vehicle()
+    est = LiveChassisEstimator(veh, ChassisOptions(fx_yaw_coupling=coupling), 1000.0)
+    rng = np.random.default_rng(12)
+    fz = rng.uniform(-2000.0, 9000.0, (64, 4))
+    fz[0] = [0.0, 0.0, 3000.0, 3500.0]
+    fz[1] = [-100.0, -50.0, 0.0, 0.0]
+    f = rng.normal(0.0, 10.0, (64, 3))
+    speed = rng.uniform(0.0, 80.0, 64)
+    speed[2], f[2, 0] = 0.0, 0.0  # zero net longitudinal force: the traction branch (fx_total >= 0)
+    mz = rng.normal(0.0, 3000.0, 64)
+    want = tyre_forces(f, mz, speed, fz, veh.mass.total_kg, veh.geometry.corners_m, veh.aero.cda_m2,
+                       veh.aero.air_density_kg_per_m3, veh.drivetrain.drive_front_fraction,
+                       veh.drivetrain.brake_balance_front, fx_yaw_coupling=coupling)  # fmt: skip
+    for i in range(64):
+        got = est._tyre_forces(float(f[i, 0]), float(f[i, 1]), float(mz[i]), float(speed[i]), fz[i].tolist())  # noqa: SLF001
+        for g, w in zip(got, (want.fx_n, want.fy_n, want.fx_std_n, want.fy_std_n), strict=True):
+            np.testing.assert_allclose(g, w[i], rtol=1e-12, atol=1e-9, err_msg=f"row {i}")

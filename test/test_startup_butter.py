@@ -46,7 +46,7 @@ def test_step_state_at_very_low_cutoff(cutoff_hz: float, fs_hz: float) -> None:
 def test_differentiator_uses_the_same_filter_as_scipy() -> None:
     rng = np.random.default_rng(8)
     d = CausalDifferentiator(200.0, 15.0, 3)
-    np.testing.assert_allclose(d._sos, butter(2, 15.0, fs=200.0, output="sos"), rtol=1e-12)  # noqa: SLF001
+    np.testing.assert_allclose(d.sos, butter(2, 15.0, fs=200.0, output="sos"), rtol=1e-12)
     t = np.arange(40) * 0.005
     x = rng.normal(size=(40, 3))
     a = d.update(t[:25], x[:25])

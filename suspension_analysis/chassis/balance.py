@@ -9,6 +9,7 @@ the turn beyond ``-threshold`` is understeer; on a straight (``|r| < yaw_rate_mi
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -36,12 +37,20 @@ def balance_flag(
     mz = as_array("yaw_moment_nm", yaw_moment_nm, (None,))
     r = as_array("yaw_rate_rps", yaw_rate_rps, (None,))
     same_length(yaw_moment_nm=mz, yaw_rate_rps=r)
-    turn = np.where(np.abs(r) >= yaw_rate_min_rps, np.sign(r), 0.0)
-    signed = mz * turn
-    out = np.full(mz.shape, BALANCE_NEUTRAL, np.uint8)
-    out[signed > threshold_nm] = BALANCE_OVERSTEER
-    out[signed < -threshold_nm] = BALANCE_UNDERSTEER
-    return out
+    return np.asarray(balance_state(mz, r, threshold_nm, yaw_rate_min_rps), np.uint8)
+
+
+def balance_state(yaw_moment_nm: Any, yaw_rate_rps: Any, threshold_nm: float, yaw_rate_min_rps: float) -> Any:
+    """The flag of :func:`balance_flag` for plain floats (an int) or equal-shaped arrays (ints).
+
+    The yaw moment signed by the turn direction (``sign(r)``, 0 below ``yaw_rate_min_rps``): beyond
+    ``+threshold`` oversteer, below ``-threshold`` understeer, else neutral (also where it is NaN).
+    Written with operators only, so one sample costs no numpy call (the live per-sample path).
+    """
+    r = yaw_rate_rps
+    turn = (1.0 * (r > 0) - 1.0 * (r < 0)) * (abs(r) >= yaw_rate_min_rps)
+    signed = yaw_moment_nm * turn
+    return BALANCE_OVERSTEER * (signed > threshold_nm) + BALANCE_UNDERSTEER * (signed < -threshold_nm)
 
 
 def _runs(mask: npt.NDArray[np.bool_]) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:

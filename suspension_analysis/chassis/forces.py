@@ -29,7 +29,13 @@ import numpy.typing as npt
 
 from suspension_analysis.chassis._checks import F64, as_array, same_length
 from suspension_analysis.chassis._linalg import rows_matmul
+from suspension_analysis.chassis.loads import aero_drag
 from suspension_analysis.chassis.model_errors import ChassisModelError
+
+FORCE_REL_STD = 0.05
+"""Default relative 1-sigma of the per-wheel Fx, Fy of :func:`tyre_forces`."""
+FORCE_STD_FLOOR_N = 50.0
+"""Default absolute 1-sigma floor of the per-wheel Fx, Fy of :func:`tyre_forces`, N."""
 
 
 @dataclass
@@ -62,8 +68,8 @@ def tyre_forces(
     air_density_kg_m3: float,
     drive_front_fraction: float,
     brake_balance_front: float,
-    rel_std: float = 0.05,
-    std_floor_n: float = 50.0,
+    rel_std: float = FORCE_REL_STD,
+    std_floor_n: float = FORCE_STD_FLOOR_N,
     fx_yaw_coupling: bool = False,
 ) -> TyreForces:
     """Longitudinal and lateral tyre forces at the four corners.
@@ -104,7 +110,7 @@ def tyre_forces(
         if not 0.0 <= val <= 1.0:
             raise ChassisModelError(f"{name} must lie in [0, 1], got {val}")
     share = load_share(fz)
-    drag = 0.5 * air_density_kg_m3 * drag_area_m2 * np.square(v)
+    drag = aero_drag(v, drag_area_m2, air_density_kg_m3)
     fx_total = mass_kg * f[:, 0] + drag
     front_frac = np.where(fx_total >= 0.0, drive_front_fraction, brake_balance_front)
     fx_axle = np.stack([front_frac * fx_total, (1.0 - front_frac) * fx_total], axis=1)

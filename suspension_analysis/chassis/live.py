@@ -29,20 +29,17 @@ import numpy as np
 import numpy.typing as npt
 
 from suspension_analysis.chassis._checks import F64
-from suspension_analysis.chassis.balance import (
-    BALANCE_NEUTRAL,
-    BALANCE_OVERSTEER,
-    BALANCE_UNDERSTEER,
-    balance_flag,
-)
-from suspension_analysis.chassis.forces import tyre_forces, yaw_moment
+from suspension_analysis.chassis.balance import balance_flag, balance_state
+from suspension_analysis.chassis.forces import FORCE_REL_STD, FORCE_STD_FLOOR_N, tyre_forces, yaw_moment
 from suspension_analysis.chassis.loads import (
     MODEL_MEAN_OFFSET_REL_STD,
     CausalRates,
     G,
     OffsetCalibration,
+    aero_drag,
     fuse_loads,
     hold_missing,
+    is_standstill,
     model_corner_loads,
     model_load_std,
     offset_jacobian,
@@ -65,6 +62,9 @@ from suspension_analysis.chassis.ride_height import (
 )
 from suspension_analysis.chassis.rigid_body import CausalDifferentiator, newton_euler, point_acceleration
 from suspension_analysis.chassis.vehicle import Vehicle
+
+_NAN4 = np.full(4, np.nan)
+_NAN4.setflags(write=False)  # shared by the per-sample results where nothing is estimable
 
 
 @dataclass
@@ -119,55 +119,6 @@ class LiveChassisSample:
     ax_mps2: float
     ay_mps2: float
     speed_mps: float
-
-
-class _ScalarDifferentiator:
-    """Per-sample twin of :class:`CausalDifferentiator` (its filter, taken from an instance): the same
-    2nd-order section in direct form II transposed, as ``scipy.signal.sosfilt`` evaluates it
-    (``y = b0 x + z0; z0 = b1 x - a1 y + z1; z1 = b2 x - a2 y``), started at rest on the first value,
-    then the backward difference. Written for plain floats: sosfilt on one row costs ~20 us."""
-
-    def __init__(self, like: CausalDifferentiator) -> None:
-        sos = np.asarray(like._sos)  # noqa: SLF001 - the very filter the vectorised path runs
-        if sos.shape[0] != 1:
-            raise ChassisModelError("the scalar differentiator implements one second-order section")
-        b0, b1, b2, _, a1, a2 = (float(c) for c in sos[0])
-        self._b = (b0, b1, b2, a1, a2)
-        zi = np.asarray(like._zi_unit)[0]  # noqa: SLF001
-        self._zi_unit = (float(zi[0]), float(zi[1]))
-        self._z: list[list[float]] | None = None  # per channel [z0, z1]
-        self._last_y: list[float] = []
-        self._last_t = 0.0
-
-    def reset(self) -> None:
-        self._z = None
-
-    def step(self, t: float, x: Sequence[float]) -> list[float]:
-        b0, b1, b2, a1, a2 = self._b
-        if self._z is None:
-            u0, u1 = self._zi_unit
-            self._z = [[u0 * v, u1 * v] for v in x]
-            first = True
-        else:
-            first = False
-            if not t > self._last_t:
-                raise ChassisModelError("CausalDifferentiator: time must increase")
-        out = []
-        ys = []
-        for k, v in enumerate(x):
-            z = self._z[k]
-            y = b0 * v + z[0]
-            z[0] = b1 * v - a1 * y + z[1]
-            z[1] = b2 * v - a2 * y
-            ys.append(y)
-        if first:
-            out = [0.0] * len(ys)
-        else:
-            dt = t - self._last_t
-            out = [(y - y0) / dt for y, y0 in zip(ys, self._last_y, strict=True)]
-        self._last_y = ys
-        self._last_t = t
-        return out
 
 
 class LiveChassisEstimator:
@@ -253,7 +204,7 @@ class LiveChassisEstimator:
         """Constants of :meth:`step`: the affine parts of the offline functions as matrices, found by
         evaluating those functions on basis inputs (row 0 all zero, then one unit input per row)."""
         veh = self.vehicle
-        self._s_alpha = _ScalarDifferentiator(self._alpha)
+        self._s_alpha = CausalDifferentiator(self._rates.fs_hz, self._alpha.cutoff_hz, 3)
         self._s_rates = CausalRates(self._rates.fs_hz, self._rates.cutoff_hz, 4)
         self._s_last_t = None
         # Load-transfer model: affine in (f_x, f_y, f_z, v^2, v^2 ClA_front, v^2 ClA_rear) for each of its
@@ -283,15 +234,30 @@ class LiveChassisEstimator:
         )
         m_ride = np.column_stack([lin[0], (lin[1:] - lin[0]).T])  # (10, 9)
         self._m_ride, self._m_axle_rh = m_ride[:8], m_ride[8:]
+        # Rigid body: linear in the IMU specific force and the angular acceleration, a quadratic form in
+        # the rates (no cross terms): columns from unit inputs, the rate products' by polarisation.
+        eye = np.eye(3)
+        lin = self._rigid(np.vstack([eye, np.zeros((3, 3))]), np.zeros((6, 3)), np.vstack([np.zeros((3, 3)), eye]))
+        sq = self._rigid(np.zeros((3, 3)), eye, np.zeros((3, 3)))
+        pairs = ((0, 1), (0, 2), (1, 2))
+        both = self._rigid(np.zeros((3, 3)), np.array([eye[i] + eye[j] for i, j in pairs]), np.zeros((3, 3)))
+        cross = both - np.array([sq[i] + sq[j] for i, j in pairs])
+        self._m_rigid = np.vstack([lin, sq, cross]).T  # (8, 12)
         g, m = veh.geometry, veh.mass
-        self._lever = tuple(float(c) for c in g.imu_lever_arm_m)
-        self._inertia = tuple(tuple(float(c) for c in row) for row in np.asarray(m.inertia_kgm2))
         self._corners = tuple(tuple(float(c) for c in row) for row in np.asarray(g.corners_m))
         self._mr = np.asarray(veh.suspension.motion_ratio, np.float64)
         self._m_kg = float(m.total_kg)
-        self._q_drag = 0.5 * float(veh.aero.air_density_kg_per_m3) * float(veh.aero.cda_m2)
         r = np.asarray(g.corners_m)
         self._a, self._b = float(r[:2, 0].mean()), float(-r[2:, 0].mean())
+
+    def _rigid(self, f_imu: F64, omega: F64, alpha: F64) -> F64:
+        """(N, 8) the rigid-body chain of :meth:`update`: specific force at the CoG (3), its body-z at
+        the four corners, the Newton-Euler yaw moment."""
+        veh = self.vehicle
+        f = f_imu - point_acceleration(np.zeros_like(f_imu), omega, alpha, veh.geometry.imu_lever_arm_m[None])[:, 0]
+        f_cz = point_acceleration(f, omega, alpha, veh.geometry.corners_m)[:, :, 2]
+        _, moment = newton_euler(veh.mass.total_kg, f, veh.mass.inertia_kgm2, omega, alpha)
+        return np.column_stack([f, f_cz, moment[:, 2]])
 
     def _suspension_loads(self, xw: F64, vw: F64, aw: F64, f_cz: F64, f_xy: F64) -> F64:
         veh = self.vehicle
@@ -351,39 +317,26 @@ class LiveChassisEstimator:
         self._s_last_t = t
         opt = self.options
         wx, wy, wz = (float(c) for c in omega_body_rps)
-        al = self._s_alpha.step(t, (wx, wy, wz))
-        ax_, ay_, az_ = al
-        # Scalar copy of rigid_body.point_acceleration (a = alpha x r + w (w.r) - r |w|^2) and of the z
-        # row of newton_euler (M = I alpha + w x I w): numpy on 3-vectors costs ~5 us per operation.
-        rx, ry, rz = self._lever
-        w2 = wx * wx + wy * wy + wz * wz
-        wr = wx * rx + wy * ry + wz * rz
-        fi = [float(c) for c in specific_force_mps2]
-        fx = fi[0] - (ay_ * rz - az_ * ry + wx * wr - rx * w2)
-        fy = fi[1] - (az_ * rx - ax_ * rz + wy * wr - ry * w2)
-        fz = fi[2] - (ax_ * ry - ay_ * rx + wz * wr - rz * w2)
-        (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = self._inertia
-        iw0, iw1 = i00 * wx + i01 * wy + i02 * wz, i10 * wx + i11 * wy + i12 * wz
-        mz_req = i20 * ax_ + i21 * ay_ + i22 * az_ + wx * iw1 - wy * iw0
+        al = self._s_alpha.step(t, [wx, wy, wz])
+        # The rigid-body chain (specific force moved to the CoG, at the corners, the Newton-Euler yaw
+        # moment) as its matrix over (f_imu, alpha, the products of the rates): see _prepare_step.
+        quad = [wx * wx, wy * wy, wz * wz, wx * wy, wx * wz, wy * wz]
+        rb = (self._m_rigid @ np.array([float(c) for c in specific_force_mps2] + al + quad)).tolist()
+        fx, fy, fz, mz_req = rb[0], rb[1], rb[2], rb[7]
+        c_z = rb[3:7]
         vx, vy, vz = (float(c) for c in velocity_body_mps)
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         v2 = speed * speed
         model, model_std = self._model_step(fx, fy, fz, v2, *self._cla)
-        nan4 = np.full(4, np.nan)
-        pot, pot_std, xw = nan4, nan4, nan4
+        pot, pot_std, xw = _NAN4, _NAN4, _NAN4
         if damper_travel_m is not None:
             xd = np.asarray(damper_travel_m, np.float64).reshape(4)
             good = np.isfinite(xd)
-            # standstill_mask for one sample
-            still = abs(speed) < opt.standstill_speed_mps and abs(math.sqrt(fx * fx + fy * fy + fz * fz) - G) < 0.3
+            still = bool(is_standstill(speed, math.sqrt(fx * fx + fy * fy + fz * fz), opt.standstill_speed_mps))
             # Rates from the raw readings (an offset has no rate, and offsets that change as the
             # calibration arrives then cause no jump); a missing reading holds the last.
             self._xd_hold = np.where(good, xd, self._xd_hold)
             vw, aw = self._s_rates.step(t, (self._xd_hold * self._mr).tolist())
-            c_z = [
-                fz + ax_ * cy - ay_ * cx + wz * (wx * cx + wy * cy + wz * cz) - cz * w2
-                for cx, cy, cz in self._corners
-            ]
             x_raw = np.where(good, xd, 0.0) * self._mr
             base = self._m_pot @ np.concatenate([[1.0], x_raw, vw, aw, c_z, [fx, fy]])  # zero offsets
             # suspension_loads: a missing travel spoils its own corner and, through the anti-roll
@@ -406,18 +359,9 @@ class LiveChassisEstimator:
         mz = sum(fyi * ri[0] for fyi, ri in zip(fy_t, r, strict=True))
         if opt.fx_yaw_coupling:
             mz -= sum(fxi * ri[1] for fxi, ri in zip(fx_t, r, strict=True))
-        # balance.balance_flag for one sample
-        turn = (1.0 if wz > 0 else -1.0 if wz < 0 else 0.0) if abs(wz) >= opt.yaw_rate_min_rps else 0.0
-        signed = mz * turn
-        flag = (
-            BALANCE_OVERSTEER
-            if signed > opt.balance_threshold_nm
-            else BALANCE_UNDERSTEER
-            if signed < -opt.balance_threshold_nm
-            else BALANCE_NEUTRAL
-        )
+        flag = balance_state(mz, wz, opt.balance_threshold_nm, opt.yaw_rate_min_rps)
         ride = self._m_ride @ np.concatenate([[1.0], xw, fused])
-        if not np.all(np.isfinite(xw)):
+        if not np.isfinite(xw).all():
             ride[:] = np.nan  # the plane fit mixes every corner: one missing travel spoils all of it
         rh = ride[:4].tolist()
         ux, uy, _ = (float(c) for c in up_body)
@@ -464,14 +408,13 @@ class LiveChassisEstimator:
     ) -> tuple[F64, F64, F64]:
         """(4,) potentiometer loads, their 1-sigma (NaN unless ``std``) and wheel travel for one sample
         from the zero-offset loads ``base`` and the offsets (all NaN while the offsets are unknown)."""
-        nan4 = np.full(4, np.nan)
-        if not np.all(np.isfinite(offset)):
-            return nan4, nan4, nan4
+        if not np.isfinite(offset).all():
+            return _NAN4, _NAN4, _NAN4
         opt, veh = self.options, self.vehicle
         pot = np.where(axle_ok, base - self._j_off @ offset, np.nan)
         xw = (xd - offset) * self._mr
         if not std:
-            return pot, nan4, xw
+            return pot, _NAN4, xw
         pot_std = potentiometer_std(
             xw,
             self._mr,
@@ -486,15 +429,15 @@ class LiveChassisEstimator:
     def _tyre_forces(
         self, fx: float, fy: float, mz_req: float, speed: float, fz: list[float]
     ) -> tuple[Quad, Quad, Quad, Quad]:
-        """Scalar copy of forces.tyre_forces for one sample (load-share split: a branch per axle that
-        numpy would spend ~60 us on at one row)."""
+        """Per-sample twin of forces.tyre_forces, kept for speed (load-share split: a branch per axle
+        that numpy would spend ~60 us on at one row); ``test_chassis_live_step`` pins it equal."""
         opt, veh = self.options, self.vehicle
         c = [max(v, 0.0) for v in fz]
         share = []
         for k in (0, 2):
             axle = c[k] + c[k + 1]
             share += [c[k] / axle, c[k + 1] / axle] if axle > 0 else [0.5, 0.5]
-        fx_total = self._m_kg * fx + self._q_drag * speed * speed
+        fx_total = self._m_kg * fx + aero_drag(speed, veh.aero.cda_m2, veh.aero.air_density_kg_per_m3)
         front = float(veh.drivetrain.drive_front_fraction if fx_total >= 0.0 else veh.drivetrain.brake_balance_front)
         fxa = (front * fx_total, (1.0 - front) * fx_total)
         fxw = (fxa[0] * share[0], fxa[0] * share[1], fxa[1] * share[2], fxa[1] * share[3])
@@ -503,7 +446,7 @@ class LiveChassisEstimator:
         fy_front = (self._b * fy_total + mz_req + yfx) / (self._a + self._b)
         fya = (fy_front, fy_total - fy_front)
         fyw = (fya[0] * share[0], fya[0] * share[1], fya[1] * share[2], fya[1] * share[3])
-        rel, floor = 0.05, 50.0  # tyre_forces' defaults, as update() calls it
+        rel, floor = FORCE_REL_STD, FORCE_STD_FLOOR_N  # tyre_forces' defaults, as update() calls it
         fxs = tuple(math.sqrt((rel * f) ** 2 + floor**2) for f in fxw)
         fys = tuple(math.sqrt((rel * f) ** 2 + floor**2) for f in fyw)
         return fxw, fyw, fxs, fys  # type: ignore[return-value]
@@ -560,11 +503,8 @@ class LiveChassisEstimator:
         self._last_t = float(t[-1])
         veh, opt = self.vehicle, self.options
         alpha = self._alpha.update(t, w)
-        f = (
-            f_imu
-            - point_acceleration(np.zeros_like(f_imu), w, alpha, veh.geometry.imu_lever_arm_m[None])[:, 0]
-        )
-        _, moment = newton_euler(veh.mass.total_kg, f, veh.mass.inertia_kgm2, w, alpha)
+        rigid = self._rigid(f_imu, w, alpha)
+        f, f_cz, mz_req = rigid[:, :3], rigid[:, 3:7], rigid[:, 7]
         speed = np.linalg.norm(v_body, axis=1)
         model_kw = {
             "rel_std_static": opt.model_rel_std_static,
@@ -584,7 +524,6 @@ class LiveChassisEstimator:
             held = hold_missing(xd, self._xd_hold)
             self._xd_hold = held[-1].copy()
             vw, aw = self._rates.update(t, held * mr)
-            f_cz = point_acceleration(f, w, alpha, veh.geometry.corners_m)[:, :, 2]
             base = self._suspension_loads(xd * mr, vw, aw, f_cz, f[:, :2])  # zero offsets; NaN spoils its axle
             if self._calibration_const_aero is not None and self._aero_map is not None:
                 # The aero map's CzA at the ride heights of the constant-CzA calibration (see step()).
@@ -598,7 +537,7 @@ class LiveChassisEstimator:
         fz, fz_std = fuse_loads(model.total_n, model.std_n, pot, pot_std)
         forces = tyre_forces(
             f,
-            moment[:, 2],
+            mz_req,
             speed,
             fz,
             veh.mass.total_kg,

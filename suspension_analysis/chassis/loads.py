@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -28,6 +29,9 @@ G = 9.80665
 MODEL_MEAN_OFFSET_REL_STD = 0.02
 """1-sigma, relative to the static corner load, added to potentiometer loads whose offsets come from
 matching their mean to the model loads (no standstill seen): they inherit the model's mean error."""
+
+STANDSTILL_ACCEL_TOL_MPS2 = 0.3
+"""Largest difference of the specific force's norm from gravity at a standstill sample, m/s^2."""
 
 FRONT = np.array([1.0, 1.0, 0.0, 0.0])
 REAR = np.array([0.0, 0.0, 1.0, 1.0])
@@ -181,7 +185,7 @@ def model_corner_loads(
 
     static = np.broadcast_to(fz_static, (n, 4))  # read-only view: the same four numbers on every row
     vertical = fz_static[None, :] * (f[:, 2:3] / G - 1.0)
-    drag = 0.5 * p.air_density_kg_m3 * p.drag_area_m2 * np.square(v)
+    drag = aero_drag(v, p.drag_area_m2, p.air_density_kg_m3)
     d_long = (m * f[:, 0] + drag) * h / wheelbase
     longitudinal = 0.5 * d_long[:, None] * (REAR - FRONT)[None, :]
 
@@ -262,12 +266,26 @@ def standstill_mask(
     speed_mps: npt.ArrayLike,
     specific_force: npt.ArrayLike,
     speed_max_mps: float = 0.3,
-    accel_tol_mps2: float = 0.3,
+    accel_tol_mps2: float = STANDSTILL_ACCEL_TOL_MPS2,
 ) -> npt.NDArray[np.bool_]:
     """(N,) True where the car stands still and level enough to read the static potentiometer offsets."""
     v = np.asarray(speed_mps, np.float64)
     f = np.asarray(specific_force, np.float64)
-    return np.asarray((np.abs(v) < speed_max_mps) & (np.abs(np.linalg.norm(f, axis=1) - G) < accel_tol_mps2))
+    return np.asarray(is_standstill(v, np.linalg.norm(f, axis=1), speed_max_mps, accel_tol_mps2), bool)
+
+
+def is_standstill(
+    speed_mps: Any, specific_force_norm: Any, speed_max_mps: float, accel_tol_mps2: float = STANDSTILL_ACCEL_TOL_MPS2
+) -> Any:
+    """:func:`standstill_mask` for plain floats (a bool) or equal-shaped arrays, from the speed, m/s,
+    and the norm of the specific force, m/s^2: slower than ``speed_max_mps`` and within
+    ``accel_tol_mps2`` of gravity. Operators only (no numpy call on one sample)."""
+    return (abs(speed_mps) < speed_max_mps) & (abs(specific_force_norm - G) < accel_tol_mps2)
+
+
+def aero_drag(speed_mps: Any, drag_area_m2: float, air_density_kg_m3: float) -> Any:
+    """Drag ``D = 0.5 rho CdA v^2``, N, for a float or an array of speeds, m/s (air assumed still)."""
+    return 0.5 * air_density_kg_m3 * drag_area_m2 * (speed_mps * speed_mps)
 
 
 def rate_cutoff_hz(fs_hz: float, cutoff_hz: float) -> float:
@@ -568,7 +586,7 @@ class OffsetCalibration:
         """One row of :meth:`update`: ((4,) offsets, on model-mean offsets)."""
         if self.static is not None:
             return self.static, False
-        complete = bool(np.all(np.isfinite(damper_travel_m)))
+        complete = bool(np.isfinite(damper_travel_m).all())
         if calibrate and complete:
             self._cal.append(np.asarray(damper_travel_m, np.float64))
             if len(self._cal) >= self.calibration_samples:

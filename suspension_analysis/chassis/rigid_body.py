@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from suspension_analysis.chassis._butter import butter2_lowpass_sos, sos_step_state
 from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
 from suspension_analysis.chassis._linalg import rows_matmul
+from suspension_analysis.chassis.loads import CausalRates
 from suspension_analysis.chassis.model_errors import ChassisModelError
 
 
@@ -112,51 +112,39 @@ def angular_acceleration(
 
 
 class CausalDifferentiator:
-    """Causal filtered derivative for the live node: 2nd-order Butterworth low-pass, then backward difference.
+    """Causal filtered derivative for the live node: the rate of :class:`~suspension_analysis.chassis.loads.CausalRates`
+    (2nd-order Butterworth low-pass, started at rest on the first value, then the backward difference).
 
     The filter state is kept between calls so that a stream fed in chunks (one sample at a time in a
-    node) gives the same result as the whole array at once. The lag is that of the Butterworth
-    (about ``0.2 / cutoff_hz`` s), the price of causality.
+    node) gives the same result as the whole array at once; :meth:`step` is the same recursion for one
+    sample of plain floats. The lag is that of the Butterworth (about ``0.2 / cutoff_hz`` s), the price
+    of causality.
     """
 
     def __init__(self, fs_hz: float, cutoff_hz: float = 15.0, width: int = 3) -> None:
-        if not 0.0 < cutoff_hz < 0.5 * fs_hz:
-            raise ChassisModelError(f"cutoff_hz {cutoff_hz} must lie in (0, {0.5 * fs_hz})")
-        # scipy's butter(2, cutoff_hz, fs=fs_hz, output="sos") and sosfilt_zi, written out (equal to 1e-12,
-        # test_startup_butter): scipy.signal costs ~0.8 s CPU to import at the live node's start
-        self._sos = butter2_lowpass_sos(cutoff_hz, fs_hz)
-        self._zi_unit = sos_step_state(self._sos)  # (sections, 2) for a unit step
-        self._zi: F64 | None = None
-        self._last_y: F64 | None = None
-        self._last_t: float | None = None
-        self._width = width
+        self._rates = CausalRates(fs_hz, cutoff_hz, width)
+
+    @property
+    def cutoff_hz(self) -> float:
+        """Low-pass cut-off, Hz."""
+        return self._rates.cutoff_hz
+
+    @property
+    def sos(self) -> F64:
+        """(1, 6) the low-pass section, scipy's ``butter(2, cutoff_hz, fs=fs_hz, output="sos")``."""
+        return self._rates.sos
 
     def reset(self) -> None:
         """Forget the state (e.g. after a gap in the data)."""
-        self._zi = None
-        self._last_y = None
-        self._last_t = None
+        self._rates.reset()
 
     def update(self, t_s: npt.ArrayLike, x: npt.ArrayLike) -> F64:
         """Feed (M,) times and (M, width) values; return the (M, width) filtered derivative."""
-        t = np.atleast_1d(np.asarray(t_s, np.float64))
-        v = np.asarray(x, np.float64).reshape(t.size, self._width)
-        if self._zi is None:
-            # Start the filter at rest on the first value so that there is no start-up transient.
-            self._zi = self._zi_unit[:, :, None] * v[0][None, None, :]
-        from scipy.signal import sosfilt  # imported here: keeps the live nodes' start-up short
-        y, self._zi = sosfilt(self._sos, v, axis=0, zi=self._zi)
-        prev_y = y[:1] if self._last_y is None else self._last_y[None, :]
-        prev_t = t[:1] - 1.0 if self._last_t is None else np.array([self._last_t])
-        ys = np.concatenate([prev_y, y], axis=0)
-        ts = np.concatenate([prev_t, t])
-        dts = np.diff(ts)
-        if np.any(dts <= 0):
-            raise ChassisModelError("CausalDifferentiator: time must increase")
-        out = np.diff(ys, axis=0) / dts[:, None]
-        self._last_y = y[-1].copy()
-        self._last_t = float(t[-1])
-        return np.asarray(out)
+        return self._rates.update(t_s, x)[0]
+
+    def step(self, t_s: float, x: list[float]) -> list[float]:
+        """One sample of :meth:`update` in plain floats: ``x`` (width,) values at time ``t_s``, s."""
+        return self._rates.step(t_s, x)[0]
 
 
 def newton_euler(
