@@ -8,15 +8,18 @@ travel rates (:class:`~suspension_analysis.chassis.loads.CausalRates`) and the o
 (:class:`~suspension_analysis.chassis.loads.OffsetCalibration`) are the ones ``analyse_chassis(...,
 causal=True)`` runs over a whole session, and ``test_chassis_causal`` pins the two equal sample by sample.
 
-:meth:`LiveChassisEstimator.step` is the per-sample path of the 1 kHz node (~0.1 ms instead of ~1 ms
+:meth:`LiveChassisEstimator.step` is the per-sample path of the 1 kHz node (~50 us instead of ~1 ms
 for a one-row :meth:`~LiveChassisEstimator.update`: at M = 1 the vectorised functions cost their numpy
-call overhead, not their arithmetic). It does not re-type the load equations: every part of the model
-that is affine in its inputs (the load-transfer model, the potentiometer loads, the ride-height plane)
-is applied as the matrix obtained by evaluating the offline function itself on basis inputs once, at
-construction (exact for an affine function, to rounding). Only the short non-affine pieces (rigid-body
-kinematics, standard deviations, the load-share split of the tyre forces, the causal filters) are
-written again for plain floats, each marked so; ``test_chassis_live_step`` checks that the two paths
-agree to 1e-9 on random inputs.
+call overhead, not their arithmetic). It does not re-type the equations: every part of the model that
+is affine in its inputs (the load-transfer model, the potentiometer loads, the ride-height plane, the
+yaw moment) or, for the rigid body, affine plus a quadratic form in the rates, is applied as the matrix
+obtained by evaluating the offline function itself on basis inputs once, at construction (exact to
+rounding); the standard deviations, the fusion, the standstill test, the balance flag, the drag, the
+aero map and the causal filters are the offline functions themselves, called on one row or on plain
+floats. The one piece kept as a per-sample twin for speed is the load-share split of the tyre forces
+(:meth:`LiveChassisEstimator._tyre_forces`). ``test_chassis_live_step`` checks that the two paths agree
+to 1e-9 on random inputs, and the twin against :func:`~suspension_analysis.chassis.forces.tyre_forces`
+where its branches turn.
 """
 
 from __future__ import annotations
@@ -243,6 +246,10 @@ class LiveChassisEstimator:
         both = self._rigid(np.zeros((3, 3)), np.array([eye[i] + eye[j] for i, j in pairs]), np.zeros((3, 3)))
         cross = both - np.array([sq[i] + sq[j] for i, j in pairs])
         self._m_rigid = np.vstack([lin, sq, cross]).T  # (8, 12)
+        # Yaw moment: linear in (Fx (4), Fy (4)).
+        unit = np.eye(8)
+        yaw = yaw_moment(unit[:, :4], unit[:, 4:], veh.geometry.corners_m, self.options.fx_yaw_coupling)
+        self._yaw_coef = tuple(yaw.tolist())
         g, m = veh.geometry, veh.mass
         self._corners = tuple(tuple(float(c) for c in row) for row in np.asarray(g.corners_m))
         self._mr = np.asarray(veh.suspension.motion_ratio, np.float64)
@@ -355,10 +362,7 @@ class LiveChassisEstimator:
             pot, pot_std, xw = self._pot_step(offset, model_mean, base, xd, axle_ok)
         fused, fused_std = fuse_loads(model, model_std, pot, pot_std)
         fx_t, fy_t, fx_std, fy_std = self._tyre_forces(fx, fy, mz_req, speed, fused.tolist())
-        r = self._corners
-        mz = sum(fyi * ri[0] for fyi, ri in zip(fy_t, r, strict=True))
-        if opt.fx_yaw_coupling:
-            mz -= sum(fxi * ri[1] for fxi, ri in zip(fx_t, r, strict=True))
+        mz = sum(c * f for c, f in zip(self._yaw_coef, fx_t + fy_t, strict=True))
         flag = balance_state(mz, wz, opt.balance_threshold_nm, opt.yaw_rate_min_rps)
         ride = self._m_ride @ np.concatenate([[1.0], xw, fused])
         if not np.isfinite(xw).all():
