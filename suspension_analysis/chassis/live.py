@@ -46,7 +46,7 @@ from suspension_analysis.chassis.loads import (
     model_corner_loads,
     model_load_std,
     offset_jacobian,
-    potentiometer_std,
+    offset_loads,
     rate_cutoff_hz,
     standstill_mask,
     suspension_loads,
@@ -221,6 +221,7 @@ class LiveChassisEstimator:
             [np.column_stack([g[0], (g[1:5] - g[0]).T, (g[5:] - g[4]).T]) for g in groups]
         )  # (12, 7)
         self._cla = (self.params.cl_a_front_m2, self.params.cl_a_rear_m2)
+        self._model_std_kw = self.options.model_std_kw
         # Potentiometer loads: affine in xw (4), vw (4), aw (4), f_cz (4), f_xy (2).
         basis = np.zeros((19, 18))
         basis[1:] = np.eye(18)
@@ -353,7 +354,7 @@ class LiveChassisEstimator:
                 # The aero map at the ride heights of the potentiometer loads calibrated against the
                 # constant-CzA model (analyse_chassis), then the model at the map's CzA.
                 off0, mm0 = self._calibration_const_aero.step(still, xd, base - model)
-                pot0, _, xw0 = self._pot_step(off0, mm0, base, xd, axle_ok, std=False)
+                pot0, _, xw0 = self._pot_step(off0, mm0, base, xd, axle_ok)
                 xin, fin = aero_map_inputs(xw0, pot0, self.fz0)
                 rh_f, rh_r = (self._m_axle_rh @ np.concatenate([[1.0], xin, fin])).tolist()
                 cza_f, cza_r = self._aero_map.cza_axles(rh_f, rh_r)
@@ -394,41 +395,34 @@ class LiveChassisEstimator:
     def _model_step(self, fx: float, fy: float, fz: float, v2: float, cla_f: float, cla_r: float) -> tuple[F64, F64]:
         """(4,) model loads and their 1-sigma for one sample (:func:`loads.model_corner_loads` as its
         affine matrix, :func:`loads.model_load_std` on its three groups)."""
-        opt = self.options
         groups = (self._m_model @ np.array([1.0, fx, fy, fz, v2, v2 * cla_f, v2 * cla_r])).reshape(3, 4)
-        std = model_load_std(
-            groups[0],
-            groups[1],
-            groups[2],
-            opt.model_rel_std_static,
-            opt.model_rel_std_transfer,
-            opt.model_rel_std_aero,
-            opt.model_std_dynamic_n,
-        )
-        return groups.sum(axis=0), std
+        return groups.sum(axis=0), model_load_std(groups[0], groups[1], groups[2], **self._model_std_kw)
 
     def _pot_step(
-        self, offset: F64, model_mean: bool, base: F64, xd: F64, axle_ok: npt.NDArray[np.bool_], std: bool = True
+        self, offset: F64, model_mean: bool, base: F64, xd: F64, axle_ok: npt.NDArray[np.bool_]
     ) -> tuple[F64, F64, F64]:
-        """(4,) potentiometer loads, their 1-sigma (NaN unless ``std``) and wheel travel for one sample
-        from the zero-offset loads ``base`` and the offsets (all NaN while the offsets are unknown)."""
+        """(4,) potentiometer loads, their 1-sigma and wheel travel for one sample from the zero-offset
+        loads ``base`` (finite: ``axle_ok`` says where the readings allow a load) and the offsets."""
         if not np.isfinite(offset).all():
             return _NAN4, _NAN4, _NAN4
+        return self._offset_loads(
+            np.where(axle_ok, base, np.nan), offset, xd, self._mm_var if model_mean else 0.0
+        )
+
+    def _offset_loads(self, base: F64, offset: F64, xd: F64, offset_var: F64 | float) -> tuple[F64, F64, F64]:
         opt, veh = self.options, self.vehicle
-        pot = np.where(axle_ok, base - self._j_off @ offset, np.nan)
-        xw = (xd - offset) * self._mr
-        if not std:
-            return pot, _NAN4, xw
-        pot_std = potentiometer_std(
-            xw,
+        return offset_loads(
+            base,
+            offset,
+            xd,
+            self._j_off,
             self._mr,
             veh.suspension.wheel_rate_n_per_m,
             opt.pot_noise_std_m,
             opt.pot_rel_std_rate,
             opt.pot_std_damper_n,
-            self._mm_var if model_mean else 0.0,
+            offset_var,
         )
-        return pot, np.where(np.isfinite(pot), pot_std, np.nan), xw
 
     def _tyre_forces(
         self, fx: float, fy: float, mz_req: float, speed: float, fz: list[float]
@@ -456,26 +450,11 @@ class LiveChassisEstimator:
         return fxw, fyw, fxs, fys  # type: ignore[return-value]
 
     def _pot_chunk(
-        self, offset: F64, model_mean: npt.NDArray[np.bool_], base: F64, xd: F64, std: bool = True
+        self, offset: F64, model_mean: npt.NDArray[np.bool_], base: F64, xd: F64
     ) -> tuple[F64, F64, F64]:
-        """(M, 4) potentiometer loads, their 1-sigma (NaN unless ``std``) and wheel travel of a chunk from
-        the zero-offset loads ``base`` and the (M, 4) offsets (rows NaN while the offsets are unknown)."""
-        opt, veh = self.options, self.vehicle
-        mr = np.asarray(veh.suspension.motion_ratio, np.float64)
-        pot = base - offset @ self._j_off.T
-        xw = (xd - offset) * mr
-        if not std:
-            return pot, np.full_like(pot, np.nan), xw
-        pot_std = potentiometer_std(
-            xw,
-            mr,
-            veh.suspension.wheel_rate_n_per_m,
-            opt.pot_noise_std_m,
-            opt.pot_rel_std_rate,
-            opt.pot_std_damper_n,
-            np.where(model_mean[:, None], self._mm_var[None, :], 0.0),
-        )
-        return pot, np.where(np.isfinite(pot), pot_std, np.nan), xw
+        """(M, 4) potentiometer loads, their 1-sigma and wheel travel of a chunk from the zero-offset
+        loads ``base`` and the (M, 4) offsets (rows NaN while the offsets are unknown)."""
+        return self._offset_loads(base, offset, xd, np.where(model_mean[:, None], self._mm_var[None, :], 0.0))
 
     def update(
         self,
@@ -510,12 +489,7 @@ class LiveChassisEstimator:
         rigid = self._rigid(f_imu, w, alpha)
         f, f_cz, mz_req = rigid[:, :3], rigid[:, 3:7], rigid[:, 7]
         speed = np.linalg.norm(v_body, axis=1)
-        model_kw = {
-            "rel_std_static": opt.model_rel_std_static,
-            "rel_std_transfer": opt.model_rel_std_transfer,
-            "rel_std_aero": opt.model_rel_std_aero,
-            "std_dynamic_n": opt.model_std_dynamic_n,
-        }
+        model_kw = opt.model_std_kw
         model = model_corner_loads(f, speed, self.params, **model_kw)
         pot = np.full((m, 4), np.nan)
         pot_std = np.full((m, 4), np.nan)
@@ -532,7 +506,7 @@ class LiveChassisEstimator:
             if self._calibration_const_aero is not None and self._aero_map is not None:
                 # The aero map's CzA at the ride heights of the constant-CzA calibration (see step()).
                 off0, mm0 = self._calibration_const_aero.update(still, xd, base - model.total_n)
-                pot0, _, xw0 = self._pot_chunk(off0, mm0, base, xd, std=False)
+                pot0, _, xw0 = self._pot_chunk(off0, mm0, base, xd)
                 rh0 = self._ride(*aero_map_inputs(xw0, pot0, self.fz0))
                 cza_f, cza_r = self._aero_map.cza_axles(*axle_ride_heights(rh0.ride_height_m))
                 model = model_corner_loads(f, speed, self.params, cl_a_front_m2=cza_f, cl_a_rear_m2=cza_r, **model_kw)

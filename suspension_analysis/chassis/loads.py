@@ -677,6 +677,39 @@ def potentiometer_std(
     )
 
 
+def offset_loads(
+    base_n: F64,
+    offsets_m: F64,
+    damper_travel_m: F64,
+    jacobian: F64,
+    motion_ratio: F64,
+    wheel_rate_n_per_m: F64,
+    travel_noise_std_m: float,
+    rel_std_rate: float,
+    std_damper_n: float,
+    offset_var_n2: F64 | float = 0.0,
+) -> tuple[F64, F64, F64]:
+    """Potentiometer loads at given offsets: ``Fz = Fz(0) - J x_0``, their 1-sigma
+    (:func:`potentiometer_std`, NaN where the load is) and the wheel travel ``(x_d - x_0) MR``.
+
+    Args:
+        base_n: zero-offset loads of :func:`suspension_loads` (NaN where a reading is missing), (N, 4)
+            or one (4,) row. offsets_m: damper offsets, m, (N, 4) or (4,) (NaN = unknown).
+        damper_travel_m: readings, m, like ``base_n``. jacobian: (4, 4) of :func:`offset_jacobian`.
+        motion_ratio, wheel_rate_n_per_m: (4,). travel_noise_std_m, rel_std_rate, std_damper_n,
+            offset_var_n2: see :func:`potentiometer_std`.
+
+    Returns:
+        (loads, N; 1-sigma, N; wheel travel, m), each shaped like ``base_n``.
+    """
+    total = base_n - offsets_m @ jacobian.T
+    xw = (damper_travel_m - offsets_m) * motion_ratio
+    std = potentiometer_std(
+        xw, motion_ratio, wheel_rate_n_per_m, travel_noise_std_m, rel_std_rate, std_damper_n, offset_var_n2
+    )
+    return np.asarray(total), np.where(np.isfinite(total), std, np.nan), np.asarray(xw)
+
+
 def potentiometer_corner_loads(
     t_s: npt.ArrayLike,
     damper_travel_m: npt.ArrayLike,
@@ -818,11 +851,10 @@ def potentiometer_corner_loads(
         x0_last, source = session_offsets(mask, xd, resid, jac, calibration_samples, x_given)
         x0 = np.broadcast_to(x0_last, (n, 4))
         model_mean = np.full(n, source == "model_mean")
-    total = base - x0 @ jac.T
-    xw = (xd - x0) * mr[None, :]
     extra = np.where(model_mean[:, None], np.square(MODEL_MEAN_OFFSET_REL_STD * fz0)[None, :], 0.0)
-    std = potentiometer_std(xw, mr, kw, travel_noise_std_m, rel_std_rate, std_damper_n, extra)
-    std = np.where(np.isfinite(total), std, np.nan)
+    total, std, xw = offset_loads(
+        base, x0, xd, jac, mr, kw, travel_noise_std_m, rel_std_rate, std_damper_n, extra
+    )
     return PotentiometerLoads(total, std, xw, vw, xd_vel, np.asarray(x0_last, np.float64), source)
 
 

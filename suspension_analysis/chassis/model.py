@@ -127,6 +127,16 @@ class ChassisOptions:
     damper_knee_mps: float = 0.025
     fx_yaw_coupling: bool = False
 
+    @property
+    def model_std_kw(self) -> dict[str, float]:
+        """The 1-sigma keywords of :func:`loads.model_corner_loads` and :func:`loads.model_load_std`."""
+        return {
+            "rel_std_static": self.model_rel_std_static,
+            "rel_std_transfer": self.model_rel_std_transfer,
+            "rel_std_aero": self.model_rel_std_aero,
+            "std_dynamic_n": self.model_std_dynamic_n,
+        }
+
 
 def load_transfer_params(vehicle: Vehicle, include_tyre_roll_stiffness: bool = True) -> LoadTransferParams:
     """The numbers :func:`loads.model_corner_loads` needs, from a vehicle file."""
@@ -315,12 +325,7 @@ def analyse_chassis(
     speed = np.linalg.norm(v_enu, axis=1)
 
     params = load_transfer_params(vehicle, opt.include_tyre_roll_stiffness)
-    model_kw: dict[str, float] = {
-        "rel_std_static": opt.model_rel_std_static,
-        "rel_std_transfer": opt.model_rel_std_transfer,
-        "rel_std_aero": opt.model_rel_std_aero,
-        "std_dynamic_n": opt.model_std_dynamic_n,
-    }
+    model_kw = opt.model_std_kw
     model = model_corner_loads(f, speed, params, **model_kw)
     fz0 = vehicle.static_corner_loads_n()
     kt = vehicle.tyres.vertical_stiffness_n_per_m
