@@ -135,7 +135,9 @@ class LiveChassisEstimator:
     offsets that make the mean potentiometer loads so far equal the mean model loads, once
     ``options.model_mean_after_s`` of complete readings have been seen, with the extra uncertainty of
     :data:`loads.MODEL_MEAN_OFFSET_REL_STD`. Until then the potentiometer loads are NaN and the model
-    alone is published. :attr:`calibration_source` says which. ``analyse_chassis(..., causal=True)``
+    alone is published. :attr:`calibration_source` says which. With a ride-height aero map in the
+    vehicle file the downforce takes the map's CzA at the potentiometer ride heights, as offline (see
+    :func:`~suspension_analysis.chassis.model.aero_map_inputs`). ``analyse_chassis(..., causal=True)``
     runs the same filters and rule over a whole session and gives the same loads.
     """
 
@@ -335,7 +337,8 @@ class LiveChassisEstimator:
         vx, vy, vz = (float(c) for c in velocity_body_mps)
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         v2 = speed * speed
-        model, model_std = self._model_step(fx, fy, fz, v2, *self._cla)
+        groups = self._model_groups(fx, fy, fz, v2, *self._cla)
+        model = groups.sum(axis=0)
         pot, pot_std, xw = _NAN4, _NAN4, _NAN4
         if damper_travel_m is not None:
             xd = np.asarray(damper_travel_m, np.float64).reshape(4)
@@ -358,9 +361,11 @@ class LiveChassisEstimator:
                 xin, fin = aero_map_inputs(xw0, pot0, self.fz0)
                 rh_f, rh_r = (self._m_axle_rh @ np.concatenate([[1.0], xin, fin])).tolist()
                 cza_f, cza_r = self._aero_map.cza_axles(rh_f, rh_r)
-                model, model_std = self._model_step(fx, fy, fz, v2, float(cza_f), float(cza_r))
+                groups = self._model_groups(fx, fy, fz, v2, float(cza_f), float(cza_r))
+                model = groups.sum(axis=0)
             offset, model_mean = self.calibration.step(still, xd, base - model)
             pot, pot_std, xw = self._pot_step(offset, model_mean, base, xd, axle_ok)
+        model_std = model_load_std(groups[0], groups[1], groups[2], **self._model_std_kw)
         fused, fused_std = fuse_loads(model, model_std, pot, pot_std)
         fx_t, fy_t, fx_std, fy_std = self._tyre_forces(fx, fy, mz_req, speed, fused.tolist())
         mz = sum(c * f for c, f in zip(self._yaw_coef, fx_t + fy_t, strict=True))
@@ -392,11 +397,10 @@ class LiveChassisEstimator:
             speed,
         )
 
-    def _model_step(self, fx: float, fy: float, fz: float, v2: float, cla_f: float, cla_r: float) -> tuple[F64, F64]:
-        """(4,) model loads and their 1-sigma for one sample (:func:`loads.model_corner_loads` as its
-        affine matrix, :func:`loads.model_load_std` on its three groups)."""
-        groups = (self._m_model @ np.array([1.0, fx, fy, fz, v2, v2 * cla_f, v2 * cla_r])).reshape(3, 4)
-        return groups.sum(axis=0), model_load_std(groups[0], groups[1], groups[2], **self._model_std_kw)
+    def _model_groups(self, fx: float, fy: float, fz: float, v2: float, cla_f: float, cla_r: float) -> F64:
+        """(3, 4) the three error groups of :func:`loads.model_corner_loads` for one sample (static plus
+        vertical, transfers, aero; their sum is the load), as its affine matrix."""
+        return (self._m_model @ np.array([1.0, fx, fy, fz, v2, v2 * cla_f, v2 * cla_r])).reshape(3, 4)
 
     def _pot_step(
         self, offset: F64, model_mean: bool, base: F64, xd: F64, axle_ok: npt.NDArray[np.bool_]
