@@ -103,8 +103,9 @@ def test_step_equals_update_with_model_mean_offsets(aero_map: bool) -> None:
 
 @pytest.mark.parametrize("coupling", [False, True])
 def test_per_sample_tyre_forces_equal_tyre_forces_at_the_edges(coupling: bool) -> None:
-    """The per-sample split against forces.tyre_forces where its branches turn: a corner off the ground
-    (negative load), an axle carrying nothing (equal halves), traction and braking, zero net force."""
+    """The per-sample split (split_tyre_forces on plain floats) against forces.tyre_forces (on arrays)
+    where its branches turn: a corner off the ground (negative load), an axle carrying nothing (equal
+    halves), traction and braking, zero net force."""
     veh = load_vehicle()
     est = LiveChassisEstimator(veh, ChassisOptions(fx_yaw_coupling=coupling), 1000.0)
     rng = np.random.default_rng(12)

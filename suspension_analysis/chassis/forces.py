@@ -13,7 +13,7 @@ slip and hides its saturation.
 
 The left/right Fx difference that the load-share split implies would make a yaw moment
 ``-sum y_i Fx_i``. By default it is left out of the yaw balance and of the yaw moment
-(``fx_yaw_coupling=False``, the issue's ``Fy`` from ``m a_y`` and ``Izz r'`` alone, as the simulator does):
+(``fx_yaw_coupling=False``, the study's ``Fy`` from ``m a_y`` and ``Izz r'`` alone, as the simulator does):
 brakes (one line pressure per axle) and an open differential put equal torque on both wheels of an axle,
 so below the grip limit the real Fx difference is far smaller than the split suggests, and a yaw moment
 made of it would be an artefact of the estimate. ``fx_yaw_coupling=True`` keeps it, for a spool or a
@@ -22,7 +22,9 @@ torque-vectoring axle.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -52,9 +54,24 @@ class TyreForces:
 
 def load_share(fz_n: F64) -> F64:
     """(N, 4) share of each corner's load within its axle (left + right = 1); 0.5 on an unloaded axle."""
-    fz = np.clip(fz_n, 0.0, None)
-    axle = np.repeat(fz[:, 0::2] + fz[:, 1::2], 2, axis=1)
-    return np.where(axle > 0, fz / np.where(axle > 0, axle, 1.0), 0.5)
+    fz = np.asarray(fz_n, np.float64)
+    return np.column_stack(corner_shares([fz[:, k] for k in range(4)]))
+
+
+def corner_shares(fz_n: Sequence[Any]) -> list[Any]:
+    """:func:`load_share` of four corner loads given as floats or equal-shaped arrays (fl, fr, rl, rr).
+
+    ``c = max(Fz, 0)``, ``share = c / (c_left + c_right)``, 0.5 on an axle carrying nothing. Written with
+    operators only (a comparison times a value is the branch): one sample costs no numpy call, and the
+    arithmetic is the same for floats and arrays.
+    """
+    c = [f * (f > 0) for f in fz_n]
+    out = []
+    for k in (0, 2):
+        axle = c[k] + c[k + 1]
+        empty = axle <= 0  # c >= 0: an empty axle carries exactly 0; the guard keeps the division finite
+        out += [(c[i] / (axle + empty)) * (1 - empty) + 0.5 * empty for i in (k, k + 1)]
+    return out
 
 
 def tyre_forces(
@@ -75,13 +92,15 @@ def tyre_forces(
     """Longitudinal and lateral tyre forces at the four corners.
 
     - ``sum Fx = m f_x + D`` (specific force times mass is tyres plus aero; drag ``D = 0.5 rho CdA v^2``
-      acts backwards). In traction (sum > 0) the driven axles take it by ``drive_front_fraction``; under
+      acts backwards). In traction (sum >= 0) the driven axles take it by ``drive_front_fraction``; under
       braking the brakes share it by ``brake_balance_front``. Within each axle, by load share.
     - ``sum Fy = m f_y`` and the yaw balance ``sum x_i Fy_i = M_z`` (the Newton-Euler yaw moment
       ``Izz r' + ...``): with the front/rear axle lateral forces at lever arms ``a`` and ``-b``,
       ``Fy_f = (b m f_y + M_z) / L`` and ``Fy_r = m f_y - Fy_f``; with ``fx_yaw_coupling`` the balance is
       ``sum (x_i Fy_i - y_i Fx_i) = M_z`` and ``sum y_i Fx_i`` joins the numerator (see the module
       docstring). Within each axle, by load share.
+
+    The equations are :func:`split_tyre_forces`, which the live per-sample path calls on plain floats.
 
     Args:
         specific_force: (N, 3) body-frame specific force at the CoG, m/s^2.
@@ -109,23 +128,72 @@ def tyre_forces(
     ):
         if not 0.0 <= val <= 1.0:
             raise ChassisModelError(f"{name} must lie in [0, 1], got {val}")
-    share = load_share(fz)
-    drag = aero_drag(v, drag_area_m2, air_density_kg_m3)
-    fx_total = mass_kg * f[:, 0] + drag
-    front_frac = np.where(fx_total >= 0.0, drive_front_fraction, brake_balance_front)
-    fx_axle = np.stack([front_frac * fx_total, (1.0 - front_frac) * fx_total], axis=1)
-    fx = np.repeat(fx_axle, 2, axis=1) * share
+    fx, fy, fx_std, fy_std, fx_axle, fy_axle = split_tyre_forces(
+        f[:, 0],
+        f[:, 1],
+        mz,
+        v,
+        [fz[:, k] for k in range(4)],
+        mass_kg,
+        r[:, :2].tolist(),
+        drag_area_m2,
+        air_density_kg_m3,
+        drive_front_fraction,
+        brake_balance_front,
+        rel_std,
+        std_floor_n,
+        fx_yaw_coupling,
+    )
+    return TyreForces(
+        *(np.column_stack(q) for q in (fx, fy, fx_std, fy_std, fx_axle, fy_axle))  # type: ignore[arg-type]
+    )
 
-    a = float(r[:2, 0].mean())
-    b = float(-r[2:, 0].mean())
-    fy_total = mass_kg * f[:, 1]
-    yfx = rows_matmul(fx, r[:, 1]) if fx_yaw_coupling else 0.0
-    fy_front = (b * fy_total + mz + yfx) / (a + b)
-    fy_axle = np.stack([fy_front, fy_total - fy_front], axis=1)
-    fy = np.repeat(fy_axle, 2, axis=1) * share
-    fx_std = np.sqrt(np.square(rel_std * fx) + std_floor_n**2)
-    fy_std = np.sqrt(np.square(rel_std * fy) + std_floor_n**2)
-    return TyreForces(fx, fy, fx_std, fy_std, fx_axle, fy_axle)
+
+def split_tyre_forces(
+    f_x: Any,
+    f_y: Any,
+    yaw_moment_required_nm: Any,
+    speed_mps: Any,
+    fz_n: Sequence[Any],
+    mass_kg: float,
+    corner_xy_m: Sequence[Sequence[float]],
+    drag_area_m2: float,
+    air_density_kg_m3: float,
+    drive_front_fraction: float,
+    brake_balance_front: float,
+    rel_std: float = FORCE_REL_STD,
+    std_floor_n: float = FORCE_STD_FLOOR_N,
+    fx_yaw_coupling: bool = False,
+) -> tuple[list[Any], list[Any], list[Any], list[Any], list[Any], list[Any]]:
+    """The equations of :func:`tyre_forces` (see there) on floats or equal-shaped arrays, unchecked.
+
+    ``f_x``, ``f_y``: specific force at the CoG, m/s^2; the yaw moment, N m; the speed, m/s; ``fz_n``
+    the four corner loads, N; ``corner_xy_m`` (4, 2) CoG-to-contact x, y, m. Operators only, so one
+    sample of plain floats costs no numpy call (the live per-sample path).
+
+    Returns:
+        (Fx, Fy, Fx 1-sigma, Fy 1-sigma) as lists of four, N, and the (front, rear) axle Fx and Fy.
+    """
+    share = corner_shares(fz_n)
+    fx_total = mass_kg * f_x + aero_drag(speed_mps, drag_area_m2, air_density_kg_m3)
+    traction = fx_total >= 0.0
+    # the drive split in traction, the brake balance under braking (x * True + y * False is exactly x)
+    front = drive_front_fraction * traction + brake_balance_front * (1 - traction)
+    fxa = [front * fx_total, (1.0 - front) * fx_total]
+    fx = [fxa[0] * share[0], fxa[0] * share[1], fxa[1] * share[2], fxa[1] * share[3]]
+    a = 0.5 * (corner_xy_m[0][0] + corner_xy_m[1][0])
+    b = -0.5 * (corner_xy_m[2][0] + corner_xy_m[3][0])
+    fy_total = mass_kg * f_y
+    num = b * fy_total + yaw_moment_required_nm
+    if fx_yaw_coupling:
+        num = num + sum(fxi * ri[1] for fxi, ri in zip(fx, corner_xy_m, strict=True))
+    fy_front = num / (a + b)
+    fya = [fy_front, fy_total - fy_front]
+    fy = [fya[0] * share[0], fya[0] * share[1], fya[1] * share[2], fya[1] * share[3]]
+    floor_sq = std_floor_n**2
+    fx_std = [((rel_std * q) * (rel_std * q) + floor_sq) ** 0.5 for q in fx]
+    fy_std = [((rel_std * q) * (rel_std * q) + floor_sq) ** 0.5 for q in fy]
+    return fx, fy, fx_std, fy_std, fxa, fya
 
 
 def yaw_moment(

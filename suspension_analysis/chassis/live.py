@@ -14,12 +14,13 @@ call overhead, not their arithmetic). It does not re-type the equations: every p
 is affine in its inputs (the load-transfer model, the potentiometer loads, the ride-height plane, the
 yaw moment) or, for the rigid body, affine plus a quadratic form in the rates, is applied as the matrix
 obtained by evaluating the offline function itself on basis inputs once, at construction (exact to
-rounding); the standard deviations, the fusion, the standstill test, the balance flag, the drag, the
-aero map and the causal filters are the offline functions themselves, called on one row or on plain
-floats. The one piece kept as a per-sample twin for speed is the load-share split of the tyre forces
-(:meth:`LiveChassisEstimator._tyre_forces`). ``test_chassis_live_step`` checks that the two paths agree
-to 1e-9 on random inputs, and the twin against :func:`~suspension_analysis.chassis.forces.tyre_forces`
-where its branches turn.
+rounding); the standard deviations, the fusion, the standstill test, the balance flag, the tyre-force
+split, the aero map and the causal filters are the offline functions themselves, called on one row or
+on plain floats (those written with operators only work on both). The two per-sample twins kept for
+speed are the recursions of :meth:`~suspension_analysis.chassis.loads.CausalRates.step` (scipy's
+``sosfilt`` on one row costs ~20 us) and :meth:`~suspension_analysis.chassis.loads.OffsetCalibration.step`,
+each pinned to its vectorised ``update`` in ``test_chassis_causal``; ``test_chassis_live_step`` checks
+that the whole per-sample path equals :meth:`~LiveChassisEstimator.update` to 1e-9.
 """
 
 from __future__ import annotations
@@ -33,13 +34,12 @@ import numpy.typing as npt
 
 from suspension_analysis.chassis._checks import F64
 from suspension_analysis.chassis.balance import balance_flag, balance_state
-from suspension_analysis.chassis.forces import FORCE_REL_STD, FORCE_STD_FLOOR_N, tyre_forces, yaw_moment
+from suspension_analysis.chassis.forces import split_tyre_forces, tyre_forces, yaw_moment
 from suspension_analysis.chassis.loads import (
     MODEL_MEAN_OFFSET_REL_STD,
     CausalRates,
     G,
     OffsetCalibration,
-    aero_drag,
     fuse_loads,
     hold_missing,
     is_standstill,
@@ -254,11 +254,9 @@ class LiveChassisEstimator:
         yaw = yaw_moment(unit[:, :4], unit[:, 4:], veh.geometry.corners_m, self.options.fx_yaw_coupling)
         self._yaw_coef = tuple(yaw.tolist())
         g, m = veh.geometry, veh.mass
-        self._corners = tuple(tuple(float(c) for c in row) for row in np.asarray(g.corners_m))
+        self._corner_xy = np.asarray(g.corners_m)[:, :2].tolist()
         self._mr = np.asarray(veh.suspension.motion_ratio, np.float64)
         self._m_kg = float(m.total_kg)
-        r = np.asarray(g.corners_m)
-        self._a, self._b = float(r[:2, 0].mean()), float(-r[2:, 0].mean())
 
     def _rigid(self, f_imu: F64, omega: F64, alpha: F64) -> F64:
         """(N, 8) the rigid-body chain of :meth:`update`: specific force at the CoG (3), its body-z at
@@ -431,27 +429,24 @@ class LiveChassisEstimator:
     def _tyre_forces(
         self, fx: float, fy: float, mz_req: float, speed: float, fz: list[float]
     ) -> tuple[Quad, Quad, Quad, Quad]:
-        """Per-sample twin of forces.tyre_forces, kept for speed (load-share split: a branch per axle
-        that numpy would spend ~60 us on at one row); ``test_chassis_live_step`` pins it equal."""
-        opt, veh = self.options, self.vehicle
-        c = [max(v, 0.0) for v in fz]
-        share = []
-        for k in (0, 2):
-            axle = c[k] + c[k + 1]
-            share += [c[k] / axle, c[k + 1] / axle] if axle > 0 else [0.5, 0.5]
-        fx_total = self._m_kg * fx + aero_drag(speed, veh.aero.cda_m2, veh.aero.air_density_kg_per_m3)
-        front = float(veh.drivetrain.drive_front_fraction if fx_total >= 0.0 else veh.drivetrain.brake_balance_front)
-        fxa = (front * fx_total, (1.0 - front) * fx_total)
-        fxw = (fxa[0] * share[0], fxa[0] * share[1], fxa[1] * share[2], fxa[1] * share[3])
-        fy_total = self._m_kg * fy
-        yfx = sum(f * r[1] for f, r in zip(fxw, self._corners, strict=True)) if opt.fx_yaw_coupling else 0.0
-        fy_front = (self._b * fy_total + mz_req + yfx) / (self._a + self._b)
-        fya = (fy_front, fy_total - fy_front)
-        fyw = (fya[0] * share[0], fya[0] * share[1], fya[1] * share[2], fya[1] * share[3])
-        rel, floor = FORCE_REL_STD, FORCE_STD_FLOOR_N  # tyre_forces' defaults, as update() calls it
-        fxs = tuple(math.sqrt((rel * f) ** 2 + floor**2) for f in fxw)
-        fys = tuple(math.sqrt((rel * f) ** 2 + floor**2) for f in fyw)
-        return fxw, fyw, fxs, fys  # type: ignore[return-value]
+        """Per-wheel Fx, Fy and their 1-sigma for one sample: :func:`forces.split_tyre_forces`, the
+        equations of :func:`forces.tyre_forces`, on plain floats."""
+        veh = self.vehicle
+        fxw, fyw, fxs, fys, _, _ = split_tyre_forces(
+            fx,
+            fy,
+            mz_req,
+            speed,
+            fz,
+            self._m_kg,
+            self._corner_xy,
+            veh.aero.cda_m2,
+            veh.aero.air_density_kg_per_m3,
+            veh.drivetrain.drive_front_fraction,
+            veh.drivetrain.brake_balance_front,
+            fx_yaw_coupling=self.options.fx_yaw_coupling,
+        )
+        return _quad4(fxw), _quad4(fyw), _quad4(fxs), _quad4(fys)
 
     def _pot_chunk(
         self, offset: F64, model_mean: npt.NDArray[np.bool_], base: F64, xd: F64
@@ -555,6 +550,10 @@ class LiveChassisEstimator:
             accel[:, 1],
             speed,
         )
+
+
+def _quad4(x: list[float]) -> Quad:
+    return (float(x[0]), float(x[1]), float(x[2]), float(x[3]))
 
 
 def _quad(x: F64) -> Quad:
