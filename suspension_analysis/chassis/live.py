@@ -38,7 +38,6 @@ from suspension_analysis.chassis.forces import split_tyre_forces, tyre_forces, y
 from suspension_analysis.chassis.loads import (
     MODEL_MEAN_OFFSET_REL_STD,
     CausalRates,
-    G,
     OffsetCalibration,
     fuse_loads,
     hold_missing,
@@ -63,7 +62,12 @@ from suspension_analysis.chassis.ride_height import (
     axle_ride_heights,
     ride_heights_from_potentiometers,
 )
-from suspension_analysis.chassis.rigid_body import CausalDifferentiator, newton_euler, point_acceleration
+from suspension_analysis.chassis.rigid_body import (
+    CausalDifferentiator,
+    gravity_removed,
+    newton_euler,
+    point_acceleration,
+)
 from suspension_analysis.chassis.vehicle import Vehicle
 
 _NAN4 = np.full(4, np.nan)
@@ -390,8 +394,8 @@ class LiveChassisEstimator:
             float(ride[5]),
             math.atan(ride[6]),
             math.atan(ride[7]),
-            fx - G * ux,
-            fy - G * uy,
+            gravity_removed(fx, ux),
+            gravity_removed(fy, uy),
             speed,
         )
 
@@ -528,7 +532,7 @@ class LiveChassisEstimator:
         mz = yaw_moment(forces.fx_n, forces.fy_n, veh.geometry.corners_m, opt.fx_yaw_coupling)
         flag = balance_flag(mz, w[:, 2], opt.balance_threshold_nm, opt.yaw_rate_min_rps)
         ride = self._ride(xw, fz)
-        accel = f - G * rot[:, 2, :]  # gravity removed, body axes (R^T e_up is the third row of R)
+        accel = gravity_removed(f, rot[:, 2, :])  # body axes (R^T e_up is the third row of R)
         return LiveChassisState(
             t,
             fz,

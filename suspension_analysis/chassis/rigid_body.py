@@ -7,12 +7,14 @@ whole arrays (N samples) and loops over nothing.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
 
 from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
 from suspension_analysis.chassis._linalg import rows_matmul
-from suspension_analysis.chassis.loads import CausalRates
+from suspension_analysis.chassis.loads import CausalRates, G
 from suspension_analysis.chassis.model_errors import ChassisModelError
 
 
@@ -233,6 +235,13 @@ def point_acceleration(
     out += w[:, None, :] * rows_matmul(w, r.T)[:, :, None]
     out -= np.einsum("ni,ni->n", w, w)[:, None, None] * r[None]
     return out
+
+
+def gravity_removed(specific_force: Any, up_body: Any) -> Any:
+    """Acceleration from the specific force, ``a = f - g e_up`` (gravity pulls along ``-e_up``), m/s^2:
+    any matching floats (one component) or arrays, ``up_body`` the world up axis in the same (body) axes,
+    the third row of the body-to-ENU rotation."""
+    return specific_force - G * up_body
 
 
 def point_velocity(velocity: npt.ArrayLike, omega: npt.ArrayLike, offsets: npt.ArrayLike) -> F64:
