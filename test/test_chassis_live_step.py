@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-from dataclasses import fields
+from dataclasses import fields, replace
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from suspension_analysis.chassis.forces import tyre_forces
 from suspension_analysis.chassis.live import LiveChassisEstimator
 from suspension_analysis.chassis.model import ChassisOptions
-from suspension_analysis.chassis.vehicle import load_vehicle
+from suspension_analysis.chassis.vehicle import AeroMap, Vehicle, load_vehicle
 
 G = 9.80665
 
@@ -30,6 +31,18 @@ def random_drive(n: int, seed: int, nan_every: int = 0) -> tuple:
     return t, w, f, rot, v, x
 
 
+def map_vehicle() -> Vehicle:
+    """The bundled car with a ride-height aero map: CzA of each axle rising as its own end comes down
+    and falling as the other end does (-20 % to +25 % over +-25 mm), on an uneven grid."""
+    veh = load_vehicle()
+    front = np.array([-0.025, -0.01, 0.0, 0.004, 0.025])
+    rear = np.array([-0.025, -0.005, 0.0, 0.025])
+    ff, rr = np.meshgrid(front, rear, indexing="ij")
+    cza_f = veh.aero.cza_m2[0] * (1.0 - 8.0 * ff + 3.0 * rr + 60.0 * ff * rr)
+    cza_r = veh.aero.cza_m2[1] * (1.0 + 2.0 * ff - 7.0 * rr - 40.0 * rr * rr)
+    return replace(veh, aero=replace(veh.aero, ride_height_map=AeroMap(front, rear, cza_f, cza_r)))
+
+
 def compare(est_step: LiveChassisEstimator, est_vec: LiveChassisEstimator, drive: tuple, travel: bool) -> int:
     t, w, f, rot, v, x = drive
     compared = 0
@@ -47,9 +60,9 @@ def compare(est_step: LiveChassisEstimator, est_vec: LiveChassisEstimator, drive
     return compared
 
 
-@pytest.mark.parametrize("coupling", [False, True])
-def test_step_equals_update_with_calibration_and_missing_travel(coupling: bool) -> None:
-    veh = load_vehicle()
+@pytest.mark.parametrize(("coupling", "aero_map"), [(False, False), (True, False), (False, True)])
+def test_step_equals_update_with_calibration_and_missing_travel(coupling: bool, aero_map: bool) -> None:
+    veh = map_vehicle() if aero_map else load_vehicle()
     opt = ChassisOptions(fx_yaw_coupling=coupling, calibration_samples=100)
     drive = random_drive(400, seed=3 + coupling, nan_every=20)
     est_step = LiveChassisEstimator(veh, opt, 1000.0)
@@ -71,10 +84,11 @@ def test_step_equals_update_without_travel_and_after_a_jump_back() -> None:
     compare(est_step, est_vec, (t[:100] + 100.0, w[:100], f[:100], rot[:100], v[:100], x[:100]), travel=True)
 
 
-def test_step_equals_update_with_model_mean_offsets() -> None:
+@pytest.mark.parametrize("aero_map", [False, True])
+def test_step_equals_update_with_model_mean_offsets(aero_map: bool) -> None:
     """No standstill at all (a node started on a running car): both paths take the model-mean offsets
     after model_mean_after_s of complete readings, and agree sample by sample through missing ones."""
-    veh = load_vehicle()
+    veh = map_vehicle() if aero_map else load_vehicle()
     t, w, f, rot, v, x = random_drive(600, seed=5, nan_every=25)
     moving = slice(150, None)  # drop random_drive's standstill
     drive = (t[moving], w[moving], f[moving], rot[moving], v[moving], x[moving])
@@ -85,3 +99,27 @@ def test_step_equals_update_with_model_mean_offsets() -> None:
     assert est_step.static_travel is None and est_vec.static_travel is None
     assert est_step.calibration_source == est_vec.calibration_source == "model_mean"
     assert with_pot > 250
+
+
+@pytest.mark.parametrize("coupling", [False, True])
+def test_per_sample_tyre_forces_equal_tyre_forces_at_the_edges(coupling: bool) -> None:
+    """The per-sample split (split_tyre_forces on plain floats) against forces.tyre_forces (on arrays)
+    where its branches turn: a corner off the ground (negative load), an axle carrying nothing (equal
+    halves), traction and braking, zero net force."""
+    veh = load_vehicle()
+    est = LiveChassisEstimator(veh, ChassisOptions(fx_yaw_coupling=coupling), 1000.0)
+    rng = np.random.default_rng(12)
+    fz = rng.uniform(-2000.0, 9000.0, (64, 4))
+    fz[0] = [0.0, 0.0, 3000.0, 3500.0]
+    fz[1] = [-100.0, -50.0, 0.0, 0.0]
+    f = rng.normal(0.0, 10.0, (64, 3))
+    speed = rng.uniform(0.0, 80.0, 64)
+    speed[2], f[2, 0] = 0.0, 0.0  # zero net longitudinal force: the traction branch (fx_total >= 0)
+    mz = rng.normal(0.0, 3000.0, 64)
+    want = tyre_forces(f, mz, speed, fz, veh.mass.total_kg, veh.geometry.corners_m, veh.aero.cda_m2,
+                       veh.aero.air_density_kg_per_m3, veh.drivetrain.drive_front_fraction,
+                       veh.drivetrain.brake_balance_front, fx_yaw_coupling=coupling)  # fmt: skip
+    for i in range(64):
+        got = est._tyre_forces(float(f[i, 0]), float(f[i, 1]), float(mz[i]), float(speed[i]), fz[i].tolist())  # noqa: SLF001
+        for g, w in zip(got, (want.fx_n, want.fy_n, want.fx_std_n, want.fy_std_n), strict=True):
+            np.testing.assert_allclose(g, w[i], rtol=1e-12, atol=1e-9, err_msg=f"row {i}")

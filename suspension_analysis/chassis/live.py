@@ -8,15 +8,19 @@ travel rates (:class:`~suspension_analysis.chassis.loads.CausalRates`) and the o
 (:class:`~suspension_analysis.chassis.loads.OffsetCalibration`) are the ones ``analyse_chassis(...,
 causal=True)`` runs over a whole session, and ``test_chassis_causal`` pins the two equal sample by sample.
 
-:meth:`LiveChassisEstimator.step` is the per-sample path of the 1 kHz node (~0.1 ms instead of ~1 ms
+:meth:`LiveChassisEstimator.step` is the per-sample path of the 1 kHz node (~50 us instead of ~1 ms
 for a one-row :meth:`~LiveChassisEstimator.update`: at M = 1 the vectorised functions cost their numpy
-call overhead, not their arithmetic). It does not re-type the load equations: every part of the model
-that is affine in its inputs (the load-transfer model, the potentiometer loads, the ride-height plane)
-is applied as the matrix obtained by evaluating the offline function itself on basis inputs once, at
-construction (exact for an affine function, to rounding). Only the short non-affine pieces (rigid-body
-kinematics, standard deviations, the load-share split of the tyre forces, the causal filters) are
-written again for plain floats, each marked so; ``test_chassis_live_step`` checks that the two paths
-agree to 1e-9 on random inputs.
+call overhead, not their arithmetic). It does not re-type the equations: every part of the model that
+is affine in its inputs (the load-transfer model, the potentiometer loads, the ride-height plane, the
+yaw moment) or, for the rigid body, affine plus a quadratic form in the rates, is applied as the matrix
+obtained by evaluating the offline function itself on basis inputs once, at construction (exact to
+rounding); the standard deviations, the fusion, the standstill test, the balance flag, the tyre-force
+split, the aero map and the causal filters are the offline functions themselves, called on one row or
+on plain floats (those written with operators only work on both). The two per-sample twins kept for
+speed are the recursions of :meth:`~suspension_analysis.chassis.loads.CausalRates.step` (scipy's
+``sosfilt`` on one row costs ~20 us) and :meth:`~suspension_analysis.chassis.loads.OffsetCalibration.step`,
+each pinned to its vectorised ``update`` in ``test_chassis_causal``; ``test_chassis_live_step`` checks
+that the whole per-sample path equals :meth:`~LiveChassisEstimator.update` to 1e-9.
 """
 
 from __future__ import annotations
@@ -29,32 +33,45 @@ import numpy as np
 import numpy.typing as npt
 
 from suspension_analysis.chassis._checks import F64
-from suspension_analysis.chassis.balance import (
-    BALANCE_NEUTRAL,
-    BALANCE_OVERSTEER,
-    BALANCE_UNDERSTEER,
-    balance_flag,
-)
-from suspension_analysis.chassis.forces import tyre_forces, yaw_moment
+from suspension_analysis.chassis.balance import balance_flag, balance_state
+from suspension_analysis.chassis.forces import split_tyre_forces, tyre_forces, yaw_moment
 from suspension_analysis.chassis.loads import (
     MODEL_MEAN_OFFSET_REL_STD,
     CausalRates,
-    G,
     OffsetCalibration,
     fuse_loads,
     hold_missing,
+    is_standstill,
     model_corner_loads,
+    model_load_std,
     offset_jacobian,
-    potentiometer_std,
+    offset_loads,
     rate_cutoff_hz,
     standstill_mask,
     suspension_loads,
 )
-from suspension_analysis.chassis.model import ChassisOptions, arb_roll_stiffness, load_transfer_params
+from suspension_analysis.chassis.model import (
+    ChassisOptions,
+    aero_map_inputs,
+    arb_roll_stiffness,
+    load_transfer_params,
+)
 from suspension_analysis.chassis.model_errors import ChassisModelError
-from suspension_analysis.chassis.ride_height import RideHeights, ride_heights_from_potentiometers
-from suspension_analysis.chassis.rigid_body import CausalDifferentiator, newton_euler, point_acceleration
+from suspension_analysis.chassis.ride_height import (
+    RideHeights,
+    axle_ride_heights,
+    ride_heights_from_potentiometers,
+)
+from suspension_analysis.chassis.rigid_body import (
+    CausalDifferentiator,
+    gravity_removed,
+    newton_euler,
+    point_acceleration,
+)
 from suspension_analysis.chassis.vehicle import Vehicle
+
+_NAN4 = np.full(4, np.nan)
+_NAN4.setflags(write=False)  # shared by the per-sample results where nothing is estimable
 
 
 @dataclass
@@ -111,55 +128,6 @@ class LiveChassisSample:
     speed_mps: float
 
 
-class _ScalarDifferentiator:
-    """Per-sample twin of :class:`CausalDifferentiator` (its filter, taken from an instance): the same
-    2nd-order section in direct form II transposed, as ``scipy.signal.sosfilt`` evaluates it
-    (``y = b0 x + z0; z0 = b1 x - a1 y + z1; z1 = b2 x - a2 y``), started at rest on the first value,
-    then the backward difference. Written for plain floats: sosfilt on one row costs ~20 us."""
-
-    def __init__(self, like: CausalDifferentiator) -> None:
-        sos = np.asarray(like._sos)  # noqa: SLF001 - the very filter the vectorised path runs
-        if sos.shape[0] != 1:
-            raise ChassisModelError("the scalar differentiator implements one second-order section")
-        b0, b1, b2, _, a1, a2 = (float(c) for c in sos[0])
-        self._b = (b0, b1, b2, a1, a2)
-        zi = np.asarray(like._zi_unit)[0]  # noqa: SLF001
-        self._zi_unit = (float(zi[0]), float(zi[1]))
-        self._z: list[list[float]] | None = None  # per channel [z0, z1]
-        self._last_y: list[float] = []
-        self._last_t = 0.0
-
-    def reset(self) -> None:
-        self._z = None
-
-    def step(self, t: float, x: Sequence[float]) -> list[float]:
-        b0, b1, b2, a1, a2 = self._b
-        if self._z is None:
-            u0, u1 = self._zi_unit
-            self._z = [[u0 * v, u1 * v] for v in x]
-            first = True
-        else:
-            first = False
-            if not t > self._last_t:
-                raise ChassisModelError("CausalDifferentiator: time must increase")
-        out = []
-        ys = []
-        for k, v in enumerate(x):
-            z = self._z[k]
-            y = b0 * v + z[0]
-            z[0] = b1 * v - a1 * y + z[1]
-            z[1] = b2 * v - a2 * y
-            ys.append(y)
-        if first:
-            out = [0.0] * len(ys)
-        else:
-            dt = t - self._last_t
-            out = [(y - y0) / dt for y, y0 in zip(ys, self._last_y, strict=True)]
-        self._last_y = ys
-        self._last_t = t
-        return out
-
-
 class LiveChassisEstimator:
     """Chunk-by-chunk chassis estimate.
 
@@ -171,7 +139,9 @@ class LiveChassisEstimator:
     offsets that make the mean potentiometer loads so far equal the mean model loads, once
     ``options.model_mean_after_s`` of complete readings have been seen, with the extra uncertainty of
     :data:`loads.MODEL_MEAN_OFFSET_REL_STD`. Until then the potentiometer loads are NaN and the model
-    alone is published. :attr:`calibration_source` says which. ``analyse_chassis(..., causal=True)``
+    alone is published. :attr:`calibration_source` says which. With a ride-height aero map in the
+    vehicle file the downforce takes the map's CzA at the potentiometer ride heights, as offline (see
+    :func:`~suspension_analysis.chassis.model.aero_map_inputs`). ``analyse_chassis(..., causal=True)``
     runs the same filters and rule over a whole session and gives the same loads.
     """
 
@@ -192,12 +162,21 @@ class LiveChassisEstimator:
             arb_roll_stiffness(vehicle),
         )
         given = self.options.static_damper_travel_m
-        self.calibration = OffsetCalibration(
-            self._j_off,
-            self.options.calibration_samples,
-            max(1, int(round(self.options.model_mean_after_s * fs_hz))),
-            None if given is None else np.asarray(given, np.float64),
-        )
+
+        def rule() -> OffsetCalibration:
+            return OffsetCalibration(
+                self._j_off,
+                self.options.calibration_samples,
+                max(1, int(round(self.options.model_mean_after_s * fs_hz))),
+                None if given is None else np.asarray(given, np.float64),
+            )
+
+        self.calibration = rule()
+        # With an aero map, analyse_chassis first calibrates against the model at the constant CzA, takes
+        # the ride heights of those potentiometer loads to the map, and calibrates again against the
+        # model with the map's CzA: two running rules (equal once the offsets are static).
+        self._aero_map = vehicle.aero.ride_height_map
+        self._calibration_const_aero = rule() if self._aero_map is not None else None
         self._mm_var = np.square(MODEL_MEAN_OFFSET_REL_STD * self.fz0)
         self._xd_hold = np.zeros(4)  # last reading of each damper (rate input through a gap)
         self._last_t: float | None = None
@@ -233,17 +212,22 @@ class LiveChassisEstimator:
     def _prepare_step(self) -> None:
         """Constants of :meth:`step`: the affine parts of the offline functions as matrices, found by
         evaluating those functions on basis inputs (row 0 all zero, then one unit input per row)."""
-        veh, opt = self.vehicle, self.options
-        self._s_alpha = _ScalarDifferentiator(self._alpha)
+        veh = self.vehicle
+        self._s_alpha = CausalDifferentiator(self._rates.fs_hz, self._alpha.cutoff_hz, 3)
         self._s_rates = CausalRates(self._rates.fs_hz, self._rates.cutoff_hz, 4)
         self._s_last_t = None
-        # Load-transfer model: affine in (f_x, f_y, f_z, v^2) for each of its three error groups.
-        f = np.zeros((5, 3))
+        # Load-transfer model: affine in (f_x, f_y, f_z, v^2, v^2 ClA_front, v^2 ClA_rear) for each of its
+        # three error groups (rows 4-6 at v = 1: drag alone, then with a unit ClA on one axle).
+        f = np.zeros((7, 3))
         f[1:4] = np.eye(3)
-        v = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
-        ml = model_corner_loads(f, v, self.params)
+        v = np.array([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0])
+        ml = model_corner_loads(f, v, self.params, cl_a_front_m2=np.eye(7)[5], cl_a_rear_m2=np.eye(7)[6])
         groups = (ml.static_n + ml.vertical_n, ml.longitudinal_n + ml.lateral_n, ml.aero_n)
-        self._m_model = np.concatenate([np.column_stack([g[0], (g[1:] - g[0]).T]) for g in groups])  # (12, 5)
+        self._m_model = np.concatenate(
+            [np.column_stack([g[0], (g[1:5] - g[0]).T, (g[5:] - g[4]).T]) for g in groups]
+        )  # (12, 7)
+        self._cla = (self.params.cl_a_front_m2, self.params.cl_a_rear_m2)
+        self._model_std_kw = self.options.model_std_kw
         # Potentiometer loads: affine in xw (4), vw (4), aw (4), f_cz (4), f_xy (2).
         basis = np.zeros((19, 18))
         basis[1:] = np.eye(18)
@@ -254,19 +238,38 @@ class LiveChassisEstimator:
         basis = np.zeros((9, 8))
         basis[1:] = np.eye(8)
         rb = self._ride(basis[:, :4], basis[:, 4:])
-        lin = np.column_stack([rb.ride_height_m, rb.heave_m, rb.rake_m, np.tan(rb.roll_rad), np.tan(rb.pitch_rad)])
-        self._m_ride = np.column_stack([lin[0], (lin[1:] - lin[0]).T])  # (8, 9)
+        lin = np.column_stack(
+            [rb.ride_height_m, rb.heave_m, rb.rake_m, np.tan(rb.roll_rad), np.tan(rb.pitch_rad)]
+            + list(axle_ride_heights(rb.ride_height_m))
+        )
+        m_ride = np.column_stack([lin[0], (lin[1:] - lin[0]).T])  # (10, 9)
+        self._m_ride, self._m_axle_rh = m_ride[:8], m_ride[8:]
+        # Rigid body: linear in the IMU specific force and the angular acceleration, a quadratic form in
+        # the rates (no cross terms): columns from unit inputs, the rate products' by polarisation.
+        eye = np.eye(3)
+        lin = self._rigid(np.vstack([eye, np.zeros((3, 3))]), np.zeros((6, 3)), np.vstack([np.zeros((3, 3)), eye]))
+        sq = self._rigid(np.zeros((3, 3)), eye, np.zeros((3, 3)))
+        pairs = ((0, 1), (0, 2), (1, 2))
+        both = self._rigid(np.zeros((3, 3)), np.array([eye[i] + eye[j] for i, j in pairs]), np.zeros((3, 3)))
+        cross = both - np.array([sq[i] + sq[j] for i, j in pairs])
+        self._m_rigid = np.vstack([lin, sq, cross]).T  # (8, 12)
+        # Yaw moment: linear in (Fx (4), Fy (4)).
+        unit = np.eye(8)
+        yaw = yaw_moment(unit[:, :4], unit[:, 4:], veh.geometry.corners_m, self.options.fx_yaw_coupling)
+        self._yaw_coef = tuple(yaw.tolist())
         g, m = veh.geometry, veh.mass
-        self._lever = tuple(float(c) for c in g.imu_lever_arm_m)
-        self._inertia = tuple(tuple(float(c) for c in row) for row in np.asarray(m.inertia_kgm2))
-        self._corners = tuple(tuple(float(c) for c in row) for row in np.asarray(g.corners_m))
+        self._corner_xy = np.asarray(g.corners_m)[:, :2].tolist()
         self._mr = np.asarray(veh.suspension.motion_ratio, np.float64)
-        self._kw = np.asarray(veh.suspension.wheel_rate_n_per_m, np.float64)
-        self._pot_noise_sq = np.square(self._kw * self._mr * opt.pot_noise_std_m)
         self._m_kg = float(m.total_kg)
-        self._q_drag = 0.5 * float(veh.aero.air_density_kg_per_m3) * float(veh.aero.cda_m2)
-        r = np.asarray(g.corners_m)
-        self._a, self._b = float(r[:2, 0].mean()), float(-r[2:, 0].mean())
+
+    def _rigid(self, f_imu: F64, omega: F64, alpha: F64) -> F64:
+        """(N, 8) the rigid-body chain of :meth:`update`: specific force at the CoG (3), its body-z at
+        the four corners, the Newton-Euler yaw moment."""
+        veh = self.vehicle
+        f = f_imu - point_acceleration(np.zeros_like(f_imu), omega, alpha, veh.geometry.imu_lever_arm_m[None])[:, 0]
+        f_cz = point_acceleration(f, omega, alpha, veh.geometry.corners_m)[:, :, 2]
+        _, moment = newton_euler(veh.mass.total_kg, f, veh.mass.inertia_kgm2, omega, alpha)
+        return np.column_stack([f, f_cz, moment[:, 2]])
 
     def _suspension_loads(self, xw: F64, vw: F64, aw: F64, f_cz: F64, f_xy: F64) -> F64:
         veh = self.vehicle
@@ -326,82 +329,51 @@ class LiveChassisEstimator:
         self._s_last_t = t
         opt = self.options
         wx, wy, wz = (float(c) for c in omega_body_rps)
-        al = self._s_alpha.step(t, (wx, wy, wz))
-        ax_, ay_, az_ = al
-        # Scalar copy of rigid_body.point_acceleration (a = alpha x r + w (w.r) - r |w|^2) and of the z
-        # row of newton_euler (M = I alpha + w x I w): numpy on 3-vectors costs ~5 us per operation.
-        rx, ry, rz = self._lever
-        w2 = wx * wx + wy * wy + wz * wz
-        wr = wx * rx + wy * ry + wz * rz
-        fi = [float(c) for c in specific_force_mps2]
-        fx = fi[0] - (ay_ * rz - az_ * ry + wx * wr - rx * w2)
-        fy = fi[1] - (az_ * rx - ax_ * rz + wy * wr - ry * w2)
-        fz = fi[2] - (ax_ * ry - ay_ * rx + wz * wr - rz * w2)
-        (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = self._inertia
-        iw0, iw1 = i00 * wx + i01 * wy + i02 * wz, i10 * wx + i11 * wy + i12 * wz
-        mz_req = i20 * ax_ + i21 * ay_ + i22 * az_ + wx * iw1 - wy * iw0
+        al = self._s_alpha.step(t, [wx, wy, wz])
+        # The rigid-body chain (specific force moved to the CoG, at the corners, the Newton-Euler yaw
+        # moment) as its matrix over (f_imu, alpha, the products of the rates): see _prepare_step.
+        quad = [wx * wx, wy * wy, wz * wz, wx * wy, wx * wz, wy * wz]
+        rb = (self._m_rigid @ np.array([float(c) for c in specific_force_mps2] + al + quad)).tolist()
+        fx, fy, fz, mz_req = rb[0], rb[1], rb[2], rb[7]
+        c_z = rb[3:7]
         vx, vy, vz = (float(c) for c in velocity_body_mps)
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-        groups = (self._m_model @ np.array([1.0, fx, fy, fz, speed * speed])).reshape(3, 4)
+        v2 = speed * speed
+        groups = self._model_groups(fx, fy, fz, v2, *self._cla)
         model = groups.sum(axis=0)
-        # Scalar copy of the std of loads.model_corner_loads (independent groups in quadrature).
-        model_std = np.sqrt(
-            np.square(opt.model_rel_std_static * groups[0])
-            + np.square(opt.model_rel_std_transfer * groups[1])
-            + np.square(opt.model_rel_std_aero * groups[2])
-            + opt.model_std_dynamic_n**2
-        )
-        nan4 = np.full(4, np.nan)
-        pot, pot_std, xw = nan4, nan4, nan4
+        pot, pot_std, xw = _NAN4, _NAN4, _NAN4
         if damper_travel_m is not None:
             xd = np.asarray(damper_travel_m, np.float64).reshape(4)
             good = np.isfinite(xd)
-            # standstill_mask for one sample
-            still = abs(speed) < opt.standstill_speed_mps and abs(math.sqrt(fx * fx + fy * fy + fz * fz) - G) < 0.3
+            still = bool(is_standstill(speed, math.sqrt(fx * fx + fy * fy + fz * fz), opt.standstill_speed_mps))
             # Rates from the raw readings (an offset has no rate, and offsets that change as the
             # calibration arrives then cause no jump); a missing reading holds the last.
             self._xd_hold = np.where(good, xd, self._xd_hold)
             vw, aw = self._s_rates.step(t, (self._xd_hold * self._mr).tolist())
-            c_z = [
-                fz + ax_ * cy - ay_ * cx + wz * (wx * cx + wy * cy + wz * cz) - cz * w2
-                for cx, cy, cz in self._corners
-            ]
             x_raw = np.where(good, xd, 0.0) * self._mr
             base = self._m_pot @ np.concatenate([[1.0], x_raw, vw, aw, c_z, [fx, fy]])  # zero offsets
             # suspension_loads: a missing travel spoils its own corner and, through the anti-roll
             # bar term, the other corner of its axle.
             axle_ok = np.repeat(good[0::2] & good[1::2], 2)
+            if self._calibration_const_aero is not None and self._aero_map is not None:
+                # The aero map at the ride heights of the potentiometer loads calibrated against the
+                # constant-CzA model (analyse_chassis), then the model at the map's CzA.
+                off0, mm0 = self._calibration_const_aero.step(still, xd, base - model)
+                pot0, _, xw0 = self._pot_step(off0, mm0, base, xd, axle_ok)
+                xin, fin = aero_map_inputs(xw0, pot0, self.fz0)
+                rh_f, rh_r = (self._m_axle_rh @ np.concatenate([[1.0], xin, fin])).tolist()
+                cza_f, cza_r = self._aero_map.cza_axles(rh_f, rh_r)
+                groups = self._model_groups(fx, fy, fz, v2, float(cza_f), float(cza_r))
+                model = groups.sum(axis=0)
             offset, model_mean = self.calibration.step(still, xd, base - model)
-            if np.all(np.isfinite(offset)):
-                pot = np.where(axle_ok, base - self._j_off @ offset, np.nan)
-                xw_all = (xd - offset) * self._mr
-                # Scalar copy of loads.potentiometer_std.
-                pot_std = np.sqrt(
-                    self._pot_noise_sq
-                    + np.square(opt.pot_rel_std_rate * self._kw * xw_all)
-                    + opt.pot_std_damper_n**2
-                    + (self._mm_var if model_mean else 0.0)
-                )
-                pot_std = np.where(np.isfinite(pot), pot_std, np.nan)
-                xw = xw_all
+            pot, pot_std, xw = self._pot_step(offset, model_mean, base, xd, axle_ok)
+        model_std = model_load_std(groups[0], groups[1], groups[2], **self._model_std_kw)
         fused, fused_std = fuse_loads(model, model_std, pot, pot_std)
         fx_t, fy_t, fx_std, fy_std = self._tyre_forces(fx, fy, mz_req, speed, fused.tolist())
-        r = self._corners
-        mz = sum(fyi * ri[0] for fyi, ri in zip(fy_t, r, strict=True))
-        if opt.fx_yaw_coupling:
-            mz -= sum(fxi * ri[1] for fxi, ri in zip(fx_t, r, strict=True))
-        # balance.balance_flag for one sample
-        turn = (1.0 if wz > 0 else -1.0 if wz < 0 else 0.0) if abs(wz) >= opt.yaw_rate_min_rps else 0.0
-        signed = mz * turn
-        flag = (
-            BALANCE_OVERSTEER
-            if signed > opt.balance_threshold_nm
-            else BALANCE_UNDERSTEER
-            if signed < -opt.balance_threshold_nm
-            else BALANCE_NEUTRAL
-        )
+        mz = sum(c * f for c, f in zip(self._yaw_coef, fx_t + fy_t, strict=True))
+        flag = balance_state(mz, wz, opt.balance_threshold_nm, opt.yaw_rate_min_rps)
         ride = self._m_ride @ np.concatenate([[1.0], xw, fused])
-        if not np.all(np.isfinite(xw)):
+        if not np.isfinite(xw).all():
             ride[:] = np.nan  # the plane fit mixes every corner: one missing travel spoils all of it
         rh = ride[:4].tolist()
         ux, uy, _ = (float(c) for c in up_body)
@@ -422,35 +394,70 @@ class LiveChassisEstimator:
             float(ride[5]),
             math.atan(ride[6]),
             math.atan(ride[7]),
-            fx - G * ux,
-            fy - G * uy,
+            gravity_removed(fx, ux),
+            gravity_removed(fy, uy),
             speed,
+        )
+
+    def _model_groups(self, fx: float, fy: float, fz: float, v2: float, cla_f: float, cla_r: float) -> F64:
+        """(3, 4) the three error groups of :func:`loads.model_corner_loads` for one sample (static plus
+        vertical, transfers, aero; their sum is the load), as its affine matrix."""
+        return (self._m_model @ np.array([1.0, fx, fy, fz, v2, v2 * cla_f, v2 * cla_r])).reshape(3, 4)
+
+    def _pot_step(
+        self, offset: F64, model_mean: bool, base: F64, xd: F64, axle_ok: npt.NDArray[np.bool_]
+    ) -> tuple[F64, F64, F64]:
+        """(4,) potentiometer loads, their 1-sigma and wheel travel for one sample from the zero-offset
+        loads ``base`` (finite: ``axle_ok`` says where the readings allow a load) and the offsets."""
+        if not np.isfinite(offset).all():
+            return _NAN4, _NAN4, _NAN4
+        return self._offset_loads(
+            np.where(axle_ok, base, np.nan), offset, xd, self._mm_var if model_mean else 0.0
+        )
+
+    def _offset_loads(self, base: F64, offset: F64, xd: F64, offset_var: F64 | float) -> tuple[F64, F64, F64]:
+        opt, veh = self.options, self.vehicle
+        return offset_loads(
+            base,
+            offset,
+            xd,
+            self._j_off,
+            self._mr,
+            veh.suspension.wheel_rate_n_per_m,
+            opt.pot_noise_std_m,
+            opt.pot_rel_std_rate,
+            opt.pot_std_damper_n,
+            offset_var,
         )
 
     def _tyre_forces(
         self, fx: float, fy: float, mz_req: float, speed: float, fz: list[float]
     ) -> tuple[Quad, Quad, Quad, Quad]:
-        """Scalar copy of forces.tyre_forces for one sample (load-share split: a branch per axle that
-        numpy would spend ~60 us on at one row)."""
-        opt, veh = self.options, self.vehicle
-        c = [max(v, 0.0) for v in fz]
-        share = []
-        for k in (0, 2):
-            axle = c[k] + c[k + 1]
-            share += [c[k] / axle, c[k + 1] / axle] if axle > 0 else [0.5, 0.5]
-        fx_total = self._m_kg * fx + self._q_drag * speed * speed
-        front = float(veh.drivetrain.drive_front_fraction if fx_total >= 0.0 else veh.drivetrain.brake_balance_front)
-        fxa = (front * fx_total, (1.0 - front) * fx_total)
-        fxw = (fxa[0] * share[0], fxa[0] * share[1], fxa[1] * share[2], fxa[1] * share[3])
-        fy_total = self._m_kg * fy
-        yfx = sum(f * r[1] for f, r in zip(fxw, self._corners, strict=True)) if opt.fx_yaw_coupling else 0.0
-        fy_front = (self._b * fy_total + mz_req + yfx) / (self._a + self._b)
-        fya = (fy_front, fy_total - fy_front)
-        fyw = (fya[0] * share[0], fya[0] * share[1], fya[1] * share[2], fya[1] * share[3])
-        rel, floor = 0.05, 50.0  # tyre_forces' defaults, as update() calls it
-        fxs = tuple(math.sqrt((rel * f) ** 2 + floor**2) for f in fxw)
-        fys = tuple(math.sqrt((rel * f) ** 2 + floor**2) for f in fyw)
-        return fxw, fyw, fxs, fys  # type: ignore[return-value]
+        """Per-wheel Fx, Fy and their 1-sigma for one sample: :func:`forces.split_tyre_forces`, the
+        equations of :func:`forces.tyre_forces`, on plain floats."""
+        veh = self.vehicle
+        fxw, fyw, fxs, fys, _, _ = split_tyre_forces(
+            fx,
+            fy,
+            mz_req,
+            speed,
+            fz,
+            self._m_kg,
+            self._corner_xy,
+            veh.aero.cda_m2,
+            veh.aero.air_density_kg_per_m3,
+            veh.drivetrain.drive_front_fraction,
+            veh.drivetrain.brake_balance_front,
+            fx_yaw_coupling=self.options.fx_yaw_coupling,
+        )
+        return _quad4(fxw), _quad4(fyw), _quad4(fxs), _quad4(fys)
+
+    def _pot_chunk(
+        self, offset: F64, model_mean: npt.NDArray[np.bool_], base: F64, xd: F64
+    ) -> tuple[F64, F64, F64]:
+        """(M, 4) potentiometer loads, their 1-sigma and wheel travel of a chunk from the zero-offset
+        loads ``base`` and the (M, 4) offsets (rows NaN while the offsets are unknown)."""
+        return self._offset_loads(base, offset, xd, np.where(model_mean[:, None], self._mm_var[None, :], 0.0))
 
     def update(
         self,
@@ -482,21 +489,11 @@ class LiveChassisEstimator:
         self._last_t = float(t[-1])
         veh, opt = self.vehicle, self.options
         alpha = self._alpha.update(t, w)
-        f = (
-            f_imu
-            - point_acceleration(np.zeros_like(f_imu), w, alpha, veh.geometry.imu_lever_arm_m[None])[:, 0]
-        )
-        _, moment = newton_euler(veh.mass.total_kg, f, veh.mass.inertia_kgm2, w, alpha)
+        rigid = self._rigid(f_imu, w, alpha)
+        f, f_cz, mz_req = rigid[:, :3], rigid[:, 3:7], rigid[:, 7]
         speed = np.linalg.norm(v_body, axis=1)
-        model = model_corner_loads(
-            f,
-            speed,
-            self.params,
-            rel_std_static=opt.model_rel_std_static,
-            rel_std_transfer=opt.model_rel_std_transfer,
-            rel_std_aero=opt.model_rel_std_aero,
-            std_dynamic_n=opt.model_std_dynamic_n,
-        )
+        model_kw = opt.model_std_kw
+        model = model_corner_loads(f, speed, self.params, **model_kw)
         pot = np.full((m, 4), np.nan)
         pot_std = np.full((m, 4), np.nan)
         xw = np.full((m, 4), np.nan)
@@ -508,31 +505,20 @@ class LiveChassisEstimator:
             held = hold_missing(xd, self._xd_hold)
             self._xd_hold = held[-1].copy()
             vw, aw = self._rates.update(t, held * mr)
-            f_cz = point_acceleration(f, w, alpha, veh.geometry.corners_m)[:, :, 2]
             base = self._suspension_loads(xd * mr, vw, aw, f_cz, f[:, :2])  # zero offsets; NaN spoils its axle
+            if self._calibration_const_aero is not None and self._aero_map is not None:
+                # The aero map's CzA at the ride heights of the constant-CzA calibration (see step()).
+                off0, mm0 = self._calibration_const_aero.update(still, xd, base - model.total_n)
+                pot0, _, xw0 = self._pot_chunk(off0, mm0, base, xd)
+                rh0 = self._ride(*aero_map_inputs(xw0, pot0, self.fz0))
+                cza_f, cza_r = self._aero_map.cza_axles(*axle_ride_heights(rh0.ride_height_m))
+                model = model_corner_loads(f, speed, self.params, cl_a_front_m2=cza_f, cl_a_rear_m2=cza_r, **model_kw)
             offset, model_mean = self.calibration.update(still, xd, base - model.total_n)
-            extra = np.where(model_mean[:, None], self._mm_var[None, :], 0.0)
-            pot = base - offset @ self._j_off.T
-            xw_all = (xd - offset) * mr
-            pot_std = np.sqrt(
-                np.square(
-                    potentiometer_std(
-                        xw_all,
-                        mr,
-                        veh.suspension.wheel_rate_n_per_m,
-                        opt.pot_noise_std_m,
-                        opt.pot_rel_std_rate,
-                        opt.pot_std_damper_n,
-                    )
-                )
-                + extra
-            )
-            pot_std = np.where(np.isfinite(pot), pot_std, np.nan)
-            xw = xw_all
+            pot, pot_std, xw = self._pot_chunk(offset, model_mean, base, xd)
         fz, fz_std = fuse_loads(model.total_n, model.std_n, pot, pot_std)
         forces = tyre_forces(
             f,
-            moment[:, 2],
+            mz_req,
             speed,
             fz,
             veh.mass.total_kg,
@@ -546,7 +532,7 @@ class LiveChassisEstimator:
         mz = yaw_moment(forces.fx_n, forces.fy_n, veh.geometry.corners_m, opt.fx_yaw_coupling)
         flag = balance_flag(mz, w[:, 2], opt.balance_threshold_nm, opt.yaw_rate_min_rps)
         ride = self._ride(xw, fz)
-        accel = f - G * rot[:, 2, :]  # gravity removed, body axes (R^T e_up is the third row of R)
+        accel = gravity_removed(f, rot[:, 2, :])  # body axes (R^T e_up is the third row of R)
         return LiveChassisState(
             t,
             fz,
@@ -568,6 +554,10 @@ class LiveChassisEstimator:
             accel[:, 1],
             speed,
         )
+
+
+def _quad4(x: list[float]) -> Quad:
+    return (float(x[0]), float(x[1]), float(x[2]), float(x[3]))
 
 
 def _quad(x: F64) -> Quad:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -29,6 +30,9 @@ G = 9.80665
 MODEL_MEAN_OFFSET_REL_STD = 0.02
 """1-sigma, relative to the static corner load, added to potentiometer loads whose offsets come from
 matching their mean to the model loads (no standstill seen): they inherit the model's mean error."""
+
+STANDSTILL_ACCEL_TOL_MPS2 = 0.3
+"""Largest difference of the specific force's norm from gravity at a standstill sample, m/s^2."""
 
 FRONT = np.array([1.0, 1.0, 0.0, 0.0])
 REAR = np.array([0.0, 0.0, 1.0, 1.0])
@@ -182,7 +186,7 @@ def model_corner_loads(
 
     static = np.broadcast_to(fz_static, (n, 4))  # read-only view: the same four numbers on every row
     vertical = fz_static[None, :] * (f[:, 2:3] / G - 1.0)
-    drag = 0.5 * p.air_density_kg_m3 * p.drag_area_m2 * np.square(v)
+    drag = aero_drag(v, p.drag_area_m2, p.air_density_kg_m3)
     d_long = (m * f[:, 0] + drag) * h / wheelbase
     longitudinal = 0.5 * d_long[:, None] * (REAR - FRONT)[None, :]
 
@@ -206,14 +210,34 @@ def model_corner_loads(
     aero = 0.5 * (np.broadcast_to(d_f, (n,))[:, None] * FRONT + np.broadcast_to(d_r, (n,))[:, None] * REAR)
 
     total = static + vertical + longitudinal + lateral + aero
-    # Independent relative errors added in quadrature; the dynamic floor covers the road inputs.
-    std = np.sqrt(
-        np.square(rel_std_static * (static + vertical))
-        + np.square(rel_std_transfer * (longitudinal + lateral))
-        + np.square(rel_std_aero * aero)
-        + std_dynamic_n**2
+    std = model_load_std(
+        static + vertical, longitudinal + lateral, aero, rel_std_static, rel_std_transfer, rel_std_aero, std_dynamic_n
     )
     return ModelLoads(total, static, vertical, longitudinal, lateral, aero, std)
+
+
+def model_load_std(
+    static_vertical_n: F64,
+    transfer_n: F64,
+    aero_n: F64,
+    rel_std_static: float,
+    rel_std_transfer: float,
+    rel_std_aero: float,
+    std_dynamic_n: float,
+) -> F64:
+    """1-sigma of :func:`model_corner_loads` from its three error groups (static plus vertical, the
+    longitudinal plus lateral transfers, aero), any equal shapes ((N, 4) or one (4,) row), N.
+
+    Independent relative errors added in quadrature; the dynamic floor covers the road inputs.
+    """
+    return np.asarray(
+        np.sqrt(
+            np.square(rel_std_static * static_vertical_n)
+            + np.square(rel_std_transfer * transfer_n)
+            + np.square(rel_std_aero * aero_n)
+            + std_dynamic_n**2
+        )
+    )
 
 
 @dataclass
@@ -243,12 +267,26 @@ def standstill_mask(
     speed_mps: npt.ArrayLike,
     specific_force: npt.ArrayLike,
     speed_max_mps: float = 0.3,
-    accel_tol_mps2: float = 0.3,
+    accel_tol_mps2: float = STANDSTILL_ACCEL_TOL_MPS2,
 ) -> npt.NDArray[np.bool_]:
     """(N,) True where the car stands still and level enough to read the static potentiometer offsets."""
     v = np.asarray(speed_mps, np.float64)
     f = np.asarray(specific_force, np.float64)
-    return np.asarray((np.abs(v) < speed_max_mps) & (np.abs(np.linalg.norm(f, axis=1) - G) < accel_tol_mps2))
+    return np.asarray(is_standstill(v, np.linalg.norm(f, axis=1), speed_max_mps, accel_tol_mps2), bool)
+
+
+def is_standstill(
+    speed_mps: Any, specific_force_norm: Any, speed_max_mps: float, accel_tol_mps2: float = STANDSTILL_ACCEL_TOL_MPS2
+) -> Any:
+    """:func:`standstill_mask` for plain floats (a bool) or equal-shaped arrays, from the speed, m/s,
+    and the norm of the specific force, m/s^2: slower than ``speed_max_mps`` and within
+    ``accel_tol_mps2`` of gravity. Operators only (no numpy call on one sample)."""
+    return (abs(speed_mps) < speed_max_mps) & (abs(specific_force_norm - G) < accel_tol_mps2)
+
+
+def aero_drag(speed_mps: Any, drag_area_m2: float, air_density_kg_m3: float) -> Any:
+    """Drag ``D = 0.5 rho CdA v^2``, N, for a float or an array of speeds, m/s (air assumed still)."""
+    return 0.5 * air_density_kg_m3 * drag_area_m2 * (speed_mps * speed_mps)
 
 
 def rate_cutoff_hz(fs_hz: float, cutoff_hz: float) -> float:
@@ -564,7 +602,7 @@ class OffsetCalibration:
         """One row of :meth:`update`: ((4,) offsets, on model-mean offsets)."""
         if self.static is not None:
             return self.static, False
-        complete = bool(np.all(np.isfinite(damper_travel_m)))
+        complete = bool(np.isfinite(damper_travel_m).all())
         if calibrate and complete:
             self._cal.append(np.asarray(damper_travel_m, np.float64))
             if len(self._cal) >= self.calibration_samples:
@@ -639,16 +677,53 @@ def potentiometer_std(
     travel_noise_std_m: float,
     rel_std_rate: float,
     std_damper_n: float,
+    offset_var_n2: F64 | float = 0.0,
 ) -> F64:
-    """(N, 4) 1-sigma of potentiometer loads: noise through the wheel rate, rate error, damper friction."""
+    """1-sigma of potentiometer loads, shaped like ``wheel_travel_m`` ((N, 4) or one (4,) row), N: noise
+    through the wheel rate, rate error, damper friction, and ``offset_var_n2`` (broadcast to it, N^2),
+    the variance the offsets add (see :data:`MODEL_MEAN_OFFSET_REL_STD`), all in quadrature."""
     kw = wheel_rate_n_per_m
     return np.asarray(
         np.sqrt(
-            np.square(kw * motion_ratio * travel_noise_std_m)[None, :]
+            np.square(kw * motion_ratio * travel_noise_std_m)
             + np.square(rel_std_rate * kw * wheel_travel_m)
             + std_damper_n**2
+            + offset_var_n2
         )
     )
+
+
+def offset_loads(
+    base_n: F64,
+    offsets_m: F64,
+    damper_travel_m: F64,
+    jacobian: F64,
+    motion_ratio: F64,
+    wheel_rate_n_per_m: F64,
+    travel_noise_std_m: float,
+    rel_std_rate: float,
+    std_damper_n: float,
+    offset_var_n2: F64 | float = 0.0,
+) -> tuple[F64, F64, F64]:
+    """Potentiometer loads at given offsets: ``Fz = Fz(0) - J x_0``, their 1-sigma
+    (:func:`potentiometer_std`, NaN where the load is) and the wheel travel ``(x_d - x_0) MR``.
+
+    Args:
+        base_n: zero-offset loads of :func:`suspension_loads` (NaN where a reading is missing), (N, 4)
+            or one (4,) row. offsets_m: damper offsets, m, (N, 4) or (4,) (NaN = unknown).
+        damper_travel_m: readings, m, like ``base_n``. jacobian: (4, 4) of :func:`offset_jacobian`.
+        motion_ratio, wheel_rate_n_per_m: (4,). travel_noise_std_m, rel_std_rate, std_damper_n,
+            offset_var_n2: see :func:`potentiometer_std`.
+
+    Returns:
+        (loads, N; 1-sigma, N; wheel travel, m), each shaped like ``base_n``.
+    """
+    total = base_n - offsets_m @ jacobian.T
+    xw = (damper_travel_m - offsets_m) * motion_ratio
+    std = potentiometer_std(
+        xw, motion_ratio, wheel_rate_n_per_m, travel_noise_std_m, rel_std_rate, std_damper_n, offset_var_n2
+    )
+    return np.asarray(total), np.where(np.isfinite(total), std, np.nan), np.asarray(xw)
 
 
 def potentiometer_corner_loads(
@@ -792,12 +867,10 @@ def potentiometer_corner_loads(
         x0_last, source = session_offsets(mask, xd, resid, jac, calibration_samples, x_given)
         x0 = np.broadcast_to(x0_last, (n, 4))
         model_mean = np.full(n, source == "model_mean")
-    total = base - x0 @ jac.T
-    xw = (xd - x0) * mr[None, :]
-    std = potentiometer_std(xw, mr, kw, travel_noise_std_m, rel_std_rate, std_damper_n)
     extra = np.where(model_mean[:, None], np.square(MODEL_MEAN_OFFSET_REL_STD * fz0)[None, :], 0.0)
-    std = np.sqrt(np.square(std) + extra)
-    std = np.where(np.isfinite(total), std, np.nan)
+    total, std, xw = offset_loads(
+        base, x0, xd, jac, mr, kw, travel_noise_std_m, rel_std_rate, std_damper_n, extra
+    )
     return PotentiometerLoads(total, std, xw, vw, xd_vel, np.asarray(x0_last, np.float64), source)
 
 
