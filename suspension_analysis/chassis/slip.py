@@ -137,11 +137,7 @@ def _invert_rows(
         args = [a[:, sl][m] for a in (fx, fy, fz, gam, vx)]
         pp = np.broadcast_to(p[sl], (n, width))[m]
         r = inverse_combined(model, args[0], args[1], args[2], args[3], vx=args[4], p=pp)
-        assert r.dfx_dkappa is not None and r.dfy_dalpha is not None
-        assert r.dfx_dkappa_0 is not None and r.dfy_dalpha_0 is not None
-        # local stiffnesses at the solution (the inverse returns them), floored at 5 % of the zero-slip ones
-        k_a = np.maximum(np.abs(r.dfy_dalpha), 0.05 * np.abs(r.dfy_dalpha_0))
-        k_k = np.maximum(np.abs(r.dfx_dkappa), 0.05 * np.abs(r.dfx_dkappa_0))
+        k_k, k_a = r.floored_stiffness()  # local stiffnesses at the solution, floored
         # scatter into the group's columns (views of the NaN / False prefilled outputs) through the mask:
         # a boolean index takes and puts in the same row-major order
         for key, val in (

@@ -45,6 +45,8 @@ _ROOT_ITERS = 60
 _ROOT_TOL = 1e-13
 _BLOCK = 16384  # points per block of the fast path: temporaries stay in L2 cache
 METHODS = ("newton", "scan")
+STIFFNESS_FLOOR = 0.05
+"""Least local stiffness used for slip uncertainties, as a share of the zero-slip stiffness."""
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,19 @@ class CombinedInverseResult:
     dfy_dalpha: FloatArray | None = None
     dfx_dkappa_0: FloatArray | None = None
     dfy_dalpha_0: FloatArray | None = None
+
+    def floored_stiffness(self) -> tuple[FloatArray, FloatArray]:
+        """(|dFx/dkappa|, |dFy/dalpha|) at the solution, each floored at :data:`STIFFNESS_FLOOR` times its
+        zero-slip value, N and N/rad: the slopes that turn a force's standard deviation into a slip's
+        (sigma_slip = sigma_F / slope). The floor keeps a solution near the force peak, where the slope
+        goes to zero, from reporting an unbounded slip uncertainty."""
+        kk, ka, kk0, ka0 = self.dfx_dkappa, self.dfy_dalpha, self.dfx_dkappa_0, self.dfy_dalpha_0
+        if kk is None or ka is None or kk0 is None or ka0 is None:
+            raise TyreInputError("floored_stiffness: this result carries no stiffnesses")
+        return (
+            np.maximum(np.abs(kk), STIFFNESS_FLOOR * np.abs(kk0)),
+            np.maximum(np.abs(ka), STIFFNESS_FLOOR * np.abs(ka0)),
+        )
 
 
 def _solve_1d_scan(

@@ -45,11 +45,10 @@ from suspension_analysis.tyre.coefficients import MF61Coefficients
 from suspension_analysis.tyre.combined import ENV_FD, ENV_ITERS, ENV_TOL, STEP_LIMIT
 from suspension_analysis.tyre.errors import TyreInputError
 from suspension_analysis.tyre.fastmath import FLOAT
-from suspension_analysis.tyre.inverse import inverse_combined
+from suspension_analysis.tyre.inverse import STIFFNESS_FLOOR, inverse_combined
 from suspension_analysis.tyre.model import TyreModel
 from suspension_analysis.tyre.pure_slip import ZINV_ITERS
 
-_STD_FLOOR = 0.05  # stiffness floor: 5 % of the zero-slip stiffness, as invert_slip
 _C_START = 100.0  # Newton's error constant C (e_(n+1) = C e_n^2) assumed until the steps have measured it
 
 Coef = tuple[float, ...]
@@ -653,8 +652,8 @@ class SlipTracker:
             zx, zy = st.zx, st.zy
             st.clear()  # the predictors restart from this solution
             st.zx, st.zy = zx, zy
-        sk = sx / max(abs(kk), _STD_FLOOR * abs(kk0))
-        sa = sy / max(abs(ka), _STD_FLOOR * abs(ka0))
+        sk = sx / max(abs(kk), STIFFNESS_FLOOR * abs(kk0))
+        sa = sy / max(abs(ka), STIFFNESS_FLOOR * abs(ka0))
         if sat:
             st.clear()  # a saturated solution is on the envelope: no warm start from it
         else:
@@ -687,11 +686,7 @@ class SlipTracker:
             vx = np.array([float(vx_mps[i]) for i in idx])
             p = np.array([self.pressure[i] for i in idx])
             r = inverse_combined(model, fx, fy, fz, g, vx=vx, p=p)
-            # the inverse's own stiffnesses, floored as invert_slip
-            assert r.dfx_dkappa is not None and r.dfy_dalpha is not None
-            assert r.dfx_dkappa_0 is not None and r.dfy_dalpha_0 is not None
-            k_a = np.maximum(np.abs(r.dfy_dalpha), _STD_FLOOR * np.abs(r.dfy_dalpha_0))
-            k_k = np.maximum(np.abs(r.dfx_dkappa), _STD_FLOOR * np.abs(r.dfx_dkappa_0))
+            k_k, k_a = r.floored_stiffness()  # the inverse's own stiffnesses, floored as invert_slip
             with np.errstate(divide="ignore", invalid="ignore"):
                 std_a = np.array([float(fy_std_n[i]) for i in idx]) / k_a
                 std_k = np.array([float(fx_std_n[i]) for i in idx]) / k_k
