@@ -1,21 +1,23 @@
 """Hostile input to the ``.tir`` reader: random text and bytes, truncation, hostile values, wrong types.
 
 Whatever the file holds, reading it and turning it into a tyre model ends either in a model whose
-coefficients are all finite (validity ranges may be open, ±inf) or in the tyre subpackage's
-documented :class:`~suspension_analysis.tyre.errors.TyreError` — never another exception.
+coefficients are all finite (validity ranges may be open, ±inf; keys left blank are NaN, not given) and
+whose forces are finite, or in the tyre subpackage's documented
+:class:`~suspension_analysis.tyre.errors.TyreError` — never another exception.
 """
 
 from __future__ import annotations
 
 import math
 import re
+import warnings
 from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from suspension_analysis.tyre.errors import TirError, TyreError
+from suspension_analysis.tyre.errors import TirError, TirWarning, TyreError
 from suspension_analysis.tyre.model import TyreModel, load_tir
 from suspension_analysis.tyre.params import KEY_SECTION, MANDATORY, parameters_from_tir
 from suspension_analysis.tyre.tir import parse_tir, read_tir
@@ -32,12 +34,19 @@ _OPEN_RANGE_KEYS = {"PRESMIN", "PRESMAX", "FZMAX", "KPUMIN", "KPUMAX", "ALPMIN",
 def _model_or_tyre_error(text: str) -> TyreModel | None:
     """Parse ``text`` into a model; None when refused with a TyreError. Any other exception fails."""
     try:
-        model = TyreModel.from_tir(parse_tir(text, path="hostile.tir"))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", TirWarning)
+            model = TyreModel.from_tir(parse_tir(text, path="hostile.tir"))
     except TyreError:
         return None
     for key, value in model.params.values.items():
-        if key in KEY_SECTION and key not in _OPEN_RANGE_KEYS:
+        if key in model.params.blank:
+            assert math.isnan(value), f"blank {key} = {value}"
+        elif key in KEY_SECTION and key not in _OPEN_RANGE_KEYS:
             assert math.isfinite(value), f"{key} = {value} accepted"
+    fz = model.fz_nominal_n
+    fx, fy = model.fx_fy(fz, 0.05, 0.05, 0.01, vx=16.7, p=model.params["NOMPRES"])
+    assert math.isfinite(float(fx)) and math.isfinite(float(fy)), "a blank key reached the forces"
     return model
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from suspension_analysis.errors import SuspensionAnalysisError
-from suspension_analysis.tyre.errors import TirError
+from suspension_analysis.tyre.errors import TirError, TirWarning
 from suspension_analysis.tyre.params import load_parameters, parameters_from_tir
 from suspension_analysis.tyre.tir import format_tir, parse_tir, read_tir, write_tir
 
@@ -35,7 +35,9 @@ PKX1 = 30
 PCY1 = 1.4
 PDY1 = 1.6
 PKY1 = -25
-PKY2 =
+PKY2 = 1.5
+[EXTRA]
+BREFF =
 [SHAPE]
 {radial width}
  1.0    0.0
@@ -67,21 +69,25 @@ def test_round_trip_reference(tmp_path: Path, shared_data: Callable[..., Path]) 
 def test_minimal_file_defaults_blank_and_table() -> None:
     tir = parse_tir(MINIMAL)
     assert tir.get("NOMPRES") == 1.8e5  # Fortran exponent
-    assert tir.find("PKY2").value is None  # type: ignore[union-attr]
+    assert tir.find("BREFF").value is None  # type: ignore[union-attr]
     assert tir.section("SHAPE").raw_lines == ["{radial width}", "1.0    0.0", "1.0    0.4"]  # type: ignore
-    p = parameters_from_tir(tir)
-    assert p["PKY2"] == 0.0  # blank -> default
-    assert p["LMUX"] == 1.0 and p["INFLPRES"] == 1.8e5 and p["VXLOW"] == 1.0
-    assert math.isinf(p["ALPMAX"]) and p["FZMIN"] == 0.0
+    with pytest.warns(TirWarning, match="BREFF"):
+        p = parameters_from_tir(tir)
+    assert math.isnan(p["BREFF"]) and p.blank == ("BREFF",)  # blank -> not given
+    # absent -> MFeval readTIR's built-in value (INFLPRES 220 kPa whatever NOMPRES is)
+    assert p["LMUX"] == 1.0 and p["INFLPRES"] == 2.2e5 and p["VXLOW"] == 1.0 and p["QSY1"] == 0.01
+    assert p["ALPMAX"] == 1.5 and p["FZMIN"] == 100.0 and p["FZMAX"] == 10000.0 and p["PHX1"] == 0.0
     assert parse_tir(format_tir(tir)) == tir
     assert p.replace(LMUY=0.6)["LMUY"] == 0.6
+    assert p.replace(BREFF=8.0).blank == ()
+    assert p.to_tir().find("BREFF").value is None  # type: ignore[union-attr]
 
 
 @pytest.mark.parametrize(
     ("old", "new", "key", "line"),
     [
         ("FITTYP = 61 $ version", "FITTYP = 72", "FITTYP", 6),
-        ("FITTYP = 61 $ version", "FITTYP = 62", "FITTYP", 6),
+        ("FITTYP = 61 $ version", "FITTYP = 21", "FITTYP", 6),
         ("FITTYP = 61 $ version", "FITTYP = 6", "FITTYP", 6),
         ("PDX1 = 1.5", "PDX1 = one", "PDX1", 17),
         ("PCX1 = 1.6", "PCX1 = 'x'", "PCX1", 16),
@@ -100,8 +106,8 @@ def test_bad_files_name_key_and_line(old: str, new: str, key: str, line: int) ->
 
 
 def test_missing_mandatory_key() -> None:
-    with pytest.raises(TirError, match="PKY1"):
-        parameters_from_tir(parse_tir(MINIMAL.replace("PKY1 = -25\n", "")))
+    with pytest.raises(TirError, match="FITTYP"):
+        parameters_from_tir(parse_tir(MINIMAL.replace("FITTYP = 61 $ version\n", "")))
 
 
 def test_garbage_lines() -> None:

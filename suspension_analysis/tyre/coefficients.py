@@ -47,6 +47,9 @@ _COMBINED_KEYS = {
 """The combined-slip file coefficients that :class:`MF61Coefficients` holds as fields (field: key)."""
 
 
+_RANGE_KEYS = ("PRESMIN", "PRESMAX", "FZMIN", "FZMAX", "KPUMIN", "KPUMAX", "ALPMIN", "ALPMAX", "CAMMIN", "CAMMAX")
+
+
 class PointCoefficients(NamedTuple):
     """Slip-independent terms of one or more operating points (arrays of the broadcast shape, or floats).
 
@@ -151,6 +154,8 @@ class MF61Coefficients:
     inflpres: float
     nompres: float
     input_limits: tuple[float, float, float, float, float]
+    fz_min: float
+    """FZMIN, the lower load limit of the moment and radius equations (0 where blank: the load is >= 0)."""
     point_constants: tuple[Any, ...]
     """The file coefficients :meth:`terms` reads, then fz0p, cx, cy and ``limits`` (one unpack)."""
 
@@ -159,7 +164,16 @@ class MF61Coefficients:
         """Prepared constants of the coefficient set ``values`` (every MF 6.1 key, defaults applied)."""
         k: dict[str, Any] = dict(values)
         inf = math.inf
-        slip = (k["KPUMIN"], k["KPUMAX"], k["ALPMIN"], k["ALPMAX"]) if limits else (-inf, inf, -inf, inf)
+
+        def lim(key: str, open_value: float) -> float:
+            # a blank (NaN) limit is switched off, as MFeval's comparisons with NaN never clip
+            v = float(k[key])
+            return open_value if math.isnan(v) else v
+
+        lo_hi = {key: lim(key, -inf if key.endswith("MIN") else inf) for key in _RANGE_KEYS}
+        slip = (-inf, inf, -inf, inf)
+        if limits:
+            slip = (lo_hi["KPUMIN"], lo_hi["KPUMAX"], lo_hi["ALPMIN"], lo_hi["ALPMAX"])
 
         def search(lo: float, hi: float, which: str) -> tuple[float, float]:
             dlo, dhi = DEFAULT_SLIP_RANGE[which]
@@ -177,12 +191,13 @@ class MF61Coefficients:
             k_hi=slip[1],
             a_lo=slip[2],
             a_hi=slip[3],
-            kappa_range=search(k["KPUMIN"], k["KPUMAX"], "kappa"),
-            alpha_range=search(k["ALPMIN"], k["ALPMAX"], "alpha"),
+            kappa_range=search(lo_hi["KPUMIN"], lo_hi["KPUMAX"], "kappa"),
+            alpha_range=search(lo_hi["ALPMIN"], lo_hi["ALPMAX"], "alpha"),
             vxlow=k["VXLOW"],
             inflpres=k["INFLPRES"],
             nompres=k["NOMPRES"],
-            input_limits=(k["FZMAX"], k["CAMMIN"], k["CAMMAX"], k["PRESMIN"], k["PRESMAX"]),
+            input_limits=(lo_hi["FZMAX"], lo_hi["CAMMIN"], lo_hi["CAMMAX"], lo_hi["PRESMIN"], lo_hi["PRESMAX"]),
+            fz_min=max(lo_hi["FZMIN"], 0.0),
             point_constants=(*(k[name] for name in _POINT_KEYS), fz0p, cx, cy, bool(limits)),
         )
 

@@ -33,5 +33,9 @@ class TirError(TyreError):
         self.path = path
 
 
+class TirWarning(UserWarning):
+    """A ``.tir`` file is usable but incomplete: it names the blank keys whose outputs will be NaN."""
+
+
 class TyreInputError(TyreError):
     """Inputs to a tyre-model call are malformed (shape, dtype, mode number, ...)."""

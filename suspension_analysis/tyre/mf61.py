@@ -128,13 +128,13 @@ def evaluate(
         low_a = speed_sum < vxlow
         if np.any(low_a):
             alpha = np.where(low_a, alpha * speed_sum / vxlow, alpha)
-        alpha = np.clip(alpha, k["ALPMIN"], k["ALPMAX"])
-        kappa = np.clip(kappa, k["KPUMIN"], k["KPUMAX"])
+        alpha = np.clip(alpha, c.a_lo, c.a_hi)
+        kappa = np.clip(kappa, c.k_lo, c.k_hi)
     fz, gamma, p = (_f(x) for x in c.clip_inputs(fz_in, gamma, p))  # Fz < 0 -> 0 in every mode
     need_omega = mode.turn_slip or not forces_only
     # the load without the FZMAX limit (the forces alone do not use it)
     u_fz = np.maximum(fz_in, 0.0) if mode.limits and need_omega else fz
-    fz_low = np.maximum(fz, k["FZMIN"]) if mode.limits and not forces_only else fz  # moments, radii
+    fz_low = np.maximum(fz, c.fz_min) if mode.limits and not forces_only else fz  # moments, radii
 
     fnomin, r0, lfzo = k["FNOMIN"], k["UNLOADED_RADIUS"], k["LFZO"]
     fz0p = c.fz0p  # (4.E1)
@@ -341,7 +341,7 @@ def evaluate(
 
     # ---------------- overturning moment (TNO equation manual form; equals Besselink's (49))
     fz_x = fz
-    fzmin = k["FZMIN"]
+    fzmin = c.fz_min
     if fzmin > 0:
         fz_x = np.where(fz < fzmin, fz * (fz / fzmin) ** 2, fz)
     fyn, fzn = fy / fnomin, fz_x / fnomin
@@ -407,8 +407,9 @@ def evaluate(
         xq = (-q_fz1 + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * q_fz2)
     else:
         xq = -cq / q_fz1  # linear law (MFeval would divide 0/0 here)
-    rho_fr = np.maximum(xq * r0, 0.0)
-    rl = np.maximum(romega - rho_fr, 0.0)
+    # MATLAB's max(NaN, 0) is 0 (a blank VERTICAL_STIFFNESS gives rho = 0, Rl = R_omega, Cz = Inf): fmax
+    rho_fr = np.fmax(xq * r0, 0.0)
+    rl = np.fmax(romega - rho_fr, 0.0)
     rho = np.where(fz_low == 0, 1e-6, rho_fr)
     cz = fz_low / rho
 

@@ -159,30 +159,34 @@ class TyreModel:
         """The prepared coefficients every evaluation of this tyre uses, for ``mode``'s limit checks."""
         return self._prepared[Mode.parse(mode).limits]
 
-    # ---- ranges of validity of the file (open where the file gives none)
+    # ---- ranges of validity of the file (open where the file gives none or leaves a limit blank)
     @property
     def fz_nominal_n(self) -> float:
         return self._k["FNOMIN"]
 
+    def _range(self, lo: str, hi: str) -> tuple[float, float]:
+        a, b = self._k[lo], self._k[hi]
+        return (-np.inf if np.isnan(a) else a), (np.inf if np.isnan(b) else b)
+
     @property
     def alpha_range_rad(self) -> tuple[float, float]:
-        return self._k["ALPMIN"], self._k["ALPMAX"]
+        return self._range("ALPMIN", "ALPMAX")
 
     @property
     def kappa_range(self) -> tuple[float, float]:
-        return self._k["KPUMIN"], self._k["KPUMAX"]
+        return self._range("KPUMIN", "KPUMAX")
 
     @property
     def fz_range_n(self) -> tuple[float, float]:
-        return self._k["FZMIN"], self._k["FZMAX"]
+        return self._range("FZMIN", "FZMAX")
 
     @property
     def gamma_range_rad(self) -> tuple[float, float]:
-        return self._k["CAMMIN"], self._k["CAMMAX"]
+        return self._range("CAMMIN", "CAMMAX")
 
     @property
     def pressure_range_pa(self) -> tuple[float, float]:
-        return self._k["PRESMIN"], self._k["PRESMAX"]
+        return self._range("PRESMIN", "PRESMAX")
 
     def _defaults(self, vx: ArrayLike | None, p: ArrayLike | None) -> tuple[ArrayLike, ArrayLike]:
         vx_ = self._k["LONGVL"] if vx is None else vx

@@ -1,0 +1,152 @@
+"""Parity with MFeval 4.3.1 on files beyond the shared MF 6.1 sample: blank fields, Q_FZ2 = 0, MF 6.2.
+
+Reference tables: ``test/data/mfeval_{blank,mf62}_mode*.csv`` (made by ``scripts/make_mfeval_tables.py``,
+see ``test/data/PROVENANCE.md``) and the shared ``mfeval_{PacejkaBook,FSAE}_Defaults_mode*.csv``
+(``PROVENANCE_more.md``). Every column but instKya (a row-difference, meaningless for a table) is compared:
+the NaN / Inf pattern exactly, finite values to 1e-3 N (N·m) for forces and moments, 1e-6 relative otherwise.
+"""
+
+from __future__ import annotations
+
+import re
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from suspension_analysis.tyre import TirError, TyreModel, mfeval
+from suspension_analysis.tyre.compat import MFEVAL_COLUMNS
+from suspension_analysis.tyre.errors import TirWarning
+from suspension_analysis.tyre.inverse import inverse_combined, inverse_lateral
+from suspension_analysis.tyre.tir import parse_tir
+from test.helpers.paths import shared_path
+
+DATA = Path(__file__).parent / "data"
+SHARED = shared_path("tyre", "MagicFormula61_Parameters.tir").parent
+FORCE_COLUMNS = {"Fx", "Fy", "Fz", "Mx", "My", "Mz", "Mzr"}
+BLANKED = ("VERTICAL_STIFFNESS", "BREFF", "DREFF", "FREFF", "FZMIN", "FZMAX")
+
+
+def blank_copy(text: str, keys: tuple[str, ...] = BLANKED) -> str:
+    """``text`` with the value of each key removed, comment and line end kept (as the table generator)."""
+    for key in keys:
+        text, n = re.subn(rf"^({key}\s*=\s*)[^\s$!]+", r"\1", text, flags=re.M)
+        assert n == 1, key
+    return text
+
+
+def compare(out: np.ndarray, ref: np.ndarray, skip: frozenset[str] = frozenset()) -> dict[str, int]:
+    """Assert ``out`` equals MFeval's ``ref`` column by column (all but ``skip`` and instKya); returns the
+    number of rows in which each skipped column differs."""
+    assert out.shape == ref.shape
+    differ: dict[str, int] = {}
+    for j, name in enumerate(MFEVAL_COLUMNS):
+        if name == "instKya":
+            continue
+        o, r = out[:, j], ref[:, j]
+        same_special = (np.isnan(o) == np.isnan(r)) & (np.isposinf(o) == np.isposinf(r)) & (
+            np.isneginf(o) == np.isneginf(r)
+        )
+        finite = np.isfinite(r) & np.isfinite(o)
+        with np.errstate(invalid="ignore"):
+            err = np.abs(o - r)
+        if name in FORCE_COLUMNS:
+            bad = finite & (err > 1e-3)
+        else:
+            bad = finite & (err / np.maximum(1.0, np.abs(r)) > 1e-6)
+        bad |= ~same_special
+        if name in skip:
+            differ[name] = int(bad.sum())
+            continue
+        rows = np.flatnonzero(bad)
+        assert rows.size == 0, (
+            f"column {name}: {rows.size} rows differ, e.g. row {rows[0]}: {o[rows[0]]!r} vs MFeval {r[rows[0]]!r}"
+        )
+    return differ
+
+
+def _table(folder: Path, stem: str) -> tuple[np.ndarray, np.ndarray]:
+    inputs = np.loadtxt(folder / f"{stem}_inputs.csv", delimiter=",", skiprows=1)
+    ref = np.genfromtxt(folder / f"{stem}.csv", delimiter=",", skip_header=1)
+    assert ref.shape == (inputs.shape[0], 30)
+    return inputs, ref
+
+
+# ---------------------------------------------------------------- blank fields
+
+
+@pytest.fixture(scope="module")
+def blank_tir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    src = (SHARED / "MagicFormula61_Parameters.tir").read_bytes().decode("latin-1")
+    path = tmp_path_factory.mktemp("blank") / "blank.tir"
+    path.write_bytes(blank_copy(src).encode("latin-1"))
+    return path
+
+
+@pytest.fixture(scope="module")
+def blank_model(blank_tir: Path) -> TyreModel:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TirWarning)
+        return TyreModel.from_tir(blank_tir)
+
+
+def test_blank_fields_warn_once_naming_them(blank_tir: Path) -> None:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model = TyreModel.from_tir(blank_tir)
+    tir_warnings = [w for w in caught if issubclass(w.category, TirWarning)]
+    assert len(tir_warnings) == 1
+    text = str(tir_warnings[0].message)
+    assert all(key in text for key in BLANKED)
+    assert model.params.blank == BLANKED
+    assert all(np.isnan(model.params[key]) for key in BLANKED)
+    # a blank limit is switched off, not NaN, for the callers of the validity ranges
+    assert model.fz_range_n == (-np.inf, np.inf)
+
+
+@pytest.mark.parametrize("use_mode", [111, 121, 211, 112])
+def test_blank_fields_match_mfeval(blank_model: TyreModel, use_mode: int) -> None:
+    inputs, ref = _table(DATA, f"mfeval_blank_mode{use_mode}")
+    out = mfeval(blank_model, inputs, use_mode)
+    compare(out, ref)
+    # the pattern the table holds: Re, 2a, 2b NaN; rho 0 and Cz Inf where loaded; forces all finite
+    col = {name: j for j, name in enumerate(MFEVAL_COLUMNS)}
+    assert np.all(np.isnan(out[:, [col["Re"], col["2a"], col["2b"]]]))
+    loaded = inputs[:, 0] > 0
+    assert np.all(np.isposinf(out[loaded, col["Cz"]])) and np.all(out[loaded, col["rho"]] == 0.0)
+    assert np.all(np.isfinite(out[:, [col[n] for n in ("Fx", "Fy", "Mx", "My", "Mz")]]))
+
+
+def test_blank_file_inverts_slips(blank_model: TyreModel) -> None:
+    """The slip inversion needs only forces: it recovers the slips that made them."""
+    rng = np.random.default_rng(3)
+    n = 200
+    fz = rng.uniform(2000.0, 9000.0, n)
+    kappa = rng.uniform(-0.05, 0.05, n)
+    alpha = rng.uniform(-0.05, 0.05, n)
+    fx, fy = blank_model.fx_fy(fz, kappa, alpha, 0.0)
+    res = inverse_combined(blank_model, fx, fy, fz)
+    assert not res.saturated.any()
+    np.testing.assert_allclose(res.kappa, kappa, atol=1e-8)
+    np.testing.assert_allclose(res.alpha_rad, alpha, atol=1e-8)
+    _, fy_pure = blank_model.fx_fy(fz, 0.0, alpha, 0.0)
+    np.testing.assert_allclose(inverse_lateral(blank_model, fy_pure, fz).slip, alpha, atol=1e-8)
+
+
+def test_absent_key_takes_mfeval_default(blank_tir: Path) -> None:
+    text = blank_tir.read_bytes().decode("latin-1")
+    gone = re.sub(r"^(BREFF|FZMAX)\s*=.*$", "", text, flags=re.M)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TirWarning)
+        model = TyreModel.from_tir(parse_tir(gone))
+    assert model.params["BREFF"] == 8.4 and model.params["FZMAX"] == 10000.0  # readTIR's built-in values
+    assert "BREFF" not in model.params.blank
+
+
+@pytest.mark.parametrize(("key", "force"), [("PDY1", "Fy"), ("PKX1", "Fx"), ("FNOMIN", "Fx and Fy")])
+def test_blank_force_coefficient_is_refused_naming_it(blank_tir: Path, key: str, force: str) -> None:
+    text = blank_copy(blank_tir.read_bytes().decode("latin-1"), (key,))
+    with pytest.raises(TirError, match=f"key {key}: blank, and {force} cannot be computed") as info:
+        TyreModel.from_tir(parse_tir(text))
+    assert info.value.key == key and info.value.line is not None
