@@ -51,10 +51,10 @@ def compare(out: np.ndarray, ref: np.ndarray, skip: frozenset[str] = frozenset()
         finite = np.isfinite(r) & np.isfinite(o)
         with np.errstate(invalid="ignore"):
             err = np.abs(o - r)
-        if name in FORCE_COLUMNS:
-            bad = finite & (err > 1e-3)
-        else:
-            bad = finite & (err / np.maximum(1.0, np.abs(r)) > 1e-6)
+            if name in FORCE_COLUMNS:
+                bad = finite & (err > 1e-3)
+            else:
+                bad = finite & (err / np.maximum(1.0, np.abs(r)) > 1e-6)
         bad |= ~same_special
         if name in skip:
             differ[name] = int(bad.sum())
@@ -150,3 +150,40 @@ def test_blank_force_coefficient_is_refused_naming_it(blank_tir: Path, key: str,
     with pytest.raises(TirError, match=f"key {key}: blank, and {force} cannot be computed") as info:
         TyreModel.from_tir(parse_tir(text))
     assert info.value.key == key and info.value.line is not None
+
+
+# ---------------------------------------------------------------- Q_FZ2 = 0 (MFeval's own example files)
+
+Q_FZ2_ZERO_COLUMNS = frozenset({"rho", "Rl", "Cz"})
+"""The columns where the linear deflection law (Q_FZ2 = 0) differs from MFeval, which divides 0/0 there and
+reports rho = 0, Rl = R_omega, Cz = Inf (see the shared PROVENANCE_more.md)."""
+
+
+@pytest.mark.parametrize("name", ["PacejkaBook_Defaults", "FSAE_Defaults"])
+@pytest.mark.parametrize("use_mode", [111, 121, 112, 122, 222])
+def test_q_fz2_zero_files_match_mfeval_but_the_deflection(name: str, use_mode: int) -> None:
+    model = TyreModel.from_tir(SHARED / f"{name}.tir")
+    assert model.params["Q_FZ2"] == 0.0
+    inputs, ref = _table(SHARED, f"mfeval_{name}_mode{use_mode}")
+    out = mfeval(model, inputs, use_mode)
+    differ = compare(out, ref, skip=Q_FZ2_ZERO_COLUMNS)
+    col = {n: j for j, n in enumerate(MFEVAL_COLUMNS)}
+    loaded = out[:, col["Fz"]] > 0
+    # MFeval's degenerate reading, and the linear law here: rho = Fz / (Cz0 (1 + PFZ1 dpi) corr), Cz finite
+    assert np.all(ref[loaded, col["rho"]] == 0.0) and np.all(np.isposinf(ref[loaded, col["Cz"]]))
+    assert np.all(out[loaded, col["rho"]] > 0.0) and np.all(np.isfinite(out[loaded, col["Cz"]]))
+    assert np.all(out[:, col["Rl"]] < ref[:, col["Rl"]] + 1e-15)
+    assert min(differ["rho"], differ["Cz"]) >= int(loaded.sum())
+    if use_mode % 10 == 2:  # QDZ9..11 = 0: MFeval's turn-slip Mz is NaN in every row, and here too
+        assert np.all(np.isnan(out[:, col["Mz"]])) and np.all(np.isnan(out[:, col["Mzr"]]))
+
+
+def test_q_fz2_zero_linear_law_equals_small_q_fz2_limit() -> None:
+    """The linear law is the Q_FZ2 -> 0 limit of the quadratic one (the physically right reading)."""
+    model = TyreModel.from_tir(SHARED / "PacejkaBook_Defaults.tir")
+    x = np.array([[2000.0, 0.02, 0.03, 0.01, 0.0, 20.0, 0.0], [6000.0, -0.05, -0.1, 0.0, 0.0, 30.0, 0.0]])
+    rho0 = mfeval(model, x, 111)[:, 13]
+    # Q_V2 = Q_FCX = Q_FCY = 0 and P = NOMPRES in this file: Fz = Cz0 rho exactly
+    np.testing.assert_allclose(rho0, x[:, 0] / model.params["VERTICAL_STIFFNESS"], rtol=1e-14)
+    rho_small = mfeval(model.with_scaling(Q_FZ2=1e-8), x, 111)[:, 13]
+    np.testing.assert_allclose(rho0, rho_small, rtol=1e-5)

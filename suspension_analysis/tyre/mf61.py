@@ -13,11 +13,16 @@ code follows MFeval (and says so): Dt and Bt from (A60)/(A58) with signed camber
 (A54)/(A55), My from (A48), Mx from the TNO equation manual, ``t`` multiplied by LFZO, LMUY*/LMUX'
 with Amu = 1, the limit checks and low-speed reductions of ``Solver.parseInputs``.
 
-Two deliberate departures from MFeval (documented, outside the reference's own test grid):
+Three deliberate departures from MFeval (documented, outside the reference's own test grid):
 - the effective rolling radius iteration converges each point on its own (MFeval stops the whole batch
   when any one row converges, which makes results depend on the batch); this equals MFeval row by row;
 - in turn-slip mode at ``phit = 0`` MFeval's ``zeta7 = acos(Mzp90/|Drp|)`` is 0/0 = NaN; here the
-  ratio's limit for ``phit -> 0`` is used, so Mz is finite and continuous.
+  ratio's limit for ``phit -> 0`` is used, so Mz is finite and continuous (where QDZ9..QDZ11 are all 0,
+  MFeval's Drp is 0 at every phit and Mz, Mzr are NaN in both);
+- with ``Q_FZ2 = 0`` (e.g. MFeval's PacejkaBook_Defaults and FSAE_Defaults examples) the deflection law
+  Fz = (Q_FZ1 rho/R0 + Q_FZ2 (rho/R0)^2) corr Fz0 is linear and solved as such, rho = R0 Fz / (Q_FZ1 corr Fz0)
+  (the Q_FZ2 -> 0 limit of the quadratic root); MFeval's quadratic formula divides 0/0 there and reports
+  rho = 0, Rl = R_omega, Cz = Inf. Only those three outputs differ.
 
 The slip-independent terms of the force equations come from
 :meth:`suspension_analysis.tyre.coefficients.MF61Coefficients.point` (shared with the inverse and the
