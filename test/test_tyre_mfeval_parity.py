@@ -19,6 +19,7 @@ from suspension_analysis.tyre import TirError, TyreModel, mfeval
 from suspension_analysis.tyre.compat import MFEVAL_COLUMNS
 from suspension_analysis.tyre.errors import TirWarning
 from suspension_analysis.tyre.inverse import inverse_combined, inverse_lateral
+from suspension_analysis.tyre.mf61 import _fz_62
 from suspension_analysis.tyre.tir import parse_tir
 from test.helpers.paths import shared_path
 
@@ -187,3 +188,56 @@ def test_q_fz2_zero_linear_law_equals_small_q_fz2_limit() -> None:
     np.testing.assert_allclose(rho0, x[:, 0] / model.params["VERTICAL_STIFFNESS"], rtol=1e-14)
     rho_small = mfeval(model.with_scaling(Q_FZ2=1e-8), x, 111)[:, 13]
     np.testing.assert_allclose(rho0, rho_small, rtol=1e-5)
+
+
+# ---------------------------------------------------------------- MF 6.2 (FITTYP 62)
+
+
+@pytest.fixture(scope="module")
+def mf62() -> TyreModel:
+    return TyreModel.from_tir(DATA / "MagicFormula62_Parameters.tir")
+
+
+RADIUS_COLUMNS = frozenset({"rho", "Rl", "Cz"})
+
+
+def _mfeval_secant_converged(model: TyreModel, inputs: np.ndarray, ref: np.ndarray, limits: bool) -> np.ndarray:
+    """Rows where MFeval's own loaded radius satisfies the MF 6.2 vertical force law to its tolerance
+    (FNOMIN 1e-6), evaluated with MFeval's outputs. Elsewhere its secant stopped unconverged after 18 updates
+    (at a few loads below ~6 % of FNOMIN, with Rl beyond R0), and the iterate it returns depends on every
+    rounding on the way."""
+    k = model.params.values
+    r0 = k["UNLOADED_RADIUS"]
+    col = {n: j for j, n in enumerate(MFEVAL_COLUMNS)}
+    gamma = ref[:, col["gamma"]]
+    if limits:
+        gamma = np.clip(gamma, k["CAMMIN"], k["CAMMAX"])
+    dpi = (ref[:, col["P"]] - k["NOMPRES"]) / k["NOMPRES"]
+    omega = ref[:, col["omega"]]
+    romega = r0 * (k["Q_RE0"] + k["Q_V1"] * (omega * r0 / k["LONGVL"]) ** 2)
+    with np.errstate(all="ignore"):
+        fz, _ = _fz_62(k, ref[:, col["Rl"]], ref[:, col["Fx"]], ref[:, col["Fy"]], gamma, omega, romega, dpi)
+    return np.abs(fz - np.maximum(inputs[:, 0], 0.0)) <= k["FNOMIN"] * 1e-6
+
+
+@pytest.mark.parametrize("use_mode", [111, 121, 211, 112])
+def test_mf62_matches_mfeval(mf62: TyreModel, use_mode: int) -> None:
+    assert mf62.params.fittyp == 62 and mf62.params["Q_CAM1"] == 85.19 and mf62.params["Q_FYS3"] == 88211.7
+    inputs, ref = _table(DATA, f"mfeval_mf62_mode{use_mode}")
+    out = mfeval(mf62, inputs, use_mode)
+    compare(out, ref, skip=RADIUS_COLUMNS)  # every other column, every row
+    ok = _mfeval_secant_converged(mf62, inputs, ref, use_mode < 200)
+    assert ok.mean() > 0.94
+    compare(out[ok], ref[ok])  # the radius columns where MFeval's secant converged
+
+
+def test_mf62_vertical_terms_change_only_the_radius(mf62: TyreModel) -> None:
+    """The MF 6.2 terms move rho, Rl and Cz (and nothing else) away from the MF 6.1 law of the same file."""
+    inputs, _ = _table(DATA, "mfeval_mf62_mode111")
+    as61 = TyreModel(mf62.params.replace(FITTYP=61.0))
+    a, b = mfeval(mf62, inputs, 111), mfeval(as61, inputs, 111)
+    col = {n: j for j, n in enumerate(MFEVAL_COLUMNS)}
+    moved = [n for n in MFEVAL_COLUMNS if n != "instKya" and not np.allclose(a[:, col[n]], b[:, col[n]], rtol=1e-12)]
+    assert moved == ["rho", "Rl", "Cz"]
+    camber = np.abs(inputs[:, 3]) > 0.02
+    assert np.all(np.abs(a[camber, col["rho"]] - b[camber, col["rho"]]) > 1e-7)

@@ -1,4 +1,4 @@
-"""Magic Formula 6.1 steady-state tyre model, numerically matching MFeval 4.3.1 (``Solver.m``).
+"""Magic Formula 6.1 / 6.2 steady-state tyre model, numerically matching MFeval 4.3.1 (``Solver.m``).
 
 Everything is vectorised over arrays that broadcast against each other (a scalar load with an array of
 slips costs only the slip-dependent work). Axes and signs are ISO-W / TYDEX-W as in MF-Tyre and MFeval:
@@ -23,6 +23,10 @@ Three deliberate departures from MFeval (documented, outside the reference's own
   Fz = (Q_FZ1 rho/R0 + Q_FZ2 (rho/R0)^2) corr Fz0 is linear and solved as such, rho = R0 Fz / (Q_FZ1 corr Fz0)
   (the Q_FZ2 -> 0 limit of the quadratic root); MFeval's quadratic formula divides 0/0 there and reports
   rho = 0, Rl = R_omega, Cz = Inf. Only those three outputs differ.
+
+MF 6.2 files (FITTYP = 62) are evaluated as MFeval evaluates them: the same force and moment equations,
+and the MF 6.2 loaded-radius model (:func:`_rho_rl_62`: the vertical force law with the camber deflection
+Q_CAM1..3, the camber/side-force asymmetry Q_FYS1..3 and Q_FCY2, solved for Rl by MFeval's secant method).
 
 The slip-independent terms of the force equations come from
 :meth:`suspension_analysis.tyre.coefficients.MF61Coefficients.point` (shared with the inverse and the
@@ -391,32 +395,12 @@ def evaluate(
     my = np.where(u_kappa < lo, -my, my)
     my = np.where(u_vx == 0, 0.0, my)
 
-    # ---------------- loaded radius, deflection, vertical stiffness (MF 6.1, Besselink (A3.3))
+    # ---------------- loaded radius, deflection, vertical stiffness
     cz0 = k["VERTICAL_STIFFNESS"]
-    q_fz2 = k["Q_FZ2"]
-    q_fz1 = math.sqrt((cz0 * r0 / fnomin) ** 2 - 4.0 * q_fz2)
-    ext = (
-        (
-            1.0
-            + k["Q_V2"] * (r0 / v0) * np.abs(omega)
-            - (k["Q_FCX"] * fx / fnomin) ** 2
-            - (k["Q_FCY"] * fy / fnomin) ** 2
-        )
-        * (1.0 + k["PFZ1"] * dpi)
-        * fnomin
-    )
-    cq = -fz_low / ext
-    disc = q_fz1 * q_fz1 - 4.0 * q_fz2 * cq
-    if q_fz2 != 0.0:
-        # MATLAB takes real() of a complex root when disc < 0: that is -B/(2A)
-        xq = (-q_fz1 + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * q_fz2)
+    if k["FITTYP"] == 62.0:
+        rho, rl, cz = _rho_rl_62(k, u_fz, fz, fx, fy, gamma, omega, romega, dpi)
     else:
-        xq = -cq / q_fz1  # linear law (MFeval would divide 0/0 here)
-    # MATLAB's max(NaN, 0) is 0 (a blank VERTICAL_STIFFNESS gives rho = 0, Rl = R_omega, Cz = Inf): fmax
-    rho_fr = np.fmax(xq * r0, 0.0)
-    rl = np.fmax(romega - rho_fr, 0.0)
-    rho = np.where(fz_low == 0, 1e-6, rho_fr)
-    cz = fz_low / rho
+        rho, rl, cz = _rho_rl_61(k, fz_low, fx, fy, omega, romega, dpi)
 
     # ---------------- contact patch (Besselink (9), (10)) with MFeval's bottoming clamp
     ncz = cz0 * (1.0 + k["PFZ1"] * dpi)
@@ -509,3 +493,127 @@ def _rolling_radius(
         omega[idx], romega[idx], re[idx] = om, rom, nre
         active[idx] = still
     return re.reshape(shape), romega.reshape(shape), omega.reshape(shape)
+
+
+def _rho_rl_61(
+    k: Mapping[str, float], fz_low: Any, fx: Any, fy: Any, omega: Any, romega: Any, dpi: Any
+) -> tuple[Any, Any, Any]:
+    """MF 6.1 deflection rho, loaded radius Rl and secant vertical stiffness Cz (Besselink (A3.3), Pacejka
+    (A3.2)): the quadratic load-deflection law solved for rho at the FZMIN-limited load ``fz_low``."""
+    r0, fnomin, v0 = k["UNLOADED_RADIUS"], k["FNOMIN"], k["LONGVL"]
+    cz0 = k["VERTICAL_STIFFNESS"]
+    q_fz2 = k["Q_FZ2"]
+    q_fz1 = math.sqrt((cz0 * r0 / fnomin) ** 2 - 4.0 * q_fz2)
+    ext = (
+        (
+            1.0
+            + k["Q_V2"] * (r0 / v0) * np.abs(omega)
+            - (k["Q_FCX"] * fx / fnomin) ** 2
+            - (k["Q_FCY"] * fy / fnomin) ** 2
+        )
+        * (1.0 + k["PFZ1"] * dpi)
+        * fnomin
+    )
+    cq = -fz_low / ext
+    disc = q_fz1 * q_fz1 - 4.0 * q_fz2 * cq
+    if q_fz2 != 0.0:
+        # MATLAB takes real() of a complex root when disc < 0: that is -B/(2A)
+        xq = (-q_fz1 + np.sqrt(np.maximum(disc, 0.0))) / (2.0 * q_fz2)
+    else:
+        xq = -cq / q_fz1  # linear law (MFeval would divide 0/0 here)
+    # MATLAB's max(NaN, 0) is 0 (a blank VERTICAL_STIFFNESS gives rho = 0, Rl = R_omega, Cz = Inf): fmax
+    rho_fr = np.fmax(xq * r0, 0.0)
+    rl = np.fmax(romega - rho_fr, 0.0)
+    rho = np.where(fz_low == 0, 1e-6, rho_fr)
+    cz = fz_low / rho
+    return rho, rl, cz
+
+
+def _rho_rl_62(
+    k: Mapping[str, float],
+    fz: Any,
+    fz_lim: Any,
+    fx: Any,
+    fy: Any,
+    gamma: Any,
+    omega: Any,
+    romega: Any,
+    dpi: Any,
+) -> tuple[Any, Any, Any]:
+    """MF 6.2 deflection rho, loaded radius Rl and secant vertical stiffness Cz at the load ``fz`` (N, >= 0,
+    not FZMAX-limited), as MFeval's ``calculateRhoRl62``; Cz = ``fz_lim`` / rho with the load the forces use
+    (FZMAX-limited with the limit checks), as MFeval.
+
+    The MF 6.2 vertical force (:func:`_fz_62`) is a function of Rl, so Rl is found by the secant method as
+    MFeval does it (start 0.95 R0 and R0, stop where |Fz(Rl) - Fz| <= FNOMIN 1e-6, at most 18 updates,
+    each point on its own; the older of the two iterates is replaced only where the newer is better).
+    Arrays broadcast; the results have the broadcast shape.
+    """
+    r0 = k["UNLOADED_RADIUS"]
+    shape = np.broadcast_shapes(*(np.shape(a) for a in (fz, fz_lim, fx, fy, gamma, omega, romega, dpi)))
+    fz, fz_lim, fx, fy, gamma, omega, romega, dpi = (
+        np.broadcast_to(np.asarray(a, dtype=np.float64), shape).reshape(-1)
+        for a in (fz, fz_lim, fx, fy, gamma, omega, romega, dpi)
+    )
+    tol = k["FNOMIN"] * 1e-6
+
+    def miss(rl: FloatArray) -> FloatArray:
+        return _fz_62(k, rl, fx, fy, gamma, omega, romega, dpi)[0] - fz
+
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        x0 = np.full(fz.shape, 0.95 * r0)
+        x1 = np.full(fz.shape, r0)
+        y0, y1 = miss(x0), miss(x1)
+        todo = np.ones(fz.shape, dtype=bool)
+        x = x1.copy()
+        for _ in range(18):
+            trial = x1 - (x1 - x0) / (y1 - y0) * y1
+            x[todo] = trial[todo]
+            y = miss(x)
+            todo &= np.abs(y) > tol
+            if not todo.any():
+                break
+            better = np.abs(y1) < np.abs(y0)
+            x0[better], y0[better] = x1[better], y1[better]
+            x1, y1 = x.copy(), y
+        rho = _fz_62(k, x, fx, fy, gamma, omega, romega, dpi)[1]
+        rho = np.where(fz_lim == 0, 1e-6, rho)
+        cz = fz_lim / rho
+    return rho.reshape(shape), x.reshape(shape), cz.reshape(shape)
+
+
+def _fz_62(
+    k: Mapping[str, float],
+    rl: FloatArray,
+    fx: FloatArray,
+    fy: FloatArray,
+    gamma: FloatArray,
+    omega: FloatArray,
+    romega: FloatArray,
+    dpi: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """MF 6.2 vertical force (N) and deflection rho (m) at loaded radius ``rl`` (m) (MF-Tyre/MF-Swift 6.2
+    equation manual, as MFeval ``calculateFz62``): free-rolling deflection R_omega - Rl plus the camber
+    deflection (Q_CAM1..3), the side force shifted by the camber asymmetry Sfyg (Q_FYS1..3) in the lateral
+    force correction, whose influence grows with (rho/R0)^Q_FCY2."""
+    r0, fz0, v0 = k["UNLOADED_RADIUS"], k["FNOMIN"], k["LONGVL"]
+    q_fz2 = k["Q_FZ2"]
+    q_fz1 = math.sqrt((k["VERTICAL_STIFFNESS"] * r0 / fz0) ** 2 - 4.0 * q_fz2)
+    ratio = rl / romega
+    sfyg = (k["Q_FYS1"] + k["Q_FYS2"] * ratio + k["Q_FYS3"] * ratio * ratio) * gamma
+    rho_fr = np.fmax(romega - rl, 0.0)  # MATLAB max: NaN -> 0
+    rtw = (1.075 - 0.5 * k["ASPECT_RATIO"]) * k["WIDTH"]  # reference tread width
+    q1, q2 = k["Q_CAM1"], k["Q_CAM2"]
+    rho_g = ((q1 * rl + q2 * rl * rl) * gamma) ** 2 * (rtw / 8.0) * np.abs(np.tan(gamma)) / (
+        (q1 * romega + q2 * romega * romega) * gamma
+    ) ** 2 - k["Q_CAM3"] * rho_fr * np.abs(gamma)
+    rho_g = np.where(np.isnan(rho_g), 0.0, rho_g)  # 0/0 at zero camber: no camber deflection
+    rho = np.fmax(rho_fr + rho_g, 1e-12)
+    corr = (
+        1.0
+        + k["Q_V2"] * (r0 / v0) * np.abs(omega)
+        - (k["Q_FCX"] * fx / fz0) ** 2
+        - ((rho / r0) ** k["Q_FCY2"] * (k["Q_FCY"] * (fy - sfyg) / fz0)) ** 2
+    ) * (1.0 + k["PFZ1"] * dpi)
+    x = rho / r0
+    return corr * (q_fz1 * x + q_fz2 * x * x) * fz0, rho
