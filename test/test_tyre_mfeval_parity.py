@@ -241,3 +241,25 @@ def test_mf62_vertical_terms_change_only_the_radius(mf62: TyreModel) -> None:
     assert moved == ["rho", "Rl", "Cz"]
     camber = np.abs(inputs[:, 3]) > 0.02
     assert np.all(np.abs(a[camber, col["rho"]] - b[camber, col["rho"]]) > 1e-7)
+
+
+def test_blank_file_drives_the_report_tyre_figures_and_corner_slips(blank_model: TyreModel) -> None:
+    """What the report computes from a tyre (corner slips, the tyre figures' curves) needs only forces."""
+    from suspension_analysis.chassis.slip import invert_slip
+    from suspension_analysis.report.figures import _tyre_figure
+
+    rng = np.random.default_rng(5)
+    n = 30
+    fz = rng.uniform(2000, 6000, (n, 4))
+    kappa = rng.uniform(-0.04, 0.04, (n, 4))
+    alpha = rng.uniform(-0.06, 0.06, (n, 4))
+    vx = rng.uniform(20, 60, (n, 4))
+    p = np.full(4, 2.6e5)
+    fx, fy = blank_model.fx_fy(fz, kappa, alpha, 0.0, vx=vx, p=p)
+    sigma = np.full((n, 4), 50.0)
+    out = invert_slip(blank_model, blank_model, fx, fy, fz, np.zeros((n, 4)), vx, p, sigma, sigma)
+    np.testing.assert_allclose(out.slip_ratio, kappa, atol=1e-6)
+    np.testing.assert_allclose(out.slip_angle_rad, -alpha, atol=1e-6)  # contract sign = -MF sign
+    assert np.all(np.isfinite(out.grip_utilisation)) and np.all(np.isfinite(out.slip_angle_std_rad))
+    fig = _tyre_figure(blank_model, 4000.0, "front")
+    assert len(fig.axes) >= 4
