@@ -12,7 +12,8 @@ form), each row evaluated in its own MFeval call by ``scripts/mfeval_reference.m
 - ``mfeval_blank_mode{111,121,211,112}``: the shared ``MagicFormula61_Parameters.tir`` with the values of
   VERTICAL_STIFFNESS, BREFF, DREFF, FREFF, FZMIN and FZMAX removed (:func:`blank_copy`; the tests make the
   same copy);
-- ``mfeval_mf62_mode{111,121,211,112}``: an MF 6.2 file (FITTYP = 62), copied to ``test/data/``.
+- ``mfeval_mf62_mode{111,121,211,112}``: an MF 6.2 file (FITTYP = 62), copied to ``test/data/``;
+- ``mfeval_mf52_mode{111,121,211,112}``: an MF 5.2 file (FITTYP = 6), copied to ``test/data/``.
 
 Octave is never needed by the tests: they read only the committed tables.
 """
@@ -95,11 +96,13 @@ def main() -> None:
     shared = ROOT.parent / "shared" / "data" / "tyre"
     ap.add_argument("--mf61", type=Path, default=shared / "MagicFormula61_Parameters.tir")
     ap.add_argument("--tir62", type=Path, help="an MF 6.2 .tir file (copied to test/data/)")
+    ap.add_argument("--tir52", type=Path, help="an MF 5.2 .tir file (copied to test/data/)")
     ap.add_argument("--out", type=Path, default=ROOT / "test" / "data")
     ap.add_argument("--rows", type=int, default=200)
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(20261224)
+    rng52 = np.random.default_rng(20261225)  # its own generator: the other tables stay as they are
     with tempfile.TemporaryDirectory() as tmp:
         blank = Path(tmp) / "blank.tir"
         blank.write_bytes(blank_copy(args.mf61.read_bytes().decode("latin-1")).encode("latin-1"))
@@ -113,6 +116,13 @@ def main() -> None:
         for mode in MODES:
             x = draw_inputs(rng, args.rows, 18000.0, 260000.0, mode % 10 == 2)
             run_table(args.mfeval, tir62, x, mode, args.out / f"mfeval_mf62_mode{mode}")
+    if args.tir52 is not None:
+        tir52 = args.out / "MagicFormula52_Parameters.tir"
+        if args.tir52.resolve() != tir52.resolve():
+            shutil.copyfile(args.tir52, tir52)
+        for mode in MODES:
+            x = draw_inputs(rng52, args.rows, 20469.8, 220000.0, mode % 10 == 2)
+            run_table(args.mfeval, tir52, x, mode, args.out / f"mfeval_mf52_mode{mode}")
 
 
 if __name__ == "__main__":

@@ -263,3 +263,33 @@ def test_blank_file_drives_the_report_tyre_figures_and_corner_slips(blank_model:
     assert np.all(np.isfinite(out.grip_utilisation)) and np.all(np.isfinite(out.slip_angle_std_rad))
     fig = _tyre_figure(blank_model, 4000.0, "front")
     assert len(fig.axes) >= 4
+
+
+# ---------------------------------------------------------------- MF 5.2 / PAC2002 (FITTYP 6, 21)
+
+
+@pytest.fixture(scope="module")
+def mf52() -> TyreModel:
+    return TyreModel.from_tir(DATA / "MagicFormula52_Parameters.tir")
+
+
+@pytest.mark.parametrize("use_mode", [111, 121, 211, 112])
+def test_mf52_matches_mfeval(mf52: TyreModel, use_mode: int) -> None:
+    assert mf52.params.fittyp == 6 and mf52.params["PHY3"] == 0.006973 and mf52.params["PTY2"] == 2.8506
+    inputs, ref = _table(DATA, f"mfeval_mf52_mode{use_mode}")
+    compare(mfeval(mf52, inputs, use_mode), ref)
+
+
+def test_mf52_terms_are_the_ones_that_differ_from_mf61(mf52: TyreModel) -> None:
+    """Read as MF 6.1, the same file moves exactly the outputs MF 5.2 defines otherwise (SHy's PHY3 camber
+    term reaches Fy, Mx, Mz and their dependants; My, 2a, 2b, sigmax, sigmay have their own MF 5.2 forms)."""
+    inputs, ref = _table(DATA, "mfeval_mf52_mode111")
+    as61 = TyreModel(mf52.params.replace(FITTYP=61.0))
+    a, b = mfeval(mf52, inputs, 111), mfeval(as61, inputs, 111)
+    col = {n: j for j, n in enumerate(MFEVAL_COLUMNS)}
+    for name in ("Fy", "Mz", "My", "2a", "2b", "sigmax", "sigmay"):
+        assert not np.allclose(a[:, col[name]], b[:, col[name]], rtol=1e-9), name
+    for name in ("Fz", "Kxk", "Kya", "mux", "Cx", "Cy", "Re"):
+        np.testing.assert_allclose(a[:, col[name]], b[:, col[name]], rtol=1e-12, err_msg=name)
+    # the contact patch width of MF 5.2 is half the section width
+    np.testing.assert_allclose(a[:, col["2b"]], mf52.params["WIDTH"])

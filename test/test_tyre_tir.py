@@ -87,8 +87,8 @@ def test_minimal_file_defaults_blank_and_table() -> None:
     ("old", "new", "key", "line"),
     [
         ("FITTYP = 61 $ version", "FITTYP = 72", "FITTYP", 6),
-        ("FITTYP = 61 $ version", "FITTYP = 21", "FITTYP", 6),
-        ("FITTYP = 61 $ version", "FITTYP = 6", "FITTYP", 6),
+        ("FITTYP = 61 $ version", "FITTYP = 52", "FITTYP", 6),
+        ("FITTYP = 61 $ version", "FITTYP = 5", "FITTYP", 6),
         ("PDX1 = 1.5", "PDX1 = one", "PDX1", 17),
         ("PCX1 = 1.6", "PCX1 = 'x'", "PCX1", 16),
         ("FNOMIN = 4000", "FNOMIN =", "FNOMIN", 13),

@@ -35,7 +35,7 @@ _POINT_KEYS = (
     "PDX1 PDX2 PDX3 PPX1 PPX2 PPX3 PPX4 LMUX PKX1 PKX2 PKX3 LKX PHX1 PHX2 LHX PVX1 PVX2 LVX PEX1 PEX2 PEX3 PEX4 LEX "
     "PKY1 PKY2 PKY3 PKY4 PKY5 PKY6 PKY7 PPY1 PPY2 PPY3 PPY4 PPY5 LKY LKYC PHY1 PHY2 LHY PVY1 PVY2 PVY3 PVY4 LVY "
     "LMUY PDY1 PDY2 PDY3 PEY1 PEY2 PEY3 PEY4 PEY5 LEY "
-    "REX1 REX2 REY1 REY2 RBX1 RBX3 RBY1 RBY4 RHY1 RHY2 RVY1 RVY2 RVY3"
+    "REX1 REX2 REY1 REY2 RBX1 RBX3 RBY1 RBY4 RHY1 RHY2 RVY1 RVY2 RVY3 PHY3"
 ).split()
 """The file coefficients :meth:`MF61Coefficients.point` reads, in the order it unpacks them."""
 
@@ -157,7 +157,8 @@ class MF61Coefficients:
     fz_min: float
     """FZMIN, the lower load limit of the moment and radius equations (0 where blank: the load is >= 0)."""
     point_constants: tuple[Any, ...]
-    """The file coefficients :meth:`terms` reads, then fz0p, cx, cy and ``limits`` (one unpack)."""
+    """The file coefficients :meth:`terms` reads, then fz0p, cx, cy, ``limits`` and whether the file is MF 5.2
+    (FITTYP 6 or 21: SHy with PHY3 instead of (4.E27)'s camber term), in one unpack."""
 
     @classmethod
     def from_values(cls, values: Mapping[str, float], limits: bool = True) -> MF61Coefficients:
@@ -180,6 +181,7 @@ class MF61Coefficients:
             return (lo if math.isfinite(lo) else dlo), (hi if math.isfinite(hi) else dhi)
 
         fz0p, cx, cy = k["LFZO"] * k["FNOMIN"], k["PCX1"] * k["LCX"], k["PCY1"] * k["LCY"]
+        mf52 = k["FITTYP"] in (6.0, 21.0)
         return cls(
             values=MappingProxyType(k),
             limits=bool(limits),
@@ -198,7 +200,7 @@ class MF61Coefficients:
             nompres=k["NOMPRES"],
             input_limits=(lo_hi["FZMAX"], lo_hi["CAMMIN"], lo_hi["CAMMAX"], lo_hi["PRESMIN"], lo_hi["PRESMAX"]),
             fz_min=max(lo_hi["FZMIN"], 0.0),
-            point_constants=(*(k[name] for name in _POINT_KEYS), fz0p, cx, cy, bool(limits)),
+            point_constants=(*(k[name] for name in _POINT_KEYS), fz0p, cx, cy, bool(limits), mf52),
         )
 
     def clip_inputs(self, fz: Any, gamma: Any, p: Any, ops: Ops = ARRAY) -> tuple[Any, Any, Any]:
@@ -264,8 +266,8 @@ class MF61Coefficients:
             LVX, PEX1, PEX2, PEX3, PEX4, LEX,
             PKY1, PKY2, PKY3, PKY4, PKY5, PKY6, PKY7, PPY1, PPY2, PPY3, PPY4, PPY5, LKY, LKYC, PHY1, PHY2, LHY,
             PVY1, PVY2, PVY3, PVY4, LVY, LMUY, PDY1, PDY2, PDY3, PEY1, PEY2, PEY3, PEY4, PEY5, LEY,
-            REX1, REX2, REY1, REY2, RBX1, RBX3, RBY1, RBY4, RHY1, RHY2, RVY1, RVY2, RVY3,
-            fz0p, cx, cy, limits,
+            REX1, REX2, REY1, REY2, RBX1, RBX3, RBY1, RBY4, RHY1, RHY2, RVY1, RVY2, RVY3, PHY3,
+            fz0p, cx, cy, limits, mf52,
         ) = self.point_constants  # fmt: skip
         copysign, minimum = ops.copysign, ops.minimum
         gs = gamma if gamma_s is None else gamma_s
@@ -290,7 +292,9 @@ class MF61Coefficients:
         kyg0 = fz * (PKY6 + PKY7 * dfz) * (1.0 + PPY5 * dpi) * LKYC  # (4.E30)
         svyg = fz2 * (PVY3 + PVY4 * dfz) * gs * LKYC * LMUY  # (4.E28)
         kya_p = kya + copysign(EPS, kya)  # (4.E39)
-        if shyp is None:
+        if mf52:
+            shy = (PHY1 + PHY2 * dfz) * LHY + PHY3 * gs * LKYC  # MF 5.2 (MF-Tyre equation manual), as MFeval
+        elif shyp is None:
             shy = (PHY1 + PHY2 * dfz) * LHY + (kyg0 * gs - svyg) / kya_p  # (4.E27)
         else:
             shy = (PHY1 + PHY2 * dfz) * LHY + shyp - svyg / kya_p  # (4.E27), zeta0 = 0, (4.83-4.84)

@@ -1,4 +1,4 @@
-"""Magic Formula 6.1 / 6.2 steady-state tyre model, numerically matching MFeval 4.3.1 (``Solver.m``).
+"""Magic Formula 6.1 / 6.2 / 5.2 steady-state tyre model, numerically matching MFeval 4.3.1 (``Solver.m``).
 
 Everything is vectorised over arrays that broadcast against each other (a scalar load with an array of
 slips costs only the slip-dependent work). Axes and signs are ISO-W / TYDEX-W as in MF-Tyre and MFeval:
@@ -27,6 +27,9 @@ Three deliberate departures from MFeval (documented, outside the reference's own
 MF 6.2 files (FITTYP = 62) are evaluated as MFeval evaluates them: the same force and moment equations,
 and the MF 6.2 loaded-radius model (:func:`_rho_rl_62`: the vertical force law with the camber deflection
 Q_CAM1..3, the camber/side-force asymmetry Q_FYS1..3 and Q_FCY2, solved for Rl by MFeval's secant method).
+MF 5.2 / PAC2002 files (FITTYP = 6 or 21) likewise: the MF 6.1 equations with MF 5.2's forms (MF-Tyre equation
+manual) where MFeval switches to them: SHy with PHY3, My, Mz = -t (Fy - SVyk) + Mzr + s Fx, the contact patch
+(Q_A1, Q_A2) and the relaxation lengths (PTX1..3, PTY1..2).
 
 The slip-independent terms of the force equations come from
 :meth:`suspension_analysis.tyre.coefficients.MF61Coefficients.point` (shared with the inverse and the
@@ -346,7 +349,11 @@ def evaluate(
     if red_smooth is not None:
         t = t * red_smooth
         mzr = mzr * red_smooth
-    mz = -t * fy_prime + mzr + s * fx  # (4.E71-4.E72)
+    mf52 = k["FITTYP"] in (6.0, 21.0)
+    if mf52:
+        mz = -t * (fy - svyk) + mzr + s * fx  # MF 5.2 (MF-Tyre equation manual), as MFeval
+    else:
+        mz = -t * fy_prime + mzr + s * fx  # (4.E71-4.E72)
 
     # ---------------- overturning moment (TNO equation manual form; equals Besselink's (49))
     fz_x = fz
@@ -372,19 +379,23 @@ def evaluate(
         fz_y = np.where(u_fz < fzmin, u_fz * (u_fz / fzmin), u_fz)
     v0 = k["LONGVL"]
     vr = u_vx / v0
-    my = (
-        -r0
-        * fnomin
-        * k["LMY"]
-        * (
-            k["QSY1"]
-            + k["QSY2"] * (fx / fnomin)
-            + k["QSY3"] * np.abs(vr)
-            + k["QSY4"] * vr**4
-            + (k["QSY5"] + k["QSY6"] * (fz_y / fnomin)) * gamma * gamma
+    if mf52:  # MF 5.2 (MF-Tyre equation manual), as MFeval: linear in the load, no camber or pressure term
+        my_v = k["QSY1"] + k["QSY2"] * (fx / fnomin) + k["QSY3"] * np.abs(vr) + k["QSY4"] * vr**4
+        my = -r0 * fz_y * k["LMY"] * my_v
+    else:
+        my = (
+            -r0
+            * fnomin
+            * k["LMY"]
+            * (
+                k["QSY1"]
+                + k["QSY2"] * (fx / fnomin)
+                + k["QSY3"] * np.abs(vr)
+                + k["QSY4"] * vr**4
+                + (k["QSY5"] + k["QSY6"] * (fz_y / fnomin)) * gamma * gamma
+            )
+            * ((fz_y / fnomin) ** k["QSY7"] * (p / k["NOMPRES"]) ** k["QSY8"])
         )
-        * ((fz_y / fnomin) ** k["QSY7"] * (p / k["NOMPRES"]) ** k["QSY8"])
-    )
     my = np.where(u_vx < 0, -my, my)
     with np.errstate(divide="ignore", invalid="ignore"):
         hi = vxlow / np.abs(u_vx) - 1.0
@@ -406,9 +417,19 @@ def evaluate(
     ncz = cz0 * (1.0 + k["PFZ1"] * dpi)
     bottom = (r0 - u_fz / ncz) - (k["RIM_RADIUS"] + k["BOTTOM_OFFST"]) < 0
     fz_c = np.where(bottom, (r0 - k["RIM_RADIUS"] - k["BOTTOM_OFFST"]) * ncz, u_fz)
-    q = fz_c / (ncz * r0)
-    a = r0 * (k["Q_RA2"] * q + k["Q_RA1"] * np.sqrt(q))
-    b = k["WIDTH"] * (k["Q_RB2"] * q + k["Q_RB1"] * np.cbrt(q))
+    if mf52:
+        # MF 5.2 (MF-Tyre equation manual) as MFeval, with MFeval's fit of Q_A1, Q_A2 where the file has neither
+        q_a1, q_a2 = k["Q_A1"], k["Q_A2"]
+        if q_a1 == 0.0 and q_a2 == 0.0:
+            y = math.log10(r0 * cz0 / fnomin)
+            q_a1 = -0.0388 * y**3 + 0.2509 * y**2 - 0.6283 * y + 0.6279
+            q_a2 = 1.693 * q_a1**2
+        a = r0 * (q_a2 * (fz_c / fnomin) + q_a1 * np.sqrt(fz_c / fnomin))
+        b = np.broadcast_to(0.5 * k["WIDTH"], np.shape(a))
+    else:
+        q = fz_c / (ncz * r0)
+        a = r0 * (k["Q_RA2"] * q + k["Q_RA1"] * np.sqrt(q))
+        b = k["WIDTH"] * (k["Q_RB2"] * q + k["Q_RB1"] * np.cbrt(q))
 
     # ---------------- overall stiffness and relaxation lengths (Besselink (17)-(19))
     cx_st = (
@@ -419,9 +440,20 @@ def evaluate(
     cy_st = (
         k["LATERAL_STIFFNESS"] * (1.0 + k["PCFY1"] * dfz + k["PCFY2"] * dfz * dfz) * (1.0 + k["PCFY3"] * dpi)
     )
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sigmax = np.abs(kxk / cx_st)
-        sigmay = np.abs(kya / cy_st)
+    if mf52:  # MF 5.2 relaxation lengths (MF-Tyre equation manual), as MFeval
+        sigmax = (k["PTX1"] + k["PTX2"] * dfz) * np.exp(-k["PTX3"] * dfz) * k["LSGKP"] * r0 * fz / fnomin
+        sigmay = (
+            k["PTY1"]
+            * np.sin(2.0 * np.arctan(fz / (k["PTY2"] * fz0p)))
+            * (1.0 - k["PKY3"] * np.abs(gamma))
+            * r0
+            * lfzo
+            * k["LSGAL"]
+        )
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sigmax = np.abs(kxk / cx_st)
+            sigmay = np.abs(kya / cy_st)
 
     if mode.limits:
         muy = np.abs(muy)

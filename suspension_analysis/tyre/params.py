@@ -68,7 +68,7 @@ SECTIONS: dict[str, tuple[str, ...]] = {
         "PCFY2",
         "PCFY3",
     ),
-    "CONTACT_PATCH": ("Q_RA1", "Q_RA2", "Q_RB1", "Q_RB2"),
+    "CONTACT_PATCH": ("Q_RA1", "Q_RA2", "Q_RB1", "Q_RB2", "Q_A1", "Q_A2"),
     "INFLATION_PRESSURE_RANGE": ("PRESMIN", "PRESMAX"),
     "VERTICAL_FORCE_RANGE": ("FZMIN", "FZMAX"),
     "LONG_SLIP_RANGE": ("KPUMIN", "KPUMAX"),
@@ -100,6 +100,8 @@ SECTIONS: dict[str, tuple[str, ...]] = {
         "LMX",
         "LMY",
         "LMP",
+        "LSGKP",
+        "LSGAL",
     ),
     "LONGITUDINAL_COEFFICIENTS": (
         "PCX1",
@@ -121,6 +123,9 @@ SECTIONS: dict[str, tuple[str, ...]] = {
         "PPX2",
         "PPX3",
         "PPX4",
+        "PTX1",
+        "PTX2",
+        "PTX3",
         "RBX1",
         "RBX2",
         "RBX3",
@@ -149,6 +154,9 @@ SECTIONS: dict[str, tuple[str, ...]] = {
         "PKY7",
         "PHY1",
         "PHY2",
+        "PHY3",
+        "PTY1",
+        "PTY2",
         "PVY1",
         "PVY2",
         "PVY3",
@@ -232,16 +240,18 @@ SECTIONS: dict[str, tuple[str, ...]] = {
         "QDRP1",
     ),
 }
-"""Every coefficient the MF 6.1 / 6.2 model reads, by the section it normally lives in (the ``Q_FCY2``,
-``Q_CAM1..3``, ``Q_FYS1..3`` terms of ``[VERTICAL]`` are read by the MF 6.2 loaded-radius model only)."""
+"""Every coefficient the MF 6.1 / 6.2 / 5.2 model reads, by the section it normally lives in (the ``Q_FCY2``,
+``Q_CAM1..3``, ``Q_FYS1..3`` terms of ``[VERTICAL]`` are read by the MF 6.2 loaded-radius model only; PHY3,
+PTX1..3, PTY1..2, LSGKP, LSGAL, Q_A1, Q_A2 by MF 5.2 only)."""
 
 MANDATORY: tuple[str, ...] = ("FITTYP",)
 """Keys that must be present and given: the Magic Formula version decides which equations apply. Every other
 key has MFeval's default when absent; a blank one is refused only if the forces need it."""
 
-SUPPORTED_FITTYP: tuple[int, ...] = (61, 62)
-"""MF versions evaluated: 61 (MF 6.1) and 62 (MF 6.2: the MF 6.1 force and moment equations, the MF 6.2
-loaded-radius model). MF 5.2 (FITTYP 6/21/52) is refused clearly."""
+SUPPORTED_FITTYP: tuple[int, ...] = (61, 62, 6, 21)
+"""MF versions evaluated, as MFeval 4.3.1 evaluates them: 61 (MF 6.1); 62 (MF 6.2: the MF 6.1 force and
+moment equations, the MF 6.2 loaded-radius model); 6 and 21 (MF 5.2 / PAC2002: the MF 6.1 equations with
+MF 5.2's SHy camber term, My, Mz, contact patch and relaxation lengths)."""
 
 _INF = math.inf
 MFEVAL_DEFAULTS: Mapping[str, float] = MappingProxyType({
@@ -261,6 +271,7 @@ MFEVAL_DEFAULTS: Mapping[str, float] = MappingProxyType({
     "QSY3": 0.0004, "QSY4": 4e-05, "QSY7": 0.85, "QSY8": -0.4, "QBZ1": 10.0, "QBZ9": 10.0, "QCZ1": 1.1,
     "QDZ1": 0.12, "QDZ8": -0.05, "PDXP1": 0.4, "PKYP1": 1.0, "PDYP1": 0.4, "PHYP1": 1.0, "PHYP2": 0.15,
     "PHYP4": -4.0, "PECP1": 0.5, "QDTP1": 10.0, "QCRP1": 0.2, "QCRP2": 0.1, "QBRP1": 0.1, "QDRP1": 1.0,
+    "LSGKP": 1.0, "LSGAL": 1.0,
 })  # fmt: skip
 """MFeval 4.3.1 ``readTIR``'s built-in values of the keys the model reads, where not 0 (every other key's is 0):
 what a key absent from the file is worth."""
@@ -362,17 +373,16 @@ def parameters_from_tir(tir: TirFile) -> TyreParameters:
             values[key] = MFEVAL_DEFAULTS.get(key, 0.0)
     fit = values["FITTYP"]
     e_fit = entries["FITTYP"]
-    if fit in (6.0, 21.0, 52.0):
+    if fit == 52.0:
         raise TirError(
-            f"FITTYP = {fit:g} is Magic Formula 5.2, which this model does not evaluate "
-            "(its Fy camber, My and relaxation equations differ); convert the file to MF 6.1",
+            "FITTYP = 52 is not a version MFeval knows; MF 5.2 / PAC2002 files are FITTYP = 6 or 21",
             key="FITTYP",
             line=e_fit.line,
             path=tir.path,
         )
     if fit not in SUPPORTED_FITTYP:
         raise TirError(
-            f"unknown Magic Formula version FITTYP = {fit:g} (supported: 61, 62)",
+            f"unknown Magic Formula version FITTYP = {fit:g} (supported: 61, 62, 6 and 21)",
             key="FITTYP",
             line=e_fit.line,
             path=tir.path,
