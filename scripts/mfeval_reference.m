@@ -10,24 +10,9 @@ function mfeval_reference(mfeval_dir, tir_file, inputs_csv, use_mode, out_csv)
 % the first converged row). OUT_CSV receives MFeval's 30 output columns, printed with %.17g
 % (17 significant digits read back to the same double).
 %
-% Octave lacks two things MFeval uses; both are provided from a temporary folder put ahead of
-% MFeval on the path: coder.extrinsic (a code-generation directive, a no-op here) and contains()
-% for char arguments (readTIR uses it to test for CR characters).
+% MFeval is put on the path with the two Octave shims of mfeval_setup.m.
 
-  shim = tempname();
-  mkdir(shim);
-  mkdir(fullfile(shim, '+coder'));
-  fid = fopen(fullfile(shim, '+coder', 'extrinsic.m'), 'w');
-  fprintf(fid, 'function extrinsic(varargin)\nend\n');
-  fclose(fid);
-  if ~exist('contains')
-    fid = fopen(fullfile(shim, 'contains.m'), 'w');
-    fprintf(fid, 'function tf = contains(str, pattern)\n  tf = ~isempty(strfind(str, pattern));\nend\n');
-    fclose(fid);
-  end
-  addpath(mfeval_dir);
-  addpath(shim);  % added last, so searched first
-  warning('off', 'all');
+  shim = mfeval_setup(mfeval_dir);
 
   params = mfeval.readTIR(tir_file);
   solver = mfeval.Solver;

@@ -293,3 +293,29 @@ def test_mf52_terms_are_the_ones_that_differ_from_mf61(mf52: TyreModel) -> None:
         np.testing.assert_allclose(a[:, col[name]], b[:, col[name]], rtol=1e-12, err_msg=name)
     # the contact patch width of MF 5.2 is half the section width
     np.testing.assert_allclose(a[:, col["2b"]], mf52.params["WIDTH"])
+
+
+def test_mfeval_blocks_change_nothing() -> None:
+    """Rows of a long table (several evaluation blocks) equal the same rows evaluated alone, bit for bit."""
+    from suspension_analysis.tyre import compat
+
+    model = TyreModel.from_tir(SHARED / "MagicFormula61_Parameters.tir")
+    rng = np.random.default_rng(8)
+    n = 2 * compat._BLOCK + 77
+    x = np.column_stack(
+        [
+            rng.uniform(0, 12000, n),
+            rng.uniform(-0.3, 0.3, n),
+            rng.uniform(-0.3, 0.3, n),
+            rng.uniform(-0.1, 0.1, n),
+            rng.uniform(-0.05, 0.05, n),
+            rng.uniform(-5, 60, n),
+            np.where(rng.random(n) < 0.1, 0.0, rng.uniform(2e5, 3e5, n)),
+        ]
+    )
+    for mode in (111, 212):
+        whole = mfeval(model, x, mode)
+        for start in (0, compat._BLOCK - 3, n - 40):
+            part = mfeval(model, x[start : start + 40], mode)
+            np.testing.assert_array_equal(whole[start : start + 40, :28], part[:, :28])
+            np.testing.assert_array_equal(whole[start : start + 40, 29], part[:, 29])

@@ -54,7 +54,8 @@ def mfeval(tir: str | Path | TirFile | TyreModel, inputs: ArrayLike, use_mode: i
     """Evaluate like MFeval: ``inputs`` (N, 6 or 7) = ``[Fz, kappa, alpha, gamma, phit, Vx(, P)]``.
 
     ``P`` 0 (or a missing column) means the file's INFLPRES; unlike MFeval this is decided per row, and
-    the rolling radius converges per row, so a row's result never depends on the other rows. ``instKya``
+    the rolling radius converges per row, so a row's result never depends on the other rows. The result is
+    an (N, 30) array in column-major (Fortran) order, so that each output column is contiguous. ``instKya``
     (column 29) is MFeval's diff(Fy)/diff(alpha) between consecutive rows (last value repeated; 0 for a
     single row); it only means something when the rows form an alpha sweep.
     """
@@ -66,22 +67,33 @@ def mfeval(tir: str | Path | TirFile | TyreModel, inputs: ArrayLike, use_mode: i
     if arr.ndim != 2 or not 6 <= arr.shape[1] <= 7:
         raise TyreInputError(f"inputs must be an (N, 6) or (N, 7) array, got shape {np.shape(inputs)}")
     mode = Mode.parse(use_mode)
-    k = model.params.values
-    p = arr[:, 6] if arr.shape[1] == 7 else np.zeros(arr.shape[0])
-    p = np.where(p == 0, k["INFLPRES"], p)
-    cols = [arr[:, i] for i in range(6)]
+    inflpres = model.params.values["INFLPRES"]
+    n, width = arr.shape
+    c = model.coefficients(mode)
+    # column-major: each output column is written contiguously, block by block; the blocks keep every
+    # temporary of the model in cache (each row's result is independent of the others)
+    out = np.empty((n, 30), order="F")
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        r = evaluate(model.coefficients(mode), cols[0], cols[1], cols[2], cols[3], cols[4], cols[5], p, mode=mode)
-        out = np.empty((arr.shape[0], 30))
-        for j, name in enumerate(MFEVAL_COLUMNS):
-            if name == "instKya":
-                continue
-            out[:, j] = np.broadcast_to(
-                r["fx" if name == "Fx" else "fy" if name == "Fy" else name], arr.shape[0]
-            )
-        if arr.shape[0] > 1:
+        for start in range(0, n, _BLOCK):
+            sl = slice(start, min(start + _BLOCK, n))
+            block = arr[sl].T.copy()  # (6 or 7, rows): each input contiguous, in cache
+            p = block[6] if width == 7 else np.zeros(block.shape[1])
+            p = np.where(p == 0, inflpres, p)  # 0 or no column: the file's INFLPRES
+            fz, kappa, alpha, gamma, phit, vx = block[:6]
+            r = evaluate(c, fz, kappa, alpha, gamma, phit, vx, p, mode=mode)
+            for j, name in enumerate(_KEYS):
+                if name is not None:
+                    out[sl, j] = r[name]
+        if n > 1:
             d = np.diff(out[:, 1]) / np.diff(out[:, 7])
-            out[:, 28] = np.append(d, d[-1])
+            out[:-1, 28] = d
+            out[-1, 28] = d[-1]
         else:
             out[:, 28] = 0.0
     return out
+
+
+_BLOCK = 16384  # rows per block (the best of 2k..64k on this machine)
+_KEYS = tuple(
+    None if name == "instKya" else "fx" if name == "Fx" else "fy" if name == "Fy" else name for name in MFEVAL_COLUMNS
+)
