@@ -319,3 +319,34 @@ def test_mfeval_blocks_change_nothing() -> None:
             part = mfeval(model, x[start : start + 40], mode)
             np.testing.assert_array_equal(whole[start : start + 40, :28], part[:, :28])
             np.testing.assert_array_equal(whole[start : start + 40, 29], part[:, 29])
+
+
+@pytest.mark.parametrize("name", ["MagicFormula52_Parameters.tir", "MagicFormula62_Parameters.tir"])
+def test_other_versions_invert_and_track_with_the_same_equations(name: str) -> None:
+    """The inverse and the per-sample tracker read the version's force terms (MF 5.2's SHy) from the same
+    prepared coefficients as the forward model."""
+    from suspension_analysis.tyre.tracking import ScalarMF61
+
+    model = TyreModel.from_tir(DATA / name)
+    rng = np.random.default_rng(12)
+    n = 300
+    fz = rng.uniform(0.3, 1.5, n) * model.fz_nominal_n
+    kappa = rng.uniform(-0.04, 0.04, n)
+    alpha = rng.uniform(-0.05, 0.05, n)
+    gamma = rng.uniform(-0.05, 0.05, n)
+    fx, fy = model.fx_fy(fz, kappa, alpha, gamma, vx=20.0)
+    res = inverse_combined(model, fx, fy, fz, gamma, 20.0)
+    assert not res.saturated.any()
+    np.testing.assert_allclose(res.kappa, kappa, atol=1e-8)
+    np.testing.assert_allclose(res.alpha_rad, alpha, atol=1e-8)
+    s = ScalarMF61(model)
+    p = model.params["INFLPRES"]
+    for i in range(0, n, 10):
+        co = s.coefficients(float(fz[i]), float(gamma[i]), 20.0, p)
+        assert co is not None
+        got = s.forces(co, float(kappa[i]), float(alpha[i]))
+        np.testing.assert_allclose(got, (fx[i], fy[i]), rtol=1e-9, atol=1e-6)
+    # MF 5.2's SHy camber term is in the forces: read as MF 6.1 the file gives another Fy at camber
+    if model.params.fittyp == 6:
+        other = TyreModel(model.params.replace(FITTYP=61.0)).fx_fy(fz, kappa, alpha, gamma, vx=20.0)[1]
+        assert np.max(np.abs(other - fy)) > 1.0

@@ -1,4 +1,4 @@
-"""Tyre subpackage: MF 6.1 ``.tir`` reader/writer, steady-state model, inverse and characteristic curves.
+"""Tyre subpackage: MF 6.1 / 6.2 / 5.2 ``.tir`` reader/writer, steady-state model, inverse and characteristic curves.
 
 Pure numpy/scipy. Typical use::
 

@@ -1,4 +1,4 @@
-"""Idiomatic API of the MF 6.1 tyre: :class:`TyreModel` with named, broadcasting outputs.
+"""Idiomatic API of the MF tyre (6.1, 6.2 or 5.2): :class:`TyreModel` with named, broadcasting outputs.
 
 Inputs broadcast against each other (scalars and arrays of any common shape); outputs have the
 broadcast shape. Axes ISO-W (see :mod:`suspension_analysis.tyre.mf61`); SI units.
@@ -133,7 +133,7 @@ def _as_float(name: str, value: ArrayLike) -> FloatArray:
 
 
 class TyreModel:
-    """An MF 6.1 tyre: coefficients plus the steady-state, fast-path and helper evaluations.
+    """An MF 6.1 / 6.2 / 5.2 tyre: coefficients plus the steady-state, fast-path and helper evaluations.
 
     Build with :meth:`from_tir` (or :func:`load_tir`); ``params.replace(LMUX=..., LMUY=...)`` and
     :meth:`with_scaling` give the same tyre on another surface.

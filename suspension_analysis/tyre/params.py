@@ -1,4 +1,4 @@
-"""MF 6.1 / 6.2 coefficient set: which keys exist, their defaults, and validation of a parsed ``.tir``.
+"""MF 6.1 / 6.2 / 5.2 coefficient set: which keys exist, their defaults, and validation of a parsed ``.tir``.
 
 Absent and blank keys are read as MFeval 4.3.1's ``readTIR`` reads them:
 
@@ -288,7 +288,7 @@ _OPEN_RANGES = frozenset(RANGE_KEYS)
 
 @dataclass(frozen=True)
 class TyreParameters:
-    """A complete, validated MF 6.1 coefficient set (SI units, as in the file's ``[UNITS]``).
+    """A complete, validated MF coefficient set (SI units, as in the file's ``[UNITS]``).
 
     ``values`` maps every key of :data:`SECTIONS` (and any extra numeric key of the file) to a float, NaN for
     the keys the file leaves blank (listed in ``blank``, file order); ``tyreside`` is the file's ``TYRESIDE``
