@@ -63,7 +63,7 @@ def mfeval(tir: str | Path | TirFile | TyreModel, inputs: ArrayLike, use_mode: i
     arr = np.asarray(inputs)
     if arr.dtype.kind not in "biuf":
         raise TyreInputError(f"inputs must be real numbers, got dtype {arr.dtype}")
-    arr = np.atleast_2d(arr.astype(np.float64))
+    arr = np.atleast_2d(arr.astype(np.float64, copy=False))
     if arr.ndim != 2 or not 6 <= arr.shape[1] <= 7:
         raise TyreInputError(f"inputs must be an (N, 6) or (N, 7) array, got shape {np.shape(inputs)}")
     mode = Mode.parse(use_mode)
