@@ -1,4 +1,4 @@
-"""Idiomatic API of the MF 6.1 tyre: :class:`TyreModel` with named, broadcasting outputs.
+"""Idiomatic API of the MF tyre (6.1, 6.2 or 5.2): :class:`TyreModel` with named, broadcasting outputs.
 
 Inputs broadcast against each other (scalars and arrays of any common shape); outputs have the
 broadcast shape. Axes ISO-W (see :mod:`suspension_analysis.tyre.mf61`); SI units.
@@ -133,7 +133,7 @@ def _as_float(name: str, value: ArrayLike) -> FloatArray:
 
 
 class TyreModel:
-    """An MF 6.1 tyre: coefficients plus the steady-state, fast-path and helper evaluations.
+    """An MF 6.1 / 6.2 / 5.2 tyre: coefficients plus the steady-state, fast-path and helper evaluations.
 
     Build with :meth:`from_tir` (or :func:`load_tir`); ``params.replace(LMUX=..., LMUY=...)`` and
     :meth:`with_scaling` give the same tyre on another surface.
@@ -159,30 +159,34 @@ class TyreModel:
         """The prepared coefficients every evaluation of this tyre uses, for ``mode``'s limit checks."""
         return self._prepared[Mode.parse(mode).limits]
 
-    # ---- ranges of validity of the file (open where the file gives none)
+    # ---- ranges of validity of the file (open where the file gives none or leaves a limit blank)
     @property
     def fz_nominal_n(self) -> float:
         return self._k["FNOMIN"]
 
+    def _range(self, lo: str, hi: str) -> tuple[float, float]:
+        a, b = self._k[lo], self._k[hi]
+        return (-np.inf if np.isnan(a) else a), (np.inf if np.isnan(b) else b)
+
     @property
     def alpha_range_rad(self) -> tuple[float, float]:
-        return self._k["ALPMIN"], self._k["ALPMAX"]
+        return self._range("ALPMIN", "ALPMAX")
 
     @property
     def kappa_range(self) -> tuple[float, float]:
-        return self._k["KPUMIN"], self._k["KPUMAX"]
+        return self._range("KPUMIN", "KPUMAX")
 
     @property
     def fz_range_n(self) -> tuple[float, float]:
-        return self._k["FZMIN"], self._k["FZMAX"]
+        return self._range("FZMIN", "FZMAX")
 
     @property
     def gamma_range_rad(self) -> tuple[float, float]:
-        return self._k["CAMMIN"], self._k["CAMMAX"]
+        return self._range("CAMMIN", "CAMMAX")
 
     @property
     def pressure_range_pa(self) -> tuple[float, float]:
-        return self._k["PRESMIN"], self._k["PRESMAX"]
+        return self._range("PRESMIN", "PRESMAX")
 
     def _defaults(self, vx: ArrayLike | None, p: ArrayLike | None) -> tuple[ArrayLike, ArrayLike]:
         vx_ = self._k["LONGVL"] if vx is None else vx
