@@ -22,7 +22,10 @@ sees a stream, :func:`clean_session` applies to each topic, in this order (pure 
 5. **repeated stamps**: a sample with the stamp of the one before it is dropped, as ``duplicate`` when its
    payload is identical (NaN equal to NaN) and as ``stamp_repeated`` (first kept) when it differs.
 6. **gaps**: after this every step is strictly positive. Steps longer than :data:`GAP_PERIODS` times the
-   median step are flagged (``gaps``, ``longest_gap_s``); no rows are invented inside them.
+   median step are flagged (``gaps``, ``longest_gap_s``); no rows are invented inside them. An IMU gap
+   up to :data:`SPLIT_GAP_S` is bridged by the models (the filters integrate over the real step); a
+   longer one (``splits``) cuts the session into segments (:func:`split_session`), each analysed on
+   its own, laps not counted across a cut.
 
 Every count is per topic and per kind (:class:`StreamRepairs`), for ``summary.json`` (``input_repairs``)
 and the report. :func:`suspension_analysis.stamps.stamp_verdict` is the per-message rule of steps 3-5
@@ -49,8 +52,8 @@ from suspension_analysis.io.arrays import (
 from suspension_analysis.stamps import ACCEPT, JUMP, JUMP_BACK_NS, LATE, REPEATED, stamp_verdict
 from suspension_analysis.topics import ROLE_TOPICS
 
-__all__ = ["ACCEPT", "JUMP", "JUMP_BACK_NS", "LATE", "REPEATED", "StreamRepairs", "clean_session",
-           "order_stream", "stamp_verdict", "take_rows"]
+__all__ = ["ACCEPT", "JUMP", "JUMP_BACK_NS", "LATE", "REPEATED", "SPLIT_GAP_S", "StreamRepairs",
+           "clean_session", "imu_segments", "order_stream", "split_session", "stamp_verdict", "take_rows"]
 
 F64 = npt.NDArray[np.float64]
 I64 = npt.NDArray[np.int64]
@@ -61,8 +64,11 @@ ABSURD_GAP_NS = 3600 * 1_000_000_000
 GAP_PERIODS = 5.0
 """A step longer than this many median steps is a gap (flagged, never filled)."""
 
+SPLIT_GAP_S = 1.0
+"""An IMU gap longer than this (s) splits the session into segments (:func:`split_session`)."""
+
 KINDS = ("nonfinite_dropped", "nonfinite_fields", "absurd_stamp", "clock_jump", "out_of_order",
-         "duplicate", "stamp_repeated", "gaps")
+         "duplicate", "stamp_repeated", "gaps", "splits")
 """The repair kinds, in the order of the stage."""
 
 @dataclass
@@ -117,7 +123,8 @@ def _session_cluster(stamp_ns: I64) -> B:
     return out
 
 
-def order_stream(stamp_ns: I64, payload: F64, usable: B, nominal_gaps: bool = True) -> tuple[I64, StreamRepairs]:
+def order_stream(stamp_ns: I64, payload: F64, usable: B, nominal_gaps: bool = True,
+                 split_gap_s: float | None = None) -> tuple[I64, StreamRepairs]:
     """Steps 1-6 of the module docstring on one stream.
 
     Args:
@@ -125,6 +132,7 @@ def order_stream(stamp_ns: I64, payload: F64, usable: B, nominal_gaps: bool = Tr
         payload: (N, k) the used fields, to tell exact duplicates from different samples at one stamp.
         usable: (N,) False where a used field is non-finite and the sample cannot be used.
         nominal_gaps: flag gaps (steps > :data:`GAP_PERIODS` median steps).
+        split_gap_s: count the steps longer than this (s) as ``splits``; ``None``: not counted.
 
     Returns:
         (M,) indices into the input of the samples kept, in stamp order (strictly increasing stamps),
@@ -181,6 +189,8 @@ def order_stream(stamp_ns: I64, payload: F64, usable: B, nominal_gaps: bool = Tr
             gap = dt > GAP_PERIODS * median
             c["gaps"] = int(np.count_nonzero(gap))
             rep.longest_gap_s = float(dt[gap].max()) * 1e-9 if c["gaps"] else 0.0
+        if split_gap_s is not None:
+            c["splits"] = int(np.count_nonzero(dt > split_gap_s * 1e9))
     rep.kept = int(idx.size)
     return idx.astype(np.int64), rep
 
@@ -206,7 +216,7 @@ def _finite_rows(*arrays: npt.NDArray[Any]) -> B:
 def clean_imu(imu: ImuArrays) -> tuple[ImuArrays, StreamRepairs]:
     """IMU: a sample is dropped where its rate or specific force is non-finite (the orientation is not used)."""
     payload = np.concatenate([imu.angular_velocity, imu.linear_acceleration], axis=1)
-    rows, rep = order_stream(imu.stamp_ns, payload, _finite_rows(payload))
+    rows, rep = order_stream(imu.stamp_ns, payload, _finite_rows(payload), split_gap_s=SPLIT_GAP_S)
     return (imu if _unchanged(rows, len(imu)) else take_rows(imu, rows)), rep
 
 
@@ -284,3 +294,41 @@ def clean_session(session: SessionArrays) -> SessionArrays:
         travel, repairs[names["travel"]] = clean_travel(session.travel)
     return replace(session, imu=imu, fix=fix, vel=vel, travel=travel,
                    repairs={topic: r.as_dict() for topic, r in repairs.items()})
+
+
+def imu_segments(stamp_ns: npt.ArrayLike, split_gap_s: float = SPLIT_GAP_S) -> list[tuple[int, int]]:
+    """``[(start, end), ...]`` row ranges [start, end) of the IMU stamps (N,) (ns, increasing) between
+    steps longer than ``split_gap_s`` (s); one range for a session without such a gap."""
+    s = np.asarray(stamp_ns, np.int64)
+    if s.size == 0:
+        return []
+    cuts = (np.flatnonzero(np.diff(s) > split_gap_s * 1e9) + 1).tolist()
+    bounds = [0, *cuts, int(s.size)]
+    return list(zip(bounds[:-1], bounds[1:], strict=True))
+
+
+def _between(arrays: T | None, lo_ns: int, hi_ns: int) -> T | None:
+    if arrays is None:
+        return None
+    st = arrays.stamp_ns
+    return take_rows(arrays, np.flatnonzero((st >= lo_ns) & (st <= hi_ns)).astype(np.int64))
+
+
+def split_session(session: SessionArrays, split_gap_s: float = SPLIT_GAP_S) -> list[SessionArrays]:
+    """``session`` cut at every IMU gap longer than ``split_gap_s`` (s): one :class:`SessionArrays` per
+    segment, holding the IMU rows of the segment and the fix, velocity and travel messages stamped
+    within its first and last IMU stamp (a message inside the gap belongs to no segment). The streams
+    must be time-ordered (through :func:`clean_session`). ``warnings``, ``topics`` and ``repairs`` are
+    the session's."""
+    ranges = imu_segments(session.imu.stamp_ns, split_gap_s)
+    if len(ranges) <= 1:
+        return [session]
+    out = []
+    for a, b in ranges:  # one iteration per segment
+        imu = take_rows(session.imu, np.arange(a, b, dtype=np.int64))
+        lo, hi = int(imu.stamp_ns[0]), int(imu.stamp_ns[-1])
+        fix = _between(session.fix, lo, hi)
+        assert fix is not None
+        out.append(replace(session, imu=imu, fix=fix, vel=_between(session.vel, lo, hi),
+                           travel=_between(session.travel, lo, hi)))
+    return out

@@ -23,9 +23,10 @@ from suspension_analysis.fusion.geodesy import Datum
 from suspension_analysis.fusion.session import FusionConfig
 from suspension_analysis.io.arrays import SessionArrays
 from suspension_analysis.io.contract import read_session
-from suspension_analysis.pipeline import PipelineResult, run_pipeline
-from suspension_analysis.report.laps import Lap, detect_laps
+from suspension_analysis.pipeline import PipelineResult
+from suspension_analysis.report.laps import Lap, detect_laps_segments
 from suspension_analysis.report.models import load_models
+from suspension_analysis.report.segments import run_segments
 from suspension_analysis.tyre.model import TyreModel
 
 F64 = npt.NDArray[np.float64]
@@ -160,12 +161,13 @@ def analyse_session(
     smooth: bool = True,
     step: Step | None = None,
 ) -> SessionAnalysis:
-    """Run the pipeline on decoded arrays and add laps, distances and per-lap numbers."""
+    """Run the pipeline on decoded arrays (per segment between IMU gaps over 1 s, :mod:`.segments`) and
+    add laps, distances and per-lap numbers."""
     timings: dict[str, float] = {}
     tick = time.perf_counter()
     if step:
         step("pipeline")
-    result = run_pipeline(
+    result, segments = run_segments(
         session,
         vehicle,
         tyre_front,
@@ -179,7 +181,8 @@ def analyse_session(
         step("laps")
     cols = result.columns
     fused = result.fusion
-    found = detect_laps(cols["t_s"], fused.position_enu_m, fused.velocity_enu_mps)
+    found = detect_laps_segments(cols["t_s"], fused.position_enu_m, fused.velocity_enu_mps,
+                                 [(g.start_index, g.end_index) for g in segments])
     numbers = lap_key_numbers(cols, found.laps, result.summary)
     timings["laps"] = time.perf_counter() - tick
     return SessionAnalysis(

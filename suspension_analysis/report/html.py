@@ -123,6 +123,7 @@ _REPAIR_WORDS = (
     ("duplicate", "exact duplicates dropped"),
     ("stamp_repeated", "repeated stamps, other payload (first kept)"),
     ("gaps", "gaps flagged"),
+    ("splits", "gaps over 1 s (the session is analysed in segments between them)"),
 )
 
 
@@ -133,9 +134,8 @@ def data_needed_html(a: SessionAnalysis) -> str:
         return "<p>The streams were used as logged.</p>"
     rows = []
     for topic, r in repairs.items():
-        done = [f"{r[k]} {words}" for k, words in _REPAIR_WORDS if r.get(k)]
-        if r.get("gaps"):
-            done[-1] += f" (longest {fmt(r.get('longest_gap_s'), 2)} s)"
+        done = [f"{r[k]} {words}" + (f" (longest {fmt(r.get('longest_gap_s'), 2)} s)" if k == "gaps" else "")
+                for k, words in _REPAIR_WORDS if r.get(k)]
         period = r.get("median_period_s")
         rows.append([esc(topic), str(r["received"]), str(r["kept"]),
                      fmt(1.0 / period if period else None, 1), esc("; ".join(done) or "nothing")])

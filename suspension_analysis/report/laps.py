@@ -9,7 +9,7 @@ the direction of travel there; a lap ends each time the car crosses that line ag
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -125,3 +125,41 @@ def detect_laps(
         for i, (a, b, i0, i1, m) in enumerate(zip(start_s, end_s, starts, ends, length, strict=True))
     ]
     return SessionLaps(laps, cum, lap_distance, found.line)
+
+
+def detect_laps_segments(
+    t_s: npt.ArrayLike,
+    position_enu_m: npt.ArrayLike,
+    velocity_enu_mps: npt.ArrayLike,
+    bounds: list[tuple[int, int]],
+    **options: float,
+) -> SessionLaps:
+    """:func:`detect_laps` within each segment ``bounds`` (row ranges [start, end) of the samples, in
+    order, covering them all), never across a cut between segments.
+
+    The start/finish line is the first segment's (through its first moving sample) for every segment, so
+    that lap times are measured at one line; a lap is complete only between two crossings inside one
+    segment (the stretch of a segment before its first crossing is no lap). Laps are numbered through
+    the session; ``distance_m`` adds up over the segments (nothing is counted across a cut).
+    ``options``: ``half_width_m``, ``min_lap_s``, ``moving_speed_mps`` of :func:`detect_laps`.
+    """
+    t = np.asarray(t_s, np.float64)
+    p = np.asarray(position_enu_m, np.float64)
+    v = np.asarray(velocity_enu_mps, np.float64)
+    if len(bounds) <= 1:
+        return detect_laps(t, p, v, **options)  # type: ignore[arg-type]
+    laps: list[Lap] = []
+    distance = np.zeros(t.size)
+    lap_distance = np.full(t.size, np.nan)
+    line: StartFinishLine | None = None
+    carried = 0.0
+    for a, b in bounds:  # one lap search per segment
+        found = detect_laps(t[a:b], p[a:b], v[a:b], line=line, **options)  # type: ignore[arg-type]
+        line = line or found.line
+        for lap in found.laps:  # renumbered and re-indexed into the session's rows
+            laps.append(replace(lap, number=len(laps) + 1, start_index=lap.start_index + a,
+                                end_index=lap.end_index + a))
+        distance[a:b] = found.distance_m + carried
+        lap_distance[a:b] = found.lap_distance_m
+        carried = float(distance[b - 1]) if b > a else carried
+    return SessionLaps(laps, distance, lap_distance, line)
