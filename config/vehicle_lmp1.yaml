@@ -42,6 +42,14 @@ geometry:
   imu_lever_arm_m: [0.0, 0.0, 0.0]      # m, CoG to IMU: the study mounts the IMU at the CoG
   gps_lever_arm_m: [-0.25, 0.0, 0.68]   # m, CoG to GPS antenna: roof centre just behind the CoG,
                                         # about 1.0 m above the ground (closed-cockpit roof height)
+  # IMU mounting (optional; default: the IMU axes are the body axes, x forward, y left, z up). The
+  # rotation of the IMU's axes in base_link, applied to both the gyro and the accelerometer, offline and
+  # live: a vector measured in IMU axes is R v in body axes, R = Rz(yaw) Ry(pitch) Rx(roll) (the ROS/tf2
+  # roll-pitch-yaw convention, rad). Give the three angles or a unit quaternion [x, y, z, w], not both.
+  # Examples: an IMU mounted upside down with x forward is roll pi; a forward-right-down IMU
+  # (NED-style axes) is also roll pi; one with x to the left is yaw pi/2.
+  imu_mounting_rpy_rad: [0.0, 0.0, 0.0]  # rad, roll, pitch, yaw of the IMU axes in base_link
+  # imu_mounting_quaternion_xyzw: [0.0, 0.0, 0.0, 1.0]   # the same as a quaternion (instead)
 
 suspension:
   # Ride rates are chosen for ride frequencies of 4.5 Hz front / 4.2 Hz rear (issue: 3-5 Hz; stiff
@@ -100,3 +108,18 @@ drivetrain:
 sensors:
   gps_latency_s: 0.0         # s, fix stamp minus true measurement time; 0 when the logger stamps
                              # with the receiver's epoch (PPS) time, set it if the logger stamps on arrival
+  # Damper potentiometers on /suspension/travel (sensor_msgs/JointState), optional; defaults: the
+  # corner names below, metres, positive in compression. Offline (bag_to_report) and live
+  # (load_estimator) read them the same way: travel_m = sign * scale_m_per_unit * logged value.
+  potentiometers:
+    joint_names:             # the JointState name the logger gives each corner
+      front_left: front_left
+      front_right: front_right
+      rear_left: rear_left
+      rear_right: rear_right
+    scale_m_per_unit:        # m per logged unit, per corner or {front, rear}: 1 for m, 0.001 for mm
+      front: 1.0
+      rear: 1.0
+    sign:                    # +1, or -1 where the logged value grows in rebound; per corner or {front, rear}
+      front: 1
+      rear: 1

@@ -28,7 +28,7 @@ from suspension_analysis.chassis.slip import (
     kinematic_slip_angle,
     rear_slip_check,
 )
-from suspension_analysis.chassis.vehicle import Vehicle, vehicle_setup
+from suspension_analysis.chassis.vehicle import Vehicle, imu_to_body, vehicle_setup
 from suspension_analysis.chassis.wheel import WheelKinematics
 from suspension_analysis.fusion.session import FusionConfig, FusionResult, fuse_session
 from suspension_analysis.tyre.model import TyreModel
@@ -142,7 +142,8 @@ def run_pipeline(
     """Run fusion, chassis and tyre models over a session.
 
     Args:
-        session: the bag's input topics as arrays (``/imu/data`` and ``/gps/fix`` required).
+        session: the bag's input topics as arrays (``/imu/data`` and ``/gps/fix`` required), the IMU in
+            its own axes (the vehicle file's mounting rotation turns them into body axes).
         vehicle: the car. tyre_front, tyre_rear: MF 6.1 models of each axle.
         fusion_config: fusion settings. Its ``gps_lever_arm_m`` and ``gps_latency_s`` are replaced by the
             vehicle file's (the one rule of :func:`suspension_analysis.chassis.vehicle.resolve_vehicle`,
@@ -163,6 +164,8 @@ def run_pipeline(
         fusion_config or FusionConfig(), gps_lever_arm_m=setup.gps_lever_arm_m, gps_latency_s=setup.gps_latency_s
     )
     imu, fix = session.imu, session.fix
+    # The IMU's mounting (vehicle file): rates and specific force into body axes before any model.
+    gyro_b, accel_b = imu_to_body(setup.imu_rotation, imu.angular_velocity, imu.linear_acceleration)
     if len(imu) < 2:
         raise ChassisModelError("the session has fewer than 2 IMU messages")
     t0 = int(imu.stamp_ns[0])
@@ -173,8 +176,8 @@ def run_pipeline(
     vel = session.vel
     fused = fuse_session(
         rel(imu.stamp_ns),
-        imu.angular_velocity,
-        imu.linear_acceleration,
+        gyro_b,
+        accel_b,
         rel(fix.stamp_ns),
         fix.latitude_deg,
         fix.longitude_deg,
@@ -196,7 +199,7 @@ def run_pipeline(
     f_body = fused.accel_body_mps2 + fused.gravity_mps2 * rot[:, 2, :]
     t_imu = rel(imu.stamp_ns)
     idx = np.clip(np.searchsorted(t_imu, t), 0, len(t_imu) - 1)
-    omega = np.asarray(imu.angular_velocity, np.float64)[idx] - fused.gyro_bias_radps
+    omega = gyro_b[idx] - fused.gyro_bias_radps
     travel = None
     if session.travel is not None and len(session.travel) >= 2:
         order = np.argsort(session.travel.stamp_ns, kind="stable")

@@ -10,7 +10,8 @@ y left, z up, origin at the CoG; corner order front_left, front_right, rear_left
     mass: {total_kg, front_axle_kg, rear_axle_kg, sprung_front_kg, sprung_rear_kg,
            unsprung_front_kg, unsprung_rear_kg, inertia_kgm2: 3x3}
     geometry: {corners_m: {corner: [x, y, z]}, ride_height_points_m: {corner: [x, y, z]},
-               imu_lever_arm_m: [x, y, z], gps_lever_arm_m: [x, y, z]}
+               imu_lever_arm_m: [x, y, z], gps_lever_arm_m: [x, y, z],
+               imu_mounting_rpy_rad: [roll, pitch, yaw] | imu_mounting_quaternion_xyzw: [x, y, z, w]}
     suspension: {wheel_rate_n_per_m, motion_ratio, damping_n_s_per_m, static_camber_rad,
                  static_toe_rad: per corner; roll_stiffness_n_m_per_rad: per axle}
     tyres: {vertical_stiffness_n_per_m, pressure_pa: per corner; loaded_radius_m, tir_file: per axle}
@@ -18,7 +19,8 @@ y left, z up, origin at the CoG; corner order front_left, front_right, rear_left
            ride_height_map (optional)}
     drivetrain: {driven_axle: front|rear|all, drive_front_fraction (for all), brake_balance_front,
                  max_power_w}
-    sensors: {gps_latency_s}
+    sensors: {gps_latency_s, potentiometers (optional): {joint_names: {corner: name},
+              scale_m_per_unit: per corner, sign: per corner}}
 
 "Per corner" values are given either as a mapping of the four corner names or as a mapping
 ``{front: v, rear: v}`` applied to both sides of an axle. "Per axle" values are ``{front, rear}``.
@@ -31,7 +33,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -109,12 +111,16 @@ class Geometry:
         ride_height_points_m: (4, 3) CoG to the four ride-height measuring points on the floor.
         imu_lever_arm_m: (3,) CoG to the IMU.
         gps_lever_arm_m: (3,) CoG to the GPS antenna phase centre.
+        imu_rotation: (3, 3) the IMU's axes in the body frame (``base_link``): a vector measured in
+            IMU axes is ``imu_rotation @ v`` in body axes (:func:`imu_to_body`); identity when the
+            IMU is mounted square.
     """
 
     corners_m: F64
     ride_height_points_m: F64
     imu_lever_arm_m: F64
     gps_lever_arm_m: F64
+    imu_rotation: F64 = field(default_factory=lambda: np.eye(3))
 
     @property
     def wheelbase_m(self) -> float:
@@ -295,6 +301,51 @@ class Sensors:
     """
 
     gps_latency_s: float
+    potentiometers: PotentiometerMap = field(default_factory=lambda: PotentiometerMap())
+
+
+@dataclass(frozen=True)
+class PotentiometerMap:
+    """How the logger's ``sensor_msgs/JointState`` potentiometers map onto the four corners.
+
+    Attributes:
+        joint_names: (4,) the JointState name of each corner, in the fixed corner order (default the
+            corner names ``front_left`` ...).
+        scale_m_per_unit: (4,) metres of damper travel per logged unit (1 for metres, 0.001 for a
+            logger that gives mm).
+        sign: (4,) +1 or -1: -1 where the logged value grows in rebound (the model's travel is
+            positive in compression, as the contract's ``/suspension/travel``).
+    """
+
+    joint_names: tuple[str, str, str, str] = ("front_left", "front_right", "rear_left", "rear_right")
+    scale_m_per_unit: F64 = field(default_factory=lambda: np.ones(4))
+    sign: F64 = field(default_factory=lambda: np.ones(4))
+
+    @property
+    def identity(self) -> bool:
+        """True when the logger gives the contract's names, metres and sign (nothing to convert)."""
+        return (tuple(self.joint_names) == tuple(CORNERS) and bool(np.all(self.scale_m_per_unit == 1.0))
+                and bool(np.all(self.sign == 1.0)))
+
+    def to_travel_m(self, raw: npt.ArrayLike) -> F64:
+        """(..., 4) logged values in the corner order of :attr:`joint_names` to damper travel, m:
+        ``sign * scale * raw`` (the one conversion of the offline reader and the live estimator)."""
+        return np.asarray(raw, np.float64) * (self.sign * self.scale_m_per_unit)
+
+
+def imu_to_body(rotation: npt.ArrayLike, angular_velocity: npt.ArrayLike,
+                linear_acceleration: npt.ArrayLike) -> tuple[F64, F64]:
+    """Gyro rates and specific force measured in the IMU's axes, expressed in the body frame.
+
+    ``w_b = R w_imu``, ``f_b = R f_imu`` with ``R`` = :attr:`Geometry.imu_rotation` (3, 3); the inputs
+    are (3,) or (N, 3) (rad/s, m/s^2). A rotation is all a mounting changes in these two: the lever
+    arm terms (the IMU off the CoG) are the chassis model's, from the body-frame rates. The offline
+    reader path and both live nodes call this one function.
+    """
+    r = np.asarray(rotation, np.float64)
+    w = np.asarray(angular_velocity, np.float64)
+    f = np.asarray(linear_acceleration, np.float64)
+    return w @ r.T, f @ r.T
 
 
 @dataclass(frozen=True)
@@ -540,7 +591,8 @@ def _parse_mass(r: _Reader, root: Mapping[str, Any]) -> Mass:
 def _parse_geometry(r: _Reader, root: Mapping[str, Any]) -> Geometry:
     p = "geometry."
     g = r.section(root, "geometry")
-    r.known(g, ("corners_m", "ride_height_points_m", "imu_lever_arm_m", "gps_lever_arm_m"), "geometry")
+    r.known(g, ("corners_m", "ride_height_points_m", "imu_lever_arm_m", "gps_lever_arm_m",
+                "imu_mounting_rpy_rad", "imu_mounting_quaternion_xyzw"), "geometry")
     corners = r.per_corner_vectors(g, "corners_m", p)
     rh = r.per_corner_vectors(g, "ride_height_points_m", p)
     for name, arr in (("corners_m", corners), ("ride_height_points_m", rh)):
@@ -553,7 +605,30 @@ def _parse_geometry(r: _Reader, root: Mapping[str, Any]) -> Geometry:
             raise r.fail(p + name, "points must lie below the CoG (z < 0)")
     imu = r.vec_key(g, "imu_lever_arm_m", p, default=np.zeros(3))
     gps = r.vec_key(g, "gps_lever_arm_m", p)
-    return Geometry(corners, rh, imu, gps)
+    return Geometry(corners, rh, imu, gps, _imu_rotation(r, g, p))
+
+
+def _imu_rotation(r: _Reader, g: Mapping[str, Any], p: str) -> F64:
+    """``imu_mounting_rpy_rad`` (roll about x, pitch about y, yaw about z of the IMU axes in the body
+    frame, applied in that order about the body axes: ``R = Rz(yaw) Ry(pitch) Rx(roll)``, the ROS / tf2
+    RPY convention) or ``imu_mounting_quaternion_xyzw`` (the same rotation, normalised); identity
+    without either."""
+    from scipy.spatial.transform import Rotation
+
+    rpy, quat = "imu_mounting_rpy_rad", "imu_mounting_quaternion_xyzw"
+    if rpy in g and quat in g:
+        raise r.fail(p + quat, f"give either {rpy} or {quat}, not both")
+    if rpy in g:
+        angles = r.vector(g[rpy], p + rpy, 3)
+        if np.any(np.abs(angles) > 2 * math.pi):
+            raise r.fail(p + rpy, f"angles are radians, got {g[rpy]!r} (more than 2 pi)")
+        return np.asarray(Rotation.from_euler("xyz", angles).as_matrix(), np.float64)
+    if quat in g:
+        q = r.vector(g[quat], p + quat, 4)
+        if not 0.5 < float(np.linalg.norm(q)) < 1.5:
+            raise r.fail(p + quat, f"must be a unit quaternion [x, y, z, w], got {g[quat]!r}")
+        return np.asarray(Rotation.from_quat(q).as_matrix(), np.float64)
+    return np.eye(3)
 
 
 def _parse_suspension(r: _Reader, root: Mapping[str, Any]) -> Suspension:
@@ -668,8 +743,30 @@ def _parse_drivetrain(r: _Reader, root: Mapping[str, Any]) -> Drivetrain:
 
 def _parse_sensors(r: _Reader, root: Mapping[str, Any]) -> Sensors:
     s = r.section(root, "sensors")
-    r.known(s, ("gps_latency_s",), "sensors")
-    return Sensors(gps_latency_s=r.number(s, "gps_latency_s", "sensors.", lo=0.0, hi=2.0))
+    r.known(s, ("gps_latency_s", "potentiometers"), "sensors")
+    latency = r.number(s, "gps_latency_s", "sensors.", lo=0.0, hi=2.0)
+    if "potentiometers" not in s:
+        return Sensors(gps_latency_s=latency)
+    p = "sensors.potentiometers."
+    m = r.section(s, "potentiometers", "sensors.")
+    r.known(m, ("joint_names", "scale_m_per_unit", "sign"), "sensors.potentiometers")
+    names = list(CORNERS)
+    if "joint_names" in m:
+        given = r.section(m, "joint_names", p)
+        r._no_extra(given, CORNERS, p + "joint_names")
+        for i, c in enumerate(CORNERS):
+            if c in given:
+                if not isinstance(given[c], str) or not given[c]:
+                    raise r.fail(f"{p}joint_names.{c}", f"must be a JointState name, got {given[c]!r}")
+                names[i] = given[c]
+        if len(set(names)) != 4:
+            raise r.fail(p + "joint_names", f"two corners share a name: {names}")
+    scale = r.per_corner(m, "scale_m_per_unit", p, lo=0.0, lo_open=True) if "scale_m_per_unit" in m else np.ones(4)
+    sign = r.per_corner(m, "sign", p) if "sign" in m else np.ones(4)
+    if not np.all(np.abs(sign) == 1.0):
+        raise r.fail(p + "sign", f"must be +1 or -1 per corner, got {sign.tolist()}")
+    pots = PotentiometerMap((names[0], names[1], names[2], names[3]), scale, sign)
+    return Sensors(gps_latency_s=latency, potentiometers=pots)
 
 
 _TOP_KEYS = ("schema_version", "name", "mass", "geometry", "suspension", "tyres", "aero", "drivetrain",
@@ -784,6 +881,16 @@ class VehicleSetup:
         """(3,) CoG to the IMU, body frame, m (always the vehicle file's: no override)."""
         x, y, z = (float(v) for v in self.vehicle.geometry.imu_lever_arm_m)
         return x, y, z
+
+    @property
+    def imu_rotation(self) -> F64:
+        """(3, 3) the IMU's axes in the body frame (the vehicle file's; :func:`imu_to_body`)."""
+        return self.vehicle.geometry.imu_rotation
+
+    @property
+    def potentiometers(self) -> PotentiometerMap:
+        """The logger's potentiometer names, scale and sign (the vehicle file's)."""
+        return self.vehicle.sensors.potentiometers
 
 
 def vehicle_setup(

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from suspension_analysis import CORNERS
+from suspension_analysis.chassis.vehicle import PotentiometerMap
 from suspension_analysis.io.arrays import ImuArrays, NavSatFixArrays, SessionArrays, TravelArrays, TwistArrays
 from suspension_analysis.io.errors import EmptyBagError, MissingTopicError, TopicTypeError
 from suspension_analysis.io.intake import clean_session
@@ -85,8 +86,12 @@ def _vel(data: TopicData) -> TwistArrays:
     )
 
 
-def _travel(data: TopicData, path: Path) -> TravelArrays:
-    """Reorder JointState columns by name into the fixed corner order (NaN where absent)."""
+def _travel(data: TopicData, path: Path, potentiometers: PotentiometerMap | None = None) -> TravelArrays:
+    """Reorder JointState columns by name into the fixed corner order (NaN where absent); with
+    ``potentiometers`` (the vehicle file's map) the logger's own names are looked for and the values
+    converted to damper travel in m (:meth:`PotentiometerMap.to_travel_m`: scale and sign)."""
+    pots = potentiometers or PotentiometerMap()
+    wanted = tuple(pots.joint_names)
     n = len(data)
     c = data.columns
     position = np.full((n, 4), np.nan)
@@ -97,7 +102,7 @@ def _travel(data: TopicData, path: Path) -> TravelArrays:
     found = False
     while f"name[{k}]" in c:
         names = c[f"name[{k}]"]
-        for corner_index, corner in enumerate(CORNERS):
+        for corner_index, corner in enumerate(wanted):
             rows = np.flatnonzero(names == corner)
             if len(rows) and k < pos_col.shape[1]:
                 found = True
@@ -106,7 +111,12 @@ def _travel(data: TopicData, path: Path) -> TravelArrays:
                     velocity[rows, corner_index] = vel_col[rows, k]
         k += 1
     if n and not found:
-        raise TopicTypeError(path, f"{data.topic}: JointState names hold none of {', '.join(CORNERS)}")
+        logged = sorted({str(v) for j in range(k) for v in np.unique(c[f"name[{j}]"])})
+        raise TopicTypeError(path, f"{data.topic}: JointState names hold none of {', '.join(wanted)} "
+                                   f"(it has {', '.join(logged) or 'no names'}; map the car's own names in "
+                                   "the vehicle file's sensors.potentiometers.joint_names)")
+    if not pots.identity:
+        position, velocity = pots.to_travel_m(position), pots.to_travel_m(velocity)
     return TravelArrays(stamp_ns=data.stamp_ns(), position_m=position, velocity_mps=velocity,
                         log_time_ns=data.log_time_ns, frame_id=_frame(data))
 
@@ -142,13 +152,16 @@ def _missing(path: Path, role: str, topic: str, available: Mapping[str, str], em
               f"the bag has: {bag_topics_line(available)}")
 
 
-def session_from_bag(bag: Bag, topics: Mapping[str, str] | None = None, intake: bool = True) -> SessionArrays:
+def session_from_bag(bag: Bag, topics: Mapping[str, str] | None = None, intake: bool = True,
+                     potentiometers: PotentiometerMap | None = None) -> SessionArrays:
     """Contract input arrays from a decoded bag (types checked, required topics present).
 
     ``topics``: ``{role: topic}`` for inputs on other names than the contract's (roles ``imu``, ``fix``,
     ``vel``, ``travel``; :func:`topic_map`). ``intake``: pass every stream through
     :func:`suspension_analysis.io.intake.clean_session` (stamp order, duplicates, non-finite values,
     clock jumps, gaps; counted in ``repairs``); ``False`` gives the messages as logged.
+    ``potentiometers``: the vehicle file's potentiometer names, scale and sign (default: the contract's
+    corner names in metres).
     """
     names = topic_map(topics)
     t = bag.topics
@@ -171,7 +184,7 @@ def session_from_bag(bag: Bag, topics: Mapping[str, str] | None = None, intake: 
         imu=_imu(t[names["imu"]]),
         fix=_fix(t[names["fix"]]),
         vel=_vel(vel) if vel is not None else None,
-        travel=_travel(travel, bag.path) if travel is not None else None,
+        travel=_travel(travel, bag.path, potentiometers) if travel is not None else None,
         warnings=list(bag.warnings),
         topics=names,
     )
@@ -179,13 +192,14 @@ def session_from_bag(bag: Bag, topics: Mapping[str, str] | None = None, intake: 
 
 
 def read_session(path: str | Path, strict: bool = False, topics: Mapping[str, str] | None = None,
-                 intake: bool = True) -> SessionArrays:
+                 intake: bool = True, potentiometers: PotentiometerMap | None = None) -> SessionArrays:
     """Read the input topics of a bag into :class:`SessionArrays`, through the intake stage unless
     ``intake`` is False (:func:`session_from_bag`).
 
     ``topics``: ``{role: topic}`` where the bag's inputs have other names than the contract's (roles
     ``imu``, ``fix``, ``vel``, ``travel``). The GPS velocity may be TwistWithCovarianceStamped or
-    TwistStamped (ENU).
+    TwistStamped (ENU). ``potentiometers``: the vehicle file's ``sensors.potentiometers`` (the car's
+    own JointState names, scale, sign; :class:`~suspension_analysis.chassis.vehicle.PotentiometerMap`).
 
     Raises the errors of :func:`read_bag`, :class:`TopicTypeError` for a topic of the wrong type
     and :class:`MissingTopicError` when the IMU or fix topic is absent (naming the role, the topic looked
@@ -200,7 +214,7 @@ def read_session(path: str | Path, strict: bool = False, topics: Mapping[str, st
         role = next((r for r in REQUIRED_ROLES if names[r] not in exc.available), REQUIRED_ROLES[0])
         raise _missing(Path(path), role, names[role], exc.available,
                        empty=names[role] in exc.available) from None
-    return session_from_bag(bag, names, intake)
+    return session_from_bag(bag, names, intake, potentiometers)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -38,6 +38,7 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus
 
+from suspension_analysis.chassis.vehicle import imu_to_body
 from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.fusion.attitude import AttitudeConfig
 from suspension_analysis.fusion.geodesy import Datum
@@ -74,6 +75,8 @@ class ImuGpsFusion(Node):
         gravity = optional_parameter(self, "gravity_mps2", "m/s^2; unset: WGS84 normal gravity at the datum")
         # vehicle_file, the GPS lever arm and latency: from the vehicle file unless given (nodes.common)
         self.vehicle_setup = declare_vehicle(self, VEHICLE_OVERRIDES)
+        rot = self.vehicle_setup.imu_rotation  # the IMU's mounting: None when square (nothing to rotate)
+        self._imu_rotation = None if np.array_equal(rot, np.eye(3)) else rot
         d = FilterConfig()
         a = AttitudeConfig()
         try:
@@ -185,7 +188,10 @@ class ImuGpsFusion(Node):
             ns = self.get_clock().now().nanoseconds
         if self._t0_ns is None:
             self._t0_ns = ns
-        state = self.fusion.add_imu((ns - self._t0_ns) * 1e-9, w, f)
+        if self._imu_rotation is not None:  # the vehicle file's IMU mounting, as offline
+            state = self.fusion.add_imu((ns - self._t0_ns) * 1e-9, *imu_to_body(self._imu_rotation, w, f))
+        else:
+            state = self.fusion.add_imu((ns - self._t0_ns) * 1e-9, w, f)
         if state is not None:
             self.pub_odom.publish(self._odometry_raw(state, ns))
             self.path.add(state.t_s, state.position_enu_m)
@@ -195,7 +201,9 @@ class ImuGpsFusion(Node):
         """The same from a deserialised message (tests, tools)."""
         w, f = msg.angular_velocity, msg.linear_acceleration
         ns = stamp_to_ns(msg.header.stamp)
-        state = self.fusion.add_imu(self._time(msg.header.stamp), (w.x, w.y, w.z), (f.x, f.y, f.z))
+        wb, fb = imu_to_body(self._imu_rotation if self._imu_rotation is not None else np.eye(3),
+                             (w.x, w.y, w.z), (f.x, f.y, f.z))
+        state = self.fusion.add_imu(self._time(msg.header.stamp), wb, fb)
         if state is not None:
             assert self._t0_ns is not None
             self.pub_odom.publish(self._odometry_raw(state, ns or self._t0_ns + round(state.t_s * 1e9)))

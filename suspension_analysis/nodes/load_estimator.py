@@ -33,16 +33,17 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 from suspension_analysis_msgs.msg import ChassisState, CornerLoads
 
-from suspension_analysis import CORNERS
 from suspension_analysis.chassis.frames import roll_pitch, up_in_body
 from suspension_analysis.chassis.live import LiveChassisEstimator
 from suspension_analysis.chassis.model import ChassisOptions
+from suspension_analysis.chassis.vehicle import imu_to_body
 from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.nodes import cdr
 from suspension_analysis.nodes.common import (
@@ -134,7 +135,11 @@ class LoadEstimator(BatchNode, Node):
         self.sub_odom = self.create_subscription(
             Odometry, "/fusion/odometry", self.on_odom_raw, qos, raw=True
         )
-        self._read_travel = cdr.JointStateReader(tuple(CORNERS))
+        # The car's own potentiometer names and the IMU mounting (vehicle file), as offline.
+        self._pots = self.vehicle_setup.potentiometers
+        self._read_travel = cdr.JointStateReader(tuple(self._pots.joint_names))
+        rot = self.vehicle_setup.imu_rotation
+        self._imu_rotation = None if np.array_equal(rot, np.eye(3)) else rot
         self.pub_loads = self.create_publisher(CornerLoads, "/chassis/corner_loads", qos)
         self.pub_state = self.create_publisher(ChassisState, "/chassis/state", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -176,6 +181,8 @@ class LoadEstimator(BatchNode, Node):
         )
 
     def _push_imu(self, ns: int, w: Any, f: Any) -> None:
+        if self._imu_rotation is not None:  # the vehicle file's IMU mounting, as offline
+            w, f = imu_to_body(self._imu_rotation, w, f)
         self._last_imu_wall = time.monotonic()
         now = time.monotonic_ns()
         with self._lock:
@@ -186,6 +193,8 @@ class LoadEstimator(BatchNode, Node):
             self._process_inline()  # a stream it would wait for is silent: the sample may be complete already
 
     def _push_travel(self, ns: int, x: list[float]) -> None:
+        if not self._pots.identity:  # the logger's scale and sign (vehicle file), as offline
+            x = [float(v) for v in self._pots.to_travel_m(x)]
         with self._lock:
             ok = self.travel.push(ns, x)
             if ok:
@@ -245,7 +254,8 @@ class LoadEstimator(BatchNode, Node):
 
     def on_travel(self, msg: JointState) -> None:
         pos = dict(zip(msg.name, msg.position, strict=False))
-        self._push_travel(stamp_to_ns(msg.header.stamp), [float(pos.get(c, math.nan)) for c in CORNERS])
+        self._push_travel(stamp_to_ns(msg.header.stamp),
+                          [float(pos.get(c, math.nan)) for c in self._pots.joint_names])
 
     def on_odom(self, msg: Odometry) -> None:
         q = msg.pose.pose.orientation

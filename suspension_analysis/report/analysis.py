@@ -222,7 +222,7 @@ def analyse_bag(
     if step:
         step("read")
     vehicle, tf, tr, tyre_paths = load_models(vehicle_path, tyre_path)
-    session = read_session(path)
+    session = read_session(path, potentiometers=vehicle.sensors.potentiometers)
     read_s = time.perf_counter() - tick
     out = analyse_session(session, path, vehicle, tf, tr, tyre_paths, datum, smooth, step)
     out.timings_s = {"read": read_s, **out.timings_s}

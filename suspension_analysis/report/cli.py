@@ -144,13 +144,16 @@ def make_report(
     Raises:
         SuspensionAnalysisError: bad input (bag, vehicle, tyre, datum); OSError: output not writable.
     """
-    # Read the bag before importing the models and matplotlib (seconds): a bad bag fails at once.
+    # Read the bag before importing the tyre models and matplotlib (seconds): a bad bag fails at once.
+    # The vehicle file (milliseconds) comes first: it maps the logger's potentiometers.
+    from suspension_analysis.chassis.vehicle import load_vehicle
     from suspension_analysis.io.contract import read_session
     from suspension_analysis.report.models import load_models
 
     d = parse_datum(datum) if datum else None
+    pots = load_vehicle(vehicle).sensors.potentiometers
     tick = time.perf_counter()
-    session = read_session(bag, topics=topics)
+    session = read_session(bag, topics=topics, potentiometers=pots)
     read_s = time.perf_counter() - tick
     models = load_models(vehicle, tyre)
 
