@@ -159,3 +159,27 @@ def test_imu_rate(rate_hz: float, tmp_path: Path) -> None:
     assert len(e["laps"]) == len(truth_laps)
     # The standing start is timed from the first moving sample (0.5 m/s), the flying lap at the line.
     assert abs(e["laps"][0] - truth_laps[0]) < 0.1 and abs(e["laps"][1] - truth_laps[1]) < 0.02, (e, truth_laps)
+
+
+def test_renamed_topics_in_sqlite3(sim: SimResult, tmp_path: Path) -> None:
+    """A logger's own topic names in a sqlite3 bag, mapped per role: the clean run, number for number."""
+    from suspension_analysis.fusion.geodesy import Datum
+    from suspension_analysis.io import read_session
+    from suspension_analysis.io.contract import input_streams
+    from suspension_analysis.io.writer import write_bag
+    from suspension_analysis.report.analysis import analyse_session
+    from suspension_analysis.report.models import load_models
+    from suspension_analysis.sim.session import DEFAULT_DATUM
+
+    names = {"/imu/data": "/vectornav/imu", "/gps/fix": "/ublox/fix", "/gps/vel": "/ublox/fix_velocity",
+             "/suspension/travel": "/logger/pots"}
+    bag = write_bag(tmp_path / "renamed", [replace(s, topic=names[s.topic]) for s in input_streams(sim.session)],
+                    storage="sqlite3")
+    roles = {"imu": "/vectornav/imu", "fix": "/ublox/fix", "vel": "/ublox/fix_velocity", "travel": "/logger/pots"}
+    back = read_session(bag, topics=roles)
+    assert set(back.repairs) == set(names.values())
+    a = analyse_session(back, bag, *load_models(None, None), datum=Datum(*DEFAULT_DATUM))
+    c, _ = analyse(sim.session, tmp_path / "plain")
+    for k in ("x_m", "y_m", "fz_fl_n", "fz_pot_rr_n", "slip_angle_fl_rad"):
+        np.testing.assert_array_equal(a.columns[k], c.columns[k], err_msg=k)
+    assert [lap.time_s for lap in a.laps] == [lap.time_s for lap in c.laps] and len(a.laps) == len(sim.laps)
