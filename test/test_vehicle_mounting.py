@@ -132,3 +132,19 @@ def test_mounted_imu_and_logger_potentiometers(sim: SimResult, tmp_path: Path) -
 
     with pytest.raises(TopicTypeError, match="damper_fl.*sensors.potentiometers.joint_names"):
         read_session(bag)
+
+
+@pytest.mark.parametrize("yaw_deg", [0.0, 1.5, -1.0])
+def test_residual_imu_yaw_from_the_straights(sim: SimResult, tmp_path: Path, yaw_deg: float) -> None:
+    """An IMU turned by a yaw the vehicle file does not know: estimated from the straights, reported."""
+    from suspension_analysis.report.outputs import summary_dict
+
+    r = Rotation.from_euler("z", np.radians(yaw_deg)).as_matrix()
+    imu = sim.session.imu
+    turned = replace(sim.session, imu=replace(imu, angular_velocity=imu.angular_velocity @ r,
+                                              linear_acceleration=imu.linear_acceleration @ r))
+    a = run(write_input_bag(tmp_path / "bag", turned), None)
+    est = summary_dict(a)["session"]["imu_yaw_misalignment"]
+    assert est is not None and est["straight_s"] > 5.0
+    assert est["yaw_deg"] == pytest.approx(yaw_deg, abs=0.15), est
+    assert 0.0 < est["std_deg"] < 0.15

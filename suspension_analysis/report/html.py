@@ -128,10 +128,26 @@ _REPAIR_WORDS = (
 
 
 def data_needed_html(a: SessionAnalysis) -> str:
-    """"What the data needed": the intake's repairs per topic (``SessionArrays.repairs``)."""
+    """"What the data needed": the intake's repairs per topic (``SessionArrays.repairs``), the segments
+    between long IMU gaps and the residual IMU yaw found on the straights."""
     repairs: dict[str, dict[str, Any]] = a.session.repairs
-    if not repairs:
-        return "<p>The streams were used as logged.</p>"
+    out = _repairs_table(repairs) if repairs else "<p>The streams were used as logged.</p>"
+    summary = a.result.summary
+    segments = summary.get("segments")
+    if isinstance(segments, list) and len(segments) > 1:
+        spans = ", ".join(f"{fmt(g['start_s'], 1)}–{fmt(g['end_s'], 1)} s" for g in segments)
+        out += (f"<p>The IMU stopped for more than 1 s: analysed as {len(segments)} segments ({spans}); "
+                "laps are not counted across a gap.</p>")
+    yaw = summary.get("imu_yaw_misalignment")
+    if isinstance(yaw, dict):
+        out += (f"<p>IMU yaw against the vehicle file's mounting, from the straights: "
+                f"{fmt(yaw['yaw_deg'], 2)}° ± {fmt(yaw['std_deg'], 2)}° ({fmt(yaw['straight_s'], 0)} s of "
+                "straights); add it to <code>geometry.imu_mounting_rpy_rad</code>'s yaw (in rad) when it "
+                "is well above its uncertainty.</p>")
+    return out
+
+
+def _repairs_table(repairs: dict[str, dict[str, Any]]) -> str:
     rows = []
     for topic, r in repairs.items():
         done = [f"{r[k]} {words}" + (f" (longest {fmt(r.get('longest_gap_s'), 2)} s)" if k == "gaps" else "")

@@ -8,7 +8,8 @@ a measurement), so :func:`run_segments` cuts the session there
 :func:`~suspension_analysis.pipeline.run_pipeline` on each segment in one ENU frame (the datum of the
 first valid fix of the whole session, unless one is configured) and joins the per-sample results in
 time order, with ``t_s`` from the first IMU stamp of the whole session. Laps are found per segment
-(:func:`suspension_analysis.report.laps.detect_laps_segments`), never across a cut.
+(:func:`suspension_analysis.report.laps.detect_laps_segments`), never across a cut. The summary also
+gets the residual IMU yaw estimated from the straights (:mod:`.installation`).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from suspension_analysis.fusion.geodesy import Datum
 from suspension_analysis.fusion.session import FusionConfig, InputCounts
 from suspension_analysis.io.intake import SPLIT_GAP_S, split_session
 from suspension_analysis.pipeline import PipelineResult, run_pipeline
+from suspension_analysis.report.installation import imu_yaw_misalignment
 
 if TYPE_CHECKING:
     from suspension_analysis.chassis.vehicle import Vehicle
@@ -127,6 +129,7 @@ def run_segments(
     if len(pieces) == 1:
         result = run_pipeline(session, vehicle, tyre_front, tyre_rear, fusion_config, chassis_options, smooth)
         t = result.columns["t_s"]
+        _installation_check(result)
         return result, [Segment(float(t[0]), float(t[-1]), 0, int(t.size))]
     cfg = fusion_config or FusionConfig()
     if cfg.datum is None:
@@ -198,5 +201,14 @@ def run_segments(
     for p in parts:
         all_notes.extend(n for n in p.notes if n not in all_notes)
     joined = PipelineResult(columns, fusion, chassis, slip, check, summary, [], all_notes)
+    _installation_check(joined)
     return joined, segments
+
+
+def _installation_check(result: PipelineResult) -> None:
+    """``summary["imu_yaw_misalignment"]``: the residual IMU yaw (:mod:`.installation`) or None."""
+    ch = result.chassis
+    est = imu_yaw_misalignment(result.columns["t_s"], result.columns["speed_mps"], ch.omega_rps[:, 2],
+                               ch.specific_force_mps2)
+    result.summary["imu_yaw_misalignment"] = None if est is None else est.as_dict()
 
