@@ -26,7 +26,7 @@ from suspension_analysis.report.outputs import summary_dict
 from suspension_analysis.report.segments import session_datum
 from suspension_analysis.sim.sensors import GpsParams, ImuParams
 from suspension_analysis.sim.session import SessionConfig, SimResult, simulate_session
-from test.test_io_intake_sim import CORNERS, FINE_HZ, IMU_HZ, analyse, errors
+from test.helpers.intake import CORNERS, FINE_HZ, IMU_HZ, analyse, errors
 
 GAP_START_S = 40.0
 """Where the gaps begin, s since the first IMU stamp: inside lap 1 (the standing-start lap)."""

@@ -13,23 +13,16 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
 
 from suspension_analysis.chassis.vehicle import load_vehicle
-from suspension_analysis.fusion.geodesy import Datum
-from suspension_analysis.io import ImuArrays, SessionArrays, read_session, write_input_bag
+from suspension_analysis.io import ImuArrays, SessionArrays
 from suspension_analysis.io.intake import take_rows
-from suspension_analysis.report.analysis import SessionAnalysis, analyse_session
-from suspension_analysis.report.models import load_models
 from suspension_analysis.sim.sensors import ImuParams, imu_measure
-from suspension_analysis.sim.session import DEFAULT_DATUM, SessionConfig, SimResult, simulate_session
-
-IMU_HZ = 100.0
-FINE_HZ = 1000.0
-CORNERS = ("fl", "fr", "rl", "rr")
+from suspension_analysis.sim.session import SessionConfig, SimResult, simulate_session
+from test.helpers.intake import CORNERS, FINE_HZ, IMU_HZ, analyse, errors
 
 
 @pytest.fixture(scope="module")
@@ -81,31 +74,6 @@ def faulty(sim: SimResult, seed: int = 11) -> tuple[SessionArrays, dict[str, int
     fix_lat[400] = np.nan
     session = SessionArrays(imu, replace(s.fix, latitude_deg=fix_lat), s.vel, replace(s.travel, position_m=pos))
     return session, {"duplicate": len(doubled), "imu_nonfinite": 9}
-
-
-def analyse(session: SessionArrays, path: Path) -> tuple[SessionAnalysis, SessionArrays]:
-    """Through a bag and ``read_session``, in the simulator's ENU frame (its datum, as ``--datum`` gives)."""
-    back = read_session(write_input_bag(path, session, storage="sqlite3"))
-    return analyse_session(back, path, *load_models(None, None), datum=Datum(*DEFAULT_DATUM)), back
-
-
-def errors(a: SessionAnalysis, sim: SimResult) -> dict[str, Any]:
-    """Horizontal position RMSE (m) and per-corner load RMSE (N) against the truth, at the run's samples
-    (the truth interpolated to them), and the lap times."""
-    table = sim.table
-    t = a.columns["t_s"] + (a.t0_ns - int(sim.session.imu.stamp_ns[0])) * 1e-9
-    def truth(col: str) -> np.ndarray:
-        return np.interp(t, table["t_s"], table[col])
-
-    moving = truth("speed_mps") > 5.0
-    dx = a.columns["x_m"] - truth("x_m")
-    dy = a.columns["y_m"] - truth("y_m")
-    out: dict[str, Any] = {"position_rmse_m": float(np.sqrt(np.mean((dx**2 + dy**2)[moving])))}
-    for c in CORNERS:
-        d = (a.columns[f"fz_{c}_n"] - truth(f"fz_{c}_n"))[moving]
-        out[f"fz_{c}_rmse_n"] = float(np.sqrt(np.nanmean(d**2)))
-    out["laps"] = [lap.time_s for lap in a.laps]
-    return out
 
 
 def test_faulty_logger_stays_close_to_the_clean_run(sim: SimResult, tmp_path: Path) -> None:

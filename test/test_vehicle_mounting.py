@@ -24,7 +24,7 @@ from suspension_analysis.report.analysis import SessionAnalysis, analyse_session
 from suspension_analysis.report.models import load_models
 from suspension_analysis.sim.sensors import ImuParams
 from suspension_analysis.sim.session import DEFAULT_DATUM, SessionConfig, SimResult, simulate_session
-from test.test_io_intake_sim import errors
+from test.helpers.intake import errors
 
 RPY = (0.05, -0.03, np.pi / 2)
 """The logger's IMU: x to the left of the car, tilted a little (rad)."""

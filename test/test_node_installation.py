@@ -1,0 +1,122 @@
+"""The vehicle file's sensor installation live: load_estimator in this process (no spinning), fed a
+logger's messages (IMU in its own axes, potentiometers under the car's names, in mm, rear wired the
+other way) with the matching vehicle file, publishes the loads the plain node publishes from the
+contract's messages. The vehicle resolution is the nodes' (``nodes.common.declare_vehicle``)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from scipy.spatial.transform import Rotation
+
+from test.helpers.ros import requires_ros
+
+pytestmark = [requires_ros]
+
+G = 9.80665
+T0 = 1_700_000_000_000_000_000
+RPY = (np.pi, 0.02, 0.3)
+NAMES = ("FL_pot", "FR_pot", "RL_pot", "RR_pot")
+SIGN = np.array([1.0, 1.0, -1.0, -1.0])
+
+
+def vehicle_file(tmp: Path) -> Path:
+    from suspension_analysis.chassis.vehicle import default_vehicle_path
+
+    data = yaml.safe_load(default_vehicle_path().read_text(encoding="utf-8"))
+    data["geometry"]["imu_mounting_rpy_rad"] = list(RPY)
+    corners = ("front_left", "front_right", "rear_left", "rear_right")
+    data["sensors"]["potentiometers"] = {"joint_names": dict(zip(corners, NAMES, strict=True)),
+                                         "scale_m_per_unit": {"front": 0.001, "rear": 0.001},
+                                         "sign": {"front": 1, "rear": -1}}
+    for axle in ("front", "rear"):
+        data["tyres"]["tir_file"][axle] = str(default_vehicle_path().parent / data["tyres"]["tir_file"][axle])
+    path = tmp / "vehicle.yaml"
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    return path
+
+
+@pytest.fixture
+def nodes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[Any, Any]]:
+    import rclpy
+
+    import suspension_analysis.chassis.vehicle as vehicle_module
+    from suspension_analysis.nodes.load_estimator import LoadEstimator
+
+    owner = not rclpy.ok()
+    if owner:
+        rclpy.init()
+    plain = LoadEstimator()
+    resolve = vehicle_module.resolve_vehicle
+    path = vehicle_file(tmp_path)
+    # As `-p vehicle_file:=PATH` would: the node's own resolution with that file.
+    monkeypatch.setattr(vehicle_module, "resolve_vehicle", lambda _file, **kw: resolve(str(path), **kw))
+    mounted = LoadEstimator()
+    try:
+        yield plain, mounted
+    finally:
+        plain.destroy_node()
+        mounted.destroy_node()
+        if owner:
+            rclpy.try_shutdown()
+
+
+def test_logger_installation_gives_the_plain_loads(nodes: tuple[Any, Any]) -> None:
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import Imu, JointState
+
+    from suspension_analysis import CORNERS
+    from suspension_analysis.nodes.common import ns_to_stamp
+
+    plain, mounted = nodes
+    assert mounted.vehicle_setup.potentiometers.joint_names == NAMES
+    published: dict[str, list[bytes]] = {"plain": [], "mounted": []}
+    for key, node in (("plain", plain), ("mounted", mounted)):
+        node.pub_loads.publish = published[key].append
+        node.pub_state.publish = lambda _m: None
+        node.batch_worker.shutdown()
+    r = Rotation.from_euler("xyz", RPY).as_matrix()
+    rng = np.random.default_rng(7)
+    n = 300
+    still = np.arange(n) < 150
+    w = np.where(still[:, None], 0.0, rng.normal(0.0, 0.3, (n, 3)))
+    f = np.where(still[:, None], [0.0, 0.0, G], rng.normal([0.0, 5.0, G], [3.0, 3.0, 1.0], (n, 3)))
+    q = Rotation.from_euler("ZYX", rng.normal(0.0, [1.0, 0.05, 0.05], (n, 3))).as_quat()
+    x = 0.03 + np.where(still[:, None], 0.0, rng.normal(0.0, 0.005, (n, 4)))
+    for i in range(n):  # one message set per sample, to both nodes
+        stamp = ns_to_stamp(T0 + i * 1_000_000)
+        od = Odometry()
+        od.header.stamp = stamp
+        o = od.pose.pose.orientation
+        o.x, o.y, o.z, o.w = q[i].tolist()
+        od.twist.twist.linear.x = 0.0 if still[i] else 30.0
+        for key, node in (("plain", plain), ("mounted", mounted)):
+            imu, js = Imu(), JointState()
+            imu.header.stamp = js.header.stamp = stamp
+            wi, fi = (w[i], f[i]) if key == "plain" else (r.T @ w[i], r.T @ f[i])  # v_imu = R^T v_body
+            imu.angular_velocity.x, imu.angular_velocity.y, imu.angular_velocity.z = wi.tolist()
+            imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z = fi.tolist()
+            if key == "plain":
+                js.name, js.position = list(CORNERS), x[i].tolist()
+            else:
+                js.name, js.position = list(NAMES[::-1]), (x[i] * 1000.0 * SIGN)[::-1].tolist()
+            node.on_imu_raw(serialize_message(imu))
+            node.on_travel_raw(serialize_message(js))
+            node.on_odom_raw(serialize_message(od))
+    from rclpy.serialization import deserialize_message
+    from suspension_analysis_msgs.msg import CornerLoads
+
+    assert len(published["plain"]) == len(published["mounted"]) == n
+    pot_seen = 0
+    for a, b in zip(published["plain"], published["mounted"], strict=True):
+        la, lb = deserialize_message(a, CornerLoads), deserialize_message(b, CornerLoads)
+        for name in ("fz_n", "fx_n", "fy_n", "fz_model_n", "fz_potentiometer_n"):
+            np.testing.assert_allclose(getattr(lb, name), getattr(la, name), rtol=1e-9, atol=1e-6, err_msg=name)
+        pot_seen += int(np.all(np.isfinite(la.fz_potentiometer_n)))
+    assert pot_seen > 100  # the potentiometer path ran on both
