@@ -120,3 +120,87 @@ def test_logger_installation_gives_the_plain_loads(nodes: tuple[Any, Any]) -> No
             np.testing.assert_allclose(getattr(lb, name), getattr(la, name), rtol=1e-9, atol=1e-6, err_msg=name)
         pot_seen += int(np.all(np.isfinite(la.fz_potentiometer_n)))
     assert pot_seen > 100  # the potentiometer path ran on both
+
+
+@pytest.fixture
+def fusion_nodes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[Any, Any]]:
+    import rclpy
+
+    import suspension_analysis.chassis.vehicle as vehicle_module
+    from suspension_analysis.nodes.imu_gps_fusion import ImuGpsFusion
+
+    owner = not rclpy.ok()
+    if owner:
+        rclpy.init()
+    plain = ImuGpsFusion()
+    resolve = vehicle_module.resolve_vehicle
+    path = vehicle_file(tmp_path)
+    monkeypatch.setattr(vehicle_module, "resolve_vehicle", lambda _file, **kw: resolve(str(path), **kw))
+    mounted = ImuGpsFusion()
+    try:
+        yield plain, mounted
+    finally:
+        plain.destroy_node()
+        mounted.destroy_node()
+        if owner:
+            rclpy.try_shutdown()
+
+
+def test_fusion_node_turns_the_imu_by_its_mounting(fusion_nodes: tuple[Any, Any]) -> None:
+    """imu_gps_fusion on 30 s of the simulator's drive: the IMU in its own axes with the mounting in the
+    vehicle file gives the plain node's odometry."""
+    from geometry_msgs.msg import TwistWithCovarianceStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import Imu, NavSatFix
+
+    from suspension_analysis.chassis.vehicle import load_vehicle
+    from suspension_analysis.nodes.common import ns_to_stamp
+    from suspension_analysis.sim.sensors import ImuParams
+    from suspension_analysis.sim.session import SessionConfig, simulate_session
+
+    s = simulate_session(load_vehicle(None), SessionConfig(laps=1, seed=4, imu=ImuParams(rate_hz=100.0))).session
+    plain, mounted = fusion_nodes
+    out: dict[str, list[bytes]] = {"plain": [], "mounted": []}
+    for key, node in (("plain", plain), ("mounted", mounted)):
+        node.pub_odom.publish = out[key].append
+    r = Rotation.from_euler("xyz", RPY).as_matrix()
+    t_end = int(s.imu.stamp_ns[0]) + 30_000_000_000
+    assert s.vel is not None
+    events = sorted([(int(ns), 0, i) for i, ns in enumerate(s.imu.stamp_ns) if ns < t_end]
+                    + [(int(ns), 1, i) for i, ns in enumerate(s.fix.stamp_ns) if ns < t_end]
+                    + [(int(ns), 2, i) for i, ns in enumerate(s.vel.stamp_ns) if ns < t_end])
+    for ns, kind, i in events:  # the messages in stamp order, to both nodes
+        if kind == 2:
+            vel = TwistWithCovarianceStamped()
+            vel.header.stamp = ns_to_stamp(ns)
+            v = vel.twist.twist.linear
+            v.x, v.y, v.z = s.vel.linear[i].tolist()
+            plain.on_vel(vel)
+            mounted.on_vel(vel)
+            continue
+        if kind == 1:
+            fix = NavSatFix()
+            fix.header.stamp = ns_to_stamp(ns)
+            fix.latitude, fix.longitude = float(s.fix.latitude_deg[i]), float(s.fix.longitude_deg[i])
+            fix.altitude = float(s.fix.altitude_m[i])
+            fix.status.status = 0  # STATUS_FIX (the message's default is "unknown")
+            plain.on_fix(fix)
+            mounted.on_fix(fix)
+            continue
+        for key, node in (("plain", plain), ("mounted", mounted)):
+            w, f = s.imu.angular_velocity[i], s.imu.linear_acceleration[i]
+            if key == "mounted":
+                w, f = r.T @ w, r.T @ f
+            imu = Imu()
+            imu.header.stamp = ns_to_stamp(ns)
+            imu.angular_velocity.x, imu.angular_velocity.y, imu.angular_velocity.z = w.tolist()
+            imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z = f.tolist()
+            node.on_imu_raw(serialize_message(imu))
+    assert len(out["plain"]) == len(out["mounted"]) > 2500
+    pa = np.array([[m.pose.pose.position.x, m.pose.pose.position.y] for m in
+                   (deserialize_message(b, Odometry) for b in out["plain"])])
+    pb = np.array([[m.pose.pose.position.x, m.pose.pose.position.y] for m in
+                   (deserialize_message(b, Odometry) for b in out["mounted"])])
+    assert np.ptp(pa[:, 0]) > 100.0  # the car drove
+    np.testing.assert_allclose(pb, pa, atol=1e-6)
