@@ -612,22 +612,31 @@ def _imu_rotation(r: _Reader, g: Mapping[str, Any], p: str) -> F64:
     """``imu_mounting_rpy_rad`` (roll about x, pitch about y, yaw about z of the IMU axes in the body
     frame, applied in that order about the body axes: ``R = Rz(yaw) Ry(pitch) Rx(roll)``, the ROS / tf2
     RPY convention) or ``imu_mounting_quaternion_xyzw`` (the same rotation, normalised); identity
-    without either."""
-    from scipy.spatial.transform import Rotation
-
+    without either. Plain numpy (no scipy at node start-up)."""
     rpy, quat = "imu_mounting_rpy_rad", "imu_mounting_quaternion_xyzw"
     if rpy in g and quat in g:
         raise r.fail(p + quat, f"give either {rpy} or {quat}, not both")
     if rpy in g:
-        angles = r.vector(g[rpy], p + rpy, 3)
-        if np.any(np.abs(angles) > 2 * math.pi):
+        roll, pitch, yaw = r.vector(g[rpy], p + rpy, 3)
+        if max(abs(roll), abs(pitch), abs(yaw)) > 2 * math.pi:
             raise r.fail(p + rpy, f"angles are radians, got {g[rpy]!r} (more than 2 pi)")
-        return np.asarray(Rotation.from_euler("xyz", angles).as_matrix(), np.float64)
+        cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                                  math.cos(yaw), math.sin(yaw))
+        rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+        ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+        rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+        return rz @ ry @ rx
     if quat in g:
         q = r.vector(g[quat], p + quat, 4)
-        if not 0.5 < float(np.linalg.norm(q)) < 1.5:
+        norm = float(np.linalg.norm(q))
+        if not 0.5 < norm < 1.5:
             raise r.fail(p + quat, f"must be a unit quaternion [x, y, z, w], got {g[quat]!r}")
-        return np.asarray(Rotation.from_quat(q).as_matrix(), np.float64)
+        x, y, z, w = q / norm
+        return np.array([
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ])
     return np.eye(3)
 
 
