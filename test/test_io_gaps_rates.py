@@ -183,3 +183,26 @@ def test_renamed_topics_in_sqlite3(sim: SimResult, tmp_path: Path) -> None:
     for k in ("x_m", "y_m", "fz_fl_n", "fz_pot_rr_n", "slip_angle_fl_rad"):
         np.testing.assert_array_equal(a.columns[k], c.columns[k], err_msg=k)
     assert [lap.time_s for lap in a.laps] == [lap.time_s for lap in c.laps] and len(a.laps) == len(sim.laps)
+
+
+def test_segments_that_cannot_be_analysed_are_named(sim: SimResult, tmp_path: Path) -> None:
+    """After a 3 s IMU gap, a segment without any GPS fix is left out with a note, a stretch under 5 s
+    between two gaps too; the rest is analysed."""
+    from suspension_analysis.report.segments import MIN_SEGMENT_S
+
+    s = without_imu(without_imu(sim.session, GAP_START_S, 3.0), GAP_START_S + 5.0, 2.0)  # 43-45 s: 2 s
+    t_fix = (s.fix.stamp_ns - s.imu.stamp_ns[0]) * 1e-9
+    late = t_fix > 100.0
+    lat = s.fix.latitude_deg.copy()
+    lat[late] = np.nan  # no usable fix after 100 s, from the receiver
+    s = replace(s, fix=replace(s.fix, latitude_deg=lat), vel=None)
+    s = without_imu(s, 100.0, 1.5)  # the last segment starts at 101.5 s, without a fix
+    a, back = analyse(s, tmp_path / "bag")
+    assert back.repairs["/imu/data"]["splits"] == 3
+    notes = summary_dict(a)["notes"]
+    assert any("analysed as 2 segments" in n for n in notes), notes
+    assert any("segment 43.0-45.0 s not analysed: shorter than" in n and f"{MIN_SEGMENT_S:g} s" in n for n in notes)
+    assert any(n.startswith("segment 101.5-") and "GPS" in n for n in notes), notes
+    t = a.columns["t_s"]
+    assert t[-1] <= 100.0 and not np.any((t > GAP_START_S) & (t < GAP_START_S + 5.0))
+    assert np.all(np.isfinite(a.columns["x_m"]))
