@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from suspension_analysis.fusion.attitude import wrap_angle
-from suspension_analysis.fusion.online import FusionFilter, replay_causal
-from suspension_analysis.fusion.session import FusionConfig
+from suspension_analysis.fusion.online import FusionFilter, FusionState, replay_causal
+from suspension_analysis.fusion.session import FusionConfig, fuse_session
 from suspension_analysis.fusion.synthetic import SensorSpec, SyntheticSession, simulate_session
 from test.helpers.fusion import replay_errors, session_messages
 
@@ -171,3 +171,62 @@ def test_late_gps_arrival_matches_prompt_arrival(session: SyntheticSession) -> N
     # Beyond the history (1 s): every fix too late, dropped and counted, nothing gated or applied.
     _, p2, _, _, late2 = run(1.5)
     assert late2 >= 2 * (ses.gps_t_s.size - 20) and np.all(np.isfinite(p2))  # fixes and velocities
+
+
+def _feed_by_hand(flt: FusionFilter, ses: SyntheticSession, gps_first: bool = False) -> list[FusionState]:
+    """The session's messages into ``flt`` one at a time in stamp order, as the node gets them (an IMU
+    sample before the GPS messages of the same stamp, or after them with ``gps_first``); the states it
+    returns."""
+    out: list[FusionState] = []
+    j = 0
+    for k in range(ses.imu_t_s.size):
+        t = float(ses.imu_t_s[k])
+        while j < ses.gps_t_s.size and (ses.gps_t_s[j] < t or (gps_first and ses.gps_t_s[j] == t)):
+            tg = float(ses.gps_t_s[j])
+            flt.add_gps_fix(tg, float(ses.lat_deg[j]), float(ses.lon_deg[j]), float(ses.alt_m[j]), ses.gps_cov_m2[j])
+            flt.add_gps_velocity(tg, ses.gps_vel_enu_mps[j], ses.gps_vel_cov_m2ps2[j])
+            j += 1
+        s = flt.add_imu(t, ses.gyro_radps[k], ses.specific_force_mps2[k])
+        if s is not None:
+            out.append(s)
+    return out
+
+
+def test_offline_causal_fusion_is_the_live_filter(session: SyntheticSession) -> None:
+    """``fuse_session(smooth=False)`` (the pipeline's causal path) is the live filter: the same states
+    as FusionFilter fed the messages by hand, with a GPS latency and a lever arm."""
+    cfg = FusionConfig(gps_latency_s=0.1, gps_lever_arm_m=(-0.25, 0.0, 0.68))
+    res = fuse_session(**session_messages(session), config=cfg, smooth=False)
+    flt = FusionFilter(cfg)
+    live = _feed_by_hand(flt, session)
+    assert not res.smoothed and res.t_s.size == len(live) > 0.99 * session.imu_t_s.size
+    assert np.array_equal(res.t_s, [s.t_s for s in live])
+    for name in ("position_enu_m", "velocity_enu_mps", "quaternion_xyzw", "accel_body_mps2"):
+        ref = np.array([getattr(s, name) for s in live])
+        np.testing.assert_allclose(getattr(res, name), ref, rtol=0.0, atol=1e-12, err_msg=name)
+    np.testing.assert_allclose(res.position_cov_m2, [s.position_cov_m2 for s in live], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(res.velocity_cov_m2ps2, [s.velocity_cov_m2ps2 for s in live], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(res.accel_bias_mps2, [s.accel_bias_mps2 for s in live], rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(res.gyro_bias_radps, [s.gyro_bias_radps for s in live], rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(res.yaw_rad, [s.yaw_rad for s in live], rtol=0.0, atol=1e-12)
+    assert flt.datum == res.datum
+    d = flt.diagnostics()
+    # Every fix but the one starting the filter went through its gate; gps_accepted counts both.
+    assert int(res.gps_accepted.sum()) == d.fixes_accepted + 1
+
+
+def test_first_fix_before_the_first_imu_sample_is_the_datum() -> None:
+    """A fix arriving just ahead of the first IMU sample (same stamp, other topic) is the datum, as
+    offline (the first kept fix): the ENU origin does not depend on the arrival order."""
+    ses = simulate_session(12.0, seed=32, sensors=SensorSpec(imu_rate_hz=100.0))
+    assert ses.gps_t_s[0] == ses.imu_t_s[0]
+    imu_first, gps_first = FusionFilter(), FusionFilter()
+    a = _feed_by_hand(imu_first, ses)
+    b = _feed_by_hand(gps_first, ses, gps_first=True)
+    assert gps_first.datum is not None and gps_first.datum == imu_first.datum
+    assert (gps_first.datum.lat_deg, gps_first.datum.lon_deg) == (float(ses.lat_deg[0]), float(ses.lon_deg[0]))
+    # Same origin: once started the two estimates agree to the filter's noise, not by the ~2 m the car
+    # covers between two fixes plus the fixes' noise.
+    pa = np.array([s.position_enu_m for s in a if s.t_s > 5.0])
+    pb = np.array([s.position_enu_m for s in b if s.t_s > 5.0])
+    assert pa.shape == pb.shape and np.max(np.linalg.norm(pa - pb, axis=1)) < 0.1

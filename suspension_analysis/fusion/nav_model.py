@@ -26,6 +26,16 @@ applied at the first IMU step ``k`` at or after it, mapped to it by the velocity
 ``p(t_m) = p_k + (t_m - t_k) v_k`` (|t_m - t_k| < one IMU period), so ``H = [I, (t_m - t_k) I, 0]``
 for a position and ``[0, I, 0]`` for a velocity: no IMU-period quantisation (5 ms at 80 m/s is 0.4 m).
 
+Reported position covariance: the filter models the GPS position noise as white, but most of a
+receiver's error (multipath, atmosphere, orbits) varies slowly, over minutes. A constant offset
+``b`` of every fix moves the whole estimate by exactly ``b`` (the model is invariant to a translation
+of the position: nothing depends on p), so the fused position carries the receiver's slowly varying
+error in full, which the filter's covariance (averaging the fixes as independent) does not show. It
+is added as a consider term, ``P_reported = P_pp + diag(s_h^2, s_h^2, s_v^2)``
+(:func:`reported_position_cov`; ``FilterConfig.gps_slow_error_sigma_*``), exact for an error that
+stays constant over the filter's GPS averaging time (seconds) and independent of the white part. The
+estimate, the gate and the filter's own P are unchanged (the consider term has no gain).
+
 Gate: a measurement is rejected when its squared Mahalanobis distance ``y^T S^-1 y`` exceeds
 ``gate_chi2`` (chi-square quantile), except after ``max_consecutive_rejections`` in a row, when the
 next one with a finite distance is accepted so that a filter that has lost the track re-converges.
@@ -69,6 +79,12 @@ class FilterConfig:
             fix carries no covariance, m.
         gps_vel_sigma_mps: 1-sigma GPS velocity noise per axis when none is given, m/s.
         min_sigma_m, min_vel_sigma_mps: floors added to any given covariance (keeps S invertible).
+        gps_slow_error_sigma_h_m, gps_slow_error_sigma_v_m: 1-sigma of the receiver's slowly varying
+            position error per horizontal axis and vertically, m, added to the reported position
+            covariance (:func:`reported_position_cov`; 0 = the filter's own covariance). Defaults:
+            the bundled receiver (``sim.sensors.GpsParams``: single-antenna dual-frequency SBAS
+            data-logger class, 0.5 m east/north, twice that up, correlation time 120 s); set them from
+            the receiver's specification (e.g. the synthetic sessions' ``SensorSpec.gps_bias_*``).
         gate_chi2: squared Mahalanobis distance above which a measurement is rejected (3 dof:
             16.27 = 99.9 %, 21.11 = 99.99 %).
         max_consecutive_rejections: after this many rejections in a row the next one is accepted.
@@ -91,6 +107,8 @@ class FilterConfig:
     gps_vel_sigma_mps: float = 0.1
     min_sigma_m: float = 0.01
     min_vel_sigma_mps: float = 0.005
+    gps_slow_error_sigma_h_m: float = 0.5
+    gps_slow_error_sigma_v_m: float = 1.0
     gate_chi2: float = 21.11
     max_consecutive_rejections: int = 20
     initial_position_sigma_m: float = 10.0
@@ -119,6 +137,8 @@ class FilterConfig:
             raise FusionError("FilterConfig: bias walk and history must be >= 0")
         if self.tilt_walk_rad_rts is not None and not self.tilt_walk_rad_rts >= 0.0:
             raise FusionError(f"FilterConfig.tilt_walk_rad_rts must be >= 0, got {self.tilt_walk_rad_rts}")
+        if not (self.gps_slow_error_sigma_h_m >= 0.0 and self.gps_slow_error_sigma_v_m >= 0.0):
+            raise FusionError("FilterConfig.gps_slow_error_sigma_h_m/_v_m must be >= 0")
         if self.max_consecutive_rejections < 1:
             raise FusionError("FilterConfig.max_consecutive_rejections must be >= 1")
 
@@ -287,6 +307,19 @@ def clean_covariances(cov: FloatArray, default: FloatArray, floor_sigma: float) 
 def position_default_cov(config: FilterConfig) -> FloatArray:
     """GPS position covariance (3, 3) m^2 used when a fix carries none."""
     return np.diag([config.gps_sigma_h_m**2, config.gps_sigma_h_m**2, config.gps_sigma_v_m**2])
+
+
+def slow_error_cov(config: FilterConfig) -> FloatArray:
+    """Covariance (3, 3) m^2 of the receiver's slowly varying position error (the consider term of
+    :func:`reported_position_cov`)."""
+    s_h, s_v = config.gps_slow_error_sigma_h_m, config.gps_slow_error_sigma_v_m
+    return np.diag([s_h * s_h, s_h * s_h, s_v * s_v])
+
+
+def reported_position_cov(p_pos: FloatArray, config: FilterConfig) -> FloatArray:
+    """The position covariance to report, (3, 3) or (N, 3, 3) m^2: the filter's ``p_pos`` plus the
+    receiver's slowly varying error (see the module docstring), ``P_pp + diag(s_h^2, s_h^2, s_v^2)``."""
+    return np.asarray(p_pos, dtype=np.float64) + slow_error_cov(config)
 
 
 def velocity_default_cov(config: FilterConfig) -> FloatArray:

@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from suspension_analysis.fusion.attitude import AttitudeConfig, AttitudeFilter, initial_attitude
 from suspension_analysis.fusion.geodesy import Datum, geodetic_to_enu, normal_gravity
 from suspension_analysis.fusion.live_nav import LiveNavigationFilter
-from suspension_analysis.fusion.nav_model import Measurement
+from suspension_analysis.fusion.nav_model import Measurement, reported_position_cov
 from suspension_analysis.fusion.session import FusionConfig
 
 FloatArray = NDArray[np.float64]
@@ -51,8 +51,10 @@ class StreamCounts:
 class FusionState:
     """Fused state at IMU stamp ``t_s`` (s): ENU position (3,) m, velocity (3,) m/s, attitude (4,)
     xyzw body -> ENU, roll/pitch/yaw rad, body acceleration without gravity (3,) m/s^2, body rate (3,)
-    rad/s (bias removed), position/velocity covariances (3, 3) and the attitude-error covariance
-    (3, 3) rad^2 (world-frame rotation about east, north, up)."""
+    rad/s (bias removed), position/velocity covariances (3, 3) (the position's with the receiver's
+    slowly varying error, :func:`nav_model.reported_position_cov`), the attitude-error covariance
+    (3, 3) rad^2 (world-frame rotation about east, north, up), the accelerometer bias (3,) m/s^2 and
+    the gyro bias (3,) rad/s, body frame."""
 
     t_s: float
     position_enu_m: FloatArray
@@ -66,6 +68,8 @@ class FusionState:
     position_cov_m2: FloatArray
     velocity_cov_m2ps2: FloatArray
     attitude_cov_rad2: FloatArray
+    accel_bias_mps2: FloatArray
+    gyro_bias_radps: FloatArray
 
 
 @dataclass(frozen=True)
@@ -77,7 +81,8 @@ class FusionDiagnostics:
         gps_status: ``status.status`` of the last fix message (-1 no fix, 0 fix, 1 SBAS, 2 GBAS);
             -2 when none was received.
         gps_outage_s: time since the last accepted fix, s (``inf`` before the first).
-        position_sigma_m, velocity_sigma_mps: sqrt of the trace of the horizontal covariance blocks.
+        position_sigma_m, velocity_sigma_mps: sqrt of the trace of the horizontal covariance blocks
+            (the reported position covariance, as :attr:`FusionState.position_cov_m2`).
         fixes_accepted, fixes_rejected, velocities_rejected, late_dropped: filter counters.
         imu, fix, vel: per-stream message counters.
         healthy: initialised, finite state and no outage longer than ``max_outage_s``.
@@ -261,6 +266,10 @@ class FusionFilter:
         # When a dict: every step's state by IMU stamp, replaced when a rewind re-runs the step (the
         # estimate once the late GPS messages are in; see replay_causal(revised=True)).
         self.revised_states: dict[float, FusionState] | None = None
+        # When a list: every fix handed to the navigation filter, in call order (its ``accepted``
+        # final once the filter has passed its time; the fix that starts the filter counts as
+        # accepted). Off live: it grows with the session.
+        self.fix_log: list[Measurement] | None = None
         # Until the attitude has converged the acceleration input is off by g times the tilt error:
         # a 10x larger acceleration noise keeps the gate from rejecting good fixes meanwhile.
         fc = self.config.filter
@@ -683,9 +692,11 @@ class FusionFilter:
             yaw,
             np.array([fx - x[6] - g0 * ux, fy - x[7] - g0 * uy, fz - x[8] - g0 * uz]),
             np.array([wx - bx, wy - by, wz - bz]),
-            p[0:3, 0:3].copy(),
+            reported_position_cov(p[0:3, 0:3], self._filter_cfg),
             p[3:6, 3:6].copy(),
             p[9:12, 9:12].copy(),
+            x[6:9].copy(),
+            np.array([bx, by, bz]),
         )
 
     # ------------------------------------------------------------------ GPS
@@ -721,14 +732,18 @@ class FusionFilter:
             c.out_of_order += 1
             return False
         last.t_fix = float(t_s)
-        if self.attitude is None:
-            return False  # no IMU yet: nothing to attach the fix to
         if self.datum is None:
+            # The first valid fix is the datum whether or not an IMU sample came before it (the
+            # offline door's rule: the first kept fix): a fix arriving just ahead of the first IMU
+            # message must not move the ENU origin to the next one.
             self.datum = Datum(float(lat_deg), float(lon_deg), float(alt_m))
             self.gravity_mps2 = self._gravity()
             self._att_cfg = dataclasses.replace(self._att_cfg, gravity_mps2=self.gravity_mps2)
             self._nav_att_cfg = self._navigating_cfg()
-            self.attitude.config = self._att_cfg
+            if self.attitude is not None:
+                self.attitude.config = self._att_cfg
+        if self.attitude is None:
+            return False  # no IMU yet: nothing to attach the fix to
         c.used += 1
         t_m = float(t_s) - self.config.gps_latency_s
         p_ant = geodetic_to_enu(np.array([lat_deg]), np.array([lon_deg]), np.array([alt_m]), self.datum)[0]
@@ -744,8 +759,13 @@ class FusionFilter:
             # right after the fix) restarts the filter at the fix moved by velocity x lag.
             self._init_fix = None if v0 is not None else (t_m, z)
             last.t_accepted_fix = t_m
+            if self.fix_log is not None:
+                self.fix_log.append(Measurement("pos", t_m, z, np.zeros((3, 3)), accepted=True))
             return True
-        self._fix_handles.append(self.nav.update_position(t_m, z, cov))
+        m = self.nav.update_position(t_m, z, cov)
+        self._fix_handles.append(m)
+        if self.fix_log is not None:
+            self.fix_log.append(m)
         self._resolve_fixes()
         return True
 
@@ -815,7 +835,8 @@ class FusionFilter:
         last = self._last
         if nav.initialised:
             p = nav.P
-            pos_sigma = float(math.sqrt(max(0.0, p[0, 0] + p[1, 1])))
+            pc = reported_position_cov(p[0:3, 0:3], self._filter_cfg)
+            pos_sigma = float(math.sqrt(max(0.0, pc[0, 0] + pc[1, 1])))
             vel_sigma = float(math.sqrt(max(0.0, p[3, 3] + p[4, 4])))
             finite = bool(np.all(np.isfinite(nav.x)) and np.all(np.isfinite(p)))
         else:
@@ -843,7 +864,10 @@ class FusionFilter:
 
 @dataclass(frozen=True)
 class CausalTrack:
-    """Output of :func:`replay_causal`: one row per IMU sample that produced a state (M,)."""
+    """Output of :func:`replay_causal`: one row per IMU sample that produced a state (M,), fields as
+    :class:`FusionState` stacked ((M,), (M, 3), (M, 4) or (M, 3, 3)); ``gps_accepted`` (F,) per input
+    fix whether the navigation filter used it (started from it or accepted it through its gate),
+    ``gravity_mps2`` the gravity used."""
 
     t_s: FloatArray
     position_enu_m: FloatArray
@@ -855,6 +879,13 @@ class CausalTrack:
     position_cov_m2: FloatArray
     diagnostics: FusionDiagnostics
     datum: Datum | None
+    velocity_cov_m2ps2: FloatArray
+    accel_body_mps2: FloatArray
+    angular_velocity_radps: FloatArray
+    accel_bias_mps2: FloatArray
+    gyro_bias_radps: FloatArray
+    gps_accepted: NDArray[np.bool_]
+    gravity_mps2: float
 
 
 def replay_causal(
@@ -886,6 +917,8 @@ def replay_causal(
     flt = FusionFilter(config)
     if revised:
         flt.revised_states = {}
+    fix_log: list[Measurement] = []
+    flt.fix_log = fix_log
     ti = np.asarray(imu_t_s, dtype=np.float64)
     gy = np.asarray(gyro_radps, dtype=np.float64)
     fb = np.asarray(specific_force_mps2, dtype=np.float64)
@@ -904,51 +937,54 @@ def replay_causal(
     # NaN arrival times sort last (they are dropped by the filter anyway).
     events.sort(key=lambda e: (math.inf if math.isnan(e[0]) else e[0], e[1]))
     rows: list[FusionState] = []
+    fix_meas: list[Measurement | None] = [None] * tg.size
     for _, kind, i in events:
         if kind == 0:
             s = flt.add_imu(float(ti[i]), gy[i], fb[i])
             if s is not None:
                 rows.append(s)
         elif kind == 1:
-            flt.add_gps_fix(
+            if flt.add_gps_fix(
                 float(tg[i]),
                 float(la[i]),
                 float(lo[i]),
                 float(al[i]),
                 None if cov is None else cov[i],
                 int(st[i]),
-            )
+            ):
+                fix_meas[i] = fix_log[-1]
         else:
             assert tv is not None and vv is not None
             flt.add_gps_velocity(float(tv[i]), vv[i], None if cv is None else cv[i])
     if flt.revised_states is not None:
         flt.flush()
         rows = [flt.revised_states[t] for t in sorted(flt.revised_states)]
-    if not rows:
-        empty = np.zeros((0, 3))
-        return CausalTrack(
-            np.zeros(0),
-            empty,
-            empty,
-            np.zeros((0, 4)),
-            np.zeros(0),
-            np.zeros(0),
-            np.zeros(0),
-            np.zeros((0, 3, 3)),
-            flt.diagnostics(),
-            flt.datum,
-        )
+    # A fix still pending (after the last IMU sample) was not used.
+    accepted = np.array([m is not None and m.accepted and m.t_m <= flt.nav.t for m in fix_meas], dtype=bool)
+
+    def stack(name: str, shape: tuple[int, ...]) -> FloatArray:
+        if not rows:
+            return np.zeros((0, *shape))
+        return np.array([getattr(r, name) for r in rows], dtype=np.float64)
+
     return CausalTrack(
-        t_s=np.array([r.t_s for r in rows]),
-        position_enu_m=np.array([r.position_enu_m for r in rows]),
-        velocity_enu_mps=np.array([r.velocity_enu_mps for r in rows]),
-        quaternion_xyzw=np.array([r.quaternion_xyzw for r in rows]),
-        roll_rad=np.array([r.roll_rad for r in rows]),
-        pitch_rad=np.array([r.pitch_rad for r in rows]),
-        yaw_rad=np.array([r.yaw_rad for r in rows]),
-        position_cov_m2=np.array([r.position_cov_m2 for r in rows]),
+        t_s=stack("t_s", ()),
+        position_enu_m=stack("position_enu_m", (3,)),
+        velocity_enu_mps=stack("velocity_enu_mps", (3,)),
+        quaternion_xyzw=stack("quaternion_xyzw", (4,)),
+        roll_rad=stack("roll_rad", ()),
+        pitch_rad=stack("pitch_rad", ()),
+        yaw_rad=stack("yaw_rad", ()),
+        position_cov_m2=stack("position_cov_m2", (3, 3)),
         diagnostics=flt.diagnostics(),
         datum=flt.datum,
+        velocity_cov_m2ps2=stack("velocity_cov_m2ps2", (3, 3)),
+        accel_body_mps2=stack("accel_body_mps2", (3,)),
+        angular_velocity_radps=stack("angular_velocity_radps", (3,)),
+        accel_bias_mps2=stack("accel_bias_mps2", (3,)),
+        gyro_bias_radps=stack("gyro_bias_radps", (3,)),
+        gps_accepted=accepted,
+        gravity_mps2=flt.gravity_mps2,
     )
 
 

@@ -13,8 +13,9 @@
    feed the next one's reference: their attitude runs on coarse blocks (``first_pass_block_s``) and
    their filter skips the IMU-rate covariances.
 
-``smooth=False`` gives the forward pass of the same chain (see :func:`fuse_session`): the offline
-forward estimate, which is not the live node's (:func:`online.replay_causal` gives that one).
+``smooth=False`` gives the causal estimate instead: the live node's filter
+(:class:`online.FusionFilter`) fed the cleaned messages one at a time in stamp order
+(:func:`online.replay_causal`), so the offline causal path and the node are one set of equations.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from suspension_analysis.fusion.nav_model import (
     clean_covariances,
     initial_covariance,
     position_default_cov,
+    reported_position_cov,
     velocity_default_cov,
 )
 
@@ -290,7 +292,9 @@ class _Imu:
 @dataclass(frozen=True)
 class _Gps:
     """The kept GPS messages in ENU: fixes (measurement times (M,) s, antenna positions (M, 3) m, raw
-    covariances (M, 3, 3)) and receiver velocities (times (K,) s, (K, 3) m/s, covariances (K, 3, 3))."""
+    covariances (M, 3, 3)) and receiver velocities (times (K,) s, (K, 3) m/s, covariances (K, 3, 3));
+    the kept fixes as given (stamps (M,) s, WGS84 lat/lon/alt (M, 3), status (M,)) and the kept
+    velocities' stamps (K,) s, for the live filter (:func:`_causal`)."""
 
     datum: Datum
     t_pos: FloatArray
@@ -299,6 +303,10 @@ class _Gps:
     t_vel: FloatArray
     vel: FloatArray
     cov_vel: FloatArray
+    stamp_pos: FloatArray
+    lla: FloatArray
+    status: FloatArray
+    stamp_vel: FloatArray
 
 
 def _clean_imu(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2: ArrayLike, counts: InputCounts) -> _Imu:
@@ -374,6 +382,9 @@ def _clean_gps(
         )
         counts.vel_received = tv_raw.size
         tv, v_gps, cov_v = tv_raw[vkeep] - cfg.gps_latency_s, vv[vkeep], cv[vkeep]
+        stamp_v = tv_raw[vkeep]
+    else:
+        stamp_v = np.zeros(0)
     return _Gps(
         datum,
         tg_raw[gkeep] - cfg.gps_latency_s,
@@ -382,6 +393,10 @@ def _clean_gps(
         tv,
         v_gps,
         cov_v,
+        tg_raw[gkeep],
+        np.stack([lat[gkeep], lon[gkeep], alt[gkeep]], axis=1),
+        status[gkeep],
+        stamp_v,
     )
 
 
@@ -473,17 +488,15 @@ def fuse_session(
             velocity (K, 3) m/s and covariance (K, 3, 3) (m/s)^2.
         config: :class:`FusionConfig`.
         smooth: apply the RTS smoother and the forward-backward attitude (default). ``False``: the
-            forward pass of the same chain: the per-sample attitude filter
-            (:func:`attitude.estimate_attitude` ``method="steps"``) run open loop on the GPS reference
-            velocity interpolated between messages, then the navigation filter's forward (filtered)
-            state. The navigation filter is causal there, the attitude's reference is not quite (the
-            interpolation reads the next GPS message, the Savitzky-Golay speed rate half a window
-            ahead), and it is not the live node's estimate: the node feeds the filter's attitude
-            error back into its attitude filter, re-levels and boosts its gains at the start, and
-            takes its references from the fused state (:func:`online.replay_causal` is that one).
+            causal estimate, the live node's: :class:`online.FusionFilter` fed the kept messages in
+            stamp order (GPS arriving at its stamp, an IMU sample before a GPS message of the same
+            stamp; :func:`online.replay_causal`), its state published at each IMU sample. Rows start
+            at the first IMU sample after the filter started (the first fix); ``refine_passes`` does
+            not apply. About 50-80 us per IMU sample (the per-message Python filter), against a few
+            us for the smoothed path.
 
     Returns:
-        :class:`FusionResult` at the kept IMU stamps.
+        :class:`FusionResult` at the kept IMU stamps (causal: from the filter's start on).
 
     Raises:
         FusionError: wrong shapes, fewer than 2 valid IMU samples or no valid GPS fix.
@@ -504,6 +517,8 @@ def fuse_session(
         cfg,
         counts,
     )
+    if not smooth:
+        return _causal(imu, gps, cfg, counts)
     t, gyro, fb = imu.t, imu.gyro, imu.f
     datum = gps.datum
     g = cfg.gravity_mps2 if cfg.gravity_mps2 is not None else normal_gravity(datum.lat_deg, datum.alt_m)
@@ -534,9 +549,8 @@ def fuse_session(
             speed_rate_mps2=speed_rate_ref,
             velocity_enu_mps=v_ref,
             config=att_cfg if pass_index == cfg.refine_passes else att_first,
-            smooth=smooth,
-            # Smoothed: the vectorised block filter. Forward: the per-sample filter.
-            method="blocks" if smooth else "steps",
+            smooth=True,
+            method="blocks",
         )
         rot = rotation_matrices(att.quaternion_xyzw)
         accel_enu = np.einsum("nij,nj->ni", rot, fb)
@@ -550,15 +564,13 @@ def fuse_session(
             v0 = x[0, 3:6]
         x0, p0 = _initial_state(float(t[0]), float(gps.t_pos[first]), meas.z[0], v0, fc)
         track = filter_session(
-            t, accel_enu, rot, meas, x0, p0, fc, g, smooth=smooth, covariances=pass_index == cfg.refine_passes
+            t, accel_enu, rot, meas, x0, p0, fc, g, smooth=True, covariances=pass_index == cfg.refine_passes
         )
         x = track.x
         if pass_index < cfg.refine_passes:
-            # Next pass: reference from the filtered/smoothed state (course, speed and its rate). The
-            # smoothed state is GPS-anchored from both sides through an outage; the forward one only
-            # coasts on the IMU there (circular for the attitude), so it is not used inside outages.
-            valid = np.isfinite(speed_ref) if not smooth else np.ones(t.size, dtype=bool)
-            v_ref = np.where(valid[:, None], x[:, 3:6], np.nan)
+            # Next pass: reference from the smoothed state (course, speed and its rate), GPS-anchored
+            # from both sides through an outage.
+            v_ref = x[:, 3:6]
             speed_ref = np.linalg.norm(v_ref, axis=1)
             rot_c = rotation_matrices(_tilt_corrected(x[:, 9:12], att.quaternion_xyzw))
             a_true = np.einsum("nij,nj->ni", rot_c, fb - x[:, 6:9])
@@ -567,7 +579,7 @@ def fuse_session(
     assert att is not None and track is not None
     gps_accepted = np.zeros(gps.t_pos.size, dtype=bool)
     gps_accepted[np.flatnonzero(inside)] = track.accepted[:n_pos]
-    return _result(imu, gps, att.quaternion_xyzw, att.gyro_bias_radps, track, g, gps_accepted, counts, smooth)
+    return _result(imu, gps, att.quaternion_xyzw, att.gyro_bias_radps, track, g, gps_accepted, counts, fc)
 
 
 def _result(
@@ -579,10 +591,11 @@ def _result(
     g: float,
     gps_accepted: BoolArray,
     counts: InputCounts,
-    smooth: bool,
+    config: FilterConfig,
 ) -> FusionResult:
     """The :class:`FusionResult` of the last pass: attitude ``q_est`` (N, 4) corrected by the filter's
-    tilt-error estimate, body and ENU acceleration with gravity and accelerometer bias removed."""
+    tilt-error estimate, body and ENU acceleration with gravity and accelerometer bias removed, the
+    reported position covariance (:func:`nav_model.reported_position_cov`)."""
     x = track.x
     # R = exp([eps_E, eps_N, 0]x) R_est. The heading part of eps absorbs a little of the accelerometer
     # bias and GPS bias walk (a constant 0.03-0.1 deg offset on the synthetic laps), so the heading
@@ -602,7 +615,7 @@ def _result(
         yaw_rad=yaw,
         accel_body_mps2=accel_body,
         accel_enu_mps2=np.einsum("nij,nj->ni", rot, accel_body),
-        position_cov_m2=track.position_cov_m2,
+        position_cov_m2=reported_position_cov(track.position_cov_m2, config),
         velocity_cov_m2ps2=track.velocity_cov_m2ps2,
         accel_bias_mps2=x[:, 6:9].copy(),
         gyro_bias_radps=gyro_bias,
@@ -612,5 +625,59 @@ def _result(
         gps_enu_m=gps.pos,
         gps_accepted=gps_accepted,
         counts=counts,
-        smoothed=smooth,
+        smoothed=True,
+    )
+
+
+def _causal(imu: _Imu, gps: _Gps, cfg: FusionConfig, counts: InputCounts) -> FusionResult:
+    """The causal :class:`FusionResult`: the kept messages through the live filter
+    (:func:`online.replay_causal`, GPS arriving at its stamp), one row per IMU sample after its start."""
+    # imported here: online imports FusionConfig from this module
+    from suspension_analysis.fusion.online import replay_causal
+
+    if not np.any((gps.t_pos > imu.t[0]) & (gps.t_pos <= imu.t[-1])):
+        counts.gps_outside_imu_span = int(gps.t_pos.size)
+        raise FusionError("no valid GPS fix inside the span of the IMU stamps")
+    counts.gps_outside_imu_span = int(np.count_nonzero((gps.t_pos <= imu.t[0]) | (gps.t_pos > imu.t[-1])))
+    # The datum: the configured one, else the first kept fix, the live filter's rule too.
+    track = replay_causal(
+        imu.t,
+        imu.gyro,
+        imu.f,
+        gps.stamp_pos,
+        gps.lla[:, 0],
+        gps.lla[:, 1],
+        gps.lla[:, 2],
+        gps_cov_m2=gps.cov_pos,
+        gps_status=gps.status,
+        gps_vel_t_s=gps.stamp_vel if gps.stamp_vel.size else None,
+        gps_vel_enu_mps=gps.vel if gps.stamp_vel.size else None,
+        gps_vel_cov_m2ps2=gps.cov_vel if gps.stamp_vel.size else None,
+        config=cfg,
+    )
+    if track.t_s.size == 0:
+        raise FusionError("the causal filter never started (no fix after the first IMU sample)")
+    quat = track.quaternion_xyzw
+    rot = rotation_matrices(quat)
+    return FusionResult(
+        t_s=track.t_s,
+        position_enu_m=track.position_enu_m,
+        velocity_enu_mps=track.velocity_enu_mps,
+        quaternion_xyzw=quat,
+        roll_rad=track.roll_rad,
+        pitch_rad=track.pitch_rad,
+        yaw_rad=track.yaw_rad,
+        accel_body_mps2=track.accel_body_mps2,
+        accel_enu_mps2=np.einsum("nij,nj->ni", rot, track.accel_body_mps2),
+        position_cov_m2=track.position_cov_m2,
+        velocity_cov_m2ps2=track.velocity_cov_m2ps2,
+        accel_bias_mps2=track.accel_bias_mps2,
+        gyro_bias_radps=track.gyro_bias_radps,
+        datum=gps.datum,
+        gravity_mps2=track.gravity_mps2,
+        gps_t_s=gps.t_pos,
+        gps_enu_m=gps.pos,
+        gps_accepted=track.gps_accepted,
+        counts=counts,
+        smoothed=False,
     )
