@@ -148,8 +148,12 @@ def run_pipeline(
             vehicle file's (the one rule of :func:`suspension_analysis.chassis.vehicle.resolve_vehicle`,
             as in the live nodes); set them with the two overrides below.
         chassis_options: chassis settings.
-        smooth: run the RTS smoother and the zero-phase chassis filters (offline best estimate);
-            ``False`` gives the causal estimate (the chassis as the live estimator computes it).
+        smooth: run the RTS smoother and the zero-phase chassis filters (offline best estimate).
+            ``False``: the live nodes' estimate of the same messages, offline: the fusion is the live
+            node's filter fed the messages in stamp order (``fuse_session(smooth=False)``, pinned
+            equal to ``FusionFilter`` by test_fusion_online), the chassis the live estimator's causal
+            filters and offset rule (``analyse_chassis(causal=True)``); the table then starts at the
+            first IMU sample after the first GPS fix (where the live fusion starts).
         lap_times_s: optional (start, end) of each lap, s since the first IMU stamp, for per-lap numbers.
         gps_lever_arm_m: CoG to GPS antenna, body frame, m; ``None``: the vehicle file's.
         gps_latency_s: fix stamp minus measurement time, s; ``None``: the vehicle file's.

@@ -175,13 +175,13 @@ def test_late_gps_arrival_matches_prompt_arrival(session: SyntheticSession) -> N
 
 def _feed_by_hand(flt: FusionFilter, ses: SyntheticSession, gps_first: bool = False) -> list[FusionState]:
     """The session's messages into ``flt`` one at a time in stamp order, as the node gets them (an IMU
-    sample before the GPS messages of the same stamp, or after them with ``gps_first``); the states it
-    returns."""
+    sample before the GPS messages of the same stamp; with ``gps_first`` the first IMU sample after
+    those of its stamp); the states it returns."""
     out: list[FusionState] = []
     j = 0
     for k in range(ses.imu_t_s.size):
         t = float(ses.imu_t_s[k])
-        while j < ses.gps_t_s.size and (ses.gps_t_s[j] < t or (gps_first and ses.gps_t_s[j] == t)):
+        while j < ses.gps_t_s.size and (ses.gps_t_s[j] < t or (gps_first and k == 0 and ses.gps_t_s[j] == t)):
             tg = float(ses.gps_t_s[j])
             flt.add_gps_fix(tg, float(ses.lat_deg[j]), float(ses.lon_deg[j]), float(ses.alt_m[j]), ses.gps_cov_m2[j])
             flt.add_gps_velocity(tg, ses.gps_vel_enu_mps[j], ses.gps_vel_cov_m2ps2[j])
@@ -215,9 +215,10 @@ def test_offline_causal_fusion_is_the_live_filter(session: SyntheticSession) -> 
     assert int(res.gps_accepted.sum()) == d.fixes_accepted + 1
 
 
-def test_first_fix_before_the_first_imu_sample_is_the_datum() -> None:
-    """A fix arriving just ahead of the first IMU sample (same stamp, other topic) is the datum, as
-    offline (the first kept fix): the ENU origin does not depend on the arrival order."""
+def test_gps_before_the_first_imu_sample_gives_the_same_estimate() -> None:
+    """GPS messages arriving just ahead of the first IMU sample (same stamp, other topics) give the
+    estimate of arrival after it: the first fix is the datum (as offline: the first kept fix) and
+    starts the filter, instead of the ENU origin and the start moving to the next fix (~2 m on)."""
     ses = simulate_session(12.0, seed=32, sensors=SensorSpec(imu_rate_hz=100.0))
     assert ses.gps_t_s[0] == ses.imu_t_s[0]
     imu_first, gps_first = FusionFilter(), FusionFilter()
@@ -225,8 +226,9 @@ def test_first_fix_before_the_first_imu_sample_is_the_datum() -> None:
     b = _feed_by_hand(gps_first, ses, gps_first=True)
     assert gps_first.datum is not None and gps_first.datum == imu_first.datum
     assert (gps_first.datum.lat_deg, gps_first.datum.lon_deg) == (float(ses.lat_deg[0]), float(ses.lon_deg[0]))
-    # Same origin: once started the two estimates agree to the filter's noise, not by the ~2 m the car
-    # covers between two fixes plus the fixes' noise.
-    pa = np.array([s.position_enu_m for s in a if s.t_s > 5.0])
-    pb = np.array([s.position_enu_m for s in b if s.t_s > 5.0])
-    assert pa.shape == pb.shape and np.max(np.linalg.norm(pa - pb, axis=1)) < 0.1
+    assert len(a) == len(b) == ses.imu_t_s.size - 1
+    # The same but for the gravity of the first IMU step (the datum's normal gravity known before it).
+    for name in ("position_enu_m", "velocity_enu_mps", "quaternion_xyzw"):
+        ref = [getattr(s, name) for s in a]
+        np.testing.assert_allclose([getattr(s, name) for s in b], ref, atol=1e-5, err_msg=name)
+    assert gps_first.diagnostics().fix == imu_first.diagnostics().fix

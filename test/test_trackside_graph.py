@@ -1,6 +1,7 @@
 """The live graph through the ``trackside`` runner, fed by ``bag_replay`` over loopback: every output topic
 at its expected rate (recorded by ``bag_record``), the live view serving them, and the recorded results
-against ``bag_to_report`` on the same bag (causal live filter vs offline smoother), on a demo bag that
+against ``bag_to_report`` on the same bag (the live filters vs the offline smoother, within the offline
+causal path's distance to it: that path runs the live filters), on a demo bag that
 never stands still (model-mean potentiometer offsets) and on the bundled sample bag (standstill offsets)."""
 
 from __future__ import annotations
@@ -165,10 +166,9 @@ def agreement(run: dict[str, Any]) -> Agreement:
     smooth = analyse_session(session, bag, *models, smooth=True)
     causal = analyse_session(session, bag, *models, smooth=False)
     rec = read_bag(run["record"])
-    t_off = smooth.columns["t_s"]
-
     def offline(a: Any, name: str, stamps_ns: np.ndarray) -> np.ndarray:
-        return np.interp((stamps_ns - smooth.t0_ns) * 1e-9, t_off, a.columns[name])
+        # Each table on its own rows: the causal one starts where the live fusion does (first fix).
+        return np.interp((stamps_ns - a.t0_ns) * 1e-9, a.columns["t_s"], a.columns[name])
 
     checks: list[tuple[str, np.ndarray, str, np.ndarray, float]] = []
     odo = rec.topics["/fusion/odometry"]
@@ -217,33 +217,27 @@ def test_live_results_agree_with_bag_to_report_within_causal_vs_smoother(
     assert a.offset_source == offsets
     failures = a.failures(("fz_", "slip_"))
     assert not failures, "; ".join(failures)
-    # Closer still to the offline causal path, which runs the live estimator's filters and offset rule:
-    # what is left comes from the inputs (the live odometry; the raw IMU where the offline pipeline takes
-    # the fusion's bias-corrected one).
+    # Closer still to the offline causal path, which runs the live filters (fusion, chassis) and offset
+    # rule: what is left comes from the inputs (the raw IMU where the offline pipeline takes the fusion's
+    # bias-corrected one; the odometry's DDS delivery order).
     for c in ("fl", "fr", "rl", "rr"):
         k = f"fz_{c}_n"
         assert a.err_causal[k] <= max(0.1 * a.spread[k], 50.0), (k, a.err_causal[k], a.spread[k])
 
 
-@pytest.mark.parametrize(
-    "run",
-    [
-        pytest.param(
-            "graph_run",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="the live navigation filter differs from the offline causal one on this demo bag "
-                "(live - offline causal RMS x 0.6 m, y 1.4 m, speed 0.09 m/s against causal - smoothed "
-                "0.17 m, 0.07 m, 0.026 m/s); remove this marker once the live and offline fusion agree",
-            ),
-        ),
-        "sample_run",
-    ],
-    ids=["no_standstill", "sample"],
-)
+@pytest.mark.parametrize("run", ["graph_run", "sample_run"], ids=["no_standstill", "sample"])
 def test_live_fusion_agrees_with_bag_to_report_within_causal_vs_smoother(
     run: str, request: pytest.FixtureRequest
 ) -> None:
     """Position and speed of the live fusion against the offline door on the same bag."""
-    failures = agreement(request.getfixturevalue(run)).failures(("x_", "y_", "speed_"))
+    a = agreement(request.getfixturevalue(run))
+    failures = a.failures(("x_", "y_", "speed_"))
     assert not failures, "; ".join(failures)
+    # The offline causal path is the live filter (fuse_session(smooth=False), GPS taken at its stamp):
+    # what is left is the delivery over DDS, where the GPS messages reach the node an IMU period or so
+    # after their stamp, so the states published meanwhile predict without them (replay_causal with a
+    # 12 ms arrival delay gives the same difference). Well inside the tolerance.
+    for k in ("x_m", "y_m", "speed_mps"):
+        assert a.err_causal[k] <= a.tol[k] / 3.0, " ".join(
+            f"{q}: {a.err[q]:.4f} {a.err_causal[q]:.4f} {a.tol[q]:.4f}" for q in ("x_m", "y_m", "speed_mps")
+        )

@@ -123,6 +123,17 @@ class _Last:
 
 
 @dataclass(frozen=True, slots=True)
+class _Early:
+    """A validated GPS message that arrived before the first IMU sample: stamp s, lat/lon/alt (3,)
+    deg/deg/m of a fix or ENU velocity (3,) m/s, covariance (3, 3) or ``None``."""
+
+    t_s: float
+    value: FloatArray
+    cov: FloatArray | None
+    is_fix: bool
+
+
+@dataclass(frozen=True, slots=True)
 class StepSnapshot:
     """One IMU step of :class:`FusionFilter`'s rewind buffer: the validated sample and everything the
     step changes outside the navigation filter, as it was before the step. A late GPS message rewinds
@@ -304,6 +315,7 @@ class FusionFilter:
         self._state: FusionState | None = None
         self._fix_handles: list[Measurement] = []
         self._init_fix: tuple[float, FloatArray] | None = None
+        self._early: list[_Early] = []  # GPS messages before the first IMU sample
 
     BIAS_FEEDBACK_MIN_S = 2.0  # shortest time constant of the gyro-bias feedback (start of navigation), s
 
@@ -360,7 +372,22 @@ class FusionFilter:
             return None
         c.used += 1
         self.flush()
-        return self._step(t, wx, wy, wz, fx, fy, fz)
+        state = self._step(t, wx, wy, wz, fx, fy, fz)
+        if self._early:
+            self._hand_over_early(t)
+        return state
+
+    def _hand_over_early(self, t: float) -> None:
+        """The GPS messages that arrived before the first IMU sample (stamp ``t`` s), in their order,
+        as if they had arrived right after it; those older than the rewind history are dropped."""
+        early, self._early = self._early, []
+        for e in early:
+            if e.t_s - self.config.gps_latency_s < t - self.config.filter.history_s:
+                self.nav.counters.too_late += 1
+            elif e.is_fix:
+                self._fix(e.t_s, float(e.value[0]), float(e.value[1]), float(e.value[2]), e.cov)
+            else:
+                self._velocity(e.t_s, e.value, e.cov)
 
     def _step(
         self,
@@ -742,14 +769,24 @@ class FusionFilter:
             self._nav_att_cfg = self._navigating_cfg()
             if self.attitude is not None:
                 self.attitude.config = self._att_cfg
-        if self.attitude is None:
-            return False  # no IMU yet: nothing to attach the fix to
         c.used += 1
+        cov = None if cov_m2 is None else np.asarray(cov_m2, dtype=np.float64).reshape(3, 3)
+        if self.attitude is None:
+            # No IMU sample yet (the lever arm needs an attitude): handed over right after the first
+            # one, so the estimate does not depend on which of the two arrived first.
+            self._early.append(_Early(float(t_s), np.array([lat_deg, lon_deg, alt_m], dtype=np.float64), cov, True))
+            return True
+        self._fix(float(t_s), float(lat_deg), float(lon_deg), float(alt_m), cov)
+        return True
+
+    def _fix(self, t_s: float, lat_deg: float, lon_deg: float, alt_m: float, cov: FloatArray | None) -> None:
+        """A validated fix, with an attitude (see :meth:`add_gps_fix`)."""
+        assert self.attitude is not None and self.datum is not None
+        last = self._last
         t_m = float(t_s) - self.config.gps_latency_s
         p_ant = geodetic_to_enu(np.array([lat_deg]), np.array([lon_deg]), np.array([alt_m]), self.datum)[0]
         rot = _quat_matrix(*self.attitude.q)
         z = p_ant - rot @ self._lever
-        cov = None if cov_m2 is None else np.asarray(cov_m2, dtype=np.float64).reshape(3, 3)
         if not self.nav.initialised:
             v0 = None
             if last.vel_enu is not None and abs(last.t_vel_meas - t_m) < 0.5:
@@ -761,13 +798,12 @@ class FusionFilter:
             last.t_accepted_fix = t_m
             if self.fix_log is not None:
                 self.fix_log.append(Measurement("pos", t_m, z, np.zeros((3, 3)), accepted=True))
-            return True
+            return
         m = self.nav.update_position(t_m, z, cov)
         self._fix_handles.append(m)
         if self.fix_log is not None:
             self.fix_log.append(m)
         self._resolve_fixes()
-        return True
 
     def _resolve_fixes(self) -> None:
         """Track the newest accepted fix among those the filter has applied (pending ones wait)."""
@@ -793,10 +829,20 @@ class FusionFilter:
             return False
         last.t_vel = float(t_s)
         c.used += 1
+        cov = None if cov_m2ps2 is None else np.asarray(cov_m2ps2, dtype=np.float64).reshape(3, 3)
+        if self.attitude is None:
+            self._early.append(_Early(float(t_s), v, cov, False))  # see add_gps_fix
+            return True
+        self._velocity(float(t_s), v, cov)
+        return True
+
+    def _velocity(self, t_s: float, v: FloatArray, cov: FloatArray | None) -> None:
+        """A validated receiver velocity, with an attitude (see :meth:`add_gps_velocity`)."""
+        assert self.attitude is not None
+        last = self._last
         t_m = float(t_s) - self.config.gps_latency_s
-        if self.attitude is not None:
-            rot = _quat_matrix(*self.attitude.q)
-            v = v - rot @ np.cross(last.gyro - self.attitude.gyro_bias, self._lever)
+        rot = _quat_matrix(*self.attitude.q)
+        v = v - rot @ np.cross(last.gyro - self.attitude.gyro_bias, self._lever)
         if last.vel_enu is not None and 0.0 < t_m - last.t_vel_meas <= 0.5:
             # Speed derivative from successive receiver velocities, low-passed (tau = speed_rate_tau_s).
             dtv = t_m - last.t_vel_meas
@@ -812,11 +858,9 @@ class FusionFilter:
             # p(t_imu) = z(t_fix) + v (t_imu - t_fix): the car is speed x lag further on, not at z.
             self._init_fix = None
             self._start_nav(init[0], init[1], v)
-            return True
+            return
         if self.nav.initialised:
-            cov = None if cov_m2ps2 is None else np.asarray(cov_m2ps2, dtype=np.float64).reshape(3, 3)
             self.nav.update_velocity(t_m, v, cov)
-        return True
 
     def flush(self) -> None:
         """Apply the queued late GPS messages now (rewind and re-run), instead of at the next IMU sample."""
