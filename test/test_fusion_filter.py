@@ -110,24 +110,46 @@ def test_outputs_are_consistent(nominal: tuple[SyntheticSession, FusionResult]) 
     assert res.counts.imu_received == n and res.counts.imu_out_of_order == 0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="over-confident horizontal covariance: 55 % of the errors inside the 95 % ellipse (seed 11; errors "
-    "0.065/0.073 m rms per axis against a 0.038 m rms sigma)",
-)
-def test_position_covariance_is_consistent(nominal: tuple[SyntheticSession, FusionResult]) -> None:
-    """The covariance is honest: 95 % of the horizontal errors inside the filter's 95 % ellipse.
+CONSISTENCY_RUNS, CONSISTENCY_S = 20, 30.0
 
-    For a Gaussian 2-D error with covariance P the squared Mahalanobis distance d^T P^-1 d is chi-square
-    with 2 degrees of freedom, P(d^T P^-1 d < r2) = 1 - exp(-r2 / 2): r2 = -2 ln 0.05 = 5.99 holds 95 %.
-    The errors along a lap are correlated, so the fraction is asked within 90-99 %.
-    """
-    ses, res = nominal
-    tr = ses.truth_imu
-    d = res.position_enu_m[:, :2] - tr.position_enu_m[:, :2]
-    m2 = np.einsum("ni,nij,nj->n", d, np.linalg.inv(res.position_cov_m2[:, :2, :2]), d)
-    inside = float(np.mean(m2 < -2.0 * np.log(0.05)))
-    assert 0.90 < inside < 0.99, f"{100 * inside:.1f} % inside the 95 % ellipse"
+
+@pytest.mark.parametrize("smooth", [True, False], ids=["smoothed", "causal"])
+def test_position_covariance_is_consistent(smooth: bool) -> None:
+    """The reported horizontal covariance is honest: the average normalised estimation error squared
+    (ANEES, d^T P^-1 d, chi-square with 2 degrees of freedom for a consistent filter) is 2 within its
+    95 % band over independent sessions.
+
+    The synthetic receiver's error is mostly white (0.5 m) plus a slowly varying bias (0.15 m, 60 s),
+    which the fused position carries in full; the filter, averaging the fixes as independent, does not
+    see it (its own sigma is 0.04 m). The filter is told the receiver's specification (the
+    ``SensorSpec`` bias as ``gps_slow_error_sigma_*``, the consider term of the reported covariance).
+    One session holds about one realisation of the bias, so the test runs many: the error at every
+    5 s of each (after the first 5 s), averaged per session. Those averages are treated as one sample
+    each (the bias makes a session's errors correlated): the band is chi2(2 N) / N at 2.5/97.5 %.
+    Without the consider term the ANEES is 23 (smoothed) / 13 (causal)."""
+    from scipy.stats import chi2
+
+    nees = []
+    for seed in range(100, 100 + CONSISTENCY_RUNS):
+        ses = simulate_session(CONSISTENCY_S, seed=seed, sensors=SensorSpec(imu_rate_hz=100.0))
+        sp = ses.sensors
+        fc = FilterConfig(gps_slow_error_sigma_h_m=sp.gps_bias_h_m, gps_slow_error_sigma_v_m=sp.gps_bias_v_m)
+        res = _fuse(ses, smooth=smooth, config=FusionConfig(datum=sp.datum, filter=fc))
+        if seed == 100:
+            # A consider term: the estimate does not depend on it.
+            none = FilterConfig(gps_slow_error_sigma_h_m=0.0, gps_slow_error_sigma_v_m=0.0)
+            ref = _fuse(ses, smooth=smooth, config=FusionConfig(datum=sp.datum, filter=none))
+            assert np.array_equal(ref.position_enu_m, res.position_enu_m)
+            assert np.allclose(res.position_cov_m2 - ref.position_cov_m2, slow_error_cov(fc), rtol=0.0, atol=1e-12)
+        err = _errors(res, ses)
+        d = res.position_enu_m[:, :2] - ses.truth_imu.position_enu_m[err.truth_index, :2]
+        at = np.searchsorted(res.t_s, np.arange(5.0, CONSISTENCY_S, 5.0))
+        p_inv = np.linalg.inv(res.position_cov_m2[at, :2, :2])
+        nees.append(float(np.mean(np.einsum("ni,nij,nj->n", d[at], p_inv, d[at]))))
+    n = CONSISTENCY_RUNS
+    lo, hi = chi2.ppf(0.025, 2 * n) / n, chi2.ppf(0.975, 2 * n) / n
+    anees = float(np.mean(nees))
+    assert lo < anees < hi, f"ANEES {anees:.2f} outside [{lo:.2f}, {hi:.2f}]"
 
 
 def test_position_only_gps() -> None:
