@@ -9,9 +9,9 @@ Cases:
   from forward-right-down to forward-left-up, u-blox fixes; its own INS/GNSS/vision pose is the
   reference (not an independent truth).
 
-For each: horizontal position RMSE, speed RMSE, heading RMSE of the smoothed (offline), of the
-offline forward (causal) and of the live estimate (the node's FusionFilter, message by message),
-each next to the raw GPS error on the same data (GPS fix vs truth
+For each: horizontal position RMSE, speed RMSE, heading RMSE of the smoothed (offline) and of the
+live estimate (the causal path ``fuse_session(smooth=False)``: the node's FusionFilter, message by
+message), each next to the raw GPS error on the same data (GPS fix vs truth
 antenna position; GPS speed; GPS course vs truth heading above 5 m/s).
 
 Run: ``python bench/bench_fusion_accuracy.py [--no-sim] [--no-bag] [--no-comma]``.
@@ -26,7 +26,6 @@ import sys
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -357,20 +356,11 @@ def main() -> int:
     print("-" * len(head))
     for case in cases:
         raw = _raw(case)
-        for kind in ("smoothed", "forward", "live"):
+        for kind in ("smoothed", "live"):
             t0 = time.perf_counter()
-            if kind == "live":
-                # The node's estimate: FusionFilter fed message by message (replay_causal), GPS messages
-                # arriving at their stamp.
-                track = replay_causal(**case.inputs, config=case.config)  # type: ignore[arg-type]
-                res: Any = SimpleNamespace(
-                    t_s=track.t_s,
-                    position_enu_m=track.position_enu_m,
-                    yaw_rad=track.yaw_rad,
-                    speed_mps=np.linalg.norm(track.velocity_enu_mps, axis=1),
-                )
-            else:
-                res = fuse_session(**case.inputs, config=case.config, smooth=kind == "smoothed")  # type: ignore[arg-type]
+            # live: the causal path, fuse_session(smooth=False), which is the node's FusionFilter fed the
+            # messages one at a time (GPS arriving at its stamp; test_fusion_online pins it equal).
+            res: Any = fuse_session(**case.inputs, config=case.config, smooth=kind == "smoothed")  # type: ignore[arg-type]
             run = time.perf_counter() - t0
             ev = _evaluate(case, res)
             extra = ""
