@@ -1,7 +1,8 @@
 """IMU/GPS fusion: attitude, drift-free ENU velocity and position, laps (pure numpy/scipy/pymap3d).
 
 Offline door: :func:`~suspension_analysis.fusion.session.fuse_session` (whole arrays in,
-:class:`~suspension_analysis.fusion.session.FusionResult` at the IMU rate out, RTS-smoothed).
+:class:`~suspension_analysis.fusion.session.FusionResult` at the IMU rate out, RTS-smoothed; with
+``smooth=False`` the live filter's causal estimate).
 Live door: :class:`~suspension_analysis.fusion.online.FusionFilter` (one message at a time; what the
 ``imu_gps_fusion`` node calls) and :func:`~suspension_analysis.fusion.online.replay_causal`.
 Laps and curve data: :mod:`~suspension_analysis.fusion.laps`. Building blocks: :mod:`.attitude`

@@ -11,8 +11,9 @@ The attitude references come from the filter itself: speed from the fused veloci
 its low-passed derivative, course from the receiver velocity when fresh, else the fused velocity.
 
 :func:`replay_causal` feeds whole arrays through the same class in arrival order: the live node's
-estimate for the same messages, offline (``session.fuse_session(smooth=False)`` is another one: the
-offline chain's forward pass, see there).
+estimate for the same messages, offline; ``session.fuse_session(smooth=False)`` (the pipeline's causal
+path) calls it with the cleaned messages. GPS messages that arrive before the first IMU sample are
+handed over right after it (the first valid fix is the datum either way).
 """
 
 from __future__ import annotations

@@ -118,7 +118,8 @@ class InputCounts:
 
 @dataclass(frozen=True)
 class FusionResult:
-    """Fused state of a session at the (cleaned) IMU stamps. N = number of kept IMU samples.
+    """Fused state of a session at the (cleaned) IMU stamps. N = number of kept IMU samples (smoothed),
+    or of those after the live filter's start, the first fix (causal, ``smoothed`` False).
 
     Attributes:
         t_s: IMU stamps (N,), s (same clock as the input; subtract ``t_s[0]`` for the report's t_s).
@@ -128,16 +129,19 @@ class FusionResult:
         roll_rad, pitch_rad, yaw_rad: intrinsic Z-Y'-X'' angles (N,), rad; yaw 0 = east, CCW.
         accel_body_mps2: acceleration with gravity removed (and accelerometer bias), body (N, 3), m/s^2.
         accel_enu_mps2: the same in ENU (N, 3), m/s^2.
-        position_cov_m2, velocity_cov_m2ps2: covariances (N, 3, 3) of position and velocity.
+        position_cov_m2, velocity_cov_m2ps2: covariances (N, 3, 3) of position and velocity; the
+            position's includes the receiver's slowly varying error
+            (:func:`nav_model.reported_position_cov`).
         accel_bias_mps2: estimated accelerometer bias, body (N, 3), m/s^2.
         gyro_bias_radps: estimated gyro bias, body (N, 3), rad/s.
         datum: ENU origin used.
         gravity_mps2: gravity magnitude used.
         gps_t_s: measurement times of the kept GPS fixes (M,), s (stamp minus latency).
         gps_enu_m: the kept raw GPS fixes in ENU (M, 3), m (antenna position).
-        gps_accepted: whether the filter accepted each kept fix (M,) (innovation gate).
+        gps_accepted: whether the filter used each kept fix (M,) (innovation gate; causal: the fix
+            that started the filter counts as used).
         counts: what the input cleaning dropped.
-        smoothed: True when the RTS smoother was applied.
+        smoothed: True when the RTS smoother was applied, False for the causal (live filter) estimate.
     """
 
     t_s: FloatArray
