@@ -82,6 +82,8 @@ class ImuGpsFusion(Node):
                 gps_sigma_h_m=float(p("gps_sigma_h_m", d.gps_sigma_h_m).value),
                 gps_sigma_v_m=float(p("gps_sigma_v_m", d.gps_sigma_v_m).value),
                 gps_vel_sigma_mps=float(p("gps_vel_sigma_mps", d.gps_vel_sigma_mps).value),
+                gps_slow_error_sigma_h_m=float(p("gps_slow_error_sigma_h_m", d.gps_slow_error_sigma_h_m).value),
+                gps_slow_error_sigma_v_m=float(p("gps_slow_error_sigma_v_m", d.gps_slow_error_sigma_v_m).value),
                 gate_chi2=float(p("gate_chi2", d.gate_chi2).value),
                 max_consecutive_rejections=int(
                     p("max_consecutive_rejections", d.max_consecutive_rejections).value
