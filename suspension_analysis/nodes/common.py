@@ -209,7 +209,7 @@ def prefetch_modules(names: Sequence[str]) -> threading.Thread | None:
     first attitude, ~0.3 s of CPU): started once the node is built, the import runs while DDS
     discovery matches the node's endpoints, when the main thread is idle anyway. A callback that needs
     the module first waits on Python's import lock for the rest of it, never longer than importing it
-    inline (issue 8: a restarted node's first output).
+    inline (what matters: a restarted node's first output).
     """
     todo = [n for n in names if n not in sys.modules]
     if not todo:
@@ -247,7 +247,7 @@ def settle_heap() -> None:
 
     A full collection scans every tracked object: ~38,000 after a node's start-up (11 ms); measured in the
     graph at 1 kHz (gc callbacks, 35 s), each node had a full collection of 25-40 ms in the middle of the
-    stream without this and none with it (issue 8, live latency). Frozen objects are never scanned again;
+    stream without this and none with it (the live latency's worst cases). Frozen objects are never scanned again;
     what the node allocates afterwards is collected as usual. The frozen ones are not garbage: that is
     collected first.
     """

@@ -257,7 +257,7 @@ class ImuGpsFusion(Node):
 
     # -------------------------------------------------------------- outputs
     def publish_path(self) -> None:
-        # imported here: node start-up time, issue 8 (prefetched by main() while discovery runs)
+        # imported here: keeps the node's start-up short (prefetched by main() while discovery runs)
         from suspension_analysis.io.writer import path_cdr
 
         t, p = self.path.points()
@@ -328,7 +328,7 @@ def _rotation(x: float, y: float, z: float, w: float) -> np.ndarray:
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``ros2 run suspension_analysis imu_gps_fusion``."""
     # the fusion's first attitude (initial_attitude, the first course) needs scipy's Rotation
-    # (prefetched while DDS discovery runs, not in the first callback; issue 8)
+    # (prefetched while DDS discovery runs, not in the first callback)
     return run_node(ImuGpsFusion, args, prefetch=("scipy.spatial.transform", "suspension_analysis.io.writer"))
 
 
