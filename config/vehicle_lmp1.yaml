@@ -84,6 +84,8 @@ aero:
                              # distribution, for high-speed stability (typical 45-48 %)
   cda_m2: 1.30               # m^2, drag coefficient x frontal area
   air_density_kg_per_m3: 1.20   # kg/m^3, dry air at about 20 degC and 1013 hPa
+  # drag_height_m: 0.335     # m above the ground, height of the drag's line of action (its pitch
+                             # moment D h_d moves load to the rear); unset = the CoG height (0.335 m here)
   # ride_height_map:         # optional: CzA per axle over ride-height changes from static (m)
   #   front_ride_height_m: [-0.02, 0.0, 0.02]
   #   rear_ride_height_m: [-0.02, 0.0, 0.02]
@@ -100,3 +102,7 @@ drivetrain:
 sensors:
   gps_latency_s: 0.0         # s, fix stamp minus true measurement time; 0 when the logger stamps
                              # with the receiver's epoch (PPS) time, set it if the logger stamps on arrival
+  # potentiometer_static_m: {front_left: 0.021, front_right: 0.0235, rear_left: 0.028, rear_right: 0.0265}
+    # m, optional: the four damper potentiometer readings at static ride height (driver in, on the
+    # set-up pad), per corner or {front, rear}. Used as the offsets when given; unset: the median
+    # reading at a standstill in the log, else a joint fit of the offsets with the aero coefficients.

@@ -12,9 +12,11 @@ import numpy as np
 import pytest
 from scipy.signal import butter, sosfilt, sosfiltfilt
 
+from suspension_analysis.chassis.aero_fit import AeroOffsetFit, AeroPrior
 from suspension_analysis.chassis.live import LiveChassisEstimator
 from suspension_analysis.chassis.loads import (
     CausalRates,
+    FitRows,
     OffsetCalibration,
     hold_missing,
     offset_jacobian,
@@ -189,7 +191,7 @@ def test_zero_phase_rates_bridge_gaps() -> None:
 
 def test_offset_rule_causal_and_whole_session() -> None:
     """Standstill: the first K complete samples live, all of them offline (equal on a steady offset);
-    without one: the running model-mean offsets end at the whole-session ones; given offsets win."""
+    without one: the running joint fit ends at the whole-session one; given offsets win."""
     jac = offset_jacobian(np.array([1.4, 1.4, 1.3, 1.3]), np.array([350e3, 350e3, 210e3, 210e3]), (1.0, 0.98),
                           (60e3, 40e3))  # fmt: skip
     n = 400
@@ -197,32 +199,42 @@ def test_offset_rule_causal_and_whole_session() -> None:
     x0 = np.array([0.02, 0.021, 0.019, 0.022])
     xd = x0 + rng.normal(0.0, 1e-5, (n, 4))
     xd[10, 2] = np.nan
-    resid = rng.normal(0.0, 50.0, (n, 4)) + np.array([100.0, -50.0, 30.0, 80.0])
+    speed = np.linspace(0.0, 80.0, n)
+    q = 0.5 * 1.2 * speed**2
+    rows = FitRows(rng.normal(0.0, 50.0, (n, 4)), np.full((n, 4), 250.0), q, q * 1.3)
+    base = rng.normal(0.0, 50.0, (n, 4))
+
+    def fit() -> AeroOffsetFit:
+        return AeroOffsetFit(jac, 3.0, AeroPrior.of(2.7, 3.1, 0.33), 10.0)
+
     still = np.zeros(n, bool)
     still[50:200] = True
-    rule = OffsetCalibration(jac, 100, 20)
-    off, mm = rule.update(still, xd, resid)
+    rule = OffsetCalibration(jac, 100, 20, None, fit())
+    off, on_fit, var = rule.update(still, xd, base, rows)
     done = 50 + 99
-    assert mm[:done].all() and not mm[done:].any() and rule.source == "static"
+    assert on_fit[:done].all() and not on_fit[done:].any() and rule.source == "static"
     np.testing.assert_allclose(off[done:], np.tile(np.median(xd[50:150], axis=0), (n - done, 1)))
-    whole, source = session_offsets(still, xd, resid, jac, 100)
+    assert (var[done:] == 0).all() and (var[20:done] > 0).all()
+    whole, source, _ = session_offsets(still, xd, base, jac, 100, None, fit(), rows)
     assert source == "window"
     np.testing.assert_allclose(whole, off[-1], atol=3e-6)
-    # running model mean (complete rows only) before the standstill, NaN for the first 19 complete rows
+    # running fit (complete rows only) before the standstill, NaN for the first 19 complete rows
     assert np.isnan(off[:20]).all() and np.isfinite(off[20:done]).all()
-    complete = np.isfinite(xd).all(axis=1)
-    mean = resid[:60][complete[:60]].mean(axis=0)
-    np.testing.assert_allclose(off[59], np.linalg.solve(jac, mean))
-    rule2 = OffsetCalibration(jac, 100, 20)
-    off2, _ = rule2.update(np.zeros(n, bool), xd, resid)
-    whole2, source2 = session_offsets(np.zeros(n, bool), xd, resid, jac, 100)
-    assert source2 == "model_mean" and rule2.source == "model_mean"
+    rule2 = OffsetCalibration(jac, 100, 20, None, fit())
+    off2, _, _ = rule2.update(np.zeros(n, bool), xd, base, rows)
+    whole2, source2, result = session_offsets(np.zeros(n, bool), xd, base, jac, 100, None, fit(), rows)
+    assert source2 == "aero_fit" and rule2.source == "aero_fit" and result is not None
     np.testing.assert_allclose(off2[-1], whole2, rtol=1e-12)
     given = np.array([0.01, 0.01, 0.01, 0.01])
-    assert session_offsets(still, xd, resid, jac, 100, given)[1] == "given"
-    assert (OffsetCalibration(jac, 100, 20, given).update(still, xd, resid)[0] == given).all()
+    assert session_offsets(still, xd, base, jac, 100, given)[1] == "given"
+    assert (OffsetCalibration(jac, 100, 20, given, fit()).update(still, xd, base, rows)[0] == given).all()
     # one sample at a time = the arrays at once
-    rule3 = OffsetCalibration(jac, 100, 20)
-    rows = [rule3.step(bool(still[i]), xd[i], resid[i]) for i in range(n)]
-    np.testing.assert_allclose(np.array([r[0] for r in rows]), off, rtol=1e-12)
-    assert [r[1] for r in rows] == mm.tolist()
+    rule3 = OffsetCalibration(jac, 100, 20, None, fit())
+    out = [
+        rule3.step(bool(still[i]), xd[i], base[i],
+                   FitRows(rows.model_n[i : i + 1], rows.model_std_n[i : i + 1], q[i : i + 1], rows.drag_n[i : i + 1]))
+        for i in range(n)
+    ]  # fmt: skip
+    np.testing.assert_allclose(np.array([r[0] for r in out]), off, rtol=1e-12)
+    assert [r[1] for r in out] == on_fit.tolist()
+    np.testing.assert_allclose(np.array([r[2] for r in out]), var, rtol=1e-9)

@@ -47,16 +47,16 @@ def test_live_rejects_bad_time() -> None:
         LiveChassisEstimator(veh).update(t[::-1], w, f, rot, vb, travel)
 
 
-def test_live_model_mean_offsets_without_standstill() -> None:
+def test_live_fitted_offsets_without_standstill() -> None:
     """A car already turning when the node starts: after model_mean_after_s the potentiometer loads use
-    the offsets that match their mean to the model's (the offline fallback), with the offline's extra
-    uncertainty, and in a steady turn they are the closed-form loads; the offsets equal the offline ones."""
+    the running joint offset / aero fit (the offline fallback), and in a steady turn they are the
+    closed-form loads; the offsets equal the offline ones."""
     from suspension_analysis.chassis.model import analyse_chassis
 
     veh, t, w, f, rot, vb, travel, fz = steady(n_still=0, n_turn=800)
     est = LiveChassisEstimator(veh, ChassisOptions(model_mean_after_s=1.0), fs_hz=200.0)
     out = est.update(t, w, f, rot, vb, travel)
-    assert est.calibration_source == "model_mean"
+    assert est.calibration_source == "aero_fit"
     before = t < 1.0 - 0.005
     assert np.all(np.isnan(out.fz_potentiometer_n[before]))
     np.testing.assert_allclose(out.fz_n[before], out.fz_model_n[before])
@@ -64,5 +64,5 @@ def test_live_model_mean_offsets_without_standstill() -> None:
     np.testing.assert_allclose(out.fz_potentiometer_n[-1], fz, rtol=0.005)
     v_enu = np.einsum("nij,nj->ni", rot, vb)
     offline = analyse_chassis(veh, t, w, f, rot, v_enu, travel)
-    assert offline.potentiometer is not None and offline.potentiometer.offset_source == "model_mean"
+    assert offline.potentiometer is not None and offline.potentiometer.offset_source == "aero_fit"
     np.testing.assert_allclose(est.potentiometer_offsets_m, offline.potentiometer.static_damper_travel_m, atol=2e-5)

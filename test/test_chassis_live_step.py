@@ -85,8 +85,8 @@ def test_step_equals_update_without_travel_and_after_a_jump_back() -> None:
 
 
 @pytest.mark.parametrize("aero_map", [False, True])
-def test_step_equals_update_with_model_mean_offsets(aero_map: bool) -> None:
-    """No standstill at all (a node started on a running car): both paths take the model-mean offsets
+def test_step_equals_update_with_fitted_offsets(aero_map: bool) -> None:
+    """No standstill at all (a node started on a running car): both paths take the fitted offsets
     after model_mean_after_s of complete readings, and agree sample by sample through missing ones."""
     veh = map_vehicle() if aero_map else load_vehicle()
     t, w, f, rot, v, x = random_drive(600, seed=5, nan_every=25)
@@ -97,7 +97,7 @@ def test_step_equals_update_with_model_mean_offsets(aero_map: bool) -> None:
     assert est_step.calibration_source == "none"
     with_pot = compare(est_step, est_vec, drive, travel=True)
     assert est_step.static_travel is None and est_vec.static_travel is None
-    assert est_step.calibration_source == est_vec.calibration_source == "model_mean"
+    assert est_step.calibration_source == est_vec.calibration_source == "aero_fit"
     assert with_pot > 250
 
 

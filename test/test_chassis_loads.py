@@ -7,12 +7,15 @@ from typing import Any
 import numpy as np
 import pytest
 
+from suspension_analysis.chassis.aero_fit import AeroOffsetFit, AeroPrior
 from suspension_analysis.chassis.loads import (
+    FitRows,
     G,
     LoadTransferParams,
     PotentiometerLoads,
     fuse_loads,
     model_corner_loads,
+    offset_jacobian,
     potentiometer_corner_loads,
     standstill_mask,
 )
@@ -186,14 +189,20 @@ def test_potentiometer_unsprung_inertia_and_damping() -> None:
     np.testing.assert_allclose(out.total_n[20:-20], want[20:-20], rtol=2e-3)
 
 
-def test_potentiometer_model_mean_offset_and_missing() -> None:
+def test_potentiometer_fitted_offset_and_missing() -> None:
+    """At zero speed the joint fit has no aero to see: its offsets make the potentiometer loads the
+    no-aero model's (to the flat offset prior's 1e-9 relative pull)."""
     n = 100
     xd = np.full((n, 4), 0.02)
     xd[5, 2] = np.nan
     model = np.tile(np.array(STATIC) + 100.0, (n, 1))
-    out = _pot(xd, model_fz_n=model, arb_roll_stiffness_nm_per_rad=(60e3, 40e3))
-    assert out.offset_source == "model_mean"
-    np.testing.assert_allclose(np.nanmean(out.total_n, axis=0), model[0], rtol=1e-9)
+    rows = FitRows(model, np.full((n, 4), 250.0), np.zeros(n), np.zeros(n))
+    arb = (60e3, 40e3)
+    fit = AeroOffsetFit(offset_jacobian(MR, KW, TRACK, arb), 3.0, AeroPrior.of(2.7, 3.1, 0.3), 1.0)
+    out = _pot(xd, fit_rows=rows, aero_fit=fit, arb_roll_stiffness_nm_per_rad=arb)
+    assert out.offset_source == "aero_fit" and out.aero_fit is not None
+    np.testing.assert_allclose(np.nanmean(out.total_n, axis=0), model[0], rtol=1e-7)
+    assert out.aero_fit.cza_front_m2 == pytest.approx(2.7) and not out.aero_fit.identified["cza_front"]
     assert np.isnan(out.total_n[5, 2]) and np.isnan(out.std_n[5, 2])
     with pytest.raises(ChassisModelError):
         _pot(xd)

@@ -206,7 +206,7 @@ def agreement(run: dict[str, Any]) -> Agreement:
 
 
 @pytest.mark.parametrize(
-    ("run", "offsets"), [("graph_run", "model_mean"), ("sample_run", "window")], ids=["no_standstill", "sample"]
+    ("run", "offsets"), [("graph_run", "aero_fit"), ("sample_run", "window")], ids=["no_standstill", "sample"]
 )
 def test_live_results_agree_with_bag_to_report_within_causal_vs_smoother(
     run: str, offsets: str, request: pytest.FixtureRequest

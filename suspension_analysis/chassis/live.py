@@ -36,15 +36,16 @@ from suspension_analysis.chassis._checks import F64
 from suspension_analysis.chassis.balance import balance_flag, balance_state
 from suspension_analysis.chassis.forces import split_tyre_forces, tyre_forces, yaw_moment
 from suspension_analysis.chassis.loads import (
-    MODEL_MEAN_OFFSET_REL_STD,
     CausalRates,
+    FitRows,
     OffsetCalibration,
+    aero_drag,
     fuse_loads,
     hold_missing,
     is_standstill,
     model_corner_loads,
     model_load_std,
-    offset_jacobian,
+    no_aero_loads,
     offset_loads,
     rate_cutoff_hz,
     standstill_mask,
@@ -54,7 +55,11 @@ from suspension_analysis.chassis.model import (
     ChassisOptions,
     aero_map_inputs,
     arb_roll_stiffness,
+    fit_rows,
+    given_static_travel,
     load_transfer_params,
+    offset_fit,
+    vehicle_offset_jacobian,
 )
 from suspension_analysis.chassis.model_errors import ChassisModelError
 from suspension_analysis.chassis.ride_height import (
@@ -136,11 +141,11 @@ class LiveChassisEstimator:
     :class:`~suspension_analysis.chassis.loads.OffsetCalibration`: ``options.static_damper_travel_m`` if
     given, else the median reading over the first ``options.calibration_samples`` complete standstill
     samples, else (a car already running when the node starts, or a node restarted mid-session) the
-    offsets that make the mean potentiometer loads so far equal the mean model loads, once
-    ``options.model_mean_after_s`` of complete readings have been seen, with the extra uncertainty of
-    :data:`loads.MODEL_MEAN_OFFSET_REL_STD`. Until then the potentiometer loads are NaN and the model
-    alone is published. :attr:`calibration_source` says which. With a ride-height aero map in the
-    vehicle file the downforce takes the map's CzA at the potentiometer ride heights, as offline (see
+    running joint fit of the offsets with the aero coefficients (:mod:`~suspension_analysis.chassis.aero_fit`,
+    recursive least squares), once ``options.model_mean_after_s`` of complete readings have been seen,
+    with the fit's offset variance in the potentiometer σ. Until then the potentiometer loads are NaN and
+    the model alone is published. :attr:`calibration_source` says which. With a ride-height aero map in
+    the vehicle file the downforce takes the map's CzA at the potentiometer ride heights, as offline (see
     :func:`~suspension_analysis.chassis.model.aero_map_inputs`). ``analyse_chassis(..., causal=True)``
     runs the same filters and rule over a whole session and gives the same loads.
     """
@@ -154,30 +159,17 @@ class LiveChassisEstimator:
         self._alpha = CausalDifferentiator(fs_hz, min(self.options.alpha_cutoff_hz, 0.4 * fs_hz), 3)
         self._rates = CausalRates(fs_hz, rate_cutoff_hz(fs_hz, self.options.travel_cutoff_hz), 4)
         self.fz0 = vehicle.static_corner_loads_n()
-        sus = vehicle.suspension
-        self._j_off = offset_jacobian(
-            sus.motion_ratio,
-            sus.wheel_rate_n_per_m,
-            (float(vehicle.geometry.track_m[0]), float(vehicle.geometry.track_m[1])),
-            arb_roll_stiffness(vehicle),
+        self._j_off = vehicle_offset_jacobian(vehicle)
+        self.calibration = OffsetCalibration(
+            self._j_off,
+            self.options.calibration_samples,
+            max(1, int(round(self.options.model_mean_after_s * fs_hz))),
+            given_static_travel(vehicle, self.options),
+            offset_fit(vehicle, self.options, fs_hz),
         )
-        given = self.options.static_damper_travel_m
-
-        def rule() -> OffsetCalibration:
-            return OffsetCalibration(
-                self._j_off,
-                self.options.calibration_samples,
-                max(1, int(round(self.options.model_mean_after_s * fs_hz))),
-                None if given is None else np.asarray(given, np.float64),
-            )
-
-        self.calibration = rule()
-        # With an aero map, analyse_chassis first calibrates against the model at the constant CzA, takes
-        # the ride heights of those potentiometer loads to the map, and calibrates again against the
-        # model with the map's CzA: two running rules (equal once the offsets are static).
         self._aero_map = vehicle.aero.ride_height_map
-        self._calibration_const_aero = rule() if self._aero_map is not None else None
-        self._mm_var = np.square(MODEL_MEAN_OFFSET_REL_STD * self.fz0)
+        self._drag_height = self.params.drag_height
+        self._wheelbase = vehicle.geometry.wheelbase_m
         self._xd_hold = np.zeros(4)  # last reading of each damper (rate input through a gap)
         self._last_t: float | None = None
         self._s_last_t: float | None = None
@@ -190,8 +182,8 @@ class LiveChassisEstimator:
 
     @property
     def calibration_source(self) -> str:
-        """Where the potentiometer offsets come from: ``"static"`` (given or a standstill), ``"model_mean"``
-        (matched to the model loads' mean so far) or ``"none"`` yet (potentiometer loads NaN)."""
+        """Where the potentiometer offsets come from: ``"static"`` (given or a standstill), ``"aero_fit"``
+        (the running joint fit with the aero coefficients) or ``"none"`` yet (potentiometer loads NaN)."""
         return self.calibration.source
 
     @property
@@ -355,18 +347,21 @@ class LiveChassisEstimator:
             # suspension_loads: a missing travel spoils its own corner and, through the anti-roll
             # bar term, the other corner of its axle.
             axle_ok = np.repeat(good[0::2] & good[1::2], 2)
-            if self._calibration_const_aero is not None and self._aero_map is not None:
-                # The aero map at the ride heights of the potentiometer loads calibrated against the
-                # constant-CzA model (analyse_chassis), then the model at the map's CzA.
-                off0, mm0 = self._calibration_const_aero.step(still, xd, base - model)
-                pot0, _, xw0 = self._pot_step(off0, mm0, base, xd, axle_ok)
-                xin, fin = aero_map_inputs(xw0, pot0, self.fz0)
+            drag = aero_drag(speed, self.params.drag_area_m2, self.params.air_density_kg_m3)
+            m0, s0 = no_aero_loads(
+                model, groups[0], groups[1], groups[2], drag, self._drag_height, self._wheelbase, self._model_std_kw
+            )
+            rows = FitRows(m0[None], s0[None], np.array([0.5 * self.params.air_density_kg_m3 * v2]), np.array([drag]))
+            offset, _, off_var = self.calibration.step(still, xd, base, rows)
+            pot, pot_std, xw = self._pot_step(offset, off_var, base, xd, axle_ok)
+            if self._aero_map is not None:
+                # The aero map at the potentiometer ride heights (analyse_chassis), then the model at
+                # the map's CzA.
+                xin, fin = aero_map_inputs(xw, pot, self.fz0)
                 rh_f, rh_r = (self._m_axle_rh @ np.concatenate([[1.0], xin, fin])).tolist()
                 cza_f, cza_r = self._aero_map.cza_axles(rh_f, rh_r)
                 groups = self._model_groups(fx, fy, fz, v2, float(cza_f), float(cza_r))
                 model = groups.sum(axis=0)
-            offset, model_mean = self.calibration.step(still, xd, base - model)
-            pot, pot_std, xw = self._pot_step(offset, model_mean, base, xd, axle_ok)
         model_std = model_load_std(groups[0], groups[1], groups[2], **self._model_std_kw)
         fused, fused_std = fuse_loads(model, model_std, pot, pot_std)
         fx_t, fy_t, fx_std, fy_std = self._tyre_forces(fx, fy, mz_req, speed, fused.tolist())
@@ -405,14 +400,14 @@ class LiveChassisEstimator:
         return (self._m_model @ np.array([1.0, fx, fy, fz, v2, v2 * cla_f, v2 * cla_r])).reshape(3, 4)
 
     def _pot_step(
-        self, offset: F64, model_mean: bool, base: F64, xd: F64, axle_ok: npt.NDArray[np.bool_]
+        self, offset: F64, offset_var: F64, base: F64, xd: F64, axle_ok: npt.NDArray[np.bool_]
     ) -> tuple[F64, F64, F64]:
         """(4,) potentiometer loads, their 1-sigma and wheel travel for one sample from the zero-offset
         loads ``base`` (finite: ``axle_ok`` says where the readings allow a load) and the offsets."""
         if not np.isfinite(offset).all():
             return _NAN4, _NAN4, _NAN4
         return self._offset_loads(
-            np.where(axle_ok, base, np.nan), offset, xd, self._mm_var if model_mean else 0.0
+            np.where(axle_ok, base, np.nan), offset, xd, offset_var
         )
 
     def _offset_loads(self, base: F64, offset: F64, xd: F64, offset_var: F64 | float) -> tuple[F64, F64, F64]:
@@ -452,12 +447,11 @@ class LiveChassisEstimator:
         )
         return _quad4(fxw), _quad4(fyw), _quad4(fxs), _quad4(fys)
 
-    def _pot_chunk(
-        self, offset: F64, model_mean: npt.NDArray[np.bool_], base: F64, xd: F64
-    ) -> tuple[F64, F64, F64]:
+    def _pot_chunk(self, offset: F64, offset_var: F64, base: F64, xd: F64) -> tuple[F64, F64, F64]:
         """(M, 4) potentiometer loads, their 1-sigma and wheel travel of a chunk from the zero-offset
-        loads ``base`` and the (M, 4) offsets (rows NaN while the offsets are unknown)."""
-        return self._offset_loads(base, offset, xd, np.where(model_mean[:, None], self._mm_var[None, :], 0.0))
+        loads ``base``, the (M, 4) offsets (rows NaN while the offsets are unknown) and the (M, 4)
+        variance of their load, N^2."""
+        return self._offset_loads(base, offset, xd, offset_var)
 
     def update(
         self,
@@ -506,15 +500,13 @@ class LiveChassisEstimator:
             self._xd_hold = held[-1].copy()
             vw, aw = self._rates.update(t, held * mr)
             base = self._suspension_loads(xd * mr, vw, aw, f_cz, f[:, :2])  # zero offsets; NaN spoils its axle
-            if self._calibration_const_aero is not None and self._aero_map is not None:
-                # The aero map's CzA at the ride heights of the constant-CzA calibration (see step()).
-                off0, mm0 = self._calibration_const_aero.update(still, xd, base - model.total_n)
-                pot0, _, xw0 = self._pot_chunk(off0, mm0, base, xd)
-                rh0 = self._ride(*aero_map_inputs(xw0, pot0, self.fz0))
+            offset, _, off_var = self.calibration.update(still, xd, base, fit_rows(self.params, model, speed, model_kw))
+            pot, pot_std, xw = self._pot_chunk(offset, off_var, base, xd)
+            if self._aero_map is not None:
+                # The aero map's CzA at the potentiometer ride heights (see step()).
+                rh0 = self._ride(*aero_map_inputs(xw, pot, self.fz0))
                 cza_f, cza_r = self._aero_map.cza_axles(*axle_ride_heights(rh0.ride_height_m))
                 model = model_corner_loads(f, speed, self.params, cl_a_front_m2=cza_f, cl_a_rear_m2=cza_r, **model_kw)
-            offset, model_mean = self.calibration.update(still, xd, base - model.total_n)
-            pot, pot_std, xw = self._pot_chunk(offset, model_mean, base, xd)
         fz, fz_std = fuse_loads(model.total_n, model.std_n, pot, pot_std)
         forces = tyre_forces(
             f,

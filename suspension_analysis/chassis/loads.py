@@ -23,14 +23,11 @@ import numpy.typing as npt
 from suspension_analysis.chassis._butter import butter2_lowpass_sos, sos_step_state
 from suspension_analysis.chassis._checks import F64, as_array, same_length
 from suspension_analysis.chassis._uniform import is_uniform, on_uniform_grid
+from suspension_analysis.chassis.aero_fit import AeroFit, AeroOffsetFit, fit_summary
 from suspension_analysis.chassis.model_errors import ChassisModelError
 
 G = 9.80665
 """Standard gravity, m/s^2."""
-MODEL_MEAN_OFFSET_REL_STD = 0.02
-"""1-sigma, relative to the static corner load, added to potentiometer loads whose offsets come from
-matching their mean to the model loads (no standstill seen): they inherit the model's mean error."""
-
 STANDSTILL_ACCEL_TOL_MPS2 = 0.3
 """Largest difference of the specific force's norm from gravity at a standstill sample, m/s^2."""
 
@@ -53,8 +50,9 @@ class LoadTransferParams:
             plus anti-roll bar, at the wheels), N m/rad.
         cl_a_front_m2, cl_a_rear_m2: downforce coefficient times area per axle, m^2 (downforce
             ``0.5 rho v^2 ClA`` at each axle).
-        drag_area_m2: drag coefficient times area, m^2; the drag acts at the CoG height (vehicle file),
-            so the tyres carry ``m f_x + D`` at the road and the drag adds to the longitudinal transfer.
+        drag_area_m2: drag coefficient times area, m^2: the tyres carry ``m f_x + D`` at the road.
+        drag_height_m: height of the drag's line of action above the road, m (None: the CoG height):
+            the drag's pitch moment about the contact patches is ``D h_d``.
         air_density_kg_m3: air density, kg/m^3.
         roll_centre_height_front_m, roll_centre_height_rear_m: roll-centre heights, m. With both 0 the
             whole sprung lateral transfer goes through the springs and divides by roll stiffness alone.
@@ -77,6 +75,12 @@ class LoadTransferParams:
     drag_area_m2: float = 0.0
     unsprung_axle_kg: tuple[float, float] = (0.0, 0.0)
     unsprung_height_m: tuple[float, float] = (0.0, 0.0)
+    drag_height_m: float | None = None
+
+    @property
+    def drag_height(self) -> float:
+        """Height of the drag's line of action above the road, m (the CoG height unless given)."""
+        return self.cog_height_m if self.drag_height_m is None else float(self.drag_height_m)
 
     def __post_init__(self) -> None:
         if not self.mass_kg > 0:
@@ -149,9 +153,10 @@ def model_corner_loads(
 
     - static + vertical: ``Fz_static_i * f_z / g`` (the weight share of a corner scales with the
       vertical specific force: bumps, crests and compressions).
-    - longitudinal: ``dF_axle = -/+ (m f_x + D) h / L`` (front loses, rear gains under acceleration):
-      the tyres push with ``m f_x + D`` at the road, ``h`` below the CoG where the drag acts; half per
-      corner.
+    - longitudinal: ``dF_axle = -/+ (m f_x h + D h_d) / L`` (front loses, rear gains under
+      acceleration): the pitch moment about the road of the tyres' ``m f_x + D`` at the road, ``h``
+      below the CoG, and of the drag ``D`` at ``h_d`` above the road (:func:`drag_pitch_transfer`);
+      half per corner.
     - lateral, axle k:
       ``dF_k = f_y / t_k * [m_u,k h_u,k + m_s,k h_rc,k + m_s (h_s - h_ra) K_k / (K_f + K_r)]``:
       the unsprung masses' own inertia straight to their tyres, the sprung mass ``m_s`` (CoG height
@@ -187,7 +192,7 @@ def model_corner_loads(
     static = np.broadcast_to(fz_static, (n, 4))  # read-only view: the same four numbers on every row
     vertical = fz_static[None, :] * (f[:, 2:3] / G - 1.0)
     drag = aero_drag(v, p.drag_area_m2, p.air_density_kg_m3)
-    d_long = (m * f[:, 0] + drag) * h / wheelbase
+    d_long = m * f[:, 0] * h / wheelbase + drag_pitch_transfer(drag, p.drag_height, wheelbase)
     longitudinal = 0.5 * d_long[:, None] * (REAR - FRONT)[None, :]
 
     k_f, k_r = p.roll_stiffness_front_nm_per_rad, p.roll_stiffness_rear_nm_per_rad
@@ -251,7 +256,9 @@ class PotentiometerLoads:
         wheel_velocity_mps: its rate, m/s.
         damper_velocity_mps: damper (potentiometer) velocity, m/s, bump positive.
         static_damper_travel_m: (4,) damper reading taken as static, m.
-        offset_source: how the static reading was found: "window", "given" or "model_mean".
+        offset_source: how the static reading was found: "window", "given" or "aero_fit".
+        aero_fit: the joint offset / aero fit over the session when ``offset_source`` is
+            ``"aero_fit"`` (offline; None on the causal path and otherwise).
     """
 
     total_n: F64
@@ -261,6 +268,7 @@ class PotentiometerLoads:
     damper_velocity_mps: F64
     static_damper_travel_m: F64
     offset_source: str
+    aero_fit: AeroFit | None = None
 
 
 def standstill_mask(
@@ -287,6 +295,16 @@ def is_standstill(
 def aero_drag(speed_mps: Any, drag_area_m2: float, air_density_kg_m3: float) -> Any:
     """Drag ``D = 0.5 rho CdA v^2``, N, for a float or an array of speeds, m/s (air assumed still)."""
     return 0.5 * air_density_kg_m3 * drag_area_m2 * (speed_mps * speed_mps)
+
+
+def drag_pitch_transfer(drag_n: Any, drag_height_m: float, wheelbase_m: float) -> Any:
+    """Axle load the drag moves from the front to the rear axle, ``D h_d / L``, N (float or array).
+
+    Moments about the rear contact line: the drag ``D`` acting rearward at ``h_d`` above the road
+    pitches the car nose up by ``D h_d``, taken by a load pair a wheelbase apart (the tyres' own
+    longitudinal force acts at the road and adds none about that line beyond ``m f_x h``).
+    """
+    return drag_n * (drag_height_m / wheelbase_m)
 
 
 def rate_cutoff_hz(fs_hz: float, cutoff_hz: float) -> float:
@@ -480,139 +498,203 @@ def offset_jacobian(
     return jac
 
 
+@dataclass
+class FitRows:
+    """Per-sample inputs of the joint offset / aero fit (:mod:`~suspension_analysis.chassis.aero_fit`).
+
+    Attributes:
+        model_n: (N, 4) model loads without aero (zero CzA, drag acting at the road), N
+            (:func:`no_aero_loads`). model_std_n: (N, 4) their 1-sigma, N (row weights 1/sigma^2).
+        q_pa: (N,) dynamic pressure ``rho v^2 / 2``, Pa. drag_n: (N,) drag, N.
+    """
+
+    model_n: F64
+    model_std_n: F64
+    q_pa: F64
+    drag_n: F64
+
+
+def no_aero_loads(
+    total_n: F64,
+    static_vertical_n: F64,
+    transfer_n: F64,
+    aero_n: F64,
+    drag_n: F64,
+    drag_height_m: float,
+    wheelbase_m: float,
+    std_kw: dict[str, float],
+) -> tuple[F64, F64]:
+    """Model loads without aero and drag pitch and their 1-sigma without the aero group (the part of
+    :func:`model_corner_loads` the joint fit does not fit), shaped like ``total_n`` ((N, 4) or (4,)), N:
+    ``total - aero - (D h_d / L) (R - F) / 2`` (:func:`drag_pitch_transfer`), from the model's groups
+    (static plus vertical, transfers, aero) and the drag ``drag_n`` ((N,) or a float), N;
+    ``std_kw`` the 1-sigma keywords of :func:`model_load_std`."""
+    dp = 0.5 * np.asarray(drag_pitch_transfer(drag_n, drag_height_m, wheelbase_m))
+    total = total_n - aero_n - dp[..., None] * (REAR - FRONT)
+    std = model_load_std(static_vertical_n, transfer_n, np.zeros_like(aero_n), **std_kw)
+    return np.asarray(total), std
+
+
 def session_offsets(
     calibrate: npt.NDArray[np.bool_],
     damper_travel_m: F64,
-    base_minus_model_n: F64,
+    base_n: F64,
     jacobian: F64,
     calibration_samples: int,
     static_damper_travel_m: F64 | None = None,
-) -> tuple[F64, str]:
+    fit: AeroOffsetFit | None = None,
+    rows: FitRows | None = None,
+) -> tuple[F64, str, AeroFit | None]:
     """Potentiometer offsets from a whole session (the smoothed estimate of :class:`OffsetCalibration`'s rule).
 
     The rule: ``static_damper_travel_m`` if given (``"given"``); else, with at least
     ``calibration_samples`` complete calibration samples (``calibrate``, e.g. standstill rows), the
-    median reading over all of them (``"window"``); else the offsets that make the mean potentiometer
-    loads over the complete rows equal the model's, ``J^-1 mean(Fz_pot(0) - Fz_model)`` (``"model_mean"``).
+    median reading over all of them (``"window"``); else the joint least-squares fit of the offsets with
+    the aero coefficients over the complete rows (``"aero_fit"``, :mod:`aero_fit`; ``fit`` a fresh
+    :class:`AeroOffsetFit`, ``rows`` its inputs).
 
     Args:
         calibrate: (N,) rows that may calibrate (only complete rows count).
-        damper_travel_m: (N, 4) readings (NaN = missing). base_minus_model_n: (N, 4) potentiometer loads
-            with zero offsets minus the model loads, N. jacobian: (4, 4) of :func:`offset_jacobian`.
+        damper_travel_m: (N, 4) readings (NaN = missing). base_n: (N, 4) potentiometer loads with zero
+            offsets, N. jacobian: (4, 4) of :func:`offset_jacobian`.
 
     Returns:
-        ((4,) offsets, m (NaN when nothing is known), source).
+        ((4,) offsets, m (NaN when nothing is known), source, the fit's result or None).
     """
     if static_damper_travel_m is not None:
-        return np.asarray(static_damper_travel_m, np.float64).copy(), "given"
+        return np.asarray(static_damper_travel_m, np.float64).copy(), "given", None
     complete = np.all(np.isfinite(damper_travel_m), axis=1)
     cal = calibrate & complete
     if int(cal.sum()) >= calibration_samples:
-        return np.asarray(np.median(damper_travel_m[cal], axis=0), np.float64), "window"
-    if not complete.any():
-        return np.full(4, np.nan), "model_mean"
-    resid = base_minus_model_n[complete].mean(axis=0)
-    return np.asarray(np.linalg.solve(jacobian, resid), np.float64), "model_mean"
+        return np.asarray(np.median(damper_travel_m[cal], axis=0), np.float64), "window", None
+    if not complete.any() or fit is None or rows is None:
+        return np.full(4, np.nan), "aero_fit", None
+    y = base_n - rows.model_n
+    w = 1.0 / np.square(rows.model_std_n)
+    fit.update(complete, y, w, rows.q_pa, rows.drag_n)
+    result = fit_summary(fit, complete, y, w, rows.q_pa, rows.drag_n)
+    return result.offsets_m, "aero_fit", result
 
 
 class OffsetCalibration:
     """The potentiometer-offset rule, causal: what is known of the offsets at each sample.
 
     ``static_damper_travel_m`` if given; else the median reading over the first ``calibration_samples``
-    complete calibration samples (standstill), from that sample on; before it, once
-    ``model_mean_samples`` complete rows have been seen, the offsets that make the mean potentiometer
-    loads so far equal the mean model loads, ``J^-1 mean(Fz_pot(0) - Fz_model)`` (the causal form of
-    :func:`session_offsets`, which applies the same rule to the whole session); before that, NaN (the
-    model alone). The live estimator and the offline causal path both run this, :meth:`update` on
-    arrays and :meth:`step` on one sample of floats.
+    complete calibration samples (standstill), from that sample on; before it, once ``fit_samples``
+    complete rows have been seen, the running joint fit of the offsets and the aero coefficients
+    (:class:`~suspension_analysis.chassis.aero_fit.AeroOffsetFit`, recursive least squares over the
+    rows so far; the causal form of :func:`session_offsets`); before that, NaN (the model alone). The
+    live estimator and the offline causal path both run this, :meth:`update` on arrays and :meth:`step`
+    on one sample.
     """
 
     def __init__(
         self,
         jacobian: F64,
         calibration_samples: int,
-        model_mean_samples: int,
+        fit_samples: int,
         static_damper_travel_m: F64 | None = None,
+        fit: AeroOffsetFit | None = None,
     ) -> None:
-        if calibration_samples < 1 or model_mean_samples < 1:
-            raise ChassisModelError("calibration_samples and model_mean_samples must be >= 1")
+        if calibration_samples < 1 or fit_samples < 1:
+            raise ChassisModelError("calibration_samples and fit_samples must be >= 1")
         self.jacobian = np.asarray(jacobian, np.float64)
-        self._j_inv = np.linalg.inv(self.jacobian)
         self.calibration_samples = int(calibration_samples)
-        self.model_mean_samples = int(model_mean_samples)
+        self.fit_samples = int(fit_samples)
+        self.fit = fit
         self.static: F64 | None = None if static_damper_travel_m is None else np.asarray(
             static_damper_travel_m, np.float64
         ).copy()
         self._cal: list[F64] = []
-        self._mm_sum = np.zeros(4)
-        self._mm_n = 0
+        self._theta: F64 | None = None
+        self._var = np.full(4, np.nan)
 
     @property
     def source(self) -> str:
-        """``"static"`` (given or a standstill), ``"model_mean"`` or ``"none"`` yet."""
+        """``"static"`` (given or a standstill), ``"aero_fit"`` or ``"none"`` yet."""
         if self.static is not None:
             return "static"
-        return "model_mean" if self._mm_n >= self.model_mean_samples else "none"
+        return "aero_fit" if self.fit is not None and self.fit.rows >= self.fit_samples else "none"
 
     @property
     def offsets_m(self) -> F64:
         """(4,) offsets now, m (NaN while :attr:`source` is ``"none"``)."""
         if self.static is not None:
             return self.static.copy()
-        if self._mm_n < self.model_mean_samples:
+        if self.source == "none" or self._theta is None or self.fit is None:
             return np.full(4, np.nan)
-        return np.asarray(self._j_inv @ (self._mm_sum / self._mm_n), np.float64)
+        return self.fit.offsets_m(self._theta)
 
     def update(
-        self, calibrate: npt.NDArray[np.bool_], damper_travel_m: F64, base_minus_model_n: F64
-    ) -> tuple[F64, npt.NDArray[np.bool_]]:
-        """Offsets of M rows: ``calibrate`` (M,), readings (M, 4), zero-offset potentiometer minus model
-        loads (M, 4). Returns ((M, 4) offsets, m, NaN where unknown; (M,) rows on model-mean offsets)."""
+        self, calibrate: npt.NDArray[np.bool_], damper_travel_m: F64, base_n: F64, rows: FitRows | None
+    ) -> tuple[F64, npt.NDArray[np.bool_], F64]:
+        """Offsets of M rows: ``calibrate`` (M,), readings (M, 4), zero-offset potentiometer loads
+        (M, 4), the fit's inputs. Returns ((M, 4) offsets, m, NaN where unknown; (M,) rows on fitted
+        offsets; (M, 4) variance of the offsets' load, N^2 (0 on static offsets))."""
         xd = np.asarray(damper_travel_m, np.float64)
         m = xd.shape[0]
         complete = np.all(np.isfinite(xd), axis=1)
         if self.static is not None:
-            return np.broadcast_to(self.static, (m, 4)).copy(), np.zeros(m, bool)
-        rows = np.flatnonzero(np.asarray(calibrate, bool) & complete)
+            return np.broadcast_to(self.static, (m, 4)).copy(), np.zeros(m, bool), np.zeros((m, 4))
+        cal_rows = np.flatnonzero(np.asarray(calibrate, bool) & complete)
         need = self.calibration_samples - len(self._cal)
         done = m  # first row on the standstill offsets
-        if rows.size >= need:
-            done = int(rows[need - 1])
-            self._cal.extend(xd[rows[:need]])
+        if cal_rows.size >= need:
+            done = int(cal_rows[need - 1])
+            self._cal.extend(xd[cal_rows[:need]])
         else:
-            self._cal.extend(xd[rows])
-        usable = complete[:done]
-        d = np.where(usable[:, None], base_minus_model_n[:done], 0.0)
-        sums = self._mm_sum + np.cumsum(d, axis=0)
-        counts = self._mm_n + np.cumsum(usable)
-        if done:
-            self._mm_sum, self._mm_n = sums[-1].copy(), int(counts[-1])
-        out = np.empty((m, 4))
-        out[:done] = (sums / np.maximum(counts, 1)[:, None]) @ self._j_inv.T
-        out[:done][counts < self.model_mean_samples] = np.nan
-        model_mean = np.zeros(m, bool)
-        model_mean[:done] = True
+            self._cal.extend(xd[cal_rows])
+        out = np.full((m, 4), np.nan)
+        var = np.zeros((m, 4))
+        fitted = np.zeros(m, bool)
+        if done and self.fit is not None and rows is not None:
+            before = self.fit.rows
+            theta, v = self.fit.update(
+                complete[:done],
+                base_n[:done] - rows.model_n[:done],
+                1.0 / np.square(rows.model_std_n[:done]),
+                rows.q_pa[:done],
+                rows.drag_n[:done],
+            )
+            counts = before + np.cumsum(complete[:done])
+            ok = counts >= self.fit_samples
+            out[:done][ok] = self.fit.offsets_m(theta[ok])
+            var[:done] = v
+            fitted[:done] = True
+            self._theta, self._var = theta[-1].copy(), v[-1].copy()
+        elif done:
+            fitted[:done] = True
         if done < m:
             self.static = np.asarray(np.median(np.asarray(self._cal), axis=0), np.float64)
             self._cal = []
             out[done:] = self.static
-        return out, model_mean
+        return out, fitted, var
 
-    def step(self, calibrate: bool, damper_travel_m: F64, base_minus_model_n: F64) -> tuple[F64, bool]:
-        """One row of :meth:`update`: ((4,) offsets, on model-mean offsets)."""
+    def step(
+        self, calibrate: bool, damper_travel_m: F64, base_n: F64, rows: FitRows | None
+    ) -> tuple[F64, bool, F64]:
+        """One row of :meth:`update` (``rows`` with (1, 4) and (1,) fields): ((4,) offsets, on fitted
+        offsets, (4,) offset-load variance)."""
         if self.static is not None:
-            return self.static, False
+            return self.static, False, np.zeros(4)
         complete = bool(np.isfinite(damper_travel_m).all())
         if calibrate and complete:
             self._cal.append(np.asarray(damper_travel_m, np.float64))
             if len(self._cal) >= self.calibration_samples:
                 self.static = np.asarray(np.median(np.asarray(self._cal), axis=0), np.float64)
                 self._cal = []
-                return self.static, False
-        if complete:
-            self._mm_sum = self._mm_sum + base_minus_model_n
-            self._mm_n += 1
-        return self.offsets_m, True
+                return self.static, False, np.zeros(4)
+        if self.fit is None or rows is None:
+            return np.full(4, np.nan), True, np.zeros(4)
+        theta, v = self.fit.step(
+            complete,
+            base_n - rows.model_n[0],
+            1.0 / np.square(rows.model_std_n[0]),
+            float(rows.q_pa[0]),
+            float(rows.drag_n[0]),
+        )
+        self._theta, self._var = theta, v
+        return self.offsets_m, True, v
 
 
 def suspension_loads(
@@ -681,7 +763,8 @@ def potentiometer_std(
 ) -> F64:
     """1-sigma of potentiometer loads, shaped like ``wheel_travel_m`` ((N, 4) or one (4,) row), N: noise
     through the wheel rate, rate error, damper friction, and ``offset_var_n2`` (broadcast to it, N^2),
-    the variance the offsets add (see :data:`MODEL_MEAN_OFFSET_REL_STD`), all in quadrature."""
+    the variance the offsets add (fitted offsets: :mod:`~suspension_analysis.chassis.aero_fit`), all in
+    quadrature."""
     kw = wheel_rate_n_per_m
     return np.asarray(
         np.sqrt(
@@ -740,7 +823,7 @@ def potentiometer_corner_loads(
     wheel_damper_force: Callable[[F64], F64] | None = None,
     calibration: npt.ArrayLike | None = None,
     static_damper_travel_m: npt.ArrayLike | None = None,
-    model_fz_n: npt.ArrayLike | None = None,
+    fit_rows: FitRows | None = None,
     rate_cutoff: float = 60.0,
     unsprung_height_m: npt.ArrayLike | None = None,
     specific_force_xy: npt.ArrayLike | None = None,
@@ -751,7 +834,8 @@ def potentiometer_corner_loads(
     *,
     causal: bool = False,
     calibration_samples: int = 100,
-    model_mean_after_s: float = 2.0,
+    fit_after_s: float = 2.0,
+    aero_fit: AeroOffsetFit | None = None,
 ) -> PotentiometerLoads:
     """Corner loads from the suspension potentiometers (independent of the load-transfer model).
 
@@ -775,8 +859,9 @@ def potentiometer_corner_loads(
     (:func:`session_offsets`; with ``causal`` :class:`OffsetCalibration`, sample by sample as the live
     estimator finds them): ``static_damper_travel_m`` if given, else the median over the ``calibration``
     samples (standstill, see :func:`standstill_mask`) when there are ``calibration_samples`` of them, else
-    matching the mean to the model loads ``model_fz_n`` (weaker: it inherits the model's mean bias, and
-    the standard deviation says so; causal: the mean so far, after ``model_mean_after_s``).
+    the joint fit of the offsets with the aero coefficients (``aero_fit``, a fresh
+    :class:`~suspension_analysis.chassis.aero_fit.AeroOffsetFit`, over ``fit_rows``; causal: the running
+    fit, after ``fit_after_s``), whose covariance adds to the standard deviation.
 
     Args:
         t_s: (N,) time, s. damper_travel_m: (N, 4) potentiometer reading, m, bump positive (NaN = missing).
@@ -789,13 +874,14 @@ def potentiometer_corner_loads(
             damper force at the wheel (N, positive in bump); replaces the linear damping.
         calibration: optional (N,) bool mask of samples at static load.
         static_damper_travel_m: optional (4,) static damper readings, m.
-        model_fz_n: (N, 4) model loads for the fallback offset.
+        fit_rows: the joint fit's inputs (:class:`FitRows`) for the fallback offsets.
         rate_cutoff: low-pass cut-off of the travel rates, Hz (at most 0.4 fs, :func:`rate_cutoff_hz`).
         travel_noise_std_m, rel_std_rate, std_damper_n: 1-sigma of the potentiometer noise (damper), of
             the wheel rate (relative), and of damper friction / unmodelled damping, N.
         causal: the live estimator's causal rates and offsets instead of the zero-phase, whole-session ones.
         calibration_samples: complete calibration samples needed for standstill offsets.
-        model_mean_after_s: causal only: complete samples, in s, before the model-mean offsets are used.
+        fit_after_s: causal only: complete samples, in s, before the fitted offsets are used.
+        aero_fit: the fit the fallback runs (with ``fit_rows``).
 
     Returns:
         :class:`PotentiometerLoads`.
@@ -851,27 +937,28 @@ def potentiometer_corner_loads(
         wheelbase_m=wheelbase_m,
     )
     jac = offset_jacobian(mr, kw, track_m, arb_roll_stiffness_nm_per_rad)
-    if model_fz_n is not None:
-        resid = base - as_array("model_fz_n", model_fz_n, (n, 4))
-    else:
+    if fit_rows is None or aero_fit is None:
         calibrated = int((mask & np.all(np.isfinite(xd), axis=1)).sum()) >= calibration_samples
         if x_given is None and (causal or not calibrated):
-            raise ChassisModelError("potentiometer loads need a calibration window, static travel or model loads")
-        resid = np.full((n, 4), np.nan)
+            raise ChassisModelError("potentiometer loads need a calibration window, static travel or a fit")
+    result: AeroFit | None = None
     if causal:
-        rule = OffsetCalibration(jac, calibration_samples, max(1, int(round(model_mean_after_s * fs))), x_given)
-        x0, model_mean = rule.update(mask, xd, resid)
-        source = "given" if x_given is not None else "window" if rule.source == "static" else "model_mean"
+        rule = OffsetCalibration(
+            jac, calibration_samples, max(1, int(round(fit_after_s * fs))), x_given, aero_fit
+        )
+        x0, _, extra = rule.update(mask, xd, base, fit_rows)
+        source = "given" if x_given is not None else "window" if rule.source == "static" else "aero_fit"
         x0_last = rule.offsets_m
     else:
-        x0_last, source = session_offsets(mask, xd, resid, jac, calibration_samples, x_given)
+        x0_last, source, result = session_offsets(
+            mask, xd, base, jac, calibration_samples, x_given, aero_fit, fit_rows
+        )
         x0 = np.broadcast_to(x0_last, (n, 4))
-        model_mean = np.full(n, source == "model_mean")
-    extra = np.where(model_mean[:, None], np.square(MODEL_MEAN_OFFSET_REL_STD * fz0)[None, :], 0.0)
+        extra = np.zeros((n, 4)) if result is None else np.broadcast_to(result.offset_load_var_n2, (n, 4))
     total, std, xw = offset_loads(
         base, x0, xd, jac, mr, kw, travel_noise_std_m, rel_std_rate, std_damper_n, extra
     )
-    return PotentiometerLoads(total, std, xw, vw, xd_vel, np.asarray(x0_last, np.float64), source)
+    return PotentiometerLoads(total, std, xw, vw, xd_vel, np.asarray(x0_last, np.float64), source, result)
 
 
 def fuse_loads(

@@ -13,6 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
+from suspension_analysis.chassis.aero_fit import AeroOffsetFit, AeroPrior
 from suspension_analysis.chassis.balance import (
     PhaseBalance,
     balance_flag,
@@ -21,11 +22,15 @@ from suspension_analysis.chassis.balance import (
 )
 from suspension_analysis.chassis.forces import TyreForces, tyre_forces, yaw_moment
 from suspension_analysis.chassis.loads import (
+    FitRows,
     LoadTransferParams,
     ModelLoads,
     PotentiometerLoads,
+    aero_drag,
     fuse_loads,
     model_corner_loads,
+    no_aero_loads,
+    offset_jacobian,
     potentiometer_corner_loads,
     standstill_mask,
 )
@@ -75,14 +80,17 @@ class ChassisOptions:
         standstill_speed_mps: speed below which a sample can calibrate the potentiometer offsets.
         calibration_samples: complete standstill samples whose median reading gives the offsets (the
             first that many live and causal, all of them offline, when there are that many).
-        model_mean_after_s: without a standstill, the offsets match the mean potentiometer loads to the
-            model's: over the whole session offline, over the samples so far live and causal, once this
-            many seconds of complete readings have been seen.
+        model_mean_after_s: without a standstill or static readings, the offsets come from the joint
+            fit with the aero coefficients (:mod:`aero_fit`): over the whole session offline, over the
+            samples so far live and causal, once this many seconds of complete readings have been seen.
+        aero_fit_correlation_s: time over which the joint fit's residuals (model errors) stay
+            correlated, s: the data of that many seconds count as one independent row.
         calibration_window_s: optional (start, end) in session seconds whose samples calibrate instead of
             the standstill ones (offline only; all of the window's samples count, at most
             ``calibration_samples`` of them causally). It outranks ``static_damper_travel_m``.
         static_damper_travel_m: optional damper readings at static load (e.g. zeroed on the set-up pad),
-            m: the offsets, when given (no standstill or model-mean offsets then).
+            m: the offsets, when given (no standstill or fitted offsets then); unset, the vehicle file's
+            ``sensors.potentiometer_static_m`` when it has them.
         travel_cutoff_hz: low-pass cut-off of the travel rates (damping and unsprung-inertia terms of
             the potentiometer loads), Hz, at most 0.4 fs: zero-phase offline, causal live (the same
             2nd-order Butterworth, see :class:`loads.CausalRates`).
@@ -113,6 +121,7 @@ class ChassisOptions:
     standstill_speed_mps: float = 0.3
     calibration_samples: int = 100
     model_mean_after_s: float = 2.0
+    aero_fit_correlation_s: float = 0.5
     calibration_window_s: tuple[float, float] | None = None
     static_damper_travel_m: tuple[float, float, float, float] | None = None
     travel_cutoff_hz: float = 60.0
@@ -158,9 +167,55 @@ def load_transfer_params(vehicle: Vehicle, include_tyre_roll_stiffness: bool = T
         cl_a_rear_m2=float(vehicle.aero.cza_m2[1]),
         air_density_kg_m3=vehicle.aero.air_density_kg_per_m3,
         drag_area_m2=vehicle.aero.cda_m2,
+        drag_height_m=vehicle.drag_height_m(),
         unsprung_axle_kg=(float(vehicle.mass.unsprung_kg[0]), float(vehicle.mass.unsprung_kg[1])),
         unsprung_height_m=(float(vehicle.tyres.loaded_radius_m[0]), float(vehicle.tyres.loaded_radius_m[1])),
     )
+
+
+def given_static_travel(vehicle: Vehicle, options: ChassisOptions) -> F64 | None:
+    """(4,) damper readings at static load, m: the options', else the vehicle file's, else None."""
+    if options.static_damper_travel_m is not None:
+        return np.asarray(options.static_damper_travel_m, np.float64)
+    s = vehicle.sensors.potentiometer_static_m
+    return None if s is None else np.asarray(s, np.float64)
+
+
+def vehicle_offset_jacobian(vehicle: Vehicle) -> F64:
+    """(4, 4) :func:`loads.offset_jacobian` of the vehicle file."""
+    sus, g = vehicle.suspension, vehicle.geometry
+    return offset_jacobian(
+        sus.motion_ratio,
+        sus.wheel_rate_n_per_m,
+        (float(g.track_m[0]), float(g.track_m[1])),
+        arb_roll_stiffness(vehicle),
+    )
+
+
+def offset_fit(vehicle: Vehicle, options: ChassisOptions, fs_hz: float) -> AeroOffsetFit:
+    """A fresh joint offset / aero fit: prior at the vehicle file's CzA and drag height, residuals
+    correlated over ``options.aero_fit_correlation_s``."""
+    prior = AeroPrior.of(float(vehicle.aero.cza_m2[0]), float(vehicle.aero.cza_m2[1]), vehicle.drag_height_m())
+    kappa = max(1.0, options.aero_fit_correlation_s * fs_hz)
+    return AeroOffsetFit(vehicle_offset_jacobian(vehicle), vehicle.geometry.wheelbase_m, prior, kappa)
+
+
+def fit_rows(params: LoadTransferParams, model: ModelLoads, speed_mps: F64, std_kw: dict[str, float]) -> FitRows:
+    """The joint fit's inputs (:class:`loads.FitRows`) from the model loads and the speed."""
+    drag = np.asarray(aero_drag(speed_mps, params.drag_area_m2, params.air_density_kg_m3), np.float64)
+    a, b, _, _ = params.geometry
+    m0, s0 = no_aero_loads(
+        model.total_n,
+        model.static_n + model.vertical_n,
+        model.longitudinal_n + model.lateral_n,
+        model.aero_n,
+        drag,
+        params.drag_height,
+        a + b,
+        std_kw,
+    )
+    q = 0.5 * params.air_density_kg_m3 * np.square(speed_mps)
+    return FitRows(m0, s0, q, drag)
 
 
 def aero_map_inputs(wheel_travel_m: F64, pot_fz_n: F64, static_fz_n: F64) -> tuple[F64, F64]:
@@ -334,7 +389,7 @@ def analyse_chassis(
     if travel is not None:
         # One offset rule (loads.session_offsets, causal loads.OffsetCalibration): a calibration window
         # if given, else the static travel if given, else the standstill samples, else the model mean.
-        static_travel = opt.static_damper_travel_m
+        static_travel = given_static_travel(vehicle, opt)
         n_cal = opt.calibration_samples
         if opt.calibration_window_s is not None:
             t_rel = t - t[0]
@@ -344,7 +399,9 @@ def analyse_chassis(
         else:
             cal = standstill_mask(speed, f, opt.standstill_speed_mps)
 
-        def pot_loads(model_fz: F64) -> PotentiometerLoads:
+        fs_fit = 1.0 / float(np.median(np.diff(t))) if n > 1 else 1.0
+
+        def pot_loads(rows: FitRows) -> PotentiometerLoads:
             return potentiometer_corner_loads(
                 t,
                 travel,
@@ -361,30 +418,32 @@ def analyse_chassis(
                 unsprung_height_m=np.repeat(vehicle.tyres.loaded_radius_m, 2),
                 specific_force_xy=f[:, :2],
                 wheelbase_m=geo.wheelbase_m,
-                model_fz_n=model_fz,
+                fit_rows=rows,
+                aero_fit=offset_fit(vehicle, opt, fs_fit),
                 rate_cutoff=opt.travel_cutoff_hz,
                 travel_noise_std_m=opt.pot_noise_std_m,
                 rel_std_rate=opt.pot_rel_std_rate,
                 std_damper_n=opt.pot_std_damper_n,
                 causal=causal,
                 calibration_samples=n_cal,
-                model_mean_after_s=opt.model_mean_after_s,
+                fit_after_s=opt.model_mean_after_s,
             )
 
-        pot = pot_loads(model.total_n)
+        # The joint fit's rows hold the model without its aero: the same with the map's CzA.
+        pot = pot_loads(fit_rows(params, model, speed, model_kw))
         aero_map = vehicle.aero.ride_height_map
         if aero_map is not None:
             # Downforce depends on ride height: evaluate the map at the potentiometer ride heights and
-            # redo the model; offsets matched to the model's mean are then matched again to the new
-            # model (causal: any sample may have been on them before a standstill).
+            # redo the model.
             xw0, fz_pot0 = aero_map_inputs(pot.wheel_travel_m, pot.total_n, fz0)
             rh0 = ride_heights_from_potentiometers(xw0, fz_pot0, fz0, kt, corners, geo.ride_height_points_m)
             cza_f, cza_r = aero_map.cza_axles(*axle_ride_heights(rh0.ride_height_m))
             model = model_corner_loads(f, speed, params, cl_a_front_m2=cza_f, cl_a_rear_m2=cza_r, **model_kw)
-            if static_travel is None and (causal or pot.offset_source == "model_mean"):
-                pot = pot_loads(model.total_n)
-        if pot.offset_source == "model_mean":
-            notes.append("no standstill found: potentiometer offsets matched to the model's session mean")
+        if pot.offset_source == "aero_fit":
+            notes.append(
+                "no standstill and no static potentiometer readings: offsets fitted jointly with the aero "
+                "coefficients over the session"
+            )
         fz, fz_std = fuse_loads(model.total_n, model.std_n, pot.total_n, pot.std_n)
     else:
         notes.append(

@@ -18,7 +18,7 @@ y left, z up, origin at the CoG; corner order front_left, front_right, rear_left
            ride_height_map (optional)}
     drivetrain: {driven_axle: front|rear|all, drive_front_fraction (for all), brake_balance_front,
                  max_power_w}
-    sensors: {gps_latency_s}
+    sensors: {gps_latency_s, potentiometer_static_m (optional, per corner)}
 
 "Per corner" values are given either as a mapping of the four corner names or as a mapping
 ``{front: v, rear: v}`` applied to both sides of an axle. "Per axle" values are ``{front, rear}``.
@@ -248,15 +248,18 @@ class Aero:
 
     Attributes:
         cza_m2: (2,) front, rear downforce coefficient x area at static ride height, m^2.
-        cda_m2: drag coefficient x area, m^2 (drag assumed to act at the CoG height).
+        cda_m2: drag coefficient x area, m^2.
         air_density_kg_per_m3: kg/m^3.
         ride_height_map: optional :class:`AeroMap` replacing ``cza_m2`` when ride heights are known.
+        drag_height_m: height of the drag's line of action above the ground, m; None = the CoG
+            height (:meth:`Vehicle.drag_height_m` resolves it).
     """
 
     cza_m2: F64
     cda_m2: float
     air_density_kg_per_m3: float
     ride_height_map: AeroMap | None = None
+    drag_height_m: float | None = None
 
     @property
     def balance_front(self) -> float:
@@ -307,9 +310,12 @@ class Sensors:
     Attributes:
         gps_latency_s: fix stamp minus true measurement time, s (0 when the logger uses the
             receiver's epoch time).
+        potentiometer_static_m: optional (4,) damper potentiometer readings at static ride height
+            (measured on the set-up pad), m, corner order fl, fr, rl, rr; None = not measured.
     """
 
     gps_latency_s: float
+    potentiometer_static_m: F64 | None = None
 
 
 @dataclass(frozen=True)
@@ -327,6 +333,11 @@ class Vehicle:
     source: Path | None = None
 
     # ---------------------------------------------------------------- derived figures
+
+    def drag_height_m(self) -> float:
+        """Height of the drag's line of action above the ground, m: ``aero.drag_height_m`` or the CoG height."""
+        h = self.aero.drag_height_m
+        return self.geometry.cog_height_m if h is None else float(h)
 
     def static_corner_loads_n(self, g: float = STANDARD_GRAVITY) -> F64:
         """(4,) static vertical tyre loads on level ground, N.
@@ -638,7 +649,7 @@ def _parse_aero(r: _Reader, root: Mapping[str, Any]) -> Aero:
     p = "aero."
     a = r.section(root, "aero")
     r.known(a, ("cza_front_m2", "cza_rear_m2", "cza_m2", "balance_front", "cda_m2",
-                "air_density_kg_per_m3", "ride_height_map"), "aero")
+                "air_density_kg_per_m3", "ride_height_map", "drag_height_m"), "aero")
     split = "cza_front_m2" in a or "cza_rear_m2" in a
     total = "cza_m2" in a or "balance_front" in a
     if split and total:
@@ -659,6 +670,7 @@ def _parse_aero(r: _Reader, root: Mapping[str, Any]) -> Aero:
         cda_m2=r.number(a, "cda_m2", p, lo=0.0),
         air_density_kg_per_m3=r.number(a, "air_density_kg_per_m3", p, lo=0.0, lo_open=True, hi=5.0),
         ride_height_map=rh_map,
+        drag_height_m=None if a.get("drag_height_m") is None else r.number(a, "drag_height_m", p, lo=0.0, hi=5.0),
     )
 
 
@@ -683,8 +695,13 @@ def _parse_drivetrain(r: _Reader, root: Mapping[str, Any]) -> Drivetrain:
 
 def _parse_sensors(r: _Reader, root: Mapping[str, Any]) -> Sensors:
     s = r.section(root, "sensors")
-    r.known(s, ("gps_latency_s",), "sensors")
-    return Sensors(gps_latency_s=r.number(s, "gps_latency_s", "sensors.", lo=0.0, hi=2.0))
+    r.known(s, ("gps_latency_s", "potentiometer_static_m"), "sensors")
+    static = None
+    if s.get("potentiometer_static_m") is not None:
+        static = r.per_corner(s, "potentiometer_static_m", "sensors.", lo=-1.0, hi=1.0)
+    return Sensors(
+        gps_latency_s=r.number(s, "gps_latency_s", "sensors.", lo=0.0, hi=2.0), potentiometer_static_m=static
+    )
 
 
 _TOP_KEYS = ("schema_version", "name", "mass", "geometry", "suspension", "tyres", "aero", "drivetrain",

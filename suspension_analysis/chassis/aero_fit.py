@@ -1,0 +1,241 @@
+"""Joint fit of the four potentiometer offsets and the aero coefficients from the potentiometer loads.
+
+Without a standstill and without measured static readings the offsets must come from the running
+car. The potentiometer loads are affine in the damper offsets ``x_0`` (``Fz_pot = Fz_pot(0) - J x_0``,
+:func:`~suspension_analysis.chassis.loads.offset_jacobian`), and the model's aero terms are linear in
+the aero coefficients: per corner ``i`` and sample ``n``, with ``q = rho v^2 / 2`` and drag ``D``,
+
+    Fz_pot(0)_i - Fz_model,no aero_i = (J x_0)_i + q CzA_f F_i / 2 + q CzA_r R_i / 2 + (D / L) h_d (R_i - F_i) / 2
+
+(``F``, ``R`` the front and rear corner indicators, ``L`` the wheelbase, ``h_d`` the drag height; the
+no-aero model has zero CzA and drag acting at the road). Seven parameters ``theta = (x_0 [mm], CzA_f,
+CzA_r, h_d)``, solved by weighted linear least squares (row weights the inverse variance of the no-aero
+model) with a Gaussian prior on the aero parameters (and a flat one, :data:`OFFSET_PRIOR_STD_M`, on the offsets).
+
+Identifiability: the offsets are constant per corner while downforce grows with ``q``, so offsets and
+CzA separate as soon as the speed varies (a session at one speed would confuse them; the prior then
+holds CzA near the vehicle file). The drag height is not identifiable from these rows: its column is
+``(CdA / L)`` times the difference of the two CzA columns (drag, like downforce, grows with ``q``), so
+only ``CzA_f - CdA h_d / L`` and ``CzA_r + CdA h_d / L`` are seen; ``h_d`` keeps its prior (the vehicle
+file's value, :data:`DRAG_HEIGHT_PRIOR_STD_M`) and that prior's spread goes into the σ of the CzA split.
+Total CzA is identified whatever ``h_d`` is.
+
+The fit is recursive least squares in information form (the sums ``P + sum A^T W A`` and
+``P theta_p + sum A^T W y``, exact batch least squares over the rows so far): :class:`AeroOffsetFit`
+runs it live and on the offline causal path (the same additions in the same order), and the offline
+smoothed estimate is its value after the last row, with σ from the residuals (:func:`fit_summary`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from suspension_analysis.chassis._checks import F64
+from suspension_analysis.chassis.model_errors import ChassisModelError
+
+FRONT = np.array([1.0, 1.0, 0.0, 0.0])
+REAR = np.array([0.0, 0.0, 1.0, 1.0])
+N_PARAM = 7
+OFFSET_UNIT_M = 1e-3
+"""The offsets are fitted in mm (columns of similar size to the aero ones: better conditioned)."""
+CZA_PRIOR_REL_STD = 0.5
+"""1-sigma of the CzA prior relative to the vehicle file's value (weak: the data decide)."""
+CZA_PRIOR_MIN_STD_M2 = 0.5
+"""Smallest 1-sigma of the CzA prior, m^2 (a car filed with no downforce still gets a fitted one)."""
+OFFSET_PRIOR_STD_M = 1.0
+"""1-sigma of the offsets' prior (at zero), m: no information, it only keeps the sums invertible before
+the first complete row."""
+DRAG_HEIGHT_PRIOR_STD_M = 0.1
+"""1-sigma of the drag-height prior, m (not identifiable from the potentiometer loads: see module)."""
+
+
+@dataclass(frozen=True)
+class AeroPrior:
+    """Gaussian prior of (CzA_front m^2, CzA_rear m^2, drag height m): means and 1-sigma, (3,) each."""
+
+    mean: F64
+    std: F64
+
+    @classmethod
+    def of(cls, cza_front_m2: float, cza_rear_m2: float, drag_height_m: float) -> AeroPrior:
+        """The vehicle file's values with :data:`CZA_PRIOR_REL_STD` and :data:`DRAG_HEIGHT_PRIOR_STD_M`."""
+        mean = np.array([cza_front_m2, cza_rear_m2, drag_height_m], np.float64)
+        cz_std = np.maximum(CZA_PRIOR_REL_STD * mean[:2], CZA_PRIOR_MIN_STD_M2)
+        return cls(mean, np.array([cz_std[0], cz_std[1], DRAG_HEIGHT_PRIOR_STD_M]))
+
+
+def fit_design(jacobian: F64, q_pa: F64, drag_n: F64, wheelbase_m: float) -> F64:
+    """(M, 4, 7) design rows of the module's equation for (M,) dynamic pressures, Pa, and drags, N."""
+    m = q_pa.shape[0]
+    a = np.empty((m, 4, N_PARAM))
+    a[:, :, :4] = jacobian[None] * OFFSET_UNIT_M
+    a[:, :, 4] = 0.5 * q_pa[:, None] * FRONT[None]
+    a[:, :, 5] = 0.5 * q_pa[:, None] * REAR[None]
+    a[:, :, 6] = (0.5 / wheelbase_m) * drag_n[:, None] * (REAR - FRONT)[None]
+    return a
+
+
+def _contributions(a: F64, w: F64, y: F64, use: npt.NDArray[np.bool_]) -> tuple[F64, F64]:
+    """(M, 7, 7) ``A^T W A`` and (M, 7) ``A^T W y`` of each row (zero where ``use`` is False)."""
+    wu = np.where(use[:, None], w, 0.0)
+    yu = np.where(use[:, None], y, 0.0)
+    wa = a * wu[:, :, None]
+    return np.einsum("mki,mkj->mij", a, wa), np.einsum("mki,mk->mi", wa, yu)
+
+
+class AeroOffsetFit:
+    """Recursive least squares of the joint offset / aero fit (see the module docstring).
+
+    Args:
+        jacobian: (4, 4) offset Jacobian. wheelbase_m: m. prior: :class:`AeroPrior`.
+        samples_per_residual: rows per independent residual: the data information is divided by it
+            (model errors last a manoeuvre, not one sample), so that the prior keeps its weight and the
+            σ are not those of independent samples.
+    """
+
+    def __init__(self, jacobian: F64, wheelbase_m: float, prior: AeroPrior, samples_per_residual: float) -> None:
+        if not samples_per_residual >= 1.0 or not wheelbase_m > 0:
+            raise ChassisModelError("samples_per_residual must be >= 1 and wheelbase_m > 0")
+        self.jacobian = np.asarray(jacobian, np.float64)
+        self.wheelbase_m = float(wheelbase_m)
+        self.prior = prior
+        self.kappa = float(samples_per_residual)
+        self.prior_info = np.diag(
+            np.concatenate([np.full(4, (OFFSET_UNIT_M / OFFSET_PRIOR_STD_M) ** 2), 1.0 / np.square(prior.std)])
+        )
+        self.info = self.prior_info.copy()
+        self.vec = np.zeros(N_PARAM)
+        self.vec[4:] = prior.mean / np.square(prior.std)
+        self.rows = 0
+
+    def update(
+        self, complete: npt.NDArray[np.bool_], y_n: F64, weight: F64, q_pa: F64, drag_n: F64
+    ) -> tuple[F64, F64]:
+        """Add M rows (``complete`` (M,) says which count; ``y_n`` (M, 4) zero-offset potentiometer minus
+        no-aero model loads, N; ``weight`` (M, 4) their inverse variance, 1/N^2; ``q_pa``, ``drag_n`` (M,)).
+
+        Returns:
+            ((M, 7) estimate after each row, (M, 4) variance of the offsets' load ``J x_0``, N^2).
+        """
+        a = fit_design(self.jacobian, np.asarray(q_pa, np.float64), np.asarray(drag_n, np.float64), self.wheelbase_m)
+        c_info, c_vec = _contributions(a, np.asarray(weight, np.float64) / self.kappa, np.asarray(y_n), complete)
+        info = np.cumsum(np.concatenate([self.info[None], c_info]), axis=0)[1:]
+        vec = np.cumsum(np.concatenate([self.vec[None], c_vec]), axis=0)[1:]
+        self.info, self.vec = info[-1].copy(), vec[-1].copy()
+        self.rows += int(np.count_nonzero(complete))
+        cov = np.linalg.inv(info)
+        theta = np.einsum("mij,mj->mi", cov, vec)
+        return theta, self.offset_load_var(cov)
+
+    def step(self, complete: bool, y_n: F64, weight: F64, q_pa: float, drag_n: float) -> tuple[F64, F64]:
+        """One row of :meth:`update` (the same arithmetic): ((7,) estimate, (4,) offset load variance)."""
+        theta, var = self.update(
+            np.array([complete]), y_n[None], weight[None], np.array([q_pa]), np.array([drag_n])
+        )
+        return theta[0], var[0]
+
+    def offset_load_var(self, cov: F64) -> F64:
+        """(..., 4) variance of ``J x_0``, N^2, from (..., 7, 7) covariances of the estimate."""
+        j = self.jacobian * OFFSET_UNIT_M
+        return np.asarray(np.einsum("ik,...kl,il->...i", j, cov[..., :4, :4], j))
+
+    @property
+    def estimate(self) -> F64:
+        """(7,) the estimate now (offsets in mm, CzA_f, CzA_r m^2, drag height m)."""
+        return np.asarray(np.linalg.solve(self.info, self.vec), np.float64)
+
+    def offsets_m(self, theta: F64) -> F64:
+        """(..., 4) damper offsets, m, of estimates (..., 7)."""
+        return np.asarray(theta[..., :4] * OFFSET_UNIT_M)
+
+
+@dataclass
+class AeroFit:
+    """Whole-session result of the joint fit.
+
+    Attributes:
+        offsets_m: (4,) damper offsets, m. offsets_std_m: (4,) their 1-sigma.
+        offset_load_var_n2: (4,) variance of the offsets' load ``J x_0``, N^2.
+        cza_front_m2, cza_rear_m2, drag_height_m, and ``*_std``: fitted values and 1-sigma.
+        cza_m2, balance_front (and std): total CzA and the front share of downforce.
+        prior: the prior used. rows: complete rows used. residual_rms_n: (4,) RMS residual per corner.
+        chi2_reduced: weighted residual square per degree of freedom. samples_per_residual: measured
+            from the residuals' lag-1 autocorrelation, ``(1 + rho) / (1 - rho)``.
+        identified: per parameter whether the data, not the prior, fixed it (posterior σ below half the prior's).
+    """
+
+    offsets_m: F64
+    offsets_std_m: F64
+    offset_load_var_n2: F64
+    cza_front_m2: float
+    cza_front_std_m2: float
+    cza_rear_m2: float
+    cza_rear_std_m2: float
+    drag_height_m: float
+    drag_height_std_m: float
+    cza_m2: float
+    cza_std_m2: float
+    balance_front: float
+    balance_front_std: float
+    prior: AeroPrior
+    rows: int
+    residual_rms_n: F64
+    chi2_reduced: float
+    samples_per_residual: float
+    identified: dict[str, bool]
+
+
+def fit_summary(
+    fit: AeroOffsetFit, complete: npt.NDArray[np.bool_], y_n: F64, weight: F64, q_pa: F64, drag_n: F64
+) -> AeroFit:
+    """The smoothed whole-session result of ``fit`` (which has seen these same rows) with σ from its
+    residuals: the data information rescaled by the reduced chi-square and by the measured
+    rows-per-independent-residual instead of the assumed ``fit.kappa``."""
+    theta = fit.estimate
+    a = fit_design(fit.jacobian, q_pa, drag_n, fit.wheelbase_m)
+    r = (y_n - np.einsum("mki,i->mk", a, theta))[complete]
+    w = weight[complete]
+    dof = max(1, r.size - N_PARAM)
+    chi2 = float(np.sum(w * r * r)) / dof
+    rw = r * np.sqrt(w)
+    rho = 0.0
+    if rw.shape[0] > 2:
+        num = float(np.sum(rw[1:] * rw[:-1]))
+        den = float(np.sum(rw * rw))
+        rho = min(max(num / den if den > 0 else 0.0, 0.0), 0.999)
+    kappa = (1.0 + rho) / (1.0 - rho)
+    data_info = (fit.info - fit.prior_info) * fit.kappa
+    cov = np.linalg.inv(fit.prior_info + data_info / (kappa * max(chi2, 1.0)))
+    sd = np.sqrt(np.diag(cov))
+    cz = theta[4] + theta[5]
+    g = np.array([1.0, 1.0])
+    cz_var = float(g @ cov[4:6, 4:6] @ g)
+    bal = theta[4] / cz if cz > 0 else float("nan")
+    gb = np.array([theta[5], -theta[4]]) / cz**2 if cz > 0 else np.full(2, np.nan)
+    bal_var = float(gb @ cov[4:6, 4:6] @ gb)
+    prior_sd = np.concatenate([np.full(4, np.inf), fit.prior.std])
+    names = ("offset_fl", "offset_fr", "offset_rl", "offset_rr", "cza_front", "cza_rear", "drag_height")
+    return AeroFit(
+        offsets_m=fit.offsets_m(theta),
+        offsets_std_m=sd[:4] * OFFSET_UNIT_M,
+        offset_load_var_n2=fit.offset_load_var(cov),
+        cza_front_m2=float(theta[4]),
+        cza_front_std_m2=float(sd[4]),
+        cza_rear_m2=float(theta[5]),
+        cza_rear_std_m2=float(sd[5]),
+        drag_height_m=float(theta[6]),
+        drag_height_std_m=float(sd[6]),
+        cza_m2=float(cz),
+        cza_std_m2=float(np.sqrt(cz_var)),
+        balance_front=float(bal),
+        balance_front_std=float(np.sqrt(bal_var)),
+        prior=fit.prior,
+        rows=int(np.count_nonzero(complete)),
+        residual_rms_n=np.sqrt(np.mean(np.square(r), axis=0)) if r.size else np.full(4, np.nan),
+        chi2_reduced=chi2,
+        samples_per_residual=float(kappa),
+        identified={k: bool(s < 0.5 * p) for k, s, p in zip(names, sd, prior_sd, strict=True)},
+    )
