@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -155,6 +156,36 @@ def main() -> int:
             + ", ".join(f"{1e3 * x:.3f}" for x in check)
         )
     print(f"potentiometer offsets from: {res.summary['potentiometer_offset_source']}; notes: {res.notes}")
+    # The two other offset paths on the same car: no standstill and no calibration (the joint offset /
+    # aero fit), and the static readings given (the simulator's true offsets, as from the set-up pad).
+    sim_cfg = SessionConfig(laps=args.laps, seed=args.seed)
+    cases = (
+        ("no standstill, no calibration", SessionConfig(laps=args.laps, seed=args.seed, pre_roll_s=0.0), veh),
+        ("calibration given", sim_cfg, replace(veh, sensors=replace(veh.sensors,
+                                                potentiometer_static_m=np.asarray(sim_cfg.pot.offset_m)))),
+    )  # fmt: skip
+    for label, cfg, v in cases:
+        s2 = simulate_session(veh, cfg)
+        r2 = run_pipeline(s2.session, v, tf, tr, lap_times_s=[(lap["start_s"], lap["end_s"]) for lap in s2.laps])
+        n2 = min(len(r2.columns["t_s"]), len(s2.table["t_s"]))
+        e2 = {k: a[:n2] for k, a in r2.columns.items()}
+        t2 = {k: a[:n2] for k, a in s2.table.items()}
+        c2 = compare(e2, t2, t2["speed_mps"] > 5.0, static)
+        print(f"{label}: offsets from {r2.summary['potentiometer_offset_source']}")
+        print("  Fz fused  %   " + fmt(f"{x:7.2f}" for x in c2["fz"]))
+        print("  Fz pots   %   " + fmt(f"{x:7.2f}" for x in c2["fz_pot"]))
+        fit = r2.chassis.potentiometer.aero_fit if r2.chassis.potentiometer is not None else None
+        if fit is not None:
+            cz_true = float(veh.aero.cza_m2.sum())
+            bal_true = float(veh.aero.balance_front)
+            print(
+                f"  fitted CzA {fit.cza_m2:.3f} +- {fit.cza_std_m2:.3f} m^2 (truth {cz_true:.3f}: "
+                f"{100 * (fit.cza_m2 / cz_true - 1):+.2f} %, target within 5 %); balance "
+                f"{100 * fit.balance_front:.2f} +- {100 * fit.balance_front_std:.2f} % front (truth "
+                f"{100 * bal_true:.2f}: {100 * (fit.balance_front - bal_true):+.2f} points, target within 1.5); "
+                f"CzA front/rear {fit.cza_front_m2:.3f}/{fit.cza_rear_m2:.3f} m^2; drag height "
+                f"{fit.drag_height_m:.3f} +- {fit.drag_height_std_m:.3f} m (prior)"
+            )
     tr_ = res.summary.get("transmissibility", {})
     if isinstance(tr_, dict) and tr_:
         print(

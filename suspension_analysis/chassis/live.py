@@ -62,6 +62,7 @@ from suspension_analysis.chassis.model import (
     vehicle_offset_jacobian,
 )
 from suspension_analysis.chassis.model_errors import ChassisModelError
+from suspension_analysis.chassis.plausibility import lifted_loads
 from suspension_analysis.chassis.ride_height import (
     RideHeights,
     axle_ride_heights,
@@ -167,6 +168,8 @@ class LiveChassisEstimator:
             given_static_travel(vehicle, self.options),
             offset_fit(vehicle, self.options, fs_hz),
         )
+        self.lifted_samples = 0
+        """Samples with at least one wheel lifted (negative load estimate, published as 0)."""
         self._aero_map = vehicle.aero.ride_height_map
         self._drag_height = self.params.drag_height
         self._wheelbase = vehicle.geometry.wheelbase_m
@@ -364,6 +367,8 @@ class LiveChassisEstimator:
                 model = groups.sum(axis=0)
         model_std = model_load_std(groups[0], groups[1], groups[2], **self._model_std_kw)
         fused, fused_std = fuse_loads(model, model_std, pot, pot_std)
+        fused, lifted = lifted_loads(fused)  # a negative load is a lifted wheel: 0, its σ kept
+        self.lifted_samples += int(lifted.any())
         fx_t, fy_t, fx_std, fy_std = self._tyre_forces(fx, fy, mz_req, speed, fused.tolist())
         mz = sum(c * f for c, f in zip(self._yaw_coef, fx_t + fy_t, strict=True))
         flag = balance_state(mz, wz, opt.balance_threshold_nm, opt.yaw_rate_min_rps)
@@ -508,6 +513,8 @@ class LiveChassisEstimator:
                 cza_f, cza_r = self._aero_map.cza_axles(*axle_ride_heights(rh0.ride_height_m))
                 model = model_corner_loads(f, speed, self.params, cl_a_front_m2=cza_f, cl_a_rear_m2=cza_r, **model_kw)
         fz, fz_std = fuse_loads(model.total_n, model.std_n, pot, pot_std)
+        fz, lifted = lifted_loads(fz)  # a negative load is a lifted wheel: 0, its σ kept
+        self.lifted_samples += int(lifted.any(axis=1).sum())
         forces = tyre_forces(
             f,
             mz_req,

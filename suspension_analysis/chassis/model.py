@@ -35,6 +35,7 @@ from suspension_analysis.chassis.loads import (
     standstill_mask,
 )
 from suspension_analysis.chassis.model_errors import ChassisModelError
+from suspension_analysis.chassis.plausibility import lifted_loads, vehicle_fit_warnings
 from suspension_analysis.chassis.ride_height import (
     RideHeights,
     axle_ride_heights,
@@ -254,6 +255,8 @@ class ChassisResult:
         corner_inertia_kgm2: (4, 3, 3) the whole car's inertia about each tyre contact (parallel axis),
             body axes, as the study tabulates them.
         notes: what was assumed or left out, for the report.
+        lifted: (N, 4) wheels whose load estimate was negative: published as 0 in ``fz_n`` (σ kept).
+        warnings: the vehicle file does not fit the data (:func:`plausibility.vehicle_fit_warnings`).
     """
 
     t_s: F64
@@ -281,6 +284,8 @@ class ChassisResult:
     inertia_world_kgm2: F64 = field(default_factory=lambda: np.zeros((0, 3, 3)))
     corner_inertia_kgm2: F64 = field(default_factory=lambda: np.zeros((4, 3, 3)))
     notes: list[str] = field(default_factory=list)
+    lifted: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros((0, 4), bool))
+    warnings: list[str] = field(default_factory=list)
 
 
 def _fill_gaps(x: F64) -> F64:
@@ -452,6 +457,12 @@ def analyse_chassis(
         )
         fz, fz_std = model.total_n.copy(), model.std_n.copy()
 
+    fz_raw = fz
+    warnings = vehicle_fit_warnings(
+        fz_raw, model.total_n, model.std_n, None if pot is None else pot.total_n,
+        None if pot is None else pot.std_n, fz0,
+    )  # fmt: skip
+    fz, lifted = lifted_loads(fz_raw)
     forces = tyre_forces(
         f,
         moment[:, 2],
@@ -544,4 +555,6 @@ def analyse_chassis(
         rotate_inertia(rot, vehicle.mass.inertia_kgm2),
         parallel_axis(vehicle.mass.inertia_kgm2, vehicle.mass.total_kg, corners),
         notes,
+        lifted,
+        warnings,
     )
