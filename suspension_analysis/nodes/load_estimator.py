@@ -321,7 +321,7 @@ class LoadEstimator(BatchNode, Node):
 
     def diagnostics(self) -> None:
         status = DiagnosticStatus(name="load_estimator", hardware_id=self.vehicle.name)
-        source = self.model.calibration_source  # static, model_mean (no standstill seen) or none yet
+        source = self.model.calibration_source  # static, aero_fit (no standstill seen) or none yet
         calibrated = source == "static"
         bad = self.counts["imu_bad"] + self.counts["model_errors"]
         imu_age = math.inf if self._last_imu_wall is None else time.monotonic() - self._last_imu_wall
@@ -331,14 +331,21 @@ class LoadEstimator(BatchNode, Node):
             if status.level == DiagnosticStatus.OK
             else (
                 (
-                    "potentiometer offsets from the model loads' mean (no standstill seen)"
-                    if source == "model_mean"
+                    "potentiometer offsets from the running joint fit with the aero coefficients (no standstill seen)"
+                    if source == "aero_fit"
                     else "potentiometers not calibrated yet (no standstill seen)"
                 )
                 if not calibrated
                 else "bad input dropped"
             )
         )
+        published = max(1, self.counts["published"])
+        if self.model.lifted_samples > 0.01 * published and self.counts["published"] > 1000:
+            status.level = DiagnosticStatus.WARN
+            status.message = (
+                f"negative loads (lifted wheels) on {100 * self.model.lifted_samples / published:.1f} % of samples: "
+                "the vehicle file (wheel rates, motion ratios, potentiometer scale or sign, mass) does not fit the data"
+            )
         if imu_age > self.imu_stall_s:  # a stalled (or never started) IMU outranks the other messages
             status.level = DiagnosticStatus.WARN
             status.message = (
@@ -352,6 +359,8 @@ class LoadEstimator(BatchNode, Node):
             **buffer_values({"imu": self.imu, "travel": self.travel, "odom": self.odom}),
             "potentiometers_calibrated": calibrated,
             "potentiometer_offsets": source,
+            # CornerLoads has no lifted field: a lifted wheel is published with fz_n 0 (σ kept), counted here
+            "lifted_samples": self.model.lifted_samples,
             **dds_matches(
                 {"imu": self.sub_imu, "travel": self.sub_travel, "odom": self.sub_odom},
                 {"corner_loads": self.pub_loads, "state": self.pub_state},

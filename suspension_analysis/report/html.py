@@ -277,6 +277,24 @@ def report_html(
         for w in a.warnings
     )
     notes = "".join(f'<div class="banner note">Note: {esc(n)}</div>' for n in a.result.notes)
+    from suspension_analysis.report.outputs import aero_fit_summary, aero_fit_warnings  # noqa: PLC0415
+
+    banners += "".join(
+        f'<div class="banner warning">Warning: {esc(w)}</div>' for w in a.result.chassis.warnings + aero_fit_warnings(a)
+    )
+    fit = aero_fit_summary(a)
+    if fit is not None:
+        cells = "".join(
+            f"<tr><td>{esc(k)}</td><td>{v['fit']:.3f} ± {v['std']:.3f}</td><td>{v['vehicle_file']:.3f}</td></tr>"
+            for k, v in fit.items()
+            if isinstance(v, dict) and "fit" in v
+        )
+        notes += (
+            '<section id="aero-fit"><h2>Aero from the potentiometers</h2><table><tr><th></th><th>fit ± 1σ</th>'
+            f"<th>vehicle file</th></tr>{cells}</table><p>Offsets fitted jointly with the aero coefficients "
+            "(no standstill, no static readings); the drag height is not separable from the aero balance and "
+            "keeps its prior.</p></section>"
+        )
     nav, figs = figures_html(a, on_figure, workers)
     return (
         '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'

@@ -133,11 +133,61 @@ def summary_dict(a: SessionAnalysis) -> dict[str, Any]:
         "has_suspension_travel": a.has_travel,
         "session": a.result.summary,
         "notes": a.result.notes,
-        "warnings": a.warnings,
+        "warnings": a.warnings + a.result.chassis.warnings + aero_fit_warnings(a),
+        "aero_fit": aero_fit_summary(a),
+        "lifted_samples_percent": [float(100 * x) for x in np.mean(a.result.chassis.lifted, axis=0)]
+        if a.result.chassis.lifted.size
+        else [0.0] * 4,
         "input_repairs": a.session.repairs,
         "corners": list(CORNER_SUFFIXES),
     }
     return json_safe(out)  # type: ignore[no-any-return]
+
+
+def aero_fit_summary(a: SessionAnalysis) -> dict[str, object] | None:
+    """"Aero from the potentiometers": the joint offset / aero fit's CzA front / rear, total, aero
+    balance and drag height with 1-sigma, next to the vehicle file's values (None when the offsets came
+    from a standstill or static readings and no fit ran)."""
+    pot = a.result.chassis.potentiometer
+    fit = None if pot is None else pot.aero_fit
+    if fit is None:
+        return None
+    veh = a.vehicle
+
+    def row(value: float, std: float, filed: float) -> dict[str, float]:
+        return {"fit": value, "std": std, "vehicle_file": filed}
+
+    return {
+        "cza_front_m2": row(fit.cza_front_m2, fit.cza_front_std_m2, float(veh.aero.cza_m2[0])),
+        "cza_rear_m2": row(fit.cza_rear_m2, fit.cza_rear_std_m2, float(veh.aero.cza_m2[1])),
+        "cza_m2": row(fit.cza_m2, fit.cza_std_m2, float(veh.aero.cza_m2.sum())),
+        "balance_front": row(fit.balance_front, fit.balance_front_std, veh.aero.balance_front),
+        "drag_height_m": row(fit.drag_height_m, fit.drag_height_std_m, veh.drag_height_m()),
+        "identified": fit.identified,
+        "offsets_m": [float(x) for x in fit.offsets_m],
+        "offsets_std_m": [float(x) for x in fit.offsets_std_m],
+        "residual_rms_n": [float(x) for x in fit.residual_rms_n],
+        "chi2_reduced": fit.chi2_reduced,
+        "samples_per_residual": fit.samples_per_residual,
+    }
+
+
+def aero_fit_warnings(a: SessionAnalysis) -> list[str]:
+    """A warning per fitted aero figure more than 3 σ from the vehicle file's (only those the data
+    identify: the drag height keeps its prior)."""
+    fit = aero_fit_summary(a)
+    out: list[str] = []
+    if fit is None:
+        return out
+    for key in ("cza_front_m2", "cza_rear_m2", "cza_m2", "balance_front"):
+        v = fit[key]
+        assert isinstance(v, dict)
+        if abs(v["fit"] - v["vehicle_file"]) > 3.0 * v["std"]:
+            out.append(
+                f"aero from the potentiometers: {key} {v['fit']:.3f} +- {v['std']:.3f} differs from the vehicle "
+                f"file's {v['vehicle_file']:.3f} by more than 3 sigma"
+            )
+    return out
 
 
 def write_summary(path: Path, a: SessionAnalysis) -> Path:
