@@ -83,3 +83,28 @@ def test_recursion_is_batch_least_squares_row_by_row_and_in_chunks() -> None:
     pm = np.concatenate([np.zeros(4), prior.mean / prior.std])
     ref = np.linalg.lstsq(np.vstack([a, pa]), np.concatenate([b, pm]), rcond=None)[0]
     np.testing.assert_allclose(th[-1], ref, rtol=1e-8, atol=1e-9)
+
+
+def test_vehicle_file_keys_and_the_drag_pitch_moment() -> None:
+    """``sensors.potentiometer_static_m`` ({front, rear}) and ``aero.drag_height_m`` parsed; the drag at
+    h_d moves D h_d / L to the rear axle (moments about the contact line), at rest on level ground."""
+    import yaml
+
+    from suspension_analysis.chassis.loads import model_corner_loads
+    from suspension_analysis.chassis.model import load_transfer_params
+    from suspension_analysis.chassis.vehicle import default_vehicle_path, vehicle_from_dict
+
+    data = yaml.safe_load(default_vehicle_path().read_text())
+    data["sensors"]["potentiometer_static_m"] = {"front": 0.02, "rear": 0.03}
+    data["aero"]["drag_height_m"] = 0.6
+    veh = vehicle_from_dict(data, folder=default_vehicle_path().parent)
+    assert veh.sensors.potentiometer_static_m is not None
+    np.testing.assert_allclose(veh.sensors.potentiometer_static_m, [0.02, 0.02, 0.03, 0.03])
+    assert veh.drag_height_m() == 0.6
+    p = load_transfer_params(veh)
+    v = np.array([60.0])
+    f = np.array([[0.0, 0.0, 9.80665]])
+    lo = model_corner_loads(f, v, p).longitudinal_n[0]
+    drag = 0.5 * veh.aero.air_density_kg_per_m3 * veh.aero.cda_m2 * 60.0**2
+    want = 0.5 * drag * 0.6 / veh.geometry.wheelbase_m
+    np.testing.assert_allclose(lo, [-want, -want, want, want], rtol=1e-12)
