@@ -201,11 +201,11 @@ def test_offset_rule_causal_and_whole_session() -> None:
     xd[10, 2] = np.nan
     speed = np.linspace(0.0, 80.0, n)
     q = 0.5 * 1.2 * speed**2
-    rows = FitRows(rng.normal(0.0, 50.0, (n, 4)), np.full((n, 4), 250.0), q, q * 1.3)
+    rows = FitRows(rng.normal(0.0, 50.0, (n, 4)), np.full((n, 4), 250.0), q, q * 1.3, rng.normal(0.0, 5000.0, n))
     base = rng.normal(0.0, 50.0, (n, 4))
 
     def fit() -> AeroOffsetFit:
-        return AeroOffsetFit(jac, 3.0, AeroPrior.of(2.7, 3.1, 0.33), 10.0)
+        return AeroOffsetFit(jac, 3.0, AeroPrior.of(2.7, 3.1, 0.33), 10.0, (1.0, 0.98))
 
     still = np.zeros(n, bool)
     still[50:200] = True
@@ -232,7 +232,8 @@ def test_offset_rule_causal_and_whole_session() -> None:
     rule3 = OffsetCalibration(jac, 100, 20, None, fit())
     out = [
         rule3.step(bool(still[i]), xd[i], base[i],
-                   FitRows(rows.model_n[i : i + 1], rows.model_std_n[i : i + 1], q[i : i + 1], rows.drag_n[i : i + 1]))
+                   FitRows(rows.model_n[i : i + 1], rows.model_std_n[i : i + 1], q[i : i + 1], rows.drag_n[i : i + 1],
+                           rows.roll_moment_nm[i : i + 1]))
         for i in range(n)
     ]  # fmt: skip
     np.testing.assert_allclose(np.array([r[0] for r in out]), off, rtol=1e-12)

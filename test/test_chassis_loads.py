@@ -196,7 +196,7 @@ def test_potentiometer_fitted_offset_and_missing() -> None:
     xd = np.full((n, 4), 0.02)
     xd[5, 2] = np.nan
     model = np.tile(np.array(STATIC) + 100.0, (n, 1))
-    rows = FitRows(model, np.full((n, 4), 250.0), np.zeros(n), np.zeros(n))
+    rows = FitRows(model, np.full((n, 4), 250.0), np.zeros(n), np.zeros(n), np.zeros(n))
     arb = (60e3, 40e3)
     fit = AeroOffsetFit(offset_jacobian(MR, KW, TRACK, arb), 3.0, AeroPrior.of(2.7, 3.1, 0.3), 1.0)
     out = _pot(xd, fit_rows=rows, aero_fit=fit, arb_roll_stiffness_nm_per_rad=arb)

@@ -6,11 +6,17 @@ car. The potentiometer loads are affine in the damper offsets ``x_0`` (``Fz_pot 
 the aero coefficients: per corner ``i`` and sample ``n``, with ``q = rho v^2 / 2`` and drag ``D``,
 
     Fz_pot(0)_i - Fz_model,no aero_i = (J x_0)_i + q CzA_f F_i / 2 + q CzA_r R_i / 2 + (D / L) h_d (R_i - F_i) / 2
+                                      - s_i M_roll (F_i / t_f - R_i / t_r) delta
 
-(``F``, ``R`` the front and rear corner indicators, ``L`` the wheelbase, ``h_d`` the drag height; the
-no-aero model has zero CzA and drag acting at the road). Seven parameters ``theta = (x_0 [mm], CzA_f,
-CzA_r, h_d)``, solved by weighted linear least squares (row weights the inverse variance of the no-aero
-model) with a Gaussian prior on the aero parameters (and a flat one, :data:`OFFSET_PRIOR_STD_M`, on the offsets).
+(``F``, ``R`` the front and rear corner indicators, ``s_i`` +1 left / -1 right, ``L`` the wheelbase,
+``t`` the tracks, ``h_d`` the drag height; the no-aero model has zero CzA and drag acting at the road).
+The last term is the one model error that does not average out over a lap and would otherwise go into
+the offsets: a circuit turns more one way than the other, so a wrong split of the lateral load transfer
+between the axles (roll stiffness, roll centres) biases the mean front and rear roll. ``delta`` moves a
+share of the roll moment ``M_roll = m h f_y`` from the rear axle to the front; it varies with ``f_y`` and
+its sign, offsets do not. Eight parameters ``theta = (x_0 [mm], CzA_f, CzA_r, h_d, delta)``, solved by
+weighted linear least squares (row weights the inverse variance of the no-aero model) with a Gaussian
+prior on the last four (and a flat one, :data:`OFFSET_PRIOR_STD_M`, on the offsets).
 
 Identifiability: the offsets are constant per corner while downforce grows with ``q``, so offsets and
 CzA separate as soon as the speed varies (a session at one speed would confuse them; the prior then
@@ -38,7 +44,8 @@ from suspension_analysis.chassis.model_errors import ChassisModelError
 
 FRONT = np.array([1.0, 1.0, 0.0, 0.0])
 REAR = np.array([0.0, 0.0, 1.0, 1.0])
-N_PARAM = 7
+LEFT_SIGN = np.array([1.0, -1.0, 1.0, -1.0])
+N_PARAM = 8
 OFFSET_UNIT_M = 1e-3
 """The offsets are fitted in mm (columns of similar size to the aero ones: better conditioned)."""
 CZA_PRIOR_REL_STD = 0.5
@@ -50,36 +57,44 @@ OFFSET_PRIOR_STD_M = 1.0
 the first complete row."""
 DRAG_HEIGHT_PRIOR_STD_M = 0.1
 """1-sigma of the drag-height prior, m (not identifiable from the potentiometer loads: see module)."""
+LATERAL_SHIFT_PRIOR_STD = 0.1
+"""1-sigma of the prior (at 0) of the share of the roll moment moved to the front axle."""
 
 
 @dataclass(frozen=True)
 class AeroPrior:
-    """Gaussian prior of (CzA_front m^2, CzA_rear m^2, drag height m): means and 1-sigma, (3,) each."""
+    """Gaussian prior of (CzA_front m^2, CzA_rear m^2, drag height m, lateral-transfer shift to the front):
+    means and 1-sigma, (4,) each."""
 
     mean: F64
     std: F64
 
     @classmethod
     def of(cls, cza_front_m2: float, cza_rear_m2: float, drag_height_m: float) -> AeroPrior:
-        """The vehicle file's values with :data:`CZA_PRIOR_REL_STD` and :data:`DRAG_HEIGHT_PRIOR_STD_M`."""
-        mean = np.array([cza_front_m2, cza_rear_m2, drag_height_m], np.float64)
+        """The vehicle file's values with :data:`CZA_PRIOR_REL_STD`, :data:`DRAG_HEIGHT_PRIOR_STD_M` and
+        the model's own lateral-transfer split (shift 0, :data:`LATERAL_SHIFT_PRIOR_STD`)."""
+        mean = np.array([cza_front_m2, cza_rear_m2, drag_height_m, 0.0], np.float64)
         cz_std = np.maximum(CZA_PRIOR_REL_STD * mean[:2], CZA_PRIOR_MIN_STD_M2)
-        return cls(mean, np.array([cz_std[0], cz_std[1], DRAG_HEIGHT_PRIOR_STD_M]))
+        return cls(mean, np.array([cz_std[0], cz_std[1], DRAG_HEIGHT_PRIOR_STD_M, LATERAL_SHIFT_PRIOR_STD]))
 
 
-def fit_design(jacobian: F64, q_pa: F64, drag_n: F64, wheelbase_m: float) -> F64:
-    """(M, 4, 7) design rows of the module's equation for (M,) dynamic pressures, Pa, and drags, N."""
+def fit_design(
+    jacobian: F64, q_pa: F64, drag_n: F64, wheelbase_m: float, roll_moment_nm: F64, track_m: tuple[float, float]
+) -> F64:
+    """(M, 4, 8) design rows of the module's equation for (M,) dynamic pressures, Pa, drags, N, and roll
+    moments ``m h f_y``, N m."""
     m = q_pa.shape[0]
     a = np.empty((m, 4, N_PARAM))
     a[:, :, :4] = jacobian[None] * OFFSET_UNIT_M
     a[:, :, 4] = 0.5 * q_pa[:, None] * FRONT[None]
     a[:, :, 5] = 0.5 * q_pa[:, None] * REAR[None]
     a[:, :, 6] = (0.5 / wheelbase_m) * drag_n[:, None] * (REAR - FRONT)[None]
+    a[:, :, 7] = roll_moment_nm[:, None] * (-LEFT_SIGN * (FRONT / track_m[0] - REAR / track_m[1]))[None]
     return a
 
 
 def _contributions(a: F64, w: F64, y: F64, use: npt.NDArray[np.bool_]) -> tuple[F64, F64]:
-    """(M, 7, 7) ``A^T W A`` and (M, 7) ``A^T W y`` of each row (zero where ``use`` is False)."""
+    """(M, 8, 8) ``A^T W A`` and (M, 8) ``A^T W y`` of each row (zero where ``use`` is False)."""
     wu = np.where(use[:, None], w, 0.0)
     yu = np.where(use[:, None], y, 0.0)
     wa = a * wu[:, :, None]
@@ -91,16 +106,25 @@ class AeroOffsetFit:
 
     Args:
         jacobian: (4, 4) offset Jacobian. wheelbase_m: m. prior: :class:`AeroPrior`.
+        track_m: (front, rear) tracks, m.
         samples_per_residual: rows per independent residual: the data information is divided by it
             (model errors last a manoeuvre, not one sample), so that the prior keeps its weight and the
             σ are not those of independent samples.
     """
 
-    def __init__(self, jacobian: F64, wheelbase_m: float, prior: AeroPrior, samples_per_residual: float) -> None:
+    def __init__(
+        self,
+        jacobian: F64,
+        wheelbase_m: float,
+        prior: AeroPrior,
+        samples_per_residual: float,
+        track_m: tuple[float, float] = (1.0, 1.0),
+    ) -> None:
         if not samples_per_residual >= 1.0 or not wheelbase_m > 0:
             raise ChassisModelError("samples_per_residual must be >= 1 and wheelbase_m > 0")
         self.jacobian = np.asarray(jacobian, np.float64)
         self.wheelbase_m = float(wheelbase_m)
+        self.track_m = (float(track_m[0]), float(track_m[1]))
         self.prior = prior
         self.kappa = float(samples_per_residual)
         self.prior_info = np.diag(
@@ -111,16 +135,28 @@ class AeroOffsetFit:
         self.vec[4:] = prior.mean / np.square(prior.std)
         self.rows = 0
 
+    def design(self, q_pa: F64, drag_n: F64, roll_moment_nm: F64) -> F64:
+        """(M, 4, 8) :func:`fit_design` of this car."""
+        return fit_design(
+            self.jacobian,
+            np.asarray(q_pa, np.float64),
+            np.asarray(drag_n, np.float64),
+            self.wheelbase_m,
+            np.asarray(roll_moment_nm, np.float64),
+            self.track_m,
+        )
+
     def update(
-        self, complete: npt.NDArray[np.bool_], y_n: F64, weight: F64, q_pa: F64, drag_n: F64
+        self, complete: npt.NDArray[np.bool_], y_n: F64, weight: F64, q_pa: F64, drag_n: F64, roll_moment_nm: F64
     ) -> tuple[F64, F64]:
         """Add M rows (``complete`` (M,) says which count; ``y_n`` (M, 4) zero-offset potentiometer minus
-        no-aero model loads, N; ``weight`` (M, 4) their inverse variance, 1/N^2; ``q_pa``, ``drag_n`` (M,)).
+        no-aero model loads, N; ``weight`` (M, 4) their inverse variance, 1/N^2; ``q_pa``, ``drag_n``,
+        ``roll_moment_nm`` (M,)).
 
         Returns:
-            ((M, 7) estimate after each row, (M, 4) variance of the offsets' load ``J x_0``, N^2).
+            ((M, 8) estimate after each row, (M, 4) variance of the offsets' load ``J x_0``, N^2).
         """
-        a = fit_design(self.jacobian, np.asarray(q_pa, np.float64), np.asarray(drag_n, np.float64), self.wheelbase_m)
+        a = self.design(q_pa, drag_n, roll_moment_nm)
         c_info, c_vec = _contributions(a, np.asarray(weight, np.float64) / self.kappa, np.asarray(y_n), complete)
         info = np.cumsum(np.concatenate([self.info[None], c_info]), axis=0)[1:]
         vec = np.cumsum(np.concatenate([self.vec[None], c_vec]), axis=0)[1:]
@@ -130,25 +166,32 @@ class AeroOffsetFit:
         theta = np.einsum("mij,mj->mi", cov, vec)
         return theta, self.offset_load_var(cov)
 
-    def step(self, complete: bool, y_n: F64, weight: F64, q_pa: float, drag_n: float) -> tuple[F64, F64]:
-        """One row of :meth:`update` (the same arithmetic): ((7,) estimate, (4,) offset load variance)."""
+    def step(
+        self, complete: bool, y_n: F64, weight: F64, q_pa: float, drag_n: float, roll_moment_nm: float
+    ) -> tuple[F64, F64]:
+        """One row of :meth:`update` (the same arithmetic): ((8,) estimate, (4,) offset load variance)."""
         theta, var = self.update(
-            np.array([complete]), y_n[None], weight[None], np.array([q_pa]), np.array([drag_n])
+            np.array([complete]),
+            y_n[None],
+            weight[None],
+            np.array([q_pa]),
+            np.array([drag_n]),
+            np.array([roll_moment_nm]),
         )
         return theta[0], var[0]
 
     def offset_load_var(self, cov: F64) -> F64:
-        """(..., 4) variance of ``J x_0``, N^2, from (..., 7, 7) covariances of the estimate."""
+        """(..., 4) variance of ``J x_0``, N^2, from (..., 8, 8) covariances of the estimate."""
         j = self.jacobian * OFFSET_UNIT_M
         return np.asarray(np.einsum("ik,...kl,il->...i", j, cov[..., :4, :4], j))
 
     @property
     def estimate(self) -> F64:
-        """(7,) the estimate now (offsets in mm, CzA_f, CzA_r m^2, drag height m)."""
+        """(8,) the estimate now (offsets in mm, CzA_f, CzA_r m^2, drag height m, lateral shift)."""
         return np.asarray(np.linalg.solve(self.info, self.vec), np.float64)
 
     def offsets_m(self, theta: F64) -> F64:
-        """(..., 4) damper offsets, m, of estimates (..., 7)."""
+        """(..., 4) damper offsets, m, of estimates (..., 8)."""
         return np.asarray(theta[..., :4] * OFFSET_UNIT_M)
 
 
@@ -161,6 +204,8 @@ class AeroFit:
         offset_load_var_n2: (4,) variance of the offsets' load ``J x_0``, N^2.
         cza_front_m2, cza_rear_m2, drag_height_m, and ``*_std``: fitted values and 1-sigma.
         cza_m2, balance_front (and std): total CzA and the front share of downforce.
+        lateral_shift_front, lateral_shift_front_std: share of the roll moment the data move from the
+            rear axle to the front, against the model's split.
         prior: the prior used. rows: complete rows used. residual_rms_n: (4,) RMS residual per corner.
         chi2_reduced: weighted residual square per degree of freedom. samples_per_residual: measured
             from the residuals' lag-1 autocorrelation, ``(1 + rho) / (1 - rho)``.
@@ -180,6 +225,8 @@ class AeroFit:
     cza_std_m2: float
     balance_front: float
     balance_front_std: float
+    lateral_shift_front: float
+    lateral_shift_front_std: float
     prior: AeroPrior
     rows: int
     residual_rms_n: F64
@@ -189,13 +236,19 @@ class AeroFit:
 
 
 def fit_summary(
-    fit: AeroOffsetFit, complete: npt.NDArray[np.bool_], y_n: F64, weight: F64, q_pa: F64, drag_n: F64
+    fit: AeroOffsetFit,
+    complete: npt.NDArray[np.bool_],
+    y_n: F64,
+    weight: F64,
+    q_pa: F64,
+    drag_n: F64,
+    roll_moment_nm: F64,
 ) -> AeroFit:
     """The smoothed whole-session result of ``fit`` (which has seen these same rows) with σ from its
     residuals: the data information rescaled by the reduced chi-square and by the measured
     rows-per-independent-residual instead of the assumed ``fit.kappa``."""
     theta = fit.estimate
-    a = fit_design(fit.jacobian, q_pa, drag_n, fit.wheelbase_m)
+    a = fit.design(q_pa, drag_n, roll_moment_nm)
     r = (y_n - np.einsum("mki,i->mk", a, theta))[complete]
     w = weight[complete]
     dof = max(1, r.size - N_PARAM)
@@ -217,7 +270,9 @@ def fit_summary(
     gb = np.array([theta[5], -theta[4]]) / cz**2 if cz > 0 else np.full(2, np.nan)
     bal_var = float(gb @ cov[4:6, 4:6] @ gb)
     prior_sd = np.concatenate([np.full(4, np.inf), fit.prior.std])
-    names = ("offset_fl", "offset_fr", "offset_rl", "offset_rr", "cza_front", "cza_rear", "drag_height")
+    names = (
+        "offset_fl", "offset_fr", "offset_rl", "offset_rr", "cza_front", "cza_rear", "drag_height", "lateral_shift"
+    )  # fmt: skip
     return AeroFit(
         offsets_m=fit.offsets_m(theta),
         offsets_std_m=sd[:4] * OFFSET_UNIT_M,
@@ -232,6 +287,8 @@ def fit_summary(
         cza_std_m2=float(np.sqrt(cz_var)),
         balance_front=float(bal),
         balance_front_std=float(np.sqrt(bal_var)),
+        lateral_shift_front=float(theta[7]),
+        lateral_shift_front_std=float(sd[7]),
         prior=fit.prior,
         rows=int(np.count_nonzero(complete)),
         residual_rms_n=np.sqrt(np.mean(np.square(r), axis=0)) if r.size else np.full(4, np.nan),

@@ -59,6 +59,7 @@ from suspension_analysis.chassis.model import (
     given_static_travel,
     load_transfer_params,
     offset_fit,
+    roll_moment,
     vehicle_offset_jacobian,
 )
 from suspension_analysis.chassis.model_errors import ChassisModelError
@@ -354,7 +355,13 @@ class LiveChassisEstimator:
             m0, s0 = no_aero_loads(
                 model, groups[0], groups[1], groups[2], drag, self._drag_height, self._wheelbase, self._model_std_kw
             )
-            rows = FitRows(m0[None], s0[None], np.array([0.5 * self.params.air_density_kg_m3 * v2]), np.array([drag]))
+            rows = FitRows(
+                m0[None],
+                s0[None],
+                np.array([0.5 * self.params.air_density_kg_m3 * v2]),
+                np.array([drag]),
+                roll_moment(self.params, np.array([fy])),
+            )
             offset, _, off_var = self.calibration.step(still, xd, base, rows)
             pot, pot_std, xw = self._pot_step(offset, off_var, base, xd, axle_ok)
             if self._aero_map is not None:
@@ -505,7 +512,8 @@ class LiveChassisEstimator:
             self._xd_hold = held[-1].copy()
             vw, aw = self._rates.update(t, held * mr)
             base = self._suspension_loads(xd * mr, vw, aw, f_cz, f[:, :2])  # zero offsets; NaN spoils its axle
-            offset, _, off_var = self.calibration.update(still, xd, base, fit_rows(self.params, model, speed, model_kw))
+            rows = fit_rows(self.params, model, speed, f[:, 1], model_kw)
+            offset, _, off_var = self.calibration.update(still, xd, base, rows)
             pot, pot_std, xw = self._pot_chunk(offset, off_var, base, xd)
             if self._aero_map is not None:
                 # The aero map's CzA at the potentiometer ride heights (see step()).

@@ -506,12 +506,14 @@ class FitRows:
         model_n: (N, 4) model loads without aero (zero CzA, drag acting at the road), N
             (:func:`no_aero_loads`). model_std_n: (N, 4) their 1-sigma, N (row weights 1/sigma^2).
         q_pa: (N,) dynamic pressure ``rho v^2 / 2``, Pa. drag_n: (N,) drag, N.
+        roll_moment_nm: (N,) ``m h f_y``, N m (the lateral transfer the model splits between the axles).
     """
 
     model_n: F64
     model_std_n: F64
     q_pa: F64
     drag_n: F64
+    roll_moment_nm: F64
 
 
 def no_aero_loads(
@@ -571,8 +573,8 @@ def session_offsets(
         return np.full(4, np.nan), "aero_fit", None
     y = base_n - rows.model_n
     w = 1.0 / np.square(rows.model_std_n)
-    fit.update(complete, y, w, rows.q_pa, rows.drag_n)
-    result = fit_summary(fit, complete, y, w, rows.q_pa, rows.drag_n)
+    fit.update(complete, y, w, rows.q_pa, rows.drag_n, rows.roll_moment_nm)
+    result = fit_summary(fit, complete, y, w, rows.q_pa, rows.drag_n, rows.roll_moment_nm)
     return result.offsets_m, "aero_fit", result
 
 
@@ -655,6 +657,7 @@ class OffsetCalibration:
                 1.0 / np.square(rows.model_std_n[:done]),
                 rows.q_pa[:done],
                 rows.drag_n[:done],
+                rows.roll_moment_nm[:done],
             )
             counts = before + np.cumsum(complete[:done])
             ok = counts >= self.fit_samples
@@ -692,6 +695,7 @@ class OffsetCalibration:
             1.0 / np.square(rows.model_std_n[0]),
             float(rows.q_pa[0]),
             float(rows.drag_n[0]),
+            float(rows.roll_moment_nm[0]),
         )
         self._theta, self._var = theta, v
         return self.offsets_m, True, v

@@ -198,11 +198,17 @@ def offset_fit(vehicle: Vehicle, options: ChassisOptions, fs_hz: float) -> AeroO
     correlated over ``options.aero_fit_correlation_s``."""
     prior = AeroPrior.of(float(vehicle.aero.cza_m2[0]), float(vehicle.aero.cza_m2[1]), vehicle.drag_height_m())
     kappa = max(1.0, options.aero_fit_correlation_s * fs_hz)
-    return AeroOffsetFit(vehicle_offset_jacobian(vehicle), vehicle.geometry.wheelbase_m, prior, kappa)
+    g = vehicle.geometry
+    return AeroOffsetFit(
+        vehicle_offset_jacobian(vehicle), g.wheelbase_m, prior, kappa, (float(g.track_m[0]), float(g.track_m[1]))
+    )
 
 
-def fit_rows(params: LoadTransferParams, model: ModelLoads, speed_mps: F64, std_kw: dict[str, float]) -> FitRows:
-    """The joint fit's inputs (:class:`loads.FitRows`) from the model loads and the speed."""
+def fit_rows(
+    params: LoadTransferParams, model: ModelLoads, speed_mps: F64, specific_force_y: F64, std_kw: dict[str, float]
+) -> FitRows:
+    """The joint fit's inputs (:class:`loads.FitRows`) from the model loads, the speed, m/s, and the
+    lateral specific force at the CoG, m/s^2 (each (N,))."""
     drag = np.asarray(aero_drag(speed_mps, params.drag_area_m2, params.air_density_kg_m3), np.float64)
     a, b, _, _ = params.geometry
     m0, s0 = no_aero_loads(
@@ -216,7 +222,12 @@ def fit_rows(params: LoadTransferParams, model: ModelLoads, speed_mps: F64, std_
         std_kw,
     )
     q = 0.5 * params.air_density_kg_m3 * np.square(speed_mps)
-    return FitRows(m0, s0, q, drag)
+    return FitRows(m0, s0, q, drag, roll_moment(params, specific_force_y))
+
+
+def roll_moment(params: LoadTransferParams, specific_force_y: F64 | float) -> F64:
+    """Roll moment of the lateral inertia about the road, ``m h f_y``, N m (float or array)."""
+    return np.asarray(params.mass_kg * params.cog_height_m * specific_force_y)
 
 
 def aero_map_inputs(wheel_travel_m: F64, pot_fz_n: F64, static_fz_n: F64) -> tuple[F64, F64]:
@@ -435,7 +446,7 @@ def analyse_chassis(
             )
 
         # The joint fit's rows hold the model without its aero: the same with the map's CzA.
-        pot = pot_loads(fit_rows(params, model, speed, model_kw))
+        pot = pot_loads(fit_rows(params, model, speed, f[:, 1], model_kw))
         aero_map = vehicle.aero.ride_height_map
         if aero_map is not None:
             # Downforce depends on ride height: evaluate the map at the potentiometer ride heights and
