@@ -77,8 +77,8 @@ class PipelineResult:
 
     Attributes:
         columns: ordered column name -> (N,) array at the kept IMU stamps: first :data:`RESULTS_COLUMNS`,
-            then extras (``fz_std_*``, ``fz_model_*``, ``fz_pot_*``, ``fx_std_*``, ``fy_std_*``, ``balance``,
-            ``phase``, ``heave_m``, ``rake_m``, slip std, ``saturated_*``, ``grip_utilisation_*``,
+            then extras (``fz_std_*``, ``fz_model_*``, ``fz_pot_*``, ``lifted_*``, ``fx_std_*``, ``fy_std_*``,
+            ``balance``, ``phase``, ``heave_m``, ``rake_m``, slip std, ``saturated_*``, ``grip_utilisation_*``,
             ``slip_angle_kin_rl_rad``/``_rr_rad``).
         fusion, chassis, slip, slip_check: the stages' own results (curves, figures, diagnostics).
         summary: per-session numbers (balance shares per corner phase, transmissibility fn/zeta, damper
@@ -252,6 +252,7 @@ def run_pipeline(
     _add(cols, "fz_pot_{}_n", pot.total_n if pot is not None else np.full((t.size, 4), np.nan))
     _add(cols, "fz_pot_std_{}_n", pot.std_n if pot is not None else np.full((t.size, 4), np.nan))
     _add(cols, "fz_model_std_{}_n", chassis.model.std_n)
+    _add(cols, "lifted_{}", chassis.lifted.astype(np.float64))  # 1: negative estimate, fz published as 0
     _add(cols, "fx_std_{}_n", chassis.forces.fx_std_n)
     _add(cols, "fy_std_{}_n", chassis.forces.fy_std_n)
     cols["balance"] = chassis.balance.astype(np.float64)

@@ -103,3 +103,40 @@ def test_transmissibility_matches_the_truth_signals(run: tuple) -> None:
         # The fitted resonance exists and lies in the ride band (the curve has more than one mode, so
         # its peak and fit are not compared one to one with the truth's).
         assert 1.0 < got.natural_frequency_hz < 15.0 and 0.05 < got.damping_ratio < 1.5, c
+
+
+def test_potentiometer_downforce_against_the_simulators(run: tuple) -> None:
+    """The axle downforce the potentiometers see (standstill offsets) against the simulator's truth
+    columns, on 0.25 s means at speed: within 3 % of the top-speed downforce per axle."""
+    _, res, _, tru, _ = run
+    n = len(tru["t_s"])
+    meas = res.chassis.downforce_pot_n[:n]
+    fast = tru["speed_mps"] > 30.0
+    for k, name in enumerate(("downforce_front_n", "downforce_rear_n")):
+        win = 50  # 0.25 s at 200 Hz
+        m = np.convolve(np.nan_to_num(meas[:, k]), np.ones(win) / win, "same")
+        t = np.convolve(tru[name], np.ones(win) / win, "same")
+        scale = float(np.max(tru[name]))
+        assert rmse(m[fast], t[fast]) < 0.03 * scale, (name, rmse(m[fast], t[fast]) / scale)
+
+
+def test_no_standstill_fit_recovers_the_simulators_aero() -> None:
+    """No standstill and no calibration: the joint fit's CzA within 5 % and aero balance within 1.5
+    points of the simulated car's (the vehicle file's, which the simulator drives), and the fused loads
+    within the 5 % target."""
+    veh = load_vehicle()
+    sim = simulate_session(veh, SessionConfig(laps=1, seed=3, pre_roll_s=0.0))
+    tyre_f, tyre_r = load_tir(veh.tyres.tir_files[0]), load_tir(veh.tyres.tir_files[1])
+    res = run_pipeline(sim.session, veh, tyre_f, tyre_r)
+    pot = res.chassis.potentiometer
+    assert pot is not None and pot.offset_source == "aero_fit" and pot.aero_fit is not None
+    fit = pot.aero_fit
+    assert abs(fit.cza_m2 / veh.aero.cza_m2.sum() - 1.0) < 0.05
+    assert abs(fit.balance_front - veh.aero.balance_front) < 0.015
+    assert fit.identified["cza_front"] and fit.identified["cza_rear"] and not fit.identified["drag_height"]
+    n = min(len(res.columns["t_s"]), len(sim.table["t_s"]))
+    mv = sim.table["speed_mps"][:n] > 5.0
+    static = veh.static_corner_loads_n()
+    for i, c in enumerate(CORNER_SUFFIXES):
+        err = rmse(res.columns[f"fz_{c}_n"][:n][mv], sim.table[f"fz_{c}_n"][:n][mv]) / static[i]
+        assert err < 0.05, (c, err)

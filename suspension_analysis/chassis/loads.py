@@ -537,6 +537,15 @@ def no_aero_loads(
     return np.asarray(total), std
 
 
+def measured_downforce(pot_n: F64, rows: FitRows, drag_height_m: float, wheelbase_m: float) -> F64:
+    """(N, 2) front, rear axle downforce the potentiometers see, N: per axle the potentiometer loads less
+    the no-aero model (:class:`FitRows`), with the drag's pitch transfer ``D h_d / L`` put back (it moves
+    load off the front axle onto the rear, and is not downforce). NaN where a reading is missing."""
+    d = pot_n - rows.model_n
+    dp = np.asarray(drag_pitch_transfer(rows.drag_n, drag_height_m, wheelbase_m))
+    return np.column_stack([d[:, 0] + d[:, 1] + dp, d[:, 2] + d[:, 3] - dp])
+
+
 def session_offsets(
     calibrate: npt.NDArray[np.bool_],
     damper_travel_m: F64,

@@ -28,6 +28,7 @@ from suspension_analysis.chassis.loads import (
     PotentiometerLoads,
     aero_drag,
     fuse_loads,
+    measured_downforce,
     model_corner_loads,
     no_aero_loads,
     offset_jacobian,
@@ -268,6 +269,8 @@ class ChassisResult:
         notes: what was assumed or left out, for the report.
         lifted: (N, 4) wheels whose load estimate was negative: published as 0 in ``fz_n`` (σ kept).
         warnings: the vehicle file does not fit the data (:func:`plausibility.vehicle_fit_warnings`).
+        downforce_pot_n: (N, 2) front, rear axle downforce the potentiometers see, N
+            (:func:`loads.measured_downforce`; NaN without travel data).
     """
 
     t_s: F64
@@ -297,6 +300,7 @@ class ChassisResult:
     notes: list[str] = field(default_factory=list)
     lifted: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros((0, 4), bool))
     warnings: list[str] = field(default_factory=list)
+    downforce_pot_n: F64 = field(default_factory=lambda: np.zeros((0, 2)))
 
 
 def _fill_gaps(x: F64) -> F64:
@@ -402,6 +406,7 @@ def analyse_chassis(
     kt = vehicle.tyres.vertical_stiffness_n_per_m
 
     pot: PotentiometerLoads | None = None
+    downforce_pot = np.full((n, 2), np.nan)
     if travel is not None:
         # One offset rule (loads.session_offsets, causal loads.OffsetCalibration): a calibration window
         # if given, else the static travel if given, else the standstill samples, else the model mean.
@@ -446,7 +451,9 @@ def analyse_chassis(
             )
 
         # The joint fit's rows hold the model without its aero: the same with the map's CzA.
-        pot = pot_loads(fit_rows(params, model, speed, f[:, 1], model_kw))
+        rows = fit_rows(params, model, speed, f[:, 1], model_kw)
+        pot = pot_loads(rows)
+        downforce_pot = measured_downforce(pot.total_n, rows, params.drag_height, geo.wheelbase_m)
         aero_map = vehicle.aero.ride_height_map
         if aero_map is not None:
             # Downforce depends on ride height: evaluate the map at the potentiometer ride heights and
@@ -568,4 +575,5 @@ def analyse_chassis(
         notes,
         lifted,
         warnings,
+        downforce_pot,
     )
