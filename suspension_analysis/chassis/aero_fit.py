@@ -34,6 +34,7 @@ smoothed estimate is its value after the last row, with σ from the residuals (:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -208,7 +209,7 @@ class AeroFit:
             rear axle to the front, against the model's split.
         prior: the prior used. rows: complete rows used. residual_rms_n: (4,) RMS residual per corner.
         chi2_reduced: weighted residual square per degree of freedom. samples_per_residual: measured
-            from the residuals' lag-1 autocorrelation, ``(1 + rho) / (1 - rho)``.
+            from the residuals (:func:`rows_per_independent_residual`).
         identified: per parameter whether the data, not the prior, fixed it (posterior σ below half the prior's).
     """
 
@@ -235,6 +236,32 @@ class AeroFit:
     identified: dict[str, bool]
 
 
+BATCH_ROWS_PER_KAPPA = 8.0
+"""Batch length of :func:`rows_per_independent_residual`, in the fit's assumed rows per residual (8 x
+0.5 s: a few corners, longer than the model errors last)."""
+
+
+def rows_per_independent_residual(residual: F64, batch_rows: int) -> float:
+    """Rows per independent residual of (M, K) weighted residuals (columns independent): the larger
+    of the AR(1) figure ``(1 + rho) / (1 - rho)`` (lag-1 autocorrelation ``rho``) and the batch-means
+    one ``B var(batch means) / var`` over batches of ``B = batch_rows`` rows, which also sees errors that
+    last a corner (slow drifts the lag-1 figure misses). At least 1."""
+    m = residual.shape[0]
+    if m < 3:
+        return 1.0
+    den = float(np.sum(residual * residual))
+    rho = min(max(float(np.sum(residual[1:] * residual[:-1])) / den if den > 0 else 0.0, 0.0), 0.999)
+    kappa = (1.0 + rho) / (1.0 - rho)
+    nb = m // max(batch_rows, 1)
+    if batch_rows > 1 and nb >= 4:
+        blocks = residual[: nb * batch_rows].reshape(nb, batch_rows, -1).mean(axis=1)
+        var = np.var(residual[: nb * batch_rows], axis=0)
+        ok = var > 0
+        if ok.any():
+            kappa = max(kappa, float(batch_rows * np.mean(np.var(blocks, axis=0)[ok] / var[ok])))
+    return max(1.0, kappa)
+
+
 def fit_summary(
     fit: AeroOffsetFit,
     complete: npt.NDArray[np.bool_],
@@ -243,10 +270,15 @@ def fit_summary(
     q_pa: F64,
     drag_n: F64,
     roll_moment_nm: F64,
+    systematic: Sequence[tuple[F64, float]] = (),
+    sensor_systematic: Sequence[tuple[F64, float]] = (),
 ) -> AeroFit:
     """The smoothed whole-session result of ``fit`` (which has seen these same rows) with σ from its
     residuals: the data information rescaled by the reduced chi-square and by the measured
-    rows-per-independent-residual instead of the assumed ``fit.kappa``."""
+    rows-per-independent-residual instead of the assumed ``fit.kappa``, plus the spread that
+    ``systematic`` model errors cause (each a (M, 4) load group, N, with its relative 1-sigma), and
+    for the aero figures (not the offsets' load variance, which the potentiometer σ already hold)
+    that of ``sensor_systematic`` (the same form: the potentiometers' own scale errors)."""
     theta = fit.estimate
     a = fit.design(q_pa, drag_n, roll_moment_nm)
     r = (y_n - np.einsum("mki,i->mk", a, theta))[complete]
@@ -254,14 +286,24 @@ def fit_summary(
     dof = max(1, r.size - N_PARAM)
     chi2 = float(np.sum(w * r * r)) / dof
     rw = r * np.sqrt(w)
-    rho = 0.0
-    if rw.shape[0] > 2:
-        num = float(np.sum(rw[1:] * rw[:-1]))
-        den = float(np.sum(rw * rw))
-        rho = min(max(num / den if den > 0 else 0.0, 0.0), 0.999)
-    kappa = (1.0 + rho) / (1.0 - rho)
+    kappa = rows_per_independent_residual(rw, int(round(BATCH_ROWS_PER_KAPPA * fit.kappa)))
     data_info = (fit.info - fit.prior_info) * fit.kappa
     cov = np.linalg.inv(fit.prior_info + data_info / (kappa * max(chi2, 1.0)))
+    # Systematic model errors: a relative error e of a whole load group T (fully correlated over the
+    # session, e.g. a wrong CoG height scales every transfer) moves the estimate by
+    # info^-1 A^T W T / kappa e; its covariance adds to the random part.
+    info_inv = np.linalg.inv(fit.info)
+
+    def spread(groups: Sequence[tuple[F64, float]]) -> F64:
+        out = np.zeros((N_PARAM, N_PARAM))
+        for group, rel in groups:
+            g = np.einsum("mki,mk->i", a[complete] * w[:, :, None], group[complete]) / fit.kappa
+            d = info_inv @ g
+            out += rel**2 * np.outer(d, d)
+        return out
+
+    cov_offsets = cov + spread(systematic)
+    cov = cov_offsets + spread(sensor_systematic)
     sd = np.sqrt(np.diag(cov))
     cz = theta[4] + theta[5]
     g = np.array([1.0, 1.0])
@@ -276,7 +318,7 @@ def fit_summary(
     return AeroFit(
         offsets_m=fit.offsets_m(theta),
         offsets_std_m=sd[:4] * OFFSET_UNIT_M,
-        offset_load_var_n2=fit.offset_load_var(cov),
+        offset_load_var_n2=fit.offset_load_var(cov_offsets),
         cza_front_m2=float(theta[4]),
         cza_front_std_m2=float(sd[4]),
         cza_rear_m2=float(theta[5]),

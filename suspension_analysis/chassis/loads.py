@@ -507,6 +507,9 @@ class FitRows:
             (:func:`no_aero_loads`). model_std_n: (N, 4) their 1-sigma, N (row weights 1/sigma^2).
         q_pa: (N,) dynamic pressure ``rho v^2 / 2``, Pa. drag_n: (N,) drag, N.
         roll_moment_nm: (N,) ``m h f_y``, N m (the lateral transfer the model splits between the axles).
+        systematic: optional (N, 4) model load groups with their relative 1-sigma, whose errors last the
+            whole session (static plus vertical, transfers: :func:`model_load_std`'s groups); the
+            offline fit's σ include what they do to it.
     """
 
     model_n: F64
@@ -514,6 +517,7 @@ class FitRows:
     q_pa: F64
     drag_n: F64
     roll_moment_nm: F64
+    systematic: tuple[tuple[F64, float], ...] = ()
 
 
 def no_aero_loads(
@@ -555,6 +559,7 @@ def session_offsets(
     static_damper_travel_m: F64 | None = None,
     fit: AeroOffsetFit | None = None,
     rows: FitRows | None = None,
+    sensor_systematic: tuple[tuple[F64, float], ...] = (),
 ) -> tuple[F64, str, AeroFit | None]:
     """Potentiometer offsets from a whole session (the smoothed estimate of :class:`OffsetCalibration`'s rule).
 
@@ -562,7 +567,8 @@ def session_offsets(
     ``calibration_samples`` complete calibration samples (``calibrate``, e.g. standstill rows), the
     median reading over all of them (``"window"``); else the joint least-squares fit of the offsets with
     the aero coefficients over the complete rows (``"aero_fit"``, :mod:`aero_fit`; ``fit`` a fresh
-    :class:`AeroOffsetFit`, ``rows`` its inputs).
+    :class:`AeroOffsetFit`, ``rows`` its inputs, ``sensor_systematic`` the potentiometer-side systematic
+    errors for its σ: see :func:`~suspension_analysis.chassis.aero_fit.fit_summary`).
 
     Args:
         calibrate: (N,) rows that may calibrate (only complete rows count).
@@ -583,7 +589,9 @@ def session_offsets(
     y = base_n - rows.model_n
     w = 1.0 / np.square(rows.model_std_n)
     fit.update(complete, y, w, rows.q_pa, rows.drag_n, rows.roll_moment_nm)
-    result = fit_summary(fit, complete, y, w, rows.q_pa, rows.drag_n, rows.roll_moment_nm)
+    result = fit_summary(
+        fit, complete, y, w, rows.q_pa, rows.drag_n, rows.roll_moment_nm, rows.systematic, sensor_systematic
+    )
     return result.offsets_m, "aero_fit", result
 
 
@@ -963,9 +971,13 @@ def potentiometer_corner_loads(
         source = "given" if x_given is not None else "window" if rule.source == "static" else "aero_fit"
         x0_last = rule.offsets_m
     else:
+        # A wheel-rate (or potentiometer-scale) error scales the spring load from static, on each axle
+        # independently: a systematic spread of the fitted aero (the potentiometer σ carry it already).
+        spring = (xd - np.nanmedian(xd, axis=0)) @ jac.T if np.isfinite(xd).any() else np.zeros((n, 4))
         x0_last, source, result = session_offsets(
-            mask, xd, base, jac, calibration_samples, x_given, aero_fit, fit_rows
-        )
+            mask, xd, base, jac, calibration_samples, x_given, aero_fit, fit_rows,
+            tuple((spring * ax[None, :], rel_std_rate) for ax in (FRONT, REAR)),
+        )  # fmt: skip
         x0 = np.broadcast_to(x0_last, (n, 4))
         extra = np.zeros((n, 4)) if result is None else np.broadcast_to(result.offset_load_var_n2, (n, 4))
     total, std, xw = offset_loads(

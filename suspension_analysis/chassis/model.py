@@ -223,7 +223,11 @@ def fit_rows(
         std_kw,
     )
     q = 0.5 * params.air_density_kg_m3 * np.square(speed_mps)
-    return FitRows(m0, s0, q, drag, roll_moment(params, specific_force_y))
+    systematic = (
+        (model.static_n + model.vertical_n, std_kw["rel_std_static"]),
+        (model.longitudinal_n + model.lateral_n, std_kw["rel_std_transfer"]),
+    )
+    return FitRows(m0, s0, q, drag, roll_moment(params, specific_force_y), systematic)
 
 
 def roll_moment(params: LoadTransferParams, specific_force_y: F64 | float) -> F64:

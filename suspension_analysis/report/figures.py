@@ -499,6 +499,58 @@ def fig_loads(a: SessionAnalysis) -> Figure:
     return fig
 
 
+AERO_RIDE_MIN_SPEED_MPS = 30.0
+"""Speed above which the CzA-against-ride-height panels use a sample (below it q is too small)."""
+
+
+def fig_aero(a: SessionAnalysis) -> Figure:
+    """Axle downforce the potentiometers see against speed (with the vehicle file's and the fitted
+    ``q CzA``) and its CzA against the axle's ride-height change."""
+    c = a.columns
+    fig, ax = _new(2, 2, 11.0, 3.4)
+    df = a.result.chassis.downforce_pot_n
+    if df.shape[0] != c["t_s"].size or not np.isfinite(df).any():
+        for axis in ax.ravel():
+            axis.set_axis_off()
+        ax[0, 0].text(0.0, 0.5, "no suspension travel: no downforce from the potentiometers", fontsize=9)
+        return fig
+    v = c["speed_mps"]
+    rho = a.vehicle.aero.air_density_kg_per_m3
+    q = 0.5 * rho * v * v
+    pot = a.result.chassis.potentiometer
+    fit = None if pot is None else pot.aero_fit
+    k = _stride(v.size)
+    vv = np.linspace(0.0, float(np.nanmax(v)), 100)
+    fast = v > AERO_RIDE_MIN_SPEED_MPS
+    for j, (axle, sides) in enumerate((("front", ("fl", "fr")), ("rear", ("rl", "rr")))):
+        axis = ax[0, j]
+        axis.scatter(v[k], 1e-3 * df[k, j], s=2, lw=0, color="C0", alpha=0.5, label="potentiometers")
+        cza_file = float(a.vehicle.aero.cza_m2[j])
+        axis.plot(vv, 1e-3 * 0.5 * rho * vv**2 * cza_file, "k--", lw=1, label=f"vehicle file CzA {cza_file:.2f}")
+        if fit is not None:
+            cz = fit.cza_front_m2 if j == 0 else fit.cza_rear_m2
+            sd = fit.cza_front_std_m2 if j == 0 else fit.cza_rear_std_m2
+            axis.plot(vv, 1e-3 * 0.5 * rho * vv**2 * cz, "C3", lw=1.2, label=f"fit CzA {cz:.2f} ± {sd:.2f}")
+        axis.set(xlabel="speed [m/s]", ylabel=f"{axle} downforce [kN]", title=f"{axle} axle downforce")
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=7, loc="upper left")
+        rh = 0.5 * (c[f"ride_height_{sides[0]}_m"] + c[f"ride_height_{sides[1]}_m"])
+        m = fast & np.isfinite(rh) & np.isfinite(df[:, j])
+        axis = ax[1, j]
+        if m.any():
+            kk = np.flatnonzero(m)[_stride(int(m.sum()))]
+            sc = axis.scatter(1e3 * rh[kk], df[kk, j] / q[kk], c=v[kk], cmap="plasma", s=2, lw=0)
+            fig.colorbar(sc, ax=axis, label="speed [m/s]")
+        axis.axhline(cza_file, color="k", ls="--", lw=1)
+        axis.set(
+            xlabel=f"{axle} ride-height change [mm]",
+            ylabel=f"{axle} CzA [m²]",
+            title=f"{axle} CzA against ride height (v > {AERO_RIDE_MIN_SPEED_MPS:.0f} m/s)",
+        )
+        axis.grid(alpha=0.3)
+    return fig
+
+
 def fig_slip(a: SessionAnalysis) -> Figure:
     c = a.columns
     t = c["t_s"]
@@ -656,6 +708,13 @@ FIGURES: tuple[FigureSpec, ...] = (
         "Fused vertical loads (model and potentiometers) and the "
         "tyre forces the rigid-body model asks of each corner.",
         fig_loads,
+    ),
+    FigureSpec(
+        "aero",
+        "Aero from the potentiometers",
+        "Axle downforce the potentiometers see (their loads less the model's non-aero loads) against "
+        "speed, with the vehicle file's and the fitted CzA, and each axle's CzA against its ride height.",
+        fig_aero,
     ),
     FigureSpec(
         "slip",
