@@ -22,5 +22,5 @@ load_estimator:
     travel_cutoff_hz: 60.0        # Hz, low-pass of the causal travel rates (damping, unsprung inertia), at most 0.4 x imu_rate_hz
     standstill_speed_mps: 0.3     # m/s, below this speed samples may calibrate the potentiometer offsets
     calibration_samples: 100      # standstill samples whose median reading is taken as static travel
-    model_mean_after_s: 2.0       # s, no standstill after this much complete travel: offsets from the model loads' mean
+    model_mean_after_s: 2.0       # s, no standstill after this much complete travel: offsets from the running joint fit with the aero coefficients
     # static_damper_travel_m: [0.020, 0.021, 0.025, 0.024]  # m, four damper readings at static load (fl, fr, rl, rr); unset = calibrate at a standstill

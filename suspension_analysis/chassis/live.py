@@ -63,7 +63,7 @@ from suspension_analysis.chassis.model import (
     vehicle_offset_jacobian,
 )
 from suspension_analysis.chassis.model_errors import ChassisModelError
-from suspension_analysis.chassis.plausibility import lifted_loads
+from suspension_analysis.chassis.plausibility import FitMonitor, lifted_loads
 from suspension_analysis.chassis.ride_height import (
     RideHeights,
     axle_ride_heights,
@@ -76,6 +76,9 @@ from suspension_analysis.chassis.rigid_body import (
     point_acceleration,
 )
 from suspension_analysis.chassis.vehicle import Vehicle
+
+MONITOR_BATCH = 200
+"""Per-sample rows buffered before they are added to the vehicle-fit monitor (one numpy call per batch)."""
 
 _NAN4 = np.full(4, np.nan)
 _NAN4.setflags(write=False)  # shared by the per-sample results where nothing is estimable
@@ -171,6 +174,8 @@ class LiveChassisEstimator:
         )
         self.lifted_samples = 0
         """Samples with at least one wheel lifted (negative load estimate, published as 0)."""
+        self.fit_monitor = FitMonitor(self.fz0)
+        self._monitor_rows: list[tuple[F64, F64, F64, F64, F64]] = []  # per-sample rows, added in batches
         self._aero_map = vehicle.aero.ride_height_map
         self._drag_height = self.params.drag_height
         self._wheelbase = vehicle.geometry.wheelbase_m
@@ -194,6 +199,28 @@ class LiveChassisEstimator:
     def potentiometer_offsets_m(self) -> F64:
         """(4,) damper readings taken as static now, m (NaN while :attr:`calibration_source` is ``"none"``)."""
         return self.calibration.offsets_m
+
+    def vehicle_fit_warnings(self) -> list[str]:
+        """The vehicle file does not fit the data so far (:class:`plausibility.FitMonitor`; empty: it fits)."""
+        self._flush_monitor()
+        return self.fit_monitor.warnings()
+
+    @property
+    def aero_estimate(self) -> tuple[float, float, float] | None:
+        """(CzA front m^2, CzA rear m^2, drag height m) of the running joint fit, or None (static offsets
+        or no fit yet)."""
+        cal = self.calibration
+        if cal.source != "aero_fit" or cal.fit is None:
+            return None
+        th = cal.fit.estimate
+        return float(th[4]), float(th[5]), float(th[6])
+
+    def _flush_monitor(self) -> None:
+        """Add the buffered per-sample rows to :attr:`fit_monitor` as one chunk."""
+        if self._monitor_rows:
+            cols = [np.array(c) for c in zip(*self._monitor_rows, strict=True)]
+            self.fit_monitor.update(cols[0], cols[1], cols[2], cols[3], cols[4])
+            self._monitor_rows = []
 
     def reset(self) -> None:
         """Forget the filter states (after a gap or a time jump); the calibration is kept."""
@@ -374,6 +401,9 @@ class LiveChassisEstimator:
                 model = groups.sum(axis=0)
         model_std = model_load_std(groups[0], groups[1], groups[2], **self._model_std_kw)
         fused, fused_std = fuse_loads(model, model_std, pot, pot_std)
+        self._monitor_rows.append((fused, model, model_std, pot, pot_std))
+        if len(self._monitor_rows) >= MONITOR_BATCH:
+            self._flush_monitor()
         fused, lifted = lifted_loads(fused)  # a negative load is a lifted wheel: 0, its σ kept
         self.lifted_samples += int(lifted.any())
         fx_t, fy_t, fx_std, fy_std = self._tyre_forces(fx, fy, mz_req, speed, fused.tolist())
@@ -521,6 +551,7 @@ class LiveChassisEstimator:
                 cza_f, cza_r = self._aero_map.cza_axles(*axle_ride_heights(rh0.ride_height_m))
                 model = model_corner_loads(f, speed, self.params, cl_a_front_m2=cza_f, cl_a_rear_m2=cza_r, **model_kw)
         fz, fz_std = fuse_loads(model.total_n, model.std_n, pot, pot_std)
+        self.fit_monitor.update(fz, model.total_n, model.std_n, pot, pot_std)
         fz, lifted = lifted_loads(fz)  # a negative load is a lifted wheel: 0, its σ kept
         self.lifted_samples += int(lifted.any(axis=1).sum())
         forces = tyre_forces(

@@ -30,58 +30,95 @@ def lifted_loads(fz_n: F64) -> tuple[F64, npt.NDArray[np.bool_]]:
     return np.where(lifted, 0.0, fz_n), lifted
 
 
-def _likely_parameter(diff: F64, model_dyn: F64) -> str:
-    """What a potentiometer-minus-model difference points at, from its slope on the model's own
-    dynamic load (model minus static): a mean offset is the static loads' (mass, CoG), a slope near -2
-    or below -1 the potentiometer's sign, another slope the scale (wheel rate, motion ratio)."""
-    ok = np.isfinite(diff) & np.isfinite(model_dyn)
-    if ok.sum() < 10:
+def likely_parameter(n: float, sx: float, sy: float, sxx: float, sxy: float) -> str:
+    """What a potentiometer-minus-model difference ``y`` points at, from its least-squares slope on the
+    model's own dynamic load ``x`` (model minus static), given the sums over ``n`` samples: a mean offset
+    is the static loads' (mass, CoG), a slope below -1 the potentiometer's sign (it swings against the
+    model), another slope beyond 0.2 its scale (wheel rate, motion ratio)."""
+    if n < 10:
         return "potentiometer sign or scale, wheel rate, motion ratio or mass"
-    x, y = model_dyn[ok], diff[ok]
-    var = float(np.var(x))
-    slope = float(np.cov(x, y)[0, 1] / var) if var > 0 else 0.0
+    var = sxx / n - (sx / n) ** 2
+    slope = (sxy / n - sx * sy / n**2) / var if var > 0 else 0.0
     if slope < -1.0:
         return "potentiometer sign"
     if abs(slope) > 0.2:
         return f"potentiometer scale, wheel rate or motion ratio (potentiometer swings {1 + slope:.2f} x the model's)"
-    return f"mass or CoG position (static corner load; mean difference {float(np.mean(y)):+.0f} N)"
+    return f"mass or CoG position (static corner load; mean difference {sy / n:+.0f} N)"
+
+
+class FitMonitor:
+    """Running sums behind :func:`vehicle_fit_warnings`, per corner: samples, negative fused loads, the
+    lowest, samples where potentiometers and model are both known and where they disagree beyond
+    :data:`DISAGREE_SIGMA` σ, and the sums of the difference's regression on the model's dynamic load.
+    :meth:`update` takes (M, 4) arrays (the offline session at once, or live chunks); the live per-sample
+    path calls it with one row. :meth:`warnings` gives the same text either way."""
+
+    def __init__(self, static_fz_n: F64) -> None:
+        self.static = np.asarray(static_fz_n, np.float64)
+        self.sums = np.zeros((9, 4))  # n, negative, both, disagree, sx, sy, sxx, sxy, (spare)
+        self.lowest = np.full(4, np.inf)
+        self.with_pot = False
+
+    def update(
+        self, fz_fused_n: F64, model_n: F64, model_std_n: F64, pot_n: F64 | None, pot_std_n: F64 | None
+    ) -> None:
+        """Add (M, 4) fused loads (before :func:`lifted_loads`), model loads and σ, potentiometer loads
+        and σ (None without), N."""
+        fz = np.atleast_2d(fz_fused_n)
+        ok = np.isfinite(fz)
+        s = self.sums
+        s[0] += ok.sum(axis=0)
+        s[1] += (ok & (fz < 0.0)).sum(axis=0)
+        self.lowest = np.minimum(self.lowest, np.where(ok, fz, np.inf).min(axis=0))
+        if pot_n is None or pot_std_n is None:
+            return
+        diff = np.atleast_2d(pot_n) - np.atleast_2d(model_n)
+        sig = np.sqrt(np.square(np.atleast_2d(model_std_n)) + np.square(np.atleast_2d(pot_std_n)))
+        both = np.isfinite(diff) & np.isfinite(sig)
+        self.with_pot = self.with_pot or bool(both.any())
+        d = np.where(both, diff, 0.0)
+        x = np.where(both, np.atleast_2d(model_n) - self.static, 0.0)
+        s[2] += both.sum(axis=0)
+        s[3] += (both & (np.abs(d) > DISAGREE_SIGMA * np.where(both, sig, 0.0))).sum(axis=0)
+        s[4] += x.sum(axis=0)
+        s[5] += d.sum(axis=0)
+        s[6] += (x * x).sum(axis=0)
+        s[7] += (x * d).sum(axis=0)
+
+    def warnings(self) -> list[str]:
+        """The vehicle-file warnings so far, one per corner and reason (empty: the file fits)."""
+        out: list[str] = []
+        for i, name in enumerate(CORNER_NAMES):
+            n, neg, both, dis, sx, sy, sxx, sxy, _ = (float(v) for v in self.sums[:, i])
+            why = (
+                likely_parameter(both, sx, sy, sxx, sxy)
+                if self.with_pot
+                else "mass, wheel rate, motion ratio or potentiometer scale or sign"
+            )
+            if n > 0 and neg / n > NEGATIVE_FRACTION_MAX:
+                out.append(
+                    f"{name}: {100 * neg / n:.1f} % of samples imply a negative load (down to "
+                    f"{self.lowest[i]:.0f} N): the vehicle file does not fit the data (likely: {why})"
+                )
+            if both > 0 and dis / both > DISAGREE_FRACTION_MAX:
+                out.append(
+                    f"{name}: potentiometer and model loads differ by more than {DISAGREE_SIGMA:g} sigma on "
+                    f"{100 * dis / both:.0f} % of samples: the vehicle file does not fit the data (likely: {why})"
+                )
+        return out
 
 
 def vehicle_fit_warnings(
     fz_fused_n: F64, model_n: F64, model_std_n: F64, pot_n: F64 | None, pot_std_n: F64 | None, static_fz_n: F64
 ) -> list[str]:
-    """Warnings that the vehicle file does not fit the data, one per corner and reason (empty: fits).
+    """Warnings that the vehicle file does not fit the data, one per corner and reason (empty: fits):
+    :class:`FitMonitor` over a whole session.
 
     Args:
         fz_fused_n: (N, 4) fused loads before :func:`lifted_loads`, N. model_n, model_std_n: (N, 4) model
             loads and 1-sigma. pot_n, pot_std_n: (N, 4) potentiometer loads and 1-sigma (None without).
         static_fz_n: (4,) static corner loads, N.
     """
-    out: list[str] = []
-    for i, name in enumerate(CORNER_NAMES):
-        ok = np.isfinite(fz_fused_n[:, i])
-        neg = float(np.mean(fz_fused_n[ok, i] < 0.0)) if ok.any() else 0.0
-        diff = None if pot_n is None else pot_n[:, i] - model_n[:, i]
-        if neg > NEGATIVE_FRACTION_MAX:
-            why = (
-                "mass, wheel rate, motion ratio or potentiometer scale or sign"
-                if diff is None
-                else _likely_parameter(diff, model_n[:, i] - static_fz_n[i])
-            )
-            out.append(
-                f"{name}: {100 * neg:.1f} % of samples imply a negative load (down to "
-                f"{float(np.nanmin(fz_fused_n[:, i])):.0f} N): the vehicle file does not fit the data "
-                f"(likely: {why})"
-            )
-        if diff is not None and pot_std_n is not None:
-            sig = np.sqrt(np.square(model_std_n[:, i]) + np.square(pot_std_n[:, i]))
-            both = np.isfinite(diff) & np.isfinite(sig)
-            if both.sum() > 0:
-                frac = float(np.mean(np.abs(diff[both]) > DISAGREE_SIGMA * sig[both]))
-                if frac > DISAGREE_FRACTION_MAX:
-                    out.append(
-                        f"{name}: potentiometer and model loads differ by more than {DISAGREE_SIGMA:g} sigma on "
-                        f"{100 * frac:.0f} % of samples: the vehicle file does not fit the data (likely: "
-                        f"{_likely_parameter(diff, model_n[:, i] - static_fz_n[i])})"
-                    )
-    return out
+    monitor = FitMonitor(static_fz_n)
+    monitor.update(fz_fused_n, model_n, model_std_n, pot_n, pot_std_n)
+    return monitor.warnings()

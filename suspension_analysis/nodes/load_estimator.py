@@ -339,13 +339,10 @@ class LoadEstimator(BatchNode, Node):
                 else "bad input dropped"
             )
         )
-        published = max(1, self.counts["published"])
-        if self.model.lifted_samples > 0.01 * published and self.counts["published"] > 1000:
+        fit_warnings = self.model.vehicle_fit_warnings() if self.counts["published"] > 1000 else []
+        if fit_warnings:  # the vehicle file does not fit the data: the corner and the likely parameter
             status.level = DiagnosticStatus.WARN
-            status.message = (
-                f"negative loads (lifted wheels) on {100 * self.model.lifted_samples / published:.1f} % of samples: "
-                "the vehicle file (wheel rates, motion ratios, potentiometer scale or sign, mass) does not fit the data"
-            )
+            status.message = "; ".join(fit_warnings)
         if imu_age > self.imu_stall_s:  # a stalled (or never started) IMU outranks the other messages
             status.level = DiagnosticStatus.WARN
             status.message = (
@@ -361,12 +358,25 @@ class LoadEstimator(BatchNode, Node):
             "potentiometer_offsets": source,
             # CornerLoads has no lifted field: a lifted wheel is published with fz_n 0 (σ kept), counted here
             "lifted_samples": self.model.lifted_samples,
+            **aero_values(self.model.aero_estimate),
             **dds_matches(
                 {"imu": self.sub_imu, "travel": self.sub_travel, "odom": self.sub_odom},
                 {"corner_loads": self.pub_loads, "state": self.pub_state},
             ),
         }
         publish_status(self, self.pub_diag, status, values)
+
+
+def aero_values(estimate: tuple[float, float, float] | None) -> dict[str, str]:
+    """Diagnostics of the running joint offset / aero fit (empty without one)."""
+    if estimate is None:
+        return {}
+    f, r, h = estimate
+    return {
+        "aero_fit_cza_front_m2": f"{f:.3f}",
+        "aero_fit_cza_rear_m2": f"{r:.3f}",
+        "aero_fit_drag_height_m": f"{h:.3f}",
+    }
 
 
 def main(args: Sequence[str] | None = None) -> int:
