@@ -212,7 +212,7 @@ def test_live_results_agree_with_bag_to_report_within_causal_vs_smoother(
     run: str, offsets: str, request: pytest.FixtureRequest
 ) -> None:
     """Corner loads and slip angles: the live nodes against the offline door, on a bag that never stands
-    still (offsets matched to the model loads) and on one that starts parked (standstill offsets)."""
+    still (offsets fitted jointly with the aero coefficients) and on one that starts parked (standstill offsets)."""
     a = agreement(request.getfixturevalue(run))
     assert a.offset_source == offsets
     failures = a.failures(("fz_", "slip_"))
