@@ -28,7 +28,7 @@ from suspension_analysis.chassis.slip import (
     kinematic_slip_angle,
     rear_slip_check,
 )
-from suspension_analysis.chassis.vehicle import Vehicle, vehicle_setup
+from suspension_analysis.chassis.vehicle import Vehicle, imu_to_body, vehicle_setup
 from suspension_analysis.chassis.wheel import WheelKinematics
 from suspension_analysis.fusion.session import FusionConfig, FusionResult, fuse_session
 from suspension_analysis.tyre.model import TyreModel
@@ -68,7 +68,10 @@ COVARIANCE_TYPE_UNKNOWN = 0
 """``sensor_msgs/NavSatFix`` COVARIANCE_TYPE_UNKNOWN (as in ``io.arrays``; not imported, see above)."""
 
 TRAVEL_MAX_GAP_S = 0.05
-"""Potentiometer samples further apart than this are not interpolated across (NaN in between)."""
+"""Potentiometer samples further apart than this, or than :data:`TRAVEL_MAX_GAP_STEPS` of their median step
+when they are logged slower, are not interpolated across (NaN in between)."""
+TRAVEL_MAX_GAP_STEPS = 2.5
+"""A gap in the potentiometers, in median steps: a logger at 10 Hz has 0.1 s between samples, not a gap."""
 
 
 @dataclass
@@ -105,11 +108,15 @@ def _cov3(flat: F64, unknown: npt.NDArray[np.bool_] | None = None) -> F64:
     return cov
 
 
-def travel_at(t_s: F64, travel_t_s: F64, travel_m: F64, max_gap_s: float = TRAVEL_MAX_GAP_S) -> F64:
-    """(N, 4) potentiometer travel interpolated to ``t_s`` (linear), NaN outside the data and across gaps."""
+def travel_at(t_s: F64, travel_t_s: F64, travel_m: F64, max_gap_s: float | None = None) -> F64:
+    """(N, 4) potentiometer travel interpolated to ``t_s`` (linear), NaN outside the data and across gaps
+    longer than ``max_gap_s`` (default: the larger of :data:`TRAVEL_MAX_GAP_S` and
+    :data:`TRAVEL_MAX_GAP_STEPS` median steps of ``travel_t_s``)."""
     out = np.full((t_s.size, 4), np.nan)
     if travel_t_s.size < 2:
         return out
+    if max_gap_s is None:
+        max_gap_s = max(TRAVEL_MAX_GAP_S, TRAVEL_MAX_GAP_STEPS * float(np.median(np.diff(travel_t_s))))
     for c in range(4):  # four columns
         ok = np.isfinite(travel_m[:, c])
         tc, xc = travel_t_s[ok], travel_m[ok, c]
@@ -142,14 +149,19 @@ def run_pipeline(
     """Run fusion, chassis and tyre models over a session.
 
     Args:
-        session: the bag's input topics as arrays (``/imu/data`` and ``/gps/fix`` required).
+        session: the bag's input topics as arrays (``/imu/data`` and ``/gps/fix`` required), the IMU in
+            its own axes (the vehicle file's mounting rotation turns them into body axes).
         vehicle: the car. tyre_front, tyre_rear: MF 6.1 models of each axle.
         fusion_config: fusion settings. Its ``gps_lever_arm_m`` and ``gps_latency_s`` are replaced by the
             vehicle file's (the one rule of :func:`suspension_analysis.chassis.vehicle.resolve_vehicle`,
             as in the live nodes); set them with the two overrides below.
         chassis_options: chassis settings.
-        smooth: run the RTS smoother and the zero-phase chassis filters (offline best estimate);
-            ``False`` gives the causal estimate (the chassis as the live estimator computes it).
+        smooth: run the RTS smoother and the zero-phase chassis filters (offline best estimate).
+            ``False``: the live nodes' estimate of the same messages, offline: the fusion is the live
+            node's filter fed the messages in stamp order (``fuse_session(smooth=False)``, pinned
+            equal to ``FusionFilter`` by test_fusion_online), the chassis the live estimator's causal
+            filters and offset rule (``analyse_chassis(causal=True)``); the table then starts at the
+            first IMU sample after the first GPS fix (where the live fusion starts).
         lap_times_s: optional (start, end) of each lap, s since the first IMU stamp, for per-lap numbers.
         gps_lever_arm_m: CoG to GPS antenna, body frame, m; ``None``: the vehicle file's.
         gps_latency_s: fix stamp minus measurement time, s; ``None``: the vehicle file's.
@@ -163,6 +175,8 @@ def run_pipeline(
         fusion_config or FusionConfig(), gps_lever_arm_m=setup.gps_lever_arm_m, gps_latency_s=setup.gps_latency_s
     )
     imu, fix = session.imu, session.fix
+    # The IMU's mounting (vehicle file): rates and specific force into body axes before any model.
+    gyro_b, accel_b = imu_to_body(setup.imu_rotation, imu.angular_velocity, imu.linear_acceleration)
     if len(imu) < 2:
         raise ChassisModelError("the session has fewer than 2 IMU messages")
     t0 = int(imu.stamp_ns[0])
@@ -173,8 +187,8 @@ def run_pipeline(
     vel = session.vel
     fused = fuse_session(
         rel(imu.stamp_ns),
-        imu.angular_velocity,
-        imu.linear_acceleration,
+        gyro_b,
+        accel_b,
         rel(fix.stamp_ns),
         fix.latitude_deg,
         fix.longitude_deg,
@@ -196,7 +210,7 @@ def run_pipeline(
     f_body = fused.accel_body_mps2 + fused.gravity_mps2 * rot[:, 2, :]
     t_imu = rel(imu.stamp_ns)
     idx = np.clip(np.searchsorted(t_imu, t), 0, len(t_imu) - 1)
-    omega = np.asarray(imu.angular_velocity, np.float64)[idx] - fused.gyro_bias_radps
+    omega = gyro_b[idx] - fused.gyro_bias_radps
     travel = None
     if session.travel is not None and len(session.travel) >= 2:
         order = np.argsort(session.travel.stamp_ns, kind="stable")
