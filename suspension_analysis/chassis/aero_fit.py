@@ -135,6 +135,9 @@ class AeroOffsetFit:
         self.vec = np.zeros(N_PARAM)
         self.vec[4:] = prior.mean / np.square(prior.std)
         self.rows = 0
+        self._row = np.zeros((4, N_PARAM))  # the per-sample design row (offset columns constant)
+        self._row[:, :4] = self.jacobian * OFFSET_UNIT_M
+        self._lateral = -LEFT_SIGN * (FRONT / self.track_m[0] - REAR / self.track_m[1])
 
     def design(self, q_pa: F64, drag_n: F64, roll_moment_nm: F64) -> F64:
         """(M, 4, 8) :func:`fit_design` of this car."""
@@ -170,16 +173,21 @@ class AeroOffsetFit:
     def step(
         self, complete: bool, y_n: F64, weight: F64, q_pa: float, drag_n: float, roll_moment_nm: float
     ) -> tuple[F64, F64]:
-        """One row of :meth:`update` (the same arithmetic): ((8,) estimate, (4,) offset load variance)."""
-        theta, var = self.update(
-            np.array([complete]),
-            y_n[None],
-            weight[None],
-            np.array([q_pa]),
-            np.array([drag_n]),
-            np.array([roll_moment_nm]),
-        )
-        return theta[0], var[0]
+        """One row of :meth:`update` (the same sums, as (4, 8) matrix products: the live node's
+        per-sample path, where the batched calls' overhead would dominate): ((8,) estimate, (4,) offset
+        load variance)."""
+        if complete:
+            a = self._row
+            a[:, 4] = (0.5 * q_pa) * FRONT
+            a[:, 5] = (0.5 * q_pa) * REAR
+            a[:, 6] = (0.5 / self.wheelbase_m) * drag_n * (REAR - FRONT)
+            a[:, 7] = roll_moment_nm * self._lateral
+            wa = a * (np.asarray(weight, np.float64) / self.kappa)[:, None]
+            self.info = self.info + a.T @ wa
+            self.vec = self.vec + wa.T @ np.asarray(y_n, np.float64)
+            self.rows += 1
+        cov = np.linalg.inv(self.info)
+        return cov @ self.vec, self.offset_load_var(cov)
 
     def offset_load_var(self, cov: F64) -> F64:
         """(..., 4) variance of ``J x_0``, N^2, from (..., 8, 8) covariances of the estimate."""

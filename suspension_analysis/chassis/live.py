@@ -16,11 +16,13 @@ yaw moment) or, for the rigid body, affine plus a quadratic form in the rates, i
 obtained by evaluating the offline function itself on basis inputs once, at construction (exact to
 rounding); the standard deviations, the fusion, the standstill test, the balance flag, the tyre-force
 split, the aero map and the causal filters are the offline functions themselves, called on one row or
-on plain floats (those written with operators only work on both). The two per-sample twins kept for
+on plain floats (those written with operators only work on both). The per-sample twins kept for
 speed are the recursions of :meth:`~suspension_analysis.chassis.loads.CausalRates.step` (scipy's
-``sosfilt`` on one row costs ~20 us) and :meth:`~suspension_analysis.chassis.loads.OffsetCalibration.step`,
-each pinned to its vectorised ``update`` in ``test_chassis_causal``; ``test_chassis_live_step`` checks
-that the whole per-sample path equals :meth:`~LiveChassisEstimator.update` to 1e-9.
+``sosfilt`` on one row costs ~20 us), :meth:`~suspension_analysis.chassis.loads.OffsetCalibration.step`
+and the joint offset / aero fit's :meth:`~suspension_analysis.chassis.aero_fit.AeroOffsetFit.step`
+(~20 us a sample), each pinned to its vectorised ``update`` in ``test_chassis_causal`` (the last in
+``test_chassis_aero_fit``); ``test_chassis_live_step`` checks that the whole per-sample path equals
+:meth:`~LiveChassisEstimator.update` to 1e-9.
 """
 
 from __future__ import annotations
