@@ -206,13 +206,13 @@ def agreement(run: dict[str, Any]) -> Agreement:
 
 
 @pytest.mark.parametrize(
-    ("run", "offsets"), [("graph_run", "model_mean"), ("sample_run", "window")], ids=["no_standstill", "sample"]
+    ("run", "offsets"), [("graph_run", "aero_fit"), ("sample_run", "window")], ids=["no_standstill", "sample"]
 )
 def test_live_results_agree_with_bag_to_report_within_causal_vs_smoother(
     run: str, offsets: str, request: pytest.FixtureRequest
 ) -> None:
     """Corner loads and slip angles: the live nodes against the offline door, on a bag that never stands
-    still (offsets matched to the model loads) and on one that starts parked (standstill offsets)."""
+    still (offsets fitted jointly with the aero coefficients) and on one that starts parked (standstill offsets)."""
     a = agreement(request.getfixturevalue(run))
     assert a.offset_source == offsets
     failures = a.failures(("fz_", "slip_"))

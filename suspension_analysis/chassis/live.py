@@ -16,11 +16,13 @@ yaw moment) or, for the rigid body, affine plus a quadratic form in the rates, i
 obtained by evaluating the offline function itself on basis inputs once, at construction (exact to
 rounding); the standard deviations, the fusion, the standstill test, the balance flag, the tyre-force
 split, the aero map and the causal filters are the offline functions themselves, called on one row or
-on plain floats (those written with operators only work on both). The two per-sample twins kept for
+on plain floats (those written with operators only work on both). The per-sample twins kept for
 speed are the recursions of :meth:`~suspension_analysis.chassis.loads.CausalRates.step` (scipy's
-``sosfilt`` on one row costs ~20 us) and :meth:`~suspension_analysis.chassis.loads.OffsetCalibration.step`,
-each pinned to its vectorised ``update`` in ``test_chassis_causal``; ``test_chassis_live_step`` checks
-that the whole per-sample path equals :meth:`~LiveChassisEstimator.update` to 1e-9.
+``sosfilt`` on one row costs ~20 us), :meth:`~suspension_analysis.chassis.loads.OffsetCalibration.step`
+and the joint offset / aero fit's :meth:`~suspension_analysis.chassis.aero_fit.AeroOffsetFit.step`
+(~20 us a sample), each pinned to its vectorised ``update`` in ``test_chassis_causal`` (the last in
+``test_chassis_aero_fit``); ``test_chassis_live_step`` checks that the whole per-sample path equals
+:meth:`~LiveChassisEstimator.update` to 1e-9.
 """
 
 from __future__ import annotations
@@ -36,15 +38,16 @@ from suspension_analysis.chassis._checks import F64
 from suspension_analysis.chassis.balance import balance_flag, balance_state
 from suspension_analysis.chassis.forces import split_tyre_forces, tyre_forces, yaw_moment
 from suspension_analysis.chassis.loads import (
-    MODEL_MEAN_OFFSET_REL_STD,
     CausalRates,
+    FitRows,
     OffsetCalibration,
+    aero_drag,
     fuse_loads,
     hold_missing,
     is_standstill,
     model_corner_loads,
     model_load_std,
-    offset_jacobian,
+    no_aero_loads,
     offset_loads,
     rate_cutoff_hz,
     standstill_mask,
@@ -54,9 +57,15 @@ from suspension_analysis.chassis.model import (
     ChassisOptions,
     aero_map_inputs,
     arb_roll_stiffness,
+    fit_rows,
+    given_static_travel,
     load_transfer_params,
+    offset_fit,
+    roll_moment,
+    vehicle_offset_jacobian,
 )
 from suspension_analysis.chassis.model_errors import ChassisModelError
+from suspension_analysis.chassis.plausibility import FitMonitor, lifted_loads
 from suspension_analysis.chassis.ride_height import (
     RideHeights,
     axle_ride_heights,
@@ -69,6 +78,9 @@ from suspension_analysis.chassis.rigid_body import (
     point_acceleration,
 )
 from suspension_analysis.chassis.vehicle import Vehicle
+
+MONITOR_BATCH = 200
+"""Per-sample rows buffered before they are added to the vehicle-fit monitor (one numpy call per batch)."""
 
 _NAN4 = np.full(4, np.nan)
 _NAN4.setflags(write=False)  # shared by the per-sample results where nothing is estimable
@@ -136,11 +148,11 @@ class LiveChassisEstimator:
     :class:`~suspension_analysis.chassis.loads.OffsetCalibration`: ``options.static_damper_travel_m`` if
     given, else the median reading over the first ``options.calibration_samples`` complete standstill
     samples, else (a car already running when the node starts, or a node restarted mid-session) the
-    offsets that make the mean potentiometer loads so far equal the mean model loads, once
-    ``options.model_mean_after_s`` of complete readings have been seen, with the extra uncertainty of
-    :data:`loads.MODEL_MEAN_OFFSET_REL_STD`. Until then the potentiometer loads are NaN and the model
-    alone is published. :attr:`calibration_source` says which. With a ride-height aero map in the
-    vehicle file the downforce takes the map's CzA at the potentiometer ride heights, as offline (see
+    running joint fit of the offsets with the aero coefficients (:mod:`~suspension_analysis.chassis.aero_fit`,
+    recursive least squares), once ``options.model_mean_after_s`` of complete readings have been seen,
+    with the fit's offset variance in the potentiometer σ. Until then the potentiometer loads are NaN and
+    the model alone is published. :attr:`calibration_source` says which. With a ride-height aero map in
+    the vehicle file the downforce takes the map's CzA at the potentiometer ride heights, as offline (see
     :func:`~suspension_analysis.chassis.model.aero_map_inputs`). ``analyse_chassis(..., causal=True)``
     runs the same filters and rule over a whole session and gives the same loads.
     """
@@ -154,30 +166,21 @@ class LiveChassisEstimator:
         self._alpha = CausalDifferentiator(fs_hz, min(self.options.alpha_cutoff_hz, 0.4 * fs_hz), 3)
         self._rates = CausalRates(fs_hz, rate_cutoff_hz(fs_hz, self.options.travel_cutoff_hz), 4)
         self.fz0 = vehicle.static_corner_loads_n()
-        sus = vehicle.suspension
-        self._j_off = offset_jacobian(
-            sus.motion_ratio,
-            sus.wheel_rate_n_per_m,
-            (float(vehicle.geometry.track_m[0]), float(vehicle.geometry.track_m[1])),
-            arb_roll_stiffness(vehicle),
+        self._j_off = vehicle_offset_jacobian(vehicle)
+        self.calibration = OffsetCalibration(
+            self._j_off,
+            self.options.calibration_samples,
+            max(1, int(round(self.options.model_mean_after_s * fs_hz))),
+            given_static_travel(vehicle, self.options),
+            offset_fit(vehicle, self.options, fs_hz),
         )
-        given = self.options.static_damper_travel_m
-
-        def rule() -> OffsetCalibration:
-            return OffsetCalibration(
-                self._j_off,
-                self.options.calibration_samples,
-                max(1, int(round(self.options.model_mean_after_s * fs_hz))),
-                None if given is None else np.asarray(given, np.float64),
-            )
-
-        self.calibration = rule()
-        # With an aero map, analyse_chassis first calibrates against the model at the constant CzA, takes
-        # the ride heights of those potentiometer loads to the map, and calibrates again against the
-        # model with the map's CzA: two running rules (equal once the offsets are static).
+        self.lifted_samples = 0
+        """Samples with at least one wheel lifted (negative load estimate, published as 0)."""
+        self.fit_monitor = FitMonitor(self.fz0)
+        self._monitor_rows: list[tuple[F64, F64, F64, F64, F64]] = []  # per-sample rows, added in batches
         self._aero_map = vehicle.aero.ride_height_map
-        self._calibration_const_aero = rule() if self._aero_map is not None else None
-        self._mm_var = np.square(MODEL_MEAN_OFFSET_REL_STD * self.fz0)
+        self._drag_height = self.params.drag_height
+        self._wheelbase = vehicle.geometry.wheelbase_m
         self._xd_hold = np.zeros(4)  # last reading of each damper (rate input through a gap)
         self._last_t: float | None = None
         self._s_last_t: float | None = None
@@ -190,14 +193,36 @@ class LiveChassisEstimator:
 
     @property
     def calibration_source(self) -> str:
-        """Where the potentiometer offsets come from: ``"static"`` (given or a standstill), ``"model_mean"``
-        (matched to the model loads' mean so far) or ``"none"`` yet (potentiometer loads NaN)."""
+        """Where the potentiometer offsets come from: ``"static"`` (given or a standstill), ``"aero_fit"``
+        (the running joint fit with the aero coefficients) or ``"none"`` yet (potentiometer loads NaN)."""
         return self.calibration.source
 
     @property
     def potentiometer_offsets_m(self) -> F64:
         """(4,) damper readings taken as static now, m (NaN while :attr:`calibration_source` is ``"none"``)."""
         return self.calibration.offsets_m
+
+    def vehicle_fit_warnings(self) -> list[str]:
+        """The vehicle file does not fit the data so far (:class:`plausibility.FitMonitor`; empty: it fits)."""
+        self._flush_monitor()
+        return self.fit_monitor.warnings()
+
+    @property
+    def aero_estimate(self) -> tuple[float, float, float] | None:
+        """(CzA front m^2, CzA rear m^2, drag height m) of the running joint fit, or None (static offsets
+        or no fit yet)."""
+        cal = self.calibration
+        if cal.source != "aero_fit" or cal.fit is None:
+            return None
+        th = cal.fit.estimate
+        return float(th[4]), float(th[5]), float(th[6])
+
+    def _flush_monitor(self) -> None:
+        """Add the buffered per-sample rows to :attr:`fit_monitor` as one chunk."""
+        if self._monitor_rows:
+            cols = [np.array(c) for c in zip(*self._monitor_rows, strict=True)]
+            self.fit_monitor.update(cols[0], cols[1], cols[2], cols[3], cols[4])
+            self._monitor_rows = []
 
     def reset(self) -> None:
         """Forget the filter states (after a gap or a time jump); the calibration is kept."""
@@ -355,20 +380,34 @@ class LiveChassisEstimator:
             # suspension_loads: a missing travel spoils its own corner and, through the anti-roll
             # bar term, the other corner of its axle.
             axle_ok = np.repeat(good[0::2] & good[1::2], 2)
-            if self._calibration_const_aero is not None and self._aero_map is not None:
-                # The aero map at the ride heights of the potentiometer loads calibrated against the
-                # constant-CzA model (analyse_chassis), then the model at the map's CzA.
-                off0, mm0 = self._calibration_const_aero.step(still, xd, base - model)
-                pot0, _, xw0 = self._pot_step(off0, mm0, base, xd, axle_ok)
-                xin, fin = aero_map_inputs(xw0, pot0, self.fz0)
+            drag = aero_drag(speed, self.params.drag_area_m2, self.params.air_density_kg_m3)
+            m0, s0 = no_aero_loads(
+                model, groups[0], groups[1], groups[2], drag, self._drag_height, self._wheelbase, self._model_std_kw
+            )
+            rows = FitRows(
+                m0[None],
+                s0[None],
+                np.array([0.5 * self.params.air_density_kg_m3 * v2]),
+                np.array([drag]),
+                roll_moment(self.params, np.array([fy])),
+            )
+            offset, _, off_var = self.calibration.step(still, xd, base, rows)
+            pot, pot_std, xw = self._pot_step(offset, off_var, base, xd, axle_ok)
+            if self._aero_map is not None:
+                # The aero map at the potentiometer ride heights (analyse_chassis), then the model at
+                # the map's CzA.
+                xin, fin = aero_map_inputs(xw, pot, self.fz0)
                 rh_f, rh_r = (self._m_axle_rh @ np.concatenate([[1.0], xin, fin])).tolist()
                 cza_f, cza_r = self._aero_map.cza_axles(rh_f, rh_r)
                 groups = self._model_groups(fx, fy, fz, v2, float(cza_f), float(cza_r))
                 model = groups.sum(axis=0)
-            offset, model_mean = self.calibration.step(still, xd, base - model)
-            pot, pot_std, xw = self._pot_step(offset, model_mean, base, xd, axle_ok)
         model_std = model_load_std(groups[0], groups[1], groups[2], **self._model_std_kw)
         fused, fused_std = fuse_loads(model, model_std, pot, pot_std)
+        self._monitor_rows.append((fused, model, model_std, pot, pot_std))
+        if len(self._monitor_rows) >= MONITOR_BATCH:
+            self._flush_monitor()
+        fused, lifted = lifted_loads(fused)  # a negative load is a lifted wheel: 0, its σ kept
+        self.lifted_samples += int(lifted.any())
         fx_t, fy_t, fx_std, fy_std = self._tyre_forces(fx, fy, mz_req, speed, fused.tolist())
         mz = sum(c * f for c, f in zip(self._yaw_coef, fx_t + fy_t, strict=True))
         flag = balance_state(mz, wz, opt.balance_threshold_nm, opt.yaw_rate_min_rps)
@@ -405,14 +444,14 @@ class LiveChassisEstimator:
         return (self._m_model @ np.array([1.0, fx, fy, fz, v2, v2 * cla_f, v2 * cla_r])).reshape(3, 4)
 
     def _pot_step(
-        self, offset: F64, model_mean: bool, base: F64, xd: F64, axle_ok: npt.NDArray[np.bool_]
+        self, offset: F64, offset_var: F64, base: F64, xd: F64, axle_ok: npt.NDArray[np.bool_]
     ) -> tuple[F64, F64, F64]:
         """(4,) potentiometer loads, their 1-sigma and wheel travel for one sample from the zero-offset
         loads ``base`` (finite: ``axle_ok`` says where the readings allow a load) and the offsets."""
         if not np.isfinite(offset).all():
             return _NAN4, _NAN4, _NAN4
         return self._offset_loads(
-            np.where(axle_ok, base, np.nan), offset, xd, self._mm_var if model_mean else 0.0
+            np.where(axle_ok, base, np.nan), offset, xd, offset_var
         )
 
     def _offset_loads(self, base: F64, offset: F64, xd: F64, offset_var: F64 | float) -> tuple[F64, F64, F64]:
@@ -452,12 +491,11 @@ class LiveChassisEstimator:
         )
         return _quad4(fxw), _quad4(fyw), _quad4(fxs), _quad4(fys)
 
-    def _pot_chunk(
-        self, offset: F64, model_mean: npt.NDArray[np.bool_], base: F64, xd: F64
-    ) -> tuple[F64, F64, F64]:
+    def _pot_chunk(self, offset: F64, offset_var: F64, base: F64, xd: F64) -> tuple[F64, F64, F64]:
         """(M, 4) potentiometer loads, their 1-sigma and wheel travel of a chunk from the zero-offset
-        loads ``base`` and the (M, 4) offsets (rows NaN while the offsets are unknown)."""
-        return self._offset_loads(base, offset, xd, np.where(model_mean[:, None], self._mm_var[None, :], 0.0))
+        loads ``base``, the (M, 4) offsets (rows NaN while the offsets are unknown) and the (M, 4)
+        variance of their load, N^2."""
+        return self._offset_loads(base, offset, xd, offset_var)
 
     def update(
         self,
@@ -506,16 +544,18 @@ class LiveChassisEstimator:
             self._xd_hold = held[-1].copy()
             vw, aw = self._rates.update(t, held * mr)
             base = self._suspension_loads(xd * mr, vw, aw, f_cz, f[:, :2])  # zero offsets; NaN spoils its axle
-            if self._calibration_const_aero is not None and self._aero_map is not None:
-                # The aero map's CzA at the ride heights of the constant-CzA calibration (see step()).
-                off0, mm0 = self._calibration_const_aero.update(still, xd, base - model.total_n)
-                pot0, _, xw0 = self._pot_chunk(off0, mm0, base, xd)
-                rh0 = self._ride(*aero_map_inputs(xw0, pot0, self.fz0))
+            rows = fit_rows(self.params, model, speed, f[:, 1], model_kw)
+            offset, _, off_var = self.calibration.update(still, xd, base, rows)
+            pot, pot_std, xw = self._pot_chunk(offset, off_var, base, xd)
+            if self._aero_map is not None:
+                # The aero map's CzA at the potentiometer ride heights (see step()).
+                rh0 = self._ride(*aero_map_inputs(xw, pot, self.fz0))
                 cza_f, cza_r = self._aero_map.cza_axles(*axle_ride_heights(rh0.ride_height_m))
                 model = model_corner_loads(f, speed, self.params, cl_a_front_m2=cza_f, cl_a_rear_m2=cza_r, **model_kw)
-            offset, model_mean = self.calibration.update(still, xd, base - model.total_n)
-            pot, pot_std, xw = self._pot_chunk(offset, model_mean, base, xd)
         fz, fz_std = fuse_loads(model.total_n, model.std_n, pot, pot_std)
+        self.fit_monitor.update(fz, model.total_n, model.std_n, pot, pot_std)
+        fz, lifted = lifted_loads(fz)  # a negative load is a lifted wheel: 0, its σ kept
+        self.lifted_samples += int(lifted.any(axis=1).sum())
         forces = tyre_forces(
             f,
             mz_req,

@@ -13,6 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
+from suspension_analysis.chassis.aero_fit import AeroOffsetFit, AeroPrior
 from suspension_analysis.chassis.balance import (
     PhaseBalance,
     balance_flag,
@@ -21,15 +22,21 @@ from suspension_analysis.chassis.balance import (
 )
 from suspension_analysis.chassis.forces import TyreForces, tyre_forces, yaw_moment
 from suspension_analysis.chassis.loads import (
+    FitRows,
     LoadTransferParams,
     ModelLoads,
     PotentiometerLoads,
+    aero_drag,
     fuse_loads,
+    measured_downforce,
     model_corner_loads,
+    no_aero_loads,
+    offset_jacobian,
     potentiometer_corner_loads,
     standstill_mask,
 )
 from suspension_analysis.chassis.model_errors import ChassisModelError
+from suspension_analysis.chassis.plausibility import lifted_loads, vehicle_fit_warnings
 from suspension_analysis.chassis.ride_height import (
     RideHeights,
     axle_ride_heights,
@@ -75,14 +82,17 @@ class ChassisOptions:
         standstill_speed_mps: speed below which a sample can calibrate the potentiometer offsets.
         calibration_samples: complete standstill samples whose median reading gives the offsets (the
             first that many live and causal, all of them offline, when there are that many).
-        model_mean_after_s: without a standstill, the offsets match the mean potentiometer loads to the
-            model's: over the whole session offline, over the samples so far live and causal, once this
-            many seconds of complete readings have been seen.
+        model_mean_after_s: without a standstill or static readings, the offsets come from the joint
+            fit with the aero coefficients (:mod:`aero_fit`): over the whole session offline, over the
+            samples so far live and causal, once this many seconds of complete readings have been seen.
+        aero_fit_correlation_s: time over which the joint fit's residuals (model errors) stay
+            correlated, s: the data of that many seconds count as one independent row.
         calibration_window_s: optional (start, end) in session seconds whose samples calibrate instead of
             the standstill ones (offline only; all of the window's samples count, at most
             ``calibration_samples`` of them causally). It outranks ``static_damper_travel_m``.
         static_damper_travel_m: optional damper readings at static load (e.g. zeroed on the set-up pad),
-            m: the offsets, when given (no standstill or model-mean offsets then).
+            m: the offsets, when given (no standstill or fitted offsets then); unset, the vehicle file's
+            ``sensors.potentiometer_static_m`` when it has them.
         travel_cutoff_hz: low-pass cut-off of the travel rates (damping and unsprung-inertia terms of
             the potentiometer loads), Hz, at most 0.4 fs: zero-phase offline, causal live (the same
             2nd-order Butterworth, see :class:`loads.CausalRates`).
@@ -113,6 +123,7 @@ class ChassisOptions:
     standstill_speed_mps: float = 0.3
     calibration_samples: int = 100
     model_mean_after_s: float = 2.0
+    aero_fit_correlation_s: float = 0.5
     calibration_window_s: tuple[float, float] | None = None
     static_damper_travel_m: tuple[float, float, float, float] | None = None
     travel_cutoff_hz: float = 60.0
@@ -158,9 +169,70 @@ def load_transfer_params(vehicle: Vehicle, include_tyre_roll_stiffness: bool = T
         cl_a_rear_m2=float(vehicle.aero.cza_m2[1]),
         air_density_kg_m3=vehicle.aero.air_density_kg_per_m3,
         drag_area_m2=vehicle.aero.cda_m2,
+        drag_height_m=vehicle.drag_height_m(),
         unsprung_axle_kg=(float(vehicle.mass.unsprung_kg[0]), float(vehicle.mass.unsprung_kg[1])),
         unsprung_height_m=(float(vehicle.tyres.loaded_radius_m[0]), float(vehicle.tyres.loaded_radius_m[1])),
     )
+
+
+def given_static_travel(vehicle: Vehicle, options: ChassisOptions) -> F64 | None:
+    """(4,) damper readings at static load, m: the options', else the vehicle file's, else None."""
+    if options.static_damper_travel_m is not None:
+        return np.asarray(options.static_damper_travel_m, np.float64)
+    s = vehicle.sensors.potentiometer_static_m
+    return None if s is None else np.asarray(s, np.float64)
+
+
+def vehicle_offset_jacobian(vehicle: Vehicle) -> F64:
+    """(4, 4) :func:`loads.offset_jacobian` of the vehicle file."""
+    sus, g = vehicle.suspension, vehicle.geometry
+    return offset_jacobian(
+        sus.motion_ratio,
+        sus.wheel_rate_n_per_m,
+        (float(g.track_m[0]), float(g.track_m[1])),
+        arb_roll_stiffness(vehicle),
+    )
+
+
+def offset_fit(vehicle: Vehicle, options: ChassisOptions, fs_hz: float) -> AeroOffsetFit:
+    """A fresh joint offset / aero fit: prior at the vehicle file's CzA and drag height, residuals
+    correlated over ``options.aero_fit_correlation_s``."""
+    prior = AeroPrior.of(float(vehicle.aero.cza_m2[0]), float(vehicle.aero.cza_m2[1]), vehicle.drag_height_m())
+    kappa = max(1.0, options.aero_fit_correlation_s * fs_hz)
+    g = vehicle.geometry
+    return AeroOffsetFit(
+        vehicle_offset_jacobian(vehicle), g.wheelbase_m, prior, kappa, (float(g.track_m[0]), float(g.track_m[1]))
+    )
+
+
+def fit_rows(
+    params: LoadTransferParams, model: ModelLoads, speed_mps: F64, specific_force_y: F64, std_kw: dict[str, float]
+) -> FitRows:
+    """The joint fit's inputs (:class:`loads.FitRows`) from the model loads, the speed, m/s, and the
+    lateral specific force at the CoG, m/s^2 (each (N,))."""
+    drag = np.asarray(aero_drag(speed_mps, params.drag_area_m2, params.air_density_kg_m3), np.float64)
+    a, b, _, _ = params.geometry
+    m0, s0 = no_aero_loads(
+        model.total_n,
+        model.static_n + model.vertical_n,
+        model.longitudinal_n + model.lateral_n,
+        model.aero_n,
+        drag,
+        params.drag_height,
+        a + b,
+        std_kw,
+    )
+    q = 0.5 * params.air_density_kg_m3 * np.square(speed_mps)
+    systematic = (
+        (model.static_n + model.vertical_n, std_kw["rel_std_static"]),
+        (model.longitudinal_n + model.lateral_n, std_kw["rel_std_transfer"]),
+    )
+    return FitRows(m0, s0, q, drag, roll_moment(params, specific_force_y), systematic)
+
+
+def roll_moment(params: LoadTransferParams, specific_force_y: F64 | float) -> F64:
+    """Roll moment of the lateral inertia about the road, ``m h f_y``, N m (float or array)."""
+    return np.asarray(params.mass_kg * params.cog_height_m * specific_force_y)
 
 
 def aero_map_inputs(wheel_travel_m: F64, pot_fz_n: F64, static_fz_n: F64) -> tuple[F64, F64]:
@@ -199,6 +271,10 @@ class ChassisResult:
         corner_inertia_kgm2: (4, 3, 3) the whole car's inertia about each tyre contact (parallel axis),
             body axes, as the study tabulates them.
         notes: what was assumed or left out, for the report.
+        lifted: (N, 4) wheels whose load estimate was negative: published as 0 in ``fz_n`` (σ kept).
+        warnings: the vehicle file does not fit the data (:func:`plausibility.vehicle_fit_warnings`).
+        downforce_pot_n: (N, 2) front, rear axle downforce the potentiometers see, N
+            (:func:`loads.measured_downforce`; NaN without travel data).
     """
 
     t_s: F64
@@ -226,6 +302,9 @@ class ChassisResult:
     inertia_world_kgm2: F64 = field(default_factory=lambda: np.zeros((0, 3, 3)))
     corner_inertia_kgm2: F64 = field(default_factory=lambda: np.zeros((4, 3, 3)))
     notes: list[str] = field(default_factory=list)
+    lifted: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros((0, 4), bool))
+    warnings: list[str] = field(default_factory=list)
+    downforce_pot_n: F64 = field(default_factory=lambda: np.zeros((0, 2)))
 
 
 def _fill_gaps(x: F64) -> F64:
@@ -331,10 +410,11 @@ def analyse_chassis(
     kt = vehicle.tyres.vertical_stiffness_n_per_m
 
     pot: PotentiometerLoads | None = None
+    downforce_pot = np.full((n, 2), np.nan)
     if travel is not None:
         # One offset rule (loads.session_offsets, causal loads.OffsetCalibration): a calibration window
         # if given, else the static travel if given, else the standstill samples, else the model mean.
-        static_travel = opt.static_damper_travel_m
+        static_travel = given_static_travel(vehicle, opt)
         n_cal = opt.calibration_samples
         if opt.calibration_window_s is not None:
             t_rel = t - t[0]
@@ -344,7 +424,9 @@ def analyse_chassis(
         else:
             cal = standstill_mask(speed, f, opt.standstill_speed_mps)
 
-        def pot_loads(model_fz: F64) -> PotentiometerLoads:
+        fs_fit = 1.0 / float(np.median(np.diff(t))) if n > 1 else 1.0
+
+        def pot_loads(rows: FitRows) -> PotentiometerLoads:
             return potentiometer_corner_loads(
                 t,
                 travel,
@@ -361,30 +443,34 @@ def analyse_chassis(
                 unsprung_height_m=np.repeat(vehicle.tyres.loaded_radius_m, 2),
                 specific_force_xy=f[:, :2],
                 wheelbase_m=geo.wheelbase_m,
-                model_fz_n=model_fz,
+                fit_rows=rows,
+                aero_fit=offset_fit(vehicle, opt, fs_fit),
                 rate_cutoff=opt.travel_cutoff_hz,
                 travel_noise_std_m=opt.pot_noise_std_m,
                 rel_std_rate=opt.pot_rel_std_rate,
                 std_damper_n=opt.pot_std_damper_n,
                 causal=causal,
                 calibration_samples=n_cal,
-                model_mean_after_s=opt.model_mean_after_s,
+                fit_after_s=opt.model_mean_after_s,
             )
 
-        pot = pot_loads(model.total_n)
+        # The joint fit's rows hold the model without its aero: the same with the map's CzA.
+        rows = fit_rows(params, model, speed, f[:, 1], model_kw)
+        pot = pot_loads(rows)
+        downforce_pot = measured_downforce(pot.total_n, rows, params.drag_height, geo.wheelbase_m)
         aero_map = vehicle.aero.ride_height_map
         if aero_map is not None:
             # Downforce depends on ride height: evaluate the map at the potentiometer ride heights and
-            # redo the model; offsets matched to the model's mean are then matched again to the new
-            # model (causal: any sample may have been on them before a standstill).
+            # redo the model.
             xw0, fz_pot0 = aero_map_inputs(pot.wheel_travel_m, pot.total_n, fz0)
             rh0 = ride_heights_from_potentiometers(xw0, fz_pot0, fz0, kt, corners, geo.ride_height_points_m)
             cza_f, cza_r = aero_map.cza_axles(*axle_ride_heights(rh0.ride_height_m))
             model = model_corner_loads(f, speed, params, cl_a_front_m2=cza_f, cl_a_rear_m2=cza_r, **model_kw)
-            if static_travel is None and (causal or pot.offset_source == "model_mean"):
-                pot = pot_loads(model.total_n)
-        if pot.offset_source == "model_mean":
-            notes.append("no standstill found: potentiometer offsets matched to the model's session mean")
+        if pot.offset_source == "aero_fit":
+            notes.append(
+                "no standstill and no static potentiometer readings: offsets fitted jointly with the aero "
+                "coefficients over the session"
+            )
         fz, fz_std = fuse_loads(model.total_n, model.std_n, pot.total_n, pot.std_n)
     else:
         notes.append(
@@ -393,6 +479,12 @@ def analyse_chassis(
         )
         fz, fz_std = model.total_n.copy(), model.std_n.copy()
 
+    fz_raw = fz
+    warnings = vehicle_fit_warnings(
+        fz_raw, model.total_n, model.std_n, None if pot is None else pot.total_n,
+        None if pot is None else pot.std_n, fz0,
+    )  # fmt: skip
+    fz, lifted = lifted_loads(fz_raw)
     forces = tyre_forces(
         f,
         moment[:, 2],
@@ -485,4 +577,7 @@ def analyse_chassis(
         rotate_inertia(rot, vehicle.mass.inertia_kgm2),
         parallel_axis(vehicle.mass.inertia_kgm2, vehicle.mass.total_kg, corners),
         notes,
+        lifted,
+        warnings,
+        downforce_pot,
     )
