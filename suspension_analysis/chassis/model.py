@@ -318,41 +318,20 @@ def _fill_gaps(x: F64) -> F64:
     return out
 
 
-def analyse_chassis(
-    vehicle: Vehicle,
+def _checked_inputs(
     t_s: npt.ArrayLike,
     omega_body_rps: npt.ArrayLike,
     specific_force_imu_mps2: npt.ArrayLike,
     rotation: npt.ArrayLike,
     velocity_enu_mps: npt.ArrayLike,
-    damper_travel_m: npt.ArrayLike | None = None,
-    options: ChassisOptions | None = None,
-    causal: bool = False,
-) -> ChassisResult:
-    """Run the chassis model over a whole session.
-
-    Offline best estimate by default: zero-phase derivatives, offsets from the whole session. With
-    ``causal`` the loads are what the live estimator (:class:`~suspension_analysis.chassis.live.LiveChassisEstimator`)
-    publishes sample by sample: its causal angular-acceleration and travel-rate filters and its offset
-    rule as the samples arrive (``test_chassis_causal`` pins the two equal).
-
-    Args:
-        vehicle: the car.
-        t_s: (N,) time, s, strictly increasing, nearly uniform (the IMU stamps).
-        omega_body_rps: (N, 3) bias-corrected body rates, rad/s.
-        specific_force_imu_mps2: (N, 3) bias-corrected specific force at the IMU, body frame, m/s^2; it is
-            moved to the CoG with the IMU lever arm of the vehicle file.
-        rotation: (N, 3, 3) body-to-ENU rotation (fused attitude).
-        velocity_enu_mps: (N, 3) fused CoG velocity, ENU, m/s.
-        damper_travel_m: optional (N, 4) potentiometer readings at the same stamps, m, bump positive.
-        options: :class:`ChassisOptions`.
-        causal: the live estimator's causal filters and offsets (see above).
+    damper_travel_m: npt.ArrayLike | None,
+) -> tuple[F64, F64, F64, F64, F64, F64 | None]:
+    """The inputs of :func:`analyse_chassis` as checked float arrays: (t, omega, specific force, rotation,
+    velocity, travel); travel None when not given or all NaN.
 
     Raises:
         ChassisModelError: bad shapes, non-finite or non-increasing time.
     """
-    opt = options or ChassisOptions()
-    notes: list[str] = []
     t = as_array("t_s", t_s, (None,))
     check_time(t)
     w = as_array("omega_body_rps", omega_body_rps, (None, 3))
@@ -375,7 +354,16 @@ def analyse_chassis(
     ):
         if not np.all(np.isfinite(arr)):
             raise ChassisModelError(f"{name} has non-finite values")
+    return t, w, f_imu, rot, v_enu, travel
 
+
+def _body_kinematics(
+    vehicle: Vehicle, opt: ChassisOptions, t: F64, w: F64, f_imu: F64, causal: bool
+) -> tuple[F64, F64, F64, F64, F64]:
+    """Angular acceleration (N, 3) rad/s^2, the specific force moved to the CoG (N, 3) m/s^2, the vertical
+    specific force at the four corners (N, 4) m/s^2 and the Newton-Euler force (N, 3) N and moment (N, 3)
+    N m about the CoG, body axes."""
+    n = t.size
     geo = vehicle.geometry
     corners = geo.corners_m
     # Two bandwidths: the body moments (yaw balance, Fy split, yaw moment) follow the path and are
@@ -399,16 +387,34 @@ def analyse_chassis(
     # vertical specific force at the four corners (potentiometer loads, transmissibility)
     f_corner_z = point_acceleration(f, w, alpha_fast, corners)[:, :, 2]
     force, moment = newton_euler(vehicle.mass.total_kg, f, vehicle.mass.inertia_kgm2, w, alpha)
-    # R^T v as three row-scaled adds (einsum over the (N, 3, 3) stack is several times slower)
-    v_body = v_enu[:, 0, None] * rot[:, 0, :] + v_enu[:, 1, None] * rot[:, 1, :] + v_enu[:, 2, None] * rot[:, 2, :]
-    speed = np.linalg.norm(v_enu, axis=1)
+    return alpha, f, f_corner_z, force, moment
 
-    params = load_transfer_params(vehicle, opt.include_tyre_roll_stiffness)
+
+def _fused_loads(
+    vehicle: Vehicle,
+    opt: ChassisOptions,
+    t: F64,
+    travel: F64 | None,
+    f: F64,
+    f_corner_z: F64,
+    speed: F64,
+    params: LoadTransferParams,
+    model: ModelLoads,
+    causal: bool,
+    notes: list[str],
+) -> tuple[ModelLoads, PotentiometerLoads | None, F64, F64, F64]:
+    """The potentiometer loads (offsets by the one offset rule) fused with the model's.
+
+    Returns (model loads, redone at the potentiometer ride heights when the vehicle has an aero map;
+    potentiometer loads or None without travel; (N, 4) fused Fz and its 1-sigma, N; (N, 2) axle downforce
+    the potentiometers see, N). Appends what it assumed to ``notes``.
+    """
+    n = t.size
+    geo = vehicle.geometry
+    corners = geo.corners_m
     model_kw = opt.model_std_kw
-    model = model_corner_loads(f, speed, params, **model_kw)
     fz0 = vehicle.static_corner_loads_n()
     kt = vehicle.tyres.vertical_stiffness_n_per_m
-
     pot: PotentiometerLoads | None = None
     downforce_pot = np.full((n, 2), np.nan)
     if travel is not None:
@@ -479,32 +485,32 @@ def analyse_chassis(
         )
         fz, fz_std = model.total_n.copy(), model.std_n.copy()
 
-    fz_raw = fz
-    warnings = vehicle_fit_warnings(
-        fz_raw, model.total_n, model.std_n, None if pot is None else pot.total_n,
-        None if pot is None else pot.std_n, fz0,
-    )  # fmt: skip
-    fz, lifted = lifted_loads(fz_raw)
-    forces = tyre_forces(
-        f,
-        moment[:, 2],
-        speed,
-        fz,
-        vehicle.mass.total_kg,
-        corners,
-        vehicle.aero.cda_m2,
-        vehicle.aero.air_density_kg_per_m3,
-        vehicle.drivetrain.drive_front_fraction,
-        vehicle.drivetrain.brake_balance_front,
-        fx_yaw_coupling=opt.fx_yaw_coupling,
-    )
-    mz = yaw_moment(forces.fx_n, forces.fy_n, corners, opt.fx_yaw_coupling)
-    flag = balance_flag(mz, w[:, 2], opt.balance_threshold_nm, opt.yaw_rate_min_rps)
-    phase = corner_phases(
-        t, speed, f[:, 1], opt.corner_ay_min_mps2, opt.corner_min_duration_s, opt.apex_fraction
-    )
-    pb = phase_balance(t, phase, flag)
+    return model, pot, fz, fz_std, downforce_pot
 
+
+def _ride_and_spectra(
+    vehicle: Vehicle,
+    opt: ChassisOptions,
+    t: F64,
+    v_enu: F64,
+    w: F64,
+    rot: F64,
+    f_corner_z: F64,
+    pot: PotentiometerLoads | None,
+    fz: F64,
+    notes: list[str],
+) -> tuple[RideHeights, RideHeights, F64, list[Transmissibility] | None, list[DamperHistogram] | None]:
+    """Ride heights (potentiometers, or kinematic without travel), the kinematic cross-check and its
+    (4,) RMS difference, m, and from the potentiometers the transmissibility and damper histograms.
+
+    Raises:
+        ChassisModelError: no travel data and fewer than 30 samples.
+    """
+    n = t.size
+    geo = vehicle.geometry
+    corners = geo.corners_m
+    fz0 = vehicle.static_corner_loads_n()
+    kt = vehicle.tyres.vertical_stiffness_n_per_m
     ride_kin = (
         ride_heights_kinematic(t, v_enu, w, rot, geo.ride_height_points_m, opt.kinematic_highpass_hz)
         if n >= 30
@@ -545,12 +551,92 @@ def analyse_chassis(
             raise ChassisModelError("ride heights without travel data need at least 30 samples")
         ride = ride_kin
 
+    return ride, ride if ride_kin is None else ride_kin, check, trans, damp
+
+
+def analyse_chassis(
+    vehicle: Vehicle,
+    t_s: npt.ArrayLike,
+    omega_body_rps: npt.ArrayLike,
+    specific_force_imu_mps2: npt.ArrayLike,
+    rotation: npt.ArrayLike,
+    velocity_enu_mps: npt.ArrayLike,
+    damper_travel_m: npt.ArrayLike | None = None,
+    options: ChassisOptions | None = None,
+    causal: bool = False,
+) -> ChassisResult:
+    """Run the chassis model over a whole session.
+
+    Offline best estimate by default: zero-phase derivatives, offsets from the whole session. With
+    ``causal`` the loads are what the live estimator (:class:`~suspension_analysis.chassis.live.LiveChassisEstimator`)
+    publishes sample by sample: its causal angular-acceleration and travel-rate filters and its offset
+    rule as the samples arrive (``test_chassis_causal`` pins the two equal).
+
+    Args:
+        vehicle: the car.
+        t_s: (N,) time, s, strictly increasing, nearly uniform (the IMU stamps).
+        omega_body_rps: (N, 3) bias-corrected body rates, rad/s.
+        specific_force_imu_mps2: (N, 3) bias-corrected specific force at the IMU, body frame, m/s^2; it is
+            moved to the CoG with the IMU lever arm of the vehicle file.
+        rotation: (N, 3, 3) body-to-ENU rotation (fused attitude).
+        velocity_enu_mps: (N, 3) fused CoG velocity, ENU, m/s.
+        damper_travel_m: optional (N, 4) potentiometer readings at the same stamps, m, bump positive.
+        options: :class:`ChassisOptions`.
+        causal: the live estimator's causal filters and offsets (see above).
+
+    Raises:
+        ChassisModelError: bad shapes, non-finite or non-increasing time.
+    """
+    opt = options or ChassisOptions()
+    notes: list[str] = []
+    t, w, f_imu, rot, v_enu, travel = _checked_inputs(
+        t_s, omega_body_rps, specific_force_imu_mps2, rotation, velocity_enu_mps, damper_travel_m
+    )
+    geo = vehicle.geometry
+    corners = geo.corners_m
+    alpha, f, f_corner_z, force, moment = _body_kinematics(vehicle, opt, t, w, f_imu, causal)
+    # R^T v as three row-scaled adds (einsum over the (N, 3, 3) stack is several times slower)
+    v_body = v_enu[:, 0, None] * rot[:, 0, :] + v_enu[:, 1, None] * rot[:, 1, :] + v_enu[:, 2, None] * rot[:, 2, :]
+    speed = np.linalg.norm(v_enu, axis=1)
+
+    params = load_transfer_params(vehicle, opt.include_tyre_roll_stiffness)
+    model_kw = opt.model_std_kw
+    model = model_corner_loads(f, speed, params, **model_kw)
+    fz0 = vehicle.static_corner_loads_n()
+    model, pot, fz, fz_std, downforce_pot = _fused_loads(
+        vehicle, opt, t, travel, f, f_corner_z, speed, params, model, causal, notes
+    )
+    fz_raw = fz
+    warnings = vehicle_fit_warnings(
+        fz_raw, model.total_n, model.std_n, None if pot is None else pot.total_n,
+        None if pot is None else pot.std_n, fz0,
+    )  # fmt: skip
+    fz, lifted = lifted_loads(fz_raw)
+    forces = tyre_forces(
+        f,
+        moment[:, 2],
+        speed,
+        fz,
+        vehicle.mass.total_kg,
+        corners,
+        vehicle.aero.cda_m2,
+        vehicle.aero.air_density_kg_per_m3,
+        vehicle.drivetrain.drive_front_fraction,
+        vehicle.drivetrain.brake_balance_front,
+        fx_yaw_coupling=opt.fx_yaw_coupling,
+    )
+    mz = yaw_moment(forces.fx_n, forces.fy_n, corners, opt.fx_yaw_coupling)
+    flag = balance_flag(mz, w[:, 2], opt.balance_threshold_nm, opt.yaw_rate_min_rps)
+    phase = corner_phases(
+        t, speed, f[:, 1], opt.corner_ay_min_mps2, opt.corner_min_duration_s, opt.apex_fraction
+    )
+    pb = phase_balance(t, phase, flag)
+
+    ride, ride_kin, check, trans, damp = _ride_and_spectra(vehicle, opt, t, v_enu, w, rot, f_corner_z, pot, fz, notes)
     # Camber: static (automotive sign, per corner) turned into ISO-W inclination, plus body roll
     # relative to the road (wheels lean with the body by camber_roll_factor); the live node's equations.
     camber = WheelKinematics.of(vehicle, opt.camber_roll_factor).camber(ride.roll_rad)
     wheel_vel = point_velocity(v_body, w, corners)
-    if ride_kin is None:
-        ride_kin = ride
     return ChassisResult(
         t,
         f,
