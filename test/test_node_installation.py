@@ -41,22 +41,21 @@ def vehicle_file(tmp: Path) -> Path:
     return path
 
 
-@pytest.fixture
-def nodes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[Any, Any]]:
+def _plain_and_mounted(node_class: Any, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[Any, Any]]:
+    """Two instances of a node: one on the bundled vehicle, one with the mounted-logger vehicle file."""
     import rclpy
 
     import suspension_analysis.chassis.vehicle as vehicle_module
-    from suspension_analysis.nodes.load_estimator import LoadEstimator
 
     owner = not rclpy.ok()
     if owner:
         rclpy.init()
-    plain = LoadEstimator()
+    plain = node_class()
     resolve = vehicle_module.resolve_vehicle
     path = vehicle_file(tmp_path)
     # As `-p vehicle_file:=PATH` would: the node's own resolution with that file.
     monkeypatch.setattr(vehicle_module, "resolve_vehicle", lambda _file, **kw: resolve(str(path), **kw))
-    mounted = LoadEstimator()
+    mounted = node_class()
     try:
         yield plain, mounted
     finally:
@@ -64,6 +63,13 @@ def nodes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[Any
         mounted.destroy_node()
         if owner:
             rclpy.try_shutdown()
+
+
+@pytest.fixture
+def nodes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[Any, Any]]:
+    from suspension_analysis.nodes.load_estimator import LoadEstimator
+
+    yield from _plain_and_mounted(LoadEstimator, tmp_path, monkeypatch)
 
 
 def test_logger_installation_gives_the_plain_loads(nodes: tuple[Any, Any]) -> None:
@@ -124,26 +130,9 @@ def test_logger_installation_gives_the_plain_loads(nodes: tuple[Any, Any]) -> No
 
 @pytest.fixture
 def fusion_nodes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[Any, Any]]:
-    import rclpy
-
-    import suspension_analysis.chassis.vehicle as vehicle_module
     from suspension_analysis.nodes.imu_gps_fusion import ImuGpsFusion
 
-    owner = not rclpy.ok()
-    if owner:
-        rclpy.init()
-    plain = ImuGpsFusion()
-    resolve = vehicle_module.resolve_vehicle
-    path = vehicle_file(tmp_path)
-    monkeypatch.setattr(vehicle_module, "resolve_vehicle", lambda _file, **kw: resolve(str(path), **kw))
-    mounted = ImuGpsFusion()
-    try:
-        yield plain, mounted
-    finally:
-        plain.destroy_node()
-        mounted.destroy_node()
-        if owner:
-            rclpy.try_shutdown()
+    yield from _plain_and_mounted(ImuGpsFusion, tmp_path, monkeypatch)
 
 
 def test_fusion_node_turns_the_imu_by_its_mounting(fusion_nodes: tuple[Any, Any]) -> None:
