@@ -71,8 +71,14 @@ class FusionConfig:
             of the next: the Kalman filter estimates their tilt and heading error and the last pass
             uses :attr:`AttitudeConfig.offline_block_s`; with 0.5 s blocks instead of 0.05 s the
             accuracy table (bench_fusion_accuracy) is unchanged to 1e-4 and their cost ~10x lower.
-        reference_window_s: length of the Savitzky-Golay window differentiating the GPS track, s.
-        max_reference_gap_s: GPS gap above which no reference velocity is interpolated, s.
+        reference_window_s: length of the Savitzky-Golay window differentiating the GPS track and
+            speed, s. A receiver too slow for five samples in it (below ~4.5 Hz at 1 s) gets no
+            smoothing: the derivative of the monotone cubic (PCHIP) through its samples instead.
+        max_reference_gap_s: GPS gap above which no reference velocity is interpolated, s, at least
+            (see :attr:`reference_gap_periods`).
+        reference_gap_periods: the gap rule relative to the receiver's rate: no reference is
+            interpolated across a gap longer than ``max(max_reference_gap_s, reference_gap_periods x
+            median GPS period)``; 2.5 periods bridge a single missed message of a 1 Hz receiver.
     """
 
     attitude: AttitudeConfig = field(default_factory=AttitudeConfig)
@@ -85,6 +91,7 @@ class FusionConfig:
     first_pass_block_s: float = 0.5
     reference_window_s: float = 1.0
     max_reference_gap_s: float = 0.5
+    reference_gap_periods: float = 2.5
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.gps_latency_s) and self.gps_latency_s >= 0.0):
@@ -95,6 +102,10 @@ class FusionConfig:
             raise FusionError("refine_passes must be >= 0")
         if not (np.isfinite(self.first_pass_block_s) and self.first_pass_block_s > 0.0):
             raise FusionError(f"first_pass_block_s must be finite and > 0, got {self.first_pass_block_s}")
+        if not (np.isfinite(self.max_reference_gap_s) and self.max_reference_gap_s > 0.0):
+            raise FusionError(f"max_reference_gap_s must be finite and > 0, got {self.max_reference_gap_s}")
+        if not (np.isfinite(self.reference_gap_periods) and self.reference_gap_periods >= 0.0):
+            raise FusionError(f"reference_gap_periods must be finite and >= 0, got {self.reference_gap_periods}")
         if self.gravity_mps2 is not None and not 9.0 < self.gravity_mps2 < 10.5:
             raise FusionError(f"gravity_mps2 must be near 9.8 m/s^2, got {self.gravity_mps2}")
 
@@ -226,20 +237,63 @@ def _segments(t: FloatArray, max_gap: float) -> list[slice]:
     return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
 
 
+def _window_samples(dt: float, window_s: float) -> int:
+    """Odd number of samples of period ``dt`` s in a ``window_s`` s Savitzky-Golay window."""
+    return int(round(window_s / dt)) | 1
+
+
 def _savgol_derivative(t: FloatArray, y: FloatArray, window_s: float, max_gap: float) -> FloatArray:
-    """d y / d t (M, ...) of a near-uniformly sampled series, Savitzky-Golay (quadratic) per segment;
-    NaN on segments too short for the window."""
+    """d y / d t (M, ...) at the samples of a near-uniformly sampled series, per segment: Savitzky-Golay
+    (quadratic, at least 5 samples) where the window holds 5 samples or more; on a series too sparse
+    for that (a 1-2 Hz receiver: 5 samples would span 2.5-5 s, and the fit smooths a 1 s braking
+    onset into a speed-rate error of several m/s^2, a pitch reference off by degrees) the derivative
+    of the monotone cubic through the samples (PCHIP: no overshoot between them). NaN on segments of
+    fewer than 2 samples, or of fewer than 5 when dense."""
     out = np.full(y.shape, np.nan)
+    from scipy.interpolate import PchipInterpolator  # imported here: keeps the live node's start-up light
+    from scipy.signal import savgol_filter
+
     for seg in _segments(t, max_gap):
         ts = t[seg]
-        if ts.size < 5:
+        if ts.size < 2:
             continue
         dt = float(np.median(np.diff(ts)))
-        win = int(round(window_s / dt)) | 1
+        win = _window_samples(dt, window_s)
+        if win < 5:
+            out[seg] = PchipInterpolator(ts, y[seg], axis=0).derivative()(ts)
+            continue
+        if ts.size < 5:
+            continue
         win = max(5, min(win, ts.size if ts.size % 2 else ts.size - 1))
-        from scipy.signal import savgol_filter  # imported here: keeps the live node's start-up light
         out[seg] = savgol_filter(y[seg], win, 2, deriv=1, delta=dt, axis=0, mode="interp")
     return out
+
+
+def _rate_at(
+    t_new: FloatArray, t: FloatArray, y: FloatArray, window_s: float, max_gap: float
+) -> FloatArray:
+    """d y / d t (N,) of a series y (M,) at the stamps ``t_new`` (N,); NaN across gaps longer than
+    ``max_gap`` and outside the series. Dense segments: the Savitzky-Golay derivative at the samples
+    (:func:`_savgol_derivative`) interpolated linearly; sparse ones (fewer than 5 samples per
+    window): the PCHIP derivative evaluated at ``t_new`` itself, which follows the speed change
+    within each period instead of a line between derivatives a second apart."""
+    out = _interp_with_gaps(t_new, t, _savgol_derivative(t, y, window_s, max_gap), max_gap)
+    from scipy.interpolate import PchipInterpolator  # imported here: keeps the live node's start-up light
+
+    for seg in _segments(t, max_gap):
+        ts = t[seg]
+        if ts.size < 2 or _window_samples(float(np.median(np.diff(ts))), window_s) >= 5:
+            continue
+        inside = (t_new >= ts[0]) & (t_new <= ts[-1])
+        out[inside] = PchipInterpolator(ts, y[seg]).derivative()(t_new[inside])
+    return out
+
+
+def _reference_gap(t: FloatArray, cfg: FusionConfig) -> float:
+    """Longest GPS gap (s) a reference is interpolated across: ``max(max_reference_gap_s,
+    reference_gap_periods x median period of t)``."""
+    period = float(np.median(np.diff(t))) if t.size >= 2 else 0.0
+    return max(cfg.max_reference_gap_s, cfg.reference_gap_periods * period)
 
 
 def _antenna_to_cog(v_ant: FloatArray, gyro: FloatArray, lever_m: tuple[float, float, float]) -> FloatArray:
@@ -407,16 +461,18 @@ def _clean_gps(
 def _gps_reference(imu: _Imu, gps: _Gps, cfg: FusionConfig) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Reference velocity (N, 3) m/s of the body origin at the IMU stamps, its speed (N,) m/s and speed
     rate (N,) m/s^2 for the attitude: the receiver's velocity if given, else the GPS track
-    differentiated by a Savitzky-Golay filter (about 1 s window: noise ~sigma_p / 1 s); NaN across
-    gaps longer than ``max_reference_gap_s``."""
-    gap = cfg.max_reference_gap_s
+    differentiated (Savitzky-Golay over about 1 s: noise ~sigma_p / 1 s; PCHIP on a sparse track,
+    :func:`_savgol_derivative`); NaN across gaps longer than :func:`_reference_gap` (relative to the
+    receiver's median period)."""
     if gps.t_vel.size >= 2:
         src_t, src = gps.t_vel, gps.vel
+        gap = _reference_gap(src_t, cfg)
     else:
+        gap = _reference_gap(gps.t_pos, cfg)
         src_t, src = gps.t_pos, _savgol_derivative(gps.t_pos, gps.pos, cfg.reference_window_s, gap)
-    speed_rate_src = _savgol_derivative(src_t, np.linalg.norm(src, axis=1), cfg.reference_window_s, gap)
+    speed_rate = _rate_at(imu.t, src_t, np.linalg.norm(src, axis=1), cfg.reference_window_s, gap)
     v_ref = _antenna_to_cog(_interp_with_gaps(imu.t, src_t, src, gap), imu.gyro, cfg.gps_lever_arm_m)
-    return v_ref, np.linalg.norm(v_ref, axis=1), _interp_with_gaps(imu.t, src_t, speed_rate_src, gap)
+    return v_ref, np.linalg.norm(v_ref, axis=1), speed_rate
 
 
 def _initial_state(
