@@ -4,7 +4,10 @@ The vehicle simulator's two laps (seed 3, IMU 100 Hz and 200 Hz, receiver fixes 
 GPS rate, the default sensor noise, bias walk, lever arm and latency of the vehicle file) through
 :func:`fuse_session`, against the simulator's truth: horizontal position RMSE of the CoG no larger
 than the raw fixes' own error against the true antenna position, heading RMSE (above 5 m/s) far
-below the receiver course's (~0.9 deg), and nearly every fix passing the innovation gate. At 1 Hz
+below the receiver course's (~0.9 deg), and nearly every fix passing the innovation gate. Without the
+receiver's velocity (fixes only; the course from the differentiated track, live from the fused
+velocity once that is known well against the speed) the bounds are 1.2x the raw error and 0.35 deg,
+at 1 and 10 Hz. At 1 Hz
 a 5-sample smoothing window spans 5 s and a fixed 0.5 s reference gap rule leaves no reference at
 all; both are tested through the speed rate of :func:`session._rate_at` against an analytic one.
 """
@@ -102,6 +105,20 @@ def test_gps_rate_ends(gps_hz: float, imu_hz: float, smooth: bool) -> None:
     assert 0.3 < raw < 1.6  # the receiver's white noise and bias walk (a sanity check of the reference)
     assert pos <= raw, (pos, raw)
     assert heading < 0.2, heading
+    assert np.mean(out.gps_accepted) >= 0.98, np.mean(out.gps_accepted)
+
+
+@pytest.mark.parametrize("gps_hz", [1.0, 10.0])
+@pytest.mark.parametrize("smooth", [True, False])
+def test_fixes_without_receiver_velocity(gps_hz: float, smooth: bool) -> None:
+    res, inputs, cfg, datum = _simulate(gps_hz, 100.0)
+    for key in ("gps_vel_t_s", "gps_vel_enu_mps", "gps_vel_cov_m2ps2"):
+        del inputs[key]
+    raw = _raw_gps_rmse(res, inputs, cfg, datum)
+    out = fuse_session(**inputs, config=cfg, smooth=smooth)  # type: ignore[arg-type]
+    pos, heading = _errors(res, out)
+    assert pos <= 1.2 * raw, (pos, raw)
+    assert heading < 0.35, heading
     assert np.mean(out.gps_accepted) >= 0.98, np.mean(out.gps_accepted)
 
 

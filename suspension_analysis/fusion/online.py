@@ -235,6 +235,10 @@ class FusionFilter:
             velocity; the gravity reference is biased in corners (no-sideslip model: the pitch reference
             is off by a_y beta / g, 4 deg at 15 m/s^2 and 3 deg of sideslip), so it only holds the
             tilt weakly. Ignored when ``feedback_attitude`` is False.
+        course_max_sigma_rad: the fused velocity gives a course (the first yaw and the yaw
+            correction) only while its horizontal standard deviation is below this times the speed
+            (the course's own sigma, rad): just after the start of a fix-only session the velocity
+            is known to several m/s, and a course from it would set the yaw anywhere.
     """
 
     def __init__(
@@ -250,8 +254,10 @@ class FusionFilter:
         gyro_bias_feedback_s: float = 10.0,
         tilt_walk_rad_rts: float | None = 0.005,
         navigating_attitude: AttitudeConfig | None = None,
+        course_max_sigma_rad: float = 0.1,
     ) -> None:
         self.config = config or FusionConfig()
+        self.course_max_sigma_rad = course_max_sigma_rad
         self.startup_s = startup_s
         self.startup_gain_factor = startup_gain_factor
         self.max_outage_s = max_outage_s
@@ -587,6 +593,7 @@ class FusionFilter:
         v: FloatArray | None = None
         rate_known = False
         speed_rate = 0.0
+        fused = True
         if self.nav.initialised and t - self._t_nav_start > 1.0:
             # Fused velocity: current (IMU-propagated) where the receiver's is a latency old.
             v = self.nav.x
@@ -601,6 +608,7 @@ class FusionFilter:
             # message delayed by more than 0.5 s would otherwise never count, and the attitude would
             # take its speed and course from the zero-velocity start of the navigation filter.
             v = last.vel_enu
+            fused = False
             if self._gps_rate_valid:
                 speed_rate, rate_known = self._gps_speed_rate, True
             vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
@@ -613,6 +621,11 @@ class FusionFilter:
         speed = math.sqrt(vh * vh + vz * vz)
         if vh <= cfg.course_min_speed_mps:
             return speed, speed_rate, rate_known, 0.0, 0.0
+        if fused:
+            # Course sigma ~ sigma_v,h / V_h: only a velocity known well against its speed.
+            p = self.nav.P
+            if 0.5 * (p[3, 3] + p[4, 4]) > (self.course_max_sigma_rad * vh) ** 2:
+                return speed, speed_rate, rate_known, 0.0, 0.0
         course = math.atan2(vy, vx)
         if not self._yaw_set and self.attitude is not None:
             self._set_yaw(course)
