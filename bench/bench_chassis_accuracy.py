@@ -7,8 +7,10 @@ with the truth table at the IMU rate:
 - corner-load RMSE (fused, model-only, potentiometer-only), % of each corner's static load
   (target: fused <= 3 %);
 - ride-height RMSE, mm (target < 1 mm);
-- slip-angle RMSE, deg (target < 0.2 deg) against the simulator's MF 6.1 slip truth, and the
-  kinematic rear slip against the simulator's kinematic slip;
+- slip-angle RMSE, deg (target < 0.2 deg) per corner against the simulator's MF 6.1 slip truth and
+  against its kinematic slip truth (each wheel's contact-point velocity in its wheel axes and the steer,
+  no tyre model), the RMS gap between the two truths, and the kinematic rear slip against the
+  simulator's kinematic slip (the simulator has no wheel-spin model: the slip ratio has the MF truth only);
 - Fx, Fy and yaw-moment RMSE for information;
 - a constant-radius steady state against the closed-form load transfer (target 0.5 %).
 
@@ -56,6 +58,16 @@ def compare(
     ]
     out["slip_deg"] = [
         float(np.degrees(rmse(est[f"slip_angle_{c}_rad"][moving], truth[f"slip_angle_{c}_rad"][moving])))
+        for c in CORNER_SUFFIXES
+    ]
+    # the estimate against the kinematic slip truth (each wheel's velocity in its own axes, no tyre
+    # model), and how far the two truths are apart
+    out["slip_vs_kin_deg"] = [
+        float(np.degrees(rmse(est[f"slip_angle_{c}_rad"][moving], truth[f"slip_angle_kin_{c}_rad"][moving])))
+        for c in CORNER_SUFFIXES
+    ]
+    out["slip_mf_vs_kin_deg"] = [
+        float(np.degrees(rmse(truth[f"slip_angle_{c}_rad"][moving], truth[f"slip_angle_kin_{c}_rad"][moving])))
         for c in CORNER_SUFFIXES
     ]
     out["slip_kin_deg"] = [
@@ -129,6 +141,16 @@ def main() -> int:
     )
     print(
         "slip a. deg   "
+        + fmt(f"{x:7.3f}" for x in c["slip_vs_kin_deg"])
+        + "   (vs the simulator's kinematic slip truth: wheel-axis velocity, no tyre model)"
+    )
+    print(
+        "slip truths   "
+        + fmt(f"{x:7.3f}" for x in c["slip_mf_vs_kin_deg"])
+        + "   (MF truth vs kinematic truth, RMS deg)"
+    )
+    print(
+        "slip a. deg   "
         + fmt(f"{x:7.3f}" for x in c["slip_mf_deg"])
         + "   (vs inverse MF of the truth forces, body axes)"
     )
@@ -169,8 +191,8 @@ def main() -> int:
         r2 = run_pipeline(s2.session, v, tf, tr, lap_times_s=[(lap["start_s"], lap["end_s"]) for lap in s2.laps])
         n2 = min(len(r2.columns["t_s"]), len(s2.table["t_s"]))
         e2 = {k: a[:n2] for k, a in r2.columns.items()}
-        t2 = {k: a[:n2] for k, a in s2.table.items()}
-        c2 = compare(e2, t2, t2["speed_mps"] > 5.0, static)
+        tab2 = {k: a[:n2] for k, a in s2.table.items()}
+        c2 = compare(e2, tab2, tab2["speed_mps"] > 5.0, static)
         print(f"{label}: offsets from {r2.summary['potentiometer_offset_source']}")
         print("  Fz fused  %   " + fmt(f"{x:7.2f}" for x in c2["fz"]))
         print("  Fz pots   %   " + fmt(f"{x:7.2f}" for x in c2["fz_pot"]))

@@ -14,6 +14,7 @@ import importlib.util
 import sys
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 import pytest
@@ -36,29 +37,29 @@ BENCH = _bench()
 
 
 @pytest.fixture(scope="module")
-def cases() -> list:  # type: ignore[type-arg]
+def cases() -> list[Any]:
     return list(BENCH.cases(laps=2, seed=0))
 
 
-def test_calibration_given_within_target(cases: list) -> None:  # type: ignore[type-arg]
+def test_calibration_given_within_target(cases: list[Any]) -> None:
     c = cases[0]
     assert c.offset_source == "given"
     assert max(c.fused_pct) <= MARGIN * BENCH.TARGET_CALIBRATED_PCT, c.fused_pct
 
 
-def test_no_standstill_no_calibration_within_target(cases: list) -> None:  # type: ignore[type-arg]
+def test_no_standstill_no_calibration_within_target(cases: list[Any]) -> None:
     c = cases[1]
     assert c.offset_source == "aero_fit"
     assert max(c.fused_pct) <= MARGIN * BENCH.TARGET_FITTED_PCT, c.fused_pct
 
 
-def test_truth_is_not_the_simulators_own(cases: list) -> None:  # type: ignore[type-arg]
+def test_truth_is_not_the_simulators_own(cases: list[Any]) -> None:
     # the formula's loads differ from the simulator's ride-model loads (drag pitch, ride dynamics):
     # the comparison is against a different truth, not the simulator's again
     assert min(cases[0].sim_truth_pct) > 3.0
 
 
-def test_fitted_aero_near_the_formula_car(cases: list) -> None:  # type: ignore[type-arg]
+def test_fitted_aero_near_the_formula_car(cases: list[Any]) -> None:
     fit = cases[1].result.chassis.potentiometer.aero_fit
     assert fit is not None
     assert abs(fit.cza_m2 / 4.88 - 1.0) < 0.05

@@ -74,7 +74,7 @@ def test_travel_gives_back_the_loads_through_the_potentiometer_balance(veh: Vehi
         wheel_damping_n_s_per_m=veh.suspension.damping_n_s_per_m,
         unsprung_height_m=np.repeat(veh.tyres.loaded_radius_m, 2),
         specific_force_xy=np.column_stack([ax, ay]), wheelbase_m=geo.wheelbase_m)
-    assert np.max(np.abs(back - fz)[fs.__int__():]) < 2.0  # N, after the first second
+    assert np.max(np.abs(back - fz)[int(fs):]) < 2.0  # N, after the first second
     # the unsprung direct part is real and carried outside the springs
     assert np.max(np.abs(unsprung_direct_loads(veh, ax, ay))) > 10.0
 

@@ -318,6 +318,12 @@ def simulate_session(vehicle: Vehicle, config: SessionConfig | None = None,
             if np.any(truth.speed_mps > 5.0) else 0.0,
             "sideslip_iteration_last_change_rad": float(truth.extra["beta_last_change_rad"][0]),
         },
+        "slip_truth_kinematic": {
+            "model": "slip_angle_kin_*: -atan(v_y / |v_x|) of each contact-point velocity in its wheel axes "
+                     "(heading = steer + toe; suspension_analysis.sim.states.kinematic_slip_angle), no tyre "
+                     "model; steer and sideslip from the MF iteration (each axle's mean kinematic slip = its "
+                     "mean MF slip); no kinematic slip ratio (no wheel-spin model)",
+        },
         "lapsim": {"mu_x": lapsim.mu_x, "mu_y": lapsim.mu_y, "mu_y_negative": lapsim.mu_y_negative,
                    "load_sensitivity": lapsim.load_sensitivity,
                    "source": "given" if cfg.lapsim else "MF 6.1 peaks x 0.9 (tyre_grip_params)"},

@@ -13,13 +13,19 @@ Chain (all vectorised over a fine time grid):
    specific force = R^T (a - g). Corner loads from the tyre deflections plus the unsprung masses'
    direct load transfer, never below 0 (a wheel whose deflection goes negative is off the ground);
    tyre forces from the rigid-body balance, split by load within each axle (so 0 on a lifted wheel).
-5. Tyre slip truth: the slips the vehicle file's MF 6.1 tyres (per axle) need to produce exactly those
+5. Tyre slip truth, two of them. MF: the slips the vehicle file's MF 6.1 tyres (per axle) need to produce exactly those
    forces (wheel axes) at those loads, camber (static + roll relative to the road), contact-point
    speed and pressure (inverse MF, :func:`mf_slips`). The sideslip beta and the front steer are set
    by a fixed-point iteration so that the mean kinematic slip of each axle equals its mean MF slip
    (the two wheels of an axle share one kinematic slip to within r t / v, while their MF slips differ
    by load and camber: the forces are split by load, not by equal slip). A lifted wheel has no MF
    slip (NaN, ``saturated`` set, ``extra["wheel_lift"]`` = 1); the axle's other wheel alone sets it.
+   Kinematic (``extra["slip_angle_kin_rad"]``, all four wheels): the angle between each wheel's heading
+   (steer + toe) and its contact-point velocity in the wheel axes (:func:`kinematic_slip_angle`), no
+   tyre model; the steer and sideslip it uses are those of the iteration above, so each axle's mean
+   kinematic slip meets its mean MF slip, while the wheels of an axle differ by the rigid-body
+   kinematics (yaw rate times the half track) where their MF slips differ by load and camber. The
+   simulator has no wheel-spin model: there is no kinematic slip ratio (the MF one is the truth).
 """
 
 from __future__ import annotations
@@ -175,6 +181,22 @@ def nan_mean(x: F64) -> F64:
     ok = np.isfinite(x)
     cnt = ok.sum(axis=1)
     return np.where(cnt > 0, np.where(ok, x, 0.0).sum(axis=1) / np.maximum(cnt, 1), 0.0)
+
+
+def kinematic_slip_angle(v_wheel_body_mps: F64, wheel_dir_rad: F64) -> F64:
+    """(N, 4) slip angle of each wheel from its contact-point velocity and heading, contract sign, rad.
+
+    The velocity (N, 4, 3) in body axes is turned into the wheel axes (x along the wheel's heading
+    ``wheel_dir_rad`` (N, 4) = steer + toe, y to its left): v_x,w = c v_x + s v_y, v_y,w = -s v_x + c v_y;
+    then alpha = -atan(v_y,w / |v_x,w|), positive when the wheel points left of its velocity. Pure
+    kinematics: no tyre model (the velocities are the rigid body's, the heading the steer and toe).
+    A wheel at rest (|v_x,w| < 1e-3 m/s) gets 0.
+    """
+    c, s = np.cos(wheel_dir_rad), np.sin(wheel_dir_rad)
+    vxw = c * v_wheel_body_mps[..., 0] + s * v_wheel_body_mps[..., 1]
+    vyw = -s * v_wheel_body_mps[..., 0] + c * v_wheel_body_mps[..., 1]
+    ok = np.abs(vxw) >= 1e-3
+    return np.asarray(np.where(ok, -np.arctan(vyw / np.where(ok, np.abs(vxw), 1.0)), 0.0))
 
 
 def euler_rates_to_body(euler: F64, rates: F64) -> F64:
@@ -374,7 +396,7 @@ def simulate_truth(vehicle: Vehicle, line: Path3D, profile: SpeedProfile, road: 
         # np.nanmean, so an axle with both wheels lifted gives 0 without a warning)
         steer = np.where(driving, nan_mean(alpha_mf[:, :2] - toe[:2] + vel_angle[:, :2]), 0.0)
         wheel_dir = toe + np.column_stack([steer, steer, np.zeros(n), np.zeros(n)])
-        alpha_kin = np.where(driving[:, None], wheel_dir - vel_angle, 0.0)  # contract sign
+        alpha_kin = np.where(driving[:, None], kinematic_slip_angle(v_wheel, wheel_dir), 0.0)
 
         # forces and speed in the wheel axes (ISO-W: x along the wheel's heading), then MF 6.1
         cw, sw = np.cos(wheel_dir), np.sin(wheel_dir)
