@@ -256,6 +256,7 @@ def simulate_truth(vehicle: Vehicle, line: Path3D, profile: SpeedProfile, road: 
     h = v.geometry.cog_height_m
     r_wheel = np.repeat(v.tyres.loaded_radius_m, 2)
     h_s = (m * h - float(np.sum(mu_c * r_wheel))) / ms
+    h_d = v.drag_height_m()  # the drag's line of action above the ground (default: the CoG height)
     izz = v.mass.inertia_kgm2[2, 2]
 
     n = int(np.floor(t_end_s * fs_hz)) + 1
@@ -299,7 +300,8 @@ def simulate_truth(vehicle: Vehicle, line: Path3D, profile: SpeedProfile, road: 
         return np.column_stack([
             -ms * (f[:, 2] - g) - df_n.sum(axis=1),                     # heave force
             h_s * ms * f[:, 1],                                         # roll moment (inertia at h_s)
-            -h_s * (ms * f[:, 0] + drag_n) + a_f * df_n[:, 0] - b_r * df_n[:, 1],  # pitch, nose down > 0
+            # pitch, nose down > 0: the sprung inertia at h_s, the drag at its line of action h_d
+            -h_s * ms * f[:, 0] - h_d * drag_n + a_f * df_n[:, 0] - b_r * df_n[:, 1],
             -(f[:, 2] - g)[:, None] * mu_c[None, :],                    # unsprung inertia, each corner
         ])
 
