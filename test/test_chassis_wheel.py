@@ -50,24 +50,33 @@ def test_contact_speed_is_the_contact_point_velocity_both_ways() -> None:
     np.testing.assert_allclose(cam[-1], ISO_CAMBER_SIGN * veh.suspension.static_camber_rad)  # NaN: static
 
 
-def _banked_circle(n: int, roll_road: float) -> dict[str, np.ndarray]:
+def _banked_circle(n: int, roll_road: float, wobble_rad: float = 0.0, wobble_hz: float = 2.0) -> dict[str, np.ndarray]:
     """A car on a steady left-hand circle on a road with crossfall BANK, its body rolled ``roll_road``
-    relative to the road: attitude, body rates, specific force, velocity, and damper readings whose wheel
-    travels tilt the chassis by SPRING_ROLL on its springs (the tyres' deflection comes on top)."""
+    relative to the road, plus ``wobble_rad sin(2 pi wobble_hz t)`` (a roll oscillation on the springs):
+    attitude, body rates, specific force, velocity, the road-relative roll ``roll_road`` (N,), and damper
+    readings whose wheel travels tilt the chassis by SPRING_ROLL on its springs (the tyres' deflection
+    comes on top; they leave out the wobble)."""
     veh = load_vehicle()
     t = np.arange(n) / FS
     yaw_rate = SPEED / RADIUS
     yaw = yaw_rate * t
-    rot = Rotation.from_euler("ZYX", np.stack([yaw, np.zeros(n), np.full(n, BANK + roll_road)], 1))
+    om = 2.0 * np.pi * wobble_hz
+    roll = roll_road + wobble_rad * np.sin(om * t)
+    rot = Rotation.from_euler("ZYX", np.stack([yaw, np.zeros(n), BANK + roll], 1))
     mat = rot.as_matrix()
     v_enu = SPEED * np.stack([np.cos(yaw), np.sin(yaw), np.zeros(n)], 1)
     a_enu = SPEED * yaw_rate * np.stack([-np.sin(yaw), np.cos(yaw), np.zeros(n)], 1)
     f_body = rot.inv().apply(a_enu + np.array([0.0, 0.0, G]))
+    # ZYX Euler rates at zero pitch: omega_body = R^T (0, 0, yaw rate) + (roll rate, 0, 0)
     w_body = rot.inv().apply(np.tile([0.0, 0.0, yaw_rate], (n, 1)))
+    w_body[:, 0] += wobble_rad * om * np.cos(om * t)
     # bump positive: the right wheels (y < 0) in bump, the left in droop, x_w = -y tan(roll)
     xw = -veh.geometry.corners_m[:, 1] * np.tan(SPRING_ROLL)
     travel = np.tile(STATIC + xw / veh.suspension.motion_ratio, (n, 1))
-    return {"t": t, "rot": mat, "quat": rot.as_quat(), "v": v_enu, "f": f_body, "w": w_body, "travel": travel}
+    return {
+        "t": t, "rot": mat, "quat": rot.as_quat(), "v": v_enu, "f": f_body, "w": w_body, "travel": travel,
+        "roll_road": roll,
+    }  # fmt: skip
 
 
 def test_live_and_offline_camber_and_contact_speed_agree_on_a_banked_road() -> None:
@@ -127,3 +136,46 @@ def test_camber_roll_factor_scales_the_road_roll(factor: float) -> None:
     np.testing.assert_allclose(
         wheels.camber(np.array([0.01])), (ISO_CAMBER_SIGN * veh.suspension.static_camber_rad + factor * 0.01)[None]
     )
+
+
+def test_live_roll_without_potentiometers_is_the_road_relative_one() -> None:
+    """No potentiometers (the load estimator's ``no_travel`` samples): /chassis/state's roll is the
+    kinematic one, relative to the road, not the odometry's world roll, which holds the bank.
+
+    Reference, independent of the implementation: the ride-height points' exact world heights
+    ``(R r_i)_z`` less their start (the integral of their vertical velocity), high-passed by scipy's causal
+    2nd-order Butterworth at the cut-off, and the roll of their least-squares plane (lstsq). Tolerances:
+    against it, the trapezoid rule's error on the 2 Hz wobble at 200 Hz, ``(omega h)^2 / 12 = 3.3e-4`` of
+    its 0.02 rad: 6.6e-6 rad, taken as 1e-5. Against the road-relative roll high-passed the same way: the
+    plane's slope is ``sin(BANK + phi)``, whose change is ``cos(BANK) phi - sin(BANK) phi^2 / 2 + ...``:
+    ``(1 - cos BANK) |phi|`` = 1.0e-4 plus ``BANK |phi|^2 / 2`` = 4.1e-5 at |phi| = 0.02 (wobble) + 0.012
+    (SPRING_ROLL, removed as it is steady), plus the trapezoid's 7e-6: 1.5e-4, taken as 2e-4 rad. The
+    world roll is off by BANK = 0.08 rad.
+    """
+    from scipy.signal import butter, sosfilt
+
+    veh = load_vehicle()
+    n = int(8 * FS)
+    s = _banked_circle(n, SPRING_ROLL, wobble_rad=0.02, wobble_hz=2.0)
+    opt = ChassisOptions()
+    live = LiveChassisEstimator(veh, opt, FS)
+    v_body = np.einsum("nji,nj->ni", s["rot"], s["v"])
+    rows = [
+        live.step(s["t"][i], s["w"][i], s["f"][i], up_in_body(tuple(s["quat"][i])), v_body[i], None)
+        for i in range(n)
+    ]
+    roll = np.array([r.roll_road_rad for r in rows])
+    pitch = np.array([r.pitch_road_rad for r in rows])
+    p = veh.geometry.ride_height_points_m
+    z = np.einsum("nj,ij->ni", s["rot"][:, 2, :], p)  # (R r_i)_z, (N, 4)
+    sos = butter(2, opt.kinematic_highpass_hz, "highpass", fs=FS, output="sos")
+    zh = sosfilt(sos, z - z[0], axis=0)
+    coef = np.linalg.lstsq(np.column_stack([np.ones(4), p[:, :2]]), zh.T, rcond=None)[0]
+    np.testing.assert_allclose(roll, np.arctan(coef[2]), rtol=0, atol=1e-5)
+    np.testing.assert_allclose(pitch, np.arctan(-coef[1]), rtol=0, atol=1e-5)
+    road = sosfilt(sos, s["roll_road"] - s["roll_road"][0])
+    np.testing.assert_allclose(roll, road, rtol=0, atol=2e-4)
+    world = np.array([roll_pitch(tuple(q))[0] for q in s["quat"]])
+    assert np.all(np.abs(roll - world) > 0.9 * BANK)  # not the world's roll
+    settled = slice(int(3 * FS), None)  # the 0.5 Hz high-pass's start, ~10 time constants of 0.3 s
+    assert np.ptp(roll[settled]) > 0.9 * 2 * 0.02  # the wobble is there, with its amplitude

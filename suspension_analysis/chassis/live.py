@@ -67,9 +67,12 @@ from suspension_analysis.chassis.model import (
 from suspension_analysis.chassis.model_errors import ChassisModelError
 from suspension_analysis.chassis.plausibility import FitMonitor, lifted_loads
 from suspension_analysis.chassis.ride_height import (
+    CausalKinematicRideHeights,
     RideHeights,
     axle_ride_heights,
+    kinematic_plane,
     ride_heights_from_potentiometers,
+    road_attitude,
 )
 from suspension_analysis.chassis.rigid_body import (
     CausalDifferentiator,
@@ -182,6 +185,8 @@ class LiveChassisEstimator:
         self._drag_height = self.params.drag_height
         self._wheelbase = vehicle.geometry.wheelbase_m
         self._xd_hold = np.zeros(4)  # last reading of each damper (rate input through a gap)
+        points = vehicle.geometry.ride_height_points_m
+        self._kin = CausalKinematicRideHeights(fs_hz, points, self.options.kinematic_highpass_hz)
         self._last_t: float | None = None
         self._s_last_t: float | None = None
         self._prepare_step()
@@ -228,9 +233,11 @@ class LiveChassisEstimator:
         """Forget the filter states (after a gap or a time jump); the calibration is kept."""
         self._alpha.reset()
         self._rates.reset()
+        self._kin.reset()
         self._last_t = None
         self._s_alpha.reset()
         self._s_rates.reset()
+        self._s_kin.reset()
         self._s_last_t = None
 
     # ------------------------------------------------------------------ per-sample path
@@ -240,6 +247,9 @@ class LiveChassisEstimator:
         veh = self.vehicle
         self._s_alpha = CausalDifferentiator(self._rates.fs_hz, self._alpha.cutoff_hz, 3)
         self._s_rates = CausalRates(self._rates.fs_hz, self._rates.cutoff_hz, 4)
+        self._s_kin = CausalKinematicRideHeights(
+            self._rates.fs_hz, veh.geometry.ride_height_points_m, self.options.kinematic_highpass_hz
+        )
         self._s_last_t = None
         # Load-transfer model: affine in (f_x, f_y, f_z, v^2, v^2 ClA_front, v^2 ClA_rear) for each of its
         # three error groups (rows 4-6 at v = 1: drag alone, then with a unit ClA on one axle).
@@ -269,6 +279,10 @@ class LiveChassisEstimator:
         )
         m_ride = np.column_stack([lin[0], (lin[1:] - lin[0]).T])  # (10, 9)
         self._m_ride, self._m_axle_rh = m_ride[:8], m_ride[8:]
+        # Kinematic plane (no potentiometers): linear in the four point heights, the same way.
+        kb = kinematic_plane(np.vstack([np.zeros(4), np.eye(4)]), veh.geometry.ride_height_points_m)
+        lin = np.column_stack([kb.heave_m, kb.rake_m, np.tan(kb.roll_rad), np.tan(kb.pitch_rad)])
+        self._m_kin = (lin[1:] - lin[0]).T  # (4, 4): no constant term
         # Rigid body: linear in the IMU specific force and the angular acceleration, a quadratic form in
         # the rates (no cross terms): columns from unit inputs, the rate products' by polarisation.
         eye = np.eye(3)
@@ -411,11 +425,22 @@ class LiveChassisEstimator:
         fx_t, fy_t, fx_std, fy_std = self._tyre_forces(fx, fy, mz_req, speed, fused.tolist())
         mz = sum(c * f for c, f in zip(self._yaw_coef, fx_t + fy_t, strict=True))
         flag = balance_state(mz, wz, opt.balance_threshold_nm, opt.yaw_rate_min_rps)
-        ride = self._m_ride @ np.concatenate([[1.0], xw, fused])
-        if not np.isfinite(xw).all():
-            ride[:] = np.nan  # the plane fit mixes every corner: one missing travel spoils all of it
-        rh = ride[:4].tolist()
-        ux, uy, _ = (float(c) for c in up_body)
+        ux, uy, uz = (float(c) for c in up_body)
+        # Kinematic ride heights (ride_height.CausalKinematicRideHeights): ENU vertical CoG velocity
+        # up . v and the point terms (R_z x omega) . r, with R_z the world up in body axes.
+        up_x_w = (uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx)
+        rh_kin = self._s_kin.step(t, ux * vx + uy * vy + uz * vz, up_x_w)
+        kin = (self._m_kin @ np.array(rh_kin)).tolist()
+        if damper_travel_m is None:  # no potentiometers: the kinematic ride heights
+            rh, heave, rake = rh_kin, kin[0], kin[1]
+            roll, pitch = math.atan(kin[2]), math.atan(kin[3])
+        else:
+            ride = self._m_ride @ np.concatenate([[1.0], xw, fused])
+            if not np.isfinite(xw).all():
+                ride[:] = np.nan  # the plane fit mixes every corner: one missing travel spoils all of it
+            rh, heave, rake = ride[:4].tolist(), float(ride[4]), float(ride[5])
+            roll_a, pitch_a = road_attitude(ride[6:7], ride[7:8], np.array([kin[2]]), np.array([kin[3]]))
+            roll, pitch = math.atan(float(roll_a[0])), math.atan(float(pitch_a[0]))
         return LiveChassisSample(
             t,
             _quad(fused),
@@ -429,10 +454,10 @@ class LiveChassisEstimator:
             float(mz),
             int(flag),
             (rh[0], rh[1], rh[2], rh[3]),
-            float(ride[4]),
-            float(ride[5]),
-            math.atan(ride[6]),
-            math.atan(ride[7]),
+            heave,
+            rake,
+            roll,
+            pitch,
             gravity_removed(fx, ux),
             gravity_removed(fy, uy),
             speed,
@@ -571,7 +596,14 @@ class LiveChassisEstimator:
         )
         mz = yaw_moment(forces.fx_n, forces.fy_n, veh.geometry.corners_m, opt.fx_yaw_coupling)
         flag = balance_flag(mz, w[:, 2], opt.balance_threshold_nm, opt.yaw_rate_min_rps)
-        ride = self._ride(xw, fz)
+        # body velocity to ENU: R v as three column-scaled adds
+        v_enu = sum(rot[:, :, j] * v_body[:, j, None] for j in range(3))
+        kin = self._kin.update(t, v_enu, w, rot)
+        if damper_travel_m is None:  # no potentiometers: the kinematic ride heights
+            ride = kin
+        else:
+            ride = self._ride(xw, fz)
+            ride.roll_rad, ride.pitch_rad = road_attitude(ride.roll_rad, ride.pitch_rad, kin.roll_rad, kin.pitch_rad)
         accel = gravity_removed(f, rot[:, 2, :])  # body axes (R^T e_up is the third row of R)
         return LiveChassisState(
             t,

@@ -38,11 +38,13 @@ from suspension_analysis.chassis.loads import (
 from suspension_analysis.chassis.model_errors import ChassisModelError
 from suspension_analysis.chassis.plausibility import lifted_loads, vehicle_fit_warnings
 from suspension_analysis.chassis.ride_height import (
+    CausalKinematicRideHeights,
     RideHeights,
     axle_ride_heights,
     highpass,
     ride_heights_from_potentiometers,
     ride_heights_kinematic,
+    road_attitude,
 )
 from suspension_analysis.chassis.rigid_body import (
     CausalDifferentiator,
@@ -499,9 +501,15 @@ def _ride_and_spectra(
     pot: PotentiometerLoads | None,
     fz: F64,
     notes: list[str],
+    causal: bool = False,
 ) -> tuple[RideHeights, RideHeights, F64, list[Transmissibility] | None, list[DamperHistogram] | None]:
     """Ride heights (potentiometers, or kinematic without travel), the kinematic cross-check and its
     (4,) RMS difference, m, and from the potentiometers the transmissibility and damper histograms.
+
+    ``causal``: the live estimator's ride heights (:class:`~suspension_analysis.chassis.live.LiveChassisEstimator`):
+    without travel the causal kinematic ones (:class:`ride_height.CausalKinematicRideHeights`), and with
+    travel the roll and pitch relative to the road from them where the potentiometer plane is unknown
+    (:func:`ride_height.road_attitude`). The cross-check stays the zero-phase one.
 
     Raises:
         ChassisModelError: no travel data and fewer than 30 samples.
@@ -516,6 +524,11 @@ def _ride_and_spectra(
         if n >= 30
         else None
     )
+    if causal:
+        # the causal kinematic ride heights, at the rate the live estimator is built with
+        fs = 1.0 / float(np.median(np.diff(t))) if n > 1 else 1.0
+        kin_est = CausalKinematicRideHeights(fs, geo.ride_height_points_m, opt.kinematic_highpass_hz)
+        kin_c = kin_est.update(t, v_enu, w, rot)
     trans: list[Transmissibility] | None = None
     damp: list[DamperHistogram] | None = None
     check = np.full(4, np.nan)
@@ -546,6 +559,11 @@ def _ride_and_spectra(
                 trans = None
             del a_c, acc_w
         del xw
+        if causal:
+            attitude = road_attitude(ride.roll_rad, ride.pitch_rad, kin_c.roll_rad, kin_c.pitch_rad)
+            ride.roll_rad, ride.pitch_rad = attitude
+    elif causal:
+        ride = kin_c
     else:
         if ride_kin is None:
             raise ChassisModelError("ride heights without travel data need at least 30 samples")
@@ -632,7 +650,9 @@ def analyse_chassis(
     )
     pb = phase_balance(t, phase, flag)
 
-    ride, ride_kin, check, trans, damp = _ride_and_spectra(vehicle, opt, t, v_enu, w, rot, f_corner_z, pot, fz, notes)
+    ride, ride_kin, check, trans, damp = _ride_and_spectra(
+        vehicle, opt, t, v_enu, w, rot, f_corner_z, pot, fz, notes, causal
+    )
     # Camber: static (automotive sign, per corner) turned into ISO-W inclination, plus body roll
     # relative to the road (wheels lean with the body by camber_roll_factor); the live node's equations.
     camber = WheelKinematics.of(vehicle, opt.camber_roll_factor).camber(ride.roll_rad)

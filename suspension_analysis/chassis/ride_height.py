@@ -6,11 +6,14 @@ point, m, positive up (chassis higher than at rest). Corner order fl, fr, rl, rr
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
+from suspension_analysis.chassis._butter import butter2_lowpass_sos
 from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
 from suspension_analysis.chassis._linalg import rows_matmul
 from suspension_analysis.chassis._uniform import on_uniform_grid
@@ -133,18 +136,136 @@ def ride_heights_kinematic(
     n = t.size
     if n < 30:
         raise ChassisModelError("ride_heights_kinematic needs at least 30 samples")
-    # (R (omega x r))_z = R_z . (omega x r) = (R_z x omega) . r (scalar triple product): one (N, 3) cross
-    vz = v[:, None, 2] + rows_matmul(np.cross(rot[:, 2, :], w), p.T)
+    vz = point_vertical_velocity(v, w, rot, p)
     from scipy.integrate import cumulative_trapezoid  # imported here: keeps the live nodes' start-up short
     z = cumulative_trapezoid(vz, t, axis=0, initial=0.0)
-    rh = highpass(t, z, highpass_hz)
+    return kinematic_plane(highpass(t, z, highpass_hz), p)
+
+
+def point_vertical_velocity(
+    velocity_world_mps: F64, omega_body_rps: F64, rotation: F64, ride_height_points_m: F64
+) -> F64:
+    """(N, 4) ENU vertical velocity of the four ride-height points, m/s: ``v_z,CoG + (R (omega x r))_z``.
+
+    Args:
+        velocity_world_mps: (N, 3) ENU CoG velocity. omega_body_rps: (N, 3) body rates, rad/s.
+        rotation: (N, 3, 3) body-to-world. ride_height_points_m: (4, 3) CoG-to-point vectors, body, m.
+    """
+    # (R (omega x r))_z = R_z . (omega x r) = (R_z x omega) . r (scalar triple product): one (N, 3) cross
+    arm = rows_matmul(np.cross(rotation[:, 2, :], omega_body_rps), ride_height_points_m.T)
+    return np.asarray(velocity_world_mps[:, None, 2] + arm)
+
+
+def kinematic_plane(ride_height_m: F64, ride_height_points_m: F64) -> RideHeights:
+    """:class:`RideHeights` of the kinematic method from (N, 4) high-passed point heights, m: heave, rake
+    and the roll and pitch of the least-squares plane through the four points (no corner heights: a
+    read-only NaN view, not an (N, 4) array of NaN)."""
+    rh = ride_height_m
     heave, rake = heave_and_rake(rh)
-    c = np.column_stack([np.ones(4), p[:, :2]])
+    c = np.column_stack([np.ones(4), ride_height_points_m[:, :2]])
     coef = rows_matmul(rh, np.linalg.pinv(c).T)
-    # no corner heights from this method: a read-only NaN view, not an (N, 4) array of NaN
     return RideHeights(
-        rh, heave, rake, np.broadcast_to(np.nan, (n, 4)), np.arctan(coef[:, 2]), np.arctan(-coef[:, 1])
+        rh, heave, rake, np.broadcast_to(np.nan, rh.shape), np.arctan(coef[:, 2]), np.arctan(-coef[:, 1])
     )
+
+
+def road_attitude(roll_pot: F64, pitch_pot: F64, roll_kin: F64, pitch_kin: F64) -> tuple[F64, F64]:
+    """(roll, pitch) relative to the road, rad: the potentiometer plane's where it is known, else the
+    kinematic method's (its dynamic band only, but relative to the road: the high-pass removes the
+    road's banking and grade, which the world attitude keeps). Arrays of any one shape, or floats."""
+    return (
+        np.where(np.isfinite(roll_pot), roll_pot, roll_kin),
+        np.where(np.isfinite(pitch_pot), pitch_pot, pitch_kin),
+    )
+
+
+def butter2_highpass_sos(cutoff_hz: float, fs_hz: float) -> F64:
+    """(1, 6) section of the digital 2nd-order Butterworth high-pass, what ``scipy.signal.butter(2,
+    cutoff_hz, "highpass", fs=fs_hz, output="sos")`` gives, without importing scipy.signal (the live
+    node's start-up): the low-pass's denominator (:func:`_butter.butter2_lowpass_sos`) over the numerator
+    ``[1, -2, 1] / D`` of the bilinear-transformed ``s^2 / (s^2 + sqrt(2) s + 1)``; ``D = K^2 / b0_lowpass``."""
+    if not 0.0 < cutoff_hz < 0.5 * fs_hz:
+        raise ChassisModelError(f"high-pass cut-off {cutoff_hz} Hz must lie in (0, {0.5 * fs_hz}) Hz")
+    lp = butter2_lowpass_sos(cutoff_hz, fs_hz)
+    k = math.tan(math.pi * cutoff_hz / fs_hz)
+    g = float(lp[0, 0]) / (k * k)  # 1 / D
+    return np.array([[g, -2.0 * g, g, 1.0, float(lp[0, 4]), float(lp[0, 5])]])
+
+
+class CausalKinematicRideHeights:
+    """Causal form of :func:`ride_heights_kinematic`: the same point velocities, integrated by the same
+    trapezoid rule as the samples arrive, then the same 2nd-order Butterworth high-pass run forwards only
+    (direct form II transposed, started at rest: the integral starts at 0) instead of zero-phase, at the
+    nominal rate ``fs_hz`` (the offline filter resamples jittered stamps; this one takes them as they come).
+
+    Without potentiometers it gives the live estimator and ``analyse_chassis(..., causal=True)`` their
+    ride heights and their roll and pitch relative to the road. :meth:`update` takes chunks of any length
+    (a stream cut into chunks gives the whole stream's result); :meth:`step` is the same recursion for
+    one sample of plain floats; one instance runs one of the two.
+    """
+
+    def __init__(self, fs_hz: float, ride_height_points_m: npt.ArrayLike, highpass_hz: float = 0.5) -> None:
+        self.points = as_array("ride_height_points_m", ride_height_points_m, (4, 3))
+        self.sos = butter2_highpass_sos(highpass_hz, fs_hz)
+        b0, b1, b2, _, a1, a2 = (float(c) for c in self.sos[0])
+        self._coef = (b0, b1, b2, a1, a2)
+        self._r = [tuple(float(c) for c in r) for r in self.points]
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the state (a gap or a time jump): the integral and the filter start again at 0."""
+        self._n = 0
+        self._t = 0.0
+        self._vz = [0.0] * 4
+        self._zint = [0.0] * 4
+        self._z = [[0.0, 0.0] for _ in range(4)]  # per channel [z0, z1]
+
+    def update(self, t_s: F64, velocity_world_mps: F64, omega_body_rps: F64, rotation: F64) -> RideHeights:
+        """Feed (M,) increasing times, s, (M, 3) ENU CoG velocity, (M, 3) body rates and (M, 3, 3)
+        body-to-world rotations; return the chunk's (M, ...) :class:`RideHeights`."""
+        t = np.atleast_1d(np.asarray(t_s, np.float64))
+        m = t.size
+        vz = point_vertical_velocity(
+            np.asarray(velocity_world_mps, np.float64).reshape(m, 3),
+            np.asarray(omega_body_rps, np.float64).reshape(m, 3),
+            np.asarray(rotation, np.float64).reshape(m, 3, 3),
+            self.points,
+        )
+        if m == 0:
+            return kinematic_plane(np.zeros((0, 4)), self.points)
+        first = self._n == 0
+        prev_t = np.concatenate([t[:1] if first else [self._t], t[:-1]])
+        prev_v = np.concatenate([vz[:1] if first else np.asarray(self._vz)[None], vz[:-1]])
+        # z_n = z_{n-1} + (t_n - t_{n-1}) (v_n + v_{n-1}) / 2: cumulative_trapezoid, carried across chunks
+        z = np.asarray(self._zint)[None] + np.cumsum(0.5 * (vz + prev_v) * (t - prev_t)[:, None], axis=0)
+        from scipy.signal import sosfilt  # imported here: node start-up time (scipy.signal is slow to import)
+
+        rh, zf = sosfilt(self.sos, z, axis=0, zi=np.asarray(self._z, np.float64).T[None])
+        self._z = zf[0].T.tolist()
+        self._t, self._vz, self._zint = float(t[-1]), vz[-1].tolist(), z[-1].tolist()
+        self._n += m
+        return kinematic_plane(np.asarray(rh), self.points)
+
+    def step(self, t: float, vz_cog: float, up_x_omega: Sequence[float]) -> list[float]:
+        """One sample of :meth:`update` in plain floats: the four high-passed point heights, m, from the
+        ENU vertical CoG velocity ``vz_cog``, m/s, and ``R_z x omega`` (body axes, rad/s), whose dot
+        product with a point's lever arm is that point's vertical velocity relative to the CoG."""
+        cx, cy, cz = up_x_omega
+        vz = [vz_cog + cx * r[0] + cy * r[1] + cz * r[2] for r in self._r]
+        if self._n == 0:
+            zint = [0.0] * 4
+        else:
+            h = 0.5 * (t - self._t)
+            zint = [z0 + h * (v + v0) for z0, v, v0 in zip(self._zint, vz, self._vz, strict=True)]
+        b0, b1, b2, a1, a2 = self._coef
+        out = []
+        for z, c in zip(self._z, zint, strict=True):  # DF-II-T, as scipy.signal.sosfilt evaluates it
+            y = b0 * c + z[0]
+            z[0] = b1 * c - a1 * y + z[1]
+            z[1] = b2 * c - a2 * y
+            out.append(y)
+        self._t, self._vz, self._zint, self._n = t, vz, zint, self._n + 1
+        return out
 
 
 def highpass(t_s: npt.ArrayLike, x: npt.ArrayLike, cutoff_hz: float = 0.5) -> F64:

@@ -15,8 +15,9 @@ time: a replay faster than real time, or a reliable topic held back while DDS re
 must not cost the potentiometer loads (stamp time then runs ahead of the late stream). The 1 kHz topics
 are read from the raw bytes and the outputs written into preallocated serialised messages
 (:mod:`suspension_analysis.nodes.cdr`). The node converts messages, declares parameters, calls the
-model and publishes; the equations (the model, the quaternion's up direction and the world roll/pitch
-fallback of ``/chassis/state`` where the road attitude is unknown) are in :mod:`suspension_analysis.chassis`.
+model and publishes; the equations (the model, the quaternion's up direction, and the roll and pitch
+relative to the road of ``/chassis/state``, kinematic without potentiometers) are in
+:mod:`suspension_analysis.chassis`.
 ``vehicle_file`` unset is the bundled vehicle (:mod:`suspension_analysis.nodes.common`).
 """
 
@@ -40,7 +41,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 from suspension_analysis_msgs.msg import ChassisState, CornerLoads
 
-from suspension_analysis.chassis.frames import roll_pitch, up_in_body
+from suspension_analysis.chassis.frames import up_in_body
 from suspension_analysis.chassis.live import LiveChassisEstimator
 from suspension_analysis.chassis.model import ChassisOptions
 from suspension_analysis.chassis.vehicle import imu_to_body
@@ -309,11 +310,6 @@ class LoadEstimator(BatchNode, Node):
                 self.get_logger().warning(f"sample dropped: {exc}")
                 self.model.reset()
                 continue
-            roll, pitch = st.roll_road_rad, st.pitch_road_rad
-            if not (math.isfinite(roll) and math.isfinite(pitch)):  # road attitude unknown: the world's
-                roll_w, pitch_w = roll_pitch(quat)
-                roll = roll if math.isfinite(roll) else roll_w
-                pitch = pitch if math.isfinite(pitch) else pitch_w
             lt, sb = self._loads_t, self._state_t
             lt.stamp(ns)
             lt.body[:] = (
@@ -323,7 +319,11 @@ class LoadEstimator(BatchNode, Node):
             sb.stamp(ns)
             body = sb.body
             body[0] = st.yaw_moment_nm
-            body[2:] = (*st.ride_height_m, st.heave_m, st.rake_m, roll, pitch, st.ax_mps2, st.ay_mps2, st.speed_mps)
+            # roll and pitch relative to the road: the potentiometer plane, else the kinematic one
+            body[2:] = (
+                *st.ride_height_m, st.heave_m, st.rake_m, st.roll_road_rad, st.pitch_road_rad,
+                st.ax_mps2, st.ay_mps2, st.speed_mps,
+            )  # fmt: skip
             sb.buf[self._balance_at] = st.balance
             self.pub_loads.publish(lt.bytes())
             self.pub_state.publish(sb.bytes())
