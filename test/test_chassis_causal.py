@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.signal import butter, sosfilt, sosfiltfilt
+from scipy.spatial.transform import Rotation
 
 from suspension_analysis.chassis.aero_fit import AeroOffsetFit, AeroPrior
 from suspension_analysis.chassis.live import LiveChassisEstimator
@@ -28,6 +29,7 @@ from suspension_analysis.chassis.model import ChassisOptions, analyse_chassis
 from suspension_analysis.chassis.model_errors import ChassisModelError
 from suspension_analysis.chassis.vehicle import Vehicle, load_vehicle
 from test.test_chassis_live_step import map_vehicle, random_drive
+from test.test_chassis_wheel import BANK, FS, SPRING_ROLL, _banked_circle
 
 
 def live_vs_causal(
@@ -114,6 +116,53 @@ def test_offline_causal_equals_live_with_an_aero_map(standstill: bool) -> None:
     cza_front = 4.0 * off.model.aero_n[:, 0] / (veh.aero.air_density_kg_per_m3 * np.maximum(speed2, 1e-9))
     moving = speed2 > 100.0
     assert np.ptp(cza_front[moving]) > 0.05 * veh.aero.cza_m2[0]
+
+
+@pytest.mark.parametrize("travel", [False, True])
+def test_offline_causal_equals_live_roll_pitch_and_ride_heights_on_a_banked_road(travel: bool) -> None:
+    """A banked circle with a 2 Hz roll wobble: without potentiometers the ride heights, roll and pitch
+    are the causal kinematic ones, live per sample and offline causal alike; with them (offsets from the
+    first 100 standstill-free samples' model mean), the roll and pitch are the kinematic ones until the
+    offsets are known, then the potentiometer plane's. The kinematic roll carries the wobble (its band),
+    so a path without it (NaN, or the world roll with the bank) fails."""
+    s = _banked_circle(1200, SPRING_ROLL, wobble_rad=0.02, wobble_hz=2.0)
+    veh = load_vehicle()
+    opt = ChassisOptions(model_mean_after_s=0.5)
+    v_body = np.einsum("nji,nj->ni", s["rot"], s["v"])
+    est = LiveChassisEstimator(veh, opt, FS)
+    rows = [
+        est.step(float(s["t"][i]), s["w"][i].tolist(), s["f"][i].tolist(), s["rot"][i, 2].tolist(),
+                 v_body[i].tolist(), s["travel"][i].tolist() if travel else None)
+        for i in range(s["t"].size)
+    ]  # fmt: skip
+    off = analyse_chassis(veh, s["t"], s["w"], s["f"], s["rot"], s["v"], s["travel"] if travel else None, opt,
+                          causal=True)  # fmt: skip
+    ride = off.ride
+    for name, want in (
+        ("ride_height_m", ride.ride_height_m), ("heave_m", ride.heave_m), ("rake_m", ride.rake_m),
+        ("roll_road_rad", ride.roll_rad), ("pitch_road_rad", ride.pitch_rad),
+    ):  # fmt: skip
+        got = np.array([getattr(r, name) for r in rows])
+        assert_same(got, want, name)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12, err_msg=name)  # radians and metres
+    assert np.isfinite(ride.roll_rad).all() and np.isfinite(ride.pitch_rad).all()
+    kin = slice(0, 99) if travel else slice(None)  # kinematic throughout, or before the offsets
+    assert np.ptp(ride.roll_rad[kin][60:]) > 0.01  # the wobble, not a constant
+    world = Rotation.from_matrix(s["rot"]).as_euler("ZYX")[:, 2]
+    assert np.all(np.abs(ride.roll_rad - world) > 0.8 * BANK)  # relative to the road, not the world
+    if travel:
+        assert np.isnan(off.potentiometer.total_n[:99]).all() and np.isfinite(off.potentiometer.total_n[101:]).all()
+    else:
+        assert np.isfinite(ride.ride_height_m).all()
+        # the chunked live path gives the same (one chunk per 100 samples)
+        est_c = LiveChassisEstimator(veh, opt, FS)
+        chunks = [
+            est_c.update(s["t"][i : i + 100], s["w"][i : i + 100], s["f"][i : i + 100], s["rot"][i : i + 100],
+                         v_body[i : i + 100])
+            for i in range(0, 1200, 100)
+        ]  # fmt: skip
+        assert_same(np.concatenate([c.roll_road_rad for c in chunks]), ride.roll_rad, "chunked roll")
+        assert_same(np.concatenate([c.ride_height_m for c in chunks]), ride.ride_height_m, "chunked ride")
 
 
 def test_live_rejects_a_calibration_window() -> None:

@@ -430,17 +430,19 @@ class LiveChassisEstimator:
         # up . v and the point terms (R_z x omega) . r, with R_z the world up in body axes.
         up_x_w = (uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx)
         rh_kin = self._s_kin.step(t, ux * vx + uy * vy + uz * vz, up_x_w)
-        kin = (self._m_kin @ np.array(rh_kin)).tolist()
         if damper_travel_m is None:  # no potentiometers: the kinematic ride heights
-            rh, heave, rake = rh_kin, kin[0], kin[1]
-            roll, pitch = math.atan(kin[2]), math.atan(kin[3])
+            rh = rh_kin
+            heave, rake, tan_roll, tan_pitch = (self._m_kin @ np.array(rh_kin)).tolist()
         else:
             ride = self._m_ride @ np.concatenate([[1.0], xw, fused])
             if not np.isfinite(xw).all():
                 ride[:] = np.nan  # the plane fit mixes every corner: one missing travel spoils all of it
-            rh, heave, rake = ride[:4].tolist(), float(ride[4]), float(ride[5])
-            roll_a, pitch_a = road_attitude(ride[6:7], ride[7:8], np.array([kin[2]]), np.array([kin[3]]))
-            roll, pitch = math.atan(float(roll_a[0])), math.atan(float(pitch_a[0]))
+            vals = ride.tolist()
+            rh, (heave, rake, tan_roll, tan_pitch) = vals[:4], vals[4:8]
+            if not (math.isfinite(tan_roll) and math.isfinite(tan_pitch)):  # the plane unknown: kinematic
+                kin = (self._m_kin @ np.array(rh_kin)).tolist()
+                tan_roll, tan_pitch = (float(a) for a in road_attitude(tan_roll, tan_pitch, kin[2], kin[3]))
+        roll, pitch = math.atan(tan_roll), math.atan(tan_pitch)
         return LiveChassisSample(
             t,
             _quad(fused),
@@ -597,7 +599,8 @@ class LiveChassisEstimator:
         mz = yaw_moment(forces.fx_n, forces.fy_n, veh.geometry.corners_m, opt.fx_yaw_coupling)
         flag = balance_flag(mz, w[:, 2], opt.balance_threshold_nm, opt.yaw_rate_min_rps)
         # body velocity to ENU: R v as three column-scaled adds
-        v_enu = sum(rot[:, :, j] * v_body[:, j, None] for j in range(3))
+        v_enu = rot[:, :, 0] * v_body[:, 0, None] + rot[:, :, 1] * v_body[:, 1, None]
+        v_enu += rot[:, :, 2] * v_body[:, 2, None]
         kin = self._kin.update(t, v_enu, w, rot)
         if damper_travel_m is None:  # no potentiometers: the kinematic ride heights
             ride = kin

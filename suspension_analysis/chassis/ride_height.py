@@ -169,10 +169,13 @@ def kinematic_plane(ride_height_m: F64, ride_height_points_m: F64) -> RideHeight
     )
 
 
-def road_attitude(roll_pot: F64, pitch_pot: F64, roll_kin: F64, pitch_kin: F64) -> tuple[F64, F64]:
+def road_attitude(
+    roll_pot: F64 | float, pitch_pot: F64 | float, roll_kin: F64 | float, pitch_kin: F64 | float
+) -> tuple[F64, F64]:
     """(roll, pitch) relative to the road, rad: the potentiometer plane's where it is known, else the
     kinematic method's (its dynamic band only, but relative to the road: the high-pass removes the
-    road's banking and grade, which the world attitude keeps). Arrays of any one shape, or floats."""
+    road's banking and grade, which the world attitude keeps). Arrays of any one shape, or floats (then
+    0-d arrays); the selection holds for the angles' tangents as well."""
     return (
         np.where(np.isfinite(roll_pot), roll_pot, roll_kin),
         np.where(np.isfinite(pitch_pot), pitch_pot, pitch_kin),
