@@ -89,7 +89,7 @@ def test_each_set_is_published_in_its_callback_and_equals_the_vectorised_model(n
     assert node.model.options.calibration_samples == int(node.get_parameter("calibration_samples").value)
     ref = LiveChassisEstimator(node.vehicle, node.model.options, fs)
     rot = Rotation.from_quat(d["q"])
-    mat, euler = rot.as_matrix(), rot.as_euler("ZYX")
+    mat = rot.as_matrix()
     pot_seen = 0
     for i in range(n):
         want = ref.update(d["t"][i : i + 1], d["w"][i : i + 1], d["f"][i : i + 1], mat[i : i + 1],
@@ -106,9 +106,9 @@ def test_each_set_is_published_in_its_callback_and_equals_the_vectorised_model(n
                                        err_msg=f"{name} at {i}")
         np.testing.assert_allclose(cs.ride_height_m, want.ride_height_m[0], rtol=1e-9, atol=1e-9)
         assert cs.balance == int(want.balance[0])
-        # road attitude from the ride heights once calibrated, else the odometry's ENU roll and pitch
-        roll = want.roll_road_rad[0] if np.isfinite(want.roll_road_rad[0]) else euler[i, 2]
-        pitch = want.pitch_road_rad[0] if np.isfinite(want.pitch_road_rad[0]) else euler[i, 1]
+        # road attitude as the estimator gives it: the potentiometer plane once calibrated, kinematic before
+        roll, pitch = want.roll_road_rad[0], want.pitch_road_rad[0]
+        assert np.isfinite(roll) and np.isfinite(pitch)
         np.testing.assert_allclose([cs.roll_rad, cs.pitch_rad], [roll, pitch], rtol=1e-9, atol=1e-9)
         pot_seen += int(np.all(np.isfinite(cl.fz_potentiometer_n)))
     assert pot_seen > 100  # calibrated during the standstill: the potentiometer path ran

@@ -1,8 +1,8 @@
 """Body-frame quantities of an attitude quaternion, for one sample (plain floats).
 
 The live chassis node gets the attitude as the odometry's quaternion (x, y, z, w), body to ENU; the
-chassis model takes the world's up direction in body axes, and the chassis state falls back to the
-world roll and pitch where the roll and pitch relative to the road are not known. scipy's ``Rotation``
+chassis model takes the world's up direction in body axes; the world roll and pitch are what the
+chassis state's roll and pitch relative to the road differ from on a banked road. scipy's ``Rotation``
 gives the same (``test_chassis_wheel`` pins them) but costs ~20 us per call at 1 kHz.
 """
 

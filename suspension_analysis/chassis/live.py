@@ -158,6 +158,12 @@ class LiveChassisEstimator:
     the vehicle file the downforce takes the map's CzA at the potentiometer ride heights, as offline (see
     :func:`~suspension_analysis.chassis.model.aero_map_inputs`). ``analyse_chassis(..., causal=True)``
     runs the same filters and rule over a whole session and gives the same loads.
+
+    Roll and pitch relative to the road: the potentiometer ride-height plane where it is known, else
+    (no readings, offsets not known yet, a missing corner) the causal kinematic ride heights'
+    (:class:`~suspension_analysis.chassis.ride_height.CausalKinematicRideHeights`, high-passed: the
+    road's banking and grade, which the world attitude holds, are removed); without any readings
+    (``damper_travel_m`` None) the ride heights are the kinematic ones too, as in ``analyse_chassis``.
     """
 
     def __init__(self, vehicle: Vehicle, options: ChassisOptions | None = None, fs_hz: float = 200.0) -> None:

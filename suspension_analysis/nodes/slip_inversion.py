@@ -20,7 +20,7 @@ Inputs are read from the raw bytes, the output written into a preallocated seria
 (:mod:`suspension_analysis.nodes.cdr`). The contact-point speeds and the camber are the offline
 pipeline's equations (:class:`~suspension_analysis.chassis.wheel.WheelKinematics`): static camber plus
 ``camber_roll_factor`` times the chassis state's roll relative to the road (the ride-height plane of
-the potentiometers; where ``load_estimator`` has no road attitude it publishes the world roll there); a
+the potentiometers, without them the kinematic one, :mod:`suspension_analysis.chassis.ride_height`); a
 sample without a chassis state has the static camber. The node converts, parameterises and publishes;
 ``vehicle_file``, ``tir_front`` and ``tir_rear`` unset are the bundled vehicle and its tyres
 (:mod:`suspension_analysis.nodes.common`).
