@@ -14,7 +14,7 @@ bag_info "$bag"
 # The sample's datum (its start line) makes positions comparable with bags/sample_lmp1/truth.csv.gz.
 datum=()
 [ "$bag" = "bags/sample_lmp1/bag" ] && datum=(--datum 41.95,-4.85,760)
-bag_to_report "$bag" --out "$out" "${datum[@]}"
+bag_to_report "$bag" --out "$out" --force "${datum[@]}"
 python - "$out/summary.json" <<'PY'
 import json, sys
 s = json.load(open(sys.argv[1]))

@@ -85,6 +85,7 @@ def report(bag: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     proc = run_cli(bag, "--out", out)
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr.strip() == ""  # no progress bar when stderr is not a terminal, no warnings
+    (out / "stdout.txt").write_text(proc.stdout)
     return out
 
 
@@ -233,3 +234,62 @@ def test_bad_options_give_one_line(
     assert proc.returncode != 0
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], proc.stderr
+
+
+def test_success_prints_one_line_with_laps_best_lap_and_the_report(report: Path) -> None:
+    lines = (report / "stdout.txt").read_text().strip().splitlines()
+    s = json.loads((report / "summary.json").read_text())
+    best = s["best_lap"]["time_s"]
+    minutes, seconds = divmod(best, 60.0)
+    assert len(lines) == 1, lines
+    assert f"{len(s['laps'])} lap(s)" in lines[0]
+    assert f"{int(minutes)}:{seconds:06.3f}" in lines[0]
+    assert lines[0].endswith(str(report / "report.html"))
+
+
+@pytest.mark.parametrize(("seconds", "text"), [(83.4567, "1:23.457"), (59.9996, "1:00.000"), (7.5, "0:07.500")])
+def test_lap_time_text_is_minutes_seconds_milliseconds(seconds: float, text: str) -> None:
+    from suspension_analysis.report.cli import lap_time_text
+
+    assert lap_time_text(seconds) == text
+
+
+def test_a_non_empty_output_folder_is_refused_unless_forced(bad_bags: dict[str, Path], tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("the engineer's notes")
+    proc = run_cli(bad_bags["good"], "--out", out)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1 and "--force" in lines[0], proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    forced = run_cli(bad_bags["good"], "--out", out, "--force")
+    assert forced.returncode == 0, forced.stderr
+    assert (out / "report.html").is_file() and (out / "keep.txt").read_text() == "the engineer's notes"
+    assert len(forced.stdout.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("inside", [False, True])
+def test_out_naming_a_file_fails_at_once_with_one_line(
+    bad_bags: dict[str, Path], tmp_path: Path, inside: bool
+) -> None:
+    target = tmp_path / "results.txt"
+    target.write_text("x")
+    out = target / "sub" if inside else target
+    proc = run_cli(bad_bags["good"], "--out", out, "--force")
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1, proc.stderr
+    assert "is a file" in lines[0] and "Errno" not in lines[0]
+    assert target.read_text() == "x"
+
+
+@pytest.mark.parametrize("text", ["hello\n", "rosbag2_bagfile_information: 3\n", "a: [1\n"])
+def test_broken_metadata_gives_one_line_without_python_error_text(text: str, tmp_path: Path) -> None:
+    bag = tmp_path / "broken"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text(text)
+    proc = run_cli(bag, "--out", tmp_path / "out")
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1, proc.stderr
+    assert "metadata.yaml" in lines[0]
+    for python_text in ("TypeError", "KeyError", "subscriptable", "string indices", "Traceback"):
+        assert python_text not in lines[0]

@@ -589,10 +589,23 @@ def storage_files(path: str | Path) -> list[Path]:
     if not meta.is_file():
         raise BagMetadataError(path, "folder has no metadata.yaml (not a rosbag2 bag)")
     try:
-        info = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
-        files = [path / str(p) for p in info["relative_file_paths"]]
-    except (yaml.YAMLError, KeyError, TypeError, UnicodeDecodeError) as exc:
-        raise BagMetadataError(meta, f"unreadable rosbag2 metadata ({type(exc).__name__}: {exc})") from None
+        doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise BagMetadataError(meta, "unreadable rosbag2 metadata (not UTF-8 text)") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise BagMetadataError(meta, f"unreadable rosbag2 metadata (not valid YAML{where})") from None
+    # A rosbag2 metadata file is a mapping {rosbag2_bagfile_information: {relative_file_paths: [...]}};
+    # anything else is named by the key that is missing, not by the Python error it would raise.
+    info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
+    paths = info.get("relative_file_paths") if isinstance(info, dict) else None
+    if not isinstance(paths, list):
+        raise BagMetadataError(
+            meta,
+            "unreadable rosbag2 metadata (no rosbag2_bagfile_information.relative_file_paths list)",
+        )
+    files = [path / str(p) for p in paths]
     if not files:
         raise BagMetadataError(meta, "metadata lists no storage files")
     missing = [str(p.name) for p in files if not p.is_file()]

@@ -1,11 +1,14 @@
 """``bag_to_report``: the offline report of one bag, or of many bags in parallel (Dask).
 
     bag_to_report BAG [BAG ...] --out DIR [--vehicle FILE] [--tyre FILE.tir] [--datum LAT,LON,ALT]
-                  [--topic ROLE=NAME ...] [--scheduler ADDRESS] [--workers N] [--no-progress] [--debug]
+                  [--topic ROLE=NAME ...] [--scheduler ADDRESS] [--workers N] [--force] [--no-progress]
+                  [--debug]
 
 One bag writes ``DIR/report.html``, ``DIR/results.csv``, ``DIR/summary.json`` and ``DIR/results_bag/``.
 Several bags, or a folder holding bags (rosbag2 folders or ``.mcap`` files), write one such folder per
-bag under ``DIR`` plus ``DIR/index.html`` comparing the sessions. The bags are processed as Dask tasks:
+bag under ``DIR`` plus ``DIR/index.html`` comparing the sessions. ``DIR`` must be absent or empty unless
+``--force`` (then the report files in it are replaced); a ``DIR`` that is a file is refused before the
+analysis. Each report written prints one line on stdout: laps, best lap (m:ss.sss) and where it is. The bags are processed as Dask tasks:
 on the local process pool by default, on a ``dask.distributed`` cluster with ``--scheduler``.
 
 Any bad input ends with status 1 and one line on stderr (no traceback); a truncated bag is reported
@@ -79,6 +82,9 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="N",
         help="local worker processes for many bags (default: one per CPU)",
+    )
+    p.add_argument(
+        "--force", action="store_true", help="write into a non-empty output folder (replacing its reports)"
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--debug", action="store_true", help="show Python warnings and tracebacks")
@@ -316,6 +322,37 @@ def write_index(out: Path, rows: list[dict[str, Any]]) -> Path:
 
 
 # ----------------------------------------------------------------------------------- entry point
+def check_out_dir(out: Path, force: bool) -> None:
+    """Refuse an output path that is a file, or a non-empty folder without ``force``.
+
+    Raises :class:`ReportError` (one line) so that the check happens before seconds of analysis.
+    """
+    if out.exists() and not out.is_dir():
+        raise ReportError(f"--out {out}: is a file, not a folder")
+    if out.is_dir() and not force and any(out.iterdir()):
+        raise ReportError(f"--out {out}: folder is not empty (use --force to write into it)")
+    parent = next((p for p in out.parents if p.exists()), None)
+    if parent is not None and not parent.is_dir():
+        raise ReportError(f"--out {out}: {parent} is a file, not a folder")
+
+
+def lap_time_text(seconds: float) -> str:
+    """A lap time as ``m:ss.sss`` (e.g. 83.4567 s -> ``1:23.457``); rounded to the millisecond first."""
+    ms = int(round(seconds * 1000.0))
+    minutes, rest = divmod(ms, 60_000)
+    return f"{minutes}:{rest // 1000:02d}.{rest % 1000:03d}"
+
+
+def success_line(summary: dict[str, Any], report: Path) -> str:
+    """The one line printed per report written: name, laps, best lap and the report's path."""
+    laps = summary.get("laps") or []
+    best = summary.get("best_lap")
+    best_text = f"best lap {best['lap']} {lap_time_text(best['time_s'])}" if best else "no complete lap"
+    name = summary.get("name") or summary.get("bag") or ""
+    head = f"{Path(str(name)).name}: " if name else ""
+    return f"{head}{len(laps)} lap(s), {best_text}, report {report}"
+
+
 def _fail(message: str, code: int = EXIT_INPUT) -> int:
     print(f"{PROG}: error: {message}", file=sys.stderr)
     return code
@@ -324,10 +361,12 @@ def _fail(message: str, code: int = EXIT_INPUT) -> int:
 def _run(ns: argparse.Namespace, progress: bool) -> int:
     bags, batch = expand_bags(ns.bags)
     topics = ns.topic_map
+    check_out_dir(ns.out, ns.force)
     if not batch:
         summary = make_report(bags[0], ns.out, ns.vehicle, ns.tyre, ns.datum, progress, topics=topics)
         for w in summary.get("warnings") or []:
             print(f"{PROG}: warning: {w} (report shows what was readable)", file=sys.stderr)
+        print(success_line({"bag": str(bags[0]), **summary}, ns.out / "report.html"))
         return EXIT_OK
     rows = run_batch(bags, ns.out, ns.vehicle, ns.tyre, ns.datum, ns.scheduler, ns.workers, progress, topics)
     write_index(ns.out, rows)
@@ -335,6 +374,8 @@ def _run(ns: argparse.Namespace, progress: bool) -> int:
     for r in rows:
         if "error" in r:
             print(f"{PROG}: error: {r['error']}", file=sys.stderr)
+        else:
+            print(success_line(r, ns.out / r["report"]))
         for w in r.get("warnings") or []:
             print(f"{PROG}: warning: {w}", file=sys.stderr)
     return EXIT_INPUT if failed else EXIT_OK
