@@ -21,6 +21,8 @@ finished (non-looping) replay stops the graph after ``--drain`` seconds so the r
 from __future__ import annotations
 
 import argparse
+import ast
+import importlib.util
 import os
 import shutil
 import signal
@@ -134,6 +136,65 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+NODE_MODULES = {
+    **{name: f"suspension_analysis.nodes.{name}" for name in (*GRAPH_NODES, "bag_replay", "bag_record")},
+    "live_view": "suspension_analysis.live.server",
+}
+"""The module each ``--set`` node name runs."""
+
+
+def _declared_in_source(module: str) -> set[str]:
+    """Parameter names a node module declares, read from its source (no rclpy import, milliseconds).
+
+    Found: ``declare_parameter("name", ...)`` (also through a local alias such as ``p = self.declare_parameter``),
+    ``optional_parameter(node, "name", ...)``, and for ``declare_vehicle`` ``vehicle_file`` plus the
+    module's ``VEHICLE_OVERRIDES`` tuple.
+    """
+    spec = importlib.util.find_spec(module)
+    if spec is None or spec.origin is None:
+        return set()
+    tree = ast.parse(Path(spec.origin).read_text(encoding="utf-8"))
+    aliases = {"declare_parameter"}
+    for node in ast.walk(tree):
+        if (
+            isinstance(node, ast.Assign)
+            and isinstance(node.value, ast.Attribute)
+            and node.value.attr == "declare_parameter"
+        ):
+            aliases.update(t.id for t in node.targets if isinstance(t, ast.Name))
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            if any(isinstance(t, ast.Name) and t.id == "VEHICLE_OVERRIDES" for t in targets) and isinstance(
+                node.value, ast.Tuple
+            ):
+                names.update(
+                    e.value for e in node.value.elts if isinstance(e, ast.Constant) and isinstance(e.value, str)
+                )
+        if not isinstance(node, ast.Call):
+            continue
+        func = node.func
+        fname = func.attr if isinstance(func, ast.Attribute) else func.id if isinstance(func, ast.Name) else ""
+        pos = 0 if fname in aliases else 1 if fname == "optional_parameter" else None
+        if fname == "declare_vehicle":
+            names.add("vehicle_file")
+        if pos is not None and len(node.args) > pos:
+            arg = node.args[pos]
+            if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
+                names.add(arg.value)
+    return names
+
+
+def known_parameters(node: str) -> set[str]:
+    """The parameters ``--set`` may give ``node``: those its module declares (the live view: its options)."""
+    if node == "live_view":
+        from suspension_analysis.live.server import build_parser as live_parser
+
+        return {a.dest for a in live_parser()._actions if a.dest not in ("help", "config")}
+    return _declared_in_source(NODE_MODULES[node])
+
+
 def imu_rate_from_metadata(bag: Path, topic: str = "/imu/data") -> float | None:
     """Mean rate of the IMU ``topic`` of a rosbag2 folder from its ``metadata.yaml`` (None when unknown)."""
     import yaml
@@ -169,6 +230,13 @@ def plan(ns: argparse.Namespace, ready_dir: Path | None = None) -> list[NodeSpec
     unknown = sorted(set(overrides) - known)
     if unknown:
         raise ValueError(f"--set: unknown node(s) {', '.join(unknown)} (known: {', '.join(sorted(known))})")
+    for node, params in overrides.items():
+        declared = known_parameters(node)
+        typos = sorted(set(params) - declared)
+        if typos:
+            raise ValueError(
+                f"--set: {node} has no parameter {', '.join(typos)} (known: {', '.join(sorted(declared))})"
+            )
     topics = parse_topic_map(ns.topic)
     # role -> (contract topic, the topic it is on), for the roles given another name
     moved = {role: (ROLE_TOPICS[role], name) for role, name in topics.items() if name != ROLE_TOPICS[role]}
@@ -335,6 +403,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     if ns.record is not None and ns.record.exists():
         print(f"{PROG}: error: {ns.record} exists already (refusing to overwrite)", file=sys.stderr)
         return 1
+    if ns.vehicle is not None:
+        # Checked here (milliseconds) rather than by each node after its start: a bad file is one line,
+        # not three nodes failing and the rest stopped with their tracebacks.
+        from suspension_analysis.chassis.vehicle import load_vehicle
+        from suspension_analysis.errors import SuspensionAnalysisError
+
+        try:
+            load_vehicle(ns.vehicle)
+        except (SuspensionAnalysisError, OSError) as exc:
+            print(f"{PROG}: error: --vehicle {str(exc).splitlines()[0]}", file=sys.stderr)
+            return 1
     if ns.dry_run:
         for spec in specs:
             print(" ".join(spec.command()))

@@ -6,7 +6,12 @@ from __future__ import annotations
 import json
 import math
 import re
+import signal
+import socket
+import subprocess
+import sys
 import threading
+import time
 import urllib.request
 from collections.abc import Iterator
 
@@ -15,6 +20,8 @@ import pytest
 from suspension_analysis.live.server import LiveServer, LiveViewError, check_loopback, live_config
 from suspension_analysis.live.state import LiveConfig, LiveState
 from suspension_analysis.report.browser import dump_dom, find_chromium
+from test.helpers.paths import ROOT
+from test.helpers.ros import node_env, requires_ros
 
 RADIUS, SPEED, RATE = 100.0, 25.0, 50.0
 PERIOD = 2 * math.pi * RADIUS / SPEED  # 25.13 s
@@ -134,3 +141,34 @@ def test_page_polls_and_plots_in_headless_chromium(served: LiveServer) -> None:
         or f"last {PERIOD + 0.001:.3f} s" in dom
     )
     assert "lap 2 (" in dom  # key numbers of the latest complete lap
+
+
+@requires_ros
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_live_view_ends_within_a_second_on_a_signal(sig: signal.Signals) -> None:
+    with socket.socket() as probe:  # a free loopback port
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "suspension_analysis.live.server", "--port", str(port)],
+        cwd=ROOT,
+        env=node_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert proc.stdout is not None
+        assert proc.stdout.readline().startswith("live view on http://127.0.0.1:")
+        time.sleep(0.5)  # serving and spinning
+        assert proc.poll() is None
+        sent = time.monotonic()
+        proc.send_signal(sig)
+        code = proc.wait(timeout=5.0)
+        elapsed = time.monotonic() - sent
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        _, err = proc.communicate(timeout=5.0)
+    assert code == 0 and elapsed < 1.0, (code, elapsed, err[-2000:])
+    assert "Traceback" not in err, err[-2000:]

@@ -5,6 +5,7 @@ clean Ctrl-C shutdown, one-line errors. The launch file is read with stand-ins f
 from __future__ import annotations
 
 import importlib.util
+import re
 import signal
 import subprocess
 import sys
@@ -16,7 +17,14 @@ from typing import Any
 import pytest
 import yaml
 
-from suspension_analysis.trackside import GRAPH_NODES, OUTPUT_TOPICS, build_parser, plan, ready_files
+from suspension_analysis.trackside import (
+    GRAPH_NODES,
+    OUTPUT_TOPICS,
+    build_parser,
+    known_parameters,
+    plan,
+    ready_files,
+)
 from test.helpers.paths import ROOT
 from test.helpers.ros import node_env, requires_ros
 
@@ -92,6 +100,10 @@ def test_plan_starts_the_graph_with_config_parameters(tmp_path: Path) -> None:
         (["--set", "nonsense"], "NODE.PARAM=VALUE"),
         (["--set", "no_such_node.x=1"], "unknown node"),
         (["--bag", "/nonexistent/bag"], "no such file"),
+        (["--set", "load_estimator.imu_rate=50"], "load_estimator has no parameter imu_rate"),
+        (["--set", "live_view.prot=9000"], "live_view has no parameter prot"),
+        (["--vehicle", "missing.yaml"], "missing.yaml"),
+        (["--vehicle", "missing.yaml", "--dry-run"], "missing.yaml"),
     ],
 )
 def test_bad_arguments_give_one_line(args: list[str], needle: str) -> None:
@@ -99,6 +111,26 @@ def test_bad_arguments_give_one_line(args: list[str], needle: str) -> None:
     assert proc.returncode != 0
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], proc.stderr
+
+
+@pytest.mark.parametrize("name", GRAPH_NODES)
+def test_set_knows_every_parameter_of_the_config_files(name: str) -> None:
+    """The parameters read from each node's source are the keys of its config file, set or commented out."""
+    text = (ROOT / "config" / f"{name}.yaml").read_text(encoding="utf-8")
+    in_config = set(yaml.safe_load(text)[name]["ros__parameters"])
+    in_config |= {m.group(1) for m in re.finditer(r"^\s*#\s*(\w+):", text, re.MULTILINE)}
+    assert in_config <= known_parameters(name)
+    ns = build_parser().parse_args([a for k in sorted(in_config) for a in ("--set", f"{name}.{k}=1")])
+    assert set(next(s for s in plan(ns) if s.name == name).params) >= in_config
+
+
+def test_a_bad_vehicle_file_is_one_line_before_any_node_starts(tmp_path: Path) -> None:
+    car = tmp_path / "car.yaml"
+    car.write_text("geometry: [1, 2\n")
+    proc = run("--vehicle", str(car), "--duration", "30", timeout=20)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1 and "car.yaml" in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr and "KeyboardInterrupt" not in proc.stderr
 
 
 @requires_ros

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import ipaddress
 import json
+import signal
 import sys
 import threading
 from collections.abc import Sequence
@@ -227,8 +228,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=["live_view", *ros_args])
+    # The HTTP server owns the main thread: rclpy's own handlers would only shut its context down and
+    # leave serve_forever running, so SIGINT and SIGTERM end serve_forever here instead (the finally
+    # below then stops the executor and rclpy).
+    signal.signal(signal.SIGINT, _stop_serving)
+    signal.signal(signal.SIGTERM, _stop_serving)
+    rclpy.init(args=["live_view", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
     node = make_node(state, ns.ready_file)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
@@ -249,6 +256,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if rclpy.ok():
             rclpy.shutdown()
     return 0
+
+
+def _stop_serving(signum: int, _frame: object) -> None:
+    """Signal handler: end ``serve_forever`` on the main thread (a clean stop, status 0)."""
+    raise KeyboardInterrupt
 
 
 def _spin(executor: Any, stop_exc: type[BaseException]) -> None:

@@ -8,7 +8,8 @@ One bag writes ``DIR/report.html``, ``DIR/results.csv``, ``DIR/summary.json`` an
 Several bags, or a folder holding bags (rosbag2 folders or ``.mcap`` files), write one such folder per
 bag under ``DIR`` plus ``DIR/index.html`` comparing the sessions. ``DIR`` must be absent or empty unless
 ``--force`` (then the report files in it are replaced); a ``DIR`` that is a file is refused before the
-analysis. Each report written prints one line on stdout: laps, best lap (m:ss.sss) and where it is. The bags are processed as Dask tasks:
+analysis. Each report written prints one line on stdout: laps, best lap (m:ss.sss) and where it is.
+The bags are processed as Dask tasks:
 on the local process pool by default, on a ``dask.distributed`` cluster with ``--scheduler``.
 
 Any bad input ends with status 1 and one line on stderr (no traceback); a truncated bag is reported
