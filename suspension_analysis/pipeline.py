@@ -18,7 +18,13 @@ import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from suspension_analysis import CORNER_SUFFIXES
-from suspension_analysis.chassis.balance import BALANCE_NAMES, PHASE_NAMES, phase_balance
+from suspension_analysis.chassis.balance import (
+    BALANCE_NAMES,
+    PHASE_NAMES,
+    phase_balance,
+    phase_understeer,
+    understeer_angle,
+)
 from suspension_analysis.chassis.model import ChassisOptions, ChassisResult, analyse_chassis
 from suspension_analysis.chassis.model_errors import ChassisModelError
 from suspension_analysis.chassis.slip import (
@@ -280,10 +286,20 @@ def run_pipeline(
     cols["slip_angle_kin_rl_rad"], cols["slip_angle_kin_rr_rad"] = kin[:, 2], kin[:, 3]
     for j, axis in enumerate(("x", "y", "z")):
         cols[f"alpha_{axis}_rps2"] = chassis.alpha_rps2[:, j]
+    cols["understeer_rad"] = understeer_angle(
+        slip.slip_angle_rad, chassis.omega_rps[:, 2], (chassis_options or ChassisOptions()).yaw_rate_min_rps
+    )
 
     summary = _summary(chassis, check)
+    summary["understeer_by_phase_rad"] = understeer_by_phase(t, chassis.phase, cols["understeer_rad"])
     laps = [] if not lap_times_s else _laps(t, chassis, slip, lap_times_s)
     return PipelineResult(cols, fused, chassis, slip, check, summary, laps, notes)
+
+
+def understeer_by_phase(t: F64, phase: npt.ArrayLike, understeer_rad: F64) -> dict[str, float]:
+    """``{entry|apex|exit: time-weighted mean understeer angle, rad}`` (:func:`phase_understeer`)."""
+    means = phase_understeer(t, phase, understeer_rad)
+    return {PHASE_NAMES[p]: float(means[p]) for p in range(3)}
 
 
 def _phase_table(fractions: F64) -> dict[str, dict[str, float]]:

@@ -296,3 +296,41 @@ def test_a_failing_sample_is_counted_and_the_rest_published(batch_reference: Any
         assert bad not in _decode(sent)["stamp"]
     finally:
         node.destroy_node()
+
+
+@pytest.mark.parametrize("batch_min", [1, 32])
+def test_diagnostics_carry_the_understeer_angle_of_the_published_slips(batch_min: int) -> None:
+    """/chassis/state has no understeer field: the node reports the offline equation's angle of the
+    samples since its last diagnostics (the last one and their mean), batch and per-sample paths alike."""
+    import rclpy
+
+    from suspension_analysis.chassis.balance import understeer_angle
+
+    owner = not rclpy.ok()
+    if owner:
+        rclpy.init()
+    odom, loads, states = _messages(N)
+    node, sent = _node(batch_min=batch_min)
+    diags: list[Any] = []
+    node.pub_diag.publish = diags.append  # type: ignore[method-assign, assignment]
+    try:
+        for o, c, st in zip(odom, loads, states, strict=True):
+            node.on_odom_raw(o)
+            node.on_loads_raw(c)
+            node.on_state_raw(st)
+        node.diagnostics()
+        node.diagnostics()
+    finally:
+        node.destroy_node()
+        if owner:
+            rclpy.try_shutdown()
+    got = _decode(sent)
+    t = (got["stamp"] - 2_000_000_000) * 1e-9
+    expected = understeer_angle(got["slip_angle_rad"], 0.4 * np.sin(3 * t))
+    finite = expected[np.isfinite(expected)]
+    first = {kv.key: kv.value for kv in diags[0].status[0].values}
+    assert float(first["understeer_rad"]) == pytest.approx(finite[-1], abs=1e-6)
+    assert float(first["understeer_mean_rad"]) == pytest.approx(finite.mean(), abs=1e-6)
+    assert finite.size > 0.9 * N and np.abs(finite).max() > 0
+    second = {kv.key: kv.value for kv in diags[1].status[0].values}
+    assert math.isnan(float(second["understeer_mean_rad"]))  # no sample since the last diagnostics

@@ -293,3 +293,22 @@ def test_broken_metadata_gives_one_line_without_python_error_text(text: str, tmp
     assert "metadata.yaml" in lines[0]
     for python_text in ("TypeError", "KeyError", "subscriptable", "string indices", "Traceback"):
         assert python_text not in lines[0]
+
+
+def test_understeer_column_is_the_signed_front_minus_rear_slip(report: Path) -> None:
+    header, table = read_csv(report / "results.csv")
+    col = {name: table[:, i] for i, name in enumerate(header)}
+    u = col["understeer_rad"]
+    diff = 0.5 * (col["slip_angle_fl_rad"] + col["slip_angle_fr_rad"]) - 0.5 * (
+        col["slip_angle_rl_rad"] + col["slip_angle_rr_rad"]
+    )
+    turning = np.isfinite(u) & (u != 0.0)
+    assert turning.mean() > 0.3  # the sample bag is mostly corners
+    np.testing.assert_allclose(np.abs(u[turning]), np.abs(diff[turning]), rtol=1e-6, atol=1e-8)  # CSV digits
+    # left turns (a_y > 0) keep the sign of the difference, right turns flip it
+    left, right = turning & (col["ay_mps2"] > 3.0), turning & (col["ay_mps2"] < -3.0)
+    assert np.all(np.sign(u[left]) == np.sign(diff[left])) and np.all(np.sign(u[right]) == -np.sign(diff[right]))
+    s = json.loads((report / "summary.json").read_text())
+    assert set(s["session"]["understeer_by_phase_rad"]) == {"entry", "apex", "exit"}
+    page = (report / "report.html").read_text()
+    assert "understeer angle" in page and "Transient yaw moment by corner phase" in page

@@ -1,9 +1,20 @@
-"""Understeer/oversteer flag from the yaw moment and its share over the phases of each corner.
+"""The car's balance: the steady-state understeer angle from the axle slip angles, and the study's
+transient yaw-moment flag, with their values over the phases of each corner.
 
-Flag values follow ``suspension_analysis_msgs/msg/ChassisState``: 0 neutral, 1 understeer, 2 oversteer.
-The yaw moment about the CoG is signed against the direction of the turn: a moment turning the car
-further into the turn (same sign as the yaw rate) beyond ``+threshold`` is oversteer, one resisting
-the turn beyond ``-threshold`` is understeer; on a straight (``|r| < yaw_rate_min``) the car is neutral.
+Understeer (:func:`understeer_angle`): the front axle's slip angle minus the rear axle's, each the mean
+of its two wheels, signed by the turn direction so that positive is understeer in left and right turns
+alike. In a steady corner of radius R the bicycle model gives ``delta = L / R + (alpha_f - alpha_r)``:
+the slip difference is the steering the car needs beyond the geometric (Ackermann) angle, the balance
+measure that stays non-zero in a steady corner (where the yaw moment is zero whatever the balance).
+Slip angles follow the data contract: positive when the wheel points left of its velocity, so in a
+left turn (yaw rate > 0) both axles' slip angles are positive.
+
+Transient yaw moment flag (:func:`balance_flag`, the study's method): values follow
+``suspension_analysis_msgs/msg/ChassisState``: 0 neutral, 1 understeer, 2 oversteer. The yaw moment
+about the CoG (``Izz`` times the yaw acceleration) is signed against the direction of the turn: a
+moment turning the car further into the turn (same sign as the yaw rate) beyond ``+threshold`` is
+oversteer, one resisting the turn beyond ``-threshold`` is understeer; on a straight
+(``|r| < yaw_rate_min``) the car is neutral. It marks turn-in and unwind, not the steady balance.
 """
 
 from __future__ import annotations
@@ -20,6 +31,8 @@ BALANCE_NEUTRAL = 0
 BALANCE_UNDERSTEER = 1
 BALANCE_OVERSTEER = 2
 BALANCE_NAMES: tuple[str, str, str] = ("neutral", "understeer", "oversteer")
+STRAIGHT_YAW_RATE_RPS = 0.05
+"""Yaw rate below which the car is on a straight, rad/s (the chassis options' default)."""
 PHASE_NONE = -1
 PHASE_ENTRY = 0
 PHASE_APEX = 1
@@ -51,6 +64,54 @@ def balance_state(yaw_moment_nm: Any, yaw_rate_rps: Any, threshold_nm: float, ya
     turn = (1.0 * (r > 0) - 1.0 * (r < 0)) * (abs(r) >= yaw_rate_min_rps)
     signed = yaw_moment_nm * turn
     return BALANCE_OVERSTEER * (signed > threshold_nm) + BALANCE_UNDERSTEER * (signed < -threshold_nm)
+
+
+def understeer_state(
+    alpha_fl: Any, alpha_fr: Any, alpha_rl: Any, alpha_rr: Any, yaw_rate_rps: Any, yaw_rate_min_rps: float
+) -> Any:
+    """Understeer angle, rad, for plain floats (one sample, the live path) or equal-shaped arrays.
+
+    ``sign(r) * ((alpha_fl + alpha_fr) / 2 - (alpha_rl + alpha_rr) / 2)``, 0 on a straight
+    (``|r| < yaw_rate_min_rps``) and NaN where a slip angle is NaN. Written with operators only, so one
+    sample costs no numpy call.
+    """
+    r = yaw_rate_rps
+    turn = (1.0 * (r > 0) - 1.0 * (r < 0)) * (abs(r) >= yaw_rate_min_rps)
+    return turn * (0.5 * (alpha_fl + alpha_fr) - 0.5 * (alpha_rl + alpha_rr))
+
+
+def understeer_angle(
+    slip_angle_rad: npt.ArrayLike, yaw_rate_rps: npt.ArrayLike, yaw_rate_min_rps: float = STRAIGHT_YAW_RATE_RPS
+) -> F64:
+    """(N,) understeer angle, rad (positive understeer, negative oversteer, either turn direction).
+
+    Args:
+        slip_angle_rad: (N, 4) slip angles fl, fr, rl, rr (contract sign: positive wheel left of its
+            velocity), rad.
+        yaw_rate_rps: (N,) yaw rate (body z, positive counter-clockwise seen from above), rad/s.
+        yaw_rate_min_rps: below this yaw rate the car is on a straight (0), rad/s.
+    """
+    a = as_array("slip_angle_rad", slip_angle_rad, (None, 4))
+    r = as_array("yaw_rate_rps", yaw_rate_rps, (None,))
+    same_length(slip_angle_rad=a, yaw_rate_rps=r)
+    return np.asarray(understeer_state(a[:, 0], a[:, 1], a[:, 2], a[:, 3], r, yaw_rate_min_rps), np.float64)
+
+
+def phase_understeer(t_s: npt.ArrayLike, phase: npt.ArrayLike, understeer_rad: npt.ArrayLike) -> F64:
+    """(3,) time-weighted mean understeer angle (rad) over the entry, apex and exit phases.
+
+    Sample weights are ``dt``; samples with a NaN angle are left out; NaN where a phase has none.
+    """
+    t = as_array("t_s", t_s, (None,))
+    ph = np.asarray(phase)
+    u = np.asarray(understeer_rad, np.float64)
+    dt = np.gradient(t) if t.size > 1 else np.ones_like(t)
+    out = np.full(3, np.nan)
+    for p in range(3):
+        m = (ph == p) & np.isfinite(u)
+        if dt[m].sum() > 0:
+            out[p] = float(np.sum(dt[m] * u[m]) / dt[m].sum())
+    return out
 
 
 def _runs(mask: npt.NDArray[np.bool_]) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:

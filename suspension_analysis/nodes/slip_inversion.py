@@ -41,6 +41,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from suspension_analysis_msgs.msg import ChassisState, CornerLoads, TyreSlip
 
+from suspension_analysis.chassis.balance import STRAIGHT_YAW_RATE_RPS, understeer_angle, understeer_state
 from suspension_analysis.chassis.slip import invert_slip
 from suspension_analysis.chassis.wheel import WheelKinematics
 from suspension_analysis.errors import SuspensionAnalysisError
@@ -155,6 +156,10 @@ class SlipInversion(BatchNode, Node):
         self.pub = self.create_publisher(TyreSlip, "/tyres/slip", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_timer(1.0, self.diagnostics)
+        # Understeer angle (chassis.balance, the offline equation) of the samples since the last
+        # diagnostics: /chassis/state has no field for it, so it is published there.
+        self._understeer_last = math.nan
+        self._understeer_sum, self._understeer_n = 0.0, 0
         self._lock = threading.Lock()
         self._round = threading.Lock()
         self.start_batch_worker(lambda: bool(self.loads.stamps), period, "worker_errors", "slip batch")
@@ -310,6 +315,9 @@ class SlipInversion(BatchNode, Node):
                 continue
             if any(r.saturated):
                 self.counts["saturated"] += 1
+            yaw_rate = od[2][2] if od is not None else math.nan
+            a = r.slip_angle_rad
+            self._add_understeer(understeer_state(a[0], a[1], a[2], a[3], yaw_rate, STRAIGHT_YAW_RATE_RPS))
             out.stamp(stamp)
             _SLIPS.pack_into(buf, base, *r.slip_angle_rad, *r.slip_ratio, *r.slip_angle_std_rad, *r.slip_ratio_std)
             _SAT.pack_into(buf, base + 128, *r.saturated)
@@ -363,6 +371,9 @@ class SlipInversion(BatchNode, Node):
             min_speed_mps=self.min_speed,
         )
         self.counts["saturated"] += int(slip.saturated.any(axis=1).sum())
+        yaw_rate = np.array([o[2][2] if o is not None else np.nan for o in odom], np.float64)
+        for u in understeer_angle(slip.slip_angle_rad, yaw_rate).tolist():
+            self._add_understeer(u)
         # warm starts for the next samples from the last row (none from a saturated corner)
         last_k = np.where(slip.saturated[-1], np.nan, slip.slip_ratio[-1])
         self.tracker.seed(stamps[-1], last_k.tolist(), slip.slip_angle_rad[-1].tolist())
@@ -379,8 +390,20 @@ class SlipInversion(BatchNode, Node):
             self.pub.publish(out.bytes())
         self.counts["published"] += k
 
+    def _add_understeer(self, value: float) -> None:
+        if math.isfinite(value):
+            self._understeer_last = value
+            self._understeer_sum += value
+            self._understeer_n += 1
+
     def diagnostics(self) -> None:
         status = DiagnosticStatus(name="slip_inversion", hardware_id=self.vehicle.name)
+        n = self._understeer_n
+        understeer = {
+            "understeer_rad": self._understeer_last,
+            "understeer_mean_rad": self._understeer_sum / n if n else math.nan,
+        }
+        self._understeer_sum, self._understeer_n = 0.0, 0
         bad = sum(
             self.counts[k] for k in ("loads_bad", "odom_bad", "state_bad", "no_odometry", "worker_errors")
         )
@@ -388,6 +411,7 @@ class SlipInversion(BatchNode, Node):
         status.message = "ok" if not bad else "bad or unmatched input dropped"
         values = {
             **self.counts,
+            **understeer,
             **buffer_values({"loads": self.loads, "odom": self.odom, "state": self.state}),
             **dds_matches(
                 {"loads": self.sub_loads, "odom": self.sub_odom, "state": self.sub_state}, {"slip": self.pub}

@@ -228,6 +228,16 @@ def key_numbers_html(a: SessionAnalysis) -> str:
 def session_numbers_html(a: SessionAnalysis) -> str:
     s = a.result.summary
     parts = []
+    us = s.get("understeer_by_phase_rad")
+    if isinstance(us, dict):
+        parts.append(
+            "<h3>Balance by corner phase: understeer angle (front minus rear axle slip; + understeer, "
+            "&minus; oversteer)</h3>"
+            + _table(
+                ["phase", "understeer [deg]", "understeer [mrad]"],
+                [[esc(ph), fmt(float(v), 2, 180.0 / math.pi), fmt(float(v), 1, 1000.0)] for ph, v in us.items()],
+            )
+        )
     bal = s.get("balance_by_phase")
     if isinstance(bal, dict):
         rows = [
@@ -235,7 +245,9 @@ def session_numbers_html(a: SessionAnalysis) -> str:
         ]
         names = list(next(iter(bal.values())).keys()) if bal else []
         parts.append(
-            "<h3>Balance by corner phase [% of phase time]</h3>" + _table(["phase", *map(esc, names)], rows)
+            "<h3>Transient yaw moment by corner phase (the study's flag: Izz &times; yaw acceleration "
+            "beyond the threshold) [% of phase time]</h3>"
+            + _table(["phase", *map(esc, names)], rows)
         )
     tr = s.get("transmissibility")
     if isinstance(tr, dict):

@@ -28,7 +28,7 @@ from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.fusion.geodesy import Datum
 from suspension_analysis.fusion.session import FusionConfig, InputCounts
 from suspension_analysis.io.intake import SPLIT_GAP_S, split_session
-from suspension_analysis.pipeline import PipelineResult, run_pipeline
+from suspension_analysis.pipeline import PipelineResult, run_pipeline, understeer_by_phase
 from suspension_analysis.report.installation import imu_yaw_misalignment
 
 if TYPE_CHECKING:
@@ -194,6 +194,8 @@ def run_segments(
     summary["balance_by_phase"] = {PHASE_NAMES[p]: {BALANCE_NAMES[s]: float(pb.fractions[p, s]) for s in range(3)}
                                    for p in range(3)}
     summary["phase_seconds"] = {PHASE_NAMES[p]: float(pb.seconds[p]) for p in range(3)}
+    summary["understeer_by_phase_rad"] = understeer_by_phase(columns["t_s"], chassis.phase,
+                                                             columns["understeer_rad"])
     summary["segments"] = [{"start_s": s.start_s, "end_s": s.end_s, "samples": s.end_index - s.start_index}
                            for s in segments]
     all_notes = [f"the IMU stopped for more than {split_gap_s:g} s: analysed as {len(segments)} segments "
