@@ -39,6 +39,8 @@ geometry:
     rear_left: [-1.314, 0.070, -0.2895]
     rear_right: [-1.314, -0.070, -0.2895]
     # derived static ride heights above the contact-patch plane: about 12 mm front, 53 mm rear.
+  bottoming_ride_height_m: 0.002  # m, absolute ride height (floor above the road) at or below which a
+                                  # ride-height point bottoms: the skid block's wear margin (default 0)
   imu_lever_arm_m: [0.0, 0.0, 0.0]      # m, CoG to IMU: the study mounts the IMU at the CoG
   gps_lever_arm_m: [-0.25, 0.0, 0.68]   # m, CoG to GPS antenna: roof centre just behind the CoG,
                                         # about 1.0 m above the ground (closed-cockpit roof height)

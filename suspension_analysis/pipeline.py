@@ -27,6 +27,7 @@ from suspension_analysis.chassis.balance import (
 )
 from suspension_analysis.chassis.model import ChassisOptions, ChassisResult, analyse_chassis
 from suspension_analysis.chassis.model_errors import ChassisModelError
+from suspension_analysis.chassis.ride_height import absolute_ride_height
 from suspension_analysis.chassis.slip import (
     SlipCheck,
     TyreSlip,
@@ -278,6 +279,11 @@ def run_pipeline(
         chassis.ride.pitch_rad,
     )
     _add(cols, "ride_height_kin_{}_m", chassis.ride_kinematic.ride_height_m)
+    _add(
+        cols,
+        "ride_height_abs_{}_m",
+        absolute_ride_height(chassis.ride.ride_height_m, vehicle.geometry.static_ride_height_m),
+    )
     _add(cols, "slip_angle_std_{}_rad", slip.slip_angle_std_rad)
     _add(cols, "slip_ratio_std_{}", slip.slip_ratio_std)
     _add(cols, "saturated_{}", slip.saturated.astype(np.float64))

@@ -312,3 +312,48 @@ def test_understeer_column_is_the_signed_front_minus_rear_slip(report: Path) -> 
     assert set(s["session"]["understeer_by_phase_rad"]) == {"entry", "apex", "exit"}
     page = (report / "report.html").read_text()
     assert "understeer angle" in page and "Transient yaw moment by corner phase" in page
+
+
+def test_absolute_ride_heights_bottoming_warning_and_gradients(report: Path) -> None:
+    from suspension_analysis.chassis.vehicle import load_vehicle
+
+    header, table = read_csv(report / "results.csv")
+    col = {name: table[:, i] for i, name in enumerate(header)}
+    g = load_vehicle(None).geometry
+    s = json.loads((report / "summary.json").read_text())
+    lowest = []
+    for i, c in enumerate(CORNERS):
+        np.testing.assert_allclose(
+            col[f"ride_height_abs_{c}_m"], g.static_ride_height_m[i] + col[f"ride_height_{c}_m"], atol=2e-9
+        )
+        lowest.append(float(np.nanmin(col[f"ride_height_abs_{c}_m"])))
+    np.testing.assert_allclose(s["ride_height_abs_min_m"], lowest, atol=1e-8)
+    # The sample car's floor goes under the road at the front: one warning per bottoming corner, placed.
+    bottoming = [w for w in s["warnings"] if w.startswith("bottoming at ")]
+    assert s["read_warnings"] == [] and len(bottoming) == sum(x <= g.bottoming_ride_height_m for x in lowest) >= 2
+    fl = next(w for w in bottoming if w.startswith("bottoming at fl:"))
+    assert f"lowest {1000 * lowest[0]:.1f} mm" in fl and "lap " in fl and " m, x " in fl
+    page = (report / "report.html").read_text()
+    assert page.count('class="banner warning bottoming"') == len(bottoming)
+    # Gradients against a fit of the CSV's own columns (road-relative roll / pitch).
+    for key, acc, ang in (("roll_gradient_deg_per_g", col["ay_mps2"], col["chassis_roll_road_rad"]),
+                          ("pitch_gradient_deg_per_g", -col["ax_mps2"], col["chassis_pitch_road_rad"])):
+        m = np.isfinite(ang) & (np.abs(acc) >= 2.0)
+        slope = np.degrees(np.polyfit(acc[m] / 9.80665, ang[m], 1)[0])
+        assert s[key] == pytest.approx(slope, rel=1e-4) and s[key] > 0
+
+
+def test_lap_and_lap_distance_columns_follow_the_laps(report: Path) -> None:
+    header, table = read_csv(report / "results.csv")
+    col = {name: table[:, i] for i, name in enumerate(header)}
+    s = json.loads((report / "summary.json").read_text())
+    t, lap, dist = col["t_s"], col["lap"], col["lap_distance_m"]
+    for k, entry in enumerate(s["laps"], start=1):
+        inside = (t >= entry["start_s"] + 0.05) & (t < entry["end_s"] - 0.05)
+        assert np.all(lap[inside] == k)
+        d = dist[lap == k]
+        assert d[0] < 5.0 and np.all(np.diff(d) >= 0)
+        # the lap's distance is its path length: the speed integrated over the lap
+        sel = lap == k
+        assert d[-1] == pytest.approx(np.trapezoid(col["speed_mps"][sel], t[sel]), rel=5e-3)
+    assert np.all(np.isnan(lap[t < s["laps"][0]["start_s"] - 0.05]))

@@ -181,3 +181,67 @@ def _detrend_linear(x: F64) -> F64:
     slope = np.einsum("n,n...->...", tau, x) / float(np.dot(tau, tau))
     shape = (n,) + (1,) * (x.ndim - 1)
     return np.asarray(x - x.mean(axis=0) - tau.reshape(shape) * slope)
+
+
+def absolute_ride_height(ride_height_change_m: npt.ArrayLike, static_ride_height_m: npt.ArrayLike) -> F64:
+    """(N, 4) absolute ride height, the floor's height above the road at the ride-height points, m:
+    the static height (:attr:`~suspension_analysis.chassis.vehicle.Geometry.static_ride_height_m`)
+    plus the (N, 4) change from static."""
+    change = as_array("ride_height_change_m", ride_height_change_m, (None, 4))
+    static = as_array("static_ride_height_m", static_ride_height_m, (4,))
+    return change + static
+
+
+@dataclass
+class BottomingRun:
+    """One run of samples at or below the bottoming threshold at one ride-height point.
+
+    Attributes:
+        corner: 0..3 (fl, fr, rl, rr). start, end: sample indices [start, end). worst: index of the
+            lowest sample. worst_m: its absolute ride height, m.
+    """
+
+    corner: int
+    start: int
+    end: int
+    worst: int
+    worst_m: float
+
+
+def bottoming_runs(ride_height_abs_m: npt.ArrayLike, threshold_m: float) -> list[BottomingRun]:
+    """Runs where the (N, 4) absolute ride height is at or below ``threshold_m`` (NaN samples are not),
+    per corner in time order."""
+    rh = as_array("ride_height_abs_m", ride_height_abs_m, (None, 4))
+    out: list[BottomingRun] = []
+    for c in range(4):  # four corners; the runs themselves are found vectorised
+        low = np.nan_to_num(rh[:, c], nan=np.inf) <= threshold_m
+        d = np.diff(np.concatenate([[0], low.astype(np.int8), [0]]))
+        for s, e in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True):
+            k = int(s + np.argmin(rh[s:e, c]))
+            out.append(BottomingRun(c, int(s), int(e), k, float(rh[k, c])))
+    return out
+
+
+STANDARD_G_MPS2 = 9.80665
+"""m/s^2, the g of a gradient in deg/g."""
+
+
+def attitude_gradient_deg_per_g(
+    accel_mps2: npt.ArrayLike, angle_rad: npt.ArrayLike, min_accel_mps2: float = 2.0
+) -> float:
+    """Slope of a body angle against an acceleration in g, deg/g (least-squares line with intercept).
+
+    Roll gradient: ``roll`` (positive right side down) against ``a_y`` (positive left): positive for a
+    car rolling out of the turn. Pitch gradient: ``pitch`` (positive nose down) against ``-a_x`` (braking
+    positive): positive for a car diving under braking. Only samples with ``|accel| >= min_accel_mps2``
+    are fitted (the straight-line noise would dominate the slope otherwise); NaN with fewer than 10 or
+    no spread.
+    """
+    a = as_array("accel_mps2", accel_mps2, (None,))
+    ang = as_array("angle_rad", angle_rad, (None,))
+    same_length(accel_mps2=a, angle_rad=ang)
+    m = np.isfinite(a) & np.isfinite(ang) & (np.abs(a) >= min_accel_mps2)
+    if m.sum() < 10 or np.ptp(a[m]) == 0:
+        return float("nan")
+    slope = np.polyfit(a[m] / STANDARD_G_MPS2, ang[m], 1)[0]
+    return float(np.degrees(slope))

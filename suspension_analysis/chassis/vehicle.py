@@ -115,6 +115,8 @@ class Geometry:
         imu_rotation: (3, 3) the IMU's axes in the body frame (``base_link``): a vector measured in
             IMU axes is ``imu_rotation @ v`` in body axes (:func:`imu_to_body`); identity when the
             IMU is mounted square.
+        bottoming_ride_height_m: absolute ride height (floor above the road) at or below which a
+            ride-height point is bottoming, m (default 0: the floor touches the road).
     """
 
     corners_m: F64
@@ -122,6 +124,21 @@ class Geometry:
     imu_lever_arm_m: F64
     gps_lever_arm_m: F64
     imu_rotation: F64 = field(default_factory=lambda: np.eye(3))
+    bottoming_ride_height_m: float = 0.0
+
+    @property
+    def static_ride_height_m(self) -> F64:
+        """(4,) static ride heights: the ride-height points' distance above the road, m.
+
+        The road is the least-squares plane ``z = c0 + c1 x + c2 y`` through the four contact patches
+        (body frame, static); the height is the perpendicular distance of each point above it.
+        """
+        c = self.corners_m
+        design = np.column_stack([np.ones(4), c[:, 0], c[:, 1]])
+        coef = np.linalg.lstsq(design, c[:, 2], rcond=None)[0]
+        p = self.ride_height_points_m
+        plane_z = coef[0] + coef[1] * p[:, 0] + coef[2] * p[:, 1]
+        return np.asarray((p[:, 2] - plane_z) / math.sqrt(1.0 + coef[1] ** 2 + coef[2] ** 2), np.float64)
 
     @property
     def wheelbase_m(self) -> float:
@@ -607,7 +624,7 @@ def _parse_geometry(r: _Reader, root: Mapping[str, Any]) -> Geometry:
     p = "geometry."
     g = r.section(root, "geometry")
     r.known(g, ("corners_m", "ride_height_points_m", "imu_lever_arm_m", "gps_lever_arm_m",
-                "imu_mounting_rpy_rad", "imu_mounting_quaternion_xyzw"), "geometry")
+                "imu_mounting_rpy_rad", "imu_mounting_quaternion_xyzw", "bottoming_ride_height_m"), "geometry")
     corners = r.per_corner_vectors(g, "corners_m", p)
     rh = r.per_corner_vectors(g, "ride_height_points_m", p)
     for name, arr in (("corners_m", corners), ("ride_height_points_m", rh)):
@@ -620,7 +637,8 @@ def _parse_geometry(r: _Reader, root: Mapping[str, Any]) -> Geometry:
             raise r.fail(p + name, "points must lie below the CoG (z < 0)")
     imu = r.vec_key(g, "imu_lever_arm_m", p, default=np.zeros(3))
     gps = r.vec_key(g, "gps_lever_arm_m", p)
-    return Geometry(corners, rh, imu, gps, _imu_rotation(r, g, p))
+    bottoming = r.number(g, "bottoming_ride_height_m", p, lo=-0.1, hi=0.2, default=0.0)
+    return Geometry(corners, rh, imu, gps, _imu_rotation(r, g, p), bottoming)
 
 
 def _imu_rotation(r: _Reader, g: Mapping[str, Any], p: str) -> F64:

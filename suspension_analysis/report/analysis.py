@@ -18,6 +18,7 @@ import numpy.typing as npt
 
 from suspension_analysis import CORNER_SUFFIXES
 from suspension_analysis.chassis.balance import BALANCE_OVERSTEER, BALANCE_UNDERSTEER
+from suspension_analysis.chassis.ride_height import bottoming_runs
 from suspension_analysis.chassis.vehicle import Vehicle
 from suspension_analysis.fusion.geodesy import Datum
 from suspension_analysis.fusion.session import FusionConfig
@@ -150,6 +151,46 @@ def lap_key_numbers(
     return rows
 
 
+def lap_columns(n: int, laps: list[Lap]) -> F64:
+    """(n,) lap number of each results row (NaN outside complete laps)."""
+    out = np.full(n, np.nan)
+    for lap in laps:  # one slice per lap
+        out[lap.start_index : lap.end_index] = lap.number
+    return out
+
+
+def ride_height_warnings(a: SessionAnalysis) -> list[str]:
+    """One line per ride-height point that bottoms (absolute ride height at or below the vehicle file's
+    ``geometry.bottoming_ride_height_m``): how often, the lowest height, and where (time, lap, lap
+    distance, position in the ENU frame)."""
+    c = a.columns
+    names = [f"ride_height_abs_{s}_m" for s in CORNER_SUFFIXES]
+    if not all(n in c for n in names):
+        return []
+    threshold = a.vehicle.geometry.bottoming_ride_height_m
+    runs = bottoming_runs(np.stack([c[n] for n in names], axis=1), threshold)
+    lap = c.get("lap")
+    lines = []
+    for corner in range(4):
+        mine = [r for r in runs if r.corner == corner]
+        if not mine:
+            continue
+        w = min(mine, key=lambda r: r.worst_m)
+        k = w.worst
+        seconds = float(np.sum([(c["t_s"][r.end - 1] - c["t_s"][r.start]) for r in mine]))
+        where = f"t {c['t_s'][k]:.2f} s"
+        if lap is not None and np.isfinite(lap[k]):
+            where += f", lap {int(lap[k])} at {a.lap_distance_m[k]:.0f} m"
+        else:
+            where += f", {a.distance_m[k]:.0f} m into the session"
+        where += f", x {c['x_m'][k]:.0f} m y {c['y_m'][k]:.0f} m"
+        lines.append(
+            f"bottoming at {CORNER_SUFFIXES[corner]}: {len(mine)} time(s) at or below "
+            f"{1000 * threshold:.1f} mm ({seconds:.2f} s), lowest {1000 * w.worst_m:.1f} mm at {where}"
+        )
+    return lines
+
+
 def analyse_session(
     session: SessionArrays,
     bag: Path,
@@ -183,6 +224,7 @@ def analyse_session(
     fused = result.fusion
     found = detect_laps_segments(cols["t_s"], fused.position_enu_m, fused.velocity_enu_mps,
                                  [(g.start_index, g.end_index) for g in segments])
+    cols["lap"], cols["lap_distance_m"] = lap_columns(cols["t_s"].size, found.laps), found.lap_distance_m
     numbers = lap_key_numbers(cols, found.laps, result.summary)
     timings["laps"] = time.perf_counter() - tick
     return SessionAnalysis(

@@ -365,7 +365,8 @@ def _run(ns: argparse.Namespace, progress: bool) -> int:
     check_out_dir(ns.out, ns.force)
     if not batch:
         summary = make_report(bags[0], ns.out, ns.vehicle, ns.tyre, ns.datum, progress, topics=topics)
-        for w in summary.get("warnings") or []:
+        # reading problems on stderr; the analysis' own warnings (bottoming) are in the report and summary
+        for w in summary.get("read_warnings") or []:
             print(f"{PROG}: warning: {w} (report shows what was readable)", file=sys.stderr)
         print(success_line({"bag": str(bags[0]), **summary}, ns.out / "report.html"))
         return EXIT_OK
@@ -377,7 +378,7 @@ def _run(ns: argparse.Namespace, progress: bool) -> int:
             print(f"{PROG}: error: {r['error']}", file=sys.stderr)
         else:
             print(success_line(r, ns.out / r["report"]))
-        for w in r.get("warnings") or []:
+        for w in r.get("read_warnings") or []:
             print(f"{PROG}: warning: {w}", file=sys.stderr)
     return EXIT_INPUT if failed else EXIT_OK
 

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from suspension_analysis import CORNER_SUFFIXES
-from suspension_analysis.report.analysis import SessionAnalysis, session_name
+from suspension_analysis.report.analysis import SessionAnalysis, ride_height_warnings, session_name
 from suspension_analysis.report.figures import CORNER_COLOURS, CORNER_LABELS, FIGURES, render_figures
 
 CSS = """
@@ -304,6 +304,9 @@ def report_html(
         f"what was readable.</div>"
         for w in a.warnings
     )
+    banners += "".join(
+        f'<div class="banner warning bottoming">Warning: {esc(w)}</div>' for w in ride_height_warnings(a)
+    )
     notes = "".join(f'<div class="banner note">Note: {esc(n)}</div>' for n in a.result.notes)
     nav, figs = figures_html(a, on_figure, workers)
     return (
@@ -347,7 +350,7 @@ def index_html(rows: list[dict[str, Any]], comparison_png: str | None) -> str:
             continue
         best = r.get("best_lap") or {}
         link = f'<a href="{esc(r["report"])}">{esc(r["name"])}</a>'
-        status = "truncated: " + esc("; ".join(r["warnings"])) if r.get("warnings") else "ok"
+        status = "truncated: " + esc("; ".join(r["read_warnings"])) if r.get("read_warnings") else "ok"
         body.append(
             [
                 link,

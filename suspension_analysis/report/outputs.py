@@ -21,6 +21,7 @@ import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from suspension_analysis import CORNER_SUFFIXES
+from suspension_analysis.chassis.ride_height import attitude_gradient_deg_per_g
 from suspension_analysis.io.contract import OUTPUT_TYPES
 from suspension_analysis.io.writer import (
     TopicStream,
@@ -30,7 +31,7 @@ from suspension_analysis.io.writer import (
     write_bag,
 )
 from suspension_analysis.pipeline import RESULTS_COLUMNS
-from suspension_analysis.report.analysis import SessionAnalysis
+from suspension_analysis.report.analysis import SessionAnalysis, ride_height_warnings
 from suspension_analysis.report.csvtext import format_rows
 from suspension_analysis.report.errors import ReportError
 
@@ -133,7 +134,14 @@ def summary_dict(a: SessionAnalysis) -> dict[str, Any]:
         "has_suspension_travel": a.has_travel,
         "session": a.result.summary,
         "notes": a.result.notes,
-        "warnings": a.warnings,
+        "warnings": [*a.warnings, *ride_height_warnings(a)],
+        "read_warnings": a.warnings,
+        "static_ride_height_m": [float(x) for x in a.vehicle.geometry.static_ride_height_m],
+        "ride_height_abs_min_m": [float(np.nanmin(c[f"ride_height_abs_{s}_m"])) for s in CORNER_SUFFIXES],
+        "bottoming_ride_height_m": a.vehicle.geometry.bottoming_ride_height_m,
+        # roll (right side down) per g of lateral acceleration; pitch (nose down) per g of braking
+        "roll_gradient_deg_per_g": attitude_gradient_deg_per_g(ay, c["chassis_roll_road_rad"]),
+        "pitch_gradient_deg_per_g": attitude_gradient_deg_per_g(-ax, c["chassis_pitch_road_rad"]),
         "input_repairs": a.session.repairs,
         "corners": list(CORNER_SUFFIXES),
     }
