@@ -47,6 +47,10 @@ def test_folder_of_bags_gives_one_report_each_and_an_index(season: Path, tmp_pat
     # The truncated bag: one warning line naming it, no error.
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("bag_to_report: warning:") and "fp2" in lines[0]
+    done = proc.stdout.strip().splitlines()  # one line per report written, naming where it is
+    assert len(done) == 2 and all(d.endswith(f"{n}/report.html") for d, n in zip(done, ("fp1", "fp2"), strict=True))
+    again = run_cli(season, "--out", out, "--workers", "2")
+    assert again.returncode == 1 and "--force" in again.stderr and again.stdout == ""
     for name in ("fp1", "fp2"):
         for f in ("report.html", "results.csv", "summary.json", "results_bag/metadata.yaml"):
             assert (out / name / f).is_file(), f"{name}/{f}"
@@ -56,8 +60,11 @@ def test_folder_of_bags_gives_one_report_each_and_an_index(season: Path, tmp_pat
 
     full = json.loads((out / "fp1" / "summary.json").read_text())
     cut = json.loads((out / "fp2" / "summary.json").read_text())
-    assert full["warnings"] == [] and full["duration_s"] == pytest.approx(19.99, abs=0.02)
-    assert len(cut["warnings"]) == 1 and "fp2" in cut["warnings"][0]
+    # reading problems (truncation) apart from the analysis' warnings (bottoming), which both lists hold
+    assert full["read_warnings"] == [] and full["duration_s"] == pytest.approx(19.99, abs=0.02)
+    assert len(cut["read_warnings"]) == 1 and "fp2" in cut["read_warnings"][0]
+    assert cut["read_warnings"][0] in cut["warnings"]
+    assert all(w.startswith("bottoming at ") for w in full["warnings"])
     # What was readable: fewer seconds than recorded, as many as the reader recovered.
     readable = read_session(season / "fp2").imu
     assert cut["duration_s"] == pytest.approx((readable.stamp_ns[-1] - readable.stamp_ns[0]) * 1e-9, abs=1e-6)
