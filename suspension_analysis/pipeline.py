@@ -87,8 +87,8 @@ class PipelineResult:
 
     Attributes:
         columns: ordered column name -> (N,) array at the kept IMU stamps: first :data:`RESULTS_COLUMNS`,
-            then extras (``fz_std_*``, ``fz_model_*``, ``fz_pot_*``, ``fx_std_*``, ``fy_std_*``, ``balance``,
-            ``phase``, ``heave_m``, ``rake_m``, slip std, ``saturated_*``, ``grip_utilisation_*``,
+            then extras (``fz_std_*``, ``fz_model_*``, ``fz_pot_*``, ``lifted_*``, ``fx_std_*``, ``fy_std_*``,
+            ``balance``, ``phase``, ``heave_m``, ``rake_m``, slip std, ``saturated_*``, ``grip_utilisation_*``,
             ``slip_angle_kin_rl_rad``/``_rr_rad``).
         fusion, chassis, slip, slip_check: the stages' own results (curves, figures, diagnostics).
         summary: per-session numbers (balance shares per corner phase, transmissibility fn/zeta, damper
@@ -163,8 +163,12 @@ def run_pipeline(
             vehicle file's (the one rule of :func:`suspension_analysis.chassis.vehicle.resolve_vehicle`,
             as in the live nodes); set them with the two overrides below.
         chassis_options: chassis settings.
-        smooth: run the RTS smoother and the zero-phase chassis filters (offline best estimate);
-            ``False`` gives the causal estimate (the chassis as the live estimator computes it).
+        smooth: run the RTS smoother and the zero-phase chassis filters (offline best estimate).
+            ``False``: the live nodes' estimate of the same messages, offline: the fusion is the live
+            node's filter fed the messages in stamp order (``fuse_session(smooth=False)``, pinned
+            equal to ``FusionFilter`` by test_fusion_online), the chassis the live estimator's causal
+            filters and offset rule (``analyse_chassis(causal=True)``); the table then starts at the
+            first IMU sample after the first GPS fix (where the live fusion starts).
         lap_times_s: optional (start, end) of each lap, s since the first IMU stamp, for per-lap numbers.
         gps_lever_arm_m: CoG to GPS antenna, body frame, m; ``None``: the vehicle file's.
         gps_latency_s: fix stamp minus measurement time, s; ``None``: the vehicle file's.
@@ -269,6 +273,7 @@ def run_pipeline(
     _add(cols, "fz_pot_{}_n", pot.total_n if pot is not None else np.full((t.size, 4), np.nan))
     _add(cols, "fz_pot_std_{}_n", pot.std_n if pot is not None else np.full((t.size, 4), np.nan))
     _add(cols, "fz_model_std_{}_n", chassis.model.std_n)
+    _add(cols, "lifted_{}", chassis.lifted.astype(np.float64))  # 1: negative estimate, fz published as 0
     _add(cols, "fx_std_{}_n", chassis.forces.fx_std_n)
     _add(cols, "fy_std_{}_n", chassis.forces.fy_std_n)
     cols["balance"] = chassis.balance.astype(np.float64)

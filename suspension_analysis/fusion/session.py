@@ -13,8 +13,9 @@
    feed the next one's reference: their attitude runs on coarse blocks (``first_pass_block_s``) and
    their filter skips the IMU-rate covariances.
 
-``smooth=False`` gives the forward pass of the same chain (see :func:`fuse_session`): the offline
-forward estimate, which is not the live node's (:func:`online.replay_causal` gives that one).
+``smooth=False`` gives the causal estimate instead: the live node's filter
+(:class:`online.FusionFilter`) fed the cleaned messages one at a time in stamp order
+(:func:`online.replay_causal`), so the offline causal path and the node are one set of equations.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from suspension_analysis.fusion.nav_model import (
     clean_covariances,
     initial_covariance,
     position_default_cov,
+    reported_position_cov,
     velocity_default_cov,
 )
 
@@ -69,8 +71,14 @@ class FusionConfig:
             of the next: the Kalman filter estimates their tilt and heading error and the last pass
             uses :attr:`AttitudeConfig.offline_block_s`; with 0.5 s blocks instead of 0.05 s the
             accuracy table (bench_fusion_accuracy) is unchanged to 1e-4 and their cost ~10x lower.
-        reference_window_s: length of the Savitzky-Golay window differentiating the GPS track, s.
-        max_reference_gap_s: GPS gap above which no reference velocity is interpolated, s.
+        reference_window_s: length of the Savitzky-Golay window differentiating the GPS track and
+            speed, s. A receiver too slow for five samples in it (below ~4.5 Hz at 1 s) gets no
+            smoothing: the derivative of the monotone cubic (PCHIP) through its samples instead.
+        max_reference_gap_s: GPS gap above which no reference velocity is interpolated, s, at least
+            (see :attr:`reference_gap_periods`).
+        reference_gap_periods: the gap rule relative to the receiver's rate: no reference is
+            interpolated across a gap longer than ``max(max_reference_gap_s, reference_gap_periods x
+            median GPS period)``; 2.5 periods bridge a single missed message of a 1 Hz receiver.
     """
 
     attitude: AttitudeConfig = field(default_factory=AttitudeConfig)
@@ -83,6 +91,7 @@ class FusionConfig:
     first_pass_block_s: float = 0.5
     reference_window_s: float = 1.0
     max_reference_gap_s: float = 0.5
+    reference_gap_periods: float = 2.5
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.gps_latency_s) and self.gps_latency_s >= 0.0):
@@ -93,6 +102,10 @@ class FusionConfig:
             raise FusionError("refine_passes must be >= 0")
         if not (np.isfinite(self.first_pass_block_s) and self.first_pass_block_s > 0.0):
             raise FusionError(f"first_pass_block_s must be finite and > 0, got {self.first_pass_block_s}")
+        if not (np.isfinite(self.max_reference_gap_s) and self.max_reference_gap_s > 0.0):
+            raise FusionError(f"max_reference_gap_s must be finite and > 0, got {self.max_reference_gap_s}")
+        if not (np.isfinite(self.reference_gap_periods) and self.reference_gap_periods >= 0.0):
+            raise FusionError(f"reference_gap_periods must be finite and >= 0, got {self.reference_gap_periods}")
         if self.gravity_mps2 is not None and not 9.0 < self.gravity_mps2 < 10.5:
             raise FusionError(f"gravity_mps2 must be near 9.8 m/s^2, got {self.gravity_mps2}")
 
@@ -116,7 +129,8 @@ class InputCounts:
 
 @dataclass(frozen=True)
 class FusionResult:
-    """Fused state of a session at the (cleaned) IMU stamps. N = number of kept IMU samples.
+    """Fused state of a session at the (cleaned) IMU stamps. N = number of kept IMU samples (smoothed),
+    or of those after the live filter's start, the first fix (causal, ``smoothed`` False).
 
     Attributes:
         t_s: IMU stamps (N,), s (same clock as the input; subtract ``t_s[0]`` for the report's t_s).
@@ -126,16 +140,19 @@ class FusionResult:
         roll_rad, pitch_rad, yaw_rad: intrinsic Z-Y'-X'' angles (N,), rad; yaw 0 = east, CCW.
         accel_body_mps2: acceleration with gravity removed (and accelerometer bias), body (N, 3), m/s^2.
         accel_enu_mps2: the same in ENU (N, 3), m/s^2.
-        position_cov_m2, velocity_cov_m2ps2: covariances (N, 3, 3) of position and velocity.
+        position_cov_m2, velocity_cov_m2ps2: covariances (N, 3, 3) of position and velocity; the
+            position's includes the receiver's slowly varying error
+            (:func:`nav_model.reported_position_cov`).
         accel_bias_mps2: estimated accelerometer bias, body (N, 3), m/s^2.
         gyro_bias_radps: estimated gyro bias, body (N, 3), rad/s.
         datum: ENU origin used.
         gravity_mps2: gravity magnitude used.
         gps_t_s: measurement times of the kept GPS fixes (M,), s (stamp minus latency).
         gps_enu_m: the kept raw GPS fixes in ENU (M, 3), m (antenna position).
-        gps_accepted: whether the filter accepted each kept fix (M,) (innovation gate).
+        gps_accepted: whether the filter used each kept fix (M,) (innovation gate; causal: the fix
+            that started the filter counts as used).
         counts: what the input cleaning dropped.
-        smoothed: True when the RTS smoother was applied.
+        smoothed: True when the RTS smoother was applied, False for the causal (live filter) estimate.
     """
 
     t_s: FloatArray
@@ -220,20 +237,63 @@ def _segments(t: FloatArray, max_gap: float) -> list[slice]:
     return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
 
 
+def _window_samples(dt: float, window_s: float) -> int:
+    """Odd number of samples of period ``dt`` s in a ``window_s`` s Savitzky-Golay window."""
+    return int(round(window_s / dt)) | 1
+
+
 def _savgol_derivative(t: FloatArray, y: FloatArray, window_s: float, max_gap: float) -> FloatArray:
-    """d y / d t (M, ...) of a near-uniformly sampled series, Savitzky-Golay (quadratic) per segment;
-    NaN on segments too short for the window."""
+    """d y / d t (M, ...) at the samples of a near-uniformly sampled series, per segment: Savitzky-Golay
+    (quadratic, at least 5 samples) where the window holds 5 samples or more; on a series too sparse
+    for that (a 1-2 Hz receiver: 5 samples would span 2.5-5 s, and the fit smooths a 1 s braking
+    onset into a speed-rate error of several m/s^2, a pitch reference off by degrees) the derivative
+    of the monotone cubic through the samples (PCHIP: no overshoot between them). NaN on segments of
+    fewer than 2 samples, or of fewer than 5 when dense."""
     out = np.full(y.shape, np.nan)
+    from scipy.interpolate import PchipInterpolator  # imported here: keeps the live node's start-up light
+    from scipy.signal import savgol_filter
+
     for seg in _segments(t, max_gap):
         ts = t[seg]
-        if ts.size < 5:
+        if ts.size < 2:
             continue
         dt = float(np.median(np.diff(ts)))
-        win = int(round(window_s / dt)) | 1
+        win = _window_samples(dt, window_s)
+        if win < 5:
+            out[seg] = PchipInterpolator(ts, y[seg], axis=0).derivative()(ts)
+            continue
+        if ts.size < 5:
+            continue
         win = max(5, min(win, ts.size if ts.size % 2 else ts.size - 1))
-        from scipy.signal import savgol_filter  # imported here: keeps the live node's start-up light
         out[seg] = savgol_filter(y[seg], win, 2, deriv=1, delta=dt, axis=0, mode="interp")
     return out
+
+
+def _rate_at(
+    t_new: FloatArray, t: FloatArray, y: FloatArray, window_s: float, max_gap: float
+) -> FloatArray:
+    """d y / d t (N,) of a series y (M,) at the stamps ``t_new`` (N,); NaN across gaps longer than
+    ``max_gap`` and outside the series. Dense segments: the Savitzky-Golay derivative at the samples
+    (:func:`_savgol_derivative`) interpolated linearly; sparse ones (fewer than 5 samples per
+    window): the PCHIP derivative evaluated at ``t_new`` itself, which follows the speed change
+    within each period instead of a line between derivatives a second apart."""
+    out = _interp_with_gaps(t_new, t, _savgol_derivative(t, y, window_s, max_gap), max_gap)
+    from scipy.interpolate import PchipInterpolator  # imported here: keeps the live node's start-up light
+
+    for seg in _segments(t, max_gap):
+        ts = t[seg]
+        if ts.size < 2 or _window_samples(float(np.median(np.diff(ts))), window_s) >= 5:
+            continue
+        inside = (t_new >= ts[0]) & (t_new <= ts[-1])
+        out[inside] = PchipInterpolator(ts, y[seg]).derivative()(t_new[inside])
+    return out
+
+
+def _reference_gap(t: FloatArray, cfg: FusionConfig) -> float:
+    """Longest GPS gap (s) a reference is interpolated across: ``max(max_reference_gap_s,
+    reference_gap_periods x median period of t)``."""
+    period = float(np.median(np.diff(t))) if t.size >= 2 else 0.0
+    return max(cfg.max_reference_gap_s, cfg.reference_gap_periods * period)
 
 
 def _antenna_to_cog(v_ant: FloatArray, gyro: FloatArray, lever_m: tuple[float, float, float]) -> FloatArray:
@@ -290,7 +350,9 @@ class _Imu:
 @dataclass(frozen=True)
 class _Gps:
     """The kept GPS messages in ENU: fixes (measurement times (M,) s, antenna positions (M, 3) m, raw
-    covariances (M, 3, 3)) and receiver velocities (times (K,) s, (K, 3) m/s, covariances (K, 3, 3))."""
+    covariances (M, 3, 3)) and receiver velocities (times (K,) s, (K, 3) m/s, covariances (K, 3, 3));
+    the kept fixes as given (stamps (M,) s, WGS84 lat/lon/alt (M, 3), status (M,)) and the kept
+    velocities' stamps (K,) s, for the live filter (:func:`_causal`)."""
 
     datum: Datum
     t_pos: FloatArray
@@ -299,6 +361,10 @@ class _Gps:
     t_vel: FloatArray
     vel: FloatArray
     cov_vel: FloatArray
+    stamp_pos: FloatArray
+    lla: FloatArray
+    status: FloatArray
+    stamp_vel: FloatArray
 
 
 def _clean_imu(imu_t_s: ArrayLike, gyro_radps: ArrayLike, specific_force_mps2: ArrayLike, counts: InputCounts) -> _Imu:
@@ -374,6 +440,9 @@ def _clean_gps(
         )
         counts.vel_received = tv_raw.size
         tv, v_gps, cov_v = tv_raw[vkeep] - cfg.gps_latency_s, vv[vkeep], cv[vkeep]
+        stamp_v = tv_raw[vkeep]
+    else:
+        stamp_v = np.zeros(0)
     return _Gps(
         datum,
         tg_raw[gkeep] - cfg.gps_latency_s,
@@ -382,22 +451,28 @@ def _clean_gps(
         tv,
         v_gps,
         cov_v,
+        tg_raw[gkeep],
+        np.stack([lat[gkeep], lon[gkeep], alt[gkeep]], axis=1),
+        status[gkeep],
+        stamp_v,
     )
 
 
 def _gps_reference(imu: _Imu, gps: _Gps, cfg: FusionConfig) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Reference velocity (N, 3) m/s of the body origin at the IMU stamps, its speed (N,) m/s and speed
     rate (N,) m/s^2 for the attitude: the receiver's velocity if given, else the GPS track
-    differentiated by a Savitzky-Golay filter (about 1 s window: noise ~sigma_p / 1 s); NaN across
-    gaps longer than ``max_reference_gap_s``."""
-    gap = cfg.max_reference_gap_s
+    differentiated (Savitzky-Golay over about 1 s: noise ~sigma_p / 1 s; PCHIP on a sparse track,
+    :func:`_savgol_derivative`); NaN across gaps longer than :func:`_reference_gap` (relative to the
+    receiver's median period)."""
     if gps.t_vel.size >= 2:
         src_t, src = gps.t_vel, gps.vel
+        gap = _reference_gap(src_t, cfg)
     else:
+        gap = _reference_gap(gps.t_pos, cfg)
         src_t, src = gps.t_pos, _savgol_derivative(gps.t_pos, gps.pos, cfg.reference_window_s, gap)
-    speed_rate_src = _savgol_derivative(src_t, np.linalg.norm(src, axis=1), cfg.reference_window_s, gap)
+    speed_rate = _rate_at(imu.t, src_t, np.linalg.norm(src, axis=1), cfg.reference_window_s, gap)
     v_ref = _antenna_to_cog(_interp_with_gaps(imu.t, src_t, src, gap), imu.gyro, cfg.gps_lever_arm_m)
-    return v_ref, np.linalg.norm(v_ref, axis=1), _interp_with_gaps(imu.t, src_t, speed_rate_src, gap)
+    return v_ref, np.linalg.norm(v_ref, axis=1), speed_rate
 
 
 def _initial_state(
@@ -473,17 +548,15 @@ def fuse_session(
             velocity (K, 3) m/s and covariance (K, 3, 3) (m/s)^2.
         config: :class:`FusionConfig`.
         smooth: apply the RTS smoother and the forward-backward attitude (default). ``False``: the
-            forward pass of the same chain: the per-sample attitude filter
-            (:func:`attitude.estimate_attitude` ``method="steps"``) run open loop on the GPS reference
-            velocity interpolated between messages, then the navigation filter's forward (filtered)
-            state. The navigation filter is causal there, the attitude's reference is not quite (the
-            interpolation reads the next GPS message, the Savitzky-Golay speed rate half a window
-            ahead), and it is not the live node's estimate: the node feeds the filter's attitude
-            error back into its attitude filter, re-levels and boosts its gains at the start, and
-            takes its references from the fused state (:func:`online.replay_causal` is that one).
+            causal estimate, the live node's: :class:`online.FusionFilter` fed the kept messages in
+            stamp order (GPS arriving at its stamp, an IMU sample before a GPS message of the same
+            stamp; :func:`online.replay_causal`), its state published at each IMU sample. Rows start
+            at the first IMU sample after the filter started (the first fix); ``refine_passes`` does
+            not apply. About 50-80 us per IMU sample (the per-message Python filter), against a few
+            us for the smoothed path.
 
     Returns:
-        :class:`FusionResult` at the kept IMU stamps.
+        :class:`FusionResult` at the kept IMU stamps (causal: from the filter's start on).
 
     Raises:
         FusionError: wrong shapes, fewer than 2 valid IMU samples or no valid GPS fix.
@@ -504,6 +577,8 @@ def fuse_session(
         cfg,
         counts,
     )
+    if not smooth:
+        return _causal(imu, gps, cfg, counts)
     t, gyro, fb = imu.t, imu.gyro, imu.f
     datum = gps.datum
     g = cfg.gravity_mps2 if cfg.gravity_mps2 is not None else normal_gravity(datum.lat_deg, datum.alt_m)
@@ -534,9 +609,8 @@ def fuse_session(
             speed_rate_mps2=speed_rate_ref,
             velocity_enu_mps=v_ref,
             config=att_cfg if pass_index == cfg.refine_passes else att_first,
-            smooth=smooth,
-            # Smoothed: the vectorised block filter. Forward: the per-sample filter.
-            method="blocks" if smooth else "steps",
+            smooth=True,
+            method="blocks",
         )
         rot = rotation_matrices(att.quaternion_xyzw)
         accel_enu = np.einsum("nij,nj->ni", rot, fb)
@@ -550,15 +624,13 @@ def fuse_session(
             v0 = x[0, 3:6]
         x0, p0 = _initial_state(float(t[0]), float(gps.t_pos[first]), meas.z[0], v0, fc)
         track = filter_session(
-            t, accel_enu, rot, meas, x0, p0, fc, g, smooth=smooth, covariances=pass_index == cfg.refine_passes
+            t, accel_enu, rot, meas, x0, p0, fc, g, smooth=True, covariances=pass_index == cfg.refine_passes
         )
         x = track.x
         if pass_index < cfg.refine_passes:
-            # Next pass: reference from the filtered/smoothed state (course, speed and its rate). The
-            # smoothed state is GPS-anchored from both sides through an outage; the forward one only
-            # coasts on the IMU there (circular for the attitude), so it is not used inside outages.
-            valid = np.isfinite(speed_ref) if not smooth else np.ones(t.size, dtype=bool)
-            v_ref = np.where(valid[:, None], x[:, 3:6], np.nan)
+            # Next pass: reference from the smoothed state (course, speed and its rate), GPS-anchored
+            # from both sides through an outage.
+            v_ref = x[:, 3:6]
             speed_ref = np.linalg.norm(v_ref, axis=1)
             rot_c = rotation_matrices(_tilt_corrected(x[:, 9:12], att.quaternion_xyzw))
             a_true = np.einsum("nij,nj->ni", rot_c, fb - x[:, 6:9])
@@ -567,7 +639,7 @@ def fuse_session(
     assert att is not None and track is not None
     gps_accepted = np.zeros(gps.t_pos.size, dtype=bool)
     gps_accepted[np.flatnonzero(inside)] = track.accepted[:n_pos]
-    return _result(imu, gps, att.quaternion_xyzw, att.gyro_bias_radps, track, g, gps_accepted, counts, smooth)
+    return _result(imu, gps, att.quaternion_xyzw, att.gyro_bias_radps, track, g, gps_accepted, counts, fc)
 
 
 def _result(
@@ -579,10 +651,11 @@ def _result(
     g: float,
     gps_accepted: BoolArray,
     counts: InputCounts,
-    smooth: bool,
+    config: FilterConfig,
 ) -> FusionResult:
     """The :class:`FusionResult` of the last pass: attitude ``q_est`` (N, 4) corrected by the filter's
-    tilt-error estimate, body and ENU acceleration with gravity and accelerometer bias removed."""
+    tilt-error estimate, body and ENU acceleration with gravity and accelerometer bias removed, the
+    reported position covariance (:func:`nav_model.reported_position_cov`)."""
     x = track.x
     # R = exp([eps_E, eps_N, 0]x) R_est. The heading part of eps absorbs a little of the accelerometer
     # bias and GPS bias walk (a constant 0.03-0.1 deg offset on the synthetic laps), so the heading
@@ -602,7 +675,7 @@ def _result(
         yaw_rad=yaw,
         accel_body_mps2=accel_body,
         accel_enu_mps2=np.einsum("nij,nj->ni", rot, accel_body),
-        position_cov_m2=track.position_cov_m2,
+        position_cov_m2=reported_position_cov(track.position_cov_m2, config),
         velocity_cov_m2ps2=track.velocity_cov_m2ps2,
         accel_bias_mps2=x[:, 6:9].copy(),
         gyro_bias_radps=gyro_bias,
@@ -612,5 +685,59 @@ def _result(
         gps_enu_m=gps.pos,
         gps_accepted=gps_accepted,
         counts=counts,
-        smoothed=smooth,
+        smoothed=True,
+    )
+
+
+def _causal(imu: _Imu, gps: _Gps, cfg: FusionConfig, counts: InputCounts) -> FusionResult:
+    """The causal :class:`FusionResult`: the kept messages through the live filter
+    (:func:`online.replay_causal`, GPS arriving at its stamp), one row per IMU sample after its start."""
+    # imported here: online imports FusionConfig from this module
+    from suspension_analysis.fusion.online import replay_causal
+
+    if not np.any((gps.t_pos > imu.t[0]) & (gps.t_pos <= imu.t[-1])):
+        counts.gps_outside_imu_span = int(gps.t_pos.size)
+        raise FusionError("no valid GPS fix inside the span of the IMU stamps")
+    counts.gps_outside_imu_span = int(np.count_nonzero((gps.t_pos <= imu.t[0]) | (gps.t_pos > imu.t[-1])))
+    # The datum: the configured one, else the first kept fix, the live filter's rule too.
+    track = replay_causal(
+        imu.t,
+        imu.gyro,
+        imu.f,
+        gps.stamp_pos,
+        gps.lla[:, 0],
+        gps.lla[:, 1],
+        gps.lla[:, 2],
+        gps_cov_m2=gps.cov_pos,
+        gps_status=gps.status,
+        gps_vel_t_s=gps.stamp_vel if gps.stamp_vel.size else None,
+        gps_vel_enu_mps=gps.vel if gps.stamp_vel.size else None,
+        gps_vel_cov_m2ps2=gps.cov_vel if gps.stamp_vel.size else None,
+        config=cfg,
+    )
+    if track.t_s.size == 0:
+        raise FusionError("the causal filter never started (no fix after the first IMU sample)")
+    quat = track.quaternion_xyzw
+    rot = rotation_matrices(quat)
+    return FusionResult(
+        t_s=track.t_s,
+        position_enu_m=track.position_enu_m,
+        velocity_enu_mps=track.velocity_enu_mps,
+        quaternion_xyzw=quat,
+        roll_rad=track.roll_rad,
+        pitch_rad=track.pitch_rad,
+        yaw_rad=track.yaw_rad,
+        accel_body_mps2=track.accel_body_mps2,
+        accel_enu_mps2=np.einsum("nij,nj->ni", rot, track.accel_body_mps2),
+        position_cov_m2=track.position_cov_m2,
+        velocity_cov_m2ps2=track.velocity_cov_m2ps2,
+        accel_bias_mps2=track.accel_bias_mps2,
+        gyro_bias_radps=track.gyro_bias_radps,
+        datum=gps.datum,
+        gravity_mps2=track.gravity_mps2,
+        gps_t_s=gps.t_pos,
+        gps_enu_m=gps.pos,
+        gps_accepted=track.gps_accepted,
+        counts=counts,
+        smoothed=False,
     )

@@ -89,6 +89,8 @@ class ImuGpsFusion(Node):
                 gps_sigma_h_m=float(p("gps_sigma_h_m", d.gps_sigma_h_m).value),
                 gps_sigma_v_m=float(p("gps_sigma_v_m", d.gps_sigma_v_m).value),
                 gps_vel_sigma_mps=float(p("gps_vel_sigma_mps", d.gps_vel_sigma_mps).value),
+                gps_slow_error_sigma_h_m=float(p("gps_slow_error_sigma_h_m", d.gps_slow_error_sigma_h_m).value),
+                gps_slow_error_sigma_v_m=float(p("gps_slow_error_sigma_v_m", d.gps_slow_error_sigma_v_m).value),
                 gate_chi2=float(p("gate_chi2", d.gate_chi2).value),
                 max_consecutive_rejections=int(
                     p("max_consecutive_rejections", d.max_consecutive_rejections).value
@@ -255,7 +257,7 @@ class ImuGpsFusion(Node):
 
     # -------------------------------------------------------------- outputs
     def publish_path(self) -> None:
-        # imported here: node start-up time, issue 8 (prefetched by main() while discovery runs)
+        # imported here: keeps the node's start-up short (prefetched by main() while discovery runs)
         from suspension_analysis.io.writer import path_cdr
 
         t, p = self.path.points()
@@ -326,7 +328,7 @@ def _rotation(x: float, y: float, z: float, w: float) -> np.ndarray:
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``ros2 run suspension_analysis imu_gps_fusion``."""
     # the fusion's first attitude (initial_attitude, the first course) needs scipy's Rotation
-    # (prefetched while DDS discovery runs, not in the first callback; issue 8)
+    # (prefetched while DDS discovery runs, not in the first callback)
     return run_node(ImuGpsFusion, args, prefetch=("scipy.spatial.transform", "suspension_analysis.io.writer"))
 
 

@@ -331,7 +331,7 @@ class LoadEstimator(BatchNode, Node):
 
     def diagnostics(self) -> None:
         status = DiagnosticStatus(name="load_estimator", hardware_id=self.vehicle.name)
-        source = self.model.calibration_source  # static, model_mean (no standstill seen) or none yet
+        source = self.model.calibration_source  # static, aero_fit (no standstill seen) or none yet
         calibrated = source == "static"
         bad = self.counts["imu_bad"] + self.counts["model_errors"]
         imu_age = math.inf if self._last_imu_wall is None else time.monotonic() - self._last_imu_wall
@@ -341,14 +341,18 @@ class LoadEstimator(BatchNode, Node):
             if status.level == DiagnosticStatus.OK
             else (
                 (
-                    "potentiometer offsets from the model loads' mean (no standstill seen)"
-                    if source == "model_mean"
+                    "potentiometer offsets from the running joint fit with the aero coefficients (no standstill seen)"
+                    if source == "aero_fit"
                     else "potentiometers not calibrated yet (no standstill seen)"
                 )
                 if not calibrated
                 else "bad input dropped"
             )
         )
+        fit_warnings = self.model.vehicle_fit_warnings() if self.counts["published"] > 1000 else []
+        if fit_warnings:  # the vehicle file does not fit the data: the corner and the likely parameter
+            status.level = DiagnosticStatus.WARN
+            status.message = "; ".join(fit_warnings)
         if imu_age > self.imu_stall_s:  # a stalled (or never started) IMU outranks the other messages
             status.level = DiagnosticStatus.WARN
             status.message = (
@@ -362,12 +366,27 @@ class LoadEstimator(BatchNode, Node):
             **buffer_values({"imu": self.imu, "travel": self.travel, "odom": self.odom}),
             "potentiometers_calibrated": calibrated,
             "potentiometer_offsets": source,
+            # CornerLoads has no lifted field: a lifted wheel is published with fz_n 0 (σ kept), counted here
+            "lifted_samples": self.model.lifted_samples,
+            **aero_values(self.model.aero_estimate),
             **dds_matches(
                 {"imu": self.sub_imu, "travel": self.sub_travel, "odom": self.sub_odom},
                 {"corner_loads": self.pub_loads, "state": self.pub_state},
             ),
         }
         publish_status(self, self.pub_diag, status, values)
+
+
+def aero_values(estimate: tuple[float, float, float] | None) -> dict[str, str]:
+    """Diagnostics of the running joint offset / aero fit (empty without one)."""
+    if estimate is None:
+        return {}
+    f, r, h = estimate
+    return {
+        "aero_fit_cza_front_m2": f"{f:.3f}",
+        "aero_fit_cza_rear_m2": f"{r:.3f}",
+        "aero_fit_drag_height_m": f"{h:.3f}",
+    }
 
 
 def main(args: Sequence[str] | None = None) -> int:
