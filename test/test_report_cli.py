@@ -85,6 +85,7 @@ def report(bag: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     proc = run_cli(bag, "--out", out)
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr.strip() == ""  # no progress bar when stderr is not a terminal, no warnings
+    (out / "stdout.txt").write_text(proc.stdout)
     return out
 
 
@@ -233,3 +234,126 @@ def test_bad_options_give_one_line(
     assert proc.returncode != 0
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], proc.stderr
+
+
+def test_success_prints_one_line_with_laps_best_lap_and_the_report(report: Path) -> None:
+    lines = (report / "stdout.txt").read_text().strip().splitlines()
+    s = json.loads((report / "summary.json").read_text())
+    best = s["best_lap"]["time_s"]
+    minutes, seconds = divmod(best, 60.0)
+    assert len(lines) == 1, lines
+    assert f"{len(s['laps'])} lap(s)" in lines[0]
+    assert f"{int(minutes)}:{seconds:06.3f}" in lines[0]
+    assert lines[0].endswith(str(report / "report.html"))
+
+
+@pytest.mark.parametrize(("seconds", "text"), [(83.4567, "1:23.457"), (59.9996, "1:00.000"), (7.5, "0:07.500")])
+def test_lap_time_text_is_minutes_seconds_milliseconds(seconds: float, text: str) -> None:
+    from suspension_analysis.report.cli import lap_time_text
+
+    assert lap_time_text(seconds) == text
+
+
+def test_a_non_empty_output_folder_is_refused_unless_forced(bad_bags: dict[str, Path], tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("the engineer's notes")
+    proc = run_cli(bad_bags["good"], "--out", out)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1 and "--force" in lines[0], proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    forced = run_cli(bad_bags["good"], "--out", out, "--force")
+    assert forced.returncode == 0, forced.stderr
+    assert (out / "report.html").is_file() and (out / "keep.txt").read_text() == "the engineer's notes"
+    assert len(forced.stdout.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("inside", [False, True])
+def test_out_naming_a_file_fails_at_once_with_one_line(
+    bad_bags: dict[str, Path], tmp_path: Path, inside: bool
+) -> None:
+    target = tmp_path / "results.txt"
+    target.write_text("x")
+    out = target / "sub" if inside else target
+    proc = run_cli(bad_bags["good"], "--out", out, "--force")
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1, proc.stderr
+    assert "is a file" in lines[0] and "Errno" not in lines[0]
+    assert target.read_text() == "x"
+
+
+@pytest.mark.parametrize("text", ["hello\n", "rosbag2_bagfile_information: 3\n", "a: [1\n"])
+def test_broken_metadata_gives_one_line_without_python_error_text(text: str, tmp_path: Path) -> None:
+    bag = tmp_path / "broken"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text(text)
+    proc = run_cli(bag, "--out", tmp_path / "out")
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1, proc.stderr
+    assert "metadata.yaml" in lines[0]
+    for python_text in ("TypeError", "KeyError", "subscriptable", "string indices", "Traceback"):
+        assert python_text not in lines[0]
+
+
+def test_understeer_column_is_the_signed_front_minus_rear_slip(report: Path) -> None:
+    header, table = read_csv(report / "results.csv")
+    col = {name: table[:, i] for i, name in enumerate(header)}
+    u = col["understeer_rad"]
+    diff = 0.5 * (col["slip_angle_fl_rad"] + col["slip_angle_fr_rad"]) - 0.5 * (
+        col["slip_angle_rl_rad"] + col["slip_angle_rr_rad"]
+    )
+    turning = np.isfinite(u) & (u != 0.0)
+    assert turning.mean() > 0.3  # the sample bag is mostly corners
+    np.testing.assert_allclose(np.abs(u[turning]), np.abs(diff[turning]), rtol=1e-6, atol=1e-8)  # CSV digits
+    # left turns (a_y > 0) keep the sign of the difference, right turns flip it
+    left, right = turning & (col["ay_mps2"] > 3.0), turning & (col["ay_mps2"] < -3.0)
+    assert np.all(np.sign(u[left]) == np.sign(diff[left])) and np.all(np.sign(u[right]) == -np.sign(diff[right]))
+    s = json.loads((report / "summary.json").read_text())
+    assert set(s["session"]["understeer_by_phase_rad"]) == {"entry", "apex", "exit"}
+    page = (report / "report.html").read_text()
+    assert "understeer angle" in page and "Transient yaw moment by corner phase" in page
+
+
+def test_absolute_ride_heights_bottoming_warning_and_gradients(report: Path) -> None:
+    from suspension_analysis.chassis.vehicle import load_vehicle
+
+    header, table = read_csv(report / "results.csv")
+    col = {name: table[:, i] for i, name in enumerate(header)}
+    g = load_vehicle(None).geometry
+    s = json.loads((report / "summary.json").read_text())
+    lowest = []
+    for i, c in enumerate(CORNERS):
+        np.testing.assert_allclose(
+            col[f"ride_height_abs_{c}_m"], g.static_ride_height_m[i] + col[f"ride_height_{c}_m"], atol=2e-9
+        )
+        lowest.append(float(np.nanmin(col[f"ride_height_abs_{c}_m"])))
+    np.testing.assert_allclose(s["ride_height_abs_min_m"], lowest, atol=1e-8)
+    # The sample car's floor goes under the road at the front: one warning per bottoming corner, placed.
+    bottoming = [w for w in s["warnings"] if w.startswith("bottoming at ")]
+    assert s["read_warnings"] == [] and len(bottoming) == sum(x <= g.bottoming_ride_height_m for x in lowest) >= 2
+    fl = next(w for w in bottoming if w.startswith("bottoming at fl:"))
+    assert f"lowest {1000 * lowest[0]:.1f} mm" in fl and "lap " in fl and " m, x " in fl
+    page = (report / "report.html").read_text()
+    assert page.count('class="banner warning bottoming"') == len(bottoming)
+    # Gradients against a fit of the CSV's own columns (road-relative roll / pitch).
+    for key, acc, ang in (("roll_gradient_deg_per_g", col["ay_mps2"], col["chassis_roll_road_rad"]),
+                          ("pitch_gradient_deg_per_g", -col["ax_mps2"], col["chassis_pitch_road_rad"])):
+        m = np.isfinite(ang) & (np.abs(acc) >= 2.0)
+        slope = np.degrees(np.polyfit(acc[m] / 9.80665, ang[m], 1)[0])
+        assert s[key] == pytest.approx(slope, rel=1e-4) and s[key] > 0
+
+
+def test_lap_and_lap_distance_columns_follow_the_laps(report: Path) -> None:
+    header, table = read_csv(report / "results.csv")
+    col = {name: table[:, i] for i, name in enumerate(header)}
+    s = json.loads((report / "summary.json").read_text())
+    t, lap, dist = col["t_s"], col["lap"], col["lap_distance_m"]
+    for k, entry in enumerate(s["laps"], start=1):
+        inside = (t >= entry["start_s"] + 0.05) & (t < entry["end_s"] - 0.05)
+        assert np.all(lap[inside] == k)
+        d = dist[lap == k]
+        assert d[0] < 5.0 and np.all(np.diff(d) >= 0)
+        # the lap's distance is its path length: the speed integrated over the lap
+        sel = lap == k
+        assert d[-1] == pytest.approx(np.trapezoid(col["speed_mps"][sel], t[sel]), rel=5e-3)
+    assert np.all(np.isnan(lap[t < s["laps"][0]["start_s"] - 0.05]))

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from suspension_analysis import CORNER_SUFFIXES
-from suspension_analysis.report.analysis import SessionAnalysis, session_name
+from suspension_analysis.report.analysis import SessionAnalysis, ride_height_warnings, session_name
 from suspension_analysis.report.figures import CORNER_COLOURS, CORNER_LABELS, FIGURES, render_figures
 
 CSS = """
@@ -228,6 +228,16 @@ def key_numbers_html(a: SessionAnalysis) -> str:
 def session_numbers_html(a: SessionAnalysis) -> str:
     s = a.result.summary
     parts = []
+    us = s.get("understeer_by_phase_rad")
+    if isinstance(us, dict):
+        parts.append(
+            "<h3>Balance by corner phase: understeer angle (front minus rear axle slip; + understeer, "
+            "&minus; oversteer)</h3>"
+            + _table(
+                ["phase", "understeer [deg]", "understeer [mrad]"],
+                [[esc(ph), fmt(float(v), 2, 180.0 / math.pi), fmt(float(v), 1, 1000.0)] for ph, v in us.items()],
+            )
+        )
     bal = s.get("balance_by_phase")
     if isinstance(bal, dict):
         rows = [
@@ -235,7 +245,9 @@ def session_numbers_html(a: SessionAnalysis) -> str:
         ]
         names = list(next(iter(bal.values())).keys()) if bal else []
         parts.append(
-            "<h3>Balance by corner phase [% of phase time]</h3>" + _table(["phase", *map(esc, names)], rows)
+            "<h3>Transient yaw moment by corner phase (the study's flag: Izz &times; yaw acceleration "
+            "beyond the threshold) [% of phase time]</h3>"
+            + _table(["phase", *map(esc, names)], rows)
         )
     tr = s.get("transmissibility")
     if isinstance(tr, dict):
@@ -291,6 +303,9 @@ def report_html(
         f'<div class="banner warning" id="warning">Warning: {esc(w)} — this report shows only '
         f"what was readable.</div>"
         for w in a.warnings
+    )
+    banners += "".join(
+        f'<div class="banner warning bottoming">Warning: {esc(w)}</div>' for w in ride_height_warnings(a)
     )
     notes = "".join(f'<div class="banner note">Note: {esc(n)}</div>' for n in a.result.notes)
     from suspension_analysis.report.outputs import aero_fit_summary, aero_fit_warnings  # noqa: PLC0415
@@ -353,7 +368,7 @@ def index_html(rows: list[dict[str, Any]], comparison_png: str | None) -> str:
             continue
         best = r.get("best_lap") or {}
         link = f'<a href="{esc(r["report"])}">{esc(r["name"])}</a>'
-        status = "truncated: " + esc("; ".join(r["warnings"])) if r.get("warnings") else "ok"
+        status = "truncated: " + esc("; ".join(r["read_warnings"])) if r.get("read_warnings") else "ok"
         body.append(
             [
                 link,
