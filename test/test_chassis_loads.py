@@ -17,6 +17,7 @@ from suspension_analysis.chassis.loads import (
     model_corner_loads,
     offset_jacobian,
     potentiometer_corner_loads,
+    shared_load_var,
     standstill_mask,
 )
 from suspension_analysis.chassis.model_errors import ChassisModelError
@@ -223,4 +224,30 @@ def test_fusion_inverse_variance() -> None:
     assert s[0, 0] == pytest.approx(1.0 / np.sqrt(1e-4 + 4e-4))
     assert f[2, 1] == 1000.0 and s[2, 1] == pytest.approx(100.0)
     f2, _s2 = fuse_loads(fm, np.full((3, 4), 100.0), None, None)
+    # the shared covariance at 0 is the inverse-variance fusion
+    f3, s3 = fuse_loads(fm, np.full((3, 4), 100.0), fp, np.full((3, 4), 50.0), 0.0)
+    np.testing.assert_array_equal(f3, f)
+    np.testing.assert_array_equal(s3, s)
     np.testing.assert_array_equal(f2, fm)
+
+
+def test_fusion_correlated_errors_monte_carlo() -> None:
+    """Errors -D + e_m and -b D + e_p: the weights and σ of fuse_loads with shared_load_var are the
+    empirical minimum-variance ones (fixed seed, 2e5 draws)."""
+    rng = np.random.default_rng(3)
+    n, s_d, b, s_em, s_ep = 200_000, 250.0, 0.3, 100.0, 30.0
+    d = rng.normal(0.0, s_d, (n, 4))
+    em = -d + rng.normal(0.0, s_em, (n, 4))
+    ep = -b * d + rng.normal(0.0, s_ep, (n, 4))
+    sm = np.full((n, 4), np.hypot(s_d, s_em))
+    sp = np.full((n, 4), np.hypot(b * s_d, s_ep))
+    c = shared_load_var(s_d, b)
+    f, s = fuse_loads(em, sm, ep, sp, c)  # truth 0: the fused value is its error
+    assert np.std(f) == pytest.approx(s[0, 0], rel=0.01)
+    # the empirical best constant weight on the potentiometers (least squares of em + w (ep - em))
+    w_best = float(np.sum(em * (em - ep)) / np.sum(np.square(ep - em)))
+    w = (sm[0, 0] ** 2 - c) / (sm[0, 0] ** 2 + sp[0, 0] ** 2 - 2 * c)
+    assert w == pytest.approx(w_best, rel=0.01)
+    assert np.std(f) < np.std(ep)  # better than either source, which independent weighting is not
+    f0, _ = fuse_loads(em, sm, ep, sp, 0.0)
+    assert np.std(f0) > np.std(f) * 1.05

@@ -402,7 +402,7 @@ class LiveChassisEstimator:
                 groups = self._model_groups(fx, fy, fz, v2, float(cza_f), float(cza_r))
                 model = groups.sum(axis=0)
         model_std = model_load_std(groups[0], groups[1], groups[2], **self._model_std_kw)
-        fused, fused_std = fuse_loads(model, model_std, pot, pot_std)
+        fused, fused_std = fuse_loads(model, model_std, pot, pot_std, self.options.shared_load_var_n2)
         self._monitor_rows.append((fused, model, model_std, pot, pot_std))
         if len(self._monitor_rows) >= MONITOR_BATCH:
             self._flush_monitor()
@@ -552,7 +552,7 @@ class LiveChassisEstimator:
                 rh0 = self._ride(*aero_map_inputs(xw, pot, self.fz0))
                 cza_f, cza_r = self._aero_map.cza_axles(*axle_ride_heights(rh0.ride_height_m))
                 model = model_corner_loads(f, speed, self.params, cl_a_front_m2=cza_f, cl_a_rear_m2=cza_r, **model_kw)
-        fz, fz_std = fuse_loads(model.total_n, model.std_n, pot, pot_std)
+        fz, fz_std = fuse_loads(model.total_n, model.std_n, pot, pot_std, self.options.shared_load_var_n2)
         self.fit_monitor.update(fz, model.total_n, model.std_n, pot, pot_std)
         fz, lifted = lifted_loads(fz)  # a negative load is a lifted wheel: 0, its σ kept
         self.lifted_samples += int(lifted.any(axis=1).sum())

@@ -986,17 +986,41 @@ def potentiometer_corner_loads(
     return PotentiometerLoads(total, std, xw, vw, xd_vel, np.asarray(x0_last, np.float64), source, result)
 
 
+SHARED_CORRELATION_MAX = 0.9
+"""Largest correlation :func:`fuse_loads` lets the shared error reach (keeps the 2x2 covariance positive
+definite where the potentiometer σ is small)."""
+
+
+def shared_load_var(std_dynamic_n: float, road_loss_fraction: float) -> float:
+    """Covariance of the model's and the potentiometers' load errors, N^2.
+
+    Both miss the same load: the road input through the unsprung masses. The model sees none of it
+    (its dynamic floor ``std_dynamic_n``), the potentiometer force balance loses a fraction ``b`` of it
+    (the travel rates' low-pass and the sampled wheel acceleration attenuate the fast part of the
+    damper and unsprung-inertia forces). With the model error ``-D + e_m`` and the potentiometer error
+    ``-b D + e_p`` (``e_m``, ``e_p`` independent of ``D``), ``cov = b var(D) = b std_dynamic_n^2``.
+    """
+    return float(road_loss_fraction) * float(std_dynamic_n) ** 2
+
+
 def fuse_loads(
     model_n: npt.ArrayLike,
     model_std_n: npt.ArrayLike,
     pot_n: npt.ArrayLike | None,
     pot_std_n: npt.ArrayLike | None,
+    shared_var_n2: float = 0.0,
 ) -> tuple[F64, F64]:
-    """Inverse-variance weighted fusion of two independent (N, 4) estimates.
+    """Minimum-variance fusion of two (N, 4) estimates whose errors share a covariance.
 
-    ``F = (F_m / s_m^2 + F_p / s_p^2) / (1/s_m^2 + 1/s_p^2)``, ``s = (1/s_m^2 + 1/s_p^2)^-1/2``: the
-    minimum-variance unbiased combination of independent Gaussian estimates. Where the potentiometer
-    value is missing (NaN or ``None``) the model is used alone.
+    With the variances ``a = s_m^2``, ``p = s_p^2`` and the covariance ``c`` (:func:`shared_load_var`),
+    the best linear unbiased combination is ``F = F_m + w (F_p - F_m)``, ``w = (a - c) / (a + p - 2c)``,
+    of variance ``(a p - c^2) / (a + p - 2c)``; ``c = 0`` is inverse-variance weighting. ``c`` is capped
+    at :data:`SHARED_CORRELATION_MAX` ``s_m s_p``. Where the potentiometer value is missing (NaN or
+    ``None``) the model is used alone.
+
+    Args:
+        model_n, model_std_n: (N, 4) model loads and 1-sigma, N. pot_n, pot_std_n: (N, 4) potentiometer
+            loads and 1-sigma, N, or None. shared_var_n2: covariance of the two errors, N^2.
 
     Returns:
         (fused (N, 4) N, std (N, 4) N).
@@ -1010,7 +1034,11 @@ def fuse_loads(
     if fp.shape != fm.shape or sp.shape != fm.shape or sm.shape != fm.shape:
         raise ChassisModelError(f"fuse_loads: shapes differ {fm.shape} {sm.shape} {fp.shape} {sp.shape}")
     ok = np.isfinite(fp) & np.isfinite(sp) & (sp > 0)
-    wm = 1.0 / np.square(sm)
-    wp = np.where(ok, 1.0 / np.square(np.where(ok, sp, 1.0)), 0.0)
-    fused = (wm * fm + wp * np.where(ok, fp, 0.0)) / (wm + wp)
-    return fused, 1.0 / np.sqrt(wm + wp)
+    a = np.square(sm)
+    p = np.square(np.where(ok, sp, 1.0))
+    c = np.minimum(shared_var_n2, SHARED_CORRELATION_MAX * sm * np.where(ok, sp, 1.0))
+    den = a + p - 2.0 * c  # (s_m - s_p)^2 + 2 (1 - rho) s_m s_p > 0
+    w = np.where(ok, (a - c) / den, 0.0)
+    fused = fm + w * (np.where(ok, fp, 0.0) - fm)
+    var = np.where(ok, (a * p - np.square(c)) / den, a)
+    return fused, np.sqrt(var)

@@ -33,6 +33,7 @@ from suspension_analysis.chassis.loads import (
     no_aero_loads,
     offset_jacobian,
     potentiometer_corner_loads,
+    shared_load_var,
     standstill_mask,
 )
 from suspension_analysis.chassis.model_errors import ChassisModelError
@@ -79,6 +80,10 @@ class ChassisOptions:
         model_rel_std_static, model_rel_std_transfer, model_rel_std_aero, model_std_dynamic_n: 1-sigma
             of the load-transfer model (see :func:`loads.model_corner_loads`).
         pot_noise_std_m, pot_rel_std_rate, pot_std_damper_n: 1-sigma of the potentiometer loads.
+        pot_road_loss_fraction: share of the road-input load (the model's dynamic floor) the
+            potentiometer loads lose to the rate filters, which makes the two errors correlated
+            (:func:`loads.shared_load_var`; 0 fuses them as independent). 0.075 is what the simulated
+            car shows at 200 Hz: covariance 4.6e3 to 4.9e3 N^2 per corner against 250 N of floor.
         standstill_speed_mps: speed below which a sample can calibrate the potentiometer offsets.
         calibration_samples: complete standstill samples whose median reading gives the offsets (the
             first that many live and causal, all of them offline, when there are that many).
@@ -120,6 +125,7 @@ class ChassisOptions:
     pot_noise_std_m: float = 3e-5
     pot_rel_std_rate: float = 0.02
     pot_std_damper_n: float = 40.0
+    pot_road_loss_fraction: float = 0.075
     standstill_speed_mps: float = 0.3
     calibration_samples: int = 100
     model_mean_after_s: float = 2.0
@@ -137,6 +143,11 @@ class ChassisOptions:
     transmissibility_segment_s: float = 4.0
     damper_knee_mps: float = 0.025
     fx_yaw_coupling: bool = False
+
+    @property
+    def shared_load_var_n2(self) -> float:
+        """Covariance of the model's and the potentiometers' load errors, N^2 (:func:`loads.fuse_loads`)."""
+        return shared_load_var(self.model_std_dynamic_n, self.pot_road_loss_fraction)
 
     @property
     def model_std_kw(self) -> dict[str, float]:
@@ -477,7 +488,7 @@ def _fused_loads(
                 "no standstill and no static potentiometer readings: offsets fitted jointly with the aero "
                 "coefficients over the session"
             )
-        fz, fz_std = fuse_loads(model.total_n, model.std_n, pot.total_n, pot.std_n)
+        fz, fz_std = fuse_loads(model.total_n, model.std_n, pot.total_n, pot.std_n, opt.shared_load_var_n2)
     else:
         notes.append(
             "no suspension travel: loads from the rigid-body model alone, ride heights kinematic, "
