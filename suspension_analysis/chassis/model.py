@@ -82,8 +82,9 @@ class ChassisOptions:
         pot_noise_std_m, pot_rel_std_rate, pot_std_damper_n: 1-sigma of the potentiometer loads.
         pot_road_loss_fraction: share of the road-input load (the model's dynamic floor) the
             potentiometer loads lose to the rate filters, which makes the two errors correlated
-            (:func:`loads.shared_load_var`; 0 fuses them as independent). 0.075 is what the simulated
-            car shows at 200 Hz: covariance 4.6e3 to 4.9e3 N^2 per corner against 250 N of floor.
+            (:func:`loads.shared_load_var`; 0 fuses them as independent). The simulated car shows 0.075 at
+            200 Hz (covariance 4.6e3 to 4.9e3 N^2 per corner against 250 N of floor), the independent
+            F1 car less; 0.04 keeps the fusion on the safe side of both.
         standstill_speed_mps: speed below which a sample can calibrate the potentiometer offsets.
         calibration_samples: complete standstill samples whose median reading gives the offsets (the
             first that many live and causal, all of them offline, when there are that many).
@@ -125,7 +126,7 @@ class ChassisOptions:
     pot_noise_std_m: float = 3e-5
     pot_rel_std_rate: float = 0.02
     pot_std_damper_n: float = 40.0
-    pot_road_loss_fraction: float = 0.075
+    pot_road_loss_fraction: float = 0.04
     standstill_speed_mps: float = 0.3
     calibration_samples: int = 100
     model_mean_after_s: float = 2.0
