@@ -28,8 +28,7 @@ from suspension_analysis.chassis.loads import (
 from suspension_analysis.chassis.model import ChassisOptions, analyse_chassis
 from suspension_analysis.chassis.model_errors import ChassisModelError
 from suspension_analysis.chassis.vehicle import Vehicle, load_vehicle
-from test.test_chassis_live_step import map_vehicle, random_drive
-from test.test_chassis_wheel import BANK, FS, SPRING_ROLL, _banked_circle
+from test.helpers.drives import BANK, FS, SPRING_ROLL, banked_circle, map_vehicle, random_drive
 
 
 def live_vs_causal(
@@ -125,7 +124,7 @@ def test_offline_causal_equals_live_roll_pitch_and_ride_heights_on_a_banked_road
     first 100 standstill-free samples' model mean), the roll and pitch are the kinematic ones until the
     offsets are known, then the potentiometer plane's. The kinematic roll carries the wobble (its band),
     so a path without it (NaN, or the world roll with the bank) fails."""
-    s = _banked_circle(1200, SPRING_ROLL, wobble_rad=0.02, wobble_hz=2.0)
+    s = banked_circle(1200, SPRING_ROLL, wobble_rad=0.02, wobble_hz=2.0)
     veh = load_vehicle()
     opt = ChassisOptions(model_mean_after_s=0.5)
     v_body = np.einsum("nji,nj->ni", s["rot"], s["v"])

@@ -2,45 +2,18 @@
 
 from __future__ import annotations
 
-from dataclasses import fields, replace
+from dataclasses import fields
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from suspension_analysis.chassis.forces import tyre_forces
 from suspension_analysis.chassis.live import LiveChassisEstimator
 from suspension_analysis.chassis.model import ChassisOptions
-from suspension_analysis.chassis.vehicle import AeroMap, Vehicle, load_vehicle
+from suspension_analysis.chassis.vehicle import load_vehicle
+from test.helpers.drives import map_vehicle, random_drive
 
 G = 9.80665
-
-
-def random_drive(n: int, seed: int, nan_every: int = 0) -> tuple:
-    """150 samples at standstill (calibration), then random rates, forces, speeds and travels, 1 kHz."""
-    rng = np.random.default_rng(seed)
-    t = 10.0 + np.arange(n) * 1e-3 + rng.uniform(0.0, 2e-4, n)
-    still = np.arange(n) < 150
-    w = np.where(still[:, None], 0.0, rng.normal(0.0, 0.5, (n, 3)))
-    f = np.where(still[:, None], [0.0, 0.0, G], rng.normal([0.0, 0.0, G], [8.0, 12.0, 3.0], (n, 3)))
-    rot = Rotation.from_euler("xyz", rng.normal(0.0, 0.05, (n, 3))).as_matrix()
-    v = np.where(still[:, None], 0.0, rng.normal([40.0, 0.0, 0.0], [20.0, 1.0, 0.2], (n, 3)))
-    x = 0.03 + np.where(still[:, None], 0.0, rng.normal(0.0, 0.01, (n, 4)))
-    if nan_every:
-        x[150 + rng.integers(0, n - 150, n // nan_every), rng.integers(0, 4, n // nan_every)] = np.nan
-    return t, w, f, rot, v, x
-
-
-def map_vehicle() -> Vehicle:
-    """The bundled car with a ride-height aero map: CzA of each axle rising as its own end comes down
-    and falling as the other end does (-20 % to +25 % over +-25 mm), on an uneven grid."""
-    veh = load_vehicle()
-    front = np.array([-0.025, -0.01, 0.0, 0.004, 0.025])
-    rear = np.array([-0.025, -0.005, 0.0, 0.025])
-    ff, rr = np.meshgrid(front, rear, indexing="ij")
-    cza_f = veh.aero.cza_m2[0] * (1.0 - 8.0 * ff + 3.0 * rr + 60.0 * ff * rr)
-    cza_r = veh.aero.cza_m2[1] * (1.0 + 2.0 * ff - 7.0 * rr - 40.0 * rr * rr)
-    return replace(veh, aero=replace(veh.aero, ride_height_map=AeroMap(front, rear, cza_f, cza_r)))
 
 
 def compare(est_step: LiveChassisEstimator, est_vec: LiveChassisEstimator, drive: tuple, travel: bool) -> int:

@@ -35,7 +35,7 @@ def test_live_monitor_per_sample_equals_chunks_and_offline() -> None:
     from suspension_analysis.chassis.live import LiveChassisEstimator
     from suspension_analysis.chassis.model import ChassisOptions, analyse_chassis
     from suspension_analysis.chassis.vehicle import load_vehicle
-    from test.test_chassis_live_step import random_drive
+    from test.helpers.drives import random_drive
 
     veh = load_vehicle()
     t, w, f, rot, v_body, x = random_drive(1200, seed=8)

@@ -14,13 +14,9 @@ from suspension_analysis.chassis.model import ChassisOptions, analyse_chassis
 from suspension_analysis.chassis.rigid_body import point_velocity
 from suspension_analysis.chassis.vehicle import load_vehicle
 from suspension_analysis.chassis.wheel import ISO_CAMBER_SIGN, WheelKinematics
+from test.helpers.drives import BANK, FS, RADIUS, SPEED, SPRING_ROLL, STATIC, banked_circle
 
 G = 9.80665
-FS = 200.0
-BANK = 0.08  # rad, the road's crossfall (about 4.6 deg, falling to the right)
-SPRING_ROLL = 0.012  # rad, chassis roll on the springs (right side down); the tyres' deflection adds to it
-SPEED, RADIUS = 11.0, 150.0  # m/s, m: V^2 / (g R) = 0.082, about tan(BANK): little lateral transfer
-STATIC = np.array([0.020, 0.021, 0.025, 0.024])  # m, damper readings at static load
 
 
 def test_frames_equal_scipy() -> None:
@@ -50,34 +46,6 @@ def test_contact_speed_is_the_contact_point_velocity_both_ways() -> None:
     np.testing.assert_allclose(cam[-1], ISO_CAMBER_SIGN * veh.suspension.static_camber_rad)  # NaN: static
 
 
-def _banked_circle(n: int, roll_road: float, wobble_rad: float = 0.0, wobble_hz: float = 2.0) -> dict[str, np.ndarray]:
-    """A car on a steady left-hand circle on a road with crossfall BANK, its body rolled ``roll_road``
-    relative to the road, plus ``wobble_rad sin(2 pi wobble_hz t)`` (a roll oscillation on the springs):
-    attitude, body rates, specific force, velocity, the road-relative roll ``roll_road`` (N,), and damper
-    readings whose wheel travels tilt the chassis by SPRING_ROLL on its springs (the tyres' deflection
-    comes on top; they leave out the wobble)."""
-    veh = load_vehicle()
-    t = np.arange(n) / FS
-    yaw_rate = SPEED / RADIUS
-    yaw = yaw_rate * t
-    om = 2.0 * np.pi * wobble_hz
-    roll = roll_road + wobble_rad * np.sin(om * t)
-    rot = Rotation.from_euler("ZYX", np.stack([yaw, np.zeros(n), BANK + roll], 1))
-    mat = rot.as_matrix()
-    v_enu = SPEED * np.stack([np.cos(yaw), np.sin(yaw), np.zeros(n)], 1)
-    a_enu = SPEED * yaw_rate * np.stack([-np.sin(yaw), np.cos(yaw), np.zeros(n)], 1)
-    f_body = rot.inv().apply(a_enu + np.array([0.0, 0.0, G]))
-    # ZYX Euler rates at zero pitch: omega_body = R^T (0, 0, yaw rate) + (roll rate, 0, 0)
-    w_body = rot.inv().apply(np.tile([0.0, 0.0, yaw_rate], (n, 1)))
-    w_body[:, 0] += wobble_rad * om * np.cos(om * t)
-    # bump positive: the right wheels (y < 0) in bump, the left in droop, x_w = -y tan(roll)
-    xw = -veh.geometry.corners_m[:, 1] * np.tan(SPRING_ROLL)
-    travel = np.tile(STATIC + xw / veh.suspension.motion_ratio, (n, 1))
-    return {
-        "t": t, "rot": mat, "quat": rot.as_quat(), "v": v_enu, "f": f_body, "w": w_body, "travel": travel,
-        "roll_road": roll,
-    }  # fmt: skip
-
 
 def test_live_and_offline_camber_and_contact_speed_agree_on_a_banked_road() -> None:
     veh = load_vehicle()
@@ -96,7 +64,7 @@ def test_live_and_offline_camber_and_contact_speed_agree_on_a_banked_road() -> N
     # the tyres' deflection under the loads the model finds (a fixed point, two passes to 1e-5 rad).
     roll = SPRING_ROLL
     for _ in range(3):
-        s = _banked_circle(n, roll)
+        s = banked_circle(n, roll)
         off = analyse_chassis(veh, s["t"], s["w"], s["f"], s["rot"], s["v"], s["travel"], opt)
         roll = float(road_roll(s, off.fz_n).mean())
     wheels = WheelKinematics.of(veh, opt.camber_roll_factor)
@@ -156,7 +124,7 @@ def test_live_roll_without_potentiometers_is_the_road_relative_one() -> None:
 
     veh = load_vehicle()
     n = int(8 * FS)
-    s = _banked_circle(n, SPRING_ROLL, wobble_rad=0.02, wobble_hz=2.0)
+    s = banked_circle(n, SPRING_ROLL, wobble_rad=0.02, wobble_hz=2.0)
     opt = ChassisOptions()
     live = LiveChassisEstimator(veh, opt, FS)
     v_body = np.einsum("nji,nj->ni", s["rot"], s["v"])

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from scipy.signal import butter, sosfilt
 
-from test.helpers.ros import requires_ros
-from test.test_chassis_wheel import BANK, FS, SPRING_ROLL, _banked_circle
+from test.helpers.drives import BANK, FS, SPRING_ROLL, banked_circle
+from test.helpers.ros import node_in_process, requires_ros
 
 pytestmark = [requires_ros]
 
@@ -21,20 +21,9 @@ T0 = 1_700_000_000_000_000_000
 
 @pytest.fixture
 def node() -> Iterator[Any]:
-    import rclpy
-
     from suspension_analysis.nodes.load_estimator import LoadEstimator
 
-    owner = not rclpy.ok()
-    if owner:
-        rclpy.init()
-    le = LoadEstimator()
-    try:
-        yield le
-    finally:
-        le.destroy_node()
-        if owner:
-            rclpy.try_shutdown()
+    yield from node_in_process(LoadEstimator)
 
 
 def test_published_roll_without_potentiometers_is_relative_to_the_road(node: Any) -> None:
@@ -54,7 +43,7 @@ def test_published_roll_without_potentiometers_is_relative_to_the_road(node: Any
     node.pub_state.publish = states.append
     node.batch_worker.shutdown()  # only the callbacks publish here
     n = int(6 * FS)
-    s = _banked_circle(n, SPRING_ROLL, wobble_rad=0.02, wobble_hz=2.0)
+    s = banked_circle(n, SPRING_ROLL, wobble_rad=0.02, wobble_hz=2.0)
     v_body = np.einsum("nji,nj->ni", s["rot"], s["v"])  # the odometry twist is in body axes
     for i in range(n):
         imu, od = Imu(), Odometry()

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from test.helpers.ros import requires_ros
+from test.helpers.ros import node_in_process, requires_ros
 
 pytestmark = [requires_ros]
 
@@ -20,20 +20,9 @@ T0 = 1_700_000_000_000_000_000
 
 @pytest.fixture
 def node() -> Iterator[Any]:
-    import rclpy
-
     from suspension_analysis.nodes.load_estimator import LoadEstimator
 
-    owner = not rclpy.ok()
-    if owner:
-        rclpy.init()
-    le = LoadEstimator()
-    try:
-        yield le
-    finally:
-        le.destroy_node()
-        if owner:
-            rclpy.try_shutdown()
+    yield from node_in_process(LoadEstimator)
 
 
 def _messages(n: int) -> tuple[list[tuple[bytes, bytes, bytes]], dict[str, np.ndarray]]:

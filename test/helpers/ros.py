@@ -11,7 +11,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import pytest
@@ -81,3 +81,20 @@ def stop_node(proc: subprocess.Popen[str], timeout_s: float = 10.0) -> tuple[int
         proc.kill()
         out, err = proc.communicate()
     return proc.returncode, out, err
+
+
+def node_in_process(factory: Callable[[], Any]) -> Iterator[Any]:
+    """A node built in this process (rclpy initialised for it if no one else has), destroyed afterwards:
+    the body of a fixture, ``yield from node_in_process(LoadEstimator)``."""
+    import rclpy
+
+    owner = not rclpy.ok()
+    if owner:
+        rclpy.init()
+    node = factory()
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+        if owner:
+            rclpy.try_shutdown()
