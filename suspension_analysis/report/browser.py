@@ -38,18 +38,38 @@ window.addEventListener('error', function (e) {
   var what = t && (t.src || t.href);
   window.__errors.push(String(e.message || (what ? 'failed to load ' + what.slice(0, 80) : 'error')));
 }, true);
+(function () {
+  var original = console.error;
+  console.error = function () {
+    window.__errors.push('console.error: ' + Array.prototype.map.call(arguments, String).join(' ').slice(0, 200));
+    return original.apply(console, arguments);
+  };
+})();
 window.addEventListener('load', function () {
-  var imgs = Array.prototype.slice.call(document.images);
-  var bad = imgs.filter(function (i) { return !(i.complete && i.naturalWidth > 0); });
-  var r = {images: imgs.length, rendered: imgs.length - bad.length,
-           broken: bad.map(function (i) { return i.alt || '?'; }), errors: window.__errors};
-  var pre = document.createElement('pre');
-  pre.id = 'headless-check';
-  pre.textContent = JSON.stringify(r);
-  document.body.appendChild(pre);
+  var waited = 0;
+  function report() {
+    var plots = Number(document.body.getAttribute('data-plots') || 0);
+    var drawn = Number(document.body.getAttribute('data-plots-rendered') || 0);
+    if (drawn < plots && waited < 20000) { waited += 100; setTimeout(report, 100); return; }
+    var imgs = Array.prototype.slice.call(document.images);
+    var bad = imgs.filter(function (i) { return !(i.complete && i.naturalWidth > 0); });
+    var divs = Array.prototype.slice.call(document.querySelectorAll('.plot'));
+    var r = {images: imgs.length, rendered: imgs.length - bad.length,
+             broken: bad.map(function (i) { return i.alt || '?'; }), errors: window.__errors,
+             plots: divs.length,
+             plots_drawn: divs.filter(function (d) { return d.querySelector('svg.main-svg'); }).length,
+             traces: divs.map(function (d) { return (d.data || []).length; }),
+             waited_ms: waited};
+    var pre = document.createElement('pre');
+    pre.id = 'headless-check';
+    pre.textContent = JSON.stringify(r);
+    document.body.appendChild(pre);
+  }
+  report();
 });
 </script>"""
-"""Injected into a copy of a page: records load errors and whether every <img> decoded."""
+"""Injected into a copy of a page: records load and console errors, whether every <img> decoded and,
+once every interactive figure is drawn (or 20 s of virtual time passed), how many were drawn."""
 
 
 def find_chromium() -> Path | None:
@@ -94,14 +114,16 @@ def screenshot(
     return png
 
 
-def check_page(html_file: Path, work_dir: Path, budget_ms: int = 5000) -> dict[str, Any]:
-    """Open a copy of ``html_file`` with :data:`CHECK_SCRIPT` injected; returns the check's result:
-    ``images`` (count), ``rendered`` (decoded with a width), ``broken`` (alt texts), ``errors``."""
+def check_page(html_file: Path, work_dir: Path, budget_ms: int = 25000) -> dict[str, Any]:
+    """Open a copy of ``html_file`` with :data:`CHECK_SCRIPT` injected, every figure drawn (``#all``);
+    returns the check's result: ``images`` (count), ``rendered`` (decoded with a width), ``broken``
+    (alt texts), ``errors``, ``plots`` (figure elements), ``plots_drawn`` (with plotly's SVG) and
+    ``traces`` (per figure)."""
     text = html_file.read_text(encoding="utf-8")
     text = re.sub(r"<head>", lambda _: "<head>" + CHECK_SCRIPT, text, count=1)
     copy = work_dir / f"check_{html_file.name}"
     copy.write_text(text, encoding="utf-8")
-    dom = dump_dom(copy.resolve().as_uri(), budget_ms)
+    dom = dump_dom(copy.resolve().as_uri() + "#all", budget_ms)
     m = re.search(r'<pre id="headless-check">(.*?)</pre>', dom, re.S)
     if m is None:
         raise RuntimeError("the check script did not run (page failed to load?)")
