@@ -268,7 +268,8 @@ def plotly_js() -> str:
 
 PLOT_CSS = """
 .plot{width:100%;min-height:120px;border:1px solid #eee;margin:4px 0}
-.plot:not([data-rendered])::before{content:"figure loads when scrolled to";color:#999;font-size:.8em;padding:6px;display:block}
+.plot:not([data-rendered])::before{content:"figure loads when scrolled to";color:#999;font-size:.8em;
+padding:6px;display:block}
 @media print{.plot{break-inside:avoid}}
 """
 """Styles of the figure elements."""
@@ -293,7 +294,9 @@ PAGE_JS = r"""
       if (busy || !ev.points || !ev.points.length) { return; }
       var x = ev.points[0].x;
       busy = true;
-      linked(div).forEach(function (d) { try { Plotly.Fx.hover(d, {xval: x}, subplots(d)); } catch (e) { /* no data at x */ } });
+      linked(div).forEach(function (d) {
+        try { Plotly.Fx.hover(d, {xval: x}, subplots(d)); } catch (e) { /* no data at that x */ }
+      });
       busy = false;
     });
     div.on("plotly_unhover", function () { linked(div).forEach(function (d) { Plotly.Fx.unhover(d); }); });
@@ -304,7 +307,8 @@ PAGE_JS = r"""
       else if (ev["xaxis.autorange"]) { upd = {"xaxis.autorange": true}; }
       else { return; }
       busy = true;
-      Promise.all(linked(div).map(function (d) { return Plotly.relayout(d, upd); })).then(function () { busy = false; });
+      Promise.all(linked(div).map(function (d) { return Plotly.relayout(d, upd); }))
+        .then(function () { busy = false; });
     });
   }
   function draw(div) {
