@@ -25,6 +25,7 @@ from suspension_analysis.fusion.session import FusionConfig
 from suspension_analysis.io.arrays import SessionArrays
 from suspension_analysis.io.contract import read_session
 from suspension_analysis.pipeline import PipelineResult
+from suspension_analysis.report.corners import TrackCorner
 from suspension_analysis.report.laps import Lap, detect_laps_segments
 from suspension_analysis.report.models import load_models
 from suspension_analysis.report.segments import run_segments
@@ -59,6 +60,7 @@ class SessionAnalysis:
         lap_distance_m: (N,) distance since the start of the sample's lap, m (NaN outside laps).
         lap_numbers: key numbers per lap.
         warnings: problems reading the bag (truncation), shown as a banner. timings_s: seconds per stage.
+        track_corners: the track's corners, numbered from the start/finish line (empty without a lap).
     """
 
     bag: Path
@@ -75,6 +77,7 @@ class SessionAnalysis:
     lap_numbers: list[dict[str, object]]
     warnings: list[str] = field(default_factory=list)
     timings_s: dict[str, float] = field(default_factory=dict)
+    track_corners: list[TrackCorner] = field(default_factory=list)
 
     @property
     def columns(self) -> dict[str, F64]:
