@@ -74,6 +74,15 @@ suspension:
   static_toe_rad: {front: -0.00175, rear: 0.00349}      # rad: 0.1 deg toe-out front for turn-in,
                                             # 0.2 deg toe-in rear for stability (positive = toe-in)
 
+dampers:
+  # Low/high-speed knee of the damper curves, m/s of damper (potentiometer) velocity: the damper
+  # histograms split their bump/rebound quadrants here and mark it. One number (every corner), or
+  # {front: v, rear: v}, or the four corners. Optional: a missing key or section is 0.025 m/s, where a
+  # race damper typically changes from its bleed (low speed: body motion) to its shim stack (high
+  # speed: kerbs, bumps).
+  knee_bump_mps: 0.025       # m/s in bump
+  knee_rebound_mps: 0.025    # m/s in rebound (a speed: positive)
+
 tyres:
   vertical_stiffness_n_per_m: {front: 340000.0, rear: 340000.0}
     # N/m radial stiffness: the shared MF 6.1 reference tyre has 315 kN/m at 260 kPa; an 18-inch

@@ -112,7 +112,6 @@ class ChassisOptions:
             (its schema has no camber gain), hence here.
         kinematic_highpass_hz: high-pass of the kinematic ride-height cross-check, Hz.
         transmissibility_segment_s: Welch segment for the transmissibility, s.
-        damper_knee_mps: low/high-speed damper split, m/s.
         fx_yaw_coupling: count the yaw moment of the left/right Fx split (see :mod:`forces`).
     """
 
@@ -144,7 +143,6 @@ class ChassisOptions:
     camber_roll_factor: float = 1.0
     kinematic_highpass_hz: float = 0.5
     transmissibility_segment_s: float = 4.0
-    damper_knee_mps: float = 0.025
     fx_yaw_coupling: bool = False
 
     @property
@@ -556,7 +554,9 @@ def _ride_and_spectra(
             diff = highpass(t, ride_filled.ride_height_m, opt.kinematic_highpass_hz) - ride_kin.ride_height_m
             check = np.sqrt(np.mean(np.square(diff), axis=0))
             del ride_filled, diff  # (N, 4) intermediates: free them before the next stage
-        damp = damper_histograms(pot.damper_velocity_mps, opt.damper_knee_mps)
+        damp = damper_histograms(
+            pot.damper_velocity_mps, vehicle.dampers.knee_bump_mps, vehicle.dampers.knee_rebound_mps
+        )
         if n >= 64:
             fs = 1.0 / float(np.median(np.diff(t)))
             # Accelerations instead of displacements (same ratio, no double-integration drift): chassis

@@ -188,7 +188,8 @@ class DamperHistogram:
         bin_edges_mps: (B+1,) bin edges, m/s (bump positive).
         percent: (B,) share of time in each bin, %.
         bump_low, bump_high, rebound_low, rebound_high: share of time, %, in each quadrant (low/high
-            speed split at ``knee_mps``); the four sum to 100 less the share at exactly zero.
+            speed split at the knees); the four sum to 100 less the share at exactly zero.
+        knee_bump_mps, knee_rebound_mps: the knees the quadrants were split at, m/s (both positive).
     """
 
     bin_edges_mps: F64
@@ -197,18 +198,30 @@ class DamperHistogram:
     bump_high: float
     rebound_low: float
     rebound_high: float
+    knee_bump_mps: float = 0.025
+    knee_rebound_mps: float = 0.025
 
 
 def damper_histograms(
-    damper_velocity_mps: npt.ArrayLike, knee_mps: float = 0.025, limit_mps: float = 0.3, bins: int = 60
+    damper_velocity_mps: npt.ArrayLike,
+    knee_bump_mps: npt.ArrayLike = 0.025,
+    knee_rebound_mps: npt.ArrayLike | None = None,
+    limit_mps: float = 0.3,
+    bins: int = 60,
 ) -> list[DamperHistogram]:
     """One :class:`DamperHistogram` per corner from (N, 4) damper velocities (bump positive), NaN ignored.
 
-    The low/high-speed knee (default 25 mm/s) is where race dampers change from their bleed to their
-    shim-stack regime: low speed is body motion (roll, pitch, heave), high speed is the road (kerbs, bumps).
-    Values beyond ``limit_mps`` are counted in the outer bins.
+    The low/high-speed knee (the vehicle file's ``dampers`` section, default 25 mm/s) is where race
+    dampers change from their bleed to their shim-stack regime: low speed is body motion (roll, pitch,
+    heave), high speed is the road (kerbs, bumps). ``knee_bump_mps`` and ``knee_rebound_mps`` are one
+    speed or (4,) per corner, m/s, positive; the rebound knee defaults to the bump knee. Values beyond
+    ``limit_mps`` are counted in the outer bins.
     """
     v = as_array("damper_velocity_mps", damper_velocity_mps, (None, 4))
+    kb = np.broadcast_to(np.asarray(knee_bump_mps, np.float64), (4,))
+    kr = kb if knee_rebound_mps is None else np.broadcast_to(np.asarray(knee_rebound_mps, np.float64), (4,))
+    if not (np.all(kb > 0) and np.all(kr > 0)):
+        raise ChassisModelError(f"damper knees must be positive speeds, got bump {kb}, rebound {kr}")
     edges = np.linspace(-limit_mps, limit_mps, bins + 1)  # what np.histogram uses for bins=, range=
     out: list[DamperHistogram] = []
     for c in range(4):  # four corners
@@ -220,10 +233,12 @@ def damper_histograms(
             DamperHistogram(
                 edges,
                 100.0 * counts / n,
-                100.0 * float(np.sum((vc > 0) & (vc <= knee_mps))) / n,
-                100.0 * float(np.sum(vc > knee_mps)) / n,
-                100.0 * float(np.sum((vc < 0) & (vc >= -knee_mps))) / n,
-                100.0 * float(np.sum(vc < -knee_mps)) / n,
+                100.0 * float(np.sum((vc > 0) & (vc <= kb[c]))) / n,
+                100.0 * float(np.sum(vc > kb[c])) / n,
+                100.0 * float(np.sum((vc < 0) & (vc >= -kr[c]))) / n,
+                100.0 * float(np.sum(vc < -kr[c])) / n,
+                float(kb[c]),
+                float(kr[c]),
             )
         )
     return out

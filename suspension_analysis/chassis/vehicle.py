@@ -202,6 +202,25 @@ class Suspension:
     static_toe_rad: F64
 
 
+DAMPER_KNEE_MPS = 0.025
+"""Default low/high-speed knee of the dampers, m/s of damper velocity: where a race damper typically
+changes from its bleed (low-speed: body motion, roll, pitch, heave) to its shim-stack regime (high-speed:
+kerbs, bumps)."""
+
+
+@dataclass(frozen=True)
+class Dampers:
+    """Damper curve figures the analysis splits the damper velocities with.
+
+    Attributes:
+        knee_bump_mps: (4,) low/high-speed knee in bump, m/s of damper (potentiometer) velocity, > 0.
+        knee_rebound_mps: (4,) the knee in rebound, m/s (a speed: positive).
+    """
+
+    knee_bump_mps: F64 = field(default_factory=lambda: np.full(4, DAMPER_KNEE_MPS))
+    knee_rebound_mps: F64 = field(default_factory=lambda: np.full(4, DAMPER_KNEE_MPS))
+
+
 @dataclass(frozen=True)
 class Tyres:
     """Tyres.
@@ -401,6 +420,7 @@ class Vehicle:
     drivetrain: Drivetrain
     sensors: Sensors
     source: Path | None = None
+    dampers: Dampers = field(default_factory=Dampers)
 
     # ---------------------------------------------------------------- derived figures
 
@@ -828,8 +848,27 @@ def _parse_sensors(r: _Reader, root: Mapping[str, Any]) -> Sensors:
     return Sensors(gps_latency_s=latency, potentiometers=pots, potentiometer_static_m=static)
 
 
+def _parse_dampers(r: _Reader, root: Mapping[str, Any]) -> Dampers:
+    """The optional ``dampers`` section: each knee one number (every corner), ``{front, rear}`` or the four
+    corners; a missing key or section keeps :data:`DAMPER_KNEE_MPS`."""
+    if root.get("dampers") is None:
+        return Dampers()
+    p = "dampers."
+    d = r.section(root, "dampers")
+    r.known(d, ("knee_bump_mps", "knee_rebound_mps"), "dampers")
+
+    def knee(key: str) -> F64:
+        if key not in d:
+            return np.full(4, DAMPER_KNEE_MPS)
+        if isinstance(d[key], Mapping):
+            return r.per_corner(d, key, p, lo=0.0, lo_open=True, hi=5.0)
+        return np.full(4, r.check_number(d[key], p + key, lo=0.0, lo_open=True, hi=5.0))
+
+    return Dampers(knee_bump_mps=knee("knee_bump_mps"), knee_rebound_mps=knee("knee_rebound_mps"))
+
+
 _TOP_KEYS = ("schema_version", "name", "mass", "geometry", "suspension", "tyres", "aero", "drivetrain",
-             "sensors")
+             "sensors", "dampers")
 
 
 def vehicle_from_dict(data: Any, source: str = "<dict>", folder: Path | None = None,
@@ -861,6 +900,7 @@ def vehicle_from_dict(data: Any, source: str = "<dict>", folder: Path | None = N
         name=name, mass=mass, geometry=geometry, suspension=suspension, tyres=tyres,
         aero=_parse_aero(r, data), drivetrain=_parse_drivetrain(r, data), sensors=_parse_sensors(r, data),
         source=Path(source) if folder is not None else None,
+        dampers=_parse_dampers(r, data),
     )
     bar = vehicle.anti_roll_bar_rate_n_per_m()
     for i, ax in enumerate(AXLES):
