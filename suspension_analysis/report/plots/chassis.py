@@ -389,7 +389,8 @@ def build_transmissibility(a: SessionAnalysis) -> list[Plot]:
         )
     layout = grid_layout(1, 2, hovermode="closest", title={"text": "Transmissibility per corner"})
     layout["xaxis"] = {**AXIS, "type": "log", "title": {"text": "frequency [Hz]"}}
-    layout["yaxis"] = {**AXIS, "type": "log", "title": {"text": "|chassis / wheel| [-]"}}
+    layout["yaxis"] = {**AXIS, "type": "log", "title": {"text": "|chassis / wheel| [-]"},
+                       "tickvals": [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10]}
     layout["xaxis2"] = {**AXIS, "type": "log", "title": {"text": "frequency [Hz]"}}
     layout["yaxis2"] = axis("coherence [-]", range=[0, 1.05])
     data: list[dict[str, Any]] = []
