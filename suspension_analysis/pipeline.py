@@ -329,7 +329,13 @@ def _summary(ch: ChassisResult, check: SlipCheck) -> dict[str, object]:
     }
     if ch.transmissibility is not None:
         out["transmissibility"] = {
-            c: {"natural_frequency_hz": tr.natural_frequency_hz, "damping_ratio": tr.damping_ratio}
+            c: {
+                "natural_frequency_hz": tr.natural_frequency_hz,
+                "damping_ratio": tr.damping_ratio,
+                # the same fit of the vehicle file's body on its springs for the measured wheel motions
+                "expected_natural_frequency_hz": tr.expected_natural_frequency_hz,
+                "expected_damping_ratio": tr.expected_damping_ratio,
+            }
             for c, tr in zip(CORNER_SUFFIXES, ch.transmissibility, strict=True)
         }
     if ch.damper is not None:

@@ -59,8 +59,9 @@ from suspension_analysis.chassis.rigid_body import (
 from suspension_analysis.chassis.transmissibility import (
     DamperHistogram,
     Transmissibility,
+    corner_transmissibilities,
     damper_histograms,
-    transmissibilities,
+    sprung_body,
 )
 from suspension_analysis.chassis.vehicle import Vehicle
 from suspension_analysis.chassis.wheel import ISO_CAMBER_SIGN as ISO_CAMBER_SIGN  # re-exported
@@ -507,14 +508,16 @@ def _ride_and_spectra(
     v_enu: F64,
     w: F64,
     rot: F64,
-    f_corner_z: F64,
+    f: F64,
     pot: PotentiometerLoads | None,
     fz: F64,
     notes: list[str],
     causal: bool = False,
 ) -> tuple[RideHeights, RideHeights, F64, list[Transmissibility] | None, list[DamperHistogram] | None]:
     """Ride heights (potentiometers, or kinematic without travel), the kinematic cross-check and its
-    (4,) RMS difference, m, and from the potentiometers the transmissibility and damper histograms.
+    (4,) RMS difference, m, and from the potentiometers the transmissibility (from ``f``, the (N, 3)
+    specific force at the CoG, body axes, m/s^2, the body rates ``w`` and the wheel travel) and damper
+    histograms.
 
     ``causal``: the live estimator's ride heights (:class:`~suspension_analysis.chassis.live.LiveChassisEstimator`):
     without travel the causal kinematic ones (:class:`ride_height.CausalKinematicRideHeights`), and with
@@ -559,17 +562,20 @@ def _ride_and_spectra(
         )
         if n >= 64:
             fs = 1.0 / float(np.median(np.diff(t)))
-            # Accelerations instead of displacements (same ratio, no double-integration drift): chassis
-            # corner vertical acceleration a_c (specific force minus its mean, the mean being gravity) and
-            # wheel acceleration a_c + x_w''.
-            a_c = f_corner_z - f_corner_z.mean(axis=0)
-            acc_w = np.gradient(np.gradient(xw, t, axis=0), t, axis=0)
+            # Chassis corner vertical acceleration a_c (specific force; its mean, gravity, is removed per
+            # segment) and the wheel travel: the wheel's acceleration a_c + x_w'' is formed in the
+            # frequency domain (corner_transmissibilities: no drift, no differencing loss).
+            # The angular-acceleration term of the corners' acceleration is formed there too, from the
+            # gyro, so that a_c keeps the roll and pitch motion that a time-domain derivative filters.
+            a_c = point_acceleration(f, w, np.zeros_like(w), corners)[:, :, 2]
             try:
-                trans = transmissibilities(fs, a_c + acc_w, a_c, segment_s=opt.transmissibility_segment_s)
+                trans = corner_transmissibilities(
+                    fs, a_c, xw, w, corners, segment_s=opt.transmissibility_segment_s, body=sprung_body(vehicle)
+                )
             except ChassisModelError as exc:
                 notes.append(f"transmissibility: {exc}")
                 trans = None
-            del a_c, acc_w
+            del a_c
         del xw
         if causal:
             attitude = road_attitude(ride.roll_rad, ride.pitch_rad, kin_c.roll_rad, kin_c.pitch_rad)
@@ -663,7 +669,7 @@ def analyse_chassis(
     pb = phase_balance(t, phase, flag)
 
     ride, ride_kin, check, trans, damp = _ride_and_spectra(
-        vehicle, opt, t, v_enu, w, rot, f_corner_z, pot, fz, notes, causal
+        vehicle, opt, t, v_enu, w, rot, f, pot, fz, notes, causal
     )
     # Camber: static (automotive sign, per corner) turned into ISO-W inclination, plus body roll
     # relative to the road (wheels lean with the body by camber_roll_factor); the live node's equations.

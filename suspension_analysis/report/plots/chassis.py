@@ -19,11 +19,11 @@ import numpy.typing as npt
 
 from suspension_analysis import CORNER_SUFFIXES, CORNERS
 from suspension_analysis.chassis.ride_height import attitude_gradient_deg_per_g
-from suspension_analysis.chassis.transmissibility import base_excitation_magnitude, damper_histograms
+from suspension_analysis.chassis.transmissibility import base_excitation_magnitude, damper_histograms, sprung_body
 from suspension_analysis.report.plots.base import (
     AXIS,
-    G,
     KMH_PER_MPS,
+    G,
     Plot,
     PlotSpec,
     Unavailable,
@@ -191,7 +191,7 @@ def binned_mean(x: npt.ArrayLike, y: npt.ArrayLike, width: float, min_samples: i
     counts = np.bincount(idx - lo).astype(np.float64)
     sums = np.bincount(idx - lo, weights=ya[ok])
     keep = counts >= max(1, min_samples)
-    centres = (np.flatnonzero(keep) + lo + 0.5) * width
+    centres = np.asarray((np.flatnonzero(keep) + lo + 0.5) * width, np.float64)
     return centres, sums[keep] / counts[keep], counts[keep]
 
 
@@ -352,8 +352,9 @@ def build_aero(a: SessionAnalysis) -> list[Plot]:
         data.append(markers(v[k] * KMH_PER_MPS, 1e-3 * df[k, j], f"{axle} potentiometers", "#4477aa", size=3,
                             opacity=0.4, xaxis=xa, yaxis=ya))
         cza_file = float(a.vehicle.aero.cza_m2[j])
-        data.append(line(vv * KMH_PER_MPS, 1e-3 * 0.5 * rho * vv**2 * cza_file, f"{axle} vehicle file CzA {cza_file:.2f}",
-                         "#000", reduce=False, line={"dash": "dash"}, xaxis=xa, yaxis=ya))
+        data.append(line(vv * KMH_PER_MPS, 1e-3 * 0.5 * rho * vv**2 * cza_file,
+                         f"{axle} vehicle file CzA {cza_file:.2f}", "#000", reduce=False, line={"dash": "dash"},
+                         xaxis=xa, yaxis=ya))
         if fit is not None:
             cz = fit.cza_front_m2 if j == 0 else fit.cza_rear_m2
             sd = fit.cza_front_std_m2 if j == 0 else fit.cza_rear_std_m2
@@ -377,9 +378,31 @@ def build_aero(a: SessionAnalysis) -> list[Plot]:
 
 
 # ------------------------------------------------------------------------------ transmissibility
+def frequency_references(a: SessionAnalysis) -> dict[str, F64]:
+    """The vehicle file's figures the fitted natural frequencies compare with, Hz: ``"body_modes"`` (3,)
+    the sprung body on its springs and anti-roll bars with the wheels held (what the chassis/wheel
+    transmissibility resonates at), ``"ride"`` (4,) the file's ride frequency per corner (wheel rate and
+    tyre in series with the sprung corner mass: the body relative to the road)."""
+    return {"body_modes": sprung_body(a.vehicle).mode_frequencies_hz(), "ride": a.vehicle.ride_frequency_hz()}
+
+
+def transmissibility_table(a: SessionAnalysis) -> list[dict[str, float | str]]:
+    """Per corner: the measured fit (``fn_hz``, ``zeta``), the expected one from the vehicle file for the
+    same wheel motions (``expected_fn_hz``, ``expected_zeta``) and the file's ride frequency (``ride_hz``)."""
+    trans = a.result.chassis.transmissibility or []
+    ride = a.vehicle.ride_frequency_hz()
+    return [
+        {"corner": s, "fn_hz": tr.natural_frequency_hz, "zeta": tr.damping_ratio,
+         "expected_fn_hz": tr.expected_natural_frequency_hz, "expected_zeta": tr.expected_damping_ratio,
+         "ride_hz": float(ride[k])}
+        for k, (s, tr) in enumerate(zip(CORNER_SUFFIXES, trans, strict=True))
+    ]
+
+
 def build_transmissibility(a: SessionAnalysis) -> list[Plot]:
     """|chassis / wheel| vertical acceleration per corner (H1) with the fitted single-degree-of-freedom
-    curve and natural frequency, and the coherence."""
+    curve and natural frequency, the curve the vehicle file expects for the same wheel motions (dotted),
+    the coherence, and a table of the measured and expected natural frequencies with the file's figures."""
     trans = a.result.chassis.transmissibility
     if trans is None:
         raise Unavailable(
@@ -387,6 +410,7 @@ def build_transmissibility(a: SessionAnalysis) -> list[Plot]:
             if not a.has_travel
             else "the session is too short for a transmissibility estimate"
         )
+    ref = frequency_references(a)
     layout = grid_layout(1, 2, hovermode="closest", title={"text": "Transmissibility per corner"})
     layout["xaxis"] = {**AXIS, "type": "log", "title": {"text": "frequency [Hz]"}}
     layout["yaxis"] = {**AXIS, "type": "log", "title": {"text": "|chassis / wheel| [-]"},
@@ -405,13 +429,36 @@ def build_transmissibility(a: SessionAnalysis) -> list[Plot]:
         data.append(line(f[keep], tr.magnitude[keep], label, col, reduce=False, legendgroup=s))
         data.append(line(f[keep], tr.coherence[keep], CORNER_LABELS[s], col, reduce=False, xaxis="x2", yaxis="y2",
                          legendgroup=s, showlegend=False))
+        if tr.expected_magnitude.size == f.size:
+            data.append(line(f[keep], tr.expected_magnitude[keep], f"{CORNER_LABELS[s]} expected (vehicle file)", col,
+                             width=1.0, reduce=False, line={"dash": "dot"}, legendgroup=s, showlegend=False))
         if np.isfinite(fn):
             ff = f[keep]
             data.append(line(ff, base_excitation_magnitude(ff, fn, tr.damping_ratio), f"{CORNER_LABELS[s]} fit",
                              col, width=0.8, reduce=False, line={"dash": "dash"}, legendgroup=s, showlegend=False))
             shapes.append(_vline(fn, "x", "y", col))
     layout["shapes"] = shapes
-    return [Plot(data, layout, height_px=440)]
+    plots = [Plot(data, layout, height_px=440)]
+    rows = transmissibility_table(a)
+
+    def hz(x: float | str) -> str:
+        return f"{x:.2f}" if isinstance(x, float) and np.isfinite(x) else "–"
+
+    modes = " / ".join(f"{m:.1f}" for m in ref["body_modes"])
+    table = {
+        "type": "table",
+        "header": {"values": ["corner", "fn measured [Hz]", "ζ measured", "fn expected [Hz]", "ζ expected",
+                              "ride frequency, file [Hz]"],
+                   "fill": {"color": "#eee"}, "align": "left"},
+        "cells": {"values": [[CORNER_LABELS[str(r["corner"])] for r in rows],
+                             [hz(r["fn_hz"]) for r in rows], [hz(r["zeta"]) for r in rows],
+                             [hz(r["expected_fn_hz"]) for r in rows], [hz(r["expected_zeta"]) for r in rows],
+                             [hz(r["ride_hz"]) for r in rows]], "align": "left"},
+    }
+    plots.append(Plot([table], {"title": {"text": f"Natural frequency per corner (body modes on the wheels, file: "
+                                                  f"{modes} Hz)"}, "margin": {"l": 8, "r": 8, "t": 36, "b": 8}},
+                      height_px=200))
+    return plots
 
 
 # ----------------------------------------------------------------------------------------- dampers
@@ -431,12 +478,28 @@ def lap_damper_histograms(a: SessionAnalysis) -> list[tuple[str, list[Any]]]:
     return out
 
 
+def _velocity_span_mps(hists: list[Any], share: float = 99.8) -> float:
+    """Half-width of the damper velocity axis, m/s: the bin edge inside which ``share`` % of every corner's
+    samples lie, at least three times the largest knee (so that both knees show with the high-speed side)."""
+    span = 0.0
+    for h in hists:
+        edges = h.bin_edges_mps
+        centre = np.abs(0.5 * (edges[1:] + edges[:-1]))
+        order = np.argsort(centre, kind="stable")
+        inside = np.cumsum(h.percent[order])
+        k = int(np.searchsorted(inside, share * inside[-1] / 100.0)) if inside[-1] > 0 else len(order) - 1
+        span = max(span, float(centre[order][min(k, len(order) - 1)]) + float(np.diff(edges).max()))
+        span = max(span, 3.0 * max(h.knee_bump_mps, h.knee_rebound_mps))
+    return min(span, float(np.max(np.abs(hists[0].bin_edges_mps))))
+
+
 def build_dampers(a: SessionAnalysis) -> list[Plot]:
     """Damper velocity histogram per corner (mm/s, bump positive), one trace per lap and the session,
     with the vehicle file's bump and rebound knees marked."""
     sets = lap_damper_histograms(a)
     session = sets[0][1]
-    layout = grid_layout(2, 2, hovermode="closest", title={"text": "Damper velocity histograms (share of time per bin)"})
+    layout = grid_layout(2, 2, hovermode="closest",
+                         title={"text": "Damper velocity histograms (share of time per bin)"})
     data: list[dict[str, Any]] = []
     shapes: list[dict[str, Any]] = []
     annotations: list[dict[str, Any]] = []
@@ -455,16 +518,20 @@ def build_dampers(a: SessionAnalysis) -> list[Plot]:
                 trace.update(fill="tozeroy", fillcolor="rgba(80,80,80,0.15)")
             data.append(trace)
         h0 = session[k - 1]
-        shapes.append(_vline(1e3 * h0.knee_bump_mps, xa, ya, "#c00", "bump knee" if k == 1 else ""))
-        shapes.append(_vline(-1e3 * h0.knee_rebound_mps, xa, ya, "#c00", "rebound knee" if k == 1 else ""))
+        shapes.append(_vline(1e3 * h0.knee_bump_mps, xa, ya, "#c00"))
+        shapes.append(_vline(-1e3 * h0.knee_rebound_mps, xa, ya, "#c00"))
         annotations.append({
-            "xref": f"{xa} domain", "yref": f"{ya} domain", "x": 0.01, "y": 0.98, "showarrow": False,
-            "xanchor": "left", "yanchor": "top", "font": {"size": 10},
-            "text": (f"{CORNER_LABELS[s]}: bump {h0.bump_low:.0f} % low / {h0.bump_high:.0f} % high, "
-                     f"rebound {h0.rebound_low:.0f} % / {h0.rebound_high:.0f} %"),
+            "xref": f"{xa} domain", "yref": f"{ya} domain", "x": 0.0, "y": 1.0, "showarrow": False,
+            "xanchor": "left", "yanchor": "bottom", "font": {"size": 10},
+            "text": (f"<b>{CORNER_LABELS[s]}</b> (knees −{1e3 * h0.knee_rebound_mps:.0f} / +"
+                     f"{1e3 * h0.knee_bump_mps:.0f} mm/s): bump {h0.bump_low:.0f} % low / {h0.bump_high:.0f} % high, "
+                     f"rebound {h0.rebound_low:.0f} % low / {h0.rebound_high:.0f} % high"),
         })
         titled(layout, **{f"yaxis{'' if k == 1 else k}": "time [%]"})
     titled(layout, xaxis3="damper velocity [mm/s] (bump +)", xaxis4="damper velocity [mm/s] (bump +)")
+    span = 1e3 * _velocity_span_mps(session)
+    for k in range(1, 5):
+        layout[f"xaxis{'' if k == 1 else k}"]["range"] = [-span, span]
     layout["shapes"] = shapes
     layout["annotations"] = annotations
     return [Plot(data, layout, height_px=640)]
@@ -517,12 +584,15 @@ FIGURES: tuple[PlotSpec, ...] = (
     PlotSpec(
         "transmissibility",
         "Transmissibility",
-        "Chassis-corner over wheel vertical acceleration per corner (H1 estimate from the IMU and the "
-        "potentiometers), with the fitted single-degree-of-freedom curve (dashed) and its natural frequency. "
-        "The wheel is the input here, so the tyre is not in the path: the peak is the body bouncing on its "
-        "springs and anti-roll bars relative to the wheels, a mix of the heave, pitch and roll modes that the "
-        "road excites at that corner. It is not the vehicle file's ride frequency (body on springs and tyres "
-        "in series, relative to the road), which is lower.",
+        "Chassis-corner over wheel vertical acceleration per corner (H1 estimate: the IMU moved to each corner "
+        "over the IMU plus the potentiometer travel, the travel's second derivative and the angular "
+        "acceleration formed in the frequency domain), with the fitted single-degree-of-freedom curve (dashed) "
+        "around the first resonance and the curve the vehicle file expects for the same wheel motions (dotted: "
+        "its sprung body on the wheel rates, anti-roll bars and dampings). The wheel is the input, so the tyre "
+        "is not in the path: fn is the body bouncing on its springs relative to the wheels, the first of its "
+        "heave/pitch and roll modes (table title), not the file's ride frequency (last column: wheel rate and "
+        "tyre in series with the sprung mass per corner, the body relative to the road), which is lower. Aero "
+        "and the dampers' non-linearity are not in the expected curve.",
         build_transmissibility,
     ),
     PlotSpec(

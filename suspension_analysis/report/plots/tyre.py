@@ -18,7 +18,16 @@ import numpy as np
 import numpy.typing as npt
 
 from suspension_analysis import CORNER_SUFFIXES
-from suspension_analysis.report.plots.base import Plot, PlotSpec, Unavailable, grid_layout, line, markers, stride, titled
+from suspension_analysis.report.plots.base import (
+    Plot,
+    PlotSpec,
+    Unavailable,
+    grid_layout,
+    line,
+    markers,
+    stride,
+    titled,
+)
 from suspension_analysis.report.plots.chassis import CORNER_LABELS, VIRIDIS
 from suspension_analysis.report.style import CORNER_COLOURS
 from suspension_analysis.tyre import curves
@@ -110,7 +119,7 @@ def build_unit(a: SessionAnalysis, unit: TyreUnit) -> Plot:
     for j, fz in enumerate(unit.loads_n):
         col = _load_colour(j, n)
         name = _load_label(m, float(fz))
-        group = {"legendgroup": f"fz{j}"}
+        group: dict[str, Any] = {"legendgroup": f"fz{j}"}
         data.append(line(alpha_deg, sweep.fy_n[j] / 1e3, name, col, reduce=False, **group))
         data.append(line(alpha_deg, sweep.mz_nm[j], name, col, reduce=False, xaxis="x4", yaxis="y4",
                          showlegend=False, **group))
@@ -122,15 +131,15 @@ def build_unit(a: SessionAnalysis, unit: TyreUnit) -> Plot:
                          reduce=False, xaxis="x3", yaxis="y3", showlegend=False, **group))
     for s in unit.corners:
         col = CORNER_COLOURS[s]
-        pts = {"size": 3, "opacity": 0.45, "legendgroup": s}
+        pts: dict[str, Any] = {"opacity": 0.45, "legendgroup": s}
         sa, fy = operating_points(a, s, "slip_angle_{}_rad", "fy_{}_n")
-        data.append(markers(np.degrees(sa), fy / 1e3, f"{CORNER_LABELS[s]} operating points", col, **pts))
+        data.append(markers(np.degrees(sa), fy / 1e3, f"{CORNER_LABELS[s]} operating points", col, size=3, **pts))
         sr, fx_ = operating_points(a, s, "slip_ratio_{}", "fx_{}_n")
-        data.append(markers(100.0 * sr, fx_ / 1e3, CORNER_LABELS[s], col, xaxis="x2", yaxis="y2", showlegend=False,
-                            **pts))
+        data.append(markers(100.0 * sr, fx_ / 1e3, CORNER_LABELS[s], col, size=3, xaxis="x2", yaxis="y2",
+                            showlegend=False, **pts))
         fy2, fx2 = operating_points(a, s, "fy_{}_n", "fx_{}_n")
-        data.append(markers(fy2 / 1e3, fx2 / 1e3, CORNER_LABELS[s], col, xaxis="x3", yaxis="y3", showlegend=False,
-                            **pts))
+        data.append(markers(fy2 / 1e3, fx2 / 1e3, CORNER_LABELS[s], col, size=3, xaxis="x3", yaxis="y3",
+                            showlegend=False, **pts))
     st = curves.stiffness_vs_load(m, np.linspace(0.25 * float(unit.loads_n[0]), float(unit.loads_n[-1]), 40))
     data.append(line(st.fz_n / 1e3, np.abs(st.cornering_stiffness_n_per_rad) / 1e3 * np.pi / 180.0,
                      "cornering stiffness", "#333", reduce=False, xaxis="x5", yaxis="y5", showlegend=False))
