@@ -397,7 +397,7 @@ def _body_kinematics(
     # Move the specific force from the IMU to the CoG: f_G = f_P - (alpha x r + omega x (omega x r)).
     lever = geo.imu_lever_arm_m
     f = f_imu - (point_acceleration(np.zeros_like(f_imu), w, alpha_fast, lever[None])[:, 0, :])
-    # vertical specific force at the four corners (potentiometer loads, transmissibility)
+    # vertical specific force at the four corners (potentiometer loads)
     f_corner_z = point_acceleration(f, w, alpha_fast, corners)[:, :, 2]
     force, moment = newton_euler(vehicle.mass.total_kg, f, vehicle.mass.inertia_kgm2, w, alpha)
     return alpha, f, f_corner_z, force, moment

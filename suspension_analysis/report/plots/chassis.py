@@ -20,6 +20,7 @@ import numpy.typing as npt
 from suspension_analysis import CORNER_SUFFIXES, CORNERS
 from suspension_analysis.chassis.ride_height import attitude_gradient_deg_per_g
 from suspension_analysis.chassis.transmissibility import base_excitation_magnitude, damper_histograms, sprung_body
+from suspension_analysis.report.cli import lap_time_text
 from suspension_analysis.report.plots.base import (
     AXIS,
     KMH_PER_MPS,
@@ -82,12 +83,6 @@ def _lap_style(a: SessionAnalysis, i: int, lap: Lap) -> dict[str, Any]:
     }
 
 
-def lap_time_text(seconds: float) -> str:
-    """A lap time as ``m:ss.sss``."""
-    m, s = divmod(max(0.0, seconds), 60.0)
-    return f"{int(m)}:{s:06.3f}"
-
-
 def _column(a: SessionAnalysis, name: str) -> F64:
     c = a.columns
     if name not in c:
@@ -123,6 +118,15 @@ def _vline(x: float, xref: str, yref: str, colour: str = "#555", text: str = "")
     if text:
         shape["label"] = {"text": text, "textposition": "end", "font": {"size": 9, "color": colour}}
     return shape
+
+
+def _lap_marks(a: SessionAnalysis) -> list[dict[str, Any]]:
+    """Dotted vertical lines at the lap ends across a whole time-axis figure (layout shapes)."""
+    return [
+        {"type": "line", "xref": "x", "yref": "paper", "x0": lap.end_s, "x1": lap.end_s, "y0": 0, "y1": 1,
+         "line": {"color": "#aaa", "width": 0.8, "dash": "dot"}}
+        for lap in a.laps
+    ]
 
 
 def _cell(k: int) -> tuple[str, str]:
@@ -170,7 +174,7 @@ def build_ride_heights(a: SessionAnalysis) -> list[Plot]:
         line(t, c["rake_m"] * 1e3, "rake change (rear − front)", "#8e44ad", xaxis="x2", yaxis="y2"),
     ]
     titled(layout, yaxis="ride height above road [mm]", yaxis2="change from static [mm]", xaxis2="t [s]")
-    layout["shapes"] = [_hline(limit_mm, "bottoming")]
+    layout["shapes"] = [_hline(limit_mm, "bottoming"), *_lap_marks(a)]
     plots.append(Plot(data, layout, height_px=520))
     return plots
 
@@ -284,6 +288,8 @@ def _load_rows(a: SessionAnalysis, rows: slice, x: F64, xt: str, link: str, titl
         data.append(line(x, c[f"fy_{s}_n"][rows] * 1e-3, CORNER_LABELS[s], col, xaxis="x3", yaxis="y3",
                          legendgroup=s, showlegend=False))
     titled(layout, yaxis="Fz [kN]", yaxis2="Fx [kN]", yaxis3="Fy [kN]", xaxis3=xt)
+    if not link:
+        layout["shapes"] = _lap_marks(a)
     return Plot(data, layout, link=link, height_px=680)
 
 
@@ -316,6 +322,8 @@ def _slip_rows(a: SessionAnalysis, rows: slice, x: F64, xt: str, link: str, titl
             data.append(markers(x[k], kappa[k], f"{CORNER_LABELS[s]} saturated", col, marker=mark,
                                 xaxis="x2", yaxis="y2", legendgroup=s, showlegend=False))
     titled(layout, yaxis="slip angle α [deg]", yaxis2="slip ratio κ [%]", xaxis2=xt)
+    if not link:
+        layout["shapes"] = _lap_marks(a)
     return Plot(data, layout, link=link, height_px=520)
 
 
