@@ -4,7 +4,9 @@
                   [--topic ROLE=NAME ...] [--scheduler ADDRESS] [--workers N] [--force] [--no-progress]
                   [--debug]
 
-One bag writes ``DIR/report.html``, ``DIR/results.csv``, ``DIR/summary.json`` and ``DIR/results_bag/``.
+One bag writes ``DIR/report.html``, ``DIR/results.csv``, ``DIR/summary.json``, ``DIR/results_bag/`` and
+the compact files the comparison of sessions reads: ``DIR/best_lap.csv`` (the best lap by lap distance)
+and ``DIR/transmissibility.csv`` (the curves; see :mod:`suspension_analysis.report.compare`).
 Several bags, or a folder holding bags (rosbag2 folders or ``.mcap`` files), write one such folder per
 bag under ``DIR`` plus ``DIR/index.html`` comparing the sessions. ``DIR`` must be absent or empty unless
 ``--force`` (then the report files in it are replaced); a ``DIR`` that is a file is refused before the
@@ -28,6 +30,7 @@ from typing import TYPE_CHECKING, Any, NoReturn
 
 from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.report.errors import ReportError
+from suspension_analysis.report.units import lap_time_text
 
 if TYPE_CHECKING:
     from suspension_analysis.fusion.geodesy import Datum
@@ -167,6 +170,7 @@ def make_report(
     from tqdm import tqdm
 
     from suspension_analysis.report.analysis import analyse_session
+    from suspension_analysis.report.compare import write_compare_files
     from suspension_analysis.report.figures import FIGURES
     from suspension_analysis.report.html import report_html
     from suspension_analysis.report.outputs import summary_dict, write_outputs
@@ -198,6 +202,7 @@ def make_report(
         (out / "report.html").write_text(page, encoding="utf-8")
         step("results.csv, summary.json, results_bag")
         write_outputs(out, a)
+        write_compare_files(out, a)
     finally:
         bar.close()
     summary = summary_dict(a)
@@ -294,31 +299,14 @@ def run_batch(
     return results
 
 
-def comparison_png(rows: list[dict[str, Any]]) -> str | None:
-    """Lap times per session (dots) with the best lap ringed, as a base64 PNG; None without laps."""
-    from suspension_analysis.report.figures import plt, render_png
-
-    ok = [r for r in rows if "error" not in r and r.get("laps")]
-    if not ok:
-        return None
-    fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(ok)), 4.0), constrained_layout=True)
-    for i, r in enumerate(ok):
-        times = [lap["time_s"] for lap in r["laps"] if lap.get("time_s") is not None]
-        ax.plot([i] * len(times), times, "o", color="C0", ms=4)
-        if times:
-            ax.plot(i, min(times), "o", mfc="none", mec="C3", ms=10)
-    ax.set_xticks(range(len(ok)), [r["name"] for r in ok], rotation=30, ha="right")
-    ax.set(ylabel="lap time [s]", title="Lap times by session")
-    ax.grid(alpha=0.3)
-    return render_png(fig)
-
-
 def write_index(out: Path, rows: list[dict[str, Any]]) -> Path:
-    from suspension_analysis.report.html import index_html
+    """``out/index.html`` comparing the batch's sessions (:func:`compare.index_html`), read from the rows
+    and each session's files under ``out``."""
+    from suspension_analysis.report.compare import index_html
 
     out.mkdir(parents=True, exist_ok=True)
     path = out / "index.html"
-    path.write_text(index_html(rows, comparison_png(rows)), encoding="utf-8")
+    path.write_text(index_html(rows, out), encoding="utf-8")
     return path
 
 
@@ -335,13 +323,6 @@ def check_out_dir(out: Path, force: bool) -> None:
     parent = next((p for p in out.parents if p.exists()), None)
     if parent is not None and not parent.is_dir():
         raise ReportError(f"--out {out}: {parent} is a file, not a folder")
-
-
-def lap_time_text(seconds: float) -> str:
-    """A lap time as ``m:ss.sss`` (e.g. 83.4567 s -> ``1:23.457``); rounded to the millisecond first."""
-    ms = int(round(seconds * 1000.0))
-    minutes, rest = divmod(ms, 60_000)
-    return f"{minutes}:{rest // 1000:02d}.{rest % 1000:03d}"
 
 
 def success_line(summary: dict[str, Any], report: Path) -> str:

@@ -53,11 +53,13 @@ def demo_session(
     imu_rate_hz: float = 100.0,
     vehicle: Vehicle | None = None,
     with_travel: bool = True,
+    track: SyntheticTrack | None = None,
 ) -> SessionArrays:
-    """Contract input arrays of a demo session (IMU, GPS fix and velocity, potentiometers)."""
+    """Contract input arrays of a demo session (IMU, GPS fix and velocity, potentiometers) on ``track``
+    (default :func:`demo_track`)."""
     veh = vehicle or load_vehicle()
     sen = SensorSpec(imu_rate_hz=imu_rate_hz, gps_rate_hz=10.0)
-    s = simulate_session(duration_s, track=demo_track(), sensors=sen, seed=seed)
+    s = simulate_session(duration_s, track=track or demo_track(), sensors=sen, seed=seed)
     rng = np.random.default_rng(seed + 1)
 
     def ns(t: np.ndarray) -> np.ndarray:
