@@ -40,8 +40,8 @@ from suspension_analysis.report.csvtext import format_rows
 from suspension_analysis.report.delta import lap_time_at
 from suspension_analysis.report.errors import ReportError
 from suspension_analysis.report.plots.base import (
-    G,
     PLOT_CSS,
+    G,
     Plot,
     axis,
     grid_layout,
@@ -50,7 +50,6 @@ from suspension_analysis.report.plots.base import (
     plot_html,
     titled,
 )
-from suspension_analysis.report.style import CORNER_COLOURS
 from suspension_analysis.report.units import KMH_PER_MPS, lap_time_text, speed_text
 
 if TYPE_CHECKING:
@@ -92,9 +91,11 @@ def best_lap_table(a: SessionAnalysis, step_m: float = BEST_LAP_STEP_M) -> dict[
     """The best lap of ``a`` on a ``step_m`` lap-distance grid (columns of ``best_lap.csv``, each (M,));
     None without a complete lap.
 
-    ``time_s`` is the elapsed lap time at each distance (:func:`delta.lap_time_at`); every other channel
+    ``time_s`` is the elapsed lap time at each distance (:func:`delta.lap_time_at`, linear from 0 s at
+    the line to the lap's first sample); every other channel
     is interpolated linearly in lap distance over the lap's samples that move the car forward (the same
-    samples the elapsed time uses), NaN beyond the first and last of them.
+    samples the elapsed time uses), held at the first and last sample's value up to ``step_m`` beyond
+    them and NaN further out.
     """
     lap = a.best_lap()
     if lap is None:
@@ -112,14 +113,19 @@ def best_lap_table(a: SessionAnalysis, step_m: float = BEST_LAP_STEP_M) -> dict[
     length = lap.length_m if np.isfinite(lap.length_m) and lap.length_m > 0 else float(d[-1])
     grid = np.arange(0.0, length + 0.5 * step_m, step_m)
     grid[-1] = min(grid[-1], length)
-    out: dict[str, F64] = {
-        "lap_distance_m": grid,
-        "time_s": lap_time_at(a.lap_distance_m, c["t_s"], lap, grid),
-    }
+    time = lap_time_at(a.lap_distance_m, c["t_s"], lap, grid)
+    # Before the lap's first sample: from the start/finish line (0 m at 0 s) to that sample.
+    head = grid < d[0]
+    time[head] = grid[head] * (float(lap_time_at(a.lap_distance_m, c["t_s"], lap, d[:1])[0]) / float(d[0]))
+    out: dict[str, F64] = {"lap_distance_m": grid, "time_s": time}
+    # Within a step of the first and last sample (the start/finish crossing lies between two samples)
+    # the channels hold those samples' values; further out there are no data.
+    outside = (grid < d[0] - step_m) | (grid > d[-1] + step_m)
     for name in BEST_LAP_CHANNELS:  # one interpolation per channel
         if name in c:
-            y = np.asarray(c[name], np.float64)[s][finite][keep]
-            out[name] = np.interp(grid, d, y, left=np.nan, right=np.nan)
+            y = np.interp(grid, d, np.asarray(c[name], np.float64)[s][finite][keep])
+            y[outside] = np.nan
+            out[name] = y
     return out
 
 
@@ -211,14 +217,15 @@ class Session:
 def load_sessions(out: Path, rows: Sequence[dict[str, Any]]) -> list[Session]:
     """The sessions of ``rows`` that have a report (rows with ``error`` are left out), with their files
     read from ``out / row["name"]``."""
-    sessions = []
+    sessions: list[Session] = []
     for r in rows:
         if "error" in r:
             continue
         folder = out / str(r.get("name", ""))
         colour = SESSION_COLOURS[len(sessions) % len(SESSION_COLOURS)]
-        sessions.append(Session(r, read_table(folder / BEST_LAP_FILE), read_table(folder / TRANSMISSIBILITY_FILE),
-                                colour))
+        sessions.append(
+            Session(r, read_table(folder / BEST_LAP_FILE), read_table(folder / TRANSMISSIBILITY_FILE), colour)
+        )
     return sessions
 
 
@@ -311,8 +318,8 @@ def corner_numbers(s: Session) -> dict[int, dict[str, float]]:
             if np.any(span):
                 with np.errstate(all="ignore"):
                     if n not in from_table and "understeer_rad" in bl:
-                        u = bl["understeer_rad"][span]
-                        vals["understeer_rad"] = float(np.mean(u[np.isfinite(u)])) if np.isfinite(u).any() else math.nan
+                        us = bl["understeer_rad"][span]
+                        vals["understeer_rad"] = float(np.nanmean(us)) if np.isfinite(us).any() else math.nan
                     v = bl["speed_mps"][span]
                     vals["speed_min_mps"] = float(np.nanmin(v)) if np.isfinite(v).any() else math.nan
         out[n] = vals
@@ -351,8 +358,14 @@ def fmt(x: object, digits: int = 2, scale: float = 1.0, signed: bool = False) ->
     return f"{f * scale:+.{digits}f}" if signed else f"{f * scale:.{digits}f}"
 
 
-def table(head: Sequence[str], rows: Sequence[Sequence[str]], *, left: int = 1, row_class: Sequence[str] = (),
-          delta_from: int | None = None) -> str:
+def table(
+    head: Sequence[str],
+    rows: Sequence[Sequence[str]],
+    *,
+    left: int = 1,
+    row_class: Sequence[str] = (),
+    delta_from: int | None = None,
+) -> str:
     """An HTML table (``head`` and cells are HTML); the first ``left`` columns left-aligned, the columns
     from ``delta_from`` on marked as change columns."""
 
@@ -398,13 +411,27 @@ def sessions_table(rows: Sequence[dict[str, Any]], sessions: Sequence[Session]) 
     fastest best lap, top speed (km/h and m/s), peak lateral acceleration and status."""
     quick = fastest(sessions)
     by_name = {s.name: s for s in sessions}
-    head = ["session", "date", "car", "tyre", "duration [s]", "distance [km]", "laps", "lap times",
-            "best lap", "Δ fastest [s]", "max speed", "max |ay| [g]", "status"]
+    head = [
+        "session",
+        "date",
+        "car",
+        "tyre",
+        "duration [s]",
+        "distance [km]",
+        "laps",
+        "lap times",
+        "best lap",
+        "Δ fastest [s]",
+        "max speed",
+        "max |ay| [g]",
+        "status",
+    ]
     body, cls = [], []
     for r in rows:
         if "error" in r:
-            body.append([esc(r.get("bag", "?")), *["–"] * (len(head) - 2),
-                         f'<span style="color:#b00">{esc(r["error"])}</span>'])
+            body.append(
+                [esc(r.get("bag", "?")), *["–"] * (len(head) - 2), f'<span style="color:#b00">{esc(r["error"])}</span>']
+            )
             cls.append("")
             continue
         s = by_name.get(str(r.get("name")))
@@ -416,21 +443,27 @@ def sessions_table(rows: Sequence[dict[str, Any]], sessions: Sequence[Session]) 
         status = "truncated: " + esc("; ".join(r["read_warnings"])) if r.get("read_warnings") else "ok"
         name = esc(r.get("name", "?"))
         link = f'<a href="{esc(r["report"])}">{name}</a>' if r.get("report") else name
-        body.append([
-            (f'<span class="sw" style="background:{s.colour}"></span>' if s else "") + link,
-            esc(r.get("date_utc") or "–"),
-            esc(r.get("vehicle", "–")),
-            esc(", ".join(tyres) or "–"),
-            fmt(r.get("duration_s"), 1),
-            fmt(r.get("distance_m"), 2, 1e-3),
-            str(len(times)),
-            esc(", ".join(lap_time_text(t) for t in times) or "–"),
-            (f"{lap_time_text(float(t_best))} (lap {best.get('lap')})" if t_best is not None else "no complete lap"),
-            fmt(gap, 3, signed=True),
-            speed_text(r.get("speed_max_mps")),
-            fmt(r.get("ay_max_mps2"), 2, 1 / G),
-            status,
-        ])
+        body.append(
+            [
+                (f'<span class="sw" style="background:{s.colour}"></span>' if s else "") + link,
+                esc(r.get("date_utc") or "–"),
+                esc(r.get("vehicle", "–")),
+                esc(", ".join(tyres) or "–"),
+                fmt(r.get("duration_s"), 1),
+                fmt(r.get("distance_m"), 2, 1e-3),
+                str(len(times)),
+                esc(", ".join(lap_time_text(t) for t in times) or "–"),
+                (
+                    f"{lap_time_text(float(t_best))} (lap {best.get('lap')})"
+                    if t_best is not None
+                    else "no complete lap"
+                ),
+                fmt(gap, 3, signed=True),
+                speed_text(r.get("speed_max_mps")),
+                fmt(r.get("ay_max_mps2"), 2, 1 / G),
+                status,
+            ]
+        )
         cls.append("fastest" if s is not None and s is quick else "")
     return table(head, body, row_class=cls)
 
@@ -443,23 +476,47 @@ def lap_times_plot(sessions: Sequence[Session]) -> Plot | None:
         if not times:
             continue
         laps = [int(lap["lap"]) for lap in s.row.get("laps") or [] if lap.get("time_s") is not None]
-        data.append({"type": "scatter", "mode": "markers", "x": [s.name] * len(times), "y": times,
-                     "name": s.name, "marker": {"color": s.colour, "size": 8},
-                     "text": [f"lap {n}: {lap_time_text(t)}" for n, t in zip(laps, times, strict=True)],
-                     "hovertemplate": "%{text}<extra>%{x}</extra>"})
-        data.append({"type": "scatter", "mode": "markers", "x": [s.name], "y": [min(times)],
-                     "name": f"{s.name} best", "showlegend": False, "hoverinfo": "skip",
-                     "marker": {"color": "rgba(0,0,0,0)", "size": 16, "line": {"color": "#c00", "width": 2}}})
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "markers",
+                "x": [s.name] * len(times),
+                "y": times,
+                "name": s.name,
+                "marker": {"color": s.colour, "size": 8},
+                "text": [f"lap {n}: {lap_time_text(t)}" for n, t in zip(laps, times, strict=True)],
+                "hovertemplate": "%{text}<extra>%{x}</extra>",
+            }
+        )
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "markers",
+                "x": [s.name],
+                "y": [min(times)],
+                "name": f"{s.name} best",
+                "showlegend": False,
+                "hoverinfo": "skip",
+                "marker": {"color": "rgba(0,0,0,0)", "size": 16, "line": {"color": "#c00", "width": 2}},
+            }
+        )
     if not data:
         return None
-    layout = {"hovermode": "closest", "showlegend": False,
-              "xaxis": axis("session", type="category"), "yaxis": axis("lap time [s]")}
+    layout = {
+        "hovermode": "closest",
+        "showlegend": False,
+        "xaxis": axis("session", type="category"),
+        "yaxis": axis("lap time [s]"),
+    }
     return Plot(data, layout, height_px=320)
 
 
 def _distance_plot(sessions: Sequence[Session], channel: str, title: str, scale: float, height: int = 300) -> Plot:
-    data = [line(s.best_lap["lap_distance_m"], s.best_lap[channel] * scale, s.name, s.colour)
-            for s in sessions if s.best_lap is not None and channel in s.best_lap]
+    data = [
+        line(s.best_lap["lap_distance_m"], s.best_lap[channel] * scale, s.name, s.colour)
+        for s in sessions
+        if s.best_lap is not None and channel in s.best_lap
+    ]
     return Plot(data, {"xaxis": axis("lap distance [m]"), "yaxis": axis(title)}, link="distance", height_px=height)
 
 
@@ -475,8 +532,18 @@ def _corner_grid_plot(sessions: Sequence[Session], pattern: str, title: str, sca
         for s in sessions:
             if s.best_lap is None or pattern.format(c) not in s.best_lap:
                 continue
-            data.append(line(s.best_lap["lap_distance_m"], s.best_lap[pattern.format(c)] * scale, s.name, s.colour,
-                             xaxis=f"x{suffix}", yaxis=f"y{suffix}", legendgroup=s.name, showlegend=k == 0))
+            data.append(
+                line(
+                    s.best_lap["lap_distance_m"],
+                    s.best_lap[pattern.format(c)] * scale,
+                    s.name,
+                    s.colour,
+                    xaxis=f"x{suffix}",
+                    yaxis=f"y{suffix}",
+                    legendgroup=s.name,
+                    showlegend=k == 0,
+                )
+            )
     return Plot(data, layout, link="distance", height_px=560)
 
 
@@ -494,11 +561,15 @@ def best_laps_section(sessions: Sequence[Session], plot_id: list[int]) -> str:
         delta.append(line(grid, dt, s.name, s.colour))
     parts: list[tuple[str, Plot]] = [
         ("Speed", _distance_plot(laps, "speed_mps", "speed [km/h]", KMH_PER_MPS, 320)),
-        (f"Time delta against the fastest best lap ({esc(ref.name)}, {lap_time_text(ref.best_time_s)}); "
-         "positive = behind",
-         Plot(delta, {"xaxis": axis("lap distance [m]"), "yaxis": axis("Δt [s]")}, link="distance", height_px=280)),
-        ("Understeer angle (front minus rear axle slip; + understeer, − oversteer)",
-         _distance_plot(laps, "understeer_rad", "understeer [deg]", 180.0 / math.pi, 280)),
+        (
+            f"Time delta against the fastest best lap ({esc(ref.name)}, {lap_time_text(ref.best_time_s)}); "
+            "positive = behind",
+            Plot(delta, {"xaxis": axis("lap distance [m]"), "yaxis": axis("Δt [s]")}, link="distance", height_px=280),
+        ),
+        (
+            "Understeer angle (front minus rear axle slip; + understeer, − oversteer)",
+            _distance_plot(laps, "understeer_rad", "understeer [deg]", 180.0 / math.pi, 280),
+        ),
         ("Absolute ride height above the road", _corner_grid_plot(laps, "ride_height_abs_{}_m", "[mm]", 1e3)),
         ("Vertical load per wheel", _corner_grid_plot(laps, "fz_{}_n", "Fz [kN]", 1e-3)),
         ("Heave (mean ride height change)", _distance_plot(laps, "heave_m", "heave [mm]", 1e3, 260)),
@@ -516,8 +587,10 @@ def balance_section(sessions: Sequence[Session], plot_id: list[int]) -> str:
     by apex lap distance (:func:`match_corners`)."""
     with_corners = [s for s in sessions if track_corners(s)]
     if not with_corners:
-        return ('<p class="unavailable">Not available: the summaries have no <code>track_corners</code> '
-                "(corners numbered from the racing line), so corners cannot be matched across sessions.</p>")
+        return (
+            '<p class="unavailable">Not available: the summaries have no <code>track_corners</code> '
+            "(corners numbered from the racing line), so corners cannot be matched across sessions.</p>"
+        )
     ref = with_corners[0]
     ref_corners = sorted(track_corners(ref), key=lambda c: float(c["apex_m"]))
     numbers = {s.name: corner_numbers(s) for s in with_corners}
@@ -541,24 +614,40 @@ def balance_section(sessions: Sequence[Session], plot_id: list[int]) -> str:
         v_rows.append([esc(label), fmt(c["apex_m"], 0), *_compared(with_corners, v, 1, KMH_PER_MPS)])
     head = head + _compared_head(with_corners)
     unmatched = [s.name for s in with_corners[1:] if len(matches[s.name]) < len(ref_corners)]
-    note = (f'<p class="caption">Corners of {esc(", ".join(unmatched))} without a match within '
-            f"{CORNER_MATCH_M:.0f} m of apex distance are shown as –.</p>" if unmatched else "")
+    note = (
+        f'<p class="caption">Corners of {esc(", ".join(unmatched))} without a match within '
+        f"{CORNER_MATCH_M:.0f} m of apex distance are shown as –.</p>"
+        if unmatched
+        else ""
+    )
     missing = [s.name for s in sessions if s not in with_corners]
     if missing:
         note += f'<p class="caption">No <code>track_corners</code> in: {esc(", ".join(missing))}.</p>'
-    data = [{"type": "bar", "x": labels, "y": np.asarray(bars[s.name]), "name": s.name,
-             "marker": {"color": s.colour}} for s in with_corners]
+    data = [
+        {"type": "bar", "x": labels, "y": np.asarray(bars[s.name]), "name": s.name, "marker": {"color": s.colour}}
+        for s in with_corners
+    ]
     plot_id[0] += 1
-    plot = Plot(data, {"barmode": "group", "hovermode": "closest", "xaxis": axis("corner", type="category"),
-                       "yaxis": axis("understeer [deg]")}, height_px=320)
-    return (f'<p class="caption">Best lap of each session; corners numbered as in {esc(ref.name)} and matched '
-            f"by apex lap distance (within {CORNER_MATCH_M:.0f} m). Understeer: front minus rear axle slip "
-            "angle (+ understeer, − oversteer), the corner table's value of the best lap, else the mean over "
-            "the corner from <code>best_lap.csv</code>.</p>"
-            f"<h3>Understeer per corner [deg]</h3>{table(head, u_rows, left=2, delta_from=2 + len(with_corners))}"
-            + plot_html(plot, f"cmp{plot_id[0]}")
-            + f"<h3>Minimum speed per corner [km/h]</h3>{table(head, v_rows, left=2, delta_from=2 + len(with_corners))}"
-            + note)
+    plot = Plot(
+        data,
+        {
+            "barmode": "group",
+            "hovermode": "closest",
+            "xaxis": axis("corner", type="category"),
+            "yaxis": axis("understeer [deg]"),
+        },
+        height_px=320,
+    )
+    return (
+        f'<p class="caption">Best lap of each session; corners numbered as in {esc(ref.name)} and matched '
+        f"by apex lap distance (within {CORNER_MATCH_M:.0f} m). Understeer: front minus rear axle slip "
+        "angle (+ understeer, − oversteer), the corner table's value of the best lap, else the mean over "
+        "the corner from <code>best_lap.csv</code>.</p>"
+        f"<h3>Understeer per corner [deg]</h3>{table(head, u_rows, left=2, delta_from=2 + len(with_corners))}"
+        + plot_html(plot, f"cmp{plot_id[0]}")
+        + f"<h3>Minimum speed per corner [km/h]</h3>{table(head, v_rows, left=2, delta_from=2 + len(with_corners))}"
+        + note
+    )
 
 
 def platform_section(sessions: Sequence[Session]) -> str:
@@ -567,31 +656,42 @@ def platform_section(sessions: Sequence[Session]) -> str:
     d0 = 1 + len(sessions)
     rh = [_corner_vector(s, "ride_height_abs_min_m") for s in sessions]
     fz = [_corner_vector(s, "fz_max_n") for s in sessions]
-    rh_rows = [[esc(CORNER_LABELS[c]), *_compared(sessions, [v[i] for v in rh], 1, 1e3)]
-               for i, c in enumerate(CORNER_SUFFIXES)]
-    fz_rows = [[esc(CORNER_LABELS[c]), *_compared(sessions, [v[i] for v in fz], 2, 1e-3)]
-               for i, c in enumerate(CORNER_SUFFIXES)]
+    rh_rows = [
+        [esc(CORNER_LABELS[c]), *_compared(sessions, [v[i] for v in rh], 1, 1e3)] for i, c in enumerate(CORNER_SUFFIXES)
+    ]
+    fz_rows = [
+        [esc(CORNER_LABELS[c]), *_compared(sessions, [v[i] for v in fz], 2, 1e-3)]
+        for i, c in enumerate(CORNER_SUFFIXES)
+    ]
     bottoming = sorted({fmt(s.summary("bottoming_ride_height_m"), 1, 1e3) for s in sessions})
 
     def scalar(s: Session, key: str) -> float:
         v = s.summary(key)
         return float(v) if isinstance(v, int | float) and not isinstance(v, bool) else math.nan
 
-    grad_rows = [[esc(label), *_compared(sessions, [scalar(s, key) for s in sessions], 2, 1.0)]
-                 for label, key in (("roll gradient [deg/g]", "roll_gradient_deg_per_g"),
-                                    ("pitch gradient [deg/g]", "pitch_gradient_deg_per_g"))]
-    return (f"<h3>Minimum absolute ride height over the session [mm] (bottoming at {esc(', '.join(bottoming))} mm)"
-            f"</h3>{table(head, rh_rows, delta_from=d0)}"
-            f"<h3>Peak vertical load over the session [kN]</h3>{table(head, fz_rows, delta_from=d0)}"
-            f"<h3>Attitude gradients</h3>{table(['quantity', *head[1:]], grad_rows, delta_from=d0)}")
+    grad_rows = [
+        [esc(label), *_compared(sessions, [scalar(s, key) for s in sessions], 2, 1.0)]
+        for label, key in (
+            ("roll gradient [deg/g]", "roll_gradient_deg_per_g"),
+            ("pitch gradient [deg/g]", "pitch_gradient_deg_per_g"),
+        )
+    ]
+    return (
+        f"<h3>Minimum absolute ride height over the session [mm] (bottoming at {esc(', '.join(bottoming))} mm)"
+        f"</h3>{table(head, rh_rows, delta_from=d0)}"
+        f"<h3>Peak vertical load over the session [kN]</h3>{table(head, fz_rows, delta_from=d0)}"
+        f"<h3>Attitude gradients</h3>{table(['quantity', *head[1:]], grad_rows, delta_from=d0)}"
+    )
 
 
 def transmissibility_section(sessions: Sequence[Session], plot_id: list[int]) -> str:
     """Natural frequency and damping ratio per corner side by side, and the curves per corner."""
     have = [s for s in sessions if isinstance(s.summary("transmissibility"), dict)]
     if not have:
-        return ('<p class="unavailable">Not available: no session has potentiometers '
-                "(<code>/suspension/travel</code>), which the transmissibility needs.</p>")
+        return (
+            '<p class="unavailable">Not available: no session has potentiometers '
+            "(<code>/suspension/travel</code>), which the transmissibility needs.</p>"
+        )
     head = ["corner"] + _compared_head(have)
 
     def values(key: str, c: str) -> list[float]:
@@ -601,12 +701,15 @@ def transmissibility_section(sessions: Sequence[Session], plot_id: list[int]) ->
             out.append(math.nan if v is None else float(v))
         return out
 
-    fn_rows = [[esc(CORNER_LABELS[c]), *_compared(have, values("natural_frequency_hz", c), 2, 1.0)]
-               for c in CORNER_SUFFIXES]
+    fn_rows = [
+        [esc(CORNER_LABELS[c]), *_compared(have, values("natural_frequency_hz", c), 2, 1.0)] for c in CORNER_SUFFIXES
+    ]
     z_rows = [[esc(CORNER_LABELS[c]), *_compared(have, values("damping_ratio", c), 3, 1.0)] for c in CORNER_SUFFIXES]
     d0 = 1 + len(have)
-    out = (f"<h3>Natural frequency [Hz]</h3>{table(head, fn_rows, delta_from=d0)}"
-           f"<h3>Damping ratio [-]</h3>{table(head, z_rows, delta_from=d0)}")
+    out = (
+        f"<h3>Natural frequency [Hz]</h3>{table(head, fn_rows, delta_from=d0)}"
+        f"<h3>Damping ratio [-]</h3>{table(head, z_rows, delta_from=d0)}"
+    )
     curves = [s for s in have if s.transmissibility is not None]
     if curves:
         layout = grid_layout(2, 2)
@@ -622,11 +725,23 @@ def transmissibility_section(sessions: Sequence[Session], plot_id: list[int]) ->
                 assert s.transmissibility is not None
                 f = s.transmissibility["frequency_hz"]
                 ok = f > 0
-                data.append(line(f[ok], s.transmissibility[f"magnitude_{c}"][ok], s.name, s.colour, reduce=False,
-                                 xaxis=f"x{suffix}", yaxis=f"y{suffix}", legendgroup=s.name, showlegend=k == 0))
+                data.append(
+                    line(
+                        f[ok],
+                        s.transmissibility[f"magnitude_{c}"][ok],
+                        s.name,
+                        s.colour,
+                        reduce=False,
+                        xaxis=f"x{suffix}",
+                        yaxis=f"y{suffix}",
+                        legendgroup=s.name,
+                        showlegend=k == 0,
+                    )
+                )
         plot_id[0] += 1
-        out += ("<h3>Transmissibility |chassis / wheel| per corner</h3>"
-                + plot_html(Plot(data, {**layout, "hovermode": "closest"}, height_px=560), f"cmp{plot_id[0]}"))
+        out += "<h3>Transmissibility |chassis / wheel| per corner</h3>" + plot_html(
+            Plot(data, {**layout, "hovermode": "closest"}, height_px=560), f"cmp{plot_id[0]}"
+        )
     return out
 
 
@@ -641,17 +756,25 @@ def index_html(rows: Sequence[dict[str, Any]], out: Path) -> str:
         lt = lap_times_plot(sessions)
         if lt is not None:
             plot_id[0] += 1
-            sections.append(("lap-times", "Lap times",
-                             plot_html(lt, f"cmp{plot_id[0]}")
-                             + '<p class="caption">Each dot a lap, the ring the session\'s best.</p>'))
+            sections.append(
+                (
+                    "lap-times",
+                    "Lap times",
+                    plot_html(lt, f"cmp{plot_id[0]}")
+                    + '<p class="caption">Each dot a lap, the ring the session\'s best.</p>',
+                )
+            )
         sections += [
             ("best-laps", "Best laps by distance", best_laps_section(sessions, plot_id)),
             ("balance", "Balance per corner", balance_section(sessions, plot_id)),
             ("platform", "Ride heights and loads", platform_section(sessions)),
             ("transmissibility", "Transmissibility", transmissibility_section(sessions, plot_id)),
         ]
-    base = (f"<p>Changes (Δ columns) are each session minus the first, <b>{esc(sessions[0].name)}</b>.</p>"
-            if len(sessions) > 1 else "")
+    base = (
+        f"<p>Changes (Δ columns) are each session minus the first, <b>{esc(sessions[0].name)}</b>.</p>"
+        if len(sessions) > 1
+        else ""
+    )
     nav = "<nav>" + "".join(f'<a href="#{k}">{esc(t)}</a>' for k, t, _ in sections) + "</nav>"
     body = "".join(f'<section id="{k}"><h2>{esc(t)}</h2>{html_}</section>' for k, t, html_ in sections)
     scripts = page_scripts() if plot_id[0] else ""
