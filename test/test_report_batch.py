@@ -1,5 +1,6 @@
-"""``bag_to_report`` on a folder of bags (Dask, local processes): one report per bag, an index page,
-and a truncated bag reported with what was readable and a visible warning."""
+"""``bag_to_report`` on a folder of bags (Dask, local processes): one report per bag with the files the
+comparison reads, an index page comparing the sessions, and a truncated bag reported with what was
+readable and a visible warning."""
 
 from __future__ import annotations
 
@@ -32,7 +33,7 @@ def run_cli(*args: str | Path) -> subprocess.CompletedProcess[str]:
 def season(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("season") / "bags"
     root.mkdir()
-    write_demo_bag(root / "fp1", 20.0, seed=1)
+    write_demo_bag(root / "fp1", 66.0, seed=1)  # two laps of the demo track
     cut = write_demo_bag(root / "fp2", 20.0, seed=2)
     mcap = next(cut.glob("*.mcap"))
     data = mcap.read_bytes()
@@ -57,11 +58,19 @@ def test_folder_of_bags_gives_one_report_each_and_an_index(season: Path, tmp_pat
     index = (out / "index.html").read_text()
     assert 'href="fp1/report.html"' in index and 'href="fp2/report.html"' in index
     assert "truncated" in index
+    # The comparison's files: fp1 has laps (its best lap by distance), the cut fp2 has none.
+    header = (out / "fp1" / "best_lap.csv").read_text().splitlines()[0].split(",")
+    assert header[:3] == ["lap_distance_m", "time_s", "speed_mps"] and "ride_height_abs_fl_m" in header
+    assert not (out / "fp2" / "best_lap.csv").exists()
+    assert (out / "fp1" / "transmissibility.csv").read_text().startswith("frequency_hz,magnitude_fl")
+    # The index is interactive (plotly.js embedded, figures as data, no PNG) and overlays fp1's best lap.
+    assert "<img" not in index and 'class="plot"' in index and 'id="best-laps"' in index
+    assert "no complete lap" in index  # fp2's row
 
     full = json.loads((out / "fp1" / "summary.json").read_text())
     cut = json.loads((out / "fp2" / "summary.json").read_text())
     # reading problems (truncation) apart from the analysis' warnings (bottoming), which both lists hold
-    assert full["read_warnings"] == [] and full["duration_s"] == pytest.approx(19.99, abs=0.02)
+    assert full["read_warnings"] == [] and full["duration_s"] == pytest.approx(65.99, abs=0.02)
     assert len(cut["read_warnings"]) == 1 and "fp2" in cut["read_warnings"][0]
     assert cut["read_warnings"][0] in cut["warnings"]
     # What was readable: fewer seconds than recorded, as many as the reader recovered.

@@ -116,7 +116,8 @@ def best_lap_table(a: SessionAnalysis, step_m: float = BEST_LAP_STEP_M) -> dict[
     time = lap_time_at(a.lap_distance_m, c["t_s"], lap, grid)
     # Before the lap's first sample: from the start/finish line (0 m at 0 s) to that sample.
     head = grid < d[0]
-    time[head] = grid[head] * (float(lap_time_at(a.lap_distance_m, c["t_s"], lap, d[:1])[0]) / float(d[0]))
+    if head.any():  # d[0] > 0 here
+        time[head] = grid[head] * (float(lap_time_at(a.lap_distance_m, c["t_s"], lap, d[:1])[0]) / float(d[0]))
     out: dict[str, F64] = {"lap_distance_m": grid, "time_s": time}
     # Within a step of the first and last sample (the start/finish crossing lies between two samples)
     # the channels hold those samples' values; further out there are no data.
