@@ -209,14 +209,22 @@ def test_index_balance_per_corner(batch: Batch) -> None:
         {"number": 2, "start_m": 262.0, "apex_m": 342.0, "end_m": 392.0, "direction": 1},
         {"number": 3, "start_m": 512.0, "apex_m": 572.0, "end_m": 632.0, "direction": -1},
     ]
+    # summary.json's corner_table: per lap, per corner (only the best lap is compared)
     a["corner_table"] = [
-        {"lap": best_a, "corner": 1, "understeer_rad": 0.010},
-        {"lap": best_a, "corner": 2, "understeer_rad": -0.004},
-        {"lap": best_a + 1, "corner": 1, "understeer_rad": 0.5},
-    ]  # another lap: not read
+        {
+            "lap": best_a,
+            "corners": [
+                {"number": 1, "understeer_mean_rad": 0.010, "min_speed_mps": 20.0},
+                {"number": 2, "understeer_mean_rad": -0.004, "min_speed_mps": None},
+            ],
+        },
+        {"lap": best_a + 1, "corners": [{"number": 1, "understeer_mean_rad": 0.5, "min_speed_mps": 1.0}]},
+    ]
     b["corner_table"] = [
-        {"lap": best_b, "corner": 2, "understeer_rad": 0.006},
-        {"lap": best_b, "corner": 3, "understeer_rad": 0.002},
+        {
+            "lap": best_b,
+            "corners": [{"number": 2, "understeer_mean_rad": 0.006}, {"number": 3, "understeer_mean_rad": 0.002}],
+        }
     ]
     page = index_html([a, b], out)
     u = _cells(page, "balance", "Understeer per corner")
@@ -224,15 +232,17 @@ def test_index_balance_per_corner(batch: Batch) -> None:
     assert [r[0] for r in u] == ["T1 L", "T2 R"]
     assert u[0][2:] == [f"{0.010 * deg:.2f}", f"{0.006 * deg:.2f}", f"{(0.006 - 0.010) * deg:+.2f}"]
     assert u[1][2:] == [f"{-0.004 * deg:.2f}", f"{0.002 * deg:.2f}", f"{0.006 * deg:+.2f}"]
-    # Minimum speed in each corner from best_lap.csv, against the results rows of the best lap directly.
+    # Minimum speed: the table's where it has one, else from best_lap.csv (against the results rows of
+    # the best lap directly).
     v = _cells(page, "balance", "Minimum speed per corner")
+    assert v[0][2] == "72.0"
     an = analyses["A"]
     lap = an.best_lap()
     assert lap is not None
     s = slice(lap.start_index, lap.end_index)
     d, speed = an.lap_distance_m[s], an.columns["speed_mps"][s]
-    direct = float(np.min(speed[(d >= 250.0) & (d <= 380.0)])) * 3.6
-    assert float(v[0][2]) == pytest.approx(direct, abs=0.3)
+    direct = float(np.min(speed[(d >= 500.0) & (d <= 620.0)])) * 3.6
+    assert float(v[1][2]) == pytest.approx(direct, abs=0.3)
     # Without a corner table the understeer is the best lap's mean over the corner.
     del a["corner_table"]
     page = index_html([a, b], out)

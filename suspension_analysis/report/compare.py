@@ -273,56 +273,48 @@ def match_corners(
     return out
 
 
-UNDERSTEER_KEYS = ("understeer_rad", "understeer_mean_rad", "understeer_apex_rad")
-"""Keys of a ``corner_table`` row read as the corner's understeer angle, in order of preference."""
+CORNER_FIGURES = (("understeer_rad", "understeer_mean_rad"), ("speed_min_mps", "min_speed_mps"))
+"""The per-corner figures compared: (name on the index, key of a ``corner_table`` corner)."""
 
 
-def _row_understeer(row: Mapping[str, Any]) -> float | None:
-    for k in UNDERSTEER_KEYS:
-        if isinstance(row.get(k), int | float):
-            return float(row[k])
-    for k, v in row.items():  # another understeer figure in rad (e.g. per phase)
-        if k.startswith("understeer") and k.endswith("_rad") and isinstance(v, int | float):
-            return float(v)
-    return None
+def _number(value: Any) -> float:
+    return float(value) if isinstance(value, int | float) and not isinstance(value, bool) else math.nan
 
 
 def corner_numbers(s: Session) -> dict[int, dict[str, float]]:
-    """Per corner number of the session's best lap: ``understeer_rad`` and ``speed_min_mps``.
+    """Per corner number of the session's best lap: ``understeer_rad`` (time-weighted mean understeer
+    angle in the corner) and ``speed_min_mps``.
 
-    The understeer is the ``corner_table`` row of the best lap (its ``understeer_rad``, see
-    :data:`UNDERSTEER_KEYS`) when the summary has one, else the mean of ``best_lap.csv``'s
-    ``understeer_rad`` from the corner's start to its end; the minimum speed is always read from
-    ``best_lap.csv`` over that span. Empty without ``track_corners``.
+    Read from the summary's ``corner_table`` (``[{"lap": n, "corners": [{"number", "understeer_mean_rad",
+    "min_speed_mps", …}]}]``) for the best lap; a figure it lacks is taken from ``best_lap.csv`` between
+    the corner's start and end (mean understeer, minimum speed). Empty without ``track_corners``.
     """
     corners = track_corners(s)
     if not corners:
         return {}
     best = (s.row.get("best_lap") or {}).get("lap")
     table = s.summary("corner_table")
-    from_table: dict[int, float] = {}
-    if isinstance(table, list):
-        for r in table:  # one row per lap and corner
-            if not isinstance(r, dict) or r.get("lap") != best:
-                continue
-            number = r.get("corner", r.get("number"))
-            u = _row_understeer(r)
-            if isinstance(number, int) and u is not None:
-                from_table[number] = u
+    lap_rows = (
+        next(
+            (r.get("corners") for r in table if isinstance(r, dict) and r.get("lap") == best),
+            None,
+        )
+        if isinstance(table, list)
+        else None
+    )
+    listed = {int(c["number"]): c for c in lap_rows or [] if isinstance(c, dict) and "number" in c}
     out: dict[int, dict[str, float]] = {}
     bl = s.best_lap
     for c in corners:  # a few dozen corners at most
         n = int(c["number"])
-        vals = {"understeer_rad": from_table.get(n, math.nan), "speed_min_mps": math.nan}
+        row = listed.get(n, {})
+        vals = {name: _number(row.get(key)) for name, key in CORNER_FIGURES}
         if bl is not None:
             span = (bl["lap_distance_m"] >= float(c["start_m"])) & (bl["lap_distance_m"] <= float(c["end_m"]))
-            if np.any(span):
-                with np.errstate(all="ignore"):
-                    if n not in from_table and "understeer_rad" in bl:
-                        us = bl["understeer_rad"][span]
-                        vals["understeer_rad"] = float(np.nanmean(us)) if np.isfinite(us).any() else math.nan
-                    v = bl["speed_mps"][span]
-                    vals["speed_min_mps"] = float(np.nanmin(v)) if np.isfinite(v).any() else math.nan
+            fallback = {"understeer_rad": ("understeer_rad", np.nanmean), "speed_min_mps": ("speed_mps", np.nanmin)}
+            for name, (column, how) in fallback.items():
+                if math.isnan(vals[name]) and column in bl and np.isfinite(bl[column][span]).any():
+                    vals[name] = float(how(bl[column][span]))
         out[n] = vals
     return out
 
