@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import html
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -311,8 +311,11 @@ def corner_numbers(s: Session) -> dict[int, dict[str, float]]:
         vals = {name: _number(row.get(key)) for name, key in CORNER_FIGURES}
         if bl is not None:
             span = (bl["lap_distance_m"] >= float(c["start_m"])) & (bl["lap_distance_m"] <= float(c["end_m"]))
-            fallback = {"understeer_rad": ("understeer_rad", np.nanmean), "speed_min_mps": ("speed_mps", np.nanmin)}
-            for name, (column, how) in fallback.items():
+            fallback: dict[str, tuple[str, Callable[[F64], Any]]] = {
+                "understeer_rad": ("understeer_rad", np.nanmean),
+                "speed_min_mps": ("speed_mps", np.nanmin),
+            }
+            for name, (column, how) in fallback.items():  # two figures
                 if math.isnan(vals[name]) and column in bl and np.isfinite(bl[column][span]).any():
                     vals[name] = float(how(bl[column][span]))
         out[n] = vals
