@@ -186,18 +186,20 @@ def test_index_compares_the_sessions(batch: Batch) -> None:
         assert r[5] == "+5.0"
         assert float(r[3]) - float(r[1]) == pytest.approx(5.0, abs=0.051)
     fz = _cells(page, "platform", "Peak vertical load")
-    assert all(r[5] in ("+0.00", "-0.00") for r in fz)
+    assert all(r[5] == "0.00" for r in fz)
     fn = _cells(page, "transmissibility", "Natural frequency")
     summary_fn = [rows[0]["session"]["transmissibility"][c]["natural_frequency_hz"] for c in ("fl", "fr", "rl", "rr")]
     assert [r[1] for r in fn] == ["–" if f is None else f"{f:.2f}" for f in summary_fn]
     # Without track_corners in the summaries the balance section says so.
-    assert "no <code>track_corners</code>" in page
+    bare = [{k: v for k, v in r.items() if k not in ("track_corners", "corner_table")} for r in rows]
+    assert "no <code>track_corners</code>" in index_html(bare, out)
     assert page.count('class="plot"') >= 8 and "plotly" in page and "matplotlib" not in page
 
 
 def test_index_balance_per_corner(batch: Batch) -> None:
     out, analyses, rows = batch
-    a, b = (dict(r) for r in rows[:2])
+    keep = ("track_corners", "corner_table")  # replaced here by known corners
+    a, b = ({k: v for k, v in r.items() if k not in keep} for r in rows[:2])
     best_a, best_b = a["best_lap"]["lap"], b["best_lap"]["lap"]
     a["track_corners"] = [
         {"number": 1, "start_m": 250.0, "apex_m": 330.0, "end_m": 380.0, "direction": 1},

@@ -351,7 +351,10 @@ def fmt(x: object, digits: int = 2, scale: float = 1.0, signed: bool = False) ->
         return esc(x)
     if not math.isfinite(f):
         return "–"
-    return f"{f * scale:+.{digits}f}" if signed else f"{f * scale:.{digits}f}"
+    text = f"{f * scale:.{digits}f}"
+    if float(text) == 0.0:
+        return f"{0.0:.{digits}f}"  # a change that rounds to nothing reads 0.00, neither +0.00 nor -0.00
+    return f"{f * scale:+.{digits}f}" if signed else text
 
 
 def table(
@@ -588,7 +591,7 @@ def balance_section(sessions: Sequence[Session], plot_id: list[int]) -> str:
             "(corners numbered from the racing line), so corners cannot be matched across sessions.</p>"
         )
     ref = with_corners[0]
-    ref_corners = sorted(track_corners(ref), key=lambda c: float(c["apex_m"]))
+    ref_corners = sorted(track_corners(ref), key=lambda c: int(c["number"]))
     numbers = {s.name: corner_numbers(s) for s in with_corners}
     matches = {s.name: match_corners(ref_corners, track_corners(s)) for s in with_corners}
     head = ["corner", "apex [m]"]
@@ -637,8 +640,8 @@ def balance_section(sessions: Sequence[Session], plot_id: list[int]) -> str:
     return (
         f'<p class="caption">Best lap of each session; corners numbered as in {esc(ref.name)} and matched '
         f"by apex lap distance (within {CORNER_MATCH_M:.0f} m). Understeer: front minus rear axle slip "
-        "angle (+ understeer, − oversteer), the corner table's value of the best lap, else the mean over "
-        "the corner from <code>best_lap.csv</code>.</p>"
+        "angle (+ understeer, − oversteer), time-weighted mean over the corner (the summary's corner "
+        "table, else <code>best_lap.csv</code>).</p>"
         f"<h3>Understeer per corner [deg]</h3>{table(head, u_rows, left=2, delta_from=2 + len(with_corners))}"
         + plot_html(plot, f"cmp{plot_id[0]}")
         + f"<h3>Minimum speed per corner [km/h]</h3>{table(head, v_rows, left=2, delta_from=2 + len(with_corners))}"
