@@ -216,7 +216,7 @@ def test_index_balance_per_corner(batch: Batch) -> None:
         {
             "lap": best_a,
             "corners": [
-                {"number": 1, "understeer_mean_rad": 0.010, "min_speed_mps": 20.0},
+                {"number": 1, "understeer_mean_rad": 0.010, "min_speed_mps": 20.0, "understeer_angle_mean_rad": 0.02},
                 {"number": 2, "understeer_mean_rad": -0.004, "min_speed_mps": None},
             ],
         },
@@ -234,6 +234,9 @@ def test_index_balance_per_corner(batch: Batch) -> None:
     assert [r[0] for r in u] == ["T1 L", "T2 R"]
     assert u[0][2:] == [f"{0.010 * deg:.2f}", f"{0.006 * deg:.2f}", f"{(0.006 - 0.010) * deg:+.2f}"]
     assert u[1][2:] == [f"{-0.004 * deg:.2f}", f"{0.002 * deg:.2f}", f"{0.006 * deg:+.2f}"]
+    # The steering-based understeer angle where a session has one (B logged no steering angle).
+    ua = _cells(page, "balance", "Understeer angle from the steering")
+    assert ua[0][2:] == [f"{0.02 * deg:.2f}", "–", "–"] and len(ua) == 1
     # Minimum speed: the table's where it has one, else from best_lap.csv (against the results rows of
     # the best lap directly).
     v = _cells(page, "balance", "Minimum speed per corner")
@@ -249,6 +252,7 @@ def test_index_balance_per_corner(batch: Batch) -> None:
     del a["corner_table"]
     page = index_html([a, b], out)
     u = _cells(page, "balance", "Understeer per corner")
+    assert "Understeer angle from the steering" not in page
     us = an.columns["understeer_rad"][s][(d >= 250.0) & (d <= 380.0)]
     assert float(u[0][2]) == pytest.approx(float(np.nanmean(us)) * deg, abs=0.02)
 

@@ -7,9 +7,10 @@ built from files and summary rows only, never from the analysis objects):
 ``best_lap.csv``
     The session's best lap on a fixed lap-distance grid (:data:`BEST_LAP_STEP_M`): ``lap_distance_m``,
     ``time_s`` (elapsed since the lap start, :func:`delta.lap_time_at`), ``speed_mps``,
-    ``understeer_rad``, ``ax_mps2``, ``ay_mps2``, ``ride_height_abs_{fl,fr,rl,rr}_m``,
-    ``fz_{fl,fr,rl,rr}_n``, ``heave_m``, ``rake_m``. Channels are linearly interpolated at each
-    distance from the lap's samples. Not written without a complete lap.
+    ``understeer_rad`` (and ``understeer_angle_rad`` where the results have it), ``ax_mps2``,
+    ``ay_mps2``, ``ride_height_abs_{fl,fr,rl,rr}_m``, ``fz_{fl,fr,rl,rr}_n``, ``heave_m``, ``rake_m``.
+    Channels are linearly interpolated at each distance from the lap's samples. Not written without a
+    complete lap.
 ``transmissibility.csv``
     The transmissibility curves: ``frequency_hz``, ``magnitude_{corner}``, ``coherence_{corner}``
     (the H1 estimate, :mod:`suspension_analysis.chassis.transmissibility`). Not written without
@@ -76,6 +77,7 @@ CORNER_LABELS = {s: n.replace("_", " ") for s, n in zip(CORNER_SUFFIXES, CORNERS
 BEST_LAP_CHANNELS = (
     "speed_mps",
     "understeer_rad",
+    "understeer_angle_rad",
     "ax_mps2",
     "ay_mps2",
     *(f"ride_height_abs_{c}_m" for c in CORNER_SUFFIXES),
@@ -273,7 +275,11 @@ def match_corners(
     return out
 
 
-CORNER_FIGURES = (("understeer_rad", "understeer_mean_rad"), ("speed_min_mps", "min_speed_mps"))
+CORNER_FIGURES = (
+    ("understeer_rad", "understeer_mean_rad"),
+    ("understeer_angle_rad", "understeer_angle_mean_rad"),
+    ("speed_min_mps", "min_speed_mps"),
+)
 """The per-corner figures compared: (name on the index, key of a ``corner_table`` corner)."""
 
 
@@ -282,8 +288,9 @@ def _number(value: Any) -> float:
 
 
 def corner_numbers(s: Session) -> dict[int, dict[str, float]]:
-    """Per corner number of the session's best lap: ``understeer_rad`` (time-weighted mean understeer
-    angle in the corner) and ``speed_min_mps``.
+    """Per corner number of the session's best lap: ``understeer_rad`` (time-weighted mean of the
+    axle slip difference in the corner), ``understeer_angle_rad`` (of the steering-based understeer
+    angle; NaN without a logged steering angle) and ``speed_min_mps``.
 
     Read from the summary's ``corner_table`` (``[{"lap": n, "corners": [{"number", "understeer_mean_rad",
     "min_speed_mps", …}]}]``) for the best lap; a figure it lacks is taken from ``best_lap.csv`` between
@@ -313,6 +320,7 @@ def corner_numbers(s: Session) -> dict[int, dict[str, float]]:
             span = (bl["lap_distance_m"] >= float(c["start_m"])) & (bl["lap_distance_m"] <= float(c["end_m"]))
             fallback: dict[str, tuple[str, Callable[[F64], Any]]] = {
                 "understeer_rad": ("understeer_rad", np.nanmean),
+                "understeer_angle_rad": ("understeer_angle_rad", np.nanmean),
                 "speed_min_mps": ("speed_mps", np.nanmin),
             }
             for name, (column, how) in fallback.items():  # two figures
@@ -595,22 +603,25 @@ def balance_section(sessions: Sequence[Session], plot_id: list[int]) -> str:
     numbers = {s.name: corner_numbers(s) for s in with_corners}
     matches = {s.name: match_corners(ref_corners, track_corners(s)) for s in with_corners}
     head = ["corner", "apex [m]"]
-    u_rows, v_rows = [], []
+    u_rows, a_rows, v_rows = [], [], []
     bars: dict[str, list[float]] = {s.name: [] for s in with_corners}
     labels = []
     for c in ref_corners:  # one row per corner of the reference session
         n = int(c["number"])
         label = f"T{n} {'L' if int(c.get('direction', 1)) > 0 else 'R'}"
         labels.append(label)
-        u, v = [], []
+        u, ua, v = [], [], []
         for s in with_corners:
             other = matches[s.name].get(n)
             vals = numbers[s.name].get(other, {}) if other is not None else {}
             u.append(vals.get("understeer_rad", math.nan))
+            ua.append(vals.get("understeer_angle_rad", math.nan))
             v.append(vals.get("speed_min_mps", math.nan))
             bars[s.name].append(u[-1] * 180.0 / math.pi)
         u_rows.append([esc(label), fmt(c["apex_m"], 0), *_compared(with_corners, u, 2, 180.0 / math.pi)])
         v_rows.append([esc(label), fmt(c["apex_m"], 0), *_compared(with_corners, v, 1, KMH_PER_MPS)])
+        if any(math.isfinite(x) for x in ua):
+            a_rows.append([esc(label), fmt(c["apex_m"], 0), *_compared(with_corners, ua, 2, 180.0 / math.pi)])
     head = head + _compared_head(with_corners)
     unmatched = [s.name for s in with_corners[1:] if len(matches[s.name]) < len(ref_corners)]
     note = (
@@ -644,6 +655,12 @@ def balance_section(sessions: Sequence[Session], plot_id: list[int]) -> str:
         "table, else <code>best_lap.csv</code>).</p>"
         f"<h3>Understeer per corner [deg]</h3>{table(head, u_rows, left=2, delta_from=2 + len(with_corners))}"
         + plot_html(plot, f"cmp{plot_id[0]}")
+        + (
+            "<h3>Understeer angle from the steering per corner [deg] (steer at the wheels minus the "
+            f"kinematic Ackermann angle)</h3>{table(head, a_rows, left=2, delta_from=2 + len(with_corners))}"
+            if a_rows
+            else ""
+        )
         + f"<h3>Minimum speed per corner [km/h]</h3>{table(head, v_rows, left=2, delta_from=2 + len(with_corners))}"
         + note
     )
