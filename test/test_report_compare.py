@@ -24,6 +24,7 @@ from suspension_analysis.report.compare import (
     BEST_LAP_FILE,
     TRANSMISSIBILITY_FILE,
     index_html,
+    line_offset_m,
     load_sessions,
     match_corners,
     read_table,
@@ -176,6 +177,7 @@ def test_index_compares_the_sessions(batch: Batch) -> None:
     for name in ("A", "B", "C"):
         assert f'href="{name}/report.html"' in page
     assert "broken: not a bag" in page
+    assert "start/finish line" not in page  # the three sessions started from the same place
     best_a = analyses["A"].best_lap()
     assert best_a is not None
     assert lap_time_text(best_a.time_s) in page and re.search(r"\d+\.\d km/h \(\d+\.\d m/s\)", page)
@@ -272,3 +274,19 @@ def test_index_renders_in_headless_chromium(batch: Batch, tmp_path: Path) -> Non
     dom = dump_dom(index.resolve().as_uri())
     table = dom.split('<section id="sessions">', 1)[1].split("</table>", 1)[0]
     assert all(f'<a href="{n}/report.html">{n}</a>' in table for n in ("A", "B", "C"))
+
+
+@pytest.mark.parametrize("shift_m", [0.0, 120.0, -250.0])
+def test_start_finish_line_offset_is_found_from_the_curvature(batch: Batch, shift_m: float) -> None:
+    out, _, rows = batch
+    sessions = {s.name: s for s in load_sessions(out, rows)}
+    a, b = sessions["A"].best_lap, sessions["B"].best_lap
+    assert a is not None and b is not None
+    # B's lap as if its line were shift_m further along A's lap: the same lap, distances rotated.
+    length = float(b["lap_distance_m"][-1])
+    moved = {k: v.copy() for k, v in b.items()}
+    moved["lap_distance_m"] = np.mod(b["lap_distance_m"] - shift_m, length)
+    order = np.argsort(moved["lap_distance_m"])
+    moved = {k: v[order] for k, v in moved.items()}
+    assert line_offset_m(moved, a) == pytest.approx(shift_m, abs=2.0)
+    assert line_offset_m(a, a) == 0.0

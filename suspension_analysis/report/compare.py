@@ -246,6 +246,44 @@ def time_delta_between(lap: Mapping[str, F64], reference: Mapping[str, F64]) -> 
     return grid, mine - np.asarray(reference["time_s"], np.float64)
 
 
+LINE_OFFSET_NOTE_M = 15.0
+"""Start/finish lines further apart than this between two sessions are named on the index, m: their
+laps by distance are then shifted against each other by as much."""
+
+
+def line_offset_m(lap: Mapping[str, F64], reference: Mapping[str, F64]) -> float:
+    """Where the start/finish line of ``lap``'s session lies on the reference's lap, m (in
+    ``[-L/2, L/2)`` of the reference lap length L): the shift that best lines up the two laps' path
+    curvature ``ay / v²`` (1/m), by circular cross-correlation on the reference's distance grid.
+
+    Each session's line passes through its own first moving sample (:mod:`.laps`), so two sessions'
+    lap distances agree only when they started from the same place. The curvature is the track's, not
+    the set-up's, so it lines up whatever the speeds; NaN when either lap lacks ``ay_mps2``.
+    """
+    if "ay_mps2" not in lap or "ay_mps2" not in reference:
+        return math.nan
+    grid = np.asarray(reference["lap_distance_m"], np.float64)
+    if grid.size < 16:
+        return math.nan
+    step = float(np.median(np.diff(grid)))
+
+    def curvature(t: Mapping[str, F64], at: F64) -> F64:
+        with np.errstate(all="ignore"):
+            k = np.asarray(t["ay_mps2"], np.float64) / np.square(np.maximum(np.asarray(t["speed_mps"]), 5.0))
+        d = np.asarray(t["lap_distance_m"], np.float64)
+        ok = np.isfinite(k)
+        k = np.interp(at, d[ok], k[ok], left=0.0, right=0.0)
+        return k - k.mean()
+
+    n = grid.size
+    k_ref, k_lap = curvature(reference, grid), curvature(lap, grid)
+    # Circular cross-correlation c[m] = sum_i k_ref[i + m] k_lap[i] (FFT): the lap's distance 0 lies at
+    # m steps into the reference lap.
+    corr = np.fft.irfft(np.fft.rfft(k_ref) * np.conj(np.fft.rfft(k_lap)), n)
+    m = int(np.argmax(corr))
+    return float((m if m < n / 2 else m - n) * step)
+
+
 # ----------------------------------------------------------------------------------- corners
 def track_corners(s: Session) -> list[dict[str, Any]]:
     """The session's ``track_corners`` (``number``, ``start_m``, ``apex_m``, ``end_m``, ``direction``);
@@ -342,6 +380,7 @@ td.l,th.l{text-align:left}th.d,td.d{background:#f7f2e6}
 .unavailable{color:#777;font-style:italic}.caption{font-size:0.85em;color:#444;margin:2px 0 10px}
 .sw{display:inline-block;width:12px;height:12px;margin-right:5px;vertical-align:-1px;border-radius:2px}
 nav a{margin-right:10px;font-size:0.85em}.fastest{background:#e8f6e8;font-weight:600}
+.warning{background:#fff3cd;border:1px solid #e0a800;color:#6a4a00;padding:6px 10px}
 """
 
 
@@ -561,11 +600,22 @@ def best_laps_section(sessions: Sequence[Session], plot_id: list[int]) -> str:
         return '<p class="unavailable">No session has a complete lap: nothing to overlay.</p>'
     ref = fastest(laps)
     assert ref is not None and ref.best_lap is not None
-    delta = []
+    delta, offsets = [], []
     for s in laps:
         assert s.best_lap is not None
         grid, dt = time_delta_between(s.best_lap, ref.best_lap)
         delta.append(line(grid, dt, s.name, s.colour))
+        off = line_offset_m(s.best_lap, ref.best_lap)
+        if math.isfinite(off) and abs(off) > LINE_OFFSET_NOTE_M:
+            offsets.append(f"{esc(s.name)} {off:+.0f} m")
+    note = (
+        f'<p class="caption warning">The start/finish line (through each session\'s first moving sample) is not '
+        f"at the same place as {esc(ref.name)}'s in: {', '.join(offsets)} (where its lap distance 0 lies on "
+        f"{esc(ref.name)}'s lap, from the curvature of the two laps): the overlays by distance and the time "
+        "delta are shifted by as much.</p>"
+        if offsets
+        else ""
+    )
     parts: list[tuple[str, Plot]] = [
         ("Speed", _distance_plot(laps, "speed_mps", "speed [km/h]", KMH_PER_MPS, 320)),
         (
@@ -582,7 +632,7 @@ def best_laps_section(sessions: Sequence[Session], plot_id: list[int]) -> str:
         ("Heave (mean ride height change)", _distance_plot(laps, "heave_m", "heave [mm]", 1e3, 260)),
         ("Rake (rear minus front ride height)", _distance_plot(laps, "rake_m", "rake [mm]", 1e3, 260)),
     ]
-    out = []
+    out = [note]
     for title, plot in parts:
         plot_id[0] += 1
         out.append(f"<h3>{title}</h3>" + plot_html(plot, f"cmp{plot_id[0]}"))
