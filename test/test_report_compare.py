@@ -33,6 +33,7 @@ from suspension_analysis.report.compare import (
 )
 from suspension_analysis.report.delta import lap_time_at
 from suspension_analysis.report.demo import demo_session, demo_track
+from suspension_analysis.report.errors import ReportError
 from suspension_analysis.report.models import load_models
 from suspension_analysis.report.outputs import summary_dict
 from suspension_analysis.report.units import lap_time_text, speed_text
@@ -290,3 +291,23 @@ def test_start_finish_line_offset_is_found_from_the_curvature(batch: Batch, shif
     moved = {k: v[order] for k, v in moved.items()}
     assert line_offset_m(moved, a) == pytest.approx(shift_m, abs=2.0)
     assert line_offset_m(a, a) == 0.0
+
+
+def test_files_of_an_earlier_session_do_not_survive_and_a_damaged_file_is_left_out(tmp_path: Path) -> None:
+    vehicle, tf, tr, paths = load_models(None, None)
+    short = analyse_session(demo_session(12.0, seed=5, with_travel=False), Path("short"), vehicle, tf, tr, paths)
+    assert short.best_lap() is None and short.result.chassis.transmissibility is None
+    folder = tmp_path / "short"
+    folder.mkdir()
+    for name in (BEST_LAP_FILE, TRANSMISSIBILITY_FILE):  # left by an earlier run into this folder
+        (folder / name).write_text("lap_distance_m,time_s\n0,0\n1,0.05\n")
+    assert write_compare_files(folder, short) == []
+    assert not (folder / BEST_LAP_FILE).exists() and not (folder / TRANSMISSIBILITY_FILE).exists()
+    (folder / BEST_LAP_FILE).write_text("lap_distance_m,time_s\n0,zero\n")
+    with pytest.raises(ReportError, match="best_lap.csv"):
+        read_table(folder / BEST_LAP_FILE)
+    row = {**summary_dict(short), "name": "short", "report": "short/report.html"}
+    (s,) = load_sessions(tmp_path, [row])
+    assert s.best_lap is None
+    page = index_html([row], tmp_path)
+    assert "no complete lap" in page and "No session has a complete lap" in page

@@ -163,12 +163,19 @@ def write_table(path: Path, table: Mapping[str, npt.ArrayLike]) -> Path:
 
 
 def read_table(path: Path) -> dict[str, F64] | None:
-    """A CSV written by :func:`write_table` as ``{column: (M,)}``; None when the file is absent."""
+    """A CSV written by :func:`write_table` as ``{column: (M,)}``; None when the file is absent.
+
+    Raises:
+        ReportError: the file is not such a table (one line naming it).
+    """
     if not path.is_file():
         return None
-    with open(path, encoding="utf-8") as fh:
-        names = fh.readline().strip().split(",")
-        data = np.loadtxt(fh, delimiter=",", ndmin=2)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            names = fh.readline().strip().split(",")
+            data = np.loadtxt(fh, delimiter=",", ndmin=2)
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        raise ReportError(f"{path}: not a table of numbers ({str(exc).splitlines()[0] if str(exc) else exc})") from None
     if data.shape[1] != len(names) and data.size:
         raise ReportError(f"{path}: {data.shape[1]} values per row for {len(names)} columns")
     data = data.reshape(-1, len(names))
@@ -179,12 +186,11 @@ def write_compare_files(out: Path, a: SessionAnalysis) -> list[Path]:
     """``best_lap.csv`` and ``transmissibility.csv`` in the report folder ``out`` (each when the
     session has what it holds); returns the paths written."""
     written: list[Path] = []
-    best = best_lap_table(a)
-    if best is not None:
-        written.append(write_table(out / BEST_LAP_FILE, best))
-    trans = transmissibility_table(a)
-    if trans is not None:
-        written.append(write_table(out / TRANSMISSIBILITY_FILE, trans))
+    for name, table in ((BEST_LAP_FILE, best_lap_table(a)), (TRANSMISSIBILITY_FILE, transmissibility_table(a))):
+        if table is not None:
+            written.append(write_table(out / name, table))
+        else:  # a folder written over (--force) must not keep an earlier session's file
+            (out / name).unlink(missing_ok=True)
     return written
 
 
@@ -226,9 +232,13 @@ def load_sessions(out: Path, rows: Sequence[dict[str, Any]]) -> list[Session]:
             continue
         folder = out / str(r.get("name", ""))
         colour = SESSION_COLOURS[len(sessions) % len(SESSION_COLOURS)]
-        sessions.append(
-            Session(r, read_table(folder / BEST_LAP_FILE), read_table(folder / TRANSMISSIBILITY_FILE), colour)
-        )
+        files: list[dict[str, F64] | None] = []
+        for name in (BEST_LAP_FILE, TRANSMISSIBILITY_FILE):  # a damaged file leaves its plots out
+            try:
+                files.append(read_table(folder / name))
+            except ReportError:
+                files.append(None)
+        sessions.append(Session(r, files[0], files[1], colour))
     return sessions
 
 
