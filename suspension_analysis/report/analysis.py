@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,7 +25,7 @@ from suspension_analysis.fusion.session import FusionConfig
 from suspension_analysis.io.arrays import SessionArrays
 from suspension_analysis.io.contract import read_session
 from suspension_analysis.pipeline import PipelineResult
-from suspension_analysis.report.corners import TrackCorner
+from suspension_analysis.report.corners import SectorTimes, TrackCorner, corner_table, detect_corners, sector_times
 from suspension_analysis.report.laps import Lap, detect_laps_segments
 from suspension_analysis.report.models import load_models
 from suspension_analysis.report.segments import run_segments
@@ -60,7 +60,10 @@ class SessionAnalysis:
         lap_distance_m: (N,) distance since the start of the sample's lap, m (NaN outside laps).
         lap_numbers: key numbers per lap.
         warnings: problems reading the bag (truncation), shown as a banner. timings_s: seconds per stage.
-        track_corners: the track's corners, numbered from the start/finish line (empty without a lap).
+        track_corners: the track's corners from the best lap's racing line, numbered from the
+            start/finish line (empty without a lap), :func:`.corners.detect_corners`.
+        corner_table: per lap, what the car did in each corner (:func:`.corners.corner_table`).
+        sectors: sector times per lap (None without a lap), :func:`.corners.sector_times`.
     """
 
     bag: Path
@@ -78,6 +81,8 @@ class SessionAnalysis:
     warnings: list[str] = field(default_factory=list)
     timings_s: dict[str, float] = field(default_factory=dict)
     track_corners: list[TrackCorner] = field(default_factory=list)
+    corner_table: list[dict[str, object]] = field(default_factory=list)
+    sectors: SectorTimes | None = None
 
     @property
     def columns(self) -> dict[str, F64]:
@@ -194,6 +199,21 @@ def ride_height_warnings(a: SessionAnalysis) -> list[str]:
     return lines
 
 
+def track_corners(
+    columns: dict[str, F64], laps: list[Lap], lap_distance_m: F64, sector_splits_m: Sequence[float] | None = None
+) -> tuple[list[TrackCorner], list[dict[str, object]], SectorTimes | None]:
+    """The corners of the best lap's racing line, every lap's numbers per corner and the sector times
+    (nothing without a complete lap)."""
+    if not laps:
+        return [], [], None
+    best = min(laps, key=lambda lap: lap.time_s)
+    s = slice(best.start_index, best.end_index)
+    length = best.length_m if np.isfinite(best.length_m) else float(np.nanmax(lap_distance_m[s]))
+    corners = detect_corners(lap_distance_m[s], columns["vx_mps"][s], columns["vy_mps"][s], length)
+    table = corner_table(columns, laps, lap_distance_m, corners, length)
+    return corners, table, sector_times(lap_distance_m, columns["t_s"], laps, length, sector_splits_m)
+
+
 def analyse_session(
     session: SessionArrays,
     bag: Path,
@@ -204,9 +224,11 @@ def analyse_session(
     datum: Datum | None = None,
     smooth: bool = True,
     step: Step | None = None,
+    sector_splits_m: Sequence[float] | None = None,
 ) -> SessionAnalysis:
     """Run the pipeline on decoded arrays (per segment between IMU gaps over 1 s, :mod:`.segments`) and
-    add laps, distances and per-lap numbers."""
+    add laps, distances, per-lap numbers, the track's corners and sector times (``sector_splits_m``: split
+    points on the best lap's distance, m; None: thirds of the lap)."""
     timings: dict[str, float] = {}
     tick = time.perf_counter()
     if step:
@@ -230,6 +252,11 @@ def analyse_session(
     cols["lap"], cols["lap_distance_m"] = lap_columns(cols["t_s"].size, found.laps), found.lap_distance_m
     numbers = lap_key_numbers(cols, found.laps, result.summary)
     timings["laps"] = time.perf_counter() - tick
+    tick = time.perf_counter()
+    if step:
+        step("corners")
+    corners, table, sectors = track_corners(cols, found.laps, found.lap_distance_m, sector_splits_m)
+    timings["corners"] = time.perf_counter() - tick
     return SessionAnalysis(
         bag,
         session,
@@ -245,6 +272,9 @@ def analyse_session(
         numbers,
         list(session.warnings),
         timings,
+        corners,
+        table,
+        sectors,
     )
 
 
@@ -255,6 +285,7 @@ def analyse_bag(
     datum: Datum | None = None,
     smooth: bool = True,
     step: Step | None = None,
+    sector_splits_m: Sequence[float] | None = None,
 ) -> SessionAnalysis:
     """Read ``bag`` and analyse it (see :func:`analyse_session`).
 
@@ -269,6 +300,6 @@ def analyse_bag(
     vehicle, tf, tr, tyre_paths = load_models(vehicle_path, tyre_path)
     session = read_session(path, potentiometers=vehicle.sensors.potentiometers)
     read_s = time.perf_counter() - tick
-    out = analyse_session(session, path, vehicle, tf, tr, tyre_paths, datum, smooth, step)
+    out = analyse_session(session, path, vehicle, tf, tr, tyre_paths, datum, smooth, step, sector_splits_m)
     out.timings_s = {"read": read_s, **out.timings_s}
     return out
