@@ -12,6 +12,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -81,7 +82,7 @@ class SessionAnalysis:
     warnings: list[str] = field(default_factory=list)
     timings_s: dict[str, float] = field(default_factory=dict)
     track_corners: list[TrackCorner] = field(default_factory=list)
-    corner_table: list[dict[str, object]] = field(default_factory=list)
+    corner_table: list[dict[str, Any]] = field(default_factory=list)
     sectors: SectorTimes | None = None
 
     @property
@@ -201,7 +202,7 @@ def ride_height_warnings(a: SessionAnalysis) -> list[str]:
 
 def track_corners(
     columns: dict[str, F64], laps: list[Lap], lap_distance_m: F64, sector_splits_m: Sequence[float] | None = None
-) -> tuple[list[TrackCorner], list[dict[str, object]], SectorTimes | None]:
+) -> tuple[list[TrackCorner], list[dict[str, Any]], SectorTimes | None]:
     """The corners of the best lap's racing line, every lap's numbers per corner and the sector times
     (nothing without a complete lap)."""
     if not laps:

@@ -26,8 +26,9 @@ time-at-distance of :mod:`.delta` at split points on the same scaled distance.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -285,13 +286,26 @@ def _at(x: float, d: F64, v: F64) -> float:
     return float(np.interp(x, d[keep], v[keep]))
 
 
+def _mean(x: F64, dt: F64, m: npt.NDArray[np.bool_]) -> float:
+    """Time-weighted mean of ``x`` over the samples ``m`` (NaN samples left out; NaN when none)."""
+    w = m & np.isfinite(x)
+    total = float(np.sum(dt[w]))
+    return float(np.sum(dt[w] * x[w]) / total) if total > 0 else float("nan")
+
+
+def _per_wheel(x: F64, how: Callable[[F64], Any]) -> list[float]:
+    """``how`` (max or min) of each column of (M, 4) ``x`` over its finite values (NaN when none)."""
+    fin = np.isfinite(x)
+    return [float(how(x[fin[:, i], i])) if fin[:, i].any() else float("nan") for i in range(4)]
+
+
 def corner_table(
     columns: dict[str, F64],
     laps: Sequence[Lap],
     lap_distance_m: npt.ArrayLike,
     corners: Sequence[TrackCorner],
     reference_length_m: float,
-) -> list[dict[str, object]]:
+) -> list[dict[str, Any]]:
     """Per lap, per corner: what the car did there (``summary.json`` ``corner_table``).
 
     Args:
@@ -311,7 +325,7 @@ def corner_table(
     ld = np.asarray(lap_distance_m, np.float64)
     t_all = columns["t_s"]
     steer_angle = columns.get("understeer_angle_rad")
-    rows: list[dict[str, object]] = []
+    rows: list[dict[str, Any]] = []
     for lap in laps:  # one iteration per lap
         s = slice(lap.start_index, lap.end_index)
         d = _on_reference(ld, lap, reference_length_m)
@@ -327,17 +341,6 @@ def corner_table(
         out = []
         for j, corner in enumerate(corners):  # one iteration per corner, not per sample
             m = k == j
-
-            def mean(x: F64, m: npt.NDArray[np.bool_] = m) -> float:
-                w = m & np.isfinite(x)
-                return float(np.sum(dt[w] * x[w]) / np.sum(dt[w])) if np.sum(dt[w]) > 0 else float("nan")
-
-            def per_wheel(x: F64, how: str, m: npt.NDArray[np.bool_] = m) -> list[float]:
-                sub = x[m]
-                fin = np.isfinite(sub)
-                return [float(getattr(np, how)(sub[fin[:, i], i])) if fin[:, i].any() else float("nan")
-                        for i in range(4)]
-
             out.append(
                 {
                     "number": corner.number,
@@ -346,10 +349,10 @@ def corner_table(
                     "apex_speed_mps": _at(corner.apex_m, d, speed),
                     "exit_speed_mps": _at(corner.end_m, d, speed),
                     "min_speed_mps": float(np.min(speed[m])) if m.any() else float("nan"),
-                    "understeer_mean_rad": mean(us),
-                    "understeer_angle_mean_rad": mean(ua),
-                    "fz_max_n": per_wheel(fz, "max"),
-                    "ride_height_abs_min_m": per_wheel(rh, "min"),
+                    "understeer_mean_rad": _mean(us, dt, m),
+                    "understeer_angle_mean_rad": _mean(ua, dt, m),
+                    "fz_max_n": _per_wheel(fz[m], np.max),
+                    "ride_height_abs_min_m": _per_wheel(rh[m], np.min),
                     "saturated_s": [float(np.sum(dt[m & sat[:, i]])) for i in range(4)],
                 }
             )

@@ -108,7 +108,13 @@ def json_safe(value: Any) -> Any:
 
 
 def summary_dict(a: SessionAnalysis) -> dict[str, Any]:
-    """``summary.json`` content: the contract's ``duration_s``, ``distance_m``, ``laps`` and key numbers."""
+    """``summary.json`` content: the contract's ``duration_s``, ``distance_m``, ``laps`` and key numbers.
+
+    ``corners`` names the four wheels (fl, fr, rl, rr: the order of every per-wheel list);
+    ``track_corners`` lists the track's corners (``number``, ``start_m``, ``apex_m``, ``end_m`` in lap
+    distance, ``direction`` +1 left), ``corner_table`` what each lap did in each of them and ``sectors``
+    the sector boundaries and times (:mod:`suspension_analysis.report.corners`).
+    """
     c = a.columns
     best = a.best_lap()
     fused = a.result.fusion
@@ -148,6 +154,9 @@ def summary_dict(a: SessionAnalysis) -> dict[str, Any]:
         "pitch_gradient_deg_per_g": attitude_gradient_deg_per_g(-ax, c["chassis_pitch_road_rad"]),
         "input_repairs": a.session.repairs,
         "corners": list(CORNER_SUFFIXES),
+        "track_corners": [c.as_dict() for c in a.track_corners],
+        "corner_table": a.corner_table,
+        "sectors": None if a.sectors is None else a.sectors.as_dict(),
     }
     return json_safe(out)  # type: ignore[no-any-return]
 
