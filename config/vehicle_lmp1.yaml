@@ -132,3 +132,13 @@ sensors:
     # set-up pad), as damper travel (after sign and scale above), per corner or {front, rear}.
     # Used as the offsets when given; unset: the median
     # reading at a standstill in the log, else a joint fit of the offsets with the aero coefficients.
+
+# Steering angle on the optional steer input (default topic /vehicle/steering_angle, std_msgs/Float64,
+# or sensor_msgs/JointState: the joint named joint_name, else position[0]), rad, positive steering left.
+# Used for the understeer angle delta - L * r / V (results.csv understeer_angle_rad); without the topic
+# that column is NaN. Offline (bag_to_report) and live (slip_inversion) convert it the same way:
+# road-wheel angle = logged angle / ratio.
+steering:
+  signal: wheel              # wheel: the front road-wheel angle; handwheel: the steering-wheel angle
+  ratio: 1.0                 # steering-wheel angle / road-wheel angle (1.0 with signal: wheel; ~8-15 racing)
+  # joint_name: steering     # JointState joint holding the angle (unset: position[0])

@@ -23,6 +23,7 @@ from suspension_analysis.chassis.balance import (
     PHASE_NAMES,
     phase_balance,
     phase_understeer,
+    steer_understeer_angle,
     understeer_angle,
 )
 from suspension_analysis.chassis.model import ChassisOptions, ChassisResult, analyse_chassis
@@ -89,7 +90,8 @@ class PipelineResult:
         columns: ordered column name -> (N,) array at the kept IMU stamps: first :data:`RESULTS_COLUMNS`,
             then extras (``fz_std_*``, ``fz_model_*``, ``fz_pot_*``, ``lifted_*``, ``fx_std_*``, ``fy_std_*``,
             ``balance``, ``phase``, ``heave_m``, ``rake_m``, slip std, ``saturated_*``, ``grip_utilisation_*``,
-            ``slip_angle_kin_rl_rad``/``_rr_rad``).
+            ``slip_angle_kin_rl_rad``/``_rr_rad``, ``understeer_rad``, ``steer_rad`` (front road-wheel
+            angle, NaN without the ``steer`` input) and ``understeer_angle_rad``).
         fusion, chassis, slip, slip_check: the stages' own results (curves, figures, diagnostics).
         summary: per-session numbers (balance shares per corner phase, transmissibility fn/zeta, damper
             quadrants, ride-height and slip cross-checks).
@@ -116,15 +118,16 @@ def _cov3(flat: F64, unknown: npt.NDArray[np.bool_] | None = None) -> F64:
 
 
 def travel_at(t_s: F64, travel_t_s: F64, travel_m: F64, max_gap_s: float | None = None) -> F64:
-    """(N, 4) potentiometer travel interpolated to ``t_s`` (linear), NaN outside the data and across gaps
-    longer than ``max_gap_s`` (default: the larger of :data:`TRAVEL_MAX_GAP_S` and
-    :data:`TRAVEL_MAX_GAP_STEPS` median steps of ``travel_t_s``)."""
-    out = np.full((t_s.size, 4), np.nan)
+    """(N, k) potentiometer travel (M, k) (k = 4; or any other sampled signal, the steering angle with
+    k = 1) interpolated to ``t_s`` (linear), NaN outside the data and across gaps longer than
+    ``max_gap_s`` (default: the larger of :data:`TRAVEL_MAX_GAP_S` and :data:`TRAVEL_MAX_GAP_STEPS`
+    median steps of ``travel_t_s``)."""
+    out = np.full((t_s.size, travel_m.shape[1]), np.nan)
     if travel_t_s.size < 2:
         return out
     if max_gap_s is None:
         max_gap_s = max(TRAVEL_MAX_GAP_S, TRAVEL_MAX_GAP_STEPS * float(np.median(np.diff(travel_t_s))))
-    for c in range(4):  # four columns
+    for c in range(travel_m.shape[1]):  # four columns (one for the steering angle)
         ok = np.isfinite(travel_m[:, c])
         tc, xc = travel_t_s[ok], travel_m[ok, c]
         if tc.size < 2:
@@ -297,8 +300,18 @@ def run_pipeline(
     cols["slip_angle_kin_rl_rad"], cols["slip_angle_kin_rr_rad"] = kin[:, 2], kin[:, 3]
     for j, axis in enumerate(("x", "y", "z")):
         cols[f"alpha_{axis}_rps2"] = chassis.alpha_rps2[:, j]
-    cols["understeer_rad"] = understeer_angle(
-        slip.slip_angle_rad, chassis.omega_rps[:, 2], (chassis_options or ChassisOptions()).yaw_rate_min_rps
+    yaw_rate_min = (chassis_options or ChassisOptions()).yaw_rate_min_rps
+    cols["understeer_rad"] = understeer_angle(slip.slip_angle_rad, chassis.omega_rps[:, 2], yaw_rate_min)
+    # The steering understeer angle delta - L r / V (NaN without a logged steering angle): the road-wheel
+    # angle (vehicle file's steering ratio) interpolated to the IMU stamps as the potentiometers are.
+    cols["steer_rad"] = np.full(t.size, np.nan)
+    steer = session.steer
+    if steer is not None and len(steer) >= 2:
+        order = np.argsort(steer.stamp_ns, kind="stable")
+        road = vehicle.steering.road_wheel_rad(np.asarray(steer.angle_rad, np.float64)[order])
+        cols["steer_rad"] = travel_at(t, rel(steer.stamp_ns)[order], road[:, None])[:, 0]
+    cols["understeer_angle_rad"] = steer_understeer_angle(
+        cols["steer_rad"], chassis.omega_rps[:, 2], cols["speed_mps"], vehicle.geometry.wheelbase_m, yaw_rate_min
     )
 
     summary = _summary(chassis, check)

@@ -10,6 +10,7 @@ IMU_TOPIC = "/imu/data"
 FIX_TOPIC = "/gps/fix"
 VEL_TOPIC = "/gps/vel"
 TRAVEL_TOPIC = "/suspension/travel"
+STEER_TOPIC = "/vehicle/steering_angle"
 
 IMU_TYPE = "sensor_msgs/msg/Imu"
 FIX_TYPE = "sensor_msgs/msg/NavSatFix"
@@ -17,13 +18,20 @@ VEL_TYPE = "geometry_msgs/msg/TwistWithCovarianceStamped"
 VEL_TWIST_TYPE = "geometry_msgs/msg/TwistStamped"
 """The other type accepted for the GPS velocity (ENU, no covariance: the fusion's default sigma)."""
 TRAVEL_TYPE = "sensor_msgs/msg/JointState"
+STEER_TYPE = "std_msgs/msg/Float64"
+STEER_JOINT_TYPE = "sensor_msgs/msg/JointState"
+"""The other type accepted for the steering angle (the vehicle file's ``steering.joint_name``, else
+``position[0]``; stamped, unlike Float64 whose messages take the bag's log time)."""
 
-INPUT_TYPES = {IMU_TOPIC: IMU_TYPE, FIX_TOPIC: FIX_TYPE, VEL_TOPIC: VEL_TYPE, TRAVEL_TOPIC: TRAVEL_TYPE}
+INPUT_TYPES = {IMU_TOPIC: IMU_TYPE, FIX_TOPIC: FIX_TYPE, VEL_TOPIC: VEL_TYPE, TRAVEL_TOPIC: TRAVEL_TYPE,
+               STEER_TOPIC: STEER_TYPE}
 REQUIRED_TOPICS = (IMU_TOPIC, FIX_TOPIC)
 
-ROLE_TOPICS = {"imu": IMU_TOPIC, "fix": FIX_TOPIC, "vel": VEL_TOPIC, "travel": TRAVEL_TOPIC}
-"""The input roles (``--topic ROLE=NAME``) and their contract topic names."""
-ROLE_TYPES = {"imu": (IMU_TYPE,), "fix": (FIX_TYPE,), "vel": (VEL_TYPE, VEL_TWIST_TYPE), "travel": (TRAVEL_TYPE,)}
+ROLE_TOPICS = {"imu": IMU_TOPIC, "fix": FIX_TOPIC, "vel": VEL_TOPIC, "travel": TRAVEL_TOPIC, "steer": STEER_TOPIC}
+"""The input roles (``--topic ROLE=NAME``) and their contract topic names (``steer``: optional steering
+angle, rad, positive left; the vehicle file's ``steering`` section says at the wheels or the handwheel)."""
+ROLE_TYPES = {"imu": (IMU_TYPE,), "fix": (FIX_TYPE,), "vel": (VEL_TYPE, VEL_TWIST_TYPE), "travel": (TRAVEL_TYPE,),
+              "steer": (STEER_TYPE, STEER_JOINT_TYPE)}
 """The message types each role accepts, the contract's first."""
 REQUIRED_ROLES = ("imu", "fix")
 

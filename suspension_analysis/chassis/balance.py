@@ -9,6 +9,14 @@ measure that stays non-zero in a steady corner (where the yaw moment is zero wha
 Slip angles follow the data contract: positive when the wheel points left of its velocity, so in a
 left turn (yaw rate > 0) both axles' slip angles are positive.
 
+Understeer angle from the steering (:func:`steer_understeer_angle`, when a steering angle is logged):
+``sign(r) * (delta - L * r / V)`` (SAE J266: the road-wheel angle beyond the geometric steer ``L / R``
+of the path the car follows, ``r / V = 1 / R`` in a steady corner), ``delta`` the front road-wheel angle
+(positive steering left, ISO 8855), ``L`` the wheelbase, ``r`` the yaw rate and ``V`` the speed. With
+the small-angle bicycle kinematics (``alpha_f = delta - beta - a r / V``, ``alpha_r = -beta + b r / V``)
+it equals the axle slip difference above at every instant, so the two measures read alike; this one
+needs no tyre model. Below :data:`STEER_SPEED_MIN_MPS` it is NaN (``L r / V`` is undefined at rest).
+
 Transient yaw moment flag (:func:`balance_flag`, the study's method): values follow
 ``suspension_analysis_msgs/msg/ChassisState``: 0 neutral, 1 understeer, 2 oversteer. The yaw moment
 about the CoG (``Izz`` times the yaw acceleration) is signed against the direction of the turn: a
@@ -19,6 +27,7 @@ oversteer, one resisting the turn beyond ``-threshold`` is understeer; on a stra
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,6 +42,8 @@ BALANCE_OVERSTEER = 2
 BALANCE_NAMES: tuple[str, str, str] = ("neutral", "understeer", "oversteer")
 STRAIGHT_YAW_RATE_RPS = 0.05
 """Yaw rate below which the car is on a straight, rad/s (the chassis options' default)."""
+STEER_SPEED_MIN_MPS = 3.0
+"""Speed below which the steering understeer angle is NaN, m/s (``L r / V`` at walking pace is noise)."""
 PHASE_NONE = -1
 PHASE_ENTRY = 0
 PHASE_APEX = 1
@@ -95,6 +106,53 @@ def understeer_angle(
     r = as_array("yaw_rate_rps", yaw_rate_rps, (None,))
     same_length(slip_angle_rad=a, yaw_rate_rps=r)
     return np.asarray(understeer_state(a[:, 0], a[:, 1], a[:, 2], a[:, 3], r, yaw_rate_min_rps), np.float64)
+
+
+def _steer_understeer(delta: Any, r: Any, speed: Any, wheelbase_m: float, yaw_rate_min_rps: float) -> Any:
+    """``sign(r) * (delta - L r / V)``, 0 on a straight: the one equation of the offline and live paths
+    (operators only: plain floats or equal-shaped arrays; ``speed`` must not be 0)."""
+    turn = (1.0 * (r > 0) - 1.0 * (r < 0)) * (abs(r) >= yaw_rate_min_rps)
+    return turn * (delta - wheelbase_m * r / speed)
+
+
+def steer_understeer_state(
+    delta_road_rad: float,
+    yaw_rate_rps: float,
+    speed_mps: float,
+    wheelbase_m: float,
+    yaw_rate_min_rps: float = STRAIGHT_YAW_RATE_RPS,
+    speed_min_mps: float = STEER_SPEED_MIN_MPS,
+) -> float:
+    """Steering understeer angle of one sample (the live path), rad: :func:`steer_understeer_angle`."""
+    if not speed_mps >= speed_min_mps:  # also NaN speed
+        return math.nan
+    return float(_steer_understeer(delta_road_rad, yaw_rate_rps, speed_mps, wheelbase_m, yaw_rate_min_rps))
+
+
+def steer_understeer_angle(
+    delta_road_rad: npt.ArrayLike,
+    yaw_rate_rps: npt.ArrayLike,
+    speed_mps: npt.ArrayLike,
+    wheelbase_m: float,
+    yaw_rate_min_rps: float = STRAIGHT_YAW_RATE_RPS,
+    speed_min_mps: float = STEER_SPEED_MIN_MPS,
+) -> F64:
+    """(N,) understeer angle from the steering, rad (positive understeer in either turn direction).
+
+    Args:
+        delta_road_rad: (N,) front road-wheel angle, rad, positive steering left (NaN: not logged).
+        yaw_rate_rps: (N,) yaw rate (body z), rad/s. speed_mps: (N,) speed, m/s.
+        wheelbase_m: wheelbase, m. yaw_rate_min_rps: below this the car is on a straight (0), rad/s.
+        speed_min_mps: below this the angle is NaN, m/s.
+    """
+    d = as_array("delta_road_rad", delta_road_rad, (None,))
+    r = as_array("yaw_rate_rps", yaw_rate_rps, (None,))
+    v = as_array("speed_mps", speed_mps, (None,))
+    same_length(delta_road_rad=d, yaw_rate_rps=r, speed_mps=v)
+    fast = v >= speed_min_mps
+    out = np.full(d.shape, np.nan)
+    out[fast] = _steer_understeer(d[fast], r[fast], v[fast], wheelbase_m, yaw_rate_min_rps)
+    return out
 
 
 def phase_understeer(t_s: npt.ArrayLike, phase: npt.ArrayLike, understeer_rad: npt.ArrayLike) -> F64:

@@ -21,6 +21,7 @@ y left, z up, origin at the CoG; corner order front_left, front_right, rear_left
                  max_power_w}
     sensors: {gps_latency_s, potentiometers (optional): {joint_names: {corner: name},
               scale_m_per_unit: per corner, sign: per corner}, potentiometer_static_m (optional, per corner)}
+    steering (optional): {signal: wheel|handwheel, ratio (handwheel), joint_name (optional)}
 
 "Per corner" values are given either as a mapping of the four corner names or as a mapping
 ``{front: v, rear: v}`` applied to both sides of an axle. "Per axle" values are ``{front, rear}``.
@@ -344,6 +345,31 @@ class Sensors:
     potentiometer_static_m: F64 | None = None
 
 
+STEER_SIGNALS: tuple[str, str] = ("wheel", "handwheel")
+
+
+@dataclass(frozen=True)
+class Steering:
+    """What the optional steering-angle input (role ``steer``) measures.
+
+    Attributes:
+        signal: ``wheel``: the logged angle is the front road-wheel angle, rad; ``handwheel``: it is
+            the steering-wheel angle, rad, and :attr:`ratio` turns it into the road-wheel angle.
+        ratio: steering-wheel angle / road-wheel angle (1.0: the signal is at the wheels).
+        joint_name: the ``sensor_msgs/JointState`` joint holding the angle (None: ``position[0]``).
+    Positive steers left (ISO 8855), as the yaw rate.
+    """
+
+    signal: str = "wheel"
+    ratio: float = 1.0
+    joint_name: str | None = None
+
+    def road_wheel_rad(self, angle_rad: Any) -> Any:
+        """The logged angle (float or array, rad) as the road-wheel angle, rad: ``angle / ratio`` (the
+        one conversion of the offline pipeline and the live node)."""
+        return angle_rad / self.ratio
+
+
 @dataclass(frozen=True)
 class PotentiometerMap:
     """How the logger's ``sensor_msgs/JointState`` potentiometers map onto the four corners.
@@ -401,6 +427,7 @@ class Vehicle:
     drivetrain: Drivetrain
     sensors: Sensors
     source: Path | None = None
+    steering: Steering = field(default_factory=Steering)
 
     # ---------------------------------------------------------------- derived figures
 
@@ -828,8 +855,25 @@ def _parse_sensors(r: _Reader, root: Mapping[str, Any]) -> Sensors:
     return Sensors(gps_latency_s=latency, potentiometers=pots, potentiometer_static_m=static)
 
 
+def _parse_steering(r: _Reader, root: Mapping[str, Any]) -> Steering:
+    """The optional ``steering`` section: the default (an angle at the wheels) when absent."""
+    if root.get("steering") is None:
+        return Steering()
+    m = r.section(root, "steering")
+    r.known(m, ("signal", "ratio", "joint_name"), "steering")
+    signal = r.string(m, "signal", "steering.", STEER_SIGNALS, default="wheel")
+    # A road car's steering ratio is about 12-20, a racing car's 8-15: 1-100 catches a ratio given
+    # upside down (road-wheel / handwheel) or in the wrong unit.
+    ratio = r.number(m, "ratio", "steering.", lo=1.0, hi=100.0, default=None if signal == "handwheel" else 1.0)
+    if signal == "wheel" and ratio != 1.0:
+        raise r.fail("steering.ratio", f"is {ratio:g} but signal is wheel (an angle already at the wheels, "
+                                       "ratio 1); set signal: handwheel for a steering-wheel angle")
+    joint = r.string(m, "joint_name", "steering.") if m.get("joint_name") is not None else None
+    return Steering(signal, ratio, joint)
+
+
 _TOP_KEYS = ("schema_version", "name", "mass", "geometry", "suspension", "tyres", "aero", "drivetrain",
-             "sensors")
+             "sensors", "steering")
 
 
 def vehicle_from_dict(data: Any, source: str = "<dict>", folder: Path | None = None,
@@ -860,7 +904,7 @@ def vehicle_from_dict(data: Any, source: str = "<dict>", folder: Path | None = N
     vehicle = Vehicle(
         name=name, mass=mass, geometry=geometry, suspension=suspension, tyres=tyres,
         aero=_parse_aero(r, data), drivetrain=_parse_drivetrain(r, data), sensors=_parse_sensors(r, data),
-        source=Path(source) if folder is not None else None,
+        source=Path(source) if folder is not None else None, steering=_parse_steering(r, data),
     )
     bar = vehicle.anti_roll_bar_rate_n_per_m()
     for i, ax in enumerate(AXLES):

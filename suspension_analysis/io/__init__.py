@@ -4,6 +4,7 @@ from suspension_analysis.io.arrays import (
     ImuArrays,
     NavSatFixArrays,
     SessionArrays,
+    SteerArrays,
     TravelArrays,
     TwistArrays,
 )
@@ -25,6 +26,6 @@ from suspension_analysis.io.writer import TopicStream, write_bag
 __all__ = [
     "Bag", "BagError", "BagFormatError", "BagMetadataError", "BagNotFoundError", "BagTruncatedError",
     "EmptyBagError", "ImuArrays", "MessageDecodeError", "MissingTopicError", "NavSatFixArrays",
-    "SessionArrays", "TopicData", "TopicStream", "TopicTypeError", "TravelArrays", "TwistArrays",
+    "SessionArrays", "SteerArrays", "TopicData", "TopicStream", "TopicTypeError", "TravelArrays", "TwistArrays",
     "read_bag", "read_session", "write_bag", "write_input_bag",
 ]

@@ -188,6 +188,23 @@ class TravelArrays(_TopicArrays):
 
 
 @dataclass
+class SteerArrays(_TopicArrays):
+    """Steering-angle messages (``std_msgs/msg/Float64`` or one joint of ``sensor_msgs/msg/JointState``).
+
+    Attributes:
+        stamp_ns: (N,) measurement time, ns (the bag's log time for Float64, which has no header).
+        angle_rad: (N,) the logged angle, rad, positive steering left: the road-wheel or the
+            steering-wheel angle as the vehicle file's ``steering.signal`` says (not yet divided by
+            ``steering.ratio``).
+    """
+
+    stamp_ns: I64
+    angle_rad: F64
+    log_time_ns: I64 = field(default_factory=lambda: np.zeros(0, np.int64))
+    frame_id: str = ""
+
+
+@dataclass
 class SessionArrays:
     """Every contract input topic of one bag (``None`` where the topic is absent)."""
 
@@ -198,7 +215,9 @@ class SessionArrays:
     warnings: list[str] = field(default_factory=list)
     """Problems met while reading (for example a truncated file), for the report."""
     topics: dict[str, str] = field(default_factory=dict)
-    """The bag topic each input role (``imu``, ``fix``, ``vel``, ``travel``) was read from."""
+    """The bag topic each input role (``imu``, ``fix``, ``vel``, ``travel``, ``steer``) was read from."""
     repairs: dict[str, dict[str, Any]] = field(default_factory=dict)
     """What the intake stage (``io.intake``) repaired: topic -> counts per kind (``summary.json``'s
     ``input_repairs``); empty for arrays that did not come through it."""
+    steer: SteerArrays | None = None
+    """The optional steering angle (role ``steer``)."""

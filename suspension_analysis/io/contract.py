@@ -9,8 +9,15 @@ from typing import Any
 import numpy as np
 
 from suspension_analysis import CORNERS
-from suspension_analysis.chassis.vehicle import PotentiometerMap
-from suspension_analysis.io.arrays import ImuArrays, NavSatFixArrays, SessionArrays, TravelArrays, TwistArrays
+from suspension_analysis.chassis.vehicle import PotentiometerMap, Steering
+from suspension_analysis.io.arrays import (
+    ImuArrays,
+    NavSatFixArrays,
+    SessionArrays,
+    SteerArrays,
+    TravelArrays,
+    TwistArrays,
+)
 from suspension_analysis.io.errors import EmptyBagError, MissingTopicError, TopicTypeError
 from suspension_analysis.io.intake import clean_session
 from suspension_analysis.io.reader import Bag, TopicData, read_bag
@@ -26,6 +33,9 @@ from suspension_analysis.topics import (  # noqa: F401  (re-exported: the contra
     REQUIRED_TOPICS,
     ROLE_TOPICS,
     ROLE_TYPES,
+    STEER_JOINT_TYPE,
+    STEER_TOPIC,
+    STEER_TYPE,
     TRAVEL_TOPIC,
     TRAVEL_TYPE,
     VEL_TOPIC,
@@ -121,6 +131,37 @@ def _travel(data: TopicData, path: Path, potentiometers: PotentiometerMap | None
                         log_time_ns=data.log_time_ns, frame_id=_frame(data))
 
 
+def _steer(data: TopicData, path: Path, steering: Steering | None = None) -> SteerArrays:
+    """The logged steering angle: ``data`` of a Float64, or of a JointState the joint
+    ``steering.joint_name`` (NaN in a message without it), else ``position[0]``."""
+    n = len(data)
+    c = data.columns
+    if data.msgtype != STEER_JOINT_TYPE:
+        angle = np.asarray(c["data"], float).reshape(n)
+        return SteerArrays(stamp_ns=data.stamp_ns(), angle_rad=angle, log_time_ns=data.log_time_ns)
+    pos = np.asarray(c.get("position", np.zeros((n, 0))), float).reshape(n, -1)
+    joint = steering.joint_name if steering is not None else None
+    angle = np.full(n, np.nan)
+    if joint is None:
+        if n and pos.shape[1] == 0:
+            raise TopicTypeError(path, f"{data.topic}: JointState messages carry no position (the steering "
+                                       "angle is read from position[0])")
+        angle = pos[:, 0].copy()
+    else:
+        k = 0
+        while f"name[{k}]" in c and k < pos.shape[1]:
+            rows = np.flatnonzero(c[f"name[{k}]"] == joint)
+            angle[rows] = pos[rows, k]
+            k += 1
+        if n and np.isnan(angle).all():
+            logged = sorted({str(v) for j in range(k) for v in np.unique(c[f"name[{j}]"])})
+            raise TopicTypeError(path, f"{data.topic}: JointState names hold no {joint!r} (it has "
+                                       f"{', '.join(logged) or 'no names'}; set the vehicle file's "
+                                       "steering.joint_name)")
+    return SteerArrays(stamp_ns=data.stamp_ns(), angle_rad=angle, log_time_ns=data.log_time_ns,
+                       frame_id=_frame(data))
+
+
 def check_types(bag: Bag, expected: dict[str, str]) -> None:
     """Raise :class:`TopicTypeError` for any present topic whose type differs from ``expected``."""
     for topic, want in expected.items():
@@ -153,15 +194,17 @@ def _missing(path: Path, role: str, topic: str, available: Mapping[str, str], em
 
 
 def session_from_bag(bag: Bag, topics: Mapping[str, str] | None = None, intake: bool = True,
-                     potentiometers: PotentiometerMap | None = None) -> SessionArrays:
+                     potentiometers: PotentiometerMap | None = None,
+                     steering: Steering | None = None) -> SessionArrays:
     """Contract input arrays from a decoded bag (types checked, required topics present).
 
     ``topics``: ``{role: topic}`` for inputs on other names than the contract's (roles ``imu``, ``fix``,
-    ``vel``, ``travel``; :func:`topic_map`). ``intake``: pass every stream through
+    ``vel``, ``travel``, ``steer``; :func:`topic_map`). ``intake``: pass every stream through
     :func:`suspension_analysis.io.intake.clean_session` (stamp order, duplicates, non-finite values,
     clock jumps, gaps; counted in ``repairs``); ``False`` gives the messages as logged.
     ``potentiometers``: the vehicle file's potentiometer names, scale and sign (default: the contract's
-    corner names in metres).
+    corner names in metres). ``steering``: the vehicle file's ``steering`` (the JointState joint of the
+    steering angle; default ``position[0]``).
     """
     names = topic_map(topics)
     t = bag.topics
@@ -179,7 +222,7 @@ def session_from_bag(bag: Bag, topics: Mapping[str, str] | None = None, intake: 
         data = t.get(names[role])
         return data if data is not None and len(data) else None
 
-    vel, travel = present("vel"), present("travel")
+    vel, travel, steer = present("vel"), present("travel"), present("steer")
     session = SessionArrays(
         imu=_imu(t[names["imu"]]),
         fix=_fix(t[names["fix"]]),
@@ -187,12 +230,14 @@ def session_from_bag(bag: Bag, topics: Mapping[str, str] | None = None, intake: 
         travel=_travel(travel, bag.path, potentiometers) if travel is not None else None,
         warnings=list(bag.warnings),
         topics=names,
+        steer=_steer(steer, bag.path, steering) if steer is not None else None,
     )
     return clean_session(session) if intake else session
 
 
 def read_session(path: str | Path, strict: bool = False, topics: Mapping[str, str] | None = None,
-                 intake: bool = True, potentiometers: PotentiometerMap | None = None) -> SessionArrays:
+                 intake: bool = True, potentiometers: PotentiometerMap | None = None,
+                 steering: Steering | None = None) -> SessionArrays:
     """Read the input topics of a bag into :class:`SessionArrays`, through the intake stage unless
     ``intake`` is False (:func:`session_from_bag`).
 
@@ -200,6 +245,7 @@ def read_session(path: str | Path, strict: bool = False, topics: Mapping[str, st
     ``imu``, ``fix``, ``vel``, ``travel``). The GPS velocity may be TwistWithCovarianceStamped or
     TwistStamped (ENU). ``potentiometers``: the vehicle file's ``sensors.potentiometers`` (the car's
     own JointState names, scale, sign; :class:`~suspension_analysis.chassis.vehicle.PotentiometerMap`).
+    ``steering``: the vehicle file's ``steering`` (which JointState joint holds the steering angle).
 
     Raises the errors of :func:`read_bag`, :class:`TopicTypeError` for a topic of the wrong type
     and :class:`MissingTopicError` when the IMU or fix topic is absent (naming the role, the topic looked
@@ -214,7 +260,7 @@ def read_session(path: str | Path, strict: bool = False, topics: Mapping[str, st
         role = next((r for r in REQUIRED_ROLES if names[r] not in exc.available), REQUIRED_ROLES[0])
         raise _missing(Path(path), role, names[role], exc.available,
                        empty=names[role] in exc.available) from None
-    return session_from_bag(bag, names, intake, potentiometers)
+    return session_from_bag(bag, names, intake, potentiometers, steering)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -263,6 +309,11 @@ def travel_stream(travel: TravelArrays, topic: str = TRAVEL_TOPIC) -> TopicStrea
     return TopicStream(topic, TRAVEL_TYPE, travel.log_time_ns, values)
 
 
+def steer_stream(steer: SteerArrays, topic: str = STEER_TOPIC) -> TopicStream:
+    """``std_msgs/msg/Float64`` (no header: the messages are logged at their stamps)."""
+    return TopicStream(topic, STEER_TYPE, np.asarray(steer.stamp_ns, np.int64), {"data": steer.angle_rad})
+
+
 def input_streams(session: SessionArrays) -> list[TopicStream]:
     """The contract input topics of ``session`` as streams for :func:`write_bag`."""
     streams = [imu_stream(session.imu), fix_stream(session.fix)]
@@ -270,12 +321,14 @@ def input_streams(session: SessionArrays) -> list[TopicStream]:
         streams.append(vel_stream(session.vel))
     if session.travel is not None:
         streams.append(travel_stream(session.travel))
+    if session.steer is not None:
+        streams.append(steer_stream(session.steer))
     return streams
 
 
 def write_input_bag(path: str | Path, session: SessionArrays, storage: str = "mcap",
                     overwrite: bool = False, extra: Iterable[TopicStream] = (), compress: bool = True) -> Path:
     """Write ``session`` as a contract bag (``/imu/data``, ``/gps/fix``, ``/gps/vel``,
-    ``/suspension/travel``) into a new rosbag2 folder; returns its path."""
+    ``/suspension/travel``, ``/vehicle/steering_angle``) into a new rosbag2 folder; returns its path."""
     return write_bag(path, [*input_streams(session), *extra], storage=storage, overwrite=overwrite,
                      compress=compress)

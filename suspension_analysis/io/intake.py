@@ -4,7 +4,8 @@ Real loggers stamp on arrival, drop samples, repeat them and deliver them out of
 sees a stream, :func:`clean_session` applies to each topic, in this order (pure numpy, vectorised):
 
 1. **non-finite**: a sample whose used fields (IMU rate and specific force; fix latitude, longitude,
-   altitude unless the fix says "no fix"; GPS velocity; every potentiometer) are NaN or Inf is dropped
+   altitude unless the fix says "no fix"; GPS velocity; every potentiometer; the steering angle) are NaN
+   or Inf is dropped
    (``nonfinite_dropped``).
    Where the rest of the sample is usable only the bad field goes (``nonfinite_fields``): a fix or
    velocity covariance becomes "unknown" (the fusion then uses its configured sigma), one corner's
@@ -46,6 +47,7 @@ from suspension_analysis.io.arrays import (
     ImuArrays,
     NavSatFixArrays,
     SessionArrays,
+    SteerArrays,
     TravelArrays,
     TwistArrays,
 )
@@ -195,7 +197,7 @@ def order_stream(stamp_ns: I64, payload: F64, usable: B, nominal_gaps: bool = Tr
     return idx.astype(np.int64), rep
 
 
-T = TypeVar("T", ImuArrays, NavSatFixArrays, TwistArrays, TravelArrays)
+T = TypeVar("T", ImuArrays, NavSatFixArrays, TwistArrays, TravelArrays, SteerArrays)
 
 
 def take_rows(arrays: T, rows: I64) -> T:
@@ -276,6 +278,13 @@ def clean_travel(travel: TravelArrays) -> tuple[TravelArrays, StreamRepairs]:
     return out, rep
 
 
+def clean_steer(steer: SteerArrays) -> tuple[SteerArrays, StreamRepairs]:
+    """Steering angle: dropped where the angle is non-finite (a JointState without the joint)."""
+    payload = np.asarray(steer.angle_rad, np.float64).reshape(-1, 1)
+    rows, rep = order_stream(steer.stamp_ns, payload, _finite_rows(payload))
+    return (steer if _unchanged(rows, len(steer)) else take_rows(steer, rows)), rep
+
+
 def _unchanged(rows: I64, n: int) -> bool:
     return rows.size == n and (n == 0 or (rows[0] == 0 and bool(np.all(np.diff(rows) == 1))))
 
@@ -292,7 +301,10 @@ def clean_session(session: SessionArrays) -> SessionArrays:
         vel, repairs[names["vel"]] = clean_vel(session.vel)
     if session.travel is not None:
         travel, repairs[names["travel"]] = clean_travel(session.travel)
-    return replace(session, imu=imu, fix=fix, vel=vel, travel=travel,
+    steer = None
+    if session.steer is not None:
+        steer, repairs[names["steer"]] = clean_steer(session.steer)
+    return replace(session, imu=imu, fix=fix, vel=vel, travel=travel, steer=steer,
                    repairs={topic: r.as_dict() for topic, r in repairs.items()})
 
 
@@ -317,7 +329,8 @@ def _between(arrays: T | None, lo_ns: int, hi_ns: int) -> T | None:
 def split_session(session: SessionArrays, split_gap_s: float = SPLIT_GAP_S) -> list[SessionArrays]:
     """``session`` cut at every IMU gap longer than ``split_gap_s`` (s): one :class:`SessionArrays` per
     segment, holding the IMU rows of the segment and the fix, velocity and travel messages stamped
-    within its first and last IMU stamp (a message inside the gap belongs to no segment). The streams
+    within its first and last IMU stamp (likewise the steering angle; a message inside the gap belongs
+    to no segment). The streams
     must be time-ordered (through :func:`clean_session`). ``warnings``, ``topics`` and ``repairs`` are
     the session's."""
     ranges = imu_segments(session.imu.stamp_ns, split_gap_s)
@@ -330,5 +343,5 @@ def split_session(session: SessionArrays, split_gap_s: float = SPLIT_GAP_S) -> l
         fix = _between(session.fix, lo, hi)
         assert fix is not None
         out.append(replace(session, imu=imu, fix=fix, vel=_between(session.vel, lo, hi),
-                           travel=_between(session.travel, lo, hi)))
+                           travel=_between(session.travel, lo, hi), steer=_between(session.steer, lo, hi)))
     return out

@@ -299,7 +299,7 @@ def analyse_bag(
     if step:
         step("read")
     vehicle, tf, tr, tyre_paths = load_models(vehicle_path, tyre_path)
-    session = read_session(path, potentiometers=vehicle.sensors.potentiometers)
+    session = read_session(path, potentiometers=vehicle.sensors.potentiometers, steering=vehicle.steering)
     read_s = time.perf_counter() - tick
     out = analyse_session(session, path, vehicle, tf, tr, tyre_paths, datum, smooth, step, sector_splits_m)
     out.timings_s = {"read": read_s, **out.timings_s}

@@ -158,9 +158,9 @@ def make_report(
     from suspension_analysis.report.models import load_models
 
     d = parse_datum(datum) if datum else None
-    pots = load_vehicle(vehicle).sensors.potentiometers
+    car = load_vehicle(vehicle)
     tick = time.perf_counter()
-    session = read_session(bag, topics=topics, potentiometers=pots)
+    session = read_session(bag, topics=topics, potentiometers=car.sensors.potentiometers, steering=car.steering)
     read_s = time.perf_counter() - tick
     models = load_models(vehicle, tyre)
 
