@@ -61,7 +61,7 @@ def session() -> SessionArrays:
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
 def test_mapped_topics_read_as_the_contract_ones(tmp_path: Path, session: SessionArrays, storage: str) -> None:
     back = read_session(own_bag(tmp_path / "bag", session, storage), topics=OWN)
-    assert back.topics == OWN
+    assert back.topics == {**ROLE_TOPICS, **OWN}  # the roles not mapped (steer) keep the contract's name
     np.testing.assert_array_equal(back.imu.stamp_ns, session.imu.stamp_ns)
     np.testing.assert_array_equal(back.imu.angular_velocity, session.imu.angular_velocity)
     np.testing.assert_array_equal(back.fix.latitude_deg, session.fix.latitude_deg)

@@ -26,3 +26,10 @@ bool[4] saturated
 # Grip utilisation: |(Fx, Fy)| divided by the force available at the peak, dimensionless
 # (1 = at the limit of the friction ellipse).
 float64[4] grip_utilisation
+
+# Understeer angle, rad: positive understeer, negative oversteer, in left and right turns alike; 0 on a
+# straight, NaN when unknown (suspension_analysis.chassis.balance). understeer_rad: front minus rear
+# axle slip angle (the mean of each axle's two slip angles above). understeer_angle_rad: from the
+# logged steering angle, road-wheel angle - wheelbase * yaw rate / speed (NaN without the steer input).
+float64 understeer_rad
+float64 understeer_angle_rad

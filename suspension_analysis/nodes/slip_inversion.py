@@ -1,7 +1,11 @@
 """``slip_inversion``: tyre slip per corner from the estimated forces, live.
 
-Subscribes ``/chassis/corner_loads``, ``/chassis/state`` and ``/fusion/odometry``; publishes
-``/tyres/slip`` and ``/diagnostics``. Corner loads are buffered (bounded) and matched by stamp to the
+Subscribes ``/chassis/corner_loads``, ``/chassis/state``, ``/fusion/odometry`` and (optional) the
+steering angle ``/vehicle/steering_angle`` (``std_msgs/Float64``, or ``sensor_msgs/JointState`` with
+``steer_type:=JointState``: the vehicle file's ``steering.joint_name``, else ``position[0]``); publishes
+``/tyres/slip`` (with the understeer angles of :mod:`suspension_analysis.chassis.balance`: the axle slip
+difference and, while the steering angle flows, ``delta - L r / V`` from the latest one) and
+``/diagnostics``. Corner loads are buffered (bounded) and matched by stamp to the
 odometry (body velocity and rates) and to the chassis state of the same stamp (its roll relative to the
 road). Event-driven and per sample: the message that completes a set (normally the ChassisState, which
 the load estimator publishes right after the CornerLoads of its stamp) is inverted in its callback by
@@ -39,9 +43,17 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 from suspension_analysis_msgs.msg import ChassisState, CornerLoads, TyreSlip
 
-from suspension_analysis.chassis.balance import STRAIGHT_YAW_RATE_RPS, understeer_angle, understeer_state
+from suspension_analysis.chassis.balance import (
+    STRAIGHT_YAW_RATE_RPS,
+    steer_understeer_angle,
+    steer_understeer_state,
+    understeer_angle,
+    understeer_state,
+)
 from suspension_analysis.chassis.slip import invert_slip
 from suspension_analysis.chassis.wheel import WheelKinematics
 from suspension_analysis.errors import SuspensionAnalysisError
@@ -55,6 +67,7 @@ from suspension_analysis.nodes.sync import (
     flowing,
     pop_ready,
 )
+from suspension_analysis.topics import STEER_TOPIC
 from suspension_analysis.tyre.model import load_tir
 from suspension_analysis.tyre.tracking import SlipTracker, TrackedSlip
 
@@ -64,6 +77,9 @@ _STATE_ROLL = 64  # ChassisState body: yaw moment, balance (+7 padding), ride he
 _SLIPS = struct.Struct("<16d")  # TyreSlip body: slip angle, ratio, their std (4 each) ...
 _SAT = struct.Struct("<4?")  # ... saturated (bool[4], bytes 128-131), padding ...
 _GRIP = struct.Struct("<4d")  # ... grip utilisation (float64[4], bytes 136-167)
+_UNDERSTEER = struct.Struct("<2d")  # ... understeer_rad, understeer_angle_rad (bytes 168-183)
+STEER_TYPES = ("Float64", "JointState")
+"""Values of the ``steer_type`` parameter: the message type of the steering angle."""
 _MAX = 1.7976931348623157e308
 
 
@@ -137,6 +153,11 @@ class SlipInversion(BatchNode, Node):
             "saturated": 0,
             "worker_errors": 0,
         }
+        steer_type = str(p("steer_type", STEER_TYPES[0]).value)
+        if steer_type not in STEER_TYPES:
+            raise SuspensionAnalysisError(
+                f"slip_inversion: steer_type must be one of {', '.join(STEER_TYPES)}, got {steer_type!r}"
+            )
         qos = sensor_qos(int(p("qos_depth", 1000).value))
         self.sub_loads = self.create_subscription(
             CornerLoads, "/chassis/corner_loads", self.on_loads_raw, qos, raw=True
@@ -153,6 +174,14 @@ class SlipInversion(BatchNode, Node):
         sample.header.frame_id = "base_link"
         self._out = cdr.Template(sample)
         self._frame_id = "base_link"
+        # The understeer fields of TyreSlip (bytes 168-183 of the body) are written when the message
+        # has them (a build of suspension_analysis_msgs from this msg_defs).
+        self._understeer_fields = self._out.body.size >= 23
+        # The latest road-wheel angle (rad) and its wall arrival time: held while it flows.
+        self._steer: tuple[float, int | None] = (math.nan, None)
+        self.sub_steer = self.create_subscription(
+            JointState if steer_type == "JointState" else Float64, STEER_TOPIC, self.on_steer, qos
+        )
         self.pub = self.create_publisher(TyreSlip, "/tyres/slip", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_timer(1.0, self.diagnostics)
@@ -257,6 +286,26 @@ class SlipInversion(BatchNode, Node):
             return
         self._push_state(ns, roll)
 
+    def on_steer(self, msg: Float64 | JointState) -> None:
+        """The steering angle (Float64 ``data``, or the JointState joint of the vehicle file), held as the
+        road-wheel angle (the vehicle file's ratio, :meth:`Steering.road_wheel_rad`)."""
+        if isinstance(msg, JointState):
+            names, pos = list(msg.name), list(msg.position)
+            joint = self.vehicle.steering.joint_name
+            if joint is None:
+                k = 0
+            else:
+                k = names.index(joint) if joint in names else len(pos)  # a message without the joint: NaN
+            angle = float(pos[k]) if k < len(pos) else math.nan
+        else:
+            angle = float(msg.data)
+        self._steer = (float(self.vehicle.steering.road_wheel_rad(angle)), time.monotonic_ns())
+
+    def _steer_now(self) -> float:
+        """The held road-wheel angle, rad, NaN when none arrived within ``stream_timeout_s`` of wall time."""
+        angle, seen = self._steer
+        return angle if flowing(seen, time.monotonic_ns(), self.stream_timeout_ns, before_first=False) else math.nan
+
     def on_state(self, msg: ChassisState) -> None:
         self._push_state(stamp_to_ns(msg.header.stamp), float(msg.roll_rad))
 
@@ -307,6 +356,8 @@ class SlipInversion(BatchNode, Node):
             return
         out, pub = self._out, self.pub
         buf, base = out.buf, out.base
+        delta = self._steer_now()
+        wheelbase = self.vehicle.geometry.wheelbase_m
         for rows, stamp, od, phi in zip(items, stamps, odom, roll, strict=True):
             try:
                 r = self._track(rows, stamp, od, phi)
@@ -317,11 +368,15 @@ class SlipInversion(BatchNode, Node):
                 self.counts["saturated"] += 1
             yaw_rate = od[2][2] if od is not None else math.nan
             a = r.slip_angle_rad
-            self._add_understeer(understeer_state(a[0], a[1], a[2], a[3], yaw_rate, STRAIGHT_YAW_RATE_RPS))
+            u = understeer_state(a[0], a[1], a[2], a[3], yaw_rate, STRAIGHT_YAW_RATE_RPS)
+            self._add_understeer(u)
             out.stamp(stamp)
             _SLIPS.pack_into(buf, base, *r.slip_angle_rad, *r.slip_ratio, *r.slip_angle_std_rad, *r.slip_ratio_std)
             _SAT.pack_into(buf, base + 128, *r.saturated)
             _GRIP.pack_into(buf, base + 136, *r.grip_utilisation)
+            if self._understeer_fields:
+                speed = math.sqrt(sum(c * c for c in od[1])) if od is not None else math.nan
+                _UNDERSTEER.pack_into(buf, base + 168, u, steer_understeer_state(delta, yaw_rate, speed, wheelbase))
             pub.publish(bytes(buf))
             self.counts["published"] += 1
 
@@ -372,8 +427,12 @@ class SlipInversion(BatchNode, Node):
         )
         self.counts["saturated"] += int(slip.saturated.any(axis=1).sum())
         yaw_rate = np.array([o[2][2] if o is not None else np.nan for o in odom], np.float64)
-        for u in understeer_angle(slip.slip_angle_rad, yaw_rate).tolist():
+        under = understeer_angle(slip.slip_angle_rad, yaw_rate)
+        for u in under.tolist():
             self._add_understeer(u)
+        speed = np.array([math.sqrt(sum(c * c for c in o[1])) if o is not None else np.nan for o in odom])
+        under_steer = steer_understeer_angle(np.full(k, self._steer_now()), yaw_rate, speed,
+                                             self.vehicle.geometry.wheelbase_m)
         # warm starts for the next samples from the last row (none from a saturated corner)
         last_k = np.where(slip.saturated[-1], np.nan, slip.slip_ratio[-1])
         self.tracker.seed(stamps[-1], last_k.tolist(), slip.slip_angle_rad[-1].tolist())
@@ -387,6 +446,8 @@ class SlipInversion(BatchNode, Node):
             body[0:16] = block[i].reshape(-1)
             out.buf[base + 128 : base + 132] = sat[i].tobytes()
             body[17:21] = slip.grip_utilisation[i]
+            if self._understeer_fields:
+                body[21], body[22] = under[i], under_steer[i]
             self.pub.publish(out.bytes())
         self.counts["published"] += k
 
@@ -414,7 +475,8 @@ class SlipInversion(BatchNode, Node):
             **understeer,
             **buffer_values({"loads": self.loads, "odom": self.odom, "state": self.state}),
             **dds_matches(
-                {"loads": self.sub_loads, "odom": self.sub_odom, "state": self.sub_state}, {"slip": self.pub}
+                {"loads": self.sub_loads, "odom": self.sub_odom, "state": self.sub_state, "steer": self.sub_steer},
+                {"slip": self.pub},
             ),
         }
         publish_status(self, self.pub_diag, status, values)

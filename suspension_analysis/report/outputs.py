@@ -313,6 +313,8 @@ def _tyre_slip(c: dict[str, F64], stamp: npt.NDArray[np.int64]) -> TopicStream:
         s = slice(i0, i1)
         values = _corner_values(c, stamp, s, _TYRE_SLIP_FIELDS)
         values["saturated"] = np.stack([c[f"saturated_{k}"][s] > 0.5 for k in CORNER_SUFFIXES], axis=1)
+        values["understeer_rad"] = c["understeer_rad"][s]
+        values["understeer_angle_rad"] = c["understeer_angle_rad"][s]
         return values
 
     return TopicStream("/tyres/slip", OUTPUT_TYPES["/tyres/slip"], stamp, values_for=values_for)
