@@ -230,6 +230,11 @@ def test_sample_session_corners_tables_and_summary() -> None:
     assert [c["number"] for c in summary["track_corners"]] == list(range(1, 9))
     assert [r["lap"] for r in summary["corner_table"]] == [lap.number for lap in a.laps]
     assert summary["sectors"]["theoretical_best_s"] <= a.best_lap().time_s + 1e-9  # type: ignore[union-attr]
+    # the apex positions for the track map: on the simulator's corner circles (within the track width)
+    xy = a.corner_apex_xy()
+    assert xy.shape == (8, 2)
+    gap = np.hypot(xy[:, 0] - _CORNERS[:, 0], xy[:, 1] - _CORNERS[:, 1]) - _CORNERS[:, 2]
+    assert np.all(np.abs(gap) < 10.0)
     page = corners_html(a) + sectors_html(a)
     assert all(f"<td class=\"l\">T{n}</td>" in page for n in range(1, 9))
     assert lap_time_text(a.best_lap().time_s) in page  # type: ignore[union-attr]

@@ -26,7 +26,14 @@ from suspension_analysis.fusion.session import FusionConfig
 from suspension_analysis.io.arrays import SessionArrays
 from suspension_analysis.io.contract import read_session
 from suspension_analysis.pipeline import PipelineResult
-from suspension_analysis.report.corners import SectorTimes, TrackCorner, corner_table, detect_corners, sector_times
+from suspension_analysis.report.corners import (
+    SectorTimes,
+    TrackCorner,
+    corner_table,
+    detect_corners,
+    lap_position_at,
+    sector_times,
+)
 from suspension_analysis.report.laps import Lap, detect_laps_segments
 from suspension_analysis.report.models import load_models
 from suspension_analysis.report.segments import run_segments
@@ -109,6 +116,15 @@ class SessionAnalysis:
 
     def best_lap(self) -> Lap | None:
         return min(self.laps, key=lambda lap: lap.time_s) if self.laps else None
+
+    def corner_apex_xy(self) -> F64:
+        """(K, 2) ENU east, north (m) of each track corner's apex on the best lap (the corners'
+        reference), for the corner numbers on the track map; (0, 2) without corners."""
+        best = self.best_lap()
+        if best is None or not self.track_corners:
+            return np.zeros((0, 2))
+        return lap_position_at(self.lap_distance_m, self.columns["x_m"], self.columns["y_m"], best,
+                               [c.apex_m for c in self.track_corners])
 
 
 def lap_key_numbers(

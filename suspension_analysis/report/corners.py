@@ -263,6 +263,25 @@ def corner_index(lap_distance_m: npt.ArrayLike, corners: Sequence[TrackCorner]) 
     return out
 
 
+def lap_position_at(
+    lap_distance_m: npt.ArrayLike, x_m: npt.ArrayLike, y_m: npt.ArrayLike, lap: Lap, distance_m: npt.ArrayLike
+) -> F64:
+    """(M, 2) ENU east, north (m) of ``lap`` at lap distances ``distance_m`` (m; NaN outside the lap):
+    where to draw a corner's number on the track map (its apex on the reference lap)."""
+    s = slice(lap.start_index, lap.end_index)
+    d = np.asarray(lap_distance_m, np.float64)[s]
+    keep = _forward(d)
+    x = np.asarray(distance_m, np.float64)
+    out = np.full((x.size, 2), np.nan)
+    if keep.sum() < 2:
+        return out
+    d = d[keep]
+    inside = (x >= d[0]) & (x <= d[-1])
+    for j, col in enumerate((x_m, y_m)):
+        out[inside, j] = np.interp(x[inside], d, np.asarray(col, np.float64)[s][keep])
+    return out
+
+
 def _on_reference(lap_distance_m: F64, lap: Lap, reference_length_m: float) -> F64:
     """The lap's distances scaled onto the reference lap's length (NaN outside the lap)."""
     d = lap_distance_m[lap.start_index : lap.end_index]
