@@ -19,3 +19,4 @@ slip_inversion:
     qos_depth: 1000           # -, queue depth of the reliable data topics
     camber_roll_factor: 1.0   # -, change of ISO camber per rad of body roll relative to the road, from /chassis/state (1 = wheels lean with the body)
     min_speed_mps: 2.0        # m/s, below this wheel speed the slip is undefined (NaN)
+    steer_type: Float64       # -, message type of the optional steering angle /vehicle/steering_angle: Float64 (std_msgs) or JointState (sensor_msgs; the vehicle file's steering.joint_name, else position[0])
