@@ -39,9 +39,13 @@ def speed_text(mps: object) -> str:
     return m if m == "–" else f"{m} ({fmt(mps, 0, MPS_TO_KMH)})"
 
 
+def _nowrap(text: str) -> str:
+    return f'<span style="white-space:nowrap">{text}</span>'
+
+
 def _wheels(values: Sequence[Any], digits: int, scale: float) -> str:
-    """Four per-wheel values (fl, fr, rl, rr) in one cell."""
-    return " / ".join(fmt(v, digits, scale) for v in values)
+    """Four per-wheel values (fl, fr, rl, rr) in one cell, on one line."""
+    return _nowrap(" / ".join(fmt(v, digits, scale) for v in values))
 
 
 def _direction(d: int) -> str:
@@ -63,7 +67,7 @@ def corners_html(a: SessionAnalysis) -> str:
         row = [
             f"T{corner.number}",
             _direction(corner.direction),
-            f"{corner.start_m:.0f} / {corner.apex_m:.0f} / {corner.end_m:.0f}",
+            _nowrap(f"{corner.start_m:.0f} / {corner.apex_m:.0f} / {corner.end_m:.0f}"),
             speed_text(c["entry_speed_mps"]),
             speed_text(c["apex_speed_mps"]),
             speed_text(c["exit_speed_mps"]),
@@ -94,7 +98,7 @@ def corners_html(a: SessionAnalysis) -> str:
         f"<p>Corners of the best lap (lap {best.number}) from the curvature of its racing line, numbered "
         "from the start/finish line; distances from the line. Understeer: front minus rear axle slip "
         "angle, time-weighted mean over the corner, + understeer in either direction.</p>"
-        f"{table}<h3>Understeer per corner and lap [deg]</h3>{lap_table}"
+        f'<div style="overflow-x:auto">{table}</div><h3>Understeer per corner and lap [deg]</h3>{lap_table}'
     )
 
 
