@@ -20,7 +20,6 @@ import numpy.typing as npt
 from suspension_analysis import CORNER_SUFFIXES, CORNERS
 from suspension_analysis.chassis.ride_height import attitude_gradient_deg_per_g
 from suspension_analysis.chassis.transmissibility import base_excitation_magnitude, damper_histograms, sprung_body
-from suspension_analysis.report.cli import lap_time_text
 from suspension_analysis.report.plots.base import (
     AXIS,
     KMH_PER_MPS,
@@ -36,6 +35,7 @@ from suspension_analysis.report.plots.base import (
     titled,
 )
 from suspension_analysis.report.style import CORNER_COLOURS
+from suspension_analysis.report.units import lap_time_text
 
 if TYPE_CHECKING:
     from suspension_analysis.report.analysis import SessionAnalysis
