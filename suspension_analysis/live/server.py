@@ -182,6 +182,7 @@ def make_node(state: LiveState, ready_file: str = "") -> Any:
                         s.name,
                         int.from_bytes(s.level, "little") if isinstance(s.level, bytes) else int(s.level),
                         s.message,
+                        {kv.key: kv.value for kv in s.values},
                     )
                     for s in m.status
                 ]
