@@ -1,5 +1,7 @@
-"""The live view without ROS: lap and key-number bookkeeping against a closed-form drive, the loopback-only
-HTTP server, and the page in headless Chromium (it polls, plots every panel and shows the laps)."""
+"""The live view without ROS: lap and key-number bookkeeping against a closed-form drive (a looped replay
+starts new, frozen lap lists), the live delta to the best lap against the analytic one and pinned to
+``report.delta.lap_time_at``, the diagnostics banner, the last state kept when data stops, the
+loopback-only HTTP server, and the page in headless Chromium (it polls, plots every panel, shows the laps)."""
 
 from __future__ import annotations
 
@@ -15,57 +17,22 @@ import time
 import urllib.request
 from collections.abc import Iterator
 
+import numpy as np
 import pytest
 
 from suspension_analysis.live.server import LiveServer, LiveViewError, check_loopback, live_config
-from suspension_analysis.live.state import LiveConfig, LiveState
-from suspension_analysis.report.browser import dump_dom, find_chromium
+from suspension_analysis.live.state import LapTrace, LiveConfig, LiveState
+from suspension_analysis.report.browser import dump_dom
+from suspension_analysis.report.delta import lap_time_at
+from suspension_analysis.report.laps import Lap
+from test.helpers.live_drives import PERIOD, RADIUS, RATE, SPEED, circle_drive, circle_laps, require_chromium
 from test.helpers.paths import ROOT
 from test.helpers.ros import node_env, requires_ros
-
-RADIUS, SPEED, RATE = 100.0, 25.0, 50.0
-PERIOD = 2 * math.pi * RADIUS / SPEED  # 25.13 s
-T0_NS = 1_767_261_600_000_000_000
-
-
-def drive(state: LiveState, duration_s: float, late_s: float = 0.0) -> None:
-    """A counter-clockwise circle at constant speed, flying start at angle 0. Corner loads peak at
-    3000 + 500 * lap number on front left; the chassis and slip messages arrive ``late_s`` after the
-    odometry of the same stamp (as the real graph's later stages do)."""
-    n = int(duration_s * RATE)
-    pending: list[tuple[float, int, int]] = []
-    for k in range(n):  # one message set per sample, as the node callbacks deliver them
-        t = k / RATE
-        th = SPEED / RADIUS * t
-        ns = T0_NS + round(t * 1e9)
-        state.on_odometry(
-            ns,
-            RADIUS * math.cos(th),
-            RADIUS * math.sin(th),
-            SPEED,
-            -SPEED * math.sin(th),
-            SPEED * math.cos(th),
-        )
-        pending.append((t, ns, int(t // PERIOD) + 1))
-        while pending and pending[0][0] <= t - late_s:
-            tp, nsp, lap = pending.pop(0)
-            bump = 500.0 * lap * math.exp(-((((tp % PERIOD) - 10.0) / 0.2) ** 2))
-            state.on_corner_loads(nsp, [3000.0 + bump, 3100.0, 2900.0, 3000.0])
-            balance = 1 if (tp % PERIOD) < 5.0 else 0  # understeer for the first 5 s of each lap
-            state.on_chassis_state(
-                nsp, 100.0, balance, [-0.010, -0.011, -0.020, -0.021 - 0.001 * lap], 0.0, SPEED**2 / RADIUS
-            )
-            state.on_tyre_slip(
-                nsp,
-                [0.02, -0.03, 0.015, 0.016],
-                [0.01, 0.0, -0.05, 0.0],
-                [False, False, False, (tp % PERIOD) < 2.0],
-            )
 
 
 def test_laps_and_key_numbers_per_lap_with_late_messages() -> None:
     st = LiveState(LiveConfig(plot_rate_hz=10.0))
-    drive(st, 2.5 * PERIOD + 1.0, late_s=0.3)
+    circle_drive(st, [2.5 * PERIOD + 1.0], late_s=0.3)
     snap = st.snapshot()
     laps = snap["laps"]
     assert len(laps) == 2
@@ -88,6 +55,140 @@ def test_laps_and_key_numbers_per_lap_with_late_messages() -> None:
     json.dumps(snap, allow_nan=False)  # JSON-ready: no NaN
 
 
+def test_a_jump_back_in_the_stamps_starts_a_new_run_with_its_own_frozen_laps() -> None:
+    # A looped replay: the same 2.2 laps twice from the same stamps, then 1.3 laps; the end of each pass's
+    # chassis and slip messages arrives 0.3 s after the next pass's first odometry.
+    st = LiveState()
+    circle_drive(st, [2.2 * PERIOD, 2.2 * PERIOD, 1.3 * PERIOD], late_s=0.3)
+    snap = st.snapshot()
+    assert [r["run"] for r in snap["runs"]] == [1, 2, 3]
+    assert [len(r["laps"]) for r in snap["runs"]] == [2, 2, 1]
+    for run in snap["runs"]:
+        for i, lap in enumerate(run["laps"], start=1):
+            assert lap["lap"] == i
+            assert lap["time_s"] == pytest.approx(PERIOD, abs=2e-3)  # not a lap accumulated over the jump
+            assert lap["length_m"] == pytest.approx(2 * math.pi * RADIUS, rel=1e-5)
+            assert lap["fz_max_n"][0] == pytest.approx(3000.0 + 500.0 * i, rel=1e-3)
+            # The late messages of a pass's third lap (-0.024 m) stayed in that pass, out of the next one.
+            assert lap["ride_height_min_m"][3] == pytest.approx(-0.021 - 0.001 * i)
+            assert lap["understeer_s"] == pytest.approx(5.0, abs=0.05)
+    assert snap["laps"] == snap["runs"][-1]["laps"]
+    cur = snap["current_lap"]
+    assert (cur["run"], cur["lap"]) == (3, 2)
+    assert cur["elapsed_s"] == pytest.approx(0.3 * PERIOD, abs=0.05)
+    # The current lap's plots started again with the lap: lap distance from 0, lap time from 0.
+    sp = snap["series"]["speed_mps"]
+    assert sp["d"][0] <= SPEED * 0.1 and max(sp["d"]) == pytest.approx(0.3 * PERIOD * SPEED, abs=3.0)
+    assert abs(sp["t"][0]) < 0.1 and sp["t"][-1] == pytest.approx(0.3 * PERIOD, abs=0.11)
+    assert snap["best_lap"]["run"] == 1 and snap["best_lap"]["lap"] == 1  # equal laps: the first stays best
+
+
+def test_heavy_lap_data_is_kept_only_for_recent_laps_and_the_best() -> None:
+    st = LiveState()
+    circle_drive(st, [2.2 * PERIOD] * 4)
+    kept = [(r.number, lap.number) for r in st.runs for lap in r.laps if lap.series is not None]
+    assert kept == [(1, 1), (4, 2), (4, 3)], kept  # the best lap, the last complete one and the current one
+
+
+def test_live_delta_to_the_best_lap_at_the_lap_distance() -> None:
+    # Laps at 25, 24, 26 then 25 m/s: at lap distance d a lap at v behind the best at v_best by d/v - d/v_best.
+    speeds = [25.0, 24.0, 26.0, 25.0]
+    starts = circle_laps(speeds, 4)
+    length = 2 * math.pi * RADIUS
+    checked = 0
+    st = LiveState()
+    for lap, v, v_best in ((2, 24.0, 25.0), (4, 25.0, 26.0)):
+        end = starts[lap - 1] + 0.75 * length / v
+        st = LiveState()
+        circle_drive(st, [end], lap_speeds=speeds)
+        snap = st.snapshot()
+        cur = snap["current_lap"]
+        assert cur["lap"] == lap
+        assert snap["best_lap"]["lap"] == (1 if lap == 2 else 3)
+        d = cur["distance_m"]
+        assert d == pytest.approx(0.75 * length, abs=2 * v / RATE)  # the last sample: within two steps
+        assert cur["delta_s"] == pytest.approx(d / v - d / v_best, abs=2e-3)
+        assert snap["latest"]["delta_s"] == cur["delta_s"]
+        trace = snap["series"]["delta_s"]
+        for dd, delta in zip(trace["d"], trace["v"], strict=True):
+            assert delta == pytest.approx(dd / v - dd / v_best, abs=2e-3)
+            checked += 1
+    assert checked > 200
+    # No best lap yet: no delta.
+    st = LiveState()
+    circle_drive(st, [0.5 * PERIOD])
+    assert st.snapshot()["current_lap"]["delta_s"] is None
+
+
+def test_lap_trace_is_report_delta_lap_time_at_sample_by_sample() -> None:
+    # A lap with a varying speed, a stop and reversing blips in the distance (fused noise).
+    rng = np.random.default_rng(7)
+    n = 400
+    t = 100.0 + np.cumsum(rng.uniform(0.015, 0.025, n))
+    v = 30.0 + 15.0 * np.sin(np.linspace(0, 6, n))
+    v[150:170] = 0.0
+    d = np.cumsum(v * 0.02) + rng.normal(0.0, 0.05, n)
+    start_s, end_s, length = t[0] - 0.01, t[-1] + 0.012, float(d[-1] + 0.3)
+    lap = Lap(number=1, start_s=float(start_s), end_s=float(end_s), start_index=0, end_index=n, length_m=length)
+    trace = LapTrace()
+    trace.add(0.0, 0.0)  # the crossing that starts the lap
+    for di, ti in zip(d, t, strict=True):
+        trace.add(float(di), float(ti - start_s))
+    trace.add(length, float(end_s - start_s))  # the crossing that ends it
+    x = np.concatenate([np.linspace(d[0], length, 997), d[:50], [length]])
+    expected = lap_time_at(d, t, lap, x)
+    got = np.array([trace.time_at(float(xi)) for xi in x])
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+    assert math.isnan(trace.time_at(length + 0.1)) and math.isnan(trace.time_at(-0.1))
+    assert trace.time_at(0.5 * d[0]) == pytest.approx(0.5 * d[0] / d[0] * (t[0] - start_s))  # from the start
+
+
+def test_diagnostics_banner_lists_the_nodes_not_ok_worst_first() -> None:
+    st = LiveState()
+    assert st.snapshot()["banner"] == []
+    st.on_diagnostics([("imu_gps_fusion", 0, "ok", {})])
+    st.on_diagnostics([("slip_inversion", 1, "bad or unmatched input dropped", {"understeer_rad": "0.0125"})])
+    st.on_diagnostics([("load_estimator", 2, "no odometry", {})])
+    snap = st.snapshot()
+    assert snap["banner"] == [
+        {"name": "load_estimator", "level": 2, "message": "no odometry"},
+        {"name": "slip_inversion", "level": 1, "message": "bad or unmatched input dropped"},
+    ]
+    assert snap["latest"]["understeer_rad"] == 0.0125
+    # A node reporting OK again leaves the banner; an unreadable understeer keeps the last one.
+    st.on_diagnostics(
+        [("load_estimator", 0, "ok", {}), ("slip_inversion", 1, "still dropping", {"understeer_rad": "nan"})]
+    )
+    st.on_diagnostics([("imu_gps_fusion", 0, "ok", {"understeer_rad": "n/a"})])
+    snap = st.snapshot()
+    assert snap["banner"] == [{"name": "slip_inversion", "level": 1, "message": "still dropping"}]
+    assert snap["latest"]["understeer_rad"] == 0.0125
+    st.on_diagnostics([("slip_inversion", 0, "ok", {"understeer_rad": "-0.003"})])
+    assert st.snapshot()["banner"] == [] and st.snapshot()["latest"]["understeer_rad"] == -0.003
+
+
+def test_understeer_from_diagnostics_is_plotted_at_the_lap_distance() -> None:
+    st = LiveState()
+    circle_drive(st, [PERIOD + 4.0])
+    st.on_diagnostics([("slip_inversion", 0, "ok", {"understeer_rad": "0.01"})])
+    us = st.snapshot()["series"]["understeer_rad"]
+    assert us["v"] == [0.01] and us["d"][0] == pytest.approx(4.0 * SPEED, abs=2 * SPEED / RATE)
+
+
+def test_the_last_state_stays_and_ages_when_data_stops() -> None:
+    now = [1000.0]
+    st = LiveState(clock=lambda: now[0])
+    assert st.snapshot()["data_age_s"] is None
+    circle_drive(st, [1.2 * PERIOD])
+    before = st.snapshot()
+    now[0] += 42.0
+    st.on_diagnostics([("slip_inversion", 0, "ok", {})])  # diagnostics keep coming: not data
+    after = st.snapshot()
+    assert before["data_age_s"] == 0.0 and after["data_age_s"] == 42.0
+    for key in ("laps", "series", "track", "current_lap", "latest", "best_lap"):
+        assert after[key] == before[key], key
+
+
 def test_only_loopback_addresses_are_served() -> None:
     assert check_loopback("127.0.0.1") == "127.0.0.1"
     assert check_loopback("localhost") == "127.0.0.1"
@@ -101,7 +202,7 @@ def test_only_loopback_addresses_are_served() -> None:
 @pytest.fixture
 def served() -> Iterator[LiveServer]:
     st = LiveState()
-    drive(st, 2.2 * PERIOD)
+    circle_drive(st, [2.2 * PERIOD])
     server = LiveServer(st, "127.0.0.1", 0, poll_ms=300)
     thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)
     thread.start()
@@ -119,27 +220,26 @@ def test_http_endpoints(served: LiveServer) -> None:
     assert len(data["laps"]) == 2 and data["track"]["position"] is not None
     with urllib.request.urlopen(served.url, timeout=5) as r:  # noqa: S310
         page = r.read().decode()
-    assert "<canvas" in page and "http://" not in page and "https://" not in page  # nothing from elsewhere
+    assert 'class="plot"' in page and "http://" not in page and "https://" not in page  # nothing from elsewhere
 
 
-@pytest.mark.skipif(find_chromium() is None, reason="chromium not installed (needed for the browser test)")
 def test_page_polls_and_plots_in_headless_chromium(served: LiveServer) -> None:
+    require_chromium()
     dom = dump_dom(served.url, budget_ms=2500)
     updates = int(re.search(r'data-updates="(\d+)"', dom).group(1))  # type: ignore[union-attr]
     assert updates >= 2  # polled more than once
     assert re.search(r'<div id="errors"></div>', dom), "the page reported a JavaScript error"
     points = {}
-    for tag in re.findall(r"<canvas[^>]*>", dom):
-        name, n = re.search(r'id="(c_\w+)"', tag), re.search(r'data-points="(\d+)"', tag)
+    for tag in re.findall(r'<div class="plot"[^>]*>', dom):
+        name, n = re.search(r'id="(p_\w+)"', tag), re.search(r'data-points="(\d+)"', tag)
         assert name is not None and n is not None, tag
         points[name.group(1)] = int(n.group(1))
-    assert set(points) == {"c_speed", "c_track", "c_fz", "c_rh", "c_slip", "c_yaw"}
-    assert all(p > 10 for p in points.values()), points
-    assert (
-        f"last {PERIOD:.3f} s" in dom
-        or f"last {PERIOD - 0.001:.3f} s" in dom
-        or f"last {PERIOD + 0.001:.3f} s" in dom
-    )
+    assert set(points) == {"p_speed", "p_delta", "p_track", "p_fz", "p_rh", "p_slip", "p_us", "p_yaw"}
+    # Every channel of the drive is drawn (the understeer comes with diagnostics, none here).
+    assert all(p > 10 for k, p in points.items() if k != "p_us"), points
+    assert points["p_us"] == 0
+    lap = f"0:{PERIOD:06.3f}"
+    assert f"last {lap}" in dom and f"best {lap}" in dom
     assert "lap 2 (" in dom  # key numbers of the latest complete lap
 
 

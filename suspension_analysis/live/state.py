@@ -28,7 +28,7 @@ import math
 import threading
 import time
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -229,10 +229,12 @@ class _Run:
 
 
 class LiveState:
-    """Thread-safe state of the live view; feed it with the ``on_*`` methods, read :meth:`snapshot`."""
+    """Thread-safe state of the live view; feed it with the ``on_*`` methods, read :meth:`snapshot`.
+    ``clock`` gives the wall time in s (message rates and the age of the data; a test passes its own)."""
 
-    def __init__(self, config: LiveConfig | None = None) -> None:
+    def __init__(self, config: LiveConfig | None = None, clock: Callable[[], float] = time.monotonic) -> None:
         self.cfg = config or LiveConfig()
+        self.clock = clock
         self.lock = threading.Lock()
         self.counts: dict[str, int] = dict.fromkeys(TOPICS, 0)
         self.arrivals: dict[str, deque[float]] = {t: deque(maxlen=20000) for t in TOPICS}
@@ -248,13 +250,13 @@ class LiveState:
     # ------------------------------------------------------------------ helpers
     def _count(self, topic: str) -> None:
         self.counts[topic] += 1
-        self.arrivals[topic].append(time.monotonic())
+        self.arrivals[topic].append(self.clock())
 
     def _enter(self, topic: str, stamp_ns: int) -> tuple[_Run, float]:
         """Count a stamped message; its run (a new one when this topic's stamps jumped back) and its
         time in that run (s)."""
         self._count(topic)
-        self._last_data = time.monotonic()
+        self._last_data = self.clock()
         k = self._topic_run.get(topic, max(len(self.runs) - 1, 0))
         last = self._topic_last_ns.get(topic)
         if last is not None and stamp_ns < last - self.cfg.run_jump_back_s * 1e9:
@@ -456,7 +458,7 @@ class LiveState:
     # ------------------------------------------------------------------ output
     def rates_hz(self) -> dict[str, float]:
         """Messages per second of each topic over the last ``rate_window_s`` of wall time."""
-        now = time.monotonic()
+        now = self.clock()
         out = {}
         for topic, arr in self.arrivals.items():
             recent = [a for a in arr if now - a <= self.cfg.rate_window_s]
@@ -542,7 +544,7 @@ class LiveState:
                 "best_lap": best,
                 "diagnostics": dict(self.diagnostics),
                 "banner": self.banner(),
-                "data_age_s": None if self._last_data is None else time.monotonic() - self._last_data,
+                "data_age_s": None if self._last_data is None else self.clock() - self._last_data,
                 "updated_unix_s": time.time(),
             }
         return _clean(snap)
