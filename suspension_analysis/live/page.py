@@ -45,7 +45,7 @@ tr.best td{font-weight:700}.big{font-size:1.6em;font-weight:600;margin-right:18p
 <div class="card"><span class="big" id="speed">– km/h</span><span class="small" id="speed_ms">– m/s</span>
 <span class="big" id="lapnow">lap –</span><span class="big" id="delta">Δ –</span>
 <span class="big" id="lastlap">last –</span><span class="big" id="bestlap">best –</span>
-<span class="small" id="balance"></span><span class="small" id="understeer"></span><span id="legend"></span></div>
+<div><span class="small" id="understeer"></span><span class="small" id="balance"></span><span class="small" id="legend">corners:</span></div></div>
 <div class="grid">
 <div class="card"><h2>Laps (lap time m:ss.sss, Δ to the best lap)</h2><div id="laps">no complete lap yet</div></div>
 <div class="card"><h2>Latest lap: key numbers</h2><div id="keynumbers">no complete lap yet</div></div>
@@ -87,7 +87,7 @@ function mss(t) {
   const ms = Math.round(t * 1000), m = Math.floor(ms / 60000), s = (ms - m * 60000) / 1000;
   return m + ":" + s.toFixed(3).padStart(6, "0");
 }
-document.getElementById("legend").innerHTML = CORNERS.map(function (c) {
+document.getElementById("legend").innerHTML += CORNERS.map(function (c) {
   return '<span class="sw" style="background:' + COLOURS[c] + '"></span>' + c; }).join("");
 
 // Axis ticks: a 1-2-5 step giving about n intervals over [lo, hi]; the axis ends on ticks.
@@ -168,7 +168,7 @@ function keyTable(lap) {
   const rows = [["ride height min [mm]", "ride_height_min_m", 1, 1000], ["ride height max [mm]", "ride_height_max_m", 1, 1000],
     ["peak Fz [kN]", "fz_max_n", 2, 0.001], ["peak |slip angle| [deg]", "slip_angle_peak_rad", 2, DEG],
     ["peak |slip ratio| [%]", "slip_ratio_peak", 1, 100], ["saturated [s]", "saturated_s", 2, 1]];
-  let h = "<table><tr><th>lap " + lap.lap + (ok(lap.time_s) ? " (" + mss(lap.time_s) + ")" : " (running)") + "</th>" +
+  let h = "<table><tr><th>" + (last && last.runs.length > 1 ? "run " + lap.run + " · " : "") + "lap " + lap.lap + (ok(lap.time_s) ? " (" + mss(lap.time_s) + ")" : " (running)") + "</th>" +
     CORNERS.map(function (c) { return '<th><span class="sw" style="background:' + COLOURS[c] + '"></span>' + c + "</th>"; }).join("") + "</tr>";
   rows.forEach(function (r) { h += "<tr><td>" + r[0] + "</td>" + lap[r[1]].map(function (v) { return "<td>" + fmt(v, r[2], r[3]) + "</td>"; }).join("") + "</tr>"; });
   h += "<tr><td>max speed [km/h]</td><td colspan=4>" + fmt(lap.speed_max_mps, 1, KMH) + "</td></tr>";
@@ -228,7 +228,8 @@ function update(d) {
   plot("p_us", [Object.assign(scaled(sp.understeer_rad, DEG), {c: "#00695c"})], "lap distance [m]", true);
   plot("p_yaw", [Object.assign(scaled(sp.yaw_moment_nm, 0.001), {c: "#333"})], "lap distance [m]", true);
   track(d.track);
-  const laps = d.laps, lastLap = laps.length ? laps[laps.length - 1] : null;
+  // The latest complete lap: of the current run, else of the latest earlier run that has one.
+  const done = [].concat.apply([], d.runs.map(function (r) { return r.laps; })), lastLap = done.length ? done[done.length - 1] : null;
   document.getElementById("speed").textContent = fmt(lat.speed_mps, 0, KMH) + " km/h";
   document.getElementById("speed_ms").textContent = fmt(lat.speed_mps, 1) + " m/s";
   document.getElementById("lapnow").textContent = cur ? "lap " + cur.lap + " " + mss(cur.elapsed_s).slice(0, -2) : "lap –";

@@ -481,6 +481,7 @@ class LiveState:
                     "run": r.number,
                     "laps": [
                         {
+                            "run": r.number,
                             "lap": lap.number,
                             "start_s": lap.start_s,
                             "end_s": lap.end_s,

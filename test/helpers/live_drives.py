@@ -163,5 +163,5 @@ def truth_drive(
 
                 events.append(_Event(offset + t + late_s, order + 1, diag))
             order += 2
-        offset += end
+        offset += float(t_s[t_s <= end][-1]) + float(np.median(np.diff(t_s)))  # the next pass follows at once
     _play(events)
