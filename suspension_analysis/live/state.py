@@ -285,8 +285,8 @@ class LiveState:
             or not self._same_line(best[0], run)
             or (done.time_s is not None and best[1].time_s is not None and done.time_s < best[1].time_s)
         ):
-            self.best = (run, done)
-        keep = {id(self.best[1]), *(id(lap) for lap in run.laps[-2:])}
+            best = self.best = (run, done)
+        keep = {id(best[1]), *(id(lap) for lap in run.laps[-2:])}
         for r in self.runs:
             for lap in r.laps:
                 if lap.series is not None and id(lap) not in keep:
@@ -450,10 +450,9 @@ class LiveState:
                     understeer = math.nan
                 if math.isfinite(understeer):
                     self.latest["understeer_rad"] = understeer
-                    if self.runs and self.runs[-1].prev_xy_t is not None:
-                        run = self.runs[-1]
-                        t = run.prev_xy_t[2]  # type: ignore[index]
-                        run.lap_at(t).plot("understeer_rad", t, understeer)
+                    prev = self.runs[-1].prev_xy_t if self.runs else None
+                    if prev is not None:
+                        self.runs[-1].lap_at(prev[2]).plot("understeer_rad", prev[2], understeer)
 
     # ------------------------------------------------------------------ output
     def rates_hz(self) -> dict[str, float]:
@@ -510,7 +509,7 @@ class LiveState:
                     **lap.stats.as_dict(),
                 }
             t0 = lap.start_s if lap is not None and lap.number > 0 else 0.0
-            empty = {"t": [], "d": [], "v": []}
+            empty: dict[str, list[Any]] = {"t": [], "d": [], "v": []}
             series = (
                 {k: s.dump(t0) for k, s in lap.series.items()}
                 if lap is not None and lap.series is not None
