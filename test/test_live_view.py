@@ -16,16 +16,17 @@ import threading
 import time
 import urllib.request
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 import pytest
 
 from suspension_analysis.live.server import LiveServer, LiveViewError, check_loopback, live_config
-from suspension_analysis.live.state import LapTrace, LiveConfig, LiveState
+from suspension_analysis.live.state import RUN_GAP_S, LapTrace, LiveConfig, LiveState
 from suspension_analysis.report.browser import dump_dom
 from suspension_analysis.report.delta import lap_time_at
 from suspension_analysis.report.laps import Lap
-from test.helpers.live_drives import PERIOD, RADIUS, RATE, SPEED, circle_drive, circle_laps, require_chromium
+from test.helpers.live_drives import PERIOD, RADIUS, RATE, SPEED, T0_NS, circle_drive, circle_laps, require_chromium
 from test.helpers.paths import ROOT
 from test.helpers.ros import node_env, requires_ros
 
@@ -83,11 +84,46 @@ def test_a_jump_back_in_the_stamps_starts_a_new_run_with_its_own_frozen_laps() -
     assert snap["best_lap"]["run"] == 1 and snap["best_lap"]["lap"] == 1  # equal laps: the first stays best
 
 
+class _Recorder:
+    """Records the ``on_*`` calls a drive makes, to replay them later with shifted stamps."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, tuple[Any, ...]]] = []
+
+    def __getattr__(self, name: str) -> Any:
+        return lambda *args: self.calls.append((name, args))
+
+
+def test_two_interleaved_sources_keep_one_run_each() -> None:
+    # Two streams on the same topics, one stamped 147 days before the other, message for message in turn
+    # (a second replay on the same DDS domain): two runs, each with its own laps, not a run per switch.
+    a, b = _Recorder(), _Recorder()
+    circle_drive(a, [2.2 * PERIOD], late_s=0.3)  # type: ignore[arg-type]
+    circle_drive(b, [2.2 * PERIOD], late_s=0.3)  # type: ignore[arg-type]
+    st = LiveState()
+    shift = -147 * 86400 * 10**9
+    for (name, args), (name_b, args_b) in zip(a.calls, b.calls, strict=True):
+        getattr(st, name)(*args)
+        getattr(st, name_b)(args_b[0] + shift, *args_b[1:])
+    snap = st.snapshot()
+    assert [len(r["laps"]) for r in snap["runs"]] == [2, 2]
+    for run in snap["runs"]:
+        assert [lap["time_s"] for lap in run["laps"]] == pytest.approx([PERIOD, PERIOD], abs=2e-3)
+        assert [lap["fz_max_n"][0] for lap in run["laps"]] == pytest.approx([3500.0, 4000.0], rel=1e-3)
+    assert snap["current_run"] == 2  # the latest odometry was the second source's
+    # A pause in the stamps longer than RUN_GAP_S starts a new run too (laps do not span it).
+    st = LiveState()
+    circle_drive(st, [1.5 * PERIOD])
+    st.on_odometry(T0_NS + round((1.5 * PERIOD + RUN_GAP_S + 1.0) * 1e9), RADIUS, 0.0, SPEED, 0.0, SPEED)
+    assert [r["run"] for r in st.snapshot()["runs"]] == [1, 2]
+
+
 def test_heavy_lap_data_is_kept_only_for_recent_laps_and_the_best() -> None:
     st = LiveState()
     circle_drive(st, [2.2 * PERIOD] * 4)
     kept = [(r.number, lap.number) for r in st.runs for lap in r.laps if lap.series is not None]
-    assert kept == [(1, 1), (4, 2), (4, 3)], kept  # the best lap, the last complete one and the current one
+    # The best lap, the last complete one and each run's current lap.
+    assert kept == [(1, 1), (1, 3), (2, 3), (3, 3), (4, 2), (4, 3)], kept
 
 
 def test_live_delta_to_the_best_lap_at_the_lap_distance() -> None:

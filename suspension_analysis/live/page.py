@@ -177,9 +177,11 @@ function keyTable(lap) {
 }
 // One table per run: the current run first, the frozen laps of earlier runs (a looped replay) below.
 function lapTables(d) {
-  const best = d.best_lap, runs = d.runs.slice().reverse(), n = d.runs.length;
-  const tables = runs.filter(function (r, i) { return i === 0 || r.laps.length; }).map(function (r) {
-    const current = r.run === n;
+  const best = d.best_lap, n = d.runs.length;
+  const runs = d.runs.filter(function (r) { return r.run === d.current_run; }).concat(
+    d.runs.slice().reverse().filter(function (r) { return r.run !== d.current_run && r.laps.length; }));
+  const tables = runs.map(function (r) {
+    const current = r.run === d.current_run;
     let h = '<table class="laps' + (current ? "" : " frozen") + '" data-run="' + r.run + '"><caption>' + (n > 1 ? "run " + r.run + (current ? " (current)" : " (frozen)") : "laps") + "</caption>" +
       "<tr><th>lap</th><th>time</th><th>Δ best [s]</th><th>max speed [km/h]</th><th>length [m]</th></tr>";
     if (!r.laps.length) return h + '<tr><td colspan=5>no complete lap yet</td></tr></table>';
@@ -229,7 +231,8 @@ function update(d) {
   plot("p_yaw", [Object.assign(scaled(sp.yaw_moment_nm, 0.001), {c: "#333"})], "lap distance [m]", true);
   track(d.track);
   // The latest complete lap: of the current run, else of the latest earlier run that has one.
-  const done = [].concat.apply([], d.runs.map(function (r) { return r.laps; })), lastLap = done.length ? done[done.length - 1] : null;
+  const done = d.laps.length ? d.laps : [].concat.apply([], d.runs.map(function (r) { return r.laps; }));
+  const lastLap = done.length ? done[done.length - 1] : null;
   document.getElementById("speed").textContent = fmt(lat.speed_mps, 0, KMH) + " km/h";
   document.getElementById("speed_ms").textContent = fmt(lat.speed_mps, 1) + " m/s";
   document.getElementById("lapnow").textContent = cur ? "lap " + cur.lap + " " + mss(cur.elapsed_s).slice(0, -2) : "lap –";

@@ -228,6 +228,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
     import rclpy
+    from rclpy.exceptions import InvalidHandle
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
@@ -240,7 +241,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     node = make_node(state, ns.ready_file)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    spinner = threading.Thread(target=_spin, args=(executor, ExternalShutdownException), daemon=True)
+    # InvalidHandle: the executor's shutdown destroyed its guard condition while spin_once still held it.
+    stops = (ExternalShutdownException, InvalidHandle)
+    spinner = threading.Thread(target=_spin, args=(executor, stops), daemon=True)
     spinner.start()
     print(f"live view on {server.url}", flush=True)
     try:
@@ -264,10 +267,10 @@ def _stop_serving(signum: int, _frame: object) -> None:
     raise KeyboardInterrupt
 
 
-def _spin(executor: Any, stop_exc: type[BaseException]) -> None:
+def _spin(executor: Any, stop_exc: tuple[type[BaseException], ...]) -> None:
     try:
         executor.spin()
-    except (stop_exc, KeyboardInterrupt):
+    except (*stop_exc, KeyboardInterrupt):
         pass
 
 

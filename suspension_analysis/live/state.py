@@ -2,11 +2,15 @@
 
 :class:`LiveState` keeps, thread-safely:
 
-- runs: a jump back in a topic's stamps (more than ``run_jump_back_s``) starts a new run of that topic,
-  as a looped bag replay does when it starts again from the beginning. Each run has its own start/finish
-  line, laps, lap distance and track; the laps of earlier runs stay as frozen lists (their lap times,
-  key numbers) rather than being merged into one growing lap. Each topic counts its own runs, so a slip
-  message of the end of run 1 that arrives after the first odometry of run 2 still lands in run 1.
+- runs: a run is one continuous stream of stamps. A message continues the run in which its topic's
+  latest stamp is just before its own (at most ``run_jump_back_s`` later, or up to RUN_GAP_S earlier), or
+  joins the run whose latest stamp of any topic is within RUN_JOIN_S of it (a topic's first message in
+  that run); else it starts a new run. A looped bag replay, whose stamps jump back to the beginning,
+  thus starts a new run, while a slip message of the end of run 1 that arrives after the first odometry
+  of run 2 still lands in run 1 (and two sources on the same topics keep two runs, not one per switch).
+  Each run has its own start/finish line, laps, lap distance and track; the laps of earlier runs stay as
+  frozen lists (their lap times, key numbers) rather than being merged into one growing lap. The
+  current run is that of the latest odometry.
 - laps, found online by the same rule as the offline report (a start/finish line through the first
   moving position, perpendicular to the direction of travel; a lap ends at each forward crossing within
   the line's half width), each with the engineer's key numbers (min/max ride height, peak load, time in
@@ -41,6 +45,10 @@ MAX_SAMPLE_GAP_S = 0.1
 DIAG_OK = 0
 SERIES = ("speed_mps", "fz_n", "ride_height_m", "slip_angle_rad", "yaw_moment_nm", "delta_s", "understeer_rad")
 """The current lap's series (each bin: lap time, lap distance, value)."""
+RUN_GAP_S = 600.0
+"""A topic's stamps that move on by more than this (a pause of the logger) start a new run, s."""
+RUN_JOIN_S = 10.0
+"""A topic's first message in a run is within this of the run's latest stamp, s."""
 SAME_LINE_COS = math.cos(math.radians(30.0))
 """Two runs' start/finish lines are the same line when their directions are within 30 deg (and their
 points within the line's half width): only then are their lap distances comparable."""
@@ -214,6 +222,8 @@ class _Run:
         self.prev_xy_t: tuple[float, float, float] | None = None
         self.distance_m = 0.0  # lap distance of the latest odometry sample
         self.last_t: dict[str, float] = {}  # per topic, for the time-in-state sums
+        self.last_ns: dict[str, int] = {}  # per topic, the latest stamp (ns)
+        self.latest_ns = t0_ns  # the latest stamp of any topic
         self.track_x: deque[float] = deque(maxlen=cfg.track_max_points)
         self.track_y: deque[float] = deque(maxlen=cfg.track_max_points)
 
@@ -240,8 +250,7 @@ class LiveState:
         self.arrivals: dict[str, deque[float]] = {t: deque(maxlen=20000) for t in TOPICS}
         self.latest: dict[str, Any] = {}
         self.runs: list[_Run] = []
-        self._topic_run: dict[str, int] = {}
-        self._topic_last_ns: dict[str, int] = {}
+        self.current: _Run | None = None  # the run of the latest odometry
         self._last_data: float | None = None  # monotonic s of the latest message other than diagnostics
         self.position: tuple[float, float] | None = None
         self.diagnostics: dict[str, dict[str, Any]] = {}
@@ -257,15 +266,21 @@ class LiveState:
         time in that run (s)."""
         self._count(topic)
         self._last_data = self.clock()
-        k = self._topic_run.get(topic, max(len(self.runs) - 1, 0))
-        last = self._topic_last_ns.get(topic)
-        if last is not None and stamp_ns < last - self.cfg.run_jump_back_s * 1e9:
-            k += 1
-        self._topic_run[topic] = k
-        self._topic_last_ns[topic] = stamp_ns
-        while len(self.runs) <= k:
-            self.runs.append(_Run(len(self.runs) + 1, stamp_ns, self.cfg))
-        run = self.runs[k]
+        back, gap, join = self.cfg.run_jump_back_s * 1e9, RUN_GAP_S * 1e9, RUN_JOIN_S * 1e9
+        best: tuple[float, _Run] | None = None
+        for r in reversed(self.runs):  # the newest run wins a tie
+            last = r.last_ns.get(topic)
+            step = stamp_ns - (last if last is not None else r.latest_ns)
+            fits = -back <= step <= gap if last is not None else abs(step) <= join
+            if fits and (best is None or abs(step) < best[0]):
+                best = (abs(step), r)
+        if best is None:
+            run = _Run(len(self.runs) + 1, stamp_ns, self.cfg)
+            self.runs.append(run)
+        else:
+            run = best[1]
+        run.last_ns[topic] = stamp_ns
+        run.latest_ns = max(run.latest_ns, stamp_ns)
         return run, (stamp_ns - run.t0_ns) * 1e-9
 
     def _same_line(self, a: _Run, b: _Run) -> bool:
@@ -277,7 +292,7 @@ class LiveState:
 
     def _lap_done(self, run: _Run) -> None:
         """After a lap of ``run`` completed: the best lap on its line, and the heavy data dropped of
-        every lap that is neither the best nor one of the run's last two."""
+        every lap that is neither the best, nor the one just completed, nor the current lap of a run."""
         done = run.laps[-2]
         best = self.best
         if (
@@ -286,7 +301,7 @@ class LiveState:
             or (done.time_s is not None and best[1].time_s is not None and done.time_s < best[1].time_s)
         ):
             best = self.best = (run, done)
-        keep = {id(best[1]), *(id(lap) for lap in run.laps[-2:])}
+        keep = {id(best[1]), id(run.laps[-2]), *(id(r.laps[-1]) for r in self.runs)}
         for r in self.runs:
             for lap in r.laps:
                 if lap.series is not None and id(lap) not in keep:
@@ -297,6 +312,7 @@ class LiveState:
         """``/fusion/odometry``: position ENU (m), speed (m/s) and the ENU velocity (m/s) for the heading."""
         with self.lock:
             run, t = self._enter("/fusion/odometry", stamp_ns)
+            self.current = run
             self.position = (x, y)
             if not run.track_x or math.hypot(x - run.track_x[-1], y - run.track_y[-1]) >= self.cfg.track_spacing_m:
                 run.track_x.append(x)
@@ -450,9 +466,10 @@ class LiveState:
                     understeer = math.nan
                 if math.isfinite(understeer):
                     self.latest["understeer_rad"] = understeer
-                    prev = self.runs[-1].prev_xy_t if self.runs else None
-                    if prev is not None:
-                        self.runs[-1].lap_at(prev[2]).plot("understeer_rad", prev[2], understeer)
+                    cur = self.current
+                    if cur is not None and cur.prev_xy_t is not None:
+                        t = cur.prev_xy_t[2]
+                        cur.lap_at(t).plot("understeer_rad", t, understeer)
 
     # ------------------------------------------------------------------ output
     def rates_hz(self) -> dict[str, float]:
@@ -471,9 +488,9 @@ class LiveState:
 
     def snapshot(self) -> dict[str, Any]:
         """Everything the page draws, as JSON-ready Python (NaN -> None). ``runs`` lists every run's
-        complete laps (earlier runs frozen), ``laps`` the current run's; ``series`` is the current lap's
-        (``t`` s since its start, ``d`` lap distance m); ``data_age_s`` is the wall time since the latest
-        data message (None before the first)."""
+        complete laps (all but the current run's frozen), ``laps`` the current run's (``current_run``);
+        ``series`` is the current lap's (``t`` s since its start, ``d`` lap distance m); ``data_age_s`` is
+        the wall time since the latest data message (None before the first)."""
         with self.lock:
             runs = [
                 {
@@ -494,7 +511,7 @@ class LiveState:
                 }
                 for r in self.runs
             ]
-            run = self.runs[-1] if self.runs else None
+            run = self.current if self.current is not None else (self.runs[-1] if self.runs else None)
             lap = run.laps[-1] if run is not None else None
             current = None
             if run is not None and lap is not None and lap.number > 0:
@@ -525,7 +542,7 @@ class LiveState:
                     "length_m": bl.length_m,
                     "speed_mps": bl.series["speed_mps"].dump(bl.start_s) if bl.series is not None else empty,
                 }
-            previous = self.runs[-2] if len(self.runs) > 1 else None
+            previous = self.runs[run.number - 2] if run is not None and run.number > 1 else None
             snap = {
                 "counts": dict(self.counts),
                 "rates_hz": self.rates_hz(),
@@ -539,7 +556,8 @@ class LiveState:
                     "previous": {"x": list(previous.track_x), "y": list(previous.track_y)} if previous else None,
                 },
                 "runs": runs,
-                "laps": runs[-1]["laps"] if runs else [],
+                "laps": runs[run.number - 1]["laps"] if run is not None else [],
+                "current_run": run.number if run is not None else None,
                 "current_lap": current,
                 "best_lap": best,
                 "diagnostics": dict(self.diagnostics),
