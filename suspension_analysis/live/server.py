@@ -268,9 +268,10 @@ def _stop_serving(signum: int, _frame: object) -> None:
 
 
 def _spin(executor: Any, stop_exc: tuple[type[BaseException], ...]) -> None:
+    stops: tuple[type[BaseException], ...] = (*stop_exc, KeyboardInterrupt)
     try:
         executor.spin()
-    except (*stop_exc, KeyboardInterrupt):
+    except stops:
         pass
 
 
