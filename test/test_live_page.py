@@ -1,7 +1,8 @@
 """The live page in real headless Chromium through a looped replay of the bundled sample: the laps of each
 pass are frozen in their own list with the simulator's lap times (not one lap accumulated over the jump
 back), the diagnostics banner shows the node and its message, every axis has plain-number tick labels,
-and once data stops the last state stays drawn with its age in the status line.
+and once data stops (or the live view's server goes away) the last state stays drawn with its age in the
+status line.
 
 The state is fed the sample's simulator truth directly (no ROS graph: the node callbacks only convert
 messages into these calls) and served on 127.0.0.1. With ``SUSPENSION_SCREENSHOT_DIR`` set the test also
@@ -20,10 +21,10 @@ from pathlib import Path
 
 import pytest
 
-from suspension_analysis.live.server import LiveServer
+from suspension_analysis.live.server import LiveServer, _Handler
 from suspension_analysis.live.state import LiveState
 from suspension_analysis.report.browser import dump_dom, screenshot
-from test.helpers.live_drives import SAMPLE, require_chromium, sample_truth, truth_drive
+from test.helpers.live_drives import PERIOD, SAMPLE, circle_drive, require_chromium, sample_truth, truth_drive
 
 PASS_ENDS_S = (1e9, 1e9, 80.0)
 """Two whole passes of the 187.5 s sample, then a third into its standing-start lap."""
@@ -113,6 +114,44 @@ def test_axes_are_plain_numbers_and_the_last_state_stays(page: tuple[str, LiveSe
     points = dict(re.findall(r'<div class="plot" id="(p_\w+)" data-points="(\d+)">', dom))
     assert set(points) == {"p_speed", "p_delta", "p_track", "p_fz", "p_rh", "p_slip", "p_us", "p_yaw"}
     assert all(int(n) > 50 for n in points.values()), points
+
+
+class _GoesAway(_Handler):
+    """Answers ``data.json`` twice, then 503 (the live view's process has ended, as far as the page sees)."""
+
+    served = 0
+
+    def do_GET(self) -> None:  # noqa: N802 - http.server's name
+        if self.path.startswith("/data.json"):
+            type(self).served += 1
+            if type(self).served > 2:
+                self._send(b"gone\n", "text/plain", 503)
+                return
+        super().do_GET()
+
+
+def test_the_last_state_stays_when_the_live_view_goes_away() -> None:
+    require_chromium()
+    state = LiveState()
+    circle_drive(state, [2.2 * PERIOD])
+    server = LiveServer(state, "127.0.0.1", 0, poll_ms=250)
+    server.RequestHandlerClass = _GoesAway
+    thread = threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)
+    thread.start()
+    try:
+        dom = dump_dom(server.url, budget_ms=4000)
+    finally:
+        server.shutdown()
+        server.server_close()
+    dom = dom[: dom.index("<script")]
+    assert _GoesAway.served > 3  # it kept asking
+    assert re.search(r'data-updates="2"', dom)
+    assert re.search(
+        r'<div id="status" class="stale">no data for \d+ s \(live view not reachable\) — last state kept</div>', dom
+    )
+    points = dict(re.findall(r'<div class="plot" id="(p_\w+)" data-points="(\d+)">', dom))
+    assert int(points["p_speed"]) > 50 and int(points["p_track"]) > 50
+    assert len(re.findall(r'<tr class="lap', dom)) == 2
 
 
 def test_screenshot_of_the_live_page(page: tuple[str, LiveServer], tmp_path: Path) -> None:
