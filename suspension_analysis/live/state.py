@@ -262,8 +262,9 @@ class LiveState:
         self.arrivals[topic].append(self.clock())
 
     def _enter(self, topic: str, stamp_ns: int) -> tuple[_Run, float]:
-        """Count a stamped message; its run (a new one when this topic's stamps jumped back) and its
-        time in that run (s)."""
+        """Count a stamped message; its run and its time in that run (s). The run is the one this
+        topic's stamps continue (a step from -run_jump_back_s to RUN_GAP_S), else one whose latest stamp
+        is within RUN_JOIN_S (the topic's first message there), the closest if several; else a new one."""
         self._count(topic)
         self._last_data = self.clock()
         back, gap, join = self.cfg.run_jump_back_s * 1e9, RUN_GAP_S * 1e9, RUN_JOIN_S * 1e9
