@@ -43,8 +43,19 @@ BALANCE_OVERSTEER = 2
 MAX_SAMPLE_GAP_S = 0.1
 """A time step longer than this (a gap in the data) counts as this long in the time-in-state sums."""
 DIAG_OK = 0
-SERIES = ("speed_mps", "fz_n", "ride_height_m", "slip_angle_rad", "yaw_moment_nm", "delta_s", "understeer_rad")
-"""The current lap's series (each bin: lap time, lap distance, value)."""
+SERIES = {
+    "speed_mps": 3,
+    "fz_n": 1,
+    "ride_height_m": 6,
+    "slip_angle_rad": 6,
+    "yaw_moment_nm": 1,
+    "delta_s": 4,
+    "understeer_rad": 6,
+}
+"""The current lap's series (each bin: lap time, lap distance, value) and the decimals their values keep
+(mm/s, 0.1 N, µm, µrad, 0.1 N·m, 0.1 ms: below what the page shows; the lap distance keeps cm), which
+keeps the page's JSON near half the size of full-precision floats."""
+DISTANCE_DECIMALS = 2
 RUN_GAP_S = 600.0
 """A topic's stamps that move on by more than this (a pause of the logger) start a new run, s."""
 RUN_JOIN_S = 10.0
@@ -201,9 +212,11 @@ class _Lap:
         a = (t - ts[i - 1]) / (ts[i] - ts[i - 1]) if ts[i] > ts[i - 1] else 1.0
         return ds[i - 1] + a * (ds[i] - ds[i - 1])
 
-    def plot(self, key: str, t: float, value: Any) -> None:
+    def plot(self, key: str, t: float, value: float | list[float]) -> None:
         if self.series is not None:
-            self.series[key].add(t, self.distance_at(t), value)
+            n = SERIES[key]
+            v = [round(x, n) for x in value] if isinstance(value, list) else round(value, n)
+            self.series[key].add(t, round(self.distance_at(t), DISTANCE_DECIMALS), v)
 
     def trim(self) -> None:
         self.odo_t, self.odo_d, self.trace, self.series = [], [], LapTrace(), None
@@ -554,7 +567,10 @@ class LiveState:
                     "y": list(run.track_y) if run else [],
                     "position": self.position,
                     "gate": list(run.gate[:2]) if run is not None and run.gate is not None else None,
-                    "previous": {"x": list(previous.track_x), "y": list(previous.track_y)} if previous else None,
+                    # The run before, while this one has not drawn a whole lap yet.
+                    "previous": {"x": list(previous.track_x), "y": list(previous.track_y)}
+                    if previous is not None and run is not None and len(run.crossings) < 2
+                    else None,
                 },
                 "runs": runs,
                 "laps": runs[run.number - 1]["laps"] if run is not None else [],
