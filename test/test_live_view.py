@@ -15,7 +15,7 @@ import sys
 import threading
 import time
 import urllib.request
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -277,6 +277,65 @@ def test_page_polls_and_plots_in_headless_chromium(served: LiveServer) -> None:
     lap = f"0:{PERIOD:06.3f}"
     assert f"last {lap}" in dom and f"best {lap}" in dom
     assert "lap 2 (" in dom  # key numbers of the latest complete lap
+
+
+@requires_ros
+def test_the_node_passes_diagnostics_and_their_understeer_to_the_state() -> None:
+    # The live_view node in this process, a publisher beside it: a warning with an understeer_rad value
+    # reaches the banner and the understeer, then the same node's OK clears the banner. The publisher
+    # repeats on a timer until the state shows it (matching takes its time; other processes may share
+    # the topic, hence a name of our own).
+    import os
+
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.executors import SingleThreadedExecutor
+
+    from suspension_analysis.live.server import make_node
+
+    name = f"live_view_test_{os.getpid()}"
+    state = LiveState()
+    sent = {"level": DiagnosticStatus.WARN, "message": "bad or unmatched input dropped", "understeer": "0.0125"}
+    owner = not rclpy.ok()
+    if owner:
+        rclpy.init()
+    view = make_node(state)
+    talker = rclpy.create_node(f"{name}_talker")
+    pub = talker.create_publisher(DiagnosticArray, "/diagnostics", 50)
+
+    def publish() -> None:
+        status = DiagnosticStatus(name=name, level=sent["level"], message=sent["message"])
+        status.values = [KeyValue(key="understeer_rad", value=sent["understeer"])]
+        pub.publish(DiagnosticArray(status=[status]))
+
+    timer = talker.create_timer(0.05, publish)
+    executor = SingleThreadedExecutor()
+    executor.add_node(view)
+    executor.add_node(talker)
+
+    def spin_until(predicate: Callable[[], bool]) -> bool:
+        deadline = time.monotonic() + 20.0
+        while not predicate() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        return predicate()
+
+    def mine() -> list[dict[str, Any]]:
+        return [b for b in state.snapshot()["banner"] if b["name"] == name]
+
+    try:
+        assert spin_until(lambda: bool(mine()))
+        assert mine() == [{"name": name, "level": 1, "message": "bad or unmatched input dropped"}]
+        assert state.snapshot()["latest"]["understeer_rad"] == 0.0125
+        sent.update(level=DiagnosticStatus.OK, message="ok", understeer="-0.004")
+        assert spin_until(lambda: not mine())
+        assert state.diagnostics[name] == {"level": 0, "message": "ok"}
+    finally:
+        timer.cancel()
+        executor.shutdown(timeout_sec=1.0)
+        talker.destroy_node()
+        view.destroy_node()
+        if owner:
+            rclpy.try_shutdown()
 
 
 @requires_ros
