@@ -211,6 +211,20 @@ def test_understeer_from_diagnostics_is_plotted_at_the_lap_distance() -> None:
     assert us["v"] == [0.01] and us["d"][0] == pytest.approx(4.0 * SPEED, abs=2 * SPEED / RATE)
 
 
+def test_understeer_of_the_slip_message_is_plotted_at_its_stamp_and_wins_over_diagnostics() -> None:
+    st = LiveState()
+    circle_drive(st, [PERIOD + 4.0])
+    st.on_diagnostics([("slip_inversion", 0, "ok", {"understeer_rad": "0.01"})])
+    t_ns = T0_NS + round((PERIOD + 4.0) * 1e9)
+    st.on_tyre_slip(t_ns, [0.02, -0.03, 0.015, 0.016], [0.0] * 4, [False] * 4, 0.004)
+    st.on_tyre_slip(t_ns + 5_000_000, [0.02, -0.03, 0.015, 0.016], [0.0] * 4, [False] * 4, float("nan"))
+    st.on_diagnostics([("slip_inversion", 0, "ok", {"understeer_rad": "0.05"})])  # ignored from now on
+    snap = st.snapshot()
+    us = snap["series"]["understeer_rad"]
+    assert us["v"][-1] == 0.004 and 0.05 not in us["v"] and snap["latest"]["understeer_rad"] == 0.004
+    assert us["d"][-1] == pytest.approx(4.0 * SPEED, abs=2 * SPEED / RATE)
+
+
 def test_the_last_state_stays_and_ages_when_data_stops() -> None:
     now = [1000.0]
     st = LiveState(clock=lambda: now[0])

@@ -172,7 +172,11 @@ def make_node(state: LiveState, ready_file: str = "") -> Any:
 
         def on_slip(self, m: TyreSlip) -> None:
             state.on_tyre_slip(
-                stamp_to_ns(m.header.stamp), list(m.slip_angle_rad), list(m.slip_ratio), list(m.saturated)
+                stamp_to_ns(m.header.stamp),
+                list(m.slip_angle_rad),
+                list(m.slip_ratio),
+                list(m.saturated),
+                float(m.understeer_rad),
             )
 
         def on_diag(self, m: DiagnosticArray) -> None:

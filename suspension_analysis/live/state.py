@@ -262,6 +262,7 @@ class LiveState:
         self.counts: dict[str, int] = dict.fromkeys(TOPICS, 0)
         self.arrivals: dict[str, deque[float]] = {t: deque(maxlen=20000) for t in TOPICS}
         self.latest: dict[str, Any] = {}
+        self._understeer_from_slip = False  # /tyres/slip carries the understeer (see on_tyre_slip)
         self.runs: list[_Run] = []
         self.current: _Run | None = None  # the run of the latest odometry
         self._last_data: float | None = None  # monotonic s of the latest message other than diagnostics
@@ -434,8 +435,16 @@ class LiveState:
                     st.oversteer_s += dt
 
     def on_tyre_slip(
-        self, stamp_ns: int, slip_angle_rad: list[float], slip_ratio: list[float], saturated: list[bool]
+        self,
+        stamp_ns: int,
+        slip_angle_rad: list[float],
+        slip_ratio: list[float],
+        saturated: list[bool],
+        understeer_rad: float = math.nan,
     ) -> None:
+        """``/tyres/slip``: slip per wheel and the message's ``understeer_rad`` (front minus rear axle slip
+        angle, rad, positive = understeer; NaN where not defined), plotted at the message's own stamp.
+        Once a slip message carries it, the understeer reported in ``/diagnostics`` is no longer used."""
         with self.lock:
             run, t = self._enter("/tyres/slip", stamp_ns)
             self.latest.update(
@@ -448,6 +457,10 @@ class LiveState:
             dt = run.step("/tyres/slip", t)
             lap = run.lap_at(t)
             lap.plot("slip_angle_rad", t, list(slip_angle_rad))
+            if math.isfinite(understeer_rad):
+                self._understeer_from_slip = True
+                self.latest["understeer_rad"] = understeer_rad
+                lap.plot("understeer_rad", t, understeer_rad)
             if lap.number > 0:
                 st = lap.stats
                 st.slip_angle_peak_rad = [
@@ -478,7 +491,7 @@ class LiveState:
                     understeer = float(raw) if raw is not None else math.nan
                 except ValueError:
                     understeer = math.nan
-                if math.isfinite(understeer):
+                if math.isfinite(understeer) and not self._understeer_from_slip:
                     self.latest["understeer_rad"] = understeer
                     cur = self.current
                     if cur is not None and cur.prev_xy_t is not None:
