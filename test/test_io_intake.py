@@ -196,8 +196,8 @@ def test_report_shows_the_repairs_and_matches_the_clean_run(tmp_path: Path) -> N
     clean = demo_session(40.0)
     messy_bag = write_input_bag(tmp_path / "messy", messy(clean, seed=5))
     clean_bag = write_input_bag(tmp_path / "clean", clean)
-    make_report(messy_bag, tmp_path / "out_messy", figure_workers=1)
-    make_report(clean_bag, tmp_path / "out_clean", figure_workers=1)
+    make_report(messy_bag, tmp_path / "out_messy")
+    make_report(clean_bag, tmp_path / "out_clean")
     got = json.loads((tmp_path / "out_messy" / "summary.json").read_text())
     ref = json.loads((tmp_path / "out_clean" / "summary.json").read_text())
     imu = got["input_repairs"]["/imu/data"]

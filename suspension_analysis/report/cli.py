@@ -138,20 +138,16 @@ def make_report(
     tyre: Path | None = None,
     datum: str | None = None,
     progress: bool = False,
-    figure_workers: int | None = None,
     topics: dict[str, str] | None = None,
 ) -> dict[str, Any]:
     """Analyse ``bag`` and write the four outputs into ``out``; returns the summary plus timings.
 
     ``topics``: ``{role: topic}`` of inputs on other names than the contract's (``--topic``).
 
-    ``figure_workers``: processes rendering the figures (default: two where the machine has them;
-    a batch, whose bags already run in parallel, renders each bag's figures in its own process).
-
     Raises:
         SuspensionAnalysisError: bad input (bag, vehicle, tyre, datum); OSError: output not writable.
     """
-    # Read the bag before importing the tyre models and matplotlib (seconds): a bad bag fails at once.
+    # Read the bag before importing the tyre models (seconds): a bad bag fails at once.
     # The vehicle file (milliseconds) comes first: it maps the logger's potentiometers.
     from suspension_analysis.chassis.vehicle import load_vehicle
     from suspension_analysis.io.contract import read_session
@@ -167,12 +163,11 @@ def make_report(
     from tqdm import tqdm
 
     from suspension_analysis.report.analysis import analyse_session
-    from suspension_analysis.report.figures import FIGURES
     from suspension_analysis.report.html import report_html
     from suspension_analysis.report.outputs import summary_dict, write_outputs
+    from suspension_analysis.report.plots import FIGURES
 
-    # No tqdm monitor thread: the figures are rendered by forked workers, which only happens from a
-    # single-threaded process (figures.fork_is_safe); the monitor only tunes miniters of slow bars.
+    # No tqdm monitor thread: it only tunes miniters of slow bars (one thread fewer per bag).
     tqdm.monitor_interval = 0
     bar = tqdm(
         total=2 + len(FIGURES) + 2,
@@ -192,7 +187,7 @@ def make_report(
         a.timings_s = {"read": read_s, **a.timings_s}
         out.mkdir(parents=True, exist_ok=True)
         tick = time.perf_counter()
-        page = report_html(a, on_figure=lambda key: step(f"figure {key}"), workers=figure_workers)
+        page = report_html(a, on_figure=lambda key: step(f"figure {key}"))
         render_s = time.perf_counter() - tick
         step("report.html")
         (out / "report.html").write_text(page, encoding="utf-8")
@@ -216,7 +211,7 @@ def _safe_report(
     """:func:`make_report` for a Dask task: errors become ``{"error": one line}`` (a batch goes on)."""
     warnings.simplefilter("ignore")
     try:
-        return make_report(bag, out, vehicle, tyre, datum, figure_workers=1, topics=topics)
+        return make_report(bag, out, vehicle, tyre, datum, topics=topics)
     except (SuspensionAnalysisError, OSError) as exc:
         return {"bag": str(bag), "error": str(exc)}
     except Exception as exc:  # noqa: BLE001 - one bad bag must not lose the batch; reported in the index

@@ -1,7 +1,10 @@
-"""The report page: one self-contained HTML file (figures as base64 PNG, inline CSS, no script, no CDN).
+"""The report page: one self-contained HTML file (inline CSS, plotly.js and the figures' data embedded,
+no network at view time).
 
-Laid out for an engineer with ten minutes between sessions: header (car, tyre, track, date, laps and
-lap times), warnings, the per-lap key numbers, then the figures (:data:`figures.FIGURES` order).
+Laid out for an engineer with ten minutes between sessions: a navigation bar, header (car, tyre, track,
+date, laps and lap times), warnings, the per-lap key numbers, then the interactive figures
+(:data:`suspension_analysis.report.plots.FIGURES` order; zoom, pan, hover values, linked cursors
+between the distance plots, drawn when scrolled to).
 """
 
 from __future__ import annotations
@@ -15,7 +18,9 @@ import numpy as np
 
 from suspension_analysis import CORNER_SUFFIXES
 from suspension_analysis.report.analysis import SessionAnalysis, ride_height_warnings, session_name
-from suspension_analysis.report.figures import CORNER_COLOURS, CORNER_LABELS, FIGURES, render_figures
+from suspension_analysis.report.plots import FIGURES
+from suspension_analysis.report.plots.base import PLOT_CSS, Plot, Unavailable, page_scripts, plot_html
+from suspension_analysis.report.style import CORNER_COLOURS, CORNER_LABELS
 
 CSS = """
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:0 auto;max-width:1400px;
@@ -31,9 +36,12 @@ td.l,th.l{text-align:left}
 .head{display:grid;grid-template-columns:max-content auto;gap:2px 14px;font-size:0.95em}
 .head dt{font-weight:600}.head dd{margin:0}
 .sw{display:inline-block;width:12px;height:12px;margin:0 4px 0 10px;vertical-align:-1px;border-radius:2px}
-nav a{margin-right:10px;font-size:0.85em}
-figure{margin:8px 0}figure img{max-width:100%;height:auto;border:1px solid #eee}
-figcaption{font-size:0.85em;color:#444}
+nav.bar{position:sticky;top:0;z-index:10;background:#fafafa;border-bottom:1px solid #ddd;padding:6px 0;
+margin:0 -16px;padding-left:16px;font-size:0.85em;line-height:1.8}
+nav.bar a{margin-right:12px;white-space:nowrap;color:#0b5394;text-decoration:none}
+nav.bar a:hover{text-decoration:underline}
+section.fig{scroll-margin-top:44px}
+figure{margin:8px 0}figcaption{font-size:0.85em;color:#444}
 .best{background:#e8f6e8;font-weight:600}
 """
 
@@ -269,36 +277,46 @@ def session_numbers_html(a: SessionAnalysis) -> str:
     return "".join(parts)
 
 
-def figures_html(
-    a: SessionAnalysis, on_figure: Callable[[str], None] | None = None, workers: int | None = None
-) -> tuple[str, str]:
-    """(navigation links, figure sections) with every figure rendered to an embedded PNG
-    (:func:`figures.render_figures`: ``workers`` processes, default two where the machine has them)."""
+def build_plots(a: SessionAnalysis, on_figure: Callable[[str], None] | None = None) -> list[tuple[Sequence[Plot], str]]:
+    """Every section of :data:`FIGURES` built: ``(plots, "")``, or ``((), reason)`` when the bag cannot
+    give it (:class:`Unavailable`). ``on_figure(key)`` is called as each section is done."""
+    out: list[tuple[Sequence[Plot], str]] = []
+    for spec in FIGURES:  # one section per spec
+        try:
+            out.append((spec.build(a), ""))
+        except Unavailable as why:
+            out.append(((), str(why)))
+        if on_figure:
+            on_figure(spec.key)
+    return out
+
+
+def figures_html(a: SessionAnalysis, on_figure: Callable[[str], None] | None = None) -> tuple[str, str]:
+    """(navigation links, figure sections): each section's interactive figures (:func:`plot_html`, drawn
+    by :func:`page_scripts`'s code), or the reason it is not available in its place."""
     nav, sections = [], []
-    for spec, (_, img, why) in zip(FIGURES, render_figures(a, workers, on_figure), strict=True):
-        if img is None:
-            if spec.key == "tyre_rear":  # same tyre front and rear: nothing to say twice
-                continue
-            sections.append(
-                f'<section id="{spec.key}"><h2>{esc(spec.title)}</h2>'
-                f'<p class="unavailable">Not available: {esc(why)}</p></section>'
-            )
-            nav.append(f'<a href="#{spec.key}">{esc(spec.title)}</a>')
-            continue
+    for spec, (plots, why) in zip(FIGURES, build_plots(a, on_figure), strict=True):
         nav.append(f'<a href="#{spec.key}">{esc(spec.title)}</a>')
-        sections.append(
-            f'<section id="{spec.key}"><h2>{esc(spec.title)}</h2><figure>'
-            f'<img class="figure" alt="{esc(spec.title)}" src="data:image/png;base64,{img}">'
-            f"<figcaption>{esc(spec.caption)}</figcaption></figure></section>"
-        )
-    return "<nav>" + "".join(nav) + "</nav>", "".join(sections)
+        head = f'<section class="fig" id="{spec.key}"><h2>{esc(spec.title)}</h2>'
+        if why:
+            sections.append(f'{head}<p class="unavailable">Not available: {esc(why)}</p></section>')
+            continue
+        body = "".join(plot_html(p, f"{spec.key}-{i}") for i, p in enumerate(plots))
+        sections.append(f"{head}<figure>{body}<figcaption>{esc(spec.caption)}</figcaption></figure></section>")
+    return "".join(nav), "".join(sections)
 
 
-def report_html(
-    a: SessionAnalysis, on_figure: Callable[[str], None] | None = None, workers: int | None = None
-) -> str:
-    """The whole page of one session (``workers``: processes rendering the figures, see
-    :func:`figures.render_figures`)."""
+PAGE_SECTIONS: tuple[tuple[str, str], ...] = (
+    ("data", "Data"),
+    ("laps-table", "Laps"),
+    ("key-numbers", "Key numbers"),
+    ("session-numbers", "Session numbers"),
+)
+"""Anchors and link texts of the page's table sections (the navigation bar lists them before the figures)."""
+
+
+def report_html(a: SessionAnalysis, on_figure: Callable[[str], None] | None = None) -> str:
+    """The whole page of one session (``on_figure(key)``: called as each figure section is built)."""
     banners = "".join(
         f'<div class="banner warning" id="warning">Warning: {esc(w)} — this report shows only '
         f"what was readable.</div>"
@@ -326,16 +344,26 @@ def report_html(
             "(no standstill, no static readings); the drag height is not separable from the aero balance and "
             "keeps its prior.</p></section>"
         )
-    nav, figs = figures_html(a, on_figure, workers)
+    fig_nav, figs = figures_html(a, on_figure)
+    nav = (
+        '<nav class="bar">'
+        + "".join(f'<a href="#{key}">{esc(text)}</a>' for key, text in PAGE_SECTIONS)
+        + fig_nav
+        + "</nav>"
+    )
     return (
         '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
-        f"<title>Suspension report: {esc(session_name(a.bag))}</title><style>{CSS}</style></head><body>"
+        '<meta name="viewport" content="width=device-width, initial-scale=1">'
+        f"<title>Suspension report: {esc(session_name(a.bag))}</title><style>{CSS}{PLOT_CSS}</style>"
+        f"{page_scripts()}</head><body>{nav}"
         f"<h1>Suspension report — {esc(session_name(a.bag))}</h1>{banners}{header_html(a)}{notes}"
-        f"<h2>What the data needed</h2>{data_needed_html(a)}"
-        f"<h2>Laps</h2>{lap_table_html(a)}<h2>Key numbers per lap</h2>{key_numbers_html(a)}"
-        f"<h2>Session numbers</h2>{session_numbers_html(a)}<h2>Figures</h2>{nav}{figs}"
-        '<p style="font-size:0.8em;color:#777">Generated by suspension_analysis bag_to_report. SI units '
-        "(angles in degrees on figures only). Body frame ISO 8855 (x forward, y left, z up); world ENU.</p>"
+        f'<h2 id="data">What the data needed</h2>{data_needed_html(a)}'
+        f'<h2 id="laps-table">Laps</h2>{lap_table_html(a)}'
+        f'<h2 id="key-numbers">Key numbers per lap</h2>{key_numbers_html(a)}'
+        f'<h2 id="session-numbers">Session numbers</h2>{session_numbers_html(a)}<h2>Figures</h2>{figs}'
+        '<p style="font-size:0.8em;color:#777">Generated by suspension_analysis bag_to_report. SI units in '
+        "the tables (angles in degrees, speeds in km/h on the figures). Body frame ISO 8855 (x forward, y "
+        "left, z up); world ENU.</p>"
         "</body></html>"
     )
 
