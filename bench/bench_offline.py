@@ -154,7 +154,8 @@ def hot_spots(fn: Any, top: int = 15) -> str:
 
 
 def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
-    from suspension_analysis.report.figures import FIGURES, Unavailable, render_png
+    from suspension_analysis.report.plots import FIGURES
+    from suspension_analysis.report.plots.base import Unavailable, plot_json
     from suspension_analysis.report.html import report_html
     from suspension_analysis.report.outputs import write_outputs
 
@@ -186,11 +187,12 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
     for spec in FIGURES:
         tick = time.perf_counter()
         try:
-            fig = spec.draw(a)
+            plots = spec.build(a)
         except Unavailable:
             continue
         t_draw = time.perf_counter() - tick
-        render_png(fig)
+        for plot in plots:  # one JSON document per figure
+            plot_json(plot)
         per_fig.append((time.perf_counter() - tick, t_draw, spec.key))
     per_fig.sort(reverse=True)
 
@@ -212,7 +214,7 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
           f"ratio to plain {both:.2f} (the stricter reading of the target)")
     print(f"{'figures and page (report_html)':<44}{t_figures:>10.3f}  <= 3 s: "
           f"{'PASS' if t_figures <= 3.0 else 'MISS'}")
-    print("   slowest figures (total = draw + PNG render): "
+    print("   slowest figures (total = build + JSON): "
           + ", ".join(f"{k} {t:.2f} ({d:.2f} + {t - d:.2f})" for t, d, k in per_fig[:5]))
     if profile:
         print("\n   hot spots of the analysis (cProfile, by own time):")

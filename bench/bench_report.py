@@ -1,8 +1,11 @@
-"""Benchmark of ``bag_to_report``: analysis time against figure rendering time, on the sample bag.
+"""Benchmark of ``bag_to_report``'s report: analysis time against figure building and the page, on the
+sample bag.
 
-Run: ``python bench/bench_report.py [BAG]`` (default ``bags/sample_lmp1/bag``; without it, a 120 s demo
-bag is written to a temporary folder). Prints the seconds of each stage (read, pipeline, laps, each
-figure, the page, results.csv, summary.json, results bag) and the analysis / rendering split. The
+Run: ``python bench/bench_report.py [BAG] [--browser]`` (default ``bags/sample_lmp1/bag``; without it, a
+120 s demo bag is written to a temporary folder). Prints the seconds of each stage (read, pipeline, laps),
+of building each figure section (numpy to plotly.js specification) and writing it as JSON, the whole page
+and its size, the data outputs (results.csv, summary.json, results bag) and, with ``--browser``, the time
+headless Chromium takes to load the page and draw every figure (``#all``) against an empty page. The
 machine is shared: compare figures within one run.
 """
 
@@ -17,17 +20,32 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a check
 
 from suspension_analysis.io.contract import read_session  # noqa: E402
 from suspension_analysis.report.analysis import analyse_session  # noqa: E402
+from suspension_analysis.report.browser import check_page, find_chromium  # noqa: E402
 from suspension_analysis.report.demo import write_demo_bag  # noqa: E402
-from suspension_analysis.report.figures import FIGURES, Unavailable, render_png  # noqa: E402
 from suspension_analysis.report.html import report_html  # noqa: E402
 from suspension_analysis.report.models import load_models  # noqa: E402
 from suspension_analysis.report.outputs import write_csv, write_results_bag, write_summary  # noqa: E402
+from suspension_analysis.report.plots import FIGURES  # noqa: E402
+from suspension_analysis.report.plots.base import Unavailable, plot_json, plotly_js  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def browser_seconds(page: Path, work: Path) -> tuple[float, float, dict[str, object]]:
+    """(seconds to load and draw ``page`` in headless Chromium, seconds for an empty page, the check)."""
+    empty = work / "empty.html"
+    empty.write_text("<!DOCTYPE html><html><head></head><body></body></html>", encoding="utf-8")
+    t0 = time.perf_counter()
+    check_page(empty, work)
+    t_empty = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    result = check_page(page, work)
+    return time.perf_counter() - t0, t_empty, result
+
+
 def main() -> None:
-    bag = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "bags" / "sample_lmp1" / "bag"
+    args = [x for x in sys.argv[1:] if not x.startswith("--")]
+    bag = Path(args[0]) if args else ROOT / "bags" / "sample_lmp1" / "bag"
     with tempfile.TemporaryDirectory() as tmp:
         if not bag.exists():
             print(f"{bag} not found: writing a 120 s demo bag")
@@ -45,19 +63,25 @@ def main() -> None:
         for k, v in a.timings_s.items():
             print(f"  {k:<23s} {v:7.3f} s")
         analysis = t_read + sum(a.timings_s.values())
-        render = 0.0
+        build = 0.0
+        data_bytes = 0
         for spec in FIGURES:
             t0 = time.perf_counter()
             try:
-                render_png(spec.draw(a))
-            except Unavailable:
+                text = "".join(plot_json(p) for p in spec.build(a))
+            except Unavailable as why:
+                print(f"  figure {spec.key:<16s}   unavailable: {why}")
                 continue
             dt = time.perf_counter() - t0
-            render += dt
-            print(f"  figure {spec.key:<16s} {dt:7.3f} s")
+            build += dt
+            data_bytes += len(text)
+            print(f"  figure {spec.key:<16s} {dt:7.3f} s  {len(text) / 1e3:8.1f} kB")
+        plotly_js()  # read once, as the first page of a process does
         t0 = time.perf_counter()
-        report_html(a)  # draws every figure again, plus the tables
+        html = report_html(a)  # builds every figure again, plus the tables
         page = time.perf_counter() - t0
+        path = out / "report.html"
+        path.write_text(html, encoding="utf-8")
         writes = {}
         for name, fn in (
             ("results.csv", lambda: write_csv(out / "results.csv", a.columns)),
@@ -68,10 +92,20 @@ def main() -> None:
             fn()
             writes[name] = time.perf_counter() - t0
             print(f"  write {name:<17s} {writes[name]:7.3f} s")
+        size = path.stat().st_size
         print(f"analysis (read + pipeline + laps): {analysis:7.3f} s  ({n / analysis:,.0f} samples/s)")
-        print(f"figure rendering (all figures):    {render:7.3f} s  (whole page with tables {page:.3f} s)")
+        print(f"figure building (all figures):     {build:7.3f} s  (whole page with tables {page:.3f} s)")
+        print(f"page size:                         {size / 1e6:7.2f} MB  (figure data {data_bytes / 1e6:.2f} MB, "
+              f"plotly.js {len(plotly_js()) / 1e6:.2f} MB)")
         print(f"writing the data outputs:          {sum(writes.values()):7.3f} s")
-        print(f"rendering / analysis:              {render / analysis:7.2f}")
+        print(f"figures / analysis:                {build / analysis:7.2f}")
+        if "--browser" in sys.argv:
+            if find_chromium() is None:
+                print("chromium not installed: no browser timing (scripts/setup.sh --with-browser)")
+                return
+            t_page, t_empty, result = browser_seconds(path, Path(tmp))
+            print(f"chromium, load and draw every figure: {t_page:7.3f} s (an empty page {t_empty:.3f} s; "
+                  f"{result['plots_drawn']}/{result['plots']} figures drawn, errors {result['errors']})")
 
 
 if __name__ == "__main__":

@@ -303,8 +303,8 @@ def balance(a: SessionAnalysis) -> list[Plot]:
                          "y": means * DEG_PER_RAD, "marker": {"color": colour}, "legendgroup": f"lap{lap.number}",
                          "texttemplate": "%{y:.2f}", "textposition": "outside"})
     if bars:
-        plots.append(Plot(bars, titled({"barmode": "group", "hovermode": "closest"}, xaxis="corner phase",
-                                       yaxis="mean understeer [deg]"), height_px=320))
+        layout = {"barmode": "group", "hovermode": "closest", "xaxis": {**AXIS, "type": "category"}}
+        plots.append(Plot(bars, titled(layout, xaxis="corner phase", yaxis="mean understeer [deg]"), height_px=320))
 
     s = slice(best.start_index, best.end_index) if best else slice(None)
     x = a.lap_distance_m[s] if best else a.distance_m
