@@ -154,10 +154,10 @@ def hot_spots(fn: Any, top: int = 15) -> str:
 
 
 def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
-    from suspension_analysis.report.plots import FIGURES
-    from suspension_analysis.report.plots.base import Unavailable, plot_json
     from suspension_analysis.report.html import report_html
     from suspension_analysis.report.outputs import write_outputs
+    from suspension_analysis.report.plots import FIGURES
+    from suspension_analysis.report.plots.base import Unavailable, plot_json
 
     size_mb = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
     # Interleaved (plain, analysis) pairs: the machine's speed drifts between runs (plain alone ranged

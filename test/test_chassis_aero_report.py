@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from suspension_analysis.chassis.vehicle import Vehicle, load_vehicle
-from suspension_analysis.report import figures
 from suspension_analysis.report.analysis import SessionAnalysis, analyse_session
 from suspension_analysis.report.outputs import summary_dict
 from suspension_analysis.sim.session import SessionConfig, simulate_session
@@ -29,7 +28,7 @@ def _analyse(sim: object, vehicle: Vehicle) -> SessionAnalysis:
     return analyse_session(sim.session, Path("sim.mcap"), vehicle, tf, tr, paths)  # type: ignore[attr-defined]
 
 
-def test_right_vehicle_file_no_warning_and_the_figure(sim: object) -> None:
+def test_right_vehicle_file_no_warning(sim: object) -> None:
     veh = load_vehicle()
     a = _analyse(sim, veh)
     s = summary_dict(a)
@@ -41,9 +40,6 @@ def test_right_vehicle_file_no_warning_and_the_figure(sim: object) -> None:
     assert fit["identified"]["drag_height"] is False
     assert not any("aero from the potentiometers" in w for w in s["warnings"])
     assert s["session"]["potentiometer_offset_source"] == "aero_fit"
-    fig = figures.fig_aero(a)
-    assert len(fig.axes) >= 4
-    figures.plt.close(fig)
 
 
 def test_wrong_cza_in_the_vehicle_file_is_found_and_warned(sim: object) -> None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -18,7 +19,6 @@ import pytest
 
 from suspension_analysis.io import TopicStream, read_bag, read_session, write_bag, write_input_bag
 from suspension_analysis.io.contract import fix_stream, imu_stream
-from suspension_analysis.report.browser import check_page, find_chromium
 from suspension_analysis.report.demo import demo_session
 from test.helpers.paths import ROOT, missing_data
 from test.helpers.ros import node_env
@@ -152,24 +152,11 @@ def test_report_is_self_contained_with_the_header(report: Path) -> None:
     page = (report / "report.html").read_text()
     for text in ("LMP1 prototype", "lmp1_tyre.tir", "2026-05-28", "Lap times", "Key numbers per lap"):
         assert text in page
-    assert "http://" not in page and "https://" not in page and "<script" not in page
-    assert page.count('<img class="figure"') >= 13  # every figure with data (the rear tyre = the front)
-    assert page.count("data:image/png;base64,") == page.count("<img")
-
-
-@pytest.mark.skipif(find_chromium() is None, reason="chromium not installed (needed for the browser test)")
-def test_report_renders_every_figure_in_headless_chromium(report: Path, tmp_path: Path) -> None:
-    result = check_page(report / "report.html", tmp_path)
-    assert result["errors"] == []
-    assert result["images"] >= 13
-    assert result["rendered"] == result["images"], result["broken"]
-    # The check itself can fail: a page with an undecodable image is caught.
-    bad = tmp_path / "bad.html"
-    bad.write_text(
-        '<!DOCTYPE html><html><head></head><body><img alt="x" src="data:image/png;base64,AAAA"></body></html>'
-    )
-    flagged = check_page(bad, tmp_path)
-    assert flagged["rendered"] == 0 and flagged["broken"] == ["x"]
+    # Nothing is fetched at view time: no external script, style sheet, frame or image (plotly.js itself
+    # is embedded; its text names web addresses it never loads here).
+    assert not re.search(r'<(script|img|iframe)[^>]*\ssrc=|<link[^>]*\shref=', page)
+    assert page.count('<div class="plot"') >= 10  # interactive figures (drawn: test_report_browser.py)
+    assert "<img" not in page[page.index("</head>"):]
 
 
 @pytest.fixture(scope="module")

@@ -246,7 +246,7 @@ def test_mf62_vertical_terms_change_only_the_radius(mf62: TyreModel) -> None:
 def test_blank_file_drives_the_report_tyre_figures_and_corner_slips(blank_model: TyreModel) -> None:
     """What the report computes from a tyre (corner slips, the tyre figures' curves) needs only forces."""
     from suspension_analysis.chassis.slip import invert_slip
-    from suspension_analysis.report.figures import _tyre_figure
+    from suspension_analysis.tyre import curves
 
     rng = np.random.default_rng(5)
     n = 30
@@ -261,8 +261,14 @@ def test_blank_file_drives_the_report_tyre_figures_and_corner_slips(blank_model:
     np.testing.assert_allclose(out.slip_ratio, kappa, atol=1e-6)
     np.testing.assert_allclose(out.slip_angle_rad, -alpha, atol=1e-6)  # contract sign = -MF sign
     assert np.all(np.isfinite(out.grip_utilisation)) and np.all(np.isfinite(out.slip_angle_std_rad))
-    fig = _tyre_figure(blank_model, 4000.0, "front")
-    assert len(fig.axes) >= 4
+    # The curves the report's tyre figure draws, all finite.
+    for sweep in (curves.fx_kappa(blank_model, 4000.0), curves.fy_alpha(blank_model, 4000.0),
+                  curves.load_sweep(blank_model)):
+        assert np.all(np.isfinite(sweep.fx_n)) and np.all(np.isfinite(sweep.fy_n))
+    st = curves.stiffness_vs_load(blank_model)
+    assert np.all(np.isfinite(st.cornering_stiffness_n_per_rad)) and np.all(np.isfinite(st.longitudinal_stiffness_n))
+    el = curves.friction_ellipse(blank_model, 4000.0)
+    assert np.all(np.isfinite(el.fx_n)) and np.all(np.isfinite(el.fy_n)) and np.ptp(el.fy_n) > 0
 
 
 # ---------------------------------------------------------------- MF 5.2 / PAC2002 (FITTYP 6, 21)

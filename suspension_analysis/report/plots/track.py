@@ -24,8 +24,8 @@ from suspension_analysis.chassis.balance import BALANCE_OVERSTEER, BALANCE_UNDER
 from suspension_analysis.report.delta import time_delta
 from suspension_analysis.report.plots.base import (
     AXIS,
-    G,
     KMH_PER_MPS,
+    G,
     Plot,
     PlotSpec,
     Unavailable,

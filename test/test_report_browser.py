@@ -1,0 +1,99 @@
+"""The report of the bundled sample bag in real headless Chromium: every interactive figure is drawn with
+plotly's SVG, no error reaches the console, and (with
+``SUSPENSION_SCREENSHOT_DIR`` set, see ``scripts/screenshots.sh``) the README's screenshot is written.
+
+Chromium comes from ``scripts/setup.sh --with-browser``; without it the tests skip, except under
+``CI=true`` where a missing browser is a failure.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from suspension_analysis.report.browser import check_page, find_chromium, screenshot
+from test.helpers.paths import ROOT, missing_data
+from test.helpers.ros import node_env
+
+SAMPLE = ROOT / "bags" / "sample_lmp1" / "bag"
+MIN_PLOTS = 10
+"""Figures the track and lap sections alone put on the sample's page (the chassis and tyre ones add more)."""
+
+
+@pytest.fixture(scope="module")
+def chromium() -> Path:
+    exe = find_chromium()
+    if exe is None:
+        missing_data("chromium not installed (scripts/setup.sh --with-browser)")
+    return exe
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``bag_to_report`` on the sample bag, run as a user would (a subprocess)."""
+    if not (SAMPLE / "metadata.yaml").is_file():
+        missing_data(f"sample bag not found at {SAMPLE}")
+    out = tmp_path_factory.mktemp("browser") / "out"
+    proc = subprocess.run([sys.executable, "-m", "suspension_analysis.report.cli", str(SAMPLE), "--out", str(out)],
+                          cwd=ROOT, env=node_env(), capture_output=True, text=True, timeout=300, check=False)
+    assert proc.returncode == 0, proc.stderr
+    return out / "report.html"
+
+
+def test_every_figure_is_drawn_without_console_errors(chromium: Path, report: Path, tmp_path: Path) -> None:
+    page = report.read_text(encoding="utf-8")
+    on_page = page.count('<div class="plot"')
+    tick = time.perf_counter()
+    result = check_page(report, tmp_path)
+    took = time.perf_counter() - tick
+    assert result["errors"] == []
+    assert result["plots"] == on_page >= MIN_PLOTS
+    assert result["plots_drawn"] == result["plots"]  # each has plotly's svg.main-svg
+    assert all(n > 0 for n in result["traces"])  # and holds its traces
+    assert result["images"] == 0  # no static images left
+    print(f"chromium drew {result['plots']} figures in {took:.1f} s (page load included)")
+
+
+def test_the_check_fails_on_a_broken_figure(chromium: Path, tmp_path: Path) -> None:
+    """A figure whose data is not valid JSON is neither drawn nor silent: the check can fail."""
+    from suspension_analysis.report.plots.base import PLOT_CSS, Plot, page_scripts, plot_html
+
+    good = plot_html(Plot([{"type": "scatter", "x": [0.0, 1.0], "y": [1.0, 2.0]}]), "good")
+    bad = ('<div class="plot" id="bad" style="height:200px"></div>'
+           '<script type="application/json" id="bad-spec">{</script>')
+    path = tmp_path / "broken.html"
+    path.write_text(f'<!DOCTYPE html><html><head><meta charset="utf-8"><style>{PLOT_CSS}</style>{page_scripts()}'
+                    f"</head><body>{good}{bad}</body></html>", encoding="utf-8")
+    result = check_page(path, tmp_path)
+    assert result["plots"] == 2
+    assert result["plots_drawn"] == 1
+    assert result["errors"], "the JSON error must be reported"
+
+
+FIGURES_FIRST = ("<style>body>h2,body>h3,body>dl,body>div.banner,body>table,body>p,body>section:not(.fig)"
+                 "{display:none}</style>")
+"""Injected into the screenshot's copy of the page: the title, navigation bar, header and the figures only
+(the README shows the interactive part). Named elements only: plotly measures text in an element of its
+own under ``<body>``, which must stay displayed."""
+
+
+def test_screenshot_for_the_readme(chromium: Path, report: Path, tmp_path: Path) -> None:
+    """Writes ``report.png`` (title, header, track map, laps by distance) when SUSPENSION_SCREENSHOT_DIR
+    is set."""
+    target = os.environ.get("SUSPENSION_SCREENSHOT_DIR")
+    if not target:
+        pytest.skip("SUSPENSION_SCREENSHOT_DIR not set (scripts/screenshots.sh sets it)")
+    folder = Path(target) if Path(target).is_absolute() else ROOT / target
+    folder.mkdir(parents=True, exist_ok=True)
+    copy = tmp_path / "report_figures.html"
+    copy.write_text(report.read_text(encoding="utf-8").replace("</head>", FIGURES_FIRST + "</head>", 1),
+                    encoding="utf-8")
+    png = screenshot(copy.resolve().as_uri() + "#all", folder / "report.png", width=1300, height=1500,
+                     budget_ms=8000)
+    data = png.read_bytes()
+    assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 50_000  # a drawn page, not a blank one
