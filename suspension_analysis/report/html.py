@@ -182,6 +182,7 @@ def lap_table_html(a: SessionAnalysis) -> str:
                 fmt(n["start_s"], 2),
                 f"{t:.3f}",
                 f"{t - best.time_s:+.3f}",
+                fmt(n["speed_max_mps"], 1, 3.6),
                 fmt(n["speed_max_mps"], 1),
                 fmt(n["understeer_s"], 1),
                 fmt(n["oversteer_s"], 1),
@@ -189,7 +190,8 @@ def lap_table_html(a: SessionAnalysis) -> str:
         )
         cls.append("best" if n["lap"] == best.number else "")
     return _table(
-        ["lap", "start [s]", "time [s]", "Δ best [s]", "max speed [m/s]", "understeer [s]", "oversteer [s]"],
+        ["lap", "start [s]", "time [s]", "Δ best [s]", "max speed [km/h]", "max speed [m/s]",
+         "transient yaw flag: understeer [s]", "transient yaw flag: oversteer [s]"],
         rows,
         cls,
     )
