@@ -1,5 +1,5 @@
 """The report of the bundled sample bag in real headless Chromium: every interactive figure is drawn with
-plotly's SVG, no error reaches the console, and (with
+plotly's SVG, no error reaches the console, the lap overlay's channel menu swaps the lap lines, and (with
 ``SUSPENSION_SCREENSHOT_DIR`` set, see ``scripts/screenshots.sh``) the README's screenshot is written.
 
 Chromium comes from ``scripts/setup.sh --with-browser``; without it the tests skip, except under
@@ -8,7 +8,9 @@ Chromium comes from ``scripts/setup.sh --with-browser``; without it the tests sk
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -16,7 +18,10 @@ from pathlib import Path
 
 import pytest
 
-from suspension_analysis.report.browser import check_page, find_chromium, screenshot
+from suspension_analysis.report.analysis import analyse_bag
+from suspension_analysis.report.browser import check_page, dump_dom, find_chromium, screenshot
+from suspension_analysis.report.plots import track
+from suspension_analysis.report.plots.base import PLOT_CSS, Plot, page_scripts, plot_html, plot_json
 from test.helpers.paths import ROOT, missing_data
 from test.helpers.ros import node_env
 
@@ -61,8 +66,6 @@ def test_every_figure_is_drawn_without_console_errors(chromium: Path, report: Pa
 
 def test_the_check_fails_on_a_broken_figure(chromium: Path, tmp_path: Path) -> None:
     """A figure whose data is not valid JSON is neither drawn nor silent: the check can fail."""
-    from suspension_analysis.report.plots.base import PLOT_CSS, Plot, page_scripts, plot_html
-
     good = plot_html(Plot([{"type": "scatter", "x": [0.0, 1.0], "y": [1.0, 2.0]}]), "good")
     bad = ('<div class="plot" id="bad" style="height:200px"></div>'
            '<script type="application/json" id="bad-spec">{</script>')
@@ -97,3 +100,47 @@ def test_screenshot_for_the_readme(chromium: Path, report: Path, tmp_path: Path)
                      budget_ms=8000)
     data = png.read_bytes()
     assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 50_000  # a drawn page, not a blank one
+
+
+MENU_SCRIPT = """<script>
+document.addEventListener("DOMContentLoaded", function () {
+  var div = document.getElementById("laps-0");
+  function pick() {
+    if (div.getAttribute("data-rendered") !== "1") { setTimeout(pick, 50); return; }
+    var menu = div.layout.updatemenus[0].buttons, i = menu.length - 1, args = menu[i].args;
+    Plotly.update(div, args[0], args[1], args[2]).then(function () {
+      var out = document.createElement("pre");
+      out.id = "menu-check";
+      out.textContent = JSON.stringify({label: menu[i].label, title: div._fullLayout.yaxis.title.text,
+        y: div.data.map(function (t) { return Array.prototype.slice.call(t.y, 0, 3); }),
+        traces: div.data.length});
+      document.body.appendChild(out);
+    });
+  }
+  pick();
+});
+</script>"""
+"""Picks the last item of the lap overlay's channel menu the way plotly's dropdown does (``Plotly.update``
+with the item's arguments) and writes what the figure then shows."""
+
+
+def test_channel_menu_swaps_the_lap_lines_in_plotly(chromium: Path, tmp_path: Path) -> None:
+    if not (SAMPLE / "metadata.yaml").is_file():
+        missing_data(f"sample bag not found at {SAMPLE}")
+    a = analyse_bag(SAMPLE)
+    (plot,) = track.laps_by_distance(a)
+    spec = json.loads(plot_json(plot))
+    last = spec["layout"]["updatemenus"][0]["buttons"][-1]
+    page = tmp_path / "menu.html"
+    page.write_text(f'<!DOCTYPE html><html><head><meta charset="utf-8"><style>{PLOT_CSS}</style>{page_scripts()}'
+                    f"{MENU_SCRIPT}</head><body>{plot_html(plot, 'laps-0')}</body></html>", encoding="utf-8")
+    dom = dump_dom(page.resolve().as_uri() + "#all", 8000)
+    m = re.search(r'<pre id="menu-check">(.*?)</pre>', dom, re.S)
+    assert m is not None, "the menu item was not applied"
+    got = json.loads(m.group(1).replace("&quot;", '"'))
+    assert got["title"] == got["label"] == last["label"]
+    assert got["traces"] == 2 * len(a.laps)  # the delta lines stay
+    for i in range(len(a.laps)):  # the lap lines now hold the picked channel
+        assert got["y"][i] == last["args"][0]["y"][i][:3]
+    delta = [t for t in spec["data"] if t.get("xaxis") == "x2"]
+    assert got["y"][len(a.laps)] == delta[0]["y"][:3]
