@@ -36,11 +36,11 @@ td.l,th.l{text-align:left}
 .head{display:grid;grid-template-columns:max-content auto;gap:2px 14px;font-size:0.95em}
 .head dt{font-weight:600}.head dd{margin:0}
 .sw{display:inline-block;width:12px;height:12px;margin:0 4px 0 10px;vertical-align:-1px;border-radius:2px}
-nav.bar{position:sticky;top:0;z-index:10;background:#fafafa;border-bottom:1px solid #ddd;padding:6px 0;
-margin:0 -16px;padding-left:16px;font-size:0.85em;line-height:1.8}
-nav.bar a{margin-right:12px;white-space:nowrap;color:#0b5394;text-decoration:none}
+nav.bar{position:sticky;top:0;z-index:10;background:#fafafa;border-bottom:1px solid #ddd;padding:6px 16px;
+margin:0 -16px;font-size:0.85em;line-height:1.8}
+nav.bar a{display:inline-block;margin-right:12px;white-space:nowrap;color:#0b5394;text-decoration:none}
 nav.bar a:hover{text-decoration:underline}
-section.fig{scroll-margin-top:44px}
+h2[id],section.fig{scroll-margin-top:96px}
 figure{margin:8px 0}figcaption{font-size:0.85em;color:#444}
 .best{background:#e8f6e8;font-weight:600}
 """
