@@ -22,10 +22,11 @@ from scipy.spatial.transform import Rotation
 
 from suspension_analysis.report import html as report_page
 from suspension_analysis.report.analysis import SessionAnalysis, analyse_bag
+from suspension_analysis.report.cli import lap_time_text
 from suspension_analysis.report.corners import TrackCorner
 from suspension_analysis.report.plots import FIGURES, track
 from suspension_analysis.report.plots.base import G, Plot, PlotSpec, Unavailable, plot_json
-from suspension_analysis.report.style import VIRIDIS, lap_colours
+from suspension_analysis.report.style import BEST_LAP_COLOUR, VIRIDIS, lap_colours
 from test.helpers.paths import ROOT, missing_data
 
 SAMPLE = ROOT / "bags" / "sample_lmp1" / "bag"
@@ -214,9 +215,23 @@ def test_every_track_section_builds_with_units_on_its_axes(a: SessionAnalysis) -
 
 def test_lap_colours_follow_viridis() -> None:
     assert lap_colours(1) == [VIRIDIS[0]]
-    five = lap_colours(5)
-    assert five[0] == VIRIDIS[0] and len(set(five)) == 5
-    assert lap_colours(2)[1] != VIRIDIS[-1]  # the pale end is left out
+    assert lap_colours(2) == [VIRIDIS[0], VIRIDIS[-1]]
+    nine = lap_colours(9)
+    assert nine == list(VIRIDIS)
+    assert len(set(lap_colours(5))) == 5
+
+
+def test_best_lap_is_dark_and_the_others_viridis(a: SessionAnalysis) -> None:
+    fig = only(track.laps_by_distance(a))
+    best = a.best_lap()
+    assert best is not None
+    colours = lap_colours(len(a.laps))
+    for i, lap in enumerate(a.laps):
+        trace = fig["data"][i]
+        is_best = lap.number == best.number
+        assert trace["line"]["color"] == (BEST_LAP_COLOUR if is_best else colours[i])
+        assert trace["opacity"] == (1.0 if is_best else track.OTHER_OPACITY)
+        assert trace["name"] == f"lap {lap.number} ({lap_time_text(lap.time_s)})" + (" best" if is_best else "")
 
 
 def test_page_draws_each_section_or_says_why_in_its_place(a: SessionAnalysis, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -1,8 +1,7 @@
-"""Colours and names shared by the report's figures and tables and the live view (numpy only)."""
+"""Colours and names shared by the report's figures and tables and the live view (no imports beyond the
+package's corner names)."""
 
 from __future__ import annotations
-
-import numpy as np
 
 from suspension_analysis import CORNER_SUFFIXES, CORNERS
 
@@ -16,17 +15,18 @@ CORNER_LABELS: dict[str, str] = {s: n.replace("_", " ") for s, n in zip(CORNER_S
 BALANCE_COLOURS: dict[str, str] = {"neutral": "#BBBBBB", "understeer": "#56B4E9", "oversteer": "#CC79A7"}
 """Colour of each balance state (track map, yaw-moment shading)."""
 
-VIRIDIS: tuple[str, ...] = ("#440154", "#3b528b", "#21918c", "#5ec962", "#fde725")
-"""Stops of matplotlib's viridis at 0, 1/4, 1/2, 3/4 and 1 (perceptually uniform, colour-blind safe)."""
+VIRIDIS: tuple[str, ...] = ("#440154", "#482878", "#3e4989", "#31688e", "#26828e", "#1f9e89", "#35b779", "#6ece58",
+                           "#b5de2b")
+"""matplotlib's viridis from 0 to 0.9 in nine steps (perceptually uniform, colour-blind safe; the pale
+yellow end is left out, hard to read on white)."""
+
+BEST_LAP_COLOUR = "#111111"
+"""The best lap is drawn near-black and thick in every lap overlay; the other laps along :data:`VIRIDIS`."""
 
 
 def lap_colours(n: int) -> list[str]:
-    """``n`` colours in lap order along viridis (first lap dark purple, last yellow-green), as ``#rrggbb``.
-
-    Linear interpolation in RGB between the :data:`VIRIDIS` stops; the last stop is left out above
-    one lap (pale yellow is hard to read on white), so laps run from 0 to 0.85 of the scale."""
-    stops = np.array([[int(c[i : i + 2], 16) for i in (1, 3, 5)] for c in VIRIDIS], np.float64)
-    where = np.zeros(1) if n <= 1 else np.linspace(0.0, 0.85, n)
-    pos = np.linspace(0.0, 1.0, len(VIRIDIS))
-    rgb = np.stack([np.interp(where, pos, stops[:, k]) for k in range(3)], axis=1)
-    return ["#{:02x}{:02x}{:02x}".format(*(int(round(v)) for v in row)) for row in rgb]
+    """``n`` colours in lap order along :data:`VIRIDIS` (first lap dark purple, last yellow-green): the
+    nearest of its steps to ``i / (n - 1)`` of the way along."""
+    if n <= 1:
+        return [VIRIDIS[0]] * n
+    return [VIRIDIS[round(i * (len(VIRIDIS) - 1) / (n - 1))] for i in range(n)]

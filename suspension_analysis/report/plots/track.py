@@ -21,6 +21,7 @@ from scipy.spatial.transform import Rotation
 
 from suspension_analysis import CORNER_SUFFIXES
 from suspension_analysis.chassis.balance import BALANCE_OVERSTEER, BALANCE_UNDERSTEER, PHASE_NAMES, phase_understeer
+from suspension_analysis.report.cli import lap_time_text
 from suspension_analysis.report.delta import time_delta
 from suspension_analysis.report.plots.base import (
     AXIS,
@@ -37,7 +38,7 @@ from suspension_analysis.report.plots.base import (
     stride,
     titled,
 )
-from suspension_analysis.report.style import BALANCE_COLOURS, CORNER_LABELS, lap_colours
+from suspension_analysis.report.style import BALANCE_COLOURS, BEST_LAP_COLOUR, CORNER_LABELS, lap_colours
 
 if TYPE_CHECKING:
     from suspension_analysis.report.analysis import SessionAnalysis
@@ -54,8 +55,10 @@ TRACK_POINTS = 6_000
 """Samples of the speed-coloured track map (evenly strided: a map ~700 px wide shows no more)."""
 GPS_POINTS = 3_000
 """Raw GPS fixes drawn (evenly strided)."""
-BEST_WIDTH = 2.6
-OTHER_WIDTH = 1.1
+BEST_WIDTH = 2.2
+OTHER_WIDTH = 1.0
+OTHER_OPACITY = 0.65
+"""Laps other than the best are thin and a little transparent: the best lap reads on top of them."""
 SPEED_SCALE: list[list[Any]] = [[0.0, "#0d0887"], [0.25, "#7e03a8"], [0.5, "#cc4778"], [0.75, "#f89540"],
                                  [1.0, "#f0f921"]]
 """Colour scale of speed: matplotlib's plasma (perceptually uniform, readable in grey; plotly.js has no
@@ -93,13 +96,18 @@ def position_at(a: SessionAnalysis, lap: Lap, distance_m: npt.ArrayLike) -> tupl
 
 
 def _lap_name(lap: Lap, best: Lap) -> str:
-    return f"lap {lap.number} ({lap.time_s:.3f} s)" + (" best" if lap.number == best.number else "")
+    return f"lap {lap.number} ({lap_time_text(lap.time_s)})" + (" best" if lap.number == best.number else "")
 
 
 def _lap_style(laps: list[Lap], best: Lap) -> list[tuple[str, float]]:
-    """(colour, line width) of each lap: laps in viridis order, the best lap thick."""
+    """(colour, line width) of each lap: the best lap near-black and thick, the others along viridis."""
     colours = lap_colours(len(laps))
-    return [(c, BEST_WIDTH if lap.number == best.number else OTHER_WIDTH) for c, lap in zip(colours, laps, strict=True)]
+    return [(BEST_LAP_COLOUR, BEST_WIDTH) if lap.number == best.number else (c, OTHER_WIDTH)
+            for c, lap in zip(colours, laps, strict=True)]
+
+
+def _opacity(lap: Lap, best: Lap) -> float:
+    return 1.0 if lap.number == best.number else OTHER_OPACITY
 
 
 def corner_annotations(corners: list[TrackCorner], xref: str = "x") -> list[dict[str, Any]]:
@@ -209,10 +217,11 @@ def laps_by_distance(a: SessionAnalysis) -> list[Plot]:
     data: list[dict[str, Any]] = []
     for i, (lap, (colour, width)) in enumerate(zip(laps, styles, strict=True)):  # channel lines
         data.append(line(per_channel[0][0][i], per_channel[0][1][i], _lap_name(lap, best), colour, width=width,
-                         reduce=False, legendgroup=f"lap{lap.number}"))
+                         reduce=False, legendgroup=f"lap{lap.number}", opacity=_opacity(lap, best)))
     for lap, (colour, width) in zip(laps, styles, strict=True):  # delta lines, second row
         grid, delta = time_delta(a.lap_distance_m, c["t_s"], lap, best)
         data.append(line(grid, delta, _lap_name(lap, best), colour, width=width, legendgroup=f"lap{lap.number}",
+                         opacity=_opacity(lap, best),
                          showlegend=False, xaxis="x2", yaxis="y2", hovertemplate="%{y:+.3f} s"))
     lap_traces = list(range(len(laps)))
     buttons = [
@@ -281,7 +290,7 @@ def balance(a: SessionAnalysis) -> list[Plot]:
         for lap, (colour, width) in zip(a.laps, _lap_style(a.laps, best), strict=True):
             s = slice(lap.start_index, lap.end_index)
             data.append(line(a.lap_distance_m[s], c["understeer_rad"][s] * DEG_PER_RAD, _lap_name(lap, best),
-                             colour, width=width, legendgroup=f"lap{lap.number}"))
+                             colour, width=width, legendgroup=f"lap{lap.number}", opacity=_opacity(lap, best)))
         x_title = "lap distance [m]"
     else:
         data = [line(a.distance_m, c["understeer_rad"] * DEG_PER_RAD, "session", "#333")]
