@@ -11,7 +11,7 @@ machine is shared: compare figures within one run.
 
 from __future__ import annotations
 
-import resource
+import os
 import sys
 import tempfile
 import time
@@ -32,26 +32,17 @@ from suspension_analysis.report.plots.base import Unavailable, plot_json, plotly
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _children_cpu_s() -> float:
-    use = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return use.ru_utime + use.ru_stime
-
-
-def browser_seconds(page: Path, work: Path) -> tuple[tuple[float, float], tuple[float, float], dict[str, object]]:
-    """Headless Chromium loading ``page`` and drawing every figure: ((wall s, CPU s of Chromium's
-    processes), the same for an empty page, the check's result). The CPU seconds hold on a loaded
-    machine, where the wall time grows with the other processes."""
+def browser_seconds(page: Path, work: Path) -> tuple[float, float, dict[str, object]]:
+    """(wall seconds for headless Chromium to load ``page`` and draw every figure, the same for an empty
+    page: Chromium's own start and stop, the check's result)."""
     empty = work / "empty.html"
     empty.write_text("<!DOCTYPE html><html><head></head><body></body></html>", encoding="utf-8")
-
-    def timed(path: Path) -> tuple[tuple[float, float], dict[str, object]]:
-        cpu, t0 = _children_cpu_s(), time.perf_counter()
-        result = check_page(path, work)
-        return (time.perf_counter() - t0, _children_cpu_s() - cpu), result
-
-    full, result = timed(page)
-    blank, _ = timed(empty)
-    return full, blank, result
+    t0 = time.perf_counter()
+    result = check_page(page, work)
+    full = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    check_page(empty, work)
+    return full, time.perf_counter() - t0, result
 
 
 def main() -> None:
@@ -114,10 +105,11 @@ def main() -> None:
             if find_chromium() is None:
                 print("chromium not installed: no browser timing (scripts/setup.sh --with-browser)")
                 return
-            (wall, cpu), (wall0, cpu0), result = browser_seconds(path, Path(tmp))
-            print(f"chromium, load and draw every figure: {wall:7.3f} s wall, {cpu:.3f} s CPU (an empty page "
-                  f"{wall0:.3f} s wall, {cpu0:.3f} s CPU; {result['plots_drawn']}/{result['plots']} figures drawn, "
-                  f"errors {result['errors']})")
+            wall, wall0, result = browser_seconds(path, Path(tmp))
+            load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+            print(f"chromium, load and draw every figure: {wall:7.3f} s (an empty page {wall0:.3f} s; "
+                  f"{result['plots_drawn']}/{result['plots']} figures drawn, errors {result['errors']}; "
+                  f"load average {load:.1f} on {os.cpu_count()} CPUs)")
 
 
 if __name__ == "__main__":

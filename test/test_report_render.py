@@ -259,7 +259,7 @@ def test_page_draws_each_section_or_says_why_in_its_place(a: SessionAnalysis, mo
     head = page[: page.index("</head>")]
     assert "Plotly" in head and "suspensionPlots" in head  # plotly.js and the drawing code, embedded
     body = page[page.index("</head>"):]
-    assert "<img" not in body and "data:image/png" not in body  # no static images left
+    assert "<img" not in body and "data:image/png" not in body  # no static images
 
 
 def test_registry_pages_every_section_once() -> None:
