@@ -86,12 +86,10 @@ own under ``<body>``, which must stay displayed."""
 
 
 def test_screenshot_for_the_readme(chromium: Path, report: Path, tmp_path: Path) -> None:
-    """Writes ``report.png`` (title, header, track map, laps by distance) when SUSPENSION_SCREENSHOT_DIR
-    is set."""
+    """Writes ``report.png`` (title, header, track map, laps by distance) into SUSPENSION_SCREENSHOT_DIR
+    when it is set (scripts/screenshots.sh: the README's), else into the test's own folder."""
     target = os.environ.get("SUSPENSION_SCREENSHOT_DIR")
-    if not target:
-        pytest.skip("SUSPENSION_SCREENSHOT_DIR not set (scripts/screenshots.sh sets it)")
-    folder = Path(target) if Path(target).is_absolute() else ROOT / target
+    folder = tmp_path / "shots" if not target else Path(target) if Path(target).is_absolute() else ROOT / target
     folder.mkdir(parents=True, exist_ok=True)
     copy = tmp_path / "report_figures.html"
     copy.write_text(report.read_text(encoding="utf-8").replace("</head>", FIGURES_FIRST + "</head>", 1),
