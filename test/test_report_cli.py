@@ -234,13 +234,6 @@ def test_success_prints_one_line_with_laps_best_lap_and_the_report(report: Path)
     assert lines[0].endswith(str(report / "report.html"))
 
 
-@pytest.mark.parametrize(("seconds", "text"), [(83.4567, "1:23.457"), (59.9996, "1:00.000"), (7.5, "0:07.500")])
-def test_lap_time_text_is_minutes_seconds_milliseconds(seconds: float, text: str) -> None:
-    from suspension_analysis.report.cli import lap_time_text
-
-    assert lap_time_text(seconds) == text
-
-
 def test_a_non_empty_output_folder_is_refused_unless_forced(bad_bags: dict[str, Path], tmp_path: Path) -> None:
     out = tmp_path / "out"
     out.mkdir()

@@ -212,13 +212,6 @@ def test_sector_times_sum_to_the_lap_and_give_the_theoretical_best() -> None:
             sector_times(ld, cols["t_s"], laps, length, bad)
 
 
-def test_lap_time_text() -> None:
-    assert lap_time_text(88.3404) == "1:28.340"
-    assert lap_time_text(59.9996) == "1:00.000"
-    assert lap_time_text(42.5) == "0:42.500"
-    assert lap_time_text(float("nan")) == "–"
-
-
 def test_sample_session_corners_tables_and_summary() -> None:
     from suspension_analysis.report.analysis import analyse_bag  # noqa: PLC0415
     from suspension_analysis.report.outputs import summary_dict  # noqa: PLC0415

@@ -26,7 +26,6 @@ baseline ``A``): ``B − A``.
 
 from __future__ import annotations
 
-import html
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -40,6 +39,8 @@ from suspension_analysis import CORNER_SUFFIXES, CORNERS
 from suspension_analysis.report.csvtext import format_rows
 from suspension_analysis.report.delta import lap_time_at
 from suspension_analysis.report.errors import ReportError
+from suspension_analysis.report.html import CSS as HTML_CSS
+from suspension_analysis.report.html import esc, fmt, table
 from suspension_analysis.report.plots.base import (
     PLOT_CSS,
     G,
@@ -186,9 +187,9 @@ def write_compare_files(out: Path, a: SessionAnalysis) -> list[Path]:
     """``best_lap.csv`` and ``transmissibility.csv`` in the report folder ``out`` (each when the
     session has what it holds); returns the paths written."""
     written: list[Path] = []
-    for name, table in ((BEST_LAP_FILE, best_lap_table(a)), (TRANSMISSIBILITY_FILE, transmissibility_table(a))):
-        if table is not None:
-            written.append(write_table(out / name, table))
+    for name, content in ((BEST_LAP_FILE, best_lap_table(a)), (TRANSMISSIBILITY_FILE, transmissibility_table(a))):
+        if content is not None:
+            written.append(write_table(out / name, content))
         else:  # a folder written over (--force) must not keep an earlier session's file
             (out / name).unlink(missing_ok=True)
     return written
@@ -379,62 +380,16 @@ def corner_numbers(s: Session) -> dict[int, dict[str, float]]:
 
 
 # ----------------------------------------------------------------------------------- page pieces
-CSS = """
-body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:0 auto;max-width:1400px;
-padding:0 16px 40px;color:#222;background:#fff}
-h1{font-size:1.5em;margin:16px 0 4px}h2{font-size:1.15em;margin:28px 0 6px;border-bottom:1px solid #ddd}
-h3{font-size:1em;margin:14px 0 4px}
-table{border-collapse:collapse;font-size:0.85em;margin:6px 0}
-th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}th{background:#f3f3f3}
-td.l,th.l{text-align:left}th.d,td.d{background:#f7f2e6}
-.unavailable{color:#777;font-style:italic}.caption{font-size:0.85em;color:#444;margin:2px 0 10px}
+CSS = (
+    HTML_CSS
+    + """
+h3{font-size:1em;margin:14px 0 4px}.caption{font-size:0.85em;color:#444;margin:2px 0 10px}
 .sw{display:inline-block;width:12px;height:12px;margin-right:5px;vertical-align:-1px;border-radius:2px}
-nav a{margin-right:10px;font-size:0.85em}.fastest{background:#e8f6e8;font-weight:600}
-.warning{background:#fff3cd;border:1px solid #e0a800;color:#6a4a00;padding:6px 10px}
+.fastest{background:#e8f6e8;font-weight:600}
+.warning{padding:6px 10px}
 """
-
-
-def esc(value: object) -> str:
-    return html.escape(str(value), quote=True)
-
-
-def fmt(x: object, digits: int = 2, scale: float = 1.0, signed: bool = False) -> str:
-    """A number for a table cell (``–`` for NaN/None/not a number)."""
-    if x is None or isinstance(x, bool):
-        return "–"
-    try:
-        f = float(x)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return esc(x)
-    if not math.isfinite(f):
-        return "–"
-    text = f"{f * scale:.{digits}f}"
-    if float(text) == 0.0:
-        return f"{0.0:.{digits}f}"  # a change that rounds to nothing reads 0.00, neither +0.00 nor -0.00
-    return f"{f * scale:+.{digits}f}" if signed else text
-
-
-def table(
-    head: Sequence[str],
-    rows: Sequence[Sequence[str]],
-    *,
-    left: int = 1,
-    row_class: Sequence[str] = (),
-    delta_from: int | None = None,
-) -> str:
-    """An HTML table (``head`` and cells are HTML); the first ``left`` columns left-aligned, the columns
-    from ``delta_from`` on marked as change columns."""
-
-    def cls(i: int) -> str:
-        names = (["l"] if i < left else []) + (["d"] if delta_from is not None and i >= delta_from else [])
-        return f' class="{" ".join(names)}"' if names else ""
-
-    h = "".join(f"<th{cls(i)}>{c}</th>" for i, c in enumerate(head))
-    body = []
-    for k, row in enumerate(rows):
-        rc = f' class="{row_class[k]}"' if k < len(row_class) and row_class[k] else ""
-        body.append(f"<tr{rc}>" + "".join(f"<td{cls(i)}>{c}</td>" for i, c in enumerate(row)) + "</tr>")
-    return f"<table><thead><tr>{h}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+)
+"""The report page's styles plus the index's own (session swatches, the fastest session's row)."""
 
 
 def _swatch(s: Session) -> str:

@@ -15,7 +15,7 @@ from typing import Any
 
 from suspension_analysis.report.analysis import SessionAnalysis
 from suspension_analysis.report.corners import ENTER_CURVATURE_PER_M
-from suspension_analysis.report.html import _table, fmt
+from suspension_analysis.report.html import fmt, table
 from suspension_analysis.report.units import KMH_PER_MPS, lap_time_text
 
 DEG = 180.0 / math.pi
@@ -75,18 +75,18 @@ def corners_html(a: SessionAnalysis) -> str:
     if steer:
         head.append("understeer angle, steer [deg]")
     head += ["peak Fz fl/fr/rl/rr [kN]", "min ride height fl/fr/rl/rr [mm]", "saturated fl/fr/rl/rr [s]"]
-    table = _table(head, rows, left=2)
+    best_table = table(head, rows, left=2)
     # Every lap's mean understeer per corner, the best lap highlighted.
     per_lap, cls = [], []
     for lap in a.laps:
         per_lap.append([str(lap.number), *(fmt(c["understeer_mean_rad"], 2, DEG) for c in laps[lap.number])])
         cls.append("best" if lap.number == best.number else "")
-    lap_table = _table(["lap", *(f"T{c.number}" for c in a.track_corners)], per_lap, cls)
+    lap_table = table(["lap", *(f"T{c.number}" for c in a.track_corners)], per_lap, cls)
     return (
         f"<p>Corners of the best lap (lap {best.number}) from the curvature of its racing line, numbered "
         "from the start/finish line; distances from the line. Understeer: front minus rear axle slip "
         "angle, time-weighted mean over the corner, + understeer in either direction.</p>"
-        f'<div style="overflow-x:auto">{table}</div><h3>Understeer per corner and lap [deg]</h3>{lap_table}'
+        f'<div style="overflow-x:auto">{best_table}</div><h3>Understeer per corner and lap [deg]</h3>{lap_table}'
     )
 
 
@@ -113,5 +113,5 @@ def sectors_html(a: SessionAnalysis) -> str:
     return (
         f"<p>Sector boundaries on the best lap's distance; each lap's are scaled to its length. Highlighted: "
         "the best of each sector. Theoretical best: the sum of the best sectors.</p>"
-        f"{_table(head, rows, cls)}"
+        f"{table(head, rows, cls)}"
     )

@@ -28,7 +28,7 @@ padding:0 16px 40px;color:#222;background:#fff}
 h1{font-size:1.5em;margin:16px 0 4px}h2{font-size:1.15em;margin:28px 0 6px;border-bottom:1px solid #ddd}
 table{border-collapse:collapse;font-size:0.85em;margin:6px 0}
 th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}th{background:#f3f3f3}
-td.l,th.l{text-align:left}
+td.l,th.l{text-align:left}th.d,td.d{background:#f7f2e6}
 .banner{padding:10px 14px;margin:10px 0;border-radius:4px;font-weight:600}
 .warning{background:#fff3cd;border:2px solid #e0a800;color:#6a4a00}
 .note{background:#eef5fb;border:1px solid #9cc3e6;font-weight:400}
@@ -50,26 +50,43 @@ def esc(value: object) -> str:
     return html.escape(str(value), quote=True)
 
 
-def fmt(x: object, digits: int = 2, scale: float = 1.0) -> str:
-    """A number for a table cell (``–`` for NaN/None)."""
-    if x is None:
+def fmt(x: object, digits: int = 2, scale: float = 1.0, signed: bool = False) -> str:
+    """A number for a table cell (``–`` for NaN/None/a bool); ``signed``: with its sign (a change column),
+    where a change that rounds to nothing reads ``0.00``, neither ``+0.00`` nor ``-0.00``."""
+    if x is None or isinstance(x, bool):
         return "–"
     try:
         f = float(x)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         return esc(x)
-    return "–" if not math.isfinite(f) else f"{f * scale:.{digits}f}"
+    if not math.isfinite(f):
+        return "–"
+    text = f"{f * scale:.{digits}f}"
+    if float(text) == 0.0:
+        return f"{0.0:.{digits}f}"
+    return f"{f * scale:+.{digits}f}" if signed else text
 
 
-def _table(
-    head: Sequence[str], rows: Sequence[Sequence[str]], row_class: Sequence[str] | None = None, left: int = 1
+def table(
+    head: Sequence[str],
+    rows: Sequence[Sequence[str]],
+    row_class: Sequence[str] | None = None,
+    left: int = 1,
+    *,
+    delta_from: int | None = None,
 ) -> str:
-    h = "".join(f'<th class="l">{c}</th>' if i < left else f"<th>{c}</th>" for i, c in enumerate(head))
+    """An HTML table (``head`` and cells are HTML): the first ``left`` columns left-aligned, the columns
+    from ``delta_from`` on marked as change columns (class ``d``), ``row_class`` per row."""
+
+    def cls(i: int) -> str:
+        names = (["l"] if i < left else []) + (["d"] if delta_from is not None and i >= delta_from else [])
+        return f' class="{" ".join(names)}"' if names else ""
+
+    h = "".join(f"<th{cls(i)}>{c}</th>" for i, c in enumerate(head))
     body = []
     for k, row in enumerate(rows):
-        cls = f' class="{row_class[k]}"' if row_class and row_class[k] else ""
-        cells = "".join(f'<td class="l">{c}</td>' if i < left else f"<td>{c}</td>" for i, c in enumerate(row))
-        body.append(f"<tr{cls}>{cells}</tr>")
+        rc = f' class="{row_class[k]}"' if row_class and k < len(row_class) and row_class[k] else ""
+        body.append(f"<tr{rc}>" + "".join(f"<td{cls(i)}>{c}</td>" for i, c in enumerate(row)) + "</tr>")
     return f"<table><thead><tr>{h}</tr></thead><tbody>{''.join(body)}</tbody></table>"
 
 
@@ -163,7 +180,7 @@ def _repairs_table(repairs: dict[str, dict[str, Any]]) -> str:
         period = r.get("median_period_s")
         rows.append([esc(topic), str(r["received"]), str(r["kept"]),
                      fmt(1.0 / period if period else None, 1), esc("; ".join(done) or "nothing")])
-    return _table(["topic", "messages", "used", "rate [Hz]", "repairs"], rows)
+    return table(["topic", "messages", "used", "rate [Hz]", "repairs"], rows)
 
 
 def lap_table_html(a: SessionAnalysis) -> str:
@@ -189,7 +206,7 @@ def lap_table_html(a: SessionAnalysis) -> str:
             ]
         )
         cls.append("best" if n["lap"] == best.number else "")
-    return _table(
+    return table(
         ["lap", "start [s]", "time [s]", "Δ best [s]", "max speed [km/h]", "max speed [m/s]",
          "transient yaw flag: understeer [s]", "transient yaw flag: oversteer [s]"],
         rows,
@@ -232,7 +249,7 @@ def key_numbers_html(a: SessionAnalysis) -> str:
                     fmt(v("natural_frequency_hz"), 2),
                 ]
             )
-    return _table(head, rows, left=2)
+    return table(head, rows, left=2)
 
 
 def session_numbers_html(a: SessionAnalysis) -> str:
@@ -243,7 +260,7 @@ def session_numbers_html(a: SessionAnalysis) -> str:
         parts.append(
             "<h3>Balance by corner phase: understeer angle (front minus rear axle slip; + understeer, "
             "&minus; oversteer)</h3>"
-            + _table(
+            + table(
                 ["phase", "understeer [deg]", "understeer [mrad]"],
                 [[esc(ph), fmt(float(v), 2, 180.0 / math.pi), fmt(float(v), 1, 1000.0)] for ph, v in us.items()],
             )
@@ -257,7 +274,7 @@ def session_numbers_html(a: SessionAnalysis) -> str:
         parts.append(
             "<h3>Transient yaw moment by corner phase (the study's flag: Izz &times; yaw acceleration "
             "beyond the threshold) [% of phase time]</h3>"
-            + _table(["phase", *map(esc, names)], rows)
+            + table(["phase", *map(esc, names)], rows)
         )
     tr = s.get("transmissibility")
     if isinstance(tr, dict):
@@ -273,7 +290,7 @@ def session_numbers_html(a: SessionAnalysis) -> str:
         ]
         parts.append(
             "<h3>Body natural frequency on the springs (chassis over wheel transmissibility)</h3>"
-            + _table(
+            + table(
                 ["corner", "measured [Hz]", "expected [Hz]", "damping ratio [-]", "expected damping [-]"], rows
             )
             + "<p>Chassis-corner over wheel vertical acceleration (the wheel is the input, so the tyre is not "
@@ -287,7 +304,7 @@ def session_numbers_html(a: SessionAnalysis) -> str:
         rows = [[esc(CORNER_LABELS[c]), *(fmt(x, 1) for x in v.values())] for c, v in dq.items()]
         parts.append(
             "<h3>Damper velocity quadrants [% of time]</h3>"
-            + _table(["corner", "bump low", "bump high", "rebound low", "rebound high"], rows)
+            + table(["corner", "bump low", "bump high", "rebound low", "rebound high"], rows)
         )
     return "".join(parts)
 

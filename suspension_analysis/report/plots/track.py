@@ -21,7 +21,6 @@ from scipy.spatial.transform import Rotation
 
 from suspension_analysis import CORNER_SUFFIXES
 from suspension_analysis.chassis.balance import BALANCE_OVERSTEER, BALANCE_UNDERSTEER, PHASE_NAMES, phase_understeer
-from suspension_analysis.report.cli import lap_time_text
 from suspension_analysis.report.delta import time_delta
 from suspension_analysis.report.plots.base import (
     AXIS,
@@ -39,6 +38,7 @@ from suspension_analysis.report.plots.base import (
     titled,
 )
 from suspension_analysis.report.style import BALANCE_COLOURS, BEST_LAP_COLOUR, CORNER_LABELS, lap_colours
+from suspension_analysis.report.units import lap_time_text
 
 if TYPE_CHECKING:
     from suspension_analysis.report.analysis import SessionAnalysis
@@ -71,28 +71,6 @@ def _laps_or_unavailable(a: SessionAnalysis) -> tuple[list[Lap], Lap]:
     if best is None:
         raise Unavailable("no complete lap was found (the car never crossed the start/finish gate again)")
     return a.laps, best
-
-
-def _forward(d: F64) -> npt.NDArray[np.bool_]:
-    """Samples that move the car forward along ``d`` (finite, above the running maximum before them):
-    ``d[mask]`` is strictly increasing, for interpolating against the lap distance."""
-    ok = np.isfinite(d)
-    run = np.maximum.accumulate(np.where(ok, d, -np.inf))
-    prev = np.concatenate([[-np.inf], run[:-1]])
-    return ok & (d > prev)
-
-
-def position_at(a: SessionAnalysis, lap: Lap, distance_m: npt.ArrayLike) -> tuple[F64, F64]:
-    """ENU east and north (m) of the fused CoG on ``lap`` at lap distances ``distance_m`` (m)."""
-    s = slice(lap.start_index, lap.end_index)
-    d = a.lap_distance_m[s]
-    keep = _forward(d)
-    if keep.sum() < 2:
-        raise Unavailable(f"lap {lap.number} has fewer than two samples with a lap distance")
-    x = np.asarray(distance_m, np.float64)
-    east = np.interp(x, d[keep], a.columns["x_m"][s][keep])
-    north = np.interp(x, d[keep], a.columns["y_m"][s][keep])
-    return east, north
 
 
 def _lap_name(lap: Lap, best: Lap) -> str:
@@ -157,7 +135,7 @@ def track_map(a: SessionAnalysis) -> list[Plot]:
     best = a.best_lap()
     if a.track_corners and best is not None:
         apex = np.array([tc.apex_m for tc in a.track_corners])
-        ex, ny = position_at(a, best, apex)
+        ex, ny = a.corner_apex_xy().T
         data.append(markers(
             ex, ny, "corners (apex of the best lap)", "#000", size=5, mode="markers+text",
             text=[f"T{tc.number}" for tc in a.track_corners], textposition="top center",
