@@ -94,8 +94,9 @@ def test_screenshot_for_the_readme(chromium: Path, report: Path, tmp_path: Path)
     copy = tmp_path / "report_figures.html"
     copy.write_text(report.read_text(encoding="utf-8").replace("</head>", FIGURES_FIRST + "</head>", 1),
                     encoding="utf-8")
-    png = screenshot(copy.resolve().as_uri() + "#all", folder / "report.png", width=1300, height=1500,
-                     budget_ms=8000)
+    # Without "#all" the page draws only the figures near the window (those in the picture).
+    png = screenshot(copy.resolve().as_uri(), folder / "report.png", width=1300, height=1500,
+                     budget_ms=8000, timeout_s=240.0)
     data = png.read_bytes()
     assert data.startswith(b"\x89PNG\r\n\x1a\n") and len(data) > 50_000  # a drawn page, not a blank one
 

@@ -25,7 +25,7 @@ from suspension_analysis.report.analysis import SessionAnalysis, analyse_bag
 from suspension_analysis.report.cli import lap_time_text
 from suspension_analysis.report.corners import TrackCorner
 from suspension_analysis.report.plots import FIGURES, track
-from suspension_analysis.report.plots.base import G, Plot, PlotSpec, Unavailable, plot_json
+from suspension_analysis.report.plots.base import PACKED_TYPE, G, Plot, PlotSpec, Unavailable, plot_json, unpack
 from suspension_analysis.report.style import BEST_LAP_COLOUR, VIRIDIS, lap_colours
 from test.helpers.paths import ROOT, missing_data
 
@@ -283,8 +283,8 @@ def test_page_writes_to_disk(a: SessionAnalysis, tmp_path: Path) -> None:
     path = tmp_path / "report.html"
     path.write_text(report_page.report_html(a), encoding="utf-8")
     text = path.read_text(encoding="utf-8")
-    # Every figure spec on the page is valid JSON.
-    specs = re.findall(r'<script type="application/json" id="([^"]+)-spec">(.*?)</script>', text, re.S)
+    # Every figure spec on the page unpacks to valid JSON.
+    specs = re.findall(rf'<script type="{PACKED_TYPE}" id="([^"]+)-spec">(.*?)</script>', text, re.S)
     assert len(specs) == text.count('<div class="plot"') >= 10
     for _, body in specs:
-        json.loads(body.replace("<\\/", "</"))
+        json.loads(unpack(body).replace("<\\/", "</"))

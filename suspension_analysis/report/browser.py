@@ -49,7 +49,8 @@ window.addEventListener('load', function () {
   var waited = 0;
   function report() {
     var plots = Number(document.body.getAttribute('data-plots') || 0);
-    var drawn = Number(document.body.getAttribute('data-plots-rendered') || 0);
+    var drawn = Number(document.body.getAttribute('data-plots-rendered') || 0)
+      + Number(document.body.getAttribute('data-plots-failed') || 0);
     if (drawn < plots && waited < 20000) { waited += 100; setTimeout(report, 100); return; }
     var imgs = Array.prototype.slice.call(document.images);
     var bad = imgs.filter(function (i) { return !(i.complete && i.naturalWidth > 0); });
@@ -123,7 +124,7 @@ def check_page(html_file: Path, work_dir: Path, budget_ms: int = 25000) -> dict[
     text = re.sub(r"<head>", lambda _: "<head>" + CHECK_SCRIPT, text, count=1)
     copy = work_dir / f"check_{html_file.name}"
     copy.write_text(text, encoding="utf-8")
-    dom = dump_dom(copy.resolve().as_uri() + "#all", budget_ms)
+    dom = dump_dom(copy.resolve().as_uri() + "#all", budget_ms, timeout_s=240.0)
     m = re.search(r'<pre id="headless-check">(.*?)</pre>', dom, re.S)
     if m is None:
         raise RuntimeError("the check script did not run (page failed to load?)")

@@ -14,6 +14,8 @@ their x zoom.
 
 from __future__ import annotations
 
+import base64
+import gzip
 import importlib.util
 import json
 import math
@@ -241,12 +243,32 @@ def plot_json(plot: Plot) -> str:
     return json.dumps(spec, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
 
 
+PACKED_TYPE = "application/gzip-base64"
+"""``type`` of a ``<script>`` element holding gzip-compressed, base64-encoded text (a figure's JSON,
+plotly.js itself), unpacked in the browser by :data:`PAGE_JS` (``DecompressionStream``)."""
+
+
+def pack(text: str) -> str:
+    """``text`` gzip-compressed and base64-encoded, for a :data:`PACKED_TYPE` script element.
+
+    Figure JSON and plotly.js compress 3-4x: the page stays a few MB where the plain text would be
+    about ten, and the browser unpacks each figure only when it draws it. ``mtime=0`` keeps the page
+    byte-identical between runs."""
+    return base64.b64encode(gzip.compress(text.encode("utf-8"), compresslevel=6, mtime=0)).decode("ascii")
+
+
+def unpack(packed: str) -> str:
+    """The text of a :data:`PACKED_TYPE` element (the inverse of :func:`pack`)."""
+    return gzip.decompress(base64.b64decode(packed.strip())).decode("utf-8")
+
+
 def plot_html(plot: Plot, plot_id: str) -> str:
-    """The page element of one figure: an empty ``div.plot`` (drawn by :data:`PAGE_JS`) and its spec."""
+    """The page element of one figure: an empty ``div.plot`` (drawn by :data:`PAGE_JS`) and its spec,
+    packed (:func:`pack`)."""
     link = f' data-link="{plot.link}"' if plot.link else ""
     return (
         f'<div class="plot" id="{plot_id}"{link} style="height:{plot.height_px}px"></div>'
-        f'<script type="application/json" id="{plot_id}-spec">{plot_json(plot)}</script>'
+        f'<script type="{PACKED_TYPE}" id="{plot_id}-spec">{pack(plot_json(plot))}</script>'
     )
 
 
@@ -279,8 +301,25 @@ PAGE_JS = r"""
   "use strict";
   var CONFIG = {responsive: true, displaylogo: false, scrollZoom: true,
                 modeBarButtonsToRemove: ["select2d", "lasso2d"]};
-  var rendered = 0, pending = [];
-  function spec(div) { return JSON.parse(document.getElementById(div.id + "-spec").textContent); }
+  var PACKED = "application/gzip-base64";
+  var rendered = 0, failed = 0;
+  function inflate(b64) {
+    var bin = atob(b64.trim()), bytes = new Uint8Array(bin.length);
+    for (var i = 0; i < bin.length; i++) { bytes[i] = bin.charCodeAt(i); }
+    var stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("gzip"));
+    return new Response(stream).text();
+  }
+  var library = (function () {
+    var el = document.getElementById("plotly-js");
+    if (!el) { return Promise.resolve(); }
+    // Indirect eval runs the bundle in the global scope, as a <script> would (defines window.Plotly).
+    return inflate(el.textContent).then(function (code) { (0, eval)(code); });
+  })();
+  function spec(div) {
+    var el = document.getElementById(div.id + "-spec");
+    var text = el.type === PACKED ? inflate(el.textContent) : Promise.resolve(el.textContent);
+    return text.then(JSON.parse);
+  }
   function linked(div) {
     var group = div.getAttribute("data-link");
     if (!group) { return []; }
@@ -288,6 +327,15 @@ PAGE_JS = r"""
       function (d) { return d !== div && d.getAttribute("data-rendered") === "1"; });
   }
   function subplots(div) { return Object.keys(div._fullLayout._plots || {}); }
+  function xRange(ev) {
+    // Any x axis of the figure (its x axes zoom together): "xaxis.range[0]", "xaxis2.range[0]", ...
+    for (var key in ev) {
+      var m = /^(xaxis\d*)\.range\[0\]$/.exec(key);
+      if (m) { return {"xaxis.range": [ev[key], ev[m[1] + ".range[1]"]]}; }
+      if (/^xaxis\d*\.autorange$/.test(key) && ev[key]) { return {"xaxis.autorange": true}; }
+    }
+    return null;
+  }
   function link(div) {
     var busy = false;
     div.on("plotly_hover", function (ev) {
@@ -301,11 +349,8 @@ PAGE_JS = r"""
     });
     div.on("plotly_unhover", function () { linked(div).forEach(function (d) { Plotly.Fx.unhover(d); }); });
     div.on("plotly_relayout", function (ev) {
-      if (busy) { return; }
-      var upd = {};
-      if (ev["xaxis.range[0]"] !== undefined) { upd = {"xaxis.range": [ev["xaxis.range[0]"], ev["xaxis.range[1]"]]}; }
-      else if (ev["xaxis.autorange"]) { upd = {"xaxis.autorange": true}; }
-      else { return; }
+      var upd = xRange(ev);
+      if (busy || !upd) { return; }
       busy = true;
       Promise.all(linked(div).map(function (d) { return Plotly.relayout(d, upd); }))
         .then(function () { busy = false; });
@@ -314,18 +359,25 @@ PAGE_JS = r"""
   function draw(div) {
     if (div.getAttribute("data-rendered")) { return Promise.resolve(); }
     div.setAttribute("data-rendered", "0");
-    var s = spec(div);
-    return Plotly.newPlot(div, s.data, s.layout, CONFIG).then(function () {
+    return library.then(function () { return spec(div); }).then(function (s) {
+      return Plotly.newPlot(div, s.data, s.layout, CONFIG);
+    }).then(function () {
       div.setAttribute("data-rendered", "1");
       rendered += 1;
       document.body.setAttribute("data-plots-rendered", String(rendered));
       link(div);
+    }).catch(function (e) {
+      div.setAttribute("data-rendered", "failed");
+      failed += 1;
+      document.body.setAttribute("data-plots-failed", String(failed));
+      div.textContent = "This figure could not be drawn: " + e;
+      console.error("figure " + div.id + " could not be drawn: " + e);
     });
   }
   function all() {
     return Promise.all(Array.prototype.map.call(document.querySelectorAll(".plot"), draw));
   }
-  window.suspensionPlots = {drawAll: all, draw: draw};
+  window.suspensionPlots = {drawAll: all, draw: draw, ready: library};
   window.addEventListener("beforeprint", all);
   document.addEventListener("DOMContentLoaded", function () {
     var plots = document.querySelectorAll(".plot");
@@ -340,9 +392,18 @@ PAGE_JS = r"""
 """
 """Draws the page's figures on demand and links the cursors and x zoom of figures sharing a link.
 
-Sets ``data-plots`` (figures on the page) and ``data-plots-rendered`` (drawn so far) on ``<body>``."""
+plotly.js and the figures' specs are unpacked in the browser (:func:`pack`). Sets ``data-plots``
+(figures on the page), ``data-plots-rendered`` (drawn so far) and ``data-plots-failed`` (figures that
+could not be drawn: each also logs a console error and says so in its place) on ``<body>``."""
 
 
 def page_scripts() -> str:
-    """The ``<script>`` elements a page with figures needs in its ``<head>``: plotly.js and :data:`PAGE_JS`."""
-    return f"<script>{plotly_js()}</script><script>{PAGE_JS}</script>"
+    """The ``<script>`` elements a page with figures needs in its ``<head>``: plotly.js (packed) and
+    :data:`PAGE_JS`."""
+    return f'<script type="{PACKED_TYPE}" id="plotly-js">{packed_plotly_js()}</script><script>{PAGE_JS}</script>'
+
+
+@cache
+def packed_plotly_js() -> str:
+    """:func:`plotly_js` packed (:func:`pack`; about 0.2 s, so once per process)."""
+    return pack(plotly_js())
