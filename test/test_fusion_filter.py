@@ -12,7 +12,7 @@ from suspension_analysis.fusion.attitude import wrap_angle
 from suspension_analysis.fusion.errors import FusionError
 from suspension_analysis.fusion.kalman import Measurements, filter_session, rts_smooth_adjoint
 from suspension_analysis.fusion.live_nav import LiveNavigationFilter
-from suspension_analysis.fusion.nav_model import FilterConfig, slow_error_cov
+from suspension_analysis.fusion.nav_model import FilterConfig
 from suspension_analysis.fusion.session import FusionConfig, FusionResult, fuse_session
 from suspension_analysis.fusion.synthetic import (
     SensorSpec,
@@ -119,28 +119,27 @@ def test_position_covariance_is_consistent(smooth: bool) -> None:
     (ANEES, d^T P^-1 d, chi-square with 2 degrees of freedom for a consistent filter) is 2 within its
     95 % band over independent sessions.
 
-    The synthetic receiver's error is mostly white (0.5 m) plus a slowly varying bias (0.15 m, 60 s),
-    which the fused position carries in full; the filter, averaging the fixes as independent, does not
-    see it (its own sigma is 0.04 m). The filter is told the receiver's specification (the
-    ``SensorSpec`` bias as ``gps_slow_error_sigma_*``, the consider term of the reported covariance).
-    One session holds about one realisation of the bias, so the test runs many: the error at every
-    5 s of each (after the first 5 s), averaged per session. Those averages are treated as one sample
-    each (the bias makes a session's errors correlated): the band is chi2(2 N) / N at 2.5/97.5 %.
-    Without the consider term the ANEES is 23 (smoothed) / 13 (causal)."""
+    The synthetic receiver's error is mostly white (0.5 m) plus a slowly varying bias (0.15 m, 60 s).
+    The filter is told the receiver's specification (the ``SensorSpec`` bias as
+    ``gps_slow_error_sigma_*`` and ``gps_slow_error_tau_s``, its Gauss-Markov states): the variation
+    of the bias is observed through the Doppler velocity, its mean over the session is not and stays
+    in the filter's position covariance. One session holds about one realisation of the bias, so the
+    test runs many: the error at every 5 s of each (after the first 5 s), averaged per session. Those
+    averages are treated as one sample each (the bias makes a session's errors correlated): the band
+    is chi2(2 N) / N at 2.5/97.5 %. With the bias modelled as white instead (a sigma of 1 mm) the
+    ANEES is 24 (smoothed) / 12 (causal)."""
     from scipy.stats import chi2
 
     nees = []
     for seed in range(100, 100 + CONSISTENCY_RUNS):
         ses = simulate_session(CONSISTENCY_S, seed=seed, sensors=SensorSpec(imu_rate_hz=100.0))
         sp = ses.sensors
-        fc = FilterConfig(gps_slow_error_sigma_h_m=sp.gps_bias_h_m, gps_slow_error_sigma_v_m=sp.gps_bias_v_m)
+        fc = FilterConfig(
+            gps_slow_error_sigma_h_m=sp.gps_bias_h_m,
+            gps_slow_error_sigma_v_m=sp.gps_bias_v_m,
+            gps_slow_error_tau_s=sp.gps_bias_tau_s,
+        )
         res = _fuse(ses, smooth=smooth, config=FusionConfig(datum=sp.datum, filter=fc))
-        if seed == 100:
-            # A consider term: the estimate does not depend on it.
-            none = FilterConfig(gps_slow_error_sigma_h_m=0.0, gps_slow_error_sigma_v_m=0.0)
-            ref = _fuse(ses, smooth=smooth, config=FusionConfig(datum=sp.datum, filter=none))
-            assert np.array_equal(ref.position_enu_m, res.position_enu_m)
-            assert np.allclose(res.position_cov_m2 - ref.position_cov_m2, slow_error_cov(fc), rtol=0.0, atol=1e-12)
         err = _errors(res, ses)
         d = res.position_enu_m[:, :2] - ses.truth_imu.position_enu_m[err.truth_index, :2]
         at = np.searchsorted(res.t_s, np.arange(5.0, CONSISTENCY_S, 5.0))
@@ -190,10 +189,9 @@ def test_outage_at_racing_speed() -> None:
     # settled, the coasting error is not the 3 m target, which test_fusion_outage checks after a lap of
     # driving: here only its covariance must cover it.
     assert np.max(e_s[inside]) < 1.5
-    # The covariance grows while coasting and the error stays within it (the filter's own part: the
-    # reported covariance adds the receiver's slowly varying error, constant through the outage).
-    p_own = forward.position_cov_m2 - slow_error_cov(FilterConfig())
-    sig = np.sqrt(p_own[:, 0, 0] + p_own[:, 1, 1])
+    # The covariance grows while coasting and the error stays within it.
+    p_pos = forward.position_cov_m2
+    sig = np.sqrt(p_pos[:, 0, 0] + p_pos[:, 1, 1])
     first = np.flatnonzero(inside_f)[0]
     assert sig[last] > 10.0 * sig[first - 1]
     assert e_f[last] < 3.0 * sig[last]
@@ -367,7 +365,7 @@ def _per_step_reference(
     """The navigation filter stepped at every IMU sample (filterpy, test_fusion_nav_equivalence's
     reference) and the RTS smoother over all steps: what the GPS-rate offline filter must reproduce."""
     ref = FilterpyNavigation(cfg, float(t[0]), x0, p0)
-    xs, ps, xps, pps, fs, acc = [ref.x], [ref.P], [ref.x], [ref.P], [np.eye(12)], []
+    xs, ps, xps, pps, fs, acc = [ref.x], [ref.P], [ref.x], [ref.P], [np.eye(15)], []
     j = 0
     for k in range(1, t.size):
         here = []

@@ -17,7 +17,7 @@ TOL = 1e-9
 
 
 def run_reference(sc: Scenario) -> tuple[np.ndarray, np.ndarray, list[bool]]:
-    """filterpy per IMU step: posteriors (N, 12), (N, 12, 12) after each step (0 = initial), decisions."""
+    """filterpy per IMU step: posteriors (N, 15), (N, 15, 15) after each step (0 = initial), decisions."""
     ref = FilterpyNavigation(sc.cfg, float(sc.t[0]), sc.x0, sc.p0)
     xs, ps, acc = [ref.x], [ref.P], []
     j = 0

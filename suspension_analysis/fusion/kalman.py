@@ -24,6 +24,8 @@ from suspension_analysis.fusion.nav_model import (
     FilterCounters,
     apply_measurement,
     coupling,
+    gps_bias_decay,
+    gps_bias_noise,
     measurement_matrices,
     walk_densities,
     white_acceleration_noise,
@@ -63,7 +65,10 @@ __all__ = [
 #       = Q_pv(T)  (the white-acceleration model discretises exactly, so its pieces compose)
 #         + sum_l dt_l M_l D M_l^T,  M_l = [-A_p(l); -A_v(l); I6], D = diag(walk_densities),
 #
-# A(l) the same sums over the steps after l. All are segment sums over the IMU steps (vectorised),
+# A(l) the same sums over the steps after l. The receiver error beta is decoupled from the rest (it
+# neither drives nor is driven by p, v, theta): its block of Phi is exp(-T / tau) I and of Q
+# sigma^2 (1 - exp(-2 T / tau)) per axis (the Gauss-Markov discretisation composes exactly), with no
+# cross terms. All are segment sums over the IMU steps (vectorised),
 # and the Kalman loop runs once per GPS epoch ("knot") instead of once per IMU sample: the same
 # filter, to rounding (test_fusion_nav_equivalence compares it with the per-step filter). The knots are the
 # IMU steps carrying measurements, plus one every ``offline_max_knot_s`` through outages.
@@ -72,8 +77,10 @@ __all__ = [
 # prediction from the last knot; the smoothed one integrates the same dynamics from the smoothed knot
 # state with the smoothed process noise w_l = Q_l Phi_{e<-l}^T lambda_e, lambda_e =
 # P_{e|s}^{-1} (x^s_e - x_{e|s}) (the RTS recursion over steps without a measurement, unrolled: it
-# reproduces x^s_e at the next knot). The covariances at the IMU stamps are interpolated linearly
-# in time between knots (at most ~0.1 s apart): the exact per-sample covariance would cost a 12x12
+# reproduces x^s_e at the next knot); for beta, beta_l = d_l beta_{l-1} + w_l unrolls to
+# beta_l = D_l (beta_s + sum_{j<=l} w_j / D_j), D_l = exp(-(t_l - t_s) / tau), and its smoothed noise
+# is sigma^2 (1 - d_l^2) exp(-(t_e - t_l) / tau) lambda_beta. The covariances at the IMU stamps are interpolated linearly
+# in time between knots (at most ~0.1 s apart): the exact per-sample covariance would cost a 15x15
 # product chain per sample, and these covariances only feed the odometry messages and the report's
 # uncertainty, for which a 0.1 s interpolation of a smooth quantity is far inside its own accuracy.
 
@@ -140,7 +147,7 @@ def _sub_model(model: StepModel, s0: int, s1: int) -> StepModel:
 def interval_models(
     model: StepModel, knots: NDArray[np.intp], config: FilterConfig, chunk_steps: int = 65536
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Transition (K-1, 12, 12), input (K-1, 12) and process noise (K-1, 12, 12) from each knot
+    """Transition (K-1, 15, 15), input (K-1, 15) and process noise (K-1, 15, 15) from each knot
     (sample index, increasing, first 0) to the next; see the comment above. Computed in chunks of
     about ``chunk_steps`` IMU steps (bounded memory on long sessions)."""
     k = knots.size - 1
@@ -187,6 +194,9 @@ def interval_models(
         qq[:, 3:6, 0:3] += pv * _I3
         qq[:, 3:6, 3:6] += vv * _I3
         qq[:, 6:12, 6:12] += big_t[:, None, None] * np.diag(d)
+        ix = np.arange(12, 15)
+        ph[:, ix, ix] = gps_bias_decay(big_t, config)[:, None]
+        qq[:, ix, ix] = gps_bias_noise(big_t, config)
     return phi, bu, q
 
 
@@ -194,11 +204,12 @@ def propagate_steps(
     model: StepModel,
     knots: NDArray[np.intp],
     x_start: FloatArray,
+    config: FilterConfig,
     noise: FloatArray | None = None,
     chunk_steps: int = 65536,
 ) -> FloatArray:
-    """States (N, 12) at every sample: from ``x_start`` (K-1, 12) at each knot, the model integrated
-    over the steps to the next knot, with the process noise ``noise`` (N-1, 12) (the smoothed
+    """States (N, 15) at every sample: from ``x_start`` (K-1, 15) at each knot, the model integrated
+    over the steps to the next knot, with the process noise ``noise`` (N-1, 15) (the smoothed
     estimate of w_l, entering at the end of step l) or none (prediction). Sample 0 is x_start[0];
     a knot sample gets the value propagated from the previous knot. The intervals are independent:
     computed in ranges of about ``chunk_steps`` IMU steps (:func:`_knot_chunks`)."""
@@ -208,15 +219,15 @@ def propagate_steps(
         s0, s1 = int(knots[i0]), int(knots[i1])
         sub = _sub_model(model, s0, s1)
         w = None if noise is None else noise[s0:s1]
-        out[s0 + 1 : s1 + 1] = _propagate_range(sub, knots[i0 : i1 + 1] - s0, x_start[i0:i1], w)
+        out[s0 + 1 : s1 + 1] = _propagate_range(sub, knots[i0 : i1 + 1] - s0, x_start[i0:i1], w, config)
     return out
 
 
 def _propagate_range(
-    model: StepModel, knots: NDArray[np.intp], x_start: FloatArray, noise: FloatArray | None
+    model: StepModel, knots: NDArray[np.intp], x_start: FloatArray, noise: FloatArray | None, config: FilterConfig
 ) -> FloatArray:
     """:func:`propagate_steps` over one range (knots rebased to its first sample): the states after
-    each of its steps (n, 12)."""
+    each of its steps (n, 15)."""
     seg, starts = _segments_of(knots, model.dt.size)
     w = np.zeros((model.dt.size, DIM_X)) if noise is None else noise
     dt = model.dt[:, None]
@@ -229,16 +240,20 @@ def _propagate_range(
     v_prev = v_after - dv
     dp = dt * v_prev + 0.5 * dt * dt * acc + w[:, 0:3]
     p_after = x0[:, 0:3] + _seg_cumsum(dp, starts, seg)
+    # beta_l = D_l (beta_s + sum_{j<=l} w_j / D_j), D_l = exp(-(t_l - t_s) / tau) (<= one knot
+    # interval, ~0.1 s: 1 / D stays within rounding of 1).
+    decay = gps_bias_decay(model.t[1:] - model.t[knots[:-1]][seg], config)[:, None]
+    beta_after = x0[:, 12:15] if noise is None else x0[:, 12:15] + _seg_cumsum(w[:, 12:15] / decay, starts, seg)
     out = np.empty((model.dt.size, DIM_X))
-    out[:, 0:3], out[:, 3:6], out[:, 6:12] = p_after, v_after, theta_after
+    out[:, 0:3], out[:, 3:6], out[:, 6:12], out[:, 12:15] = p_after, v_after, theta_after, decay * beta_after
     return out
 
 
 def smoothed_noise(
     model: StepModel, knots: NDArray[np.intp], lam: FloatArray, config: FilterConfig, chunk_steps: int = 65536
 ) -> FloatArray:
-    """Smoothed process noise w_l = Q_l Phi_{e<-l}^T lambda_e (N-1, 12) of every step, lambda_e
-    (K-1, 12) the RTS adjoint at the end knot of each interval (see the comment above); in ranges
+    """Smoothed process noise w_l = Q_l Phi_{e<-l}^T lambda_e (N-1, 15) of every step, lambda_e
+    (K-1, 15) the RTS adjoint at the end knot of each interval (see the comment above); in ranges
     of about ``chunk_steps`` IMU steps as :func:`propagate_steps`."""
     w = np.empty((model.dt.size, DIM_X))
     for i0, i1 in _knot_chunks(knots, chunk_steps):
@@ -269,6 +284,7 @@ def _noise_range(model: StepModel, knots: NDArray[np.intp], lam: FloatArray, con
     w[:, 0:3] = pp * lp + pv * lv_l
     w[:, 3:6] = pv * lp + vv * lv_l
     w[:, 6:12] = d1 * d[None, :] * lth_l
+    w[:, 12:15] = gps_bias_noise(dt, config) * gps_bias_decay(te - t_end, config)[:, None] * lam[seg, 12:15]
     return w
 
 
@@ -301,7 +317,7 @@ def rts_smooth_adjoint(
     # C_k^T = P_{k+1|k}^{-1} F_{k+1} P_k  (P symmetric), batched.
     ct = p_inv @ (f[1:] @ p[:-1])
     c = np.swapaxes(ct, 1, 2)
-    # The recursion on lists of row views (indexing a 3-D array per step costs more than the 12x12
+    # The recursion on lists of row views (indexing a 3-D array per step costs more than the 15x15
     # products themselves); results collected in reverse and stacked once.
     xl, pl, xpl, ppl, cl, ctl = list(x), list(p), list(x_prior), list(p_prior), list(c), list(ct)
     x_next, p_next = xl[-1], pl[-1]
@@ -321,7 +337,7 @@ def rts_smooth_adjoint(
 
 @dataclass
 class KnotRun:
-    """Record of :func:`filter_knots`: priors and posteriors (K, 12) / (K, 12, 12) at the knots
+    """Record of :func:`filter_knots`: priors and posteriors (K, 15) / (K, 15, 15) at the knots
     (entry 0 = the initial state), and for each measurement whether the gate accepted it."""
 
     x_prior: FloatArray
@@ -450,7 +466,7 @@ def forward_pass(
     config: FilterConfig,
     gravity_mps2: float,
 ) -> ForwardPass:
-    """The navigation filter over a session, from ``x0`` (12,), ``p0`` (12, 12) at ``t[0]``: stamps
+    """The navigation filter over a session, from ``x0`` (15,), ``p0`` (15, 15) at ``t[0]``: stamps
     (N,) s, ENU acceleration with gravity removed (N, 3) m/s^2, attitude (N, 3, 3) body -> ENU.
     Each measurement is applied at the first IMU step at or after its time (as the live filter),
     those of one step in their input order; the filter runs at those epochs (:func:`filter_epochs`)
@@ -485,7 +501,7 @@ class SessionTrack:
     """Navigation states of a session at the IMU samples (N = samples).
 
     Attributes:
-        x: states (N, 12) (see :mod:`nav_model`).
+        x: states (N, 15) (see :mod:`nav_model`).
         position_cov_m2, velocity_cov_m2ps2: covariances (N, 3, 3) (interpolated in time between the
             filter epochs); (0, 3, 3) when not requested.
         accepted: per measurement (M,), input order, whether the gate accepted it.
@@ -519,11 +535,11 @@ def filter_session(
     if smooth:
         phi_full = np.concatenate([np.eye(DIM_X)[None], fp.phi], axis=0)
         xs_k, ps_k, lam = rts_smooth_adjoint(run.x_post, run.p_post, run.x_prior, run.p_prior, phi_full)
-        x = propagate_steps(model, knots, xs_k[:-1], smoothed_noise(model, knots, lam, config))
+        x = propagate_steps(model, knots, xs_k[:-1], config, smoothed_noise(model, knots, lam, config))
         x[knots] = xs_k
         p_left, p_right, p_knot = ps_k[:-1], ps_k[1:], ps_k
     else:
-        x = propagate_steps(model, knots, run.x_post[:-1])
+        x = propagate_steps(model, knots, run.x_post[:-1], config)
         x[knots] = run.x_post
         p_left, p_right, p_knot = run.p_post[:-1], run.p_prior[1:], run.p_post
     if not covariances:

@@ -28,6 +28,7 @@ from suspension_analysis.fusion.nav_model import (
     clean_measurement_cov,
     control_input,
     coupling,
+    gps_bias_decay,
     initial_covariance,
     measurement_matrix,
     position_default_cov,
@@ -38,7 +39,7 @@ from suspension_analysis.fusion.nav_model import (
 
 FloatArray = NDArray[np.float64]
 
-_EYE12 = np.eye(DIM_X)
+_EYE = np.eye(DIM_X)
 
 
 class LiveNavigationFilter:
@@ -47,8 +48,8 @@ class LiveNavigationFilter:
 
     A measurement is applied at the first step at or after its time: held until that step is
     predicted, applied in place when it belongs to the newest step, else the filter rewinds to its
-    step and re-runs the later ones (or hands it to :attr:`on_late`). Q is cached per step length
-    and config.
+    step and re-runs the later ones (or hands it to :attr:`on_late`). Q and the receiver error's
+    decay are cached per step length and config.
 
     Attributes:
         config: the noise model and gates.
@@ -72,6 +73,7 @@ class LiveNavigationFilter:
         self._alloc(capacity)
         self._q_key: tuple[float, int] | None = None
         self._q = np.zeros((DIM_X, DIM_X))
+        self._decay = 1.0
 
     def _alloc(self, n: int) -> None:
         self._cap = n
@@ -112,13 +114,13 @@ class LiveNavigationFilter:
     # ------------------------------------------------------------------ state
     @property
     def x(self) -> FloatArray:
-        """Current state (12,) (a copy): p (m), v (m/s) ENU, accelerometer bias (m/s^2) body,
-        attitude error (rad)."""
+        """Current state (15,) (a copy): p (m), v (m/s) ENU, accelerometer bias (m/s^2) body,
+        attitude error (rad), receiver position error (m) ENU."""
         return self._x.copy()
 
     @property
     def P(self) -> FloatArray:  # noqa: N802 - the usual name of the covariance
-        """Current covariance (12, 12) (a copy)."""
+        """Current covariance (15, 15) (a copy)."""
         return self._p.copy()
 
     @property
@@ -146,7 +148,7 @@ class LiveNavigationFilter:
         self._pending = []
         self._head = self._len = 0
         i = self._push(self.t)
-        self._hf[i] = _EYE12
+        self._hf[i] = _EYE
         self._hq[i] = 0.0
         self._hb[i] = 0.0
         self._hx[i] = self._x
@@ -172,9 +174,11 @@ class LiveNavigationFilter:
 
     # --------------------------------------------------------------- predict
     def _process_noise(self, dt: float, config: FilterConfig) -> FloatArray:
+        """Q of a step of ``dt`` s (:func:`nav_model.process_noise`); sets the decay of beta with it."""
         key = (dt, id(config))
         if key != self._q_key:
             self._q = process_noise(dt, config)
+            self._decay = float(gps_bias_decay(dt, config))
             self._q_key = key
         return self._q
 
@@ -199,8 +203,8 @@ class LiveNavigationFilter:
         a = np.asarray(accel_enu_mps2, dtype=np.float64)
         f_enu = a.copy()
         f_enu[2] += gravity_mps2
-        transition(dt, coupling(rot_body_to_enu, f_enu), out=self._hf[i])
         self._hq[i] = self._process_noise(dt, config or self.config)
+        transition(dt, coupling(rot_body_to_enu, f_enu), self._decay, out=self._hf[i])
         control_input(dt, a, out=self._hb[i])
         self.t = float(t)
         self._propagate(i)

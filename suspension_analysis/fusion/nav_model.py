@@ -5,36 +5,42 @@ Both filters that run it call these functions: the live ring-buffer filter
 the offline filter at the GPS rate (:func:`~suspension_analysis.fusion.kalman.filter_knots`, whose
 interval transitions are products of the per-step ones below, in closed form).
 
-State (12,): ``x = [p_enu (3) m, v_enu (3) m/s, b_acc (3) m/s^2, eps (3) rad]``: the accelerometer
-bias in the body frame (the sensor's own frame: it rotates with the car, which is what makes it
-separable from a tilt error on a circuit) and ``eps``, the small world-frame rotation error of the
-attitude (true ``R = exp([eps]x) R_est``). Driven at the IMU rate by the measured ENU acceleration
-``a = R_est f - g e_up``; the true one is ``a - R b + eps x f_enu = a - R b - [f_enu]x eps``
-(``f_enu = R_est f``). With the coupling ``G = [R, [f_enu]x]`` (3, 6) of ``theta = [b, eps]``::
+State (15,): ``x = [p_enu (3) m, v_enu (3) m/s, b_acc (3) m/s^2, eps (3) rad, beta (3) m]``: the
+accelerometer bias in the body frame (the sensor's own frame: it rotates with the car, which is what
+makes it separable from a tilt error on a circuit), ``eps``, the small world-frame rotation error of
+the attitude (true ``R = exp([eps]x) R_est``), and ``beta``, the receiver's slowly varying position
+error (ENU). Driven at the IMU rate by the measured ENU acceleration ``a = R_est f - g e_up``; the
+true one is ``a - R b + eps x f_enu = a - R b - [f_enu]x eps`` (``f_enu = R_est f``). With the
+coupling ``G = [R, [f_enu]x]`` (3, 6) of ``theta = [b, eps]`` and ``d = exp(-dt / tau)``::
 
-    p_k = p + v dt + dt^2/2 (a - G theta)     F = [[I, dt I, -dt^2/2 G],
-    v_k = v + dt (a - G theta)                     [0,    I,    -dt G  ],
-    theta_k = theta   (random walks)               [0,    0,      I6   ]]
+    p_k = p + v dt + dt^2/2 (a - G theta)     F = [[I, dt I, -dt^2/2 G, 0  ],
+    v_k = v + dt (a - G theta)                     [0,    I,    -dt G,   0  ],
+    theta_k = theta   (random walks)               [0,    0,      I6,    0  ],
+    beta_k = d beta   (Gauss-Markov)               [0,    0,      0,     d I]]
 
 This is the loosely coupled INS error model: a tilt error shows as a world-fixed horizontal
 acceleration error (g times it), a heading error as one proportional to the horizontal acceleration;
 both are observed through the GPS in the turns and braking zones. Process noise: continuous white
-acceleration (PSD ``S_a``) on p/v, random walks (PSDs ``S_b``, ``S_eps``) on bias and attitude error.
+acceleration (PSD ``S_a``) on p/v, random walks (PSDs ``S_b``, ``S_eps``) on bias and attitude error,
+and on ``beta`` the exact first-order Gauss-Markov discretisation ``sigma^2 (1 - d^2)`` per axis
+(steady 1-sigma ``sigma``: ``FilterConfig.gps_slow_error_sigma_*``, correlation time
+``gps_slow_error_tau_s``).
+
+Receiver error: most of it (multipath, atmosphere, orbits) varies over minutes; modelled white, the
+filter would average it as independent noise and the fused position would follow it in full. A fix
+measures ``p + beta`` (white noise R on top), the receiver's Doppler velocity ``v`` (independent of
+``beta``): the variation of ``beta`` about its mean shows as the difference between the fixes and
+the integrated velocity and is removed; only its mean over the session is unobservable (the model
+is invariant to a constant translation of the fixes, which moves ``p`` and the mean of ``beta``
+together). The filter's prior on ``beta`` (its steady sigma) keeps that mean in the reported
+position covariance ``P_pp`` (:func:`reported_position_cov`): the covariance of ``p``, correlated
+with ``beta``, holds what the GPS cannot tell apart.
 
 A GPS measurement carries its measurement time ``t_m`` (stamp minus the configured latency) and is
 applied at the first IMU step ``k`` at or after it, mapped to it by the velocity:
-``p(t_m) = p_k + (t_m - t_k) v_k`` (|t_m - t_k| < one IMU period), so ``H = [I, (t_m - t_k) I, 0]``
-for a position and ``[0, I, 0]`` for a velocity: no IMU-period quantisation (5 ms at 80 m/s is 0.4 m).
-
-Reported position covariance: the filter models the GPS position noise as white, but most of a
-receiver's error (multipath, atmosphere, orbits) varies slowly, over minutes. A constant offset
-``b`` of every fix moves the whole estimate by exactly ``b`` (the model is invariant to a translation
-of the position: nothing depends on p), so the fused position carries the receiver's slowly varying
-error in full, which the filter's covariance (averaging the fixes as independent) does not show. It
-is added as a consider term, ``P_reported = P_pp + diag(s_h^2, s_h^2, s_v^2)``
-(:func:`reported_position_cov`; ``FilterConfig.gps_slow_error_sigma_*``), exact for an error that
-stays constant over the filter's GPS averaging time (seconds) and independent of the white part. The
-estimate, the gate and the filter's own P are unchanged (the consider term has no gain).
+``p(t_m) = p_k + (t_m - t_k) v_k`` (|t_m - t_k| < one IMU period), so ``H = [I, (t_m - t_k) I, 0, I]``
+for a position and ``[0, I, 0, 0]`` for a velocity: no IMU-period quantisation (5 ms at 80 m/s is
+0.4 m).
 
 Gate: a measurement is rejected when its squared Mahalanobis distance ``y^T S^-1 y`` exceeds
 ``gate_chi2`` (chi-square quantile), except after ``max_consecutive_rejections`` in a row, when the
@@ -57,9 +63,11 @@ from suspension_analysis.fusion.errors import FusionError
 
 FloatArray = NDArray[np.float64]
 
-DIM_X = 12
+DIM_X = 15
+# Slices of the state: position, velocity, accelerometer bias, attitude error, receiver position error.
+POS, VEL, ACC_BIAS, ATT_ERR, GPS_BIAS = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15)
 _I3 = np.eye(3)
-_I12 = np.eye(DIM_X)
+_IX = np.eye(DIM_X)
 
 
 @dataclass(frozen=True)
@@ -79,12 +87,12 @@ class FilterConfig:
             fix carries no covariance, m.
         gps_vel_sigma_mps: 1-sigma GPS velocity noise per axis when none is given, m/s.
         min_sigma_m, min_vel_sigma_mps: floors added to any given covariance (keeps S invertible).
-        gps_slow_error_sigma_h_m, gps_slow_error_sigma_v_m: 1-sigma of the receiver's slowly varying
-            position error per horizontal axis and vertically, m, added to the reported position
-            covariance (:func:`reported_position_cov`; 0 = the filter's own covariance). Defaults:
-            the bundled receiver (``sim.sensors.GpsParams``: single-antenna dual-frequency SBAS
-            data-logger class, 0.5 m east/north, twice that up, correlation time 120 s); set them from
-            the receiver's specification (e.g. the synthetic sessions' ``SensorSpec.gps_bias_*``).
+        gps_slow_error_sigma_h_m, gps_slow_error_sigma_v_m, gps_slow_error_tau_s: the receiver's
+            slowly varying position error ``beta`` (first-order Gauss-Markov states of the filter):
+            steady 1-sigma per horizontal axis and vertically, m (> 0), and correlation time, s.
+            Defaults: the bundled receiver (``sim.sensors.GpsParams``: single-antenna dual-frequency
+            SBAS data-logger class, 0.5 m east/north, twice that up, correlation time 120 s); set them
+            from the receiver's specification (e.g. the synthetic sessions' ``SensorSpec.gps_bias_*``).
         gate_chi2: squared Mahalanobis distance above which a measurement is rejected (3 dof:
             16.27 = 99.9 %, 21.11 = 99.99 %).
         max_consecutive_rejections: after this many rejections in a row the next one is accepted.
@@ -109,6 +117,7 @@ class FilterConfig:
     min_vel_sigma_mps: float = 0.005
     gps_slow_error_sigma_h_m: float = 0.5
     gps_slow_error_sigma_v_m: float = 1.0
+    gps_slow_error_tau_s: float = 120.0
     gate_chi2: float = 21.11
     max_consecutive_rejections: int = 20
     initial_position_sigma_m: float = 10.0
@@ -123,6 +132,9 @@ class FilterConfig:
             "gps_sigma_h_m",
             "gps_sigma_v_m",
             "gps_vel_sigma_mps",
+            "gps_slow_error_sigma_h_m",
+            "gps_slow_error_sigma_v_m",
+            "gps_slow_error_tau_s",
             "gate_chi2",
             "initial_position_sigma_m",
             "initial_velocity_sigma_mps",
@@ -137,8 +149,6 @@ class FilterConfig:
             raise FusionError("FilterConfig: bias walk and history must be >= 0")
         if self.tilt_walk_rad_rts is not None and not self.tilt_walk_rad_rts >= 0.0:
             raise FusionError(f"FilterConfig.tilt_walk_rad_rts must be >= 0, got {self.tilt_walk_rad_rts}")
-        if not (self.gps_slow_error_sigma_h_m >= 0.0 and self.gps_slow_error_sigma_v_m >= 0.0):
-            raise FusionError("FilterConfig.gps_slow_error_sigma_h_m/_v_m must be >= 0")
         if self.max_consecutive_rejections < 1:
             raise FusionError("FilterConfig.max_consecutive_rejections must be >= 1")
 
@@ -149,14 +159,16 @@ def initial_covariance(
     position_cov: FloatArray | None = None,
     velocity_cov: FloatArray | None = None,
 ) -> FloatArray:
-    """Initial P (12, 12): the given position/velocity covariances (3, 3) or the configured sigmas,
-    the configured bias and attitude-error sigmas (tilt on east/north, heading on up)."""
+    """Initial P (15, 15): the given position/velocity covariances (3, 3) or the configured sigmas,
+    the configured bias and attitude-error sigmas (tilt on east/north, heading on up), the receiver
+    error's steady covariance (:func:`slow_error_cov`)."""
     c = config
     p = np.zeros((DIM_X, DIM_X))
     p[0:3, 0:3] = position_cov if position_cov is not None else c.initial_position_sigma_m**2 * _I3
     p[3:6, 3:6] = velocity_cov if velocity_cov is not None else c.initial_velocity_sigma_mps**2 * _I3
     p[6:9, 6:9] = c.initial_bias_sigma_mps2**2 * _I3
     p[9:12, 9:12] = np.diag([c.initial_tilt_sigma_rad**2, c.initial_tilt_sigma_rad**2, c.initial_heading_sigma_rad**2])
+    p[12:15, 12:15] = slow_error_cov(c)
     return p
 
 
@@ -180,24 +192,31 @@ def coupling(rot: FloatArray, f_enu: FloatArray) -> FloatArray:
     return np.concatenate((np.asarray(rot, dtype=np.float64), skew), axis=-1)
 
 
-def transition(dt: float, g: FloatArray, out: FloatArray | None = None) -> FloatArray:
-    """Transition F (12, 12) of one IMU step of ``dt`` s with the coupling ``g`` (3, 6) of
-    :func:`coupling`; written into ``out`` when given (the live ring slot)."""
+def gps_bias_decay(dt: FloatArray | float, config: FilterConfig) -> FloatArray:
+    """Decay ``d = exp(-dt / tau)`` of the receiver error ``beta`` over ``dt`` s (a float or an array)."""
+    return np.exp(-np.asarray(dt, dtype=np.float64) / config.gps_slow_error_tau_s)
+
+
+def transition(dt: float, g: FloatArray, decay: float, out: FloatArray | None = None) -> FloatArray:
+    """Transition F (15, 15) of one IMU step of ``dt`` s with the coupling ``g`` (3, 6) of
+    :func:`coupling` and the receiver error's decay ``decay`` (:func:`gps_bias_decay`); written into
+    ``out`` when given (the live ring slot)."""
     f = np.empty((DIM_X, DIM_X)) if out is None else out
-    f[...] = _I12
+    f[...] = _IX
     f[0, 3] = f[1, 4] = f[2, 5] = dt
+    f[12, 12] = f[13, 13] = f[14, 14] = decay
     np.multiply(g, -0.5 * dt * dt, out=f[0:3, 6:12])
     np.multiply(g, -dt, out=f[3:6, 6:12])
     return f
 
 
 def control_input(dt: float, accel_enu_mps2: FloatArray, out: FloatArray | None = None) -> FloatArray:
-    """Input ``b = [dt^2/2 a, dt a, 0]`` (12,) of one step (``x <- F x + b``) for the mean ENU
+    """Input ``b = [dt^2/2 a, dt a, 0]`` (15,) of one step (``x <- F x + b``) for the mean ENU
     acceleration ``a`` (3,) m/s^2 over the step; written into ``out`` when given."""
     b = np.empty(DIM_X) if out is None else out
     np.multiply(accel_enu_mps2, 0.5 * dt * dt, out=b[0:3])
     np.multiply(accel_enu_mps2, dt, out=b[3:6])
-    b[6:12] = 0.0
+    b[6:] = 0.0
     return b
 
 
@@ -217,19 +236,28 @@ def white_acceleration_noise(big_t: FloatArray | float, s_a: float) -> tuple[Flo
     return s_a * big_t**3 / 3.0, s_a * big_t**2 / 2.0, s_a * big_t  # type: ignore[return-value]
 
 
-# Flat indices into a (12, 12) Q: the diagonal (p, v, theta) and the p-v cross terms.
+# Flat indices into a (15, 15) Q: the diagonal (p, v, theta, beta) and the p-v cross terms.
 _Q_DIAG = np.arange(DIM_X) * (DIM_X + 1)
 _Q_PV = np.concatenate([_Q_DIAG[0:3] + 3, _Q_DIAG[3:6] - 3])
 
 
+def gps_bias_noise(dt: FloatArray | float, config: FilterConfig) -> FloatArray:
+    """Process noise (..., 3) m^2 of the receiver error ``beta`` per axis over ``dt`` s (a float or an
+    array): the exact Gauss-Markov discretisation ``sigma^2 (1 - exp(-2 dt / tau))``; it composes
+    over consecutive steps (``d`` multiplies)."""
+    d2 = gps_bias_decay(np.asarray(dt, dtype=np.float64)[..., None], config) ** 2
+    return np.diag(slow_error_cov(config)) * (1.0 - d2)
+
+
 def process_noise(dt: float, config: FilterConfig) -> FloatArray:
-    """Process noise Q (12, 12) of one IMU step of ``dt`` s: white-noise acceleration on p/v, random
-    walks on the bias and the attitude error."""
+    """Process noise Q (15, 15) of one IMU step of ``dt`` s: white-noise acceleration on p/v, random
+    walks on the bias and the attitude error, Gauss-Markov on the receiver error."""
     pp, pv, vv = white_acceleration_noise(dt, config.accel_noise_mps2_rthz**2)
     diag = np.empty(DIM_X)
     diag[0:3] = pp
     diag[3:6] = vv
     np.multiply(walk_densities(config), dt, out=diag[6:12])
+    diag[12:15] = gps_bias_noise(dt, config)
     q = np.zeros(DIM_X * DIM_X)
     q[_Q_DIAG] = diag
     q[_Q_PV] = pv
@@ -237,7 +265,7 @@ def process_noise(dt: float, config: FilterConfig) -> FloatArray:
 
 
 def predict(x: FloatArray, p: FloatArray, f: FloatArray, b: FloatArray, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """``x <- F x + b``, ``P <- F P F^T + Q`` (12,), (12, 12)."""
+    """``x <- F x + b``, ``P <- F P F^T + Q`` (15,), (15, 15)."""
     return f @ x + b, f @ p @ f.T + q
 
 
@@ -262,19 +290,21 @@ class Measurement:
 
 
 def measurement_matrices(is_pos: NDArray[np.bool_], lag_s: FloatArray) -> FloatArray:
-    """H (M, 3, 12) per measurement: ``[I, lag I, 0]`` for a position (``lag = t_m - t_k`` s, the
-    measurement time minus the stamp of the step it is applied at), ``[0, I, 0]`` for a velocity."""
+    """H (M, 3, 15) per measurement: ``[I, lag I, 0, I]`` for a position (``lag = t_m - t_k`` s, the
+    measurement time minus the stamp of the step it is applied at; the fix carries the receiver error
+    ``beta``), ``[0, I, 0, 0]`` for a velocity."""
     pos = np.asarray(is_pos, dtype=bool)
     lag = np.asarray(lag_s, dtype=np.float64)
     hs = np.zeros((pos.size, 3, DIM_X))
     hs[:, :, 3:6] = _I3
     hs[pos, :, 0:3] = _I3
     hs[pos, :, 3:6] *= lag[pos, None, None]
+    hs[pos, :, 12:15] = _I3
     return hs
 
 
 def measurement_matrix(is_pos: bool, lag_s: float) -> FloatArray:
-    """H (3, 12) of one measurement, as :func:`measurement_matrices`."""
+    """H (3, 15) of one measurement, as :func:`measurement_matrices`."""
     return measurement_matrices(np.array([is_pos]), np.array([lag_s]))[0]
 
 
@@ -310,16 +340,16 @@ def position_default_cov(config: FilterConfig) -> FloatArray:
 
 
 def slow_error_cov(config: FilterConfig) -> FloatArray:
-    """Covariance (3, 3) m^2 of the receiver's slowly varying position error (the consider term of
-    :func:`reported_position_cov`)."""
+    """Steady covariance (3, 3) m^2 of the receiver's slowly varying position error ``beta`` (its
+    initial covariance in the filter)."""
     s_h, s_v = config.gps_slow_error_sigma_h_m, config.gps_slow_error_sigma_v_m
     return np.diag([s_h * s_h, s_h * s_h, s_v * s_v])
 
 
 def reported_position_cov(p_pos: FloatArray, config: FilterConfig) -> FloatArray:
-    """The position covariance to report, (3, 3) or (N, 3, 3) m^2: the filter's ``p_pos`` plus the
-    receiver's slowly varying error (see the module docstring), ``P_pp + diag(s_h^2, s_h^2, s_v^2)``."""
-    return np.asarray(p_pos, dtype=np.float64) + slow_error_cov(config)
+    """The position covariance to report, (3, 3) or (N, 3, 3) m^2: the filter's own ``P_pp``, which
+    holds the receiver error's unobservable session mean through ``beta`` (see the module docstring)."""
+    return np.asarray(p_pos, dtype=np.float64)
 
 
 def velocity_default_cov(config: FilterConfig) -> FloatArray:
@@ -387,8 +417,8 @@ def apply_measurement(
     config: FilterConfig,
     accepted: bool | None = None,
 ) -> tuple[FloatArray, FloatArray, bool]:
-    """Gate and apply one measurement ``z = H x + v``, ``v ~ N(0, R)`` (H (3, 12), z (3,), R (3, 3)) to
-    the state (12,) and covariance (12, 12). ``accepted``: the decision is already known (a step
+    """Gate and apply one measurement ``z = H x + v``, ``v ~ N(0, R)`` (H (3, 15), z (3,), R (3, 3)) to
+    the state (15,) and covariance (15, 15). ``accepted``: the decision is already known (a step
     re-run after a rewind): no gate, no counting. Returns the new state, covariance and whether it
     was accepted::
 
@@ -410,5 +440,5 @@ def apply_measurement(
     if not accepted:
         return x, p, False
     k = pht @ np.array([[i00, i01, i02], [i01, i11, i12], [i02, i12, i22]])
-    ikh = _I12 - k @ h
+    ikh = _IX - k @ h
     return x + k @ y, ikh @ p @ ikh.T + k @ r @ k.T, True

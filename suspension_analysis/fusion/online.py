@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from suspension_analysis.fusion.attitude import AttitudeConfig, AttitudeFilter, initial_attitude
 from suspension_analysis.fusion.geodesy import Datum, geodetic_to_enu, normal_gravity
 from suspension_analysis.fusion.live_nav import LiveNavigationFilter
-from suspension_analysis.fusion.nav_model import Measurement, slow_error_cov
+from suspension_analysis.fusion.nav_model import Measurement
 from suspension_analysis.fusion.session import FusionConfig
 
 FloatArray = NDArray[np.float64]
@@ -52,8 +52,8 @@ class StreamCounts:
 class FusionState:
     """Fused state at IMU stamp ``t_s`` (s): ENU position (3,) m, velocity (3,) m/s, attitude (4,)
     xyzw body -> ENU, roll/pitch/yaw rad, body acceleration without gravity (3,) m/s^2, body rate (3,)
-    rad/s (bias removed), position/velocity covariances (3, 3) (the position's with the receiver's
-    slowly varying error, :func:`nav_model.reported_position_cov`), the attitude-error covariance
+    rad/s (bias removed), position/velocity covariances (3, 3) (the position's holds the receiver's
+    unobservable mean error, :func:`nav_model.reported_position_cov`), the attitude-error covariance
     (3, 3) rad^2 (world-frame rotation about east, north, up), the accelerometer bias (3,) m/s^2 and
     the gyro bias (3,) rad/s, body frame."""
 
@@ -294,9 +294,6 @@ class FusionFilter:
         if tilt_walk_rad_rts is not None:
             fc = dataclasses.replace(fc, tilt_walk_rad_rts=tilt_walk_rad_rts)
         self._filter_cfg = fc
-        # The consider term of the reported position covariance (nav_model.reported_position_cov),
-        # formed once: added per IMU sample.
-        self._slow_cov = slow_error_cov(fc)
         self._startup_filter_cfg = dataclasses.replace(fc, accel_noise_mps2_rthz=10.0 * fc.accel_noise_mps2_rthz)
         self._reset_state()
 
@@ -736,7 +733,7 @@ class FusionFilter:
             yaw,
             np.array([fx - x[6] - g0 * ux, fy - x[7] - g0 * uy, fz - x[8] - g0 * uz]),
             np.array([wx - bx, wy - by, wz - bz]),
-            p[0:3, 0:3] + self._slow_cov,  # nav_model.reported_position_cov
+            p[0:3, 0:3].copy(),  # nav_model.reported_position_cov: the filter's own P_pp
             p[3:6, 3:6].copy(),
             p[9:12, 9:12].copy(),
             x[6:9].copy(),
@@ -896,8 +893,7 @@ class FusionFilter:
         last = self._last
         if nav.initialised:
             p = nav.P
-            pc = p[0:3, 0:3] + self._slow_cov
-            pos_sigma = float(math.sqrt(max(0.0, pc[0, 0] + pc[1, 1])))
+            pos_sigma = float(math.sqrt(max(0.0, p[0, 0] + p[1, 1])))
             vel_sigma = float(math.sqrt(max(0.0, p[3, 3] + p[4, 4])))
             finite = bool(np.all(np.isfinite(nav.x)) and np.all(np.isfinite(p)))
         else:

@@ -141,7 +141,7 @@ class FusionResult:
         accel_body_mps2: acceleration with gravity removed (and accelerometer bias), body (N, 3), m/s^2.
         accel_enu_mps2: the same in ENU (N, 3), m/s^2.
         position_cov_m2, velocity_cov_m2ps2: covariances (N, 3, 3) of position and velocity; the
-            position's includes the receiver's slowly varying error
+            position's holds the receiver error's unobservable session mean
             (:func:`nav_model.reported_position_cov`).
         accel_bias_mps2: estimated accelerometer bias, body (N, 3), m/s^2.
         gyro_bias_radps: estimated gyro bias, body (N, 3), rad/s.
@@ -478,7 +478,7 @@ def _gps_reference(imu: _Imu, gps: _Gps, cfg: FusionConfig) -> tuple[FloatArray,
 def _initial_state(
     t0: float, t_fix: float, p_fix: FloatArray, v0: FloatArray | None, config: FilterConfig
 ) -> tuple[FloatArray, FloatArray]:
-    """State (12,) and covariance (12, 12) at the first IMU stamp ``t0`` s: the first fix (time
+    """State (15,) and covariance (15, 15) at the first IMU stamp ``t0`` s: the first fix (time
     ``t_fix`` s, body-origin position (3,) m) moved back by the initial velocity ``v0`` (3,) m/s (zero
     when unknown), its uncertainty grown by the velocity's over the time in between."""
     c = config

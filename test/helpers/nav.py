@@ -33,13 +33,13 @@ class FilterpyNavigation:
 
     def __init__(self, cfg: FilterConfig, t0: float, x0: np.ndarray, p0: np.ndarray) -> None:
         self.cfg = cfg
-        self.kf = KalmanFilter(dim_x=12, dim_z=3)
-        self.kf.x = x0.reshape(12, 1).copy()
+        self.kf = KalmanFilter(dim_x=15, dim_z=3)
+        self.kf.x = x0.reshape(15, 1).copy()
         self.kf.P = p0.copy()
         self.t = t0
         self.rejections = 0
         self.forced = 0
-        self.last_f = np.eye(12)
+        self.last_f = np.eye(15)
 
     def step(self, t: float, a_mid: np.ndarray, rot: np.ndarray, meas: list[Meas]) -> list[bool]:
         """Predict to ``t`` with the step's mean ENU acceleration and end attitude, then gate and
@@ -47,7 +47,12 @@ class FilterpyNavigation:
         c, dt = self.cfg, t - self.t
         f_enu = a_mid + np.array([0.0, 0.0, GRAVITY])
         i3 = np.eye(3)
-        f = np.eye(12)
+        # Receiver error: first-order Gauss-Markov, beta_k = exp(-dt / tau) beta + w,
+        # var(w) = sigma^2 (1 - exp(-2 dt / tau)).
+        decay = np.exp(-dt / c.gps_slow_error_tau_s)
+        sig2 = np.array([c.gps_slow_error_sigma_h_m**2, c.gps_slow_error_sigma_h_m**2, c.gps_slow_error_sigma_v_m**2])
+        f = np.eye(15)
+        f[12:15, 12:15] = decay * i3
         f[0:3, 3:6] = dt * i3
         f[0:3, 6:9] = -0.5 * dt * dt * rot
         f[3:6, 6:9] = -dt * rot
@@ -55,13 +60,14 @@ class FilterpyNavigation:
         f[3:6, 9:12] = -dt * _skew(f_enu)
         s_a = c.accel_noise_mps2_rthz**2
         tilt = c.attitude_walk_rad_rts if c.tilt_walk_rad_rts is None else c.tilt_walk_rad_rts
-        q = np.zeros((12, 12))
+        q = np.zeros((15, 15))
         q[0:3, 0:3] = s_a * dt**3 / 3.0 * i3
         q[0:3, 3:6] = q[3:6, 0:3] = s_a * dt**2 / 2.0 * i3
         q[3:6, 3:6] = s_a * dt * i3
         q[6:9, 6:9] = c.accel_bias_walk_mps3_rthz**2 * dt * i3
         q[9:12, 9:12] = np.diag([tilt**2, tilt**2, c.attitude_walk_rad_rts**2]) * dt
-        b = np.zeros((12, 1))
+        q[12:15, 12:15] = np.diag(sig2 * (1.0 - decay**2))
+        b = np.zeros((15, 1))
         b[0:3, 0] = 0.5 * dt * dt * a_mid
         b[3:6, 0] = dt * a_mid
         self.kf.predict(u=np.ones((1, 1)), B=b, F=f, Q=q)
@@ -69,11 +75,12 @@ class FilterpyNavigation:
         self.t = t
         out = []
         for m in meas:
-            h = np.zeros((3, 12))
+            h = np.zeros((3, 15))
             h[:, 3:6] = i3
-            if m.is_pos:
+            if m.is_pos:  # the fix: p(t_m) + beta
                 h[:, 0:3] = i3
                 h[:, 3:6] = (m.t_m - t) * i3
+                h[:, 12:15] = i3
             floor = c.min_sigma_m if m.is_pos else c.min_vel_sigma_mps
             r = 0.5 * (m.cov + m.cov.T) + floor**2 * i3
             y = m.z.reshape(3, 1) - h @ self.kf.x
@@ -132,8 +139,10 @@ def make_scenario(seed: int = 21) -> Scenario:
     for i, ti in enumerate(tm):
         meas.append(Meas(float(ti), True, z_pos[i], cov_p))
         meas.append(Meas(float(ti) + 0.0021, False, z_vel[i], cov_v))
-    cfg = FilterConfig(tilt_walk_rad_rts=0.004, max_consecutive_rejections=3)
-    x0 = np.concatenate([z_pos[0] - v_true[0] * (tm[0] - t[0]), v_true[0], np.zeros(6)])
+    # A receiver-error correlation time of the order of the scenario, so that its decay matters.
+    cfg = FilterConfig(tilt_walk_rad_rts=0.004, max_consecutive_rejections=3, gps_slow_error_tau_s=4.0)
+    x0 = np.concatenate([z_pos[0] - v_true[0] * (tm[0] - t[0]), v_true[0], np.zeros(9)])
     p0 = np.diag([4.0, 4.0, 4.0, 0.25, 0.25, 0.25] + [cfg.initial_bias_sigma_mps2**2] * 3
-                 + [cfg.initial_tilt_sigma_rad**2] * 2 + [cfg.initial_heading_sigma_rad**2])
+                 + [cfg.initial_tilt_sigma_rad**2] * 2 + [cfg.initial_heading_sigma_rad**2]
+                 + [cfg.gps_slow_error_sigma_h_m**2] * 2 + [cfg.gps_slow_error_sigma_v_m**2])
     return Scenario(t, accel, rot, meas, x0, p0, cfg)
