@@ -13,6 +13,9 @@ For each: horizontal position RMSE, speed RMSE, heading RMSE of the smoothed (of
 live estimate (the causal path ``fuse_session(smooth=False)``: the node's FusionFilter, message by
 message), each next to the raw GPS error on the same data (GPS fix vs truth
 antenna position; GPS speed; GPS course vs truth heading above 5 m/s).
+The position error is also split into its mean over the case and the rest: the mean-removed RMSE
+next to the raw GPS's (their ratio), and the norm of the mean next to the raw GPS error's
+(the floor: the receiver's session-mean error, which no IMU/GPS fusion can observe).
 
 Run: ``python bench/bench_fusion_accuracy.py [--no-sim] [--no-bag] [--no-comma]``.
 """
@@ -77,13 +80,15 @@ def _evaluate(case: Case, res: Any) -> dict[str, float]:
     moving = case.speed_ref > 5.0
     ey = np.degrees(wrap_angle(res.yaw_rad[k] - case.yaw_ref))
     ev = res.position_enu_m[k, :2] - case.p_ref[:, :2]
-    ev = ev[inside] - ev[inside].mean(axis=0)
+    ev_mean = ev[inside].mean(axis=0)
+    ev = ev[inside] - ev_mean
     ey_m = ey[inside & moving]
     out = {
         "pos": _rms(e[inside]),
         "speed": _rms(es[inside]),
         "heading": _rms(ey_m),
         "pos_sd": _rms(np.linalg.norm(ev, axis=1)),
+        "pos_mean": float(np.linalg.norm(ev_mean)),
         "heading_sd": float(np.std(ey_m)),
     }
     if case.outage is not None:
@@ -102,6 +107,7 @@ def _raw(case: Case) -> dict[str, float]:
         "speed": float("nan"),
         "heading": float("nan"),
         "pos_sd": _rms(np.linalg.norm(d - d.mean(axis=0), axis=1)),
+        "pos_mean": float(np.linalg.norm(d.mean(axis=0))),
     }
     if case.gps_speed is not None:
         out["speed"] = _rms(case.gps_speed - case.gps_ref_speed)
@@ -349,8 +355,8 @@ def main() -> int:
             cases.append(c)
     head = (
         f"{'case':38s} {'estimate':9s} {'pos RMSE m':>10s} {'GPS m':>7s} {'speed m/s':>10s} {'GPS':>7s} "
-        f"{'head deg':>9s} {'GPS':>7s} | {'pos sd':>6s} {'GPS sd':>6s} {'head sd':>7s} {'run s':>6s}"
-        "  outage end/max m"
+        f"{'head deg':>9s} {'GPS':>7s} | {'pos sd':>6s} {'GPS sd':>6s} {'sd/GPS':>6s} {'mean m':>6s} "
+        f"{'floor m':>7s} {'mean/floor':>10s} {'head sd':>7s} {'run s':>6s}  outage end/max m"
     )
     print(head)
     print("-" * len(head))
@@ -370,7 +376,9 @@ def main() -> int:
                 f"{case.name:38s} {kind:9s} "
                 f"{ev['pos']:10.3f} {raw['pos']:7.3f} "
                 f"{ev['speed']:10.4f} {raw['speed']:7.4f} {ev['heading']:9.3f} {raw['heading']:7.3f} | "
-                f"{ev['pos_sd']:6.3f} {raw['pos_sd']:6.3f} {ev['heading_sd']:7.3f} {run:6.1f}  {extra}"
+                f"{ev['pos_sd']:6.3f} {raw['pos_sd']:6.3f} {ev['pos_sd'] / raw['pos_sd']:6.2f} "
+                f"{ev['pos_mean']:6.3f} {raw['pos_mean']:7.3f} {ev['pos_mean'] / raw['pos_mean']:10.2f} "
+                f"{ev['heading_sd']:7.3f} {run:6.1f}  {extra}"
             )
     if cases:
         # CPU per IMU sample of the live filter (process time, best of 2) on the first case: GPS arriving
@@ -391,7 +399,9 @@ def main() -> int:
     print(
         "\nGPS columns: the raw receiver on the same data (fix vs reference antenna position, receiver speed,"
         " receiver course vs heading above 5 m/s).\n'sd' columns: the same errors with their mean over"
-        " the case removed (a constant GPS or mounting offset that no IMU/GPS fusion can observe)."
+        " the case removed (a constant GPS or mounting offset that no IMU/GPS fusion can observe); sd/GPS their"
+        " ratio.\n'mean m': the norm of the fused horizontal error's mean over the case; 'floor m': the same of the"
+        " raw GPS error (the receiver's session-mean error, which the fusion cannot observe)."
     )
     return 0
 

@@ -20,8 +20,9 @@ imu_gps_fusion:
     gps_sigma_v_m: 2.0                # m, 1-sigma vertical fix noise used when the fix has no covariance
     vel_type: TwistWithCovarianceStamped  # message type of /gps/vel: TwistWithCovarianceStamped or TwistStamped (geometry_msgs, ENU)
     gps_vel_sigma_mps: 0.1            # m/s, 1-sigma GPS velocity noise per axis used when /gps/vel has no covariance
-    gps_slow_error_sigma_h_m: 0.5     # m, 1-sigma of the receiver's slowly varying error per horizontal axis (multipath, atmosphere), added to the published position covariance
+    gps_slow_error_sigma_h_m: 0.5     # m, steady 1-sigma of the receiver's slowly varying error per horizontal axis (multipath, atmosphere), estimated by the filter (Gauss-Markov states)
     gps_slow_error_sigma_v_m: 1.0     # m, the same vertically
+    gps_slow_error_tau_s: 120.0       # s, its correlation time
     gate_chi2: 21.11                  # -, squared Mahalanobis distance above which a fix is rejected (3 dof, 99.99 %)
     max_consecutive_rejections: 20    # -, after this many rejected fixes in a row the next one is accepted (re-convergence)
     history_s: 1.0                    # s, how far back a late (latency) GPS message may rewind the filter

@@ -417,6 +417,31 @@ def test_gps_rate_filter_equals_the_per_step_filter() -> None:
     assert np.max(rel) < 0.05
 
 
+def test_centred_gps_error_moves_only_the_unobservable_mean() -> None:
+    # centre_gps_error shifts the smoothed receiver error beta to zero mean over the accepted fixes and
+    # the position by the opposite constant: every predicted measurement H x (p + lag v + beta for a
+    # fix, v for a velocity) and every other state component stay as the smoother had them.
+    sc = make_scenario(seed=23)
+    cfg = sc.cfg
+    meas = Measurements(
+        np.array([m.t_m for m in sc.meas]),
+        np.array([m.is_pos for m in sc.meas]),
+        np.array([m.z for m in sc.meas]),
+        np.array([m.cov + (cfg.min_sigma_m if m.is_pos else cfg.min_vel_sigma_mps) ** 2 * np.eye(3) for m in sc.meas]),
+    )
+    plain = filter_session(sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, cfg, GRAVITY, smooth=True)
+    centred = filter_session(sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, cfg, GRAVITY, smooth=True, centre_gps_error=True)
+    at = np.searchsorted(sc.t, meas.t[meas.is_pos & centred.accepted], side="left")
+    assert np.abs(plain.x[at, 12:15].mean(axis=0)).max() > 1e-3  # the smoother's own split is not centred
+    assert np.allclose(centred.x[at, 12:15].mean(axis=0), 0.0, atol=1e-12)
+    shift = centred.x[:, 0:3] - plain.x[:, 0:3]
+    assert np.allclose(shift, shift[0], rtol=0.0, atol=1e-12)
+    assert np.allclose(centred.x[:, 0:3] + centred.x[:, 12:15], plain.x[:, 0:3] + plain.x[:, 12:15], atol=1e-12)
+    assert np.array_equal(centred.x[:, 3:12], plain.x[:, 3:12])
+    assert np.array_equal(centred.position_cov_m2, plain.position_cov_m2)
+    assert np.array_equal(centred.accepted, plain.accepted)
+
+
 def test_antenna_velocity_to_cog_in_a_turn() -> None:
     # Rigid body turning at r about up with the antenna l ahead of the CoG: v_ant = v + R (omega x l).
     # The correction must give back the CoG velocity (its course is the heading without sideslip).

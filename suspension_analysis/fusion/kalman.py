@@ -525,11 +525,21 @@ def filter_session(
     *,
     smooth: bool,
     covariances: bool = True,
+    centre_gps_error: bool = False,
 ) -> SessionTrack:
     """:func:`forward_pass`, then the IMU-rate trajectory: the forward state (the prediction from the
     last epoch between epochs) or, ``smooth``, the RTS-smoothed one (smoothed epochs and the smoothed
     process noise between them); see the comment above :class:`StepModel`. ``covariances=False``
-    skips the IMU-rate covariances (a pass that only feeds the next pass's reference)."""
+    skips the IMU-rate covariances (a pass that only feeds the next pass's reference).
+
+    ``centre_gps_error`` (smoothed only): the session mean of the receiver error ``beta`` is not
+    observable (a constant added to ``beta`` and taken from ``p`` fits every measurement alike); the
+    smoother splits it by the Gauss-Markov prior, which weights the session's ends (the stationary
+    process's precision is larger there), so the split moves with the shape of the observed variation
+    (by up to its size). With ``centre_gps_error`` the smoothed ``beta`` is shifted along that
+    unobservable direction to zero mean over the accepted position fixes (``p`` by the opposite
+    amount; the fit to the measurements and the covariances unchanged): the fused track's mean is the
+    fixes' mean, its mean error the receiver's session-mean error."""
     fp = forward_pass(t, accel_enu, rot, meas, x0, p0, config, gravity_mps2)
     model, knots, run = fp.model, fp.knots, fp.run
     if smooth:
@@ -537,6 +547,12 @@ def filter_session(
         xs_k, ps_k, lam = rts_smooth_adjoint(run.x_post, run.p_post, run.x_prior, run.p_prior, phi_full)
         x = propagate_steps(model, knots, xs_k[:-1], config, smoothed_noise(model, knots, lam, config))
         x[knots] = xs_k
+        if centre_gps_error:
+            at = np.searchsorted(t, meas.t[meas.is_pos & fp.accepted], side="left")
+            if at.size:
+                mean = x[at, 12:15].mean(axis=0)
+                x[:, 0:3] += mean
+                x[:, 12:15] -= mean
         p_left, p_right, p_knot = ps_k[:-1], ps_k[1:], ps_k
     else:
         x = propagate_steps(model, knots, run.x_post[:-1], config)

@@ -624,7 +624,17 @@ def fuse_session(
             v0 = x[0, 3:6]
         x0, p0 = _initial_state(float(t[0]), float(gps.t_pos[first]), meas.z[0], v0, fc)
         track = filter_session(
-            t, accel_enu, rot, meas, x0, p0, fc, g, smooth=True, covariances=pass_index == cfg.refine_passes
+            t,
+            accel_enu,
+            rot,
+            meas,
+            x0,
+            p0,
+            fc,
+            g,
+            smooth=True,
+            covariances=pass_index == cfg.refine_passes,
+            centre_gps_error=True,
         )
         x = track.x
         if pass_index < cfg.refine_passes:

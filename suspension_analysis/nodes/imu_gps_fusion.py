@@ -91,6 +91,7 @@ class ImuGpsFusion(Node):
                 gps_vel_sigma_mps=float(p("gps_vel_sigma_mps", d.gps_vel_sigma_mps).value),
                 gps_slow_error_sigma_h_m=float(p("gps_slow_error_sigma_h_m", d.gps_slow_error_sigma_h_m).value),
                 gps_slow_error_sigma_v_m=float(p("gps_slow_error_sigma_v_m", d.gps_slow_error_sigma_v_m).value),
+                gps_slow_error_tau_s=float(p("gps_slow_error_tau_s", d.gps_slow_error_tau_s).value),
                 gate_chi2=float(p("gate_chi2", d.gate_chi2).value),
                 max_consecutive_rejections=int(
                     p("max_consecutive_rejections", d.max_consecutive_rejections).value
