@@ -312,10 +312,17 @@ def comma_case() -> Case | None:
         gps_vel_enu_mps=v_enu,
         gps_vel_cov_m2ps2=np.broadcast_to(np.diag([0.3**2, 0.3**2, 1.0]), (tg.size, 3, 3)).copy(),
     )
+    # The u-blox (single frequency) fixes come out of the receiver's own filter: a white part of
+    # about 1.5 m, and an atmospheric/orbit error that changes over tens of minutes (correlation time
+    # 600 s; the minute of highway holds about one value of it).
     cfg = FusionConfig(
         datum=datum,
         filter=replace(
-            FusionConfig().filter, gps_sigma_h_m=2.0, gps_sigma_v_m=4.0, accel_noise_mps2_rthz=0.2
+            FusionConfig().filter,
+            gps_sigma_h_m=1.5,
+            gps_sigma_v_m=3.0,
+            gps_slow_error_tau_s=600.0,
+            accel_noise_mps2_rthz=0.2,
         ),
     )
     return Case(

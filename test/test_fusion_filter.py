@@ -430,7 +430,9 @@ def test_centred_gps_error_moves_only_the_unobservable_mean() -> None:
         np.array([m.cov + (cfg.min_sigma_m if m.is_pos else cfg.min_vel_sigma_mps) ** 2 * np.eye(3) for m in sc.meas]),
     )
     plain = filter_session(sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, cfg, GRAVITY, smooth=True)
-    centred = filter_session(sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, cfg, GRAVITY, smooth=True, centre_gps_error=True)
+    centred = filter_session(
+        sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, cfg, GRAVITY, smooth=True, centre_gps_error=True
+    )
     at = np.searchsorted(sc.t, meas.t[meas.is_pos & centred.accepted], side="left")
     assert np.abs(plain.x[at, 12:15].mean(axis=0)).max() > 1e-3  # the smoother's own split is not centred
     assert np.allclose(centred.x[at, 12:15].mean(axis=0), 0.0, atol=1e-12)

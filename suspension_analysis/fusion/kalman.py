@@ -68,10 +68,10 @@ __all__ = [
 # A(l) the same sums over the steps after l. The receiver error beta is decoupled from the rest (it
 # neither drives nor is driven by p, v, theta): its block of Phi is exp(-T / tau) I and of Q
 # sigma^2 (1 - exp(-2 T / tau)) per axis (the Gauss-Markov discretisation composes exactly), with no
-# cross terms. All are segment sums over the IMU steps (vectorised),
-# and the Kalman loop runs once per GPS epoch ("knot") instead of once per IMU sample: the same
-# filter, to rounding (test_fusion_nav_equivalence compares it with the per-step filter). The knots are the
-# IMU steps carrying measurements, plus one every ``offline_max_knot_s`` through outages.
+# cross terms. All are segment sums over the IMU steps (vectorised), and the Kalman loop runs once
+# per GPS epoch ("knot") instead of once per IMU sample: the same filter, to rounding
+# (test_fusion_nav_equivalence compares it with the per-step filter). The knots are the IMU steps
+# carrying measurements, plus one every ``offline_max_knot_s`` through outages.
 #
 # The IMU-rate trajectory is reconstructed exactly: the forward (filtered) state between knots is the
 # prediction from the last knot; the smoothed one integrates the same dynamics from the smoothed knot
@@ -79,10 +79,11 @@ __all__ = [
 # P_{e|s}^{-1} (x^s_e - x_{e|s}) (the RTS recursion over steps without a measurement, unrolled: it
 # reproduces x^s_e at the next knot); for beta, beta_l = d_l beta_{l-1} + w_l unrolls to
 # beta_l = D_l (beta_s + sum_{j<=l} w_j / D_j), D_l = exp(-(t_l - t_s) / tau), and its smoothed noise
-# is sigma^2 (1 - d_l^2) exp(-(t_e - t_l) / tau) lambda_beta. The covariances at the IMU stamps are interpolated linearly
-# in time between knots (at most ~0.1 s apart): the exact per-sample covariance would cost a 15x15
-# product chain per sample, and these covariances only feed the odometry messages and the report's
-# uncertainty, for which a 0.1 s interpolation of a smooth quantity is far inside its own accuracy.
+# is sigma^2 (1 - d_l^2) exp(-(t_e - t_l) / tau) lambda_beta. The covariances at the IMU stamps are
+# interpolated linearly in time between knots (at most ~0.1 s apart): the exact per-sample covariance
+# would cost a 15x15 product chain per sample, and these covariances only feed the odometry messages
+# and the report's uncertainty, for which a 0.1 s interpolation of a smooth quantity is far inside
+# its own accuracy.
 
 
 @dataclass(frozen=True)
