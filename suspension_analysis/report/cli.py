@@ -236,6 +236,161 @@ def _out_names(bags: Sequence[Path]) -> list[str]:
     return names
 
 
+CONNECT_TIMEOUT_S = 10.0
+"""How long ``--scheduler`` waits for the scheduler's port to answer and for a worker to be there, s."""
+
+_PROBE = ".bag_to_report_probe"
+"""File the client writes into ``--out`` and every worker reads back: the folder is shared."""
+
+
+def _check_workers(paths: list[str], probe: str, token: str) -> dict[str, Any]:
+    """Run on every worker of a ``--scheduler`` cluster before the bags: this package's version, the
+    input paths the worker cannot see, and whether it reads the client's token from ``probe``."""
+    import suspension_analysis
+
+    try:
+        shared = Path(probe).read_text(encoding="utf-8") == token
+    except OSError:
+        shared = False
+    return {
+        "version": suspension_analysis.__version__,
+        "missing": [p for p in paths if not Path(p).exists()],
+        "shared_out": shared,
+    }
+
+
+def _connect(scheduler: str) -> Any:
+    """A ``dask.distributed`` client of ``scheduler``; raises :class:`ReportError` (one line) when the
+    package is missing, the address is malformed, nothing answers at it, or it has no workers.
+
+    A plain TCP connection is tried first: a failed ``Client(...)`` leaves an object whose finaliser
+    waits seconds and prints a traceback at exit, which the one-line error contract forbids.
+    """
+    import dask
+
+    try:
+        from dask.distributed import Client
+        from distributed.comm.addressing import get_address_host_port, parse_address
+    except ImportError:
+        raise ReportError(
+            f"--scheduler {scheduler}: dask.distributed is not installed "
+            f"(pip install 'distributed=={dask.__version__}'); "
+            "without --scheduler the bags run on local processes"
+        ) from None
+    import socket
+
+    try:
+        scheme, _ = parse_address(scheduler)
+        host, port = get_address_host_port(scheduler) if scheme in ("tcp", "tls") else ("", 0)
+    except (ValueError, TypeError) as exc:
+        raise ReportError(f"--scheduler {scheduler}: not a scheduler address ({exc}); e.g. tcp://HOST:8786") from None
+    if host:
+        try:
+            socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S).close()
+        except OSError as exc:
+            raise ReportError(
+                f"--scheduler {scheduler}: cannot connect ({exc.strerror or exc}); is `dask scheduler` running there?"
+            ) from None
+    try:
+        client = Client(scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ReportError(f"--scheduler {scheduler}: cannot connect ({str(exc).splitlines()[0]})") from None
+    try:
+        client.wait_for_workers(1, timeout=CONNECT_TIMEOUT_S)
+    except (TimeoutError, OSError):
+        client.close()
+        raise ReportError(
+            f"--scheduler {scheduler}: no worker joined within {CONNECT_TIMEOUT_S:.0f} s "
+            f"(start `dask worker {scheduler}`)"
+        ) from None
+    return client
+
+
+def _on_cluster(
+    scheduler: str, args: list[tuple[Any, ...]], out: Path, bags: Sequence[Path], bar: Any
+) -> list[dict[str, Any]]:
+    """The batch's :func:`_safe_report` calls as tasks of the cluster at ``scheduler``, one per bag,
+    largest bag first (the longest tasks start first, so the last to finish is a short one).
+
+    The workers need this package (same version), the bags at the same paths and ``--out`` on a
+    filesystem they share with this machine; each is checked on every worker before the first bag,
+    and a missing one ends the run with one line. A task lost on the cluster (a worker killed) is
+    that bag's error; the other bags go on.
+    """
+    import secrets
+
+    import suspension_analysis
+
+    tasks = _importable()
+    client = _connect(scheduler)
+    with client:
+        out.mkdir(parents=True, exist_ok=True)
+        probe, token = out / _PROBE, secrets.token_hex(16)
+        probe.write_text(token, encoding="utf-8")
+        try:
+            seen_here = [str(b) for b in bags if b.exists()]  # a bag missing here is that bag's own error
+            checks = client.run(tasks._check_workers, seen_here, str(probe), token)
+        except Exception as exc:  # noqa: BLE001 - e.g. the package missing on a worker: its unpickling error
+            raise ReportError(
+                f"--scheduler {scheduler}: the workers cannot run bag_to_report's tasks "
+                f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}); "
+                "install suspension_analysis on every worker"
+            ) from None
+        finally:
+            probe.unlink(missing_ok=True)
+        for worker, c in sorted(checks.items()):
+            if c["version"] != suspension_analysis.__version__:
+                raise ReportError(
+                    f"--scheduler {scheduler}: worker {worker} runs suspension_analysis {c['version']}, "
+                    f"this machine {suspension_analysis.__version__}"
+                )
+            if c["missing"]:
+                raise ReportError(
+                    f"--scheduler {scheduler}: worker {worker} does not see {c['missing'][0]} "
+                    "(the bags must be at the same path on every worker)"
+                )
+            if not c["shared_out"]:
+                raise ReportError(
+                    f"--scheduler {scheduler}: worker {worker} does not share --out {out} with this machine "
+                    "(give a folder on a filesystem every worker mounts at the same path)"
+                )
+        size = [_bag_bytes(b) for b in bags]
+        futures = [
+            client.submit(tasks._safe_report, *a, pure=False, priority=s, key=f"bag_to_report-{i}-{token[:8]}")
+            for i, (a, s) in enumerate(zip(args, size, strict=True))
+        ]
+        from dask.distributed import as_completed
+
+        for _ in as_completed(futures, loop=client.loop):
+            bar.update(1)
+        results: list[dict[str, Any]] = []
+        for f, b in zip(futures, bags, strict=True):
+            try:
+                results.append(f.result())
+            except Exception as exc:  # noqa: BLE001 - a task lost on the cluster (KilledWorker, ...)
+                results.append({"bag": str(b), "error": f"on the cluster: {type(exc).__name__}: {exc}"})
+    return results
+
+
+def _importable() -> Any:
+    """This module as importable by name, also when it runs as ``python -m ...cli`` (``__main__``):
+    its functions then pickle as references that a worker resolves by importing the package, not as
+    copies of ``__main__`` code."""
+    import importlib
+
+    return importlib.import_module("suspension_analysis.report.cli")
+
+
+def _bag_bytes(bag: Path) -> int:
+    """Size of a bag on disk (its files for a rosbag2 folder), B; 0 when it cannot be read."""
+    try:
+        if bag.is_dir():
+            return sum(f.stat().st_size for f in bag.iterdir() if f.is_file())
+        return bag.stat().st_size
+    except OSError:
+        return 0
+
+
 def run_batch(
     bags: Sequence[Path],
     out: Path,
@@ -247,44 +402,40 @@ def run_batch(
     progress: bool = False,
     topics: dict[str, str] | None = None,
 ) -> list[dict[str, Any]]:
-    """Process ``bags`` as Dask tasks (local processes, or the cluster at ``scheduler``)."""
-    import dask
+    """Process ``bags`` as Dask tasks (local processes, or the cluster at ``scheduler``).
+
+    On a cluster the paths are made absolute first: the workers do not share this process' working
+    folder. Local processes are at most one per bag (``workers``, default one per CPU).
+    """
     from tqdm import tqdm
 
     names = _out_names(bags)
-    tasks = [
-        dask.delayed(_safe_report, pure=False)(b, out / n, vehicle, tyre, datum, topics)
-        for b, n in zip(bags, names, strict=True)
-    ]
-    bar = tqdm(total=len(tasks), desc="sessions", unit="bag", file=sys.stderr, disable=not progress)
+    bar = tqdm(total=len(bags), desc="sessions", unit="bag", file=sys.stderr, disable=not progress)
     try:
         if scheduler:
-            try:
-                from dask.distributed import Client, as_completed
-            except ImportError:
-                raise ReportError(
-                    f"--scheduler {scheduler}: dask.distributed is not installed "
-                    f"(pip install 'distributed=={dask.__version__}'); "
-                    "without --scheduler the bags run on local processes"
-                ) from None
-            try:
-                client = Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError) as exc:
-                raise ReportError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
-            with client:
-                futures = client.compute(tasks)
-                for _ in as_completed(futures):
-                    bar.update(1)
-                results = list(client.gather(futures))
+            bags = [b.absolute() for b in bags]
+            out = out.absolute()
+            v, t = (None if p is None else p.absolute() for p in (vehicle, tyre))
+            args = [(b, out / n, v, t, datum, topics) for b, n in zip(bags, names, strict=True)]
+            results = _on_cluster(scheduler, args, out, bags, bar)
         else:
+            import os
+
+            import dask
             from dask.callbacks import Callback
+
+            tasks = [
+                dask.delayed(_importable()._safe_report, pure=False)(b, out / n, vehicle, tyre, datum, topics)
+                for b, n in zip(bags, names, strict=True)
+            ]
 
             class _Tick(Callback):  # type: ignore[misc]
                 def _posttask(self, key: Any, result: Any, dsk: Any, state: Any, worker_id: Any) -> None:
                     bar.update(1)
 
+            n_workers = max(1, min(workers or os.cpu_count() or 1, len(tasks)))
             with _Tick():
-                results = list(dask.compute(*tasks, scheduler="processes", num_workers=workers))
+                results = list(dask.compute(*tasks, scheduler="processes", num_workers=n_workers))
     finally:
         bar.close()
     for r, n in zip(results, names, strict=True):
