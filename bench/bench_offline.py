@@ -6,7 +6,8 @@ Part 1, on the simulator's two-lap bag (IMU and potentiometers 200 Hz, GPS 10 Hz
   * analysis: ``read_session`` + models + ``analyse_session`` (pipeline and laps: everything
     ``bag_to_report`` does but the figures and output files; best of N);
   * the pipeline's stages (read, fusion, chassis, slip, the rest) timed apart in one extra run;
-  * outputs (results.csv, summary.json, results bag: ``write_outputs``) and figure rendering (``report_html``);
+  * outputs (results.csv, summary.json, results bag: ``write_outputs``) and the page (``report_html``: the
+    plotly.js figures built from the analysis and written as JSON);
   targets: analysis <= 0.5 x plain, figures <= 3 s. ``--profile`` prints the hot spots (cProfile).
 Part 2, growth: 1 lap, 10, 30 and 60 minutes simulated at 200 Hz, each analysed end to end by
 ``make_report`` (bag_to_report without the CLI) in its own subprocess; wall time per stage and
@@ -154,9 +155,10 @@ def hot_spots(fn: Any, top: int = 15) -> str:
 
 
 def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
-    from suspension_analysis.report.figures import FIGURES, Unavailable, render_png
     from suspension_analysis.report.html import report_html
     from suspension_analysis.report.outputs import write_outputs
+    from suspension_analysis.report.plots import FIGURES
+    from suspension_analysis.report.plots.base import Unavailable, plot_json
 
     size_mb = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
     # Interleaved (plain, analysis) pairs: the machine's speed drifts between runs (plain alone ranged
@@ -186,11 +188,12 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
     for spec in FIGURES:
         tick = time.perf_counter()
         try:
-            fig = spec.draw(a)
+            plots = spec.build(a)
         except Unavailable:
             continue
         t_draw = time.perf_counter() - tick
-        render_png(fig)
+        for plot in plots:
+            plot_json(plot)
         per_fig.append((time.perf_counter() - tick, t_draw, spec.key))
     per_fig.sort(reverse=True)
 
@@ -212,7 +215,7 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
           f"ratio to plain {both:.2f} (the stricter reading of the target)")
     print(f"{'figures and page (report_html)':<44}{t_figures:>10.3f}  <= 3 s: "
           f"{'PASS' if t_figures <= 3.0 else 'MISS'}")
-    print("   slowest figures (total = draw + PNG render): "
+    print("   slowest figures (total = build + JSON): "
           + ", ".join(f"{k} {t:.2f} ({d:.2f} + {t - d:.2f})" for t, d, k in per_fig[:5]))
     if profile:
         print("\n   hot spots of the analysis (cProfile, by own time):")
@@ -230,7 +233,7 @@ def _hwm_mb() -> float:
 
 
 def _cpu_s() -> float:
-    """CPU seconds (user + system) of this process and its finished children (figure workers)."""
+    """CPU seconds (user + system) of this process and its finished children."""
     own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from suspension_analysis import CORNERS
 from suspension_analysis.chassis.vehicle import PotentiometerMap
@@ -39,6 +40,16 @@ def _frame(data: TopicData) -> str:
     return str(col[0]) if col is not None and len(col) else ""
 
 
+def _constant_rows(column: Any) -> npt.NDArray[np.float64]:
+    """An (N, k) float column whose rows are all equal as a read-only broadcast of its first row (the
+    memory of one row instead of N), else the column itself. IMU drivers send constant covariances:
+    an hour at 200 Hz is 3 x 52 MB of them, which nothing downstream of the reader changes."""
+    a = np.asarray(column, float)
+    if a.ndim == 2 and len(a) > 1 and bool((a == a[0]).all()):
+        return np.broadcast_to(a[0].copy(), a.shape)
+    return a
+
+
 def _imu(data: TopicData) -> ImuArrays:
     c = data.columns
     return ImuArrays(
@@ -46,9 +57,9 @@ def _imu(data: TopicData) -> ImuArrays:
         angular_velocity=data.vector("angular_velocity"),
         linear_acceleration=data.vector("linear_acceleration"),
         orientation=data.vector("orientation", "xyzw"),
-        orientation_covariance=np.asarray(c["orientation_covariance"], float),
-        angular_velocity_covariance=np.asarray(c["angular_velocity_covariance"], float),
-        linear_acceleration_covariance=np.asarray(c["linear_acceleration_covariance"], float),
+        orientation_covariance=_constant_rows(c["orientation_covariance"]),
+        angular_velocity_covariance=_constant_rows(c["angular_velocity_covariance"]),
+        linear_acceleration_covariance=_constant_rows(c["linear_acceleration_covariance"]),
         log_time_ns=data.log_time_ns,
         frame_id=_frame(data),
     )

@@ -164,6 +164,8 @@ def make_report(
     read_s = time.perf_counter() - tick
     models = load_models(vehicle, tyre)
 
+    from concurrent.futures import ThreadPoolExecutor
+
     from tqdm import tqdm
 
     from suspension_analysis.report.analysis import analyse_session
@@ -191,13 +193,18 @@ def make_report(
         a = analyse_session(session, bag, *models, datum=d, step=step)
         a.timings_s = {"read": read_s, **a.timings_s}
         out.mkdir(parents=True, exist_ok=True)
-        tick = time.perf_counter()
-        page = report_html(a, on_figure=lambda key: step(f"figure {key}"), workers=figure_workers)
-        render_s = time.perf_counter() - tick
-        step("report.html")
-        (out / "report.html").write_text(page, encoding="utf-8")
-        step("results.csv, summary.json, results_bag")
-        write_outputs(out, a)
+        # results.csv, summary.json and the results bag are numpy, zstd and file writes, which release the
+        # GIL for most of their time: written on a thread while the page is built (Python), the two share
+        # the cores instead of running one after the other. Both only read the analysis.
+        with ThreadPoolExecutor(1) as pool:
+            outputs = pool.submit(write_outputs, out, a)
+            tick = time.perf_counter()
+            page = report_html(a, on_figure=lambda key: step(f"figure {key}"), workers=figure_workers)
+            render_s = time.perf_counter() - tick
+            step("report.html")
+            (out / "report.html").write_text(page, encoding="utf-8")
+            step("results.csv, summary.json, results_bag")
+            outputs.result()
     finally:
         bar.close()
     summary = summary_dict(a)
