@@ -10,7 +10,7 @@ Part 1, on the simulator's two-lap bag (IMU and potentiometers 200 Hz, GPS 10 Hz
     plotly.js figures built from the analysis and written as JSON);
   targets: analysis <= 0.5 x plain, figures <= 3 s. ``--profile`` prints the hot spots (cProfile).
 Part 2, growth: 1 lap, 10, 30 and 60 minutes simulated at 200 Hz, each analysed end to end by
-``make_report`` (bag_to_report without the CLI) in its own subprocess; wall time per stage and
+``make_report`` (bag_to_report without the CLI) in its own subprocess; wall time, its stage timings and
 peak RSS (``ru_maxrss``) of that process; target 60 min < 30 s and < 2 GB, linear growth.
 
 Bags are simulated once into ``--cache`` (default /tmp/suspension_bench_cache) and reused.
@@ -239,42 +239,28 @@ def _cpu_s() -> float:
 
 
 def child(bag: Path) -> None:
-    """Run in a subprocess: what make_report (bag_to_report) does, stage by stage, timing each and
-    reading the peak RSS after each; prints one JSON line."""
+    """Run in a subprocess: ``make_report`` (what ``bag_to_report BAG`` does after parsing its
+    arguments, the outputs written on a thread while the page is built), timed as a whole; its own
+    stage timings (read, pipeline, laps, figures and page) and the outputs' remainder (the time after
+    the page until the last file is written); CPU seconds and peak RSS (VmHWM). Prints one JSON line."""
     import warnings
 
     warnings.simplefilter("ignore")
-    from suspension_analysis.io.contract import read_session
-    from suspension_analysis.report.analysis import analyse_session
-    from suspension_analysis.report.html import report_html
-    from suspension_analysis.report.models import load_models
-    from suspension_analysis.report.outputs import write_outputs
+    from suspension_analysis.report.cli import make_report
 
-    t: dict[str, float] = {}
-    cpu: dict[str, float] = {}
-    peak: dict[str, float] = {"imports": _hwm_mb()}
+    peak = {"imports": _hwm_mb()}
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp)
+        cpu0 = _cpu_s()
         start = time.perf_counter()
-        tick, ctick = start, _cpu_s()
-
-        def done(stage: str) -> None:
-            nonlocal tick, ctick
-            now, cnow = time.perf_counter(), _cpu_s()
-            t[stage], cpu[stage], tick, ctick = now - tick, cnow - ctick, now, cnow
-            peak[stage] = _hwm_mb()
-
-        session = read_session(bag)
-        done("read")
-        a = analyse_session(session, bag, *load_models(None, None))
-        done("pipeline")
-        (out / "report.html").write_text(report_html(a), encoding="utf-8")
-        done("figures_and_page")
-        write_outputs(out, a)
-        done("outputs")
+        summary = make_report(bag, Path(tmp) / "out")
         total = time.perf_counter() - start
-    print(json.dumps({"total_s": total, "timings_s": t, "cpu_s": cpu, "peak_mb": max(peak.values()),
-                      "peak_after_mb": peak, "rows": len(a.columns["t_s"])}))
+        cpu = _cpu_s() - cpu0
+    peak["end"] = _hwm_mb()
+    t = {k: float(v) for k, v in summary["timings_s"].items()}
+    t["pipeline"] = t.get("pipeline", 0.0) + t.pop("laps", 0.0)
+    t["outputs"] = total - sum(t.values())
+    print(json.dumps({"total_s": total, "timings_s": t, "cpu_s": {"all": cpu}, "peak_mb": max(peak.values()),
+                      "peak_after_mb": peak, "rows": int(summary["samples"])}))
 
 
 def part_growth(cache: Path, sizes: list[str]) -> None:
@@ -298,7 +284,7 @@ def part_growth(cache: Path, sizes: list[str]) -> None:
         t = r["timings_s"]
         print(f"  {size:>5}: {r['rows']:,} rows, total {r['total_s']:.1f} s, peak {r['peak_mb']:.0f} MB "
               f"(read {t.get('read', 0):.2f}, pipeline {t.get('pipeline', 0):.2f}, "
-              f"figures {t.get('figures_and_page', 0):.2f}, outputs {t.get('outputs', 0):.2f}; CPU s "
+              f"figures {t.get('figures_and_page', 0):.2f}, outputs after the page {t.get('outputs', 0):.2f}; CPU s "
               + ", ".join(f"{k} {v:.2f}" for k, v in r.get("cpu_s", {}).items()) + "); peak RSS after "
               + ", ".join(f"{k} {v:.0f}" for k, v in r["peak_after_mb"].items()) + " MB", flush=True)
     if not rows:
