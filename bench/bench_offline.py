@@ -240,9 +240,8 @@ def _cpu_s() -> float:
 
 def child(bag: Path) -> None:
     """Run in a subprocess: ``make_report`` (what ``bag_to_report BAG`` does after parsing its
-    arguments, the outputs written on a thread while the page is built), timed as a whole; its own
-    stage timings (read, pipeline, laps, figures and page) and the outputs' remainder (the time after
-    the page until the last file is written); CPU seconds and peak RSS (VmHWM). Prints one JSON line."""
+    arguments), timed as a whole; its own stage timings (read, pipeline, laps, figures and page) and
+    the remainder (after the page: the outputs); CPU seconds and peak RSS (VmHWM). Prints one JSON line."""
     import warnings
 
     warnings.simplefilter("ignore")
@@ -284,7 +283,7 @@ def part_growth(cache: Path, sizes: list[str]) -> None:
         t = r["timings_s"]
         print(f"  {size:>5}: {r['rows']:,} rows, total {r['total_s']:.1f} s, peak {r['peak_mb']:.0f} MB "
               f"(read {t.get('read', 0):.2f}, pipeline {t.get('pipeline', 0):.2f}, "
-              f"figures {t.get('figures_and_page', 0):.2f}, outputs after the page {t.get('outputs', 0):.2f}; CPU s "
+              f"figures {t.get('figures_and_page', 0):.2f}, outputs {t.get('outputs', 0):.2f}; CPU s "
               + ", ".join(f"{k} {v:.2f}" for k, v in r.get("cpu_s", {}).items()) + "); peak RSS after "
               + ", ".join(f"{k} {v:.0f}" for k, v in r["peak_after_mb"].items()) + " MB", flush=True)
     if not rows:

@@ -10,7 +10,9 @@ bag under ``DIR`` plus ``DIR/index.html`` comparing the sessions. ``DIR`` must b
 ``--force`` (then the report files in it are replaced); a ``DIR`` that is a file is refused before the
 analysis. Each report written prints one line on stdout: laps, best lap (m:ss.sss) and where it is.
 The bags are processed as Dask tasks:
-on the local process pool by default, on a ``dask.distributed`` cluster with ``--scheduler``.
+on the local process pool by default, on a ``dask.distributed`` cluster with ``--scheduler`` (every
+worker needs this package at the same version, the bags at the same paths and ``--out`` on a
+filesystem it shares with this machine: each is checked on every worker before the first bag).
 
 Any bad input ends with status 1 and one line on stderr (no traceback); a truncated bag is reported
 with what was readable, a warning line on stderr and a banner in the report (status 0).
@@ -164,8 +166,6 @@ def make_report(
     read_s = time.perf_counter() - tick
     models = load_models(vehicle, tyre)
 
-    from concurrent.futures import ThreadPoolExecutor
-
     from tqdm import tqdm
 
     from suspension_analysis.report.analysis import analyse_session
@@ -193,18 +193,13 @@ def make_report(
         a = analyse_session(session, bag, *models, datum=d, step=step)
         a.timings_s = {"read": read_s, **a.timings_s}
         out.mkdir(parents=True, exist_ok=True)
-        # results.csv, summary.json and the results bag are numpy, zstd and file writes, which release the
-        # GIL for most of their time: written on a thread while the page is built (Python), the two share
-        # the cores instead of running one after the other. Both only read the analysis.
-        with ThreadPoolExecutor(1) as pool:
-            outputs = pool.submit(write_outputs, out, a)
-            tick = time.perf_counter()
-            page = report_html(a, on_figure=lambda key: step(f"figure {key}"), workers=figure_workers)
-            render_s = time.perf_counter() - tick
-            step("report.html")
-            (out / "report.html").write_text(page, encoding="utf-8")
-            step("results.csv, summary.json, results_bag")
-            outputs.result()
+        tick = time.perf_counter()
+        page = report_html(a, on_figure=lambda key: step(f"figure {key}"), workers=figure_workers)
+        render_s = time.perf_counter() - tick
+        step("report.html")
+        (out / "report.html").write_text(page, encoding="utf-8")
+        step("results.csv, summary.json, results_bag")
+        write_outputs(out, a)
     finally:
         bar.close()
     summary = summary_dict(a)
