@@ -24,7 +24,8 @@ import argparse
 import sys
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
@@ -207,6 +208,48 @@ def make_report(
     return summary
 
 
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc mallopt parameters (malloc.h)
+_NUMPY_MMAP_THRESHOLD_B = 64 << 20
+_NUMPY_TRIM_THRESHOLD_B = 128 << 20
+
+
+@contextmanager
+def _malloc_for_arrays() -> Iterator[None]:
+    """glibc's allocator tuned for numpy's large temporaries while a task runs, where the process
+    environment fixed its thresholds (``MALLOC_TRIM_THRESHOLD_``: dask.distributed's nanny sets it
+    to 64 kB for its workers). Any such variable turns off glibc's adaptive mmap threshold, so every
+    array above 128 kB is mapped and unmapped afresh: page faults that made a report 2.3x slower on a
+    worker than in a plain process. Here arrays up to 64 MB come from the heap and the heap is kept
+    up to 128 MB; afterwards the environment's values are set again and the free memory returned to
+    the system (``malloc_trim``), so the worker's memory accounting sees what it expects. A no-op
+    without those variables or off glibc."""
+    import ctypes
+    import ctypes.util
+    import os
+
+    fixed = {k: os.environ.get(k) for k in ("MALLOC_TRIM_THRESHOLD_", "MALLOC_MMAP_THRESHOLD_")}
+    libc_name = ctypes.util.find_library("c") if sys.platform.startswith("linux") else None
+    if not any(fixed.values()) or not libc_name:
+        yield
+        return
+    try:
+        libc = ctypes.CDLL(libc_name)
+        mallopt, malloc_trim = libc.mallopt, libc.malloc_trim
+    except (OSError, AttributeError):  # not glibc (e.g. musl has no mallopt)
+        yield
+        return
+    mallopt(_M_MMAP_THRESHOLD, _NUMPY_MMAP_THRESHOLD_B)
+    mallopt(_M_TRIM_THRESHOLD, _NUMPY_TRIM_THRESHOLD_B)
+    try:
+        yield
+    finally:
+        for param, key in ((_M_TRIM_THRESHOLD, "MALLOC_TRIM_THRESHOLD_"),
+                           (_M_MMAP_THRESHOLD, "MALLOC_MMAP_THRESHOLD_")):
+            text = fixed[key]
+            mallopt(param, int(text) if text and text.isdigit() else 128 * 1024)  # glibc's default: 128 kB
+        malloc_trim(0)
+
+
 def _safe_report(
     bag: Path,
     out: Path,
@@ -218,7 +261,8 @@ def _safe_report(
     """:func:`make_report` for a Dask task: errors become ``{"error": one line}`` (a batch goes on)."""
     warnings.simplefilter("ignore")
     try:
-        return make_report(bag, out, vehicle, tyre, datum, figure_workers=1, topics=topics)
+        with _malloc_for_arrays():
+            return make_report(bag, out, vehicle, tyre, datum, figure_workers=1, topics=topics)
     except (SuspensionAnalysisError, OSError) as exc:
         return {"bag": str(bag), "error": str(exc)}
     except Exception as exc:  # noqa: BLE001 - one bad bag must not lose the batch; reported in the index
