@@ -82,14 +82,20 @@ def test_folder_of_bags_gives_one_report_each_and_an_index(season: Path, tmp_pat
     assert 'id="warning"' not in (out / "fp1" / "report.html").read_text()  # no truncation banner
 
 
+BLOCK_DISTRIBUTED = (
+    "import sys; sys.modules['distributed'] = None; sys.modules['dask.distributed'] = None; "
+    "from suspension_analysis.report.cli import main; sys.exit(main(sys.argv[1:]))"
+)
+"""Runs the CLI as if dask.distributed were not installed (a None entry in sys.modules makes its
+import fail), which the pinned environment otherwise always has."""
+
+
 def test_scheduler_without_dask_distributed_says_so(season: Path, tmp_path: Path) -> None:
-    try:
-        import dask.distributed  # noqa: F401
-    except ImportError:
-        pass
-    else:
-        pytest.skip("dask.distributed is installed: the missing-package message cannot be shown")
-    proc = run_cli(season, "--out", tmp_path / "out", "--scheduler", "tcp://127.0.0.1:1")
+    proc = subprocess.run(
+        [sys.executable, "-c", BLOCK_DISTRIBUTED, str(season), "--out", str(tmp_path / "out"),
+         "--scheduler", "tcp://127.0.0.1:1"],
+        cwd=ROOT, env=node_env(), capture_output=True, text=True, timeout=300, check=False,
+    )
     assert proc.returncode != 0
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "dask.distributed is not installed" in lines[0]
+    assert len(lines) == 1 and "dask.distributed is not installed" in lines[0], proc.stderr
