@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from suspension_analysis.report.delta import lap_time_at, time_delta
+from suspension_analysis.report.delta import lap_grid, lap_time_at, time_delta
 from suspension_analysis.report.errors import ReportError
 from suspension_analysis.report.laps import Lap
 
@@ -54,3 +54,10 @@ def test_bad_step_is_refused() -> None:
     t, d, lap1, lap2 = two_laps(40.0, 50.0)
     with pytest.raises(ReportError, match="step_m"):
         time_delta(d, t, lap1, lap2, step_m=0.0)
+
+
+@pytest.mark.parametrize("length", [1000.0, 1000.3, 1000.7, 999.999])
+def test_the_grid_ends_at_the_lap_length(length: float) -> None:
+    grid = lap_grid(length, 2.0)
+    assert grid[0] == 0.0 and grid[-1] == length and np.all(np.diff(grid) > 0)
+    assert np.all(np.diff(grid)[:-1] == 2.0) and 0.0 < grid[-1] - grid[-2] <= 2.0

@@ -37,7 +37,7 @@ import numpy.typing as npt
 
 from suspension_analysis import CORNER_SUFFIXES, CORNERS
 from suspension_analysis.report.csvtext import format_rows
-from suspension_analysis.report.delta import lap_time_at
+from suspension_analysis.report.delta import lap_grid, lap_time_at
 from suspension_analysis.report.errors import ReportError
 from suspension_analysis.report.html import CSS as HTML_CSS
 from suspension_analysis.report.html import esc, fmt, table
@@ -114,8 +114,7 @@ def best_lap_table(a: SessionAnalysis, step_m: float = BEST_LAP_STEP_M) -> dict[
     keep = np.concatenate([[True], d[1:] > np.maximum.accumulate(d)[:-1]])
     d = d[keep]
     length = lap.length_m if np.isfinite(lap.length_m) and lap.length_m > 0 else float(d[-1])
-    grid = np.arange(0.0, length + 0.5 * step_m, step_m)
-    grid[-1] = min(grid[-1], length)
+    grid = lap_grid(length, step_m)
     time = lap_time_at(a.lap_distance_m, c["t_s"], lap, grid)
     # Before the lap's first sample: from the start/finish line (0 m at 0 s) to that sample.
     head = grid < d[0]

@@ -50,6 +50,13 @@ def lap_time_at(lap_distance_m: npt.ArrayLike, t_s: npt.ArrayLike, lap: Lap, dis
     return out
 
 
+def lap_grid(length_m: float, step_m: float) -> F64:
+    """Lap distances 0, ``step_m``, 2 ``step_m``, … and the lap's own length last (m): the grid never
+    stops short of the line nor passes it."""
+    grid = np.arange(0.0, length_m, step_m)
+    return grid if grid.size and grid[-1] >= length_m else np.append(grid, length_m)
+
+
 def time_delta(
     lap_distance_m: npt.ArrayLike, t_s: npt.ArrayLike, lap: Lap, reference: Lap, step_m: float = 2.0
 ) -> tuple[F64, F64]:
@@ -62,8 +69,7 @@ def time_delta(
         d = np.asarray(lap_distance_m, np.float64)
         length = float(min(np.nanmax(d[lap.start_index : lap.end_index]),
                            np.nanmax(d[reference.start_index : reference.end_index])))
-    grid = np.arange(0.0, length + 0.5 * step_m, step_m)
-    grid[-1] = min(grid[-1], length)
+    grid = lap_grid(length, step_m)
     mine = lap_time_at(lap_distance_m, t_s, lap, grid)
     ref = lap_time_at(lap_distance_m, t_s, reference, grid)
     return grid, mine - ref
