@@ -335,9 +335,9 @@ class RestartTimes:
     import_cpu: float
 
 
-def restart_times(repeats: int, early: bool, stop_signal: int = signal.SIGKILL) -> list[RestartTimes]:
+def restart_times(repeats: int, early: bool, stop_signal: int = signal.SIGKILL, gap_s: float = 1.2) -> list[RestartTimes]:
     """load_estimator started ``repeats`` times (each stopped with ``stop_signal`` after its first output,
-    then started again 1 s later) while this process feeds /imu/data and /fusion/odometry at 200 Hz, as
+    then started again ``gap_s`` later) while this process feeds /imu/data and /fusion/odometry at 200 Hz, as
     test_robust_faults does."""
     import rclpy
     from nav_msgs.msg import Odometry
@@ -399,7 +399,7 @@ def restart_times(repeats: int, early: bool, stop_signal: int = signal.SIGKILL) 
                 trace = re.search(r"built ([0-9.]+) s after the spawn, CPU ([0-9.]+) s", err.read())
             built, built_cpu = (float(trace[1]), float(trace[2])) if trace else (float("nan"), float("nan"))
             out.append(RestartTimes(first, built, built_cpu, imports, import_cpu))
-            end = time.monotonic() + 1.0
+            end = time.monotonic() + gap_s
             while time.monotonic() < end:
                 executor.spin_once(timeout_sec=0.01)
     finally:
@@ -454,6 +454,8 @@ def main() -> int:
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
     parser.add_argument("--restart", type=int, default=0,
                         help="only measure restart-to-first-output of load_estimator, this many starts per variant")
+    parser.add_argument("--restart-gap", type=float, default=1.2,
+                        help="s from the stop of one instance to the spawn of the next (restart mode)")
     args = parser.parse_args()
     load = os.getloadavg()[0]
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
@@ -465,7 +467,7 @@ def main() -> int:
         variants = [(True, signal.SIGKILL), (True, signal.SIGTERM), (False, signal.SIGKILL), (True, signal.SIGKILL),
                     (True, signal.SIGTERM)]
         for early, sig in variants:
-            times = restart_times(args.restart, early, sig)
+            times = restart_times(args.restart, early, sig, args.restart_gap)
             print(f"  stopped by {signal.Signals(sig).name}, DDS start {'before' if early else 'after '} the imports: "
                   + ", ".join(f"{r.first:.2f} ({r.built:.2f}/{r.built_cpu:.2f}; {r.import_wall:.2f}/{r.import_cpu:.2f})"
                               for r in times)
