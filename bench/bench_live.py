@@ -335,7 +335,8 @@ class RestartTimes:
     import_cpu: float
 
 
-def restart_times(repeats: int, early: bool, stop_signal: int = signal.SIGKILL, gap_s: float = 1.2) -> list[RestartTimes]:
+def restart_times(repeats: int, early: bool, stop_signal: int = signal.SIGKILL,
+                  gap_s: float = 1.2) -> list[RestartTimes]:
     """load_estimator started ``repeats`` times (each stopped with ``stop_signal`` after its first output,
     then started again ``gap_s`` later) while this process feeds /imu/data and /fusion/odometry at 200 Hz, as
     test_robust_faults does."""

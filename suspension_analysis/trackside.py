@@ -3,11 +3,13 @@
 
     trackside [--bag BAG [--rate R] [--loop]] [--record DIR] [--live-view [--port P]]
               [--vehicle FILE] [--config DIR] [--set NODE.PARAM=VALUE ...] [--topic ROLE=NAME ...]
-              [--duration S]
+              [--duration S] [--single-process]
 
 Starts ``imu_gps_fusion``, ``load_estimator`` and ``slip_inversion`` as subprocesses with their
-parameter files from ``config/`` (``<node>.yaml``), and optionally ``bag_replay`` (``--bag``: the
-graph then runs on the bag's topics; without it, it subscribes to the car's live topics),
+parameter files from ``config/`` (``<node>.yaml``); with ``--single-process`` the three run in one
+process (:mod:`suspension_analysis.nodes.estimators`: one executor, the same nodes and topics, for a small
+machine; their ``--set`` values then go to it in a parameter file keyed by node name), and optionally
+``bag_replay`` (``--bag``: the graph then runs on the bag's topics; without it, it subscribes to the car's live topics),
 ``bag_record`` (``--record``: the output topics into a new mcap bag) and the live view
 (``--live-view``: http://127.0.0.1:PORT/). DDS stays on loopback (the project's Fast DDS profile).
 ``--topic ROLE=NAME`` (roles ``imu``, ``fix``, ``vel``, ``travel``) names an input's topic: with ``--bag``
@@ -132,6 +134,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0 = run on)")
     p.add_argument("--drain", type=float, default=2.0, help="seconds to let the graph finish after a replay")
+    p.add_argument(
+        "--single-process",
+        action="store_true",
+        help="run the three analysis nodes in one process (one executor; for a small machine)",
+    )
     p.add_argument("--dry-run", action="store_true", help="print the commands and exit")
     return p
 
@@ -140,6 +147,8 @@ NODE_MODULES = {
     **{name: f"suspension_analysis.nodes.{name}" for name in (*GRAPH_NODES, "bag_replay", "bag_record")},
     "live_view": "suspension_analysis.live.server",
 }
+ESTIMATORS_MODULE = "suspension_analysis.nodes.estimators"
+"""The module running every one of ``GRAPH_NODES`` in one process (``--single-process``)."""
 """The module each ``--set`` node name runs."""
 
 
@@ -212,11 +221,13 @@ def imu_rate_from_metadata(bag: Path, topic: str = "/imu/data") -> float | None:
     return None
 
 
-def plan(ns: argparse.Namespace, ready_dir: Path | None = None) -> list[NodeSpec]:
+def plan(ns: argparse.Namespace, ready_dir: Path | None = None, params_dir: Path | None = None) -> list[NodeSpec]:
     """The children to start, in order (recorder first so it misses nothing, replay last).
 
     With ``ready_dir``, the recorder and the live view each write a marker file there once all their
     subscriptions are matched (:func:`ready_files` lists them); :func:`main` starts the replay after.
+    With ``--single-process``, the nodes' own parameters (``--set``, ``--vehicle``) are written to a
+    parameter file in ``params_dir`` (default ``ready_dir``; neither given: only named, not written).
     """
     cfg = ns.config or config_dir()
     overrides: dict[str, dict[str, str]] = {}
@@ -265,24 +276,38 @@ def plan(ns: argparse.Namespace, ready_dir: Path | None = None) -> list[NodeSpec
                 },
             )
         )
+    # Live inputs on other names: ROS remaps (a replay instead publishes them on the contract's names).
+    remaps = [] if ns.bag is not None else [a for c, n in moved.values() for a in ("-r", f"{c}:={n}")]
+    node_params: dict[str, dict[str, str]] = {}
     for name in GRAPH_NODES:
-        params_file = cfg / f"{name}.yaml"
         params = {}
         if ns.vehicle is not None and name in VEHICLE_NODES:
             # one vehicle for the whole graph; without --vehicle each node resolves the bundled one
             # (nodes.common: the optional-parameter rule), lever arms included
             params["vehicle_file"] = str(ns.vehicle)
         params.update(overrides.get(name, {}))
-        # Live inputs on other names: ROS remaps (a replay instead publishes them on the contract's names).
-        remaps = [] if ns.bag is not None else [a for c, n in moved.values() for a in ("-r", f"{c}:={n}")]
-        specs.append(
+        node_params[name] = params
+    files = {name: cfg / f"{name}.yaml" for name in GRAPH_NODES}
+    if getattr(ns, "single_process", False):
+        extra = [a for name in GRAPH_NODES if files[name].is_file() for a in ("--params-file", str(files[name]))]
+        if any(node_params.values()):
+            # after the config files: a later file overrides an earlier one, as -p overrides a file
+            folder = params_dir or ready_dir
+            target = (folder or Path(tempfile.gettempdir())) / "estimators.params.yaml"
+            if folder is not None:
+                write_node_params(target, node_params)
+            extra += ["--params-file", str(target)]
+        specs.append(NodeSpec("estimators", ESTIMATORS_MODULE, None, {}, extra + remaps))
+    else:
+        specs.extend(
             NodeSpec(
                 name,
                 f"suspension_analysis.nodes.{name}",
-                params_file if params_file.is_file() else None,
-                params,
-                remaps,
+                files[name] if files[name].is_file() else None,
+                node_params[name],
+                list(remaps),
             )
+            for name in GRAPH_NODES
         )
     if ns.live_view:
         extra = ["--config", str(cfg / "live_view.yaml")] if (cfg / "live_view.yaml").is_file() else []
@@ -324,6 +349,19 @@ def plan(ns: argparse.Namespace, ready_dir: Path | None = None) -> list[NodeSpec
             )
         )
     return specs
+
+
+def write_node_params(path: Path, node_params: dict[str, dict[str, str]]) -> None:
+    """Write ``{node: {param: value}}`` (values in ``-p`` syntax, i.e. YAML) as a ROS parameter file keyed
+    by node name, the form that reaches one node of a process holding several."""
+    import yaml
+
+    doc = {
+        node: {"ros__parameters": {k: yaml.safe_load(v) for k, v in params.items()}}
+        for node, params in node_params.items()
+        if params
+    }
+    path.write_text(yaml.safe_dump(doc, sort_keys=True), encoding="utf-8")
 
 
 def ready_files(specs: Sequence[NodeSpec]) -> list[Path]:
@@ -415,6 +453,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{PROG}: error: --vehicle {str(exc).splitlines()[0]}", file=sys.stderr)
             return 1
     if ns.dry_run:
+        if ns.single_process:  # the printed command reads its parameter file: written, and kept
+            specs = plan(ns, params_dir=Path(tempfile.mkdtemp(prefix="trackside-")))
         for spec in specs:
             print(" ".join(spec.command()))
         return 0

@@ -175,30 +175,39 @@ def make_executor(context: Any = None) -> Executor:
 
 
 def spin(node: Node, executor: Executor | None = None, wake_s: float = 0.25) -> None:
-    """Spin ``node`` until its context shuts down (Ctrl-C, SIGTERM, or the node's own ``try_shutdown``).
+    """Spin ``node`` until its context shuts down (:func:`spin_nodes` with one node)."""
+    spin_nodes([node], executor, wake_s)
+
+
+def spin_nodes(nodes: Sequence[Node], executor: Executor | None = None, wake_s: float = 0.25) -> None:
+    """Spin ``nodes`` (one context) on one executor until that context shuts down (Ctrl-C, SIGTERM, or a
+    node's own ``try_shutdown``).
 
     ``EventsExecutor.spin()`` blocks inside C++ and neither runs the callbacks reliably in this rclpy
     (7.1.6) nor returns on SIGINT; ``spin_once`` with a timeout does both: each call handles the
     ready events, and control comes back to Python at least every ``wake_s`` so a signal (rclpy's
     handlers shut the context down) ends the loop.
     """
-    ex = executor if executor is not None else make_executor(node.context)
-    ex.add_node(node)
+    context = nodes[0].context
+    ex = executor if executor is not None else make_executor(context)
+    for node in nodes:
+        ex.add_node(node)
     try:
-        while node.context.ok():
+        while context.ok():
             try:
                 ex.spin_once(timeout_sec=wake_s)
             except Exception:
-                if node.context.ok():
+                if context.ok():
                     raise
                 # A callback (e.g. a timer's publish) that ran while a signal shut the context down:
                 # there is nothing left to publish to, so this is the normal end, not an error.
                 break
     finally:
-        try:
-            ex.remove_node(node)
-        except Exception:  # noqa: BLE001 - the context may be gone already; nothing left to do
-            pass
+        for node in nodes:
+            try:
+                ex.remove_node(node)
+            except Exception:  # noqa: BLE001 - the context may be gone already; nothing left to do
+                pass
         ex.shutdown()
 
 
@@ -256,34 +265,47 @@ def settle_heap() -> None:
 
 
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, prefetch: Sequence[str] = ()) -> int:
-    """Init rclpy, spin the node made by ``factory`` until shutdown, and return an exit code.
+    """Init rclpy, spin the node made by ``factory`` until shutdown, and return an exit code
+    (:func:`run_nodes` with one node)."""
+    return run_nodes([factory], args, prefetch)
 
-    Bad configuration (a :class:`SuspensionAnalysisError` while building the node) ends with one
-    line on stderr and status 2, never a traceback. Ctrl-C (SIGINT) and SIGTERM end cleanly with
-    status 0. The executor is :func:`make_executor`'s. ``prefetch``: modules imported on a thread once
-    the node is built (:func:`prefetch_modules`).
+
+def run_nodes(
+    factories: Sequence[Callable[[], Node]], args: Sequence[str] | None = None, prefetch: Sequence[str] = ()
+) -> int:
+    """Init rclpy, build one node per factory (in order), spin them all on one executor until shutdown,
+    and return an exit code.
+
+    Bad configuration (a :class:`SuspensionAnalysisError` while building a node) ends with one line on
+    stderr and status 2, never a traceback. Ctrl-C (SIGINT) and SIGTERM end cleanly with status 0; else
+    the first non-zero ``exit_code`` of a node. The executor is :func:`make_executor`'s. The nodes share
+    the process's DDS participant (rmw creates one per context): between them Fast DDS delivers within
+    the process, without a transport. ``prefetch``: modules imported on a thread once the nodes are
+    built (:func:`prefetch_modules`).
     """
     global _early_node
     if _early_node is None or not rclpy.ok():
         rclpy.init(args=list(args) if args is not None else None)
-    node: Node | None = None
+    nodes: list[Node] = []
     try:
-        node = factory()
+        for factory in factories:
+            nodes.append(factory())  # noqa: PERF401 - built one by one: a failing one leaves the others to destroy
         if _early_node is not None:
-            _early_node.destroy_node()  # the participant stays: the real node holds it now
+            _early_node.destroy_node()  # the participant stays: the real nodes hold it now
             _early_node = None
-        _trace_startup(node)
+        for node in nodes:
+            _trace_startup(node)
         prefetch_modules(prefetch)
         settle_heap()
-        spin(node)
+        spin_nodes(nodes)
     except SuspensionAnalysisError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
-    return getattr(node, "exit_code", 0) if node is not None else 0
+    return next((code for code in (getattr(n, "exit_code", 0) for n in nodes) if code), 0)

@@ -325,11 +325,15 @@ def _rotation(x: float, y: float, z: float, w: float) -> np.ndarray:
     )
 
 
+PREFETCH = ("scipy.spatial.transform", "suspension_analysis.io.writer")
+"""Modules imported on a thread once the node is built: the fusion's first attitude (initial_attitude, the
+first course) needs scipy's Rotation, the racing line the writer (while DDS discovery runs, not in the
+first callback)."""
+
+
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``ros2 run suspension_analysis imu_gps_fusion``."""
-    # the fusion's first attitude (initial_attitude, the first course) needs scipy's Rotation
-    # (prefetched while DDS discovery runs, not in the first callback)
-    return run_node(ImuGpsFusion, args, prefetch=("scipy.spatial.transform", "suspension_analysis.io.writer"))
+    return run_node(ImuGpsFusion, args, prefetch=PREFETCH)
 
 
 if __name__ == "__main__":
