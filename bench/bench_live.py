@@ -22,7 +22,10 @@ started before the heavy imports (``early_init``, the default) or after them (``
 start also when the node was built (its ``SUSPENSION_STARTUP_TRACE`` line: wall and CPU seconds) and the
 node module's import alone (wall and CPU seconds; CPU is the figure to compare on a loaded machine).
 
-Usage: bench/bench_live.py [--duration 60] [--rates 2,4,8] [--period 0.05] [--restart 3]
+With ``--single-process`` the three nodes run in one process (``trackside --single-process``); its CPU is
+then one figure, to compare with the three nodes' sum.
+
+Usage: bench/bench_live.py [--duration 60] [--rates 2,4,8] [--period 0.05] [--single-process] [--restart 3]
 Run with the loopback DDS environment (``source scripts/env.sh``; it is forced here too).
 """
 
@@ -116,8 +119,10 @@ def rss_mb(pid: int) -> float:
     return float("nan")
 
 
-def start(module: str, params: dict[str, Any]) -> subprocess.Popen[bytes]:
+def start(module: str, params: dict[str, Any], params_files: tuple[Path, ...] = ()) -> subprocess.Popen[bytes]:
     cmd = [sys.executable, "-m", f"suspension_analysis.nodes.{module}", "--ros-args"]
+    for path in params_files:
+        cmd += ["--params-file", str(path)]
     for key, value in params.items():
         text = ("true" if value else "false") if isinstance(value, bool) else str(value)
         cmd += ["-p", f"{key}:={text}"]
@@ -250,8 +255,21 @@ class RunResult:
         return float(np.median(lat[-k:]) - np.median(lat[:k]))
 
 
+def start_estimators(node_params: dict[str, dict[str, Any]],
+                     single_process: bool) -> dict[str, subprocess.Popen[bytes]]:
+    """The three nodes, each its own process, or all in one (``estimators``: trackside --single-process;
+    each node's parameters then in a file keyed by node name)."""
+    if not single_process:
+        return {name: start(name, node_params.get(name, {})) for name in NODES}
+    from suspension_analysis.trackside import ros_value, write_node_params
+
+    path = Path(tempfile.gettempdir()) / f"bench_live_estimators_{os.getpid()}.yaml"
+    write_node_params(path, {n: {k: ros_value(v) for k, v in node_params.get(n, {}).items()} for n in NODES})
+    return {"estimators": start("estimators", {}, (path,))}
+
+
 def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sample_every_s: float = 0.0,
-              label: str = "") -> RunResult:
+              label: str = "", single_process: bool = False) -> RunResult:
     """Start the three nodes, replay ``bag`` at ``rate``, and measure; every process is stopped after."""
     from suspension_analysis.io.reader import read_raw
 
@@ -259,9 +277,9 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
     imu_in_bag = len(raw.payloads)
     probe = Probe()
     listener = Listener(probe)
-    procs = {name: start(name, node_params.get(name, {})) for name in NODES}
+    procs = start_estimators(node_params, single_process)
     replay: subprocess.Popen[bytes] | None = None
-    rss: dict[str, list[float]] = {name: [] for name in NODES}
+    rss: dict[str, list[float]] = {name: [] for name in procs}
     try:
         deadline = time.monotonic() + 60.0
         while not listener.graph_ready():
@@ -278,7 +296,7 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
             if sample_every_s > 0 and time.monotonic() >= next_sample:
                 for name, p in procs.items():
                     rss[name].append(rss_mb(p.pid))
-                if label and rss["load_estimator"]:
+                if label and any(rss.values()):
                     print(f"    {label} t={time.monotonic() - t0:6.0f} s  RSS MB "
                           + ", ".join(f"{n} {v[-1]:.0f}" for n, v in rss.items())
                           + f"  slip received {len(probe.slip):,}", flush=True)
@@ -302,8 +320,8 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
             stop(p)
         listener.close()
     replay_wall = wall - 1.5
-    cpu = {name: 100.0 * (cpu1[name] - cpu0[name]) / replay_wall for name in NODES}
-    main = {name: 100.0 * (main1[name] - main0[name]) / replay_wall for name in NODES}
+    cpu = {name: 100.0 * (cpu1[name] - cpu0[name]) / replay_wall for name in procs}
+    main = {name: 100.0 * (main1[name] - main0[name]) / replay_wall for name in procs}
     stamps = np.array(sorted(s for s in probe.slip if s in probe.imu), np.int64)
     lat = np.array([(probe.slip[s] - probe.imu[s]) * 1e-6 for s in stamps.tolist()])
     drift: list[float] = []
@@ -453,6 +471,8 @@ def main() -> int:
     parser.add_argument("--period", type=float, default=None,
                         help="min_batch_interval_s of load_estimator and slip_inversion (default: theirs)")
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
+    parser.add_argument("--single-process", action="store_true",
+                        help="the three nodes in one process (trackside --single-process)")
     parser.add_argument("--restart", type=int, default=0,
                         help="only measure restart-to-first-output of load_estimator, this many starts per variant")
     parser.add_argument("--restart-gap", type=float, default=1.2,
@@ -480,7 +500,7 @@ def main() -> int:
         params["load_estimator"]["min_batch_interval_s"] = args.period
         params["slip_inversion"]["min_batch_interval_s"] = args.period
     bag = live_bag(args.cache, 5.0 + args.duration)
-    r = run_graph(bag, 1.0, params)
+    r = run_graph(bag, 1.0, params, single_process=args.single_process)
     report(r, f"{args.duration:.0f} s at 1 kHz IMU + 1 kHz potentiometers + 20 Hz GPS, real time")
     print(f"  (load average {os.getloadavg()[0]:.1f} at the end of the run: other processes share the cores)")
     rates = [float(x) for x in args.rates.split(",") if x]
@@ -488,14 +508,14 @@ def main() -> int:
         step_bag = live_bag(args.cache, 5.0 + args.step_duration)
         print(f"\n## Fall-behind: {args.step_duration:.0f} s of sim per step, fresh nodes each step")
         print(f"{'rate':>6}{'IMU/s':>8}{'lost':>8}{'p50 ms':>9}{'p99 ms':>9}{'drift ms':>10}  CPU % "
-              + " / ".join(NODES))
+              + " / ".join(("estimators",) if args.single_process else NODES))
         behind = None
         for rate in [1.0, *rates]:
-            s = run_graph(step_bag, rate, params)
+            s = run_graph(step_bag, rate, params, single_process=args.single_process)
             ok = s.lost == 0 and not s.drift_ms() > 100.0
             print(f"{rate:>6g}{1000 * rate:>8.0f}{s.lost:>8,}{pct(s.latency_ms, 50):>9.1f}"
                   f"{pct(s.latency_ms, 99):>9.1f}{s.drift_ms():>+10.1f}  "
-                  + " / ".join(f"{s.cpu_pct[n]:.0f}" for n in NODES) + ("" if ok else "  <- behind"), flush=True)
+                  + " / ".join(f"{v:.0f}" for v in s.cpu_pct.values()) + ("" if ok else "  <- behind"), flush=True)
             if not ok and behind is None:
                 behind = rate
         print(f"  the graph falls behind at {behind:g}x ({1000 * behind:.0f} IMU msg/s)" if behind else
