@@ -354,7 +354,7 @@ class RestartTimes:
 
 
 def restart_times(repeats: int, early: bool, stop_signal: int = signal.SIGKILL,
-                  gap_s: float = 1.2) -> list[RestartTimes]:
+                  gap_s: float = 1.0) -> list[RestartTimes]:
     """load_estimator started ``repeats`` times (each stopped with ``stop_signal`` after its first output,
     then started again ``gap_s`` later) while this process feeds /imu/data and /fusion/odometry at 200 Hz, as
     test_robust_faults does."""
@@ -475,7 +475,7 @@ def main() -> int:
                         help="the three nodes in one process (trackside --single-process)")
     parser.add_argument("--restart", type=int, default=0,
                         help="only measure restart-to-first-output of load_estimator, this many starts per variant")
-    parser.add_argument("--restart-gap", type=float, default=1.2,
+    parser.add_argument("--restart-gap", type=float, default=1.0,
                         help="s from the stop of one instance to the spawn of the next (restart mode)")
     args = parser.parse_args()
     load = os.getloadavg()[0]

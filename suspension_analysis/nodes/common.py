@@ -140,6 +140,67 @@ def publish_status(node: Node, publisher: Any, status: Any, values: Mapping[str,
     publisher.publish(arr)
 
 
+OWN_PORT_ENV = "SUSPENSION_DDS_OWN_PORT"
+"""``0`` turns :func:`own_data_port` off (the participant then takes Fast DDS's port of its participant id)."""
+_profile_copy: str | None = None
+
+
+def own_data_port() -> int | None:
+    """Give this process's DDS participant a user-data port of its own, before rclpy starts it; returns
+    the port (None: left to Fast DDS).
+
+    Fast DDS derives a participant's unicast ports from its participant id, the lowest one free on the
+    host, so a node restarted after a crash (SIGKILL: no goodbye) takes the dead participant's ports.
+    The peers then delivered nothing to the new readers for 1.5-2.5 s after they matched: load_estimator
+    respawned 0.3 s after a SIGKILL gave its first output 2.1-3.0 s after the spawn in 8 of 10 restarts,
+    0.6-1.0 s in 12 of 12 with a port of its own (bench_live --restart, ~0.05 s after the node was
+    built; a bare rclpy subscriber the same). So the user-data locator is set explicitly: 127.0.0.1 and a port
+    the kernel has free (a UDP socket bound to port 0, closed again), in a copy of the Fast DDS profile
+    this process loads instead of the file itself (``FASTDDS_DEFAULT_PROFILES_FILE``; the copy is
+    removed once the participant exists, :func:`_forget_profile_copy`). Discovery keeps its well-known
+    ports; peers learn the data locator from it. Nothing happens without a profile with an ``<rtps>``
+    section, or with ``SUSPENSION_DDS_OWN_PORT=0``.
+    """
+    global _profile_copy
+    source = os.environ.get("FASTDDS_DEFAULT_PROFILES_FILE") or os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE")
+    if os.environ.get(OWN_PORT_ENV, "1") == "0" or not source or _profile_copy is not None:
+        return None
+    try:
+        with open(source, encoding="utf-8") as f:
+            text = f.read()
+    except OSError:
+        return None
+    if "<rtps>" not in text or "defaultUnicastLocatorList" in text:
+        return None
+    import socket
+    import tempfile
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:  # NETWORK RULE: 127.0.0.1 only
+        sock.bind(("127.0.0.1", 0))
+        port = int(sock.getsockname()[1])
+    locator = (
+        "<rtps>\n      <defaultUnicastLocatorList><locator><udpv4><address>127.0.0.1</address>"
+        f"<port>{port}</port></udpv4></locator></defaultUnicastLocatorList>"
+    )
+    fd, path = tempfile.mkstemp(prefix="suspension_fastdds_", suffix=".xml")
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        f.write(text.replace("<rtps>", locator, 1))
+    os.environ["FASTDDS_DEFAULT_PROFILES_FILE"] = os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = path
+    _profile_copy = path
+    return port
+
+
+def _forget_profile_copy() -> None:
+    """Remove :func:`own_data_port`'s profile copy (Fast DDS has read it when the first node exists)."""
+    global _profile_copy
+    if _profile_copy is not None:
+        try:
+            os.unlink(_profile_copy)
+        except OSError:
+            pass
+        _profile_copy = None
+
+
 def early_init(name: str, args: Sequence[str] | None = None) -> None:
     """Start rclpy and the DDS participant before a node's heavy imports (numpy, scipy, the models).
 
@@ -151,8 +212,10 @@ def early_init(name: str, args: Sequence[str] | None = None) -> None:
     global _early_node
     if os.environ.get("SUSPENSION_EARLY_INIT", "1") == "0" or rclpy.ok():
         return
+    own_data_port()
     rclpy.init(args=list(args) if args is not None else sys.argv)
     _early_node = rclpy.create_node(f"{name}_starting")
+    _forget_profile_copy()
 
 
 def make_executor(context: Any = None) -> Executor:
@@ -285,11 +348,13 @@ def run_nodes(
     """
     global _early_node
     if _early_node is None or not rclpy.ok():
+        own_data_port()
         rclpy.init(args=list(args) if args is not None else None)
     nodes: list[Node] = []
     try:
         for factory in factories:
             nodes.append(factory())  # noqa: PERF401 - built one by one: a failing one leaves the others to destroy
+            _forget_profile_copy()
         if _early_node is not None:
             _early_node.destroy_node()  # the participant stays: the real nodes hold it now
             _early_node = None
@@ -304,6 +369,7 @@ def run_nodes(
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        _forget_profile_copy()
         for node in reversed(nodes):
             node.destroy_node()
         if rclpy.ok():
