@@ -74,6 +74,15 @@ suspension:
   static_toe_rad: {front: -0.00175, rear: 0.00349}      # rad: 0.1 deg toe-out front for turn-in,
                                             # 0.2 deg toe-in rear for stability (positive = toe-in)
 
+dampers:
+  # Low/high-speed knee of the damper curves, m/s of damper (potentiometer) velocity: the damper
+  # histograms split their bump/rebound quadrants here and mark it. One number (every corner), or
+  # {front: v, rear: v}, or the four corners. Optional: a missing key or section is 0.025 m/s, where a
+  # race damper typically changes from its bleed (low speed: body motion) to its shim stack (high
+  # speed: kerbs, bumps).
+  knee_bump_mps: 0.025       # m/s in bump
+  knee_rebound_mps: 0.025    # m/s in rebound (a speed: positive)
+
 tyres:
   vertical_stiffness_n_per_m: {front: 340000.0, rear: 340000.0}
     # N/m radial stiffness: the shared MF 6.1 reference tyre has 315 kN/m at 260 kPa; an 18-inch
@@ -132,3 +141,13 @@ sensors:
     # set-up pad), as damper travel (after sign and scale above), per corner or {front, rear}.
     # Used as the offsets when given; unset: the median
     # reading at a standstill in the log, else a joint fit of the offsets with the aero coefficients.
+
+# Steering angle on the optional steer input (default topic /vehicle/steering_angle, std_msgs/Float64,
+# or sensor_msgs/JointState: the joint named joint_name, else position[0]), rad, positive steering left.
+# Used for the understeer angle delta - L * r / V (results.csv understeer_angle_rad); without the topic
+# that column is NaN. Offline (bag_to_report) and live (slip_inversion) convert it the same way:
+# road-wheel angle = logged angle / ratio.
+steering:
+  signal: wheel              # wheel: the front road-wheel angle; handwheel: the steering-wheel angle
+  ratio: 1.0                 # steering-wheel angle / road-wheel angle (1.0 with signal: wheel; ~8-15 racing)
+  # joint_name: steering     # JointState joint holding the angle (unset: position[0])

@@ -4,7 +4,9 @@
                   [--topic ROLE=NAME ...] [--scheduler ADDRESS] [--workers N] [--force] [--no-progress]
                   [--debug]
 
-One bag writes ``DIR/report.html``, ``DIR/results.csv``, ``DIR/summary.json`` and ``DIR/results_bag/``.
+One bag writes ``DIR/report.html``, ``DIR/results.csv``, ``DIR/summary.json``, ``DIR/results_bag/`` and
+the compact files the comparison of sessions reads: ``DIR/best_lap.csv`` (the best lap by lap distance)
+and ``DIR/transmissibility.csv`` (the curves; see :mod:`suspension_analysis.report.compare`).
 Several bags, or a folder holding bags (rosbag2 folders or ``.mcap`` files), write one such folder per
 bag under ``DIR`` plus ``DIR/index.html`` comparing the sessions. ``DIR`` must be absent or empty unless
 ``--force`` (then the report files in it are replaced); a ``DIR`` that is a file is refused before the
@@ -28,6 +30,7 @@ from typing import TYPE_CHECKING, Any, NoReturn
 
 from suspension_analysis.errors import SuspensionAnalysisError
 from suspension_analysis.report.errors import ReportError
+from suspension_analysis.report.units import lap_time_text
 
 if TYPE_CHECKING:
     from suspension_analysis.fusion.geodesy import Datum
@@ -138,41 +141,37 @@ def make_report(
     tyre: Path | None = None,
     datum: str | None = None,
     progress: bool = False,
-    figure_workers: int | None = None,
     topics: dict[str, str] | None = None,
 ) -> dict[str, Any]:
     """Analyse ``bag`` and write the four outputs into ``out``; returns the summary plus timings.
 
     ``topics``: ``{role: topic}`` of inputs on other names than the contract's (``--topic``).
 
-    ``figure_workers``: processes rendering the figures (default: two where the machine has them;
-    a batch, whose bags already run in parallel, renders each bag's figures in its own process).
-
     Raises:
         SuspensionAnalysisError: bad input (bag, vehicle, tyre, datum); OSError: output not writable.
     """
-    # Read the bag before importing the tyre models and matplotlib (seconds): a bad bag fails at once.
+    # Read the bag before importing the tyre models (seconds): a bad bag fails at once.
     # The vehicle file (milliseconds) comes first: it maps the logger's potentiometers.
     from suspension_analysis.chassis.vehicle import load_vehicle
     from suspension_analysis.io.contract import read_session
     from suspension_analysis.report.models import load_models
 
     d = parse_datum(datum) if datum else None
-    pots = load_vehicle(vehicle).sensors.potentiometers
+    car = load_vehicle(vehicle)
     tick = time.perf_counter()
-    session = read_session(bag, topics=topics, potentiometers=pots)
+    session = read_session(bag, topics=topics, potentiometers=car.sensors.potentiometers, steering=car.steering)
     read_s = time.perf_counter() - tick
     models = load_models(vehicle, tyre)
 
     from tqdm import tqdm
 
     from suspension_analysis.report.analysis import analyse_session
-    from suspension_analysis.report.figures import FIGURES
+    from suspension_analysis.report.compare import write_compare_files
     from suspension_analysis.report.html import report_html
     from suspension_analysis.report.outputs import summary_dict, write_outputs
+    from suspension_analysis.report.plots import FIGURES
 
-    # No tqdm monitor thread: the figures are rendered by forked workers, which only happens from a
-    # single-threaded process (figures.fork_is_safe); the monitor only tunes miniters of slow bars.
+    # No tqdm monitor thread: it only tunes miniters of slow bars (one thread fewer per bag).
     tqdm.monitor_interval = 0
     bar = tqdm(
         total=2 + len(FIGURES) + 2,
@@ -192,12 +191,13 @@ def make_report(
         a.timings_s = {"read": read_s, **a.timings_s}
         out.mkdir(parents=True, exist_ok=True)
         tick = time.perf_counter()
-        page = report_html(a, on_figure=lambda key: step(f"figure {key}"), workers=figure_workers)
+        page = report_html(a, on_figure=lambda key: step(f"figure {key}"))
         render_s = time.perf_counter() - tick
         step("report.html")
         (out / "report.html").write_text(page, encoding="utf-8")
         step("results.csv, summary.json, results_bag")
         write_outputs(out, a)
+        write_compare_files(out, a)
     finally:
         bar.close()
     summary = summary_dict(a)
@@ -216,7 +216,7 @@ def _safe_report(
     """:func:`make_report` for a Dask task: errors become ``{"error": one line}`` (a batch goes on)."""
     warnings.simplefilter("ignore")
     try:
-        return make_report(bag, out, vehicle, tyre, datum, figure_workers=1, topics=topics)
+        return make_report(bag, out, vehicle, tyre, datum, topics=topics)
     except (SuspensionAnalysisError, OSError) as exc:
         return {"bag": str(bag), "error": str(exc)}
     except Exception as exc:  # noqa: BLE001 - one bad bag must not lose the batch; reported in the index
@@ -294,31 +294,14 @@ def run_batch(
     return results
 
 
-def comparison_png(rows: list[dict[str, Any]]) -> str | None:
-    """Lap times per session (dots) with the best lap ringed, as a base64 PNG; None without laps."""
-    from suspension_analysis.report.figures import plt, render_png
-
-    ok = [r for r in rows if "error" not in r and r.get("laps")]
-    if not ok:
-        return None
-    fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(ok)), 4.0), constrained_layout=True)
-    for i, r in enumerate(ok):
-        times = [lap["time_s"] for lap in r["laps"] if lap.get("time_s") is not None]
-        ax.plot([i] * len(times), times, "o", color="C0", ms=4)
-        if times:
-            ax.plot(i, min(times), "o", mfc="none", mec="C3", ms=10)
-    ax.set_xticks(range(len(ok)), [r["name"] for r in ok], rotation=30, ha="right")
-    ax.set(ylabel="lap time [s]", title="Lap times by session")
-    ax.grid(alpha=0.3)
-    return render_png(fig)
-
-
 def write_index(out: Path, rows: list[dict[str, Any]]) -> Path:
-    from suspension_analysis.report.html import index_html
+    """``out/index.html`` comparing the batch's sessions (:func:`compare.index_html`), read from the rows
+    and each session's files under ``out``."""
+    from suspension_analysis.report.compare import index_html
 
     out.mkdir(parents=True, exist_ok=True)
     path = out / "index.html"
-    path.write_text(index_html(rows, comparison_png(rows)), encoding="utf-8")
+    path.write_text(index_html(rows, out), encoding="utf-8")
     return path
 
 
@@ -335,13 +318,6 @@ def check_out_dir(out: Path, force: bool) -> None:
     parent = next((p for p in out.parents if p.exists()), None)
     if parent is not None and not parent.is_dir():
         raise ReportError(f"--out {out}: {parent} is a file, not a folder")
-
-
-def lap_time_text(seconds: float) -> str:
-    """A lap time as ``m:ss.sss`` (e.g. 83.4567 s -> ``1:23.457``); rounded to the millisecond first."""
-    ms = int(round(seconds * 1000.0))
-    minutes, rest = divmod(ms, 60_000)
-    return f"{minutes}:{rest // 1000:02d}.{rest % 1000:03d}"
 
 
 def success_line(summary: dict[str, Any], report: Path) -> str:
