@@ -1,7 +1,9 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!-- Fast DDS profile of suspension_analysis: every participant uses UDPv4 on the loopback
      interface only (127.0.0.1), no shared memory, no other address. Loaded through
-     FASTRTPS_DEFAULT_PROFILES_FILE / FASTDDS_DEFAULT_PROFILES_FILE by scripts/env.sh and the tests. -->
+     FASTRTPS_DEFAULT_PROFILES_FILE / FASTDDS_DEFAULT_PROFILES_FILE by scripts/env.sh and the tests. The
+     project's nodes load a copy with a user-data port of their own on 127.0.0.1 added
+     (suspension_analysis.nodes.common.own_data_port: a node restarted after a crash is fed at once). -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
     <transport_descriptor>
