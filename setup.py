@@ -18,6 +18,7 @@ EXECUTABLES = {
     "bag_to_report": "suspension_analysis.report.cli:main",
     "trackside": "suspension_analysis.trackside:main",
     "live_view": "suspension_analysis.live.server:main",
+    "estimators": "suspension_analysis.nodes.estimators:main",
 }
 
 setup(

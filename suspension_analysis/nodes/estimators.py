@@ -30,7 +30,8 @@ NODES = ("imu_gps_fusion", "load_estimator", "slip_inversion")
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    """Entry point of ``python -m suspension_analysis.nodes.estimators`` (``trackside --single-process``)."""
+    """Entry point of the ``estimators`` executable (``ros2 run suspension_analysis estimators``;
+    ``trackside --single-process`` starts it)."""
     return run_nodes([ImuGpsFusion, LoadEstimator, SlipInversion], args, prefetch=PREFETCH)
 
 
