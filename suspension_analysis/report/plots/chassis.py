@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from suspension_analysis import CORNER_SUFFIXES, CORNERS
+from suspension_analysis import CORNER_SUFFIXES
 from suspension_analysis.chassis.ride_height import attitude_gradient_deg_per_g
 from suspension_analysis.chassis.transmissibility import base_excitation_magnitude, damper_histograms, sprung_body
 from suspension_analysis.report.plots.base import (
@@ -34,7 +34,7 @@ from suspension_analysis.report.plots.base import (
     stride,
     titled,
 )
-from suspension_analysis.report.style import CORNER_COLOURS
+from suspension_analysis.report.style import BEST_LAP_COLOUR, CORNER_COLOURS, CORNER_LABELS, lap_colours
 from suspension_analysis.report.units import lap_time_text
 
 if TYPE_CHECKING:
@@ -43,11 +43,7 @@ if TYPE_CHECKING:
 
 F64 = npt.NDArray[np.float64]
 
-CORNER_LABELS: dict[str, str] = {s: n.replace("_", " ") for s, n in zip(CORNER_SUFFIXES, CORNERS, strict=True)}
 """``"fl"`` → ``"front left"`` etc."""
-
-VIRIDIS = ("#440154", "#482878", "#3e4989", "#31688e", "#26828e", "#1f9e89", "#35b779", "#6ece58", "#b5de2b")
-"""Viridis at nine even steps, dark to light (the last, near-white yellow, left out: unreadable on white)."""
 
 GRADIENT_MIN_ACCEL_MPS2 = 2.0
 """Samples fitted for the roll and pitch gradients: ``|a| >= 2 m/s²`` (as in ``summary.json``)."""
@@ -64,19 +60,12 @@ SATURATED_MARKS = 3_000
 """At most this many saturated-sample marks per corner."""
 
 
-def lap_colour(i: int, n: int) -> str:
-    """Colour of lap ``i`` (0-based) of ``n``: viridis from dark (first) to light (last)."""
-    if n <= 1:
-        return VIRIDIS[0]
-    return VIRIDIS[round(i * (len(VIRIDIS) - 1) / (n - 1))]
-
-
 def _lap_style(a: SessionAnalysis, i: int, lap: Lap) -> dict[str, Any]:
     """Line width, colour and opacity of a lap: the best lap wide, dark and opaque, the others thin."""
     best = a.best_lap()
     is_best = best is not None and lap.number == best.number
     return {
-        "colour": "#111111" if is_best else lap_colour(i, len(a.laps)),
+        "colour": BEST_LAP_COLOUR if is_best else lap_colours(len(a.laps))[i],
         "width": 2.2 if is_best else 1.0,
         "opacity": 1.0 if is_best else 0.65,
         "name": f"lap {lap.number} ({lap_time_text(lap.time_s)}){' best' if is_best else ''}",
@@ -518,7 +507,7 @@ def build_dampers(a: SessionAnalysis) -> list[Plot]:
             h = hs[k - 1]
             centres = 0.5e3 * (h.bin_edges_mps[1:] + h.bin_edges_mps[:-1])
             is_session = j == 0
-            colour = "#111111" if is_session else lap_colour(j - 1, n_laps)
+            colour = BEST_LAP_COLOUR if is_session else lap_colours(n_laps)[j - 1]
             trace = line(centres, h.percent, label, colour, width=2.0 if is_session else 1.0, reduce=False,
                          xaxis=xa, yaxis=ya, legendgroup=label, showlegend=k == 1,
                          line={"shape": "hvh"}, hovertemplate="%{x:.0f} mm/s: %{y:.1f} %<extra>" + label + "</extra>")

@@ -28,8 +28,7 @@ from suspension_analysis.report.plots.base import (
     stride,
     titled,
 )
-from suspension_analysis.report.plots.chassis import CORNER_LABELS, VIRIDIS
-from suspension_analysis.report.style import CORNER_COLOURS
+from suspension_analysis.report.style import CORNER_COLOURS, CORNER_LABELS, VIRIDIS
 from suspension_analysis.tyre import curves
 
 if TYPE_CHECKING:
