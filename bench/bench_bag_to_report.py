@@ -21,7 +21,6 @@ Usage: bench/bench_bag_to_report.py [--repeats 3] [--bags 8] [--cluster] [--bag 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import resource
 import shutil
@@ -37,6 +36,8 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_offline import DEFAULT_CACHE, machine, plain_rosbags, simulated_bag  # noqa: E402
+
+from suspension_analysis.report.loopback_cluster import LoopbackCluster  # noqa: E402
 
 
 def _env(pythonpath: Path) -> dict[str, str]:
@@ -73,45 +74,6 @@ def cold_tree(dest: Path) -> Path:
     for name in ("suspension_analysis", "config", "msg_defs"):
         shutil.copytree(ROOT / name, dest / name, ignore=shutil.ignore_patterns("__pycache__"))
     return dest
-
-
-def start_cluster(tmp: Path, workers: int) -> tuple[str, list[subprocess.Popen[bytes]]]:
-    """A scheduler and ``workers`` single-threaded worker processes on 127.0.0.1 (dashboards too)."""
-    sched_file = tmp / "scheduler.json"
-    log = (tmp / "cluster.log").open("wb")
-    procs = [subprocess.Popen(
-        [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
-         "--dashboard-address", "127.0.0.1:0", "--scheduler-file", str(sched_file)],
-        env=_env(ROOT), cwd=tmp, stdout=log, stderr=subprocess.STDOUT)]
-    deadline = time.monotonic() + 60
-    while not (sched_file.is_file() and sched_file.read_text().strip()):
-        if time.monotonic() > deadline or procs[0].poll() is not None:
-            raise RuntimeError("the scheduler did not start: " + (tmp / "cluster.log").read_text())
-        time.sleep(0.1)
-    time.sleep(0.2)
-    address = str(json.loads(sched_file.read_text())["address"])
-    procs.append(subprocess.Popen(
-        [sys.executable, "-m", "distributed.cli.dask_worker", address, "--host", "127.0.0.1",
-         "--nworkers", str(workers), "--nthreads", "1", "--dashboard-address", "127.0.0.1:0",
-         "--memory-limit", "0", "--local-directory", str(tmp / "workers")],
-        env=_env(ROOT), cwd=tmp, stdout=log, stderr=subprocess.STDOUT))
-    from distributed import Client
-
-    with Client(address, timeout=30, set_as_default=False) as client:
-        client.wait_for_workers(workers, timeout=60)
-    return address, procs
-
-
-def stop_cluster(procs: list[subprocess.Popen[bytes]]) -> None:
-    for p in reversed(procs):
-        if p.poll() is None:
-            p.terminate()
-    for p in reversed(procs):
-        try:
-            p.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(timeout=5)
 
 
 def main() -> int:
@@ -170,12 +132,9 @@ def main() -> int:
                   f"{'PASS' if t_batch <= 1.3 * ideal else 'MISS'}; CPU {CPU_S[-1]:.3f} s = "
                   f"{CPU_S[-1] / (args.bags * min(e2e_cpu)):.2f} x {args.bags} x one bag's)")
             if args.cluster:
-                address, procs = start_cluster(tmp, cores)
-                try:
-                    t_cluster = bag_to_report([folder, "--out", tmp / "cluster", "--scheduler", address])
-                    t_again = bag_to_report([folder, "--out", tmp / "cluster2", "--scheduler", address])
-                finally:
-                    stop_cluster(procs)
+                with LoopbackCluster(tmp / "dask", workers=cores, env=_env(ROOT)) as cluster:
+                    t_cluster = bag_to_report([folder, "--out", tmp / "cluster", "--scheduler", cluster.address])
+                    t_again = bag_to_report([folder, "--out", tmp / "cluster2", "--scheduler", cluster.address])
                 same = all((tmp / "cluster" / f"session{i + 1}" / "results.csv").read_bytes()
                            == (tmp / "batch" / f"session{i + 1}" / "results.csv").read_bytes()
                            for i in range(args.bags))

@@ -21,7 +21,7 @@ from suspension_analysis.fusion.synthetic import (
     simulate_session,
 )
 from test.helpers.fusion import session_messages
-from test.helpers.nav import GRAVITY, FilterpyNavigation, Meas, make_scenario
+from test.helpers.nav import GRAVITY, FilterpyNavigation, Meas, Scenario, make_scenario
 
 TWO_LAPS_S = 125.0  # the default synthetic lap takes about 61 s
 
@@ -383,6 +383,17 @@ def _per_step_reference(
     return x, p, x_s, p_s, acc
 
 
+def scenario_measurements(sc: Scenario) -> Measurements:
+    """The scenario's fixes and velocities as the offline filter takes them (covariance floors added)."""
+    cfg = sc.cfg
+    return Measurements(
+        np.array([m.t_m for m in sc.meas]),
+        np.array([m.is_pos for m in sc.meas]),
+        np.array([m.z for m in sc.meas]),
+        np.array([m.cov + (cfg.min_sigma_m if m.is_pos else cfg.min_vel_sigma_mps) ** 2 * np.eye(3) for m in sc.meas]),
+    )
+
+
 def test_gps_rate_filter_equals_the_per_step_filter() -> None:
     # The offline filter runs at the GPS rate with closed-form interval transitions and rebuilds the
     # IMU-rate trajectory; forward and smoothed it must be the per-IMU-step filter to rounding, here
@@ -390,12 +401,7 @@ def test_gps_rate_filter_equals_the_per_step_filter() -> None:
     # 1.5 s outage (knots through the gap) and an outlier.
     sc = make_scenario(seed=22)
     cfg = sc.cfg
-    meas = Measurements(
-        np.array([m.t_m for m in sc.meas]),
-        np.array([m.is_pos for m in sc.meas]),
-        np.array([m.z for m in sc.meas]),
-        np.array([m.cov + (cfg.min_sigma_m if m.is_pos else cfg.min_vel_sigma_mps) ** 2 * np.eye(3) for m in sc.meas]),
-    )
+    meas = scenario_measurements(sc)
     fwd = filter_session(sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, cfg, GRAVITY, smooth=False)
     smo = filter_session(sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, cfg, GRAVITY, smooth=True)
     x_f, p_f, x_s, p_s, acc = _per_step_reference(sc.t, sc.accel, sc.rot, sc.meas, sc.x0, sc.p0, cfg)
@@ -423,12 +429,7 @@ def test_centred_gps_error_moves_only_the_unobservable_mean() -> None:
     # fix, v for a velocity) and every other state component stay as the smoother had them.
     sc = make_scenario(seed=23)
     cfg = sc.cfg
-    meas = Measurements(
-        np.array([m.t_m for m in sc.meas]),
-        np.array([m.is_pos for m in sc.meas]),
-        np.array([m.z for m in sc.meas]),
-        np.array([m.cov + (cfg.min_sigma_m if m.is_pos else cfg.min_vel_sigma_mps) ** 2 * np.eye(3) for m in sc.meas]),
-    )
+    meas = scenario_measurements(sc)
     plain = filter_session(sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, cfg, GRAVITY, smooth=True)
     centred = filter_session(
         sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, cfg, GRAVITY, smooth=True, centre_gps_error=True

@@ -4,7 +4,6 @@ one by one without a cluster, and one-line errors when the scheduler cannot be u
 
 from __future__ import annotations
 
-import json
 import socket
 import subprocess
 import sys
@@ -15,10 +14,9 @@ from pathlib import Path
 import pytest
 
 from suspension_analysis.report.demo import write_demo_bag
+from suspension_analysis.report.loopback_cluster import LoopbackCluster
 from test.helpers.paths import ROOT
 from test.helpers.ros import node_env
-
-pytest.importorskip("distributed")
 
 
 def run_cli(*args: str | Path, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
@@ -33,56 +31,15 @@ def run_cli(*args: str | Path, cwd: Path = ROOT) -> subprocess.CompletedProcess[
     )
 
 
-def _stop(procs: list[subprocess.Popen[bytes]]) -> None:
-    for p in reversed(procs):  # workers first, then the scheduler
-        if p.poll() is None:
-            p.terminate()
-    for p in reversed(procs):
-        try:
-            p.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(timeout=5)
-
-
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     """``tcp://127.0.0.1:PORT`` of a scheduler with two single-threaded worker processes, every server
     (scheduler, workers, nannies, dashboards) bound to 127.0.0.1; torn down after the module."""
-    tmp = tmp_path_factory.mktemp("cluster")
-    scheduler_file = tmp / "scheduler.json"
-    procs: list[subprocess.Popen[bytes]] = []
-    log = (tmp / "cluster.log").open("wb")
-    try:
-        procs.append(subprocess.Popen(
-            [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", "0",
-             "--dashboard-address", "127.0.0.1:0", "--scheduler-file", str(scheduler_file)],
-            env=node_env(), cwd=tmp, stdout=log, stderr=subprocess.STDOUT,
-        ))
-        deadline = time.monotonic() + 60
-        while not scheduler_file.is_file() or not scheduler_file.read_text().strip():
-            assert procs[0].poll() is None, (tmp / "cluster.log").read_text()
-            assert time.monotonic() < deadline, "scheduler did not start"
-            time.sleep(0.1)
-        time.sleep(0.2)  # the file is written in one go, but give a partial write time to finish
-        address = json.loads(scheduler_file.read_text())["address"]
-        assert address.startswith("tcp://127.0.0.1:")
-        procs.append(subprocess.Popen(
-            [sys.executable, "-m", "distributed.cli.dask_worker", address, "--host", "127.0.0.1",
-             "--nworkers", "2", "--nthreads", "1", "--dashboard-address", "127.0.0.1:0",
-             "--memory-limit", "0", "--local-directory", str(tmp / "workers")],
-            env=node_env(), cwd=tmp, stdout=log, stderr=subprocess.STDOUT,
-        ))
-        from distributed import Client
-
-        with Client(address, timeout=30, set_as_default=False) as client:
-            client.wait_for_workers(2, timeout=60)
-            workers = client.scheduler_info()["workers"]
-            assert all(w.startswith("tcp://127.0.0.1:") for w in workers), workers
-        yield address
-    finally:
-        _stop(procs)
-        log.close()
+    with LoopbackCluster(tmp_path_factory.mktemp("cluster"), workers=2, env=node_env()) as c:
+        assert c.address.startswith("tcp://127.0.0.1:")
+        workers = c.worker_addresses()
+        assert len(workers) == 2 and all(w.startswith("tcp://127.0.0.1:") for w in workers), workers
+        yield c.address
 
 
 @pytest.fixture(scope="module")
