@@ -27,6 +27,7 @@ from suspension_analysis.report.corners import TrackCorner
 from suspension_analysis.report.plots import FIGURES, track
 from suspension_analysis.report.plots.base import PACKED_TYPE, G, Plot, PlotSpec, Unavailable, plot_json, unpack
 from suspension_analysis.report.style import BEST_LAP_COLOUR, VIRIDIS, lap_colours
+from suspension_analysis.report.units import lap_time_text
 from test.helpers.paths import ROOT, missing_data
 
 SAMPLE = ROOT / "bags" / "sample_lmp1" / "bag"
@@ -288,3 +289,11 @@ def test_page_writes_to_disk(a: SessionAnalysis, tmp_path: Path) -> None:
     assert len(specs) == text.count('<div class="plot"') >= 10
     for _, body in specs:
         json.loads(unpack(body).replace("<\\/", "</"))
+
+
+def test_lap_times_read_as_minutes_seconds_milliseconds(a: SessionAnalysis) -> None:
+    page = report_page.header_html(a) + report_page.lap_table_html(a)
+    for lap in a.laps:
+        assert lap_time_text(lap.time_s) in page
+        assert f"{lap.time_s:.3f} s" not in page and f"<td>{lap.time_s:.3f}</td>" not in page
+    assert re.search(r"\d+:\d\d\.\d\d\d", page)

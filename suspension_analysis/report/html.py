@@ -21,6 +21,7 @@ from suspension_analysis.report.analysis import SessionAnalysis, ride_height_war
 from suspension_analysis.report.plots import FIGURES
 from suspension_analysis.report.plots.base import PLOT_CSS, Plot, Unavailable, page_scripts, plot_html
 from suspension_analysis.report.style import CORNER_COLOURS, CORNER_LABELS
+from suspension_analysis.report.units import lap_time_text
 
 CSS = """
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:0 auto;max-width:1400px;
@@ -121,12 +122,12 @@ def header_html(a: SessionAnalysis) -> str:
             "Laps",
             f"{len(a.laps)} complete"
             + (
-                f"; best lap {best.number}: <b>{best.time_s:.3f} s</b>"
+                f"; best lap {best.number}: <b>{lap_time_text(best.time_s)}</b>"
                 if best
                 else " (no start/finish crossing found)"
             ),
         ),
-        ("Lap times", esc(", ".join(f"{lap.time_s:.3f}" for lap in a.laps) + " s") if a.laps else "–"),
+        ("Lap times", esc(", ".join(lap_time_text(lap.time_s) for lap in a.laps)) if a.laps else "–"),
         (
             "Potentiometers",
             "yes"
@@ -197,7 +198,7 @@ def lap_table_html(a: SessionAnalysis) -> str:
             [
                 str(n["lap"]),
                 fmt(n["start_s"], 2),
-                f"{t:.3f}",
+                lap_time_text(t),
                 f"{t - best.time_s:+.3f}",
                 fmt(n["speed_max_mps"], 1, 3.6),
                 fmt(n["speed_max_mps"], 1),
@@ -207,7 +208,7 @@ def lap_table_html(a: SessionAnalysis) -> str:
         )
         cls.append("best" if n["lap"] == best.number else "")
     return table(
-        ["lap", "start [s]", "time [s]", "Δ best [s]", "max speed [km/h]", "max speed [m/s]",
+        ["lap", "start [s]", "time [m:ss.sss]", "Δ best [s]", "max speed [km/h]", "max speed [m/s]",
          "transient yaw flag: understeer [s]", "transient yaw flag: oversteer [s]"],
         rows,
         cls,
