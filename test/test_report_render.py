@@ -22,7 +22,6 @@ from scipy.spatial.transform import Rotation
 
 from suspension_analysis.report import html as report_page
 from suspension_analysis.report.analysis import SessionAnalysis, analyse_bag
-from suspension_analysis.report.cli import lap_time_text
 from suspension_analysis.report.corners import TrackCorner
 from suspension_analysis.report.plots import FIGURES, track
 from suspension_analysis.report.plots.base import PACKED_TYPE, G, Plot, PlotSpec, Unavailable, plot_json, unpack
