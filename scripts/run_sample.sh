@@ -17,9 +17,11 @@ datum=()
 bag_to_report "$bag" --out "$out" --force "${datum[@]}"
 python - "$out/summary.json" <<'PY'
 import json, sys
+from suspension_analysis.report.units import lap_time_text, speed_text
 s = json.load(open(sys.argv[1]))
-print(f"session: {s['duration_s']:.1f} s, {s['distance_m'] / 1000:.2f} km, {len(s['laps'])} laps")
+print(f"session: {s['duration_s']:.1f} s, {s['distance_m'] / 1000:.2f} km, {len(s['laps'])} laps, "
+      f"top speed {speed_text(s['speed_max_mps'])}")
 for lap in s["laps"]:
-    print(f"  lap {lap['lap']}: {lap['time_s']:.3f} s")
+    print(f"  lap {lap['lap']}: {lap_time_text(lap['time_s'])}")
 PY
 echo "report: $out/report.html"
