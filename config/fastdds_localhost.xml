@@ -34,4 +34,17 @@
       </userTransports>
     </rtps>
   </participant>
+  <!-- Reliable writers repair a lost sample on the next heartbeat, and a reliable reader delivers nothing
+       of that writer past the gap until then: with Fast DDS's 3 s period one UDP datagram dropped by a
+       busy receiver held a whole stream back for up to 3 s (/suspension/travel behind /imu/data: the load
+       estimator took the IMU samples without potentiometers). 50 ms bounds that stall; a heartbeat is a
+       few dozen bytes per writer, on loopback only. -->
+  <data_writer profile_name="suspension_analysis_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod>
+        <sec>0</sec>
+        <nanosec>50000000</nanosec>
+      </heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>

@@ -127,17 +127,31 @@ def test_nodes_over_loopback(iso_node: Any, shared_data: Callable[..., Path]) ->
         return False
 
     def all_matched() -> bool:
-        # Messages written before a reader is matched are lost (volatile durability): wait until every
-        # writer of the chain has matched its readers, the nodes' writers to each other included (the
-        # graph lists a subscription before its writers have matched it, so count_subscribers is not
-        # enough). /fusion/odometry feeds both nodes.
+        # Messages written before a reader is matched are lost (volatile durability), and a writer may
+        # match a reader before that reader has matched the writer: its samples then arrive only with
+        # the writer's next heartbeat, seconds later, after the node has gone on without them (an IMU
+        # sample does not wait for a travel stream not seen yet). So wait until both ends of every
+        # link have matched: our writers' counts, the nodes' reader counts from their diagnostics, and
+        # the nodes' writers to each other. /fusion/odometry feeds both nodes.
         return (
             pubs["imu"].get_subscription_count() >= 1
             and pubs["travel"].get_subscription_count() >= 1
             and pubs["odom"].get_subscription_count() >= 2
             and all(s.get_publisher_count() >= 1 for s in subs)
-            and matched("load_estimator", {"corner_loads_subscribers": 2, "state_subscribers": 1})
-            and matched("slip_inversion", {"loads_publishers": 1, "odom_publishers": 1, "slip_subscribers": 1})
+            and matched(
+                "load_estimator",
+                {
+                    "imu_publishers": 1,
+                    "travel_publishers": 1,
+                    "odom_publishers": 1,
+                    "corner_loads_subscribers": 2,
+                    "state_subscribers": 1,
+                },
+            )
+            and matched(
+                "slip_inversion",
+                {"loads_publishers": 1, "odom_publishers": 1, "state_publishers": 1, "slip_subscribers": 1},
+            )
         )
 
     try:
@@ -186,7 +200,7 @@ def test_nodes_over_loopback(iso_node: Any, shared_data: Callable[..., Path]) ->
     assert len(got["loads"]) >= expected and len(got["state"]) >= expected
     last = got["loads"][-1]
     np.testing.assert_allclose(last.fz_n, fz, rtol=0.01)
-    np.testing.assert_allclose(last.fz_potentiometer_n, fz, rtol=0.01)
+    np.testing.assert_allclose(last.fz_potentiometer_n, fz, rtol=0.01, err_msg=str(diag_values))
     for field in (
         "fz_n",
         "fx_n",
