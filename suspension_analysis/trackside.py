@@ -3,7 +3,7 @@
 
     trackside [--bag BAG [--rate R] [--loop]] [--record DIR] [--live-view [--port P]]
               [--vehicle FILE] [--config DIR] [--set NODE.PARAM=VALUE ...] [--topic ROLE=NAME ...]
-              [--duration S] [--single-process]
+              [--duration S] [--drain S] [--exit-after-replay] [--single-process]
 
 Starts ``imu_gps_fusion``, ``load_estimator`` and ``slip_inversion`` as subprocesses with their
 parameter files from ``config/`` (``<node>.yaml``); with ``--single-process`` the three run in one
@@ -12,12 +12,14 @@ machine; their ``--set`` values then go to it in a parameter file keyed by node 
 ``bag_replay`` (``--bag``: the graph then runs on the bag's topics; without it, it subscribes to the car's live topics),
 ``bag_record`` (``--record``: the output topics into a new mcap bag) and the live view
 (``--live-view``: http://127.0.0.1:PORT/). DDS stays on loopback (the project's Fast DDS profile).
-``--topic ROLE=NAME`` (roles ``imu``, ``fix``, ``vel``, ``travel``) names an input's topic: with ``--bag``
+``--topic ROLE=NAME`` (roles ``imu``, ``fix``, ``vel``, ``travel``, ``steer``) names an input's topic: with ``--bag``
 the replay publishes the bag's ``NAME`` on the contract topic (its ``topic_remap``), without it the
 analysis nodes get the ROS remap ``-r CONTRACT:=NAME``. A GPS velocity of type TwistStamped in the bag
-sets the fusion's ``vel_type``.
+sets the fusion's ``vel_type``, a steering angle of type JointState the slip inversion's ``steer_type``.
 Ctrl-C (SIGINT) or SIGTERM stops every child with SIGINT, then waits, then terminates stragglers; a
-finished (non-looping) replay stops the graph after ``--drain`` seconds so the recorder closes its bag.
+finished (non-looping) replay stops the graph after ``--drain`` seconds so the recorder closes its bag;
+the live view then keeps serving the session's last state until Ctrl-C (``--exit-after-replay``: exit
+with the graph).
 """
 
 from __future__ import annotations
@@ -38,7 +40,14 @@ from pathlib import Path
 from typing import NoReturn
 
 from suspension_analysis.config_paths import config_dir
-from suspension_analysis.topics import OUTPUT_TOPICS, ROLE_TOPICS, VEL_TWIST_TYPE, parse_topic_map
+from suspension_analysis.topics import (
+    OUTPUT_TOPICS,
+    ROLE_TOPICS,
+    STEER_JOINT_TYPE,
+    STEER_TOPIC,
+    VEL_TWIST_TYPE,
+    parse_topic_map,
+)
 
 PROG = "trackside"
 GRAPH_NODES = ("imu_gps_fusion", "load_estimator", "slip_inversion")
@@ -130,10 +139,16 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="ROLE=NAME",
-        help="input ROLE (imu, fix, vel, travel) is on topic NAME, e.g. imu=/vectornav/imu (repeatable)",
+        help="input ROLE (imu, fix, vel, travel, steer) is on topic NAME, e.g. imu=/vectornav/imu (repeatable)",
     )
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0 = run on)")
     p.add_argument("--drain", type=float, default=2.0, help="seconds to let the graph finish after a replay")
+    p.add_argument(
+        "--exit-after-replay",
+        action="store_true",
+        help="with --live-view: exit once a finished replay has drained (default: the live view keeps "
+        "serving the last state until Ctrl-C)",
+    )
     p.add_argument(
         "--single-process",
         action="store_true",
@@ -251,11 +266,17 @@ def plan(ns: argparse.Namespace, ready_dir: Path | None = None, params_dir: Path
     topics = parse_topic_map(ns.topic)
     # role -> (contract topic, the topic it is on), for the roles given another name
     moved = {role: (ROLE_TOPICS[role], name) for role, name in topics.items() if name != ROLE_TOPICS[role]}
-    if ns.bag is not None and "vel_type" not in overrides.get("imu_gps_fusion", {}):
+    steer_in_bag = False
+    if ns.bag is not None:
+        # The bag's message types choose the nodes' input types, unless --set gave them.
         from suspension_analysis.io.reader import topic_types
 
-        if topic_types(ns.bag).get(topics["vel"]) == VEL_TWIST_TYPE:
+        types = topic_types(ns.bag)
+        if types.get(topics["vel"]) == VEL_TWIST_TYPE and "vel_type" not in overrides.get("imu_gps_fusion", {}):
             overrides.setdefault("imu_gps_fusion", {})["vel_type"] = "TwistStamped"
+        steer_in_bag = topics["steer"] in types
+        if types.get(topics["steer"]) == STEER_JOINT_TYPE and "steer_type" not in overrides.get("slip_inversion", {}):
+            overrides.setdefault("slip_inversion", {})["steer_type"] = "JointState"
     if ns.bag is not None and "imu_rate_hz" not in overrides.get("load_estimator", {}):
         # The load estimator's causal filters are tuned to the IMU rate: take the bag's.
         rate = imu_rate_from_metadata(ns.bag, topics["imu"])
@@ -340,7 +361,9 @@ def plan(ns: argparse.Namespace, ready_dir: Path | None = None, params_dir: Path
                     # every node of the graph reading an input topic must be matched before the
                     # first message, or it misses the start of the session
                     "topic_subscribers": ros_value(["/imu/data:2", "/gps/fix:1", "/gps/vel:1",
-                                                    "/suspension/travel:1", *output_waits]),
+                                                    "/suspension/travel:1",
+                                                    *([f"{STEER_TOPIC}:1"] if steer_in_bag else []),
+                                                    *output_waits]),
                     "wait_timeout_s": "15.0",
                     "settle_s": "0.5" if output_waits else "0.0",
                     **({"topic_remap": ros_value([f"{n}:={c}" for c, n in moved.values()])} if moved else {}),
@@ -399,9 +422,12 @@ class Graph:
     def poll(self) -> dict[str, int | None]:
         return {name: p.poll() for name, p in self.procs.items()}
 
-    def stop(self, timeout_s: float = 10.0) -> dict[str, int]:
-        """SIGINT to each live child (replay first, recorder last), wait, then terminate/kill stragglers."""
-        order = sorted(self.procs, key=lambda n: (n != "bag_replay", n == "bag_record"))
+    def stop(self, timeout_s: float = 10.0, keep: Sequence[str] = ()) -> dict[str, int]:
+        """SIGINT to each live child (replay first, recorder last) but those named in ``keep``, wait, then
+        terminate/kill stragglers; the stopped children are forgotten (a later call stops the rest)."""
+        order = sorted(
+            (n for n in self.procs if n not in keep), key=lambda n: (n != "bag_replay", n == "bag_record")
+        )
         for name in order:
             p = self.procs[name]
             if p.poll() is None:
@@ -424,6 +450,8 @@ class Graph:
                 except subprocess.TimeoutExpired:
                     p.kill()
                     codes[name] = p.wait()
+        for name in codes:
+            del self.procs[name]
         return codes
 
 
@@ -468,6 +496,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     old_int = signal.signal(signal.SIGINT, on_signal)
     old_term = signal.signal(signal.SIGTERM, on_signal)
     status = 0
+    final: dict[str, int] = {}
     ready_dir = Path(tempfile.mkdtemp(prefix="trackside-"))
     try:
         specs = plan(ns, ready_dir)
@@ -484,6 +513,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             graph.start(spec)
         started = time.monotonic()
         replay_done_at: float | None = None
+        viewing = False  # the graph has stopped after the replay; only the live view runs on
         while not stopping:
             time.sleep(0.1)
             codes = graph.poll()
@@ -492,8 +522,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                 break
             if "bag_replay" in codes and codes["bag_replay"] is not None and replay_done_at is None:
                 replay_done_at = now
-            if replay_done_at is not None and now - replay_done_at >= ns.drain:
-                break
+            if replay_done_at is not None and now - replay_done_at >= ns.drain and not viewing:
+                if "live_view" not in graph.procs or ns.exit_after_replay:
+                    break
+                # The engineer is looking at the page: the graph stops (the recorder closes its bag), the
+                # live view keeps serving the session's last state until Ctrl-C or --duration.
+                final.update(graph.stop(keep=("live_view",)))
+                viewing = True
+                print(f"{PROG}: replay finished; the live view keeps the last state (Ctrl-C to stop)",
+                      file=sys.stderr, flush=True)
             died = [n for n, c in codes.items() if c is not None and n != "bag_replay"]
             if died:
                 print(
@@ -504,7 +541,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 status = 1
                 break
     finally:
-        final = graph.stop()
+        final.update(graph.stop())
         shutil.rmtree(ready_dir, ignore_errors=True)
         signal.signal(signal.SIGINT, old_int)
         signal.signal(signal.SIGTERM, old_term)

@@ -7,6 +7,7 @@ never stands still (model-mean potentiometer offsets) and on the bundled sample 
 from __future__ import annotations
 
 import json
+import signal
 import socket
 import subprocess
 import sys
@@ -62,6 +63,7 @@ def run_graph(bag: Path, root: Path, rate: float = 1.0, live_view: bool = False)
     live: dict[str, Any] = {}
     stamps = read_session(bag).imu.stamp_ns
     deadline = time.monotonic() + 90.0 + 1.5e-9 * float(stamps[-1] - stamps[0]) / rate
+    kept: dict[str, Any] = {}  # the live view after the graph stopped
     try:
         while proc.poll() is None and time.monotonic() < deadline:
             snap = None
@@ -72,13 +74,20 @@ def run_graph(bag: Path, root: Path, rate: float = 1.0, live_view: bool = False)
                     snap = None
             if snap is not None:
                 live = snap
+                if (record / "metadata.yaml").is_file():  # the replay ended and the recorder closed its bag
+                    kept = {"snapshot": snap, "alive": proc.poll() is None}
+                    t_sig = time.monotonic()
+                    proc.send_signal(signal.SIGINT)
+                    proc.wait(timeout=30)
+                    kept["stop_s"] = time.monotonic() - t_sig
+                    break
             time.sleep(0.5)
         out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
             out, err = proc.communicate()
-    return {"bag": bag, "record": record, "code": proc.returncode, "stderr": err, "live": live}
+    return {"bag": bag, "record": record, "code": proc.returncode, "stderr": err, "live": live, "kept": kept}
 
 
 @pytest.fixture(scope="module")
@@ -97,6 +106,17 @@ def test_runner_stops_cleanly_after_the_replay(graph_run: dict[str, Any]) -> Non
     assert graph_run["code"] == 0, graph_run["stderr"][-3000:]
     assert "Traceback" not in graph_run["stderr"], graph_run["stderr"][-3000:]
     assert (graph_run["record"] / "metadata.yaml").is_file()  # the recorder closed its bag
+
+
+def test_live_view_keeps_the_last_state_after_the_replay(graph_run: dict[str, Any]) -> None:
+    kept = graph_run["kept"]
+    assert kept, ("the live view did not answer after the recorder closed its bag", graph_run["stderr"][-2000:])
+    assert kept["alive"], "the runner exited with the replay although the live view was on"
+    assert "replay finished" in graph_run["stderr"]
+    snap = kept["snapshot"]
+    assert snap["counts"]["/tyres/slip"] >= 0.9 * DURATION_S * IMU_HZ  # the session's state, not an empty page
+    assert snap["track"]["position"] is not None
+    assert kept["stop_s"] < 5.0, kept  # Ctrl-C ends it (the live view stops within its own 1 s)
 
 
 def test_every_output_topic_at_its_expected_rate(graph_run: dict[str, Any]) -> None:

@@ -94,6 +94,48 @@ def test_plan_starts_the_graph_with_config_parameters(tmp_path: Path) -> None:
     assert "bag_replay" not in {s.name for s in plan(build_parser().parse_args([]))}
 
 
+def _metadata_only_bag(folder: Path, topics: dict[str, str]) -> Path:
+    """A rosbag2 folder with only its metadata.yaml (the runner's plan reads no messages)."""
+    folder.mkdir()
+    info = {
+        "rosbag2_bagfile_information": {
+            "duration": {"nanoseconds": 10_000_000_000},
+            "topics_with_message_count": [
+                {"topic_metadata": {"name": name, "type": msgtype}, "message_count": 2001}
+                for name, msgtype in topics.items()
+            ],
+        }
+    }
+    (folder / "metadata.yaml").write_text(yaml.safe_dump(info), encoding="utf-8")
+    return folder
+
+
+def test_plan_takes_the_input_types_and_the_steering_from_the_bag(tmp_path: Path) -> None:
+    base = {"/imu/data": "sensor_msgs/msg/Imu", "/gps/fix": "sensor_msgs/msg/NavSatFix"}
+    joint = _metadata_only_bag(
+        tmp_path / "joint",
+        {**base, "/gps/vel": "geometry_msgs/msg/TwistStamped", "/car/steer": "sensor_msgs/msg/JointState"},
+    )
+    specs = {s.name: s for s in plan(build_parser().parse_args(["--bag", str(joint), "--topic", "steer=/car/steer"]))}
+    assert specs["slip_inversion"].params["steer_type"] == "JointState"
+    assert specs["imu_gps_fusion"].params["vel_type"] == "TwistStamped"
+    assert specs["load_estimator"].params["imu_rate_hz"] == "200.0"
+    waits = yaml.safe_load(specs["bag_replay"].params["topic_subscribers"])
+    assert "/vehicle/steering_angle:1" in waits  # the replay publishes it on the contract's name
+    assert specs["bag_replay"].params["topic_remap"] == "['/car/steer:=/vehicle/steering_angle']"
+    # --set wins over the bag; a Float64 steering angle keeps the default type; no steering, no wait.
+    given = plan(build_parser().parse_args(["--bag", str(joint), "--topic", "steer=/car/steer",
+                                            "--set", "slip_inversion.steer_type=Float64"]))
+    assert {s.name: s for s in given}["slip_inversion"].params["steer_type"] == "Float64"
+    plain = _metadata_only_bag(tmp_path / "float", {**base, "/vehicle/steering_angle": "std_msgs/msg/Float64"})
+    specs = {s.name: s for s in plan(build_parser().parse_args(["--bag", str(plain)]))}
+    assert "steer_type" not in specs["slip_inversion"].params and "vel_type" not in specs["imu_gps_fusion"].params
+    assert "/vehicle/steering_angle:1" in yaml.safe_load(specs["bag_replay"].params["topic_subscribers"])
+    none = _metadata_only_bag(tmp_path / "none", base)
+    specs = {s.name: s for s in plan(build_parser().parse_args(["--bag", str(none)]))}
+    assert not any("steering" in w for w in yaml.safe_load(specs["bag_replay"].params["topic_subscribers"]))
+
+
 @pytest.mark.parametrize(
     ("args", "needle"),
     [
