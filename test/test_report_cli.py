@@ -212,6 +212,8 @@ def test_each_bad_bag_gives_one_clear_line_and_nonzero_status(
         (["--vehicle", "/nonexistent/car.yaml"], "car.yaml"),
         (["--tyre", "/nonexistent/tyre.tir"], "tyre.tir"),
         (["--bogus"], "unrecognized arguments"),
+        (["--sectors", "1200,abc"], "--sectors"),
+        (["--sectors", "2400,1200"], "increasing"),
     ],
 )
 def test_bad_options_give_one_line(
@@ -337,3 +339,24 @@ def test_lap_and_lap_distance_columns_follow_the_laps(report: Path) -> None:
         sel = lap == k
         assert d[-1] == pytest.approx(np.trapezoid(col["speed_mps"][sel], t[sel]), rel=5e-3)
     assert np.all(np.isnan(lap[t < s["laps"][0]["start_s"] - 0.05]))
+
+
+def test_sector_splits_from_the_command_line(bag: Path, report: Path, tmp_path: Path) -> None:
+    default = json.loads((report / "summary.json").read_text())["sectors"]
+    length = default["boundaries_m"][-1]
+    splits = [round(length * f) for f in (0.2, 0.45, 0.8)]
+    proc = run_cli(bag, "--out", tmp_path / "out", "--sectors", ",".join(map(str, splits)))
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    sec = s["sectors"]
+    assert sec["boundaries_m"] == pytest.approx([0.0, *splits, length])
+    assert [row["lap"] for row in sec["laps"]] == [row["lap"] for row in default["laps"]]
+    for row, before in zip(sec["laps"], default["laps"], strict=True):
+        # the same laps cut at other points: four sectors adding up to the same lap time
+        assert len(row["times_s"]) == 4 and sum(row["times_s"]) == pytest.approx(sum(before["times_s"]), abs=1e-6)
+    best = next(row for row in sec["laps"] if row["lap"] == s["best_lap"]["lap"])
+    assert sum(best["times_s"]) == pytest.approx(s["best_lap"]["time_s"], abs=1e-6)
+    assert sec["theoretical_best_s"] <= s["best_lap"]["time_s"] + 1e-9
+    beyond = run_cli(bag, "--out", tmp_path / "beyond", "--sectors", f"{length / 2:.0f},{length + 100:.0f}")
+    lines = beyond.stderr.strip().splitlines()
+    assert beyond.returncode == 1 and len(lines) == 1 and "sector splits must increase strictly inside" in lines[0]

@@ -23,6 +23,7 @@ with what was readable, a warning line on stderr and a banner in the report (sta
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 import warnings
@@ -79,6 +80,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="read input ROLE (imu, fix, vel, travel) from topic NAME, e.g. imu=/vectornav/imu (repeatable)",
     )
     p.add_argument(
+        "--sectors",
+        metavar="M1,M2[,...]",
+        help="sector split points on the best lap's distance from the start/finish line, m "
+        "(default: thirds of the lap)",
+    )
+    p.add_argument(
         "--scheduler",
         metavar="ADDRESS",
         help="dask.distributed scheduler (e.g. tcp://host:8786) for many bags; default: local processes",
@@ -114,6 +121,20 @@ def parse_datum(text: str) -> Datum:
         raise ReportError(f"--datum {text!r}: {exc}") from None
 
 
+def parse_sectors(text: str) -> tuple[float, ...]:
+    """``"1200,2650"`` (m) to the sector split points; raises :class:`ReportError` unless they are finite,
+    positive and strictly increasing (that they lie inside the lap is checked against the best lap)."""
+    try:
+        splits = tuple(float(p) for p in text.split(","))
+    except ValueError:
+        raise ReportError(f"--sectors {text!r}: expected split distances in m, e.g. 1200,2650") from None
+    if not all(math.isfinite(x) and x > 0 for x in splits) or any(
+        b <= a for a, b in zip(splits[:-1], splits[1:], strict=True)
+    ):
+        raise ReportError(f"--sectors {text!r}: split distances must be positive and increasing, m")
+    return splits
+
+
 def expand_bags(args: Sequence[Path]) -> tuple[list[Path], bool]:
     """The bags to process and whether this is a batch (several bags or a folder of bags).
 
@@ -145,10 +166,12 @@ def make_report(
     datum: str | None = None,
     progress: bool = False,
     topics: dict[str, str] | None = None,
+    sectors: Sequence[float] | None = None,
 ) -> dict[str, Any]:
     """Analyse ``bag`` and write the four outputs into ``out``; returns the summary plus timings.
 
     ``topics``: ``{role: topic}`` of inputs on other names than the contract's (``--topic``).
+    ``sectors``: sector split points on the best lap's distance, m (``--sectors``; None: thirds).
 
     Raises:
         SuspensionAnalysisError: bad input (bag, vehicle, tyre, datum); OSError: output not writable.
@@ -190,7 +213,7 @@ def make_report(
         bar.update(1)
 
     try:
-        a = analyse_session(session, bag, *models, datum=d, step=step)
+        a = analyse_session(session, bag, *models, datum=d, step=step, sector_splits_m=sectors)
         a.timings_s = {"read": read_s, **a.timings_s}
         out.mkdir(parents=True, exist_ok=True)
         tick = time.perf_counter()
@@ -257,12 +280,13 @@ def _safe_report(
     tyre: Path | None,
     datum: str | None,
     topics: dict[str, str] | None = None,
+    sectors: Sequence[float] | None = None,
 ) -> dict[str, Any]:
     """:func:`make_report` for a Dask task: errors become ``{"error": one line}`` (a batch goes on)."""
     warnings.simplefilter("ignore")
     try:
         with _malloc_for_arrays():
-            return make_report(bag, out, vehicle, tyre, datum, topics=topics)
+            return make_report(bag, out, vehicle, tyre, datum, topics=topics, sectors=sectors)
     except (SuspensionAnalysisError, OSError) as exc:
         return {"bag": str(bag), "error": str(exc)}
     except Exception as exc:  # noqa: BLE001 - one bad bag must not lose the batch; reported in the index
@@ -447,6 +471,7 @@ def run_batch(
     workers: int | None = None,
     progress: bool = False,
     topics: dict[str, str] | None = None,
+    sectors: Sequence[float] | None = None,
 ) -> list[dict[str, Any]]:
     """Process ``bags`` as Dask tasks (local processes, or the cluster at ``scheduler``).
 
@@ -462,7 +487,7 @@ def run_batch(
             bags = [b.absolute() for b in bags]
             out = out.absolute()
             v, t = (None if p is None else p.absolute() for p in (vehicle, tyre))
-            args = [(b, out / n, v, t, datum, topics) for b, n in zip(bags, names, strict=True)]
+            args = [(b, out / n, v, t, datum, topics, sectors) for b, n in zip(bags, names, strict=True)]
             results = _on_cluster(scheduler, args, out, bags, bar)
         else:
             import os
@@ -471,7 +496,9 @@ def run_batch(
             from dask.callbacks import Callback
 
             tasks = [
-                dask.delayed(_importable()._safe_report, pure=False)(b, out / n, vehicle, tyre, datum, topics)
+                dask.delayed(_importable()._safe_report, pure=False)(
+                    b, out / n, vehicle, tyre, datum, topics, sectors
+                )
                 for b, n in zip(bags, names, strict=True)
             ]
 
@@ -535,15 +562,19 @@ def _fail(message: str, code: int = EXIT_INPUT) -> int:
 def _run(ns: argparse.Namespace, progress: bool) -> int:
     bags, batch = expand_bags(ns.bags)
     topics = ns.topic_map
+    sectors = parse_sectors(ns.sectors) if ns.sectors else None
     check_out_dir(ns.out, ns.force)
     if not batch:
-        summary = make_report(bags[0], ns.out, ns.vehicle, ns.tyre, ns.datum, progress, topics=topics)
+        summary = make_report(bags[0], ns.out, ns.vehicle, ns.tyre, ns.datum, progress, topics=topics,
+                              sectors=sectors)
         # reading problems on stderr; the analysis' own warnings (bottoming) are in the report and summary
         for w in summary.get("read_warnings") or []:
             print(f"{PROG}: warning: {w} (report shows what was readable)", file=sys.stderr)
         print(success_line({"bag": str(bags[0]), **summary}, ns.out / "report.html"))
         return EXIT_OK
-    rows = run_batch(bags, ns.out, ns.vehicle, ns.tyre, ns.datum, ns.scheduler, ns.workers, progress, topics)
+    rows = run_batch(
+        bags, ns.out, ns.vehicle, ns.tyre, ns.datum, ns.scheduler, ns.workers, progress, topics, sectors
+    )
     write_index(ns.out, rows)
     failed = [r for r in rows if "error" in r]
     for r in rows:
