@@ -1,6 +1,6 @@
 """A restarted node must publish within 1 s, so importing a live node module must not
 import the heavy offline-only libraries (scipy.stats/signal/optimize/interpolate/integrate/sparse/spatial,
-filterpy: together ~3 s of CPU on the 2-core target). Checked in a fresh interpreter through
+filterpy, numba: together ~3.5 s of CPU on the 2-core target). Checked in a fresh interpreter through
 ``sys.modules`` (what was imported, not how long it took)."""
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ HEAVY = (
     "scipy.spatial",
     "scipy.linalg",
     "matplotlib",
+    "numba",
 )
 
 NODES = (
