@@ -16,7 +16,7 @@ import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -51,4 +51,4 @@ import numba  # noqa: E402  (after the cache directory is set)
 
 def kernel(fn: F) -> F:
     """``numba.njit`` with the on-disk cache, releasing the GIL (the CSV blocks run on threads)."""
-    return numba.njit(cache=True, nogil=True)(fn)  # type: ignore[no-any-return]
+    return cast(F, numba.njit(cache=True, nogil=True)(fn))

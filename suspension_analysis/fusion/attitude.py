@@ -616,14 +616,16 @@ def _block_aggregates(c: AttitudeConfig, ref: _BlockReferences, b_prev: FloatArr
 
 
 def _block_pass(
-    c: AttitudeConfig, e0: FloatArray, b0: FloatArray, agg: FloatArray, forward: bool
+    c: AttitudeConfig, e0: FloatArray, b0: FloatArray, agg: FloatArray, forward: bool, compiled: bool = True
 ) -> tuple[FloatArray, FloatArray]:
     """Run the error-state filter over the blocks (forward, or backward from the last block).
 
     Returns E (B+1, 4) xyzw and b (B+1, 3) at the block edges (edge 0 = first sample). Backward in
     time the body turns by -omega and the bias enters with the opposite sign (``sigma``), the
     corrections keep theirs (they pull towards the references either way).
-    Plain Python floats in one loop, as :func:`_complementary_steps`, for the same reason.
+    ``compiled``: the loop compiled (:func:`suspension_analysis.fusion.kernels.attitude_block_pass`),
+    else in plain Python floats, as :func:`_complementary_steps` (the reference the kernel is tested
+    against).
     """
     sigma = 1.0 if forward else -1.0
     # The gains and the direction sign folded into the aggregate columns once (vectorised), so that
@@ -642,6 +644,12 @@ def _block_pass(
     lim = c.max_gyro_bias_radps
     sin, cos, sqrt, atan2, turn = math.sin, math.cos, math.sqrt, math.atan2, _turn
     rows_all = agg * scale if forward else agg[::-1] * scale
+    if compiled:
+        from suspension_analysis.fusion.kernels import attitude_block_pass
+
+        e_arr, b_arr = attitude_block_pass(np.ascontiguousarray(rows_all), np.asarray(e0, np.float64),
+                                           np.asarray(b0, np.float64), float(ky_rest), float(lim))
+        return (e_arr, b_arr) if forward else (e_arr[::-1].copy(), b_arr[::-1].copy())
     x, y, z, w = (float(a) for a in e0)
     bx, by, bz = (float(a) for a in b0)
     # No container objects outlive their chunk: the results are flat lists of floats (untracked by the

@@ -3,8 +3,10 @@
 Between two GPS epochs ("knots") the prediction is linear with known inputs, and the product of the
 per-IMU-step transitions of :func:`nav_model.transition` is closed-form (see the comment above
 :class:`StepModel`): the Kalman loop (:func:`filter_knots`) runs once per GPS epoch instead of once
-per IMU sample, with the gate and the Joseph update of :func:`nav_model.apply_measurement`, the same
-calls as the live filter (:class:`~suspension_analysis.fusion.live_nav.LiveNavigationFilter`); the
+per IMU sample, with the gate and the Joseph update of :func:`nav_model.apply_measurement`, the
+equations of the live filter (:class:`~suspension_analysis.fusion.live_nav.LiveNavigationFilter`),
+compiled (:mod:`suspension_analysis.fusion.kernels`; :func:`filter_knots_python` makes the live
+filter's calls and test_fusion_kernels pins the two equal); the
 IMU-rate trajectory is then rebuilt exactly (:func:`propagate_steps`), forward or smoothed
 (:func:`rts_smooth_adjoint`, :func:`smoothed_noise`). test_fusion_nav_equivalence pins this
 forward pass, the live filter and filterpy's ``KalmanFilter`` stepped per IMU sample equal.
@@ -40,6 +42,7 @@ __all__ = [
     "KnotRun",
     "StepModel",
     "filter_knots",
+    "filter_knots_python",
     "interval_models",
     "propagate_steps",
     "rts_smooth_adjoint",
@@ -289,8 +292,37 @@ def _noise_range(model: StepModel, knots: NDArray[np.intp], lam: FloatArray, con
     return w
 
 
+def _rts_recursion(
+    x: FloatArray, p: FloatArray, x_prior: FloatArray, p_prior: FloatArray, c: FloatArray, ct: FloatArray,
+    compiled: bool,
+) -> tuple[FloatArray, FloatArray]:
+    """The backward recursion of :func:`rts_smooth_adjoint`: compiled
+    (:func:`suspension_analysis.fusion.kernels.rts_recursion`: ~0.6 s of Python per 36 000 epochs) or
+    the numpy loop it is tested against."""
+    if compiled:
+        from suspension_analysis.fusion.kernels import rts_recursion
+
+        def f64(a: FloatArray) -> FloatArray:
+            return np.ascontiguousarray(a, dtype=np.float64)
+
+        xs_c, ps_c = rts_recursion(f64(x), f64(p), f64(x_prior), f64(p_prior), f64(c), f64(ct))
+        return xs_c, ps_c
+    # The recursion on lists of row views (indexing a 3-D array per step costs more than the 15x15
+    # products themselves); results collected in reverse and stacked once.
+    xl, pl, xpl, ppl, cl, ctl = list(x), list(p), list(x_prior), list(p_prior), list(c), list(ct)
+    x_next, p_next = xl[-1], pl[-1]
+    xs_rev, ps_rev = [x_next], [p_next]
+    for k in range(x.shape[0] - 2, -1, -1):
+        ck = cl[k]
+        x_next = xl[k] + ck @ (x_next - xpl[k + 1])
+        p_next = pl[k] + ck @ (p_next - ppl[k + 1]) @ ctl[k]
+        xs_rev.append(x_next)
+        ps_rev.append(p_next)
+    return np.array(xs_rev[::-1]), np.array(ps_rev[::-1])
+
+
 def rts_smooth_adjoint(
-    x: FloatArray, p: FloatArray, x_prior: FloatArray, p_prior: FloatArray, f: FloatArray
+    x: FloatArray, p: FloatArray, x_prior: FloatArray, p_prior: FloatArray, f: FloatArray, *, compiled: bool = True
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Rauch-Tung-Striebel smoother over a recorded forward pass, and its adjoint.
 
@@ -299,6 +331,8 @@ def rts_smooth_adjoint(
         x_prior, p_prior: predicted states/covariances of each epoch before its updates
             (entry k is the prediction from k-1 to k; entry 0 is unused).
         f: transitions (N, n, n), entry k from k-1 to k.
+
+        compiled: the backward recursion compiled (numba) or as a numpy loop (the reference).
 
     Returns:
         Smoothed states (N, n), covariances (N, n, n) and the RTS adjoint (N-1, n).
@@ -318,19 +352,7 @@ def rts_smooth_adjoint(
     # C_k^T = P_{k+1|k}^{-1} F_{k+1} P_k  (P symmetric), batched.
     ct = p_inv @ (f[1:] @ p[:-1])
     c = np.swapaxes(ct, 1, 2)
-    # The recursion on lists of row views (indexing a 3-D array per step costs more than the 15x15
-    # products themselves); results collected in reverse and stacked once.
-    xl, pl, xpl, ppl, cl, ctl = list(x), list(p), list(x_prior), list(p_prior), list(c), list(ct)
-    x_next, p_next = xl[-1], pl[-1]
-    xs_rev, ps_rev = [x_next], [p_next]
-    for k in range(n - 2, -1, -1):
-        ck = cl[k]
-        x_next = xl[k] + ck @ (x_next - xpl[k + 1])
-        p_next = pl[k] + ck @ (p_next - ppl[k + 1]) @ ctl[k]
-        xs_rev.append(x_next)
-        ps_rev.append(p_next)
-    xs = np.array(xs_rev[::-1])
-    ps = np.array(ps_rev[::-1])
+    xs, ps = _rts_recursion(x, p, x_prior, p_prior, c, ct, compiled)
     ps = 0.5 * (ps + np.swapaxes(ps, 1, 2))
     lam = np.einsum("kij,kj->ki", p_inv, xs[1:] - x_prior[1:])
     return xs, ps, np.asarray(lam, np.float64)
@@ -366,10 +388,52 @@ def filter_knots(
     """The forward filter over the knots (K,): predict with the interval models (phi, bu, q: (K-1, ...)
     from :func:`interval_models`), then the measurements of that knot in their order (``meas_knot``
     (M,) knot index of each, nondecreasing; ``meas_t`` (M,) s, ``meas_z`` (M, 3), ``meas_cov``
+    (M, 3, 3) cleaned), each gated and applied as :func:`nav_model.apply_measurement` (gate with forced
+    accepts, Joseph update) with H of :func:`nav_model.measurement_matrices` at the lag from the knot's
+    stamp.
+
+    A tight loop over the GPS epochs (36 000 on a one-hour session): compiled
+    (:func:`suspension_analysis.fusion.kernels.knot_filter`, ~1.1 s of Python for that hour);
+    :func:`filter_knots_python` is the same loop through ``apply_measurement``."""
+    from suspension_analysis.fusion.kernels import knot_filter
+    k = knot_t.size
+    bounds = np.searchsorted(meas_knot, np.arange(k + 1), side="left").astype(np.int64)
+    lag = np.asarray(meas_t, dtype=np.float64) - knot_t[np.minimum(meas_knot, k - 1)]
+    h = np.ascontiguousarray(measurement_matrices(meas_kind_pos, lag))
+    counters = np.zeros(7, np.int64)
+    xs_p, ps_p, xs, ps, accepted = knot_filter(
+        np.ascontiguousarray(x0, dtype=np.float64), np.ascontiguousarray(p0, dtype=np.float64),
+        np.ascontiguousarray(phi, dtype=np.float64), np.ascontiguousarray(bu, dtype=np.float64),
+        np.ascontiguousarray(q, dtype=np.float64), bounds, np.ascontiguousarray(meas_kind_pos, dtype=np.bool_),
+        h, np.ascontiguousarray(meas_z, dtype=np.float64).reshape(-1, 3),
+        np.ascontiguousarray(meas_cov, dtype=np.float64).reshape(-1, 3, 3), float(config.gate_chi2),
+        int(config.max_consecutive_rejections), counters)
+    cnt = FilterCounters(*(int(v) for v in counters))
+    return KnotRun(xs_p, ps_p, xs, ps, accepted, cnt)
+
+
+def filter_knots_python(
+    x0: FloatArray,
+    p0: FloatArray,
+    phi: FloatArray,
+    bu: FloatArray,
+    q: FloatArray,
+    knot_t: FloatArray,
+    meas_knot: NDArray[np.intp],
+    meas_kind_pos: NDArray[np.bool_],
+    meas_t: FloatArray,
+    meas_z: FloatArray,
+    meas_cov: FloatArray,
+    config: FilterConfig,
+) -> KnotRun:
+    """The forward filter over the knots (K,): predict with the interval models (phi, bu, q: (K-1, ...)
+    from :func:`interval_models`), then the measurements of that knot in their order (``meas_knot``
+    (M,) knot index of each, nondecreasing; ``meas_t`` (M,) s, ``meas_z`` (M, 3), ``meas_cov``
     (M, 3, 3) cleaned), each through :func:`nav_model.apply_measurement` (gate with forced accepts,
     Joseph update) with H of :func:`nav_model.measurement_matrices` at the lag from the knot's stamp.
 
-    A tight loop over the GPS epochs (36 000 on a one-hour session); all H are built beforehand."""
+    The loop in Python, one :func:`nav_model.apply_measurement` call per measurement (the calls the live
+    filter makes): the reference :func:`filter_knots` (compiled) is tested against."""
     k = knot_t.size
     x, p = np.asarray(x0, dtype=np.float64).copy(), np.asarray(p0, dtype=np.float64).copy()
     xs_p: list[FloatArray] = [x]

@@ -79,9 +79,9 @@ def write_csv(path: Path, columns: dict[str, F64]) -> Path:
             for start in starts:  # one iteration per block of rows, not per sample
                 window.append(pool.submit(block, start))
                 if len(window) > 2 * CSV_THREADS:
-                    fh.write(window.popleft().result())
+                    fh.write(window.popleft().result().data)
             while window:
-                fh.write(window.popleft().result())
+                fh.write(window.popleft().result().data)
     except OSError as exc:
         raise ReportError(f"{path}: cannot write ({exc.strerror or exc})") from None
     return path
