@@ -8,10 +8,13 @@ Part 1, on the simulator's two-lap bag (IMU and potentiometers 200 Hz, GPS 10 Hz
   * the pipeline's stages (read, fusion, chassis, slip, the rest) timed apart in one extra run;
   * outputs (results.csv, summary.json, results bag: ``write_outputs``) and the page (``report_html``: the
     plotly.js figures built from the analysis and written as JSON);
+  * the compiled kernels' first-call compile time (numba, cold on-disk cache) and their load time from a
+    warm cache, each in a subprocess of its own, kept out of the figures above (measured warm);
   targets: analysis <= 0.5 x plain, figures <= 3 s. ``--profile`` prints the hot spots (cProfile).
 Part 2, growth: 1 lap, 10, 30 and 60 minutes simulated at 200 Hz, each analysed end to end by
 ``make_report`` (bag_to_report without the CLI) in its own subprocess; wall time, its stage timings and
 peak RSS (``ru_maxrss``) of that process; target 60 min < 30 s and < 2 GB, linear growth.
+Every figure is printed with the machine's load average (``uptime``) when it was taken.
 
 Bags are simulated once into ``--cache`` (default /tmp/suspension_bench_cache) and reused.
 Usage: bench/bench_offline.py [--sizes lap,600,1800,3600] [--repeats 3] [--profile] [--bag PATH]
@@ -55,6 +58,12 @@ def machine() -> str:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
     return (f"{model or platform.processor()} ({platform.machine()}), {os.cpu_count()} cores, "
             f"Python {platform.python_version()}, numpy {np.__version__}, load average {load:.1f} at start")
+
+
+def load() -> str:
+    """The load averages (1, 5, 15 min) as ``uptime`` prints them."""
+    one, five, fifteen = os.getloadavg() if hasattr(os, "getloadavg") else (math.nan,) * 3
+    return f"load {one:.2f} {five:.2f} {fifteen:.2f}"
 
 
 def simulated_bag(cache: Path, name: str, laps: int, duration_s: float | None, fine_rate_hz: float) -> Path:
@@ -105,6 +114,34 @@ def analysis(bag: Path) -> Any:
 
     session = read_session(bag)
     return analyse_session(session, bag, *load_models(None, None))
+
+
+def first_runs(bag: Path) -> None:
+    """Run in a subprocess: the analysis and outputs of ``bag`` twice; prints one JSON line with the two
+    wall times (the first includes compiling the kernels, or loading them from numba's cache)."""
+    from suspension_analysis.report.outputs import write_outputs
+
+    times = []
+    for _ in range(2):
+        with tempfile.TemporaryDirectory() as tmp:
+            tick = time.perf_counter()
+            write_outputs(Path(tmp), analysis(bag))
+            times.append(time.perf_counter() - tick)
+    print(json.dumps({"first_s": times[0], "second_s": times[1]}))
+
+
+def compile_times(bag: Path) -> tuple[float, float, float, float]:
+    """(cold first run, warm first run, second run, compile s): :func:`first_runs` in a process with an
+    empty numba cache directory, then in one with that directory filled; compile = cold - warm first."""
+    runs = []
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for _ in range(2):
+            proc = subprocess.run([sys.executable, __file__, "--first-runs", str(bag)], capture_output=True,
+                                  text=True, check=True, env=env)
+            runs.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    cold, warm = runs
+    return cold["first_s"], warm["first_s"], warm["second_s"], cold["first_s"] - warm["first_s"]
 
 
 def pipeline_stages(bag: Path) -> dict[str, float]:
@@ -161,6 +198,9 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
     from suspension_analysis.report.plots.base import Unavailable, plot_json
 
     size_mb = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
+    at_compile = load()
+    t_cold, t_warm, t_second, t_compile = compile_times(bag)
+    analysis(bag)  # numba's cache of this user filled before the figures below
     # Interleaved (plain, analysis) pairs: the machine's speed drifts between runs (plain alone ranged
     # 0.76-1.18 s in one afternoon), so each pair's ratio is taken at one moment and the median of the
     # pairs reported next to the ratio of the two bests.
@@ -198,7 +238,7 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
     per_fig.sort(reverse=True)
 
     print(f"\n## 1. Two-lap bag: {bag}\n   {n_msgs:,} messages ({n_imu:,} IMU samples, "
-          f"{n_imu / 200.0:.0f} s at 200 Hz), {size_mb:.1f} MB")
+          f"{n_imu / 200.0:.0f} s at 200 Hz), {size_mb:.1f} MB; {load()} after the runs")
     ratio = t_analysis / t_plain
     print(f"{'stage':<44}{'time [s]':>10}  target")
     print(f"{'plain rosbags deserialisation (no arrays)':<44}{t_plain:>10.3f}")
@@ -217,6 +257,9 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
           f"{'PASS' if t_figures <= 3.0 else 'MISS'}")
     print("   slowest figures (total = build + JSON): "
           + ", ".join(f"{k} {t:.2f} ({d:.2f} + {t - d:.2f})" for t, d, k in per_fig[:5]))
+    print(f"{'compiled kernels: first-call compile (cold)':<44}{t_compile:>10.3f}  ({at_compile}; analysis + "
+          f"outputs in a fresh process: {t_cold:.2f} s with an empty numba cache, {t_warm:.2f} s with it "
+          f"filled, {t_second:.2f} s the second time: loading the cached kernels {t_warm - t_second:.2f} s)")
     if profile:
         print("\n   hot spots of the analysis (cProfile, by own time):")
         print(hot_spots(lambda: analysis(bag)))
@@ -272,6 +315,7 @@ def part_growth(cache: Path, sizes: list[str]) -> None:
         else:
             # a coarser internal truth grid (200 Hz) keeps the simulator itself within memory for an hour
             bag = simulated_bag(cache, f"dur{int(float(size))}", 2, float(size), 200.0)
+        at = load()
         proc = subprocess.run([sys.executable, __file__, "--child", str(bag)], capture_output=True, text=True,
                               check=False)
         if proc.returncode != 0:
@@ -279,9 +323,10 @@ def part_growth(cache: Path, sizes: list[str]) -> None:
             continue
         r = json.loads(proc.stdout.strip().splitlines()[-1])
         r["size"] = size
+        r["load"] = f"{at} before, {load()} after"
         rows.append(r)
         t = r["timings_s"]
-        print(f"  {size:>5}: {r['rows']:,} rows, total {r['total_s']:.1f} s, peak {r['peak_mb']:.0f} MB "
+        print(f"  {size:>5} ({r['load']}): {r['rows']:,} rows, total {r['total_s']:.1f} s, peak {r['peak_mb']:.0f} MB "
               f"(read {t.get('read', 0):.2f}, pipeline {t.get('pipeline', 0):.2f}, "
               f"figures {t.get('figures_and_page', 0):.2f}, outputs {t.get('outputs', 0):.2f}; CPU s "
               + ", ".join(f"{k} {v:.2f}" for k, v in r.get("cpu_s", {}).items()) + "); peak RSS after "
@@ -312,7 +357,8 @@ def part_growth(cache: Path, sizes: list[str]) -> None:
     big = rows[-1]
     if big["size"] == "3600":
         print(f"  one hour: {big['total_s']:.1f} s (target < 30 s: {'PASS' if big['total_s'] < 30 else 'MISS'}), "
-              f"peak {big['peak_mb']:.0f} MB (target < 2048 MB: {'PASS' if big['peak_mb'] < 2048 else 'MISS'})")
+              f"peak {big['peak_mb']:.0f} MB (target < 2048 MB: {'PASS' if big['peak_mb'] < 2048 else 'MISS'}); "
+              f"{big['cpu_s']['all']:.1f} CPU s; {big['load']}")
 
 
 def main() -> int:
@@ -325,14 +371,21 @@ def main() -> int:
     parser.add_argument("--profile", action="store_true", help="print cProfile hot spots of part 1")
     parser.add_argument("--skip-two-lap", action="store_true")
     parser.add_argument("--child", type=Path, default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--first-runs", type=Path, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child is not None:
         child(args.child)
         return 0
+    if args.first_runs is not None:
+        import warnings
+
+        warnings.simplefilter("ignore")
+        first_runs(args.first_runs)
+        return 0
     import warnings
 
     warnings.simplefilter("ignore")
-    print(f"machine: {machine()}")
+    print(f"machine: {machine()}; {load()}")
     args.cache.mkdir(parents=True, exist_ok=True)
     if not args.skip_two_lap:
         bag = args.bag or simulated_bag(args.cache, "laps2", 2, None, 1000.0)

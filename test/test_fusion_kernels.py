@@ -22,6 +22,13 @@ from test.test_fusion_filter import scenario_measurements
 RTOL = 1e-12
 
 
+@pytest.fixture(autouse=True)
+def compiled_at_any_size(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The kernels run on these short scenarios too (the callers keep Python below a size)."""
+    monkeypatch.setattr(kalman, "COMPILED_MIN_EPOCHS", 0)
+    monkeypatch.setattr(attitude, "COMPILED_MIN_BLOCKS", 0)
+
+
 def _close(a: np.ndarray, b: np.ndarray, rtol: float = RTOL) -> None:
     """Equal to ``rtol`` of each array's largest magnitude (entries near zero compared at that scale)."""
     scale = max(float(np.max(np.abs(b))), 1e-300)
@@ -63,12 +70,27 @@ def test_knot_filter_rejects_a_non_positive_innovation_covariance(monkeypatch: p
     _close(compiled.run.p_post, python.run.p_post)
 
 
+def test_size_thresholds_choose_the_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Below the thresholds the Python paths run (no numba), from them the kernels."""
+    sc = make_scenario(seed=21)
+    meas = scenario_measurements(sc)
+    called: list[str] = []
+    python = kalman.filter_knots_python
+    monkeypatch.setattr(kalman, "filter_knots_python", lambda *a: called.append("python") or python(*a))
+    monkeypatch.setattr(kalman, "COMPILED_MIN_EPOCHS", 10**9)
+    forward_pass(sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, sc.cfg, GRAVITY)
+    assert called == ["python"]
+    monkeypatch.setattr(kalman, "COMPILED_MIN_EPOCHS", 0)
+    forward_pass(sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, sc.cfg, GRAVITY)
+    assert called == ["python"]
+
+
 def test_rts_recursion_equals_the_numpy_loop() -> None:
     sc = make_scenario(seed=22)
     run = forward_pass(sc.t, sc.accel, sc.rot, scenario_measurements(sc), sc.x0, sc.p0, sc.cfg, GRAVITY)
     phi = np.concatenate([np.eye(15)[None], run.phi], axis=0)
     args = (run.run.x_post, run.run.p_post, run.run.x_prior, run.run.p_prior, phi)
-    xs_c, ps_c, lam_c = rts_smooth_adjoint(*args)
+    xs_c, ps_c, lam_c = rts_smooth_adjoint(*args, compiled=True)
     xs_n, ps_n, lam_n = rts_smooth_adjoint(*args, compiled=False)
     for i in range(15):
         _close(xs_c[:, i], xs_n[:, i])

@@ -1,5 +1,6 @@
-"""results.csv text: the vectorised formatter gives exactly Python's ``%.9g`` text, and the file
-parses back to the arrays within 9 significant digits (NaN, inf, signs, tiny and huge values)."""
+"""results.csv text: the vectorised formatter and the compiled one give exactly Python's ``%.9g``
+text, and the file parses back to the arrays within 9 significant digits (NaN, inf, signs, tiny and
+huge values)."""
 
 from __future__ import annotations
 
@@ -34,15 +35,32 @@ def hostile_table(rows: int = 3000, cols: int = 37, seed: int = 0) -> np.ndarray
     return x
 
 
-def test_format_rows_is_printf_g9_byte_for_byte() -> None:
+@pytest.mark.parametrize("compiled", [False, True])
+def test_format_rows_is_printf_g9_byte_for_byte(compiled: bool) -> None:
     table = hostile_table()
-    assert format_rows(table) == reference_text(table)
+    assert format_rows(table, compiled) == reference_text(table)
 
 
+@pytest.mark.parametrize("seed", [3, 4])
+def test_compiled_format_equals_numpy_format(seed: int) -> None:
+    """The kernels against the numpy path on values near every boundary of the plain notation (powers of
+    ten, 9-digit carries, halves of the last digit) and on columns of a results table's kind."""
+    rng = np.random.default_rng(seed)
+    e = rng.integers(-6, 11, 40_000)
+    edge = 10.0 ** e * (1.0 + rng.choice([-1.0, 1.0], e.size) * 10.0 ** -rng.integers(8, 17, e.size))
+    half = (rng.integers(10**8, 10**9, e.size) + 0.5) * 10.0 ** (e - 8)
+    signed = np.concatenate([edge, half, rng.normal(size=20_000) * 300.0, rng.uniform(0, 7200, 20_000)])
+    signed *= rng.choice([-1.0, 1.0], signed.size)
+    table = signed[: signed.size // 40 * 40].reshape(-1, 40)
+    assert format_rows(table, True) == format_rows(table, False)
+    assert format_rows(table[:500], True) == reference_text(table[:500])
+
+
+@pytest.mark.parametrize("compiled", [False, True])
 @pytest.mark.parametrize("shape", [(1, 1), (5, 1), (1, 9), (0, 3)])
-def test_format_rows_small_shapes(shape: tuple[int, int]) -> None:
+def test_format_rows_small_shapes(shape: tuple[int, int], compiled: bool) -> None:
     table = np.random.default_rng(1).normal(size=shape) * 1e3
-    assert format_rows(table) == reference_text(table)
+    assert format_rows(table, compiled) == reference_text(table)
 
 
 def test_format_rows_refuses_a_vector() -> None:
@@ -50,8 +68,10 @@ def test_format_rows_refuses_a_vector() -> None:
         format_rows(np.zeros(4))
 
 
-def test_write_csv_parses_back_to_the_arrays(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("compiled", [False, True])
+def test_write_csv_parses_back_to_the_arrays(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, compiled: bool) -> None:
     monkeypatch.setattr(outputs, "CSV_CHUNK_ROWS", 700)  # several blocks, the last one partial
+    monkeypatch.setattr(outputs, "COMPILED_MIN_VALUES", 0 if compiled else 10**12)
     table = hostile_table(2500, len(RESULTS_COLUMNS) + 3, seed=2)
     names = [*RESULTS_COLUMNS, "extra_a", "extra_b", "extra_c"]
     columns = {n: table[:, i] for i, n in enumerate(reversed(names))}  # out of order: contract first

@@ -507,6 +507,12 @@ class AttitudeEstimate:
 _J_BIAS = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # m(b) = m(0) + V J b
 
 
+COMPILED_MIN_BLOCKS = 20_000
+"""Blocks (per pass) from which :func:`_block_pass` runs compiled
+(:func:`suspension_analysis.fusion.kernels.attitude_block_pass`): ~2.6 us of Python floats a block
+against ~0.1 us compiled, and importing numba and loading the kernel costs ~0.25 s per process, so a
+short session (a few laps: ~4000 blocks) keeps the Python loop."""
+
 _G_COLS = np.r_[0:21, 46:64]  # aggregate columns weighted by the gravity weight (the rest are fixed)
 
 
@@ -616,7 +622,12 @@ def _block_aggregates(c: AttitudeConfig, ref: _BlockReferences, b_prev: FloatArr
 
 
 def _block_pass(
-    c: AttitudeConfig, e0: FloatArray, b0: FloatArray, agg: FloatArray, forward: bool, compiled: bool = True
+    c: AttitudeConfig,
+    e0: FloatArray,
+    b0: FloatArray,
+    agg: FloatArray,
+    forward: bool,
+    compiled: bool | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Run the error-state filter over the blocks (forward, or backward from the last block).
 
@@ -625,7 +636,7 @@ def _block_pass(
     corrections keep theirs (they pull towards the references either way).
     ``compiled``: the loop compiled (:func:`suspension_analysis.fusion.kernels.attitude_block_pass`),
     else in plain Python floats, as :func:`_complementary_steps` (the reference the kernel is tested
-    against).
+    against); None: compiled from :data:`COMPILED_MIN_BLOCKS` blocks.
     """
     sigma = 1.0 if forward else -1.0
     # The gains and the direction sign folded into the aggregate columns once (vectorised), so that
@@ -644,7 +655,7 @@ def _block_pass(
     lim = c.max_gyro_bias_radps
     sin, cos, sqrt, atan2, turn = math.sin, math.cos, math.sqrt, math.atan2, _turn
     rows_all = agg * scale if forward else agg[::-1] * scale
-    if compiled:
+    if agg.shape[0] >= COMPILED_MIN_BLOCKS if compiled is None else compiled:
         from suspension_analysis.fusion.kernels import attitude_block_pass
 
         e_arr, b_arr = attitude_block_pass(np.ascontiguousarray(rows_all), np.asarray(e0, np.float64),

@@ -37,6 +37,12 @@ FloatArray = NDArray[np.float64]
 
 _I3 = np.eye(3)
 
+COMPILED_MIN_EPOCHS = 10_000
+"""Filter epochs from which :func:`filter_knots` and :func:`rts_smooth_adjoint` run compiled
+(:mod:`suspension_analysis.fusion.kernels`): they save ~25 us an epoch, and importing numba and
+loading the kernels costs ~0.25 s per process, so a short session (a few laps: ~2000 epochs) keeps
+the Python loops."""
+
 __all__ = [
     "FilterConfig",
     "KnotRun",
@@ -297,8 +303,8 @@ def _rts_recursion(
     compiled: bool,
 ) -> tuple[FloatArray, FloatArray]:
     """The backward recursion of :func:`rts_smooth_adjoint`: compiled
-    (:func:`suspension_analysis.fusion.kernels.rts_recursion`: ~0.6 s of Python per 36 000 epochs) or
-    the numpy loop it is tested against."""
+    (:func:`suspension_analysis.fusion.kernels.rts_recursion`: 0.13 s against 0.25 s of numpy calls
+    per 36 000 epochs) or the numpy loop it is tested against."""
     if compiled:
         from suspension_analysis.fusion.kernels import rts_recursion
 
@@ -322,7 +328,13 @@ def _rts_recursion(
 
 
 def rts_smooth_adjoint(
-    x: FloatArray, p: FloatArray, x_prior: FloatArray, p_prior: FloatArray, f: FloatArray, *, compiled: bool = True
+    x: FloatArray,
+    p: FloatArray,
+    x_prior: FloatArray,
+    p_prior: FloatArray,
+    f: FloatArray,
+    *,
+    compiled: bool | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Rauch-Tung-Striebel smoother over a recorded forward pass, and its adjoint.
 
@@ -332,7 +344,8 @@ def rts_smooth_adjoint(
             (entry k is the prediction from k-1 to k; entry 0 is unused).
         f: transitions (N, n, n), entry k from k-1 to k.
 
-        compiled: the backward recursion compiled (numba) or as a numpy loop (the reference).
+        compiled: the backward recursion compiled (numba) or as a numpy loop (the reference); None:
+            compiled from :data:`COMPILED_MIN_EPOCHS` epochs.
 
     Returns:
         Smoothed states (N, n), covariances (N, n, n) and the RTS adjoint (N-1, n).
@@ -352,7 +365,7 @@ def rts_smooth_adjoint(
     # C_k^T = P_{k+1|k}^{-1} F_{k+1} P_k  (P symmetric), batched.
     ct = p_inv @ (f[1:] @ p[:-1])
     c = np.swapaxes(ct, 1, 2)
-    xs, ps = _rts_recursion(x, p, x_prior, p_prior, c, ct, compiled)
+    xs, ps = _rts_recursion(x, p, x_prior, p_prior, c, ct, n >= COMPILED_MIN_EPOCHS if compiled is None else compiled)
     ps = 0.5 * (ps + np.swapaxes(ps, 1, 2))
     lam = np.einsum("kij,kj->ki", p_inv, xs[1:] - x_prior[1:])
     return xs, ps, np.asarray(lam, np.float64)
@@ -393,10 +406,15 @@ def filter_knots(
     stamp.
 
     A tight loop over the GPS epochs (36 000 on a one-hour session): compiled
-    (:func:`suspension_analysis.fusion.kernels.knot_filter`, ~1.1 s of Python for that hour);
-    :func:`filter_knots_python` is the same loop through ``apply_measurement``."""
-    from suspension_analysis.fusion.kernels import knot_filter
+    (:func:`suspension_analysis.fusion.kernels.knot_filter`: 0.4 s for that hour against 1.2 s) from
+    :data:`COMPILED_MIN_EPOCHS` epochs, else :func:`filter_knots_python`, the same loop through
+    ``apply_measurement``."""
     k = knot_t.size
+    if k < COMPILED_MIN_EPOCHS:
+        return filter_knots_python(x0, p0, phi, bu, q, knot_t, meas_knot, meas_kind_pos, meas_t, meas_z, meas_cov,
+                                   config)
+    from suspension_analysis.fusion.kernels import knot_filter
+
     bounds = np.searchsorted(meas_knot, np.arange(k + 1), side="left").astype(np.int64)
     lag = np.asarray(meas_t, dtype=np.float64) - knot_t[np.minimum(meas_knot, k - 1)]
     h = np.ascontiguousarray(measurement_matrices(meas_kind_pos, lag))

@@ -2,9 +2,11 @@
 
 Each kernel stands for a Python loop over small matrices whose cost is the interpreter's: about 30
 numpy calls per GPS epoch at 1-3 us of call overhead each, for products of a few thousand
-multiplications (CPU seconds on a one-hour session, Python / compiled: the GPS-rate filter over
-36 000 epochs 1.18 / 0.40 s, the smoother's recursion 0.25 / 0.13 s, the attitude's block loop,
-three passes of 72 000 blocks, 0.28 / 0.22 s with the aggregates' scaling). The equations are
+multiplications (on a one-hour session, Python / compiled: the GPS-rate filter over 36 000 epochs
+1.18 / 0.40 CPU s, the smoother's recursion 0.25 / 0.13 s, the attitude's block loop 0.19 / 0.01 s
+for each of its three passes over 72 000 blocks). The callers keep the Python paths for short
+sessions (``COMPILED_MIN_EPOCHS``, ``COMPILED_MIN_BLOCKS``: numba's import and the kernels' loading
+cost ~0.25 s per process). The equations are
 those of the Python paths they stand for (:func:`kalman.filter_knots_python`, which makes the live
 filter's :func:`nav_model.apply_measurement` calls; the recursion of
 :func:`kalman.rts_smooth_adjoint`; the block loop of :func:`attitude._block_pass`); test_fusion_kernels
@@ -223,8 +225,8 @@ def attitude_block_pass(
 ) -> tuple[F64, F64]:
     """The loop of :func:`attitude._block_pass` over B blocks: ``rows`` (B, 64) the block aggregates
     with the gains and direction folded in, in the order of the pass; ``e0`` (4,) xyzw and ``b0`` (3,)
-    at the first edge. Returns E (B+1, 4) and b (B+1, 3) at the edges in pass order. ~5 us of Python
-    floats per block (72 000 blocks a pass on a one-hour session, three passes): ~0.4 s a session.
+    at the first edge. Returns E (B+1, 4) and b (B+1, 3) at the edges in pass order. ~2.6 us of Python
+    floats per block (72 000 blocks a pass on a one-hour session, three passes): ~0.6 s a session.
     The equations (yaw error as the weighted circular mean of course - yaw, the bias integrator with
     its clamp, the measured-up correction and exp(r) by its series below 1e-3 rad) are commented in
     :func:`attitude._block_pass`."""

@@ -1,215 +1,201 @@
-"""``%.9g`` text of float64 tables, compiled: the rows of ``results.csv``.
+"""Vectorised ``%.9g`` text of float64 tables: the rows of ``results.csv``.
 
 ``np.savetxt`` formats every value through C ``printf`` one at a time (~4 M values/s here: 17 s for an
-hour at 200 Hz with ~100 columns), and whole-array numpy formatting (nine digit planes, table
-look-ups, a compaction) still took ~4 s of CPU for that hour: about 30 passes over 72 M values. A
-compiled loop (numba, :mod:`suspension_analysis._jit`) makes one pass per value and writes its
-characters straight into the block's buffer: ~0.6 s. No library formats numbers in bulk (numpy's
-``astype(str)`` gives shortest round-trip digits and is slower than ``savetxt``), hence this module.
+hour at 200 Hz with ~100 columns). :func:`format_rows` writes the same bytes with whole-array
+operations: 9 significant digits by integer arithmetic, the characters of every value laid out in a
+fixed-width 24-byte cell (six uint32 words, each looked up in a table of every case of its digits,
+exponent and trailing zeros), then the padding dropped with one ``np.compress``. No library formats
+numbers in bulk this way (numpy's ``astype(str)`` gives shortest round-trip digits and is slower than
+``savetxt``), hence this module. Long tables go to compiled kernels instead (one pass per value,
+:mod:`suspension_analysis.report.kernels`, the same bytes; :data:`COMPILED_MIN_VALUES`).
 
 Text semantics (identical to ``"%.9g" % value``, which the readers of ``results.csv`` expect):
 9 significant digits, trailing zeros and a trailing point dropped, plain notation for decimal
 exponents -4..8 and ``d.ddde±XX`` otherwise, ``nan``, ``inf``, ``-inf``, ``0`` and ``-0``.
-The 9 digits are ``rint(|x| * 10^(8 - e))`` with an exact power of ten (one rounding of the product,
-then the rounding to an integer: exact unless the product lands exactly on a half, where only the
-exact binary value decides). Exponential notation and those exact halves are rare (0.25 % of the
-values of a simulated hour) and formatted by Python's ``%`` operator, the rest by the kernels.
+Exponential notation, infinities and exact rounding ties (where the float product
+below is exactly halfway and only the exact binary value decides) are rare and formatted by Python's
+``%`` operator, the rest by the vectorised path.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import numpy.typing as npt
-
-from suspension_analysis._jit import kernel
 
 F64 = npt.NDArray[np.float64]
 U8 = np.uint8
 
-FAST, ZERO, NAN, INF, SLOW = 0, 1, 2, 3, 4
-"""Kinds of value (:func:`_classify`): plain notation by the kernel, zero, NaN, infinity, Python."""
+CELL = 24
+"""Bytes per value in the fixed-width layout: sign, ``0.000`` prefix, 9 digits each followed by a
+possible decimal point (17), delimiter. Longest ``%.9g`` text is 16 characters (``-1.23456789e-100``)."""
 
-MAX_CHARS = 16
-"""Longest plain-notation text of the kernel (``-0.000123456789``, 15) and of ``%.9g`` (16)."""
+_DELIM = CELL - 1
+_ASCII_0, _ASCII_POINT, _ASCII_MINUS, _ASCII_COMMA, _ASCII_NEWLINE = 48, 46, 45, 44, 10
 
+# Scale to a 9-digit integer: m = |x| * 10^(8 - e) for the decimal exponent e in -5..9 (exact powers of
+# ten up to 1e13, so one rounding; e = 9 divides by 10 instead of multiplying by 0.1, also one rounding).
 _E_MIN, _E_MAX = -5, 9
-# 10^(8 - e) for the decimal exponent e in -5..8 (exact powers of ten up to 1e13, so one rounding);
-# e = 9 divides by 10 instead of multiplying by 0.1 (also one rounding).
-_LOG10_2 = math.log10(2.0)
-_MUL = np.array([10.0 ** (8 - e) for e in range(_E_MIN, _E_MAX)])
+_E = np.arange(_E_MIN, _E_MAX + 1)
+_MUL = np.where(_E <= 8, 10.0 ** np.clip(8 - _E, 0, 22), 1.0)
 
 
-@kernel
-def _scaled(a: float, e: int) -> float:
-    """``|x| * 10^(8 - e)`` before rounding, e in -5..9."""
-    if e == _E_MAX:
-        return a / 10.0
-    return a * _MUL[e - _E_MIN]
+def _word(chars: tuple[int, int, int, int]) -> int:
+    return chars[0] | chars[1] << 8 | chars[2] << 16 | chars[3] << 24
 
 
-@kernel
-def _classify(v: F64, q: npt.NDArray[np.uint32], e: npt.NDArray[np.int8], kind: npt.NDArray[np.uint8]) -> int:
-    """Kind of every value of ``v`` (flat) and, for :data:`FAST` ones, the 9 digits ``q`` and the decimal
-    exponent ``e`` (-4..8). Returns the count of :data:`SLOW` values (left to Python)."""
-    slow = 0
-    for i in range(v.size):
-        x = v[i]
-        if x == 0.0:
-            kind[i] = ZERO
-            continue
-        if x != x:
-            kind[i] = NAN
-            continue
-        a = abs(x)
-        if a == math.inf:
-            kind[i] = INF
-            continue
-        # decimal exponent from the binary one: floor(log10(a)) or one less (fixed below)
-        ef = math.floor((math.frexp(a)[1] - 1) * _LOG10_2)
-        kind[i] = SLOW
-        if ef < _E_MIN or ef > _E_MAX:
-            slow += 1
-            continue
-        ei = int(ef)
-        mf = _scaled(a, ei)
-        m = np.rint(mf)
-        # the exponent may be one low, and rounding may carry to 10 digits: fix e once.
-        if m >= 1e9:
-            ei += 1
-            if ei > _E_MAX:
-                slow += 1
-                continue
-            mf = _scaled(a, ei)
-            m = np.rint(mf)
-        if m < 1e8:
-            ei -= 1
-            if ei < _E_MIN:
-                slow += 1
-                continue
-            mf = _scaled(a, ei)
-            m = np.rint(mf)
-        # a tie of the float product (printf rounds the exact value), or exponential notation
-        if abs(mf - m) == 0.5 or ei < -4 or ei > 8 or m < 1e8 or m >= 1e9:
-            slow += 1
-            continue
-        kind[i] = FAST
-        q[i] = np.uint32(m)
-        e[i] = ei
-    return slow
+def _tables() -> tuple[npt.NDArray[np.uint32], npt.NDArray[np.uint32], npt.NDArray[np.uint32]]:
+    """Lookup tables of the cell's words (0 = no character), for every case of their inputs.
+
+    ``W0[sign + 2 * c]``, c = min(-e, 2) clipped at 0: sign, and "0." and one zero for e < 0, e <= -2.
+    ``W1[d0 + 10 * (tail + 2 * c)]``, c = clip(e + 4, 0, 4): the zeros of e <= -3, e <= -4, digit d0,
+    the point after d0 when e = 0 and a non-zero digit follows (``tail``).
+    ``PAIR[p + 100 * (tail + 2 * c)]`` for the two digits of pair p (first index a = 2g + 1), with c: 0
+    for e < a, 1 for e = a, 2 for e = a + 1, 3 above: a digit is kept when it or a later digit is
+    non-zero or it is in the integer part (e >= its index); the point follows the units digit when
+    a non-zero digit comes after it.
+    """
+    zero, point, minus = _ASCII_0, _ASCII_POINT, _ASCII_MINUS
+    w0 = np.zeros(6, np.uint32)
+    for sign in (0, 1):
+        for c in range(3):  # e >= 0, e == -1, e <= -2
+            w0[sign + 2 * c] = _word((minus if sign else 0, zero if c else 0, point if c else 0, zero if c == 2 else 0))
+    w1 = np.zeros(10 * 2 * (_W1_ECLS + 1), np.uint32)
+    for d in range(10):
+        for tail in (0, 1):
+            for c in range(_W1_ECLS + 1):  # e <= -4, -3, -2..-1 (c = 2, 3), 0, > 0
+                e = c - 4
+                dot = point if e == 0 and tail else 0
+                w1[d + 10 * (tail + 2 * c)] = _word((zero if e <= -3 else 0, zero if e <= -4 else 0, zero + d, dot))
+    pair = np.zeros(100 * 2 * 4, np.uint32)
+    for p in range(100):
+        first, second = divmod(p, 10)
+        for tail in (0, 1):
+            for c in range(4):
+                keep_first = c >= 1 or p != 0 or bool(tail)
+                keep_second = c >= 2 or second != 0 or bool(tail)
+                dot_first = c == 1 and (second != 0 or bool(tail))
+                dot_second = c == 2 and bool(tail)
+                pair[p + 100 * (tail + 2 * c)] = _word((zero + first if keep_first else 0, point if dot_first else 0,
+                                                        zero + second if keep_second else 0,
+                                                        point if dot_second else 0))
+    return w0, w1, pair
 
 
-@kernel
-def _write(v: F64, cols: int, q: npt.NDArray[np.uint32], e: npt.NDArray[np.int8], kind: npt.NDArray[np.uint8],
-           slow_text: npt.NDArray[np.uint8], slow_end: npt.NDArray[np.int64], out: npt.NDArray[np.uint8]) -> int:
-    """Write the text of ``v`` (flat, ``cols`` values a row) into ``out``: ``,`` between values, ``\\n``
-    after each row; :data:`SLOW` values copied in order from ``slow_text`` (ends ``slow_end``).
-    Returns the bytes written."""
-    pos = 0
-    s = 0
-    digit = np.empty(9, np.uint8)
-    col = 0
-    for i in range(v.size):
-        k = kind[i]
-        x = v[i]
-        if k == FAST:
-            if x < 0.0:
-                out[pos] = 45  # '-'
-                pos += 1
-            m = q[i]
-            for j in range(8, -1, -1):
-                digit[j] = m % 10
-                m //= 10
-            last = 8  # the last non-zero digit (digit 0 is 1..9)
-            while digit[last] == 0:
-                last -= 1
-            ei = e[i]
-            if ei >= 0:  # the integer part's e + 1 digits, then the fraction without trailing zeros
-                for j in range(ei + 1):
-                    out[pos] = 48 + digit[j]
-                    pos += 1
-                if last > ei:
-                    out[pos] = 46  # '.'
-                    pos += 1
-                    for j in range(ei + 1, last + 1):
-                        out[pos] = 48 + digit[j]
-                        pos += 1
-            else:  # 0.000ddd: -e - 1 zeros after the point
-                out[pos] = 48
-                out[pos + 1] = 46
-                pos += 2
-                for _ in range(-ei - 1):
-                    out[pos] = 48
-                    pos += 1
-                for j in range(last + 1):
-                    out[pos] = 48 + digit[j]
-                    pos += 1
-        elif k == ZERO:
-            if math.copysign(1.0, x) < 0.0:
-                out[pos] = 45
-                pos += 1
-            out[pos] = 48
-            pos += 1
-        elif k == NAN:
-            out[pos] = 110  # 'nan'
-            out[pos + 1] = 97
-            out[pos + 2] = 110
-            pos += 3
-        elif k == INF:
-            if x < 0.0:
-                out[pos] = 45
-                pos += 1
-            out[pos] = 105  # 'inf'
-            out[pos + 1] = 110
-            out[pos + 2] = 102
-            pos += 3
-        else:
-            start = slow_end[s - 1] if s > 0 else 0
-            for j in range(start, slow_end[s]):
-                out[pos] = slow_text[j]
-                pos += 1
-            s += 1
-        col += 1
-        if col == cols:  # '\n' after a row's last value, else ','
-            out[pos] = 10
-            col = 0
-        else:
-            out[pos] = 44
-        pos += 1
-    return pos
+_W1_ECLS = 5
+_W0, _W1, _PAIR = _tables()
+_EXP = np.arange(-4, 9)  # e + 4 indexes these: the table offset of each word for exponent e
+_W0_OFF = 2 * np.clip(-_EXP, 0, 2)
+_W1_OFF = 20 * np.clip(_EXP + 4, 0, _W1_ECLS)
+_PAIR_OFF = [200 * np.clip(_EXP - 2 * g, 0, 3) for g in range(4)]
+
+_NAN_CELL = np.zeros(CELL - 1, U8)
+_NAN_CELL[:3] = np.frombuffer(b"nan", U8)
 
 
-def format_rows(table: F64) -> bytes:
+def _scaled(a: F64, e: npt.NDArray[np.intp]) -> F64:
+    """``|x| * 10^(8 - e)`` before rounding (see ``_MUL``)."""
+    out: F64 = a * _MUL[e - _E_MIN]
+    top = e == _E_MAX
+    if top.any():  # rare: |x| >= 1e9 only ends here on its way to exponential notation
+        out[top] = a[top] / 10.0
+    return out
+
+
+def _slow_cells(values: F64) -> npt.NDArray[np.uint8]:
+    """``(k, CELL - 1)`` cells of ``values`` formatted by Python (``%.9g``), NUL-padded."""
+    text = b"".join(f"{f:.9g}".encode("ascii").ljust(CELL - 1, b"\0") for f in values.tolist())
+    return np.frombuffer(text, U8).reshape(-1, CELL - 1)
+
+
+COMPILED_MIN_VALUES = 10_000_000
+"""Tables of at least this many values (in all blocks) are formatted by the compiled kernels
+(:mod:`suspension_analysis.report.kernels`): importing numba and loading them costs ~0.25 s per
+process, what the kernels gain on ~5 M values (~48 ns a value), so a short session keeps numpy."""
+
+
+def format_rows(table: F64, compiled: bool = False) -> bytes:
     """CSV text of ``table`` (``(rows, columns)`` float64): ``%.9g`` values, ``,`` between, ``\\n`` after.
 
-    Memory is about 23 bytes per value of the block (call it on row blocks of a large table); the
-    kernels release the GIL, so blocks can be formatted on threads.
+    Memory is about 60 bytes per value of the block (call it on row blocks of a large table).
+    ``compiled``: by the kernels of :mod:`suspension_analysis.report.kernels` (the same bytes).
     """
-    return format_rows_buffer(table).tobytes()
+    return format_rows_buffer(table, compiled).tobytes()
 
 
-def format_rows_buffer(table: F64) -> npt.NDArray[np.uint8]:
-    """:func:`format_rows` as a uint8 array (a view of the block's buffer: written to a file as it is,
-    without the copy into ``bytes``)."""
+def format_rows_buffer(table: F64, compiled: bool = False) -> npt.NDArray[np.uint8]:
+    """:func:`format_rows` as a uint8 array (written to a file as it is, without a copy into ``bytes``)."""
     table = np.ascontiguousarray(table, np.float64)
     if table.ndim != 2:
         raise ValueError(f"format_rows needs a (rows, columns) table, got shape {table.shape}")
     rows, cols = table.shape
     if rows == 0 or cols == 0:
         return np.full(rows, 10, U8)
+    if compiled:
+        from suspension_analysis.report.kernels import format_rows_compiled
+
+        return format_rows_compiled(table)  # type: ignore[no-any-return]
     v = table.ravel()
     n = v.size
-    q = np.empty(n, np.uint32)
-    e = np.empty(n, np.int8)
-    kind = np.empty(n, np.uint8)
-    slow = _classify(v, q, e, kind)
-    if slow:
-        texts = [f"{f:.9g}".encode("ascii") for f in v[kind == SLOW].tolist()]
-        slow_text = np.frombuffer(b"".join(texts), U8)
-        slow_end = np.cumsum([len(t) for t in texts], dtype=np.int64)
-    else:
-        slow_text, slow_end = np.empty(0, U8), np.empty(0, np.int64)
-    out = np.empty(n * (MAX_CHARS + 1), U8)
-    size = _write(v, cols, q, e, kind, slow_text, slow_end, out)
-    return out[:size]
+    a = np.abs(v)
+    with np.errstate(all="ignore"):  # log10(0), NaN and inf are sorted out by `fast` below
+        ef = np.floor(np.log10(a))
+        in_range = (ef >= _E_MIN) & (ef <= _E_MAX)  # False for 0, NaN, inf and far exponents
+        e = np.fmin(np.fmax(ef, float(_E_MIN)), float(_E_MAX)).astype(np.intp)
+        mf = _scaled(a, e)
+        m = np.rint(mf)
+        # log10 may be one off near powers of ten, and rounding may carry to 10 digits: fix e once.
+        for wrong, step in ((m >= 1e9, 1), (m < 1e8, -1)):
+            fix = wrong & in_range
+            if fix.any():
+                e[fix] += step
+                # stepped beyond the table (|x| just below 1e10 or 1e-5): exponential notation, Python's
+                off = fix & ((e < _E_MIN) | (e > _E_MAX))
+                in_range &= ~off
+                fix &= ~off
+                mf[fix] = _scaled(a[fix], e[fix])
+                m[fix] = np.rint(mf[fix])
+        half = np.abs(mf - m) == 0.5  # a tie of the float product: printf rounds the exact value
+        fast = in_range & (e >= -4) & (e <= 8) & ~half & (m >= 1e8) & (m < 1e9)
+        zero = v == 0  # digits 0, exponent 0: "0" (or "-0" from the sign bit)
+        slow = ~(fast | zero)
+        np.copyto(m, 0.0, where=~fast)  # zeros, and dummy digits for the slow cells (overwritten below)
+        q = m.astype(np.uint32)
+    ex = e.astype(np.int32)
+    np.copyto(ex, 0, where=~fast)
+
+    # Digits: d0, then the pairs d1d2, d3d4, d5d6, d7d8 (uint32 division by a constant is cheap).
+    d0 = q // 100_000_000
+    rest = q - d0 * 100_000_000
+    pairs = []
+    for scale in (1_000_000, 10_000, 100):
+        pair = rest // scale
+        rest = rest - pair * scale
+        pairs.append(pair)
+    pairs.append(rest)
+    # tail[g]: any non-zero digit after pair g (decides trailing-zero dropping and the point).
+    tail = [np.zeros(n, bool)]
+    for pair in reversed(pairs[1:]):
+        tail.insert(0, tail[0] | (pair != 0))
+
+    # The cell as six little-endian uint32 words, each from a lookup table of every case (_tables):
+    # [sign 0 . 0] [0 0 d0 .] [d1 . d2 .] [d3 . d4 .] [d5 . d6 .] [d7 . d8 delimiter].
+    # Table offsets by exponent come from small tables indexed by e + 4 (np.clip is slow on integers).
+    cell = np.empty((n, CELL // 4), np.uint32)
+    ei = ex + 4
+    cell[:, 0] = _W0[np.signbit(v) + _W0_OFF[ei]]
+    cell[:, 1] = _W1[d0 + 10 * (tail[0] | (pairs[0] != 0)) + _W1_OFF[ei]]
+    for g, pair in enumerate(pairs):  # digits 2g+1, 2g+2
+        cell[:, 2 + g] = _PAIR[pair + 100 * tail[g] + _PAIR_OFF[g][ei]]
+    text = cell.view(U8)
+    text[:, _DELIM] = _ASCII_COMMA
+    text.reshape(rows, cols, CELL)[:, -1, _DELIM] = _ASCII_NEWLINE
+
+    other = np.flatnonzero(slow)
+    if other.size:
+        values = v[other]
+        nan = np.isnan(values)  # the commonest of the rare cells: a template instead of Python
+        text[other[nan], :_DELIM] = _NAN_CELL
+        text[other[~nan], :_DELIM] = _slow_cells(values[~nan])
+    flat = text.ravel()
+    # np.compress is ~5x faster than boolean indexing on this irregular mask.
+    return np.compress(flat != 0, flat)

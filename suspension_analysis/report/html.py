@@ -12,6 +12,7 @@ from __future__ import annotations
 import html
 import math
 from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -19,7 +20,16 @@ import numpy as np
 from suspension_analysis import CORNER_SUFFIXES
 from suspension_analysis.report.analysis import SessionAnalysis, ride_height_warnings, session_name
 from suspension_analysis.report.plots import FIGURES
-from suspension_analysis.report.plots.base import PLOT_CSS, Plot, Unavailable, page_scripts, plot_html
+from suspension_analysis.report.plots.base import (
+    PLOT_CSS,
+    Plot,
+    Unavailable,
+    pack,
+    packed_plotly_js,
+    page_scripts,
+    plot_html,
+    plot_json,
+)
 from suspension_analysis.report.style import CORNER_COLOURS, CORNER_LABELS
 from suspension_analysis.report.units import lap_time_text
 
@@ -326,17 +336,27 @@ def build_plots(a: SessionAnalysis, on_figure: Callable[[str], None] | None = No
 
 def figures_html(a: SessionAnalysis, on_figure: Callable[[str], None] | None = None) -> tuple[str, str]:
     """(navigation links, figure sections): each section's interactive figures (:func:`plot_html`, drawn
-    by :func:`page_scripts`'s code), or the reason it is not available in its place."""
-    nav, sections = [], []
-    for spec, (plots, why) in zip(FIGURES, build_plots(a, on_figure), strict=True):
-        nav.append(f'<a href="#{spec.key}">{esc(spec.title)}</a>')
-        head = f'<section class="fig" id="{spec.key}"><h2>{esc(spec.title)}</h2>'
-        if why:
-            sections.append(f'{head}<p class="unavailable">Not available: {esc(why)}</p></section>')
-            continue
-        body = "".join(plot_html(p, f"{spec.key}-{i}") for i, p in enumerate(plots))
-        sections.append(f"{head}<figure>{body}<figcaption>{esc(spec.caption)}</figcaption></figure></section>")
-    return "".join(nav), "".join(sections)
+    by :func:`page_scripts`'s code), or the reason it is not available in its place.
+
+    The figures' JSON is compressed on a second thread (zlib releases the GIL) while the next figures
+    are built, and plotly.js is packed there first (:func:`packed_plotly_js`, cached for
+    :func:`page_scripts`): a third of the page's time on an hour-long session (~0.8 of 2.3 s)."""
+    nav: list[str] = []
+    parts: list[str | tuple[Plot, str, Future[str]]] = []
+    with ThreadPoolExecutor(1) as pool:
+        pool.submit(packed_plotly_js)
+        for spec, (plots, why) in zip(FIGURES, build_plots(a, on_figure), strict=True):
+            nav.append(f'<a href="#{spec.key}">{esc(spec.title)}</a>')
+            head = f'<section class="fig" id="{spec.key}"><h2>{esc(spec.title)}</h2>'
+            if why:
+                parts.append(f'{head}<p class="unavailable">Not available: {esc(why)}</p></section>')
+                continue
+            parts.append(f"{head}<figure>")
+            for i, p in enumerate(plots):  # one element per figure of the section
+                parts.append((p, f"{spec.key}-{i}", pool.submit(pack, plot_json(p))))
+            parts.append(f"<figcaption>{esc(spec.caption)}</figcaption></figure></section>")
+        sections = "".join(x if isinstance(x, str) else plot_html(x[0], x[1], x[2].result()) for x in parts)
+    return "".join(nav), sections
 
 
 PAGE_SECTIONS: tuple[tuple[str, str], ...] = (

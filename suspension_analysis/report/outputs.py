@@ -32,7 +32,7 @@ from suspension_analysis.io.writer import (
 )
 from suspension_analysis.pipeline import RESULTS_COLUMNS
 from suspension_analysis.report.analysis import SessionAnalysis, ride_height_warnings
-from suspension_analysis.report.csvtext import format_rows_buffer
+from suspension_analysis.report.csvtext import COMPILED_MIN_VALUES, format_rows_buffer
 from suspension_analysis.report.errors import ReportError
 
 F64 = npt.NDArray[np.float64]
@@ -43,18 +43,19 @@ PATH_SPACING_M = 2.0
 DIAGNOSTICS_PERIOD_S = 1.0
 """Period of the ``/diagnostics`` messages in the results bag, s."""
 
-CSV_CHUNK_ROWS = 2_000
+CSV_CHUNK_ROWS = 1_000
 """Rows of ``results.csv`` formatted per block (about 6 MB of working memory per block and thread)."""
 
 CSV_THREADS = 2
-"""Threads formatting ``results.csv`` blocks (the compiled formatter releases the GIL)."""
+"""Threads formatting ``results.csv`` blocks (numpy and the compiled formatter release the GIL)."""
 
 
 def write_csv(path: Path, columns: dict[str, F64]) -> Path:
     """``results.csv``: one row per IMU sample; the contract columns first (in order), then the extras.
 
     Numbers are written with 9 significant digits (``%.9g``: 1 ns at 1 s, 1 um at 1 km), NaN as ``nan``
-    (:func:`suspension_analysis.report.csvtext.format_rows`: the text of ``np.savetxt``, compiled).
+    (:func:`suspension_analysis.report.csvtext.format_rows`, the same text as ``np.savetxt``; compiled
+    for long tables).
     """
     missing = [c for c in RESULTS_COLUMNS if c not in columns]
     if missing:
@@ -65,10 +66,12 @@ def write_csv(path: Path, columns: dict[str, F64]) -> Path:
     if any(c.shape != (n,) for c in cols):
         raise ReportError("results table columns differ in length")
 
+    compiled = n * len(cols) >= COMPILED_MIN_VALUES
+
     def block(start: int) -> npt.NDArray[np.uint8]:
         # The (rows, columns) table is built one block at a time, never whole (an hour at 200 Hz with
         # ~100 columns would be ~0.6 GB of float64 and its text ~0.8 GB).
-        return format_rows_buffer(np.column_stack([c[start : start + CSV_CHUNK_ROWS] for c in cols]))
+        return format_rows_buffer(np.column_stack([c[start : start + CSV_CHUNK_ROWS] for c in cols]), compiled)
 
     starts = range(0, n, CSV_CHUNK_ROWS)
     try:

@@ -262,13 +262,14 @@ def unpack(packed: str) -> str:
     return gzip.decompress(base64.b64decode(packed.strip())).decode("utf-8")
 
 
-def plot_html(plot: Plot, plot_id: str) -> str:
+def plot_html(plot: Plot, plot_id: str, packed: str | None = None) -> str:
     """The page element of one figure: an empty ``div.plot`` (drawn by :data:`PAGE_JS`) and its spec,
-    packed (:func:`pack`)."""
+    packed (:func:`pack`; ``packed``: that text, already made)."""
     link = f' data-link="{plot.link}"' if plot.link else ""
+    spec = pack(plot_json(plot)) if packed is None else packed
     return (
         f'<div class="plot" id="{plot_id}"{link} style="height:{plot.height_px}px"></div>'
-        f'<script type="{PACKED_TYPE}" id="{plot_id}-spec">{pack(plot_json(plot))}</script>'
+        f'<script type="{PACKED_TYPE}" id="{plot_id}-spec">{spec}</script>'
     )
 
 
