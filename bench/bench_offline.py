@@ -9,7 +9,8 @@ Part 1, on the simulator's two-lap bag (IMU and potentiometers 200 Hz, GPS 10 Hz
   * outputs (results.csv, summary.json, results bag: ``write_outputs``) and the page (``report_html``: the
     plotly.js figures built from the analysis and written as JSON);
   * the compiled kernels' first-call compile time (numba, cold on-disk cache) and their load time from a
-    warm cache, each in a subprocess of its own, kept out of the figures above (measured warm);
+    warm cache, each in a subprocess of its own, kept out of the figures above (a two-lap bag runs the
+    Python paths; the one-hour session in part 2 runs the kernels from the warm cache);
   targets: analysis <= 0.5 x plain, figures <= 3 s. ``--profile`` prints the hot spots (cProfile).
 Part 2, growth: 1 lap, 10, 30 and 60 minutes simulated at 200 Hz, each analysed end to end by
 ``make_report`` (bag_to_report without the CLI) in its own subprocess; wall time, its stage timings and
@@ -116,9 +117,15 @@ def analysis(bag: Path) -> Any:
     return analyse_session(session, bag, *load_models(None, None))
 
 
-def first_runs(bag: Path) -> None:
-    """Run in a subprocess: the analysis and outputs of ``bag`` twice; prints one JSON line with the two
-    wall times (the first includes compiling the kernels, or loading them from numba's cache)."""
+def first_runs(bag: Path, kernels: bool) -> None:
+    """Run in a subprocess: the analysis and outputs of ``bag`` twice, with the compiled kernels at any
+    session size (``kernels``) or as sized (a two-lap bag: none); prints one JSON line with the two wall
+    times (the first includes compiling the kernels, or loading them from numba's cache)."""
+    if kernels:
+        from suspension_analysis.fusion import attitude, kalman
+        from suspension_analysis.report import outputs
+
+        kalman.COMPILED_MIN_EPOCHS = attitude.COMPILED_MIN_BLOCKS = outputs.COMPILED_MIN_VALUES = 0
     from suspension_analysis.report.outputs import write_outputs
 
     times = []
@@ -130,18 +137,19 @@ def first_runs(bag: Path) -> None:
     print(json.dumps({"first_s": times[0], "second_s": times[1]}))
 
 
-def compile_times(bag: Path) -> tuple[float, float, float, float]:
-    """(cold first run, warm first run, second run, compile s): :func:`first_runs` in a process with an
-    empty numba cache directory, then in one with that directory filled; compile = cold - warm first."""
+def compile_times(bag: Path) -> tuple[float, float, float]:
+    """(compile s, load s, first run without kernels s): :func:`first_runs` with the kernels in a process
+    with an empty numba cache directory (compiling them), then again with it filled (loading them), then
+    without kernels; compile = cold - warm first run, load = warm - no-kernel first run."""
     runs = []
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        for _ in range(2):
-            proc = subprocess.run([sys.executable, __file__, "--first-runs", str(bag)], capture_output=True,
+        for flag in ("--first-runs-kernels", "--first-runs-kernels", "--first-runs"):
+            proc = subprocess.run([sys.executable, __file__, flag, str(bag)], capture_output=True,
                                   text=True, check=True, env=env)
             runs.append(json.loads(proc.stdout.strip().splitlines()[-1]))
-    cold, warm = runs
-    return cold["first_s"], warm["first_s"], warm["second_s"], cold["first_s"] - warm["first_s"]
+    cold, warm, plain = (r["first_s"] for r in runs)
+    return cold - warm, warm - plain, plain
 
 
 def pipeline_stages(bag: Path) -> dict[str, float]:
@@ -199,8 +207,7 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
 
     size_mb = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
     at_compile = load()
-    t_cold, t_warm, t_second, t_compile = compile_times(bag)
-    analysis(bag)  # numba's cache of this user filled before the figures below
+    t_compile, t_load, t_plain = compile_times(bag)
     # Interleaved (plain, analysis) pairs: the machine's speed drifts between runs (plain alone ranged
     # 0.76-1.18 s in one afternoon), so each pair's ratio is taken at one moment and the median of the
     # pairs reported next to the ratio of the two bests.
@@ -257,9 +264,10 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
           f"{'PASS' if t_figures <= 3.0 else 'MISS'}")
     print("   slowest figures (total = build + JSON): "
           + ", ".join(f"{k} {t:.2f} ({d:.2f} + {t - d:.2f})" for t, d, k in per_fig[:5]))
-    print(f"{'compiled kernels: first-call compile (cold)':<44}{t_compile:>10.3f}  ({at_compile}; analysis + "
-          f"outputs in a fresh process: {t_cold:.2f} s with an empty numba cache, {t_warm:.2f} s with it "
-          f"filled, {t_second:.2f} s the second time: loading the cached kernels {t_warm - t_second:.2f} s)")
+    print(f"{'compiled kernels: first-call compile (cold)':<44}{t_compile:>10.3f}  ({at_compile}; first analysis + "
+          f"outputs of a fresh process with the kernels at any size: empty numba cache minus filled; loading "
+          f"them from the filled cache: +{t_load:.2f} s over the {t_plain:.2f} s without kernels, which this "
+          f"bag's size gets)")
     if profile:
         print("\n   hot spots of the analysis (cProfile, by own time):")
         print(hot_spots(lambda: analysis(bag)))
@@ -372,15 +380,16 @@ def main() -> int:
     parser.add_argument("--skip-two-lap", action="store_true")
     parser.add_argument("--child", type=Path, default=None, help=argparse.SUPPRESS)
     parser.add_argument("--first-runs", type=Path, default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--first-runs-kernels", type=Path, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child is not None:
         child(args.child)
         return 0
-    if args.first_runs is not None:
+    if args.first_runs is not None or args.first_runs_kernels is not None:
         import warnings
 
         warnings.simplefilter("ignore")
-        first_runs(args.first_runs)
+        first_runs(args.first_runs or args.first_runs_kernels, args.first_runs is None)
         return 0
     import warnings
 

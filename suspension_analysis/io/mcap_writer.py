@@ -40,8 +40,10 @@ COMPRESS_LEVEL = 1
 COMPRESS_THREADS = 2
 
 
-LAZY_BLOCK_BYTES = 8 << 20
-"""CDR bytes a :class:`LazyRows` encodes at a time (its memory, per topic)."""
+LAZY_BLOCK_BYTES = 2 << 20
+"""CDR bytes a :class:`LazyRows` encodes at a time (its memory, per topic; the columns it is encoded
+from take a few times that while a block is made: 8 MB blocks raised the peak memory of writing an
+hour's results bag by ~240 MB, 2 MB blocks by ~100 MB, at the same speed)."""
 
 
 class LazyRows:
@@ -152,8 +154,9 @@ class _ChunkedFile:
 
     def chunk(self, channel_id: int, records: bytes, offsets: npt.NDArray[np.int64],
               times: npt.NDArray[np.int64], data: bytes) -> None:
-        """Write one chunk (``data``: :meth:`compressed` ``records``) and its message index."""
-        start_t, end_t = int(times.min()), int(times.max())
+        """Write one chunk (``data``: :meth:`compressed` ``records``) and its message index; ``times`` in
+        order."""
+        start_t, end_t = int(times[0]), int(times[-1])
         compression = "zstd" if self.compress else ""
         body = (struct.pack("<QQQI", start_t, end_t, len(records), 0) + _string(compression)
                 + struct.pack("<Q", len(data)) + data)
