@@ -6,15 +6,19 @@ first run after an install pays the compilation. numba's default cache sits next
 the cache goes to a user directory instead, ``$XDG_CACHE_HOME/suspension_analysis/numba`` (default
 ``~/.cache/...``), or to the temporary directory when that cannot be created. ``NUMBA_CACHE_DIR`` set
 by the user wins. The variable must be set before numba reads its configuration (at its import), so
-every kernel module imports numba through this module.
+every kernel module compiles through :func:`kernel`, which imports numba. Importing this module does
+not: the callers ask :func:`available` before they import a kernel module, and keep their Python
+paths where numba is not installed.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import sys
 import tempfile
 from collections.abc import Callable
+from functools import cache
 from pathlib import Path
 from typing import Any, TypeVar, cast
 
@@ -44,11 +48,15 @@ def _set_cache_dir() -> None:
         config.reload_config()
 
 
-_set_cache_dir()
-
-import numba  # noqa: E402  (after the cache directory is set)
+@cache
+def available() -> bool:
+    """Whether numba is installed (without importing it)."""
+    return importlib.util.find_spec("numba") is not None
 
 
 def kernel(fn: F) -> F:
     """``numba.njit`` with the on-disk cache, releasing the GIL (the CSV blocks run on threads)."""
+    _set_cache_dir()
+    import numba  # noqa: PLC0415  (after the cache directory is set)
+
     return cast(F, numba.njit(cache=True, nogil=True)(fn))

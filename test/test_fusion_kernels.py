@@ -71,7 +71,8 @@ def test_knot_filter_rejects_a_non_positive_innovation_covariance(monkeypatch: p
 
 
 def test_size_thresholds_choose_the_path(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Below the thresholds the Python paths run (no numba), from them the kernels."""
+    """Below the thresholds the Python paths run (no numba), from them the kernels, unless numba is not
+    installed."""
     sc = make_scenario(seed=21)
     meas = scenario_measurements(sc)
     called: list[str] = []
@@ -83,6 +84,9 @@ def test_size_thresholds_choose_the_path(monkeypatch: pytest.MonkeyPatch) -> Non
     monkeypatch.setattr(kalman, "COMPILED_MIN_EPOCHS", 0)
     forward_pass(sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, sc.cfg, GRAVITY)
     assert called == ["python"]
+    monkeypatch.setattr(kalman, "jit_available", lambda: False)  # numba not installed: Python at any size
+    forward_pass(sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, sc.cfg, GRAVITY)
+    assert called == ["python", "python"]
 
 
 def test_rts_recursion_equals_the_numpy_loop() -> None:

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from suspension_analysis._jit import available as jit_available
 from suspension_analysis.fusion.errors import FusionError
 
 FloatArray = NDArray[np.float64]
@@ -511,7 +512,8 @@ COMPILED_MIN_BLOCKS = 20_000
 """Blocks (per pass) from which :func:`_block_pass` runs compiled
 (:func:`suspension_analysis.fusion.kernels.attitude_block_pass`): ~2.6 us of Python floats a block
 against ~0.1 us compiled, and importing numba and loading the kernel costs ~0.25 s per process, so a
-short session (a few laps: ~4000 blocks) keeps the Python loop."""
+short session (a few laps: ~4000 blocks) keeps the Python loop (as does any session where numba is not
+installed)."""
 
 _G_COLS = np.r_[0:21, 46:64]  # aggregate columns weighted by the gravity weight (the rest are fixed)
 
@@ -655,7 +657,9 @@ def _block_pass(
     lim = c.max_gyro_bias_radps
     sin, cos, sqrt, atan2, turn = math.sin, math.cos, math.sqrt, math.atan2, _turn
     rows_all = agg * scale if forward else agg[::-1] * scale
-    if agg.shape[0] >= COMPILED_MIN_BLOCKS if compiled is None else compiled:
+    if compiled is None:
+        compiled = agg.shape[0] >= COMPILED_MIN_BLOCKS and jit_available()
+    if compiled:
         from suspension_analysis.fusion.kernels import attitude_block_pass
 
         e_arr, b_arr = attitude_block_pass(np.ascontiguousarray(rows_all), np.asarray(e0, np.float64),

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from suspension_analysis._jit import available as jit_available
 from suspension_analysis.fusion.attitude import segment_sums
 from suspension_analysis.fusion.nav_model import (
     DIM_X,
@@ -41,7 +42,7 @@ COMPILED_MIN_EPOCHS = 10_000
 """Filter epochs from which :func:`filter_knots` and :func:`rts_smooth_adjoint` run compiled
 (:mod:`suspension_analysis.fusion.kernels`): they save ~25 us an epoch, and importing numba and
 loading the kernels costs ~0.25 s per process, so a short session (a few laps: ~2000 epochs) keeps
-the Python loops."""
+the Python loops (as does any session where numba is not installed)."""
 
 __all__ = [
     "FilterConfig",
@@ -365,7 +366,9 @@ def rts_smooth_adjoint(
     # C_k^T = P_{k+1|k}^{-1} F_{k+1} P_k  (P symmetric), batched.
     ct = p_inv @ (f[1:] @ p[:-1])
     c = np.swapaxes(ct, 1, 2)
-    xs, ps = _rts_recursion(x, p, x_prior, p_prior, c, ct, n >= COMPILED_MIN_EPOCHS if compiled is None else compiled)
+    if compiled is None:
+        compiled = n >= COMPILED_MIN_EPOCHS and jit_available()
+    xs, ps = _rts_recursion(x, p, x_prior, p_prior, c, ct, compiled)
     ps = 0.5 * (ps + np.swapaxes(ps, 1, 2))
     lam = np.einsum("kij,kj->ki", p_inv, xs[1:] - x_prior[1:])
     return xs, ps, np.asarray(lam, np.float64)
@@ -410,7 +413,7 @@ def filter_knots(
     :data:`COMPILED_MIN_EPOCHS` epochs, else :func:`filter_knots_python`, the same loop through
     ``apply_measurement``."""
     k = knot_t.size
-    if k < COMPILED_MIN_EPOCHS:
+    if k < COMPILED_MIN_EPOCHS or not jit_available():
         return filter_knots_python(x0, p0, phi, bu, q, knot_t, meas_knot, meas_kind_pos, meas_t, meas_z, meas_cov,
                                    config)
     from suspension_analysis.fusion.kernels import knot_filter

@@ -110,7 +110,8 @@ def _slow_cells(values: F64) -> npt.NDArray[np.uint8]:
 COMPILED_MIN_VALUES = 10_000_000
 """Tables of at least this many values (in all blocks) are formatted by the compiled kernels
 (:mod:`suspension_analysis.report.kernels`): importing numba and loading them costs ~0.25 s per
-process, what the kernels gain on ~5 M values (~48 ns a value), so a short session keeps numpy."""
+process, what the kernels gain on ~5 M values (~48 ns a value), so a short session keeps numpy (as
+does any table where numba is not installed)."""
 
 
 def format_rows(table: F64, compiled: bool = False) -> bytes:

@@ -21,6 +21,7 @@ import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from suspension_analysis import CORNER_SUFFIXES
+from suspension_analysis._jit import available as jit_available
 from suspension_analysis.chassis.ride_height import attitude_gradient_deg_per_g
 from suspension_analysis.io.contract import OUTPUT_TYPES
 from suspension_analysis.io.writer import (
@@ -66,7 +67,7 @@ def write_csv(path: Path, columns: dict[str, F64]) -> Path:
     if any(c.shape != (n,) for c in cols):
         raise ReportError("results table columns differ in length")
 
-    compiled = n * len(cols) >= COMPILED_MIN_VALUES
+    compiled = n * len(cols) >= COMPILED_MIN_VALUES and jit_available()
 
     def block(start: int) -> npt.NDArray[np.uint8]:
         # The (rows, columns) table is built one block at a time, never whole (an hour at 200 Hz with
