@@ -1,4 +1,4 @@
-"""The numba set-up shared by the compiled kernels (``fusion/kernels.py``, ``report/csvtext.py``).
+"""The numba set-up shared by the compiled kernels (``fusion/kernels.py``, ``report/kernels.py``).
 
 Kernels are compiled on first call and kept in numba's on-disk cache (``cache=True``), so only the
 first run after an install pays the compilation. numba's default cache sits next to the source file
