@@ -46,7 +46,9 @@ def _scaled(a: float, e: int) -> float:
 @kernel
 def _classify(v: F64, q: npt.NDArray[np.uint32], e: npt.NDArray[np.int8], kind: npt.NDArray[np.uint8]) -> int:
     """Kind of every value of ``v`` (flat) and, for :data:`FAST` ones, the 9 digits ``q`` and the decimal
-    exponent ``e`` (-4..8). Returns the count of :data:`SLOW` values (left to Python)."""
+    exponent ``e`` (-4..8). Returns the count of :data:`SLOW` values (left to Python). Compiled (with
+    :func:`_write`) because the numpy path needs ~30 whole-array passes per block: 5.9 CPU s for an
+    hour's results.csv against 2.0 s for the two kernels and the file."""
     slow = 0
     for i in range(v.size):
         x = v[i]
