@@ -316,6 +316,10 @@ def child(bag: Path) -> None:
 def part_growth(cache: Path, sizes: list[str]) -> None:
     print("\n## 2. Growth, 1 lap to 1 hour (IMU and potentiometers 200 Hz, GPS 10 Hz), "
           "one subprocess per size running make_report")
+    # The kernels compiled (or loaded) into this user's numba cache first: the growth runs are per-bag
+    # figures, the first-call compile is printed in part 1.
+    warm = simulated_bag(cache, "laps2", 2, None, 1000.0)
+    subprocess.run([sys.executable, __file__, "--first-runs-kernels", str(warm)], capture_output=True, check=True)
     rows = []
     for size in sizes:
         if size == "lap":
