@@ -8,10 +8,14 @@ Part 1, on the simulator's two-lap bag (IMU and potentiometers 200 Hz, GPS 10 Hz
   * the pipeline's stages (read, fusion, chassis, slip, the rest) timed apart in one extra run;
   * outputs (results.csv, summary.json, results bag: ``write_outputs``) and the page (``report_html``: the
     plotly.js figures built from the analysis and written as JSON);
+  * the compiled kernels' first-call compile time (numba, cold on-disk cache) and their load time from a
+    warm cache, each in a subprocess of its own, kept out of the figures above (a two-lap bag runs the
+    Python paths; the one-hour session in part 2 runs the kernels from the warm cache);
   targets: analysis <= 0.5 x plain, figures <= 3 s. ``--profile`` prints the hot spots (cProfile).
 Part 2, growth: 1 lap, 10, 30 and 60 minutes simulated at 200 Hz, each analysed end to end by
 ``make_report`` (bag_to_report without the CLI) in its own subprocess; wall time, its stage timings and
 peak RSS (``ru_maxrss``) of that process; target 60 min < 30 s and < 2 GB, linear growth.
+Every figure is printed with the machine's load average (``uptime``) when it was taken.
 
 Bags are simulated once into ``--cache`` (default /tmp/suspension_bench_cache) and reused.
 Usage: bench/bench_offline.py [--sizes lap,600,1800,3600] [--repeats 3] [--profile] [--bag PATH]
@@ -55,6 +59,12 @@ def machine() -> str:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
     return (f"{model or platform.processor()} ({platform.machine()}), {os.cpu_count()} cores, "
             f"Python {platform.python_version()}, numpy {np.__version__}, load average {load:.1f} at start")
+
+
+def load() -> str:
+    """The load averages (1, 5, 15 min) as ``uptime`` prints them."""
+    one, five, fifteen = os.getloadavg() if hasattr(os, "getloadavg") else (math.nan,) * 3
+    return f"load {one:.2f} {five:.2f} {fifteen:.2f}"
 
 
 def simulated_bag(cache: Path, name: str, laps: int, duration_s: float | None, fine_rate_hz: float) -> Path:
@@ -105,6 +115,41 @@ def analysis(bag: Path) -> Any:
 
     session = read_session(bag)
     return analyse_session(session, bag, *load_models(None, None))
+
+
+def first_runs(bag: Path, kernels: bool) -> None:
+    """Run in a subprocess: the analysis and outputs of ``bag`` twice, with the compiled kernels at any
+    session size (``kernels``) or as sized (a two-lap bag: none); prints one JSON line with the two wall
+    times (the first includes compiling the kernels, or loading them from numba's cache)."""
+    if kernels:
+        from suspension_analysis.fusion import attitude, kalman
+        from suspension_analysis.report import outputs
+
+        kalman.COMPILED_MIN_EPOCHS = attitude.COMPILED_MIN_BLOCKS = outputs.COMPILED_MIN_VALUES = 0
+    from suspension_analysis.report.outputs import write_outputs
+
+    times = []
+    for _ in range(2):
+        with tempfile.TemporaryDirectory() as tmp:
+            tick = time.perf_counter()
+            write_outputs(Path(tmp), analysis(bag))
+            times.append(time.perf_counter() - tick)
+    print(json.dumps({"first_s": times[0], "second_s": times[1]}))
+
+
+def compile_times(bag: Path) -> tuple[float, float, float]:
+    """(compile s, load s, first run without kernels s): :func:`first_runs` with the kernels in a process
+    with an empty numba cache directory (compiling them), then again with it filled (loading them), then
+    without kernels; compile = cold - warm first run, load = warm - no-kernel first run."""
+    runs = []
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for flag in ("--first-runs-kernels", "--first-runs-kernels", "--first-runs"):
+            proc = subprocess.run([sys.executable, __file__, flag, str(bag)], capture_output=True,
+                                  text=True, check=True, env=env)
+            runs.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    cold, warm, plain = (r["first_s"] for r in runs)
+    return cold - warm, warm - plain, plain
 
 
 def pipeline_stages(bag: Path) -> dict[str, float]:
@@ -161,6 +206,8 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
     from suspension_analysis.report.plots.base import Unavailable, plot_json
 
     size_mb = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
+    at_compile = load()
+    t_compile, t_load, t_plain = compile_times(bag)
     # Interleaved (plain, analysis) pairs: the machine's speed drifts between runs (plain alone ranged
     # 0.76-1.18 s in one afternoon), so each pair's ratio is taken at one moment and the median of the
     # pairs reported next to the ratio of the two bests.
@@ -198,7 +245,7 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
     per_fig.sort(reverse=True)
 
     print(f"\n## 1. Two-lap bag: {bag}\n   {n_msgs:,} messages ({n_imu:,} IMU samples, "
-          f"{n_imu / 200.0:.0f} s at 200 Hz), {size_mb:.1f} MB")
+          f"{n_imu / 200.0:.0f} s at 200 Hz), {size_mb:.1f} MB; {load()} after the runs")
     ratio = t_analysis / t_plain
     print(f"{'stage':<44}{'time [s]':>10}  target")
     print(f"{'plain rosbags deserialisation (no arrays)':<44}{t_plain:>10.3f}")
@@ -217,6 +264,10 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
           f"{'PASS' if t_figures <= 3.0 else 'MISS'}")
     print("   slowest figures (total = build + JSON): "
           + ", ".join(f"{k} {t:.2f} ({d:.2f} + {t - d:.2f})" for t, d, k in per_fig[:5]))
+    print(f"{'compiled kernels: first-call compile (cold)':<44}{t_compile:>10.3f}  ({at_compile}; first analysis + "
+          f"outputs of a fresh process with the kernels at any size: empty numba cache minus filled; loading "
+          f"them from the filled cache: +{t_load:.2f} s over the {t_plain:.2f} s without kernels, which this "
+          f"bag's size gets)")
     if profile:
         print("\n   hot spots of the analysis (cProfile, by own time):")
         print(hot_spots(lambda: analysis(bag)))
@@ -265,6 +316,10 @@ def child(bag: Path) -> None:
 def part_growth(cache: Path, sizes: list[str]) -> None:
     print("\n## 2. Growth, 1 lap to 1 hour (IMU and potentiometers 200 Hz, GPS 10 Hz), "
           "one subprocess per size running make_report")
+    # The kernels compiled (or loaded) into this user's numba cache first: the growth runs are per-bag
+    # figures, the first-call compile is printed in part 1.
+    warm = simulated_bag(cache, "laps2", 2, None, 1000.0)
+    subprocess.run([sys.executable, __file__, "--first-runs-kernels", str(warm)], capture_output=True, check=True)
     rows = []
     for size in sizes:
         if size == "lap":
@@ -272,6 +327,7 @@ def part_growth(cache: Path, sizes: list[str]) -> None:
         else:
             # a coarser internal truth grid (200 Hz) keeps the simulator itself within memory for an hour
             bag = simulated_bag(cache, f"dur{int(float(size))}", 2, float(size), 200.0)
+        at = load()
         proc = subprocess.run([sys.executable, __file__, "--child", str(bag)], capture_output=True, text=True,
                               check=False)
         if proc.returncode != 0:
@@ -279,9 +335,10 @@ def part_growth(cache: Path, sizes: list[str]) -> None:
             continue
         r = json.loads(proc.stdout.strip().splitlines()[-1])
         r["size"] = size
+        r["load"] = f"{at} before, {load()} after"
         rows.append(r)
         t = r["timings_s"]
-        print(f"  {size:>5}: {r['rows']:,} rows, total {r['total_s']:.1f} s, peak {r['peak_mb']:.0f} MB "
+        print(f"  {size:>5} ({r['load']}): {r['rows']:,} rows, total {r['total_s']:.1f} s, peak {r['peak_mb']:.0f} MB "
               f"(read {t.get('read', 0):.2f}, pipeline {t.get('pipeline', 0):.2f}, "
               f"figures {t.get('figures_and_page', 0):.2f}, outputs {t.get('outputs', 0):.2f}; CPU s "
               + ", ".join(f"{k} {v:.2f}" for k, v in r.get("cpu_s", {}).items()) + "); peak RSS after "
@@ -312,7 +369,8 @@ def part_growth(cache: Path, sizes: list[str]) -> None:
     big = rows[-1]
     if big["size"] == "3600":
         print(f"  one hour: {big['total_s']:.1f} s (target < 30 s: {'PASS' if big['total_s'] < 30 else 'MISS'}), "
-              f"peak {big['peak_mb']:.0f} MB (target < 2048 MB: {'PASS' if big['peak_mb'] < 2048 else 'MISS'})")
+              f"peak {big['peak_mb']:.0f} MB (target < 2048 MB: {'PASS' if big['peak_mb'] < 2048 else 'MISS'}); "
+              f"{big['cpu_s']['all']:.1f} CPU s; {big['load']}")
 
 
 def main() -> int:
@@ -325,14 +383,22 @@ def main() -> int:
     parser.add_argument("--profile", action="store_true", help="print cProfile hot spots of part 1")
     parser.add_argument("--skip-two-lap", action="store_true")
     parser.add_argument("--child", type=Path, default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--first-runs", type=Path, default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--first-runs-kernels", type=Path, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child is not None:
         child(args.child)
         return 0
+    if args.first_runs is not None or args.first_runs_kernels is not None:
+        import warnings
+
+        warnings.simplefilter("ignore")
+        first_runs(args.first_runs or args.first_runs_kernels, args.first_runs is None)
+        return 0
     import warnings
 
     warnings.simplefilter("ignore")
-    print(f"machine: {machine()}")
+    print(f"machine: {machine()}; {load()}")
     args.cache.mkdir(parents=True, exist_ok=True)
     if not args.skip_two_lap:
         bag = args.bag or simulated_bag(args.cache, "laps2", 2, None, 1000.0)

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from suspension_analysis._jit import available as jit_available
 from suspension_analysis.fusion.errors import FusionError
 
 FloatArray = NDArray[np.float64]
@@ -507,6 +508,13 @@ class AttitudeEstimate:
 _J_BIAS = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # m(b) = m(0) + V J b
 
 
+COMPILED_MIN_BLOCKS = 20_000
+"""Blocks (per pass) from which :func:`_block_pass` runs compiled
+(:func:`suspension_analysis.fusion.kernels.attitude_block_pass`): ~2.6 us of Python floats a block
+against ~0.1 us compiled, and importing numba and loading the kernel costs ~0.25 s per process, so a
+short session (a few laps: ~4000 blocks) keeps the Python loop (as does any session where numba is not
+installed)."""
+
 _G_COLS = np.r_[0:21, 46:64]  # aggregate columns weighted by the gravity weight (the rest are fixed)
 
 
@@ -616,14 +624,21 @@ def _block_aggregates(c: AttitudeConfig, ref: _BlockReferences, b_prev: FloatArr
 
 
 def _block_pass(
-    c: AttitudeConfig, e0: FloatArray, b0: FloatArray, agg: FloatArray, forward: bool
+    c: AttitudeConfig,
+    e0: FloatArray,
+    b0: FloatArray,
+    agg: FloatArray,
+    forward: bool,
+    compiled: bool | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Run the error-state filter over the blocks (forward, or backward from the last block).
 
     Returns E (B+1, 4) xyzw and b (B+1, 3) at the block edges (edge 0 = first sample). Backward in
     time the body turns by -omega and the bias enters with the opposite sign (``sigma``), the
     corrections keep theirs (they pull towards the references either way).
-    Plain Python floats in one loop, as :func:`_complementary_steps`, for the same reason.
+    ``compiled``: the loop compiled (:func:`suspension_analysis.fusion.kernels.attitude_block_pass`),
+    else in plain Python floats, as :func:`_complementary_steps` (the reference the kernel is tested
+    against); None: compiled from :data:`COMPILED_MIN_BLOCKS` blocks.
     """
     sigma = 1.0 if forward else -1.0
     # The gains and the direction sign folded into the aggregate columns once (vectorised), so that
@@ -642,6 +657,14 @@ def _block_pass(
     lim = c.max_gyro_bias_radps
     sin, cos, sqrt, atan2, turn = math.sin, math.cos, math.sqrt, math.atan2, _turn
     rows_all = agg * scale if forward else agg[::-1] * scale
+    if compiled is None:
+        compiled = agg.shape[0] >= COMPILED_MIN_BLOCKS and jit_available()
+    if compiled:
+        from suspension_analysis.fusion.kernels import attitude_block_pass
+
+        e_arr, b_arr = attitude_block_pass(np.ascontiguousarray(rows_all), np.asarray(e0, np.float64),
+                                           np.asarray(b0, np.float64), float(ky_rest), float(lim))
+        return (e_arr, b_arr) if forward else (e_arr[::-1].copy(), b_arr[::-1].copy())
     x, y, z, w = (float(a) for a in e0)
     bx, by, bz = (float(a) for a in b0)
     # No container objects outlive their chunk: the results are flat lists of floats (untracked by the

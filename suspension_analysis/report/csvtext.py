@@ -6,7 +6,8 @@ operations: 9 significant digits by integer arithmetic, the characters of every 
 fixed-width 24-byte cell (six uint32 words, each looked up in a table of every case of its digits,
 exponent and trailing zeros), then the padding dropped with one ``np.compress``. No library formats
 numbers in bulk this way (numpy's ``astype(str)`` gives shortest round-trip digits and is slower than
-``savetxt``), hence this module.
+``savetxt``), hence this module. Long tables go to compiled kernels instead (one pass per value,
+:mod:`suspension_analysis.report.kernels`, the same bytes; :data:`COMPILED_MIN_VALUES`).
 
 Text semantics (identical to ``"%.9g" % value``, which the readers of ``results.csv`` expect):
 9 significant digits, trailing zeros and a trailing point dropped, plain notation for decimal
@@ -106,17 +107,34 @@ def _slow_cells(values: F64) -> npt.NDArray[np.uint8]:
     return np.frombuffer(text, U8).reshape(-1, CELL - 1)
 
 
-def format_rows(table: F64) -> bytes:
+COMPILED_MIN_VALUES = 10_000_000
+"""Tables of at least this many values (in all blocks) are formatted by the compiled kernels
+(:mod:`suspension_analysis.report.kernels`): importing numba and loading them costs ~0.25 s per
+process, what the kernels gain on ~5 M values (~48 ns a value), so a short session keeps numpy (as
+does any table where numba is not installed)."""
+
+
+def format_rows(table: F64, compiled: bool = False) -> bytes:
     """CSV text of ``table`` (``(rows, columns)`` float64): ``%.9g`` values, ``,`` between, ``\\n`` after.
 
     Memory is about 60 bytes per value of the block (call it on row blocks of a large table).
+    ``compiled``: by the kernels of :mod:`suspension_analysis.report.kernels` (the same bytes).
     """
+    return format_rows_buffer(table, compiled).tobytes()
+
+
+def format_rows_buffer(table: F64, compiled: bool = False) -> npt.NDArray[np.uint8]:
+    """:func:`format_rows` as a uint8 array (written to a file as it is, without a copy into ``bytes``)."""
     table = np.ascontiguousarray(table, np.float64)
     if table.ndim != 2:
         raise ValueError(f"format_rows needs a (rows, columns) table, got shape {table.shape}")
     rows, cols = table.shape
     if rows == 0 or cols == 0:
-        return b"\n" * rows
+        return np.full(rows, 10, U8)
+    if compiled:
+        from suspension_analysis.report.kernels import format_rows_compiled
+
+        return format_rows_compiled(table)  # type: ignore[no-any-return]
     v = table.ravel()
     n = v.size
     a = np.abs(v)
@@ -131,6 +149,10 @@ def format_rows(table: F64) -> bytes:
             fix = wrong & in_range
             if fix.any():
                 e[fix] += step
+                # stepped beyond the table (|x| just below 1e10 or 1e-5): exponential notation, Python's
+                off = fix & ((e < _E_MIN) | (e > _E_MAX))
+                in_range &= ~off
+                fix &= ~off
                 mf[fix] = _scaled(a[fix], e[fix])
                 m[fix] = np.rint(mf[fix])
         half = np.abs(mf - m) == 0.5  # a tie of the float product: printf rounds the exact value
@@ -177,4 +199,4 @@ def format_rows(table: F64) -> bytes:
         text[other[~nan], :_DELIM] = _slow_cells(values[~nan])
     flat = text.ravel()
     # np.compress is ~5x faster than boolean indexing on this irregular mask.
-    return np.compress(flat != 0, flat).tobytes()
+    return np.compress(flat != 0, flat)

@@ -21,6 +21,7 @@ import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from suspension_analysis import CORNER_SUFFIXES
+from suspension_analysis._jit import available as jit_available
 from suspension_analysis.chassis.ride_height import attitude_gradient_deg_per_g
 from suspension_analysis.io.contract import OUTPUT_TYPES
 from suspension_analysis.io.writer import (
@@ -32,7 +33,7 @@ from suspension_analysis.io.writer import (
 )
 from suspension_analysis.pipeline import RESULTS_COLUMNS
 from suspension_analysis.report.analysis import SessionAnalysis, ride_height_warnings
-from suspension_analysis.report.csvtext import format_rows
+from suspension_analysis.report.csvtext import COMPILED_MIN_VALUES, format_rows_buffer
 from suspension_analysis.report.errors import ReportError
 
 F64 = npt.NDArray[np.float64]
@@ -47,14 +48,15 @@ CSV_CHUNK_ROWS = 1_000
 """Rows of ``results.csv`` formatted per block (about 6 MB of working memory per block and thread)."""
 
 CSV_THREADS = 2
-"""Threads formatting ``results.csv`` blocks (numpy releases the GIL inside its array operations)."""
+"""Threads formatting ``results.csv`` blocks (numpy and the compiled formatter release the GIL)."""
 
 
 def write_csv(path: Path, columns: dict[str, F64]) -> Path:
     """``results.csv``: one row per IMU sample; the contract columns first (in order), then the extras.
 
     Numbers are written with 9 significant digits (``%.9g``: 1 ns at 1 s, 1 um at 1 km), NaN as ``nan``
-    (:func:`suspension_analysis.report.csvtext.format_rows`, the same text as ``np.savetxt`` gave).
+    (:func:`suspension_analysis.report.csvtext.format_rows`, the same text as ``np.savetxt``; compiled
+    for long tables).
     """
     missing = [c for c in RESULTS_COLUMNS if c not in columns]
     if missing:
@@ -65,23 +67,25 @@ def write_csv(path: Path, columns: dict[str, F64]) -> Path:
     if any(c.shape != (n,) for c in cols):
         raise ReportError("results table columns differ in length")
 
-    def block(start: int) -> bytes:
+    compiled = n * len(cols) >= COMPILED_MIN_VALUES and jit_available()
+
+    def block(start: int) -> npt.NDArray[np.uint8]:
         # The (rows, columns) table is built one block at a time, never whole (an hour at 200 Hz with
         # ~100 columns would be ~0.6 GB of float64 and its text ~0.8 GB).
-        return format_rows(np.column_stack([c[start : start + CSV_CHUNK_ROWS] for c in cols]))
+        return format_rows_buffer(np.column_stack([c[start : start + CSV_CHUNK_ROWS] for c in cols]), compiled)
 
     starts = range(0, n, CSV_CHUNK_ROWS)
     try:
         with open(path, "wb") as fh, ThreadPoolExecutor(CSV_THREADS) as pool:
             fh.write((",".join(names) + "\n").encode("utf-8"))
             # A bounded window of blocks in flight, written in order as they complete.
-            window: deque[Future[bytes]] = deque()
+            window: deque[Future[npt.NDArray[np.uint8]]] = deque()
             for start in starts:  # one iteration per block of rows, not per sample
                 window.append(pool.submit(block, start))
                 if len(window) > 2 * CSV_THREADS:
-                    fh.write(window.popleft().result())
+                    fh.write(window.popleft().result().data)
             while window:
-                fh.write(window.popleft().result())
+                fh.write(window.popleft().result().data)
     except OSError as exc:
         raise ReportError(f"{path}: cannot write ({exc.strerror or exc})") from None
     return path
