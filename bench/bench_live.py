@@ -240,6 +240,7 @@ class RunResult:
     odom_latency_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
     steady_latency_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
     main_cpu_pct: dict[str, float] = field(default_factory=dict)
+    others_cpu_pct: dict[str, float] = field(default_factory=dict)
 
     @property
     def lost(self) -> int:
@@ -290,9 +291,12 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
         cpu0 = {name: cpu_s(p.pid) for name, p in procs.items()}
         main0 = {name: cpu_main_s(p.pid) for name, p in procs.items()}
         t0 = time.monotonic()
+        probe0 = time.process_time()
         replay = start("bag_replay", {"bag": str(bag), "rate": rate, "wait_for_subscribers": 1})
         next_sample = t0
+        replay_cpu = 0.0
         while replay.poll() is None:
+            replay_cpu = max(replay_cpu, cpu_s(replay.pid))  # NaN once it has exited: the last value stays
             if sample_every_s > 0 and time.monotonic() >= next_sample:
                 for name, p in procs.items():
                     rss[name].append(rss_mb(p.pid))
@@ -310,6 +314,7 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
                 last, quiet_since = n, time.monotonic()
             time.sleep(0.1)
         wall = time.monotonic() - t0
+        probe_cpu = time.process_time() - probe0
         cpu1 = {name: cpu_s(p.pid) for name, p in procs.items()}
         main1 = {name: cpu_main_s(p.pid) for name, p in procs.items()}
         time.sleep(1.2)  # one more diagnostics period
@@ -322,6 +327,7 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
     replay_wall = wall - 1.5
     cpu = {name: 100.0 * (cpu1[name] - cpu0[name]) / replay_wall for name in procs}
     main = {name: 100.0 * (main1[name] - main0[name]) / replay_wall for name in procs}
+    others = {"bag_replay": 100.0 * replay_cpu / replay_wall, "probe": 100.0 * probe_cpu / wall}
     stamps = np.array(sorted(s for s in probe.slip if s in probe.imu), np.int64)
     lat = np.array([(probe.slip[s] - probe.imu[s]) * 1e-6 for s in stamps.tolist()])
     drift: list[float] = []
@@ -336,7 +342,7 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
     # from the first odometry on: the samples before it wait (max_wait_s) for a fusion that has no fix yet
     steady = lat[stamps >= first] if stamps.size else lat
     return RunResult(rate, imu_in_bag, len(probe.imu), len(probe.slip), lat, cpu, rss, replay_wall,
-                     dict(probe.diag), drift, lost, len(probe.odom), od_lat, steady, main)
+                     dict(probe.diag), drift, lost, len(probe.odom), od_lat, steady, main, others)
 
 
 @dataclass
@@ -452,6 +458,9 @@ def report(r: RunResult, head: str) -> None:
           f"{sl.max() if sl.size else float('nan'):.1f} over {sl.size:,} samples")
     print("  CPU, % of one core: " + ", ".join(f"{n} {v:.0f} ({'PASS' if v < 30 else 'MISS'})"
                                              for n, v in r.cpu_pct.items()))
+    print("  CPU of the rest of the bench, % of one core (not a target): "
+          + ", ".join(f"{n} {v:.0f}" for n, v in r.others_cpu_pct.items())
+          + " (the replay with its start-up, to its last message; the probe: this process, 3 subscriptions at the IMU rate)")
     per = {n: 1e4 * v * r.wall_s / max(r.imu_in_bag, 1) for n, v in r.cpu_pct.items()}
     main = {n: 1e4 * v * r.wall_s / max(r.imu_in_bag, 1) for n, v in r.main_cpu_pct.items()}
     print("  CPU per IMU sample (all of a node's input topics), us, whole process (main thread: Python executor,"
@@ -515,7 +524,9 @@ def main() -> int:
             ok = s.lost == 0 and not s.drift_ms() > 100.0
             print(f"{rate:>6g}{1000 * rate:>8.0f}{s.lost:>8,}{pct(s.latency_ms, 50):>9.1f}"
                   f"{pct(s.latency_ms, 99):>9.1f}{s.drift_ms():>+10.1f}  "
-                  + " / ".join(f"{v:.0f}" for v in s.cpu_pct.values()) + ("" if ok else "  <- behind"), flush=True)
+                  + " / ".join(f"{v:.0f}" for v in s.cpu_pct.values())
+                  + f"  (replay {s.others_cpu_pct['bag_replay']:.0f}, probe {s.others_cpu_pct['probe']:.0f};"
+                  f" load {os.getloadavg()[0]:.1f})" + ("" if ok else "  <- behind"), flush=True)
             if not ok and behind is None:
                 behind = rate
         print(f"  the graph falls behind at {behind:g}x ({1000 * behind:.0f} IMU msg/s)" if behind else

@@ -12,11 +12,9 @@ slip_inversion:
     min_batch_interval_s: 0.05 # s, least time between two backlog inversion calls of the worker (tail of a session)
     batch_min_samples: 32     # -, a backlog of at least this many pairs is inverted in one vectorised call
                               #    instead of per sample by the tracker (measured break-even)
-    sync_tolerance_s: 0.02    # s, largest stamp difference between corner loads and their odometry / chassis state
-    max_wait_s: 1.0           # s (wall time), corner loads wait at most this long for their odometry / chassis state
-    stream_timeout_s: 0.5     # s (wall time), odometry / chassis state silent this long: loads stop waiting for it
+    stream_timeout_s: 0.5     # s (wall time), steering angle silent this long: understeer_angle_rad is NaN
     buffer_length: 2000       # messages kept per input topic (bounded buffers)
     qos_depth: 1000           # -, queue depth of the reliable data topics
-    camber_roll_factor: 1.0   # -, change of ISO camber per rad of body roll relative to the road, from /chassis/state (1 = wheels lean with the body)
+    camber_roll_factor: 1.0   # -, change of ISO camber per rad of body roll relative to the road (the corner loads' roll_road_rad; 1 = wheels lean with the body)
     min_speed_mps: 2.0        # m/s, below this wheel speed the slip is undefined (NaN)
     steer_type: Float64       # -, message type of the optional steering angle /vehicle/steering_angle: Float64 (std_msgs) or JointState (sensor_msgs; the vehicle file's steering.joint_name, else position[0])

@@ -43,9 +43,9 @@ from suspension_analysis.topics import OUTPUT_TOPICS, ROLE_TOPICS, VEL_TWIST_TYP
 PROG = "trackside"
 GRAPH_NODES = ("imu_gps_fusion", "load_estimator", "slip_inversion")
 """The analysis nodes, in start order (each has ``config/<name>.yaml``)."""
-OUTPUT_GRAPH_READERS = {"/fusion/odometry": 2, "/chassis/corner_loads": 1, "/chassis/state": 1}
-"""How many of the analysis nodes subscribe to an output topic (load_estimator and slip_inversion read
-the odometry, slip_inversion the corner loads and the chassis state)."""
+OUTPUT_GRAPH_READERS = {"/fusion/odometry": 1, "/chassis/corner_loads": 1}
+"""How many of the analysis nodes subscribe to an output topic (load_estimator reads the odometry,
+slip_inversion the corner loads; /chassis/state is for the recorder and the live view)."""
 READY_TIMEOUT_S = 20.0
 """How long the replay waits for the recorder and the live view to match every output (s)."""
 VEHICLE_NODES = GRAPH_NODES

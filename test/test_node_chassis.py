@@ -132,11 +132,12 @@ def test_nodes_over_loopback(iso_node: Any, shared_data: Callable[..., Path]) ->
         # the writer's next heartbeat, seconds later, after the node has gone on without them (an IMU
         # sample does not wait for a travel stream not seen yet). So wait until both ends of every
         # link have matched: our writers' counts, the nodes' reader counts from their diagnostics, and
-        # the nodes' writers to each other. /fusion/odometry feeds both nodes.
+        # the nodes' writers to each other. /fusion/odometry feeds the load estimator; slip_inversion
+        # takes only the corner loads (they carry the matched twist and the road roll).
         return (
             pubs["imu"].get_subscription_count() >= 1
             and pubs["travel"].get_subscription_count() >= 1
-            and pubs["odom"].get_subscription_count() >= 2
+            and pubs["odom"].get_subscription_count() >= 1
             and all(s.get_publisher_count() >= 1 for s in subs)
             and matched(
                 "load_estimator",
@@ -150,7 +151,7 @@ def test_nodes_over_loopback(iso_node: Any, shared_data: Callable[..., Path]) ->
             )
             and matched(
                 "slip_inversion",
-                {"loads_publishers": 1, "odom_publishers": 1, "state_publishers": 1, "slip_subscribers": 1},
+                {"loads_publishers": 1, "slip_subscribers": 1},
             )
         )
 
@@ -213,7 +214,10 @@ def test_nodes_over_loopback(iso_node: Any, shared_data: Callable[..., Path]) ->
     ):
         assert np.all(np.isfinite(getattr(last, field))), field
     assert sum(last.fy_n) == pytest.approx(veh.mass.total_kg * 40.0**2 / 120.0, rel=0.01)
+    assert list(last.velocity_mps) == pytest.approx([40.0, 0.0, 0.0])  # the odometry's twist
+    assert list(last.angular_velocity_radps) == pytest.approx([0.0, 0.0, 40.0 / 120.0])
     st = got["state"][-1]
+    assert last.header.stamp == st.header.stamp and last.roll_road_rad == st.roll_rad
     assert st.speed_mps == pytest.approx(40.0) and st.ay_mps2 == pytest.approx(40.0**2 / 120.0, rel=1e-3)
     assert np.all(np.isfinite(st.ride_height_m)) and st.ride_height_m[0] > st.ride_height_m[1]
     assert st.roll_rad > 0  # left turn: the body rolls onto its right side (roll positive, REP-103)

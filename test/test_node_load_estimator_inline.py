@@ -39,6 +39,7 @@ def _messages(n: int) -> tuple[list[tuple[bytes, bytes, bytes]], dict[str, np.nd
     f = np.where(still[:, None], [0.0, 0.0, G], rng.normal([0.0, 5.0, G], [3.0, 3.0, 1.0], (n, 3)))
     q = Rotation.from_euler("ZYX", rng.normal(0.0, [1.0, 0.05, 0.05], (n, 3))).as_quat()
     v = np.where(still[:, None], 0.0, [30.0, 0.5, 0.0])
+    r = np.where(still[:, None], 0.0, rng.normal(0.0, 0.2, (n, 3)))  # the fusion's body rates
     x = 0.03 + np.where(still[:, None], 0.0, rng.normal(0.0, 0.005, (n, 4)))
     ns = T0 + np.arange(n) * 1_000_000
     out = []
@@ -51,8 +52,9 @@ def _messages(n: int) -> tuple[list[tuple[bytes, bytes, bytes]], dict[str, np.nd
         o = od.pose.pose.orientation
         o.x, o.y, o.z, o.w = q[i].tolist()
         od.twist.twist.linear.x, od.twist.twist.linear.y, od.twist.twist.linear.z = v[i].tolist()
+        od.twist.twist.angular.x, od.twist.twist.angular.y, od.twist.twist.angular.z = r[i].tolist()
         out.append((serialize_message(imu), serialize_message(js), serialize_message(od)))
-    return out, {"t": (ns - T0) * 1e-9, "w": w, "f": f, "q": q, "v": v, "x": x}
+    return out, {"t": (ns - T0) * 1e-9, "w": w, "f": f, "q": q, "v": v, "r": r, "x": x}
 
 
 def test_each_set_is_published_in_its_callback_and_equals_the_vectorised_model(node: Any) -> None:
@@ -99,6 +101,38 @@ def test_each_set_is_published_in_its_callback_and_equals_the_vectorised_model(n
         roll, pitch = want.roll_road_rad[0], want.pitch_road_rad[0]
         assert np.isfinite(roll) and np.isfinite(pitch)
         np.testing.assert_allclose([cs.roll_rad, cs.pitch_rad], [roll, pitch], rtol=1e-9, atol=1e-9)
+        # what slip_inversion needs rides along: the matched odometry's twist and the state's road roll
+        np.testing.assert_array_equal(cl.velocity_mps, d["v"][i])
+        np.testing.assert_array_equal(cl.angular_velocity_radps, d["r"][i])
+        assert cl.roll_road_rad == cs.roll_rad
         pot_seen += int(np.all(np.isfinite(cl.fz_potentiometer_n)))
     assert pot_seen > 100  # calibrated during the standstill: the potentiometer path ran
     assert node.counts["published"] == n and node.counts["no_odometry"] == node.counts["no_travel"] == 0
+
+
+def test_corner_loads_without_a_matched_odometry_carry_nan_motion(node: Any) -> None:
+    """An IMU sample whose nearest odometry is beyond sync_tolerance_s: the model runs on the last
+    odometry, but the corner loads say that none was matched (NaN velocity and rates; the road roll is
+    the model's), so that slip_inversion leaves that sample's slip undefined as it does without odometry."""
+    from rclpy.serialization import deserialize_message
+    from suspension_analysis_msgs.msg import CornerLoads
+
+    loads: list[bytes] = []
+    node.pub_loads.publish = loads.append
+    node.pub_state.publish = lambda raw: None
+    node.batch_worker.shutdown()
+    msgs, d = _messages(3)
+    imu, js, od = msgs[0]
+    node.on_imu_raw(imu)
+    node.on_travel_raw(js)
+    node.on_odom_raw(od)
+    late = msgs[2][2]  # the odometry of 2 ms later: within the tolerance of sample 1 ...
+    node.tol_ns = 500_000  # ... unless the tolerance is 0.5 ms
+    node.on_imu_raw(msgs[1][0])
+    node.on_travel_raw(msgs[1][1])
+    node.on_odom_raw(late)
+    assert len(loads) == 2 and node.counts["no_odometry"] == 1
+    first, second = (deserialize_message(b, CornerLoads) for b in loads)
+    np.testing.assert_array_equal(first.velocity_mps, d["v"][0])
+    assert np.isnan(second.velocity_mps).all() and np.isnan(second.angular_velocity_radps).all()
+    assert np.isfinite(second.roll_road_rad) and np.isfinite(second.fz_n).all()

@@ -1,7 +1,9 @@
-"""slip_inversion in this process (callbacks called directly, nothing spun): the per-sample tracker path
-against the vectorised batch path, the backlog path, the published bytes, the camber from the chassis
-state's road-relative roll (not the odometry's world roll), and the plain-float helpers against the
-numpy functions they replace."""
+"""slip_inversion in this process (callbacks called directly, nothing spun), fed only /chassis/corner_loads
+(the forces with the matched odometry's twist and the road-relative roll in the same message): the
+per-sample tracker path against the vectorised batch path, the backlog path, the published bytes against
+the offline inversion at the odometry's contact speeds and the road-relative camber (not the odometry's
+world roll), the samples without odometry or road roll, and the plain-float helpers against the numpy
+functions they replace."""
 
 from __future__ import annotations
 
@@ -41,13 +43,16 @@ def _roll_road(n: int) -> np.ndarray:
     return 0.02 * np.sin(2 * np.pi * np.arange(n) * 1e-3)
 
 
-def _messages(n: int, seed: int = 3) -> tuple[list[bytes], list[bytes], list[bytes]]:
-    """Serialised odometry, corner loads and chassis states of a 1 kHz sequence: smooth forces with noise,
-    body roll on a banked road, pitch and yaw rate; a wheel lift and a saturated target on the way."""
+def _messages(n: int, seed: int = 3) -> tuple[list[bytes], list[bytes]]:
+    """Serialised odometry and corner loads of a 1 kHz sequence: smooth forces with noise, body roll on a
+    banked road, pitch and yaw rate; a wheel lift and a saturated target on the way. Each corner-loads
+    message carries the twist of the odometry of its stamp and the road-relative roll, as the load
+    estimator publishes them; the odometry is for the independent reference (its world roll holds the
+    bank)."""
     from nav_msgs.msg import Odometry
     from rclpy.serialization import serialize_message
     from scipy.spatial.transform import Rotation
-    from suspension_analysis_msgs.msg import ChassisState, CornerLoads
+    from suspension_analysis_msgs.msg import CornerLoads
 
     rng = np.random.default_rng(seed)
     t = np.arange(n) * 1e-3
@@ -59,7 +64,7 @@ def _messages(n: int, seed: int = 3) -> tuple[list[bytes], list[bytes], list[byt
     fx[200:203, 0] = 5e4  # beyond the envelope
     roll = _roll_road(n)
     quat = Rotation.from_euler("ZYX", np.stack([0.3 * t, 0.01 * t, BANK + roll], 1)).as_quat()
-    odom, loads, states = [], [], []
+    odom, loads = [], []
     for i in range(n):
         ns = 2_000_000_000 + i * 1_000_000
         od = Odometry()
@@ -77,13 +82,13 @@ def _messages(n: int, seed: int = 3) -> tuple[list[bytes], list[bytes], list[byt
         cl.fz_model_n, cl.fz_potentiometer_n = fz[i].tolist(), fz[i].tolist()
         if i == 150:
             cl.fx_std_n = [math.nan, 40.0, 40.0, 40.0]  # NaN std: 1e3 N as the batch path
-        st = ChassisState()
-        st.header.stamp, st.header.frame_id = od.header.stamp, "base_link"
-        st.roll_rad, st.pitch_rad, st.heave_m = float(roll[i]), 0.003, -0.01
+        lin, ang = od.twist.twist.linear, od.twist.twist.angular
+        cl.velocity_mps = [lin.x, lin.y, lin.z]
+        cl.angular_velocity_radps = [ang.x, ang.y, ang.z]
+        cl.roll_road_rad = float(roll[i])
         odom.append(serialize_message(od))
         loads.append(serialize_message(cl))
-        states.append(serialize_message(st))
-    return odom, loads, states
+    return odom, loads
 
 
 def _node(batch_min: int) -> tuple[Any, list[bytes]]:
@@ -125,31 +130,27 @@ def _same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:
 
 
 @pytest.fixture(scope="module")
-def batch_reference(ros: None) -> tuple[list[bytes], list[bytes], list[bytes], dict[str, np.ndarray]]:
+def batch_reference(ros: None) -> tuple[list[bytes], list[bytes], dict[str, np.ndarray]]:
     """The messages and what the vectorised inversion (the per-sample tracker's reference) publishes for them."""
-    odom, loads, states = _messages(N)
+    odom, loads = _messages(N)
     node, sent = _node(batch_min=1)
     try:
-        for o, c, st in zip(odom, loads, states, strict=True):
-            node.on_odom_raw(o)
+        for c in loads:
             node.on_loads_raw(c)
-            node.on_state_raw(st)
         assert node.tracker.counts["tracked"] == 0
-        assert node.counts["no_chassis_state"] == 1  # the first loads: no chassis state seen yet
+        assert node.counts["no_road_roll"] == node.counts["no_odometry"] == 0
     finally:
         node.destroy_node()
-    return odom, loads, states, _decode(sent)
+    return odom, loads, _decode(sent)
 
 
 def test_per_sample_path_equals_the_batch_path(batch_reference: Any) -> None:
-    odom, loads, states, ref = batch_reference
+    _, loads, ref = batch_reference
     node, sent = _node(batch_min=32)
     try:
-        for o, c, st in zip(odom, loads, states, strict=True):
-            node.on_odom_raw(o)
+        for k, c in enumerate(loads):
             node.on_loads_raw(c)
-            node.on_state_raw(st)
-            assert len(sent) == node.counts["published"]  # published in the callback that completed the set
+            assert len(sent) == node.counts["published"] == k + 1  # published in its own callback
         assert node.counts["published"] == N and node.counts["worker_errors"] == 0
         c = node.tracker.counts
         assert c["tracked"] > 0.9 * 4 * N and c["undefined"] == 5  # the wheel lift
@@ -162,34 +163,26 @@ def test_per_sample_path_equals_the_batch_path(batch_reference: Any) -> None:
 
 
 def test_backlog_goes_through_the_batch_path(batch_reference: Any) -> None:
-    """Loads whose odometry is late wait; the odometry that completes many of them at once sends them
-    through one vectorised call, and the tracker carries on from its last row."""
-    odom, loads, states, ref = batch_reference
+    """Loads that arrive while an inversion runs (here: the round held) wait in the buffer; the next round
+    takes them together through one vectorised call, and the tracker carries on from its last row."""
+    _, loads, ref = batch_reference
     node, sent = _node(batch_min=32)
     try:
         for i in range(50):
-            node.on_odom_raw(odom[i])
             node.on_loads_raw(loads[i])
-            node.on_state_raw(states[i])
-        for i in range(50, 90):
-            node.on_loads_raw(loads[i])  # the fusion is late: these wait for their odometry
-            node.on_state_raw(states[i])
+        with node._round:  # the worker is inverting: the callbacks only buffer
+            for i in range(50, 90):
+                node.on_loads_raw(loads[i])
         assert len(sent) == 50 and len(node.loads.stamps) == 40
         tracked = node.tracker.counts["tracked"]
-        node.on_odom_raw(odom[89])  # completes all 40 (an odometry at or after each stamp)
+        node.process()  # the worker's next round
         assert len(sent) == 90 and node.tracker.counts["tracked"] == tracked  # the batch path
         for i in range(90, 99):
-            node.on_odom_raw(odom[i])
             node.on_loads_raw(loads[i])
-            node.on_state_raw(states[i])
         assert node.tracker.counts["tracked"] == tracked + 4 * 9  # warm-started from the batch's last row
     finally:
         node.destroy_node()
-    got = _decode(sent)
-    # the waiting loads were matched to the nearest odometry within the tolerance: the one at 89 ms for
-    # all of them, so compare only the samples whose odometry is their own
-    own = np.r_[0:50, 89:99]
-    _same({k: v[own] for k, v in got.items()}, {k: v[own] for k, v in ref.items()})
+    _same(_decode(sent), {k: v[:99] for k, v in ref.items()})
 
 
 def test_bad_loads_message_is_counted(ros: None) -> None:
@@ -197,19 +190,27 @@ def test_bad_loads_message_is_counted(ros: None) -> None:
 
     node, sent = _node(batch_min=32)
     try:
+        from rclpy.serialization import serialize_message
+
         node.on_loads_raw(b"\x00\x01\x00\x00" + b"\x00" * 20)
         msg = CornerLoads()
         msg.header.stamp.sec = 5
-        node.on_loads(msg)  # the deserialised variant: a valid, all-zero message is buffered
-        assert node.counts["loads_bad"] == 1 and len(node.loads.stamps) == 1 and not sent
+        raw = serialize_message(msg)
+        node.on_loads_raw(raw[:-8])  # without the road roll (a layout without the motion fields)
+        assert node.counts["loads_bad"] == 2 and not sent
+        with node._round:
+            node.on_loads(msg)  # the deserialised variant: a valid, all-zero message is buffered
+        assert node.counts["loads_bad"] == 2 and len(node.loads.stamps) == 1 and not sent
     finally:
         node.destroy_node()
 
 
 def test_camber_is_the_road_roll_of_the_chassis_state(batch_reference: Any) -> None:
-    """What the node publishes is the offline inversion at the offline camber and contact speed: static
-    camber plus the chassis state's roll relative to the road (not the odometry's roll, which holds the
-    road's bank too) and ``(v + omega x r)_x``, both from the vehicle file, computed here independently."""
+    """What the node publishes, fed only the corner loads, is the offline inversion at the offline camber
+    and contact speed of the odometry and chassis state the load estimator matched to each stamp: static
+    camber plus the roll relative to the road (not the odometry's roll, which holds the road's bank too)
+    and ``(v + omega x r)_x`` of the odometry's twist, both from the vehicle file, computed here
+    independently."""
     from rclpy.serialization import deserialize_message
     from suspension_analysis_msgs.msg import CornerLoads
 
@@ -218,7 +219,7 @@ def test_camber_is_the_road_roll_of_the_chassis_state(batch_reference: Any) -> N
     from suspension_analysis.nodes import cdr
     from suspension_analysis.tyre.model import load_tir
 
-    odom, loads, _, ref = batch_reference
+    odom, loads, ref = batch_reference
     veh = load_vehicle()
     tyre = load_tir(veh.tyres.tir_files[0])
     assert veh.tyres.tir_files[1] == veh.tyres.tir_files[0]
@@ -229,7 +230,6 @@ def test_camber_is_the_road_roll_of_the_chassis_state(batch_reference: Any) -> N
     vx = tw[:, [0]] + tw[:, [4]] * c[:, 2] - tw[:, [5]] * c[:, 1]  # v_x + w_y r_z - w_z r_y
     static = np.array([-1.0, 1.0, -1.0, 1.0]) * veh.suspension.static_camber_rad
     roll = _roll_road(N)
-    roll[0] = 0.0  # the first loads went out before the first chassis state: static camber
 
     def expected(gamma: np.ndarray) -> np.ndarray:
         return invert_slip(
@@ -244,27 +244,55 @@ def test_camber_is_the_road_roll_of_the_chassis_state(batch_reference: Any) -> N
 
 
 @pytest.mark.parametrize(
-    "q, v, w",
+    "v, w, matched",
     [
-        ((0.0, 0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, 0.0, 0.1)),
-        ((0.0, 0.0, 0.0, 1.0005), (1.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
-        ((0.0, 0.0, 0.0, 1.002), (1.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
-        ((0.0, 0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
-        ((math.nan, 0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
-        ((0.0, 0.0, 0.0, 1.0), (math.inf, 0.0, 0.0), (0.0, 0.0, 0.0)),
-        ((0.0, 0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (0.0, -math.inf, 0.0)),
-        ((0.0, 0.0, 1e308, 1e308), (1.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+        ((1.0, 0.0, 0.0), (0.0, 0.0, 0.1), True),
+        ((math.nan, 0.0, 0.0), (0.0, 0.0, 0.0), False),
+        ((1.0, 0.0, 0.0), (0.0, 0.0, math.nan), False),
+        ((math.inf, 0.0, 0.0), (0.0, 0.0, 0.0), False),
+        ((1.0, 0.0, 0.0), (0.0, -math.inf, 0.0), False),
     ],
 )
-def test_odometry_check_equals_the_sync_helpers(
-    q: tuple[float, ...], v: tuple[float, ...], w: tuple[float, ...]
-) -> None:
-    from suspension_analysis.nodes.slip_inversion import _odometry_ok
-    from suspension_analysis.nodes.sync import finite, unit_quaternion
+def test_motion_is_the_odometry_or_none(v: tuple[float, ...], w: tuple[float, ...], matched: bool) -> None:
+    from suspension_analysis.nodes.slip_inversion import _motion
+    from suspension_analysis.nodes.sync import finite
 
-    with np.errstate(over="ignore"):
-        expected = finite(q, v, w) and unit_quaternion(q)
-    assert _odometry_ok(q, v, w) == expected
+    assert finite(v, w) == matched
+    assert _motion(v, w) == ((None, v, w) if matched else None)
+
+
+def test_loads_without_odometry_or_road_roll(batch_reference: Any) -> None:
+    """A NaN velocity (the load estimator matched no odometry) gives an undefined slip, counted as
+    no_odometry, as a sample without odometry always did; a NaN road roll gives the slip at the static
+    camber (the offline rule), counted as no_road_roll."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from suspension_analysis_msgs.msg import CornerLoads
+
+    _, loads, ref = batch_reference
+    msgs = [deserialize_message(b, CornerLoads) for b in loads[:3]]
+    msgs[1].velocity_mps = [math.nan, 0.0, 0.0]
+    msgs[2].roll_road_rad = math.nan
+    static = deserialize_message(loads[2], CornerLoads)
+    static.roll_road_rad = 0.0  # the reference: the same sample at zero road roll (static camber)
+    node, sent = _node(batch_min=32)
+    try:
+        for m in msgs:
+            node.on_loads_raw(serialize_message(m))
+        assert node.counts["no_odometry"] == 1 and node.counts["no_road_roll"] == 1
+    finally:
+        node.destroy_node()
+    check, sent_static = _node(batch_min=32)
+    try:
+        check.on_loads_raw(loads[0])
+        check.on_loads_raw(loads[1])
+        check.on_loads_raw(serialize_message(static))
+    finally:
+        check.destroy_node()
+    got, want = _decode(sent), _decode(sent_static)
+    assert np.isnan(got["slip_angle_rad"][1]).all() and np.isnan(got["slip_ratio"][1]).all()
+    np.testing.assert_allclose(got["slip_angle_rad"][0], ref["slip_angle_rad"][0], atol=1e-6)
+    np.testing.assert_allclose(got["slip_angle_rad"][2], want["slip_angle_rad"][2], atol=1e-6)
+    assert np.abs(want["slip_angle_rad"][2] - ref["slip_angle_rad"][2]).max() > 0  # the roll mattered
 
 
 def test_clean_equals_nan_to_num() -> None:
@@ -275,7 +303,7 @@ def test_clean_equals_nan_to_num() -> None:
 
 
 def test_a_failing_sample_is_counted_and_the_rest_published(batch_reference: Any) -> None:
-    odom, loads, _, _ = batch_reference
+    _, loads, _ = batch_reference
     node, sent = _node(batch_min=32)
     step = node.tracker.step
     bad = 2_000_000_000 + 5 * 1_000_000
@@ -288,10 +316,11 @@ def test_a_failing_sample_is_counted_and_the_rest_published(batch_reference: Any
     node.tracker.step = flaky
     try:
         for i in range(3):
-            node.on_odom_raw(odom[i])
-        for i in range(10):  # loads 3..9 wait for their odometry, then complete together (7 < 32)
             node.on_loads_raw(loads[i])
-        node.on_odom_raw(odom[9])
+        with node._round:  # loads 3..9 wait for a busy round, then go together (7 < 32: per sample)
+            for i in range(3, 10):
+                node.on_loads_raw(loads[i])
+        node.process()
         assert node.counts["worker_errors"] == 1 and node.counts["published"] == 9 == len(sent)
         assert bad not in _decode(sent)["stamp"]
     finally:
@@ -309,15 +338,13 @@ def test_diagnostics_carry_the_understeer_angle_of_the_published_slips(batch_min
     owner = not rclpy.ok()
     if owner:
         rclpy.init()
-    odom, loads, states = _messages(N)
+    _, loads = _messages(N)
     node, sent = _node(batch_min=batch_min)
     diags: list[Any] = []
     node.pub_diag.publish = diags.append  # type: ignore[method-assign, assignment]
     try:
-        for o, c, st in zip(odom, loads, states, strict=True):
-            node.on_odom_raw(o)
+        for c in loads:
             node.on_loads_raw(c)
-            node.on_state_raw(st)
         node.diagnostics()
         node.diagnostics()
     finally:

@@ -19,7 +19,8 @@ N = 120
 
 
 def _messages(n: int) -> tuple[list[bytes], list[bytes]]:
-    """Serialised odometry and corner loads of a 1 kHz left turn (lateral forces, yaw rate 0.4 rad/s)."""
+    """Serialised odometry and corner loads of a 1 kHz left turn (lateral forces, yaw rate 0.4 rad/s); the
+    corner loads carry the odometry's twist, as the load estimator publishes them."""
     from nav_msgs.msg import Odometry
     from rclpy.serialization import serialize_message
     from suspension_analysis_msgs.msg import CornerLoads
@@ -41,6 +42,8 @@ def _messages(n: int) -> tuple[list[bytes], list[bytes]]:
         cl.fy_n = [3000.0, 3500.0, 3600.0, 4200.0]
         cl.fz_std_n, cl.fx_std_n, cl.fy_std_n = [300.0] * 4, [40.0] * 4, [60.0] * 4
         cl.fz_model_n, cl.fz_potentiometer_n = cl.fz_n, cl.fz_n
+        lin, ang = od.twist.twist.linear, od.twist.twist.angular
+        cl.velocity_mps, cl.angular_velocity_radps = [lin.x, lin.y, lin.z], [ang.x, ang.y, ang.z]
         odom.append(serialize_message(od))
         loads.append(serialize_message(cl))
     return odom, loads
@@ -74,8 +77,7 @@ def test_tyre_slip_carries_both_understeer_angles(batch_min: int) -> None:
         # Hold the inversion while the messages arrive, so that one round takes them all: the batch path
         # with batch_min 32, the per-sample tracker with batch_min above N.
         with node._round:
-            for o, c in zip(odom, loads, strict=True):
-                node.on_odom_raw(o)
+            for c in loads:
                 node.on_loads_raw(c)
         node.process()
     finally:

@@ -110,6 +110,8 @@ def stream(draw: st.DrawFn) -> list[tuple[str, dict[str, Any]]]:
                         [draw(st.floats(-8000, 8000) | st.sampled_from(HOSTILE)) for _ in range(4)]
                         for _ in range(8)
                     ],
+                    # velocity (3), angular velocity (3), road roll: the matched motion it carries
+                    "motion": [draw(st.floats(0, 90) | st.sampled_from(HOSTILE))] + [draw(value) for _ in range(6)],
                 },
             )
         )
@@ -173,7 +175,6 @@ def _feed(le: Any, si: Any, events: list[tuple[str, dict[str, Any]]]) -> None:
             od.twist.twist.linear.x, od.twist.twist.linear.y, od.twist.twist.linear.z = e["v"]
             od.twist.twist.angular.x, od.twist.twist.angular.y, od.twist.twist.angular.z = e["w"]
             le.on_odom(od)
-            si.on_odom(od)
         else:
             cl = CornerLoads()
             _stamp(cl, e["t"], e["overflow"])
@@ -181,6 +182,8 @@ def _feed(le: Any, si: Any, events: list[tuple[str, dict[str, Any]]]) -> None:
             cl.fz_n, cl.fx_n, cl.fy_n = rows[0], rows[1], rows[2]
             cl.fz_std_n, cl.fx_std_n, cl.fy_std_n = rows[3], rows[4], rows[5]
             cl.fz_model_n, cl.fz_potentiometer_n = rows[6], rows[7]
+            m = e.get("motion", [30.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0])
+            cl.velocity_mps, cl.angular_velocity_radps, cl.roll_road_rad = m[0:3], m[3:6], m[6]
             si.on_loads(cl)
 
 
@@ -191,22 +194,22 @@ def test_hostile_stream_is_counted_never_raised(
 ) -> None:
     le, si = nodes
     _fresh(le, ("imu", "travel", "odom"))
-    _fresh(si, ("loads", "odom"))
+    _fresh(si, ("loads",))
     le.model.reset()
     _feed(le, si, events)
     if drain:  # pretend every sample waited long enough: the whole buffer goes to the model
-        le.max_wait_ns = si.max_wait_ns = -(2**62)
+        le.max_wait_ns = -(2**62)
     try:
         le.process()
         si.process()
     finally:
-        le.max_wait_ns = si.max_wait_ns = int(0.3e9)
+        le.max_wait_ns = int(0.3e9)
     le.diagnostics()
     si.diagnostics()
     for counts in (le.counts, si.counts):
         assert all(isinstance(v, int) and v >= 0 for v in counts.values())
     assert si.counts["worker_errors"] == 0
-    for buf in (le.imu, le.travel, le.odom, si.loads, si.odom):
+    for buf in (le.imu, le.travel, le.odom, si.loads):
         assert len(buf.stamps) == len(buf.values) <= buf.stamps.maxlen
         s = np.fromiter(buf.stamps, np.int64)
         assert np.all(s > 0) and np.all(np.diff(s) > 0)  # only positive, increasing stamps are kept
@@ -241,8 +244,7 @@ def test_bad_imu_values_are_counted(nodes: tuple[Any, Any]) -> None:
 def test_bad_odometry_is_counted(nodes: tuple[Any, Any]) -> None:
     le, si = nodes
     _fresh(le, ("odom",))
-    _fresh(si, ("odom",))
-    before = le.counts["odom_bad"], si.counts["odom_bad"]
+    before = le.counts["odom_bad"]
     unit = (0.0, 0.0, 0.0, 1.0)
     bad = [(0.0, 0.0, 0.0, 0.0), (math.nan, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0, 2.0)]
     events = [
@@ -250,14 +252,14 @@ def test_bad_odometry_is_counted(nodes: tuple[Any, Any]) -> None:
         for i, q in enumerate([unit, *bad])
     ]
     _feed(le, si, events)
-    assert (le.counts["odom_bad"] - before[0], si.counts["odom_bad"] - before[1]) == (3, 3)
+    assert le.counts["odom_bad"] - before == 3
 
 
 def test_clean_stream_reaches_the_models(nodes: tuple[Any, Any]) -> None:
     """The hostile test above exercises the models only if a plausible stream gets through: check it does."""
     le, si = nodes
     _fresh(le, ("imu", "travel", "odom"))
-    _fresh(si, ("loads", "odom"))
+    _fresh(si, ("loads",))
     le.model.reset()
     before = le.counts["published"], si.counts["published"]
     events: list[tuple[str, dict[str, Any]]] = []

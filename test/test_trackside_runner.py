@@ -77,8 +77,8 @@ def test_plan_starts_the_graph_with_config_parameters(tmp_path: Path) -> None:
     # The replay waits for every reader of each output: the graph nodes, the recorder and the live view
     # (counting the live view's reader as the recorder's lost the first 2.5 s of /tyres/slip in CI).
     waits = dict(e.split(":") for e in yaml.safe_load(specs["bag_replay"].params["topic_subscribers"]))
-    assert waits["/tyres/slip"] == "2" and waits["/fusion/odometry"] == "4" and waits["/imu/data"] == "2"
-    assert waits["/chassis/state"] == "3"  # slip_inversion reads the road roll from it
+    assert waits["/tyres/slip"] == "2" and waits["/fusion/odometry"] == "3" and waits["/imu/data"] == "2"
+    assert waits["/chassis/state"] == "2"  # no graph node reads it (the road roll is in the corner loads)
     # One vehicle for the graph: unset in every node (each resolves the bundled one) or --vehicle in all.
     assert all("vehicle_file" not in specs[n].params for n in GRAPH_NODES)
     car = tmp_path / "car.yaml"

@@ -44,7 +44,7 @@ FLOORS = {
 
 def test_plan_runs_the_three_nodes_in_one_process_with_their_parameters(tmp_path: Path) -> None:
     ns = build_parser().parse_args(
-        ["--single-process", "--set", "load_estimator.imu_rate_hz=1000.0", "--set", "slip_inversion.max_wait_s=0.5",
+        ["--single-process", "--set", "load_estimator.imu_rate_hz=1000.0", "--set", "slip_inversion.min_speed_mps=2.5",
          "--vehicle", str(ROOT / "config" / "vehicle_lmp1.yaml"), "--topic", "imu=/vectornav/imu"]
     )
     specs = plan(ns, params_dir=tmp_path)
@@ -61,7 +61,7 @@ def test_plan_runs_the_three_nodes_in_one_process_with_their_parameters(tmp_path
     assert doc == {
         "imu_gps_fusion": {"ros__parameters": {"vehicle_file": vehicle}},
         "load_estimator": {"ros__parameters": {"vehicle_file": vehicle, "imu_rate_hz": 1000.0}},
-        "slip_inversion": {"ros__parameters": {"vehicle_file": vehicle, "max_wait_s": 0.5}},
+        "slip_inversion": {"ros__parameters": {"vehicle_file": vehicle, "min_speed_mps": 2.5}},
     }
     assert "-p" not in cmd  # a -p would reach all three nodes
     assert cmd[-2:] == ["-r", "/imu/data:=/vectornav/imu"]

@@ -26,3 +26,13 @@ float64[4] fz_model_n
 # Vertical load from the suspension potentiometers alone (wheel rate x wheel travel + unsprung
 # inertia), N. NaN when no /suspension/travel is received.
 float64[4] fz_potentiometer_n
+
+# The motion these forces belong to, so that the slip inversion needs no other stream: the
+# /fusion/odometry matched to this stamp (within the load estimator's sync_tolerance_s; NaN when none
+# was) and the roll of /chassis/state of this stamp.
+# Body velocity in base_link (x forward, y left, z up), m/s: the odometry's twist.linear.
+float64[3] velocity_mps
+# Body angular velocity in base_link, rad/s: the odometry's twist.angular.
+float64[3] angular_velocity_radps
+# Chassis roll relative to the road plane, rad, positive right side down (= /chassis/state roll_rad).
+float64 roll_road_rad

@@ -145,18 +145,19 @@ class LoadEstimator(BatchNode, Node):
         self.pub_state = self.create_publisher(ChassisState, "/chassis/state", qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_timer(1.0, self.diagnostics)
-        self._last_odom: tuple[Any, Any] | None = None
+        self._last_odom: tuple[Any, Any, Any] | None = None
         self._last_imu_wall: float | None = None  # monotonic time of the last /imu/data received
         # monotonic_ns of the last accepted travel / odometry message: is that stream flowing?
         self._travel_seen_ns: int | None = None
         self._odom_seen_ns: int | None = None
         # Preallocated serialised messages, refilled per publish (frame ids fixed): CornerLoads is the
-        # header then 8 x float64[4]; ChassisState the header, yaw moment, the uint8 balance (7 bytes of
-        # padding), then 11 float64.
+        # header then 8 x float64[4], the matched velocity and angular velocity (float64[3] each) and the
+        # road roll; ChassisState the header, yaw moment, the uint8 balance (7 bytes of padding), then 11
+        # float64.
         loads, state = CornerLoads(), ChassisState()
         loads.header.frame_id = state.header.frame_id = self.frame_id
         self._loads_t, self._state_t = cdr.Template(loads), cdr.Template(state)
-        if self._loads_t.body.size != 32 or self._state_t.body.size != 13:
+        if self._loads_t.body.size != 39 or self._state_t.body.size != 13:
             raise SuspensionAnalysisError("load_estimator: CornerLoads/ChassisState layout is not the expected one")
         self._balance_at = self._state_t.base + 8
         self._t0_ns: int | None = None  # model time is relative to the first stamp (full float precision)
@@ -205,9 +206,9 @@ class LoadEstimator(BatchNode, Node):
         else:
             self._process_inline()
 
-    def _push_odom(self, ns: int, quat: Any, vel: Any) -> None:
+    def _push_odom(self, ns: int, quat: Any, vel: Any, rate: Any) -> None:
         with self._lock:
-            ok = finite(quat, vel) and unit_quaternion(quat) and self.odom.push(ns, (quat, vel))
+            ok = finite(quat, vel, rate) and unit_quaternion(quat) and self.odom.push(ns, (quat, vel, rate))
             if ok:
                 self._odom_seen_ns = time.monotonic_ns()
         if not ok:
@@ -245,7 +246,7 @@ class LoadEstimator(BatchNode, Node):
         except cdr.CdrError:
             self.counts["odom_bad"] += 1
             return
-        self._push_odom(ns, quat, twist[0:3])
+        self._push_odom(ns, quat, twist[0:3], twist[3:6])
 
     def on_imu(self, msg: Imu) -> None:
         """Deserialised variants of the callbacks (tests, tools); the node subscribes the raw ones."""
@@ -260,8 +261,8 @@ class LoadEstimator(BatchNode, Node):
 
     def on_odom(self, msg: Odometry) -> None:
         q = msg.pose.pose.orientation
-        v = msg.twist.twist.linear
-        self._push_odom(stamp_to_ns(msg.header.stamp), (q.x, q.y, q.z, q.w), (v.x, v.y, v.z))
+        v, w = msg.twist.twist.linear, msg.twist.twist.angular
+        self._push_odom(stamp_to_ns(msg.header.stamp), (q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z))
 
     # ------------------------------------------------------------ matching
     def _take_ready(self) -> tuple[list[Any], list[int], list[Any], list[Any]]:
@@ -291,17 +292,21 @@ class LoadEstimator(BatchNode, Node):
 
     def _estimate(self, batch: list[Any], stamps: list[int], odom: list[Any], trav: list[Any]) -> None:
         nan4 = [math.nan] * 4
+        nan6 = (math.nan,) * 6
         for (w, f, _), ns, o, x in zip(batch, stamps, odom, trav, strict=True):
             if o is None:
                 self.counts["no_odometry"] += 1
-                o = self._last_odom or ((0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
+                o = self._last_odom or ((0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+                motion = nan6  # CornerLoads: no odometry matched this stamp
+            else:
+                motion = (*o[1], *o[2])
             self._last_odom = o
             if x is None:
                 self.counts["no_travel"] += 1
                 x = nan4
             if self._t0_ns is None or ns < self._t0_ns:
                 self._t0_ns = ns
-            quat, vel = o
+            quat, vel, _ = o
             up = up_in_body(quat)  # world up in body axes
             try:
                 st = self.model.step((ns - self._t0_ns) * 1e-9, w, f, up, vel, x)
@@ -314,7 +319,7 @@ class LoadEstimator(BatchNode, Node):
             lt.stamp(ns)
             lt.body[:] = (
                 *st.fz_n, *st.fx_n, *st.fy_n, *st.fz_std_n, *st.fx_std_n, *st.fy_std_n,
-                *st.fz_model_n, *st.fz_potentiometer_n,
+                *st.fz_model_n, *st.fz_potentiometer_n, *motion, st.roll_road_rad,
             )  # fmt: skip
             sb.stamp(ns)
             body = sb.body

@@ -1,31 +1,28 @@
 """``slip_inversion``: tyre slip per corner from the estimated forces, live.
 
-Subscribes ``/chassis/corner_loads``, ``/chassis/state``, ``/fusion/odometry`` and (optional) the
-steering angle ``/vehicle/steering_angle`` (``std_msgs/Float64``, or ``sensor_msgs/JointState`` with
+Subscribes ``/chassis/corner_loads`` (the one 1 kHz stream: each message carries, besides the forces,
+the body velocity and angular velocity of the odometry the load estimator matched to its stamp and the
+roll relative to the road of its chassis state) and (optional) the steering angle
+``/vehicle/steering_angle`` (``std_msgs/Float64``, or ``sensor_msgs/JointState`` with
 ``steer_type:=JointState``: the vehicle file's ``steering.joint_name``, else ``position[0]``); publishes
 ``/tyres/slip`` (with the understeer angles of :mod:`suspension_analysis.chassis.balance`: the axle slip
 difference and, while the steering angle flows, ``delta - L r / V`` from the latest one) and
-``/diagnostics``. Corner loads are buffered (bounded) and matched by stamp to the
-odometry (body velocity and rates) and to the chassis state of the same stamp (its roll relative to the
-road). Event-driven and per sample: the message that completes a set (normally the ChassisState, which
-the load estimator publishes right after the CornerLoads of its stamp) is inverted in its callback by
+``/diagnostics``. Event-driven and per sample: each corner-loads message is inverted in its callback by
 :class:`~suspension_analysis.tyre.tracking.SlipTracker` (warm-started Newton on the offline MF 6.1
 equations, ~10-30 us per corner; the full vectorised inverse for a corner without a warm start or with
-a saturated target) and published at once. When several sets complete together (a backlog: odometry
-late, a stalled callback) and they number at least ``batch_min_samples``, they are inverted in one
-vectorised :func:`~suspension_analysis.chassis.slip.invert_slip` call (the tracker is seeded from its
-last row). Corner loads wait for their odometry while it flows (a message within ``stream_timeout_s``
-of wall time; also before the first one), for their chassis state while it flows (not before the
-first one) and at most ``max_wait_s`` of wall time since they arrived; a worker thread looks every
-0.1 s (and when a callback found the inversion busy), so the last loads of a session go out even when
-nothing else comes; ``min_batch_interval_s`` bounds its rounds per second.
+a saturated target) and published at once. Messages that arrive while an inversion runs on the worker
+thread are buffered (bounded) and taken together by its next round; at least ``batch_min_samples`` of
+them go through one vectorised :func:`~suspension_analysis.chassis.slip.invert_slip` call (the tracker
+is seeded from its last row). The worker looks every 0.1 s (and when a callback found the inversion
+busy); ``min_batch_interval_s`` bounds its rounds per second.
 
 Inputs are read from the raw bytes, the output written into a preallocated serialised message
 (:mod:`suspension_analysis.nodes.cdr`). The contact-point speeds and the camber are the offline
 pipeline's equations (:class:`~suspension_analysis.chassis.wheel.WheelKinematics`): static camber plus
-``camber_roll_factor`` times the chassis state's roll relative to the road (the ride-height plane of
-the potentiometers, without them the kinematic one, :mod:`suspension_analysis.chassis.ride_height`); a
-sample without a chassis state has the static camber. The node converts, parameterises and publishes;
+``camber_roll_factor`` times the message's roll relative to the road (the ride-height plane of the
+potentiometers, without them the kinematic one, :mod:`suspension_analysis.chassis.ride_height`); a
+sample with a NaN roll has the static camber, one with a NaN velocity (no odometry matched) an
+undefined slip. The node converts, parameterises and publishes;
 ``vehicle_file``, ``tir_front`` and ``tir_rear`` unset are the bundled vehicle and its tyres
 (:mod:`suspension_analysis.nodes.common`).
 """
@@ -41,11 +38,10 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
-from suspension_analysis_msgs.msg import ChassisState, CornerLoads, TyreSlip
+from suspension_analysis_msgs.msg import CornerLoads, TyreSlip
 
 from suspension_analysis.chassis.balance import (
     STRAIGHT_YAW_RATE_RPS,
@@ -65,15 +61,14 @@ from suspension_analysis.nodes.sync import (
     buffer_values,
     dds_matches,
     flowing,
-    pop_ready,
 )
 from suspension_analysis.topics import STEER_TOPIC
 from suspension_analysis.tyre.model import load_tir
 from suspension_analysis.tyre.tracking import SlipTracker, TrackedSlip
 
-_LOADS = struct.Struct("<24d")  # CornerLoads body: fz, fx, fy, fz_std, fx_std, fy_std (4 each), then 2 more
-_D = struct.Struct("<d")
-_STATE_ROLL = 64  # ChassisState body: yaw moment, balance (+7 padding), ride heights (4), heave, rake, roll
+# CornerLoads body: fz, fx, fy, fz_std, fx_std, fy_std, fz_model, fz_potentiometer (4 each), then the
+# velocity (3), angular velocity (3) and the road roll
+_LOADS = struct.Struct("<39d")
 _SLIPS = struct.Struct("<16d")  # TyreSlip body: slip angle, ratio, their std (4 each) ...
 _SAT = struct.Struct("<4?")  # ... saturated (bool[4], bytes 128-131), padding ...
 _GRIP = struct.Struct("<4d")  # ... grip utilisation (float64[4], bytes 136-167)
@@ -94,15 +89,13 @@ def _clean(x: float, nan: float) -> float:
     return x
 
 
-def _odometry_ok(q: Sequence[float], v: Sequence[float], w: Sequence[float]) -> bool:
-    """Every value finite and the quaternion of norm 1 within 1e-3 (nodes.sync.finite/unit_quaternion,
-    on plain floats: the numpy versions cost ~70 us per message)."""
-    try:
-        if not all(math.isfinite(c) for c in (*q, *v, *w)):
-            return False
-        return len(q) == 4 and abs(math.sqrt(sum(c * c for c in q)) - 1.0) <= 1e-3
-    except TypeError:
-        return False
+def _motion(vel: Sequence[float], rate: Sequence[float]) -> tuple[None, Sequence[float], Sequence[float]] | None:
+    """A CornerLoads message's body velocity (3,) m/s and angular velocity (3,) rad/s as the (None,
+    velocity, angular velocity) of a matched odometry, or None when any is not finite (the load
+    estimator matched no odometry: the slip is undefined)."""
+    if all(math.isfinite(c) for c in (*vel, *rate)):
+        return None, vel, rate
+    return None
 
 
 VEHICLE_OVERRIDES: tuple[str, ...] = ("tir_front", "tir_rear")
@@ -119,8 +112,6 @@ class SlipInversion(BatchNode, Node):
         self.vehicle_setup = declare_vehicle(self, VEHICLE_OVERRIDES)
         self.vehicle = self.vehicle_setup.vehicle
         period = float(p("min_batch_interval_s", 0.05).value)
-        self.tol_ns = int(float(p("sync_tolerance_s", 0.02).value) * 1e9)
-        self.max_wait_ns = int(float(p("max_wait_s", 1.0).value) * 1e9)  # wall time
         self.stream_timeout_ns = int(float(p("stream_timeout_s", 0.5).value) * 1e9)  # wall time
         camber_roll_factor = float(p("camber_roll_factor", 1.0).value)
         self.min_speed = float(p("min_speed_mps", 2.0).value)
@@ -140,16 +131,13 @@ class SlipInversion(BatchNode, Node):
         )
         # contact-point speeds and camber: the offline pipeline's equations
         self.wheels = WheelKinematics.of(self.vehicle, camber_roll_factor)
+        # (forces, odometry-like motion or None, road roll) per stamp, waiting for the inversion
         self.loads = StampBuffer(depth)
-        self.odom = StampBuffer(depth)
-        self.state = StampBuffer(depth)  # roll relative to the road of /chassis/state, rad
         self.counts = {
             "loads_bad": 0,
-            "odom_bad": 0,
-            "state_bad": 0,
             "published": 0,
             "no_odometry": 0,
-            "no_chassis_state": 0,
+            "no_road_roll": 0,
             "saturated": 0,
             "worker_errors": 0,
         }
@@ -162,14 +150,6 @@ class SlipInversion(BatchNode, Node):
         self.sub_loads = self.create_subscription(
             CornerLoads, "/chassis/corner_loads", self.on_loads_raw, qos, raw=True
         )
-        self.sub_odom = self.create_subscription(
-            Odometry, "/fusion/odometry", self.on_odom_raw, qos, raw=True
-        )
-        self.sub_state = self.create_subscription(
-            ChassisState, "/chassis/state", self.on_state_raw, qos, raw=True
-        )
-        self._odom_seen_ns: int | None = None  # monotonic_ns of the last accepted odometry
-        self._state_seen_ns: int | None = None  # ... and chassis state
         sample = TyreSlip()
         sample.header.frame_id = "base_link"
         self._out = cdr.Template(sample)
@@ -197,48 +177,20 @@ class SlipInversion(BatchNode, Node):
         self.batch_worker.shutdown()
         super().destroy_node()
 
-    def _odom_flowing(self, now_ns: int) -> bool:
-        """Do corner loads wait for their odometry? While it flows; before the first one too."""
-        return flowing(self._odom_seen_ns, now_ns, self.stream_timeout_ns, before_first=True)
-
-    def _state_flowing(self, now_ns: int) -> bool:
-        """Do corner loads wait for their chassis state? While it flows; not before the first one (the
-        camber is then the static one)."""
-        return flowing(self._state_seen_ns, now_ns, self.stream_timeout_ns, before_first=False)
-
-    def _push_loads(self, ns: int, rows: tuple[Sequence[float], ...]) -> None:
-        """Buffer (fx, fy, fz, fx_std, fy_std), each 4 floats, and invert what is complete."""
+    def _push_loads(
+        self, ns: int, rows: tuple[Sequence[float], ...], motion: tuple[None, Any, Any] | None, roll: float
+    ) -> None:
+        """Buffer (fx, fy, fz, fx_std, fy_std), each 4 floats, with the motion (:func:`_motion`) and the
+        road roll (rad, NaN: unknown) of the sample, and invert it."""
         with self._lock:
-            ok = self.loads.push(ns, (rows, time.monotonic_ns()))
+            ok = self.loads.push(ns, (rows, motion, roll))
         if not ok:
             self.counts["loads_bad"] += 1
         else:
             self._inline()
 
-    def _push_odom(self, ns: int, value: tuple[Any, Any, Any]) -> None:
-        ok = _odometry_ok(*value)
-        if ok:
-            with self._lock:
-                ok = self.odom.push(ns, value)
-                if ok:
-                    self._odom_seen_ns = time.monotonic_ns()
-        if not ok:
-            self.counts["odom_bad"] += 1
-        elif self.loads.stamps:  # loads waiting for this odometry
-            self._inline()
-
-    def _push_state(self, ns: int, roll: float) -> None:
-        with self._lock:
-            ok = self.state.push(ns, roll)
-            if ok:
-                self._state_seen_ns = time.monotonic_ns()
-        if not ok:
-            self.counts["state_bad"] += 1
-        elif self.loads.stamps:  # loads waiting for this state
-            self._inline()
-
     def _inline(self) -> None:
-        """Invert and publish, in this callback, whatever is complete; if the worker is inverting a
+        """Invert and publish, in this callback, whatever is buffered; if the worker is inverting a
         batch right now, leave it to the worker (woken: its next round takes it)."""
         if not self._round.acquire(blocking=False):
             self.batch_worker.wake()
@@ -257,34 +209,14 @@ class SlipInversion(BatchNode, Node):
         try:
             ns, pos = cdr.header(raw)
             base = 4 + ((pos - 4 + 7) & -8)
-            if base + 256 > len(raw):
+            if base + _LOADS.size > len(raw):
                 raise cdr.CdrError("truncated CornerLoads")
-            # fz, fx, fy, fz_std, fx_std, fy_std, fz_model, fz_pot (each 4): keep fx, fy, fz, fx_std, fy_std
             v = _LOADS.unpack_from(raw, base)
         except cdr.CdrError:
             self.counts["loads_bad"] += 1
             return
-        self._push_loads(ns, (v[4:8], v[8:12], v[0:4], v[16:20], v[20:24]))
-
-    def on_odom_raw(self, raw: bytes) -> None:
-        try:
-            ns, quat, twist = cdr.odometry(raw)
-        except cdr.CdrError:
-            self.counts["odom_bad"] += 1
-            return
-        self._push_odom(ns, (quat, twist[0:3], twist[3:6]))
-
-    def on_state_raw(self, raw: bytes) -> None:
-        try:
-            ns, pos = cdr.header(raw)
-            base = 4 + ((pos - 4 + 7) & -8)
-            if base + _STATE_ROLL + 8 > len(raw):
-                raise cdr.CdrError("truncated ChassisState")
-            (roll,) = _D.unpack_from(raw, base + _STATE_ROLL)
-        except cdr.CdrError:
-            self.counts["state_bad"] += 1
-            return
-        self._push_state(ns, roll)
+        # keep fx, fy, fz, fx_std, fy_std (fz_model and fz_potentiometer are for the recorder)
+        self._push_loads(ns, (v[4:8], v[8:12], v[0:4], v[16:20], v[20:24]), _motion(v[32:35], v[35:38]), v[38])
 
     def on_steer(self, msg: Float64 | JointState) -> None:
         """The steering angle (Float64 ``data``, or the JointState joint of the vehicle file), held as the
@@ -306,43 +238,33 @@ class SlipInversion(BatchNode, Node):
         angle, seen = self._steer
         return angle if flowing(seen, time.monotonic_ns(), self.stream_timeout_ns, before_first=False) else math.nan
 
-    def on_state(self, msg: ChassisState) -> None:
-        self._push_state(stamp_to_ns(msg.header.stamp), float(msg.roll_rad))
-
     def on_loads(self, msg: CornerLoads) -> None:
-        """Deserialised variants of the callbacks (tests, tools); the node subscribes the raw ones."""
+        """Deserialised variant of the callback (tests, tools); the node subscribes the raw one."""
         rows = tuple(
             tuple(float(x) for x in a) for a in (msg.fx_n, msg.fy_n, msg.fz_n, msg.fx_std_n, msg.fy_std_n)
         )
-        if any(len(r) != 4 for r in rows):
+        vel, rate = [float(x) for x in msg.velocity_mps], [float(x) for x in msg.angular_velocity_radps]
+        if any(len(r) != 4 for r in rows) or len(vel) != 3 or len(rate) != 3:
             self.counts["loads_bad"] += 1
             return
-        self._push_loads(stamp_to_ns(msg.header.stamp), rows)
-
-    def on_odom(self, msg: Odometry) -> None:
-        q, v, w = msg.pose.pose.orientation, msg.twist.twist.linear, msg.twist.twist.angular
-        self._push_odom(stamp_to_ns(msg.header.stamp), ((q.x, q.y, q.z, q.w), (v.x, v.y, v.z), (w.x, w.y, w.z)))
+        self._push_loads(stamp_to_ns(msg.header.stamp), rows, _motion(vel, rate), float(msg.roll_road_rad))
 
     def _take_ready(self) -> tuple[list[Any], list[int], list[Any], list[float | None]]:
-        """Pop the corner loads, in stamp order, whose odometry and chassis state are known: for each,
-        a message at or after the stamp has arrived (stamps only increase: the nearest within
-        ``sync_tolerance_s`` is final, or none), or the stream is not flowing (:meth:`_odom_flowing`,
-        :meth:`_state_flowing`), or the loads waited ``max_wait_s`` of wall time (then the nearest
-        buffered one, if within tolerance). Returns (loads, stamps, odometry, road roll); call with
-        the lock held."""
-        loads, odom, state = self.loads, self.odom, self.state
+        """Pop every buffered sample, in stamp order: (forces, stamps, motion or None, road roll or None
+        for NaN); call with the lock held."""
+        loads = self.loads
         if not loads.stamps:
             return [], [], [], []
-        now = time.monotonic_ns()
-        streams = [(odom.newest(), self._odom_flowing(now)), (state.newest(), self._state_flowing(now))]
-        values, ts = pop_ready(loads, lambda v: v[1], streams, now, self.max_wait_ns)
-        items = [rows for rows, _ in values]
-        od = [odom.find(s, self.tol_ns) for s in ts]
-        roll = [state.find(s, self.tol_ns) for s in ts]
+        values, ts = list(loads.values), list(loads.stamps)
+        loads.values.clear()
+        loads.stamps.clear()
+        items = [rows for rows, _, _ in values]
+        od = [m for _, m, _ in values]
+        roll = [None if r != r else r for _, _, r in values]
         return items, ts, od, roll
 
     def process(self) -> None:
-        """Invert and publish every buffered corner-loads message whose odometry has arrived."""
+        """Invert and publish every buffered corner-loads message."""
         with self._round:
             with self._lock:  # take the batch out under the lock; the inversion runs without it
                 items, stamps, odom, roll = self._take_ready()
@@ -381,9 +303,9 @@ class SlipInversion(BatchNode, Node):
             self.counts["published"] += 1
 
     def _track(self, rows: Sequence[Sequence[float]], stamp: int, od: Any, roll: float | None) -> TrackedSlip:
-        """One sample through the tracker: contact-point speeds from the odometry and camber from the
-        road roll (:class:`WheelKinematics`; the batch path's rules: no odometry -> speed 0 -> undefined;
-        no chassis state or NaN roll -> static camber; NaN force std -> 1e3 N)."""
+        """One sample through the tracker: contact-point speeds from the matched motion and camber from
+        the road roll (:class:`WheelKinematics`; the batch path's rules: no odometry -> speed 0 ->
+        undefined; no road roll -> static camber; NaN force std -> 1e3 N)."""
         fx, fy, fz, sx, sy = rows
         wheels = self.wheels
         if od is None:
@@ -393,7 +315,7 @@ class SlipInversion(BatchNode, Node):
             _, v, w = od
             vx = [x if math.isfinite(x) else 0.0 for x in wheels.contact_speed_sample(v, w)]
         if roll is None:
-            self.counts["no_chassis_state"] += 1
+            self.counts["no_road_roll"] += 1
             roll = math.nan
         gamma = [_clean(g, 0.0) for g in wheels.camber_sample(roll)]
         return self.tracker.step(
@@ -404,7 +326,7 @@ class SlipInversion(BatchNode, Node):
         k = len(items)
         have = np.array([o is not None for o in odom])
         self.counts["no_odometry"] += int((~have).sum())
-        self.counts["no_chassis_state"] += sum(r is None for r in roll)
+        self.counts["no_road_roll"] += sum(r is None for r in roll)
         forces = np.array(items, np.float64).reshape(k, 5, 4)  # fx, fy, fz, fx_std, fy_std
         vx = np.full((k, 4), np.nan)
         if have.any():
@@ -465,17 +387,15 @@ class SlipInversion(BatchNode, Node):
             "understeer_mean_rad": self._understeer_sum / n if n else math.nan,
         }
         self._understeer_sum, self._understeer_n = 0.0, 0
-        bad = sum(
-            self.counts[k] for k in ("loads_bad", "odom_bad", "state_bad", "no_odometry", "worker_errors")
-        )
+        bad = sum(self.counts[k] for k in ("loads_bad", "no_odometry", "worker_errors"))
         status.level = DiagnosticStatus.OK if not bad else DiagnosticStatus.WARN
         status.message = "ok" if not bad else "bad or unmatched input dropped"
         values = {
             **self.counts,
             **understeer,
-            **buffer_values({"loads": self.loads, "odom": self.odom, "state": self.state}),
+            **buffer_values({"loads": self.loads}),
             **dds_matches(
-                {"loads": self.sub_loads, "odom": self.sub_odom, "state": self.sub_state, "steer": self.sub_steer},
+                {"loads": self.sub_loads, "steer": self.sub_steer},
                 {"slip": self.pub},
             ),
         }
