@@ -460,7 +460,8 @@ def report(r: RunResult, head: str) -> None:
                                              for n, v in r.cpu_pct.items()))
     print("  CPU of the rest of the bench, % of one core (not a target): "
           + ", ".join(f"{n} {v:.0f}" for n, v in r.others_cpu_pct.items())
-          + " (the replay with its start-up, to its last message; the probe: this process, 3 subscriptions at the IMU rate)")
+          + " (the replay with its start-up, to its last message; the probe: this process, three subscriptions"
+          " at the IMU rate)")
     per = {n: 1e4 * v * r.wall_s / max(r.imu_in_bag, 1) for n, v in r.cpu_pct.items()}
     main = {n: 1e4 * v * r.wall_s / max(r.imu_in_bag, 1) for n, v in r.main_cpu_pct.items()}
     print("  CPU per IMU sample (all of a node's input topics), us, whole process (main thread: Python executor,"
@@ -480,6 +481,8 @@ def main() -> int:
     parser.add_argument("--period", type=float, default=None,
                         help="min_batch_interval_s of load_estimator and slip_inversion (default: theirs)")
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
+    parser.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+                        help="a node parameter for every run (repeatable), e.g. load_estimator.qos_depth=2000")
     parser.add_argument("--single-process", action="store_true",
                         help="the three nodes in one process (trackside --single-process)")
     parser.add_argument("--restart", type=int, default=0,
@@ -508,6 +511,12 @@ def main() -> int:
     if args.period is not None:
         params["load_estimator"]["min_batch_interval_s"] = args.period
         params["slip_inversion"]["min_batch_interval_s"] = args.period
+    for item in args.set:
+        key, _, value = item.partition("=")
+        node, _, name = key.partition(".")
+        params.setdefault(node, {})[name] = value
+    if args.set:
+        print("parameters: " + ", ".join(args.set))
     bag = live_bag(args.cache, 5.0 + args.duration)
     r = run_graph(bag, 1.0, params, single_process=args.single_process)
     report(r, f"{args.duration:.0f} s at 1 kHz IMU + 1 kHz potentiometers + 20 Hz GPS, real time")
