@@ -139,6 +139,7 @@ class LoadEstimator(BatchNode, Node):
         # The car's own potentiometer names and the IMU mounting (vehicle file), as offline.
         self._pots = self.vehicle_setup.potentiometers
         self._read_travel = cdr.JointStateReader(tuple(self._pots.joint_names))
+        self._pots_identity = self._pots.identity  # nothing to convert (a numpy check: once, not per message)
         rot = self.vehicle_setup.imu_rotation
         self._imu_rotation = None if np.array_equal(rot, np.eye(3)) else rot
         self.pub_loads = self.create_publisher(CornerLoads, "/chassis/corner_loads", qos)
@@ -195,7 +196,7 @@ class LoadEstimator(BatchNode, Node):
             self._process_inline()  # a stream it would wait for is silent: the sample may be complete already
 
     def _push_travel(self, ns: int, x: list[float]) -> None:
-        if not self._pots.identity:  # the logger's scale and sign (vehicle file), as offline
+        if not self._pots_identity:  # the logger's scale and sign (vehicle file), as offline
             x = [float(v) for v in self._pots.to_travel_m(x)]
         with self._lock:
             ok = self.travel.push(ns, x)
@@ -203,8 +204,20 @@ class LoadEstimator(BatchNode, Node):
                 self._travel_seen_ns = time.monotonic_ns()
         if not ok:
             self.counts["travel_bad"] += 1
-        else:
+        elif self._odometry_known():
             self._process_inline()
+
+    def _odometry_known(self) -> bool:
+        """Could the oldest buffered IMU sample be complete? Not while the odometry flows and none at or
+        after its stamp has arrived: a travel message (normally ahead of the fusion's odometry of its
+        stamp) then need not run the matching; the odometry's callback or the worker (a sample whose
+        wait ran out) will."""
+        stamps = self.imu.stamps
+        if not stamps:
+            return False
+        return self.odom.newest() >= stamps[0] or not flowing(
+            self._odom_seen_ns, time.monotonic_ns(), self.stream_timeout_ns, before_first=True
+        )
 
     def _push_odom(self, ns: int, quat: Any, vel: Any, rate: Any) -> None:
         with self._lock:
