@@ -5,12 +5,13 @@ Run (ROS environment needed: ``source scripts/env.sh``)::
     PYTHONPATH=. python bench/bench_slip_tracking.py [--samples 2000] [--noise 30] [--repeats 3]
 
 A simulated 1 kHz session (smooth slips per corner, loads, camber from the body roll, speed; forces from
-the MF 6.1 model plus ``--noise`` N of white noise) is serialised into the node's two input messages and
-fed to a :class:`~suspension_analysis.nodes.slip_inversion.SlipInversion` node built in this process
+the MF 6.1 model plus ``--noise`` N of white noise) is serialised into the node's input message (the
+corner loads with the odometry's twist; no road roll: the static camber) and fed to a
+:class:`~suspension_analysis.nodes.slip_inversion.SlipInversion` node built in this process
 (callbacks called directly, nothing spun; publishing goes through rclpy/rmw without subscribers). CPU
 time (``time.process_time``, best of ``--repeats``) per sample, split into
 
-* odometry callback (decode, check, buffer), loads decode + buffer, pairing (``_take_ready``),
+* loads decode + buffer, taking the buffered samples (``_take_ready``),
 * math (``SlipTracker.step``, resp. ``invert_slip``), encode + input preparation, publish;
 
 for "tracker" (the per-sample tracker, the node as shipped) and "batch" (every pair through the
@@ -80,6 +81,9 @@ def _session(n: int, noise_n: float, seed: int = 0) -> tuple[list[bytes], list[b
         cl.fz_n, cl.fx_n, cl.fy_n = fz[i].tolist(), fx[i].tolist(), fy[i].tolist()
         cl.fz_std_n, cl.fx_std_n, cl.fy_std_n = [300.0] * 4, [50.0] * 4, [80.0] * 4
         cl.fz_model_n, cl.fz_potentiometer_n = fz[i].tolist(), fz[i].tolist()
+        cl.velocity_mps = [float(v[i]), 0.0, 0.0]  # the odometry's twist, as the load estimator matches it
+        cl.angular_velocity_radps = [0.0, 0.0, float(wz[i])]
+        cl.roll_road_rad = float("nan")  # no road roll: the static camber
         odom.append(serialize_message(od))
         loads.append(serialize_message(cl))
     return odom, loads, {"alpha": alpha, "kappa": kappa}
@@ -119,17 +123,15 @@ def _run_node(odom: list[bytes], loads: list[bytes], batch_path: bool) -> tuple[
     node._invert = tm.wrap("invert", node._invert)  # type: ignore[method-assign]
     node._inline = tm.wrap("inline", node._inline)  # type: ignore[method-assign]
     node.pub.publish = tm.wrap("publish", node.pub.publish)  # type: ignore[method-assign]
-    on_odom, on_loads = tm.wrap("odom", node.on_odom_raw), tm.wrap("loads", node.on_loads_raw)
+    on_loads = tm.wrap("loads", node.on_loads_raw)
     try:
-        for o, c in zip(odom, loads, strict=True):
-            on_odom(o)
+        for c in loads:
             on_loads(c)
     finally:
         mod.invert_slip = saved
     n = len(loads)
     t = tm.total
     us = {
-        "odometry callback": t.get("odom", 0.0),
         "loads decode+buffer": t.get("loads", 0.0) - t.get("inline", 0.0),
         "pairing": t.get("pairing", 0.0),
         "math": t.get("math", 0.0),
