@@ -144,6 +144,14 @@ def test_results_bag_holds_every_output_topic_matching_the_csv(report: Path) -> 
     # Body-frame twist has the speed as its norm.
     v = np.stack([odo[f"twist.twist.linear.{a}"] for a in "xyz"], axis=1)
     np.testing.assert_allclose(np.linalg.norm(v, axis=1), table[:, header.index("speed_mps")], rtol=1e-6)
+    # The corner loads carry the motion of their row (what slip_inversion reads): the odometry's twist
+    # and the state's road-relative roll.
+    loads = b.topics["/chassis/corner_loads"].columns
+    np.testing.assert_array_equal(loads["velocity_mps"], v)
+    w = np.stack([odo[f"twist.twist.angular.{a}"] for a in "xyz"], axis=1)
+    np.testing.assert_array_equal(loads["angular_velocity_radps"], w)
+    np.testing.assert_array_equal(loads["roll_road_rad"], b.topics["/chassis/state"].columns["roll_rad"])
+    assert np.all(np.isfinite(loads["roll_road_rad"])) and np.all(np.isfinite(loads["velocity_mps"]))
     assert len(b.topics["/fusion/racing_line"]) == 2  # one per lap
     assert len(b.topics["/diagnostics"]) >= 180  # one a second
 

@@ -30,7 +30,7 @@ from suspension_analysis.io.errors import (
     EmptyBagError,
     MessageDecodeError,
 )
-from suspension_analysis.io.typestore import project_typestore, register_from_definition
+from suspension_analysis.io.typestore import project_typestore, register_from_definition, store_for_definition
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -183,6 +183,7 @@ class _Collector:
             msgtype, definition = self.schemas.get(sid, ("", ""))
             if not msgtype:
                 raise BagFormatError(self.path, f"topic {topic} has no schema (message type unknown)")
+            self.store = store_for_definition(self.store, msgtype, definition)
             if not register_from_definition(self.store, msgtype, definition):
                 raise MessageDecodeError(self.path, f"topic {topic}: message type {msgtype} is unknown "
                                                     "and the bag carries no usable definition")

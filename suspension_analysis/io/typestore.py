@@ -10,6 +10,7 @@ import sys
 from functools import lru_cache
 from pathlib import Path
 
+from rosbags.interfaces.typing import Typesdict
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
@@ -46,29 +47,56 @@ def project_typestore() -> Typestore:
     return store
 
 
+def _parse_definition(definition: str, msgtype: str) -> Typesdict:
+    """The types of an embedded ``ros2msg`` definition: ``msgtype`` first, then the dependent types that
+    MCAP/rosbag2 concatenate after ``====`` separator lines with ``MSG: pkg/Type`` headers."""
+    parts = definition.split("\n" + "=" * 80 + "\n")
+    types: Typesdict = dict(get_types_from_msg(parts[0], msgtype))
+    for part in parts[1:]:
+        header, _, body = part.partition("\n")
+        if header.startswith("MSG: "):
+            name = header[5:].strip()
+            if "/msg/" not in name:
+                name = name.replace("/", "/msg/", 1)
+            types.update(get_types_from_msg(body, name))
+    return types
+
+
 def register_from_definition(store: Typestore, msgtype: str, definition: str) -> bool:
     """Register ``msgtype`` from a bag's embedded ``ros2msg`` definition if the store lacks it.
 
-    Returns True when the type is known afterwards. Definitions in MCAP/rosbag2 concatenate the
-    dependent types after ``====`` separator lines with ``MSG: pkg/Type`` headers.
+    Returns True when the type is known afterwards.
     """
     if msgtype in store.fielddefs:
         return True
     if not definition.strip():
         return False
-    types = {}
     try:
-        parts = definition.split("\n" + "=" * 80 + "\n")
-        types.update(get_types_from_msg(parts[0], msgtype))
-        for part in parts[1:]:
-            header, _, body = part.partition("\n")
-            if header.startswith("MSG: "):
-                name = header[5:].strip()
-                if "/msg/" not in name:
-                    name = name.replace("/", "/msg/", 1)
-                if name not in store.fielddefs:
-                    types.update(get_types_from_msg(body, name))
-        store.register(types)
+        types = _parse_definition(definition, msgtype)
+        store.register({k: v for k, v in types.items() if k not in store.fielddefs})
     except Exception:  # noqa: BLE001 - any parse failure just means "type unknown"
         return False
     return msgtype in store.fielddefs
+
+
+def store_for_definition(store: Typestore, msgtype: str, definition: str) -> Typestore:
+    """``store``, or a store that decodes ``msgtype`` as the bag defines it when that differs.
+
+    One of this project's messages in a bag recorded with another version of its ``.msg`` file (fields
+    added since, say) has the bag's bytes laid out by the bag's definition, not ours: the bytes decode
+    only with it. Such a store is the Jazzy store with the bag's definition of the project's types it
+    carries and ours of the others. Other types (Jazzy's own) and bags without a definition keep
+    ``store``.
+    """
+    if not msgtype.startswith(f"{MSG_PACKAGE}/") or msgtype not in store.fielddefs or not definition.strip():
+        return store
+    try:
+        theirs = {k: v for k, v in _parse_definition(definition, msgtype).items() if k.startswith(f"{MSG_PACKAGE}/")}
+    except Exception:  # noqa: BLE001 - an unreadable definition: decode with ours (errors name the topic)
+        return store
+    if all(store.fielddefs.get(k) == v for k, v in theirs.items()):
+        return store
+    other = get_typestore(Stores.ROS2_JAZZY)
+    ours = {k: v for k, v in store.fielddefs.items() if k.startswith(f"{MSG_PACKAGE}/") and k not in theirs}
+    other.register({**ours, **theirs})
+    return other

@@ -224,6 +224,13 @@ def _corner(values: dict[str, Any], field: str, c: dict[str, F64], pattern: str,
     values[field] = np.stack([c[pattern.format(k)][s] for k in CORNER_SUFFIXES], axis=1)
 
 
+def _body_velocity(a: SessionAnalysis, s: slice) -> tuple[F64, F64]:
+    """((n, 3, 3) rotation matrices body -> ENU, (n, 3) velocity in base_link, m/s) of rows ``s``: v_b = R^T v."""
+    f = a.result.fusion
+    r = Rotation.from_quat(f.quaternion_xyzw[s]).as_matrix()
+    return r, np.einsum("nji,nj->ni", r, f.velocity_enu_mps[s])
+
+
 def _odometry(a: SessionAnalysis, stamp: npt.NDArray[np.int64]) -> TopicStream:
     """``/fusion/odometry``: pose in ``map`` (ENU), twist in ``base_link`` (REP-105 / nav_msgs)."""
     f = a.result.fusion
@@ -237,8 +244,7 @@ def _odometry(a: SessionAnalysis, stamp: npt.NDArray[np.int64]) -> TopicStream:
             values[f"pose.pose.position.{axis}"] = f.position_enu_m[s, i]
         for i, axis in enumerate("xyzw"):
             values[f"pose.pose.orientation.{axis}"] = f.quaternion_xyzw[s, i]
-        r = Rotation.from_quat(f.quaternion_xyzw[s]).as_matrix()
-        v_body = np.einsum("nji,nj->ni", r, f.velocity_enu_mps[s])
+        r, v_body = _body_velocity(a, s)
         # Velocity covariance to body axes: P_b = R^T P R.
         p_vb = np.matmul(np.matmul(r.transpose(0, 2, 1), f.velocity_cov_m2ps2[s]), r)
         for i, axis in enumerate("xyz"):
@@ -287,9 +293,18 @@ _TYRE_SLIP_FIELDS = (
 )
 
 
-def _corner_loads(c: dict[str, F64], stamp: npt.NDArray[np.int64]) -> TopicStream:
+def _corner_loads(a: SessionAnalysis, c: dict[str, F64], stamp: npt.NDArray[np.int64]) -> TopicStream:
+    """``/chassis/corner_loads`` with the motion the slip inversion reads beside the loads: the
+    odometry's body twist and the roll relative to the road of the same row."""
+    omega = np.asarray(a.result.chassis.omega_rps)
+
     def values_for(i0: int, i1: int) -> dict[str, Any]:
-        return _corner_values(c, stamp, slice(i0, i1), _CORNER_LOAD_FIELDS)
+        s = slice(i0, i1)
+        values = _corner_values(c, stamp, s, _CORNER_LOAD_FIELDS)
+        values["velocity_mps"] = _body_velocity(a, s)[1]
+        values["angular_velocity_radps"] = omega[s]
+        values["roll_road_rad"] = c["chassis_roll_road_rad"][s]
+        return values
 
     return TopicStream(
         "/chassis/corner_loads", OUTPUT_TYPES["/chassis/corner_loads"], stamp, values_for=values_for
@@ -391,7 +406,7 @@ def write_results_bag(path: Path, a: SessionAnalysis, overwrite: bool = True) ->
     streams = [
         _odometry(a, stamp),
         _racing_line(a, stamp),
-        _corner_loads(c, stamp),
+        _corner_loads(a, c, stamp),
         _chassis_state(c, stamp),
         _tyre_slip(c, stamp),
         _diagnostics(a, stamp),
