@@ -25,6 +25,7 @@ Two layers:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -510,7 +511,7 @@ _J_BIAS = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # m(b)
 
 COMPILED_MIN_BLOCKS = 20_000
 """Blocks (per pass) from which :func:`_block_pass` runs compiled
-(:func:`suspension_analysis.fusion.kernels.attitude_block_pass`): ~2.6 us of Python floats a block
+(:func:`suspension_analysis.fusion.kernels.attitude_block_loop`): ~2.6 us of Python floats a block
 against ~0.1 us compiled, and importing numba and loading the kernel costs ~0.25 s per process, so a
 short session (a few laps: ~4000 blocks) keeps the Python loop (as does any session where numba is not
 installed)."""
@@ -636,9 +637,8 @@ def _block_pass(
     Returns E (B+1, 4) xyzw and b (B+1, 3) at the block edges (edge 0 = first sample). Backward in
     time the body turns by -omega and the bias enters with the opposite sign (``sigma``), the
     corrections keep theirs (they pull towards the references either way).
-    ``compiled``: the loop compiled (:func:`suspension_analysis.fusion.kernels.attitude_block_pass`),
-    else in plain Python floats, as :func:`_complementary_steps` (the reference the kernel is tested
-    against); None: compiled from :data:`COMPILED_MIN_BLOCKS` blocks.
+    ``compiled``: :func:`block_loop` compiled (:func:`suspension_analysis.fusion.kernels.attitude_block_loop`),
+    else interpreted on Python floats; None: compiled from :data:`COMPILED_MIN_BLOCKS` blocks.
     """
     sigma = 1.0 if forward else -1.0
     # The gains and the direction sign folded into the aggregate columns once (vectorised), so that
@@ -655,81 +655,109 @@ def _block_pass(
     if not c.yaw_gain_radps > 0.0:
         scale[36], ky_rest = 1.0, c.yaw_gain_radps
     lim = c.max_gyro_bias_radps
-    sin, cos, sqrt, atan2, turn = math.sin, math.cos, math.sqrt, math.atan2, _turn
     rows_all = agg * scale if forward else agg[::-1] * scale
     if compiled is None:
         compiled = agg.shape[0] >= COMPILED_MIN_BLOCKS and jit_available()
+    nb = rows_all.shape[0]
     if compiled:
-        from suspension_analysis.fusion.kernels import attitude_block_pass
+        from suspension_analysis.fusion.kernels import attitude_block_loop
 
-        e_arr, b_arr = attitude_block_pass(np.ascontiguousarray(rows_all), np.asarray(e0, np.float64),
-                                           np.asarray(b0, np.float64), float(ky_rest), float(lim))
-        return (e_arr, b_arr) if forward else (e_arr[::-1].copy(), b_arr[::-1].copy())
-    x, y, z, w = (float(a) for a in e0)
-    bx, by, bz = (float(a) for a in b0)
-    # No container objects outlive their chunk: the results are flat lists of floats (untracked by the
-    # garbage collector; a tuple per block kept alive would make it re-scan the growing result many
-    # times over a long session) and the rows are read 512 at a time, fewer than the collector's
-    # first threshold (700 net new containers), so the loop triggers no collection.
-    e_out = [x, y, z, w]
-    b_out = [bx, by, bz]
-    # Rows as Python floats a chunk at a time (a one-hour session has 72 000 blocks: 4.6 M floats).
-    for r0 in range(0, rows_all.shape[0], 512):
-        for a in rows_all[r0 : r0 + 512].tolist():
-            # Predicted up in G = third row of R(E).
-            ux = 2.0 * (x * z - y * w)
-            uy = 2.0 * (y * z + x * w)
-            uz = 1.0 - 2.0 * (x * x + y * y)
-            wc_sum = a[36]  # kp_y W_c
-            if wc_sum > 0.0:
-                r0x, r0y, r0z = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)
-                r1x, r1y, r1z = 2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)
-                ar = r0x * a[30] + r0y * a[31] + r0z * a[32]
-                ai = r0x * a[33] + r0y * a[34] + r0z * a[35]
-                cr = r1x * a[30] + r1y * a[31] + r1z * a[32]
-                ci = r1x * a[33] + r1y * a[34] + r1z * a[35]
-                s = -atan2(ai + cr, ar - ci)  # yaw error: weighted circular mean of course - yaw
-            else:
-                s = 0.0
-            # Bias integrator (body): sum dt e_g = (B_g0 + b_z K_y - b_y K_z) u, sum dt e_y = s B_c u
-            # (both already times sigma ki).
-            dbx = (a[12] + bz * a[46] - by * a[55]) * ux + (a[13] + bz * a[47] - by * a[56]) * uy
-            dbx += (a[14] + bz * a[48] - by * a[57]) * uz + s * (a[37] * ux + a[38] * uy + a[39] * uz)
-            dby = (a[15] + bz * a[49] - by * a[58]) * ux + (a[16] + bz * a[50] - by * a[59]) * uy
-            dby += (a[17] + bz * a[51] - by * a[60]) * uz + s * (a[40] * ux + a[41] * uy + a[42] * uz)
-            dbz = (a[18] + bz * a[52] - by * a[61]) * ux + (a[19] + bz * a[53] - by * a[62]) * uy
-            dbz += (a[20] + bz * a[54] - by * a[63]) * uz + s * (a[43] * ux + a[44] * uy + a[45] * uz)
-            bx -= dbx
-            by -= dby
-            bz -= dbz
-            bx = lim if bx > lim else (-lim if bx < -lim else bx)
-            by = lim if by > lim else (-lim if by < -lim else by)
-            bz = lim if bz > lim else (-lim if bz < -lim else bz)
-            # Measured up (G, time-integrated, times kp_g) with the compensation for the current bias.
-            mx = a[0] + a[3] * bx + a[4] * by + a[5] * bz
-            my = a[1] + a[6] * bx + a[7] * by + a[8] * bz
-            mz = a[2] + a[9] * bx + a[10] * by + a[11] * bz
-            ys = ky_rest * wc_sum * s
-            rx = (my * uz - mz * uy) + ys * ux + (a[21] * bx + a[22] * by + a[23] * bz)
-            ry = (mz * ux - mx * uz) + ys * uy + (a[24] * bx + a[25] * by + a[26] * bz)
-            rz = (mx * uy - my * ux) + ys * uz + (a[27] * bx + a[28] * by + a[29] * bz)
-            a2 = rx * rx + ry * ry + rz * rz
-            if a2 < 1e-6:
-                # exp(r) by its series: the next terms (|r|^4/3840, |r|^6/46080) are below 3e-16.
-                sk = 0.5 - a2 / 48.0
-                dw = 1.0 - a2 / 8.0 + a2 * a2 / 384.0
-            else:
-                angle = sqrt(a2)
-                sk = sin(0.5 * angle) / angle
-                dw = cos(0.5 * angle)
-            dx, dy, dz = rx * sk, ry * sk, rz * sk
-            x, y, z, w = turn(x, y, z, w, dx, dy, dz, dw)
-            e_out += (x, y, z, w)
-            b_out += (bx, by, bz)
-    e_arr, b_arr = np.array(e_out).reshape(-1, 4), np.array(b_out).reshape(-1, 3)
+        e_arr, b_arr = np.empty((nb + 1, 4)), np.empty((nb + 1, 3))
+        attitude_block_loop(np.ascontiguousarray(rows_all), np.asarray(e0, np.float64), np.asarray(b0, np.float64),
+                            float(ky_rest), float(lim), e_arr, b_arr)
+    else:  # the same function interpreted, on lists of Python floats (~10x cheaper to index than arrays)
+        e_list, b_list = [[0.0] * 4 for _ in range(nb + 1)], [[0.0] * 3 for _ in range(nb + 1)]
+        block_loop(rows_all.tolist(), [float(a) for a in e0], [float(a) for a in b0], float(ky_rest), float(lim),
+                   e_list, b_list)
+        e_arr, b_arr = np.array(e_list), np.array(b_list)
     if not forward:
         e_arr, b_arr = e_arr[::-1].copy(), b_arr[::-1].copy()
     return e_arr, b_arr
+
+
+def block_loop(
+    rows: Sequence[Sequence[float]] | FloatArray,
+    e0: Sequence[float] | FloatArray,
+    b0: Sequence[float] | FloatArray,
+    ky_rest: float,
+    lim: float,
+    e_out: list[list[float]] | FloatArray,
+    b_out: list[list[float]] | FloatArray,
+) -> None:
+    """The loop of :func:`_block_pass` over B blocks, interpreted or compiled
+    (:func:`suspension_analysis.fusion.kernels.attitude_block_loop` is this function through numba).
+
+    ``rows`` (B, 64): the block aggregates with the gains and direction folded in, in the order of the
+    pass (lists of floats interpreted, a float64 array compiled); ``e0`` (4,) xyzw and ``b0`` (3,) at
+    the first edge; ``ky_rest``, ``lim`` as in :func:`_block_pass`. Writes E (B+1, 4) into ``e_out`` and
+    b (B+1, 3) into ``b_out`` at the edges in pass order. Only scalar arithmetic and the ``math``
+    module, so that numba compiles it unchanged.
+    """
+    x, y, z, w = e0[0], e0[1], e0[2], e0[3]
+    bx, by, bz = b0[0], b0[1], b0[2]
+    eo, bo = e_out[0], b_out[0]
+    eo[0], eo[1], eo[2], eo[3] = x, y, z, w
+    bo[0], bo[1], bo[2] = bx, by, bz
+    for k in range(len(rows)):
+        a = rows[k]
+        # Predicted up in G = third row of R(E).
+        ux = 2.0 * (x * z - y * w)
+        uy = 2.0 * (y * z + x * w)
+        uz = 1.0 - 2.0 * (x * x + y * y)
+        wc_sum = a[36]  # kp_y W_c
+        if wc_sum > 0.0:
+            r0x, r0y, r0z = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)
+            r1x, r1y, r1z = 2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)
+            ar = r0x * a[30] + r0y * a[31] + r0z * a[32]
+            ai = r0x * a[33] + r0y * a[34] + r0z * a[35]
+            cr = r1x * a[30] + r1y * a[31] + r1z * a[32]
+            ci = r1x * a[33] + r1y * a[34] + r1z * a[35]
+            s = -math.atan2(ai + cr, ar - ci)  # yaw error: weighted circular mean of course - yaw
+        else:
+            s = 0.0
+        # Bias integrator (body): sum dt e_g = (B_g0 + b_z K_y - b_y K_z) u, sum dt e_y = s B_c u
+        # (both already times sigma ki).
+        dbx = (a[12] + bz * a[46] - by * a[55]) * ux + (a[13] + bz * a[47] - by * a[56]) * uy
+        dbx += (a[14] + bz * a[48] - by * a[57]) * uz + s * (a[37] * ux + a[38] * uy + a[39] * uz)
+        dby = (a[15] + bz * a[49] - by * a[58]) * ux + (a[16] + bz * a[50] - by * a[59]) * uy
+        dby += (a[17] + bz * a[51] - by * a[60]) * uz + s * (a[40] * ux + a[41] * uy + a[42] * uz)
+        dbz = (a[18] + bz * a[52] - by * a[61]) * ux + (a[19] + bz * a[53] - by * a[62]) * uy
+        dbz += (a[20] + bz * a[54] - by * a[63]) * uz + s * (a[43] * ux + a[44] * uy + a[45] * uz)
+        bx -= dbx
+        by -= dby
+        bz -= dbz
+        bx = lim if bx > lim else (-lim if bx < -lim else bx)
+        by = lim if by > lim else (-lim if by < -lim else by)
+        bz = lim if bz > lim else (-lim if bz < -lim else bz)
+        # Measured up (G, time-integrated, times kp_g) with the compensation for the current bias.
+        mx = a[0] + a[3] * bx + a[4] * by + a[5] * bz
+        my = a[1] + a[6] * bx + a[7] * by + a[8] * bz
+        mz = a[2] + a[9] * bx + a[10] * by + a[11] * bz
+        ys = ky_rest * wc_sum * s
+        rx = (my * uz - mz * uy) + ys * ux + (a[21] * bx + a[22] * by + a[23] * bz)
+        ry = (mz * ux - mx * uz) + ys * uy + (a[24] * bx + a[25] * by + a[26] * bz)
+        rz = (mx * uy - my * ux) + ys * uz + (a[27] * bx + a[28] * by + a[29] * bz)
+        a2 = rx * rx + ry * ry + rz * rz
+        if a2 < 1e-6:
+            # exp(r) by its series: the next terms (|r|^4/3840, |r|^6/46080) are below 3e-16.
+            sk = 0.5 - a2 / 48.0
+            dw = 1.0 - a2 / 8.0 + a2 * a2 / 384.0
+        else:
+            angle = math.sqrt(a2)
+            sk = math.sin(0.5 * angle) / angle
+            dw = math.cos(0.5 * angle)
+        dx, dy, dz = rx * sk, ry * sk, rz * sk
+        # q (x) dq (Hamilton product, scalar last), renormalised: _turn written out (numba has no
+        # tuple-returning Python helper to call here without compiling it too).
+        nx = w * dx + x * dw + y * dz - z * dy
+        ny = w * dy - x * dz + y * dw + z * dx
+        nz = w * dz + x * dy - y * dx + z * dw
+        nw = w * dw - x * dx - y * dy - z * dz
+        inv = 1.0 / math.sqrt(nx * nx + ny * ny + nz * nz + nw * nw)
+        x, y, z, w = nx * inv, ny * inv, nz * inv, nw * inv
+        eo, bo = e_out[k + 1], b_out[k + 1]
+        eo[0], eo[1], eo[2], eo[3] = x, y, z, w
+        bo[0], bo[1], bo[2] = bx, by, bz
 
 
 def _edge_weights(edges: NDArray[np.intp], t: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:

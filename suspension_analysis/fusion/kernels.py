@@ -9,8 +9,8 @@ sessions (``COMPILED_MIN_EPOCHS``, ``COMPILED_MIN_BLOCKS``: numba's import and t
 cost ~0.25 s per process). The equations are
 those of the Python paths they stand for (:func:`kalman.filter_knots_python`, which makes the live
 filter's :func:`nav_model.apply_measurement` calls; the recursion of
-:func:`kalman.rts_smooth_adjoint`; the block loop of :func:`attitude._block_pass`); test_fusion_kernels
-pins each kernel to its Python path. Imported only by the offline functions (function-level
+:func:`kalman.rts_smooth_adjoint`; :func:`attitude.block_loop`, compiled as it stands);
+test_fusion_kernels pins each kernel to its Python path. Imported only by the offline functions (function-level
 imports): the live nodes never load numba.
 
 Matrix products are written as loops in the association order of the numpy expressions they mirror
@@ -19,12 +19,11 @@ Matrix products are written as loops in the association order of the numpy expre
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import numpy.typing as npt
 
 from suspension_analysis._jit import kernel
+from suspension_analysis.fusion import attitude
 
 F64 = npt.NDArray[np.float64]
 
@@ -222,75 +221,6 @@ def rts_recursion(x: F64, p: F64, x_prior: F64, p_prior: F64, c: F64, ct: F64) -
     return xs, ps
 
 
-@kernel
-def attitude_block_pass(
-    rows: F64, e0: F64, b0: F64, ky_rest: float, lim: float
-) -> tuple[F64, F64]:
-    """The loop of :func:`attitude._block_pass` over B blocks: ``rows`` (B, 64) the block aggregates
-    with the gains and direction folded in, in the order of the pass; ``e0`` (4,) xyzw and ``b0`` (3,)
-    at the first edge. Returns E (B+1, 4) and b (B+1, 3) at the edges in pass order. ~2.6 us of Python
-    floats per block (72 000 blocks a pass on a one-hour session, three passes): ~0.6 s a session.
-    The equations (yaw error as the weighted circular mean of course - yaw, the bias integrator with
-    its clamp, the measured-up correction and exp(r) by its series below 1e-3 rad) are commented in
-    :func:`attitude._block_pass`."""
-    nb = rows.shape[0]
-    e_out = np.empty((nb + 1, 4))
-    b_out = np.empty((nb + 1, 3))
-    x, y, z, w = e0[0], e0[1], e0[2], e0[3]
-    bx, by, bz = b0[0], b0[1], b0[2]
-    e_out[0, 0], e_out[0, 1], e_out[0, 2], e_out[0, 3] = x, y, z, w
-    b_out[0, 0], b_out[0, 1], b_out[0, 2] = bx, by, bz
-    for k in range(nb):
-        a = rows[k]
-        ux = 2.0 * (x * z - y * w)
-        uy = 2.0 * (y * z + x * w)
-        uz = 1.0 - 2.0 * (x * x + y * y)
-        wc_sum = a[36]
-        if wc_sum > 0.0:
-            r0x, r0y, r0z = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)
-            r1x, r1y, r1z = 2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)
-            ar = r0x * a[30] + r0y * a[31] + r0z * a[32]
-            ai = r0x * a[33] + r0y * a[34] + r0z * a[35]
-            cr = r1x * a[30] + r1y * a[31] + r1z * a[32]
-            ci = r1x * a[33] + r1y * a[34] + r1z * a[35]
-            s = -math.atan2(ai + cr, ar - ci)
-        else:
-            s = 0.0
-        dbx = (a[12] + bz * a[46] - by * a[55]) * ux + (a[13] + bz * a[47] - by * a[56]) * uy
-        dbx += (a[14] + bz * a[48] - by * a[57]) * uz + s * (a[37] * ux + a[38] * uy + a[39] * uz)
-        dby = (a[15] + bz * a[49] - by * a[58]) * ux + (a[16] + bz * a[50] - by * a[59]) * uy
-        dby += (a[17] + bz * a[51] - by * a[60]) * uz + s * (a[40] * ux + a[41] * uy + a[42] * uz)
-        dbz = (a[18] + bz * a[52] - by * a[61]) * ux + (a[19] + bz * a[53] - by * a[62]) * uy
-        dbz += (a[20] + bz * a[54] - by * a[63]) * uz + s * (a[43] * ux + a[44] * uy + a[45] * uz)
-        bx -= dbx
-        by -= dby
-        bz -= dbz
-        bx = lim if bx > lim else (-lim if bx < -lim else bx)
-        by = lim if by > lim else (-lim if by < -lim else by)
-        bz = lim if bz > lim else (-lim if bz < -lim else bz)
-        mx = a[0] + a[3] * bx + a[4] * by + a[5] * bz
-        my = a[1] + a[6] * bx + a[7] * by + a[8] * bz
-        mz = a[2] + a[9] * bx + a[10] * by + a[11] * bz
-        ys = ky_rest * wc_sum * s
-        rx = (my * uz - mz * uy) + ys * ux + (a[21] * bx + a[22] * by + a[23] * bz)
-        ry = (mz * ux - mx * uz) + ys * uy + (a[24] * bx + a[25] * by + a[26] * bz)
-        rz = (mx * uy - my * ux) + ys * uz + (a[27] * bx + a[28] * by + a[29] * bz)
-        a2 = rx * rx + ry * ry + rz * rz
-        if a2 < 1e-6:
-            sk = 0.5 - a2 / 48.0
-            dw = 1.0 - a2 / 8.0 + a2 * a2 / 384.0
-        else:
-            angle = math.sqrt(a2)
-            sk = math.sin(0.5 * angle) / angle
-            dw = math.cos(0.5 * angle)
-        dx, dy, dz = rx * sk, ry * sk, rz * sk
-        # attitude._turn: q (x) dq, renormalised
-        nx = w * dx + x * dw + y * dz - z * dy
-        ny = w * dy - x * dz + y * dw + z * dx
-        nz = w * dz + x * dy - y * dx + z * dw
-        nw = w * dw - x * dx - y * dy - z * dz
-        inv = 1.0 / math.sqrt(nx * nx + ny * ny + nz * nz + nw * nw)
-        x, y, z, w = nx * inv, ny * inv, nz * inv, nw * inv
-        e_out[k + 1, 0], e_out[k + 1, 1], e_out[k + 1, 2], e_out[k + 1, 3] = x, y, z, w
-        b_out[k + 1, 0], b_out[k + 1, 1], b_out[k + 1, 2] = bx, by, bz
-    return e_out, b_out
+attitude_block_loop = kernel(attitude.block_loop)
+""":func:`attitude.block_loop` compiled: ~2.6 us of Python floats a block interpreted (72 000 blocks a pass
+on a one-hour session, three passes: ~0.6 s a session) against ~0.1 us."""
