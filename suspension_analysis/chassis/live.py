@@ -400,18 +400,22 @@ class LiveChassisEstimator:
             # suspension_loads: a missing travel spoils its own corner and, through the anti-roll
             # bar term, the other corner of its axle.
             axle_ok = np.repeat(good[0::2] & good[1::2], 2)
-            drag = aero_drag(speed, self.params.drag_area_m2, self.params.air_density_kg_m3)
-            m0, s0 = no_aero_loads(
-                model, groups[0], groups[1], groups[2], drag, self._drag_height, self._wheelbase, self._model_std_kw
-            )
-            rows = FitRows(
-                m0[None],
-                s0[None],
-                np.array([0.5 * self.params.air_density_kg_m3 * v2]),
-                np.array([drag]),
-                roll_moment(self.params, np.array([fy])),
-            )
-            offset, _, off_var = self.calibration.step(still, xd, base, rows)
+            if self.calibration.static is not None:  # known offsets: the fit's rows are not needed
+                offset, off_var = self.calibration.static, np.zeros(4)
+            else:
+                drag = aero_drag(speed, self.params.drag_area_m2, self.params.air_density_kg_m3)
+                m0, s0 = no_aero_loads(
+                    model, groups[0], groups[1], groups[2], drag, self._drag_height, self._wheelbase,
+                    self._model_std_kw,
+                )
+                rows = FitRows(
+                    m0[None],
+                    s0[None],
+                    np.array([0.5 * self.params.air_density_kg_m3 * v2]),
+                    np.array([drag]),
+                    roll_moment(self.params, np.array([fy])),
+                )
+                offset, _, off_var = self.calibration.step(still, xd, base, rows)
             pot, pot_std, xw = self._pot_step(offset, off_var, base, xd, axle_ok)
             if self._aero_map is not None:
                 # The aero map at the potentiometer ride heights (analyse_chassis), then the model at
