@@ -28,6 +28,7 @@ import sys
 import time
 import warnings
 from collections.abc import Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
@@ -194,7 +195,7 @@ def make_report(
     from suspension_analysis.report.analysis import analyse_session
     from suspension_analysis.report.compare import write_compare_files
     from suspension_analysis.report.html import report_html
-    from suspension_analysis.report.outputs import summary_dict, write_outputs
+    from suspension_analysis.report.outputs import summary_dict, write_csv, write_results_bag, write_summary
     from suspension_analysis.report.plots import FIGURES
 
     # No tqdm monitor thread: it only tunes miniters of slow bars (one thread fewer per bag).
@@ -216,13 +217,21 @@ def make_report(
         a = analyse_session(session, bag, *models, datum=d, step=step, sector_splits_m=sectors)
         a.timings_s = {"read": read_s, **a.timings_s}
         out.mkdir(parents=True, exist_ok=True)
-        tick = time.perf_counter()
-        page = report_html(a, on_figure=lambda key: step(f"figure {key}"))
-        render_s = time.perf_counter() - tick
-        step("report.html")
-        (out / "report.html").write_text(page, encoding="utf-8")
+        # results.csv is written on a second thread while the page is built: its text formatting (the
+        # compiled formatter) releases the GIL, the page's figure building and JSON hold it, so the two
+        # share the cores. The results bag follows (its encoding holds the GIL too).
+        with ThreadPoolExecutor(1) as pool:
+            csv = pool.submit(write_csv, out / "results.csv", a.columns)
+            tick = time.perf_counter()
+            page = report_html(a, on_figure=lambda key: step(f"figure {key}"))
+            render_s = time.perf_counter() - tick
+            step("report.html")
+            (out / "report.html").write_text(page, encoding="utf-8")
+            del page
+            csv.result()
         step("results.csv, summary.json, results_bag")
-        write_outputs(out, a)
+        write_summary(out / "summary.json", a)
+        write_results_bag(out / "results_bag", a)
         write_compare_files(out, a)
     finally:
         bar.close()
