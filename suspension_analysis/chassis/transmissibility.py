@@ -267,11 +267,16 @@ def corner_transmissibilities(
     a, x = a[ok], x[ok]
     nper = int(min(max(64, round(segment_s * fs_hz)), a.shape[0]))
     f, spec_a = _segment_spectra(a, fs_hz, nper)
+    # The (segments, 4, F) spectra (~50 MB each for an hour at 200 Hz) are combined in place: one
+    # temporary fewer per operation at the chassis stage's peak memory.
     if rates is not None:
-        spec_a = spec_a + 2j * np.pi * f * _segment_spectra(rates[ok], fs_hz, nper)[1]
+        spec_r = _segment_spectra(rates[ok], fs_hz, nper)[1]
+        spec_r *= 2j * np.pi * f
+        spec_a += spec_r
+        del spec_r
     _, spec_x = _segment_spectra(x, fs_hz, nper)
-    spec_w = spec_a - np.square(2.0 * np.pi * f) * spec_x  # (segments, 4, F): wheel acceleration
-    del spec_x
+    spec_x *= np.square(2.0 * np.pi * f)
+    spec_w = np.subtract(spec_a, spec_x, out=spec_x)  # (segments, 4, F): wheel acceleration
     # auto and cross spectra (their common density scale cancels in the ratio and the coherence)
     sww = np.mean(np.abs(spec_w) ** 2, axis=0)  # (4, F)
     scc = np.mean(np.abs(spec_a) ** 2, axis=0)
@@ -293,7 +298,8 @@ def _segment_spectra(v: F64, fs_hz: float, nperseg: int) -> tuple[F64, npt.NDArr
     step = nperseg - nperseg // 2
     win = get_window("hann", nperseg)
     seg = np.lib.stride_tricks.sliding_window_view(v, nperseg, axis=0)[::step]  # (segments, K, nperseg) view
-    seg = (seg - seg.mean(axis=-1, keepdims=True)) * win
+    seg = seg - seg.mean(axis=-1, keepdims=True)
+    seg *= win
     return np.asarray(np.fft.rfftfreq(nperseg, 1.0 / fs_hz), np.float64), np.fft.rfft(seg, axis=-1)
 
 
