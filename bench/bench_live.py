@@ -25,7 +25,7 @@ node module's import alone (wall and CPU seconds; CPU is the figure to compare o
 With ``--single-process`` the three nodes run in one process (``trackside --single-process``); its CPU is
 then one figure, to compare with the three nodes' sum.
 
-Usage: bench/bench_live.py [--duration 60] [--rates 2,4,8] [--period 0.05] [--single-process] [--restart 3]
+Usage: bench/bench_live.py [--duration 60] [--rates 2,4,8] [--period 0.05] [--record] [--single-process] [--restart 3]
 Run with the loopback DDS environment (``source scripts/env.sh``; it is forced here too).
 """
 
@@ -35,6 +35,7 @@ import argparse
 import os
 import platform
 import re
+import shutil
 import signal
 import struct
 import subprocess
@@ -269,9 +270,22 @@ def start_estimators(node_params: dict[str, dict[str, Any]],
     return {"estimators": start("estimators", {}, (path,))}
 
 
+def start_recorder(folder: Path) -> tuple[subprocess.Popen[bytes], Path]:
+    """``bag_record`` of every output topic into ``folder``/bag, as ``trackside --record`` runs it; returns
+    the process and its ready file (written once every topic has a matched publisher)."""
+    from suspension_analysis.topics import OUTPUT_TOPICS
+    from suspension_analysis.trackside import ros_value
+
+    ready = folder / "bag_record.ready"
+    proc = start("bag_record", {"output": str(folder / "bag"), "topics": ros_value(list(OUTPUT_TOPICS)),
+                                "ready_file": str(ready)})
+    return proc, ready
+
+
 def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sample_every_s: float = 0.0,
-              label: str = "", single_process: bool = False) -> RunResult:
-    """Start the three nodes, replay ``bag`` at ``rate``, and measure; every process is stopped after."""
+              label: str = "", single_process: bool = False, record: bool = False) -> RunResult:
+    """Start the three nodes (and with ``record`` the recorder of their outputs), replay ``bag`` at
+    ``rate``, and measure; every process is stopped after."""
     from suspension_analysis.io.reader import read_raw
 
     raw = read_raw(bag, ["/imu/data"])
@@ -279,14 +293,17 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
     probe = Probe()
     listener = Listener(probe)
     procs = start_estimators(node_params, single_process)
+    record_dir = Path(tempfile.mkdtemp(prefix="bench_live_record_")) if record else None
+    recorder, ready = start_recorder(record_dir) if record_dir is not None else (None, None)
     replay: subprocess.Popen[bytes] | None = None
     rss: dict[str, list[float]] = {name: [] for name in procs}
     try:
         deadline = time.monotonic() + 60.0
-        while not listener.graph_ready():
+        while not listener.graph_ready() or (ready is not None and not ready.exists()):
             if time.monotonic() > deadline or any(p.poll() is not None for p in procs.values()):
                 raise RuntimeError(f"graph did not come up: { {k: p.poll() for k, p in procs.items()} }")
             time.sleep(0.1)
+        rec0 = cpu_s(recorder.pid) if recorder is not None else 0.0
         time.sleep(1.0)  # let every reader/writer pair finish matching
         cpu0 = {name: cpu_s(p.pid) for name, p in procs.items()}
         main0 = {name: cpu_main_s(p.pid) for name, p in procs.items()}
@@ -317,17 +334,24 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
         probe_cpu = time.process_time() - probe0
         cpu1 = {name: cpu_s(p.pid) for name, p in procs.items()}
         main1 = {name: cpu_main_s(p.pid) for name, p in procs.items()}
+        rec1 = cpu_s(recorder.pid) if recorder is not None else 0.0
         time.sleep(1.2)  # one more diagnostics period
     finally:
         if replay is not None:
             stop(replay)
         for p in procs.values():
             stop(p)
+        if recorder is not None:
+            stop(recorder)
+        if record_dir is not None:
+            shutil.rmtree(record_dir, ignore_errors=True)
         listener.close()
     replay_wall = wall - 1.5
     cpu = {name: 100.0 * (cpu1[name] - cpu0[name]) / replay_wall for name in procs}
     main = {name: 100.0 * (main1[name] - main0[name]) / replay_wall for name in procs}
     others = {"bag_replay": 100.0 * replay_cpu / replay_wall, "probe": 100.0 * probe_cpu / wall}
+    if recorder is not None:
+        others["bag_record"] = 100.0 * (rec1 - rec0) / replay_wall
     stamps = np.array(sorted(s for s in probe.slip if s in probe.imu), np.int64)
     lat = np.array([(probe.slip[s] - probe.imu[s]) * 1e-6 for s in stamps.tolist()])
     drift: list[float] = []
@@ -461,7 +485,7 @@ def report(r: RunResult, head: str) -> None:
     print("  CPU of the rest of the bench, % of one core (not a target): "
           + ", ".join(f"{n} {v:.0f}" for n, v in r.others_cpu_pct.items())
           + " (the replay with its start-up, to its last message; the probe: this process, three subscriptions"
-          " at the IMU rate)")
+          " at the IMU rate; the recorder with --record: every output topic)")
     per = {n: 1e4 * v * r.wall_s / max(r.imu_in_bag, 1) for n, v in r.cpu_pct.items()}
     main = {n: 1e4 * v * r.wall_s / max(r.imu_in_bag, 1) for n, v in r.main_cpu_pct.items()}
     print("  CPU per IMU sample (all of a node's input topics), us, whole process (main thread: Python executor,"
@@ -483,6 +507,8 @@ def main() -> int:
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
     parser.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
                         help="a node parameter for every run (repeatable), e.g. load_estimator.qos_depth=2000")
+    parser.add_argument("--record", action="store_true",
+                        help="also record every output topic with bag_record (as trackside --record)")
     parser.add_argument("--single-process", action="store_true",
                         help="the three nodes in one process (trackside --single-process)")
     parser.add_argument("--restart", type=int, default=0,
@@ -518,7 +544,7 @@ def main() -> int:
     if args.set:
         print("parameters: " + ", ".join(args.set))
     bag = live_bag(args.cache, 5.0 + args.duration)
-    r = run_graph(bag, 1.0, params, single_process=args.single_process)
+    r = run_graph(bag, 1.0, params, single_process=args.single_process, record=args.record)
     report(r, f"{args.duration:.0f} s at 1 kHz IMU + 1 kHz potentiometers + 20 Hz GPS, real time")
     print(f"  (load average {os.getloadavg()[0]:.1f} at the end of the run: other processes share the cores)")
     rates = [float(x) for x in args.rates.split(",") if x]
@@ -529,13 +555,14 @@ def main() -> int:
               + " / ".join(("estimators",) if args.single_process else NODES))
         behind = None
         for rate in [1.0, *rates]:
-            s = run_graph(step_bag, rate, params, single_process=args.single_process)
+            s = run_graph(step_bag, rate, params, single_process=args.single_process, record=args.record)
             ok = s.lost == 0 and not s.drift_ms() > 100.0
             print(f"{rate:>6g}{1000 * rate:>8.0f}{s.lost:>8,}{pct(s.latency_ms, 50):>9.1f}"
                   f"{pct(s.latency_ms, 99):>9.1f}{s.drift_ms():>+10.1f}  "
                   + " / ".join(f"{v:.0f}" for v in s.cpu_pct.values())
-                  + f"  (replay {s.others_cpu_pct['bag_replay']:.0f}, probe {s.others_cpu_pct['probe']:.0f};"
-                  f" load {os.getloadavg()[0]:.1f})" + ("" if ok else "  <- behind"), flush=True)
+                  + f"  (replay {s.others_cpu_pct['bag_replay']:.0f}, probe {s.others_cpu_pct['probe']:.0f},"
+                  + (f" recorder {s.others_cpu_pct['bag_record']:.0f}," if "bag_record" in s.others_cpu_pct else "")
+                  + f" load {os.getloadavg()[0]:.1f})" + ("" if ok else "  <- behind"), flush=True)
             if not ok and behind is None:
                 behind = rate
         print(f"  the graph falls behind at {behind:g}x ({1000 * behind:.0f} IMU msg/s)" if behind else
