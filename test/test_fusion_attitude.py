@@ -19,6 +19,7 @@ from suspension_analysis.fusion.attitude import (
 )
 from suspension_analysis.fusion.errors import FusionError
 from suspension_analysis.fusion.synthetic import SyntheticTrack, Truth
+from test.helpers.fusion import noisy_attitude_inputs
 
 
 def _angle_between(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
@@ -224,20 +225,9 @@ def test_block_filter_matches_the_per_sample_filter(moving_truth: Truth, smooth:
     # The vectorised offline door (corrections per 50 ms block in error-state form) against the
     # per-sample filter on the same data: the same estimate to well within the filter's own error.
     tr = moving_truth
-    rng = np.random.default_rng(7)
     n = tr.t_s.size
-    gyro = tr.gyro_radps + np.array([0.004, -0.003, 0.005]) + rng.normal(0.0, 0.002, (n, 3))
-    f = tr.specific_force_mps2 + rng.normal(0.0, 0.05, (n, 3))
-    speed = np.linalg.norm(tr.velocity_enu_mps, axis=1)
-    speed_rate = np.sum(tr.velocity_enu_mps * tr.accel_enu_mps2, axis=1) / speed
-    q0 = euler_to_quaternion(tr.roll_rad[0] + 0.05, tr.pitch_rad[0], tr.yaw_rad[0] + 0.35)[0]
-    kw = dict(
-        speed_mps=speed,
-        speed_rate_mps2=speed_rate,
-        velocity_enu_mps=tr.velocity_enu_mps,
-        q0_xyzw=q0,
-        smooth=smooth,
-    )
+    gyro, f, kw = noisy_attitude_inputs(tr)
+    kw["smooth"] = smooth
     steps = estimate_attitude(tr.t_s, gyro, f, method="steps", **kw)  # type: ignore[arg-type]
     blocks = estimate_attitude(tr.t_s, gyro, f, method="blocks", **kw)  # type: ignore[arg-type]
     diff = np.degrees(_angle_between(steps.quaternion_xyzw, blocks.quaternion_xyzw))

@@ -10,7 +10,7 @@ from filterpy.kalman import rts_smoother
 
 from suspension_analysis.fusion.attitude import wrap_angle
 from suspension_analysis.fusion.errors import FusionError
-from suspension_analysis.fusion.kalman import Measurements, filter_session, rts_smooth_adjoint
+from suspension_analysis.fusion.kalman import filter_session, rts_smooth_adjoint
 from suspension_analysis.fusion.live_nav import LiveNavigationFilter
 from suspension_analysis.fusion.nav_model import FilterConfig
 from suspension_analysis.fusion.session import FusionConfig, FusionResult, fuse_session
@@ -21,7 +21,7 @@ from suspension_analysis.fusion.synthetic import (
     simulate_session,
 )
 from test.helpers.fusion import session_messages
-from test.helpers.nav import GRAVITY, FilterpyNavigation, Meas, Scenario, make_scenario
+from test.helpers.nav import GRAVITY, FilterpyNavigation, Meas, make_scenario, scenario_measurements
 
 TWO_LAPS_S = 125.0  # the default synthetic lap takes about 61 s
 
@@ -381,17 +381,6 @@ def _per_step_reference(
     x, p = np.array(xs), np.array(ps)
     x_s, p_s, _ = rts_smooth_adjoint(x, p, np.array(xps), np.array(pps), np.array(fs))
     return x, p, x_s, p_s, acc
-
-
-def scenario_measurements(sc: Scenario) -> Measurements:
-    """The scenario's fixes and velocities as the offline filter takes them (covariance floors added)."""
-    cfg = sc.cfg
-    return Measurements(
-        np.array([m.t_m for m in sc.meas]),
-        np.array([m.is_pos for m in sc.meas]),
-        np.array([m.z for m in sc.meas]),
-        np.array([m.cov + (cfg.min_sigma_m if m.is_pos else cfg.min_vel_sigma_mps) ** 2 * np.eye(3) for m in sc.meas]),
-    )
 
 
 def test_gps_rate_filter_equals_the_per_step_filter() -> None:

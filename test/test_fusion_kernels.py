@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from suspension_analysis.fusion import attitude, kalman
-from suspension_analysis.fusion.attitude import estimate_attitude, euler_to_quaternion
+from suspension_analysis.fusion.attitude import estimate_attitude
 from suspension_analysis.fusion.kalman import filter_session, forward_pass, rts_smooth_adjoint
 from suspension_analysis.fusion.synthetic import SyntheticTrack
-from test.helpers.nav import GRAVITY, make_scenario
-from test.test_fusion_filter import scenario_measurements
+from test.helpers.fusion import noisy_attitude_inputs
+from test.helpers.nav import GRAVITY, make_scenario, scenario_measurements
 
 RTOL = 1e-12
 
@@ -121,17 +121,10 @@ def test_session_filter_compiled_equals_numpy(monkeypatch: pytest.MonkeyPatch) -
 def test_attitude_block_pass_equals_the_python_loop(smooth: bool, monkeypatch: pytest.MonkeyPatch) -> None:
     """The block filter (three passes when smoothed) on a noisy, biased 60 s of the synthetic track."""
     tr = SyntheticTrack().truth(np.arange(0.0, 60.0, 0.01))
-    rng = np.random.default_rng(7)
-    n = tr.t_s.size
-    gyro = tr.gyro_radps + np.array([0.004, -0.003, 0.005]) + rng.normal(0.0, 0.002, (n, 3))
-    f = tr.specific_force_mps2 + rng.normal(0.0, 0.05, (n, 3))
-    speed = np.linalg.norm(tr.velocity_enu_mps, axis=1)
-    speed_rate = np.sum(tr.velocity_enu_mps * tr.accel_enu_mps2, axis=1) / speed
-    q0 = euler_to_quaternion(tr.roll_rad[0] + 0.05, tr.pitch_rad[0], tr.yaw_rad[0] + 0.35)[0]
+    gyro, f, kw = noisy_attitude_inputs(tr)
 
     def run() -> tuple[np.ndarray, np.ndarray]:
-        est = estimate_attitude(tr.t_s, gyro, f, speed_mps=speed, speed_rate_mps2=speed_rate,
-                                velocity_enu_mps=tr.velocity_enu_mps, q0_xyzw=q0, smooth=smooth)
+        est = estimate_attitude(tr.t_s, gyro, f, smooth=smooth, **kw)
         return est.quaternion_xyzw, est.gyro_bias_radps
 
     q_c, b_c = run()

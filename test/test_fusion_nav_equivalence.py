@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from suspension_analysis.fusion.kalman import Measurements, filter_session, forward_pass
+from suspension_analysis.fusion.kalman import filter_session, forward_pass
 from suspension_analysis.fusion.live_nav import LiveNavigationFilter
-from test.helpers.nav import GRAVITY, FilterpyNavigation, Scenario, make_scenario
+from test.helpers.nav import GRAVITY, FilterpyNavigation, Scenario, make_scenario, scenario_measurements
 
 TOL = 1e-9
 
@@ -54,16 +54,6 @@ def run_live(sc: Scenario, delay_s: float = 0.0) -> tuple[np.ndarray, np.ndarray
     for m in sc.meas[j:]:
         (nav.update_position if m.is_pos else nav.update_velocity)(m.t_m, m.z, m.cov)
     return np.array(xs), np.array(ps), [h.accepted for h in handles], nav
-
-
-def _offline_measurements(sc: Scenario) -> Measurements:
-    cfg = sc.cfg
-    return Measurements(
-        np.array([m.t_m for m in sc.meas]),
-        np.array([m.is_pos for m in sc.meas]),
-        np.array([m.z for m in sc.meas]),
-        np.array([m.cov + (cfg.min_sigma_m if m.is_pos else cfg.min_vel_sigma_mps) ** 2 * np.eye(3) for m in sc.meas]),
-    )
 
 
 def assert_close(a: np.ndarray, b: np.ndarray, what: str) -> None:
@@ -116,7 +106,7 @@ def test_offline_forward_pass_equals_filterpy(
 ) -> None:
     sc = scenario
     x_ref, p_ref, acc_ref = reference
-    meas = _offline_measurements(sc)
+    meas = scenario_measurements(sc)
     fp = forward_pass(sc.t, sc.accel, sc.rot, meas, sc.x0, sc.p0, sc.cfg, GRAVITY)
     assert fp.accepted.tolist() == acc_ref
     assert fp.knots.size < sc.t.size / 5  # it does run at the GPS rate

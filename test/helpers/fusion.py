@@ -8,7 +8,7 @@ import numpy as np
 
 from suspension_analysis.fusion.geodesy import geodetic_to_enu
 from suspension_analysis.fusion.online import CausalTrack, replay_causal
-from suspension_analysis.fusion.synthetic import SyntheticSession
+from suspension_analysis.fusion.synthetic import SyntheticSession, Truth
 
 
 def session_messages(ses: SyntheticSession, with_velocity: bool = True) -> dict[str, Any]:
@@ -41,3 +41,20 @@ def replay_errors(ses: SyntheticSession, **kw: Any) -> tuple[CausalTrack, np.nda
     k = np.searchsorted(ses.truth_imu.t_s, c.t_s - 1e-9)
     e = np.linalg.norm(c.position_enu_m[:, :2] + off[:2] - ses.truth_imu.position_enu_m[k, :2], axis=1)
     return c, e, k
+
+
+def noisy_attitude_inputs(tr: Truth, seed: int = 7) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """A truth's gyro (biased by (0.004, -0.003, 0.005) rad/s, 2 mrad/s noise) and specific force (0.05 m/s^2
+    noise), and the keyword arguments of ``estimate_attitude`` (speed, its rate, the ENU velocity and a
+    start 0.05 rad off in roll and 0.35 rad in yaw)."""
+    from suspension_analysis.fusion.attitude import euler_to_quaternion
+
+    rng = np.random.default_rng(seed)
+    n = tr.t_s.size
+    gyro = tr.gyro_radps + np.array([0.004, -0.003, 0.005]) + rng.normal(0.0, 0.002, (n, 3))
+    f = tr.specific_force_mps2 + rng.normal(0.0, 0.05, (n, 3))
+    speed = np.linalg.norm(tr.velocity_enu_mps, axis=1)
+    speed_rate = np.sum(tr.velocity_enu_mps * tr.accel_enu_mps2, axis=1) / speed
+    q0 = euler_to_quaternion(tr.roll_rad[0] + 0.05, tr.pitch_rad[0], tr.yaw_rad[0] + 0.35)[0]
+    kw = {"speed_mps": speed, "speed_rate_mps2": speed_rate, "velocity_enu_mps": tr.velocity_enu_mps, "q0_xyzw": q0}
+    return gyro, f, kw

@@ -9,6 +9,7 @@ import numpy as np
 from filterpy.kalman import KalmanFilter
 from scipy.spatial.transform import Rotation
 
+from suspension_analysis.fusion.kalman import Measurements
 from suspension_analysis.fusion.nav_model import FilterConfig
 
 GRAVITY = 9.8
@@ -146,3 +147,14 @@ def make_scenario(seed: int = 21) -> Scenario:
                  + [cfg.initial_tilt_sigma_rad**2] * 2 + [cfg.initial_heading_sigma_rad**2]
                  + [cfg.gps_slow_error_sigma_h_m**2] * 2 + [cfg.gps_slow_error_sigma_v_m**2])
     return Scenario(t, accel, rot, meas, x0, p0, cfg)
+
+
+def scenario_measurements(sc: Scenario) -> Measurements:
+    """The scenario's fixes and velocities as the offline filter takes them (covariance floors added)."""
+    cfg = sc.cfg
+    return Measurements(
+        np.array([m.t_m for m in sc.meas]),
+        np.array([m.is_pos for m in sc.meas]),
+        np.array([m.z for m in sc.meas]),
+        np.array([m.cov + (cfg.min_sigma_m if m.is_pos else cfg.min_vel_sigma_mps) ** 2 * np.eye(3) for m in sc.meas]),
+    )
