@@ -257,10 +257,20 @@ class RunResult:
         return float(np.median(lat[-k:]) - np.median(lat[:k]))
 
 
+def start_relay(name: str) -> subprocess.Popen[bytes]:
+    """``bench/dds_relay.py`` standing in for node ``name``: its topics, no model (the messaging floor)."""
+    env = dict(os.environ)
+    log = open(Path(tempfile.gettempdir()) / f"bench_live_{name}_relay_{os.getpid()}.log", "wb")  # noqa: SIM115
+    return subprocess.Popen([sys.executable, str(ROOT / "bench" / "dds_relay.py"), name, "--ros-args"], env=env,
+                            cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
+
+
 def start_estimators(node_params: dict[str, dict[str, Any]],
-                     single_process: bool) -> dict[str, subprocess.Popen[bytes]]:
+                     single_process: bool, relays: bool = False) -> dict[str, subprocess.Popen[bytes]]:
     """The three nodes, each its own process, or all in one (``estimators``: trackside --single-process;
-    each node's parameters then in a file keyed by node name)."""
+    each node's parameters then in a file keyed by node name); with ``relays`` the model-free stand-ins."""
+    if relays:
+        return {name: start_relay(name) for name in NODES}
     if not single_process:
         return {name: start(name, node_params.get(name, {})) for name in NODES}
     from suspension_analysis.trackside import ros_value, write_node_params
@@ -283,7 +293,8 @@ def start_recorder(folder: Path) -> tuple[subprocess.Popen[bytes], Path]:
 
 
 def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sample_every_s: float = 0.0,
-              label: str = "", single_process: bool = False, record: bool = False) -> RunResult:
+              label: str = "", single_process: bool = False, record: bool = False,
+              relays: bool = False) -> RunResult:
     """Start the three nodes (and with ``record`` the recorder of their outputs), replay ``bag`` at
     ``rate``, and measure; every process is stopped after."""
     from suspension_analysis.io.reader import read_raw
@@ -292,7 +303,7 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
     imu_in_bag = len(raw.payloads)
     probe = Probe()
     listener = Listener(probe)
-    procs = start_estimators(node_params, single_process)
+    procs = start_estimators(node_params, single_process, relays)
     record_dir = Path(tempfile.mkdtemp(prefix="bench_live_record_")) if record else None
     recorder, ready = start_recorder(record_dir) if record_dir is not None else (None, None)
     replay: subprocess.Popen[bytes] | None = None
@@ -511,6 +522,8 @@ def main() -> int:
                         help="also record every output topic with bag_record (as trackside --record)")
     parser.add_argument("--single-process", action="store_true",
                         help="the three nodes in one process (trackside --single-process)")
+    parser.add_argument("--relays", action="store_true",
+                        help="model-free stand-ins (bench/dds_relay.py) for the three nodes: the messaging floor")
     parser.add_argument("--restart", type=int, default=0,
                         help="only measure restart-to-first-output of load_estimator, this many starts per variant")
     parser.add_argument("--restart-gap", type=float, default=1.0,
@@ -544,7 +557,9 @@ def main() -> int:
     if args.set:
         print("parameters: " + ", ".join(args.set))
     bag = live_bag(args.cache, 5.0 + args.duration)
-    r = run_graph(bag, 1.0, params, single_process=args.single_process, record=args.record)
+    if args.relays:
+        print("relays: the three nodes replaced by bench/dds_relay.py (same topics, types, sizes and QoS; no model)")
+    r = run_graph(bag, 1.0, params, single_process=args.single_process, record=args.record, relays=args.relays)
     report(r, f"{args.duration:.0f} s at 1 kHz IMU + 1 kHz potentiometers + 20 Hz GPS, real time")
     print(f"  (load average {os.getloadavg()[0]:.1f} at the end of the run: other processes share the cores)")
     rates = [float(x) for x in args.rates.split(",") if x]
@@ -555,7 +570,8 @@ def main() -> int:
               + " / ".join(("estimators",) if args.single_process else NODES))
         behind = None
         for rate in [1.0, *rates]:
-            s = run_graph(step_bag, rate, params, single_process=args.single_process, record=args.record)
+            s = run_graph(step_bag, rate, params, single_process=args.single_process, record=args.record,
+                          relays=args.relays)
             ok = s.lost == 0 and not s.drift_ms() > 100.0
             print(f"{rate:>6g}{1000 * rate:>8.0f}{s.lost:>8,}{pct(s.latency_ms, 50):>9.1f}"
                   f"{pct(s.latency_ms, 99):>9.1f}{s.drift_ms():>+10.1f}  "
