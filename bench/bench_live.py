@@ -5,7 +5,10 @@ A bag is simulated (IMU 1 kHz, potentiometers 1 kHz, GPS fix and velocity 20 Hz;
 by ``bag_replay`` through the three nodes, each its own process, over loopback DDS. This process
 subscribes (raw CDR, the stamp read from the bytes) to ``/imu/data`` and ``/tyres/slip`` and records
 the wall time each stamp arrives. Figures:
-  * messages lost: IMU stamps replayed with no ``/tyres/slip`` for them (and IMU lost to this process);
+  * messages lost: IMU stamps replayed, from the fusion's first fix on (the bag's first ``/gps/fix``
+    stamp), with no ``/tyres/slip`` for them (and IMU lost to this process); ``--hop`` also
+    subscribes ``/fusion/odometry`` for the IMU -> odometry hop latency (a third 1 kHz reader here,
+    and one more send per sample for the fusion: off by default so the probe loads the graph less);
   * end-to-end latency: arrival of ``/tyres/slip`` with stamp s minus arrival of ``/imu/data`` with
     stamp s, both in this process (monotonic clock): the delay the graph adds after the IMU sample is
     on the wire; p50, p99, max, and its drift (median of the last fifth minus the first fifth);
@@ -25,7 +28,11 @@ node module's import alone (wall and CPU seconds; CPU is the figure to compare o
 With ``--single-process`` the three nodes run in one process (``trackside --single-process``); its CPU is
 then one figure, to compare with the three nodes' sum.
 
-Usage: bench/bench_live.py [--duration 60] [--rates 2,4,8] [--period 0.05] [--record] [--single-process] [--restart 3]
+``--relays`` replaces the three nodes by ``bench/dds_relay.py`` (their topics, types, sizes and QoS, no model):
+the messaging floor, the part of each node's CPU that no change to the estimators can remove.
+
+Usage: bench/bench_live.py [--duration 60] [--rates 2,4,8] [--period 0.05] [--record] [--single-process]
+       [--relays] [--hop] [--restart 3]
 Run with the loopback DDS environment (``source scripts/env.sh``; it is forced here too).
 """
 
@@ -163,7 +170,7 @@ class Probe:
 class Listener:
     """A node in this process that timestamps arrivals; spins on its own thread."""
 
-    def __init__(self, probe: Probe) -> None:
+    def __init__(self, probe: Probe, hop: bool = False) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import Imu
@@ -194,9 +201,11 @@ class Listener:
 
         self.node.create_subscription(Imu, "/imu/data", on_imu, qos, raw=True)
         self.node.create_subscription(TyreSlip, "/tyres/slip", on_slip, qos, raw=True)
-        from nav_msgs.msg import Odometry
+        self.hop = hop
+        if hop:  # a third 1 kHz reader: it costs the fusion a send per sample and this process a third more
+            from nav_msgs.msg import Odometry
 
-        self.node.create_subscription(Odometry, "/fusion/odometry", on_odom, qos, raw=True)
+            self.node.create_subscription(Odometry, "/fusion/odometry", on_odom, qos, raw=True)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 50)
         # the nodes' executor (EventsExecutor): the Python one cost ~150 us a message here, and at 3 kHz the
         # probe itself fell behind (arrival times late, latencies even negative)
@@ -213,7 +222,7 @@ class Listener:
     def graph_ready(self) -> bool:
         """Every link of the graph is matched (seen from the DDS graph)."""
         n = self.node
-        return (n.count_subscribers("/imu/data") >= 3 and n.count_subscribers("/fusion/odometry") >= 2
+        return (n.count_subscribers("/imu/data") >= 3 and n.count_subscribers("/fusion/odometry") >= 1 + self.hop
                 and n.count_subscribers("/chassis/corner_loads") >= 1 and n.count_publishers("/tyres/slip") >= 1
                 and n.count_subscribers("/gps/fix") >= 1 and n.count_subscribers("/suspension/travel") >= 1)
 
@@ -294,7 +303,7 @@ def start_recorder(folder: Path) -> tuple[subprocess.Popen[bytes], Path]:
 
 def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sample_every_s: float = 0.0,
               label: str = "", single_process: bool = False, record: bool = False,
-              relays: bool = False) -> RunResult:
+              relays: bool = False, hop: bool = False) -> RunResult:
     """Start the three nodes (and with ``record`` the recorder of their outputs), replay ``bag`` at
     ``rate``, and measure; every process is stopped after."""
     from suspension_analysis.io.reader import read_raw
@@ -302,7 +311,7 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
     raw = read_raw(bag, ["/imu/data"])
     imu_in_bag = len(raw.payloads)
     probe = Probe()
-    listener = Listener(probe)
+    listener = Listener(probe, hop)
     procs = start_estimators(node_params, single_process, relays)
     record_dir = Path(tempfile.mkdtemp(prefix="bench_live_record_")) if record else None
     recorder, ready = start_recorder(record_dir) if record_dir is not None else (None, None)
@@ -369,8 +378,10 @@ def run_graph(bag: Path, rate: float, node_params: dict[str, dict[str, Any]], sa
     if stamps.size:
         minute = ((stamps - stamps[0]) / (60e9 / 1.0)).astype(int)  # sim-time minutes
         drift = [float(np.median(lat[minute == m])) for m in range(int(minute.max()) + 1) if np.any(minute == m)]
-    first = min(probe.odom) if probe.odom else min(raw.log_time_ns)
+    # the fusion publishes from its first fix on: the bag's first /gps/fix stamp
     bag_stamps = [_stamp_ns(b) for b in raw.payloads]
+    fixes = read_raw(bag, ["/gps/fix"]).payloads
+    first = min(_stamp_ns(b) for b in fixes) if fixes else min(bag_stamps)
     lost = sum(1 for s in bag_stamps if s >= first and s not in probe.slip)
     od = np.array(sorted(s for s in probe.odom if s in probe.imu), np.int64)
     od_lat = np.array([(probe.odom[s] - probe.imu[s]) * 1e-6 for s in od.tolist()])
@@ -477,25 +488,27 @@ def report(r: RunResult, head: str) -> None:
     lat = r.latency_ms
     print(f"\n## {head}")
     print(f"  replayed {r.imu_in_bag:,} IMU messages in {r.wall_s:.1f} s wall ({r.rate:g}x real time)")
-    print(f"  received here: /imu/data {r.imu_seen:,}, /fusion/odometry {r.odom_seen:,}, /tyres/slip "
-          f"{r.slip_seen:,}  ->  lost after the first odometry {r.lost:,} "
+    odom = f"/fusion/odometry {r.odom_seen:,}, " if r.odom_latency_ms.size else ""
+    print(f"  received here: /imu/data {r.imu_seen:,}, {odom}/tyres/slip "
+          f"{r.slip_seen:,}  ->  lost after the fusion's first fix {r.lost:,} "
           f"({100.0 * r.lost / max(r.imu_in_bag, 1):.2f} %; target 0: {'PASS' if r.lost == 0 else 'MISS'})")
     ol = r.odom_latency_ms
-    print(f"  hop latency /imu/data -> /fusion/odometry, ms: p50 {pct(ol, 50):.2f}, p99 {pct(ol, 99):.2f}")
+    if ol.size:
+        print(f"  hop latency /imu/data -> /fusion/odometry, ms: p50 {pct(ol, 50):.2f}, p99 {pct(ol, 99):.2f}")
     print(f"  latency /imu/data -> /tyres/slip, ms: p50 {pct(lat, 50):.1f} (target < 2: "
           f"{'PASS' if pct(lat, 50) < 2 else 'MISS'}), p99 {pct(lat, 99):.1f} (target < 5: "
           f"{'PASS' if pct(lat, 99) < 5 else 'MISS'}), max {lat.max() if lat.size else float('nan'):.1f}, "
           f"min {lat.min() if lat.size else float('nan'):.1f}; drift last-fifth minus first-fifth "
           f"{r.drift_ms():+.1f} ms")
     sl = r.steady_latency_ms
-    print(f"  the same from the first odometry on (before it, samples wait for the fusion's first fix), ms: "
+    print(f"  the same from the fusion's first fix on (before it, samples wait for the fusion's first fix), ms: "
           f"p50 {pct(sl, 50):.2f}, p99 {pct(sl, 99):.2f}, p99.9 {pct(sl, 99.9):.1f}, max "
           f"{sl.max() if sl.size else float('nan'):.1f} over {sl.size:,} samples")
     print("  CPU, % of one core: " + ", ".join(f"{n} {v:.0f} ({'PASS' if v < 30 else 'MISS'})"
                                              for n, v in r.cpu_pct.items()))
     print("  CPU of the rest of the bench, % of one core (not a target): "
           + ", ".join(f"{n} {v:.0f}" for n, v in r.others_cpu_pct.items())
-          + " (the replay with its start-up, to its last message; the probe: this process, three subscriptions"
+          + " (the replay with its start-up, to its last message; the probe: this process, /imu/data and /tyres/slip"
           " at the IMU rate; the recorder with --record: every output topic)")
     per = {n: 1e4 * v * r.wall_s / max(r.imu_in_bag, 1) for n, v in r.cpu_pct.items()}
     main = {n: 1e4 * v * r.wall_s / max(r.imu_in_bag, 1) for n, v in r.main_cpu_pct.items()}
@@ -522,6 +535,8 @@ def main() -> int:
                         help="also record every output topic with bag_record (as trackside --record)")
     parser.add_argument("--single-process", action="store_true",
                         help="the three nodes in one process (trackside --single-process)")
+    parser.add_argument("--hop", action="store_true",
+                        help="also subscribe /fusion/odometry here (the IMU -> odometry hop latency; one more reader)")
     parser.add_argument("--relays", action="store_true",
                         help="model-free stand-ins (bench/dds_relay.py) for the three nodes: the messaging floor")
     parser.add_argument("--restart", type=int, default=0,
@@ -559,7 +574,8 @@ def main() -> int:
     bag = live_bag(args.cache, 5.0 + args.duration)
     if args.relays:
         print("relays: the three nodes replaced by bench/dds_relay.py (same topics, types, sizes and QoS; no model)")
-    r = run_graph(bag, 1.0, params, single_process=args.single_process, record=args.record, relays=args.relays)
+    r = run_graph(bag, 1.0, params, single_process=args.single_process, record=args.record, relays=args.relays,
+                  hop=args.hop)
     report(r, f"{args.duration:.0f} s at 1 kHz IMU + 1 kHz potentiometers + 20 Hz GPS, real time")
     print(f"  (load average {os.getloadavg()[0]:.1f} at the end of the run: other processes share the cores)")
     rates = [float(x) for x in args.rates.split(",") if x]
@@ -571,7 +587,7 @@ def main() -> int:
         behind = None
         for rate in [1.0, *rates]:
             s = run_graph(step_bag, rate, params, single_process=args.single_process, record=args.record,
-                          relays=args.relays)
+                          relays=args.relays, hop=args.hop)
             ok = s.lost == 0 and not s.drift_ms() > 100.0
             print(f"{rate:>6g}{1000 * rate:>8.0f}{s.lost:>8,}{pct(s.latency_ms, 50):>9.1f}"
                   f"{pct(s.latency_ms, 99):>9.1f}{s.drift_ms():>+10.1f}  "
