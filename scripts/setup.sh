@@ -77,12 +77,19 @@ PY
   rm -rf "$root/build/lib" "$root/build/bdist."* "$root"/*.egg-info
   mark package "$pkg_hash"
 fi
-# 4. Debian's chromium for the browser tests (only with --with-browser).
-if [ "$with_browser" = 1 ] && ! command -v chromium > /dev/null 2>&1; then
-  log "installing Debian chromium (browser tests)"
+# 4. Debian's chromium for the browser tests and strace for the loopback-only traffic test (only with
+#    --with-browser, which scripts/run_tests.sh passes).
+missing=""
+if [ "$with_browser" = 1 ]; then
+  command -v chromium > /dev/null 2>&1 || missing="$missing chromium"
+  command -v strace > /dev/null 2>&1 || missing="$missing strace"
+fi
+if [ -n "$missing" ]; then
+  log "installing Debian packages for the tests:$missing"
   sudo_cmd=""
   [ "$(id -u)" = 0 ] || sudo_cmd="sudo"
-  $sudo_cmd apt-get install -y -q chromium > /dev/null 2>&1 || {
-    $sudo_cmd apt-get update -q > /dev/null && $sudo_cmd apt-get install -y -q chromium > /dev/null; }
+  # shellcheck disable=SC2086 # the package list is meant to split
+  $sudo_cmd apt-get install -y -q $missing > /dev/null 2>&1 || {
+    $sudo_cmd apt-get update -q > /dev/null && $sudo_cmd apt-get install -y -q $missing > /dev/null; }
 fi
 log "environment ready: $venv"

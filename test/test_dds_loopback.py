@@ -65,9 +65,9 @@ print("received", len(got))
 
 
 @requires_ros
-@pytest.mark.skipif(shutil.which("strace") is None, reason="strace not installed")
 def test_dds_sends_only_to_loopback(tmp_path: Path) -> None:
     """Trace every send of a publishing and subscribing rclpy process: all go to 127.0.0.1."""
+    assert shutil.which("strace"), "strace not installed (scripts/setup.sh --with-browser installs it)"
     log = tmp_path / "trace.log"
     result = subprocess.run(
         ["strace", "-f", "-qq", "-e", "trace=sendto,sendmsg,sendmmsg,connect", "-o", str(log), sys.executable,
