@@ -396,13 +396,16 @@ class RestartTimes:
     """One start of load_estimator, s: ``first`` spawn -> first /chassis/corner_loads received here;
     ``built`` spawn -> node built (rclpy, DDS participant, imports, construction; the node's
     SUSPENSION_STARTUP_TRACE line) and ``built_cpu`` its CPU seconds to then; ``import_wall`` and
-    ``import_cpu``: importing the node module alone, in its own process just before."""
+    ``import_cpu``: importing the node module alone, in its own process just before; ``matched``: per
+    link of this process with the node (its /imu/data and /fusion/odometry readers, its corner-loads
+    writer), s from the spawn to the match event this process's endpoint reported."""
 
     first: float
     built: float
     built_cpu: float
     import_wall: float
     import_cpu: float
+    matched: dict[str, float] = field(default_factory=dict)  # link -> s from the spawn to its DDS match
 
 
 def restart_times(repeats: int, early: bool, stop_signal: int = signal.SIGKILL,
@@ -424,11 +427,24 @@ def restart_times(repeats: int, early: bool, stop_signal: int = signal.SIGKILL,
     context = rclpy.context.Context()
     rclpy.init(context=context)
     node = rclpy.create_node(f"bench_restart_{os.getpid()}", context=context)
+    from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+
     qos = sensor_qos()
-    pub_imu = node.create_publisher(Imu, "/imu/data", qos)
-    pub_odom = node.create_publisher(Odometry, "/fusion/odometry", qos)
+    matched: dict[str, float] = {}
+
+    def on_match(link: str) -> Any:
+        def record(event: Any) -> None:
+            if event.current_count_change > 0:
+                matched.setdefault(link, time.monotonic())
+        return record
+
+    pub_imu = node.create_publisher(Imu, "/imu/data", qos,
+                                    event_callbacks=PublisherEventCallbacks(matched=on_match("imu")))
+    pub_odom = node.create_publisher(Odometry, "/fusion/odometry", qos,
+                                     event_callbacks=PublisherEventCallbacks(matched=on_match("odom")))
     got: list[float] = []
-    node.create_subscription(CornerLoads, "/chassis/corner_loads", lambda m: got.append(time.monotonic()), qos)
+    node.create_subscription(CornerLoads, "/chassis/corner_loads", lambda m: got.append(time.monotonic()), qos,
+                             event_callbacks=SubscriptionEventCallbacks(matched=on_match("loads")))
     state = {"ns": 10**9}
 
     def tick() -> None:
@@ -456,6 +472,7 @@ def restart_times(repeats: int, early: bool, stop_signal: int = signal.SIGKILL,
             imports = time.monotonic() - tick_
             import_cpu = float(res.stdout.strip().splitlines()[-1])
             got.clear()
+            matched.clear()
             started = time.monotonic()
             env["SUSPENSION_STARTUP_TRACE"] = repr(time.time())
             with tempfile.TemporaryFile("w+") as err:
@@ -469,7 +486,8 @@ def restart_times(repeats: int, early: bool, stop_signal: int = signal.SIGKILL,
                 err.seek(0)
                 trace = re.search(r"built ([0-9.]+) s after the spawn, CPU ([0-9.]+) s", err.read())
             built, built_cpu = (float(trace[1]), float(trace[2])) if trace else (float("nan"), float("nan"))
-            out.append(RestartTimes(first, built, built_cpu, imports, import_cpu))
+            out.append(RestartTimes(first, built, built_cpu, imports, import_cpu,
+                                    {k: v - started for k, v in matched.items()}))
             end = time.monotonic() + gap_s
             while time.monotonic() < end:
                 executor.spin_once(timeout_sec=0.01)
@@ -559,6 +577,12 @@ def main() -> int:
                   + ", ".join(f"{r.first:.2f} ({r.built:.2f}/{r.built_cpu:.2f}; {r.import_wall:.2f}/{r.import_cpu:.2f})"
                               for r in times)
                   + f"  [load average {os.getloadavg()[0]:.1f}]", flush=True)
+            links = [max(t.matched.values(), default=float("nan")) for t in times]
+            print("    every link matched (s after the spawn): " + ", ".join(f"{x:.2f}" for x in links))
+            for k, t in enumerate(times):
+                if not t.first <= 0.9:  # a slow start: which link matched late
+                    print(f"    start {k + 1}: first output {t.first:.2f} s; matched "
+                          + ", ".join(f"{n} {v:.2f}" for n, v in sorted(t.matched.items(), key=lambda kv: kv[1])))
         return 0
     params: dict[str, dict[str, Any]] = {"load_estimator": {"imu_rate_hz": 1000.0, "buffer_length": 5000},
                                          "slip_inversion": {"buffer_length": 5000}}
