@@ -28,6 +28,7 @@ and the joint offset / aero fit's :meth:`~suspension_analysis.chassis.aero_fit.A
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -36,18 +37,26 @@ import numpy.typing as npt
 
 from suspension_analysis.chassis._checks import F64
 from suspension_analysis.chassis.balance import balance_flag, balance_state
-from suspension_analysis.chassis.forces import split_tyre_forces, tyre_forces, yaw_moment
+from suspension_analysis.chassis.forces import (
+    FORCE_REL_STD,
+    FORCE_STD_FLOOR_N,
+    split_tyre_forces,
+    tyre_forces,
+    yaw_moment,
+)
 from suspension_analysis.chassis.loads import (
     CausalRates,
     FitRows,
     OffsetCalibration,
     aero_drag,
     fuse_loads,
+    fuse_pair,
     hold_missing,
     is_standstill,
     model_corner_loads,
     model_load_std,
     no_aero_loads,
+    offset_corner_loads,
     offset_loads,
     rate_cutoff_hz,
     standstill_mask,
@@ -85,8 +94,7 @@ from suspension_analysis.chassis.vehicle import Vehicle
 MONITOR_BATCH = 200
 """Per-sample rows buffered before they are added to the vehicle-fit monitor (one numpy call per batch)."""
 
-_NAN4 = np.full(4, np.nan)
-_NAN4.setflags(write=False)  # shared by the per-sample results where nothing is estimable
+_NAN4L = [math.nan] * 4  # shared by the per-sample results where nothing is estimable (never written)
 
 
 @dataclass
@@ -302,10 +310,30 @@ class LiveChassisEstimator:
         unit = np.eye(8)
         yaw = yaw_moment(unit[:, :4], unit[:, 4:], veh.geometry.corners_m, self.options.fx_yaw_coupling)
         self._yaw_coef = tuple(yaw.tolist())
-        g, m = veh.geometry, veh.mass
-        self._corner_xy = np.asarray(g.corners_m)[:, :2].tolist()
+        opt = self.options
         self._mr = np.asarray(veh.suspension.motion_ratio, np.float64)
-        self._m_kg = float(m.total_kg)
+        # Per-corner constants of the float path, and the offline functions' scalar arguments in order.
+        self._mr_l = self._mr.tolist()
+        self._kw_l = np.asarray(veh.suspension.wheel_rate_n_per_m, np.float64).tolist()
+        self._fz0_l = np.asarray(self.fz0, np.float64).tolist()
+        kw = self._model_std_kw
+        self._model_std_args = (kw["rel_std_static"], kw["rel_std_transfer"], kw["rel_std_aero"], kw["std_dynamic_n"])
+        self._pot_std_args = (opt.pot_noise_std_m, opt.pot_rel_std_rate, opt.pot_std_damper_n)
+        self._shared_var = opt.shared_load_var_n2
+        self._split_args = (
+            float(veh.mass.total_kg),
+            np.asarray(veh.geometry.corners_m)[:, :2].tolist(),
+            veh.aero.cda_m2,
+            veh.aero.air_density_kg_per_m3,
+            veh.drivetrain.drive_front_fraction,
+            veh.drivetrain.brake_balance_front,
+            FORCE_REL_STD,
+            FORCE_STD_FLOOR_N,
+            opt.fx_yaw_coupling,
+        )
+        self._s_xd_hold = [0.0] * 4  # last reading of each damper (rate input through a gap)
+        self._s_static: F64 | None = None  # the static offsets self._s_offsets holds as floats
+        self._s_offsets: tuple[list[float], list[float], list[float]] = ([], [], [])
 
     def _rigid(self, f_imu: F64, omega: F64, alpha: F64) -> F64:
         """(N, 8) the rigid-body chain of :meth:`update`: specific force at the CoG (3), its body-z at
@@ -354,7 +382,7 @@ class LiveChassisEstimator:
         velocity_body_mps: Sequence[float],
         damper_travel_m: Sequence[float] | None = None,
     ) -> LiveChassisSample:
-        """Estimate one sample: what :meth:`update` gives for a one-row chunk, ~10x faster.
+        """Estimate one sample: what :meth:`update` gives for a one-row chunk, ~30x faster.
 
         Args:
             t_s: time, s (later than the previous sample; a jump back resets the filters).
@@ -364,7 +392,8 @@ class LiveChassisEstimator:
             damper_travel_m: optional (4,) damper readings (NaN = missing).
 
         Keep one estimator on one path: :meth:`step` and :meth:`update` keep their own filter states
-        (the calibration is shared).
+        (the calibration is shared). The affine parts are the matrices of :meth:`_prepare_step` (one
+        numpy product each); the rest is the offline functions called corner by corner on floats.
         """
         t = float(t_s)
         if not math.isfinite(t):
@@ -373,92 +402,70 @@ class LiveChassisEstimator:
             self.reset()
         self._s_last_t = t
         opt = self.options
-        wx, wy, wz = (float(c) for c in omega_body_rps)
+        wx, wy, wz = map(float, omega_body_rps)
         al = self._s_alpha.step(t, [wx, wy, wz])
         # The rigid-body chain (specific force moved to the CoG, at the corners, the Newton-Euler yaw
         # moment) as its matrix over (f_imu, alpha, the products of the rates): see _prepare_step.
+        sf = list(map(float, specific_force_mps2))
         quad = [wx * wx, wy * wy, wz * wz, wx * wy, wx * wz, wy * wz]
-        rb = (self._m_rigid @ np.array([float(c) for c in specific_force_mps2] + al + quad)).tolist()
+        rb = self._m_rigid.dot(np.array(sf + al + quad)).tolist()
         fx, fy, fz, mz_req = rb[0], rb[1], rb[2], rb[7]
-        c_z = rb[3:7]
-        vx, vy, vz = (float(c) for c in velocity_body_mps)
+        vx, vy, vz = map(float, velocity_body_mps)
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         v2 = speed * speed
-        groups = self._model_groups(fx, fy, fz, v2, *self._cla)
-        model = groups.sum(axis=0)
-        pot, pot_std, xw = _NAN4, _NAN4, _NAN4
+        sv, tr, ae = self._model_groups(fx, fy, fz, v2, *self._cla)
+        pot, pot_std, xw = _NAN4L, _NAN4L, _NAN4L
         if damper_travel_m is not None:
-            xd = np.asarray(damper_travel_m, np.float64).reshape(4)
-            good = np.isfinite(xd)
-            still = bool(is_standstill(speed, math.sqrt(fx * fx + fy * fy + fz * fz), opt.standstill_speed_mps))
-            # Rates from the raw readings (an offset has no rate, and offsets that change as the
-            # calibration arrives then cause no jump); a missing reading holds the last.
-            self._xd_hold = np.where(good, xd, self._xd_hold)
-            vw, aw = self._s_rates.step(t, (self._xd_hold * self._mr).tolist())
-            x_raw = np.where(good, xd, 0.0) * self._mr
-            base = self._m_pot @ np.concatenate([[1.0], x_raw, vw, aw, c_z, [fx, fy]])  # zero offsets
-            # suspension_loads: a missing travel spoils its own corner and, through the anti-roll
-            # bar term, the other corner of its axle.
-            axle_ok = np.repeat(good[0::2] & good[1::2], 2)
-            if self.calibration.static is not None:  # known offsets: the fit's rows are not needed
-                offset, off_var = self.calibration.static, np.zeros(4)
-            else:
-                drag = aero_drag(speed, self.params.drag_area_m2, self.params.air_density_kg_m3)
-                m0, s0 = no_aero_loads(
-                    model, groups[0], groups[1], groups[2], drag, self._drag_height, self._wheelbase,
-                    self._model_std_kw,
-                )
-                rows = FitRows(
-                    m0[None],
-                    s0[None],
-                    np.array([0.5 * self.params.air_density_kg_m3 * v2]),
-                    np.array([drag]),
-                    roll_moment(self.params, np.array([fy])),
-                )
-                offset, _, off_var = self.calibration.step(still, xd, base, rows)
-            pot, pot_std, xw = self._pot_step(offset, off_var, base, xd, axle_ok)
-            if self._aero_map is not None:
-                # The aero map at the potentiometer ride heights (analyse_chassis), then the model at
-                # the map's CzA.
-                xin, fin = aero_map_inputs(xw, pot, self.fz0)
-                rh_f, rh_r = (self._m_axle_rh @ np.concatenate([[1.0], xin, fin])).tolist()
-                cza_f, cza_r = self._aero_map.cza_axles(rh_f, rh_r)
-                groups = self._model_groups(fx, fy, fz, v2, float(cza_f), float(cza_r))
-                model = groups.sum(axis=0)
-        model_std = model_load_std(groups[0], groups[1], groups[2], **self._model_std_kw)
-        fused, fused_std = fuse_loads(model, model_std, pot, pot_std, self.options.shared_load_var_n2)
-        self._monitor_rows.append((fused, model, model_std, pot, pot_std))
+            pot, pot_std, xw, sv, tr, ae = self._step_potentiometers(
+                t, list(map(float, damper_travel_m)), rb, speed, v2, sv, tr, ae
+            )
+        model = [a + b + c for a, b, c in zip(sv, tr, ae, strict=True)]  # groups.sum(axis=0)
+        std_args = self._model_std_args
+        model_std = [model_load_std(a, b, c, *std_args) for a, b, c in zip(sv, tr, ae, strict=True)]
+        shared = self._shared_var
+        fused_raw: list[float] = []
+        fused_std: list[float] = []
+        for m_i, s_i, p_i, ps_i in zip(model, model_std, pot, pot_std, strict=True):
+            f_i, fs_i = fuse_pair(m_i, s_i, p_i, ps_i, shared)
+            fused_raw.append(f_i)
+            fused_std.append(fs_i)
+        self._monitor_rows.append((fused_raw, model, model_std, pot, pot_std))
         if len(self._monitor_rows) >= MONITOR_BATCH:
             self._flush_monitor()
-        fused, lifted = lifted_loads(fused)  # a negative load is a lifted wheel: 0, its σ kept
-        self.lifted_samples += int(lifted.any())
-        fx_t, fy_t, fx_std, fy_std = self._tyre_forces(fx, fy, mz_req, speed, fused.tolist())
-        mz = sum(c * f for c, f in zip(self._yaw_coef, fx_t + fy_t, strict=True))
+        fused: list[float] = []
+        lifted = False
+        for f_i in fused_raw:  # a negative load is a lifted wheel: 0, its σ kept
+            f_pub, lift = lifted_loads(f_i)
+            fused.append(f_pub)
+            lifted = lifted or lift
+        self.lifted_samples += lifted
+        fx_t, fy_t, fx_std, fy_std = self._tyre_forces(fx, fy, mz_req, speed, fused)
+        mz = sum(map(operator.mul, self._yaw_coef, fx_t + fy_t))
         flag = balance_state(mz, wz, opt.balance_threshold_nm, opt.yaw_rate_min_rps)
-        ux, uy, uz = (float(c) for c in up_body)
+        ux, uy, uz = map(float, up_body)
         # Kinematic ride heights (ride_height.CausalKinematicRideHeights): ENU vertical CoG velocity
         # up . v and the point terms (R_z x omega) . r, with R_z the world up in body axes.
         up_x_w = (uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx)
         rh_kin = self._s_kin.step(t, ux * vx + uy * vy + uz * vz, up_x_w)
         if damper_travel_m is None:  # no potentiometers: the kinematic ride heights
             rh = rh_kin
-            heave, rake, tan_roll, tan_pitch = (self._m_kin @ np.array(rh_kin)).tolist()
+            heave, rake, tan_roll, tan_pitch = self._m_kin.dot(np.array(rh_kin)).tolist()
         else:
-            ride = self._m_ride @ np.concatenate([[1.0], xw, fused])
-            if not np.isfinite(xw).all():
-                ride[:] = np.nan  # the plane fit mixes every corner: one missing travel spoils all of it
-            vals = ride.tolist()
+            if all(map(math.isfinite, xw)):
+                vals = self._m_ride.dot(np.array([1.0, *xw, *fused])).tolist()
+            else:  # the plane fit mixes every corner: one missing travel spoils all of it
+                vals = [math.nan] * 8
             rh, (heave, rake, tan_roll, tan_pitch) = vals[:4], vals[4:8]
             if not (math.isfinite(tan_roll) and math.isfinite(tan_pitch)):  # the plane unknown: kinematic
-                kin = (self._m_kin @ np.array(rh_kin)).tolist()
-                tan_roll, tan_pitch = (float(a) for a in road_attitude(tan_roll, tan_pitch, kin[2], kin[3]))
+                kin = self._m_kin.dot(np.array(rh_kin)).tolist()
+                tan_roll, tan_pitch = road_attitude(tan_roll, tan_pitch, kin[2], kin[3])
         roll, pitch = math.atan(tan_roll), math.atan(tan_pitch)
         return LiveChassisSample(
             t,
-            _quad(fused),
-            _quad(fused_std),
-            _quad(model),
-            _quad(pot),
+            (fused[0], fused[1], fused[2], fused[3]),
+            (fused_std[0], fused_std[1], fused_std[2], fused_std[3]),
+            (model[0], model[1], model[2], model[3]),
+            (pot[0], pot[1], pot[2], pot[3]),
             fx_t,
             fy_t,
             fx_std,
@@ -475,21 +482,92 @@ class LiveChassisEstimator:
             speed,
         )
 
-    def _model_groups(self, fx: float, fy: float, fz: float, v2: float, cla_f: float, cla_r: float) -> F64:
-        """(3, 4) the three error groups of :func:`loads.model_corner_loads` for one sample (static plus
-        vertical, transfers, aero; their sum is the load), as its affine matrix."""
-        return (self._m_model @ np.array([1.0, fx, fy, fz, v2, v2 * cla_f, v2 * cla_r])).reshape(3, 4)
+    def _step_potentiometers(
+        self,
+        t: float,
+        xd: list[float],
+        rb: list[float],
+        speed: float,
+        v2: float,
+        sv: list[float],
+        tr: list[float],
+        ae: list[float],
+    ) -> tuple[list[float], list[float], list[float], list[float], list[float], list[float]]:
+        """The potentiometer part of :meth:`step`: (loads, their 1-sigma, wheel travel) of the four
+        corners (NaN where not estimable) and the model's three error groups (at the aero map's CzA
+        with a map), from the readings ``xd`` (4,) and the rigid-body row ``rb`` of :meth:`step`."""
+        if len(xd) != 4:
+            raise ChassisModelError(f"live sample: four damper readings expected, got {len(xd)}")
+        opt = self.options
+        fx, fy, fz = rb[0], rb[1], rb[2]
+        good = [math.isfinite(x) for x in xd]
+        still = is_standstill(speed, math.sqrt(fx * fx + fy * fy + fz * fz), opt.standstill_speed_mps)
+        # Rates from the raw readings (an offset has no rate, and offsets that change as the
+        # calibration arrives then cause no jump); a missing reading holds the last.
+        hold = [x if ok else h for x, ok, h in zip(xd, good, self._s_xd_hold, strict=True)]
+        self._s_xd_hold = hold
+        mr = self._mr_l
+        vw, aw = self._s_rates.step(t, [h * m for h, m in zip(hold, mr, strict=True)])
+        x_raw = [(x if ok else 0.0) * m for x, ok, m in zip(xd, good, mr, strict=True)]
+        base = self._m_pot.dot(np.array([1.0, *x_raw, *vw, *aw, *rb[3:7], fx, fy])).tolist()  # zero offsets
+        # suspension_loads: a missing travel spoils its own corner and, through the anti-roll bar term,
+        # the other corner of its axle.
+        front_ok, rear_ok = good[0] and good[1], good[2] and good[3]
+        base = [b if ok else math.nan for b, ok in zip(base, (front_ok, front_ok, rear_ok, rear_ok), strict=True)]
+        static = self.calibration.static
+        if static is not None:  # known offsets: the fit's rows are not needed
+            if static is not self._s_static:
+                self._s_static = static
+                self._s_offsets = (static.tolist(), (static @ self._j_off.T).tolist(), [0.0] * 4)
+            offsets, offset_load, offset_var = self._s_offsets
+        else:
+            groups = np.array([sv, tr, ae])
+            model = groups.sum(axis=0)
+            drag = aero_drag(speed, self.params.drag_area_m2, self.params.air_density_kg_m3)
+            m0, s0 = no_aero_loads(
+                model, groups[0], groups[1], groups[2], drag, self._drag_height, self._wheelbase, self._model_std_kw
+            )
+            rows = FitRows(
+                m0[None],
+                s0[None],
+                np.array([0.5 * self.params.air_density_kg_m3 * v2]),
+                np.array([drag]),
+                roll_moment(self.params, np.array([fy])),
+            )
+            off, _, off_var = self.calibration.step(still, np.array(xd), np.array(base), rows)
+            offsets, offset_load, offset_var = off.tolist(), (off @ self._j_off.T).tolist(), off_var.tolist()
+        if not all(map(math.isfinite, offsets)):
+            return _NAN4L, _NAN4L, _NAN4L, sv, tr, ae
+        pot: list[float] = []
+        pot_std: list[float] = []
+        xw: list[float] = []
+        pa = self._pot_std_args
+        for b, j, x, o, m, k, v in zip(base, offset_load, xd, offsets, mr, self._kw_l, offset_var, strict=True):
+            p_i, ps_i, xw_i = offset_corner_loads(b, j, x, o, m, k, pa[0], pa[1], pa[2], v)
+            pot.append(p_i)
+            pot_std.append(ps_i)
+            xw.append(xw_i)
+        if self._aero_map is not None:
+            # The aero map at the potentiometer ride heights (analyse_chassis), then the model at the
+            # map's CzA.
+            xin: list[float] = []
+            fin: list[float] = []
+            for x, p, s in zip(xw, pot, self._fz0_l, strict=True):
+                a, b = aero_map_inputs(x, p, s)
+                xin.append(a)
+                fin.append(b)
+            rh_f, rh_r = self._m_axle_rh.dot(np.array([1.0, *xin, *fin])).tolist()
+            cza_f, cza_r = self._aero_map.cza_axles(rh_f, rh_r)
+            sv, tr, ae = self._model_groups(fx, fy, fz, v2, float(cza_f), float(cza_r))
+        return pot, pot_std, xw, sv, tr, ae
 
-    def _pot_step(
-        self, offset: F64, offset_var: F64, base: F64, xd: F64, axle_ok: npt.NDArray[np.bool_]
-    ) -> tuple[F64, F64, F64]:
-        """(4,) potentiometer loads, their 1-sigma and wheel travel for one sample from the zero-offset
-        loads ``base`` (finite: ``axle_ok`` says where the readings allow a load) and the offsets."""
-        if not np.isfinite(offset).all():
-            return _NAN4, _NAN4, _NAN4
-        return self._offset_loads(
-            np.where(axle_ok, base, np.nan), offset, xd, offset_var
-        )
+    def _model_groups(
+        self, fx: float, fy: float, fz: float, v2: float, cla_f: float, cla_r: float
+    ) -> tuple[list[float], list[float], list[float]]:
+        """The three error groups of :func:`loads.model_corner_loads` for one sample (static plus
+        vertical, transfers, aero; their sum is the load), four corners each, as its affine matrix."""
+        g = self._m_model.dot(np.array([1.0, fx, fy, fz, v2, v2 * cla_f, v2 * cla_r])).tolist()
+        return g[0:4], g[4:8], g[8:12]
 
     def _offset_loads(self, base: F64, offset: F64, xd: F64, offset_var: F64 | float) -> tuple[F64, F64, F64]:
         opt, veh = self.options, self.vehicle
@@ -511,21 +589,7 @@ class LiveChassisEstimator:
     ) -> tuple[Quad, Quad, Quad, Quad]:
         """Per-wheel Fx, Fy and their 1-sigma for one sample: :func:`forces.split_tyre_forces`, the
         equations of :func:`forces.tyre_forces`, on plain floats."""
-        veh = self.vehicle
-        fxw, fyw, fxs, fys, _, _ = split_tyre_forces(
-            fx,
-            fy,
-            mz_req,
-            speed,
-            fz,
-            self._m_kg,
-            self._corner_xy,
-            veh.aero.cda_m2,
-            veh.aero.air_density_kg_per_m3,
-            veh.drivetrain.drive_front_fraction,
-            veh.drivetrain.brake_balance_front,
-            fx_yaw_coupling=self.options.fx_yaw_coupling,
-        )
+        fxw, fyw, fxs, fys, _, _ = split_tyre_forces(fx, fy, mz_req, speed, fz, *self._split_args)
         return _quad4(fxw), _quad4(fyw), _quad4(fxs), _quad4(fys)
 
     def _pot_chunk(self, offset: F64, offset_var: F64, base: F64, xd: F64) -> tuple[F64, F64, F64]:
@@ -644,7 +708,3 @@ class LiveChassisEstimator:
 def _quad4(x: list[float]) -> Quad:
     return (float(x[0]), float(x[1]), float(x[2]), float(x[3]))
 
-
-def _quad(x: F64) -> Quad:
-    a, b, c, d = x.tolist()
-    return (a, b, c, d)

@@ -13,6 +13,7 @@ which is what decides how the lateral transfer divides between front and rear.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -20,6 +21,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from suspension_analysis.chassis import _dual
 from suspension_analysis.chassis._butter import butter2_lowpass_sos, sos_step_state
 from suspension_analysis.chassis._checks import F64, as_array, same_length
 from suspension_analysis.chassis._uniform import is_uniform, on_uniform_grid
@@ -222,27 +224,24 @@ def model_corner_loads(
 
 
 def model_load_std(
-    static_vertical_n: F64,
-    transfer_n: F64,
-    aero_n: F64,
+    static_vertical_n: Any,
+    transfer_n: Any,
+    aero_n: Any,
     rel_std_static: float,
     rel_std_transfer: float,
     rel_std_aero: float,
     std_dynamic_n: float,
-) -> F64:
+) -> Any:
     """1-sigma of :func:`model_corner_loads` from its three error groups (static plus vertical, the
-    longitudinal plus lateral transfers, aero), any equal shapes ((N, 4) or one (4,) row), N.
+    longitudinal plus lateral transfers, aero), any equal shapes ((N, 4) or one (4,) row) or one
+    corner's floats (the live per-sample path), N.
 
     Independent relative errors added in quadrature; the dynamic floor covers the road inputs.
     """
-    return np.asarray(
-        np.sqrt(
-            np.square(rel_std_static * static_vertical_n)
-            + np.square(rel_std_transfer * transfer_n)
-            + np.square(rel_std_aero * aero_n)
-            + std_dynamic_n**2
-        )
-    )
+    s = rel_std_static * static_vertical_n
+    r = rel_std_transfer * transfer_n
+    a = rel_std_aero * aero_n
+    return _dual.sqrt(s * s + r * r + a * a + std_dynamic_n**2)
 
 
 @dataclass
@@ -774,27 +773,22 @@ def suspension_loads(
 
 
 def potentiometer_std(
-    wheel_travel_m: F64,
-    motion_ratio: F64,
-    wheel_rate_n_per_m: F64,
+    wheel_travel_m: Any,
+    motion_ratio: Any,
+    wheel_rate_n_per_m: Any,
     travel_noise_std_m: float,
     rel_std_rate: float,
     std_damper_n: float,
-    offset_var_n2: F64 | float = 0.0,
-) -> F64:
-    """1-sigma of potentiometer loads, shaped like ``wheel_travel_m`` ((N, 4) or one (4,) row), N: noise
-    through the wheel rate, rate error, damper friction, and ``offset_var_n2`` (broadcast to it, N^2),
-    the variance the offsets add (fitted offsets: :mod:`~suspension_analysis.chassis.aero_fit`), all in
-    quadrature."""
+    offset_var_n2: Any = 0.0,
+) -> Any:
+    """1-sigma of potentiometer loads, shaped like ``wheel_travel_m`` ((N, 4) or one (4,) row, or one
+    corner's floats), N: noise through the wheel rate, rate error, damper friction, and ``offset_var_n2``
+    (broadcast to it, N^2), the variance the offsets add (fitted offsets:
+    :mod:`~suspension_analysis.chassis.aero_fit`), all in quadrature."""
     kw = wheel_rate_n_per_m
-    return np.asarray(
-        np.sqrt(
-            np.square(kw * motion_ratio * travel_noise_std_m)
-            + np.square(rel_std_rate * kw * wheel_travel_m)
-            + std_damper_n**2
-            + offset_var_n2
-        )
-    )
+    noise = kw * motion_ratio * travel_noise_std_m
+    rate = rel_std_rate * kw * wheel_travel_m
+    return _dual.sqrt(noise * noise + rate * rate + std_damper_n**2 + offset_var_n2)
 
 
 def offset_loads(
@@ -810,7 +804,8 @@ def offset_loads(
     offset_var_n2: F64 | float = 0.0,
 ) -> tuple[F64, F64, F64]:
     """Potentiometer loads at given offsets: ``Fz = Fz(0) - J x_0``, their 1-sigma
-    (:func:`potentiometer_std`, NaN where the load is) and the wheel travel ``(x_d - x_0) MR``.
+    (:func:`potentiometer_std`, NaN where the load is) and the wheel travel ``(x_d - x_0) MR``
+    (:func:`offset_corner_loads` on the offsets' load ``J x_0``).
 
     Args:
         base_n: zero-offset loads of :func:`suspension_loads` (NaN where a reading is missing), (N, 4)
@@ -822,12 +817,35 @@ def offset_loads(
     Returns:
         (loads, N; 1-sigma, N; wheel travel, m), each shaped like ``base_n``.
     """
-    total = base_n - offsets_m @ jacobian.T
+    total, std, xw = offset_corner_loads(
+        base_n, offsets_m @ jacobian.T, damper_travel_m, offsets_m, motion_ratio, wheel_rate_n_per_m,
+        travel_noise_std_m, rel_std_rate, std_damper_n, offset_var_n2,
+    )  # fmt: skip
+    return np.asarray(total), np.asarray(std), np.asarray(xw)
+
+
+def offset_corner_loads(
+    base_n: Any,
+    offset_load_n: Any,
+    damper_travel_m: Any,
+    offsets_m: Any,
+    motion_ratio: Any,
+    wheel_rate_n_per_m: Any,
+    travel_noise_std_m: float,
+    rel_std_rate: float,
+    std_damper_n: float,
+    offset_var_n2: Any = 0.0,
+) -> tuple[Any, Any, Any]:
+    """The elementwise part of :func:`offset_loads`, on equal-shaped arrays or one corner's floats (the
+    live per-sample path): ``Fz = Fz(0) - (J x_0)``, its 1-sigma (NaN where the load is) and the wheel
+    travel ``(x_d - x_0) MR``, from the zero-offset load ``base_n`` and the offsets' load
+    ``offset_load_n`` = ``J x_0``, N."""
+    total = base_n - offset_load_n
     xw = (damper_travel_m - offsets_m) * motion_ratio
     std = potentiometer_std(
         xw, motion_ratio, wheel_rate_n_per_m, travel_noise_std_m, rel_std_rate, std_damper_n, offset_var_n2
     )
-    return np.asarray(total), np.where(np.isfinite(total), std, np.nan), np.asarray(xw)
+    return total, _dual.where(_dual.isfinite(total), std, math.nan), xw
 
 
 def potentiometer_corner_loads(
@@ -1033,12 +1051,22 @@ def fuse_loads(
     sp = np.asarray(pot_std_n, np.float64)
     if fp.shape != fm.shape or sp.shape != fm.shape or sm.shape != fm.shape:
         raise ChassisModelError(f"fuse_loads: shapes differ {fm.shape} {sm.shape} {fp.shape} {sp.shape}")
-    ok = np.isfinite(fp) & np.isfinite(sp) & (sp > 0)
-    a = np.square(sm)
-    p = np.square(np.where(ok, sp, 1.0))
-    c = np.minimum(shared_var_n2, SHARED_CORRELATION_MAX * sm * np.where(ok, sp, 1.0))
+    fused, std = fuse_pair(fm, sm, fp, sp, shared_var_n2)
+    return np.asarray(fused), np.asarray(std)
+
+
+def fuse_pair(model_n: Any, model_std_n: Any, pot_n: Any, pot_std_n: Any, shared_var_n2: float) -> tuple[Any, Any]:
+    """The equations of :func:`fuse_loads` (see there), unchecked, on equal-shaped arrays or one corner's
+    floats (the live per-sample path): (fused, 1-sigma), the model alone where ``pot_n`` or
+    ``pot_std_n`` is NaN or the potentiometer σ is not positive."""
+    fm, sm, fp, sp = model_n, model_std_n, pot_n, pot_std_n
+    ok = _dual.isfinite(fp) & _dual.isfinite(sp) & (sp > 0)
+    a = sm * sm
+    sp1 = _dual.where(ok, sp, 1.0)
+    p = sp1 * sp1
+    c = _dual.minimum(shared_var_n2, SHARED_CORRELATION_MAX * sm * sp1)
     den = a + p - 2.0 * c  # (s_m - s_p)^2 + 2 (1 - rho) s_m s_p > 0
-    w = np.where(ok, (a - c) / den, 0.0)
-    fused = fm + w * (np.where(ok, fp, 0.0) - fm)
-    var = np.where(ok, (a * p - np.square(c)) / den, a)
-    return fused, np.sqrt(var)
+    w = _dual.where(ok, (a - c) / den, 0.0)
+    fused = fm + w * (_dual.where(ok, fp, 0.0) - fm)
+    var = _dual.where(ok, (a * p - c * c) / den, a)
+    return fused, _dual.sqrt(var)

@@ -8,10 +8,12 @@ Body frame ISO 8855, world ENU, corner order fl, fr, rl, rr.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from suspension_analysis.chassis import _dual
 from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
 from suspension_analysis.chassis.aero_fit import AeroOffsetFit, AeroPrior
 from suspension_analysis.chassis.balance import (
@@ -248,12 +250,13 @@ def roll_moment(params: LoadTransferParams, specific_force_y: F64 | float) -> F6
     return np.asarray(params.mass_kg * params.cog_height_m * specific_force_y)
 
 
-def aero_map_inputs(wheel_travel_m: F64, pot_fz_n: F64, static_fz_n: F64) -> tuple[F64, F64]:
-    """Wheel travel and tyre loads, shaped like the inputs ((N, 4) or one (4,) row), at which the ride
-    heights for the aero map are taken (before the map's downforce is known): the potentiometer
-    estimate, with a missing travel at static and a missing potentiometer load at the static load."""
-    xw = np.where(np.isfinite(wheel_travel_m), wheel_travel_m, 0.0)
-    return xw, np.where(np.isfinite(pot_fz_n), pot_fz_n, static_fz_n)
+def aero_map_inputs(wheel_travel_m: Any, pot_fz_n: Any, static_fz_n: Any) -> tuple[Any, Any]:
+    """Wheel travel and tyre loads, shaped like the inputs ((N, 4) or one (4,) row, or one corner's
+    floats: the live per-sample path), at which the ride heights for the aero map are taken (before the
+    map's downforce is known): the potentiometer estimate, with a missing travel at static and a missing
+    potentiometer load at the static load."""
+    xw = _dual.where(_dual.isfinite(wheel_travel_m), wheel_travel_m, 0.0)
+    return xw, _dual.where(_dual.isfinite(pot_fz_n), pot_fz_n, static_fz_n)
 
 
 def arb_roll_stiffness(vehicle: Vehicle) -> tuple[float, float]:

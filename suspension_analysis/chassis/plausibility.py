@@ -9,9 +9,11 @@ the parameter the disagreement points at.
 
 from __future__ import annotations
 
-import numpy as np
-import numpy.typing as npt
+from typing import Any
 
+import numpy as np
+
+from suspension_analysis.chassis import _dual
 from suspension_analysis.chassis._checks import F64
 
 CORNER_NAMES = ("front_left", "front_right", "rear_left", "rear_right")
@@ -23,11 +25,12 @@ DISAGREE_FRACTION_MAX = 0.3
 """Share of the samples over which a disagreement means the vehicle file does not fit."""
 
 
-def lifted_loads(fz_n: F64) -> tuple[F64, npt.NDArray[np.bool_]]:
-    """Published loads and lifted flags, shaped like ``fz_n`` ((N, 4) or (4,)), N: ``max(Fz, 0)`` (a
-    wheel with a negative estimate is lifted: load 0) and ``Fz < 0``. NaN stays NaN, not lifted."""
-    lifted = np.asarray(fz_n < 0.0)
-    return np.where(lifted, 0.0, fz_n), lifted
+def lifted_loads(fz_n: Any) -> tuple[Any, Any]:
+    """Published loads and lifted flags, shaped like ``fz_n`` ((N, 4) or (4,) arrays, or one corner's
+    float and bool: the live per-sample path), N: ``max(Fz, 0)`` (a wheel with a negative estimate is
+    lifted: load 0) and ``Fz < 0``. NaN stays NaN, not lifted."""
+    lifted = fz_n < 0.0
+    return _dual.where(lifted, 0.0, fz_n), lifted
 
 
 def likely_parameter(n: float, sx: float, sy: float, sxx: float, sxy: float) -> str:

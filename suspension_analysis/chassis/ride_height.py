@@ -9,10 +9,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from suspension_analysis.chassis import _dual
 from suspension_analysis.chassis._butter import butter2_lowpass_sos
 from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
 from suspension_analysis.chassis._linalg import rows_matmul
@@ -169,16 +171,14 @@ def kinematic_plane(ride_height_m: F64, ride_height_points_m: F64) -> RideHeight
     )
 
 
-def road_attitude(
-    roll_pot: F64 | float, pitch_pot: F64 | float, roll_kin: F64 | float, pitch_kin: F64 | float
-) -> tuple[F64, F64]:
+def road_attitude(roll_pot: Any, pitch_pot: Any, roll_kin: Any, pitch_kin: Any) -> tuple[Any, Any]:
     """(roll, pitch) relative to the road, rad: the potentiometer plane's where it is known, else the
     kinematic method's (its dynamic band only, but relative to the road: the high-pass removes the
-    road's banking and grade, which the world attitude keeps). Arrays of any one shape, or floats (then
-    0-d arrays); the selection holds for the angles' tangents as well."""
+    road's banking and grade, which the world attitude keeps). Arrays of any one shape, or floats; the
+    selection holds for the angles' tangents as well."""
     return (
-        np.where(np.isfinite(roll_pot), roll_pot, roll_kin),
-        np.where(np.isfinite(pitch_pot), pitch_pot, pitch_kin),
+        _dual.where(_dual.isfinite(roll_pot), roll_pot, roll_kin),
+        _dual.where(_dual.isfinite(pitch_pot), pitch_pot, pitch_kin),
     )
 
 
