@@ -91,10 +91,11 @@ from suspension_analysis.chassis.rigid_body import (
 )
 from suspension_analysis.chassis.vehicle import Vehicle
 
-MONITOR_BATCH = 200
+MONITOR_BATCH = 1000
 """Per-sample rows buffered before they are added to the vehicle-fit monitor (one numpy call per batch)."""
 
 _NAN4L = [math.nan] * 4  # shared by the per-sample results where nothing is estimable (never written)
+_ZERO12 = (0.0,) * 12  # the travel terms of LiveChassisEstimator.step's product without potentiometers
 
 
 @dataclass
@@ -194,7 +195,9 @@ class LiveChassisEstimator:
         self.lifted_samples = 0
         """Samples with at least one wheel lifted (negative load estimate, published as 0)."""
         self.fit_monitor = FitMonitor(self.fz0)
-        self._monitor_rows: list[tuple[F64, F64, F64, F64, F64]] = []  # per-sample rows, added in batches
+        # per-sample rows (fused before lifted_loads, model, model σ, potentiometer, its σ: 5 x 4 floats
+        # each), added to the monitor in batches
+        self._monitor_rows: list[float] = []
         self._aero_map = vehicle.aero.ride_height_map
         self._drag_height = self.params.drag_height
         self._wheelbase = vehicle.geometry.wheelbase_m
@@ -238,10 +241,12 @@ class LiveChassisEstimator:
 
     def _flush_monitor(self) -> None:
         """Add the buffered per-sample rows to :attr:`fit_monitor` as one chunk."""
-        if self._monitor_rows:
-            cols = [np.array(c) for c in zip(*self._monitor_rows, strict=True)]
-            self.fit_monitor.update(cols[0], cols[1], cols[2], cols[3], cols[4])
-            self._monitor_rows = []
+        # Swapped out first, and a sample's row is added by one extend: a flush from another thread (the
+        # node's diagnostics) never sees part of a row.
+        flat, self._monitor_rows = self._monitor_rows, []
+        if flat:
+            rows = np.array(flat).reshape(-1, 5, 4)
+            self.fit_monitor.update(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], rows[:, 4])
 
     def reset(self) -> None:
         """Forget the filter states (after a gap or a time jump); the calibration is kept."""
@@ -306,6 +311,19 @@ class LiveChassisEstimator:
         both = self._rigid(np.zeros((3, 3)), np.array([eye[i] + eye[j] for i, j in pairs]), np.zeros((3, 3)))
         cross = both - np.array([sq[i] + sq[j] for i, j in pairs])
         self._m_rigid = np.vstack([lin, sq, cross]).T  # (8, 12)
+        # The three chained as one product over u = (f_imu, alpha, rate products (12), 1, v^2, v^2 ClA_front,
+        # v^2 ClA_rear, x_raw (4), vw (4), aw (4)): rows the rigid-body chain (8), the model's three groups
+        # (12) and the zero-offset potentiometer loads (4), the last two fed the rigid body's f and f_cz.
+        mr_, mm, mp = self._m_rigid, self._m_model, self._m_pot
+        chain = np.zeros((24, 28))
+        chain[0:8, 0:12] = mr_
+        chain[8:20, 0:12] = mm[:, 1:4] @ mr_[0:3]
+        chain[8:20, 12] = mm[:, 0]
+        chain[8:20, 13:16] = mm[:, 4:7]
+        chain[20:24, 0:12] = mp[:, 13:17] @ mr_[3:7] + mp[:, 17:19] @ mr_[0:2]
+        chain[20:24, 12] = mp[:, 0]
+        chain[20:24, 16:28] = mp[:, 1:13]
+        self._m_chain = chain
         # Yaw moment: linear in (Fx (4), Fy (4)).
         unit = np.eye(8)
         yaw = yaw_moment(unit[:, :4], unit[:, 4:], veh.geometry.corners_m, self.options.fx_yaw_coupling)
@@ -334,6 +352,7 @@ class LiveChassisEstimator:
         self._s_xd_hold = [0.0] * 4  # last reading of each damper (rate input through a gap)
         self._s_static: F64 | None = None  # the static offsets self._s_offsets holds as floats
         self._s_offsets: tuple[list[float], list[float], list[float]] = ([], [], [])
+        self._s_offsets_finite = False
 
     def _rigid(self, f_imu: F64, omega: F64, alpha: F64) -> F64:
         """(N, 8) the rigid-body chain of :meth:`update`: specific force at the CoG (3), its body-z at
@@ -404,40 +423,68 @@ class LiveChassisEstimator:
         opt = self.options
         wx, wy, wz = map(float, omega_body_rps)
         al = self._s_alpha.step(t, [wx, wy, wz])
-        # The rigid-body chain (specific force moved to the CoG, at the corners, the Newton-Euler yaw
-        # moment) as its matrix over (f_imu, alpha, the products of the rates): see _prepare_step.
-        sf = list(map(float, specific_force_mps2))
-        quad = [wx * wx, wy * wy, wz * wz, wx * wy, wx * wz, wy * wz]
-        rb = self._m_rigid.dot(np.array(sf + al + quad)).tolist()
-        fx, fy, fz, mz_req = rb[0], rb[1], rb[2], rb[7]
         vx, vy, vz = map(float, velocity_body_mps)
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         v2 = speed * speed
-        sv, tr, ae = self._model_groups(fx, fy, fz, v2, *self._cla)
-        pot, pot_std, xw = _NAN4L, _NAN4L, _NAN4L
+        cla_f, cla_r = self._cla
+        # One product (see _prepare_step) for the rigid-body chain (specific force moved to the CoG, at
+        # the corners, the Newton-Euler yaw moment), the model's error groups and the zero-offset
+        # potentiometer loads, over (f_imu, alpha, the products of the rates, the model's v^2 terms, the
+        # travel terms).
+        u = list(map(float, specific_force_mps2))
+        u += al
+        u += (wx * wx, wy * wy, wz * wz, wx * wy, wx * wz, wy * wz, 1.0, v2, v2 * cla_f, v2 * cla_r)
+        xd: list[float] | None = None
+        good: list[bool] = []
         if damper_travel_m is not None:
-            pot, pot_std, xw, sv, tr, ae = self._step_potentiometers(
-                t, list(map(float, damper_travel_m)), rb, speed, v2, sv, tr, ae
-            )
-        model = [a + b + c for a, b, c in zip(sv, tr, ae, strict=True)]  # groups.sum(axis=0)
+            xd = list(map(float, damper_travel_m))
+            if len(xd) != 4:
+                raise ChassisModelError(f"live sample: four damper readings expected, got {len(xd)}")
+            good = [math.isfinite(x) for x in xd]
+            # Rates from the raw readings (an offset has no rate, and offsets that change as the
+            # calibration arrives then cause no jump); a missing reading holds the last.
+            hold = self._s_xd_hold
+            mr = self._mr_l
+            xh, x_raw = [], []
+            for k in range(4):
+                if good[k]:
+                    hold[k] = xd[k]
+                    x_raw.append(xd[k] * mr[k])
+                else:
+                    x_raw.append(0.0 * mr[k])
+                xh.append(hold[k] * mr[k])
+            vw, aw = self._s_rates.step(t, xh)
+            u += x_raw
+            u += vw
+            u += aw
+        else:
+            u += _ZERO12
+        out = self._m_chain.dot(np.array(u)).tolist()
+        fx, fy, mz_req = out[0], out[1], out[7]
+        sv, tr, ae = out[8:12], out[12:16], out[16:20]
+        pot, pot_std, xw = _NAN4L, _NAN4L, _NAN4L
+        if xd is not None:
+            pot, pot_std, xw, sv, tr, ae = self._step_potentiometers(xd, good, out, speed, v2, sv, tr, ae)
         std_args = self._model_std_args
-        model_std = [model_load_std(a, b, c, *std_args) for a, b, c in zip(sv, tr, ae, strict=True)]
         shared = self._shared_var
-        fused_raw: list[float] = []
-        fused_std: list[float] = []
-        for m_i, s_i, p_i, ps_i in zip(model, model_std, pot, pot_std, strict=True):
-            f_i, fs_i = fuse_pair(m_i, s_i, p_i, ps_i, shared)
-            fused_raw.append(f_i)
-            fused_std.append(fs_i)
-        self._monitor_rows.append((fused_raw, model, model_std, pot, pot_std))
-        if len(self._monitor_rows) >= MONITOR_BATCH:
-            self._flush_monitor()
-        fused: list[float] = []
+        model, model_std, fused_raw, fused_std, fused = [], [], [], [], []
         lifted = False
-        for f_i in fused_raw:  # a negative load is a lifted wheel: 0, its σ kept
-            f_pub, lift = lifted_loads(f_i)
+        for k in range(4):
+            a, b, c = sv[k], tr[k], ae[k]
+            m_k = a + b + c  # groups.sum(axis=0)
+            s_k = model_load_std(a, b, c, *std_args)
+            f_k, fs_k = fuse_pair(m_k, s_k, pot[k], pot_std[k], shared)
+            f_pub, lift = lifted_loads(f_k)  # a negative load is a lifted wheel: 0, its σ kept
+            model.append(m_k)
+            model_std.append(s_k)
+            fused_raw.append(f_k)
+            fused_std.append(fs_k)
             fused.append(f_pub)
             lifted = lifted or lift
+        rows = self._monitor_rows
+        rows.extend(fused_raw + model + model_std + pot + pot_std)
+        if len(rows) >= 20 * MONITOR_BATCH:
+            self._flush_monitor()
         self.lifted_samples += lifted
         fx_t, fy_t, fx_std, fy_std = self._tyre_forces(fx, fy, mz_req, speed, fused)
         mz = sum(map(operator.mul, self._yaw_coef, fx_t + fy_t))
@@ -484,9 +531,9 @@ class LiveChassisEstimator:
 
     def _step_potentiometers(
         self,
-        t: float,
         xd: list[float],
-        rb: list[float],
+        good: list[bool],
+        out: list[float],
         speed: float,
         v2: float,
         sv: list[float],
@@ -495,31 +542,28 @@ class LiveChassisEstimator:
     ) -> tuple[list[float], list[float], list[float], list[float], list[float], list[float]]:
         """The potentiometer part of :meth:`step`: (loads, their 1-sigma, wheel travel) of the four
         corners (NaN where not estimable) and the model's three error groups (at the aero map's CzA
-        with a map), from the readings ``xd`` (4,) and the rigid-body row ``rb`` of :meth:`step`."""
-        if len(xd) != 4:
-            raise ChassisModelError(f"live sample: four damper readings expected, got {len(xd)}")
+        with a map), from the readings ``xd`` (4,), where they are finite (``good``) and the row ``out``
+        of :meth:`step`'s product (the rigid body, then the model, then the zero-offset loads)."""
         opt = self.options
-        fx, fy, fz = rb[0], rb[1], rb[2]
-        good = [math.isfinite(x) for x in xd]
+        fx, fy, fz = out[0], out[1], out[2]
         still = is_standstill(speed, math.sqrt(fx * fx + fy * fy + fz * fz), opt.standstill_speed_mps)
-        # Rates from the raw readings (an offset has no rate, and offsets that change as the
-        # calibration arrives then cause no jump); a missing reading holds the last.
-        hold = [x if ok else h for x, ok, h in zip(xd, good, self._s_xd_hold, strict=True)]
-        self._s_xd_hold = hold
-        mr = self._mr_l
-        vw, aw = self._s_rates.step(t, [h * m for h, m in zip(hold, mr, strict=True)])
-        x_raw = [(x if ok else 0.0) * m for x, ok, m in zip(xd, good, mr, strict=True)]
-        base = self._m_pot.dot(np.array([1.0, *x_raw, *vw, *aw, *rb[3:7], fx, fy])).tolist()  # zero offsets
         # suspension_loads: a missing travel spoils its own corner and, through the anti-roll bar term,
         # the other corner of its axle.
         front_ok, rear_ok = good[0] and good[1], good[2] and good[3]
-        base = [b if ok else math.nan for b, ok in zip(base, (front_ok, front_ok, rear_ok, rear_ok), strict=True)]
+        base = [
+            out[20] if front_ok else math.nan,
+            out[21] if front_ok else math.nan,
+            out[22] if rear_ok else math.nan,
+            out[23] if rear_ok else math.nan,
+        ]
         static = self.calibration.static
         if static is not None:  # known offsets: the fit's rows are not needed
             if static is not self._s_static:
                 self._s_static = static
                 self._s_offsets = (static.tolist(), (static @ self._j_off.T).tolist(), [0.0] * 4)
+                self._s_offsets_finite = bool(np.isfinite(static).all())
             offsets, offset_load, offset_var = self._s_offsets
+            known = self._s_offsets_finite
         else:
             groups = np.array([sv, tr, ae])
             model = groups.sum(axis=0)
@@ -536,13 +580,14 @@ class LiveChassisEstimator:
             )
             off, _, off_var = self.calibration.step(still, np.array(xd), np.array(base), rows)
             offsets, offset_load, offset_var = off.tolist(), (off @ self._j_off.T).tolist(), off_var.tolist()
-        if not all(map(math.isfinite, offsets)):
+            known = all(map(math.isfinite, offsets))
+        if not known:
             return _NAN4L, _NAN4L, _NAN4L, sv, tr, ae
         pot: list[float] = []
         pot_std: list[float] = []
         xw: list[float] = []
         pa = self._pot_std_args
-        for b, j, x, o, m, k, v in zip(base, offset_load, xd, offsets, mr, self._kw_l, offset_var, strict=True):
+        for b, j, x, o, m, k, v in zip(base, offset_load, xd, offsets, self._mr_l, self._kw_l, offset_var, strict=True):
             p_i, ps_i, xw_i = offset_corner_loads(b, j, x, o, m, k, pa[0], pa[1], pa[2], v)
             pot.append(p_i)
             pot_std.append(ps_i)
@@ -706,5 +751,5 @@ class LiveChassisEstimator:
 
 
 def _quad4(x: list[float]) -> Quad:
-    return (float(x[0]), float(x[1]), float(x[2]), float(x[3]))
+    return (x[0], x[1], x[2], x[3])
 

@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from suspension_analysis.chassis import _dual
 from suspension_analysis.chassis._butter import butter2_lowpass_sos, sos_step_state
 from suspension_analysis.chassis._checks import F64, as_array, same_length
+from suspension_analysis.chassis._dual import isfinite, minimum, sqrt, where
 from suspension_analysis.chassis._uniform import is_uniform, on_uniform_grid
 from suspension_analysis.chassis.aero_fit import AeroFit, AeroOffsetFit, fit_summary
 from suspension_analysis.chassis.model_errors import ChassisModelError
@@ -241,7 +241,7 @@ def model_load_std(
     s = rel_std_static * static_vertical_n
     r = rel_std_transfer * transfer_n
     a = rel_std_aero * aero_n
-    return _dual.sqrt(s * s + r * r + a * a + std_dynamic_n**2)
+    return sqrt(s * s + r * r + a * a + std_dynamic_n**2)
 
 
 @dataclass
@@ -338,7 +338,7 @@ class CausalRates:
 
     def reset(self) -> None:
         """Forget the state (a gap or a time jump): the next sample starts the filter again."""
-        self._z: list[list[float]] = []  # per channel [z0, z1]
+        self._z: list[list[float]] = [[], []]  # the two state rows [z0 per channel, z1 per channel]
         self._y: list[float] = []
         self._v: list[float] = []
         self._t = 0.0
@@ -354,7 +354,7 @@ class CausalRates:
         if self._n == 0:
             zi = self._zi_unit[:, :, None] * v_in[0][None, None, :]
         else:
-            zi = np.asarray(self._z, np.float64).T[None]  # (1, 2, width)
+            zi = np.asarray(self._z, np.float64)[None]  # (1, 2, width)
         from scipy.signal import sosfilt  # imported here: node start-up time (scipy.signal is slow to import)
 
         y, zf = sosfilt(self.sos, v_in, axis=0, zi=zi)
@@ -370,7 +370,7 @@ class CausalRates:
         prev_v = np.concatenate([np.zeros((1, self.width)) if first else np.asarray(self._v)[None], v[:-1]])
         a = (v - prev_v) / dt[:, None]
         a[: max(0, 2 - self._n)] = 0.0
-        self._z = zf[0].T.tolist()
+        self._z = zf[0].tolist()
         self._y, self._v, self._t = y[-1].tolist(), v[-1].tolist(), float(t[-1])
         self._n += m
         return np.asarray(v), np.asarray(a)
@@ -381,24 +381,25 @@ class CausalRates:
         n = self._n
         if n == 0:
             u0, u1 = (float(c) for c in self._zi_unit[0])
-            self._z = [[u0 * c, u1 * c] for c in x]
+            self._z = [[u0 * c for c in x], [u1 * c for c in x]]
         elif not t > self._t:
             raise ChassisModelError("CausalRates: time must increase")
-        ys = []
-        for z, c in zip(self._z, x, strict=True):  # DF-II-T, as scipy.signal.sosfilt evaluates it
-            y = b0 * c + z[0]
-            z[0] = b1 * c - a1 * y + z[1]
-            z[1] = b2 * c - a2 * y
+        z0, z1 = self._z
+        if len(x) != len(z0):
+            raise ChassisModelError(f"CausalRates: {len(z0)} channels expected, got {len(x)}")
+        y_prev, v_prev = self._y, self._v
+        dt = t - self._t
+        ys: list[float] = []
+        v: list[float] = []
+        a: list[float] = []
+        for k, c in enumerate(x):  # DF-II-T, as scipy.signal.sosfilt evaluates it, then the differences
+            y = b0 * c + z0[k]
+            z0[k] = b1 * c - a1 * y + z1[k]
+            z1[k] = b2 * c - a2 * y
             ys.append(y)
-        if n == 0:
-            v = [0.0] * len(ys)
-        else:
-            dt = t - self._t
-            v = [(y - y0) / dt for y, y0 in zip(ys, self._y, strict=True)]
-        if n < 2:
-            a = [0.0] * len(ys)
-        else:
-            a = [(c - c0) / dt for c, c0 in zip(v, self._v, strict=True)]
+            vk = (y - y_prev[k]) / dt if n else 0.0
+            v.append(vk)
+            a.append((vk - v_prev[k]) / dt if n >= 2 else 0.0)
         self._y, self._v, self._t, self._n = ys, v, t, n + 1
         return v, a
 
@@ -788,7 +789,7 @@ def potentiometer_std(
     kw = wheel_rate_n_per_m
     noise = kw * motion_ratio * travel_noise_std_m
     rate = rel_std_rate * kw * wheel_travel_m
-    return _dual.sqrt(noise * noise + rate * rate + std_damper_n**2 + offset_var_n2)
+    return sqrt(noise * noise + rate * rate + std_damper_n**2 + offset_var_n2)
 
 
 def offset_loads(
@@ -845,7 +846,7 @@ def offset_corner_loads(
     std = potentiometer_std(
         xw, motion_ratio, wheel_rate_n_per_m, travel_noise_std_m, rel_std_rate, std_damper_n, offset_var_n2
     )
-    return total, _dual.where(_dual.isfinite(total), std, math.nan), xw
+    return total, where(isfinite(total), std, math.nan), xw
 
 
 def potentiometer_corner_loads(
@@ -1060,13 +1061,13 @@ def fuse_pair(model_n: Any, model_std_n: Any, pot_n: Any, pot_std_n: Any, shared
     floats (the live per-sample path): (fused, 1-sigma), the model alone where ``pot_n`` or
     ``pot_std_n`` is NaN or the potentiometer σ is not positive."""
     fm, sm, fp, sp = model_n, model_std_n, pot_n, pot_std_n
-    ok = _dual.isfinite(fp) & _dual.isfinite(sp) & (sp > 0)
+    ok = (abs(fp) < math.inf) & (sp > 0.0) & (sp < math.inf)  # both finite, σ > 0 (operators: floats or arrays)
     a = sm * sm
-    sp1 = _dual.where(ok, sp, 1.0)
+    sp1 = where(ok, sp, 1.0)
     p = sp1 * sp1
-    c = _dual.minimum(shared_var_n2, SHARED_CORRELATION_MAX * sm * sp1)
+    c = minimum(shared_var_n2, SHARED_CORRELATION_MAX * sm * sp1)
     den = a + p - 2.0 * c  # (s_m - s_p)^2 + 2 (1 - rho) s_m s_p > 0
-    w = _dual.where(ok, (a - c) / den, 0.0)
-    fused = fm + w * (_dual.where(ok, fp, 0.0) - fm)
-    var = _dual.where(ok, (a * p - c * c) / den, a)
-    return fused, _dual.sqrt(var)
+    w = where(ok, (a - c) / den, 0.0)
+    fused = fm + w * (where(ok, fp, 0.0) - fm)
+    var = where(ok, (a * p - c * c) / den, a)
+    return fused, sqrt(var)

@@ -221,7 +221,7 @@ class CausalKinematicRideHeights:
         self._t = 0.0
         self._vz = [0.0] * 4
         self._zint = [0.0] * 4
-        self._z = [[0.0, 0.0] for _ in range(4)]  # per channel [z0, z1]
+        self._z = [[0.0] * 4, [0.0] * 4]  # the two state rows [z0 per channel, z1 per channel]
 
     def update(self, t_s: F64, velocity_world_mps: F64, omega_body_rps: F64, rotation: F64) -> RideHeights:
         """Feed (M,) increasing times, s, (M, 3) ENU CoG velocity, (M, 3) body rates and (M, 3, 3)
@@ -243,8 +243,8 @@ class CausalKinematicRideHeights:
         z = np.asarray(self._zint)[None] + np.cumsum(0.5 * (vz + prev_v) * (t - prev_t)[:, None], axis=0)
         from scipy.signal import sosfilt  # imported here: node start-up time (scipy.signal is slow to import)
 
-        rh, zf = sosfilt(self.sos, z, axis=0, zi=np.asarray(self._z, np.float64).T[None])
-        self._z = zf[0].T.tolist()
+        rh, zf = sosfilt(self.sos, z, axis=0, zi=np.asarray(self._z, np.float64)[None])
+        self._z = zf[0].tolist()
         self._t, self._vz, self._zint = float(t[-1]), vz[-1].tolist(), z[-1].tolist()
         self._n += m
         return kinematic_plane(np.asarray(rh), self.points)
@@ -254,18 +254,22 @@ class CausalKinematicRideHeights:
         ENU vertical CoG velocity ``vz_cog``, m/s, and ``R_z x omega`` (body axes, rad/s), whose dot
         product with a point's lever arm is that point's vertical velocity relative to the CoG."""
         cx, cy, cz = up_x_omega
-        vz = [vz_cog + cx * r[0] + cy * r[1] + cz * r[2] for r in self._r]
-        if self._n == 0:
-            zint = [0.0] * 4
-        else:
-            h = 0.5 * (t - self._t)
-            zint = [z0 + h * (v + v0) for z0, v, v0 in zip(self._zint, vz, self._vz, strict=True)]
+        first = self._n == 0
+        h = 0.5 * (t - self._t)
         b0, b1, b2, a1, a2 = self._coef
-        out = []
-        for z, c in zip(self._z, zint, strict=True):  # DF-II-T, as scipy.signal.sosfilt evaluates it
-            y = b0 * c + z[0]
-            z[0] = b1 * c - a1 * y + z[1]
-            z[1] = b2 * c - a2 * y
+        z0, z1 = self._z
+        vz_prev, zint_prev = self._vz, self._zint
+        vz: list[float] = []
+        zint: list[float] = []
+        out: list[float] = []
+        for k, (rx, ry, rz) in enumerate(self._r):
+            v = vz_cog + cx * rx + cy * ry + cz * rz
+            c = 0.0 if first else zint_prev[k] + h * (v + vz_prev[k])  # the trapezoid rule
+            y = b0 * c + z0[k]  # DF-II-T, as scipy.signal.sosfilt evaluates it
+            z0[k] = b1 * c - a1 * y + z1[k]
+            z1[k] = b2 * c - a2 * y
+            vz.append(v)
+            zint.append(c)
             out.append(y)
         self._t, self._vz, self._zint, self._n = t, vz, zint, self._n + 1
         return out
