@@ -36,7 +36,8 @@ def sqrt(x: Any) -> Any:
 
 
 def minimum(a: Any, b: Any) -> Any:
-    """``np.minimum(a, b)``; for two floats the smaller, NaN if either is NaN (as numpy)."""
+    """``np.minimum(a, b)``; for two floats the smaller, ``b`` when equal (the sign of a zero) and NaN if
+    either is NaN, as numpy."""
     if isinstance(a, _ND) or isinstance(b, _ND):
         return np.minimum(a, b)
-    return a if a <= b else b if b <= a else math.nan
+    return a if a < b else b if b <= a else math.nan
