@@ -138,6 +138,9 @@ class AeroOffsetFit:
         self._row = np.zeros((4, N_PARAM))  # the per-sample design row (offset columns constant)
         self._row[:, :4] = self.jacobian * OFFSET_UNIT_M
         self._lateral = -LEFT_SIGN * (FRONT / self.track_m[0] - REAR / self.track_m[1])
+        # the row's aero columns (fit_design's) per unit of (q/2, q/2, D/(2 L), m h f_y)
+        self._aero_columns = np.column_stack([FRONT, REAR, REAR - FRONT, self._lateral])
+        self._j = self.jacobian * OFFSET_UNIT_M
 
     def design(self, q_pa: F64, drag_n: F64, roll_moment_nm: F64) -> F64:
         """(M, 4, 8) :func:`fit_design` of this car."""
@@ -178,10 +181,8 @@ class AeroOffsetFit:
         load variance)."""
         if complete:
             a = self._row
-            a[:, 4] = (0.5 * q_pa) * FRONT
-            a[:, 5] = (0.5 * q_pa) * REAR
-            a[:, 6] = (0.5 / self.wheelbase_m) * drag_n * (REAR - FRONT)
-            a[:, 7] = roll_moment_nm * self._lateral
+            scale = np.array([0.5 * q_pa, 0.5 * q_pa, (0.5 / self.wheelbase_m) * drag_n, roll_moment_nm])
+            np.multiply(self._aero_columns, scale, out=a[:, 4:])
             wa = a * (np.asarray(weight, np.float64) / self.kappa)[:, None]
             self.info = self.info + a.T @ wa
             self.vec = self.vec + wa.T @ np.asarray(y_n, np.float64)
@@ -190,8 +191,11 @@ class AeroOffsetFit:
         return cov @ self.vec, self.offset_load_var(cov)
 
     def offset_load_var(self, cov: F64) -> F64:
-        """(..., 4) variance of ``J x_0``, N^2, from (..., 8, 8) covariances of the estimate."""
-        j = self.jacobian * OFFSET_UNIT_M
+        """(..., 4) variance of ``J x_0``, N^2, from (..., 8, 8) covariances of the estimate: the diagonal
+        of ``J C J^T`` (one covariance: two products, the live per-sample path; a stack: one einsum)."""
+        j = self._j
+        if cov.ndim == 2:
+            return np.asarray(((j @ cov[:4, :4]) * j).sum(axis=1))
         return np.asarray(np.einsum("ik,...kl,il->...i", j, cov[..., :4, :4], j))
 
     @property

@@ -45,6 +45,8 @@ from suspension_analysis.chassis.forces import (
     yaw_moment,
 )
 from suspension_analysis.chassis.loads import (
+    FRONT,
+    REAR,
     CausalRates,
     FitRows,
     OffsetCalibration,
@@ -95,6 +97,7 @@ MONITOR_BATCH = 1000
 """Per-sample rows buffered before they are added to the vehicle-fit monitor (one numpy call per batch)."""
 
 _NAN4L = [math.nan] * 4  # shared by the per-sample results where nothing is estimable (never written)
+_PITCH_SIGN = (REAR - FRONT).tolist()  # the drag's pitch transfer per corner (loads.no_aero_loads)
 _ZERO12 = (0.0,) * 12  # the travel terms of LiveChassisEstimator.step's product without potentiometers
 
 
@@ -565,15 +568,18 @@ class LiveChassisEstimator:
             offsets, offset_load, offset_var = self._s_offsets
             known = self._s_offsets_finite
         else:
-            groups = np.array([sv, tr, ae])
-            model = groups.sum(axis=0)
             drag = aero_drag(speed, self.params.drag_area_m2, self.params.air_density_kg_m3)
-            m0, s0 = no_aero_loads(
-                model, groups[0], groups[1], groups[2], drag, self._drag_height, self._wheelbase, self._model_std_kw
-            )
+            m0, s0 = [], []
+            for k in range(4):  # the fit's no-aero model loads, corner by corner (model = the groups' sum)
+                a, b = no_aero_loads(
+                    sv[k] + tr[k] + ae[k], sv[k], tr[k], ae[k], drag, self._drag_height, self._wheelbase,
+                    self._model_std_kw, _PITCH_SIGN[k],
+                )  # fmt: skip
+                m0.append(a)
+                s0.append(b)
             rows = FitRows(
-                m0[None],
-                s0[None],
+                np.array([m0]),
+                np.array([s0]),
                 np.array([0.5 * self.params.air_density_kg_m3 * v2]),
                 np.array([drag]),
                 roll_moment(self.params, np.array([fy])),

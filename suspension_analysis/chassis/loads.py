@@ -521,24 +521,28 @@ class FitRows:
 
 
 def no_aero_loads(
-    total_n: F64,
-    static_vertical_n: F64,
-    transfer_n: F64,
-    aero_n: F64,
-    drag_n: F64,
+    total_n: Any,
+    static_vertical_n: Any,
+    transfer_n: Any,
+    aero_n: Any,
+    drag_n: Any,
     drag_height_m: float,
     wheelbase_m: float,
     std_kw: dict[str, float],
-) -> tuple[F64, F64]:
+    pitch_sign: Any = REAR - FRONT,
+) -> tuple[Any, Any]:
     """Model loads without aero and drag pitch and their 1-sigma without the aero group (the part of
     :func:`model_corner_loads` the joint fit does not fit), shaped like ``total_n`` ((N, 4) or (4,)), N:
     ``total - aero - (D h_d / L) (R - F) / 2`` (:func:`drag_pitch_transfer`), from the model's groups
     (static plus vertical, transfers, aero) and the drag ``drag_n`` ((N,) or a float), N;
-    ``std_kw`` the 1-sigma keywords of :func:`model_load_std`."""
-    dp = 0.5 * np.asarray(drag_pitch_transfer(drag_n, drag_height_m, wheelbase_m))
-    total = total_n - aero_n - dp[..., None] * (REAR - FRONT)
-    std = model_load_std(static_vertical_n, transfer_n, np.zeros_like(aero_n), **std_kw)
-    return np.asarray(total), std
+    ``std_kw`` the 1-sigma keywords of :func:`model_load_std`. One corner's floats (the live per-sample
+    path) with ``pitch_sign`` that corner's element of ``R - F`` (-1 front, +1 rear)."""
+    dp = 0.5 * drag_pitch_transfer(drag_n, drag_height_m, wheelbase_m)
+    if isinstance(dp, np.ndarray):
+        dp = dp[..., None]  # one transfer per row, for the four corners
+    total = total_n - aero_n - dp * pitch_sign
+    std = model_load_std(static_vertical_n, transfer_n, 0.0, **std_kw)
+    return total, std
 
 
 def measured_downforce(pot_n: F64, rows: FitRows, drag_height_m: float, wheelbase_m: float) -> F64:
