@@ -191,12 +191,8 @@ class AeroOffsetFit:
         return cov @ self.vec, self.offset_load_var(cov)
 
     def offset_load_var(self, cov: F64) -> F64:
-        """(..., 4) variance of ``J x_0``, N^2, from (..., 8, 8) covariances of the estimate: the diagonal
-        of ``J C J^T`` (one covariance: two products, the live per-sample path; a stack: one einsum)."""
-        j = self._j
-        if cov.ndim == 2:
-            return np.asarray(((j @ cov[:4, :4]) * j).sum(axis=1))
-        return np.asarray(np.einsum("ik,...kl,il->...i", j, cov[..., :4, :4], j))
+        """(..., 4) variance of ``J x_0``, N^2, from (..., 8, 8) covariances of the estimate."""
+        return np.asarray(np.einsum("ik,...kl,il->...i", self._j, cov[..., :4, :4], self._j))
 
     @property
     def estimate(self) -> F64:
