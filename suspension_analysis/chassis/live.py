@@ -8,15 +8,18 @@ travel rates (:class:`~suspension_analysis.chassis.loads.CausalRates`) and the o
 (:class:`~suspension_analysis.chassis.loads.OffsetCalibration`) are the ones ``analyse_chassis(...,
 causal=True)`` runs over a whole session, and ``test_chassis_causal`` pins the two equal sample by sample.
 
-:meth:`LiveChassisEstimator.step` is the per-sample path of the 1 kHz node (~50 us instead of ~1 ms
+:meth:`LiveChassisEstimator.step` is the per-sample path of the 1 kHz node (~20 us instead of ~1 ms
 for a one-row :meth:`~LiveChassisEstimator.update`: at M = 1 the vectorised functions cost their numpy
 call overhead, not their arithmetic). It does not re-type the equations: every part of the model that
 is affine in its inputs (the load-transfer model, the potentiometer loads, the ride-height plane, the
 yaw moment) or, for the rigid body, affine plus a quadratic form in the rates, is applied as the matrix
 obtained by evaluating the offline function itself on basis inputs once, at construction (exact to
-rounding); the standard deviations, the fusion, the standstill test, the balance flag, the tyre-force
-split, the aero map and the causal filters are the offline functions themselves, called on one row or
-on plain floats (those written with operators only work on both). The per-sample twins kept for
+rounding; the rigid body, the model and the potentiometer loads chained into one product); the
+standard deviations, the offset loads, the fusion, the lifted wheels, the standstill test, the balance
+flag, the tyre-force split, the road attitude, the aero map and the causal filters are the offline
+functions themselves, called corner by corner on plain floats (written with operators and
+:mod:`~suspension_analysis.chassis._dual`, they give on floats exactly what they give in an array's
+element: ``test_chassis_dual``). The per-sample twins kept for
 speed are the recursions of :meth:`~suspension_analysis.chassis.loads.CausalRates.step` (scipy's
 ``sosfilt`` on one row costs ~20 us), :meth:`~suspension_analysis.chassis.loads.OffsetCalibration.step`
 and the joint offset / aero fit's :meth:`~suspension_analysis.chassis.aero_fit.AeroOffsetFit.step`
@@ -404,7 +407,7 @@ class LiveChassisEstimator:
         velocity_body_mps: Sequence[float],
         damper_travel_m: Sequence[float] | None = None,
     ) -> LiveChassisSample:
-        """Estimate one sample: what :meth:`update` gives for a one-row chunk, ~30x faster.
+        """Estimate one sample: what :meth:`update` gives for a one-row chunk, ~50x faster.
 
         Args:
             t_s: time, s (later than the previous sample; a jump back resets the filters).

@@ -5,7 +5,7 @@ Subscribes ``/imu/data`` (master clock), ``/suspension/travel`` and ``/fusion/od
 deques and matched by stamp. Event-driven and inline: the message that completes a set (normally the
 odometry the fusion publishes for an IMU stamp, the IMU and travel of that stamp being buffered
 already) is followed, in its own callback, by the per-sample model
-(:meth:`~suspension_analysis.chassis.live.LiveChassisEstimator.step`, ~0.07 ms) and the publish of
+(:meth:`~suspension_analysis.chassis.live.LiveChassisEstimator.step`, ~0.02 ms) and the publish of
 that sample, so the output leaves as soon as its input is complete (a thread hop would add its wake-up
 latency). An IMU sample waits for the odometry and travel of its stamp only while that stream flows (a
 message within ``stream_timeout_s`` of wall time) and at most ``max_wait_s`` of wall time since the
