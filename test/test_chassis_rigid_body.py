@@ -120,3 +120,19 @@ def test_point_kinematics_rotation_about_z() -> None:
     np.testing.assert_allclose(acc[0, 0], [-4.0, 3.0, 0.0])  # centripetal -w^2 r, tangential alpha r
     vel = point_velocity(np.array([[10.0, 0.0, 0.0]]), w, r)
     np.testing.assert_allclose(vel[0, 0], [10.0, 2.0, 0.0])
+
+
+def test_point_acceleration_component_is_that_component_of_the_full_result() -> None:
+    """component=c runs the same operations on one axis: bit-equal to the full result's column, and that
+    against the explicit cross products a + alpha x r + w x (w x r)."""
+    rng = np.random.default_rng(21)
+    a, w, al = (rng.normal(0.0, s, (500, 3)) for s in (9.0, 0.8, 6.0))
+    r = rng.normal(0.0, 1.5, (4, 3))
+    full = point_acceleration(a, w, al, r)
+    wb = w[:, None, :]
+    want = a[:, None, :] + np.cross(al[:, None, :], r[None]) + np.cross(wb, np.cross(wb, r[None]))
+    np.testing.assert_allclose(full, want, rtol=1e-12, atol=1e-12)
+    for c in range(3):
+        one = point_acceleration(a, w, al, r, component=c)
+        assert one.shape == (500, 4)
+        assert np.array_equal(one, full[:, :, c])

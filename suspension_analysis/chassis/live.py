@@ -365,7 +365,7 @@ class LiveChassisEstimator:
         the four corners, the Newton-Euler yaw moment."""
         veh = self.vehicle
         f = f_imu - point_acceleration(np.zeros_like(f_imu), omega, alpha, veh.geometry.imu_lever_arm_m[None])[:, 0]
-        f_cz = point_acceleration(f, omega, alpha, veh.geometry.corners_m)[:, :, 2]
+        f_cz = point_acceleration(f, omega, alpha, veh.geometry.corners_m, component=2)
         _, moment = newton_euler(veh.mass.total_kg, f, veh.mass.inertia_kgm2, omega, alpha)
         return np.column_stack([f, f_cz, moment[:, 2]])
 

@@ -238,10 +238,17 @@ def model_load_std(
 
     Independent relative errors added in quadrature; the dynamic floor covers the road inputs.
     """
+    # squares summed in place (the arrays are this function's own products; a float rebinds)
     s = rel_std_static * static_vertical_n
+    s *= s
     r = rel_std_transfer * transfer_n
+    r *= r
+    s += r
     a = rel_std_aero * aero_n
-    return sqrt(s * s + r * r + a * a + std_dynamic_n**2)
+    a *= a
+    s += a
+    s += std_dynamic_n**2
+    return sqrt(s)
 
 
 @dataclass

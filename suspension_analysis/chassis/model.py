@@ -401,7 +401,7 @@ def _body_kinematics(
     lever = geo.imu_lever_arm_m
     f = f_imu - (point_acceleration(np.zeros_like(f_imu), w, alpha_fast, lever[None])[:, 0, :])
     # vertical specific force at the four corners (potentiometer loads)
-    f_corner_z = point_acceleration(f, w, alpha_fast, corners)[:, :, 2]
+    f_corner_z = point_acceleration(f, w, alpha_fast, corners, component=2)
     force, moment = newton_euler(vehicle.mass.total_kg, f, vehicle.mass.inertia_kgm2, w, alpha)
     return alpha, f, f_corner_z, force, moment
 
@@ -570,7 +570,7 @@ def _ride_and_spectra(
             # frequency domain (corner_transmissibilities: no drift, no differencing loss).
             # The angular-acceleration term of the corners' acceleration is formed there too, from the
             # gyro, so that a_c keeps the roll and pitch motion that a time-domain derivative filters.
-            a_c = point_acceleration(f, w, np.zeros_like(w), corners)[:, :, 2]
+            a_c = point_acceleration(f, w, np.zeros_like(w), corners, component=2)
             try:
                 trans = corner_transmissibilities(
                     fs, a_c, xw, w, corners, segment_s=opt.transmissibility_segment_s, body=sprung_body(vehicle)

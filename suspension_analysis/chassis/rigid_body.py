@@ -227,7 +227,11 @@ def parallel_axis(inertia_cog: npt.ArrayLike, mass_kg: float, offsets: npt.Array
 
 
 def point_acceleration(
-    accel: npt.ArrayLike, omega: npt.ArrayLike, alpha: npt.ArrayLike, offsets: npt.ArrayLike
+    accel: npt.ArrayLike,
+    omega: npt.ArrayLike,
+    alpha: npt.ArrayLike,
+    offsets: npt.ArrayLike,
+    component: int | None = None,
 ) -> F64:
     """Acceleration of body-fixed points: ``a_P = a_G + alpha x r + omega x (omega x r)``.
 
@@ -235,9 +239,10 @@ def point_acceleration(
         accel: (N, 3) acceleration (or specific force) of the CoG, m/s^2.
         omega, alpha: (N, 3) angular velocity and acceleration, same axes.
         offsets: (K, 3) CoG-to-point vectors, m, same axes.
+        component: 0, 1 or 2 for that axis alone (the same operations on that component only).
 
     Returns:
-        (N, K, 3) acceleration of each point, m/s^2.
+        (N, K, 3) acceleration of each point, m/s^2, or (N, K) of ``component``.
     """
     a = as_array("accel", accel, (None, 3))
     w = as_array("omega", omega, (None, 3))
@@ -245,11 +250,21 @@ def point_acceleration(
     r = as_array("offsets", offsets, (None, 3))
     same_length(accel=a, omega=w, alpha=al)
     # omega x (omega x r) = omega (omega . r) - r |omega|^2 (no nested cross products)
-    out = _cross_points(al, r)
-    out += a[:, None, :]
-    out += w[:, None, :] * rows_matmul(w, r.T)[:, :, None]
-    out -= np.einsum("ni,ni->n", w, w)[:, None, None] * r[None]
-    return out
+    w_dot_r = rows_matmul(w, r.T)
+    w_sq = np.einsum("ni,ni->n", w, w)
+    if component is None:
+        out = _cross_points(al, r)
+        out += a[:, None, :]
+        out += w[:, None, :] * w_dot_r[:, :, None]
+        out -= w_sq[:, None, None] * r[None]
+        return out
+    c = int(component)
+    i, j = (c + 1) % 3, (c + 2) % 3  # (alpha x r)_c = alpha_i r_j - alpha_j r_i, as _cross_points
+    one = al[:, i, None] * r[:, j] - al[:, j, None] * r[:, i]
+    one += a[:, c, None]
+    one += w[:, c, None] * w_dot_r
+    one -= w_sq[:, None] * r[None, :, c]
+    return one
 
 
 def gravity_removed(specific_force: Any, up_body: Any) -> Any:
