@@ -417,8 +417,9 @@ class LiveChassisEstimator:
             damper_travel_m: optional (4,) damper readings (NaN = missing).
 
         Keep one estimator on one path: :meth:`step` and :meth:`update` keep their own filter states
-        (the calibration is shared). The affine parts are the matrices of :meth:`_prepare_step` (one
-        numpy product each); the rest is the offline functions called corner by corner on floats.
+        (the calibration is shared). The affine parts are the matrices of :meth:`_prepare_step` (two
+        numpy products a sample: the rigid body with the model and the zero-offset loads, then the
+        ride-height plane); the rest is the offline functions called corner by corner on floats.
         """
         t = float(t_s)
         if not math.isfinite(t):
