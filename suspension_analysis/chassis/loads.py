@@ -13,6 +13,7 @@ which is what decides how the lateral transfer divides between front and rear.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -22,6 +23,7 @@ import numpy.typing as npt
 
 from suspension_analysis.chassis._butter import butter2_lowpass_sos, sos_step_state
 from suspension_analysis.chassis._checks import F64, as_array, same_length
+from suspension_analysis.chassis._dual import isfinite, minimum, sqrt, where
 from suspension_analysis.chassis._uniform import is_uniform, on_uniform_grid
 from suspension_analysis.chassis.aero_fit import AeroFit, AeroOffsetFit, fit_summary
 from suspension_analysis.chassis.model_errors import ChassisModelError
@@ -222,27 +224,31 @@ def model_corner_loads(
 
 
 def model_load_std(
-    static_vertical_n: F64,
-    transfer_n: F64,
-    aero_n: F64,
+    static_vertical_n: Any,
+    transfer_n: Any,
+    aero_n: Any,
     rel_std_static: float,
     rel_std_transfer: float,
     rel_std_aero: float,
     std_dynamic_n: float,
-) -> F64:
+) -> Any:
     """1-sigma of :func:`model_corner_loads` from its three error groups (static plus vertical, the
-    longitudinal plus lateral transfers, aero), any equal shapes ((N, 4) or one (4,) row), N.
+    longitudinal plus lateral transfers, aero), any equal shapes ((N, 4) or one (4,) row) or one
+    corner's floats (the live per-sample path), N.
 
     Independent relative errors added in quadrature; the dynamic floor covers the road inputs.
     """
-    return np.asarray(
-        np.sqrt(
-            np.square(rel_std_static * static_vertical_n)
-            + np.square(rel_std_transfer * transfer_n)
-            + np.square(rel_std_aero * aero_n)
-            + std_dynamic_n**2
-        )
-    )
+    # squares summed in place (the arrays are this function's own products; a float rebinds)
+    s = rel_std_static * static_vertical_n
+    s *= s
+    r = rel_std_transfer * transfer_n
+    r *= r
+    s += r
+    a = rel_std_aero * aero_n
+    a *= a
+    s += a
+    s += std_dynamic_n**2
+    return sqrt(s)
 
 
 @dataclass
@@ -339,7 +345,7 @@ class CausalRates:
 
     def reset(self) -> None:
         """Forget the state (a gap or a time jump): the next sample starts the filter again."""
-        self._z: list[list[float]] = []  # per channel [z0, z1]
+        self._z: list[list[float]] = [[], []]  # the two state rows [z0 per channel, z1 per channel]
         self._y: list[float] = []
         self._v: list[float] = []
         self._t = 0.0
@@ -355,7 +361,7 @@ class CausalRates:
         if self._n == 0:
             zi = self._zi_unit[:, :, None] * v_in[0][None, None, :]
         else:
-            zi = np.asarray(self._z, np.float64).T[None]  # (1, 2, width)
+            zi = np.asarray(self._z, np.float64)[None]  # (1, 2, width)
         from scipy.signal import sosfilt  # imported here: node start-up time (scipy.signal is slow to import)
 
         y, zf = sosfilt(self.sos, v_in, axis=0, zi=zi)
@@ -371,7 +377,7 @@ class CausalRates:
         prev_v = np.concatenate([np.zeros((1, self.width)) if first else np.asarray(self._v)[None], v[:-1]])
         a = (v - prev_v) / dt[:, None]
         a[: max(0, 2 - self._n)] = 0.0
-        self._z = zf[0].T.tolist()
+        self._z = zf[0].tolist()
         self._y, self._v, self._t = y[-1].tolist(), v[-1].tolist(), float(t[-1])
         self._n += m
         return np.asarray(v), np.asarray(a)
@@ -382,24 +388,25 @@ class CausalRates:
         n = self._n
         if n == 0:
             u0, u1 = (float(c) for c in self._zi_unit[0])
-            self._z = [[u0 * c, u1 * c] for c in x]
+            self._z = [[u0 * c for c in x], [u1 * c for c in x]]
         elif not t > self._t:
             raise ChassisModelError("CausalRates: time must increase")
-        ys = []
-        for z, c in zip(self._z, x, strict=True):  # DF-II-T, as scipy.signal.sosfilt evaluates it
-            y = b0 * c + z[0]
-            z[0] = b1 * c - a1 * y + z[1]
-            z[1] = b2 * c - a2 * y
+        z0, z1 = self._z
+        if len(x) != len(z0):
+            raise ChassisModelError(f"CausalRates: {len(z0)} channels expected, got {len(x)}")
+        y_prev, v_prev = self._y, self._v
+        dt = t - self._t
+        ys: list[float] = []
+        v: list[float] = []
+        a: list[float] = []
+        for k, c in enumerate(x):  # DF-II-T, as scipy.signal.sosfilt evaluates it, then the differences
+            y = b0 * c + z0[k]
+            z0[k] = b1 * c - a1 * y + z1[k]
+            z1[k] = b2 * c - a2 * y
             ys.append(y)
-        if n == 0:
-            v = [0.0] * len(ys)
-        else:
-            dt = t - self._t
-            v = [(y - y0) / dt for y, y0 in zip(ys, self._y, strict=True)]
-        if n < 2:
-            a = [0.0] * len(ys)
-        else:
-            a = [(c - c0) / dt for c, c0 in zip(v, self._v, strict=True)]
+            vk = (y - y_prev[k]) / dt if n else 0.0
+            v.append(vk)
+            a.append((vk - v_prev[k]) / dt if n >= 2 else 0.0)
         self._y, self._v, self._t, self._n = ys, v, t, n + 1
         return v, a
 
@@ -521,24 +528,28 @@ class FitRows:
 
 
 def no_aero_loads(
-    total_n: F64,
-    static_vertical_n: F64,
-    transfer_n: F64,
-    aero_n: F64,
-    drag_n: F64,
+    total_n: Any,
+    static_vertical_n: Any,
+    transfer_n: Any,
+    aero_n: Any,
+    drag_n: Any,
     drag_height_m: float,
     wheelbase_m: float,
     std_kw: dict[str, float],
-) -> tuple[F64, F64]:
+    pitch_sign: Any = REAR - FRONT,
+) -> tuple[Any, Any]:
     """Model loads without aero and drag pitch and their 1-sigma without the aero group (the part of
     :func:`model_corner_loads` the joint fit does not fit), shaped like ``total_n`` ((N, 4) or (4,)), N:
     ``total - aero - (D h_d / L) (R - F) / 2`` (:func:`drag_pitch_transfer`), from the model's groups
     (static plus vertical, transfers, aero) and the drag ``drag_n`` ((N,) or a float), N;
-    ``std_kw`` the 1-sigma keywords of :func:`model_load_std`."""
-    dp = 0.5 * np.asarray(drag_pitch_transfer(drag_n, drag_height_m, wheelbase_m))
-    total = total_n - aero_n - dp[..., None] * (REAR - FRONT)
-    std = model_load_std(static_vertical_n, transfer_n, np.zeros_like(aero_n), **std_kw)
-    return np.asarray(total), std
+    ``std_kw`` the 1-sigma keywords of :func:`model_load_std`. One corner's floats (the live per-sample
+    path) with ``pitch_sign`` that corner's element of ``R - F`` (-1 front, +1 rear)."""
+    dp = 0.5 * drag_pitch_transfer(drag_n, drag_height_m, wheelbase_m)
+    if isinstance(dp, np.ndarray):
+        dp = dp[..., None]  # one transfer per row, for the four corners
+    total = total_n - aero_n - dp * pitch_sign
+    std = model_load_std(static_vertical_n, transfer_n, 0.0, **std_kw)
+    return total, std
 
 
 def measured_downforce(pot_n: F64, rows: FitRows, drag_height_m: float, wheelbase_m: float) -> F64:
@@ -774,27 +785,22 @@ def suspension_loads(
 
 
 def potentiometer_std(
-    wheel_travel_m: F64,
-    motion_ratio: F64,
-    wheel_rate_n_per_m: F64,
+    wheel_travel_m: Any,
+    motion_ratio: Any,
+    wheel_rate_n_per_m: Any,
     travel_noise_std_m: float,
     rel_std_rate: float,
     std_damper_n: float,
-    offset_var_n2: F64 | float = 0.0,
-) -> F64:
-    """1-sigma of potentiometer loads, shaped like ``wheel_travel_m`` ((N, 4) or one (4,) row), N: noise
-    through the wheel rate, rate error, damper friction, and ``offset_var_n2`` (broadcast to it, N^2),
-    the variance the offsets add (fitted offsets: :mod:`~suspension_analysis.chassis.aero_fit`), all in
-    quadrature."""
+    offset_var_n2: Any = 0.0,
+) -> Any:
+    """1-sigma of potentiometer loads, shaped like ``wheel_travel_m`` ((N, 4) or one (4,) row, or one
+    corner's floats), N: noise through the wheel rate, rate error, damper friction, and ``offset_var_n2``
+    (broadcast to it, N^2), the variance the offsets add (fitted offsets:
+    :mod:`~suspension_analysis.chassis.aero_fit`), all in quadrature."""
     kw = wheel_rate_n_per_m
-    return np.asarray(
-        np.sqrt(
-            np.square(kw * motion_ratio * travel_noise_std_m)
-            + np.square(rel_std_rate * kw * wheel_travel_m)
-            + std_damper_n**2
-            + offset_var_n2
-        )
-    )
+    noise = kw * motion_ratio * travel_noise_std_m
+    rate = rel_std_rate * kw * wheel_travel_m
+    return sqrt(noise * noise + rate * rate + std_damper_n**2 + offset_var_n2)
 
 
 def offset_loads(
@@ -810,7 +816,8 @@ def offset_loads(
     offset_var_n2: F64 | float = 0.0,
 ) -> tuple[F64, F64, F64]:
     """Potentiometer loads at given offsets: ``Fz = Fz(0) - J x_0``, their 1-sigma
-    (:func:`potentiometer_std`, NaN where the load is) and the wheel travel ``(x_d - x_0) MR``.
+    (:func:`potentiometer_std`, NaN where the load is) and the wheel travel ``(x_d - x_0) MR``
+    (:func:`offset_corner_loads` on the offsets' load ``J x_0``).
 
     Args:
         base_n: zero-offset loads of :func:`suspension_loads` (NaN where a reading is missing), (N, 4)
@@ -822,12 +829,35 @@ def offset_loads(
     Returns:
         (loads, N; 1-sigma, N; wheel travel, m), each shaped like ``base_n``.
     """
-    total = base_n - offsets_m @ jacobian.T
+    total, std, xw = offset_corner_loads(
+        base_n, offsets_m @ jacobian.T, damper_travel_m, offsets_m, motion_ratio, wheel_rate_n_per_m,
+        travel_noise_std_m, rel_std_rate, std_damper_n, offset_var_n2,
+    )  # fmt: skip
+    return np.asarray(total), np.asarray(std), np.asarray(xw)
+
+
+def offset_corner_loads(
+    base_n: Any,
+    offset_load_n: Any,
+    damper_travel_m: Any,
+    offsets_m: Any,
+    motion_ratio: Any,
+    wheel_rate_n_per_m: Any,
+    travel_noise_std_m: float,
+    rel_std_rate: float,
+    std_damper_n: float,
+    offset_var_n2: Any = 0.0,
+) -> tuple[Any, Any, Any]:
+    """The elementwise part of :func:`offset_loads`, on equal-shaped arrays or one corner's floats (the
+    live per-sample path): ``Fz = Fz(0) - (J x_0)``, its 1-sigma (NaN where the load is) and the wheel
+    travel ``(x_d - x_0) MR``, from the zero-offset load ``base_n`` and the offsets' load
+    ``offset_load_n`` = ``J x_0``, N."""
+    total = base_n - offset_load_n
     xw = (damper_travel_m - offsets_m) * motion_ratio
     std = potentiometer_std(
         xw, motion_ratio, wheel_rate_n_per_m, travel_noise_std_m, rel_std_rate, std_damper_n, offset_var_n2
     )
-    return np.asarray(total), np.where(np.isfinite(total), std, np.nan), np.asarray(xw)
+    return total, where(isfinite(total), std, math.nan), xw
 
 
 def potentiometer_corner_loads(
@@ -1033,12 +1063,22 @@ def fuse_loads(
     sp = np.asarray(pot_std_n, np.float64)
     if fp.shape != fm.shape or sp.shape != fm.shape or sm.shape != fm.shape:
         raise ChassisModelError(f"fuse_loads: shapes differ {fm.shape} {sm.shape} {fp.shape} {sp.shape}")
-    ok = np.isfinite(fp) & np.isfinite(sp) & (sp > 0)
-    a = np.square(sm)
-    p = np.square(np.where(ok, sp, 1.0))
-    c = np.minimum(shared_var_n2, SHARED_CORRELATION_MAX * sm * np.where(ok, sp, 1.0))
+    fused, std = fuse_pair(fm, sm, fp, sp, shared_var_n2)
+    return np.asarray(fused), np.asarray(std)
+
+
+def fuse_pair(model_n: Any, model_std_n: Any, pot_n: Any, pot_std_n: Any, shared_var_n2: float) -> tuple[Any, Any]:
+    """The equations of :func:`fuse_loads` (see there), unchecked, on equal-shaped arrays or one corner's
+    floats (the live per-sample path): (fused, 1-sigma), the model alone where ``pot_n`` or
+    ``pot_std_n`` is NaN or the potentiometer σ is not positive."""
+    fm, sm, fp, sp = model_n, model_std_n, pot_n, pot_std_n
+    ok = (abs(fp) < math.inf) & (sp > 0.0) & (sp < math.inf)  # both finite, σ > 0 (operators: floats or arrays)
+    a = sm * sm
+    sp1 = where(ok, sp, 1.0)
+    p = sp1 * sp1
+    c = minimum(shared_var_n2, SHARED_CORRELATION_MAX * sm * sp1)
     den = a + p - 2.0 * c  # (s_m - s_p)^2 + 2 (1 - rho) s_m s_p > 0
-    w = np.where(ok, (a - c) / den, 0.0)
-    fused = fm + w * (np.where(ok, fp, 0.0) - fm)
-    var = np.where(ok, (a * p - np.square(c)) / den, a)
-    return fused, np.sqrt(var)
+    w = where(ok, (a - c) / den, 0.0)
+    fused = fm + w * (where(ok, fp, 0.0) - fm)
+    var = where(ok, (a * p - c * c) / den, a)
+    return fused, sqrt(var)

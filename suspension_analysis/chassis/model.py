@@ -8,10 +8,12 @@ Body frame ISO 8855, world ENU, corner order fl, fr, rl, rr.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from suspension_analysis.chassis import _dual
 from suspension_analysis.chassis._checks import F64, as_array, check_time, same_length
 from suspension_analysis.chassis.aero_fit import AeroOffsetFit, AeroPrior
 from suspension_analysis.chassis.balance import (
@@ -248,12 +250,13 @@ def roll_moment(params: LoadTransferParams, specific_force_y: F64 | float) -> F6
     return np.asarray(params.mass_kg * params.cog_height_m * specific_force_y)
 
 
-def aero_map_inputs(wheel_travel_m: F64, pot_fz_n: F64, static_fz_n: F64) -> tuple[F64, F64]:
-    """Wheel travel and tyre loads, shaped like the inputs ((N, 4) or one (4,) row), at which the ride
-    heights for the aero map are taken (before the map's downforce is known): the potentiometer
-    estimate, with a missing travel at static and a missing potentiometer load at the static load."""
-    xw = np.where(np.isfinite(wheel_travel_m), wheel_travel_m, 0.0)
-    return xw, np.where(np.isfinite(pot_fz_n), pot_fz_n, static_fz_n)
+def aero_map_inputs(wheel_travel_m: Any, pot_fz_n: Any, static_fz_n: Any) -> tuple[Any, Any]:
+    """Wheel travel and tyre loads, shaped like the inputs ((N, 4) or one (4,) row, or one corner's
+    floats: the live per-sample path), at which the ride heights for the aero map are taken (before the
+    map's downforce is known): the potentiometer estimate, with a missing travel at static and a missing
+    potentiometer load at the static load."""
+    xw = _dual.where(_dual.isfinite(wheel_travel_m), wheel_travel_m, 0.0)
+    return xw, _dual.where(_dual.isfinite(pot_fz_n), pot_fz_n, static_fz_n)
 
 
 def arb_roll_stiffness(vehicle: Vehicle) -> tuple[float, float]:
@@ -398,7 +401,7 @@ def _body_kinematics(
     lever = geo.imu_lever_arm_m
     f = f_imu - (point_acceleration(np.zeros_like(f_imu), w, alpha_fast, lever[None])[:, 0, :])
     # vertical specific force at the four corners (potentiometer loads)
-    f_corner_z = point_acceleration(f, w, alpha_fast, corners)[:, :, 2]
+    f_corner_z = point_acceleration(f, w, alpha_fast, corners, component=2)
     force, moment = newton_euler(vehicle.mass.total_kg, f, vehicle.mass.inertia_kgm2, w, alpha)
     return alpha, f, f_corner_z, force, moment
 
@@ -567,7 +570,7 @@ def _ride_and_spectra(
             # frequency domain (corner_transmissibilities: no drift, no differencing loss).
             # The angular-acceleration term of the corners' acceleration is formed there too, from the
             # gyro, so that a_c keeps the roll and pitch motion that a time-domain derivative filters.
-            a_c = point_acceleration(f, w, np.zeros_like(w), corners)[:, :, 2]
+            a_c = point_acceleration(f, w, np.zeros_like(w), corners, component=2)
             try:
                 trans = corner_transmissibilities(
                     fs, a_c, xw, w, corners, segment_s=opt.transmissibility_segment_s, body=sprung_body(vehicle)
