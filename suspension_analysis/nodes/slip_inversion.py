@@ -131,6 +131,7 @@ class SlipInversion(BatchNode, Node):
         )
         # contact-point speeds and camber: the offline pipeline's equations
         self.wheels = WheelKinematics.of(self.vehicle, camber_roll_factor)
+        self._wheelbase_m = self.vehicle.geometry.wheelbase_m  # a numpy mean per call: once, not per sample
         # (forces, odometry-like motion or None, road roll) per stamp, waiting for the inversion
         self.loads = StampBuffer(depth)
         self.counts = {
@@ -279,7 +280,7 @@ class SlipInversion(BatchNode, Node):
         out, pub = self._out, self.pub
         buf, base = out.buf, out.base
         delta = self._steer_now()
-        wheelbase = self.vehicle.geometry.wheelbase_m
+        wheelbase = self._wheelbase_m
         for rows, stamp, od, phi in zip(items, stamps, odom, roll, strict=True):
             try:
                 r = self._track(rows, stamp, od, phi)
