@@ -9,6 +9,12 @@
     <transport_descriptor>
       <transport_id>loopback_udp</transport_id>
       <type>UDPv4</type>
+      <!-- 4 MB socket buffers (Linux doubles them, and caps them at net.core.rmem_max / wmem_max): with
+           the default 208 kB a restarted load_estimator's data socket overflowed while the process was
+           busy starting (bench_live restart mode: ~1000 datagrams dropped per 24 restarts, each repaired
+           on a heartbeat later); 4 MB hold ~4 s of every 1 kHz stream a node takes. -->
+      <receiveBufferSize>4194304</receiveBufferSize>
+      <sendBufferSize>4194304</sendBufferSize>
       <interfaceWhiteList>
         <address>127.0.0.1</address>
       </interfaceWhiteList>
