@@ -24,6 +24,7 @@ from suspension_analysis.report.plots.base import (
     PLOT_CSS,
     Plot,
     Unavailable,
+    compiled_json_for,
     pack,
     packed_plotly_js,
     page_scripts,
@@ -338,14 +339,17 @@ def figures_html(a: SessionAnalysis, on_figure: Callable[[str], None] | None = N
     """(navigation links, figure sections): each section's interactive figures (:func:`plot_html`, drawn
     by :func:`page_scripts`'s code), or the reason it is not available in its place.
 
-    The figures' JSON is compressed on a second thread (zlib releases the GIL) while the next figures
-    are built, and plotly.js is packed there first (:func:`packed_plotly_js`, cached for
-    :func:`page_scripts`): a third of the page's time on an hour-long session (~0.8 of 2.3 s)."""
+    The figures' JSON is compressed on a second thread (zlib releases the GIL) while the next figures'
+    JSON is written, and plotly.js is packed there first (:func:`packed_plotly_js`, cached for
+    :func:`page_scripts`). A page of many numbers (an hour's session) has its float arrays written by the
+    compiled kernel (:func:`compiled_json_for`: the same text as ``json``, ~0.1 s against ~0.7 s)."""
     nav: list[str] = []
     parts: list[str | tuple[Plot, str, Future[str]]] = []
     with ThreadPoolExecutor(1) as pool:
         pool.submit(packed_plotly_js)
-        for spec, (plots, why) in zip(FIGURES, build_plots(a, on_figure), strict=True):
+        built = build_plots(a, on_figure)
+        compiled = compiled_json_for([p for plots, _ in built for p in plots])
+        for spec, (plots, why) in zip(FIGURES, built, strict=True):
             nav.append(f'<a href="#{spec.key}">{esc(spec.title)}</a>')
             head = f'<section class="fig" id="{spec.key}"><h2>{esc(spec.title)}</h2>'
             if why:
@@ -353,7 +357,7 @@ def figures_html(a: SessionAnalysis, on_figure: Callable[[str], None] | None = N
                 continue
             parts.append(f"{head}<figure>")
             for i, p in enumerate(plots):  # one element per figure of the section
-                parts.append((p, f"{spec.key}-{i}", pool.submit(pack, plot_json(p))))
+                parts.append((p, f"{spec.key}-{i}", pool.submit(pack, plot_json(p, compiled))))
             parts.append(f"<figcaption>{esc(spec.caption)}</figcaption></figure></section>")
         sections = "".join(x if isinstance(x, str) else plot_html(x[0], x[1], x[2].result()) for x in parts)
     return "".join(nav), sections

@@ -196,3 +196,128 @@ def format_rows_compiled(table: F64) -> npt.NDArray[np.uint8]:
     out = np.empty(n * (MAX_CHARS + 1), U8)
     size = _write(v, cols, q, e, kind, slow_text, slow_end, out)
     return out[:size]
+
+
+# ------------------------------------------------------------------ figure JSON: number arrays
+JSON_MAX_CHARS = 24
+"""Longest text of one number of :func:`json_arrays` and its delimiter (``-1.2345678901234567e-05,``)."""
+
+JSON_MAX_DIGITS = 1e15
+"""Rounded values ``rint(x 10^d)`` at or above this magnitude are not written by :func:`json_arrays`
+(their exact integer text needs more care; the caller falls back to ``json``)."""
+
+
+@kernel
+def _json_digits(k: int, out: npt.NDArray[np.uint8]) -> int:
+    """The decimal digits of ``k`` >= 1 into ``out`` (most significant first); returns their count."""
+    nd = 0
+    while k > 0:
+        out[nd] = 48 + k % 10
+        k //= 10
+        nd += 1
+    for j in range(nd // 2):  # written least significant first: reverse
+        out[j], out[nd - 1 - j] = out[nd - 1 - j], out[j]
+    return nd
+
+
+@kernel
+def json_arrays(values: F64, starts: npt.NDArray[np.int64], decimals: npt.NDArray[np.int64],
+                out: npt.NDArray[np.uint8], ends: npt.NDArray[np.int64]) -> bool:
+    """The JSON text of float arrays rounded as the figures round them, each ``[v,v,...]``.
+
+    Array j is ``values[starts[j]:starts[j + 1]]`` with ``decimals[j]`` decimals (``d``); its text goes
+    to ``out`` after array j - 1's and ends before ``ends[j]``. Each value is ``np.round(x, d)``
+    (``rint(x 10^d) / 10^d``, numpy's own operations) written as Python's ``repr`` writes that float,
+    which ``json.dumps`` uses: the shortest digits that give the float back (here the digits of
+    ``rint(x 10^d)`` without trailing zeros: the decimal k / 10^d is the float's nearest, and no shorter
+    one is within half an ulp), fixed notation for decimal exponents -4 <= p < 16 with ``.0`` after an
+    integer, ``1.5e-05`` style below; NaN and infinities as ``null``. Returns False (the caller then
+    uses ``json``) where a rounded value reaches :data:`JSON_MAX_DIGITS`. ``out`` must hold
+    :data:`JSON_MAX_CHARS` bytes per value and 2 per array.
+    """
+    pos = 0
+    digit = np.empty(20, np.uint8)
+    for j in range(decimals.size):
+        d0 = decimals[j]
+        scale = 1.0
+        for _ in range(d0):  # 10^d exactly (d <= 12), as numpy's round builds it
+            scale *= 10.0
+        out[pos] = 91  # '['
+        pos += 1
+        for i in range(starts[j], starts[j + 1]):
+            if i > starts[j]:
+                out[pos] = 44  # ','
+                pos += 1
+            x = values[i]
+            if not math.isfinite(x):
+                out[pos] = 110  # 'null'
+                out[pos + 1] = 117
+                out[pos + 2] = 108
+                out[pos + 3] = 108
+                pos += 4
+                continue
+            r = np.rint(x * scale) if d0 > 0 else np.rint(x)
+            if r < 0.0 or (r == 0.0 and math.copysign(1.0, r) < 0.0):
+                out[pos] = 45  # '-'
+                pos += 1
+            a = abs(r)
+            if a >= JSON_MAX_DIGITS:
+                return False
+            k = int(a)
+            d = d0
+            if k == 0:  # 0.0
+                out[pos] = 48
+                out[pos + 1] = 46
+                out[pos + 2] = 48
+                pos += 3
+                continue
+            while d > 0 and k % 10 == 0:  # shortest digits: no trailing zeros in the fraction
+                k //= 10
+                d -= 1
+            nd = _json_digits(k, digit)
+            p = nd - d  # the value is 0.DIGITS x 10^p
+            if p < -3:  # exponential, as repr: d.ddde-XX
+                out[pos] = digit[0]
+                pos += 1
+                if nd > 1:
+                    out[pos] = 46
+                    pos += 1
+                    for m in range(1, nd):
+                        out[pos] = digit[m]
+                        pos += 1
+                ex = 1 - p
+                out[pos] = 101  # 'e'
+                out[pos + 1] = 45  # '-'
+                pos += 2
+                if ex < 10:
+                    out[pos] = 48
+                    pos += 1
+                nex = _json_digits(ex, digit)
+                for m in range(nex):
+                    out[pos] = digit[m]
+                    pos += 1
+            elif p <= 0:  # 0.000ddd
+                out[pos] = 48
+                out[pos + 1] = 46
+                pos += 2
+                for _ in range(-p):
+                    out[pos] = 48
+                    pos += 1
+                for m in range(nd):
+                    out[pos] = digit[m]
+                    pos += 1
+            else:
+                for m in range(nd):
+                    if m == p:
+                        out[pos] = 46
+                        pos += 1
+                    out[pos] = digit[m]
+                    pos += 1
+                if d == 0:  # an integer: repr adds ".0"
+                    out[pos] = 46
+                    out[pos + 1] = 48
+                    pos += 2
+        out[pos] = 93  # ']'
+        pos += 1
+        ends[j] = pos
+    return True

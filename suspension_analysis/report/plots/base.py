@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
+from suspension_analysis._jit import available as jit_available
 from suspension_analysis.report.errors import ReportError
 
 if TYPE_CHECKING:
@@ -198,30 +199,41 @@ def titled(layout: dict[str, Any], **titles: str) -> dict[str, Any]:
 
 
 # ----------------------------------------------------------------------------------- page output
+def _decimals(f: F64, finite: npt.NDArray[np.bool_]) -> int:
+    """Decimals kept of the float array ``f`` (finite entries ``finite``): :data:`DIGITS` significant digits
+    of its largest magnitude, at most 12."""
+    mag = np.abs(np.where(finite, f, 0.0))
+    scale = np.max(mag) if mag.size else 0.0
+    # One decimal count for the array (from its largest magnitude) keeps the text short and exact enough.
+    decimals = int(max(0, DIGITS - 1 - math.floor(math.log10(scale)))) if scale > 0 else 0
+    return min(decimals, 12)
+
+
 def _rounded(a: npt.NDArray[Any]) -> list[Any]:
     """An array as a list with :data:`DIGITS` significant digits, NaN/inf as ``None`` (JSON null: a gap)."""
     if a.dtype.kind not in "fc":
         return a.tolist()  # type: ignore[no-any-return]
     f = np.asarray(a, dtype=np.float64)
     finite = np.isfinite(f)
-    mag = np.abs(np.where(finite, f, 0.0))
-    scale = np.max(mag) if mag.size else 0.0
-    # One decimal count for the array (from its largest magnitude) keeps the text short and exact enough.
-    decimals = int(max(0, DIGITS - 1 - math.floor(math.log10(scale)))) if scale > 0 else 0
-    out: list[Any] = np.round(np.where(finite, f, 0.0), min(decimals, 12)).tolist()
+    out: list[Any] = np.round(np.where(finite, f, 0.0), _decimals(f, finite)).tolist()
     if not finite.all():
         for i in np.flatnonzero(~finite).tolist():  # one iteration per missing sample
             out[i] = None
     return out
 
 
-def _jsonable(value: Any) -> Any:
+def _jsonable(value: Any, arrays: list[F64] | None = None) -> Any:
+    """``value`` in JSON types; numpy arrays rounded (:func:`_rounded`), or, with ``arrays``, each 1-D float
+    array appended to it and replaced by the placeholder ``"\\x00<index>"`` (:func:`_compiled_json`)."""
     if isinstance(value, np.ndarray):
+        if arrays is not None and value.dtype.kind == "f" and value.ndim == 1:
+            arrays.append(np.asarray(value, np.float64))
+            return f"{_SLOT}{len(arrays) - 1}"
         return _rounded(value)
     if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
+        return {k: _jsonable(v, arrays) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
+        return [_jsonable(v, arrays) for v in value]
     if isinstance(value, np.floating | float):
         f = float(value)
         return f if math.isfinite(f) else None
@@ -237,10 +249,79 @@ def _merged(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def plot_json(plot: Plot) -> str:
-    """The figure as JSON text safe inside a ``<script>`` element (``</`` escaped)."""
-    spec = {"data": _jsonable(plot.data), "layout": _jsonable(_merged(BASE_LAYOUT, plot.layout))}
+COMPILED_MIN_NUMBERS = 1_000_000
+"""Pages (or figures) with at least this many numbers in their float arrays are written by the compiled
+kernel (:func:`suspension_analysis.report.kernels.json_arrays`, the same text as ``json``): an hour's session
+has ~2.2 M of them (~0.7 s in ``json``, whose per-float ``repr`` dominates; ~0.1 s compiled); a few laps'
+figures have ~0.5 M and keep ``json`` (numba's import and loading cost ~0.25 s per process)."""
+
+
+def plot_json(plot: Plot, compiled: bool | None = None) -> str:
+    """The figure as JSON text safe inside a ``<script>`` element (``</`` escaped).
+
+    ``compiled``: the 1-D float arrays written by :func:`suspension_analysis.report.kernels.json_arrays`
+    (the same text); None: from :data:`COMPILED_MIN_NUMBERS` numbers (:func:`compiled_json_for`)."""
+    data, layout = plot.data, _merged(BASE_LAYOUT, plot.layout)
+    if compiled is None:
+        compiled = compiled_json_for([plot])
+    if compiled:
+        arrays: list[F64] = []
+        skeleton = {"data": _jsonable(data, arrays), "layout": _jsonable(layout, arrays)}
+        text = _compiled_json(skeleton, arrays)
+        if text is not None:
+            return text
+    spec = {"data": _jsonable(data), "layout": _jsonable(layout)}
     return json.dumps(spec, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+
+
+def compiled_json_for(plots: Sequence[Plot]) -> bool:
+    """Whether the JSON of ``plots`` (a page's) is written by the compiled kernel: from
+    :data:`COMPILED_MIN_NUMBERS` numbers in all, where numba is installed."""
+    numbers = sum(_float_count(p.data) + _float_count(p.layout) for p in plots)
+    return numbers >= COMPILED_MIN_NUMBERS and jit_available()
+
+
+def _float_count(value: Any) -> int:
+    """Numbers in the float arrays anywhere in ``value`` (dicts, lists, tuples)."""
+    if isinstance(value, np.ndarray):
+        return value.size if value.dtype.kind == "f" else 0
+    if isinstance(value, dict):
+        return sum(_float_count(v) for v in value.values())
+    if isinstance(value, list | tuple):
+        return sum(_float_count(v) for v in value)
+    return 0
+
+
+_SLOT = "\x00"
+"""Prefix of the placeholder strings standing for float arrays in the skeleton of :func:`_compiled_json`."""
+
+
+def _compiled_json(skeleton: dict[str, Any], arrays: list[F64]) -> str | None:
+    """:func:`plot_json`'s text: ``skeleton`` through ``json`` with each placeholder (``"\\u0000<i>"``) replaced
+    by the text of ``arrays[i]`` from the compiled kernel; None where the kernel declines (huge values)."""
+    from suspension_analysis.report.kernels import JSON_MAX_CHARS, json_arrays  # noqa: PLC0415
+
+    text = json.dumps(skeleton, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+    if not arrays:
+        return text
+    values = np.concatenate(arrays) if len(arrays) > 1 else arrays[0]
+    starts = np.zeros(len(arrays) + 1, np.int64)
+    np.cumsum([a.size for a in arrays], out=starts[1:])
+    decimals = np.array([_decimals(a, np.isfinite(a)) for a in arrays], np.int64)
+    out = np.empty(values.size * JSON_MAX_CHARS + 2 * len(arrays), np.uint8)
+    ends = np.empty(len(arrays), np.int64)
+    if not json_arrays(values, starts, decimals, out, ends):
+        return None
+    body = out[: ends[-1]].tobytes().decode("ascii")
+    parts = text.split('"\\u0000')  # one part per placeholder after the first: "<i>", then the rest
+    pieces = [parts[0]]
+    begin = np.concatenate([[0], ends[:-1]]).tolist()
+    for part in parts[1:]:  # one iteration per float array of the figure
+        i_text, rest = part.split('"', 1)
+        i = int(i_text)
+        pieces.append(body[begin[i] : int(ends[i])])
+        pieces.append(rest)
+    return "".join(pieces)
 
 
 PACKED_TYPE = "application/gzip-base64"
@@ -248,13 +329,19 @@ PACKED_TYPE = "application/gzip-base64"
 plotly.js itself), unpacked in the browser by :data:`PAGE_JS` (``DecompressionStream``)."""
 
 
+PACK_LEVEL = 4
+"""gzip level of :func:`pack`. On an hour's figures (22 MB of JSON): level 4 takes 0.25 s and packs them to
+7.96 MB, level 6 1.03 s and 7.32 MB, level 1 0.15 s and 8.99 MB (plotly.js: 1.53, 1.47 and 1.71 MB)."""
+
+
 def pack(text: str) -> str:
-    """``text`` gzip-compressed and base64-encoded, for a :data:`PACKED_TYPE` script element.
+    """``text`` gzip-compressed (:data:`PACK_LEVEL`) and base64-encoded, for a :data:`PACKED_TYPE` script
+    element.
 
     Figure JSON and plotly.js compress 3-4x: the page stays a few MB where the plain text would be
     about ten, and the browser unpacks each figure only when it draws it. ``mtime=0`` keeps the page
     byte-identical between runs."""
-    return base64.b64encode(gzip.compress(text.encode("utf-8"), compresslevel=6, mtime=0)).decode("ascii")
+    return base64.b64encode(gzip.compress(text.encode("utf-8"), compresslevel=PACK_LEVEL, mtime=0)).decode("ascii")
 
 
 def unpack(packed: str) -> str:
