@@ -118,21 +118,26 @@ def analysis(bag: Path) -> Any:
 
 
 def first_runs(bag: Path, kernels: bool) -> None:
-    """Run in a subprocess: the analysis and outputs of ``bag`` twice, with the compiled kernels at any
-    session size (``kernels``) or as sized (a two-lap bag: none); prints one JSON line with the two wall
-    times (the first includes compiling the kernels, or loading them from numba's cache)."""
+    """Run in a subprocess: the analysis, outputs and page of ``bag`` twice, with the compiled kernels at
+    any session size (``kernels``) or as sized (a two-lap bag: none); prints one JSON line with the two
+    wall times (the first includes compiling the kernels, or loading them from numba's cache)."""
     if kernels:
         from suspension_analysis.fusion import attitude, kalman
         from suspension_analysis.report import outputs
+        from suspension_analysis.report.plots import base
 
         kalman.COMPILED_MIN_EPOCHS = attitude.COMPILED_MIN_BLOCKS = outputs.COMPILED_MIN_VALUES = 0
+        base.COMPILED_MIN_NUMBERS = 0
+    from suspension_analysis.report.html import report_html
     from suspension_analysis.report.outputs import write_outputs
 
     times = []
     for _ in range(2):
         with tempfile.TemporaryDirectory() as tmp:
             tick = time.perf_counter()
-            write_outputs(Path(tmp), analysis(bag))
+            a = analysis(bag)
+            write_outputs(Path(tmp), a)
+            report_html(a)
             times.append(time.perf_counter() - tick)
     print(json.dumps({"first_s": times[0], "second_s": times[1]}))
 
@@ -265,7 +270,7 @@ def part_two_lap(bag: Path, repeats: int, profile: bool) -> None:
     print("   slowest figures (total = build + JSON): "
           + ", ".join(f"{k} {t:.2f} ({d:.2f} + {t - d:.2f})" for t, d, k in per_fig[:5]))
     print(f"{'compiled kernels: first-call compile (cold)':<44}{t_compile:>10.3f}  ({at_compile}; first analysis + "
-          f"outputs of a fresh process with the kernels at any size: empty numba cache minus filled; loading "
+          f"outputs + page of a fresh process with the kernels at any size: empty numba cache minus filled; loading "
           f"them from the filled cache: +{t_load:.2f} s over the {t_plain:.2f} s without kernels, which this "
           f"bag's size gets)")
     if profile:
