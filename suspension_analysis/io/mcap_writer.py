@@ -175,6 +175,12 @@ class _ChunkedFile:
             + struct.pack("<QQ", len(data), len(records))))
 
 
+def _write_chunk(out: _ChunkedFile, channel_id: int, records: bytes, offsets: npt.NDArray[np.int64],
+                 times: npt.NDArray[np.int64], compressed: Future[bytes]) -> None:
+    """:meth:`_ChunkedFile.chunk` once the chunk's compression is done (run on the writer thread)."""
+    out.chunk(channel_id, records, offsets, times, compressed.result())
+
+
 def write_mcap(path: Path, channels: Sequence[Channel], compress: bool = True) -> None:
     """Write ``channels`` to a new MCAP file at ``path`` (profile ``ros2``, ``cdr`` encoding)."""
     with path.open("xb") as fh:
@@ -217,10 +223,10 @@ def write_mcap(path: Path, channels: Sequence[Channel], compress: bool = True) -
         edges = t_lo + (np.arange(windows + 1, dtype=np.int64) * (t_hi + 1 - t_lo)) // windows
         bounds = [np.searchsorted(t, edges) for t, _ in prepared]
         # Chunks are compressed on COMPRESS_THREADS threads while the next ones are laid out, and
-        # written in order; a few chunks (~1 MB) are in flight at a time.
-        with ThreadPoolExecutor(COMPRESS_THREADS) as pool:
-            pending: deque[tuple[int, bytes, npt.NDArray[np.int64], npt.NDArray[np.int64], Future[bytes]]]
-            pending = deque()
+        # written in order by one more thread (the write calls release the GIL: the laying out goes on
+        # meanwhile); a few chunks (~1 MB) are in flight at a time.
+        with ThreadPoolExecutor(COMPRESS_THREADS) as pool, ThreadPoolExecutor(1) as writer:
+            pending: deque[Future[None]] = deque()
             for w in range(windows):
                 for cid, ((times, payloads), cuts) in enumerate(zip(prepared, bounds, strict=True), start=1):
                     a, b = int(cuts[w]), int(cuts[w + 1])
@@ -232,13 +238,13 @@ def write_mcap(path: Path, channels: Sequence[Channel], compress: bool = True) -
                         offsets = np.arange(b - a, dtype=np.int64) * (31 + rows.shape[1])
                     else:
                         records, offsets = _variable_records(cid, times[a:b], payloads[a:b], a)
-                    pending.append((cid, records, offsets, times[a:b], pool.submit(out.compressed, records)))
+                    done = pool.submit(out.compressed, records)
+                    # one writer thread: the chunks go to the file in the order they are submitted
+                    pending.append(writer.submit(_write_chunk, out, cid, records, offsets, times[a:b], done))
                     while len(pending) > 4 * COMPRESS_THREADS:
-                        c, r, o, t, done = pending.popleft()
-                        out.chunk(c, r, o, t, done.result())
+                        pending.popleft().result()
             while pending:
-                c, r, o, t, done = pending.popleft()
-                out.chunk(c, r, o, t, done.result())
+                pending.popleft().result()
         out.write(_record(OP_DATA_END, struct.pack("<I", 0)))
         # Summary section: schemas and channels again, statistics, chunk indexes, then offsets.
         summary_start = out.pos
