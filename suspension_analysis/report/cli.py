@@ -23,8 +23,10 @@ with what was readable, a warning line on stderr and a banner in the report (sta
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import sys
+import threading
 import time
 import warnings
 from collections.abc import Iterator, Sequence
@@ -159,6 +161,27 @@ def expand_bags(args: Sequence[Path]) -> tuple[list[Path], bool]:
     return out, batch
 
 
+ANALYSIS_MODULES = (
+    "scipy.interpolate",
+    "tqdm",
+    "suspension_analysis.report.analysis",
+    "suspension_analysis.report.compare",
+    "suspension_analysis.report.html",
+    "suspension_analysis.report.outputs",
+    "suspension_analysis.report.plots",
+)
+"""Modules :func:`make_report` needs after the read (scipy.interpolate: the fusion's, imported where used)."""
+
+
+def _import_quietly(names: Sequence[str]) -> None:
+    """Import ``names``; any error is left to the import where the module is used (one clear line there)."""
+    for name in names:  # one iteration per module
+        try:
+            importlib.import_module(name)
+        except Exception:  # noqa: BLE001, S112 - reported by the import that needs the module
+            continue
+
+
 def make_report(
     bag: Path,
     out: Path,
@@ -185,8 +208,15 @@ def make_report(
 
     d = parse_datum(datum) if datum else None
     car = load_vehicle(vehicle)
+    # What the analysis and the outputs import (~0.5 s: scipy.signal alone ~0.2 s) is imported on a
+    # second thread while the bag is read (its decompression and array copies release the GIL).
+    later = threading.Thread(target=_import_quietly, args=(ANALYSIS_MODULES,), daemon=True)
+    later.start()
     tick = time.perf_counter()
-    session = read_session(bag, topics=topics, potentiometers=car.sensors.potentiometers, steering=car.steering)
+    try:
+        session = read_session(bag, topics=topics, potentiometers=car.sensors.potentiometers, steering=car.steering)
+    finally:
+        later.join()  # also before a bad bag's error is reported
     read_s = time.perf_counter() - tick
     models = load_models(vehicle, tyre)
 
