@@ -52,7 +52,8 @@ class TopicData:
         msgtype: ROS 2 type name, e.g. ``sensor_msgs/msg/Imu``.
         log_time_ns: (N,) time the bag recorded each message, ns.
         columns: leaf path (``header.stamp.sec``, ``angular_velocity.x``, ``position``) to an
-            (N,) or (N, k) array; string leaves map to an (N,) numpy unicode array.
+            (N,) or (N, k) array; string leaves map to an (N,) numpy unicode array (a read-only broadcast
+            of one element where every message has the same string).
     """
 
     topic: str
@@ -244,6 +245,13 @@ def _merge(topic: str, msgtype: str, parts: list[dict[str, Any]]) -> TopicData:
         keys.extend(k for k in p if k != "__log_time_ns" and k not in keys)
     columns: dict[str, npt.NDArray[Any]] = {}
     for key in keys:
+        given = [p.get(key) for p in parts]
+        first = given[0]
+        if isinstance(first, str) and all(isinstance(v, str) and v == first for v in given):
+            # the same string in every message (a frame id, a joint name): one element, broadcast
+            # read-only to the N messages (an hour's JointState names would be ~120 MB of unicode)
+            columns[key] = np.broadcast_to(np.array(first, dtype=f"U{max(1, len(first))}"), times.shape)
+            continue
         pieces = []
         for p in parts:
             n = len(p["__log_time_ns"])
