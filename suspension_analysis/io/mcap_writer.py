@@ -35,8 +35,10 @@ OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04
 OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS = 0x06, 0x07, 0x08, 0x0B
 OP_SUMMARY_OFFSET, OP_DATA_END = 0x0E, 0x0F
 CHUNK_BYTES = 1 << 20
-COMPRESS_LEVEL = 1
-"""zstd level of the chunks: level 1 compresses these CDR rows ~1.6x faster than 3 to the same size."""
+COMPRESS_LEVEL = -1
+"""zstd level of the chunks: the fast level -1 compresses these CDR rows ~1.5x faster than level 1 to a
+file 4 % larger (an hour's results bag: 0.92 against 1.38 CPU s, 586 against 565 MB; level -3: 0.72 s and
+627 MB), level 1 ~1.6x faster than 3 to the same size."""
 COMPRESS_THREADS = 2
 
 
