@@ -8,6 +8,10 @@ digit computation as the numpy path (see :mod:`~suspension_analysis.report.csvte
 ``rint(|x| * 10^(8 - e))`` with an exact power of ten; exponential notation and exact halves of the
 float product (0.25 % of the values of a simulated hour) are left to Python's ``%`` operator.
 test_report_csv pins the kernels to the numpy path and to ``%.9g``.
+
+:func:`json_arrays` writes the figures' float arrays as ``json.dumps`` writes their rounded values
+(:func:`suspension_analysis.report.plots.base.plot_json`): ~0.05 s for an hour's ~2.2 M numbers against
+~0.7 s in ``json``; test_report_json_kernel pins its text to ``json``'s.
 """
 
 from __future__ import annotations
