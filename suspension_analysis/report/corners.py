@@ -297,12 +297,13 @@ def _time_weights(t: F64) -> F64:
     return np.diff(t, append=t[-1] + float(np.median(np.diff(t))))
 
 
-def _at(x: float, d: F64, v: F64) -> float:
-    """``v`` linearly interpolated at distance ``x`` over the forward-moving samples (NaN outside)."""
+def _at(x: F64, d: F64, v: F64) -> list[float]:
+    """``v`` linearly interpolated at the distances ``x`` over the forward-moving samples (NaN outside)."""
     keep = _forward(d) & np.isfinite(v)
-    if keep.sum() < 2 or not d[keep][0] <= x <= d[keep][-1]:
-        return float("nan")
-    return float(np.interp(x, d[keep], v[keep]))
+    if keep.sum() < 2:
+        return [float("nan")] * x.size
+    dk, vk = d[keep], v[keep]
+    return np.where((dk[0] <= x) & (x <= dk[-1]), np.interp(x, dk, vk), np.nan).tolist()  # type: ignore[no-any-return]
 
 
 def _mean(x: F64, dt: F64, m: npt.NDArray[np.bool_]) -> float:
@@ -357,6 +358,9 @@ def corner_table(
         fz = np.stack([columns[f"fz_{c}_n"][s] for c in CORNER_SUFFIXES], axis=1)
         rh = np.stack([columns[f"ride_height_abs_{c}_m"][s] for c in CORNER_SUFFIXES], axis=1)
         sat = np.stack([columns[f"saturated_{c}"][s] for c in CORNER_SUFFIXES], axis=1) > 0.5
+        # speeds at every corner's start, apex and end in one interpolation per lap
+        at = np.array(_at(np.array([(c.start_m, c.apex_m, c.end_m) for c in corners], np.float64).reshape(-1),
+                          d, speed)).reshape(-1, 3).tolist()
         out = []
         for j, corner in enumerate(corners):  # one iteration per corner, not per sample
             m = k == j
@@ -364,9 +368,9 @@ def corner_table(
                 {
                     "number": corner.number,
                     "time_s": float(np.sum(dt[m])),
-                    "entry_speed_mps": _at(corner.start_m, d, speed),
-                    "apex_speed_mps": _at(corner.apex_m, d, speed),
-                    "exit_speed_mps": _at(corner.end_m, d, speed),
+                    "entry_speed_mps": at[j][0],
+                    "apex_speed_mps": at[j][1],
+                    "exit_speed_mps": at[j][2],
                     "min_speed_mps": float(np.min(speed[m])) if m.any() else float("nan"),
                     "understeer_mean_rad": _mean(us, dt, m),
                     "understeer_angle_mean_rad": _mean(ua, dt, m),
