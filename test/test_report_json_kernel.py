@@ -11,11 +11,8 @@ import json
 import numpy as np
 import pytest
 
-from suspension_analysis._jit import available as jit_available
 from suspension_analysis.report.plots import base
 from suspension_analysis.report.plots.base import Plot, compiled_json_for, plot_json
-
-pytestmark = pytest.mark.skipif(not jit_available(), reason="numba is not installed")
 
 SCALES = (1e-14, 1e-9, 1e-5, 3e-4, 1e-2, 0.7, 1.0, 9.99995, 123.4, 99999.4, 99999.6, 1e5, 3e7, 1e12, 9e14, 1e17)
 
