@@ -41,6 +41,17 @@ def test_readers_match_rclpy() -> None:
     js.position = [0.03]  # fewer positions than names
     x = read(serialize_message(js))[1]
     assert math.isnan(x[0]) and x[3] == 0.03
+    # names that change after the map is cached: same count in another order, then fewer, then more
+    for names, want in (
+        (["front_left", "x", "rear_right"], [0.03, math.nan, math.nan, 0.01]),
+        (["rear_left", "front_right"], [math.nan, 9.0, 0.03, math.nan]),
+        (["rear_left", "front_right", "front_left", "rear_right"], [0.01, 9.0, 0.03, 0.02]),
+    ):
+        js.name = names
+        js.position = [0.03, 9.0, 0.01, 0.02][: len(names)]
+        for _ in range(2):
+            got = read(serialize_message(js))[1]
+            assert [g if g == g else "nan" for g in got] == [w if w == w else "nan" for w in want], names
     with pytest.raises(cdr.CdrError):
         cdr.imu(serialize_message(imu)[:100])
     with pytest.raises(cdr.CdrError):

@@ -94,20 +94,20 @@ class JointStateReader:
         start, p = pos, pos + 4
         if count > 10_000:
             raise CdrError("implausible JointState name count")
-        names: list[str] | None = None
-        # Skip the names (each: align 4, uint32 length incl. the NUL, bytes).
-        offs = []
-        for _ in range(count):
-            p = _align(p, 4)
-            _need(raw, p + 4)
-            (n,) = _U32.unpack_from(raw, p)
-            offs.append((p + 4, p + 3 + n))
-            p += 4 + n
-        _need(raw, p)
-        key = raw[start:p]
-        if key != self._key:
+        if self._key and raw.startswith(self._key, start):
+            p = start + len(self._key)  # the same count and name strings, byte for byte: the same map
+        else:
+            # Skip the names (each: align 4, uint32 length incl. the NUL, bytes).
+            offs = []
+            for _ in range(count):
+                p = _align(p, 4)
+                _need(raw, p + 4)
+                (n,) = _U32.unpack_from(raw, p)
+                offs.append((p + 4, p + 3 + n))
+                p += 4 + n
+            _need(raw, p)
             names = [raw[a:b].decode("utf-8", "replace") for a, b in offs]
-            self._key = key
+            self._key = raw[start:p]
             self._count = count
             self._index = [names.index(c) if c in names else -1 for c in self.names]
         p = _align(p, 4)

@@ -113,7 +113,7 @@ def finite(*arrays: Any) -> bool:
     for a in arrays:
         if isinstance(a, tuple | list):
             try:
-                if not all(math.isfinite(x) for x in a):
+                if not all(map(math.isfinite, a)):
                     return False
                 continue
             except TypeError:  # nested, or not numbers: numpy decides
