@@ -214,7 +214,9 @@ def early_init(name: str, args: Sequence[str] | None = None) -> None:
         return
     own_data_port()
     rclpy.init(args=list(args) if args is not None else sys.argv)
-    _early_node = rclpy.create_node(f"{name}_starting")
+    # No parameter services and no rosout: the placeholder needs no endpoints (each is one more
+    # endpoint-discovery message for every peer, and its removal one more).
+    _early_node = rclpy.create_node(f"{name}_starting", start_parameter_services=False, enable_rosout=False)
     _forget_profile_copy()
 
 
