@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import platform
 import statistics
 import sys
 import time
@@ -37,6 +36,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+from bench_offline import machine  # noqa: E402
 
 from suspension_analysis.chassis.live import LiveChassisEstimator  # noqa: E402
 from suspension_analysis.chassis.model import ChassisOptions  # noqa: E402
@@ -56,19 +57,6 @@ class Inputs:
     velocity: list[list[float]]
     travel: list[list[float]]
     moving_from: int  # first sample after the standstill
-
-
-def machine() -> str:
-    model = ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return (f"{model or platform.processor()} ({platform.machine()}), {os.cpu_count()} cores, "
-            f"Python {platform.python_version()}, numpy {np.__version__}")
 
 
 def load() -> str:
