@@ -15,7 +15,10 @@ the wall time each stamp arrives. Figures:
   * CPU of each node: utime + stime from ``/proc/<pid>/stat`` over the replay, % of one core;
   * fall-behind: the replay is stepped up (``--rates``), each step from fresh nodes; the graph falls
     behind at the first rate where messages are lost or the latency drifts by more than 100 ms.
-Targets: no loss, p50 < 2 ms, p99 < 5 ms, each node < 30 % of one core.
+Targets: no loss, p50 < 2 ms, p99 < 5 ms, each node < 30 % of one core. The machine's speed at the start
+and end is printed too (``speed_reference.py``: a fixed Python workload and a loopback message, CPU per
+unit): this machine switches between speeds about 1.8x apart, and a CPU figure is comparable with another
+only at a similar reference.
 
 Restart (``--restart N``; target: a restarted node publishes within 1 s): load_estimator spawned N times
 per variant while this process feeds it, seconds from the spawn to its first /chassis/corner_loads, the
@@ -565,6 +568,9 @@ def main() -> int:
     load = os.getloadavg()[0]
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
           f"RMW {os.environ['RMW_IMPLEMENTATION']}, load average {load:.1f} at start")
+    from speed_reference import reference
+
+    print(f"{reference()}, at the start")
     if args.restart:
         print("\n## Restart: spawn -> first /chassis/corner_loads (target 1 s), s; in brackets: spawn -> node built"
               " / its CPU s, then the module's import alone wall / CPU s (target < 0.5 s CPU); first minus built is"
@@ -602,6 +608,7 @@ def main() -> int:
                   hop=args.hop)
     report(r, f"{args.duration:.0f} s at 1 kHz IMU + 1 kHz potentiometers + 20 Hz GPS, real time")
     print(f"  (load average {os.getloadavg()[0]:.1f} at the end of the run: other processes share the cores)")
+    print(f"  {reference()}, after the run")
     rates = [float(x) for x in args.rates.split(",") if x]
     if rates:
         step_bag = live_bag(args.cache, 5.0 + args.step_duration)
@@ -623,6 +630,7 @@ def main() -> int:
                 behind = rate
         print(f"  the graph falls behind at {behind:g}x ({1000 * behind:.0f} IMU msg/s)" if behind else
               f"  no fall-behind up to {max(rates):g}x")
+        print(f"  {reference()}, at the end")
     return 0
 
 

@@ -10,7 +10,18 @@ source "$here/env.sh"
 root="$SUSPENSION_ANALYSIS_ROOT"
 venv="$SUSPENSION_VENV"
 stamps="$venv/.stamps"
-py="${PYTHON:-python3}"
+# The interpreter of the venv: $PYTHON if set, else Debian's own python3.11 when it is there with its
+# venv module and headers (built with profile-guided and link-time optimisation: the nodes' per-sample
+# Python ran 7-13 % faster, a pure-Python loop ~20 %, than on a python3.11 built from source without them,
+# as pyenv builds it), else python3 from PATH.
+py="${PYTHON:-}"
+if [ -z "$py" ]; then
+  py=python3
+  if [ -x /usr/bin/python3.11 ] && [ -f /usr/include/python3.11/Python.h ] \
+    && /usr/bin/python3.11 -c 'import ensurepip, venv' 2>/dev/null; then
+    py=/usr/bin/python3.11
+  fi
+fi
 with_browser=0
 for arg in "$@"; do
   case "$arg" in
@@ -25,7 +36,7 @@ fresh() { [ -f "$stamps/$1" ] && [ "$(cat "$stamps/$1")" = "$2" ]; }
 mark() { mkdir -p "$stamps"; printf '%s' "$2" > "$stamps/$1"; }
 
 if [ ! -x "$venv/bin/python" ]; then
-  log "creating virtual environment $venv"
+  log "creating virtual environment $venv ($("$py" -c 'import sys; print(sys.executable, sys.version.split()[0])'))"
   "$py" -m venv "$venv"
 fi
 
