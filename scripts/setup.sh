@@ -12,7 +12,7 @@ venv="$SUSPENSION_VENV"
 stamps="$venv/.stamps"
 # The interpreter of the venv: $PYTHON if set, else Debian's own python3.11 when it is there with its
 # venv module and headers (built with profile-guided and link-time optimisation: the nodes' per-sample
-# Python ran 7-13 % faster, a pure-Python loop ~20 %, than on a python3.11 built from source without them,
+# Python ran 4-13 % faster, a pure-Python loop ~20 %, than on a python3.11 built from source without them,
 # as pyenv builds it), else python3 from PATH.
 py="${PYTHON:-}"
 if [ -z "$py" ]; then
