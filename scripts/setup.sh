@@ -67,10 +67,13 @@ fi
 # 3. This package, installed (not editable) so that data files and the ament index are in place.
 pkg_hash=$( (cd "$root" && git ls-files -co --exclude-standard -- suspension_analysis config launch resource \
   setup.py setup.cfg package.xml msg_defs 2>/dev/null | sort | xargs cat) | sha256sum | cut -d' ' -f1)
-if ! fresh package "$pkg_hash"; then
+if ! fresh package "$pkg_hash" || [ ! -x "$venv/bin/bag_to_report" ]; then
   log "installing suspension_analysis"
+  # --use-pep517: built as a wheel, whose console scripts land in the venv's bin/ (then linked below). An
+  # older pip without the wheel package (Debian's 23.0) otherwise runs `setup.py install`, which honours
+  # setup.cfg's install_scripts and puts them in lib/suspension_analysis only.
   "$venv/bin/python" -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
-    --force-reinstall "$root"
+    --use-pep517 --force-reinstall "$root"
   # colcon layout: `ros2 run suspension_analysis <exe>` looks in <prefix>/lib/suspension_analysis.
   libexec="$venv/lib/suspension_analysis"
   mkdir -p "$libexec"
