@@ -69,6 +69,8 @@ os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
 
 import numpy as np  # noqa: E402
 
+from suspension_analysis.nodes.shm_files import clean_shm_zombies  # noqa: E402
+
 DEFAULT_CACHE = Path(tempfile.gettempdir()) / "suspension_bench_cache"
 NODES = ("imu_gps_fusion", "load_estimator", "slip_inversion")
 CLK_TCK = os.sysconf("SC_CLK_TCK")
@@ -589,6 +591,10 @@ def main() -> int:
                 if not t.first <= 0.9:  # a slow start: which link matched late
                     print(f"    start {k + 1}: first output {t.first:.2f} s; matched "
                           + ", ".join(f"{n} {v:.2f}" for n, v in sorted(t.matched.items(), key=lambda kv: kv[1])))
+        # Every SIGKILL left the killed participant's Fast DDS segment in /dev/shm: removed with Fast DDS's tool.
+        cleaned = clean_shm_zombies()
+        what = "tool not available" if cleaned is None else f"{cleaned['segments']} segments, {cleaned['ports']} ports"
+        print(f"  shared-memory files of dead participants removed (fastdds shm clean): {what}")
         return 0
     params: dict[str, dict[str, Any]] = {"load_estimator": {"imu_rate_hz": 1000.0, "buffer_length": 5000},
                                          "slip_inversion": {"buffer_length": 5000}}

@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from suspension_analysis.config_paths import config_dir
+from suspension_analysis.nodes.shm_files import clean_shm_zombies
 from suspension_analysis.topics import (
     OUTPUT_TOPICS,
     ROLE_TOPICS,
@@ -486,6 +487,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         for spec in specs:
             print(" ".join(spec.command()))
         return 0
+    # Nodes of an earlier run killed with SIGKILL (or a crash) left their Fast DDS segments in /dev/shm
+    # (RAM): Fast DDS's own cleaner removes them and never touches a live participant's.
+    cleaned = clean_shm_zombies()
+    if cleaned is not None and cleaned["segments"] + cleaned["ports"] > 0:
+        print(f"{PROG}: removed the shared-memory files of {cleaned['segments']} Fast DDS participant(s) and "
+              f"{cleaned['ports']} port(s) of processes that had died (fastdds shm clean)", file=sys.stderr)
     graph = Graph(loopback_env())
     stopping = False
 
